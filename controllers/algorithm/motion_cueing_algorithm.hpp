@@ -1,0 +1,65 @@
+// The interface every motion-cueing algorithm implements (classical, adaptive, optimal,
+// nonlinear washout and MPC). Shaped after ros2_control's controller_interface: everything that
+// allocates happens in configure(); activate() starts from the platform's current state (a bumpless
+// start); update() is real-time safe (no allocation, no locks, no I/O).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "controllers/core/parameters.hpp"
+#include "controllers/core/types.hpp"
+#include "controllers/platform/workspace.hpp"
+#include "controllers/vestibular/vestibular_model.hpp"
+
+namespace otolith::cueing {
+
+enum class StepResult : std::uint8_t { kOk, kError };
+
+/// What every algorithm is configured against: the loop's sample time, the rig, the human.
+struct CueingContext {
+  double sample_time_s = 0.01;                ///< the platform command period [s]
+  platform::WorkspaceLimits limits = platform::chalmers_workspace();
+  vestibular::VestibularParameters vestibular = vestibular::reid_nahon_parameters();
+};
+
+/// The vehicle's motion at the vehicle driver's head (VehicleSample with the specific force already
+/// transferred to the head), the input of every algorithm.
+using CueInput = VehicleSample;
+
+class MotionCueingAlgorithm {
+ public:
+  virtual ~MotionCueingAlgorithm() = default;
+  MotionCueingAlgorithm() = default;
+  MotionCueingAlgorithm(const MotionCueingAlgorithm&) = delete;
+  MotionCueingAlgorithm& operator=(const MotionCueingAlgorithm&) = delete;
+
+  virtual std::string_view name() const = 0;
+  /// The parameters this algorithm accepts, with defaults, bounds, units and descriptions.
+  virtual const std::vector<ParameterSpec>& parameter_specs() const = 0;
+
+  /// Allocates and precomputes (discretization, factorizations). Throws ParameterError naming the
+  /// offending parameter, or std::invalid_argument; a failed configure leaves the object unusable
+  /// until the next successful configure, and the caller keeps its previous instance.
+  virtual void configure(const CueingContext& context, const ParameterValues& parameters) = 0;
+
+  /// Starts from the platform's current state (pose, velocity, acceleration) and the current input,
+  /// so that the first command continues the current motion without a jump.
+  virtual void activate(const PlatformState& current, const CueInput& input) = 0;
+
+  /// One step of dt seconds (the configured sample time): the requested platform state at the end
+  /// of the step. Real-time safe. kError when no valid command can be given.
+  virtual StepResult update(const CueInput& input, double dt, PlatformState& command) = 0;
+};
+
+/// The names of the algorithms this build knows, in a stable order.
+const std::vector<std::string>& algorithm_names();
+/// One line each, for `otolith algorithms`.
+std::string_view algorithm_description(std::string_view name);
+/// A new, unconfigured instance; nullptr for an unknown name.
+std::unique_ptr<MotionCueingAlgorithm> make_algorithm(std::string_view name);
+
+}  // namespace otolith::cueing

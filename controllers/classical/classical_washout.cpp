@@ -1,0 +1,224 @@
+#include "controllers/classical/classical_washout.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "controllers/frames/frames.hpp"
+
+namespace otolith::cueing {
+namespace {
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
+                               std::string unit, std::string description) {
+  ParameterSpec s = number_parameter(std::move(name), 0.0, min, max, std::move(unit),
+                                     std::move(description));
+  s.type = ParameterType::kVector;
+  s.size = value.size();
+  s.default_value = std::move(value);
+  return s;
+}
+
+Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
+}  // namespace
+
+// Defaults: chosen by running every built-in scenario (tests/unit/classical_washout_test.cpp
+// repeats the check) and keeping the largest onset cues for which the safety limiter never acts,
+// with at least ~10 % margin on every displacement, velocity and acceleration. See README.
+const std::vector<ParameterSpec>& ClassicalWashout::specs() {
+  static const std::vector<ParameterSpec> kSpecs = {
+      vector_parameter("translation_scale", {0.4, 0.4, 0.4}, 0.0, 2.0, "-",
+                       "gain k_t on the specific force (x, y, z−g) fed to the translational channel"),
+      vector_parameter("translation_limit_m_s2", {2.0, 2.0, 2.5}, 0.0, 50.0, "m/s^2",
+                       "saturation of the scaled translational input (x, y, z)"),
+      vector_parameter("translation_hp_frequency_rad_s", {4.0, 4.0, 3.0}, 0.05, 50.0, "rad/s",
+                       "ω_n of the second-order high-pass of the translational channel"),
+      vector_parameter("translation_hp_damping", {1.0, 1.0, 1.0}, 0.1, 5.0, "-",
+                       "ζ of the second-order high-pass of the translational channel"),
+      vector_parameter("translation_hp_break_frequency_rad_s", {1.0, 1.0, 0.8}, 0.01, 50.0,
+                       "rad/s", "ω_b of the first-order high-pass that returns position to zero"),
+      vector_parameter("tilt_scale", {0.8, 0.8}, 0.0, 2.0, "-",
+                       "gain on f_x (pitch) and f_y (roll) for tilt coordination"),
+      vector_parameter("tilt_lp_frequency_rad_s", {2.0, 2.0}, 0.05, 50.0, "rad/s",
+                       "ω_lp of the tilt low-pass (pitch, roll)"),
+      vector_parameter("tilt_lp_damping", {1.0, 1.0}, 0.1, 5.0, "-",
+                       "ζ_lp of the tilt low-pass (pitch, roll)"),
+      vector_parameter("tilt_rate_limit_deg_s", {3.6, 3.0}, 0.0, 30.0, "deg/s",
+                       "tilt rate limit (pitch, roll): the canal thresholds [T Table 3.1]"),
+      vector_parameter("tilt_angle_limit_deg", {15.0, 15.0}, 0.0, 30.0, "deg",
+                       "largest tilt angle (pitch, roll); the rotational channel adds to it"),
+      number_parameter("tilt_tracking_gain_1_s", 5.0, 0.1, 100.0, "1/s",
+                       "how fast the rate-limited tilt follows the low-passed target"),
+      vector_parameter("tilt_acceleration_limit_deg_s2", {10.0, 10.0}, 0.1, 500.0, "deg/s^2",
+                       "tilt acceleration limit (pitch, roll): the tilt rate changes smoothly"),
+      vector_parameter("rotation_scale", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
+                       "gain on the vehicle's Euler rates (roll, pitch, yaw)"),
+      vector_parameter("rotation_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
+                       "saturation of the scaled Euler rates (roll, pitch, yaw)"),
+      vector_parameter("rotation_hp_frequency_rad_s", {1.0, 1.0, 1.0}, 0.01, 50.0, "rad/s",
+                       "ω of the second-order high-pass on the Euler rates (roll, pitch, yaw)"),
+      vector_parameter("rotation_hp_damping", {1.0, 1.0, 1.0}, 0.1, 5.0, "-",
+                       "ζ of the second-order high-pass on the Euler rates (roll, pitch, yaw)"),
+  };
+  return kSpecs;
+}
+
+ClassicalWashout::ClassicalWashout() = default;
+
+const std::vector<ParameterSpec>& ClassicalWashout::parameter_specs() const { return specs(); }
+
+void ClassicalWashout::configure(const CueingContext& context, const ParameterValues& p) {
+  configured_ = false;
+  dt_ = context.sample_time_s;
+  translation_scale_ = vec3(p.vector("translation_scale"));
+  translation_limit_ = vec3(p.vector("translation_limit_m_s2"));
+  rotation_scale_ = vec3(p.vector("rotation_scale"));
+  rotation_limit_ = vec3(p.vector("rotation_limit_deg_s")) * kDeg;
+  const auto& tilt_scale = p.vector("tilt_scale");
+  tilt_scale_ = {tilt_scale[0], tilt_scale[1]};
+  tilt_tracking_gain_ = p.number("tilt_tracking_gain_1_s");
+
+  const Eigen::Vector3d wn = vec3(p.vector("translation_hp_frequency_rad_s"));
+  const Eigen::Vector3d zeta = vec3(p.vector("translation_hp_damping"));
+  const Eigen::Vector3d wb = vec3(p.vector("translation_hp_break_frequency_rad_s"));
+  for (int i = 0; i < 3; ++i) {
+    // position/input = s / ((s² + 2ζω_n s + ω_n²)(s + ω_b)): HP3 on acceleration, integrated twice.
+    const auto den = lti::poly_multiply({1.0, 2.0 * zeta(i) * wn(i), wn(i) * wn(i)}, {1.0, wb(i)});
+    translation_[static_cast<std::size_t>(i)] = lti::KinematicFilter<3>({1.0, 0.0}, den, dt_);
+  }
+  const Eigen::Vector3d wr = vec3(p.vector("rotation_hp_frequency_rad_s"));
+  const Eigen::Vector3d zr = vec3(p.vector("rotation_hp_damping"));
+  for (int i = 0; i < 3; ++i) {
+    // angle/rate = s / (s² + 2ζω s + ω²): HP2 on the Euler rate, integrated once.
+    rotation_[static_cast<std::size_t>(i)] =
+        lti::KinematicFilter<2>({1.0, 0.0}, {1.0, 2.0 * zr(i) * wr(i), wr(i) * wr(i)}, dt_);
+  }
+  const auto& w_lp = p.vector("tilt_lp_frequency_rad_s");   // (pitch, roll)
+  const auto& z_lp = p.vector("tilt_lp_damping");
+  const auto& rate = p.vector("tilt_rate_limit_deg_s");
+  const auto& angle = p.vector("tilt_angle_limit_deg");
+  const auto& tilt_acceleration = p.vector("tilt_acceleration_limit_deg_s2");
+  const Dof dofs[2] = {Dof::kRoll, Dof::kPitch};
+  for (std::size_t c = 0; c < 2; ++c) {
+    const std::size_t k = 1 - c;  // parameter index: 0 pitch, 1 roll; channel index: 0 roll, 1 pitch
+    TiltChannel& t = tilt_[c];
+    t.low_pass = lti::KinematicFilter<2>({w_lp[k] * w_lp[k]},
+                                         {1.0, 2.0 * z_lp[k] * w_lp[k], w_lp[k] * w_lp[k]}, dt_);
+    t.rate_limit = rate[k] * kDeg;
+    t.acceleration_limit = tilt_acceleration[k] * kDeg;
+    const platform::DofLimits& l = context.limits[dofs[c]];
+    t.angle_max = std::min(angle[k] * kDeg, l.position_max);
+    t.angle_min = std::max(-angle[k] * kDeg, l.position_min);
+    t.sign = c == 0 ? -1.0 : 1.0;  // φ = −asin(f_y/g), θ = +asin(f_x/g)
+  }
+  configured_ = true;
+  activate(PlatformState{}, CueInput{});
+}
+
+void ClassicalWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& translation,
+                                     Eigen::Vector3d& euler_rate,
+                                     Eigen::Vector3d& euler_acceleration,
+                                     Eigen::Vector2d& tilt_force) const {
+  const Eigen::Vector3d f_dev = input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity);
+  translation = (translation_scale_.array() * f_dev.array())
+                    .max(-translation_limit_.array())
+                    .min(translation_limit_.array());
+  const Eigen::Vector3d beta_dot = frames::euler_rates(input.euler, input.angular_velocity);
+  euler_rate = rotation_scale_.cwiseProduct(beta_dot);
+  // Small-angle Euler acceleration ≈ body angular acceleration; zero where the input saturates.
+  euler_acceleration = rotation_scale_.cwiseProduct(input.angular_acceleration);
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(euler_rate(i)) > rotation_limit_(i)) {
+      euler_rate(i) = std::copysign(rotation_limit_(i), euler_rate(i));
+      euler_acceleration(i) = 0.0;
+    }
+  }
+  tilt_force = {tilt_scale_(1) * input.specific_force.y(), tilt_scale_(0) * input.specific_force.x()};
+}
+
+void ClassicalWashout::activate(const PlatformState& current, const CueInput& input) {
+  Eigen::Vector3d translation, euler_rate, euler_acceleration;
+  Eigen::Vector2d tilt_force;
+  scaled_inputs(input, translation, euler_rate, euler_acceleration, tilt_force);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    translation_[i].set_kinematics(
+        {current.pose(e), current.velocity(e), current.acceleration(e)}, translation(e));
+  }
+  // The present roll and pitch are taken over by the (unfelt) tilt channel; the rotational
+  // high-pass starts at rest, so it does not wash the present attitude out at a felt rate.
+  for (std::size_t c = 0; c < 2; ++c) {
+    TiltChannel& t = tilt_[c];
+    const auto e = static_cast<Eigen::Index>(3 + c);
+    t.low_pass.set_kinematics({tilt_force(static_cast<Eigen::Index>(c)), 0.0, 0.0},
+                              tilt_force(static_cast<Eigen::Index>(c)));
+    t.angle = current.pose(e);
+    t.rate = std::clamp(current.velocity(e), -t.rate_limit, t.rate_limit);
+    previous_tilt_rate_[c] = t.rate;
+  }
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    const double angle = i == 2 ? current.pose(5) : 0.0;  // yaw has no tilt part
+    const double rate = i == 2 ? current.velocity(5) : 0.0;
+    rotation_[i].set_kinematics({angle, rate, 0.0}, euler_rate(e), euler_acceleration(e));
+  }
+  previous_rotation_output_rate_.setZero();
+}
+
+double ClassicalWashout::step_tilt(TiltChannel& t, double force, double dt) {
+  const lti::Kinematics lp = t.low_pass.step(force);
+  const double ratio = std::clamp(lp.position / kGravity, -0.99, 0.99);
+  double target = t.sign * std::asin(ratio);
+  double target_rate = t.sign * (lp.velocity / kGravity) / std::sqrt(1.0 - ratio * ratio);
+  if (target > t.angle_max || target < t.angle_min) {
+    target = std::clamp(target, t.angle_min, t.angle_max);
+    target_rate = 0.0;
+  }
+  const double previous_rate = t.rate;
+  // Follow the target: proportional near it, and never faster than can be braked at the
+  // acceleration limit; then limit the rate (canal threshold) and its change (acceleration).
+  const double error = target - t.angle;
+  const double approach = std::min(tilt_tracking_gain_ * std::abs(error),
+                                   std::sqrt(2.0 * t.acceleration_limit * std::abs(error)));
+  const double desired =
+      std::clamp(target_rate + std::copysign(approach, error), -t.rate_limit, t.rate_limit);
+  const double max_change = t.acceleration_limit * dt;
+  t.rate = std::clamp(desired, previous_rate - max_change, previous_rate + max_change);
+  t.angle += 0.5 * (previous_rate + t.rate) * dt;  // trapezoid: consistent with constant accel
+  return (t.rate - previous_rate) / dt;
+}
+
+StepResult ClassicalWashout::update(const CueInput& input, double dt, PlatformState& command) {
+  if (!configured_ || std::abs(dt - dt_) > 1e-9 * dt_) return StepResult::kError;
+  Eigen::Vector3d translation, euler_rate, euler_acceleration;
+  Eigen::Vector2d tilt_force;
+  scaled_inputs(input, translation, euler_rate, euler_acceleration, tilt_force);
+  if (!translation.allFinite() || !euler_rate.allFinite() || !tilt_force.allFinite())
+    return StepResult::kError;
+
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    const lti::Kinematics k = translation_[i].step(translation(e));
+    command.pose(e) = k.position;
+    command.velocity(e) = k.velocity;
+    command.acceleration(e) = k.acceleration;
+  }
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    const lti::Kinematics k = rotation_[i].step(euler_rate(e), euler_acceleration(e));
+    command.pose(3 + e) = k.position;
+    command.velocity(3 + e) = k.velocity;
+    command.acceleration(3 + e) = k.acceleration;
+  }
+  for (std::size_t c = 0; c < 2; ++c) {
+    TiltChannel& t = tilt_[c];
+    const auto e = static_cast<Eigen::Index>(3 + c);
+    const double tilt_acceleration = step_tilt(t, tilt_force(static_cast<Eigen::Index>(c)), dt);
+    command.pose(e) += t.angle;
+    command.velocity(e) += t.rate;
+    command.acceleration(e) += tilt_acceleration;
+  }
+  return command.all_finite() ? StepResult::kOk : StepResult::kError;
+}
+
+}  // namespace otolith::cueing

@@ -1,0 +1,53 @@
+// Classical washout filter, Reid & Nahon structure [T §3.1.2.1, Fig. 3.3], algorithms.md §5.1.
+//
+//  translation: a = HP3(k_t·f) with HP3 = s²/(s² + 2ζω_n s + ω_n²) · s/(s + ω_b), integrated twice;
+//  tilt:        θ = asin(LP2(k_tilt·f_x)/g), φ = −asin(LP2(k_tilt·f_y)/g), rate-limited below the
+//               canal thresholds so the tilt is not felt as rotation;
+//  rotation:    Euler rates k_r·β̇ through s²/(s² + 2ζω s + ω²) and integrated; the tilt is added.
+// The translational channels work in body axes (small-angle form [T eq. 3.14]).
+#pragma once
+
+#include <array>
+
+#include "controllers/algorithm/motion_cueing_algorithm.hpp"
+#include "controllers/lti/kinematic_filter.hpp"
+
+namespace otolith::cueing {
+
+class ClassicalWashout final : public MotionCueingAlgorithm {
+ public:
+  ClassicalWashout();
+  std::string_view name() const override { return "classical"; }
+  const std::vector<ParameterSpec>& parameter_specs() const override;
+  void configure(const CueingContext& context, const ParameterValues& parameters) override;
+  void activate(const PlatformState& current, const CueInput& input) override;
+  StepResult update(const CueInput& input, double dt, PlatformState& command) override;
+
+  static const std::vector<ParameterSpec>& specs();
+
+ private:
+  struct TiltChannel {
+    lti::KinematicFilter<2> low_pass;   // specific force → low-passed specific force
+    double angle = 0.0, rate = 0.0;     // rate-limited tilt angle and its rate
+    double rate_limit = 0.0, acceleration_limit = 0.0, angle_min = 0.0, angle_max = 0.0, sign = 1.0;
+  };
+
+  void scaled_inputs(const CueInput& input, Eigen::Vector3d& translation,
+                     Eigen::Vector3d& euler_rate, Eigen::Vector3d& euler_acceleration,
+                     Eigen::Vector2d& tilt_force) const;
+  double step_tilt(TiltChannel& c, double force, double dt);
+
+  bool configured_ = false;
+  double dt_ = 0.01;
+  std::array<lti::KinematicFilter<3>, 3> translation_;
+  std::array<lti::KinematicFilter<2>, 3> rotation_;
+  std::array<TiltChannel, 2> tilt_;  // 0: roll (from f_y), 1: pitch (from f_x)
+  Eigen::Vector3d translation_scale_, translation_limit_;
+  Eigen::Vector3d rotation_scale_, rotation_limit_;
+  Eigen::Vector2d tilt_scale_;
+  double tilt_tracking_gain_ = 5.0;
+  Eigen::Vector3d previous_rotation_output_rate_ = Eigen::Vector3d::Zero();
+  std::array<double, 2> previous_tilt_rate_{};
+};
+
+}  // namespace otolith::cueing

@@ -1,0 +1,93 @@
+#include "controllers/core/parameters.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace otolith {
+namespace {
+std::string format(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+void check_number(const ParameterSpec& spec, double v) {
+  if (!std::isfinite(v)) throw ParameterError(spec.name, "must be a finite number");
+  if (spec.type == ParameterType::kInteger && v != std::floor(v))
+    throw ParameterError(spec.name, "must be an integer (got " + format(v) + ")");
+  if (spec.type == ParameterType::kBoolean && v != 0.0 && v != 1.0)
+    throw ParameterError(spec.name, "must be true or false");
+  if (v < spec.min || v > spec.max)
+    throw ParameterError(spec.name, "must be in [" + format(spec.min) + ", " + format(spec.max) +
+                                        "] " + spec.unit + " (got " + format(v) + ")");
+}
+}  // namespace
+
+ParameterSpec number_parameter(std::string name, double default_value, double min, double max,
+                               std::string unit, std::string description) {
+  ParameterSpec s;
+  s.name = std::move(name);
+  s.default_value = {default_value};
+  s.min = min;
+  s.max = max;
+  s.unit = std::move(unit);
+  s.description = std::move(description);
+  return s;
+}
+
+ParameterValues ParameterValues::resolve(const std::vector<ParameterSpec>& specs,
+                                         const std::map<std::string, ParameterValue>& overrides) {
+  ParameterValues out;
+  for (const auto& [name, value] : overrides) {
+    bool known = false;
+    for (const auto& s : specs) known = known || s.name == name;
+    if (!known) {
+      std::string list;
+      for (const auto& s : specs) list += (list.empty() ? "" : ", ") + s.name;
+      throw ParameterError(name, "unknown parameter (known: " + list + ")");
+    }
+  }
+  for (const auto& spec : specs) {
+    ParameterValue v;
+    const auto it = overrides.find(spec.name);
+    if (spec.type == ParameterType::kChoice) {
+      v.choice = it != overrides.end() ? it->second.choice : spec.default_choice;
+      bool ok = false;
+      for (const auto& c : spec.choices) ok = ok || c == v.choice;
+      if (!ok) {
+        std::string list;
+        for (const auto& c : spec.choices) list += (list.empty() ? "" : ", ") + c;
+        throw ParameterError(spec.name, "must be one of " + list + " (got '" + v.choice + "')");
+      }
+    } else {
+      v.numbers = it != overrides.end() ? it->second.numbers : spec.default_value;
+      const std::size_t expected = spec.type == ParameterType::kVector ? spec.size : 1;
+      if (v.numbers.size() != expected)
+        throw ParameterError(spec.name, "expects " + std::to_string(expected) + " value(s), got " +
+                                            std::to_string(v.numbers.size()));
+      for (double x : v.numbers) check_number(spec, x);
+    }
+    out.values_[spec.name] = std::move(v);
+  }
+  return out;
+}
+
+const ParameterValue& ParameterValues::get(const std::string& name) const {
+  const auto it = values_.find(name);
+  if (it == values_.end()) throw ParameterError(name, "parameter was not declared");
+  return it->second;
+}
+
+double ParameterValues::number(const std::string& name) const { return get(name).numbers.at(0); }
+int ParameterValues::integer(const std::string& name) const {
+  return static_cast<int>(get(name).numbers.at(0));
+}
+bool ParameterValues::boolean(const std::string& name) const { return get(name).numbers.at(0) != 0; }
+const std::vector<double>& ParameterValues::vector(const std::string& name) const {
+  return get(name).numbers;
+}
+const std::string& ParameterValues::choice(const std::string& name) const {
+  return get(name).choice;
+}
+
+}  // namespace otolith

@@ -1,0 +1,70 @@
+// Parameters are declared once, with type, default, bounds, unit and description (style.md §5).
+// The server fills them from YAML; the library validates them and never sees YAML itself.
+#pragma once
+
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace otolith {
+
+enum class ParameterType { kNumber, kInteger, kBoolean, kVector, kChoice };
+
+struct ParameterSpec {
+  std::string name;
+  ParameterType type = ParameterType::kNumber;
+  std::vector<double> default_value;   ///< one value, or `size` values for kVector
+  double min = -1e300;                 ///< inclusive bounds, per element for kVector
+  double max = 1e300;
+  std::string unit;                    ///< e.g. "rad/s", "-"; "deg" fields are converted by name
+  std::string description;
+  std::size_t size = 1;                ///< element count of a kVector
+  std::vector<std::string> choices;    ///< allowed values of a kChoice; default is choices[0]
+  std::string default_choice;
+};
+
+/// A parameter value: numbers (one, or a vector) or a choice string.
+struct ParameterValue {
+  std::vector<double> numbers;
+  std::string choice;
+};
+
+/// Thrown for a value that does not fit its spec; `name` is the parameter's name.
+class ParameterError : public std::invalid_argument {
+ public:
+  ParameterError(std::string name, const std::string& reason)
+      : std::invalid_argument(name + ": " + reason), name_(std::move(name)), reason_(reason) {}
+  const std::string& name() const { return name_; }
+  const std::string& reason() const { return reason_; }
+
+ private:
+  std::string name_;
+  std::string reason_;
+};
+
+/// Validated values of a parameter set, looked up by name.
+class ParameterValues {
+ public:
+  /// Defaults of `specs` overridden by `overrides`; throws ParameterError on an unknown name, a
+  /// wrong type, a wrong size or an out-of-bounds value.
+  static ParameterValues resolve(const std::vector<ParameterSpec>& specs,
+                                 const std::map<std::string, ParameterValue>& overrides);
+
+  double number(const std::string& name) const;
+  int integer(const std::string& name) const;
+  bool boolean(const std::string& name) const;
+  const std::vector<double>& vector(const std::string& name) const;
+  const std::string& choice(const std::string& name) const;
+  const std::map<std::string, ParameterValue>& all() const { return values_; }
+
+ private:
+  const ParameterValue& get(const std::string& name) const;
+  std::map<std::string, ParameterValue> values_;
+};
+
+/// Shorthand to declare a number.
+ParameterSpec number_parameter(std::string name, double default_value, double min, double max,
+                               std::string unit, std::string description);
+
+}  // namespace otolith

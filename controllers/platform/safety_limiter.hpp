@@ -1,0 +1,64 @@
+// The final safety limiter: every command passes through it before it leaves the server.
+//
+// The command is the integral of an acceleration that is chosen to track the requested trajectory
+// and then bounded so that, per DOF, |a| ≤ a_max, |v| ≤ v_max and the position can always be
+// stopped inside [p_min, p_max] with a braking deceleration of `braking_fraction`·a_max. Position
+// and velocity are therefore continuous (no steps), whatever is requested, NaN included.
+#pragma once
+
+#include "controllers/core/types.hpp"
+#include "controllers/platform/workspace.hpp"
+
+namespace otolith::platform {
+
+struct SafetyLimiterSettings {
+  double braking_fraction = 0.25;         ///< share of a_max reserved for stopping before a bound
+  double tracking_frequency_rad_s = 15.0; ///< bandwidth of the correction towards the request
+};
+
+class SafetyLimiter {
+ public:
+  SafetyLimiter(const WorkspaceLimits& limits, double sample_time_s,
+                SafetyLimiterSettings settings = {});
+
+  /// Starts from `state` (clamped into the limits). Typically the neutral pose.
+  void reset(const PlatformState& state = {});
+
+  /// Limits the requested state for the end of this step. Real-time safe.
+  const PlatformState& step(const PlatformState& requested);
+
+  const PlatformState& state() const { return state_; }
+  /// Whether any bound changed the request in the last step (or it was not finite).
+  bool acting() const { return acting_; }
+  bool request_was_finite() const { return request_finite_; }
+  const WorkspaceLimits& limits() const { return limits_; }
+  double sample_time() const { return dt_; }
+
+ private:
+  WorkspaceLimits limits_;
+  double dt_;
+  SafetyLimiterSettings settings_;
+  PlatformState state_;
+  bool acting_ = false;
+  bool request_finite_ = true;
+};
+
+/// Smooth return to the neutral pose (PARKING): per DOF a critically damped approach with its
+/// speed and acceleration capped (rotation speed below the canal thresholds, so it is not felt).
+struct NeutralReturnSettings {
+  double translation_speed_m_s = 0.05;
+  double rotation_speed_rad_s = 0.045;       ///< 2.6°/s, under every canal threshold [T Table 3.1]
+  double translation_acceleration_m_s2 = 0.3;
+  double rotation_acceleration_rad_s2 = 0.1;  // 5.7°/s²
+  double gain_1_s = 1.0;                     ///< position → velocity gain; velocity loop is 4×
+};
+
+/// One step of the neutral-return trajectory from `current`, sample time dt.
+PlatformState neutral_return_step(const PlatformState& current, double dt,
+                                  const NeutralReturnSettings& settings);
+
+/// True when the state is at neutral within the tolerances (then it may be snapped to zero).
+bool is_neutral(const PlatformState& state, double position_tolerance = 1e-4,
+                double velocity_tolerance = 1e-4);
+
+}  // namespace otolith::platform

@@ -1,0 +1,78 @@
+// The cueing engine: what the control loop runs every tick, and what `otolith eval` runs offline
+// (the same code path). It owns the active algorithm, the mode machine
+// (PARKED → ENGAGING → ACTIVE → PARKING → PARKED, and FAULT), the input fade-in, the neutral return
+// and the final safety limiter. Real-time safe after construction.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+
+#include "controllers/algorithm/motion_cueing_algorithm.hpp"
+#include "controllers/platform/safety_limiter.hpp"
+
+namespace otolith::cueing {
+
+/// Same order and meaning as the IDL's CueingMode.
+enum class CueingMode : std::uint8_t { kParked = 0, kEngaging, kActive, kParking, kFault };
+const char* mode_name(CueingMode mode);
+
+struct EngineSettings {
+  Vec3 vehicle_head_offset_m = Vec3::Zero();  ///< vehicle driver head vs reference point, body axes
+  bool auto_engage = true;       ///< engage by itself when fresh input arrives
+  double engage_time_s = 2.0;    ///< input fade-in while ENGAGING
+  platform::NeutralReturnSettings neutral_return;
+  platform::SafetyLimiterSettings limiter;
+};
+
+struct EngineOutput {
+  CueingMode mode = CueingMode::kParked;
+  PlatformState command;          ///< after the safety limiter: always inside the limits
+  bool limiter_active = false;    ///< the limiter changed the request this tick
+  double input_fade = 0.0;        ///< 0..1, how much of the vehicle's motion is fed in
+  CueInput vehicle_at_head;       ///< the newest vehicle sample moved to the driver's head
+  CueInput algorithm_input;       ///< what the algorithm was given (vehicle_at_head, faded)
+};
+
+class CueingEngine {
+ public:
+  CueingEngine(const CueingContext& context, const EngineSettings& settings,
+               std::unique_ptr<MotionCueingAlgorithm> configured_algorithm);
+
+  /// Operator requests; take effect at the next step().
+  void request_engage() { engage_requested_ = true; }
+  void request_park() { park_requested_ = true; }
+
+  /// One tick. `input` is the newest valid vehicle sample (nullptr if there is none yet) and
+  /// `input_fresh` whether it is recent enough to drive the platform.
+  const EngineOutput& step(const VehicleSample* input, bool input_fresh);
+
+  /// Replaces the algorithm at this cycle boundary; it is activated from the current state. Returns
+  /// the previous one (so its destruction can happen off the real-time thread).
+  std::unique_ptr<MotionCueingAlgorithm> replace_algorithm(
+      std::unique_ptr<MotionCueingAlgorithm> configured_algorithm);
+
+  CueingMode mode() const { return output_.mode; }
+  const char* fault_reason() const { return fault_reason_; }
+  const MotionCueingAlgorithm& algorithm() const { return *algorithm_; }
+  const CueingContext& context() const { return context_; }
+  const EngineOutput& output() const { return output_; }
+
+ private:
+  CueInput at_head(const VehicleSample& sample) const;
+  static CueInput faded(const CueInput& at_head, double fade);
+  void enter(CueingMode mode);
+  void fault(const char* reason);
+
+  CueingContext context_;
+  EngineSettings settings_;
+  std::unique_ptr<MotionCueingAlgorithm> algorithm_;
+  platform::SafetyLimiter limiter_;
+  EngineOutput output_;
+  double fade_progress_s_ = 0.0;
+  bool engage_requested_ = false;
+  bool park_requested_ = false;
+  bool hold_parked_ = false;      // an operator parked: do not engage by itself
+  const char* fault_reason_ = "";
+};
+
+}  // namespace otolith::cueing

@@ -1,0 +1,96 @@
+// `otolith serve`: the cueing server. Threads meet only through the real-time primitives:
+//   DDS listener  --TripleBuffer<ReceivedSample>-->  control loop  --SpscQueue-->  I/O thread
+// The control loop runs at the configured rate on its own thread, steps the CueingEngine on the
+// newest valid sample and hands commands, status and log lines to the I/O thread, which does every
+// DDS write() and every print. The loop never allocates, locks, logs or writes to DDS itself.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <memory>
+#include <thread>
+
+#include "controllers/evaluation/perception.hpp"
+#include "controllers/supervisor/cueing_engine.hpp"
+#include "server/app/timing_histogram.hpp"
+#include "server/config/server_config.hpp"
+#include "server/dds/dds_bridge.hpp"
+#include "server/realtime/spsc_queue.hpp"
+#include "server/realtime/triple_buffer.hpp"
+
+namespace otolith::server {
+
+struct ReceivedSample {
+  VehicleMessage message;
+  std::int64_t receive_ns = 0;  ///< server clock at reception
+};
+
+/// A line for the log, filled without allocation on the real-time thread.
+struct LogLine {
+  std::array<char, 160> text{};
+};
+
+/// Counters the outside (status, metrics, tests) can read at any time.
+struct ServerCounters {
+  std::atomic<std::uint64_t> accepted_samples{0};
+  std::atomic<std::uint64_t> rejected_samples{0};   ///< non-finite or implausible
+  std::atomic<std::uint64_t> stale_sequence{0};     ///< duplicate or older sequence numbers
+  std::atomic<std::uint64_t> ticks{0};
+  std::atomic<std::uint64_t> overruns{0};           ///< ticks that started a full period late
+  std::atomic<std::uint64_t> commands_dropped{0};
+  std::atomic<std::uint64_t> limiter_active_ticks{0};
+};
+
+class CueingServer {
+ public:
+  explicit CueingServer(ServerConfig config);
+  ~CueingServer();
+
+  /// Creates the DDS entities and starts the loop and I/O threads. Throws std::runtime_error.
+  void start();
+  /// Parks smoothly (bounded by loop.park_timeout_s), publishes the final neutral command, stops.
+  void request_shutdown() { shutdown_requested_.store(true); }
+  /// Blocks until the loop has finished after a shutdown request.
+  void wait();
+
+  void request_engage() { engage_requested_.store(true); }
+  void request_park() { park_requested_.store(true); }
+
+  const ServerCounters& counters() const { return counters_; }
+  const TimingHistogram<>& period_histogram() const { return period_us_; }
+  const TimingHistogram<>& step_histogram() const { return step_us_; }
+  const ServerConfig& config() const { return config_; }
+  DdsParticipant& participant() { return *participant_; }
+
+ private:
+  void on_vehicle_sample(const VehicleMessage& message, PublicationId publication);
+  void control_loop();
+  void io_loop();
+  void log(const char* format, ...) __attribute__((format(printf, 2, 3)));
+
+  ServerConfig config_;
+  std::unique_ptr<DdsParticipant> participant_;
+  std::unique_ptr<cueing::CueingEngine> engine_;
+  std::unique_ptr<evaluation::PerceptionMonitor> perception_;
+
+  realtime::TripleBuffer<ReceivedSample> input_;
+  realtime::SpscQueue<CommandMessage, 256> commands_;
+  realtime::SpscQueue<StatusMessage, 64> status_;
+  realtime::SpscQueue<LogLine, 64> log_lines_;
+
+  // Input gate state, owned by the DDS listener thread.
+  PublicationId last_publication_ = 0;
+  std::uint64_t last_sequence_ = 0;
+  bool have_sequence_ = false;
+
+  ServerCounters counters_;
+  TimingHistogram<> period_us_, step_us_;
+  std::atomic<bool> shutdown_requested_{false};
+  std::atomic<bool> engage_requested_{false};
+  std::atomic<bool> park_requested_{false};
+  std::atomic<bool> loop_done_{false};
+  std::atomic<bool> io_done_{false};
+  std::thread loop_thread_, io_thread_;
+};
+
+}  // namespace otolith::server

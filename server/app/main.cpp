@@ -1,0 +1,254 @@
+// otolith: the motion-cueing server and its tools (interfaces.md §2).
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <thread>
+#include <unistd.h>
+#include <vector>
+
+#include "controllers/algorithm/motion_cueing_algorithm.hpp"
+#include "controllers/vehicle/motion_csv.hpp"
+#include "controllers/vehicle/scenarios.hpp"
+#include "server/app/command_line.hpp"
+#include "server/app/cueing_server.hpp"
+#include "server/app/vehicle_feed.hpp"
+#include "server/config/server_config.hpp"
+
+#ifndef OTOLITH_SOURCE_CONFIG
+#define OTOLITH_SOURCE_CONFIG "config/otolith.yaml"
+#endif
+
+namespace otolith::server {
+namespace {
+
+constexpr int kUsageExit = 2;
+
+std::string default_config_path() {
+  // Installed layout first (<prefix>/bin/otolith → <prefix>/etc/otolith/otolith.yaml), then the
+  // source tree the binary was built from.
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const auto installed = exe.parent_path().parent_path() / "etc" / "otolith" / "otolith.yaml";
+    if (std::filesystem::exists(installed)) return installed.string();
+  }
+  if (std::filesystem::exists("/etc/otolith/otolith.yaml")) return "/etc/otolith/otolith.yaml";
+  return OTOLITH_SOURCE_CONFIG;
+}
+
+ServerConfig load_config_or_exit(const ParsedOptions& options) {
+  return load_config(options.get("--config", default_config_path()));
+}
+
+void check_scenario(const std::string& command, const std::string& name) {
+  for (const auto& s : vehicle::builtin_scenarios())
+    if (s.name == name) return;
+  std::string list;
+  for (const auto& s : vehicle::builtin_scenarios()) list += (list.empty() ? "" : ", ") + s.name;
+  throw UsageError("otolith " + command + ": unknown scenario '" + name + "' (known: " + list + ")");
+}
+
+sigset_t block_termination_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);  // every thread started later inherits the mask
+  return set;
+}
+
+DdsEndpointSettings dds_settings(const ServerConfig& c, const std::string& name) {
+  DdsEndpointSettings s;
+  s.domain = c.dds.domain;
+  s.profile_file = c.dds.profile_file;
+  s.profile = c.dds.profile;
+  s.participant_name = name;
+  return s;
+}
+
+int serve(const std::vector<std::string>& args) {
+  const std::vector<OptionSpec> specs = {
+      {"--config", true, "configuration file (default: " + default_config_path() + ")"},
+      {"--demo", true, "also run the built-in vehicle simulator on SCENARIO, looping"},
+      {"--http", true, "HOST:PORT of the dashboard and HTTP API (default from the config)"},
+      {"--domain", true, "DDS domain id (overrides dds.domain)"},
+      {"--help", false, "this text"}};
+  const ParsedOptions o = parse_options("serve", args, specs);
+  if (o.has("--help")) {
+    std::cout << usage_text("otolith serve [--config FILE] [--demo SCENARIO] [--http HOST:PORT] [--domain N]", specs)
+              << "\nRuns the cueing server: subscribes to VehicleState, runs the configured algorithm at\n"
+                 "the loop rate and publishes PlatformCommand. SIGINT/SIGTERM park and exit 0.\n";
+    return 0;
+  }
+  ServerConfig config = load_config_or_exit(o);
+  if (o.has("--domain")) config.dds.domain = static_cast<int>(number_option("serve", o, "--domain", 0, 0, 232));
+  if (o.has("--http")) config.http.listen = o.get("--http");
+  std::vector<VehicleSample> demo_motion;
+  if (o.has("--demo")) {
+    check_scenario("serve", o.get("--demo"));
+    demo_motion = load_vehicle_motion(o.get("--demo"), "", 1000.0);
+  }
+
+  const sigset_t signals = block_termination_signals();
+  CueingServer server(config);
+  server.start();
+  std::fprintf(stderr, "otolith: serving on DDS domain %d (%s -> %s), config %s\n", config.dds.domain,
+               config.dds.vehicle_state_topic.c_str(), config.dds.platform_command_topic.c_str(),
+               config.source_file.c_str());
+
+  std::atomic<bool> stop_demo{false};
+  std::unique_ptr<DdsParticipant> demo_participant;
+  std::thread demo;
+  if (!demo_motion.empty()) {
+    demo_participant = std::make_unique<DdsParticipant>(dds_settings(config, "otolith-demo-vehicle"));
+    demo_participant->advertise_vehicle_state(config.dds.vehicle_state_topic);
+    std::fprintf(stderr, "otolith: demo vehicle '%s' publishing at 1000 Hz, looping\n", o.get("--demo").c_str());
+    demo = std::thread([&] {
+      VehicleFeedOptions feed;
+      feed.loop = true;
+      run_vehicle_feed(*demo_participant, demo_motion, feed, stop_demo);
+    });
+  }
+
+  while (true) {
+    int sig = 0;
+    if (sigwait(&signals, &sig) != 0) continue;
+    if (sig == SIGHUP) {
+      std::fprintf(stderr, "otolith: SIGHUP: configuration reload is not supported yet; ignored\n");
+      continue;
+    }
+    std::fprintf(stderr, "otolith: %s received: parking\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
+    break;
+  }
+  stop_demo = true;  // the vehicle stops; the server parks on the operator's request, not on staleness
+  server.request_shutdown();
+  server.wait();
+  if (demo.joinable()) demo.join();
+  const auto& p = server.period_histogram();
+  const auto& st = server.step_histogram();
+  std::fprintf(stderr,
+               "otolith: parked and stopped after %llu ticks; period p50 %.0f us p99 %.0f us max %.0f us; "
+               "step p50 %.0f us p99 %.0f us; rejected %llu samples, %llu stale sequence numbers\n",
+               static_cast<unsigned long long>(server.counters().ticks.load()), p.quantile(0.5),
+               p.quantile(0.99), p.max(), st.quantile(0.5), st.quantile(0.99),
+               static_cast<unsigned long long>(server.counters().rejected_samples.load()),
+               static_cast<unsigned long long>(server.counters().stale_sequence.load()));
+  return 0;
+}
+
+int sim(const std::vector<std::string>& args) {
+  const std::vector<OptionSpec> specs = {
+      {"--scenario", true, "built-in scenario (see otolith scenarios)"},
+      {"--csv", true, "recorded vehicle motion (interfaces.md §3)"},
+      {"--rate", true, "publication rate [Hz] (default 1000)"},
+      {"--loop", false, "start again at the end, forever"},
+      {"--domain", true, "DDS domain id (overrides the config's)"},
+      {"--config", true, "configuration file for the DDS profile and topics"},
+      {"--help", false, "this text"}};
+  const ParsedOptions o = parse_options("sim", args, specs);
+  if (o.has("--help")) {
+    std::cout << usage_text("otolith sim (--scenario NAME | --csv FILE) [--rate HZ] [--loop] [--domain N]", specs)
+              << "\nPublishes VehicleState over DDS; stamp_ns is this host's CLOCK_MONOTONIC.\n";
+    return 0;
+  }
+  if (o.has("--scenario") == o.has("--csv"))
+    throw UsageError("otolith sim: give exactly one of --scenario NAME or --csv FILE");
+  if (o.has("--scenario")) check_scenario("sim", o.get("--scenario"));
+  const double rate = number_option("sim", o, "--rate", 1000.0, 1.0, 10000.0);
+  ServerConfig config = load_config_or_exit(o);
+  if (o.has("--domain")) config.dds.domain = static_cast<int>(number_option("sim", o, "--domain", 0, 0, 232));
+  const auto motion = load_vehicle_motion(o.get("--scenario"), o.get("--csv"), rate);
+
+  const sigset_t signals = block_termination_signals();
+  DdsParticipant participant(dds_settings(config, "otolith-sim"));
+  participant.advertise_vehicle_state(config.dds.vehicle_state_topic);
+  std::atomic<bool> stop{false};
+  std::atomic<bool> finished{false};
+  std::thread feed([&] {
+    VehicleFeedOptions f;
+    f.rate_hz = rate;
+    f.loop = o.has("--loop");
+    run_vehicle_feed(participant, motion, f, stop);
+    finished = true;
+    kill(getpid(), SIGTERM);  // wake the signal wait below
+  });
+  int sig = 0;
+  while (sigwait(&signals, &sig) == 0 && sig == SIGHUP) {
+  }
+  stop = true;
+  feed.join();
+  std::fprintf(stderr, "otolith sim: %s after %zu samples per pass\n", finished ? "done" : "stopped",
+               motion.size());
+  return 0;
+}
+
+int scenarios(const std::vector<std::string>& args) {
+  const ParsedOptions o = parse_options("scenarios", args, {{"--help", false, "this text"}});
+  if (o.has("--help")) {
+    std::cout << "usage: otolith scenarios\n\nLists the built-in scenarios.\n";
+    return 0;
+  }
+  for (const auto& s : vehicle::builtin_scenarios())
+    std::printf("%-38s %5.0f s  %s\n", s.name.c_str(), s.duration_s, s.description.c_str());
+  return 0;
+}
+
+int algorithms(const std::vector<std::string>& args) {
+  const ParsedOptions o = parse_options("algorithms", args, {{"--help", false, "this text"}});
+  if (o.has("--help")) {
+    std::cout << "usage: otolith algorithms\n\nLists the motion-cueing algorithms.\n";
+    return 0;
+  }
+  for (const auto& n : cueing::algorithm_names())
+    std::printf("%-12s %s\n", n.c_str(), std::string(cueing::algorithm_description(n)).c_str());
+  return 0;
+}
+
+void print_usage(std::FILE* to) {
+  std::fprintf(to,
+               "usage: otolith COMMAND [OPTIONS]\n\n"
+               "commands:\n"
+               "  serve        the motion-cueing server (DDS in, DDS out)\n"
+               "  sim          publish VehicleState from a scenario or a recorded CSV\n"
+               "  scenarios    list the built-in scenarios\n"
+               "  algorithms   list the motion-cueing algorithms\n\n"
+               "otolith COMMAND --help describes each.\n");
+}
+
+}  // namespace
+}  // namespace otolith::server
+
+int main(int argc, char** argv) {
+  using namespace otolith::server;
+  if (argc < 2) {
+    print_usage(stderr);
+    return kUsageExit;
+  }
+  const std::string command = argv[1];
+  const std::vector<std::string> args(argv + 2, argv + argc);
+  try {
+    if (command == "serve") return serve(args);
+    if (command == "sim") return sim(args);
+    if (command == "scenarios") return scenarios(args);
+    if (command == "algorithms") return algorithms(args);
+    if (command == "--help" || command == "-h" || command == "help") {
+      print_usage(stdout);
+      return 0;
+    }
+    std::fprintf(stderr, "otolith: unknown command '%s' (see otolith --help)\n", command.c_str());
+    return kUsageExit;
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "otolith %s: configuration error: %s\n", command.c_str(), e.what());
+  } catch (const otolith::vehicle::MotionCsvError& e) {
+    std::fprintf(stderr, "otolith %s: %s\n", command.c_str(), e.what());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "otolith %s: %s\n", command.c_str(), e.what());
+    return 1;
+  }
+  return kUsageExit;
+}

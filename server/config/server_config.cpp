@@ -1,0 +1,382 @@
+#include "server/config/server_config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <filesystem>
+#include <functional>
+#include <set>
+#include <sstream>
+#include <vector>
+
+namespace otolith::server {
+namespace {
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+std::string format(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+// Walks the YAML tree strictly: every key must be known, every value typed and bounded.
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void fail(const YAML::Node& node, const std::string& field,
+                         const std::string& reason) const {
+    const YAML::Mark m = node.Mark();
+    throw ConfigError(file_, m.line >= 0 ? m.line + 1 : 0, m.column >= 0 ? m.column + 1 : 0, field,
+                      reason);
+  }
+
+  /// Checks `map` is a mapping with only `known` keys; returns false if it is absent (null).
+  bool section(const YAML::Node& map, const std::string& path,
+               const std::vector<std::string>& known) const {
+    if (!map || map.IsNull()) return false;
+    if (!map.IsMap()) fail(map, path, "must be a mapping");
+    for (const auto& kv : map) {
+      const std::string key = kv.first.as<std::string>();
+      bool ok = false;
+      for (const auto& k : known) ok = ok || k == key;
+      if (!ok) {
+        std::string list;
+        for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+        fail(kv.first, join(path, key), "unknown field (known: " + list + ")");
+      }
+    }
+    return true;
+  }
+
+  double number(const YAML::Node& map, const std::string& path, const std::string& key,
+                double value, double min, double max, const std::string& unit = "") const {
+    const YAML::Node n = map[key];
+    if (!n) return value;
+    double v = 0.0;
+    if (!n.IsScalar() || !YAML::convert<double>::decode(n, v))
+      fail(n, join(path, key), "must be a number");
+    if (!std::isfinite(v)) fail(n, join(path, key), "must be finite");
+    if (v < min || v > max)
+      fail(n, join(path, key),
+           "must be in [" + format(min) + ", " + format(max) + "]" + (unit.empty() ? "" : " " + unit) +
+               " (got " + format(v) + ")");
+    return v;
+  }
+
+  int integer(const YAML::Node& map, const std::string& path, const std::string& key, int value,
+              int min, int max) const {
+    const double v = number(map, path, key, value, min, max);
+    if (v != std::floor(v)) fail(map[key], join(path, key), "must be an integer");
+    return static_cast<int>(v);
+  }
+
+  bool boolean(const YAML::Node& map, const std::string& path, const std::string& key,
+               bool value) const {
+    const YAML::Node n = map[key];
+    if (!n) return value;
+    bool v = false;
+    if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v))
+      fail(n, join(path, key), "must be true or false");
+    return v;
+  }
+
+  std::string text(const YAML::Node& map, const std::string& path, const std::string& key,
+                   const std::string& value) const {
+    const YAML::Node n = map[key];
+    if (!n) return value;
+    if (!n.IsScalar()) fail(n, join(path, key), "must be a string");
+    return n.as<std::string>();
+  }
+
+  Vec3 vec3(const YAML::Node& map, const std::string& path, const std::string& key, Vec3 value,
+            double bound) const {
+    const YAML::Node n = map[key];
+    if (!n) return value;
+    if (!n.IsSequence() || n.size() != 3) fail(n, join(path, key), "must be a list of 3 numbers");
+    for (std::size_t i = 0; i < 3; ++i) {
+      double v = 0.0;
+      if (!n[i].IsScalar() || !YAML::convert<double>::decode(n[i], v) || !std::isfinite(v))
+        fail(n[i], join(path, key), "element " + std::to_string(i) + " must be a finite number");
+      if (std::abs(v) > bound)
+        fail(n[i], join(path, key), "element " + std::to_string(i) + " must be within ±" + format(bound));
+      value(static_cast<Eigen::Index>(i)) = v;
+    }
+    return value;
+  }
+
+  static std::string join(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+  const std::string& file() const { return file_; }
+
+ private:
+  std::string file_;
+};
+
+void read_limits(const Reader& r, const YAML::Node& node, platform::WorkspaceLimits& limits) {
+  const std::string path = "platform.limits";
+  if (!r.section(node, path, {"x", "y", "z", "roll", "pitch", "yaw"})) return;
+  for (std::size_t i = 0; i < kDofCount; ++i) {
+    const std::string dof = kDofNames[i];
+    const YAML::Node n = node[dof];
+    const std::string p = path + "." + dof;
+    platform::DofLimits& l = limits.dof[i];
+    if (i < 3) {
+      if (!r.section(n, p, {"min_m", "max_m", "velocity_m_s", "acceleration_m_s2"})) continue;
+      l.position_min = r.number(n, p, "min_m", l.position_min, -5.0, -1e-6, "m");
+      l.position_max = r.number(n, p, "max_m", l.position_max, 1e-6, 5.0, "m");
+      l.velocity = r.number(n, p, "velocity_m_s", l.velocity, 1e-6, 10.0, "m/s");
+      l.acceleration = r.number(n, p, "acceleration_m_s2", l.acceleration, 1e-6, 100.0, "m/s^2");
+    } else {
+      if (!r.section(n, p, {"min_deg", "max_deg", "velocity_deg_s", "acceleration_deg_s2"})) continue;
+      l.position_min = kDeg * r.number(n, p, "min_deg", l.position_min / kDeg, -89.0, -1e-6, "deg");
+      l.position_max = kDeg * r.number(n, p, "max_deg", l.position_max / kDeg, 1e-6, 89.0, "deg");
+      l.velocity = kDeg * r.number(n, p, "velocity_deg_s", l.velocity / kDeg, 1e-6, 1000.0, "deg/s");
+      l.acceleration =
+          kDeg * r.number(n, p, "acceleration_deg_s2", l.acceleration / kDeg, 1e-6, 1e5, "deg/s^2");
+    }
+  }
+}
+
+void read_vestibular(const Reader& r, const YAML::Node& node, vestibular::VestibularParameters& v) {
+  if (!r.section(node, "vestibular", {"canals", "otoliths"})) return;
+  const YAML::Node canals = node["canals"];
+  if (r.section(canals, "vestibular.canals", {"roll", "pitch", "yaw"})) {
+    const char* axes[3] = {"roll", "pitch", "yaw"};
+    for (std::size_t i = 0; i < 3; ++i) {
+      const YAML::Node n = canals[axes[i]];
+      const std::string p = std::string("vestibular.canals.") + axes[i];
+      if (!r.section(n, p, {"t_long_s", "t_short_s", "t_adapt_s", "threshold_deg_s"})) continue;
+      auto& c = v.canal[i];
+      c.t_long_s = r.number(n, p, "t_long_s", c.t_long_s, 1e-3, 1e3, "s");
+      c.t_short_s = r.number(n, p, "t_short_s", c.t_short_s, 1e-3, 1e3, "s");
+      c.t_adapt_s = r.number(n, p, "t_adapt_s", c.t_adapt_s, 1e-3, 1e3, "s");
+      c.threshold_rad_s =
+          kDeg * r.number(n, p, "threshold_deg_s", c.threshold_rad_s / kDeg, 0.0, 90.0, "deg/s");
+    }
+  }
+  const YAML::Node otoliths = node["otoliths"];
+  if (r.section(otoliths, "vestibular.otoliths", {"x", "y", "z"})) {
+    const char* axes[3] = {"x", "y", "z"};
+    for (std::size_t i = 0; i < 3; ++i) {
+      const YAML::Node n = otoliths[axes[i]];
+      const std::string p = std::string("vestibular.otoliths.") + axes[i];
+      if (!r.section(n, p, {"tau_long_s", "tau_short_s", "tau_adapt_s", "gain", "threshold_m_s2"}))
+        continue;
+      auto& o = v.otolith[i];
+      o.tau_long_s = r.number(n, p, "tau_long_s", o.tau_long_s, 1e-3, 1e3, "s");
+      o.tau_short_s = r.number(n, p, "tau_short_s", o.tau_short_s, 1e-3, 1e3, "s");
+      o.tau_adapt_s = r.number(n, p, "tau_adapt_s", o.tau_adapt_s, 1e-3, 1e3, "s");
+      o.gain = r.number(n, p, "gain", o.gain, 1e-3, 100.0, "-");
+      o.threshold_m_s2 = r.number(n, p, "threshold_m_s2", o.threshold_m_s2, 0.0, 10.0, "m/s^2");
+    }
+  }
+}
+
+ParameterValue parameter_value(const Reader& r, const YAML::Node& n, const std::string& field,
+                               const ParameterSpec& spec) {
+  ParameterValue v;
+  auto scalar = [&](const YAML::Node& s) {
+    if (spec.type == ParameterType::kBoolean) {
+      bool b = false;
+      if (!s.IsScalar() || !YAML::convert<bool>::decode(s, b)) r.fail(s, field, "must be true or false");
+      return b ? 1.0 : 0.0;
+    }
+    double d = 0.0;
+    if (!s.IsScalar() || !YAML::convert<double>::decode(s, d)) r.fail(s, field, "must be a number");
+    return d;
+  };
+  switch (spec.type) {
+    case ParameterType::kChoice:
+      if (!n.IsScalar()) r.fail(n, field, "must be a string");
+      v.choice = n.as<std::string>();
+      break;
+    case ParameterType::kVector:
+      if (!n.IsSequence()) r.fail(n, field, "must be a list of " + std::to_string(spec.size) + " numbers");
+      for (const auto& e : n) v.numbers.push_back(scalar(e));
+      break;
+    default:
+      v.numbers.push_back(scalar(n));
+  }
+  return v;
+}
+
+void read_algorithms(const Reader& r, const YAML::Node& root, ServerConfig& config) {
+  const YAML::Node active = root["algorithm"];
+  config.active_algorithm = r.text(root, "", "algorithm", config.active_algorithm);
+  const auto& names = cueing::algorithm_names();
+  bool known = false;
+  for (const auto& n : names) known = known || n == config.active_algorithm;
+  if (!known) {
+    std::string list;
+    for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+    r.fail(active, "algorithm", "unknown algorithm '" + config.active_algorithm + "' (known: " + list + ")");
+  }
+  const YAML::Node section = root["algorithms"];
+  r.section(section, "algorithms", names);
+  for (const auto& name : names) {
+    auto algorithm = cueing::make_algorithm(name);
+    const auto& specs = algorithm->parameter_specs();
+    const std::string path = "algorithms." + name;
+    const YAML::Node node = section ? section[name] : YAML::Node();
+    std::map<std::string, ParameterValue> overrides;
+    std::map<std::string, YAML::Node> marks;
+    if (node && !node.IsNull()) {
+      if (!node.IsMap()) r.fail(node, path, "must be a mapping");
+      for (const auto& kv : node) {
+        const std::string key = kv.first.as<std::string>();
+        const ParameterSpec* spec = nullptr;
+        for (const auto& s : specs)
+          if (s.name == key) spec = &s;
+        if (spec == nullptr) {
+          std::string list;
+          for (const auto& s : specs) list += (list.empty() ? "" : ", ") + s.name;
+          r.fail(kv.first, path + "." + key, "unknown parameter (known: " + list + ")");
+        }
+        overrides[key] = parameter_value(r, kv.second, path + "." + key, *spec);
+        marks[key] = kv.second;
+      }
+    }
+    try {
+      ParameterValues values = ParameterValues::resolve(specs, overrides);
+      algorithm->configure(config.context, values);
+      config.algorithm_parameters.emplace(name, std::move(values));
+    } catch (const ParameterError& e) {
+      const auto it = marks.find(e.name());
+      r.fail(it != marks.end() ? it->second : (node ? node : root), path + "." + e.name(), e.reason());
+    } catch (const std::exception& e) {
+      r.fail(node ? node : root, path, e.what());
+    }
+  }
+}
+
+ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& base_dir) {
+  ServerConfig c;
+  c.source_file = r.file();
+  if (!root || root.IsNull()) {
+    // An empty file is the defaults; still validate the algorithms.
+  } else if (!root.IsMap()) {
+    r.fail(root, "(top level)", "must be a mapping");
+  }
+  r.section(root, "", {"dds", "loop", "engage", "http", "platform", "vehicle", "vestibular",
+                       "algorithm", "algorithms"});
+
+  const YAML::Node dds = root["dds"];
+  if (r.section(dds, "dds", {"domain", "profile_file", "profile", "topics"})) {
+    c.dds.domain = r.integer(dds, "dds", "domain", c.dds.domain, 0, 232);
+    c.dds.profile_file = r.text(dds, "dds", "profile_file", c.dds.profile_file);
+    c.dds.profile = r.text(dds, "dds", "profile", c.dds.profile);
+    const YAML::Node t = dds["topics"];
+    if (r.section(t, "dds.topics", {"vehicle_state", "platform_command", "cueing_status"})) {
+      c.dds.vehicle_state_topic = r.text(t, "dds.topics", "vehicle_state", c.dds.vehicle_state_topic);
+      c.dds.platform_command_topic =
+          r.text(t, "dds.topics", "platform_command", c.dds.platform_command_topic);
+      c.dds.cueing_status_topic = r.text(t, "dds.topics", "cueing_status", c.dds.cueing_status_topic);
+    }
+    if (!c.dds.profile_file.empty()) {
+      std::filesystem::path p(c.dds.profile_file);
+      if (p.is_relative()) p = std::filesystem::path(base_dir) / p;
+      if (!std::filesystem::exists(p)) r.fail(dds["profile_file"], "dds.profile_file", "no such file: " + p.string());
+      c.dds.profile_file = p.lexically_normal().string();
+      if (c.dds.profile.empty()) r.fail(dds, "dds.profile", "must name the participant profile in profile_file");
+    }
+  }
+
+  const YAML::Node loop = root["loop"];
+  if (r.section(loop, "loop", {"rate_hz", "input_timeout_ms", "park_timeout_s", "status_divider",
+                               "realtime_priority"})) {
+    c.loop.rate_hz = r.number(loop, "loop", "rate_hz", c.loop.rate_hz, 10.0, 2000.0, "Hz");
+    c.loop.input_timeout_s =
+        1e-3 * r.number(loop, "loop", "input_timeout_ms", c.loop.input_timeout_s * 1e3, 1.0, 10000.0, "ms");
+    c.loop.park_timeout_s = r.number(loop, "loop", "park_timeout_s", c.loop.park_timeout_s, 1.0, 600.0, "s");
+    c.loop.status_divider = r.integer(loop, "loop", "status_divider", c.loop.status_divider, 1, 1000);
+    c.loop.realtime_priority = r.integer(loop, "loop", "realtime_priority", c.loop.realtime_priority, 0, 99);
+  }
+  c.context.sample_time_s = 1.0 / c.loop.rate_hz;
+
+  const YAML::Node engage = root["engage"];
+  if (r.section(engage, "engage", {"auto_engage", "engage_time_s", "neutral_return"})) {
+    c.engine.auto_engage = r.boolean(engage, "engage", "auto_engage", c.engine.auto_engage);
+    c.engine.engage_time_s = r.number(engage, "engage", "engage_time_s", c.engine.engage_time_s, 0.0, 60.0, "s");
+    const YAML::Node nr = engage["neutral_return"];
+    const std::string p = "engage.neutral_return";
+    auto& s = c.engine.neutral_return;
+    if (r.section(nr, p, {"translation_speed_m_s", "rotation_speed_deg_s",
+                          "translation_acceleration_m_s2", "rotation_acceleration_deg_s2", "gain_1_s"})) {
+      s.translation_speed_m_s = r.number(nr, p, "translation_speed_m_s", s.translation_speed_m_s, 1e-3, 1.0, "m/s");
+      s.rotation_speed_rad_s = kDeg * r.number(nr, p, "rotation_speed_deg_s", s.rotation_speed_rad_s / kDeg, 0.01, 30.0, "deg/s");
+      s.translation_acceleration_m_s2 = r.number(nr, p, "translation_acceleration_m_s2",
+                                                 s.translation_acceleration_m_s2, 1e-3, 10.0, "m/s^2");
+      s.rotation_acceleration_rad_s2 = kDeg * r.number(nr, p, "rotation_acceleration_deg_s2",
+                                                       s.rotation_acceleration_rad_s2 / kDeg, 0.01, 500.0, "deg/s^2");
+      s.gain_1_s = r.number(nr, p, "gain_1_s", s.gain_1_s, 0.05, 20.0, "1/s");
+    }
+  }
+
+  const YAML::Node http = root["http"];
+  if (r.section(http, "http", {"listen"})) c.http.listen = r.text(http, "http", "listen", c.http.listen);
+
+  const YAML::Node platform = root["platform"];
+  if (r.section(platform, "platform", {"limits", "safety_limiter", "simulator_head_offset_m"})) {
+    read_limits(r, platform["limits"], c.context.limits);
+    const YAML::Node sl = platform["safety_limiter"];
+    if (r.section(sl, "platform.safety_limiter", {"braking_fraction", "tracking_frequency_rad_s"})) {
+      c.engine.limiter.braking_fraction = r.number(sl, "platform.safety_limiter", "braking_fraction",
+                                                   c.engine.limiter.braking_fraction, 0.01, 0.25, "-");
+      c.engine.limiter.tracking_frequency_rad_s =
+          r.number(sl, "platform.safety_limiter", "tracking_frequency_rad_s",
+                   c.engine.limiter.tracking_frequency_rad_s, 0.1, 0.5 * c.loop.rate_hz, "rad/s");
+    }
+    c.simulator_head_offset_m = r.vec3(platform, "platform", "simulator_head_offset_m", c.simulator_head_offset_m, 5.0);
+  }
+
+  const YAML::Node vehicle = root["vehicle"];
+  if (r.section(vehicle, "vehicle", {"head_offset_m"}))
+    c.engine.vehicle_head_offset_m = r.vec3(vehicle, "vehicle", "head_offset_m", c.engine.vehicle_head_offset_m, 5.0);
+
+  read_vestibular(r, root["vestibular"], c.context.vestibular);
+  read_algorithms(r, root, c);
+  return c;
+}
+}  // namespace
+
+ConfigError::ConfigError(const std::string& file, int line, int column, const std::string& field,
+                         const std::string& reason)
+    : std::runtime_error(file + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " +
+                         field + ": " + reason),
+      field_(field),
+      line_(line) {}
+
+ServerConfig load_config(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw ConfigError(path, 0, 0, "(file)", "cannot be read");
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(path, e.mark.line + 1, e.mark.column + 1, "(syntax)", e.msg);
+  }
+  const std::string base = std::filesystem::absolute(path).parent_path().string();
+  try {
+    return parse(root, Reader(path), base);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(path, e.mark.line + 1, e.mark.column + 1, "(yaml)", e.msg);
+  }
+}
+
+ServerConfig default_config() {
+  return parse(YAML::Node(), Reader("(defaults)"), std::filesystem::current_path().string());
+}
+
+std::unique_ptr<cueing::MotionCueingAlgorithm> make_configured_algorithm(const ServerConfig& config,
+                                                                        const std::string& name) {
+  auto algorithm = cueing::make_algorithm(name);
+  const auto it = config.algorithm_parameters.find(name);
+  if (!algorithm || it == config.algorithm_parameters.end())
+    throw std::invalid_argument("unknown algorithm '" + name + "'");
+  algorithm->configure(config.context, it->second);
+  return algorithm;
+}
+
+}  // namespace otolith::server

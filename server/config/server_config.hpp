@@ -1,0 +1,72 @@
+// The server's configuration (config/otolith.yaml), loaded and validated as a whole: any error
+// names the file, line and field, and nothing is applied.
+#pragma once
+
+#include <map>
+#include <stdexcept>
+#include <string>
+
+#include "controllers/algorithm/motion_cueing_algorithm.hpp"
+#include "controllers/supervisor/cueing_engine.hpp"
+
+namespace otolith::server {
+
+/// "FILE:LINE:COL: FIELD: REASON".
+class ConfigError : public std::runtime_error {
+ public:
+  ConfigError(const std::string& file, int line, int column, const std::string& field,
+              const std::string& reason);
+  const std::string& field() const { return field_; }
+  int line() const { return line_; }
+
+ private:
+  std::string field_;
+  int line_;
+};
+
+struct DdsSettings {
+  int domain = 0;
+  std::string profile_file;   ///< Fast DDS XML profile, absolute (resolved against the config)
+  std::string profile;        ///< participant profile name in it; "" = Fast DDS defaults
+  std::string vehicle_state_topic = "otolith/vehicle_state";
+  std::string platform_command_topic = "otolith/platform_command";
+  std::string cueing_status_topic = "otolith/cueing_status";
+};
+
+struct LoopSettings {
+  double rate_hz = 100.0;
+  double input_timeout_s = 0.1;
+  double park_timeout_s = 30.0;     ///< SIGTERM: longest time spent parking before exiting
+  int status_divider = 10;          ///< publish CueingStatus every N ticks
+  int realtime_priority = 0;        ///< SCHED_FIFO priority of the loop thread; 0 = normal
+};
+
+struct HttpSettings {
+  std::string listen = "127.0.0.1:8080";
+};
+
+struct ServerConfig {
+  std::string source_file;
+  DdsSettings dds;
+  LoopSettings loop;
+  HttpSettings http;
+  cueing::CueingContext context;           ///< sample time, limits, vestibular parameters
+  cueing::EngineSettings engine;           ///< head offset, engage behaviour, limiter
+  Vec3 simulator_head_offset_m{0.0, 0.0, -1.0};
+  std::string active_algorithm = "classical";
+  /// Validated parameters of every algorithm (defaults where the file says nothing).
+  std::map<std::string, ParameterValues> algorithm_parameters;
+};
+
+/// Loads and validates; throws ConfigError. Every algorithm's parameters are also tried through
+/// configure(), so a file that loads is one the server can run.
+ServerConfig load_config(const std::string& path);
+
+/// The built-in defaults (what an empty file gives), for tools that run without a file.
+ServerConfig default_config();
+
+/// A configured instance of `name` from the config (throws std::invalid_argument if unknown).
+std::unique_ptr<cueing::MotionCueingAlgorithm> make_configured_algorithm(
+    const ServerConfig& config, const std::string& name);
+
+}  // namespace otolith::server

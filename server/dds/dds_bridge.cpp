@@ -1,0 +1,138 @@
+#include "server/dds/dds_bridge.hpp"
+
+namespace otolith::server {
+namespace W = otolith_wire;
+namespace {
+
+Eigen::Vector3d vec(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
+std::array<double, 3> arr(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+W::WireSettings wire_settings(const DdsEndpointSettings& s) {
+  return {s.domain, s.profile_file, s.profile, s.participant_name};
+}
+
+VehicleMessage convert(const W::VehicleState& s) {
+  VehicleMessage m;
+  m.sequence_number = s.sequence_number;
+  m.stamp_ns = s.stamp_ns;
+  m.sample.t = static_cast<double>(s.stamp_ns) * 1e-9;
+  m.sample.specific_force = vec(s.specific_force);
+  m.sample.angular_velocity = vec(s.angular_velocity);
+  m.sample.angular_acceleration = vec(s.angular_acceleration);
+  m.sample.euler = vec(s.euler);
+  m.sample.velocity = vec(s.velocity);
+  m.sample.steering_angle = s.steering_angle;
+  m.sample.longitudinal_force_front = s.longitudinal_force_front;
+  m.sample.longitudinal_force_rear = s.longitudinal_force_rear;
+  return m;
+}
+
+W::VehicleState convert(const VehicleMessage& m) {
+  W::VehicleState s;
+  s.sequence_number = m.sequence_number;
+  s.stamp_ns = m.stamp_ns;
+  s.specific_force = arr(m.sample.specific_force);
+  s.angular_velocity = arr(m.sample.angular_velocity);
+  s.angular_acceleration = arr(m.sample.angular_acceleration);
+  s.euler = arr(m.sample.euler);
+  s.velocity = arr(m.sample.velocity);
+  s.steering_angle = m.sample.steering_angle;
+  s.longitudinal_force_front = m.sample.longitudinal_force_front;
+  s.longitudinal_force_rear = m.sample.longitudinal_force_rear;
+  return s;
+}
+
+W::PlatformCommand convert(const CommandMessage& m) {
+  W::PlatformCommand c;
+  c.sequence_number = m.sequence_number;
+  c.stamp_ns = m.stamp_ns;
+  c.source_stamp_ns = m.source_stamp_ns;
+  c.mode = static_cast<std::uint32_t>(m.mode);
+  c.position = arr(m.state.position());
+  c.euler = arr(m.state.euler());
+  c.velocity = arr(m.state.linear_velocity());
+  c.euler_rate = arr(m.state.euler_rate());
+  c.acceleration = arr(m.state.linear_acceleration());
+  c.euler_acceleration = arr(m.state.euler_acceleration());
+  return c;
+}
+
+CommandMessage convert(const W::PlatformCommand& c) {
+  CommandMessage m;
+  m.sequence_number = c.sequence_number;
+  m.stamp_ns = c.stamp_ns;
+  m.source_stamp_ns = c.source_stamp_ns;
+  m.mode = static_cast<cueing::CueingMode>(c.mode);
+  m.state.pose << vec(c.position), vec(c.euler);
+  m.state.velocity << vec(c.velocity), vec(c.euler_rate);
+  m.state.acceleration << vec(c.acceleration), vec(c.euler_acceleration);
+  return m;
+}
+
+W::CueingStatus convert(const StatusMessage& m) {
+  W::CueingStatus s;
+  s.sequence_number = m.sequence_number;
+  s.stamp_ns = m.stamp_ns;
+  s.mode = static_cast<std::uint32_t>(m.mode);
+  s.algorithm = m.algorithm;
+  s.felt_vehicle_specific_force = arr(m.felt_vehicle_specific_force);
+  s.felt_vehicle_angular_velocity = arr(m.felt_vehicle_angular_velocity);
+  s.felt_platform_specific_force = arr(m.felt_platform_specific_force);
+  s.felt_platform_angular_velocity = arr(m.felt_platform_angular_velocity);
+  s.position_usage = m.position_usage;
+  s.input_age_s = m.input_age_s;
+  s.rejected_samples = m.rejected_samples;
+  s.step_time_us = m.step_time_us;
+  s.period_jitter_us = m.period_jitter_us;
+  s.limiter_active = m.limiter_active;
+  return s;
+}
+
+StatusMessage convert(const W::CueingStatus& s) {
+  StatusMessage m;
+  m.sequence_number = s.sequence_number;
+  m.stamp_ns = s.stamp_ns;
+  m.mode = static_cast<cueing::CueingMode>(s.mode);
+  m.algorithm = s.algorithm;
+  m.felt_vehicle_specific_force = vec(s.felt_vehicle_specific_force);
+  m.felt_vehicle_angular_velocity = vec(s.felt_vehicle_angular_velocity);
+  m.felt_platform_specific_force = vec(s.felt_platform_specific_force);
+  m.felt_platform_angular_velocity = vec(s.felt_platform_angular_velocity);
+  m.position_usage = s.position_usage;
+  m.input_age_s = s.input_age_s;
+  m.rejected_samples = s.rejected_samples;
+  m.step_time_us = s.step_time_us;
+  m.period_jitter_us = s.period_jitter_us;
+  m.limiter_active = s.limiter_active;
+  return m;
+}
+}  // namespace
+
+DdsParticipant::DdsParticipant(const DdsEndpointSettings& settings) : wire_(wire_settings(settings)) {}
+DdsParticipant::~DdsParticipant() = default;
+
+void DdsParticipant::subscribe_vehicle_state(
+    const std::string& topic, std::function<void(const VehicleMessage&, PublicationId)> on_sample) {
+  wire_.subscribe_vehicle_state(topic, [f = std::move(on_sample)](const W::VehicleState& s, PublicationId p) {
+    f(convert(s), p);
+  });
+}
+void DdsParticipant::subscribe_platform_command(const std::string& topic,
+                                                std::function<void(const CommandMessage&)> on_sample) {
+  wire_.subscribe_platform_command(topic, [f = std::move(on_sample)](const W::PlatformCommand& c) { f(convert(c)); });
+}
+void DdsParticipant::subscribe_cueing_status(const std::string& topic,
+                                             std::function<void(const StatusMessage&)> on_sample) {
+  wire_.subscribe_cueing_status(topic, [f = std::move(on_sample)](const W::CueingStatus& s) { f(convert(s)); });
+}
+void DdsParticipant::advertise_vehicle_state(const std::string& topic) { wire_.advertise_vehicle_state(topic); }
+void DdsParticipant::advertise_platform_command(const std::string& topic) { wire_.advertise_platform_command(topic); }
+void DdsParticipant::advertise_cueing_status(const std::string& topic) { wire_.advertise_cueing_status(topic); }
+bool DdsParticipant::write(const VehicleMessage& m) { return wire_.write(convert(m)); }
+bool DdsParticipant::write(const CommandMessage& m) { return wire_.write(convert(m)); }
+bool DdsParticipant::write(const StatusMessage& m) { return wire_.write(convert(m)); }
+int DdsParticipant::platform_command_subscribers() const { return wire_.platform_command_subscribers(); }
+int DdsParticipant::vehicle_state_subscribers() const { return wire_.vehicle_state_subscribers(); }
+int DdsParticipant::vehicle_state_publishers() const { return wire_.vehicle_state_publishers(); }
+
+}  // namespace otolith::server

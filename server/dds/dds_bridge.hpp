@@ -1,0 +1,57 @@
+// The DDS edge (eProsima Fast DDS 2.x): one participant, typed readers and writers, conversion to
+// the plain structs of messages.hpp. Nothing outside server/dds/ includes Fast DDS headers.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "server/dds/messages.hpp"
+#include "server/dds/wire_participant.hpp"
+
+namespace otolith::server {
+
+struct DdsEndpointSettings {
+  int domain = 0;
+  std::string profile_file;  ///< Fast DDS XML; "" = library defaults
+  std::string profile;       ///< participant profile name in it
+  std::string participant_name = "otolith";
+};
+
+/// Handle of the publication a sample came from (distinguishes restarted or second publishers).
+using PublicationId = otolith_wire::PublicationId;
+
+class DdsParticipant {
+ public:
+  explicit DdsParticipant(const DdsEndpointSettings& settings);  // throws std::runtime_error
+  ~DdsParticipant();
+  DdsParticipant(const DdsParticipant&) = delete;
+  DdsParticipant& operator=(const DdsParticipant&) = delete;
+
+  /// Calls `on_sample` on Fast DDS's listener thread for every VehicleState received.
+  void subscribe_vehicle_state(const std::string& topic,
+                               std::function<void(const VehicleMessage&, PublicationId)> on_sample);
+  void subscribe_platform_command(const std::string& topic,
+                                  std::function<void(const CommandMessage&)> on_sample);
+  void subscribe_cueing_status(const std::string& topic,
+                               std::function<void(const StatusMessage&)> on_sample);
+
+  void advertise_vehicle_state(const std::string& topic);
+  void advertise_platform_command(const std::string& topic);
+  void advertise_cueing_status(const std::string& topic);
+
+  /// Writes; not for the real-time thread (may block inside the middleware).
+  bool write(const VehicleMessage& message);
+  bool write(const CommandMessage& message);
+  bool write(const StatusMessage& message);
+
+  /// Number of matched readers of our PlatformCommand / VehicleState writers (for tests, waiting).
+  int platform_command_subscribers() const;
+  int vehicle_state_subscribers() const;
+  int vehicle_state_publishers() const;
+
+ private:
+  otolith_wire::WireParticipant wire_;
+};
+
+}  // namespace otolith::server

@@ -1,0 +1,44 @@
+// Plain structs of what crosses the DDS edge; the server converts to and from the IDL types only
+// inside server/dds/.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "controllers/core/types.hpp"
+#include "controllers/supervisor/cueing_engine.hpp"
+
+namespace otolith::server {
+
+struct VehicleMessage {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0;   ///< publisher's clock
+  VehicleSample sample;
+};
+
+struct CommandMessage {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0;          ///< server clock (CLOCK_MONOTONIC) when computed
+  std::int64_t source_stamp_ns = 0;   ///< stamp_ns of the newest VehicleState used
+  cueing::CueingMode mode = cueing::CueingMode::kParked;
+  PlatformState state;
+};
+
+struct StatusMessage {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0;
+  cueing::CueingMode mode = cueing::CueingMode::kParked;
+  std::array<char, 16> algorithm{};
+  Vec3 felt_vehicle_specific_force = Vec3::Zero();
+  Vec3 felt_vehicle_angular_velocity = Vec3::Zero();
+  Vec3 felt_platform_specific_force = Vec3::Zero();
+  Vec3 felt_platform_angular_velocity = Vec3::Zero();
+  std::array<double, 6> position_usage{};
+  double input_age_s = 0.0;
+  std::uint64_t rejected_samples = 0;
+  double step_time_us = 0.0;
+  double period_jitter_us = 0.0;
+  bool limiter_active = false;
+};
+
+}  // namespace otolith::server

@@ -1,0 +1,297 @@
+#include "server/dds/wire_participant.hpp"
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <cstring>
+#include <mutex>
+#include <stdexcept>
+#include <vector>
+
+#include "otolith.h"
+#include "otolithPubSubTypes.h"
+
+namespace otolith_wire {
+namespace dds = eprosima::fastdds::dds;
+namespace W = otolith_wire;
+namespace {
+
+std::array<double, 3> from_idl(const ::otolith::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+::otolith::Vec3 to_idl(const std::array<double, 3>& v) {
+  ::otolith::Vec3 out;
+  out.x(v[0]);
+  out.y(v[1]);
+  out.z(v[2]);
+  return out;
+}
+
+PublicationId publication_id(const dds::InstanceHandle_t& h) {
+  std::uint64_t hash = 1469598103934665603ull;  // FNV-1a over the 16-byte GUID
+  for (std::size_t i = 0; i < 16; ++i) {
+    hash ^= h.value[i];
+    hash *= 1099511628211ull;
+  }
+  return hash;
+}
+
+W::VehicleState convert(const ::otolith::VehicleState& s) {
+  W::VehicleState m;
+  m.sequence_number = s.sequence_number();
+  m.stamp_ns = s.stamp_ns();
+  m.specific_force = from_idl(s.specific_force());
+  m.angular_velocity = from_idl(s.angular_velocity());
+  m.angular_acceleration = from_idl(s.angular_acceleration());
+  m.euler = from_idl(s.euler());
+  m.velocity = from_idl(s.velocity());
+  m.steering_angle = s.steering_angle();
+  m.longitudinal_force_front = s.longitudinal_force_front();
+  m.longitudinal_force_rear = s.longitudinal_force_rear();
+  return m;
+}
+
+::otolith::VehicleState convert(const W::VehicleState& m) {
+  ::otolith::VehicleState s;
+  s.sequence_number(m.sequence_number);
+  s.stamp_ns(m.stamp_ns);
+  s.specific_force(to_idl(m.specific_force));
+  s.angular_velocity(to_idl(m.angular_velocity));
+  s.angular_acceleration(to_idl(m.angular_acceleration));
+  s.euler(to_idl(m.euler));
+  s.velocity(to_idl(m.velocity));
+  s.steering_angle(m.steering_angle);
+  s.longitudinal_force_front(m.longitudinal_force_front);
+  s.longitudinal_force_rear(m.longitudinal_force_rear);
+  return s;
+}
+
+::otolith::PlatformCommand convert(const W::PlatformCommand& m) {
+  ::otolith::PlatformCommand c;
+  c.sequence_number(m.sequence_number);
+  c.stamp_ns(m.stamp_ns);
+  c.source_stamp_ns(m.source_stamp_ns);
+  c.mode(static_cast<::otolith::CueingMode>(m.mode));
+  c.position(to_idl(m.position));
+  c.euler(to_idl(m.euler));
+  c.velocity(to_idl(m.velocity));
+  c.euler_rate(to_idl(m.euler_rate));
+  c.acceleration(to_idl(m.acceleration));
+  c.euler_acceleration(to_idl(m.euler_acceleration));
+  return c;
+}
+
+W::PlatformCommand convert(const ::otolith::PlatformCommand& c) {
+  W::PlatformCommand m;
+  m.sequence_number = c.sequence_number();
+  m.stamp_ns = c.stamp_ns();
+  m.source_stamp_ns = c.source_stamp_ns();
+  m.mode = static_cast<std::uint32_t>(c.mode());
+  m.position = from_idl(c.position());
+  m.euler = from_idl(c.euler());
+  m.velocity = from_idl(c.velocity());
+  m.euler_rate = from_idl(c.euler_rate());
+  m.acceleration = from_idl(c.acceleration());
+  m.euler_acceleration = from_idl(c.euler_acceleration());
+  return m;
+}
+
+::otolith::CueingStatus convert(const W::CueingStatus& m) {
+  ::otolith::CueingStatus s;
+  s.sequence_number(m.sequence_number);
+  s.stamp_ns(m.stamp_ns);
+  s.mode(static_cast<::otolith::CueingMode>(m.mode));
+  s.algorithm(m.algorithm);
+  s.felt_vehicle_specific_force(to_idl(m.felt_vehicle_specific_force));
+  s.felt_vehicle_angular_velocity(to_idl(m.felt_vehicle_angular_velocity));
+  s.felt_platform_specific_force(to_idl(m.felt_platform_specific_force));
+  s.felt_platform_angular_velocity(to_idl(m.felt_platform_angular_velocity));
+  s.position_usage(m.position_usage);
+  s.input_age_s(m.input_age_s);
+  s.rejected_samples(m.rejected_samples);
+  s.step_time_us(m.step_time_us);
+  s.period_jitter_us(m.period_jitter_us);
+  s.limiter_active(m.limiter_active);
+  return s;
+}
+
+W::CueingStatus convert(const ::otolith::CueingStatus& s) {
+  W::CueingStatus m;
+  m.sequence_number = s.sequence_number();
+  m.stamp_ns = s.stamp_ns();
+  m.mode = static_cast<std::uint32_t>(s.mode());
+  m.algorithm = s.algorithm();
+  m.felt_vehicle_specific_force = from_idl(s.felt_vehicle_specific_force());
+  m.felt_vehicle_angular_velocity = from_idl(s.felt_vehicle_angular_velocity());
+  m.felt_platform_specific_force = from_idl(s.felt_platform_specific_force());
+  m.felt_platform_angular_velocity = from_idl(s.felt_platform_angular_velocity());
+  m.position_usage = s.position_usage();
+  m.input_age_s = s.input_age_s();
+  m.rejected_samples = s.rejected_samples();
+  m.step_time_us = s.step_time_us();
+  m.period_jitter_us = s.period_jitter_us();
+  m.limiter_active = s.limiter_active();
+  return m;
+}
+
+// Takes every sample and hands it, converted, to a callback.
+template <typename Idl, typename Plain>
+class Listener : public dds::DataReaderListener {
+ public:
+  explicit Listener(std::function<void(const Plain&, PublicationId)> on_sample)
+      : on_sample_(std::move(on_sample)) {}
+  void on_data_available(dds::DataReader* reader) override {
+    Idl sample;
+    dds::SampleInfo info;
+    while (reader->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data) on_sample_(convert(sample), publication_id(info.publication_handle));
+    }
+  }
+
+ private:
+  std::function<void(const Plain&, PublicationId)> on_sample_;
+};
+
+std::mutex factory_mutex;  // profile loading is process-wide
+}  // namespace
+
+struct WireParticipant::Impl {
+  dds::DomainParticipant* participant = nullptr;
+  dds::Publisher* publisher = nullptr;
+  dds::Subscriber* subscriber = nullptr;
+  std::vector<dds::Topic*> topics;
+  std::vector<std::pair<dds::DataReader*, std::unique_ptr<dds::DataReaderListener>>> readers;
+  dds::DataWriter* vehicle_writer = nullptr;
+  dds::DataWriter* command_writer = nullptr;
+  dds::DataWriter* status_writer = nullptr;
+  dds::DataReader* vehicle_reader = nullptr;
+
+  template <typename PubSubType>
+  dds::Topic* topic(const std::string& name) {
+    for (auto* t : topics)
+      if (t->get_name() == name) return t;
+    dds::TypeSupport type(new PubSubType());
+    if (participant->find_type(type.get_type_name()) == nullptr) type.register_type(participant);
+    dds::Topic* t = participant->create_topic(name, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
+    if (t == nullptr) throw std::runtime_error("DDS: cannot create topic " + name);
+    topics.push_back(t);
+    return t;
+  }
+
+  dds::DataWriter* writer(dds::Topic* t) {
+    dds::DataWriter* w = publisher->create_datawriter(t, dds::DATAWRITER_QOS_DEFAULT);
+    if (w == nullptr) throw std::runtime_error("DDS: cannot create writer on " + t->get_name());
+    return w;
+  }
+
+  dds::DataReader* reader(dds::Topic* t, std::unique_ptr<dds::DataReaderListener> listener) {
+    dds::DataReader* r = subscriber->create_datareader(t, dds::DATAREADER_QOS_DEFAULT, listener.get());
+    if (r == nullptr) throw std::runtime_error("DDS: cannot create reader on " + t->get_name());
+    readers.emplace_back(r, std::move(listener));
+    return r;
+  }
+};
+
+WireParticipant::WireParticipant(const WireSettings& settings) : impl_(std::make_unique<Impl>()) {
+  auto* factory = dds::DomainParticipantFactory::get_instance();
+  {
+    std::lock_guard<std::mutex> lock(factory_mutex);
+    if (!settings.profile_file.empty() &&
+        factory->load_XML_profiles_file(settings.profile_file) != ReturnCode_t::RETCODE_OK)
+      throw std::runtime_error("DDS: cannot load profile file " + settings.profile_file);
+    if (!settings.profile.empty()) {
+      impl_->participant = factory->create_participant_with_profile(
+          static_cast<dds::DomainId_t>(settings.domain), settings.profile);
+    } else {
+      dds::DomainParticipantQos qos = dds::PARTICIPANT_QOS_DEFAULT;
+      qos.name(settings.participant_name);
+      impl_->participant = factory->create_participant(static_cast<dds::DomainId_t>(settings.domain), qos);
+    }
+  }
+  if (impl_->participant == nullptr)
+    throw std::runtime_error("DDS: cannot create a participant on domain " + std::to_string(settings.domain) +
+                             (settings.profile.empty() ? "" : " with profile " + settings.profile));
+  impl_->publisher = impl_->participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+  impl_->subscriber = impl_->participant->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
+  if (impl_->publisher == nullptr || impl_->subscriber == nullptr)
+    throw std::runtime_error("DDS: cannot create publisher/subscriber");
+}
+
+WireParticipant::~WireParticipant() {
+  if (impl_->participant == nullptr) return;
+  impl_->participant->delete_contained_entities();
+  dds::DomainParticipantFactory::get_instance()->delete_participant(impl_->participant);
+}
+
+void WireParticipant::subscribe_vehicle_state(
+    const std::string& topic, std::function<void(const W::VehicleState&, PublicationId)> on_sample) {
+  impl_->vehicle_reader = impl_->reader(
+      impl_->topic<::otolith::VehicleStatePubSubType>(topic),
+      std::make_unique<Listener<::otolith::VehicleState, W::VehicleState>>(std::move(on_sample)));
+}
+
+void WireParticipant::subscribe_platform_command(const std::string& topic,
+                                                std::function<void(const W::PlatformCommand&)> on_sample) {
+  impl_->reader(impl_->topic<::otolith::PlatformCommandPubSubType>(topic),
+                std::make_unique<Listener<::otolith::PlatformCommand, W::PlatformCommand>>(
+                    [f = std::move(on_sample)](const W::PlatformCommand& m, PublicationId) { f(m); }));
+}
+
+void WireParticipant::subscribe_cueing_status(const std::string& topic,
+                                             std::function<void(const W::CueingStatus&)> on_sample) {
+  impl_->reader(impl_->topic<::otolith::CueingStatusPubSubType>(topic),
+                std::make_unique<Listener<::otolith::CueingStatus, W::CueingStatus>>(
+                    [f = std::move(on_sample)](const W::CueingStatus& m, PublicationId) { f(m); }));
+}
+
+void WireParticipant::advertise_vehicle_state(const std::string& topic) {
+  impl_->vehicle_writer = impl_->writer(impl_->topic<::otolith::VehicleStatePubSubType>(topic));
+}
+void WireParticipant::advertise_platform_command(const std::string& topic) {
+  impl_->command_writer = impl_->writer(impl_->topic<::otolith::PlatformCommandPubSubType>(topic));
+}
+void WireParticipant::advertise_cueing_status(const std::string& topic) {
+  impl_->status_writer = impl_->writer(impl_->topic<::otolith::CueingStatusPubSubType>(topic));
+}
+
+bool WireParticipant::write(const W::VehicleState& message) {
+  if (impl_->vehicle_writer == nullptr) return false;
+  auto s = convert(message);
+  return impl_->vehicle_writer->write(&s);
+}
+bool WireParticipant::write(const W::PlatformCommand& message) {
+  if (impl_->command_writer == nullptr) return false;
+  auto c = convert(message);
+  return impl_->command_writer->write(&c);
+}
+bool WireParticipant::write(const W::CueingStatus& message) {
+  if (impl_->status_writer == nullptr) return false;
+  auto s = convert(message);
+  return impl_->status_writer->write(&s);
+}
+
+int WireParticipant::platform_command_subscribers() const {
+  if (impl_->command_writer == nullptr) return 0;
+  dds::PublicationMatchedStatus st;
+  impl_->command_writer->get_publication_matched_status(st);
+  return st.current_count;
+}
+int WireParticipant::vehicle_state_subscribers() const {
+  if (impl_->vehicle_writer == nullptr) return 0;
+  dds::PublicationMatchedStatus st;
+  impl_->vehicle_writer->get_publication_matched_status(st);
+  return st.current_count;
+}
+int WireParticipant::vehicle_state_publishers() const {
+  if (impl_->vehicle_reader == nullptr) return 0;
+  dds::SubscriptionMatchedStatus st;
+  impl_->vehicle_reader->get_subscription_matched_status(st);
+  return st.current_count;
+}
+
+}  // namespace otolith_wire

@@ -1,0 +1,57 @@
+// One Fast DDS 2.x participant with typed readers and writers, in terms of the flat wire structs.
+// Only wire_participant.cpp includes Fast DDS and the generated headers.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "server/dds/wire_types.hpp"
+
+namespace otolith_wire {
+
+struct WireSettings {
+  int domain = 0;
+  std::string profile_file;  ///< Fast DDS XML; "" = library defaults
+  std::string profile;       ///< participant profile name in it
+  std::string participant_name = "otolith";
+};
+
+/// Handle of the publication a sample came from (distinguishes restarted or second publishers).
+using PublicationId = std::uint64_t;
+
+class WireParticipant {
+ public:
+  explicit WireParticipant(const WireSettings& settings);  // throws std::runtime_error
+  ~WireParticipant();
+  WireParticipant(const WireParticipant&) = delete;
+  WireParticipant& operator=(const WireParticipant&) = delete;
+
+  /// Calls `on_sample` on Fast DDS's listener thread for every VehicleState received.
+  void subscribe_vehicle_state(const std::string& topic,
+                               std::function<void(const VehicleState&, PublicationId)> on_sample);
+  void subscribe_platform_command(const std::string& topic,
+                                  std::function<void(const PlatformCommand&)> on_sample);
+  void subscribe_cueing_status(const std::string& topic,
+                               std::function<void(const CueingStatus&)> on_sample);
+
+  void advertise_vehicle_state(const std::string& topic);
+  void advertise_platform_command(const std::string& topic);
+  void advertise_cueing_status(const std::string& topic);
+
+  /// Writes; not for the real-time thread (may block inside the middleware).
+  bool write(const VehicleState& message);
+  bool write(const PlatformCommand& message);
+  bool write(const CueingStatus& message);
+
+  /// Number of matched readers of our PlatformCommand / VehicleState writers (for tests, waiting).
+  int platform_command_subscribers() const;
+  int vehicle_state_subscribers() const;
+  int vehicle_state_publishers() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace otolith_wire

@@ -1,0 +1,39 @@
+// Flat mirrors of the IDL types. The generated code declares otolith::Vec3 etc., which collide
+// with the library's own otolith::Vec3, so the generated headers are confined to
+// wire_participant.cpp and cross into the rest of the server only as these structs.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+namespace otolith_wire {
+
+struct VehicleState {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0;
+  std::array<double, 3> specific_force{}, angular_velocity{}, angular_acceleration{}, euler{}, velocity{};
+  double steering_angle = 0, longitudinal_force_front = 0, longitudinal_force_rear = 0;
+};
+
+struct PlatformCommand {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0, source_stamp_ns = 0;
+  std::uint32_t mode = 0;
+  std::array<double, 3> position{}, euler{}, velocity{}, euler_rate{}, acceleration{}, euler_acceleration{};
+};
+
+struct CueingStatus {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0;
+  std::uint32_t mode = 0;
+  std::array<char, 16> algorithm{};
+  std::array<double, 3> felt_vehicle_specific_force{}, felt_vehicle_angular_velocity{},
+      felt_platform_specific_force{}, felt_platform_angular_velocity{};
+  std::array<double, 6> position_usage{};
+  double input_age_s = 0;
+  std::uint64_t rejected_samples = 0;
+  double step_time_us = 0, period_jitter_us = 0;
+  bool limiter_active = false;
+};
+
+}  // namespace otolith_wire

@@ -1,0 +1,28 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Unit tests: the controllers library and the server's pieces, no network.
+file(GLOB OTOLITH_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
+add_executable(otolith_unit_tests ${OTOLITH_UNIT_TESTS} unit/allocation_counter.cpp)
+target_link_libraries(otolith_unit_tests PRIVATE otolith_server otolith_controllers GTest::gtest_main)
+target_compile_definitions(otolith_unit_tests PRIVATE
+  OTOLITH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(otolith_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+
+# Integration tests: `otolith serve` and `otolith sim` as real processes over loopback DDS.
+file(GLOB OTOLITH_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*_test.cpp)
+add_executable(otolith_integration_tests ${OTOLITH_INTEGRATION_TESTS} integration/process.cpp)
+target_link_libraries(otolith_integration_tests PRIVATE otolith_server GTest::gtest_main)
+target_compile_definitions(otolith_integration_tests PRIVATE
+  OTOLITH_BINARY="$<TARGET_FILE:otolith>"
+  OTOLITH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  OTOLITH_CYCLONE_PEER="$<$<TARGET_EXISTS:cyclone_peer>:$<TARGET_FILE:cyclone_peer>>")
+add_dependencies(otolith_integration_tests otolith)
+gtest_discover_tests(otolith_integration_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration TIMEOUT 120)
+
+# The second DDS vendor: a Cyclone DDS peer written only from interfaces.md.
+find_package(CycloneDDS QUIET)
+if(CycloneDDS_FOUND)
+  add_subdirectory(peer)
+endif()

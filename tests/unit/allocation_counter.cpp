@@ -1,0 +1,32 @@
+#include "allocation_counter.hpp"
+
+#include <cstdlib>
+
+// glibc lets the executable interpose malloc; forwarding to __libc_* keeps the real allocator.
+// This sees every heap allocation: operator new, Eigen's aligned_malloc, std containers.
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+}
+
+namespace {
+thread_local std::size_t g_allocations = 0;
+}
+
+extern "C" void* malloc(std::size_t size) {
+  ++g_allocations;
+  return __libc_malloc(size);
+}
+extern "C" void* calloc(std::size_t n, std::size_t size) {
+  ++g_allocations;
+  return __libc_calloc(n, size);
+}
+extern "C" void* realloc(void* p, std::size_t size) {
+  ++g_allocations;
+  return __libc_realloc(p, size);
+}
+
+namespace otolith::testing {
+std::size_t allocations_on_this_thread() { return g_allocations; }
+}  // namespace otolith::testing

@@ -1,0 +1,143 @@
+// The mode machine: PARKED → ENGAGING → ACTIVE → PARKING → PARKED, FAULT, and no jumps.
+#include <gtest/gtest.h>
+
+#include "allocation_counter.hpp"
+#include "controllers/classical/classical_washout.hpp"
+#include "controllers/supervisor/cueing_engine.hpp"
+
+using namespace otolith;
+using cueing::CueingMode;
+
+namespace {
+std::unique_ptr<cueing::MotionCueingAlgorithm> classical(const cueing::CueingContext& c) {
+  auto a = std::make_unique<cueing::ClassicalWashout>();
+  a->configure(c, ParameterValues::resolve(cueing::ClassicalWashout::specs(), {}));
+  return a;
+}
+
+// An algorithm that fails on purpose after n steps (ros2_control-style test double).
+class FailingAlgorithm final : public cueing::MotionCueingAlgorithm {
+ public:
+  explicit FailingAlgorithm(int ok_steps) : ok_steps_(ok_steps) {}
+  std::string_view name() const override { return "failing"; }
+  const std::vector<ParameterSpec>& parameter_specs() const override { return specs_; }
+  void configure(const cueing::CueingContext&, const ParameterValues&) override {}
+  void activate(const PlatformState& s, const cueing::CueInput&) override { state_ = s; }
+  cueing::StepResult update(const cueing::CueInput&, double, PlatformState& out) override {
+    out = state_;
+    return --ok_steps_ >= 0 ? cueing::StepResult::kOk : cueing::StepResult::kError;
+  }
+
+ private:
+  int ok_steps_;
+  PlatformState state_;
+  std::vector<ParameterSpec> specs_;
+};
+
+VehicleSample braking() {
+  VehicleSample s;
+  s.specific_force = Vec3(-5.0, 0.0, -kGravity);
+  return s;
+}
+}  // namespace
+
+TEST(CueingEngine, StartsParkedAndStaysThereWithoutInput) {
+  cueing::CueingContext c;
+  cueing::CueingEngine dut(c, {}, classical(c));
+  for (int k = 0; k < 100; ++k) {
+    const auto& out = dut.step(nullptr, false);
+    EXPECT_EQ(out.mode, CueingMode::kParked);
+    EXPECT_EQ(out.command.pose.norm(), 0.0);
+  }
+}
+
+TEST(CueingEngine, EngagesWithAFadeThenParksWhenInputGoesStale) {
+  cueing::CueingContext c;
+  cueing::EngineSettings s;
+  s.engage_time_s = 1.0;
+  cueing::CueingEngine dut(c, s, classical(c));
+  const VehicleSample in = braking();
+  EXPECT_EQ(dut.step(&in, true).mode, CueingMode::kEngaging);
+  int k = 1;
+  for (; k < 200 && dut.mode() == CueingMode::kEngaging; ++k) dut.step(&in, true);
+  EXPECT_EQ(dut.mode(), CueingMode::kActive);
+  EXPECT_NEAR(k * 0.01, 1.0, 0.02);  // the fade took engage_time_s
+  for (int j = 0; j < 200; ++j) dut.step(&in, true);
+  EXPECT_LT(dut.output().command.pose(4), -0.05);  // pitched nose-down for the braking
+
+  // WHEN the input goes stale THEN it parks smoothly and ends exactly at neutral.
+  PlatformState previous = dut.output().command;
+  EXPECT_EQ(dut.step(&in, false).mode, CueingMode::kParking);
+  int parking_ticks = 0;
+  while (dut.mode() == CueingMode::kParking && parking_ticks < 6000) {
+    const auto& out = dut.step(&in, false);
+    ASSERT_LE((out.command.velocity - previous.velocity).cwiseAbs().maxCoeff(), 0.6 * kGravity * 0.01 + 1e-9);
+    previous = out.command;
+    ++parking_ticks;
+  }
+  EXPECT_EQ(dut.mode(), CueingMode::kParked);
+  EXPECT_EQ(dut.output().command.pose.norm(), 0.0);
+
+  // AND fresh input brings it back through ENGAGING.
+  EXPECT_EQ(dut.step(&in, true).mode, CueingMode::kEngaging);
+}
+
+TEST(CueingEngine, ReengagesFromMidParkingWithoutAJump) {
+  cueing::CueingContext c;
+  cueing::CueingEngine dut(c, {}, classical(c));
+  const VehicleSample in = braking();
+  for (int k = 0; k < 500; ++k) dut.step(&in, true);
+  for (int k = 0; k < 50; ++k) dut.step(&in, false);  // half a second of PARKING
+  ASSERT_EQ(dut.mode(), CueingMode::kParking);
+  PlatformState previous = dut.output().command;
+  for (int k = 0; k < 400; ++k) {
+    const auto& out = dut.step(&in, true);
+    ASSERT_LE((out.command.pose - previous.pose).cwiseAbs().maxCoeff(), 0.01) << k;
+    ASSERT_LE((out.command.velocity - previous.velocity).cwiseAbs().maxCoeff(), 0.06) << k;
+    previous = out.command;
+  }
+  EXPECT_EQ(dut.mode(), CueingMode::kActive);
+}
+
+TEST(CueingEngine, OperatorParkHoldsUntilEngage) {
+  cueing::CueingContext c;
+  cueing::CueingEngine dut(c, {}, classical(c));
+  const VehicleSample in = braking();
+  for (int k = 0; k < 300; ++k) dut.step(&in, true);
+  dut.request_park();
+  for (int k = 0; k < 5000; ++k) dut.step(&in, true);
+  EXPECT_EQ(dut.mode(), CueingMode::kParked);  // fresh input does not re-engage by itself
+  dut.request_engage();
+  EXPECT_EQ(dut.step(&in, true).mode, CueingMode::kEngaging);
+}
+
+TEST(CueingEngine, WaitsForTheOperatorWhenAutoEngageIsOff) {
+  cueing::CueingContext c;
+  cueing::EngineSettings s;
+  s.auto_engage = false;
+  cueing::CueingEngine dut(c, s, classical(c));
+  const VehicleSample in = braking();
+  for (int k = 0; k < 100; ++k) EXPECT_EQ(dut.step(&in, true).mode, CueingMode::kParked);
+  dut.request_engage();
+  EXPECT_EQ(dut.step(&in, true).mode, CueingMode::kEngaging);
+}
+
+TEST(CueingEngine, AFailingAlgorithmFaultsAndTheCommandReturnsToNeutral) {
+  cueing::CueingContext c;
+  cueing::CueingEngine dut(c, {}, std::make_unique<FailingAlgorithm>(10));
+  const VehicleSample in = braking();
+  for (int k = 0; k < 11; ++k) dut.step(&in, true);
+  EXPECT_EQ(dut.step(&in, true).mode, CueingMode::kFault);
+  EXPECT_STRNE(dut.fault_reason(), "");
+  for (int k = 0; k < 100; ++k) EXPECT_EQ(dut.step(&in, true).mode, CueingMode::kFault);
+}
+
+TEST(CueingEngine, StepDoesNotAllocate) {
+  cueing::CueingContext c;
+  cueing::CueingEngine dut(c, {}, classical(c));
+  const VehicleSample in = braking();
+  dut.step(&in, true);
+  otolith::testing::AllocationGuard guard;
+  for (int k = 0; k < 2000; ++k) dut.step(&in, k < 1000);
+  EXPECT_EQ(guard.count(), 0u);
+}

@@ -1,0 +1,142 @@
+// Workspace checks and the final safety limiter against hostile command streams.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "controllers/platform/safety_limiter.hpp"
+#include "controllers/platform/workspace.hpp"
+
+using otolith::Dof;
+using otolith::PlatformState;
+namespace platform = otolith::platform;
+
+TEST(Workspace, CheckNamesTheLimitAndTheExcess) {
+  const auto limits = platform::chalmers_workspace();
+  PlatformState s;
+  EXPECT_FALSE(platform::check(s, limits).has_value());
+  s.velocity(4) = 0.61;  // pitch rate beyond 30°/s = 0.5236 rad/s
+  const auto excess = platform::check(s, limits);
+  ASSERT_TRUE(excess.has_value());
+  EXPECT_EQ(excess->dof, Dof::kPitch);
+  EXPECT_EQ(excess->kind, platform::LimitKind::kVelocity);
+  EXPECT_NEAR(excess->limit, 30 * M_PI / 180, 1e-12);
+  EXPECT_NE(excess->describe().find("pitch velocity 0.61 rad/s exceeds"), std::string::npos)
+      << excess->describe();
+  // Pitch is asymmetric: +25° is allowed, −24° is not.
+  PlatformState p;
+  p.pose(4) = 24.9 * M_PI / 180;
+  EXPECT_FALSE(platform::check(p, limits).has_value());
+  p.pose(4) = -24.0 * M_PI / 180;
+  EXPECT_TRUE(platform::check(p, limits).has_value());
+}
+
+TEST(Workspace, UsageIsAgainstTheBoundOnEachSide) {
+  const auto limits = platform::chalmers_workspace();
+  PlatformState s;
+  s.pose(4) = -11.5 * M_PI / 180;  // half of −23°
+  s.pose(0) = 0.09;                // half of 0.18 m
+  const auto u = platform::usage(s, limits);
+  EXPECT_NEAR(u.position[4], 0.5, 1e-12);
+  EXPECT_NEAR(u.position[0], 0.5, 1e-12);
+}
+
+TEST(SafetyLimiter, FollowsAnInLimitTrajectoryWithoutActing) {
+  // GIVEN a smooth sinusoidal trajectory at 60 % of every limit
+  const double dt = 0.01, w = 1.3;
+  const auto limits = platform::chalmers_workspace();
+  auto trajectory = [&](double t) {
+    PlatformState s;
+    for (int i = 0; i < 6; ++i) {
+      const auto& l = limits.dof[static_cast<std::size_t>(i)];
+      const double amplitude = 0.6 * std::min({l.position_max, l.velocity / w, l.acceleration / (w * w)});
+      s.pose(i) = amplitude * std::sin(w * t);
+      s.velocity(i) = amplitude * w * std::cos(w * t);
+      s.acceleration(i) = -amplitude * w * w * std::sin(w * t);
+    }
+    return s;
+  };
+  platform::SafetyLimiter dut(limits, dt);
+  dut.reset(trajectory(0.0));
+  for (int k = 1; k < 1000; ++k) {
+    const PlatformState request = trajectory(k * dt);
+    // WHEN it passes through THEN the limiter does not act and the output follows the request.
+    const PlatformState& out = dut.step(request);
+    ASSERT_FALSE(dut.acting()) << "k = " << k;
+    ASSERT_LT((out.pose - request.pose).cwiseAbs().maxCoeff(), 1e-5) << "k = " << k;
+    ASSERT_LT((out.velocity - request.velocity).cwiseAbs().maxCoeff(), 1e-4) << "k = " << k;
+  }
+}
+
+TEST(SafetyLimiter, HostileRandomStreamsNeverLeaveTheLimitsOrStep) {
+  const auto limits = platform::chalmers_workspace();
+  const double dt = 0.01;
+  std::mt19937_64 rng(20261213);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (int stream = 0; stream < 40; ++stream) {
+    platform::SafetyLimiter dut(limits, dt);
+    PlatformState previous = dut.state();
+    const double scale = std::pow(10.0, stream % 5);  // up to 10^4 × the limits
+    for (int k = 0; k < 2000; ++k) {
+      PlatformState request;
+      for (int i = 0; i < 6; ++i) {
+        const auto& l = limits.dof[static_cast<std::size_t>(i)];
+        request.pose(i) = scale * l.position_max * unit(rng);
+        request.velocity(i) = scale * l.velocity * unit(rng);
+        request.acceleration(i) = scale * l.acceleration * unit(rng);
+      }
+      if (k % 97 == 0) request.pose(k % 6) = nan;
+      if (k % 131 == 0) request.acceleration(k % 6) = -inf;
+      if (stream % 7 == 3 && k > 1000) request.pose.setConstant(limits.dof[0].position_max * 0.999 * scale);
+      const PlatformState out = dut.step(request);
+      ASSERT_TRUE(out.all_finite());
+      const auto excess = platform::check(out, limits, 1e-12);
+      ASSERT_FALSE(excess.has_value()) << "stream " << stream << " k " << k << ": " << excess->describe();
+      for (int i = 0; i < 6; ++i) {
+        const auto& l = limits.dof[static_cast<std::size_t>(i)];
+        // No step: velocity changes by at most a_max·dt, position follows the velocity.
+        ASSERT_LE(std::abs(out.velocity(i) - previous.velocity(i)), l.acceleration * dt * (1 + 1e-9));
+        ASSERT_LE(std::abs(out.pose(i) - previous.pose(i)), (l.velocity + l.acceleration * dt) * dt * (1 + 1e-9));
+      }
+      previous = out;
+    }
+  }
+}
+
+TEST(SafetyLimiter, BrakesBeforeTheBoundWhenAskedToRunThroughIt) {
+  // A request that accelerates surge towards +1 m forever: the limiter stops at 0.18 m.
+  const auto limits = platform::chalmers_workspace();
+  platform::SafetyLimiter dut(limits, 0.01);
+  PlatformState request;
+  double max_x = 0.0;
+  for (int k = 0; k < 1000; ++k) {
+    request.pose(0) = 1.0;
+    request.velocity(0) = 1.0;
+    request.acceleration(0) = 5.0;
+    max_x = std::max(max_x, dut.step(request).pose(0));
+  }
+  EXPECT_LE(max_x, 0.18);
+  EXPECT_GT(max_x, 0.17);  // and it does use the workspace
+  EXPECT_NEAR(dut.state().velocity(0), 0.0, 1e-6);
+}
+
+TEST(NeutralReturn, ReachesNeutralSmoothlyBelowTheCanalThresholds) {
+  const double dt = 0.01;
+  platform::NeutralReturnSettings settings;
+  PlatformState s;
+  s.pose << 0.15, -0.2, 0.1, 0.3, -0.35, 0.2;
+  s.velocity << 0.1, 0.0, -0.05, 0.0, 0.1, 0.0;
+  double peak_rotation_rate_after_1s = 0.0;
+  int k = 0;
+  for (; k < 6000 && !platform::is_neutral(s); ++k) {
+    s = platform::neutral_return_step(s, dt, settings);
+    if (k > 200) peak_rotation_rate_after_1s = std::max(peak_rotation_rate_after_1s, s.velocity.tail<3>().cwiseAbs().maxCoeff());
+    ASSERT_LE(s.acceleration.head<3>().cwiseAbs().maxCoeff(), settings.translation_acceleration_m_s2 + 1e-12);
+  }
+  EXPECT_TRUE(platform::is_neutral(s)) << "not neutral after " << k * dt << " s";
+  EXPECT_LE(peak_rotation_rate_after_1s, 2.6 * M_PI / 180 + 1e-9);  // below the 2.6°/s yaw threshold
+  EXPECT_LT(k * dt, 30.0);
+}
