@@ -190,7 +190,13 @@ struct WireParticipant::Impl {
   }
 
   dds::DataReader* reader(dds::Topic* t, std::unique_ptr<dds::DataReaderListener> listener) {
-    dds::DataReader* r = subscriber->create_datareader(t, dds::DATAREADER_QOS_DEFAULT, listener.get());
+    // Default QoS (best effort, volatile: compatible with any writer) but a deeper history than
+    // KEEP_LAST 1, so that every sample of a burst reaches the input gate: with depth 1 a valid
+    // sample followed at once by an invalid one would be overwritten, and the valid one lost.
+    dds::DataReaderQos qos = dds::DATAREADER_QOS_DEFAULT;
+    qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+    qos.history().depth = 64;
+    dds::DataReader* r = subscriber->create_datareader(t, qos, listener.get());
     if (r == nullptr) throw std::runtime_error("DDS: cannot create reader on " + t->get_name());
     readers.emplace_back(r, std::move(listener));
     return r;

@@ -2,9 +2,9 @@
 <!-- Cyclone DDS 0.10 configuration for the test peer: loopback only (127.0.0.1), unicast
      discovery, no multicast, so nothing leaves the machine. Pass it with
        CYCLONEDDS_URI=file:///path/to/cyclone-loopback.xml
-     Discovery goes to the SPDP unicast ports of participant indices 0..MaxAutoParticipantIndex on
-     127.0.0.1 (7400 + 250*domain + 10 + 2*index), the same ports Fast DDS's loopback profile uses
-     (it sends to indices 0..31). -->
+     Discovery goes to the SPDP unicast ports of participant indices 0..MaxAutoParticipantIndex-1
+     (here 0..31) on 127.0.0.1, port 7400 + 250*domain + 10 + 2*index: the same ports Fast DDS's
+     loopback profile listens on and sends to (indices 0..31, maxInitialPeersRange 32). -->
 <CycloneDDS xmlns="https://cdds.io/config">
   <Domain id="any">
     <General>
