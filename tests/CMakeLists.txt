@@ -26,3 +26,7 @@ find_package(CycloneDDS QUIET)
 if(CycloneDDS_FOUND)
   add_subdirectory(peer)
 endif()
+
+if(OTOLITH_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

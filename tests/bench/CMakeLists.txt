@@ -1,0 +1,8 @@
+# Benchmarks and measuring tools: they report, they never assert (testing.md, "Timing").
+find_package(benchmark REQUIRED)
+add_executable(otolith_bench cueing_bench.cpp)
+target_link_libraries(otolith_bench PRIVATE otolith_controllers benchmark::benchmark)
+
+add_executable(otolith_latency_probe latency_probe.cpp)
+target_link_libraries(otolith_latency_probe PRIVATE otolith_server)
+set_target_properties(otolith_bench otolith_latency_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

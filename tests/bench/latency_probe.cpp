@@ -1,0 +1,106 @@
+// otolith_latency_probe: measures a running `otolith serve` from outside, over DDS, on one host.
+// Publishes VehicleState at --rate Hz with stamp_ns = CLOCK_MONOTONIC and receives PlatformCommand:
+//   input-to-command latency  = reception of the command − stamp_ns of the newest vehicle sample
+//                               it used (source_stamp_ns), same clock on the same host;
+//   sample age at compute     = command stamp_ns − source_stamp_ns (inside the server);
+//   tick period and jitter    = from the command stamps (server clock) and inter-arrival times.
+// Prints percentiles as JSON. A measuring tool, not a test: it asserts nothing.
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "server/app/clock.hpp"
+#include "server/dds/dds_bridge.hpp"
+
+using namespace otolith;
+
+namespace {
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
+void print(const char* name, const std::vector<double>& v, bool last = false) {
+  std::printf("  \"%s\": {\"n\": %zu, \"p50\": %.1f, \"p99\": %.1f, \"max\": %.1f}%s\n", name, v.size(),
+              percentile(v, 0.5), percentile(v, 0.99), v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()),
+              last ? "" : ",");
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  server::DdsEndpointSettings s;
+  double duration_s = 20.0, rate_hz = 1000.0;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i], v = argv[i + 1];
+    if (a == "--domain") s.domain = std::stoi(v);
+    else if (a == "--profile-file") s.profile_file = v;
+    else if (a == "--profile") s.profile = v;
+    else if (a == "--duration") duration_s = std::stod(v);
+    else if (a == "--rate") rate_hz = std::stod(v);
+    else {
+      std::fprintf(stderr, "usage: otolith_latency_probe [--domain N] [--profile-file F --profile P] "
+                           "[--duration S] [--rate HZ]\n");
+      return 2;
+    }
+  }
+  s.participant_name = "otolith-latency-probe";
+  server::DdsParticipant participant(s);
+  std::mutex m;
+  std::vector<std::int64_t> receive_ns, command_stamp_ns, source_stamp_ns;
+  std::vector<int> modes;
+  participant.subscribe_platform_command("otolith/platform_command", [&](const server::CommandMessage& c) {
+    const std::int64_t now = server::monotonic_ns();
+    std::lock_guard<std::mutex> lock(m);
+    receive_ns.push_back(now);
+    command_stamp_ns.push_back(c.stamp_ns);
+    source_stamp_ns.push_back(c.source_stamp_ns);
+    modes.push_back(static_cast<int>(c.mode));
+  });
+  participant.advertise_vehicle_state("otolith/vehicle_state");
+  const std::int64_t wait_until = server::monotonic_ns() + 5'000'000'000LL;
+  while (participant.vehicle_state_subscribers() == 0 && server::monotonic_ns() < wait_until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+
+  const auto period = static_cast<std::int64_t>(1e9 / rate_hz);
+  const std::int64_t start = server::monotonic_ns();
+  std::int64_t next = start;
+  std::uint64_t seq = 0;
+  while (server::monotonic_ns() - start < static_cast<std::int64_t>(duration_s * 1e9)) {
+    server::sleep_until_ns(next);
+    next += period;
+    server::VehicleMessage v;
+    v.sequence_number = ++seq;
+    v.stamp_ns = server::monotonic_ns();
+    const double t = static_cast<double>(v.stamp_ns - start) * 1e-9;
+    v.sample.specific_force.x() = 1.5 * std::sin(0.5 * t);  // gentle motion, well inside limits
+    participant.write(v);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+
+  std::lock_guard<std::mutex> lock(m);
+  std::vector<double> latency_us, age_us, period_us, arrival_us;
+  for (std::size_t i = 0; i < receive_ns.size(); ++i) {
+    if (modes[i] != 2 || source_stamp_ns[i] == 0) continue;  // ACTIVE commands driven by our input
+    latency_us.push_back(static_cast<double>(receive_ns[i] - source_stamp_ns[i]) * 1e-3);
+    age_us.push_back(static_cast<double>(command_stamp_ns[i] - source_stamp_ns[i]) * 1e-3);
+    if (i > 0) {
+      period_us.push_back(static_cast<double>(command_stamp_ns[i] - command_stamp_ns[i - 1]) * 1e-3);
+      arrival_us.push_back(static_cast<double>(receive_ns[i] - receive_ns[i - 1]) * 1e-3);
+    }
+  }
+  std::vector<double> jitter_us;
+  for (double p : period_us) jitter_us.push_back(std::abs(p - 1e6 / 100.0));
+  std::printf("{\n  \"vehicle_rate_hz\": %.0f,\n  \"commands\": %zu,\n", rate_hz, receive_ns.size());
+  print("input_to_command_latency_us", latency_us);
+  print("sample_age_at_compute_us", age_us);
+  print("command_period_us", period_us);
+  print("command_period_jitter_us", jitter_us);
+  print("command_interarrival_us", arrival_us, true);
+  std::printf("}\n");
+  return 0;
+}
