@@ -80,11 +80,11 @@ algorithms:
     translation_hp_frequency_rad_s: [4.0, 4.0, 3.0]
     translation_hp_damping: [1.0, 1.0, 1.0]
     translation_hp_break_frequency_rad_s: [1.0, 1.0, 0.8]
-    tilt_scale: [0.8, 0.8]
-    tilt_lp_frequency_rad_s: [2.0, 2.0]
+    tilt_scale: [0.6, 0.6]
+    tilt_lp_frequency_rad_s: [1.0, 1.0]
     tilt_lp_damping: [1.0, 1.0]
-    tilt_rate_limit_deg_s: [3.6, 3.0]
-    tilt_angle_limit_deg: [15.0, 15.0]
+    tilt_rate_limit_deg_s: [2.9, 2.4]        # 80 % of the canal thresholds
+    tilt_angle_limit_deg: [13.0, 13.0]        # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_tracking_gain_1_s: 5.0
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     rotation_scale: [0.5, 0.5, 0.5]

@@ -2,6 +2,7 @@
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
 find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 
 # idl/otolith.idl -> C++ types at build time; generated code is never committed.
@@ -26,9 +27,11 @@ add_library(otolith_server STATIC
   dds/wire_participant.cpp
   app/command_line.cpp
   app/cueing_server.cpp
-  app/vehicle_feed.cpp)
+  app/vehicle_feed.cpp
+  eval/eval_command.cpp
+  eval/eval_output.cpp)
 target_include_directories(otolith_server PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(otolith_server PUBLIC otolith_controllers yaml-cpp Threads::Threads
+target_link_libraries(otolith_server PUBLIC otolith_controllers yaml-cpp nlohmann_json::nlohmann_json Threads::Threads
                       PRIVATE otolith_idl)
 target_compile_options(otolith_server PRIVATE ${OTOLITH_WARNINGS})
 
@@ -43,3 +46,32 @@ include(GNUInstallDirs)
 install(TARGETS otolith RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/config/otolith.yaml ${PROJECT_SOURCE_DIR}/config/dds-loopback.xml
         DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/otolith)
+
+# The web front end's npm packages (uPlot; playwright-core for the browser tests), installed from
+# the npm registry with the committed lock file into the build tree.
+find_program(NPM npm REQUIRED)
+set(OTOLITH_WEB_BUILD ${CMAKE_BINARY_DIR}/web)
+set(OTOLITH_UPLOT_JS ${OTOLITH_WEB_BUILD}/node_modules/uplot/dist/uPlot.iife.min.js)
+set(OTOLITH_UPLOT_CSS ${OTOLITH_WEB_BUILD}/node_modules/uplot/dist/uPlot.min.css)
+add_custom_command(
+  OUTPUT ${OTOLITH_UPLOT_JS} ${OTOLITH_UPLOT_CSS}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${OTOLITH_WEB_BUILD}
+  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/web/package.json
+          ${PROJECT_SOURCE_DIR}/web/package-lock.json ${OTOLITH_WEB_BUILD}
+  COMMAND ${NPM} ci --no-audit --no-fund --loglevel=error
+  WORKING_DIRECTORY ${OTOLITH_WEB_BUILD}
+  DEPENDS ${PROJECT_SOURCE_DIR}/web/package.json ${PROJECT_SOURCE_DIR}/web/package-lock.json
+  COMMENT "npm ci (web/)"
+  VERBATIM)
+set(OTOLITH_REPORT_ASSETS ${CMAKE_BINARY_DIR}/generated/report_assets.cpp)
+add_custom_command(
+  OUTPUT ${OTOLITH_REPORT_ASSETS}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${OTOLITH_REPORT_ASSETS}
+          "-DNAMES=kReportTemplate|kUplotJs|kUplotCss"
+          "-DFILES=${PROJECT_SOURCE_DIR}/web/report/report.html|${OTOLITH_UPLOT_JS}|${OTOLITH_UPLOT_CSS}"
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
+  DEPENDS ${PROJECT_SOURCE_DIR}/web/report/report.html ${OTOLITH_UPLOT_JS} ${OTOLITH_UPLOT_CSS}
+          ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
+  COMMENT "embedding the report template and uPlot"
+  VERBATIM)
+target_sources(otolith_server PRIVATE ${OTOLITH_REPORT_ASSETS})

@@ -15,6 +15,7 @@
 #include "server/app/cueing_server.hpp"
 #include "server/app/vehicle_feed.hpp"
 #include "server/config/server_config.hpp"
+#include "server/eval/eval_command.hpp"
 
 #ifndef OTOLITH_SOURCE_CONFIG
 #define OTOLITH_SOURCE_CONFIG "config/otolith.yaml"
@@ -213,6 +214,7 @@ void print_usage(std::FILE* to) {
                "commands:\n"
                "  serve        the motion-cueing server (DDS in, DDS out)\n"
                "  sim          publish VehicleState from a scenario or a recorded CSV\n"
+               "  eval         offline: run algorithms on a scenario or CSV and score what is felt\n"
                "  scenarios    list the built-in scenarios\n"
                "  algorithms   list the motion-cueing algorithms\n\n"
                "otolith COMMAND --help describes each.\n");
@@ -232,6 +234,7 @@ int main(int argc, char** argv) {
   try {
     if (command == "serve") return serve(args);
     if (command == "sim") return sim(args);
+    if (command == "eval") return run_eval(args, default_config_path());
     if (command == "scenarios") return scenarios(args);
     if (command == "algorithms") return algorithms(args);
     if (command == "--help" || command == "-h" || command == "help") {

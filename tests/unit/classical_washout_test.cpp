@@ -43,7 +43,7 @@ TEST(ClassicalWashout, SustainedForwardForceIsTiltedInBelowTheThresholdAndWashed
     ASSERT_FALSE(platform::check(cmd, limits).has_value()) << "k = " << k;
   }
   // THEN the cockpit pitches nose-up to asin(k_tilt·f/g) …
-  const double expected_tilt = std::asin(0.8 * 3.0 / kGravity);
+  const double expected_tilt = std::asin(0.6 * 3.0 / kGravity);  // tilt_scale 0.6
   EXPECT_NEAR(cmd.pose(4), expected_tilt, 0.2 * kDeg);
   // … never faster than the 3.6°/s pitch threshold (the rotational channel sees no rotation here) …
   EXPECT_LE(peak_pitch_rate, 3.6 * kDeg * (1 + 1e-9));

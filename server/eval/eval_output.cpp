@@ -1,0 +1,177 @@
+#include "server/eval/eval_output.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
+
+namespace otolith::server {
+namespace assets {
+extern const char kReportTemplate[];
+extern const char kUplotJs[];
+extern const char kUplotCss[];
+}  // namespace assets
+
+namespace {
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+const char* kCommandNames[6] = {"x", "y", "z", "roll", "pitch", "yaw"};
+
+double felt(const vestibular::Sensation& s, std::size_t c) {
+  return c < 3 ? s.specific_force(static_cast<Eigen::Index>(c)) : s.angular_velocity(static_cast<Eigen::Index>(c - 3));
+}
+
+std::ofstream open_or_throw(const std::string& path) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path + ": cannot be written");
+  return out;
+}
+}  // namespace
+
+nlohmann::ordered_json eval_json(const EvalRun& run) {
+  nlohmann::ordered_json j;
+  j["scenario"] = run.scenario;
+  j["duration_s"] = run.duration_s;
+  j["rate_hz"] = run.rate_hz;
+  j["results"] = nlohmann::ordered_json::array();
+  for (const auto& r : run.results) {
+    nlohmann::ordered_json a;
+    a["algorithm"] = r.algorithm;
+    for (std::size_t c = 0; c < 6; ++c) {
+      const auto& m = r.channels[c];
+      a["channels"][evaluation::kChannelNames[c]] = {
+          {"rmse", m.rmse}, {"correlation", m.correlation}, {"delay_s", m.delay_s}, {"scale", m.scale}};
+    }
+    for (std::size_t i = 0; i < kDofCount; ++i) {
+      a["workspace"][kDofNames[i]] = {{"position", r.workspace.position[i]},
+                                      {"velocity", r.workspace.velocity[i]},
+                                      {"acceleration", r.workspace.acceleration[i]}};
+    }
+    a["violations"] = r.violations;
+    a["false_cues"] = r.false_cues;
+    a["step_time_us"] = {{"median", r.step_time_median_us}, {"p99", r.step_time_p99_us}, {"max", r.step_time_max_us}};
+    a["limiter_active_samples"] = r.limiter_active_samples;
+    for (std::size_t c = 0; c < 6; ++c) a["false_cues_by_channel"][evaluation::kChannelNames[c]] = r.channel_false_cues[c];
+    j["results"].push_back(a);
+  }
+  return j;
+}
+
+void write_table(std::ostream& out, const EvalRun& run) {
+  char line[512];
+  std::snprintf(line, sizeof line, "%s: %.1f s at %.0f Hz\n\n", run.scenario.c_str(), run.duration_s, run.rate_hz);
+  out << line;
+  auto row = [&](const std::string& label, auto value_of) {
+    std::snprintf(line, sizeof line, "  %-28s", label.c_str());
+    out << line;
+    for (const auto& r : run.results) {
+      std::snprintf(line, sizeof line, " %16s", value_of(r).c_str());
+      out << line;
+    }
+    out << '\n';
+  };
+  auto fixed = [](double v, int digits) {
+    std::ostringstream s;
+    s << std::fixed << std::setprecision(digits) << v;
+    return s.str();
+  };
+  row("", [](const evaluation::AlgorithmEvaluation& r) { return r.algorithm; });
+  out << "  felt signal: RMSE / correlation / delay [s] / scale\n";
+  for (std::size_t c = 0; c < 6; ++c) {
+    const std::string unit = c < 3 ? " [m/s^2]" : " [rad/s]";
+    row(std::string(evaluation::kChannelNames[c]) + " RMSE" + unit,
+        [&](const auto& r) { return fixed(r.channels[c].rmse, 4); });
+    row(std::string(evaluation::kChannelNames[c]) + " correlation",
+        [&](const auto& r) { return fixed(r.channels[c].correlation, 3); });
+    row(std::string(evaluation::kChannelNames[c]) + " delay / scale",
+        [&](const auto& r) { return fixed(r.channels[c].delay_s, 2) + " / " + fixed(r.channels[c].scale, 2); });
+  }
+  out << "  workspace used (peak |q| / limit): position / velocity / acceleration\n";
+  for (std::size_t i = 0; i < kDofCount; ++i)
+    row(kDofNames[i], [&](const auto& r) {
+      return fixed(r.workspace.position[i], 2) + "/" + fixed(r.workspace.velocity[i], 2) + "/" +
+             fixed(r.workspace.acceleration[i], 2);
+    });
+  row("violations", [](const auto& r) { return std::to_string(r.violations); });
+  row("false cues [samples]", [](const auto& r) { return std::to_string(r.false_cues); });
+  row("  by channel f_x/f_y/f_z", [](const auto& r) {
+    return std::to_string(r.channel_false_cues[0]) + "/" + std::to_string(r.channel_false_cues[1]) + "/" +
+           std::to_string(r.channel_false_cues[2]);
+  });
+  row("  by channel w_x/w_y/w_z", [](const auto& r) {
+    return std::to_string(r.channel_false_cues[3]) + "/" + std::to_string(r.channel_false_cues[4]) + "/" +
+           std::to_string(r.channel_false_cues[5]);
+  });
+  row("limiter active [samples]", [](const auto& r) { return std::to_string(r.limiter_active_samples); });
+  row("step median / p99 [us]", [&](const auto& r) { return fixed(r.step_time_median_us, 1) + " / " + fixed(r.step_time_p99_us, 1); });
+  row("step max [us]", [&](const auto& r) { return fixed(r.step_time_max_us, 1); });
+}
+
+void write_samples_csv(const std::string& path, const EvalRun& run) {
+  std::ofstream out = open_or_throw(path);
+  out << "algorithm,t,fv_x,fv_y,fv_z,wv_x,wv_y,wv_z,fp_x,fp_y,fp_z,wp_x,wp_y,wp_z,"
+         "x,y,z,roll,pitch,yaw,vx,vy,vz,droll,dpitch,dyaw,ax,ay,az,ddroll,ddpitch,ddyaw,mode,limiter_active\n";
+  out << std::setprecision(17);
+  for (const auto& r : run.results) {
+    for (const auto& s : r.samples) {
+      out << r.algorithm << ',' << s.t;
+      for (std::size_t c = 0; c < 6; ++c) out << ',' << felt(s.felt_vehicle, c);
+      for (std::size_t c = 0; c < 6; ++c) out << ',' << felt(s.felt_platform, c);
+      for (int i = 0; i < 6; ++i) out << ',' << s.command.pose(i);
+      for (int i = 0; i < 6; ++i) out << ',' << s.command.velocity(i);
+      for (int i = 0; i < 6; ++i) out << ',' << s.command.acceleration(i);
+      out << ',' << cueing::mode_name(s.mode) << ',' << (s.limiter_active ? 1 : 0) << '\n';
+    }
+  }
+  if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+void write_html_report(const std::string& path, const EvalRun& run) {
+  // The report's data: metrics, limits, and the signals (decimated to at most ~5000 points).
+  nlohmann::ordered_json data = eval_json(run);
+  const std::size_t n = run.results.empty() ? 0 : run.results.front().samples.size();
+  const std::size_t stride = std::max<std::size_t>(1, (n + 4999) / 5000);
+  auto round4 = [](double v) { return std::round(v * 1e4) / 1e4; };
+  nlohmann::ordered_json samples;
+  samples["t"] = nlohmann::ordered_json::array();
+  for (std::size_t k = 0; k < n; k += stride) samples["t"].push_back(round4(run.results.front().samples[k].t));
+  for (std::size_t c = 0; c < 6; ++c) {
+    auto& v = samples["vehicle"][evaluation::kChannelNames[c]] = nlohmann::ordered_json::array();
+    for (std::size_t k = 0; k < n; k += stride) v.push_back(round4(felt(run.results.front().samples[k].felt_vehicle, c)));
+  }
+  for (const auto& r : run.results) {
+    for (std::size_t c = 0; c < 6; ++c) {
+      auto& v = samples["platform"][r.algorithm][evaluation::kChannelNames[c]] = nlohmann::ordered_json::array();
+      for (std::size_t k = 0; k < n; k += stride) v.push_back(round4(felt(r.samples[k].felt_platform, c)));
+    }
+    for (int i = 0; i < 6; ++i) {
+      auto& v = samples["command"][r.algorithm][kCommandNames[i]] = nlohmann::ordered_json::array();
+      const double unit = i < 3 ? 1.0 : kRadToDeg;
+      for (std::size_t k = 0; k < n; k += stride) v.push_back(round4(unit * r.samples[k].command.pose(i)));
+    }
+  }
+  data["samples"] = samples;
+  for (std::size_t i = 0; i < kDofCount; ++i) {
+    const double unit = i < 3 ? 1.0 : kRadToDeg;
+    data["limits"][kDofNames[i]] = {{"min", unit * run.limits.dof[i].position_min},
+                                    {"max", unit * run.limits.dof[i].position_max}};
+  }
+  std::string html = assets::kReportTemplate;
+  auto substitute = [&html](const std::string& marker, const std::string& value) {
+    const auto at = html.find(marker);
+    if (at == std::string::npos) throw std::logic_error("report template lacks " + marker);
+    html.replace(at, marker.size(), value);
+  };
+  std::string json = data.dump();
+  // Inside a <script> element "</" would end it early; JSON allows "<\/".
+  for (std::size_t at = json.find("</"); at != std::string::npos; at = json.find("</", at + 2)) json.insert(at + 1, "\\");
+  substitute("/*OTOLITH_UPLOT_CSS*/", assets::kUplotCss);
+  substitute("/*OTOLITH_DATA*/", json);
+  substitute("/*OTOLITH_UPLOT_JS*/", assets::kUplotJs);  // last: the library may contain markers' text
+  std::ofstream out = open_or_throw(path);
+  out << html;
+  if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+}  // namespace otolith::server

@@ -1,0 +1,32 @@
+// What `otolith eval` writes: the comparison table, the JSON of interfaces.md §4, the per-sample
+// CSV and the self-contained HTML report.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "controllers/evaluation/evaluation.hpp"
+
+namespace otolith::server {
+
+struct EvalRun {
+  std::string scenario;   ///< scenario name, or the CSV path
+  double duration_s = 0.0;
+  double rate_hz = 100.0;
+  platform::WorkspaceLimits limits;
+  std::vector<VehicleSample> motion;  ///< at the loop rate
+  std::vector<evaluation::AlgorithmEvaluation> results;
+};
+
+/// interfaces.md §4 (key order as documented), plus per result "limiter_active_samples" and
+/// "false_cues_by_channel" (additions, README).
+nlohmann::ordered_json eval_json(const EvalRun& run);
+void write_table(std::ostream& out, const EvalRun& run);
+/// One row per sample and algorithm: algorithm,t, fv_*, wv_*, fp_*, wp_*, the command's pose,
+/// velocities and accelerations, mode, limiter_active.
+void write_samples_csv(const std::string& path, const EvalRun& run);
+void write_html_report(const std::string& path, const EvalRun& run);
+
+}  // namespace otolith::server
