@@ -91,3 +91,119 @@ algorithms:
     rotation_limit_deg_s: [20.0, 20.0, 25.0]
     rotation_hp_frequency_rad_s: [1.0, 1.0, 1.0]
     rotation_hp_damping: [1.0, 1.0, 1.0]
+  # Coordinated adaptive washout [T §3.1.2.2], algorithms.md §5.2. Vectors (x, y, z),
+  # (roll, pitch, yaw) or, for tilt, (pitch, roll). Defaults tuned with evaluation::evaluate on every
+  # built-in scenario: no limiter action, every DOF under 90 % of its limits (peak: surge velocity
+  # 0.87 in step-brake), then the fewest false cues.
+  adaptive:
+    specific_force_scale: [0.6, 0.6, 0.5]        # as the classical's overall cue level
+    specific_force_limit_m_s2: [5.0, 5.0, 3.0]   # clips only the hardest braking
+    angular_velocity_scale: [0.5, 0.5, 0.5]
+    angular_velocity_limit_deg_s: [20.0, 20.0, 25.0]
+    translation_damping_1_s: [7.0, 6.0, 6.0]     # d: about critical damping of e
+    translation_stiffness_1_s2: [12.0, 9.0, 9.0] # e: x_ss = p f / e stays inside ±0.18 m
+    tilt_washout_1_s: [0.5, 0.5]                 # e_θ: tilt returns in ~2 s (0: standard form)
+    yaw_washout_1_s: 0.5
+    translation_gain: [0.25, 0.3, 0.3]           # p₀; surge lower: its velocity limit is 0.3 m/s
+    translation_gain_min: [0.0, 0.0, 0.0]
+    translation_gain_max: [0.6, 0.6, 0.6]
+    rotation_gain: [0.5, 0.5, 0.5]
+    rotation_gain_min: [0.0, 0.0, 0.0]
+    rotation_gain_max: [1.0, 1.0, 1.0]
+    tilt_gain: [0.05, 0.05]                      # e_θ/g: sustained tilt = f/g
+    tilt_gain_min: [0.0, 0.0]
+    tilt_gain_max: [0.055, 0.055]                # more tilt demand saturates the rate: false cues
+    tilt_rate_error_weight: [1.0, 1.0]
+    velocity_weight: [1.0, 1.0, 1.0]
+    displacement_weight: [10.0, 10.0, 10.0]
+    yaw_angle_weight: 1.0
+    gain_return_weight: 1.0
+    translation_adaptation_rate: [0.5, 0.5, 0.5]
+    rotation_adaptation_rate: [0.5, 0.5, 0.5]
+    tilt_adaptation_rate: [0.001, 0.001]         # faster doubled the canal false cues
+    tilt_rate_limit_deg_s: [2.5, 2.0]            # ~68 % of 3.6/3.0°/s: a tilt reversal is not felt
+    tilt_angle_limit_deg: [13.0, 13.0]           # g(1 - cos 13°) < 0.28 m/s² (z otolith)
+    tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    yaw_acceleration_limit_deg_s2: 100.0
+  # Optimal washout [T §3.1.2.3], algorithms.md §5.3: LQ weights of the continuous cost, sampled
+  # exactly at the loop rate; gains from the discrete Riccati equation (SLICOT). Defaults tuned with
+  # evaluation::evaluate: heavier sensation weights (3x, 10x) gave more false cues and, at 10x,
+  # limiter action; these keep every DOF under 50 % of its limits with the fewest false cues.
+  optimal:
+    specific_force_scale: [0.6, 0.6, 0.5]
+    specific_force_limit_m_s2: [5.0, 5.0, 3.0]
+    angular_velocity_scale: [0.5, 0.5, 0.5]
+    angular_velocity_limit_deg_s: [20.0, 20.0, 25.0]
+    otolith_error_weight: [1.0, 1.0, 1.0]        # Q on felt f error
+    canal_error_weight: [10.0, 10.0, 10.0]       # Q on felt ω error: ~thresholds ratio (0.17 vs 0.05)²
+    displacement_integral_weight: [1.0, 1.0, 1.0]
+    displacement_weight: [30.0, 20.0, 30.0]
+    velocity_weight: [10.0, 5.0, 10.0]
+    acceleration_weight: [0.02, 0.02, 0.02]
+    tilt_weight: [0.1, 0.1]                      # small: tilt coordination is cheap
+    tilt_rate_weight: [1.0, 1.0]
+    yaw_weight: [1.0, 10.0]                      # ∫ψ, ψ
+    yaw_rate_weight: 1.0
+    input_bandwidth_rad_s: [1.0, 1.0, 2.0]       # γ: driving manoeuvres are below ~1 rad/s
+    angular_input_bandwidth_rad_s: [2.0, 2.0, 1.0]
+    tilt_rate_limit_deg_s: [2.9, 2.4]            # 80 % of the canal thresholds
+    tilt_angle_limit_deg: [13.0, 13.0]
+    tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    yaw_acceleration_limit_deg_s2: 100.0
+    riccati_residual_tolerance: 1.0e-9
+  # Nonlinear optimal washout [T §3.1.2.4], algorithms.md §5.4: the optimal filter with
+  # R_d = R_d0 (1 + α), α = α_max tanh(k Σ(q/q_max)² / α_max); Riccati refined on line (Newton).
+  # R_d0 is 40-50 % of the optimal's R_d (small cues last longer), α_max = 8 makes it up to ~4x the
+  # optimal's at large displacement.
+  nonlinear:
+    specific_force_scale: [0.6, 0.6, 0.5]
+    specific_force_limit_m_s2: [5.0, 5.0, 3.0]
+    angular_velocity_scale: [0.5, 0.5, 0.5]
+    angular_velocity_limit_deg_s: [20.0, 20.0, 25.0]
+    otolith_error_weight: [1.0, 1.0, 1.0]
+    canal_error_weight: [10.0, 10.0, 10.0]
+    displacement_integral_weight: [1.0, 1.0, 1.0]
+    displacement_weight: [12.0, 8.0, 12.0]       # R_d0
+    velocity_weight: [5.0, 2.5, 5.0]             # R_d0
+    acceleration_weight: [0.02, 0.02, 0.02]
+    tilt_weight: [0.1, 0.1]
+    tilt_rate_weight: [1.0, 1.0]
+    yaw_weight: [1.0, 10.0]
+    yaw_rate_weight: 1.0
+    input_bandwidth_rad_s: [1.0, 1.0, 2.0]
+    angular_input_bandwidth_rad_s: [2.0, 2.0, 1.0]
+    tilt_rate_limit_deg_s: [2.9, 2.4]
+    tilt_angle_limit_deg: [13.0, 13.0]
+    tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    yaw_acceleration_limit_deg_s2: 100.0
+    riccati_residual_tolerance: 1.0e-9
+    alpha_gain: 100.0                            # k: α ≈ 4 at 20 % of the travel, ≈ 0 below 5 %
+    alpha_max: 8.0
+    alpha_tolerance: 0.01                        # re-solve when α moved by more
+    newton_iterations_per_tick: 1                # one Newton step per channel and tick at most
+  # Model predictive cueing [T §3.2.5, §4.6]. profile: thesis (Ts 0.05 s, Hp 18, Hu = Hc = 6),
+  # platform-rate (Ts 0.01 s, a 2 s horizon: Hp 200 with 8 blocked moves, workspace constraints at
+  # all 200 steps: the configuration the thesis found impossible in real time [T §4.4]) or custom.
+  # weights_preset: platform [T Tables 4.5, 4.6] (default, tuned on the real platform with a
+  # driver), simulation [T Tables 4.3, 4.4], or custom (q_weights, s_weights, r_weights).
+  mpc:
+    profile: thesis
+    sample_time_s: 0.05                          # custom profile only
+    prediction_horizon: 18                       # custom profile only
+    move_blocks: [1, 1, 1, 1, 1, 1]              # custom profile only: Hu = 6 moves of one step
+    constraint_horizon: 6                        # custom profile only
+    weights_preset: platform
+    q_weights: [20000, 20000, 300, 6, 3, 10, 60, 60, 25, 20, 20, 20, 20, 30, 15]   # custom only
+    s_weights: [1, 1, 1, 1, 1, 1, 20, 20]                                          # custom only
+    r_weights: [1, 1, 1, 0.1, 0.1, 0.1, 20, 20]                                    # custom only
+    reference_method: 1                          # 1: hold the vehicle's signals (the thesis' best)
+    tilt_rate_limit_deg_s: [2.4, 2.9]            # (roll, pitch): 80 % of the canal thresholds
+    rotation_rate_limit_deg_s: [27.0, 27.0, 36.0]  # 90 % of the platform's rates
+    acceleration_limit_m_s2: [5.3, 5.3, 5.3]     # 90 % of 0.6 g
+    rotation_acceleration_limit_deg_s2: 200.0
+    tilt_acceleration_limit_deg_s2: 10.0         # as the classical washout's tilt
+    jerk_limit_m_s3: 40.0
+    workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve
+    max_iterations: 200
+    time_budget_us: 0                            # 0: none (a budget makes eval results machine-dependent)
+    max_consecutive_failures: 10

@@ -1,5 +1,9 @@
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
+#include "controllers/adaptive/adaptive_washout.hpp"
 #include "controllers/classical/classical_washout.hpp"
+#include "controllers/nonlinear/nonlinear_washout.hpp"
+#include "controllers/optimal/optimal_washout.hpp"
+#include "controllers/mpc/mpc_cueing.hpp"
 
 namespace otolith::cueing {
 namespace {
@@ -15,6 +19,22 @@ const std::vector<Entry>& entries() {
        "classical washout (Reid & Nahon): high-passed translation, low-passed tilt coordination, "
        "high-passed rotation [T 3.1.2.1]",
        []() -> std::unique_ptr<MotionCueingAlgorithm> { return std::make_unique<ClassicalWashout>(); }},
+      {"adaptive",
+       "coordinated adaptive washout (Parrish et al.; Reid & Nahon): gains tuned on line by "
+       "steepest descent on a sensation and workspace cost [T 3.1.2.2]",
+       []() -> std::unique_ptr<MotionCueingAlgorithm> { return std::make_unique<AdaptiveWashout>(); }},
+      {"optimal",
+       "optimal washout (Sivan et al.; Telban & Cardullo): LQ filter on a vestibular error model, "
+       "gains from the discrete Riccati equation [T 3.1.2.3]",
+       []() -> std::unique_ptr<MotionCueingAlgorithm> { return std::make_unique<OptimalWashout>(); }},
+      {"nonlinear",
+       "nonlinear optimal washout (Telban & Cardullo): the optimal filter with a platform weight "
+       "that grows with displacement, Riccati re-solved on line [T 3.1.2.4]",
+       []() -> std::unique_ptr<MotionCueingAlgorithm> { return std::make_unique<NonlinearWashout>(); }},
+      {"mpc",
+       "model predictive cueing: optimizes the felt motion through the vestibular model within the "
+       "workspace, by a QP at every MPC step [T 3.2.5]",
+       []() -> std::unique_ptr<MotionCueingAlgorithm> { return std::make_unique<mpc::MpcCueing>(); }},
   };
   return kEntries;
 }

@@ -62,7 +62,9 @@ ParameterValues ParameterValues::resolve(const std::vector<ParameterSpec>& specs
     } else {
       v.numbers = it != overrides.end() ? it->second.numbers : spec.default_value;
       const std::size_t expected = spec.type == ParameterType::kVector ? spec.size : 1;
-      if (v.numbers.size() != expected)
+      if (expected == 0 && v.numbers.empty())
+        throw ParameterError(spec.name, "expects at least one value");
+      if (expected != 0 && v.numbers.size() != expected)
         throw ParameterError(spec.name, "expects " + std::to_string(expected) + " value(s), got " +
                                             std::to_string(v.numbers.size()));
       for (double x : v.numbers) check_number(spec, x);

@@ -19,7 +19,7 @@ struct ParameterSpec {
   double max = 1e300;
   std::string unit;                    ///< e.g. "rad/s", "-"; "deg" fields are converted by name
   std::string description;
-  std::size_t size = 1;                ///< element count of a kVector
+  std::size_t size = 1;                ///< element count of a kVector; 0 = any count ≥ 1
   std::vector<std::string> choices;    ///< allowed values of a kChoice; default is choices[0]
   std::string default_choice;
 };

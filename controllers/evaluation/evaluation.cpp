@@ -5,12 +5,17 @@
 
 namespace otolith::evaluation {
 namespace {
-// The thresholded models output exactly 0 inside their dead zones; anything above this is felt.
-constexpr double kFelt = 1e-9;
+// A signal is perceived when its mechanical response exceeds the threshold (the dead zone's output
+// is nonzero); the adaptation stage's slowly decaying tail afterwards is not a new perception.
+constexpr double kFelt = 1e-12;
 
 double channel(const vestibular::Sensation& s, std::size_t c) {
   return c < 3 ? s.specific_force(static_cast<Eigen::Index>(c))
                : s.angular_velocity(static_cast<Eigen::Index>(c - 3));
+}
+double excess(const vestibular::Sensation& s, std::size_t c) {
+  return c < 3 ? s.specific_force_excess(static_cast<Eigen::Index>(c))
+               : s.angular_velocity_excess(static_cast<Eigen::Index>(c - 3));
 }
 }  // namespace
 
@@ -52,7 +57,7 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
     const Felt& sensed = thresholded.step(out.vehicle_at_head, out.command);
     bool any_false = false;
     for (std::size_t c = 0; c < 6; ++c) {
-      if (is_false_cue(channel(sensed.vehicle, c), channel(sensed.platform, c))) {
+      if (is_false_cue(excess(sensed.vehicle, c), excess(sensed.platform, c))) {
         ++result.channel_false_cues[c];
         any_false = true;
       }

@@ -49,8 +49,9 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
                              std::unique_ptr<cueing::MotionCueingAlgorithm> configured_algorithm,
                              const EvaluationSettings& settings);
 
-/// Whether a thresholded (nonlinear-model) platform sensation is a false cue against the
-/// vehicle's: felt on the platform but not in the car, or felt in both with opposite signs.
+/// Whether a platform sensation is a false cue against the vehicle's, given each one's excess over
+/// the perception threshold (thresholded model): perceived on the platform but not in the car, or
+/// perceived in both with opposite signs.
 bool is_false_cue(double felt_vehicle, double felt_platform);
 
 }  // namespace otolith::evaluation

@@ -77,10 +77,12 @@ SemicircularCanal::SemicircularCanal(const CanalParameters& p, double sample_tim
 double SemicircularCanal::step(double angular_velocity) {
   if (!with_threshold_) return linear_.step(Eigen::Matrix<double, 1, 1>(angular_velocity))(0);
   const double mechanical = mechanical_.step(Eigen::Matrix<double, 1, 1>(angular_velocity))(0);
-  return adaptation_.step(Eigen::Matrix<double, 1, 1>(dead_zone(mechanical, threshold_)))(0);
+  excess_ = dead_zone(mechanical, threshold_);
+  return adaptation_.step(Eigen::Matrix<double, 1, 1>(excess_))(0);
 }
 
 void SemicircularCanal::reset() {
+  excess_ = 0.0;
   linear_.reset();
   mechanical_.reset();
   adaptation_.reset();
@@ -106,11 +108,13 @@ double Otolith::step(double specific_force) {
   const double y = mechanical_.output(Eigen::Matrix<double, 1, 1>(specific_force))(0);
   const double y_rate = mechanical_rate_ * mechanical_.state();
   mechanical_.step(Eigen::Matrix<double, 1, 1>(specific_force));
+  excess_ = dead_zone(y, threshold_);
   const double outside = std::abs(y) > threshold_ ? 1.0 : 0.0;
   return gain_ * (tau_adapt_ * y_rate * outside + dead_zone(y, threshold_));
 }
 
 void Otolith::reset() {
+  excess_ = 0.0;
   linear_.reset();
   mechanical_.reset();
 }
@@ -131,6 +135,8 @@ Sensation VestibularSystem::step(const Vec3& specific_force, const Vec3& angular
     const auto k = static_cast<std::size_t>(i);
     s.specific_force(i) = otoliths_[k].step(deviation(i));
     s.angular_velocity(i) = canals_[k].step(angular_velocity(i));
+    s.specific_force_excess(i) = otoliths_[k].excess();
+    s.angular_velocity_excess(i) = canals_[k].excess();
   }
   return s;
 }

@@ -56,10 +56,14 @@ class SemicircularCanal {
   /// Felt angular velocity [rad/s] for the angular velocity ω [rad/s] held over the next step.
   double step(double angular_velocity);
   void reset();
+  /// With the threshold: how far the cupula's (mechanical) response exceeds the perception
+  /// threshold at the last step, signed; 0 when the rotation is not perceived.
+  double excess() const { return excess_; }
 
  private:
   bool with_threshold_ = false;
   double threshold_ = 0.0;
+  double excess_ = 0.0;
   lti::DiscreteSystem<3> linear_;
   lti::DiscreteSystem<2> mechanical_;   // T_L s / ((T_L s+1)(T_S s+1))
   lti::DiscreteSystem<1> adaptation_;   // T_A s / (T_A s + 1)
@@ -73,10 +77,13 @@ class Otolith {
   /// Felt specific force [m/s^2] for the specific force f (deviation from rest) held over the step.
   double step(double specific_force);
   void reset();
+  /// With the threshold: how far the mechanical response exceeds the threshold, signed; 0 below.
+  double excess() const { return excess_; }
 
  private:
   bool with_threshold_ = false;
   double threshold_ = 0.0;
+  double excess_ = 0.0;
   double gain_ = 0.0, tau_adapt_ = 0.0;
   lti::DiscreteSystem<2> linear_;
   lti::DiscreteSystem<2> mechanical_;   // 1 / ((τ_L s+1)(τ_S s+1))
@@ -87,6 +94,10 @@ class Otolith {
 struct Sensation {
   Vec3 specific_force = Vec3::Zero();    ///< felt specific force, deviation from rest [m/s^2]
   Vec3 angular_velocity = Vec3::Zero();  ///< felt angular velocity [rad/s]
+  /// Thresholded models only: the signed excess of the mechanical response over the perception
+  /// threshold (0: below it, not perceived). What decides whether a cue is perceived at all.
+  Vec3 specific_force_excess = Vec3::Zero();
+  Vec3 angular_velocity_excess = Vec3::Zero();
 };
 
 class VestibularSystem {

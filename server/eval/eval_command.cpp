@@ -1,8 +1,13 @@
 #include "server/eval/eval_command.hpp"
 
 #include <iostream>
+#include <map>
 #include <sstream>
 
+#include <cstdio>
+#include <fstream>
+
+#include "controllers/mpc/mpc_cueing.hpp"
 #include "controllers/vehicle/motion_csv.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "server/app/command_line.hpp"
@@ -19,17 +24,83 @@ std::vector<std::string> split_names(const std::string& list) {
   while (std::getline(s, name, ',')) names.push_back(name);
   return names;
 }
+
+// "NAME" or "NAME:param=value[:param=value...]": an algorithm with parameters overriding the
+// configuration's, e.g. mpc:reference_method=2 (so variants can be compared side by side).
+struct AlgorithmChoice {
+  std::string label, name;
+  std::map<std::string, ParameterValue> overrides;
+};
+
+AlgorithmChoice parse_choice(const std::string& text) {
+  AlgorithmChoice c;
+  c.label = text;
+  std::stringstream s(text);
+  std::getline(s, c.name, ':');
+  for (std::string item; std::getline(s, item, ':');) {
+    const auto eq = item.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw UsageError("otolith eval: '" + item + "' in '" + text + "' is not param=value");
+    const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
+    ParameterValue v;
+    std::stringstream vs(value);
+    bool numeric = true;
+    for (std::string e; std::getline(vs, e, '/');) {  // vector elements: 1/1/2 (',' separates algorithms)
+      char* end = nullptr;
+      const double d = std::strtod(e.c_str(), &end);
+      if (e.empty() || end != e.c_str() + e.size()) numeric = false;
+      v.numbers.push_back(d);
+    }
+    if (!numeric) {
+      v.numbers.clear();
+      if (value == "true" || value == "false") v.numbers.push_back(value == "true" ? 1.0 : 0.0);
+      else v.choice = value;
+    }
+    c.overrides[key] = v;
+  }
+  return c;
+}
+
+std::unique_ptr<cueing::MotionCueingAlgorithm> configured_choice(const ServerConfig& config, const AlgorithmChoice& c) {
+  if (c.overrides.empty()) return make_configured_algorithm(config, c.name);
+  auto algorithm = cueing::make_algorithm(c.name);
+  std::map<std::string, ParameterValue> values = config.algorithm_parameters.at(c.name).all();
+  for (const auto& [k, v] : c.overrides) values[k] = v;
+  try {
+    algorithm->configure(config.context, ParameterValues::resolve(algorithm->parameter_specs(), values));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError("otolith eval: " + c.label + ": " + e.what());
+  }
+  return algorithm;
+}
+
+void write_vector(std::FILE* out, const char* key, const Eigen::VectorXd& v) {
+  std::fprintf(out, "\"%s\":[", key);
+  for (Eigen::Index i = 0; i < v.size(); ++i) std::fprintf(out, i ? ",%.17g" : "%.17g", v(i));
+  std::fprintf(out, "],");
+}
+void write_matrix(std::FILE* out, const char* key, const Eigen::MatrixXd& m) {
+  std::fprintf(out, "\"%s\":[", key);
+  bool first = true;
+  for (Eigen::Index r = 0; r < m.rows(); ++r)
+    for (Eigen::Index c = 0; c < m.cols(); ++c) {
+      std::fprintf(out, first ? "%.17g" : ",%.17g", m(r, c));
+      first = false;
+    }
+  std::fprintf(out, "],");
+}
 }  // namespace
 
 int run_eval(const std::vector<std::string>& args, const std::string& default_config) {
   const std::vector<OptionSpec> specs = {
       {"--scenario", true, "built-in scenario (see otolith scenarios)"},
       {"--csv", true, "recorded vehicle motion (interfaces.md §3), resampled to the loop rate"},
-      {"--algorithm", true, "algorithm(s) to compare, comma-separated (see otolith algorithms)"},
+      {"--algorithm", true, "algorithm(s) to compare, comma-separated; NAME:param=value[:...] overrides parameters (vectors as a/b/c)"},
       {"--config", true, "configuration file (default: " + default_config + ")"},
       {"--json", false, "print the results as JSON (interfaces.md §4) instead of the table"},
       {"--samples-out", true, "write every sample of every algorithm to this CSV"},
       {"--report", true, "write a self-contained HTML report with the plots"},
+      {"--dump-qp", true, "write every MPC QP solved to this file, one JSON object per line"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("eval", args, specs);
   if (o.has("--help")) {
@@ -44,8 +115,10 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   if (o.has("--scenario") == o.has("--csv"))
     throw UsageError("otolith eval: give exactly one of --scenario NAME or --csv FILE");
   if (!o.has("--algorithm")) throw UsageError("otolith eval: --algorithm NAME[,NAME...] is required");
-  const auto names = split_names(o.get("--algorithm"));
-  for (const auto& n : names) {
+  std::vector<AlgorithmChoice> choices;
+  for (const auto& text : split_names(o.get("--algorithm"))) choices.push_back(parse_choice(text));
+  for (const auto& choice : choices) {
+    const std::string& n = choice.name;
     bool known = false;
     for (const auto& k : cueing::algorithm_names()) known = known || k == n;
     if (!known) {
@@ -75,8 +148,33 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   settings.context = config.context;
   settings.engine = config.engine;
   settings.simulator_head_offset_m = config.simulator_head_offset_m;
-  for (const auto& name : names)
-    run.results.push_back(evaluation::evaluate(run.motion, make_configured_algorithm(config, name), settings));
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> dump(nullptr, &std::fclose);
+  if (o.has("--dump-qp")) {
+    dump.reset(std::fopen(o.get("--dump-qp").c_str(), "w"));
+    if (!dump) throw UsageError("otolith eval: " + o.get("--dump-qp") + ": cannot be written");
+  }
+  for (const auto& choice : choices) {
+    auto algorithm = configured_choice(config, choice);
+    if (auto* mpc = dynamic_cast<mpc::MpcCueing*>(algorithm.get()); mpc != nullptr && dump) {
+      std::FILE* out = dump.get();
+      mpc->set_qp_observer([out, label = choice.label](const mpc::QpRecord& q) {
+        std::fprintf(out, "{\"algorithm\":\"%s\",\"n\":%d,\"m\":%d,", label.c_str(),
+                     static_cast<int>(q.hessian->rows()), static_cast<int>(q.constraint_matrix->rows()));
+        write_matrix(out, "H", *q.hessian);
+        write_vector(out, "f", *q.linear_term);
+        write_matrix(out, "A", *q.constraint_matrix);
+        write_vector(out, "lbA", *q.constraint_lower);
+        write_vector(out, "ubA", *q.constraint_upper);
+        write_vector(out, "lb", *q.lower_bounds);
+        write_vector(out, "ub", *q.upper_bounds);
+        write_vector(out, "x", *q.solution);
+        std::fprintf(out, "\"status\":\"%s\",\"iterations\":%d,\"solve_time_us\":%.3f}\n",
+                     qp::to_string(q.info.status), q.info.iterations, q.info.solve_time_s * 1e6);
+      });
+    }
+    run.results.push_back(evaluation::evaluate(run.motion, std::move(algorithm), settings));
+    run.results.back().algorithm = choice.label;
+  }
 
   if (o.has("--samples-out")) write_samples_csv(o.get("--samples-out"), run);
   if (o.has("--report")) write_html_report(o.get("--report"), run);

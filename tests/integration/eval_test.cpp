@@ -209,3 +209,54 @@ TEST(Eval, RecordedCsvIsEvaluatedLikeAScenario) {
   EXPECT_GT(j["results"][0]["workspace"]["x"]["position"].get<double>(), 0.05);
   EXPECT_GT(j["results"][0]["workspace"]["pitch"]["position"].get<double>(), 0.1);
 }
+
+TEST(Eval, MpcFeelsCloserToTheCarThanTheClassicalWashoutOnTheThesisScenarios) {
+  // The thesis' result [T §4.7]: lower felt-force error on f_x and f_y, more of the surge and
+  // sway workspace, no violation.
+  for (const std::string scenario : {"thesis-lane-change-brake", "thesis-accelerate-lane-change-brake"}) {
+    const auto j = nlohmann::json::parse(
+        run_eval({"--scenario", scenario, "--algorithm", "classical,mpc", "--json"}, "fidelity-" + scenario));
+    const auto& classical = j["results"][0];
+    const auto& mpc = j["results"][1];
+    ASSERT_EQ(mpc["algorithm"], "mpc");
+    for (const char* ch : {"f_x", "f_y"})
+      EXPECT_LT(mpc["channels"][ch]["rmse"].get<double>(), classical["channels"][ch]["rmse"].get<double>())
+          << scenario << " " << ch;
+    for (const char* dof : {"x", "y", "roll"})
+      EXPECT_GT(mpc["workspace"][dof]["position"].get<double>(), classical["workspace"][dof]["position"].get<double>())
+          << scenario << " " << dof;
+    EXPECT_EQ(mpc["violations"], 0);
+    EXPECT_EQ(mpc["limiter_active_samples"], 0);
+  }
+}
+
+TEST(Eval, DumpQpWritesEverySolvedQpAsJsonLines) {
+  const std::string dump = temp_path("qp.jsonl");
+  run_eval({"--scenario", "thesis-lane-change-brake", "--algorithm", "mpc", "--dump-qp", dump}, "dump");
+  std::ifstream in(dump);
+  std::string line;
+  int lines = 0;
+  while (std::getline(in, line)) {
+    const auto q = nlohmann::json::parse(line);
+    const int n = q["n"], m = q["m"];
+    ASSERT_EQ(q["H"].size(), static_cast<std::size_t>(n * n));
+    ASSERT_EQ(q["A"].size(), static_cast<std::size_t>(m * n));
+    ASSERT_EQ(q["f"].size(), static_cast<std::size_t>(n));
+    ASSERT_EQ(q["lbA"].size(), static_cast<std::size_t>(m));
+    ASSERT_EQ(q["x"].size(), static_cast<std::size_t>(n));
+    ASSERT_EQ(q["status"], "solved");
+    // The solution satisfies its own constraints.
+    for (int r = 0; r < m; ++r) {
+      double ax = 0.0;
+      for (int c = 0; c < n; ++c) ax += q["A"][r * n + c].get<double>() * q["x"][c].get<double>();
+      ASSERT_GE(ax, q["lbA"][r].get<double>() - 1e-6);
+      ASSERT_LE(ax, q["ubA"][r].get<double>() + 1e-6);
+    }
+    for (int c = 0; c < n; ++c) {
+      ASSERT_GE(q["x"][c].get<double>(), q["lb"][c].get<double>() - 1e-9);
+      ASSERT_LE(q["x"][c].get<double>(), q["ub"][c].get<double>() + 1e-9);
+    }
+    ++lines;
+  }
+  EXPECT_EQ(lines, 201);  // samples t = 0 … 10 s at 100 Hz: an MPC step every 5th, the first at t = 0
+}

@@ -1,0 +1,314 @@
+#include "controllers/adaptive/adaptive_washout.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace otolith::cueing {
+namespace {
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
+                               std::string unit, std::string description) {
+  ParameterSpec s = number_parameter(std::move(name), 0.0, min, max, std::move(unit),
+                                     std::move(description));
+  s.type = ParameterType::kVector;
+  s.size = value.size();
+  s.default_value = std::move(value);
+  return s;
+}
+
+Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
+Eigen::Vector2d vec2(const std::vector<double>& v) { return {v[0], v[1]}; }
+
+template <int N>
+void check_interval(const char* name, const Eigen::Matrix<double, N, 1>& lo,
+                    const Eigen::Matrix<double, N, 1>& nominal,
+                    const Eigen::Matrix<double, N, 1>& hi) {
+  for (int i = 0; i < N; ++i)
+    if (!(lo(i) <= nominal(i) && nominal(i) <= hi(i)))
+      throw ParameterError(name, "the nominal gain must lie inside [min, max]");
+}
+}  // namespace
+
+// Defaults: chosen with evaluation::evaluate on every built-in scenario (the tests repeat the
+// check), see config/otolith.yaml for the reasoning per parameter.
+const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
+  static const std::vector<ParameterSpec> kSpecs = {
+      vector_parameter("specific_force_scale", {0.6, 0.6, 0.5}, 0.0, 2.0, "-",
+                       "gain on the vehicle's specific force (x, y, z − g) before the filter"),
+      vector_parameter("specific_force_limit_m_s2", {5.0, 5.0, 3.0}, 0.0, 50.0, "m/s^2",
+                       "saturation of the scaled specific force (x, y, z)"),
+      vector_parameter("angular_velocity_scale", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
+                       "gain on the vehicle's body rates (roll, pitch, yaw)"),
+      vector_parameter("angular_velocity_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
+                       "saturation of the scaled body rates (roll, pitch, yaw)"),
+      vector_parameter("translation_damping_1_s", {7.0, 6.0, 6.0}, 0.01, 100.0, "1/s",
+                       "d: ẍ = p f − d ẋ − e x (x, y, z)"),
+      vector_parameter("translation_stiffness_1_s2", {12.0, 9.0, 9.0}, 0.01, 1000.0, "1/s^2",
+                       "e: ẍ = p f − d ẋ − e x (x, y, z)"),
+      vector_parameter("tilt_washout_1_s", {0.5, 0.5}, 0.0, 10.0, "1/s",
+                       "e_θ (pitch, roll): first-order return of the tilt; 0 = the standard form"),
+      number_parameter("yaw_washout_1_s", 0.5, 0.0, 10.0, "1/s", "e_ψ: ψ̇ = p_ψ ω − e_ψ ψ"),
+      vector_parameter("translation_gain", {0.25, 0.3, 0.3}, 0.0, 2.0, "-",
+                       "nominal p_x, p_y, p_z (p₀)"),
+      vector_parameter("translation_gain_min", {0.0, 0.0, 0.0}, 0.0, 2.0, "-",
+                       "lower bound of p_x, p_y, p_z"),
+      vector_parameter("translation_gain_max", {0.6, 0.6, 0.6}, 0.0, 2.0, "-",
+                       "upper bound of p_x, p_y, p_z"),
+      vector_parameter("rotation_gain", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
+                       "nominal p_φ, p_θ, p_ψ (p₀) on the body rates"),
+      vector_parameter("rotation_gain_min", {0.0, 0.0, 0.0}, 0.0, 2.0, "-",
+                       "lower bound of p_φ, p_θ, p_ψ"),
+      vector_parameter("rotation_gain_max", {1.0, 1.0, 1.0}, 0.0, 2.0, "-",
+                       "upper bound of p_φ, p_θ, p_ψ"),
+      vector_parameter("tilt_gain", {0.05, 0.05}, 0.0, 1.0, "rad/s/(m/s^2)",
+                       "nominal p_xθ, p_yφ: e_θ/g makes the sustained tilt f/g"),
+      vector_parameter("tilt_gain_min", {0.0, 0.0}, 0.0, 1.0, "rad/s/(m/s^2)",
+                       "lower bound of p_xθ, p_yφ"),
+      vector_parameter("tilt_gain_max", {0.055, 0.055}, 0.0, 1.0, "rad/s/(m/s^2)",
+                       "upper bound of p_xθ, p_yφ"),
+      vector_parameter("tilt_rate_error_weight", {1.0, 1.0}, 0.0, 1e6, "(m/s^2)^2/(rad/s)^2",
+                       "W_θ (pitch, roll): weight of the rotation-rate error against f error"),
+      vector_parameter("velocity_weight", {1.0, 1.0, 1.0}, 0.0, 1e6, "1/s^2",
+                       "b: weight of the platform velocity in J (x, y, z)"),
+      vector_parameter("displacement_weight", {10.0, 10.0, 10.0}, 0.0, 1e6, "1/s^4",
+                       "c: weight of the platform displacement in J (x, y, z)"),
+      number_parameter("yaw_angle_weight", 1.0, 0.0, 1e6, "1/s^2",
+                       "weight of the yaw angle in the yaw channel's J"),
+      number_parameter("gain_return_weight", 1.0, 0.0, 1e6, "-",
+                       "W_p: pulls every gain back toward its nominal value"),
+      vector_parameter("translation_adaptation_rate", {0.5, 0.5, 0.5}, 0.0, 1e3, "-",
+                       "G of p_x, p_y, p_z (steepest descent step)"),
+      vector_parameter("rotation_adaptation_rate", {0.5, 0.5, 0.5}, 0.0, 1e3, "-",
+                       "G of p_φ, p_θ, p_ψ"),
+      vector_parameter("tilt_adaptation_rate", {0.001, 0.001}, 0.0, 1e3, "-",
+                       "G of p_xθ, p_yφ"),
+      vector_parameter("tilt_rate_limit_deg_s", {2.5, 2.0}, 0.0, 30.0, "deg/s",
+                       "tilt rate limit (pitch, roll): ~68 % of the canal thresholds [T Table "
+                       "3.1], so a tilt reversal is not felt"),
+      vector_parameter("tilt_angle_limit_deg", {13.0, 13.0}, 0.0, 30.0, "deg",
+                       "largest tilt (pitch, roll): g(1 − cos 13°) < 0.28 m/s², the z-otolith "
+                       "threshold"),
+      vector_parameter("tilt_acceleration_limit_deg_s2", {10.0, 10.0}, 0.1, 500.0, "deg/s^2",
+                       "tilt acceleration limit (pitch, roll): the tilt rate changes smoothly"),
+      number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
+                       "limit on the change of the commanded yaw rate"),
+  };
+  return kSpecs;
+}
+
+AdaptiveWashout::AdaptiveWashout() = default;
+
+const std::vector<ParameterSpec>& AdaptiveWashout::parameter_specs() const { return specs(); }
+
+void AdaptiveWashout::configure(const CueingContext& context, const ParameterValues& p) {
+  configured_ = false;
+  dt_ = context.sample_time_s;
+  force_scale_ = vec3(p.vector("specific_force_scale"));
+  force_limit_ = vec3(p.vector("specific_force_limit_m_s2"));
+  rate_scale_ = vec3(p.vector("angular_velocity_scale"));
+  rate_limit_ = vec3(p.vector("angular_velocity_limit_deg_s")) * kDeg;
+  const Eigen::Vector3d d = vec3(p.vector("translation_damping_1_s"));
+  const Eigen::Vector3d e = vec3(p.vector("translation_stiffness_1_s2"));
+  for (int i = 0; i < 3; ++i) {
+    // The constant-acceleration step is stable for d > e·dt/2 (det of its matrix 1 − d·dt + e·dt²/2).
+    if (!(d(i) > 0.5 * e(i) * dt_ && e(i) * dt_ * dt_ < 1.0))
+      throw ParameterError("translation_damping_1_s",
+                           "too little damping for the stiffness at this sample time");
+    translation_[static_cast<std::size_t>(i)].damping = d(i);
+    translation_[static_cast<std::size_t>(i)].stiffness = e(i);
+  }
+  nominal_ = {vec3(p.vector("translation_gain")), vec3(p.vector("rotation_gain")),
+              vec2(p.vector("tilt_gain"))};
+  gain_min_ = {vec3(p.vector("translation_gain_min")), vec3(p.vector("rotation_gain_min")),
+               vec2(p.vector("tilt_gain_min"))};
+  gain_max_ = {vec3(p.vector("translation_gain_max")), vec3(p.vector("rotation_gain_max")),
+               vec2(p.vector("tilt_gain_max"))};
+  check_interval<3>("translation_gain", gain_min_.translation, nominal_.translation,
+                    gain_max_.translation);
+  check_interval<3>("rotation_gain", gain_min_.rotation, nominal_.rotation, gain_max_.rotation);
+  check_interval<2>("tilt_gain", gain_min_.tilt, nominal_.tilt, gain_max_.tilt);
+
+  const Eigen::Vector2d w_theta = vec2(p.vector("tilt_rate_error_weight"));  // (pitch, roll)
+  const Eigen::Vector3d b = vec3(p.vector("velocity_weight"));
+  const Eigen::Vector3d c = vec3(p.vector("displacement_weight"));
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    weights_[i] = {i < 2 ? w_theta(k) : 0.0, b(k), c(k)};
+  }
+  const auto& washout = p.vector("tilt_washout_1_s");
+  const auto& rate = p.vector("tilt_rate_limit_deg_s");
+  const auto& angle = p.vector("tilt_angle_limit_deg");
+  const auto& acceleration = p.vector("tilt_acceleration_limit_deg_s2");
+  const Dof dofs[2] = {Dof::kPitch, Dof::kRoll};
+  for (std::size_t k = 0; k < 2; ++k) {
+    Tilt& t = tilt_[k];
+    const platform::DofLimits& l = context.limits[dofs[k]];
+    t.washout = washout[k];
+    t.sign = k == 0 ? 1.0 : -1.0;  // f_x = ẍ + gθ, f_y = ÿ − gφ [T eq. 3.14]
+    t.rate_limit = std::min(rate[k] * kDeg, l.velocity);
+    t.acceleration_limit = std::min(acceleration[k] * kDeg, l.acceleration);
+    t.angle_max = std::min(angle[k] * kDeg, l.position_max);
+    t.angle_min = std::max(-angle[k] * kDeg, l.position_min);
+  }
+  yaw_washout_ = p.number("yaw_washout_1_s");
+  yaw_angle_weight_ = p.number("yaw_angle_weight");
+  yaw_acceleration_limit_ = std::min(p.number("yaw_acceleration_limit_deg_s2") * kDeg,
+                                     context.limits[Dof::kYaw].acceleration);
+  gain_return_weight_ = p.number("gain_return_weight");
+  translation_rate_ = vec3(p.vector("translation_adaptation_rate"));
+  rotation_rate_ = vec3(p.vector("rotation_adaptation_rate"));
+  tilt_rate_ = vec2(p.vector("tilt_adaptation_rate"));
+  configured_ = true;
+  activate(PlatformState{}, CueInput{});
+}
+
+void AdaptiveWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& force,
+                                    Eigen::Vector3d& rate) const {
+  const Eigen::Vector3d f_dev = input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity);
+  force = force_scale_.cwiseProduct(f_dev).cwiseMax(-force_limit_).cwiseMin(force_limit_);
+  rate = rate_scale_.cwiseProduct(input.angular_velocity).cwiseMax(-rate_limit_).cwiseMin(rate_limit_);
+}
+
+void AdaptiveWashout::activate(const PlatformState& current, const CueInput& input) {
+  (void)input;
+  gains_ = nominal_;
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    Translation& t = translation_[i];
+    t.x = current.pose(e);
+    t.v = current.velocity(e);
+    t.sx = t.sv = 0.0;
+  }
+  const Eigen::Index rotation[2] = {4, 3};
+  for (std::size_t k = 0; k < 2; ++k) {
+    Tilt& t = tilt_[k];
+    t.angle = current.pose(rotation[k]);
+    t.rate = std::clamp(current.velocity(rotation[k]), -t.rate_limit, t.rate_limit);
+    t.s_rotation = t.s_tilt = 0.0;
+  }
+  yaw_angle_ = current.pose(5);
+  yaw_rate_ = current.velocity(5);
+  yaw_sensitivity_ = 0.0;
+  cost_ = 0.0;
+}
+
+// Steepest descent with the W_p pull toward p₀ taken implicitly (stable for any G·W_p·dt).
+double AdaptiveWashout::adapt(double p, double gradient, double p0, double rate, double lo,
+                              double hi) const {
+  const double g_dt = rate * dt_;
+  const double next = (p + g_dt * (gain_return_weight_ * p0 - gradient)) /
+                      (1.0 + g_dt * gain_return_weight_);
+  return std::clamp(next, lo, hi);
+}
+
+StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformState& command) {
+  if (!configured_ || std::abs(dt - dt_) > 1e-9 * dt_) return StepResult::kError;
+  Eigen::Vector3d force, rate;
+  scaled_inputs(input, force, rate);
+  if (!force.allFinite() || !rate.allFinite()) return StepResult::kError;
+  double cost = 0.0;
+
+  // Translations (x, y, z); the accelerations also enter the coupled channels' felt force.
+  Eigen::Vector3d acceleration, sensitivity_acceleration;
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    Translation& t = translation_[i];
+    acceleration(k) = gains_.translation(k) * force(k) - t.damping * t.v - t.stiffness * t.x;
+    sensitivity_acceleration(k) = force(k) - t.damping * t.sv - t.stiffness * t.sx;
+  }
+
+  // Coupled channels: 0 surge/pitch (f_x, ω_y), 1 sway/roll (f_y, ω_x).
+  const Eigen::Index rotation_dof[2] = {4, 3};
+  const Eigen::Index rate_axis[2] = {1, 0};
+  for (std::size_t c = 0; c < 2; ++c) {
+    const auto k = static_cast<Eigen::Index>(c);
+    Tilt& t = tilt_[c];
+    Translation& tr = translation_[c];
+    const Weights& w = weights_[c];
+    const double f = force(k), omega = rate(rate_axis[c]);
+    const double p_rot = gains_.rotation(rate_axis[c]), p_tilt = gains_.tilt(k);
+    const double desired = p_rot * omega + t.sign * p_tilt * f - t.washout * t.angle;
+    // The felt errors of this step and the gradients of J [T §3.1.2.2].
+    const double felt_error = f - (acceleration(k) + t.sign * kGravity * t.angle);
+    const double rate_error = omega - desired;
+    cost += 0.5 * felt_error * felt_error + 0.5 * w.rate_error * rate_error * rate_error +
+            0.5 * w.velocity * tr.v * tr.v + 0.5 * w.displacement * tr.x * tr.x;
+    const double grad_translation = -felt_error * sensitivity_acceleration(k) +
+                                    w.velocity * tr.v * tr.sv + w.displacement * tr.x * tr.sx;
+    const double grad_rotation = -felt_error * t.sign * kGravity * t.s_rotation -
+                                 w.rate_error * rate_error * (omega - t.washout * t.s_rotation);
+    const double grad_tilt = -felt_error * t.sign * kGravity * t.s_tilt -
+                             w.rate_error * rate_error * (t.sign * f - t.washout * t.s_tilt);
+
+    // Tilt: below the canal threshold, slow enough near the angle limit to stop there.
+    const double up = std::sqrt(2.0 * t.acceleration_limit * std::max(0.0, t.angle_max - t.angle));
+    const double down = -std::sqrt(2.0 * t.acceleration_limit * std::max(0.0, t.angle - t.angle_min));
+    double r = std::clamp(desired, std::max(-t.rate_limit, down), std::min(t.rate_limit, up));
+    r = std::clamp(r, t.rate - t.acceleration_limit * dt, t.rate + t.acceleration_limit * dt);
+    const double angle = t.angle + 0.5 * (t.rate + r) * dt;
+    command.pose(rotation_dof[c]) = angle;
+    command.velocity(rotation_dof[c]) = r;
+    command.acceleration(rotation_dof[c]) = (r - t.rate) / dt;
+    t.s_rotation += dt * (omega - t.washout * t.s_rotation);
+    t.s_tilt += dt * (t.sign * f - t.washout * t.s_tilt);
+    t.angle = angle;
+    t.rate = r;
+
+    gains_.translation(k) = adapt(gains_.translation(k), grad_translation, nominal_.translation(k),
+                                  translation_rate_(k), gain_min_.translation(k),
+                                  gain_max_.translation(k));
+    gains_.rotation(rate_axis[c]) =
+        adapt(p_rot, grad_rotation, nominal_.rotation(rate_axis[c]), rotation_rate_(rate_axis[c]),
+              gain_min_.rotation(rate_axis[c]), gain_max_.rotation(rate_axis[c]));
+    gains_.tilt(k) = adapt(p_tilt, grad_tilt, nominal_.tilt(k), tilt_rate_(k), gain_min_.tilt(k),
+                           gain_max_.tilt(k));
+  }
+  {  // heave: the felt force is the platform's own acceleration
+    const Translation& tr = translation_[2];
+    const Weights& w = weights_[2];
+    const double felt_error = force(2) - acceleration(2);
+    cost += 0.5 * felt_error * felt_error + 0.5 * w.velocity * tr.v * tr.v +
+            0.5 * w.displacement * tr.x * tr.x;
+    const double gradient = -felt_error * sensitivity_acceleration(2) +
+                            w.velocity * tr.v * tr.sv + w.displacement * tr.x * tr.sx;
+    gains_.translation(2) = adapt(gains_.translation(2), gradient, nominal_.translation(2),
+                                  translation_rate_(2), gain_min_.translation(2),
+                                  gain_max_.translation(2));
+  }
+  // Advance the translations (the gains adapted above act from the next step).
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    Translation& t = translation_[i];
+    t.x += t.v * dt + 0.5 * acceleration(k) * dt * dt;
+    t.v += acceleration(k) * dt;
+    t.sx += t.sv * dt + 0.5 * sensitivity_acceleration(k) * dt * dt;
+    t.sv += sensitivity_acceleration(k) * dt;
+    command.pose(k) = t.x;
+    command.velocity(k) = t.v;
+    command.acceleration(k) = acceleration(k);
+  }
+  {  // yaw
+    const double omega = rate(2), p_yaw = gains_.rotation(2);
+    const double desired = p_yaw * omega - yaw_washout_ * yaw_angle_;
+    const double rate_error = omega - desired;
+    cost += 0.5 * rate_error * rate_error + 0.5 * yaw_angle_weight_ * yaw_angle_ * yaw_angle_;
+    const double gradient = -rate_error * (omega - yaw_washout_ * yaw_sensitivity_) +
+                            yaw_angle_weight_ * yaw_angle_ * yaw_sensitivity_;
+    const double change = yaw_acceleration_limit_ * dt;
+    const double r = std::clamp(desired, yaw_rate_ - change, yaw_rate_ + change);
+    const double angle = yaw_angle_ + 0.5 * (yaw_rate_ + r) * dt;
+    command.pose(5) = angle;
+    command.velocity(5) = r;
+    command.acceleration(5) = (r - yaw_rate_) / dt;
+    yaw_sensitivity_ += dt * (omega - yaw_washout_ * yaw_sensitivity_);
+    yaw_angle_ = angle;
+    yaw_rate_ = r;
+    gains_.rotation(2) = adapt(p_yaw, gradient, nominal_.rotation(2), rotation_rate_(2),
+                               gain_min_.rotation(2), gain_max_.rotation(2));
+  }
+  cost_ = cost;
+  return command.all_finite() ? StepResult::kOk : StepResult::kError;
+}
+
+}  // namespace otolith::cueing

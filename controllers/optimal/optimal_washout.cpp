@@ -1,0 +1,399 @@
+#include "controllers/optimal/optimal_washout.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "controllers/lti/discretize.hpp"
+
+namespace otolith::cueing {
+namespace {
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+using Eigen::MatrixXd;
+
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
+                               std::string unit, std::string description) {
+  ParameterSpec s = number_parameter(std::move(name), 0.0, min, max, std::move(unit),
+                                     std::move(description));
+  s.type = ParameterType::kVector;
+  s.size = value.size();
+  s.default_value = std::move(value);
+  return s;
+}
+
+Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
+
+// One vestibular sensor of a channel's error model: which platform signal it compares with which
+// vehicle input. The platform signal is platform_row·x_d + input_row·u_s.
+struct Sensor {
+  lti::StateSpaceMatrices model;
+  int vehicle_input;
+  Eigen::RowVectorXd platform_row, input_row;
+};
+}  // namespace
+
+namespace lq {
+
+ChannelDesign design_channel(ChannelKind kind, const ChannelWeights& w,
+                             const vestibular::VestibularParameters& p, double dt) {
+  std::vector<Sensor> sensors;
+  MatrixXd a_d, b_d;  // platform states x_d
+  const bool coupled = kind == ChannelKind::kSurgePitch || kind == ChannelKind::kSwayRoll;
+  if (coupled) {
+    // x_d = (∫x, x, ẋ, θ), u = (ẍ, θ̇); f_s = ẍ + s·gθ with s = +1 pitch, −1 roll [T eq. 3.14].
+    const bool surge = kind == ChannelKind::kSurgePitch;
+    const double sign = surge ? 1.0 : -1.0;
+    a_d = MatrixXd::Zero(4, 4);
+    a_d(0, 1) = 1.0;
+    a_d(1, 2) = 1.0;
+    b_d = MatrixXd::Zero(4, 2);
+    b_d(2, 0) = 1.0;
+    b_d(3, 1) = 1.0;
+    Sensor otolith{vestibular::otolith_state_space(p.otolith[surge ? 0 : 1]), 0,
+                   Eigen::RowVectorXd::Zero(4), Eigen::RowVectorXd::Zero(2)};
+    otolith.platform_row(3) = sign * kGravity;
+    otolith.input_row(0) = 1.0;
+    Sensor canal{vestibular::canal_state_space(p.canal[surge ? 1 : 0]), 1,
+                 Eigen::RowVectorXd::Zero(4), Eigen::RowVectorXd::Zero(2)};
+    canal.input_row(1) = 1.0;
+    sensors = {otolith, canal};
+  } else if (kind == ChannelKind::kHeave) {
+    // x_d = (∫z, z, ż), u = z̈; the z otolith sees the deviation from 1 g [T §3.2.4.2].
+    a_d = MatrixXd::Zero(3, 3);
+    a_d(0, 1) = 1.0;
+    a_d(1, 2) = 1.0;
+    b_d = MatrixXd::Zero(3, 1);
+    b_d(2, 0) = 1.0;
+    Sensor otolith{vestibular::otolith_state_space(p.otolith[2]), 0, Eigen::RowVectorXd::Zero(3),
+                   Eigen::RowVectorXd::Ones(1)};
+    sensors = {otolith};
+  } else {
+    // x_d = (∫ψ, ψ), u = ψ̇.
+    a_d = MatrixXd::Zero(2, 2);
+    a_d(0, 1) = 1.0;
+    b_d = MatrixXd::Zero(2, 1);
+    b_d(1, 0) = 1.0;
+    Sensor canal{vestibular::canal_state_space(p.canal[2]), 0, Eigen::RowVectorXd::Zero(2),
+                 Eigen::RowVectorXd::Ones(1)};
+    sensors = {canal};
+  }
+  const auto nd = static_cast<int>(a_d.rows());
+  const auto m = static_cast<int>(b_d.cols());
+  const auto nv = static_cast<int>(w.noise_bandwidth_rad_s.size());
+  int ne = 0;
+  for (const auto& s : sensors) ne += static_cast<int>(s.model.a.rows());
+  const int n = ne + nd + nv;
+  if (static_cast<int>(w.sensation.size()) != static_cast<int>(sensors.size()) ||
+      static_cast<int>(w.platform.size()) != nd || static_cast<int>(w.input.size()) != m)
+    throw std::invalid_argument("optimal washout: channel weight sizes do not match the model");
+
+  // Continuous augmented model x = (x_e, x_d, x_n) and sensation error e = C̄x + D̄u.
+  MatrixXd a = MatrixXd::Zero(n, n), b = MatrixXd::Zero(n, m);
+  MatrixXd c_e = MatrixXd::Zero(static_cast<Eigen::Index>(sensors.size()), n);
+  MatrixXd d_e = MatrixXd::Zero(c_e.rows(), m);
+  int offset = 0;
+  for (std::size_t j = 0; j < sensors.size(); ++j) {
+    const Sensor& s = sensors[j];
+    const auto ns = static_cast<int>(s.model.a.rows());
+    const int vehicle = ne + nd + s.vehicle_input;
+    a.block(offset, offset, ns, ns) = s.model.a;
+    a.block(offset, ne, ns, nd) += s.model.b * s.platform_row;
+    b.block(offset, 0, ns, m) += s.model.b * s.input_row;
+    a.block(offset, vehicle, ns, 1) -= s.model.b;
+    const double dv = s.model.d(0, 0);
+    const auto row = static_cast<Eigen::Index>(j);
+    c_e.block(row, offset, 1, ns) = s.model.c;
+    c_e.block(row, ne, 1, nd) += dv * s.platform_row;
+    c_e(row, vehicle) -= dv;
+    d_e.row(row) = dv * s.input_row;
+    offset += ns;
+  }
+  a.block(ne, ne, nd, nd) = a_d;
+  b.block(ne, 0, nd, m) = b_d;
+  for (int i = 0; i < nv; ++i)
+    a(ne + nd + i, ne + nd + i) = -w.noise_bandwidth_rad_s[static_cast<std::size_t>(i)];
+
+  // Continuous cost weights on (x, u), the sensation part and the R_d part.
+  const Eigen::VectorXd q_diag = Eigen::Map<const Eigen::VectorXd>(
+      w.sensation.data(), static_cast<Eigen::Index>(w.sensation.size()));
+  const MatrixXd q = q_diag.asDiagonal();
+  MatrixXd w_sensation = MatrixXd::Zero(n + m, n + m), w_platform = MatrixXd::Zero(n + m, n + m);
+  w_sensation.topLeftCorner(n, n) = c_e.transpose() * q * c_e;
+  w_sensation.topRightCorner(n, m) = c_e.transpose() * q * d_e;
+  w_sensation.bottomLeftCorner(m, n) = d_e.transpose() * q * c_e;
+  w_sensation.bottomRightCorner(m, m) = d_e.transpose() * q * d_e;
+  for (int i = 0; i < m; ++i) w_sensation(n + i, n + i) += w.input[static_cast<std::size_t>(i)];
+  for (int i = 0; i < nd; ++i) w_platform(ne + i, ne + i) = w.platform[static_cast<std::size_t>(i)];
+
+  // Exact sampling of dynamics and cost with u held (Van Loan 1978): with M = [[A, B], [0, 0]],
+  // exp([[−Mᵀ, W], [0, M]]·T) = [[·, F12], [0, F22]], F22 = e^{MT}, W_d = F22ᵀ·F12.
+  MatrixXd mc = MatrixXd::Zero(n + m, n + m);
+  mc.topLeftCorner(n, n) = a;
+  mc.topRightCorner(n, m) = b;
+  auto sampled = [&](const MatrixXd& weight, MatrixXd& f22) {
+    const int k = n + m;
+    MatrixXd big = MatrixXd::Zero(2 * k, 2 * k);
+    big.topLeftCorner(k, k) = -mc.transpose();
+    big.topRightCorner(k, k) = weight;
+    big.bottomRightCorner(k, k) = mc;
+    const MatrixXd e = lti::matrix_exponential(big * dt);
+    f22 = e.bottomRightCorner(k, k);
+    const MatrixXd wd = f22.transpose() * e.topRightCorner(k, k);
+    return MatrixXd(0.5 * (wd + wd.transpose()));
+  };
+  MatrixXd f22;
+  const MatrixXd ws = sampled(w_sensation, f22);
+  const MatrixXd wp = sampled(w_platform, f22);
+
+  ChannelDesign d;
+  d.error_states = ne;
+  d.platform_states = nd;
+  d.vehicle_inputs = nv;
+  d.a = f22.topLeftCorner(n, n);
+  d.b = f22.topRightCorner(n, m);
+  d.q_sensation = ws.topLeftCorner(n, n);
+  d.s_sensation = ws.topRightCorner(n, m);
+  d.r_sensation = ws.bottomRightCorner(m, m);
+  d.q_platform = wp.topLeftCorner(n, n);
+  d.s_platform = wp.topRightCorner(n, m);
+  d.r_platform = wp.bottomRightCorner(m, m);
+
+  // The plant (x_e, x_d) with the vehicle signal as a second, exogenous input held over the step.
+  const int np = ne + nd;
+  lti::StateSpaceMatrices plant;
+  plant.a = a.topLeftCorner(np, np);
+  plant.b = MatrixXd(np, m + nv);
+  plant.b << b.topRows(np), a.topRightCorner(np, nv);
+  plant.c = MatrixXd::Identity(np, np);
+  plant.d = MatrixXd::Zero(np, m + nv);
+  const lti::StateSpaceMatrices discrete = lti::discretize_zoh(plant, dt);
+  d.phi = discrete.a;
+  d.gamma_input = discrete.b.leftCols(m);
+  d.gamma_vehicle = discrete.b.rightCols(nv);
+  return d;
+}
+
+riccati::RiccatiSolution solve_channel(const ChannelDesign& d, double alpha, double tolerance) {
+  const double scale = 1.0 + alpha;
+  return riccati::solve_discrete(d.a, d.b, d.q_sensation + scale * d.q_platform,
+                                 d.r_sensation + scale * d.r_platform,
+                                 d.s_sensation + scale * d.s_platform, tolerance);
+}
+
+}  // namespace lq
+
+// Defaults: chosen with evaluation::evaluate on every built-in scenario (the tests repeat the
+// check): the largest sensation weights for which the safety limiter never acts and every
+// displacement, velocity and acceleration stays under ~90 % of its limit; see config/otolith.yaml.
+const std::vector<ParameterSpec>& OptimalWashout::specs() {
+  static const std::vector<ParameterSpec> kSpecs = {
+      vector_parameter("specific_force_scale", {0.6, 0.6, 0.5}, 0.0, 2.0, "-",
+                       "gain on the vehicle's specific force (x, y, z − g) before the filter"),
+      vector_parameter("specific_force_limit_m_s2", {5.0, 5.0, 3.0}, 0.0, 50.0, "m/s^2",
+                       "saturation of the scaled specific force (x, y, z)"),
+      vector_parameter("angular_velocity_scale", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
+                       "gain on the vehicle's body rates (roll, pitch, yaw)"),
+      vector_parameter("angular_velocity_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
+                       "saturation of the scaled body rates (roll, pitch, yaw)"),
+      vector_parameter("otolith_error_weight", {1.0, 1.0, 1.0}, 0.0, 1e6, "1/(m/s^2)^2",
+                       "Q on the felt specific-force error (x, y, z)"),
+      vector_parameter("canal_error_weight", {10.0, 10.0, 10.0}, 0.0, 1e6, "1/(rad/s)^2",
+                       "Q on the felt angular-velocity error (roll, pitch, yaw)"),
+      vector_parameter("displacement_integral_weight", {1.0, 1.0, 1.0}, 0.0, 1e8, "1/(m s)^2",
+                       "R_d on ∫x, ∫y, ∫z: removes any offset of the neutral position"),
+      vector_parameter("displacement_weight", {30.0, 20.0, 30.0}, 0.0, 1e8, "1/m^2",
+                       "R_d on x, y, z"),
+      vector_parameter("velocity_weight", {10.0, 5.0, 10.0}, 0.0, 1e8, "1/(m/s)^2",
+                       "R_d on ẋ, ẏ, ż"),
+      vector_parameter("acceleration_weight", {0.02, 0.02, 0.02}, 1e-9, 1e8, "1/(m/s^2)^2",
+                       "R on the platform acceleration ẍ, ÿ, z̈"),
+      vector_parameter("tilt_weight", {0.1, 0.1}, 0.0, 1e8, "1/rad^2",
+                       "R_d on the tilt angle (pitch, roll): small, so tilt coordination is cheap"),
+      vector_parameter("tilt_rate_weight", {1.0, 1.0}, 1e-9, 1e8, "1/(rad/s)^2",
+                       "R on the tilt rate (pitch, roll)"),
+      vector_parameter("yaw_weight", {1.0, 10.0}, 0.0, 1e8, "1/(rad s)^2, 1/rad^2",
+                       "R_d on ∫ψ and ψ"),
+      number_parameter("yaw_rate_weight", 1.0, 1e-9, 1e8, "1/(rad/s)^2", "R on the yaw rate ψ̇"),
+      vector_parameter("input_bandwidth_rad_s", {1.0, 1.0, 2.0}, 0.01, 100.0, "rad/s",
+                       "γ of the noise model of the vehicle's specific force (x, y, z)"),
+      vector_parameter("angular_input_bandwidth_rad_s", {2.0, 2.0, 1.0}, 0.01, 100.0, "rad/s",
+                       "γ of the noise model of the vehicle's body rates (roll, pitch, yaw)"),
+      vector_parameter("tilt_rate_limit_deg_s", {2.9, 2.4}, 0.0, 30.0, "deg/s",
+                       "tilt rate limit (pitch, roll): 80 % of the canal thresholds [T Table 3.1]"),
+      vector_parameter("tilt_angle_limit_deg", {13.0, 13.0}, 0.0, 30.0, "deg",
+                       "largest tilt (pitch, roll): g(1 − cos 13°) < 0.28 m/s², the z-otolith "
+                       "threshold"),
+      vector_parameter("tilt_acceleration_limit_deg_s2", {10.0, 10.0}, 0.1, 500.0, "deg/s^2",
+                       "tilt acceleration limit (pitch, roll): the tilt rate changes smoothly"),
+      number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
+                       "limit on the change of the commanded yaw rate"),
+      number_parameter("riccati_residual_tolerance", 1e-9, 1e-16, 1e-3, "-",
+                       "configure fails when a Riccati solution's relative residual is larger"),
+  };
+  return kSpecs;
+}
+
+OptimalWashout::OptimalWashout() = default;
+
+const std::vector<ParameterSpec>& OptimalWashout::parameter_specs() const { return specs(); }
+
+void OptimalWashout::configure(const CueingContext& context, const ParameterValues& p) {
+  configured_ = false;
+  configure_channels(context, p, 0.0);
+  configured_ = true;
+  activate(PlatformState{}, CueInput{});
+}
+
+void OptimalWashout::configure_channels(const CueingContext& context, const ParameterValues& p,
+                                        double alpha) {
+  context_ = context;
+  dt_ = context.sample_time_s;
+  force_scale_ = vec3(p.vector("specific_force_scale"));
+  force_limit_ = vec3(p.vector("specific_force_limit_m_s2"));
+  rate_scale_ = vec3(p.vector("angular_velocity_scale"));
+  rate_limit_ = vec3(p.vector("angular_velocity_limit_deg_s")) * kDeg;
+  const Eigen::Vector3d q_f = vec3(p.vector("otolith_error_weight"));
+  const Eigen::Vector3d q_w = vec3(p.vector("canal_error_weight"));
+  const Eigen::Vector3d r_int = vec3(p.vector("displacement_integral_weight"));
+  const Eigen::Vector3d r_pos = vec3(p.vector("displacement_weight"));
+  const Eigen::Vector3d r_vel = vec3(p.vector("velocity_weight"));
+  const Eigen::Vector3d r_acc = vec3(p.vector("acceleration_weight"));
+  const auto& r_tilt = p.vector("tilt_weight");            // (pitch, roll)
+  const auto& r_tilt_rate = p.vector("tilt_rate_weight");  // (pitch, roll)
+  const auto& r_yaw = p.vector("yaw_weight");
+  const Eigen::Vector3d g_f = vec3(p.vector("input_bandwidth_rad_s"));
+  const Eigen::Vector3d g_w = vec3(p.vector("angular_input_bandwidth_rad_s"));
+  const double tolerance = p.number("riccati_residual_tolerance");
+
+  std::array<lq::ChannelWeights, 4> weights;
+  // surge/pitch: otolith x with the pitch canal; sway/roll: otolith y with the roll canal.
+  weights[0] = {{q_f(0), q_w(1)}, {r_int(0), r_pos(0), r_vel(0), r_tilt[0]},
+                {r_acc(0), r_tilt_rate[0]}, {g_f(0), g_w(1)}};
+  weights[1] = {{q_f(1), q_w(0)}, {r_int(1), r_pos(1), r_vel(1), r_tilt[1]},
+                {r_acc(1), r_tilt_rate[1]}, {g_f(1), g_w(0)}};
+  weights[2] = {{q_f(2)}, {r_int(2), r_pos(2), r_vel(2)}, {r_acc(2)}, {g_f(2)}};
+  weights[3] = {{q_w(2)}, {r_yaw[0], r_yaw[1]}, {p.number("yaw_rate_weight")}, {g_w(2)}};
+  const lq::ChannelKind kinds[4] = {lq::ChannelKind::kSurgePitch, lq::ChannelKind::kSwayRoll,
+                                    lq::ChannelKind::kHeave, lq::ChannelKind::kYaw};
+  static const char* const kChannel[4] = {"surge/pitch", "sway/roll", "heave", "yaw"};
+  for (std::size_t c = 0; c < 4; ++c) {
+    designs_[c] = lq::design_channel(kinds[c], weights[c], context.vestibular, dt_);
+    riccati::RiccatiSolution sol;
+    try {
+      sol = lq::solve_channel(designs_[c], alpha, tolerance);
+    } catch (const riccati::RiccatiError& e) {
+      throw std::invalid_argument(std::string(name()) + " washout, " + kChannel[c] +
+                                  " channel: " + e.what());
+    }
+    eigenvalues_[c] = sol.closed_loop_eigenvalues;
+    residuals_[c] = sol.relative_residual;
+    if (c < 2) coupled_[c].assign(designs_[c], sol.k);
+    else if (c == 2) heave_.assign(designs_[c], sol.k);
+    else yaw_.assign(designs_[c], sol.k);
+  }
+
+  const auto& rate = p.vector("tilt_rate_limit_deg_s");
+  const auto& angle = p.vector("tilt_angle_limit_deg");
+  const auto& acceleration = p.vector("tilt_acceleration_limit_deg_s2");
+  const Dof dofs[2] = {Dof::kPitch, Dof::kRoll};
+  for (std::size_t c = 0; c < 2; ++c) {
+    const platform::DofLimits& l = context.limits[dofs[c]];
+    tilt_[c].rate = std::min(rate[c] * kDeg, l.velocity);
+    tilt_[c].acceleration = std::min(acceleration[c] * kDeg, l.acceleration);
+    tilt_[c].angle_max = std::min(angle[c] * kDeg, l.position_max);
+    tilt_[c].angle_min = std::max(-angle[c] * kDeg, l.position_min);
+  }
+  yaw_acceleration_limit_ =
+      std::min(p.number("yaw_acceleration_limit_deg_s2") * kDeg, context.limits[Dof::kYaw].acceleration);
+}
+
+void OptimalWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& force,
+                                   Eigen::Vector3d& rate) const {
+  const Eigen::Vector3d f_dev = input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity);
+  force = force_scale_.cwiseProduct(f_dev).cwiseMax(-force_limit_).cwiseMin(force_limit_);
+  rate = rate_scale_.cwiseProduct(input.angular_velocity).cwiseMax(-rate_limit_).cwiseMin(rate_limit_);
+}
+
+double OptimalWashout::limit_tilt_rate(std::size_t c, double rate, double angle,
+                                       double previous_rate) const {
+  const TiltLimits& t = tilt_[c];
+  // Below the canal threshold, and slow enough near the angle limit to stop there.
+  const double up = std::sqrt(2.0 * t.acceleration * std::max(0.0, t.angle_max - angle));
+  const double down = -std::sqrt(2.0 * t.acceleration * std::max(0.0, angle - t.angle_min));
+  double r = std::clamp(rate, std::max(-t.rate, down), std::min(t.rate, up));
+  r = std::clamp(r, previous_rate - t.acceleration * dt_, previous_rate + t.acceleration * dt_);
+  return r;
+}
+
+void OptimalWashout::activate(const PlatformState& current, const CueInput& input) {
+  (void)input;  // the vehicle signal enters through the feed-forward gain at the first update
+  const Eigen::Index translation[2] = {0, 1}, rotation[2] = {4, 3};
+  for (std::size_t c = 0; c < 2; ++c) {
+    Coupled& ch = coupled_[c];
+    ch.z.setZero();  // no sensation error, no accumulated offset
+    ch.z(6) = current.pose(translation[c]);
+    ch.z(7) = current.velocity(translation[c]);
+    ch.z(8) = current.pose(rotation[c]);
+    tilt_angle_[c] = current.pose(rotation[c]);
+    tilt_rate_[c] = std::clamp(current.velocity(rotation[c]), -tilt_[c].rate, tilt_[c].rate);
+  }
+  heave_.z.setZero();
+  heave_.z(3) = current.pose(2);
+  heave_.z(4) = current.velocity(2);
+  yaw_.z.setZero();
+  yaw_.z(4) = current.pose(5);
+  yaw_angle_ = current.pose(5);
+  yaw_rate_ = current.velocity(5);
+}
+
+StepResult OptimalWashout::update(const CueInput& input, double dt, PlatformState& command) {
+  if (!configured_ || std::abs(dt - dt_) > 1e-9 * dt_) return StepResult::kError;
+  Eigen::Vector3d force, rate;
+  scaled_inputs(input, force, rate);
+  if (!force.allFinite() || !rate.allFinite()) return StepResult::kError;
+  update_gains();
+
+  const Eigen::Index translation[2] = {0, 1}, rotation[2] = {4, 3};
+  for (std::size_t c = 0; c < 2; ++c) {
+    Coupled& ch = coupled_[c];
+    const Eigen::Vector2d vehicle = c == 0 ? Eigen::Vector2d(force(0), rate(1))
+                                           : Eigen::Vector2d(force(1), rate(0));
+    Eigen::Vector2d u = ch.control(vehicle);
+    u(1) = limit_tilt_rate(c, u(1), tilt_angle_[c], tilt_rate_[c]);
+    ch.advance(u, vehicle);
+    const double angle = tilt_angle_[c] + 0.5 * (tilt_rate_[c] + u(1)) * dt;
+    ch.z(8) = angle;  // the model follows the trapezoid the platform actually flies
+    command.pose(translation[c]) = ch.z(6);
+    command.velocity(translation[c]) = ch.z(7);
+    command.acceleration(translation[c]) = u(0);
+    command.pose(rotation[c]) = angle;
+    command.velocity(rotation[c]) = u(1);
+    command.acceleration(rotation[c]) = (u(1) - tilt_rate_[c]) / dt;
+    tilt_angle_[c] = angle;
+    tilt_rate_[c] = u(1);
+  }
+  {
+    const Eigen::Matrix<double, 1, 1> vehicle(force(2));
+    const Eigen::Matrix<double, 1, 1> u = heave_.control(vehicle);
+    heave_.advance(u, vehicle);
+    command.pose(2) = heave_.z(3);
+    command.velocity(2) = heave_.z(4);
+    command.acceleration(2) = u(0);
+  }
+  {
+    const Eigen::Matrix<double, 1, 1> vehicle(rate(2));
+    Eigen::Matrix<double, 1, 1> u = yaw_.control(vehicle);
+    const double change = yaw_acceleration_limit_ * dt;
+    u(0) = std::clamp(u(0), yaw_rate_ - change, yaw_rate_ + change);
+    yaw_.advance(u, vehicle);
+    const double angle = yaw_angle_ + 0.5 * (yaw_rate_ + u(0)) * dt;
+    yaw_.z(4) = angle;
+    command.pose(5) = angle;
+    command.velocity(5) = u(0);
+    command.acceleration(5) = (u(0) - yaw_rate_) / dt;
+    yaw_angle_ = angle;
+    yaw_rate_ = u(0);
+  }
+  return command.all_finite() ? StepResult::kOk : StepResult::kError;
+}
+
+}  // namespace otolith::cueing

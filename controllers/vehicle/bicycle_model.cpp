@@ -1,0 +1,48 @@
+#include "controllers/vehicle/bicycle_model.hpp"
+
+#include <cmath>
+
+namespace otolith::vehicle {
+
+BicycleMotion bicycle_motion(const BicycleParameters& p, const BicycleState& s, const BicycleInputs& in,
+                             BicycleState* derivative) {
+  const double cd = std::cos(in.steering_rad), sd = std::sin(in.steering_rad);
+  double fyf = 0.0, fyr = 0.0;
+  const bool moving = s.vx > 1.0;
+  if (moving) {
+    const double alpha_f = in.steering_rad - (s.vy + p.cog_to_front_m * s.yaw_rate) / s.vx;
+    const double alpha_r = -(s.vy - p.cog_to_rear_m * s.yaw_rate) / s.vx;
+    fyf = p.cornering_stiffness_front_n_rad * alpha_f;
+    fyr = p.cornering_stiffness_rear_n_rad * alpha_r;
+  }
+  BicycleMotion m;
+  m.ax = (in.force_front_n * cd - fyf * sd + in.force_rear_n) / p.mass_kg;
+  m.ay = moving ? (in.force_front_n * sd + fyf * cd + fyr) / p.mass_kg : 0.0;
+  m.yaw_rate = s.yaw_rate;
+  if (derivative != nullptr) {
+    derivative->vx = m.ax + s.yaw_rate * s.vy;
+    derivative->vy = moving ? m.ay - s.yaw_rate * s.vx : 0.0;
+    derivative->yaw_rate =
+        moving ? (p.cog_to_front_m * (in.force_front_n * sd + fyf * cd) - p.cog_to_rear_m * fyr) / p.yaw_inertia_kg_m2
+               : 0.0;
+  }
+  return m;
+}
+
+BicycleState bicycle_step(const BicycleParameters& p, const BicycleState& s, const BicycleInputs& in, double dt,
+                          int substeps) {
+  BicycleState x = s;
+  const double h = dt / substeps;
+  for (int i = 0; i < substeps; ++i) {
+    BicycleState k1, k2;
+    bicycle_motion(p, x, in, &k1);
+    const BicycleState mid{x.vx + 0.5 * h * k1.vx, x.vy + 0.5 * h * k1.vy, x.yaw_rate + 0.5 * h * k1.yaw_rate};
+    bicycle_motion(p, mid, in, &k2);
+    x.vx = std::max(0.0, x.vx + h * k2.vx);
+    x.vy += h * k2.vy;
+    x.yaw_rate += h * k2.yaw_rate;
+  }
+  return x;
+}
+
+}  // namespace otolith::vehicle

@@ -1,0 +1,180 @@
+// Google Benchmark on recorded MPC QP sequences (one core):
+//  (a) thesis profile (Ts 0.05 s, Hp 18, Hu = Hc = 6): our Goldfarb–Idnani solver, warm-started as
+//      the MPC runs it, against quadprog's Goldfarb–Idnani (Debian r-cran-quadprog, qpgen2_, loaded
+//      with dlopen, H pre-factored for it too: it receives R⁻¹ with H = RᵀR and ierr = 1);
+//  (b) platform-rate profile (Ts 0.01 s, Hp 200, 8 blocked moves, Hc 200): the whole MPC step,
+//      building the QP included, at 100 Hz.
+// Per-solve times are reported as counters: median_us, p99_us, max_us, mean iterations.
+#include <benchmark/benchmark.h>
+#include <dlfcn.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <map>
+
+#include "controllers/evaluation/evaluation.hpp"
+#include "controllers/mpc/mpc_cueing.hpp"
+#include "controllers/vehicle/scenarios.hpp"
+
+using namespace otolith;
+
+namespace {
+struct RecordedQp {
+  Eigen::VectorXd f, lb, ub, lba, uba, x;
+  int iterations;
+};
+struct Sequence {
+  Eigen::MatrixXd h, a;
+  std::vector<RecordedQp> qps;
+};
+
+std::map<std::string, ParameterValue> profile(const std::string& name) {
+  std::map<std::string, ParameterValue> o;
+  o["profile"].choice = name;
+  return o;
+}
+
+// Runs the MPC on the 60 s thesis scenario and records every QP it solved.
+const Sequence& thesis_sequence() {
+  static const Sequence seq = [] {
+    Sequence s;
+    evaluation::EvaluationSettings settings;
+    settings.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
+    auto mpc = std::make_unique<mpc::MpcCueing>();
+    mpc->configure(settings.context, ParameterValues::resolve(mpc::MpcCueing::specs(), profile("thesis")));
+    mpc->set_qp_observer([&s](const mpc::QpRecord& q) {
+      if (s.h.size() == 0) {
+        s.h = *q.hessian;
+        s.a = *q.constraint_matrix;
+      }
+      s.qps.push_back({*q.linear_term, *q.lower_bounds, *q.upper_bounds, *q.constraint_lower, *q.constraint_upper,
+                       *q.solution, q.info.iterations});
+    });
+    evaluation::evaluate(vehicle::generate_scenario("thesis-accelerate-lane-change-brake", 100.0), std::move(mpc), settings);
+    return s;
+  }();
+  return seq;
+}
+
+void report(benchmark::State& state, std::vector<double> us, double iterations, std::size_t n) {
+  std::sort(us.begin(), us.end());
+  state.counters["median_us"] = us[us.size() / 2];
+  state.counters["p99_us"] = us[static_cast<std::size_t>(0.99 * static_cast<double>(us.size() - 1))];
+  state.counters["max_us"] = us.back();
+  state.counters["mean_iterations"] = iterations / static_cast<double>(n);
+  state.counters["qps"] = static_cast<double>(n);
+}
+
+void BM_ThesisQp_Otolith(benchmark::State& state) {
+  const Sequence& seq = thesis_sequence();
+  qp::QpSolver solver;
+  qp::SolverSettings settings;
+  settings.max_iterations = 200;
+  solver.setup(seq.h, seq.a, settings);
+  std::vector<double> us;
+  double iterations = 0;
+  std::size_t solved = 0;
+  for (auto _ : state) {
+    solver.reset_warm_start();
+    for (const RecordedQp& q : seq.qps) {
+      solver.update_linear_term(q.f);
+      solver.update_bounds(q.lb, q.ub);
+      solver.update_constraint_bounds(q.lba, q.uba);
+      const auto t0 = std::chrono::steady_clock::now();
+      solver.solve(true);
+      us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      iterations += solver.info().iterations;
+      ++solved;
+    }
+  }
+  report(state, us, iterations, solved);
+}
+BENCHMARK(BM_ThesisQp_Otolith)->Unit(benchmark::kMillisecond);
+
+// quadprog: min ½xᵀDx − dᵀx s.t. Aᵀx ≥ b (the first meq rows equalities), Fortran column-major.
+using Qpgen2 = void (*)(double* dmat, double* dvec, int* fddmat, int* n, double* sol, double* lagr, double* crval,
+                        double* amat, double* bvec, int* fdamat, int* q, int* meq, int* iact, int* nact, int* iter,
+                        double* work, int* ierr);
+
+Qpgen2 load_quadprog() {
+  void* lib = dlopen("/usr/lib/R/site-library/quadprog/libs/quadprog.so", RTLD_NOW);
+  return lib ? reinterpret_cast<Qpgen2>(dlsym(lib, "qpgen2_")) : nullptr;
+}
+
+void BM_ThesisQp_Quadprog(benchmark::State& state) {
+  const Qpgen2 qpgen2 = load_quadprog();
+  if (qpgen2 == nullptr) {
+    state.SkipWithError("quadprog not installed (r-cran-quadprog)");
+    return;
+  }
+  const Sequence& seq = thesis_sequence();
+  int n = static_cast<int>(seq.h.rows());
+  const int m = static_cast<int>(seq.a.rows());
+  // One-sided rows: A x ≥ lbA, −A x ≥ −ubA, x ≥ lb, −x ≥ −ub  →  Amat (n × q), column j = row j.
+  int q = 2 * m + 2 * n;
+  Eigen::MatrixXd amat(n, q);
+  amat.leftCols(m) = seq.a.transpose();
+  amat.middleCols(m, m) = -seq.a.transpose();
+  amat.middleCols(2 * m, n) = Eigen::MatrixXd::Identity(n, n);
+  amat.rightCols(n) = -Eigen::MatrixXd::Identity(n, n);
+  // Pre-factored: H = RᵀR, pass R⁻¹ (upper triangular) with ierr = 1.
+  const Eigen::MatrixXd r = seq.h.llt().matrixU();
+  const Eigen::MatrixXd r_inv = r.triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(n, n));
+  Eigen::MatrixXd dmat(n, n);
+  Eigen::VectorXd dvec(n), sol(n), lagr(q), bvec(q);
+  Eigen::VectorXi iact(q);
+  const int rr = std::min(n, q);
+  Eigen::VectorXd work(2 * n + rr * (rr + 5) / 2 + 2 * q + 1);
+  int iter[2], nact = 0, meq = 0;
+  double crval = 0;
+  std::vector<double> us;
+  double iterations = 0;
+  std::size_t solved = 0;
+  double worst_difference = 0.0;
+  for (auto _ : state) {
+    for (const RecordedQp& qq : seq.qps) {
+      bvec << qq.lba, -qq.uba, qq.lb, -qq.ub;
+      const auto t0 = std::chrono::steady_clock::now();
+      dmat = r_inv;  // quadprog overwrites its inputs: the copies are part of its cost
+      dvec = -qq.f;
+      int fddmat = n, fdamat = n, ierr = 1;
+      qpgen2(dmat.data(), dvec.data(), &fddmat, &n, sol.data(), lagr.data(), &crval, amat.data(), bvec.data(), &fdamat,
+             &q, &meq, iact.data(), &nact, iter, work.data(), &ierr);
+      us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      iterations += iter[0];
+      ++solved;
+      if (ierr == 0) worst_difference = std::max(worst_difference, (sol - qq.x).cwiseAbs().maxCoeff());
+    }
+  }
+  report(state, us, iterations, solved);
+  state.counters["max_abs_diff_vs_otolith"] = worst_difference;
+}
+BENCHMARK(BM_ThesisQp_Quadprog)->Unit(benchmark::kMillisecond);
+
+void BM_PlatformRateMpcStep(benchmark::State& state) {
+  cueing::CueingContext context;
+  const auto motion = vehicle::generate_scenario("thesis-accelerate-lane-change-brake", 100.0);
+  std::vector<double> us;
+  double iterations = 0;
+  std::size_t steps = 0;
+  for (auto _ : state) {
+    mpc::MpcCueing mpc;
+    mpc.configure(context, ParameterValues::resolve(mpc::MpcCueing::specs(), profile("platform-rate")));
+    PlatformState cmd;
+    for (const VehicleSample& s : motion) {
+      const auto t0 = std::chrono::steady_clock::now();
+      mpc.update(s, 0.01, cmd);
+      us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      iterations += mpc.statistics().last_iterations;
+      ++steps;
+    }
+    state.counters["variables"] = mpc.variables();
+    state.counters["constraint_rows"] = mpc.constraint_rows();
+  }
+  report(state, us, iterations, steps);
+}
+BENCHMARK(BM_PlatformRateMpcStep)->Unit(benchmark::kMillisecond)->Iterations(1);
+}  // namespace
+
+BENCHMARK_MAIN();
