@@ -168,6 +168,17 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
       throw ParameterError("acceleration_limit_m_s2", "exceeds the platform's acceleration limit");
   }
 
+  // Recursive feasibility needs the constraint horizon to cover stopping: every input back to zero
+  // within its move bounds, then the fastest translation braked to rest at the acceleration bound.
+  int stop_steps = 0;
+  for (int i = 0; i < kInputs; ++i)
+    stop_steps = std::max(stop_steps, static_cast<int>(std::ceil(u_max_(i) / du_max_(i) - 1e-9)));
+  for (int axis = 0; axis < 3; ++axis)
+    stop_steps = std::max(stop_steps, static_cast<int>(std::ceil(y_max_(4 + 2 * axis) / (u_max_(3 + axis) * ts_) - 1e-9)));
+  if (hc_ < stop_steps)
+    throw ParameterError("constraint_horizon", "must cover the " + std::to_string(stop_steps) +
+                                                   " steps needed to stop every input (recursive feasibility)");
+
   // Plant at Ts; vestibular system at Ts and at the loop period.
   const lti::StateSpaceMatrices plant = cueing_plant(context.vestibular);
   const lti::StateSpaceMatrices plant_d = lti::discretize_zoh(plant, ts_);

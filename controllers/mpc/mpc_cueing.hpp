@@ -17,9 +17,10 @@
 //    within the input-rate bounds. After `max_consecutive_failures` such steps, update() returns
 //    kError (the engine then faults and parks the platform).
 //  - kNonConvex, kInvalidInput: update() returns kError at once.
-// Recursive feasibility: constraint horizon ≥ the time to stop every input within its rate bounds
-// (checked in configure for the built-in profiles' bounds), workspace bounds tightened by a margin;
-// the final safety limiter remains the hard guarantee.
+// Recursive feasibility: configure() rejects a constraint horizon shorter than the time needed to
+// bring every input to zero within its move bounds (so the shifted previous plan, ended by a stop,
+// stays feasible for the nominal model); workspace bounds are tightened by a margin against model
+// mismatch (the Euler-rate ramp); the final safety limiter remains the hard guarantee.
 #pragma once
 
 #include <array>

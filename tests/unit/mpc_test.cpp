@@ -125,11 +125,21 @@ TEST(MpcCueing, ValidatesHorizons) {
   EXPECT_THROW(configured(c, custom(bad_ts)), ParameterError);
   std::map<std::string, ParameterValue> bad_blocks;
   bad_blocks["prediction_horizon"].numbers = {10};
-  bad_blocks["constraint_horizon"].numbers = {5};
+  bad_blocks["constraint_horizon"].numbers = {6};
   bad_blocks["move_blocks"].numbers = {4, 4, 4};  // the third move starts at step 8 < 10: fine
   EXPECT_NO_THROW(configured(c, custom(bad_blocks)));
   bad_blocks["move_blocks"].numbers = {5, 5, 5};  // the third starts at step 10: beyond Hp
   EXPECT_THROW(configured(c, custom(bad_blocks)), ParameterError);
+  // Too short a constraint horizon to stop the tilt (2.9°/s at 0.5°/s per step: 6 steps).
+  std::map<std::string, ParameterValue> short_hc;
+  short_hc["constraint_horizon"].numbers = {3};
+  try {
+    configured(c, custom(short_hc));
+    ADD_FAILURE() << "accepted";
+  } catch (const ParameterError& e) {
+    EXPECT_EQ(e.name(), "constraint_horizon");
+    EXPECT_NE(std::string(e.what()).find("recursive feasibility"), std::string::npos) << e.what();
+  }
 }
 
 TEST(MpcCueing, UnsolvedQpsFallBackToThePlanThenReportAnError) {
