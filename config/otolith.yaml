@@ -25,6 +25,7 @@ loop:
 engage:
   auto_engage: true         # engage by itself when fresh input arrives; false: wait for an operator
   engage_time_s: 2.0        # the vehicle's motion is faded in over this time (smoothstep)
+  switch_blend_s: 1.0       # run-time algorithm switch: both run and their commands are blended
   neutral_return:           # PARKING / FAULT: the way back to neutral, slow enough not to be felt
     translation_speed_m_s: 0.05
     rotation_speed_deg_s: 2.6          # below every canal threshold [T Table 3.1]
@@ -33,7 +34,11 @@ engage:
     gain_1_s: 1.0
 
 http:
-  listen: 127.0.0.1:8080
+  listen: 127.0.0.1:8080    # dashboard and HTTP API; "" disables them. Loopback only by default.
+  token: ""                 # when set, every state-changing request needs "Authorization: Bearer <token>"
+  sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); a rig: /var/lib/otolith/sessions
+  max_session_mb: 200       # a session's CSV stops growing beyond this (its metrics still cover it all)
+  stream_rate_hz: 25        # WebSocket frames per second
 
 platform:
   # Workspace of the Chalmers simulator [T Tables 2.1, 2.2]. Another rig: its own limits here.

@@ -4,6 +4,9 @@ find_package(fastrtps REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 # idl/otolith.idl -> C++ types at build time; generated code is never committed.
 set(OTOLITH_IDL ${PROJECT_SOURCE_DIR}/idl/otolith.idl)
@@ -29,9 +32,12 @@ add_library(otolith_server STATIC
   app/cueing_server.cpp
   app/vehicle_feed.cpp
   eval/eval_command.cpp
-  eval/eval_output.cpp)
+  eval/eval_output.cpp
+  http/api.cpp
+  http/http_server.cpp)
 target_include_directories(otolith_server PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(otolith_server PUBLIC otolith_controllers yaml-cpp nlohmann_json::nlohmann_json Threads::Threads
+target_link_libraries(otolith_server PUBLIC otolith_controllers yaml-cpp nlohmann_json::nlohmann_json Boost::boost
+                      PkgConfig::SYSTEMD Threads::Threads
                       PRIVATE otolith_idl)
 target_compile_options(otolith_server PRIVATE ${OTOLITH_WARNINGS})
 
@@ -46,6 +52,9 @@ include(GNUInstallDirs)
 install(TARGETS otolith RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/config/otolith.yaml ${PROJECT_SOURCE_DIR}/config/dds-loopback.xml
         DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/otolith)
+# systemd unit: Type=notify with the watchdog; `systemctl enable --now otolith` (README).
+configure_file(${PROJECT_SOURCE_DIR}/config/otolith.service.in ${CMAKE_BINARY_DIR}/otolith.service @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/otolith.service DESTINATION lib/systemd/system)
 
 # The web front end's npm packages (uPlot; playwright-core for the browser tests), installed from
 # the npm registry with the committed lock file into the build tree.
@@ -75,3 +84,18 @@ add_custom_command(
   COMMENT "embedding the report template and uPlot"
   VERBATIM)
 target_sources(otolith_server PRIVATE ${OTOLITH_REPORT_ASSETS})
+
+# The dashboard (web/dashboard/), embedded like the report, served from GET /.
+set(OTOLITH_DASHBOARD_ASSETS ${CMAKE_BINARY_DIR}/generated/dashboard_assets.cpp)
+set(OTOLITH_DASHBOARD_FILES ${PROJECT_SOURCE_DIR}/web/dashboard/index.html
+    ${PROJECT_SOURCE_DIR}/web/dashboard/app.js ${PROJECT_SOURCE_DIR}/web/dashboard/style.css)
+add_custom_command(
+  OUTPUT ${OTOLITH_DASHBOARD_ASSETS}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${OTOLITH_DASHBOARD_ASSETS}
+          "-DNAMES=kDashboardHtml|kDashboardJs|kDashboardCss"
+          "-DFILES=${PROJECT_SOURCE_DIR}/web/dashboard/index.html|${PROJECT_SOURCE_DIR}/web/dashboard/app.js|${PROJECT_SOURCE_DIR}/web/dashboard/style.css"
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
+  DEPENDS ${OTOLITH_DASHBOARD_FILES} ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
+  COMMENT "embedding the dashboard"
+  VERBATIM)
+target_sources(otolith_server PRIVATE ${OTOLITH_DASHBOARD_ASSETS})

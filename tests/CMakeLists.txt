@@ -30,3 +30,13 @@ endif()
 if(OTOLITH_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# A real browser (Debian's Chromium, driven by playwright-core from the npm registry) against the
+# real server and its dashboard. Skips itself when Chromium is not installed.
+find_program(NODE node)
+if(NODE)
+  add_test(NAME browser.dashboard
+           COMMAND ${NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard.test.mjs)
+  set_tests_properties(browser.dashboard PROPERTIES LABELS browser TIMEOUT 180
+    ENVIRONMENT "OTOLITH_BINARY=$<TARGET_FILE:otolith>;OTOLITH_WEB_MODULES=${CMAKE_BINARY_DIR}/web/node_modules;OTOLITH_SOURCE_DIR=${PROJECT_SOURCE_DIR};OTOLITH_ARTIFACTS=${CMAKE_BINARY_DIR}/test-artifacts")
+endif()

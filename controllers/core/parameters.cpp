@@ -18,8 +18,9 @@ void check_number(const ParameterSpec& spec, double v) {
   if (spec.type == ParameterType::kBoolean && v != 0.0 && v != 1.0)
     throw ParameterError(spec.name, "must be true or false");
   if (v < spec.min || v > spec.max)
-    throw ParameterError(spec.name, "must be in [" + format(spec.min) + ", " + format(spec.max) +
-                                        "] " + spec.unit + " (got " + format(v) + ")");
+    throw ParameterError(spec.name, "must be in [" + format(spec.min) + ", " + format(spec.max) + "]" +
+                                        (spec.unit.empty() || spec.unit == "-" ? "" : " " + spec.unit) +
+                                        " (got " + format(v) + ")");
 }
 }  // namespace
 

@@ -60,12 +60,19 @@ void CueingEngine::fault(const char* reason) {
   enter(CueingMode::kFault);
 }
 
-std::unique_ptr<MotionCueingAlgorithm> CueingEngine::replace_algorithm(
-    std::unique_ptr<MotionCueingAlgorithm> configured_algorithm) {
-  if (!configured_algorithm) return nullptr;
-  configured_algorithm->activate(limiter_.state(), output_.algorithm_input);
-  std::swap(algorithm_, configured_algorithm);
-  return configured_algorithm;
+void CueingEngine::switch_algorithm(std::unique_ptr<MotionCueingAlgorithm> next, double blend_time_s) {
+  if (!next) return;
+  next->activate(limiter_.state(), output_.algorithm_input);
+  const bool running = output_.mode == CueingMode::kEngaging || output_.mode == CueingMode::kActive;
+  if (previous_) retired_ = std::move(previous_);  // a switch during a blend: drop the oldest
+  if (running && blend_time_s > 0.0) {
+    previous_ = std::move(algorithm_);
+    blend_time_s_ = blend_time_s;
+    blend_elapsed_s_ = 0.0;
+  } else {
+    retired_ = std::move(algorithm_);
+  }
+  algorithm_ = std::move(next);
 }
 
 const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fresh) {
@@ -114,8 +121,21 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
           settings_.engage_time_s > 0.0 ? std::min(1.0, fade_progress_s_ / settings_.engage_time_s) : 1.0;
       output_.input_fade = fade;
       output_.algorithm_input = faded(output_.vehicle_at_head, fade);
-      if (algorithm_->update(output_.algorithm_input, dt, request) != StepResult::kOk ||
-          !request.all_finite()) {
+      bool ok = algorithm_->update(output_.algorithm_input, dt, request) == StepResult::kOk && request.all_finite();
+      if (ok && previous_) {
+        // Blend from the previous algorithm's request to the new one's.
+        PlatformState old_request;
+        blend_elapsed_s_ += dt;
+        const double x = std::min(1.0, blend_elapsed_s_ / blend_time_s_);
+        const double w = x * x * (3.0 - 2.0 * x);
+        if (previous_->update(output_.algorithm_input, dt, old_request) == StepResult::kOk && old_request.all_finite()) {
+          request.pose = (1.0 - w) * old_request.pose + w * request.pose;
+          request.velocity = (1.0 - w) * old_request.velocity + w * request.velocity;
+          request.acceleration = (1.0 - w) * old_request.acceleration + w * request.acceleration;
+        }
+        if (x >= 1.0) retired_ = std::move(previous_);
+      }
+      if (!ok) {
         fault("the algorithm gave no valid command");
         request = platform::neutral_return_step(limiter_.state(), dt, settings_.neutral_return);
       } else if (output_.mode == CueingMode::kEngaging && fade >= 1.0) {
@@ -125,6 +145,7 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
     }
     case CueingMode::kParking:
     case CueingMode::kFault:
+      if (previous_) retired_ = std::move(previous_);
       output_.input_fade = 0.0;
       request = platform::neutral_return_step(limiter_.state(), dt, settings_.neutral_return);
       break;

@@ -46,10 +46,15 @@ class CueingEngine {
   /// `input_fresh` whether it is recent enough to drive the platform.
   const EngineOutput& step(const VehicleSample* input, bool input_fresh);
 
-  /// Replaces the algorithm at this cycle boundary; it is activated from the current state. Returns
-  /// the previous one (so its destruction can happen off the real-time thread).
-  std::unique_ptr<MotionCueingAlgorithm> replace_algorithm(
-      std::unique_ptr<MotionCueingAlgorithm> configured_algorithm);
+  /// Switches to `next` at this cycle boundary: it is activated from the current platform state and
+  /// input, and for `blend_time_s` both run and their requests are blended (smoothstep), so the
+  /// command continues without a jump even where `next` cannot start exactly from that state. The
+  /// previous algorithm is handed back through take_retired() once the blend is over, so that its
+  /// destruction happens off the real-time thread. Real-time safe.
+  void switch_algorithm(std::unique_ptr<MotionCueingAlgorithm> next, double blend_time_s);
+  /// The algorithm a finished switch no longer needs (nullptr if none).
+  std::unique_ptr<MotionCueingAlgorithm> take_retired() { return std::move(retired_); }
+  bool blending() const { return previous_ != nullptr; }
 
   CueingMode mode() const { return output_.mode; }
   const char* fault_reason() const { return fault_reason_; }
@@ -66,6 +71,9 @@ class CueingEngine {
   CueingContext context_;
   EngineSettings settings_;
   std::unique_ptr<MotionCueingAlgorithm> algorithm_;
+  std::unique_ptr<MotionCueingAlgorithm> previous_;  // still running during a switch's blend
+  std::unique_ptr<MotionCueingAlgorithm> retired_;   // done, waiting to be taken
+  double blend_time_s_ = 0.0, blend_elapsed_s_ = 0.0;
   platform::SafetyLimiter limiter_;
   EngineOutput output_;
   double fade_progress_s_ = 0.0;

@@ -8,10 +8,15 @@
 #include <array>
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <thread>
+#include <vector>
+
+#include "controllers/evaluation/metrics.hpp"
 
 #include "controllers/evaluation/perception.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
+#include "server/app/telemetry.hpp"
 #include "server/app/timing_histogram.hpp"
 #include "server/config/server_config.hpp"
 #include "server/dds/dds_bridge.hpp"
@@ -56,6 +61,26 @@ class CueingServer {
   void request_engage() { engage_requested_.store(true); }
   void request_park() { park_requested_.store(true); }
 
+  /// Hands a configured algorithm to the loop, which switches to it at the next cycle boundary
+  /// (request, swap at the boundary, confirm: ros2_control's pattern). Waits up to `timeout_s` for
+  /// the loop's confirmation; false if it did not come (the switch then still happens).
+  bool switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm> configured, double timeout_s = 1.0);
+  /// The newest telemetry (single consumer: call from one thread only, the HTTP thread).
+  const Telemetry& telemetry();
+  /// Sessions recorded so far (thread-safe).
+  struct SessionInfo {
+    std::string id, start_utc, csv_path;
+    double duration_s = 0.0;
+    std::vector<std::string> algorithms;
+    std::size_t samples = 0;
+    bool truncated = false, open = false;
+    std::array<evaluation::ChannelMetrics, 6> metrics{};
+  };
+  std::vector<SessionInfo> sessions() const;
+  /// Algorithm names by index (the loop reports the index in SessionSample).
+  const std::vector<std::string>& algorithm_names() const { return names_; }
+  ServerConfig& mutable_config() { return config_; }  ///< HTTP thread only: algorithm parameters
+
   const ServerCounters& counters() const { return counters_; }
   const TimingHistogram<>& period_histogram() const { return period_us_; }
   const TimingHistogram<>& step_histogram() const { return step_us_; }
@@ -66,6 +91,8 @@ class CueingServer {
   void on_vehicle_sample(const VehicleMessage& message, PublicationId publication);
   void control_loop();
   void io_loop();
+  void record(const SessionSample& sample);
+  void close_session();
   void log(const char* format, ...) __attribute__((format(printf, 2, 3)));
 
   ServerConfig config_;
@@ -91,6 +118,21 @@ class CueingServer {
   std::atomic<bool> loop_done_{false};
   std::atomic<bool> io_done_{false};
   std::thread loop_thread_, io_thread_;
+
+  // Run-time switching and telemetry.
+  std::vector<std::string> names_;
+  std::atomic<cueing::MotionCueingAlgorithm*> pending_algorithm_{nullptr};
+  std::atomic<std::uint64_t> switches_done_{0};
+  realtime::SpscQueue<cueing::MotionCueingAlgorithm*, 16> retired_;
+  realtime::TripleBuffer<Telemetry> telemetry_buffer_;
+  Telemetry telemetry_;
+  realtime::SpscQueue<SessionSample, 2048> session_samples_;
+
+  // Session recording (I/O thread), listing (any thread, under the mutex).
+  struct OpenSession;
+  std::unique_ptr<OpenSession> open_session_;
+  mutable std::mutex sessions_mutex_;
+  std::vector<SessionInfo> sessions_;
 };
 
 }  // namespace otolith::server

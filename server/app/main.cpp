@@ -16,6 +16,9 @@
 #include "server/app/vehicle_feed.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_command.hpp"
+#include "server/http/http_server.hpp"
+
+#include <systemd/sd-daemon.h>
 
 #ifndef OTOLITH_SOURCE_CONFIG
 #define OTOLITH_SOURCE_CONFIG "config/otolith.yaml"
@@ -114,19 +117,55 @@ int serve(const std::vector<std::string>& args) {
     });
   }
 
+  std::unique_ptr<HttpServer> http;
+  if (!config.http.listen.empty()) {
+    http = std::make_unique<HttpServer>(server, config.http.listen);
+    http->start();
+    std::fprintf(stderr, "otolith: dashboard and API on http://%s/\n", config.http.listen.c_str());
+  }
+  sd_notify(0, "READY=1");
+
+  // Signals, and the systemd watchdog: pinged only while the control loop keeps ticking.
+  std::uint64_t watchdog_usec = 0;
+  const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
+  const long wait_ns = watchdog ? static_cast<long>(watchdog_usec * 1000 / 3) : 500'000'000L;
+  std::uint64_t last_ticks = 0;
   while (true) {
-    int sig = 0;
-    if (sigwait(&signals, &sig) != 0) continue;
+    timespec timeout{wait_ns / 1'000'000'000L, wait_ns % 1'000'000'000L};
+    const int sig = sigtimedwait(&signals, nullptr, &timeout);
+    if (sig < 0) {
+      const std::uint64_t ticks = server.counters().ticks.load();
+      if (watchdog && ticks != last_ticks) sd_notify(0, "WATCHDOG=1");
+      last_ticks = ticks;
+      continue;
+    }
     if (sig == SIGHUP) {
-      std::fprintf(stderr, "otolith: SIGHUP: configuration reload is not supported yet; ignored\n");
+      if (!http) {
+        std::fprintf(stderr, "otolith: SIGHUP: reload needs the HTTP thread (http.listen is empty); ignored\n");
+        continue;
+      }
+      sd_notify(0, "RELOADING=1");
+      http->post([&server] {
+        const std::string error = reload_configuration(server);
+        if (error.empty()) std::fprintf(stderr, "otolith: SIGHUP: configuration reloaded from %s\n", server.config().source_file.c_str());
+        else std::fprintf(stderr, "otolith: SIGHUP: reload rejected, nothing changed: %s\n", error.c_str());
+        sd_notify(0, "READY=1");
+      });
       continue;
     }
     std::fprintf(stderr, "otolith: %s received: parking\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
     break;
   }
+  sd_notify(0, "STOPPING=1");
   stop_demo = true;  // the vehicle stops; the server parks on the operator's request, not on staleness
   server.request_shutdown();
   server.wait();
+  if (http) {
+    const auto st = http->stream_statistics();
+    std::fprintf(stderr, "otolith: stream: %llu frames sent, %llu dropped for slow clients, frame build median %.1f us\n",
+                 st.frames, st.dropped, st.frame_build_us_median);
+    http->stop();
+  }
   if (demo.joinable()) demo.join();
   const auto& p = server.period_histogram();
   const auto& st = server.step_histogram();

@@ -296,7 +296,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   c.context.sample_time_s = 1.0 / c.loop.rate_hz;
 
   const YAML::Node engage = root["engage"];
-  if (r.section(engage, "engage", {"auto_engage", "engage_time_s", "neutral_return"})) {
+  if (r.section(engage, "engage", {"auto_engage", "engage_time_s", "neutral_return", "switch_blend_s"})) {
+    c.switch_blend_s = r.number(engage, "engage", "switch_blend_s", c.switch_blend_s, 0.0, 30.0, "s");
     c.engine.auto_engage = r.boolean(engage, "engage", "auto_engage", c.engine.auto_engage);
     c.engine.engage_time_s = r.number(engage, "engage", "engage_time_s", c.engine.engage_time_s, 0.0, 60.0, "s");
     const YAML::Node nr = engage["neutral_return"];
@@ -315,7 +316,15 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   }
 
   const YAML::Node http = root["http"];
-  if (r.section(http, "http", {"listen"})) c.http.listen = r.text(http, "http", "listen", c.http.listen);
+  if (r.section(http, "http", {"listen", "token", "sessions_dir", "max_session_mb", "stream_rate_hz"})) {
+    c.http.listen = r.text(http, "http", "listen", c.http.listen);
+    c.http.token = r.text(http, "http", "token", c.http.token);
+    c.http.sessions_dir = r.text(http, "http", "sessions_dir", c.http.sessions_dir);
+    c.http.max_session_mb = r.number(http, "http", "max_session_mb", c.http.max_session_mb, 0.01, 1e5, "MB");
+    c.http.stream_rate_hz = r.number(http, "http", "stream_rate_hz", c.http.stream_rate_hz, 20.0, 100.0, "Hz");
+    if (!c.http.listen.empty() && c.http.listen.rfind(':') == std::string::npos)
+      r.fail(http["listen"], "http.listen", "must be HOST:PORT (or \"\" to disable)");
+  }
 
   const YAML::Node platform = root["platform"];
   if (r.section(platform, "platform", {"limits", "safety_limiter", "simulator_head_offset_m"})) {

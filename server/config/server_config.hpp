@@ -42,7 +42,11 @@ struct LoopSettings {
 };
 
 struct HttpSettings {
-  std::string listen = "127.0.0.1:8080";
+  std::string listen = "127.0.0.1:8080";     ///< HOST:PORT; "" disables the HTTP server
+  std::string token;                         ///< when set, state-changing requests need "Bearer <token>"
+  std::string sessions_dir = "/tmp/otolith-sessions";
+  double max_session_mb = 200.0;             ///< a session's CSV stops growing beyond this
+  double stream_rate_hz = 25.0;              ///< WebSocket frames per second
 };
 
 struct ServerConfig {
@@ -52,6 +56,7 @@ struct ServerConfig {
   HttpSettings http;
   cueing::CueingContext context;           ///< sample time, limits, vestibular parameters
   cueing::EngineSettings engine;           ///< head offset, engage behaviour, limiter
+  double switch_blend_s = 1.0;             ///< run-time algorithm switch: blend time
   Vec3 simulator_head_offset_m{0.0, 0.0, -1.0};
   std::string active_algorithm = "classical";
   /// Validated parameters of every algorithm (defaults where the file says nothing).

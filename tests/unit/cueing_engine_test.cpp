@@ -141,3 +141,35 @@ TEST(CueingEngine, StepDoesNotAllocate) {
   for (int k = 0; k < 2000; ++k) dut.step(&in, k < 1000);
   EXPECT_EQ(guard.count(), 0u);
 }
+
+TEST(CueingEngine, SwitchingAlgorithmsWhileActiveIsBumplessAndRetiresTheOldOneAfterTheBlend) {
+  cueing::CueingContext c;
+  cueing::CueingEngine dut(c, {}, classical(c));
+  VehicleSample in = braking();
+  in.specific_force.y() = 2.0;
+  in.angular_velocity.z() = 0.2;
+  for (int k = 0; k < 600; ++k) dut.step(&in, true);
+  ASSERT_EQ(dut.mode(), CueingMode::kActive);
+  // WHEN switching to an algorithm that starts from a very different internal state
+  auto other = std::make_unique<cueing::ClassicalWashout>();
+  std::map<std::string, ParameterValue> o;
+  o["tilt_scale"].numbers = {0.2, 0.2};
+  o["translation_scale"].numbers = {0.1, 0.1, 0.1};
+  other->configure(c, ParameterValues::resolve(cueing::ClassicalWashout::specs(), o));
+  dut.switch_algorithm(std::move(other), 1.0);
+  EXPECT_TRUE(dut.blending());
+  PlatformState previous = dut.output().command;
+  bool retired = false;
+  for (int k = 0; k < 300; ++k) {
+    const auto& out = dut.step(&in, true);
+    // THEN position and velocity never step: |Δv| ≤ a_max·dt, and the command stays in its limits.
+    for (int i = 0; i < 6; ++i)
+      ASSERT_LE(std::abs(out.command.velocity(i) - previous.velocity(i)),
+                c.limits.dof[static_cast<std::size_t>(i)].acceleration * 0.01 + 1e-12);
+    ASSERT_FALSE(platform::check(out.command, c.limits).has_value());
+    previous = out.command;
+    if (dut.take_retired()) retired = true;
+  }
+  EXPECT_TRUE(retired);
+  EXPECT_FALSE(dut.blending());
+}

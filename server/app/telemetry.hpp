@@ -1,0 +1,39 @@
+// What the control loop shows the outside each tick (dashboard, /api/status, /metrics, sessions):
+// a plain, fixed-size struct copied through a triple buffer, never a pointer into the loop.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "controllers/core/types.hpp"
+#include "controllers/supervisor/cueing_engine.hpp"
+
+namespace otolith::server {
+
+struct Telemetry {
+  std::uint64_t tick = 0;
+  double t_s = 0.0;                                  ///< since the server started
+  cueing::CueingMode mode = cueing::CueingMode::kParked;
+  std::array<char, 16> algorithm{};
+  const char* fault = "";                            ///< static string
+  Vec3 felt_vehicle_f = Vec3::Zero(), felt_vehicle_w = Vec3::Zero();
+  Vec3 felt_platform_f = Vec3::Zero(), felt_platform_w = Vec3::Zero();
+  PlatformState command;
+  platform::Usage usage, peak_usage;                 ///< now, and the peak since ENGAGING began
+  bool limiter_active = false;
+  double input_age_s = -1.0;
+  double step_us = 0.0;
+  bool blending = false;
+};
+
+/// One row of a recorded session (from ENGAGING to PARKED).
+struct SessionSample {
+  double t_s = 0.0;
+  cueing::CueingMode mode = cueing::CueingMode::kParked;
+  std::uint8_t algorithm_index = 0;
+  Eigen::Matrix<double, 12, 1> felt;                 ///< vehicle f, w, then platform f, w
+  PlatformState command;
+  bool limiter_active = false;
+};
+
+}  // namespace otolith::server

@@ -1,0 +1,44 @@
+// The dashboard and HTTP API (interfaces.md §5), Boost.Beast in the server's process, one I/O
+// thread. Shaped after Beast's advanced_server / chat-multi examples: an HTTP session per
+// connection with body limits and timeouts; a WebSocket session per /ws client with one write in
+// flight and a bounded queue (a slow client loses frames, never slows anyone else); one shared
+// immutable buffer per frame. It never touches an algorithm the loop is using: it configures new
+// instances and hands them over through CueingServer::switch_algorithm().
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+
+namespace otolith::server {
+
+class CueingServer;
+
+class HttpServer {
+ public:
+  /// Binds to `listen` ("HOST:PORT"); throws std::runtime_error when it cannot.
+  HttpServer(CueingServer& server, const std::string& listen);
+  ~HttpServer();
+  void start();
+  void stop();
+  /// Runs `task` on the HTTP thread (e.g. a SIGHUP reload), serialized with the requests.
+  void post(std::function<void()> task);
+  /// Frames sent, frames dropped for slow clients, and the cost of building one frame [µs].
+  struct StreamStatistics {
+    unsigned long long frames = 0, dropped = 0, clients = 0;
+    double frame_build_us_median = 0.0;
+  };
+  StreamStatistics stream_statistics() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Re-reads the configuration file and applies the algorithm parameters and the active algorithm
+/// like PUT /api/config (validated as a whole first; on error nothing changes). Returns "" or the
+/// error. Runs on the HTTP thread.
+std::string reload_configuration(CueingServer& server);
+
+}  // namespace otolith::server
