@@ -10,6 +10,9 @@
 #include <boost/beast/websocket.hpp>
 #include <nlohmann/json.hpp>
 
+#include <fstream>
+#include <sstream>
+
 #include "dds_harness.hpp"
 
 using namespace otolith;
@@ -237,4 +240,31 @@ TEST(Http, SwitchingBetweenAllAlgorithmsUnderLoadNeverJumpsOrViolates) {
     }
   }
   EXPECT_NE(s.process.log().find("algorithm switched to nonlinear"), std::string::npos);
+}
+
+TEST(Http, SighupReloadsTheFileAndAnInvalidFileChangesNothing) {
+  const int domain = 74, port = 18174;
+  Server s(domain, port);
+  auto tilt_scale = [&] {
+    const json config = get(port, "/api/config").js();
+    for (const auto& p : config["parameters"]["classical"])
+      if (p["name"] == "tilt_scale") return p["value"];
+    return json();
+  };
+  const std::string original = [&] {
+    std::ifstream in(s.config);
+    std::stringstream t;
+    t << in.rdbuf();
+    return t.str();
+  }();
+  std::ofstream(s.config) << original << "algorithm: optimal\nalgorithms:\n  classical:\n    tilt_scale: [0.3, 0.35]\n";
+  s.process.signal(SIGHUP);
+  EXPECT_TRUE(wait_until([&] { return tilt_scale() == json({0.3, 0.35}); }, 10.0)) << s.process.log();
+  EXPECT_TRUE(wait_until([&] { return active(port) == "optimal"; }, 10.0));
+  // An invalid file: rejected with its line, nothing changes.
+  std::ofstream(s.config) << original << "algorithm: classical\nalgorithms:\n  classical:\n    tilt_scale: [7, 7]\n";
+  s.process.signal(SIGHUP);
+  EXPECT_TRUE(wait_until([&] { return s.process.log().find("reload rejected") != std::string::npos; }, 10.0));
+  EXPECT_EQ(tilt_scale(), json({0.3, 0.35}));
+  EXPECT_EQ(active(port), "optimal");
 }
