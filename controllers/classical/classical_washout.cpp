@@ -9,16 +9,6 @@ namespace otolith::cueing {
 namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
-                               std::string unit, std::string description) {
-  ParameterSpec s = number_parameter(std::move(name), 0.0, min, max, std::move(unit),
-                                     std::move(description));
-  s.type = ParameterType::kVector;
-  s.size = value.size();
-  s.default_value = std::move(value);
-  return s;
-}
-
 Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
 }  // namespace
 

@@ -36,6 +36,37 @@ ParameterSpec number_parameter(std::string name, double default_value, double mi
   return s;
 }
 
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
+                               std::string unit, std::string description) {
+  const std::size_t size = value.size();
+  return vector_parameter(std::move(name), std::move(value), min, max, std::move(unit), std::move(description), size);
+}
+
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
+                               std::string unit, std::string description, std::size_t size) {
+  ParameterSpec s = number_parameter(std::move(name), 0.0, min, max, std::move(unit), std::move(description));
+  s.type = ParameterType::kVector;
+  s.size = size;
+  s.default_value = std::move(value);
+  return s;
+}
+
+ParameterSpec integer_parameter(std::string name, double value, double min, double max, std::string description) {
+  ParameterSpec s = number_parameter(std::move(name), value, min, max, "-", std::move(description));
+  s.type = ParameterType::kInteger;
+  return s;
+}
+
+ParameterSpec choice_parameter(std::string name, std::vector<std::string> choices, std::string description) {
+  ParameterSpec s;
+  s.name = std::move(name);
+  s.type = ParameterType::kChoice;
+  s.choices = std::move(choices);
+  s.default_choice = s.choices.front();
+  s.description = std::move(description);
+  return s;
+}
+
 ParameterValues ParameterValues::resolve(const std::vector<ParameterSpec>& specs,
                                          const std::map<std::string, ParameterValue>& overrides) {
   ParameterValues out;

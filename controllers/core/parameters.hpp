@@ -63,8 +63,17 @@ class ParameterValues {
   std::map<std::string, ParameterValue> values_;
 };
 
-/// Shorthand to declare a number.
+/// Shorthands to declare parameters.
 ParameterSpec number_parameter(std::string name, double default_value, double min, double max,
                                std::string unit, std::string description);
+/// A vector of value.size() numbers, each within [min, max].
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
+                               std::string unit, std::string description);
+/// A vector of `size` numbers (0: any count ≥ 1).
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
+                               std::string unit, std::string description, std::size_t size);
+ParameterSpec integer_parameter(std::string name, double value, double min, double max, std::string description);
+/// One of `choices`; the first is the default.
+ParameterSpec choice_parameter(std::string name, std::vector<std::string> choices, std::string description);
 
 }  // namespace otolith

@@ -9,29 +9,6 @@ namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 using Input = Eigen::Matrix<double, kInputs, 1>;
 
-ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
-                               std::string unit, std::string description, std::size_t size) {
-  ParameterSpec s = number_parameter(std::move(name), 0.0, min, max, std::move(unit), std::move(description));
-  s.type = ParameterType::kVector;
-  s.size = size;
-  s.default_value = std::move(value);
-  return s;
-}
-ParameterSpec integer_parameter(std::string name, double value, double min, double max, std::string description) {
-  ParameterSpec s = number_parameter(std::move(name), value, min, max, "-", std::move(description));
-  s.type = ParameterType::kInteger;
-  return s;
-}
-ParameterSpec choice_parameter(std::string name, std::vector<std::string> choices, std::string description) {
-  ParameterSpec s;
-  s.name = std::move(name);
-  s.type = ParameterType::kChoice;
-  s.choices = std::move(choices);
-  s.default_choice = s.choices.front();
-  s.description = std::move(description);
-  return s;
-}
-
 // [T Tables 4.5, 4.6]: tuned on the real platform with a driver.
 const std::vector<double> kPlatformQ = {20000, 20000, 300, 6, 3, 10, 60, 60, 25, 20, 20, 20, 20, 30, 15};
 const std::vector<double> kPlatformS = {1, 1, 1, 1, 1, 1, 20, 20};

@@ -10,16 +10,6 @@ namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 using Eigen::MatrixXd;
 
-ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
-                               std::string unit, std::string description) {
-  ParameterSpec s = number_parameter(std::move(name), 0.0, min, max, std::move(unit),
-                                     std::move(description));
-  s.type = ParameterType::kVector;
-  s.size = value.size();
-  s.default_value = std::move(value);
-  return s;
-}
-
 Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
 
 // One vestibular sensor of a channel's error model: which platform signal it compares with which
