@@ -15,10 +15,13 @@
 
 namespace otolith::testing {
 
+/// A config on its own DDS domain with the loopback profile. The HTTP server is off unless the
+/// extra YAML has an http section (parallel tests must not compete for port 8080).
 inline std::string test_config(int domain, const std::string& extra_yaml = "") {
+  const std::string http = extra_yaml.find("http:") == std::string::npos ? "http:\n  listen: \"\"\n" : "";
   return write_temp_file("otolith-" + std::to_string(domain) + ".yaml",
                          "dds:\n  domain: " + std::to_string(domain) + "\n  profile_file: " OTOLITH_SOURCE_DIR
-                         "/config/dds-loopback.xml\n  profile: otolith_loopback\n" + extra_yaml);
+                         "/config/dds-loopback.xml\n  profile: otolith_loopback\n" + http + extra_yaml);
 }
 
 inline server::DdsEndpointSettings observer_settings(int domain) {
