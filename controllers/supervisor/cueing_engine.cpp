@@ -60,17 +60,27 @@ void CueingEngine::fault(const char* reason) {
   enter(CueingMode::kFault);
 }
 
+void CueingEngine::retire(std::unique_ptr<MotionCueingAlgorithm> algorithm) {
+  for (auto& r : retired_)
+    if (!r) {
+      r = std::move(algorithm);
+      return;
+    }
+  // All slots full (nobody takes them): keep the newest, the oldest goes here.
+  retired_[0] = std::move(algorithm);
+}
+
 void CueingEngine::switch_algorithm(std::unique_ptr<MotionCueingAlgorithm> next, double blend_time_s) {
   if (!next) return;
   next->activate(limiter_.state(), output_.algorithm_input);
   const bool running = output_.mode == CueingMode::kEngaging || output_.mode == CueingMode::kActive;
-  if (previous_) retired_ = std::move(previous_);  // a switch during a blend: drop the oldest
+  if (previous_) retire(std::move(previous_));  // a switch during a blend: drop the oldest
   if (running && blend_time_s > 0.0) {
     previous_ = std::move(algorithm_);
     blend_time_s_ = blend_time_s;
     blend_elapsed_s_ = 0.0;
   } else {
-    retired_ = std::move(algorithm_);
+    retire(std::move(algorithm_));
   }
   algorithm_ = std::move(next);
 }
@@ -133,7 +143,7 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
           request.velocity = (1.0 - w) * old_request.velocity + w * request.velocity;
           request.acceleration = (1.0 - w) * old_request.acceleration + w * request.acceleration;
         }
-        if (x >= 1.0) retired_ = std::move(previous_);
+        if (x >= 1.0) retire(std::move(previous_));
       }
       if (!ok) {
         fault("the algorithm gave no valid command");
@@ -145,7 +155,7 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
     }
     case CueingMode::kParking:
     case CueingMode::kFault:
-      if (previous_) retired_ = std::move(previous_);
+      if (previous_) retire(std::move(previous_));
       output_.input_fade = 0.0;
       request = platform::neutral_return_step(limiter_.state(), dt, settings_.neutral_return);
       break;

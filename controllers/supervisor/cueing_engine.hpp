@@ -4,6 +4,7 @@
 // and the final safety limiter. Real-time safe after construction.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 
@@ -52,8 +53,12 @@ class CueingEngine {
   /// previous algorithm is handed back through take_retired() once the blend is over, so that its
   /// destruction happens off the real-time thread. Real-time safe.
   void switch_algorithm(std::unique_ptr<MotionCueingAlgorithm> next, double blend_time_s);
-  /// The algorithm a finished switch no longer needs (nullptr if none).
-  std::unique_ptr<MotionCueingAlgorithm> take_retired() { return std::move(retired_); }
+  /// An algorithm a finished switch no longer needs (nullptr if none); call every tick.
+  std::unique_ptr<MotionCueingAlgorithm> take_retired() {
+    for (auto& r : retired_)
+      if (r) return std::move(r);
+    return nullptr;
+  }
   bool blending() const { return previous_ != nullptr; }
 
   CueingMode mode() const { return output_.mode; }
@@ -72,7 +77,10 @@ class CueingEngine {
   EngineSettings settings_;
   std::unique_ptr<MotionCueingAlgorithm> algorithm_;
   std::unique_ptr<MotionCueingAlgorithm> previous_;  // still running during a switch's blend
-  std::unique_ptr<MotionCueingAlgorithm> retired_;   // done, waiting to be taken
+  // Done, waiting to be taken (a few slots: switches in quick succession must not destroy an
+  // algorithm on the real-time thread).
+  std::array<std::unique_ptr<MotionCueingAlgorithm>, 4> retired_;
+  void retire(std::unique_ptr<MotionCueingAlgorithm> algorithm);
   double blend_time_s_ = 0.0, blend_elapsed_s_ = 0.0;
   platform::SafetyLimiter limiter_;
   EngineOutput output_;

@@ -350,7 +350,8 @@ void CueingServer::record(const SessionSample& sample) {
   if (std::find(s.info.algorithms.begin(), s.info.algorithms.end(), name) == s.info.algorithms.end())
     s.info.algorithms.push_back(name);
   ++s.info.samples;
-  if (s.felt[0].size() < 720000)  // two hours at 100 Hz for the metrics
+  // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral.
+  if (running && s.felt[0].size() < 720000)  // two hours at 100 Hz
     for (int c = 0; c < 12; ++c) s.felt[static_cast<std::size_t>(c)].push_back(sample.felt(c));
   if (s.file != nullptr && s.bytes < s.max_bytes) {
     int n = std::fprintf(s.file, "%.3f,%s,%s", sample.t_s, cueing::mode_name(sample.mode), name.c_str());
