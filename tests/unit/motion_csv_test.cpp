@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <fstream>
 
 #include "controllers/vehicle/motion_csv.hpp"
@@ -8,8 +10,14 @@ using otolith::vehicle::MotionCsvError;
 using otolith::vehicle::read_motion_csv;
 
 namespace {
+// A file name of this test's own: ctest runs tests in parallel processes, sharing TempDir().
+std::string unique_name(const std::string& name) {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  return std::string(info->test_suite_name()) + "." + info->name() + "." + std::to_string(getpid()) + "." + name;
+}
+
 std::string write_file(const std::string& text) {
-  const std::string path = ::testing::TempDir() + "motion.csv";
+  const std::string path = ::testing::TempDir() + unique_name("motion.csv");
   std::ofstream(path) << text;
   return path;
 }

@@ -1,6 +1,8 @@
 // Configuration: the shipped file loads; every error names file, line and field.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <fstream>
 
 #include "server/config/server_config.hpp"
@@ -9,8 +11,14 @@ using otolith::server::ConfigError;
 using otolith::server::load_config;
 
 namespace {
+// A file name of this test's own: ctest runs tests in parallel processes, sharing TempDir().
+std::string unique_name(const std::string& name) {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  return std::string(info->test_suite_name()) + "." + info->name() + "." + std::to_string(getpid()) + "." + name;
+}
+
 std::string write_file(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
+  const std::string path = ::testing::TempDir() + unique_name(name);
   std::ofstream(path) << text;
   return path;
 }
