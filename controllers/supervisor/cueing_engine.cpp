@@ -70,11 +70,11 @@ void CueingEngine::retire(std::unique_ptr<MotionCueingAlgorithm> algorithm) {
   retired_[0] = std::move(algorithm);
 }
 
-void CueingEngine::switch_algorithm(std::unique_ptr<MotionCueingAlgorithm> next, double blend_time_s) {
-  if (!next) return;
+std::unique_ptr<MotionCueingAlgorithm> CueingEngine::switch_algorithm(std::unique_ptr<MotionCueingAlgorithm> next,
+                                                                     double blend_time_s) {
+  if (!next || previous_) return next;  // one switch at a time (see the header)
   next->activate(limiter_.state(), output_.algorithm_input);
   const bool running = output_.mode == CueingMode::kEngaging || output_.mode == CueingMode::kActive;
-  if (previous_) retire(std::move(previous_));  // a switch during a blend: drop the oldest
   if (running && blend_time_s > 0.0) {
     previous_ = std::move(algorithm_);
     blend_time_s_ = blend_time_s;
@@ -83,6 +83,7 @@ void CueingEngine::switch_algorithm(std::unique_ptr<MotionCueingAlgorithm> next,
     retire(std::move(algorithm_));
   }
   algorithm_ = std::move(next);
+  return nullptr;
 }
 
 const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fresh) {

@@ -52,7 +52,14 @@ class CueingEngine {
   /// command continues without a jump even where `next` cannot start exactly from that state. The
   /// previous algorithm is handed back through take_retired() once the blend is over, so that its
   /// destruction happens off the real-time thread. Real-time safe.
-  void switch_algorithm(std::unique_ptr<MotionCueingAlgorithm> next, double blend_time_s);
+  ///
+  /// One switch at a time: while a blend is in progress the request is refused and `next` is
+  /// returned to the caller (to be destroyed off the loop). Restarting a blend from a half-blended
+  /// state again and again would hand the platform to freshly activated algorithms faster than they
+  /// can settle (a storm of such switches drove sway to its limits), so any sequence of switches
+  /// now costs at most one blend at a time. Returns nullptr when the switch was taken.
+  [[nodiscard]] std::unique_ptr<MotionCueingAlgorithm> switch_algorithm(
+      std::unique_ptr<MotionCueingAlgorithm> next, double blend_time_s);
   /// An algorithm a finished switch no longer needs (nullptr if none); call every tick.
   std::unique_ptr<MotionCueingAlgorithm> take_retired() {
     for (auto& r : retired_)

@@ -50,14 +50,26 @@ CueingServer::~CueingServer() {
   while (retired_.pop(retired)) delete retired;
 }
 
-bool CueingServer::switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm> configured, double timeout_s) {
-  const std::uint64_t before = switches_done_.load();
-  // A switch not yet taken by the loop is replaced by the newer one.
-  delete pending_algorithm_.exchange(configured.release());
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (switches_done_.load() == before && std::chrono::steady_clock::now() < deadline)
+CueingServer::SwitchOutcome CueingServer::switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm> configured,
+                                                           double timeout_s) {
+  const auto now = std::chrono::steady_clock::now();
+  const bool cooling = last_switch_.time_since_epoch().count() != 0 &&
+                       now - last_switch_ < std::chrono::duration<double>(min_switch_interval_s());
+  if (cooling || blending_.load() || pending_algorithm_.load() != nullptr) return SwitchOutcome::kBusy;
+  const std::uint64_t answers = switches_done_.load() + switches_refused_.load();
+  const std::uint64_t refused = switches_refused_.load();
+  pending_algorithm_.store(configured.release());
+  const auto deadline = now + std::chrono::duration<double>(timeout_s);
+  while (switches_done_.load() + switches_refused_.load() == answers && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  return switches_done_.load() != before;
+  if (switches_done_.load() + switches_refused_.load() == answers) {
+    // No answer in time (the loop is stalled): take the request back if it is still waiting.
+    delete pending_algorithm_.exchange(nullptr);
+    return SwitchOutcome::kTimeout;
+  }
+  if (switches_refused_.load() != refused) return SwitchOutcome::kBusy;
+  last_switch_ = std::chrono::steady_clock::now();
+  return SwitchOutcome::kSwitched;
 }
 
 const Telemetry& CueingServer::telemetry() {
@@ -142,6 +154,7 @@ void CueingServer::control_loop() {
   std::int64_t previous_start = -1;
   const std::int64_t loop_start = monotonic_ns();
   cueing::MotionCueingAlgorithm* retired_waiting = nullptr;
+  cueing::MotionCueingAlgorithm* refused_waiting = nullptr;
   platform::Usage peak;
   bool was_running = false;
   const auto& algorithm_name = engine_->algorithm().name();
@@ -162,12 +175,22 @@ void CueingServer::control_loop() {
       next = start + period_ns;
     }
 
-    if (cueing::MotionCueingAlgorithm* incoming = pending_algorithm_.exchange(nullptr)) {
-      engine_->switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm>(incoming), config_.switch_blend_s);
-      switches_done_.fetch_add(1);
-      const auto n = engine_->algorithm().name();
-      log("algorithm switched to %.*s (blend %.1f s)", static_cast<int>(n.size()), n.data(), config_.switch_blend_s);
+    if (refused_waiting == nullptr) {
+      if (cueing::MotionCueingAlgorithm* incoming = pending_algorithm_.exchange(nullptr)) {
+        refused_waiting =
+            engine_->switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm>(incoming), config_.switch_blend_s)
+                .release();
+        if (refused_waiting != nullptr) {
+          switches_refused_.fetch_add(1);
+        } else {
+          switches_done_.fetch_add(1);
+          const auto n = engine_->algorithm().name();
+          log("algorithm switched to %.*s (blend %.1f s)", static_cast<int>(n.size()), n.data(), config_.switch_blend_s);
+        }
+      }
     }
+    // A refused instance is destroyed on the I/O thread, like a retired one.
+    if (refused_waiting != nullptr && retired_.push(refused_waiting)) refused_waiting = nullptr;
     if (engage_requested_.exchange(false)) engine_->request_engage();
     if (park_requested_.exchange(false)) engine_->request_park();
     const bool shutting_down = shutdown_requested_.load();
@@ -182,6 +205,7 @@ void CueingServer::control_loop() {
     const bool fresh = have_input && age_ns <= timeout_ns && !shutting_down;
 
     const cueing::EngineOutput& out = engine_->step(have_input ? &latest.message.sample : nullptr, fresh);
+    blending_.store(engine_->blending(), std::memory_order_relaxed);
     const evaluation::Felt& felt = perception_->step(out.vehicle_at_head, out.command);
 
     CommandMessage command;
@@ -283,6 +307,9 @@ void CueingServer::control_loop() {
       }
     }
   }
+  // The loop has ended: nothing real-time is left to protect.
+  delete retired_waiting;
+  delete refused_waiting;
   loop_done_.store(true);
   commands_.wake();
 }

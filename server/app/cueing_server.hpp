@@ -6,7 +6,9 @@
 #pragma once
 
 #include <array>
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -63,8 +65,14 @@ class CueingServer {
 
   /// Hands a configured algorithm to the loop, which switches to it at the next cycle boundary
   /// (request, swap at the boundary, confirm: ros2_control's pattern). Waits up to `timeout_s` for
-  /// the loop's confirmation; false if it did not come (the switch then still happens).
-  bool switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm> configured, double timeout_s = 1.0);
+  /// the loop's answer. One switch at a time: while a switch's blend runs, or within
+  /// `min_switch_interval_s()` of the last accepted switch, the request is refused (kBusy, nothing
+  /// changes), so no sequence of requests can hand the platform over faster than it settles.
+  /// Call from one thread (the HTTP thread).
+  enum class SwitchOutcome { kSwitched, kBusy, kTimeout };
+  SwitchOutcome switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm> configured, double timeout_s = 1.0);
+  /// Shortest time between two accepted switches: the blend, and at least 1 s.
+  double min_switch_interval_s() const { return std::max(config_.switch_blend_s, 1.0); }
   /// The newest telemetry (single consumer: call from one thread only, the HTTP thread).
   const Telemetry& telemetry();
   /// Sessions recorded so far (thread-safe).
@@ -123,6 +131,9 @@ class CueingServer {
   std::vector<std::string> names_;
   std::atomic<cueing::MotionCueingAlgorithm*> pending_algorithm_{nullptr};
   std::atomic<std::uint64_t> switches_done_{0};
+  std::atomic<std::uint64_t> switches_refused_{0};   ///< by the engine: a blend was running
+  std::atomic<bool> blending_{false};                 ///< the loop's engine is blending (per tick)
+  std::chrono::steady_clock::time_point last_switch_{};  ///< HTTP thread only
   realtime::SpscQueue<cueing::MotionCueingAlgorithm*, 16> retired_;
   realtime::TripleBuffer<Telemetry> telemetry_buffer_;
   Telemetry telemetry_;

@@ -1,4 +1,6 @@
 // otolith: the motion-cueing server and its tools (interfaces.md §2).
+#include <algorithm>
+#include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +14,7 @@
 #include "controllers/vehicle/motion_csv.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "server/app/command_line.hpp"
+#include "server/app/config_reload.hpp"
 #include "server/app/cueing_server.hpp"
 #include "server/app/vehicle_feed.hpp"
 #include "server/config/server_config.hpp"
@@ -98,6 +101,19 @@ int serve(const std::vector<std::string>& args) {
 
   const sigset_t signals = block_termination_signals();
   CueingServer server(config);
+  // Declared before the HTTP server, which may still run a posted reload while it stops.
+  ConfigReloader reloader(server, read_text_file(config.source_file));
+  std::atomic<bool> reload_wanted{false}, reload_running{false};
+  // Everything that can fail at start-up (the HTTP port busy, a bad address) is found before DDS
+  // starts and before the platform can move: one line, exit 2.
+  std::unique_ptr<HttpServer> http;
+  if (!config.http.listen.empty()) {
+    try {
+      http = std::make_unique<HttpServer>(server, config.http.listen);
+    } catch (const std::exception& e) {
+      throw UsageError(std::string("otolith serve: ") + e.what());
+    }
+  }
   server.start();
   std::fprintf(stderr, "otolith: serving on DDS domain %d (%s -> %s), config %s\n", config.dds.domain,
                config.dds.vehicle_state_topic.c_str(), config.dds.platform_command_topic.c_str(),
@@ -106,6 +122,16 @@ int serve(const std::vector<std::string>& args) {
   std::atomic<bool> stop_demo{false};
   std::unique_ptr<DdsParticipant> demo_participant;
   std::thread demo;
+  // Whatever ends this scope, the demo vehicle's thread is stopped and joined (a joinable thread
+  // destroyed during unwinding would terminate the process with the platform off neutral).
+  struct JoinOnExit {
+    std::atomic<bool>& stop;
+    std::thread& thread;
+    ~JoinOnExit() {
+      stop = true;
+      if (thread.joinable()) thread.join();
+    }
+  } join_demo{stop_demo, demo};
   if (!demo_motion.empty()) {
     demo_participant = std::make_unique<DdsParticipant>(dds_settings(config, "otolith-demo-vehicle"));
     demo_participant->advertise_vehicle_state(config.dds.vehicle_state_topic);
@@ -117,18 +143,30 @@ int serve(const std::vector<std::string>& args) {
     });
   }
 
-  std::unique_ptr<HttpServer> http;
-  if (!config.http.listen.empty()) {
-    http = std::make_unique<HttpServer>(server, config.http.listen);
+  if (http) {
     http->start();
     std::fprintf(stderr, "otolith: dashboard and API on http://%s/\n", config.http.listen.c_str());
   }
   sd_notify(0, "READY=1");
 
+  // SIGHUPs coalesce into one pending reload, run on the HTTP thread; a reload deferred because a
+  // switch is blending is retried at the next wake-up.
+  auto post_reload = [&] {
+    if (!http || !reload_wanted.load() || reload_running.exchange(true)) return;
+    reload_wanted = false;
+    http->post([&] {
+      const ConfigReloader::Result r = reloader.reload();
+      if (r.outcome == ConfigReloader::Result::Outcome::kBusy) reload_wanted = true;
+      std::fprintf(stderr, "otolith: SIGHUP: %s\n", r.describe().c_str());
+      if (r.outcome != ConfigReloader::Result::Outcome::kBusy) sd_notify(0, "READY=1");
+      reload_running = false;
+    });
+  };
+
   // Signals, and the systemd watchdog: pinged only while the control loop keeps ticking.
   std::uint64_t watchdog_usec = 0;
   const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
-  const long wait_ns = watchdog ? static_cast<long>(watchdog_usec * 1000 / 3) : 500'000'000L;
+  const long wait_ns = std::min(watchdog ? static_cast<long>(watchdog_usec * 1000 / 3) : 500'000'000L, 500'000'000L);
   std::uint64_t last_ticks = 0;
   while (true) {
     timespec timeout{wait_ns / 1'000'000'000L, wait_ns % 1'000'000'000L};
@@ -137,6 +175,7 @@ int serve(const std::vector<std::string>& args) {
       const std::uint64_t ticks = server.counters().ticks.load();
       if (watchdog && ticks != last_ticks) sd_notify(0, "WATCHDOG=1");
       last_ticks = ticks;
+      post_reload();
       continue;
     }
     if (sig == SIGHUP) {
@@ -144,13 +183,8 @@ int serve(const std::vector<std::string>& args) {
         std::fprintf(stderr, "otolith: SIGHUP: reload needs the HTTP thread (http.listen is empty); ignored\n");
         continue;
       }
-      sd_notify(0, "RELOADING=1");
-      http->post([&server] {
-        const std::string error = reload_configuration(server);
-        if (error.empty()) std::fprintf(stderr, "otolith: SIGHUP: configuration reloaded from %s\n", server.config().source_file.c_str());
-        else std::fprintf(stderr, "otolith: SIGHUP: reload rejected, nothing changed: %s\n", error.c_str());
-        sd_notify(0, "READY=1");
-      });
+      if (!reload_wanted.exchange(true)) sd_notify(0, "RELOADING=1");
+      post_reload();
       continue;
     }
     std::fprintf(stderr, "otolith: %s received: parking\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
@@ -166,7 +200,6 @@ int serve(const std::vector<std::string>& args) {
                  st.frames, st.dropped, st.frame_build_us_median);
     http->stop();
   }
-  if (demo.joinable()) demo.join();
   const auto& p = server.period_histogram();
   const auto& st = server.step_histogram();
   std::fprintf(stderr,

@@ -98,6 +98,15 @@ ParameterValue from_json(const ParameterSpec& spec, const json& v) {
   return out;
 }
 
+bool same_values(const ParameterValues& a, const ParameterValues& b) {
+  if (a.all().size() != b.all().size()) return false;
+  for (const auto& [name, v] : a.all()) {
+    const auto it = b.all().find(name);
+    if (it == b.all().end() || it->second.numbers != v.numbers || it->second.choice != v.choice) return false;
+  }
+  return true;
+}
+
 bool authorized(CueingServer& server, const Request& req) {
   const std::string& token = server.config().http.token;
   if (token.empty()) return true;
@@ -123,6 +132,13 @@ json session_json(const CueingServer::SessionInfo& s) {
   return j;
 }
 }  // namespace
+
+Response busy_response(CueingServer& server, const Request& req) {
+  Response res = error_response(429, "an algorithm switch is in progress or just happened; nothing changed",
+                                req.version(), req.keep_alive());
+  res.set(http::field::retry_after, std::to_string(static_cast<int>(std::ceil(server.min_switch_interval_s()))));
+  return res;
+}
 
 Response error_response(unsigned status, const std::string& message, unsigned version, bool keep_alive,
                         const std::string& field) {
@@ -205,30 +221,25 @@ json config_json(CueingServer& server) {
   return j;
 }
 
-std::string apply_config(CueingServer& server, const json& body, std::string& field) {
-  if (!body.is_object() || !body.contains("algorithms") || !body["algorithms"].is_object()) {
-    field = "algorithms";
-    return "expected {\"algorithms\": {\"NAME\": {\"parameter\": value, ...}}}";
-  }
-  for (const auto& [key, unused] : body.items()) {
-    if (key != "algorithms") {
-      field = key;
-      return "only algorithm parameters can be changed at run time (others need a restart)";
-    }
-  }
+ConfigChange apply_config(CueingServer& server, const json& body, bool switch_active) {
+  ConfigChange change;
+  auto reject = [&](std::string field, std::string error) {
+    change.status = 400;
+    change.field = std::move(field);
+    change.error = std::move(error);
+    return change;
+  };
+  if (!body.is_object() || !body.contains("algorithms") || !body["algorithms"].is_object())
+    return reject("algorithms", "expected {\"algorithms\": {\"NAME\": {\"parameter\": value, ...}}}");
+  for (const auto& [key, unused] : body.items())
+    if (key != "algorithms") return reject(key, "only algorithm parameters can be changed at run time (others need a restart)");
   ServerConfig& config = server.mutable_config();
   // Validate everything first: nothing changes unless all of it is valid.
   std::map<std::string, std::pair<ParameterValues, std::unique_ptr<cueing::MotionCueingAlgorithm>>> staged;
   for (const auto& [name, changes] : body["algorithms"].items()) {
     auto algorithm = cueing::make_algorithm(name);
-    if (!algorithm) {
-      field = "algorithms." + name;
-      return "unknown algorithm '" + name + "'";
-    }
-    if (!changes.is_object()) {
-      field = "algorithms." + name;
-      return "must be an object of parameter: value";
-    }
+    if (!algorithm) return reject("algorithms." + name, "unknown algorithm '" + name + "'");
+    if (!changes.is_object()) return reject("algorithms." + name, "must be an object of parameter: value");
     std::map<std::string, ParameterValue> values = config.algorithm_parameters.at(name).all();
     try {
       for (const auto& [param, v] : changes.items()) {
@@ -239,22 +250,37 @@ std::string apply_config(CueingServer& server, const json& body, std::string& fi
         values[param] = from_json(*spec, v);
       }
       ParameterValues resolved = ParameterValues::resolve(algorithm->parameter_specs(), values);
+      // A request that changes nothing changes nothing: no new instance, no switch.
+      if (same_values(resolved, config.algorithm_parameters.at(name))) continue;
       algorithm->configure(config.context, resolved);
       staged.emplace(name, std::make_pair(std::move(resolved), std::move(algorithm)));
     } catch (const ParameterError& e) {
-      field = "algorithms." + name + "." + e.name();
-      return e.reason();
+      return reject("algorithms." + name + "." + e.name(), e.reason());
     } catch (const std::exception& e) {
-      field = "algorithms." + name;
-      return e.what();
+      return reject("algorithms." + name, e.what());
     }
   }
+  // The active algorithm's new parameters take effect by a bumpless switch; if the loop cannot take
+  // one now (a blend is running), nothing is stored either.
   const std::string active = server.telemetry().algorithm.data();
+  if (const auto it = staged.find(active); switch_active && it != staged.end()) {
+    switch (server.switch_algorithm(std::move(it->second.second))) {
+      case CueingServer::SwitchOutcome::kSwitched: break;
+      case CueingServer::SwitchOutcome::kBusy:
+        change.status = 429;
+        change.error = "an algorithm switch is in progress; try again later";
+        return change;
+      case CueingServer::SwitchOutcome::kTimeout:
+        change.status = 503;
+        change.error = "the control loop did not confirm the switch in time";
+        return change;
+    }
+  }
   for (auto& [name, entry] : staged) {
     config.algorithm_parameters.insert_or_assign(name, std::move(entry.first));
-    if (name == active) server.switch_algorithm(std::move(entry.second));
+    change.changed.push_back(name);
   }
-  return "";
+  return change;
 }
 
 std::string metrics_text(CueingServer& server) {
@@ -345,24 +371,31 @@ Response handle(CueingServer& server, const Request& req) {
     const auto& names = server.algorithm_names();
     if (std::find(names.begin(), names.end(), name) == names.end())
       return error_response(400, "unknown algorithm '" + name + "'", req.version(), req.keep_alive(), "name");
+    // Asking for the active algorithm changes nothing: no new instance, no blend.
+    if (name == std::string(server.telemetry().algorithm.data()))
+      return json_response(200, {{"active", name}, {"changed", false}}, req);
     std::unique_ptr<cueing::MotionCueingAlgorithm> algorithm;
     try {
       algorithm = make_configured_algorithm(server.config(), name);
     } catch (const std::exception& e) {
       return error_response(500, std::string("cannot configure '") + name + "': " + e.what(), req.version(), req.keep_alive());
     }
-    if (!server.switch_algorithm(std::move(algorithm)))
-      return error_response(503, "the control loop did not confirm the switch in time", req.version(), req.keep_alive());
-    return json_response(200, {{"active", name}}, req);
+    switch (server.switch_algorithm(std::move(algorithm))) {
+      case CueingServer::SwitchOutcome::kSwitched: break;
+      case CueingServer::SwitchOutcome::kBusy: return busy_response(server, req);
+      case CueingServer::SwitchOutcome::kTimeout:
+        return error_response(503, "the control loop did not confirm the switch in time", req.version(), req.keep_alive());
+    }
+    return json_response(200, {{"active", name}, {"changed", true}}, req);
   }
   if (path == "/api/config") {
     if (get) return json_response(200, config_json(server), req);
     if (method != http::verb::put) return not_allowed();
     const json body = json::parse(req.body(), nullptr, false);
     if (body.is_discarded()) return error_response(400, "the body is not valid JSON", req.version(), req.keep_alive());
-    std::string field;
-    const std::string error = apply_config(server, body, field);
-    if (!error.empty()) return error_response(400, error, req.version(), req.keep_alive(), field);
+    const ConfigChange change = apply_config(server, body);
+    if (change.status == 429) return busy_response(server, req);
+    if (change.status != 200) return error_response(change.status, change.error, req.version(), req.keep_alive(), change.field);
     return json_response(200, config_json(server), req);
   }
   if (path == "/api/engage" || path == "/api/park") {
@@ -400,36 +433,3 @@ Response handle(CueingServer& server, const Request& req) {
 }
 
 }  // namespace otolith::server::api
-
-namespace otolith::server {
-
-std::string reload_configuration(CueingServer& server) {
-  ServerConfig fresh;
-  try {
-    fresh = load_config(server.config().source_file);
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  nlohmann::json body;
-  for (const auto& [name, values] : fresh.algorithm_parameters) {
-    for (const auto& [param, v] : values.all()) {
-      if (!v.choice.empty()) body["algorithms"][name][param] = v.choice;
-      else if (v.numbers.size() == 1 && cueing::make_algorithm(name)->parameter_specs().size() > 0) {
-        bool is_vector = false;
-        for (const auto& s : cueing::make_algorithm(name)->parameter_specs())
-          if (s.name == param) is_vector = s.type == ParameterType::kVector;
-        body["algorithms"][name][param] = is_vector ? nlohmann::json(v.numbers) : nlohmann::json(v.numbers[0]);
-      } else {
-        body["algorithms"][name][param] = v.numbers;
-      }
-    }
-  }
-  std::string field;
-  const std::string error = api::apply_config(server, body, field);
-  if (!error.empty()) return field + ": " + error;
-  if (fresh.active_algorithm != std::string(server.telemetry().algorithm.data()))
-    server.switch_algorithm(make_configured_algorithm(server.config(), fresh.active_algorithm));
-  return "";
-}
-
-}  // namespace otolith::server

@@ -4,6 +4,8 @@
 
 #include <boost/beast/http.hpp>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 namespace otolith::server {
 class CueingServer;
@@ -20,8 +22,20 @@ Response error_response(unsigned status, const std::string& message, unsigned ve
 /// The stream frame and GET /api/status.
 nlohmann::json status_json(CueingServer& server);
 nlohmann::json config_json(CueingServer& server);
-/// Validates a PUT /api/config body and applies it; "" or the error (and `field`).
-std::string apply_config(CueingServer& server, const nlohmann::json& body, std::string& field);
+/// What a PUT /api/config body did: status 200 (`changed` lists the algorithms whose parameters
+/// changed; empty when the request changed nothing), 400 (`error`, `field`; nothing changed),
+/// 429 (a switch is in progress; nothing changed) or 503 (the loop did not answer).
+struct ConfigChange {
+  unsigned status = 200;
+  std::string error, field;
+  std::vector<std::string> changed;
+};
+/// Validates a PUT /api/config body and applies it as a whole or not at all. Unchanged parameters
+/// change nothing; the active algorithm's new parameters take effect by a bumpless switch
+/// (`switch_active`; false only stores them).
+ConfigChange apply_config(CueingServer& server, const nlohmann::json& body, bool switch_active = true);
+/// 429 with Retry-After: a switch is in progress or just happened.
+Response busy_response(CueingServer& server, const Request& request);
 std::string metrics_text(CueingServer& server);
 
 }  // namespace otolith::server::api

@@ -36,9 +36,4 @@ class HttpServer {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Re-reads the configuration file and applies the algorithm parameters and the active algorithm
-/// like PUT /api/config (validated as a whole first; on error nothing changes). Returns "" or the
-/// error. Runs on the HTTP thread.
-std::string reload_configuration(CueingServer& server);
-
 }  // namespace otolith::server

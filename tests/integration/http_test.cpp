@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "dds_harness.hpp"
+#include "http_client.hpp"
 
 using namespace otolith;
 using namespace otolith::testing;
@@ -23,67 +24,6 @@ namespace net = boost::asio;
 using tcp = net::ip::tcp;
 using nlohmann::json;
 
-namespace {
-struct Reply {
-  unsigned status = 0;
-  std::string body;
-  json js() const { return json::parse(body, nullptr, false); }
-};
-
-Reply request(int port, http::verb method, const std::string& target, const std::string& body = "",
-              const std::string& token = "") {
-  net::io_context ioc;
-  tcp::resolver resolver(ioc);
-  beast::tcp_stream stream(ioc);
-  stream.expires_after(std::chrono::seconds(10));
-  stream.connect(resolver.resolve("127.0.0.1", std::to_string(port)));
-  http::request<http::string_body> req{method, target, 11};
-  req.set(http::field::host, "127.0.0.1");
-  if (!token.empty()) req.set(http::field::authorization, "Bearer " + token);
-  if (!body.empty()) {
-    req.set(http::field::content_type, "application/json");
-    req.body() = body;
-    req.prepare_payload();
-  }
-  http::write(stream, req);
-  beast::flat_buffer buffer;
-  http::response<http::string_body> res;
-  beast::error_code ec;
-  http::read(stream, buffer, res, ec);
-  beast::error_code ignored;
-  stream.socket().shutdown(tcp::socket::shutdown_both, ignored);
-  return {static_cast<unsigned>(res.result_int()), res.body()};
-}
-Reply get(int port, const std::string& target) { return request(port, http::verb::get, target); }
-Reply post(int port, const std::string& target, const std::string& body, const std::string& token = "") {
-  return request(port, http::verb::post, target, body, token);
-}
-
-std::string active(int port) { return get(port, "/api/algorithms").js()["active"]; }
-
-struct Server {
-  Server(int domain, int port, const std::string& extra = "")
-      : config(test_config(domain, "http:\n  listen: 127.0.0.1:" + std::to_string(port) + "\n  sessions_dir: " +
-                                       temp_path("sessions-" + std::to_string(domain)) + "\n" + extra)),
-        process(OTOLITH_BINARY, serve_args(config), temp_path("http-serve-" + std::to_string(domain) + ".log")),
-        port_(port) {
-    wait_until([&] {
-      try {
-        return get(port_, "/api/status").status == 200;
-      } catch (...) {
-        return false;
-      }
-    }, 20.0);
-  }
-  ~Server() {
-    process.signal(SIGTERM);
-    process.wait(40.0);
-  }
-  std::string config;
-  ChildProcess process;
-  int port_;
-};
-}  // namespace
 
 TEST(Http, EveryEndpointAndEveryBadRequestGivesAClearAnswerAndChangesNothing) {
   const int domain = 67, port = 18167;
@@ -220,7 +160,7 @@ TEST(Http, SwitchingBetweenAllAlgorithmsUnderLoadNeverJumpsOrViolates) {
                                           "adaptive", "classical", "nonlinear", "mpc", "classical"};
   for (const auto& name : order) {
     ASSERT_EQ(post(port, "/api/algorithm", json({{"name", name}}).dump()).status, 200u) << name;
-    std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    std::this_thread::sleep_for(std::chrono::milliseconds(1050));  // one switch per second at most (429 else)
   }
   sim.signal(SIGTERM);
   const auto commands = observer.commands();

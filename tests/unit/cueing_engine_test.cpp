@@ -156,7 +156,7 @@ TEST(CueingEngine, SwitchingAlgorithmsWhileActiveIsBumplessAndRetiresTheOldOneAf
   o["tilt_scale"].numbers = {0.2, 0.2};
   o["translation_scale"].numbers = {0.1, 0.1, 0.1};
   other->configure(c, ParameterValues::resolve(cueing::ClassicalWashout::specs(), o));
-  dut.switch_algorithm(std::move(other), 1.0);
+  EXPECT_EQ(dut.switch_algorithm(std::move(other), 1.0), nullptr);
   EXPECT_TRUE(dut.blending());
   PlatformState previous = dut.output().command;
   bool retired = false;
@@ -172,4 +172,30 @@ TEST(CueingEngine, SwitchingAlgorithmsWhileActiveIsBumplessAndRetiresTheOldOneAf
   }
   EXPECT_TRUE(retired);
   EXPECT_FALSE(dut.blending());
+}
+
+TEST(CueingEngine, ASwitchDuringABlendIsRefusedAndHandedBackSoSwitchStormsCannotPileUp) {
+  cueing::CueingContext c;
+  cueing::CueingEngine dut(c, {}, classical(c));
+  VehicleSample in = braking();
+  in.specific_force.y() = 2.0;
+  for (int k = 0; k < 600; ++k) dut.step(&in, true);
+  ASSERT_EQ(dut.mode(), CueingMode::kActive);
+  // GIVEN a switch in progress
+  ASSERT_EQ(dut.switch_algorithm(classical(c), 1.0), nullptr);
+  const auto* blending_in = &dut.algorithm();
+  // WHEN another switch arrives every tick of the blend (a 100 Hz storm)
+  int refused = 0;
+  for (int k = 0; k < 99; ++k) {
+    auto handed_back = dut.switch_algorithm(classical(c), 1.0);
+    // THEN each is refused and returned to the caller; the blend goes on with the first one
+    if (handed_back) ++refused;
+    dut.step(&in, true);
+    ASSERT_EQ(&dut.algorithm(), blending_in);
+  }
+  EXPECT_EQ(refused, 99);
+  for (int k = 0; k < 5; ++k) dut.step(&in, true);
+  EXPECT_FALSE(dut.blending());
+  // AND once the blend is over, the next switch is taken.
+  EXPECT_EQ(dut.switch_algorithm(classical(c), 1.0), nullptr);
 }
