@@ -20,7 +20,12 @@ loop:
   input_timeout_ms: 100     # older input than this parks the platform
   park_timeout_s: 30        # SIGINT/SIGTERM: longest time spent parking before exiting anyway
   status_divider: 10        # publish CueingStatus every N ticks (10 Hz at 100 Hz)
-  realtime_priority: 0      # SCHED_FIFO priority of the control loop (needs CAP_SYS_NICE); 0 = off
+  realtime_priority: 0      # SCHED_FIFO priority of the control loop (needs CAP_SYS_NICE); 0 = off. The I/O
+                            # thread (DDS writes) then runs one below it. A rig: 80 (see README, Timing)
+  lock_memory: false        # mlockall() at start so no page fault can stall the loop (a rig: true; needs
+                            # CAP_IPC_LOCK or a large enough RLIMIT_MEMLOCK, else a warning)
+  cpu: -1                   # pin the control loop to this CPU (-1: no pinning). A rig: a core kept free of
+                            # other work (e.g. isolcpus), not CPU 0
 
 engage:
   auto_engage: true         # engage by itself when fresh input arrives; false: wait for an operator

@@ -140,6 +140,13 @@ void CueingServer::control_loop() {
       log("warning: cannot set SCHED_FIFO priority %d (needs CAP_SYS_NICE); running unprivileged",
           config_.loop.realtime_priority);
   }
+  if (config_.loop.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(static_cast<std::size_t>(config_.loop.cpu), &set);
+    if (pthread_setaffinity_np(pthread_self(), sizeof set, &set) != 0)
+      log("warning: cannot pin the control loop to CPU %d; running unpinned", config_.loop.cpu);
+  }
   const double dt = config_.context.sample_time_s;
   const auto period_ns = static_cast<std::int64_t>(std::llround(dt * 1e9));
   const auto timeout_ns = static_cast<std::int64_t>(config_.loop.input_timeout_s * 1e9);
@@ -315,6 +322,14 @@ void CueingServer::control_loop() {
 }
 
 void CueingServer::io_loop() {
+  // The I/O thread does the DDS writes of every command: with a real-time loop it runs just below
+  // it, or a busy machine would delay the commands the loop computed on time.
+  if (config_.loop.realtime_priority > 1) {
+    sched_param p{};
+    p.sched_priority = config_.loop.realtime_priority - 1;
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) != 0)
+      log("warning: cannot set SCHED_FIFO priority %d for the I/O thread", p.sched_priority);
+  }
   CommandMessage command;
   StatusMessage status;
   LogLine line;

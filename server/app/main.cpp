@@ -7,7 +7,11 @@
 #include <iostream>
 #include <string>
 #include <thread>
+#include <sys/mman.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <vector>
 
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
@@ -100,6 +104,9 @@ int serve(const std::vector<std::string>& args) {
   }
 
   const sigset_t signals = block_termination_signals();
+  if (config.loop.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+    std::fprintf(stderr, "otolith: warning: loop.lock_memory: mlockall failed (%s); running unlocked\n",
+                 std::strerror(errno));
   CueingServer server(config);
   // Declared before the HTTP server, which may still run a posted reload while it stops.
   ConfigReloader reloader(server, read_text_file(config.source_file));

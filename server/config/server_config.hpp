@@ -39,6 +39,8 @@ struct LoopSettings {
   double park_timeout_s = 30.0;     ///< SIGTERM: longest time spent parking before exiting
   int status_divider = 10;          ///< publish CueingStatus every N ticks
   int realtime_priority = 0;        ///< SCHED_FIFO priority of the loop thread; 0 = normal
+  bool lock_memory = false;         ///< mlockall(MCL_CURRENT | MCL_FUTURE) at start
+  int cpu = -1;                     ///< CPU the loop thread is pinned to; -1 = none
 };
 
 struct HttpSettings {
