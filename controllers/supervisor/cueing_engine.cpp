@@ -178,4 +178,14 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
   return output_;
 }
 
+const EngineOutput& CueingEngine::fail_safe(const char* reason) noexcept {
+  if (previous_) retire(std::move(previous_));
+  fault(reason);
+  output_.input_fade = 0.0;
+  output_.command = limiter_.step(
+      platform::neutral_return_step(limiter_.state(), context_.sample_time_s, settings_.neutral_return));
+  output_.limiter_active = limiter_.acting();
+  return output_;
+}
+
 }  // namespace otolith::cueing

@@ -47,6 +47,11 @@ class CueingEngine {
   /// `input_fresh` whether it is recent enough to drive the platform.
   const EngineOutput& step(const VehicleSample* input, bool input_fresh);
 
+  /// The last line of defence when step() threw (nothing in it should): FAULT, and this tick's
+  /// command is the first step of the neutral return from the last valid command, through the
+  /// limiter. The following step()s continue the return without calling any algorithm.
+  const EngineOutput& fail_safe(const char* reason) noexcept;
+
   /// Switches to `next` at this cycle boundary: it is activated from the current platform state and
   /// input, and for `blend_time_s` both run and their requests are blended (smoothstep), so the
   /// command continues without a jump even where `next` cannot start exactly from that state. The

@@ -211,7 +211,13 @@ void CueingServer::control_loop() {
     const std::int64_t age_ns = have_input ? start - latest.receive_ns : -1;
     const bool fresh = have_input && age_ns <= timeout_ns && !shutting_down;
 
-    const cueing::EngineOutput& out = engine_->step(have_input ? &latest.message.sample : nullptr, fresh);
+    const cueing::EngineOutput* stepped = nullptr;
+    try {
+      stepped = &engine_->step(have_input ? &latest.message.sample : nullptr, fresh);
+    } catch (...) {  // nothing in the step throws; if it ever does, park instead of terminating
+      stepped = &engine_->fail_safe("the control step threw an exception");
+    }
+    const cueing::EngineOutput& out = *stepped;
     blending_.store(engine_->blending(), std::memory_order_relaxed);
     const evaluation::Felt& felt = perception_->step(out.vehicle_at_head, out.command);
 

@@ -199,3 +199,54 @@ TEST(CueingEngine, ASwitchDuringABlendIsRefusedAndHandedBackSoSwitchStormsCannot
   // AND once the blend is over, the next switch is taken.
   EXPECT_EQ(dut.switch_algorithm(classical(c), 1.0), nullptr);
 }
+
+// An algorithm whose update throws (nothing should; the loop's last line of defence is tested here).
+class ThrowingAlgorithm final : public cueing::MotionCueingAlgorithm {
+ public:
+  std::string_view name() const override { return "throwing"; }
+  const std::vector<ParameterSpec>& parameter_specs() const override { return specs_; }
+  void configure(const cueing::CueingContext&, const ParameterValues&) override {}
+  void activate(const PlatformState& s, const cueing::CueInput&) override { state_ = s; }
+  cueing::StepResult update(const cueing::CueInput& in, double dt, PlatformState& out) override {
+    if (++steps_ > 300) throw std::runtime_error("boom");
+    // Until then: a steady sway drift.
+    state_.velocity(1) = 0.05 * in.specific_force.y() / 2.0;
+    state_.pose(1) += state_.velocity(1) * dt;
+    out = state_;
+    return cueing::StepResult::kOk;
+  }
+
+ private:
+  int steps_ = 0;
+  PlatformState state_;
+  std::vector<ParameterSpec> specs_;
+};
+
+TEST(CueingEngine, AStepThatThrowsIsCaughtByTheLoopAndTheFailSafeParksWithoutAJump) {
+  cueing::CueingContext c;
+  cueing::CueingEngine dut(c, {}, std::make_unique<ThrowingAlgorithm>());
+  VehicleSample in = braking();
+  in.specific_force.y() = 2.0;
+  // GIVEN the platform off neutral, driven by an algorithm that starts throwing
+  int caught = 0;
+  PlatformState previous = dut.output().command;
+  for (int k = 0; k < 3000; ++k) {
+    const cueing::EngineOutput* out = nullptr;
+    try {
+      out = &dut.step(&in, true);
+    } catch (...) {  // WHEN the loop catches it as the server's loop does
+      ++caught;
+      out = &dut.fail_safe("the control step threw an exception");
+    }
+    // THEN the command never jumps and stays inside its limits,
+    for (int i = 0; i < 6; ++i)
+      ASSERT_LE(std::abs(out->command.velocity(i) - previous.velocity(i)),
+                c.limits.dof[static_cast<std::size_t>(i)].acceleration * c.sample_time_s + 1e-12);
+    ASSERT_FALSE(platform::check(out->command, c.limits).has_value());
+    previous = out->command;
+  }
+  // AND the engine faulted once (no algorithm is called in FAULT) and is back at neutral.
+  EXPECT_EQ(caught, 1);
+  EXPECT_EQ(dut.mode(), CueingMode::kFault);
+  EXPECT_TRUE(platform::is_neutral(dut.output().command));
+}
