@@ -34,7 +34,7 @@ void print(const char* name, const std::vector<double>& v, bool last = false) {
 
 int main(int argc, char** argv) {
   server::DdsEndpointSettings s;
-  double duration_s = 20.0, rate_hz = 1000.0;
+  double duration_s = 20.0, rate_hz = 1000.0, loop_rate_hz = 100.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--domain") s.domain = std::stoi(v);
@@ -42,9 +42,10 @@ int main(int argc, char** argv) {
     else if (a == "--profile") s.profile = v;
     else if (a == "--duration") duration_s = std::stod(v);
     else if (a == "--rate") rate_hz = std::stod(v);
+    else if (a == "--loop-rate") loop_rate_hz = std::stod(v);  // the server's loop.rate_hz (for the jitter)
     else {
       std::fprintf(stderr, "usage: otolith_latency_probe [--domain N] [--profile-file F --profile P] "
-                           "[--duration S] [--rate HZ]\n");
+                           "[--duration S] [--rate HZ] [--loop-rate HZ]\n");
       return 2;
     }
   }
@@ -94,8 +95,9 @@ int main(int argc, char** argv) {
     }
   }
   std::vector<double> jitter_us;
-  for (double p : period_us) jitter_us.push_back(std::abs(p - 1e6 / 100.0));
-  std::printf("{\n  \"vehicle_rate_hz\": %.0f,\n  \"commands\": %zu,\n", rate_hz, receive_ns.size());
+  for (double p : period_us) jitter_us.push_back(std::abs(p - 1e6 / loop_rate_hz));
+  std::printf("{\n  \"vehicle_rate_hz\": %.0f,\n  \"loop_rate_hz\": %.0f,\n  \"commands\": %zu,\n", rate_hz,
+              loop_rate_hz, receive_ns.size());
   print("input_to_command_latency_us", latency_us);
   print("sample_age_at_compute_us", age_us);
   print("command_period_us", period_us);

@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# Measures a running `otolith serve` from outside with build/otolith_latency_probe (1 kHz input over
+# DDS, input-to-command latency and tick period percentiles as JSON), idle or under an attack, in a
+# private network namespace of its own (loopback only). A benchmark, not a test: it asserts nothing.
+#   scripts/measure-latency.sh [--loop-rate HZ] [--priority N] [--cpu N] [--attack none|http|sighup|switch|ws] [--duration S]
+# Needs root (or user namespaces) for the namespace; SCHED_FIFO needs CAP_SYS_NICE.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+build="${OTOLITH_BUILD_DIR:-$root/build}"
+loop_rate=100 priority=0 cpu=-1 attack=none duration=20
+while (($#)); do
+  case "$1" in
+    --loop-rate) loop_rate="$2"; shift 2 ;;
+    --priority) priority="$2"; shift 2 ;;
+    --cpu) cpu="$2"; shift 2 ;;
+    --attack) attack="$2"; shift 2 ;;
+    --duration) duration="$2"; shift 2 ;;
+    *) echo "usage: $0 [--loop-rate HZ] [--priority N] [--cpu N] [--attack none|http|sighup|switch|ws] [--duration S]" >&2; exit 2 ;;
+  esac
+done
+if [[ -z "${OTOLITH_IN_NETNS:-}" ]]; then
+  exec unshare -n env OTOLITH_IN_NETNS=1 bash -c 'ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec "$@"' \
+    bash "$0" --loop-rate "$loop_rate" --priority "$priority" --cpu "$cpu" --attack "$attack" --duration "$duration"
+fi
+work="$(mktemp -d)"
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
+port=18999
+cat > "$work/otolith.yaml" <<YAML
+dds:
+  domain: 7
+  profile_file: $root/config/dds-loopback.xml
+  profile: otolith_loopback
+loop:
+  rate_hz: $loop_rate
+  realtime_priority: $priority
+  lock_memory: $([[ $priority -gt 0 ]] && echo true || echo false)
+  cpu: $cpu
+engage:
+  engage_time_s: 0.5
+http:
+  listen: 127.0.0.1:$port
+  sessions_dir: $work/sessions
+YAML
+"$build/otolith" serve --config "$work/otolith.yaml" 2> "$work/serve.log" &
+server=$!
+for _ in $(seq 100); do curl -s -o /dev/null "http://127.0.0.1:$port/api/status" && break; sleep 0.1; done
+end=$((SECONDS + duration + 8))
+case "$attack" in
+  none) ;;
+  http)  # 4 clients hammering reads, bad bytes and malformed requests, bounded by time
+    for c in 1 2 3 4; do
+      (while ((SECONDS < end)); do
+         curl -s -o /dev/null "http://127.0.0.1:$port/api/status"; curl -s -o /dev/null "http://127.0.0.1:$port/metrics"
+         curl -s -o /dev/null --path-as-is "http://127.0.0.1:$port/$(printf '\xff')"
+       done) &
+    done ;;
+  sighup) (while ((SECONDS < end)); do kill -HUP "$server" 2>/dev/null || break; sleep 0.001; done) & ;;
+  switch)
+    (i=0; while ((SECONDS < end)); do
+       name=$([[ $((i % 2)) -eq 0 ]] && echo optimal || echo classical); i=$((i + 1))
+       curl -s -o /dev/null -X POST -H 'Content-Type: application/json' -d "{\"name\": \"$name\"}" "http://127.0.0.1:$port/api/algorithm"
+       sleep 0.05
+     done) & ;;
+  ws)
+    if [[ -x "$build/otolith_soak" ]]; then
+      "$build/otolith_soak" --port "$port" --domain 8 --clients 300 --minutes "$(( (duration + 8 + 59) / 60 ))" --no-input > "$work/soak.log" 2>&1 &
+    else
+      echo "measure-latency: --attack ws needs build/otolith_soak" >&2; exit 2
+    fi ;;
+  *) echo "measure-latency: unknown attack '$attack'" >&2; exit 2 ;;
+esac
+"$build/otolith_latency_probe" --domain 7 --profile-file "$root/config/dds-loopback.xml" --profile otolith_loopback \
+  --duration "$duration" --rate 1000 --loop-rate "$loop_rate"
+kill -TERM "$server"; wait "$server" || true
+grep -E "parked and stopped" "$work/serve.log" >&2 || tail -5 "$work/serve.log" >&2
