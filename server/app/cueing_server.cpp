@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <cstdarg>
+#include <cstdlib>
+#include <stdexcept>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -30,6 +32,9 @@ struct CueingServer::OpenSession {
 };
 
 CueingServer::CueingServer(ServerConfig config) : config_(std::move(config)) {
+  if (const char* failpoint = std::getenv("OTOLITH_FAILPOINT"); failpoint != nullptr &&
+      std::strncmp(failpoint, "io_thread:", 10) == 0)
+    failpoint_io_ns_ = monotonic_ns() + static_cast<std::int64_t>(std::atof(failpoint + 10) * 1e9);
   names_ = cueing::algorithm_names();
   const std::string& first = config_.active_algorithm;
   std::memcpy(telemetry_.algorithm.data(), first.data(), std::min(first.size(), telemetry_.algorithm.size() - 1));
@@ -328,6 +333,22 @@ void CueingServer::control_loop() {
 }
 
 void CueingServer::io_loop() {
+  // Nothing in the I/O work should throw (DDS writes, prints, session files); if something does,
+  // the commands must keep flowing while the platform parks: report it and carry on.
+  for (int failures = 0;; ++failures) {
+    try {
+      io_loop_once();
+      return;
+    } catch (const std::exception& e) {
+      if (failures < 10) std::fprintf(stderr, "otolith: I/O thread: %s; parking\n", e.what());
+    } catch (...) {
+      if (failures < 10) std::fprintf(stderr, "otolith: I/O thread: unknown exception; parking\n");
+    }
+    report_failure("the I/O thread");
+  }
+}
+
+void CueingServer::io_loop_once() {
   // The I/O thread does the DDS writes of every command: with a real-time loop it runs just below
   // it, or a busy machine would delay the commands the loop computed on time.
   if (config_.loop.realtime_priority > 1) {
@@ -341,6 +362,10 @@ void CueingServer::io_loop() {
   LogLine line;
   while (true) {
     commands_.wait(std::chrono::milliseconds(50));
+    if (failpoint_io_ns_ > 0 && monotonic_ns() >= failpoint_io_ns_) {
+      failpoint_io_ns_ = 0;
+      throw std::runtime_error("failpoint io_thread");
+    }
     while (log_lines_.pop(line)) {
       std::fprintf(stderr, "otolith: %s\n", line.text.data());
     }

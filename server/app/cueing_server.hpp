@@ -89,6 +89,11 @@ class CueingServer {
   const std::vector<std::string>& algorithm_names() const { return names_; }
   ServerConfig& mutable_config() { return config_; }  ///< HTTP thread only: algorithm parameters
 
+  /// A thread other than the loop failed (an exception it could not handle): the name of it, or
+  /// nullptr. The process then parks and exits non-zero once PARKED (main polls this).
+  void report_failure(const char* what) { failure_.store(what); }
+  const char* failure() const { return failure_.load(); }
+
   const ServerCounters& counters() const { return counters_; }
   const TimingHistogram<>& period_histogram() const { return period_us_; }
   const TimingHistogram<>& step_histogram() const { return step_us_; }
@@ -98,7 +103,8 @@ class CueingServer {
  private:
   void on_vehicle_sample(const VehicleMessage& message, PublicationId publication);
   void control_loop();
-  void io_loop();
+  void io_loop();       // runs io_loop_once() again after an exception, reporting it
+  void io_loop_once();
   void record(const SessionSample& sample);
   void close_session();
   void log(const char* format, ...) __attribute__((format(printf, 2, 3)));
@@ -125,6 +131,10 @@ class CueingServer {
   std::atomic<bool> park_requested_{false};
   std::atomic<bool> loop_done_{false};
   std::atomic<bool> io_done_{false};
+  std::atomic<const char*> failure_{nullptr};
+  // Test hook: OTOLITH_FAILPOINT=io_thread:SECONDS makes the I/O thread throw once, SECONDS after
+  // the server is constructed, so the failure path can be tested through the real binary.
+  std::int64_t failpoint_io_ns_ = 0;
   std::thread loop_thread_, io_thread_;
 
   // Run-time switching and telemetry.

@@ -175,6 +175,7 @@ int serve(const std::vector<std::string>& args) {
   const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
   const long wait_ns = std::min(watchdog ? static_cast<long>(watchdog_usec * 1000 / 3) : 500'000'000L, 500'000'000L);
   std::uint64_t last_ticks = 0;
+  int exit_status = 0;
   while (true) {
     timespec timeout{wait_ns / 1'000'000'000L, wait_ns % 1'000'000'000L};
     const int sig = sigtimedwait(&signals, nullptr, &timeout);
@@ -182,6 +183,11 @@ int serve(const std::vector<std::string>& args) {
       const std::uint64_t ticks = server.counters().ticks.load();
       if (watchdog && ticks != last_ticks) sd_notify(0, "WATCHDOG=1");
       last_ticks = ticks;
+      if (const char* failed = server.failure()) {
+        std::fprintf(stderr, "otolith: %s failed: parking, then exiting with status 1\n", failed);
+        exit_status = 1;
+        break;
+      }
       post_reload();
       continue;
     }
@@ -216,7 +222,7 @@ int serve(const std::vector<std::string>& args) {
                p.quantile(0.99), p.max(), st.quantile(0.5), st.quantile(0.99),
                static_cast<unsigned long long>(server.counters().rejected_samples.load()),
                static_cast<unsigned long long>(server.counters().stale_sequence.load()));
-  return 0;
+  return exit_status;
 }
 
 int sim(const std::vector<std::string>& args) {
