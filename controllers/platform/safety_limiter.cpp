@@ -14,6 +14,20 @@ SafetyLimiter::SafetyLimiter(const WorkspaceLimits& limits, double sample_time_s
     throw std::invalid_argument("safety limiter: sample time must be > 0");
   if (!(settings_.braking_fraction > 0.0 && settings_.braking_fraction <= 0.25))
     throw std::invalid_argument("safety limiter: braking_fraction must be in (0, 0.25]");
+  if (!(settings_.tracking_frequency_rad_s > 0.0) || !std::isfinite(settings_.tracking_frequency_rad_s))
+    throw std::invalid_argument("safety limiter: tracking_frequency_rad_s must be finite and > 0");
+  // The tracking law's error recursion (h = w·dt) has trace 2 − 2h − 3h²/2 and determinant
+  // 1 − 2h − h²/2: stable only for h < √3 − 1 ≈ 0.73. Above h = 0.5 (the bound the YAML applies)
+  // the correction is capped, so a slow loop with the default 15 rad/s cannot ring at Nyquist.
+  tracking_w_ = std::min(settings_.tracking_frequency_rad_s, kMaxTrackingStep / dt_);
+  // Requests are saturated to a generous finite box around the limits first: nothing in the
+  // tracking law can then overflow (w² ≤ 0.25/dt², every term stays far below DBL_MAX).
+  for (std::size_t i = 0; i < kDofCount; ++i) {
+    const DofLimits& l = limits_.dof[i];
+    const double span = l.position_max - l.position_min;
+    request_bound_[i] = {kRequestMargin * span, kRequestMargin * (l.velocity + span / dt_),
+                         kRequestMargin * (l.acceleration + (l.velocity + span / dt_) / dt_)};
+  }
   reset();
 }
 
@@ -32,9 +46,10 @@ void SafetyLimiter::reset(const PlatformState& state) {
 
 const PlatformState& SafetyLimiter::step(const PlatformState& requested) {
   const double dt = dt_;
-  const double w = settings_.tracking_frequency_rad_s;
+  const double w = tracking_w_;
   request_finite_ = requested.all_finite();
   acting_ = !request_finite_;
+  bool saturated = false;
   for (std::size_t i = 0; i < kDofCount; ++i) {
     const auto e = static_cast<Eigen::Index>(i);
     const DofLimits& l = limits_.dof[i];
@@ -42,14 +57,20 @@ const PlatformState& SafetyLimiter::step(const PlatformState& requested) {
 
     // Acceleration that follows the request: its own acceleration plus a critically damped
     // correction of the predicted error. Zero correction when the request is consistent.
-    double a = 0.0;
+    const double brake = std::clamp(-v / dt, -l.acceleration, l.acceleration);  // hold: to rest
+    double a = brake;
     if (request_finite_) {
-      const double a_req = requested.acceleration(e);
+      // Saturate first (see the constructor): huge finite requests cannot make inf − inf.
+      const RequestBound& b = request_bound_[i];
+      const double p_req = std::clamp(requested.pose(e), l.position_min - b.pose, l.position_max + b.pose);
+      const double v_req = std::clamp(requested.velocity(e), -b.velocity, b.velocity);
+      const double a_req = std::clamp(requested.acceleration(e), -b.acceleration, b.acceleration);
+      saturated = saturated || p_req != requested.pose(e) || v_req != requested.velocity(e) ||
+                  a_req != requested.acceleration(e);
       const double p_pred = p + v * dt + 0.5 * a_req * dt * dt;
       const double v_pred = v + a_req * dt;
-      a = a_req + w * w * (requested.pose(e) - p_pred) + 2.0 * w * (requested.velocity(e) - v_pred);
-    } else {
-      a = std::clamp(-v / dt, -l.acceleration, l.acceleration);  // hold: brake to rest
+      a = a_req + w * w * (p_req - p_pred) + 2.0 * w * (v_req - v_pred);
+      if (!std::isfinite(a)) a = brake;  // unreachable after the saturation; never trust clamp(NaN)
     }
 
     double lo = -l.acceleration, hi = l.acceleration;
@@ -70,7 +91,9 @@ const PlatformState& SafetyLimiter::step(const PlatformState& requested) {
     lo = std::max(lo, 2.0 * (l.position_min - p - v * dt) / (dt * dt));
 
     double a_out = a;
-    if (lo <= hi) {
+    if (!std::isfinite(lo) || !std::isfinite(hi)) {
+      a_out = brake;  // unreachable: p and v are always finite and inside their bounds
+    } else if (lo <= hi) {
       a_out = std::clamp(a, lo, hi);
     } else {
       // Only reachable from a state that started outside the braking envelope: brake hardest
@@ -90,7 +113,21 @@ const PlatformState& SafetyLimiter::step(const PlatformState& requested) {
     state_.velocity(e) = v_new;
     state_.acceleration(e) = a_out;
   }
+  if (saturated) acting_ = true;
   return state_;
+}
+
+std::optional<LimitExcess> check_command(const PlatformState& command, const PlatformState& previous,
+                                         const WorkspaceLimits& limits, double dt) {
+  if (auto excess = check(command, limits)) return excess;
+  for (std::size_t i = 0; i < kDofCount; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    const double step = command.velocity(e) - previous.velocity(e);
+    const double a_max = limits.dof[i].acceleration;
+    if (!(std::abs(step) <= a_max * dt * (1.0 + 1e-9) + 1e-12))
+      return LimitExcess{static_cast<Dof>(i), LimitKind::kAcceleration, step / dt, std::copysign(a_max, step)};
+  }
+  return std::nullopt;
 }
 
 PlatformState neutral_return_step(const PlatformState& current, double dt,

@@ -24,7 +24,10 @@ class SafetyLimiter {
   /// Starts from `state` (clamped into the limits). Typically the neutral pose.
   void reset(const PlatformState& state = {});
 
-  /// Limits the requested state for the end of this step. Real-time safe.
+  /// Limits the requested state for the end of this step. Real-time safe. The output is finite,
+  /// inside the limits and velocity-continuous for every request, finite or not: each requested
+  /// value is first saturated to a generous finite box around the limits (acting() then reports
+  /// it), a request with any NaN/inf is replaced by braking to rest.
   const PlatformState& step(const PlatformState& requested);
 
   const PlatformState& state() const { return state_; }
@@ -35,13 +38,27 @@ class SafetyLimiter {
   double sample_time() const { return dt_; }
 
  private:
+  // Requests are clamped to [min − pose, max + pose], ±velocity, ±acceleration (per DOF).
+  struct RequestBound {
+    double pose = 0.0, velocity = 0.0, acceleration = 0.0;
+  };
+  static constexpr double kRequestMargin = 1e3;   ///< request box: 1000× the span (and rates)
+  static constexpr double kMaxTrackingStep = 0.5; ///< w·dt at most
+
   WorkspaceLimits limits_;
   double dt_;
   SafetyLimiterSettings settings_;
+  double tracking_w_ = 0.0;
+  std::array<RequestBound, kDofCount> request_bound_{};
   PlatformState state_;
   bool acting_ = false;
   bool request_finite_ = true;
 };
+
+/// The hard checks the engine applies to the limiter's output every tick: finite, inside the limits,
+/// and velocity continuous (|Δv| ≤ a_max·dt against the previous command). Empty when valid.
+std::optional<LimitExcess> check_command(const PlatformState& command, const PlatformState& previous,
+                                         const WorkspaceLimits& limits, double sample_time_s);
 
 /// Smooth return to the neutral pose (PARKING): per DOF a critically damped approach with its
 /// speed and acceleration capped (rotation speed below the canal thresholds, so it is not felt).

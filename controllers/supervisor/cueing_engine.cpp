@@ -1,6 +1,7 @@
 #include "controllers/supervisor/cueing_engine.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include "controllers/frames/frames.hpp"
@@ -27,7 +28,70 @@ CueingEngine::CueingEngine(const CueingContext& context, const EngineSettings& s
   if (!algorithm_) throw std::invalid_argument("cueing engine: no algorithm");
   if (!(settings_.engage_time_s >= 0.0))
     throw std::invalid_argument("cueing engine: engage time must be >= 0");
+  const OscillationWatchdogSettings& w = settings_.watchdog;
+  if (!(w.reversals >= 2 && w.reversals <= OscillationWatchdogSettings::kMaxReversals) ||
+      !(w.window_s > 0.0 && std::isfinite(w.window_s)) ||
+      !(w.acceleration_fraction > 0.0 && w.acceleration_fraction <= 1.0) ||
+      !(w.velocity_fraction > 0.0 && w.velocity_fraction <= 1.0))
+    throw std::invalid_argument("cueing engine: watchdog settings out of range");
+  watchdog_window_ticks_ = static_cast<long>(std::lround(w.window_s / context_.sample_time_s));
   output_.command = limiter_.state();
+}
+
+namespace {
+// Fault reasons are static strings (the loop thread must not format text).
+constexpr std::array<const char*, kDofCount> kAccelerationOscillation = {
+    "oscillation watchdog: full-authority acceleration reversals on x",
+    "oscillation watchdog: full-authority acceleration reversals on y",
+    "oscillation watchdog: full-authority acceleration reversals on z",
+    "oscillation watchdog: full-authority acceleration reversals on roll",
+    "oscillation watchdog: full-authority acceleration reversals on pitch",
+    "oscillation watchdog: full-authority acceleration reversals on yaw"};
+constexpr std::array<const char*, kDofCount> kVelocityOscillation = {
+    "oscillation watchdog: full-speed velocity reversals on x",
+    "oscillation watchdog: full-speed velocity reversals on y",
+    "oscillation watchdog: full-speed velocity reversals on z",
+    "oscillation watchdog: full-speed velocity reversals on roll",
+    "oscillation watchdog: full-speed velocity reversals on pitch",
+    "oscillation watchdog: full-speed velocity reversals on yaw"};
+int sign_of(double x) { return x > 0.0 ? 1 : -1; }
+}  // namespace
+
+bool CueingEngine::ReversalCounter::add(int sign, long tick, int needed, long window_ticks) {
+  const bool reversal = last_sign != 0 && sign != last_sign;
+  last_sign = sign;
+  if (!reversal) return false;
+  ticks[static_cast<std::size_t>(next)] = tick;
+  next = (next + 1) % OscillationWatchdogSettings::kMaxReversals;
+  count = std::min(count + 1, OscillationWatchdogSettings::kMaxReversals);
+  if (count < needed) return false;
+  // The reversal `needed − 1` before this one: all `needed` within the window?
+  const int k = OscillationWatchdogSettings::kMaxReversals;
+  const long first = ticks[static_cast<std::size_t>(((next - needed) % k + k) % k)];
+  return tick - first <= window_ticks;
+}
+
+void CueingEngine::reset_watchdog() {
+  for (auto& c : acceleration_reversals_) c = ReversalCounter{};
+  for (auto& c : velocity_reversals_) c = ReversalCounter{};
+}
+
+const char* CueingEngine::watch_oscillation(const PlatformState& command) {
+  const OscillationWatchdogSettings& w = settings_.watchdog;
+  const long tick = ++watchdog_tick_;
+  const char* reason = nullptr;
+  for (std::size_t i = 0; i < kDofCount; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    const platform::DofLimits& l = context_.limits.dof[i];
+    const double a = command.acceleration(e), v = command.velocity(e);
+    if (std::abs(a) >= w.acceleration_fraction * l.acceleration &&
+        acceleration_reversals_[i].add(sign_of(a), tick, w.reversals, watchdog_window_ticks_) && !reason)
+      reason = kAccelerationOscillation[i];
+    if (std::abs(v) >= w.velocity_fraction * l.velocity &&
+        velocity_reversals_[i].add(sign_of(v), tick, w.reversals, watchdog_window_ticks_) && !reason)
+      reason = kVelocityOscillation[i];
+  }
+  return reason;
 }
 
 CueInput CueingEngine::at_head(const VehicleSample& sample) const {
@@ -104,6 +168,7 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
         fade_progress_s_ = 0.0;
         output_.algorithm_input = faded(output_.vehicle_at_head, 0.0);
         algorithm_->activate(limiter_.state(), output_.algorithm_input);
+        reset_watchdog();
         enter(CueingMode::kEngaging);
       }
       break;
@@ -117,6 +182,7 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
         output_.algorithm_input = faded(output_.vehicle_at_head, 0.0);
         algorithm_->activate(limiter_.state(), output_.algorithm_input);
         fault_reason_ = "";
+        reset_watchdog();
         enter(CueingMode::kEngaging);
       }
       break;
@@ -165,8 +231,23 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
       break;
   }
 
+  // The limiter's output is checked, not trusted: finite, inside the limits, velocity-continuous.
+  const PlatformState last_valid = limiter_.state();
   output_.command = limiter_.step(request);
   output_.limiter_active = limiter_.acting();
+  if (platform::check_command(output_.command, last_valid, context_.limits, dt)) {
+    fault("safety limiter output invalid");
+    limiter_.reset(last_valid);
+    output_.command = limiter_.step(platform::neutral_return_step(last_valid, dt, settings_.neutral_return));
+    if (platform::check_command(output_.command, last_valid, context_.limits, dt)) {
+      limiter_.reset(last_valid);  // hold the last valid command rather than publish a bad one
+      output_.command = limiter_.state();
+    }
+    output_.limiter_active = true;
+  } else if (settings_.watchdog.enabled &&
+             (output_.mode == CueingMode::kEngaging || output_.mode == CueingMode::kActive)) {
+    if (const char* reason = watch_oscillation(output_.command)) fault(reason);
+  }
   if ((output_.mode == CueingMode::kParking || output_.mode == CueingMode::kFault) &&
       platform::is_neutral(output_.command)) {
     // Within 0.1 mm and 0.1 mm/s of neutral: settle exactly there.

@@ -17,12 +17,26 @@ namespace otolith::cueing {
 enum class CueingMode : std::uint8_t { kParked = 0, kEngaging, kActive, kParking, kFault };
 const char* mode_name(CueingMode mode);
 
+/// Faults and parks on a full-authority oscillation of the command (any algorithm): per DOF, the
+/// sign reversals of the commanded acceleration while |a| ≥ acceleration_fraction·a_max, and of the
+/// velocity while |v| ≥ velocity_fraction·v_max, are counted; `reversals` of either within
+/// `window_s` is a fault naming the DOF. Only while an algorithm drives (ENGAGING, ACTIVE).
+struct OscillationWatchdogSettings {
+  bool enabled = true;
+  double acceleration_fraction = 0.8;
+  double velocity_fraction = 0.8;
+  int reversals = 6;        ///< 1..kMaxReversals
+  double window_s = 2.0;
+  static constexpr int kMaxReversals = 16;
+};
+
 struct EngineSettings {
   Vec3 vehicle_head_offset_m = Vec3::Zero();  ///< vehicle driver head vs reference point, body axes
   bool auto_engage = true;       ///< engage by itself when fresh input arrives
   double engage_time_s = 2.0;    ///< input fade-in while ENGAGING
   platform::NeutralReturnSettings neutral_return;
   platform::SafetyLimiterSettings limiter;
+  OscillationWatchdogSettings watchdog;
 };
 
 struct EngineOutput {
@@ -72,6 +86,18 @@ class CueingEngine {
   static CueInput faded(const CueInput& at_head, double fade);
   void enter(CueingMode mode);
   void fault(const char* reason);
+  /// Counts full-authority reversals of `command`; the fault reason when the watchdog trips.
+  const char* watch_oscillation(const PlatformState& command);
+  void reset_watchdog();
+
+  // One signal (acceleration or velocity) of one DOF: the sign of its last high sample and the
+  // ticks of its last reversals (a ring, fixed size: no allocation).
+  struct ReversalCounter {
+    int last_sign = 0;
+    int next = 0, count = 0;
+    std::array<long, OscillationWatchdogSettings::kMaxReversals> ticks{};
+    bool add(int sign, long tick, int needed, long window_ticks);
+  };
 
   CueingContext context_;
   EngineSettings settings_;
@@ -89,6 +115,8 @@ class CueingEngine {
   bool park_requested_ = false;
   bool hold_parked_ = false;      // an operator parked: do not engage by itself
   const char* fault_reason_ = "";
+  std::array<ReversalCounter, kDofCount> acceleration_reversals_{}, velocity_reversals_{};
+  long watchdog_tick_ = 0, watchdog_window_ticks_ = 0;
 };
 
 }  // namespace otolith::cueing

@@ -1,6 +1,9 @@
 // The mode machine: PARKED → ENGAGING → ACTIVE → PARKING → PARKED, FAULT, and no jumps.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <string>
+
 #include "allocation_counter.hpp"
 #include "controllers/classical/classical_washout.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
@@ -172,4 +175,152 @@ TEST(CueingEngine, SwitchingAlgorithmsWhileActiveIsBumplessAndRetiresTheOldOneAf
   }
   EXPECT_TRUE(retired);
   EXPECT_FALSE(dut.blending());
+}
+
+namespace {
+// A test double that oscillates at full authority: per tick it integrates (exactly, as the limiter
+// does) a square-wave acceleration of `fraction`·a_max on `dof`, reversing every `half_period`
+// ticks, so its request is consistent and the limiter passes it on.
+class OscillatingAlgorithm final : public cueing::MotionCueingAlgorithm {
+ public:
+  OscillatingAlgorithm(Dof dof, double acceleration, int half_period)
+      : dof_(static_cast<Eigen::Index>(dof)), acceleration_(acceleration), half_period_(half_period) {}
+  std::string_view name() const override { return "oscillating"; }
+  const std::vector<ParameterSpec>& parameter_specs() const override { return specs_; }
+  void configure(const cueing::CueingContext&, const ParameterValues&) override {}
+  void activate(const PlatformState& s, const cueing::CueInput&) override {
+    state_ = s;
+    tick_ = half_period_ / 2;  // start mid-swing so the motion stays centred
+  }
+  cueing::StepResult update(const cueing::CueInput&, double dt, PlatformState& out) override {
+    const double a = (tick_++ / half_period_) % 2 == 0 ? acceleration_ : -acceleration_;
+    state_.pose(dof_) += state_.velocity(dof_) * dt + 0.5 * a * dt * dt;
+    state_.velocity(dof_) += a * dt;
+    state_.acceleration(dof_) = a;
+    out = state_;
+    return cueing::StepResult::kOk;
+  }
+
+ private:
+  Eigen::Index dof_;
+  double acceleration_;
+  int half_period_, tick_ = 0;
+  PlatformState state_;
+  std::vector<ParameterSpec> specs_;
+};
+
+// The adaptive washout's translational step exactly as it ran before configure() checked d·dt < 2:
+// ẍ = p f − d ẋ − e x by the constant-acceleration step, d = 25 1/s, e = 12 1/s² at 10 Hz. Its
+// own state never sees the limiter, so the request grows without bound (until it overflows after
+// minutes), and the limiter turns it into a ±a_max bang-bang at 5 Hz.
+class UnstableAdaptiveSurge final : public cueing::MotionCueingAlgorithm {
+ public:
+  std::string_view name() const override { return "unstable-adaptive"; }
+  const std::vector<ParameterSpec>& parameter_specs() const override { return specs_; }
+  void configure(const cueing::CueingContext&, const ParameterValues&) override {}
+  void activate(const PlatformState& s, const cueing::CueInput&) override {
+    x_ = s.pose(0);
+    v_ = s.velocity(0);
+  }
+  cueing::StepResult update(const cueing::CueInput& in, double dt, PlatformState& out) override {
+    const double f = std::clamp(0.6 * in.specific_force.x(), -5.0, 5.0);
+    const double a = 0.25 * f - 25.0 * v_ - 12.0 * x_;
+    x_ += v_ * dt + 0.5 * a * dt * dt;
+    v_ += a * dt;
+    out = PlatformState{};
+    out.pose(0) = x_;
+    out.velocity(0) = v_;
+    out.acceleration(0) = a;
+    return out.all_finite() ? cueing::StepResult::kOk : cueing::StepResult::kError;
+  }
+
+ private:
+  double x_ = 0.0, v_ = 0.0;
+  std::vector<ParameterSpec> specs_;
+};
+
+// Steps until FAULT (or `ticks`); returns the ticks taken.
+int run_until_fault(cueing::CueingEngine& dut, const VehicleSample& in, int ticks) {
+  int k = 0;
+  for (; k < ticks && dut.mode() != CueingMode::kFault; ++k) dut.step(&in, true);
+  return k;
+}
+}  // namespace
+
+TEST(OscillationWatchdog, FaultsOnAFullAuthorityAccelerationBangBangAndParks) {
+  cueing::CueingContext c;
+  cueing::EngineSettings s;
+  s.engage_time_s = 0.0;
+  const double a = 0.95 * c.limits[Dof::kSway].acceleration;
+  cueing::CueingEngine dut(c, s, std::make_unique<OscillatingAlgorithm>(Dof::kSway, a, 10));  // 5 Hz
+  const VehicleSample in = braking();
+  const int ticks = run_until_fault(dut, in, 1000);
+  ASSERT_EQ(dut.mode(), CueingMode::kFault);
+  EXPECT_LE(ticks, 100);  // six reversals of a 5 Hz square wave: well inside a second
+  EXPECT_NE(std::string(dut.fault_reason()).find("acceleration reversals on y"), std::string::npos)
+      << dut.fault_reason();
+  // AND it parks from there: back to neutral, staying in FAULT until an operator engages.
+  for (int k = 0; k < 6000 && !platform::is_neutral(dut.output().command); ++k) {
+    EXPECT_EQ(dut.step(&in, true).mode, CueingMode::kFault);
+    ASSERT_FALSE(platform::check(dut.output().command, c.limits).has_value());
+  }
+  EXPECT_TRUE(platform::is_neutral(dut.output().command));
+}
+
+TEST(OscillationWatchdog, FaultsOnAFullSpeedVelocityOscillation) {
+  // A 1.7 Hz surge oscillation at ~0.9 v_max: accelerations under 0.8 a_max, velocity high.
+  cueing::CueingContext c;
+  cueing::EngineSettings s;
+  s.engage_time_s = 0.0;
+  const double v_max = c.limits[Dof::kSurge].velocity;
+  const double a = 2.0 * 0.9 * v_max / 0.3;  // a square wave of 0.3 s halves reaches ±0.9 v_max
+  ASSERT_LT(a, 0.8 * c.limits[Dof::kSurge].acceleration);
+  cueing::CueingEngine dut(c, s, std::make_unique<OscillatingAlgorithm>(Dof::kSurge, a, 30));
+  const VehicleSample in = braking();
+  run_until_fault(dut, in, 2000);
+  ASSERT_EQ(dut.mode(), CueingMode::kFault);
+  EXPECT_NE(std::string(dut.fault_reason()).find("velocity reversals on x"), std::string::npos)
+      << dut.fault_reason();
+}
+
+TEST(OscillationWatchdog, CatchesTheUnstableAdaptiveStepAtTenHertzInSeconds) {
+  cueing::CueingContext c;
+  c.sample_time_s = 0.1;
+  cueing::EngineSettings s;
+  s.limiter.tracking_frequency_rad_s = 5.0;  // the bound the YAML applies at 10 Hz
+  cueing::CueingEngine dut(c, s, std::make_unique<UnstableAdaptiveSurge>());
+  const VehicleSample in = braking();
+  const int ticks = run_until_fault(dut, in, 1400);  // the report: 140 s before anything faulted
+  ASSERT_EQ(dut.mode(), CueingMode::kFault);
+  EXPECT_LE(ticks * c.sample_time_s, 5.0);
+  EXPECT_NE(std::string(dut.fault_reason()).find("oscillation watchdog"), std::string::npos)
+      << dut.fault_reason();
+}
+
+TEST(OscillationWatchdog, ASlowFullAuthorityManoeuvreIsNotAnOscillation) {
+  // One second at +0.95 a_max and one at −0.95 a_max, repeated: 1 reversal a second (< 6 in 2 s).
+  cueing::CueingContext c;
+  c.limits[Dof::kSway].velocity = 10.0;  // let the double run without the limiter
+  c.limits[Dof::kSway].position_min = -10.0;
+  c.limits[Dof::kSway].position_max = 10.0;
+  cueing::EngineSettings s;
+  s.engage_time_s = 0.0;
+  const double a = 0.95 * c.limits[Dof::kSway].acceleration;
+  cueing::CueingEngine dut(c, s, std::make_unique<OscillatingAlgorithm>(Dof::kSway, a, 100));
+  const VehicleSample in = braking();
+  EXPECT_EQ(run_until_fault(dut, in, 3000), 3000) << dut.fault_reason();
+}
+
+TEST(OscillationWatchdog, TrippingDoesNotAllocate) {
+  cueing::CueingContext c;
+  cueing::EngineSettings s;
+  s.engage_time_s = 0.0;
+  cueing::CueingEngine dut(c, s,
+                           std::make_unique<OscillatingAlgorithm>(Dof::kHeave, 0.95 * c.limits[Dof::kHeave].acceleration, 10));
+  const VehicleSample in = braking();
+  dut.step(&in, true);
+  otolith::testing::AllocationGuard guard;
+  for (int k = 0; k < 500; ++k) dut.step(&in, true);
+  EXPECT_EQ(guard.count(), 0u);
+  EXPECT_EQ(dut.mode(), CueingMode::kFault);
 }

@@ -140,3 +140,112 @@ TEST(NeutralReturn, ReachesNeutralSmoothlyBelowTheCanalThresholds) {
   EXPECT_LE(peak_rotation_rate_after_1s, 2.6 * M_PI / 180 + 1e-9);  // below the 2.6°/s yaw threshold
   EXPECT_LT(k * dt, 30.0);
 }
+
+namespace {
+// ±1e308, ±inf, NaN and alternating extremes, per DOF and per field: the requests of a hostile
+// or broken algorithm.
+double hostile_value(int k, int i, int field) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double big = 1e308, max = std::numeric_limits<double>::max();
+  const int pattern = (k / 50) % 8;
+  const double alternating = (k + i + field) % 2 == 0 ? 1.0 : -1.0;
+  switch (pattern) {
+    case 0: return field == 0 ? big : field == 1 ? -big : big;           // the reported case
+    case 1: return alternating * big;                                    // alternating extremes
+    case 2: return alternating * max;
+    case 3: return (k + i) % 3 == 0 ? nan : alternating * big;           // NaN mixed in
+    case 4: return (k + field) % 5 == 0 ? alternating * inf : -big;      // inf mixed in
+    case 5: return alternating * 1e150;                                  // large, squares overflow
+    case 6: return field == 2 ? alternating * big : 1e-300 * alternating;
+    default: return alternating * (i + 1) * 0.3;                         // plausible but wild
+  }
+}
+}  // namespace
+
+TEST(SafetyLimiter, HugeFiniteRequestsDoNotTurnTheStateNaN) {
+  // GIVEN the request of the report: pose 1e308, velocity −1e308 (inf − inf in the tracking law)
+  const auto limits = platform::chalmers_workspace();
+  platform::SafetyLimiter dut(limits, 0.01);
+  PlatformState request;
+  request.pose.setConstant(1e308);
+  request.velocity.setConstant(-1e308);
+  for (int k = 0; k < 10; ++k) {
+    const PlatformState& out = dut.step(request);
+    ASSERT_TRUE(out.all_finite()) << k;
+    ASSERT_FALSE(platform::check(out, limits).has_value()) << k;
+    EXPECT_TRUE(dut.acting());
+  }
+  // THEN the limiter is not poisoned: an ordinary request afterwards is followed back to neutral.
+  for (int k = 0; k < 3000; ++k) dut.step(PlatformState{});
+  EXPECT_TRUE(dut.state().all_finite());
+  EXPECT_LT(dut.state().pose.cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(SafetyLimiter, HostileExtremesAtEveryLoopRateStayFiniteInsideTheLimitsAndContinuous) {
+  const auto limits = platform::chalmers_workspace();
+  for (const double dt : {0.1, 0.01, 0.0005}) {  // 10 Hz .. 2000 Hz, the allowed loop rates
+    platform::SafetyLimiter dut(limits, dt);
+    PlatformState previous = dut.state();
+    for (int k = 0; k < 4000; ++k) {
+      PlatformState request;
+      for (int i = 0; i < 6; ++i) {
+        request.pose(i) = hostile_value(k, i, 0);
+        request.velocity(i) = hostile_value(k, i, 1);
+        request.acceleration(i) = hostile_value(k, i, 2);
+      }
+      const PlatformState out = dut.step(request);
+      ASSERT_TRUE(out.all_finite()) << "dt " << dt << " k " << k;
+      const auto excess = platform::check(out, limits, 1e-12);
+      ASSERT_FALSE(excess.has_value()) << "dt " << dt << " k " << k << ": " << excess->describe();
+      for (int i = 0; i < 6; ++i) {
+        const double a_max = limits.dof[static_cast<std::size_t>(i)].acceleration;
+        ASSERT_LE(std::abs(out.velocity(i) - previous.velocity(i)), a_max * dt * (1 + 1e-9)) << dt << " " << k;
+      }
+      ASSERT_FALSE(platform::check_command(out, previous, limits, dt).has_value()) << dt << " " << k;
+      previous = out;
+    }
+  }
+}
+
+TEST(SafetyLimiter, CommandCheckCatchesNonFiniteOverLimitAndVelocitySteps) {
+  const auto limits = platform::chalmers_workspace();
+  const double dt = 0.01;
+  PlatformState previous, command;
+  command.velocity(1) = 0.5 * limits[Dof::kSway].acceleration * dt;
+  EXPECT_FALSE(platform::check_command(command, previous, limits, dt).has_value());
+  PlatformState nan = command;
+  nan.acceleration(5) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(platform::check_command(nan, previous, limits, dt).has_value());
+  PlatformState over = command;
+  over.pose(0) = 0.2;  // surge travel is ±0.18 m
+  EXPECT_TRUE(platform::check_command(over, previous, limits, dt).has_value());
+  PlatformState step = command;
+  step.velocity(3) = 1.5 * limits[Dof::kRoll].acceleration * dt;  // inside v_max, but a step
+  const auto excess = platform::check_command(step, previous, limits, dt);
+  ASSERT_TRUE(excess.has_value());
+  EXPECT_EQ(excess->dof, Dof::kRoll);
+  EXPECT_EQ(excess->kind, platform::LimitKind::kAcceleration);
+}
+
+TEST(SafetyLimiter, TrackingDoesNotRingAtTheSlowestLoopRate) {
+  // GIVEN the default 15 rad/s tracking at 10 Hz (w·dt = 1.5: the tracking law's recursion is
+  // unstable above w·dt ≈ 0.73 and would ring between the acceleration bounds)
+  const auto limits = platform::chalmers_workspace();
+  const double dt = 0.1;
+  platform::SafetyLimiter dut(limits, dt);
+  PlatformState request;
+  request.pose(0) = 0.1;  // WHEN a position step is requested and held
+  int reversals = 0, last_sign = 0;
+  for (int k = 0; k < 200; ++k) {
+    const PlatformState& out = dut.step(request);
+    const double significant = 0.05 * limits[Dof::kSurge].acceleration;
+    const int sign = out.acceleration(0) > significant ? 1 : out.acceleration(0) < -significant ? -1 : 0;
+    if (sign != 0 && last_sign != 0 && sign != last_sign) ++reversals;
+    if (sign != 0) last_sign = sign;
+  }
+  // THEN it settles on the request (no limit cycle) with a few reversals at most
+  EXPECT_NEAR(dut.state().pose(0), 0.1, 1e-4);
+  EXPECT_NEAR(dut.state().velocity(0), 0.0, 1e-4);
+  EXPECT_LE(reversals, 4);
+}

@@ -110,6 +110,8 @@ TEST_P(WashoutOnScenario, StaysInsideTheWorkspaceWithoutTheSafetyLimiter) {
   EXPECT_EQ(r.violations, 0);
   EXPECT_EQ(r.limiter_active_samples, 0);
   for (const auto& s : r.samples) ASSERT_TRUE(s.command.all_finite());
+  // Nothing faults (the engine's limiter-output check and oscillation watchdog included).
+  for (const auto& s : r.samples) ASSERT_NE(s.mode, cueing::CueingMode::kFault) << s.t;
   for (std::size_t i = 0; i < 6; ++i) {
     EXPECT_LT(r.workspace.position[i], 0.9) << kDofNames[i];
     EXPECT_LT(r.workspace.velocity[i], 0.9) << kDofNames[i];
