@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "controllers/lti/discretize.hpp"
 
 namespace otolith::cueing {
 namespace {
@@ -9,6 +13,42 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
 Eigen::Vector2d vec2(const std::vector<double>& v) { return {v[0], v[1]}; }
+constexpr const char* kAxes[6] = {"x", "y", "z", "roll", "pitch", "yaw"};
+
+std::string number(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3g", v);
+  return buffer;
+}
+
+// A first-order return θ̇ = u − k θ integrated by the trapezoid with the rate of the previous
+// step, θ_{n+1} = θ_n + ½(r_{n−1} + r_n)·h, r_n = u − k θ_n: z² − (1 − k h/2)·z + k h/2, unstable for
+// k h ≥ 2 and ringing above k h = 1 (|z| > 0.7); its sensitivity s⁺ = (1 − k h) s + h u flips sign
+// above k h = 1. Required: k h ≤ 1 (the parameter bounds keep that down to 10 Hz; checked anyway).
+void check_first_order_return(const char* parameter, double k, double h) {
+  if (k * h > 1.0)
+    throw ParameterError(parameter, number(k) + " 1/s is too fast for " + number(1.0 / h) +
+                                        " Hz: k·dt = " + number(k * h) + " must be at most 1 (raise loop.rate_hz)");
+}
+
+// Steepest descent p⁺ = (p + G h (W_p p₀ − ∂J/∂p)) / (1 + G h W_p). The gradient's same-step
+// dependence on p is ∂²J/∂p² = H (H = f² for a translation gain, W_θ ω² for a rotation gain,
+// W_θ f² for a tilt gain, ω² for yaw; f, ω up to their saturation), so a deviation of p is
+// multiplied by (1 − G h H)/(1 + G h W_p) per tick: unstable when G h (H − W_p) ≥ 2, and it flips
+// between its bounds every tick (a full-authority bang-bang of p·f) long before. Required: the
+// factor ≥ −½, i.e. G h (H − W_p/2) ≤ 3/2.
+void check_adaptation(const char* parameter, const char* axis, double rate, double curvature,
+                      double return_weight, double h) {
+  const double factor = (1.0 - rate * h * curvature) / (1.0 + rate * h * return_weight);
+  if (!(factor >= -0.5))
+    throw ParameterError(parameter, std::string(axis) + ": G = " + number(rate) + " at " + number(1.0 / h) +
+                                        " Hz makes the gain adaptation " +
+                                        (factor <= -1.0 ? "unstable" : "ring at the Nyquist frequency") +
+                                        " (G·dt·(H − W_p/2) must be ≤ 1.5 with the worst-case curvature H = " +
+                                        number(curvature) + " from the input saturation); lower it to at most " +
+                                        number(1.5 / (h * std::max(1e-300, curvature - 0.5 * return_weight))) +
+                                        " or raise loop.rate_hz");
+}
 
 template <int N>
 void check_interval(const char* name, const Eigen::Matrix<double, N, 1>& lo,
@@ -101,10 +141,29 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
   const Eigen::Vector3d d = vec3(p.vector("translation_damping_1_s"));
   const Eigen::Vector3d e = vec3(p.vector("translation_stiffness_1_s2"));
   for (int i = 0; i < 3; ++i) {
-    // The constant-acceleration step is stable for d > e·dt/2 (det of its matrix 1 − d·dt + e·dt²/2).
-    if (!(d(i) > 0.5 * e(i) * dt_ && e(i) * dt_ * dt_ < 1.0))
+    // The constant-acceleration step x⁺ = x + v·h + ½a·h², v⁺ = v + a·h with a = p f − d v − e x
+    // (and the sensitivities, the same recursion) has the matrix
+    //   [[1 − e h²/2, h − d h²/2], [−e h, 1 − d h]],  trace 2 − d h − e h²/2, det 1 − d h + e h²/2.
+    // Jury: stable iff e h/2 < d (det < 1) and d h < 2 (1 + trace + det > 0); 1 − trace + det = e h²
+    // > 0 always. Near d h = 2 a pole sits near −1 (a bang-bang at half the loop rate), so the
+    // Nyquist margin of lti::DiscreteStability is required too (d h < 3/2 + e h²/6 for real poles).
+    const double h = dt_;
+    Eigen::Matrix2d step;
+    step << 1.0 - 0.5 * e(i) * h * h, h - 0.5 * d(i) * h * h, -e(i) * h, 1.0 - d(i) * h;
+    const lti::DiscreteStability s = lti::discrete_stability(step);
+    if (!(d(i) > 0.5 * e(i) * h))
       throw ParameterError("translation_damping_1_s",
-                           "too little damping for the stiffness at this sample time");
+                           std::string(kAxes[i]) + ": d = " + number(d(i)) + " 1/s must exceed e·dt/2 = " +
+                               number(0.5 * e(i) * h) + " at " + number(1.0 / h) +
+                               " Hz, else the discrete step is unstable (lower the stiffness or raise loop.rate_hz)");
+    if (!(d(i) * h < 2.0) || !s.acceptable())
+      throw ParameterError("translation_damping_1_s",
+                           std::string(kAxes[i]) + ": d·dt = " + number(d(i) * h) + " at " + number(1.0 / h) +
+                               " Hz: the discrete step " +
+                               (d(i) * h >= 2.0 || s.spectral_radius >= 1.0 ? "is unstable (needs d·dt < 2)"
+                                                                             : "rings at the Nyquist frequency (pole " +
+                                                                                   number(-s.nyquist_ringing) + ")") +
+                               "; lower the damping to at most " + number(1.5 / h) + " 1/s or raise loop.rate_hz");
     translation_[static_cast<std::size_t>(i)].damping = d(i);
     translation_[static_cast<std::size_t>(i)].stiffness = e(i);
   }
@@ -149,6 +208,23 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
   translation_rate_ = vec3(p.vector("translation_adaptation_rate"));
   rotation_rate_ = vec3(p.vector("rotation_adaptation_rate"));
   tilt_rate_ = vec2(p.vector("tilt_adaptation_rate"));
+  for (std::size_t k = 0; k < 2; ++k) check_first_order_return("tilt_washout_1_s", tilt_[k].washout, dt_);
+  check_first_order_return("yaw_washout_1_s", yaw_washout_, dt_);
+  const Eigen::Vector3d f2 = force_limit_.cwiseProduct(force_limit_);
+  const Eigen::Vector3d w2 = rate_limit_.cwiseProduct(rate_limit_);
+  for (int i = 0; i < 3; ++i)
+    check_adaptation("translation_adaptation_rate", kAxes[i], translation_rate_(i), f2(i), gain_return_weight_, dt_);
+  // Rotation gains: roll with the sway channel's W_θ, pitch with the surge channel's; yaw's J has
+  // weight 1 on its rate error.
+  check_adaptation("rotation_adaptation_rate", "roll", rotation_rate_(0), weights_[1].rate_error * w2(0),
+                   gain_return_weight_, dt_);
+  check_adaptation("rotation_adaptation_rate", "pitch", rotation_rate_(1), weights_[0].rate_error * w2(1),
+                   gain_return_weight_, dt_);
+  check_adaptation("rotation_adaptation_rate", "yaw", rotation_rate_(2), w2(2), gain_return_weight_, dt_);
+  check_adaptation("tilt_adaptation_rate", "pitch", tilt_rate_(0), weights_[0].rate_error * f2(0),
+                   gain_return_weight_, dt_);
+  check_adaptation("tilt_adaptation_rate", "roll", tilt_rate_(1), weights_[1].rate_error * f2(1),
+                   gain_return_weight_, dt_);
   configured_ = true;
   activate(PlatformState{}, CueInput{});
 }

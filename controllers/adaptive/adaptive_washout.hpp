@@ -12,8 +12,9 @@
 // washout, not in the standard form; e_θ = 0 gives it back) lets the tilt return to neutral when
 // the force ends. Heave: z̈ = p_z f_z − d ż − e z; yaw: ψ̇ = p_ψ ω_z − e_ψ ψ.
 // Discretization at the loop rate: translations by the platform's own constant-acceleration step
-// (p⁺ = p + v·dt + ½a·dt², v⁺ = v + a·dt, stable for d > e·dt/2), their sensitivities by the
-// derivative of that same recursion, and the adaptation semi-implicitly in its W_p term.
+// (p⁺ = p + v·dt + ½a·dt², v⁺ = v + a·dt, stable iff e·dt/2 < d < 2/dt; configure() also rejects a
+// pole below −½), their sensitivities by the derivative of that same recursion, and the adaptation
+// semi-implicitly in its W_p term (configure() bounds G·dt against the input saturation).
 #pragma once
 
 #include <array>

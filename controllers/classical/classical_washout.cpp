@@ -2,14 +2,33 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include "controllers/frames/frames.hpp"
 
 namespace otolith::cueing {
 namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr const char* kAxes[6] = {"x", "y", "z", "roll", "pitch", "yaw"};
 
 Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
+
+std::string number(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3g", v);
+  return buffer;
+}
+
+// A filter's discrete matrix at the loop period: stable and without Nyquist ringing (lti.hpp).
+void check_filter(const char* parameter, const char* axis, const Eigen::MatrixXd& a, double dt) {
+  const lti::DiscreteStability s = lti::discrete_stability(a);
+  if (!s.acceptable())
+    throw ParameterError(parameter, std::string(axis) + ": the filter discretized at " + number(1.0 / dt) +
+                                        " Hz " + (s.spectral_radius >= 1.0 ? "is unstable" : "rings at the Nyquist frequency") +
+                                        " (discrete pole |z| = " + number(std::max(s.spectral_radius, s.nyquist_ringing)) +
+                                        "); lower the frequency or raise the damping or loop.rate_hz");
+}
 }  // namespace
 
 // Defaults: chosen by running every built-in scenario (tests/unit/classical_washout_test.cpp
@@ -76,6 +95,8 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
     // position/input = s / ((s² + 2ζω_n s + ω_n²)(s + ω_b)): HP3 on acceleration, integrated twice.
     const auto den = lti::poly_multiply({1.0, 2.0 * zeta(i) * wn(i), wn(i) * wn(i)}, {1.0, wb(i)});
     translation_[static_cast<std::size_t>(i)] = lti::KinematicFilter<3>({1.0, 0.0}, den, dt_);
+    check_filter("translation_hp_frequency_rad_s", kAxes[i],
+                 translation_[static_cast<std::size_t>(i)].discrete_a(), dt_);
   }
   const Eigen::Vector3d wr = vec3(p.vector("rotation_hp_frequency_rad_s"));
   const Eigen::Vector3d zr = vec3(p.vector("rotation_hp_damping"));
@@ -83,7 +104,16 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
     // angle/rate = s / (s² + 2ζω s + ω²): HP2 on the Euler rate, integrated once.
     rotation_[static_cast<std::size_t>(i)] =
         lti::KinematicFilter<2>({1.0, 0.0}, {1.0, 2.0 * zr(i) * wr(i), wr(i) * wr(i)}, dt_);
+    check_filter("rotation_hp_frequency_rad_s", kAxes[3 + i], rotation_[static_cast<std::size_t>(i)].discrete_a(), dt_);
   }
+  // The rate-limited tilt follows its target by r_n = k·(θ* − θ_n), θ_{n+1} = θ_n + ½(r_{n−1} + r_n)·dt
+  // (trapezoid). Its error recursion z² − (1 − k·dt/2)·z + k·dt/2 is unstable for k·dt ≥ 2 and
+  // rings (|z| > 0.7, a tilt chatter at a quarter of the loop rate) above k·dt = 1: require ≤ 1.
+  if (tilt_tracking_gain_ * dt_ > 1.0)
+    throw ParameterError("tilt_tracking_gain_1_s",
+                         "k·dt = " + number(tilt_tracking_gain_ * dt_) + " at " + number(1.0 / dt_) +
+                             " Hz: the tilt tracking step is unstable from 2 and rings above 1; use at most " +
+                             number(1.0 / dt_) + " 1/s or raise loop.rate_hz");
   const auto& w_lp = p.vector("tilt_lp_frequency_rad_s");   // (pitch, roll)
   const auto& z_lp = p.vector("tilt_lp_damping");
   const auto& rate = p.vector("tilt_rate_limit_deg_s");
@@ -95,6 +125,7 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
     TiltChannel& t = tilt_[c];
     t.low_pass = lti::KinematicFilter<2>({w_lp[k] * w_lp[k]},
                                          {1.0, 2.0 * z_lp[k] * w_lp[k], w_lp[k] * w_lp[k]}, dt_);
+    check_filter("tilt_lp_frequency_rad_s", k == 0 ? "pitch" : "roll", t.low_pass.discrete_a(), dt_);
     t.rate_limit = rate[k] * kDeg;
     t.acceleration_limit = tilt_acceleration[k] * kDeg;
     const platform::DofLimits& l = context.limits[dofs[c]];

@@ -1,5 +1,9 @@
 #include "controllers/lti/discretize.hpp"
 
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <unsupported/Eigen/MatrixFunctions>
 
@@ -16,6 +20,21 @@ StateSpaceMatrices discretize_zoh(const StateSpaceMatrices& continuous, double s
   block.topRightCorner(n, m) = continuous.b * sample_time_s;
   const Eigen::MatrixXd e = matrix_exponential(block);
   return {e.topLeftCorner(n, n), e.topRightCorner(n, m), continuous.c, continuous.d};
+}
+
+DiscreteStability discrete_stability(const Eigen::MatrixXd& a) {
+  DiscreteStability s;
+  if (!a.allFinite()) {
+    s.spectral_radius = s.nyquist_ringing = std::numeric_limits<double>::infinity();
+    return s;
+  }
+  const Eigen::VectorXcd z = Eigen::EigenSolver<Eigen::MatrixXd>(a, false).eigenvalues();
+  for (Eigen::Index i = 0; i < z.size(); ++i) {
+    const double m = std::abs(z(i));
+    s.spectral_radius = std::max(s.spectral_radius, m);
+    if (z(i).real() < 0.0) s.nyquist_ringing = std::max(s.nyquist_ringing, m);
+  }
+  return s;
 }
 
 std::vector<double> poly_multiply(const std::vector<double>& a, const std::vector<double>& b) {

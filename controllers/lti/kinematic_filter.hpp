@@ -69,6 +69,8 @@ class KinematicFilter {
   }
 
   void reset() { x_.setZero(); }
+  /// The discrete state matrix (for stability checks at configure).
+  const Eigen::Matrix<double, N, N>& discrete_a() const { return a_d_; }
 
  private:
   Eigen::Matrix<double, N, N> a_c_, a_d_;

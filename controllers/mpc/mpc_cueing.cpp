@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
+#include <string>
 
 namespace otolith::mpc {
 namespace {
@@ -19,7 +21,44 @@ const std::vector<double> kSimulationS = {1, 1, 1, 1, 1, 1, 20, 20};
 const std::vector<double> kSimulationR = {1, 1, 1, 0.01, 0.01, 0.01, 8, 8};
 
 const int kAnglePartInput[5] = {u::kRollRate, u::kPitchRate, u::kYawRate, u::kRollTiltRate, u::kPitchTiltRate};
+const int kAnglePartState[5] = {x::kRollRotation, x::kPitchRotation, x::kYaw, x::kRollTilt, x::kPitchTilt};
+
+std::string number(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3g", v);
+  return buffer;
+}
 }  // namespace
+
+// The receding-horizon law without active constraints is linear: ΔU = −H⁻¹(F_ξ ξ + F_u u(k−1) − F_r r),
+// the first move Δu = −K ξ (ξ = (x, u(k−1))). A finite horizon without terminal cost does not
+// guarantee a stable closed loop, so it is checked at Ts: ξ⁺ = (A_ξ − B_ξ K) ξ, with the angle
+// rows as the loop integrates them (rates ramped over Ts: θ⁺ = θ + Ts·u(k−1) + ½Ts·Δu, the model
+// has θ + Ts·(u(k−1) + Δu)). Modes on the unit circle are allowed (the split of an angle into its
+// rotation and tilt parts is not weighted and does not move the platform), and so are modes that
+// grow more slowly than a doubling in 10 s (the workspace constraints and the limiter bound them);
+// faster growth, or a Nyquist ringing (pole left of the imaginary axis with |z| > ½), is rejected.
+void MpcCueing::check_closed_loop(const Eigen::MatrixXd& a_xi, const Eigen::MatrixXd& b_xi,
+                                  const Eigen::MatrixXd& f_xi, const Eigen::MatrixXd& f_u) const {
+  Eigen::MatrixXd f = f_xi;
+  f.rightCols(kInputs) += f_u;
+  const Eigen::MatrixXd k = Eigen::MatrixXd(h_.ldlt().solve(f)).topRows(kInputs);  // Δu = −K ξ
+  Eigen::MatrixXd m = a_xi - b_xi * k;
+  for (int j = 0; j < 5; ++j) m.row(kAnglePartState[j]) += 0.5 * ts_ * k.row(kAnglePartInput[j]);
+  const lti::DiscreteStability s = lti::discrete_stability(m);
+  // Well-behaved horizons leave a few modes within ~1e-4 of the unit circle (the unweighted angle
+  // split, slow drifts the workspace constraints hold): only growth that doubles within 10 s counts.
+  const double growth_limit = std::exp(std::log(2.0) * ts_ / 10.0);
+  if (s.spectral_radius > growth_limit || s.nyquist_ringing > 0.5) {
+    char radius[32];
+    std::snprintf(radius, sizeof radius, "%.6f", s.spectral_radius > growth_limit ? s.spectral_radius : s.nyquist_ringing);
+    throw ParameterError("prediction_horizon",
+                         "the unconstrained closed loop at Ts = " + number(ts_) + " s " +
+                             (s.spectral_radius > growth_limit ? "is unstable (doubles within 10 s"
+                                                               : "rings at the Nyquist frequency (") +
+                             ", pole |z| = " + radius + "); lengthen the horizons or raise r_weights");
+  }
+}
 
 const std::vector<ParameterSpec>& MpcCueing::specs() {
   static const std::vector<ParameterSpec> kSpecs = {
@@ -93,7 +132,11 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   const double ratio = ts_ / dt_;
   steps_per_mpc_ = static_cast<int>(std::lround(ratio));
   if (steps_per_mpc_ < 1 || std::abs(ratio - steps_per_mpc_) > 1e-6)
-    throw ParameterError("sample_time_s", "must be a whole multiple of the loop period " + std::to_string(dt_) + " s");
+    throw ParameterError(profile == "custom" ? "sample_time_s" : "profile",
+                         (profile == "custom" ? std::string("") : "the " + profile + " profile's ") + "MPC sample time " +
+                             number(ts_) + " s must be a whole multiple of the loop period " + number(dt_) +
+                             " s (loop.rate_hz " + number(1.0 / dt_) + ")" +
+                             (profile == "custom" ? "" : "; use profile custom with a sample_time_s that is"));
   if (hc_ > hp_) throw ParameterError("constraint_horizon", "must not exceed the prediction horizon");
   hu_ = static_cast<int>(blocks.size());
   move_start_.assign(blocks.size(), 0);
@@ -233,6 +276,8 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
         psi.block(kOutputs * (i - 1) + kFirstConstrainedOutput, 0, kConstrainedOutputs, kXi);
   }
   a_.bottomRows(nu) = lambda;
+
+  check_closed_loop(a_xi, b_xi, f_xi_, f_u_);
 
   qp::SolverSettings settings;
   settings.max_iterations = p.integer("max_iterations");

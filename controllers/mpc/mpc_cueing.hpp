@@ -77,6 +77,8 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   void build_reference(const cueing::CueInput& input);
   void set_reference(int step, const Eigen::Matrix<double, 15, 1>& vestibular_state);
   void apply_move(const Eigen::Matrix<double, kInputs, 1>& u_new);
+  void check_closed_loop(const Eigen::MatrixXd& a_xi, const Eigen::MatrixXd& b_xi,
+                         const Eigen::MatrixXd& f_xi, const Eigen::MatrixXd& f_u) const;
 
   // Configuration.
   bool configured_ = false;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include "controllers/lti/discretize.hpp"
 
@@ -11,6 +13,48 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 using Eigen::MatrixXd;
 
 Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
+
+std::string number(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3g", v);
+  return buffer;
+}
+
+// The Riccati gain stabilizes the design model, in which the tilt (yaw) angle is the ZOH
+// integral θ⁺ = θ + h·θ̇. update() instead integrates the commanded angle by the trapezoid with
+// the previous rate, θ⁺ = θ + ½h(θ̇_prev + θ̇), and feeds it back: one more state. The loop as run,
+// (z, θ̇_prev)⁺ = M (z, θ̇_prev) with u = −K₁ z (vehicle input 0, rate limits inactive), must be
+// stable with the Nyquist margin of lti::DiscreteStability, at α = 0 and (nonlinear) α_max.
+void check_loop_as_run(const lq::ChannelDesign& d, const MatrixXd& k, std::size_t channel,
+                       const char* channel_name, double h, double alpha) {
+  const Eigen::Index np = d.phi.rows();
+  const MatrixXd k1 = k.leftCols(np);
+  // The angle state and the input that is its rate: tilt θ (x_d index 3, input 1) in the coupled
+  // channels, ψ (x_d index 1, input 0) in yaw; heave has no trapezoid.
+  const bool trapezoid = channel != 2;
+  const Eigen::Index n = trapezoid ? np + 1 : np;
+  MatrixXd m = MatrixXd::Zero(n, n);
+  m.topLeftCorner(np, np) = d.phi - d.gamma_input * k1;
+  if (trapezoid) {
+    const Eigen::Index angle = d.error_states + (channel < 2 ? 3 : 1);
+    const Eigen::Index input = channel < 2 ? 1 : 0;
+    m.row(angle).setZero();
+    m.block(angle, 0, 1, np) = -0.5 * h * k1.row(input);
+    m(angle, angle) += 1.0;
+    m(angle, np) = 0.5 * h;
+    m.block(np, 0, 1, np) = -k1.row(input);
+  }
+  const lti::DiscreteStability s = lti::discrete_stability(m);
+  if (!s.acceptable()) {
+    const char* parameter = channel < 2 ? "tilt_rate_weight" : channel == 2 ? "acceleration_weight" : "yaw_rate_weight";
+    throw ParameterError(parameter, std::string(channel_name) + " channel" +
+                                        (alpha > 0.0 ? " at alpha_max" : "") + ": the loop as run at " +
+                                        number(1.0 / h) + " Hz " +
+                                        (s.spectral_radius >= 1.0 ? "is unstable" : "rings at the Nyquist frequency") +
+                                        " (pole |z| = " + number(std::max(s.spectral_radius, s.nyquist_ringing)) +
+                                        "); raise the input weights or loop.rate_hz");
+  }
+}
 
 // One vestibular sensor of a channel's error model: which platform signal it compares with which
 // vehicle input. The platform signal is platform_row·x_d + input_row·u_s.
@@ -279,6 +323,7 @@ void OptimalWashout::configure_channels(const CueingContext& context, const Para
     if (c < 2) coupled_[c].assign(designs_[c], sol.k);
     else if (c == 2) heave_.assign(designs_[c], sol.k);
     else yaw_.assign(designs_[c], sol.k);
+    check_loop_as_run(designs_[c], sol.k, c, kChannel[c], dt_, alpha);
   }
 
   const auto& rate = p.vector("tilt_rate_limit_deg_s");
