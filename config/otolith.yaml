@@ -38,6 +38,7 @@ http:
   token: ""                 # when set, every state-changing request needs "Authorization: Bearer <token>"
   sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); a rig: /var/lib/otolith/sessions
   max_session_mb: 200       # a session's CSV stops growing beyond this (its metrics still cover it all)
+  max_sessions_total_mb: 2000  # all sessions together: the oldest are deleted first, keeping room for one more
   stream_rate_hz: 25        # WebSocket frames per second
 
 platform:

@@ -30,6 +30,8 @@ add_library(otolith_server STATIC
   dds/wire_participant.cpp
   app/command_line.cpp
   app/cueing_server.cpp
+  app/input_gate.cpp
+  app/session_recorder.cpp
   app/vehicle_feed.cpp
   eval/eval_command.cpp
   eval/eval_output.cpp

@@ -16,20 +16,31 @@
 
 namespace otolith::server {
 namespace {
-// Older sequence numbers within this window are duplicates or reordering; further back is a
-// publisher that restarted its count, which is accepted.
-constexpr std::uint64_t kReorderWindow = 1000;
+InputGateSettings gate_settings(const ServerConfig& c) {
+  InputGateSettings s;
+  s.publisher_timeout_ns = static_cast<std::int64_t>(c.loop.input_timeout_s * 1e9);
+  return s;
+}
+
+SessionRecorderSettings recorder_settings(const ServerConfig& c) {
+  SessionRecorderSettings s;
+  s.dir = c.http.sessions_dir;
+  s.max_session_bytes = static_cast<std::uint64_t>(c.http.max_session_mb * 1e6);
+  s.max_total_bytes = static_cast<std::uint64_t>(c.http.max_sessions_total_mb * 1e6);
+  s.sample_time_s = c.context.sample_time_s;
+  return s;
+}
+
+void print_log_line(const LogLine& line) { std::fprintf(stderr, "otolith: %s\n", line.text.data()); }
 }  // namespace
 
-struct CueingServer::OpenSession {
-  SessionInfo info;
-  std::FILE* file = nullptr;
-  std::size_t bytes = 0, max_bytes = 0;
-  std::array<std::vector<double>, 12> felt;  // for the metrics at the end
-  double felt_start_s = 0.0;
-};
-
-CueingServer::CueingServer(ServerConfig config) : config_(std::move(config)) {
+CueingServer::CueingServer(ServerConfig config) : config_(std::move(config)), gate_(gate_settings(config_)) {
+  try {
+    recorder_ = std::make_unique<SessionRecorder>(recorder_settings(config_), cueing::algorithm_names());
+  } catch (const SessionsDirError& e) {
+    throw ConfigError(config_.source_file, 0, 0, "http.sessions_dir", e.what());
+  }
+  for (const auto& line : recorder_->take_log()) std::fprintf(stderr, "otolith: %s\n", line.c_str());
   names_ = cueing::algorithm_names();
   const std::string& first = config_.active_algorithm;
   std::memcpy(telemetry_.algorithm.data(), first.data(), std::min(first.size(), telemetry_.algorithm.size() - 1));
@@ -65,11 +76,6 @@ const Telemetry& CueingServer::telemetry() {
   return telemetry_;
 }
 
-std::vector<CueingServer::SessionInfo> CueingServer::sessions() const {
-  std::lock_guard<std::mutex> lock(sessions_mutex_);
-  return sessions_;
-}
-
 void CueingServer::log(const char* format, ...) {
   LogLine line;
   va_list args;
@@ -78,6 +84,15 @@ void CueingServer::log(const char* format, ...) {
   va_end(args);
   log_lines_.push(line);
   commands_.wake();
+}
+
+void CueingServer::input_log(const char* format, ...) {
+  LogLine line;
+  va_list args;
+  va_start(args, format);
+  std::vsnprintf(line.text.data(), line.text.size(), format, args);  // no allocation
+  va_end(args);
+  input_log_lines_.push(line);  // printed by the I/O thread within 50 ms
 }
 
 void CueingServer::start() {
@@ -103,21 +118,42 @@ void CueingServer::wait() {
   if (io_thread_.joinable()) io_thread_.join();
 }
 
+// DDS listener thread: wait-free, no allocation (the gate is plain state; the log line is a
+// fixed-size buffer in a queue of its own).
 void CueingServer::on_vehicle_sample(const VehicleMessage& message, PublicationId publication) {
-  if (implausibility(message.sample) != nullptr) {
-    counters_.rejected_samples.fetch_add(1, std::memory_order_relaxed);
-    return;
+  const std::int64_t now = monotonic_ns();
+  const std::uint64_t takeovers = gate_.takeovers();
+  const GateVerdict verdict = gate_.check(message, publication, now);
+  if (gate_.takeovers() != takeovers) {
+    const std::uint64_t previous = counters_.followed_publication.exchange(publication, std::memory_order_relaxed);
+    counters_.publisher_takeovers.store(gate_.takeovers(), std::memory_order_relaxed);
+    if (takeovers == 0)
+      input_log("input: following publisher %016llx", static_cast<unsigned long long>(publication));
+    else
+      input_log("input: following publisher %016llx (%016llx was silent for the input timeout)",
+                static_cast<unsigned long long>(publication), static_cast<unsigned long long>(previous));
   }
-  if (have_sequence_ && publication == last_publication_ && message.sequence_number <= last_sequence_ &&
-      last_sequence_ - message.sequence_number < kReorderWindow) {
-    counters_.stale_sequence.fetch_add(1, std::memory_order_relaxed);
-    return;
+  switch (verdict) {
+    case GateVerdict::kAccepted:
+      counters_.accepted_samples.fetch_add(1, std::memory_order_relaxed);
+      input_.write(ReceivedSample{message, now});
+      return;
+    case GateVerdict::kImplausible: counters_.rejected_samples.fetch_add(1, std::memory_order_relaxed); return;
+    case GateVerdict::kStaleSequence: counters_.stale_sequence.fetch_add(1, std::memory_order_relaxed); return;
+    case GateVerdict::kStaleStamp: counters_.stale_stamp.fetch_add(1, std::memory_order_relaxed); return;
+    case GateVerdict::kSequenceJump: counters_.sequence_jumps.fetch_add(1, std::memory_order_relaxed); return;
+    case GateVerdict::kForeignPublisher: {
+      const std::int64_t previous = counters_.foreign_heard_ns.load(std::memory_order_relaxed);
+      counters_.foreign_samples.fetch_add(1, std::memory_order_relaxed);
+      counters_.foreign_publication.store(publication, std::memory_order_relaxed);
+      counters_.foreign_publishers.store(gate_.live_foreign_publishers(now), std::memory_order_relaxed);
+      counters_.foreign_heard_ns.store(now, std::memory_order_relaxed);
+      if (previous == 0 || now - previous > gate_.settings().publisher_timeout_ns)
+        input_log("input: another publisher, %016llx, is live: ignored while %016llx is followed",
+                  static_cast<unsigned long long>(publication), static_cast<unsigned long long>(gate_.followed()));
+      return;
+    }
   }
-  have_sequence_ = true;
-  last_publication_ = publication;
-  last_sequence_ = message.sequence_number;
-  counters_.accepted_samples.fetch_add(1, std::memory_order_relaxed);
-  input_.write(ReceivedSample{message, monotonic_ns()});
 }
 
 void CueingServer::control_loop() {
@@ -293,105 +329,26 @@ void CueingServer::io_loop() {
   LogLine line;
   while (true) {
     commands_.wait(std::chrono::milliseconds(50));
-    while (log_lines_.pop(line)) {
-      std::fprintf(stderr, "otolith: %s\n", line.text.data());
-    }
+    while (log_lines_.pop(line)) print_log_line(line);
+    while (input_log_lines_.pop(line)) print_log_line(line);
     while (commands_.pop(command)) participant_->write(command);
     while (status_.pop(status)) participant_->write(status);
     cueing::MotionCueingAlgorithm* retired = nullptr;
     while (retired_.pop(retired)) delete retired;
     SessionSample sample;
-    while (session_samples_.pop(sample)) record(sample);
+    while (session_samples_.pop(sample)) recorder_->record(sample, monotonic_ns());
+    recorder_->tick(monotonic_ns());
+    for (const auto& text : recorder_->take_log()) std::fprintf(stderr, "otolith: %s\n", text.c_str());
     if (io_done_.load() && loop_done_.load()) {
-      while (session_samples_.pop(sample)) record(sample);
-      close_session();
-      while (log_lines_.pop(line)) std::fprintf(stderr, "otolith: %s\n", line.text.data());
+      while (session_samples_.pop(sample)) recorder_->record(sample, monotonic_ns());
+      recorder_->close();
+      for (const auto& text : recorder_->take_log()) std::fprintf(stderr, "otolith: %s\n", text.c_str());
+      while (log_lines_.pop(line)) print_log_line(line);
+      while (input_log_lines_.pop(line)) print_log_line(line);
       while (commands_.pop(command)) participant_->write(command);
       break;
     }
   }
-}
-
-void CueingServer::record(const SessionSample& sample) {
-  using cueing::CueingMode;
-  const bool running = sample.mode == CueingMode::kEngaging || sample.mode == CueingMode::kActive;
-  if (!open_session_) {
-    if (!running) return;
-    open_session_ = std::make_unique<OpenSession>();
-    OpenSession& s = *open_session_;
-    const std::time_t now = std::time(nullptr);
-    std::tm utc{};
-    gmtime_r(&now, &utc);
-    char id[32], iso[32];
-    std::strftime(id, sizeof id, "%Y%m%d-%H%M%S", &utc);
-    std::strftime(iso, sizeof iso, "%Y-%m-%dT%H:%M:%SZ", &utc);
-    s.info.id = id;
-    s.info.start_utc = iso;
-    s.info.open = true;
-    {
-      std::lock_guard<std::mutex> lock(sessions_mutex_);
-      for (const auto& other : sessions_)
-        if (other.id == s.info.id) s.info.id += "-" + std::to_string(sessions_.size());
-    }
-    std::error_code ec;
-    std::filesystem::create_directories(config_.http.sessions_dir, ec);
-    s.info.csv_path = config_.http.sessions_dir + "/" + s.info.id + ".csv";
-    s.file = std::fopen(s.info.csv_path.c_str(), "w");
-    if (s.file == nullptr) std::fprintf(stderr, "otolith: cannot write session file %s\n", s.info.csv_path.c_str());
-    s.max_bytes = static_cast<std::size_t>(config_.http.max_session_mb * 1e6);
-    if (s.file != nullptr)
-      s.bytes += static_cast<std::size_t>(std::fprintf(
-          s.file,
-          "t,mode,algorithm,fv_x,fv_y,fv_z,wv_x,wv_y,wv_z,fp_x,fp_y,fp_z,wp_x,wp_y,wp_z,x,y,z,roll,pitch,yaw,"
-          "vx,vy,vz,droll,dpitch,dyaw,ax,ay,az,ddroll,ddpitch,ddyaw,limiter_active\n"));
-  }
-  OpenSession& s = *open_session_;
-  const std::string& name = sample.algorithm_index < names_.size() ? names_[sample.algorithm_index] : names_.front();
-  if (std::find(s.info.algorithms.begin(), s.info.algorithms.end(), name) == s.info.algorithms.end())
-    s.info.algorithms.push_back(name);
-  ++s.info.samples;
-  // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral.
-  if (running && s.felt[0].size() < 720000)  // two hours at 100 Hz
-    for (int c = 0; c < 12; ++c) s.felt[static_cast<std::size_t>(c)].push_back(sample.felt(c));
-  if (s.file != nullptr && s.bytes < s.max_bytes) {
-    int n = std::fprintf(s.file, "%.3f,%s,%s", sample.t_s, cueing::mode_name(sample.mode), name.c_str());
-    for (int c = 0; c < 12; ++c) n += std::fprintf(s.file, ",%.6g", sample.felt(c));
-    for (int i = 0; i < 6; ++i) n += std::fprintf(s.file, ",%.6g", sample.command.pose(i));
-    for (int i = 0; i < 6; ++i) n += std::fprintf(s.file, ",%.6g", sample.command.velocity(i));
-    for (int i = 0; i < 6; ++i) n += std::fprintf(s.file, ",%.6g", sample.command.acceleration(i));
-    n += std::fprintf(s.file, ",%d\n", sample.limiter_active ? 1 : 0);
-    s.bytes += static_cast<std::size_t>(std::max(n, 0));
-  } else if (s.file != nullptr) {
-    s.info.truncated = true;
-  }
-  if (s.info.samples == 1) s.felt_start_s = sample.t_s;
-  s.info.duration_s = sample.t_s - s.felt_start_s;
-  {
-    std::lock_guard<std::mutex> lock(sessions_mutex_);
-    bool listed = false;
-    for (auto& other : sessions_)
-      if (other.id == s.info.id) {
-        other = s.info;
-        listed = true;
-      }
-    if (!listed) sessions_.push_back(s.info);
-  }
-  if (sample.mode == cueing::CueingMode::kParked) close_session();
-}
-
-void CueingServer::close_session() {
-  if (!open_session_) return;
-  OpenSession& s = *open_session_;
-  if (s.file != nullptr) std::fclose(s.file);
-  s.info.open = false;
-  for (std::size_t c = 0; c < 6; ++c)
-    s.info.metrics[c] = evaluation::channel_metrics(s.felt[c], s.felt[c + 6], config_.context.sample_time_s);
-  {
-    std::lock_guard<std::mutex> lock(sessions_mutex_);
-    for (auto& other : sessions_)
-      if (other.id == s.info.id) other = s.info;
-  }
-  open_session_.reset();
 }
 
 }  // namespace otolith::server

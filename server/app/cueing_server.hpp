@@ -16,6 +16,8 @@
 
 #include "controllers/evaluation/perception.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
+#include "server/app/input_gate.hpp"
+#include "server/app/session_recorder.hpp"
 #include "server/app/telemetry.hpp"
 #include "server/app/timing_histogram.hpp"
 #include "server/config/server_config.hpp"
@@ -39,7 +41,16 @@ struct LogLine {
 struct ServerCounters {
   std::atomic<std::uint64_t> accepted_samples{0};
   std::atomic<std::uint64_t> rejected_samples{0};   ///< non-finite or implausible
-  std::atomic<std::uint64_t> stale_sequence{0};     ///< duplicate or older sequence numbers
+  std::atomic<std::uint64_t> stale_sequence{0};     ///< duplicate or older sequence numbers (replays)
+  std::atomic<std::uint64_t> stale_stamp{0};        ///< stamp_ns not after the last accepted one
+  std::atomic<std::uint64_t> sequence_jumps{0};     ///< held back: too far ahead, or a publisher's first
+  std::atomic<std::uint64_t> foreign_samples{0};    ///< from another publisher than the followed one
+  // The publishers (writer GUID hashes), written by the DDS listener thread.
+  std::atomic<std::uint64_t> followed_publication{0};
+  std::atomic<std::uint64_t> publisher_takeovers{0};  ///< times the followed publisher changed
+  std::atomic<std::uint64_t> foreign_publication{0};  ///< the last foreign one heard
+  std::atomic<std::int64_t> foreign_heard_ns{0};      ///< when (monotonic_ns), 0 = never
+  std::atomic<int> foreign_publishers{0};             ///< distinct foreign ones live at that time
   std::atomic<std::uint64_t> ticks{0};
   std::atomic<std::uint64_t> overruns{0};           ///< ticks that started a full period late
   std::atomic<std::uint64_t> commands_dropped{0};
@@ -48,6 +59,8 @@ struct ServerCounters {
 
 class CueingServer {
  public:
+  /// Checks http.sessions_dir (created if absent) and lists the sessions in it: throws ConfigError
+  /// (field http.sessions_dir) if it is not a usable directory, before any DDS entity exists.
   explicit CueingServer(ServerConfig config);
   ~CueingServer();
 
@@ -67,16 +80,9 @@ class CueingServer {
   bool switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm> configured, double timeout_s = 1.0);
   /// The newest telemetry (single consumer: call from one thread only, the HTTP thread).
   const Telemetry& telemetry();
-  /// Sessions recorded so far (thread-safe).
-  struct SessionInfo {
-    std::string id, start_utc, csv_path;
-    double duration_s = 0.0;
-    std::vector<std::string> algorithms;
-    std::size_t samples = 0;
-    bool truncated = false, open = false;
-    std::array<evaluation::ChannelMetrics, 6> metrics{};
-  };
-  std::vector<SessionInfo> sessions() const;
+  /// Sessions recorded so far, and those found in http.sessions_dir at start-up (thread-safe).
+  using SessionInfo = server::SessionInfo;
+  std::vector<SessionInfo> sessions() const { return recorder_->sessions(); }
   /// Algorithm names by index (the loop reports the index in SessionSample).
   const std::vector<std::string>& algorithm_names() const { return names_; }
   ServerConfig& mutable_config() { return config_; }  ///< HTTP thread only: algorithm parameters
@@ -91,9 +97,8 @@ class CueingServer {
   void on_vehicle_sample(const VehicleMessage& message, PublicationId publication);
   void control_loop();
   void io_loop();
-  void record(const SessionSample& sample);
-  void close_session();
-  void log(const char* format, ...) __attribute__((format(printf, 2, 3)));
+  void log(const char* format, ...) __attribute__((format(printf, 2, 3)));        ///< loop thread
+  void input_log(const char* format, ...) __attribute__((format(printf, 2, 3)));  ///< DDS listener thread
 
   ServerConfig config_;
   std::unique_ptr<DdsParticipant> participant_;
@@ -105,10 +110,9 @@ class CueingServer {
   realtime::SpscQueue<StatusMessage, 64> status_;
   realtime::SpscQueue<LogLine, 64> log_lines_;
 
-  // Input gate state, owned by the DDS listener thread.
-  PublicationId last_publication_ = 0;
-  std::uint64_t last_sequence_ = 0;
-  bool have_sequence_ = false;
+  // Input gate, owned by the DDS listener thread, and its log lines (a queue of its own: SPSC).
+  InputGate gate_;
+  realtime::SpscQueue<LogLine, 16> input_log_lines_;
 
   ServerCounters counters_;
   TimingHistogram<> period_us_, step_us_;
@@ -128,11 +132,8 @@ class CueingServer {
   Telemetry telemetry_;
   realtime::SpscQueue<SessionSample, 2048> session_samples_;
 
-  // Session recording (I/O thread), listing (any thread, under the mutex).
-  struct OpenSession;
-  std::unique_ptr<OpenSession> open_session_;
-  mutable std::mutex sessions_mutex_;
-  std::vector<SessionInfo> sessions_;
+  // Session recording (I/O thread), listing (any thread).
+  std::unique_ptr<SessionRecorder> recorder_;
 };
 
 }  // namespace otolith::server

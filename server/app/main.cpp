@@ -97,7 +97,8 @@ int serve(const std::vector<std::string>& args) {
   }
 
   const sigset_t signals = block_termination_signals();
-  CueingServer server(config);
+  std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit fails a session's write (EFBIG), never the server
+  CueingServer server(config);  // checks http.sessions_dir (ConfigError: exit 2) before DDS starts
   server.start();
   std::fprintf(stderr, "otolith: serving on DDS domain %d (%s -> %s), config %s\n", config.dds.domain,
                config.dds.vehicle_state_topic.c_str(), config.dds.platform_command_topic.c_str(),

@@ -46,6 +46,7 @@ struct HttpSettings {
   std::string token;                         ///< when set, state-changing requests need "Bearer <token>"
   std::string sessions_dir = "/tmp/otolith-sessions";
   double max_session_mb = 200.0;             ///< a session's CSV stops growing beyond this
+  double max_sessions_total_mb = 2000.0;     ///< all sessions together: the oldest are deleted beyond
   double stream_rate_hz = 25.0;              ///< WebSocket frames per second
 };
 

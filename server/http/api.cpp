@@ -1,6 +1,7 @@
 #include "server/http/api.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -114,6 +115,9 @@ json session_json(const CueingServer::SessionInfo& s) {
   j["samples"] = s.samples;
   j["recording"] = s.open;
   j["truncated"] = s.truncated;
+  if (s.truncated) j["truncated_reason"] = s.truncated_reason;
+  j["rows"] = s.rows;
+  j["recovered"] = s.recovered;
   if (!s.open)
     for (std::size_t c = 0; c < 6; ++c)
       j["metrics"][evaluation::kChannelNames[c]] = {{"rmse", s.metrics[c].rmse},
@@ -169,6 +173,27 @@ json status_json(CueingServer& server) {
   j["switching"] = t.blending;
   j["input"] = {{"age_s", t.input_age_s}, {"rate_hz", rate_hz},
                 {"rejected", server.counters().rejected_samples.load()}};
+  {  // one vehicle, followed: another live publisher is ignored and shown
+    const auto& c = server.counters();
+    auto hex = [](std::uint64_t v) {
+      char text[17];
+      std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(v));
+      return std::string(text);
+    };
+    const std::int64_t foreign_ns = c.foreign_heard_ns.load();
+    const bool foreign_live =
+        foreign_ns != 0 && static_cast<double>(now - foreign_ns) * 1e-9 <= server.config().loop.input_timeout_s;
+    json& in = j["input"];
+    in["publisher"] = c.publisher_takeovers.load() > 0 ? json(hex(c.followed_publication.load())) : json(nullptr);
+    in["publisher_takeovers"] = c.publisher_takeovers.load();
+    in["foreign_publisher"] = foreign_live;
+    in["foreign_publishers"] = foreign_live ? c.foreign_publishers.load() : 0;
+    in["foreign_samples"] = c.foreign_samples.load();
+    in["last_foreign_publisher"] = foreign_ns != 0 ? json(hex(c.foreign_publication.load())) : json(nullptr);
+    in["stale_sequence"] = c.stale_sequence.load();
+    in["stale_stamp"] = c.stale_stamp.load();
+    in["sequence_jumps"] = c.sequence_jumps.load();
+  }
   const double nominal_us = 1e6 / server.config().loop.rate_hz;
   j["timing"] = {{"step_us", t.step_us},
                  {"step_p99_us", server.step_histogram().quantile(0.99)},
@@ -274,7 +299,17 @@ std::string metrics_text(CueingServer& server) {
   m << "# HELP otolith_input_samples_total Vehicle samples by outcome.\n# TYPE otolith_input_samples_total counter\n"
     << "otolith_input_samples_total{outcome=\"accepted\"} " << c.accepted_samples.load() << '\n'
     << "otolith_input_samples_total{outcome=\"rejected\"} " << c.rejected_samples.load() << '\n'
-    << "otolith_input_samples_total{outcome=\"stale_sequence\"} " << c.stale_sequence.load() << '\n';
+    << "otolith_input_samples_total{outcome=\"stale_sequence\"} " << c.stale_sequence.load() << '\n'
+    << "otolith_input_samples_total{outcome=\"stale_stamp\"} " << c.stale_stamp.load() << '\n'
+    << "otolith_input_samples_total{outcome=\"sequence_jump\"} " << c.sequence_jumps.load() << '\n'
+    << "otolith_input_samples_total{outcome=\"foreign_publisher\"} " << c.foreign_samples.load() << '\n';
+  m << "# HELP otolith_input_foreign_publishers Other publishers than the followed one heard within the input timeout.\n"
+       "# TYPE otolith_input_foreign_publishers gauge\notolith_input_foreign_publishers "
+    << (c.foreign_heard_ns.load() != 0 &&
+                static_cast<double>(monotonic_ns() - c.foreign_heard_ns.load()) * 1e-9 <= server.config().loop.input_timeout_s
+            ? c.foreign_publishers.load()
+            : 0)
+    << '\n';
   m << "# HELP otolith_input_age_seconds Age of the newest vehicle sample.\n# TYPE otolith_input_age_seconds gauge\n"
     << "otolith_input_age_seconds " << t.input_age_s << '\n';
   m << "# HELP otolith_ticks_total Control loop ticks.\n# TYPE otolith_ticks_total counter\notolith_ticks_total "

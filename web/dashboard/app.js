@@ -289,6 +289,13 @@
     ageEl.className = age !== null && (age < 0 || age > 0.1) ? 'warn' : '';
     $('input-rate').textContent = num(input.rate_hz) === null ? '' : '@ ' + input.rate_hz.toFixed(0) + ' Hz';
     $('input-rejected').textContent = input.rejected ? ' · ' + input.rejected + ' rejected' : '';
+    // One vehicle is followed; another live publisher on the topic is ignored, and shown here.
+    const foreign = $('foreign-badge');
+    foreign.hidden = input.foreign_publisher !== true;
+    if (input.foreign_publisher === true)
+      foreign.title = 'Ignoring ' + (input.foreign_publishers || 1) + ' other publisher(s) on the vehicle topic (' +
+        (input.foreign_samples || 0) + ' samples; last ' + (input.last_foreign_publisher || '?') +
+        '); following ' + (input.publisher || '?');
     const timing = f.timing || {};
     $('jitter').textContent = fmtUs(timing.period_jitter_p99_us);
     $('step').textContent = fmtUs(timing.step_p99_us);

@@ -1,0 +1,487 @@
+#include "server/app/session_recorder.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "controllers/evaluation/evaluation.hpp"
+
+namespace otolith::server {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+constexpr std::size_t kFlushBytes = 64 * 1024;
+constexpr std::size_t kMaxMetricSamples = 720000;  // two hours at 100 Hz
+constexpr const char* kCsvHeader =
+    "t,mode,algorithm,fv_x,fv_y,fv_z,wv_x,wv_y,wv_z,fp_x,fp_y,fp_z,wp_x,wp_y,wp_z,x,y,z,roll,pitch,yaw,"
+    "vx,vy,vz,droll,dpitch,dyaw,ax,ay,az,ddroll,ddpitch,ddyaw,limiter_active\n";
+constexpr const char* kRecoveredReason =
+    "recovered after an unclean stop (crash, kill, power loss): rows of the last second or less may be missing";
+
+std::string errno_text(int error) { return std::strerror(error); }
+
+bool running(cueing::CueingMode mode) {
+  return mode == cueing::CueingMode::kEngaging || mode == cueing::CueingMode::kActive;
+}
+
+std::uint64_t file_size(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : 0;
+}
+
+// "20261215-131500[-N]" → "2026-12-15T13:15:00Z" (sessions recovered without a sidecar).
+std::string start_from_id(const std::string& id) {
+  if (id.size() < 15 || id[8] != '-') return "";
+  return id.substr(0, 4) + "-" + id.substr(4, 2) + "-" + id.substr(6, 2) + "T" + id.substr(9, 2) + ":" +
+         id.substr(11, 2) + ":" + id.substr(13, 2) + "Z";
+}
+
+double number_or_nan(const json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number() ? it->get<double>() : std::numeric_limits<double>::quiet_NaN();
+}
+
+json sidecar_json(const SessionInfo& s) {
+  json j;
+  j["id"] = s.id;
+  j["start"] = s.start_utc;
+  j["duration_s"] = s.duration_s;
+  j["algorithms"] = s.algorithms;
+  j["samples"] = s.samples;
+  j["rows"] = s.rows;
+  j["truncated"] = s.truncated;
+  j["truncated_reason"] = s.truncated_reason;
+  j["recovered"] = s.recovered;
+  j["complete"] = true;
+  for (std::size_t c = 0; c < 6; ++c)
+    j["metrics"][evaluation::kChannelNames[c]] = {{"rmse", s.metrics[c].rmse},
+                                                  {"correlation", s.metrics[c].correlation},
+                                                  {"delay_s", s.metrics[c].delay_s},
+                                                  {"scale", s.metrics[c].scale}};
+  return j;
+}
+
+// A complete sidecar into `s`; false if absent, unreadable or not from a closed session.
+bool read_sidecar(const std::string& path, SessionInfo& s) {
+  std::ifstream in(path);
+  if (!in) return false;
+  const json j = json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object() || !j.value("complete", false)) return false;
+  try {
+    s.start_utc = j.value("start", s.start_utc);
+    s.duration_s = j.value("duration_s", 0.0);
+    s.algorithms = j.value("algorithms", std::vector<std::string>{});
+    s.samples = j.value("samples", std::size_t{0});
+    s.rows = j.value("rows", std::size_t{0});
+    s.truncated = j.value("truncated", false);
+    s.truncated_reason = j.value("truncated_reason", std::string());
+    s.recovered = j.value("recovered", false);
+    if (j.contains("metrics") && j["metrics"].is_object())
+      for (std::size_t c = 0; c < 6; ++c) {
+        const auto it = j["metrics"].find(evaluation::kChannelNames[c]);
+        if (it == j["metrics"].end() || !it->is_object()) continue;
+        s.metrics[c] = {number_or_nan(*it, "rmse"), number_or_nan(*it, "correlation"),
+                        number_or_nan(*it, "delay_s"), number_or_nan(*it, "scale")};
+      }
+  } catch (const json::exception&) {
+    return false;
+  }
+  return true;
+}
+
+bool write_all(int fd, const char* data, std::size_t size, int& error) {
+  std::size_t done = 0;
+  while (done < size) {
+    const ssize_t n = ::write(fd, data + done, size - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      error = errno;
+      return false;
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+// tmp, fsync, rename, fsync of the directory: the sidecar is either the old one or the new one.
+bool write_atomically(const std::string& path, const std::string& text, std::string& error) {
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    error = errno_text(errno);
+    return false;
+  }
+  int e = 0;
+  bool ok = write_all(fd, text.data(), text.size(), e);
+  if (ok && ::fsync(fd) != 0) ok = false, e = errno;
+  if (::close(fd) != 0 && ok) ok = false, e = errno;
+  if (ok && ::rename(tmp.c_str(), path.c_str()) != 0) ok = false, e = errno;
+  if (!ok) {
+    ::unlink(tmp.c_str());
+    error = errno_text(e);
+    return false;
+  }
+  const int dir = ::open(fs::path(path).parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dir >= 0) {
+    ::fsync(dir);
+    ::close(dir);
+  }
+  return true;
+}
+
+// Cuts a partial last row (a crash mid-write) so the file ends with '\n'. Returns the new size.
+std::uint64_t trim_partial_row(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) return file_size(path);
+  struct stat st {};
+  ::fstat(fd, &st);
+  auto end = static_cast<std::uint64_t>(st.st_size);
+  char buffer[4096];
+  std::uint64_t keep = 0;
+  while (end > 0) {
+    const std::uint64_t chunk = std::min<std::uint64_t>(end, sizeof buffer);
+    const ssize_t n = ::pread(fd, buffer, chunk, static_cast<off_t>(end - chunk));
+    if (n != static_cast<ssize_t>(chunk)) break;
+    const char* last = static_cast<const char*>(memrchr(buffer, '\n', chunk));
+    if (last != nullptr) {
+      keep = end - chunk + static_cast<std::uint64_t>(last - buffer) + 1;
+      break;
+    }
+    end -= chunk;
+  }
+  if (keep != static_cast<std::uint64_t>(st.st_size) && ::ftruncate(fd, static_cast<off_t>(keep)) != 0)
+    keep = static_cast<std::uint64_t>(st.st_size);
+  ::close(fd);
+  return keep;
+}
+}  // namespace
+
+std::string session_sidecar_path(const std::string& csv_path) {
+  fs::path p(csv_path);
+  p.replace_extension(".json");
+  return p.string();
+}
+
+struct SessionRecorder::Open {
+  SessionInfo info;
+  int fd = -1;
+  bool failed = false;          ///< a write failed: no more rows
+  std::string pending;          ///< formatted rows not yet written
+  std::size_t pending_rows = 0;
+  std::uint64_t committed = 0;  ///< bytes written (always a row boundary)
+  std::int64_t last_flush_ns = 0;
+  std::array<std::vector<double>, 12> felt;  // for the metrics at the end
+  double first_t_s = 0.0;
+};
+
+SessionRecorder::SessionRecorder(SessionRecorderSettings settings, std::vector<std::string> algorithm_names)
+    : settings_(std::move(settings)), names_(std::move(algorithm_names)) {
+  if (names_.empty()) names_.push_back("?");
+  const std::string& dir = settings_.dir;
+  if (dir.empty()) throw SessionsDirError("is empty");
+  std::error_code ec;
+  const auto status = fs::status(dir, ec);
+  if (!fs::exists(status)) {
+    fs::create_directories(dir, ec);
+    if (ec) throw SessionsDirError("'" + dir + "' cannot be created: " + ec.message());
+  } else if (!fs::is_directory(status)) {
+    throw SessionsDirError("'" + dir + "' is not a directory");
+  }
+  const std::string probe = dir + "/.otolith-write-check-" + std::to_string(::getpid());
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (fd < 0) throw SessionsDirError("'" + dir + "' is not writable: " + errno_text(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
+  restore();
+  enforce_total_bound(settings_.max_session_bytes);
+}
+
+SessionRecorder::~SessionRecorder() { close(); }
+
+std::vector<SessionInfo> SessionRecorder::sessions() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return sessions_;
+}
+
+std::vector<std::string> SessionRecorder::take_log() {
+  std::vector<std::string> out;
+  out.swap(log_);
+  return out;
+}
+
+void SessionRecorder::restore() {
+  std::vector<SessionInfo> found;
+  std::vector<std::uint64_t> sizes;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(settings_.dir, ec)) {
+    const fs::path& p = entry.path();
+    if (p.extension() == ".tmp") {  // a sidecar write cut short
+      fs::remove(p, ec);
+      continue;
+    }
+    if (p.extension() != ".csv" || !entry.is_regular_file(ec)) continue;
+    SessionInfo s;
+    s.id = p.stem().string();
+    s.csv_path = p.string();
+    s.start_utc = start_from_id(s.id);
+    const std::string sidecar = session_sidecar_path(s.csv_path);
+    if (!read_sidecar(sidecar, s)) {
+      // Left open by a crash: trim, rebuild the listing and the metrics from the rows.
+      trim_partial_row(s.csv_path);
+      std::ifstream in(s.csv_path);
+      std::string line;
+      std::getline(in, line);  // header
+      std::array<std::vector<double>, 12> felt;
+      double first_t = 0.0, last_t = 0.0;
+      while (std::getline(in, line)) {
+        std::stringstream fields(line);
+        std::string t, mode, algorithm, value;
+        if (!std::getline(fields, t, ',') || !std::getline(fields, mode, ',') || !std::getline(fields, algorithm, ','))
+          continue;
+        std::array<double, 12> f{};
+        bool ok = true;
+        for (double& x : f) {
+          if (!std::getline(fields, value, ',')) ok = false;
+          else x = std::strtod(value.c_str(), nullptr);
+        }
+        if (!ok) continue;
+        const double ts = std::strtod(t.c_str(), nullptr);
+        if (s.rows == 0) first_t = ts;
+        last_t = ts;
+        ++s.rows;
+        if (std::find(s.algorithms.begin(), s.algorithms.end(), algorithm) == s.algorithms.end())
+          s.algorithms.push_back(algorithm);
+        if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples)
+          for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
+      }
+      s.samples = s.rows;
+      s.duration_s = last_t - first_t;
+      for (std::size_t c = 0; c < 6; ++c)
+        s.metrics[c] = evaluation::channel_metrics(felt[c], felt[c + 6], settings_.sample_time_s);
+      s.truncated = true;
+      s.truncated_reason = kRecoveredReason;
+      s.recovered = true;
+      std::string error;
+      if (!write_atomically(sidecar, sidecar_json(s).dump(2), error))
+        log_.push_back("session " + s.id + ": cannot write " + sidecar + ": " + error);
+      log_.push_back("session " + s.id + ": recovered after an unclean stop (" + std::to_string(s.rows) + " rows)");
+    }
+    found.push_back(std::move(s));
+  }
+  std::sort(found.begin(), found.end(), [](const SessionInfo& a, const SessionInfo& b) {
+    if (a.start_utc != b.start_utc) return a.start_utc < b.start_utc;
+    if (a.id.size() != b.id.size()) return a.id.size() < b.id.size();  // "…-2" before "…-10"
+    return a.id < b.id;
+  });
+  for (const auto& s : found) sizes.push_back(file_size(s.csv_path) + file_size(session_sidecar_path(s.csv_path)));
+  std::lock_guard<std::mutex> lock(mutex_);
+  sessions_ = std::move(found);
+  bytes_ = std::move(sizes);
+  closed_bytes_ = 0;
+  for (auto b : bytes_) closed_bytes_ += b;
+}
+
+void SessionRecorder::enforce_total_bound(std::uint64_t reserve_bytes) {
+  std::vector<std::string> removed;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    // Oldest first; never the newest closed session, never an open one.
+    const std::size_t closed = sessions_.size() - (open_ ? 1 : 0);
+    std::size_t drop = 0;
+    std::uint64_t total = closed_bytes_;
+    while (drop + 1 < closed && total + reserve_bytes > settings_.max_total_bytes) {
+      total -= std::min(total, bytes_[drop]);
+      removed.push_back(sessions_[drop].csv_path);
+      ++drop;
+    }
+    if (drop == 0) return;
+    closed_bytes_ = total;
+    sessions_.erase(sessions_.begin(), sessions_.begin() + static_cast<std::ptrdiff_t>(drop));
+    bytes_.erase(bytes_.begin(), bytes_.begin() + static_cast<std::ptrdiff_t>(drop));
+  }
+  for (const auto& csv : removed) {
+    std::error_code ec;
+    fs::remove(csv, ec);
+    fs::remove(session_sidecar_path(csv), ec);
+    log_.push_back("session " + fs::path(csv).stem().string() + " deleted: the sessions exceed http.max_sessions_total_mb");
+  }
+}
+
+void SessionRecorder::open_session(const SessionSample& first) {
+  open_ = std::make_unique<Open>();
+  Open& s = *open_;
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char id[32], iso[32];
+  std::strftime(id, sizeof id, "%Y%m%d-%H%M%S", &utc);
+  std::strftime(iso, sizeof iso, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  s.info.start_utc = iso;
+  s.info.open = true;
+  s.first_t_s = first.t_s;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::string candidate = id;
+    for (int n = 2;; ++n) {
+      bool taken = fs::exists(settings_.dir + "/" + candidate + ".csv");
+      for (const auto& other : sessions_) taken = taken || other.id == candidate;
+      if (!taken) break;
+      candidate = std::string(id) + "-" + std::to_string(n);
+    }
+    s.info.id = candidate;
+    s.info.csv_path = settings_.dir + "/" + candidate + ".csv";
+    sessions_.push_back(s.info);
+    bytes_.push_back(0);
+  }
+  s.fd = ::open(s.info.csv_path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (s.fd < 0) {
+    fail("cannot create " + s.info.csv_path + ": " + errno_text(errno));
+    return;
+  }
+  s.pending = kCsvHeader;
+  s.pending.reserve(kFlushBytes + 1024);
+}
+
+void SessionRecorder::fail(const std::string& reason) {
+  Open& s = *open_;
+  if (s.failed) return;
+  s.failed = true;
+  s.pending.clear();
+  s.pending_rows = 0;
+  // Back to the last complete row (if this fails too, a restart trims the partial one).
+  if (s.fd >= 0 && ::ftruncate(s.fd, static_cast<off_t>(s.committed)) != 0) s.committed = file_size(s.info.csv_path);
+  s.info.truncated = true;
+  s.info.truncated_reason = reason;
+  log_.push_back("session " + s.info.id + ": " + reason + "; the CSV keeps its first " + std::to_string(s.info.rows) +
+                 " rows, the session (and its metrics) continue");
+  publish_open_info();
+}
+
+bool SessionRecorder::flush(std::int64_t now_ns) {
+  Open& s = *open_;
+  s.last_flush_ns = now_ns;
+  if (s.failed || s.pending.empty()) return !s.failed;
+  int error = 0;
+  if (!write_all(s.fd, s.pending.data(), s.pending.size(), error)) {
+    fail("write failed: " + errno_text(error));
+    return false;
+  }
+  s.committed += s.pending.size();
+  s.info.rows += s.pending_rows;
+  s.pending.clear();
+  s.pending_rows = 0;
+  publish_open_info();
+  return true;
+}
+
+void SessionRecorder::publish_open_info() {
+  const Open& s = *open_;
+  std::lock_guard<std::mutex> lock(mutex_);
+  SessionInfo& listed = sessions_.back();
+  listed.duration_s = s.info.duration_s;
+  listed.samples = s.info.samples;
+  listed.rows = s.info.rows;
+  listed.truncated = s.info.truncated;
+  if (listed.truncated_reason != s.info.truncated_reason) listed.truncated_reason = s.info.truncated_reason;
+  if (listed.algorithms.size() != s.info.algorithms.size()) listed.algorithms = s.info.algorithms;
+  bytes_.back() = s.committed;
+}
+
+void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
+  if (!open_) {
+    if (!running(sample.mode)) return;
+    open_session(sample);
+    open_->last_flush_ns = now_ns;
+  }
+  Open& s = *open_;
+  const std::string& name = sample.algorithm_index < names_.size() ? names_[sample.algorithm_index] : names_.front();
+  if (std::find(s.info.algorithms.begin(), s.info.algorithms.end(), name) == s.info.algorithms.end())
+    s.info.algorithms.push_back(name);
+  ++s.info.samples;
+  s.info.duration_s = sample.t_s - s.first_t_s;
+  // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral.
+  if (running(sample.mode) && s.felt[0].size() < kMaxMetricSamples)
+    for (int c = 0; c < 12; ++c) s.felt[static_cast<std::size_t>(c)].push_back(sample.felt(c));
+
+  if (!s.failed) {
+    char row[1024];
+    int n = std::snprintf(row, sizeof row, "%.3f,%s,%s", sample.t_s, cueing::mode_name(sample.mode), name.c_str());
+    auto add = [&](double v) {
+      if (n >= 0 && static_cast<std::size_t>(n) < sizeof row)
+        n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), ",%.6g", v);
+    };
+    for (int c = 0; c < 12; ++c) add(sample.felt(c));
+    for (int i = 0; i < 6; ++i) add(sample.command.pose(i));
+    for (int i = 0; i < 6; ++i) add(sample.command.velocity(i));
+    for (int i = 0; i < 6; ++i) add(sample.command.acceleration(i));
+    if (n >= 0 && static_cast<std::size_t>(n) < sizeof row)
+      n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), ",%d\n", sample.limiter_active ? 1 : 0);
+    const auto length = static_cast<std::size_t>(std::max(n, 0));
+    if (length >= sizeof row) {
+      // cannot happen with these formats; never write a cut row
+    } else if (s.committed + s.pending.size() + length > settings_.max_session_bytes) {
+      if (flush(now_ns)) {
+        s.failed = true;  // no more rows: a limit, not an error
+        s.info.truncated = true;
+        char mb[32];
+        std::snprintf(mb, sizeof mb, "%g", static_cast<double>(settings_.max_session_bytes) * 1e-6);
+        s.info.truncated_reason = std::string("the CSV reached http.max_session_mb (") + mb + " MB)";
+        log_.push_back("session " + s.info.id + ": " + s.info.truncated_reason + "; no more rows are written");
+      }
+    } else {
+      s.pending.append(row, length);
+      ++s.pending_rows;
+    }
+  }
+  if (!s.failed && (s.pending.size() >= kFlushBytes || now_ns - s.last_flush_ns >= settings_.flush_interval_ns))
+    flush(now_ns);
+  else if (s.info.samples % 64 == 1)
+    publish_open_info();  // duration and samples for /api/sessions, without locking every sample
+  if (sample.mode == cueing::CueingMode::kParked) close();
+}
+
+void SessionRecorder::tick(std::int64_t now_ns) {
+  if (open_ && now_ns - open_->last_flush_ns >= settings_.flush_interval_ns) flush(now_ns);
+}
+
+void SessionRecorder::close() {
+  if (!open_) return;
+  Open& s = *open_;
+  flush(s.last_flush_ns);
+  if (s.fd >= 0) {
+    if (::fsync(s.fd) != 0 && !s.failed) fail("fsync failed: " + errno_text(errno));
+    ::close(s.fd);
+    s.fd = -1;
+  }
+  s.info.open = false;
+  for (std::size_t c = 0; c < 6; ++c)
+    s.info.metrics[c] = evaluation::channel_metrics(s.felt[c], s.felt[c + 6], settings_.sample_time_s);
+  const std::string sidecar = session_sidecar_path(s.info.csv_path);
+  std::string error;
+  if (!write_atomically(sidecar, sidecar_json(s.info).dump(2), error))
+    log_.push_back("session " + s.info.id + ": cannot write " + sidecar + ": " + error +
+                   " (after a restart it is rebuilt from the CSV)");
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    sessions_.back() = s.info;
+    bytes_.back() = file_size(s.info.csv_path) + file_size(sidecar);
+    closed_bytes_ += bytes_.back();
+  }
+  open_.reset();
+  enforce_total_bound(settings_.max_session_bytes);
+}
+
+}  // namespace otolith::server

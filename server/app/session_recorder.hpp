@@ -1,0 +1,100 @@
+// Recorded sessions (ENGAGING to PARKED): one CSV per session under http.sessions_dir and a small
+// sidecar JSON next to it with what /api/sessions lists (metrics included). Runs on the I/O thread;
+// sessions() may be called from any thread.
+//
+// Durability: rows are formatted into a buffer and written with write(2) at least every
+// flush_interval (1 s) and whenever 64 KiB are pending, so the file always ends at a row boundary
+// except for a write cut by the kernel; closing writes the rest and fsyncs. A failed write (disk
+// full, file-size limit, I/O error) is detected, the file cut back to its last complete row, the
+// session marked truncated with the reason, and logged once. The sidecar is written atomically
+// (temporary file, fsync, rename, fsync of the directory).
+//
+// Start-up: the directory is created if absent; not a directory or not writable throws
+// SessionsDirError. The sessions already in it are listed again; one left open by a crash (no
+// complete sidecar) has a partial last row trimmed and its listing and metrics rebuilt from its
+// rows. A total-size bound deletes the oldest sessions first (at start-up and after each session,
+// keeping room for a full next one: never during motion).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "controllers/evaluation/metrics.hpp"
+#include "server/app/telemetry.hpp"
+
+namespace otolith::server {
+
+/// The sessions directory cannot be used (not a directory, not writable, cannot be created).
+class SessionsDirError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct SessionInfo {
+  std::string id, start_utc, csv_path;
+  double duration_s = 0.0;
+  std::vector<std::string> algorithms;
+  std::size_t samples = 0;          ///< samples of the session (its metrics cover them all)
+  std::size_t rows = 0;             ///< rows in the CSV (fewer when truncated)
+  bool truncated = false, open = false;
+  std::string truncated_reason;     ///< why the CSV holds fewer rows than samples, or may
+  bool recovered = false;           ///< listed again from its CSV after an unclean stop
+  std::array<evaluation::ChannelMetrics, 6> metrics{};
+};
+
+struct SessionRecorderSettings {
+  std::string dir;
+  std::uint64_t max_session_bytes = 200'000'000;   ///< a session's CSV stops growing beyond this
+  std::uint64_t max_total_bytes = 2'000'000'000;   ///< all sessions: the oldest are deleted beyond
+  double sample_time_s = 0.01;                     ///< loop period (for the metrics)
+  std::int64_t flush_interval_ns = 1'000'000'000;  ///< rows reach the file at least this often
+};
+
+class SessionRecorder {
+ public:
+  /// Checks (creates) the directory and lists the sessions in it. Throws SessionsDirError.
+  SessionRecorder(SessionRecorderSettings settings, std::vector<std::string> algorithm_names);
+  ~SessionRecorder();  ///< closes an open session
+  SessionRecorder(const SessionRecorder&) = delete;
+  SessionRecorder& operator=(const SessionRecorder&) = delete;
+
+  /// One sample from the loop; opens a session on the first running one, closes it on PARKED.
+  void record(const SessionSample& sample, std::int64_t now_ns);
+  /// Writes pending rows if the flush interval has passed (call regularly, also without samples).
+  void tick(std::int64_t now_ns);
+  /// Writes everything, fsyncs, writes the sidecar. Nothing happens without an open session.
+  void close();
+
+  std::vector<SessionInfo> sessions() const;  ///< oldest first (thread-safe)
+  /// Log lines produced since the last call (I/O thread; the caller prints them).
+  std::vector<std::string> take_log();
+
+ private:
+  struct Open;
+  void open_session(const SessionSample& first);
+  bool flush(std::int64_t now_ns);
+  void fail(const std::string& reason);
+  void enforce_total_bound(std::uint64_t reserve_bytes);
+  void restore();
+  void publish_open_info();
+
+  SessionRecorderSettings settings_;
+  std::vector<std::string> names_;
+  std::unique_ptr<Open> open_;
+  std::vector<std::string> log_;
+  std::uint64_t closed_bytes_ = 0;  ///< CSV + sidecar bytes of the closed sessions listed
+
+  mutable std::mutex mutex_;  // guards sessions_ and bytes_
+  std::vector<SessionInfo> sessions_;
+  std::vector<std::uint64_t> bytes_;  ///< per listed session: its files' size on disk
+};
+
+/// Sidecar path of a session CSV ("…/ID.csv" → "…/ID.json").
+std::string session_sidecar_path(const std::string& csv_path);
+
+}  // namespace otolith::server

@@ -1,0 +1,387 @@
+// Input stream integrity and durable sessions through the real binary: real DDS publishers (each its
+// own participant, so its own writer GUID), the real HTTP API, kill -9, a file-size limit.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/resource.h>
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "dds_harness.hpp"
+
+using namespace otolith;
+using namespace otolith::testing;
+using cueing::CueingMode;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace net = boost::asio;
+namespace fs = std::filesystem;
+using tcp = net::ip::tcp;
+using nlohmann::json;
+
+namespace {
+constexpr double kDeg = M_PI / 180.0;
+
+std::string get(int port, const std::string& target) {
+  net::io_context ioc;
+  tcp::resolver resolver(ioc);
+  beast::tcp_stream stream(ioc);
+  stream.expires_after(std::chrono::seconds(10));
+  stream.connect(resolver.resolve("127.0.0.1", std::to_string(port)));
+  http::request<http::string_body> req{http::verb::get, target, 11};
+  req.set(http::field::host, "127.0.0.1");
+  http::write(stream, req);
+  beast::flat_buffer buffer;
+  http::response<http::string_body> res;
+  beast::error_code ec;
+  http::read(stream, buffer, res, ec);
+  return res.body();
+}
+json get_json(int port, const std::string& target) { return json::parse(get(port, target), nullptr, false); }
+bool answers(int port) {
+  try {
+    return get_json(port, "/api/status").is_object();
+  } catch (...) {
+    return false;
+  }
+}
+
+/// A vehicle publisher of its own (own participant: own writer GUID).
+class Publisher {
+ public:
+  Publisher(int domain, const std::string& name) : participant_([&] {
+    auto s = observer_settings(domain);
+    s.participant_name = name;
+    return s;
+  }()) {
+    participant_.advertise_vehicle_state("otolith/vehicle_state");
+  }
+  bool matched() const { return participant_.vehicle_state_subscribers() > 0; }
+  /// The next sample of this publisher's stream (lateral specific force f_y).
+  server::VehicleMessage next(double f_y = 0.0) {
+    server::VehicleMessage m;
+    m.sequence_number = ++sequence_;
+    m.stamp_ns = server::monotonic_ns();
+    m.sample.specific_force.y() = f_y;
+    return m;
+  }
+  void send(double f_y = 0.0) { participant_.write(next(f_y)); }
+  void write(const server::VehicleMessage& m) { participant_.write(m); }
+  std::uint64_t sequence() const { return sequence_; }
+
+ private:
+  server::DdsParticipant participant_;
+  std::uint64_t sequence_ = 5000;
+};
+
+bool saw_mode(Observer& o, CueingMode mode) {
+  for (const auto& c : o.commands())
+    if (c.message.mode == mode) return true;
+  return false;
+}
+
+std::string config_with_http(int domain, int port, const std::string& sessions_dir, const std::string& extra = "") {
+  return test_config(domain, "engage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" + std::to_string(port) +
+                                 "\n  sessions_dir: " + sessions_dir + "\n" + extra);
+}
+
+// Publishes at rest at ~100 Hz until the server is ACTIVE.
+void engage(Observer& observer, Publisher& p) {
+  ASSERT_TRUE(wait_until([&] { return p.matched(); }, 15.0));
+  for (int k = 0; k < 500 && !saw_mode(observer, CueingMode::kActive); ++k) {
+    p.send();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(saw_mode(observer, CueingMode::kActive));
+}
+
+std::uint64_t metric(const std::string& text, const std::string& series) {
+  const auto at = text.find(series + " ");
+  return at == std::string::npos ? ~0ULL : std::stoull(text.substr(at + series.size() + 1));
+}
+
+std::string read(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+std::size_t lines(const std::string& text) { return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')); }
+
+std::vector<std::string> csv_files(const std::string& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".csv") out.push_back(e.path().string());
+  return out;
+}
+}  // namespace
+
+TEST(InputIntegrity, ACorruptedSequenceNumberCostsOneSampleAndTheServerStaysActive) {
+  const int domain = 120, port = 18220;
+  Observer observer(domain);
+  Publisher vehicle(domain, "vehicle-120");
+  ChildProcess server(OTOLITH_BINARY, serve_args(config_with_http(domain, port, temp_path("sessions-120"))),
+                      temp_path("serve120.log"));
+  ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
+  engage(observer, vehicle);
+  observer.clear();
+
+  // WHEN one sample in 200 carries a sequence number 900 too high (the rest are valid, 100 Hz)
+  for (int k = 0; k < 200; ++k) {
+    if (k == 50) {
+      server::VehicleMessage corrupt = vehicle.next();
+      corrupt.sequence_number += 899;  // next() counted one: 900 above the last
+      vehicle.write(corrupt);
+    } else {
+      vehicle.send();
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const std::int64_t end_ns = server::monotonic_ns();
+
+  // THEN the server stayed ACTIVE throughout (today: 900 valid samples dropped, parked for 4.4 s)
+  const auto commands = observer.commands();
+  ASSERT_GT(commands.size(), 100u);
+  for (const auto& c : commands) {
+    if (c.receive_ns < end_ns) {
+      ASSERT_EQ(c.message.mode, CueingMode::kActive) << "command " << c.message.sequence_number << "\n" << server.log();
+    }
+  }
+  // and exactly that sample was held back (besides the publisher's very first, which has no reference)
+  const json input = get_json(port, "/api/status")["input"];
+  EXPECT_EQ(input["sequence_jumps"], 2) << input.dump();
+  EXPECT_EQ(input["stale_sequence"], 0) << input.dump();
+  EXPECT_EQ(metric(get(port, "/metrics"), "otolith_input_samples_total{outcome=\"sequence_jump\"}"), 2u);
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(40.0), 0) << server.log();
+}
+
+TEST(InputIntegrity, ReplayedOldSamplesAreRefused) {
+  const int domain = 121, port = 18221;
+  Observer observer(domain);
+  Publisher vehicle(domain, "vehicle-121");
+  ChildProcess server(OTOLITH_BINARY, serve_args(config_with_http(domain, port, temp_path("sessions-121"))),
+                      temp_path("serve121.log"));
+  ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
+  // GIVEN hard braking recorded long ago (sequence numbers 5001.., their old stamps)
+  std::vector<server::VehicleMessage> recorded;
+  const std::int64_t long_ago = server::monotonic_ns() - 60'000'000'000;
+  for (std::uint64_t s = 5001; s <= 5200; ++s) {
+    server::VehicleMessage m;
+    m.sequence_number = s;
+    m.stamp_ns = long_ago + static_cast<std::int64_t>(s) * 10'000'000;
+    m.sample.specific_force.x() = -8.0;
+    recorded.push_back(m);
+  }
+  // and the live vehicle at rest, now far past them (more than 1000 samples on)
+  for (int k = 0; k < 2000; ++k) vehicle.next();
+  engage(observer, vehicle);
+  observer.clear();
+
+  // WHEN the recording is replayed into the live stream, one old sample after each live one
+  for (const auto& old : recorded) {
+    vehicle.send();
+    vehicle.write(old);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const std::int64_t end_ns = server::monotonic_ns();
+
+  // THEN the platform never moved (today: anything 1000 behind is a "restarted publisher", accepted)
+  const auto commands = observer.commands();
+  ASSERT_GT(commands.size(), 100u);
+  for (const auto& c : commands) {
+    ASSERT_LT(c.message.state.pose.cwiseAbs().maxCoeff(), 1e-9) << server.log();
+    if (c.receive_ns < end_ns) {
+      ASSERT_EQ(c.message.mode, CueingMode::kActive) << server.log();
+    }
+  }
+  const json input = get_json(port, "/api/status")["input"];
+  EXPECT_GE(input["stale_sequence"].get<int>(), 190) << input.dump();
+  EXPECT_GE(metric(get(port, "/metrics"), "otolith_input_samples_total{outcome=\"stale_sequence\"}"), 190u);
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(40.0), 0) << server.log();
+}
+
+TEST(InputIntegrity, ASecondPublisherIsIgnoredAndShownUntilTheFirstStopsThenFollowed) {
+  const int domain = 122, port = 18222;
+  Observer observer(domain);
+  Publisher first(domain, "vehicle-122-a"), second(domain, "vehicle-122-b");
+  ChildProcess server(OTOLITH_BINARY, serve_args(config_with_http(domain, port, temp_path("sessions-122"))),
+                      temp_path("serve122.log"));
+  ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
+  engage(observer, first);
+  ASSERT_TRUE(wait_until([&] { return second.matched(); }, 15.0));
+  observer.clear();
+
+  // WHEN a second vehicle with another motion (3 m/s² lateral) publishes on the same topic
+  for (int k = 0; k < 200; ++k) {
+    first.send(0.0);
+    second.send(3.0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  // THEN the platform follows the first only (today: both accepted, the input flips every sample)
+  const auto commands = observer.commands();
+  ASSERT_GT(commands.size(), 100u);
+  for (const auto& c : commands) {
+    ASSERT_EQ(c.message.mode, CueingMode::kActive) << server.log();
+    ASSERT_LT(c.message.state.pose.cwiseAbs().maxCoeff(), 1e-9) << server.log();
+  }
+  // and the operator is told: status, metrics, log
+  const json input = get_json(port, "/api/status")["input"];
+  EXPECT_EQ(input["foreign_publisher"], true) << input.dump();
+  EXPECT_EQ(input["foreign_publishers"], 1) << input.dump();
+  EXPECT_GE(input["foreign_samples"].get<int>(), 150) << input.dump();
+  ASSERT_TRUE(input["publisher"].is_string() && input["last_foreign_publisher"].is_string()) << input.dump();
+  EXPECT_NE(input["publisher"], input["last_foreign_publisher"]);
+  EXPECT_GE(metric(get(port, "/metrics"), "otolith_input_samples_total{outcome=\"foreign_publisher\"}"), 150u);
+  EXPECT_NE(server.log().find("another publisher"), std::string::npos) << server.log();
+
+  // WHEN the first vehicle stops: after the input timeout the second is followed
+  const std::string second_id = input["last_foreign_publisher"];
+  std::atomic<bool> stop{false};
+  std::thread drive([&] {
+    while (!stop) {
+      second.send(3.0);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  const bool tilted = wait_until([&] {
+    const auto c = observer.commands();
+    return !c.empty() && c.back().message.mode == CueingMode::kActive && std::abs(c.back().message.state.pose(3)) > 1.0 * kDeg;
+  }, 40.0);
+  const json after = get_json(port, "/api/status")["input"];
+  stop = true;
+  drive.join();
+  EXPECT_TRUE(tilted) << server.log();
+  EXPECT_EQ(after["publisher"], second_id) << after.dump();
+  EXPECT_EQ(after["publisher_takeovers"], 2) << after.dump();
+  EXPECT_EQ(after["foreign_publisher"], false) << after.dump();
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(40.0), 0) << server.log();
+}
+
+TEST(Sessions, ASessionSurvivesKill9AndIsListedAgainAfterARestart) {
+  const int domain = 123, port = 18223;
+  const std::string dir = temp_path("sessions-123");
+  fs::remove_all(dir);
+  const std::string config = config_with_http(domain, port, dir);
+  Observer observer(domain);
+  Publisher vehicle(domain, "vehicle-123");
+  std::size_t running_commands = 0, rows_at_kill = 0;
+  {
+    ChildProcess server(OTOLITH_BINARY, serve_args(config), temp_path("serve123.log"));
+    ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
+    engage(observer, vehicle);
+    for (int k = 0; k < 300; ++k) {  // 3 s of a session
+      vehicle.send(1.0 + std::sin(k * 0.05));
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    // WHEN the server is killed mid-session
+    for (const auto& c : observer.commands())
+      running_commands += c.message.mode == CueingMode::kEngaging || c.message.mode == CueingMode::kActive;
+    server.signal(SIGKILL);
+    ASSERT_EQ(server.wait(10.0), -SIGKILL);
+    const auto files = csv_files(dir);
+    ASSERT_EQ(files.size(), 1u);
+    rows_at_kill = lines(read(files[0])) - 1;
+  }
+  // THEN the rows up to about a second before the kill are on disk (100 Hz: 100 rows a second)
+  EXPECT_GE(rows_at_kill + 150, running_commands) << "rows " << rows_at_kill << ", commands " << running_commands;
+
+  // WHEN it starts again on the same directory
+  ChildProcess again(OTOLITH_BINARY, serve_args(config), temp_path("serve123b.log"));
+  ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << again.log();
+  // THEN the session is listed again, marked, with its rows; its CSV ends with a complete row
+  const json sessions = get_json(port, "/api/sessions");
+  ASSERT_TRUE(sessions.is_array() && sessions.size() == 1) << sessions.dump() << again.log();
+  const json& s = sessions[0];
+  EXPECT_EQ(s["recording"], false);
+  EXPECT_EQ(s["recovered"], true);
+  EXPECT_EQ(s["truncated"], true);
+  EXPECT_TRUE(s["truncated_reason"].is_string());
+  EXPECT_GE(s["rows"].get<std::size_t>(), rows_at_kill);
+  EXPECT_TRUE(s["metrics"].is_object());
+  const std::string csv = get(port, "/api/sessions/" + s["id"].get<std::string>() + "/samples.csv");
+  ASSERT_FALSE(csv.empty());
+  EXPECT_EQ(csv.back(), '\n');
+  EXPECT_EQ(lines(csv) - 1, s["rows"].get<std::size_t>());
+  const std::string last_row = csv.substr(csv.rfind('\n', csv.size() - 2) + 1);
+  EXPECT_EQ(std::count(last_row.begin(), last_row.end(), ','), 33) << last_row;  // 34 columns
+  again.signal(SIGTERM);
+  EXPECT_EQ(again.wait(40.0), 0) << again.log();
+}
+
+TEST(Sessions, AFullDiskTruncatesTheSessionWithAReasonAndTheServerCarriesOn) {
+  const int domain = 124, port = 18224;
+  const std::string dir = temp_path("sessions-124");
+  fs::remove_all(dir);
+  Observer observer(domain);
+  Publisher vehicle(domain, "vehicle-124");
+  ChildProcess server(OTOLITH_BINARY, serve_args(config_with_http(domain, port, dir)), temp_path("serve124.log"));
+  ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
+  engage(observer, vehicle);
+  // GIVEN the disk fills up mid-session: from now on the server's files cannot grow beyond 20 kB
+  // (RLIMIT_FSIZE, set on the running server: writes beyond fail with EFBIG, and SIGXFSZ, which kills
+  // by default, must not. Set after start-up: Fast DDS sizes its data-sharing segments then.)
+  rlimit limit{20000, 20000};
+  ASSERT_EQ(prlimit(server.pid(), RLIMIT_FSIZE, &limit, nullptr), 0);
+  ASSERT_EQ(csv_files(dir).size(), 1u);
+  ASSERT_LT(fs::file_size(csv_files(dir)[0]), 20000u);
+  for (int k = 0; k < 400; ++k) {  // 4 s of rows: more than 20 kB
+    vehicle.send(1.0 + std::sin(k * 0.05));
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  // WHEN the vehicle stops: the session ends (PARKED) and is closed
+  ASSERT_TRUE(wait_until([&] {
+    const json s = get_json(port, "/api/sessions");
+    return s.is_array() && s.size() == 1 && s[0]["recording"] == false;
+  }, 40.0)) << server.log();
+  // THEN it says truncated, why, and the CSV ends with a complete row; the server runs on
+  const json s = get_json(port, "/api/sessions")[0];
+  EXPECT_EQ(s["truncated"], true) << s.dump();
+  EXPECT_NE(s.value("truncated_reason", "").find("File too large"), std::string::npos) << s.dump();
+  EXPECT_GT(s["samples"].get<std::size_t>(), s["rows"].get<std::size_t>());
+  const auto files = csv_files(dir);
+  ASSERT_EQ(files.size(), 1u);
+  const std::string csv = read(files[0]);
+  EXPECT_LE(csv.size(), 20000u);
+  ASSERT_FALSE(csv.empty());
+  EXPECT_EQ(csv.back(), '\n');
+  EXPECT_EQ(lines(csv) - 1, s["rows"].get<std::size_t>());
+  // logged once
+  const std::string log = server.log();
+  std::size_t logged = 0;
+  for (auto at = log.find("write failed"); at != std::string::npos; at = log.find("write failed", at + 1)) ++logged;
+  EXPECT_EQ(logged, 1u) << log;
+  EXPECT_TRUE(server.running());
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(40.0), 0) << server.log();
+}
+
+TEST(Sessions, AnUnusableSessionsDirectoryStopsTheStartWithExit2AndOneClearLine) {
+  const std::string file = write_temp_file("not-a-directory", "x");
+  struct Case {
+    int domain;
+    std::string dir, says;
+  };
+  for (const Case& c : {Case{125, file, "not a directory"}, Case{126, file + "/sessions", "cannot be created"}}) {
+    ChildProcess server(OTOLITH_BINARY,
+                        serve_args(test_config(c.domain, "http:\n  listen: \"\"\n  sessions_dir: " + c.dir + "\n")),
+                        temp_path("serve" + std::to_string(c.domain) + ".log"));
+    EXPECT_EQ(server.wait(30.0), 2) << server.log();
+    const std::string log = server.log();
+    EXPECT_NE(log.find("http.sessions_dir"), std::string::npos) << log;
+    EXPECT_NE(log.find(c.says), std::string::npos) << log;
+    EXPECT_EQ(log.find("serving on DDS"), std::string::npos) << log;  // refused before DDS started
+    EXPECT_EQ(lines(log), 1u) << log;
+  }
+}

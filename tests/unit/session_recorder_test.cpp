@@ -1,0 +1,276 @@
+// Sessions that survive: rows on disk within the flush interval, complete at close, write errors
+// reported, sessions listed again after a restart or a crash, the oldest deleted beyond the bound.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "server/app/session_recorder.hpp"
+
+using namespace otolith;
+using namespace otolith::server;
+namespace fs = std::filesystem;
+
+namespace {
+constexpr std::int64_t kMs = 1'000'000;
+
+// A directory of this test's own: ctest runs tests in parallel processes, sharing TempDir().
+std::string fresh_dir(const std::string& name) {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const std::string dir = ::testing::TempDir() + info->test_suite_name() + "." + info->name() + "." +
+                          std::to_string(getpid()) + "." + name;
+  fs::remove_all(dir);
+  return dir;
+}
+
+SessionRecorderSettings settings(const std::string& dir) {
+  SessionRecorderSettings s;
+  s.dir = dir;
+  s.sample_time_s = 0.01;
+  return s;
+}
+
+const std::vector<std::string> kNames = {"classical", "adaptive"};
+
+SessionSample sample(double t_s, cueing::CueingMode mode = cueing::CueingMode::kActive) {
+  SessionSample s;
+  s.t_s = t_s;
+  s.mode = mode;
+  for (int c = 0; c < 12; ++c) s.felt(c) = std::sin(t_s + c % 6) * (c < 6 ? 1.0 : 0.8);  // platform: 0.8 vehicle
+  s.command.pose(0) = 0.01 * std::sin(t_s);
+  return s;
+}
+
+std::string read(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::size_t rows_in(const std::string& path) {
+  const std::string text = read(path);
+  std::size_t lines = 0;
+  for (char c : text) lines += c == '\n';
+  return lines == 0 ? 0 : lines - 1;  // the header
+}
+
+bool ends_with_newline(const std::string& path) {
+  const std::string text = read(path);
+  return !text.empty() && text.back() == '\n';
+}
+
+// `n` samples of 10 ms from t0 (server time and now alike); returns the time after the last.
+double feed(SessionRecorder& dut, double t0, int n, cueing::CueingMode mode = cueing::CueingMode::kActive) {
+  for (int k = 0; k < n; ++k) {
+    const double t = t0 + 0.01 * k;
+    dut.record(sample(t, mode), static_cast<std::int64_t>(std::llround(t * 1e3)) * kMs);
+  }
+  return t0 + 0.01 * n;
+}
+}  // namespace
+
+TEST(SessionRecorder, RowsReachTheFileWithinTheFlushIntervalAndCompletelyAtClose) {
+  const std::string dir = fresh_dir("sessions");
+  SessionRecorder dut(settings(dir), kNames);
+  // GIVEN 0.5 s of samples: buffered
+  double t = feed(dut, 10.0, 50);
+  ASSERT_EQ(dut.sessions().size(), 1u);
+  const std::string csv = dut.sessions()[0].csv_path;
+  EXPECT_TRUE(dut.sessions()[0].open);
+  // WHEN 1 s has passed since the session opened, THEN every row so far is in the file
+  t = feed(dut, t, 51);
+  EXPECT_GE(rows_in(csv), 100u);
+  EXPECT_TRUE(ends_with_newline(csv));
+  // and without any further sample, the tick after another second writes the rest
+  t = feed(dut, t, 30);
+  dut.tick(static_cast<std::int64_t>(std::llround((t + 1.0) * 1e3)) * kMs);
+  EXPECT_EQ(rows_in(csv), 131u);
+  // WHEN PARKED: closed, complete, listed with its metrics, a sidecar next to it
+  dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 1.01) * 1e9));
+  const auto listed = dut.sessions();
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_FALSE(listed[0].open);
+  EXPECT_FALSE(listed[0].truncated);
+  EXPECT_EQ(listed[0].samples, 132u);
+  EXPECT_EQ(listed[0].rows, 132u);
+  EXPECT_EQ(rows_in(csv), 132u);
+  EXPECT_NEAR(listed[0].duration_s, 1.31, 1e-9);
+  EXPECT_GT(listed[0].metrics[0].correlation, 0.99);  // platform = 0.8 vehicle, in phase
+  EXPECT_NEAR(listed[0].metrics[0].scale, 0.8, 1e-6);
+  EXPECT_TRUE(fs::exists(session_sidecar_path(csv)));
+}
+
+TEST(SessionRecorder, ClosedSessionsAreListedAgainAfterARestart) {
+  const std::string dir = fresh_dir("sessions");
+  std::vector<SessionInfo> before;
+  {
+    SessionRecorder first(settings(dir), kNames);
+    feed(first, 1.0, 300);
+    first.record(sample(4.0, cueing::CueingMode::kParked), 4 * 1000 * kMs);
+    feed(first, 5.0, 100);  // a second session in the same second: its own id
+    first.close();
+    before = first.sessions();
+  }
+  ASSERT_EQ(before.size(), 2u);
+  EXPECT_NE(before[0].id, before[1].id);
+  SessionRecorder dut(settings(dir), kNames);
+  const auto after = dut.sessions();
+  ASSERT_EQ(after.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(after[i].id, before[i].id);
+    EXPECT_EQ(after[i].start_utc, before[i].start_utc);
+    EXPECT_EQ(after[i].samples, before[i].samples);
+    EXPECT_EQ(after[i].rows, before[i].rows);
+    EXPECT_EQ(after[i].algorithms, before[i].algorithms);
+    EXPECT_FALSE(after[i].recovered);
+    EXPECT_DOUBLE_EQ(after[i].metrics[3].rmse, before[i].metrics[3].rmse);
+  }
+  EXPECT_TRUE(dut.take_log().empty());
+}
+
+TEST(SessionRecorder, ASessionLeftOpenByACrashIsTrimmedAndListedAgain) {
+  const std::string dir = fresh_dir("sessions"), crashed = fresh_dir("crashed");
+  std::size_t flushed_rows = 0;
+  {
+    SessionRecorder running(settings(dir), kNames);
+    feed(running, 1.0, 250);  // flushed at 1 s and 2 s: 200 rows on disk
+    const std::string csv = running.sessions()[0].csv_path;
+    flushed_rows = rows_in(csv);
+    // The crash: the file as it is now, plus a row the kernel cut half-way.
+    fs::create_directories(crashed);
+    fs::copy_file(csv, crashed + "/" + fs::path(csv).filename().string());
+    std::ofstream(crashed + "/" + fs::path(csv).filename().string(), std::ios::app) << "3.510,ACTIVE,class";
+  }
+  ASSERT_GE(flushed_rows, 200u);
+  SessionRecorder dut(settings(crashed), kNames);
+  const auto listed = dut.sessions();
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_TRUE(listed[0].recovered);
+  EXPECT_TRUE(listed[0].truncated);
+  EXPECT_FALSE(listed[0].truncated_reason.empty());
+  EXPECT_FALSE(listed[0].open);
+  EXPECT_EQ(listed[0].rows, flushed_rows);
+  EXPECT_EQ(listed[0].algorithms, std::vector<std::string>{"classical"});
+  EXPECT_NEAR(listed[0].duration_s, 0.01 * static_cast<double>(flushed_rows - 1), 1e-6);
+  EXPECT_NEAR(listed[0].metrics[0].scale, 0.8, 1e-3);  // rebuilt from the rows
+  EXPECT_TRUE(ends_with_newline(listed[0].csv_path));
+  EXPECT_EQ(rows_in(listed[0].csv_path), flushed_rows);
+  EXPECT_TRUE(fs::exists(session_sidecar_path(listed[0].csv_path)));
+  EXPECT_EQ(dut.take_log().size(), 1u);
+  // Listed from its sidecar from now on, the same.
+  SessionRecorder again(settings(crashed), kNames);
+  ASSERT_EQ(again.sessions().size(), 1u);
+  EXPECT_EQ(again.sessions()[0].rows, flushed_rows);
+  EXPECT_TRUE(again.sessions()[0].recovered);
+  EXPECT_TRUE(again.take_log().empty());
+}
+
+TEST(SessionRecorder, AWriteErrorTruncatesTheSessionWithAReasonLoggedOnce) {
+  const std::string dir = fresh_dir("sessions");
+  SessionRecorder dut(settings(dir), kNames);
+  // GIVEN a file-size limit of 20 kB (as a full disk: writes beyond it fail, here with EFBIG)
+  signal(SIGXFSZ, SIG_IGN);
+  rlimit old{};
+  getrlimit(RLIMIT_FSIZE, &old);
+  rlimit limit = old;
+  limit.rlim_cur = 20000;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limit), 0);
+  double t = feed(dut, 1.0, 500);  // ~150 kB of rows
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &old), 0);
+  t = feed(dut, t, 100);
+  dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
+  const auto listed = dut.sessions();
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_TRUE(listed[0].truncated);
+  EXPECT_NE(listed[0].truncated_reason.find("File too large"), std::string::npos) << listed[0].truncated_reason;
+  EXPECT_EQ(listed[0].samples, 601u);  // the session and its metrics continued
+  EXPECT_GT(listed[0].rows, 0u);
+  EXPECT_LT(listed[0].rows, 200u);
+  EXPECT_EQ(rows_in(listed[0].csv_path), listed[0].rows);  // cut back to the last complete row
+  EXPECT_TRUE(ends_with_newline(listed[0].csv_path));
+  EXPECT_LE(fs::file_size(listed[0].csv_path), 20000u);
+  const auto log = dut.take_log();
+  int write_errors = 0;
+  for (const auto& line : log) write_errors += line.find("write failed") != std::string::npos;
+  EXPECT_EQ(write_errors, 1);
+  // And after a restart it is still listed as truncated, with the reason.
+  SessionRecorder again(settings(dir), kNames);
+  ASSERT_EQ(again.sessions().size(), 1u);
+  EXPECT_TRUE(again.sessions()[0].truncated);
+  EXPECT_EQ(again.sessions()[0].truncated_reason, listed[0].truncated_reason);
+}
+
+TEST(SessionRecorder, TheSessionSizeBoundStopsTheCsvWithAReason) {
+  const std::string dir = fresh_dir("sessions");
+  SessionRecorderSettings s = settings(dir);
+  s.max_session_bytes = 30000;
+  SessionRecorder dut(s, kNames);
+  const double t = feed(dut, 1.0, 500);
+  dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
+  const auto listed = dut.sessions();
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_TRUE(listed[0].truncated);
+  EXPECT_NE(listed[0].truncated_reason.find("max_session_mb"), std::string::npos);
+  EXPECT_LE(fs::file_size(listed[0].csv_path), 30000u);
+  EXPECT_EQ(rows_in(listed[0].csv_path), listed[0].rows);
+  EXPECT_EQ(listed[0].samples, 501u);
+}
+
+TEST(SessionRecorder, TheTotalBoundDeletesTheOldestSessionsFirst) {
+  const std::string dir = fresh_dir("sessions");
+  fs::create_directories(dir);
+  // GIVEN four sessions of 1 MB each, oldest first
+  const std::vector<std::string> ids = {"20200101-000000", "20200101-000001", "20200102-000000", "20200102-000000-2"};
+  std::string rows = "t,mode,algorithm\n";
+  while (rows.size() < 1'000'000) rows += "1.000,ACTIVE,classical,0,0,0,0,0,0,0,0,0,0,0,0\n";
+  for (const auto& id : ids) std::ofstream(dir + "/" + id + ".csv") << rows;
+  std::ofstream(dir + "/notes.txt") << "not a session";
+  SessionRecorderSettings s = settings(dir);
+  s.max_session_bytes = 100'000;
+  s.max_total_bytes = 3'150'000;
+  {
+    // WHEN the server starts with a bound of 3.15 MB (and room for one 0.1 MB session)
+    SessionRecorder dut(s, kNames);
+    // THEN the oldest is deleted, files and all
+    auto listed = dut.sessions();
+    ASSERT_EQ(listed.size(), 3u);
+    EXPECT_EQ(listed[0].id, ids[1]);
+    EXPECT_EQ(listed[1].id, ids[2]);
+    EXPECT_EQ(listed[2].id, ids[3]);
+    EXPECT_FALSE(fs::exists(dir + "/" + ids[0] + ".csv"));
+    EXPECT_FALSE(fs::exists(dir + "/" + ids[0] + ".json"));
+    // WHEN a new session fills its 0.1 MB
+    const double t = feed(dut, 1.0, 500);
+    dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
+    // THEN the next oldest goes, the newest stays
+    listed = dut.sessions();
+    ASSERT_EQ(listed.size(), 3u);
+    EXPECT_EQ(listed[0].id, ids[2]);
+    EXPECT_EQ(listed[1].id, ids[3]);
+    EXPECT_FALSE(fs::exists(dir + "/" + ids[1] + ".csv"));
+    EXPECT_TRUE(fs::exists(listed[2].csv_path));
+  }
+  EXPECT_TRUE(fs::exists(dir + "/notes.txt"));  // only sessions are ever deleted
+  std::uint64_t total = 0;
+  for (const auto& e : fs::directory_iterator(dir)) total += fs::file_size(e.path());
+  EXPECT_LE(total, s.max_total_bytes);
+}
+
+TEST(SessionRecorder, AnUnusableDirectoryIsRefusedAtStartUp) {
+  const std::string base = fresh_dir("base");
+  fs::create_directories(base);
+  std::ofstream(base + "/file") << "x";
+  EXPECT_THROW(SessionRecorder(settings(base + "/file"), kNames), SessionsDirError);
+  EXPECT_THROW(SessionRecorder(settings(base + "/file/sessions"), kNames), SessionsDirError);
+  EXPECT_THROW(SessionRecorder(settings(""), kNames), SessionsDirError);
+  // An absent one is created.
+  SessionRecorder dut(settings(base + "/new/sessions"), kNames);
+  EXPECT_TRUE(fs::is_directory(base + "/new/sessions"));
+}
