@@ -340,12 +340,13 @@ void CueingServer::io_loop() {
     recorder_->tick(monotonic_ns());
     for (const auto& text : recorder_->take_log()) std::fprintf(stderr, "otolith: %s\n", text.c_str());
     if (io_done_.load() && loop_done_.load()) {
+      while (commands_.pop(command)) participant_->write(command);  // the final neutral one first
       while (session_samples_.pop(sample)) recorder_->record(sample, monotonic_ns());
       recorder_->close();
+      recorder_->wait_idle();
       for (const auto& text : recorder_->take_log()) std::fprintf(stderr, "otolith: %s\n", text.c_str());
       while (log_lines_.pop(line)) print_log_line(line);
       while (input_log_lines_.pop(line)) print_log_line(line);
-      while (commands_.pop(command)) participant_->write(command);
       break;
     }
   }

@@ -209,7 +209,11 @@ SessionRecorder::SessionRecorder(SessionRecorderSettings settings, std::vector<s
   enforce_total_bound(settings_.max_session_bytes);
 }
 
-SessionRecorder::~SessionRecorder() { close(); }
+SessionRecorder::~SessionRecorder() {
+  close();
+  wait_idle();
+  for (const auto& line : log_) std::fprintf(stderr, "otolith: %s\n", line.c_str());  // not taken yet
+}
 
 std::vector<SessionInfo> SessionRecorder::sessions() const {
   std::lock_guard<std::mutex> lock(mutex_);
@@ -217,6 +221,7 @@ std::vector<SessionInfo> SessionRecorder::sessions() const {
 }
 
 std::vector<std::string> SessionRecorder::take_log() {
+  std::lock_guard<std::mutex> lock(mutex_);
   std::vector<std::string> out;
   out.swap(log_);
   return out;
@@ -276,8 +281,8 @@ void SessionRecorder::restore() {
       s.recovered = true;
       std::string error;
       if (!write_atomically(sidecar, sidecar_json(s).dump(2), error))
-        log_.push_back("session " + s.id + ": cannot write " + sidecar + ": " + error);
-      log_.push_back("session " + s.id + ": recovered after an unclean stop (" + std::to_string(s.rows) + " rows)");
+        log("session " + s.id + ": cannot write " + sidecar + ": " + error);
+      log("session " + s.id + ": recovered after an unclean stop (" + std::to_string(s.rows) + " rows)");
     }
     found.push_back(std::move(s));
   }
@@ -290,33 +295,48 @@ void SessionRecorder::restore() {
   std::lock_guard<std::mutex> lock(mutex_);
   sessions_ = std::move(found);
   bytes_ = std::move(sizes);
-  closed_bytes_ = 0;
-  for (auto b : bytes_) closed_bytes_ += b;
+}
+
+void SessionRecorder::log(std::string line) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  log_.push_back(std::move(line));
 }
 
 void SessionRecorder::enforce_total_bound(std::uint64_t reserve_bytes) {
   std::vector<std::string> removed;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    // Oldest first; never the newest closed session, never an open one.
-    const std::size_t closed = sessions_.size() - (open_ ? 1 : 0);
-    std::size_t drop = 0;
-    std::uint64_t total = closed_bytes_;
-    while (drop + 1 < closed && total + reserve_bytes > settings_.max_total_bytes) {
-      total -= std::min(total, bytes_[drop]);
-      removed.push_back(sessions_[drop].csv_path);
-      ++drop;
+    std::uint64_t total = 0;
+    for (auto b : bytes_) total += b;
+    // Oldest first; never an open (or closing) session, never the newest closed one.
+    std::size_t newest_closed = sessions_.size();
+    for (std::size_t i = 0; i < sessions_.size(); ++i)
+      if (!sessions_[i].open) newest_closed = i;
+    std::vector<bool> drop(sessions_.size(), false);
+    for (std::size_t i = 0; i < sessions_.size() && total + reserve_bytes > settings_.max_total_bytes; ++i) {
+      if (sessions_[i].open || i == newest_closed) continue;
+      drop[i] = true;
+      total -= std::min(total, bytes_[i]);
+      removed.push_back(sessions_[i].csv_path);
     }
-    if (drop == 0) return;
-    closed_bytes_ = total;
-    sessions_.erase(sessions_.begin(), sessions_.begin() + static_cast<std::ptrdiff_t>(drop));
-    bytes_.erase(bytes_.begin(), bytes_.begin() + static_cast<std::ptrdiff_t>(drop));
+    if (removed.empty()) return;
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < sessions_.size(); ++i) {
+      if (drop[i]) continue;
+      if (kept != i) {
+        sessions_[kept] = std::move(sessions_[i]);
+        bytes_[kept] = bytes_[i];
+      }
+      ++kept;
+    }
+    sessions_.resize(kept);
+    bytes_.resize(kept);
   }
   for (const auto& csv : removed) {
     std::error_code ec;
     fs::remove(csv, ec);
     fs::remove(session_sidecar_path(csv), ec);
-    log_.push_back("session " + fs::path(csv).stem().string() + " deleted: the sessions exceed http.max_sessions_total_mb");
+    log("session " + fs::path(csv).stem().string() + " deleted: the sessions exceed http.max_sessions_total_mb");
   }
 }
 
@@ -365,7 +385,7 @@ void SessionRecorder::fail(const std::string& reason) {
   if (s.fd >= 0 && ::ftruncate(s.fd, static_cast<off_t>(s.committed)) != 0) s.committed = file_size(s.info.csv_path);
   s.info.truncated = true;
   s.info.truncated_reason = reason;
-  log_.push_back("session " + s.info.id + ": " + reason + "; the CSV keeps its first " + std::to_string(s.info.rows) +
+  log("session " + s.info.id + ": " + reason + "; the CSV keeps its first " + std::to_string(s.info.rows) +
                  " rows, the session (and its metrics) continue");
   publish_open_info();
 }
@@ -387,17 +407,25 @@ bool SessionRecorder::flush(std::int64_t now_ns) {
   return true;
 }
 
+SessionInfo* SessionRecorder::listed(const std::string& id) {
+  for (std::size_t i = sessions_.size(); i-- > 0;)
+    if (sessions_[i].id == id) return &sessions_[i];
+  return nullptr;
+}
+
 void SessionRecorder::publish_open_info() {
   const Open& s = *open_;
   std::lock_guard<std::mutex> lock(mutex_);
-  SessionInfo& listed = sessions_.back();
+  SessionInfo* entry = listed(s.info.id);
+  if (entry == nullptr) return;
+  SessionInfo& listed = *entry;
   listed.duration_s = s.info.duration_s;
   listed.samples = s.info.samples;
   listed.rows = s.info.rows;
   listed.truncated = s.info.truncated;
   if (listed.truncated_reason != s.info.truncated_reason) listed.truncated_reason = s.info.truncated_reason;
   if (listed.algorithms.size() != s.info.algorithms.size()) listed.algorithms = s.info.algorithms;
-  bytes_.back() = s.committed;
+  bytes_[static_cast<std::size_t>(entry - sessions_.data())] = s.committed;
 }
 
 void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
@@ -439,7 +467,7 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
         char mb[32];
         std::snprintf(mb, sizeof mb, "%g", static_cast<double>(settings_.max_session_bytes) * 1e-6);
         s.info.truncated_reason = std::string("the CSV reached http.max_session_mb (") + mb + " MB)";
-        log_.push_back("session " + s.info.id + ": " + s.info.truncated_reason + "; no more rows are written");
+        log("session " + s.info.id + ": " + s.info.truncated_reason + "; no more rows are written");
       }
     } else {
       s.pending.append(row, length);
@@ -459,10 +487,30 @@ void SessionRecorder::tick(std::int64_t now_ns) {
 
 void SessionRecorder::close() {
   if (!open_) return;
-  Open& s = *open_;
-  flush(s.last_flush_ns);
+  flush(open_->last_flush_ns);  // the rows: a write(2), quick
+  // fsync, the metrics (a long session: a noticeable computation) and the sidecar on a thread of
+  // their own: the I/O thread also writes the platform's commands and must not wait for them.
+  wait_idle();
+  closing_ = std::move(open_);
+  try {
+    finisher_ = std::thread([this] { finish(std::move(closing_)); });
+  } catch (const std::system_error&) {
+    finish(std::move(closing_));  // no thread: here, then
+  }
+}
+
+void SessionRecorder::wait_idle() {
+  if (finisher_.joinable()) finisher_.join();
+}
+
+void SessionRecorder::finish(std::unique_ptr<Open> done) {
+  Open& s = *done;
   if (s.fd >= 0) {
-    if (::fsync(s.fd) != 0 && !s.failed) fail("fsync failed: " + errno_text(errno));
+    if (::fsync(s.fd) != 0 && !s.failed) {
+      s.info.truncated = true;
+      s.info.truncated_reason = "fsync failed: " + errno_text(errno);
+      log("session " + s.info.id + ": " + s.info.truncated_reason);
+    }
     ::close(s.fd);
     s.fd = -1;
   }
@@ -472,15 +520,16 @@ void SessionRecorder::close() {
   const std::string sidecar = session_sidecar_path(s.info.csv_path);
   std::string error;
   if (!write_atomically(sidecar, sidecar_json(s.info).dump(2), error))
-    log_.push_back("session " + s.info.id + ": cannot write " + sidecar + ": " + error +
-                   " (after a restart it is rebuilt from the CSV)");
+    log("session " + s.info.id + ": cannot write " + sidecar + ": " + error +
+        " (after a restart it is rebuilt from the CSV)");
+  const std::uint64_t size = file_size(s.info.csv_path) + file_size(sidecar);
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    sessions_.back() = s.info;
-    bytes_.back() = file_size(s.info.csv_path) + file_size(sidecar);
-    closed_bytes_ += bytes_.back();
+    if (SessionInfo* entry = listed(s.info.id)) {
+      *entry = s.info;
+      bytes_[static_cast<std::size_t>(entry - sessions_.data())] = size;
+    }
   }
-  open_.reset();
   enforce_total_bound(settings_.max_session_bytes);
 }
 

@@ -13,7 +13,8 @@
 // SessionsDirError. The sessions already in it are listed again; one left open by a crash (no
 // complete sidecar) has a partial last row trimmed and its listing and metrics rebuilt from its
 // rows. A total-size bound deletes the oldest sessions first (at start-up and after each session,
-// keeping room for a full next one: never during motion).
+// keeping room for a full next one: never during motion). Closing a session (fsync, metrics, sidecar)
+// happens on a thread of its own.
 #pragma once
 
 #include <array>
@@ -22,6 +23,7 @@
 #include <mutex>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "controllers/evaluation/metrics.hpp"
@@ -67,12 +69,15 @@ class SessionRecorder {
   void record(const SessionSample& sample, std::int64_t now_ns);
   /// Writes pending rows if the flush interval has passed (call regularly, also without samples).
   void tick(std::int64_t now_ns);
-  /// Writes everything, fsyncs, writes the sidecar. Nothing happens without an open session.
+  /// Writes the pending rows; then fsync, metrics and sidecar on a thread of their own (the caller,
+  /// the I/O thread, also writes the platform's commands). Nothing happens without an open session.
   void close();
+  /// Waits until a closed session is complete on disk and listed with its metrics.
+  void wait_idle();
 
   std::vector<SessionInfo> sessions() const;  ///< oldest first (thread-safe)
   /// Log lines produced since the last call (I/O thread; the caller prints them).
-  std::vector<std::string> take_log();
+  std::vector<std::string> take_log();  // (thread-safe)
 
  private:
   struct Open;
@@ -82,16 +87,21 @@ class SessionRecorder {
   void enforce_total_bound(std::uint64_t reserve_bytes);
   void restore();
   void publish_open_info();
+  void finish(std::unique_ptr<Open> done);  // on finisher_
+  void log(std::string line);
+  SessionInfo* listed(const std::string& id);  // under mutex_
+
 
   SessionRecorderSettings settings_;
   std::vector<std::string> names_;
-  std::unique_ptr<Open> open_;
-  std::vector<std::string> log_;
-  std::uint64_t closed_bytes_ = 0;  ///< CSV + sidecar bytes of the closed sessions listed
+  std::unique_ptr<Open> open_;  // I/O thread
+  std::unique_ptr<Open> closing_;  // handed to finisher_
+  std::thread finisher_;           // completes the last closed session
 
-  mutable std::mutex mutex_;  // guards sessions_ and bytes_
+  mutable std::mutex mutex_;  // guards what follows
   std::vector<SessionInfo> sessions_;
   std::vector<std::uint64_t> bytes_;  ///< per listed session: its files' size on disk
+  std::vector<std::string> log_;
 };
 
 /// Sidecar path of a session CSV ("…/ID.csv" → "…/ID.json").

@@ -12,6 +12,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -295,6 +296,7 @@ TEST(Sessions, ASessionSurvivesKill9AndIsListedAgainAfterARestart) {
     rows_at_kill = lines(read(files[0])) - 1;
   }
   // THEN the rows up to about a second before the kill are on disk (100 Hz: 100 rows a second)
+  std::printf("kill -9: %zu rows on disk, %zu running commands seen\n", rows_at_kill, running_commands);
   EXPECT_GE(rows_at_kill + 150, running_commands) << "rows " << rows_at_kill << ", commands " << running_commands;
 
   // WHEN it starts again on the same directory

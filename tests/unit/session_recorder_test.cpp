@@ -94,6 +94,7 @@ TEST(SessionRecorder, RowsReachTheFileWithinTheFlushIntervalAndCompletelyAtClose
   EXPECT_EQ(rows_in(csv), 131u);
   // WHEN PARKED: closed, complete, listed with its metrics, a sidecar next to it
   dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 1.01) * 1e9));
+  dut.wait_idle();
   const auto listed = dut.sessions();
   ASSERT_EQ(listed.size(), 1u);
   EXPECT_FALSE(listed[0].open);
@@ -114,8 +115,10 @@ TEST(SessionRecorder, ClosedSessionsAreListedAgainAfterARestart) {
     SessionRecorder first(settings(dir), kNames);
     feed(first, 1.0, 300);
     first.record(sample(4.0, cueing::CueingMode::kParked), 4 * 1000 * kMs);
+    first.wait_idle();
     feed(first, 5.0, 100);  // a second session in the same second: its own id
     first.close();
+    first.wait_idle();
     before = first.sessions();
   }
   ASSERT_EQ(before.size(), 2u);
@@ -186,6 +189,7 @@ TEST(SessionRecorder, AWriteErrorTruncatesTheSessionWithAReasonLoggedOnce) {
   ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &old), 0);
   t = feed(dut, t, 100);
   dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
+  dut.wait_idle();
   const auto listed = dut.sessions();
   ASSERT_EQ(listed.size(), 1u);
   EXPECT_TRUE(listed[0].truncated);
@@ -214,6 +218,7 @@ TEST(SessionRecorder, TheSessionSizeBoundStopsTheCsvWithAReason) {
   SessionRecorder dut(s, kNames);
   const double t = feed(dut, 1.0, 500);
   dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
+  dut.wait_idle();
   const auto listed = dut.sessions();
   ASSERT_EQ(listed.size(), 1u);
   EXPECT_TRUE(listed[0].truncated);
@@ -249,6 +254,7 @@ TEST(SessionRecorder, TheTotalBoundDeletesTheOldestSessionsFirst) {
     // WHEN a new session fills its 0.1 MB
     const double t = feed(dut, 1.0, 500);
     dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
+    dut.wait_idle();
     // THEN the next oldest goes, the newest stays
     listed = dut.sessions();
     ASSERT_EQ(listed.size(), 3u);
