@@ -9,9 +9,7 @@
 #include <cstring>
 #include <ctime>
 #include <algorithm>
-#include <filesystem>
 
-#include "controllers/core/vehicle_sample_check.hpp"
 #include "server/app/clock.hpp"
 
 namespace otolith::server {

@@ -90,9 +90,11 @@ bool saw_mode(Observer& o, CueingMode mode) {
   return false;
 }
 
+// The input timeout is 400 ms, not 100: a test publisher starved on a loaded machine must not park
+// the server (each case here would park it for seconds on the code before the fix).
 std::string config_with_http(int domain, int port, const std::string& sessions_dir, const std::string& extra = "") {
-  return test_config(domain, "engage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" + std::to_string(port) +
-                                 "\n  sessions_dir: " + sessions_dir + "\n" + extra);
+  return test_config(domain, "loop:\n  input_timeout_ms: 400\nengage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" +
+                                 std::to_string(port) + "\n  sessions_dir: " + sessions_dir + "\n" + extra);
 }
 
 // Publishes at rest at ~100 Hz until the server is ACTIVE.
