@@ -31,6 +31,8 @@ add_library(otolith_server STATIC
   app/command_line.cpp
   app/cueing_server.cpp
   app/config_reload.cpp
+  app/input_gate.cpp
+  app/session_recorder.cpp
   app/vehicle_feed.cpp
   eval/eval_command.cpp
   eval/eval_output.cpp

@@ -107,7 +107,8 @@ int serve(const std::vector<std::string>& args) {
   if (config.loop.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
     std::fprintf(stderr, "otolith: warning: loop.lock_memory: mlockall failed (%s); running unlocked\n",
                  std::strerror(errno));
-  CueingServer server(config);
+  std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit fails a session's write (EFBIG), never the server
+  CueingServer server(config);  // checks http.sessions_dir (ConfigError: exit 2) before DDS starts
   // Declared before the HTTP server, which may still run a posted reload while it stops.
   ConfigReloader reloader(server, read_text_file(config.source_file));
   std::atomic<bool> reload_wanted{false}, reload_running{false};
