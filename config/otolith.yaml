@@ -39,6 +39,13 @@ http:
   sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); a rig: /var/lib/otolith/sessions
   max_session_mb: 200       # a session's CSV stops growing beyond this (its metrics still cover it all)
   stream_rate_hz: 25        # WebSocket frames per second
+  # Limits and web security (README "HTTP and WebSocket"). A non-loopback listen (e.g. 0.0.0.0:8080)
+  # refuses to start without a token unless allow_unauthenticated: true.
+  max_connections: 64       # open TCP connections, HTTP and WebSocket together (1..1000); 503 beyond
+  max_websocket_clients: 16 # of those, /ws clients (0..max_connections); 503 beyond
+  allowed_hosts: []         # Host names besides the listen address, "name" or "name:port" (e.g. a reverse proxy's)
+  allowed_origins: []       # Origins besides the dashboard's own (http://<Host>) for POST/PUT and /ws, e.g. "https://rig.example"
+  allow_unauthenticated: false
 
 platform:
   # Workspace of the Chalmers simulator [T Tables 2.1, 2.2]. Another rig: its own limits here.

@@ -2,6 +2,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <boost/asio/ip/address.hpp>
+#include <cctype>
+
 #include <cmath>
 #include <filesystem>
 #include <functional>
@@ -251,6 +254,25 @@ void read_algorithms(const Reader& r, const YAML::Node& root, ServerConfig& conf
   }
 }
 
+// A list of strings, each checked by `check` ("" = fine, else the reason); lowercased.
+std::vector<std::string> string_list(const Reader& r, const YAML::Node& map, const std::string& field,
+                                     const std::function<const char*(const std::string&)>& check) {
+  const std::string key = field.substr(field.rfind('.') + 1);
+  const YAML::Node n = map[key];
+  std::vector<std::string> out;
+  if (!n || n.IsNull()) return out;
+  if (!n.IsSequence()) r.fail(n, field, "must be a list of strings");
+  for (const auto& e : n) {
+    if (!e.IsScalar()) r.fail(e, field, "must be a list of strings");
+    std::string v = e.as<std::string>();
+    for (auto& ch : v) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    const std::string reason = check(v);
+    if (!reason.empty()) r.fail(e, field, "'" + e.as<std::string>() + "' " + reason);
+    out.push_back(v);
+  }
+  return out;
+}
+
 ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& base_dir) {
   ServerConfig c;
   c.source_file = r.file();
@@ -316,7 +338,9 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   }
 
   const YAML::Node http = root["http"];
-  if (r.section(http, "http", {"listen", "token", "sessions_dir", "max_session_mb", "stream_rate_hz"})) {
+  if (r.section(http, "http", {"listen", "token", "sessions_dir", "max_session_mb", "stream_rate_hz",
+                               "max_connections", "max_websocket_clients", "allowed_origins",
+                               "allowed_hosts", "allow_unauthenticated"})) {
     c.http.listen = r.text(http, "http", "listen", c.http.listen);
     c.http.token = r.text(http, "http", "token", c.http.token);
     c.http.sessions_dir = r.text(http, "http", "sessions_dir", c.http.sessions_dir);
@@ -324,6 +348,27 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     c.http.stream_rate_hz = r.number(http, "http", "stream_rate_hz", c.http.stream_rate_hz, 20.0, 100.0, "Hz");
     if (!c.http.listen.empty() && c.http.listen.rfind(':') == std::string::npos)
       r.fail(http["listen"], "http.listen", "must be HOST:PORT (or \"\" to disable)");
+    c.http.max_connections = r.integer(http, "http", "max_connections", c.http.max_connections, 1, 1000);
+    c.http.max_websocket_clients =
+        r.integer(http, "http", "max_websocket_clients", c.http.max_websocket_clients, 0, c.http.max_connections);
+    c.http.allowed_origins = string_list(r, http, "http.allowed_origins", [](const std::string& o) {
+      const auto scheme = o.find("://");
+      if (o.rfind("http://", 0) != 0 && o.rfind("https://", 0) != 0) return "must start with http:// or https://";
+      if (o.size() == scheme + 3 || o.find('/', scheme + 3) != std::string::npos)
+        return "must be SCHEME://HOST[:PORT] (no path, no trailing slash)";
+      return "";
+    });
+    c.http.allowed_hosts = string_list(r, http, "http.allowed_hosts", [](const std::string& h) {
+      if (h.empty() || h.find_first_of("/ @") != std::string::npos) return "must be a host name, optionally :PORT";
+      return "";
+    });
+    c.http.allow_unauthenticated =
+        r.boolean(http, "http", "allow_unauthenticated", c.http.allow_unauthenticated);
+    if (!c.http.listen.empty() && c.http.token.empty() && !c.http.allow_unauthenticated &&
+        !loopback_listen(c.http.listen))
+      r.fail(http["listen"], "http.token",
+             "http.listen " + c.http.listen +
+                 " is reachable from the network: set http.token (or http.allow_unauthenticated: true)");
   }
 
   const YAML::Node platform = root["platform"];
@@ -356,6 +401,16 @@ ConfigError::ConfigError(const std::string& file, int line, int column, const st
                          field + ": " + reason),
       field_(field),
       line_(line) {}
+
+bool loopback_listen(const std::string& listen) {
+  const auto colon = listen.rfind(':');
+  std::string host = listen.substr(0, colon == std::string::npos ? listen.size() : colon);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (host == "localhost") return true;
+  boost::system::error_code ec;
+  const auto address = boost::asio::ip::make_address(host, ec);
+  return !ec && address.is_loopback();
+}
 
 ServerConfig load_config(const std::string& path) {
   YAML::Node root;

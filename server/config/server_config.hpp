@@ -5,6 +5,7 @@
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
@@ -47,7 +48,15 @@ struct HttpSettings {
   std::string sessions_dir = "/tmp/otolith-sessions";
   double max_session_mb = 200.0;             ///< a session's CSV stops growing beyond this
   double stream_rate_hz = 25.0;              ///< WebSocket frames per second
+  int max_connections = 64;                  ///< open TCP connections (HTTP and WebSocket); 503 beyond
+  int max_websocket_clients = 16;            ///< of those, /ws clients; 503 beyond
+  std::vector<std::string> allowed_origins;  ///< Origins besides the dashboard's own ("http://h:p")
+  std::vector<std::string> allowed_hosts;    ///< Host names besides the listen address ("name[:port]")
+  bool allow_unauthenticated = false;        ///< a non-loopback listen without a token starts only with this
 };
+
+/// True when `listen` ("HOST:PORT") is on a loopback address (localhost, 127.0.0.0/8, ::1).
+bool loopback_listen(const std::string& listen);
 
 struct ServerConfig {
   std::string source_file;

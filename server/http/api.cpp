@@ -1,6 +1,10 @@
 #include "server/http/api.hpp"
 
+#include <boost/asio/ip/address.hpp>
+#include <boost/beast/websocket/rfc6455.hpp>
+#include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -42,7 +46,7 @@ Response text_response(unsigned status, std::string body, const char* type, cons
   return res;
 }
 Response json_response(unsigned status, const json& body, const Request& req) {
-  return text_response(status, body.dump(), "application/json", req);
+  return text_response(status, json_text(body), "application/json", req);
 }
 
 json parameter_json(const ParameterSpec& spec, const ParameterValue& value) {
@@ -102,7 +106,54 @@ bool authorized(CueingServer& server, const Request& req) {
   const std::string& token = server.config().http.token;
   if (token.empty()) return true;
   const auto it = req.find(http::field::authorization);
-  return it != req.end() && std::string(it->value()) == "Bearer " + token;
+  return it != req.end() && bearer_matches(std::string(it->value()), token);
+}
+
+std::string lower(const std::string& s) {
+  std::string out = s;
+  for (auto& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+// "host[:port]" or "[v6]:port" split; port "" when absent. False when it is not of that shape.
+bool split_host(const std::string& hostport, std::string& host, std::string& port) {
+  if (!hostport.empty() && hostport.front() == '[') {
+    const auto close = hostport.find(']');
+    if (close == std::string::npos) return false;
+    host = hostport.substr(1, close - 1);
+    const std::string rest = hostport.substr(close + 1);
+    if (!rest.empty() && rest.front() != ':') return false;
+    port = rest.empty() ? "" : rest.substr(1);
+  } else {
+    const auto colon = hostport.find(':');
+    if (colon != std::string::npos && hostport.find(':', colon + 1) != std::string::npos) return false;
+    host = hostport.substr(0, colon);
+    port = colon == std::string::npos ? "" : hostport.substr(colon + 1);
+  }
+  return !host.empty();
+}
+
+bool ip_literal(const std::string& host) {
+  boost::system::error_code ec;
+  boost::asio::ip::make_address(host, ec);
+  return !ec;
+}
+
+bool host_allowed(const HttpSettings& settings, const std::string& listen, const std::string& host_header) {
+  const std::string value = lower(host_header);
+  std::string host, port, listen_host, listen_port;
+  if (!split_host(value, host, port) || !split_host(lower(listen), listen_host, listen_port)) return false;
+  for (const auto& allowed : settings.allowed_hosts) {
+    std::string h, p;
+    if (!split_host(allowed, h, p)) continue;
+    if (h == host && (p.empty() ? (port.empty() || port == listen_port) : p == port)) return true;
+  }
+  if (port.empty() ? listen_port != "80" : port != listen_port) return false;
+  if (host == listen_host) return true;
+  const bool loopback_name = host == "localhost" || host == "127.0.0.1" || host == "::1";
+  if (loopback_listen(listen) && loopback_name) return true;
+  const bool wildcard = listen_host == "0.0.0.0" || listen_host == "::";
+  return wildcard && ip_literal(host);  // a browser sends an IP literal only when it was asked for it
 }
 
 json session_json(const CueingServer::SessionInfo& s) {
@@ -124,6 +175,58 @@ json session_json(const CueingServer::SessionInfo& s) {
 }
 }  // namespace
 
+std::string json_text(const json& value) { return value.dump(-1, ' ', false, json::error_handler_t::replace); }
+
+std::string printable(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c >= 0x20 && c < 0x7f && c != '\\') {
+      out.push_back(ch);
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", c);
+      out += hex;
+    }
+  }
+  return out;
+}
+
+bool bearer_matches(const std::string& authorization, const std::string& token) {
+  const auto space = authorization.find(' ');
+  if (space == std::string::npos || lower(authorization.substr(0, space)) != "bearer" || token.empty()) return false;
+  const auto start = authorization.find_first_not_of(' ', space);
+  const std::string given = start == std::string::npos ? "" : authorization.substr(start);
+  // Constant time in the token's content: every byte of the expected token is compared.
+  unsigned char diff = given.size() == token.size() ? 0 : 1;
+  for (std::size_t i = 0; i < token.size(); ++i) {
+    const auto a = static_cast<unsigned char>(given.empty() ? 0 : given[i % given.size()]);
+    diff = static_cast<unsigned char>(diff | (a ^ static_cast<unsigned char>(token[i])));
+  }
+  return diff == 0;
+}
+
+std::optional<Response> admission(const HttpSettings& settings, const std::string& listen, const Request& req) {
+  const auto host = req.find(http::field::host);
+  const std::string host_value = host == req.end() ? "" : std::string(host->value());
+  if (!host_allowed(settings, listen, host_value))
+    return error_response(421, "the Host '" + host_value + "' is not this server's address (see http.allowed_hosts)",
+                          req.version(), false, "Host");
+  const auto method = req.method();
+  const bool safe = method == http::verb::get || method == http::verb::head || method == http::verb::options;
+  const bool upgrade = boost::beast::websocket::is_upgrade(req);
+  const auto origin = req.find(http::field::origin);
+  if ((safe && !upgrade) || origin == req.end()) return std::nullopt;  // no Origin: not a browser's cross-site request
+  const std::string value = lower(std::string(origin->value()));
+  if (value == "http://" + lower(host_value)) return std::nullopt;
+  for (const auto& allowed : settings.allowed_origins)
+    if (value == allowed) return std::nullopt;
+  return error_response(403, "cross-origin request refused: Origin '" + std::string(origin->value()) +
+                                 "' is not this dashboard's (see http.allowed_origins)",
+                        req.version(), false, "Origin");
+}
+
 Response error_response(unsigned status, const std::string& message, unsigned version, bool keep_alive,
                         const std::string& field) {
   Response res{static_cast<http::status>(status), version};
@@ -132,7 +235,7 @@ Response error_response(unsigned status, const std::string& message, unsigned ve
   res.keep_alive(keep_alive);
   json body = {{"error", message}};
   if (!field.empty()) body["field"] = field;
-  res.body() = body.dump();
+  res.body() = json_text(body);
   res.prepare_payload();
   return res;
 }
@@ -176,6 +279,9 @@ json status_json(CueingServer& server) {
                  {"period_p99_us", period.quantile(0.99)},
                  {"period_jitter_p99_us", std::max(std::abs(period.quantile(0.99) - nominal_us),
                                                    std::abs(period.quantile(0.01) - nominal_us))},
+                 {"period_max_us", period.max()},
+                 {"period_over_1s", period.overflow()},
+                 {"step_max_us", server.step_histogram().max()},
                  {"overruns", server.counters().overruns.load()}};
   j["loop_rate_hz"] = server.config().loop.rate_hz;
   return j;
@@ -262,15 +368,32 @@ std::string metrics_text(CueingServer& server) {
   const auto& c = server.counters();
   const Telemetry& t = server.telemetry();
   auto histogram = [&](const char* name, const char* help, const TimingHistogram<>& h,
-                       std::initializer_list<double> buckets_us) {
+                       const std::vector<double>& buckets_us) {
     m << "# HELP " << name << ' ' << help << "\n# TYPE " << name << " histogram\n";
-    for (double b : buckets_us) m << name << "_bucket{le=\"" << b * 1e-6 << "\"} " << h.count_below(b) << '\n';
-    m << name << "_bucket{le=\"+Inf\"} " << h.count() << '\n' << name << "_count " << h.count() << '\n';
+    // Read the total first: a tick recorded meanwhile makes +Inf ≥ every bucket, never less.
+    const std::uint64_t total = h.count();
+    const double sum_s = h.sum() * 1e-6;
+    std::uint64_t previous = 0;
+    for (double b : buckets_us) {
+      previous = std::min(total, std::max(previous, h.count_below(b)));  // cumulative and monotone
+      m << name << "_bucket{le=\"" << b * 1e-6 << "\"} " << previous << '\n';
+    }
+    m << name << "_bucket{le=\"+Inf\"} " << total << '\n'
+      << name << "_sum " << sum_s << '\n' << name << "_count " << total << '\n';
   };
-  histogram("otolith_loop_period_seconds", "Control loop tick period.", server.period_histogram(),
-            {9000, 9500, 9900, 10100, 10500, 11000, 12000, 15000, 20000});
+  // Bucket bounds at the histogram's bin edges (whole µs up to 20 ms, whole ms up to 1 s).
+  const double nominal_us = 1e6 / server.config().loop.rate_hz;
+  std::vector<double> period_buckets;
+  for (double f : {0.5, 0.9, 0.95, 0.99, 1.01, 1.05, 1.1, 1.2, 1.5, 2.0, 0.0}) {
+    const double v = f == 0.0 ? 20000.0 : nominal_us * f;
+    const double edge = v < 20000.0 ? std::round(v) : 1000.0 * std::round(v * 1e-3);
+    if (period_buckets.empty() || edge > period_buckets.back()) period_buckets.push_back(edge);
+  }
+  for (double b : {50000.0, 100000.0, 250000.0, 1000000.0})
+    if (b > period_buckets.back()) period_buckets.push_back(b);
+  histogram("otolith_loop_period_seconds", "Control loop tick period.", server.period_histogram(), period_buckets);
   histogram("otolith_step_time_seconds", "Compute time of one control tick.", server.step_histogram(),
-            {5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000});
+            {5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000, 20000, 100000, 1000000});
   m << "# HELP otolith_input_samples_total Vehicle samples by outcome.\n# TYPE otolith_input_samples_total counter\n"
     << "otolith_input_samples_total{outcome=\"accepted\"} " << c.accepted_samples.load() << '\n'
     << "otolith_input_samples_total{outcome=\"rejected\"} " << c.rejected_samples.load() << '\n'

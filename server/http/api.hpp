@@ -4,6 +4,10 @@
 
 #include <boost/beast/http.hpp>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "server/config/server_config.hpp"
 
 namespace otolith::server {
 class CueingServer;
@@ -15,6 +19,20 @@ using Request = boost::beast::http::request<boost::beast::http::string_body>;
 using Response = boost::beast::http::response<boost::beast::http::string_body>;
 
 Response handle(CueingServer& server, const Request& request);
+/// The web-security rules every request passes before handle() (interfaces.md §5, README):
+/// the Host must be the listen address (for a loopback listen also localhost / 127.0.0.1 / [::1]
+/// with its port; for a wildcard listen any IP literal with its port) or one of
+/// http.allowed_hosts, else 421 (DNS rebinding); a state-changing request (any method but
+/// GET/HEAD/OPTIONS) or a WebSocket upgrade carrying an Origin must come from
+/// http://<that Host> or one of http.allowed_origins, else 403. nullopt = admitted.
+std::optional<Response> admission(const HttpSettings& settings, const std::string& listen, const Request& request);
+/// JSON text that never throws: invalid UTF-8 (user bytes) becomes U+FFFD. Every response body and
+/// stream frame is serialised with it.
+std::string json_text(const nlohmann::json& value);
+/// `text` with control bytes and non-ASCII escaped (\xNN), for log lines.
+std::string printable(const std::string& text);
+/// "Bearer <token>" with a case-insensitive scheme, compared in constant time for the token.
+bool bearer_matches(const std::string& authorization, const std::string& token);
 Response error_response(unsigned status, const std::string& message, unsigned version, bool keep_alive,
                         const std::string& field = "");
 /// The stream frame and GET /api/status.

@@ -16,16 +16,25 @@ class CueingServer;
 
 class HttpServer {
  public:
-  /// Binds to `listen` ("HOST:PORT"); throws std::runtime_error when it cannot.
+  /// Binds to `listen` ("HOST:PORT"); throws std::runtime_error when it cannot, or when `listen` is
+  /// not loopback and neither http.token nor http.allow_unauthenticated is set.
   HttpServer(CueingServer& server, const std::string& listen);
   ~HttpServer();
   void start();
   void stop();
   /// Runs `task` on the HTTP thread (e.g. a SIGHUP reload), serialized with the requests.
   void post(std::function<void()> task);
+  /// True once the HTTP thread has ended other than through stop() (it logs why). Every exception
+  /// of a request or handler is caught, logged and survived, so this means something unforeseen:
+  /// the caller should park the platform (the API and SIGHUP reloads are gone).
+  bool failed() const;
   /// Frames sent, frames dropped for slow clients, and the cost of building one frame [µs].
   struct StreamStatistics {
     unsigned long long frames = 0, dropped = 0, clients = 0;
+    unsigned long long connections = 0;          ///< open now (HTTP and WebSocket)
+    unsigned long long refused_over_limit = 0;   ///< answered 503 or closed: connection or client cap
+    unsigned long long accept_errors = 0;        ///< accept() failures (e.g. EMFILE), each backed off
+    unsigned long long handler_exceptions = 0;   ///< caught on the HTTP thread (500 or logged)
     double frame_build_us_median = 0.0;
   };
   StreamStatistics stream_statistics() const;

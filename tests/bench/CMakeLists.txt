@@ -5,7 +5,9 @@ target_link_libraries(otolith_bench PRIVATE otolith_controllers benchmark::bench
 
 add_executable(otolith_latency_probe latency_probe.cpp)
 target_link_libraries(otolith_latency_probe PRIVATE otolith_server)
-set_target_properties(otolith_bench otolith_latency_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+add_executable(otolith_soak soak.cpp)
+target_link_libraries(otolith_soak PRIVATE otolith_server)
+set_target_properties(otolith_bench otolith_latency_probe otolith_soak PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 add_executable(otolith_qp_bench qp_bench.cpp)
 target_link_libraries(otolith_qp_bench PRIVATE otolith_controllers benchmark::benchmark ${CMAKE_DL_LIBS})

@@ -38,7 +38,7 @@ Reply request(int port, http::verb method, const std::string& target, const std:
   stream.expires_after(std::chrono::seconds(10));
   stream.connect(resolver.resolve("127.0.0.1", std::to_string(port)));
   http::request<http::string_body> req{method, target, 11};
-  req.set(http::field::host, "127.0.0.1");
+  req.set(http::field::host, "127.0.0.1:" + std::to_string(port));  // what a browser sends (Host is checked)
   if (!token.empty()) req.set(http::field::authorization, "Bearer " + token);
   if (!body.empty()) {
     req.set(http::field::content_type, "application/json");
@@ -184,11 +184,11 @@ TEST(Http, TheStreamSendsAtLeastTwentyFramesPerSecondAndASlowClientHurtsNoOne) {
   // A client that connects and never reads.
   beast::websocket::stream<tcp::socket> slow(ioc);
   net::connect(slow.next_layer(), resolver.resolve("127.0.0.1", std::to_string(port)));
-  slow.handshake("127.0.0.1", "/ws");
+  slow.handshake("127.0.0.1:" + std::to_string(port), "/ws");
   // A client that reads.
   beast::websocket::stream<tcp::socket> ws(ioc);
   net::connect(ws.next_layer(), resolver.resolve("127.0.0.1", std::to_string(port)));
-  ws.handshake("127.0.0.1", "/ws");
+  ws.handshake("127.0.0.1:" + std::to_string(port), "/ws");
   const auto start = std::chrono::steady_clock::now();
   int frames = 0;
   std::uint64_t first_seq = 0, last_seq = 0;
