@@ -1,8 +1,8 @@
 // otolith_soak: runs against a running `otolith serve` for a while, as a rig's day would: VehicleState
 // at --rate Hz over DDS, --clients WebSocket clients reading the stream, and periodic HTTP requests
 // (status, metrics, dashboard, HEAD). Prints, at the start and at the end, the server's RSS, open
-// file descriptors and threads (/proc/PID/status, /proc/PID/fd) and its loop period p99, plus what
-// the clients saw. A measuring tool, not a test: it asserts nothing. Run it in a network namespace
+// file descriptors and threads (/proc/PID/status, /proc/PID/fd) and its loop period p99, again
+// once the clients have closed (leaks), plus what the clients saw. A measuring tool, not a test: it asserts nothing. Run it in a network namespace
 // when others share the machine (see README "Measuring").
 #include <dirent.h>
 
@@ -273,10 +273,14 @@ int main(int argc, char** argv) {
     min_frames = std::min(min_frames, c->frames());
     failed += c->failed() ? 1 : 0;
   }
-  for (const auto& c : clients) net::post(ioc, [c] { c->stop(); });
   work.reset();
   ioc.stop();
   io.join();
+  for (const auto& c : clients) c->stop();  // the I/O thread is gone: close them here
+  clients.clear();
+  // The clients are gone: the server's descriptors and memory should be back near the start.
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  const json closed = snapshot(o, "after_clients_closed");
   stop = true;
   vehicle.join();
 
@@ -293,6 +297,7 @@ int main(int argc, char** argv) {
   out["http_answers"] = answers;
   out["start"] = start;
   out["end"] = end;
+  out["after_clients_closed"] = closed;
   const double p99 = window_quantile(a, b, 0.99);
   out["period_p99_us_during_soak_bucket_bound"] = std::isfinite(p99) ? json(p99 * 1e6) : json("above the top bucket");
   std::printf("%s\n", out.dump(2, ' ', false, json::error_handler_t::replace).c_str());
