@@ -47,12 +47,24 @@ class CueingEngine {
   /// `input_fresh` whether it is recent enough to drive the platform.
   const EngineOutput& step(const VehicleSample* input, bool input_fresh);
 
+  /// The last line of defence when step() threw (nothing in it should): FAULT, and this tick's
+  /// command is the first step of the neutral return from the last valid command, through the
+  /// limiter. The following step()s continue the return without calling any algorithm.
+  const EngineOutput& fail_safe(const char* reason) noexcept;
+
   /// Switches to `next` at this cycle boundary: it is activated from the current platform state and
   /// input, and for `blend_time_s` both run and their requests are blended (smoothstep), so the
   /// command continues without a jump even where `next` cannot start exactly from that state. The
   /// previous algorithm is handed back through take_retired() once the blend is over, so that its
   /// destruction happens off the real-time thread. Real-time safe.
-  void switch_algorithm(std::unique_ptr<MotionCueingAlgorithm> next, double blend_time_s);
+  ///
+  /// One switch at a time: while a blend is in progress the request is refused and `next` is
+  /// returned to the caller (to be destroyed off the loop). Restarting a blend from a half-blended
+  /// state again and again would hand the platform to freshly activated algorithms faster than they
+  /// can settle (a storm of such switches drove sway to its limits), so any sequence of switches
+  /// now costs at most one blend at a time. Returns nullptr when the switch was taken.
+  [[nodiscard]] std::unique_ptr<MotionCueingAlgorithm> switch_algorithm(
+      std::unique_ptr<MotionCueingAlgorithm> next, double blend_time_s);
   /// An algorithm a finished switch no longer needs (nullptr if none); call every tick.
   std::unique_ptr<MotionCueingAlgorithm> take_retired() {
     for (auto& r : retired_)

@@ -50,14 +50,26 @@ CueingServer::~CueingServer() {
   while (retired_.pop(retired)) delete retired;
 }
 
-bool CueingServer::switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm> configured, double timeout_s) {
-  const std::uint64_t before = switches_done_.load();
-  // A switch not yet taken by the loop is replaced by the newer one.
-  delete pending_algorithm_.exchange(configured.release());
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (switches_done_.load() == before && std::chrono::steady_clock::now() < deadline)
+CueingServer::SwitchOutcome CueingServer::switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm> configured,
+                                                           double timeout_s) {
+  const auto now = std::chrono::steady_clock::now();
+  const bool cooling = last_switch_.time_since_epoch().count() != 0 &&
+                       now - last_switch_ < std::chrono::duration<double>(min_switch_interval_s());
+  if (cooling || blending_.load() || pending_algorithm_.load() != nullptr) return SwitchOutcome::kBusy;
+  const std::uint64_t answers = switches_done_.load() + switches_refused_.load();
+  const std::uint64_t refused = switches_refused_.load();
+  pending_algorithm_.store(configured.release());
+  const auto deadline = now + std::chrono::duration<double>(timeout_s);
+  while (switches_done_.load() + switches_refused_.load() == answers && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  return switches_done_.load() != before;
+  if (switches_done_.load() + switches_refused_.load() == answers) {
+    // No answer in time (the loop is stalled): take the request back if it is still waiting.
+    delete pending_algorithm_.exchange(nullptr);
+    return SwitchOutcome::kTimeout;
+  }
+  if (switches_refused_.load() != refused) return SwitchOutcome::kBusy;
+  last_switch_ = std::chrono::steady_clock::now();
+  return SwitchOutcome::kSwitched;
 }
 
 const Telemetry& CueingServer::telemetry() {
@@ -128,6 +140,13 @@ void CueingServer::control_loop() {
       log("warning: cannot set SCHED_FIFO priority %d (needs CAP_SYS_NICE); running unprivileged",
           config_.loop.realtime_priority);
   }
+  if (config_.loop.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(static_cast<std::size_t>(config_.loop.cpu), &set);
+    if (pthread_setaffinity_np(pthread_self(), sizeof set, &set) != 0)
+      log("warning: cannot pin the control loop to CPU %d; running unpinned", config_.loop.cpu);
+  }
   const double dt = config_.context.sample_time_s;
   const auto period_ns = static_cast<std::int64_t>(std::llround(dt * 1e9));
   const auto timeout_ns = static_cast<std::int64_t>(config_.loop.input_timeout_s * 1e9);
@@ -142,6 +161,7 @@ void CueingServer::control_loop() {
   std::int64_t previous_start = -1;
   const std::int64_t loop_start = monotonic_ns();
   cueing::MotionCueingAlgorithm* retired_waiting = nullptr;
+  cueing::MotionCueingAlgorithm* refused_waiting = nullptr;
   platform::Usage peak;
   bool was_running = false;
   const auto& algorithm_name = engine_->algorithm().name();
@@ -162,12 +182,22 @@ void CueingServer::control_loop() {
       next = start + period_ns;
     }
 
-    if (cueing::MotionCueingAlgorithm* incoming = pending_algorithm_.exchange(nullptr)) {
-      engine_->switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm>(incoming), config_.switch_blend_s);
-      switches_done_.fetch_add(1);
-      const auto n = engine_->algorithm().name();
-      log("algorithm switched to %.*s (blend %.1f s)", static_cast<int>(n.size()), n.data(), config_.switch_blend_s);
+    if (refused_waiting == nullptr) {
+      if (cueing::MotionCueingAlgorithm* incoming = pending_algorithm_.exchange(nullptr)) {
+        refused_waiting =
+            engine_->switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm>(incoming), config_.switch_blend_s)
+                .release();
+        if (refused_waiting != nullptr) {
+          switches_refused_.fetch_add(1);
+        } else {
+          switches_done_.fetch_add(1);
+          const auto n = engine_->algorithm().name();
+          log("algorithm switched to %.*s (blend %.1f s)", static_cast<int>(n.size()), n.data(), config_.switch_blend_s);
+        }
+      }
     }
+    // A refused instance is destroyed on the I/O thread, like a retired one.
+    if (refused_waiting != nullptr && retired_.push(refused_waiting)) refused_waiting = nullptr;
     if (engage_requested_.exchange(false)) engine_->request_engage();
     if (park_requested_.exchange(false)) engine_->request_park();
     const bool shutting_down = shutdown_requested_.load();
@@ -181,7 +211,14 @@ void CueingServer::control_loop() {
     const std::int64_t age_ns = have_input ? start - latest.receive_ns : -1;
     const bool fresh = have_input && age_ns <= timeout_ns && !shutting_down;
 
-    const cueing::EngineOutput& out = engine_->step(have_input ? &latest.message.sample : nullptr, fresh);
+    const cueing::EngineOutput* stepped = nullptr;
+    try {
+      stepped = &engine_->step(have_input ? &latest.message.sample : nullptr, fresh);
+    } catch (...) {  // nothing in the step throws; if it ever does, park instead of terminating
+      stepped = &engine_->fail_safe("the control step threw an exception");
+    }
+    const cueing::EngineOutput& out = *stepped;
+    blending_.store(engine_->blending(), std::memory_order_relaxed);
     const evaluation::Felt& felt = perception_->step(out.vehicle_at_head, out.command);
 
     CommandMessage command;
@@ -283,11 +320,22 @@ void CueingServer::control_loop() {
       }
     }
   }
+  // The loop has ended: nothing real-time is left to protect.
+  delete retired_waiting;
+  delete refused_waiting;
   loop_done_.store(true);
   commands_.wake();
 }
 
 void CueingServer::io_loop() {
+  // The I/O thread does the DDS writes of every command: with a real-time loop it runs just below
+  // it, or a busy machine would delay the commands the loop computed on time.
+  if (config_.loop.realtime_priority > 1) {
+    sched_param p{};
+    p.sched_priority = config_.loop.realtime_priority - 1;
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) != 0)
+      log("warning: cannot set SCHED_FIFO priority %d for the I/O thread", p.sched_priority);
+  }
   CommandMessage command;
   StatusMessage status;
   LogLine line;

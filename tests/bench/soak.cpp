@@ -5,6 +5,7 @@
 // once the clients have closed (leaks), plus what the clients saw. A measuring tool, not a test: it asserts nothing. Run it in a network namespace
 // when others share the machine (see README "Measuring").
 #include <dirent.h>
+#include <unistd.h>
 
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>
@@ -93,6 +94,43 @@ Process process(int pid) {
   return p;
 }
 
+/// The process with a socket listening on 127.0.0.1:port or *:port (via /proc/net/tcp); 0 if none.
+int listening_pid(int port) {
+  std::ifstream tcp_table("/proc/net/tcp");
+  std::string line, inode;
+  std::getline(tcp_table, line);
+  char wanted[8];
+  std::snprintf(wanted, sizeof wanted, ":%04X", port);
+  while (std::getline(tcp_table, line)) {
+    std::istringstream f(line);
+    std::string sl, local, remote, state, queues, timer, retransmits, uid, timeout;
+    f >> sl >> local >> remote >> state >> queues >> timer >> retransmits >> uid >> timeout >> inode;
+    if (state == "0A" && local.size() > 5 && local.compare(local.size() - 5, 5, wanted) == 0) break;
+    inode.clear();
+  }
+  if (inode.empty()) return 0;
+  const std::string target = "socket:[" + inode + "]";
+  DIR* proc = opendir("/proc");
+  if (!proc) return 0;
+  int found = 0;
+  while (const dirent* p = readdir(proc)) {
+    if (found || p->d_name[0] < '0' || p->d_name[0] > '9') continue;
+    const std::string dir = std::string("/proc/") + p->d_name + "/fd";
+    if (DIR* fds = opendir(dir.c_str())) {
+      while (const dirent* e = readdir(fds)) {
+        char link[64] = {};
+        if (readlink((dir + "/" + e->d_name).c_str(), link, sizeof link - 1) > 0 && target == link) {
+          found = std::atoi(p->d_name);
+          break;
+        }
+      }
+      closedir(fds);
+    }
+  }
+  closedir(proc);
+  return found;
+}
+
 /// Cumulative buckets of one /metrics histogram: le [s] → count.
 std::map<double, double> buckets(const std::string& metrics, const std::string& name) {
   std::map<double, double> out;
@@ -177,9 +215,20 @@ json snapshot(const Options& o, const char* label) {
 
 int main(int argc, char** argv) {
   Options o;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i], v = argv[i + 1];
+  bool usage = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--no-input") {
+      o.rate_hz = 0.0;
+      continue;
+    }
+    if (i + 1 >= argc) {
+      usage = true;
+      break;
+    }
+    const std::string v = argv[++i];
     if (a == "--pid") o.pid = std::stoi(v);
+    else if (a == "--minutes") o.duration_s = 60.0 * std::stod(v);
     else if (a == "--port") o.port = std::stoi(v);
     else if (a == "--domain") o.dds.domain = std::stoi(v);
     else if (a == "--profile-file") o.dds.profile_file = v;
@@ -189,27 +238,32 @@ int main(int argc, char** argv) {
     else if (a == "--clients") o.clients = std::stoi(v);
     else if (a == "--http-period") o.http_period_s = std::stod(v);
     else {
-      std::fprintf(stderr, "unknown option %s\n", a.c_str());
-      o.pid = 0;
+      usage = true;
       break;
     }
   }
-  if (o.pid <= 0) {
+  if (!usage && o.pid <= 0) o.pid = listening_pid(o.port);
+  if (usage || o.pid <= 0) {
     std::fprintf(stderr,
-                 "usage: otolith_soak --pid SERVER_PID [--port 8080] [--domain N] [--profile-file F --profile P]\n"
-                 "                    [--duration S] [--rate HZ] [--clients M] [--http-period S]\n");
+                 "usage: otolith_soak [--pid SERVER_PID] [--port 8080] [--domain N] [--profile-file F --profile P]\n"
+                 "                    [--duration S | --minutes M] [--rate HZ | --no-input] [--clients M] [--http-period S]\n"
+                 "(without --pid: the process listening on --port, which must be in this network namespace)\n");
     return 2;
   }
 
-  // The vehicle: 1 kHz gentle motion, well inside the limits.
+  // The vehicle: 1 kHz gentle motion, well inside the limits (none with --no-input: someone else
+  // drives the server, e.g. the latency probe).
   o.dds.participant_name = "otolith-soak";
   server::DdsParticipant participant(o.dds);
-  participant.advertise_vehicle_state("otolith/vehicle_state");
-  const std::int64_t discovery = server::monotonic_ns() + 5'000'000'000LL;
-  while (participant.vehicle_state_subscribers() == 0 && server::monotonic_ns() < discovery)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  if (o.rate_hz > 0) {
+    participant.advertise_vehicle_state("otolith/vehicle_state");
+    const std::int64_t discovery = server::monotonic_ns() + 5'000'000'000LL;
+    while (participant.vehicle_state_subscribers() == 0 && server::monotonic_ns() < discovery)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   std::atomic<bool> stop{false};
   std::thread vehicle([&] {
+    if (o.rate_hz <= 0) return;
     const auto period = static_cast<std::int64_t>(1e9 / o.rate_hz);
     const std::int64_t start = server::monotonic_ns();
     std::int64_t next = start;
@@ -227,7 +281,7 @@ int main(int argc, char** argv) {
     }
   });
   // Let the server engage before the first snapshot.
-  for (int i = 0; i < 100; ++i) {
+  for (int i = 0; i < 100 && o.rate_hz > 0; ++i) {
     const json s = json::parse(request(o.port, http::verb::get, "/api/status").body, nullptr, false);
     if (s.is_object() && s.value("mode", "") == "ACTIVE") break;
     std::this_thread::sleep_for(std::chrono::milliseconds(100));

@@ -156,7 +156,7 @@ TEST(CueingEngine, SwitchingAlgorithmsWhileActiveIsBumplessAndRetiresTheOldOneAf
   o["tilt_scale"].numbers = {0.2, 0.2};
   o["translation_scale"].numbers = {0.1, 0.1, 0.1};
   other->configure(c, ParameterValues::resolve(cueing::ClassicalWashout::specs(), o));
-  dut.switch_algorithm(std::move(other), 1.0);
+  EXPECT_EQ(dut.switch_algorithm(std::move(other), 1.0), nullptr);
   EXPECT_TRUE(dut.blending());
   PlatformState previous = dut.output().command;
   bool retired = false;
@@ -172,4 +172,81 @@ TEST(CueingEngine, SwitchingAlgorithmsWhileActiveIsBumplessAndRetiresTheOldOneAf
   }
   EXPECT_TRUE(retired);
   EXPECT_FALSE(dut.blending());
+}
+
+TEST(CueingEngine, ASwitchDuringABlendIsRefusedAndHandedBackSoSwitchStormsCannotPileUp) {
+  cueing::CueingContext c;
+  cueing::CueingEngine dut(c, {}, classical(c));
+  VehicleSample in = braking();
+  in.specific_force.y() = 2.0;
+  for (int k = 0; k < 600; ++k) dut.step(&in, true);
+  ASSERT_EQ(dut.mode(), CueingMode::kActive);
+  // GIVEN a switch in progress
+  ASSERT_EQ(dut.switch_algorithm(classical(c), 1.0), nullptr);
+  const auto* blending_in = &dut.algorithm();
+  // WHEN another switch arrives every tick of the blend (a 100 Hz storm)
+  int refused = 0;
+  for (int k = 0; k < 99; ++k) {
+    auto handed_back = dut.switch_algorithm(classical(c), 1.0);
+    // THEN each is refused and returned to the caller; the blend goes on with the first one
+    if (handed_back) ++refused;
+    dut.step(&in, true);
+    ASSERT_EQ(&dut.algorithm(), blending_in);
+  }
+  EXPECT_EQ(refused, 99);
+  for (int k = 0; k < 5; ++k) dut.step(&in, true);
+  EXPECT_FALSE(dut.blending());
+  // AND once the blend is over, the next switch is taken.
+  EXPECT_EQ(dut.switch_algorithm(classical(c), 1.0), nullptr);
+}
+
+// An algorithm whose update throws (nothing should; the loop's last line of defence is tested here).
+class ThrowingAlgorithm final : public cueing::MotionCueingAlgorithm {
+ public:
+  std::string_view name() const override { return "throwing"; }
+  const std::vector<ParameterSpec>& parameter_specs() const override { return specs_; }
+  void configure(const cueing::CueingContext&, const ParameterValues&) override {}
+  void activate(const PlatformState& s, const cueing::CueInput&) override { state_ = s; }
+  cueing::StepResult update(const cueing::CueInput& in, double dt, PlatformState& out) override {
+    if (++steps_ > 300) throw std::runtime_error("boom");
+    // Until then: a steady sway drift.
+    state_.velocity(1) = 0.05 * in.specific_force.y() / 2.0;
+    state_.pose(1) += state_.velocity(1) * dt;
+    out = state_;
+    return cueing::StepResult::kOk;
+  }
+
+ private:
+  int steps_ = 0;
+  PlatformState state_;
+  std::vector<ParameterSpec> specs_;
+};
+
+TEST(CueingEngine, AStepThatThrowsIsCaughtByTheLoopAndTheFailSafeParksWithoutAJump) {
+  cueing::CueingContext c;
+  cueing::CueingEngine dut(c, {}, std::make_unique<ThrowingAlgorithm>());
+  VehicleSample in = braking();
+  in.specific_force.y() = 2.0;
+  // GIVEN the platform off neutral, driven by an algorithm that starts throwing
+  int caught = 0;
+  PlatformState previous = dut.output().command;
+  for (int k = 0; k < 3000; ++k) {
+    const cueing::EngineOutput* out = nullptr;
+    try {
+      out = &dut.step(&in, true);
+    } catch (...) {  // WHEN the loop catches it as the server's loop does
+      ++caught;
+      out = &dut.fail_safe("the control step threw an exception");
+    }
+    // THEN the command never jumps and stays inside its limits,
+    for (int i = 0; i < 6; ++i)
+      ASSERT_LE(std::abs(out->command.velocity(i) - previous.velocity(i)),
+                c.limits.dof[static_cast<std::size_t>(i)].acceleration * c.sample_time_s + 1e-12);
+    ASSERT_FALSE(platform::check(out->command, c.limits).has_value());
+    previous = out->command;
+  }
+  // AND the engine faulted once (no algorithm is called in FAULT) and is back at neutral.
+  EXPECT_EQ(caught, 1);
+  EXPECT_EQ(dut.mode(), CueingMode::kFault);
+  EXPECT_TRUE(platform::is_neutral(dut.output().command));
 }
