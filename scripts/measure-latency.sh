@@ -40,6 +40,8 @@ engage:
 http:
   listen: 127.0.0.1:$port
   sessions_dir: $work/sessions
+  max_connections: 400
+  max_websocket_clients: 350
 YAML
 "$build/otolith" serve --config "$work/otolith.yaml" 2> "$work/serve.log" &
 server=$!
@@ -63,7 +65,7 @@ case "$attack" in
      done) & ;;
   ws)
     if [[ -x "$build/otolith_soak" ]]; then
-      "$build/otolith_soak" --port "$port" --domain 8 --clients 300 --minutes "$(( (duration + 8 + 59) / 60 ))" --no-input > "$work/soak.log" 2>&1 &
+      "$build/otolith_soak" --port "$port" --clients 300 --duration "$((duration + 8))" --no-input > "$work/soak.log" 2>&1 &
     else
       echo "measure-latency: --attack ws needs build/otolith_soak" >&2; exit 2
     fi ;;

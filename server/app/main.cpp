@@ -184,6 +184,7 @@ int serve(const std::vector<std::string>& args) {
       const std::uint64_t ticks = server.counters().ticks.load();
       if (watchdog && ticks != last_ticks) sd_notify(0, "WATCHDOG=1");
       last_ticks = ticks;
+      if (http && http->failed()) server.report_failure("the HTTP thread");
       if (const char* failed = server.failure()) {
         std::fprintf(stderr, "otolith: %s failed: parking, then exiting with status 1\n", failed);
         exit_status = 1;

@@ -124,11 +124,11 @@ TEST(Http, TheStreamSendsAtLeastTwentyFramesPerSecondAndASlowClientHurtsNoOne) {
   // A client that connects and never reads.
   beast::websocket::stream<tcp::socket> slow(ioc);
   net::connect(slow.next_layer(), resolver.resolve("127.0.0.1", std::to_string(port)));
-  slow.handshake("127.0.0.1", "/ws");
+  slow.handshake("127.0.0.1:" + std::to_string(port), "/ws");
   // A client that reads.
   beast::websocket::stream<tcp::socket> ws(ioc);
   net::connect(ws.next_layer(), resolver.resolve("127.0.0.1", std::to_string(port)));
-  ws.handshake("127.0.0.1", "/ws");
+  ws.handshake("127.0.0.1:" + std::to_string(port), "/ws");
   const auto start = std::chrono::steady_clock::now();
   int frames = 0;
   std::uint64_t first_seq = 0, last_seq = 0;
@@ -159,8 +159,15 @@ TEST(Http, SwitchingBetweenAllAlgorithmsUnderLoadNeverJumpsOrViolates) {
   const std::vector<std::string> order = {"mpc", "adaptive", "nonlinear", "optimal", "classical", "mpc", "optimal",
                                           "adaptive", "classical", "nonlinear", "mpc", "classical"};
   for (const auto& name : order) {
-    ASSERT_EQ(post(port, "/api/algorithm", json({{"name", name}}).dump()).status, 200u) << name;
-    std::this_thread::sleep_for(std::chrono::milliseconds(1050));  // one switch per second at most (429 else)
+    // One switch per second at most: a 429 (the previous blend still running on a loaded machine)
+    // is retried, as a client following Retry-After would.
+    unsigned status = 0;
+    for (int attempt = 0; attempt < 20 && status != 200u; ++attempt) {
+      status = post(port, "/api/algorithm", json({{"name", name}}).dump()).status;
+      if (status == 429u) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    ASSERT_EQ(status, 200u) << name;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   }
   sim.signal(SIGTERM);
   const auto commands = observer.commands();
