@@ -10,6 +10,7 @@
 #include <map>
 #include <sstream>
 
+#include "controllers/core/text_input.hpp"
 #include "controllers/core/vehicle_sample_check.hpp"
 
 namespace otolith::vehicle {
@@ -51,9 +52,16 @@ std::vector<std::string> split(const std::string& line) {
 }
 }  // namespace
 
+MotionCsvError::MotionCsvError(const std::string& message) : std::runtime_error(printable(message)) {}
+
 std::vector<VehicleSample> read_motion_csv(const std::string& path) {
+  if (const char* why = unreadable_file_reason(path)) throw MotionCsvError(path + ": " + why);
   std::ifstream in(path);
   if (!in) throw MotionCsvError(path + ": cannot be read");
+  return read_motion_csv(in, path);
+}
+
+std::vector<VehicleSample> read_motion_csv(std::istream& in, const std::string& path) {
   auto fail = [&](std::size_t line, const std::string& reason) {
     throw MotionCsvError(path + ":" + std::to_string(line) + ": " + reason);
   };
@@ -81,6 +89,7 @@ std::vector<VehicleSample> read_motion_csv(const std::string& path) {
       if (!seen.count(kColumns[c])) fail(line_number, std::string("missing required column '") + kColumns[c] + "'");
   }
   std::vector<VehicleSample> samples;
+  std::vector<std::size_t> lines;  // the line of each sample
   while (std::getline(in, line)) {
     ++line_number;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
@@ -105,6 +114,7 @@ std::vector<VehicleSample> read_motion_csv(const std::string& path) {
                             std::to_string(samples.back().t) + ")");
     if (const char* why = implausibility(s)) fail(line_number, std::string("physically implausible: ") + why);
     samples.push_back(s);
+    lines.push_back(line_number);
   }
   if (samples.size() < 2) fail(line_number, "needs at least two samples");
   if (!has_dw) {
@@ -112,6 +122,9 @@ std::vector<VehicleSample> read_motion_csv(const std::string& path) {
       const std::size_t a = k == 0 ? 0 : k - 1, b = k + 1 == samples.size() ? k : k + 1;
       samples[k].angular_acceleration =
           (samples[b].angular_velocity - samples[a].angular_velocity) / (samples[b].t - samples[a].t);
+      // Derived, so checked like a given value (the same bounds as the server's input gate).
+      if (implausibility(samples[k]) != nullptr)
+        fail(lines[k], "physically implausible: angular acceleration derived from w_* beyond bounds");
     }
   }
   return samples;
@@ -128,9 +141,32 @@ void write_motion_csv(const std::string& path, const std::vector<VehicleSample>&
   }
 }
 
+std::vector<VehicleSample> load_motion_csv(const std::string& path, double rate_hz) {
+  const std::vector<VehicleSample> samples = read_motion_csv(path);
+  const double count = resampled_count(samples, rate_hz);
+  if (!(count <= static_cast<double>(kMaxResampledSamples))) {
+    std::ostringstream s;
+    s << path << ": " << samples.back().t - samples.front().t << " s at " << rate_hz << " Hz would be "
+      << count << " samples, more than the " << kMaxResampledSamples << " allowed ("
+      << static_cast<double>(kMaxResampledSamples) / rate_hz << " s at this rate)";
+    throw MotionCsvError(s.str());
+  }
+  return resample(samples, rate_hz);
+}
+
+double resampled_count(const std::vector<VehicleSample>& in, double rate_hz) {
+  if (in.empty() || !(rate_hz > 0)) return 0.0;
+  return std::floor((in.back().t - in.front().t) * rate_hz + 1e-9) + 1.0;
+}
+
 std::vector<VehicleSample> resample(const std::vector<VehicleSample>& in, double rate_hz) {
   std::vector<VehicleSample> out;
   if (in.empty() || !(rate_hz > 0)) return out;
+  const double count = resampled_count(in, rate_hz);
+  if (!(count <= static_cast<double>(kMaxResampledSamples)))
+    throw std::length_error("resample: " + std::to_string(count) + " samples, more than " +
+                            std::to_string(kMaxResampledSamples));
+  out.reserve(static_cast<std::size_t>(count) + 1);
   const double t0 = in.front().t, t_end = in.back().t;
   std::size_t j = 0;
   for (std::size_t k = 0;; ++k) {

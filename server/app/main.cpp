@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
+#include "controllers/core/text_input.hpp"
 #include "controllers/vehicle/motion_csv.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "server/app/command_line.hpp"
@@ -89,7 +90,12 @@ int serve(const std::vector<std::string>& args) {
   }
   ServerConfig config = load_config_or_exit(o);
   if (o.has("--domain")) config.dds.domain = static_cast<int>(number_option("serve", o, "--domain", 0, 0, 232));
-  if (o.has("--http")) config.http.listen = o.get("--http");
+  if (o.has("--http")) {
+    ListenAddress address;
+    if (const std::string why = parse_listen_address(o.get("--http"), address); !why.empty())
+      throw UsageError("otolith serve: --http " + o.get("--http") + ": " + why);
+    config.http.listen = o.get("--http");
+  }
   std::vector<VehicleSample> demo_motion;
   if (o.has("--demo")) {
     check_scenario("serve", o.get("--demo"));
@@ -280,16 +286,16 @@ int main(int argc, char** argv) {
       print_usage(stdout);
       return 0;
     }
-    std::fprintf(stderr, "otolith: unknown command '%s' (see otolith --help)\n", command.c_str());
+    std::fprintf(stderr, "otolith: unknown command '%s' (see otolith --help)\n", otolith::printable(command).c_str());
     return kUsageExit;
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "%s\n", e.what());
+  } catch (const UsageError& e) {  // every line that can echo user input is printed escaped
+    std::fprintf(stderr, "%s\n", otolith::printable(e.what()).c_str());
   } catch (const ConfigError& e) {
-    std::fprintf(stderr, "otolith %s: configuration error: %s\n", command.c_str(), e.what());
+    std::fprintf(stderr, "otolith %s: configuration error: %s\n", otolith::printable(command).c_str(), e.what());
   } catch (const otolith::vehicle::MotionCsvError& e) {
-    std::fprintf(stderr, "otolith %s: %s\n", command.c_str(), e.what());
+    std::fprintf(stderr, "otolith %s: %s\n", otolith::printable(command).c_str(), e.what());
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "otolith %s: %s\n", command.c_str(), e.what());
+    std::fprintf(stderr, "otolith %s: %s\n", otolith::printable(command).c_str(), otolith::printable(e.what()).c_str());
     return 1;
   }
   return kUsageExit;

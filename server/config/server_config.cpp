@@ -1,13 +1,17 @@
 #include "server/config/server_config.hpp"
 
+#include <arpa/inet.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <fstream>
 #include <filesystem>
 #include <functional>
 #include <set>
 #include <sstream>
 #include <vector>
+
+#include "controllers/core/text_input.hpp"
 
 namespace otolith::server {
 namespace {
@@ -36,6 +40,7 @@ class Reader {
                const std::vector<std::string>& known) const {
     if (!map || map.IsNull()) return false;
     if (!map.IsMap()) fail(map, path, "must be a mapping");
+    unique_keys(map, path);
     for (const auto& kv : map) {
       const std::string key = kv.first.as<std::string>();
       bool ok = false;
@@ -47,6 +52,27 @@ class Reader {
       }
     }
     return true;
+  }
+
+  /// yaml-cpp 0.7 accepts a key twice and map[key] then sees the first only: refused here.
+  void unique_keys(const YAML::Node& map, const std::string& path) const {
+    std::map<std::string, int> seen;  // key → line (1-based)
+    for (const auto& kv : map) {
+      if (!kv.first.IsScalar()) fail(kv.first, path.empty() ? "(top level)" : path, "keys must be plain names");
+      const std::string key = kv.first.as<std::string>();
+      const int line = kv.first.Mark().line + 1;
+      const auto [it, fresh] = seen.emplace(key, line);
+      if (!fresh)
+        fail(kv.first, join(path, key), "duplicate key (first given on line " + std::to_string(it->second) + ")");
+    }
+  }
+
+  /// A string that must not be empty.
+  std::string name(const YAML::Node& map, const std::string& path, const std::string& key,
+                   const std::string& value) const {
+    const std::string v = text(map, path, key, value);
+    if (v.empty()) fail(map[key], join(path, key), "must not be empty");
+    return v;
   }
 
   double number(const YAML::Node& map, const std::string& path, const std::string& key,
@@ -224,6 +250,7 @@ void read_algorithms(const Reader& r, const YAML::Node& root, ServerConfig& conf
     std::map<std::string, YAML::Node> marks;
     if (node && !node.IsNull()) {
       if (!node.IsMap()) r.fail(node, path, "must be a mapping");
+      r.unique_keys(node, path);
       for (const auto& kv : node) {
         const std::string key = kv.first.as<std::string>();
         const ParameterSpec* spec = nullptr;
@@ -269,10 +296,18 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     c.dds.profile = r.text(dds, "dds", "profile", c.dds.profile);
     const YAML::Node t = dds["topics"];
     if (r.section(t, "dds.topics", {"vehicle_state", "platform_command", "cueing_status"})) {
-      c.dds.vehicle_state_topic = r.text(t, "dds.topics", "vehicle_state", c.dds.vehicle_state_topic);
+      c.dds.vehicle_state_topic = r.name(t, "dds.topics", "vehicle_state", c.dds.vehicle_state_topic);
       c.dds.platform_command_topic =
-          r.text(t, "dds.topics", "platform_command", c.dds.platform_command_topic);
-      c.dds.cueing_status_topic = r.text(t, "dds.topics", "cueing_status", c.dds.cueing_status_topic);
+          r.name(t, "dds.topics", "platform_command", c.dds.platform_command_topic);
+      c.dds.cueing_status_topic = r.name(t, "dds.topics", "cueing_status", c.dds.cueing_status_topic);
+      // Three topics of three types: one name for two of them cannot work.
+      if (c.dds.platform_command_topic == c.dds.vehicle_state_topic)
+        r.fail(t["platform_command"] ? t["platform_command"] : t, "dds.topics.platform_command",
+               "must differ from dds.topics.vehicle_state");
+      if (c.dds.cueing_status_topic == c.dds.vehicle_state_topic ||
+          c.dds.cueing_status_topic == c.dds.platform_command_topic)
+        r.fail(t["cueing_status"] ? t["cueing_status"] : t, "dds.topics.cueing_status",
+               "must differ from the other two topics");
     }
     if (!c.dds.profile_file.empty()) {
       std::filesystem::path p(c.dds.profile_file);
@@ -319,11 +354,12 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   if (r.section(http, "http", {"listen", "token", "sessions_dir", "max_session_mb", "stream_rate_hz"})) {
     c.http.listen = r.text(http, "http", "listen", c.http.listen);
     c.http.token = r.text(http, "http", "token", c.http.token);
-    c.http.sessions_dir = r.text(http, "http", "sessions_dir", c.http.sessions_dir);
+    c.http.sessions_dir = r.name(http, "http", "sessions_dir", c.http.sessions_dir);
     c.http.max_session_mb = r.number(http, "http", "max_session_mb", c.http.max_session_mb, 0.01, 1e5, "MB");
     c.http.stream_rate_hz = r.number(http, "http", "stream_rate_hz", c.http.stream_rate_hz, 20.0, 100.0, "Hz");
-    if (!c.http.listen.empty() && c.http.listen.rfind(':') == std::string::npos)
-      r.fail(http["listen"], "http.listen", "must be HOST:PORT (or \"\" to disable)");
+    ListenAddress address;
+    if (const std::string why = parse_listen_address(c.http.listen, address); !why.empty())
+      r.fail(http["listen"], "http.listen", why);
   }
 
   const YAML::Node platform = root["platform"];
@@ -352,26 +388,67 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
 
 ConfigError::ConfigError(const std::string& file, int line, int column, const std::string& field,
                          const std::string& reason)
-    : std::runtime_error(file + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " +
-                         field + ": " + reason),
+    : std::runtime_error(printable(file + ":" + std::to_string(line) + ":" + std::to_string(column) +
+                                   ": " + field + ": " + reason)),
       field_(field),
       line_(line) {}
 
-ServerConfig load_config(const std::string& path) {
+std::string parse_listen_address(const std::string& text, ListenAddress& out) {
+  if (text.empty()) return "";  // disabled
+  const std::string form = "must be HOST:PORT, e.g. 127.0.0.1:8080 or [::1]:8080 (or \"\" to disable)";
+  const auto colon = text.rfind(':');
+  if (colon == std::string::npos || text.back() == ']') return form;
+  std::string host = text.substr(0, colon);
+  const std::string port = text.substr(colon + 1);
+  if (port.empty() || port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos)
+    return "the port '" + port + "' must be an integer in 1..65535";
+  const long number = std::stol(port);
+  if (number < 1 || number > 65535) return "the port " + port + " must be in 1..65535";
+  if (host.empty()) return "the host is missing: " + form;
+  unsigned char buffer[16];
+  if (host.front() == '[') {
+    if (host.size() < 3 || host.back() != ']') return "'" + host + "' " + form;
+    host = host.substr(1, host.size() - 2);
+    if (inet_pton(AF_INET6, host.c_str(), buffer) != 1) return "'" + host + "' is not an IPv6 address";
+  } else if (host != "localhost" && inet_pton(AF_INET, host.c_str(), buffer) != 1) {
+    if (host.find(':') != std::string::npos && inet_pton(AF_INET6, host.c_str(), buffer) == 1)
+      return "an IPv6 address needs brackets: [" + host + "]:" + port;
+    return "the host '" + host + "' must be an IPv4 address, [IPv6 address] or localhost";
+  }
+  out.host = host;
+  out.port = static_cast<unsigned short>(number);
+  return "";
+}
+
+ServerConfig load_config_from_string(const std::string& text, const std::string& source_name,
+                                     const std::string& base_dir) {
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(path, 0, 0, "(file)", "cannot be read");
+    root = YAML::Load(text);
   } catch (const YAML::ParserException& e) {
-    throw ConfigError(path, e.mark.line + 1, e.mark.column + 1, "(syntax)", e.msg);
+    throw ConfigError(source_name, e.mark.line + 1, e.mark.column + 1, "(syntax)", e.msg);
   }
-  const std::string base = std::filesystem::absolute(path).parent_path().string();
   try {
-    return parse(root, Reader(path), base);
+    return parse(root, Reader(source_name), base_dir);
   } catch (const YAML::Exception& e) {
-    throw ConfigError(path, e.mark.line + 1, e.mark.column + 1, "(yaml)", e.msg);
+    throw ConfigError(source_name, e.mark.line + 1, e.mark.column + 1, "(yaml)", e.msg);
   }
+}
+
+ServerConfig load_config(const std::string& path) {
+  // Checked before opening: a FIFO would block the open and a directory reads as an empty file.
+  if (const char* why = unreadable_file_reason(path)) throw ConfigError(path, 0, 0, "(file)", why);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path, 0, 0, "(file)", "cannot be read");
+  std::string text;
+  std::vector<char> chunk(64 * 1024);
+  while (in.read(chunk.data(), static_cast<std::streamsize>(chunk.size())) || in.gcount() > 0) {
+    text.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxConfigBytes)
+      throw ConfigError(path, 0, 0, "(file)", "larger than " + std::to_string(kMaxConfigBytes >> 20) + " MiB");
+  }
+  if (in.bad()) throw ConfigError(path, 0, 0, "(file)", "cannot be read");
+  return load_config_from_string(text, path, std::filesystem::absolute(path).parent_path().string());
 }
 
 ServerConfig default_config() {

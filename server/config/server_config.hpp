@@ -11,7 +11,7 @@
 
 namespace otolith::server {
 
-/// "FILE:LINE:COL: FIELD: REASON".
+/// "FILE:LINE:COL: FIELD: REASON", control bytes of the input escaped (\x1b).
 class ConfigError : public std::runtime_error {
  public:
   ConfigError(const std::string& file, int line, int column, const std::string& field,
@@ -64,8 +64,23 @@ struct ServerConfig {
 };
 
 /// Loads and validates; throws ConfigError. Every algorithm's parameters are also tried through
-/// configure(), so a file that loads is one the server can run.
+/// configure(), so a file that loads is one the server can run. `path` must be a regular file
+/// (a directory, FIFO or device is refused without blocking) of at most kMaxConfigBytes.
 ServerConfig load_config(const std::string& path);
+/// The same from the file's text; `source_name` stands for the file in errors, relative paths in
+/// it are resolved against `base_dir`. load_config reads the file and calls this.
+ServerConfig load_config_from_string(const std::string& text, const std::string& source_name,
+                                     const std::string& base_dir);
+constexpr std::size_t kMaxConfigBytes = 4u << 20;
+
+/// http.listen and `serve --http`: "HOST:PORT" with HOST an IPv4 literal, "localhost" or an IPv6
+/// literal in brackets ("[::1]:8080"), PORT an integer in 1..65535.
+struct ListenAddress {
+  std::string host;  ///< without brackets; "localhost" stays as written
+  unsigned short port = 0;
+};
+/// "" and fills `out` when valid, else the reason.
+std::string parse_listen_address(const std::string& text, ListenAddress& out);
 
 /// The built-in defaults (what an empty file gives), for tools that run without a file.
 ServerConfig default_config();

@@ -4,7 +4,10 @@
 #include <map>
 #include <sstream>
 
+#include <unistd.h>
+
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 
 #include "controllers/mpc/mpc_cueing.hpp"
@@ -17,12 +20,35 @@
 
 namespace otolith::server {
 namespace {
+// "A,B,..." with no empty name anywhere ('', ',', 'mpc,' are usage errors, not "nothing to do").
 std::vector<std::string> split_names(const std::string& list) {
   std::vector<std::string> names;
-  std::stringstream s(list);
-  std::string name;
-  while (std::getline(s, name, ',')) names.push_back(name);
-  return names;
+  std::size_t begin = 0;
+  while (true) {
+    const std::size_t end = list.find(',', begin);
+    names.push_back(list.substr(begin, end == std::string::npos ? std::string::npos : end - begin));
+    if (names.back().empty())
+      throw UsageError(list.empty() ? std::string("otolith eval: --algorithm needs at least one name")
+                                    : "otolith eval: --algorithm '" + list + "' has an empty name");
+    if (end == std::string::npos) return names;
+    begin = end + 1;
+  }
+}
+
+// Why `path` cannot be written (checked before the run, so a long evaluation does not end in a
+// write error), or "".
+std::string unwritable_reason(const std::string& path) {
+  namespace fs = std::filesystem;
+  if (path.empty()) return "an empty file name";
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (fs::is_directory(st)) return "is a directory";
+  if (fs::exists(st)) return access(path.c_str(), W_OK) == 0 ? "" : "cannot be written (permission denied)";
+  fs::path parent = fs::path(path).parent_path();
+  if (parent.empty()) parent = ".";
+  if (!fs::is_directory(parent, ec)) return "cannot be written: no directory " + parent.string();
+  if (access(parent.c_str(), W_OK | X_OK) != 0) return "cannot be written: directory " + parent.string() + " is not writable";
+  return "";
 }
 
 // "NAME" or "NAME:param=value[:param=value...]": an algorithm with parameters overriding the
@@ -131,6 +157,22 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     bool known = false;
     for (const auto& s : vehicle::builtin_scenarios()) known = known || s.name == o.get("--scenario");
     if (!known) throw UsageError("otolith eval: unknown scenario '" + o.get("--scenario") + "' (see otolith scenarios)");
+  }
+  {
+    std::map<std::string, std::string> outputs;  // path → option
+    for (const char* option : {"--samples-out", "--report", "--dump-qp"}) {
+      if (!o.has(option)) continue;
+      const std::string path = o.get(option);
+      if (const std::string why = unwritable_reason(path); !why.empty())
+        throw UsageError("otolith eval: " + std::string(option) + " " + path + ": " + why);
+      std::error_code ec;
+      const auto st = std::filesystem::status(path, ec);
+      if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st)) continue;  // /dev/null
+      const std::string key = std::filesystem::weakly_canonical(path, ec).string();
+      if (const auto it = outputs.find(ec ? path : key); it != outputs.end())
+        throw UsageError("otolith eval: " + std::string(option) + " " + path + ": the same file as " + it->second);
+      outputs[ec ? path : key] = option;
+    }
   }
   const ServerConfig config = load_config(o.get("--config", default_config));
 

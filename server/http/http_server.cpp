@@ -197,9 +197,11 @@ void HttpServer::Impl::stream_tick() {
 }
 
 HttpServer::HttpServer(CueingServer& server, const std::string& listen) : impl_(std::make_unique<Impl>(server)) {
-  const auto colon = listen.rfind(':');
-  const std::string host = listen.substr(0, colon);
-  const auto port = static_cast<unsigned short>(std::stoi(listen.substr(colon + 1)));
+  ListenAddress parsed;  // validated at config load and by `serve --http`; checked again here
+  if (const std::string why = parse_listen_address(listen, parsed); !why.empty() || listen.empty())
+    throw std::runtime_error("http: bad listen address '" + listen + "': " + (why.empty() ? "empty" : why));
+  const std::string& host = parsed.host;
+  const unsigned short port = parsed.port;
   beast::error_code ec;
   const auto address = net::ip::make_address(host == "localhost" ? "127.0.0.1" : host, ec);
   if (ec) throw std::runtime_error("http: bad listen address '" + listen + "': " + ec.message());

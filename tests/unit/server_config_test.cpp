@@ -1,6 +1,7 @@
 // Configuration: the shipped file loads; every error names file, line and field.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <fstream>
@@ -88,4 +89,101 @@ TEST(ServerConfig, SyntaxErrorHasItsLine) {
 
 TEST(ServerConfig, MissingProfileFile) {
   expect_error("dds:\n  profile_file: nowhere.xml\n  profile: x\n", 2, "dds.profile_file", "no such file");
+}
+
+// http.listen used to be split at the last ':' and passed to std::stoi at start-up, after DDS:
+// ":99999" listened on 34463 (99999 mod 65536) and ":abc" died with "stoi" (exit 1).
+TEST(ServerConfig, ListenAddressIsValidatedAtLoadWithItsLine) {
+  expect_error("http:\n  listen: 127.0.0.1:99999\n", 2, "http.listen", "the port 99999 must be in 1..65535");
+  expect_error("http:\n  listen: \"127.0.0.1:abc\"\n", 2, "http.listen", "the port 'abc' must be an integer");
+  expect_error("http:\n  listen: \"127.0.0.1:0\"\n", 2, "http.listen", "must be in 1..65535");
+  expect_error("http:\n  listen: \"127.0.0.1:-80\"\n", 2, "http.listen", "must be an integer");
+  expect_error("http:\n  listen: \"127.0.0.1:\"\n", 2, "http.listen", "must be an integer");
+  expect_error("http:\n  listen: \"127.0.0.1\"\n", 2, "http.listen", "must be HOST:PORT");
+  expect_error("http:\n  listen: \":8080\"\n", 2, "http.listen", "the host is missing");
+  expect_error("http:\n  listen: \"example.org:8080\"\n", 2, "http.listen", "must be an IPv4 address");
+  expect_error("http:\n  listen: \"300.1.1.1:8080\"\n", 2, "http.listen", "must be an IPv4 address");
+  expect_error("http:\n  listen: \"::1:8080\"\n", 2, "http.listen", "needs brackets: [::1]:8080");
+  expect_error("http:\n  listen: \"[::g]:8080\"\n", 2, "http.listen", "not an IPv6 address");
+  for (const std::string ok : {"127.0.0.1:8080", "0.0.0.0:1", "localhost:65535", "[::1]:8080", "[::]:80", ""}) {
+    const auto c = load_config(write_file("ok.yaml", "http:\n  listen: \"" + ok + "\"\n"));
+    EXPECT_EQ(c.http.listen, ok);
+  }
+}
+
+TEST(ServerConfig, ParseListenAddressGivesHostWithoutBracketsAndThePort) {
+  otolith::server::ListenAddress a;
+  EXPECT_EQ(otolith::server::parse_listen_address("[::1]:8081", a), "");
+  EXPECT_EQ(a.host, "::1");
+  EXPECT_EQ(a.port, 8081);
+  EXPECT_EQ(otolith::server::parse_listen_address("127.0.0.1:00080", a), "");
+  EXPECT_EQ(a.port, 80);
+  EXPECT_NE(otolith::server::parse_listen_address("127.0.0.1:123456", a), "");
+  EXPECT_NE(otolith::server::parse_listen_address("127.0.0.1: 80", a), "");
+}
+
+// yaml-cpp 0.7 accepts a key twice and the reader saw only the first: the second value was
+// silently ignored.
+TEST(ServerConfig, DuplicateKeysAreRefusedWithTheLineOfTheSecond) {
+  expect_error("loop:\n  rate_hz: 100\n  rate_hz: 500\n", 3, "loop.rate_hz", "duplicate key (first given on line 2)");
+  expect_error("loop:\n  rate_hz: 100\nloop:\n  rate_hz: 200\n", 3, "loop", "duplicate key");
+  expect_error("platform:\n  limits:\n    x: {min_m: -0.1, min_m: -0.2}\n", 3, "platform.limits.x.min_m",
+               "duplicate key");
+  expect_error("algorithms:\n  classical:\n    tilt_scale: [0.5, 0.5]\n    tilt_scale: [0.6, 0.6]\n", 4,
+               "algorithms.classical.tilt_scale", "duplicate key");
+}
+
+TEST(ServerConfig, EmptyNamesAreRefused) {
+  expect_error("dds:\n  topics:\n    vehicle_state: \"\"\n", 3, "dds.topics.vehicle_state", "must not be empty");
+  expect_error("dds:\n  topics:\n    cueing_status: ''\n", 3, "dds.topics.cueing_status", "must not be empty");
+  expect_error("http:\n  sessions_dir: \"\"\n", 2, "http.sessions_dir", "must not be empty");
+  expect_error("dds:\n  topics:\n    vehicle_state: a\n    platform_command: a\n", 4,
+               "dds.topics.platform_command", "must differ");
+}
+
+TEST(ServerConfig, ADirectoryOrFifoIsRefusedWithoutBlocking) {
+  const std::string dir = ::testing::TempDir() + unique_name("dir");
+  ASSERT_EQ(mkdir(dir.c_str(), 0700), 0);
+  try {
+    load_config(dir);
+    ADD_FAILURE() << "accepted a directory";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()), dir + ":0:0: (file): is a directory, not a file");
+  }
+  const std::string fifo = ::testing::TempDir() + unique_name("fifo");
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  try {
+    load_config(fifo);  // blocked in open() before: no writer
+    ADD_FAILURE() << "accepted a FIFO";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("is not a regular file"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(load_config(dir + "/missing.yaml"), ConfigError);
+  unlink(fifo.c_str());
+  rmdir(dir.c_str());
+}
+
+TEST(ServerConfig, ControlBytesOfTheFileAreEscapedInTheErrorLine) {
+  try {
+    load_config(write_file("ctl.yaml", "loop:\n  \"rate\\e[2J\": 1\n"));
+    ADD_FAILURE() << "accepted";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("loop.rate\\x1b[2J: unknown field"), std::string::npos) << what;
+    for (const char c : what) EXPECT_FALSE(static_cast<unsigned char>(c) < 0x20) << what;
+  }
+}
+
+TEST(ServerConfig, LoadFromStringIsWhatLoadConfigDoes) {
+  const std::string text = "loop:\n  rate_hz: 200\nalgorithm: mpc\n";
+  const auto a = otolith::server::load_config_from_string(text, "mem.yaml", "/");
+  EXPECT_EQ(a.loop.rate_hz, 200.0);
+  EXPECT_EQ(a.active_algorithm, "mpc");
+  EXPECT_EQ(a.source_file, "mem.yaml");
+  try {
+    otolith::server::load_config_from_string("loop:\n  rate_hz: 1\n", "mem.yaml", "/");
+    ADD_FAILURE();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("mem.yaml:2:", 0), 0u) << e.what();
+  }
 }
