@@ -11,6 +11,20 @@ endif()
 
 option(OTOLITH_BUILD_TESTS "Build the test suite" ON)
 option(OTOLITH_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(OTOLITH_FUZZ "Build the libFuzzer targets (clang; everything then built with ASan/UBSan)" OFF)
+option(OTOLITH_SANITIZE "Build everything with -fsanitize=address,undefined" OFF)
+
+if(OTOLITH_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "OTOLITH_FUZZ needs clang (e.g. CXX=clang++ CC=clang)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+elseif(OTOLITH_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Warnings on and clean, for our own code only (generated DDS code is compiled separately).
 set(OTOLITH_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
@@ -25,4 +39,7 @@ add_subdirectory(server)
 if(OTOLITH_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(OTOLITH_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -2,7 +2,8 @@
 # Installs every Debian 12 package Otolith needs to build, run and test.
 # Idempotent; run as root (or through sudo). The Dockerfile runs this same script.
 #   scripts/install-deps.sh          build + run dependencies
-#   scripts/install-deps.sh --test   also the test peers (Cyclone DDS, Chromium, Node.js)
+#   scripts/install-deps.sh --test   also the test peers (Cyclone DDS, Chromium, Node.js) and clang
+#                                    with its sanitizer and libFuzzer runtimes (scripts/sanitize.sh)
 set -euo pipefail
 
 runtime_and_build=(
@@ -19,6 +20,7 @@ test_only=(
   iproute2 util-linux procps
   chromium
   r-cran-quadprog
+  clang libclang-rt-14-dev
 )
 
 packages=("${runtime_and_build[@]}")

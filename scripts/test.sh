@@ -2,6 +2,8 @@
 # Quick start, command 2: install what is missing (with the test peers), build, and run the whole
 # test suite. DDS tests run inside a private network namespace when one can be made (root or user
 # namespaces), so nothing can leave the machine; otherwise they still use the loopback-only profile.
+# Then, unless OTOLITH_QUICK=1, scripts/sanitize.sh: the unit tests under ASan/UBSan and a bounded
+# run of every fuzzer (CI runs both).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${OTOLITH_BUILD_DIR:-$root/build}"
@@ -9,10 +11,20 @@ build="${OTOLITH_BUILD_DIR:-$root/build}"
 "$root/scripts/build.sh"
 cd "$build"
 run_ctest="ctest --output-on-failure --timeout 300 -j 2"
+suite_started=$(date +%s)
 if unshare -n true 2>/dev/null; then
   echo "test.sh: running the suite in a private network namespace (loopback only)"
-  exec unshare -n sh -c "ip link set lo up && ip link set lo multicast on && \
+  unshare -n sh -c "ip link set lo up && ip link set lo multicast on && \
     ip route add 224.0.0.0/4 dev lo && exec $run_ctest"
+else
+  echo "test.sh: no network namespace available; DDS tests use the loopback-only profile"
+  $run_ctest
 fi
-echo "test.sh: no network namespace available; DDS tests use the loopback-only profile"
-exec $run_ctest
+echo "test.sh: main suite passed in $(($(date +%s) - suite_started)) s"
+if [[ "${OTOLITH_QUICK:-0}" == 1 ]]; then
+  echo "test.sh: OTOLITH_QUICK=1: sanitizer and fuzz runs skipped"
+  exit 0
+fi
+extras_started=$(date +%s)
+"$root/scripts/sanitize.sh"
+echo "test.sh: sanitizer and fuzz runs passed in $(($(date +%s) - extras_started)) s"

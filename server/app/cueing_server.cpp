@@ -92,6 +92,10 @@ void CueingServer::start() {
   participant_->subscribe_vehicle_state(
       config_.dds.vehicle_state_topic,
       [this](const VehicleMessage& m, PublicationId p) { on_vehicle_sample(m, p); });
+  start_without_dds();
+}
+
+void CueingServer::start_without_dds() {
   io_thread_ = std::thread([this] { io_loop(); });
   loop_thread_ = std::thread([this] { control_loop(); });
 }
@@ -296,8 +300,8 @@ void CueingServer::io_loop() {
     while (log_lines_.pop(line)) {
       std::fprintf(stderr, "otolith: %s\n", line.text.data());
     }
-    while (commands_.pop(command)) participant_->write(command);
-    while (status_.pop(status)) participant_->write(status);
+    while (commands_.pop(command)) if (participant_) participant_->write(command);
+    while (status_.pop(status)) if (participant_) participant_->write(status);
     cueing::MotionCueingAlgorithm* retired = nullptr;
     while (retired_.pop(retired)) delete retired;
     SessionSample sample;
@@ -306,7 +310,7 @@ void CueingServer::io_loop() {
       while (session_samples_.pop(sample)) record(sample);
       close_session();
       while (log_lines_.pop(line)) std::fprintf(stderr, "otolith: %s\n", line.text.data());
-      while (commands_.pop(command)) participant_->write(command);
+      while (commands_.pop(command)) if (participant_) participant_->write(command);
       break;
     }
   }

@@ -53,6 +53,10 @@ class CueingServer {
 
   /// Creates the DDS entities and starts the loop and I/O threads. Throws std::runtime_error.
   void start();
+  /// Starts the loop and I/O threads without any DDS entity: no input arrives and commands and
+  /// status go nowhere. For tests and fuzzing of what sits on top (the HTTP API), so that a switch
+  /// is confirmed by a real control loop instead of timing out.
+  void start_without_dds();
   /// Parks smoothly (bounded by loop.park_timeout_s), publishes the final neutral command, stops.
   void request_shutdown() { shutdown_requested_.store(true); }
   /// Blocks until the loop has finished after a shutdown request.

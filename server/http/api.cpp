@@ -41,8 +41,12 @@ Response text_response(unsigned status, std::string body, const char* type, cons
   res.prepare_payload();
   return res;
 }
+// JSON text that cannot throw on user bytes: a string that is not UTF-8 (a path, a field name)
+// has its bad bytes replaced by U+FFFD instead of dump() throwing type_error 316 out of handle().
+std::string dump(const json& body) { return body.dump(-1, ' ', false, json::error_handler_t::replace); }
+
 Response json_response(unsigned status, const json& body, const Request& req) {
-  return text_response(status, body.dump(), "application/json", req);
+  return text_response(status, dump(body), "application/json", req);
 }
 
 json parameter_json(const ParameterSpec& spec, const ParameterValue& value) {
@@ -132,7 +136,7 @@ Response error_response(unsigned status, const std::string& message, unsigned ve
   res.keep_alive(keep_alive);
   json body = {{"error", message}};
   if (!field.empty()) body["field"] = field;
-  res.body() = body.dump();
+  res.body() = dump(body);
   res.prepare_payload();
   return res;
 }

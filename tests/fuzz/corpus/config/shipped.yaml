@@ -1,0 +1,214 @@
+# Otolith configuration. Every field is optional: an absent field takes the default shown here.
+# Units are SI; degrees appear only where the field name says so (_deg, _deg_s, _deg_s2).
+# A wrong field, type or value is rejected with file, line and field, and nothing is applied.
+
+dds:
+  domain: 0
+  # Fast DDS XML profile, relative to this file. The default is loopback-only (127.0.0.1, unicast,
+  # no multicast) so the demo and the tests never leave the machine. On a rig, point this at a
+  # profile for the rig's network, or set profile_file: "" and profile: "" for Fast DDS's defaults
+  # (multicast discovery on every interface). See README, "Running on a rig".
+  profile_file: dds-loopback.xml
+  profile: otolith_loopback
+  topics:
+    vehicle_state: otolith/vehicle_state
+    platform_command: otolith/platform_command
+    cueing_status: otolith/cueing_status
+
+loop:
+  rate_hz: 100              # platform command rate; the Chalmers platform's minimum for smooth motion
+  input_timeout_ms: 100     # older input than this parks the platform
+  park_timeout_s: 30        # SIGINT/SIGTERM: longest time spent parking before exiting anyway
+  status_divider: 10        # publish CueingStatus every N ticks (10 Hz at 100 Hz)
+  realtime_priority: 0      # SCHED_FIFO priority of the control loop (needs CAP_SYS_NICE); 0 = off
+
+engage:
+  auto_engage: true         # engage by itself when fresh input arrives; false: wait for an operator
+  engage_time_s: 2.0        # the vehicle's motion is faded in over this time (smoothstep)
+  switch_blend_s: 1.0       # run-time algorithm switch: both run and their commands are blended
+  neutral_return:           # PARKING / FAULT: the way back to neutral, slow enough not to be felt
+    translation_speed_m_s: 0.05
+    rotation_speed_deg_s: 2.6          # below every canal threshold [T Table 3.1]
+    translation_acceleration_m_s2: 0.3
+    rotation_acceleration_deg_s2: 5.7
+    gain_1_s: 1.0
+
+http:
+  listen: 127.0.0.1:8080    # dashboard and HTTP API; "" disables them. Loopback only by default.
+  token: ""                 # when set, every state-changing request needs "Authorization: Bearer <token>"
+  sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); a rig: /var/lib/otolith/sessions
+  max_session_mb: 200       # a session's CSV stops growing beyond this (its metrics still cover it all)
+  stream_rate_hz: 25        # WebSocket frames per second
+
+platform:
+  # Workspace of the Chalmers simulator [T Tables 2.1, 2.2]. Another rig: its own limits here.
+  limits:
+    x:     {min_m: -0.18, max_m: 0.18, velocity_m_s: 0.3,  acceleration_m_s2: 5.88399}
+    y:     {min_m: -0.27, max_m: 0.27, velocity_m_s: 0.5,  acceleration_m_s2: 5.88399}
+    z:     {min_m: -0.26, max_m: 0.26, velocity_m_s: 0.25, acceleration_m_s2: 5.88399}
+    roll:  {min_deg: -22, max_deg: 22, velocity_deg_s: 30, acceleration_deg_s2: 500}
+    pitch: {min_deg: -23, max_deg: 25, velocity_deg_s: 30, acceleration_deg_s2: 500}
+    yaw:   {min_deg: -23, max_deg: 23, velocity_deg_s: 40, acceleration_deg_s2: 400}
+  safety_limiter:
+    braking_fraction: 0.25           # share of each acceleration limit kept for stopping at a bound
+    tracking_frequency_rad_s: 15.0   # how fast the limited command rejoins the request
+  # Simulator driver's head relative to the platform frame origin, platform body axes [m]
+  # (z down: negative is above the origin).
+  simulator_head_offset_m: [0.0, 0.0, -1.0]
+
+vehicle:
+  # Vehicle driver's head relative to the vehicle reference point (where VehicleState's specific
+  # force is given), vehicle body axes [m]: left seat, about 0.65 m above the centre of gravity.
+  head_offset_m: [0.0, -0.37, -0.65]
+
+vestibular:
+  # Reid & Nahon (1985) [T Tables 3.1, 3.2].
+  canals:
+    roll:  {t_long_s: 6.1,  t_short_s: 0.1, t_adapt_s: 30, threshold_deg_s: 3.0}
+    pitch: {t_long_s: 5.3,  t_short_s: 0.1, t_adapt_s: 30, threshold_deg_s: 3.6}
+    yaw:   {t_long_s: 10.2, t_short_s: 0.1, t_adapt_s: 30, threshold_deg_s: 2.6}
+  otoliths:
+    x: {tau_long_s: 5.33, tau_short_s: 0.66, tau_adapt_s: 13.2, gain: 0.4, threshold_m_s2: 0.17}
+    y: {tau_long_s: 5.33, tau_short_s: 0.66, tau_adapt_s: 13.2, gain: 0.4, threshold_m_s2: 0.17}
+    z: {tau_long_s: 5.33, tau_short_s: 0.66, tau_adapt_s: 13.2, gain: 0.4, threshold_m_s2: 0.28}
+
+# The algorithm the server starts with (see `otolith algorithms`).
+algorithm: classical
+
+algorithms:
+  # Classical washout [T §3.1.2.1]; vectors are (x, y, z) or (roll, pitch, yaw) or, for tilt,
+  # (pitch, roll). Defaults keep every built-in scenario inside the workspace without the safety
+  # limiter acting (README, "How the defaults were chosen").
+  classical:
+    translation_scale: [0.4, 0.4, 0.4]
+    translation_limit_m_s2: [2.0, 2.0, 2.5]
+    translation_hp_frequency_rad_s: [4.0, 4.0, 3.0]
+    translation_hp_damping: [1.0, 1.0, 1.0]
+    translation_hp_break_frequency_rad_s: [1.0, 1.0, 0.8]
+    tilt_scale: [0.6, 0.6]
+    tilt_lp_frequency_rad_s: [1.0, 1.0]
+    tilt_lp_damping: [1.0, 1.0]
+    tilt_rate_limit_deg_s: [2.9, 2.4]        # 80 % of the canal thresholds
+    tilt_angle_limit_deg: [13.0, 13.0]        # g(1 - cos 13°) < 0.28 m/s² (z otolith)
+    tilt_tracking_gain_1_s: 5.0
+    tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    rotation_scale: [0.5, 0.5, 0.5]
+    rotation_limit_deg_s: [20.0, 20.0, 25.0]
+    rotation_hp_frequency_rad_s: [1.0, 1.0, 1.0]
+    rotation_hp_damping: [1.0, 1.0, 1.0]
+  # Coordinated adaptive washout [T §3.1.2.2], algorithms.md §5.2. Vectors (x, y, z),
+  # (roll, pitch, yaw) or, for tilt, (pitch, roll). Defaults tuned with evaluation::evaluate on every
+  # built-in scenario: no limiter action, every DOF under 90 % of its limits (peak: surge velocity
+  # 0.87 in step-brake), then the fewest false cues.
+  adaptive:
+    specific_force_scale: [0.6, 0.6, 0.5]        # as the classical's overall cue level
+    specific_force_limit_m_s2: [5.0, 5.0, 3.0]   # clips only the hardest braking
+    angular_velocity_scale: [0.5, 0.5, 0.5]
+    angular_velocity_limit_deg_s: [20.0, 20.0, 25.0]
+    translation_damping_1_s: [7.0, 6.0, 6.0]     # d: about critical damping of e
+    translation_stiffness_1_s2: [12.0, 9.0, 9.0] # e: x_ss = p f / e stays inside ±0.18 m
+    tilt_washout_1_s: [0.5, 0.5]                 # e_θ: tilt returns in ~2 s (0: standard form)
+    yaw_washout_1_s: 0.5
+    translation_gain: [0.25, 0.3, 0.3]           # p₀; surge lower: its velocity limit is 0.3 m/s
+    translation_gain_min: [0.0, 0.0, 0.0]
+    translation_gain_max: [0.6, 0.6, 0.6]
+    rotation_gain: [0.5, 0.5, 0.5]
+    rotation_gain_min: [0.0, 0.0, 0.0]
+    rotation_gain_max: [1.0, 1.0, 1.0]
+    tilt_gain: [0.05, 0.05]                      # e_θ/g: sustained tilt = f/g
+    tilt_gain_min: [0.0, 0.0]
+    tilt_gain_max: [0.055, 0.055]                # more tilt demand saturates the rate: false cues
+    tilt_rate_error_weight: [1.0, 1.0]
+    velocity_weight: [1.0, 1.0, 1.0]
+    displacement_weight: [10.0, 10.0, 10.0]
+    yaw_angle_weight: 1.0
+    gain_return_weight: 1.0
+    translation_adaptation_rate: [0.5, 0.5, 0.5]
+    rotation_adaptation_rate: [0.5, 0.5, 0.5]
+    tilt_adaptation_rate: [0.001, 0.001]         # faster doubled the canal false cues
+    tilt_rate_limit_deg_s: [2.5, 2.0]            # ~68 % of 3.6/3.0°/s: a tilt reversal is not felt
+    tilt_angle_limit_deg: [13.0, 13.0]           # g(1 - cos 13°) < 0.28 m/s² (z otolith)
+    tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    yaw_acceleration_limit_deg_s2: 100.0
+  # Optimal washout [T §3.1.2.3], algorithms.md §5.3: LQ weights of the continuous cost, sampled
+  # exactly at the loop rate; gains from the discrete Riccati equation (SLICOT). Defaults tuned with
+  # evaluation::evaluate: heavier sensation weights (3x, 10x) gave more false cues and, at 10x,
+  # limiter action; these keep every DOF under 50 % of its limits with the fewest false cues.
+  optimal:
+    specific_force_scale: [0.6, 0.6, 0.5]
+    specific_force_limit_m_s2: [5.0, 5.0, 3.0]
+    angular_velocity_scale: [0.5, 0.5, 0.5]
+    angular_velocity_limit_deg_s: [20.0, 20.0, 25.0]
+    otolith_error_weight: [1.0, 1.0, 1.0]        # Q on felt f error
+    canal_error_weight: [10.0, 10.0, 10.0]       # Q on felt ω error: ~thresholds ratio (0.17 vs 0.05)²
+    displacement_integral_weight: [1.0, 1.0, 1.0]
+    displacement_weight: [30.0, 20.0, 30.0]
+    velocity_weight: [10.0, 5.0, 10.0]
+    acceleration_weight: [0.02, 0.02, 0.02]
+    tilt_weight: [0.1, 0.1]                      # small: tilt coordination is cheap
+    tilt_rate_weight: [1.0, 1.0]
+    yaw_weight: [1.0, 10.0]                      # ∫ψ, ψ
+    yaw_rate_weight: 1.0
+    input_bandwidth_rad_s: [1.0, 1.0, 2.0]       # γ: driving manoeuvres are below ~1 rad/s
+    angular_input_bandwidth_rad_s: [2.0, 2.0, 1.0]
+    tilt_rate_limit_deg_s: [2.9, 2.4]            # 80 % of the canal thresholds
+    tilt_angle_limit_deg: [13.0, 13.0]
+    tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    yaw_acceleration_limit_deg_s2: 100.0
+    riccati_residual_tolerance: 1.0e-9
+  # Nonlinear optimal washout [T §3.1.2.4], algorithms.md §5.4: the optimal filter with
+  # R_d = R_d0 (1 + α), α = α_max tanh(k Σ(q/q_max)² / α_max); Riccati refined on line (Newton).
+  # R_d0 is 40-50 % of the optimal's R_d (small cues last longer), α_max = 8 makes it up to ~4x the
+  # optimal's at large displacement.
+  nonlinear:
+    specific_force_scale: [0.6, 0.6, 0.5]
+    specific_force_limit_m_s2: [5.0, 5.0, 3.0]
+    angular_velocity_scale: [0.5, 0.5, 0.5]
+    angular_velocity_limit_deg_s: [20.0, 20.0, 25.0]
+    otolith_error_weight: [1.0, 1.0, 1.0]
+    canal_error_weight: [10.0, 10.0, 10.0]
+    displacement_integral_weight: [1.0, 1.0, 1.0]
+    displacement_weight: [12.0, 8.0, 12.0]       # R_d0
+    velocity_weight: [5.0, 2.5, 5.0]             # R_d0
+    acceleration_weight: [0.02, 0.02, 0.02]
+    tilt_weight: [0.1, 0.1]
+    tilt_rate_weight: [1.0, 1.0]
+    yaw_weight: [1.0, 10.0]
+    yaw_rate_weight: 1.0
+    input_bandwidth_rad_s: [1.0, 1.0, 2.0]
+    angular_input_bandwidth_rad_s: [2.0, 2.0, 1.0]
+    tilt_rate_limit_deg_s: [2.9, 2.4]
+    tilt_angle_limit_deg: [13.0, 13.0]
+    tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    yaw_acceleration_limit_deg_s2: 100.0
+    riccati_residual_tolerance: 1.0e-9
+    alpha_gain: 100.0                            # k: α ≈ 4 at 20 % of the travel, ≈ 0 below 5 %
+    alpha_max: 8.0
+    alpha_tolerance: 0.01                        # re-solve when α moved by more
+    newton_iterations_per_tick: 1                # one Newton step per channel and tick at most
+  # Model predictive cueing [T §3.2.5, §4.6]. profile: thesis (Ts 0.05 s, Hp 18, Hu = Hc = 6),
+  # platform-rate (Ts 0.01 s, a 2 s horizon: Hp 200 with 8 blocked moves, workspace constraints at
+  # all 200 steps: the configuration the thesis found impossible in real time [T §4.4]) or custom.
+  # weights_preset: platform [T Tables 4.5, 4.6] (default, tuned on the real platform with a
+  # driver), simulation [T Tables 4.3, 4.4], or custom (q_weights, s_weights, r_weights).
+  mpc:
+    profile: thesis
+    sample_time_s: 0.05                          # custom profile only
+    prediction_horizon: 18                       # custom profile only
+    move_blocks: [1, 1, 1, 1, 1, 1]              # custom profile only: Hu = 6 moves of one step
+    constraint_horizon: 6                        # custom profile only
+    weights_preset: platform
+    q_weights: [20000, 20000, 300, 6, 3, 10, 60, 60, 25, 20, 20, 20, 20, 30, 15]   # custom only
+    s_weights: [1, 1, 1, 1, 1, 1, 20, 20]                                          # custom only
+    r_weights: [1, 1, 1, 0.1, 0.1, 0.1, 20, 20]                                    # custom only
+    reference_method: 1                          # 1: hold the vehicle's signals (the thesis' best)
+    tilt_rate_limit_deg_s: [2.4, 2.9]            # (roll, pitch): 80 % of the canal thresholds
+    rotation_rate_limit_deg_s: [27.0, 27.0, 36.0]  # 90 % of the platform's rates
+    acceleration_limit_m_s2: [5.3, 5.3, 5.3]     # 90 % of 0.6 g
+    rotation_acceleration_limit_deg_s2: 200.0
+    tilt_acceleration_limit_deg_s2: 10.0         # as the classical washout's tilt
+    jerk_limit_m_s3: 40.0
+    workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve
+    max_iterations: 200
+    time_budget_us: 0                            # 0: none (a budget makes eval results machine-dependent)
+    max_consecutive_failures: 10
