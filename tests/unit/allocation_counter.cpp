@@ -2,7 +2,14 @@
 
 #include <cstdlib>
 
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(__SANITIZE_ADDRESS__)  // gcc
+#define OTOLITH_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)  // clang 14 has only the feature test
+#define OTOLITH_ASAN 1
+#endif
+#endif
+#if defined(OTOLITH_ASAN)
 // ASan owns malloc (interposing it here would hand glibc's blocks to ASan's free): its allocator
 // calls a hook on every allocation instead, on the allocating thread, which counts the same things.
 #include <sanitizer/allocator_interface.h>
