@@ -122,6 +122,10 @@ void CueingServer::start() {
   participant_->subscribe_vehicle_state(
       config_.dds.vehicle_state_topic,
       [this](const VehicleMessage& m, PublicationId p) { on_vehicle_sample(m, p); });
+  start_without_dds();
+}
+
+void CueingServer::start_without_dds() {
   io_thread_ = std::thread([this] { io_loop(); });
   loop_thread_ = std::thread([this] { control_loop(); });
 }
@@ -402,8 +406,8 @@ void CueingServer::io_loop_once() {
     }
     while (log_lines_.pop(line)) print_log_line(line);
     while (input_log_lines_.pop(line)) print_log_line(line);
-    while (commands_.pop(command)) participant_->write(command);
-    while (status_.pop(status)) participant_->write(status);
+    while (commands_.pop(command)) if (participant_) participant_->write(command);
+    while (status_.pop(status)) if (participant_) participant_->write(status);
     cueing::MotionCueingAlgorithm* retired = nullptr;
     while (retired_.pop(retired)) delete retired;
     SessionSample sample;
@@ -411,7 +415,7 @@ void CueingServer::io_loop_once() {
     recorder_->tick(monotonic_ns());
     for (const auto& text : recorder_->take_log()) std::fprintf(stderr, "otolith: %s\n", text.c_str());
     if (io_done_.load() && loop_done_.load()) {
-      while (commands_.pop(command)) participant_->write(command);  // the final neutral one first
+      while (commands_.pop(command)) if (participant_) participant_->write(command);  // the final neutral one first
       while (session_samples_.pop(sample)) recorder_->record(sample, monotonic_ns());
       recorder_->close();
       recorder_->wait_idle();

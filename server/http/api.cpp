@@ -45,6 +45,10 @@ Response text_response(unsigned status, std::string body, const char* type, cons
   res.prepare_payload();
   return res;
 }
+// JSON text that cannot throw on user bytes: a string that is not UTF-8 (a path, a field name)
+// has its bad bytes replaced by U+FFFD instead of dump() throwing type_error 316 out of handle().
+
+
 Response json_response(unsigned status, const json& body, const Request& req) {
   return text_response(status, json_text(body), "application/json", req);
 }

@@ -357,17 +357,11 @@ HttpServer::HttpServer(CueingServer& server, const std::string& listen)
                              " is reachable from the network: set http.token (or http.allow_unauthenticated: true)");
   impl_->max_connections = static_cast<std::size_t>(std::max(1, settings.max_connections));
   impl_->max_ws = static_cast<std::size_t>(std::max(0, settings.max_websocket_clients));
-  const auto colon = listen.rfind(':');
-  if (colon == std::string::npos) throw std::runtime_error("http: bad listen address '" + listen + "': expected HOST:PORT");
-  std::string host = listen.substr(0, colon);
-  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
-  const std::string port_text = listen.substr(colon + 1);
-  unsigned long port = 0;
-  const bool digits = !port_text.empty() && port_text.size() <= 5 &&
-                      std::all_of(port_text.begin(), port_text.end(), [](char c) { return c >= '0' && c <= '9'; });
-  if (digits) port = std::stoul(port_text);
-  if (!digits || port == 0 || port > 65535)
-    throw std::runtime_error("http: bad listen address '" + listen + "': the port must be 1..65535");
+  ListenAddress parsed;  // validated at config load and by `serve --http`; checked again here
+  if (const std::string why = parse_listen_address(listen, parsed); !why.empty() || listen.empty())
+    throw std::runtime_error("http: bad listen address '" + listen + "': " + (why.empty() ? "empty" : why));
+  const std::string& host = parsed.host;
+  const unsigned short port = parsed.port;
   beast::error_code ec;
   const auto address = net::ip::make_address(host == "localhost" ? "127.0.0.1" : host, ec);
   if (ec) throw std::runtime_error("http: bad listen address '" + listen + "': " + ec.message());

@@ -18,6 +18,7 @@
 #include <sstream>
 
 #include "dds_harness.hpp"
+#include "http_client.hpp"
 
 using namespace otolith;
 using namespace otolith::testing;
@@ -32,22 +33,7 @@ using nlohmann::json;
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 
-std::string get(int port, const std::string& target) {
-  net::io_context ioc;
-  tcp::resolver resolver(ioc);
-  beast::tcp_stream stream(ioc);
-  stream.expires_after(std::chrono::seconds(10));
-  stream.connect(resolver.resolve("127.0.0.1", std::to_string(port)));
-  http::request<http::string_body> req{http::verb::get, target, 11};
-  req.set(http::field::host, "127.0.0.1");
-  http::write(stream, req);
-  beast::flat_buffer buffer;
-  http::response<http::string_body> res;
-  beast::error_code ec;
-  http::read(stream, buffer, res, ec);
-  return res.body();
-}
-json get_json(int port, const std::string& target) { return json::parse(get(port, target), nullptr, false); }
+json get_json(int port, const std::string& target) { return otolith::testing::get(port, target).js(); }
 bool answers(int port) {
   try {
     return get_json(port, "/api/status").is_object();
@@ -163,7 +149,7 @@ TEST(InputIntegrity, ACorruptedSequenceNumberCostsOneSampleAndTheServerStaysActi
   const json input = get_json(port, "/api/status")["input"];
   EXPECT_EQ(input["sequence_jumps"], 2) << input.dump();
   EXPECT_EQ(input["stale_sequence"], 0) << input.dump();
-  EXPECT_EQ(metric(get(port, "/metrics"), "otolith_input_samples_total{outcome=\"sequence_jump\"}"), 2u);
+  EXPECT_EQ(metric(otolith::testing::get(port, "/metrics").body, "otolith_input_samples_total{outcome=\"sequence_jump\"}"), 2u);
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(40.0), 0) << server.log();
 }
@@ -209,7 +195,7 @@ TEST(InputIntegrity, ReplayedOldSamplesAreRefused) {
   }
   const json input = get_json(port, "/api/status")["input"];
   EXPECT_GE(input["stale_sequence"].get<int>(), 190) << input.dump();
-  EXPECT_GE(metric(get(port, "/metrics"), "otolith_input_samples_total{outcome=\"stale_sequence\"}"), 190u);
+  EXPECT_GE(metric(otolith::testing::get(port, "/metrics").body, "otolith_input_samples_total{outcome=\"stale_sequence\"}"), 190u);
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(40.0), 0) << server.log();
 }
@@ -245,7 +231,7 @@ TEST(InputIntegrity, ASecondPublisherIsIgnoredAndShownUntilTheFirstStopsThenFoll
   EXPECT_GE(input["foreign_samples"].get<int>(), 150) << input.dump();
   ASSERT_TRUE(input["publisher"].is_string() && input["last_foreign_publisher"].is_string()) << input.dump();
   EXPECT_NE(input["publisher"], input["last_foreign_publisher"]);
-  EXPECT_GE(metric(get(port, "/metrics"), "otolith_input_samples_total{outcome=\"foreign_publisher\"}"), 150u);
+  EXPECT_GE(metric(otolith::testing::get(port, "/metrics").body, "otolith_input_samples_total{outcome=\"foreign_publisher\"}"), 150u);
   EXPECT_NE(server.log().find("another publisher"), std::string::npos) << server.log();
 
   // WHEN the first vehicle stops: after the input timeout the second is followed
@@ -314,7 +300,7 @@ TEST(Sessions, ASessionSurvivesKill9AndIsListedAgainAfterARestart) {
   EXPECT_TRUE(s["truncated_reason"].is_string());
   EXPECT_GE(s["rows"].get<std::size_t>(), rows_at_kill);
   EXPECT_TRUE(s["metrics"].is_object());
-  const std::string csv = get(port, "/api/sessions/" + s["id"].get<std::string>() + "/samples.csv");
+  const std::string csv = otolith::testing::get(port, "/api/sessions/" + s["id"].get<std::string>() + "/samples.csv").body;
   ASSERT_FALSE(csv.empty());
   EXPECT_EQ(csv.back(), '\n');
   EXPECT_EQ(lines(csv) - 1, s["rows"].get<std::size_t>());
