@@ -26,6 +26,10 @@ loop:
                             # CAP_IPC_LOCK or a large enough RLIMIT_MEMLOCK, else a warning)
   cpu: -1                   # pin the control loop to this CPU (-1: no pinning). A rig: a core kept free of
                             # other work (e.g. isolcpus), not CPU 0
+  phase_lock_to_input: false  # slew the loop's tick phase (at most 2 % of a period per tick) so that it
+                            # computes 0.1 ms after the newest sample arrives: input-to-command latency
+                            # is then one DDS hop plus 0.1 ms, not up to one input period more. For a
+                            # vehicle publishing at a fixed rate that is a multiple of loop.rate_hz.
 
 engage:
   auto_engage: true         # engage by itself when fresh input arrives; false: wait for an operator

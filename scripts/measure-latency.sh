@@ -2,25 +2,27 @@
 # Measures a running `otolith serve` from outside with build/otolith_latency_probe (1 kHz input over
 # DDS, input-to-command latency and tick period percentiles as JSON), idle or under an attack, in a
 # private network namespace of its own (loopback only). A benchmark, not a test: it asserts nothing.
-#   scripts/measure-latency.sh [--loop-rate HZ] [--priority N] [--cpu N] [--attack none|http|sighup|switch|ws] [--duration S]
+#   scripts/measure-latency.sh [--loop-rate HZ] [--priority N] [--cpu N] [--phase-lock] [--attack none|http|sighup|switch|ws] [--duration S]
 # Needs root (or user namespaces) for the namespace; SCHED_FIFO needs CAP_SYS_NICE.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${OTOLITH_BUILD_DIR:-$root/build}"
-loop_rate=100 priority=0 cpu=-1 attack=none duration=20
+loop_rate=100 priority=0 cpu=-1 attack=none duration=20 phase_lock=false
 while (($#)); do
   case "$1" in
     --loop-rate) loop_rate="$2"; shift 2 ;;
     --priority) priority="$2"; shift 2 ;;
     --cpu) cpu="$2"; shift 2 ;;
+    --phase-lock) phase_lock=true; shift ;;
     --attack) attack="$2"; shift 2 ;;
     --duration) duration="$2"; shift 2 ;;
-    *) echo "usage: $0 [--loop-rate HZ] [--priority N] [--cpu N] [--attack none|http|sighup|switch|ws] [--duration S]" >&2; exit 2 ;;
+    *) echo "usage: $0 [--loop-rate HZ] [--priority N] [--cpu N] [--phase-lock] [--attack none|http|sighup|switch|ws] [--duration S]" >&2; exit 2 ;;
   esac
 done
 if [[ -z "${OTOLITH_IN_NETNS:-}" ]]; then
   exec unshare -n env OTOLITH_IN_NETNS=1 bash -c 'ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec "$@"' \
-    bash "$0" --loop-rate "$loop_rate" --priority "$priority" --cpu "$cpu" --attack "$attack" --duration "$duration"
+    bash "$0" --loop-rate "$loop_rate" --priority "$priority" --cpu "$cpu" --attack "$attack" --duration "$duration" \
+    $([[ $phase_lock == true ]] && echo --phase-lock)
 fi
 work="$(mktemp -d)"
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
@@ -35,6 +37,7 @@ loop:
   realtime_priority: $priority
   lock_memory: $([[ $priority -gt 0 ]] && echo true || echo false)
   cpu: $cpu
+  phase_lock_to_input: $phase_lock
 engage:
   engage_time_s: 0.5
 http:

@@ -140,6 +140,18 @@ void CueingServer::wait() {
 // DDS listener thread: wait-free, no allocation (the gate is plain state; the log line is a
 // fixed-size buffer in a queue of its own).
 void CueingServer::on_vehicle_sample(const VehicleMessage& message, PublicationId publication) {
+  // With a real-time loop, the middleware's thread that delivers the input runs just below the I/O
+  // thread (Fast DDS 2.9 has no setting for it): a busy machine would otherwise age every sample.
+  thread_local bool prioritised = false;
+  if (!prioritised) {
+    prioritised = true;
+    if (config_.loop.realtime_priority > 2) {
+      sched_param p{};
+      p.sched_priority = config_.loop.realtime_priority - 2;
+      if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) != 0)
+        input_log("warning: cannot set SCHED_FIFO priority %d for the DDS input thread", p.sched_priority);
+    }
+  }
   const std::int64_t now = monotonic_ns();
   const std::uint64_t takeovers = gate_.takeovers();
   const GateVerdict verdict = gate_.check(message, publication, now);
@@ -194,6 +206,8 @@ void CueingServer::control_loop() {
   const auto period_ns = static_cast<std::int64_t>(std::llround(dt * 1e9));
   const auto timeout_ns = static_cast<std::int64_t>(config_.loop.input_timeout_s * 1e9);
   const std::int64_t park_timeout_ns = static_cast<std::int64_t>(config_.loop.park_timeout_s * 1e9);
+  const bool phase_lock = config_.loop.phase_lock_to_input;
+  constexpr std::int64_t kPhaseTarget_ns = 100'000;  // wake 0.1 ms after the sample arrived
 
   ReceivedSample latest;
   bool have_input = false;
@@ -252,6 +266,13 @@ void CueingServer::control_loop() {
 
     if (input_.read(latest)) have_input = true;
     const std::int64_t age_ns = have_input ? start - latest.receive_ns : -1;
+    if (phase_lock && have_input && age_ns >= 0 && age_ns <= timeout_ns) {
+      // Phase lock to the input: move the next deadline a little towards `kPhaseTarget` after the
+      // newest sample's arrival, so the loop computes right after fresh input arrives instead of up
+      // to one input period later. Bounded slew: the period changes by at most 2 % per tick.
+      const std::int64_t error = age_ns - kPhaseTarget_ns;
+      next -= std::clamp(error / 8, -period_ns / 50, period_ns / 50);
+    }
     const bool fresh = have_input && age_ns <= timeout_ns && !shutting_down;
 
     const cueing::EngineOutput* stepped = nullptr;

@@ -342,7 +342,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
 
   const YAML::Node loop = root["loop"];
   if (r.section(loop, "loop", {"rate_hz", "input_timeout_ms", "park_timeout_s", "status_divider",
-                               "realtime_priority", "lock_memory", "cpu"})) {
+                               "realtime_priority", "lock_memory", "cpu",
+                               "phase_lock_to_input"})) {
     c.loop.rate_hz = r.number(loop, "loop", "rate_hz", c.loop.rate_hz, 10.0, 2000.0, "Hz");
     c.loop.input_timeout_s =
         1e-3 * r.number(loop, "loop", "input_timeout_ms", c.loop.input_timeout_s * 1e3, 1.0, 10000.0, "ms");
@@ -351,6 +352,7 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     c.loop.realtime_priority = r.integer(loop, "loop", "realtime_priority", c.loop.realtime_priority, 0, 99);
     c.loop.lock_memory = r.boolean(loop, "loop", "lock_memory", c.loop.lock_memory);
     c.loop.cpu = r.integer(loop, "loop", "cpu", c.loop.cpu, -1, 1023);
+    c.loop.phase_lock_to_input = r.boolean(loop, "loop", "phase_lock_to_input", c.loop.phase_lock_to_input);
   }
   c.context.sample_time_s = 1.0 / c.loop.rate_hz;
 

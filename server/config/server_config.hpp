@@ -42,6 +42,7 @@ struct LoopSettings {
   int realtime_priority = 0;        ///< SCHED_FIFO priority of the loop thread; 0 = normal
   bool lock_memory = false;         ///< mlockall(MCL_CURRENT | MCL_FUTURE) at start
   int cpu = -1;                     ///< CPU the loop thread is pinned to; -1 = none
+  bool phase_lock_to_input = false; ///< slew the tick phase to just after the input's arrival
 };
 
 struct HttpSettings {

@@ -50,10 +50,11 @@ int main(int argc, char** argv) {
     }
   }
   s.participant_name = "otolith-latency-probe";
-  server::DdsParticipant participant(s);
+  // Declared before the participant, whose listener uses them until it is destroyed.
   std::mutex m;
   std::vector<std::int64_t> receive_ns, command_stamp_ns, source_stamp_ns;
   std::vector<int> modes;
+  server::DdsParticipant participant(s);
   participant.subscribe_platform_command("otolith/platform_command", [&](const server::CommandMessage& c) {
     const std::int64_t now = server::monotonic_ns();
     std::lock_guard<std::mutex> lock(m);
