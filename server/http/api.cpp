@@ -193,22 +193,6 @@ json session_json(const CueingServer::SessionInfo& s) {
 
 std::string json_text(const json& value) { return value.dump(-1, ' ', false, json::error_handler_t::replace); }
 
-std::string printable(const std::string& text) {
-  std::string out;
-  out.reserve(text.size());
-  for (const char ch : text) {
-    const auto c = static_cast<unsigned char>(ch);
-    if (c >= 0x20 && c < 0x7f && c != '\\') {
-      out.push_back(ch);
-    } else {
-      char hex[8];
-      std::snprintf(hex, sizeof hex, "\\x%02x", c);
-      out += hex;
-    }
-  }
-  return out;
-}
-
 bool bearer_matches(const std::string& authorization, const std::string& token) {
   const auto space = authorization.find(' ');
   if (space == std::string::npos || lower(authorization.substr(0, space)) != "bearer" || token.empty()) return false;

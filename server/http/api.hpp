@@ -30,8 +30,6 @@ std::optional<Response> admission(const HttpSettings& settings, const std::strin
 /// JSON text that never throws: invalid UTF-8 (user bytes) becomes U+FFFD. Every response body and
 /// stream frame is serialised with it.
 std::string json_text(const nlohmann::json& value);
-/// `text` with control bytes and non-ASCII escaped (\xNN), for log lines.
-std::string printable(const std::string& text);
 /// "Bearer <token>" with a case-insensitive scheme, compared in constant time for the token.
 bool bearer_matches(const std::string& authorization, const std::string& token);
 Response error_response(unsigned status, const std::string& message, unsigned version, bool keep_alive,

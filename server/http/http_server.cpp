@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "server/app/cueing_server.hpp"
+#include "controllers/core/text_input.hpp"
 #include "server/http/api.hpp"
 
 namespace otolith::server {
@@ -80,7 +81,7 @@ struct HttpServer::Impl {
   void caught(const char* where, const char* what) {
     exceptions.fetch_add(1, std::memory_order_relaxed);
     std::fprintf(stderr, "otolith http: %s: %s (caught; the server continues)\n", where,
-                 api::printable(what).c_str());
+                 otolith::printable(what).c_str());
   }
 };
 

@@ -88,6 +88,9 @@ describe('dashboard in a real browser', { skip, timeout: 115000 }, () => {
     let allowed = expectedRejections;
     return consoleErrors.filter((e) => {
       if (allowed > 0 && /status of 400/.test(e.text) && /\/api\/config/.test(e.url)) { allowed--; return false; }
+      // A switch within a second of the previous one is answered 429 and the page sends it again
+      // (the browser logs the 429 itself); the round-trip assertions check that it then went through.
+      if (/status of 429/.test(e.text) && /\/api\/(config|algorithm)$/.test(e.url)) return false;
       return true;
     });
   }

@@ -2,6 +2,8 @@
 // bytes, and the http section's new fields (the real server is tested in http_hardening_test).
 #include <gtest/gtest.h>
 
+#include "controllers/core/text_input.hpp"
+
 #include <unistd.h>
 
 #include <fstream>
@@ -97,7 +99,7 @@ TEST(HttpSecurity, JsonTextOfInvalidUtf8NeverThrows) {
   std::string text;
   EXPECT_NO_THROW(text = api::json_text(j));
   EXPECT_FALSE(nlohmann::json::parse(text, nullptr, false).is_discarded()) << text;
-  EXPECT_EQ(api::printable("a\x1b[2J\xff"), "a\\x1b[2J\\xff");
+  EXPECT_EQ(otolith::printable("a\x1b[2J\xff"), "a\\x1b[2J\\xff");
 }
 
 TEST(HttpSecurity, TheNewHttpFieldsAreValidated) {

@@ -51,10 +51,18 @@
       init.body = JSON.stringify(body);
     }
     let response;
-    try {
-      response = await fetch(path, init);
-    } catch (e) {
-      return { ok: false, status: 0, body: { error: 'server unreachable (' + e.message + ')' } };
+    // 429: an algorithm switch is blending or has just happened (one at a time); the request
+    // changed nothing, so it is sent again after Retry-After, a few times at most.
+    for (let attempt = 0; ; attempt++) {
+      try {
+        response = await fetch(path, init);
+      } catch (e) {
+        return { ok: false, status: 0, body: { error: 'server unreachable (' + e.message + ')' } };
+      }
+      if (response.status !== 429 || method === 'GET' || attempt >= 4) break;
+      const wait = Math.min(5, Math.max(0.2, Number(response.headers.get('Retry-After')) || 1));
+      await response.text().catch(() => '');
+      await new Promise((resolve) => setTimeout(resolve, wait * 1000));
     }
     let parsed = null;
     const text = await response.text().catch(() => '');
