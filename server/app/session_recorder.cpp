@@ -66,11 +66,7 @@ json sidecar_json(const SessionInfo& s) {
   j["truncated_reason"] = s.truncated_reason;
   j["recovered"] = s.recovered;
   j["complete"] = true;
-  for (std::size_t c = 0; c < 6; ++c)
-    j["metrics"][evaluation::kChannelNames[c]] = {{"rmse", s.metrics[c].rmse},
-                                                  {"correlation", s.metrics[c].correlation},
-                                                  {"delay_s", s.metrics[c].delay_s},
-                                                  {"scale", s.metrics[c].scale}};
+  j["metrics"] = session_metrics_json(s.metrics);
   return j;
 }
 
@@ -168,6 +164,16 @@ std::uint64_t trim_partial_row(const std::string& path) {
   return keep;
 }
 }  // namespace
+
+nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics) {
+  nlohmann::json j;
+  for (std::size_t c = 0; c < 6; ++c)
+    j[evaluation::kChannelNames[c]] = {{"rmse", metrics[c].rmse},
+                                       {"correlation", metrics[c].correlation},
+                                       {"delay_s", metrics[c].delay_s},
+                                       {"scale", metrics[c].scale}};
+  return j;
+}
 
 std::string session_sidecar_path(const std::string& csv_path) {
   fs::path p(csv_path);

@@ -26,6 +26,8 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "controllers/evaluation/metrics.hpp"
 #include "server/app/telemetry.hpp"
 
@@ -48,6 +50,9 @@ struct SessionInfo {
   bool recovered = false;           ///< listed again from its CSV after an unclean stop
   std::array<evaluation::ChannelMetrics, 6> metrics{};
 };
+
+/// The §7 metrics of a session's six felt channels as JSON (the sidecar and GET /api/sessions).
+nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics);
 
 struct SessionRecorderSettings {
   std::string dir;

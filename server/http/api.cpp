@@ -181,12 +181,7 @@ json session_json(const CueingServer::SessionInfo& s) {
   if (s.truncated) j["truncated_reason"] = s.truncated_reason;
   j["rows"] = s.rows;
   j["recovered"] = s.recovered;
-  if (!s.open)
-    for (std::size_t c = 0; c < 6; ++c)
-      j["metrics"][evaluation::kChannelNames[c]] = {{"rmse", s.metrics[c].rmse},
-                                                    {"correlation", s.metrics[c].correlation},
-                                                    {"delay_s", s.metrics[c].delay_s},
-                                                    {"scale", s.metrics[c].scale}};
+  if (!s.open) j["metrics"] = session_metrics_json(s.metrics);
   return j;
 }
 }  // namespace
