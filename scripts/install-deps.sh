@@ -12,6 +12,7 @@ runtime_and_build=(
   libeigen3-dev libyaml-cpp-dev libboost-dev nlohmann-json3-dev
   libslicot-dev liblapack-dev libblas-dev gfortran
   libsystemd-dev
+  coinor-libipopt-dev libnlopt-cxx-dev
   nodejs
 )
 test_only=(

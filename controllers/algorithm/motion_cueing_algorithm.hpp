@@ -53,6 +53,13 @@ class MotionCueingAlgorithm {
   /// One step of dt seconds (the configured sample time): the requested platform state at the end
   /// of the step. Real-time safe. kError when no valid command can be given.
   virtual StepResult update(const CueInput& input, double dt, PlatformState& command) = 0;
+
+  /// Offline evaluation only (`otolith eval`; `serve` never calls it): the whole drive known in
+  /// advance, as the un-faded inputs at the vehicle driver's head, one per loop tick from the
+  /// first tick of the run (drive[k] is what tick k is given once ACTIVE). Algorithms that plan
+  /// with the future (the oracle; the MPC's `preview` reference) use it, the rest ignore it.
+  /// Called after configure() and before the first activate().
+  virtual void set_known_drive(std::shared_ptr<const std::vector<CueInput>> drive) { (void)drive; }
 };
 
 /// The names of the algorithms this build knows, in a stable order.

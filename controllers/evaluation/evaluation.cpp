@@ -19,6 +19,18 @@ double excess(const vestibular::Sensation& s, std::size_t c) {
 }
 }  // namespace
 
+double felt_score(const std::vector<SampleRecord>& samples, const vestibular::VestibularParameters& p) {
+  if (samples.empty()) return 0.0;
+  double sum = 0.0;
+  for (const SampleRecord& r : samples)
+    for (std::size_t c = 0; c < 6; ++c) {
+      const double threshold = c < 3 ? p.otolith[c].threshold_m_s2 : p.canal[c - 3].threshold_rad_s;
+      const double e = (channel(r.felt_platform, c) - channel(r.felt_vehicle, c)) / threshold;
+      sum += e * e;
+    }
+  return std::sqrt(sum / (6.0 * static_cast<double>(samples.size())));
+}
+
 bool is_false_cue(double felt_vehicle, double felt_platform) {
   const bool platform_felt = std::abs(felt_platform) > kFelt;
   const bool vehicle_felt = std::abs(felt_vehicle) > kFelt;
@@ -32,6 +44,12 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
   AlgorithmEvaluation result;
   result.algorithm = std::string(configured_algorithm->name());
   const double dt = settings.context.sample_time_s;
+  {
+    auto drive = std::make_shared<std::vector<cueing::CueInput>>();
+    drive->reserve(motion.size());
+    for (const VehicleSample& s : motion) drive->push_back(cueing::vehicle_at_head(s, settings.engine.vehicle_head_offset_m));
+    configured_algorithm->set_known_drive(std::move(drive));
+  }
   cueing::CueingEngine engine(settings.context, settings.engine, std::move(configured_algorithm));
   PerceptionMonitor linear(settings.context.vestibular, dt, settings.simulator_head_offset_m, false);
   PerceptionMonitor thresholded(settings.context.vestibular, dt, settings.simulator_head_offset_m, true);
@@ -81,6 +99,7 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
     }
     result.channels[c] = channel_metrics(v, p, dt);
   }
+  result.felt_score = felt_score(result.samples, settings.context.vestibular);
   result.step_time_median_us = percentile(step_us, 0.5);
   result.step_time_p99_us = percentile(step_us, 0.99);
   result.step_time_max_us = step_us.empty() ? 0.0 : percentile(step_us, 1.0);

@@ -39,6 +39,7 @@ struct AlgorithmEvaluation {
   int violations = 0;                  ///< samples with any commanded quantity beyond its limit
   int false_cues = 0;                  ///< samples with a false cue on any channel (thresholded model)
   std::array<int, 6> channel_false_cues{};
+  double felt_score = 0.0;             ///< √(mean over samples and channels of (e/threshold)²), interfaces.md §4
   int limiter_active_samples = 0;      ///< samples where the safety limiter changed the request
   double step_time_median_us = 0.0, step_time_p99_us = 0.0, step_time_max_us = 0.0;
   std::vector<SampleRecord> samples;
@@ -48,6 +49,10 @@ struct AlgorithmEvaluation {
 AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
                              std::unique_ptr<cueing::MotionCueingAlgorithm> configured_algorithm,
                              const EvaluationSettings& settings);
+
+/// The felt score (interfaces.md §4) of these samples: √(mean over samples and the six channels of
+/// ((felt platform − felt vehicle) / threshold)²), thresholds of the vestibular parameters.
+double felt_score(const std::vector<SampleRecord>& samples, const vestibular::VestibularParameters& parameters);
 
 /// Whether a platform sensation is a false cue against the vehicle's, given each one's excess over
 /// the perception threshold (thresholded model): perceived on the platform but not in the car, or

@@ -94,11 +94,10 @@ const char* CueingEngine::watch_oscillation(const PlatformState& command) {
   return reason;
 }
 
-CueInput CueingEngine::at_head(const VehicleSample& sample) const {
+CueInput vehicle_at_head(const VehicleSample& sample, const Vec3& head_offset_m) {
   CueInput in = sample;
-  in.specific_force =
-      frames::transfer_specific_force(sample.specific_force, sample.angular_velocity,
-                                      sample.angular_acceleration, settings_.vehicle_head_offset_m);
+  in.specific_force = frames::transfer_specific_force(sample.specific_force, sample.angular_velocity,
+                                                      sample.angular_acceleration, head_offset_m);
   return in;
 }
 
@@ -160,7 +159,7 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
   if (park) hold_parked_ = true;
 
   // Transitions at the cycle boundary.
-  if (input != nullptr) output_.vehicle_at_head = at_head(*input);
+  if (input != nullptr) output_.vehicle_at_head = vehicle_at_head(*input, settings_.vehicle_head_offset_m);
   const bool may_engage = fresh && !hold_parked_ && (settings_.auto_engage || engage);
   switch (output_.mode) {
     case CueingMode::kParked:

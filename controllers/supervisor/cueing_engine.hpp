@@ -48,6 +48,9 @@ struct EngineOutput {
   CueInput algorithm_input;       ///< what the algorithm was given (vehicle_at_head, faded)
 };
 
+/// The vehicle sample moved to the vehicle driver's head (what the engine gives its algorithm).
+CueInput vehicle_at_head(const VehicleSample& sample, const Vec3& head_offset_m);
+
 class CueingEngine {
  public:
   CueingEngine(const CueingContext& context, const EngineSettings& settings,
@@ -94,7 +97,6 @@ class CueingEngine {
   const EngineOutput& output() const { return output_; }
 
  private:
-  CueInput at_head(const VehicleSample& sample) const;
   static CueInput faded(const CueInput& at_head, double fade);
   void enter(CueingMode mode);
   void fault(const char* reason);

@@ -49,6 +49,7 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
                                       {"acceleration", r.workspace.acceleration[i]}};
     }
     a["violations"] = r.violations;
+    a["felt_score"] = r.felt_score;
     a["false_cues"] = r.false_cues;
     a["step_time_us"] = {{"median", r.step_time_median_us}, {"p99", r.step_time_p99_us}, {"max", r.step_time_max_us}};
     a["limiter_active_samples"] = r.limiter_active_samples;
