@@ -1,41 +1,109 @@
 #include "controllers/evaluation/evaluation.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <stdexcept>
 
 namespace otolith::evaluation {
 namespace {
-// A signal is perceived when its mechanical response exceeds the threshold (the dead zone's output
-// is nonzero); the adaptation stage's slowly decaying tail afterwards is not a new perception.
-constexpr double kFelt = 1e-12;
-
 double channel(const vestibular::Sensation& s, std::size_t c) {
   return c < 3 ? s.specific_force(static_cast<Eigen::Index>(c))
                : s.angular_velocity(static_cast<Eigen::Index>(c - 3));
 }
-double excess(const vestibular::Sensation& s, std::size_t c) {
-  return c < 3 ? s.specific_force_excess(static_cast<Eigen::Index>(c))
-               : s.angular_velocity_excess(static_cast<Eigen::Index>(c - 3));
-}
 }  // namespace
 
-double felt_score(const std::vector<SampleRecord>& samples, const vestibular::VestibularParameters& p) {
-  if (samples.empty()) return 0.0;
-  double sum = 0.0;
-  for (const SampleRecord& r : samples)
-    for (std::size_t c = 0; c < 6; ++c) {
-      const double threshold = c < 3 ? p.otolith[c].threshold_m_s2 : p.canal[c - 3].threshold_rad_s;
-      const double e = (channel(r.felt_platform, c) - channel(r.felt_vehicle, c)) / threshold;
-      sum += e * e;
-    }
-  return std::sqrt(sum / (6.0 * static_cast<double>(samples.size())));
+const char* window_name(MetricsWindow window) {
+  switch (window) {
+    case MetricsWindow::kActive: return "active";
+    case MetricsWindow::kAll: return "all";
+  }
+  return "?";
 }
 
-bool is_false_cue(double felt_vehicle, double felt_platform) {
-  const bool platform_felt = std::abs(felt_platform) > kFelt;
-  const bool vehicle_felt = std::abs(felt_vehicle) > kFelt;
+double channel_threshold(const vestibular::VestibularParameters& p, std::size_t c) {
+  return c < 3 ? p.otolith[c].threshold_m_s2 : p.canal[c - 3].threshold_rad_s;
+}
+
+double felt_score(const std::vector<SampleRecord>& samples, const vestibular::VestibularParameters& p) {
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (const SampleRecord& r : samples) {
+    if (!r.in_window) continue;
+    ++n;
+    for (std::size_t c = 0; c < 6; ++c) {
+      const double e = (channel(r.felt_platform, c) - channel(r.felt_vehicle, c)) / channel_threshold(p, c);
+      sum += e * e;
+    }
+  }
+  return n == 0 ? 0.0 : std::sqrt(sum / (6.0 * static_cast<double>(n)));
+}
+
+double felt_score(const std::array<std::vector<double>, 6>& vehicle, const std::array<std::vector<double>, 6>& platform,
+                  const vestibular::VestibularParameters& p) {
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (std::size_t c = 0; c < 6; ++c) {
+    if (vehicle[c].size() != platform[c].size() || vehicle[c].size() != vehicle[0].size())
+      throw std::invalid_argument("felt_score: series of different lengths");
+    for (std::size_t k = 0; k < vehicle[c].size(); ++k) {
+      const double e = (platform[c][k] - vehicle[c][k]) / channel_threshold(p, c);
+      sum += e * e;
+    }
+    n += vehicle[c].size();
+  }
+  return n == 0 ? 0.0 : std::sqrt(sum / static_cast<double>(n));
+}
+
+bool is_false_cue(double felt_vehicle, double felt_platform, double threshold) {
+  const bool platform_felt = std::abs(felt_platform) > threshold;
+  const bool vehicle_felt = std::abs(felt_vehicle) > threshold;
   if (!platform_felt) return false;
   return !vehicle_felt || (felt_vehicle > 0) != (felt_platform > 0);
+}
+
+FalseCueCount count_false_cues(const std::vector<SampleRecord>& samples, const vestibular::VestibularParameters& p) {
+  FalseCueCount count;
+  for (const SampleRecord& r : samples) {
+    if (!r.in_window) continue;
+    bool any = false;
+    for (std::size_t c = 0; c < 6; ++c) {
+      if (is_false_cue(channel(r.felt_vehicle, c), channel(r.felt_platform, c), channel_threshold(p, c))) {
+        ++count.by_channel[c];
+        any = true;
+      }
+    }
+    count.samples += any ? 1 : 0;
+  }
+  return count;
+}
+
+std::optional<double> gap_closed(double score, double classical_score, double oracle_score) {
+  if (!std::isfinite(score) || !std::isfinite(classical_score) || !std::isfinite(oracle_score)) return std::nullopt;
+  const double gap = classical_score - oracle_score;
+  // Equal references (within rounding of the scores themselves): there is no gap to close.
+  if (std::abs(gap) <= 1e-12 * std::max(std::abs(classical_score), std::abs(oracle_score))) return std::nullopt;
+  return (classical_score - score) / gap;
+}
+
+std::optional<GapReference> assign_gap_closed(std::vector<AlgorithmEvaluation>& results,
+                                              std::optional<double> classical_reference_score) {
+  const AlgorithmEvaluation* oracle = nullptr;
+  const AlgorithmEvaluation* classical = nullptr;
+  for (const auto& r : results) {
+    if (r.algorithm == "oracle" && oracle == nullptr) oracle = &r;
+    if (r.algorithm == "classical" && classical == nullptr) classical = &r;
+  }
+  if (oracle == nullptr) return std::nullopt;
+  GapReference ref;
+  ref.oracle_felt_score = oracle->felt_score;
+  ref.classical_is_a_result = classical != nullptr;
+  if (classical != nullptr) ref.classical_felt_score = classical->felt_score;
+  else if (classical_reference_score) ref.classical_felt_score = *classical_reference_score;
+  else return std::nullopt;
+  for (auto& r : results)
+    r.gap_closed = &r == oracle ? std::nullopt : gap_closed(r.felt_score, ref.classical_felt_score, ref.oracle_felt_score);
+  return ref;
 }
 
 AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
@@ -43,6 +111,7 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
                              const EvaluationSettings& settings) {
   AlgorithmEvaluation result;
   result.algorithm = std::string(configured_algorithm->name());
+  result.window = settings.window;
   const double dt = settings.context.sample_time_s;
   {
     auto drive = std::make_shared<std::vector<cueing::CueInput>>();
@@ -52,35 +121,36 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
   }
   cueing::CueingEngine engine(settings.context, settings.engine, std::move(configured_algorithm));
   PerceptionMonitor linear(settings.context.vestibular, dt, settings.simulator_head_offset_m, false);
-  PerceptionMonitor thresholded(settings.context.vestibular, dt, settings.simulator_head_offset_m, true);
+
+  // The platform's state at t_0 (before the first tick: the engine's initial, neutral state); after
+  // tick k, its state at t_(k+1).
+  PlatformState platform_now = engine.output().command;
+  cueing::CueingMode mode_now = engine.output().mode;
+  bool limiter_now = false;
 
   result.samples.reserve(motion.size());
   std::vector<double> step_us;
   step_us.reserve(motion.size());
   for (const VehicleSample& sample : motion) {
+    // The record of t_k: the vehicle at t_k against the platform at t_k.
+    SampleRecord r;
+    r.t = sample.t;
+    const Felt& felt = linear.step(cueing::vehicle_at_head(sample, settings.engine.vehicle_head_offset_m), platform_now);
+    r.felt_vehicle = felt.vehicle;
+    r.felt_platform = felt.platform;
+    r.command = platform_now;
+    r.mode = mode_now;
+    r.limiter_active = limiter_now;
+    r.in_window = settings.window == MetricsWindow::kAll || mode_now == cueing::CueingMode::kActive;
+    result.samples.push_back(r);
+
     const auto start = std::chrono::steady_clock::now();
     const cueing::EngineOutput& out = engine.step(&sample, true);
     step_us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
+    platform_now = out.command;
+    mode_now = out.mode;
+    limiter_now = out.limiter_active;
 
-    SampleRecord r;
-    r.t = sample.t;
-    const Felt& felt = linear.step(out.vehicle_at_head, out.command);
-    r.felt_vehicle = felt.vehicle;
-    r.felt_platform = felt.platform;
-    r.command = out.command;
-    r.mode = out.mode;
-    r.limiter_active = out.limiter_active;
-    result.samples.push_back(r);
-
-    const Felt& sensed = thresholded.step(out.vehicle_at_head, out.command);
-    bool any_false = false;
-    for (std::size_t c = 0; c < 6; ++c) {
-      if (is_false_cue(excess(sensed.vehicle, c), excess(sensed.platform, c))) {
-        ++result.channel_false_cues[c];
-        any_false = true;
-      }
-    }
-    result.false_cues += any_false ? 1 : 0;
     result.violations += platform::check(out.command, settings.context.limits).has_value() ? 1 : 0;
     result.limiter_active_samples += out.limiter_active ? 1 : 0;
     const platform::Usage u = platform::usage(out.command, settings.context.limits);
@@ -91,14 +161,21 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
     }
   }
 
+  for (const SampleRecord& r : result.samples) result.window_samples += r.in_window ? 1 : 0;
   for (std::size_t c = 0; c < 6; ++c) {
-    std::vector<double> v(result.samples.size()), p(result.samples.size());
-    for (std::size_t k = 0; k < result.samples.size(); ++k) {
-      v[k] = channel(result.samples[k].felt_vehicle, c);
-      p[k] = channel(result.samples[k].felt_platform, c);
+    std::vector<double> v, p;
+    v.reserve(result.window_samples);
+    p.reserve(result.window_samples);
+    for (const SampleRecord& r : result.samples) {
+      if (!r.in_window) continue;
+      v.push_back(channel(r.felt_vehicle, c));
+      p.push_back(channel(r.felt_platform, c));
     }
     result.channels[c] = channel_metrics(v, p, dt);
   }
+  const FalseCueCount cues = count_false_cues(result.samples, settings.context.vestibular);
+  result.false_cues = cues.samples;
+  result.channel_false_cues = cues.by_channel;
   result.felt_score = felt_score(result.samples, settings.context.vestibular);
   result.step_time_median_us = percentile(step_us, 0.5);
   result.step_time_p99_us = percentile(step_us, 0.99);

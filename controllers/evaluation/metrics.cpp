@@ -78,8 +78,10 @@ ChannelMetrics channel_metrics(const std::vector<double>& vehicle, const std::ve
   ChannelMetrics m;
   m.rmse = rmse(vehicle, platform);
   m.correlation = pearson(vehicle, platform);
-  m.delay_s = sample_time_s * cross_correlation_lag(vehicle, platform,
-                                                    static_cast<int>(std::lround(max_lag_s / sample_time_s)));
+  const int max_lag = static_cast<int>(std::lround(max_lag_s / sample_time_s));
+  const int lag = cross_correlation_lag(vehicle, platform, max_lag);
+  m.delay_s = sample_time_s * lag;
+  m.delay_at_window_edge = max_lag > 0 && std::abs(lag) >= max_lag;
   m.scale = least_squares_scale(vehicle, platform);
   return m;
 }

@@ -11,6 +11,10 @@ struct ChannelMetrics {
   double correlation = 0.0;  ///< Pearson, zero lag; 0 when either signal is constant
   double delay_s = 0.0;      ///< lag of the cross-correlation peak within ±max_lag (platform later: > 0)
   double scale = 0.0;        ///< least-squares gain of platform on vehicle: Σvp / Σv²; 0 if v ≡ 0
+  /// The peak sits at the edge of the ±max_lag search window: the true lag is there or beyond, so
+  /// delay_s is not a measurement (reported as null / "n/a"); delay_s then holds the edge, signed.
+  bool delay_at_window_edge = false;
+  bool delay_measured() const { return !delay_at_window_edge; }
 };
 
 double rmse(const std::vector<double>& vehicle, const std::vector<double>& platform);

@@ -66,7 +66,7 @@ json sidecar_json(const SessionInfo& s) {
   j["truncated_reason"] = s.truncated_reason;
   j["recovered"] = s.recovered;
   j["complete"] = true;
-  j["metrics"] = session_metrics_json(s.metrics);
+  j["metrics"] = session_metrics_json(s.metrics, s.felt_score);
   return j;
 }
 
@@ -85,13 +85,16 @@ bool read_sidecar(const std::string& path, SessionInfo& s) {
     s.truncated = j.value("truncated", false);
     s.truncated_reason = j.value("truncated_reason", std::string());
     s.recovered = j.value("recovered", false);
-    if (j.contains("metrics") && j["metrics"].is_object())
+    if (j.contains("metrics") && j["metrics"].is_object()) {
+      s.felt_score = number_or_nan(j["metrics"], "felt_score");
       for (std::size_t c = 0; c < 6; ++c) {
         const auto it = j["metrics"].find(evaluation::kChannelNames[c]);
         if (it == j["metrics"].end() || !it->is_object()) continue;
         s.metrics[c] = {number_or_nan(*it, "rmse"), number_or_nan(*it, "correlation"),
-                        number_or_nan(*it, "delay_s"), number_or_nan(*it, "scale")};
+                        number_or_nan(*it, "delay_s"), number_or_nan(*it, "scale"),
+                        it->value("delay_at_window_edge", false)};
       }
+    }
   } catch (const json::exception&) {
     return false;
   }
@@ -165,15 +168,37 @@ std::uint64_t trim_partial_row(const std::string& path) {
 }
 }  // namespace
 
-nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics) {
+nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics, double felt_score) {
   nlohmann::json j;
+  j["felt_score"] = std::isfinite(felt_score) ? json(felt_score) : json(nullptr);
   for (std::size_t c = 0; c < 6; ++c)
-    j[evaluation::kChannelNames[c]] = {{"rmse", metrics[c].rmse},
-                                       {"correlation", metrics[c].correlation},
-                                       {"delay_s", metrics[c].delay_s},
-                                       {"scale", metrics[c].scale}};
+    j[evaluation::kChannelNames[c]] = {
+        {"rmse", metrics[c].rmse},
+        {"correlation", metrics[c].correlation},
+        {"delay_s", metrics[c].delay_measured() ? json(metrics[c].delay_s) : json(nullptr)},
+        {"scale", metrics[c].scale},
+        {"delay_at_window_edge", metrics[c].delay_at_window_edge}};
   return j;
 }
+
+namespace {
+// The metrics as `otolith eval` computes them (evaluation.hpp): the platform felt of each row
+// commanded in ACTIVE mode against the vehicle felt of the next row.
+void set_session_metrics(SessionInfo& s, const std::array<std::vector<double>, 12>& felt,
+                         const std::vector<unsigned char>& active, const SessionRecorderSettings& settings) {
+  std::array<std::vector<double>, 6> vehicle, platform;
+  for (std::size_t k = 0; k + 1 < active.size(); ++k) {
+    if (!active[k]) continue;
+    for (std::size_t c = 0; c < 6; ++c) {
+      vehicle[c].push_back(felt[c][k + 1]);
+      platform[c].push_back(felt[c + 6][k]);
+    }
+  }
+  for (std::size_t c = 0; c < 6; ++c) s.metrics[c] = evaluation::channel_metrics(vehicle[c], platform[c], settings.sample_time_s);
+  s.felt_score = vehicle[0].empty() ? std::numeric_limits<double>::quiet_NaN()
+                                    : evaluation::felt_score(vehicle, platform, settings.vestibular);
+}
+}  // namespace
 
 std::string session_sidecar_path(const std::string& csv_path) {
   fs::path p(csv_path);
@@ -190,6 +215,7 @@ struct SessionRecorder::Open {
   std::uint64_t committed = 0;  ///< bytes written (always a row boundary)
   std::int64_t last_flush_ns = 0;
   std::array<std::vector<double>, 12> felt;  // for the metrics at the end
+  std::vector<unsigned char> active;         // per row of `felt`: commanded in ACTIVE mode
   double first_t_s = 0.0;
 };
 
@@ -256,6 +282,7 @@ void SessionRecorder::restore() {
       std::string line;
       std::getline(in, line);  // header
       std::array<std::vector<double>, 12> felt;
+      std::vector<unsigned char> active;
       double first_t = 0.0, last_t = 0.0;
       while (std::getline(in, line)) {
         std::stringstream fields(line);
@@ -275,13 +302,14 @@ void SessionRecorder::restore() {
         ++s.rows;
         if (std::find(s.algorithms.begin(), s.algorithms.end(), algorithm) == s.algorithms.end())
           s.algorithms.push_back(algorithm);
-        if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples)
+        if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples) {
           for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
+          active.push_back(mode == "ACTIVE" ? 1 : 0);
+        }
       }
       s.samples = s.rows;
       s.duration_s = last_t - first_t;
-      for (std::size_t c = 0; c < 6; ++c)
-        s.metrics[c] = evaluation::channel_metrics(felt[c], felt[c + 6], settings_.sample_time_s);
+      set_session_metrics(s, felt, active, settings_);
       s.truncated = true;
       s.truncated_reason = kRecoveredReason;
       s.recovered = true;
@@ -448,7 +476,10 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
   s.info.duration_s = sample.t_s - s.first_t_s;
   // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral.
   if (running(sample.mode) && s.felt[0].size() < kMaxMetricSamples)
+  {
     for (int c = 0; c < 12; ++c) s.felt[static_cast<std::size_t>(c)].push_back(sample.felt(c));
+    s.active.push_back(sample.mode == cueing::CueingMode::kActive ? 1 : 0);
+  }
 
   if (!s.failed) {
     char row[1024];
@@ -521,8 +552,7 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
     s.fd = -1;
   }
   s.info.open = false;
-  for (std::size_t c = 0; c < 6; ++c)
-    s.info.metrics[c] = evaluation::channel_metrics(s.felt[c], s.felt[c + 6], settings_.sample_time_s);
+  set_session_metrics(s.info, s.felt, s.active, settings_);
   const std::string sidecar = session_sidecar_path(s.info.csv_path);
   std::string error;
   if (!write_atomically(sidecar, sidecar_json(s.info).dump(2), error))

@@ -26,6 +26,7 @@
 #include <thread>
 #include <vector>
 
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "controllers/evaluation/metrics.hpp"
@@ -48,17 +49,24 @@ struct SessionInfo {
   bool truncated = false, open = false;
   std::string truncated_reason;     ///< why the CSV holds fewer rows than samples, or may
   bool recovered = false;           ///< listed again from its CSV after an unclean stop
+  /// The §7 metrics of the six felt channels and the felt score (interfaces.md §4), as `otolith
+  /// eval` computes them: over the rows commanded in ACTIVE mode, each command against the vehicle
+  /// at the next row (a command is the platform's state one tick later). NaN: no such rows.
   std::array<evaluation::ChannelMetrics, 6> metrics{};
+  double felt_score = std::numeric_limits<double>::quiet_NaN();
 };
 
-/// The §7 metrics of a session's six felt channels as JSON (the sidecar and GET /api/sessions).
-nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics);
+/// The §7 metrics of a session's six felt channels as JSON (the sidecar and GET /api/sessions):
+/// {"felt_score": …, "f_x": {"rmse", "correlation", "delay_s" (null at the ±1 s edge), "scale",
+/// "delay_at_window_edge"}, …}.
+nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics, double felt_score);
 
 struct SessionRecorderSettings {
   std::string dir;
   std::uint64_t max_session_bytes = 200'000'000;   ///< a session's CSV stops growing beyond this
   std::uint64_t max_total_bytes = 2'000'000'000;   ///< all sessions: the oldest are deleted beyond
   double sample_time_s = 0.01;                     ///< loop period (for the metrics)
+  vestibular::VestibularParameters vestibular = vestibular::reid_nahon_parameters();  ///< thresholds of the felt score
   std::int64_t flush_interval_ns = 1'000'000'000;  ///< rows reach the file at least this often
 };
 

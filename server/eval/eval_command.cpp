@@ -2,6 +2,7 @@
 
 #include <iostream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include <unistd.h>
@@ -123,6 +124,7 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
       {"--csv", true, "recorded vehicle motion (interfaces.md §3), resampled to the loop rate"},
       {"--algorithm", true, "algorithm(s) to compare, comma-separated; NAME:param=value[:...] overrides parameters (vectors as a/b/c)"},
       {"--config", true, "configuration file (default: " + default_config + ")"},
+      {"--window", true, "samples the signal metrics, felt score and false cues cover: active (default: the ACTIVE part, without the engage fade) or all"},
       {"--json", false, "print the results as JSON (interfaces.md §4) instead of the table"},
       {"--samples-out", true, "write every sample of every algorithm to this CSV"},
       {"--report", true, "write a self-contained HTML report with the plots"},
@@ -131,7 +133,7 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   const ParsedOptions o = parse_options("eval", args, specs);
   if (o.has("--help")) {
     std::cout << usage_text("otolith eval (--scenario NAME | --csv FILE) --algorithm NAME[,NAME...] "
-                            "[--config FILE] [--json] [--samples-out FILE.csv] [--report FILE.html]",
+                            "[--config FILE] [--window active|all] [--json] [--samples-out FILE.csv] [--report FILE.html]",
                             specs)
               << "\nRuns each algorithm offline on the same vehicle motion through the server's own\n"
                  "cueing engine, at the configured loop rate, and scores what the driver feels.\n"
@@ -141,6 +143,12 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   if (o.has("--scenario") == o.has("--csv"))
     throw UsageError("otolith eval: give exactly one of --scenario NAME or --csv FILE");
   if (!o.has("--algorithm")) throw UsageError("otolith eval: --algorithm NAME[,NAME...] is required");
+  evaluation::MetricsWindow window = evaluation::MetricsWindow::kActive;
+  if (o.has("--window")) {
+    const std::string w = o.get("--window");
+    if (w == "all") window = evaluation::MetricsWindow::kAll;
+    else if (w != "active") throw UsageError("otolith eval: --window '" + w + "': expected active or all");
+  }
   std::vector<AlgorithmChoice> choices;
   for (const auto& text : split_names(o.get("--algorithm"))) choices.push_back(parse_choice(text));
   for (const auto& choice : choices) {
@@ -190,6 +198,8 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   settings.context = config.context;
   settings.engine = config.engine;
   settings.simulator_head_offset_m = config.simulator_head_offset_m;
+  settings.window = window;
+  run.window = window;
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> dump(nullptr, &std::fclose);
   if (o.has("--dump-qp")) {
     dump.reset(std::fopen(o.get("--dump-qp").c_str(), "w"));
@@ -217,6 +227,17 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     run.results.push_back(evaluation::evaluate(run.motion, std::move(algorithm), settings));
     run.results.back().algorithm = choice.label;
   }
+  // gap_closed needs the classical washout's score: when it was not requested, the configured one
+  // is evaluated for the reference only (not printed as a result).
+  bool has_oracle = false, has_classical = false;
+  for (const auto& r : run.results) {
+    has_oracle = has_oracle || r.algorithm == "oracle";
+    has_classical = has_classical || r.algorithm == "classical";
+  }
+  std::optional<double> classical_reference;
+  if (has_oracle && !has_classical)
+    classical_reference = evaluation::evaluate(run.motion, make_configured_algorithm(config, "classical"), settings).felt_score;
+  run.gap_reference = evaluation::assign_gap_closed(run.results, classical_reference);
 
   if (o.has("--samples-out")) write_samples_csv(o.get("--samples-out"), run);
   if (o.has("--report")) write_html_report(o.get("--report"), run);

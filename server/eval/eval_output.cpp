@@ -34,6 +34,13 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
   j["scenario"] = run.scenario;
   j["duration_s"] = run.duration_s;
   j["rate_hz"] = run.rate_hz;
+  // The samples the signal metrics, felt score and false cues cover (safety figures: every tick).
+  j["window"] = evaluation::window_name(run.window);
+  if (run.gap_reference) {
+    j["gap_reference"] = {{"classical_felt_score", run.gap_reference->classical_felt_score},
+                          {"oracle_felt_score", run.gap_reference->oracle_felt_score},
+                          {"classical_is_a_result", run.gap_reference->classical_is_a_result}};
+  }
   j["results"] = nlohmann::ordered_json::array();
   for (const auto& r : run.results) {
     nlohmann::ordered_json a;
@@ -41,7 +48,9 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
     for (std::size_t c = 0; c < 6; ++c) {
       const auto& m = r.channels[c];
       a["channels"][evaluation::kChannelNames[c]] = {
-          {"rmse", m.rmse}, {"correlation", m.correlation}, {"delay_s", m.delay_s}, {"scale", m.scale}};
+          {"rmse", m.rmse}, {"correlation", m.correlation},
+          {"delay_s", m.delay_measured() ? nlohmann::ordered_json(m.delay_s) : nlohmann::ordered_json(nullptr)},
+          {"scale", m.scale}, {"delay_at_window_edge", m.delay_at_window_edge}};
     }
     for (std::size_t i = 0; i < kDofCount; ++i) {
       a["workspace"][kDofNames[i]] = {{"position", r.workspace.position[i]},
@@ -50,6 +59,9 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
     }
     a["violations"] = r.violations;
     a["felt_score"] = r.felt_score;
+    if (run.gap_reference)
+      a["gap_closed"] = r.gap_closed ? nlohmann::ordered_json(*r.gap_closed) : nlohmann::ordered_json(nullptr);
+    a["window_samples"] = r.window_samples;
     a["false_cues"] = r.false_cues;
     a["step_time_us"] = {{"median", r.step_time_median_us}, {"p99", r.step_time_p99_us}, {"max", r.step_time_max_us}};
     a["limiter_active_samples"] = r.limiter_active_samples;
@@ -61,7 +73,10 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
 
 void write_table(std::ostream& out, const EvalRun& run) {
   char line[512];
-  std::snprintf(line, sizeof line, "%s: %.1f s at %.0f Hz\n\n", run.scenario.c_str(), run.duration_s, run.rate_hz);
+  std::snprintf(line, sizeof line, "%s: %.1f s at %.0f Hz; metrics over the %s window (%s)\n\n",
+                run.scenario.c_str(), run.duration_s, run.rate_hz, evaluation::window_name(run.window),
+                run.window == evaluation::MetricsWindow::kActive ? "ACTIVE samples; safety figures: every tick"
+                                                                  : "every sample");
   out << line;
   auto row = [&](const std::string& label, auto value_of) {
     std::snprintf(line, sizeof line, "  %-28s", label.c_str());
@@ -77,7 +92,22 @@ void write_table(std::ostream& out, const EvalRun& run) {
     s << std::fixed << std::setprecision(digits) << v;
     return s.str();
   };
+  // A delay whose peak sits at the edge of the ±1 s search is not a measurement.
+  auto delay = [&](const evaluation::ChannelMetrics& m) {
+    if (m.delay_measured()) return fixed(m.delay_s, 2);
+    return std::string(m.delay_s > 0 ? ">" : "<-") + fixed(std::abs(m.delay_s), 0) + " s";
+  };
   row("", [](const evaluation::AlgorithmEvaluation& r) { return r.algorithm; });
+  row("felt score (lower: better)", [&](const auto& r) { return fixed(r.felt_score, 3); });
+  if (run.gap_reference) {
+    row("gap closed", [&](const auto& r) { return r.gap_closed ? fixed(*r.gap_closed, 2) : std::string("-"); });
+    std::snprintf(line, sizeof line, "  (gap closed: classical 0, oracle 1; classical felt score %.3f%s, oracle %.3f)\n",
+                  run.gap_reference->classical_felt_score,
+                  run.gap_reference->classical_is_a_result ? "" : " of the configured classical washout, evaluated for the reference only",
+                  run.gap_reference->oracle_felt_score);
+    out << line;
+  }
+  row("window samples", [](const auto& r) { return std::to_string(r.window_samples); });
   out << "  felt signal: RMSE / correlation / delay [s] / scale\n";
   for (std::size_t c = 0; c < 6; ++c) {
     const std::string unit = c < 3 ? " [m/s^2]" : " [rad/s]";
@@ -86,7 +116,7 @@ void write_table(std::ostream& out, const EvalRun& run) {
     row(std::string(evaluation::kChannelNames[c]) + " correlation",
         [&](const auto& r) { return fixed(r.channels[c].correlation, 3); });
     row(std::string(evaluation::kChannelNames[c]) + " delay / scale",
-        [&](const auto& r) { return fixed(r.channels[c].delay_s, 2) + " / " + fixed(r.channels[c].scale, 2); });
+        [&](const auto& r) { return delay(r.channels[c]) + " / " + fixed(r.channels[c].scale, 2); });
   }
   out << "  workspace used (peak |q| / limit): position / velocity / acceleration\n";
   for (std::size_t i = 0; i < kDofCount; ++i)
@@ -95,7 +125,7 @@ void write_table(std::ostream& out, const EvalRun& run) {
              fixed(r.workspace.acceleration[i], 2);
     });
   row("violations", [](const auto& r) { return std::to_string(r.violations); });
-  row("false cues [samples]", [](const auto& r) { return std::to_string(r.false_cues); });
+  row("false cues [window samples]", [](const auto& r) { return std::to_string(r.false_cues); });
   row("  by channel f_x/f_y/f_z", [](const auto& r) {
     return std::to_string(r.channel_false_cues[0]) + "/" + std::to_string(r.channel_false_cues[1]) + "/" +
            std::to_string(r.channel_false_cues[2]);
@@ -104,7 +134,7 @@ void write_table(std::ostream& out, const EvalRun& run) {
     return std::to_string(r.channel_false_cues[3]) + "/" + std::to_string(r.channel_false_cues[4]) + "/" +
            std::to_string(r.channel_false_cues[5]);
   });
-  row("limiter active [samples]", [](const auto& r) { return std::to_string(r.limiter_active_samples); });
+  row("limiter active [ticks]", [](const auto& r) { return std::to_string(r.limiter_active_samples); });
   row("step median / p99 [us]", [&](const auto& r) { return fixed(r.step_time_median_us, 1) + " / " + fixed(r.step_time_p99_us, 1); });
   row("step max [us]", [&](const auto& r) { return fixed(r.step_time_max_us, 1); });
 }

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -18,10 +19,15 @@ struct EvalRun {
   platform::WorkspaceLimits limits;
   std::vector<VehicleSample> motion;  ///< at the loop rate
   std::vector<evaluation::AlgorithmEvaluation> results;
+  evaluation::MetricsWindow window = evaluation::MetricsWindow::kActive;
+  /// Set when an oracle was evaluated: what gap_closed is measured against.
+  std::optional<evaluation::GapReference> gap_reference;
 };
 
-/// interfaces.md §4 (key order as documented), plus per result "limiter_active_samples" and
-/// "false_cues_by_channel" (additions, README).
+/// interfaces.md §4 (key order as documented), plus (additions, README's Changelog) "window" and
+/// "gap_reference" at the top, per channel "delay_at_window_edge" (delay_s null when true), per
+/// result "window_samples", "gap_closed" (with an oracle), "limiter_active_samples" and
+/// "false_cues_by_channel".
 nlohmann::ordered_json eval_json(const EvalRun& run);
 void write_table(std::ostream& out, const EvalRun& run);
 /// One row per sample and algorithm: algorithm,t, fv_*, wv_*, fp_*, wp_*, the command's pose,

@@ -181,7 +181,7 @@ json session_json(const CueingServer::SessionInfo& s) {
   if (s.truncated) j["truncated_reason"] = s.truncated_reason;
   j["rows"] = s.rows;
   j["recovered"] = s.recovered;
-  if (!s.open) j["metrics"] = session_metrics_json(s.metrics);
+  if (!s.open) j["metrics"] = session_metrics_json(s.metrics, s.felt_score);
   return j;
 }
 }  // namespace

@@ -68,8 +68,17 @@ TEST(Eval, TwoRunsGiveIdenticalJsonApartFromStepTimes) {
   EXPECT_NEAR(a["duration_s"].get<double>(), 10.0, 0.5);
   const auto& r = a["results"][0];
   EXPECT_EQ(r["algorithm"], "classical");
-  for (const char* ch : {"f_x", "f_y", "f_z", "w_x", "w_y", "w_z"})
-    for (const char* k : {"rmse", "correlation", "delay_s", "scale"}) EXPECT_TRUE(r["channels"][ch][k].is_number()) << ch << k;
+  for (const char* ch : {"f_x", "f_y", "f_z", "w_x", "w_y", "w_z"}) {
+    for (const char* k : {"rmse", "correlation", "scale"}) EXPECT_TRUE(r["channels"][ch][k].is_number()) << ch << k;
+    // A delay at the ±1 s edge of its search is not a measurement: null, and said so.
+    const bool edge = r["channels"][ch]["delay_at_window_edge"].get<bool>();
+    EXPECT_EQ(r["channels"][ch]["delay_s"].is_null(), edge) << ch;
+    if (!edge) EXPECT_LT(std::abs(r["channels"][ch]["delay_s"].get<double>()), 1.0) << ch;
+  }
+  EXPECT_EQ(a["window"], "active");
+  EXPECT_TRUE(r["felt_score"].is_number());
+  EXPECT_GT(r["window_samples"].get<int>(), 0);
+  EXPECT_FALSE(r.contains("gap_closed"));  // no oracle evaluated
   for (const char* dof : {"x", "y", "z", "roll", "pitch", "yaw"})
     for (const char* k : {"position", "velocity", "acceleration"}) EXPECT_TRUE(r["workspace"][dof][k].is_number());
   EXPECT_TRUE(r["violations"].is_number_integer());

@@ -82,10 +82,19 @@ TEST(Metrics, PercentileByNearestRank) {
   EXPECT_EQ(ev::percentile(v, 1.0), 100.0);
 }
 
-TEST(Metrics, FalseCueDefinition) {
-  EXPECT_FALSE(ev::is_false_cue(0.0, 0.0));   // nothing felt anywhere
-  EXPECT_TRUE(ev::is_false_cue(0.0, 0.2));    // felt on the platform only
-  EXPECT_FALSE(ev::is_false_cue(0.3, 0.0));   // a missing cue is not a false one
-  EXPECT_FALSE(ev::is_false_cue(0.3, 0.1));   // same direction
-  EXPECT_TRUE(ev::is_false_cue(0.3, -0.1));   // opposite direction
+TEST(Metrics, ADelayAtTheEdgeOfTheSearchWindowIsNotAMeasurement) {
+  const auto v = smooth_signal(4000, 5);
+  // A platform 1.5 s late: the peak of the ±1 s search sits at its edge.
+  std::vector<double> late(v.size(), 0.0);
+  for (std::size_t i = 150; i < v.size(); ++i) late[i] = v[i - 150];
+  const auto m = ev::channel_metrics(v, late, 0.01);
+  EXPECT_TRUE(m.delay_at_window_edge);
+  EXPECT_FALSE(m.delay_measured());
+  EXPECT_NEAR(m.delay_s, 1.0, 1e-12);
+  // 0.99 s late is inside: measured.
+  std::vector<double> inside(v.size(), 0.0);
+  for (std::size_t i = 99; i < v.size(); ++i) inside[i] = v[i - 99];
+  const auto n = ev::channel_metrics(v, inside, 0.01);
+  EXPECT_FALSE(n.delay_at_window_edge);
+  EXPECT_NEAR(n.delay_s, 0.99, 1e-12);
 }

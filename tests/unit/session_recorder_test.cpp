@@ -42,7 +42,8 @@ SessionSample sample(double t_s, cueing::CueingMode mode = cueing::CueingMode::k
   SessionSample s;
   s.t_s = t_s;
   s.mode = mode;
-  for (int c = 0; c < 12; ++c) s.felt(c) = std::sin(t_s + c % 6) * (c < 6 ? 1.0 : 0.8);  // platform: 0.8 vehicle
+  // Platform: 0.8 × the vehicle one row (10 ms) later, as a command is the platform's next state.
+  for (int c = 0; c < 12; ++c) s.felt(c) = c < 6 ? std::sin(t_s + c) : 0.8 * std::sin(t_s + 0.01 + (c - 6));
   s.command.pose(0) = 0.01 * std::sin(t_s);
   return s;
 }
@@ -103,8 +104,26 @@ TEST(SessionRecorder, RowsReachTheFileWithinTheFlushIntervalAndCompletelyAtClose
   EXPECT_EQ(listed[0].rows, 132u);
   EXPECT_EQ(rows_in(csv), 132u);
   EXPECT_NEAR(listed[0].duration_s, 1.31, 1e-9);
-  EXPECT_GT(listed[0].metrics[0].correlation, 0.99);  // platform = 0.8 vehicle, in phase
+  EXPECT_GT(listed[0].metrics[0].correlation, 0.99);  // platform = 0.8 vehicle, aligned
   EXPECT_NEAR(listed[0].metrics[0].scale, 0.8, 1e-6);
+  // The felt score over the aligned ACTIVE rows: e = −0.2 × the vehicle's felt signal at the next
+  // row, over vehicle rows 1..130 of the 131 running ones (each command against the row after it), per channel threshold.
+  {
+    const auto p = vestibular::reid_nahon_parameters();
+    double sum = 0.0;
+    int n = 0;
+    for (int k = 1; k <= 130; ++k)
+      for (int c = 0; c < 6; ++c) {
+        const double thr = c < 3 ? p.otolith[static_cast<std::size_t>(c)].threshold_m_s2
+                                 : p.canal[static_cast<std::size_t>(c - 3)].threshold_rad_s;
+        const double e = 0.2 * std::sin(10.0 + 0.01 * k + c) / thr;
+        sum += e * e;
+        ++n;
+      }
+    EXPECT_NEAR(listed[0].felt_score, std::sqrt(sum / n), 1e-9);
+    const std::string side = read(session_sidecar_path(csv));
+    EXPECT_NE(side.find("\"felt_score\""), std::string::npos);
+  }
   EXPECT_TRUE(fs::exists(session_sidecar_path(csv)));
 }
 

@@ -945,7 +945,7 @@
     state.sessionsKnown = key;
     const tbody = $('sessions').tBodies[0];
     if (!list.length) {
-      tbody.innerHTML = '<tr class="empty"><td colspan="10">no sessions yet</td></tr>';
+      tbody.innerHTML = '<tr class="empty"><td colspan="11">no sessions yet</td></tr>';
       return;
     }
     let h = '';
@@ -958,6 +958,7 @@
         (s.recording || s.open ? ' <span class="recording">● recording</span>' : '') +
         (s.truncated ? ' <span class="truncated" title="the CSV reached its size limit">CSV truncated</span>' : '') + '</td><td>' +
         escapeHtml((s.algorithms || []).join(', ')) + '</td><td>' + (typeof s.samples === 'number' ? s.samples : '—') +
+        '</td><td class="felt-score">' + (typeof m.felt_score === 'number' ? m.felt_score.toFixed(3) : '—') +
         '</td><td>' + metric(m, 'f_x', 'rmse', 3) + '</td><td>' + metric(m, 'f_y', 'rmse', 3) + '</td><td>' +
         metric(m, 'f_x', 'correlation', 2) + '</td><td>' + metric(m, 'f_y', 'correlation', 2) +
         '</td><td><a href="' + href + '" download>CSV</a></td></tr>';
