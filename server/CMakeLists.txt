@@ -39,7 +39,7 @@ add_library(otolith_server STATIC
   http/api.cpp
   http/http_server.cpp)
 target_include_directories(otolith_server PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(otolith_server PUBLIC otolith_controllers yaml-cpp nlohmann_json::nlohmann_json Boost::boost
+target_link_libraries(otolith_server PUBLIC otolith_controllers otolith_oracle yaml-cpp nlohmann_json::nlohmann_json Boost::boost
                       PkgConfig::SYSTEMD Threads::Threads
                       PRIVATE otolith_idl)
 target_compile_options(otolith_server PRIVATE ${OTOLITH_WARNINGS})

@@ -11,6 +11,7 @@
 #include <fstream>
 
 #include "controllers/mpc/mpc_cueing.hpp"
+#include "controllers/oracle/oracle_cueing.hpp"
 #include "controllers/vehicle/motion_csv.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "server/app/command_line.hpp"
@@ -87,7 +88,26 @@ AlgorithmChoice parse_choice(const std::string& text) {
   return c;
 }
 
+// The oracle is eval-only (not in cueing::algorithm_names(), so serve and the HTTP API never offer
+// it) and has no YAML section: its defaults, the rig's limiter braking and the simulator head
+// offset from the configuration, then the command line's overrides.
+std::unique_ptr<cueing::MotionCueingAlgorithm> configured_oracle(const ServerConfig& config, const AlgorithmChoice& c) {
+  auto algorithm = std::make_unique<oracle::OracleCueing>();
+  std::map<std::string, ParameterValue> values;
+  values["braking_fraction"].numbers = {config.engine.limiter.braking_fraction};
+  const Vec3& r = config.simulator_head_offset_m;
+  values["head_offset_m"].numbers = {r.x(), r.y(), r.z()};
+  for (const auto& [k, v] : c.overrides) values[k] = v;
+  try {
+    algorithm->configure(config.context, ParameterValues::resolve(algorithm->parameter_specs(), values));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError("otolith eval: " + c.label + ": " + e.what());
+  }
+  return algorithm;
+}
+
 std::unique_ptr<cueing::MotionCueingAlgorithm> configured_choice(const ServerConfig& config, const AlgorithmChoice& c) {
+  if (c.name == oracle::OracleCueing::kName) return configured_oracle(config, c);
   if (c.overrides.empty()) return make_configured_algorithm(config, c.name);
   auto algorithm = cueing::make_algorithm(c.name);
   std::map<std::string, ParameterValue> values = config.algorithm_parameters.at(c.name).all();
@@ -145,11 +165,12 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   for (const auto& text : split_names(o.get("--algorithm"))) choices.push_back(parse_choice(text));
   for (const auto& choice : choices) {
     const std::string& n = choice.name;
-    bool known = false;
+    bool known = n == oracle::OracleCueing::kName;  // eval only
     for (const auto& k : cueing::algorithm_names()) known = known || k == n;
     if (!known) {
       std::string list;
       for (const auto& k : cueing::algorithm_names()) list += (list.empty() ? "" : ", ") + k;
+      list += std::string(", ") + oracle::OracleCueing::kName + " (eval only)";
       throw UsageError("otolith eval: unknown algorithm '" + n + "' (known: " + list + ")");
     }
   }
@@ -213,6 +234,21 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
         std::fprintf(out, "\"status\":\"%s\",\"iterations\":%d,\"solve_time_us\":%.3f}\n",
                      qp::to_string(q.info.status), q.info.iterations, q.info.solve_time_s * 1e6);
       });
+    }
+    auto* planner = dynamic_cast<oracle::OracleCueing*>(algorithm.get());
+    if (planner != nullptr) {
+      // Solve here, to report the solve; evaluate() hands it the same drive (not solved again).
+      auto drive = std::make_shared<std::vector<cueing::CueInput>>();
+      drive->reserve(run.motion.size());
+      for (const VehicleSample& s : run.motion)
+        drive->push_back(cueing::vehicle_at_head(s, settings.engine.vehicle_head_offset_m));
+      planner->set_known_drive(drive);
+      const oracle::OracleSolveReport& r = planner->report();
+      std::fprintf(stderr,
+                   "otolith eval: %s: IPOPT %s in %d iterations, %.2f s (+%.2f s to build): %d variables, "
+                   "%d constraints, %ld Jacobian and %ld Hessian nonzeros; felt score in its own model %.4f\n",
+                   choice.label.c_str(), r.status.c_str(), r.iterations, r.solve_time_s, r.build_time_s,
+                   r.variables, r.constraints, r.jacobian_nonzeros, r.hessian_nonzeros, r.model_felt_score);
     }
     run.results.push_back(evaluation::evaluate(run.motion, std::move(algorithm), settings));
     run.results.back().algorithm = choice.label;

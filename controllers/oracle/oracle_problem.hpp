@@ -1,0 +1,105 @@
+// The oracle's problem (algorithms.md §7, "the physical limit"): with the whole drive known in
+// advance, the platform motion that minimises the threshold-normalised felt error over the whole
+// drive, subject to every workspace limit, starting and ending at neutral rest. One sparse convex QP
+// over the drive, built here (no solver, no I/O); oracle_solver.hpp solves it with IPOPT.
+//
+// An implementation independent of controllers/mpc (the yardstick must not share its bugs):
+//  - Plant (algorithms.md §4, small angles): per DOF a double integrator (translations and Euler
+//    angles), the six accelerations as inputs, piecewise constant over the QP step Ts. Canals driven
+//    by the total Euler rates (ω ≈ β̇); otoliths by f = (a_x + gθ, a_y − gφ, a_z) + β̈ × r, the head
+//    offset r's tangential term included linearly (ω̇ ≈ β̈); the centripetal ω×(ω×r) term is
+//    neglected (second order). The whole continuous system (27 states) is discretized exactly
+//    (ZOH of the accelerations), so integrating the inputs at the loop rate reproduces it.
+//  - Cost: (1/(6N)) Σ_nodes Σ_channels ((felt platform − felt vehicle)/threshold)² — the felt
+//    score squared at the QP nodes — plus (ρ/(6N)) Σ (u_i/a_max,i)².
+//  - Constraints: positions and velocities at every node, accelerations (inputs); positions also
+//    between nodes (the middle Bézier point p_j + v_j·Ts/2 of each constant-acceleration arc); and
+//    the safety limiter's braking envelope (v² ≤ 2·b·a_max·(p_max − p) towards each bound, as
+//    secants inside the parabola), so that the engine's limiter never needs to act. Every limit
+//    shrunk by `margin`.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "controllers/core/types.hpp"
+#include "controllers/platform/workspace.hpp"
+#include "controllers/vestibular/vestibular_model.hpp"
+
+namespace otolith::oracle {
+
+/// minimize ½ zᵀHz + cᵀz + c₀  s.t.  lb ≤ z ≤ ub,  gl ≤ J z ≤ gu   (sparse, triplets).
+struct Triplet {
+  int row, col;
+  double value;
+};
+struct SparseQp {
+  int variables = 0, constraints = 0;
+  std::vector<Triplet> hessian;   ///< lower triangle (row ≥ col) of the symmetric H
+  Eigen::VectorXd linear;         ///< c
+  double constant = 0.0;          ///< c₀
+  std::vector<Triplet> jacobian;  ///< J, `constraints` rows
+  Eigen::VectorXd lower, upper;   ///< variable bounds (±kInfinity when absent)
+  Eigen::VectorXd constraint_lower, constraint_upper;
+  static constexpr double kInfinity = 1e20;
+
+  double objective(const Eigen::VectorXd& z) const;
+  Eigen::VectorXd gradient(const Eigen::VectorXd& z) const;  ///< Hz + c
+  Eigen::VectorXd constraint_values(const Eigen::VectorXd& z) const;  ///< J z
+};
+
+/// The discrete plant at the QP step: x⁺ = A x + B u, felt y = C x (f̂_x f̂_y f̂_z ω̂_x ω̂_y ω̂_z).
+/// State layout: [p_d, v_d] for d = x y z roll pitch yaw (0..11), canals x y z (3 each, 12..20),
+/// otoliths x y z (2 each, 21..26). Inputs: the six accelerations (d order).
+struct OraclePlant {
+  static constexpr int kStates = 27, kInputs = 6, kOutputs = 6;
+  static constexpr int position(int dof) { return 2 * dof; }
+  static constexpr int velocity(int dof) { return 2 * dof + 1; }
+  Eigen::MatrixXd a, b, c;  ///< discrete (ZOH) at `sample_time_s`
+  Eigen::MatrixXd a_continuous, b_continuous;
+  double sample_time_s = 0.0;
+};
+OraclePlant make_plant(const vestibular::VestibularParameters& vestibular, const Vec3& head_offset_m,
+                       double sample_time_s);
+
+struct OracleSettings {
+  double sample_time_s = 0.05;        ///< QP step Ts, an integer multiple of the loop period
+  double regularization = 1e-4;       ///< ρ, weight of (u/a_max)² against the felt error
+  double margin = 0.005;              ///< every limit shrunk by this fraction
+  double braking_fraction = 0.25;     ///< the engine's safety limiter braking_fraction
+  int braking_segments = 4;           ///< secants approximating each braking parabola (from inside)
+  Vec3 head_offset_m{0.0, 0.0, -1.0}; ///< simulator driver's head vs the platform origin, body axes
+};
+
+/// The QP over a drive, and how to read its solution.
+struct OracleProblem {
+  OraclePlant plant;
+  SparseQp qp;
+  int nodes = 0;            ///< N: QP intervals; nodes 0..N, the platform at rest at 0 and N
+  int steps_per_node = 1;   ///< M = Ts / loop period
+  double loop_period_s = 0.0;
+  Eigen::MatrixXd reference;  ///< 6 × (N+1): the vehicle's felt signals at the nodes (channel order of C)
+  Eigen::VectorXd thresholds; ///< 6: the channels' perception thresholds
+  static constexpr int kBlock = OraclePlant::kStates + OraclePlant::kInputs;
+  /// Variable index of state i at node j, and of input i over interval j.
+  static int state_index(int node, int i) { return node * kBlock + i; }
+  static int input_index(int node, int i) { return node * kBlock + OraclePlant::kStates + i; }
+
+  /// The felt score² of the model at the nodes 1..N (the cost without the regularisation).
+  double model_felt_mean_square(const Eigen::VectorXd& z) const;
+};
+
+/// `drive`: the vehicle at the driver's head, one sample per loop tick (period loop_period_s).
+/// Throws std::invalid_argument for an empty drive or a Ts that is not a multiple of the loop period.
+OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop_period_s,
+                            const platform::WorkspaceLimits& limits,
+                            const vestibular::VestibularParameters& vestibular,
+                            const OracleSettings& settings);
+
+/// The platform commands of a solution at the loop rate: command k is the platform's state at
+/// t_(k+1) = (k+1)·loop period (the inputs integrated exactly), `count` commands; neutral rest
+/// after the plan's end.
+std::vector<PlatformState> interpolate_plan(const OracleProblem& problem, const Eigen::VectorXd& z,
+                                            std::size_t count);
+
+}  // namespace otolith::oracle
