@@ -7,6 +7,7 @@ find_program(FASTDDSGEN fastddsgen REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)  # `otolith tune` (libnlopt-cxx-dev)
 
 # idl/otolith.idl -> C++ types at build time; generated code is never committed.
 set(OTOLITH_IDL ${PROJECT_SOURCE_DIR}/idl/otolith.idl)
@@ -35,13 +36,19 @@ add_library(otolith_server STATIC
   app/session_recorder.cpp
   app/vehicle_feed.cpp
   eval/eval_command.cpp
+  eval/eval_inputs.cpp
   eval/eval_output.cpp
   http/api.cpp
-  http/http_server.cpp)
+  http/http_server.cpp
+  tune/tune_command.cpp
+  tune/tune_objective.cpp
+  tune/tune_optimizer.cpp
+  tune/tune_parameters.cpp
+  tune/tune_report.cpp)
 target_include_directories(otolith_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(otolith_server PUBLIC otolith_controllers yaml-cpp nlohmann_json::nlohmann_json Boost::boost
                       PkgConfig::SYSTEMD Threads::Threads
-                      PRIVATE otolith_idl)
+                      PRIVATE otolith_idl PkgConfig::NLOPT)
 target_compile_options(otolith_server PRIVATE ${OTOLITH_WARNINGS})
 
 add_executable(otolith app/main.cpp)

@@ -24,6 +24,8 @@
 #include "server/app/vehicle_feed.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_command.hpp"
+#include "server/eval/eval_inputs.hpp"
+#include "server/tune/tune_command.hpp"
 #include "server/http/http_server.hpp"
 
 #include <systemd/sd-daemon.h>
@@ -52,14 +54,6 @@ std::string default_config_path() {
 
 ServerConfig load_config_or_exit(const ParsedOptions& options) {
   return load_config(options.get("--config", default_config_path()));
-}
-
-void check_scenario(const std::string& command, const std::string& name) {
-  for (const auto& s : vehicle::builtin_scenarios())
-    if (s.name == name) return;
-  std::string list;
-  for (const auto& s : vehicle::builtin_scenarios()) list += (list.empty() ? "" : ", ") + s.name;
-  throw UsageError("otolith " + command + ": unknown scenario '" + name + "' (known: " + list + ")");
 }
 
 sigset_t block_termination_signals() {
@@ -308,6 +302,7 @@ void print_usage(std::FILE* to) {
                "  serve        the motion-cueing server (DDS in, DDS out)\n"
                "  sim          publish VehicleState from a scenario or a recorded CSV\n"
                "  eval         offline: run algorithms on a scenario or CSV and score what is felt\n"
+               "  tune         offline: optimise an algorithm's parameters for the lowest felt score\n"
                "  scenarios    list the built-in scenarios\n"
                "  algorithms   list the motion-cueing algorithms\n\n"
                "otolith COMMAND --help describes each.\n");
@@ -328,6 +323,7 @@ int main(int argc, char** argv) {
     if (command == "serve") return serve(args);
     if (command == "sim") return sim(args);
     if (command == "eval") return run_eval(args, default_config_path());
+    if (command == "tune") return run_tune(args, default_config_path());
     if (command == "scenarios") return scenarios(args);
     if (command == "algorithms") return algorithms(args);
     if (command == "--help" || command == "-h" || command == "help") {

@@ -1,105 +1,18 @@
 #include "server/eval/eval_command.hpp"
 
-#include <iostream>
-#include <map>
-#include <sstream>
-
-#include <unistd.h>
-
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
+#include <iostream>
+#include <map>
 
 #include "controllers/mpc/mpc_cueing.hpp"
-#include "controllers/vehicle/motion_csv.hpp"
-#include "controllers/vehicle/scenarios.hpp"
 #include "server/app/command_line.hpp"
-#include "server/app/vehicle_feed.hpp"
 #include "server/config/server_config.hpp"
+#include "server/eval/eval_inputs.hpp"
 #include "server/eval/eval_output.hpp"
 
 namespace otolith::server {
 namespace {
-// "A,B,..." with no empty name anywhere ('', ',', 'mpc,' are usage errors, not "nothing to do").
-std::vector<std::string> split_names(const std::string& list) {
-  std::vector<std::string> names;
-  std::size_t begin = 0;
-  while (true) {
-    const std::size_t end = list.find(',', begin);
-    names.push_back(list.substr(begin, end == std::string::npos ? std::string::npos : end - begin));
-    if (names.back().empty())
-      throw UsageError(list.empty() ? std::string("otolith eval: --algorithm needs at least one name")
-                                    : "otolith eval: --algorithm '" + list + "' has an empty name");
-    if (end == std::string::npos) return names;
-    begin = end + 1;
-  }
-}
-
-// Why `path` cannot be written (checked before the run, so a long evaluation does not end in a
-// write error), or "".
-std::string unwritable_reason(const std::string& path) {
-  namespace fs = std::filesystem;
-  if (path.empty()) return "an empty file name";
-  std::error_code ec;
-  const fs::file_status st = fs::status(path, ec);
-  if (fs::is_directory(st)) return "is a directory";
-  if (fs::exists(st)) return access(path.c_str(), W_OK) == 0 ? "" : "cannot be written (permission denied)";
-  fs::path parent = fs::path(path).parent_path();
-  if (parent.empty()) parent = ".";
-  if (!fs::is_directory(parent, ec)) return "cannot be written: no directory " + parent.string();
-  if (access(parent.c_str(), W_OK | X_OK) != 0) return "cannot be written: directory " + parent.string() + " is not writable";
-  return "";
-}
-
-// "NAME" or "NAME:param=value[:param=value...]": an algorithm with parameters overriding the
-// configuration's, e.g. mpc:reference_method=2 (so variants can be compared side by side).
-struct AlgorithmChoice {
-  std::string label, name;
-  std::map<std::string, ParameterValue> overrides;
-};
-
-AlgorithmChoice parse_choice(const std::string& text) {
-  AlgorithmChoice c;
-  c.label = text;
-  std::stringstream s(text);
-  std::getline(s, c.name, ':');
-  for (std::string item; std::getline(s, item, ':');) {
-    const auto eq = item.find('=');
-    if (eq == std::string::npos || eq == 0)
-      throw UsageError("otolith eval: '" + item + "' in '" + text + "' is not param=value");
-    const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
-    ParameterValue v;
-    std::stringstream vs(value);
-    bool numeric = true;
-    for (std::string e; std::getline(vs, e, '/');) {  // vector elements: 1/1/2 (',' separates algorithms)
-      char* end = nullptr;
-      const double d = std::strtod(e.c_str(), &end);
-      if (e.empty() || end != e.c_str() + e.size()) numeric = false;
-      v.numbers.push_back(d);
-    }
-    if (!numeric) {
-      v.numbers.clear();
-      if (value == "true" || value == "false") v.numbers.push_back(value == "true" ? 1.0 : 0.0);
-      else v.choice = value;
-    }
-    c.overrides[key] = v;
-  }
-  return c;
-}
-
-std::unique_ptr<cueing::MotionCueingAlgorithm> configured_choice(const ServerConfig& config, const AlgorithmChoice& c) {
-  if (c.overrides.empty()) return make_configured_algorithm(config, c.name);
-  auto algorithm = cueing::make_algorithm(c.name);
-  std::map<std::string, ParameterValue> values = config.algorithm_parameters.at(c.name).all();
-  for (const auto& [k, v] : c.overrides) values[k] = v;
-  try {
-    algorithm->configure(config.context, ParameterValues::resolve(algorithm->parameter_specs(), values));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError("otolith eval: " + c.label + ": " + e.what());
-  }
-  return algorithm;
-}
-
 void write_vector(std::FILE* out, const char* key, const Eigen::VectorXd& v) {
   std::fprintf(out, "\"%s\":[", key);
   for (Eigen::Index i = 0; i < v.size(); ++i) std::fprintf(out, i ? ",%.17g" : "%.17g", v(i));
@@ -142,22 +55,9 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     throw UsageError("otolith eval: give exactly one of --scenario NAME or --csv FILE");
   if (!o.has("--algorithm")) throw UsageError("otolith eval: --algorithm NAME[,NAME...] is required");
   std::vector<AlgorithmChoice> choices;
-  for (const auto& text : split_names(o.get("--algorithm"))) choices.push_back(parse_choice(text));
-  for (const auto& choice : choices) {
-    const std::string& n = choice.name;
-    bool known = false;
-    for (const auto& k : cueing::algorithm_names()) known = known || k == n;
-    if (!known) {
-      std::string list;
-      for (const auto& k : cueing::algorithm_names()) list += (list.empty() ? "" : ", ") + k;
-      throw UsageError("otolith eval: unknown algorithm '" + n + "' (known: " + list + ")");
-    }
-  }
-  if (o.has("--scenario")) {
-    bool known = false;
-    for (const auto& s : vehicle::builtin_scenarios()) known = known || s.name == o.get("--scenario");
-    if (!known) throw UsageError("otolith eval: unknown scenario '" + o.get("--scenario") + "' (see otolith scenarios)");
-  }
+  for (const auto& text : split_names("eval", "--algorithm", o.get("--algorithm")))
+    choices.push_back(parse_choice("eval", text));
+  if (o.has("--scenario")) check_scenario("eval", o.get("--scenario"));
   {
     std::map<std::string, std::string> outputs;  // path → option
     for (const char* option : {"--samples-out", "--report", "--dump-qp"}) {
@@ -180,23 +80,17 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   run.rate_hz = config.loop.rate_hz;
   run.scenario = o.has("--scenario") ? o.get("--scenario") : o.get("--csv");
   run.limits = config.context.limits;
-  run.motion = load_vehicle_motion(o.get("--scenario"), o.get("--csv"), run.rate_hz);
-  // Time from zero whatever the recording's first stamp.
-  const double t0 = run.motion.empty() ? 0.0 : run.motion.front().t;
-  for (auto& s : run.motion) s.t -= t0;
+  run.motion = load_drive(o.get("--scenario"), o.get("--csv"), run.rate_hz);
   run.duration_s = run.motion.empty() ? 0.0 : run.motion.back().t;
 
-  evaluation::EvaluationSettings settings;
-  settings.context = config.context;
-  settings.engine = config.engine;
-  settings.simulator_head_offset_m = config.simulator_head_offset_m;
+  const evaluation::EvaluationSettings settings = evaluation_settings(config);
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> dump(nullptr, &std::fclose);
   if (o.has("--dump-qp")) {
     dump.reset(std::fopen(o.get("--dump-qp").c_str(), "w"));
     if (!dump) throw UsageError("otolith eval: " + o.get("--dump-qp") + ": cannot be written");
   }
   for (const auto& choice : choices) {
-    auto algorithm = configured_choice(config, choice);
+    auto algorithm = configured_choice("eval", config, choice);
     if (auto* mpc = dynamic_cast<mpc::MpcCueing*>(algorithm.get()); mpc != nullptr && dump) {
       std::FILE* out = dump.get();
       mpc->set_qp_observer([out, label = choice.label](const mpc::QpRecord& q) {

@@ -11,33 +11,11 @@
 
 #include "dds_harness.hpp"
 #include "process.hpp"
+#include "usage_error.hpp"
 
 using namespace otolith::testing;
 
 namespace {
-struct Outcome {
-  std::optional<int> exit;
-  std::string stderr_text;
-};
-
-Outcome run(const std::vector<std::string>& args, const std::string& tag) {
-  ChildProcess p(OTOLITH_BINARY, args, temp_path(tag + ".log"));
-  Outcome o;
-  o.exit = p.wait(60.0);  // nullopt: it hung (a FIFO) or ran on
-  o.stderr_text = p.log();
-  return o;
-}
-
-// Exit 2, one line on stderr containing `what`, no control byte in it.
-void expect_usage_error(const std::vector<std::string>& args, const std::string& tag, const std::string& what) {
-  const Outcome o = run(args, tag);
-  EXPECT_EQ(o.exit, std::optional<int>(2)) << o.stderr_text;
-  EXPECT_EQ(std::count(o.stderr_text.begin(), o.stderr_text.end(), '\n'), 1) << o.stderr_text;
-  EXPECT_NE(o.stderr_text.find(what), std::string::npos) << o.stderr_text;
-  for (const char c : o.stderr_text)
-    EXPECT_FALSE((static_cast<unsigned char>(c) < 0x20 && c != '\n') || c == 0x7f) << o.stderr_text;
-}
-
 bool exists(const std::string& path) { return access(path.c_str(), F_OK) == 0; }
 
 const std::string kCsvHeader = "t,f_x,f_y,f_z,w_x,w_y,w_z\n";

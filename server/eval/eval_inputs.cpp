@@ -1,0 +1,122 @@
+#include "server/eval/eval_inputs.hpp"
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include "controllers/vehicle/scenarios.hpp"
+#include "server/app/command_line.hpp"
+#include "server/app/vehicle_feed.hpp"
+
+namespace otolith::server {
+
+std::vector<std::string> split_names(const std::string& command, const std::string& option,
+                                     const std::string& list) {
+  std::vector<std::string> names;
+  std::size_t begin = 0;
+  while (true) {
+    const std::size_t end = list.find(',', begin);
+    names.push_back(list.substr(begin, end == std::string::npos ? std::string::npos : end - begin));
+    if (names.back().empty())
+      throw UsageError(list.empty() ? "otolith " + command + ": " + option + " needs at least one name"
+                                    : "otolith " + command + ": " + option + " '" + list + "' has an empty name");
+    if (end == std::string::npos) return names;
+    begin = end + 1;
+  }
+}
+
+AlgorithmChoice parse_choice(const std::string& command, const std::string& text) {
+  AlgorithmChoice c;
+  c.label = text;
+  std::stringstream s(text);
+  std::getline(s, c.name, ':');
+  bool known = false;
+  for (const auto& k : cueing::algorithm_names()) known = known || k == c.name;
+  if (!known) {
+    std::string list;
+    for (const auto& k : cueing::algorithm_names()) list += (list.empty() ? "" : ", ") + k;
+    throw UsageError("otolith " + command + ": unknown algorithm '" + c.name + "' (known: " + list + ")");
+  }
+  for (std::string item; std::getline(s, item, ':');) {
+    const auto eq = item.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw UsageError("otolith " + command + ": '" + item + "' in '" + text + "' is not param=value");
+    const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
+    ParameterValue v;
+    std::stringstream vs(value);
+    bool numeric = true;
+    for (std::string e; std::getline(vs, e, '/');) {  // vector elements: 1/1/2 (',' separates algorithms)
+      char* end = nullptr;
+      const double d = std::strtod(e.c_str(), &end);
+      if (e.empty() || end != e.c_str() + e.size()) numeric = false;
+      v.numbers.push_back(d);
+    }
+    if (!numeric) {
+      v.numbers.clear();
+      if (value == "true" || value == "false") v.numbers.push_back(value == "true" ? 1.0 : 0.0);
+      else v.choice = value;
+    }
+    c.overrides[key] = v;
+  }
+  return c;
+}
+
+std::map<std::string, ParameterValue> choice_parameters(const ServerConfig& config, const AlgorithmChoice& choice) {
+  std::map<std::string, ParameterValue> values = config.algorithm_parameters.at(choice.name).all();
+  for (const auto& [k, v] : choice.overrides) values[k] = v;
+  return values;
+}
+
+std::unique_ptr<cueing::MotionCueingAlgorithm> configured_choice(const std::string& command, const ServerConfig& config,
+                                                                 const AlgorithmChoice& choice) {
+  if (choice.overrides.empty()) return make_configured_algorithm(config, choice.name);
+  auto algorithm = cueing::make_algorithm(choice.name);
+  try {
+    algorithm->configure(config.context,
+                         ParameterValues::resolve(algorithm->parameter_specs(), choice_parameters(config, choice)));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError("otolith " + command + ": " + choice.label + ": " + e.what());
+  }
+  return algorithm;
+}
+
+void check_scenario(const std::string& command, const std::string& name) {
+  for (const auto& s : vehicle::builtin_scenarios())
+    if (s.name == name) return;
+  std::string list;
+  for (const auto& s : vehicle::builtin_scenarios()) list += (list.empty() ? "" : ", ") + s.name;
+  throw UsageError("otolith " + command + ": unknown scenario '" + name + "' (known: " + list + ")");
+}
+
+std::string unwritable_reason(const std::string& path) {
+  namespace fs = std::filesystem;
+  if (path.empty()) return "an empty file name";
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (fs::is_directory(st)) return "is a directory";
+  if (fs::exists(st)) return access(path.c_str(), W_OK) == 0 ? "" : "cannot be written (permission denied)";
+  fs::path parent = fs::path(path).parent_path();
+  if (parent.empty()) parent = ".";
+  if (!fs::is_directory(parent, ec)) return "cannot be written: no directory " + parent.string();
+  if (access(parent.c_str(), W_OK | X_OK) != 0) return "cannot be written: directory " + parent.string() + " is not writable";
+  return "";
+}
+
+std::vector<VehicleSample> load_drive(const std::string& scenario, const std::string& csv, double rate_hz) {
+  std::vector<VehicleSample> motion = load_vehicle_motion(scenario, csv, rate_hz);
+  const double t0 = motion.empty() ? 0.0 : motion.front().t;
+  for (auto& s : motion) s.t -= t0;
+  return motion;
+}
+
+evaluation::EvaluationSettings evaluation_settings(const ServerConfig& config) {
+  evaluation::EvaluationSettings settings;
+  settings.context = config.context;
+  settings.engine = config.engine;
+  settings.simulator_head_offset_m = config.simulator_head_offset_m;
+  return settings;
+}
+
+}  // namespace otolith::server

@@ -1,0 +1,160 @@
+#include "server/tune/tune_optimizer.hpp"
+
+#include <chrono>
+#include <map>
+#include <stdexcept>
+
+#include <nlopt.hpp>
+
+namespace otolith::server::tune {
+namespace {
+struct Method {
+  std::string name;
+  nlopt::algorithm algorithm;
+  std::string nlopt_name;
+};
+const std::vector<Method>& methods() {
+  static const std::vector<Method> m = {{"sbplx", nlopt::LN_SBPLX, "LN_SBPLX"},
+                                        {"cobyla", nlopt::LN_COBYLA, "LN_COBYLA"},
+                                        {"bobyqa", nlopt::LN_BOBYQA, "LN_BOBYQA"},
+                                        {"neldermead", nlopt::LN_NELDERMEAD, "LN_NELDERMEAD"}};
+  return m;
+}
+
+// What the NLopt callbacks share: every evaluation is made once (COBYLA asks for the objective
+// and the constraint at the same point) and counted, and the best feasible one is kept.
+struct Search {
+  Search(const TuningObjective& o, const TuningSettings& s, const std::function<void(const Progress&)>& p,
+         const std::atomic<bool>& st)
+      : objective(o), settings(s), progress(p), stop(st) {}
+  const TuningObjective& objective;
+  const TuningSettings& settings;
+  const std::function<void(const Progress&)>& progress;
+  const std::atomic<bool>& stop;
+  std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
+  std::map<std::vector<double>, Evaluation> cache;
+  double penalty = 1.0;
+  bool cobyla = false;
+  bool out_of_budget = false, interrupted = false;
+  TuningResult result;
+
+  double objective_of(const Evaluation& e) const {
+    if (!cobyla) return TuningObjective::penalised(e, penalty);
+    return e.configured && std::isfinite(e.felt) ? e.felt : 3.0 * penalty;
+  }
+
+  const Evaluation& at(const std::vector<double>& u) {
+    if (const auto it = cache.find(u); it != cache.end()) return it->second;
+    if (stop.load()) {
+      interrupted = true;
+      throw nlopt::forced_stop();
+    }
+    if (result.evaluations >= settings.max_evaluations) {
+      out_of_budget = true;
+      throw nlopt::forced_stop();
+    }
+    Evaluation e = objective.evaluate_unit(u);
+    ++result.evaluations;
+    Progress p;
+    p.evaluation = result.evaluations;
+    p.objective = objective_of(e);
+    if (e.feasible() && (!result.found_feasible || e.felt < result.best.felt)) {
+      result.found_feasible = true;
+      result.best = e;
+      result.best_unit = u;
+      p.improved = true;
+    }
+    p.best_feasible_felt = result.found_feasible ? result.best.felt : std::numeric_limits<double>::infinity();
+    p.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    p.result = e;
+    if (progress) progress(p);
+    return cache.emplace(u, std::move(e)).first->second;
+  }
+
+  static double objective_callback(const std::vector<double>& u, std::vector<double>& grad, void* data) {
+    (void)grad;  // derivative-free methods only
+    auto* s = static_cast<Search*>(data);
+    return s->objective_of(s->at(u));
+  }
+  static double constraint_callback(const std::vector<double>& u, std::vector<double>& grad, void* data) {
+    (void)grad;
+    auto* s = static_cast<Search*>(data);
+    const Evaluation& e = s->at(u);
+    return e.configured ? e.infeasibility : 1.0;
+  }
+};
+
+std::string describe(nlopt::result r) {
+  switch (r) {
+    case nlopt::MAXEVAL_REACHED: return "max evaluations";
+    case nlopt::XTOL_REACHED: return "converged (parameter tolerance)";
+    case nlopt::FTOL_REACHED: return "converged (objective tolerance)";
+    case nlopt::STOPVAL_REACHED: return "stop value reached";
+    case nlopt::MAXTIME_REACHED: return "time limit";
+    default: return "converged";
+  }
+}
+}  // namespace
+
+const std::vector<std::string>& method_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const auto& m : methods()) n.push_back(m.name);
+    return n;
+  }();
+  return names;
+}
+
+std::string nlopt_algorithm_name(const std::string& method) {
+  for (const auto& m : methods())
+    if (m.name == method) return m.nlopt_name;
+  return "";
+}
+
+TuningResult run_tuning(const TuningObjective& objective, const TuningSettings& settings,
+                        const std::function<void(const Progress&)>& progress, const std::atomic<bool>& stop) {
+  const Method* method = nullptr;
+  for (const auto& m : methods())
+    if (m.name == settings.method) method = &m;
+  if (method == nullptr) throw std::invalid_argument("unknown method '" + settings.method + "'");
+  const std::size_t n = objective.free().size();
+  if (n == 0) throw std::invalid_argument("no free parameter");
+
+  Search s(objective, settings, progress, stop);
+  s.cobyla = method->algorithm == nlopt::LN_COBYLA;
+  s.result.start_unit = objective.start_unit();
+  s.result.best_unit = s.result.start_unit;
+  s.result.stop_reason = "max evaluations";
+  if (settings.max_evaluations < 1) return s.result;
+  try {
+    s.result.start = s.at(s.result.start_unit);
+  } catch (const nlopt::forced_stop&) {
+    s.result.stop_reason = "interrupted";
+    return s.result;
+  }
+  if (!s.result.found_feasible) s.result.best = s.result.start;
+  // Any feasible set within 10x the start's felt score beats every infeasible one.
+  s.penalty = std::isfinite(s.result.start.felt) ? 10.0 * s.result.start.felt : 10.0;
+
+  nlopt::opt opt(method->algorithm, static_cast<unsigned>(n));
+  opt.set_lower_bounds(0.0);
+  opt.set_upper_bounds(1.0);
+  opt.set_xtol_abs(settings.x_tolerance);
+  opt.set_initial_step(settings.initial_step);
+  opt.set_maxeval(0);  // the budget is counted in Search::at (cache hits are free)
+  opt.set_min_objective(&Search::objective_callback, &s);
+  if (s.cobyla) opt.add_inequality_constraint(&Search::constraint_callback, &s, 0.0);
+  std::vector<double> x = s.result.start_unit;
+  double value = 0.0;
+  try {
+    s.result.stop_reason = describe(opt.optimize(x, value));
+  } catch (const nlopt::forced_stop&) {
+    s.result.stop_reason = s.interrupted ? "interrupted" : "max evaluations";
+  } catch (const nlopt::roundoff_limited&) {
+    s.result.stop_reason = "converged (roundoff limited)";
+  }
+  s.result.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - s.started).count();
+  return s.result;
+}
+
+}  // namespace otolith::server::tune

@@ -1,0 +1,112 @@
+#include "server/tune/tune_report.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace otolith::server::tune {
+namespace {
+std::string format(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+int total(const Evaluation& e, int DriveScore::*field) {
+  int n = 0;
+  for (const auto& d : e.drives) n += d.*field;
+  return n;
+}
+
+std::string pad(std::string s, std::size_t width) {
+  if (s.size() < width) s.resize(width, ' ');
+  return s + ' ';
+}
+
+std::string yaml_value(const ParameterSpec& spec, const ParameterValue& v) {
+  switch (spec.type) {
+    case ParameterType::kChoice: return v.choice;
+    case ParameterType::kBoolean: return !v.numbers.empty() && v.numbers[0] != 0.0 ? "true" : "false";
+    case ParameterType::kVector: {
+      std::string s = "[";
+      for (std::size_t i = 0; i < v.numbers.size(); ++i) s += (i ? ", " : "") + shortest_decimal(v.numbers[i]);
+      return s + "]";
+    }
+    default: return v.numbers.empty() ? "" : shortest_decimal(v.numbers[0]);
+  }
+}
+
+std::string describe(const Evaluation& e) {
+  if (!e.configured) return "refused: " + e.error;
+  if (e.feasible()) return "feasible";
+  return "infeasible (" + std::to_string(total(e, &DriveScore::limiter_active_samples)) + " limiter samples, " +
+         std::to_string(total(e, &DriveScore::violations)) + " violations)";
+}
+}  // namespace
+
+std::string progress_line(const Progress& p) {
+  std::ostringstream s;
+  char head[32];
+  std::snprintf(head, sizeof head, "%5d%c", p.evaluation, p.improved ? '*' : ' ');
+  s << head << " felt " << (p.result.configured ? format("%.5f", p.result.felt) : std::string("-"))
+    << "  best " << (std::isfinite(p.best_feasible_felt) ? format("%.5f", p.best_feasible_felt) : std::string("none"))
+    << "  " << describe(p.result) << "  " << format("%.1f s", p.elapsed_s);
+  return s.str();
+}
+
+void write_tables(std::ostream& out, const Report& r) {
+  out << "otolith tune: " << r.algorithm << " on " << r.after.drives.size() << " drive(s), " << r.method << ", "
+      << r.run.evaluations << " evaluations in " << format("%.0f s", r.run.elapsed_s) << " (" << r.run.stop_reason
+      << ")\n\n";
+  out << pad("parameter", 34) << pad("start", 12) << pad("tuned", 12) << "search bounds\n";
+  for (std::size_t i = 0; i < r.free.size(); ++i) {
+    const FreeParameter& p = r.free[i];
+    out << pad(p.label(), 34) << pad(shortest_decimal(p.start), 12) << pad(shortest_decimal(r.tuned[i]), 12)
+        << shortest_decimal(p.lower) << " .. " << shortest_decimal(p.upper) << (p.log_space ? " (log)" : " (linear)")
+        << '\n';
+  }
+  out << '\n'
+      << pad("drive", 34) << pad("felt before", 12) << pad("felt after", 12) << pad("violations", 12)
+      << "limiter samples\n";
+  for (std::size_t i = 0; i < r.after.drives.size(); ++i) {
+    const DriveScore& a = r.after.drives[i];
+    const DriveScore* b = i < r.before.drives.size() ? &r.before.drives[i] : nullptr;
+    out << pad(a.drive, 34) << pad(b ? format("%.5f", b->felt_score) : "-", 12) << pad(format("%.5f", a.felt_score), 12)
+        << pad((b ? std::to_string(b->violations) : "-") + " -> " + std::to_string(a.violations), 12)
+        << (b ? std::to_string(b->limiter_active_samples) : "-") << " -> " << a.limiter_active_samples << '\n';
+  }
+  out << pad("geometric mean", 34) << pad(format("%.5f", r.before.felt), 12) << format("%.5f", r.after.felt)
+      << (r.after.felt < r.before.felt ? format("  (%.1f %% lower)", 100.0 * (1.0 - r.after.felt / r.before.felt))
+                                       : std::string())
+      << '\n';
+}
+
+std::string yaml_fragment(const Report& r, const std::vector<ParameterSpec>& specs) {
+  std::ostringstream y;
+  std::string drives;
+  for (const auto& d : r.after.drives) drives += (drives.empty() ? "" : ", ") + d.drive;
+  std::string tuned;
+  for (std::size_t i = 0; i < r.free.size(); ++i)
+    tuned += (tuned.empty() ? "" : ", ") + r.free[i].label() + " " + shortest_decimal(r.free[i].start) + " -> " +
+             shortest_decimal(r.tuned[i]);
+  y << "  # Chosen by `otolith tune` on " << r.date << " (config " << r.config_file << "): " << r.method << ", "
+    << r.run.evaluations << " evaluations (" << r.run.stop_reason << ").\n"
+    << "  # Drives: " << drives << ".\n"
+    << "  # Objective: geometric mean of felt_score over the drives, subject to zero violations and zero\n"
+    << "  # safety-limiter samples on every drive: " << format("%.6f", r.before.felt) << " -> "
+    << format("%.6f", r.after.felt) << ".\n"
+    << "  # Tuned: " << tuned << "; every other parameter as in that config.\n"
+    << "  # felt_score after, per drive:";
+  for (const auto& d : r.after.drives) y << ' ' << d.drive << ' ' << format("%.9g", d.felt_score);
+  y << "\n  " << r.algorithm << ":\n";
+  for (const auto& spec : specs) {
+    bool written = false;
+    for (const auto& p : r.free) written = written || p.name == spec.name;
+    for (const auto& o : r.fixed_overrides) written = written || o == spec.name;
+    const auto it = r.values.find(spec.name);
+    if (written && it != r.values.end()) y << "    " << spec.name << ": " << yaml_value(spec, it->second) << '\n';
+  }
+  return y.str();
+}
+
+}  // namespace otolith::server::tune

@@ -1,0 +1,347 @@
+// `otolith tune`'s pieces (server/tune/): the --parameters list, the unit-cube mapping, the
+// objective's handling of infeasible and refused parameter sets, the search itself on a short real
+// drive, and the YAML fragment it writes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "controllers/classical/classical_washout.hpp"
+#include "controllers/vehicle/scenarios.hpp"
+#include "server/app/command_line.hpp"
+#include "server/config/server_config.hpp"
+#include "server/eval/eval_inputs.hpp"
+#include "server/tune/tune_report.hpp"
+
+using namespace otolith;
+using namespace otolith::server;
+using namespace otolith::server::tune;
+
+namespace {
+const ServerConfig& defaults() {
+  static const ServerConfig c = default_config();
+  return c;
+}
+const std::map<std::string, ParameterValue>& classical_start() { return defaults().algorithm_parameters.at("classical").all(); }
+const std::vector<ParameterSpec>& classical_specs() { return cueing::ClassicalWashout::specs(); }
+
+std::vector<FreeParameter> parse(const std::string& list) {
+  return parse_free_parameters(list, classical_specs(), classical_start());
+}
+
+// The UsageError's text for `list` ("" if it parses).
+std::string parse_error(const std::string& list, const std::vector<ParameterSpec>& specs,
+                        const std::map<std::string, ParameterValue>& start) {
+  try {
+    parse_free_parameters(list, specs, start);
+  } catch (const UsageError& e) {
+    return e.what();
+  }
+  return "";
+}
+std::string parse_error(const std::string& list) { return parse_error(list, classical_specs(), classical_start()); }
+
+TuningObjective objective(const std::string& parameters, std::map<std::string, ParameterValue> base,
+                          const std::vector<std::string>& scenarios, int threads = 1,
+                          double rate_hz = 100.0) {
+  evaluation::EvaluationSettings settings = evaluation_settings(defaults());
+  settings.context.sample_time_s = 1.0 / rate_hz;
+  std::vector<Drive> drives;
+  for (const auto& s : scenarios) drives.push_back({s, load_drive(s, "", rate_hz)});
+  auto free = parse_free_parameters(parameters, classical_specs(), base);
+  return TuningObjective(settings.context, settings, "classical", std::move(base), std::move(free), std::move(drives),
+                         threads);
+}
+
+// An independent evaluation of the classical washout with `values` on `scenario`.
+evaluation::AlgorithmEvaluation evaluate_directly(const std::map<std::string, ParameterValue>& values,
+                                                  const std::string& scenario) {
+  auto dut = cueing::make_algorithm("classical");
+  dut->configure(defaults().context, ParameterValues::resolve(dut->parameter_specs(), values));
+  return evaluation::evaluate(load_drive(scenario, "", 100.0), std::move(dut), evaluation_settings(defaults()));
+}
+}  // namespace
+
+// --- the parameter list ---
+
+TEST(TuneParameters, ElementsScalarsAndWholeVectorsWithTheirDefaultBounds) {
+  const auto free = parse("translation_scale[1],tilt_tracking_gain_1_s,tilt_scale");
+  ASSERT_EQ(free.size(), 4u);
+  EXPECT_EQ(free[0].label(), "translation_scale[1]");
+  EXPECT_EQ(free[0].index, 1u);
+  EXPECT_DOUBLE_EQ(free[0].start, 0.4);  // the built-in default
+  // Positive: log space, two decades below the start, capped by the spec's max 2.
+  EXPECT_TRUE(free[0].log_space);
+  EXPECT_DOUBLE_EQ(free[0].lower, 0.004);
+  EXPECT_DOUBLE_EQ(free[0].upper, 2.0);
+  // A scalar: no index in its label; spec [0.1, 100] tighter than 5 · 10^±2.
+  EXPECT_EQ(free[1].label(), "tilt_tracking_gain_1_s");
+  EXPECT_DOUBLE_EQ(free[1].lower, 0.1);
+  EXPECT_DOUBLE_EQ(free[1].upper, 100.0);
+  // A bare vector: every element free on its own.
+  EXPECT_EQ(free[2].label(), "tilt_scale[0]");
+  EXPECT_EQ(free[3].label(), "tilt_scale[1]");
+}
+
+TEST(TuneParameters, ExplicitBoundsAndLinearParameters) {
+  const auto free = parse("translation_scale[0]=0.2:0.8");
+  ASSERT_EQ(free.size(), 1u);
+  EXPECT_DOUBLE_EQ(free[0].lower, 0.2);
+  EXPECT_DOUBLE_EQ(free[0].upper, 0.8);
+  EXPECT_TRUE(free[0].log_space);
+  // A parameter that may be negative is searched linearly; a wide range needs explicit bounds.
+  const std::vector<ParameterSpec> specs = {number_parameter("offset_m", 0.0, -1e6, 1e6, "m", "test"),
+                                            number_parameter("trim", 0.1, -1.0, 1.0, "-", "test")};
+  const std::map<std::string, ParameterValue> start = {{"offset_m", {{0.0}, ""}}, {"trim", {{0.1}, ""}}};
+  const auto trim = parse_free_parameters("trim", specs, start);
+  EXPECT_FALSE(trim[0].log_space);
+  EXPECT_DOUBLE_EQ(trim[0].lower, -1.0);
+  EXPECT_DOUBLE_EQ(trim[0].upper, 1.0);
+  EXPECT_NE(parse_error("offset_m", specs, start).find("offset_m: starts at 0 and its range"), std::string::npos);
+  const auto offset = parse_free_parameters("offset_m=-0.5:0.5", specs, start);
+  EXPECT_FALSE(offset[0].log_space);
+  EXPECT_DOUBLE_EQ(offset[0].lower, -0.5);
+}
+
+TEST(TuneParameters, EveryErrorNamesTheParameter) {
+  const std::string prefix = "otolith tune: --parameters: ";
+  EXPECT_EQ(parse_error("magic_gain").rfind(prefix + "magic_gain: unknown parameter (tunable: translation_scale", 0), 0u)
+      << parse_error("magic_gain");
+  EXPECT_NE(parse_error("translation_scale[3]").find("translation_scale[3]: index 3 is out of range (translation_scale has 3 elements"),
+            std::string::npos);
+  EXPECT_NE(parse_error("translation_scale[x]").find("translation_scale[x]: an element is written NAME[INDEX]"), std::string::npos);
+  EXPECT_NE(parse_error("tilt_tracking_gain_1_s[0]").find("tilt_tracking_gain_1_s[0]: is not a vector"), std::string::npos);
+  EXPECT_NE(parse_error("tilt_scale,tilt_scale[1]").find("tilt_scale[1]: tilt_scale[1] is given twice"), std::string::npos);
+  EXPECT_NE(parse_error("tilt_scale[0]=1:0.5").find("tilt_scale[0]=1:0.5: the bounds 1:0.5 are not LO < HI"), std::string::npos);
+  EXPECT_NE(parse_error("tilt_scale[0]=0.1:5").find("leave the parameter's own [0, 2]"), std::string::npos);
+  EXPECT_NE(parse_error("tilt_scale[0]=0.1").find("tilt_scale[0]=0.1: bounds must be =LO:HI"), std::string::npos);
+  EXPECT_NE(parse_error("translation_scale[0]=0.5:1").find("the start value 0.4 lies outside the bounds 0.5:1"),
+            std::string::npos);
+  EXPECT_NE(parse_error("tilt_scale,").find("--parameters 'tilt_scale,' has an empty name"), std::string::npos);
+  EXPECT_NE(parse_error("").find("--parameters needs at least one name"), std::string::npos);
+  // Choices and integers are not searched (the MPC's profile, its horizon).
+  auto mpc = cueing::make_algorithm("mpc");
+  const auto& mpc_start = defaults().algorithm_parameters.at("mpc").all();
+  EXPECT_NE(parse_error("profile", mpc->parameter_specs(), mpc_start).find("profile: is not a continuous number"), std::string::npos);
+  EXPECT_NE(parse_error("prediction_horizon", mpc->parameter_specs(), mpc_start).find("prediction_horizon: is not a continuous"),
+            std::string::npos);
+  // The MPC's weights element-wise, in log space.
+  const auto q = parse_free_parameters("q_weights[3]", mpc->parameter_specs(), mpc_start);
+  EXPECT_EQ(q[0].label(), "q_weights[3]");
+  EXPECT_TRUE(q[0].log_space);
+  EXPECT_DOUBLE_EQ(q[0].lower, q[0].start / 100.0);
+}
+
+// --- the unit-cube mapping ---
+
+TEST(TuneMapping, LogSpaceRoundTripsAndStaysWithinItsBounds) {
+  FreeParameter p;
+  p.lower = 0.004;
+  p.upper = 2.0;
+  p.log_space = true;
+  p.start = 0.7;
+  EXPECT_EQ(from_unit(p, to_unit(p, 0.7)), 0.7);  // the start exactly (exp(log(0.7)) need not be)
+  // The geometric midpoint is the unit midpoint in log space: √(0.004 · 2) ↔ 0.5.
+  EXPECT_NEAR(to_unit(p, std::sqrt(0.004 * 2.0)), 0.5, 1e-14);
+  EXPECT_NEAR(from_unit(p, 0.5), std::sqrt(0.004 * 2.0), 1e-15);
+  // A decade is a fixed step: log10(2/0.004) = 2.69897 decades span the cube.
+  EXPECT_NEAR(to_unit(p, 0.04) - to_unit(p, 0.004), 1.0 / std::log10(2.0 / 0.004), 1e-12);
+  for (double v = 0.004; v <= 2.0; v *= 1.37) EXPECT_NEAR(from_unit(p, to_unit(p, v)) / v, 1.0, 1e-13) << v;
+  // The bounds themselves exactly; outside the cube clamped; NaN to the lower bound.
+  EXPECT_EQ(from_unit(p, 0.0), 0.004);
+  EXPECT_EQ(from_unit(p, 1.0), 2.0);
+  EXPECT_EQ(from_unit(p, -0.3), 0.004);
+  EXPECT_EQ(from_unit(p, 7.0), 2.0);
+  EXPECT_EQ(from_unit(p, std::nan("")), 0.004);
+  for (double u = 0.0; u <= 1.0; u += 0.001) {
+    const double v = from_unit(p, u);
+    EXPECT_GE(v, p.lower);
+    EXPECT_LE(v, p.upper);
+  }
+}
+
+TEST(TuneMapping, LinearRoundTripsAndDecimalsReadBack) {
+  FreeParameter p;
+  p.lower = -1.0;
+  p.upper = 3.0;
+  EXPECT_DOUBLE_EQ(to_unit(p, 1.0), 0.5);
+  EXPECT_DOUBLE_EQ(from_unit(p, 0.25), 0.0);
+  for (double v = -1.0; v <= 3.0; v += 0.3) EXPECT_NEAR(from_unit(p, to_unit(p, v)), v, 1e-15);
+  EXPECT_EQ(shortest_decimal(0.4), "0.4");
+  EXPECT_EQ(shortest_decimal(0.1 + 0.2), "0.30000000000000004");
+  EXPECT_EQ(round_significant(0.123456789, 5), 0.12346);
+  EXPECT_EQ(round_significant(12345.678, 5), 12346.0);
+}
+
+// --- the objective ---
+
+TEST(TuneObjective, GeometricMeanOfTheDrives) {
+  std::vector<DriveScore> d(2);
+  d[0].felt_score = 1.0;
+  d[1].felt_score = 4.0;
+  EXPECT_DOUBLE_EQ(geometric_mean_felt(d), 2.0);
+  d[1].felt_score = 0.0;
+  EXPECT_TRUE(std::isinf(geometric_mean_felt(d)));
+  EXPECT_TRUE(std::isinf(geometric_mean_felt({})));
+}
+
+TEST(TuneObjective, TheStartIsScoredAsTheEvaluatorScoresItWhateverTheThreadCount) {
+  const std::vector<std::string> drives = {"thesis-lane-change-brake", "step-brake", "double-lane-change"};
+  const auto serial = objective("tilt_scale[0]", classical_start(), drives, 1);
+  const auto one = serial.evaluate_unit(serial.start_unit());
+  const auto two = objective("tilt_scale[0]", classical_start(), drives, 2).evaluate_values(classical_start());
+  ASSERT_TRUE(one.configured) << one.error;
+  ASSERT_TRUE(one.feasible());
+  double log_sum = 0.0;
+  for (std::size_t i = 0; i < drives.size(); ++i) {
+    const auto direct = evaluate_directly(classical_start(), drives[i]);
+    EXPECT_EQ(one.drives[i].drive, drives[i]);
+    EXPECT_EQ(one.drives[i].felt_score, direct.felt_score);
+    EXPECT_EQ(two.drives[i].felt_score, direct.felt_score);  // same order, same bits on two threads
+    EXPECT_EQ(one.drives[i].samples, static_cast<int>(direct.samples.size()));
+    log_sum += std::log(direct.felt_score);
+  }
+  EXPECT_NEAR(one.felt, std::exp(log_sum / 3.0), 1e-15);
+  EXPECT_EQ(TuningObjective::penalised(one, 123.0), one.felt);
+}
+
+TEST(TuneObjective, LimiterActionIsInfeasibleAndPenalisedByItsShare) {
+  // Three times the default translation scale and a slow high-pass: the brake runs into the limits.
+  auto values = classical_start();
+  values["translation_scale"].numbers = {1.2, 1.2, 1.2};
+  values["translation_hp_frequency_rad_s"].numbers = {1.0, 1.0, 1.0};
+  const auto e = objective("tilt_scale[0]", classical_start(), {"step-brake"}).evaluate_values(values);
+  const auto direct = evaluate_directly(values, "step-brake");
+  ASSERT_TRUE(e.configured) << e.error;
+  ASSERT_GT(direct.limiter_active_samples + direct.violations, 0) << "the test's premise";
+  EXPECT_FALSE(e.feasible());
+  EXPECT_EQ(e.drives[0].limiter_active_samples, direct.limiter_active_samples);
+  const double share = (direct.violations + direct.limiter_active_samples) / (2.0 * static_cast<double>(direct.samples.size()));
+  EXPECT_DOUBLE_EQ(e.infeasibility, share);
+  EXPECT_DOUBLE_EQ(TuningObjective::penalised(e, 10.0), direct.felt_score + 10.0 * (1.0 + share));
+}
+
+TEST(TuneObjective, ASetThatConfigureRefusesIsInfeasibleNotACrash) {
+  // At 50 Hz the classical washout refuses a tilt tracking gain above 50 1/s (k·dt > 1).
+  auto values = classical_start();
+  values["tilt_tracking_gain_1_s"].numbers = {60.0};
+  const auto e = objective("tilt_scale[0]", classical_start(), {"thesis-lane-change-brake"}, 1, 50.0).evaluate_values(values);
+  EXPECT_FALSE(e.configured);
+  EXPECT_FALSE(e.feasible());
+  EXPECT_NE(e.error.find("thesis-lane-change-brake: tilt_tracking_gain_1_s: k·dt = 1.2"), std::string::npos) << e.error;
+  EXPECT_EQ(TuningObjective::penalised(e, 7.0), 21.0);
+}
+
+// --- the search ---
+
+TEST(TuneSearch, ASmallRealRunIsNoWorseThanTheStartFeasibleAndReproducible) {
+  const auto dut = objective("translation_scale[1],tilt_scale[1]", classical_start(), {"thesis-lane-change-brake"});
+  TuningSettings settings;
+  settings.max_evaluations = 12;
+  std::atomic<bool> stop{false};
+  int calls = 0;
+  const TuningResult r = run_tuning(dut, settings, [&](const Progress& p) { EXPECT_EQ(p.evaluation, ++calls); }, stop);
+  EXPECT_EQ(r.evaluations, 12);
+  EXPECT_EQ(calls, 12);
+  EXPECT_EQ(r.stop_reason, "max evaluations");
+  ASSERT_TRUE(r.found_feasible);
+  EXPECT_TRUE(r.best.feasible());
+  EXPECT_LE(r.best.felt, r.start.felt);
+  // The reported best, evaluated again from its values by the evaluator alone, scores the same.
+  const auto direct = evaluate_directly(dut.values_at(r.best_unit), "thesis-lane-change-brake");
+  EXPECT_EQ(direct.felt_score, r.best.felt);
+  EXPECT_EQ(direct.violations, 0);
+  EXPECT_EQ(direct.limiter_active_samples, 0);
+  // And the same search again takes the same path.
+  const TuningResult again = run_tuning(dut, settings, nullptr, stop);
+  EXPECT_EQ(again.best_unit, r.best_unit);
+}
+
+TEST(TuneSearch, AnInfeasibleStartIsLeftForAFeasibleSet) {
+  auto start = classical_start();
+  start["translation_scale"].numbers = {1.2, 0.4, 0.4};
+  start["translation_hp_frequency_rad_s"].numbers = {1.0, 4.0, 3.0};
+  const auto dut = objective("translation_scale[0]", start, {"step-brake"});
+  TuningSettings settings;
+  settings.max_evaluations = 25;
+  settings.initial_step = 0.2;
+  std::atomic<bool> stop{false};
+  const TuningResult r = run_tuning(dut, settings, nullptr, stop);
+  ASSERT_TRUE(r.start.configured);
+  ASSERT_FALSE(r.start.feasible()) << "the test's premise";
+  ASSERT_TRUE(r.found_feasible) << r.evaluations << " evaluations";
+  EXPECT_TRUE(r.best.feasible());
+  EXPECT_LT(dut.values_at(r.best_unit).at("translation_scale").numbers[0], 1.2);
+}
+
+TEST(TuneSearch, RefusedSetsAreSkippedAndTheBestConfigures) {
+  // At 50 Hz the gain is refused above 50 1/s; a large first step (10^(2·(0.35 + 0.5)) ≈ 50.1) lands there.
+  const auto dut = objective("tilt_tracking_gain_1_s=1:100", classical_start(), {"thesis-lane-change-brake"}, 1, 50.0);
+  TuningSettings settings;
+  settings.max_evaluations = 10;
+  settings.initial_step = 0.5;
+  std::atomic<bool> stop{false};
+  int refused = 0;
+  const TuningResult r = run_tuning(dut, settings, [&](const Progress& p) { refused += p.result.configured ? 0 : 1; }, stop);
+  EXPECT_GT(refused, 0);
+  ASSERT_TRUE(r.found_feasible);
+  EXPECT_LE(dut.values_at(r.best_unit).at("tilt_tracking_gain_1_s").numbers[0], 50.0);
+}
+
+TEST(TuneSearch, AStopRequestEndsTheSearchWithTheBestSoFar) {
+  const auto dut = objective("translation_scale[1]", classical_start(), {"thesis-lane-change-brake"});
+  TuningSettings settings;
+  settings.max_evaluations = 50;
+  std::atomic<bool> stop{false};
+  double best_seen = INFINITY;
+  const TuningResult r = run_tuning(dut, settings, [&](const Progress& p) {
+    if (p.result.feasible()) best_seen = std::min(best_seen, p.result.felt);
+    if (p.evaluation == 3) stop = true;
+  }, stop);
+  EXPECT_EQ(r.evaluations, 3);
+  EXPECT_EQ(r.stop_reason, "interrupted");
+  EXPECT_EQ(r.best.felt, best_seen);
+}
+
+TEST(TuneSearch, EveryMethodRunsAndKeepsTheStartAsAFloor) {
+  const auto dut = objective("translation_scale[1]", classical_start(), {"thesis-lane-change-brake"});
+  std::atomic<bool> stop{false};
+  for (const auto& m : method_names()) {
+    TuningSettings settings;
+    settings.method = m;
+    settings.max_evaluations = 5;
+    const TuningResult r = run_tuning(dut, settings, nullptr, stop);
+    EXPECT_EQ(r.evaluations, 5) << m;
+    EXPECT_TRUE(r.found_feasible) << m;
+    EXPECT_LE(r.best.felt, r.start.felt) << m;
+  }
+  TuningSettings bad;
+  bad.method = "newton";
+  EXPECT_THROW(run_tuning(dut, bad, nullptr, stop), std::invalid_argument);
+}
+
+// --- the YAML fragment ---
+
+TEST(TuneReport, TheFragmentLoadsAsTheConfigurationsAlgorithmsSection) {
+  Report r;
+  r.algorithm = "classical";
+  r.method = "LN_SBPLX";
+  r.config_file = "config/otolith.yaml";
+  r.date = "2026-12-15";
+  r.free = parse("translation_scale[1],tilt_tracking_gain_1_s");
+  r.tuned = {0.51234, 7.5};
+  r.values = apply_values(r.free, r.tuned, classical_start());
+  r.before.drives = {{"slalom", 1.0, 0, 0, 100}};
+  r.after.drives = {{"slalom", 0.9, 0, 0, 100}};
+  r.before.felt = 1.0;
+  r.after.felt = 0.9;
+  const std::string yaml = yaml_fragment(r, classical_specs());
+  EXPECT_NE(yaml.find("  classical:\n    translation_scale: [0.4, 0.51234, 0.4]\n    tilt_tracking_gain_1_s: 7.5\n"),
+            std::string::npos)
+      << yaml;
+  EXPECT_NE(yaml.find("LN_SBPLX"), std::string::npos);
+  EXPECT_NE(yaml.find("2026-12-15"), std::string::npos);
+  const ServerConfig c = load_config_from_string("algorithms:\n" + yaml, "fragment", ".");
+  const auto& p = c.algorithm_parameters.at("classical");
+  EXPECT_EQ(p.vector("translation_scale"), (std::vector<double>{0.4, 0.51234, 0.4}));
+  EXPECT_EQ(p.number("tilt_tracking_gain_1_s"), 7.5);
+}
