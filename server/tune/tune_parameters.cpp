@@ -161,10 +161,15 @@ std::map<std::string, ParameterValue> apply_unit(const std::vector<FreeParameter
 
 std::string shortest_decimal(double value) {
   char b[40];
-  for (int digits = 1; digits <= 17; ++digits) {
+  int digits = 1;
+  for (; digits < 17; ++digits) {
     std::snprintf(b, sizeof b, "%.*g", digits, value);
     if (std::strtod(b, nullptr) == value) break;
   }
+  // Whole numbers up to 10^15 without an exponent: 50, not 5e+01.
+  const double magnitude = std::fabs(value);
+  if (magnitude >= 1.0 && magnitude < 1e15) digits = std::max(digits, static_cast<int>(std::floor(std::log10(magnitude))) + 1);
+  std::snprintf(b, sizeof b, "%.*g", digits, value);
   return b;
 }
 

@@ -1,5 +1,6 @@
 #include "server/tune/tune_report.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -36,6 +37,20 @@ std::string yaml_value(const ParameterSpec& spec, const ParameterValue& v) {
   }
 }
 
+// `text` as YAML comment lines of at most ~100 columns, indented as the algorithm's key.
+void write_comment(std::ostream& y, const std::string& text) {
+  std::istringstream words(text);
+  std::string line;
+  for (std::string w; words >> w;) {
+    if (!line.empty() && line.size() + 1 + w.size() > 96) {
+      y << "  # " << line << '\n';
+      line.clear();
+    }
+    line += (line.empty() ? "" : " ") + w;
+  }
+  if (!line.empty()) y << "  # " << line << '\n';
+}
+
 std::string describe(const Evaluation& e) {
   if (!e.configured) return "refused: " + e.error;
   if (e.feasible()) return "feasible";
@@ -55,27 +70,30 @@ std::string progress_line(const Progress& p) {
 }
 
 void write_tables(std::ostream& out, const Report& r) {
+  std::size_t w = 16;  // the first column: the longest parameter label or drive name
+  for (const auto& p : r.free) w = std::max(w, p.label().size());
+  for (const auto& d : r.after.drives) w = std::max(w, d.drive.size());
   out << "otolith tune: " << r.algorithm << " on " << r.after.drives.size() << " drive(s), " << r.method << ", "
       << r.run.evaluations << " evaluations in " << format("%.0f s", r.run.elapsed_s) << " (" << r.run.stop_reason
       << ")\n\n";
-  out << pad("parameter", 34) << pad("start", 12) << pad("tuned", 12) << "search bounds\n";
+  out << pad("parameter", w) << pad("start", 12) << pad("tuned", 12) << "search bounds\n";
   for (std::size_t i = 0; i < r.free.size(); ++i) {
     const FreeParameter& p = r.free[i];
-    out << pad(p.label(), 34) << pad(shortest_decimal(p.start), 12) << pad(shortest_decimal(r.tuned[i]), 12)
+    out << pad(p.label(), w) << pad(shortest_decimal(p.start), 12) << pad(shortest_decimal(r.tuned[i]), 12)
         << shortest_decimal(p.lower) << " .. " << shortest_decimal(p.upper) << (p.log_space ? " (log)" : " (linear)")
         << '\n';
   }
   out << '\n'
-      << pad("drive", 34) << pad("felt before", 12) << pad("felt after", 12) << pad("violations", 12)
+      << pad("drive", w) << pad("felt before", 12) << pad("felt after", 12) << pad("violations", 12)
       << "limiter samples\n";
   for (std::size_t i = 0; i < r.after.drives.size(); ++i) {
     const DriveScore& a = r.after.drives[i];
     const DriveScore* b = i < r.before.drives.size() ? &r.before.drives[i] : nullptr;
-    out << pad(a.drive, 34) << pad(b ? format("%.5f", b->felt_score) : "-", 12) << pad(format("%.5f", a.felt_score), 12)
+    out << pad(a.drive, w) << pad(b ? format("%.5f", b->felt_score) : "-", 12) << pad(format("%.5f", a.felt_score), 12)
         << pad((b ? std::to_string(b->violations) : "-") + " -> " + std::to_string(a.violations), 12)
         << (b ? std::to_string(b->limiter_active_samples) : "-") << " -> " << a.limiter_active_samples << '\n';
   }
-  out << pad("geometric mean", 34) << pad(format("%.5f", r.before.felt), 12) << format("%.5f", r.after.felt)
+  out << pad("geometric mean", w) << pad(format("%.5f", r.before.felt), 12) << format("%.5f", r.after.felt)
       << (r.after.felt < r.before.felt ? format("  (%.1f %% lower)", 100.0 * (1.0 - r.after.felt / r.before.felt))
                                        : std::string())
       << '\n';
@@ -89,16 +107,15 @@ std::string yaml_fragment(const Report& r, const std::vector<ParameterSpec>& spe
   for (std::size_t i = 0; i < r.free.size(); ++i)
     tuned += (tuned.empty() ? "" : ", ") + r.free[i].label() + " " + shortest_decimal(r.free[i].start) + " -> " +
              shortest_decimal(r.tuned[i]);
-  y << "  # Chosen by `otolith tune` on " << r.date << " (config " << r.config_file << "): " << r.method << ", "
-    << r.run.evaluations << " evaluations (" << r.run.stop_reason << ").\n"
-    << "  # Drives: " << drives << ".\n"
-    << "  # Objective: geometric mean of felt_score over the drives, subject to zero violations and zero\n"
-    << "  # safety-limiter samples on every drive: " << format("%.6f", r.before.felt) << " -> "
-    << format("%.6f", r.after.felt) << ".\n"
-    << "  # Tuned: " << tuned << "; every other parameter as in that config.\n"
-    << "  # felt_score after, per drive:";
-  for (const auto& d : r.after.drives) y << ' ' << d.drive << ' ' << format("%.9g", d.felt_score);
-  y << "\n  " << r.algorithm << ":\n";
+  std::string text = "Chosen by `otolith tune` on " + r.date + " (config " + r.config_file + "): " + r.method + ", " +
+                     std::to_string(r.run.evaluations) + " evaluations (" + r.run.stop_reason + "). Drives: " + drives +
+                     ". Objective: geometric mean of felt_score over the drives, subject to zero violations and "
+                     "zero safety-limiter samples on every drive: " +
+                     format("%.6f", r.before.felt) + " -> " + format("%.6f", r.after.felt) + ". Tuned: " + tuned +
+                     "; every other parameter as in that config. felt_score after, per drive:";
+  for (const auto& d : r.after.drives) text += " " + d.drive + " " + format("%.9g", d.felt_score);
+  write_comment(y, text);
+  y << "  " << r.algorithm << ":\n";
   for (const auto& spec : specs) {
     bool written = false;
     for (const auto& p : r.free) written = written || p.name == spec.name;

@@ -69,10 +69,12 @@ TEST(Tune, TheReportedParametersGiveTheReportedScoreInEval) {
   ASSERT_EQ(fragment["translation_scale"].size(), 3u);
   ASSERT_EQ(fragment["tilt_scale"].size(), 2u);
   // The score tune reports for the drive, from the fragment's comment.
+  std::string comment = yaml;  // the comment's lines joined
+  for (std::size_t at; (at = comment.find("\n  # ")) != std::string::npos;) comment.replace(at, 5, " ");
   const std::string key = "per drive: " + scenario + " ";
-  const auto at = yaml.find(key);
+  const auto at = comment.find(key);
   ASSERT_NE(at, std::string::npos) << yaml;
-  const double reported = std::stod(yaml.substr(at + key.size()));
+  const double reported = std::stod(comment.substr(at + key.size()));
 
   auto joined = [](const YAML::Node& vector) {  // the values as written, a/b/c
     std::string s;

@@ -167,6 +167,10 @@ TEST(TuneMapping, LinearRoundTripsAndDecimalsReadBack) {
   EXPECT_DOUBLE_EQ(from_unit(p, 0.25), 0.0);
   for (double v = -1.0; v <= 3.0; v += 0.3) EXPECT_NEAR(from_unit(p, to_unit(p, v)), v, 1e-15);
   EXPECT_EQ(shortest_decimal(0.4), "0.4");
+  EXPECT_EQ(shortest_decimal(50.0), "50");
+  EXPECT_EQ(shortest_decimal(20000.0), "20000");
+  EXPECT_EQ(shortest_decimal(1e-9), "1e-09");
+  EXPECT_EQ(shortest_decimal(123.456), "123.456");
   EXPECT_EQ(shortest_decimal(0.1 + 0.2), "0.30000000000000004");
   EXPECT_EQ(round_significant(0.123456789, 5), 0.12346);
   EXPECT_EQ(round_significant(12345.678, 5), 12346.0);
