@@ -1,126 +1,20 @@
 #include "server/eval/eval_command.hpp"
 
+#include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <optional>
-#include <sstream>
-
-#include <unistd.h>
-
-#include <cstdio>
-#include <filesystem>
-#include <fstream>
 
 #include "controllers/mpc/mpc_cueing.hpp"
 #include "controllers/oracle/oracle_cueing.hpp"
-#include "controllers/vehicle/motion_csv.hpp"
-#include "controllers/vehicle/scenarios.hpp"
 #include "server/app/command_line.hpp"
-#include "server/app/vehicle_feed.hpp"
 #include "server/config/server_config.hpp"
+#include "server/eval/eval_inputs.hpp"
 #include "server/eval/eval_output.hpp"
 
 namespace otolith::server {
 namespace {
-// "A,B,..." with no empty name anywhere ('', ',', 'mpc,' are usage errors, not "nothing to do").
-std::vector<std::string> split_names(const std::string& list) {
-  std::vector<std::string> names;
-  std::size_t begin = 0;
-  while (true) {
-    const std::size_t end = list.find(',', begin);
-    names.push_back(list.substr(begin, end == std::string::npos ? std::string::npos : end - begin));
-    if (names.back().empty())
-      throw UsageError(list.empty() ? std::string("otolith eval: --algorithm needs at least one name")
-                                    : "otolith eval: --algorithm '" + list + "' has an empty name");
-    if (end == std::string::npos) return names;
-    begin = end + 1;
-  }
-}
-
-// Why `path` cannot be written (checked before the run, so a long evaluation does not end in a
-// write error), or "".
-std::string unwritable_reason(const std::string& path) {
-  namespace fs = std::filesystem;
-  if (path.empty()) return "an empty file name";
-  std::error_code ec;
-  const fs::file_status st = fs::status(path, ec);
-  if (fs::is_directory(st)) return "is a directory";
-  if (fs::exists(st)) return access(path.c_str(), W_OK) == 0 ? "" : "cannot be written (permission denied)";
-  fs::path parent = fs::path(path).parent_path();
-  if (parent.empty()) parent = ".";
-  if (!fs::is_directory(parent, ec)) return "cannot be written: no directory " + parent.string();
-  if (access(parent.c_str(), W_OK | X_OK) != 0) return "cannot be written: directory " + parent.string() + " is not writable";
-  return "";
-}
-
-// "NAME" or "NAME:param=value[:param=value...]": an algorithm with parameters overriding the
-// configuration's, e.g. mpc:reference_method=2 (so variants can be compared side by side).
-struct AlgorithmChoice {
-  std::string label, name;
-  std::map<std::string, ParameterValue> overrides;
-};
-
-AlgorithmChoice parse_choice(const std::string& text) {
-  AlgorithmChoice c;
-  c.label = text;
-  std::stringstream s(text);
-  std::getline(s, c.name, ':');
-  for (std::string item; std::getline(s, item, ':');) {
-    const auto eq = item.find('=');
-    if (eq == std::string::npos || eq == 0)
-      throw UsageError("otolith eval: '" + item + "' in '" + text + "' is not param=value");
-    const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
-    ParameterValue v;
-    std::stringstream vs(value);
-    bool numeric = true;
-    for (std::string e; std::getline(vs, e, '/');) {  // vector elements: 1/1/2 (',' separates algorithms)
-      char* end = nullptr;
-      const double d = std::strtod(e.c_str(), &end);
-      if (e.empty() || end != e.c_str() + e.size()) numeric = false;
-      v.numbers.push_back(d);
-    }
-    if (!numeric) {
-      v.numbers.clear();
-      if (value == "true" || value == "false") v.numbers.push_back(value == "true" ? 1.0 : 0.0);
-      else v.choice = value;
-    }
-    c.overrides[key] = v;
-  }
-  return c;
-}
-
-// The oracle is eval-only (not in cueing::algorithm_names(), so serve and the HTTP API never offer
-// it) and has no YAML section: its defaults, the rig's limiter braking and the simulator head
-// offset from the configuration, then the command line's overrides.
-std::unique_ptr<cueing::MotionCueingAlgorithm> configured_oracle(const ServerConfig& config, const AlgorithmChoice& c) {
-  auto algorithm = std::make_unique<oracle::OracleCueing>();
-  std::map<std::string, ParameterValue> values;
-  values["braking_fraction"].numbers = {config.engine.limiter.braking_fraction};
-  const Vec3& r = config.simulator_head_offset_m;
-  values["head_offset_m"].numbers = {r.x(), r.y(), r.z()};
-  for (const auto& [k, v] : c.overrides) values[k] = v;
-  try {
-    algorithm->configure(config.context, ParameterValues::resolve(algorithm->parameter_specs(), values));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError("otolith eval: " + c.label + ": " + e.what());
-  }
-  return algorithm;
-}
-
-std::unique_ptr<cueing::MotionCueingAlgorithm> configured_choice(const ServerConfig& config, const AlgorithmChoice& c) {
-  if (c.name == oracle::OracleCueing::kName) return configured_oracle(config, c);
-  if (c.overrides.empty()) return make_configured_algorithm(config, c.name);
-  auto algorithm = cueing::make_algorithm(c.name);
-  std::map<std::string, ParameterValue> values = config.algorithm_parameters.at(c.name).all();
-  for (const auto& [k, v] : c.overrides) values[k] = v;
-  try {
-    algorithm->configure(config.context, ParameterValues::resolve(algorithm->parameter_specs(), values));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError("otolith eval: " + c.label + ": " + e.what());
-  }
-  return algorithm;
-}
-
 void write_vector(std::FILE* out, const char* key, const Eigen::VectorXd& v) {
   std::fprintf(out, "\"%s\":[", key);
   for (Eigen::Index i = 0; i < v.size(); ++i) std::fprintf(out, i ? ",%.17g" : "%.17g", v(i));
@@ -144,9 +38,9 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
       {"--csv", true, "recorded vehicle motion (interfaces.md §3), resampled to the loop rate"},
       {"--algorithm", true, "algorithm(s) to compare, comma-separated; NAME:param=value[:...] overrides parameters (vectors as a/b/c)"},
       {"--config", true, "configuration file (default: " + default_config + ")"},
-      {"--window", true, "samples the signal metrics, felt score and false cues cover: active (default: the ACTIVE part, without the engage fade) or all"},
       {"--json", false, "print the results as JSON (interfaces.md §4) instead of the table"},
       {"--samples-out", true, "write every sample of every algorithm to this CSV"},
+      {"--window", true, "samples the signal metrics, felt score and false cues cover: active (default: the ACTIVE part, without the engage fade) or all"},
       {"--report", true, "write a self-contained HTML report with the plots"},
       {"--dump-qp", true, "write every MPC QP solved to this file, one JSON object per line"},
       {"--help", false, "this text"}};
@@ -170,23 +64,9 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     else if (w != "active") throw UsageError("otolith eval: --window '" + w + "': expected active or all");
   }
   std::vector<AlgorithmChoice> choices;
-  for (const auto& text : split_names(o.get("--algorithm"))) choices.push_back(parse_choice(text));
-  for (const auto& choice : choices) {
-    const std::string& n = choice.name;
-    bool known = n == oracle::OracleCueing::kName;  // eval only
-    for (const auto& k : cueing::algorithm_names()) known = known || k == n;
-    if (!known) {
-      std::string list;
-      for (const auto& k : cueing::algorithm_names()) list += (list.empty() ? "" : ", ") + k;
-      list += std::string(", ") + oracle::OracleCueing::kName + " (eval only)";
-      throw UsageError("otolith eval: unknown algorithm '" + n + "' (known: " + list + ")");
-    }
-  }
-  if (o.has("--scenario")) {
-    bool known = false;
-    for (const auto& s : vehicle::builtin_scenarios()) known = known || s.name == o.get("--scenario");
-    if (!known) throw UsageError("otolith eval: unknown scenario '" + o.get("--scenario") + "' (see otolith scenarios)");
-  }
+  for (const auto& text : split_names("eval", "--algorithm", o.get("--algorithm")))
+    choices.push_back(parse_choice("eval", text));
+  if (o.has("--scenario")) check_scenario("eval", o.get("--scenario"));
   {
     std::map<std::string, std::string> outputs;  // path → option
     for (const char* option : {"--samples-out", "--report", "--dump-qp"}) {
@@ -209,16 +89,10 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   run.rate_hz = config.loop.rate_hz;
   run.scenario = o.has("--scenario") ? o.get("--scenario") : o.get("--csv");
   run.limits = config.context.limits;
-  run.motion = load_vehicle_motion(o.get("--scenario"), o.get("--csv"), run.rate_hz);
-  // Time from zero whatever the recording's first stamp.
-  const double t0 = run.motion.empty() ? 0.0 : run.motion.front().t;
-  for (auto& s : run.motion) s.t -= t0;
+  run.motion = load_drive(o.get("--scenario"), o.get("--csv"), run.rate_hz);
   run.duration_s = run.motion.empty() ? 0.0 : run.motion.back().t;
 
-  evaluation::EvaluationSettings settings;
-  settings.context = config.context;
-  settings.engine = config.engine;
-  settings.simulator_head_offset_m = config.simulator_head_offset_m;
+  evaluation::EvaluationSettings settings = evaluation_settings(config);
   settings.window = window;
   run.window = window;
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> dump(nullptr, &std::fclose);
@@ -227,7 +101,22 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     if (!dump) throw UsageError("otolith eval: " + o.get("--dump-qp") + ": cannot be written");
   }
   for (const auto& choice : choices) {
-    auto algorithm = configured_choice(config, choice);
+    auto algorithm = configured_choice("eval", config, choice);
+    auto* planner = dynamic_cast<oracle::OracleCueing*>(algorithm.get());
+    if (planner != nullptr) {
+      // Solve here, to report the solve; evaluate() hands it the same drive (not solved again).
+      auto drive = std::make_shared<std::vector<cueing::CueInput>>();
+      drive->reserve(run.motion.size());
+      for (const VehicleSample& s : run.motion)
+        drive->push_back(cueing::vehicle_at_head(s, settings.engine.vehicle_head_offset_m));
+      planner->set_known_drive(drive);
+      const oracle::OracleSolveReport& r = planner->report();
+      std::fprintf(stderr,
+                   "otolith eval: %s: IPOPT %s in %d iterations, %.2f s (CPU %.2f s; +%.2f s to build): %d variables, "
+                   "%d constraints, %ld Jacobian and %ld Hessian nonzeros; felt score in its own model %.4f\n",
+                   choice.label.c_str(), r.status.c_str(), r.iterations, r.solve_time_s, r.solve_cpu_time_s, r.build_time_s,
+                   r.variables, r.constraints, r.jacobian_nonzeros, r.hessian_nonzeros, r.model_felt_score);
+    }
     if (auto* mpc = dynamic_cast<mpc::MpcCueing*>(algorithm.get()); mpc != nullptr && dump) {
       std::FILE* out = dump.get();
       mpc->set_qp_observer([out, label = choice.label](const mpc::QpRecord& q) {
@@ -244,21 +133,6 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
         std::fprintf(out, "\"status\":\"%s\",\"iterations\":%d,\"solve_time_us\":%.3f}\n",
                      qp::to_string(q.info.status), q.info.iterations, q.info.solve_time_s * 1e6);
       });
-    }
-    auto* planner = dynamic_cast<oracle::OracleCueing*>(algorithm.get());
-    if (planner != nullptr) {
-      // Solve here, to report the solve; evaluate() hands it the same drive (not solved again).
-      auto drive = std::make_shared<std::vector<cueing::CueInput>>();
-      drive->reserve(run.motion.size());
-      for (const VehicleSample& s : run.motion)
-        drive->push_back(cueing::vehicle_at_head(s, settings.engine.vehicle_head_offset_m));
-      planner->set_known_drive(drive);
-      const oracle::OracleSolveReport& r = planner->report();
-      std::fprintf(stderr,
-                   "otolith eval: %s: IPOPT %s in %d iterations, %.2f s (+%.2f s to build): %d variables, "
-                   "%d constraints, %ld Jacobian and %ld Hessian nonzeros; felt score in its own model %.4f\n",
-                   choice.label.c_str(), r.status.c_str(), r.iterations, r.solve_time_s, r.build_time_s,
-                   r.variables, r.constraints, r.jacobian_nonzeros, r.hessian_nonzeros, r.model_felt_score);
     }
     run.results.push_back(evaluation::evaluate(run.motion, std::move(algorithm), settings));
     run.results.back().algorithm = choice.label;
