@@ -142,7 +142,7 @@ algorithms:
     gain_return_weight: 1.0
     translation_adaptation_rate: [0.5, 0.5, 0.5]
     rotation_adaptation_rate: [0.5, 0.5, 0.5]
-    tilt_adaptation_rate: [0.001, 0.001]         # faster doubled the canal false cues
+    tilt_adaptation_rate: [0.0, 0.0]             # off: the instantaneous gradient of p_xθ raised the run's J (+1.4 %, +7.7 % on two drives; 0.001 before)
     tilt_rate_limit_deg_s: [2.5, 2.0]            # ~68 % of 3.6/3.0°/s: a tilt reversal is not felt
     tilt_angle_limit_deg: [13.0, 13.0]           # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]

@@ -111,7 +111,7 @@ const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
                        "G of p_x, p_y, p_z (steepest descent step)"),
       vector_parameter("rotation_adaptation_rate", {0.5, 0.5, 0.5}, 0.0, 1e3, "-",
                        "G of p_φ, p_θ, p_ψ"),
-      vector_parameter("tilt_adaptation_rate", {0.001, 0.001}, 0.0, 1e3, "-",
+      vector_parameter("tilt_adaptation_rate", {0.0, 0.0}, 0.0, 1e3, "-",
                        "G of p_xθ, p_yφ"),
       vector_parameter("tilt_rate_limit_deg_s", {2.5, 2.0}, 0.0, 30.0, "deg/s",
                        "tilt rate limit (pitch, roll): ~68 % of the canal thresholds [T Table "
@@ -251,7 +251,7 @@ void AdaptiveWashout::activate(const PlatformState& current, const CueInput& inp
     Tilt& t = tilt_[k];
     t.angle = current.pose(rotation[k]);
     t.rate = std::clamp(current.velocity(rotation[k]), -t.rate_limit, t.rate_limit);
-    t.s_rotation = t.s_tilt = 0.0;
+    t.s_rotation = t.s_tilt = t.s_rate_rotation = t.s_rate_tilt = 0.0;
   }
   yaw_angle_ = current.pose(5);
   yaw_rate_ = current.velocity(5);
@@ -295,32 +295,51 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
     const double f = force(k), omega = rate(rate_axis[c]);
     const double p_rot = gains_.rotation(rate_axis[c]), p_tilt = gains_.tilt(k);
     const double desired = p_rot * omega + t.sign * p_tilt * f - t.washout * t.angle;
-    // The felt errors of this step and the gradients of J [T §3.1.2.2].
-    const double felt_error = f - (acceleration(k) + t.sign * kGravity * t.angle);
-    const double rate_error = omega - desired;
-    cost += 0.5 * felt_error * felt_error + 0.5 * w.rate_error * rate_error * rate_error +
-            0.5 * w.velocity * tr.v * tr.v + 0.5 * w.displacement * tr.x * tr.x;
-    const double grad_translation = -felt_error * sensitivity_acceleration(k) +
-                                    w.velocity * tr.v * tr.sv + w.displacement * tr.x * tr.sx;
-    const double grad_rotation = -felt_error * t.sign * kGravity * t.s_rotation -
-                                 w.rate_error * rate_error * (omega - t.washout * t.s_rotation);
-    const double grad_tilt = -felt_error * t.sign * kGravity * t.s_tilt -
-                             w.rate_error * rate_error * (t.sign * f - t.washout * t.s_tilt);
 
     // Tilt: below the canal threshold, slow enough near the angle limit to stop there.
     const double up = std::sqrt(2.0 * t.acceleration_limit * std::max(0.0, t.angle_max - t.angle));
     const double down = -std::sqrt(2.0 * t.acceleration_limit * std::max(0.0, t.angle - t.angle_min));
-    double r = std::clamp(desired, std::max(-t.rate_limit, down), std::min(t.rate_limit, up));
-    r = std::clamp(r, t.rate - t.acceleration_limit * dt, t.rate + t.acceleration_limit * dt);
+    const double rate_lo = std::max(-t.rate_limit, down), rate_hi = std::min(t.rate_limit, up);
+    const double step_lo = t.rate - t.acceleration_limit * dt, step_hi = t.rate + t.acceleration_limit * dt;
+    const double limited = std::clamp(desired, rate_lo, rate_hi);
+    const double r = std::clamp(limited, step_lo, step_hi);
+    // ∂r/∂p through the limiter: the unlimited rate's where it passes, the previous rate's where
+    // the acceleration step binds (r = previous ± a·dt), 0 where a rate or angle bound holds it.
+    double s_rate_rotation = 0.0, s_rate_tilt = 0.0;
+    if (r != limited) {
+      s_rate_rotation = t.s_rate_rotation;
+      s_rate_tilt = t.s_rate_tilt;
+    } else if (limited == desired) {
+      s_rate_rotation = omega - t.washout * t.s_rotation;
+      s_rate_tilt = t.sign * f - t.washout * t.s_tilt;
+    }
+
+    // The felt errors of this step and the gradients of J [T §3.1.2.2], with θ̇_s the rate the
+    // platform gets.
+    const double felt_error = f - (acceleration(k) + t.sign * kGravity * t.angle);
+    const double rate_error = omega - r;
+    cost += 0.5 * felt_error * felt_error + 0.5 * w.rate_error * rate_error * rate_error +
+            0.5 * w.velocity * tr.v * tr.v + 0.5 * w.displacement * tr.x * tr.x;
+    const double grad_translation = -felt_error * sensitivity_acceleration(k) +
+                                    w.velocity * tr.v * tr.sv + w.displacement * tr.x * tr.sx;
+    const double grad_rotation = -felt_error * t.sign * kGravity * t.s_rotation - w.rate_error * rate_error * s_rate_rotation;
+    const double grad_tilt = -felt_error * t.sign * kGravity * t.s_tilt - w.rate_error * rate_error * s_rate_tilt;
+
     const double angle = t.angle + 0.5 * (t.rate + r) * dt;
     command.pose(rotation_dof[c]) = angle;
     command.velocity(rotation_dof[c]) = r;
     command.acceleration(rotation_dof[c]) = (r - t.rate) / dt;
-    t.s_rotation += dt * (omega - t.washout * t.s_rotation);
-    t.s_tilt += dt * (t.sign * f - t.washout * t.s_tilt);
+    // The angle's sensitivities follow its own (trapezoid) recursion.
+    t.s_rotation += 0.5 * (t.s_rate_rotation + s_rate_rotation) * dt;
+    t.s_tilt += 0.5 * (t.s_rate_tilt + s_rate_tilt) * dt;
+    t.s_rate_rotation = s_rate_rotation;
+    t.s_rate_tilt = s_rate_tilt;
     t.angle = angle;
     t.rate = r;
 
+    // While the limiter holds the tilt, the channel's gains are frozen: the local gradient of a
+    // saturated channel does not describe what a gain change does once it leaves saturation.
+    if (r != desired) continue;
     gains_.translation(k) = adapt(gains_.translation(k), grad_translation, nominal_.translation(k),
                                   translation_rate_(k), gain_min_.translation(k),
                                   gain_max_.translation(k));

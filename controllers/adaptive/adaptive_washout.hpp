@@ -8,7 +8,15 @@
 //   J   = ½(f − f_s)² + ½W_θ(ω − θ̇_s)² + ½b ẋ_s² + ½c x_s² + ½W_p Σ(p − p₀)²
 //   ṗ   = −G ∂J/∂p,  p clamped to [p_min, p_max]
 //
-// with the gradients from sensitivity states σ_p = ∂(x_s, ẋ_s, θ_s)/∂p. e_θ (a first-order tilt
+// with the gradients from sensitivity states σ_p = ∂(x_s, ẋ_s, θ_s)/∂p taken through the tilt-rate
+// limiter: θ̇_s in J is the rate-limited rate the platform gets, and its sensitivity is the
+// unlimited rate's where the limiter passes it, the previous rate's where only the tilt
+// acceleration limit binds, and 0 where the rate or angle bound holds it (before, the gradient
+// assumed the unlimited tilt, so adaptation raised J on the built-in drives). While the limiter
+// holds a channel's tilt its gains are frozen (a saturated channel's local gradient does not say
+// what a gain change does once it leaves saturation). The tilt gain p_xθ adapts only when asked
+// (tilt_adaptation_rate, default 0): its instantaneous gradient ignores that a tilt outlasts the
+// force (1/e_θ = 2 s) and raised the run's J by 1.4–7.7 % on two drives. e_θ (a first-order tilt
 // washout, not in the standard form; e_θ = 0 gives it back) lets the tilt return to neutral when
 // the force ends. Heave: z̈ = p_z f_z − d ż − e z; yaw: ψ̇ = p_ψ ω_z − e_ψ ψ.
 // Discretization at the loop rate: translations by the platform's own constant-acceleration step
@@ -55,6 +63,9 @@ class AdaptiveWashout final : public MotionCueingAlgorithm {
   };
   struct Tilt {  // one tilt DOF and its sensitivities to p_θ (rate gain) and p_xθ (tilt gain)
     double angle = 0.0, rate = 0.0, s_rotation = 0.0, s_tilt = 0.0;
+    // Sensitivities of the rate-limited tilt rate the platform actually gets (0 while a rate or
+    // angle bound holds it): the angle's sensitivities integrate these, as the angle does the rate.
+    double s_rate_rotation = 0.0, s_rate_tilt = 0.0;
     double washout = 0.0, sign = 1.0;
     double rate_limit = 0.0, acceleration_limit = 0.0, angle_min = 0.0, angle_max = 0.0;
   };

@@ -12,8 +12,9 @@ struct BicycleParameters {
   double yaw_inertia_kg_m2 = 4512.6;
   double cog_to_front_m = 1.3242;
   double cog_to_rear_m = 1.5328;
-  double cornering_stiffness_front_n_rad = 46679.0;
-  double cornering_stiffness_rear_n_rad = 52971.0;
+  /// Per axle: two tires of the thesis' 46679 / 52971 N/rad each [T eq. 3.25], algorithms.md §6.
+  double cornering_stiffness_front_n_rad = 2.0 * 46679.0;
+  double cornering_stiffness_rear_n_rad = 2.0 * 52971.0;
 };
 
 struct BicycleState {

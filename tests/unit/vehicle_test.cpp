@@ -14,6 +14,7 @@
 #include "controllers/core/types.hpp"
 #include "controllers/vehicle/driver.hpp"
 #include "controllers/vehicle/scenarios.hpp"
+#include "controllers/vehicle/bicycle_model.hpp"
 #include "controllers/vehicle/single_track_model.hpp"
 
 namespace {
@@ -140,8 +141,8 @@ TEST(VehicleModel, SteadyCorneringMatchesLinearSingleTrack) {
   const double m = 2081.0;
   const double df = 1.3242;
   const double dr = 1.5328;
-  const double cf = 46679.0;
-  const double cr = 52971.0;
+  const double cf = 2.0 * 46679.0;  // per axle: two tires of [T Table 4.1]'s per-tire value
+  const double cr = 2.0 * 52971.0;
   const double wheelbase = df + dr;
   // δ = L/R + K a_y with K = (m/L)(d_r/C_f − d_f/C_r): r = v δ / (L + K v²).
   const double understeer = m / wheelbase * (dr / cf - df / cr);
@@ -167,6 +168,30 @@ TEST(VehicleModel, SteadyCorneringMatchesLinearSingleTrack) {
     EXPECT_NEAR(sample.specific_force.y(), vx * r, 0.1 * vx * r);
     // Steady roll: 4.5°/g of lateral acceleration, outward.
     EXPECT_NEAR(phi, -0.0785398 * vx * r / kGravity, 0.03 * std::abs(phi));
+  }
+}
+
+TEST(VehicleModel, UndersteerGradientIsTheThesisXC90s) {
+  // K = (m/L)(d_r/C_f − d_f/C_r) with the axle stiffnesses 2 × 46679 and 2 × 52971 N/rad:
+  // 2081/2.857 · (1.5328/93358 − 1.3242/105942) = 2.855e-3 rad/(m/s²) = 1.60 °/g.
+  const double m = 2081.0, df = 1.3242, dr = 1.5328, cf = 93358.0, cr = 105942.0;
+  const double k = m / (df + dr) * (dr / cf - df / cr);
+  EXPECT_NEAR(k * kGravity * 180.0 / 3.14159265358979323846, 1.60, 0.01);
+  EXPECT_NEAR(otolith::vehicle::understeer_gradient(VehicleParams{}), k, 1e-12);
+  // The MPC's linear bicycle model has the same car: its steady yaw rate is v δ / (L + K v²).
+  const otolith::vehicle::BicycleParameters bp;
+  for (const double v : {10.0, 20.0, 30.0}) {
+    otolith::vehicle::BicycleState x;
+    x.vx = v;
+    otolith::vehicle::BicycleInputs in;
+    in.steering_rad = 0.01;
+    // Hold the speed (the longitudinal force balances the front tire's drag component) and settle.
+    for (int i = 0; i < 20000; ++i) {
+      x = otolith::vehicle::bicycle_step(bp, x, in, 1e-3);
+      x.vx = v;
+    }
+    const double expected = v * 0.01 / (df + dr + k * v * v);
+    EXPECT_NEAR(x.yaw_rate, expected, 2e-3 * expected) << "v = " << v;
   }
 }
 
