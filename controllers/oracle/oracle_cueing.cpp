@@ -1,6 +1,7 @@
 #include "controllers/oracle/oracle_cueing.hpp"
 
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <string>
 
@@ -62,8 +63,10 @@ void OracleCueing::set_known_drive(std::shared_ptr<const std::vector<cueing::Cue
   const auto t0 = Clock::now();
   problem_ = build_problem(*drive, context_.sample_time_s, context_.limits, context_.vestibular, settings_);
   const auto t1 = Clock::now();
+  const std::clock_t cpu0 = std::clock();
   const IpoptResult r = solve_with_ipopt(problem_.qp, ipopt_);
   const auto t2 = Clock::now();
+  const std::clock_t cpu1 = std::clock();
   report_ = {};
   report_.variables = problem_.qp.variables;
   report_.constraints = problem_.qp.constraints;
@@ -72,6 +75,7 @@ void OracleCueing::set_known_drive(std::shared_ptr<const std::vector<cueing::Cue
   report_.iterations = r.iterations;
   report_.build_time_s = std::chrono::duration<double>(t1 - t0).count();
   report_.solve_time_s = std::chrono::duration<double>(t2 - t1).count();
+  report_.solve_cpu_time_s = static_cast<double>(cpu1 - cpu0) / CLOCKS_PER_SEC;
   report_.status = r.status;
   if (!r.solved)
     throw OracleError("oracle: IPOPT did not solve the drive's QP (" + r.status + " after " +

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 #include <stdexcept>
 #include <vector>
 
@@ -28,6 +29,7 @@ struct OracleSolveReport {
   long jacobian_nonzeros = 0, hessian_nonzeros = 0;
   int iterations = 0;
   double build_time_s = 0.0, solve_time_s = 0.0;  ///< wall clock
+  double solve_cpu_time_s = 0.0;                  ///< CPU time of this process during the solve
   std::string status;
   double model_felt_score = 0.0;  ///< √ of the QP's felt mean square (the oracle's own model)
 };

@@ -124,8 +124,9 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
   p.steps_per_node = static_cast<int>(steps);
   const int M = p.steps_per_node;
   const int K = static_cast<int>(drive.size());
-  // Commands k = 0..K−1 are the states at (k+1)·dt: the plan must reach t = K·dt.
-  const int N = std::max(1, (K + M - 1) / M);
+  // Commands k = 0..K−1 are the states at (k+1)·dt. The plan is at rest at node N, no later than
+  // the drive's last command (t = K·dt); the commands after N·M·dt (fewer than M) are rest.
+  const int N = std::max(1, K / M);
   p.nodes = N;
   const double ts = static_cast<double>(M) * loop_period_s;
   p.plant = make_plant(vestibular, s.head_offset_m, ts);

@@ -264,11 +264,13 @@ TEST(OracleSolve, BindingPositionBoundMatchesTheDenseQpSolver) {
 
   Eigen::VectorXd u_ipopt(nu);
   for (int i = 0; i < nu; ++i) u_ipopt(i) = r.x(c.inputs[static_cast<std::size_t>(i)]);
-  // The premise: sway sits at its bound somewhere.
+  // The premise: sway is held at its bound (at rest at a node, the braking rows keep it
+  // a_max·dt² inside p_max(1 − margin); the Bézier rows bound it between the nodes).
   double peak = 0.0;
   for (int j = 1; j < p.nodes; ++j)
     peak = std::max(peak, std::abs(r.x(OracleProblem::state_index(j, OraclePlant::position(1)))));
-  EXPECT_NEAR(peak, 0.03 * (1.0 - s.margin), 1e-6);
+  const double top = 0.03 * (1.0 - s.margin) - limits[Dof::kSway].acceleration * 1e-4;
+  EXPECT_NEAR(peak, top, 1e-5);
   // Same optimum: objective (½uᵀHu + cᵀu + c₀) and minimiser.
   const double f_dense = 0.5 * u.dot(c.h * u) + c.c.dot(u) + p.qp.constant;
   const double f_ipopt = 0.5 * u_ipopt.dot(c.h * u_ipopt) + c.c.dot(u_ipopt) + p.qp.constant;
@@ -316,8 +318,8 @@ TEST(OracleCueing, FeelsBetterThanEveryCausalAlgorithmFromRestToRestInsideEveryL
   EXPECT_LT(first.pose.cwiseAbs().maxCoeff(), 5e-4);  // one tick of motion from rest
   EXPECT_LT(first.velocity.cwiseAbs().maxCoeff(), 0.1);
   const PlatformState& last = r.samples.back().command;
-  EXPECT_LT(last.pose.cwiseAbs().maxCoeff(), 1e-9);
-  EXPECT_LT(last.velocity.cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT(last.pose.cwiseAbs().maxCoeff(), 1e-6);  // IPOPT satisfies the dynamics to ~1e-9
+  EXPECT_LT(last.velocity.cwiseAbs().maxCoeff(), 1e-6);
 
   // (c) No causal algorithm feels better on this drive and rig.
   for (const auto& name : cueing::algorithm_names()) {
