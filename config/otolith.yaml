@@ -218,13 +218,15 @@ algorithms:
     q_weights: [20000, 20000, 300, 6, 3, 10, 60, 60, 25, 20, 20, 20, 20, 30, 15]   # custom only
     s_weights: [1, 1, 1, 1, 1, 1, 20, 20]                                          # custom only
     r_weights: [1, 1, 1, 0.1, 0.1, 0.1, 20, 20]                                    # custom only
-    reference_method: 1                          # 1: hold the vehicle's signals (the thesis' best)
+    reference_method: 1                          # 1: hold the vehicle's signals (the thesis' best); 2, 3; preview (eval only)
     tilt_rate_limit_deg_s: [2.4, 2.9]            # (roll, pitch): 80 % of the canal thresholds
     rotation_rate_limit_deg_s: [27.0, 27.0, 36.0]  # 90 % of the platform's rates
     acceleration_limit_m_s2: [5.3, 5.3, 5.3]     # 90 % of 0.6 g
     rotation_acceleration_limit_deg_s2: 200.0
     tilt_acceleration_limit_deg_s2: 10.0         # as the classical washout's tilt
     jerk_limit_m_s3: 40.0
+    vertical_tilt_fraction: 0.9                  # tilt pair in an octagon: combined tilt felt vertically ≤ 0.9 × 0.28 m/s²
+    terminal_weight: 1.0                         # Riccati washout cost at the horizon's end (0: the thesis' none)
     workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve
     max_iterations: 200
     time_budget_us: 0                            # 0: none (a budget makes eval results machine-dependent)

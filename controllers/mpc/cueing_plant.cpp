@@ -8,12 +8,15 @@ lti::StateSpaceMatrices cueing_plant(const vestibular::VestibularParameters& p) 
   m.b = Eigen::MatrixXd::Zero(kStates, kInputs);
   m.c = Eigen::MatrixXd::Zero(kOutputs, kStates);
   m.d = Eigen::MatrixXd::Zero(kOutputs, kInputs);
+  // The canals feel the total Euler rates: φ̇_r + φ̇_a, θ̇_r + θ̇_a, ψ̇ (algorithms.md §4).
   const int rotation_input[3] = {u::kRollRate, u::kPitchRate, u::kYawRate};
+  const int tilt_input[3] = {u::kRollTiltRate, u::kPitchTiltRate, -1};
   for (int axis = 0; axis < 3; ++axis) {
     const lti::StateSpaceMatrices c = vestibular::canal_state_space(p.canal[static_cast<std::size_t>(axis)]);
     const int s = x::kCanals + 3 * axis;
     m.a.block(s, s, 3, 3) = c.a;
     m.b.block(s, rotation_input[axis], 3, 1) = c.b;
+    if (tilt_input[axis] >= 0) m.b.block(s, tilt_input[axis], 3, 1) = c.b;
     m.c.block(y::kFeltRollRate + axis, s, 1, 3) = c.c;
   }
   // Otolith inputs: f_x = a_x + g(θ_r + θ_a), f_y = a_y − g(φ_r + φ_a), f_z = a_z.

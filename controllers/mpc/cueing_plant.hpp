@@ -3,8 +3,9 @@
 //   inputs u (8):   φ̇_r θ̇_r ψ̇ a_x a_y a_z φ̇_a θ̇_a   (rotation rates, accelerations, tilt rates)
 //   states x (26):  canals 3×3, otoliths 3×2, angles φ_r θ_r ψ φ_a θ_a, (p, v) for x y z
 //   outputs y (15): ω̂x ω̂y ω̂z f̂x f̂y f̂z φ θ ψ px vx py vy pz vz   (φ = φ_r + φ_a, θ = θ_r + θ_a)
-// The tilt rates do not drive the canals (they are kept under the thresholds), but the tilt
-// angles drive the otoliths: f = (a_x + g θ, a_y − g φ, a_z) (small angles, −g removed).
+// The canals are driven by the total Euler rates (φ̇_r + φ̇_a, θ̇_r + θ̇_a, ψ̇): the driver feels the
+// sum, a tilt rate under threshold on top of a rotation is felt. The tilt angles drive the
+// otoliths: f = (a_x + g θ, a_y − g φ, a_z) (small angles, −g removed).
 #pragma once
 
 #include <Eigen/Dense>

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "controllers/riccati/riccati.hpp"
+
 namespace otolith::mpc {
 namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
@@ -21,7 +23,6 @@ const std::vector<double> kSimulationS = {1, 1, 1, 1, 1, 1, 20, 20};
 const std::vector<double> kSimulationR = {1, 1, 1, 0.01, 0.01, 0.01, 8, 8};
 
 const int kAnglePartInput[5] = {u::kRollRate, u::kPitchRate, u::kYawRate, u::kRollTiltRate, u::kPitchTiltRate};
-const int kAnglePartState[5] = {x::kRollRotation, x::kPitchRotation, x::kYaw, x::kRollTilt, x::kPitchTilt};
 
 std::string number(double v) {
   char buffer[32];
@@ -31,10 +32,8 @@ std::string number(double v) {
 }  // namespace
 
 // The receding-horizon law without active constraints is linear: ΔU = −H⁻¹(F_ξ ξ + F_u u(k−1) − F_r r),
-// the first move Δu = −K ξ (ξ = (x, u(k−1))). A finite horizon without terminal cost does not
-// guarantee a stable closed loop, so it is checked at Ts: ξ⁺ = (A_ξ − B_ξ K) ξ, with the angle
-// rows as the loop integrates them (rates ramped over Ts: θ⁺ = θ + Ts·u(k−1) + ½Ts·Δu, the model
-// has θ + Ts·(u(k−1) + Δu)). Modes on the unit circle are allowed (the split of an angle into its
+// the first move Δu = −K ξ (ξ = (x, u(k−1))). The closed loop is checked at Ts: ξ⁺ = (A_ξ − B_ξ K) ξ
+// (the plant's first-order hold is what the loop integrates, so the model is exact). Modes on the unit circle are allowed (the split of an angle into its
 // rotation and tilt parts is not weighted and does not move the platform), and so are modes that
 // grow more slowly than a doubling in 10 s (the workspace constraints and the limiter bound them);
 // faster growth, or a Nyquist ringing (pole left of the imaginary axis with |z| > ½), is rejected.
@@ -43,8 +42,7 @@ void MpcCueing::check_closed_loop(const Eigen::MatrixXd& a_xi, const Eigen::Matr
   Eigen::MatrixXd f = f_xi;
   f.rightCols(kInputs) += f_u;
   const Eigen::MatrixXd k = Eigen::MatrixXd(h_.ldlt().solve(f)).topRows(kInputs);  // Δu = −K ξ
-  Eigen::MatrixXd m = a_xi - b_xi * k;
-  for (int j = 0; j < 5; ++j) m.row(kAnglePartState[j]) += 0.5 * ts_ * k.row(kAnglePartInput[j]);
+  const Eigen::MatrixXd m = a_xi - b_xi * k;
   const lti::DiscreteStability s = lti::discrete_stability(m);
   // Well-behaved horizons leave a few modes within ~1e-4 of the unit circle (the unweighted angle
   // split, slow drifts the workspace constraints hold): only growth that doubles within 10 s counts.
@@ -80,9 +78,11 @@ const std::vector<ParameterSpec>& MpcCueing::specs() {
       vector_parameter("s_weights", kPlatformS, 0.0, 1e9, "-",
                        "custom weights on the inputs φ̇r θ̇r ψ̇ ax ay az φ̇a θ̇a", 8),
       vector_parameter("r_weights", kPlatformR, 1e-9, 1e9, "-", "custom weights on the input moves (> 0)", 8),
-      integer_parameter("reference_method", 1, 1, 3,
-                        "1: vehicle signals held over the horizon; 2: simplified vehicle model with its "
-                        "inputs held; 3: with the inputs' derivative held [T §3.2.3]"),
+      choice_parameter("reference_method", {"1", "2", "3", "preview"},
+                       "1: vehicle signals held over the horizon; 2: simplified vehicle model with its "
+                       "inputs held; 3: with the inputs' derivative held [T §3.2.3]; preview: the drive's "
+                       "known future felt through the vestibular model (otolith eval only: without a known "
+                       "drive, as in serve, method 1 is used and statistics report preview_unavailable)"),
       vector_parameter("tilt_rate_limit_deg_s", {2.4, 2.9}, 0.0, 30.0, "deg/s",
                        "tilt-coordination rates (roll, pitch): 80 % of the canal thresholds [T Table 3.1]", 2),
       vector_parameter("rotation_rate_limit_deg_s", {27.0, 27.0, 36.0}, 0.0, 1000.0, "deg/s",
@@ -94,6 +94,17 @@ const std::vector<ParameterSpec>& MpcCueing::specs() {
       number_parameter("tilt_acceleration_limit_deg_s2", 10.0, 0.01, 1e4, "deg/s^2",
                        "bound on the change of a tilt rate per second (input moves)"),
       number_parameter("jerk_limit_m_s3", 40.0, 0.01, 1e5, "m/s^3", "bound on the change of an acceleration per second"),
+      number_parameter("vertical_tilt_fraction", 0.9, 0.0, 1.0, "-",
+                       "the tilt pair (roll, pitch) inside an octagon inscribed in the circle of radius r with "
+                       "g(1 − cos r) = this fraction of the z otolith threshold (combined tilt is felt vertically, "
+                       "algorithms.md §4); 0: no joint constraint"),
+      number_parameter("input_ramp_fraction", 0.6, 0.0, 1.0, "-",
+                       "fraction of the MPC interval over which each new move's inputs ramp from the previous "
+                       "move (then held to the next MPC step), rounded to whole loop ticks (at least one); "
+                       "modelled exactly by the plant; 1: a first-order hold over the whole interval"),
+      number_parameter("terminal_weight", 1.0, 0.0, 1e3, "-",
+                       "scale of the terminal cost: the Riccati cost of washing the platform's kinematic state "
+                       "out to neutral from the end of the horizon (0: none, the thesis' formulation)"),
       number_parameter("workspace_margin", 0.95, 0.1, 1.0, "-",
                        "fraction of each displacement and velocity limit used as the MPC's bound"),
       integer_parameter("max_iterations", 200, 1, 100000, "QP iteration cap per solve"),
@@ -148,7 +159,11 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   }
   if (move_start_.back() >= hp_)
     throw ParameterError("move_blocks", "every move must start within the prediction horizon (Hu ≤ Hp)");
-  reference_method_ = p.integer("reference_method");
+  block_ = blocks;
+  {
+    const std::string& method = p.choice("reference_method");
+    reference_method_ = method == "preview" ? 4 : std::stoi(method);
+  }
   max_consecutive_failures_ = p.integer("max_consecutive_failures");
 
   // Weights.
@@ -168,6 +183,14 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   const double tilt_step = p.number("tilt_acceleration_limit_deg_s2") * kDeg * ts_;
   const double acc_step = p.number("jerk_limit_m_s3") * ts_;
   du_max_ << rot_step, rot_step, rot_step, acc_step, acc_step, acc_step, tilt_step, tilt_step;
+  for (int axis = 0; axis < 3; ++axis) canal_threshold_(axis) = context.vestibular.canal[static_cast<std::size_t>(axis)].threshold_rad_s;
+  total_rate_limit_ << u_max_(u::kRollTiltRate), u_max_(u::kPitchTiltRate);
+  // Combined tilt: g(1 − cos r) = fraction · threshold_z (see the header).
+  {
+    const double fraction = p.number("vertical_tilt_fraction");
+    const double felt = fraction * context.vestibular.otolith[2].threshold_m_s2;
+    vertical_tilt_radius_ = fraction > 0.0 ? std::acos(1.0 - felt / kGravity) : 0.0;
+  }
   const double margin = p.number("workspace_margin");
   const auto& l = context.limits;
   auto dof = [&](Dof d) { return l[d]; };
@@ -200,10 +223,34 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
                                                    " steps needed to stop every input (recursive feasibility)");
 
   // Plant at Ts; vestibular system at Ts and at the loop period.
+  // Plant at Ts with every input ramped from u(k−1) to u(k) over the first L loop ticks of the
+  // interval (Tr = L·dt) and held for the rest: ẋ = A x + B u, u̇ = w with w = Δu/Tr over Tr,
+  // discretized exactly (ZOH on w of [[A, B], [0, 0]]): after Tr, x = Ad_r x + Bd_r u(k−1) + Γ_r w;
+  // then ZOH over Ts − Tr. So x⁺ = Ad x + Bd u(k−1) + B1 Δu with B1 = Ad_h Γ_r/Tr + Bd_h.
   const lti::StateSpaceMatrices plant = cueing_plant(context.vestibular);
-  const lti::StateSpaceMatrices plant_d = lti::discretize_zoh(plant, ts_);
-  ad_ = plant_d.a;
-  bd_ = plant_d.b;
+  ramp_ticks_ = std::clamp(static_cast<int>(std::lround(p.number("input_ramp_fraction") * steps_per_mpc_)), 1,
+                           steps_per_mpc_);
+  {
+    const double tr = ramp_ticks_ * dt_, th = ts_ - tr;
+    lti::StateSpaceMatrices ramp;
+    ramp.a = Eigen::MatrixXd::Zero(kStates + kInputs, kStates + kInputs);
+    ramp.a.topLeftCorner(kStates, kStates) = plant.a;
+    ramp.a.topRightCorner(kStates, kInputs) = plant.b;
+    ramp.b = Eigen::MatrixXd::Zero(kStates + kInputs, kInputs);
+    ramp.b.bottomRows(kInputs).setIdentity();
+    ramp.c = Eigen::MatrixXd::Zero(1, kStates + kInputs);
+    ramp.d = Eigen::MatrixXd::Zero(1, kInputs);
+    const lti::StateSpaceMatrices ramp_d = lti::discretize_zoh(ramp, tr);
+    Eigen::MatrixXd ah = Eigen::MatrixXd::Identity(kStates, kStates), bh = Eigen::MatrixXd::Zero(kStates, kInputs);
+    if (th > 1e-12) {
+      const lti::StateSpaceMatrices hold = lti::discretize_zoh(plant, th);
+      ah = hold.a;
+      bh = hold.b;
+    }
+    ad_ = ah * ramp_d.a.topLeftCorner(kStates, kStates);
+    bd_ = ah * ramp_d.a.topRightCorner(kStates, kInputs) + bh;
+    b1_ = ah * ramp_d.b.topRows(kStates) / tr + bh;
+  }
   const lti::StateSpaceMatrices vest = vestibular_plant(context.vestibular);
   vest_a_c_ = vest.a;
   vest_b_c_ = vest.b;
@@ -222,14 +269,17 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   a_xi.topLeftCorner(kStates, kStates) = ad_;
   a_xi.topRightCorner(kStates, kInputs) = bd_;
   a_xi.bottomRightCorner(kInputs, kInputs).setIdentity();
-  b_xi.topRows(kStates) = bd_;
+  b_xi.topRows(kStates) = b1_;
   b_xi.bottomRows(kInputs).setIdentity();
   c_xi.leftCols(kStates) = plant.c;
+  a_xi_ = a_xi;
+  b_xi_ = b_xi;
 
-  // P_t = Cξ Aξ^t, t = 0..Hp.
-  std::vector<Eigen::MatrixXd> power(static_cast<std::size_t>(hp_ + 1));
-  power[0] = c_xi;
-  for (int t = 1; t <= hp_; ++t) power[static_cast<std::size_t>(t)] = power[static_cast<std::size_t>(t - 1)] * a_xi;
+  // Aξ^t and P_t = Cξ Aξ^t, t = 0..Hp.
+  std::vector<Eigen::MatrixXd> full(static_cast<std::size_t>(hp_ + 1)), power(static_cast<std::size_t>(hp_ + 1));
+  full[0] = Eigen::MatrixXd::Identity(kXi, kXi);
+  for (int t = 1; t <= hp_; ++t) full[static_cast<std::size_t>(t)] = full[static_cast<std::size_t>(t - 1)] * a_xi;
+  for (int t = 0; t <= hp_; ++t) power[static_cast<std::size_t>(t)] = c_xi * full[static_cast<std::size_t>(t)];
   std::vector<Eigen::MatrixXd> pb(static_cast<std::size_t>(hp_));
   for (int t = 0; t < hp_; ++t) pb[static_cast<std::size_t>(t)] = power[static_cast<std::size_t>(t)] * b_xi;
 
@@ -251,9 +301,12 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   }
   Eigen::VectorXd qbar(kOutputs * hp_), sbar(nu), rbar(nu);
   for (int i = 0; i < hp_; ++i) qbar.segment(kOutputs * i, kOutputs) = q_;
+  // Move blocking: move j is held for block_j steps, so its ‖u‖²_S counts block_j times (as Q counts
+  // every step); it changes the input once, so its ‖Δu‖²_R counts once (the per-step sum of the
+  // unblocked cost for the same input profile). With unit blocks this is the thesis' cost.
   for (int j = 0; j < hu_; ++j)
     for (int k = 0; k < kInputs; ++k) {
-      sbar(kInputs * j + k) = sw[static_cast<std::size_t>(k)];
+      sbar(kInputs * j + k) = sw[static_cast<std::size_t>(k)] * block_[static_cast<std::size_t>(j)];
       rbar(kInputs * j + k) = rw[static_cast<std::size_t>(k)];
     }
   const Eigen::MatrixXd theta_q = theta.transpose() * qbar.asDiagonal();
@@ -265,17 +318,92 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   for (int i = 0; i < hp_; ++i) f_ref_.middleCols(6 * i, 6) = theta_q.middleCols(kOutputs * i, 6);
   f_u_ = lambda.transpose() * sbar.asDiagonal() * ones;
 
-  // Constraints: constrained outputs over Hc, then the inputs at each move.
-  const int m = kConstrainedOutputs * hc_ + nu;
-  a_ = Eigen::MatrixXd::Zero(m, nu);
-  psi_c_.resize(kConstrainedOutputs * hc_, kXi);
-  for (int i = 1; i <= hc_; ++i) {
-    a_.middleRows(kConstrainedOutputs * (i - 1), kConstrainedOutputs) =
-        theta.block(kOutputs * (i - 1) + kFirstConstrainedOutput, 0, kConstrainedOutputs, nu);
-    psi_c_.middleRows(kConstrainedOutputs * (i - 1), kConstrainedOutputs) =
-        psi.block(kOutputs * (i - 1) + kFirstConstrainedOutput, 0, kConstrainedOutputs, kXi);
+  // Terminal cost (see the header): ξ(Hp) = Aξ^Hp ξ + Σ_j Aξ^(Hp−1−s_j) Bξ Δu_j; its kinematic part z
+  // (angle parts, positions, velocities, u) is weighed with w·P, P from the Riccati equation of
+  // z⁺ = A_z z + B_z Δu with the stage cost ‖C_z z‖²_Q + ‖u‖²_S + ‖Δu‖²_R, u = E z + Δu.
+  const double terminal_weight = p.number("terminal_weight");
+  if (terminal_weight > 0.0) {
+    constexpr int kKin = 5 + 6 + kInputs;
+    std::vector<int> kin;
+    for (int i = x::kRollRotation; i < kStates; ++i) kin.push_back(i);
+    for (int i = 0; i < kInputs; ++i) kin.push_back(kStates + i);
+    Eigen::MatrixXd az(kKin, kKin), bz(kKin, kInputs), cz(kConstrainedOutputs, kKin), tx(kKin, kXi);
+    for (int r = 0; r < kKin; ++r) {
+      for (int c = 0; c < kKin; ++c) az(r, c) = a_xi(kin[static_cast<std::size_t>(r)], kin[static_cast<std::size_t>(c)]);
+      bz.row(r) = b_xi.row(kin[static_cast<std::size_t>(r)]);
+      tx.row(r) = full[static_cast<std::size_t>(hp_)].row(kin[static_cast<std::size_t>(r)]);
+    }
+    for (int r = 0; r < kConstrainedOutputs; ++r)
+      for (int c = 0; c < kKin; ++c) cz(r, c) = c_xi(kFirstConstrainedOutput + r, kin[static_cast<std::size_t>(c)]);
+    Eigen::MatrixXd e = Eigen::MatrixXd::Zero(kInputs, kKin);
+    e.rightCols(kInputs).setIdentity();
+    Eigen::VectorXd qz = q_.segment<kConstrainedOutputs>(kFirstConstrainedOutput);
+    Eigen::VectorXd s_diag(kInputs), r_diag(kInputs);
+    for (int k = 0; k < kInputs; ++k) {
+      s_diag(k) = sw[static_cast<std::size_t>(k)];
+      r_diag(k) = rw[static_cast<std::size_t>(k)];
+    }
+    Eigen::MatrixXd qd = cz.transpose() * qz.asDiagonal() * cz + e.transpose() * s_diag.asDiagonal() * e;
+    // The split of roll and pitch into rotation and tilt parts is not weighted (only their sum
+    // moves the platform); a small weight on the rotation parts makes the split detectable.
+    const double split = 1e-3 * std::max({qz(0), qz(1), 1e-3});
+    qd(0, 0) += split;
+    qd(1, 1) += split;
+    const Eigen::MatrixXd rd = Eigen::MatrixXd(s_diag.asDiagonal()) + Eigen::MatrixXd(r_diag.asDiagonal());
+    const Eigen::MatrixXd nd = e.transpose() * s_diag.asDiagonal();
+    Eigen::MatrixXd pz;
+    try {
+      pz = riccati::solve_discrete(az, bz, qd, rd, nd, 1e-6).x;
+    } catch (const std::exception& ex) {
+      throw ParameterError("terminal_weight", std::string("no terminal cost for these weights: ") + ex.what() +
+                                                  " (weigh the angles, positions and velocities, or set 0)");
+    }
+    Eigen::MatrixXd tu = Eigen::MatrixXd::Zero(kKin, nu);
+    for (int j = 0; j < hu_; ++j) {
+      const int s = move_start_[static_cast<std::size_t>(j)];
+      const Eigen::MatrixXd g = full[static_cast<std::size_t>(hp_ - 1 - s)] * b_xi;
+      for (int r = 0; r < kKin; ++r) tu.block(r, kInputs * j, 1, kInputs) = g.row(kin[static_cast<std::size_t>(r)]);
+    }
+    const Eigen::MatrixXd tu_p = terminal_weight * tu.transpose() * pz;
+    h_ += tu_p * tu;
+    h_ = 0.5 * (h_ + h_.transpose()).eval();
+    f_xi_ += tu_p * tx;
   }
-  a_.bottomRows(nu) = lambda;
+
+  // Constraints: per step over Hc the workspace outputs (9) and the tilt octagon (4 two-sided rows,
+  // face normals at 22.5° + 45°·m in the (φ, θ) plane, faces at r·cos 22.5°); then at each move the
+  // inputs (8) and the total roll and pitch rates (2).
+  rows_per_step_ = kConstrainedOutputs + (vertical_tilt_radius_ > 0.0 ? 4 : 0);
+  Eigen::MatrixXd g = Eigen::MatrixXd::Zero(rows_per_step_, kOutputs);
+  for (int r = 0; r < kConstrainedOutputs; ++r) g(r, kFirstConstrainedOutput + r) = 1.0;
+  for (int r = kConstrainedOutputs; r < rows_per_step_; ++r) {
+    const double angle = (22.5 + 45.0 * (r - kConstrainedOutputs)) * kDeg;
+    g(r, y::kRoll) = std::cos(angle);
+    g(r, y::kPitch) = std::sin(angle);
+  }
+  Eigen::MatrixXd gu = Eigen::MatrixXd::Zero(kInputRows, kInputs);
+  gu.topRows(kInputs).setIdentity();
+  gu(kInputs, u::kRollRate) = gu(kInputs, u::kRollTiltRate) = 1.0;
+  gu(kInputs + 1, u::kPitchRate) = gu(kInputs + 1, u::kPitchTiltRate) = 1.0;
+  const int rows_out = rows_per_step_ * hc_;
+  const int m = rows_out + kInputRows * hu_;
+  a_ = Eigen::MatrixXd::Zero(m, nu);
+  psi_c_.resize(rows_out, kXi);
+  for (int i = 1; i <= hc_; ++i) {
+    a_.middleRows(rows_per_step_ * (i - 1), rows_per_step_) = g * theta.middleRows(kOutputs * (i - 1), kOutputs);
+    psi_c_.middleRows(rows_per_step_ * (i - 1), rows_per_step_) = g * psi.middleRows(kOutputs * (i - 1), kOutputs);
+  }
+  for (int j = 0; j < hu_; ++j)
+    a_.middleRows(rows_out + kInputRows * j, kInputRows) = gu * lambda.middleRows(kInputs * j, kInputs);
+  step_min_.resize(rows_per_step_);
+  step_max_.resize(rows_per_step_);
+  step_min_.head<kConstrainedOutputs>() = y_min_;
+  step_max_.head<kConstrainedOutputs>() = y_max_;
+  const double face = vertical_tilt_radius_ * std::cos(22.5 * kDeg);
+  for (int r = kConstrainedOutputs; r < rows_per_step_; ++r) {
+    step_min_(r) = -face;
+    step_max_(r) = face;
+  }
 
   check_closed_loop(a_xi, b_xi, f_xi_, f_u_);
 
@@ -293,7 +421,8 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   ub_ = Eigen::VectorXd::Zero(nu);
   lba_ = Eigen::VectorXd::Zero(m);
   uba_ = Eigen::VectorXd::Zero(m);
-  psi_xi_ = Eigen::VectorXd::Zero(kConstrainedOutputs * hc_);
+  psi_xi_ = Eigen::VectorXd::Zero(rows_out);
+  vehicle_rate_ = Eigen::VectorXd::Zero(3 * hp_);
   plan_ = Eigen::VectorXd::Zero(nu);
   for (int j = 0; j < hu_; ++j) {
     lb_.segment(kInputs * j, kInputs) = -du_max_;
@@ -309,14 +438,13 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   state_ = current;
   // The present roll and pitch are taken over by the tilt parts (unfelt), yaw by ψ.
   angle_parts_ = {0.0, 0.0, current.pose(5), current.pose(3), current.pose(4)};
-  angle_rates_ = {0.0, 0.0, current.velocity(5), std::clamp(current.velocity(3), u_min_(6), u_max_(6)),
-                  std::clamp(current.velocity(4), u_min_(7), u_max_(7))};
   u_applied_.setZero();
   u_applied_(u::kYawRate) = std::clamp(current.velocity(5), u_min_(2), u_max_(2));
-  u_applied_(u::kRollTiltRate) = angle_rates_[3];
-  u_applied_(u::kPitchTiltRate) = angle_rates_[4];
+  u_applied_(u::kRollTiltRate) = std::clamp(current.velocity(3), u_min_(6), u_max_(6));
+  u_applied_(u::kPitchTiltRate) = std::clamp(current.velocity(4), u_min_(7), u_max_(7));
   for (int i = 0; i < 3; ++i) u_applied_(u::kAx + i) = std::clamp(current.acceleration(i), u_min_(3 + i), u_max_(3 + i));
-  for (int k = 0; k < 5; ++k) rate_start_(kAnglePartInput[k]) = angle_rates_[static_cast<std::size_t>(k)];
+  u_previous_ = u_applied_;
+  u_now_ = u_applied_;
 
   // Vestibular states at rest for the present sustained inputs (no start-up transient).
   plant_.setZero();
@@ -328,6 +456,7 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   for (int axis = 0; axis < 3; ++axis) plant_.segment<2>(x::kOtoliths + 2 * axis) = vest_platform.segment<2>(2 * axis);
   vehicle_input_ << input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity), Eigen::Vector3d::Zero();
   vehicle_felt_state_ = -vest_a_c_.fullPivLu().solve(vest_b_c_ * vehicle_input_);
+  vehicle_felt_before_ = vehicle_felt_state_;
   vehicle_input_.tail<3>() = input.angular_velocity;
 
   tick_ = 0;
@@ -335,6 +464,7 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   consecutive_failures_ = 0;
   fatal_ = false;
   have_last_inputs_ = false;
+  stats_.preview_unavailable = reference_method_ == 4 && (!drive_ || drive_->empty());
   solver_.reset_warm_start();
 }
 
@@ -345,14 +475,33 @@ void MpcCueing::set_reference(int step, const Eigen::Matrix<double, 15, 1>& vest
   ref_.segment<3>(6 * step + 3) = felt.head<3>();
 }
 
+// Reference step i (0-based) is the vehicle's felt signal at t + (i+1)·Ts, t the start of the present
+// tick (the plant's state is the platform's at t).
 void MpcCueing::build_reference(const cueing::CueInput& input) {
-  Eigen::Matrix<double, 15, 1> x = vehicle_felt_state_;
+  Eigen::Matrix<double, 15, 1> x = vehicle_felt_before_;
   Eigen::Matrix<double, 6, 1> w = vehicle_input_;
-  if (reference_method_ == 1) {
+  if (reference_method_ == 4 && drive_ && !drive_->empty()) {
+    // Preview: the drive's known future, at the loop rate, through the same vestibular model.
+    const std::vector<cueing::CueInput>& d = *drive_;
+    const long last = static_cast<long>(d.size()) - 1;
+    long k = drive_tick_;
+    for (int i = 0; i < hp_; ++i) {
+      for (int t = 0; t < steps_per_mpc_; ++t, ++k) {
+        const cueing::CueInput& in = d[static_cast<std::size_t>(std::min(k, last))];
+        w << in.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity), in.angular_velocity;
+        x = vest_a_dt_ * x + vest_b_dt_ * w;
+        vehicle_rate_.segment<3>(3 * i) = in.angular_velocity;  // the rate over the step
+      }
+      set_reference(i, x);
+    }
+    return;
+  }
+  if (reference_method_ == 1 || reference_method_ == 4) {
     // Method 1: the vehicle's specific force and rates held over the horizon.
     for (int i = 0; i < hp_; ++i) {
       x = vest_a_ts_ * x + vest_b_ts_ * w;
       set_reference(i, x);
+      vehicle_rate_.segment<3>(3 * i) = w.tail<3>();
     }
     return;
   }
@@ -373,6 +522,7 @@ void MpcCueing::build_reference(const cueing::CueInput& input) {
   for (int i = 0; i < hp_; ++i) {
     x = vest_a_ts_ * x + vest_b_ts_ * w;
     set_reference(i, x);
+    vehicle_rate_.segment<3>(3 * i) = w.tail<3>();
     vehicle::BicycleInputs at = in;
     at.steering_rad += rate.steering_rad * ts_ * (i + 1);
     at.force_front_n += rate.force_front_n * ts_ * (i + 1);
@@ -382,6 +532,39 @@ void MpcCueing::build_reference(const cueing::CueInput& input) {
     w(0) = m.ax + bias_x;
     w(1) = m.ay + bias_y;
     w(5) = m.yaw_rate + bias_r;
+  }
+}
+
+// Bounds of the total roll and pitch rates at each move (rows after the inputs'): within the tilt
+// limit where the vehicle's own rate over the move's steps stays under the canal threshold (no
+// rotation may be felt), else between zero and the vehicle's rate widened by that limit. Relaxed
+// by what the moves can change from the present total, so the rows never make the QP infeasible.
+void MpcCueing::set_rate_bounds() {
+  const int rows_out = rows_per_step_ * hc_;
+  for (int axis = 0; axis < 2; ++axis) {
+    const int rot = axis == 0 ? u::kRollRate : u::kPitchRate, tilt = axis == 0 ? u::kRollTiltRate : u::kPitchTiltRate;
+    const double present = u_applied_(rot) + u_applied_(tilt);
+    const double reach = du_max_(rot) + du_max_(tilt);
+    const double limit = total_rate_limit_(axis), platform = u_max_(rot) + u_max_(tilt);
+    for (int j = 0; j < hu_; ++j) {
+      const int first = move_start_[static_cast<std::size_t>(j)];
+      const int end = j + 1 < hu_ ? move_start_[static_cast<std::size_t>(j + 1)] : hp_;
+      double lo = 0.0, hi = 0.0, peak = 0.0;
+      for (int i = first; i < end; ++i) {
+        const double w = vehicle_rate_(3 * i + axis);
+        lo = std::min(lo, w);
+        hi = std::max(hi, w);
+        peak = std::max(peak, std::abs(w));
+      }
+      if (peak <= canal_threshold_(axis)) lo = hi = 0.0;
+      lo = std::max(lo - limit, -platform);
+      hi = std::min(hi + limit, platform);
+      lo = std::min(lo, present + (j + 1) * reach);
+      hi = std::max(hi, present - (j + 1) * reach);
+      const int row = rows_out + kInputRows * j + kInputs + axis;
+      lba_(row) = lo - present;
+      uba_(row) = hi - present;
+    }
   }
 }
 
@@ -404,15 +587,16 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   f_.noalias() -= f_ref_ * ref_;
   f_.noalias() += f_u_ * u_applied_;
   psi_xi_.noalias() = psi_c_ * xi_;
-  const int rows_out = kConstrainedOutputs * hc_;
+  const int rows_out = rows_per_step_ * hc_;
   for (int i = 0; i < hc_; ++i) {
-    lba_.segment<kConstrainedOutputs>(kConstrainedOutputs * i) = y_min_ - psi_xi_.segment<kConstrainedOutputs>(kConstrainedOutputs * i);
-    uba_.segment<kConstrainedOutputs>(kConstrainedOutputs * i) = y_max_ - psi_xi_.segment<kConstrainedOutputs>(kConstrainedOutputs * i);
+    lba_.segment(rows_per_step_ * i, rows_per_step_) = step_min_ - psi_xi_.segment(rows_per_step_ * i, rows_per_step_);
+    uba_.segment(rows_per_step_ * i, rows_per_step_) = step_max_ - psi_xi_.segment(rows_per_step_ * i, rows_per_step_);
   }
   for (int j = 0; j < hu_; ++j) {
-    lba_.segment<kInputs>(rows_out + kInputs * j) = u_min_ - u_applied_;
-    uba_.segment<kInputs>(rows_out + kInputs * j) = u_max_ - u_applied_;
+    lba_.segment<kInputs>(rows_out + kInputRows * j) = u_min_ - u_applied_;
+    uba_.segment<kInputs>(rows_out + kInputRows * j) = u_max_ - u_applied_;
   }
+  set_rate_bounds();
   solver_.update_linear_term(f_);
   solver_.update_constraint_bounds(lba_, uba_);
   const qp::SolveStatus status = solver_.solve(true);
@@ -450,13 +634,14 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     }
     u_new = u_new.cwiseMax(u_min_).cwiseMin(u_max_);
   }
+  // The model's own vestibular states advance with the applied ramp: ξ⁺ = Aξ ξ + Bξ Δu.
+  plant_ = (ad_ * plant_ + bd_ * u_applied_ + b1_ * (u_new - u_applied_)).eval();
   apply_move(u_new);
-  // The model's own vestibular states advance with the applied move.
-  plant_ = (ad_ * plant_ + bd_ * u_new).eval();
 }
 
 void MpcCueing::apply_move(const Input& u_new) {
-  for (int k = 0; k < 5; ++k) rate_start_(kAnglePartInput[k]) = angle_rates_[static_cast<std::size_t>(k)];
+  u_previous_ = u_applied_;
+  u_now_ = u_applied_;
   u_applied_ = u_new;
 }
 
@@ -465,6 +650,7 @@ cueing::StepResult MpcCueing::update(const cueing::CueInput& input, double dt, P
   // The vehicle's felt state advances at the loop rate with what the driver feels now.
   vehicle_input_ << input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity), input.angular_velocity;
   if (!vehicle_input_.allFinite()) return cueing::StepResult::kError;
+  vehicle_felt_before_ = vehicle_felt_state_;
   vehicle_felt_state_ = (vest_a_dt_ * vehicle_felt_state_ + vest_b_dt_ * vehicle_input_).eval();
 
   if (tick_ == 0) {
@@ -472,28 +658,37 @@ cueing::StepResult MpcCueing::update(const cueing::CueInput& input, double dt, P
     if (fatal_ || consecutive_failures_ > max_consecutive_failures_) return cueing::StepResult::kError;
   }
   tick_ = (tick_ + 1) % steps_per_mpc_;
+  ++drive_tick_;
 
-  // Integrate one loop period: accelerations held, Euler rates ramped over the MPC interval.
+  // Integrate one loop period of the first-order hold exactly: every input ramps from u(k−1) to
+  // u(k) over Ts (slope j), so accelerations and rates are continuous and the pose at the end of
+  // the interval is the plant's.
+  // tick_ is now the index of the next tick; this one is tick_ − 1 of the interval (mod steps).
+  const int this_tick = (tick_ + steps_per_mpc_ - 1) % steps_per_mpc_;
+  const bool ramping = this_tick < ramp_ticks_;
+  const Input slope = ramping ? Input((u_applied_ - u_previous_) / (ramp_ticks_ * dt_)) : Input::Zero();
+  const bool last_tick = this_tick == ramp_ticks_ - 1;
   for (int axis = 0; axis < 3; ++axis) {
-    const double a = u_applied_(u::kAx + axis);
-    state_.pose(axis) += state_.velocity(axis) * dt + 0.5 * a * dt * dt;
-    state_.velocity(axis) += a * dt;
-    state_.acceleration(axis) = a;
+    const int in = u::kAx + axis;
+    const double a = u_now_(in), j = slope(in);
+    state_.pose(axis) += state_.velocity(axis) * dt + 0.5 * a * dt * dt + j * dt * dt * dt / 6.0;
+    state_.velocity(axis) += a * dt + 0.5 * j * dt * dt;
   }
   double alpha[5];
   for (int k = 0; k < 5; ++k) {
     const int in = kAnglePartInput[k];
-    alpha[k] = (u_applied_(in) - rate_start_(in)) / ts_;
-    const double r = angle_rates_[static_cast<std::size_t>(k)];
-    angle_parts_[static_cast<std::size_t>(k)] += r * dt + 0.5 * alpha[k] * dt * dt;
-    angle_rates_[static_cast<std::size_t>(k)] = r + alpha[k] * dt;
+    alpha[k] = slope(in);
+    angle_parts_[static_cast<std::size_t>(k)] += u_now_(in) * dt + 0.5 * alpha[k] * dt * dt;
   }
+  if (last_tick) u_now_ = u_applied_;  // exactly the move at the sample instant
+  else u_now_ += slope * dt;
+  for (int axis = 0; axis < 3; ++axis) state_.acceleration(axis) = u_now_(u::kAx + axis);
   state_.pose(3) = angle_parts_[0] + angle_parts_[3];
   state_.pose(4) = angle_parts_[1] + angle_parts_[4];
   state_.pose(5) = angle_parts_[2];
-  state_.velocity(3) = angle_rates_[0] + angle_rates_[3];
-  state_.velocity(4) = angle_rates_[1] + angle_rates_[4];
-  state_.velocity(5) = angle_rates_[2];
+  state_.velocity(3) = u_now_(u::kRollRate) + u_now_(u::kRollTiltRate);
+  state_.velocity(4) = u_now_(u::kPitchRate) + u_now_(u::kPitchTiltRate);
+  state_.velocity(5) = u_now_(u::kYawRate);
   state_.acceleration(3) = alpha[0] + alpha[3];
   state_.acceleration(4) = alpha[1] + alpha[4];
   state_.acceleration(5) = alpha[2];

@@ -5,10 +5,27 @@
 // positions and velocities are weighted towards zero (the washout) and bounded by the workspace
 // over the constraint horizon; inputs and input rates are bounded. Only the first move is applied.
 //
-// Between MPC steps the loop integrates the applied move at the loop rate (accelerations held,
-// Euler rates ramped linearly), so the command is smooth at 100 Hz whatever Ts. Angles, positions
-// and velocities are fed back from that integration at every MPC step (state feedback); the
-// vestibular states are the model's own.
+// Inputs are interpolated: over the first `input_ramp_fraction` of each MPC interval (whole loop ticks) every
+// input (Euler rates and accelerations) ramps linearly from the previous move u(k−1) to the new one
+// u(k) = u(k−1) + Δu, then is held; the plant is discretized exactly for that profile and the loop
+// integrates it exactly at the loop rate. So the pose the loop commands at an MPC sample instant is
+// the plant's prediction, and rates and accelerations are continuous (no staircase, no step in
+// position or velocity) whatever Ts. The default 0.6 (3 of 5 ticks at Ts 0.05 s): a ramp over the whole
+// interval (a first-order hold, 4 or 5 ticks) makes the thesis-weighted closed loop ring at the
+// Nyquist frequency (pole −0.54 / −0.76: the hold averages u(k−1) and u(k), so alternating moves
+// cost little), which configure() rejects. Angles, positions and velocities are fed back from that
+// integration at every MPC step (state feedback); the vestibular states are the model's own.
+//
+// Constraints beyond the thesis' (algorithms.md §4): the total roll and pitch rates (rotation +
+// tilt, what the canals feel) within the tilt-rate limits wherever the vehicle's own rate on that
+// axis is under the canal threshold (a rotation must not be felt); the tilt pair (φ, θ) inside an
+// octagon inscribed in the circle of radius r with g(1 − cos r) = vertical_tilt_fraction · the z
+// otolith threshold (the z otolith feels g(1 − cos φ cos θ), which on a circle of radius r is
+// largest on the axes, g(1 − cos r); the octagon lies inside the circle).
+// Terminal cost: the stabilizing solution P of the discrete Riccati equation of the platform's
+// kinematics (angles, positions, velocities, the last input; the Q weights on those outputs, S, R)
+// weighs the state at the end of the horizon: the cost of washing out from it to neutral, so the
+// plan never ends somewhere it cannot return from cheaply (yaw included).
 //
 // Solver status handling (decided here; the thesis left it open [T §5.2]):
 //  - kSolved: apply the first move.
@@ -24,6 +41,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <functional>
 
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
@@ -50,6 +68,7 @@ struct MpcStatistics {
   std::array<long, 6> status_counts{};  ///< indexed by qp::SolveStatus
   long fallback_steps = 0;
   long solves = 0;
+  bool preview_unavailable = false;  ///< reference_method preview without a known drive: method 1 used
   double last_solve_time_s = 0.0;
   int last_iterations = 0;
 };
@@ -66,16 +85,26 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   static const std::vector<ParameterSpec>& specs();
 
   /// Called after every QP solve (not real-time: for evaluation tools only).
+  void set_known_drive(std::shared_ptr<const std::vector<cueing::CueInput>> drive) override {
+    drive_ = std::move(drive);
+    drive_tick_ = 0;
+  }
+
   void set_qp_observer(std::function<void(const QpRecord&)> observer) { observer_ = std::move(observer); }
   const MpcStatistics& statistics() const { return stats_; }
   int variables() const { return n_; }
   int constraint_rows() const { return static_cast<int>(a_.rows()); }
   double mpc_sample_time() const { return ts_; }
+  /// The felt reference of the last MPC step: (ω̂ (3), f̂ (3)) at t + i·Ts for i = 1..Hp.
+  const Eigen::VectorXd& reference() const { return ref_; }
+  /// 1, 2, 3, or 4 for preview; what the last MPC step used (preview without a drive uses 1).
+  int reference_method() const { return reference_method_; }
 
  private:
   void mpc_step(const cueing::CueInput& input);
   void build_reference(const cueing::CueInput& input);
   void set_reference(int step, const Eigen::Matrix<double, 15, 1>& vestibular_state);
+  void set_rate_bounds();
   void apply_move(const Eigen::Matrix<double, kInputs, 1>& u_new);
   void check_closed_loop(const Eigen::MatrixXd& a_xi, const Eigen::MatrixXd& b_xi,
                          const Eigen::MatrixXd& f_xi, const Eigen::MatrixXd& f_u) const;
@@ -84,7 +113,15 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   bool configured_ = false;
   double dt_ = 0.01, ts_ = 0.05;
   int steps_per_mpc_ = 5, hp_ = 18, hu_ = 6, hc_ = 6, n_ = 48;
-  int reference_method_ = 1;
+  int ramp_ticks_ = 1;                   // loop ticks over which a new move ramps in
+  int reference_method_ = 1;             // 1, 2, 3, or 4 = preview
+  std::vector<int> block_;               // steps each move is held (the last: to the horizon's end)
+  double vertical_tilt_radius_ = 0.0;    // r of the tilt octagon [rad]
+  Eigen::Vector2d total_rate_limit_;     // roll, pitch: total rate where no rotation may be felt
+  Eigen::Vector3d canal_threshold_;
+  static constexpr int kInputRows = kInputs + 2;  // per move: the inputs, the total roll and pitch rates
+  int rows_per_step_ = kConstrainedOutputs;       // per constrained step: workspace (+ tilt octagon)
+  Eigen::VectorXd step_min_, step_max_;           // their bounds
   int max_consecutive_failures_ = 10;
   std::vector<int> move_start_;          // step at which each move is applied (0-based)
   Eigen::Matrix<double, kInputs, 1> u_min_, u_max_, du_max_;
@@ -93,10 +130,13 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
 
   // Plant at Ts (26 states) and the vestibular systems for the references.
   Eigen::Matrix<double, kStates, kStates> ad_;
-  Eigen::Matrix<double, kStates, kInputs> bd_;
+  Eigen::Matrix<double, kStates, kInputs> bd_;       // ZOH part: x⁺ = Ad x + Bd u(k−1) + B1 Δu
+  Eigen::Matrix<double, kStates, kInputs> b1_;       // the ramp's part
   Eigen::Matrix<double, 15, 15> vest_a_ts_, vest_a_dt_;
   Eigen::Matrix<double, 15, 6> vest_b_ts_, vest_b_dt_;
   Eigen::Matrix<double, 6, 15> vest_c_;
+  Eigen::Matrix<double, kStates + kInputs, kStates + kInputs> a_xi_;
+  Eigen::Matrix<double, kStates + kInputs, kInputs> b_xi_;
   Eigen::Matrix<double, 15, 15> vest_a_c_;
   Eigen::Matrix<double, 15, 6> vest_b_c_;
 
@@ -113,12 +153,16 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   // Running state.
   Eigen::Matrix<double, kStates, 1> plant_;            // model states (vestibular parts are the model's own)
   Eigen::Matrix<double, kInputs, 1> u_applied_;        // the move being applied (held over Ts)
-  Eigen::Matrix<double, kInputs, 1> rate_start_;       // rates at the start of the current interval
+  Eigen::Matrix<double, kInputs, 1> u_previous_;       // u(k−1): the ramp's start over the current interval
+  Eigen::Matrix<double, kInputs, 1> u_now_;            // the ramp's present value at the loop rate
+  std::shared_ptr<const std::vector<cueing::CueInput>> drive_;
+  long drive_tick_ = 0;                                // index into drive_ of the present tick
+  Eigen::VectorXd vehicle_rate_;                       // (3·Hp): the vehicle's (ω) over the horizon
   Eigen::Matrix<double, 15, 1> vehicle_felt_state_;    // vehicle side vestibular state at loop rate
+  Eigen::Matrix<double, 15, 1> vehicle_felt_before_;   // … at the start of the present tick
   Eigen::Matrix<double, 6, 1> vehicle_input_;          // (f − f_rest, ω) at the head, last tick
   PlatformState state_;                                // integrated platform state
   std::array<double, 5> angle_parts_{};                // φ_r θ_r ψ φ_a θ_a
-  std::array<double, 5> angle_rates_{};                // their rates
   int tick_ = 0;
   int plan_next_ = -1;                                 // next usable move of the last plan, −1 none
   int consecutive_failures_ = 0;

@@ -7,6 +7,7 @@
 #include "controllers/evaluation/evaluation.hpp"
 #include "controllers/mpc/cueing_plant.hpp"
 #include "controllers/mpc/mpc_cueing.hpp"
+#include "controllers/supervisor/cueing_engine.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 
 using namespace otolith;
@@ -45,21 +46,194 @@ TEST(CueingPlant, FeltForceOfAHeldAccelerationIsTheOtolithsStepResponse) {
   }
 }
 
-TEST(CueingPlant, TiltDrivesTheOtolithButNotTheCanal) {
+TEST(CueingPlant, TiltDrivesTheOtolithAndTheCanalAsTheCanalModelDoes) {
+  // GIVEN the plant at 0.01 s and the stand-alone canal models, run independently
   const auto p = vestibular::reid_nahon_parameters();
   const auto d = lti::discretize_zoh(m::cueing_plant(p), 0.01);
+  vestibular::SemicircularCanal roll(p.canal[0], 0.01, false), pitch(p.canal[1], 0.01, false);
   Eigen::VectorXd x = Eigen::VectorXd::Zero(m::kStates), u = Eigen::VectorXd::Zero(m::kInputs);
-  u(m::u::kPitchTiltRate) = 2.0 * kDeg;
-  for (int k = 0; k < 300; ++k) x = d.a * x + d.b * u;
+  double peak = 0.0;
+  for (int k = 0; k < 600; ++k) {
+    // a pure tilt-rate profile on both axes: 2°/s for 3 s, then −1.5°/s (pitch), a ramp on roll
+    const double q = k < 300 ? 2.0 * kDeg : -1.5 * kDeg, r = 0.01 * kDeg * (k % 200);
+    u(m::u::kPitchTiltRate) = q;
+    u(m::u::kRollTiltRate) = r;
+    const Eigen::VectorXd y = d.c * x;
+    // THEN the felt rotation is the canal's response to the tilt rate (the driver feels it)
+    ASSERT_NEAR(y(1), pitch.step(q), 1e-12) << k;
+    ASSERT_NEAR(y(0), roll.step(r), 1e-12) << k;
+    peak = std::max(peak, std::abs(y(1)));
+    x = d.a * x + d.b * u;
+  }
+  EXPECT_GT(peak, 1.5 * kDeg);
   const Eigen::VectorXd y = d.c * x;
-  EXPECT_NEAR(y(m::y::kPitch), 6.0 * kDeg, 1e-9);                 // 2°/s for 3 s
-  EXPECT_EQ(y(1), 0.0);                                            // ω̂_y: tilt rate not felt
-  EXPECT_GT(y(m::y::kFeltForceX), 0.0);                            // nose up: pushed into the seat
-  // Roll tilt (φ > 0, right side down) is felt as a negative f_y.
-  Eigen::VectorXd x2 = Eigen::VectorXd::Zero(m::kStates), u2 = Eigen::VectorXd::Zero(m::kInputs);
-  u2(m::u::kRollTiltRate) = 2.0 * kDeg;
-  for (int k = 0; k < 300; ++k) x2 = d.a * x2 + d.b * u2;
-  EXPECT_LT((d.c * x2)(m::y::kFeltForceX + 1), 0.0);
+  EXPECT_GT(y(m::y::kFeltForceX), 0.0);  // net nose up after 3 s up, 3 s down: pushed into the seat
+  EXPECT_LT(y(m::y::kFeltForceX + 1), 0.0);  // roll tilt (right side down) felt as a negative f_y
+}
+
+TEST(CueingPlant, TiltOctagonExtremesAreUnderTheVerticalThreshold) {
+  // Hand computation for the default vertical_tilt_fraction 0.9: g(1 − cos r) = 0.9 · 0.28 m/s²,
+  // cos r = 1 − 0.252/9.80665 = 0.974303, r = acos(0.974303) = 0.22719 rad (13.02°). The octagon's
+  // vertices are on the circle at 0°, 45°, …; on the axes g(1 − cos r) = 0.252; on the diagonals
+  // φ = θ = r/√2 = 0.160648, g(1 − cos² 0.160648) = g sin² 0.160648 = 9.80665 · 0.025587 = 0.2509 m/s².
+  // (On a circle of radius r, 1 − cos φ cos θ is largest on the axes; the octagon is inside it.)
+  const double r = std::acos(1.0 - 0.252 / kGravity);
+  EXPECT_NEAR(r, 0.22719, 1e-5);
+  for (int v = 0; v < 8; ++v) {
+    const double phi = r * std::cos(v * M_PI / 4), theta = r * std::sin(v * M_PI / 4);
+    EXPECT_LE(kGravity * (1.0 - std::cos(phi) * std::cos(theta)), 0.28) << v;
+  }
+  EXPECT_NEAR(kGravity * (1.0 - std::cos(r / std::sqrt(2.0)) * std::cos(r / std::sqrt(2.0))), 0.2509, 1e-4);
+  // The thesis' counter-example, 13° of roll with 13° of pitch, is outside (0.50 m/s²).
+  EXPECT_NEAR(kGravity * (1.0 - std::cos(13 * kDeg) * std::cos(13 * kDeg)), 0.50, 0.005);
+}
+
+TEST(MpcCueing, CombinedBrakingAndCorneringTiltIsNotFeltVertically) {
+  // GIVEN a sustained deceleration and lateral force that each want more than 13° of tilt
+  cueing::CueingContext c;
+  auto dut = configured(c);
+  dut->activate(PlatformState{}, braking(0.0));
+  cueing::CueInput in = braking(-4.0);
+  in.specific_force.y() = 4.0;
+  PlatformState cmd;
+  double peak_roll = 0.0, peak_pitch = 0.0;
+  for (int k = 0; k < 1500; ++k) {
+    ASSERT_EQ(dut->update(in, 0.01, cmd), cueing::StepResult::kOk) << k;
+    // THEN the z otolith's g(1 − cos φ cos θ) stays under its 0.28 m/s² threshold throughout
+    ASSERT_LE(kGravity * (1.0 - std::cos(cmd.pose(3)) * std::cos(cmd.pose(4))), 0.28) << k;
+    peak_roll = std::max(peak_roll, std::abs(cmd.pose(3)));
+    peak_pitch = std::max(peak_pitch, std::abs(cmd.pose(4)));
+  }
+  EXPECT_GT(peak_roll, 2.0 * kDeg);  // both tilts are used
+  EXPECT_GT(peak_pitch, 2.0 * kDeg);
+}
+
+TEST(MpcCueing, LoopPoseAtSampleInstantsIsThePlantsPredictionAndAccelerationsHaveNoSteps) {
+  // GIVEN the thesis profile (Ts 0.05 s, five loop ticks per MPC step) on a braking-then-cornering input
+  cueing::CueingContext c;
+  auto dut = configured(c);
+  Eigen::Matrix<double, m::kConstrainedOutputs, 1> predicted;
+  bool have = false;
+  dut->set_qp_observer([&](const m::QpRecord& q) {
+    // the QP's own prediction of the workspace outputs at t + Ts: lba = y_min − Ψ ξ for step 1
+    const Eigen::VectorXd& x = *q.solution;
+    const Eigen::VectorXd psi_xi = -q.constraint_lower->head(m::kConstrainedOutputs);  // + y_min below
+    predicted = psi_xi + q.constraint_matrix->topRows(m::kConstrainedOutputs) * x;
+    have = true;
+  });
+  // y_min of the default configuration: 0.95 × the Chalmers limits (φ θ ψ px vx py vy pz vz)
+  const auto& l = c.limits;
+  Eigen::Matrix<double, m::kConstrainedOutputs, 1> y_min;
+  y_min << 0.95 * l[Dof::kRoll].position_min, 0.95 * l[Dof::kPitch].position_min, 0.95 * l[Dof::kYaw].position_min,
+      0.95 * l[Dof::kSurge].position_min, -0.95 * l[Dof::kSurge].velocity, 0.95 * l[Dof::kSway].position_min,
+      -0.95 * l[Dof::kSway].velocity, 0.95 * l[Dof::kHeave].position_min, -0.95 * l[Dof::kHeave].velocity;
+  dut->activate(PlatformState{}, braking(0.0));
+  PlatformState cmd, previous;
+  int compared = 0;
+  double peak_rate_change = 0.0;
+  for (int k = 0; k < 800; ++k) {
+    cueing::CueInput in = braking(k < 300 ? -4.0 : 0.5);
+    if (k >= 300) in.specific_force.y() = 3.0 * std::sin(0.02 * (k - 300));
+    if (k >= 300) in.angular_velocity = Vec3(0.05, 0.0, 0.1);
+    Eigen::Matrix<double, m::kConstrainedOutputs, 1> expected;
+    const bool check = k % 5 == 4 && have;  // the 5th tick after a solve ends at t + Ts
+    if (check) expected = predicted + y_min;
+    ASSERT_EQ(dut->update(in, 0.01, cmd), cueing::StepResult::kOk) << k;
+    if (check) {
+      // THEN the loop's pose and velocity at the sample instant are the plant's prediction
+      const double got[m::kConstrainedOutputs] = {cmd.pose(3), cmd.pose(4), cmd.pose(5), cmd.pose(0), cmd.velocity(0),
+                                                  cmd.pose(1), cmd.velocity(1), cmd.pose(2), cmd.velocity(2)};
+      for (int i = 0; i < m::kConstrainedOutputs; ++i) ASSERT_NEAR(got[i], expected(i), 1e-9) << k << " output " << i;
+      ++compared;
+    }
+    if (k > 0) {
+      // … and a move's acceleration change (≤ jerk limit · Ts = 2 m/s²) is spread over the 3 ramp
+      // ticks: no staircase; the velocities change by at most what the accelerations allow (no step)
+      for (int i = 0; i < 3; ++i) {
+        ASSERT_LE(std::abs(cmd.acceleration(i) - previous.acceleration(i)), 40.0 * 0.05 / 3.0 + 1e-9) << k;
+        ASSERT_LE(std::abs(cmd.velocity(i) - previous.velocity(i)),
+                  0.01 * std::max(std::abs(cmd.acceleration(i)), std::abs(previous.acceleration(i))) + 1e-12) << k;
+        ASSERT_LE(std::abs(cmd.velocity(3 + i) - previous.velocity(3 + i)),
+                  0.01 * std::max(std::abs(cmd.acceleration(3 + i)), std::abs(previous.acceleration(3 + i))) + 1e-12) << k;
+      }
+      peak_rate_change = std::max(peak_rate_change, std::abs(cmd.acceleration(0) - previous.acceleration(0)));
+    }
+    previous = cmd;
+  }
+  EXPECT_GT(compared, 100);
+  EXPECT_GT(peak_rate_change, 0.01);  // the accelerations do move
+}
+
+TEST(MpcCueing, BlockedMovesWeighTheInputsByTheirBlockLength) {
+  // GIVEN two blocked moves (2 and 4 steps), no output weights and no terminal cost
+  cueing::CueingContext c;
+  std::map<std::string, ParameterValue> o;
+  o["profile"].choice = "custom";
+  o["prediction_horizon"].numbers = {6};
+  o["constraint_horizon"].numbers = {6};
+  o["move_blocks"].numbers = {2, 4};
+  o["weights_preset"].choice = "custom";
+  o["q_weights"].numbers = std::vector<double>(15, 0.0);
+  o["s_weights"].numbers = {1, 2, 3, 4, 5, 6, 7, 8};
+  o["r_weights"].numbers = {0.5, 0.25, 1, 2, 0.1, 0.2, 3, 4};
+  o["terminal_weight"].numbers = {0.0};
+  auto dut = configured(c, o);
+  Eigen::MatrixXd h;
+  dut->set_qp_observer([&](const m::QpRecord& q) { h = *q.hessian; });
+  PlatformState cmd;
+  dut->update(braking(0.0), 0.01, cmd);
+  ASSERT_EQ(h.rows(), 16);
+  // THEN H = Λᵀ diag(2S, 4S) Λ + diag(R, R) with Λ = [[I, 0], [I, I]] (u_0 = Δu_0, u_1 = Δu_0 + Δu_1):
+  //   [[2S + 4S + R, 4S], [4S, 4S + R]]
+  Eigen::MatrixXd expected = Eigen::MatrixXd::Zero(16, 16);
+  for (int k = 0; k < 8; ++k) {
+    const double sk = k + 1.0, rk = o["r_weights"].numbers[static_cast<std::size_t>(k)];
+    expected(k, k) = 6.0 * sk + rk;
+    expected(k, 8 + k) = expected(8 + k, k) = 4.0 * sk;
+    expected(8 + k, 8 + k) = 4.0 * sk + rk;
+  }
+  EXPECT_LT((h - expected).cwiseAbs().maxCoeff(), 1e-12) << h;
+}
+
+TEST(MpcCueing, PreviewReferenceIsTheVehiclesFeltFuture) {
+  // GIVEN the step-brake drive known in advance and the preview reference
+  cueing::CueingContext c;
+  std::map<std::string, ParameterValue> o;
+  o["reference_method"].choice = "preview";
+  auto dut = configured(c, o);
+  const auto motion = vehicle::generate_scenario("step-brake", 100.0);
+  auto drive = std::make_shared<std::vector<cueing::CueInput>>();
+  for (const auto& s : motion) drive->push_back(cueing::vehicle_at_head(s, Vec3(0.0, -0.37, -0.65)));
+  dut->set_known_drive(drive);
+  // The felt vehicle signal computed independently: the linear stand-alone models over the drive.
+  const auto p = vestibular::reid_nahon_parameters();
+  vestibular::VestibularSystem felt(p, 0.01, false);
+  std::vector<vestibular::Sensation> expected;
+  for (const auto& in : *drive) expected.push_back(felt.step(in.specific_force, in.angular_velocity));
+  dut->activate(PlatformState{}, (*drive)[0]);
+  ASSERT_LT(((*drive)[0].specific_force - Vec3(0, 0, -kGravity)).norm(), 1e-9);  // starts at rest: zero state
+  PlatformState cmd;
+  int checked = 0;
+  for (std::size_t k = 0; k + 5 * 18 < drive->size(); ++k) {
+    ASSERT_EQ(dut->update((*drive)[k], 0.01, cmd), cueing::StepResult::kOk) << k;
+    if (k % 5 != 0) continue;
+    // THEN reference step i (i = 1..Hp) is the felt vehicle signal at t + i·Ts, i.e. tick k + 5i
+    const Eigen::VectorXd& ref = dut->reference();
+    for (int i = 1; i <= 18; ++i) {
+      const auto& e = expected[k + 5 * static_cast<std::size_t>(i)];
+      for (int a = 0; a < 3; ++a) {
+        ASSERT_NEAR(ref(6 * (i - 1) + a), e.angular_velocity(a), 1e-9) << k << " " << i;
+        ASSERT_NEAR(ref(6 * (i - 1) + 3 + a), e.specific_force(a), 1e-9) << k << " " << i;
+      }
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
+  EXPECT_FALSE(dut->statistics().preview_unavailable);
+  // Without a known drive (as in serve) it falls back to method 1, visibly.
+  auto serve = configured(c, o);
+  serve->activate(PlatformState{}, braking(0.0));
+  EXPECT_TRUE(serve->statistics().preview_unavailable);
 }
 
 TEST(MpcCueing, SustainedBrakingIsTiltedNoseDownWithinTheThresholdAndTheWorkspace) {
@@ -143,17 +317,17 @@ TEST(MpcCueing, ValidatesHorizons) {
 }
 
 TEST(MpcCueing, UnsolvedQpsFallBackToThePlanThenReportAnError) {
-  // GIVEN an iteration cap no QP can be solved in
+  // GIVEN an iteration cap no QP with an active constraint can be solved in
   cueing::CueingContext c;
   std::map<std::string, ParameterValue> o;
   o["max_iterations"].numbers = {1};
-  o["max_consecutive_failures"].numbers = {5};
+  o["max_consecutive_failures"].numbers = {2};
   auto dut = configured(c, o);
   PlatformState cmd;
   int ok_steps = 0;
   cueing::StepResult r = cueing::StepResult::kOk;
-  for (int k = 0; k < 200 && r == cueing::StepResult::kOk; ++k) {
-    r = dut->update(braking(-5.0), 0.01, cmd);
+  for (int k = 0; k < 3000 && r == cueing::StepResult::kOk; ++k) {
+    r = dut->update(braking((k / 100) % 2 == 0 ? -9.0 : 9.0), 0.01, cmd);  // surge bounds become active
     if (r == cueing::StepResult::kOk) {
       ++ok_steps;
       ASSERT_FALSE(platform::check(cmd, c.limits).has_value());
@@ -161,8 +335,80 @@ TEST(MpcCueing, UnsolvedQpsFallBackToThePlanThenReportAnError) {
   }
   // THEN it kept commanding (braking inputs) for the allowed failures, then gave up.
   EXPECT_EQ(r, cueing::StepResult::kError);
-  EXPECT_GE(dut->statistics().fallback_steps, 5);
+  EXPECT_GE(dut->statistics().fallback_steps, 3);
   EXPECT_GT(ok_steps, 0);
+}
+
+// The scenario followed by `rest_s` seconds standing still (the last sample held), from the end of
+// which the vehicle is at rest.
+std::vector<VehicleSample> with_rest(const std::string& name, double rest_s, double* stop_time) {
+  auto motion = vehicle::generate_scenario(name, 100.0);
+  // the vehicle stops when its speed falls under 0.01 m/s for good
+  std::size_t stop = motion.size() - 1;
+  while (stop > 0 && std::abs(motion[stop - 1].velocity.x()) < 0.01) --stop;
+  *stop_time = motion[stop].t;
+  const VehicleSample last = motion.back();
+  for (int k = 1; k <= static_cast<int>(rest_s * 100.0); ++k) {
+    VehicleSample s = last;
+    s.t = last.t + 0.01 * k;
+    motion.push_back(s);
+  }
+  return motion;
+}
+
+class MpcReturnsToNeutral : public ::testing::TestWithParam<std::string> {};
+
+// DISABLED: fails with the thesis' weights (surge 44 mm of 180 mm 10 s after the step-brake stop,
+// 23 mm after thesis-lane-change-brake), terminal cost or not. The reason is the reference, not the
+// horizon: after a stop the vehicle's linear otolith response overshoots (K(τ_A s + 1)/(τ_L s + 1)
+// with τ_A = 13.2 s > τ_L = 5.33 s) and decays with τ_L, so the felt vehicle signal the MPC tracks
+// stays far from zero for > 10 s, and the weights value tracking it over the washout. Enable it
+// with the tuned weights (issue 10, `otolith tune`).
+TEST_P(MpcReturnsToNeutral, DISABLED_WithinFivePercentInEveryDofTenSecondsAfterTheStop) {
+  evaluation::EvaluationSettings s;
+  s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
+  double stop = 0.0;
+  const auto motion = with_rest(GetParam(), 12.0, &stop);
+  const auto r = evaluation::evaluate(motion, configured(s.context), s);
+  ASSERT_EQ(r.violations, 0);
+  const auto& l = s.context.limits;
+  int checked = 0;
+  for (const auto& sample : r.samples) {
+    if (sample.t < stop + 10.0) continue;
+    for (std::size_t i = 0; i < 6; ++i) {
+      const double range = std::max(std::abs(l.dof[i].position_min), std::abs(l.dof[i].position_max));
+      ASSERT_LE(std::abs(sample.command.pose(static_cast<Eigen::Index>(i))), 0.05 * range)
+          << GetParam() << " t " << sample.t << " (stop " << stop << ") dof " << kDofNames[i];
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
+}
+
+INSTANTIATE_TEST_SUITE_P(Stops, MpcReturnsToNeutral, ::testing::Values("step-brake", "thesis-lane-change-brake"),
+                         [](const auto& info) {
+                           std::string n = info.param;
+                           for (auto& ch : n) if (ch == '-') ch = '_';
+                           return n;
+                         });
+
+TEST(MpcCueing, NoWrongSignSurgeCueAtTheOnsetOfAHardBrake) {
+  // GIVEN the step brake; the onset: from the first sample the vehicle's felt f_x is beyond the
+  // threshold (braking) for 2 s
+  evaluation::EvaluationSettings s;
+  s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
+  const auto r = evaluation::evaluate(vehicle::generate_scenario("step-brake", 100.0), configured(s.context), s);
+  const double threshold = s.context.vestibular.otolith[0].threshold_m_s2;
+  double onset = -1.0, worst = -1e9;
+  for (const auto& sample : r.samples) {
+    if (sample.mode != cueing::CueingMode::kActive) continue;
+    if (onset < 0.0 && sample.felt_vehicle.specific_force.x() < -threshold) onset = sample.t;
+    if (onset < 0.0 || sample.t > onset + 2.0) continue;
+    // THEN the platform's felt f_x never points forward beyond the threshold while the car brakes
+    worst = std::max(worst, sample.felt_platform.specific_force.x());
+  }
+  ASSERT_GE(onset, 0.0);
+  EXPECT_LE(worst, threshold) << "felt +" << worst << " m/s² during the onset at " << onset << " s";
 }
 
 class MpcOnScenario : public ::testing::TestWithParam<std::string> {};

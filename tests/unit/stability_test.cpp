@@ -207,8 +207,12 @@ TEST(Stability, MpcThesisProfileIsRejectedAtTenHertzWithTheReason) {
   EXPECT_EQ(rejection("mpc", 10.0, {}, &message), "profile");
   EXPECT_NE(message.find("whole multiple of the loop period 0.1 s"), std::string::npos) << message;
   EXPECT_EQ(rejection("mpc", 10.0, {{"profile", choice("platform-rate")}}), "profile");
-  // A custom profile at Ts = 0.1 s works at 10 Hz.
-  expect_bounded_step_response("mpc", 10.0, {{"profile", choice("custom")}, {"sample_time_s", numbers({0.1})}});
+  // A custom profile at Ts = 0.2 s works at 10 Hz. (At Ts = 0.1 s, one tick per MPC step, the moves
+  // ramp over the whole interval, a first-order hold, and the thesis-weighted loop rings at the
+  // Nyquist frequency (pole −0.69): rejected.)
+  EXPECT_EQ(rejection("mpc", 10.0, {{"profile", choice("custom")}, {"sample_time_s", numbers({0.1})}}),
+            "prediction_horizon");
+  expect_bounded_step_response("mpc", 10.0, {{"profile", choice("custom")}, {"sample_time_s", numbers({0.2})}});
 }
 
 TEST(Stability, MpcDefaultsAreAcceptedAndBoundedAtTwoKilohertz) {
