@@ -12,6 +12,7 @@
 
 #include "controllers/core/parameters.hpp"
 #include "controllers/core/types.hpp"
+#include "controllers/kinematics/hexapod.hpp"
 #include "controllers/platform/workspace.hpp"
 #include "controllers/vestibular/vestibular_model.hpp"
 
@@ -24,6 +25,8 @@ struct CueingContext {
   double sample_time_s = 0.01;                ///< the platform command period [s]
   platform::WorkspaceLimits limits = platform::chalmers_workspace();
   vestibular::VestibularParameters vestibular = vestibular::reid_nahon_parameters();
+  kinematics::HexapodGeometry hexapod = kinematics::default_hexapod();  ///< interfaces.md §6
+  platform::WorkspaceMode workspace = platform::WorkspaceMode::kBoth;    ///< what the limiter enforces
 };
 
 /// The vehicle's motion at the vehicle driver's head (VehicleSample with the specific force already

@@ -26,6 +26,18 @@ Vec3 leg_vector(const HexapodGeometry& g, const Frame& f, const Vec6& pose, std:
          g.base_joints_m[i];
 }
 
+/// The default rig's design choices (README, "Platform kinematics"); the actuator values follow
+/// from them by fit_actuator() (reach.hpp), rounded outwards.
+constexpr double kDefaultBaseRadiusM = 1.00;      ///< base joint circle [m]
+constexpr double kDefaultPlatformRadiusM = 0.70;  ///< platform joint circle [m]
+constexpr double kDefaultBaseGapDeg = 20.0;       ///< angle between the two joints of a base pair
+constexpr double kDefaultPlatformGapDeg = 30.0;   ///< same, platform pair
+constexpr double kDefaultHeightM = 2.50;          ///< platform joint plane above the base's [m]
+constexpr double kDefaultMinLengthM = 1.880;  // fit 1.8810, rounded outwards
+constexpr double kDefaultMaxLengthM = 3.375;  // fit 3.3749
+constexpr double kDefaultVelocityMS = 1.21;   // fit 1.1828 / 0.98 (the limiter keeps 2 % inside)
+constexpr double kDefaultAccelerationMS2 = 20.5;  // fit 20.007 / 0.98
+
 std::string leg_field(const char* side, std::size_t i) {
   return std::string("platform.kinematics.") + side + "[" + std::to_string(i) + "]";
 }

@@ -82,18 +82,6 @@ double jacobian_condition(const HexapodGeometry& g, const Vec6& pose, double rot
 void validate(const HexapodGeometry& g);
 inline constexpr double kMaxNeutralCondition = 100.0;
 
-/// The default rig's design choices (README, "Platform kinematics"); the actuator values follow
-/// from them by fit_actuator() (reach.hpp), rounded outwards.
-inline constexpr double kDefaultBaseRadiusM = 1.00;      ///< base joint circle [m]
-inline constexpr double kDefaultPlatformRadiusM = 0.70;  ///< platform joint circle [m]
-inline constexpr double kDefaultBaseGapDeg = 20.0;       ///< angle between the two joints of a base pair
-inline constexpr double kDefaultPlatformGapDeg = 30.0;   ///< same, platform pair
-inline constexpr double kDefaultHeightM = 2.00;          ///< platform joint plane above the base's [m]
-inline constexpr double kDefaultMinLengthM = 1.381;  // fit 1.3820, rounded outwards
-inline constexpr double kDefaultMaxLengthM = 2.914;  // fit 2.9139
-inline constexpr double kDefaultVelocityMS = 1.26;   // fit 1.2516
-inline constexpr double kDefaultAccelerationMS2 = 20.8;  // fit 20.757
-
 /// The default rig: a 6-6 hexapod sized for a car cockpit, whose legs reach every corner of the
 /// thesis' box [T Tables 2.1, 2.2] with the tightest corner 1 % of the stroke from its end (README,
 /// "Platform kinematics", for the derivation).

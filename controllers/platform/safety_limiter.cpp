@@ -2,14 +2,34 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 namespace otolith::platform {
 
+WorkspaceLimits sanity_box(const WorkspaceLimits& box) {
+  constexpr double kAngle = 60.0 * 3.14159265358979323846 / 180.0;
+  WorkspaceLimits s = box;
+  for (std::size_t i = 0; i < kDofCount; ++i) {
+    DofLimits& l = s.dof[i];
+    l.position_min = i < 3 ? -5.0 : -kAngle;
+    l.position_max = i < 3 ? 5.0 : kAngle;
+    l.velocity *= 4.0;
+    l.acceleration *= 4.0;
+  }
+  return s;
+}
+
 SafetyLimiter::SafetyLimiter(const WorkspaceLimits& limits, double sample_time_s,
-                             SafetyLimiterSettings settings)
-    : limits_(limits), dt_(sample_time_s), settings_(settings) {
+                             SafetyLimiterSettings settings, WorkspaceMode mode,
+                             const kinematics::HexapodGeometry& hexapod)
+    : limits_(limits), dt_(sample_time_s), mode_(mode), hexapod_(hexapod), settings_(settings) {
   validate(limits_);
+  if (enforces_legs(mode_)) kinematics::validate(hexapod_);
+  dof_limits_ = mode_ == WorkspaceMode::kActuators ? sanity_box(limits_) : limits_;
+  // The leg's rate and acceleration vary inside a tick (nonlinear kinematics): at slow loop rates
+  // the margin grows so that the average over the tick stays within the limit too.
+  rate_margin_ = kRateMargin + 0.5 * std::max(0.0, dt_ - 0.01);
   if (!(dt_ > 0.0) || !std::isfinite(dt_))
     throw std::invalid_argument("safety limiter: sample time must be > 0");
   if (!(settings_.braking_fraction > 0.0 && settings_.braking_fraction <= 0.25))
@@ -35,13 +55,91 @@ void SafetyLimiter::reset(const PlatformState& state) {
   state_ = state.all_finite() ? state : PlatformState{};
   for (std::size_t i = 0; i < kDofCount; ++i) {
     const auto e = static_cast<Eigen::Index>(i);
-    const DofLimits& l = limits_.dof[i];
+    const DofLimits& l = dof_limits_.dof[i];
     state_.pose(e) = std::clamp(state_.pose(e), l.position_min, l.position_max);
     state_.velocity(e) = std::clamp(state_.velocity(e), -l.velocity, l.velocity);
     state_.acceleration(e) = std::clamp(state_.acceleration(e), -l.acceleration, l.acceleration);
   }
+  if (enforces_legs(mode_)) {
+    // A state the legs cannot hold (outside the stroke or too fast) is replaced by neutral.
+    const kinematics::LegState l = kinematics::legs(hexapod_, state_);
+    const kinematics::ActuatorLimits& act = hexapod_.actuator;
+    if (!(l.length.minCoeff() >= act.min_length_m && l.length.maxCoeff() <= act.max_length_m &&
+          l.velocity.cwiseAbs().maxCoeff() <= act.velocity_m_s &&
+          l.acceleration.cwiseAbs().maxCoeff() <= act.acceleration_m_s2))
+      state_ = PlatformState{};
+  }
+  legs_ = kinematics::legs(hexapod_, state_);
   acting_ = false;
   request_finite_ = true;
+}
+
+void SafetyLimiter::integrate(const kinematics::Vec6& a, PlatformState& out) const {
+  out.pose = state_.pose + state_.velocity * dt_ + 0.5 * a * dt_ * dt_;
+  out.velocity = state_.velocity + a * dt_;
+  out.acceleration = a;
+}
+
+bool SafetyLimiter::legs_feasible(const kinematics::Vec6& a, kinematics::LegState& legs) const {
+  if (!a.allFinite()) return false;
+  PlatformState next;
+  integrate(a, next);
+  legs = kinematics::legs(hexapod_, next);
+  if (check(next, dof_limits_, 0.0)) return false;  // the box (both) or the sanity box (actuators)
+  const kinematics::ActuatorLimits& act = hexapod_.actuator;
+  const double l_min = act.min_length_m + kLengthMarginM, l_max = act.max_length_m - kLengthMarginM;
+  const double v_max = act.velocity_m_s * (1.0 - rate_margin_);
+  const double a_max = act.acceleration_m_s2 * (1.0 - rate_margin_);
+  const double a_brake = settings_.braking_fraction * a_max;
+  for (Eigen::Index i = 0; i < 6; ++i) {
+    const double l = legs.length(i), v = legs.velocity(i);
+    if (!(l >= l_min && l <= l_max)) return false;
+    if (!(std::abs(v) <= v_max) || !(std::abs(legs.acceleration(i)) <= a_max)) return false;
+    // No leg-velocity step either: the average leg acceleration over the tick within the limit
+    // (l̈ varies inside a tick; the end-point values alone do not bound it).
+    if (!(std::abs(v - legs_.velocity(i)) <= act.acceleration_m_s2 * dt_)) return false;
+    // Braking curve: the leg can stop inside its stroke at braking_fraction·a_max.
+    if (v > 0.0 && v * v > 2.0 * a_brake * (l_max - l)) return false;
+    if (v < 0.0 && v * v > 2.0 * a_brake * (l - l_min)) return false;
+  }
+  return true;
+}
+
+kinematics::Vec6 SafetyLimiter::leg_fallback() const {
+  const double dt = dt_;
+  const kinematics::ActuatorLimits& act = hexapod_.actuator;
+  const double l_min = act.min_length_m + kLengthMarginM, l_max = act.max_length_m - kLengthMarginM;
+  const double v_max = act.velocity_m_s * (1.0 - rate_margin_);
+  const double a_max = act.acceleration_m_s2 * (1.0 - rate_margin_);
+  const double a_brake = settings_.braking_fraction * a_max;
+  PlatformState coasting = state_;
+  coasting.acceleration.setZero();
+  const kinematics::LegState now = kinematics::legs(hexapod_, coasting);
+  kinematics::Vec6 target;
+  for (Eigen::Index i = 0; i < 6; ++i) {
+    // The per-DOF law of step(), on leg i: to rest, within speed, braking curve and stroke.
+    const double p = now.length(i), v = now.velocity(i);
+    const double rest = std::clamp(-v / dt, -a_max, a_max);
+    double lo = std::max(-a_max, (-v_max - v) / dt), hi = std::min(a_max, (v_max - v) / dt);
+    const double reach_hi = p + v * dt + 0.5 * a_max * dt * dt;
+    const double reach_lo = p + v * dt - 0.5 * a_max * dt * dt;
+    hi = std::min(hi, (std::sqrt(2.0 * a_brake * std::max(0.0, l_max - reach_hi)) - v) / dt);
+    lo = std::max(lo, (-std::sqrt(2.0 * a_brake * std::max(0.0, reach_lo - l_min)) - v) / dt);
+    hi = std::min(hi, 2.0 * (l_max - p - v * dt) / (dt * dt));
+    lo = std::max(lo, 2.0 * (l_min - p - v * dt) / (dt * dt));
+    double a = lo <= hi ? std::clamp(rest, lo, hi) : ((l_max - p) < (p - l_min) ? -a_max : a_max);
+    target(i) = std::clamp(a, -a_max, a_max);
+  }
+  // l̈ = J·q̈ + J̇q̇: solve for q̈ at the current state, then once more at the state it leads to
+  // (the published leg acceleration is evaluated there).
+  kinematics::Vec6 a = kinematics::jacobian(hexapod_, state_.pose).partialPivLu().solve(target - now.acceleration);
+  PlatformState next;
+  integrate(a, next);
+  const kinematics::Vec6 bias = kinematics::velocity_product(hexapod_, next.pose, next.velocity);
+  const kinematics::Vec6 refined = kinematics::jacobian(hexapod_, next.pose).partialPivLu().solve(target - bias);
+  if (refined.allFinite()) a = refined;
+  if (!a.allFinite()) a = -state_.velocity / dt;  // unreachable with a well-conditioned J
+  return a;
 }
 
 const PlatformState& SafetyLimiter::step(const PlatformState& requested) {
@@ -50,9 +148,11 @@ const PlatformState& SafetyLimiter::step(const PlatformState& requested) {
   request_finite_ = requested.all_finite();
   acting_ = !request_finite_;
   bool saturated = false;
+  const bool box_only = mode_ == WorkspaceMode::kBox;
+  kinematics::Vec6 a_wanted, a_box, box_lo, box_hi;
   for (std::size_t i = 0; i < kDofCount; ++i) {
     const auto e = static_cast<Eigen::Index>(i);
-    const DofLimits& l = limits_.dof[i];
+    const DofLimits& l = dof_limits_.dof[i];
     const double p = state_.pose(e), v = state_.velocity(e);
 
     // Acceleration that follows the request: its own acceleration plus a critically damped
@@ -101,6 +201,13 @@ const PlatformState& SafetyLimiter::step(const PlatformState& requested) {
       a_out = (l.position_max - p) < (p - l.position_min) ? -l.acceleration : l.acceleration;
     }
     a_out = std::clamp(a_out, -l.acceleration, l.acceleration);
+    if (!box_only) {
+      a_wanted(e) = a;
+      a_box(e) = a_out;
+      box_lo(e) = std::max(-l.acceleration, std::min(lo, hi));
+      box_hi(e) = std::min(l.acceleration, std::max(lo, hi));
+      continue;
+    }
     if (a_out != a) acting_ = true;
 
     double p_new = p + v * dt + 0.5 * a_out * dt * dt;
@@ -114,6 +221,33 @@ const PlatformState& SafetyLimiter::step(const PlatformState& requested) {
     state_.acceleration(e) = a_out;
   }
   if (saturated) acting_ = true;
+  if (box_only) {
+    legs_ = kinematics::legs(hexapod_, state_);
+    return state_;
+  }
+
+  // Leg space. The candidate: the box-limited acceleration (the sanity box under actuators).
+  const kinematics::Vec6 wanted = a_box;
+  if (a_box != a_wanted) acting_ = true;
+  kinematics::Vec6 chosen = wanted;
+  kinematics::LegState legs;
+  if (!legs_feasible(wanted, legs)) {
+    acting_ = true;
+    kinematics::Vec6 fallback = leg_fallback();
+    const kinematics::Vec6 inside_box = fallback.cwiseMax(box_lo).cwiseMin(box_hi);
+    if (legs_feasible(inside_box, legs)) fallback = inside_box;  // else the legs win over the box
+    // Bisection on s in a = fallback + s·(wanted − fallback): the largest feasible s found.
+    double lo = 0.0, hi = 1.0;
+    for (int k = 0; k < kBisections; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (legs_feasible(fallback + mid * (wanted - fallback), legs) ? lo : hi) = mid;
+    }
+    chosen = fallback + lo * (wanted - fallback);
+  }
+  PlatformState next;
+  integrate(chosen, next);
+  state_ = next;
+  legs_ = kinematics::legs(hexapod_, state_);
   return state_;
 }
 
@@ -126,6 +260,37 @@ std::optional<LimitExcess> check_command(const PlatformState& command, const Pla
     const double a_max = limits.dof[i].acceleration;
     if (!(std::abs(step) <= a_max * dt * (1.0 + 1e-9) + 1e-12))
       return LimitExcess{static_cast<Dof>(i), LimitKind::kAcceleration, step / dt, std::copysign(a_max, step)};
+  }
+  return std::nullopt;
+}
+
+std::string LegExcess::describe() const {
+  const char* what = kind == LimitKind::kPosition ? "length" : kind == LimitKind::kVelocity ? "velocity" : "acceleration";
+  const char* unit = kind == LimitKind::kPosition ? "m" : kind == LimitKind::kVelocity ? "m/s" : "m/s^2";
+  std::ostringstream s;
+  s << "leg " << leg + 1 << ' ' << what << ' ' << value << ' ' << unit << " exceeds the limit " << limit << ' ' << unit;
+  return s.str();
+}
+
+std::optional<LegExcess> check_leg_command(const PlatformState& command, const PlatformState& previous,
+                                           const kinematics::HexapodGeometry& hexapod, double dt,
+                                           double tolerance) {
+  const kinematics::ActuatorLimits& a = hexapod.actuator;
+  if (!command.all_finite()) return LegExcess{0, LimitKind::kPosition, NAN, a.max_length_m};
+  const kinematics::LegState now = kinematics::legs(hexapod, command);
+  const kinematics::LegState before = kinematics::legs(hexapod, previous);
+  for (std::size_t i = 0; i < kinematics::kLegCount; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    const double l = now.length(e), v = now.velocity(e), acc = now.acceleration(e);
+    if (!(l <= a.max_length_m * (1 + tolerance))) return LegExcess{i, LimitKind::kPosition, l, a.max_length_m};
+    if (!(l >= a.min_length_m * (1 - tolerance))) return LegExcess{i, LimitKind::kPosition, l, a.min_length_m};
+    if (!(std::abs(v) <= a.velocity_m_s * (1 + tolerance)))
+      return LegExcess{i, LimitKind::kVelocity, v, std::copysign(a.velocity_m_s, v)};
+    if (!(std::abs(acc) <= a.acceleration_m_s2 * (1 + tolerance)))
+      return LegExcess{i, LimitKind::kAcceleration, acc, std::copysign(a.acceleration_m_s2, acc)};
+    const double step = v - before.velocity(e);
+    if (!(std::abs(step) <= a.acceleration_m_s2 * dt * (1 + tolerance) + 1e-12))
+      return LegExcess{i, LimitKind::kAcceleration, step / dt, std::copysign(a.acceleration_m_s2, step)};
   }
   return std::nullopt;
 }

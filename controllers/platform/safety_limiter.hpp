@@ -4,9 +4,18 @@
 // and then bounded so that, per DOF, |a| ≤ a_max, |v| ≤ v_max and the position can always be
 // stopped inside [p_min, p_max] with a braking deceleration of `braking_fraction`·a_max. Position
 // and velocity are therefore continuous (no steps), whatever is requested, NaN included.
+//
+// With the hexapod's legs enforced (workspace actuators or both, interfaces.md §6), the same holds
+// per leg: every output's six leg lengths, rates and accelerations (exact kinematics) are within the
+// stroke, speed and acceleration limits, and every leg can still stop inside its stroke at
+// braking_fraction of its acceleration limit. The DOF acceleration (the box-limited one under
+// `both`) is tried first; if its next state breaks a leg bound it is scaled (bisection) towards a
+// fallback that runs today's per-DOF braking law on each leg and maps the leg accelerations back
+// through J⁻¹ (the legs are independent coordinates of a fully actuated rig).
 #pragma once
 
 #include "controllers/core/types.hpp"
+#include "controllers/kinematics/hexapod.hpp"
 #include "controllers/platform/workspace.hpp"
 
 namespace otolith::platform {
@@ -18,8 +27,11 @@ struct SafetyLimiterSettings {
 
 class SafetyLimiter {
  public:
+  /// `mode` kBox is the per-DOF limiter alone (the legs are not looked at); kActuators the legs
+  /// (and sanity_box(limits)); kBoth the box and then the legs.
   SafetyLimiter(const WorkspaceLimits& limits, double sample_time_s,
-                SafetyLimiterSettings settings = {});
+                SafetyLimiterSettings settings = {}, WorkspaceMode mode = WorkspaceMode::kBox,
+                const kinematics::HexapodGeometry& hexapod = kinematics::default_hexapod());
 
   /// Starts from `state` (clamped into the limits). Typically the neutral pose.
   void reset(const PlatformState& state = {});
@@ -35,6 +47,10 @@ class SafetyLimiter {
   bool acting() const { return acting_; }
   bool request_was_finite() const { return request_finite_; }
   const WorkspaceLimits& limits() const { return limits_; }
+  WorkspaceMode mode() const { return mode_; }
+  const kinematics::HexapodGeometry& hexapod() const { return hexapod_; }
+  /// Legs of the last output (valid in every mode).
+  const kinematics::LegState& legs() const { return legs_; }
   double sample_time() const { return dt_; }
 
  private:
@@ -45,10 +61,28 @@ class SafetyLimiter {
   static constexpr double kRequestMargin = 1e3;   ///< request box: 1000× the span (and rates)
   static constexpr double kMaxTrackingStep = 0.5; ///< w·dt at most
 
+  // Internal leg bounds, a little inside the actuator's: the published command is the DOF
+  // integral, whose legs differ from the per-leg law by higher-order terms.
+  static constexpr double kLengthMarginM = 1e-3;
+  static constexpr double kRateMargin = 0.02;
+  static constexpr int kBisections = 12;
+
+  /// The leg state after a step with DOF acceleration `a`, and whether it keeps every leg bound.
+  bool legs_feasible(const kinematics::Vec6& a, kinematics::LegState& legs_out) const;
+  /// Per leg, today's braking law (bring the leg to rest, bounded by speed, braking curve and
+  /// stroke), mapped to a DOF acceleration.
+  kinematics::Vec6 leg_fallback() const;
+  void integrate(const kinematics::Vec6& a, PlatformState& out) const;
+
   WorkspaceLimits limits_;
+  WorkspaceLimits dof_limits_;  ///< what the per-DOF law enforces: limits_, or sanity_box(limits_)
   double dt_;
+  WorkspaceMode mode_;
+  kinematics::HexapodGeometry hexapod_;
+  kinematics::LegState legs_;
   SafetyLimiterSettings settings_;
   double tracking_w_ = 0.0;
+  double rate_margin_ = kRateMargin;
   std::array<RequestBound, kDofCount> request_bound_{};
   PlatformState state_;
   bool acting_ = false;
@@ -59,6 +93,27 @@ class SafetyLimiter {
 /// and velocity continuous (|Δv| ≤ a_max·dt against the previous command). Empty when valid.
 std::optional<LimitExcess> check_command(const PlatformState& command, const PlatformState& previous,
                                          const WorkspaceLimits& limits, double sample_time_s);
+
+/// Under workspace actuators the per-DOF law still runs, on a wide box: translations ±5 m (the legs
+/// bind first), roll/pitch/yaw ±60° (away from the Euler angles' singularity at pitch ±90°, where
+/// J⁻¹ would turn bounded leg accelerations into unbounded Euler accelerations), and 4× the rates
+/// and accelerations of `box`. It keeps the DOF velocity free of steps where the legs alone could
+/// not.
+WorkspaceLimits sanity_box(const WorkspaceLimits& box);
+
+/// Which leg bound a command breaks.
+struct LegExcess {
+  std::size_t leg;  ///< 0-based
+  LimitKind kind;   ///< kAcceleration also for a leg-velocity step beyond a_max·dt
+  double value, limit;
+  std::string describe() const;
+};
+/// The leg checks the engine applies under workspace actuators/both: the legs of `command` within
+/// stroke, speed and acceleration (relative `tolerance`), and each leg velocity continuous against
+/// `previous` (|Δl̇| ≤ a_max·dt). Empty when valid.
+std::optional<LegExcess> check_leg_command(const PlatformState& command, const PlatformState& previous,
+                                           const kinematics::HexapodGeometry& hexapod, double sample_time_s,
+                                           double tolerance = 1e-9);
 
 /// Smooth return to the neutral pose (PARKING): per DOF a critically damped approach with its
 /// speed and acceleration capped (rotation speed below the canal thresholds, so it is not felt).

@@ -30,6 +30,15 @@ const char* unit(Dof d, LimitKind k) {
 }
 }  // namespace
 
+const char* workspace_mode_name(WorkspaceMode mode) {
+  switch (mode) {
+    case WorkspaceMode::kBox: return "box";
+    case WorkspaceMode::kActuators: return "actuators";
+    case WorkspaceMode::kBoth: return "both";
+  }
+  return "?";
+}
+
 WorkspaceLimits chalmers_workspace() {
   WorkspaceLimits w{};
   const double g06 = 0.6 * kGravity;

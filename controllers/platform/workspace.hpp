@@ -24,6 +24,13 @@ struct WorkspaceLimits {
   DofLimits& operator[](Dof d) { return dof[static_cast<std::size_t>(d)]; }
 };
 
+/// Which set the safety limiter (and the MPC) enforce (interfaces.md §6 platform.workspace):
+/// the per-DOF box, the hexapod's legs (stroke, speed, acceleration), or both.
+enum class WorkspaceMode : std::uint8_t { kBox, kActuators, kBoth };
+const char* workspace_mode_name(WorkspaceMode mode);
+inline bool enforces_box(WorkspaceMode m) { return m != WorkspaceMode::kActuators; }
+inline bool enforces_legs(WorkspaceMode m) { return m != WorkspaceMode::kBox; }
+
 /// The Chalmers simulator of the thesis [T Tables 2.1, 2.2].
 WorkspaceLimits chalmers_workspace();
 

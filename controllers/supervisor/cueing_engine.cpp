@@ -24,7 +24,7 @@ CueingEngine::CueingEngine(const CueingContext& context, const EngineSettings& s
     : context_(context),
       settings_(settings),
       algorithm_(std::move(configured_algorithm)),
-      limiter_(context.limits, context.sample_time_s, settings.limiter) {
+      limiter_(context.limits, context.sample_time_s, settings.limiter, context.workspace, context.hexapod) {
   if (!algorithm_) throw std::invalid_argument("cueing engine: no algorithm");
   if (!(settings_.engage_time_s >= 0.0))
     throw std::invalid_argument("cueing engine: engage time must be >= 0");
@@ -36,6 +36,7 @@ CueingEngine::CueingEngine(const CueingContext& context, const EngineSettings& s
     throw std::invalid_argument("cueing engine: watchdog settings out of range");
   watchdog_window_ticks_ = static_cast<long>(std::lround(w.window_s / context_.sample_time_s));
   output_.command = limiter_.state();
+  output_.legs = kinematics::legs(context_.hexapod, output_.command);
 }
 
 namespace {
@@ -235,11 +236,11 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
   const PlatformState last_valid = limiter_.state();
   output_.command = limiter_.step(request);
   output_.limiter_active = limiter_.acting();
-  if (platform::check_command(output_.command, last_valid, context_.limits, dt)) {
+  if (command_invalid(output_.command, last_valid)) {
     fault("safety limiter output invalid");
     limiter_.reset(last_valid);
     output_.command = limiter_.step(platform::neutral_return_step(last_valid, dt, settings_.neutral_return));
-    if (platform::check_command(output_.command, last_valid, context_.limits, dt)) {
+    if (command_invalid(output_.command, last_valid)) {
       limiter_.reset(last_valid);  // hold the last valid command rather than publish a bad one
       output_.command = limiter_.state();
     }
@@ -255,7 +256,16 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
     output_.command = limiter_.state();
     if (output_.mode == CueingMode::kParking) enter(CueingMode::kParked);
   }
+  output_.legs = kinematics::legs(context_.hexapod, output_.command);
   return output_;
+}
+
+bool CueingEngine::command_invalid(const PlatformState& command, const PlatformState& previous) const {
+  const double dt = context_.sample_time_s;
+  if (platform::enforces_box(context_.workspace) && platform::check_command(command, previous, context_.limits, dt))
+    return true;
+  return platform::enforces_legs(context_.workspace) &&
+         platform::check_leg_command(command, previous, context_.hexapod, dt).has_value();
 }
 
 const EngineOutput& CueingEngine::fail_safe(const char* reason) noexcept {
@@ -265,6 +275,7 @@ const EngineOutput& CueingEngine::fail_safe(const char* reason) noexcept {
   output_.command = limiter_.step(
       platform::neutral_return_step(limiter_.state(), context_.sample_time_s, settings_.neutral_return));
   output_.limiter_active = limiter_.acting();
+  output_.legs = kinematics::legs(context_.hexapod, output_.command);
   return output_;
 }
 

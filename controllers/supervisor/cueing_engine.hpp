@@ -42,6 +42,7 @@ struct EngineSettings {
 struct EngineOutput {
   CueingMode mode = CueingMode::kParked;
   PlatformState command;          ///< after the safety limiter: always inside the limits
+  kinematics::LegState legs;      ///< the command's leg lengths, rates, accelerations (exact IK)
   bool limiter_active = false;    ///< the limiter changed the request this tick
   double input_fade = 0.0;        ///< 0..1, how much of the vehicle's motion is fed in
   CueInput vehicle_at_head;       ///< the newest vehicle sample moved to the driver's head
@@ -103,6 +104,8 @@ class CueingEngine {
   /// Counts full-authority reversals of `command`; the fault reason when the watchdog trips.
   const char* watch_oscillation(const PlatformState& command);
   void reset_watchdog();
+  /// The hard checks of the workspace in force (box: per DOF; legs: per leg).
+  bool command_invalid(const PlatformState& command, const PlatformState& previous) const;
 
   // One signal (acceleration or velocity) of one DOF: the sign of its last high sample and the
   // ticks of its last reversals (a ring, fixed size: no allocation).

@@ -132,7 +132,7 @@ TEST(Kinematics, ValidationNamesTheField) {
     EXPECT_NE(std::string(e.what()).find("base_joints_m[3]"), std::string::npos) << e.what();
   }
   auto short_stroke = g;
-  short_stroke.actuator.max_length_m = 2.0;  // neutral legs are 2.08 m
+  short_stroke.actuator.max_length_m = 2.5;  // neutral legs are 2.568 m
   EXPECT_THROW(kin::validate(short_stroke), std::invalid_argument);
   auto flat = g;  // every platform joint at one point: rotations do not move the legs
   for (auto& p : flat.platform_joints_m) p = Vec3::Zero();
