@@ -14,6 +14,7 @@ dds:
     vehicle_state: otolith/vehicle_state
     platform_command: otolith/platform_command
     cueing_status: otolith/cueing_status
+    actuator_command: otolith/actuator_command   # the same motion per leg (interfaces.md §6)
 
 loop:
   rate_hz: 100              # platform command rate; the Chalmers platform's minimum for smooth motion
@@ -66,6 +67,19 @@ platform:
     roll:  {min_deg: -22, max_deg: 22, velocity_deg_s: 30, acceleration_deg_s2: 500}
     pitch: {min_deg: -23, max_deg: 25, velocity_deg_s: 30, acceleration_deg_s2: 500}
     yaw:   {min_deg: -23, max_deg: 23, velocity_deg_s: 40, acceleration_deg_s2: 400}
+  # The rig as a 6-6 Stewart platform (interfaces.md §6; README "Platform kinematics" for how these
+  # defaults were derived). Base joints in the base frame, platform joints in the platform frame
+  # (origin = the point PlatformCommand.position moves), x forward, y right, z down [m].
+  kinematics:
+    base_joints_m:     [[0.984808, -0.173648, 0.0], [0.984808, 0.173648, 0.0], [-0.342020, 0.939693, 0.0],
+                        [-0.642788, 0.766044, 0.0], [-0.642788, -0.766044, 0.0], [-0.342020, -0.939693, 0.0]]
+    platform_joints_m: [[0.494975, -0.494975, 0.0], [0.494975, 0.494975, 0.0], [0.181173, 0.676148, 0.0],
+                        [-0.676148, 0.181173, 0.0], [-0.676148, -0.181173, 0.0], [0.181173, -0.676148, 0.0]]
+    base_to_platform_m: [0.0, 0.0, -2.5]   # platform joint plane 2.5 m above the base's at neutral
+    actuator: {min_length_m: 1.880, max_length_m: 3.375, velocity_m_s: 1.21, acceleration_m_s2: 20.5}
+  # What the safety limiter enforces: actuators (the legs' stroke, speed, acceleration), box (the
+  # limits above, per DOF) or both. both: the box's guarantees of the thesis and the legs'.
+  workspace: both
   safety_limiter:
     braking_fraction: 0.25           # share of each acceleration limit kept for stopping at a bound
     tracking_frequency_rad_s: 15.0   # how fast the limited command rejoins the request

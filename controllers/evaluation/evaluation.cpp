@@ -81,7 +81,9 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
       }
     }
     result.false_cues += any_false ? 1 : 0;
-    result.violations += platform::check(out.command, settings.context.limits).has_value() ? 1 : 0;
+    // Box violations where the box is enforced (workspace actuators may leave it; legs: leg_metrics).
+    result.violations += platform::enforces_box(settings.context.workspace) &&
+                                 platform::check(out.command, settings.context.limits).has_value() ? 1 : 0;
     result.limiter_active_samples += out.limiter_active ? 1 : 0;
     const platform::Usage u = platform::usage(out.command, settings.context.limits);
     for (std::size_t i = 0; i < kDofCount; ++i) {

@@ -119,6 +119,7 @@ void CueingServer::start() {
   participant_ = std::make_unique<DdsParticipant>(dds);
   participant_->advertise_platform_command(config_.dds.platform_command_topic);
   participant_->advertise_cueing_status(config_.dds.cueing_status_topic);
+  participant_->advertise_actuator_command(config_.dds.actuator_command_topic);
   participant_->subscribe_vehicle_state(
       config_.dds.vehicle_state_topic,
       [this](const VehicleMessage& m, PublicationId p) { on_vehicle_sample(m, p); });
@@ -220,6 +221,7 @@ void CueingServer::control_loop() {
   cueing::MotionCueingAlgorithm* retired_waiting = nullptr;
   cueing::MotionCueingAlgorithm* refused_waiting = nullptr;
   platform::Usage peak;
+  kinematics::LegUsage peak_legs;
   bool was_running = false;
   const auto& algorithm_name = engine_->algorithm().name();
   log("control loop: %.0f Hz, algorithm %.*s, mode %s", 1.0 / dt, static_cast<int>(algorithm_name.size()),
@@ -291,6 +293,7 @@ void CueingServer::control_loop() {
     command.source_stamp_ns = have_input ? latest.message.stamp_ns : 0;
     command.mode = out.mode;
     command.state = out.command;
+    command.legs = out.legs;
     if (!commands_.push(command)) counters_.commands_dropped.fetch_add(1, std::memory_order_relaxed);
     if (out.limiter_active) counters_.limiter_active_ticks.fetch_add(1, std::memory_order_relaxed);
 
@@ -300,7 +303,13 @@ void CueingServer::control_loop() {
 
     const platform::Usage usage = platform::usage(out.command, config_.context.limits);
     const bool running = out.mode == cueing::CueingMode::kEngaging || out.mode == cueing::CueingMode::kActive;
-    if (running && !was_running) peak = platform::Usage{};
+    const kinematics::LegUsage leg_usage = kinematics::leg_usage(out.legs, config_.context.hexapod.actuator);
+    if (running && !was_running) peak = platform::Usage{}, peak_legs = kinematics::LegUsage{};
+    for (std::size_t i = 0; i < kinematics::kLegCount; ++i) {
+      peak_legs.length[i] = std::max(peak_legs.length[i], leg_usage.length[i]);
+      peak_legs.velocity[i] = std::max(peak_legs.velocity[i], leg_usage.velocity[i]);
+      peak_legs.acceleration[i] = std::max(peak_legs.acceleration[i], leg_usage.acceleration[i]);
+    }
     was_running = running;
     for (std::size_t i = 0; i < kDofCount; ++i) {
       peak.position[i] = std::max(peak.position[i], usage.position[i]);
@@ -339,6 +348,9 @@ void CueingServer::control_loop() {
       t.command = out.command;
       t.usage = usage;
       t.peak_usage = peak;
+      t.legs = out.legs;
+      t.leg_usage = leg_usage;
+      t.peak_leg_usage = peak_legs;
       t.limiter_active = out.limiter_active;
       t.input_age_s = age_ns >= 0 ? static_cast<double>(age_ns) * 1e-9 : -1.0;
       t.step_us = step_us;

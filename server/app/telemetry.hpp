@@ -20,6 +20,8 @@ struct Telemetry {
   Vec3 felt_platform_f = Vec3::Zero(), felt_platform_w = Vec3::Zero();
   PlatformState command;
   platform::Usage usage, peak_usage;                 ///< now, and the peak since ENGAGING began
+  kinematics::LegState legs;                         ///< the command per leg (exact IK)
+  kinematics::LegUsage leg_usage, peak_leg_usage;    ///< now, and the peak since ENGAGING began
   bool limiter_active = false;
   double input_age_s = -1.0;
   double step_us = 0.0;

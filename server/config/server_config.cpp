@@ -168,6 +168,60 @@ void read_limits(const Reader& r, const YAML::Node& node, platform::WorkspaceLim
   }
 }
 
+// platform.kinematics (interfaces.md §6): joints, neutral, actuator; then kinematics::validate.
+void read_kinematics(const Reader& r, const YAML::Node& node, kinematics::HexapodGeometry& g) {
+  const std::string path = "platform.kinematics";
+  if (!r.section(node, path, {"base_joints_m", "platform_joints_m", "base_to_platform_m", "actuator"})) return;
+  auto joints = [&](const char* key, std::array<Vec3, kinematics::kLegCount>& out) {
+    const YAML::Node n = node[key];
+    if (!n) return;
+    const std::string field = path + "." + key;
+    if (!n.IsSequence() || n.size() != kinematics::kLegCount)
+      r.fail(n, field, "must be a list of 6 joints, each [x, y, z] in metres");
+    for (std::size_t i = 0; i < kinematics::kLegCount; ++i) {
+      const YAML::Node j = n[i];
+      const std::string f = field + "[" + std::to_string(i) + "]";
+      if (!j.IsSequence() || j.size() != 3) r.fail(j, f, "must be [x, y, z] in metres");
+      for (std::size_t k = 0; k < 3; ++k) {
+        double v = 0.0;
+        if (!j[k].IsScalar() || !YAML::convert<double>::decode(j[k], v) || !std::isfinite(v) || std::abs(v) > 10.0)
+          r.fail(j[k], f, "element " + std::to_string(k) + " must be a finite number within ±10 m");
+        out[i](static_cast<Eigen::Index>(k)) = v;
+      }
+    }
+  };
+  joints("base_joints_m", g.base_joints_m);
+  joints("platform_joints_m", g.platform_joints_m);
+  g.base_to_platform_m = r.vec3(node, path, "base_to_platform_m", g.base_to_platform_m, 10.0);
+  const YAML::Node act = node["actuator"];
+  const std::string ap = path + ".actuator";
+  if (r.section(act, ap, {"min_length_m", "max_length_m", "velocity_m_s", "acceleration_m_s2"})) {
+    kinematics::ActuatorLimits& a = g.actuator;
+    a.min_length_m = r.number(act, ap, "min_length_m", a.min_length_m, 1e-3, 20.0, "m");
+    a.max_length_m = r.number(act, ap, "max_length_m", a.max_length_m, 1e-3, 20.0, "m");
+    a.velocity_m_s = r.number(act, ap, "velocity_m_s", a.velocity_m_s, 1e-3, 20.0, "m/s");
+    a.acceleration_m_s2 = r.number(act, ap, "acceleration_m_s2", a.acceleration_m_s2, 1e-3, 500.0, "m/s^2");
+  }
+  try {
+    kinematics::validate(g);
+  } catch (const std::invalid_argument& e) {
+    // Point at the offending element where the message names one.
+    const std::string what = e.what();
+    YAML::Node at = node;
+    for (const char* key : {"base_joints_m", "platform_joints_m"}) {
+      const std::string prefix = path + "." + key + "[";
+      if (what.rfind(prefix, 0) == 0 && node[key]) at = node[key][std::stoul(what.substr(prefix.size()))];
+    }
+    if (what.rfind(ap + ".", 0) == 0 && act) {
+      const std::string key = what.substr(ap.size() + 1, what.find(':') - ap.size() - 1);
+      if (act[key]) at = act[key];
+    }
+    const auto colon = what.find(": ");
+    r.fail(at, colon == std::string::npos ? path : what.substr(0, colon),
+           colon == std::string::npos ? what : what.substr(colon + 2));
+  }
+}
+
 void read_vestibular(const Reader& r, const YAML::Node& node, vestibular::VestibularParameters& v) {
   if (!r.section(node, "vestibular", {"canals", "otoliths"})) return;
   const YAML::Node canals = node["canals"];
@@ -317,7 +371,7 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     c.dds.profile_file = r.text(dds, "dds", "profile_file", c.dds.profile_file);
     c.dds.profile = r.text(dds, "dds", "profile", c.dds.profile);
     const YAML::Node t = dds["topics"];
-    if (r.section(t, "dds.topics", {"vehicle_state", "platform_command", "cueing_status"})) {
+    if (r.section(t, "dds.topics", {"vehicle_state", "platform_command", "cueing_status", "actuator_command"})) {
       c.dds.vehicle_state_topic = r.name(t, "dds.topics", "vehicle_state", c.dds.vehicle_state_topic);
       c.dds.platform_command_topic =
           r.name(t, "dds.topics", "platform_command", c.dds.platform_command_topic);
@@ -330,6 +384,12 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
           c.dds.cueing_status_topic == c.dds.platform_command_topic)
         r.fail(t["cueing_status"] ? t["cueing_status"] : t, "dds.topics.cueing_status",
                "must differ from the other two topics");
+      c.dds.actuator_command_topic = r.name(t, "dds.topics", "actuator_command", c.dds.actuator_command_topic);
+      if (c.dds.actuator_command_topic == c.dds.vehicle_state_topic ||
+          c.dds.actuator_command_topic == c.dds.platform_command_topic ||
+          c.dds.actuator_command_topic == c.dds.cueing_status_topic)
+        r.fail(t["actuator_command"] ? t["actuator_command"] : t, "dds.topics.actuator_command",
+               "must differ from the other three topics");
     }
     if (!c.dds.profile_file.empty()) {
       std::filesystem::path p(c.dds.profile_file);
@@ -414,8 +474,16 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   }
 
   const YAML::Node platform = root["platform"];
-  if (r.section(platform, "platform", {"limits", "safety_limiter", "simulator_head_offset_m"})) {
+  if (r.section(platform, "platform",
+                {"limits", "safety_limiter", "simulator_head_offset_m", "kinematics", "workspace"})) {
     read_limits(r, platform["limits"], c.context.limits);
+    read_kinematics(r, platform["kinematics"], c.context.hexapod);
+    const std::string mode = r.text(platform, "platform", "workspace",
+                                    platform::workspace_mode_name(c.context.workspace));
+    if (mode == "box") c.context.workspace = platform::WorkspaceMode::kBox;
+    else if (mode == "actuators") c.context.workspace = platform::WorkspaceMode::kActuators;
+    else if (mode == "both") c.context.workspace = platform::WorkspaceMode::kBoth;
+    else r.fail(platform["workspace"], "platform.workspace", "must be actuators, box or both (got " + mode + ")");
     const YAML::Node sl = platform["safety_limiter"];
     if (r.section(sl, "platform.safety_limiter", {"braking_fraction", "tracking_frequency_rad_s"})) {
       c.engine.limiter.braking_fraction = r.number(sl, "platform.safety_limiter", "braking_fraction",

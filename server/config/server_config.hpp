@@ -31,6 +31,7 @@ struct DdsSettings {
   std::string profile;        ///< participant profile name in it; "" = Fast DDS defaults
   std::string vehicle_state_topic = "otolith/vehicle_state";
   std::string platform_command_topic = "otolith/platform_command";
+  std::string actuator_command_topic = "otolith/actuator_command";  ///< interfaces.md §6
   std::string cueing_status_topic = "otolith/cueing_status";
 };
 

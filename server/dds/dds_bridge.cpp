@@ -57,6 +57,36 @@ W::PlatformCommand convert(const CommandMessage& m) {
   return c;
 }
 
+W::ActuatorCommand actuators(const CommandMessage& m) {
+  W::ActuatorCommand c;
+  c.sequence_number = m.sequence_number;
+  c.stamp_ns = m.stamp_ns;
+  c.source_stamp_ns = m.source_stamp_ns;
+  c.mode = static_cast<std::uint32_t>(m.mode);
+  for (std::size_t i = 0; i < 6; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    c.length[i] = m.legs.length(e);
+    c.velocity[i] = m.legs.velocity(e);
+    c.acceleration[i] = m.legs.acceleration(e);
+  }
+  return c;
+}
+
+ActuatorMessage convert(const W::ActuatorCommand& c) {
+  ActuatorMessage m;
+  m.sequence_number = c.sequence_number;
+  m.stamp_ns = c.stamp_ns;
+  m.source_stamp_ns = c.source_stamp_ns;
+  m.mode = static_cast<cueing::CueingMode>(c.mode);
+  for (std::size_t i = 0; i < 6; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    m.legs.length(e) = c.length[i];
+    m.legs.velocity(e) = c.velocity[i];
+    m.legs.acceleration(e) = c.acceleration[i];
+  }
+  return m;
+}
+
 CommandMessage convert(const W::PlatformCommand& c) {
   CommandMessage m;
   m.sequence_number = c.sequence_number;
@@ -125,11 +155,20 @@ void DdsParticipant::subscribe_cueing_status(const std::string& topic,
                                              std::function<void(const StatusMessage&)> on_sample) {
   wire_.subscribe_cueing_status(topic, [f = std::move(on_sample)](const W::CueingStatus& s) { f(convert(s)); });
 }
+void DdsParticipant::subscribe_actuator_command(const std::string& topic,
+                                                std::function<void(const ActuatorMessage&)> on_sample) {
+  wire_.subscribe_actuator_command(topic, [f = std::move(on_sample)](const W::ActuatorCommand& c) { f(convert(c)); });
+}
+void DdsParticipant::advertise_actuator_command(const std::string& topic) { wire_.advertise_actuator_command(topic); }
 void DdsParticipant::advertise_vehicle_state(const std::string& topic) { wire_.advertise_vehicle_state(topic); }
 void DdsParticipant::advertise_platform_command(const std::string& topic) { wire_.advertise_platform_command(topic); }
 void DdsParticipant::advertise_cueing_status(const std::string& topic) { wire_.advertise_cueing_status(topic); }
 bool DdsParticipant::write(const VehicleMessage& m) { return wire_.write(convert(m)); }
-bool DdsParticipant::write(const CommandMessage& m) { return wire_.write(convert(m)); }
+bool DdsParticipant::write(const CommandMessage& m) {
+  const bool ok = wire_.write(convert(m));
+  if (!wire_.actuator_command_advertised()) return ok;
+  return wire_.write(actuators(m)) && ok;
+}
 bool DdsParticipant::write(const StatusMessage& m) { return wire_.write(convert(m)); }
 int DdsParticipant::platform_command_subscribers() const { return wire_.platform_command_subscribers(); }
 int DdsParticipant::vehicle_state_subscribers() const { return wire_.vehicle_state_subscribers(); }

@@ -39,6 +39,11 @@ class DdsParticipant {
   void advertise_vehicle_state(const std::string& topic);
   void advertise_platform_command(const std::string& topic);
   void advertise_cueing_status(const std::string& topic);
+  /// Once advertised, every write(CommandMessage) also writes its ActuatorCommand (same sequence
+  /// number, same stamps), PlatformCommand first.
+  void advertise_actuator_command(const std::string& topic);
+  void subscribe_actuator_command(const std::string& topic,
+                                  std::function<void(const ActuatorMessage&)> on_sample);
 
   /// Writes; not for the real-time thread (may block inside the middleware).
   bool write(const VehicleMessage& message);

@@ -22,6 +22,15 @@ struct CommandMessage {
   std::int64_t source_stamp_ns = 0;   ///< stamp_ns of the newest VehicleState used
   cueing::CueingMode mode = cueing::CueingMode::kParked;
   PlatformState state;
+  kinematics::LegState legs;          ///< the same motion per leg (ActuatorCommand), exact IK
+};
+
+/// ActuatorCommand as received (tests, tools).
+struct ActuatorMessage {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0, source_stamp_ns = 0;
+  cueing::CueingMode mode = cueing::CueingMode::kParked;
+  kinematics::LegState legs;
 };
 
 struct StatusMessage {

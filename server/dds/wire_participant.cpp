@@ -101,6 +101,30 @@ W::PlatformCommand convert(const ::otolith::PlatformCommand& c) {
   return m;
 }
 
+::otolith::ActuatorCommand convert(const W::ActuatorCommand& m) {
+  ::otolith::ActuatorCommand c;
+  c.sequence_number(m.sequence_number);
+  c.stamp_ns(m.stamp_ns);
+  c.source_stamp_ns(m.source_stamp_ns);
+  c.mode(static_cast<::otolith::CueingMode>(m.mode));
+  c.length(m.length);
+  c.velocity(m.velocity);
+  c.acceleration(m.acceleration);
+  return c;
+}
+
+W::ActuatorCommand convert(const ::otolith::ActuatorCommand& c) {
+  W::ActuatorCommand m;
+  m.sequence_number = c.sequence_number();
+  m.stamp_ns = c.stamp_ns();
+  m.source_stamp_ns = c.source_stamp_ns();
+  m.mode = static_cast<std::uint32_t>(c.mode());
+  m.length = c.length();
+  m.velocity = c.velocity();
+  m.acceleration = c.acceleration();
+  return m;
+}
+
 ::otolith::CueingStatus convert(const W::CueingStatus& m) {
   ::otolith::CueingStatus s;
   s.sequence_number(m.sequence_number);
@@ -169,6 +193,7 @@ struct WireParticipant::Impl {
   dds::DataWriter* vehicle_writer = nullptr;
   dds::DataWriter* command_writer = nullptr;
   dds::DataWriter* status_writer = nullptr;
+  dds::DataWriter* actuator_writer = nullptr;
   dds::DataReader* vehicle_reader = nullptr;
 
   template <typename PubSubType>
@@ -255,6 +280,13 @@ void WireParticipant::subscribe_cueing_status(const std::string& topic,
                     [f = std::move(on_sample)](const W::CueingStatus& m, PublicationId) { f(m); }));
 }
 
+void WireParticipant::subscribe_actuator_command(const std::string& topic,
+                                                std::function<void(const W::ActuatorCommand&)> on_sample) {
+  impl_->reader(impl_->topic<::otolith::ActuatorCommandPubSubType>(topic),
+                std::make_unique<Listener<::otolith::ActuatorCommand, W::ActuatorCommand>>(
+                    [f = std::move(on_sample)](const W::ActuatorCommand& m, PublicationId) { f(m); }));
+}
+
 void WireParticipant::advertise_vehicle_state(const std::string& topic) {
   impl_->vehicle_writer = impl_->writer(impl_->topic<::otolith::VehicleStatePubSubType>(topic));
 }
@@ -264,6 +296,10 @@ void WireParticipant::advertise_platform_command(const std::string& topic) {
 void WireParticipant::advertise_cueing_status(const std::string& topic) {
   impl_->status_writer = impl_->writer(impl_->topic<::otolith::CueingStatusPubSubType>(topic));
 }
+void WireParticipant::advertise_actuator_command(const std::string& topic) {
+  impl_->actuator_writer = impl_->writer(impl_->topic<::otolith::ActuatorCommandPubSubType>(topic));
+}
+bool WireParticipant::actuator_command_advertised() const { return impl_->actuator_writer != nullptr; }
 
 bool WireParticipant::write(const W::VehicleState& message) {
   if (impl_->vehicle_writer == nullptr) return false;
@@ -274,6 +310,11 @@ bool WireParticipant::write(const W::PlatformCommand& message) {
   if (impl_->command_writer == nullptr) return false;
   auto c = convert(message);
   return impl_->command_writer->write(&c);
+}
+bool WireParticipant::write(const W::ActuatorCommand& message) {
+  if (impl_->actuator_writer == nullptr) return false;
+  auto c = convert(message);
+  return impl_->actuator_writer->write(&c);
 }
 bool WireParticipant::write(const W::CueingStatus& message) {
   if (impl_->status_writer == nullptr) return false;

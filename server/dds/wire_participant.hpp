@@ -34,15 +34,20 @@ class WireParticipant {
                                   std::function<void(const PlatformCommand&)> on_sample);
   void subscribe_cueing_status(const std::string& topic,
                                std::function<void(const CueingStatus&)> on_sample);
+  void subscribe_actuator_command(const std::string& topic,
+                                  std::function<void(const ActuatorCommand&)> on_sample);
 
   void advertise_vehicle_state(const std::string& topic);
   void advertise_platform_command(const std::string& topic);
   void advertise_cueing_status(const std::string& topic);
+  void advertise_actuator_command(const std::string& topic);
+  bool actuator_command_advertised() const;
 
   /// Writes; not for the real-time thread (may block inside the middleware).
   bool write(const VehicleState& message);
   bool write(const PlatformCommand& message);
   bool write(const CueingStatus& message);
+  bool write(const ActuatorCommand& message);
 
   /// Number of matched readers of our PlatformCommand / VehicleState writers (for tests, waiting).
   int platform_command_subscribers() const;

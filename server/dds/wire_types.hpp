@@ -22,6 +22,13 @@ struct PlatformCommand {
   std::array<double, 3> position{}, euler{}, velocity{}, euler_rate{}, acceleration{}, euler_acceleration{};
 };
 
+struct ActuatorCommand {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0, source_stamp_ns = 0;
+  std::uint32_t mode = 0;
+  std::array<double, 6> length{}, velocity{}, acceleration{};
+};
+
 struct CueingStatus {
   std::uint64_t sequence_number = 0;
   std::int64_t stamp_ns = 0;

@@ -180,6 +180,7 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   run.rate_hz = config.loop.rate_hz;
   run.scenario = o.has("--scenario") ? o.get("--scenario") : o.get("--csv");
   run.limits = config.context.limits;
+  run.hexapod = config.context.hexapod;
   run.motion = load_vehicle_motion(o.get("--scenario"), o.get("--csv"), run.rate_hz);
   // Time from zero whatever the recording's first stamp.
   const double t0 = run.motion.empty() ? 0.0 : run.motion.front().t;
@@ -216,6 +217,7 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     }
     run.results.push_back(evaluation::evaluate(run.motion, std::move(algorithm), settings));
     run.results.back().algorithm = choice.label;
+    run.actuators.push_back(evaluation::actuator_usage(run.results.back().samples, run.hexapod));
   }
 
   if (o.has("--samples-out")) write_samples_csv(o.get("--samples-out"), run);

@@ -29,6 +29,15 @@ std::ofstream open_or_throw(const std::string& path) {
 }
 }  // namespace
 
+// Leg usage (interfaces.md §6): peak usages, and the samples beyond each leg limit (an addition).
+static void add_actuators(nlohmann::ordered_json& a, const EvalRun& run, std::size_t index) {
+  if (index >= run.actuators.size()) return;
+  const evaluation::ActuatorUsage& u = run.actuators[index];
+  a["actuators"] = {{"length", u.length}, {"velocity", u.velocity}, {"acceleration", u.acceleration},
+                    {"samples_beyond", {{"stroke", u.outside_stroke}, {"velocity", u.over_velocity},
+                                        {"acceleration", u.over_acceleration}}}};
+}
+
 nlohmann::ordered_json eval_json(const EvalRun& run) {
   nlohmann::ordered_json j;
   j["scenario"] = run.scenario;
@@ -54,6 +63,7 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
     a["step_time_us"] = {{"median", r.step_time_median_us}, {"p99", r.step_time_p99_us}, {"max", r.step_time_max_us}};
     a["limiter_active_samples"] = r.limiter_active_samples;
     for (std::size_t c = 0; c < 6; ++c) a["false_cues_by_channel"][evaluation::kChannelNames[c]] = r.channel_false_cues[c];
+    add_actuators(a, run, j["results"].size());
     j["results"].push_back(a);
   }
   return j;
@@ -95,6 +105,24 @@ void write_table(std::ostream& out, const EvalRun& run) {
              fixed(r.workspace.acceleration[i], 2);
     });
   row("violations", [](const auto& r) { return std::to_string(r.violations); });
+  if (run.actuators.size() == run.results.size()) {
+    auto leg_row = [&](const std::string& label, auto value_of) {
+      std::snprintf(line, sizeof line, "  %-28s", label.c_str());
+      out << line;
+      for (const auto& u : run.actuators) {
+        std::snprintf(line, sizeof line, " %16s", value_of(u).c_str());
+        out << line;
+      }
+      out << '\n';
+    };
+    leg_row("legs used: len/vel/acc", [&](const evaluation::ActuatorUsage& u) {
+      return fixed(u.length, 2) + "/" + fixed(u.velocity, 2) + "/" + fixed(u.acceleration, 2);
+    });
+    leg_row("legs beyond: len/vel/acc", [](const evaluation::ActuatorUsage& u) {
+      return std::to_string(u.outside_stroke) + "/" + std::to_string(u.over_velocity) + "/" +
+             std::to_string(u.over_acceleration);
+    });
+  }
   row("false cues [samples]", [](const auto& r) { return std::to_string(r.false_cues); });
   row("  by channel f_x/f_y/f_z", [](const auto& r) {
     return std::to_string(r.channel_false_cues[0]) + "/" + std::to_string(r.channel_false_cues[1]) + "/" +
@@ -112,7 +140,8 @@ void write_table(std::ostream& out, const EvalRun& run) {
 void write_samples_csv(const std::string& path, const EvalRun& run) {
   std::ofstream out = open_or_throw(path);
   out << "algorithm,t,fv_x,fv_y,fv_z,wv_x,wv_y,wv_z,fp_x,fp_y,fp_z,wp_x,wp_y,wp_z,"
-         "x,y,z,roll,pitch,yaw,vx,vy,vz,droll,dpitch,dyaw,ax,ay,az,ddroll,ddpitch,ddyaw,mode,limiter_active\n";
+         "x,y,z,roll,pitch,yaw,vx,vy,vz,droll,dpitch,dyaw,ax,ay,az,ddroll,ddpitch,ddyaw,mode,limiter_active,"
+         "leg1,leg2,leg3,leg4,leg5,leg6\n";
   out << std::setprecision(17);
   for (const auto& r : run.results) {
     for (const auto& s : r.samples) {
@@ -122,7 +151,10 @@ void write_samples_csv(const std::string& path, const EvalRun& run) {
       for (int i = 0; i < 6; ++i) out << ',' << s.command.pose(i);
       for (int i = 0; i < 6; ++i) out << ',' << s.command.velocity(i);
       for (int i = 0; i < 6; ++i) out << ',' << s.command.acceleration(i);
-      out << ',' << cueing::mode_name(s.mode) << ',' << (s.limiter_active ? 1 : 0) << '\n';
+      out << ',' << cueing::mode_name(s.mode) << ',' << (s.limiter_active ? 1 : 0);
+      const kinematics::Vec6 legs = kinematics::leg_lengths(run.hexapod, s.command.pose);
+      for (int i = 0; i < 6; ++i) out << ',' << legs(i);
+      out << '\n';
     }
   }
   if (!out) throw std::runtime_error(path + ": write failed");

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "controllers/evaluation/evaluation.hpp"
+#include "controllers/evaluation/leg_metrics.hpp"
 
 namespace otolith::server {
 
@@ -18,6 +19,8 @@ struct EvalRun {
   platform::WorkspaceLimits limits;
   std::vector<VehicleSample> motion;  ///< at the loop rate
   std::vector<evaluation::AlgorithmEvaluation> results;
+  kinematics::HexapodGeometry hexapod = kinematics::default_hexapod();
+  std::vector<evaluation::ActuatorUsage> actuators;  ///< per result (interfaces.md §6); may be empty
 };
 
 /// interfaces.md §4 (key order as documented), plus per result "limiter_active_samples" and

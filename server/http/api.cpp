@@ -31,6 +31,9 @@ namespace {
 json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 json vec6(const PlatformState::Vec6& v) { return json::array({v(0), v(1), v(2), v(3), v(4), v(5)}); }
 json arr6(const std::array<double, 6>& a) { return json(a); }
+json leg_usage_json(const kinematics::LegUsage& u) {
+  return {{"length", arr6(u.length)}, {"velocity", arr6(u.velocity)}, {"acceleration", arr6(u.acceleration)}};
+}
 json usage_json(const platform::Usage& u) {
   return {{"position", arr6(u.position)}, {"velocity", arr6(u.velocity)}, {"acceleration", arr6(u.acceleration)}};
 }
@@ -270,6 +273,11 @@ json status_json(CueingServer& server) {
                   {"acceleration", vec6(t.command.acceleration)}};
   j["usage"] = usage_json(t.usage);
   j["peak_usage"] = usage_json(t.peak_usage);
+  // Legs (interfaces.md §6): the command per leg [m, m/s, m/s^2] and its usage (1 = at the limit;
+  // length: |l − l_mid| / half stroke).
+  j["legs"] = {{"length", vec6(t.legs.length)}, {"velocity", vec6(t.legs.velocity)},
+               {"acceleration", vec6(t.legs.acceleration)}, {"usage", leg_usage_json(t.leg_usage)},
+               {"peak_usage", leg_usage_json(t.peak_leg_usage)}};
   j["limiter_active"] = t.limiter_active;
   j["switching"] = t.blending;
   j["input"] = {{"age_s", t.input_age_s}, {"rate_hz", rate_hz},
@@ -460,6 +468,13 @@ std::string metrics_text(CueingServer& server) {
     m << "otolith_workspace_usage{dof=\"" << kDofNames[i] << "\",quantity=\"position\"} " << t.usage.position[i] << '\n'
       << "otolith_workspace_usage{dof=\"" << kDofNames[i] << "\",quantity=\"velocity\"} " << t.usage.velocity[i] << '\n'
       << "otolith_workspace_usage{dof=\"" << kDofNames[i] << "\",quantity=\"acceleration\"} " << t.usage.acceleration[i] << '\n';
+  }
+  m << "# HELP otolith_leg_usage Current leg usage: |l - l_mid| / half stroke, |v| / v_max, |a| / a_max.\n"
+       "# TYPE otolith_leg_usage gauge\n";
+  for (std::size_t i = 0; i < kinematics::kLegCount; ++i) {
+    m << "otolith_leg_usage{leg=\"" << i + 1 << "\",quantity=\"length\"} " << t.leg_usage.length[i] << '\n'
+      << "otolith_leg_usage{leg=\"" << i + 1 << "\",quantity=\"velocity\"} " << t.leg_usage.velocity[i] << '\n'
+      << "otolith_leg_usage{leg=\"" << i + 1 << "\",quantity=\"acceleration\"} " << t.leg_usage.acceleration[i] << '\n';
   }
   return m.str();
 }

@@ -3,10 +3,12 @@
  *
  *   cyclone_peer --domain N --duration S [--rate HZ] [--publish brake|idle|none]
  *                [--nan-every K] [--record FILE.csv] [--stop-publishing-after S]
+ *                [--record-actuators FILE.csv]
  *
  * Publishes otolith::VehicleState on otolith/vehicle_state (with --publish), always subscribes to
  * otolith::PlatformCommand on otolith/platform_command, optionally records every command received
- * as CSV, runs for --duration seconds and prints one JSON line with counts on stdout.
+ * as CSV (and, with --record-actuators, every otolith::ActuatorCommand on otolith/actuator_command,
+ * interfaces.md §6), runs for --duration seconds and prints one JSON line with counts on stdout.
  *
  * Build (see tests/peer/README.md):
  *   idlc -x final -o BUILD idl/otolith.idl
@@ -58,6 +60,7 @@ struct options {
   enum manoeuvre publish;
   long long nan_every; /* 0: never */
   const char *record;  /* NULL: don't record */
+  const char *record_actuators; /* NULL: don't subscribe to ActuatorCommand */
   double stop_after_s; /* < 0: never stop before the end */
 };
 
@@ -85,7 +88,8 @@ static int64_t ns_of_s(double s)
 static void usage(FILE *f)
 {
   fputs("usage: cyclone_peer --domain N --duration S [--rate HZ] [--publish brake|idle|none]"
-        " [--nan-every K] [--record FILE.csv] [--stop-publishing-after S]\n", f);
+        " [--nan-every K] [--record FILE.csv] [--stop-publishing-after S]"
+        " [--record-actuators FILE.csv]\n", f);
 }
 
 static int bad_argument(const char *what, const char *value)
@@ -129,6 +133,7 @@ static int parse_options(int argc, char **argv, struct options *o)
   o->publish = PUBLISH_NONE;
   o->nan_every = 0;
   o->record = NULL;
+  o->record_actuators = NULL;
   o->stop_after_s = -1.0;
 
   for (int i = 1; i < argc; i++) {
@@ -165,6 +170,10 @@ static int parse_options(int argc, char **argv, struct options *o)
     } else if (strcmp(a, "--nan-every") == 0) {
       if (!parse_long(v, &o->nan_every) || o->nan_every < 1)
         return bad_argument("--nan-every must be a positive integer", v);
+    } else if (strcmp(a, "--record-actuators") == 0) {
+      if (v[0] == '\0')
+        return bad_argument("--record-actuators needs a file name", NULL);
+      o->record_actuators = v;
     } else if (strcmp(a, "--record") == 0) {
       if (v[0] == '\0')
         return bad_argument("--record needs a file name", NULL);
@@ -223,6 +232,19 @@ static void record_command(FILE *f, int64_t recv_ns, const otolith_PlatformComma
   fputc('\n', f);
 }
 
+static void record_actuator_command(FILE *f, int64_t recv_ns, const otolith_ActuatorCommand *c)
+{
+  fprintf(f, "%" PRId64 ",%" PRIu64 ",%" PRId64 ",%" PRId64 ",%d", recv_ns, c->sequence_number,
+          c->stamp_ns, c->source_stamp_ns, (int)c->mode);
+  for (int i = 0; i < 6; i++)
+    fprintf(f, ",%.17g", c->length[i]);
+  for (int i = 0; i < 6; i++)
+    fprintf(f, ",%.17g", c->velocity[i]);
+  for (int i = 0; i < 6; i++)
+    fprintf(f, ",%.17g", c->acceleration[i]);
+  fputc('\n', f);
+}
+
 int main(int argc, char **argv)
 {
   struct options opt;
@@ -242,6 +264,18 @@ int main(int argc, char **argv)
       return 2;
     }
     record_header(rec);
+  }
+  FILE *act_rec = NULL;
+  if (opt.record_actuators) {
+    act_rec = fopen(opt.record_actuators, "w");
+    if (!act_rec) {
+      fprintf(stderr, "cyclone_peer: cannot open '%s' for writing: %s\n", opt.record_actuators, strerror(errno));
+      if (rec)
+        fclose(rec);
+      return 2;
+    }
+    fputs("recv_ns,sequence_number,stamp_ns,source_stamp_ns,mode,l1,l2,l3,l4,l5,l6,"
+          "v1,v2,v3,v4,v5,v6,a1,a2,a3,a4,a5,a6\n", act_rec);
   }
 
   struct sigaction sa;
@@ -280,6 +314,22 @@ int main(int argc, char **argv)
     goto out_participant;
   }
 
+  dds_entity_t act_reader = 0;
+  if (act_rec) {
+    dds_entity_t act_topic =
+      dds_create_topic(participant, &otolith_ActuatorCommand_desc, "otolith/actuator_command", NULL, NULL);
+    if (act_topic < 0) {
+      fprintf(stderr, "cyclone_peer: dds_create_topic(otolith/actuator_command): %s\n",
+              dds_strretcode(act_topic));
+      goto out_participant;
+    }
+    act_reader = dds_create_reader(participant, act_topic, NULL, NULL);
+    if (act_reader < 0) {
+      fprintf(stderr, "cyclone_peer: dds_create_reader(actuator_command): %s\n", dds_strretcode(act_reader));
+      goto out_participant;
+    }
+  }
+
   dds_entity_t writer = 0;
   if (opt.publish != PUBLISH_NONE) {
     dds_entity_t state_topic =
@@ -302,6 +352,19 @@ int main(int argc, char **argv)
     fprintf(stderr, "cyclone_peer: cannot set up the waitset\n");
     goto out_participant;
   }
+  if (act_reader > 0) {
+    dds_entity_t act_cond = dds_create_readcondition(act_reader, DDS_ANY_STATE);
+    if (act_cond < 0 || dds_waitset_attach(waitset, act_cond, 1) < 0) {
+      fprintf(stderr, "cyclone_peer: cannot set up the waitset\n");
+      goto out_participant;
+    }
+  }
+  uint64_t actuators_received = 0;
+  otolith_ActuatorCommand acts[TAKE_BATCH];
+  void *act_ptrs[TAKE_BATCH];
+  dds_sample_info_t act_infos[TAKE_BATCH];
+  for (int i = 0; i < TAKE_BATCH; i++)
+    act_ptrs[i] = &acts[i];
 
   uint64_t published = 0, received = 0, nan_published = 0;
   int first_mode = -1, last_mode = -1;
@@ -349,6 +412,16 @@ int main(int argc, char **argv)
       }
     }
 
+    while (act_reader > 0 && (n = dds_take(act_reader, act_ptrs, act_infos, TAKE_BATCH, TAKE_BATCH)) > 0) {
+      int64_t recv_ns = monotonic_ns();
+      for (int i = 0; i < n; i++) {
+        if (!act_infos[i].valid_data)
+          continue;
+        actuators_received++;
+        record_actuator_command(act_rec, recv_ns, &acts[i]);
+      }
+    }
+
     now = monotonic_ns();
     if (publishing && now >= next_pub && now < t_end) {
       otolith_VehicleState s;
@@ -378,7 +451,8 @@ int main(int argc, char **argv)
     printf("\"first_mode\": null, \"last_mode\": null, ");
   else
     printf("\"first_mode\": %d, \"last_mode\": %d, ", first_mode, last_mode);
-  printf("\"nan_published\": %" PRIu64 "}\n", nan_published);
+  printf("\"nan_published\": %" PRIu64 ", \"actuators_received\": %" PRIu64 "}\n", nan_published,
+         actuators_received);
   fflush(stdout);
   exit_code = 0;
 
@@ -394,6 +468,10 @@ out_domain:
   if (domain > 0)
     (void)dds_delete(domain);
 out_file:
+  if (act_rec && fclose(act_rec) != 0) {
+    fprintf(stderr, "cyclone_peer: error writing '%s': %s\n", opt.record_actuators, strerror(errno));
+    exit_code = 1;
+  }
   if (rec && fclose(rec) != 0) {
     fprintf(stderr, "cyclone_peer: error writing '%s': %s\n", opt.record, strerror(errno));
     exit_code = 1;

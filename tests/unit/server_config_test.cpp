@@ -188,3 +188,32 @@ TEST(ServerConfig, LoadFromStringIsWhatLoadConfigDoes) {
     EXPECT_EQ(std::string(e.what()).rfind("mem.yaml:2:", 0), 0u) << e.what();
   }
 }
+
+TEST(ServerConfig, ShippedKinematicsIsTheDefaultHexapodAndWorkspaceBoth) {
+  const auto c = load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  const auto d = otolith::kinematics::default_hexapod();
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_LT((c.context.hexapod.base_joints_m[i] - d.base_joints_m[i]).norm(), 1e-6) << i;
+    EXPECT_LT((c.context.hexapod.platform_joints_m[i] - d.platform_joints_m[i]).norm(), 1e-6) << i;
+  }
+  EXPECT_EQ(c.context.hexapod.base_to_platform_m, d.base_to_platform_m);
+  EXPECT_EQ(c.context.hexapod.actuator.max_length_m, d.actuator.max_length_m);
+  EXPECT_EQ(c.context.workspace, otolith::platform::WorkspaceMode::kBoth);
+}
+
+TEST(ServerConfig, KinematicsErrorsNameTheFieldAndLine) {
+  expect_error("platform:\n  workspace: legs\n", 2, "platform.workspace", "must be actuators, box or both");
+  expect_error("platform:\n  kinematics:\n    base_joints_m: [[1, 0, 0]]\n", 3, "platform.kinematics.base_joints_m",
+               "list of 6 joints");
+  expect_error("platform:\n  kinematics:\n    platform_joints_m: [[0.5, 0, 0], [0, 0.5, 0], [-0.5, 0, 0],\n"
+               "      [0, -0.5, 0], [0.5, 0, 0], [0.3, 0.3, 0]]\n",
+               4, "platform.kinematics.platform_joints_m[4]", "coincides with joint 0");
+  expect_error("platform:\n  kinematics:\n    actuator: {min_length_m: 2.6, max_length_m: 3.0}\n", 3,
+               "platform.kinematics", "outside the stroke");
+  expect_error("platform:\n  kinematics:\n    actuator: {velocity_m_s: fast}\n", 3,
+               "platform.kinematics.actuator.velocity_m_s", "must be a number");
+  // Every platform joint on one line through the centre: rotations about it do not move the legs.
+  expect_error("platform:\n  kinematics:\n    platform_joints_m: [[0.1, 0, 0], [0.2, 0, 0], [0.3, 0, 0],\n"
+               "      [-0.1, 0, 0], [-0.2, 0, 0], [-0.3, 0, 0]]\n",
+               3, "platform.kinematics", "ill-conditioned");
+}
