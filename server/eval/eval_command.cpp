@@ -89,6 +89,7 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   run.rate_hz = config.loop.rate_hz;
   run.scenario = o.has("--scenario") ? o.get("--scenario") : o.get("--csv");
   run.limits = config.context.limits;
+  run.hexapod = config.context.hexapod;
   run.motion = load_drive(o.get("--scenario"), o.get("--csv"), run.rate_hz);
   run.duration_s = run.motion.empty() ? 0.0 : run.motion.back().t;
 
@@ -136,6 +137,7 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     }
     run.results.push_back(evaluation::evaluate(run.motion, std::move(algorithm), settings));
     run.results.back().algorithm = choice.label;
+    run.actuators.push_back(evaluation::actuator_usage(run.results.back().samples, run.hexapod));
   }
   // gap_closed needs the classical washout's score: when it was not requested, the configured one
   // is evaluated for the reference only (not printed as a result).

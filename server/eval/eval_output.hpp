@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "controllers/evaluation/evaluation.hpp"
+#include "controllers/evaluation/leg_metrics.hpp"
 
 namespace otolith::server {
 
@@ -22,6 +23,8 @@ struct EvalRun {
   evaluation::MetricsWindow window = evaluation::MetricsWindow::kActive;
   /// Set when an oracle was evaluated: what gap_closed is measured against.
   std::optional<evaluation::GapReference> gap_reference;
+  kinematics::HexapodGeometry hexapod = kinematics::default_hexapod();
+  std::vector<evaluation::ActuatorUsage> actuators;  ///< per result (interfaces.md §6); may be empty
 };
 
 /// interfaces.md §4 (key order as documented), plus (additions, README's Changelog) "window" and
