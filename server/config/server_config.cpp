@@ -481,7 +481,14 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     const std::string mode = r.text(platform, "platform", "workspace",
                                     platform::workspace_mode_name(c.context.workspace));
     if (mode == "box") c.context.workspace = platform::WorkspaceMode::kBox;
-    else if (mode == "actuators") c.context.workspace = platform::WorkspaceMode::kActuators;
+    // `actuators` (the legs alone, the box no longer bounding the command) is refused until its
+    // limiter holds under hostile input: in the random hostile streams of
+    // LegLimiter.DISABLED_HostileRandomStreams…ActuatorsMode, 8 of 216,000 leg samples stepped the
+    // leg velocity by slightly more than a_max·dt (its braking fallback is not always feasible).
+    else if (mode == "actuators")
+      r.fail(platform["workspace"], "platform.workspace",
+             "actuators is not available yet (the leg-only limiter does not hold every leg's acceleration "
+             "limit under hostile input); use both (the box and the legs) or box");
     else if (mode == "both") c.context.workspace = platform::WorkspaceMode::kBoth;
     else r.fail(platform["workspace"], "platform.workspace", "must be actuators, box or both (got " + mode + ")");
     const YAML::Node sl = platform["safety_limiter"];

@@ -203,6 +203,8 @@ TEST(ServerConfig, ShippedKinematicsIsTheDefaultHexapodAndWorkspaceBoth) {
 
 TEST(ServerConfig, KinematicsErrorsNameTheFieldAndLine) {
   expect_error("platform:\n  workspace: legs\n", 2, "platform.workspace", "must be actuators, box or both");
+  // Refused until the leg-only limiter holds under hostile input (leg_limiter_test.cpp).
+  expect_error("platform:\n  workspace: actuators\n", 2, "platform.workspace", "actuators is not available yet");
   expect_error("platform:\n  kinematics:\n    base_joints_m: [[1, 0, 0]]\n", 3, "platform.kinematics.base_joints_m",
                "list of 6 joints");
   expect_error("platform:\n  kinematics:\n    platform_joints_m: [[0.5, 0, 0], [0, 0.5, 0], [-0.5, 0, 0],\n"
