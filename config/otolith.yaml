@@ -220,18 +220,30 @@ algorithms:
   # Model predictive cueing [T §3.2.5, §4.6]. profile: thesis (Ts 0.05 s, Hp 18, Hu = Hc = 6),
   # platform-rate (Ts 0.01 s, a 2 s horizon: Hp 200 with 8 blocked moves, workspace constraints at
   # all 200 steps: the configuration the thesis found impossible in real time [T §4.4]) or custom.
-  # weights_preset: platform [T Tables 4.5, 4.6] (default, tuned on the real platform with a
-  # driver), simulation [T Tables 4.3, 4.4], or custom (q_weights, s_weights, r_weights).
+  # weights_preset: platform [T Tables 4.5, 4.6] (tuned by the thesis on its real platform with a
+  # driver, for the thesis' plant), simulation [T Tables 4.3, 4.4], or custom (q_weights, s_weights,
+  # r_weights). The default is custom: the weights below were chosen by `otolith tune` on
+  # 2026-12-15 (LN_SBPLX, 2,200 evaluations, 121 s on the 2-core development VM) for the plant of
+  # issue 10 (canals feel the tilt rates, combined-tilt octagon, ramped moves): the geometric mean
+  # of the felt score over the eight short built-in drives (all but mixed-drive) with zero
+  # violations and zero safety-limiter samples on every drive, starting from the platform preset:
+  # 3.187 -> 2.605. On mixed-drive, which the search never saw: 3.107 -> 2.351 (classical 2.486).
+  # Several weights sit at the search's bounds (two decades around the start): the felt score,
+  # not the weights' size, is what they were chosen for. `weights_preset: platform` restores
+  # the thesis.
   mpc:
     profile: thesis
     sample_time_s: 0.05                          # custom profile only
     prediction_horizon: 18                       # custom profile only
     move_blocks: [1, 1, 1, 1, 1, 1]              # custom profile only: Hu = 6 moves of one step
     constraint_horizon: 6                        # custom profile only
-    weights_preset: platform
-    q_weights: [20000, 20000, 300, 6, 3, 10, 60, 60, 25, 20, 20, 20, 20, 30, 15]   # custom only
-    s_weights: [1, 1, 1, 1, 1, 1, 20, 20]                                          # custom only
-    r_weights: [1, 1, 1, 0.1, 0.1, 0.1, 20, 20]                                    # custom only
+    weights_preset: custom
+    # (ω̂x ω̂y ω̂z f̂x f̂y f̂z φ θ ψ px vx py vy pz vz); the platform preset: 20000 20000 300 6 3 10 60 60 25 20 20 20 20 30 15
+    q_weights: [5415, 811.35, 963.14, 6.7874, 30.762, 0.1, 635.49, 105.94, 24.217, 33.541, 0.2, 0.2, 45.576, 0.3, 1500]
+    # (φ̇r θ̇r ψ̇ ax ay az φ̇a θ̇a); the platform preset: 1 1 1 1 1 1 20 20
+    s_weights: [0.01, 25.359, 16.318, 0.01, 0.01, 0.01, 0.2, 0.2]
+    # the platform preset: 1 1 1 0.1 0.1 0.1 20 20
+    r_weights: [0.01, 0.06501, 0.01, 0.78828, 0.001, 0.37349, 0.2, 2000]
     reference_method: 1                          # 1: hold the vehicle's signals (the thesis' best); 2, 3; preview (eval only)
     tilt_rate_limit_deg_s: [2.4, 2.9]            # (roll, pitch): 80 % of the canal thresholds
     rotation_rate_limit_deg_s: [27.0, 27.0, 36.0]  # 90 % of the platform's rates
@@ -240,7 +252,7 @@ algorithms:
     tilt_acceleration_limit_deg_s2: 10.0         # as the classical washout's tilt
     jerk_limit_m_s3: 40.0
     vertical_tilt_fraction: 0.9                  # tilt pair in an octagon: combined tilt felt vertically ≤ 0.9 × 0.28 m/s²
-    terminal_weight: 1.0                         # Riccati washout cost at the horizon's end (0: the thesis' none)
+    terminal_weight: 0.39981                     # (tuned as the weights) Riccati washout cost at the horizon's end (0: the thesis' none)
     workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve
     max_iterations: 200
     time_budget_us: 0                            # 0: none (a budget makes eval results machine-dependent)

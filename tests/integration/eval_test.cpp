@@ -221,7 +221,8 @@ TEST(Eval, RecordedCsvIsEvaluatedLikeAScenario) {
 
 TEST(Eval, MpcFeelsCloserToTheCarThanTheClassicalWashoutOnTheThesisScenarios) {
   // The thesis' result [T §4.7]: lower felt-force error on f_x and f_y, more of the surge and
-  // sway workspace, no violation.
+  // sway workspace, no violation; and (issue 10) a lower felt score. Roll is not compared: the
+  // MPC's tilt is bounded jointly (the combined-tilt octagon) and its rate is felt by its canals.
   for (const std::string scenario : {"thesis-lane-change-brake", "thesis-accelerate-lane-change-brake"}) {
     const auto j = nlohmann::json::parse(
         run_eval({"--scenario", scenario, "--algorithm", "classical,mpc", "--json"}, "fidelity-" + scenario));
@@ -231,7 +232,8 @@ TEST(Eval, MpcFeelsCloserToTheCarThanTheClassicalWashoutOnTheThesisScenarios) {
     for (const char* ch : {"f_x", "f_y"})
       EXPECT_LT(mpc["channels"][ch]["rmse"].get<double>(), classical["channels"][ch]["rmse"].get<double>())
           << scenario << " " << ch;
-    for (const char* dof : {"x", "y", "roll"})
+    EXPECT_LT(mpc["felt_score"].get<double>(), classical["felt_score"].get<double>()) << scenario;
+    for (const char* dof : {"x", "y"})
       EXPECT_GT(mpc["workspace"][dof]["position"].get<double>(), classical["workspace"][dof]["position"].get<double>())
           << scenario << " " << dof;
     EXPECT_EQ(mpc["violations"], 0);

@@ -44,8 +44,8 @@ TEST(Tune, BadArgumentsExitTwoWithOneLineNamingTheProblem) {
   expect_usage_error(with({"--parameters", "tilt_scale", "--out", "/nonexistent-dir/x.yaml"}), "t-out",
                      "--out /nonexistent-dir/x.yaml: cannot be written");
   expect_usage_error(with({"--parameters", "tilt_scale", "--bogus"}), "t-bogus", "unknown argument '--bogus'");
-  // The MPC's weights do nothing under a preset: refused with the way out.
-  expect_usage_error({"tune", "--algorithm", "mpc", "--parameters", "q_weights[3]", "--scenario", "step-brake"}, "t-mpc",
+  // The MPC's weights do nothing under a preset (the shipped default is custom): refused with the way out.
+  expect_usage_error({"tune", "--algorithm", "mpc:weights_preset=platform", "--parameters", "q_weights[3]", "--scenario", "step-brake"}, "t-mpc",
                      "use --algorithm mpc:weights_preset=custom");
 }
 

@@ -14,13 +14,23 @@ dds:
     vehicle_state: otolith/vehicle_state
     platform_command: otolith/platform_command
     cueing_status: otolith/cueing_status
+    actuator_command: otolith/actuator_command   # the same motion per leg (interfaces.md §6)
 
 loop:
   rate_hz: 100              # platform command rate; the Chalmers platform's minimum for smooth motion
   input_timeout_ms: 100     # older input than this parks the platform
   park_timeout_s: 30        # SIGINT/SIGTERM: longest time spent parking before exiting anyway
   status_divider: 10        # publish CueingStatus every N ticks (10 Hz at 100 Hz)
-  realtime_priority: 0      # SCHED_FIFO priority of the control loop (needs CAP_SYS_NICE); 0 = off
+  realtime_priority: 0      # SCHED_FIFO priority of the control loop (needs CAP_SYS_NICE); 0 = off. The I/O
+                            # thread (DDS writes) then runs one below it. A rig: 80 (see README, Timing)
+  lock_memory: false        # mlockall() at start so no page fault can stall the loop (a rig: true; needs
+                            # CAP_IPC_LOCK or a large enough RLIMIT_MEMLOCK, else a warning)
+  cpu: -1                   # pin the control loop to this CPU (-1: no pinning). A rig: a core kept free of
+                            # other work (e.g. isolcpus), not CPU 0
+  phase_lock_to_input: false  # slew the loop's tick phase (at most 2 % of a period per tick) so that it
+                            # computes 0.1 ms after the newest sample arrives: input-to-command latency
+                            # is then one DDS hop plus 0.1 ms, not up to one input period more. For a
+                            # vehicle publishing at a fixed rate that is a multiple of loop.rate_hz.
 
 engage:
   auto_engage: true         # engage by itself when fresh input arrives; false: wait for an operator
@@ -38,7 +48,15 @@ http:
   token: ""                 # when set, every state-changing request needs "Authorization: Bearer <token>"
   sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); a rig: /var/lib/otolith/sessions
   max_session_mb: 200       # a session's CSV stops growing beyond this (its metrics still cover it all)
+  max_sessions_total_mb: 2000  # all sessions together: the oldest are deleted first, keeping room for one more
   stream_rate_hz: 25        # WebSocket frames per second
+  # Limits and web security (README "HTTP and WebSocket"). A non-loopback listen (e.g. 0.0.0.0:8080)
+  # refuses to start without a token unless allow_unauthenticated: true.
+  max_connections: 64       # open TCP connections, HTTP and WebSocket together (1..1000); 503 beyond
+  max_websocket_clients: 16 # of those, /ws clients (0..max_connections); 503 beyond
+  allowed_hosts: []         # Host names besides the listen address, "name" or "name:port" (e.g. a reverse proxy's)
+  allowed_origins: []       # Origins besides the dashboard's own (http://<Host>) for POST/PUT and /ws, e.g. "https://rig.example"
+  allow_unauthenticated: false
 
 platform:
   # Workspace of the Chalmers simulator [T Tables 2.1, 2.2]. Another rig: its own limits here.
@@ -49,6 +67,19 @@ platform:
     roll:  {min_deg: -22, max_deg: 22, velocity_deg_s: 30, acceleration_deg_s2: 500}
     pitch: {min_deg: -23, max_deg: 25, velocity_deg_s: 30, acceleration_deg_s2: 500}
     yaw:   {min_deg: -23, max_deg: 23, velocity_deg_s: 40, acceleration_deg_s2: 400}
+  # The rig as a 6-6 Stewart platform (interfaces.md §6; README "Platform kinematics" for how these
+  # defaults were derived). Base joints in the base frame, platform joints in the platform frame
+  # (origin = the point PlatformCommand.position moves), x forward, y right, z down [m].
+  kinematics:
+    base_joints_m:     [[0.984808, -0.173648, 0.0], [0.984808, 0.173648, 0.0], [-0.342020, 0.939693, 0.0],
+                        [-0.642788, 0.766044, 0.0], [-0.642788, -0.766044, 0.0], [-0.342020, -0.939693, 0.0]]
+    platform_joints_m: [[0.494975, -0.494975, 0.0], [0.494975, 0.494975, 0.0], [0.181173, 0.676148, 0.0],
+                        [-0.676148, 0.181173, 0.0], [-0.676148, -0.181173, 0.0], [0.181173, -0.676148, 0.0]]
+    base_to_platform_m: [0.0, 0.0, -2.5]   # platform joint plane 2.5 m above the base's at neutral
+    actuator: {min_length_m: 1.880, max_length_m: 3.375, velocity_m_s: 1.21, acceleration_m_s2: 20.5}
+  # What the safety limiter enforces: actuators (the legs' stroke, speed, acceleration), box (the
+  # limits above, per DOF) or both. both: the box's guarantees of the thesis and the legs'.
+  workspace: both
   safety_limiter:
     braking_fraction: 0.25           # share of each acceleration limit kept for stopping at a bound
     tracking_frequency_rad_s: 15.0   # how fast the limited command rejoins the request
@@ -125,7 +156,7 @@ algorithms:
     gain_return_weight: 1.0
     translation_adaptation_rate: [0.5, 0.5, 0.5]
     rotation_adaptation_rate: [0.5, 0.5, 0.5]
-    tilt_adaptation_rate: [0.0, 0.0]
+    tilt_adaptation_rate: [0.0, 0.0]             # off: the instantaneous gradient of p_xθ raised the run's J (+1.4 %, +7.7 % on two drives; 0.001 before)
     tilt_rate_limit_deg_s: [2.5, 2.0]            # ~68 % of 3.6/3.0°/s: a tilt reversal is not felt
     tilt_angle_limit_deg: [13.0, 13.0]           # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
@@ -189,25 +220,39 @@ algorithms:
   # Model predictive cueing [T §3.2.5, §4.6]. profile: thesis (Ts 0.05 s, Hp 18, Hu = Hc = 6),
   # platform-rate (Ts 0.01 s, a 2 s horizon: Hp 200 with 8 blocked moves, workspace constraints at
   # all 200 steps: the configuration the thesis found impossible in real time [T §4.4]) or custom.
-  # weights_preset: platform [T Tables 4.5, 4.6] (default, tuned on the real platform with a
-  # driver), simulation [T Tables 4.3, 4.4], or custom (q_weights, s_weights, r_weights).
+  # weights_preset: platform [T Tables 4.5, 4.6] (tuned by the thesis on its real platform with a
+  # driver, for the thesis' plant), simulation [T Tables 4.3, 4.4], or custom (q_weights, s_weights,
+  # r_weights). The default is custom: the weights below were chosen by `otolith tune` on
+  # 2026-12-15 (LN_SBPLX, 2,200 evaluations, 121 s on the 2-core development VM) for the plant of
+  # issue 10 (canals feel the tilt rates, combined-tilt octagon, ramped moves): the geometric mean
+  # of the felt score over the eight short built-in drives (all but mixed-drive) with zero
+  # violations and zero safety-limiter samples on every drive, starting from the platform preset:
+  # 3.187 -> 2.605. On mixed-drive, which the search never saw: 3.107 -> 2.351 (classical 2.486).
+  # Several weights sit at the search's bounds (two decades around the start): the felt score,
+  # not the weights' size, is what they were chosen for. `weights_preset: platform` restores
+  # the thesis.
   mpc:
     profile: thesis
     sample_time_s: 0.05                          # custom profile only
     prediction_horizon: 18                       # custom profile only
     move_blocks: [1, 1, 1, 1, 1, 1]              # custom profile only: Hu = 6 moves of one step
     constraint_horizon: 6                        # custom profile only
-    weights_preset: platform
-    q_weights: [20000, 20000, 300, 6, 3, 10, 60, 60, 25, 20, 20, 20, 20, 30, 15]   # custom only
-    s_weights: [1, 1, 1, 1, 1, 1, 20, 20]                                          # custom only
-    r_weights: [1, 1, 1, 0.1, 0.1, 0.1, 20, 20]                                    # custom only
-    reference_method: 1                          # 1: hold the vehicle's signals (the thesis' best)
+    weights_preset: custom
+    # (ω̂x ω̂y ω̂z f̂x f̂y f̂z φ θ ψ px vx py vy pz vz); the platform preset: 20000 20000 300 6 3 10 60 60 25 20 20 20 20 30 15
+    q_weights: [5415, 811.35, 963.14, 6.7874, 30.762, 0.1, 635.49, 105.94, 24.217, 33.541, 0.2, 0.2, 45.576, 0.3, 1500]
+    # (φ̇r θ̇r ψ̇ ax ay az φ̇a θ̇a); the platform preset: 1 1 1 1 1 1 20 20
+    s_weights: [0.01, 25.359, 16.318, 0.01, 0.01, 0.01, 0.2, 0.2]
+    # the platform preset: 1 1 1 0.1 0.1 0.1 20 20
+    r_weights: [0.01, 0.06501, 0.01, 0.78828, 0.001, 0.37349, 0.2, 2000]
+    reference_method: 1                          # 1: hold the vehicle's signals (the thesis' best); 2, 3; preview (eval only)
     tilt_rate_limit_deg_s: [2.4, 2.9]            # (roll, pitch): 80 % of the canal thresholds
     rotation_rate_limit_deg_s: [27.0, 27.0, 36.0]  # 90 % of the platform's rates
     acceleration_limit_m_s2: [5.3, 5.3, 5.3]     # 90 % of 0.6 g
     rotation_acceleration_limit_deg_s2: 200.0
     tilt_acceleration_limit_deg_s2: 10.0         # as the classical washout's tilt
     jerk_limit_m_s3: 40.0
+    vertical_tilt_fraction: 0.9                  # tilt pair in an octagon: combined tilt felt vertically ≤ 0.9 × 0.28 m/s²
+    terminal_weight: 0.39981                     # (tuned as the weights) Riccati washout cost at the horizon's end (0: the thesis' none)
     workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve
     max_iterations: 200
     time_budget_us: 0                            # 0: none (a budget makes eval results machine-dependent)
