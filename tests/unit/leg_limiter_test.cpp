@@ -24,7 +24,8 @@ using Vec6 = kin::Vec6;
 
 // |b + p + Lᵀ·a_i − B_i| for every leg, written from the contract.
 Vec6 lengths_by_contract(const kin::HexapodGeometry& g, const Vec6& q) {
-  const auto body_to_inertial = otolith::frames::inertial_to_body(q.tail<3>()).transpose();
+  // A Matrix3d, not `auto`: the transpose of a temporary would outlive it (ASan: stack-use-after-scope).
+  const Eigen::Matrix3d body_to_inertial = otolith::frames::inertial_to_body(q.tail<3>()).transpose();
   Vec6 l;
   for (int i = 0; i < 6; ++i)
     l(i) = (g.base_to_platform_m + q.head<3>() + body_to_inertial * g.platform_joints_m[i] - g.base_joints_m[i]).norm();
