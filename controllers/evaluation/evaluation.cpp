@@ -55,6 +55,14 @@ double felt_score(const std::array<std::vector<double>, 6>& vehicle, const std::
   return n == 0 ? 0.0 : std::sqrt(sum / static_cast<double>(n));
 }
 
+std::shared_ptr<const std::vector<cueing::CueInput>> drive_at_head(const std::vector<VehicleSample>& motion,
+                                                                     const Vec3& vehicle_head_offset_m) {
+  auto drive = std::make_shared<std::vector<cueing::CueInput>>();
+  drive->reserve(motion.size());
+  for (const VehicleSample& s : motion) drive->push_back(cueing::vehicle_at_head(s, vehicle_head_offset_m));
+  return drive;
+}
+
 bool is_false_cue(double felt_vehicle, double felt_platform, double threshold) {
   const bool platform_felt = std::abs(felt_platform) > threshold;
   const bool vehicle_felt = std::abs(felt_vehicle) > threshold;
@@ -113,12 +121,7 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
   result.algorithm = std::string(configured_algorithm->name());
   result.window = settings.window;
   const double dt = settings.context.sample_time_s;
-  {
-    auto drive = std::make_shared<std::vector<cueing::CueInput>>();
-    drive->reserve(motion.size());
-    for (const VehicleSample& s : motion) drive->push_back(cueing::vehicle_at_head(s, settings.engine.vehicle_head_offset_m));
-    configured_algorithm->set_known_drive(std::move(drive));
-  }
+  configured_algorithm->set_known_drive(drive_at_head(motion, settings.engine.vehicle_head_offset_m));
   cueing::CueingEngine engine(settings.context, settings.engine, std::move(configured_algorithm));
   PerceptionMonitor linear(settings.context.vestibular, dt, settings.simulator_head_offset_m, false);
 

@@ -79,6 +79,11 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
 /// thresholds of the vestibular parameters. 0 without samples.
 double felt_score(const std::vector<SampleRecord>& samples, const vestibular::VestibularParameters& parameters);
 
+/// The whole drive as the engine gives it to its algorithm (moved to the vehicle driver's head, not
+/// faded), one entry per sample: what evaluate() hands to set_known_drive().
+std::shared_ptr<const std::vector<cueing::CueInput>> drive_at_head(const std::vector<VehicleSample>& motion,
+                                                                     const Vec3& vehicle_head_offset_m);
+
 /// The same over plain series: vehicle[c][k], platform[c][k] per channel c (order kChannelNames).
 double felt_score(const std::array<std::vector<double>, 6>& vehicle, const std::array<std::vector<double>, 6>& platform,
                   const vestibular::VestibularParameters& parameters);

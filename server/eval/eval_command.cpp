@@ -106,11 +106,7 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     auto* planner = dynamic_cast<oracle::OracleCueing*>(algorithm.get());
     if (planner != nullptr) {
       // Solve here, to report the solve; evaluate() hands it the same drive (not solved again).
-      auto drive = std::make_shared<std::vector<cueing::CueInput>>();
-      drive->reserve(run.motion.size());
-      for (const VehicleSample& s : run.motion)
-        drive->push_back(cueing::vehicle_at_head(s, settings.engine.vehicle_head_offset_m));
-      planner->set_known_drive(drive);
+      planner->set_known_drive(evaluation::drive_at_head(run.motion, settings.engine.vehicle_head_offset_m));
       const oracle::OracleSolveReport& r = planner->report();
       std::fprintf(stderr,
                    "otolith eval: %s: IPOPT %s in %d iterations, %.2f s (CPU %.2f s; +%.2f s to build): %d variables, "
