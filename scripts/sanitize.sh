@@ -29,7 +29,7 @@ echo "sanitize.sh: unit tests under ASan/UBSan"
 tested=$(date +%s)
 
 mkdir -p "$build/fuzz-artifacts"
-for target in motion_csv config http_api; do
+for target in motion_csv config http_api game_telemetry; do
   corpus="$build/fuzz-corpus/$target"  # grows across runs; the seeds in the tree stay as they are
   mkdir -p "$corpus"
   cp -n "$root/tests/fuzz/corpus/$target/"* "$corpus/" 2>/dev/null || true

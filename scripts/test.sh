@@ -8,7 +8,7 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${OTOLITH_BUILD_DIR:-$root/build}"
 "$root/scripts/install-deps.sh" --test
-"$root/scripts/build.sh"
+"$root/scripts/build.sh" -DOTOLITH_BUILD_TESTS=ON -DOTOLITH_BUILD_BENCHMARKS=ON
 cd "$build"
 run_ctest="ctest --output-on-failure --timeout 300 -j 2"
 suite_started=$(date +%s)

@@ -35,6 +35,8 @@ add_library(otolith_server STATIC
   app/input_gate.cpp
   app/session_recorder.cpp
   app/vehicle_feed.cpp
+  bridge/bridge_command.cpp
+  bridge/game_telemetry.cpp
   eval/eval_command.cpp
   eval/eval_inputs.cpp
   eval/eval_output.cpp

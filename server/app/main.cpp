@@ -23,6 +23,7 @@
 #include "server/app/config_reload.hpp"
 #include "server/app/cueing_server.hpp"
 #include "server/app/vehicle_feed.hpp"
+#include "server/bridge/bridge_command.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_command.hpp"
 #include "server/eval/eval_inputs.hpp"
@@ -359,6 +360,7 @@ void print_usage(std::FILE* to) {
                "commands:\n"
                "  serve        the motion-cueing server (DDS in, DDS out)\n"
                "  sim          publish VehicleState from a scenario or a recorded CSV\n"
+               "  bridge       a game's UDP motion telemetry (BeamNG.drive, Forza) in, VehicleState out\n"
                "  eval         offline: run algorithms on a scenario or CSV and score what is felt\n"
                "  tune         offline: optimise an algorithm's parameters for the lowest felt score\n"
                "  scenarios    list the built-in scenarios\n"
@@ -383,6 +385,7 @@ int main(int argc, char** argv) {
     if (command == "sim") return sim(args);
     if (command == "eval") return run_eval(args, default_config_path());
     if (command == "tune") return run_tune(args, default_config_path());
+    if (command == "bridge") return run_bridge(args, default_config_path());
     if (command == "scenarios") return scenarios(args);
     if (command == "algorithms") return algorithms(args);
     if (command == "kinematics") return kinematics_report(args);

@@ -13,7 +13,9 @@
 #include <sstream>
 #include <string>
 
+#include "controllers/core/vehicle_sample_check.hpp"
 #include "controllers/vehicle/motion_csv.hpp"
+#include "server/bridge/game_telemetry.hpp"
 #include "server/app/cueing_server.hpp"
 #include "server/config/server_config.hpp"
 #include "server/http/api.hpp"
@@ -85,6 +87,29 @@ inline std::optional<server::api::Response> http_api(const std::uint8_t* data, s
   std::ostringstream wire;
   wire << response;
   return response;
+}
+
+/// `otolith bridge`'s gate on arbitrary datagrams: the first byte picks the protocol and the sender,
+/// the rest is split into datagrams at each 0xFF 0x00 pair (so a run sees sequences: timelines,
+/// takeovers, pauses). Whatever comes in, a published sample is finite and plausible.
+inline void game_telemetry(const std::uint8_t* data, std::size_t size) {
+  if (size == 0) return;
+  const auto protocol = (data[0] & 1) ? server::bridge::GameProtocol::kForza : server::bridge::GameProtocol::kBeamNg;
+  server::bridge::TelemetryFollower follower(protocol, {});
+  std::size_t begin = 1;
+  std::int64_t now = 0;
+  for (std::size_t i = 1; i <= size; ++i) {
+    const bool end = i == size || (i + 1 < size && data[i] == 0xFF && data[i + 1] == 0x00);
+    if (!end) continue;
+    VehicleSample sample;
+    const auto source = static_cast<server::bridge::SourceKey>((data[0] >> 1) & 3);
+    now += 16'000'000;
+    if (follower.accept(data + begin, i - begin, source, now, sample) == server::bridge::PacketVerdict::kPublished &&
+        implausibility(sample) != nullptr)
+      std::abort();
+    begin = i + 2;  // past the separator (at most size)
+    ++i;
+  }
 }
 
 }  // namespace otolith::fuzz

@@ -49,6 +49,12 @@ TEST(FuzzRegression, ConfigInputsAreHandled) {
   for (const auto& [name, data] : all) EXPECT_NO_THROW(otolith::fuzz::config(bytes(data), data.size())) << name;
 }
 
+TEST(FuzzRegression, GameTelemetryInputsAreHandled) {
+  const auto all = inputs("game_telemetry");
+  EXPECT_GE(all.size(), 5u);
+  for (const auto& [name, data] : all) EXPECT_NO_THROW(otolith::fuzz::game_telemetry(bytes(data), data.size())) << name;
+}
+
 TEST(FuzzRegression, HttpApiInputsAreHandled) {
   const auto all = inputs("http_api");
   EXPECT_GE(all.size(), 5u);
