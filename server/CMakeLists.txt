@@ -72,8 +72,11 @@ find_program(NPM npm REQUIRED)
 set(OTOLITH_WEB_BUILD ${CMAKE_BINARY_DIR}/web)
 set(OTOLITH_UPLOT_JS ${OTOLITH_WEB_BUILD}/node_modules/uplot/dist/uPlot.iife.min.js)
 set(OTOLITH_UPLOT_CSS ${OTOLITH_WEB_BUILD}/node_modules/uplot/dist/uPlot.min.css)
+# three.js 0.187 is ES modules only: three.module.js imports ./three.core.js; both are served.
+set(OTOLITH_THREE_MODULE ${OTOLITH_WEB_BUILD}/node_modules/three/build/three.module.js)
+set(OTOLITH_THREE_CORE ${OTOLITH_WEB_BUILD}/node_modules/three/build/three.core.js)
 add_custom_command(
-  OUTPUT ${OTOLITH_UPLOT_JS} ${OTOLITH_UPLOT_CSS}
+  OUTPUT ${OTOLITH_UPLOT_JS} ${OTOLITH_UPLOT_CSS} ${OTOLITH_THREE_MODULE} ${OTOLITH_THREE_CORE}
   COMMAND ${CMAKE_COMMAND} -E make_directory ${OTOLITH_WEB_BUILD}
   COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/web/package.json
           ${PROJECT_SOURCE_DIR}/web/package-lock.json ${OTOLITH_WEB_BUILD}
@@ -98,14 +101,27 @@ target_sources(otolith_server PRIVATE ${OTOLITH_REPORT_ASSETS})
 # The dashboard (web/dashboard/), embedded like the report, served from GET /.
 set(OTOLITH_DASHBOARD_ASSETS ${CMAKE_BINARY_DIR}/generated/dashboard_assets.cpp)
 set(OTOLITH_DASHBOARD_FILES ${PROJECT_SOURCE_DIR}/web/dashboard/index.html
-    ${PROJECT_SOURCE_DIR}/web/dashboard/app.js ${PROJECT_SOURCE_DIR}/web/dashboard/style.css)
+    ${PROJECT_SOURCE_DIR}/web/dashboard/app.js ${PROJECT_SOURCE_DIR}/web/dashboard/style.css
+    ${PROJECT_SOURCE_DIR}/web/dashboard/view3d.js)
 add_custom_command(
   OUTPUT ${OTOLITH_DASHBOARD_ASSETS}
   COMMAND ${CMAKE_COMMAND} -DOUTPUT=${OTOLITH_DASHBOARD_ASSETS}
-          "-DNAMES=kDashboardHtml|kDashboardJs|kDashboardCss"
-          "-DFILES=${PROJECT_SOURCE_DIR}/web/dashboard/index.html|${PROJECT_SOURCE_DIR}/web/dashboard/app.js|${PROJECT_SOURCE_DIR}/web/dashboard/style.css"
+          "-DNAMES=kDashboardHtml|kDashboardJs|kDashboardCss|kDashboardView3dJs"
+          "-DFILES=${PROJECT_SOURCE_DIR}/web/dashboard/index.html|${PROJECT_SOURCE_DIR}/web/dashboard/app.js|${PROJECT_SOURCE_DIR}/web/dashboard/style.css|${PROJECT_SOURCE_DIR}/web/dashboard/view3d.js"
           -P ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
   DEPENDS ${OTOLITH_DASHBOARD_FILES} ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
   COMMENT "embedding the dashboard"
   VERBATIM)
 target_sources(otolith_server PRIVATE ${OTOLITH_DASHBOARD_ASSETS})
+# three.js for the dashboard's 3-D view, in a source of its own (2 MB: rebuilt only when it changes).
+set(OTOLITH_THREE_ASSETS ${CMAKE_BINARY_DIR}/generated/three_assets.cpp)
+add_custom_command(
+  OUTPUT ${OTOLITH_THREE_ASSETS}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${OTOLITH_THREE_ASSETS}
+          "-DNAMES=kThreeModuleJs|kThreeCoreJs"
+          "-DFILES=${OTOLITH_THREE_MODULE}|${OTOLITH_THREE_CORE}"
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
+  DEPENDS ${OTOLITH_THREE_MODULE} ${OTOLITH_THREE_CORE} ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
+  COMMENT "embedding three.js"
+  VERBATIM)
+target_sources(otolith_server PRIVATE ${OTOLITH_THREE_ASSETS})

@@ -33,10 +33,15 @@ endif()
 
 # A real browser (Debian's Chromium, driven by playwright-core from the npm registry) against the
 # real server and its dashboard. Skips itself when Chromium is not installed.
+# One ctest per file (each runs its own server on its own domain and port), so that none grows
+# beyond ~2 minutes on 2 cores. OTOLITH_SCREENSHOTS=web/screenshots in the environment writes the
+# README's screenshots there instead of into test-artifacts.
 find_program(NODE node)
 if(NODE)
-  add_test(NAME browser.dashboard
-           COMMAND ${NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard.test.mjs)
-  set_tests_properties(browser.dashboard PROPERTIES LABELS browser TIMEOUT 180
-    ENVIRONMENT "OTOLITH_BINARY=$<TARGET_FILE:otolith>;OTOLITH_WEB_MODULES=${CMAKE_BINARY_DIR}/web/node_modules;OTOLITH_SOURCE_DIR=${PROJECT_SOURCE_DIR};OTOLITH_ARTIFACTS=${CMAKE_BINARY_DIR}/test-artifacts")
+  foreach(name dashboard dashboard_state dashboard_study dashboard_platform report)
+    add_test(NAME browser.${name}
+             COMMAND ${NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/browser/${name}.test.mjs)
+    set_tests_properties(browser.${name} PROPERTIES LABELS browser TIMEOUT 180
+      ENVIRONMENT "OTOLITH_BINARY=$<TARGET_FILE:otolith>;OTOLITH_WEB_MODULES=${CMAKE_BINARY_DIR}/web/node_modules;OTOLITH_SOURCE_DIR=${PROJECT_SOURCE_DIR};OTOLITH_ARTIFACTS=${CMAKE_BINARY_DIR}/test-artifacts")
+  endforeach()
 endif()

@@ -20,6 +20,9 @@ extern const char kDashboardJs[];
 extern const char kDashboardCss[];
 extern const char kUplotJs[];
 extern const char kUplotCss[];
+extern const char kDashboardView3dJs[];
+extern const char kThreeModuleJs[];
+extern const char kThreeCoreJs[];
 }  // namespace assets
 }  // namespace otolith::server
 
@@ -332,6 +335,21 @@ json config_json(CueingServer& server) {
     j["limits"][kDofNames[i]] = {{"min", l.position_min}, {"max", l.position_max}, {"velocity", l.velocity},
                                  {"acceleration", l.acceleration}};
   }
+  {  // the hexapod of platform.kinematics (interfaces.md §6), for the dashboard's 3-D view
+    const auto& h = c.context.hexapod;
+    json base = json::array(), top = json::array();
+    for (std::size_t i = 0; i < kinematics::kLegCount; ++i) {
+      base.push_back(vec(h.base_joints_m[i]));
+      top.push_back(vec(h.platform_joints_m[i]));
+    }
+    j["kinematics"] = {{"base_joints_m", base},
+                       {"platform_joints_m", top},
+                       {"base_to_platform_m", vec(h.base_to_platform_m)},
+                       {"actuator", {{"min_length_m", h.actuator.min_length_m},
+                                     {"max_length_m", h.actuator.max_length_m},
+                                     {"velocity_m_s", h.actuator.velocity_m_s},
+                                     {"acceleration_m_s2", h.actuator.acceleration_m_s2}}}};
+  }
   for (const auto& name : server.algorithm_names()) {
     auto algorithm = cueing::make_algorithm(name);
     const auto& values = c.algorithm_parameters.at(name).all();
@@ -491,8 +509,17 @@ Response handle(CueingServer& server, const Request& req) {
 
   // Static files: only the embedded ones exist.
   if (path == "/" || path == "/index.html" || path == "/app.js" || path == "/style.css" || path == "/uPlot.iife.min.js" ||
-      path == "/uPlot.min.css") {
+      path == "/uPlot.min.css" || path == "/view3d.js" || path == "/three.module.js" || path == "/three.core.js") {
     if (!get) return not_allowed();
+    // ES modules (the 3-D view and three.js, which imports ./three.core.js).
+    if (path == "/view3d.js") return text_response(200, assets::kDashboardView3dJs, "text/javascript; charset=utf-8", req);
+    if (path == "/three.module.js" || path == "/three.core.js") {
+      // 2 MB that change only with the lock file: a browser may keep them for an hour.
+      Response res = text_response(200, path == "/three.core.js" ? assets::kThreeCoreJs : assets::kThreeModuleJs,
+                                   "text/javascript; charset=utf-8", req);
+      res.set(http::field::cache_control, "max-age=3600");
+      return res;
+    }
     if (path == "/app.js") return text_response(200, assets::kDashboardJs, "text/javascript; charset=utf-8", req);
     if (path == "/style.css") return text_response(200, assets::kDashboardCss, "text/css; charset=utf-8", req);
     if (path == "/uPlot.iife.min.js") return text_response(200, assets::kUplotJs, "text/javascript; charset=utf-8", req);

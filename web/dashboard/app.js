@@ -3,16 +3,22 @@
 // Frames follow algorithms.md §1: x forward, y right, z down; angles in rad on the wire.
 'use strict';
 (function () {
-  const WINDOW_S = 20;             // scrolling window of the live charts
+  const KEEP_S = 180;              // history kept in the page (pause, zoom and scroll back over it)
+  const WINDOWS_S = [10, 20, 30, 60, 120];
   const CHART_INTERVAL_MS = 80;    // redraw the charts at most this often (they cost the most)
   const SESSIONS_REFRESH_MS = 4000;
   const STALE_AFTER_MS = 1500;     // no frame for this long: the stream is shown as stale
+  const LIMITER_HOLD_MS = 1000;    // the limiter banner stays this long after the limiter last acted
   const RECONNECT_MIN_MS = 500;
   const RECONNECT_MAX_MS = 8000;
   const USAGE_HIGH = 0.95;         // at or above: a limit is (about to be) hit
   const DOFS = ['x', 'y', 'z', 'roll', 'pitch', 'yaw'];
   const RAD2DEG = 180 / Math.PI;
-  const CAR_COLOR = '#1f2933';
+  // Dark mode follows prefers-color-scheme (read once: the charts' canvas colours are set at creation).
+  const DARK = !!(window.matchMedia && window.matchMedia('(prefers-color-scheme: dark)').matches);
+  const CAR_COLOR = DARK ? '#e4e7eb' : '#1f2933';
+  const AXIS_COLOR = DARK ? '#bcccdc' : '#1f2933';
+  const GRID_COLOR = DARK ? '#2f3a46' : '#eceff3';
   const PLATFORM_COLOR = '#d64545';
   const COMMAND_COLOR = '#2563eb';
   const LIMIT_COLOR = '#8a94a6';
@@ -30,6 +36,16 @@
     configAlgorithm: null,   // the algorithm whose parameters the table shows
     sessionsKnown: '',
     lastMode: null,
+    conn: 'connecting',      // connecting | live | stale | closed: what the page can honestly claim
+    everLive: false,
+    lostAt: 0,               // wall-clock ms when the stream was lost (closed or silent)
+    lastFrameWall: 0,        // wall-clock ms of the latest frame
+    openedAt: 0,             // performance.now() when the socket last opened
+    reconnectAt: 0,          // performance.now() of the next connection attempt
+    limiterUntil: 0,
+    paused: false,
+    windowS: 20,
+    view: null,              // {min, max} of the x axis while paused (zoom)
   };
   window.otolithFrames = 0;
   window.otolith = state;    // for the console and the browser test
@@ -92,13 +108,23 @@
 
   // ---------------------------------------------------------------- formatting
 
+  // toFixed without the "-0.0" of a value that rounds to zero.
+  function fixed(v, digits) {
+    const s = v.toFixed(digits);
+    return /^-0(\.0*)?$/.test(s) ? s.slice(1) : s;
+  }
   function fmt(v, digits) {
-    return typeof v === 'number' && isFinite(v) ? v.toFixed(digits) : '—';
+    return typeof v === 'number' && isFinite(v) ? fixed(v, digits) : '—';
   }
   function fmtUs(us) {
     if (typeof us !== 'number' || !isFinite(us)) return '—';
     return us >= 1000 ? (us / 1000).toFixed(2) + ' ms' : us.toFixed(0) + ' µs';
   }
+  function fmtAgo(ms) {
+    const s = ms / 1000;
+    return s < 60 ? s.toFixed(0) + ' s' : Math.floor(s / 60) + ' min ' + (s % 60).toFixed(0) + ' s';
+  }
+  function clock(ms) { return new Date(ms).toLocaleTimeString(); }
   function isAngle(dof) { return dof === 'roll' || dof === 'pitch' || dof === 'yaw'; }
   function escapeHtml(s) {
     return String(s).replace(/[&<>"']/g, (c) =>
@@ -107,49 +133,119 @@
   function num(v) { return typeof v === 'number' && isFinite(v) ? v : null; }
   function at(a, i) { return Array.isArray(a) ? num(a[i]) : null; }
 
+  // ---------------------------------------------------------------- perception
+  // Perception thresholds (algorithms.md §2, the evaluator's false-cue detector): a felt signal
+  // above its threshold is perceived. A false cue: perceived on the platform but not in the car, or
+  // perceived in both with opposite signs (a missing cue is not a false one).
+  const F_THRESHOLD = [0.17, 0.17, 0.28];   // m/s²
+  const W_THRESHOLD = [3.0, 3.6, 2.6];      // deg/s
+  function falseCue(car, plat, th) {
+    if (car === null || plat === null) return false;
+    if (Math.abs(plat) <= th) return false;
+    if (Math.abs(car) <= th) return true;
+    return (car > 0) !== (plat > 0);
+  }
+
   // ---------------------------------------------------------------- live buffers
 
   const buf = {
     t: [],
     carF: [[], [], []], platF: [[], [], []],
     carW: [[], [], []], platW: [[], [], []],
+    cueF: [[], [], []], cueW: [[], [], []],   // 1 where a false cue is felt, else 0
     pose: [[], [], [], [], [], []],
   };
   function allSeries() {
-    return [buf.t].concat(buf.carF, buf.platF, buf.carW, buf.platW, buf.pose);
+    return [buf.t].concat(buf.carF, buf.platF, buf.carW, buf.platW, buf.cueF, buf.cueW, buf.pose);
   }
   function clearBuffers() { for (const a of allSeries()) a.length = 0; }
+  state.buf = buf;
+  state.falseCues = 0;   // false-cue onsets seen by this page (any channel)
 
   function pushFrame(f) {
     const t = num(f.t);
     if (t === null) return;
-    if (state.tmax !== null && t < state.tmax - 1) clearBuffers();   // server restarted
+    if (state.tmax !== null && t < state.tmax - 1) {   // the server restarted
+      clearBuffers();
+      for (const e of state.events) e.t = null;   // the old clock: kept in the log, no longer on the charts
+      logEvent('server', 'the server restarted (its clock went back): charts cleared, configuration reloaded', t);
+      loadConfig({ reason: 'restart' });
+    }
     state.tmax = t;
     const felt = f.felt || {};
     const car = felt.vehicle || {};
     const plat = felt.platform || {};
     const pose = (f.command && f.command.pose) || [];
+    const n = buf.t.length;
     buf.t.push(t);
     for (let i = 0; i < 3; i++) {
-      buf.carF[i].push(at(car.f, i));
-      buf.platF[i].push(at(plat.f, i));
+      const cf = at(car.f, i), pf = at(plat.f, i);
+      buf.carF[i].push(cf);
+      buf.platF[i].push(pf);
       const cw = at(car.w, i), pw = at(plat.w, i);
-      buf.carW[i].push(cw === null ? null : cw * RAD2DEG);
-      buf.platW[i].push(pw === null ? null : pw * RAD2DEG);
+      const cwd = cw === null ? null : cw * RAD2DEG, pwd = pw === null ? null : pw * RAD2DEG;
+      buf.carW[i].push(cwd);
+      buf.platW[i].push(pwd);
+      const fcF = falseCue(cf, pf, F_THRESHOLD[i]) ? 1 : 0;
+      const fcW = falseCue(cwd, pwd, W_THRESHOLD[i]) ? 1 : 0;
+      if ((fcF && !(n && buf.cueF[i][n - 1])) || (fcW && !(n && buf.cueW[i][n - 1]))) state.falseCues++;
+      buf.cueF[i].push(fcF);
+      buf.cueW[i].push(fcW);
     }
     for (let i = 0; i < 6; i++) {
       const p = at(pose, i);
       buf.pose[i].push(p === null ? null : (i >= 3 ? p * RAD2DEG : p));
     }
-    // Drop what has scrolled out (one second of margin so the left edge stays drawn).
+    // Drop what is older than the kept history (the charts hold copies while paused).
     let drop = 0;
-    while (drop < buf.t.length && buf.t[drop] < t - WINDOW_S - 1) drop++;
+    while (drop < buf.t.length && buf.t[drop] < t - KEEP_S) drop++;
     if (drop > 0) for (const a of allSeries()) a.splice(0, drop);
+  }
+
+  // ---------------------------------------------------------------- events
+
+  state.events = [];   // {t (server s), wall (ms), kind, text}
+  const EVENT_COLORS = { mode: '#2563eb', fault: '#d64545', switch: '#7c3aed', config: '#0f766e',
+    input: '#c77700', limiter: '#c77700', link: '#616e7c', server: '#616e7c', publisher: '#c77700', action: '#334e68' };
+  function logEvent(kind, text, t) {
+    const ev = { t: typeof t === 'number' ? t : state.tmax, wall: Date.now(), kind: kind, text: text };
+    state.events.push(ev);
+    if (state.events.length > 500) state.events.shift();
+    renderEvents();
+  }
+  function renderEvents() {
+    const list = $('events');
+    if (!list) return;
+    const rows = state.events.slice(-200).reverse().map((e) =>
+      '<li class="ev ev-' + e.kind + '" data-kind="' + e.kind + '"><span class="ev-time">' + escapeHtml(clock(e.wall)) +
+      (typeof e.t === 'number' ? ' · t ' + e.t.toFixed(1) + ' s' : '') + '</span> <span class="ev-kind">' + e.kind +
+      '</span> ' + escapeHtml(e.text) + '</li>');
+    list.innerHTML = rows.length ? rows.join('') : '<li class="empty">nothing yet</li>';
   }
 
   // ---------------------------------------------------------------- charts
 
   const charts = [];   // {u, kind, index, el}
+  state.charts = charts;
+
+  // Nice steps so that every chart shows at least three labelled ticks (uPlot's default spacing
+  // left ±1.6 m/s² with only "0").
+  function niceSplits(u, axisIdx, min, max) {
+    const span = max - min;
+    if (!(span > 0) || !isFinite(span)) return [min];
+    const raw = span / 4;
+    const p = Math.pow(10, Math.floor(Math.log10(raw)));
+    const m = raw / p;
+    const step = (m <= 1 ? 1 : m <= 2 ? 2 : m <= 2.5 ? 2.5 : m <= 5 ? 5 : 10) * p;
+    const out = [];
+    for (let v = Math.ceil(min / step - 1e-9) * step; v <= max + 1e-9 * span; v += step) out.push(Math.abs(v) < step * 1e-9 ? 0 : v);
+    return out;
+  }
+  function tickText(u, vals) {
+    const step = vals.length > 1 ? Math.abs(vals[1] - vals[0]) : 1;
+    const d = step >= 1 ? 0 : Math.min(4, Math.ceil(-Math.log10(step) - 1e-9) + (String(step).indexOf('25') >= 0 ? 1 : 0));
+    return vals.map((v) => fixed(v, d));
+  }
 
   function symmetricRange(minHalf) {
     return (u, lo, hi) => {
@@ -167,68 +263,137 @@
     };
   }
 
-  // A fixed 20 s window: it fills from the left, then scrolls.
+  // Live: the chosen window, filling from the left, then scrolling. Paused: the frozen view (zoom).
+  function liveWindow() {
+    if (state.tmax === null || !buf.t.length) return { min: 0, max: state.windowS };
+    const lo = Math.max(state.tmax - state.windowS, buf.t[0]);
+    return { min: lo, max: lo + state.windowS };
+  }
   function xRange() {
-    if (state.tmax === null || !buf.t.length) return [0, WINDOW_S];
-    const lo = Math.max(state.tmax - WINDOW_S, buf.t[0]);
-    return [lo, lo + WINDOW_S];
+    const v = state.paused && state.view ? state.view : liveWindow();
+    return [v.min, v.max];
   }
 
   function chartWidth(el) { return Math.max(160, Math.floor(el.clientWidth) - 2); }
+  const CHART_HEIGHT = 170;
+
+  // Markers for the page's events (vertical lines) and false cues (shaded spans) on every chart.
+  function drawOverlays(c) {
+    return (u) => {
+      const ctx2 = u.ctx;
+      const top = u.bbox.top, height = u.bbox.height;
+      const xmin = u.scales.x.min, xmax = u.scales.x.max;
+      ctx2.save();
+      if (c.cue) {
+        const t = u.data[0], cue = c.cue();
+        ctx2.fillStyle = 'rgba(214, 69, 69, 0.16)';
+        let start = -1;
+        for (let i = 0; i <= t.length; i++) {
+          const on = i < t.length && cue[i] === 1;
+          if (on && start < 0) start = i;
+          if (!on && start >= 0) {
+            const t0 = t[start], t1 = t[Math.min(i, t.length - 1)];
+            if (t1 >= xmin && t0 <= xmax) {
+              const x0 = u.valToPos(Math.max(t0, xmin), 'x', true), x1 = u.valToPos(Math.min(t1, xmax), 'x', true);
+              ctx2.fillRect(x0, top, Math.max(2, x1 - x0), height);
+            }
+            start = -1;
+          }
+        }
+      }
+      for (const e of state.events) {
+        if (typeof e.t !== 'number' || e.t < xmin || e.t > xmax) continue;
+        const x = Math.round(u.valToPos(e.t, 'x', true)) + 0.5;
+        ctx2.strokeStyle = EVENT_COLORS[e.kind] || '#616e7c';
+        ctx2.lineWidth = 1;
+        ctx2.setLineDash([3, 3]);
+        ctx2.beginPath();
+        ctx2.moveTo(x, top);
+        ctx2.lineTo(x, top + height);
+        ctx2.stroke();
+      }
+      ctx2.restore();
+    };
+  }
 
   function makeChart(container, title, unit, series, yRange, kind, index) {
     const el = document.createElement('div');
     el.className = 'chart';
+    el.dataset.kind = kind;
+    el.dataset.index = String(index);
     container.appendChild(el);
     const digits = unit === 'm' ? 3 : 2;
+    const c = { kind: kind, index: index, el: el, title: title };
+    if (kind === 'force') c.cue = () => (c.data ? c.data[c.data.length - 1] : buf.cueF[index]);
+    if (kind === 'rotation') c.cue = () => (c.data ? c.data[c.data.length - 1] : buf.cueW[index]);
     const opts = {
       title: title,
       width: chartWidth(el),
-      height: 150,
-      cursor: { drag: { x: false, y: false }, points: { show: false } },
-      legend: { live: false },   // labels only: keeps the charts dense
+      height: CHART_HEIGHT,
+      cursor: { drag: { x: true, y: false, setScale: false }, points: { show: false }, sync: { key: 'otolith' } },
+      legend: { live: true },
+      select: { show: true },
       scales: {
         x: { time: false, range: xRange },
         y: { range: yRange },
       },
       axes: [
-        { size: 26, space: 50, values: (u, vals) => vals.map((v) => v.toFixed(0)), grid: { stroke: '#eceff3' }, ticks: { size: 4 } },
-        { size: 46, label: unit, labelSize: 14, grid: { stroke: '#eceff3' }, ticks: { size: 4 } },
+        { size: 34, space: 50, label: 'time since server start [s]', labelSize: 12, labelGap: 0,
+          labelFont: '11px system-ui, sans-serif', values: (u, vals) => vals.map((v) => fixed(v, 0)),
+          stroke: AXIS_COLOR, grid: { stroke: GRID_COLOR }, ticks: { size: 4, stroke: GRID_COLOR } },
+        { size: 50, label: unit, labelSize: 14, splits: niceSplits, values: tickText, stroke: AXIS_COLOR,
+          grid: { stroke: GRID_COLOR }, ticks: { size: 4, stroke: GRID_COLOR } },
       ],
       series: [{ label: 't [s]', value: (u, v) => fmt(v, 2) }].concat(series.map((s) => Object.assign({
         width: 1.5, points: { show: false }, spanGaps: false, value: (u, v) => fmt(v, digits),
       }, s))),
+      hooks: {
+        draw: [drawOverlays(c)],
+        setSelect: [(u) => {
+          if (u.select.width < 4) return;
+          const min = u.posToVal(u.select.left, 'x'), max = u.posToVal(u.select.left + u.select.width, 'x');
+          u.setSelect({ left: 0, top: 0, width: 0, height: 0 }, false);
+          zoomTo(min, max);
+        }],
+      },
     };
     const data = [buf.t].concat(series.map(() => []));
     const u = new uPlot(opts, data, el);
-    // The second limit line needs no legend entry of its own.
+    c.u = u;
+    // The second line of a pair (limits, thresholds) needs no legend entry of its own.
     const entries = u.root.querySelectorAll('.u-legend .u-series');
-    for (const e of entries) if (e.textContent.trim() === 'min') e.style.display = 'none';
-    charts.push({ u: u, kind: kind, index: index, el: el });
+    for (const e of entries) if (/^\s*(min|−threshold)/.test(e.textContent)) e.style.display = 'none';
+    u.over.addEventListener('dblclick', () => { if (state.paused) zoomTo(null, null); });
+    charts.push(c);
     return u;
   }
 
   function buildCharts() {
     const force = $('charts-force'), rot = $('charts-rotation'), cmd = $('charts-command');
     const axes = ['x', 'y', 'z'];
+    const thresholdStyle = { stroke: '#c77700', width: 1, dash: [2, 3] };
     for (let i = 0; i < 3; i++) {
       makeChart(force, 'f' + axes[i], 'm/s²', [
         { label: 'car', stroke: CAR_COLOR },
         { label: 'platform', stroke: PLATFORM_COLOR },
+        Object.assign({ label: 'threshold ±' + F_THRESHOLD[i], value: () => '' }, thresholdStyle),
+        Object.assign({ label: '−threshold' }, thresholdStyle),
       ], symmetricRange(0.5), 'force', i);
     }
     for (let i = 0; i < 3; i++) {
       makeChart(rot, 'ω' + axes[i], 'deg/s', [
         { label: 'car', stroke: CAR_COLOR },
         { label: 'platform', stroke: PLATFORM_COLOR },
-      ], symmetricRange(2), 'rotation', i);
+        Object.assign({ label: 'threshold ±' + W_THRESHOLD[i], value: () => '' }, thresholdStyle),
+        Object.assign({ label: '−threshold' }, thresholdStyle),
+      ], symmetricRange(5), 'rotation', i);
     }
     for (let i = 0; i < 6; i++) {
       const dof = DOFS[i];
       const unit = isAngle(dof) ? 'deg' : 'm';
       makeChart(cmd, dof, unit, [
         { label: 'command', stroke: COMMAND_COLOR },
-        { label: 'limits', stroke: LIMIT_COLOR, width: 1, dash: [5, 4] },
+        { label: 'limits', stroke: LIMIT_COLOR, width: 1, dash: [5, 4], value: () => '' },
         { label: 'min', stroke: LIMIT_COLOR, width: 1, dash: [5, 4] },
       ], paddedRange(isAngle(dof) ? 1 : 0.01), 'command', i);
     }
@@ -247,29 +412,97 @@
     return a;
   }
 
+  // The data of one chart; copies while paused (the live buffers keep growing underneath).
+  function chartData(c, copy) {
+    const n = buf.t.length;
+    const cp = (a) => (copy ? a.slice() : a);
+    if (c.kind === 'force') {
+      return [cp(buf.t), cp(buf.carF[c.index]), cp(buf.platF[c.index]), constant(F_THRESHOLD[c.index], n),
+        constant(-F_THRESHOLD[c.index], n), cp(buf.cueF[c.index])];
+    }
+    if (c.kind === 'rotation') {
+      return [cp(buf.t), cp(buf.carW[c.index]), cp(buf.platW[c.index]), constant(W_THRESHOLD[c.index], n),
+        constant(-W_THRESHOLD[c.index], n), cp(buf.cueW[c.index])];
+    }
+    const lim = limitOf(DOFS[c.index]);
+    return [cp(buf.t), cp(buf.pose[c.index]), constant(lim ? lim.max : null, n), constant(lim ? lim.min : null, n)];
+  }
+  function setChartData(c, copy) {
+    const d = chartData(c, copy);
+    c.data = d;
+    // The false-cue column is drawn by the overlay hook, not as a series.
+    c.u.setData(c.kind === 'command' ? d : d.slice(0, d.length - 1));
+  }
+
   let lastChartDraw = 0;
   function drawCharts(now) {
+    if (state.paused) return true;
     if (now - lastChartDraw < CHART_INTERVAL_MS) return false;
     lastChartDraw = now;
-    const n = buf.t.length;
-    for (const c of charts) {
-      let data;
-      if (c.kind === 'force') data = [buf.t, buf.carF[c.index], buf.platF[c.index]];
-      else if (c.kind === 'rotation') data = [buf.t, buf.carW[c.index], buf.platW[c.index]];
-      else {
-        const lim = limitOf(DOFS[c.index]);
-        data = [buf.t, buf.pose[c.index], constant(lim ? lim.max : null, n), constant(lim ? lim.min : null, n)];
-      }
-      c.u.setData(data);
-    }
+    for (const c of charts) setChartData(c, false);
     return true;
+  }
+
+  // ---------------------------------------------------------------- pause, zoom, window
+
+  function setPaused(paused) {
+    if (paused === state.paused) return;
+    state.paused = paused;
+    if (paused) {
+      state.view = liveWindow();
+      for (const c of charts) setChartData(c, true);
+    } else {
+      state.view = null;
+      lastChartDraw = 0;
+      drawCharts(performance.now());
+    }
+    renderChartTools();
+  }
+  function zoomTo(min, max) {
+    if (!state.paused) setPaused(true);
+    if (min === null || !(max > min)) {
+      const t = charts.length && charts[0].data ? charts[0].data[0] : buf.t;
+      const end = state.pauseEnd !== undefined ? state.pauseEnd : (t.length ? t[t.length - 1] : 0);
+      state.view = { min: t.length ? t[0] : 0, max: Math.max(end, t.length ? t[0] + 1 : 1) };
+    } else {
+      state.view = { min: min, max: max };
+    }
+    for (const c of charts) c.u.setScale('x', state.view);
+    renderChartTools();
+  }
+  function setWindow(s) {
+    state.windowS = s;
+    $('window').value = String(s);
+    if (state.paused) {
+      const end = state.view ? state.view.max : state.tmax;
+      state.view = { min: end - s, max: end };
+      for (const c of charts) c.u.setScale('x', state.view);
+    } else {
+      lastChartDraw = 0;
+      drawCharts(performance.now());
+    }
+    renderChartTools();
+  }
+  function renderChartTools() {
+    const b = $('pause');
+    b.textContent = state.paused ? 'Resume' : 'Pause';
+    b.classList.toggle('primary', state.paused);
+    const el = $('chart-state');
+    if (state.paused && state.view) {
+      el.textContent = 'paused · showing ' + fixed(state.view.min, 1) + '–' + fixed(state.view.max, 1) + ' s';
+      el.className = 'chart-state chart-paused';
+    } else {
+      el.textContent = 'live · last ' + state.windowS + ' s';
+      el.className = 'chart-state';
+    }
+    document.body.classList.toggle('charts-paused', state.paused);
   }
 
   let resizeTimer = 0;
   window.addEventListener('resize', () => {
     clearTimeout(resizeTimer);
     resizeTimer = setTimeout(() => {
-      for (const c of charts) c.u.setSize({ width: chartWidth(c.el), height: 150 });
+      for (const c of charts) c.u.setSize({ width: chartWidth(c.el), height: CHART_HEIGHT });
       sizeCanvas();
       drawPlatform();
     }, 150);
@@ -279,14 +512,51 @@
 
   const MODES = ['PARKED', 'ENGAGING', 'ACTIVE', 'PARKING', 'FAULT'];
 
+  function inputTimeout() {
+    const l = state.config && state.config.loop;
+    return l && num(l.input_timeout_s) !== null ? l.input_timeout_s : 0.1;
+  }
+
+  // Events a frame reveals against the previous one (mode changes and why, switches, input).
+  function frameEvents(f, prev) {
+    if (!prev) return;
+    if (f.mode !== prev.mode) {
+      let why = '';
+      if (f.mode === 'FAULT') why = f.fault ? ': ' + f.fault : '';
+      else if (state.requested && performance.now() - state.requested.at < 3000) why = ' (' + state.requested.what + ' requested from this page)';
+      else if ((f.mode === 'PARKING' || f.mode === 'FAULT') && f.input && (f.input.age_s < 0 || f.input.age_s > inputTimeout())) why = ' (vehicle input lost: none for ' + (f.input.age_s < 0 ? 'ever' : f.input.age_s.toFixed(1) + ' s') + ')';
+      else if (f.mode === 'ACTIVE' && prev.mode === 'ENGAGING') why = ' (engage fade complete)';
+      else if (f.mode === 'PARKED' && prev.mode === 'PARKING') why = ' (neutral reached)';
+      else if (f.mode === 'ENGAGING') why = ' (engage requested by another client or auto-engage)';
+      else if (f.mode === 'PARKING') why = ' (park requested by another client)';
+      logEvent(f.mode === 'FAULT' ? 'fault' : 'mode', prev.mode + ' → ' + f.mode + why, f.t);
+    }
+    if (f.algorithm && prev.algorithm && f.algorithm !== prev.algorithm) logEvent('switch', 'algorithm ' + prev.algorithm + ' → ' + f.algorithm + ' (bumpless blend)', f.t);
+    const rej = f.input && f.input.rejected, prevRej = prev.input && prev.input.rejected;
+    if (typeof rej === 'number' && typeof prevRej === 'number' && rej > prevRej) {
+      if (!state.rejectLoggedAt || performance.now() - state.rejectLoggedAt > 2000) {
+        logEvent('input', (rej - prevRej) + ' vehicle sample(s) rejected (invalid or out of range; ' + rej + ' in total)', f.t);
+        state.rejectLoggedAt = performance.now();
+      }
+    }
+    const fp = f.input && f.input.foreign_publisher === true, pfp = prev.input && prev.input.foreign_publisher === true;
+    if (fp && !pfp) logEvent('publisher', 'a second publisher is sending VehicleState: its samples are ignored', f.t);
+    if (!fp && pfp) logEvent('publisher', 'the second publisher went quiet', f.t);
+    if (f.limiter_active && !prev.limiter_active && performance.now() > state.limiterUntil) logEvent('limiter', 'the safety limiter is modifying the command', f.t);
+  }
+
   function renderHeader(f) {
     const mode = MODES.indexOf(f.mode) >= 0 ? f.mode : 'unknown';
     const modeEl = $('mode');
-    modeEl.textContent = f.mode || '—';
-    modeEl.className = 'mode mode-' + mode.toLowerCase();
-    document.body.dataset.mode = f.mode || '';
-    $('engage').classList.toggle('primary', mode === 'PARKED' || mode === 'FAULT');
-    $('park').classList.toggle('primary', mode === 'ACTIVE' || mode === 'ENGAGING');
+    const live = state.conn === 'live';
+    // Only a live stream may claim a mode: otherwise the last known one is given as such.
+    modeEl.textContent = live ? (f.mode || '—') : 'UNKNOWN';
+    modeEl.className = 'mode mode-' + (live ? mode.toLowerCase() : 'unknown');
+    modeEl.title = live ? 'Server mode' : 'No live data: last known mode ' + (f.mode || '—') +
+      (state.lastFrameWall ? ' at ' + clock(state.lastFrameWall) : '');
+    document.body.dataset.mode = live ? (f.mode || '') : '';
+    $('engage').classList.toggle('primary', live && (mode === 'PARKED' || mode === 'FAULT'));
+    $('park').classList.toggle('primary', live && (mode === 'ACTIVE' || mode === 'ENGAGING'));
 
     const input = f.input || {};
     const age = num(input.age_s);
@@ -294,7 +564,7 @@
     // A negative age means no input has arrived yet.
     ageEl.textContent = age === null ? '—' : age < 0 ? 'none' :
       (age < 1 ? (age * 1000).toFixed(0) + ' ms' : age.toFixed(1) + ' s');
-    ageEl.className = age !== null && (age < 0 || age > 0.1) ? 'warn' : '';
+    ageEl.className = age !== null && (age < 0 || age > inputTimeout()) ? 'warn' : '';
     $('input-rate').textContent = num(input.rate_hz) === null ? '' : '@ ' + input.rate_hz.toFixed(0) + ' Hz';
     $('input-rejected').textContent = input.rejected ? ' · ' + input.rejected + ' rejected' : '';
     // One vehicle is followed; another live publisher on the topic is ignored, and shown here.
@@ -309,13 +579,7 @@
     $('step').textContent = fmtUs(timing.step_p99_us);
     $('server-time').textContent = fmt(f.t, 1) + ' s';
 
-    const faultEl = $('fault');
-    if (f.fault) {
-      faultEl.textContent = 'Fault: ' + f.fault;
-      faultEl.hidden = false;
-    } else {
-      faultEl.hidden = true;
-    }
+    if (f.limiter_active) state.limiterUntil = performance.now() + LIMITER_HOLD_MS;
     $('limiter-badge').hidden = !f.limiter_active;
     $('blending-badge').hidden = !(f.switching || f.blending);
     const lim = $('limiter');
@@ -333,10 +597,80 @@
     const parts = [];
     for (let i = 0; i < 6; i++) {
       const v = at(pose, i);
-      parts.push(DOFS[i] + ' ' + (v === null ? '—' : (i >= 3 ? (v * RAD2DEG).toFixed(1) + '°' : (v * 100).toFixed(1) + ' cm')));
+      parts.push(DOFS[i] + ' ' + (v === null ? '—' : (i >= 3 ? fixed(v * RAD2DEG, 1) + '°' : fixed(v * 100, 1) + ' cm')));
     }
     $('pose-text').textContent = parts.join('  ');
   }
+
+  // ---------------------------------------------------------------- honest state
+  // What the page can claim is decided here, every 200 ms: live, stale (socket open, no frames),
+  // closed (no socket, retrying). Anything but live greys the last values and disables actions.
+
+  function banners() {
+    const out = [];
+    const f = state.last;
+    const now = performance.now();
+    if (state.conn === 'closed') {
+      const wait = Math.max(0, state.reconnectAt - now);
+      out.push({ kind: 'disconnected', level: 'bad', text: 'DISCONNECTED from the server' +
+        (state.lastFrameWall ? ' — the values shown are from ' + clock(state.lastFrameWall) + ' (' + fmtAgo(Date.now() - state.lastFrameWall) + ' ago), not live' : '') +
+        '. Actions are disabled. ' + (wait > 0 ? 'Retrying in ' + (wait / 1000).toFixed(1) + ' s.' : 'Connecting…') });
+    } else if (state.conn === 'stale') {
+      const silent = now - Math.max(state.lastFrameAt, state.openedAt);
+      out.push({ kind: 'stale', level: 'bad', text: 'NO DATA from the server for ' + fmtAgo(silent) +
+        ' (connected, but the stream stopped: the server may be frozen). The values shown are the last received, not live. Actions are disabled.' });
+    }
+    if (f && state.conn === 'live') {
+      if (f.mode === 'FAULT') out.push({ kind: 'fault', level: 'bad', text: 'FAULT: ' + (f.fault || 'unknown reason') + ' — the platform is held; Engage to recover once the cause is gone.' });
+      const age = f.input ? num(f.input.age_s) : null;
+      if (age !== null && (age < 0 || age > inputTimeout())) {
+        out.push({ kind: 'input', level: 'warn', text: 'STALE INPUT: ' + (age < 0 ? 'no VehicleState has arrived yet' :
+          'no VehicleState for ' + age.toFixed(1) + ' s (timeout ' + inputTimeout() + ' s)') + ' — the cues do not follow the car.' });
+      }
+      if (now < state.limiterUntil) out.push({ kind: 'limiter', level: 'warn', text: 'LIMITER ACTING: the safety limiter is modifying the command (the algorithm asks for more than the platform allows).' });
+      if (f.input && f.input.foreign_publisher === true) out.push({ kind: 'publisher', level: 'warn', text: 'SECOND PUBLISHER on the vehicle topic: its samples are ignored.' });
+    }
+    return out;
+  }
+
+  let bannerKey = '';
+  function renderState() {
+    const now = performance.now();
+    if (socket && socket.readyState === WebSocket.OPEN) {
+      const since = Math.max(state.lastFrameAt, state.openedAt);
+      const next = state.lastFrameAt >= state.openedAt && now - since <= STALE_AFTER_MS ? 'live' :
+        now - since > STALE_AFTER_MS ? 'stale' : 'connecting';
+      if (next !== state.conn) {
+        if (next === 'stale') { state.lostAt = Date.now(); logEvent('link', 'no frames from the server for ' + (STALE_AFTER_MS / 1000) + ' s (stream stalled)'); }
+        if (next === 'live' && state.conn === 'stale') { state.lostAt = 0; logEvent('link', 'frames flow again'); }
+        state.conn = next;
+      }
+    }
+    const live = state.conn === 'live';
+    const pill = state.conn === 'closed' ? ['closed', 'disconnected · retry in ' + (Math.max(0, state.reconnectAt - now) / 1000).toFixed(1) + ' s'] :
+      state.conn === 'stale' ? ['stale', 'stale · ' + fmtAgo(now - Math.max(state.lastFrameAt, state.openedAt))] :
+      state.conn === 'live' ? ['open', 'live'] : ['connecting', 'connecting…'];
+    setConnection(pill[0], pill[1]);
+    document.body.classList.toggle('offline', !live && state.everLive);
+    document.body.dataset.conn = state.conn;
+    const mode = state.last && state.last.mode;
+    $('engage').disabled = !live || mode === 'ACTIVE' || mode === 'ENGAGING';
+    $('engage').title = !live ? 'Not connected: the server cannot be asked' : mode === 'ACTIVE' || mode === 'ENGAGING' ? 'Already ' + mode : 'Leave the neutral pose and fade the vehicle\u2019s motion in';
+    $('park').disabled = !live || mode === 'PARKED' || mode === 'PARKING';
+    $('park').title = !live ? 'Not connected: the server cannot be asked' : mode === 'PARKED' || mode === 'PARKING' ? 'Already ' + mode : 'Return smoothly to the neutral pose';
+    $('algorithm').disabled = !live || state.algorithmPending;
+    $('save-config').disabled = !live || !configDirty();
+    if (state.last && !live) renderHeader(state.last);   // live: every frame renders it
+    const list = banners();
+    const key = list.map((b) => b.kind + b.text).join('|');
+    if (key !== bannerKey) {
+      bannerKey = key;
+      const el = $('banner');
+      el.innerHTML = list.map((b) => '<div class="banner-item banner-' + b.level + '" data-kind="' + b.kind + '">' + escapeHtml(b.text) + '</div>').join('');
+      el.hidden = !list.length;
+    }
+  }
+  setInterval(renderState, 200);
 
   // ---------------------------------------------------------------- connection
 
@@ -347,13 +681,13 @@
   function setConnection(kind, text) {
     const el = $('connection');
     el.className = 'conn conn-' + kind;
-    el.textContent = text;
+    if (el.textContent !== text) el.textContent = text;
   }
 
   function connect() {
     clearTimeout(reconnectTimer);
     const scheme = location.protocol === 'https:' ? 'wss://' : 'ws://';
-    setConnection('connecting', 'connecting…');
+    if (state.conn !== 'closed') state.conn = 'connecting';
     let ws;
     try {
       ws = new WebSocket(scheme + location.host + '/ws');
@@ -364,7 +698,17 @@
     socket = ws;
     ws.onopen = () => {
       reconnectDelay = RECONNECT_MIN_MS;
-      setConnection('open', 'live');
+      state.openedAt = performance.now();
+      const wasLost = state.everLive && state.lostAt;
+      state.conn = 'connecting';
+      if (wasLost) {
+        // Whatever the page knew may be out of date (a restart resets run-time edits): fetch it again.
+        logEvent('link', 'reconnected after ' + fmtAgo(Date.now() - state.lostAt) + ': configuration, algorithms and sessions reloaded');
+        loadConfig({ reason: 'reconnect' }).then(() => loadAlgorithms());
+        refreshSessions();
+      }
+      state.lostAt = 0;
+      renderState();
     };
     ws.onmessage = (ev) => {
       if (typeof ev.data !== 'string') return;
@@ -375,6 +719,10 @@
     ws.onclose = () => {
       if (socket !== ws) return;
       socket = null;
+      if (state.conn !== 'closed') {
+        if (!state.lostAt) state.lostAt = Date.now();
+        if (state.everLive) logEvent('link', 'connection to the server lost');
+      }
       scheduleReconnect();
     };
     ws.onerror = () => { /* onclose follows and reconnects */ };
@@ -383,25 +731,23 @@
   function scheduleReconnect() {
     const delay = reconnectDelay;
     reconnectDelay = Math.min(reconnectDelay * 2, RECONNECT_MAX_MS);
-    setConnection('closed', 'disconnected · retry in ' + (delay / 1000).toFixed(1) + ' s');
+    state.conn = 'closed';
+    state.reconnectAt = performance.now() + delay;
     reconnectTimer = setTimeout(connect, delay);
+    renderState();
   }
-
-  // A stream that stays open but stops sending is shown as such.
-  setInterval(() => {
-    if (socket && socket.readyState === WebSocket.OPEN) {
-      const silent = performance.now() - state.lastFrameAt;
-      if (state.lastFrameAt && silent > STALE_AFTER_MS) setConnection('stale', 'stale · ' + (silent / 1000).toFixed(0) + ' s');
-      else if (state.lastFrameAt) setConnection('open', 'live');
-    }
-  }, 500);
 
   function onFrame(f) {
     if (!f || typeof f !== 'object') return;
     state.frames++;
     window.otolithFrames = state.frames;
+    frameEvents(f, state.last);
     state.last = f;
     state.lastFrameAt = performance.now();
+    state.lastFrameWall = Date.now();
+    if (socket && socket.readyState === WebSocket.OPEN) {
+      if (state.conn !== 'live') { state.conn = 'live'; state.everLive = true; renderState(); }
+    }
     pushFrame(f);
     scheduleRender();
   }
@@ -449,7 +795,42 @@
     }
   }
 
+  // Signed position usage per DOF: q / max on the positive side, q / |min| on the negative (pitch
+  // has −23/+25°), the headroom to that side's limit, and the session peak, as numbers.
+  function renderPositionUsage(f) {
+    state.usageFrame = f;   // the frame the numbers show (the browser test reads them together)
+    const tbody = $('position-usage').tBodies[0];
+    const pose = (f.command && f.command.pose) || [];
+    const peak = (f.peak_usage && f.peak_usage.position) || [];
+    if (!tbody.rows.length) {
+      tbody.innerHTML = DOFS.map((d) => '<tr data-dof="' + d + '"><th>' + d + '</th><td class="now"></td><td class="lim"></td>' +
+        '<td class="used"></td><td class="head"></td><td class="peak"></td></tr>').join('');
+    }
+    for (let i = 0; i < 6; i++) {
+      const dof = DOFS[i];
+      const tr = tbody.rows[i];
+      const l = state.config && state.config.limits && state.config.limits[dof];
+      const q = at(pose, i);
+      const ang = isAngle(dof);
+      const k = ang ? RAD2DEG : 100;
+      const unit = ang ? '°' : ' cm';
+      const show = (v) => (v === null ? '—' : fixed(v * k, 1) + unit);
+      const cell = (name) => tr.querySelector('td.' + name);
+      cell('now').textContent = show(q);
+      if (!l || q === null) continue;
+      cell('lim').textContent = '[' + show(l.min) + ', ' + show(l.max) + ']';
+      const used = q >= 0 ? q / l.max : -q / l.min;   // l.min < 0: negative on that side
+      const usedText = fixed(used * 100, 0);
+      cell('used').textContent = (Number(usedText) > 0 ? '+' : '') + usedText + ' %';
+      cell('head').textContent = show(q >= 0 ? l.max - q : q - l.min);
+      const p = at(peak, i);
+      cell('peak').textContent = p === null ? '—' : fixed(p * 100, 0) + ' %';
+      tr.classList.toggle('high', Math.abs(used) >= USAGE_HIGH);
+    }
+  }
+
   function renderUsage(f) {
+    renderPositionUsage(f);
     const usage = f.usage || {}, peak = f.peak_usage || {};
     for (let d = 0; d < 6; d++) {
       let hot = false;
@@ -462,7 +843,7 @@
         c.fill.style.width = (uc * 100).toFixed(1) + '%';
         c.peak.style.left = (pc * 100).toFixed(1) + '%';
         c.peak.style.display = p === null ? 'none' : '';
-        c.val.textContent = u === null ? '—' : (u * 100).toFixed(0) + '%';
+        c.val.textContent = u === null ? '—' : (u * 100).toFixed(0) + ' %';
         const high = u !== null && u >= USAGE_HIGH;
         const peakHigh = p !== null && p >= USAGE_HIGH;
         c.cell.classList.toggle('high', high);
@@ -511,7 +892,7 @@
     const sx = (hv) => cx + (hv - midH) * s;
     const sy = (vv) => vUp ? cy - (vv - midV) * s : cy + (vv - midV) * s;
 
-    ctx.fillStyle = '#52606d';
+    ctx.fillStyle = DARK ? '#bcccdc' : '#52606d';
     ctx.font = '12px system-ui, sans-serif';
     ctx.textAlign = 'left';
     ctx.fillText(title, x0 + 8, 14);
@@ -526,7 +907,7 @@
     ctx.lineWidth = 1;
     ctx.strokeRect(left, top, right - left, bottom - top);
     ctx.setLineDash([]);
-    ctx.strokeStyle = '#d9e2ec';
+    ctx.strokeStyle = DARK ? '#3e4c59' : '#d9e2ec';
     ctx.beginPath();
     ctx.moveTo(sx(0), top); ctx.lineTo(sx(0), bottom);
     ctx.moveTo(left, sy(0)); ctx.lineTo(right, sy(0));
@@ -612,7 +993,7 @@
     const lx = limitsM('x', { min: -0.18, max: 0.18 });
     const ly = limitsM('y', { min: -0.27, max: 0.27 });
     const lz = limitsM('z', { min: -0.26, max: 0.26 });
-    const deg = (v) => (v * RAD2DEG).toFixed(1) + '°';
+    const deg = (v) => fixed(v * RAD2DEG, 1) + '°';
     const third = w / 3;
     // Side: x right, z down; nose-up pitch turns the nose up (counter-clockwise on screen).
     drawView(0, third, h, 'side (x–z)', lx, lz, p(0), p(2), -p(4), SIDE, 'pitch ' + deg(p(4)), false);
@@ -676,6 +1057,7 @@
     const name = sel.value;
     if (name === state.active) return;
     state.algorithmPending = true;
+    state.requested = { what: 'switch', at: performance.now() };
     sel.disabled = true;
     const r = await api('POST', '/api/algorithm', { name: name });
     state.algorithmPending = false;
@@ -694,19 +1076,42 @@
   // ---------------------------------------------------------------- engage / park
 
   async function request(path, what) {
+    const mode = state.last && state.last.mode;
+    if (state.conn !== 'live') { showMessage(what + ' not sent: not connected to the server', 'error'); return; }
+    if (what === 'Engage' && (mode === 'ACTIVE' || mode === 'ENGAGING')) { showMessage('Already ' + mode + ': nothing to engage', 'warn'); return; }
+    if (what === 'Park' && (mode === 'PARKED' || mode === 'PARKING')) { showMessage('Already ' + mode + ': nothing to park', 'warn'); return; }
+    state.requested = { what: what.toLowerCase(), at: performance.now() };
     const r = await api('POST', path);
-    if (r.ok) showMessage(what + ' requested', 'ok');
+    if (r.ok) showMessage(what + ' requested (was ' + (mode || '?') + ')', 'ok');
     else showMessage(what + ' refused: ' + errorText(r), 'error');
   }
 
   // ---------------------------------------------------------------- configuration
 
-  let configRows = [];   // {param, inputs, row}
+  let configRows = [];   // {param, inputs, row, error}
 
   function setConfigMessage(text, kind) {
     const el = $('config-message');
     el.textContent = text;
     el.className = 'inline-message ' + (kind ? 'message-' + kind : '');
+  }
+
+  // Names of a vector's elements, so that each input says what it is. The MPC's lists follow its
+  // parameter descriptions (mpc_cueing.cpp); the others by size and what the name says.
+  const ELEMENT_LABELS = {
+    q_weights: ['ω̂x', 'ω̂y', 'ω̂z', 'f̂x', 'f̂y', 'f̂z', 'φ', 'θ', 'ψ', 'px', 'vx', 'py', 'vy', 'pz', 'vz'],
+    s_weights: ['φ̇r', 'θ̇r', 'ψ̇', 'ax', 'ay', 'az', 'φ̇a', 'θ̇a'],
+    r_weights: ['φ̇r', 'θ̇r', 'ψ̇', 'ax', 'ay', 'az', 'φ̇a', 'θ̇a'],
+  };
+  function elementLabels(p, n) {
+    const known = ELEMENT_LABELS[p.name];
+    if (known && known.length === n) return known;
+    if (p.name === 'move_blocks') return Array.from({ length: n }, (v, i) => 'move ' + (i + 1));
+    const rotational = /tilt|rotation|angular|canal|roll|pitch|yaw|_deg/.test(p.name);
+    if (n === 2 && rotational) return ['roll', 'pitch'];
+    if (n === 3) return rotational ? ['roll', 'pitch', 'yaw'] : ['x', 'y', 'z'];
+    if (n === 6) return DOFS.slice();
+    return Array.from({ length: n }, (v, i) => '[' + i + ']');
   }
 
   function boundsText(p) {
@@ -724,7 +1129,7 @@
   }
   function boundAt(b, i) { return Array.isArray(b) ? b[i] : b; }
 
-  function makeInput(p, v, i) {
+  function makeInput(p, v, i, label) {
     let input;
     if (p.type === 'boolean') {
       input = document.createElement('input');
@@ -749,6 +1154,7 @@
     }
     input.dataset.param = p.name;
     input.dataset.index = String(i);
+    input.setAttribute('aria-label', p.name + (label ? ' ' + label : ''));
     input.addEventListener('input', onConfigEdit);
     input.addEventListener('change', onConfigEdit);
     return input;
@@ -774,17 +1180,52 @@
 
   function configDirty() { return configRows.some(rowChanged); }
 
+  function clearRowError(r) {
+    r.row.classList.remove('rejected');
+    r.error.textContent = '';
+    r.error.hidden = true;
+    for (const inp of r.inputs) inp.classList.remove('bad');
+  }
+  // The error sits in the offending row, the offending elements are marked, and the row is
+  // brought into view with the first of them focused.
+  function showRowError(r, text, elements) {
+    r.row.classList.add('rejected');
+    r.error.textContent = text;
+    r.error.hidden = false;
+    for (const i of elements) if (r.inputs[i]) r.inputs[i].classList.add('bad');
+    const first = r.inputs[elements.length ? elements[0] : 0];
+    r.row.scrollIntoView({ block: 'center' });
+    if (first) first.focus({ preventScroll: true });
+  }
+  // Elements outside the spec's bounds (the bounds the server checks), with why.
+  function elementProblems(r) {
+    const p = r.param;
+    if (p.type === 'boolean' || p.type === 'choice') return [];
+    const vals = Array.isArray(p.value) ? rowValue(r) : [rowValue(r)];
+    const labels = Array.isArray(p.value) ? elementLabels(p, vals.length) : null;
+    const out = [];
+    vals.forEach((v, i) => {
+      const name = p.name + (labels ? '[' + i + '] (' + labels[i] + ')' : '');
+      const lo = boundAt(p.min, i), hi = boundAt(p.max, i);
+      if (typeof v !== 'number' || !isFinite(v)) out.push({ i: i, text: name + ' is not a number' });
+      else if (typeof lo === 'number' && v < lo) out.push({ i: i, text: name + ' = ' + v + ' is below its minimum ' + lo });
+      else if (typeof hi === 'number' && v > hi) out.push({ i: i, text: name + ' = ' + v + ' is above its maximum ' + hi });
+      else if (p.type === 'integer' && Math.round(v) !== v) out.push({ i: i, text: name + ' must be a whole number' });
+    });
+    return out;
+  }
+
   function onConfigEdit() {
     let dirty = false;
     for (const r of configRows) {
       const changed = rowChanged(r);
       r.row.classList.toggle('changed', changed);
-      r.row.classList.remove('rejected');
+      if (r.row.classList.contains('rejected')) clearRowError(r);
       if (changed) dirty = true;
     }
-    $('save-config').disabled = !dirty;
+    $('save-config').disabled = !dirty || state.conn !== 'live';
     $('reset-config').disabled = !dirty;
-    if (dirty) setConfigMessage('unsaved changes', 'warn');
+    if (dirty) setConfigMessage('unsaved changes (run-time only)', 'warn');
     else setConfigMessage('', '');
   }
 
@@ -794,6 +1235,7 @@
     tbody.innerHTML = '';
     configRows = [];
     if (!cfg) return;
+    $('config-file').textContent = cfg.source_file || '(built-in defaults)';
     const alg = state.active || cfg.algorithm;
     state.configAlgorithm = alg;
     $('config-table').dataset.algorithm = alg;
@@ -802,7 +1244,7 @@
     if (!params.length) {
       const tr = document.createElement('tr');
       tr.className = 'empty';
-      tr.innerHTML = '<td colspan="6">' + escapeHtml(alg || '?') + ' has no parameters</td>';
+      tr.innerHTML = '<td colspan="5">' + escapeHtml(alg || '?') + ' has no parameters</td>';
       tbody.appendChild(tr);
     }
     for (const p of params) {
@@ -811,26 +1253,46 @@
       const nameTd = document.createElement('td');
       nameTd.className = 'pname';
       nameTd.textContent = p.name;
+      nameTd.title = p.description || '';
+      if (p.description) nameTd.classList.add('has-desc');
       const valueTd = document.createElement('td');
       valueTd.className = 'pvalue';
-      const values = Array.isArray(p.value) ? p.value : [p.value];
-      const inputs = values.map((v, i) => makeInput(p, v, i));
-      for (const inp of inputs) valueTd.appendChild(inp);
+      const isVector = Array.isArray(p.value);
+      const values = isVector ? p.value : [p.value];
+      const labels = isVector ? elementLabels(p, values.length) : [null];
+      const inputs = values.map((v, i) => makeInput(p, v, i, labels[i]));
+      const wrap = document.createElement('div');
+      wrap.className = isVector ? 'vec' : 'scalar';
+      inputs.forEach((inp, i) => {
+        if (!isVector) { wrap.appendChild(inp); return; }
+        const l = document.createElement('label');
+        l.className = 'el';
+        const s = document.createElement('span');
+        s.className = 'el-name';
+        s.textContent = labels[i];
+        l.append(s, inp);
+        wrap.appendChild(l);
+      });
+      const err = document.createElement('div');
+      err.className = 'row-error';
+      err.setAttribute('role', 'alert');
+      err.hidden = true;
+      valueTd.append(wrap, err);
       const unitTd = document.createElement('td');
+      unitTd.className = 'punit';
       unitTd.textContent = p.unit && p.unit !== '-' ? p.unit : '';
       const boundsTd = document.createElement('td');
       boundsTd.className = 'pbounds';
       boundsTd.textContent = boundsText(p);
+      boundsTd.title = boundsText(p);
       const defTd = document.createElement('td');
       defTd.className = 'pdefault';
       defTd.textContent = valueText(p.default);
-      const descTd = document.createElement('td');
-      descTd.className = 'pdesc';
-      descTd.textContent = p.description || '';
-      tr.append(nameTd, valueTd, unitTd, boundsTd, defTd, descTd);
+      defTd.title = 'default ' + valueText(p.default);
+      tr.append(nameTd, valueTd, unitTd, boundsTd, defTd);
       if (p.default !== undefined && valueText(p.default) !== valueText(p.value)) tr.classList.add('non-default');
       tbody.appendChild(tr);
-      configRows.push({ param: p, inputs: inputs, row: tr });
+      configRows.push({ param: p, inputs: inputs, row: tr, error: err });
     }
     $('save-config').disabled = true;
     $('reset-config').disabled = true;
@@ -857,28 +1319,77 @@
     tbody.innerHTML = h;
   }
 
-  async function loadConfig() {
+  // opts.reason: 'reconnect' | 'restart' (the page says so; unsaved edits are replaced by the
+  // server's values, since they were made against values that may no longer hold).
+  async function loadConfig(opts) {
+    const reason = opts && opts.reason;
+    const dirty = configDirty();
     const r = await api('GET', '/api/config');
     if (!r.ok || !r.body) {
       setConfigMessage('Could not read the configuration: ' + errorText(r), 'error');
       return false;
     }
     state.config = r.body;
-    if (!state.active && r.body.algorithm) state.active = r.body.algorithm;
+    state.configLoads = (state.configLoads || 0) + 1;
+    if (r.body.algorithm && (reason || !state.active)) state.active = r.body.algorithm;
     renderConfig();
+    if (reason) {
+      setConfigMessage('Reloaded from the server after a ' + reason + (dirty ? '; your unsaved edits were discarded' : '') +
+        ' — run-time edits made before a server restart are gone', 'warn');
+    }
     return true;
+  }
+
+  // The effective algorithm parameters as YAML (the `algorithm:` and `algorithms:` sections of
+  // config/otolith.yaml): what to merge into the file to keep the run-time edits.
+  function yamlScalar(v) {
+    if (typeof v === 'number') return String(v);
+    if (typeof v === 'boolean') return v ? 'true' : 'false';
+    return JSON.stringify(String(v));   // a JSON string is a valid YAML double-quoted scalar
+  }
+  function configYaml(cfg) {
+    if (!cfg) return '';
+    const lines = ['# Effective algorithm parameters exported by the Otolith dashboard at ' + new Date().toISOString(),
+      '# from ' + (cfg.source_file || 'the built-in defaults') + ' plus run-time edits (units as the field names say).',
+      'algorithm: ' + yamlScalar(cfg.algorithm || state.active), 'algorithms:'];
+    for (const name of Object.keys(cfg.parameters || {}).sort()) {
+      const params = cfg.parameters[name];
+      if (!params.length) continue;
+      lines.push('  ' + name + ':');
+      for (const p of params) {
+        const v = Array.isArray(p.value) ? '[' + p.value.map(yamlScalar).join(', ') + ']' : yamlScalar(p.value);
+        lines.push('    ' + p.name + ': ' + v);
+      }
+    }
+    return lines.join('\n') + '\n';
+  }
+  state.configYaml = configYaml;
+  async function exportConfig() {
+    // The server's values now (another client may have changed some), without touching the table.
+    const r = await api('GET', '/api/config');
+    const cfg = r.ok && r.body && r.body.parameters ? r.body : state.config;
+    if (!r.ok) showMessage('Exporting the values last received: ' + errorText(r), 'warn');
+    const blob = new Blob([configYaml(cfg)], { type: 'application/yaml' });
+    const a = document.createElement('a');
+    a.href = URL.createObjectURL(blob);
+    a.download = 'otolith-effective.yaml';
+    document.body.appendChild(a);
+    a.click();
+    setTimeout(() => { URL.revokeObjectURL(a.href); a.remove(); }, 1000);
   }
 
   async function saveConfig() {
     const changes = {};
     const changedRows = [];
+    for (const r of configRows) clearRowError(r);
     for (const r of configRows) {
       if (!rowChanged(r)) continue;
       const v = rowValue(r);
       const bad = (Array.isArray(v) ? v : [v]).some((x) => typeof x === 'number' && !isFinite(x));
       if (bad) {
-        r.row.classList.add('rejected');
-        setConfigMessage(r.param.name + ': not a number', 'error');
+        const probs = elementProblems(r).filter((x) => /not a number/.test(x.text));
+        showRowError(r, probs.map((x) => x.text).join('; ') || r.param.name + ': not a number', probs.map((x) => x.i));
+        setConfigMessage('Not saved: ' + (probs.length ? probs[0].text : r.param.name + ': not a number') + ' (see the row)', 'error');
         return;
       }
       changes[r.param.name] = v;
@@ -895,16 +1406,24 @@
       if (r.body && r.body.parameters) state.config = r.body;
       else await loadConfig();
       renderConfig();
-      setConfigMessage('Saved ' + Object.keys(changes).join(', ') + ' (' + alg + ')', 'ok');
-      showMessage('Configuration saved', 'ok');
+      setConfigMessage('Saved ' + Object.keys(changes).join(', ') + ' (' + alg + ') — run-time only, lost on restart', 'ok');
+      showMessage('Configuration saved (run-time only)', 'ok');
+      logEvent('config', 'saved ' + Object.keys(changes).map((k) => k + ' = ' + valueText(changes[k])).join(', ') + ' (' + alg + ', from this page)');
     } else {
       const field = (r.body && r.body.field) || '';
+      const leaf = field.split('.').pop().split('[')[0];
+      let shown = false;
       for (const row of changedRows) {
-        if (field && (field === row.param.name || field.split('.').pop().split('[')[0] === row.param.name)) {
-          row.row.classList.add('rejected');
+        if (field && (field === row.param.name || leaf === row.param.name)) {
+          const probs = elementProblems(row);
+          const detail = probs.length ? ' — ' + probs.map((x) => x.text).join('; ') : '';
+          showRowError(row, errorText(r) + detail, probs.map((x) => x.i));
+          shown = true;
         }
       }
-      setConfigMessage('Not saved: ' + errorText(r), 'error');
+      if (!shown && changedRows.length === 1) { showRowError(changedRows[0], errorText(r), []); shown = true; }
+      setConfigMessage('Not saved: ' + errorText(r) + (shown ? ' (see the highlighted row)' : ''), 'error');
+      logEvent('config', 'save refused: ' + errorText(r));
       $('save-config').disabled = false;
     }
   }
@@ -925,6 +1444,16 @@
   }
   function metric(m, ch, key, digits) {
     return m && m[ch] && typeof m[ch][key] === 'number' ? m[ch][key].toFixed(digits) : '—';
+  }
+
+  // A session's start on the charts' axis (time since server start), when it is this server run's.
+  function sinceStart(start) {
+    const d = new Date(start).getTime();
+    if (!state.last || !state.lastFrameWall || isNaN(d)) return '';
+    const t = num(state.last.t);
+    if (t === null) return '';
+    const ts = t - (state.lastFrameWall - d) / 1000;
+    return ts >= -1 ? ' <span class="since" title="on the charts\u2019 axis: time since server start">t ' + fixed(Math.max(0, ts), 0) + ' s</span>' : '';
   }
 
   let sessionsBusy = false;
@@ -954,7 +1483,7 @@
       const m = s.metrics || {};
       const href = '/api/sessions/' + encodeURIComponent(id) + '/samples.csv';
       h += '<tr data-session="' + escapeHtml(id) + '"><td class="sid">' + escapeHtml(id) + '</td><td>' +
-        escapeHtml(fmtStart(s.start)) + '</td><td>' + fmtDuration(s.duration_s) +
+        escapeHtml(fmtStart(s.start)) + sinceStart(s.start) + '</td><td>' + fmtDuration(s.duration_s) +
         (s.recording || s.open ? ' <span class="recording">● recording</span>' : '') +
         (s.truncated ? ' <span class="truncated" title="the CSV reached its size limit">CSV truncated</span>' : '') + '</td><td>' +
         escapeHtml((s.algorithms || []).join(', ')) + '</td><td>' + (typeof s.samples === 'number' ? s.samples : '—') +
@@ -968,6 +1497,26 @@
 
   // ---------------------------------------------------------------- start
 
+  // ---------------------------------------------------------------- keyboard
+  // P pause/resume, 1–5 window, Esc back to live. Space is never an action: it does not press a
+  // focused button (Engage/Park) and does not scroll the page.
+  function typing(t) {
+    return t && (t.tagName === 'INPUT' || t.tagName === 'TEXTAREA' || t.tagName === 'SELECT' || t.isContentEditable);
+  }
+  function onKey(e) {
+    if (e.key === ' ' || e.code === 'Space') {
+      if (!typing(e.target)) e.preventDefault();
+      return;
+    }
+    if (typing(e.target) || e.ctrlKey || e.metaKey || e.altKey) return;
+    if (e.key === 'p' || e.key === 'P') { setPaused(!state.paused); e.preventDefault(); }
+    else if (e.key === 'Escape') { if (state.paused) setPaused(false); }
+    else if (/^[1-5]$/.test(e.key)) { setWindow(WINDOWS_S[Number(e.key) - 1]); e.preventDefault(); }
+  }
+  function onKeyUp(e) {
+    if ((e.key === ' ' || e.code === 'Space') && !typing(e.target)) e.preventDefault();
+  }
+
   async function loadStatus() {
     const r = await api('GET', '/api/status');
     if (r.ok && r.body && !state.last) onFrame(r.body);
@@ -979,9 +1528,16 @@
     sizeCanvas();
     drawPlatform();
     $('algorithm').addEventListener('change', onAlgorithmChange);
+    $('pause').addEventListener('click', () => setPaused(!state.paused));
+    $('window').addEventListener('change', () => setWindow(Number($('window').value)));
+    document.addEventListener('keydown', onKey, true);
+    document.addEventListener('keyup', onKeyUp, true);
+    renderChartTools();
+    renderEvents();
     $('engage').addEventListener('click', () => request('/api/engage', 'Engage'));
     $('park').addEventListener('click', () => request('/api/park', 'Park'));
     $('save-config').addEventListener('click', saveConfig);
+    $('export-config').addEventListener('click', exportConfig);
     $('reset-config').addEventListener('click', () => { renderConfig(); setConfigMessage('', ''); });
     connect();
     loadConfig().then(() => loadAlgorithms()).then(loadStatus);

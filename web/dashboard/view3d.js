@@ -1,0 +1,173 @@
+// The platform in 3-D (three.js, an ES module served from the binary with ./three.core.js): base,
+// the six legs of platform.kinematics coloured by their stroke usage, the moving platform with a
+// schematic cockpit, and the workspace envelope (the per-DOF translation box of platform.limits
+// around the neutral pose). Drawn only when a new frame has arrived, so at most at the stream's
+// 25 frames/s. Frames: algorithms.md §1 (x forward, y right, z down); three.js is y up.
+import * as THREE from '/three.module.js';
+
+const state = window.otolith;
+const host = document.getElementById('view3d');
+const info = document.getElementById('view3d-info');
+
+// World (x fwd, y right, z down) → three.js (X right, Y up, Z backward): a proper rotation.
+const toThree = (v) => new THREE.Vector3(v[1], -v[2], -v[0]);
+
+// R = Rz(yaw)·Ry(pitch)·Rx(roll), body to inertial (algorithms.md §1).
+function rotate(p, roll, pitch, yaw) {
+  const cr = Math.cos(roll), sr = Math.sin(roll), cp = Math.cos(pitch), sp = Math.sin(pitch);
+  const cy = Math.cos(yaw), sy = Math.sin(yaw);
+  const [x, y, z] = p;
+  return [
+    cy * cp * x + (cy * sp * sr - sy * cr) * y + (cy * sp * cr + sy * sr) * z,
+    sy * cp * x + (sy * sp * sr + cy * cr) * y + (sy * sp * cr - cy * sr) * z,
+    -sp * x + cp * sr * y + cp * cr * z,
+  ];
+}
+
+function webglAvailable() {
+  try {
+    const c = document.createElement('canvas');
+    return !!(c.getContext('webgl2') || c.getContext('webgl'));
+  } catch (e) { return false; }
+}
+
+function usageColor(u) {
+  const c = new THREE.Color();
+  const k = Math.max(0, Math.min(1, u));
+  // green (0) → amber (0.7) → red (1)
+  if (k < 0.7) c.setRGB(0.12 + 0.66 * (k / 0.7), 0.62 - 0.16 * (k / 0.7), 0.33 - 0.33 * (k / 0.7));
+  else c.setRGB(0.78 + 0.06 * ((k - 0.7) / 0.3), 0.46 - 0.19 * ((k - 0.7) / 0.3), 0.0 + 0.27 * ((k - 0.7) / 0.3));
+  return c;
+}
+
+const view = { ready: false, legLengths: null, frames: 0, error: null };
+state.view3d = view;
+
+function start() {
+  const kin = state.config && state.config.kinematics;
+  if (!kin) { setTimeout(start, 300); return; }
+  if (!webglAvailable()) {
+    view.error = 'WebGL is not available in this browser: the 3-D view is off (the 2-D views below remain)';
+    info.textContent = view.error;
+    host.hidden = true;
+    return;
+  }
+  const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+  renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
+  const scene = new THREE.Scene();
+  scene.background = new THREE.Color(getComputedStyle(document.body).getPropertyValue('--panel').trim() || '#ffffff');
+  const camera = new THREE.PerspectiveCamera(35, 2, 0.1, 50);
+  host.appendChild(renderer.domElement);
+  scene.add(new THREE.AmbientLight(0xffffff, 1.6));
+  const sun = new THREE.DirectionalLight(0xffffff, 1.6);
+  sun.position.set(2, 5, 3);
+  scene.add(sun);
+
+  const b2p = kin.base_to_platform_m;
+  // Base plate and floor grid.
+  const baseShape = new THREE.BufferGeometry().setFromPoints(kin.base_joints_m.concat([kin.base_joints_m[0]]).map(toThree));
+  scene.add(new THREE.Line(baseShape, new THREE.LineBasicMaterial({ color: 0x52606d })));
+  const grid = new THREE.GridHelper(3, 12, 0xc9d2dc, 0xe4e7eb);
+  grid.position.y = -0.001;
+  scene.add(grid);
+
+  // Workspace envelope: the translation box of platform.limits around the neutral platform origin.
+  const lim = state.config.limits;
+  const lo = [lim.x.min, lim.y.min, lim.z.min], hi = [lim.x.max, lim.y.max, lim.z.max];
+  const corners = [];
+  for (const ix of [0, 1]) for (const iy of [0, 1]) for (const iz of [0, 1]) {
+    corners.push([b2p[0] + (ix ? hi[0] : lo[0]), b2p[1] + (iy ? hi[1] : lo[1]), b2p[2] + (iz ? hi[2] : lo[2])]);
+  }
+  const edges = [[0, 1], [2, 3], [4, 5], [6, 7], [0, 2], [1, 3], [4, 6], [5, 7], [0, 4], [1, 5], [2, 6], [3, 7]];
+  const envGeom = new THREE.BufferGeometry().setFromPoints(edges.flatMap(([a, b]) => [toThree(corners[a]), toThree(corners[b])]));
+  const envelope = new THREE.LineSegments(envGeom, new THREE.LineDashedMaterial({ color: 0x2563eb, dashSize: 0.04, gapSize: 0.03 }));
+  envelope.computeLineDistances();
+  scene.add(envelope);
+  const refPoint = new THREE.Mesh(new THREE.SphereGeometry(0.025, 12, 8), new THREE.MeshBasicMaterial({ color: 0x2563eb }));
+  scene.add(refPoint);
+
+  // Legs: one cylinder each, placed per frame.
+  const legs = [];
+  for (let i = 0; i < 6; i++) {
+    const m = new THREE.Mesh(new THREE.CylinderGeometry(0.035, 0.035, 1, 10), new THREE.MeshLambertMaterial({ color: 0x1f9d55 }));
+    scene.add(m);
+    legs.push(m);
+  }
+  // The moving platform: its joint hexagon and a schematic cockpit (seat, back, wheel) on it.
+  const top = new THREE.Group();
+  scene.add(top);
+  const deckShape = new THREE.Shape(kin.platform_joints_m.map((p) => new THREE.Vector2(p[1], p[0])));
+  const deck = new THREE.Mesh(new THREE.ShapeGeometry(deckShape), new THREE.MeshLambertMaterial({ color: 0x9fb3c8, side: THREE.DoubleSide }));
+  // ShapeGeometry lies in its XY plane: (y right, x forward) → three (X right, -Z forward): rotate about X.
+  deck.rotation.x = -Math.PI / 2;
+  top.add(deck);
+  const cockpitMat = new THREE.MeshLambertMaterial({ color: 0x334e68 });
+  const seat = new THREE.Mesh(new THREE.BoxGeometry(0.5, 0.12, 0.55), cockpitMat);
+  seat.position.set(0, 0.12, 0.1);
+  const back = new THREE.Mesh(new THREE.BoxGeometry(0.5, 0.65, 0.1), cockpitMat);
+  back.position.set(0, 0.45, 0.38);
+  const dash = new THREE.Mesh(new THREE.BoxGeometry(0.9, 0.3, 0.12), new THREE.MeshLambertMaterial({ color: 0x52606d }));
+  dash.position.set(0, 0.45, -0.55);
+  const nose = new THREE.Mesh(new THREE.ConeGeometry(0.06, 0.16, 12), new THREE.MeshBasicMaterial({ color: 0xd64545 }));
+  nose.rotation.x = -Math.PI / 2;
+  nose.position.set(0, 0.05, -0.8);
+  top.add(seat, back, dash, nose);
+
+  function size() {
+    const w = Math.max(240, host.clientWidth || 400);
+    const h = Math.round(Math.min(320, Math.max(200, w * 0.55)));
+    renderer.setSize(w, h, true);
+    camera.aspect = w / h;
+    camera.updateProjectionMatrix();
+  }
+  const centre = toThree([b2p[0], b2p[1], b2p[2] * 0.55]);
+  camera.position.set(centre.x + 3.2, centre.y + 1.6, centre.z + 3.4);
+  camera.lookAt(centre);
+  size();
+  window.addEventListener('resize', size);
+
+  const up = new THREE.Vector3(0, 1, 0);
+  let drawnFrame = -1;
+  function draw() {
+    requestAnimationFrame(draw);
+    if (state.frames === drawnFrame || !state.last || view.off) return;
+    drawnFrame = state.frames;
+    const f = state.last;
+    const pose = (f.command && f.command.pose) || [0, 0, 0, 0, 0, 0];
+    const [x, y, z, roll, pitch, yaw] = pose.map((v) => (typeof v === 'number' && isFinite(v) ? v : 0));
+    const origin = [b2p[0] + x, b2p[1] + y, b2p[2] + z];
+    const usage = (f.legs && f.legs.usage && f.legs.usage.length) || [];
+    const lengths = [];
+    for (let i = 0; i < 6; i++) {
+      const r = rotate(kin.platform_joints_m[i], roll, pitch, yaw);
+      const pj = [origin[0] + r[0], origin[1] + r[1], origin[2] + r[2]];
+      const bj = kin.base_joints_m[i];
+      lengths.push(Math.hypot(pj[0] - bj[0], pj[1] - bj[1], pj[2] - bj[2]));
+      const a = toThree(bj), b = toThree(pj);
+      const d = new THREE.Vector3().subVectors(b, a);
+      const leg = legs[i];
+      leg.position.copy(a).addScaledVector(d, 0.5);
+      leg.scale.set(1, d.length(), 1);
+      leg.quaternion.setFromUnitVectors(up, d.clone().normalize());
+      leg.material.color.copy(usageColor(typeof usage[i] === 'number' ? usage[i] : 0));
+    }
+    view.legLengths = lengths;
+    view.frameLegs = f.legs && f.legs.length ? f.legs.length.slice() : null;   // the server's, same frame
+    view.pose = pose.slice();
+    // The platform frame in three.js: the same rotation, conjugated by the axis map.
+    top.position.copy(toThree(origin));
+    const m = new THREE.Matrix4();
+    const e = (p) => toThree(rotate(p, roll, pitch, yaw));
+    const ex = e([0, 1, 0]), ey = e([0, 0, -1]), ez = e([-1, 0, 0]);   // three's X, Y, Z axes of the platform
+    m.makeBasis(ex, ey, ez);
+    top.quaternion.setFromRotationMatrix(m);
+    refPoint.position.copy(toThree(origin));
+    renderer.render(scene, camera);
+    view.frames++;
+  }
+  view.ready = true;
+  info.textContent = 'legs coloured by stroke used (green → red) · dashed: translation envelope of platform.limits';
+  draw();
+}
+
+start();
