@@ -173,6 +173,32 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 1500
     assert.ok(tint.rgb[0] > tint.rgb[1] + 15 && tint.rgb[0] > tint.rgb[2] + 15, `${tint.chart}: reddish band ${tint.rgb}`);
     await shot(page, 'dashboard-false-cues.png');
     await page.click('#pause');
+  });
+
+  test('a recorded session opens in the page, per algorithm segment, consistent with the server\'s metrics', async () => {
+    // The session engaged under classical and switched to optimal in the event-log test above.
+    await page.click('#park');
+    await poll('PARKED', 40000, async () => (await server.getJson('/api/status')).mode === 'PARKED');
+    const session = await poll('the session with the switch', 15000, async () =>
+      (await server.getJson('/api/sessions')).find((x) => !x.recording && x.algorithms.length === 2 && x.algorithms[1] === 'optimal'));
+    const button = await page.waitForSelector(`#sessions button.open-session[data-session="${session.id}"]`, { timeout: 15000 });
+    await button.click();
+    await page.waitForSelector('#session-segments tbody tr[data-segment="1"]', { timeout: 15000 });
+    const segs = await page.evaluate(() => window.otolith.session.segments.map((g) => ({ algorithm: g.algorithm, n: g.active,
+      score: g.felt_score, rmse: g.rmse })));
+    assert.deepEqual(segs.map((g) => g.algorithm), session.algorithms, 'one segment per algorithm, in order');
+    // The segments together are the session: their pooled metrics must be the server's (C++, from
+    // its own in-memory rows; the page reads the CSV's 6-digit values).
+    const N = segs.reduce((a, g) => a + g.n, 0);
+    const pooled = Math.sqrt(segs.reduce((a, g) => a + g.n * g.score * g.score, 0) / N);
+    const m = session.metrics;
+    assert.ok(Math.abs(pooled - m.felt_score) <= 2e-3 * m.felt_score + 1e-6, `felt score ${pooled} vs the server's ${m.felt_score}`);
+    for (const [ch, i] of [['f_x', 0], ['f_y', 1], ['w_z', 5]]) {
+      const r = Math.sqrt(segs.reduce((a, g) => a + g.n * g.rmse[i] * g.rmse[i], 0) / N);
+      assert.ok(Math.abs(r - m[ch].rmse) <= 2e-3 * m[ch].rmse + 1e-6, `${ch} RMSE ${r} vs ${m[ch].rmse}`);
+    }
+    assert.equal(await page.$$eval('#session-charts .uplot', (e) => e.length), 6);
+    await shot(page, 'dashboard-session.png');
     const unexpected = errors.filter((e) => !/status of 429/.test(e.text));
     assert.deepEqual(unexpected, []);
   });

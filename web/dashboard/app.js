@@ -996,11 +996,11 @@
     const deg = (v) => fixed(v * RAD2DEG, 1) + '°';
     const third = w / 3;
     // Side: x right, z down; nose-up pitch turns the nose up (counter-clockwise on screen).
-    drawView(0, third, h, 'side (x–z)', lx, lz, p(0), p(2), -p(4), SIDE, 'pitch ' + deg(p(4)), false);
+    drawView(0, third, h, 'side', lx, lz, p(0), p(2), -p(4), SIDE, 'pitch ' + deg(p(4)), false);
     // Rear: y right, z down; positive roll lowers the right side (clockwise).
-    drawView(third, third, h, 'rear (y–z)', ly, lz, p(1), p(2), p(3), REAR, 'roll ' + deg(p(3)), false);
+    drawView(third, third, h, 'rear', ly, lz, p(1), p(2), p(3), REAR, 'roll ' + deg(p(3)), false);
     // Top: y right, x up; positive yaw turns the nose right (clockwise).
-    drawView(2 * third, third, h, 'top (x–y)', ly, lx, p(1), p(0), p(5), TOP, 'yaw ' + deg(p(5)), true);
+    drawView(2 * third, third, h, 'top', ly, lx, p(1), p(0), p(5), TOP, 'yaw ' + deg(p(5)), true);
     ctx.strokeStyle = '#e4e7eb';
     ctx.lineWidth = 1;
     ctx.beginPath();
@@ -1474,7 +1474,7 @@
     state.sessionsKnown = key;
     const tbody = $('sessions').tBodies[0];
     if (!list.length) {
-      tbody.innerHTML = '<tr class="empty"><td colspan="11">no sessions yet</td></tr>';
+      tbody.innerHTML = '<tr class="empty"><td colspan="12">no sessions yet</td></tr>';
       return;
     }
     let h = '';
@@ -1490,12 +1490,129 @@
         '</td><td class="felt-score">' + (typeof m.felt_score === 'number' ? m.felt_score.toFixed(3) : '—') +
         '</td><td>' + metric(m, 'f_x', 'rmse', 3) + '</td><td>' + metric(m, 'f_y', 'rmse', 3) + '</td><td>' +
         metric(m, 'f_x', 'correlation', 2) + '</td><td>' + metric(m, 'f_y', 'correlation', 2) +
-        '</td><td><a href="' + href + '" download>CSV</a></td></tr>';
+        '</td><td><a href="' + href + '" download>CSV</a></td><td>' +
+        (s.recording || s.open ? '' : '<button type="button" class="open-session" data-session="' + escapeHtml(id) + '">Open</button>') + '</td></tr>';
     }
     tbody.innerHTML = h;
   }
 
   // ---------------------------------------------------------------- start
+
+  // ---------------------------------------------------------------- a recorded session
+  // Its CSV (the recorder's columns), split into segments where the algorithm changes; per
+  // segment the metrics as the server computes them for the whole session (the platform felt of
+  // each ACTIVE row against the vehicle felt of the next row), charts of the six felt channels
+  // with the segment boundaries marked.
+  const sessionCharts = [];
+  function parseCsv(text) {
+    const lines = text.split('\n').filter((l) => l.length);
+    const head = lines.shift().split(',');
+    const col = {};
+    head.forEach((h, i) => { col[h] = i; });
+    const rows = lines.map((l) => l.split(','));
+    return { col: col, rows: rows };
+  }
+  function sessionSegments(csv) {
+    const c = csv.col, rows = csv.rows;
+    const names = ['fv_x', 'fv_y', 'fv_z', 'wv_x', 'wv_y', 'wv_z', 'fp_x', 'fp_y', 'fp_z', 'wp_x', 'wp_y', 'wp_z'];
+    const felt = names.map((n) => rows.map((r) => Number(r[c[n]])));
+    const t = rows.map((r) => Number(r[c.t]));
+    const alg = rows.map((r) => r[c.algorithm]);
+    const active = rows.map((r) => r[c.mode] === 'ACTIVE');
+    const segs = [];
+    for (let k = 0; k < rows.length; k++) {
+      if (!segs.length || segs[segs.length - 1].algorithm !== alg[k]) segs.push({ algorithm: alg[k], from: k, to: k });
+      else segs[segs.length - 1].to = k;
+    }
+    const th = F_THRESHOLD.concat(W_THRESHOLD.map((d) => d / RAD2DEG));
+    for (const s of segs) {
+      const sq = [0, 0, 0, 0, 0, 0];
+      let n = 0, score = 0, cues = 0;
+      for (let k = s.from; k <= s.to; k++) {
+        let cue = false;
+        for (let ch = 0; ch < 6; ch++) if (falseCue(felt[ch][k], felt[ch + 6][k], th[ch])) cue = true;
+        if (cue) cues++;
+        if (!active[k] || k + 1 >= rows.length) continue;
+        n++;
+        for (let ch = 0; ch < 6; ch++) {
+          const e = felt[ch + 6][k] - felt[ch][k + 1];
+          sq[ch] += e * e;
+          score += (e / th[ch]) * (e / th[ch]);
+        }
+      }
+      s.active = n;
+      s.rmse = sq.map((v) => (n ? Math.sqrt(v / n) : null));
+      s.felt_score = n ? Math.sqrt(score / (6 * n)) : null;
+      s.false_cue_rows = cues;
+      s.t0 = t[s.from];
+      s.t1 = t[s.to];
+    }
+    return { t: t, felt: felt, segments: segs };
+  }
+  async function openSession(id) {
+    const view = $('session-view');
+    view.hidden = false;
+    $('session-title').textContent = id;
+    $('session-note').textContent = 'loading…';
+    let text;
+    try {
+      const r = await fetch('/api/sessions/' + encodeURIComponent(id) + '/samples.csv', { cache: 'no-store' });
+      if (!r.ok) throw new Error('HTTP ' + r.status);
+      text = await r.text();
+    } catch (e) {
+      $('session-note').textContent = 'could not load: ' + e.message;
+      return;
+    }
+    const s = sessionSegments(parseCsv(text));
+    state.session = { id: id, segments: s.segments };
+    $('session-note').textContent = s.t.length + ' rows · ' + s.segments.length + ' segment(s) · drag to zoom, double-click to reset';
+    const f = (v, d) => (v === null ? '—' : fixed(v, d));
+    $('session-segments').tBodies[0].innerHTML = s.segments.map((g, i) =>
+      '<tr data-segment="' + i + '"><td>' + (i + 1) + '</td><td>' + escapeHtml(g.algorithm) + '</td><td>' + fixed(g.t0, 1) + '–' + fixed(g.t1, 1) +
+      ' s</td><td>' + g.active + '</td><td class="felt-score">' + f(g.felt_score, 3) + '</td><td>' +
+      g.rmse.slice(0, 3).map((v) => f(v, 3)).join(' / ') + '</td><td>' +
+      g.rmse.slice(3).map((v) => f(v === null ? null : v * RAD2DEG, 2)).join(' / ') + '</td><td>' + g.false_cue_rows + '</td></tr>').join('');
+    for (const c of sessionCharts) c.destroy();
+    sessionCharts.length = 0;
+    const host = $('session-charts');
+    host.innerHTML = '';
+    const bounds = s.segments.slice(1).map((g) => g.t0);
+    const labels = ['f_x [m/s²]', 'f_y [m/s²]', 'f_z [m/s²]', 'ω_x [deg/s]', 'ω_y [deg/s]', 'ω_z [deg/s]'];
+    for (let ch = 0; ch < 6; ch++) {
+      const k = ch < 3 ? 1 : RAD2DEG;
+      const el = document.createElement('div');
+      el.className = 'chart';
+      host.appendChild(el);
+      const u = new uPlot({
+        title: labels[ch], width: chartWidth(el), height: CHART_HEIGHT,
+        cursor: { sync: { key: 'session' } },
+        scales: { x: { time: false } },
+        axes: [{ label: 'time since server start [s]', labelSize: 12, size: 34, stroke: AXIS_COLOR, grid: { stroke: GRID_COLOR } },
+          { size: 50, splits: niceSplits, values: tickText, stroke: AXIS_COLOR, grid: { stroke: GRID_COLOR } }],
+        series: [{ label: 't [s]', value: (uu, v) => fmt(v, 2) },
+          { label: 'car', stroke: CAR_COLOR, width: 1.5, value: (uu, v) => fmt(v, 2) },
+          { label: 'platform', stroke: PLATFORM_COLOR, width: 1.5, value: (uu, v) => fmt(v, 2) }],
+        hooks: { draw: [(uu) => {
+          const cx = uu.ctx;
+          cx.save();
+          cx.strokeStyle = '#7c3aed';
+          cx.setLineDash([4, 3]);
+          cx.fillStyle = '#7c3aed';
+          cx.font = '11px system-ui, sans-serif';
+          s.segments.forEach((g, i) => {
+            if (g.t0 < uu.scales.x.min || g.t0 > uu.scales.x.max) return;
+            const x = Math.round(uu.valToPos(g.t0, 'x', true)) + 0.5;
+            if (i > 0) { cx.beginPath(); cx.moveTo(x, uu.bbox.top); cx.lineTo(x, uu.bbox.top + uu.bbox.height); cx.stroke(); }
+            cx.fillText(g.algorithm, x + 3, uu.bbox.top + 12);
+          });
+          cx.restore();
+        }] },
+      }, [s.t, s.felt[ch].map((v) => v * k), s.felt[ch + 6].map((v) => v * k)], el);
+      sessionCharts.push(u);
+    }
+    state.session.bounds = bounds;
+    view.scrollIntoView({ block: 'start' });
+  }
 
   // ---------------------------------------------------------------- keyboard
   // P pause/resume, 1–5 window, Esc back to live. Space is never an action: it does not press a
@@ -1538,6 +1655,11 @@
     $('park').addEventListener('click', () => request('/api/park', 'Park'));
     $('save-config').addEventListener('click', saveConfig);
     $('export-config').addEventListener('click', exportConfig);
+    $('sessions').addEventListener('click', (e) => {
+      const b = e.target.closest('button.open-session');
+      if (b) openSession(b.dataset.session);
+    });
+    $('session-close').addEventListener('click', () => { $('session-view').hidden = true; });
     $('reset-config').addEventListener('click', () => { renderConfig(); setConfigMessage('', ''); });
     connect();
     loadConfig().then(() => loadAlgorithms()).then(loadStatus);

@@ -120,8 +120,12 @@ function start() {
     camera.aspect = w / h;
     camera.updateProjectionMatrix();
   }
-  const centre = toThree([b2p[0], b2p[1], b2p[2] * 0.55]);
-  camera.position.set(centre.x + 3.2, centre.y + 1.6, centre.z + 3.4);
+  // The whole rig in view: base to cockpit top is about |base_to_platform| + 0.8 m.
+  const height = Math.abs(b2p[2]) + 0.8;
+  const centre = toThree([b2p[0], b2p[1], -height / 2]);
+  const dist = (height / 2) / Math.tan((camera.fov / 2) * Math.PI / 180) * 1.25;
+  const dir = new THREE.Vector3(0.55, 0.32, 0.77).normalize();
+  camera.position.copy(centre).addScaledVector(dir, dist);
   camera.lookAt(centre);
   size();
   window.addEventListener('resize', size);
