@@ -103,6 +103,24 @@ describe('dashboard: 3-D platform and limit usage', { skip, timeout: 120000 }, (
     }
   });
 
+  test('dark mode follows prefers-color-scheme', async () => {
+    const dark = await browser.newPage({ viewport: { width: 1366, height: 768 }, colorScheme: 'dark' });
+    try {
+      await dark.goto(server.base + '/', { waitUntil: 'load' });
+      await dark.waitForFunction(() => window.otolithFrames > 10, null, { timeout: 15000 });
+      const c = await dark.evaluate(() => ({ bg: getComputedStyle(document.body).backgroundColor,
+        panel: getComputedStyle(document.querySelector('.panel')).backgroundColor,
+        car: window.otolith.charts[0].u.series[1].stroke() }));
+      const lum = (rgb) => { const [r, g, b] = rgb.match(/\d+/g).map(Number); return 0.2126 * r + 0.7152 * g + 0.0722 * b; };
+      assert.ok(lum(c.bg) < 40 && lum(c.panel) < 60, `dark backgrounds ${c.bg}, ${c.panel}`);
+      assert.equal(c.car, '#e4e7eb', 'the car\'s line is light on dark');
+      await dark.waitForTimeout(1000);
+      await shot(dark, 'dashboard-dark.png');
+    } finally {
+      await dark.close();
+    }
+  });
+
   test('measurement: page weight and CPU at 25 frames/s', async () => {
     const cdp = page.cdp;
     await cdp.send('Performance.enable');

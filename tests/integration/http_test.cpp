@@ -40,6 +40,17 @@ TEST(Http, EveryEndpointAndEveryBadRequestGivesAClearAnswerAndChangesNothing) {
   EXPECT_EQ(get(port, "/").status, 200u);
   EXPECT_EQ(get(port, "/app.js").status, 200u);
   EXPECT_EQ(get(port, "/uPlot.iife.min.js").status, 200u);
+  // The 3-D view and three.js's two ES modules (three.module.js imports ./three.core.js).
+  EXPECT_EQ(get(port, "/view3d.js").status, 200u);
+  EXPECT_EQ(get(port, "/three.module.js").status, 200u);
+  EXPECT_EQ(get(port, "/three.core.js").status, 200u);
+  {  // the hexapod of platform.kinematics, as config/otolith.yaml's defaults give it
+    const json k = get(port, "/api/config").js()["kinematics"];
+    ASSERT_EQ(k["base_joints_m"].size(), 6u);
+    ASSERT_EQ(k["platform_joints_m"].size(), 6u);
+    EXPECT_DOUBLE_EQ(k["base_to_platform_m"][2].get<double>(), -2.5);
+    EXPECT_DOUBLE_EQ(k["actuator"]["min_length_m"].get<double>(), 1.880);
+  }
 
   // Switch: known and unknown; bad JSON.
   EXPECT_EQ(post(port, "/api/algorithm", R"({"name": "optimal"})").status, 200u);
