@@ -103,10 +103,27 @@ describe('dashboard: 3-D platform and limit usage', { skip, timeout: 120000 }, (
     }
   });
 
-  test('dark mode follows prefers-color-scheme', async () => {
-    const dark = await browser.newPage({ viewport: { width: 1366, height: 768 }, colorScheme: 'dark' });
+  test('a wall display (2560 px): six command charts in a row, taller charts, no sideways scroll', async () => {
+    const { page: wall } = await openPage(browser, server.base, { width: 2560, height: 1440 });
     try {
-      await dark.goto(server.base + '/', { waitUntil: 'load' });
+      await wall.waitForFunction(() => window.otolithFrames > 10, null, { timeout: 15000 });
+      const m = await wall.evaluate(() => {
+        const tops = [...document.querySelectorAll('#charts-command .chart')].map((e) => Math.round(e.getBoundingClientRect().top));
+        return { tops, doc: document.documentElement.scrollWidth, h: window.otolith.charts[0].u.height };
+      });
+      assert.equal(new Set(m.tops).size, 1, `command charts in one row: ${m.tops}`);
+      assert.ok(m.doc <= 2560, `no sideways scroll (${m.doc})`);
+      assert.ok(m.h > 170, `taller charts (${m.h})`);
+      await wall.waitForTimeout(800);
+      await shot(wall, 'dashboard-wall.png');
+    } finally {
+      await wall.close();
+    }
+  });
+
+  test('dark mode follows prefers-color-scheme', async () => {
+    const { page: dark } = await openPage(browser, server.base, { width: 1366, height: 768 }, { colorScheme: 'dark' });
+    try {
       await dark.waitForFunction(() => window.otolithFrames > 10, null, { timeout: 15000 });
       const c = await dark.evaluate(() => ({ bg: getComputedStyle(document.body).backgroundColor,
         panel: getComputedStyle(document.querySelector('.panel')).backgroundColor,

@@ -41,10 +41,14 @@ describe('dashboard: honest state, configuration table, axes', { skip, timeout: 
     await page.waitForTimeout(300);
     const axes = await page.evaluate(() => window.otolith.charts.map((c) => ({
       title: c.title, kind: c.kind, y: c.u.axes[1]._values, xLabel: c.u.axes[0].label,
+      xs: c.u.axes[0]._splits, xv: c.u.axes[0]._values, ys: c.u.axes[1]._splits,
       yMin: c.u.scales.y.min, yMax: c.u.scales.y.max })));
     for (const a of axes) {
       assert.ok(a.y && a.y.length >= 3, `${a.title}: ${JSON.stringify(a.y)} on [${a.yMin}, ${a.yMax}]`);
       assert.match(a.xLabel, /time since server start \[s\]/);
+      // Each label is its tick's value (2.5 s steps must not be printed as "43, 45, 48").
+      a.xs.forEach((v, i) => assert.ok(Math.abs(Number(a.xv[i]) - v) < 1e-9, `${a.title}: x tick ${v} labelled ${a.xv[i]}`));
+      a.ys.forEach((v, i) => assert.ok(Math.abs(Number(a.y[i]) - v) < 1e-9, `${a.title}: y tick ${v} labelled ${a.y[i]}`));
     }
     const fy = axes.find((a) => a.kind === 'force' && a.title === 'fy');
     // The labels are numbers spread over the range, not just "0".

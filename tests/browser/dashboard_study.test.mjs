@@ -106,9 +106,11 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 1500
     await poll('optimal', 10000, async () => (await server.getJson('/api/algorithms')).active === 'optimal');
     await page.waitForTimeout(800);
     const log = await page.textContent('#events');
-    assert.match(log, /ACTIVE → PARKING \(park requested from this page\)/);
+    // (the demo loops its drive: a park may meet it ENGAGING again after a loop's input gap)
+    assert.match(log, /(ACTIVE|ENGAGING) → PARKING \(park requested from this page\)/);
     assert.match(log, /PARKING → PARKED \(neutral reached\)/);
     assert.match(log, /PARKED → ENGAGING \(engage requested from this page\)/);
+    assert.match(log, /ENGAGING → ACTIVE \(engage fade complete\)/);
     assert.match(log, /algorithm \w+ → optimal/);
     // Markers: a dashed vertical line at each event's time, in the event's colour, on the charts.
     const marked = await page.evaluate(() => {
@@ -192,10 +194,10 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 1500
     const N = segs.reduce((a, g) => a + g.n, 0);
     const pooled = Math.sqrt(segs.reduce((a, g) => a + g.n * g.score * g.score, 0) / N);
     const m = session.metrics;
-    assert.ok(Math.abs(pooled - m.felt_score) <= 2e-3 * m.felt_score + 1e-6, `felt score ${pooled} vs the server's ${m.felt_score}`);
+    assert.ok(Math.abs(pooled - m.felt_score) <= 5e-4 * m.felt_score + 1e-6, `felt score ${pooled} vs the server's ${m.felt_score}`);
     for (const [ch, i] of [['f_x', 0], ['f_y', 1], ['w_z', 5]]) {
       const r = Math.sqrt(segs.reduce((a, g) => a + g.n * g.rmse[i] * g.rmse[i], 0) / N);
-      assert.ok(Math.abs(r - m[ch].rmse) <= 2e-3 * m[ch].rmse + 1e-6, `${ch} RMSE ${r} vs ${m[ch].rmse}`);
+      assert.ok(Math.abs(r - m[ch].rmse) <= 5e-4 * m[ch].rmse + 1e-6, `${ch} RMSE ${r} vs ${m[ch].rmse}`);
     }
     assert.equal(await page.$$eval('#session-charts .uplot', (e) => e.length), 6);
     await shot(page, 'dashboard-session.png');

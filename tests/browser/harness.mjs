@@ -141,8 +141,8 @@ export async function launch() {
 
 // A page that records console errors. OTOLITH_WEB_OVERRIDE=DIR serves the dashboard's own files
 // from DIR instead of the binary (a development aid: edit, rerun, no rebuild; never set in ctest).
-export async function openPage(browser, base, viewport = { width: 1366, height: 768 }) {
-  const page = await browser.newPage({ viewport });
+export async function openPage(browser, base, viewport = { width: 1366, height: 768 }, options = {}) {
+  const page = await browser.newPage({ viewport, ...options });
   page.setDefaultTimeout(15000);
   const errors = [];
   page.on('console', (m) => { if (m.type() === 'error') errors.push({ text: m.text(), url: (m.location() || {}).url || '' }); });

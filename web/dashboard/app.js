@@ -241,9 +241,11 @@
     for (let v = Math.ceil(min / step - 1e-9) * step; v <= max + 1e-9 * span; v += step) out.push(Math.abs(v) < step * 1e-9 ? 0 : v);
     return out;
   }
+  // As few decimals as show every tick exactly (42.5 is not "43").
   function tickText(u, vals) {
-    const step = vals.length > 1 ? Math.abs(vals[1] - vals[0]) : 1;
-    const d = step >= 1 ? 0 : Math.min(4, Math.ceil(-Math.log10(step) - 1e-9) + (String(step).indexOf('25') >= 0 ? 1 : 0));
+    let d = 0;
+    const exact = (v) => Math.abs(v * Math.pow(10, d) - Math.round(v * Math.pow(10, d))) < 1e-6 * Math.pow(10, d);
+    while (d < 4 && !vals.every(exact)) d++;
     return vals.map((v) => fixed(v, d));
   }
 
@@ -275,7 +277,7 @@
   }
 
   function chartWidth(el) { return Math.max(160, Math.floor(el.clientWidth) - 2); }
-  const CHART_HEIGHT = 170;
+  const CHART_HEIGHT = window.innerWidth >= 1900 ? 240 : 170;   // a wall display gets taller charts
 
   // Markers for the page's events (vertical lines) and false cues (shaded spans) on every chart.
   function drawOverlays(c) {
@@ -339,7 +341,7 @@
       },
       axes: [
         { size: 34, space: 50, label: 'time since server start [s]', labelSize: 12, labelGap: 0,
-          labelFont: '11px system-ui, sans-serif', values: (u, vals) => vals.map((v) => fixed(v, 0)),
+          labelFont: '11px system-ui, sans-serif', values: tickText,
           stroke: AXIS_COLOR, grid: { stroke: GRID_COLOR }, ticks: { size: 4, stroke: GRID_COLOR } },
         { size: 50, label: unit, labelSize: 14, splits: niceSplits, values: tickText, stroke: AXIS_COLOR,
           grid: { stroke: GRID_COLOR }, ticks: { size: 4, stroke: GRID_COLOR } },
@@ -523,10 +525,10 @@
     if (f.mode !== prev.mode) {
       let why = '';
       if (f.mode === 'FAULT') why = f.fault ? ': ' + f.fault : '';
-      else if (state.requested && performance.now() - state.requested.at < 3000) why = ' (' + state.requested.what + ' requested from this page)';
-      else if ((f.mode === 'PARKING' || f.mode === 'FAULT') && f.input && (f.input.age_s < 0 || f.input.age_s > inputTimeout())) why = ' (vehicle input lost: none for ' + (f.input.age_s < 0 ? 'ever' : f.input.age_s.toFixed(1) + ' s') + ')';
       else if (f.mode === 'ACTIVE' && prev.mode === 'ENGAGING') why = ' (engage fade complete)';
       else if (f.mode === 'PARKED' && prev.mode === 'PARKING') why = ' (neutral reached)';
+      else if (state.requested && performance.now() - state.requested.at < 3000) why = ' (' + state.requested.what + ' requested from this page)';
+      else if ((f.mode === 'PARKING' || f.mode === 'FAULT') && f.input && (f.input.age_s < 0 || f.input.age_s > inputTimeout())) why = ' (vehicle input lost: none for ' + (f.input.age_s < 0 ? 'ever' : f.input.age_s.toFixed(1) + ' s') + ')';
       else if (f.mode === 'ENGAGING') why = ' (engage requested by another client or auto-engage)';
       else if (f.mode === 'PARKING') why = ' (park requested by another client)';
       logEvent(f.mode === 'FAULT' ? 'fault' : 'mode', prev.mode + ' → ' + f.mode + why, f.t);
@@ -1525,6 +1527,16 @@
       else segs[segs.length - 1].to = k;
     }
     const th = F_THRESHOLD.concat(W_THRESHOLD.map((d) => d / RAD2DEG));
+    // As the recorder: only ENGAGING and ACTIVE rows are kept for the metrics, and each ACTIVE one
+    // is paired with the next kept row (across a PARKING stretch too, as the server does).
+    const next = new Array(rows.length).fill(-1);
+    let prevKept = -1;
+    for (let k = 0; k < rows.length; k++) {
+      const m = rows[k][c.mode];
+      if (m !== 'ENGAGING' && m !== 'ACTIVE') continue;
+      if (prevKept >= 0) next[prevKept] = k;
+      prevKept = k;
+    }
     for (const s of segs) {
       const sq = [0, 0, 0, 0, 0, 0];
       let n = 0, score = 0, cues = 0;
@@ -1532,10 +1544,11 @@
         let cue = false;
         for (let ch = 0; ch < 6; ch++) if (falseCue(felt[ch][k], felt[ch + 6][k], th[ch])) cue = true;
         if (cue) cues++;
-        if (!active[k] || k + 1 >= rows.length) continue;
+        const k1 = next[k];
+        if (!active[k] || k1 < 0) continue;
         n++;
         for (let ch = 0; ch < 6; ch++) {
-          const e = felt[ch + 6][k] - felt[ch][k + 1];
+          const e = felt[ch + 6][k] - felt[ch][k1];
           sq[ch] += e * e;
           score += (e / th[ch]) * (e / th[ch]);
         }
