@@ -189,6 +189,24 @@ describe('dashboard: honest state, configuration table, axes', { skip, timeout: 
     }
   });
 
+  test('no vehicle input: a STALE INPUT banner while the server itself is live', async () => {
+    const slot = await pickSlot([213], [18343]);
+    const quiet = new Server({ ...slot, scenario: null });
+    let p = null;
+    try {
+      await quiet.start();
+      ({ page: p } = await openPage(browser, quiet.base, { width: 1366, height: 768 }));
+      await p.waitForSelector('#banner [data-kind="input"]', { timeout: 15000 });
+      assert.match(await p.textContent('#banner [data-kind="input"]'), /STALE INPUT: no VehicleState has arrived yet/);
+      assert.equal(await p.evaluate(() => document.body.dataset.conn), 'live', 'the link itself is fine');
+      assert.equal(await p.$('#banner [data-kind="disconnected"], #banner [data-kind="stale"]'), null);
+    } finally {
+      if (p) await p.close();
+      await quiet.stop();
+      quiet.cleanup();
+    }
+  });
+
   test('small things: no "-0.0", Engage while ACTIVE is not offered, Space neither scrolls nor presses', async () => {
     const pose = await page.textContent('#pose-text');
     assert.doesNotMatch(pose, /-0\.0(?!\d)/);

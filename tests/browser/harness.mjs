@@ -67,6 +67,7 @@ export async function pickSlot(domains, ports) {
 // `otolith serve --demo SCENARIO` with a config of its own. extraYaml: more top-level YAML text.
 export class Server {
   constructor({ domain, port, scenario = 'thesis-lane-change-brake', extraYaml = '', args = [] }) {
+    // scenario null: no built-in simulator, so no VehicleState at all.
     this.domain = domain;
     this.port = port;
     this.scenario = scenario;
@@ -94,7 +95,7 @@ export class Server {
     ].join('\n'));
   }
   async start() {
-    this.proc = spawn(path.resolve(binary), ['serve', '--config', this.config, '--demo', this.scenario,
+    this.proc = spawn(path.resolve(binary), ['serve', '--config', this.config, ...(this.scenario ? ['--demo', this.scenario] : []),
       '--http', `127.0.0.1:${this.port}`, '--domain', String(this.domain), ...this.args],
     { cwd: this.tmp, stdio: ['ignore', 'pipe', 'pipe'] });
     const keep = (chunk) => { this.output = (this.output + chunk).slice(-20000); };
