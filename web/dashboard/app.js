@@ -1600,7 +1600,8 @@
         title: labels[ch], width: chartWidth(el), height: CHART_HEIGHT,
         cursor: { sync: { key: 'session' } },
         scales: { x: { time: false } },
-        axes: [{ label: 'time since server start [s]', labelSize: 12, size: 34, stroke: AXIS_COLOR, grid: { stroke: GRID_COLOR } },
+        axes: [{ label: 'time since server start [s]', labelSize: 12, labelGap: 0, labelFont: '11px system-ui, sans-serif', size: 34,
+          values: tickText, stroke: AXIS_COLOR, grid: { stroke: GRID_COLOR } },
           { size: 50, splits: niceSplits, values: tickText, stroke: AXIS_COLOR, grid: { stroke: GRID_COLOR } }],
         series: [{ label: 't [s]', value: (uu, v) => fmt(v, 2) },
           { label: 'car', stroke: CAR_COLOR, width: 1.5, value: (uu, v) => fmt(v, 2) },
@@ -1616,7 +1617,9 @@
             if (g.t0 < uu.scales.x.min || g.t0 > uu.scales.x.max) return;
             const x = Math.round(uu.valToPos(g.t0, 'x', true)) + 0.5;
             if (i > 0) { cx.beginPath(); cx.moveTo(x, uu.bbox.top); cx.lineTo(x, uu.bbox.top + uu.bbox.height); cx.stroke(); }
-            cx.fillText(g.algorithm, x + 3, uu.bbox.top + 12);
+            // The label only where it fits before the next segment.
+            const end = i + 1 < s.segments.length ? uu.valToPos(s.segments[i + 1].t0, 'x', true) : uu.bbox.left + uu.bbox.width;
+            if (end - x > cx.measureText(g.algorithm).width + 6) cx.fillText(g.algorithm, x + 3, uu.bbox.top + 12);
           });
           cx.restore();
         }] },
