@@ -33,12 +33,16 @@ add_library(otolith_server STATIC
   app/cueing_server.cpp
   app/config_reload.cpp
   app/input_gate.cpp
+  app/session_mcap.cpp
   app/session_recorder.cpp
   app/vehicle_feed.cpp
   eval/eval_command.cpp
   eval/eval_inputs.cpp
   eval/eval_output.cpp
   http/api.cpp
+  mcap/crc32.cpp
+  mcap/mcap_reader.cpp
+  mcap/mcap_writer.cpp
   http/http_server.cpp
   tune/tune_command.cpp
   tune/tune_objective.cpp

@@ -40,3 +40,12 @@ if(NODE)
   set_tests_properties(browser.dashboard PROPERTIES LABELS browser TIMEOUT 180
     ENVIRONMENT "OTOLITH_BINARY=$<TARGET_FILE:otolith>;OTOLITH_WEB_MODULES=${CMAKE_BINARY_DIR}/web/node_modules;OTOLITH_SOURCE_DIR=${PROJECT_SOURCE_DIR};OTOLITH_ARTIFACTS=${CMAKE_BINARY_DIR}/test-artifacts")
 endif()
+
+# Otolith's MCAP files (eval --mcap-out, a serve --demo session over HTTP) read back by an
+# independent reader, @mcap/core from npm (installed into build/web/node_modules).
+if(NODE)
+  add_test(NAME mcap.reader
+           COMMAND ${NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/mcap/mcap_core.test.mjs)
+  set_tests_properties(mcap.reader PROPERTIES LABELS integration TIMEOUT 180
+    ENVIRONMENT "OTOLITH_BINARY=$<TARGET_FILE:otolith>;OTOLITH_WEB_MODULES=${CMAKE_BINARY_DIR}/web/node_modules;OTOLITH_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endif()

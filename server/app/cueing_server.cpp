@@ -365,6 +365,11 @@ void CueingServer::control_loop() {
           felt.platform.angular_velocity;
       r.command = out.command;
       r.limiter_active = out.limiter_active;
+      r.legs = out.legs;
+      if (have_input) r.input = latest.message.sample;
+      r.input_fresh = fresh;
+      r.input_age_s = t.input_age_s;
+      r.fault = t.fault;
       session_samples_.push(r);
     }
 

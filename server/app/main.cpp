@@ -22,6 +22,7 @@
 #include "server/app/command_line.hpp"
 #include "server/app/config_reload.hpp"
 #include "server/app/cueing_server.hpp"
+#include "server/app/session_mcap.hpp"
 #include "server/app/vehicle_feed.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_command.hpp"
@@ -232,6 +233,7 @@ int sim(const std::vector<std::string>& args) {
   const std::vector<OptionSpec> specs = {
       {"--scenario", true, "built-in scenario (see otolith scenarios)"},
       {"--csv", true, "recorded vehicle motion (interfaces.md §3)"},
+      {"--mcap", true, "a recorded session's MCAP (GET /api/sessions/ID/session.mcap, eval --mcap-out): its /vehicle_input channel"},
       {"--rate", true, "publication rate [Hz] (default 1000)"},
       {"--loop", false, "start again at the end, forever"},
       {"--domain", true, "DDS domain id (overrides the config's)"},
@@ -239,17 +241,26 @@ int sim(const std::vector<std::string>& args) {
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("sim", args, specs);
   if (o.has("--help")) {
-    std::cout << usage_text("otolith sim (--scenario NAME | --csv FILE) [--rate HZ] [--loop] [--domain N]", specs)
+    std::cout << usage_text("otolith sim (--scenario NAME | --csv FILE | --mcap FILE) [--rate HZ] [--loop] [--domain N]", specs)
               << "\nPublishes VehicleState over DDS; stamp_ns is this host's CLOCK_MONOTONIC.\n";
     return 0;
   }
-  if (o.has("--scenario") == o.has("--csv"))
-    throw UsageError("otolith sim: give exactly one of --scenario NAME or --csv FILE");
+  if (int{o.has("--scenario")} + int{o.has("--csv")} + int{o.has("--mcap")} != 1)
+    throw UsageError("otolith sim: give exactly one of --scenario NAME, --csv FILE or --mcap FILE");
   if (o.has("--scenario")) check_scenario("sim", o.get("--scenario"));
   const double rate = number_option("sim", o, "--rate", 1000.0, 1.0, 10000.0);
   ServerConfig config = load_config_or_exit(o);
   if (o.has("--domain")) config.dds.domain = static_cast<int>(number_option("sim", o, "--domain", 0, 0, 232));
-  const auto motion = load_vehicle_motion(o.get("--scenario"), o.get("--csv"), rate);
+  std::vector<otolith::VehicleSample> motion;
+  if (o.has("--mcap")) {
+    try {
+      motion = load_vehicle_input_mcap(o.get("--mcap"), rate);
+    } catch (const std::runtime_error& e) {
+      throw UsageError(std::string("otolith sim: ") + e.what());
+    }
+  } else {
+    motion = load_vehicle_motion(o.get("--scenario"), o.get("--csv"), rate);
+  }
 
   const sigset_t signals = block_termination_signals();
   DdsParticipant participant(dds_settings(config, "otolith-sim"));
@@ -358,7 +369,7 @@ void print_usage(std::FILE* to) {
                "usage: otolith COMMAND [OPTIONS]\n\n"
                "commands:\n"
                "  serve        the motion-cueing server (DDS in, DDS out)\n"
-               "  sim          publish VehicleState from a scenario or a recorded CSV\n"
+               "  sim          publish VehicleState from a scenario, a recorded CSV or a session's MCAP\n"
                "  eval         offline: run algorithms on a scenario or CSV and score what is felt\n"
                "  tune         offline: optimise an algorithm's parameters for the lowest felt score\n"
                "  scenarios    list the built-in scenarios\n"

@@ -17,6 +17,8 @@
 #include <sstream>
 
 #include "controllers/evaluation/evaluation.hpp"
+#include "server/app/session_mcap.hpp"
+#include "server/mcap/mcap_reader.hpp"
 
 namespace otolith::server {
 namespace fs = std::filesystem;
@@ -65,6 +67,7 @@ json sidecar_json(const SessionInfo& s) {
   j["truncated"] = s.truncated;
   j["truncated_reason"] = s.truncated_reason;
   j["recovered"] = s.recovered;
+  if (!s.mcap_truncated_reason.empty()) j["mcap_truncated_reason"] = s.mcap_truncated_reason;
   j["complete"] = true;
   j["metrics"] = session_metrics_json(s.metrics, s.felt_score);
   return j;
@@ -85,6 +88,7 @@ bool read_sidecar(const std::string& path, SessionInfo& s) {
     s.truncated = j.value("truncated", false);
     s.truncated_reason = j.value("truncated_reason", std::string());
     s.recovered = j.value("recovered", false);
+    s.mcap_truncated_reason = j.value("mcap_truncated_reason", std::string());
     if (j.contains("metrics") && j["metrics"].is_object()) {
       s.felt_score = number_or_nan(j["metrics"], "felt_score");
       for (std::size_t c = 0; c < 6; ++c) {
@@ -206,6 +210,12 @@ std::string session_sidecar_path(const std::string& csv_path) {
   return p.string();
 }
 
+std::string session_mcap_path(const std::string& csv_path) {
+  fs::path p(csv_path);
+  p.replace_extension(".mcap");
+  return p.string();
+}
+
 struct SessionRecorder::Open {
   SessionInfo info;
   int fd = -1;
@@ -217,6 +227,14 @@ struct SessionRecorder::Open {
   std::array<std::vector<double>, 12> felt;  // for the metrics at the end
   std::vector<unsigned char> active;         // per row of `felt`: commanded in ACTIVE mode
   double first_t_s = 0.0;
+  // The MCAP: rows go into the writer's open chunk, each flush writes the chunk whole.
+  int mcap_fd = -1;
+  bool mcap_failed = false;         ///< a write failed or the bound was reached: no more rows
+  std::uint64_t mcap_committed = 0;  ///< bytes written (always a record boundary)
+  std::unique_ptr<mcap::Writer> mcap;
+  VehicleChannels vehicle_channels;
+  CommandChannels command_channels;
+  std::int64_t wall_start_ns = 0;   ///< CLOCK_REALTIME at the first row: the messages' log time base
 };
 
 SessionRecorder::SessionRecorder(SessionRecorderSettings settings, std::vector<std::string> algorithm_names)
@@ -238,7 +256,7 @@ SessionRecorder::SessionRecorder(SessionRecorderSettings settings, std::vector<s
   ::close(fd);
   ::unlink(probe.c_str());
   restore();
-  enforce_total_bound(settings_.max_session_bytes);
+  enforce_total_bound(2 * settings_.max_session_bytes);  // room for a next session's CSV and MCAP
 }
 
 SessionRecorder::~SessionRecorder() {
@@ -275,7 +293,30 @@ void SessionRecorder::restore() {
     s.csv_path = p.string();
     s.start_utc = start_from_id(s.id);
     const std::string sidecar = session_sidecar_path(s.csv_path);
-    if (!read_sidecar(sidecar, s)) {
+    const std::string mcap_file = session_mcap_path(s.csv_path);
+    bool mcap_rewritten = false;
+    if (fs::exists(mcap_file, ec)) {
+      s.mcap_path = mcap_file;
+      if (!mcap::mcap_has_footer(mcap_file)) {
+        try {
+          const std::uint64_t kept = mcap::recover_mcap(mcap_file);
+          mcap_rewritten = true;
+          log("session " + s.id + ": its MCAP had no summary (an unclean stop or a failed write): rewritten complete "
+              "from its " + std::to_string(kept) + " messages in whole chunks");
+        } catch (const mcap::McapError& e) {
+          log(std::string("session ") + s.id + ": its MCAP cannot be recovered (not listed): " + e.what());
+          s.mcap_path.clear();
+        }
+      }
+    }
+    const bool sidecar_read = read_sidecar(sidecar, s);
+    if (mcap_rewritten && s.mcap_truncated_reason.empty()) s.mcap_truncated_reason = kRecoveredReason;
+    if (sidecar_read && mcap_rewritten) {
+      std::string error;
+      if (!write_atomically(sidecar, sidecar_json(s).dump(2), error))
+        log("session " + s.id + ": cannot write " + sidecar + ": " + error);
+    }
+    if (!sidecar_read) {
       // Left open by a crash: trim, rebuild the listing and the metrics from the rows.
       trim_partial_row(s.csv_path);
       std::ifstream in(s.csv_path);
@@ -325,7 +366,9 @@ void SessionRecorder::restore() {
     if (a.id.size() != b.id.size()) return a.id.size() < b.id.size();  // "…-2" before "…-10"
     return a.id < b.id;
   });
-  for (const auto& s : found) sizes.push_back(file_size(s.csv_path) + file_size(session_sidecar_path(s.csv_path)));
+  for (const auto& s : found)
+    sizes.push_back(file_size(s.csv_path) + file_size(session_sidecar_path(s.csv_path)) +
+                    file_size(session_mcap_path(s.csv_path)));
   std::lock_guard<std::mutex> lock(mutex_);
   sessions_ = std::move(found);
   bytes_ = std::move(sizes);
@@ -370,6 +413,7 @@ void SessionRecorder::enforce_total_bound(std::uint64_t reserve_bytes) {
     std::error_code ec;
     fs::remove(csv, ec);
     fs::remove(session_sidecar_path(csv), ec);
+    fs::remove(session_mcap_path(csv), ec);
     log("session " + fs::path(csv).stem().string() + " deleted: the sessions exceed http.max_sessions_total_mb");
   }
 }
@@ -403,10 +447,60 @@ void SessionRecorder::open_session(const SessionSample& first) {
   s.fd = ::open(s.info.csv_path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (s.fd < 0) {
     fail("cannot create " + s.info.csv_path + ": " + errno_text(errno));
+    s.mcap_failed = true;  // no MCAP either
     return;
   }
   s.pending = kCsvHeader;
   s.pending.reserve(kFlushBytes + 1024);
+
+  s.info.mcap_path = session_mcap_path(s.info.csv_path);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (SessionInfo* entry = listed(s.info.id)) entry->mcap_path = s.info.mcap_path;
+  }
+  timespec wall{};
+  clock_gettime(CLOCK_REALTIME, &wall);
+  s.wall_start_ns = static_cast<std::int64_t>(wall.tv_sec) * 1'000'000'000 + wall.tv_nsec;
+  s.mcap = std::make_unique<mcap::Writer>(kMcapProfile, kMcapLibrary);
+  const McapSchemaIds schemas = add_otolith_schemas(*s.mcap);
+  s.vehicle_channels = add_vehicle_channels(*s.mcap, schemas);
+  s.command_channels = add_command_channels(*s.mcap, schemas, "");
+  s.mcap_fd = ::open(s.info.mcap_path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (s.mcap_fd < 0) fail_mcap("cannot create " + s.info.mcap_path + ": " + errno_text(errno));
+}
+
+void SessionRecorder::fail_mcap(const std::string& reason) {
+  Open& s = *open_;
+  if (s.mcap_failed) return;
+  s.mcap_failed = true;
+  if (s.mcap) s.mcap->out().clear();
+  if (s.mcap_fd >= 0 && ::ftruncate(s.mcap_fd, static_cast<off_t>(s.mcap_committed)) != 0)
+    s.mcap_committed = file_size(s.info.mcap_path);
+  s.info.mcap_truncated_reason = reason;
+  log("session " + s.info.id + ": MCAP: " + reason + "; it keeps its rows so far (completed at close), the CSV "
+      "and the session continue");
+}
+
+void SessionRecorder::write_mcap(std::int64_t) {
+  Open& s = *open_;
+  if (s.mcap_failed || !s.mcap) return;
+  s.mcap->end_chunk();
+  std::string& bytes = s.mcap->out();
+  if (bytes.empty()) return;
+  // Room is kept for the summary (about 100 bytes per chunk written so far, and the schemas).
+  if (s.mcap_committed + bytes.size() + 8192 > settings_.max_session_bytes) {
+    char mb[32];
+    std::snprintf(mb, sizeof mb, "%g", static_cast<double>(settings_.max_session_bytes) * 1e-6);
+    fail_mcap(std::string("the MCAP reached http.max_session_mb (") + mb + " MB)");
+    return;
+  }
+  int error = 0;
+  if (!write_all(s.mcap_fd, bytes.data(), bytes.size(), error)) {
+    fail_mcap("write failed: " + errno_text(error));
+    return;
+  }
+  s.mcap_committed += bytes.size();
+  bytes.clear();
 }
 
 void SessionRecorder::fail(const std::string& reason) {
@@ -427,6 +521,7 @@ void SessionRecorder::fail(const std::string& reason) {
 bool SessionRecorder::flush(std::int64_t now_ns) {
   Open& s = *open_;
   s.last_flush_ns = now_ns;
+  write_mcap(now_ns);
   if (s.failed || s.pending.empty()) return !s.failed;
   int error = 0;
   if (!write_all(s.fd, s.pending.data(), s.pending.size(), error)) {
@@ -459,7 +554,8 @@ void SessionRecorder::publish_open_info() {
   listed.truncated = s.info.truncated;
   if (listed.truncated_reason != s.info.truncated_reason) listed.truncated_reason = s.info.truncated_reason;
   if (listed.algorithms.size() != s.info.algorithms.size()) listed.algorithms = s.info.algorithms;
-  bytes_[static_cast<std::size_t>(entry - sessions_.data())] = s.committed;
+  bytes_[static_cast<std::size_t>(entry - sessions_.data())] = s.committed + s.mcap_committed;
+  listed.mcap_truncated_reason = s.info.mcap_truncated_reason;
 }
 
 void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
@@ -511,7 +607,16 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
       ++s.pending_rows;
     }
   }
-  if (!s.failed && (s.pending.size() >= kFlushBytes || now_ns - s.last_flush_ns >= settings_.flush_interval_ns))
+  if (!s.mcap_failed && s.mcap) {
+    const auto log_time = static_cast<std::uint64_t>(
+        s.wall_start_ns + static_cast<std::int64_t>(std::llround((sample.t_s - s.first_t_s) * 1e9)));
+    write_vehicle_row(*s.mcap, s.vehicle_channels, log_time, sample.t_s, sample.input, sample.input_fresh,
+                      sample.input_age_s, sample.felt.segment<3>(0), sample.felt.segment<3>(3));
+    write_command_row(*s.mcap, s.command_channels, log_time, sample.t_s, sample.mode, name, sample.command, sample.legs,
+                      sample.limiter_active, sample.felt.segment<3>(6), sample.felt.segment<3>(9), sample.fault);
+  }
+  if ((!s.failed || !s.mcap_failed) &&
+      (s.pending.size() >= kFlushBytes || now_ns - s.last_flush_ns >= settings_.flush_interval_ns))
     flush(now_ns);
   else if (s.info.samples % 64 == 1)
     publish_open_info();  // duration and samples for /api/sessions, without locking every sample
@@ -551,6 +656,37 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
     ::close(s.fd);
     s.fd = -1;
   }
+  if (s.mcap_fd >= 0) {
+    bool whole = false;
+    if (!s.mcap_failed) {
+      s.mcap->finish();
+      const std::string& bytes = s.mcap->out();
+      int error = 0;
+      if (!write_all(s.mcap_fd, bytes.data(), bytes.size(), error)) {
+        s.info.mcap_truncated_reason = "write failed: " + errno_text(error);
+        log("session " + s.info.id + ": MCAP: " + s.info.mcap_truncated_reason);
+        if (::ftruncate(s.mcap_fd, static_cast<off_t>(s.mcap_committed)) != 0) { /* a restart recovers it */ }
+      } else if (::fsync(s.mcap_fd) != 0) {
+        s.info.mcap_truncated_reason = "fsync failed: " + errno_text(errno);
+        log("session " + s.info.id + ": MCAP: " + s.info.mcap_truncated_reason);
+      } else {
+        whole = true;
+      }
+    }
+    ::close(s.mcap_fd);
+    s.mcap_fd = -1;
+    if (!whole) {
+      // Cut short: rewrite it complete from its whole chunks now (or at the next start-up).
+      try {
+        mcap::recover_mcap(s.info.mcap_path);
+      } catch (const mcap::McapError& e) {
+        // Not even its header reached the disk: there is no recording to keep.
+        log("session " + s.info.id + ": MCAP: " + e.what() + "; the session has no MCAP file");
+        ::unlink(s.info.mcap_path.c_str());
+        s.info.mcap_path.clear();
+      }
+    }
+  }
   s.info.open = false;
   set_session_metrics(s.info, s.felt, s.active, settings_);
   const std::string sidecar = session_sidecar_path(s.info.csv_path);
@@ -558,7 +694,7 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
   if (!write_atomically(sidecar, sidecar_json(s.info).dump(2), error))
     log("session " + s.info.id + ": cannot write " + sidecar + ": " + error +
         " (after a restart it is rebuilt from the CSV)");
-  const std::uint64_t size = file_size(s.info.csv_path) + file_size(sidecar);
+  const std::uint64_t size = file_size(s.info.csv_path) + file_size(sidecar) + file_size(s.info.mcap_path);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (SessionInfo* entry = listed(s.info.id)) {
@@ -566,7 +702,7 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
       bytes_[static_cast<std::size_t>(entry - sessions_.data())] = size;
     }
   }
-  enforce_total_bound(settings_.max_session_bytes);
+  enforce_total_bound(2 * settings_.max_session_bytes);
 }
 
 }  // namespace otolith::server

@@ -1,6 +1,13 @@
-// Recorded sessions (ENGAGING to PARKED): one CSV per session under http.sessions_dir and a small
-// sidecar JSON next to it with what /api/sessions lists (metrics included). Runs on the I/O thread;
-// sessions() may be called from any thread.
+// Recorded sessions (ENGAGING to PARKED): one CSV per session under http.sessions_dir, the same
+// rows as MCAP next to it (ID.mcap, the channels of session_mcap.hpp) and a small sidecar JSON with
+// what /api/sessions lists (metrics included). Runs on the I/O thread; sessions() may be called
+// from any thread.
+//
+// The MCAP follows the CSV's rules: its rows are written with the CSV's (one whole chunk and its
+// message indexes per flush, so the file ends at a record boundary), its summary and footer at
+// close, then fsync; a failed write cuts it back to its last whole chunk and stops it (logged; the
+// CSV goes on). A file without its footer (a crash, a failed write) is rewritten complete from its
+// whole chunks, at close or at the next start-up. Each file is bounded by max_session_bytes.
 //
 // Durability: rows are formatted into a buffer and written with write(2) at least every
 // flush_interval (1 s) and whenever 64 KiB are pending, so the file always ends at a row boundary
@@ -42,6 +49,8 @@ class SessionsDirError : public std::runtime_error {
 
 struct SessionInfo {
   std::string id, start_utc, csv_path;
+  std::string mcap_path;            ///< the same session as MCAP (session_mcap.hpp); "" if none
+  std::string mcap_truncated_reason;  ///< why the MCAP holds fewer rows than the CSV, or may
   double duration_s = 0.0;
   std::vector<std::string> algorithms;
   std::size_t samples = 0;          ///< samples of the session (its metrics cover them all)
@@ -97,6 +106,8 @@ class SessionRecorder {
   void open_session(const SessionSample& first);
   bool flush(std::int64_t now_ns);
   void fail(const std::string& reason);
+  void fail_mcap(const std::string& reason);
+  void write_mcap(std::int64_t now_ns);
   void enforce_total_bound(std::uint64_t reserve_bytes);
   void restore();
   void publish_open_info();
@@ -119,5 +130,7 @@ class SessionRecorder {
 
 /// Sidecar path of a session CSV ("…/ID.csv" → "…/ID.json").
 std::string session_sidecar_path(const std::string& csv_path);
+/// MCAP path of a session CSV ("…/ID.csv" → "…/ID.mcap").
+std::string session_mcap_path(const std::string& csv_path);
 
 }  // namespace otolith::server

@@ -36,6 +36,11 @@ struct SessionSample {
   Eigen::Matrix<double, 12, 1> felt;                 ///< vehicle f, w, then platform f, w
   PlatformState command;
   bool limiter_active = false;
+  kinematics::LegState legs;                         ///< the command per leg (exact IK)
+  VehicleSample input;                               ///< the input sample this tick's step used
+  bool input_fresh = false;                          ///< newer than loop.input_timeout_ms
+  double input_age_s = -1.0;                         ///< -1: no input yet
+  const char* fault = "";                            ///< static string: the engine's fault reason
 };
 
 }  // namespace otolith::server

@@ -42,12 +42,14 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
       {"--samples-out", true, "write every sample of every algorithm to this CSV"},
       {"--window", true, "samples the signal metrics, felt score and false cues cover: active (default: the ACTIVE part, without the engage fade) or all"},
       {"--report", true, "write a self-contained HTML report with the plots"},
+      {"--mcap-out", true, "write the run as MCAP (Foxglove): the vehicle input, and per algorithm the command, felt signals, legs and events"},
       {"--dump-qp", true, "write every MPC QP solved to this file, one JSON object per line"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("eval", args, specs);
   if (o.has("--help")) {
     std::cout << usage_text("otolith eval (--scenario NAME | --csv FILE) --algorithm NAME[,NAME...] "
-                            "[--config FILE] [--window active|all] [--json] [--samples-out FILE.csv] [--report FILE.html]",
+                            "[--config FILE] [--window active|all] [--json] [--samples-out FILE.csv] [--report FILE.html] "
+                            "[--mcap-out FILE.mcap]",
                             specs)
               << "\nRuns each algorithm offline on the same vehicle motion through the server's own\n"
                  "cueing engine, at the configured loop rate, and scores what the driver feels.\n"
@@ -69,7 +71,7 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   if (o.has("--scenario")) check_scenario("eval", o.get("--scenario"));
   {
     std::map<std::string, std::string> outputs;  // path → option
-    for (const char* option : {"--samples-out", "--report", "--dump-qp"}) {
+    for (const char* option : {"--samples-out", "--report", "--dump-qp", "--mcap-out"}) {
       if (!o.has(option)) continue;
       const std::string path = o.get(option);
       if (const std::string why = unwritable_reason(path); !why.empty())
@@ -149,6 +151,7 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
 
   if (o.has("--samples-out")) write_samples_csv(o.get("--samples-out"), run);
   if (o.has("--report")) write_html_report(o.get("--report"), run);
+  if (o.has("--mcap-out")) write_mcap(o.get("--mcap-out"), run);
   if (o.has("--json"))
     std::cout << eval_json(run).dump(2) << '\n';
   else

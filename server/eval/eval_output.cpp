@@ -1,5 +1,8 @@
 #include "server/eval/eval_output.hpp"
 
+#include "server/app/session_mcap.hpp"
+
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -187,6 +190,40 @@ void write_samples_csv(const std::string& path, const EvalRun& run) {
       out << '\n';
     }
   }
+  if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+void write_mcap(const std::string& path, const EvalRun& run) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw std::runtime_error(path + ": cannot be written");
+  mcap::Writer writer(kMcapProfile, kMcapLibrary);
+  const McapSchemaIds schemas = add_otolith_schemas(writer);
+  const VehicleChannels vehicle = add_vehicle_channels(writer, schemas);
+  std::vector<CommandChannels> algorithms;
+  for (const auto& r : run.results) algorithms.push_back(add_command_channels(writer, schemas, "/" + r.algorithm));
+  const std::size_t n = run.results.empty() ? 0 : run.results.front().samples.size();
+  const auto per_chunk = static_cast<std::size_t>(std::max(1.0, std::round(run.rate_hz)));  // one second
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto& first = run.results.front().samples[k];
+    const auto time = static_cast<std::uint64_t>(std::llround(std::max(0.0, first.t) * 1e9));
+    const VehicleSample input = k < run.motion.size() ? run.motion[k] : VehicleSample{};
+    write_vehicle_row(writer, vehicle, time, first.t, input, true, 0.0, first.felt_vehicle.specific_force,
+                      first.felt_vehicle.angular_velocity);
+    for (std::size_t a = 0; a < run.results.size(); ++a) {
+      const auto& s = run.results[a].samples[k];
+      write_command_row(writer, algorithms[a], time, s.t, s.mode, run.results[a].algorithm, s.command,
+                        kinematics::legs(run.hexapod, s.command), s.limiter_active, s.felt_platform.specific_force,
+                        s.felt_platform.angular_velocity, "");
+    }
+    if ((k + 1) % per_chunk == 0) {
+      writer.end_chunk();
+      out.write(writer.out().data(), static_cast<std::streamsize>(writer.out().size()));
+      writer.out().clear();
+    }
+  }
+  writer.finish();
+  out.write(writer.out().data(), static_cast<std::streamsize>(writer.out().size()));
+  out.close();
   if (!out) throw std::runtime_error(path + ": write failed");
 }
 

@@ -37,5 +37,8 @@ void write_table(std::ostream& out, const EvalRun& run);
 /// velocities and accelerations, mode, limiter_active.
 void write_samples_csv(const std::string& path, const EvalRun& run);
 void write_html_report(const std::string& path, const EvalRun& run);
+/// The run as MCAP (session_mcap.hpp): /vehicle_input and /felt/vehicle once, the other channels
+/// per algorithm under "/<algorithm>"; log time = the drive's t.
+void write_mcap(const std::string& path, const EvalRun& run);
 
 }  // namespace otolith::server

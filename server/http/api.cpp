@@ -184,6 +184,8 @@ json session_json(const CueingServer::SessionInfo& s) {
   if (s.truncated) j["truncated_reason"] = s.truncated_reason;
   j["rows"] = s.rows;
   j["recovered"] = s.recovered;
+  j["mcap"] = !s.mcap_path.empty();
+  if (!s.mcap_truncated_reason.empty()) j["mcap_truncated_reason"] = s.mcap_truncated_reason;
   if (!s.open) j["metrics"] = session_metrics_json(s.metrics, s.felt_score);
   return j;
 }
@@ -571,8 +573,23 @@ Response handle(CueingServer& server, const Request& req) {
     std::string rest = path.substr(std::string("/api/sessions/").size());
     const bool csv = rest.size() > 12 && rest.compare(rest.size() - 12, 12, "/samples.csv") == 0;
     if (csv) rest = rest.substr(0, rest.size() - 12);
+    const bool mcap = !csv && rest.size() > 13 && rest.compare(rest.size() - 13, 13, "/session.mcap") == 0;
+    if (mcap) rest = rest.substr(0, rest.size() - 13);
     for (const auto& s : server.sessions()) {
       if (s.id != rest) continue;
+      if (mcap) {
+        // An open session's MCAP has no summary yet: it is complete (and readable) once closed.
+        if (s.open) return error_response(409, "the session is still recording: its MCAP is complete when it closes",
+                                          req.version(), req.keep_alive());
+        std::ifstream in(s.mcap_path, std::ios::binary);
+        if (s.mcap_path.empty() || !in)
+          return error_response(404, "the session has no MCAP file", req.version(), req.keep_alive());
+        std::stringstream data;
+        data << in.rdbuf();
+        Response res = text_response(200, data.str(), "application/octet-stream", req);
+        res.set(http::field::content_disposition, "attachment; filename=\"" + s.id + ".mcap\"");
+        return res;
+      }
       if (!csv) return json_response(200, session_json(s), req);
       std::ifstream in(s.csv_path, std::ios::binary);
       if (!in) return error_response(404, "the session's samples file is gone", req.version(), req.keep_alive());

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "server/app/session_recorder.hpp"
+#include "server/mcap/mcap_reader.hpp"
 
 using namespace otolith;
 using namespace otolith::server;
@@ -220,9 +221,13 @@ TEST(SessionRecorder, AWriteErrorTruncatesTheSessionWithAReasonLoggedOnce) {
   EXPECT_TRUE(ends_with_newline(listed[0].csv_path));
   EXPECT_LE(fs::file_size(listed[0].csv_path), 20000u);
   const auto log = dut.take_log();
-  int write_errors = 0;
-  for (const auto& line : log) write_errors += line.find("write failed") != std::string::npos;
-  EXPECT_EQ(write_errors, 1);
+  int write_errors = 0, mcap_write_errors = 0;
+  for (const auto& line : log) {
+    const bool failed = line.find("write failed") != std::string::npos;
+    (line.find("MCAP") != std::string::npos ? mcap_write_errors : write_errors) += failed;
+  }
+  EXPECT_EQ(write_errors, 1);       // the CSV's, once
+  EXPECT_EQ(mcap_write_errors, 1);  // and the MCAP's, once
   // And after a restart it is still listed as truncated, with the reason.
   SessionRecorder again(settings(dir), kNames);
   ASSERT_EQ(again.sessions().size(), 1u);
@@ -258,9 +263,10 @@ TEST(SessionRecorder, TheTotalBoundDeletesTheOldestSessionsFirst) {
   std::ofstream(dir + "/notes.txt") << "not a session";
   SessionRecorderSettings s = settings(dir);
   s.max_session_bytes = 100'000;
-  s.max_total_bytes = 3'150'000;
+  s.max_total_bytes = 3'250'000;
   {
-    // WHEN the server starts with a bound of 3.15 MB (and room for one 0.1 MB session)
+    // WHEN the server starts with a bound of 3.25 MB (and room for one session: a 0.1 MB CSV and a
+    // 0.1 MB MCAP)
     SessionRecorder dut(s, kNames);
     // THEN the oldest is deleted, files and all
     auto listed = dut.sessions();
@@ -298,4 +304,62 @@ TEST(SessionRecorder, AnUnusableDirectoryIsRefusedAtStartUp) {
   // An absent one is created.
   SessionRecorder dut(settings(base + "/new/sessions"), kNames);
   EXPECT_TRUE(fs::is_directory(base + "/new/sessions"));
+}
+
+namespace {
+std::size_t messages_on(const otolith::mcap::McapContents& file, const std::string& topic) {
+  std::size_t n = 0;
+  for (const auto& c : file.channels)
+    if (c.topic == topic)
+      for (const auto& m : file.messages) n += m.channel_id == c.id;
+  return n;
+}
+}  // namespace
+
+TEST(SessionRecorder, TheMcapHoldsEveryRowOnEachChannelAndIsCompleteAtClose) {
+  const std::string dir = fresh_dir("sessions");
+  SessionRecorder dut(settings(dir), kNames);
+  const double t = feed(dut, 1.0, 250);
+  dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
+  dut.wait_idle();
+  const auto listed = dut.sessions();
+  ASSERT_EQ(listed.size(), 1u);
+  ASSERT_EQ(listed[0].mcap_path, session_mcap_path(listed[0].csv_path));
+  const auto file = otolith::mcap::read_mcap(listed[0].mcap_path);
+  EXPECT_TRUE(file.complete);
+  EXPECT_EQ(rows_in(listed[0].csv_path), 251u);
+  for (const char* topic : {"/vehicle_input", "/felt/vehicle", "/felt/platform", "/platform_command", "/legs"})
+    EXPECT_EQ(messages_on(file, topic), 251u) << topic;
+  EXPECT_EQ(messages_on(file, "/events"), 2u);  // the start (ACTIVE) and the change to PARKED
+  EXPECT_TRUE(listed[0].mcap_truncated_reason.empty());
+}
+
+TEST(SessionRecorder, AnMcapLeftWithoutItsSummaryByACrashIsRewrittenFromItsWholeChunks) {
+  const std::string dir = fresh_dir("sessions"), crashed = fresh_dir("crashed");
+  std::size_t flushed_rows = 0;
+  {
+    SessionRecorder running(settings(dir), kNames);
+    feed(running, 1.0, 250);  // flushed at 1 s and 2 s: 200 rows in both files
+    const SessionInfo open = running.sessions()[0];
+    flushed_rows = rows_in(open.csv_path);
+    fs::create_directories(crashed);
+    fs::copy_file(open.csv_path, crashed + "/" + fs::path(open.csv_path).filename().string());
+    const std::string mcap_copy = crashed + "/" + fs::path(open.mcap_path).filename().string();
+    fs::copy_file(open.mcap_path, mcap_copy);
+    EXPECT_FALSE(otolith::mcap::mcap_has_footer(mcap_copy));
+    std::ofstream(mcap_copy, std::ios::app | std::ios::binary) << std::string("\x06\x40\x00", 3);  // a chunk cut short
+  }
+  ASSERT_GE(flushed_rows, 200u);
+  SessionRecorder dut(settings(crashed), kNames);
+  const auto listed = dut.sessions();
+  ASSERT_EQ(listed.size(), 1u);
+  ASSERT_FALSE(listed[0].mcap_path.empty());
+  EXPECT_TRUE(otolith::mcap::mcap_has_footer(listed[0].mcap_path));
+  const auto file = otolith::mcap::read_mcap(listed[0].mcap_path);
+  EXPECT_TRUE(file.complete);
+  EXPECT_EQ(messages_on(file, "/platform_command"), flushed_rows);  // the same rows as the CSV
+  EXPECT_EQ(messages_on(file, "/vehicle_input"), flushed_rows);
+  EXPECT_FALSE(listed[0].mcap_truncated_reason.empty());
+  const auto log = dut.take_log();
+  EXPECT_EQ(log.size(), 2u);  // the CSV recovered, the MCAP rewritten
 }

@@ -961,7 +961,10 @@
         '</td><td class="felt-score">' + (typeof m.felt_score === 'number' ? m.felt_score.toFixed(3) : '—') +
         '</td><td>' + metric(m, 'f_x', 'rmse', 3) + '</td><td>' + metric(m, 'f_y', 'rmse', 3) + '</td><td>' +
         metric(m, 'f_x', 'correlation', 2) + '</td><td>' + metric(m, 'f_y', 'correlation', 2) +
-        '</td><td><a href="' + href + '" download>CSV</a></td></tr>';
+        '</td><td><a href="' + href + '" download>CSV</a>' +
+        (s.mcap && !(s.recording || s.open)
+          ? ' <a class="mcap" href="/api/sessions/' + encodeURIComponent(id) + '/session.mcap" download ' +
+            'title="the session as MCAP, for Foxglove">MCAP</a>' : '') + '</td></tr>';
     }
     tbody.innerHTML = h;
   }
