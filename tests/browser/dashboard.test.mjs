@@ -268,7 +268,9 @@ describe('dashboard in a real browser', { skip, timeout: 115000 }, () => {
     const csv = await fetch(base + href, { signal: AbortSignal.timeout(5000) });
     assert.equal(csv.status, 200, 'the download link answers');
     await csv.body.cancel();
-    const mcapHref = await row.$eval('a.mcap', (a) => a.getAttribute('href'));
+    // The MCAP link appears once the table shows the session closed (its summary is written then).
+    const mcapLink = await page.waitForSelector(`#sessions tr[data-session="${session.id}"] a.mcap`, { timeout: 15000 });
+    const mcapHref = await mcapLink.getAttribute('href');
     assert.equal(mcapHref, `/api/sessions/${encodeURIComponent(session.id)}/session.mcap`);
     const mcap = new Uint8Array(await (await fetch(base + mcapHref, { signal: AbortSignal.timeout(5000) })).arrayBuffer());
     assert.deepEqual([...mcap.subarray(0, 8)], [0x89, 0x4d, 0x43, 0x41, 0x50, 0x30, 0x0d, 0x0a], 'the MCAP link gives an MCAP file');
