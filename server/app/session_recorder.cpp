@@ -680,10 +680,14 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
       try {
         mcap::recover_mcap(s.info.mcap_path);
       } catch (const mcap::McapError& e) {
-        // Not even its header reached the disk: there is no recording to keep.
-        log("session " + s.info.id + ": MCAP: " + e.what() + "; the session has no MCAP file");
-        ::unlink(s.info.mcap_path.c_str());
-        s.info.mcap_path.clear();
+        if (s.mcap_committed == 0) {
+          // Not even its header reached the disk: there is no recording to keep.
+          log("session " + s.info.id + ": MCAP: nothing of it was written; the session has no MCAP file");
+          ::unlink(s.info.mcap_path.c_str());
+          s.info.mcap_path.clear();
+        } else {
+          log("session " + s.info.id + ": MCAP: " + e.what() + " (its whole chunks are kept: a restart tries again)");
+        }
       }
     }
   }

@@ -347,11 +347,13 @@ TEST(Sessions, AFullDiskTruncatesTheSessionWithAReasonAndTheServerCarriesOn) {
   ASSERT_FALSE(csv.empty());
   EXPECT_EQ(csv.back(), '\n');
   EXPECT_EQ(lines(csv) - 1, s["rows"].get<std::size_t>());
-  // logged once
+  // logged once for the CSV, once for the session's MCAP (which stops at its last whole chunk)
   const std::string log = server.log();
-  std::size_t logged = 0;
-  for (auto at = log.find("write failed"); at != std::string::npos; at = log.find("write failed", at + 1)) ++logged;
+  std::size_t logged = 0, logged_mcap = 0;
+  for (auto at = log.find("write failed"); at != std::string::npos; at = log.find("write failed", at + 1))
+    ++(log.rfind("MCAP: ", at) != std::string::npos && log.rfind("MCAP: ", at) > log.rfind('\n', at) ? logged_mcap : logged);
   EXPECT_EQ(logged, 1u) << log;
+  EXPECT_EQ(logged_mcap, 1u) << log;
   EXPECT_TRUE(server.running());
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(40.0), 0) << server.log();

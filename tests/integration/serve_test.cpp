@@ -214,7 +214,7 @@ TEST(Cli, BadArgumentsAndBadFilesGiveOneLineAndExitTwo) {
       {{"serve", "--bogus"}, "unknown argument '--bogus'"},
       {{"serve", "--config", bad_config}, "bad.yaml:2:12: loop.rate_hz: must be in [10, 2000] Hz (got 5000)"},
       {{"serve", "--demo", "nowhere"}, "unknown scenario 'nowhere'"},
-      {{"sim"}, "give exactly one of --scenario NAME or --csv FILE"},
+      {{"sim"}, "give exactly one of --scenario NAME, --csv FILE or --mcap FILE"},
       {{"sim", "--csv", bad_csv}, "bad.csv:1: missing required column"},
       {{"sim", "--scenario", "slalom", "--rate", "fast"}, "--rate must be a number"},
       {{"frobnicate"}, "unknown command 'frobnicate'"},
