@@ -33,6 +33,7 @@ add_library(otolith_server STATIC
   app/cueing_server.cpp
   app/config_reload.cpp
   app/input_gate.cpp
+  app/session_mcap.cpp
   app/session_recorder.cpp
   app/vehicle_feed.cpp
   bridge/bridge_command.cpp
@@ -41,6 +42,9 @@ add_library(otolith_server STATIC
   eval/eval_inputs.cpp
   eval/eval_output.cpp
   http/api.cpp
+  mcap/crc32.cpp
+  mcap/mcap_reader.cpp
+  mcap/mcap_writer.cpp
   http/http_server.cpp
   tune/tune_command.cpp
   tune/tune_objective.cpp
