@@ -15,6 +15,21 @@ dds:
     platform_command: otolith/platform_command
     cueing_status: otolith/cueing_status
     actuator_command: otolith/actuator_command   # the same motion per leg (interfaces.md §6)
+  # Where the vehicle's motion comes from: otolith (otolith::VehicleState on topics.vehicle_state)
+  # or ros2_imu (sensor_msgs/msg/Imu, optionally with nav_msgs/msg/Odometry, from a ROS 2 node on
+  # this DDS domain: CARLA's ROS bridge, Gazebo, AWSIM, an IMU driver; no ROS needed here). See
+  # README, "ROS 2", for the frame conversion (REP-103 -> ours) and the QoS.
+  input: otolith
+  ros2:
+    imu_topic: /imu                  # ROS 2 topic names; on the wire "rt/imu" etc.
+    odometry_topic: ""               # e.g. /odom: the body velocity (twist in child_frame_id); "" = none
+    angular_acceleration_filter_s: 0.02   # the angular acceleration is derived from the rate (the
+                                     # Imu has none): one-pole low-pass with this time constant; 0 = raw
+    publish: false                   # true: the platform as ROS 2 topics (RViz, Foxglove, ros2 bag)
+    pose_topic: /otolith/platform/pose                # geometry_msgs/msg/PoseStamped
+    twist_topic: /otolith/platform/twist              # geometry_msgs/msg/TwistStamped
+    joint_state_topic: /otolith/platform/joint_states # sensor_msgs/msg/JointState, legs leg1..leg6 [m, m/s]
+    frame_id: otolith_neutral        # header.frame_id: REP-103 axes at the simulator frame origin at neutral
 
 loop:
   rate_hz: 100              # platform command rate; the Chalmers platform's minimum for smooth motion

@@ -9,6 +9,11 @@ target_compile_definitions(otolith_unit_tests PRIVATE
   OTOLITH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(otolith_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
+# A ROS 2 node's view of the wire without ROS (Fast DDS with ROS 2's type names and QoS).
+add_executable(ros2_fastdds_peer peer/ros2_fastdds_peer.cpp)
+target_link_libraries(ros2_fastdds_peer PRIVATE otolith_ros2_idl)
+target_include_directories(ros2_fastdds_peer PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/peer)
+
 # Integration tests: `otolith serve` and `otolith sim` as real processes over loopback DDS.
 file(GLOB OTOLITH_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*_test.cpp)
 add_executable(otolith_integration_tests ${OTOLITH_INTEGRATION_TESTS} integration/process.cpp)
@@ -16,8 +21,10 @@ target_link_libraries(otolith_integration_tests PRIVATE otolith_server GTest::gt
 target_compile_definitions(otolith_integration_tests PRIVATE
   OTOLITH_BINARY="$<TARGET_FILE:otolith>"
   OTOLITH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  OTOLITH_CYCLONE_PEER="$<$<TARGET_EXISTS:cyclone_peer>:$<TARGET_FILE:cyclone_peer>>")
-add_dependencies(otolith_integration_tests otolith)
+  OTOLITH_CYCLONE_PEER="$<$<TARGET_EXISTS:cyclone_peer>:$<TARGET_FILE:cyclone_peer>>"
+  OTOLITH_CYCLONE_ROS2_PEER="$<$<TARGET_EXISTS:cyclone_ros2_peer>:$<TARGET_FILE:cyclone_ros2_peer>>"
+  OTOLITH_ROS2_FASTDDS_PEER="$<TARGET_FILE:ros2_fastdds_peer>")
+add_dependencies(otolith_integration_tests otolith ros2_fastdds_peer)
 gtest_discover_tests(otolith_integration_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration TIMEOUT 120)
 

@@ -33,9 +33,30 @@ SessionRecorderSettings recorder_settings(const ServerConfig& c) {
 }
 
 void print_log_line(const LogLine& line) { std::fprintf(stderr, "otolith: %s\n", line.text.data()); }
+
+ros2::ImuConversionSettings imu_settings(const ServerConfig& c) {
+  ros2::ImuConversionSettings s;
+  s.angular_acceleration_filter_s = c.dds.ros2.angular_acceleration_filter_s;
+  s.max_gap_s = c.loop.input_timeout_s;
+  return s;
+}
+
+otolith_wire::RosOutputTopics ros2_output_topics(const ServerConfig& c) {
+  otolith_wire::RosOutputTopics t;
+  t.pose = ros2_dds_topic(c.dds.ros2.pose_topic);
+  t.twist = ros2_dds_topic(c.dds.ros2.twist_topic);
+  t.joint_state = ros2_dds_topic(c.dds.ros2.joint_state_topic);
+  t.frame_id = c.dds.ros2.frame_id;
+  for (std::size_t i = 0; i < t.joint_names.size(); ++i) t.joint_names[i] = "leg" + std::to_string(i + 1);
+  return t;
+}
 }  // namespace
 
-CueingServer::CueingServer(ServerConfig config) : config_(std::move(config)), gate_(gate_settings(config_)) {
+CueingServer::CueingServer(ServerConfig config)
+    : config_(std::move(config)),
+      gate_(gate_settings(config_)),
+      imu_converter_(imu_settings(config_)),
+      odometry_gate_(gate_settings(config_)) {
   try {
     recorder_ = std::make_unique<SessionRecorder>(recorder_settings(config_), cueing::algorithm_names());
   } catch (const SessionsDirError& e) {
@@ -121,9 +142,21 @@ void CueingServer::start() {
   participant_->advertise_platform_command(config_.dds.platform_command_topic);
   participant_->advertise_cueing_status(config_.dds.cueing_status_topic);
   participant_->advertise_actuator_command(config_.dds.actuator_command_topic);
-  participant_->subscribe_vehicle_state(
-      config_.dds.vehicle_state_topic,
-      [this](const VehicleMessage& m, PublicationId p) { on_vehicle_sample(m, p); });
+  if (config_.dds.ros2.publish) participant_->advertise_ros2_outputs(ros2_output_topics(config_));
+  if (config_.dds.input == InputSource::kRos2Imu) {
+    // Odometry first: its velocity is there before the first Imu sample is converted.
+    if (!config_.dds.ros2.odometry_topic.empty())
+      participant_->subscribe_ros2_odometry(
+          ros2_dds_topic(config_.dds.ros2.odometry_topic),
+          [this](const otolith_wire::RosOdometry& m, const otolith_wire::RosSampleOrigin& o) { on_ros2_odometry(m, o); });
+    participant_->subscribe_ros2_imu(
+        ros2_dds_topic(config_.dds.ros2.imu_topic),
+        [this](const otolith_wire::RosImu& m, const otolith_wire::RosSampleOrigin& o) { on_ros2_imu(m, o); });
+  } else {
+    participant_->subscribe_vehicle_state(
+        config_.dds.vehicle_state_topic,
+        [this](const VehicleMessage& m, PublicationId p) { on_vehicle_sample(m, p); });
+  }
   start_without_dds();
 }
 
@@ -142,6 +175,36 @@ void CueingServer::wait() {
 // DDS listener thread: wait-free, no allocation (the gate is plain state; the log line is a
 // fixed-size buffer in a queue of its own).
 void CueingServer::on_vehicle_sample(const VehicleMessage& message, PublicationId publication) {
+  gate_sample(message, publication);
+}
+
+// The Imu listener thread (dds.input: ros2_imu): convert (ros2_input.hpp), then the same gate as
+// VehicleState; only an accepted sample becomes the base of the next derived ω̇.
+void CueingServer::on_ros2_imu(const otolith_wire::RosImu& imu, const otolith_wire::RosSampleOrigin& origin) {
+  OdometryVelocity odometry;
+  if (odometry_.read(odometry)) imu_converter_.set_odometry(odometry.velocity, odometry.stamp_ns);
+  const VehicleMessage message = imu_converter_.convert(imu, origin);
+  if (gate_sample(message, origin.publication) != GateVerdict::kAccepted) return;
+  imu_converter_.commit(message, origin.publication);
+  if (!config_.dds.ros2.odometry_topic.empty() && imu_converter_.odometry_stale_for(message.stamp_ns))
+    counters_.imu_without_odometry.fetch_add(1, std::memory_order_relaxed);
+}
+
+// The Odometry listener thread: a gate of its own (one writer followed, order by header.stamp and
+// the writer's sequence number, plausibility), then the velocity to the Imu thread.
+void CueingServer::on_ros2_odometry(const otolith_wire::RosOdometry& odometry,
+                                    const otolith_wire::RosSampleOrigin& origin) {
+  bool stamp_ok = false;
+  const VehicleMessage message = ros2::odometry_message(odometry, origin, stamp_ok);
+  if (odometry_gate_.check(message, origin.publication, monotonic_ns()) != GateVerdict::kAccepted) {
+    counters_.odometry_refused.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  counters_.odometry_accepted.fetch_add(1, std::memory_order_relaxed);
+  odometry_.write(OdometryVelocity{message.sample.velocity, message.stamp_ns});
+}
+
+GateVerdict CueingServer::gate_sample(const VehicleMessage& message, PublicationId publication) {
   // With a real-time loop, the middleware's thread that delivers the input runs just below the I/O
   // thread (Fast DDS 2.9 has no setting for it): a busy machine would otherwise age every sample.
   thread_local bool prioritised = false;
@@ -170,11 +233,11 @@ void CueingServer::on_vehicle_sample(const VehicleMessage& message, PublicationI
     case GateVerdict::kAccepted:
       counters_.accepted_samples.fetch_add(1, std::memory_order_relaxed);
       input_.write(ReceivedSample{message, now});
-      return;
-    case GateVerdict::kImplausible: counters_.rejected_samples.fetch_add(1, std::memory_order_relaxed); return;
-    case GateVerdict::kStaleSequence: counters_.stale_sequence.fetch_add(1, std::memory_order_relaxed); return;
-    case GateVerdict::kStaleStamp: counters_.stale_stamp.fetch_add(1, std::memory_order_relaxed); return;
-    case GateVerdict::kSequenceJump: counters_.sequence_jumps.fetch_add(1, std::memory_order_relaxed); return;
+      return verdict;
+    case GateVerdict::kImplausible: counters_.rejected_samples.fetch_add(1, std::memory_order_relaxed); return verdict;
+    case GateVerdict::kStaleSequence: counters_.stale_sequence.fetch_add(1, std::memory_order_relaxed); return verdict;
+    case GateVerdict::kStaleStamp: counters_.stale_stamp.fetch_add(1, std::memory_order_relaxed); return verdict;
+    case GateVerdict::kSequenceJump: counters_.sequence_jumps.fetch_add(1, std::memory_order_relaxed); return verdict;
     case GateVerdict::kForeignPublisher: {
       const std::int64_t previous = counters_.foreign_heard_ns.load(std::memory_order_relaxed);
       counters_.foreign_samples.fetch_add(1, std::memory_order_relaxed);
@@ -184,9 +247,10 @@ void CueingServer::on_vehicle_sample(const VehicleMessage& message, PublicationI
       if (previous == 0 || now - previous > gate_.settings().publisher_timeout_ns)
         input_log("input: another publisher, %016llx, is live: ignored while %016llx is followed",
                   static_cast<unsigned long long>(publication), static_cast<unsigned long long>(gate_.followed()));
-      return;
+      return verdict;
     }
   }
+  return verdict;
 }
 
 void CueingServer::control_loop() {
@@ -354,6 +418,7 @@ void CueingServer::control_loop() {
       t.peak_leg_usage = peak_legs;
       t.limiter_active = out.limiter_active;
       t.input_age_s = age_ns >= 0 ? static_cast<double>(age_ns) * 1e-9 : -1.0;
+      if (have_input) t.input = latest.message.sample;
       t.step_us = step_us;
       t.blending = engine_->blending();
       telemetry_buffer_.write(t);

@@ -25,6 +25,7 @@
 #include "server/dds/dds_bridge.hpp"
 #include "server/realtime/spsc_queue.hpp"
 #include "server/realtime/triple_buffer.hpp"
+#include "server/ros2/ros2_input.hpp"
 
 namespace otolith::server {
 
@@ -56,6 +57,10 @@ struct ServerCounters {
   std::atomic<std::uint64_t> overruns{0};           ///< ticks that started a full period late
   std::atomic<std::uint64_t> commands_dropped{0};
   std::atomic<std::uint64_t> limiter_active_ticks{0};
+  // dds.input: ros2_imu with an odometry topic (README "ROS 2").
+  std::atomic<std::uint64_t> odometry_accepted{0};
+  std::atomic<std::uint64_t> odometry_refused{0};       ///< by its own gate: implausible, order, foreign
+  std::atomic<std::uint64_t> imu_without_odometry{0};   ///< Imu samples used with velocity 0: no fresh odometry
 };
 
 class CueingServer {
@@ -111,6 +116,9 @@ class CueingServer {
 
  private:
   void on_vehicle_sample(const VehicleMessage& message, PublicationId publication);
+  GateVerdict gate_sample(const VehicleMessage& message, PublicationId publication);
+  void on_ros2_imu(const otolith_wire::RosImu& imu, const otolith_wire::RosSampleOrigin& origin);
+  void on_ros2_odometry(const otolith_wire::RosOdometry& odometry, const otolith_wire::RosSampleOrigin& origin);
   void control_loop();
   void io_loop();       // runs io_loop_once() again after an exception, reporting it
   void io_loop_once();
@@ -130,6 +138,15 @@ class CueingServer {
   // Input gate, owned by the DDS listener thread, and its log lines (a queue of its own: SPSC).
   InputGate gate_;
   realtime::SpscQueue<LogLine, 16> input_log_lines_;
+  // dds.input: ros2_imu. The Imu listener owns the converter and gate_; the odometry listener owns
+  // its own gate and hands the newest accepted velocity over wait-free.
+  struct OdometryVelocity {
+    Vec3 velocity = Vec3::Zero();
+    std::int64_t stamp_ns = 0;
+  };
+  ros2::ImuConverter imu_converter_;
+  InputGate odometry_gate_;
+  realtime::TripleBuffer<OdometryVelocity> odometry_;
 
   ServerCounters counters_;
   TimingHistogram<> period_us_, step_us_;

@@ -100,6 +100,10 @@ int serve(const std::vector<std::string>& args) {
   }
   std::vector<VehicleSample> demo_motion;
   if (o.has("--demo")) {
+    // The demo vehicle publishes VehicleState, which a ROS-fed server does not read.
+    if (config.dds.input != InputSource::kOtolith)
+      throw UsageError("otolith serve: --demo needs dds.input: otolith (the configuration says " +
+                       std::string(input_source_name(config.dds.input)) + ")");
     check_scenario("serve", o.get("--demo"));
     demo_motion = load_vehicle_motion(o.get("--demo"), "", 1000.0);
   }
@@ -124,9 +128,19 @@ int serve(const std::vector<std::string>& args) {
     }
   }
   server.start();
+  const std::string input_topic =
+      config.dds.input == InputSource::kRos2Imu
+          ? ros2_dds_topic(config.dds.ros2.imu_topic) + " (sensor_msgs/msg/Imu" +
+                (config.dds.ros2.odometry_topic.empty()
+                     ? std::string(")")
+                     : " + " + ros2_dds_topic(config.dds.ros2.odometry_topic) + " nav_msgs/msg/Odometry)")
+          : config.dds.vehicle_state_topic;
   std::fprintf(stderr, "otolith: serving on DDS domain %d (%s -> %s), config %s\n", config.dds.domain,
-               config.dds.vehicle_state_topic.c_str(), config.dds.platform_command_topic.c_str(),
-               config.source_file.c_str());
+               input_topic.c_str(), config.dds.platform_command_topic.c_str(), config.source_file.c_str());
+  if (config.dds.ros2.publish)
+    std::fprintf(stderr, "otolith: ROS 2 outputs %s, %s, %s (frame %s)\n",
+                 ros2_dds_topic(config.dds.ros2.pose_topic).c_str(), ros2_dds_topic(config.dds.ros2.twist_topic).c_str(),
+                 ros2_dds_topic(config.dds.ros2.joint_state_topic).c_str(), config.dds.ros2.frame_id.c_str());
 
   std::atomic<bool> stop_demo{false};
   std::unique_ptr<DdsParticipant> demo_participant;

@@ -24,6 +24,7 @@ struct Telemetry {
   kinematics::LegUsage leg_usage, peak_leg_usage;    ///< now, and the peak since ENGAGING began
   bool limiter_active = false;
   double input_age_s = -1.0;
+  VehicleSample input;                               ///< the newest sample used, as the engine saw it
   double step_us = 0.0;
   bool blending = false;
 };

@@ -354,6 +354,43 @@ std::vector<std::string> string_list(const Reader& r, const YAML::Node& map, con
   return out;
 }
 
+void parse_ros2(const YAML::Node& n, const Reader& r, Ros2Settings& s) {
+  const std::string path = "dds.ros2";
+  if (!r.section(n, path, {"imu_topic", "odometry_topic", "angular_acceleration_filter_s", "publish", "pose_topic",
+                           "twist_topic", "joint_state_topic", "frame_id"}))
+    return;
+  const auto topic = [&](const char* key, std::string& value, bool may_be_empty) {
+    value = r.text(n, path, key, value);
+    if (value.empty() && may_be_empty) return;
+    const std::string error = ros2_topic_name_error(value);
+    if (!error.empty()) r.fail(n[key] ? n[key] : n, path + "." + key, error);
+  };
+  topic("imu_topic", s.imu_topic, false);
+  topic("odometry_topic", s.odometry_topic, true);
+  s.angular_acceleration_filter_s =
+      r.number(n, path, "angular_acceleration_filter_s", s.angular_acceleration_filter_s, 0.0, 1.0, "s");
+  s.publish = r.boolean(n, path, "publish", s.publish);
+  topic("pose_topic", s.pose_topic, false);
+  topic("twist_topic", s.twist_topic, false);
+  topic("joint_state_topic", s.joint_state_topic, false);
+  s.frame_id = r.text(n, path, "frame_id", s.frame_id);
+  if (s.frame_id.empty() || s.frame_id.size() > 256 ||
+      s.frame_id.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_/") != std::string::npos)
+    r.fail(n["frame_id"] ? n["frame_id"] : n, path + ".frame_id",
+           "must be 1..256 characters of letters, digits, '_' and '/'");
+  // Five topics of four types: a name used twice cannot work.
+  const std::pair<const char*, const std::string*> names[] = {{"imu_topic", &s.imu_topic},
+                                                              {"odometry_topic", &s.odometry_topic},
+                                                              {"pose_topic", &s.pose_topic},
+                                                              {"twist_topic", &s.twist_topic},
+                                                              {"joint_state_topic", &s.joint_state_topic}};
+  for (std::size_t i = 0; i < std::size(names); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (!names[i].second->empty() && *names[i].second == *names[j].second)
+        r.fail(n[names[i].first] ? n[names[i].first] : n, path + "." + names[i].first,
+               std::string("must differ from ") + path + "." + names[j].first);
+}
+
 ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& base_dir) {
   ServerConfig c;
   c.source_file = r.file();
@@ -366,7 +403,12 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
                        "algorithm", "algorithms"});
 
   const YAML::Node dds = root["dds"];
-  if (r.section(dds, "dds", {"domain", "profile_file", "profile", "topics"})) {
+  if (r.section(dds, "dds", {"domain", "profile_file", "profile", "topics", "input", "ros2"})) {
+    const std::string input = r.text(dds, "dds", "input", input_source_name(c.dds.input));
+    if (input == "otolith") c.dds.input = InputSource::kOtolith;
+    else if (input == "ros2_imu") c.dds.input = InputSource::kRos2Imu;
+    else r.fail(dds["input"], "dds.input", "must be otolith or ros2_imu (got " + input + ")");
+    parse_ros2(dds["ros2"], r, c.dds.ros2);
     c.dds.domain = r.integer(dds, "dds", "domain", c.dds.domain, 0, 232);
     c.dds.profile_file = r.text(dds, "dds", "profile_file", c.dds.profile_file);
     c.dds.profile = r.text(dds, "dds", "profile", c.dds.profile);
@@ -599,6 +641,35 @@ std::unique_ptr<cueing::MotionCueingAlgorithm> make_configured_algorithm(const S
     throw std::invalid_argument("unknown algorithm '" + name + "'");
   algorithm->configure(config.context, it->second);
   return algorithm;
+}
+
+const char* input_source_name(InputSource source) {
+  return source == InputSource::kRos2Imu ? "ros2_imu" : "otolith";
+}
+
+// ROS 2's topic-name rules (design article "Topic and Service name mapping to DDS"), for the
+// absolute, fully qualified names the configuration takes: '/' then tokens of [A-Za-z0-9_]
+// separated by single '/', no token starting with a digit, no trailing '/', no "__".
+std::string ros2_topic_name_error(const std::string& name) {
+  if (name.empty() || name[0] != '/') return "must be an absolute ROS 2 topic name starting with '/' (e.g. /imu)";
+  if (name.size() > 200) return "must be at most 200 characters";
+  if (name.size() == 1 || name.back() == '/') return "must not end with '/'";
+  bool token_start = true;
+  for (std::size_t i = 1; i < name.size(); ++i) {
+    const char ch = name[i];
+    if (ch == '/') {
+      if (token_start) return "must not contain \"//\"";
+      token_start = true;
+      continue;
+    }
+    const bool alpha = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z');
+    const bool digit = ch >= '0' && ch <= '9';
+    if (!alpha && !digit && ch != '_') return "may contain only letters, digits, '_' and '/'";
+    if (token_start && digit) return "a name segment must not start with a digit";
+    if (ch == '_' && name[i - 1] == '_') return "must not contain \"__\"";
+    token_start = false;
+  }
+  return "";
 }
 
 }  // namespace otolith::server

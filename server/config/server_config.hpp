@@ -25,6 +25,27 @@ class ConfigError : public std::runtime_error {
   int line_;
 };
 
+/// Where the vehicle's motion comes from (dds.input).
+enum class InputSource { kOtolith, kRos2Imu };
+
+/// dds.ros2: ROS 2 topics on the wire (server/ros2/, README "ROS 2"). Topic names are ROS names
+/// ("/imu"); on the wire they are "rt" + name ("rt/imu").
+struct Ros2Settings {
+  std::string imu_topic = "/imu";                 ///< sensor_msgs/msg/Imu, with dds.input: ros2_imu
+  std::string odometry_topic;                     ///< nav_msgs/msg/Odometry (body velocity); "" = none
+  double angular_acceleration_filter_s = 0.02;    ///< low-pass time constant of the derived ω̇ [s]
+  bool publish = false;                           ///< publish the platform as the three topics below
+  std::string pose_topic = "/otolith/platform/pose";                 ///< geometry_msgs/msg/PoseStamped
+  std::string twist_topic = "/otolith/platform/twist";               ///< geometry_msgs/msg/TwistStamped
+  std::string joint_state_topic = "/otolith/platform/joint_states";  ///< sensor_msgs/msg/JointState
+  std::string frame_id = "otolith_neutral";       ///< header.frame_id of pose and twist
+};
+/// The DDS topic of a ROS 2 topic name ("/imu" → "rt/imu").
+inline std::string ros2_dds_topic(const std::string& ros_name) { return "rt" + ros_name; }
+/// "" if `name` is a valid absolute ROS 2 topic name, else the reason.
+std::string ros2_topic_name_error(const std::string& name);
+const char* input_source_name(InputSource source);
+
 struct DdsSettings {
   int domain = 0;
   std::string profile_file;   ///< Fast DDS XML profile, absolute (resolved against the config)
@@ -33,6 +54,8 @@ struct DdsSettings {
   std::string platform_command_topic = "otolith/platform_command";
   std::string actuator_command_topic = "otolith/actuator_command";  ///< interfaces.md §6
   std::string cueing_status_topic = "otolith/cueing_status";
+  InputSource input = InputSource::kOtolith;
+  Ros2Settings ros2;
 };
 
 struct LoopSettings {

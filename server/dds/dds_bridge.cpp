@@ -1,5 +1,7 @@
 #include "server/dds/dds_bridge.hpp"
 
+#include "server/ros2/ros2_output.hpp"
+
 namespace otolith::server {
 namespace W = otolith_wire;
 namespace {
@@ -165,9 +167,27 @@ void DdsParticipant::advertise_platform_command(const std::string& topic) { wire
 void DdsParticipant::advertise_cueing_status(const std::string& topic) { wire_.advertise_cueing_status(topic); }
 bool DdsParticipant::write(const VehicleMessage& m) { return wire_.write(convert(m)); }
 bool DdsParticipant::write(const CommandMessage& m) {
-  const bool ok = wire_.write(convert(m));
-  if (!wire_.actuator_command_advertised()) return ok;
-  return wire_.write(actuators(m)) && ok;
+  bool ok = wire_.write(convert(m));
+  if (wire_.actuator_command_advertised()) ok = wire_.write(actuators(m)) && ok;
+  if (ros2_ && ros2_->outputs_advertised()) ok = ros2_->write(ros2::platform_output(m)) && ok;
+  return ok;
+}
+otolith_wire::Ros2Wire& DdsParticipant::ros2() {
+  if (!ros2_) ros2_ = std::make_unique<otolith_wire::Ros2Wire>(wire_);
+  return *ros2_;
+}
+void DdsParticipant::subscribe_ros2_imu(
+    const std::string& topic,
+    std::function<void(const otolith_wire::RosImu&, const otolith_wire::RosSampleOrigin&)> on_sample) {
+  ros2().subscribe_imu(topic, std::move(on_sample));
+}
+void DdsParticipant::subscribe_ros2_odometry(
+    const std::string& topic,
+    std::function<void(const otolith_wire::RosOdometry&, const otolith_wire::RosSampleOrigin&)> on_sample) {
+  ros2().subscribe_odometry(topic, std::move(on_sample));
+}
+void DdsParticipant::advertise_ros2_outputs(const otolith_wire::RosOutputTopics& topics) {
+  ros2().advertise_outputs(topics);
 }
 bool DdsParticipant::write(const StatusMessage& m) { return wire_.write(convert(m)); }
 int DdsParticipant::platform_command_subscribers() const { return wire_.platform_command_subscribers(); }

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "server/dds/messages.hpp"
+#include "server/dds/ros2_wire.hpp"
 #include "server/dds/wire_participant.hpp"
 
 namespace otolith::server {
@@ -45,6 +46,17 @@ class DdsParticipant {
   void subscribe_actuator_command(const std::string& topic,
                                   std::function<void(const ActuatorMessage&)> on_sample);
 
+  /// ROS 2 topics (server/dds/ros2_wire.hpp) on this participant; callbacks on the listener thread
+  /// with the messages as sent (REP-103 frames: server/ros2/ converts).
+  void subscribe_ros2_imu(const std::string& topic,
+                          std::function<void(const otolith_wire::RosImu&, const otolith_wire::RosSampleOrigin&)> on_sample);
+  void subscribe_ros2_odometry(
+      const std::string& topic,
+      std::function<void(const otolith_wire::RosOdometry&, const otolith_wire::RosSampleOrigin&)> on_sample);
+  /// Once advertised, every write(CommandMessage) also writes PoseStamped, TwistStamped and
+  /// JointState (server/ros2/ros2_output.hpp), after the PlatformCommand and ActuatorCommand.
+  void advertise_ros2_outputs(const otolith_wire::RosOutputTopics& topics);
+
   /// Writes; not for the real-time thread (may block inside the middleware).
   bool write(const VehicleMessage& message);
   bool write(const CommandMessage& message);
@@ -56,7 +68,10 @@ class DdsParticipant {
   int vehicle_state_publishers() const;
 
  private:
+  otolith_wire::Ros2Wire& ros2();
+
   otolith_wire::WireParticipant wire_;
+  std::unique_ptr<otolith_wire::Ros2Wire> ros2_;  // after wire_: destroyed first
 };
 
 }  // namespace otolith::server

@@ -334,6 +334,8 @@ int WireParticipant::vehicle_state_subscribers() const {
   impl_->vehicle_writer->get_publication_matched_status(st);
   return st.current_count;
 }
+dds::DomainParticipant* WireParticipant::native_participant() const { return impl_->participant; }
+
 int WireParticipant::vehicle_state_publishers() const {
   if (impl_->vehicle_reader == nullptr) return 0;
   dds::SubscriptionMatchedStatus st;

@@ -8,6 +8,10 @@
 
 #include "server/dds/wire_types.hpp"
 
+namespace eprosima::fastdds::dds {
+class DomainParticipant;
+}
+
 namespace otolith_wire {
 
 struct WireSettings {
@@ -53,6 +57,9 @@ class WireParticipant {
   int platform_command_subscribers() const;
   int vehicle_state_subscribers() const;
   int vehicle_state_publishers() const;
+
+  /// The Fast DDS participant, for the ROS 2 edge (ros2_wire.cpp) only.
+  eprosima::fastdds::dds::DomainParticipant* native_participant() const;
 
  private:
   struct Impl;

@@ -302,6 +302,18 @@ json status_json(CueingServer& server) {
     in["stale_sequence"] = c.stale_sequence.load();
     in["stale_stamp"] = c.stale_stamp.load();
     in["sequence_jumps"] = c.sequence_jumps.load();
+    // The newest sample used, as the engine received it: our frame (x forward, y right, z down)
+    // after any ROS 2 conversion, so a frame mistake upstream is visible here.
+    in["source"] = input_source_name(server.config().dds.input);
+    in["vehicle"] = {{"specific_force", vec(t.input.specific_force)},
+                     {"angular_velocity", vec(t.input.angular_velocity)},
+                     {"angular_acceleration", vec(t.input.angular_acceleration)},
+                     {"euler", vec(t.input.euler)},
+                     {"velocity", vec(t.input.velocity)}};
+    if (server.config().dds.input == InputSource::kRos2Imu && !server.config().dds.ros2.odometry_topic.empty())
+      in["odometry"] = {{"accepted", c.odometry_accepted.load()},
+                        {"refused", c.odometry_refused.load()},
+                        {"imu_without_odometry", c.imu_without_odometry.load()}};
   }
   const double nominal_us = 1e6 / server.config().loop.rate_hz;
   j["timing"] = {{"step_us", t.step_us},

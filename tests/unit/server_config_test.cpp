@@ -219,3 +219,31 @@ TEST(ServerConfig, KinematicsErrorsNameTheFieldAndLine) {
                "      [-0.1, 0, 0], [-0.2, 0, 0], [-0.3, 0, 0]]\n",
                3, "platform.kinematics", "ill-conditioned");
 }
+
+TEST(ServerConfig, Ros2InputAndOutputs) {
+  const auto c = load_config(write_file("ros2.yaml",
+                                        "dds:\n  input: ros2_imu\n  ros2:\n    imu_topic: /carla/ego_vehicle/imu\n"
+                                        "    odometry_topic: /carla/ego_vehicle/odometry\n    publish: true\n"));
+  EXPECT_EQ(c.dds.input, otolith::server::InputSource::kRos2Imu);
+  EXPECT_EQ(otolith::server::ros2_dds_topic(c.dds.ros2.imu_topic), "rt/carla/ego_vehicle/imu");
+  EXPECT_EQ(c.dds.ros2.odometry_topic, "/carla/ego_vehicle/odometry");
+  EXPECT_TRUE(c.dds.ros2.publish);
+  EXPECT_EQ(c.dds.ros2.frame_id, "otolith_neutral");
+  const auto d = load_config(write_file("default.yaml", ""));
+  EXPECT_EQ(d.dds.input, otolith::server::InputSource::kOtolith);
+  EXPECT_FALSE(d.dds.ros2.publish);
+}
+
+TEST(ServerConfig, Ros2ErrorsNameTheField) {
+  expect_error("dds:\n  input: ros2\n", 2, "dds.input", "must be otolith or ros2_imu (got ros2)");
+  expect_error("dds:\n  ros2:\n    imu_topic: imu\n", 3, "dds.ros2.imu_topic", "starting with '/'");
+  expect_error("dds:\n  ros2:\n    imu_topic: /a//b\n", 3, "dds.ros2.imu_topic", "\"//\"");
+  expect_error("dds:\n  ros2:\n    imu_topic: /a/1b\n", 3, "dds.ros2.imu_topic", "must not start with a digit");
+  expect_error("dds:\n  ros2:\n    imu_topic: /imu/\n", 3, "dds.ros2.imu_topic", "must not end with '/'");
+  expect_error("dds:\n  ros2:\n    odometry_topic: /odom-1\n", 3, "dds.ros2.odometry_topic", "only letters");
+  expect_error("dds:\n  ros2:\n    pose_topic: /imu\n", 3, "dds.ros2.pose_topic", "must differ from dds.ros2.imu_topic");
+  expect_error("dds:\n  ros2:\n    frame_id: \"a b\"\n", 3, "dds.ros2.frame_id", "letters, digits");
+  expect_error("dds:\n  ros2:\n    angular_acceleration_filter_s: 2\n", 3, "dds.ros2.angular_acceleration_filter_s",
+               "");
+  expect_error("dds:\n  ros2:\n    imu: /imu\n", 3, "dds.ros2.imu", "unknown field");
+}
