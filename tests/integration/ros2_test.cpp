@@ -148,6 +148,11 @@ double tau(const RunResult& r, const ReceivedCommand& c) {
 
 struct Cue {
   double onset_surge_acc = 0, onset_sway_acc = 0, yaw_rate = 0;  // means over the onset
+  int onset_commands = 0;
+  // The platform's velocity at the first command 0.3..1 s into the manoeuvre: the integral of the
+  // onset acceleration, robust to a stall of the loaded machine during the onset window.
+  double onset_surge_velocity = 0, onset_sway_velocity = 0;
+  bool have_onset_velocity = false;
   double max_pitch = 0, min_pitch = 0, max_roll = 0, min_roll = 0;
   int active = 0;
 };
@@ -165,6 +170,10 @@ Cue cue(const RunResult& r) {
       c.onset_surge_acc += m.state.acceleration(0);
       c.onset_sway_acc += m.state.acceleration(1);
       ++onset;
+    } else if (t < 1.0 && !c.have_onset_velocity) {
+      c.onset_surge_velocity = m.state.velocity(0);
+      c.onset_sway_velocity = m.state.velocity(1);
+      c.have_onset_velocity = true;
     }
     if (t > 0.2 && t < 0.8) {
       c.yaw_rate += m.state.velocity(5);
@@ -175,6 +184,7 @@ Cue cue(const RunResult& r) {
     c.max_roll = std::max(c.max_roll, m.state.pose(3));
     c.min_roll = std::min(c.min_roll, m.state.pose(3));
   }
+  c.onset_commands = onset;
   if (onset > 0) {
     c.onset_surge_acc /= onset;
     c.onset_sway_acc /= onset;
@@ -185,11 +195,12 @@ Cue cue(const RunResult& r) {
 
 void print_row(const char* input, Manoeuvre m, const RunResult& r, const Cue& c) {
   std::printf("SIGN-TABLE %s %s: input f=(%+.2f %+.2f %+.2f) w=(%+.3f %+.3f %+.3f) euler=(%+.3f %+.3f %+.3f) "
-              "v=(%+.2f %+.2f %+.2f) | onset surge acc %+.3f sway acc %+.3f yaw rate %+.4f | pitch [%+.2f, %+.2f] deg "
-              "roll [%+.2f, %+.2f] deg\n",
+              "v=(%+.2f %+.2f %+.2f) | onset (%d commands) surge acc %+.3f sway acc %+.3f, then velocity surge %+.3f "
+              "sway %+.3f, yaw rate %+.4f | pitch [%+.2f, %+.2f] deg roll [%+.2f, %+.2f] deg\n",
               input, name(m), r.input.f.x(), r.input.f.y(), r.input.f.z(), r.input.w.x(), r.input.w.y(),
               r.input.w.z(), r.input.euler.x(), r.input.euler.y(), r.input.euler.z(), r.input.v.x(), r.input.v.y(),
-              r.input.v.z(), c.onset_surge_acc, c.onset_sway_acc, c.yaw_rate, c.min_pitch / kDeg, c.max_pitch / kDeg,
+              r.input.v.z(), c.onset_commands, c.onset_surge_acc, c.onset_sway_acc, c.onset_surge_velocity,
+              c.onset_sway_velocity, c.yaw_rate, c.min_pitch / kDeg, c.max_pitch / kDeg,
               c.min_roll / kDeg, c.max_roll / kDeg);
 }
 
@@ -227,22 +238,27 @@ void check_input(Manoeuvre m, const InputSeen& in, bool odometry) {
 
 void check_cue(Manoeuvre m, const Cue& c) {
   EXPECT_GT(c.active, 200);
+  ASSERT_TRUE(c.have_onset_velocity);
   const double tilt = 1.0 * kDeg, quiet = 0.5 * kDeg;
+  const bool onset_seen = c.onset_commands >= 5;  // the loaded machine may stall through the 0.3 s window
   switch (m) {
     case Manoeuvre::kAccelerate:
-      EXPECT_GT(c.onset_surge_acc, 0.05);
+      if (onset_seen) EXPECT_GT(c.onset_surge_acc, 0.05);
+      EXPECT_GT(c.onset_surge_velocity, 0.01);
       EXPECT_GT(c.max_pitch, tilt);
       EXPECT_GT(c.min_pitch, -quiet);
       EXPECT_LT(std::max(c.max_roll, -c.min_roll), quiet);
       break;
     case Manoeuvre::kBrake:
-      EXPECT_LT(c.onset_surge_acc, -0.05);
+      if (onset_seen) EXPECT_LT(c.onset_surge_acc, -0.05);
+      EXPECT_LT(c.onset_surge_velocity, -0.01);
       EXPECT_LT(c.min_pitch, -tilt);
       EXPECT_LT(c.max_pitch, quiet);
       EXPECT_LT(std::max(c.max_roll, -c.min_roll), quiet);
       break;
     case Manoeuvre::kTurnRight:
-      EXPECT_GT(c.onset_sway_acc, 0.05);
+      if (onset_seen) EXPECT_GT(c.onset_sway_acc, 0.05);
+      EXPECT_GT(c.onset_sway_velocity, 0.01);
       EXPECT_LT(c.min_roll, -tilt);
       EXPECT_LT(c.max_roll, quiet);
       EXPECT_GT(c.yaw_rate, 0.0);
