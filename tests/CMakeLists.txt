@@ -13,6 +13,7 @@ gtest_discover_tests(otolith_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS u
 add_executable(ros2_fastdds_peer peer/ros2_fastdds_peer.cpp)
 target_link_libraries(ros2_fastdds_peer PRIVATE otolith_ros2_idl)
 target_include_directories(ros2_fastdds_peer PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/peer)
+target_compile_options(ros2_fastdds_peer PRIVATE ${OTOLITH_WARNINGS})
 
 # Integration tests: `otolith serve` and `otolith sim` as real processes over loopback DDS.
 file(GLOB OTOLITH_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*_test.cpp)
