@@ -63,7 +63,8 @@ http:
   token: ""                 # when set, every state-changing request needs "Authorization: Bearer <token>"
   sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); a rig: /var/lib/otolith/sessions
   max_session_mb: 200       # a session's CSV stops growing beyond this (its metrics still cover it all)
-  max_sessions_total_mb: 2000  # all sessions together: the oldest are deleted first, keeping room for one more
+  max_session_mcap_mb: 1000 # its MCAP (about 5x the CSV per row: 1000 MB is about 100 min at 100 Hz)
+  max_sessions_total_mb: 3000  # all sessions together: the oldest are deleted first, keeping room for one more
   stream_rate_hz: 25        # WebSocket frames per second
   # Limits and web security (README "HTTP and WebSocket"). A non-loopback listen (e.g. 0.0.0.0:8080)
   # refuses to start without a token unless allow_unauthenticated: true.

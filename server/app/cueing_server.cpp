@@ -26,6 +26,7 @@ SessionRecorderSettings recorder_settings(const ServerConfig& c) {
   SessionRecorderSettings s;
   s.dir = c.http.sessions_dir;
   s.max_session_bytes = static_cast<std::uint64_t>(c.http.max_session_mb * 1e6);
+  s.max_mcap_bytes = static_cast<std::uint64_t>(c.http.max_session_mcap_mb * 1e6);
   s.max_total_bytes = static_cast<std::uint64_t>(c.http.max_sessions_total_mb * 1e6);
   s.sample_time_s = c.context.sample_time_s;
   s.vestibular = c.context.vestibular;

@@ -256,7 +256,7 @@ SessionRecorder::SessionRecorder(SessionRecorderSettings settings, std::vector<s
   ::close(fd);
   ::unlink(probe.c_str());
   restore();
-  enforce_total_bound(2 * settings_.max_session_bytes);  // room for a next session's CSV and MCAP
+  enforce_total_bound(settings_.max_session_bytes + settings_.max_mcap_bytes);  // room for a next session's CSV and MCAP
 }
 
 SessionRecorder::~SessionRecorder() {
@@ -488,10 +488,10 @@ void SessionRecorder::write_mcap(std::int64_t) {
   std::string& bytes = s.mcap->out();
   if (bytes.empty()) return;
   // Room is kept for the summary (about 100 bytes per chunk written so far, and the schemas).
-  if (s.mcap_committed + bytes.size() + 8192 > settings_.max_session_bytes) {
+  if (s.mcap_committed + bytes.size() + 8192 > settings_.max_mcap_bytes) {
     char mb[32];
-    std::snprintf(mb, sizeof mb, "%g", static_cast<double>(settings_.max_session_bytes) * 1e-6);
-    fail_mcap(std::string("the MCAP reached http.max_session_mb (") + mb + " MB)");
+    std::snprintf(mb, sizeof mb, "%g", static_cast<double>(settings_.max_mcap_bytes) * 1e-6);
+    fail_mcap(std::string("the MCAP reached http.max_session_mcap_mb (") + mb + " MB)");
     return;
   }
   int error = 0;
@@ -706,7 +706,7 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
       bytes_[static_cast<std::size_t>(entry - sessions_.data())] = size;
     }
   }
-  enforce_total_bound(2 * settings_.max_session_bytes);
+  enforce_total_bound(settings_.max_session_bytes + settings_.max_mcap_bytes);
 }
 
 }  // namespace otolith::server

@@ -7,7 +7,7 @@
 // message indexes per flush, so the file ends at a record boundary), its summary and footer at
 // close, then fsync; a failed write cuts it back to its last whole chunk and stops it (logged; the
 // CSV goes on). A file without its footer (a crash, a failed write) is rewritten complete from its
-// whole chunks, at close or at the next start-up. Each file is bounded by max_session_bytes.
+// whole chunks, at close or at the next start-up. The CSV is bounded by max_session_bytes, the MCAP by max_mcap_bytes.
 //
 // Durability: rows are formatted into a buffer and written with write(2) at least every
 // flush_interval (1 s) and whenever 64 KiB are pending, so the file always ends at a row boundary
@@ -73,7 +73,8 @@ nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics,
 struct SessionRecorderSettings {
   std::string dir;
   std::uint64_t max_session_bytes = 200'000'000;   ///< a session's CSV stops growing beyond this
-  std::uint64_t max_total_bytes = 2'000'000'000;   ///< all sessions: the oldest are deleted beyond
+  std::uint64_t max_mcap_bytes = 1'000'000'000;    ///< its MCAP (about 5x the CSV per row) beyond this
+  std::uint64_t max_total_bytes = 3'000'000'000;   ///< all sessions: the oldest are deleted beyond
   double sample_time_s = 0.01;                     ///< loop period (for the metrics)
   vestibular::VestibularParameters vestibular = vestibular::reid_nahon_parameters();  ///< thresholds of the felt score
   std::int64_t flush_interval_ns = 1'000'000'000;  ///< rows reach the file at least this often

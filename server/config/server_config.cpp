@@ -479,13 +479,15 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   }
 
   const YAML::Node http = root["http"];
-  if (r.section(http, "http", {"listen", "token", "sessions_dir", "max_session_mb", "max_sessions_total_mb",
+  if (r.section(http, "http", {"listen", "token", "sessions_dir", "max_session_mb", "max_session_mcap_mb", "max_sessions_total_mb",
                                "stream_rate_hz", "max_connections", "max_websocket_clients", "allowed_origins",
                                "allowed_hosts", "allow_unauthenticated"})) {
     c.http.listen = r.text(http, "http", "listen", c.http.listen);
     c.http.token = r.text(http, "http", "token", c.http.token);
     c.http.sessions_dir = r.name(http, "http", "sessions_dir", c.http.sessions_dir);
     c.http.max_session_mb = r.number(http, "http", "max_session_mb", c.http.max_session_mb, 0.01, 1e5, "MB");
+    c.http.max_session_mcap_mb =
+        r.number(http, "http", "max_session_mcap_mb", c.http.max_session_mcap_mb, 0.01, 1e6, "MB");
     c.http.max_sessions_total_mb =
         r.number(http, "http", "max_sessions_total_mb", c.http.max_sessions_total_mb, 0.01, 1e7, "MB");
     c.http.stream_rate_hz = r.number(http, "http", "stream_rate_hz", c.http.stream_rate_hz, 20.0, 100.0, "Hz");

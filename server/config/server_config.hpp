@@ -74,7 +74,8 @@ struct HttpSettings {
   std::string token;                         ///< when set, state-changing requests need "Bearer <token>"
   std::string sessions_dir = "/tmp/otolith-sessions";
   double max_session_mb = 200.0;             ///< a session's CSV stops growing beyond this
-  double max_sessions_total_mb = 2000.0;     ///< all sessions together: the oldest are deleted beyond
+  double max_session_mcap_mb = 1000.0;       ///< a session's MCAP (about 5x the CSV) beyond this
+  double max_sessions_total_mb = 3000.0;     ///< all sessions together: the oldest are deleted beyond
   double stream_rate_hz = 25.0;              ///< WebSocket frames per second
   int max_connections = 64;                  ///< open TCP connections (HTTP and WebSocket); 503 beyond
   int max_websocket_clients = 16;            ///< of those, /ws clients; 503 beyond

@@ -263,6 +263,7 @@ TEST(SessionRecorder, TheTotalBoundDeletesTheOldestSessionsFirst) {
   std::ofstream(dir + "/notes.txt") << "not a session";
   SessionRecorderSettings s = settings(dir);
   s.max_session_bytes = 100'000;
+  s.max_mcap_bytes = 100'000;
   s.max_total_bytes = 3'250'000;
   {
     // WHEN the server starts with a bound of 3.25 MB (and room for one session: a 0.1 MB CSV and a
@@ -332,6 +333,47 @@ TEST(SessionRecorder, TheMcapHoldsEveryRowOnEachChannelAndIsCompleteAtClose) {
     EXPECT_EQ(messages_on(file, topic), 251u) << topic;
   EXPECT_EQ(messages_on(file, "/events"), 2u);  // the start (ACTIVE) and the change to PARKED
   EXPECT_TRUE(listed[0].mcap_truncated_reason.empty());
+}
+
+// The MCAP takes about 5x the CSV's bytes per row: bounded by the CSV's bound it stopped after a
+// fifth of the CSV's rows (20 of the CSV's 100 minutes with the defaults). Its own bound keeps every
+// row while the CSV's bound holds, and still stops it, with a reason naming the field, beyond.
+TEST(SessionRecorder, TheMcapHasABoundOfItsOwnSoItLastsAsLongAsTheCsv) {
+  const std::string dir = fresh_dir("sessions");
+  SessionRecorderSettings s = settings(dir);
+  s.max_session_bytes = 200'000;  // the CSV of 500 rows fits
+  s.max_mcap_bytes = 5'000'000;
+  {
+    SessionRecorder dut(s, kNames);
+    const double t = feed(dut, 1.0, 500);
+    dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
+    dut.wait_idle();
+    const auto listed = dut.sessions();
+    ASSERT_EQ(listed.size(), 1u);
+    EXPECT_FALSE(listed[0].truncated);
+    ASSERT_GT(fs::file_size(listed[0].mcap_path), s.max_session_bytes);  // bigger than the CSV's bound
+    const auto file = otolith::mcap::read_mcap(listed[0].mcap_path);
+    EXPECT_EQ(messages_on(file, "/platform_command"), 501u);
+    EXPECT_TRUE(listed[0].mcap_truncated_reason.empty()) << listed[0].mcap_truncated_reason;
+  }
+  const std::string dir2 = fresh_dir("sessions-small");
+  s = settings(dir2);
+  s.max_session_bytes = 200'000;
+  s.max_mcap_bytes = 400'000;  // about half the rows' MCAP
+  SessionRecorder dut(s, kNames);
+  const double t = feed(dut, 1.0, 500);
+  dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
+  dut.wait_idle();
+  const auto listed = dut.sessions();
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_NE(listed[0].mcap_truncated_reason.find("http.max_session_mcap_mb"), std::string::npos)
+      << listed[0].mcap_truncated_reason;
+  EXPECT_LE(fs::file_size(listed[0].mcap_path), s.max_mcap_bytes);
+  const std::size_t kept = messages_on(otolith::mcap::read_mcap(listed[0].mcap_path), "/platform_command");
+  EXPECT_GT(kept, 0u);
+  EXPECT_LT(kept, 501u);
+  EXPECT_FALSE(listed[0].truncated);  // the CSV goes on
+  EXPECT_EQ(rows_in(listed[0].csv_path), 501u);
 }
 
 TEST(SessionRecorder, AnMcapLeftWithoutItsSummaryByACrashIsRewrittenFromItsWholeChunks) {
