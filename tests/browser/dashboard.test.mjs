@@ -14,46 +14,9 @@ import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 
-const CHROMIUM = '/usr/bin/chromium';
-const CHROMIUM_ARGS = ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-  '--disable-background-networking', '--disable-component-update', '--disable-sync'];
-const binary = process.env.OTOLITH_BINARY;
-const sourceDir = path.resolve(process.env.OTOLITH_SOURCE_DIR ||
-  path.join(path.dirname(new URL(import.meta.url).pathname), '../..'));
-const webModules = path.resolve(process.env.OTOLITH_WEB_MODULES || path.join(sourceDir, 'build/web/node_modules'));
-const artifacts = process.env.OTOLITH_ARTIFACTS || path.join(os.tmpdir(), 'otolith-dashboard-artifacts');
+import { CHROMIUM, CHROMIUM_ARGS, binary, sourceDir, webModules, artifacts, skipReason, sleep, poll } from './harness.mjs';
 
-function skipReason() {
-  if (!binary || !fs.existsSync(binary)) return 'OTOLITH_BINARY is not set or does not exist';
-  if (!fs.existsSync(CHROMIUM)) return CHROMIUM + ' is absent';
-  if (!fs.existsSync(path.join(webModules, 'playwright-core'))) return 'playwright-core is not installed in ' + webModules;
-  return false;
-}
 const skip = skipReason();
-
-const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
-
-// Polls fn until it returns a truthy value; throws with `what` after timeoutMs, or at once when fn
-// throws an error marked `fatal`.
-async function poll(what, timeoutMs, fn, intervalMs = 200) {
-  const deadline = Date.now() + timeoutMs;
-  let last;
-  for (;;) {
-    try {
-      const v = await fn();
-      if (v) return v;
-      last = v;
-    } catch (e) {
-      if (e.fatal) throw e;
-      last = e;
-    }
-    if (Date.now() > deadline) {
-      throw new Error(`timed out after ${timeoutMs} ms waiting for ${what}` +
-        (last instanceof Error ? ` (last error: ${last.message})` : ''));
-    }
-    await sleep(intervalMs);
-  }
-}
 
 function portIsFree(port) {
   return new Promise((resolve) => {
