@@ -122,6 +122,18 @@ bool saw(const std::vector<ReceivedCommand>& commands, CueingMode mode, std::int
   return false;
 }
 
+// The felt signals the tests compare: in the car (as the server computed them) and on the platform.
+double fx(const server::StatusMessage& s) { return s.felt_vehicle_specific_force.x(); }
+double fy(const server::StatusMessage& s) { return s.felt_vehicle_specific_force.y(); }
+double wz(const server::StatusMessage& s) { return s.felt_vehicle_angular_velocity.z(); }
+double pfx(const server::StatusMessage& s) { return s.felt_platform_specific_force.x(); }
+double pfy(const server::StatusMessage& s) { return s.felt_platform_specific_force.y(); }
+
+/// `otolith bridge` for a protocol on a loopback UDP port, with the test's configuration.
+std::vector<std::string> bridge_args(const std::string& protocol, int port, const std::string& config) {
+  return {"bridge", "--protocol", protocol, "--listen", "127.0.0.1:" + std::to_string(port), "--config", config};
+}
+
 }  // namespace
 
 // Forza at 60 Hz: rest, brake at 4 m/s^2, turn right (3 m/s^2, 0.25 rad/s), accelerate at 2.5 m/s^2.
@@ -130,9 +142,7 @@ TEST(Bridge, ForzaManoeuvresReachThePlatformWithTheirSignsAndAPausedGameParks) {
   const std::string config = bridge_config(domain);
   Observer observer(domain);
   ChildProcess server(OTOLITH_BINARY, serve_args(config), temp_path("serve220.log"));
-  ChildProcess bridge(OTOLITH_BINARY,
-                      {"bridge", "--protocol", "forza", "--listen", "127.0.0.1:" + std::to_string(port), "--config", config},
-                      temp_path("bridge220.log"));
+  ChildProcess bridge(OTOLITH_BINARY, bridge_args("forza", port, config), temp_path("bridge220.log"));
   UdpSender game(port), other(port);
   std::vector<std::int64_t> sent;
   std::uint32_t ms = 100000;
@@ -175,17 +185,12 @@ TEST(Bridge, ForzaManoeuvresReachThePlatformWithTheirSignsAndAPausedGameParks) {
 
   // What the car does, as the server felt it (signs by hand: braking pushes f backwards, the
   // right turn's centripetal acceleration points right and the yaw rate is positive).
-  const auto fx = [](const server::StatusMessage& s) { return s.felt_vehicle_specific_force.x(); };
-  const auto fy = [](const server::StatusMessage& s) { return s.felt_vehicle_specific_force.y(); };
-  const auto wz = [](const server::StatusMessage& s) { return s.felt_vehicle_angular_velocity.z(); };
   EXPECT_LT(mean_over(statuses, brake, 1.0, fx), -1.0);
   EXPECT_GT(mean_over(statuses, right, 1.0, fy), 1.0);
   EXPECT_GT(mean_over(statuses, right, 1.0, wz), 0.05);
   EXPECT_GT(mean_over(statuses, accel, 1.0, fx), 0.5);
   // And over each manoeuvre the platform moves the driver the same way: the platform's felt mean
   // has the car's sign and at least a tenth of its size.
-  const auto pfx = [](const server::StatusMessage& s) { return s.felt_platform_specific_force.x(); };
-  const auto pfy = [](const server::StatusMessage& s) { return s.felt_platform_specific_force.y(); };
   expect_same_way(statuses, brake, fx, pfx, "brake f_x");
   expect_same_way(statuses, right, fy, pfy, "right turn f_y");
   expect_same_way(statuses, accel, fx, pfx, "accelerate f_x");
@@ -227,9 +232,7 @@ TEST(Bridge, BeamNgManoeuvresReachThePlatformWithTheirSignsAndSilenceParks) {
   const std::string config = bridge_config(domain);
   Observer observer(domain);
   ChildProcess server(OTOLITH_BINARY, serve_args(config), temp_path("serve221.log"));
-  ChildProcess bridge(OTOLITH_BINARY,
-                      {"bridge", "--protocol", "beamng", "--listen", "127.0.0.1:" + std::to_string(port), "--config", config},
-                      temp_path("bridge221.log"));
+  ChildProcess bridge(OTOLITH_BINARY, bridge_args("beamng", port, config), temp_path("bridge221.log"));
   UdpSender game(port);
   std::vector<std::int64_t> sent;
   const auto packet = [](float acc_x, float acc_y, float yaw_rate) {
@@ -250,11 +253,6 @@ TEST(Bridge, BeamNgManoeuvresReachThePlatformWithTheirSignsAndSilenceParks) {
   run_phase(game, 200, 3.0, [&](int) { return packet(0, 0, 0); }, sent);
   const Phase right = run_phase(game, 200, 2.0, [&](int) { return packet(-3.0f, 0, -0.25f); }, sent);
   const auto statuses = observer.statuses();
-  const auto fx = [](const server::StatusMessage& s) { return s.felt_vehicle_specific_force.x(); };
-  const auto fy = [](const server::StatusMessage& s) { return s.felt_vehicle_specific_force.y(); };
-  const auto wz = [](const server::StatusMessage& s) { return s.felt_vehicle_angular_velocity.z(); };
-  const auto pfx = [](const server::StatusMessage& s) { return s.felt_platform_specific_force.x(); };
-  const auto pfy = [](const server::StatusMessage& s) { return s.felt_platform_specific_force.y(); };
   EXPECT_LT(mean_over(statuses, brake, 1.0, fx), -1.0);
   EXPECT_GT(mean_over(statuses, right, 1.0, fy), 1.0);
   EXPECT_GT(mean_over(statuses, right, 1.0, wz), 0.05);
