@@ -10,6 +10,7 @@
 
 #include "server/config/server_config.hpp"
 #include "server/http/api.hpp"
+#include "tests/common/scratch_path.hpp"
 
 using namespace otolith::server;
 namespace http = boost::beast::http;
@@ -26,8 +27,7 @@ unsigned refused(const HttpSettings& s, const std::string& listen, const api::Re
   return answer ? answer->result_int() : 0u;
 }
 std::string write_config(const std::string& text) {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const std::string path = ::testing::TempDir() + info->name() + "." + std::to_string(getpid()) + ".yaml";
+  const std::string path = otolith::testing::scratch_path("config.yaml");
   std::ofstream(path) << text;
   return path;
 }

@@ -12,6 +12,7 @@
 #include "server/mcap/crc32.hpp"
 #include "server/mcap/mcap_reader.hpp"
 #include "server/mcap/mcap_writer.hpp"
+#include "tests/common/scratch_path.hpp"
 
 using namespace otolith::mcap;
 
@@ -35,10 +36,7 @@ std::uint64_t u64_at(const std::string& s, std::size_t at) {
 std::uint32_t u32_at(const std::string& s, std::size_t at) {
   return static_cast<std::uint32_t>(u64_at(s + std::string(8, '\0'), at) & 0xFFFFFFFFu);
 }
-std::string temp_file(const std::string& name) {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  return ::testing::TempDir() + info->name() + "." + std::to_string(getpid()) + "." + name;
-}
+std::string temp_file(const std::string& name) { return otolith::testing::scratch_path(name); }
 }  // namespace
 
 TEST(Crc32, MatchesThePublishedCheckValues) {

@@ -7,19 +7,16 @@
 
 #include "controllers/core/text_input.hpp"
 #include "controllers/vehicle/motion_csv.hpp"
+#include "tests/common/scratch_path.hpp"
 
 using otolith::vehicle::MotionCsvError;
 using otolith::vehicle::read_motion_csv;
 
 namespace {
-// A file name of this test's own: ctest runs tests in parallel processes, sharing TempDir().
-std::string unique_name(const std::string& name) {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  return std::string(info->test_suite_name()) + "." + info->name() + "." + std::to_string(getpid()) + "." + name;
-}
+using otolith::testing::scratch_path;
 
 std::string write_file(const std::string& text) {
-  const std::string path = ::testing::TempDir() + unique_name("motion.csv");
+  const std::string path = scratch_path("motion.csv");
   std::ofstream(path) << text;
   return path;
 }
@@ -114,7 +111,7 @@ TEST(MotionCsv, ControlBytesInErrorLinesAreEscaped) {
 }
 
 TEST(MotionCsv, ADirectoryOrAFifoIsRefusedWithoutBlocking) {
-  const std::string dir = ::testing::TempDir() + unique_name("dir");
+  const std::string dir = scratch_path("dir");
   ASSERT_EQ(mkdir(dir.c_str(), 0700), 0);
   try {
     read_motion_csv(dir);
@@ -122,7 +119,7 @@ TEST(MotionCsv, ADirectoryOrAFifoIsRefusedWithoutBlocking) {
   } catch (const MotionCsvError& e) {
     EXPECT_EQ(std::string(e.what()), dir + ": is a directory, not a file");
   }
-  const std::string fifo = ::testing::TempDir() + unique_name("fifo");
+  const std::string fifo = scratch_path("fifo");
   ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
   try {
     read_motion_csv(fifo);  // blocked forever before (no writer)

@@ -7,19 +7,16 @@
 #include <fstream>
 
 #include "server/config/server_config.hpp"
+#include "tests/common/scratch_path.hpp"
 
 using otolith::server::ConfigError;
 using otolith::server::load_config;
 
 namespace {
-// A file name of this test's own: ctest runs tests in parallel processes, sharing TempDir().
-std::string unique_name(const std::string& name) {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  return std::string(info->test_suite_name()) + "." + info->name() + "." + std::to_string(getpid()) + "." + name;
-}
+using otolith::testing::scratch_path;
 
 std::string write_file(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + unique_name(name);
+  const std::string path = scratch_path(name);
   std::ofstream(path) << text;
   return path;
 }
@@ -143,7 +140,7 @@ TEST(ServerConfig, EmptyNamesAreRefused) {
 }
 
 TEST(ServerConfig, ADirectoryOrFifoIsRefusedWithoutBlocking) {
-  const std::string dir = ::testing::TempDir() + unique_name("dir");
+  const std::string dir = scratch_path("dir");
   ASSERT_EQ(mkdir(dir.c_str(), 0700), 0);
   try {
     load_config(dir);
@@ -151,7 +148,7 @@ TEST(ServerConfig, ADirectoryOrFifoIsRefusedWithoutBlocking) {
   } catch (const ConfigError& e) {
     EXPECT_EQ(std::string(e.what()), dir + ":0:0: (file): is a directory, not a file");
   }
-  const std::string fifo = ::testing::TempDir() + unique_name("fifo");
+  const std::string fifo = scratch_path("fifo");
   ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
   try {
     load_config(fifo);  // blocked in open() before: no writer

@@ -13,6 +13,7 @@
 
 #include "server/app/session_recorder.hpp"
 #include "server/mcap/mcap_reader.hpp"
+#include "tests/common/scratch_path.hpp"
 
 using namespace otolith;
 using namespace otolith::server;
@@ -21,14 +22,8 @@ namespace fs = std::filesystem;
 namespace {
 constexpr std::int64_t kMs = 1'000'000;
 
-// A directory of this test's own: ctest runs tests in parallel processes, sharing TempDir().
-std::string fresh_dir(const std::string& name) {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const std::string dir = ::testing::TempDir() + info->test_suite_name() + "." + info->name() + "." +
-                          std::to_string(getpid()) + "." + name;
-  fs::remove_all(dir);
-  return dir;
-}
+// A directory of this test's own, removed when the test program ends.
+std::string fresh_dir(const std::string& name) { return otolith::testing::scratch_path(name); }
 
 SessionRecorderSettings settings(const std::string& dir) {
   SessionRecorderSettings s;
