@@ -139,10 +139,18 @@ algorithms:
     tilt_angle_limit_deg: [13.0, 13.0]        # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_tracking_gain_1_s: 5.0
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
-    rotation_scale: [0.5, 0.5, 0.5]
+    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
+    # Yaw (the third elements): chosen by `otolith tune` on 2026-12-18 over all nine built-in
+    # scenarios, with false rotation cues forbidden (--false-cues rotation) and the yaw washout kept
+    # fast enough to return within 10 s (ω ≥ 0.5 rad/s, ζ ≥ 0.7): yaw scale 0.5 -> 0.30, ω 1 -> 0.5,
+    # ζ 1 -> 0.89, rounded to 0.28/0.5/0.9 (0.30 sat on the constraint: 1–4 false-cue samples after
+    # rounding). With 0.5/1/1 the high-pass' phase lead made the platform's yaw felt before and
+    # opposite to the car's: 55–139 false yaw samples per lane change / slalom. Felt score unchanged
+    # (geometric mean 2.925 -> 2.924).
+    rotation_scale: [0.5, 0.5, 0.28]
     rotation_limit_deg_s: [20.0, 20.0, 25.0]
-    rotation_hp_frequency_rad_s: [1.0, 1.0, 1.0]
-    rotation_hp_damping: [1.0, 1.0, 1.0]
+    rotation_hp_frequency_rad_s: [1.0, 1.0, 0.5]
+    rotation_hp_damping: [1.0, 1.0, 0.9]
   # Coordinated adaptive washout [T §3.1.2.2], algorithms.md §5.2. Vectors (x, y, z),
   # (roll, pitch, yaw) or, for tilt, (pitch, roll). Defaults tuned with evaluation::evaluate on every
   # built-in scenario: no limiter action, every DOF under 90 % of its limits (peak: surge velocity
@@ -176,6 +184,7 @@ algorithms:
     tilt_rate_limit_deg_s: [2.5, 2.0]            # ~68 % of 3.6/3.0°/s: a tilt reversal is not felt
     tilt_angle_limit_deg: [13.0, 13.0]           # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
     yaw_acceleration_limit_deg_s2: 100.0
   # Optimal washout [T §3.1.2.3], algorithms.md §5.3: LQ weights of the continuous cost, sampled
   # exactly at the loop rate; gains from the discrete Riccati equation (SLICOT). Defaults tuned with
@@ -201,6 +210,7 @@ algorithms:
     tilt_rate_limit_deg_s: [2.9, 2.4]            # 80 % of the canal thresholds
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
     yaw_acceleration_limit_deg_s2: 100.0
     riccati_residual_tolerance: 1.0e-9
   # Nonlinear optimal washout [T §3.1.2.4], algorithms.md §5.4: the optimal filter with
@@ -227,6 +237,7 @@ algorithms:
     tilt_rate_limit_deg_s: [2.9, 2.4]
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
     yaw_acceleration_limit_deg_s2: 100.0
     riccati_residual_tolerance: 1.0e-9
     alpha_gain: 100.0                            # k: α ≈ 4 at 20 % of the travel, ≈ 0 below 5 %

@@ -121,6 +121,11 @@ const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
                        "threshold"),
       vector_parameter("tilt_acceleration_limit_deg_s2", {10.0, 10.0}, 0.1, 500.0, "deg/s^2",
                        "tilt acceleration limit (pitch, roll): the tilt rate changes smoothly"),
+      number_parameter("tilt_felt_rate_fraction", 0.8, 0.05, 100.0, "-",
+                       "the roll and pitch rate is slowed so that the canals' predicted felt rate "
+                       "(linear model) stays within this fraction of the threshold, or no further out "
+                       "than without it (algorithms.md §4; a reversal is felt as up to twice the rate); "
+                       "100 turns the guard off in practice"),
       number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
                        "limit on the change of the commanded yaw rate"),
   };
@@ -199,6 +204,8 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
     t.acceleration_limit = std::min(acceleration[k] * kDeg, l.acceleration);
     t.angle_max = std::min(angle[k] * kDeg, l.position_max);
     t.angle_min = std::max(-angle[k] * kDeg, l.position_min);
+    // channel 0 is pitch (canal y), 1 roll (canal x)
+    t.guard = vestibular::CanalTiltGuard(context.vestibular.canal[1 - k], dt_, p.number("tilt_felt_rate_fraction"));
   }
   yaw_washout_ = p.number("yaw_washout_1_s");
   yaw_angle_weight_ = p.number("yaw_angle_weight");
@@ -252,6 +259,7 @@ void AdaptiveWashout::activate(const PlatformState& current, const CueInput& inp
     t.angle = current.pose(rotation[k]);
     t.rate = std::clamp(current.velocity(rotation[k]), -t.rate_limit, t.rate_limit);
     t.s_rotation = t.s_tilt = t.s_rate_rotation = t.s_rate_tilt = 0.0;
+    t.guard.reset();
   }
   yaw_angle_ = current.pose(5);
   yaw_rate_ = current.velocity(5);
@@ -296,13 +304,16 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
     const double p_rot = gains_.rotation(rate_axis[c]), p_tilt = gains_.tilt(k);
     const double desired = p_rot * omega + t.sign * p_tilt * f - t.washout * t.angle;
 
-    // Tilt: below the canal threshold, slow enough near the angle limit to stop there.
+    // Tilt: below the canal threshold, not felt by the canals when it reverses (the guard), slow
+    // enough near the angle limit to stop there.
     const double up = std::sqrt(2.0 * t.acceleration_limit * std::max(0.0, t.angle_max - t.angle));
     const double down = -std::sqrt(2.0 * t.acceleration_limit * std::max(0.0, t.angle - t.angle_min));
-    const double rate_lo = std::max(-t.rate_limit, down), rate_hi = std::min(t.rate_limit, up);
+    const vestibular::CanalTiltGuard::Interval felt = t.guard.tilt_rate_interval(0.0);
+    const double rate_lo = std::max({-t.rate_limit, down, felt.lo}), rate_hi = std::min({t.rate_limit, up, felt.hi});
     const double step_lo = t.rate - t.acceleration_limit * dt, step_hi = t.rate + t.acceleration_limit * dt;
     const double limited = std::clamp(desired, rate_lo, rate_hi);
     const double r = std::clamp(limited, step_lo, step_hi);
+    t.guard.advance(r);
     // ∂r/∂p through the limiter: the unlimited rate's where it passes, the previous rate's where
     // the acceleration step binds (r = previous ± a·dt), 0 where a rate or angle bound holds it.
     double s_rate_rotation = 0.0, s_rate_tilt = 0.0;

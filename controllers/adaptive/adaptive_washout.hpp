@@ -27,6 +27,7 @@
 
 #include <array>
 
+#include "controllers/vestibular/canal_guard.hpp"
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 
 namespace otolith::cueing {
@@ -68,6 +69,7 @@ class AdaptiveWashout final : public MotionCueingAlgorithm {
     double s_rate_rotation = 0.0, s_rate_tilt = 0.0;
     double washout = 0.0, sign = 1.0;
     double rate_limit = 0.0, acceleration_limit = 0.0, angle_min = 0.0, angle_max = 0.0;
+    vestibular::CanalTiltGuard guard;  // the canal of this axis on the commanded roll/pitch rate
   };
   struct Weights {
     double rate_error = 0.0, velocity = 0.0, displacement = 0.0;

@@ -258,6 +258,11 @@ const std::vector<ParameterSpec>& OptimalWashout::specs() {
                        "threshold"),
       vector_parameter("tilt_acceleration_limit_deg_s2", {10.0, 10.0}, 0.1, 500.0, "deg/s^2",
                        "tilt acceleration limit (pitch, roll): the tilt rate changes smoothly"),
+      number_parameter("tilt_felt_rate_fraction", 0.8, 0.05, 100.0, "-",
+                       "the tilt is slowed so that the canals' predicted felt rate of roll and pitch "
+                       "(linear model) stays within this fraction of the threshold, or no further out "
+                       "than without the tilt (algorithms.md §4; a reversal is felt as up to twice the "
+                       "rate); 100 turns the guard off in practice"),
       number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
                        "limit on the change of the commanded yaw rate"),
       number_parameter("riccati_residual_tolerance", 1e-9, 1e-16, 1e-3, "-",
@@ -336,6 +341,8 @@ void OptimalWashout::configure_channels(const CueingContext& context, const Para
     tilt_[c].acceleration = std::min(acceleration[c] * kDeg, l.acceleration);
     tilt_[c].angle_max = std::min(angle[c] * kDeg, l.position_max);
     tilt_[c].angle_min = std::max(-angle[c] * kDeg, l.position_min);
+    // channel 0 is pitch (canal y), 1 roll (canal x)
+    tilt_[c].guard = vestibular::CanalTiltGuard(context.vestibular.canal[1 - c], dt_, p.number("tilt_felt_rate_fraction"));
   }
   yaw_acceleration_limit_ =
       std::min(p.number("yaw_acceleration_limit_deg_s2") * kDeg, context.limits[Dof::kYaw].acceleration);
@@ -354,7 +361,9 @@ double OptimalWashout::limit_tilt_rate(std::size_t c, double rate, double angle,
   // Below the canal threshold, and slow enough near the angle limit to stop there.
   const double up = std::sqrt(2.0 * t.acceleration * std::max(0.0, t.angle_max - angle));
   const double down = -std::sqrt(2.0 * t.acceleration * std::max(0.0, angle - t.angle_min));
-  double r = std::clamp(rate, std::max(-t.rate, down), std::min(t.rate, up));
+  // The canal guard (the tilt is the whole roll/pitch motion here): not felt, also when it reverses.
+  const vestibular::CanalTiltGuard::Interval felt = t.guard.tilt_rate_interval(0.0);
+  double r = std::clamp(rate, std::max({-t.rate, down, felt.lo}), std::min({t.rate, up, felt.hi}));
   r = std::clamp(r, previous_rate - t.acceleration * dt_, previous_rate + t.acceleration * dt_);
   return r;
 }
@@ -370,6 +379,7 @@ void OptimalWashout::activate(const PlatformState& current, const CueInput& inpu
     ch.z(8) = current.pose(rotation[c]);
     tilt_angle_[c] = current.pose(rotation[c]);
     tilt_rate_[c] = std::clamp(current.velocity(rotation[c]), -tilt_[c].rate, tilt_[c].rate);
+    tilt_[c].guard.reset();
   }
   heave_.z.setZero();
   heave_.z(3) = current.pose(2);
@@ -394,6 +404,7 @@ StepResult OptimalWashout::update(const CueInput& input, double dt, PlatformStat
                                            : Eigen::Vector2d(force(1), rate(0));
     Eigen::Vector2d u = ch.control(vehicle);
     u(1) = limit_tilt_rate(c, u(1), tilt_angle_[c], tilt_rate_[c]);
+    tilt_[c].guard.advance(u(1));
     ch.advance(u, vehicle);
     const double angle = tilt_angle_[c] + 0.5 * (tilt_rate_[c] + u(1)) * dt;
     ch.z(8) = angle;  // the model follows the trapezoid the platform actually flies

@@ -15,6 +15,7 @@
 
 #include <array>
 
+#include "controllers/vestibular/canal_guard.hpp"
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/riccati/riccati.hpp"
 
@@ -107,6 +108,7 @@ class OptimalWashout : public MotionCueingAlgorithm {
 
   struct TiltLimits {
     double rate = 0.0, acceleration = 0.0, angle_min = 0.0, angle_max = 0.0;
+    vestibular::CanalTiltGuard guard;  // the canal of this axis on the commanded tilt rate
   };
 
   bool configured_ = false;

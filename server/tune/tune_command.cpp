@@ -80,6 +80,8 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
       {"--max-evaluations", true, "evaluations of the whole set of drives, the start included (default 100)"},
       {"--method", true, "sbplx (default), cobyla, bobyqa or neldermead (NLopt's LN_ methods)"},
       {"--threads", true, "drives evaluated at once (default 2; the result does not depend on it)"},
+      {"--false-cues", true, "rotation (default): a set with any false rotation cue on any drive is infeasible; "
+                             "none: false cues count only through felt_score"},
       {"--out", true, "write the result, a YAML fragment for the config's algorithms: section, here"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("tune", args, specs);
@@ -88,8 +90,9 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
                             "[--csv F[,F...]] [--config FILE] [--max-evaluations N] [--method M] [--out FILE.yaml]",
                             specs)
               << "\nSearches the free parameters (positive ones in log space) for the lowest geometric mean of\n"
-                 "felt_score over the drives, with zero violations and zero safety-limiter samples on every\n"
-                 "drive, each evaluation a full `otolith eval` of every drive. Progress on stderr; the\n"
+                 "felt_score over the drives, with zero violations, zero safety-limiter samples and (unless\n"
+                 "--false-cues none) zero false rotation cues on every drive, each evaluation a full\n"
+                 "`otolith eval` of every drive. Progress on stderr; the\n"
                  "before/after table on stdout, the YAML fragment in --out (or on stdout). Ctrl-C stops\n"
                  "and reports the best so far. Deterministic: the same command gives the same result.\n";
     return 0;
@@ -107,6 +110,11 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
   const double threads = number_option("tune", o, "--threads", 2, 1, 64);
   if (threads != static_cast<int>(threads))
     throw UsageError("otolith tune: --threads must be a whole number (got '" + o.get("--threads") + "')");
+  FeasibilityRules rules;
+  const std::string false_cues = o.get("--false-cues", "rotation");
+  if (false_cues != "rotation" && false_cues != "none")
+    throw UsageError("otolith tune: --false-cues must be rotation or none (got '" + false_cues + "')");
+  rules.forbid_rotation_false_cues = false_cues == "rotation";
   settings.method = o.get("--method", "sbplx");
   if (nlopt_algorithm_name(settings.method).empty()) {
     std::string list;
@@ -138,7 +146,7 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
   for (const auto& c : csvs) drives.push_back({c, load_drive("", c, config.loop.rate_hz)});
 
   const TuningObjective objective(config.context, evaluation_settings(config), choice.name, base, free,
-                                  std::move(drives), static_cast<int>(threads));
+                                  std::move(drives), static_cast<int>(threads), rules);
   std::fprintf(stderr, "otolith tune: %s, %zu free parameter(s), %zu drive(s), %s, at most %d evaluations\n",
                choice.label.c_str(), free.size(), objective.drives().size(),
                nlopt_algorithm_name(settings.method).c_str(), settings.max_evaluations);
@@ -158,6 +166,7 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
   report.free = free;
   report.run = run;
   report.before = run.start;
+  report.rotation_false_cues_forbidden = rules.forbid_rotation_false_cues;
   for (const auto& [name, value] : choice.overrides) report.fixed_overrides.push_back(name);
   if (!run.found_feasible) {
     for (const auto& p : free) report.tuned.push_back(p.start);

@@ -18,14 +18,16 @@ double geometric_mean_felt(const std::vector<DriveScore>& drives) {
 
 TuningObjective::TuningObjective(cueing::CueingContext context, evaluation::EvaluationSettings settings,
                                  std::string algorithm, std::map<std::string, ParameterValue> base,
-                                 std::vector<FreeParameter> free, std::vector<Drive> drives, int threads)
+                                 std::vector<FreeParameter> free, std::vector<Drive> drives, int threads,
+                                 FeasibilityRules rules)
     : context_(std::move(context)),
       settings_(std::move(settings)),
       algorithm_(std::move(algorithm)),
       base_(std::move(base)),
       free_(std::move(free)),
       drives_(std::move(drives)),
-      threads_(threads < 1 ? 1 : threads) {}
+      threads_(threads < 1 ? 1 : threads),
+      rules_(rules) {}
 
 std::vector<double> TuningObjective::start_unit() const {
   std::vector<double> u;
@@ -51,6 +53,7 @@ Evaluation TuningObjective::evaluate_values(const std::map<std::string, Paramete
         score.felt_score = r.felt_score;
         score.violations = r.violations;
         score.limiter_active_samples = r.limiter_active_samples;
+        score.rotation_false_cues = r.channel_false_cues[3] + r.channel_false_cues[4] + r.channel_false_cues[5];
         score.samples = static_cast<int>(r.samples.size());
       } catch (const std::exception& ex) {
         errors[i] = ex.what();
@@ -71,8 +74,12 @@ Evaluation TuningObjective::evaluate_values(const std::map<std::string, Paramete
   e.configured = true;
   e.felt = geometric_mean_felt(e.drives);
   double sum = 0.0;
-  for (const auto& d : e.drives)
-    sum += d.samples > 0 ? (d.violations + d.limiter_active_samples) / (2.0 * d.samples) : 1.0;
+  for (const auto& d : e.drives) {
+    if (d.samples <= 0) sum += 1.0;
+    else if (rules_.forbid_rotation_false_cues)
+      sum += (d.violations + d.limiter_active_samples + d.rotation_false_cues / 3.0) / (3.0 * d.samples);
+    else sum += (d.violations + d.limiter_active_samples) / (2.0 * d.samples);
+  }
   e.infeasibility = drives_.empty() ? 1.0 : sum / static_cast<double>(drives_.size());
   return e;
 }

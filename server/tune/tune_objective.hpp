@@ -1,6 +1,8 @@
 // The objective of `otolith tune`: one parameter set, run by the real offline evaluator
 // (evaluation::evaluate) on every drive, scored by the geometric mean of felt_score, feasible only
-// with zero violations and zero safety-limiter samples on every drive.
+// with zero violations and zero safety-limiter samples on every drive — and, when asked (the CLI's
+// default), zero false rotation cues (issue 10's target: the felt score weighs a false rotation no
+// more than any other error, but a driver notices a rotation the car did not make).
 //
 // Why the geometric mean: the drives' felt scores differ several-fold (a hill vs a slalom), and an
 // arithmetic mean would let the hardest drive decide alone; the geometric mean counts the same
@@ -28,7 +30,13 @@ struct DriveScore {
   double felt_score = std::numeric_limits<double>::quiet_NaN();
   int violations = 0;
   int limiter_active_samples = 0;
+  int rotation_false_cues = 0;  ///< channel-samples of false cues on ω_x, ω_y, ω_z (algorithms.md §7)
   int samples = 0;
+};
+
+/// What makes a parameter set infeasible besides violations and limiter action.
+struct FeasibilityRules {
+  bool forbid_rotation_false_cues = false;
 };
 
 /// One parameter set on every drive.
@@ -37,7 +45,9 @@ struct Evaluation {
   std::string error;
   std::vector<DriveScore> drives;
   double felt = std::numeric_limits<double>::infinity();  ///< geometric mean of felt_score
-  /// Mean over the drives of (violations + limiter samples) / (2 · samples), in [0, 1]; 0: feasible.
+  /// Mean over the drives of (violations + limiter samples) / (2 · samples) — with false rotation
+  /// cues forbidden (violations + limiter samples + rotation false cues / 3) / (3 · samples) — in
+  /// [0, 1]; 0: feasible.
   double infeasibility = 1.0;
   bool feasible() const { return configured && infeasibility == 0.0 && std::isfinite(felt); }
 };
@@ -52,7 +62,7 @@ class TuningObjective {
   /// parameters give the same Evaluation whatever the thread count).
   TuningObjective(cueing::CueingContext context, evaluation::EvaluationSettings settings, std::string algorithm,
                   std::map<std::string, ParameterValue> base, std::vector<FreeParameter> free,
-                  std::vector<Drive> drives, int threads);
+                  std::vector<Drive> drives, int threads, FeasibilityRules rules = {});
 
   Evaluation evaluate_values(const std::map<std::string, ParameterValue>& values) const;
   Evaluation evaluate_unit(const std::vector<double>& unit) const { return evaluate_values(values_at(unit)); }
@@ -69,6 +79,7 @@ class TuningObjective {
   const std::vector<FreeParameter>& free() const { return free_; }
   const std::vector<Drive>& drives() const { return drives_; }
   const std::string& algorithm() const { return algorithm_; }
+  const FeasibilityRules& rules() const { return rules_; }
   std::vector<double> start_unit() const;
 
  private:
@@ -79,6 +90,7 @@ class TuningObjective {
   std::vector<FreeParameter> free_;
   std::vector<Drive> drives_;
   int threads_;
+  FeasibilityRules rules_;
 };
 
 }  // namespace otolith::server::tune

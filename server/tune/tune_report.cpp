@@ -55,7 +55,8 @@ std::string describe(const Evaluation& e) {
   if (!e.configured) return "refused: " + e.error;
   if (e.feasible()) return "feasible";
   return "infeasible (" + std::to_string(total(e, &DriveScore::limiter_active_samples)) + " limiter samples, " +
-         std::to_string(total(e, &DriveScore::violations)) + " violations)";
+         std::to_string(total(e, &DriveScore::violations)) + " violations, " +
+         std::to_string(total(e, &DriveScore::rotation_false_cues)) + " rotation false cues)";
 }
 }  // namespace
 
@@ -85,13 +86,14 @@ void write_tables(std::ostream& out, const Report& r) {
   }
   out << '\n'
       << pad("drive", w) << pad("felt before", 12) << pad("felt after", 12) << pad("violations", 12)
-      << "limiter samples\n";
+      << pad("limiter samples", 17) << "rotation false cues\n";
   for (std::size_t i = 0; i < r.after.drives.size(); ++i) {
     const DriveScore& a = r.after.drives[i];
     const DriveScore* b = i < r.before.drives.size() ? &r.before.drives[i] : nullptr;
     out << pad(a.drive, w) << pad(b ? format("%.5f", b->felt_score) : "-", 12) << pad(format("%.5f", a.felt_score), 12)
         << pad((b ? std::to_string(b->violations) : "-") + " -> " + std::to_string(a.violations), 12)
-        << (b ? std::to_string(b->limiter_active_samples) : "-") << " -> " << a.limiter_active_samples << '\n';
+        << pad((b ? std::to_string(b->limiter_active_samples) : "-") + " -> " + std::to_string(a.limiter_active_samples), 17)
+        << (b ? std::to_string(b->rotation_false_cues) : "-") << " -> " << a.rotation_false_cues << '\n';
   }
   out << pad("geometric mean", w) << pad(format("%.5f", r.before.felt), 12) << format("%.5f", r.after.felt)
       << (r.after.felt < r.before.felt ? format("  (%.1f %% lower)", 100.0 * (1.0 - r.after.felt / r.before.felt))
@@ -109,8 +111,10 @@ std::string yaml_fragment(const Report& r, const std::vector<ParameterSpec>& spe
              shortest_decimal(r.tuned[i]);
   std::string text = "Chosen by `otolith tune` on " + r.date + " (config " + r.config_file + "): " + r.method + ", " +
                      std::to_string(r.run.evaluations) + " evaluations (" + r.run.stop_reason + "). Drives: " + drives +
-                     ". Objective: geometric mean of felt_score over the drives, subject to zero violations and "
-                     "zero safety-limiter samples on every drive: " +
+                     ". Objective: geometric mean of felt_score over the drives, subject to zero violations" +
+                     std::string(r.rotation_false_cues_forbidden ? ", zero safety-limiter samples and zero false rotation cues"
+                                                                 : " and zero safety-limiter samples") +
+                     " on every drive: " +
                      format("%.6f", r.before.felt) + " -> " + format("%.6f", r.after.felt) + ". Tuned: " + tuned +
                      "; every other parameter as in that config. felt_score after, per drive:";
   for (const auto& d : r.after.drives) text += " " + d.drive + " " + format("%.9g", d.felt_score);

@@ -27,6 +27,7 @@ struct Report {
   /// the values of every parameter written.
   std::vector<std::string> fixed_overrides;
   std::map<std::string, ParameterValue> values;
+  bool rotation_false_cues_forbidden = false;  ///< the run's FeasibilityRules
 };
 
 /// The parameter table and the per-drive before/after table.

@@ -1,0 +1,51 @@
+#include "controllers/vestibular/canal_guard.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace otolith::vestibular {
+
+CanalTiltGuard::CanalTiltGuard(const CanalParameters& canal, double sample_time_s, double fraction) {
+  if (!(fraction > 0.0)) throw std::invalid_argument("CanalTiltGuard: the fraction must be positive");
+  const auto [num, den] = canal_transfer_function(canal);
+  const lti::StateSpaceMatrices continuous = lti::transfer_function(num, den);
+  canal_.assign(lti::discretize_zoh(continuous, sample_time_s));
+  for (int j = 0; j < kPredictions; ++j) {
+    // The held-rate response over τ_j is the exact ZOH step of length τ_j.
+    const lti::StateSpaceMatrices held = lti::discretize_zoh(continuous, kHorizons[static_cast<std::size_t>(j)]);
+    // Fixed-size products: the same bits whatever the addresses (Eigen's dynamic-size reductions
+    // peel by alignment, so their last bit can depend on where the matrices sit).
+    const Eigen::Matrix<double, 1, 3> c = continuous.c;
+    const Eigen::Matrix3d a = held.a;
+    const Eigen::Vector3d b = held.b;
+    c_a_[static_cast<std::size_t>(j)] = c * a;
+    gain_[static_cast<std::size_t>(j)] = c.dot(b) + continuous.d(0, 0);
+    // The canal's response to a held rate is positive over its first second (a band-pass whose
+    // fast pole T_S is well below T_L and T_A): the division below relies on it.
+    if (!(gain_[static_cast<std::size_t>(j)] > 0.0))
+      throw std::invalid_argument("CanalTiltGuard: the canal's held-rate response is not positive");
+  }
+  limit_ = fraction * canal.threshold_rad_s;
+}
+
+CanalTiltGuard::Interval CanalTiltGuard::tilt_rate_interval(double other_rate) const {
+  Interval r{-1e300, 1e300};
+  const auto& x = canal_.state();
+  for (std::size_t j = 0; j < static_cast<std::size_t>(kPredictions); ++j) {
+    const double without = (c_a_[j] * x)(0) + gain_[j] * other_rate;  // felt at τ_j with no tilt rate
+    const double lo_felt = std::min(-limit_, without), hi_felt = std::max(limit_, without);
+    r.lo = std::max(r.lo, (lo_felt - without) / gain_[j]);
+    r.hi = std::min(r.hi, (hi_felt - without) / gain_[j]);
+  }
+  return r;  // each j's interval contains 0, so their intersection does
+}
+
+void CanalTiltGuard::advance(double total_rate) {
+  if (!std::isfinite(total_rate)) return;  // the caller reports the error; the canal stays valid
+  Eigen::Matrix<double, 1, 1> u;
+  u(0) = total_rate;
+  canal_.step(u);
+}
+
+}  // namespace otolith::vestibular

@@ -1,0 +1,125 @@
+// The canal guard (controllers/vestibular/canal_guard.hpp): the tilt is not felt as rotation, also
+// when it reverses or rides on a rotation cue; and the washouts that use it have no false rotation
+// cue on any built-in scenario (issue 10's target, algorithms.md §7's sensitive definition).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "controllers/algorithm/motion_cueing_algorithm.hpp"
+#include "controllers/evaluation/evaluation.hpp"
+#include "controllers/vehicle/scenarios.hpp"
+#include "controllers/vestibular/canal_guard.hpp"
+
+using namespace otolith;
+using vestibular::CanalTiltGuard;
+
+namespace {
+constexpr double kDeg = M_PI / 180.0;
+
+// The canal's response to a unit rate step, by partial fractions of
+// T_L·T_A·s / ((T_A s + 1)(T_L s + 1)(T_S s + 1)) = (s/T_S) / ((s + a)(s + l)(s + σ)):
+// independent of the state-space realisation and of the ZOH code the guard uses.
+double canal_step_response(const vestibular::CanalParameters& p, double t) {
+  const double a = 1.0 / p.t_adapt_s, l = 1.0 / p.t_long_s, s = 1.0 / p.t_short_s;
+  const double k = 1.0 / p.t_short_s;
+  return k * (-a * std::exp(-a * t) / ((l - a) * (s - a)) + -l * std::exp(-l * t) / ((a - l) * (s - l)) +
+              -s * std::exp(-s * t) / ((a - s) * (l - s)));
+}
+
+vestibular::CanalParameters pitch_canal() { return vestibular::reid_nahon_parameters().canal[1]; }
+}  // namespace
+
+TEST(CanalTiltGuard, AtRestTheBandIsTheLimitOverThePeakOfTheHeldRateResponse) {
+  // GIVEN the pitch canal at rest, a guard at 80 % of its 3.6 °/s threshold
+  const auto p = pitch_canal();
+  const CanalTiltGuard dut(p, 0.01, 0.8);
+  // THEN with nothing else moving, the band is ±0.8·threshold over the largest response at the
+  // prediction instants (the step response rises with T_S = 0.1 s and decays with T_L)
+  double peak = 0.0;
+  for (double tau : CanalTiltGuard::kHorizons) peak = std::max(peak, canal_step_response(p, tau));
+  ASSERT_GT(peak, 0.9);  // a band-pass of gain ~1 between 1/T_L and 1/T_S
+  const auto band = dut.tilt_rate_interval(0.0);
+  EXPECT_NEAR(band.hi, 0.8 * p.threshold_rad_s / peak, 1e-9);
+  EXPECT_NEAR(band.lo, -0.8 * p.threshold_rad_s / peak, 1e-9);
+  // AND another motion's rate on the axis takes its share: the tilt gets what is left
+  const double other = 1.0 * kDeg;
+  const auto shared = dut.tilt_rate_interval(other);
+  EXPECT_NEAR(shared.hi, 0.8 * p.threshold_rad_s / peak - other, 1e-9);
+}
+
+TEST(CanalTiltGuard, TheBandAlwaysContainsZeroSoTheTiltCanAlwaysBeHeld) {
+  const auto p = pitch_canal();
+  CanalTiltGuard dut(p, 0.01, 0.8);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> rate(-30.0 * kDeg, 30.0 * kDeg);
+  for (int k = 0; k < 20000; ++k) {
+    const auto band = dut.tilt_rate_interval(rate(rng));
+    ASSERT_LE(band.lo, 0.0) << k;
+    ASSERT_GE(band.hi, 0.0) << k;
+    dut.advance(rate(rng));
+  }
+}
+
+// A tilt that reverses from −R to +R every 3 s at 10 °/s² (a braking car that stops, the tilt
+// coming back): R = 2.9 °/s is 80 % of the pitch threshold, yet the canal feels up to ~2R.
+TEST(CanalTiltGuard, AReversingTiltClampedToTheBandIsNotFelt) {
+  const auto p = pitch_canal();
+  const double dt = 0.01, r_max = 2.9 * kDeg, a_max = 10.0 * kDeg;
+  auto run = [&](bool guarded) {
+    CanalTiltGuard guard(p, dt, 0.8);
+    vestibular::SemicircularCanal felt(p, dt, false);  // an independent canal: what the driver feels
+    double rate = 0.0, worst = 0.0;
+    for (int k = 0; k < 3000; ++k) {
+      const double wanted = (k / 300) % 2 == 0 ? -r_max : r_max;
+      double desired = wanted;
+      if (guarded) {
+        const auto band = guard.tilt_rate_interval(0.0);
+        desired = std::clamp(desired, band.lo, band.hi);
+      }
+      rate = std::clamp(desired, rate - a_max * dt, rate + a_max * dt);
+      guard.advance(rate);
+      worst = std::max(worst, std::abs(felt.step(rate)));
+    }
+    return worst;
+  };
+  // GIVEN the premise: unguarded, the reversal is felt beyond the threshold
+  ASSERT_GT(run(false), p.threshold_rad_s);
+  // THEN guarded, the felt rate stays within the guard's 80 % (5 % for the held-input prediction)
+  EXPECT_LE(run(true), 0.8 * 1.05 * p.threshold_rad_s);
+}
+
+// Issue 10: zero false rotation cues (the sensitive definition) for the washouts, with their
+// default configuration, on every built-in scenario.
+class WashoutRotationFalseCues : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(WashoutRotationFalseCues, NoneOnAnyBuiltInScenario) {
+  for (const auto& scenario : vehicle::builtin_scenarios()) {
+    evaluation::EvaluationSettings s;
+    s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
+    auto dut = cueing::make_algorithm(GetParam());
+    dut->configure(s.context, ParameterValues::resolve(dut->parameter_specs(), {}));
+    const auto r = evaluation::evaluate(vehicle::generate_scenario(scenario.name, 100.0), std::move(dut), s);
+    EXPECT_EQ(r.channel_false_cues[3], 0) << scenario.name << " roll";
+    EXPECT_EQ(r.channel_false_cues[4], 0) << scenario.name << " pitch";
+    EXPECT_EQ(r.channel_false_cues[5], 0) << scenario.name << " yaw";
+    EXPECT_EQ(r.violations, 0) << scenario.name;
+    EXPECT_EQ(r.limiter_active_samples, 0) << scenario.name;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Washouts, WashoutRotationFalseCues,
+                         ::testing::Values("classical", "adaptive", "optimal", "nonlinear"));
+
+TEST(WashoutRotationFalseCues, WithoutTheGuardTheClassicalTiltIsFeltAfterAStop) {
+  // The guard is what removes them: off (fraction 100), the classical washout's pitch tilt reverses
+  // after the step brake's stop and is felt (111 samples before the guard existed).
+  evaluation::EvaluationSettings s;
+  s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
+  auto dut = cueing::make_algorithm("classical");
+  ParameterValue off;
+  off.numbers = {100.0};
+  dut->configure(s.context, ParameterValues::resolve(dut->parameter_specs(), {{"tilt_felt_rate_fraction", off}}));
+  const auto r = evaluation::evaluate(vehicle::generate_scenario("step-brake", 100.0), std::move(dut), s);
+  EXPECT_GT(r.channel_false_cues[4], 50);
+}
