@@ -55,6 +55,7 @@ set_target_properties(otolith_ros2_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_library(otolith_server STATIC
   config/server_config.cpp
+  config/config_file.cpp
   dds/dds_bridge.cpp
   dds/wire_participant.cpp
   dds/ros2_wire.cpp
@@ -140,12 +141,13 @@ target_sources(otolith_server PRIVATE ${OTOLITH_REPORT_ASSETS})
 set(OTOLITH_DASHBOARD_ASSETS ${CMAKE_BINARY_DIR}/generated/dashboard_assets.cpp)
 set(OTOLITH_DASHBOARD_FILES ${PROJECT_SOURCE_DIR}/web/dashboard/index.html
     ${PROJECT_SOURCE_DIR}/web/dashboard/app.js ${PROJECT_SOURCE_DIR}/web/dashboard/style.css
-    ${PROJECT_SOURCE_DIR}/web/dashboard/view3d.js)
+    ${PROJECT_SOURCE_DIR}/web/dashboard/view3d.js ${PROJECT_SOURCE_DIR}/web/dashboard/config_file.js
+    ${PROJECT_SOURCE_DIR}/web/dashboard/notes.js)
 add_custom_command(
   OUTPUT ${OTOLITH_DASHBOARD_ASSETS}
   COMMAND ${CMAKE_COMMAND} -DOUTPUT=${OTOLITH_DASHBOARD_ASSETS}
-          "-DNAMES=kDashboardHtml|kDashboardJs|kDashboardCss|kDashboardView3dJs"
-          "-DFILES=${PROJECT_SOURCE_DIR}/web/dashboard/index.html|${PROJECT_SOURCE_DIR}/web/dashboard/app.js|${PROJECT_SOURCE_DIR}/web/dashboard/style.css|${PROJECT_SOURCE_DIR}/web/dashboard/view3d.js"
+          "-DNAMES=kDashboardHtml|kDashboardJs|kDashboardCss|kDashboardView3dJs|kDashboardConfigFileJs|kDashboardNotesJs"
+          "-DFILES=${PROJECT_SOURCE_DIR}/web/dashboard/index.html|${PROJECT_SOURCE_DIR}/web/dashboard/app.js|${PROJECT_SOURCE_DIR}/web/dashboard/style.css|${PROJECT_SOURCE_DIR}/web/dashboard/view3d.js|${PROJECT_SOURCE_DIR}/web/dashboard/config_file.js|${PROJECT_SOURCE_DIR}/web/dashboard/notes.js"
           -P ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
   DEPENDS ${OTOLITH_DASHBOARD_FILES} ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
   COMMENT "embedding the dashboard"

@@ -99,6 +99,15 @@ class CueingServer {
   /// Sessions recorded so far, and those found in http.sessions_dir at start-up (thread-safe).
   using SessionInfo = server::SessionInfo;
   std::vector<SessionInfo> sessions() const { return recorder_->sessions(); }
+  /// An operator's note or marker on session `id` ("" = the one recording now); thread-safe.
+  SessionRecorder::NoteResult add_session_note(const std::string& id, SessionNote note) {
+    return recorder_->add_note(id, std::move(note));
+  }
+  std::uint64_t notes_revision() const { return recorder_->notes_revision(); }
+  /// The algorithm parameters as they were before each run-time change (PUT /api/config, SIGHUP),
+  /// newest last, at most kConfigUndoDepth: POST /api/config/undo. HTTP thread only.
+  static constexpr std::size_t kConfigUndoDepth = 20;
+  std::vector<std::map<std::string, ParameterValues>>& config_undo() { return config_undo_; }
   /// Algorithm names by index (the loop reports the index in SessionSample).
   const std::vector<std::string>& algorithm_names() const { return names_; }
   ServerConfig& mutable_config() { return config_; }  ///< HTTP thread only: algorithm parameters
@@ -126,6 +135,7 @@ class CueingServer {
   void input_log(const char* format, ...) __attribute__((format(printf, 2, 3)));  ///< DDS listener thread
 
   ServerConfig config_;
+  std::vector<std::map<std::string, ParameterValues>> config_undo_;
   std::unique_ptr<DdsParticipant> participant_;
   std::unique_ptr<cueing::CueingEngine> engine_;
   std::unique_ptr<evaluation::PerceptionMonitor> perception_;

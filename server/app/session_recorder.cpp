@@ -70,6 +70,7 @@ json sidecar_json(const SessionInfo& s) {
   if (!s.mcap_truncated_reason.empty()) j["mcap_truncated_reason"] = s.mcap_truncated_reason;
   j["complete"] = true;
   j["metrics"] = session_metrics_json(s.metrics, s.felt_score);
+  j["notes"] = session_notes_json(s.notes);
   return j;
 }
 
@@ -89,6 +90,16 @@ bool read_sidecar(const std::string& path, SessionInfo& s) {
     s.truncated_reason = j.value("truncated_reason", std::string());
     s.recovered = j.value("recovered", false);
     s.mcap_truncated_reason = j.value("mcap_truncated_reason", std::string());
+    s.notes.clear();
+    if (const auto it = j.find("notes"); it != j.end() && it->is_array())
+      for (const auto& n : *it) {
+        if (!n.is_object() || !n.contains("text") || !n["text"].is_string()) continue;
+        SessionNote note;
+        note.t_s = number_or_nan(n, "t_s");
+        note.utc = n.value("utc", std::string());
+        note.text = n["text"].get<std::string>().substr(0, kMaxNoteBytes);
+        if (s.notes.size() < kMaxSessionNotes) s.notes.push_back(std::move(note));
+      }
     if (j.contains("metrics") && j["metrics"].is_object()) {
       s.felt_score = number_or_nan(j["metrics"], "felt_score");
       for (std::size_t c = 0; c < 6; ++c) {
@@ -171,6 +182,18 @@ std::uint64_t trim_partial_row(const std::string& path) {
   return keep;
 }
 }  // namespace
+
+nlohmann::json session_notes_json(const std::vector<SessionNote>& notes) {
+  json out = json::array();
+  for (const auto& n : notes) {
+    json j;
+    j["t_s"] = std::isfinite(n.t_s) ? json(n.t_s) : json(nullptr);
+    j["utc"] = n.utc;
+    j["text"] = n.text;
+    out.push_back(std::move(j));
+  }
+  return out;
+}
 
 nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics, double felt_score) {
   nlohmann::json j;
@@ -694,12 +717,19 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
   s.info.open = false;
   set_session_metrics(s.info, s.felt, s.active, settings_);
   const std::string sidecar = session_sidecar_path(s.info.csv_path);
-  std::string error;
-  if (!write_atomically(sidecar, sidecar_json(s.info).dump(2), error))
-    log("session " + s.info.id + ": cannot write " + sidecar + ": " + error +
-        " (after a restart it is rebuilt from the CSV)");
-  const std::uint64_t size = file_size(s.info.csv_path) + file_size(sidecar) + file_size(s.info.mcap_path);
   {
+    // The operator's markers were kept in the listed entry; a note arriving meanwhile waits for
+    // notes_mutex_ and then finds the session closed (and rewrites the sidecar itself).
+    std::lock_guard<std::mutex> notes_lock(notes_mutex_);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (const SessionInfo* entry = listed(s.info.id)) s.info.notes = entry->notes;
+    }
+    std::string error;
+    if (!write_atomically(sidecar, sidecar_json(s.info).dump(2), error))
+      log("session " + s.info.id + ": cannot write " + sidecar + ": " + error +
+          " (after a restart it is rebuilt from the CSV)");
+    const std::uint64_t size = file_size(s.info.csv_path) + file_size(sidecar) + file_size(s.info.mcap_path);
     std::lock_guard<std::mutex> lock(mutex_);
     if (SessionInfo* entry = listed(s.info.id)) {
       *entry = s.info;
@@ -707,6 +737,44 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
     }
   }
   enforce_total_bound(settings_.max_session_bytes + settings_.max_mcap_bytes);
+}
+
+SessionRecorder::NoteResult SessionRecorder::add_note(const std::string& id, SessionNote note) {
+  NoteResult result;
+  std::lock_guard<std::mutex> notes_lock(notes_mutex_);
+  SessionInfo copy;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    SessionInfo* entry = nullptr;
+    if (id.empty()) {
+      if (!sessions_.empty() && sessions_.back().open) entry = &sessions_.back();
+    } else {
+      entry = listed(id);
+    }
+    if (entry == nullptr) {
+      result.outcome = NoteResult::Outcome::kNoSession;
+      result.error = id.empty() ? "no session is recording (sessions run from ENGAGING to PARKED)" : "no session '" + id + "'";
+      return result;
+    }
+    result.session = entry->id;
+    if (entry->notes.size() >= kMaxSessionNotes) {
+      result.outcome = NoteResult::Outcome::kFull;
+      result.error = "session " + entry->id + " already has " + std::to_string(kMaxSessionNotes) + " notes (the most kept)";
+      return result;
+    }
+    entry->notes.push_back(std::move(note));
+    notes_revision_.fetch_add(1);
+    if (entry->open) return result;  // written with the sidecar at close
+    copy = *entry;
+  }
+  std::string error;
+  if (!write_atomically(session_sidecar_path(copy.csv_path), sidecar_json(copy).dump(2), error)) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (SessionInfo* entry = listed(copy.id); entry != nullptr && !entry->notes.empty()) entry->notes.pop_back();
+    result.outcome = NoteResult::Outcome::kWriteFailed;
+    result.error = "cannot write " + session_sidecar_path(copy.csv_path) + ": " + error;
+  }
+  return result;
 }
 
 }  // namespace otolith::server

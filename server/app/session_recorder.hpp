@@ -25,6 +25,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -47,6 +48,17 @@ class SessionsDirError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// An operator's note on a session (POST /api/markers, POST /api/sessions/{id}/notes): a marker at
+/// `t_s` on the session's time axis (the CSV's t, seconds since server start) or, with t_s NaN, a note
+/// on the whole session. Kept in the sidecar; at most kMaxSessionNotes of at most kMaxNoteBytes each.
+struct SessionNote {
+  double t_s = std::numeric_limits<double>::quiet_NaN();
+  std::string utc;   ///< when it was written, ISO 8601
+  std::string text;
+};
+constexpr std::size_t kMaxNoteBytes = 280;
+constexpr std::size_t kMaxSessionNotes = 100;
+
 struct SessionInfo {
   std::string id, start_utc, csv_path;
   std::string mcap_path;            ///< the same session as MCAP (session_mcap.hpp); "" if none
@@ -63,12 +75,16 @@ struct SessionInfo {
   /// at the next row (a command is the platform's state one tick later). NaN: no such rows.
   std::array<evaluation::ChannelMetrics, 6> metrics{};
   double felt_score = std::numeric_limits<double>::quiet_NaN();
+  std::vector<SessionNote> notes;   ///< oldest first
 };
 
 /// The §7 metrics of a session's six felt channels as JSON (the sidecar and GET /api/sessions):
 /// {"felt_score": …, "f_x": {"rmse", "correlation", "delay_s" (null at the ±1 s edge), "scale",
 /// "delay_at_window_edge"}, …}.
 nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics, double felt_score);
+
+/// Notes as JSON (the sidecar and GET /api/sessions/{id}): [{"t_s": … or null, "utc", "text"}].
+nlohmann::json session_notes_json(const std::vector<SessionNote>& notes);
 
 struct SessionRecorderSettings {
   std::string dir;
@@ -99,6 +115,17 @@ class SessionRecorder {
   void wait_idle();
 
   std::vector<SessionInfo> sessions() const;  ///< oldest first (thread-safe)
+
+  /// Adds `note` to session `id` ("" = the one recording now). Thread-safe. The open session keeps
+  /// it until it closes (its sidecar is written then); a closed session's sidecar is rewritten
+  /// atomically now. The text is the caller's to check (length, characters).
+  struct NoteResult {
+    enum class Outcome { kAdded, kNoSession, kFull, kWriteFailed } outcome = Outcome::kAdded;
+    std::string session, error;
+  };
+  NoteResult add_note(const std::string& id, SessionNote note);
+  /// Grows with every note added (the stream frame carries it, so pages refetch the markers).
+  std::uint64_t notes_revision() const { return notes_revision_.load(); }
   /// Log lines produced since the last call (I/O thread; the caller prints them).
   std::vector<std::string> take_log();  // (thread-safe)
 
@@ -123,6 +150,8 @@ class SessionRecorder {
   std::unique_ptr<Open> closing_;  // handed to finisher_
   std::thread finisher_;           // completes the last closed session
 
+  std::mutex notes_mutex_;  // a sidecar rewrite for a note vs. the closing one (taken before mutex_)
+  std::atomic<std::uint64_t> notes_revision_{0};
   mutable std::mutex mutex_;  // guards what follows
   std::vector<SessionInfo> sessions_;
   std::vector<std::uint64_t> bytes_;  ///< per listed session: its files' size on disk

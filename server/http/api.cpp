@@ -3,6 +3,8 @@
 #include <boost/asio/ip/address.hpp>
 #include <boost/beast/websocket/rfc6455.hpp>
 #include <cctype>
+#include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -11,6 +13,7 @@
 #include "controllers/evaluation/evaluation.hpp"
 #include "server/app/cueing_server.hpp"
 #include "server/app/clock.hpp"
+#include "server/config/config_file.hpp"
 #include "server/http/http_server.hpp"
 
 namespace otolith::server {
@@ -21,6 +24,8 @@ extern const char kDashboardCss[];
 extern const char kUplotJs[];
 extern const char kUplotCss[];
 extern const char kDashboardView3dJs[];
+extern const char kDashboardConfigFileJs[];
+extern const char kDashboardNotesJs[];
 extern const char kThreeModuleJs[];
 extern const char kThreeCoreJs[];
 }  // namespace assets
@@ -190,7 +195,56 @@ json session_json(const CueingServer::SessionInfo& s) {
   j["mcap"] = !s.mcap_path.empty();
   if (!s.mcap_truncated_reason.empty()) j["mcap_truncated_reason"] = s.mcap_truncated_reason;
   if (!s.open) j["metrics"] = session_metrics_json(s.metrics, s.felt_score);
+  j["notes_count"] = s.notes.size();
   return j;
+}
+
+std::string utc_now() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t secs = std::chrono::system_clock::to_time_t(now);
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  char buffer[40];
+  std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buffer;
+}
+
+// A note's text from a request body: a non-empty single line of at most kMaxNoteBytes bytes.
+// "" and `note` filled, or the reason.
+std::string note_from_body(const json& body, SessionNote& note) {
+  if (!body.is_object() || !body.contains("text") || !body["text"].is_string())
+    return "expected {\"text\": \"…\"} (and, for a recorded session, optionally \"t_s\": seconds)";
+  std::string text = body["text"].get<std::string>();
+  const auto first = text.find_first_not_of(" \t");
+  const auto last = text.find_last_not_of(" \t");
+  text = first == std::string::npos ? "" : text.substr(first, last - first + 1);
+  if (text.empty()) return "the note is empty";
+  if (text.size() > kMaxNoteBytes)
+    return "the note is " + std::to_string(text.size()) + " bytes: at most " + std::to_string(kMaxNoteBytes);
+  for (unsigned char c : text)
+    if (c < 0x20 || c == 0x7f) return "the note must be one line of printable text (no control characters)";
+  note.text = std::move(text);
+  note.utc = utc_now();
+  return "";
+}
+
+json note_json(const SessionNote& n) { return session_notes_json({n}).at(0); }
+
+Response note_outcome(const SessionRecorder::NoteResult& r, const SessionNote& note, bool live, const Request& req) {
+  using Outcome = SessionRecorder::NoteResult::Outcome;
+  switch (r.outcome) {
+    case Outcome::kAdded: return json_response(200, {{"session", r.session}, {"note", note_json(note)}}, req);
+    case Outcome::kNoSession: return error_response(live ? 409 : 404, r.error, req.version(), req.keep_alive());
+    case Outcome::kFull: return error_response(409, r.error, req.version(), req.keep_alive(), "text");
+    case Outcome::kWriteFailed: break;
+  }
+  return error_response(500, r.error, req.version(), req.keep_alive());
+}
+
+json backups_json(const std::string& file) {
+  json list = json::array();
+  for (const auto& b : config_backups(file)) list.push_back({{"name", b.name}, {"time", b.time_utc}, {"bytes", b.bytes}});
+  return {{"file", file}, {"backups", list}, {"kept", kConfigBackupsKept}};
 }
 }  // namespace
 
@@ -332,6 +386,7 @@ json status_json(CueingServer& server) {
                  {"step_max_us", server.step_histogram().max()},
                  {"overruns", server.counters().overruns.load()}};
   j["loop_rate_hz"] = server.config().loop.rate_hz;
+  j["notes_revision"] = server.notes_revision();  // grows with every marker or note: refetch them
   return j;
 }
 
@@ -339,6 +394,7 @@ json config_json(CueingServer& server) {
   const ServerConfig& c = server.config();
   json j;
   j["source_file"] = c.source_file;
+  j["undo_depth"] = server.config_undo().size();  // run-time changes POST /api/config/undo can take back
   j["algorithm"] = std::string(server.telemetry().algorithm.data());
   j["loop"] = {{"rate_hz", c.loop.rate_hz}, {"input_timeout_s", c.loop.input_timeout_s},
                {"park_timeout_s", c.loop.park_timeout_s}};
@@ -374,7 +430,7 @@ json config_json(CueingServer& server) {
   return j;
 }
 
-ConfigChange apply_config(CueingServer& server, const json& body, bool switch_active) {
+ConfigChange apply_config(CueingServer& server, const json& body, bool switch_active, bool record_undo) {
   ConfigChange change;
   auto reject = [&](std::string field, std::string error) {
     change.status = 400;
@@ -429,11 +485,69 @@ ConfigChange apply_config(CueingServer& server, const json& body, bool switch_ac
         return change;
     }
   }
+  std::map<std::string, ParameterValues> before;
   for (auto& [name, entry] : staged) {
+    before.emplace(name, config.algorithm_parameters.at(name));
     config.algorithm_parameters.insert_or_assign(name, std::move(entry.first));
     change.changed.push_back(name);
   }
+  if (record_undo && !before.empty()) {
+    auto& undo = server.config_undo();
+    undo.push_back(std::move(before));
+    if (undo.size() > CueingServer::kConfigUndoDepth) undo.erase(undo.begin());
+  }
   return change;
+}
+
+json presets_json(CueingServer& server) {
+  const ServerConfig& c = server.config();
+  std::optional<ServerConfig> in_file;
+  std::string file_error;
+  if (!c.source_file.empty()) {
+    try {
+      in_file = load_config(c.source_file);
+    } catch (const std::exception& e) {
+      file_error = e.what();
+    }
+  }
+  json out = json::object();
+  for (const auto& name : server.algorithm_names()) {
+    auto algorithm = cueing::make_algorithm(name);
+    json list = json::array();
+    json defaults = json::object();
+    for (const auto& spec : algorithm->parameter_specs()) {
+      ParameterValue v;
+      v.numbers = spec.default_value;
+      v.choice = spec.default_choice.empty() && !spec.choices.empty() ? spec.choices.front() : spec.default_choice;
+      defaults[spec.name] = parameter_json(spec, v)["value"];
+    }
+    list.push_back({{"name", "defaults"}, {"description", "every parameter at its built-in default"}, {"values", defaults}});
+    if (in_file) {
+      json values = json::object();
+      const auto& file_values = in_file->algorithm_parameters.at(name).all();
+      for (const auto& spec : algorithm->parameter_specs())
+        values[spec.name] = parameter_json(spec, file_values.at(spec.name))["value"];
+      list.push_back({{"name", "file"}, {"description", "the values of " + c.source_file + " as it is on disk now"},
+                      {"values", values}});
+    } else if (!file_error.empty()) {
+      list.push_back({{"name", "file"}, {"description", "the configuration file does not load: " + file_error},
+                      {"values", json::object()}, {"error", file_error}});
+    }
+    for (const auto& spec : algorithm->parameter_specs()) {
+      const std::string suffix = "_preset";
+      if (spec.type != ParameterType::kChoice || spec.name.size() <= suffix.size() ||
+          spec.name.compare(spec.name.size() - suffix.size(), suffix.size(), suffix) != 0)
+        continue;
+      for (const auto& choice : spec.choices) {
+        if (choice == "custom") continue;
+        list.push_back({{"name", spec.name + ": " + choice},
+                        {"description", spec.name + " = " + choice + " (" + spec.description + ")"},
+                        {"values", {{spec.name, choice}}}});
+      }
+    }
+    out[name] = list;
+  }
+  return out;
 }
 
 std::string metrics_text(CueingServer& server) {
@@ -523,10 +637,14 @@ Response handle(CueingServer& server, const Request& req) {
 
   // Static files: only the embedded ones exist.
   if (path == "/" || path == "/index.html" || path == "/app.js" || path == "/style.css" || path == "/uPlot.iife.min.js" ||
-      path == "/uPlot.min.css" || path == "/view3d.js" || path == "/three.module.js" || path == "/three.core.js") {
+      path == "/uPlot.min.css" || path == "/view3d.js" || path == "/three.module.js" || path == "/three.core.js" ||
+      path == "/config_file.js" || path == "/notes.js") {
     if (!get) return not_allowed();
     // ES modules (the 3-D view and three.js, which imports ./three.core.js).
     if (path == "/view3d.js") return text_response(200, assets::kDashboardView3dJs, "text/javascript; charset=utf-8", req);
+    if (path == "/config_file.js")
+      return text_response(200, assets::kDashboardConfigFileJs, "text/javascript; charset=utf-8", req);
+    if (path == "/notes.js") return text_response(200, assets::kDashboardNotesJs, "text/javascript; charset=utf-8", req);
     if (path == "/three.module.js" || path == "/three.core.js") {
       // 2 MB that change only with the lock file: a browser may keep them for an hour.
       Response res = text_response(200, path == "/three.core.js" ? assets::kThreeCoreJs : assets::kThreeModuleJs,
@@ -584,6 +702,90 @@ Response handle(CueingServer& server, const Request& req) {
     }
     return json_response(200, {{"active", name}, {"changed", true}}, req);
   }
+  // Saving to the configuration file, its backups, undo and presets (README "Saving the configuration").
+  if (path == "/api/config/save") {
+    if (method != http::verb::post) return not_allowed();
+    try {
+      const ConfigSaveResult saved = save_parameters_to_file(server.config().source_file, server.config());
+      json out = backups_json(saved.file);
+      out["changed"] = saved.changed;
+      out["backup"] = saved.backup;
+      return json_response(200, out, req);
+    } catch (const ConfigError& e) {
+      return error_response(400, std::string("not saved: ") + e.what(), req.version(), req.keep_alive(), e.field());
+    } catch (const ConfigFileError& e) {
+      return error_response(409, e.what(), req.version(), req.keep_alive());
+    }
+  }
+  if (path == "/api/config/backups") {
+    if (!get) return not_allowed();
+    return json_response(200, backups_json(server.config().source_file), req);
+  }
+  if (path == "/api/config/restore") {
+    if (method != http::verb::post) return not_allowed();
+    const json body = req.body().empty() ? json::object() : json::parse(req.body(), nullptr, false);
+    if (!body.is_object() || (body.contains("backup") && !body["backup"].is_string()))
+      return error_response(400, "expected {} or {\"backup\": \"NAME\"}", req.version(), req.keep_alive(), "backup");
+    const std::string name = body.value("backup", std::string());
+    try {
+      const auto backups = config_backups(server.config().source_file);
+      const std::string restored = name.empty() && !backups.empty() ? backups.front().name : name;
+      const std::string kept = restore_config_backup(server.config().source_file, restored);
+      json out = backups_json(server.config().source_file);
+      out["restored"] = restored;
+      out["backup"] = kept;
+      return json_response(200, out, req);
+    } catch (const ConfigError& e) {
+      return error_response(400, std::string("not restored: the backup does not load: ") + e.what(), req.version(),
+                            req.keep_alive(), e.field());
+    } catch (const ConfigFileError& e) {
+      return error_response(409, e.what(), req.version(), req.keep_alive());
+    }
+  }
+  if (path == "/api/config/undo") {
+    if (method != http::verb::post) return not_allowed();
+    auto& undo = server.config_undo();
+    if (undo.empty()) return error_response(409, "there is no run-time change to undo", req.version(), req.keep_alive());
+    json body = {{"algorithms", json::object()}};
+    for (const auto& [name, values] : undo.back()) {
+      auto algorithm = cueing::make_algorithm(name);
+      json params = json::object();
+      for (const auto& spec : algorithm->parameter_specs())
+        params[spec.name] = parameter_json(spec, values.all().at(spec.name))["value"];
+      body["algorithms"][name] = params;
+    }
+    const ConfigChange change = apply_config(server, body, true, false);
+    if (change.status == 429) return busy_response(server, req);
+    if (change.status != 200) return error_response(change.status, change.error, req.version(), req.keep_alive(), change.field);
+    undo.pop_back();
+    json out = config_json(server);
+    out["undone"] = change.changed;
+    out["undo_depth"] = undo.size();
+    return json_response(200, out, req);
+  }
+  if (path == "/api/config/presets") {
+    if (!get) return not_allowed();
+    return json_response(200, presets_json(server), req);
+  }
+  // Operator markers on the session recording now (interfaces: README "Markers and notes").
+  if (path == "/api/markers") {
+    if (get) {
+      json out = {{"revision", server.notes_revision()}, {"session", nullptr}, {"markers", json::array()}};
+      const auto sessions = server.sessions();
+      if (!sessions.empty() && sessions.back().open) {
+        out["session"] = sessions.back().id;
+        out["markers"] = session_notes_json(sessions.back().notes);
+      }
+      return json_response(200, out, req);
+    }
+    if (method != http::verb::post) return not_allowed();
+    const json body = json::parse(req.body(), nullptr, false);
+    SessionNote note;
+    if (const std::string why = note_from_body(body, note); !why.empty())
+      return error_response(400, why, req.version(), req.keep_alive(), "text");
+    note.t_s = server.telemetry().t_s;
+    return note_outcome(server.add_session_note("", note), note, true, req);
+  }
   if (path == "/api/config") {
     if (get) return json_response(200, config_json(server), req);
     if (method != http::verb::put) return not_allowed();
@@ -608,8 +810,22 @@ Response handle(CueingServer& server, const Request& req) {
     return json_response(200, list, req);
   }
   if (path.rfind("/api/sessions/", 0) == 0) {
-    if (!get) return not_allowed();
     std::string rest = path.substr(std::string("/api/sessions/").size());
+    if (rest.size() > 6 && rest.compare(rest.size() - 6, 6, "/notes") == 0) {
+      if (method != http::verb::post) return not_allowed();
+      const json body = json::parse(req.body(), nullptr, false);
+      SessionNote note;
+      if (const std::string why = note_from_body(body, note); !why.empty())
+        return error_response(400, why, req.version(), req.keep_alive(), "text");
+      if (body.contains("t_s") && !body["t_s"].is_null()) {
+        if (!body["t_s"].is_number() || !std::isfinite(body["t_s"].get<double>()))
+          return error_response(400, "t_s must be a number of seconds (the session's time axis) or null",
+                                req.version(), req.keep_alive(), "t_s");
+        note.t_s = body["t_s"].get<double>();
+      }
+      return note_outcome(server.add_session_note(rest.substr(0, rest.size() - 6), note), note, false, req);
+    }
+    if (!get) return not_allowed();
     const bool csv = rest.size() > 12 && rest.compare(rest.size() - 12, 12, "/samples.csv") == 0;
     if (csv) rest = rest.substr(0, rest.size() - 12);
     const bool mcap = !csv && rest.size() > 13 && rest.compare(rest.size() - 13, 13, "/session.mcap") == 0;
@@ -629,7 +845,11 @@ Response handle(CueingServer& server, const Request& req) {
         res.set(http::field::content_disposition, "attachment; filename=\"" + s.id + ".mcap\"");
         return res;
       }
-      if (!csv) return json_response(200, session_json(s), req);
+      if (!csv) {
+        json one = session_json(s);
+        one["notes"] = session_notes_json(s.notes);
+        return json_response(200, one, req);
+      }
       std::ifstream in(s.csv_path, std::ios::binary);
       if (!in) return error_response(404, "the session's samples file is gone", req.version(), req.keep_alive());
       std::stringstream data;

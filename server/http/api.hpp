@@ -48,7 +48,15 @@ struct ConfigChange {
 /// Validates a PUT /api/config body and applies it as a whole or not at all. Unchanged parameters
 /// change nothing; the active algorithm's new parameters take effect by a bumpless switch
 /// (`switch_active`; false only stores them).
-ConfigChange apply_config(CueingServer& server, const nlohmann::json& body, bool switch_active = true);
+/// A change is remembered for POST /api/config/undo (`record_undo`; false for the undo itself).
+ConfigChange apply_config(CueingServer& server, const nlohmann::json& body, bool switch_active = true,
+                          bool record_undo = true);
+/// Named sets of values per algorithm for the dashboard's preset selector (GET /api/config/presets):
+/// {"NAME": [{"name", "description", "values": {"param": value}}]}: "defaults" (every parameter's
+/// default), "file" (the values the configuration file on disk gives now) and, for each choice
+/// parameter whose name ends in "_preset", one per choice but "custom" (e.g. the MPC's
+/// weights_preset: platform | simulation).
+nlohmann::json presets_json(CueingServer& server);
 /// 429 with Retry-After: a switch is in progress or just happened.
 Response busy_response(CueingServer& server, const Request& request);
 std::string metrics_text(CueingServer& server);

@@ -47,6 +47,7 @@
     windowS: 20,
     view: null,              // {min, max} of the x axis while paused (zoom)
   };
+  state.frameHooks = [];     // functions of each frame, added by the page's modules (notes.js)
   window.otolithFrames = 0;
   window.otolith = state;    // for the console and the browser test
 
@@ -206,13 +207,16 @@
 
   state.events = [];   // {t (server s), wall (ms), kind, text}
   const EVENT_COLORS = { mode: '#2563eb', fault: '#d64545', switch: '#7c3aed', config: '#0f766e',
-    input: '#c77700', limiter: '#c77700', link: '#616e7c', server: '#616e7c', publisher: '#c77700', action: '#334e68' };
+    input: '#c77700', limiter: '#c77700', link: '#616e7c', server: '#616e7c', publisher: '#c77700', action: '#334e68', marker: '#b5179e' };
   function logEvent(kind, text, t) {
     const ev = { t: typeof t === 'number' ? t : state.tmax, wall: Date.now(), kind: kind, text: text };
     state.events.push(ev);
     if (state.events.length > 500) state.events.shift();
     renderEvents();
+    if (kind === 'marker') for (const c of charts) c.u.redraw(false);   // paused charts too
+    return ev;
   }
+  state.logEvent = logEvent;
   function renderEvents() {
     const list = $('events');
     if (!list) return;
@@ -303,6 +307,7 @@
           }
         }
       }
+      let markers = 0;   // labels of nearby markers on three rows
       for (const e of state.events) {
         if (typeof e.t !== 'number' || e.t < xmin || e.t > xmax) continue;
         const x = Math.round(u.valToPos(e.t, 'x', true)) + 0.5;
@@ -313,10 +318,34 @@
         ctx2.moveTo(x, top);
         ctx2.lineTo(x, top + height);
         ctx2.stroke();
+        if (e.kind === 'marker') markerLabel(ctx2, x, top + 12 * (markers++ % 3), e.text, u.bbox.left, u.bbox.left + u.bbox.width);
       }
       ctx2.restore();
     };
   }
+
+  // An operator's marker: its note at the top of the line (canvas text: nothing to escape).
+  // On the side of the line with more room inside the plot (`left`, `right`: its edges), shortened
+  // to fit there.
+  function markerLabel(cx, x, top, text, left, right) {
+    cx.save();
+    cx.setLineDash([]);
+    cx.fillStyle = EVENT_COLORS.marker;
+    cx.font = '11px system-ui, sans-serif';
+    cx.textBaseline = 'alphabetic';
+    const toRight = right - x >= x - left;
+    const room = (toRight ? right - x : x - left) - 4;
+    let body = text.length > 24 ? text.slice(0, 23) : text;
+    let label = '⚑ ' + body + (body.length < text.length ? '…' : '');
+    while (body.length > 1 && cx.measureText(label).width > room) {
+      body = body.slice(0, -1);
+      label = '⚑ ' + body + '…';
+    }
+    cx.textAlign = toRight ? 'left' : 'right';
+    cx.fillText(label, toRight ? x + 3 : x - 3, top + 11);
+    cx.restore();
+  }
+  state.markerLabel = markerLabel;
 
   function makeChart(container, title, unit, series, yRange, kind, index) {
     const el = document.createElement('div');
@@ -662,6 +691,8 @@
     $('park').title = !live ? 'Not connected: the server cannot be asked' : mode === 'PARKED' || mode === 'PARKING' ? 'Already ' + mode : 'Return smoothly to the neutral pose';
     $('algorithm').disabled = !live || state.algorithmPending;
     $('save-config').disabled = !live || !configDirty();
+    $('add-marker').disabled = !live;
+    for (const r of configRows) r.actions.querySelector('.row-save').disabled = !live;
     if (state.last && !live) renderHeader(state.last);   // live: every frame renders it
     const list = banners();
     const key = list.map((b) => b.kind + b.text).join('|');
@@ -751,6 +782,7 @@
       if (state.conn !== 'live') { state.conn = 'live'; state.everLive = true; renderState(); }
     }
     pushFrame(f);
+    for (const hook of state.frameHooks) hook(f);
     scheduleRender();
   }
 
@@ -1217,11 +1249,44 @@
     return out;
   }
 
+  function discardRow(r) {
+    const p = r.param;
+    const values = Array.isArray(p.value) ? p.value : [p.value];
+    r.inputs.forEach((inp, i) => {
+      if (p.type === 'boolean') inp.checked = !!values[i];
+      else inp.value = String(values[i]);
+    });
+    clearRowError(r);
+    onConfigEdit();
+  }
+  // Fills rows with `values` ({param: value}) as unsaved edits (a preset): applied only on Save.
+  function fillRows(values) {
+    const filled = [];
+    for (const r of configRows) {
+      if (!(r.param.name in values)) continue;
+      const v = values[r.param.name];
+      const list = Array.isArray(v) ? v : [v];
+      if (list.length !== r.inputs.length) continue;
+      r.inputs.forEach((inp, i) => {
+        if (r.param.type === 'boolean') inp.checked = !!list[i];
+        else inp.value = String(list[i]);
+      });
+      filled.push(r.param.name);
+    }
+    onConfigEdit();
+    return filled;
+  }
+  Object.assign(state, { api: api, errorText: errorText, showMessage: showMessage, setConfigMessage: setConfigMessage,
+    loadConfig: function (opts) { return loadConfig(opts); }, fillRows: fillRows, configDirty: function () { return configDirty(); },
+    escapeHtml: escapeHtml, fixed: fixed });
+
   function onConfigEdit() {
     let dirty = false;
     for (const r of configRows) {
       const changed = rowChanged(r);
       r.row.classList.toggle('changed', changed);
+      r.actions.hidden = !changed;
+      r.actions.querySelector('.row-save').disabled = state.conn !== 'live';
       if (r.row.classList.contains('rejected')) clearRowError(r);
       if (changed) dirty = true;
     }
@@ -1279,7 +1344,22 @@
       err.className = 'row-error';
       err.setAttribute('role', 'alert');
       err.hidden = true;
-      valueTd.append(wrap, err);
+      // Save / Discard next to the edited row (shown while it differs from the server's value).
+      const actions = document.createElement('span');
+      actions.className = 'row-actions';
+      actions.hidden = true;
+      const rowSave = document.createElement('button');
+      rowSave.type = 'button';
+      rowSave.className = 'row-save';
+      rowSave.textContent = 'Save';
+      rowSave.title = 'Apply this row now (run-time; "Save to file" keeps it)';
+      const rowDiscard = document.createElement('button');
+      rowDiscard.type = 'button';
+      rowDiscard.className = 'row-discard';
+      rowDiscard.textContent = 'Discard';
+      rowDiscard.title = 'Put back the server\'s value of this row';
+      actions.append(rowSave, rowDiscard);
+      valueTd.append(wrap, actions, err);
       const unitTd = document.createElement('td');
       unitTd.className = 'punit';
       unitTd.textContent = p.unit && p.unit !== '-' ? p.unit : '';
@@ -1294,11 +1374,15 @@
       tr.append(nameTd, valueTd, unitTd, boundsTd, defTd);
       if (p.default !== undefined && valueText(p.default) !== valueText(p.value)) tr.classList.add('non-default');
       tbody.appendChild(tr);
-      configRows.push({ param: p, inputs: inputs, row: tr, error: err });
+      const entry = { param: p, inputs: inputs, row: tr, error: err, actions: actions };
+      rowSave.addEventListener('click', () => saveConfig([entry]));
+      rowDiscard.addEventListener('click', () => discardRow(entry));
+      configRows.push(entry);
     }
     $('save-config').disabled = true;
     $('reset-config').disabled = true;
     renderLimits();
+    if (state.onConfigRendered) state.onConfigRendered(cfg);
   }
 
   function renderLimits() {
@@ -1380,11 +1464,15 @@
     setTimeout(() => { URL.revokeObjectURL(a.href); a.remove(); }, 1000);
   }
 
-  async function saveConfig() {
+  // Applies the changed rows (all, or `only`: a row's own Save) at run time with PUT /api/config.
+  async function saveConfig(only) {
     const changes = {};
     const changedRows = [];
-    for (const r of configRows) clearRowError(r);
-    for (const r of configRows) {
+    const rows = Array.isArray(only) ? only : configRows;
+    const keep = Array.isArray(only) ? configRows.filter((r) => only.indexOf(r) < 0 && rowChanged(r))
+      .map((r) => ({ name: r.param.name, value: rowValue(r) })) : [];
+    for (const r of rows) clearRowError(r);
+    for (const r of rows) {
       if (!rowChanged(r)) continue;
       const v = rowValue(r);
       const bad = (Array.isArray(v) ? v : [v]).some((x) => typeof x === 'number' && !isFinite(x));
@@ -1408,7 +1496,10 @@
       if (r.body && r.body.parameters) state.config = r.body;
       else await loadConfig();
       renderConfig();
-      setConfigMessage('Saved ' + Object.keys(changes).join(', ') + ' (' + alg + ') — run-time only, lost on restart', 'ok');
+      // A row's own Save leaves the other rows' edits pending.
+      if (keep.length) fillRows(keep.reduce((o, k) => { o[k.name] = k.value; return o; }, {}));
+      if (state.onConfigApplied) state.onConfigApplied(alg, changes);
+      setConfigMessage('Saved ' + Object.keys(changes).join(', ') + ' (' + alg + ') — run-time only, lost on restart unless saved to file', 'ok');
       showMessage('Configuration saved (run-time only)', 'ok');
       logEvent('config', 'saved ' + Object.keys(changes).map((k) => k + ' = ' + valueText(changes[k])).join(', ') + ' (' + alg + ', from this page)');
     } else {
@@ -1567,6 +1658,7 @@
   }
   async function openSession(id) {
     const view = $('session-view');
+    state.sessionNotes = [];
     view.hidden = false;
     $('session-title').textContent = id;
     $('session-note').textContent = 'loading…';
@@ -1624,12 +1716,23 @@
             const end = i + 1 < s.segments.length ? uu.valToPos(s.segments[i + 1].t0, 'x', true) : uu.bbox.left + uu.bbox.width;
             if (end - x > cx.measureText(g.algorithm).width + 6) cx.fillText(g.algorithm, x + 3, uu.bbox.top + 12);
           });
+          // The operator's markers (notes with a time), as on the live charts.
+          cx.strokeStyle = EVENT_COLORS.marker;
+          let row = 0;
+          for (const n of state.sessionNotes || []) {
+            if (typeof n.t_s !== 'number' || n.t_s < uu.scales.x.min || n.t_s > uu.scales.x.max) continue;
+            const x = Math.round(uu.valToPos(n.t_s, 'x', true)) + 0.5;
+            cx.beginPath(); cx.moveTo(x, uu.bbox.top); cx.lineTo(x, uu.bbox.top + uu.bbox.height); cx.stroke();
+            markerLabel(cx, x, uu.bbox.top + 14 + 12 * (row++ % 3), n.text, uu.bbox.left, uu.bbox.left + uu.bbox.width);
+          }
           cx.restore();
         }] },
       }, [s.t, s.felt[ch].map((v) => v * k), s.felt[ch + 6].map((v) => v * k)], el);
       sessionCharts.push(u);
     }
     state.session.bounds = bounds;
+    state.sessionCharts = sessionCharts;
+    if (state.onSessionOpened) state.onSessionOpened(id);
     view.scrollIntoView({ block: 'start' });
   }
 

@@ -1,0 +1,142 @@
+// The configuration file from the page (README "Saving the configuration"): Save to file (the
+// running algorithm parameters, validated by the server's loader, the previous file kept as a
+// backup), the backups and restoring one, Undo of the last run-time change, and presets that fill
+// the rows as unsaved edits (applied only by Save). An ES module on top of app.js (window.otolith).
+const state = window.otolith;
+const $ = (id) => document.getElementById(id);
+
+let presets = null;          // GET /api/config/presets: {algorithm: [{name, description, values}]}
+let presetsFor = null;       // the algorithm the selector was filled for
+
+function message(text, kind) {
+  const el = $('file-message');
+  el.textContent = text;
+  el.className = 'inline-message ' + (kind ? 'message-' + kind : '');
+}
+const basename = (p) => String(p || '').split('/').pop();
+
+async function refreshBackups() {
+  const r = await state.api('GET', '/api/config/backups');
+  const list = r.ok && r.body && Array.isArray(r.body.backups) ? r.body.backups : [];
+  const select = $('backup-select');
+  select.innerHTML = '';
+  for (const b of list) {
+    const o = document.createElement('option');
+    o.value = b.name;
+    const when = b.time ? new Date(b.time) : null;
+    o.textContent = (when && !isNaN(when.getTime()) ? when.toLocaleString() + ' · ' : '') + b.name;
+    select.appendChild(o);
+  }
+  if (!list.length) {
+    const o = document.createElement('option');
+    o.value = '';
+    o.textContent = '(none yet)';
+    select.appendChild(o);
+  }
+  $('restore-backup').disabled = !list.length;
+  state.configBackups = list;
+  return list;
+}
+
+async function saveFile() {
+  if (state.configDirty()) {
+    message('Save or discard the edited rows first: the file gets the running values', 'warn');
+    return;
+  }
+  const button = $('save-file');
+  button.disabled = true;
+  message('saving…', 'info');
+  const r = await state.api('POST', '/api/config/save');
+  button.disabled = false;
+  if (!r.ok) {
+    message('Not saved: ' + state.errorText(r) + ' — the file is unchanged', 'error');
+    state.logEvent('config', 'save to file refused: ' + state.errorText(r));
+    return;
+  }
+  const changed = r.body.changed || [];
+  if (!changed.length) message('The file already holds the running values: nothing written', 'ok');
+  else message('Saved ' + changed.length + ' value' + (changed.length > 1 ? 's' : '') + ' to ' + r.body.file +
+    ' (the previous file is kept as ' + basename(r.body.backup) + ')', 'ok');
+  if (changed.length) state.logEvent('config', 'saved to ' + r.body.file + ': ' + changed.join(', '));
+  presets = null;   // "file" changed
+  await refreshBackups();
+  await refreshPresets(true);
+}
+
+async function restoreBackup() {
+  const name = $('backup-select').value;
+  if (!name) return;
+  $('restore-backup').disabled = true;
+  message('restoring ' + name + '…', 'info');
+  const r = await state.api('POST', '/api/config/restore', { backup: name });
+  if (!r.ok) {
+    message('Not restored: ' + state.errorText(r) + ' — the file is unchanged', 'error');
+    $('restore-backup').disabled = false;
+    return;
+  }
+  message('Restored ' + r.body.restored + ' as ' + r.body.file + ' (the file it replaced is kept as ' +
+    basename(r.body.backup) + '). The running values are unchanged: they apply after a restart or SIGHUP', 'ok');
+  state.logEvent('config', 'configuration file restored from ' + r.body.restored);
+  presets = null;
+  await refreshBackups();
+  await refreshPresets(true);
+}
+
+async function undo() {
+  $('undo-config').disabled = true;
+  const r = await state.api('POST', '/api/config/undo');
+  if (!r.ok) {
+    state.setConfigMessage('Nothing undone: ' + state.errorText(r), 'error');
+    return;
+  }
+  await state.loadConfig();
+  state.setConfigMessage('Undone: the parameters of ' + (r.body.undone || []).join(', ') +
+    ' are back to their values before the last change (run-time)', 'ok');
+  state.logEvent('config', 'undo: ' + (r.body.undone || []).join(', ') + ' back to the previous values');
+}
+
+async function refreshPresets(force) {
+  const cfg = state.config;
+  const alg = state.configAlgorithm || (cfg && cfg.algorithm);
+  if (!alg) return;
+  if (!presets || force) {
+    const r = await state.api('GET', '/api/config/presets');
+    presets = r.ok && r.body ? r.body : {};
+  }
+  if (presetsFor === alg && !force) return;
+  presetsFor = alg;
+  const select = $('preset');
+  select.innerHTML = '<option value="">—</option>';
+  for (const p of presets[alg] || []) {
+    const o = document.createElement('option');
+    o.value = p.name;
+    o.textContent = p.name;
+    o.title = p.description || '';
+    o.disabled = !!p.error;
+    select.appendChild(o);
+  }
+}
+
+function applyPreset() {
+  const alg = state.configAlgorithm;
+  const name = $('preset').value;
+  const preset = (presets && presets[alg] || []).find((p) => p.name === name);
+  if (!preset) return;
+  const filled = state.fillRows(preset.values || {});
+  state.setConfigMessage('Preset "' + name + '" filled ' + filled.length + ' row' + (filled.length === 1 ? '' : 's') +
+    ' (highlighted): nothing changes until you Save', filled.length ? 'warn' : 'info');
+}
+
+// After every table render (a load, a save, an algorithm switch).
+state.onConfigRendered = (cfg) => {
+  $('undo-config').disabled = !(cfg && cfg.undo_depth > 0);
+  $('save-file').disabled = !(cfg && cfg.source_file);
+  $('preset').value = '';
+  refreshPresets(false);
+};
+
+$('save-file').addEventListener('click', saveFile);
+$('restore-backup').addEventListener('click', restoreBackup);
+$('undo-config').addEventListener('click', undo);
+$('preset').addEventListener('change', applyPreset);
+refreshBackups();

@@ -1,0 +1,107 @@
+// The operator's markers and notes (README "Markers and notes"): a marker with a short note during
+// a live session (POST /api/markers: on every live chart and in the event log of every page, kept
+// with the session) and notes on a recorded session (POST /api/sessions/{id}/notes), shown when it
+// is opened. Note texts are user text: they reach the page only through textContent and canvas text.
+// An ES module on top of app.js (window.otolith).
+const state = window.otolith;
+const $ = (id) => document.getElementById(id);
+
+let revision = null;
+const logged = new Set();   // markers already in the event log (session, utc, t, text)
+
+function inline(id, text, kind) {
+  const el = $(id);
+  el.textContent = text;
+  el.className = 'inline-message ' + (kind ? 'message-' + kind : '');
+}
+
+async function fetchMarkers() {
+  const r = await state.api('GET', '/api/markers');
+  if (!r.ok || !r.body) return;
+  for (const m of r.body.markers || []) {
+    const key = [r.body.session, m.utc, m.t_s, m.text].join('\u0000');
+    if (logged.has(key)) continue;
+    logged.add(key);
+    state.logEvent('marker', m.text, typeof m.t_s === 'number' ? m.t_s : undefined);
+  }
+}
+
+async function addMarker() {
+  const input = $('marker-text');
+  const text = input.value.trim();
+  if (!text) { state.showMessage('Type a short note for the marker first', 'warn'); input.focus(); return; }
+  const r = await state.api('POST', '/api/markers', { text: text });
+  if (!r.ok) {
+    const hint = r.status === 409 && !r.body.field ? ' — markers belong to a recording session (Engage first), ' +
+      'or add a note to a recorded session under Sessions' : '';
+    state.showMessage('Marker not added: ' + state.errorText(r) + hint, 'error');
+    return;
+  }
+  input.value = '';
+  state.showMessage('Marker added to session ' + r.body.session, 'ok');
+  await fetchMarkers();
+}
+
+function renderSessionNotes(notes) {
+  const list = $('session-notes');
+  list.textContent = '';
+  if (!notes.length) {
+    const li = document.createElement('li');
+    li.className = 'empty';
+    li.textContent = 'no notes yet';
+    list.appendChild(li);
+  }
+  for (const n of notes) {
+    const li = document.createElement('li');
+    li.className = 'ev ev-marker session-note';
+    const time = document.createElement('span');
+    time.className = 'ev-time';
+    time.textContent = (typeof n.t_s === 'number' ? 't ' + state.fixed(n.t_s, 1) + ' s' : 'session') + ' · ' +
+      (n.utc ? new Date(n.utc).toLocaleString() : '');
+    const text = document.createElement('span');
+    text.className = 'note-text';
+    text.textContent = n.text;
+    li.append(time, ' ', text);
+    list.appendChild(li);
+  }
+}
+
+async function loadSessionNotes(id) {
+  const r = await state.api('GET', '/api/sessions/' + encodeURIComponent(id));
+  const notes = r.ok && r.body && Array.isArray(r.body.notes) ? r.body.notes : [];
+  if (!state.session || state.session.id !== id) return;
+  state.sessionNotes = notes;
+  renderSessionNotes(notes);
+  for (const u of state.sessionCharts || []) u.redraw(false);
+}
+
+async function addSessionNote() {
+  const id = state.session && state.session.id;
+  if (!id) return;
+  const text = $('session-note-text').value.trim();
+  if (!text) { inline('session-note-message', 'Type the note first', 'warn'); return; }
+  const tText = $('session-note-t').value.trim();
+  const body = { text: text };
+  if (tText !== '') body.t_s = Number(tText);
+  const r = await state.api('POST', '/api/sessions/' + encodeURIComponent(id) + '/notes', body);
+  if (!r.ok) { inline('session-note-message', 'Not added: ' + state.errorText(r), 'error'); return; }
+  $('session-note-text').value = '';
+  $('session-note-t').value = '';
+  inline('session-note-message', 'Note saved with the session', 'ok');
+  await loadSessionNotes(id);
+}
+
+state.frameHooks.push((f) => {
+  if (typeof f.notes_revision !== 'number' || f.notes_revision === revision) return;
+  revision = f.notes_revision;
+  fetchMarkers();
+  if (state.session && !$('session-view').hidden) loadSessionNotes(state.session.id);
+});
+state.onSessionOpened = (id) => {
+  renderSessionNotes([]);
+  inline('session-note-message', '', '');
+  loadSessionNotes(id);
+};
+$('add-marker').addEventListener('click', addMarker);
+$('marker-text').addEventListener('keydown', (e) => { if (e.key === 'Enter') { e.preventDefault(); addMarker(); } });
+$('add-session-note').addEventListener('click', addSessionNote);
