@@ -303,6 +303,9 @@ void prune_backups(const std::string& target, std::size_t keep) {
 
 }  // namespace
 
+// The current file kept as a backup, then `text` written atomically (no validation: the callers').
+std::string write_with_backup(const std::string& target, const std::string& text, std::size_t keep);
+
 std::string edit_yaml_values(const std::string& text, const std::vector<YamlEdit>& edits) {
   std::string out = text;
   for (const auto& e : edits) out = edit_one(out, e);  // parsed again after each: marks stay true
@@ -373,14 +376,17 @@ ConfigSaveResult save_parameters_to_file(const std::string& path, const ServerCo
     if (want.numbers != got.numbers || want.choice != got.choice)
       throw ConfigError(result.file, 0, 0, name, "the edited file would not give the running value (nothing written)");
   }
-  result.backup = replace_config_file(result.file, edited, keep);
+  result.backup = write_with_backup(result.file, edited, keep);  // validated just above
   return result;
 }
 
 std::string replace_config_file(const std::string& path, const std::string& text, std::size_t keep) {
   const std::string target = target_of(path);
-  const std::string dir = fs::path(target).parent_path().string();
-  (void)load_config_from_string(text, target, dir);  // throws ConfigError: nothing written
+  (void)load_config_from_string(text, target, fs::path(target).parent_path().string());  // throws: nothing written
+  return write_with_backup(target, text, keep);
+}
+
+std::string write_with_backup(const std::string& target, const std::string& text, std::size_t keep) {
   check_writable(target);
   struct stat st {};
   if (::stat(target.c_str(), &st) != 0) throw ConfigFileError("cannot read " + target + ": " + errno_text(errno));
