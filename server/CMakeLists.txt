@@ -142,12 +142,12 @@ set(OTOLITH_DASHBOARD_ASSETS ${CMAKE_BINARY_DIR}/generated/dashboard_assets.cpp)
 set(OTOLITH_DASHBOARD_FILES ${PROJECT_SOURCE_DIR}/web/dashboard/index.html
     ${PROJECT_SOURCE_DIR}/web/dashboard/app.js ${PROJECT_SOURCE_DIR}/web/dashboard/style.css
     ${PROJECT_SOURCE_DIR}/web/dashboard/view3d.js ${PROJECT_SOURCE_DIR}/web/dashboard/config_file.js
-    ${PROJECT_SOURCE_DIR}/web/dashboard/notes.js)
+    ${PROJECT_SOURCE_DIR}/web/dashboard/notes.js ${PROJECT_SOURCE_DIR}/web/dashboard/compare.js)
 add_custom_command(
   OUTPUT ${OTOLITH_DASHBOARD_ASSETS}
   COMMAND ${CMAKE_COMMAND} -DOUTPUT=${OTOLITH_DASHBOARD_ASSETS}
-          "-DNAMES=kDashboardHtml|kDashboardJs|kDashboardCss|kDashboardView3dJs|kDashboardConfigFileJs|kDashboardNotesJs"
-          "-DFILES=${PROJECT_SOURCE_DIR}/web/dashboard/index.html|${PROJECT_SOURCE_DIR}/web/dashboard/app.js|${PROJECT_SOURCE_DIR}/web/dashboard/style.css|${PROJECT_SOURCE_DIR}/web/dashboard/view3d.js|${PROJECT_SOURCE_DIR}/web/dashboard/config_file.js|${PROJECT_SOURCE_DIR}/web/dashboard/notes.js"
+          "-DNAMES=kDashboardHtml|kDashboardJs|kDashboardCss|kDashboardView3dJs|kDashboardConfigFileJs|kDashboardNotesJs|kDashboardCompareJs"
+          "-DFILES=${PROJECT_SOURCE_DIR}/web/dashboard/index.html|${PROJECT_SOURCE_DIR}/web/dashboard/app.js|${PROJECT_SOURCE_DIR}/web/dashboard/style.css|${PROJECT_SOURCE_DIR}/web/dashboard/view3d.js|${PROJECT_SOURCE_DIR}/web/dashboard/config_file.js|${PROJECT_SOURCE_DIR}/web/dashboard/notes.js|${PROJECT_SOURCE_DIR}/web/dashboard/compare.js"
           -P ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
   DEPENDS ${OTOLITH_DASHBOARD_FILES} ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
   COMMENT "embedding the dashboard"

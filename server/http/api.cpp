@@ -26,6 +26,7 @@ extern const char kUplotCss[];
 extern const char kDashboardView3dJs[];
 extern const char kDashboardConfigFileJs[];
 extern const char kDashboardNotesJs[];
+extern const char kDashboardCompareJs[];
 extern const char kThreeModuleJs[];
 extern const char kThreeCoreJs[];
 }  // namespace assets
@@ -638,13 +639,14 @@ Response handle(CueingServer& server, const Request& req) {
   // Static files: only the embedded ones exist.
   if (path == "/" || path == "/index.html" || path == "/app.js" || path == "/style.css" || path == "/uPlot.iife.min.js" ||
       path == "/uPlot.min.css" || path == "/view3d.js" || path == "/three.module.js" || path == "/three.core.js" ||
-      path == "/config_file.js" || path == "/notes.js") {
+      path == "/config_file.js" || path == "/notes.js" || path == "/compare.js") {
     if (!get) return not_allowed();
     // ES modules (the 3-D view and three.js, which imports ./three.core.js).
     if (path == "/view3d.js") return text_response(200, assets::kDashboardView3dJs, "text/javascript; charset=utf-8", req);
     if (path == "/config_file.js")
       return text_response(200, assets::kDashboardConfigFileJs, "text/javascript; charset=utf-8", req);
     if (path == "/notes.js") return text_response(200, assets::kDashboardNotesJs, "text/javascript; charset=utf-8", req);
+    if (path == "/compare.js") return text_response(200, assets::kDashboardCompareJs, "text/javascript; charset=utf-8", req);
     if (path == "/three.module.js" || path == "/three.core.js") {
       // 2 MB that change only with the lock file: a browser may keep them for an hour.
       Response res = text_response(200, path == "/three.core.js" ? assets::kThreeCoreJs : assets::kThreeModuleJs,

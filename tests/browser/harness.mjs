@@ -151,7 +151,7 @@ export async function openPage(browser, base, viewport = { width: 1366, height: 
   const override = process.env.OTOLITH_WEB_OVERRIDE;
   if (override) {
     const types = { '.js': 'text/javascript', '.css': 'text/css', '.html': 'text/html' };
-    await page.route(/\/(app\.js|style\.css|index\.html|view3d\.js|config_file\.js|notes\.js|three\.module\.js|three\.core\.js)?$/, (route) => {
+    await page.route(/\/(app\.js|style\.css|index\.html|view3d\.js|config_file\.js|notes\.js|compare\.js|three\.module\.js|three\.core\.js)?$/, (route) => {
       const u = new URL(route.request().url());
       const name = u.pathname === '/' ? 'index.html' : u.pathname.slice(1);
       const file = override.split(':').map((d) => path.join(d, name)).find((f) => fs.existsSync(f));

@@ -1587,9 +1587,12 @@
         (s.mcap && !(s.recording || s.open)
           ? ' <a class="mcap" href="/api/sessions/' + encodeURIComponent(id) + '/session.mcap" download ' +
             'title="the session as MCAP, for Foxglove">MCAP</a>' : '') + '</td><td>' +
-        (s.recording || s.open ? '' : '<button type="button" class="open-session" data-session="' + escapeHtml(id) + '">Open</button>') + '</td></tr>';
+        (s.recording || s.open ? '' : '<button type="button" class="open-session" data-session="' + escapeHtml(id) + '">Open</button>' +
+          ' <label class="compare-pick" title="pick two sessions, then Compare"><input type="checkbox" class="compare-pick" data-session="' +
+          escapeHtml(id) + '"' + (state.comparePicked && state.comparePicked.has(id) ? ' checked' : '') + '> compare</label>') + '</td></tr>';
     }
     tbody.innerHTML = h;
+    if (state.onSessionsListed) state.onSessionsListed(list);
   }
 
   // ---------------------------------------------------------------- start
@@ -1656,6 +1659,10 @@
     }
     return { t: t, felt: felt, segments: segs };
   }
+  // For compare.js: the CSV's rows and segments, and the charts' look.
+  Object.assign(state, { parseCsv: parseCsv, sessionSegments: sessionSegments, fmt: fmt, tickText: tickText,
+    niceSplits: niceSplits, chartWidth: chartWidth, chartHeight: CHART_HEIGHT, colors: { car: CAR_COLOR, platform: PLATFORM_COLOR,
+      axis: AXIS_COLOR, grid: GRID_COLOR }, RAD2DEG: RAD2DEG });
   async function openSession(id) {
     const view = $('session-view');
     state.sessionNotes = [];

@@ -1,0 +1,202 @@
+// Two recorded sessions compared (README "Comparing two sessions"): the operator ticks "compare" on
+// two sessions of the Sessions table; their felt channels are overlaid on the same charts, on one
+// time axis aligned at each session's first ACTIVE row (or at its start), with the server's metrics
+// (GET /api/sessions/{id}) side by side and their difference, and the felt score of each algorithm
+// segment as the single-session view computes it. An ES module on top of app.js (window.otolith).
+const state = window.otolith;
+const $ = (id) => document.getElementById(id);
+
+const COLORS = { A: '#2563eb', B: '#d97706' };   // one colour per session, car felt dashed
+const LABELS = ['f_x [m/s²]', 'f_y [m/s²]', 'f_z [m/s²]', 'ω_x [deg/s]', 'ω_y [deg/s]', 'ω_z [deg/s]'];
+const CHANNELS = ['f_x', 'f_y', 'f_z', 'w_x', 'w_y', 'w_z'];
+const picked = [];   // session ids, oldest pick first (at most two)
+state.comparePicked = new Set();
+const charts = [];
+let loaded = null;   // {a, b}: {id, info (server JSON), csv (parsed), seg (segments)}
+
+function syncPicks() {
+  state.comparePicked = new Set(picked);
+  for (const box of document.querySelectorAll('#sessions input.compare-pick')) box.checked = state.comparePicked.has(box.dataset.session);
+  const b = $('compare-sessions');
+  b.disabled = picked.length !== 2;
+  b.title = picked.length === 2 ? 'compare ' + picked.join(' and ') : 'tick “compare” on two recorded sessions first';
+}
+
+function onPick(box) {
+  const id = box.dataset.session;
+  const i = picked.indexOf(id);
+  if (box.checked && i < 0) {
+    picked.push(id);
+    if (picked.length > 2) picked.shift();   // the newest two picks
+  } else if (!box.checked && i >= 0) picked.splice(i, 1);
+  syncPicks();
+}
+
+async function loadOne(id) {
+  const info = await state.api('GET', '/api/sessions/' + encodeURIComponent(id));
+  if (!info.ok) throw new Error(id + ': ' + state.errorText(info));
+  const r = await fetch('/api/sessions/' + encodeURIComponent(id) + '/samples.csv', { cache: 'no-store' });
+  if (!r.ok) throw new Error(id + ': samples.csv HTTP ' + r.status);
+  const csv = state.parseCsv(await r.text());
+  return { id: id, info: info.body, csv: csv, seg: state.sessionSegments(csv) };
+}
+
+// The time of a session's origin on its own axis (time since server start).
+function origin(s, align) {
+  const t = s.seg.t;
+  if (align === 'active') {
+    const k = s.csv.rows.findIndex((row) => row[s.csv.col.mode] === 'ACTIVE');
+    if (k >= 0) return t[k];
+  }
+  return t.length ? t[0] : 0;
+}
+
+function num(v) { return typeof v === 'number' && isFinite(v) ? v : null; }
+
+// Rows of the metrics table: [label, value of a session's metrics JSON, display scale, digits, better].
+function metricRows() {
+  const rows = [['felt score', (m) => m.felt_score, 1, 4, 'lower']];
+  CHANNELS.forEach((ch, i) => {
+    const rot = i >= 3;
+    const name = (rot ? 'ω' : 'f') + '_' + ch.slice(2);
+    rows.push([name + ' RMSE [' + (rot ? 'deg/s' : 'm/s²') + ']', (m) => m[ch] && m[ch].rmse, rot ? state.RAD2DEG : 1, rot ? 3 : 4, 'lower']);
+  });
+  CHANNELS.forEach((ch, i) => {
+    const name = (i >= 3 ? 'ω' : 'f') + '_' + ch.slice(2);
+    rows.push([name + ' correlation', (m) => m[ch] && m[ch].correlation, 1, 3, 'higher']);
+  });
+  return rows;
+}
+
+function renderMetrics(a, b) {
+  const tbody = $('compare-metrics').tBodies[0];
+  tbody.textContent = '';
+  for (const [label, get, scale, digits, better] of metricRows()) {
+    const va = num(get(a.info.metrics || {})), vb = num(get(b.info.metrics || {}));
+    const tr = document.createElement('tr');
+    tr.dataset.metric = label;
+    const cells = [label, va === null ? '—' : state.fixed(va * scale, digits), vb === null ? '—' : state.fixed(vb * scale, digits)];
+    let diff = '—', verdict = '';
+    if (va !== null && vb !== null) {
+      const d = (vb - va) * scale;
+      diff = (d > 0 ? '+' : '') + state.fixed(d, digits);
+      if (Number(state.fixed(d, digits)) !== 0) verdict = (d < 0) === (better === 'lower') ? 'better' : 'worse';
+    }
+    cells.push(diff);
+    cells.forEach((text, i) => {
+      const td = document.createElement('td');
+      td.textContent = text;
+      if (i === 1) td.className = 'cmp-a';
+      if (i === 2) td.className = 'cmp-b';
+      if (i === 3 && verdict) { td.className = 'cmp-' + verdict; td.title = 'B is ' + verdict + ' (' + better + ' is better)'; }
+      tr.appendChild(td);
+    });
+    tbody.appendChild(tr);
+  }
+  const seg = $('compare-segments').tBodies[0];
+  seg.textContent = '';
+  for (const [name, s] of [['A', a], ['B', b]]) {
+    s.seg.segments.forEach((g, i) => {
+      const tr = document.createElement('tr');
+      tr.dataset.session = name;
+      tr.dataset.segment = String(i);
+      for (const text of [name + ' · ' + s.id, String(i + 1), g.algorithm, String(g.active),
+        g.felt_score === null ? '—' : state.fixed(g.felt_score, 4)]) {
+        const td = document.createElement('td');
+        td.textContent = text;
+        tr.appendChild(td);
+      }
+      tr.firstChild.className = name === 'A' ? 'cmp-a' : 'cmp-b';
+      seg.appendChild(tr);
+    });
+  }
+}
+
+// Two tables on one ascending x axis, every row of each kept (uPlot.join keys rows by x and so would
+// merge two rows of a session that share a time: one run of the browser test lost a row that way
+// with it); `undefined` where a table has no row.
+function merge(xa, ya, xb, yb) {
+  const x = [], out = ya.concat(yb).map(() => []);
+  let i = 0, j = 0;
+  while (i < xa.length || j < xb.length) {
+    const fromA = j >= xb.length || (i < xa.length && xa[i] <= xb[j]);
+    x.push(fromA ? xa[i] : xb[j]);
+    ya.forEach((y, s) => out[s].push(fromA ? y[i] : undefined));
+    yb.forEach((y, s) => out[ya.length + s].push(fromA ? undefined : y[j]));
+    if (fromA) i++; else j++;
+  }
+  return [x].concat(out);
+}
+
+function renderCharts() {
+  const { a, b } = loaded;
+  const align = $('compare-align').value;
+  const oa = origin(a, align), ob = origin(b, align);
+  for (const u of charts) u.destroy();
+  charts.length = 0;
+  const host = $('compare-charts');
+  host.textContent = '';
+  const xa = a.seg.t.map((t) => t - oa), xb = b.seg.t.map((t) => t - ob);
+  const axisLabel = align === 'active' ? 'time since the session\u2019s first ACTIVE row [s]' : 'time since the session\u2019s start [s]';
+  for (let ch = 0; ch < 6; ch++) {
+    const k = ch < 3 ? 1 : state.RAD2DEG;
+    const scaled = (v) => v.map((x) => x * k);
+    const data = merge(xa, [scaled(a.seg.felt[ch]), scaled(a.seg.felt[ch + 6])], xb, [scaled(b.seg.felt[ch]), scaled(b.seg.felt[ch + 6])]);
+    const el = document.createElement('div');
+    el.className = 'chart';
+    el.dataset.channel = CHANNELS[ch];
+    host.appendChild(el);
+    const value = (uu, v) => state.fmt(v, 2);
+    const u = new uPlot({
+      title: LABELS[ch], width: state.chartWidth(el), height: state.chartHeight,
+      cursor: { sync: { key: 'compare' } },
+      scales: { x: { time: false } },
+      axes: [{ label: axisLabel, labelSize: 12, labelGap: 0, labelFont: '11px system-ui, sans-serif', size: 34,
+        values: state.tickText, stroke: state.colors.axis, grid: { stroke: state.colors.grid } },
+      { size: 50, splits: state.niceSplits, values: state.tickText, stroke: state.colors.axis, grid: { stroke: state.colors.grid } }],
+      series: [{ label: 't [s]', value: value },
+        { label: 'A car', stroke: COLORS.A, width: 1, dash: [4, 3], value: value },
+        { label: 'A platform', stroke: COLORS.A, width: 1.5, value: value },
+        { label: 'B car', stroke: COLORS.B, width: 1, dash: [4, 3], value: value },
+        { label: 'B platform', stroke: COLORS.B, width: 1.5, value: value }],
+    }, data, el);
+    charts.push(u);
+  }
+  state.compare = { a: a.id, b: b.id, align: align, origins: [oa, ob], charts: charts };
+}
+
+async function openCompare() {
+  if (picked.length !== 2) return;
+  const view = $('compare-view');
+  view.hidden = false;
+  $('compare-title').textContent = 'A ' + picked[0] + ' · B ' + picked[1];
+  $('compare-note').textContent = 'loading…';
+  try {
+    const [a, b] = await Promise.all([loadOne(picked[0]), loadOne(picked[1])]);
+    loaded = { a: a, b: b };
+  } catch (e) {
+    $('compare-note').textContent = 'could not load: ' + e.message;
+    return;
+  }
+  const { a, b } = loaded;
+  $('compare-title').textContent = 'A ' + a.id + ' (' + (a.info.algorithms || []).join(', ') + ') · B ' + b.id + ' (' +
+    (b.info.algorithms || []).join(', ') + ')';
+  $('compare-note').textContent = a.seg.t.length + ' and ' + b.seg.t.length + ' rows · dashed: the car, solid: the platform · drag to zoom';
+  renderMetrics(a, b);
+  renderCharts();
+  view.scrollIntoView({ block: 'start' });
+}
+
+$('sessions').addEventListener('change', (e) => {
+  if (e.target.matches('input.compare-pick')) onPick(e.target);
+});
+state.onSessionsListed = (list) => {
+  // A session that is gone (or recording again) cannot be compared.
+  const closed = new Set(list.filter((s) => !(s.recording || s.open)).map((s) => String(s.id)));
+  for (let i = picked.length - 1; i >= 0; i--) if (!closed.has(picked[i])) picked.splice(i, 1);
+  syncPicks();
+};
+$('compare-sessions').addEventListener('click', openCompare);
+$('compare-align').addEventListener('change', () => { if (loaded) renderCharts(); });
+$('compare-close').addEventListener('click', () => { $('compare-view').hidden = true; });
+syncPicks();
