@@ -16,6 +16,9 @@
 
 namespace otolith::server {
 namespace {
+// What OTOLITH_FAILPOINT=step: throws in the control step (cueing_server.hpp).
+struct FailpointStep {};
+
 InputGateSettings gate_settings(const ServerConfig& c) {
   InputGateSettings s;
   s.publisher_timeout_ns = static_cast<std::int64_t>(c.loop.input_timeout_s * 1e9);
@@ -64,9 +67,12 @@ CueingServer::CueingServer(ServerConfig config)
     throw ConfigError(config_.source_file, 0, 0, "http.sessions_dir", e.what());
   }
   for (const auto& line : recorder_->take_log()) std::fprintf(stderr, "otolith: %s\n", line.c_str());
-  if (const char* failpoint = std::getenv("OTOLITH_FAILPOINT"); failpoint != nullptr &&
-      std::strncmp(failpoint, "io_thread:", 10) == 0)
-    failpoint_io_ns_ = monotonic_ns() + static_cast<std::int64_t>(std::atof(failpoint + 10) * 1e9);
+  if (const char* failpoint = std::getenv("OTOLITH_FAILPOINT"); failpoint != nullptr) {
+    if (std::strncmp(failpoint, "io_thread:", 10) == 0)
+      failpoint_io_ns_ = monotonic_ns() + static_cast<std::int64_t>(std::atof(failpoint + 10) * 1e9);
+    else if (std::strncmp(failpoint, "step:", 5) == 0)
+      failpoint_step_ns_ = monotonic_ns() + static_cast<std::int64_t>(std::atof(failpoint + 5) * 1e9);
+  }
   names_ = cueing::algorithm_names();
   const std::string& first = config_.active_algorithm;
   std::memcpy(telemetry_.algorithm.data(), first.data(), std::min(first.size(), telemetry_.algorithm.size() - 1));
@@ -345,6 +351,10 @@ void CueingServer::control_loop() {
 
     const cueing::EngineOutput* stepped = nullptr;
     try {
+      if (failpoint_step_ns_ > 0 && start >= failpoint_step_ns_ && engine_->mode() == cueing::CueingMode::kActive) {
+        failpoint_step_ns_ = 0;
+        throw FailpointStep{};
+      }
       stepped = &engine_->step(have_input ? &latest.message.sample : nullptr, fresh);
     } catch (...) {  // nothing in the step throws; if it ever does, park instead of terminating
       stepped = &engine_->fail_safe("the control step threw an exception");

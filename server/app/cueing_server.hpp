@@ -166,9 +166,16 @@ class CueingServer {
   std::atomic<bool> loop_done_{false};
   std::atomic<bool> io_done_{false};
   std::atomic<const char*> failure_{nullptr};
-  // Test hook: OTOLITH_FAILPOINT=io_thread:SECONDS makes the I/O thread throw once, SECONDS after
-  // the server is constructed, so the failure path can be tested through the real binary.
+  // Test hooks, inert unless the environment variable is set, so that the failure paths can be
+  // tested through the real binary:
+  // - OTOLITH_FAILPOINT=io_thread:SECONDS makes the I/O thread throw once, SECONDS after the server
+  //   is constructed;
+  // - OTOLITH_FAILPOINT=step:SECONDS makes the control step throw once, at the first ACTIVE tick
+  //   SECONDS or more after the server is constructed, as an algorithm's update that threw would:
+  //   the loop catches it and the engine goes to FAULT (CueingEngine::fail_safe). That throw
+  //   allocates the exception on the loop thread: a test hook only.
   std::int64_t failpoint_io_ns_ = 0;
+  std::int64_t failpoint_step_ns_ = 0;
   std::thread loop_thread_, io_thread_;
 
   // Run-time switching and telemetry.

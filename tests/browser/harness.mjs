@@ -66,12 +66,14 @@ export async function pickSlot(domains, ports) {
 
 // `otolith serve --demo SCENARIO` with a config of its own. extraYaml: more top-level YAML text.
 export class Server {
-  constructor({ domain, port, scenario = 'thesis-lane-change-brake', extraYaml = '', args = [] }) {
-    // scenario null: no built-in simulator, so no VehicleState at all.
+  constructor({ domain, port, scenario = 'thesis-lane-change-brake', extraYaml = '', args = [], env = {} }) {
+    // scenario null: no built-in simulator, so no VehicleState at all. env: more environment
+    // variables for the server (e.g. OTOLITH_FAILPOINT, server/app/cueing_server.hpp).
     this.domain = domain;
     this.port = port;
     this.scenario = scenario;
     this.args = args;
+    this.env = env;
     this.base = `http://127.0.0.1:${port}`;
     this.tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'otolith-browser-'));
     this.output = '';
@@ -97,7 +99,7 @@ export class Server {
   async start() {
     this.proc = spawn(path.resolve(binary), ['serve', '--config', this.config, ...(this.scenario ? ['--demo', this.scenario] : []),
       '--http', `127.0.0.1:${this.port}`, '--domain', String(this.domain), ...this.args],
-    { cwd: this.tmp, stdio: ['ignore', 'pipe', 'pipe'] });
+    { cwd: this.tmp, env: { ...process.env, ...this.env }, stdio: ['ignore', 'pipe', 'pipe'] });
     const keep = (chunk) => { this.output = (this.output + chunk).slice(-20000); };
     this.proc.stdout.on('data', keep);
     this.proc.stderr.on('data', keep);

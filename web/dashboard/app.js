@@ -687,8 +687,10 @@
     const mode = state.last && state.last.mode;
     $('engage').disabled = !live || mode === 'ACTIVE' || mode === 'ENGAGING';
     $('engage').title = !live ? 'Not connected: the server cannot be asked' : mode === 'ACTIVE' || mode === 'ENGAGING' ? 'Already ' + mode : 'Leave the neutral pose and fade the vehicle\u2019s motion in';
-    $('park').disabled = !live || mode === 'PARKED' || mode === 'PARKING';
-    $('park').title = !live ? 'Not connected: the server cannot be asked' : mode === 'PARKED' || mode === 'PARKING' ? 'Already ' + mode : 'Return smoothly to the neutral pose';
+    // In FAULT the engine already returns to neutral and holds there (a park request changes nothing).
+    $('park').disabled = !live || mode === 'PARKED' || mode === 'PARKING' || mode === 'FAULT';
+    $('park').title = !live ? 'Not connected: the server cannot be asked' : mode === 'PARKED' || mode === 'PARKING' ? 'Already ' + mode :
+      mode === 'FAULT' ? 'FAULT: the platform is already returning to neutral and held there; Engage to recover' : 'Return smoothly to the neutral pose';
     $('algorithm').disabled = !live || state.algorithmPending;
     $('save-config').disabled = !live || !configDirty();
     $('add-marker').disabled = !live;
