@@ -47,7 +47,7 @@ describe('dashboard: two sessions compared', { skip, timeout: 170000 }, () => {
   }
 
   before(async () => {
-    const slot = await pickSlot([225, 226], [18440, 18441]);
+    const slot = await pickSlot([225, 228], [18440, 18441]);
     server = new Server(slot);
     await server.start();
     // The demo engages by itself: the first session is closed by the park below.

@@ -19,7 +19,7 @@ describe('dashboard: FAULT', { skip, timeout: 150000 }, () => {
   let errors = [];
 
   before(async () => {
-    const slot = await pickSlot([227, 228], [18442, 18443]);
+    const slot = await pickSlot([226, 228], [18442, 18443]);
     server = new Server({ ...slot, env: { OTOLITH_FAILPOINT: 'step:15' } });
     await server.start();
     browser = await launch();

@@ -1,0 +1,133 @@
+// A false cue provoked by a crafted drive (issue 12, expected 3). The drive: at rest for 4 s, then
+// f_x steps to +2.5 m/s² (0.2 s ramps) for 4 s, then rest to 20 s; nothing else moves. Under the
+// classical washout the surge is sustained by tilt coordination (≈ 8° of pitch, g·sin 8° ≈ 1.36
+// m/s² felt forward); when the car stops accelerating its felt f_x falls below the otolith threshold
+// (0.17 m/s²) and then goes negative (the otoliths' after-effect), while the tilt may only come back
+// at the canal-guarded rate (under 0.8 × 3.6 °/s), so the platform keeps being felt forward for
+// about 2 s: a false f_x cue, first "felt where the car is not", then "opposite". Its times are
+// taken from `otolith eval --csv` of the same file (the evaluator, separate code from the page's
+// live detector), relative to the car's own threshold crossing at the step; the live run plays the
+// CSV through `otolith sim --csv` into the real server.
+//
+//   OTOLITH_BINARY=build/otolith OTOLITH_WEB_MODULES=build/web/node_modules OTOLITH_SOURCE_DIR=$PWD \
+//   node --test tests/browser/dashboard_falsecue.test.mjs      (inside a network namespace, docs/testing.md)
+import { describe, test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+import { skipReason, binary, pickSlot, Server, launch, openPage, shot } from './harness.mjs';
+
+const skip = skipReason();
+const TH = [0.17, 0.17, 0.28, ...[3.0, 3.6, 2.6].map((d) => (d * Math.PI) / 180)];   // README thresholds
+const RATE = 100, END_S = 20;
+const ramp = (t, a, b) => (t <= a ? 0 : t >= b ? 1 : (t - a) / (b - a));
+const driveFx = (t) => 2.5 * (ramp(t, 4.0, 4.2) - ramp(t, 8.0, 8.2));
+
+function run(args) {
+  return new Promise((resolve, reject) => {
+    const p = spawn(path.resolve(binary), args, { stdio: ['ignore', 'pipe', 'pipe'] });
+    let out = '';
+    p.stdout.on('data', (c) => { out += c; });
+    p.stderr.on('data', (c) => { out += c; });
+    p.once('exit', (code) => (code === 0 ? resolve(out) : reject(new Error(`otolith ${args[0]} exited ${code}:\n${out}`))));
+  });
+}
+
+const falseCue = (car, plat, th) => Math.abs(plat) > th && (Math.abs(car) <= th || (car > 0) !== (plat > 0));
+function runsOf(t, flags) {   // [[t_first, t_last], …] of consecutive flagged samples
+  const runs = [];
+  flags.forEach((f, i) => {
+    if (!f) return;
+    if (i > 0 && flags[i - 1] && runs.length) runs[runs.length - 1][1] = t[i];
+    else runs.push([t[i], t[i]]);
+  });
+  return runs;
+}
+
+describe('dashboard: a false cue provoked by a crafted drive', { skip, timeout: 170000 }, () => {
+  let server = null;
+  let browser = null;
+  let page = null;
+  let errors = [];
+  let csv = '';
+  let expected = null;   // from the evaluator: {cross, runs[6]}
+
+  before(async () => {
+    const slot = await pickSlot([227, 228], [18444, 18445]);
+    server = new Server({ ...slot, scenario: null });
+    csv = path.join(server.tmp, 'step.csv');
+    const lines = ['t,f_x,f_y,f_z,w_x,w_y,w_z'];
+    for (let k = 0; k <= END_S * RATE; k++) lines.push(`${(k / RATE).toFixed(2)},${driveFx(k / RATE).toFixed(6)},0,-9.81,0,0,0`);
+    fs.writeFileSync(csv, lines.join('\n') + '\n');
+    // The evaluator on the same file and configuration, every sample (the live detector has no window).
+    const samples = path.join(server.tmp, 'eval-samples.csv');
+    await run(['eval', '--csv', csv, '--algorithm', 'classical', '--config', server.config, '--window', 'all', '--samples-out', samples]);
+    const rows = fs.readFileSync(samples, 'utf8').trim().split('\n');
+    const head = rows.shift().split(',');
+    const col = (n) => rows.map((r) => Number(r.split(',')[head.indexOf(n)]));
+    const t = col('t');
+    const car = ['fv_x', 'fv_y', 'fv_z', 'wv_x', 'wv_y', 'wv_z'].map(col), plat = ['fp_x', 'fp_y', 'fp_z', 'wp_x', 'wp_y', 'wp_z'].map(col);
+    const cross = t[car[0].findIndex((v) => v > TH[0])];
+    expected = { cross, runs: TH.map((th, ch) => runsOf(t, t.map((_, i) => falseCue(car[ch][i], plat[ch][i], th)))) };
+    // What the drive was crafted for: one false f_x cue after the step ends, none on the other channels.
+    assert.equal(expected.runs[0].length, 1, `evaluator's f_x false cues ${JSON.stringify(expected.runs[0])}`);
+    const [a, b] = expected.runs[0][0];
+    assert.ok(a > 8.2 && b - a > 1.0, `the false cue follows the step's end: ${a}–${b} s`);
+    for (let ch = 1; ch < 6; ch++) assert.deepEqual(expected.runs[ch], [], `evaluator: no false cue on channel ${ch}`);
+
+    await server.start();
+    browser = await launch();
+    ({ page, errors } = await openPage(browser, server.base, { width: 1366, height: 768 }));
+    await page.waitForFunction(() => window.otolithFrames > 10 && document.body.dataset.conn === 'live', null, { timeout: 20000 });
+    await page.selectOption('#window', '30');
+  });
+
+  after(async () => {
+    if (browser) await browser.close().catch(() => {});
+    if (server) { await server.stop(); server.cleanup(); }
+  });
+
+  test('the false-cue shading appears on the f_x chart where the evaluator puts it, and nowhere else', async (t) => {
+    await run(['sim', '--csv', csv, '--domain', String(server.domain), '--config', server.config]);
+    await page.waitForTimeout(1000);
+    await page.click('#pause');
+    const view = await page.evaluate(() => window.otolith.charts.filter((c) => c.kind !== 'command').map((c) => ({
+      kind: c.kind, index: c.index, t: c.data[0], car: c.data[1], cue: c.data[c.data.length - 1] })));
+    const fx = view.find((c) => c.kind === 'force' && c.index === 0);
+    // The step on the page's axis: the car's felt f_x crossing its threshold (frames at 25/s).
+    const i0 = fx.car.findIndex((v) => v > TH[0]);
+    assert.ok(i0 > 0, 'the step reached the page');
+    const offset = fx.t[i0] - expected.cross;   // page time = evaluator time + offset
+    const drive = [offset + 0.6, offset + END_S];   // the drive, after its engage fade
+    const [ea, eb] = expected.runs[0][0].map((v) => v + offset);
+    const inDrive = (t) => t >= drive[0] && t <= drive[1];
+    for (const c of view) {
+      const runs = runsOf(c.t, c.cue.map((v, i) => v === 1 && inDrive(c.t[i])));
+      if (c === fx) {
+        t.diagnostic(`page: ${JSON.stringify(runs.map((r) => r.map((v) => +(v - offset).toFixed(3))))}, evaluator: ${JSON.stringify(expected.runs[0])} (s of the drive)`);
+        assert.equal(runs.length, 1, `one false f_x cue, at ${JSON.stringify(runs)} (evaluator: ${ea.toFixed(2)}–${eb.toFixed(2)})`);
+        // 25 frames/s on the page: its run may start and end up to a frame later; 0.25 s of slack.
+        assert.ok(Math.abs(runs[0][0] - ea) <= 0.25, `starts at ${runs[0][0].toFixed(2)}, evaluator ${ea.toFixed(2)}`);
+        assert.ok(Math.abs(runs[0][1] - eb) <= 0.25, `ends at ${runs[0][1].toFixed(2)}, evaluator ${eb.toFixed(2)}`);
+      } else {
+        assert.deepEqual(runs, [], `no false cue on ${c.kind}[${c.index}]`);
+      }
+    }
+    // Drawn: the shaded band's tint in the middle of the run on the f_x chart, and none on f_y there.
+    const tint = await page.evaluate(([mid]) => {
+      const at = (c) => {
+        const x = Math.round(c.u.valToPos(mid, 'x', true));
+        const px = c.u.ctx.getImageData(x, Math.round(c.u.bbox.top + 3), 1, 1).data;
+        return [px[0], px[1], px[2]];
+      };
+      const charts = window.otolith.charts;
+      return { fx: at(charts.find((c) => c.kind === 'force' && c.index === 0)), fy: at(charts.find((c) => c.kind === 'force' && c.index === 1)) };
+    }, [(ea + eb) / 2]);
+    assert.ok(tint.fx[0] > tint.fx[1] + 15 && tint.fx[0] > tint.fx[2] + 15, `f_x: reddish band ${tint.fx}`);
+    assert.ok(!(tint.fy[0] > tint.fy[1] + 15 && tint.fy[0] > tint.fy[2] + 15), `f_y: no band ${tint.fy}`);
+    await shot(page, 'dashboard-false-cue-step.png');
+    await page.click('#pause');
+    assert.deepEqual(errors.filter((e) => !/status of 429/.test(e.text)), []);
+  });
+});
