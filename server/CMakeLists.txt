@@ -56,6 +56,7 @@ set_target_properties(otolith_ros2_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_library(otolith_server STATIC
   config/server_config.cpp
   config/config_file.cpp
+  files/atomic_file.cpp
   dds/dds_bridge.cpp
   dds/wire_participant.cpp
   dds/ros2_wire.cpp

@@ -18,6 +18,7 @@
 
 #include "controllers/evaluation/evaluation.hpp"
 #include "server/app/session_mcap.hpp"
+#include "server/files/atomic_file.hpp"
 #include "server/mcap/mcap_reader.hpp"
 
 namespace otolith::server {
@@ -116,44 +117,12 @@ bool read_sidecar(const std::string& path, SessionInfo& s) {
   return true;
 }
 
-bool write_all(int fd, const char* data, std::size_t size, int& error) {
-  std::size_t done = 0;
-  while (done < size) {
-    const ssize_t n = ::write(fd, data + done, size - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      error = errno;
-      return false;
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  return true;
-}
+using files::write_all;
 
 // tmp, fsync, rename, fsync of the directory: the sidecar is either the old one or the new one.
 bool write_atomically(const std::string& path, const std::string& text, std::string& error) {
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    error = errno_text(errno);
-    return false;
-  }
-  int e = 0;
-  bool ok = write_all(fd, text.data(), text.size(), e);
-  if (ok && ::fsync(fd) != 0) ok = false, e = errno;
-  if (::close(fd) != 0 && ok) ok = false, e = errno;
-  if (ok && ::rename(tmp.c_str(), path.c_str()) != 0) ok = false, e = errno;
-  if (!ok) {
-    ::unlink(tmp.c_str());
-    error = errno_text(e);
-    return false;
-  }
-  const int dir = ::open(fs::path(path).parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dir >= 0) {
-    ::fsync(dir);
-    ::close(dir);
-  }
-  return true;
+  error = files::write_atomically(path, text, 0644, ".tmp");
+  return error.empty();
 }
 
 // Cuts a partial last row (a crash mid-write) so the file ends with '\n'. Returns the new size.

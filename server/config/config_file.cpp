@@ -1,4 +1,5 @@
 #include "server/config/config_file.hpp"
+#include "server/files/atomic_file.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -231,40 +232,11 @@ std::string read_file_or_throw(const std::string& path) {
   return s.str();
 }
 
-bool write_all(int fd, const std::string& data) {
-  std::size_t done = 0;
-  while (done < data.size()) {
-    const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return false;
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  return true;
-}
-
 // tmp in the same directory, fsync, rename, fsync of the directory; the file either stays as it
 // was or has `text`. Throws ConfigFileError.
 void write_atomically(const std::string& path, const std::string& text, mode_t mode) {
-  const std::string tmp = path + ".tmp-save";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, mode);
-  if (fd < 0) throw ConfigFileError("cannot write " + tmp + ": " + errno_text(errno));
-  int e = 0;
-  bool ok = ::fchmod(fd, mode) == 0 || (e = errno, false);
-  if (ok && !write_all(fd, text)) ok = false, e = errno;
-  if (ok && ::fsync(fd) != 0) ok = false, e = errno;
-  if (::close(fd) != 0 && ok) ok = false, e = errno;
-  if (ok && ::rename(tmp.c_str(), path.c_str()) != 0) ok = false, e = errno;
-  if (!ok) {
-    ::unlink(tmp.c_str());
-    throw ConfigFileError("cannot write " + path + ": " + errno_text(e));
-  }
-  const int dir = ::open(fs::path(path).parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dir >= 0) {
-    ::fsync(dir);
-    ::close(dir);
-  }
+  const std::string error = files::write_atomically(path, text, mode, ".tmp-save");
+  if (!error.empty()) throw ConfigFileError("cannot write " + path + ": " + error);
 }
 
 std::string utc_stamp() {
