@@ -179,7 +179,8 @@ nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics,
 
 namespace {
 // The metrics as `otolith eval` computes them (evaluation.hpp): the platform felt of each row
-// commanded in ACTIVE mode against the vehicle felt of the next row.
+// commanded in ACTIVE mode against the vehicle felt of the next row (rows whose next row was not
+// kept — PARKING, PARKED, FAULT — are marked not ACTIVE by the caller).
 void set_session_metrics(SessionInfo& s, const std::array<std::vector<double>, 12>& felt,
                          const std::vector<unsigned char>& active, const SessionRecorderSettings& settings) {
   std::array<std::vector<double>, 6> vehicle, platform;
@@ -338,6 +339,8 @@ void SessionRecorder::restore() {
         if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples) {
           for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
           active.push_back(mode == "ACTIVE" ? 1 : 0);
+        } else if (mode != "ENGAGING" && mode != "ACTIVE" && !active.empty()) {
+          active.back() = 0;  // as record(): no pair across a stretch that is not kept
         }
       }
       s.samples = s.rows;
@@ -562,11 +565,14 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
     s.info.algorithms.push_back(name);
   ++s.info.samples;
   s.info.duration_s = sample.t_s - s.first_t_s;
-  // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral.
+  // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral. A kept
+  // row followed by one that is not kept has no next state to be compared with: not paired.
   if (running(sample.mode) && s.felt[0].size() < kMaxMetricSamples)
   {
     for (int c = 0; c < 12; ++c) s.felt[static_cast<std::size_t>(c)].push_back(sample.felt(c));
     s.active.push_back(sample.mode == cueing::CueingMode::kActive ? 1 : 0);
+  } else if (!running(sample.mode) && !s.active.empty()) {
+    s.active.back() = 0;
   }
 
   if (!s.failed) {

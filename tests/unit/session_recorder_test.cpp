@@ -400,3 +400,33 @@ TEST(SessionRecorder, AnMcapLeftWithoutItsSummaryByACrashIsRewrittenFromItsWhole
   const auto log = dut.take_log();
   EXPECT_EQ(log.size(), 2u);  // the CSV recovered, the MCAP rewritten
 }
+
+TEST(SessionRecorder, MetricsDoNotPairARowBeforeAParkingStretchWithTheFirstRowAfterIt) {
+  const std::string dir = fresh_dir("sessions");
+  SessionRecorder dut(settings(dir), kNames);
+  // GIVEN 50 ACTIVE rows, 30 PARKING rows, then 50 ACTIVE rows again, then PARKED (one session)
+  double t = feed(dut, 10.0, 50);
+  t = feed(dut, t, 30, cueing::CueingMode::kParking);
+  const double second = t;
+  t = feed(dut, t, 50);
+  dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>(std::llround(t * 1e3)) * kMs);
+  dut.wait_idle();
+  const auto listed = dut.sessions();
+  ASSERT_EQ(listed.size(), 1u);
+  // THEN each ACTIVE row is paired only with the row right after it: 49 pairs in each stretch
+  // (the last ACTIVE row before PARKING has no next running row), e = −0.2 × the vehicle's felt
+  // signal 10 ms later; pairing 10.49 s with 10.80 s (what the recorder did) changes the score.
+  const auto p = vestibular::reid_nahon_parameters();
+  double sum = 0.0;
+  int n = 0;
+  for (const double start : {10.0, second})
+    for (int k = 0; k < 49; ++k)
+      for (int c = 0; c < 6; ++c) {
+        const double thr = c < 3 ? p.otolith[static_cast<std::size_t>(c)].threshold_m_s2
+                                 : p.canal[static_cast<std::size_t>(c - 3)].threshold_rad_s;
+        const double e = 0.2 * std::sin(start + 0.01 * k + 0.01 + c) / thr;
+        sum += e * e;
+        ++n;
+      }
+  EXPECT_NEAR(listed[0].felt_score, std::sqrt(sum / n), 1e-9);
+}

@@ -1622,15 +1622,10 @@
     }
     const th = F_THRESHOLD.concat(W_THRESHOLD.map((d) => d / RAD2DEG));
     // As the recorder: only ENGAGING and ACTIVE rows are kept for the metrics, and each ACTIVE one
-    // is paired with the next kept row (across a PARKING stretch too, as the server does).
+    // is paired with the row right after it when that one is kept (never across a PARKING stretch).
+    const kept = (k) => rows[k][c.mode] === 'ENGAGING' || rows[k][c.mode] === 'ACTIVE';
     const next = new Array(rows.length).fill(-1);
-    let prevKept = -1;
-    for (let k = 0; k < rows.length; k++) {
-      const m = rows[k][c.mode];
-      if (m !== 'ENGAGING' && m !== 'ACTIVE') continue;
-      if (prevKept >= 0) next[prevKept] = k;
-      prevKept = k;
-    }
+    for (let k = 0; k + 1 < rows.length; k++) if (kept(k) && kept(k + 1)) next[k] = k + 1;
     for (const s of segs) {
       const sq = [0, 0, 0, 0, 0, 0];
       let n = 0, score = 0, cues = 0;
