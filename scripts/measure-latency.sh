@@ -2,12 +2,14 @@
 # Measures a running `otolith serve` from outside with build/otolith_latency_probe (1 kHz input over
 # DDS, input-to-command latency and tick period percentiles as JSON), idle or under an attack, in a
 # private network namespace of its own (loopback only). A benchmark, not a test: it asserts nothing.
-#   scripts/measure-latency.sh [--loop-rate HZ] [--priority N] [--cpu N] [--phase-lock] [--attack none|http|sighup|switch|ws] [--duration S]
+#   scripts/measure-latency.sh [--loop-rate HZ] [--priority N] [--cpu N] [--phase-lock] [--attack none|http|sighup|switch|ws] [--duration S] [--profile-file F.xml]
+# --profile-file: the DDS profile (its participant profile must be named otolith_loopback) for the
+# server and the probe alike, e.g. config/dds-same-host-shm.xml; default config/dds-loopback.xml.
 # Needs root (or user namespaces) for the namespace; SCHED_FIFO needs CAP_SYS_NICE.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${OTOLITH_BUILD_DIR:-$root/build}"
-loop_rate=100 priority=0 cpu=-1 attack=none duration=20 phase_lock=false
+loop_rate=100 priority=0 cpu=-1 attack=none duration=20 phase_lock=false profile_file="$root/config/dds-loopback.xml"
 while (($#)); do
   case "$1" in
     --loop-rate) loop_rate="$2"; shift 2 ;;
@@ -16,12 +18,13 @@ while (($#)); do
     --phase-lock) phase_lock=true; shift ;;
     --attack) attack="$2"; shift 2 ;;
     --duration) duration="$2"; shift 2 ;;
-    *) echo "usage: $0 [--loop-rate HZ] [--priority N] [--cpu N] [--phase-lock] [--attack none|http|sighup|switch|ws] [--duration S]" >&2; exit 2 ;;
+    --profile-file) profile_file="$(realpath "$2")"; shift 2 ;;
+    *) echo "usage: $0 [--loop-rate HZ] [--priority N] [--cpu N] [--phase-lock] [--attack none|http|sighup|switch|ws] [--duration S] [--profile-file F.xml]" >&2; exit 2 ;;
   esac
 done
 if [[ -z "${OTOLITH_IN_NETNS:-}" ]]; then
   exec unshare -n env OTOLITH_IN_NETNS=1 bash -c 'ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec "$@"' \
-    bash "$0" --loop-rate "$loop_rate" --priority "$priority" --cpu "$cpu" --attack "$attack" --duration "$duration" \
+    bash "$0" --loop-rate "$loop_rate" --priority "$priority" --cpu "$cpu" --attack "$attack" --duration "$duration" --profile-file "$profile_file" \
     $([[ $phase_lock == true ]] && echo --phase-lock)
 fi
 work="$(mktemp -d)"
@@ -30,7 +33,7 @@ port=18999
 cat > "$work/otolith.yaml" <<YAML
 dds:
   domain: 7
-  profile_file: $root/config/dds-loopback.xml
+  profile_file: $profile_file
   profile: otolith_loopback
 loop:
   rate_hz: $loop_rate
@@ -74,7 +77,7 @@ case "$attack" in
     fi ;;
   *) echo "measure-latency: unknown attack '$attack'" >&2; exit 2 ;;
 esac
-"$build/otolith_latency_probe" --domain 7 --profile-file "$root/config/dds-loopback.xml" --profile otolith_loopback \
+"$build/otolith_latency_probe" --domain 7 --profile-file "$profile_file" --profile otolith_loopback \
   --duration "$duration" --rate 1000 --loop-rate "$loop_rate"
 kill -TERM "$server"; wait "$server" || true
 grep -E "parked and stopped" "$work/serve.log" >&2 || tail -5 "$work/serve.log" >&2
