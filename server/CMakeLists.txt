@@ -101,6 +101,7 @@ set_target_properties(otolith PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY
 include(GNUInstallDirs)
 install(TARGETS otolith RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/config/otolith.yaml ${PROJECT_SOURCE_DIR}/config/dds-loopback.xml
+              ${PROJECT_SOURCE_DIR}/config/dds-same-host-shm.xml
         DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/otolith)
 # systemd unit: Type=notify with the watchdog; `systemctl enable --now otolith` (README).
 configure_file(${PROJECT_SOURCE_DIR}/config/otolith.service.in ${CMAKE_BINARY_DIR}/otolith.service @ONLY)
