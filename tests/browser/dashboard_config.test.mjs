@@ -21,7 +21,7 @@ const DOCUMENTED = [
   'algorithms:',
   '  classical:',
   '    tilt_tracking_gain_1_s: 5.0      # 1/s: keep this comment',
-  '    rotation_scale: [0.5, 0.5, 0.5]  # (roll, pitch, yaw)',
+  '    rotation_scale: [0.5, 0.5, 0.28]  # (roll, pitch, yaw)',
   '  # the MPC as shipped',
   '  mpc:',
   '    weights_preset: custom',
@@ -126,8 +126,8 @@ describe('dashboard: config saved to the file, markers and notes', { skip, timeo
     assert.equal(m.kind, 'ok', m.text);
     assert.match(m.text, /Saved 1 value to .*otolith\.yaml/);
     // Expected text derived from the file as written: the one new line under classical, the rest kept.
-    const expected = original.replace('rotation_scale: [0.5, 0.5, 0.5]  # (roll, pitch, yaw)',
-      'rotation_scale: [0.5, 0.5, 0.5]  # (roll, pitch, yaw)\n    tilt_scale: [0.5, 0.6]');
+    const expected = original.replace('rotation_scale: [0.5, 0.5, 0.28]  # (roll, pitch, yaw)',
+      'rotation_scale: [0.5, 0.5, 0.28]  # (roll, pitch, yaw)\n    tilt_scale: [0.5, 0.6]');
     assert.notEqual(expected, original);
     assert.equal(fileText(), expected);
     const backups = backupsIn(dir);
