@@ -7,6 +7,32 @@
 
 namespace otolith::platform {
 
+namespace {
+
+// One axis of the limiter's law (a DOF of the box, or a leg): the accelerations that keep
+// |v| ≤ v_max, the braking curve (v after the step lets the axis stop before a bound at a_brake,
+// evaluated at the farthest position this step can reach) and the position after the step.
+struct AxisInterval {
+  double lo, hi;
+};
+AxisInterval axis_interval(double p, double v, double p_min, double p_max, double v_max, double a_max,
+                           double a_brake, double dt) {
+  double lo = -a_max, hi = a_max;
+  hi = std::min(hi, (v_max - v) / dt);
+  lo = std::max(lo, (-v_max - v) / dt);
+  const double reach_hi = p + v * dt + 0.5 * a_max * dt * dt;
+  const double reach_lo = p + v * dt - 0.5 * a_max * dt * dt;
+  const double v_up = std::sqrt(2.0 * a_brake * std::max(0.0, p_max - reach_hi));
+  const double v_dn = -std::sqrt(2.0 * a_brake * std::max(0.0, reach_lo - p_min));
+  hi = std::min(hi, (v_up - v) / dt);
+  lo = std::max(lo, (v_dn - v) / dt);
+  hi = std::min(hi, 2.0 * (p_max - p - v * dt) / (dt * dt));
+  lo = std::max(lo, 2.0 * (p_min - p - v * dt) / (dt * dt));
+  return {lo, hi};
+}
+
+}  // namespace
+
 WorkspaceLimits sanity_box(const WorkspaceLimits& box) {
   constexpr double kAngle = 60.0 * 3.14159265358979323846 / 180.0;
   WorkspaceLimits s = box;
@@ -20,12 +46,23 @@ WorkspaceLimits sanity_box(const WorkspaceLimits& box) {
   return s;
 }
 
+void validate_leg_space(const kinematics::HexapodGeometry& hexapod) {
+  const double rcond = kinematics::jacobian(hexapod, kinematics::Vec6::Zero()).partialPivLu().rcond();
+  if (!(rcond >= 2.0 * kLegSpaceMinRcond)) {
+    std::ostringstream s;
+    s << "actuators needs a Jacobian at the neutral pose with reciprocal condition >= " << 2.0 * kLegSpaceMinRcond
+      << " (this geometry's: " << rcond << "): use both or box, or joints spread wider";
+    throw std::invalid_argument(s.str());
+  }
+}
+
 SafetyLimiter::SafetyLimiter(const WorkspaceLimits& limits, double sample_time_s,
                              SafetyLimiterSettings settings, WorkspaceMode mode,
                              const kinematics::HexapodGeometry& hexapod)
     : limits_(limits), dt_(sample_time_s), mode_(mode), hexapod_(hexapod), settings_(settings) {
   validate(limits_);
   if (enforces_legs(mode_)) kinematics::validate(hexapod_);
+  if (mode_ == WorkspaceMode::kActuators) validate_leg_space(hexapod_);
   dof_limits_ = mode_ == WorkspaceMode::kActuators ? sanity_box(limits_) : limits_;
   // The leg's rate and acceleration vary inside a tick (nonlinear kinematics): at slow loop rates
   // the margin grows so that the average over the tick stays within the limit too.
@@ -53,7 +90,9 @@ SafetyLimiter::SafetyLimiter(const WorkspaceLimits& limits, double sample_time_s
 
 void SafetyLimiter::reset(const PlatformState& state) {
   state_ = state.all_finite() ? state : PlatformState{};
-  for (std::size_t i = 0; i < kDofCount; ++i) {
+  // Under actuators the DOF rates are bounded by the legs, not by a box: clamping them here would
+  // step the engine's last valid command.
+  for (std::size_t i = 0; i < kDofCount && mode_ != WorkspaceMode::kActuators; ++i) {
     const auto e = static_cast<Eigen::Index>(i);
     const DofLimits& l = dof_limits_.dof[i];
     state_.pose(e) = std::clamp(state_.pose(e), l.position_min, l.position_max);
@@ -68,6 +107,15 @@ void SafetyLimiter::reset(const PlatformState& state) {
           l.velocity.cwiseAbs().maxCoeff() <= act.velocity_m_s &&
           l.acceleration.cwiseAbs().maxCoeff() <= act.acceleration_m_s2))
       state_ = PlatformState{};
+  }
+  if (mode_ == WorkspaceMode::kActuators) {
+    // ... and one whose angles are beyond the sanity box's by more than any braking overshoot, or
+    // whose Jacobian is near-singular.
+    const double rcond = kinematics::jacobian(hexapod_, state_.pose).partialPivLu().rcond();
+    if (!(rcond >= kMinFallbackRcond) || !(state_.euler().cwiseAbs().maxCoeff() <= kMaxResetAngle))
+      state_ = PlatformState{};
+    leg_state_ = kinematics::legs(hexapod_, state_);
+    rcond_ = kinematics::jacobian(hexapod_, state_.pose).partialPivLu().rcond();
   }
   legs_ = kinematics::legs(hexapod_, state_);
   acting_ = false;
@@ -120,13 +168,7 @@ kinematics::Vec6 SafetyLimiter::leg_fallback() const {
     // The per-DOF law of step(), on leg i: to rest, within speed, braking curve and stroke.
     const double p = now.length(i), v = now.velocity(i);
     const double rest = std::clamp(-v / dt, -a_max, a_max);
-    double lo = std::max(-a_max, (-v_max - v) / dt), hi = std::min(a_max, (v_max - v) / dt);
-    const double reach_hi = p + v * dt + 0.5 * a_max * dt * dt;
-    const double reach_lo = p + v * dt - 0.5 * a_max * dt * dt;
-    hi = std::min(hi, (std::sqrt(2.0 * a_brake * std::max(0.0, l_max - reach_hi)) - v) / dt);
-    lo = std::max(lo, (-std::sqrt(2.0 * a_brake * std::max(0.0, reach_lo - l_min)) - v) / dt);
-    hi = std::min(hi, 2.0 * (l_max - p - v * dt) / (dt * dt));
-    lo = std::max(lo, 2.0 * (l_min - p - v * dt) / (dt * dt));
+    const auto [lo, hi] = axis_interval(p, v, l_min, l_max, v_max, a_max, a_brake, dt);
     double a = lo <= hi ? std::clamp(rest, lo, hi) : ((l_max - p) < (p - l_min) ? -a_max : a_max);
     target(i) = std::clamp(a, -a_max, a_max);
   }
@@ -142,7 +184,165 @@ kinematics::Vec6 SafetyLimiter::leg_fallback() const {
   return a;
 }
 
+SafetyLimiter::LegBounds SafetyLimiter::leg_bounds() const {
+  const kinematics::ActuatorLimits& act = hexapod_.actuator;
+  LegBounds b;
+  b.min_length = act.min_length_m + kLengthMarginM;
+  b.max_length = act.max_length_m - kLengthMarginM;
+  b.velocity = act.velocity_m_s * (1.0 - rate_margin_);
+  b.acceleration = act.acceleration_m_s2 * (1.0 - rate_margin_);
+  b.braking = settings_.braking_fraction * b.acceleration;
+  return b;
+}
+
+bool SafetyLimiter::leg_space_candidate(const kinematics::Vec6& a, const kinematics::Vec6* max_velocity_step,
+                                        PlatformState& out, kinematics::LegState& legs_out,
+                                        double& rcond_out) const {
+  const double dt = dt_;
+  // The legs, integrated exactly: every bound of the leg law holds for them by construction.
+  legs_out.length = leg_state_.length + leg_state_.velocity * dt + 0.5 * a * dt * dt;
+  legs_out.velocity = leg_state_.velocity + a * dt;
+  legs_out.acceleration = a;
+  // The pose by Newton on the six lengths, warm-started where the DOF motion extrapolates to (and
+  // from the current pose if that fails).
+  kinematics::Vec6 guess = state_.pose + state_.velocity * dt + 0.5 * state_.acceleration * dt * dt;
+  if (!guess.allFinite()) guess = state_.pose;
+  kinematics::ForwardResult fk =
+      kinematics::forward_kinematics(hexapod_, legs_out.length, guess, kFkIterations, kFkToleranceM);
+  if (!fk.converged)
+    fk = kinematics::forward_kinematics(hexapod_, legs_out.length, state_.pose, kFkIterations, kFkToleranceM);
+  if (!fk.converged || !fk.pose.allFinite()) return false;
+  // DOF rates: q̇ = J⁻¹·l̇, q̈ = J⁻¹·(l̈ − J̇q̇), so the command's legs are the integrated ones.
+  const Eigen::PartialPivLU<kinematics::Mat6> lu = kinematics::jacobian(hexapod_, fk.pose).partialPivLu();
+  rcond_out = lu.rcond();
+  if (!(rcond_out >= kMinFallbackRcond)) return false;
+  out.pose = fk.pose;
+  out.velocity = lu.solve(legs_out.velocity);
+  out.acceleration = lu.solve(a - kinematics::velocity_product(hexapod_, out.pose, out.velocity));
+  if (!out.all_finite()) return false;
+  if (max_velocity_step == nullptr) return true;
+  // The guard of a tracking step (the braking fallback is never refused). The DOF motion stays
+  // sane: no DOF velocity beyond the sanity box's unless it slows down, and no DOF velocity change
+  // beyond `max_velocity_step` (the sanity box's acceleration, or what the legs' acceleration
+  // allows through J⁻¹). At such rates the velocity-product terms J̇q̇ stay small, so braking too
+  // changes the DOF velocities by little more than J⁻¹·a_max·dt. And where every leg stops
+  // when all brake at a_max from the new state, the pose must exist (forward kinematics
+  // converges), J there may not be conditioned worse than kMinRcond unless it is better than
+  // now, and no DOF may be beyond the sanity box (angles ±60°) further out than now. The braking
+  // path between is at most v_max²/(2·a_max) of leg travel (README, "Safety limiter in leg space").
+  for (std::size_t i = 0; i < kDofCount; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    const double v = out.velocity(e), v_now = state_.velocity(e);
+    if (std::abs(v) > dof_limits_.dof[i].velocity && std::abs(v) > std::abs(v_now)) return false;
+    if (!(std::abs(v - v_now) <= (*max_velocity_step)(e))) return false;
+  }
+  const double a_stop = leg_bounds().acceleration;
+  const kinematics::Vec6 stop =
+      legs_out.length + legs_out.velocity.cwiseProduct(legs_out.velocity.cwiseAbs()) / (2.0 * a_stop);
+  const kinematics::ForwardResult at_stop =
+      kinematics::forward_kinematics(hexapod_, stop, out.pose, kFkIterations, kFkToleranceM);
+  if (!at_stop.converged || !at_stop.pose.allFinite()) return false;
+  const double rcond_stop = kinematics::jacobian(hexapod_, at_stop.pose).partialPivLu().rcond();
+  if (!(rcond_stop >= kMinRcond) && !(rcond_stop >= rcond_)) return false;
+  for (std::size_t i = 0; i < kDofCount; ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    const DofLimits& l = dof_limits_.dof[i];
+    const double q = at_stop.pose(e);
+    if ((q > l.position_max && q > state_.pose(e)) || (q < l.position_min && q < state_.pose(e))) return false;
+  }
+  return true;
+}
+
+const PlatformState& SafetyLimiter::step_actuators(const PlatformState& requested) {
+  const double dt = dt_;
+  const double w = tracking_w_;
+  request_finite_ = requested.all_finite();
+  acting_ = !request_finite_;
+  const LegBounds b = leg_bounds();
+  // The request's legs. Saturated first: poses into the sanity box (inverse kinematics of a
+  // sensible pose, no angle wrap-around), rates into the request bounds (nothing can overflow).
+  kinematics::LegState target;
+  bool track = request_finite_;
+  if (track) {
+    PlatformState request;
+    for (std::size_t i = 0; i < kDofCount; ++i) {
+      const auto e = static_cast<Eigen::Index>(i);
+      const DofLimits& l = dof_limits_.dof[i];
+      const RequestBound& rb = request_bound_[i];
+      request.pose(e) = std::clamp(requested.pose(e), l.position_min, l.position_max);
+      request.velocity(e) = std::clamp(requested.velocity(e), -rb.velocity, rb.velocity);
+      request.acceleration(e) = std::clamp(requested.acceleration(e), -rb.acceleration, rb.acceleration);
+    }
+    if (request.pose != requested.pose || request.velocity != requested.velocity ||
+        request.acceleration != requested.acceleration)
+      acting_ = true;
+    target = kinematics::legs(hexapod_, request);
+  }
+  // Per leg, the law of the box (tracking, then velocity, braking curve and stroke), and its
+  // braking fallback: to rest at a_max within the same interval. The interval always contains
+  // the braking acceleration from a state inside the braking curve (README), so the fallback is
+  // feasible for the legs by construction.
+  kinematics::Vec6 a_track, a_stop;
+  for (Eigen::Index i = 0; i < 6; ++i) {
+    const double p = leg_state_.length(i), v = leg_state_.velocity(i);
+    const double brake = std::clamp(-v / dt, -b.acceleration, b.acceleration);
+    double a = brake;
+    if (track) {
+      const double a_req = target.acceleration(i);
+      const double p_pred = p + v * dt + 0.5 * a_req * dt * dt;
+      const double v_pred = v + a_req * dt;
+      a = a_req + w * w * (target.length(i) - p_pred) + 2.0 * w * (target.velocity(i) - v_pred);
+      if (!std::isfinite(a)) a = brake;
+    }
+    const auto [lo, hi] = axis_interval(p, v, b.min_length, b.max_length, b.velocity, b.acceleration, b.braking, dt);
+    // lo > hi only from a state outside the braking curve (never produced here): brake hardest
+    // towards the inside.
+    const double inward = (b.max_length - p) < (p - b.min_length) ? -b.acceleration : b.acceleration;
+    a_track(i) = std::clamp(lo <= hi ? std::clamp(a, lo, hi) : inward, -b.acceleration, b.acceleration);
+    a_stop(i) = std::clamp(lo <= hi ? std::clamp(brake, lo, hi) : inward, -b.acceleration, b.acceleration);
+    if (a_track(i) != a) acting_ = true;
+  }
+  // The guard's bound on a DOF velocity change: max(sanity box acceleration, Σ_j |J⁻¹_ij|·a_max)·dt.
+  const kinematics::Mat6 j_inv = kinematics::jacobian(hexapod_, state_.pose).inverse();
+  kinematics::Vec6 max_step;
+  for (Eigen::Index i = 0; i < 6; ++i)
+    max_step(i) = std::max(dof_limits_.dof[static_cast<std::size_t>(i)].acceleration,
+                           j_inv.row(i).cwiseAbs().sum() * b.acceleration) * dt;
+  PlatformState next;
+  kinematics::LegState next_legs;
+  double rcond = 0.0;
+  if (!leg_space_candidate(a_track, &max_step, next, next_legs, rcond)) {
+    acting_ = true;
+    // Bisection on s in a = a_stop + s·(a_track − a_stop), every such a inside each leg's
+    // interval: the largest s that passes the guard found, s = 0 (braking) taken unguarded.
+    double lo = 0.0, hi = 1.0;
+    for (int k = 0; k < kLegBisections; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (leg_space_candidate(a_stop + mid * (a_track - a_stop), &max_step, next, next_legs, rcond) ? lo : hi) = mid;
+    }
+    if (!leg_space_candidate(a_stop + lo * (a_track - a_stop), lo > 0.0 ? &max_step : nullptr, next, next_legs,
+                             rcond)) {
+      // Forward kinematics failed or J is singular even for braking (the guard keeps a margin for
+      // this; no test stream reaches it on the default rig). Brake per DOF, finite and
+      // velocity-continuous; the engine's leg check then decides (fault and park).
+      const DofLimits* l = dof_limits_.dof.data();
+      kinematics::Vec6 a;
+      for (Eigen::Index i = 0; i < 6; ++i)
+        a(i) = std::clamp(-state_.velocity(i) / dt, -l[i].acceleration, l[i].acceleration);
+      integrate(a, next);
+      next_legs = kinematics::legs(hexapod_, next);
+      rcond = kinematics::jacobian(hexapod_, next.pose).partialPivLu().rcond();
+    }
+  }
+  state_ = next;
+  leg_state_ = next_legs;
+  rcond_ = rcond;
+  legs_ = kinematics::legs(hexapod_, state_);
+  return state_;
+}
+
 const PlatformState& SafetyLimiter::step(const PlatformState& requested) {
+  if (mode_ == WorkspaceMode::kActuators) return step_actuators(requested);
   const double dt = dt_;
   const double w = tracking_w_;
   request_finite_ = requested.all_finite();
@@ -173,22 +373,11 @@ const PlatformState& SafetyLimiter::step(const PlatformState& requested) {
       if (!std::isfinite(a)) a = brake;  // unreachable after the saturation; never trust clamp(NaN)
     }
 
-    double lo = -l.acceleration, hi = l.acceleration;
-    // Velocity bound after the step.
-    hi = std::min(hi, (l.velocity - v) / dt);
-    lo = std::max(lo, (-l.velocity - v) / dt);
-    // Braking curve: v' must allow stopping before the bound with braking_fraction·a_max,
-    // evaluated at the farthest position this step can reach.
-    const double a_brake = settings_.braking_fraction * l.acceleration;
-    const double reach_hi = p + v * dt + 0.5 * l.acceleration * dt * dt;
-    const double reach_lo = p + v * dt - 0.5 * l.acceleration * dt * dt;
-    const double v_up = std::sqrt(2.0 * a_brake * std::max(0.0, l.position_max - reach_hi));
-    const double v_dn = -std::sqrt(2.0 * a_brake * std::max(0.0, reach_lo - l.position_min));
-    hi = std::min(hi, (v_up - v) / dt);
-    lo = std::max(lo, (v_dn - v) / dt);
-    // The position itself after the step.
-    hi = std::min(hi, 2.0 * (l.position_max - p - v * dt) / (dt * dt));
-    lo = std::max(lo, 2.0 * (l.position_min - p - v * dt) / (dt * dt));
+    // Velocity bound, braking curve (stopping before a bound with braking_fraction·a_max) and
+    // the position itself after the step.
+    const AxisInterval bound = axis_interval(p, v, l.position_min, l.position_max, l.velocity, l.acceleration,
+                                             settings_.braking_fraction * l.acceleration, dt);
+    const double lo = bound.lo, hi = bound.hi;
 
     double a_out = a;
     if (!std::isfinite(lo) || !std::isfinite(hi)) {

@@ -8,10 +8,20 @@
 // With the hexapod's legs enforced (workspace actuators or both, interfaces.md §6), the same holds
 // per leg: every output's six leg lengths, rates and accelerations (exact kinematics) are within the
 // stroke, speed and acceleration limits, and every leg can still stop inside its stroke at
-// braking_fraction of its acceleration limit. The DOF acceleration (the box-limited one under
-// `both`) is tried first; if its next state breaks a leg bound it is scaled (bisection) towards a
-// fallback that runs today's per-DOF braking law on each leg and maps the leg accelerations back
-// through J⁻¹ (the legs are independent coordinates of a fully actuated rig).
+// braking_fraction of its acceleration limit.
+//
+// Under `actuators` the limiter acts in leg space (six legs, six DOF: the legs are independent
+// coordinates of a fully actuated rig): the per-DOF law above runs on each leg, tracking the
+// request's legs, and the legs are integrated exactly; the pose follows by forward kinematics
+// (Newton, warm-started) and the DOF rates by q̇ = J⁻¹·l̇, q̈ = J⁻¹·(l̈ − J̇q̇). Its fallback, every leg
+// braking at a_max inside the same interval, keeps every leg bound by construction. A tracking
+// step is refused (the fallback taken) if it leaves the sanity box outwards (angles ±60°, away from
+// the Euler angles' singularity) or makes a poorly conditioned J worse; if even the fallback's
+// forward kinematics fails, the limiter brakes per DOF and the engine's leg check decides.
+//
+// Under `both` the box-limited DOF acceleration is tried first; if its next state breaks a leg
+// bound it is scaled (bisection) towards a fallback that runs the per-DOF braking law on each leg
+// and maps the leg accelerations back through J⁻¹.
 #pragma once
 
 #include "controllers/core/types.hpp"
@@ -19,6 +29,11 @@
 #include "controllers/platform/workspace.hpp"
 
 namespace otolith::platform {
+
+/// The reciprocal condition (1-norm estimate, Eigen's PartialPivLU::rcond) of J below which the
+/// leg-space limiter of `workspace: actuators` refuses a tracking step that makes it worse (the
+/// default rig: 0.046 at neutral).
+inline constexpr double kLegSpaceMinRcond = 1e-2;
 
 struct SafetyLimiterSettings {
   double braking_fraction = 0.25;         ///< share of a_max reserved for stopping before a bound
@@ -66,6 +81,27 @@ class SafetyLimiter {
   static constexpr double kLengthMarginM = 1e-3;
   static constexpr double kRateMargin = 0.02;
   static constexpr int kBisections = 12;
+  // Leg space (actuators): forward kinematics' iterations and tolerance; the reciprocal condition
+  // (1-norm estimate, PartialPivLU::rcond) below which a tracking step may not go further (the
+  // default rig's worst over its whole stroke inside the sanity box is far above it, tested) and
+  // below which even braking is not mapped back; the largest angle reset() accepts.
+  static constexpr int kFkIterations = 20;
+  static constexpr double kFkToleranceM = 1e-11;
+  static constexpr double kMinRcond = kLegSpaceMinRcond;
+  static constexpr int kLegBisections = 8;
+  static constexpr double kMinFallbackRcond = 1e-8;
+  static constexpr double kMaxResetAngle = 1.3;  ///< [rad], 74.5°: 60° and any braking overshoot
+
+  struct LegBounds {
+    double min_length, max_length, velocity, acceleration, braking;
+  };
+  LegBounds leg_bounds() const;
+  /// Under actuators: the state after a step with leg accelerations `a` (the legs integrated, the
+  /// pose by forward kinematics). False if it cannot be mapped back, or fails the guard (only
+  /// checked with `max_velocity_step`, the bound on each DOF's velocity change).
+  bool leg_space_candidate(const kinematics::Vec6& a, const kinematics::Vec6* max_velocity_step,
+                           PlatformState& out, kinematics::LegState& legs_out, double& rcond_out) const;
+  const PlatformState& step_actuators(const PlatformState& requested);
 
   /// The leg state after a step with DOF acceleration `a`, and whether it keeps every leg bound.
   bool legs_feasible(const kinematics::Vec6& a, kinematics::LegState& legs_out) const;
@@ -80,6 +116,8 @@ class SafetyLimiter {
   WorkspaceMode mode_;
   kinematics::HexapodGeometry hexapod_;
   kinematics::LegState legs_;
+  kinematics::LegState leg_state_;  ///< actuators: the integrated legs the leg law runs on
+  double rcond_ = 1.0;              ///< actuators: PartialPivLU::rcond of J at the current pose
   SafetyLimiterSettings settings_;
   double tracking_w_ = 0.0;
   double rate_margin_ = kRateMargin;
@@ -100,6 +138,11 @@ std::optional<LimitExcess> check_command(const PlatformState& command, const Pla
 /// and accelerations of `box`. It keeps the DOF velocity free of steps where the legs alone could
 /// not.
 WorkspaceLimits sanity_box(const WorkspaceLimits& box);
+
+/// Throws std::invalid_argument when the leg-space limiter cannot run on `hexapod` (valid as a
+/// geometry): J at neutral conditioned worse than 2·kLegSpaceMinRcond, which would leave the
+/// platform almost no room before its guard refuses every step away from neutral.
+void validate_leg_space(const kinematics::HexapodGeometry& hexapod);
 
 /// Which leg bound a command breaks.
 struct LegExcess {

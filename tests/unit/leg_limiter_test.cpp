@@ -142,9 +142,9 @@ TEST(LegLimiter, HostileRandomStreamsKeepEveryLegWithinStrokeSpeedAndAcceleratio
   hostile_random_streams(WorkspaceMode::kBoth);
 }
 
-// Fails today: 8 of about 216,000 leg samples step the leg velocity slightly beyond a_max·dt when
-// even the braking fallback is infeasible. This is why server_config refuses `workspace: actuators`.
-TEST(LegLimiter, DISABLED_HostileRandomStreamsKeepEveryLegWithinStrokeSpeedAndAccelerationInActuatorsMode) {
+// Failed with the DOF-space limiter (8 of about 216,000 leg samples stepped a leg's velocity beyond
+// a_max·dt where even its braking fallback was infeasible); the leg-space limiter passes it.
+TEST(LegLimiter, HostileRandomStreamsKeepEveryLegWithinStrokeSpeedAndAccelerationInActuatorsMode) {
   hostile_random_streams(WorkspaceMode::kActuators);
 }
 
@@ -213,16 +213,107 @@ TEST(LegLimiter, BoxModeIsTheBoxLimiterExactly) {
 
 TEST(LegLimiter, StepDoesNotAllocate) {
   const auto limits = platform::chalmers_workspace();
-  platform::SafetyLimiter dut(limits, 0.01, {}, WorkspaceMode::kBoth, kin::default_hexapod());
-  PlatformState request;
-  request.pose.setConstant(5.0);  // beyond everything: the bisection path
-  dut.step(request);
-  otolith::testing::AllocationGuard guard;
-  for (int k = 0; k < 500; ++k) {
-    request.pose(k % 6) = -request.pose(k % 6);
+  for (WorkspaceMode mode : {WorkspaceMode::kBoth, WorkspaceMode::kActuators}) {
+    platform::SafetyLimiter dut(limits, 0.01, {}, mode, kin::default_hexapod());
+    PlatformState request;
+    request.pose.setConstant(5.0);  // beyond everything: the bisection path
     dut.step(request);
+    otolith::testing::AllocationGuard guard;
+    for (int k = 0; k < 500; ++k) {
+      request.pose(k % 6) = -request.pose(k % 6);
+      dut.step(request);
+    }
+    EXPECT_EQ(guard.count(), 0u) << platform::workspace_mode_name(mode);
   }
-  EXPECT_EQ(guard.count(), 0u);
+}
+
+// A pure heave state whose six legs (all alike by the rig's symmetry) are `length_m` long and
+// extend at `rate_m_s`, found with the contract's IK above (bisection on z, rate by differences).
+static PlatformState heave_with_legs(const kin::HexapodGeometry& g, double length_m, double rate_m_s) {
+  auto leg = [&](double z) {
+    Vec6 q = Vec6::Zero();
+    q(2) = z;
+    return lengths_by_contract(g, q)(0);
+  };
+  double up = -1.5, down = 0.0;  // z down: up extends the legs
+  for (int k = 0; k < 100; ++k) {
+    const double mid = 0.5 * (up + down);
+    (leg(mid) > length_m ? up : down) = mid;
+  }
+  PlatformState s;
+  s.pose(2) = 0.5 * (up + down);
+  const double h = 1e-6;
+  const double dl_dz = (leg(s.pose(2) + h) - leg(s.pose(2) - h)) / (2 * h);
+  s.velocity(2) = rate_m_s / dl_dz;
+  return s;
+}
+
+TEST(LegLimiter, ActuatorsModeBrakesEveryLegAtItsAccelerationLimitWithinTheHandComputedDistance) {
+  // GIVEN every leg extending at 1.0 m/s, 0.105 m inside the limiter's end (1 mm inside the
+  // stroke), which is inside the braking curve: 1.0² ≤ 2·a_b·0.105 with a_b = 0.25·0.98·20.5.
+  const auto limits = platform::chalmers_workspace();
+  const auto g = kin::default_hexapod();
+  const double dt = 0.01, a_max = 0.98 * g.actuator.acceleration_m_s2;  // the limiter's 2 % margin
+  const double end = g.actuator.max_length_m - 1e-3, l0 = end - 0.105, v0 = 1.0;
+  ASSERT_LE(v0 * v0, 2 * 0.25 * a_max * 0.105);
+  platform::SafetyLimiter dut(limits, dt, {}, WorkspaceMode::kActuators, g);
+  dut.reset(heave_with_legs(g, l0, v0));
+  ASSERT_NEAR(finite_legs(g, dut.state()).velocity(0), v0, 1e-6);  // the reset kept the state
+  // WHEN every request is NaN (the limiter's fallback: every leg brakes at a_max)
+  PlatformState request;
+  request.pose.setConstant(std::numeric_limits<double>::quiet_NaN());
+  double peak = 0.0;
+  for (int k = 0; k < 300; ++k) {
+    const FiniteLegs legs = finite_legs(g, dut.step(request));
+    peak = std::max(peak, legs.length.maxCoeff());
+  }
+  // THEN every leg stops after v0²/(2·a_max) = 2.489 cm (within a_max·dt² for the last tick),
+  // inside the stroke, and at rest.
+  const FiniteLegs final_legs = finite_legs(g, dut.state());
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_NEAR(final_legs.length(i), l0 + v0 * v0 / (2 * a_max), a_max * dt * dt) << i;
+    EXPECT_NEAR(final_legs.velocity(i), 0.0, 1e-9) << i;
+  }
+  EXPECT_LE(peak, l0 + v0 * v0 / (2 * a_max) + a_max * dt * dt);
+}
+
+TEST(LegLimiter, ActuatorsModeLegDrivenAtSpeedIntoItsEndStopsAtTheEnd) {
+  // GIVEN every leg extending at 1.15 m/s, 1 mm further from the limiter's end than the braking
+  // curve needs (v²/(2·a_b) = 0.1317 m with a_b = 0.25·0.98·20.5 = 5.0225 m/s²)
+  const auto limits = platform::chalmers_workspace();
+  const auto g = kin::default_hexapod();
+  const double a_b = 0.25 * 0.98 * g.actuator.acceleration_m_s2;
+  const double end = g.actuator.max_length_m - 1e-3, v0 = 1.15;
+  for (const double dt : {0.1, 0.01, 0.0005}) {
+    platform::SafetyLimiter dut(limits, dt, {}, WorkspaceMode::kActuators, g);
+    dut.reset(heave_with_legs(g, end - v0 * v0 / (2 * a_b) - 1e-3, v0));
+    PlatformState previous = dut.state();
+    // WHEN the request keeps pulling upwards, hard
+    PlatformState request;
+    request.pose(2) = -10.0;
+    request.velocity(2) = -1e3;
+    request.acceleration(2) = -1e6;
+    double peak = 0.0;
+    for (int k = 0; k < static_cast<int>(4.0 / dt); ++k) {
+      const PlatformState out = dut.step(request);
+      ASSERT_FALSE(platform::check_leg_command(out, previous, g, dt).has_value()) << dt << " " << k;
+      const FiniteLegs legs = finite_legs(g, out);
+      // THEN on every tick each leg can still stop before the end at a_b (the invariant) ...
+      for (int i = 0; i < 6; ++i) {
+        if (legs.velocity(i) > 0) {
+          ASSERT_LE(legs.velocity(i) * legs.velocity(i), 2 * a_b * (end - legs.length(i)) + 1e-6) << dt << " " << k;
+        }
+      }
+      peak = std::max(peak, legs.length.maxCoeff());
+      previous = out;
+    }
+    // ... and it stops at the end: within the stroke, and used up to what the law keeps back at a
+    // slow loop (it evaluates the braking curve where a full-a_max step could reach, ½·a_max·dt²
+    // further: 10 cm at 10 Hz) and a few millimetres.
+    EXPECT_LE(peak, end + 1e-9) << dt;
+    EXPECT_GT(finite_legs(g, dut.state()).length.minCoeff(), end - 0.5 * 0.98 * g.actuator.acceleration_m_s2 * dt * dt - 5e-3)
+        << dt;
+  }
 }
 
 TEST(LegLimiter, CheckNamesTheLegAndTheBound) {
