@@ -93,8 +93,8 @@ platform:
                         [-0.676148, 0.181173, 0.0], [-0.676148, -0.181173, 0.0], [0.181173, -0.676148, 0.0]]
     base_to_platform_m: [0.0, 0.0, -2.5]   # platform joint plane 2.5 m above the base's at neutral
     actuator: {min_length_m: 1.880, max_length_m: 3.375, velocity_m_s: 1.21, acceleration_m_s2: 20.5}
-  # What the safety limiter enforces: actuators (the legs' stroke, speed, acceleration), box (the
-  # limits above, per DOF) or both. both: the box's guarantees of the thesis and the legs'.
+  # What the safety limiter enforces: actuators (the legs alone, limited in leg space: the box no
+  # longer bounds the command), box (the limits above, per DOF) or both (the box's and the legs').
   workspace: both
   safety_limiter:
     braking_fraction: 0.25           # share of each acceleration limit kept for stopping at a bound

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "controllers/core/text_input.hpp"
+#include "controllers/platform/safety_limiter.hpp"
 
 namespace otolith::server {
 namespace {
@@ -525,15 +526,16 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     const std::string mode = r.text(platform, "platform", "workspace",
                                     platform::workspace_mode_name(c.context.workspace));
     if (mode == "box") c.context.workspace = platform::WorkspaceMode::kBox;
-    // `actuators` (the legs alone, the box no longer bounding the command) is refused until its
-    // limiter holds under hostile input: in the random hostile streams of
-    // LegLimiter.DISABLED_HostileRandomStreams…ActuatorsMode, 8 of 216,000 leg samples stepped the
-    // leg velocity by slightly more than a_max·dt (its braking fallback is not always feasible).
-    else if (mode == "actuators")
-      r.fail(platform["workspace"], "platform.workspace",
-             "actuators is not available yet (the leg-only limiter does not hold every leg's acceleration "
-             "limit under hostile input); use both (the box and the legs) or box");
-    else if (mode == "both") c.context.workspace = platform::WorkspaceMode::kBoth;
+    else if (mode == "actuators") {
+      // The legs alone (the box no longer bounds the command): the leg-space limiter needs room
+      // around neutral before its conditioning guard (safety_limiter.hpp).
+      try {
+        platform::validate_leg_space(c.context.hexapod);
+      } catch (const std::invalid_argument& e) {
+        r.fail(platform["workspace"], "platform.workspace", e.what());
+      }
+      c.context.workspace = platform::WorkspaceMode::kActuators;
+    } else if (mode == "both") c.context.workspace = platform::WorkspaceMode::kBoth;
     else r.fail(platform["workspace"], "platform.workspace", "must be actuators, box or both (got " + mode + ")");
     const YAML::Node sl = platform["safety_limiter"];
     if (r.section(sl, "platform.safety_limiter", {"braking_fraction", "tracking_frequency_rad_s"})) {

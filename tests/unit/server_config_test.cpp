@@ -201,10 +201,23 @@ TEST(ServerConfig, ShippedKinematicsIsTheDefaultHexapodAndWorkspaceBoth) {
   EXPECT_EQ(c.context.workspace, otolith::platform::WorkspaceMode::kBoth);
 }
 
+TEST(ServerConfig, WorkspaceActuatorsLoadsAndRefusesAGeometryTooIllConditionedForTheLegSpaceLimiter) {
+  // GIVEN the default rig under workspace: actuators THEN it loads (the legs alone).
+  const auto c = load_config(write_file("actuators.yaml", "platform:\n  workspace: actuators\n"));
+  EXPECT_EQ(c.context.workspace, otolith::platform::WorkspaceMode::kActuators);
+  // GIVEN a valid geometry (condition 41.5 at neutral, under kinematics' 100) whose platform joints
+  // sit on a 0.105 m circle: the 1-norm reciprocal condition at neutral is 0.0104 THEN actuators is
+  // refused at the workspace line, naming the bound, while both still loads it.
+  const std::string small_platform =
+      "platform:\n  kinematics:\n    platform_joints_m: [[0.074246, -0.074246, 0], [0.074246, 0.074246, 0],\n"
+      "      [0.027176, 0.101422, 0], [-0.101422, 0.027176, 0], [-0.101422, -0.027176, 0], [0.027176, -0.101422, 0]]\n";
+  expect_error(small_platform + "  workspace: actuators\n", 5, "platform.workspace", "reciprocal condition >= 0.02");
+  EXPECT_EQ(load_config(write_file("both.yaml", small_platform + "  workspace: both\n")).context.workspace,
+            otolith::platform::WorkspaceMode::kBoth);
+}
+
 TEST(ServerConfig, KinematicsErrorsNameTheFieldAndLine) {
   expect_error("platform:\n  workspace: legs\n", 2, "platform.workspace", "must be actuators, box or both");
-  // Refused until the leg-only limiter holds under hostile input (leg_limiter_test.cpp).
-  expect_error("platform:\n  workspace: actuators\n", 2, "platform.workspace", "actuators is not available yet");
   expect_error("platform:\n  kinematics:\n    base_joints_m: [[1, 0, 0]]\n", 3, "platform.kinematics.base_joints_m",
                "list of 6 joints");
   expect_error("platform:\n  kinematics:\n    platform_joints_m: [[0.5, 0, 0], [0, 0.5, 0], [-0.5, 0, 0],\n"
