@@ -195,6 +195,28 @@ SafetyLimiter::LegBounds SafetyLimiter::leg_bounds() const {
   return b;
 }
 
+bool SafetyLimiter::follow_legs(const kinematics::Vec6& pose, const kinematics::Vec6& lengths,
+                                const kinematics::Vec6& target, kinematics::ForwardResult& out) const {
+  // Newton on the six lengths, by continuation along the straight leg path in steps of at most
+  // kFkStepM. The rig has other assembly modes and Euler angles repeat every 2π: each step's
+  // solution is taken only if each DOF moved at most twice what the legs' change maps to through
+  // J⁻¹ at the current pose, |Δq_i| ≤ 2·Σ_j |J⁻¹_ij|·max_j |Δl_j|.
+  const double change = (target - lengths).cwiseAbs().maxCoeff();
+  if (!std::isfinite(change)) return false;
+  const int steps = std::clamp(static_cast<int>(std::ceil(change / kFkStepM)), 1, kFkMaxSteps);
+  out.pose = pose;
+  for (int k = 1; k <= steps; ++k) {
+    const kinematics::Vec6 from = out.pose;
+    const double s = static_cast<double>(k) / steps;
+    out = kinematics::forward_kinematics(hexapod_, lengths + s * (target - lengths), from, kFkIterations,
+                                         kFkToleranceM);
+    if (!out.converged || !out.pose.allFinite() ||
+        !((out.pose - from).cwiseAbs().array() <= 2.0 * dof_reach_.array() * (change / steps) + 1e-9).all())
+      return false;
+  }
+  return true;
+}
+
 bool SafetyLimiter::leg_space_candidate(const kinematics::Vec6& a, const kinematics::Vec6* max_velocity_step,
                                         PlatformState& out, kinematics::LegState& legs_out,
                                         double& rcond_out) const {
@@ -203,15 +225,8 @@ bool SafetyLimiter::leg_space_candidate(const kinematics::Vec6& a, const kinemat
   legs_out.length = leg_state_.length + leg_state_.velocity * dt + 0.5 * a * dt * dt;
   legs_out.velocity = leg_state_.velocity + a * dt;
   legs_out.acceleration = a;
-  // The pose by Newton on the six lengths, warm-started where the DOF motion extrapolates to (and
-  // from the current pose if that fails).
-  kinematics::Vec6 guess = state_.pose + state_.velocity * dt + 0.5 * state_.acceleration * dt * dt;
-  if (!guess.allFinite()) guess = state_.pose;
-  kinematics::ForwardResult fk =
-      kinematics::forward_kinematics(hexapod_, legs_out.length, guess, kFkIterations, kFkToleranceM);
-  if (!fk.converged)
-    fk = kinematics::forward_kinematics(hexapod_, legs_out.length, state_.pose, kFkIterations, kFkToleranceM);
-  if (!fk.converged || !fk.pose.allFinite()) return false;
+  kinematics::ForwardResult fk;
+  if (!follow_legs(state_.pose, leg_state_.length, legs_out.length, fk)) return false;
   // DOF rates: q̇ = J⁻¹·l̇, q̈ = J⁻¹·(l̈ − J̇q̇), so the command's legs are the integrated ones.
   const Eigen::PartialPivLU<kinematics::Mat6> lu = kinematics::jacobian(hexapod_, fk.pose).partialPivLu();
   rcond_out = lu.rcond();
@@ -236,19 +251,28 @@ bool SafetyLimiter::leg_space_candidate(const kinematics::Vec6& a, const kinemat
     if (std::abs(v) > dof_limits_.dof[i].velocity && std::abs(v) > std::abs(v_now)) return false;
     if (!(std::abs(v - v_now) <= (*max_velocity_step)(e))) return false;
   }
+  // Where braking at a_max stops each leg, in ticks: n full ticks, then the rest r in one tick
+  // (which travels ½·r·dt, more than r²/2a: up to a_max·dt²/8 beyond the continuous v²/2a).
   const double a_stop = leg_bounds().acceleration;
-  const kinematics::Vec6 stop =
-      legs_out.length + legs_out.velocity.cwiseProduct(legs_out.velocity.cwiseAbs()) / (2.0 * a_stop);
-  const kinematics::ForwardResult at_stop =
-      kinematics::forward_kinematics(hexapod_, stop, out.pose, kFkIterations, kFkToleranceM);
-  if (!at_stop.converged || !at_stop.pose.allFinite()) return false;
+  kinematics::Vec6 stop;
+  for (Eigen::Index i = 0; i < 6; ++i) {
+    const double v = std::abs(legs_out.velocity(i));
+    const double n = std::floor(v / (a_stop * dt));
+    const double r = v - n * a_stop * dt;
+    const double distance = v * n * dt - 0.5 * a_stop * n * n * dt * dt + 0.5 * r * dt;
+    stop(i) = legs_out.length(i) + std::copysign(distance, legs_out.velocity(i));
+  }
+  kinematics::ForwardResult at_stop;
+  if (!follow_legs(out.pose, legs_out.length, stop, at_stop)) return false;
   const double rcond_stop = kinematics::jacobian(hexapod_, at_stop.pose).partialPivLu().rcond();
-  if (!(rcond_stop >= kMinRcond) && !(rcond_stop >= rcond_)) return false;
+  // Both the new state and where it stops: conditioned at least kMinRcond, or better than now.
+  for (const double rc : {rcond_out, rcond_stop})
+    if (!(rc >= kMinRcond) && !(rc >= rcond_)) return false;
   for (std::size_t i = 0; i < kDofCount; ++i) {
     const auto e = static_cast<Eigen::Index>(i);
     const DofLimits& l = dof_limits_.dof[i];
-    const double q = at_stop.pose(e);
-    if ((q > l.position_max && q > state_.pose(e)) || (q < l.position_min && q < state_.pose(e))) return false;
+    for (const double q : {out.pose(e), at_stop.pose(e)})
+      if ((q > l.position_max && q > state_.pose(e)) || (q < l.position_min && q < state_.pose(e))) return false;
   }
   return true;
 }
@@ -302,12 +326,12 @@ const PlatformState& SafetyLimiter::step_actuators(const PlatformState& requeste
     a_stop(i) = std::clamp(lo <= hi ? std::clamp(brake, lo, hi) : inward, -b.acceleration, b.acceleration);
     if (a_track(i) != a) acting_ = true;
   }
-  // The guard's bound on a DOF velocity change: max(sanity box acceleration, Σ_j |J⁻¹_ij|·a_max)·dt.
-  const kinematics::Mat6 j_inv = kinematics::jacobian(hexapod_, state_.pose).inverse();
+  // Σ_j |J⁻¹_ij| at the current pose (NaN where J is singular: every candidate is then refused),
+  // and the guard's bound on a DOF velocity change: max(sanity box acceleration, that·a_max)·dt.
+  dof_reach_ = kinematics::jacobian(hexapod_, state_.pose).inverse().cwiseAbs().rowwise().sum();
   kinematics::Vec6 max_step;
   for (Eigen::Index i = 0; i < 6; ++i)
-    max_step(i) = std::max(dof_limits_.dof[static_cast<std::size_t>(i)].acceleration,
-                           j_inv.row(i).cwiseAbs().sum() * b.acceleration) * dt;
+    max_step(i) = std::max(dof_limits_.dof[static_cast<std::size_t>(i)].acceleration, dof_reach_(i) * b.acceleration) * dt;
   PlatformState next;
   kinematics::LegState next_legs;
   double rcond = 0.0;

@@ -33,7 +33,7 @@ namespace otolith::platform {
 /// The reciprocal condition (1-norm estimate, Eigen's PartialPivLU::rcond) of J below which the
 /// leg-space limiter of `workspace: actuators` refuses a tracking step that makes it worse (the
 /// default rig: 0.046 at neutral).
-inline constexpr double kLegSpaceMinRcond = 1e-2;
+inline constexpr double kLegSpaceMinRcond = 2e-2;
 
 struct SafetyLimiterSettings {
   double braking_fraction = 0.25;         ///< share of a_max reserved for stopping before a bound
@@ -81,11 +81,13 @@ class SafetyLimiter {
   static constexpr double kLengthMarginM = 1e-3;
   static constexpr double kRateMargin = 0.02;
   static constexpr int kBisections = 12;
-  // Leg space (actuators): forward kinematics' iterations and tolerance; the reciprocal condition
-  // (1-norm estimate, PartialPivLU::rcond) below which a tracking step may not go further (the
-  // default rig's worst over its whole stroke inside the sanity box is far above it, tested) and
-  // below which even braking is not mapped back; the largest angle reset() accepts.
+  // Leg space (actuators): forward kinematics' iterations, tolerance and continuation step; the
+  // reciprocal condition (1-norm estimate, PartialPivLU::rcond) below which a tracking step may
+  // not go further (kLegSpaceMinRcond) and below which even braking is not mapped back; the
+  // largest angle reset() accepts.
   static constexpr int kFkIterations = 20;
+  static constexpr double kFkStepM = 0.02;  ///< continuation: leg travel per Newton solve at most
+  static constexpr int kFkMaxSteps = 12;
   static constexpr double kFkToleranceM = 1e-11;
   static constexpr double kMinRcond = kLegSpaceMinRcond;
   static constexpr int kLegBisections = 8;
@@ -99,6 +101,9 @@ class SafetyLimiter {
   /// Under actuators: the state after a step with leg accelerations `a` (the legs integrated, the
   /// pose by forward kinematics). False if it cannot be mapped back, or fails the guard (only
   /// checked with `max_velocity_step`, the bound on each DOF's velocity change).
+  /// Forward kinematics from (`pose`, its `lengths`) to `target` lengths, following one branch.
+  bool follow_legs(const kinematics::Vec6& pose, const kinematics::Vec6& lengths, const kinematics::Vec6& target,
+                   kinematics::ForwardResult& out) const;
   bool leg_space_candidate(const kinematics::Vec6& a, const kinematics::Vec6* max_velocity_step,
                            PlatformState& out, kinematics::LegState& legs_out, double& rcond_out) const;
   const PlatformState& step_actuators(const PlatformState& requested);
@@ -118,6 +123,7 @@ class SafetyLimiter {
   kinematics::LegState legs_;
   kinematics::LegState leg_state_;  ///< actuators: the integrated legs the leg law runs on
   double rcond_ = 1.0;              ///< actuators: PartialPivLU::rcond of J at the current pose
+  kinematics::Vec6 dof_reach_;      ///< actuators, this step: Σ_j |J⁻¹_ij| at the current pose
   SafetyLimiterSettings settings_;
   double tracking_w_ = 0.0;
   double rate_margin_ = kRateMargin;

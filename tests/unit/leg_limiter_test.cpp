@@ -177,6 +177,55 @@ TEST(LegLimiter, HostileExtremesAtEveryLoopRateKeepTheLegsInside) {
   }
 }
 
+TEST(LegLimiter, ActuatorsModeKeepsThePoseContinuousAndWellConditionedUnderHostileStreams) {
+  // The default rig's stroke holds leg combinations reachable only through (near-)singular poses,
+  // or no pose at all, and other assembly modes of the same legs. GIVEN random requests, requests
+  // into the translation corners and requests for ±5 rad in the angles, at 10, 100 and 2000 Hz,
+  // THEN every output pose moves no faster than its published rates allow (no jump to another
+  // assembly mode or a 2π copy of an angle), its Jacobian stays well conditioned (SVD, the bound
+  // of kinematics::validate at neutral: 100) and no angle passes 65° (the guard's 60° plus the
+  // overshoot of braking: well short of the Euler singularity at 90°).
+  const auto limits = platform::chalmers_workspace();
+  const auto g = kin::default_hexapod();
+  for (const double dt : {0.1, 0.01, 0.0005}) {
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    double peak_angle = 0.0, peak_condition = 0.0;
+    for (int stream = 0; stream < 6; ++stream) {
+      platform::SafetyLimiter dut(limits, dt, {}, WorkspaceMode::kActuators, g);
+      PlatformState previous = dut.state();
+      const double scale = std::pow(10.0, stream % 3) * 3.0;
+      for (int k = 0; k < 1000; ++k) {
+        PlatformState request;
+        for (int i = 0; i < 6; ++i) {
+          const auto& l = limits.dof[static_cast<std::size_t>(i)];
+          request.pose(i) = scale * l.position_max * unit(rng);
+          request.velocity(i) = scale * l.velocity * unit(rng);
+          request.acceleration(i) = scale * l.acceleration * unit(rng);
+        }
+        if (stream % 3 == 1) request.pose.setConstant(0.8 * scale * (k / 200 % 2 ? 1 : -1));
+        if (stream % 3 == 2) {
+          request.pose.tail<3>().setConstant(5.0 * ((k / 300) % 2 ? 1 : -1));
+          request.pose(k / 100 % 3 + 3) *= -1;
+        }
+        const PlatformState out = dut.step(request);
+        ASSERT_TRUE(out.all_finite());
+        for (int i = 0; i < 6; ++i) {
+          const double rate = std::max(std::abs(previous.velocity(i)), std::abs(out.velocity(i)));
+          const double accel = std::max(std::abs(previous.acceleration(i)), std::abs(out.acceleration(i)));
+          ASSERT_LE(std::abs(out.pose(i) - previous.pose(i)), 1.5 * (rate + accel * dt) * dt + 1e-9)
+              << "dt " << dt << " stream " << stream << " k " << k << " dof " << i;
+        }
+        peak_angle = std::max(peak_angle, out.pose.tail<3>().cwiseAbs().maxCoeff());
+        peak_condition = std::max(peak_condition, kin::jacobian_condition(g, out.pose));
+        previous = out;
+      }
+    }
+    EXPECT_LT(peak_angle, 65.0 * M_PI / 180.0) << "dt " << dt;
+    EXPECT_LT(peak_condition, kin::kMaxNeutralCondition) << "dt " << dt;
+  }
+}
+
 TEST(LegLimiter, ActuatorsModeGoesBeyondTheBoxWhereTheLegsAllowIt) {
   // GIVEN a slow request for 0.5 m of surge (the box stops at 0.18 m; the legs reach ±1.7 m).
   const auto limits = platform::chalmers_workspace();

@@ -211,7 +211,7 @@ TEST(ServerConfig, WorkspaceActuatorsLoadsAndRefusesAGeometryTooIllConditionedFo
   const std::string small_platform =
       "platform:\n  kinematics:\n    platform_joints_m: [[0.074246, -0.074246, 0], [0.074246, 0.074246, 0],\n"
       "      [0.027176, 0.101422, 0], [-0.101422, 0.027176, 0], [-0.101422, -0.027176, 0], [0.027176, -0.101422, 0]]\n";
-  expect_error(small_platform + "  workspace: actuators\n", 5, "platform.workspace", "reciprocal condition >= 0.02");
+  expect_error(small_platform + "  workspace: actuators\n", 5, "platform.workspace", "reciprocal condition >= 0.04");
   EXPECT_EQ(load_config(write_file("both.yaml", small_platform + "  workspace: both\n")).context.workspace,
             otolith::platform::WorkspaceMode::kBoth);
 }
