@@ -269,6 +269,16 @@ algorithms:
     jerk_limit_m_s3: 40.0
     vertical_tilt_fraction: 0.9                  # tilt pair in an octagon: combined tilt felt vertically ≤ 0.9 × 0.28 m/s²
     terminal_weight: 0.39981                     # (tuned as the weights) Riccati washout cost at the horizon's end (0: the thesis' none)
+    # Once the car stands still (under standstill_speed_m_s after moving faster), the reference is the
+    # simulator driver's own after-effect, not the car driver's (which, K(τ_A s+1)/(τ_L s+1), swings
+    # the other way and decays with τ_L = 5.33 s), and the angles' and positions' weights are
+    # standstill_washout_gain times larger: nothing is left to cue but the return to neutral (issue
+    # 10: within 5 % in 10 s). 100: the smallest of 30/100/300 with which every stopping built-in
+    # drive, followed by 12 s at rest, is back within 10 s with these weights (30 left sway at 10 %
+    # after thesis-lane-change-brake; 100 and 300 gave the same false cues after the stop).
+    standstill_speed_m_s: 0.1
+    standstill_washout_gain: 100.0
+    felt_sign_fraction: 0.5                      # where the car's felt f̂x/f̂y is beyond its threshold, a_x/a_y ≤ half that threshold the other way
     workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve
     max_iterations: 200
     time_budget_us: 0                            # 0: none (a budget makes eval results machine-dependent)

@@ -37,11 +37,11 @@ std::string number(double v) {
 // rotation and tilt parts is not weighted and does not move the platform), and so are modes that
 // grow more slowly than a doubling in 10 s (the workspace constraints and the limiter bound them);
 // faster growth, or a Nyquist ringing (pole left of the imaginary axis with |z| > ½), is rejected.
-void MpcCueing::check_closed_loop(const Eigen::MatrixXd& a_xi, const Eigen::MatrixXd& b_xi,
+void MpcCueing::check_closed_loop(const Eigen::MatrixXd& a_xi, const Eigen::MatrixXd& b_xi, const Eigen::MatrixXd& h,
                                   const Eigen::MatrixXd& f_xi, const Eigen::MatrixXd& f_u) const {
   Eigen::MatrixXd f = f_xi;
   f.rightCols(kInputs) += f_u;
-  const Eigen::MatrixXd k = Eigen::MatrixXd(h_.ldlt().solve(f)).topRows(kInputs);  // Δu = −K ξ
+  const Eigen::MatrixXd k = Eigen::MatrixXd(h.ldlt().solve(f)).topRows(kInputs);  // Δu = −K ξ
   const Eigen::MatrixXd m = a_xi - b_xi * k;
   const lti::DiscreteStability s = lti::discrete_stability(m);
   // Well-behaved horizons leave a few modes within ~1e-4 of the unit circle (the unweighted angle
@@ -105,6 +105,18 @@ const std::vector<ParameterSpec>& MpcCueing::specs() {
       number_parameter("terminal_weight", 1.0, 0.0, 1e3, "-",
                        "scale of the terminal cost: the Riccati cost of washing the platform's kinematic state "
                        "out to neutral from the end of the horizon (0: none, the thesis' formulation)"),
+      number_parameter("standstill_speed_m_s", 0.1, 0.0, 10.0, "m/s",
+                       "below this vehicle speed (after moving faster) the car stands still: from then on the "
+                       "reference is the platform driver's own after-effect plus what the car does since the "
+                       "stop, not the car driver's after-effect (see the header); 0: never (the thesis' reference)"),
+      number_parameter("standstill_washout_gain", 100.0, 1.0, 1e6, "-",
+                       "once the car stands still (standstill_speed_m_s), the Q weights of the angles and "
+                       "positions are this many times larger: nothing is left to cue but the return to neutral "
+                       "(see the header); 1: the same cost as driving"),
+      number_parameter("felt_sign_fraction", 0.5, 0.0, 10.0, "-",
+                       "where the car's felt f̂x (f̂y) over a move is beyond its threshold, the platform's surge "
+                       "(sway) acceleration may not exceed this fraction of that threshold the other way (no "
+                       "wrong-sign cue; see set_felt_sign_bounds); 0: no such bound"),
       number_parameter("workspace_margin", 0.95, 0.1, 1.0, "-",
                        "fraction of each displacement and velocity limit used as the MPC's bound"),
       integer_parameter("max_iterations", 200, 1, 100000, "QP iteration cap per solve"),
@@ -165,6 +177,7 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     reference_method_ = method == "preview" ? 4 : std::stoi(method);
   }
   max_consecutive_failures_ = p.integer("max_consecutive_failures");
+  standstill_speed_ = p.number("standstill_speed_m_s");
 
   // Weights.
   const std::string& preset = p.choice("weights_preset");
@@ -184,6 +197,8 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   const double acc_step = p.number("jerk_limit_m_s3") * ts_;
   du_max_ << rot_step, rot_step, rot_step, acc_step, acc_step, acc_step, tilt_step, tilt_step;
   for (int axis = 0; axis < 3; ++axis) canal_threshold_(axis) = context.vestibular.canal[static_cast<std::size_t>(axis)].threshold_rad_s;
+  for (int axis = 0; axis < 2; ++axis) otolith_threshold_(axis) = context.vestibular.otolith[static_cast<std::size_t>(axis)].threshold_m_s2;
+  felt_sign_fraction_ = p.number("felt_sign_fraction");
   total_rate_limit_ << u_max_(u::kRollTiltRate), u_max_(u::kPitchTiltRate);
   // Combined tilt: g(1 − cos r) = fraction · threshold_z (see the header).
   {
@@ -299,76 +314,85 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     ones.block(kInputs * j, 0, kInputs, kInputs).setIdentity();
     for (int l2 = 0; l2 <= j; ++l2) lambda.block(kInputs * j, kInputs * l2, kInputs, kInputs).setIdentity();
   }
-  Eigen::VectorXd qbar(kOutputs * hp_), sbar(nu), rbar(nu);
-  for (int i = 0; i < hp_; ++i) qbar.segment(kOutputs * i, kOutputs) = q_;
-  // Move blocking: move j is held for block_j steps, so its ‖u‖²_S counts block_j times (as Q counts
-  // every step); it changes the input once, so its ‖Δu‖²_R counts once (the per-step sum of the
-  // unblocked cost for the same input profile). With unit blocks this is the thesis' cost.
-  for (int j = 0; j < hu_; ++j)
-    for (int k = 0; k < kInputs; ++k) {
-      sbar(kInputs * j + k) = sw[static_cast<std::size_t>(k)] * block_[static_cast<std::size_t>(j)];
-      rbar(kInputs * j + k) = rw[static_cast<std::size_t>(k)];
-    }
-  const Eigen::MatrixXd theta_q = theta.transpose() * qbar.asDiagonal();
-  h_ = theta_q * theta + lambda.transpose() * sbar.asDiagonal() * lambda;
-  h_.diagonal() += rbar;
-  h_ = 0.5 * (h_ + h_.transpose()).eval();
-  f_xi_ = theta_q * psi;
-  f_ref_.resize(nu, 6 * hp_);
-  for (int i = 0; i < hp_; ++i) f_ref_.middleCols(6 * i, 6) = theta_q.middleCols(kOutputs * i, 6);
-  f_u_ = lambda.transpose() * sbar.asDiagonal() * ones;
-
-  // Terminal cost (see the header): ξ(Hp) = Aξ^Hp ξ + Σ_j Aξ^(Hp−1−s_j) Bξ Δu_j; its kinematic part z
-  // (angle parts, positions, velocities, u) is weighed with w·P, P from the Riccati equation of
-  // z⁺ = A_z z + B_z Δu with the stage cost ‖C_z z‖²_Q + ‖u‖²_S + ‖Δu‖²_R, u = E z + Δu.
+  // The cost (Q, S, R and the terminal cost) condensed: H, F_ξ, F_r, F_u for output weights qv.
   const double terminal_weight = p.number("terminal_weight");
-  if (terminal_weight > 0.0) {
-    constexpr int kKin = 5 + 6 + kInputs;
-    std::vector<int> kin;
-    for (int i = x::kRollRotation; i < kStates; ++i) kin.push_back(i);
-    for (int i = 0; i < kInputs; ++i) kin.push_back(kStates + i);
-    Eigen::MatrixXd az(kKin, kKin), bz(kKin, kInputs), cz(kConstrainedOutputs, kKin), tx(kKin, kXi);
-    for (int r = 0; r < kKin; ++r) {
-      for (int c = 0; c < kKin; ++c) az(r, c) = a_xi(kin[static_cast<std::size_t>(r)], kin[static_cast<std::size_t>(c)]);
-      bz.row(r) = b_xi.row(kin[static_cast<std::size_t>(r)]);
-      tx.row(r) = full[static_cast<std::size_t>(hp_)].row(kin[static_cast<std::size_t>(r)]);
+  auto build_cost = [&](const Eigen::Matrix<double, kOutputs, 1>& qv, Eigen::MatrixXd& h, Eigen::MatrixXd& fxi,
+                        Eigen::MatrixXd& fref, Eigen::MatrixXd& fu) {
+    Eigen::VectorXd qbar(kOutputs * hp_), sbar(nu), rbar(nu);
+    for (int i = 0; i < hp_; ++i) qbar.segment(kOutputs * i, kOutputs) = qv;
+    // Move blocking: move j is held for block_j steps, so its ‖u‖²_S counts block_j times (as Q counts
+    // every step); it changes the input once, so its ‖Δu‖²_R counts once (the per-step sum of the
+    // unblocked cost for the same input profile). With unit blocks this is the thesis' cost.
+    for (int j = 0; j < hu_; ++j)
+      for (int k = 0; k < kInputs; ++k) {
+        sbar(kInputs * j + k) = sw[static_cast<std::size_t>(k)] * block_[static_cast<std::size_t>(j)];
+        rbar(kInputs * j + k) = rw[static_cast<std::size_t>(k)];
+      }
+    const Eigen::MatrixXd theta_q = theta.transpose() * qbar.asDiagonal();
+    h = theta_q * theta + lambda.transpose() * sbar.asDiagonal() * lambda;
+    h.diagonal() += rbar;
+    h = 0.5 * (h + h.transpose()).eval();
+    fxi = theta_q * psi;
+    fref.resize(nu, 6 * hp_);
+    for (int i = 0; i < hp_; ++i) fref.middleCols(6 * i, 6) = theta_q.middleCols(kOutputs * i, 6);
+    fu = lambda.transpose() * sbar.asDiagonal() * ones;
+
+    // Terminal cost (see the header): ξ(Hp) = Aξ^Hp ξ + Σ_j Aξ^(Hp−1−s_j) Bξ Δu_j; its kinematic part z
+    // (angle parts, positions, velocities, u) is weighed with w·P, P from the Riccati equation of
+    // z⁺ = A_z z + B_z Δu with the stage cost ‖C_z z‖²_Q + ‖u‖²_S + ‖Δu‖²_R, u = E z + Δu.
+    if (terminal_weight > 0.0) {
+      constexpr int kKin = 5 + 6 + kInputs;
+      std::vector<int> kin;
+      for (int i = x::kRollRotation; i < kStates; ++i) kin.push_back(i);
+      for (int i = 0; i < kInputs; ++i) kin.push_back(kStates + i);
+      Eigen::MatrixXd az(kKin, kKin), bz(kKin, kInputs), cz(kConstrainedOutputs, kKin), tx(kKin, kXi);
+      for (int r = 0; r < kKin; ++r) {
+        for (int c = 0; c < kKin; ++c) az(r, c) = a_xi(kin[static_cast<std::size_t>(r)], kin[static_cast<std::size_t>(c)]);
+        bz.row(r) = b_xi.row(kin[static_cast<std::size_t>(r)]);
+        tx.row(r) = full[static_cast<std::size_t>(hp_)].row(kin[static_cast<std::size_t>(r)]);
+      }
+      for (int r = 0; r < kConstrainedOutputs; ++r)
+        for (int c = 0; c < kKin; ++c) cz(r, c) = c_xi(kFirstConstrainedOutput + r, kin[static_cast<std::size_t>(c)]);
+      Eigen::MatrixXd e = Eigen::MatrixXd::Zero(kInputs, kKin);
+      e.rightCols(kInputs).setIdentity();
+      Eigen::VectorXd qz = qv.segment<kConstrainedOutputs>(kFirstConstrainedOutput);
+      Eigen::VectorXd s_diag(kInputs), r_diag(kInputs);
+      for (int k = 0; k < kInputs; ++k) {
+        s_diag(k) = sw[static_cast<std::size_t>(k)];
+        r_diag(k) = rw[static_cast<std::size_t>(k)];
+      }
+      Eigen::MatrixXd qd = cz.transpose() * qz.asDiagonal() * cz + e.transpose() * s_diag.asDiagonal() * e;
+      // The split of roll and pitch into rotation and tilt parts is not weighted (only their sum
+      // moves the platform); a small weight on the rotation parts makes the split detectable.
+      const double split = 1e-3 * std::max({qz(0), qz(1), 1e-3});
+      qd(0, 0) += split;
+      qd(1, 1) += split;
+      const Eigen::MatrixXd rd = Eigen::MatrixXd(s_diag.asDiagonal()) + Eigen::MatrixXd(r_diag.asDiagonal());
+      const Eigen::MatrixXd nd = e.transpose() * s_diag.asDiagonal();
+      Eigen::MatrixXd pz;
+      try {
+        pz = riccati::solve_discrete(az, bz, qd, rd, nd, 1e-6).x;
+      } catch (const std::exception& ex) {
+        throw ParameterError("terminal_weight", std::string("no terminal cost for these weights: ") + ex.what() +
+                                                    " (weigh the angles, positions and velocities, or set 0)");
+      }
+      Eigen::MatrixXd tu = Eigen::MatrixXd::Zero(kKin, nu);
+      for (int j = 0; j < hu_; ++j) {
+        const int s = move_start_[static_cast<std::size_t>(j)];
+        const Eigen::MatrixXd g = full[static_cast<std::size_t>(hp_ - 1 - s)] * b_xi;
+        for (int r = 0; r < kKin; ++r) tu.block(r, kInputs * j, 1, kInputs) = g.row(kin[static_cast<std::size_t>(r)]);
+      }
+      const Eigen::MatrixXd tu_p = terminal_weight * tu.transpose() * pz;
+      h += tu_p * tu;
+      h = 0.5 * (h + h.transpose()).eval();
+      fxi += tu_p * tx;
     }
-    for (int r = 0; r < kConstrainedOutputs; ++r)
-      for (int c = 0; c < kKin; ++c) cz(r, c) = c_xi(kFirstConstrainedOutput + r, kin[static_cast<std::size_t>(c)]);
-    Eigen::MatrixXd e = Eigen::MatrixXd::Zero(kInputs, kKin);
-    e.rightCols(kInputs).setIdentity();
-    Eigen::VectorXd qz = q_.segment<kConstrainedOutputs>(kFirstConstrainedOutput);
-    Eigen::VectorXd s_diag(kInputs), r_diag(kInputs);
-    for (int k = 0; k < kInputs; ++k) {
-      s_diag(k) = sw[static_cast<std::size_t>(k)];
-      r_diag(k) = rw[static_cast<std::size_t>(k)];
-    }
-    Eigen::MatrixXd qd = cz.transpose() * qz.asDiagonal() * cz + e.transpose() * s_diag.asDiagonal() * e;
-    // The split of roll and pitch into rotation and tilt parts is not weighted (only their sum
-    // moves the platform); a small weight on the rotation parts makes the split detectable.
-    const double split = 1e-3 * std::max({qz(0), qz(1), 1e-3});
-    qd(0, 0) += split;
-    qd(1, 1) += split;
-    const Eigen::MatrixXd rd = Eigen::MatrixXd(s_diag.asDiagonal()) + Eigen::MatrixXd(r_diag.asDiagonal());
-    const Eigen::MatrixXd nd = e.transpose() * s_diag.asDiagonal();
-    Eigen::MatrixXd pz;
-    try {
-      pz = riccati::solve_discrete(az, bz, qd, rd, nd, 1e-6).x;
-    } catch (const std::exception& ex) {
-      throw ParameterError("terminal_weight", std::string("no terminal cost for these weights: ") + ex.what() +
-                                                  " (weigh the angles, positions and velocities, or set 0)");
-    }
-    Eigen::MatrixXd tu = Eigen::MatrixXd::Zero(kKin, nu);
-    for (int j = 0; j < hu_; ++j) {
-      const int s = move_start_[static_cast<std::size_t>(j)];
-      const Eigen::MatrixXd g = full[static_cast<std::size_t>(hp_ - 1 - s)] * b_xi;
-      for (int r = 0; r < kKin; ++r) tu.block(r, kInputs * j, 1, kInputs) = g.row(kin[static_cast<std::size_t>(r)]);
-    }
-    const Eigen::MatrixXd tu_p = terminal_weight * tu.transpose() * pz;
-    h_ += tu_p * tu;
-    h_ = 0.5 * (h_ + h_.transpose()).eval();
-    f_xi_ += tu_p * tx;
-  }
+  };
+  build_cost(q_, h_, f_xi_, f_ref_, f_u_);
+  // At a standstill (see the header) the angles and positions weigh standstill_washout_gain times more.
+  Eigen::Matrix<double, kOutputs, 1> q_rest = q_;
+  for (int i : {y::kRoll, y::kPitch, y::kYaw, y::kPx, y::kPy, y::kPz}) q_rest(i) *= p.number("standstill_washout_gain");
+  build_cost(q_rest, rest_h_, rest_f_xi_, rest_f_ref_, rest_f_u_);
 
   // Constraints: per step over Hc the workspace outputs (9) and the tilt octagon (4 two-sided rows,
   // face normals at 22.5° + 45°·m in the (φ, θ) plane, faces at r·cos 22.5°); then at each move the
@@ -405,14 +429,17 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     step_max_(r) = face;
   }
 
-  check_closed_loop(a_xi, b_xi, f_xi_, f_u_);
+  check_closed_loop(a_xi, b_xi, h_, f_xi_, f_u_);
+  check_closed_loop(a_xi, b_xi, rest_h_, rest_f_xi_, rest_f_u_);
 
   qp::SolverSettings settings;
   settings.max_iterations = p.integer("max_iterations");
   settings.time_limit_s = p.number("time_budget_us") * 1e-6;
-  const qp::SetupStatus setup = solver_.setup(h_, a_, settings);
-  if (setup != qp::SetupStatus::kOk)
-    throw std::invalid_argument(std::string("mpc: QP setup failed: ") + qp::to_string(setup));
+  for (qp::QpSolver* solver : {&solver_, &rest_solver_}) {
+    const qp::SetupStatus setup = solver->setup(solver == &solver_ ? h_ : rest_h_, a_, settings);
+    if (setup != qp::SetupStatus::kOk)
+      throw std::invalid_argument(std::string("mpc: QP setup failed: ") + qp::to_string(setup));
+  }
 
   xi_ = Eigen::VectorXd::Zero(kXi);
   ref_ = Eigen::VectorXd::Zero(6 * hp_);
@@ -422,6 +449,8 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   lba_ = Eigen::VectorXd::Zero(m);
   uba_ = Eigen::VectorXd::Zero(m);
   psi_xi_ = Eigen::VectorXd::Zero(rows_out);
+  lba_plain_ = Eigen::VectorXd::Zero(m);
+  uba_plain_ = Eigen::VectorXd::Zero(m);
   vehicle_rate_ = Eigen::VectorXd::Zero(3 * hp_);
   plan_ = Eigen::VectorXd::Zero(nu);
   for (int j = 0; j < hu_; ++j) {
@@ -429,6 +458,7 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     ub_.segment(kInputs * j, kInputs) = du_max_;
   }
   solver_.update_bounds(lb_, ub_);
+  rest_solver_.update_bounds(lb_, ub_);
   configured_ = true;
   activate(PlatformState{}, cueing::CueInput{});
 }
@@ -459,6 +489,10 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   vehicle_felt_before_ = vehicle_felt_state_;
   vehicle_input_.tail<3>() = input.angular_velocity;
 
+  moving_ = false;
+  stop_pending_ = false;
+  stopped_ = false;
+  resting_ = false;
   tick_ = 0;
   plan_next_ = -1;
   consecutive_failures_ = 0;
@@ -466,6 +500,7 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   have_last_inputs_ = false;
   stats_.preview_unavailable = reference_method_ == 4 && (!drive_ || drive_->empty());
   solver_.reset_warm_start();
+  rest_solver_.reset_warm_start();
 }
 
 void MpcCueing::set_reference(int step, const Eigen::Matrix<double, 15, 1>& vestibular_state) {
@@ -568,6 +603,44 @@ void MpcCueing::set_rate_bounds() {
   }
 }
 
+// Felt-sign bounds on the surge and sway accelerations at each move: where the car's felt f̂x (f̂y)
+// over the move's steps is beyond its threshold on one side, the platform's acceleration on that
+// axis may not exceed felt_sign_fraction × the threshold on the other side (a cab accelerating
+// against what the car does is felt as a wrong-sign cue: measured, the cab moving forward while the
+// car brakes, to compensate the tilt its own rotation cue of the dive predicts over the horizon).
+// Relaxed by what the moves can change from the present acceleration; where they still make the QP
+// infeasible (the workspace needs that acceleration), the step is solved again without them.
+// Returns whether any bound was set.
+bool MpcCueing::set_felt_sign_bounds() {
+  if (felt_sign_fraction_ <= 0.0) return false;
+  bool any = false;
+  const int rows_out = rows_per_step_ * hc_;
+  for (int axis = 0; axis < 2; ++axis) {
+    const int in = u::kAx + axis;
+    const double present = u_applied_(in), threshold = otolith_threshold_(axis), allowed = felt_sign_fraction_ * threshold;
+    for (int j = 0; j < hu_; ++j) {
+      const int first = move_start_[static_cast<std::size_t>(j)];
+      const int end = j + 1 < hu_ ? move_start_[static_cast<std::size_t>(j + 1)] : hp_;
+      double lo = 0.0, hi = 0.0;
+      for (int i = first; i < end; ++i) {
+        lo = std::min(lo, ref_(6 * i + 3 + axis));
+        hi = std::max(hi, ref_(6 * i + 3 + axis));
+      }
+      const int row = rows_out + kInputRows * j + in;
+      const double reach = (j + 1) * du_max_(in);
+      if (lo < -threshold && hi <= threshold) {
+        uba_(row) = std::min(uba_(row), std::max(allowed, present - reach) - present);
+        any = true;
+      }
+      if (hi > threshold && lo >= -threshold) {
+        lba_(row) = std::max(lba_(row), std::min(-allowed, present + reach) - present);
+        any = true;
+      }
+    }
+  }
+  return any;
+}
+
 void MpcCueing::mpc_step(const cueing::CueInput& input) {
   // State feedback of the integrated platform motion into the model.
   plant_(x::kRollRotation) = angle_parts_[0];
@@ -581,11 +654,31 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   }
   xi_.head<kStates>() = plant_;
   xi_.tail<kInputs>() = u_applied_;
+  if (stop_pending_) {
+    // The car has just come to a standstill: the car driver's vestibular state is replaced by the
+    // platform driver's (the model's), so the reference is from now on the simulator driver's own
+    // after-effect plus the response to whatever the car does from here (see the header).
+    for (int axis = 0; axis < 3; ++axis) {
+      vehicle_felt_before_.segment<2>(2 * axis) = plant_.segment<2>(x::kOtoliths + 2 * axis);
+      vehicle_felt_before_.segment<3>(6 + 3 * axis) = plant_.segment<3>(x::kCanals + 3 * axis);
+    }
+    vehicle_felt_state_ = vest_a_dt_ * vehicle_felt_before_ + vest_b_dt_ * vehicle_input_;
+    stop_pending_ = false;
+    stopped_ = true;
+  }
   build_reference(input);
+  // Standing still: the standstill cost; a new plan starts cold when the cost changes.
+  const bool rest = !moving_ && stopped_;
+  if (rest != resting_) {
+    resting_ = rest;
+    (rest ? rest_solver_ : solver_).reset_warm_start();
+  }
+  qp::QpSolver& solver = rest ? rest_solver_ : solver_;
+  const Eigen::MatrixXd& h = rest ? rest_h_ : h_;
 
-  f_.noalias() = f_xi_ * xi_;
-  f_.noalias() -= f_ref_ * ref_;
-  f_.noalias() += f_u_ * u_applied_;
+  f_.noalias() = (rest ? rest_f_xi_ : f_xi_) * xi_;
+  f_.noalias() -= (rest ? rest_f_ref_ : f_ref_) * ref_;
+  f_.noalias() += (rest ? rest_f_u_ : f_u_) * u_applied_;
   psi_xi_.noalias() = psi_c_ * xi_;
   const int rows_out = rows_per_step_ * hc_;
   for (int i = 0; i < hc_; ++i) {
@@ -597,21 +690,33 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     uba_.segment<kInputs>(rows_out + kInputRows * j) = u_max_ - u_applied_;
   }
   set_rate_bounds();
-  solver_.update_linear_term(f_);
-  solver_.update_constraint_bounds(lba_, uba_);
-  const qp::SolveStatus status = solver_.solve(true);
-  const qp::SolveInfo& info = solver_.info();
+  lba_plain_ = lba_;
+  uba_plain_ = uba_;
+  const bool signed_bounds = set_felt_sign_bounds();
+  solver.update_linear_term(f_);
+  solver.update_constraint_bounds(lba_, uba_);
+  qp::SolveStatus status = solver.solve(true);
+  if (status == qp::SolveStatus::kInfeasible && signed_bounds) {
+    // The workspace comes first: stopping short of a bound may need the acceleration the felt-sign
+    // bounds forbid (the cab moving back to render braking is stopped by accelerating forward).
+    ++stats_.felt_sign_relaxed;
+    lba_ = lba_plain_;
+    uba_ = uba_plain_;
+    solver.update_constraint_bounds(lba_, uba_);
+    status = solver.solve(true);
+  }
+  const qp::SolveInfo& info = solver.info();
   ++stats_.solves;
   ++stats_.status_counts[static_cast<std::size_t>(status)];
   stats_.last_solve_time_s = info.solve_time_s;
   stats_.last_iterations = info.iterations;
   if (observer_) {
-    observer_(QpRecord{&h_, &a_, &f_, &lb_, &ub_, &lba_, &uba_, &solver_.solution(), info});
+    observer_(QpRecord{&h, &a_, &f_, &lb_, &ub_, &lba_, &uba_, &solver.solution(), info});
   }
 
   Input u_new;
   if (status == qp::SolveStatus::kSolved) {
-    plan_ = solver_.solution();
+    plan_ = solver.solution();
     u_new = u_applied_ + plan_.head<kInputs>();
     plan_next_ = 1;
     consecutive_failures_ = 0;
@@ -652,6 +757,12 @@ cueing::StepResult MpcCueing::update(const cueing::CueInput& input, double dt, P
   if (!vehicle_input_.allFinite()) return cueing::StepResult::kError;
   vehicle_felt_before_ = vehicle_felt_state_;
   vehicle_felt_state_ = (vest_a_dt_ * vehicle_felt_state_ + vest_b_dt_ * vehicle_input_).eval();
+  if (standstill_speed_ > 0.0) {
+    const bool standing = input.velocity.norm() < standstill_speed_;
+    stop_pending_ = standing && (moving_ || stop_pending_);
+    moving_ = !standing;
+    if (moving_) stopped_ = false;
+  }
 
   if (tick_ == 0) {
     mpc_step(input);

@@ -26,6 +26,22 @@
 // kinematics (angles, positions, velocities, the last input; the Q weights on those outputs, S, R)
 // weighs the state at the end of the horizon: the cost of washing out from it to neutral, so the
 // plan never ends somewhere it cannot return from cheaply (yaw included).
+// Standstill (issue 10): the reference is the car driver's felt motion, and after a stop the car
+// driver's linear otolith response K(τ_A s + 1)/((τ_L s + 1)(τ_S s + 1)) (τ_A 13.2 s > τ_L 5.33 s)
+// swings the other way and decays with τ_L: 0.3 m/s² 10 s after a 0.8 g stop. That is the model's
+// after-effect of the car driver's own adaptation, not a motion; the simulator driver has one of his
+// own, from what the platform rendered, and a cab kept moving to reproduce the car driver's (44 mm
+// of surge 10 s after the step brake) is a motion where car and scene stand still. So once the car
+// is slower than standstill_speed_m_s after having been faster, the car's vestibular state in the
+// reference is replaced, at the next MPC step, by the model's state of the simulator driver's: the
+// reference is then the platform driver's after-effect plus the response to what the car does from
+// the stop on. And while it stands still, the angles' and positions' Q weights are
+// standstill_washout_gain times larger (a second condensed QP, same constraints): nothing is left
+// to cue but the way back, which the driving weights may value little (the shipped ones: sway
+// position 0.2, sway 27 % of its travel 10 s after a stop).
+// Felt-sign bounds (set_felt_sign_bounds): where the car's felt f̂x (f̂y) is beyond its threshold,
+// the surge (sway) acceleration may not exceed felt_sign_fraction × that threshold the other way;
+// they yield to the workspace (solved again without them when infeasible).
 //
 // Solver status handling (decided here; the thesis left it open [T §5.2]):
 //  - kSolved: apply the first move.
@@ -67,6 +83,7 @@ struct QpRecord {
 struct MpcStatistics {
   std::array<long, 6> status_counts{};  ///< indexed by qp::SolveStatus
   long fallback_steps = 0;
+  long felt_sign_relaxed = 0;  ///< steps solved again without the felt-sign bounds (infeasible with them)
   long solves = 0;
   bool preview_unavailable = false;  ///< reference_method preview without a known drive: method 1 used
   double last_solve_time_s = 0.0;
@@ -105,9 +122,10 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   void build_reference(const cueing::CueInput& input);
   void set_reference(int step, const Eigen::Matrix<double, 15, 1>& vestibular_state);
   void set_rate_bounds();
+  bool set_felt_sign_bounds();
   void apply_move(const Eigen::Matrix<double, kInputs, 1>& u_new);
   void check_closed_loop(const Eigen::MatrixXd& a_xi, const Eigen::MatrixXd& b_xi,
-                         const Eigen::MatrixXd& f_xi, const Eigen::MatrixXd& f_u) const;
+                         const Eigen::MatrixXd& h, const Eigen::MatrixXd& f_xi, const Eigen::MatrixXd& f_u) const;
 
   // Configuration.
   bool configured_ = false;
@@ -119,10 +137,13 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   double vertical_tilt_radius_ = 0.0;    // r of the tilt octagon [rad]
   Eigen::Vector2d total_rate_limit_;     // roll, pitch: total rate where no rotation may be felt
   Eigen::Vector3d canal_threshold_;
+  Eigen::Vector2d otolith_threshold_;    // x, y [m/s²]
+  double felt_sign_fraction_ = 0.5;
   static constexpr int kInputRows = kInputs + 2;  // per move: the inputs, the total roll and pitch rates
   int rows_per_step_ = kConstrainedOutputs;       // per constrained step: workspace (+ tilt octagon)
   Eigen::VectorXd step_min_, step_max_;           // their bounds
   int max_consecutive_failures_ = 10;
+  double standstill_speed_ = 0.1;        // [m/s], 0: no standstill reference
   std::vector<int> move_start_;          // step at which each move is applied (0-based)
   Eigen::Matrix<double, kInputs, 1> u_min_, u_max_, du_max_;
   Eigen::Matrix<double, kConstrainedOutputs, 1> y_min_, y_max_;
@@ -147,7 +168,11 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   Eigen::MatrixXd f_u_;         // (n × 8)
   Eigen::MatrixXd h_, a_;
   Eigen::VectorXd xi_, ref_, f_, lb_, ub_, lba_, uba_, psi_xi_, plan_;
+  Eigen::VectorXd lba_plain_, uba_plain_;  // the constraint bounds without the felt-sign bounds
   qp::QpSolver solver_;
+  // The standstill cost (standstill_washout_gain on the angles' and positions' weights) and its solver.
+  Eigen::MatrixXd rest_h_, rest_f_xi_, rest_f_ref_, rest_f_u_;
+  qp::QpSolver rest_solver_;
   std::function<void(const QpRecord&)> observer_;
 
   // Running state.
@@ -163,6 +188,10 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   Eigen::Matrix<double, 6, 1> vehicle_input_;          // (f − f_rest, ω) at the head, last tick
   PlatformState state_;                                // integrated platform state
   std::array<double, 5> angle_parts_{};                // φ_r θ_r ψ φ_a θ_a
+  bool moving_ = false;                                // the car was faster than standstill_speed_
+  bool stop_pending_ = false;                          // it has stopped since the last MPC step
+  bool stopped_ = false;                               // standing since a stop the MPC step has seen
+  bool resting_ = false;                               // the last MPC step used the standstill cost
   int tick_ = 0;
   int plan_next_ = -1;                                 // next usable move of the last plan, −1 none
   int consecutive_failures_ = 0;

@@ -5,6 +5,7 @@
 
 #include "allocation_counter.hpp"
 #include "controllers/evaluation/evaluation.hpp"
+#include "controllers/evaluation/perception.hpp"
 #include "controllers/mpc/cueing_plant.hpp"
 #include "controllers/mpc/mpc_cueing.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
@@ -195,11 +196,56 @@ TEST(MpcCueing, BlockedMovesWeighTheInputsByTheirBlockLength) {
   EXPECT_LT((h - expected).cwiseAbs().maxCoeff(), 1e-12) << h;
 }
 
+TEST(MpcCueing, OnceTheCarStandsStillTheReferenceIsThePlatformDriversOwnAfterEffect) {
+  // GIVEN a car braking at 4 m/s² for 4 s, then standing still for 2 s; the platform felt at its
+  // origin (where the plant's otoliths are)
+  cueing::CueingContext c;
+  struct Felt {
+    double reference, car, platform;  // platform: its felt f_x had it stood still from the stop on
+  };
+  auto run = [&](std::map<std::string, ParameterValue> overrides) {
+    auto dut = configured(c, overrides);
+    dut->activate(PlatformState{}, braking(0.0));
+    const auto p = vestibular::reid_nahon_parameters();
+    vestibular::VestibularSystem car(p, 0.01, false), platform(p, 0.01, false);
+    PlatformState cmd;
+    Felt felt{0.0, 0.0, 0.0};
+    std::unique_ptr<vestibular::VestibularSystem> at_stop;
+    for (int k = 0; k < 600; ++k) {
+      if (k == 400) at_stop = std::make_unique<vestibular::VestibularSystem>(platform);
+      cueing::CueInput in = braking(k < 400 ? -4.0 : 0.0);
+      in.velocity.x() = k < 400 ? 16.0 - 0.04 * k : 0.0;
+      EXPECT_EQ(dut->update(in, 0.01, cmd), cueing::StepResult::kOk) << k;
+      felt.car = car.step(in.specific_force, in.angular_velocity).specific_force.x();
+      const auto head = evaluation::platform_head_motion(cmd, Vec3::Zero());
+      platform.step(head.specific_force, head.angular_velocity);
+    }
+    for (int k = 400; k < 600; ++k) felt.platform = at_stop->step(Vec3(0.0, 0.0, -kGravity), Vec3::Zero()).specific_force.x();
+    // the last MPC step's (tick 595) reference one step ahead: t_600, the state the last command reaches
+    felt.reference = dut->reference()(3);
+    return felt;
+  };
+  const Felt now = run({});
+  std::map<std::string, ParameterValue> thesis;
+  thesis["standstill_speed_m_s"].numbers = {0.0};
+  const Felt before = run(thesis);
+  // THEN the reference is the platform driver's own after-effect (the platform's felt f_x had it
+  // stood still from the stop on; computed here by a stand-alone model from the commands), not the
+  // car driver's after-effect, which swings positive once the braking ends
+  const double gap = std::abs(now.car - now.platform);
+  EXPECT_GT(gap, 0.5) << "car " << now.car << " platform " << now.platform;
+  EXPECT_NEAR(now.reference, now.platform, 0.1 * gap) << "car " << now.car << " platform " << now.platform;
+  // … where without the standstill reference it is the car's (the thesis' reference)
+  EXPECT_NEAR(before.reference, before.car, 0.1 * std::abs(before.car - before.platform))
+      << "car " << before.car << " platform " << before.platform;
+}
+
 TEST(MpcCueing, PreviewReferenceIsTheVehiclesFeltFuture) {
   // GIVEN the step-brake drive known in advance and the preview reference
   cueing::CueingContext c;
   std::map<std::string, ParameterValue> o;
   o["reference_method"].choice = "preview";
+  o["standstill_speed_m_s"].numbers = {0.0};  // the car's felt future to the end (no standstill reference)
   auto dut = configured(c, o);
   const auto motion = vehicle::generate_scenario("step-brake", 100.0);
   auto drive = std::make_shared<std::vector<cueing::CueInput>>();
@@ -358,13 +404,12 @@ std::vector<VehicleSample> with_rest(const std::string& name, double rest_s, dou
 
 class MpcReturnsToNeutral : public ::testing::TestWithParam<std::string> {};
 
-// DISABLED: fails with the thesis' weights (surge 44 mm of 180 mm 10 s after the step-brake stop,
-// 23 mm after thesis-lane-change-brake), terminal cost or not. The reason is the reference, not the
-// horizon: after a stop the vehicle's linear otolith response overshoots (K(τ_A s + 1)/(τ_L s + 1)
-// with τ_A = 13.2 s > τ_L = 5.33 s) and decays with τ_L, so the felt vehicle signal the MPC tracks
-// stays far from zero for > 10 s, and the weights value tracking it over the washout. Enable it
-// with the tuned weights (issue 10, `otolith tune`).
-TEST_P(MpcReturnsToNeutral, DISABLED_WithinFivePercentInEveryDofTenSecondsAfterTheStop) {
+// With the thesis' weights (the code's defaults; the shipped weights: return_to_neutral_test.cpp).
+// Failed before the standstill reference (surge 44 mm of 180 mm 10 s after the step-brake stop,
+// 23 mm after thesis-lane-change-brake): after a stop the car driver's linear otolith response
+// overshoots (K(τ_A s + 1)/(τ_L s + 1) with τ_A = 13.2 s > τ_L = 5.33 s) and decays with τ_L, and the
+// MPC kept moving the standing cab to reproduce that after-effect.
+TEST_P(MpcReturnsToNeutral, WithinFivePercentInEveryDofTenSecondsAfterTheStop) {
   evaluation::EvaluationSettings s;
   s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
   double stop = 0.0;
@@ -392,10 +437,18 @@ INSTANTIATE_TEST_SUITE_P(Stops, MpcReturnsToNeutral, ::testing::Values("step-bra
                            return n;
                          });
 
-// DISABLED: fails. The step brake starts at 1.08 s, inside the 2 s engage fade; within 0.2 s the MPC
-// commands a_x up to +0.39 m/s² (the cab moves 38 mm forward) while pitching nose down at up to
-// 6°/s with the vehicle's dive: the platform's felt f_x reaches +0.215 m/s² (before this branch
-// +0.191, 5 mm), over the 0.17 m/s² threshold. Not fixed here (see the report).
+// DISABLED: fails, 0.171 m/s² against the 0.17 threshold (before the felt-sign bounds 0.215; the
+// shipped weights, eval: 0.450 → 0.201). The step brake starts at 1.08 s, inside the 2 s engage fade (the
+// fade is not the cause: engaged at 0.5 s instead, before these bounds, it was worse: 0.55 against 0.45,
+// shipped weights).
+// Fixed: the cab no longer accelerates forward (it did, up to +1.35 m/s² with the shipped weights,
+// to cancel the tilt its rotation cue of the dive predicts over the horizon); the felt-sign bounds
+// hold a_x ≤ 0.085 m/s². Left: the rotation cue itself. The cab pitches nose down at up to 8°/s
+// for the car's 5.9°/s dive, with pitch accelerations up to 2.5 rad/s², and the head 1 m above the
+// platform origin is accelerated forward by that much (ω̇ × r), a term the MPC's plant does not have
+// (modelling it in the plant, tried: 0.172 here, and the shipped weights' felt score worse, e.g.
+// steady-corner 3.73 → 3.80, full-throttle 3.27 → 3.34). With the head at the origin the same run
+// peaks at 0.019 (eval, thesis weights).
 TEST(MpcCueing, DISABLED_NoWrongSignSurgeCueAtTheOnsetOfAHardBrake) {
   // GIVEN the step brake; the onset: from the first sample the vehicle's felt f_x is beyond the
   // threshold (braking) for 2 s
@@ -413,6 +466,32 @@ TEST(MpcCueing, DISABLED_NoWrongSignSurgeCueAtTheOnsetOfAHardBrake) {
   }
   ASSERT_GE(onset, 0.0);
   EXPECT_LE(worst, threshold) << "felt +" << worst << " m/s² during the onset at " << onset << " s";
+}
+
+TEST(MpcCueing, TheCabDoesNotAccelerateAgainstTheCarsFeltForceAtTheOnsetOfAHardBrake) {
+  // GIVEN the step brake, with and without the felt-sign bounds
+  auto peak = [](double fraction) {
+    evaluation::EvaluationSettings s;
+    s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
+    std::map<std::string, ParameterValue> o;
+    o["felt_sign_fraction"].numbers = {fraction};
+    const auto r = evaluation::evaluate(vehicle::generate_scenario("step-brake", 100.0), configured(s.context, o), s);
+    const double threshold = s.context.vestibular.otolith[0].threshold_m_s2;
+    double onset = -1.0, worst = -1e9;
+    for (const auto& sample : r.samples) {
+      if (onset < 0.0 && sample.felt_vehicle.specific_force.x() < -threshold) onset = sample.t;
+      if (onset < 0.0 || sample.t > onset + 2.0) continue;
+      worst = std::max(worst, sample.command.acceleration(0));
+    }
+    return worst;
+  };
+  // THEN from the first sample the car's felt braking is beyond the threshold, for 2 s, the cab's
+  // forward acceleration stays near the bound, half the threshold (0.085 m/s²; above it only while
+  // the move planned at 1.05 s, before the car's felt f̂x passed the threshold, ramps in), where
+  // without the bounds the cab accelerates forward at more than twice that
+  const double bounded = peak(0.5), unbounded = peak(0.0);
+  EXPECT_LE(bounded, 0.2) << "unbounded " << unbounded;
+  EXPECT_GT(unbounded, 2.0 * bounded);
 }
 
 class MpcOnScenario : public ::testing::TestWithParam<std::string> {};
