@@ -18,6 +18,7 @@
 
 #include "controllers/evaluation/evaluation.hpp"
 #include "server/app/session_mcap.hpp"
+#include "server/files/atomic_file.hpp"
 #include "server/mcap/mcap_reader.hpp"
 
 namespace otolith::server {
@@ -116,44 +117,12 @@ bool read_sidecar(const std::string& path, SessionInfo& s) {
   return true;
 }
 
-bool write_all(int fd, const char* data, std::size_t size, int& error) {
-  std::size_t done = 0;
-  while (done < size) {
-    const ssize_t n = ::write(fd, data + done, size - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      error = errno;
-      return false;
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  return true;
-}
+using files::write_all;
 
 // tmp, fsync, rename, fsync of the directory: the sidecar is either the old one or the new one.
 bool write_atomically(const std::string& path, const std::string& text, std::string& error) {
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    error = errno_text(errno);
-    return false;
-  }
-  int e = 0;
-  bool ok = write_all(fd, text.data(), text.size(), e);
-  if (ok && ::fsync(fd) != 0) ok = false, e = errno;
-  if (::close(fd) != 0 && ok) ok = false, e = errno;
-  if (ok && ::rename(tmp.c_str(), path.c_str()) != 0) ok = false, e = errno;
-  if (!ok) {
-    ::unlink(tmp.c_str());
-    error = errno_text(e);
-    return false;
-  }
-  const int dir = ::open(fs::path(path).parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dir >= 0) {
-    ::fsync(dir);
-    ::close(dir);
-  }
-  return true;
+  error = files::write_atomically(path, text, 0644, ".tmp");
+  return error.empty();
 }
 
 // Cuts a partial last row (a crash mid-write) so the file ends with '\n'. Returns the new size.
@@ -210,7 +179,8 @@ nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics,
 
 namespace {
 // The metrics as `otolith eval` computes them (evaluation.hpp): the platform felt of each row
-// commanded in ACTIVE mode against the vehicle felt of the next row.
+// commanded in ACTIVE mode against the vehicle felt of the next row (rows whose next row was not
+// kept — PARKING, PARKED, FAULT — are marked not ACTIVE by the caller).
 void set_session_metrics(SessionInfo& s, const std::array<std::vector<double>, 12>& felt,
                          const std::vector<unsigned char>& active, const SessionRecorderSettings& settings) {
   std::array<std::vector<double>, 6> vehicle, platform;
@@ -369,6 +339,8 @@ void SessionRecorder::restore() {
         if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples) {
           for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
           active.push_back(mode == "ACTIVE" ? 1 : 0);
+        } else if (mode != "ENGAGING" && mode != "ACTIVE" && !active.empty()) {
+          active.back() = 0;  // as record(): no pair across a stretch that is not kept
         }
       }
       s.samples = s.rows;
@@ -593,11 +565,14 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
     s.info.algorithms.push_back(name);
   ++s.info.samples;
   s.info.duration_s = sample.t_s - s.first_t_s;
-  // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral.
+  // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral. A kept
+  // row followed by one that is not kept has no next state to be compared with: not paired.
   if (running(sample.mode) && s.felt[0].size() < kMaxMetricSamples)
   {
     for (int c = 0; c < 12; ++c) s.felt[static_cast<std::size_t>(c)].push_back(sample.felt(c));
     s.active.push_back(sample.mode == cueing::CueingMode::kActive ? 1 : 0);
+  } else if (!running(sample.mode) && !s.active.empty()) {
+    s.active.back() = 0;
   }
 
   if (!s.failed) {

@@ -142,9 +142,9 @@ TEST(LegLimiter, HostileRandomStreamsKeepEveryLegWithinStrokeSpeedAndAcceleratio
   hostile_random_streams(WorkspaceMode::kBoth);
 }
 
-// Fails today: 8 of about 216,000 leg samples step the leg velocity slightly beyond a_max·dt when
-// even the braking fallback is infeasible. This is why server_config refuses `workspace: actuators`.
-TEST(LegLimiter, DISABLED_HostileRandomStreamsKeepEveryLegWithinStrokeSpeedAndAccelerationInActuatorsMode) {
+// Failed with the DOF-space limiter (8 of about 216,000 leg samples stepped a leg's velocity beyond
+// a_max·dt where even its braking fallback was infeasible); the leg-space limiter passes it.
+TEST(LegLimiter, HostileRandomStreamsKeepEveryLegWithinStrokeSpeedAndAccelerationInActuatorsMode) {
   hostile_random_streams(WorkspaceMode::kActuators);
 }
 
@@ -174,6 +174,55 @@ TEST(LegLimiter, HostileExtremesAtEveryLoopRateKeepTheLegsInside) {
       }
       EXPECT_EQ(v.stroke + v.speed + v.acceleration + v.velocity_step, 0) << "dt " << dt;
     }
+  }
+}
+
+TEST(LegLimiter, ActuatorsModeKeepsThePoseContinuousAndWellConditionedUnderHostileStreams) {
+  // The default rig's stroke holds leg combinations reachable only through (near-)singular poses,
+  // or no pose at all, and other assembly modes of the same legs. GIVEN random requests, requests
+  // into the translation corners and requests for ±5 rad in the angles, at 10, 100 and 2000 Hz,
+  // THEN every output pose moves no faster than its published rates allow (no jump to another
+  // assembly mode or a 2π copy of an angle), its Jacobian stays well conditioned (SVD, the bound
+  // of kinematics::validate at neutral: 100) and no angle passes 65° (the guard's 60° plus the
+  // overshoot of braking: well short of the Euler singularity at 90°).
+  const auto limits = platform::chalmers_workspace();
+  const auto g = kin::default_hexapod();
+  for (const double dt : {0.1, 0.01, 0.0005}) {
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    double peak_angle = 0.0, peak_condition = 0.0;
+    for (int stream = 0; stream < 6; ++stream) {
+      platform::SafetyLimiter dut(limits, dt, {}, WorkspaceMode::kActuators, g);
+      PlatformState previous = dut.state();
+      const double scale = std::pow(10.0, stream % 3) * 3.0;
+      for (int k = 0; k < 1000; ++k) {
+        PlatformState request;
+        for (int i = 0; i < 6; ++i) {
+          const auto& l = limits.dof[static_cast<std::size_t>(i)];
+          request.pose(i) = scale * l.position_max * unit(rng);
+          request.velocity(i) = scale * l.velocity * unit(rng);
+          request.acceleration(i) = scale * l.acceleration * unit(rng);
+        }
+        if (stream % 3 == 1) request.pose.setConstant(0.8 * scale * (k / 200 % 2 ? 1 : -1));
+        if (stream % 3 == 2) {
+          request.pose.tail<3>().setConstant(5.0 * ((k / 300) % 2 ? 1 : -1));
+          request.pose(k / 100 % 3 + 3) *= -1;
+        }
+        const PlatformState out = dut.step(request);
+        ASSERT_TRUE(out.all_finite());
+        for (int i = 0; i < 6; ++i) {
+          const double rate = std::max(std::abs(previous.velocity(i)), std::abs(out.velocity(i)));
+          const double accel = std::max(std::abs(previous.acceleration(i)), std::abs(out.acceleration(i)));
+          ASSERT_LE(std::abs(out.pose(i) - previous.pose(i)), 1.5 * (rate + accel * dt) * dt + 1e-9)
+              << "dt " << dt << " stream " << stream << " k " << k << " dof " << i;
+        }
+        peak_angle = std::max(peak_angle, out.pose.tail<3>().cwiseAbs().maxCoeff());
+        peak_condition = std::max(peak_condition, kin::jacobian_condition(g, out.pose));
+        previous = out;
+      }
+    }
+    EXPECT_LT(peak_angle, 65.0 * M_PI / 180.0) << "dt " << dt;
+    EXPECT_LT(peak_condition, kin::kMaxNeutralCondition) << "dt " << dt;
   }
 }
 
@@ -213,16 +262,107 @@ TEST(LegLimiter, BoxModeIsTheBoxLimiterExactly) {
 
 TEST(LegLimiter, StepDoesNotAllocate) {
   const auto limits = platform::chalmers_workspace();
-  platform::SafetyLimiter dut(limits, 0.01, {}, WorkspaceMode::kBoth, kin::default_hexapod());
-  PlatformState request;
-  request.pose.setConstant(5.0);  // beyond everything: the bisection path
-  dut.step(request);
-  otolith::testing::AllocationGuard guard;
-  for (int k = 0; k < 500; ++k) {
-    request.pose(k % 6) = -request.pose(k % 6);
+  for (WorkspaceMode mode : {WorkspaceMode::kBoth, WorkspaceMode::kActuators}) {
+    platform::SafetyLimiter dut(limits, 0.01, {}, mode, kin::default_hexapod());
+    PlatformState request;
+    request.pose.setConstant(5.0);  // beyond everything: the bisection path
     dut.step(request);
+    otolith::testing::AllocationGuard guard;
+    for (int k = 0; k < 500; ++k) {
+      request.pose(k % 6) = -request.pose(k % 6);
+      dut.step(request);
+    }
+    EXPECT_EQ(guard.count(), 0u) << platform::workspace_mode_name(mode);
   }
-  EXPECT_EQ(guard.count(), 0u);
+}
+
+// A pure heave state whose six legs (all alike by the rig's symmetry) are `length_m` long and
+// extend at `rate_m_s`, found with the contract's IK above (bisection on z, rate by differences).
+static PlatformState heave_with_legs(const kin::HexapodGeometry& g, double length_m, double rate_m_s) {
+  auto leg = [&](double z) {
+    Vec6 q = Vec6::Zero();
+    q(2) = z;
+    return lengths_by_contract(g, q)(0);
+  };
+  double up = -1.5, down = 0.0;  // z down: up extends the legs
+  for (int k = 0; k < 100; ++k) {
+    const double mid = 0.5 * (up + down);
+    (leg(mid) > length_m ? up : down) = mid;
+  }
+  PlatformState s;
+  s.pose(2) = 0.5 * (up + down);
+  const double h = 1e-6;
+  const double dl_dz = (leg(s.pose(2) + h) - leg(s.pose(2) - h)) / (2 * h);
+  s.velocity(2) = rate_m_s / dl_dz;
+  return s;
+}
+
+TEST(LegLimiter, ActuatorsModeBrakesEveryLegAtItsAccelerationLimitWithinTheHandComputedDistance) {
+  // GIVEN every leg extending at 1.0 m/s, 0.105 m inside the limiter's end (1 mm inside the
+  // stroke), which is inside the braking curve: 1.0² ≤ 2·a_b·0.105 with a_b = 0.25·0.98·20.5.
+  const auto limits = platform::chalmers_workspace();
+  const auto g = kin::default_hexapod();
+  const double dt = 0.01, a_max = 0.98 * g.actuator.acceleration_m_s2;  // the limiter's 2 % margin
+  const double end = g.actuator.max_length_m - 1e-3, l0 = end - 0.105, v0 = 1.0;
+  ASSERT_LE(v0 * v0, 2 * 0.25 * a_max * 0.105);
+  platform::SafetyLimiter dut(limits, dt, {}, WorkspaceMode::kActuators, g);
+  dut.reset(heave_with_legs(g, l0, v0));
+  ASSERT_NEAR(finite_legs(g, dut.state()).velocity(0), v0, 1e-6);  // the reset kept the state
+  // WHEN every request is NaN (the limiter's fallback: every leg brakes at a_max)
+  PlatformState request;
+  request.pose.setConstant(std::numeric_limits<double>::quiet_NaN());
+  double peak = 0.0;
+  for (int k = 0; k < 300; ++k) {
+    const FiniteLegs legs = finite_legs(g, dut.step(request));
+    peak = std::max(peak, legs.length.maxCoeff());
+  }
+  // THEN every leg stops after v0²/(2·a_max) = 2.489 cm (within a_max·dt² for the last tick),
+  // inside the stroke, and at rest.
+  const FiniteLegs final_legs = finite_legs(g, dut.state());
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_NEAR(final_legs.length(i), l0 + v0 * v0 / (2 * a_max), a_max * dt * dt) << i;
+    EXPECT_NEAR(final_legs.velocity(i), 0.0, 1e-9) << i;
+  }
+  EXPECT_LE(peak, l0 + v0 * v0 / (2 * a_max) + a_max * dt * dt);
+}
+
+TEST(LegLimiter, ActuatorsModeLegDrivenAtSpeedIntoItsEndStopsAtTheEnd) {
+  // GIVEN every leg extending at 1.15 m/s, 1 mm further from the limiter's end than the braking
+  // curve needs (v²/(2·a_b) = 0.1317 m with a_b = 0.25·0.98·20.5 = 5.0225 m/s²)
+  const auto limits = platform::chalmers_workspace();
+  const auto g = kin::default_hexapod();
+  const double a_b = 0.25 * 0.98 * g.actuator.acceleration_m_s2;
+  const double end = g.actuator.max_length_m - 1e-3, v0 = 1.15;
+  for (const double dt : {0.1, 0.01, 0.0005}) {
+    platform::SafetyLimiter dut(limits, dt, {}, WorkspaceMode::kActuators, g);
+    dut.reset(heave_with_legs(g, end - v0 * v0 / (2 * a_b) - 1e-3, v0));
+    PlatformState previous = dut.state();
+    // WHEN the request keeps pulling upwards, hard
+    PlatformState request;
+    request.pose(2) = -10.0;
+    request.velocity(2) = -1e3;
+    request.acceleration(2) = -1e6;
+    double peak = 0.0;
+    for (int k = 0; k < static_cast<int>(4.0 / dt); ++k) {
+      const PlatformState out = dut.step(request);
+      ASSERT_FALSE(platform::check_leg_command(out, previous, g, dt).has_value()) << dt << " " << k;
+      const FiniteLegs legs = finite_legs(g, out);
+      // THEN on every tick each leg can still stop before the end at a_b (the invariant) ...
+      for (int i = 0; i < 6; ++i) {
+        if (legs.velocity(i) > 0) {
+          ASSERT_LE(legs.velocity(i) * legs.velocity(i), 2 * a_b * (end - legs.length(i)) + 1e-6) << dt << " " << k;
+        }
+      }
+      peak = std::max(peak, legs.length.maxCoeff());
+      previous = out;
+    }
+    // ... and it stops at the end: within the stroke, and used up to what the law keeps back at a
+    // slow loop (it evaluates the braking curve where a full-a_max step could reach, ½·a_max·dt²
+    // further: 10 cm at 10 Hz) and a few millimetres.
+    EXPECT_LE(peak, end + 1e-9) << dt;
+    EXPECT_GT(finite_legs(g, dut.state()).length.minCoeff(), end - 0.5 * 0.98 * g.actuator.acceleration_m_s2 * dt * dt - 5e-3)
+        << dt;
+  }
 }
 
 TEST(LegLimiter, CheckNamesTheLegAndTheBound) {
