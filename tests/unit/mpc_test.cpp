@@ -10,6 +10,7 @@
 #include "controllers/mpc/mpc_cueing.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
 #include "controllers/vehicle/scenarios.hpp"
+#include "tests/common/stopping_drive.hpp"
 
 using namespace otolith;
 namespace m = otolith::mpc;
@@ -385,22 +386,7 @@ TEST(MpcCueing, UnsolvedQpsFallBackToThePlanThenReportAnError) {
   EXPECT_GT(ok_steps, 0);
 }
 
-// The scenario followed by `rest_s` seconds standing still (the last sample held), from the end of
-// which the vehicle is at rest.
-std::vector<VehicleSample> with_rest(const std::string& name, double rest_s, double* stop_time) {
-  auto motion = vehicle::generate_scenario(name, 100.0);
-  // the vehicle stops when its speed falls under 0.01 m/s for good
-  std::size_t stop = motion.size() - 1;
-  while (stop > 0 && std::abs(motion[stop - 1].velocity.x()) < 0.01) --stop;
-  *stop_time = motion[stop].t;
-  const VehicleSample last = motion.back();
-  for (int k = 1; k <= static_cast<int>(rest_s * 100.0); ++k) {
-    VehicleSample s = last;
-    s.t = last.t + 0.01 * k;
-    motion.push_back(s);
-  }
-  return motion;
-}
+using otolith::testing::with_rest;  // the scenario, then a rest (tests/common/stopping_drive.hpp)
 
 class MpcReturnsToNeutral : public ::testing::TestWithParam<std::string> {};
 

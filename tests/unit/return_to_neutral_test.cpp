@@ -13,6 +13,7 @@
 #include "controllers/vehicle/scenarios.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_inputs.hpp"
+#include "tests/common/stopping_drive.hpp"
 
 using namespace otolith;
 
@@ -22,13 +23,8 @@ const server::ServerConfig& shipped() {
   return c;
 }
 
-// The first sample from which the vehicle's speed stays under 0.01 m/s; motion.size() if it never
-// comes to rest.
-std::size_t stop_index(const std::vector<VehicleSample>& motion) {
-  std::size_t stop = motion.size();
-  while (stop > 0 && std::abs(motion[stop - 1].velocity.x()) < 0.01) --stop;
-  return stop;
-}
+using otolith::testing::stop_index;
+using otolith::testing::with_rest;
 
 // The built-in scenarios that end standing still.
 std::vector<std::string> stopping_scenarios() {
@@ -38,19 +34,6 @@ std::vector<std::string> stopping_scenarios() {
     if (stop_index(motion) < motion.size()) names.push_back(s.name);
   }
   return names;
-}
-
-// The scenario, then `rest_s` more seconds of its last (standing) sample.
-std::vector<VehicleSample> with_rest(const std::string& name, double rest_s, double* stop_time) {
-  auto motion = vehicle::generate_scenario(name, 100.0);
-  *stop_time = motion[stop_index(motion)].t;
-  const VehicleSample last = motion.back();
-  for (int k = 1; k <= static_cast<int>(rest_s * 100.0); ++k) {
-    VehicleSample s = last;
-    s.t = last.t + 0.01 * k;
-    motion.push_back(s);
-  }
-  return motion;
 }
 
 std::string test_name(std::string n) {
