@@ -12,6 +12,7 @@
 #include "controllers/kinematics/hexapod.hpp"
 #include "controllers/platform/safety_limiter.hpp"
 #include "allocation_counter.hpp"
+#include "tests/common/random_request.hpp"
 
 using otolith::PlatformState;
 using otolith::Vec3;
@@ -90,13 +91,7 @@ static void hostile_random_streams(WorkspaceMode mode) {
       FiniteLegs before = finite_legs(g, previous);
       const double scale = std::pow(10.0, stream % 4) * 3.0;  // 3× .. 3000× the box
       for (int k = 0; k < 1500; ++k) {
-        PlatformState request;
-        for (int i = 0; i < 6; ++i) {
-          const auto& l = limits.dof[static_cast<std::size_t>(i)];
-          request.pose(i) = scale * l.position_max * unit(rng);
-          request.velocity(i) = scale * l.velocity * unit(rng);
-          request.acceleration(i) = scale * l.acceleration * unit(rng);
-        }
+        PlatformState request = otolith::testing::random_request(limits, scale, unit, rng);
         if (stream % 3 == 1) request.pose.setConstant(0.8 * scale * (k / 200 % 2 ? 1 : -1));  // drive into a corner
         if (k % 97 == 0) request.pose(k % 6) = std::numeric_limits<double>::quiet_NaN();
         const PlatformState out = dut.step(request);
@@ -196,13 +191,7 @@ TEST(LegLimiter, ActuatorsModeKeepsThePoseContinuousAndWellConditionedUnderHosti
       PlatformState previous = dut.state();
       const double scale = std::pow(10.0, stream % 3) * 3.0;
       for (int k = 0; k < 1000; ++k) {
-        PlatformState request;
-        for (int i = 0; i < 6; ++i) {
-          const auto& l = limits.dof[static_cast<std::size_t>(i)];
-          request.pose(i) = scale * l.position_max * unit(rng);
-          request.velocity(i) = scale * l.velocity * unit(rng);
-          request.acceleration(i) = scale * l.acceleration * unit(rng);
-        }
+        PlatformState request = otolith::testing::random_request(limits, scale, unit, rng);
         if (stream % 3 == 1) request.pose.setConstant(0.8 * scale * (k / 200 % 2 ? 1 : -1));
         if (stream % 3 == 2) {
           request.pose.tail<3>().setConstant(5.0 * ((k / 300) % 2 ? 1 : -1));

@@ -7,6 +7,7 @@
 
 #include "controllers/platform/safety_limiter.hpp"
 #include "controllers/platform/workspace.hpp"
+#include "tests/common/random_request.hpp"
 
 using otolith::Dof;
 using otolith::PlatformState;
@@ -81,13 +82,7 @@ TEST(SafetyLimiter, HostileRandomStreamsNeverLeaveTheLimitsOrStep) {
     PlatformState previous = dut.state();
     const double scale = std::pow(10.0, stream % 5);  // up to 10^4 × the limits
     for (int k = 0; k < 2000; ++k) {
-      PlatformState request;
-      for (int i = 0; i < 6; ++i) {
-        const auto& l = limits.dof[static_cast<std::size_t>(i)];
-        request.pose(i) = scale * l.position_max * unit(rng);
-        request.velocity(i) = scale * l.velocity * unit(rng);
-        request.acceleration(i) = scale * l.acceleration * unit(rng);
-      }
+      PlatformState request = otolith::testing::random_request(limits, scale, unit, rng);
       if (k % 97 == 0) request.pose(k % 6) = nan;
       if (k % 131 == 0) request.acceleration(k % 6) = -inf;
       if (stream % 7 == 3 && k > 1000) request.pose.setConstant(limits.dof[0].position_max * 0.999 * scale);
