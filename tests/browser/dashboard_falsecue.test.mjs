@@ -4,10 +4,11 @@
 // m/s² felt forward); when the car stops accelerating its felt f_x falls below the otolith threshold
 // (0.17 m/s²) and then goes negative (the otoliths' after-effect), while the tilt may only come back
 // at the canal-guarded rate (under 0.8 × 3.6 °/s), so the platform keeps being felt forward for
-// about 2 s: a false f_x cue, first "felt where the car is not", then "opposite". Its times are
-// taken from `otolith eval --csv` of the same file (the evaluator, separate code from the page's
-// live detector), relative to the car's own threshold crossing at the step; the live run plays the
-// CSV through `otolith sim --csv` into the real server.
+// about 2 s: a false f_x cue, first "felt where the car is not", then "opposite". `otolith eval
+// --csv` of the same file (the evaluator, separate code from the page's live detector) must find
+// it; the live run plays the CSV through `otolith sim --csv` into the real server, whose recorded
+// session (every tick's felt signals) must show the same event, and the page's shading must be
+// where the session's rows put it. Times are relative to the car's own threshold crossing at the step.
 //
 //   OTOLITH_BINARY=build/otolith OTOLITH_WEB_MODULES=build/web/node_modules OTOLITH_SOURCE_DIR=$PWD \
 //   node --test tests/browser/dashboard_falsecue.test.mjs      (inside a network namespace, docs/testing.md)
@@ -16,7 +17,7 @@ import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
-import { skipReason, binary, pickSlot, Server, launch, openPage, shot } from './harness.mjs';
+import { skipReason, binary, pickSlot, poll, Server, launch, openPage, shot } from './harness.mjs';
 
 const skip = skipReason();
 const TH = [0.17, 0.17, 0.28, ...[3.0, 3.6, 2.6].map((d) => (d * Math.PI) / 180)];   // README thresholds
@@ -89,27 +90,58 @@ describe('dashboard: a false cue provoked by a crafted drive', { skip, timeout: 
   });
 
   test('the false-cue shading appears on the f_x chart where the evaluator puts it, and nowhere else', async (t) => {
+    const known = new Set((await server.getJson('/api/sessions')).map((x) => x.id));
     await run(['sim', '--csv', csv, '--domain', String(server.domain), '--config', server.config]);
     await page.waitForTimeout(1000);
     await page.click('#pause');
     const view = await page.evaluate(() => window.otolith.charts.filter((c) => c.kind !== 'command').map((c) => ({
       kind: c.kind, index: c.index, t: c.data[0], car: c.data[1], cue: c.data[c.data.length - 1] })));
     const fx = view.find((c) => c.kind === 'force' && c.index === 0);
+
+    // What the server cued, every tick: the session it recorded of this run (closed once it parks,
+    // 1 s after the sim's last sample). The sim plays the file in real time; on a loaded machine a
+    // stall holds a sample for a while and the server cues a slightly different drive than the
+    // evaluator's, so the page is held to the server's own felt signals and the evaluator, on the
+    // file, to the same event within a looser bound.
+    const session = await poll('the run\'s session to close', 30000, async () =>
+      (await server.getJson('/api/sessions')).find((x) => !known.has(x.id) && !x.recording));
+    const text = await (await fetch(`${server.base}/api/sessions/${encodeURIComponent(session.id)}/samples.csv`,
+      { signal: AbortSignal.timeout(5000) })).text();
+    const rows = text.trim().split('\n');
+    const head = rows.shift().split(',');
+    const cells = rows.map((r) => r.split(','));
+    const col = (n) => cells.map((c) => c[head.indexOf(n)]);
+    const st = col('t').map(Number);
+    const active = col('mode').map((m) => m === 'ACTIVE');
+    const sCar = ['fv_x', 'fv_y', 'fv_z', 'wv_x', 'wv_y', 'wv_z'].map((n) => col(n).map(Number));
+    const sPlat = ['fp_x', 'fp_y', 'fp_z', 'wp_x', 'wp_y', 'wp_z'].map((n) => col(n).map(Number));
+    const sCross = st[sCar[0].findIndex((v) => v > TH[0])];
+    const sRuns = TH.map((th, ch) => runsOf(st, st.map((_, i) => active[i] && falseCue(sCar[ch][i], sPlat[ch][i], th))));
+    const firstActive = st[active.indexOf(true)], lastActive = st[active.lastIndexOf(true)];
+    t.diagnostic(`server: ${JSON.stringify(sRuns[0].map((r) => r.map((v) => +(v - sCross + expected.cross).toFixed(3))))}, ` +
+      `evaluator: ${JSON.stringify(expected.runs[0])} (s of the drive)`);
+    assert.equal(sRuns[0].length, 1, `the server: one false f_x cue, at ${JSON.stringify(sRuns[0])}`);
+    for (let ch = 1; ch < 6; ch++) assert.deepEqual(sRuns[ch], [], `the server: no false cue on channel ${ch}`);
+    // The same event as the evaluator's: 1 s of slack for what a stalled replay may shift.
+    const [sa, sb] = sRuns[0][0].map((v) => v - sCross + expected.cross);
+    assert.ok(Math.abs(sa - expected.runs[0][0][0]) <= 1.0 && Math.abs(sb - expected.runs[0][0][1]) <= 1.0,
+      `the server's false cue ${sa.toFixed(2)}–${sb.toFixed(2)} s, the evaluator's ${expected.runs[0][0].map((v) => v.toFixed(2)).join('–')} s`);
+
     // The step on the page's axis: the car's felt f_x crossing its threshold (frames at 25/s).
     const i0 = fx.car.findIndex((v) => v > TH[0]);
     assert.ok(i0 > 0, 'the step reached the page');
-    const offset = fx.t[i0] - expected.cross;   // page time = evaluator time + offset
-    const drive = [offset + 0.6, offset + END_S];   // the drive, after its engage fade
-    const [ea, eb] = expected.runs[0][0].map((v) => v + offset);
+    const offset = fx.t[i0] - sCross;   // page time = session time + offset
+    const drive = [offset + firstActive, offset + lastActive];   // the run while ACTIVE (after its engage fade)
+    const [ea, eb] = sRuns[0][0].map((v) => v + offset);
     const inDrive = (t) => t >= drive[0] && t <= drive[1];
     for (const c of view) {
       const runs = runsOf(c.t, c.cue.map((v, i) => v === 1 && inDrive(c.t[i])));
       if (c === fx) {
-        t.diagnostic(`page: ${JSON.stringify(runs.map((r) => r.map((v) => +(v - offset).toFixed(3))))}, evaluator: ${JSON.stringify(expected.runs[0])} (s of the drive)`);
-        assert.equal(runs.length, 1, `one false f_x cue, at ${JSON.stringify(runs)} (evaluator: ${ea.toFixed(2)}–${eb.toFixed(2)})`);
+        t.diagnostic(`page: ${JSON.stringify(runs.map((r) => r.map((v) => +(v - offset - sCross + expected.cross).toFixed(3))))} (s of the drive)`);
+        assert.equal(runs.length, 1, `one false f_x cue, at ${JSON.stringify(runs)} (server: ${ea.toFixed(2)}–${eb.toFixed(2)})`);
         // 25 frames/s on the page: its run may start and end up to a frame later; 0.25 s of slack.
-        assert.ok(Math.abs(runs[0][0] - ea) <= 0.25, `starts at ${runs[0][0].toFixed(2)}, evaluator ${ea.toFixed(2)}`);
-        assert.ok(Math.abs(runs[0][1] - eb) <= 0.25, `ends at ${runs[0][1].toFixed(2)}, evaluator ${eb.toFixed(2)}`);
+        assert.ok(Math.abs(runs[0][0] - ea) <= 0.25, `starts at ${runs[0][0].toFixed(2)}, server ${ea.toFixed(2)}`);
+        assert.ok(Math.abs(runs[0][1] - eb) <= 0.25, `ends at ${runs[0][1].toFixed(2)}, server ${eb.toFixed(2)}`);
       } else {
         assert.deepEqual(runs, [], `no false cue on ${c.kind}[${c.index}]`);
       }

@@ -90,6 +90,9 @@ export class Server {
       '  engage_time_s: 0.5',
       'loop:',
       '  park_timeout_s: 10',
+      // The in-process demo vehicle can stall for more than the default 100 ms on a loaded CI runner;
+      // stale input parking the platform is tested in cueing_engine_test and bridge_test, not here.
+      '  input_timeout_ms: 1000',
       'http:',
       `  sessions_dir: ${JSON.stringify(path.join(this.tmp, 'sessions'))}`,
       extraYaml,

@@ -131,7 +131,11 @@ TEST(Serve, NanAbsurdAndOutOfOrderSamplesNeverReachThePlatform) {
   const int domain = 64;
   Observer observer(domain);
   observer.participant().advertise_vehicle_state("otolith/vehicle_state");
-  ChildProcess server(OTOLITH_BINARY, serve_args(test_config(domain)), temp_path("serve64.log"));
+  // The stream below is fed by this test's thread every 10 ms; a stall of it beyond the default
+  // 100 ms input timeout on a loaded machine would park the platform, which is not what this test is
+  // about (stale input parking: cueing_engine_test, bridge_test): 1 s.
+  const std::string config = test_config(domain, "loop:\n  input_timeout_ms: 1000\n");
+  ChildProcess server(OTOLITH_BINARY, serve_args(config), temp_path("serve64.log"));
   ASSERT_TRUE(wait_until([&] { return !observer.commands().empty(); }, 15.0)) << server.log();
   ASSERT_TRUE(wait_until([&] { return observer.participant().vehicle_state_subscribers() > 0; }, 10.0));
 
