@@ -13,6 +13,7 @@
 #include "controllers/platform/safety_limiter.hpp"
 #include "allocation_counter.hpp"
 #include "tests/common/random_request.hpp"
+#include "tests/common/sanitizers.hpp"
 
 using otolith::PlatformState;
 using otolith::Vec3;
@@ -90,7 +91,8 @@ static void hostile_random_streams(WorkspaceMode mode) {
       PlatformState previous = dut.state();
       FiniteLegs before = finite_legs(g, previous);
       const double scale = std::pow(10.0, stream % 4) * 3.0;  // 3× .. 3000× the box
-      for (int k = 0; k < 1500; ++k) {
+      const int n = 1500 / otolith::testing::kSanitizedStreamDivisor;
+      for (int k = 0; k < n; ++k) {
         PlatformState request = otolith::testing::random_request(limits, scale, unit, rng);
         if (stream % 3 == 1) request.pose.setConstant(0.8 * scale * (k / 200 % 2 ? 1 : -1));  // drive into a corner
         if (k % 97 == 0) request.pose(k % 6) = std::numeric_limits<double>::quiet_NaN();
@@ -152,7 +154,7 @@ TEST(LegLimiter, HostileExtremesAtEveryLoopRateKeepTheLegsInside) {
       PlatformState previous = dut.state();
       FiniteLegs before = finite_legs(g, previous);
       Violations v;
-      for (int k = 0; k < 3000; ++k) {
+      for (int k = 0; k < 3000 / otolith::testing::kSanitizedStreamDivisor; ++k) {
         PlatformState request;
         for (int i = 0; i < 6; ++i) {
           request.pose(i) = hostile_value(k, i, 0);
@@ -190,12 +192,13 @@ TEST(LegLimiter, ActuatorsModeKeepsThePoseContinuousAndWellConditionedUnderHosti
       platform::SafetyLimiter dut(limits, dt, {}, WorkspaceMode::kActuators, g);
       PlatformState previous = dut.state();
       const double scale = std::pow(10.0, stream % 3) * 3.0;
-      for (int k = 0; k < 1000; ++k) {
+      const int n = 1000 / otolith::testing::kSanitizedStreamDivisor;  // periods n/5, 3n/10, n/10: 200, 300, 100
+      for (int k = 0; k < n; ++k) {
         PlatformState request = otolith::testing::random_request(limits, scale, unit, rng);
-        if (stream % 3 == 1) request.pose.setConstant(0.8 * scale * (k / 200 % 2 ? 1 : -1));
+        if (stream % 3 == 1) request.pose.setConstant(0.8 * scale * (k / (n / 5) % 2 ? 1 : -1));
         if (stream % 3 == 2) {
-          request.pose.tail<3>().setConstant(5.0 * ((k / 300) % 2 ? 1 : -1));
-          request.pose(k / 100 % 3 + 3) *= -1;
+          request.pose.tail<3>().setConstant(5.0 * ((k / (3 * n / 10)) % 2 ? 1 : -1));
+          request.pose(k / (n / 10) % 3 + 3) *= -1;
         }
         const PlatformState out = dut.step(request);
         ASSERT_TRUE(out.all_finite());
