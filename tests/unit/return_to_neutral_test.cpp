@@ -26,13 +26,13 @@ const server::ServerConfig& shipped() {
 using otolith::testing::stop_index;
 using otolith::testing::with_rest;
 
-// The built-in scenarios that end standing still.
-std::vector<std::string> stopping_scenarios() {
-  std::vector<std::string> names;
-  for (const auto& s : vehicle::builtin_scenarios()) {
-    const auto motion = vehicle::generate_scenario(s.name, 100.0);
-    if (stop_index(motion) < motion.size()) names.push_back(s.name);
-  }
+// The built-in scenarios that end standing still. Listed, not computed: the list is the test
+// parameter, made at every start of the test binary (ctest starts it once per test, 360 times),
+// and simulating every scenario there cost 0.3 s of each start, 3 s under ASan.
+// TheStoppingScenariosAreTheBuiltInOnesThatEndStanding checks the list against the scenarios.
+const std::vector<std::string>& stopping_scenarios() {
+  static const std::vector<std::string> names = {"thesis-lane-change-brake", "thesis-accelerate-lane-change-brake",
+                                                 "step-brake", "mixed-drive"};
   return names;
 }
 
@@ -42,6 +42,15 @@ std::string test_name(std::string n) {
   return n;
 }
 }  // namespace
+
+TEST(ReturnToNeutral, TheStoppingScenariosAreTheBuiltInOnesThatEndStanding) {
+  std::vector<std::string> ending_standing;
+  for (const auto& s : vehicle::builtin_scenarios()) {
+    const auto motion = vehicle::generate_scenario(s.name, 100.0);
+    if (stop_index(motion) < motion.size()) ending_standing.push_back(s.name);
+  }
+  EXPECT_EQ(ending_standing, stopping_scenarios());
+}
 
 class ReturnsToNeutral : public ::testing::TestWithParam<std::tuple<std::string, std::string>> {};
 
