@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "controllers/platform/safety_limiter.hpp"
 #include "controllers/riccati/riccati.hpp"
 
 namespace otolith::mpc {
@@ -23,6 +24,36 @@ const std::vector<double> kSimulationS = {1, 1, 1, 1, 1, 1, 20, 20};
 const std::vector<double> kSimulationR = {1, 1, 1, 0.01, 0.01, 0.01, 8, 8};
 
 const int kAnglePartInput[5] = {u::kRollRate, u::kPitchRate, u::kYawRate, u::kRollTiltRate, u::kPitchTiltRate};
+
+// The largest s (workspace_margin ≤ s ≤ 20) for which J stays conditioned (reciprocal condition ≥
+// 1.25 × the limiter's guard) at every corner of the box with its translations scaled by s and its
+// angles by workspace_margin: beyond it, the leg-space limiter refuses steps that condition J
+// worse (measured: the shipped weights drove sway to 2.3 m in steady-corner, where it froze).
+// Bisection; the corners of the translation box are where its worst conditioning was found (a
+// random search over the box's interior found none worse).
+double conditioned_translation_scale(const cueing::CueingContext& context, double margin) {
+  const double floor = 1.25 * platform::kLegSpaceMinRcond;
+  auto worst = [&](double scale) {
+    double w = 1.0;
+    for (int corner = 0; corner < 64; ++corner) {
+      kinematics::Vec6 q;
+      for (int d = 0; d < 6; ++d) {
+        const platform::DofLimits& lim = context.limits.dof[static_cast<std::size_t>(d)];
+        q(d) = (d < 3 ? scale : margin) * ((corner >> d) & 1 ? lim.position_max : lim.position_min);
+      }
+      w = std::min(w, kinematics::jacobian(context.hexapod, q).partialPivLu().rcond());
+    }
+    return w;
+  };
+  double lo = margin, hi = 20.0;
+  if (worst(lo) < floor) return margin;
+  if (worst(hi) >= floor) return hi;
+  for (int i = 0; i < 40; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (worst(mid) >= floor ? lo : hi) = mid;
+  }
+  return lo;
+}
 
 std::string number(double v) {
   char buffer[32];
@@ -118,7 +149,8 @@ const std::vector<ParameterSpec>& MpcCueing::specs() {
                        "(sway) acceleration may not exceed this fraction of that threshold the other way (no "
                        "wrong-sign cue; see set_felt_sign_bounds); 0: no such bound"),
       number_parameter("workspace_margin", 0.95, 0.1, 1.0, "-",
-                       "fraction of each displacement and velocity limit used as the MPC's bound"),
+                       "fraction of each displacement and velocity limit used as the MPC's bound (workspace actuators or "
+                       "both: also of each leg's half stroke, about its middle)"),
       integer_parameter("max_iterations", 200, 1, 100000, "QP iteration cap per solve"),
       number_parameter("time_budget_us", 0.0, 0.0, 1e6, "us",
                        "QP time budget per solve (0: none; a budget makes offline results machine-dependent)"),
@@ -396,7 +428,10 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
 
   // Constraints: per step over Hc the workspace outputs (9) and the tilt octagon (4 two-sided rows,
   // face normals at 22.5° + 45°·m in the (φ, θ) plane, faces at r·cos 22.5°); then at each move the
-  // inputs (8) and the total roll and pitch rates (2).
+  // inputs (8) and the total roll and pitch rates (2); then, with workspace actuators or both, six
+  // leg rows per step over Hc (set at every MPC step).
+  legs_ = platform::enforces_legs(context.workspace);
+  actuator_translation_scale_ = 0.0;
   rows_per_step_ = kConstrainedOutputs + (vertical_tilt_radius_ > 0.0 ? 4 : 0);
   Eigen::MatrixXd g = Eigen::MatrixXd::Zero(rows_per_step_, kOutputs);
   for (int r = 0; r < kConstrainedOutputs; ++r) g(r, kFirstConstrainedOutput + r) = 1.0;
@@ -410,7 +445,8 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   gu(kInputs, u::kRollRate) = gu(kInputs, u::kRollTiltRate) = 1.0;
   gu(kInputs + 1, u::kPitchRate) = gu(kInputs + 1, u::kPitchTiltRate) = 1.0;
   const int rows_out = rows_per_step_ * hc_;
-  const int m = rows_out + kInputRows * hu_;
+  leg_first_row_ = rows_out + kInputRows * hu_;
+  const int m = leg_first_row_ + (legs_ ? 6 * hc_ : 0);
   a_ = Eigen::MatrixXd::Zero(m, nu);
   psi_c_.resize(rows_out, kXi);
   for (int i = 1; i <= hc_; ++i) {
@@ -423,11 +459,45 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   step_max_.resize(rows_per_step_);
   step_min_.head<kConstrainedOutputs>() = y_min_;
   step_max_.head<kConstrainedOutputs>() = y_max_;
+  if (!platform::enforces_box(context.workspace)) {
+    // actuators: the positions within the box's scaled by actuator_translation_scale_ (see the
+    // header), the angles and velocities within the box's.
+    actuator_translation_scale_ = conditioned_translation_scale(context, margin);
+    const int pose_rows[3] = {3, 5, 7};  // px py pz among the constrained outputs
+    for (int k = 0; k < 3; ++k) {
+      step_min_(pose_rows[k]) = actuator_translation_scale_ * l.dof[static_cast<std::size_t>(k)].position_min;
+      step_max_(pose_rows[k]) = actuator_translation_scale_ * l.dof[static_cast<std::size_t>(k)].position_max;
+    }
+  }
   const double face = vertical_tilt_radius_ * std::cos(22.5 * kDeg);
   for (int r = kConstrainedOutputs; r < rows_per_step_; ++r) {
     step_min_(r) = -face;
     step_max_(r) = face;
   }
+
+  // The pose rows (x y z φ θ ψ, the hexapod's order) of the prediction over Hc, for the leg rows.
+  hexapod_ = context.hexapod;
+  if (legs_) {
+    const int pose_outputs[6] = {y::kPx, y::kPy, y::kPz, y::kRoll, y::kPitch, y::kYaw};
+    theta_pose_.resize(6 * hc_, nu);
+    psi_pose_.resize(6 * hc_, kXi);
+    for (int i = 0; i < hc_; ++i)
+      for (int k = 0; k < 6; ++k) {
+        theta_pose_.row(6 * i + k) = theta.row(kOutputs * i + pose_outputs[k]);
+        psi_pose_.row(6 * i + k) = psi.row(kOutputs * i + pose_outputs[k]);
+      }
+    const kinematics::ActuatorLimits& act = hexapod_.actuator;
+    leg_min_ = act.mid_length() - margin * act.half_stroke();
+    leg_max_ = act.mid_length() + margin * act.half_stroke();
+    // The rows at neutral, so that A is complete (and H's setup sees no zero rows) before the first step.
+    const kinematics::Mat6 j0 = kinematics::jacobian(hexapod_, kinematics::Vec6::Zero());
+    for (int i = 0; i < hc_; ++i) a_.middleRows(leg_first_row_ + 6 * i, 6) = j0 * theta_pose_.middleRows(6 * i, 6);
+  } else {
+    theta_pose_.resize(0, nu);
+    psi_pose_.resize(0, kXi);
+  }
+  pose_free_ = Eigen::VectorXd::Zero(6 * (legs_ ? hc_ : 0));
+  pose_plan_ = pose_free_;
 
   check_closed_loop(a_xi, b_xi, h_, f_xi_, f_u_);
   check_closed_loop(a_xi, b_xi, rest_h_, rest_f_xi_, rest_f_u_);
@@ -495,6 +565,8 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   resting_ = false;
   tick_ = 0;
   plan_next_ = -1;
+  have_plan_pose_ = false;
+  plan_pose_age_ = 0;
   consecutive_failures_ = 0;
   fatal_ = false;
   have_last_inputs_ = false;
@@ -603,6 +675,24 @@ void MpcCueing::set_rate_bounds() {
   }
 }
 
+// The leg rows (see the header) for the present state: per constrained step i (time t + (i+1)·Ts)
+// J(q̄_i)·Θ_i ΔU within [l_min − c_i, l_max − c_i], c_i = l(q̄_i) + J(q̄_i)(Ψ_i ξ − q̄_i) the
+// linearized legs at ΔU = 0; q̄_i the last plan's pose for that instant, else the present pose.
+void MpcCueing::set_leg_rows(qp::QpSolver& solver) {
+  pose_free_.noalias() = psi_pose_ * xi_;
+  for (int i = 0; i < hc_; ++i) {
+    kinematics::Vec6 at = state_.pose;
+    if (have_plan_pose_) at = pose_plan_.segment<6>(6 * std::min(i + plan_pose_age_, hc_ - 1));
+    const kinematics::Mat6 j = kinematics::jacobian(hexapod_, at);
+    const kinematics::Vec6 c = kinematics::leg_lengths(hexapod_, at) + j * (pose_free_.segment<6>(6 * i) - at);
+    const int row = leg_first_row_ + 6 * i;
+    a_.middleRows(row, 6).noalias() = j * theta_pose_.middleRows(6 * i, 6);
+    lba_.segment<6>(row) = kinematics::Vec6::Constant(leg_min_) - c;
+    uba_.segment<6>(row) = kinematics::Vec6::Constant(leg_max_) - c;
+  }
+  solver.update_constraint_rows(a_, leg_first_row_, 6 * hc_);
+}
+
 // Felt-sign bounds on the surge and sway accelerations at each move: where the car's felt f̂x (f̂y)
 // over the move's steps is beyond its threshold on one side, the platform's acceleration on that
 // axis may not exceed felt_sign_fraction × the threshold on the other side (a cab accelerating
@@ -673,6 +763,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     resting_ = rest;
     (rest ? rest_solver_ : solver_).reset_warm_start();
   }
+  if (have_plan_pose_) ++plan_pose_age_;
   qp::QpSolver& solver = rest ? rest_solver_ : solver_;
   const Eigen::MatrixXd& h = rest ? rest_h_ : h_;
 
@@ -690,6 +781,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     uba_.segment<kInputs>(rows_out + kInputRows * j) = u_max_ - u_applied_;
   }
   set_rate_bounds();
+  if (legs_) set_leg_rows(solver);
   lba_plain_ = lba_;
   uba_plain_ = uba_;
   const bool signed_bounds = set_felt_sign_bounds();
@@ -717,6 +809,12 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   Input u_new;
   if (status == qp::SolveStatus::kSolved) {
     plan_ = solver.solution();
+    if (legs_) {
+      pose_plan_ = pose_free_;
+      pose_plan_.noalias() += theta_pose_ * plan_;
+      have_plan_pose_ = true;
+      plan_pose_age_ = 0;
+    }
     u_new = u_applied_ + plan_.head<kInputs>();
     plan_next_ = 1;
     consecutive_failures_ = 0;

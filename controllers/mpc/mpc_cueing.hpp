@@ -43,6 +43,24 @@
 // the surge (sway) acceleration may not exceed felt_sign_fraction × that threshold the other way;
 // they yield to the workspace (solved again without them when infeasible).
 //
+// Leg constraints (issue 11, workspace actuators or both): at every constrained step i the six leg
+// lengths, linearized, l(q̄_i) + J(q̄_i)(q_i − q̄_i) within the stroke shrunk to workspace_margin of
+// its half length about its middle, q_i = (x y z φ θ ψ) the predicted pose (linear in ΔU; φ θ ψ
+// are the Euler angles the loop commands, and J is ∂l/∂q for Euler angles). q̄_i is the pose the
+// last solved plan predicted for that instant (its last step held beyond its end), or the present
+// pose when there is none (after activate or a cost switch). The rows of A and their bounds are
+// recomputed every MPC step (QpSolver::update_constraint_rows, no allocation). With actuators they
+// replace the box's position bounds, which widen to s times the box's: s the largest scale at
+// which J stays conditioned at every corner of that box (1.25 × the limiter's rcond guard; on the
+// default rig s = actuator_translation_scale()), since the legs alone reach poses (sway 2.3 m with
+// yaw 20° in a sustained corner) where the leg-space limiter refuses every step that conditions J
+// worse. The angles keep the box's bounds (the legs alone would let yaw pass 80°; joint angle
+// limits are not modelled; the tilt octagon bounds roll and pitch anyway). The box's velocity
+// bounds stay: the default rig's leg speed limit is the box's rates mapped through
+// J at the worst box pose (README, "Platform kinematics"), so with the DOF rates bounded, leg speed
+// binds only far outside the box, where the limiter keeps it (no leg-rate rows). With both, the
+// box bounds stay and the leg rows are added. The linearization error (second order in the plan's
+// change since the last step) is covered by the margin and by the limiter.
 // Solver status handling (decided here; the thesis left it open [T §5.2]):
 //  - kSolved: apply the first move.
 //  - kMaxIterations, kTimeLimit, kInfeasible: apply the next move of the last solved plan (which was
@@ -111,6 +129,8 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   const MpcStatistics& statistics() const { return stats_; }
   int variables() const { return n_; }
   int constraint_rows() const { return static_cast<int>(a_.rows()); }
+  /// workspace actuators: the MPC's translation bounds as a multiple of the box's (0 otherwise).
+  double actuator_translation_scale() const { return actuator_translation_scale_; }
   double mpc_sample_time() const { return ts_; }
   /// The felt reference of the last MPC step: (ω̂ (3), f̂ (3)) at t + i·Ts for i = 1..Hp.
   const Eigen::VectorXd& reference() const { return ref_; }
@@ -122,6 +142,7 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   void build_reference(const cueing::CueInput& input);
   void set_reference(int step, const Eigen::Matrix<double, 15, 1>& vestibular_state);
   void set_rate_bounds();
+  void set_leg_rows(qp::QpSolver& solver);
   bool set_felt_sign_bounds();
   void apply_move(const Eigen::Matrix<double, kInputs, 1>& u_new);
   void check_closed_loop(const Eigen::MatrixXd& a_xi, const Eigen::MatrixXd& b_xi,
@@ -142,6 +163,17 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   static constexpr int kInputRows = kInputs + 2;  // per move: the inputs, the total roll and pitch rates
   int rows_per_step_ = kConstrainedOutputs;       // per constrained step: workspace (+ tilt octagon)
   Eigen::VectorXd step_min_, step_max_;           // their bounds
+  // Leg rows (workspace actuators or both, see the header): six per constrained step after the
+  // input rows, re-linearized at every MPC step.
+  bool legs_ = false;
+  double actuator_translation_scale_ = 0.0;       // actuators: the positions' bound / the box's
+  kinematics::HexapodGeometry hexapod_;
+  double leg_min_ = 0.0, leg_max_ = 0.0;          // the MPC's leg-length bounds [m]
+  int leg_first_row_ = 0;                         // first leg row of A
+  Eigen::MatrixXd theta_pose_, psi_pose_;         // the pose (x y z φ θ ψ) over Hc: (6Hc × n), (6Hc × 34)
+  Eigen::VectorXd pose_free_, pose_plan_;         // its free response Ψ ξ now; the last solved plan's poses
+  bool have_plan_pose_ = false;
+  int plan_pose_age_ = 0;                         // MPC steps since pose_plan_ was predicted
   int max_consecutive_failures_ = 10;
   double standstill_speed_ = 0.1;        // [m/s], 0: no standstill reference
   std::vector<int> move_start_;          // step at which each move is applied (0-based)

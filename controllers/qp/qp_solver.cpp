@@ -227,6 +227,21 @@ struct QpSolver::Workspace {
     }
   }
 
+  /// The same for rows [first, first + count), as triangular matrix products over blocks of
+  /// kRowBlock columns (a block's packing fits Eigen's stack buffers: no allocation).
+  void scale_rows(Index first, Index count) {
+    constexpr Index kRowBlock = 24;
+    for (Index b = first; b < first + count; b += kRowBlock) {
+      const Index k = std::min(kRowBlock, first + count - b);
+      W.middleCols(b, k).noalias() = Linv.triangularView<Eigen::Lower>() * At.middleCols(b, k);
+    }
+    for (Index row = first; row < first + count; ++row) {
+      const double nrm = W.col(row).norm();
+      wnorm[n + row] = nrm;
+      inv_wnorm[n + row] = nrm > 0.0 ? 1.0 / nrm : 1.0;
+    }
+  }
+
   double value(Index c) const { return c < n ? x[c] : Ax[c - n]; }
 
   /// Fills lo, up, is_eq from the bound vectors; false on NaN or lb > ub beyond the tolerance.
@@ -640,6 +655,22 @@ void QpSolver::update_constraint_matrix(const Eigen::MatrixXd& A) {
   if (w.m == 0) return;
   w.At = A.transpose();
   w.scale_rows();
+  w.factors_valid = false;  // the working set is kept and refactored on the next warm start
+}
+
+void QpSolver::update_constraint_rows(const Eigen::MatrixXd& A, Index first, Index count) {
+  if (!w_ || !w_->ready) return;
+  Workspace& w = *w_;
+  // A bad update stays bad (the rows it should have replaced are unknown) until a good
+  // update_constraint_matrix() or setup().
+  if (first < 0 || count < 0 || first + count > w.m || A.rows() != w.m || (w.m > 0 && A.cols() != w.n) ||
+      !A.middleRows(first, count).allFinite()) {
+    w.bad_matrix = true;
+    return;
+  }
+  if (count == 0) return;
+  w.At.middleCols(first, count) = A.middleRows(first, count).transpose();
+  w.scale_rows(first, count);
   w.factors_valid = false;  // the working set is kept and refactored on the next warm start
 }
 

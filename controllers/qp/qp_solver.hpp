@@ -65,6 +65,10 @@ class QpSolver {
   void update_constraint_bounds(const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA);
   /// Replaces A (same size) without refactoring H.
   void update_constraint_matrix(const Eigen::MatrixXd& A);
+  /// Replaces rows [first, first + count) of A by those of `A` (same size as the setup's A; the
+  /// other rows are not read), without refactoring H: O(count·n²) instead of O(m·n²). A row range
+  /// outside A, or a non-finite entry in it, makes the next solve kInvalidInput. No allocation.
+  void update_constraint_rows(const Eigen::MatrixXd& A, Eigen::Index first, Eigen::Index count);
 
   /// Solves; starts from the previous solve's active set when warm_start is true (and it is still
   /// consistent), else from the unconstrained minimum. No allocation.

@@ -23,11 +23,18 @@ namespace {
 struct RecordedQp {
   Eigen::VectorXd f, lb, ub, lba, uba, x;
   int iterations;
+  Eigen::MatrixXd leg_rows;  // workspace actuators/both: the leg rows of A for this QP (re-linearized)
 };
 struct Sequence {
   Eigen::MatrixXd h, a;
+  Eigen::Index leg_first = 0;  // first leg row of A (= rows: none)
   std::vector<RecordedQp> qps;
 };
+
+platform::WorkspaceMode workspace_arg(std::int64_t arg) {
+  return arg == 0 ? platform::WorkspaceMode::kBox : arg == 1 ? platform::WorkspaceMode::kActuators
+                                                              : platform::WorkspaceMode::kBoth;
+}
 
 std::map<std::string, ParameterValue> profile(const std::string& name) {
   std::map<std::string, ParameterValue> o;
@@ -35,26 +42,30 @@ std::map<std::string, ParameterValue> profile(const std::string& name) {
   return o;
 }
 
-// Runs the MPC on the 60 s thesis scenario and records every QP it solved.
-const Sequence& thesis_sequence() {
-  static const Sequence seq = [] {
-    Sequence s;
-    evaluation::EvaluationSettings settings;
-    settings.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
-    auto mpc = std::make_unique<mpc::MpcCueing>();
-    mpc->configure(settings.context, ParameterValues::resolve(mpc::MpcCueing::specs(), profile("thesis")));
-    mpc->set_qp_observer([&s](const mpc::QpRecord& q) {
-      if (s.h.size() == 0) {
-        s.h = *q.hessian;
-        s.a = *q.constraint_matrix;
-      }
-      s.qps.push_back({*q.linear_term, *q.lower_bounds, *q.upper_bounds, *q.constraint_lower, *q.constraint_upper,
-                       *q.solution, q.info.iterations});
-    });
-    evaluation::evaluate(vehicle::generate_scenario("thesis-accelerate-lane-change-brake", 100.0), std::move(mpc), settings);
-    return s;
-  }();
-  return seq;
+// Runs the MPC on the 60 s thesis scenario and records every QP it solved (with the workspace
+// box, or the legs' rows of every QP with actuators or both).
+const Sequence& thesis_sequence(platform::WorkspaceMode mode = platform::WorkspaceMode::kBox) {
+  static std::map<platform::WorkspaceMode, Sequence> cache;
+  auto found = cache.find(mode);
+  if (found != cache.end()) return found->second;
+  Sequence& s = cache[mode];
+  evaluation::EvaluationSettings settings;
+  settings.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
+  settings.context.workspace = mode;
+  auto mpc = std::make_unique<mpc::MpcCueing>();
+  mpc->configure(settings.context, ParameterValues::resolve(mpc::MpcCueing::specs(), profile("thesis")));
+  const Eigen::Index legs = platform::enforces_legs(mode) ? 36 : 0;  // 6 legs × Hc 6
+  mpc->set_qp_observer([&s, legs](const mpc::QpRecord& q) {
+    if (s.h.size() == 0) {
+      s.h = *q.hessian;
+      s.a = *q.constraint_matrix;
+      s.leg_first = s.a.rows() - legs;
+    }
+    s.qps.push_back({*q.linear_term, *q.lower_bounds, *q.upper_bounds, *q.constraint_lower, *q.constraint_upper,
+                     *q.solution, q.info.iterations, q.constraint_matrix->bottomRows(legs)});
+  });
+  evaluation::evaluate(vehicle::generate_scenario("thesis-accelerate-lane-change-brake", 100.0), std::move(mpc), settings);
+  return s;
 }
 
 void report(benchmark::State& state, std::vector<double> us, double iterations, std::size_t n) {
@@ -66,13 +77,29 @@ void report(benchmark::State& state, std::vector<double> us, double iterations, 
   state.counters["qps"] = static_cast<double>(n);
 }
 
+void report_active(benchmark::State& state, const std::vector<int>& active) {
+  double sum = 0.0;
+  int most = 0;
+  for (int a : active) {
+    sum += a;
+    most = std::max(most, a);
+  }
+  state.counters["mean_active"] = active.empty() ? 0.0 : sum / static_cast<double>(active.size());
+  state.counters["max_active"] = most;
+}
+
+// Arg: 0 box, 1 actuators, 2 both. With legs, the leg rows of every QP are set before its solve
+// (update_constraint_rows, timed separately as update_us) as the MPC does.
 void BM_ThesisQp_Otolith(benchmark::State& state) {
-  const Sequence& seq = thesis_sequence();
+  const Sequence& seq = thesis_sequence(workspace_arg(state.range(0)));
   qp::QpSolver solver;
   qp::SolverSettings settings;
   settings.max_iterations = 200;
   solver.setup(seq.h, seq.a, settings);
-  std::vector<double> us;
+  Eigen::MatrixXd a = seq.a;
+  const Eigen::Index legs = a.rows() - seq.leg_first;
+  std::vector<double> us, update_us;
+  std::vector<int> active;
   double iterations = 0;
   std::size_t solved = 0;
   for (auto _ : state) {
@@ -81,16 +108,30 @@ void BM_ThesisQp_Otolith(benchmark::State& state) {
       solver.update_linear_term(q.f);
       solver.update_bounds(q.lb, q.ub);
       solver.update_constraint_bounds(q.lba, q.uba);
+      if (legs > 0) {
+        a.bottomRows(legs) = q.leg_rows;
+        const auto u0 = std::chrono::steady_clock::now();
+        solver.update_constraint_rows(a, seq.leg_first, legs);
+        update_us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - u0).count());
+      }
       const auto t0 = std::chrono::steady_clock::now();
       solver.solve(true);
       us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
       iterations += solver.info().iterations;
+      active.push_back(solver.info().active_constraints);
       ++solved;
     }
   }
   report(state, us, iterations, solved);
+  report_active(state, active);
+  state.counters["constraint_rows"] = static_cast<double>(seq.a.rows());
+  if (!update_us.empty()) {
+    std::sort(update_us.begin(), update_us.end());
+    state.counters["update_median_us"] = update_us[update_us.size() / 2];
+    state.counters["update_p99_us"] = update_us[static_cast<std::size_t>(0.99 * static_cast<double>(update_us.size() - 1))];
+  }
 }
-BENCHMARK(BM_ThesisQp_Otolith)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ThesisQp_Otolith)->Arg(0)->Arg(1)->Arg(2)->ArgName("workspace")->Unit(benchmark::kMillisecond);
 
 // quadprog: min ½xᵀDx − dᵀx s.t. Aᵀx ≥ b (the first meq rows equalities), Fortran column-major.
 using Qpgen2 = void (*)(double* dmat, double* dvec, int* fddmat, int* n, double* sol, double* lagr, double* crval,
@@ -152,15 +193,20 @@ void BM_ThesisQp_Quadprog(benchmark::State& state) {
 }
 BENCHMARK(BM_ThesisQp_Quadprog)->Unit(benchmark::kMillisecond);
 
-void BM_PlatformRateMpcStep(benchmark::State& state) {
+// The whole MPC step (QP built, leg rows re-linearized, solved) on every loop tick; Arg: the
+// workspace as above; the thesis profile (a QP every 5th tick) and the platform-rate one (every tick).
+void mpc_step_bench(benchmark::State& state, const char* name) {
   cueing::CueingContext context;
+  context.workspace = workspace_arg(state.range(0));
   const auto motion = vehicle::generate_scenario("thesis-accelerate-lane-change-brake", 100.0);
   std::vector<double> us;
+  std::vector<int> active;
   double iterations = 0;
   std::size_t steps = 0;
   for (auto _ : state) {
     mpc::MpcCueing mpc;
-    mpc.configure(context, ParameterValues::resolve(mpc::MpcCueing::specs(), profile("platform-rate")));
+    mpc.configure(context, ParameterValues::resolve(mpc::MpcCueing::specs(), profile(name)));
+    mpc.set_qp_observer([&active](const mpc::QpRecord& q) { active.push_back(q.info.active_constraints); });
     PlatformState cmd;
     for (const VehicleSample& s : motion) {
       const auto t0 = std::chrono::steady_clock::now();
@@ -171,10 +217,15 @@ void BM_PlatformRateMpcStep(benchmark::State& state) {
     }
     state.counters["variables"] = mpc.variables();
     state.counters["constraint_rows"] = mpc.constraint_rows();
+    state.counters["fallback_steps"] = static_cast<double>(mpc.statistics().fallback_steps);
   }
   report(state, us, iterations, steps);
+  report_active(state, active);
 }
-BENCHMARK(BM_PlatformRateMpcStep)->Unit(benchmark::kMillisecond)->Iterations(1);
+void BM_PlatformRateMpcStep(benchmark::State& state) { mpc_step_bench(state, "platform-rate"); }
+void BM_ThesisMpcStep(benchmark::State& state) { mpc_step_bench(state, "thesis"); }
+BENCHMARK(BM_PlatformRateMpcStep)->Arg(0)->Arg(1)->Arg(2)->ArgName("workspace")->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_ThesisMpcStep)->Arg(0)->Arg(1)->Arg(2)->ArgName("workspace")->Unit(benchmark::kMillisecond)->Iterations(1);
 }  // namespace
 
 BENCHMARK_MAIN();

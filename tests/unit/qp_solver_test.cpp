@@ -706,6 +706,39 @@ TEST(QpSolver, WarmStartSurvivesBoundsRemovedAndAChangedMatrix) {
   }
 }
 
+// update_constraint_rows (the MPC's leg rows, re-linearized every step) against a solver set up
+// from scratch with the whole new A: the same optimum, KKT at the new A; a bad range is refused.
+TEST(QpSolver, ARowBlockUpdateSolvesTheProblemWithTheNewRows) {
+  std::mt19937 rng(23);
+  for (int t = 0; t < 30; ++t) {
+    Problem p = random_problem(rng, uniform_int(rng, 2, 40), uniform_int(rng, 4, 120), t % 2 == 0);
+    qp::QpSolver warm, fresh;
+    qp::SolverSettings settings;
+    settings.max_iterations = 2000;
+    ASSERT_EQ(setup(warm, p, settings), qp::SetupStatus::kOk);
+    ASSERT_EQ(warm.solve(), qp::SolveStatus::kSolved) << t;
+    const Eigen::Index m = p.A.rows(), first = uniform_int(rng, 0, static_cast<int>(m) - 1);
+    const Eigen::Index count = uniform_int(rng, 1, static_cast<int>(m - first));
+    MatrixXd changed = p.A;
+    changed.middleRows(first, count) += 0.05 * randn(rng, count, p.A.cols());
+    MatrixXd garbage = changed;  // rows outside the block are not read
+    if (first > 0) garbage.topRows(first).setConstant(std::numeric_limits<double>::quiet_NaN());
+    warm.update_constraint_rows(garbage, first, count);
+    p.A = changed;
+    ASSERT_EQ(setup(fresh, p, settings), qp::SetupStatus::kOk);
+    const qp::SolveStatus ws = warm.solve(true), fs = fresh.solve(false);
+    ASSERT_EQ(ws, fs) << t;  // both solved, or both infeasible (the new rows may cut x0 off)
+    if (fs != qp::SolveStatus::kSolved) continue;
+    EXPECT_NEAR(warm.info().objective, fresh.info().objective, 1e-8 * (1.0 + std::abs(fresh.info().objective))) << t;
+    expect_kkt(kkt(p, warm.solution(), warm.bound_multipliers(), warm.constraint_multipliers()),
+               "rows " + std::to_string(t));
+  }
+  qp::QpSolver s;
+  ASSERT_EQ(s.setup(MatrixXd::Identity(2, 2), MatrixXd::Ones(3, 2)), qp::SetupStatus::kOk);
+  s.update_constraint_rows(MatrixXd::Ones(3, 2), 2, 2);  // beyond the last row
+  EXPECT_EQ(s.solve(), qp::SolveStatus::kInvalidInput);
+}
+
 TEST(QpSolver, IterationCapIsRespected) {
   // min ½‖x‖² with x ≥ 1 componentwise: from x = 0 every bound has to be added.
   qp::QpSolver s;
@@ -762,6 +795,7 @@ TEST(QpSolver, SolveAndUpdatesDoNotAllocate) {
       s.update_constraint_matrix(A2);
       st[2] = s.solve(true);  // refactors the kept working set
       st[3] = s.solve(true);  // reuses the factors
+      s.update_constraint_rows(A2, m / 4, m / 2);  // the same rows again: a block update
       s.reset_warm_start();
       st[4] = s.solve(true);
       allocations = guard.count();
