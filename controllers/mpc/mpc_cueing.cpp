@@ -148,6 +148,11 @@ const std::vector<ParameterSpec>& MpcCueing::specs() {
                        "where the car's felt f̂x (f̂y) over a move is beyond its threshold, the platform's surge "
                        "(sway) acceleration may not exceed this fraction of that threshold the other way (no "
                        "wrong-sign cue; see set_felt_sign_bounds); 0: no such bound"),
+      number_parameter("leg_constraint_interval_s", 0.05, 0.001, 1.0, "s",
+                       "workspace actuators or both: the leg rows are set at every constrained step whose time "
+                       "from now is a multiple of this (rounded to whole MPC steps, at least one): the thesis "
+                       "profile every step, platform-rate every 5th (the legs move smoothly; the margin covers "
+                       "between)"),
       number_parameter("workspace_margin", 0.95, 0.1, 1.0, "-",
                        "fraction of each displacement and velocity limit used as the MPC's bound (workspace actuators or "
                        "both: also of each leg's half stroke, about its middle)"),
@@ -446,7 +451,11 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   gu(kInputs + 1, u::kPitchRate) = gu(kInputs + 1, u::kPitchTiltRate) = 1.0;
   const int rows_out = rows_per_step_ * hc_;
   leg_first_row_ = rows_out + kInputRows * hu_;
-  const int m = leg_first_row_ + (legs_ ? 6 * hc_ : 0);
+  leg_stride_ = std::max(1, static_cast<int>(std::lround(p.number("leg_constraint_interval_s") / ts_)));
+  leg_steps_ = legs_ ? hc_ / leg_stride_ : 0;
+  if (legs_ && leg_steps_ < 1)
+    throw ParameterError("leg_constraint_interval_s", "must not exceed the constraint horizon (" + number(hc_ * ts_) + " s)");
+  const int m = leg_first_row_ + 6 * leg_steps_;
   a_ = Eigen::MatrixXd::Zero(m, nu);
   psi_c_.resize(rows_out, kXi);
   for (int i = 1; i <= hc_; ++i) {
@@ -491,7 +500,8 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     leg_max_ = act.mid_length() + margin * act.half_stroke();
     // The rows at neutral, so that A is complete (and H's setup sees no zero rows) before the first step.
     const kinematics::Mat6 j0 = kinematics::jacobian(hexapod_, kinematics::Vec6::Zero());
-    for (int i = 0; i < hc_; ++i) a_.middleRows(leg_first_row_ + 6 * i, 6) = j0 * theta_pose_.middleRows(6 * i, 6);
+    for (int k = 0; k < leg_steps_; ++k)
+      a_.middleRows(leg_first_row_ + 6 * k, 6) = j0 * theta_pose_.middleRows(6 * leg_step(k), 6);
   } else {
     theta_pose_.resize(0, nu);
     psi_pose_.resize(0, kXi);
@@ -675,22 +685,23 @@ void MpcCueing::set_rate_bounds() {
   }
 }
 
-// The leg rows (see the header) for the present state: per constrained step i (time t + (i+1)·Ts)
+// The leg rows (see the header) for the present state: per leg step i (time t + (i+1)·Ts)
 // J(q̄_i)·Θ_i ΔU within [l_min − c_i, l_max − c_i], c_i = l(q̄_i) + J(q̄_i)(Ψ_i ξ − q̄_i) the
 // linearized legs at ΔU = 0; q̄_i the last plan's pose for that instant, else the present pose.
 void MpcCueing::set_leg_rows(qp::QpSolver& solver) {
   pose_free_.noalias() = psi_pose_ * xi_;
-  for (int i = 0; i < hc_; ++i) {
+  for (int k = 0; k < leg_steps_; ++k) {
+    const int i = leg_step(k);
     kinematics::Vec6 at = state_.pose;
     if (have_plan_pose_) at = pose_plan_.segment<6>(6 * std::min(i + plan_pose_age_, hc_ - 1));
     const kinematics::Mat6 j = kinematics::jacobian(hexapod_, at);
     const kinematics::Vec6 c = kinematics::leg_lengths(hexapod_, at) + j * (pose_free_.segment<6>(6 * i) - at);
-    const int row = leg_first_row_ + 6 * i;
+    const int row = leg_first_row_ + 6 * k;
     a_.middleRows(row, 6).noalias() = j * theta_pose_.middleRows(6 * i, 6);
     lba_.segment<6>(row) = kinematics::Vec6::Constant(leg_min_) - c;
     uba_.segment<6>(row) = kinematics::Vec6::Constant(leg_max_) - c;
   }
-  solver.update_constraint_rows(a_, leg_first_row_, 6 * hc_);
+  solver.update_constraint_rows(a_, leg_first_row_, 6 * leg_steps_);
 }
 
 // Felt-sign bounds on the surge and sway accelerations at each move: where the car's felt f̂x (f̂y)

@@ -43,7 +43,8 @@
 // the surge (sway) acceleration may not exceed felt_sign_fraction × that threshold the other way;
 // they yield to the workspace (solved again without them when infeasible).
 //
-// Leg constraints (issue 11, workspace actuators or both): at every constrained step i the six leg
+// Leg constraints (issue 11, workspace actuators or both): at constrained steps i (every step of
+// the thesis profile, every leg_constraint_interval_s, 0.05 s, in general) the six leg
 // lengths, linearized, l(q̄_i) + J(q̄_i)(q_i − q̄_i) within the stroke shrunk to workspace_margin of
 // its half length about its middle, q_i = (x y z φ θ ψ) the predicted pose (linear in ΔU; φ θ ψ
 // are the Euler angles the loop commands, and J is ∂l/∂q for Euler angles). q̄_i is the pose the
@@ -170,6 +171,8 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   kinematics::HexapodGeometry hexapod_;
   double leg_min_ = 0.0, leg_max_ = 0.0;          // the MPC's leg-length bounds [m]
   int leg_first_row_ = 0;                         // first leg row of A
+  int leg_stride_ = 1, leg_steps_ = 0;            // leg rows at steps leg_step(k), k < leg_steps_
+  int leg_step(int k) const { return (k + 1) * leg_stride_ - 1; }  // 0-based step over Hc
   Eigen::MatrixXd theta_pose_, psi_pose_;         // the pose (x y z φ θ ψ) over Hc: (6Hc × n), (6Hc × 34)
   Eigen::VectorXd pose_free_, pose_plan_;         // its free response Ψ ξ now; the last solved plan's poses
   bool have_plan_pose_ = false;

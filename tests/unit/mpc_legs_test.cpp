@@ -139,8 +139,8 @@ struct StandaloneRun {
   long fallbacks = 0;
 };
 
-StandaloneRun run_standalone(const cueing::CueingContext& c, int ticks) {
-  auto dut = configured(c);
+StandaloneRun run_standalone(const cueing::CueingContext& c, int ticks, const char* profile = "thesis") {
+  auto dut = configured(c, {{"profile", ParameterValue{{}, profile}}});
   cueing::CueInput rest;
   rest.specific_force = Vec3(0.0, 0.0, -kGravity);
   dut->activate(PlatformState{}, rest);
@@ -197,6 +197,12 @@ TEST(MpcLegs, ActuatorConstraintsKeepTheMpcsOwnCommandsInsideTheStrokeWhereTheBo
   EXPECT_GT(with_box.worst_usage, 1.0) << "the box's MPC stays inside the legs on this drive";
   EXPECT_LT(with_legs.worst_usage, 0.96) << "fallbacks " << with_legs.fallbacks;
   EXPECT_EQ(with_legs.fallbacks, 0);
+  // platform-rate (Ts 0.01 s): leg rows every 5th step, the legs checked at every tick between.
+  const StandaloneRun rate_box = run_standalone(box, 1600, "platform-rate");
+  const StandaloneRun rate_legs = run_standalone(legs, 1600, "platform-rate");
+  EXPECT_GT(rate_box.worst_usage, 1.0);
+  EXPECT_LT(rate_legs.worst_usage, 0.96);
+  EXPECT_EQ(rate_legs.fallbacks, 0);
   // The angles stay inside the limiter's sanity box (±60°) less the margin: the legs alone would not.
   for (int d = 3; d < 6; ++d) EXPECT_LE(with_legs.peak[static_cast<std::size_t>(d)], 0.95 * 60.0 * kDeg + 2e-3) << d;
 }
@@ -241,6 +247,9 @@ TEST(MpcLegs, BoxHasNoLegRowsAndAConstantConstraintMatrix) {
   EXPECT_EQ(box->constraint_rows(), 6 * 13 + 6 * 10);
   EXPECT_EQ(legs->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6);
   EXPECT_EQ(both->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6);
+  // platform-rate: Hc 200 steps of 0.01 s, 8 moves, leg rows at every 5th step (0.05 s).
+  auto rate = configured(context(platform::WorkspaceMode::kActuators), {{"profile", ParameterValue{{}, "platform-rate"}}});
+  EXPECT_EQ(rate->constraint_rows(), 200 * 13 + 8 * 10 + 40 * 6);
   Eigen::MatrixXd first;
   bool constant = true;
   int solves = 0;
