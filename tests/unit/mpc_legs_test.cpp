@@ -13,6 +13,7 @@
 #include "controllers/vehicle/scenarios.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_inputs.hpp"
+#include "tests/common/configured_mpc.hpp"
 
 using namespace otolith;
 namespace m = otolith::mpc;
@@ -21,12 +22,7 @@ namespace k = otolith::kinematics;
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 
-std::unique_ptr<m::MpcCueing> configured(const cueing::CueingContext& c,
-                                         std::map<std::string, ParameterValue> overrides = {}) {
-  auto dut = std::make_unique<m::MpcCueing>();
-  dut->configure(c, ParameterValues::resolve(m::MpcCueing::specs(), overrides));
-  return dut;
-}
+using otolith::testing::configured_mpc;
 
 cueing::CueingContext context(platform::WorkspaceMode mode) {
   cueing::CueingContext c;
@@ -76,7 +72,7 @@ struct Recorded {
 // the present legs.
 TEST(MpcLegs, RowsAreTheFiniteDifferenceOfTheLegsAlongThePrediction) {
   const cueing::CueingContext c = context(platform::WorkspaceMode::kActuators);
-  auto dut = configured(c, {{"profile", ParameterValue{{}, "thesis"}}});
+  auto dut = configured_mpc(c, {{"profile", ParameterValue{{}, "thesis"}}});
   Recorded rec;
   dut->set_qp_observer([&rec](const m::QpRecord& q) {
     if (rec.a.size() == 0) rec = {*q.constraint_matrix, *q.constraint_lower, *q.constraint_upper, *q.solution};
@@ -140,7 +136,7 @@ struct StandaloneRun {
 };
 
 StandaloneRun run_standalone(const cueing::CueingContext& c, int ticks, const char* profile = "thesis") {
-  auto dut = configured(c, {{"profile", ParameterValue{{}, profile}}});
+  auto dut = configured_mpc(c, {{"profile", ParameterValue{{}, profile}}});
   cueing::CueInput rest;
   rest.specific_force = Vec3(0.0, 0.0, -kGravity);
   dut->activate(PlatformState{}, rest);
@@ -227,7 +223,7 @@ TEST(MpcLegs, OnTheDefaultRigActuatorsGoBeyondTheBoxInsideTheLegs) {
 TEST(MpcLegs, UpdateDoesNotAllocate) {
   for (const auto mode : {platform::WorkspaceMode::kActuators, platform::WorkspaceMode::kBoth}) {
     for (const char* profile : {"thesis", "platform-rate"}) {
-      auto dut = configured(context(mode), {{"profile", ParameterValue{{}, profile}}});
+      auto dut = configured_mpc(context(mode), {{"profile", ParameterValue{{}, profile}}});
       PlatformState cmd;
       for (int t = 0; t < 50; ++t) dut->update(combined(t), 0.01, cmd);
       otolith::testing::AllocationGuard guard;
@@ -240,15 +236,15 @@ TEST(MpcLegs, UpdateDoesNotAllocate) {
 // workspace box: no leg rows, and A is the constant matrix of configure at every step; actuators
 // and both add 6 leg rows per constrained step.
 TEST(MpcLegs, BoxHasNoLegRowsAndAConstantConstraintMatrix) {
-  auto box = configured(context(platform::WorkspaceMode::kBox));
-  auto legs = configured(context(platform::WorkspaceMode::kActuators));
-  auto both = configured(context(platform::WorkspaceMode::kBoth));
+  auto box = configured_mpc(context(platform::WorkspaceMode::kBox));
+  auto legs = configured_mpc(context(platform::WorkspaceMode::kActuators));
+  auto both = configured_mpc(context(platform::WorkspaceMode::kBoth));
   // Per step: 9 workspace + 4 octagon rows; per move 8 inputs + 2 total rates (Hc = Hu = 6).
   EXPECT_EQ(box->constraint_rows(), 6 * 13 + 6 * 10);
   EXPECT_EQ(legs->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6);
   EXPECT_EQ(both->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6);
   // platform-rate: Hc 200 steps of 0.01 s, 8 moves, leg rows at every 5th step (0.05 s).
-  auto rate = configured(context(platform::WorkspaceMode::kActuators), {{"profile", ParameterValue{{}, "platform-rate"}}});
+  auto rate = configured_mpc(context(platform::WorkspaceMode::kActuators), {{"profile", ParameterValue{{}, "platform-rate"}}});
   EXPECT_EQ(rate->constraint_rows(), 200 * 13 + 8 * 10 + 40 * 6);
   Eigen::MatrixXd first;
   bool constant = true;

@@ -11,6 +11,7 @@
 #include "controllers/supervisor/cueing_engine.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "tests/common/stopping_drive.hpp"
+#include "tests/common/configured_mpc.hpp"
 
 using namespace otolith;
 namespace m = otolith::mpc;
@@ -18,12 +19,7 @@ namespace m = otolith::mpc;
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 
-std::unique_ptr<m::MpcCueing> configured(const cueing::CueingContext& c,
-                                         std::map<std::string, ParameterValue> overrides = {}) {
-  auto dut = std::make_unique<m::MpcCueing>();
-  dut->configure(c, ParameterValues::resolve(m::MpcCueing::specs(), overrides));
-  return dut;
-}
+using otolith::testing::configured_mpc;
 
 cueing::CueInput braking(double f_x) {
   cueing::CueInput in;
@@ -93,7 +89,7 @@ TEST(CueingPlant, TiltOctagonExtremesAreUnderTheVerticalThreshold) {
 TEST(MpcCueing, CombinedBrakingAndCorneringTiltIsNotFeltVertically) {
   // GIVEN a sustained deceleration and lateral force that each want more than 13° of tilt
   cueing::CueingContext c;
-  auto dut = configured(c);
+  auto dut = configured_mpc(c);
   dut->activate(PlatformState{}, braking(0.0));
   cueing::CueInput in = braking(-4.0);
   in.specific_force.y() = 4.0;
@@ -113,7 +109,7 @@ TEST(MpcCueing, CombinedBrakingAndCorneringTiltIsNotFeltVertically) {
 TEST(MpcCueing, LoopPoseAtSampleInstantsIsThePlantsPredictionAndAccelerationsHaveNoSteps) {
   // GIVEN the thesis profile (Ts 0.05 s, five loop ticks per MPC step) on a braking-then-cornering input
   cueing::CueingContext c;
-  auto dut = configured(c);
+  auto dut = configured_mpc(c);
   Eigen::Matrix<double, m::kConstrainedOutputs, 1> predicted;
   bool have = false;
   dut->set_qp_observer([&](const m::QpRecord& q) {
@@ -179,7 +175,7 @@ TEST(MpcCueing, BlockedMovesWeighTheInputsByTheirBlockLength) {
   o["s_weights"].numbers = {1, 2, 3, 4, 5, 6, 7, 8};
   o["r_weights"].numbers = {0.5, 0.25, 1, 2, 0.1, 0.2, 3, 4};
   o["terminal_weight"].numbers = {0.0};
-  auto dut = configured(c, o);
+  auto dut = configured_mpc(c, o);
   Eigen::MatrixXd h;
   dut->set_qp_observer([&](const m::QpRecord& q) { h = *q.hessian; });
   PlatformState cmd;
@@ -205,7 +201,7 @@ TEST(MpcCueing, OnceTheCarStandsStillTheReferenceIsThePlatformDriversOwnAfterEff
     double reference, car, platform;  // platform: its felt f_x had it stood still from the stop on
   };
   auto run = [&](std::map<std::string, ParameterValue> overrides) {
-    auto dut = configured(c, overrides);
+    auto dut = configured_mpc(c, overrides);
     dut->activate(PlatformState{}, braking(0.0));
     const auto p = vestibular::reid_nahon_parameters();
     vestibular::VestibularSystem car(p, 0.01, false), platform(p, 0.01, false);
@@ -247,7 +243,7 @@ TEST(MpcCueing, PreviewReferenceIsTheVehiclesFeltFuture) {
   std::map<std::string, ParameterValue> o;
   o["reference_method"].choice = "preview";
   o["standstill_speed_m_s"].numbers = {0.0};  // the car's felt future to the end (no standstill reference)
-  auto dut = configured(c, o);
+  auto dut = configured_mpc(c, o);
   const auto motion = vehicle::generate_scenario("step-brake", 100.0);
   auto drive = std::make_shared<std::vector<cueing::CueInput>>();
   for (const auto& s : motion) drive->push_back(cueing::vehicle_at_head(s, Vec3(0.0, -0.37, -0.65)));
@@ -278,14 +274,14 @@ TEST(MpcCueing, PreviewReferenceIsTheVehiclesFeltFuture) {
   EXPECT_GT(checked, 100);
   EXPECT_FALSE(dut->statistics().preview_unavailable);
   // Without a known drive (as in serve) it falls back to method 1, visibly.
-  auto serve = configured(c, o);
+  auto serve = configured_mpc(c, o);
   serve->activate(PlatformState{}, braking(0.0));
   EXPECT_TRUE(serve->statistics().preview_unavailable);
 }
 
 TEST(MpcCueing, SustainedBrakingIsTiltedNoseDownWithinTheThresholdAndTheWorkspace) {
   cueing::CueingContext c;
-  auto dut = configured(c);
+  auto dut = configured_mpc(c);
   dut->activate(PlatformState{}, braking(0.0));
   PlatformState cmd, previous;
   double peak_tilt_rate = 0.0, peak_x = 0.0;
@@ -308,7 +304,7 @@ TEST(MpcCueing, SustainedBrakingIsTiltedNoseDownWithinTheThresholdAndTheWorkspac
 
 TEST(MpcCueing, UpdateDoesNotAllocate) {
   cueing::CueingContext c;
-  auto dut = configured(c);
+  auto dut = configured_mpc(c);
   PlatformState cmd;
   for (int k = 0; k < 50; ++k) dut->update(braking(-2.0), 0.01, cmd);
   otolith::testing::AllocationGuard guard;
@@ -318,7 +314,7 @@ TEST(MpcCueing, UpdateDoesNotAllocate) {
 
 TEST(MpcCueing, ActivatesFromTheCurrentStateWithoutAJump) {
   cueing::CueingContext c;
-  auto dut = configured(c);
+  auto dut = configured_mpc(c);
   PlatformState current;
   current.pose << 0.05, -0.03, 0.01, 0.05, -0.06, 0.02;
   current.velocity << 0.02, 0.01, 0.0, 0.01, -0.02, 0.0;
@@ -340,22 +336,22 @@ TEST(MpcCueing, ValidatesHorizons) {
   std::map<std::string, ParameterValue> bad_hc;
   bad_hc["prediction_horizon"].numbers = {10};
   bad_hc["constraint_horizon"].numbers = {12};
-  EXPECT_THROW(configured(c, custom(bad_hc)), ParameterError);
+  EXPECT_THROW(configured_mpc(c, custom(bad_hc)), ParameterError);
   std::map<std::string, ParameterValue> bad_ts;
   bad_ts["sample_time_s"].numbers = {0.025};  // not a multiple of 0.01
-  EXPECT_THROW(configured(c, custom(bad_ts)), ParameterError);
+  EXPECT_THROW(configured_mpc(c, custom(bad_ts)), ParameterError);
   std::map<std::string, ParameterValue> bad_blocks;
   bad_blocks["prediction_horizon"].numbers = {10};
   bad_blocks["constraint_horizon"].numbers = {6};
   bad_blocks["move_blocks"].numbers = {4, 4, 4};  // the third move starts at step 8 < 10: fine
-  EXPECT_NO_THROW(configured(c, custom(bad_blocks)));
+  EXPECT_NO_THROW(configured_mpc(c, custom(bad_blocks)));
   bad_blocks["move_blocks"].numbers = {5, 5, 5};  // the third starts at step 10: beyond Hp
-  EXPECT_THROW(configured(c, custom(bad_blocks)), ParameterError);
+  EXPECT_THROW(configured_mpc(c, custom(bad_blocks)), ParameterError);
   // Too short a constraint horizon to stop the tilt (2.9°/s at 0.5°/s per step: 6 steps).
   std::map<std::string, ParameterValue> short_hc;
   short_hc["constraint_horizon"].numbers = {3};
   try {
-    configured(c, custom(short_hc));
+    configured_mpc(c, custom(short_hc));
     ADD_FAILURE() << "accepted";
   } catch (const ParameterError& e) {
     EXPECT_EQ(e.name(), "constraint_horizon");
@@ -369,7 +365,7 @@ TEST(MpcCueing, UnsolvedQpsFallBackToThePlanThenReportAnError) {
   std::map<std::string, ParameterValue> o;
   o["max_iterations"].numbers = {1};
   o["max_consecutive_failures"].numbers = {2};
-  auto dut = configured(c, o);
+  auto dut = configured_mpc(c, o);
   PlatformState cmd;
   int ok_steps = 0;
   cueing::StepResult r = cueing::StepResult::kOk;
@@ -400,7 +396,7 @@ TEST_P(MpcReturnsToNeutral, WithinFivePercentInEveryDofTenSecondsAfterTheStop) {
   s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
   double stop = 0.0;
   const auto motion = with_rest(GetParam(), 12.0, &stop);
-  const auto r = evaluation::evaluate(motion, configured(s.context), s);
+  const auto r = evaluation::evaluate(motion, configured_mpc(s.context), s);
   ASSERT_EQ(r.violations, 0);
   const auto& l = s.context.limits;
   int checked = 0;
@@ -440,7 +436,7 @@ TEST(MpcCueing, DISABLED_NoWrongSignSurgeCueAtTheOnsetOfAHardBrake) {
   // threshold (braking) for 2 s
   evaluation::EvaluationSettings s;
   s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
-  const auto r = evaluation::evaluate(vehicle::generate_scenario("step-brake", 100.0), configured(s.context), s);
+  const auto r = evaluation::evaluate(vehicle::generate_scenario("step-brake", 100.0), configured_mpc(s.context), s);
   const double threshold = s.context.vestibular.otolith[0].threshold_m_s2;
   double onset = -1.0, worst = -1e9;
   for (const auto& sample : r.samples) {
@@ -461,7 +457,7 @@ TEST(MpcCueing, TheCabDoesNotAccelerateAgainstTheCarsFeltForceAtTheOnsetOfAHardB
     s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
     std::map<std::string, ParameterValue> o;
     o["felt_sign_fraction"].numbers = {fraction};
-    const auto r = evaluation::evaluate(vehicle::generate_scenario("step-brake", 100.0), configured(s.context, o), s);
+    const auto r = evaluation::evaluate(vehicle::generate_scenario("step-brake", 100.0), configured_mpc(s.context, o), s);
     const double threshold = s.context.vestibular.otolith[0].threshold_m_s2;
     double onset = -1.0, worst = -1e9;
     for (const auto& sample : r.samples) {
@@ -486,7 +482,7 @@ TEST_P(MpcOnScenario, NoViolationNoNonFiniteOutputAndRarelyTheLimiter) {
   evaluation::EvaluationSettings s;
   s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
   const auto motion = vehicle::generate_scenario(GetParam(), 100.0);
-  const auto r = evaluation::evaluate(motion, configured(s.context), s);
+  const auto r = evaluation::evaluate(motion, configured_mpc(s.context), s);
   EXPECT_EQ(r.violations, 0);
   for (const auto& sample : r.samples) ASSERT_TRUE(sample.command.all_finite());
   for (const auto& sample : r.samples) ASSERT_NE(sample.mode, cueing::CueingMode::kFault);
