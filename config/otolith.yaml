@@ -289,6 +289,16 @@ algorithms:
     # after thesis-lane-change-brake; 100 and 300 gave the same false cues after the stop).
     standstill_speed_m_s: 0.1
     standstill_washout_gain: 100.0
+    # Felt rotation (issue 10): a linear canal per axis on the platform's total roll, pitch and yaw
+    # rate bounds each move's rate so that, held (and then stopped: the after-effect of a long
+    # rotation), it is felt within rotation_felt_fraction × the threshold where the car's felt rate is
+    # under it (as the washouts' tilt_felt_rate_fraction), and within [−that, rotation_cue_fraction ×
+    # the car's] where the car's is perceived: no rotation the car does not make, none of the wrong
+    # sign, none outlasting the car's. With 0.8/0.6 no false rotation cue on any built-in drive
+    # (0.8/0.8 left 2–10 samples at the ends of rotation cues on five drives; 0.8/0.6 felt score
+    # better than 0.6/0.6 on every drive but the slalom, eval 2026-12-18).
+    rotation_felt_fraction: 0.8
+    rotation_cue_fraction: 0.6
     felt_sign_fraction: 0.5                      # where the car's felt f̂x/f̂y is beyond its threshold, a_x/a_y ≤ half that threshold the other way
     workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve
     max_iterations: 200

@@ -117,6 +117,15 @@ const std::vector<ParameterSpec>& MpcCueing::specs() {
                        "where the car's felt f̂x (f̂y) over a move is beyond its threshold, the platform's surge "
                        "(sway) acceleration may not exceed this fraction of that threshold the other way (no "
                        "wrong-sign cue; see set_felt_sign_bounds); 0: no such bound"),
+      number_parameter("rotation_felt_fraction", 0.8, 0.0, 10.0, "-",
+                       "each move's total roll, pitch and yaw rate is bounded so that, held, the canals feel it "
+                       "within this fraction of their threshold where the car's felt rate is under it, and between "
+                       "that fraction the other way and the car's felt rate where the car's is perceived (a linear "
+                       "canal on the platform's total rate, as the washouts' tilt_felt_rate_fraction); 0: no such bound"),
+      number_parameter("rotation_cue_fraction", 0.6, 0.0, 1.0, "-",
+                       "with rotation_felt_fraction > 0: where the car's felt rotation is perceived, the platform's "
+                       "(predicted, its rate held) may reach this fraction of the car's: a cue rendered a step late "
+                       "must not outlast the car's (the braking dive's rebound, the slalom's yaw)"),
       number_parameter("workspace_margin", 0.95, 0.1, 1.0, "-",
                        "fraction of each displacement and velocity limit used as the MPC's bound"),
       integer_parameter("max_iterations", 200, 1, 100000, "QP iteration cap per solve"),
@@ -200,6 +209,12 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   for (int axis = 0; axis < 2; ++axis) otolith_threshold_(axis) = context.vestibular.otolith[static_cast<std::size_t>(axis)].threshold_m_s2;
   felt_sign_fraction_ = p.number("felt_sign_fraction");
   total_rate_limit_ << u_max_(u::kRollTiltRate), u_max_(u::kPitchTiltRate);
+  rotation_felt_fraction_ = p.number("rotation_felt_fraction");
+  rotation_cue_fraction_ = p.number("rotation_cue_fraction");
+  for (std::size_t axis = 0; axis < 3; ++axis)
+    canal_guard_[axis] = vestibular::CanalTiltGuard(context.vestibular.canal[axis], dt_,
+                                                    rotation_felt_fraction_ > 0.0 ? rotation_felt_fraction_ : 1.0);
+  for (auto& guard : canal_guard_) guard.set_stop_check(ts_);
   // Combined tilt: g(1 − cos r) = fraction · threshold_z (see the header).
   {
     const double fraction = p.number("vertical_tilt_fraction");
@@ -475,6 +490,7 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   for (int i = 0; i < 3; ++i) u_applied_(u::kAx + i) = std::clamp(current.acceleration(i), u_min_(3 + i), u_max_(3 + i));
   u_previous_ = u_applied_;
   u_now_ = u_applied_;
+  for (auto& guard : canal_guard_) guard.reset();
 
   // Vestibular states at rest for the present sustained inputs (no start-up transient).
   plant_.setZero();
@@ -572,31 +588,59 @@ void MpcCueing::build_reference(const cueing::CueInput& input) {
 
 // Bounds of the total roll and pitch rates at each move (rows after the inputs'): within the tilt
 // limit where the vehicle's own rate over the move's steps stays under the canal threshold (no
-// rotation may be felt), else between zero and the vehicle's rate widened by that limit. Relaxed
-// by what the moves can change from the present total, so the rows never make the QP infeasible.
+// rotation may be felt), else between zero and the vehicle's rate widened by that limit. Then the
+// felt rotation (rotation_felt_fraction, see the header): the total roll, pitch and yaw (its input
+// row) rates of each move within what the canal guard of that axis allows (held from now, and held
+// for Ts then stopped), for the felt band the car's felt rate over the move's steps gives:
+// ±rotation_felt_fraction·threshold where the car's is under the threshold,
+// [−rotation_felt_fraction·threshold, rotation_cue_fraction·the car's] where it is perceived
+// positive (and mirrored).
+// The present canal state is the guard's (the platform's total rate at the loop rate), so a canal
+// adapted to one direction narrows the other side. Everything relaxed by what the moves can change
+// from the present rate, so the rows never make the QP infeasible.
 void MpcCueing::set_rate_bounds() {
   const int rows_out = rows_per_step_ * hc_;
-  for (int axis = 0; axis < 2; ++axis) {
-    const int rot = axis == 0 ? u::kRollRate : u::kPitchRate, tilt = axis == 0 ? u::kRollTiltRate : u::kPitchTiltRate;
-    const double present = u_applied_(rot) + u_applied_(tilt);
-    const double reach = du_max_(rot) + du_max_(tilt);
-    const double limit = total_rate_limit_(axis), platform = u_max_(rot) + u_max_(tilt);
+  for (int axis = 0; axis < 3; ++axis) {
+    const int rot = axis == 0 ? u::kRollRate : axis == 1 ? u::kPitchRate : u::kYawRate;
+    const int tilt = axis == 0 ? u::kRollTiltRate : axis == 1 ? u::kPitchTiltRate : -1;
+    const double present = u_applied_(rot) + (tilt >= 0 ? u_applied_(tilt) : 0.0);
+    const double reach = du_max_(rot) + (tilt >= 0 ? du_max_(tilt) : 0.0);
+    const double threshold = canal_threshold_(axis), felt_limit = rotation_felt_fraction_ * threshold;
     for (int j = 0; j < hu_; ++j) {
       const int first = move_start_[static_cast<std::size_t>(j)];
       const int end = j + 1 < hu_ ? move_start_[static_cast<std::size_t>(j + 1)] : hp_;
-      double lo = 0.0, hi = 0.0, peak = 0.0;
-      for (int i = first; i < end; ++i) {
-        const double w = vehicle_rate_(3 * i + axis);
-        lo = std::min(lo, w);
-        hi = std::max(hi, w);
-        peak = std::max(peak, std::abs(w));
+      double lo, hi;
+      if (tilt >= 0) {
+        const double limit = total_rate_limit_(axis), platform = u_max_(rot) + u_max_(tilt);
+        double w_lo = 0.0, w_hi = 0.0, peak = 0.0;
+        for (int i = first; i < end; ++i) {
+          const double w = vehicle_rate_(3 * i + axis);
+          w_lo = std::min(w_lo, w);
+          w_hi = std::max(w_hi, w);
+          peak = std::max(peak, std::abs(w));
+        }
+        if (peak <= threshold) w_lo = w_hi = 0.0;
+        lo = std::max(w_lo - limit, -platform);
+        hi = std::min(w_hi + limit, platform);
+      } else {
+        lo = u_min_(rot);
+        hi = u_max_(rot);
       }
-      if (peak <= canal_threshold_(axis)) lo = hi = 0.0;
-      lo = std::max(lo - limit, -platform);
-      hi = std::min(hi + limit, platform);
+      if (rotation_felt_fraction_ > 0.0) {
+        double felt_lo = -1e300, felt_hi = 1e300;
+        for (int i = first; i < end; ++i) {
+          const double car = ref_(6 * i + axis);
+          felt_lo = std::max(felt_lo, std::min(-felt_limit, rotation_cue_fraction_ * car));
+          felt_hi = std::min(felt_hi, std::max(felt_limit, rotation_cue_fraction_ * car));
+        }
+        const vestibular::CanalTiltGuard::Interval band =
+            canal_guard_[static_cast<std::size_t>(axis)].rate_interval(0.0, felt_lo, felt_hi);
+        lo = std::max(lo, band.lo);
+        hi = std::min(hi, band.hi);
+      }
       lo = std::min(lo, present + (j + 1) * reach);
       hi = std::max(hi, present - (j + 1) * reach);
-      const int row = rows_out + kInputRows * j + kInputs + axis;
+      const int row = rows_out + kInputRows * j + (tilt >= 0 ? kInputs + axis : rot);
       lba_(row) = lo - present;
       uba_(row) = hi - present;
     }
@@ -803,6 +847,7 @@ cueing::StepResult MpcCueing::update(const cueing::CueInput& input, double dt, P
   state_.acceleration(3) = alpha[0] + alpha[3];
   state_.acceleration(4) = alpha[1] + alpha[4];
   state_.acceleration(5) = alpha[2];
+  for (int axis = 0; axis < 3; ++axis) canal_guard_[static_cast<std::size_t>(axis)].advance(state_.velocity(3 + axis));
   command = state_;
   return command.all_finite() ? cueing::StepResult::kOk : cueing::StepResult::kError;
 }

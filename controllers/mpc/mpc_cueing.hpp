@@ -39,6 +39,17 @@
 // standstill_washout_gain times larger (a second condensed QP, same constraints): nothing is left
 // to cue but the way back, which the driving weights may value little (the shipped ones: sway
 // position 0.2, sway 27 % of its travel 10 s after a stop).
+// Felt rotation (set_rate_bounds): a linear canal per axis on the platform's total Euler rate (the
+// washouts' canal guard, vestibular/canal_guard) bounds each move's total roll, pitch and yaw rate so
+// that, held, and held for the move and then stopped (the after-effect of a long rotation, felt the
+// other way), it is felt within ±rotation_felt_fraction × the canal threshold where the car's felt
+// rate (the reference) is under the threshold, and between that on the other side and
+// rotation_cue_fraction × the car's felt rate where the car's is perceived: no rotation the car does
+// not make, none of the wrong sign, none outlasting the car's (a cue rendered a step late and in full
+// is still felt when the car's has fallen under the threshold: the braking dive's rebound). A bound
+// on the rate alone does not do it: a tilt reversed after a stop at the tilt-rate limit is felt at up
+// to twice that rate by a canal adapted to the other direction, and a yaw rendering a corner's exit
+// that meets its bound and stops is felt the other way for seconds.
 // Felt-sign bounds (set_felt_sign_bounds): where the car's felt f̂x (f̂y) is beyond its threshold,
 // the surge (sway) acceleration may not exceed felt_sign_fraction × that threshold the other way;
 // they yield to the workspace (solved again without them when infeasible).
@@ -64,6 +75,7 @@
 #include "controllers/mpc/cueing_plant.hpp"
 #include "controllers/qp/qp_solver.hpp"
 #include "controllers/vehicle/bicycle_model.hpp"
+#include "controllers/vestibular/canal_guard.hpp"
 
 namespace otolith::mpc {
 
@@ -136,6 +148,9 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   std::vector<int> block_;               // steps each move is held (the last: to the horizon's end)
   double vertical_tilt_radius_ = 0.0;    // r of the tilt octagon [rad]
   Eigen::Vector2d total_rate_limit_;     // roll, pitch: total rate where no rotation may be felt
+  double rotation_felt_fraction_ = 0.8;  // felt-rotation band of the canal guards (0: none)
+  double rotation_cue_fraction_ = 0.6;   // … where the car's is perceived: this fraction of the car's
+  std::array<vestibular::CanalTiltGuard, 3> canal_guard_{};  // the canals on the platform's total Euler rates
   Eigen::Vector3d canal_threshold_;
   Eigen::Vector2d otolith_threshold_;    // x, y [m/s²]
   double felt_sign_fraction_ = 0.5;

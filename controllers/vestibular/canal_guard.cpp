@@ -10,6 +10,7 @@ CanalTiltGuard::CanalTiltGuard(const CanalParameters& canal, double sample_time_
   if (!(fraction > 0.0)) throw std::invalid_argument("CanalTiltGuard: the fraction must be positive");
   const auto [num, den] = canal_transfer_function(canal);
   const lti::StateSpaceMatrices continuous = lti::transfer_function(num, den);
+  continuous_ = continuous;
   canal_.assign(lti::discretize_zoh(continuous, sample_time_s));
   for (int j = 0; j < kPredictions; ++j) {
     // The held-rate response over τ_j is the exact ZOH step of length τ_j.
@@ -30,15 +31,47 @@ CanalTiltGuard::CanalTiltGuard(const CanalParameters& canal, double sample_time_
 }
 
 CanalTiltGuard::Interval CanalTiltGuard::tilt_rate_interval(double other_rate) const {
+  return rate_interval(other_rate, -limit_, limit_);
+}
+
+CanalTiltGuard::Interval CanalTiltGuard::rate_interval(double other_rate, double felt_lo, double felt_hi) const {
   Interval r{-1e300, 1e300};
   const auto& x = canal_.state();
   for (std::size_t j = 0; j < static_cast<std::size_t>(kPredictions); ++j) {
-    const double without = (c_a_[j] * x)(0) + gain_[j] * other_rate;  // felt at τ_j with no tilt rate
-    const double lo_felt = std::min(-limit_, without), hi_felt = std::max(limit_, without);
+    const double without = (c_a_[j] * x)(0) + gain_[j] * other_rate;  // felt at τ_j with r = 0
+    const double lo_felt = std::min(std::min(felt_lo, 0.0), without), hi_felt = std::max(std::max(felt_hi, 0.0), without);
     r.lo = std::max(r.lo, (lo_felt - without) / gain_[j]);
     r.hi = std::min(r.hi, (hi_felt - without) / gain_[j]);
   }
+  if (stop_check_) {
+    for (std::size_t j = 0; j < static_cast<std::size_t>(kStopPredictions); ++j) {
+      const double without = (stop_c_a_[j] * x)(0);  // felt τ_j after the stop with r = 0
+      const double lo_felt = std::min(std::min(felt_lo, 0.0), without), hi_felt = std::max(std::max(felt_hi, 0.0), without);
+      // The stop's after-effect has the sign opposite to r: the gain is negative.
+      if (stop_gain_[j] < 0.0) {
+        r.lo = std::max(r.lo, (hi_felt - without) / stop_gain_[j]);
+        r.hi = std::min(r.hi, (lo_felt - without) / stop_gain_[j]);
+      } else if (stop_gain_[j] > 0.0) {
+        r.lo = std::max(r.lo, (lo_felt - without) / stop_gain_[j]);
+        r.hi = std::min(r.hi, (hi_felt - without) / stop_gain_[j]);
+      }
+    }
+  }
   return r;  // each j's interval contains 0, so their intersection does
+}
+
+void CanalTiltGuard::set_stop_check(double hold_s) {
+  if (!(hold_s > 0.0)) throw std::invalid_argument("CanalTiltGuard: the hold time must be positive");
+  const lti::StateSpaceMatrices held = lti::discretize_zoh(continuous_, hold_s);
+  const Eigen::Matrix<double, 1, 3> c = continuous_.c;
+  const Eigen::Matrix3d a_h = held.a;
+  const Eigen::Vector3d b_h = held.b;
+  for (std::size_t j = 0; j < static_cast<std::size_t>(kStopPredictions); ++j) {
+    const Eigen::Matrix3d a_tau = lti::discretize_zoh(continuous_, kStopHorizons[j]).a;
+    stop_c_a_[j] = c * a_tau * a_h;
+    stop_gain_[j] = (c * a_tau).dot(b_h);
+  }
+  stop_check_ = true;
 }
 
 void CanalTiltGuard::advance(double total_rate) {

@@ -38,6 +38,18 @@ class CanalTiltGuard {
   /// Tilt rates [rad/s] allowed for the next step, given the platform's other rate on this axis.
   /// Contains 0. Does not allocate.
   Interval tilt_rate_interval(double other_rate) const;
+  /// The same for any felt band: rates r for which the felt rate, predicted with `other_rate` and r
+  /// held, stays within [felt_lo, felt_hi] (felt_lo ≤ 0 ≤ felt_hi) at every prediction instant, or
+  /// no further out than with r = 0 where `other_rate` alone drives it beyond. Contains 0. (The MPC
+  /// bounds its total rate on each axis with it, the band following the car's felt rate.)
+  Interval rate_interval(double other_rate, double felt_lo, double felt_hi) const;
+  /// From now on rate_interval also keeps the rate's after-effect in the band: held for `hold_s`
+  /// and then stopped, the canal (adapted to it) feels the stop the other way; that felt rate at
+  /// kStopHorizons after the stop is bounded too. (A long rotation cue cannot end unfelt: the MPC's
+  /// yaw rendering a corner's exit met its bound and stopped, felt the other way for 1.5 s.)
+  void set_stop_check(double hold_s);
+  static constexpr int kStopPredictions = 4;
+  static constexpr std::array<double, kStopPredictions> kStopHorizons = {0.3, 0.5, 1.0, 2.0};
   /// Advances the canal by one step with the platform's total rate on this axis over that step.
   void advance(double total_rate);
   /// Canal at rest (adapted to no rotation).
@@ -51,6 +63,10 @@ class CanalTiltGuard {
   std::array<Eigen::Matrix<double, 1, 3>, kPredictions> c_a_{};  // C·e^{A τ_j}
   std::array<double, kPredictions> gain_{};                      // C·∫₀^τ_j e^{As}ds·B + D
   double limit_ = 0.0;
+  bool stop_check_ = false;
+  std::array<Eigen::Matrix<double, 1, 3>, kStopPredictions> stop_c_a_{};  // C·e^{A(h + τ_j)}
+  std::array<double, kStopPredictions> stop_gain_{};                      // C·e^{A τ_j}·∫₀^h e^{As}ds·B
+  lti::StateSpaceMatrices continuous_;
 };
 
 }  // namespace otolith::vestibular

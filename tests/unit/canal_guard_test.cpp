@@ -10,6 +10,8 @@
 #include "controllers/evaluation/evaluation.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "controllers/vestibular/canal_guard.hpp"
+#include "server/config/server_config.hpp"
+#include "server/eval/eval_inputs.hpp"
 
 using namespace otolith;
 using vestibular::CanalTiltGuard;
@@ -59,6 +61,42 @@ TEST(CanalTiltGuard, TheBandAlwaysContainsZeroSoTheTiltCanAlwaysBeHeld) {
     ASSERT_GE(band.hi, 0.0) << k;
     dut.advance(rate(rng));
   }
+}
+
+// The MPC's use (rate_interval with a felt band and the stop check): a canal adapted to a long
+// rotation at R feels the stop the other way; the interval is the one the analytic step response
+// gives, by superposition, for the rate held over τ_j and for the rate held over h and then stopped.
+TEST(CanalTiltGuard, TheStopCheckBoundsTheAfterEffectOfALongRotation) {
+  const auto p = vestibular::reid_nahon_parameters().canal[2];  // yaw: T_L 10.2 s
+  const double dt = 0.01, h = 0.05, big_r = -12.0 * kDeg, seconds = 5.0;
+  CanalTiltGuard dut(p, dt, 0.6);
+  dut.set_stop_check(h);
+  const int ticks = static_cast<int>(std::lround(seconds / dt));
+  for (int k = 0; k < ticks; ++k) dut.advance(big_r);
+  // GIVEN the car feels −5 °/s (perceived): the band is [−5 °/s, 0.6·threshold]
+  const double lo_felt = -5.0 * kDeg, hi_felt = 0.6 * p.threshold_rad_s;
+  // THEN the interval is the intersection of each prediction's, from s(t), the unit-step response
+  const double t0 = ticks * dt;
+  auto s = [&](double t) { return canal_step_response(p, t); };
+  double lo = -1e300, hi = 1e300;
+  auto clamp_to = [&](double without, double gain) {
+    const double l = std::min(lo_felt, without), u = std::max(hi_felt, without);
+    const double a = (l - without) / gain, b = (u - without) / gain;
+    lo = std::max(lo, std::min(a, b));
+    hi = std::min(hi, std::max(a, b));
+  };
+  for (double tau : CanalTiltGuard::kHorizons) clamp_to(big_r * (s(t0 + tau) - s(tau)), s(tau));
+  for (double tau : CanalTiltGuard::kStopHorizons)
+    clamp_to(big_r * (s(t0 + h + tau) - s(h + tau)), s(h + tau) - s(tau));
+  const auto band = dut.rate_interval(0.0, lo_felt, hi_felt);
+  EXPECT_NEAR(band.lo, lo, 1e-6);
+  EXPECT_NEAR(band.hi, hi, 1e-6);
+  // AND the premise: the stop is what binds; without it the guard would allow a faster rotation
+  CanalTiltGuard held_only(p, dt, 0.6);
+  for (int k = 0; k < ticks; ++k) held_only.advance(big_r);
+  EXPECT_LT(held_only.rate_interval(0.0, lo_felt, hi_felt).lo, band.lo - 1.0 * kDeg);
+  EXPECT_LE(band.lo, 0.0);
+  EXPECT_GE(band.hi, 0.0);
 }
 
 // A tilt that reverses from −R to +R every 3 s at 10 °/s² (a braking car that stops, the tilt
@@ -123,3 +161,56 @@ TEST(WashoutRotationFalseCues, WithoutTheGuardTheClassicalTiltIsFeltAfterAStop) 
   const auto r = evaluation::evaluate(vehicle::generate_scenario("step-brake", 100.0), std::move(dut), s);
   EXPECT_GT(r.channel_false_cues[4], 50);
 }
+
+// Issue 10: the MPC too, with the shipped configuration (config/otolith.yaml: its tuned weights and
+// the evaluator's head offsets) and with the code's defaults (the thesis' platform weights). Before
+// the MPC's own canal guard (rotation_felt_fraction) the shipped MPC had false pitch cues on the
+// braking drives (the tilt coming back after the stop, at the tilt-rate limit, felt by a canal
+// adapted to the other direction: step-brake 58 samples), false roll cues on the slalom and the
+// double lane change (an over-rendered roll cue outlasting the car's: 97 and 58) and false yaw cues
+// on steady-corner and mixed-drive (160 and 1476).
+namespace {
+const server::ServerConfig& shipped() {
+  static const server::ServerConfig c = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  return c;
+}
+}  // namespace
+
+class MpcRotationFalseCues : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(MpcRotationFalseCues, NoneWithTheShippedConfiguration) {
+  const auto& config = shipped();
+  const auto r = evaluation::evaluate(vehicle::generate_scenario(GetParam(), 100.0),
+                                      server::make_configured_algorithm(config, "mpc"), server::evaluation_settings(config));
+  EXPECT_EQ(r.channel_false_cues[3], 0) << "roll";
+  EXPECT_EQ(r.channel_false_cues[4], 0) << "pitch";
+  EXPECT_EQ(r.channel_false_cues[5], 0) << "yaw";
+  EXPECT_EQ(r.violations, 0);
+  EXPECT_EQ(r.limiter_active_samples, 0);
+}
+
+TEST_P(MpcRotationFalseCues, NoneWithTheThesisWeights) {
+  evaluation::EvaluationSettings s;
+  s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
+  auto dut = cueing::make_algorithm("mpc");
+  dut->configure(s.context, ParameterValues::resolve(dut->parameter_specs(), {}));
+  const auto r = evaluation::evaluate(vehicle::generate_scenario(GetParam(), 100.0), std::move(dut), s);
+  EXPECT_EQ(r.channel_false_cues[3], 0) << "roll";
+  EXPECT_EQ(r.channel_false_cues[4], 0) << "pitch";
+  EXPECT_EQ(r.channel_false_cues[5], 0) << "yaw";
+  EXPECT_EQ(r.violations, 0);
+  EXPECT_EQ(r.limiter_active_samples, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(BuiltInScenarios, MpcRotationFalseCues,
+                         ::testing::ValuesIn([] {
+                           std::vector<std::string> names;
+                           for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
+                           return names;
+                         }()),
+                         [](const auto& info) {
+                           std::string n = info.param;
+                           for (auto& c : n)
+                             if (c == '-') c = '_';
+                           return n;
+                         });
