@@ -250,14 +250,22 @@ algorithms:
   # weights_preset: platform [T Tables 4.5, 4.6] (tuned by the thesis on its real platform with a
   # driver, for the thesis' plant), simulation [T Tables 4.3, 4.4], or custom (q_weights, s_weights,
   # r_weights). The default is custom: the weights below were chosen by `otolith tune` on
-  # 2026-12-15 (LN_SBPLX, 2,200 evaluations, 121 s on the 2-core development VM) for the plant of
-  # issue 10 (canals feel the tilt rates, combined-tilt octagon, ramped moves): the geometric mean
-  # of the felt score over the eight short built-in drives (all but mixed-drive) with zero
-  # violations and zero safety-limiter samples on every drive, starting from the platform preset:
-  # 3.187 -> 2.605. On mixed-drive, which the search never saw: 3.107 -> 2.351 (classical 2.486).
-  # Several weights sit at the search's bounds (two decades around the start): the felt score,
-  # not the weights' size, is what they were chosen for. `weights_preset: platform` restores
-  # the thesis.
+  # 2026-12-18, after the MPC's canal guard (rotation_felt_fraction, below) and with false rotation
+  # cues forbidden (the default --false-cues rotation): `nice -n 10 otolith tune --algorithm mpc
+  # --parameters q_weights[0..7],q_weights[9..12],s_weights,r_weights,terminal_weight
+  # --max-evaluations 3500` (each index listed), from this file with the platform preset's weights
+  # and terminal_weight 1 as the start; LN_SBPLX converged after 2,344 evaluations in 137 s (2-core
+  # AMD EPYC VM, shared, loaded). Objective: the geometric mean of the felt score over the eight short
+  # built-in drives (all but mixed-drive) with zero violations, zero safety-limiter samples and zero
+  # false rotation cues on every drive: 3.434 -> 2.625. The yaw, heave and heave-velocity weights
+  # (q_weights[8], [13], [14]) stay the platform preset's: left free the search drove them to their
+  # lower bounds and the platform then stood 10 s after a stop with yaw at 10 % (mixed-drive) or heave
+  # at 95 % of its travel (return_to_neutral_test). The previous weights (tuned 2026-12-15, before the
+  # guard) give 2.712 with it, and re-tuned from them 2.703 (5,000 evaluations). On mixed-drive,
+  # which the search never saw: 2.381 with the previous weights, 2.410 with these (classical 2.537,
+  # optimal 2.262). Several weights sit at the search's bounds (two decades around the start): the
+  # felt score, not the weights' size, is what they were chosen for. `weights_preset: platform`
+  # restores the thesis.
   mpc:
     profile: thesis
     sample_time_s: 0.05                          # custom profile only
@@ -266,11 +274,11 @@ algorithms:
     constraint_horizon: 6                        # custom profile only
     weights_preset: custom
     # (ω̂x ω̂y ω̂z f̂x f̂y f̂z φ θ ψ px vx py vy pz vz); the platform preset: 20000 20000 300 6 3 10 60 60 25 20 20 20 20 30 15
-    q_weights: [5415, 811.35, 963.14, 6.7874, 30.762, 0.1, 635.49, 105.94, 24.217, 33.541, 0.2, 0.2, 45.576, 0.3, 1500]
+    q_weights: [4439.5, 964.67, 1648.3, 10.144, 21.172, 1000, 478.81, 134.91, 25, 28.513, 0.2, 0.2, 38.296, 30, 15]
     # (φ̇r θ̇r ψ̇ ax ay az φ̇a θ̇a); the platform preset: 1 1 1 1 1 1 20 20
-    s_weights: [0.01, 25.359, 16.318, 0.01, 0.01, 0.01, 0.2, 0.2]
+    s_weights: [0.01, 78.705, 100, 0.01, 0.01, 0.01, 0.2, 32.918]
     # the platform preset: 1 1 1 0.1 0.1 0.1 20 20
-    r_weights: [0.01, 0.06501, 0.01, 0.78828, 0.001, 0.37349, 0.2, 2000]
+    r_weights: [0.01, 0.01, 0.01, 1.3648, 0.001, 3.8882, 0.2, 2000]
     reference_method: 1                          # 1: hold the vehicle's signals (the thesis' best); 2, 3; preview (eval only)
     tilt_rate_limit_deg_s: [2.4, 2.9]            # (roll, pitch): 80 % of the canal thresholds
     rotation_rate_limit_deg_s: [27.0, 27.0, 36.0]  # 90 % of the platform's rates
@@ -279,14 +287,15 @@ algorithms:
     tilt_acceleration_limit_deg_s2: 10.0         # as the classical washout's tilt
     jerk_limit_m_s3: 40.0
     vertical_tilt_fraction: 0.9                  # tilt pair in an octagon: combined tilt felt vertically ≤ 0.9 × 0.28 m/s²
-    terminal_weight: 0.39981                     # (tuned as the weights) Riccati washout cost at the horizon's end (0: the thesis' none)
+    terminal_weight: 0.17118                     # (tuned as the weights) Riccati washout cost at the horizon's end (0: the thesis' none)
     # Once the car stands still (under standstill_speed_m_s after moving faster), the reference is the
     # simulator driver's own after-effect, not the car driver's (which, K(τ_A s+1)/(τ_L s+1), swings
     # the other way and decays with τ_L = 5.33 s), and the angles' and positions' weights are
     # standstill_washout_gain times larger: nothing is left to cue but the return to neutral (issue
     # 10: within 5 % in 10 s). 100: the smallest of 30/100/300 with which every stopping built-in
-    # drive, followed by 12 s at rest, is back within 10 s with these weights (30 left sway at 10 %
-    # after thesis-lane-change-brake; 100 and 300 gave the same false cues after the stop).
+    # drive, followed by 12 s at rest, is back within 10 s with the 2026-12-15 weights (30 left sway
+    # at 10 % after thesis-lane-change-brake; 100 and 300 gave the same false cues after the stop);
+    # the 2026-12-18 weights above are back with 100 too.
     standstill_speed_m_s: 0.1
     standstill_washout_gain: 100.0
     # Felt rotation (issue 10): a linear canal per axis on the platform's total roll, pitch and yaw
