@@ -7,20 +7,10 @@
 //   node --test tests/browser/dashboard_compare.test.mjs      (inside a network namespace, docs/testing.md)
 import { describe, test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { skipReason, poll, pickSlot, Server, launch, openPage, shot, sleep } from './harness.mjs';
+import { skipReason, poll, pickSlot, Server, launch, openPage, shot, sleep, parseFeltCsv, FELT_COLUMNS } from './harness.mjs';
 
 const skip = skipReason();
 const CHANNELS = ['f_x', 'f_y', 'f_z', 'w_x', 'w_y', 'w_z'];
-const CSV_NAMES = ['fv_x', 'fv_y', 'fv_z', 'wv_x', 'wv_y', 'wv_z', 'fp_x', 'fp_y', 'fp_z', 'wp_x', 'wp_y', 'wp_z'];
-
-function parseCsv(text) {
-  const lines = text.trim().split('\n');
-  const head = lines.shift().split(',');
-  const rows = lines.map((l) => l.split(','));
-  const col = (name) => rows.map((r) => r[head.indexOf(name)]);
-  return { t: col('t').map(Number), mode: col('mode'), felt: CSV_NAMES.map((n) => col(n).map(Number)) };
-}
-
 describe('dashboard: two sessions compared', { skip, timeout: 170000 }, () => {
   let server = null;
   let browser = null;
@@ -43,7 +33,7 @@ describe('dashboard: two sessions compared', { skip, timeout: 170000 }, () => {
       (await server.getJson('/api/sessions')).find((s) => !before.has(s.id) && !s.recording));
     assert.deepEqual(info.algorithms, [algorithm]);
     const r = await fetch(server.base + '/api/sessions/' + encodeURIComponent(info.id) + '/samples.csv');
-    rec[algorithm] = { info: await server.getJson('/api/sessions/' + encodeURIComponent(info.id)), csv: parseCsv(await r.text()) };
+    rec[algorithm] = { info: await server.getJson('/api/sessions/' + encodeURIComponent(info.id)), csv: parseFeltCsv(await r.text()) };
   }
 
   before(async () => {
@@ -91,10 +81,10 @@ describe('dashboard: two sessions compared', { skip, timeout: 170000 }, () => {
         for (const [series, col] of [[first, ch], [first + 1, ch + 6]]) {
           const xs = [], ys = [];
           c.s[series - 1].forEach((v, i) => { if (v !== 'u' && v !== null) { xs.push(c.x[i]); ys.push(v); } });
-          assert.equal(ys.length, s.info.rows, `${name} ${CSV_NAMES[col]}: one point per CSV row`);
+          assert.equal(ys.length, s.info.rows, `${name} ${FELT_COLUMNS[col]}: one point per CSV row`);
           xs.forEach((v, i) => assert.ok(Math.abs(v - x[i]) < 1e-9, `${name} x[${i}] = ${v}, expected ${x[i]}`));
           ys.forEach((v, i) => assert.ok(Math.abs(v - s.csv.felt[col][i] * scale) < 1e-9 * Math.max(1, Math.abs(v)),
-            `${name} ${CSV_NAMES[col]}[${i}] = ${v}, CSV ${s.csv.felt[col][i]}`));
+            `${name} ${FELT_COLUMNS[col]}[${i}] = ${v}, CSV ${s.csv.felt[col][i]}`));
         }
       });
     }

@@ -17,7 +17,7 @@ import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
-import { skipReason, binary, pickSlot, poll, Server, launch, openPage, shot } from './harness.mjs';
+import { skipReason, binary, pickSlot, poll, Server, launch, openPage, shot, parseFeltCsv } from './harness.mjs';
 
 const skip = skipReason();
 const TH = [0.17, 0.17, 0.28, ...[3.0, 3.6, 2.6].map((d) => (d * Math.PI) / 180)];   // README thresholds
@@ -64,11 +64,8 @@ describe('dashboard: a false cue provoked by a crafted drive', { skip, timeout: 
     // The evaluator on the same file and configuration, every sample (the live detector has no window).
     const samples = path.join(server.tmp, 'eval-samples.csv');
     await run(['eval', '--csv', csv, '--algorithm', 'classical', '--config', server.config, '--window', 'all', '--samples-out', samples]);
-    const rows = fs.readFileSync(samples, 'utf8').trim().split('\n');
-    const head = rows.shift().split(',');
-    const col = (n) => rows.map((r) => Number(r.split(',')[head.indexOf(n)]));
-    const t = col('t');
-    const car = ['fv_x', 'fv_y', 'fv_z', 'wv_x', 'wv_y', 'wv_z'].map(col), plat = ['fp_x', 'fp_y', 'fp_z', 'wp_x', 'wp_y', 'wp_z'].map(col);
+    const { t, felt } = parseFeltCsv(fs.readFileSync(samples, 'utf8'));
+    const car = felt.slice(0, 6), plat = felt.slice(6);
     const cross = t[car[0].findIndex((v) => v > TH[0])];
     expected = { cross, runs: TH.map((th, ch) => runsOf(t, t.map((_, i) => falseCue(car[ch][i], plat[ch][i], th)))) };
     // What the drive was crafted for: one false f_x cue after the step ends, none on the other channels.
@@ -107,14 +104,10 @@ describe('dashboard: a false cue provoked by a crafted drive', { skip, timeout: 
       (await server.getJson('/api/sessions')).find((x) => !known.has(x.id) && !x.recording));
     const text = await (await fetch(`${server.base}/api/sessions/${encodeURIComponent(session.id)}/samples.csv`,
       { signal: AbortSignal.timeout(5000) })).text();
-    const rows = text.trim().split('\n');
-    const head = rows.shift().split(',');
-    const cells = rows.map((r) => r.split(','));
-    const col = (n) => cells.map((c) => c[head.indexOf(n)]);
-    const st = col('t').map(Number);
-    const active = col('mode').map((m) => m === 'ACTIVE');
-    const sCar = ['fv_x', 'fv_y', 'fv_z', 'wv_x', 'wv_y', 'wv_z'].map((n) => col(n).map(Number));
-    const sPlat = ['fp_x', 'fp_y', 'fp_z', 'wp_x', 'wp_y', 'wp_z'].map((n) => col(n).map(Number));
+    const recorded = parseFeltCsv(text);
+    const st = recorded.t;
+    const active = recorded.mode.map((m) => m === 'ACTIVE');
+    const sCar = recorded.felt.slice(0, 6), sPlat = recorded.felt.slice(6);
     const sCross = st[sCar[0].findIndex((v) => v > TH[0])];
     const sRuns = TH.map((th, ch) => runsOf(st, st.map((_, i) => active[i] && falseCue(sCar[ch][i], sPlat[ch][i], th))));
     const firstActive = st[active.indexOf(true)], lastActive = st[active.lastIndexOf(true)];

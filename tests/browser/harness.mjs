@@ -168,6 +168,17 @@ export async function openPage(browser, base, viewport = { width: 1366, height: 
   return { page, errors };
 }
 
+// The felt signals of a session's samples.csv or of `otolith eval --samples-out`: t, mode (the
+// session's; undefined for eval), felt[0..5] the car's (fv_x .. wv_z), felt[6..11] the platform's.
+export const FELT_COLUMNS = ['fv_x', 'fv_y', 'fv_z', 'wv_x', 'wv_y', 'wv_z', 'fp_x', 'fp_y', 'fp_z', 'wp_x', 'wp_y', 'wp_z'];
+export function parseFeltCsv(text) {
+  const lines = text.trim().split('\n');
+  const head = lines.shift().split(',');
+  const rows = lines.map((l) => l.split(','));
+  const col = (name) => rows.map((r) => r[head.indexOf(name)]);
+  return { t: col('t').map(Number), mode: col('mode'), felt: FELT_COLUMNS.map((n) => col(n).map(Number)) };
+}
+
 export async function shot(page, name, fullPage = false) {
   fs.mkdirSync(screenshotsDir, { recursive: true });
   await page.screenshot({ path: path.join(screenshotsDir, name), fullPage, timeout: 15000 });
