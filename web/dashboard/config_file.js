@@ -54,12 +54,12 @@ async function saveFile() {
     return;
   }
   const changed = r.body.changed || [];
+  presets = null;   // "file" changed
+  await refreshBackups();   // first: the message below names a backup the list then holds
   if (!changed.length) message('The file already holds the running values: nothing written', 'ok');
   else message('Saved ' + changed.length + ' value' + (changed.length > 1 ? 's' : '') + ' to ' + r.body.file +
     ' (the previous file is kept as ' + basename(r.body.backup) + ')', 'ok');
   if (changed.length) state.logEvent('config', 'saved to ' + r.body.file + ': ' + changed.join(', '));
-  presets = null;   // "file" changed
-  await refreshBackups();
   await refreshPresets(true);
 }
 
@@ -74,11 +74,11 @@ async function restoreBackup() {
     $('restore-backup').disabled = false;
     return;
   }
+  presets = null;
+  await refreshBackups();   // first: the message below names a backup the list then holds
   message('Restored ' + r.body.restored + ' as ' + r.body.file + ' (the file it replaced is kept as ' +
     basename(r.body.backup) + '). The running values are unchanged: they apply after a restart or SIGHUP', 'ok');
   state.logEvent('config', 'configuration file restored from ' + r.body.restored);
-  presets = null;
-  await refreshBackups();
   await refreshPresets(true);
 }
 
