@@ -25,6 +25,15 @@ const std::vector<ParameterSpec>& OracleCueing::specs() {
       vector_parameter("head_offset_m", {0.0, 0.0, -1.0}, -5.0, 5.0, "m",
                        "simulator driver's head vs the platform origin, body axes (eval sets it from "
                        "simulator_head_offset_m); its tangential term enters the plant linearly"),
+      number_parameter("rotation_felt_fraction", 0.0, 0.0, 1.0, "-",
+                       "> 0: no false rotation cue — the felt roll, pitch and yaw rates (the model's canals, "
+                       "at the QP nodes) within this fraction of the threshold where the car's are under it, "
+                       "and not beyond it the other way where the car's are perceived (the oracle of a "
+                       "zero-false-rotation-cue target); 0: unconstrained, the yardstick of gap_closed"),
+      number_parameter("vertical_tilt_fraction", 0.0, 0.0, 1.0, "-",
+                       "> 0: the tilt pair (roll, pitch) inside the MPC's octagon, inscribed in the circle of "
+                       "radius r with g(1 − cos r) = this fraction of the z otolith threshold (combined tilt "
+                       "is felt vertically); 0: none, the yardstick of gap_closed"),
       number_parameter("tolerance", 1e-8, 1e-12, 1e-2, "-", "IPOPT convergence tolerance (tol)"),
       integer_parameter("max_iterations", 1000, 1, 100000, "IPOPT iteration limit (max_iter)"),
   };
@@ -39,6 +48,8 @@ void OracleCueing::configure(const cueing::CueingContext& context, const Paramet
   s.margin = p.number("margin");
   s.braking_fraction = p.number("braking_fraction");
   s.braking_segments = p.integer("braking_segments");
+  s.rotation_felt_fraction = p.number("rotation_felt_fraction");
+  s.vertical_tilt_fraction = p.number("vertical_tilt_fraction");
   const std::vector<double>& r = p.vector("head_offset_m");
   s.head_offset_m = Vec3(r[0], r[1], r[2]);
   const double ratio = s.sample_time_s / context.sample_time_s;

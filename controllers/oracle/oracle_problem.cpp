@@ -118,6 +118,10 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
   if (!(s.margin >= 0.0 && s.margin < 0.5)) throw std::invalid_argument("oracle: margin must be in [0, 0.5)");
   if (!(s.braking_fraction > 0.0)) throw std::invalid_argument("oracle: braking_fraction must be > 0");
   if (s.braking_segments < 1) throw std::invalid_argument("oracle: braking_segments must be >= 1");
+  if (!(s.rotation_felt_fraction >= 0.0 && s.rotation_felt_fraction <= 1.0))
+    throw std::invalid_argument("oracle: rotation_felt_fraction must be in [0, 1]");
+  if (!(s.vertical_tilt_fraction >= 0.0 && s.vertical_tilt_fraction <= 1.0))
+    throw std::invalid_argument("oracle: vertical_tilt_fraction must be in [0, 1]");
 
   OracleProblem p;
   p.loop_period_s = loop_period_s;
@@ -140,11 +144,13 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
     p.thresholds(3 + c) = vestibular.canal[static_cast<std::size_t>(c)].threshold_rad_s;
   }
   p.reference = Eigen::MatrixXd::Zero(6, N + 1);
+  Eigen::MatrixXd car_rotation(3, N * M + 1);  // the car's felt rates at every loop tick
   {
     vestibular::VestibularSystem felt(vestibular, loop_period_s, false);
     for (int i = 0; i <= N * M; ++i) {
       const VehicleSample& v = drive[static_cast<std::size_t>(std::min(i, K - 1))];
       const vestibular::Sensation y = felt.step(v.specific_force, v.angular_velocity);
+      car_rotation.col(i) = y.angular_velocity;
       if (i % M == 0) {
         p.reference.col(i / M).head<3>() = y.specific_force;
         p.reference.col(i / M).tail<3>() = y.angular_velocity;
@@ -265,6 +271,72 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
         qp.jacobian.push_back({g, ip, -slope});
       }
     }
+  // Felt rotation (rotation_felt_fraction > 0), at every loop tick (the evaluator counts false cues
+  // per tick; within interval j the state at τ = q·dt is A(τ) x_j + B(τ) u_j, exactly): the platform's
+  // felt rate on each canal axis within ±f·threshold where the car's is under the threshold (a
+  // rotation the car does not make must not be felt), and not below −f·threshold on the other side
+  // of the car's where the car's is perceived (none of the wrong sign); over-rendering a perceived
+  // rotation is not a false cue.
+  if (s.rotation_felt_fraction > 0.0) {
+    std::vector<Eigen::MatrixXd> ca(static_cast<std::size_t>(M)), cb(static_cast<std::size_t>(M));
+    for (int q = 1; q < M; ++q) {
+      lti::StateSpaceMatrices sub;
+      sub.a = p.plant.a_continuous;
+      sub.b = p.plant.b_continuous;
+      sub.c = p.plant.c;
+      sub.d = Eigen::MatrixXd::Zero(p.plant.c.rows(), nu);
+      const lti::StateSpaceMatrices d = lti::discretize_zoh(sub, q * loop_period_s);
+      ca[static_cast<std::size_t>(q)] = p.plant.c.bottomRows(3) * d.a;
+      cb[static_cast<std::size_t>(q)] = p.plant.c.bottomRows(3) * d.b;
+    }
+    for (int j = 0; j < N; ++j)
+      for (int q = 1; q <= M; ++q)
+        for (int axis = 0; axis < 3; ++axis) {
+          const double threshold = p.thresholds(3 + axis);
+          const double car = car_rotation(axis, j * M + q);
+          const double bound = s.rotation_felt_fraction * threshold;
+          double lo = -bound, hi = bound;
+          if (car > threshold) hi = SparseQp::kInfinity;
+          if (car < -threshold) lo = -SparseQp::kInfinity;
+          const int g = add_row(lo, hi);
+          if (q == M) {
+            for (int c = 0; c < nx; ++c)
+              if (std::abs(p.plant.c(3 + axis, c)) > 0.0)
+                qp.jacobian.push_back({g, OracleProblem::state_index(j + 1, c), p.plant.c(3 + axis, c)});
+            continue;
+          }
+          const Eigen::MatrixXd& a = ca[static_cast<std::size_t>(q)];
+          const Eigen::MatrixXd& b = cb[static_cast<std::size_t>(q)];
+          for (int c = 0; c < nx; ++c)
+            if (std::abs(a(axis, c)) > kZero) qp.jacobian.push_back({g, OracleProblem::state_index(j, c), a(axis, c)});
+          for (int c = 0; c < nu; ++c)
+            if (std::abs(b(axis, c)) > kZero) qp.jacobian.push_back({g, OracleProblem::input_index(j, c), b(axis, c)});
+        }
+  }
+  // Combined tilt (vertical_tilt_fraction > 0, as the MPC's, mpc_cueing.cpp): (φ, θ) inside the
+  // octagon with its vertices on the circle of radius r, g(1 − cos r) = fraction · threshold_z, on
+  // the axes (faces at 22.5° + k·45°, apothem r·cos 22.5°). At the nodes and at each arc's middle
+  // Bézier point (the octagon is convex: the arc stays inside).
+  if (s.vertical_tilt_fraction > 0.0) {
+    const double felt = s.vertical_tilt_fraction * vestibular.otolith[2].threshold_m_s2;
+    const double face = std::acos(1.0 - felt / kGravity) * std::cos(M_PI / 8.0);
+    const int roll = OraclePlant::position(3), pitch = OraclePlant::position(4);
+    const int roll_rate = OraclePlant::velocity(3), pitch_rate = OraclePlant::velocity(4);
+    for (int j = 0; j < N; ++j)
+      for (int k = 0; k < 4; ++k) {
+        const double angle = M_PI / 8.0 + k * M_PI / 4.0, cr = std::cos(angle), cp = std::sin(angle);
+        if (j > 0) {
+          const int g = add_row(-face, face);
+          qp.jacobian.push_back({g, OracleProblem::state_index(j, roll), cr});
+          qp.jacobian.push_back({g, OracleProblem::state_index(j, pitch), cp});
+        }
+        const int g = add_row(-face, face);
+        qp.jacobian.push_back({g, OracleProblem::state_index(j, roll), cr});
+        qp.jacobian.push_back({g, OracleProblem::state_index(j, roll_rate), cr * 0.5 * ts});
+        qp.jacobian.push_back({g, OracleProblem::state_index(j, pitch), cp});
+        qp.jacobian.push_back({g, OracleProblem::state_index(j, pitch_rate), cp * 0.5 * ts});
+      }
+  }
   qp.constraints = row;
   qp.constraint_lower = Eigen::Map<Eigen::VectorXd>(gl.data(), static_cast<Eigen::Index>(gl.size()));
   qp.constraint_upper = Eigen::Map<Eigen::VectorXd>(gu.data(), static_cast<Eigen::Index>(gu.size()));

@@ -16,7 +16,9 @@
 //    between nodes (the middle Bézier point p_j + v_j·Ts/2 of each constant-acceleration arc); and
 //    the safety limiter's braking envelope (v² ≤ 2·b·a_max·(p_max − p) towards each bound, as
 //    secants inside the parabola), so that the engine's limiter never needs to act. Every limit
-//    shrunk by `margin`.
+//    shrunk by `margin`. Optionally (rotation_felt_fraction > 0) the felt rotation: no false rotation
+//    cue at any loop tick, the oracle of the zero-false-rotation-cue target; and
+//    (vertical_tilt_fraction > 0) the MPC's combined-tilt octagon.
 #pragma once
 
 #include <Eigen/Core>
@@ -69,6 +71,15 @@ struct OracleSettings {
   double braking_fraction = 0.25;     ///< the engine's safety limiter braking_fraction
   int braking_segments = 4;           ///< secants approximating each braking parabola (from inside)
   Vec3 head_offset_m{0.0, 0.0, -1.0}; ///< simulator driver's head vs the platform origin, body axes
+  /// > 0: no false rotation cue (the evaluator's definition) at the nodes — the platform's felt
+  /// roll, pitch and yaw rate (the model's canals) within ± this fraction of the threshold where the
+  /// car's felt rate is under the threshold, and not beyond that fraction the other way where the
+  /// car's is perceived. 0: unconstrained (the yardstick of gap_closed).
+  double rotation_felt_fraction = 0.0;
+  /// > 0: the tilt pair (roll, pitch) inside the MPC's octagon (algorithms.md §4, combined tilt):
+  /// inscribed in the circle of radius r with g(1 − cos r) = this fraction of the z otolith's
+  /// threshold, at every node and between nodes. 0: none (the yardstick of gap_closed).
+  double vertical_tilt_fraction = 0.0;
 };
 
 /// The QP over a drive, and how to read its solution.

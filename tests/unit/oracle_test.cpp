@@ -381,3 +381,73 @@ TEST(OracleCueing, RejectsBadParametersAndReportsAnIpoptFailureAsAnError) {
   dut->activate(PlatformState{}, cueing::CueInput{});
   EXPECT_EQ(dut->update(cueing::CueInput{}, 0.01, command), cueing::StepResult::kError);
 }
+
+namespace {
+double fy_long(double t) { return 2.5 * bump(t, 0.1, 6.1); }  // a 6 s corner: worth a fast roll tilt
+double fy_hard(double t) { return 4.0 * bump(t, 0.1, 8.1); }  // an 8 s, 0.4 g corner
+}  // namespace
+
+// rotation_felt_fraction: the oracle of a zero-false-rotation-cue target. On a long sway force with
+// no car rotation, the unconstrained optimum tilts in roll faster than the canals' threshold (a false
+// roll cue: the yardstick trades it for the force); with the bound no tick has a false rotation cue
+// by the evaluator's own count, the felt roll rate at every node stays within the bound, and the
+// constrained optimum feels no better than the unconstrained one (it is a subset of its plans).
+TEST(OracleCueing, RotationFeltFractionLeavesNoFalseRotationCueAndFeelsNoBetterThanTheUnconstrainedOne) {
+  evaluation::EvaluationSettings settings;
+  const auto motion = drive(8.0, fy_long, zero);
+  const auto free = evaluation::evaluate(motion, configured_oracle(settings.context), settings);
+  ASSERT_GT(free.channel_false_cues[3], 0) << "the drive does not tempt the oracle into a false roll cue";
+
+  ParameterValue fraction;
+  fraction.numbers = {0.9};
+  auto dut = configured_oracle(settings.context, {{"rotation_felt_fraction", fraction}});
+  oracle::OracleCueing* planner = dut.get();
+  const auto bound = evaluation::evaluate(motion, std::move(dut), settings);
+  EXPECT_EQ(bound.channel_false_cues[3] + bound.channel_false_cues[4] + bound.channel_false_cues[5], 0);
+  EXPECT_EQ(bound.violations, 0);
+  EXPECT_EQ(bound.limiter_active_samples, 0);
+  EXPECT_GE(bound.felt_score, free.felt_score);
+  EXPECT_GT(bound.workspace.position[static_cast<std::size_t>(Dof::kRoll)], 0.0);  // it still tilts
+  const OracleProblem& p = planner->problem();
+  const double threshold = settings.context.vestibular.canal[0].threshold_rad_s;
+  for (int j = 1; j <= p.nodes; ++j) {
+    const Eigen::VectorXd x = planner->solution().segment(OracleProblem::state_index(j, 0), OraclePlant::kStates);
+    EXPECT_LE(std::abs(p.plant.c.row(3).dot(x)), 0.9 * threshold * (1 + 1e-6)) << j;
+  }
+  // Out of range is refused.
+  fraction.numbers = {1.5};
+  EXPECT_THROW(configured_oracle(settings.context, {{"rotation_felt_fraction", fraction}}), ParameterError);
+}
+
+// vertical_tilt_fraction: the MPC's combined-tilt octagon. An 8 s, 0.4 g sway force asks for 24° of
+// roll, which the z otolith feels (g(1 − cos 24°) = 0.85 m/s², over its 0.28 m/s² threshold: the
+// evaluator's exact head motion counts f_z false cues); inside the octagon (vertices at r, g(1 − cos r)
+// = 0.9 × that threshold) no tick has one, and every command's (φ, θ) lies inside it.
+TEST(OracleCueing, VerticalTiltFractionKeepsTheTiltPairInsideTheOctagonAndUnfeltVertically) {
+  evaluation::EvaluationSettings settings;
+  const auto motion = drive(10.0, fy_hard, zero);
+  const auto free = evaluation::evaluate(motion, configured_oracle(settings.context), settings);
+  ASSERT_GT(free.channel_false_cues[2], 0) << "the drive does not tempt the oracle into a vertical false cue";
+
+  ParameterValue fraction;
+  fraction.numbers = {0.9};
+  const auto bound = evaluation::evaluate(
+      motion, configured_oracle(settings.context, {{"vertical_tilt_fraction", fraction}}), settings);
+  EXPECT_EQ(bound.channel_false_cues[2], 0);
+  EXPECT_EQ(bound.violations, 0);
+  EXPECT_EQ(bound.limiter_active_samples, 0);
+  EXPECT_GE(bound.felt_score, free.felt_score);
+  const double r = std::acos(1.0 - 0.9 * settings.context.vestibular.otolith[2].threshold_m_s2 / kGravity);
+  double peak_roll = 0.0;
+  for (const auto& s : bound.samples) {
+    const double roll = s.command.pose(3), pitch = s.command.pose(4);
+    peak_roll = std::max(peak_roll, std::abs(roll));
+    for (int k = 0; k < 4; ++k) {
+      const double a = (22.5 + 45.0 * k) * kDeg;
+      ASSERT_LE(std::abs(std::cos(a) * roll + std::sin(a) * pitch), r * std::cos(22.5 * kDeg) * (1 + 1e-6)) << s.t;
+    }
+  }
+  EXPECT_GT(peak_roll, 0.9 * r);  // it tilts up to the octagon's vertex, not short of it
+  fraction.numbers = {-0.1};
+  EXPECT_THROW(configured_oracle(settings.context, {{"vertical_tilt_fraction", fraction}}), ParameterError);
+}

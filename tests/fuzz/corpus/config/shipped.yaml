@@ -15,6 +15,21 @@ dds:
     platform_command: otolith/platform_command
     cueing_status: otolith/cueing_status
     actuator_command: otolith/actuator_command   # the same motion per leg (interfaces.md §6)
+  # Where the vehicle's motion comes from: otolith (otolith::VehicleState on topics.vehicle_state)
+  # or ros2_imu (sensor_msgs/msg/Imu, optionally with nav_msgs/msg/Odometry, from a ROS 2 node on
+  # this DDS domain: CARLA's ROS bridge, Gazebo, AWSIM, an IMU driver; no ROS needed here). See
+  # README, "ROS 2", for the frame conversion (REP-103 -> ours) and the QoS.
+  input: otolith
+  ros2:
+    imu_topic: /imu                  # ROS 2 topic names; on the wire "rt/imu" etc.
+    odometry_topic: ""               # e.g. /odom: the body velocity (twist in child_frame_id); "" = none
+    angular_acceleration_filter_s: 0.02   # the angular acceleration is derived from the rate (the
+                                     # Imu has none): one-pole low-pass with this time constant; 0 = raw
+    publish: false                   # true: the platform as ROS 2 topics (RViz, Foxglove, ros2 bag)
+    pose_topic: /otolith/platform/pose                # geometry_msgs/msg/PoseStamped
+    twist_topic: /otolith/platform/twist              # geometry_msgs/msg/TwistStamped
+    joint_state_topic: /otolith/platform/joint_states # sensor_msgs/msg/JointState, legs leg1..leg6 [m, m/s]
+    frame_id: otolith_neutral        # header.frame_id: REP-103 axes at the simulator frame origin at neutral
 
 loop:
   rate_hz: 100              # platform command rate; the Chalmers platform's minimum for smooth motion
@@ -48,7 +63,8 @@ http:
   token: ""                 # when set, every state-changing request needs "Authorization: Bearer <token>"
   sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); a rig: /var/lib/otolith/sessions
   max_session_mb: 200       # a session's CSV stops growing beyond this (its metrics still cover it all)
-  max_sessions_total_mb: 2000  # all sessions together: the oldest are deleted first, keeping room for one more
+  max_session_mcap_mb: 1000 # its MCAP (about 5x the CSV per row: 1000 MB is about 100 min at 100 Hz)
+  max_sessions_total_mb: 3000  # all sessions together: the oldest are deleted first, keeping room for one more
   stream_rate_hz: 25        # WebSocket frames per second
   # Limits and web security (README "HTTP and WebSocket"). A non-loopback listen (e.g. 0.0.0.0:8080)
   # refuses to start without a token unless allow_unauthenticated: true.
@@ -77,8 +93,8 @@ platform:
                         [-0.676148, 0.181173, 0.0], [-0.676148, -0.181173, 0.0], [0.181173, -0.676148, 0.0]]
     base_to_platform_m: [0.0, 0.0, -2.5]   # platform joint plane 2.5 m above the base's at neutral
     actuator: {min_length_m: 1.880, max_length_m: 3.375, velocity_m_s: 1.21, acceleration_m_s2: 20.5}
-  # What the safety limiter enforces: actuators (the legs' stroke, speed, acceleration), box (the
-  # limits above, per DOF) or both. both: the box's guarantees of the thesis and the legs'.
+  # What the safety limiter enforces: actuators (the legs alone, limited in leg space: the box no
+  # longer bounds the command), box (the limits above, per DOF) or both (the box's and the legs').
   workspace: both
   safety_limiter:
     braking_fraction: 0.25           # share of each acceleration limit kept for stopping at a bound
@@ -123,10 +139,18 @@ algorithms:
     tilt_angle_limit_deg: [13.0, 13.0]        # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_tracking_gain_1_s: 5.0
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
-    rotation_scale: [0.5, 0.5, 0.5]
+    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
+    # Yaw (the third elements): chosen by `otolith tune` on 2026-12-18 over all nine built-in
+    # scenarios, with false rotation cues forbidden (--false-cues rotation) and the yaw washout kept
+    # fast enough to return within 10 s (ω ≥ 0.5 rad/s, ζ ≥ 0.7): yaw scale 0.5 -> 0.30, ω 1 -> 0.5,
+    # ζ 1 -> 0.89, rounded to 0.28/0.5/0.9 (0.30 sat on the constraint: 1–4 false-cue samples after
+    # rounding). With 0.5/1/1 the high-pass' phase lead made the platform's yaw felt before and
+    # opposite to the car's: 55–139 false yaw samples per lane change / slalom. Felt score unchanged
+    # (geometric mean 2.925 -> 2.924).
+    rotation_scale: [0.5, 0.5, 0.28]
     rotation_limit_deg_s: [20.0, 20.0, 25.0]
-    rotation_hp_frequency_rad_s: [1.0, 1.0, 1.0]
-    rotation_hp_damping: [1.0, 1.0, 1.0]
+    rotation_hp_frequency_rad_s: [1.0, 1.0, 0.5]
+    rotation_hp_damping: [1.0, 1.0, 0.9]
   # Coordinated adaptive washout [T §3.1.2.2], algorithms.md §5.2. Vectors (x, y, z),
   # (roll, pitch, yaw) or, for tilt, (pitch, roll). Defaults tuned with evaluation::evaluate on every
   # built-in scenario: no limiter action, every DOF under 90 % of its limits (peak: surge velocity
@@ -160,6 +184,7 @@ algorithms:
     tilt_rate_limit_deg_s: [2.5, 2.0]            # ~68 % of 3.6/3.0°/s: a tilt reversal is not felt
     tilt_angle_limit_deg: [13.0, 13.0]           # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
     yaw_acceleration_limit_deg_s2: 100.0
   # Optimal washout [T §3.1.2.3], algorithms.md §5.3: LQ weights of the continuous cost, sampled
   # exactly at the loop rate; gains from the discrete Riccati equation (SLICOT). Defaults tuned with
@@ -185,6 +210,7 @@ algorithms:
     tilt_rate_limit_deg_s: [2.9, 2.4]            # 80 % of the canal thresholds
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
     yaw_acceleration_limit_deg_s2: 100.0
     riccati_residual_tolerance: 1.0e-9
   # Nonlinear optimal washout [T §3.1.2.4], algorithms.md §5.4: the optimal filter with
@@ -211,6 +237,7 @@ algorithms:
     tilt_rate_limit_deg_s: [2.9, 2.4]
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
+    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
     yaw_acceleration_limit_deg_s2: 100.0
     riccati_residual_tolerance: 1.0e-9
     alpha_gain: 100.0                            # k: α ≈ 4 at 20 % of the travel, ≈ 0 below 5 %
@@ -223,14 +250,22 @@ algorithms:
   # weights_preset: platform [T Tables 4.5, 4.6] (tuned by the thesis on its real platform with a
   # driver, for the thesis' plant), simulation [T Tables 4.3, 4.4], or custom (q_weights, s_weights,
   # r_weights). The default is custom: the weights below were chosen by `otolith tune` on
-  # 2026-12-15 (LN_SBPLX, 2,200 evaluations, 121 s on the 2-core development VM) for the plant of
-  # issue 10 (canals feel the tilt rates, combined-tilt octagon, ramped moves): the geometric mean
-  # of the felt score over the eight short built-in drives (all but mixed-drive) with zero
-  # violations and zero safety-limiter samples on every drive, starting from the platform preset:
-  # 3.187 -> 2.605. On mixed-drive, which the search never saw: 3.107 -> 2.351 (classical 2.486).
-  # Several weights sit at the search's bounds (two decades around the start): the felt score,
-  # not the weights' size, is what they were chosen for. `weights_preset: platform` restores
-  # the thesis.
+  # 2026-12-18, after the MPC's canal guard (rotation_felt_fraction, below) and with false rotation
+  # cues forbidden (the default --false-cues rotation): `nice -n 10 otolith tune --algorithm mpc
+  # --parameters q_weights[0..7],q_weights[9..12],s_weights,r_weights,terminal_weight
+  # --max-evaluations 3500` (each index listed), from this file with the platform preset's weights
+  # and terminal_weight 1 as the start; LN_SBPLX converged after 2,344 evaluations in 137 s (2-core
+  # AMD EPYC VM, shared, loaded). Objective: the geometric mean of the felt score over the eight short
+  # built-in drives (all but mixed-drive) with zero violations, zero safety-limiter samples and zero
+  # false rotation cues on every drive: 3.434 -> 2.625. The yaw, heave and heave-velocity weights
+  # (q_weights[8], [13], [14]) stay the platform preset's: left free the search drove them to their
+  # lower bounds and the platform then stood 10 s after a stop with yaw at 10 % (mixed-drive) or heave
+  # at 95 % of its travel (return_to_neutral_test). The previous weights (tuned 2026-12-15, before the
+  # guard) give 2.712 with it, and re-tuned from them 2.703 (5,000 evaluations). On mixed-drive,
+  # which the search never saw: 2.381 with the previous weights, 2.410 with these (classical 2.537,
+  # optimal 2.262). Several weights sit at the search's bounds (two decades around the start): the
+  # felt score, not the weights' size, is what they were chosen for. `weights_preset: platform`
+  # restores the thesis.
   mpc:
     profile: thesis
     sample_time_s: 0.05                          # custom profile only
@@ -239,11 +274,11 @@ algorithms:
     constraint_horizon: 6                        # custom profile only
     weights_preset: custom
     # (ω̂x ω̂y ω̂z f̂x f̂y f̂z φ θ ψ px vx py vy pz vz); the platform preset: 20000 20000 300 6 3 10 60 60 25 20 20 20 20 30 15
-    q_weights: [5415, 811.35, 963.14, 6.7874, 30.762, 0.1, 635.49, 105.94, 24.217, 33.541, 0.2, 0.2, 45.576, 0.3, 1500]
+    q_weights: [4439.5, 964.67, 1648.3, 10.144, 21.172, 1000, 478.81, 134.91, 25, 28.513, 0.2, 0.2, 38.296, 30, 15]
     # (φ̇r θ̇r ψ̇ ax ay az φ̇a θ̇a); the platform preset: 1 1 1 1 1 1 20 20
-    s_weights: [0.01, 25.359, 16.318, 0.01, 0.01, 0.01, 0.2, 0.2]
+    s_weights: [0.01, 78.705, 100, 0.01, 0.01, 0.01, 0.2, 32.918]
     # the platform preset: 1 1 1 0.1 0.1 0.1 20 20
-    r_weights: [0.01, 0.06501, 0.01, 0.78828, 0.001, 0.37349, 0.2, 2000]
+    r_weights: [0.01, 0.01, 0.01, 1.3648, 0.001, 3.8882, 0.2, 2000]
     reference_method: 1                          # 1: hold the vehicle's signals (the thesis' best); 2, 3; preview (eval only)
     tilt_rate_limit_deg_s: [2.4, 2.9]            # (roll, pitch): 80 % of the canal thresholds
     rotation_rate_limit_deg_s: [27.0, 27.0, 36.0]  # 90 % of the platform's rates
@@ -252,8 +287,30 @@ algorithms:
     tilt_acceleration_limit_deg_s2: 10.0         # as the classical washout's tilt
     jerk_limit_m_s3: 40.0
     vertical_tilt_fraction: 0.9                  # tilt pair in an octagon: combined tilt felt vertically ≤ 0.9 × 0.28 m/s²
-    terminal_weight: 0.39981                     # (tuned as the weights) Riccati washout cost at the horizon's end (0: the thesis' none)
-    workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve
+    terminal_weight: 0.17118                     # (tuned as the weights) Riccati washout cost at the horizon's end (0: the thesis' none)
+    # Once the car stands still (under standstill_speed_m_s after moving faster), the reference is the
+    # simulator driver's own after-effect, not the car driver's (which, K(τ_A s+1)/(τ_L s+1), swings
+    # the other way and decays with τ_L = 5.33 s), and the angles' and positions' weights are
+    # standstill_washout_gain times larger: nothing is left to cue but the return to neutral (issue
+    # 10: within 5 % in 10 s). 100: the smallest of 30/100/300 with which every stopping built-in
+    # drive, followed by 12 s at rest, is back within 10 s with the 2026-12-15 weights (30 left sway
+    # at 10 % after thesis-lane-change-brake; 100 and 300 gave the same false cues after the stop);
+    # the 2026-12-18 weights above are back with 100 too.
+    standstill_speed_m_s: 0.1
+    standstill_washout_gain: 100.0
+    # Felt rotation (issue 10): a linear canal per axis on the platform's total roll, pitch and yaw
+    # rate bounds each move's rate so that, held (and then stopped: the after-effect of a long
+    # rotation), it is felt within rotation_felt_fraction × the threshold where the car's felt rate is
+    # under it (as the washouts' tilt_felt_rate_fraction), and within [−that, rotation_cue_fraction ×
+    # the car's] where the car's is perceived: no rotation the car does not make, none of the wrong
+    # sign, none outlasting the car's. With 0.8/0.6 no false rotation cue on any built-in drive
+    # (0.8/0.8 left 2–10 samples at the ends of rotation cues on five drives; 0.8/0.6 felt score
+    # better than 0.6/0.6 on every drive but the slalom, eval 2026-12-18).
+    rotation_felt_fraction: 0.8
+    rotation_cue_fraction: 0.6
+    felt_sign_fraction: 0.5                      # where the car's felt f̂x/f̂y is beyond its threshold, a_x/a_y ≤ half that threshold the other way
+    leg_constraint_interval_s: 0.05              # workspace actuators/both: leg-length rows every 0.05 s of the horizon (platform-rate: every 5th step)
+    workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve (and of each leg's half stroke)
     max_iterations: 200
     time_budget_us: 0                            # 0: none (a budget makes eval results machine-dependent)
     max_consecutive_failures: 10
