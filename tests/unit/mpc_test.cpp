@@ -419,19 +419,15 @@ INSTANTIATE_TEST_SUITE_P(Stops, MpcReturnsToNeutral, ::testing::Values("step-bra
                            return n;
                          });
 
-// DISABLED: fails, 0.171 m/s² against the 0.17 threshold (before the felt-sign bounds 0.215; the
-// shipped weights, eval: 0.450 → 0.201). The step brake starts at 1.08 s, inside the 2 s engage fade (the
-// fade is not the cause: engaged at 0.5 s instead, before these bounds, it was worse: 0.55 against 0.45,
-// shipped weights).
-// Fixed: the cab no longer accelerates forward (it did, up to +1.35 m/s² with the shipped weights,
-// to cancel the tilt its rotation cue of the dive predicts over the horizon); the felt-sign bounds
-// hold a_x ≤ 0.085 m/s². Left: the rotation cue itself. The cab pitches nose down at up to 8°/s
-// for the car's 5.9°/s dive, with pitch accelerations up to 2.5 rad/s², and the head 1 m above the
-// platform origin is accelerated forward by that much (ω̇ × r), a term the MPC's plant does not have
-// (modelling it in the plant, tried: 0.172 here, and the shipped weights' felt score worse, e.g.
-// steady-corner 3.73 → 3.80, full-throttle 3.27 → 3.34). With the head at the origin the same run
-// peaks at 0.019 (eval, thesis weights).
-TEST(MpcCueing, DISABLED_NoWrongSignSurgeCueAtTheOnsetOfAHardBrake) {
+// The issue's "no wrong-sign onset cue". History: 0.450 m/s² with the 2026-12-15 shipped weights,
+// 0.201 with them and the felt-sign bounds, 0.171 (against the 0.17 threshold, so it was disabled)
+// after those; 0.083 with the shipped weights of 2026-12-18 and the MPC's canal guard (most likely
+// because the guard caps the dive's rotation cue, whose pitch acceleration moved the head, 1 m above
+// the platform origin, forward by ω̇ × r, a term the MPC's plant does not have). The step brake starts at 1.08 s, inside the 2 s engage fade
+// (not the cause: engaged at 0.5 s instead it was worse, 0.55 against 0.45).
+// Fixed earlier: the cab no longer accelerates forward (it did, up to +1.35 m/s², to cancel the tilt
+// its rotation cue of the dive predicts over the horizon); the felt-sign bounds hold a_x ≤ 0.085 m/s².
+TEST(MpcCueing, NoWrongSignSurgeCueAtTheOnsetOfAHardBrake) {
   // GIVEN the step brake; the onset: from the first sample the vehicle's felt f_x is beyond the
   // threshold (braking) for 2 s
   evaluation::EvaluationSettings s;
