@@ -400,14 +400,17 @@ TEST(OracleCueing, RotationFeltFractionLeavesNoFalseRotationCueAndFeelsNoBetterT
 
   ParameterValue fraction;
   fraction.numbers = {0.9};
-  auto dut = configured_oracle(settings.context, {{"rotation_felt_fraction", fraction}});
-  oracle::OracleCueing* planner = dut.get();
-  const auto bound = evaluation::evaluate(motion, std::move(dut), settings);
+  const auto bound = evaluation::evaluate(
+      motion, configured_oracle(settings.context, {{"rotation_felt_fraction", fraction}}), settings);
   EXPECT_EQ(bound.channel_false_cues[3] + bound.channel_false_cues[4] + bound.channel_false_cues[5], 0);
   EXPECT_EQ(bound.violations, 0);
   EXPECT_EQ(bound.limiter_active_samples, 0);
   EXPECT_GE(bound.felt_score, free.felt_score);
   EXPECT_GT(bound.workspace.position[static_cast<std::size_t>(Dof::kRoll)], 0.0);  // it still tilts
+  // The plan in its own model (the same solve as evaluate()'s, which owned and destroyed its own):
+  // the felt roll rate within the bound at every node.
+  const auto planner = configured_oracle(settings.context, {{"rotation_felt_fraction", fraction}});
+  planner->set_known_drive(evaluation::drive_at_head(motion, settings.engine.vehicle_head_offset_m));
   const OracleProblem& p = planner->problem();
   const double threshold = settings.context.vestibular.canal[0].threshold_rad_s;
   for (int j = 1; j <= p.nodes; ++j) {
