@@ -87,7 +87,10 @@ Evaluation TuningObjective::evaluate_values(const std::map<std::string, Paramete
 double TuningObjective::penalised(const Evaluation& e, double penalty) {
   if (!e.configured || !std::isfinite(e.felt)) return 3.0 * penalty;
   if (e.feasible()) return e.felt;
-  return e.felt + penalty * (1.0 + e.infeasibility);
+  // √: a share of a few samples in ten thousand (7 limiter samples over eight drives: 2e-4) must
+  // outweigh the felt score's differences, or the search walks along the felt score and never out
+  // of the infeasible region (seen: 345 evaluations at "best none" with the same 7 samples).
+  return e.felt + penalty * (1.0 + std::sqrt(e.infeasibility));
 }
 
 }  // namespace otolith::server::tune

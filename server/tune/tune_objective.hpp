@@ -71,9 +71,10 @@ class TuningObjective {
   }
 
   /// What the penalty methods minimise: the felt score when feasible; when not, the felt score plus
-  /// `penalty` · (1 + infeasibility), so that any feasible set within `penalty` of the start's felt
-  /// score beats every infeasible one and the infeasible ones lead towards feasibility; a set that
-  /// does not configure costs 3 · penalty.
+  /// `penalty` · (1 + √infeasibility), so that any feasible set within `penalty` of the start's felt
+  /// score beats every infeasible one and the infeasible ones lead towards feasibility (the square
+  /// root makes a few samples' difference outweigh the felt score's); a set that does not configure
+  /// costs 3 · penalty.
   static double penalised(const Evaluation& e, double penalty);
 
   const std::vector<FreeParameter>& free() const { return free_; }

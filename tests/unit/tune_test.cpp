@@ -221,7 +221,34 @@ TEST(TuneObjective, LimiterActionIsInfeasibleAndPenalisedByItsShare) {
   EXPECT_EQ(e.drives[0].limiter_active_samples, direct.limiter_active_samples);
   const double share = (direct.violations + direct.limiter_active_samples) / (2.0 * static_cast<double>(direct.samples.size()));
   EXPECT_DOUBLE_EQ(e.infeasibility, share);
-  EXPECT_DOUBLE_EQ(TuningObjective::penalised(e, 10.0), direct.felt_score + 10.0 * (1.0 + share));
+  EXPECT_DOUBLE_EQ(TuningObjective::penalised(e, 10.0), direct.felt_score + 10.0 * (1.0 + std::sqrt(share)));
+}
+
+// Seen with `tune --algorithm mpc:profile=custom:…` (a 4 s horizon) from a start with 7 false
+// rotation-cue samples on eight drives: with the penalty linear in the share, 345 evaluations
+// followed the felt score and kept all 7. Two infeasible sets as that search met them: one with
+// 7 bad samples and a felt score 0.1 better, one with a single bad sample. The one nearer to
+// feasible must cost less, with the penalty the search uses (10 × a felt score of 2.6).
+TEST(TuneObjective, AnInfeasibleSetNearerToFeasibleCostsLessThanABetterFeelingOneFurtherAway) {
+  auto infeasible = [](double felt, int bad_samples) {
+    Evaluation e;
+    e.configured = true;
+    e.felt = felt;
+    constexpr double kSamples = 8 * 1700;  // eight drives of ~17 s at 100 Hz
+    e.infeasibility = bad_samples / 3.0 / (3.0 * kSamples);  // rotation false cues, as evaluate()
+    return e;
+  };
+  const Evaluation far = infeasible(2.0, 7), near = infeasible(2.1, 1);
+  ASSERT_FALSE(far.feasible());
+  ASSERT_FALSE(near.feasible());
+  const double penalty = 26.0;
+  EXPECT_LT(TuningObjective::penalised(near, penalty), TuningObjective::penalised(far, penalty));
+  // and a feasible set beats both, even one feeling worse than them by almost the penalty
+  Evaluation feasible;
+  feasible.configured = true;
+  feasible.felt = 2.1 + penalty * 0.99;
+  feasible.infeasibility = 0.0;
+  EXPECT_LT(TuningObjective::penalised(feasible, penalty), TuningObjective::penalised(near, penalty));
 }
 
 TEST(TuneObjective, ASetThatConfigureRefusesIsInfeasibleNotACrash) {
