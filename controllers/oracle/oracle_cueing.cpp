@@ -27,7 +27,7 @@ const std::vector<ParameterSpec>& OracleCueing::specs() {
                        "simulator_head_offset_m); its tangential term enters the plant linearly"),
       number_parameter("rotation_felt_fraction", 0.0, 0.0, 1.0, "-",
                        "> 0: no false rotation cue — the felt roll, pitch and yaw rates (the model's canals, "
-                       "at the QP nodes) within this fraction of the threshold where the car's are under it, "
+                       "at every loop tick) within this fraction of the threshold where the car's are under it, "
                        "and not beyond it the other way where the car's are perceived (the oracle of a "
                        "zero-false-rotation-cue target); 0: unconstrained, the yardstick of gap_closed"),
       number_parameter("vertical_tilt_fraction", 0.0, 0.0, 1.0, "-",

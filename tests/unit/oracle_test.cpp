@@ -385,6 +385,29 @@ TEST(OracleCueing, RejectsBadParametersAndReportsAnIpoptFailureAsAnError) {
 namespace {
 double fy_long(double t) { return 2.5 * bump(t, 0.1, 6.1); }  // a 6 s corner: worth a fast roll tilt
 double fy_hard(double t) { return 4.0 * bump(t, 0.1, 8.1); }  // an 8 s, 0.4 g corner
+
+ParameterValue number_value(double v) {
+  ParameterValue p;
+  p.numbers = {v};
+  return p;
+}
+
+// The oracle on `motion` without and with one rule (`parameter` = `value`). The run with the rule
+// stays inside every limit with the limiter idle, and feels no better than the unconstrained one
+// (its plans are a subset).
+struct RuleRuns {
+  evaluation::AlgorithmEvaluation free, bound;
+};
+RuleRuns without_and_with(const std::vector<VehicleSample>& motion, const evaluation::EvaluationSettings& settings,
+                          const std::string& parameter, double value) {
+  RuleRuns r{evaluation::evaluate(motion, configured_oracle(settings.context), settings),
+             evaluation::evaluate(motion, configured_oracle(settings.context, {{parameter, number_value(value)}}),
+                                  settings)};
+  EXPECT_EQ(r.bound.violations, 0) << parameter;
+  EXPECT_EQ(r.bound.limiter_active_samples, 0) << parameter;
+  EXPECT_GE(r.bound.felt_score, r.free.felt_score) << parameter;
+  return r;
+}
 }  // namespace
 
 // rotation_felt_fraction: the oracle of a zero-false-rotation-cue target. On a long sway force with
@@ -395,21 +418,13 @@ double fy_hard(double t) { return 4.0 * bump(t, 0.1, 8.1); }  // an 8 s, 0.4 g c
 TEST(OracleCueing, RotationFeltFractionLeavesNoFalseRotationCueAndFeelsNoBetterThanTheUnconstrainedOne) {
   evaluation::EvaluationSettings settings;
   const auto motion = drive(8.0, fy_long, zero);
-  const auto free = evaluation::evaluate(motion, configured_oracle(settings.context), settings);
+  const auto [free, bound] = without_and_with(motion, settings, "rotation_felt_fraction", 0.9);
   ASSERT_GT(free.channel_false_cues[3], 0) << "the drive does not tempt the oracle into a false roll cue";
-
-  ParameterValue fraction;
-  fraction.numbers = {0.9};
-  const auto bound = evaluation::evaluate(
-      motion, configured_oracle(settings.context, {{"rotation_felt_fraction", fraction}}), settings);
   EXPECT_EQ(bound.channel_false_cues[3] + bound.channel_false_cues[4] + bound.channel_false_cues[5], 0);
-  EXPECT_EQ(bound.violations, 0);
-  EXPECT_EQ(bound.limiter_active_samples, 0);
-  EXPECT_GE(bound.felt_score, free.felt_score);
   EXPECT_GT(bound.workspace.position[static_cast<std::size_t>(Dof::kRoll)], 0.0);  // it still tilts
   // The plan in its own model (the same solve as evaluate()'s, which owned and destroyed its own):
   // the felt roll rate within the bound at every node.
-  const auto planner = configured_oracle(settings.context, {{"rotation_felt_fraction", fraction}});
+  const auto planner = configured_oracle(settings.context, {{"rotation_felt_fraction", number_value(0.9)}});
   planner->set_known_drive(evaluation::drive_at_head(motion, settings.engine.vehicle_head_offset_m));
   const OracleProblem& p = planner->problem();
   const double threshold = settings.context.vestibular.canal[0].threshold_rad_s;
@@ -418,8 +433,7 @@ TEST(OracleCueing, RotationFeltFractionLeavesNoFalseRotationCueAndFeelsNoBetterT
     EXPECT_LE(std::abs(p.plant.c.row(3).dot(x)), 0.9 * threshold * (1 + 1e-6)) << j;
   }
   // Out of range is refused.
-  fraction.numbers = {1.5};
-  EXPECT_THROW(configured_oracle(settings.context, {{"rotation_felt_fraction", fraction}}), ParameterError);
+  EXPECT_THROW(configured_oracle(settings.context, {{"rotation_felt_fraction", number_value(1.5)}}), ParameterError);
 }
 
 // vertical_tilt_fraction: the MPC's combined-tilt octagon. An 8 s, 0.4 g sway force asks for 24° of
@@ -429,17 +443,9 @@ TEST(OracleCueing, RotationFeltFractionLeavesNoFalseRotationCueAndFeelsNoBetterT
 TEST(OracleCueing, VerticalTiltFractionKeepsTheTiltPairInsideTheOctagonAndUnfeltVertically) {
   evaluation::EvaluationSettings settings;
   const auto motion = drive(10.0, fy_hard, zero);
-  const auto free = evaluation::evaluate(motion, configured_oracle(settings.context), settings);
+  const auto [free, bound] = without_and_with(motion, settings, "vertical_tilt_fraction", 0.9);
   ASSERT_GT(free.channel_false_cues[2], 0) << "the drive does not tempt the oracle into a vertical false cue";
-
-  ParameterValue fraction;
-  fraction.numbers = {0.9};
-  const auto bound = evaluation::evaluate(
-      motion, configured_oracle(settings.context, {{"vertical_tilt_fraction", fraction}}), settings);
   EXPECT_EQ(bound.channel_false_cues[2], 0);
-  EXPECT_EQ(bound.violations, 0);
-  EXPECT_EQ(bound.limiter_active_samples, 0);
-  EXPECT_GE(bound.felt_score, free.felt_score);
   const double r = std::acos(1.0 - 0.9 * settings.context.vestibular.otolith[2].threshold_m_s2 / kGravity);
   double peak_roll = 0.0;
   for (const auto& s : bound.samples) {
@@ -451,6 +457,5 @@ TEST(OracleCueing, VerticalTiltFractionKeepsTheTiltPairInsideTheOctagonAndUnfelt
     }
   }
   EXPECT_GT(peak_roll, 0.9 * r);  // it tilts up to the octagon's vertex, not short of it
-  fraction.numbers = {-0.1};
-  EXPECT_THROW(configured_oracle(settings.context, {{"vertical_tilt_fraction", fraction}}), ParameterError);
+  EXPECT_THROW(configured_oracle(settings.context, {{"vertical_tilt_fraction", number_value(-0.1)}}), ParameterError);
 }

@@ -226,9 +226,10 @@ TEST(TuneObjective, LimiterActionIsInfeasibleAndPenalisedByItsShare) {
 
 // Seen with `tune --algorithm mpc:profile=custom:…` (a 4 s horizon) from a start with 7 false
 // rotation-cue samples on eight drives: with the penalty linear in the share, 500 evaluations
-// followed the felt score and kept all 7 (with the square root: feasible at evaluation 496). Two infeasible sets as that search met them: one with
-// 7 bad samples and a felt score 0.1 better, one with a single bad sample. The one nearer to
-// feasible must cost less, with the penalty the search uses (10 × a felt score of 2.6).
+// followed the felt score and kept all 7 (with the square root: feasible at evaluation 496).
+// Two infeasible sets as that search met them: one with 7 bad samples and a felt score 0.1
+// better, one with a single bad sample. The one nearer to feasible must cost less, with the
+// penalty the search uses (10 × a felt score of 2.6).
 TEST(TuneObjective, AnInfeasibleSetNearerToFeasibleCostsLessThanABetterFeelingOneFurtherAway) {
   auto infeasible = [](double felt, int bad_samples) {
     Evaluation e;
