@@ -62,19 +62,25 @@ Vec6 leg_lengths(const HexapodGeometry& g, const Vec6& pose) {
   return l;
 }
 
-Mat6 jacobian(const HexapodGeometry& g, const Vec6& pose) {
+Mat6 jacobian(const HexapodGeometry& g, const Vec6& pose, Vec6& lengths) {
   const Frame f = frame_at(pose);
   Mat6 j;
   for (std::size_t i = 0; i < kLegCount; ++i) {
     const Vec3 d = leg_vector(g, f, pose, i);
-    const Vec3 n = d / d.norm();
+    const auto row = static_cast<Eigen::Index>(i);
+    lengths(row) = d.norm();
+    const Vec3 n = d / lengths(row);
     const Vec3 r = f.body_to_inertial * g.platform_joints_m[i];
     // l̇ = n·(ṗ + ω×r) = nᵀṗ + (r×n)ᵀ·ω,  ω = R·E·β̇.
-    const auto row = static_cast<Eigen::Index>(i);
     j.block<1, 3>(row, 0) = n.transpose();
     j.block<1, 3>(row, 3) = r.cross(n).transpose() * f.rate_map;
   }
   return j;
+}
+
+Mat6 jacobian(const HexapodGeometry& g, const Vec6& pose) {
+  Vec6 lengths;
+  return jacobian(g, pose, lengths);
 }
 
 LegState legs(const HexapodGeometry& g, const PlatformState& s) {

@@ -55,6 +55,9 @@ Vec6 leg_lengths(const HexapodGeometry& g, const Vec6& pose);
 /// J(q): l̇ = J·q̇ with q̇ = (linear velocity, Euler rates).
 Mat6 jacobian(const HexapodGeometry& g, const Vec6& pose);
 
+/// J(q) and, in `lengths`, l(q): the same as jacobian() and leg_lengths(), for one pose's frame.
+Mat6 jacobian(const HexapodGeometry& g, const Vec6& pose, Vec6& lengths);
+
 /// J̇(q, q̇)·q̇: the leg accelerations at zero platform acceleration (velocity-product terms).
 Vec6 velocity_product(const HexapodGeometry& g, const Vec6& pose, const Vec6& rate);
 

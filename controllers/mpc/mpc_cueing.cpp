@@ -153,6 +153,11 @@ const std::vector<ParameterSpec>& MpcCueing::specs() {
                        "from now is a multiple of this (rounded to whole MPC steps, at least one): the thesis "
                        "profile every step, platform-rate every 5th (the legs move smoothly; the margin covers "
                        "between)"),
+      choice_parameter("leg_rows", {"violated", "all"},
+                       "workspace actuators or both: violated: a leg step's six rows enter the QP only once the "
+                       "solution without them would break them (or they bound the last step's solution), and the "
+                       "QP is solved again until no leg row is broken: the same optimum as all, with the rows "
+                       "that cannot bind left out (see the header); all: every leg row in every QP"),
       number_parameter("rotation_felt_fraction", 0.8, 0.0, 10.0, "-",
                        "each move's total roll, pitch and yaw rate is bounded so that, held, the canals feel it "
                        "within this fraction of their threshold where the car's felt rate is under it, and between "
@@ -468,6 +473,10 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   leg_first_row_ = rows_out + kInputRows * hu_;
   leg_stride_ = std::max(1, static_cast<int>(std::lround(p.number("leg_constraint_interval_s") / ts_)));
   leg_steps_ = legs_ ? hc_ / leg_stride_ : 0;
+  leg_rows_all_ = p.choice("leg_rows") == "all";
+  leg_on_.assign(static_cast<std::size_t>(leg_steps_), 0);
+  leg_j_ = Eigen::MatrixXd::Zero(6, 6 * leg_steps_);
+  leg_c_ = Eigen::VectorXd::Zero(6 * leg_steps_);
   if (legs_ && leg_steps_ < 1)
     throw ParameterError("leg_constraint_interval_s", "must not exceed the constraint horizon (" + number(hc_ * ts_) + " s)");
   const int m = leg_first_row_ + 6 * leg_steps_;
@@ -522,7 +531,7 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     psi_pose_.resize(0, kXi);
   }
   pose_free_ = Eigen::VectorXd::Zero(6 * (legs_ ? hc_ : 0));
-  pose_plan_ = pose_free_;
+  plan_xi_ = Eigen::VectorXd::Zero(kXi);
 
   check_closed_loop(a_xi, b_xi, h_, f_xi_, f_u_);
   check_closed_loop(a_xi, b_xi, rest_h_, rest_f_xi_, rest_f_u_);
@@ -593,6 +602,7 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   plan_next_ = -1;
   have_plan_pose_ = false;
   plan_pose_age_ = 0;
+  std::fill(leg_on_.begin(), leg_on_.end(), static_cast<unsigned char>(0));
   consecutive_failures_ = 0;
   fatal_ = false;
   have_last_inputs_ = false;
@@ -732,20 +742,100 @@ void MpcCueing::set_rate_bounds() {
 // The leg rows (see the header) for the present state: per leg step i (time t + (i+1)·Ts)
 // J(q̄_i)·Θ_i ΔU within [l_min − c_i, l_max − c_i], c_i = l(q̄_i) + J(q̄_i)(Ψ_i ξ − q̄_i) the
 // linearized legs at ΔU = 0; q̄_i the last plan's pose for that instant, else the present pose.
+// J and c are kept for every leg step; the rows enter the QP for the steps that are on (all of
+// them with leg_rows all), the others have no bounds until add_violated_leg_rows() turns them on.
 void MpcCueing::set_leg_rows(qp::QpSolver& solver) {
-  pose_free_.noalias() = psi_pose_ * xi_;
   for (int k = 0; k < leg_steps_; ++k) {
     const int i = leg_step(k);
+    pose_free_.segment<6>(6 * i).noalias() = psi_pose_.middleRows<6>(6 * i) * xi_;
     kinematics::Vec6 at = state_.pose;
-    if (have_plan_pose_) at = pose_plan_.segment<6>(6 * std::min(i + plan_pose_age_, hc_ - 1));
-    const kinematics::Mat6 j = kinematics::jacobian(hexapod_, at);
-    const kinematics::Vec6 c = kinematics::leg_lengths(hexapod_, at) + j * (pose_free_.segment<6>(6 * i) - at);
-    const int row = leg_first_row_ + 6 * k;
-    a_.middleRows(row, 6).noalias() = j * theta_pose_.middleRows(6 * i, 6);
-    lba_.segment<6>(row) = kinematics::Vec6::Constant(leg_min_) - c;
-    uba_.segment<6>(row) = kinematics::Vec6::Constant(leg_max_) - c;
+    if (have_plan_pose_) {
+      // The last plan's pose for this instant, Ψ_s ξ_plan + Θ_s ΔU_plan (only the rows needed).
+      const int s = std::min(i + plan_pose_age_, hc_ - 1);
+      at.noalias() = psi_pose_.middleRows<6>(6 * s) * plan_xi_;
+      at.noalias() += theta_pose_.middleRows<6>(6 * s) * plan_;
+    }
+    kinematics::Vec6 l_at;
+    const kinematics::Mat6 j = kinematics::jacobian(hexapod_, at, l_at);
+    leg_j_.middleCols<6>(6 * k) = j;
+    leg_c_.segment<6>(6 * k) = l_at + j * (pose_free_.segment<6>(6 * i) - at);
+    if (leg_rows_all_) {
+      a_.middleRows(leg_first_row_ + 6 * k, 6).noalias() = j * theta_pose_.middleRows(6 * i, 6);
+      set_leg_bounds(k);
+    } else if (leg_on_[static_cast<std::size_t>(k)]) {
+      turn_leg_step_on(solver, k);
+    } else {
+      lba_.segment<6>(leg_first_row_ + 6 * k).setConstant(-kNoBound);
+      uba_.segment<6>(leg_first_row_ + 6 * k).setConstant(kNoBound);
+    }
   }
-  solver.update_constraint_rows(a_, leg_first_row_, 6 * leg_steps_);
+  if (leg_rows_all_) solver.update_constraint_rows(a_, leg_first_row_, 6 * leg_steps_);
+}
+
+void MpcCueing::set_leg_bounds(int k) {
+  const int row = leg_first_row_ + 6 * k;
+  lba_.segment<6>(row) = kinematics::Vec6::Constant(leg_min_) - leg_c_.segment<6>(6 * k);
+  uba_.segment<6>(row) = kinematics::Vec6::Constant(leg_max_) - leg_c_.segment<6>(6 * k);
+}
+
+void MpcCueing::turn_leg_step_on(qp::QpSolver& solver, int k) {
+  const int row = leg_first_row_ + 6 * k;
+  a_.middleRows(row, 6).noalias() = leg_j_.middleCols<6>(6 * k) * theta_pose_.middleRows(6 * leg_step(k), 6);
+  solver.update_constraint_rows(a_, row, 6);
+  set_leg_bounds(k);
+  leg_on_[static_cast<std::size_t>(k)] = 1;
+}
+
+// leg_rows violated: the leg steps whose linearized legs the solution `plan` breaks (beyond the
+// solver's feasibility tolerance) are turned on, their bounds set in the plain bounds too (the
+// felt-sign relaxation keeps them). Returns whether any was. A relaxation's optimum that breaks no
+// row of the full QP is the full QP's optimum (its feasible set is a subset of the relaxation's).
+bool MpcCueing::add_violated_leg_rows(qp::QpSolver& solver, const Eigen::VectorXd& plan) {
+  const double tol = solver.settings().feasibility_tolerance;
+  bool any = false;
+  for (int k = 0; k < leg_steps_; ++k) {
+    if (leg_on_[static_cast<std::size_t>(k)]) continue;
+    const int i = leg_step(k);
+    const kinematics::Vec6 q = theta_pose_.middleRows<6>(6 * i) * plan;
+    const kinematics::Vec6 l = leg_c_.segment<6>(6 * k) + leg_j_.middleCols<6>(6 * k) * q;
+    if (l.maxCoeff() <= leg_max_ + tol && l.minCoeff() >= leg_min_ - tol) continue;
+    turn_leg_step_on(solver, k);
+    const int row = leg_first_row_ + 6 * k;
+    lba_plain_.segment<6>(row) = lba_.segment<6>(row);
+    uba_plain_.segment<6>(row) = uba_.segment<6>(row);
+    any = true;
+  }
+  if (any) solver.update_constraint_bounds(lba_, uba_);
+  return any;
+}
+
+// Solves the step's QP; with leg_rows violated, again with the broken leg steps turned on until none
+// is broken (each round turns at least one on, so at most leg_steps_ rounds). The time budget, if
+// any, covers all rounds. Afterwards a leg step stays on for the next MPC step only if one of its
+// rows is active.
+qp::SolveStatus MpcCueing::solve_with_legs(qp::QpSolver& solver) {
+  qp::SolveStatus status = solver.solve(true);
+  double time = solver.info().solve_time_s;
+  int iterations = solver.info().iterations;
+  if (legs_ && !leg_rows_all_) {
+    const double budget = solver.settings().time_limit_s;
+    for (int round = 0; status == qp::SolveStatus::kSolved && round < leg_steps_; ++round) {
+      if (!add_violated_leg_rows(solver, solver.solution())) break;
+      ++stats_.leg_rounds;
+      if (budget > 0.0) solver.settings().time_limit_s = std::max(budget - time, 1e-9);
+      status = solver.solve(true);
+      time += solver.info().solve_time_s;
+      iterations += solver.info().iterations;
+    }
+    solver.settings().time_limit_s = budget;
+    const Eigen::VectorXd& y = solver.constraint_multipliers();
+    for (int k = 0; k < leg_steps_; ++k)
+      if (leg_on_[static_cast<std::size_t>(k)] && y.segment<6>(leg_first_row_ + 6 * k).cwiseAbs().maxCoeff() == 0.0)
+        leg_on_[static_cast<std::size_t>(k)] = 0;
+  }
+  solve_time_s_ = time;
+  solve_iterations_ = iterations;
+  return status;
 }
 
 // Felt-sign bounds on the surge and sway accelerations at each move: where the car's felt f̂x (f̂y)
@@ -842,7 +932,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   const bool signed_bounds = set_felt_sign_bounds();
   solver.update_linear_term(f_);
   solver.update_constraint_bounds(lba_, uba_);
-  qp::SolveStatus status = solver.solve(true);
+  qp::SolveStatus status = solve_with_legs(solver);
   if (status == qp::SolveStatus::kInfeasible && signed_bounds) {
     // The workspace comes first: stopping short of a bound may need the acceleration the felt-sign
     // bounds forbid (the cab moving back to render braking is stopped by accelerating forward).
@@ -850,13 +940,13 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     lba_ = lba_plain_;
     uba_ = uba_plain_;
     solver.update_constraint_bounds(lba_, uba_);
-    status = solver.solve(true);
+    status = solve_with_legs(solver);
   }
   const qp::SolveInfo& info = solver.info();
   ++stats_.solves;
   ++stats_.status_counts[static_cast<std::size_t>(status)];
-  stats_.last_solve_time_s = info.solve_time_s;
-  stats_.last_iterations = info.iterations;
+  stats_.last_solve_time_s = solve_time_s_;
+  stats_.last_iterations = solve_iterations_;
   if (observer_) {
     observer_(QpRecord{&h, &a_, &f_, &lb_, &ub_, &lba_, &uba_, &solver.solution(), info});
   }
@@ -865,8 +955,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   if (status == qp::SolveStatus::kSolved) {
     plan_ = solver.solution();
     if (legs_) {
-      pose_plan_ = pose_free_;
-      pose_plan_.noalias() += theta_pose_ * plan_;
+      plan_xi_ = xi_;
       have_plan_pose_ = true;
       plan_pose_age_ = 0;
     }

@@ -72,7 +72,12 @@
 // J at the worst box pose (README, "Platform kinematics"), so with the DOF rates bounded, leg speed
 // binds only far outside the box, where the limiter keeps it (no leg-rate rows). With both, the
 // box bounds stay and the leg rows are added. The linearization error (second order in the plan's
-// change since the last step) is covered by the margin and by the limiter.
+// change since the last step) is covered by the margin and by the limiter. With leg_rows violated
+// (the default) a leg step's rows are in the QP only while they bind: left out (no bounds, not
+// rescaled by the solver) until the solution without them breaks one, then set and the QP solved
+// again, until no leg row is broken; a step stays in while one of its rows is active. The result is
+// the full QP's optimum (a relaxation's optimum that satisfies every row is the full problem's),
+// at the cost of the rows that bind; leg_rows all puts every row in every QP.
 // Solver status handling (decided here; the thesis left it open [T §5.2]):
 //  - kSolved: apply the first move.
 //  - kMaxIterations, kTimeLimit, kInfeasible: apply the next move of the last solved plan (which was
@@ -116,6 +121,7 @@ struct MpcStatistics {
   long fallback_steps = 0;
   long felt_sign_relaxed = 0;  ///< steps solved again without the felt-sign bounds (infeasible with them)
   long solves = 0;
+  long leg_rounds = 0;  ///< leg_rows violated: QPs solved again with more leg rows (see the header)
   bool preview_unavailable = false;  ///< reference_method preview without a known drive: method 1 used
   double last_solve_time_s = 0.0;
   int last_iterations = 0;
@@ -156,6 +162,10 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   void set_reference(int step, const Eigen::Matrix<double, 15, 1>& vestibular_state);
   void set_rate_bounds();
   void set_leg_rows(qp::QpSolver& solver);
+  void set_leg_bounds(int k);
+  void turn_leg_step_on(qp::QpSolver& solver, int k);
+  bool add_violated_leg_rows(qp::QpSolver& solver, const Eigen::VectorXd& plan);
+  qp::SolveStatus solve_with_legs(qp::QpSolver& solver);
   bool set_felt_sign_bounds();
   void apply_move(const Eigen::Matrix<double, kInputs, 1>& u_new);
   void check_closed_loop(const Eigen::MatrixXd& a_xi, const Eigen::MatrixXd& b_xi,
@@ -188,10 +198,18 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   int leg_first_row_ = 0;                         // first leg row of A
   int leg_stride_ = 1, leg_steps_ = 0;            // leg rows at steps leg_step(k), k < leg_steps_
   int leg_step(int k) const { return (k + 1) * leg_stride_ - 1; }  // 0-based step over Hc
+  bool leg_rows_all_ = false;                     // leg_rows all: every leg step's rows in every QP
+  std::vector<unsigned char> leg_on_;             // leg_rows violated: the leg steps whose rows are in the QP
+  Eigen::MatrixXd leg_j_;                         // (6 × 6·leg_steps): J(q̄_i) per leg step
+  Eigen::VectorXd leg_c_;                         // (6·leg_steps): c_i per leg step
+  static constexpr double kNoBound = 1e20;        // the solver's default infinity: an absent bound
+  double solve_time_s_ = 0.0;                     // the last MPC step's QP solves (all rounds)
+  int solve_iterations_ = 0;
   Eigen::MatrixXd theta_pose_, psi_pose_;         // the pose (x y z φ θ ψ) over Hc: (6Hc × n), (6Hc × 34)
-  Eigen::VectorXd pose_free_, pose_plan_;         // its free response Ψ ξ now; the last solved plan's poses
+  Eigen::VectorXd pose_free_;                     // its free response Ψ ξ now (at the leg steps)
+  Eigen::VectorXd plan_xi_;                       // ξ when plan_ was solved: its poses are Ψ ξ_plan + Θ ΔU_plan
   bool have_plan_pose_ = false;
-  int plan_pose_age_ = 0;                         // MPC steps since pose_plan_ was predicted
+  int plan_pose_age_ = 0;                         // MPC steps since plan_ was solved (with the legs)
   int max_consecutive_failures_ = 10;
   double standstill_speed_ = 0.1;        // [m/s], 0: no standstill reference
   std::vector<int> move_start_;          // step at which each move is applied (0-based)

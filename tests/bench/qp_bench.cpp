@@ -43,7 +43,8 @@ std::map<std::string, ParameterValue> profile(const std::string& name) {
 }
 
 // Runs the MPC on the 60 s thesis scenario and records every QP it solved (with the workspace
-// box, or the legs' rows of every QP with actuators or both).
+// box, or the legs' rows of every QP with actuators or both: leg_rows all, so that every QP has
+// all of them, as the solver benchmark needs).
 const Sequence& thesis_sequence(platform::WorkspaceMode mode = platform::WorkspaceMode::kBox) {
   static std::map<platform::WorkspaceMode, Sequence> cache;
   auto found = cache.find(mode);
@@ -53,7 +54,9 @@ const Sequence& thesis_sequence(platform::WorkspaceMode mode = platform::Workspa
   settings.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
   settings.context.workspace = mode;
   auto mpc = std::make_unique<mpc::MpcCueing>();
-  mpc->configure(settings.context, ParameterValues::resolve(mpc::MpcCueing::specs(), profile("thesis")));
+  auto overrides = profile("thesis");
+  overrides["leg_rows"].choice = "all";
+  mpc->configure(settings.context, ParameterValues::resolve(mpc::MpcCueing::specs(), overrides));
   const Eigen::Index legs = platform::enforces_legs(mode) ? 36 : 0;  // 6 legs × Hc 6
   mpc->set_qp_observer([&s, legs](const mpc::QpRecord& q) {
     if (s.h.size() == 0) {
@@ -193,8 +196,9 @@ void BM_ThesisQp_Quadprog(benchmark::State& state) {
 }
 BENCHMARK(BM_ThesisQp_Quadprog)->Unit(benchmark::kMillisecond);
 
-// The whole MPC step (QP built, leg rows re-linearized, solved) on every loop tick; Arg: the
-// workspace as above; the thesis profile (a QP every 5th tick) and the platform-rate one (every tick).
+// The whole MPC step (QP built, leg rows re-linearized, solved) on every loop tick; Args: the
+// workspace as above, and the MPC's leg_rows (0 violated, the default; 1 all); the thesis profile
+// (a QP every 5th tick) and the platform-rate one (every tick).
 void mpc_step_bench(benchmark::State& state, const char* name) {
   cueing::CueingContext context;
   context.workspace = workspace_arg(state.range(0));
@@ -205,7 +209,9 @@ void mpc_step_bench(benchmark::State& state, const char* name) {
   std::size_t steps = 0;
   for (auto _ : state) {
     mpc::MpcCueing mpc;
-    mpc.configure(context, ParameterValues::resolve(mpc::MpcCueing::specs(), profile(name)));
+    auto overrides = profile(name);
+    overrides["leg_rows"].choice = state.range(1) == 0 ? "violated" : "all";
+    mpc.configure(context, ParameterValues::resolve(mpc::MpcCueing::specs(), overrides));
     mpc.set_qp_observer([&active](const mpc::QpRecord& q) { active.push_back(q.info.active_constraints); });
     PlatformState cmd;
     for (const VehicleSample& s : motion) {
@@ -218,14 +224,19 @@ void mpc_step_bench(benchmark::State& state, const char* name) {
     state.counters["variables"] = mpc.variables();
     state.counters["constraint_rows"] = mpc.constraint_rows();
     state.counters["fallback_steps"] = static_cast<double>(mpc.statistics().fallback_steps);
+    state.counters["leg_rounds"] = static_cast<double>(mpc.statistics().leg_rounds);
   }
   report(state, us, iterations, steps);
   report_active(state, active);
 }
 void BM_PlatformRateMpcStep(benchmark::State& state) { mpc_step_bench(state, "platform-rate"); }
 void BM_ThesisMpcStep(benchmark::State& state) { mpc_step_bench(state, "thesis"); }
-BENCHMARK(BM_PlatformRateMpcStep)->Arg(0)->Arg(1)->Arg(2)->ArgName("workspace")->Unit(benchmark::kMillisecond)->Iterations(1);
-BENCHMARK(BM_ThesisMpcStep)->Arg(0)->Arg(1)->Arg(2)->ArgName("workspace")->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_PlatformRateMpcStep)
+    ->Args({0, 0})->Args({1, 0})->Args({1, 1})->Args({2, 0})->Args({2, 1})
+    ->ArgNames({"workspace", "all_leg_rows"})->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_ThesisMpcStep)
+    ->Args({0, 0})->Args({1, 0})->Args({1, 1})->Args({2, 0})->Args({2, 1})
+    ->ArgNames({"workspace", "all_leg_rows"})->Unit(benchmark::kMillisecond)->Iterations(1);
 }  // namespace
 
 BENCHMARK_MAIN();

@@ -66,13 +66,14 @@ struct Recorded {
 };
 }  // namespace
 
-// GIVEN the MPC at rest at a tilted, displaced pose (no plan yet: the rows are linearized there)
+// GIVEN the MPC at rest at a tilted, displaced pose (no plan yet: the rows are linearized there),
+// with every leg row in the QP (leg_rows all: by default rows that cannot bind are left out)
 // THEN its leg rows times any ΔU equal the central difference of the exact leg lengths along the
 // prediction of that ΔU, and the row bounds are the stroke shrunk to 95 % about its middle minus
 // the present legs.
 TEST(MpcLegs, RowsAreTheFiniteDifferenceOfTheLegsAlongThePrediction) {
   const cueing::CueingContext c = context(platform::WorkspaceMode::kActuators);
-  auto dut = configured_mpc(c, {{"profile", ParameterValue{{}, "thesis"}}});
+  auto dut = configured_mpc(c, {{"profile", ParameterValue{{}, "thesis"}}, {"leg_rows", ParameterValue{{}, "all"}}});
   Recorded rec;
   dut->set_qp_observer([&rec](const m::QpRecord& q) {
     if (rec.a.size() == 0) rec = {*q.constraint_matrix, *q.constraint_lower, *q.constraint_upper, *q.solution};
@@ -201,6 +202,47 @@ TEST(MpcLegs, ActuatorConstraintsKeepTheMpcsOwnCommandsInsideTheStrokeWhereTheBo
   EXPECT_EQ(rate_legs.fallbacks, 0);
   // The angles stay inside the limiter's sanity box (±60°) less the margin: the legs alone would not.
   for (int d = 3; d < 6; ++d) EXPECT_LE(with_legs.peak[static_cast<std::size_t>(d)], 0.95 * 60.0 * kDeg + 2e-3) << d;
+}
+
+// GIVEN the short-stroke rig (the legs bind on this drive), workspace actuators, both profiles
+// THEN the MPC with leg_rows violated (the default: a leg step's rows enter the QP once the solution
+// without them breaks them) commands the same poses, tick by tick, as with every leg row in every
+// QP; its QPs were solved again with rows added (so the rows it leaves out were really needed
+// somewhere), and the rounds allocate nothing.
+TEST(MpcLegs, RowsAddedWhereBrokenGiveTheSameCommandsAsEveryRow) {
+  cueing::CueingContext c = context(platform::WorkspaceMode::kActuators);
+  c.hexapod = short_stroke_rig(c.limits);
+  for (const char* profile : {"thesis", "platform-rate"}) {
+    auto violated = configured_mpc(c, {{"profile", ParameterValue{{}, profile}}});
+    auto all = configured_mpc(c, {{"profile", ParameterValue{{}, profile}}, {"leg_rows", ParameterValue{{}, "all"}}});
+    cueing::CueInput rest;
+    rest.specific_force = Vec3(0.0, 0.0, -kGravity);
+    violated->activate(PlatformState{}, rest);
+    all->activate(PlatformState{}, rest);
+    PlatformState a, b;
+    double worst = 0.0, travel = 0.0, usage = 0.0;
+    long rounds_unguarded = 0;
+    std::size_t allocations = 0;
+    for (int t = 0; t < 1200; ++t) {
+      ASSERT_EQ(all->update(combined(t), 0.01, b), cueing::StepResult::kOk) << profile << " " << t;
+      if (t == 100) rounds_unguarded = violated->statistics().leg_rounds;
+      {
+        otolith::testing::AllocationGuard guard;
+        ASSERT_EQ(violated->update(combined(t), 0.01, a), cueing::StepResult::kOk) << profile << " " << t;
+        if (t >= 100) allocations += guard.count();
+      }
+      worst = std::max(worst, (a.pose - b.pose).cwiseAbs().maxCoeff());
+      travel = std::max(travel, b.pose.cwiseAbs().maxCoeff());
+      for (double x : k::leg_usage(k::legs(c.hexapod, b), c.hexapod.actuator).length) usage = std::max(usage, x);
+    }
+    EXPECT_GT(usage, 0.9) << profile << ": the legs must come near their bound";
+    EXPECT_GT(travel, 0.05) << profile;
+    EXPECT_LT(worst, 1e-9) << profile;
+    EXPECT_GT(violated->statistics().leg_rounds, rounds_unguarded) << profile << ": no round after tick 100";
+    EXPECT_EQ(all->statistics().leg_rounds, 0) << profile;
+    EXPECT_EQ(allocations, 0u) << profile;
+    EXPECT_EQ(violated->statistics().fallback_steps, 0) << profile;
+  }
 }
 
 // On the default rig (its legs reach beyond the box in single DOF), the same drive with actuators
