@@ -1,6 +1,7 @@
 #include "server/tune/tune_optimizer.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <map>
 #include <stdexcept>
 
@@ -35,10 +36,17 @@ struct Search {
   std::map<std::vector<double>, Evaluation> cache;
   double penalty = 1.0;
   bool cobyla = false;
-  bool out_of_budget = false, interrupted = false;
+  bool feasibility_phase = false;  // minimising the infeasibility until a feasible set is found
+  bool out_of_budget = false, interrupted = false, reached_feasible = false;
   TuningResult result;
 
   double objective_of(const Evaluation& e) const {
+    if (feasibility_phase) {
+      // √infeasibility ∈ [0, 1]; a refused set 3; the felt score (relative to the start's) only
+      // breaks ties between sets with the same bad samples.
+      if (!e.configured) return 3.0;
+      return std::sqrt(e.infeasibility) + 1e-3 * (std::isfinite(e.felt) ? e.felt / (0.1 * penalty) : 10.0);
+    }
     if (!cobyla) return TuningObjective::penalised(e, penalty);
     return e.configured && std::isfinite(e.felt) ? e.felt : 3.0 * penalty;
   }
@@ -58,7 +66,9 @@ struct Search {
     Progress p;
     p.evaluation = result.evaluations;
     p.objective = objective_of(e);
+    p.feasibility_phase = feasibility_phase;
     if (e.feasible() && (!result.found_feasible || e.felt < result.best.felt)) {
+      if (!result.found_feasible) result.first_feasible_evaluation = result.evaluations;
       result.found_feasible = true;
       result.best = e;
       result.best_unit = u;
@@ -68,7 +78,12 @@ struct Search {
     p.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     p.result = e;
     if (progress) progress(p);
-    return cache.emplace(u, std::move(e)).first->second;
+    const Evaluation& kept = cache.emplace(u, std::move(e)).first->second;
+    if (feasibility_phase && kept.feasible()) {
+      reached_feasible = true;  // phase 1 is over: the penalised search takes it from here
+      throw nlopt::forced_stop();
+    }
+    return kept;
   }
 
   static double objective_callback(const std::vector<double>& u, std::vector<double>& grad, void* data) {
@@ -136,23 +151,41 @@ TuningResult run_tuning(const TuningObjective& objective, const TuningSettings& 
   // Any feasible set within 10x the start's felt score beats every infeasible one.
   s.penalty = std::isfinite(s.result.start.felt) ? 10.0 * s.result.start.felt : 10.0;
 
-  nlopt::opt opt(method->algorithm, static_cast<unsigned>(n));
-  opt.set_lower_bounds(0.0);
-  opt.set_upper_bounds(1.0);
-  opt.set_xtol_abs(settings.x_tolerance);
-  opt.set_initial_step(settings.initial_step);
-  opt.set_maxeval(0);  // the budget is counted in Search::at (cache hits are free)
-  opt.set_min_objective(&Search::objective_callback, &s);
-  if (s.cobyla) opt.add_inequality_constraint(&Search::constraint_callback, &s, 0.0);
-  std::vector<double> x = s.result.start_unit;
-  double value = 0.0;
-  try {
-    s.result.stop_reason = describe(opt.optimize(x, value));
-  } catch (const nlopt::forced_stop&) {
-    s.result.stop_reason = s.interrupted ? "interrupted" : "max evaluations";
-  } catch (const nlopt::roundoff_limited&) {
-    s.result.stop_reason = "converged (roundoff limited)";
+  // One NLopt search from `x` on the present objective; false when it ended the whole search (the
+  // budget, an interruption), true when it converged or phase 1 found a feasible set.
+  const auto search = [&](std::vector<double> x) {
+    nlopt::opt opt(method->algorithm, static_cast<unsigned>(n));
+    opt.set_lower_bounds(0.0);
+    opt.set_upper_bounds(1.0);
+    opt.set_xtol_abs(settings.x_tolerance);
+    opt.set_initial_step(settings.initial_step);
+    opt.set_maxeval(0);  // the budget is counted in Search::at (cache hits are free)
+    opt.set_min_objective(&Search::objective_callback, &s);
+    if (s.cobyla) opt.add_inequality_constraint(&Search::constraint_callback, &s, 0.0);
+    double value = 0.0;
+    try {
+      s.result.stop_reason = describe(opt.optimize(x, value));
+    } catch (const nlopt::forced_stop&) {
+      if (s.reached_feasible) return true;
+      s.result.stop_reason = s.interrupted ? "interrupted" : "max evaluations";
+      return false;
+    } catch (const nlopt::roundoff_limited&) {
+      s.result.stop_reason = "converged (roundoff limited)";
+    }
+    return true;
+  };
+  if (settings.feasibility_first && !s.cobyla && s.result.start.configured && !s.result.found_feasible) {
+    s.feasibility_phase = true;
+    const bool go_on = search(s.result.start_unit);
+    s.feasibility_phase = false;
+    // The budget ran out or the search was interrupted: done. Else phase 1 found a feasible set or
+    // converged on an infeasible one (then the penalised search goes on from the start).
+    if (!go_on) {
+      s.result.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - s.started).count();
+      return s.result;
+    }
   }
+  search(s.result.found_feasible ? s.result.best_unit : s.result.start_unit);
   s.result.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - s.started).count();
   return s.result;
 }

@@ -67,6 +67,7 @@ std::string progress_line(const Progress& p) {
   s << head << " felt " << (p.result.configured ? format("%.5f", p.result.felt) : std::string("-"))
     << "  best " << (std::isfinite(p.best_feasible_felt) ? format("%.5f", p.best_feasible_felt) : std::string("none"))
     << "  " << describe(p.result) << "  " << format("%.1f s", p.elapsed_s);
+  if (p.feasibility_phase) s << "  (feasibility first)";
   return s.str();
 }
 
@@ -76,7 +77,9 @@ void write_tables(std::ostream& out, const Report& r) {
   for (const auto& d : r.after.drives) w = std::max(w, d.drive.size());
   out << "otolith tune: " << r.algorithm << " on " << r.after.drives.size() << " drive(s), " << r.method << ", "
       << r.run.evaluations << " evaluations in " << format("%.0f s", r.run.elapsed_s) << " (" << r.run.stop_reason
-      << ")\n\n";
+      << ")";
+  if (r.run.first_feasible_evaluation > 1) out << ", the first feasible set at evaluation " << r.run.first_feasible_evaluation;
+  out << "\n\n";
   out << pad("parameter", w) << pad("start", 12) << pad("tuned", 12) << "search bounds\n";
   for (std::size_t i = 0; i < r.free.size(); ++i) {
     const FreeParameter& p = r.free[i];

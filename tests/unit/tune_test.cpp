@@ -307,6 +307,44 @@ TEST(TuneSearch, AnInfeasibleStartIsLeftForAFeasibleSet) {
   EXPECT_LT(dut.values_at(r.best_unit).at("translation_scale").numbers[0], 1.2);
 }
 
+// Feasibility first: from the same infeasible start, the search scores every evaluation by the
+// infeasibility alone (√share, the felt score relative to the start's a 1e-3 tie-break) until the
+// first feasible set, then by the penalised felt score; without it, by the penalised felt score
+// throughout. (Where it matters, `tune` of the 4 s MPC from a start with 30 limiter samples and 9
+// false rotation cues, 500 evaluations: first feasible at 430 instead of 496, README.)
+TEST(TuneSearch, FeasibilityFirstScoresByTheInfeasibilityAloneUntilTheFirstFeasibleSet) {
+  auto start = classical_start();
+  start["translation_scale"].numbers = {1.2, 0.4, 0.4};
+  start["translation_hp_frequency_rad_s"].numbers = {1.0, 4.0, 3.0};
+  const auto dut = objective("translation_scale[0]", start, {"step-brake"});
+  std::atomic<bool> stop{false};
+  for (const bool first : {true, false}) {
+    TuningSettings settings;
+    settings.max_evaluations = 25;
+    settings.initial_step = 0.2;
+    settings.feasibility_first = first;
+    std::vector<Progress> seen;
+    const TuningResult r = run_tuning(dut, settings, [&](const Progress& p) { seen.push_back(p); }, stop);
+    ASSERT_FALSE(r.start.feasible()) << "the test's premise";
+    ASSERT_TRUE(r.found_feasible) << first;
+    ASSERT_GE(r.first_feasible_evaluation, 2);
+    const double start_felt = r.start.felt, penalty = 10.0 * start_felt;
+    for (const Progress& p : seen) {
+      const bool before = p.evaluation <= r.first_feasible_evaluation;
+      if (p.evaluation < r.first_feasible_evaluation) EXPECT_FALSE(p.result.feasible()) << p.evaluation;
+      if (p.evaluation == r.first_feasible_evaluation) EXPECT_TRUE(p.result.feasible());
+      // The start is scored before either search begins (its penalty not yet known).
+      EXPECT_EQ(p.feasibility_phase, first && before && p.evaluation > 1) << first << " " << p.evaluation;
+      if (p.evaluation == 1) continue;
+      const double expected = p.feasibility_phase
+                                  ? std::sqrt(p.result.infeasibility) + 1e-3 * p.result.felt / start_felt
+                                  : TuningObjective::penalised(p.result, penalty);
+      EXPECT_NEAR(p.objective, expected, 1e-12 * std::abs(expected)) << first << " " << p.evaluation;
+    }
+    EXPECT_TRUE(r.best.feasible());
+  }
+}
+
 TEST(TuneSearch, RefusedSetsAreSkippedAndTheBestConfigures) {
   // At 50 Hz the gain is refused above 50 1/s; a large first step (10^(2·(0.35 + 0.5)) ≈ 50.1) lands there.
   const auto dut = objective("tilt_tracking_gain_1_s=1:100", classical_start(), {"thesis-lane-change-brake"}, 1, 50.0);
