@@ -113,9 +113,9 @@ const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
                        "G of p_φ, p_θ, p_ψ"),
       vector_parameter("tilt_adaptation_rate", {0.0, 0.0}, 0.0, 1e3, "-",
                        "G of p_xθ, p_yφ"),
-      vector_parameter("tilt_rate_limit_deg_s", {2.5, 2.0}, 0.0, 30.0, "deg/s",
-                       "tilt rate limit (pitch, roll): ~68 % of the canal thresholds [T Table "
-                       "3.1], so a tilt reversal is not felt"),
+      vector_parameter("tilt_rate_limit_deg_s", {3.6, 3.0}, 0.0, 30.0, "deg/s",
+                       "tilt rate limit (pitch, roll): the canal thresholds [T Table 3.1]; the canal guard "
+                       "(tilt_felt_rate_fraction) keeps what is felt within 80 % of them, a reversal included"),
       vector_parameter("tilt_angle_limit_deg", {13.0, 13.0}, 0.0, 30.0, "deg",
                        "largest tilt (pitch, roll): g(1 − cos 13°) < 0.28 m/s², the z-otolith "
                        "threshold"),

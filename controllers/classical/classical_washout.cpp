@@ -52,8 +52,9 @@ const std::vector<ParameterSpec>& ClassicalWashout::specs() {
                        "ω_lp of the tilt low-pass (pitch, roll)"),
       vector_parameter("tilt_lp_damping", {1.0, 1.0}, 0.1, 5.0, "-",
                        "ζ_lp of the tilt low-pass (pitch, roll)"),
-      vector_parameter("tilt_rate_limit_deg_s", {2.9, 2.4}, 0.0, 30.0, "deg/s",
-                       "tilt rate limit (pitch, roll): 80 % of the canal thresholds [T Table 3.1]"),
+      vector_parameter("tilt_rate_limit_deg_s", {3.6, 3.0}, 0.0, 30.0, "deg/s",
+                       "tilt rate limit (pitch, roll): the canal thresholds [T Table 3.1]; the canal guard "
+                       "(tilt_felt_rate_fraction) keeps what is felt within 80 % of them"),
       vector_parameter("tilt_angle_limit_deg", {13.0, 13.0}, 0.0, 30.0, "deg",
                        "largest tilt angle (pitch, roll): g(1 − cos 13°) stays under the 0.28 m/s² "
                        "z-otolith threshold; the rotational channel adds to it"),

@@ -114,15 +114,17 @@ const std::vector<ParameterSpec>& MpcCueing::specs() {
                        "inputs held; 3: with the inputs' derivative held [T §3.2.3]; preview: the drive's "
                        "known future felt through the vestibular model (otolith eval only: without a known "
                        "drive, as in serve, method 1 is used and statistics report preview_unavailable)"),
-      vector_parameter("tilt_rate_limit_deg_s", {2.4, 2.9}, 0.0, 30.0, "deg/s",
-                       "tilt-coordination rates (roll, pitch): 80 % of the canal thresholds [T Table 3.1]", 2),
-      vector_parameter("rotation_rate_limit_deg_s", {27.0, 27.0, 36.0}, 0.0, 1000.0, "deg/s",
-                       "rotation rates (roll, pitch, yaw): 90 % of the platform's [T Table 2.1]", 3),
+      vector_parameter("tilt_rate_limit_deg_s", {3.0, 3.6}, 0.0, 30.0, "deg/s",
+                       "tilt-coordination rates (roll, pitch): the canal thresholds [T Table 3.1]; the canal "
+                       "guard (rotation_felt_fraction) keeps the felt total rate within 80 % of them", 2),
+      vector_parameter("rotation_rate_limit_deg_s", {27.0, 26.4, 36.0}, 0.0, 1000.0, "deg/s",
+                       "rotation rates (roll, pitch, yaw): 90 % of the platform's [T Table 2.1] (pitch: "
+                       "less its tilt rate, the sum within the platform's)", 3),
       vector_parameter("acceleration_limit_m_s2", {5.3, 5.3, 5.3}, 0.0, 100.0, "m/s^2",
                        "translational accelerations (x, y, z): 90 % of 0.6 g [T Table 2.2]", 3),
       number_parameter("rotation_acceleration_limit_deg_s2", 200.0, 0.1, 1e5, "deg/s^2",
                        "bound on the change of a rotation rate per second (input moves)"),
-      number_parameter("tilt_acceleration_limit_deg_s2", 10.0, 0.01, 1e4, "deg/s^2",
+      number_parameter("tilt_acceleration_limit_deg_s2", 15.0, 0.01, 1e4, "deg/s^2",
                        "bound on the change of a tilt rate per second (input moves)"),
       number_parameter("jerk_limit_m_s3", 40.0, 0.01, 1e5, "m/s^3", "bound on the change of an acceleration per second"),
       number_parameter("vertical_tilt_fraction", 0.9, 0.0, 1.0, "-",

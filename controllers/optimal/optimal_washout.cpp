@@ -251,8 +251,9 @@ const std::vector<ParameterSpec>& OptimalWashout::specs() {
                        "γ of the noise model of the vehicle's specific force (x, y, z)"),
       vector_parameter("angular_input_bandwidth_rad_s", {2.0, 2.0, 1.0}, 0.01, 100.0, "rad/s",
                        "γ of the noise model of the vehicle's body rates (roll, pitch, yaw)"),
-      vector_parameter("tilt_rate_limit_deg_s", {2.9, 2.4}, 0.0, 30.0, "deg/s",
-                       "tilt rate limit (pitch, roll): 80 % of the canal thresholds [T Table 3.1]"),
+      vector_parameter("tilt_rate_limit_deg_s", {3.6, 3.0}, 0.0, 30.0, "deg/s",
+                       "tilt rate limit (pitch, roll): the canal thresholds [T Table 3.1]; the canal guard "
+                       "(tilt_felt_rate_fraction) keeps what is felt within 80 % of them"),
       vector_parameter("tilt_angle_limit_deg", {13.0, 13.0}, 0.0, 30.0, "deg",
                        "largest tilt (pitch, roll): g(1 − cos 13°) < 0.28 m/s², the z-otolith "
                        "threshold"),

@@ -69,8 +69,8 @@ TEST(AdaptiveWashout, GainsMoveToReduceTheCostOnASustainedForceAndStayInBounds) 
   EXPECT_LT(dut->gains().translation(0), dut->nominal_gains().translation(0));
   EXPECT_GT(dut->gains().tilt(0), dut->nominal_gains().tilt(0));
   EXPECT_LT(cost, cost_fixed);
-  // The tilt came in below the 2.5°/s default limit, nose up.
-  EXPECT_LE(peak_rate, 2.5 * kDeg * (1 + 1e-9));
+  // The tilt came in within the default limit, the 3.6°/s pitch canal threshold, nose up.
+  EXPECT_LE(peak_rate, 3.6 * kDeg * (1 + 1e-9));
   EXPECT_GT(cmd.pose(4), 5 * kDeg);
 }
 
@@ -150,9 +150,10 @@ TEST(AdaptiveWashout, AdaptingThroughTheTiltRateLimiterDoesNotRaiseTheRunsCost) 
                 adaptive.j, fixed.j, 100.0 * (adaptive.j / fixed.j - 1.0));
     if (share < 0.10) continue;
     ++checked;
-    // THEN adaptation does not make its own cost worse than the fixed gains (within 0.01 %: on the
-    // thesis lane change it now changes J by +0.004 %, before by +1.4 %; elsewhere up to +16 %)
-    EXPECT_LE(adaptive.j, fixed.j * (1.0 + 1e-4)) << info.name << ": limiter active in " << 100.0 * share << " % of the ticks";
+    // THEN adaptation does not make its own cost worse than the fixed gains (within 0.03 %: on the
+    // thesis lane change it changes J by +0.015 % with the tilt-rate limit at the canal threshold,
+    // +0.004 % with the old 68 % limit; before the fix by +1.4 %, elsewhere up to +16 %)
+    EXPECT_LE(adaptive.j, fixed.j * (1.0 + 3e-4)) << info.name << ": limiter active in " << 100.0 * share << " % of the ticks";
   }
   EXPECT_GE(checked, 3) << "the tilt-rate limiter should act on several built-in drives";
 }

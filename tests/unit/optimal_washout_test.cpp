@@ -49,10 +49,11 @@ TEST(OptimalWashout, SustainedForwardForceIsTiltedInBelowTheThresholdAndWashedOu
     ASSERT_FALSE(platform::check(cmd, context.limits).has_value()) << "k = " << k;
   }
   // THEN the cockpit pitches nose-up (the LQ trades the felt error against the tilt: about half
-  // of asin(0.6·3/g) with the defaults), never faster than 2.9°/s, …
+  // of asin(0.6·3/g) with the defaults), never faster than its default limit, the 3.6°/s pitch
+  // canal threshold (the canal guard keeps the felt rate under 80 % of it), …
   EXPECT_GT(cmd.pose(4), 0.4 * std::asin(0.6 * 3.0 / kGravity));
   EXPECT_LE(cmd.pose(4), 13.0 * kDeg + 1e-9);
-  EXPECT_LE(peak_rate, 2.9 * kDeg * (1 + 1e-9));
+  EXPECT_LE(peak_rate, 3.6 * kDeg * (1 + 1e-9));
   // … and the surge onset cue has been washed out.
   EXPECT_GT(peak_x, 1e-3);
   EXPECT_LT(std::abs(cmd.pose(0)), 0.2 * peak_x);

@@ -135,7 +135,7 @@ algorithms:
     tilt_scale: [0.6, 0.6]
     tilt_lp_frequency_rad_s: [1.0, 1.0]
     tilt_lp_damping: [1.0, 1.0]
-    tilt_rate_limit_deg_s: [2.9, 2.4]        # 80 % of the canal thresholds
+    tilt_rate_limit_deg_s: [3.6, 3.0]        # the canal thresholds: the canal guard keeps the felt rate within 80 % of them
     tilt_angle_limit_deg: [13.0, 13.0]        # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_tracking_gain_1_s: 5.0
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
@@ -181,7 +181,7 @@ algorithms:
     translation_adaptation_rate: [0.5, 0.5, 0.5]
     rotation_adaptation_rate: [0.5, 0.5, 0.5]
     tilt_adaptation_rate: [0.0, 0.0]             # off: the instantaneous gradient of p_xθ raised the run's J (+1.4 %, +7.7 % on two drives; 0.001 before)
-    tilt_rate_limit_deg_s: [2.5, 2.0]            # ~68 % of 3.6/3.0°/s: a tilt reversal is not felt
+    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate (a reversal too) within 80 %
     tilt_angle_limit_deg: [13.0, 13.0]           # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
@@ -207,7 +207,7 @@ algorithms:
     yaw_rate_weight: 1.0
     input_bandwidth_rad_s: [1.0, 1.0, 2.0]       # γ: driving manoeuvres are below ~1 rad/s
     angular_input_bandwidth_rad_s: [2.0, 2.0, 1.0]
-    tilt_rate_limit_deg_s: [2.9, 2.4]            # 80 % of the canal thresholds
+    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate within 80 % of them
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
@@ -234,7 +234,7 @@ algorithms:
     yaw_rate_weight: 1.0
     input_bandwidth_rad_s: [1.0, 1.0, 2.0]
     angular_input_bandwidth_rad_s: [2.0, 2.0, 1.0]
-    tilt_rate_limit_deg_s: [2.9, 2.4]
+    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate within 80 % of them
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
@@ -265,7 +265,9 @@ algorithms:
   # which the search never saw: 2.381 with the previous weights, 2.410 with these (classical 2.537,
   # optimal 2.262). Several weights sit at the search's bounds (two decades around the start): the
   # felt score, not the weights' size, is what they were chosen for. `weights_preset: platform`
-  # restores the thesis.
+  # restores the thesis. They were tuned with the tilt-rate limit at 80 % of the canal thresholds;
+  # with the limits at the thresholds (below, 2026-12-18, not re-tuned) the eight drives give 2.598
+  # and mixed-drive 2.402.
   mpc:
     profile: thesis
     sample_time_s: 0.05                          # custom profile only
@@ -280,11 +282,11 @@ algorithms:
     # the platform preset: 1 1 1 0.1 0.1 0.1 20 20
     r_weights: [0.01, 0.01, 0.01, 1.3648, 0.001, 3.8882, 0.2, 2000]
     reference_method: 1                          # 1: hold the vehicle's signals (the thesis' best); 2, 3; preview (eval only)
-    tilt_rate_limit_deg_s: [2.4, 2.9]            # (roll, pitch): 80 % of the canal thresholds
-    rotation_rate_limit_deg_s: [27.0, 27.0, 36.0]  # 90 % of the platform's rates
+    tilt_rate_limit_deg_s: [3.0, 3.6]            # (roll, pitch): the canal thresholds; the canal guard below keeps the felt total rate within 80 % of them
+    rotation_rate_limit_deg_s: [27.0, 26.4, 36.0]  # 90 % of the platform's rates (pitch: less the tilt rate, the sum within the platform's)
     acceleration_limit_m_s2: [5.3, 5.3, 5.3]     # 90 % of 0.6 g
     rotation_acceleration_limit_deg_s2: 200.0
-    tilt_acceleration_limit_deg_s2: 10.0         # as the classical washout's tilt
+    tilt_acceleration_limit_deg_s2: 15.0         # (10, the washouts', needs Hc ≥ 8 steps to stop 3.6 °/s; the results are the same for 12–20)
     jerk_limit_m_s3: 40.0
     vertical_tilt_fraction: 0.9                  # tilt pair in an octagon: combined tilt felt vertically ≤ 0.9 × 0.28 m/s²
     terminal_weight: 0.17118                     # (tuned as the weights) Riccati washout cost at the horizon's end (0: the thesis' none)
