@@ -313,6 +313,10 @@ void CueingServer::control_loop() {
       next = start + period_ns;
     }
 
+    // A switch is confirmed to switch_algorithm() only after this tick's telemetry names the new
+    // algorithm: an HTTP client told "switched" must not read the old one from /api/algorithms
+    // (seen: Http.StateChangesNeedTheBearerTokenWhenOneIsConfigured, once in CI).
+    bool switched = false;
     if (refused_waiting == nullptr) {
       if (cueing::MotionCueingAlgorithm* incoming = pending_algorithm_.exchange(nullptr)) {
         refused_waiting =
@@ -321,7 +325,7 @@ void CueingServer::control_loop() {
         if (refused_waiting != nullptr) {
           switches_refused_.fetch_add(1);
         } else {
-          switches_done_.fetch_add(1);
+          switched = true;
           const auto n = engine_->algorithm().name();
           log("algorithm switched to %.*s (blend %.1f s)", static_cast<int>(n.size()), n.data(), config_.switch_blend_s);
         }
@@ -433,6 +437,7 @@ void CueingServer::control_loop() {
       t.step_us = step_us;
       t.blending = engine_->blending();
       telemetry_buffer_.write(t);
+      if (switched) switches_done_.fetch_add(1);
       SessionSample r;
       r.t_s = t.t_s;
       r.mode = out.mode;
