@@ -140,13 +140,18 @@ describe('dashboard: honest state, configuration table, axes', { skip, timeout: 
     await page.waitForSelector('#banner [data-kind="disconnected"]', { timeout: 5000 });
     assert.equal(await page.textContent('#mode'), 'UNKNOWN');
     for (const id of ['#engage', '#park', '#algorithm']) assert.equal(await page.$eval(id, (e) => e.disabled), true, id);
-    // The countdown moves (sampled 300 ms apart, before the retry it counts to).
+    // The countdown moves: from a reading of at least 1 s it comes down by more than 0.1 s without
+    // reaching 0 (polled for up to 3 s: a fixed 300 ms wait once read 1 s then 0.9 s in CI, the
+    // page's timers late on a loaded machine).
     const retry = async () => Number(/retry in ([\d.]+) s/.exec(await page.textContent('#connection'))[1]);
     await poll('a retry countdown of at least 1 s', 20000, async () => (await retry()) >= 1.0, 100);
     const r1 = await retry();
-    await page.waitForTimeout(300);
-    const r2 = await retry();
-    assert.ok(r2 < r1 - 0.1 && r2 > r1 - 0.6, `retry in ${r1} s, then ${r2} s`);
+    let r2 = r1;
+    await poll(`the countdown to come down from ${r1} s`, 3000, async () => {
+      r2 = await retry();
+      return r2 < r1 - 0.1 && r2 > 0;
+    }, 50);
+    assert.ok(r2 < r1 - 0.1 && r2 > 0, `retry in ${r1} s, then ${r2} s`);
     // Restart with a different configuration: the page must show the new values, and say why.
     server.writeConfig(['algorithm: classical', 'algorithms:', '  classical:', '    translation_scale: [0.31, 0.32, 0.33]'].join('\n'));
     await server.start();
