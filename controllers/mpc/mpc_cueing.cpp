@@ -762,8 +762,7 @@ void MpcCueing::set_leg_rows(qp::QpSolver& solver) {
     leg_j_.middleCols<6>(6 * k) = j;
     leg_c_.segment<6>(6 * k) = l_at + j * (pose_free_.segment<6>(6 * i) - at);
     if (leg_rows_all_) {
-      a_.middleRows(leg_first_row_ + 6 * k, 6).noalias() = j * theta_pose_.middleRows(6 * i, 6);
-      set_leg_bounds(k);
+      set_leg_step_rows(k);
     } else if (leg_on_[static_cast<std::size_t>(k)]) {
       turn_leg_step_on(solver, k);
     } else {
@@ -780,11 +779,15 @@ void MpcCueing::set_leg_bounds(int k) {
   uba_.segment<6>(row) = kinematics::Vec6::Constant(leg_max_) - leg_c_.segment<6>(6 * k);
 }
 
-void MpcCueing::turn_leg_step_on(qp::QpSolver& solver, int k) {
-  const int row = leg_first_row_ + 6 * k;
-  a_.middleRows(row, 6).noalias() = leg_j_.middleCols<6>(6 * k) * theta_pose_.middleRows(6 * leg_step(k), 6);
-  solver.update_constraint_rows(a_, row, 6);
+// Leg step k's rows of A, J(q̄_i)·Θ_i, and their bounds, from the kept J and c.
+void MpcCueing::set_leg_step_rows(int k) {
+  a_.middleRows(leg_first_row_ + 6 * k, 6).noalias() = leg_j_.middleCols<6>(6 * k) * theta_pose_.middleRows(6 * leg_step(k), 6);
   set_leg_bounds(k);
+}
+
+void MpcCueing::turn_leg_step_on(qp::QpSolver& solver, int k) {
+  set_leg_step_rows(k);
+  solver.update_constraint_rows(a_, leg_first_row_ + 6 * k, 6);
   leg_on_[static_cast<std::size_t>(k)] = 1;
 }
 
@@ -814,20 +817,22 @@ bool MpcCueing::add_violated_leg_rows(qp::QpSolver& solver, const Eigen::VectorX
 // Solves the step's QP; with leg_rows violated, again with the broken leg steps turned on until none
 // is broken (each round turns at least one on, so at most leg_steps_ rounds). The time budget, if
 // any, covers all rounds. Afterwards a leg step stays on for the next MPC step only if one of its
-// rows is active.
+// rows is active. Each solve's time and iterations are added to the step's statistics.
 qp::SolveStatus MpcCueing::solve_with_legs(qp::QpSolver& solver) {
   qp::SolveStatus status = solver.solve(true);
-  double time = solver.info().solve_time_s;
-  int iterations = solver.info().iterations;
+  const double time_before = stats_.last_solve_time_s;
+  stats_.last_solve_time_s += solver.info().solve_time_s;
+  stats_.last_iterations += solver.info().iterations;
   if (legs_ && !leg_rows_all_) {
     const double budget = solver.settings().time_limit_s;
     for (int round = 0; status == qp::SolveStatus::kSolved && round < leg_steps_; ++round) {
       if (!add_violated_leg_rows(solver, solver.solution())) break;
       ++stats_.leg_rounds;
-      if (budget > 0.0) solver.settings().time_limit_s = std::max(budget - time, 1e-9);
+      const double spent = stats_.last_solve_time_s - time_before;
+      if (budget > 0.0) solver.settings().time_limit_s = std::max(budget - spent, 1e-9);
       status = solver.solve(true);
-      time += solver.info().solve_time_s;
-      iterations += solver.info().iterations;
+      stats_.last_solve_time_s += solver.info().solve_time_s;
+      stats_.last_iterations += solver.info().iterations;
     }
     solver.settings().time_limit_s = budget;
     const Eigen::VectorXd& y = solver.constraint_multipliers();
@@ -835,8 +840,6 @@ qp::SolveStatus MpcCueing::solve_with_legs(qp::QpSolver& solver) {
       if (leg_on_[static_cast<std::size_t>(k)] && y.segment<6>(leg_first_row_ + 6 * k).cwiseAbs().maxCoeff() == 0.0)
         leg_on_[static_cast<std::size_t>(k)] = 0;
   }
-  solve_time_s_ = time;
-  solve_iterations_ = iterations;
   return status;
 }
 
@@ -934,6 +937,8 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   const bool signed_bounds = set_felt_sign_bounds();
   solver.update_linear_term(f_);
   solver.update_constraint_bounds(lba_, uba_);
+  stats_.last_solve_time_s = 0.0;
+  stats_.last_iterations = 0;
   qp::SolveStatus status = solve_with_legs(solver);
   if (status == qp::SolveStatus::kInfeasible && signed_bounds) {
     // The workspace comes first: stopping short of a bound may need the acceleration the felt-sign
@@ -947,8 +952,6 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   const qp::SolveInfo& info = solver.info();
   ++stats_.solves;
   ++stats_.status_counts[static_cast<std::size_t>(status)];
-  stats_.last_solve_time_s = solve_time_s_;
-  stats_.last_iterations = solve_iterations_;
   if (observer_) {
     observer_(QpRecord{&h, &a_, &f_, &lb_, &ub_, &lba_, &uba_, &solver.solution(), info});
   }

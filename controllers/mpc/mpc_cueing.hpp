@@ -123,8 +123,8 @@ struct MpcStatistics {
   long solves = 0;
   long leg_rounds = 0;  ///< leg_rows violated: QPs solved again with more leg rows (see the header)
   bool preview_unavailable = false;  ///< reference_method preview without a known drive: method 1 used
-  double last_solve_time_s = 0.0;
-  int last_iterations = 0;
+  double last_solve_time_s = 0.0;  ///< the last MPC step's QP solves: every leg round and the felt-sign re-solve
+  int last_iterations = 0;         ///< their iterations, summed
 };
 
 class MpcCueing final : public cueing::MotionCueingAlgorithm {
@@ -163,6 +163,7 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   void set_rate_bounds();
   void set_leg_rows(qp::QpSolver& solver);
   void set_leg_bounds(int k);
+  void set_leg_step_rows(int k);
   void turn_leg_step_on(qp::QpSolver& solver, int k);
   bool add_violated_leg_rows(qp::QpSolver& solver, const Eigen::VectorXd& plan);
   qp::SolveStatus solve_with_legs(qp::QpSolver& solver);
@@ -203,8 +204,6 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   Eigen::MatrixXd leg_j_;                         // (6 × 6·leg_steps): J(q̄_i) per leg step
   Eigen::VectorXd leg_c_;                         // (6·leg_steps): c_i per leg step
   static constexpr double kNoBound = 1e20;        // the solver's default infinity: an absent bound
-  double solve_time_s_ = 0.0;                     // the last MPC step's QP solves (all rounds)
-  int solve_iterations_ = 0;
   Eigen::MatrixXd theta_pose_, psi_pose_;         // the pose (x y z φ θ ψ) over Hc: (6Hc × n), (6Hc × 34)
   Eigen::VectorXd pose_free_;                     // its free response Ψ ξ now (at the leg steps)
   Eigen::VectorXd plan_xi_;                       // ξ when plan_ was solved: its poses are Ψ ξ_plan + Θ ΔU_plan

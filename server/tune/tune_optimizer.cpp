@@ -35,6 +35,7 @@ struct Search {
   std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
   std::map<std::vector<double>, Evaluation> cache;
   double penalty = 1.0;
+  double start_felt = 1.0;  // the start's felt score (1 when it has none): phase 1's tie-break scale
   bool cobyla = false;
   bool feasibility_phase = false;  // minimising the infeasibility until a feasible set is found
   bool out_of_budget = false, interrupted = false, reached_feasible = false;
@@ -45,7 +46,7 @@ struct Search {
       // √infeasibility ∈ [0, 1]; a refused set 3; the felt score (relative to the start's) only
       // breaks ties between sets with the same bad samples.
       if (!e.configured) return 3.0;
-      return std::sqrt(e.infeasibility) + 1e-3 * (std::isfinite(e.felt) ? e.felt / (0.1 * penalty) : 10.0);
+      return std::sqrt(e.infeasibility) + 1e-3 * (std::isfinite(e.felt) ? e.felt / start_felt : 10.0);
     }
     if (!cobyla) return TuningObjective::penalised(e, penalty);
     return e.configured && std::isfinite(e.felt) ? e.felt : 3.0 * penalty;
@@ -149,7 +150,8 @@ TuningResult run_tuning(const TuningObjective& objective, const TuningSettings& 
   }
   if (!s.result.found_feasible) s.result.best = s.result.start;
   // Any feasible set within 10x the start's felt score beats every infeasible one.
-  s.penalty = std::isfinite(s.result.start.felt) ? 10.0 * s.result.start.felt : 10.0;
+  s.start_felt = std::isfinite(s.result.start.felt) && s.result.start.felt > 0.0 ? s.result.start.felt : 1.0;
+  s.penalty = 10.0 * s.start_felt;
 
   // One NLopt search from `x` on the present objective; false when it ended the whole search (the
   // budget, an interruption), true when it converged or phase 1 found a feasible set.

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <string>
 #include <thread>
 
@@ -41,5 +42,6 @@ TEST(ServerSwitch, AConfirmedSwitchIsAlreadyInTheTelemetry) {
   }
   s.request_shutdown();
   s.wait();
-  std::system((std::string("rm -rf ") + dir).c_str());
+  std::error_code ignored;
+  std::filesystem::remove_all(dir, ignored);
 }
