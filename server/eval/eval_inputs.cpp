@@ -51,6 +51,9 @@ AlgorithmChoice parse_choice(const std::string& command, const std::string& text
       throw UsageError("otolith " + command + ": '" + item + "' in '" + text + "' is not param=value");
     const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
     ParameterValue v;
+    // The text as given is the value of a choice parameter, whatever it looks like: numbers
+    // (reference_method=2) included. Numeric and boolean parameters read `numbers`.
+    v.choice = value;
     std::stringstream vs(value);
     bool numeric = true;
     for (std::string e; std::getline(vs, e, '/');) {  // vector elements: 1/1/2 (',' separates algorithms)
@@ -62,7 +65,6 @@ AlgorithmChoice parse_choice(const std::string& command, const std::string& text
     if (!numeric) {
       v.numbers.clear();
       if (value == "true" || value == "false") v.numbers.push_back(value == "true" ? 1.0 : 0.0);
-      else v.choice = value;
     }
     c.overrides[key] = v;
   }

@@ -1,0 +1,48 @@
+// The command line's algorithm items (server/eval/eval_inputs): NAME:param=value[:param=value…].
+#include <gtest/gtest.h>
+
+#include "controllers/mpc/mpc_cueing.hpp"
+#include "server/app/command_line.hpp"
+#include "server/config/server_config.hpp"
+#include "server/eval/eval_inputs.hpp"
+
+using namespace otolith;
+using namespace otolith::server;
+
+namespace {
+int reference_method_of(const std::string& item) {
+  const auto algorithm = configured_choice("eval", default_config(), parse_choice("eval", item));
+  const auto* mpc = dynamic_cast<const mpc::MpcCueing*>(algorithm.get());
+  if (mpc == nullptr) throw std::logic_error("not the MPC");
+  return mpc->reference_method();
+}
+}  // namespace
+
+// A choice whose values are digits (the MPC's reference_method 1, 2, 3) is taken as the choice it
+// names. It used to be parsed as a number only, leaving the choice empty: "reference_method: must
+// be one of 1, 2, 3, preview (got '')" for the header's own example.
+TEST(EvalInputs, AChoiceWrittenAsADigitIsThatChoice) {
+  EXPECT_EQ(reference_method_of("mpc:reference_method=2"), 2);
+  EXPECT_EQ(reference_method_of("mpc:reference_method=3:terminal_weight=0.5"), 3);
+  EXPECT_EQ(reference_method_of("mpc:reference_method=preview"), 4);
+  EXPECT_EQ(reference_method_of("mpc"), 1);  // the shipped configuration's
+}
+
+// Numbers, vectors and booleans still read as numbers next to it, and a choice that is not one of
+// the list is still refused by name.
+TEST(EvalInputs, NumbersVectorsAndBooleansAreNumbersAndABadChoiceIsNamed) {
+  const AlgorithmChoice c = parse_choice("eval", "mpc:terminal_weight=0.5:tilt_rate_limit_deg_s=2/3:leg_rows=all");
+  EXPECT_EQ(c.overrides.at("terminal_weight").numbers, std::vector<double>{0.5});
+  EXPECT_EQ(c.overrides.at("tilt_rate_limit_deg_s").numbers, (std::vector<double>{2.0, 3.0}));
+  EXPECT_EQ(c.overrides.at("leg_rows").choice, "all");
+  EXPECT_TRUE(c.overrides.at("leg_rows").numbers.empty());
+  // (parsed only: no algorithm has a boolean parameter today)
+  EXPECT_EQ(parse_choice("eval", "classical:flag=true").overrides.at("flag").numbers, std::vector<double>{1.0});
+  try {
+    reference_method_of("mpc:reference_method=7");
+    FAIL() << "reference_method=7 was accepted";
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("reference_method: must be one of 1, 2, 3, preview (got '7')"), std::string::npos)
+        << e.what();
+  }
+}
