@@ -1,5 +1,6 @@
 #include "controllers/vehicle/bicycle_model.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace otolith::vehicle {
@@ -32,6 +33,18 @@ BicycleMotion bicycle_motion(const BicycleParameters& p, const BicycleState& s, 
 BicycleState bicycle_step(const BicycleParameters& p, const BicycleState& s, const BicycleInputs& in, double dt,
                           int substeps) {
   BicycleState x = s;
+  if (s.vx > 1.0) {
+    // The lateral modes are stiff at low speed (eigenvalues about −(C_f + C_r)/(m v_x)): at least
+    // as many substeps as keep h·ρ ≤ 1/2, ρ the largest absolute row sum of the (v_y, r) Jacobian (a
+    // bound on its spectral radius; RK2 is stable for real hλ ≥ −2).
+    const double cf = p.cornering_stiffness_front_n_rad, cr = p.cornering_stiffness_rear_n_rad;
+    const double a = p.cog_to_front_m, b = p.cog_to_rear_m, v = s.vx;
+    const double coupling = std::abs(a * cf - b * cr) / v;
+    const double rho = std::max((cf + cr) / (p.mass_kg * v) + coupling / p.mass_kg + v,
+                                (coupling + (a * a * cf + b * b * cr) / v) / p.yaw_inertia_kg_m2);
+    const double needed = std::ceil(2.0 * std::abs(dt) * rho);
+    if (needed > substeps) substeps = static_cast<int>(std::min(needed, 1000.0));
+  }
   const double h = dt / substeps;
   for (int i = 0; i < substeps; ++i) {
     BicycleState k1, k2;

@@ -195,6 +195,29 @@ TEST(VehicleModel, UndersteerGradientIsTheThesisXC90s) {
   }
 }
 
+// The MPC's reference methods 2 and 3 step the bicycle model by its Ts (0.05 s). Its lateral modes
+// are stiff at low speed, eigenvalues about −(C_f + C_r)/(m v_x) = −95.8/v_x 1/s, and explicit
+// RK2 with two substeps (h = 0.025 s) is stable only for |hλ| ≤ 2, i.e. above 1.2 m/s: at 1.1 m/s
+// it grew by about 1.5 per substep (18 steps of the horizon: 10^6). The step now takes as many
+// substeps as the lateral Jacobian's size needs. Compared with the same inputs integrated in 1 ms
+// steps (an independent, converged solution).
+TEST(VehicleModel, BicycleStepAtTheMpcsSampleTimeIsStableAtWalkingPace) {
+  const otolith::vehicle::BicycleParameters bp;
+  for (const double v : {1.05, 1.1, 1.5, 3.0, 30.0, 60.0}) {
+    otolith::vehicle::BicycleInputs in;
+    in.steering_rad = 0.3 * 30.0 / (30.0 + 10.0 * v);  // parking-lot lock at walking pace
+    otolith::vehicle::BicycleState coarse{v, 0.2, 0.3}, fine = coarse;
+    for (int k = 0; k < 18; ++k) {
+      coarse = otolith::vehicle::bicycle_step(bp, coarse, in, 0.05);
+      for (int i = 0; i < 50; ++i) fine = otolith::vehicle::bicycle_step(bp, fine, in, 1e-3, 1);
+      coarse.vx = fine.vx = v;  // the speed held, as a driven car's
+      ASSERT_TRUE(std::isfinite(coarse.vy) && std::isfinite(coarse.yaw_rate)) << "v = " << v << ", step " << k;
+      EXPECT_NEAR(coarse.vy, fine.vy, 0.02 * std::abs(fine.vy) + 2e-3) << "v = " << v << ", step " << k;
+      EXPECT_NEAR(coarse.yaw_rate, fine.yaw_rate, 0.02 * std::abs(fine.yaw_rate) + 2e-3) << "v = " << v << ", step " << k;
+    }
+  }
+}
+
 TEST(VehicleModel, RightTurnRollsLeftSideDown) {
   SingleTrackModel model;
   VehicleState s;
