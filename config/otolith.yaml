@@ -250,24 +250,32 @@ algorithms:
   # weights_preset: platform [T Tables 4.5, 4.6] (tuned by the thesis on its real platform with a
   # driver, for the thesis' plant), simulation [T Tables 4.3, 4.4], or custom (q_weights, s_weights,
   # r_weights). The default is custom: the weights below were chosen by `otolith tune` on
-  # 2026-12-18, after the MPC's canal guard (rotation_felt_fraction, below) and with false rotation
-  # cues forbidden (the default --false-cues rotation): `nice -n 10 otolith tune --algorithm mpc
-  # --parameters q_weights[0..7],q_weights[9..12],s_weights,r_weights,terminal_weight
-  # --max-evaluations 3500` (each index listed), from this file with the platform preset's weights
-  # and terminal_weight 1 as the start; LN_SBPLX converged after 2,344 evaluations in 137 s (2-core
-  # AMD EPYC VM, shared, loaded). Objective: the geometric mean of the felt score over the eight short
-  # built-in drives (all but mixed-drive) with zero violations, zero safety-limiter samples and zero
-  # false rotation cues on every drive: 3.434 -> 2.625. The yaw, heave and heave-velocity weights
-  # (q_weights[8], [13], [14]) stay the platform preset's: left free the search drove them to their
-  # lower bounds and the platform then stood 10 s after a stop with yaw at 10 % (mixed-drive) or heave
-  # at 95 % of its travel (return_to_neutral_test). The previous weights (tuned 2026-12-15, before the
-  # guard) give 2.712 with it, and re-tuned from them 2.703 (5,000 evaluations). On mixed-drive,
-  # which the search never saw: 2.381 with the previous weights, 2.410 with these (classical 2.537,
-  # optimal 2.262). Several weights sit at the search's bounds (two decades around the start): the
-  # felt score, not the weights' size, is what they were chosen for. `weights_preset: platform`
-  # restores the thesis. They were tuned with the tilt-rate limit at 80 % of the canal thresholds;
-  # with the limits at the thresholds (below, 2026-12-18, not re-tuned) the eight drives give 2.598
-  # and mixed-drive 2.402.
+  # 2026-12-21 for reference_method 2 (the simplified vehicle model predicts a_x, a_y and the yaw
+  # rate from the car's steering and tire forces, held over the horizon [T §3.2.3]): `nice -n 5
+  # otolith tune --algorithm mpc:reference_method=2 --parameters q_weights[0..7],q_weights[9..12],
+  # s_weights,r_weights,terminal_weight --max-evaluations 3000` (each index listed), from this file
+  # with the 2026-12-18 weights (below) as the start; LN_SBPLX, 3000 evaluations in 413 s (2-core AMD
+  # EPYC VM, shared). Objective: the geometric mean of the felt score over the eight short built-in
+  # drives (all but mixed-drive) with zero violations, zero safety-limiter samples and zero false
+  # rotation cues on every drive: 2.584 -> 2.567 (method 1 with the old weights: 2.598). On
+  # mixed-drive, which the search never saw: 2.402 -> 2.321. A source without steering and tire
+  # forces (ROS 2, the game bridge: zeros) gives 2.577 with these settings (the model then predicts a
+  # car that straightens); with the car's inputs noisy (steering σ 0.002 rad, forces σ 200 N) 2.569.
+  # Method 3 (the inputs' derivative held too) tuned the same way reaches 2.528 but with that noise
+  # 2.756 (bumpy-road 0.17 -> 0.30: a noisy steering rate extrapolated over the horizon), so it is not
+  # the default. The yaw, heave and heave-velocity weights (q_weights[8], [13], [14]) stay the
+  # platform preset's: left free the search drove them to their lower bounds and the platform then
+  # stood 10 s after a stop with yaw at 10 % (mixed-drive) or heave at 95 % of its travel
+  # (return_to_neutral_test); and the sway position weight q_weights[11] was put back at 0.2 after
+  # the search: its tuned 0.075 left sway at 17.7 % of its travel 10 s after the thesis lane change's
+  # stop (return_to_neutral_test: 5 %), at 0.2 the worst is 2.9 % and the felt score is the same to
+  # four digits. Several weights sit at the search's bounds (two decades around the
+  # start): the felt score, not the weights' size, is what they were chosen for. `weights_preset:
+  # platform` restores the thesis. The 2026-12-18 weights (method 1, tuned from the platform preset
+  # with the tilt limits at 80 % of the canal thresholds): q_weights [4439.5, 964.67, 1648.3, 10.144,
+  # 21.172, 1000, 478.81, 134.91, 25, 28.513, 0.2, 0.2, 38.296, 30, 15], s_weights [0.01, 78.705,
+  # 100, 0.01, 0.01, 0.01, 0.2, 32.918], r_weights [0.01, 0.01, 0.01, 1.3648, 0.001, 3.8882, 0.2,
+  # 2000], terminal_weight 0.17118.
   mpc:
     profile: thesis
     sample_time_s: 0.05                          # custom profile only
@@ -276,12 +284,12 @@ algorithms:
     constraint_horizon: 6                        # custom profile only
     weights_preset: custom
     # (ω̂x ω̂y ω̂z f̂x f̂y f̂z φ θ ψ px vx py vy pz vz); the platform preset: 20000 20000 300 6 3 10 60 60 25 20 20 20 20 30 15
-    q_weights: [4439.5, 964.67, 1648.3, 10.144, 21.172, 1000, 478.81, 134.91, 25, 28.513, 0.2, 0.2, 38.296, 30, 15]
+    q_weights: [3838.1, 862.38, 2358.7, 11.295, 24.67, 1681.9, 480.95, 115.33, 25, 32.554, 0.14018, 0.2, 56.786, 30, 15]
     # (φ̇r θ̇r ψ̇ ax ay az φ̇a θ̇a); the platform preset: 1 1 1 1 1 1 20 20
-    s_weights: [0.01, 78.705, 100, 0.01, 0.01, 0.01, 0.2, 32.918]
+    s_weights: [0.00010203, 110.23, 1320.6, 0.010922, 0.0001, 0.0001, 20, 31.86]
     # the platform preset: 1 1 1 0.1 0.1 0.1 20 20
-    r_weights: [0.01, 0.01, 0.01, 1.3648, 0.001, 3.8882, 0.2, 2000]
-    reference_method: 1                          # 1: hold the vehicle's signals (the thesis' best); 2, 3; preview (eval only)
+    r_weights: [0.00061741, 0.0001, 0.0001, 1.3648, 1.0e-05, 3.0898, 0.0020224, 31400]
+    reference_method: 2                          # 2: the simplified vehicle model, its inputs held (see above); 1: the signals held (the thesis' best); 3; preview (eval only)
     tilt_rate_limit_deg_s: [3.0, 3.6]            # (roll, pitch): the canal thresholds; the canal guard below keeps the felt total rate within 80 % of them
     rotation_rate_limit_deg_s: [27.0, 26.4, 36.0]  # 90 % of the platform's rates (pitch: less the tilt rate, the sum within the platform's)
     acceleration_limit_m_s2: [5.3, 5.3, 5.3]     # 90 % of 0.6 g
@@ -289,7 +297,7 @@ algorithms:
     tilt_acceleration_limit_deg_s2: 15.0         # (10, the washouts', needs Hc ≥ 8 steps to stop 3.6 °/s; the results are the same for 12–20)
     jerk_limit_m_s3: 40.0
     vertical_tilt_fraction: 0.9                  # tilt pair in an octagon: combined tilt felt vertically ≤ 0.9 × 0.28 m/s²
-    terminal_weight: 0.17118                     # (tuned as the weights) Riccati washout cost at the horizon's end (0: the thesis' none)
+    terminal_weight: 0.13332                     # (tuned as the weights) Riccati washout cost at the horizon's end (0: the thesis' none)
     # Once the car stands still (under standstill_speed_m_s after moving faster), the reference is the
     # simulator driver's own after-effect, not the car driver's (which, K(τ_A s+1)/(τ_L s+1), swings
     # the other way and decays with τ_L = 5.33 s), and the angles' and positions' weights are

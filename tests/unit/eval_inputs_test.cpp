@@ -25,7 +25,7 @@ TEST(EvalInputs, AChoiceWrittenAsADigitIsThatChoice) {
   EXPECT_EQ(reference_method_of("mpc:reference_method=2"), 2);
   EXPECT_EQ(reference_method_of("mpc:reference_method=3:terminal_weight=0.5"), 3);
   EXPECT_EQ(reference_method_of("mpc:reference_method=preview"), 4);
-  EXPECT_EQ(reference_method_of("mpc"), 1);  // the shipped configuration's
+  EXPECT_EQ(reference_method_of("mpc"), 1);  // the built-in default (config/otolith.yaml ships 2)
 }
 
 // Numbers, vectors and booleans still read as numbers next to it, and a choice that is not one of
