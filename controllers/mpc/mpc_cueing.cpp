@@ -229,6 +229,7 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     const std::string& method = p.choice("reference_method");
     reference_method_ = method == "preview" ? 4 : std::stoi(method);
   }
+  bicycle_stride_ = std::max(1, static_cast<int>(std::lround(0.05 / ts_)));
   max_consecutive_failures_ = p.integer("max_consecutive_failures");
   standstill_speed_ = p.number("standstill_speed_m_s");
 
@@ -664,19 +665,32 @@ void MpcCueing::build_reference(const cueing::CueInput& input) {
   have_last_inputs_ = true;
   const vehicle::BicycleMotion now = vehicle::bicycle_motion(bicycle_, s, in);
   const double bias_x = w(0) - now.ax, bias_y = w(1) - now.ay, bias_r = w(5) - now.yaw_rate;
+  // The model is stepped every `stride` MPC steps (about 0.05 s: one step for the thesis profile,
+  // five for platform-rate) and its a_x, a_y, yaw rate interpolated linearly in between: its
+  // modes are slower than that and the profile's 200 steps would cost a tenth of its step.
+  const int stride = bicycle_stride_;
+  Eigen::Vector3d from(w(0), w(1), w(5)), to = from;
   for (int i = 0; i < hp_; ++i) {
+    const int phase = i % stride;
+    if (phase == 0 && i > 0) from = to;
+    if (phase == 0) {
+      vehicle::BicycleInputs at = in;
+      at.steering_rad += rate.steering_rad * ts_ * (i + stride);
+      at.force_front_n += rate.force_front_n * ts_ * (i + stride);
+      at.force_rear_n += rate.force_rear_n * ts_ * (i + stride);
+      s = vehicle::bicycle_step(bicycle_, s, at, stride * ts_, 1);  // (as many substeps as its modes need)
+      const vehicle::BicycleMotion m = vehicle::bicycle_motion(bicycle_, s, at);
+      to << m.ax + bias_x, m.ay + bias_y, m.yaw_rate + bias_r;
+    }
+    if (i > 0) {
+      const Eigen::Vector3d v = from + (to - from) * (static_cast<double>(phase) / stride);
+      w(0) = v(0);
+      w(1) = v(1);
+      w(5) = v(2);
+    }
     x = vest_a_ts_ * x + vest_b_ts_ * w;
     set_reference(i, x);
     vehicle_rate_.segment<3>(3 * i) = w.tail<3>();
-    vehicle::BicycleInputs at = in;
-    at.steering_rad += rate.steering_rad * ts_ * (i + 1);
-    at.force_front_n += rate.force_front_n * ts_ * (i + 1);
-    at.force_rear_n += rate.force_rear_n * ts_ * (i + 1);
-    s = vehicle::bicycle_step(bicycle_, s, at, ts_);
-    const vehicle::BicycleMotion m = vehicle::bicycle_motion(bicycle_, s, at);
-    w(0) = m.ax + bias_x;
-    w(1) = m.ay + bias_y;
-    w(5) = m.yaw_rate + bias_r;
   }
 }
 

@@ -264,6 +264,7 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   int consecutive_failures_ = 0;
   bool fatal_ = false;
   vehicle::BicycleParameters bicycle_;
+  int bicycle_stride_ = 1;                             // methods 2, 3: MPC steps per bicycle-model step
   vehicle::BicycleInputs last_bicycle_inputs_;
   bool have_last_inputs_ = false;
   MpcStatistics stats_;

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
+#include <tuple>
 
 #include "allocation_counter.hpp"
 #include "controllers/evaluation/evaluation.hpp"
@@ -495,3 +497,134 @@ INSTANTIATE_TEST_SUITE_P(AllScenarios, MpcOnScenario, ::testing::ValuesIn([] {
                            for (auto& ch : n) if (ch == '-') ch = '_';
                            return n;
                          });
+
+// --- reference methods 2 and 3 (the simplified vehicle model over the horizon) ---
+namespace {
+// A car at speed v with the wheel at delta in the bicycle model's own steady corner (found by a
+// long 1 ms integration with the speed held, the longitudinal forces balancing the front tire's
+// drag component), as the MPC sees it: specific force = the model's accelerations (so the bias the
+// method carries is zero), yaw rate, body velocity.
+cueing::CueInput steady_corner(double v, double delta) {
+  const vehicle::BicycleParameters bp;
+  vehicle::BicycleState x{v, 0.0, 0.0};
+  vehicle::BicycleInputs in{delta, 0.0, 0.0};
+  for (int i = 0; i < 20000; ++i) {
+    x = vehicle::bicycle_step(bp, x, in, 1e-3, 1);
+    x.vx = v;
+  }
+  // The rear force that holds the speed: v̇x = a_x + r·v_y = 0.
+  in.force_rear_n = -bp.mass_kg * (vehicle::bicycle_motion(bp, x, in).ax + x.yaw_rate * x.vy);
+  const vehicle::BicycleMotion m = vehicle::bicycle_motion(bp, x, in);
+  cueing::CueInput c;
+  c.specific_force = Vec3(m.ax, m.ay, -kGravity);
+  c.angular_velocity = Vec3(0.0, 0.0, x.yaw_rate);
+  c.velocity = Vec3(x.vx, x.vy, 0.0);
+  c.steering_angle = in.steering_rad;
+  c.longitudinal_force_front = in.force_front_n;
+  c.longitudinal_force_rear = in.force_rear_n;
+  return c;
+}
+
+std::map<std::string, ParameterValue> method(const std::string& m, const std::string& profile = "thesis") {
+  std::map<std::string, ParameterValue> o;
+  o["reference_method"].choice = m;
+  o["profile"].choice = profile;
+  return o;
+}
+
+// The MPC's reference after one step from `activated` with `now` as the present sample.
+Eigen::VectorXd reference_after(const std::map<std::string, ParameterValue>& o, const cueing::CueInput& activated,
+                                const cueing::CueInput& now) {
+  cueing::CueingContext c;
+  auto dut = otolith::testing::configured_mpc(c, o);
+  dut->activate(PlatformState{}, activated);
+  PlatformState cmd;
+  EXPECT_EQ(dut->update(now, 0.01, cmd), cueing::StepResult::kOk);
+  return dut->reference();
+}
+}  // namespace
+
+// In the model's own steady corner the model predicts no change: the reference of method 2 (and
+// of 3, the inputs not moving) is method 1's, the signals held.
+TEST(MpcReference, InTheModelsSteadyCornerTheModelPredictsTheSignalsHeld) {
+  const cueing::CueInput corner = steady_corner(20.0, 0.02);
+  ASSERT_GT(corner.specific_force.y(), 2.0);  // a real corner: over 0.2 g
+  const Eigen::VectorXd held = reference_after(method("1"), corner, corner);
+  for (const std::string m : {"2", "3"}) {
+    const Eigen::VectorXd model = reference_after(method(m), corner, corner);
+    ASSERT_EQ(model.size(), held.size());
+    // (the equilibrium is found to about 1e-6; a model that moved would differ by 1e-3 and more)
+    EXPECT_LT((model - held).cwiseAbs().maxCoeff(), 1e-5 * held.cwiseAbs().maxCoeff()) << "method " << m;
+  }
+}
+
+// A steering step at 20 m/s: the car's lateral force rises towards the new corner's, which method
+// 1 cannot know and method 2 predicts. Checked against the preview reference of the same car's
+// future, integrated independently in 1 ms steps (the preview path is checked against the
+// stand-alone vestibular models above): with the platform-rate profile (the model stepped every
+// fifth MPC step, the accelerations interpolated between) within 1 % of the felt f̂y's peak over
+// the horizon (measured 0.17 %; the accelerations held over each group of five instead: 1.6 %),
+// with the thesis profile (the model's accelerations held over each 0.05 s step) within 4 %
+// (measured 1.6 %); the held reference misses 46 % of it (0.52 of 1.14 m/s²).
+TEST(MpcReference, AfterASteeringStepTheModelPredictsTheCarsFeltFuture) {
+  const vehicle::BicycleParameters bp;
+  vehicle::BicycleState x{20.0, 0.0, 0.0};
+  const vehicle::BicycleInputs in{0.02, 0.0, 0.0};
+  auto drive = std::make_shared<std::vector<cueing::CueInput>>();
+  for (int k = 0; k < 400; ++k) {
+    const vehicle::BicycleMotion m = vehicle::bicycle_motion(bp, x, in);
+    cueing::CueInput c;
+    c.specific_force = Vec3(m.ax, m.ay, -kGravity);
+    c.angular_velocity = Vec3(0.0, 0.0, x.yaw_rate);
+    c.velocity = Vec3(x.vx, x.vy, 0.0);
+    c.steering_angle = in.steering_rad;
+    drive->push_back(c);
+    for (int i = 0; i < 10; ++i) x = vehicle::bicycle_step(bp, x, in, 1e-3, 1);
+  }
+  cueing::CueInput straight = (*drive)[0];
+  straight.steering_angle = 0.0;
+  straight.specific_force = Vec3(0.0, 0.0, -kGravity);
+  for (const auto& [profile, steps, tolerance] :
+       {std::tuple<std::string, int, double>{"platform-rate", 90, 0.01}, {"thesis", 18, 0.04}}) {
+    const Eigen::VectorXd held = reference_after(method("1", profile), straight, (*drive)[0]);
+    const Eigen::VectorXd model = reference_after(method("2", profile), straight, (*drive)[0]);
+    cueing::CueingContext c;
+    auto preview = otolith::testing::configured_mpc(c, method("preview", profile));
+    preview->set_known_drive(drive);
+    preview->activate(PlatformState{}, straight);
+    PlatformState cmd;
+    ASSERT_EQ(preview->update((*drive)[0], 0.01, cmd), cueing::StepResult::kOk);
+    const Eigen::VectorXd& truth = preview->reference();
+    double peak = 0.0, model_error = 0.0, held_error = 0.0;
+    for (int i = 0; i < steps; ++i) {
+      peak = std::max(peak, std::abs(truth(6 * i + 4)));
+      model_error = std::max(model_error, std::abs(model(6 * i + 4) - truth(6 * i + 4)));
+      held_error = std::max(held_error, std::abs(held(6 * i + 4) - truth(6 * i + 4)));
+    }
+    EXPECT_GT(peak, 0.3) << profile;  // the car's felt lateral force 0.9 s after the step
+    EXPECT_LT(model_error, tolerance * peak) << profile;
+    EXPECT_GT(held_error, 0.3 * peak) << profile;
+  }
+}
+
+// The model's path allocates nothing at the loop rate either, with every input moving.
+TEST(MpcReference, ModelMethodsDoNotAllocate) {
+  for (const std::string profile : {"thesis", "platform-rate"}) {
+    for (const std::string m : {"2", "3"}) {
+      cueing::CueingContext c;
+      auto dut = otolith::testing::configured_mpc(c, method(m, profile));
+      cueing::CueInput in = steady_corner(20.0, 0.0);
+      dut->activate(PlatformState{}, in);
+      PlatformState cmd;
+      for (int k = 0; k < 20; ++k) dut->update(in, 0.01, cmd);
+      otolith::testing::AllocationGuard guard;
+      for (int k = 0; k < 200; ++k) {
+        in.steering_angle = 0.02 * std::sin(0.05 * k);
+        in.longitudinal_force_rear = 2000.0 * std::cos(0.03 * k);
+        in.specific_force.y() = 1.5 * std::sin(0.05 * k - 0.5);
+        dut->update(in, 0.01, cmd);
+      }
+      EXPECT_EQ(guard.count(), 0u) << profile << ", method " << m;
+    }
+  }
+}
