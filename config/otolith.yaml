@@ -290,6 +290,10 @@ algorithms:
     # the platform preset: 1 1 1 0.1 0.1 0.1 20 20
     r_weights: [0.00061741, 0.0001, 0.0001, 1.3648, 1.0e-05, 3.0898, 0.0020224, 31400]
     reference_method: 2                          # 2: the simplified vehicle model, its inputs held (see above); 1: the signals held (the thesis' best); 3; preview (eval only)
+    # Methods 2 and 3: the simplified vehicle model's car: mass [kg], yaw inertia [kg m²], centre of
+    # gravity to front and rear axle [m], front and rear axle cornering stiffness [N/rad]. The
+    # default is the thesis' XC90 [T eq. 3.25] (the built-in scenarios' car); set the rig's car.
+    vehicle_model: [2081.0, 4512.6, 1.3242, 1.5328, 93358.0, 105942.0]
     tilt_rate_limit_deg_s: [3.0, 3.6]            # (roll, pitch): the canal thresholds; the canal guard below keeps the felt total rate within 80 % of them
     rotation_rate_limit_deg_s: [27.0, 26.4, 36.0]  # 90 % of the platform's rates (pitch: less the tilt rate, the sum within the platform's)
     acceleration_limit_m_s2: [5.3, 5.3, 5.3]     # 90 % of 0.6 g

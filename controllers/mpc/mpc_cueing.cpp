@@ -114,6 +114,10 @@ const std::vector<ParameterSpec>& MpcCueing::specs() {
                        "inputs held; 3: with the inputs' derivative held [T §3.2.3]; preview: the drive's "
                        "known future felt through the vestibular model (otolith eval only: without a known "
                        "drive, as in serve, method 1 is used and statistics report preview_unavailable)"),
+      vector_parameter("vehicle_model", {2081.0, 4512.6, 1.3242, 1.5328, 93358.0, 105942.0}, 1e-3, 1e8, "kg, kg m², m, m, N/rad, N/rad",
+                       "reference methods 2 and 3: the simplified vehicle model's mass, yaw inertia, centre of "
+                       "gravity to front and rear axle, front and rear axle cornering stiffness (default: the "
+                       "thesis' XC90 [T eq. 3.25], algorithms.md §6); set it to the rig's car", 6),
       vector_parameter("tilt_rate_limit_deg_s", {3.0, 3.6}, 0.0, 30.0, "deg/s",
                        "tilt-coordination rates (roll, pitch): the canal thresholds [T Table 3.1]; the canal "
                        "guard (rotation_felt_fraction) keeps the felt total rate within 80 % of them", 2),
@@ -232,6 +236,18 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   bicycle_stride_ = std::max(1, static_cast<int>(std::lround(0.05 / ts_)));
   max_consecutive_failures_ = p.integer("max_consecutive_failures");
   standstill_speed_ = p.number("standstill_speed_m_s");
+  {
+    const std::vector<double>& v = p.vector("vehicle_model");
+    bicycle_.mass_kg = v[0];
+    bicycle_.yaw_inertia_kg_m2 = v[1];
+    bicycle_.cog_to_front_m = v[2];
+    bicycle_.cog_to_rear_m = v[3];
+    bicycle_.cornering_stiffness_front_n_rad = v[4];
+    bicycle_.cornering_stiffness_rear_n_rad = v[5];
+    if (!(v[2] + v[3] >= 0.5 && v[2] + v[3] <= 10.0))
+      throw ParameterError("vehicle_model", "the wheelbase (elements 3 + 4) must be within 0.5 .. 10 m");
+    if (!(v[0] >= 50.0 && v[0] <= 1e5)) throw ParameterError("vehicle_model", "the mass must be within 50 .. 100000 kg");
+  }
 
   // Weights.
   const std::string& preset = p.choice("weights_preset");

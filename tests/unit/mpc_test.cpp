@@ -607,6 +607,59 @@ TEST(MpcReference, AfterASteeringStepTheModelPredictsTheCarsFeltFuture) {
   }
 }
 
+// vehicle_model is the car the model predicts: for a lighter car with softer tires the default
+// model (the XC90) mispredicts the steering step's response, the configured one does not.
+TEST(MpcReference, TheModelIsTheConfiguredCar) {
+  vehicle::BicycleParameters car;
+  car.mass_kg = 1300.0;
+  car.yaw_inertia_kg_m2 = 1800.0;
+  car.cog_to_front_m = 1.1;
+  car.cog_to_rear_m = 1.4;
+  car.cornering_stiffness_front_n_rad = 40000.0;
+  car.cornering_stiffness_rear_n_rad = 60000.0;
+  vehicle::BicycleState x{20.0, 0.0, 0.0};
+  const vehicle::BicycleInputs in{0.02, 0.0, 0.0};
+  auto drive = std::make_shared<std::vector<cueing::CueInput>>();
+  for (int k = 0; k < 400; ++k) {
+    const vehicle::BicycleMotion m = vehicle::bicycle_motion(car, x, in);
+    cueing::CueInput c;
+    c.specific_force = Vec3(m.ax, m.ay, -kGravity);
+    c.angular_velocity = Vec3(0.0, 0.0, x.yaw_rate);
+    c.velocity = Vec3(x.vx, x.vy, 0.0);
+    c.steering_angle = in.steering_rad;
+    drive->push_back(c);
+    for (int i = 0; i < 10; ++i) x = vehicle::bicycle_step(car, x, in, 1e-3, 1);
+  }
+  cueing::CueInput straight = (*drive)[0];
+  straight.steering_angle = 0.0;
+  straight.specific_force = Vec3(0.0, 0.0, -kGravity);
+  cueing::CueingContext c;
+  auto preview = otolith::testing::configured_mpc(c, method("preview"));
+  preview->set_known_drive(drive);
+  preview->activate(PlatformState{}, straight);
+  PlatformState cmd;
+  ASSERT_EQ(preview->update((*drive)[0], 0.01, cmd), cueing::StepResult::kOk);
+  const Eigen::VectorXd truth = preview->reference();
+  auto configured = method("2");
+  configured["vehicle_model"].numbers = {car.mass_kg, car.yaw_inertia_kg_m2, car.cog_to_front_m, car.cog_to_rear_m,
+                                         car.cornering_stiffness_front_n_rad, car.cornering_stiffness_rear_n_rad};
+  const Eigen::VectorXd right = reference_after(configured, straight, (*drive)[0]);
+  const Eigen::VectorXd xc90 = reference_after(method("2"), straight, (*drive)[0]);
+  double peak = 0.0, right_error = 0.0, xc90_error = 0.0;
+  for (int i = 0; i < 18; ++i) {
+    peak = std::max(peak, std::abs(truth(6 * i + 4)));
+    right_error = std::max(right_error, std::abs(right(6 * i + 4) - truth(6 * i + 4)));
+    xc90_error = std::max(xc90_error, std::abs(xc90(6 * i + 4) - truth(6 * i + 4)));
+  }
+  EXPECT_GT(peak, 0.3);
+  EXPECT_LT(right_error, 0.04 * peak);
+  EXPECT_GT(xc90_error, 3.0 * right_error);
+  // A wheelbase or mass no car has is refused by name.
+  auto bad = method("2");
+  bad["vehicle_model"].numbers = {1300.0, 1800.0, 0.1, 0.1, 40000.0, 60000.0};
+  EXPECT_THROW(otolith::testing::configured_mpc(c, bad), ParameterError);
+}
+
 // The model's path allocates nothing at the loop rate either, with every input moving.
 TEST(MpcReference, ModelMethodsDoNotAllocate) {
   for (const std::string profile : {"thesis", "platform-rate"}) {
