@@ -6,8 +6,8 @@
 namespace otolith::vehicle {
 
 namespace {
-// What a step holds constant: the steering angle's cosine and sine (the inputs are held over it)
-// and the inverse mass and yaw inertia (divisions cost more than the rest of motion()).
+// What a step holds constant, computed once per step: the steering angle's cosine and sine (the
+// inputs are held over it) and the inverse mass and yaw inertia.
 struct Held {
   double cd, sd, inv_mass, inv_inertia;
   Held(const BicycleParameters& p, const BicycleInputs& in)

@@ -504,6 +504,21 @@ namespace {
 // long 1 ms integration with the speed held, the longitudinal forces balancing the front tire's
 // drag component), as the MPC sees it: specific force = the model's accelerations (so the bias the
 // method carries is zero), yaw rate, body velocity.
+// What the MPC sees of the bicycle model's car in state x with inputs in: specific force = its
+// accelerations, yaw rate, body velocity, steering and tire forces.
+cueing::CueInput sample_of(const vehicle::BicycleParameters& car, const vehicle::BicycleState& x,
+                           const vehicle::BicycleInputs& in) {
+  const vehicle::BicycleMotion m = vehicle::bicycle_motion(car, x, in);
+  cueing::CueInput c;
+  c.specific_force = Vec3(m.ax, m.ay, -kGravity);
+  c.angular_velocity = Vec3(0.0, 0.0, x.yaw_rate);
+  c.velocity = Vec3(x.vx, x.vy, 0.0);
+  c.steering_angle = in.steering_rad;
+  c.longitudinal_force_front = in.force_front_n;
+  c.longitudinal_force_rear = in.force_rear_n;
+  return c;
+}
+
 cueing::CueInput steady_corner(double v, double delta) {
   const vehicle::BicycleParameters bp;
   vehicle::BicycleState x{v, 0.0, 0.0};
@@ -514,15 +529,7 @@ cueing::CueInput steady_corner(double v, double delta) {
   }
   // The rear force that holds the speed: v̇x = a_x + r·v_y = 0.
   in.force_rear_n = -bp.mass_kg * (vehicle::bicycle_motion(bp, x, in).ax + x.yaw_rate * x.vy);
-  const vehicle::BicycleMotion m = vehicle::bicycle_motion(bp, x, in);
-  cueing::CueInput c;
-  c.specific_force = Vec3(m.ax, m.ay, -kGravity);
-  c.angular_velocity = Vec3(0.0, 0.0, x.yaw_rate);
-  c.velocity = Vec3(x.vx, x.vy, 0.0);
-  c.steering_angle = in.steering_rad;
-  c.longitudinal_force_front = in.force_front_n;
-  c.longitudinal_force_rear = in.force_rear_n;
-  return c;
+  return sample_of(bp, x, in);
 }
 
 std::map<std::string, ParameterValue> method(const std::string& m, const std::string& profile = "thesis") {
@@ -541,6 +548,50 @@ Eigen::VectorXd reference_after(const std::map<std::string, ParameterValue>& o, 
   PlatformState cmd;
   EXPECT_EQ(dut->update(now, 0.01, cmd), cueing::StepResult::kOk);
   return dut->reference();
+}
+
+// `car` at 20 m/s the moment its wheel is turned to 0.02 rad, then 4 s of its response integrated
+// in 1 ms steps, one sample per 10 ms loop tick; and the sample just before the step (straight, at
+// rest laterally).
+struct SteeringStep {
+  std::shared_ptr<std::vector<cueing::CueInput>> drive = std::make_shared<std::vector<cueing::CueInput>>();
+  cueing::CueInput before;
+};
+SteeringStep steering_step(const vehicle::BicycleParameters& car) {
+  SteeringStep out;
+  vehicle::BicycleState x{20.0, 0.0, 0.0};
+  const vehicle::BicycleInputs in{0.02, 0.0, 0.0};
+  for (int k = 0; k < 400; ++k) {
+    out.drive->push_back(sample_of(car, x, in));
+    for (int i = 0; i < 10; ++i) x = vehicle::bicycle_step(car, x, in, 1e-3, 1);
+  }
+  out.before = out.drive->front();
+  out.before.steering_angle = 0.0;
+  out.before.specific_force = Vec3(0.0, 0.0, -kGravity);
+  return out;
+}
+
+// The preview reference of the step's known future: the car's felt future over the horizon.
+Eigen::VectorXd felt_future(const SteeringStep& step, const std::string& profile) {
+  cueing::CueingContext c;
+  auto preview = otolith::testing::configured_mpc(c, method("preview", profile));
+  preview->set_known_drive(step.drive);
+  preview->activate(PlatformState{}, step.before);
+  PlatformState cmd;
+  EXPECT_EQ(preview->update(step.drive->front(), 0.01, cmd), cueing::StepResult::kOk);
+  return preview->reference();
+}
+
+// The felt f̂y's peak over the first `steps` reference steps, and a reference's worst error on it.
+double peak_fy(const Eigen::VectorXd& truth, int steps) {
+  double peak = 0.0;
+  for (int i = 0; i < steps; ++i) peak = std::max(peak, std::abs(truth(6 * i + 4)));
+  return peak;
+}
+double worst_fy_error(const Eigen::VectorXd& reference, const Eigen::VectorXd& truth, int steps) {
+  double worst = 0.0;
+  for (int i = 0; i < steps; ++i) worst = std::max(worst, std::abs(reference(6 * i + 4) - truth(6 * i + 4)));
+  return worst;
 }
 }  // namespace
 
@@ -567,43 +618,16 @@ TEST(MpcReference, InTheModelsSteadyCornerTheModelPredictsTheSignalsHeld) {
 // with the thesis profile (the model's accelerations held over each 0.05 s step) within 4 %
 // (measured 1.6 %); the held reference misses 46 % of it (0.52 of 1.14 m/s²).
 TEST(MpcReference, AfterASteeringStepTheModelPredictsTheCarsFeltFuture) {
-  const vehicle::BicycleParameters bp;
-  vehicle::BicycleState x{20.0, 0.0, 0.0};
-  const vehicle::BicycleInputs in{0.02, 0.0, 0.0};
-  auto drive = std::make_shared<std::vector<cueing::CueInput>>();
-  for (int k = 0; k < 400; ++k) {
-    const vehicle::BicycleMotion m = vehicle::bicycle_motion(bp, x, in);
-    cueing::CueInput c;
-    c.specific_force = Vec3(m.ax, m.ay, -kGravity);
-    c.angular_velocity = Vec3(0.0, 0.0, x.yaw_rate);
-    c.velocity = Vec3(x.vx, x.vy, 0.0);
-    c.steering_angle = in.steering_rad;
-    drive->push_back(c);
-    for (int i = 0; i < 10; ++i) x = vehicle::bicycle_step(bp, x, in, 1e-3, 1);
-  }
-  cueing::CueInput straight = (*drive)[0];
-  straight.steering_angle = 0.0;
-  straight.specific_force = Vec3(0.0, 0.0, -kGravity);
+  const SteeringStep step = steering_step(vehicle::BicycleParameters{});
   for (const auto& [profile, steps, tolerance] :
        {std::tuple<std::string, int, double>{"platform-rate", 90, 0.01}, {"thesis", 18, 0.04}}) {
-    const Eigen::VectorXd held = reference_after(method("1", profile), straight, (*drive)[0]);
-    const Eigen::VectorXd model = reference_after(method("2", profile), straight, (*drive)[0]);
-    cueing::CueingContext c;
-    auto preview = otolith::testing::configured_mpc(c, method("preview", profile));
-    preview->set_known_drive(drive);
-    preview->activate(PlatformState{}, straight);
-    PlatformState cmd;
-    ASSERT_EQ(preview->update((*drive)[0], 0.01, cmd), cueing::StepResult::kOk);
-    const Eigen::VectorXd& truth = preview->reference();
-    double peak = 0.0, model_error = 0.0, held_error = 0.0;
-    for (int i = 0; i < steps; ++i) {
-      peak = std::max(peak, std::abs(truth(6 * i + 4)));
-      model_error = std::max(model_error, std::abs(model(6 * i + 4) - truth(6 * i + 4)));
-      held_error = std::max(held_error, std::abs(held(6 * i + 4) - truth(6 * i + 4)));
-    }
+    const Eigen::VectorXd held = reference_after(method("1", profile), step.before, step.drive->front());
+    const Eigen::VectorXd model = reference_after(method("2", profile), step.before, step.drive->front());
+    const Eigen::VectorXd truth = felt_future(step, profile);
+    const double peak = peak_fy(truth, steps);
     EXPECT_GT(peak, 0.3) << profile;  // the car's felt lateral force 0.9 s after the step
-    EXPECT_LT(model_error, tolerance * peak) << profile;
-    EXPECT_GT(held_error, 0.3 * peak) << profile;
+    EXPECT_LT(worst_fy_error(model, truth, steps), tolerance * peak) << profile;
+    EXPECT_GT(worst_fy_error(held, truth, steps), 0.3 * peak) << profile;
   }
 }
 
@@ -617,47 +641,21 @@ TEST(MpcReference, TheModelIsTheConfiguredCar) {
   car.cog_to_rear_m = 1.4;
   car.cornering_stiffness_front_n_rad = 40000.0;
   car.cornering_stiffness_rear_n_rad = 60000.0;
-  vehicle::BicycleState x{20.0, 0.0, 0.0};
-  const vehicle::BicycleInputs in{0.02, 0.0, 0.0};
-  auto drive = std::make_shared<std::vector<cueing::CueInput>>();
-  for (int k = 0; k < 400; ++k) {
-    const vehicle::BicycleMotion m = vehicle::bicycle_motion(car, x, in);
-    cueing::CueInput c;
-    c.specific_force = Vec3(m.ax, m.ay, -kGravity);
-    c.angular_velocity = Vec3(0.0, 0.0, x.yaw_rate);
-    c.velocity = Vec3(x.vx, x.vy, 0.0);
-    c.steering_angle = in.steering_rad;
-    drive->push_back(c);
-    for (int i = 0; i < 10; ++i) x = vehicle::bicycle_step(car, x, in, 1e-3, 1);
-  }
-  cueing::CueInput straight = (*drive)[0];
-  straight.steering_angle = 0.0;
-  straight.specific_force = Vec3(0.0, 0.0, -kGravity);
-  cueing::CueingContext c;
-  auto preview = otolith::testing::configured_mpc(c, method("preview"));
-  preview->set_known_drive(drive);
-  preview->activate(PlatformState{}, straight);
-  PlatformState cmd;
-  ASSERT_EQ(preview->update((*drive)[0], 0.01, cmd), cueing::StepResult::kOk);
-  const Eigen::VectorXd truth = preview->reference();
+  const SteeringStep step = steering_step(car);
+  const Eigen::VectorXd truth = felt_future(step, "thesis");
   auto configured = method("2");
   configured["vehicle_model"].numbers = {car.mass_kg, car.yaw_inertia_kg_m2, car.cog_to_front_m, car.cog_to_rear_m,
                                          car.cornering_stiffness_front_n_rad, car.cornering_stiffness_rear_n_rad};
-  const Eigen::VectorXd right = reference_after(configured, straight, (*drive)[0]);
-  const Eigen::VectorXd xc90 = reference_after(method("2"), straight, (*drive)[0]);
-  double peak = 0.0, right_error = 0.0, xc90_error = 0.0;
-  for (int i = 0; i < 18; ++i) {
-    peak = std::max(peak, std::abs(truth(6 * i + 4)));
-    right_error = std::max(right_error, std::abs(right(6 * i + 4) - truth(6 * i + 4)));
-    xc90_error = std::max(xc90_error, std::abs(xc90(6 * i + 4) - truth(6 * i + 4)));
-  }
+  const Eigen::VectorXd right = reference_after(configured, step.before, step.drive->front());
+  const Eigen::VectorXd xc90 = reference_after(method("2"), step.before, step.drive->front());
+  const double peak = peak_fy(truth, 18), right_error = worst_fy_error(right, truth, 18);
   EXPECT_GT(peak, 0.3);
   EXPECT_LT(right_error, 0.04 * peak);
-  EXPECT_GT(xc90_error, 3.0 * right_error);
+  EXPECT_GT(worst_fy_error(xc90, truth, 18), 3.0 * right_error);
   // A wheelbase or mass no car has is refused by name.
   auto bad = method("2");
   bad["vehicle_model"].numbers = {1300.0, 1800.0, 0.1, 0.1, 40000.0, 60000.0};
-  EXPECT_THROW(otolith::testing::configured_mpc(c, bad), ParameterError);
+  EXPECT_THROW(otolith::testing::configured_mpc(cueing::CueingContext{}, bad), ParameterError);
 }
 
 // The model's path allocates nothing at the loop rate either, with every input moving.
