@@ -352,6 +352,11 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   vest_b_ts_ = vest_ts.b;
   vest_a_dt_ = vest_dt.a;
   vest_b_dt_ = vest_dt.b;
+  vest_a_ts_rows_.assign(vest_a_ts_);
+  vest_b_ts_rows_.assign(vest_b_ts_);
+  vest_a_dt_rows_.assign(vest_a_dt_);
+  vest_b_dt_rows_.assign(vest_b_dt_);
+  vest_c_rows_.assign(vest_c_);
 
   // Augmented model ξ = (x, u(k−1)): ξ⁺ = Aξ ξ + Bξ Δu, y = Cξ ξ [T eq. 3.68–3.70].
   constexpr int kXi = kStates + kInputs;
@@ -505,6 +510,7 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     a_.middleRows(rows_per_step_ * (i - 1), rows_per_step_) = g * theta.middleRows(kOutputs * (i - 1), kOutputs);
     psi_c_.middleRows(rows_per_step_ * (i - 1), rows_per_step_) = g * psi.middleRows(kOutputs * (i - 1), kOutputs);
   }
+  psi_c_rows_.assign(psi_c_);
   for (int j = 0; j < hu_; ++j)
     a_.middleRows(rows_out + kInputRows * j, kInputRows) = gu * lambda.middleRows(kInputs * j, kInputs);
   step_min_.resize(rows_per_step_);
@@ -632,10 +638,24 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
 
 void MpcCueing::set_reference(int step, const Eigen::Matrix<double, 15, 1>& vestibular_state) {
   // The vestibular model's outputs are (f̂, ω̂); the MPC's felt outputs are (ω̂, f̂).
-  const Eigen::Matrix<double, 6, 1> felt = vest_c_ * vestibular_state;
+  Eigen::Matrix<double, 6, 1> felt;
+  vest_c_rows_.multiply(vestibular_state, felt);  // = vest_c_ · state
   ref_.segment<3>(6 * step) = felt.tail<3>();
   ref_.segment<3>(6 * step + 3) = felt.head<3>();
 }
+
+namespace {
+
+// x ← A x + B w, A and B by their nonzeros.
+void vest_step(const lti::SparseRows& a, const lti::SparseRows& b, const Eigen::Matrix<double, 6, 1>& w,
+               Eigen::Matrix<double, 15, 1>& x) {
+  Eigen::Matrix<double, 15, 1> next;
+  a.multiply(x, next);
+  b.multiply_add(1.0, w, next);
+  x = next;
+}
+
+}  // namespace
 
 // Reference step i (0-based) is the vehicle's felt signal at t + (i+1)·Ts, t the start of the present
 // tick (the plant's state is the platform's at t).
@@ -651,7 +671,7 @@ void MpcCueing::build_reference(const cueing::CueInput& input) {
       for (int t = 0; t < steps_per_mpc_; ++t, ++k) {
         const cueing::CueInput& in = d[static_cast<std::size_t>(std::min(k, last))];
         w << in.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity), in.angular_velocity;
-        x = vest_a_dt_ * x + vest_b_dt_ * w;
+        vest_step(vest_a_dt_rows_, vest_b_dt_rows_, w, x);
         vehicle_rate_.segment<3>(3 * i) = in.angular_velocity;  // the rate over the step
       }
       set_reference(i, x);
@@ -661,7 +681,7 @@ void MpcCueing::build_reference(const cueing::CueInput& input) {
   if (reference_method_ == 1 || reference_method_ == 4) {
     // Method 1: the vehicle's specific force and rates held over the horizon.
     for (int i = 0; i < hp_; ++i) {
-      x = vest_a_ts_ * x + vest_b_ts_ * w;
+      vest_step(vest_a_ts_rows_, vest_b_ts_rows_, w, x);
       set_reference(i, x);
       vehicle_rate_.segment<3>(3 * i) = w.tail<3>();
     }
@@ -704,7 +724,7 @@ void MpcCueing::build_reference(const cueing::CueInput& input) {
       w(1) = v(1);
       w(5) = v(2);
     }
-    x = vest_a_ts_ * x + vest_b_ts_ * w;
+    vest_step(vest_a_ts_rows_, vest_b_ts_rows_, w, x);
     set_reference(i, x);
     vehicle_rate_.segment<3>(3 * i) = w.tail<3>();
   }
@@ -950,7 +970,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   f_.noalias() = (rest ? rest_f_xi_ : f_xi_) * xi_;
   f_.noalias() -= (rest ? rest_f_ref_ : f_ref_) * ref_;
   f_.noalias() += (rest ? rest_f_u_ : f_u_) * u_applied_;
-  psi_xi_.noalias() = psi_c_ * xi_;
+  psi_c_rows_.multiply(xi_, psi_xi_);  // = psi_c_ · ξ
   const int rows_out = rows_per_step_ * hc_;
   for (int i = 0; i < hc_; ++i) {
     lba_.segment(rows_per_step_ * i, rows_per_step_) = step_min_ - psi_xi_.segment(rows_per_step_ * i, rows_per_step_);

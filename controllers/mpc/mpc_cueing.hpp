@@ -96,6 +96,7 @@
 #include <functional>
 
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
+#include "controllers/lti/sparse_rows.hpp"
 #include "controllers/mpc/cueing_plant.hpp"
 #include "controllers/qp/qp_solver.hpp"
 #include "controllers/vehicle/bicycle_model.hpp"
@@ -223,6 +224,9 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   Eigen::Matrix<double, 15, 15> vest_a_ts_, vest_a_dt_;
   Eigen::Matrix<double, 15, 6> vest_b_ts_, vest_b_dt_;
   Eigen::Matrix<double, 6, 15> vest_c_;
+  // The same by their nonzeros (one small block per channel): the references' hundreds of steps
+  // per MPC step (platform-rate) multiply mostly zeros otherwise.
+  lti::SparseRows vest_a_ts_rows_, vest_b_ts_rows_, vest_a_dt_rows_, vest_b_dt_rows_, vest_c_rows_;
   Eigen::Matrix<double, kStates + kInputs, kStates + kInputs> a_xi_;
   Eigen::Matrix<double, kStates + kInputs, kInputs> b_xi_;
   Eigen::Matrix<double, 15, 15> vest_a_c_;
@@ -230,6 +234,7 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
 
   // Condensed QP matrices (constant) and per-step vectors (preallocated).
   Eigen::MatrixXd psi_c_;       // constrained outputs over Hc: (9Hc × 34)
+  lti::SparseRows psi_c_rows_;  // its nonzeros (a workspace row reads a few states)
   Eigen::MatrixXd f_xi_;        // (n × 34)
   Eigen::MatrixXd f_ref_;       // (n × 6Hp): felt rows only
   Eigen::MatrixXd f_u_;         // (n × 8)
