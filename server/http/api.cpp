@@ -107,7 +107,13 @@ ParameterValue from_json(const ParameterSpec& spec, const json& v) {
     return x.get<double>();
   };
   if (spec.type == ParameterType::kChoice) {
-    if (!v.is_string()) throw ParameterError(spec.name, "must be a string");
+    // A choice that reads as a number (mpc reference_method 1, 2, 3) may come as a JSON integer,
+    // as it does from YAML and the command line; its text is the choice.
+    if (v.is_number_integer()) {
+      out.choice = v.dump();
+      return out;
+    }
+    if (!v.is_string()) throw ParameterError(spec.name, "must be a string (or, for a choice that is a number, an integer)");
     out.choice = v.get<std::string>();
   } else if (spec.type == ParameterType::kVector) {
     if (!v.is_array()) throw ParameterError(spec.name, "must be a list of numbers");

@@ -79,6 +79,30 @@ TEST(Http, EveryEndpointAndEveryBadRequestGivesAClearAnswerAndChangesNothing) {
   EXPECT_EQ(tilt_scale(), before);  // nothing changed, not even the valid half of the second request
   EXPECT_EQ(request(port, http::verb::put, "/api/config", R"({"algorithms": {"classical": {"tilt_scale": [0.5, 0.45]}}})").status, 200u);
   EXPECT_EQ(tilt_scale(), json({0.5, 0.45}));
+  // A choice whose values are numbers takes a JSON integer as well as its text (it was refused:
+  // "must be a string"); a fraction or another type is refused by name.
+  auto reference_method = [&] {
+    const json config = get(port, "/api/config").js();
+    for (const auto& p : config["parameters"]["mpc"])
+      if (p["name"] == "reference_method") return p["value"];
+    return json();
+  };
+  const json shipped_method = reference_method();
+  EXPECT_TRUE(shipped_method.is_string());
+  bad = request(port, http::verb::put, "/api/config", R"({"algorithms": {"mpc": {"reference_method": 1.5}}})");
+  EXPECT_EQ(bad.status, 400u);
+  EXPECT_EQ(bad.js()["field"], "algorithms.mpc.reference_method");
+  bad = request(port, http::verb::put, "/api/config", R"({"algorithms": {"mpc": {"reference_method": 7}}})");
+  EXPECT_EQ(bad.status, 400u);
+  EXPECT_EQ(bad.js()["field"], "algorithms.mpc.reference_method");
+  EXPECT_EQ(reference_method(), shipped_method);
+  const auto as_number = request(port, http::verb::put, "/api/config", R"({"algorithms": {"mpc": {"reference_method": 3}}})");
+  EXPECT_EQ(as_number.status, 200u) << as_number.body;
+  EXPECT_EQ(reference_method(), "3");
+  EXPECT_EQ(request(port, http::verb::put, "/api/config", R"({"algorithms": {"mpc": {"reference_method": ")" +
+                                                              shipped_method.get<std::string>() + R"("}}})").status,
+            200u);
+  EXPECT_EQ(reference_method(), shipped_method);
 
   // Limits of the protocol: oversize body, path traversal, unknown paths, wrong methods.
   EXPECT_EQ(post(port, "/api/algorithm", std::string(100 * 1024, ' ')).status, 413u);
