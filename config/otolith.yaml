@@ -139,7 +139,7 @@ algorithms:
     tilt_angle_limit_deg: [13.0, 13.0]        # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_tracking_gain_1_s: 5.0
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
-    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
+    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard); 0.85 and 0.9 leave 7 and 9 false pitch cues on the slalom (the others are at 0.9)
     # Yaw (the third elements): chosen by `otolith tune` on 2026-12-18 over all nine built-in
     # scenarios, with false rotation cues forbidden (--false-cues rotation) and the yaw washout kept
     # fast enough to return within 10 s (ω ≥ 0.5 rad/s, ζ ≥ 0.7): yaw scale 0.5 -> 0.30, ω 1 -> 0.5,
@@ -184,7 +184,7 @@ algorithms:
     tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate (a reversal too) within 80 %
     tilt_angle_limit_deg: [13.0, 13.0]           # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
-    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
+    tilt_felt_rate_fraction: 0.9   # tilt slowed so the canals feel at most 90 % of their threshold (canal guard); 0.8 before 2026-12-21, see classical
     yaw_acceleration_limit_deg_s2: 100.0
   # Optimal washout [T §3.1.2.3], algorithms.md §5.3: LQ weights of the continuous cost, sampled
   # exactly at the loop rate; gains from the discrete Riccati equation (SLICOT). Defaults tuned with
@@ -210,7 +210,7 @@ algorithms:
     tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate within 80 % of them
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
-    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
+    tilt_felt_rate_fraction: 0.9   # tilt slowed so the canals feel at most 90 % of their threshold (canal guard); 0.8 before 2026-12-21, see classical
     yaw_acceleration_limit_deg_s2: 100.0
     riccati_residual_tolerance: 1.0e-9
   # Nonlinear optimal washout [T §3.1.2.4], algorithms.md §5.4: the optimal filter with
@@ -237,7 +237,7 @@ algorithms:
     tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate within 80 % of them
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
-    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard)
+    tilt_felt_rate_fraction: 0.9   # tilt slowed so the canals feel at most 90 % of their threshold (canal guard); 0.8 before 2026-12-21, see classical
     yaw_acceleration_limit_deg_s2: 100.0
     riccati_residual_tolerance: 1.0e-9
     alpha_gain: 100.0                            # k: α ≈ 4 at 20 % of the travel, ≈ 0 below 5 %
@@ -319,8 +319,13 @@ algorithms:
     # the car's] where the car's is perceived: no rotation the car does not make, none of the wrong
     # sign, none outlasting the car's. With 0.8/0.6 no false rotation cue on any built-in drive
     # (0.8/0.8 left 2–10 samples at the ends of rotation cues on five drives; 0.8/0.6 felt score
-    # better than 0.6/0.6 on every drive but the slalom, eval 2026-12-18).
-    rotation_felt_fraction: 0.8
+    # better than 0.6/0.6 on every drive but the slalom, eval 2026-12-18). 0.9 since 2026-12-21 (as
+    # the adaptive, optimal and nonlinear washouts' tilt_felt_rate_fraction): still no false rotation
+    # cue on any built-in drive, with either profile, and a better felt score on all nine (geometric
+    # mean of the eight short ones 2.567 -> 2.545); 0.95 none either, 1.0 leaves 160 false roll cues
+    # on thesis-lane-change-brake: the margin is kept for drives these do not cover. Cue fraction
+    # 0.5 / 0.7 with 0.9: 2.555 / 2.536 but 7 false cues.
+    rotation_felt_fraction: 0.9
     rotation_cue_fraction: 0.6
     felt_sign_fraction: 0.5                      # where the car's felt f̂x/f̂y is beyond its threshold, a_x/a_y ≤ half that threshold the other way
     leg_constraint_interval_s: 0.05              # workspace actuators/both: leg-length rows every 0.05 s of the horizon (platform-rate: every 5th step)
