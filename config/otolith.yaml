@@ -181,7 +181,7 @@ algorithms:
     translation_adaptation_rate: [0.5, 0.5, 0.5]
     rotation_adaptation_rate: [0.5, 0.5, 0.5]
     tilt_adaptation_rate: [0.0, 0.0]             # off: the instantaneous gradient of p_xθ raised the run's J (+1.4 %, +7.7 % on two drives; 0.001 before)
-    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate (a reversal too) within 80 %
+    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate (a reversal too) within 90 %
     tilt_angle_limit_deg: [13.0, 13.0]           # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     tilt_felt_rate_fraction: 0.9   # tilt slowed so the canals feel at most 90 % of their threshold (canal guard); 0.8 before 2026-12-21, see classical
@@ -207,7 +207,7 @@ algorithms:
     yaw_rate_weight: 1.0
     input_bandwidth_rad_s: [1.0, 1.0, 2.0]       # γ: driving manoeuvres are below ~1 rad/s
     angular_input_bandwidth_rad_s: [2.0, 2.0, 1.0]
-    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate within 80 % of them
+    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate within 90 % of them
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     tilt_felt_rate_fraction: 0.9   # tilt slowed so the canals feel at most 90 % of their threshold (canal guard); 0.8 before 2026-12-21, see classical
@@ -234,7 +234,7 @@ algorithms:
     yaw_rate_weight: 1.0
     input_bandwidth_rad_s: [1.0, 1.0, 2.0]
     angular_input_bandwidth_rad_s: [2.0, 2.0, 1.0]
-    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate within 80 % of them
+    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate within 90 % of them
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     tilt_felt_rate_fraction: 0.9   # tilt slowed so the canals feel at most 90 % of their threshold (canal guard); 0.8 before 2026-12-21, see classical
@@ -294,7 +294,7 @@ algorithms:
     # gravity to front and rear axle [m], front and rear axle cornering stiffness [N/rad]. The
     # default is the thesis' XC90 [T eq. 3.25] (the built-in scenarios' car); set the rig's car.
     vehicle_model: [2081.0, 4512.6, 1.3242, 1.5328, 93358.0, 105942.0]
-    tilt_rate_limit_deg_s: [3.0, 3.6]            # (roll, pitch): the canal thresholds; the canal guard below keeps the felt total rate within 80 % of them
+    tilt_rate_limit_deg_s: [3.0, 3.6]            # (roll, pitch): the canal thresholds; the canal guard below keeps the felt total rate within 90 % of them
     rotation_rate_limit_deg_s: [27.0, 26.4, 36.0]  # 90 % of the platform's rates (pitch: less the tilt rate, the sum within the platform's)
     acceleration_limit_m_s2: [5.3, 5.3, 5.3]     # 90 % of 0.6 g
     rotation_acceleration_limit_deg_s2: 200.0
