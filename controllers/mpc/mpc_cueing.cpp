@@ -505,12 +505,12 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     throw ParameterError("leg_constraint_interval_s", "must not exceed the constraint horizon (" + number(hc_ * ts_) + " s)");
   const int m = leg_first_row_ + 6 * leg_steps_;
   a_ = Eigen::MatrixXd::Zero(m, nu);
-  psi_c_.resize(rows_out, kXi);
+  Eigen::MatrixXd psi_c(rows_out, kXi);  // the constrained outputs' free response over Hc
   for (int i = 1; i <= hc_; ++i) {
     a_.middleRows(rows_per_step_ * (i - 1), rows_per_step_) = g * theta.middleRows(kOutputs * (i - 1), kOutputs);
-    psi_c_.middleRows(rows_per_step_ * (i - 1), rows_per_step_) = g * psi.middleRows(kOutputs * (i - 1), kOutputs);
+    psi_c.middleRows(rows_per_step_ * (i - 1), rows_per_step_) = g * psi.middleRows(kOutputs * (i - 1), kOutputs);
   }
-  psi_c_rows_.assign(psi_c_);
+  psi_c_rows_.assign(psi_c);
   for (int j = 0; j < hu_; ++j)
     a_.middleRows(rows_out + kInputRows * j, kInputRows) = gu * lambda.middleRows(kInputs * j, kInputs);
   step_min_.resize(rows_per_step_);
@@ -970,7 +970,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   f_.noalias() = (rest ? rest_f_xi_ : f_xi_) * xi_;
   f_.noalias() -= (rest ? rest_f_ref_ : f_ref_) * ref_;
   f_.noalias() += (rest ? rest_f_u_ : f_u_) * u_applied_;
-  psi_c_rows_.multiply(xi_, psi_xi_);  // = psi_c_ · ξ
+  psi_c_rows_.multiply(xi_, psi_xi_);
   const int rows_out = rows_per_step_ * hc_;
   for (int i = 0; i < hc_; ++i) {
     lba_.segment(rows_per_step_ * i, rows_per_step_) = step_min_ - psi_xi_.segment(rows_per_step_ * i, rows_per_step_);

@@ -233,8 +233,7 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   Eigen::Matrix<double, 15, 6> vest_b_c_;
 
   // Condensed QP matrices (constant) and per-step vectors (preallocated).
-  Eigen::MatrixXd psi_c_;       // constrained outputs over Hc: (9Hc × 34)
-  lti::SparseRows psi_c_rows_;  // its nonzeros (a workspace row reads a few states)
+  lti::SparseRows psi_c_rows_;  // constrained outputs' free response over Hc (9Hc × 34), by its nonzeros (a row reads a few states)
   Eigen::MatrixXd f_xi_;        // (n × 34)
   Eigen::MatrixXd f_ref_;       // (n × 6Hp): felt rows only
   Eigen::MatrixXd f_u_;         // (n × 8)
