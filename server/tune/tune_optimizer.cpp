@@ -34,7 +34,7 @@ struct Search {
   const std::atomic<bool>& stop;
   std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
   std::map<std::vector<double>, Evaluation> cache;
-  double penalty = 1.0;
+  double penalty = 1.0;     // of an infeasible set: 10x start_felt, set by the first evaluation
   double start_felt = 1.0;  // the start's felt score (1 when it has none): phase 1's tie-break scale
   bool cobyla = false;
   bool feasibility_phase = false;  // minimising the infeasibility until a feasible set is found
@@ -64,6 +64,12 @@ struct Search {
     }
     Evaluation e = objective.evaluate_unit(u);
     ++result.evaluations;
+    if (result.evaluations == 1) {
+      // The start: it sets the scales, so that its own objective is the one the search then uses.
+      // Any feasible set within 10x the start's felt score beats every infeasible one.
+      start_felt = std::isfinite(e.felt) && e.felt > 0.0 ? e.felt : 1.0;
+      penalty = 10.0 * start_felt;
+    }
     Progress p;
     p.evaluation = result.evaluations;
     p.objective = objective_of(e);
@@ -149,9 +155,6 @@ TuningResult run_tuning(const TuningObjective& objective, const TuningSettings& 
     return s.result;
   }
   if (!s.result.found_feasible) s.result.best = s.result.start;
-  // Any feasible set within 10x the start's felt score beats every infeasible one.
-  s.start_felt = std::isfinite(s.result.start.felt) && s.result.start.felt > 0.0 ? s.result.start.felt : 1.0;
-  s.penalty = 10.0 * s.start_felt;
 
   // One NLopt search from `x` on the present objective; false when it ended the whole search (the
   // budget, an interruption), true when it converged or phase 1 found a feasible set.

@@ -333,9 +333,9 @@ TEST(TuneSearch, FeasibilityFirstScoresByTheInfeasibilityAloneUntilTheFirstFeasi
       const bool before = p.evaluation <= r.first_feasible_evaluation;
       if (p.evaluation < r.first_feasible_evaluation) EXPECT_FALSE(p.result.feasible()) << p.evaluation;
       if (p.evaluation == r.first_feasible_evaluation) EXPECT_TRUE(p.result.feasible());
-      // The start is scored before either search begins (its penalty not yet known).
+      // The start is scored before either search begins, with the penalty its own felt score sets
+      // (it was scored with a penalty of 1).
       EXPECT_EQ(p.feasibility_phase, first && before && p.evaluation > 1) << first << " " << p.evaluation;
-      if (p.evaluation == 1) continue;
       const double expected = p.feasibility_phase
                                   ? std::sqrt(p.result.infeasibility) + 1e-3 * p.result.felt / start_felt
                                   : TuningObjective::penalised(p.result, penalty);
