@@ -139,7 +139,7 @@ algorithms:
     tilt_angle_limit_deg: [13.0, 13.0]        # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_tracking_gain_1_s: 5.0
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
-    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard); 0.85 and 0.9 leave 7 and 9 false pitch cues on the slalom (the others are at 0.9)
+    tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard); 0.85 and 0.9 leave 7 and 9 false roll cues on the slalom (the others are at 0.9)
     # Yaw (the third elements): chosen by `otolith tune` on 2026-12-18 over all nine built-in
     # scenarios, with false rotation cues forbidden (--false-cues rotation) and the yaw washout kept
     # fast enough to return within 10 s (ω ≥ 0.5 rad/s, ζ ≥ 0.7): yaw scale 0.5 -> 0.30, ω 1 -> 0.5,

@@ -146,6 +146,22 @@ TEST_P(WashoutRotationFalseCues, NoneOnAnyBuiltInScenario) {
   }
 }
 
+// And with the shipped configuration, whose canal guards allow more (tilt_felt_rate_fraction 0.9
+// for adaptive, optimal and nonlinear; classical keeps 0.8, with which alone it has none).
+TEST_P(WashoutRotationFalseCues, NoneOnAnyBuiltInScenarioWithTheShippedConfiguration) {
+  static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  for (const auto& scenario : vehicle::builtin_scenarios()) {
+    const auto r = evaluation::evaluate(vehicle::generate_scenario(scenario.name, 100.0),
+                                        server::make_configured_algorithm(config, GetParam()),
+                                        server::evaluation_settings(config));
+    EXPECT_EQ(r.channel_false_cues[3], 0) << scenario.name << " roll";
+    EXPECT_EQ(r.channel_false_cues[4], 0) << scenario.name << " pitch";
+    EXPECT_EQ(r.channel_false_cues[5], 0) << scenario.name << " yaw";
+    EXPECT_EQ(r.violations, 0) << scenario.name;
+    EXPECT_EQ(r.limiter_active_samples, 0) << scenario.name;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Washouts, WashoutRotationFalseCues,
                          ::testing::Values("classical", "adaptive", "optimal", "nonlinear"));
 
