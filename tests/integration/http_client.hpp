@@ -60,6 +60,13 @@ inline Reply post(int port, const std::string& target, const std::string& body, 
 }
 
 inline std::string active(int port) { return get(port, "/api/algorithms").js()["active"]; }
+/// The running value of an algorithm's parameter, from GET /api/config (null when it has none).
+inline nlohmann::json parameter_value(int port, const std::string& algorithm, const std::string& name) {
+  const nlohmann::json config = get(port, "/api/config").js();
+  for (const auto& p : config["parameters"][algorithm])
+    if (p["name"] == name) return p["value"];
+  return nlohmann::json();
+}
 
 struct Server {
   Server(int domain, int port, const std::string& extra = "")

@@ -61,12 +61,7 @@ TEST(Http, EveryEndpointAndEveryBadRequestGivesAClearAnswerAndChangesNothing) {
   EXPECT_EQ(active(port), "optimal");
 
   // Config: invalid values rejected with the field, nothing changed; a valid edit round-trips.
-  auto tilt_scale = [&] {
-    const json config = get(port, "/api/config").js();
-    for (const auto& p : config["parameters"]["classical"])
-      if (p["name"] == "tilt_scale") return p["value"];
-    return json();
-  };
+  auto tilt_scale = [&] { return parameter_value(port, "classical", "tilt_scale"); };
   const json before = tilt_scale();
   auto bad = request(port, http::verb::put, "/api/config", R"({"algorithms": {"classical": {"tilt_scale": [9, 9]}}})");
   EXPECT_EQ(bad.status, 400u);
@@ -81,12 +76,7 @@ TEST(Http, EveryEndpointAndEveryBadRequestGivesAClearAnswerAndChangesNothing) {
   EXPECT_EQ(tilt_scale(), json({0.5, 0.45}));
   // A choice whose values are numbers takes a JSON integer as well as its text (it was refused:
   // "must be a string"); a fraction or another type is refused by name.
-  auto reference_method = [&] {
-    const json config = get(port, "/api/config").js();
-    for (const auto& p : config["parameters"]["mpc"])
-      if (p["name"] == "reference_method") return p["value"];
-    return json();
-  };
+  auto reference_method = [&] { return parameter_value(port, "mpc", "reference_method"); };
   const json shipped_method = reference_method();
   EXPECT_TRUE(shipped_method.is_string());
   bad = request(port, http::verb::put, "/api/config", R"({"algorithms": {"mpc": {"reference_method": 1.5}}})");
@@ -232,12 +222,7 @@ TEST(Http, SwitchingBetweenAllAlgorithmsUnderLoadNeverJumpsOrViolates) {
 TEST(Http, SighupReloadsTheFileAndAnInvalidFileChangesNothing) {
   const int domain = 74, port = 18174;
   Server s(domain, port);
-  auto tilt_scale = [&] {
-    const json config = get(port, "/api/config").js();
-    for (const auto& p : config["parameters"]["classical"])
-      if (p["name"] == "tilt_scale") return p["value"];
-    return json();
-  };
+  auto tilt_scale = [&] { return parameter_value(port, "classical", "tilt_scale"); };
   const std::string original = [&] {
     std::ifstream in(s.config);
     std::stringstream t;

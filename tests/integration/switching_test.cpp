@@ -133,12 +133,7 @@ TEST(Switching, SighupsCoalesceAndAReloadAppliesOnlyWhatChangedAndNamesWhatNeeds
   for (int k = 0; k < 1000; ++k) s.process.signal(SIGHUP);
   // THEN the API still answers, the parameter is applied, the restart-only field is named,
   EXPECT_EQ(get(port, "/api/status").status, 200u);
-  auto tilt_scale = [&] {
-    const json config = get(port, "/api/config").js();
-    for (const auto& p : config["parameters"]["classical"])
-      if (p["name"] == "tilt_scale") return p["value"];
-    return json();
-  };
+  auto tilt_scale = [&] { return parameter_value(port, "classical", "tilt_scale"); };
   EXPECT_TRUE(wait_until([&] { return tilt_scale() == json({0.3, 0.35}); }, 10.0)) << s.process.log();
   EXPECT_TRUE(wait_until([&] { return s.process.log().find("need a restart): loop.park_timeout_s") != std::string::npos; }, 10.0))
       << s.process.log();
