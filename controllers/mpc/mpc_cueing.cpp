@@ -150,6 +150,13 @@ const std::vector<ParameterSpec>& MpcCueing::specs() {
                        "once the car stands still (standstill_speed_m_s), the Q weights of the angles and "
                        "positions are this many times larger: nothing is left to cue but the return to neutral "
                        "(see the header); 1: the same cost as driving"),
+      number_parameter("reference_vibration_time_s", 0.0, 0.0, 100.0, "s",
+                       "the prediction of the car's f̂x, f̂z and roll and pitch rates (with methods 2 and 3 "
+                       "f̂x's part the vehicle model does not explain): their deviation from their running "
+                       "mean (reference_mean_time_s) decays over the horizon with this time constant instead "
+                       "of being held: a road's vibration does not persist; 0: held [T §3.2.3]"),
+      number_parameter("reference_mean_time_s", 1.0, 0.001, 100.0, "s",
+                       "time constant of the running mean that reference_vibration_time_s decays to"),
       number_parameter("felt_sign_fraction", 0.5, 0.0, 10.0, "-",
                        "where the car's felt f̂x (f̂y) over a move is beyond its threshold, the platform's surge "
                        "(sway) acceleration may not exceed this fraction of that threshold the other way (no "
@@ -269,6 +276,14 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   for (int axis = 0; axis < 3; ++axis) canal_threshold_(axis) = context.vestibular.canal[static_cast<std::size_t>(axis)].threshold_rad_s;
   for (int axis = 0; axis < 2; ++axis) otolith_threshold_(axis) = context.vestibular.otolith[static_cast<std::size_t>(axis)].threshold_m_s2;
   felt_sign_fraction_ = p.number("felt_sign_fraction");
+  {
+    // The share of the present deviation from the running mean kept at the start of step i.
+    const double tau = p.number("reference_vibration_time_s");
+    vibration_keep_.assign(static_cast<std::size_t>(hp_), 1.0);
+    if (tau > 0.0)
+      for (int i = 0; i < hp_; ++i) vibration_keep_[static_cast<std::size_t>(i)] = std::exp(-i * ts_ / tau);
+    mean_gain_ = 1.0 - std::exp(-ts_ / p.number("reference_mean_time_s"));
+  }
   total_rate_limit_ << u_max_(u::kRollTiltRate), u_max_(u::kPitchTiltRate);
   rotation_felt_fraction_ = p.number("rotation_felt_fraction");
   rotation_cue_fraction_ = p.number("rotation_cue_fraction");
@@ -631,6 +646,7 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   consecutive_failures_ = 0;
   fatal_ = false;
   have_last_inputs_ = false;
+  have_held_mean_ = false;
   stats_.preview_unavailable = reference_method_ == 4 && (!drive_ || drive_->empty());
   solver_.reset_warm_start();
   rest_solver_.reset_warm_start();
@@ -680,7 +696,10 @@ void MpcCueing::build_reference(const cueing::CueInput& input) {
   }
   if (reference_method_ == 1 || reference_method_ == 4) {
     // Method 1: the vehicle's specific force and rates held over the horizon.
+    const Eigen::Matrix<double, 6, 1> now = w;
+    update_held_mean(now);
     for (int i = 0; i < hp_; ++i) {
+      decay_vibration(now, i, w);
       vest_step(vest_a_ts_rows_, vest_b_ts_rows_, w, x);
       set_reference(i, x);
       vehicle_rate_.segment<3>(3 * i) = w.tail<3>();
@@ -701,13 +720,21 @@ void MpcCueing::build_reference(const cueing::CueInput& input) {
   have_last_inputs_ = true;
   const vehicle::BicycleMotion now = vehicle::bicycle_motion(bicycle_, s, in);
   const double bias_x = w(0) - now.ax, bias_y = w(1) - now.ay, bias_r = w(5) - now.yaw_rate;
+  // What the model does not explain: the bias of its three signals, the other three whole.
+  Eigen::Matrix<double, 6, 1> unexplained = w;
+  unexplained(0) = bias_x;
+  unexplained(1) = bias_y;
+  unexplained(5) = bias_r;
+  update_held_mean(unexplained);
+  Eigen::Matrix<double, 6, 1> held = unexplained;
   // The model is stepped every `stride` MPC steps (about 0.05 s: one step for the thesis profile,
   // five for platform-rate) and its a_x, a_y, yaw rate interpolated linearly in between: its
   // modes are slower than that and the profile's 200 steps would cost a tenth of its step.
   const int stride = bicycle_stride_;
-  Eigen::Vector3d from(w(0), w(1), w(5)), to = from;
+  Eigen::Vector3d from(now.ax, now.ay, now.yaw_rate), to = from;
   for (int i = 0; i < hp_; ++i) {
     const int phase = i % stride;
+    decay_vibration(unexplained, i, held);
     if (phase == 0 && i > 0) from = to;
     if (phase == 0) {
       vehicle::BicycleInputs at = in;
@@ -716,18 +743,40 @@ void MpcCueing::build_reference(const cueing::CueInput& input) {
       at.force_rear_n += rate.force_rear_n * ts_ * (i + stride);
       s = vehicle::bicycle_step(bicycle_, s, at, stride * ts_, 1);  // (as many substeps as its modes need)
       const vehicle::BicycleMotion m = vehicle::bicycle_motion(bicycle_, s, at);
-      to << m.ax + bias_x, m.ay + bias_y, m.yaw_rate + bias_r;
+      to << m.ax, m.ay, m.yaw_rate;
     }
     if (i > 0) {
       const Eigen::Vector3d v = from + (to - from) * (static_cast<double>(phase) / stride);
-      w(0) = v(0);
-      w(1) = v(1);
-      w(5) = v(2);
+      w = held;
+      w(0) += v(0);
+      w(1) += v(1);
+      w(5) += v(2);
     }
     vest_step(vest_a_ts_rows_, vest_b_ts_rows_, w, x);
     set_reference(i, x);
     vehicle_rate_.segment<3>(3 * i) = w.tail<3>();
   }
+}
+
+// The running mean of what the prediction holds, one update per MPC step (it starts at the value).
+void MpcCueing::update_held_mean(const Eigen::Matrix<double, 6, 1>& value) {
+  if (!have_held_mean_) {
+    held_mean_ = value;
+    have_held_mean_ = true;
+    return;
+  }
+  held_mean_ += (value - held_mean_) * mean_gain_;
+}
+
+// Step i's held value of f_x, f_z and the roll and pitch rates (w's 0, 2, 3, 4): the running mean
+// plus the present deviation from it, decayed (reference_vibration_time_s). The single-track model
+// has neither pitch nor heave, so what a rough road shakes shows there and is held whole otherwise;
+// the lateral force and the yaw rate (and, with the model, its bias there) are held: decaying them
+// too made the prediction of a car without steering and tire forces (ROS 2, the game bridge) worse.
+void MpcCueing::decay_vibration(const Eigen::Matrix<double, 6, 1>& now, int i, Eigen::Matrix<double, 6, 1>& held) const {
+  const double keep = vibration_keep_[static_cast<std::size_t>(i)];
+  if (keep == 1.0) return;  // (held: exactly)
+  for (int c : {0, 2, 3, 4}) held(c) = held_mean_(c) + (now(c) - held_mean_(c)) * keep;
 }
 
 // Bounds of the total roll and pitch rates at each move (rows after the inputs'): within the tilt

@@ -271,6 +271,14 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   int bicycle_stride_ = 1;                             // methods 2, 3: MPC steps per bicycle-model step
   vehicle::BicycleInputs last_bicycle_inputs_;
   bool have_last_inputs_ = false;
+  // reference_vibration_time_s: the running mean of what the prediction holds, and each step's share
+  // of the present deviation from it.
+  void update_held_mean(const Eigen::Matrix<double, 6, 1>& value);
+  void decay_vibration(const Eigen::Matrix<double, 6, 1>& now, int i, Eigen::Matrix<double, 6, 1>& held) const;
+  std::vector<double> vibration_keep_;                 // per step, 1: held
+  double mean_gain_ = 0.0;                             // 1 − exp(−Ts/reference_mean_time_s)
+  Eigen::Matrix<double, 6, 1> held_mean_ = Eigen::Matrix<double, 6, 1>::Zero();
+  bool have_held_mean_ = false;
   MpcStatistics stats_;
 };
 

@@ -679,3 +679,55 @@ TEST(MpcReference, ModelMethodsDoNotAllocate) {
     }
   }
 }
+
+// reference_vibration_time_s: the prediction of f̂x, f̂z and the roll and pitch rates holds their
+// running mean (reference_mean_time_s, one update per MPC step) plus the present deviation from it
+// decayed with that time constant; f̂y and the yaw rate are held. Known answer: against the same
+// MPC holding everything, the reference differs by the linear vestibular model's zero-state
+// response (a stand-alone model at Ts) to δw_i = −Δ(1 − g)(1 − e^(−i·Ts/τ)) on those four signals,
+// Δ the step of the present sample from a mean that had settled, g = 1 − e^(−Ts/T_mean).
+TEST(MpcReference, ARoadsVibrationDecaysToItsRunningMeanOverTheHorizon) {
+  const double tau = 0.1, mean_time = 1.0, ts = 0.05;
+  const cueing::CueInput settled = steady_corner(20.0, 0.02);
+  Eigen::Matrix<double, 6, 1> delta;
+  delta << 0.5, 0.4, 0.3, 0.03, 0.05, 0.0;  // (f_x, f_y, f_z, ω_x, ω_y, ω_z); the yaw rate moves the model
+  cueing::CueInput now = settled;
+  now.specific_force += delta.head<3>();
+  now.angular_velocity += delta.tail<3>();
+  const double g = 1.0 - std::exp(-ts / mean_time);
+  for (const std::string m : {"1", "2"}) {
+    auto reference_of = [&](double vibration_time) {
+      auto o = method(m);
+      o["reference_vibration_time_s"].numbers = {vibration_time};
+      o["reference_mean_time_s"].numbers = {mean_time};
+      cueing::CueingContext c;
+      auto dut = otolith::testing::configured_mpc(c, o);
+      dut->activate(PlatformState{}, settled);
+      PlatformState cmd;
+      for (int k = 0; k < 50; ++k) EXPECT_EQ(dut->update(settled, 0.01, cmd), cueing::StepResult::kOk);
+      EXPECT_EQ(dut->update(now, 0.01, cmd), cueing::StepResult::kOk);  // tick 50: an MPC step
+      return Eigen::VectorXd(dut->reference());
+    };
+    const Eigen::VectorXd held = reference_of(0.0), decayed = reference_of(tau);
+    ASSERT_EQ(held.size(), 6 * 18);
+    // (the stand-alone model's output at call j is its state after the inputs of calls 0 … j−1:
+    // reference step i, the felt signal after the horizon's inputs 0 … i, is its call i + 1)
+    vestibular::VestibularSystem felt(vestibular::reid_nahon_parameters(), ts, false);
+    auto felt_step = [&](int i) {
+      Eigen::Matrix<double, 6, 1> dw = -delta * (1.0 - g) * (1.0 - std::exp(-i * ts / tau));
+      dw(1) = dw(5) = 0.0;
+      return felt.step(Vec3(dw(0), dw(1), dw(2) - kGravity), Vec3(dw(3), dw(4), dw(5)));
+    };
+    felt_step(0);
+    double largest = 0.0;
+    for (int i = 0; i < 18; ++i) {
+      const vestibular::Sensation s = felt_step(i + 1);
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_NEAR(decayed(6 * i + a) - held(6 * i + a), s.angular_velocity(a), 1e-9) << "method " << m << " step " << i;
+        EXPECT_NEAR(decayed(6 * i + 3 + a) - held(6 * i + 3 + a), s.specific_force(a), 1e-9) << "method " << m << " step " << i;
+      }
+      largest = std::max({largest, std::abs(s.specific_force.x()), std::abs(s.angular_velocity.y())});
+    }
+    EXPECT_GT(largest, 0.01);  // (a difference a held reference would not show)
+  }
+}
