@@ -27,6 +27,9 @@ struct CueingContext {
   vestibular::VestibularParameters vestibular = vestibular::reid_nahon_parameters();
   kinematics::HexapodGeometry hexapod = kinematics::default_hexapod();  ///< interfaces.md §6
   platform::WorkspaceMode workspace = platform::WorkspaceMode::kBoth;    ///< what the limiter enforces
+  /// The safety limiter's braking_fraction (platform.safety_limiter): an algorithm that plans ahead
+  /// (the MPC) keeps its stopping distances within the limiter's braking curve.
+  double limiter_braking_fraction = 0.25;
 };
 
 /// The vehicle's motion at the vehicle driver's head (VehicleSample with the specific force already

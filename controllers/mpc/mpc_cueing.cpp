@@ -180,6 +180,16 @@ const std::vector<ParameterSpec>& MpcCueing::specs() {
                        "with rotation_felt_fraction > 0: where the car's felt rotation is perceived, the platform's "
                        "(predicted, its rate held) may reach this fraction of the car's: a cue rendered a step late "
                        "must not outlast the car's (the braking dive's rebound, the slalom's yaw)"),
+      number_parameter("braking_constraint_interval_s", 0.05, 0.001, 1.0, "s",
+                       "braking_segments' rows every this long over Hc (every step of a 0.05 s profile, "
+                       "every 5th of platform-rate)"),
+      integer_parameter("braking_segments", 2, 0, 8,
+                        "the safety limiter's braking curve in the workspace rows: at each constrained step "
+                        "each translation's velocity towards a bound lets it stop before the bound at the "
+                        "limiter's braking deceleration (platform.safety_limiter.braking_fraction × a_max), "
+                        "the curve replaced by this many secants inside it (one two-sided row each, every "
+                        "braking_constraint_interval_s); 0: none "
+                        "(the limiter then brakes a plan that meets a bound fast)"),
       number_parameter("workspace_margin", 0.95, 0.1, 1.0, "-",
                        "fraction of each displacement and velocity limit used as the MPC's bound (workspace actuators or "
                        "both: also of each leg's half stroke, about its middle)"),
@@ -492,11 +502,13 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
 
   // Constraints: per step over Hc the workspace outputs (9) and the tilt octagon (4 two-sided rows,
   // face normals at 22.5° + 45°·m in the (φ, θ) plane, faces at r·cos 22.5°); then at each move the
-  // inputs (8) and the total roll and pitch rates (2); then, with workspace actuators or both, six
-  // leg rows per step over Hc (set at every MPC step).
+  // inputs (8) and the total roll and pitch rates (2); then the braking curve's rows (3 × m every
+  // braking_constraint_interval_s over Hc); then, with workspace actuators or both, six leg rows per
+  // leg step over Hc (set at every MPC step).
   legs_ = platform::enforces_legs(context.workspace);
   actuator_translation_scale_ = 0.0;
-  rows_per_step_ = kConstrainedOutputs + (vertical_tilt_radius_ > 0.0 ? 4 : 0);
+  const int octagon_rows = vertical_tilt_radius_ > 0.0 ? 4 : 0;
+  rows_per_step_ = kConstrainedOutputs + octagon_rows;
   Eigen::MatrixXd g = Eigen::MatrixXd::Zero(rows_per_step_, kOutputs);
   for (int r = 0; r < kConstrainedOutputs; ++r) g(r, kFirstConstrainedOutput + r) = 1.0;
   for (int r = kConstrainedOutputs; r < rows_per_step_; ++r) {
@@ -504,12 +516,39 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     g(r, y::kRoll) = std::cos(angle);
     g(r, y::kPitch) = std::sin(angle);
   }
+  // Braking rows v + s_i·p per translation and secant i (see their bounds below): the secants of
+  // v = √(2b·d) between d_i = d_stop·(i/m)² (velocities v_max·i/m, d_stop = v_max²/2b).
+  const int braking_segments = p.integer("braking_segments");
+  braking_rows_ = 3 * braking_segments;
+  const int position_outputs[3] = {y::kPx, y::kPy, y::kPz}, velocity_outputs[3] = {y::kVx, y::kVy, y::kVz};
+  auto braking_secant = [&](int axis, int i, double& d0, double& v0) {
+    const int m = braking_segments;
+    const double v_max = y_max_(4 + 2 * axis);
+    const double d_stop = v_max * v_max / (2.0 * context.limiter_braking_fraction * l.dof[static_cast<std::size_t>(axis)].acceleration);
+    d0 = d_stop * (i * i) / (m * m);
+    v0 = v_max * i / m;
+    const double d1 = d_stop * ((i + 1) * (i + 1)) / (m * m), v1 = v_max * (i + 1) / m;
+    return (v1 - v0) / (d1 - d0);
+  };
+  Eigen::MatrixXd gb = Eigen::MatrixXd::Zero(braking_rows_, kOutputs);
+  for (int axis = 0; axis < 3; ++axis)
+    for (int i = 0; i < braking_segments; ++i) {
+      const int r = braking_segments * axis + i;
+      double d0 = 0.0, v0 = 0.0;
+      gb(r, velocity_outputs[axis]) = 1.0;
+      gb(r, position_outputs[axis]) = braking_secant(axis, i, d0, v0);
+    }
   Eigen::MatrixXd gu = Eigen::MatrixXd::Zero(kInputRows, kInputs);
   gu.topRows(kInputs).setIdentity();
   gu(kInputs, u::kRollRate) = gu(kInputs, u::kRollTiltRate) = 1.0;
   gu(kInputs + 1, u::kPitchRate) = gu(kInputs + 1, u::kPitchTiltRate) = 1.0;
   const int rows_out = rows_per_step_ * hc_;
-  leg_first_row_ = rows_out + kInputRows * hu_;
+  braking_first_row_ = rows_out + kInputRows * hu_;
+  braking_stride_ = std::max(1, static_cast<int>(std::lround(p.number("braking_constraint_interval_s") / ts_)));
+  braking_steps_ = braking_rows_ > 0 ? hc_ / braking_stride_ : 0;
+  if (braking_rows_ > 0 && braking_steps_ < 1)
+    throw ParameterError("braking_constraint_interval_s", "must not exceed the constraint horizon (" + number(hc_ * ts_) + " s)");
+  leg_first_row_ = braking_first_row_ + braking_rows_ * braking_steps_;
   leg_stride_ = std::max(1, static_cast<int>(std::lround(p.number("leg_constraint_interval_s") / ts_)));
   leg_steps_ = legs_ ? hc_ / leg_stride_ : 0;
   leg_rows_all_ = p.choice("leg_rows") == "all";
@@ -526,6 +565,16 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     psi_c.middleRows(rows_per_step_ * (i - 1), rows_per_step_) = g * psi.middleRows(kOutputs * (i - 1), kOutputs);
   }
   psi_c_rows_.assign(psi_c);
+  {
+    Eigen::MatrixXd psi_b(braking_rows_ * braking_steps_, kXi);  // the braking rows' free response
+    for (int k = 0; k < braking_steps_; ++k) {
+      const int step = braking_step(k);
+      a_.middleRows(braking_first_row_ + braking_rows_ * k, braking_rows_) = gb * theta.middleRows(kOutputs * step, kOutputs);
+      psi_b.middleRows(braking_rows_ * k, braking_rows_) = gb * psi.middleRows(kOutputs * step, kOutputs);
+    }
+    psi_brake_rows_.assign(psi_b);
+    psi_brake_xi_ = Eigen::VectorXd::Zero(braking_rows_ * braking_steps_);
+  }
   for (int j = 0; j < hu_; ++j)
     a_.middleRows(rows_out + kInputRows * j, kInputRows) = gu * lambda.middleRows(kInputs * j, kInputs);
   step_min_.resize(rows_per_step_);
@@ -546,6 +595,28 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   for (int r = kConstrainedOutputs; r < rows_per_step_; ++r) {
     step_min_(r) = -face;
     step_max_(r) = face;
+  }
+  // The safety limiter's braking curve (safety_limiter.cpp): after each tick the velocity towards a
+  // bound must let the axis stop before it at b = braking_fraction·a_max from the farthest point the
+  // tick can reach, v ≤ √(2b·(p_max − p − v·dt − ½a_max·dt²)). Here, every
+  // braking_constraint_interval_s over Hc, with the MPC's own position bound (inside the limiter's
+  // by workspace_margin) less a_max·dt² as P: v² ≤ 2b·(P − p), the parabola replaced by its secants
+  // above, v ≤ v_i + s_i·(P − p − d_i), i.e. v + s_i·p ≤ v_i + s_i·(P − d_i), and towards the lower
+  // bound the same row ≥ −v_i + s_i·(P_min + d_i). Secants of a concave curve lie under it: inside
+  // the limiter's law wherever they bind (the velocity bound covers the rest); at rest anywhere
+  // within the bounds every row holds.
+  brake_min_.resize(braking_rows_);
+  brake_max_.resize(braking_rows_);
+  for (int axis = 0; axis < 3; ++axis) {
+    const double reach = l.dof[static_cast<std::size_t>(axis)].acceleration * dt_ * dt_;
+    const double top = step_max_(3 + 2 * axis) - reach, bottom = step_min_(3 + 2 * axis) + reach;
+    for (int i = 0; i < braking_segments; ++i) {
+      double d0 = 0.0, v0 = 0.0;
+      const double slope = braking_secant(axis, i, d0, v0);
+      const int r = braking_segments * axis + i;
+      brake_max_(r) = v0 + slope * (top - d0);
+      brake_min_(r) = -v0 + slope * (bottom + d0);
+    }
   }
 
   // The pose rows (x y z φ θ ψ, the hexapod's order) of the prediction over Hc, for the leg rows.
@@ -1024,6 +1095,14 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   for (int i = 0; i < hc_; ++i) {
     lba_.segment(rows_per_step_ * i, rows_per_step_) = step_min_ - psi_xi_.segment(rows_per_step_ * i, rows_per_step_);
     uba_.segment(rows_per_step_ * i, rows_per_step_) = step_max_ - psi_xi_.segment(rows_per_step_ * i, rows_per_step_);
+  }
+  if (braking_steps_ > 0) {
+    psi_brake_rows_.multiply(xi_, psi_brake_xi_);
+    for (int k = 0; k < braking_steps_; ++k) {
+      const int row = braking_first_row_ + braking_rows_ * k;
+      lba_.segment(row, braking_rows_) = brake_min_ - psi_brake_xi_.segment(braking_rows_ * k, braking_rows_);
+      uba_.segment(row, braking_rows_) = brake_max_ - psi_brake_xi_.segment(braking_rows_ * k, braking_rows_);
+    }
   }
   for (int j = 0; j < hu_; ++j) {
     lba_.segment<kInputs>(rows_out + kInputRows * j) = u_min_ - u_applied_;

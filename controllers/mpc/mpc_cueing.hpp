@@ -191,6 +191,13 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   static constexpr int kInputRows = kInputs + 2;  // per move: the inputs, the total roll and pitch rates
   int rows_per_step_ = kConstrainedOutputs;       // per constrained step: workspace (+ tilt octagon)
   Eigen::VectorXd step_min_, step_max_;           // their bounds
+  // The safety limiter's braking curve (braking_segments): 3·m rows at every braking_stride_-th step
+  // over Hc, after the input rows.
+  int braking_rows_ = 0, braking_stride_ = 1, braking_steps_ = 0, braking_first_row_ = 0;
+  int braking_step(int k) const { return (k + 1) * braking_stride_ - 1; }  // 0-based step over Hc
+  Eigen::VectorXd brake_min_, brake_max_;         // their bounds (one step's rows)
+  lti::SparseRows psi_brake_rows_;                // their free response's rows (Ψ)
+  Eigen::VectorXd psi_brake_xi_;
   // Leg rows (workspace actuators or both, see the header): six per constrained step after the
   // input rows, re-linearized at every MPC step.
   bool legs_ = false;

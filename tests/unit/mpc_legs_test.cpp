@@ -281,13 +281,14 @@ TEST(MpcLegs, BoxHasNoLegRowsAndAConstantConstraintMatrix) {
   auto box = configured_mpc(context(platform::WorkspaceMode::kBox));
   auto legs = configured_mpc(context(platform::WorkspaceMode::kActuators));
   auto both = configured_mpc(context(platform::WorkspaceMode::kBoth));
-  // Per step: 9 workspace + 4 octagon rows; per move 8 inputs + 2 total rates (Hc = Hu = 6).
-  EXPECT_EQ(box->constraint_rows(), 6 * 13 + 6 * 10);
-  EXPECT_EQ(legs->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6);
-  EXPECT_EQ(both->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6);
-  // platform-rate: Hc 200 steps of 0.01 s, 8 moves, leg rows at every 5th step (0.05 s).
+  // Per step: 9 workspace + 4 octagon rows and 3 × 2 braking-curve rows; per move 8 inputs + 2
+  // total rates (Hc = Hu = 6).
+  EXPECT_EQ(box->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6);
+  EXPECT_EQ(legs->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6 + 6 * 6);
+  EXPECT_EQ(both->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6 + 6 * 6);
+  // platform-rate: Hc 200 steps of 0.01 s, 8 moves, braking and leg rows at every 5th step (0.05 s).
   auto rate = configured_mpc(context(platform::WorkspaceMode::kActuators), {{"profile", ParameterValue{{}, "platform-rate"}}});
-  EXPECT_EQ(rate->constraint_rows(), 200 * 13 + 8 * 10 + 40 * 6);
+  EXPECT_EQ(rate->constraint_rows(), 200 * 13 + 8 * 10 + 40 * 6 + 40 * 6);
   Eigen::MatrixXd first;
   bool constant = true;
   int solves = 0;

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <tuple>
 
@@ -12,6 +14,8 @@
 #include "controllers/mpc/mpc_cueing.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
 #include "controllers/vehicle/scenarios.hpp"
+#include "server/config/server_config.hpp"
+#include "server/eval/eval_inputs.hpp"
 #include "tests/common/stopping_drive.hpp"
 #include "tests/common/configured_mpc.hpp"
 
@@ -730,4 +734,35 @@ TEST(MpcReference, ARoadsVibrationDecaysToItsRunningMeanOverTheHorizon) {
     }
     EXPECT_GT(largest, 0.01);  // (a difference a held reference would not show)
   }
+}
+
+// The MPC's workspace rows include the safety limiter's braking curve (braking_segments): a plan
+// that runs into a bound fast is not braked by the limiter. The shipped configuration on the double
+// lane change with a 1.2 s or a 1.65 s horizon (Hp 24, 33) takes sway to 95 % of its travel at 95 %
+// of its speed; without the rows the limiter braked it (7 and 2 samples). And the MPC keeps to the
+// limiter's braking_fraction from the configuration: at 0.1 (a smaller share of a_max for stopping,
+// so the limiter's curve is tighter) it is still never braked.
+TEST(MpcBraking, APlanThatRunsIntoABoundFastIsNotBrakedByTheLimiter) {
+  const std::string path = OTOLITH_SOURCE_DIR "/config/otolith.yaml";
+  const server::ServerConfig shipped = server::load_config(path);
+  const auto drive = vehicle::generate_scenario("double-lane-change", 100.0);
+  auto limiter_samples = [&](const server::ServerConfig& config, const std::string& item) {
+    const auto r = evaluation::evaluate(drive, server::configured_choice("test", config, server::parse_choice("test", item)),
+                                        server::evaluation_settings(config));
+    EXPECT_EQ(r.violations, 0) << item;
+    return r.limiter_active_samples;
+  };
+  EXPECT_GT(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24:braking_segments=0"), 0);  // (the premise)
+  EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24"), 0);
+  EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=33"), 0);
+
+  std::ifstream file(path);
+  std::string text((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  ASSERT_NE(text.find("    braking_fraction: 0.25"), std::string::npos) << "the shipped file's limiter";
+  text.replace(text.find("    braking_fraction: 0.25"), std::string("    braking_fraction: 0.25").size(), "    braking_fraction: 0.1");
+  const server::ServerConfig tight = server::load_config_from_string(text, path, OTOLITH_SOURCE_DIR "/config");
+  ASSERT_DOUBLE_EQ(tight.engine.limiter.braking_fraction, 0.1);
+  EXPECT_DOUBLE_EQ(tight.context.limiter_braking_fraction, 0.1);
+  EXPECT_GT(limiter_samples(tight, "mpc:braking_segments=0"), 0);  // (the premise: the shipped MPC is braked at 0.1)
+  EXPECT_EQ(limiter_samples(tight, "mpc"), 0);
 }
