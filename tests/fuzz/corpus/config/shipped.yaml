@@ -276,10 +276,21 @@ algorithms:
   # 21.172, 1000, 478.81, 134.91, 25, 28.513, 0.2, 0.2, 38.296, 30, 15], s_weights [0.01, 78.705,
   # 100, 0.01, 0.01, 0.01, 0.2, 32.918], r_weights [0.01, 0.01, 0.01, 1.3648, 0.001, 3.8882, 0.2,
   # 2000], terminal_weight 0.17118.
+  # The horizon (2026-12-22): the thesis' steps and moves (Ts 0.05 s, Hu = Hc = 6) over a 1.5 s
+  # horizon (Hp 30) instead of its 0.9 s (Hp 18), with reference_vibration_time_s below; chosen by
+  # eval scans with the weights above (tuned for Hp 18), geometric mean of the eight short drives'
+  # felt score (mixed-drive) with inputs / with the car's steering and tire forces zeroed:
+  #   Hp 18 (profile thesis) 2.545 (2.279) / 2.555; Hp 30 alone 2.730 (2.127): bumpy-road 0.17 -> 0.31,
+  #   the road's pitch and heave vibration held over 1.5 s; Hp 24 / 27 / 30 / 33 with the vibration
+  #   decay 2.49 [4 limiter samples] / 2.489 / 2.490 (2.121) / 2.485: 30, the first without limiter
+  #   action that beats the optimal washout on mixed-drive (2.165). A tune of the weights at Hp 30
+  #   (every weight but the yaw, heave and sway-position ones, 3000 evaluations) reached 2.443 on
+  #   the eight but 2.173 on mixed-drive and 27 limiter samples on the slalom with the inputs zeroed:
+  #   not taken. `profile: thesis` is the thesis' 0.9 s.
   mpc:
-    profile: thesis
+    profile: custom
     sample_time_s: 0.05                          # custom profile only
-    prediction_horizon: 18                       # custom profile only
+    prediction_horizon: 30                       # custom profile only: 1.5 s
     move_blocks: [1, 1, 1, 1, 1, 1]              # custom profile only: Hu = 6 moves of one step
     constraint_horizon: 6                        # custom profile only
     weights_preset: custom
@@ -327,6 +338,14 @@ algorithms:
     # 0.5 / 0.7 with 0.9: 2.555 / 2.536 but 7 false cues.
     rotation_felt_fraction: 0.9
     rotation_cue_fraction: 0.6
+    # The prediction of the car's f̂x, f̂z and roll and pitch rates (f̂x: the part the vehicle model does
+    # not explain) holds their running mean over reference_mean_time_s plus the present deviation from
+    # it decayed with reference_vibration_time_s (0: held, the thesis): a rough road's vibration does
+    # not persist over the horizon. With Hp 30: bumpy-road 0.31 -> 0.154; 0.05 s / 1 s from the scans
+    # (τ 0.02-0.3 s, mean 0.25-2 s: 0.05-0.1 s and 1-2 s within 0.3 %); decaying f̂y and the yaw rate
+    # too gave 2.485 but 2.575 with the inputs zeroed (the model's bias there is not vibration).
+    reference_vibration_time_s: 0.05
+    reference_mean_time_s: 1.0
     felt_sign_fraction: 0.5                      # where the car's felt f̂x/f̂y is beyond its threshold, a_x/a_y ≤ half that threshold the other way
     leg_constraint_interval_s: 0.05              # workspace actuators/both: leg-length rows every 0.05 s of the horizon (platform-rate: every 5th step)
     leg_rows: violated                           # violated: a leg step's rows enter the QP only where the solution breaks them (the same optimum); all: every row in every QP
