@@ -516,28 +516,23 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     g(r, y::kRoll) = std::cos(angle);
     g(r, y::kPitch) = std::sin(angle);
   }
-  // Braking rows v + s_i·p per translation and secant i (see their bounds below): the secants of
-  // v = √(2b·d) between d_i = d_stop·(i/m)² (velocities v_max·i/m, d_stop = v_max²/2b).
+  // Braking rows v + s_i·p per translation and secant i of the limiter's braking curve (see their
+  // bounds below).
   const int braking_segments = p.integer("braking_segments");
   braking_rows_ = 3 * braking_segments;
   const int position_outputs[3] = {y::kPx, y::kPy, y::kPz}, velocity_outputs[3] = {y::kVx, y::kVy, y::kVz};
-  auto braking_secant = [&](int axis, int i, double& d0, double& v0) {
-    const int m = braking_segments;
-    const double v_max = y_max_(4 + 2 * axis);
-    const double d_stop = v_max * v_max / (2.0 * context.limiter_braking_fraction * l.dof[static_cast<std::size_t>(axis)].acceleration);
-    d0 = d_stop * (i * i) / (m * m);
-    v0 = v_max * i / m;
-    const double d1 = d_stop * ((i + 1) * (i + 1)) / (m * m), v1 = v_max * (i + 1) / m;
-    return (v1 - v0) / (d1 - d0);
-  };
+  std::array<std::vector<platform::BrakingSecant>, 3> secants;
   Eigen::MatrixXd gb = Eigen::MatrixXd::Zero(braking_rows_, kOutputs);
-  for (int axis = 0; axis < 3; ++axis)
+  for (int axis = 0; axis < 3 && braking_segments > 0; ++axis) {
+    secants[static_cast<std::size_t>(axis)] = platform::braking_secants(
+        y_max_(4 + 2 * axis), context.limiter_braking_fraction * l.dof[static_cast<std::size_t>(axis)].acceleration,
+        braking_segments);
     for (int i = 0; i < braking_segments; ++i) {
       const int r = braking_segments * axis + i;
-      double d0 = 0.0, v0 = 0.0;
       gb(r, velocity_outputs[axis]) = 1.0;
-      gb(r, position_outputs[axis]) = braking_secant(axis, i, d0, v0);
+      gb(r, position_outputs[axis]) = secants[static_cast<std::size_t>(axis)][static_cast<std::size_t>(i)].slope;
     }
+  }
   Eigen::MatrixXd gu = Eigen::MatrixXd::Zero(kInputRows, kInputs);
   gu.topRows(kInputs).setIdentity();
   gu(kInputs, u::kRollRate) = gu(kInputs, u::kRollTiltRate) = 1.0;
@@ -601,8 +596,8 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   // tick can reach, v ≤ √(2b·(p_max − p − v·dt − ½a_max·dt²)). Here, every
   // braking_constraint_interval_s over Hc, with the MPC's own position bound (inside the limiter's
   // by workspace_margin) less a_max·dt² as P: v² ≤ 2b·(P − p), the parabola replaced by its secants
-  // above, v ≤ v_i + s_i·(P − p − d_i), i.e. v + s_i·p ≤ v_i + s_i·(P − d_i), and towards the lower
-  // bound the same row ≥ −v_i + s_i·(P_min + d_i). Secants of a concave curve lie under it: inside
+  // (platform::braking_secants), v ≤ v_i + s_i·(P − p − d_i), i.e. v + s_i·p ≤ v_i + s_i·(P − d_i),
+  // and towards the lower bound the same row ≥ −v_i + s_i·(P_min + d_i). Secants of a concave curve lie under it: inside
   // the limiter's law wherever they bind (the velocity bound covers the rest); at rest anywhere
   // within the bounds every row holds.
   brake_min_.resize(braking_rows_);
@@ -611,11 +606,10 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     const double reach = l.dof[static_cast<std::size_t>(axis)].acceleration * dt_ * dt_;
     const double top = step_max_(3 + 2 * axis) - reach, bottom = step_min_(3 + 2 * axis) + reach;
     for (int i = 0; i < braking_segments; ++i) {
-      double d0 = 0.0, v0 = 0.0;
-      const double slope = braking_secant(axis, i, d0, v0);
+      const platform::BrakingSecant& c = secants[static_cast<std::size_t>(axis)][static_cast<std::size_t>(i)];
       const int r = braking_segments * axis + i;
-      brake_max_(r) = v0 + slope * (top - d0);
-      brake_min_(r) = -v0 + slope * (bottom + d0);
+      brake_max_(r) = c.v0 + c.slope * (top - c.d0);
+      brake_min_(r) = -c.v0 + c.slope * (bottom + c.d0);
     }
   }
 

@@ -1,11 +1,13 @@
 #include "controllers/oracle/oracle_problem.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
 #include "controllers/lti/discretize.hpp"
+#include "controllers/platform/safety_limiter.hpp"
 
 namespace otolith::oracle {
 
@@ -245,22 +247,23 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
   // at all times with P = p_max' − a_max·dt²; between nodes the envelope's margin only shrinks
   // where the arc accelerates towards the bound, i.e. it is smallest at a node or at the arc's
   // turning point (bounded by the Bézier rows). The parabola v = √(2·b'·a·d), d the distance to P,
-  // is replaced by its secants between d_i = d_stop·(i/m)² (velocities v_max·i/m): inside it.
-  const int m = s.braking_segments;
+  // is replaced by its secants between d_i = d_stop·(i/m)² (velocities v_max·i/m): inside it
+  // (platform::braking_secants).
+  std::array<std::vector<platform::BrakingSecant>, 6> secants;
+  for (int d = 0; d < 6; ++d)
+    secants[static_cast<std::size_t>(d)] = platform::braking_secants(
+        lim[static_cast<std::size_t>(d)].v,
+        s.braking_fraction * (1.0 - s.margin) * limits.dof[static_cast<std::size_t>(d)].acceleration, s.braking_segments);
   for (int j = 1; j < N; ++j)
     for (int d = 0; d < 6; ++d) {
       const Shrunk& l = lim[static_cast<std::size_t>(d)];
       const double a_max = limits.dof[static_cast<std::size_t>(d)].acceleration;
-      const double brake = s.braking_fraction * (1.0 - s.margin) * a_max;
-      const double d_stop = l.v * l.v / (2.0 * brake);
       const double reach = a_max * loop_period_s * loop_period_s;
       const double top = l.p_max - reach, bottom = l.p_min + reach;
       const int ip = OracleProblem::state_index(j, OraclePlant::position(d));
       const int iv = OracleProblem::state_index(j, OraclePlant::velocity(d));
-      for (int i = 0; i < m; ++i) {
-        const double d0 = d_stop * (i * i) / (m * m), d1 = d_stop * ((i + 1) * (i + 1)) / (m * m);
-        const double v0 = l.v * i / m, v1 = l.v * (i + 1) / m;
-        const double slope = (v1 - v0) / (d1 - d0);
+      for (const platform::BrakingSecant& c : secants[static_cast<std::size_t>(d)]) {
+        const double d0 = c.d0, v0 = c.v0, slope = c.slope;
         // Towards p_max: v ≤ v0 + slope·(top − p − d0)  ⇔  v + slope·p ≤ v0 + slope·(top − d0).
         int g = add_row(-SparseQp::kInfinity, v0 + slope * (top - d0));
         qp.jacobian.push_back({g, iv, 1.0});

@@ -33,6 +33,21 @@ AxisInterval axis_interval(double p, double v, double p_min, double p_max, doubl
 
 }  // namespace
 
+std::vector<BrakingSecant> braking_secants(double v_max, double braking_deceleration, int segments) {
+  if (!(v_max > 0.0) || !(braking_deceleration > 0.0) || segments < 1)
+    throw std::invalid_argument("braking_secants: needs v_max > 0, a braking deceleration > 0 and a segment");
+  const double m = segments, d_stop = v_max * v_max / (2.0 * braking_deceleration);
+  std::vector<BrakingSecant> out(static_cast<std::size_t>(segments));
+  for (int i = 0; i < segments; ++i) {
+    BrakingSecant& s = out[static_cast<std::size_t>(i)];
+    s.d0 = d_stop * (i * i) / (m * m);
+    s.v0 = v_max * i / m;
+    const double d1 = d_stop * ((i + 1) * (i + 1)) / (m * m), v1 = v_max * (i + 1) / m;
+    s.slope = (v1 - s.v0) / (d1 - s.d0);
+  }
+  return out;
+}
+
 WorkspaceLimits sanity_box(const WorkspaceLimits& box) {
   constexpr double kAngle = 60.0 * 3.14159265358979323846 / 180.0;
   WorkspaceLimits s = box;

@@ -24,6 +24,8 @@
 // and maps the leg accelerations back through J⁻¹.
 #pragma once
 
+#include <vector>
+
 #include "controllers/core/types.hpp"
 #include "controllers/kinematics/hexapod.hpp"
 #include "controllers/platform/workspace.hpp"
@@ -137,6 +139,17 @@ class SafetyLimiter {
 /// and velocity continuous (|Δv| ≤ a_max·dt against the previous command). Empty when valid.
 std::optional<LimitExcess> check_command(const PlatformState& command, const PlatformState& previous,
                                          const WorkspaceLimits& limits, double sample_time_s);
+
+/// The limiter's braking curve v = √(2·b·d), d the distance to a bound and b the braking
+/// deceleration (braking_fraction·a_max), up to v_max, for planners that must stay inside it (the
+/// MPC, the oracle) as linear rows: `segments` secants between d_i = d_stop·(i/m)² and d_(i+1),
+/// v_i = v_max·i/m, d_stop = v_max²/(2b). Every (d, v) with v ≤ v_i + slope_i·(d − d_i) for all i
+/// and v ≤ v_max is inside the curve (secants of a concave curve lie under it); at the nodes they
+/// touch it. Throws std::invalid_argument unless v_max > 0, b > 0 and segments ≥ 1.
+struct BrakingSecant {
+  double d0 = 0.0, v0 = 0.0, slope = 0.0;
+};
+std::vector<BrakingSecant> braking_secants(double v_max, double braking_deceleration, int segments);
 
 /// Under workspace actuators the per-DOF law still runs, on a wide box: translations ±5 m (the legs
 /// bind first), roll/pitch/yaw ±60° (away from the Euler angles' singularity at pitch ±90°, where

@@ -118,6 +118,76 @@ TEST(SafetyLimiter, BrakesBeforeTheBoundWhenAskedToRunThroughIt) {
   EXPECT_NEAR(dut.state().velocity(0), 0.0, 1e-6);
 }
 
+// The braking curve's secants (what the MPC's and the oracle's rows use): under v = √(2·b·d) on
+// [0, d_stop], on it at the nodes d_i = d_stop·(i/m)², and not below v_max beyond d_stop (where
+// the velocity bound takes over).
+TEST(BrakingSecants, LieUnderTheLimitersCurveAndTouchItAtTheirNodes) {
+  const double v_max = 0.5, b = 1.47;
+  const double d_stop = v_max * v_max / (2.0 * b);
+  for (int m : {1, 2, 4}) {
+    const auto secants = platform::braking_secants(v_max, b, m);
+    ASSERT_EQ(secants.size(), static_cast<std::size_t>(m));
+    auto bound = [&](double d) {
+      double v = std::numeric_limits<double>::infinity();
+      for (const auto& c : secants) v = std::min(v, c.v0 + c.slope * (d - c.d0));
+      return v;
+    };
+    for (int k = 0; k <= 1000; ++k) {
+      const double d = d_stop * k / 1000.0;
+      EXPECT_LE(bound(d), std::sqrt(2.0 * b * d) + 1e-12) << m << " " << d;
+    }
+    for (int i = 0; i <= m; ++i) {
+      const double d = d_stop * i * i / (m * m);
+      EXPECT_NEAR(bound(d), std::sqrt(2.0 * b * d), 1e-12) << m << " node " << i;
+    }
+    EXPECT_GE(bound(1.5 * d_stop), v_max);
+  }
+  EXPECT_THROW(platform::braking_secants(0.0, b, 2), std::invalid_argument);
+  EXPECT_THROW(platform::braking_secants(v_max, b, 0), std::invalid_argument);
+}
+
+// A sway run into its bound along the secants' curve (as the MPC's rows allow: P the bound less
+// a_max·dt², d = P − p) is not braked by the limiter; the same run 10 % faster is. (0.1 % inside
+// the curve and the speed limit: exactly on a bound, rounding alone makes the limiter clamp.)
+TEST(BrakingSecants, ARunAlongThemIsNotBrakedByTheLimiterAndOneFasterIs) {
+  const auto limits = platform::chalmers_workspace();
+  const platform::DofLimits& l = limits[Dof::kSway];
+  const double dt = 0.01, b = platform::SafetyLimiterSettings{}.braking_fraction * l.acceleration;
+  const auto secants = platform::braking_secants(l.velocity, b, 2);
+  const double top = l.position_max - l.acceleration * dt * dt;
+  auto curve = [&](double p) {  // the secants' bound at p (the speed limit apart)
+    double v = std::numeric_limits<double>::infinity();
+    for (const auto& c : secants) v = std::min(v, c.v0 + c.slope * (top - p - c.d0));
+    return std::max(0.0, v);
+  };
+  for (double scale : {0.999, 1.1}) {
+    platform::SafetyLimiter dut(limits, dt);
+    PlatformState request;
+    double p = 0.0, v = 0.0, nearest = 1.0;
+    int acting = 0;
+    for (int k = 0; k < 600; ++k) {
+      // accelerate towards the bound at a_max/2 up to the speed limit until the curve (scaled) is
+      // reached, then follow it
+      const double v_next = std::min({v + 0.5 * l.acceleration * dt, 0.999 * l.velocity, scale * curve(p + v * dt)});
+      const double a = (v_next - v) / dt;
+      p += v * dt + 0.5 * a * dt * dt;
+      v = v_next;
+      request.pose(1) = p;
+      request.velocity(1) = v;
+      request.acceleration(1) = a;
+      dut.step(request);
+      if (dut.acting()) ++acting;
+      nearest = std::min(nearest, l.position_max - dut.state().pose(1));
+    }
+    if (scale < 1.0) {
+      EXPECT_EQ(acting, 0);
+      EXPECT_LT(nearest, 0.01);  // (it does run into the bound: within 1 cm)
+    } else {
+      EXPECT_GT(acting, 0);
+    }
+  }
+}
+
 TEST(NeutralReturn, ReachesNeutralSmoothlyBelowTheCanalThresholds) {
   const double dt = 0.01;
   platform::NeutralReturnSettings settings;
