@@ -597,9 +597,9 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   // braking_constraint_interval_s over Hc, with the MPC's own position bound (inside the limiter's
   // by workspace_margin) less a_max·dt² as P: v² ≤ 2b·(P − p), the parabola replaced by its secants
   // (platform::braking_secants), v ≤ v_i + s_i·(P − p − d_i), i.e. v + s_i·p ≤ v_i + s_i·(P − d_i),
-  // and towards the lower bound the same row ≥ −v_i + s_i·(P_min + d_i). Secants of a concave curve lie under it: inside
-  // the limiter's law wherever they bind (the velocity bound covers the rest); at rest anywhere
-  // within the bounds every row holds.
+  // and towards the lower bound the same row ≥ −v_i + s_i·(P_min + d_i). Secants of a concave curve
+  // lie under it: inside the limiter's law wherever they bind (the velocity bound covers the rest);
+  // at rest anywhere within the bounds every row holds.
   brake_min_.resize(braking_rows_);
   brake_max_.resize(braking_rows_);
   for (int axis = 0; axis < 3; ++axis) {
@@ -760,7 +760,8 @@ void MpcCueing::build_reference(const cueing::CueInput& input) {
     return;
   }
   if (reference_method_ == 1 || reference_method_ == 4) {
-    // Method 1: the vehicle's specific force and rates held over the horizon.
+    // Method 1: the vehicle's specific force and rates held over the horizon (f_x, f_z and the roll
+    // and pitch rates decaying to their running mean with reference_vibration_time_s).
     const Eigen::Matrix<double, 6, 1> now = w;
     update_held_mean(now);
     for (int i = 0; i < hp_; ++i) {
