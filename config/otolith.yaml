@@ -15,6 +15,7 @@ dds:
     platform_command: otolith/platform_command
     cueing_status: otolith/cueing_status
     actuator_command: otolith/actuator_command   # the same motion per leg (interfaces.md §6)
+    drive_status: otolith/drive_status           # `otolith drive`'s state, shown in /api/status (docs/guide/drive.md)
   # Where the vehicle's motion comes from: otolith (otolith::VehicleState on topics.vehicle_state)
   # or ros2_imu (sensor_msgs/msg/Imu, optionally with nav_msgs/msg/Odometry, from a ROS 2 node on
   # this DDS domain: CARLA's ROS bridge, Gazebo, AWSIM, an IMU driver; no ROS needed here). See

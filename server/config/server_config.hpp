@@ -54,6 +54,7 @@ struct DdsSettings {
   std::string platform_command_topic = "otolith/platform_command";
   std::string actuator_command_topic = "otolith/actuator_command";  ///< interfaces.md §6
   std::string cueing_status_topic = "otolith/cueing_status";
+  std::string drive_status_topic = "otolith/drive_status";          ///< `otolith drive` → the server
   InputSource input = InputSource::kOtolith;
   Ros2Settings ros2;
 };
