@@ -190,6 +190,12 @@ void DdsParticipant::advertise_ros2_outputs(const otolith_wire::RosOutputTopics&
   ros2().advertise_outputs(topics);
 }
 bool DdsParticipant::write(const StatusMessage& m) { return wire_.write(convert(m)); }
+void DdsParticipant::subscribe_drive_status(const std::string& topic,
+                                            std::function<void(const DriveStatusMessage&)> on_sample) {
+  wire_.subscribe_drive_status(topic, std::move(on_sample));
+}
+void DdsParticipant::advertise_drive_status(const std::string& topic) { wire_.advertise_drive_status(topic); }
+bool DdsParticipant::write(const DriveStatusMessage& m) { return wire_.write(m); }
 int DdsParticipant::platform_command_subscribers() const { return wire_.platform_command_subscribers(); }
 int DdsParticipant::vehicle_state_subscribers() const { return wire_.vehicle_state_subscribers(); }
 int DdsParticipant::vehicle_state_publishers() const { return wire_.vehicle_state_publishers(); }

@@ -46,6 +46,10 @@ class DdsParticipant {
   void subscribe_actuator_command(const std::string& topic,
                                   std::function<void(const ActuatorMessage&)> on_sample);
 
+  /// `otolith drive`'s status, published by the drive, read by the server (callback on the listener thread).
+  void subscribe_drive_status(const std::string& topic, std::function<void(const DriveStatusMessage&)> on_sample);
+  void advertise_drive_status(const std::string& topic);
+
   /// ROS 2 topics (server/dds/ros2_wire.hpp) on this participant; callbacks on the listener thread
   /// with the messages as sent (REP-103 frames: server/ros2/ converts).
   void subscribe_ros2_imu(const std::string& topic,
@@ -61,6 +65,7 @@ class DdsParticipant {
   bool write(const VehicleMessage& message);
   bool write(const CommandMessage& message);
   bool write(const StatusMessage& message);
+  bool write(const DriveStatusMessage& message);
 
   /// Number of matched readers of our PlatformCommand / VehicleState writers (for tests, waiting).
   int platform_command_subscribers() const;

@@ -7,6 +7,7 @@
 
 #include "controllers/core/types.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
+#include "server/dds/wire_types.hpp"
 
 namespace otolith::server {
 
@@ -49,5 +50,8 @@ struct StatusMessage {
   double period_jitter_us = 0.0;
   bool limiter_active = false;
 };
+
+/// `otolith drive`'s state (DriveStatus): flat already, so the wire struct itself.
+using DriveStatusMessage = otolith_wire::DriveStatus;
 
 }  // namespace otolith::server

@@ -163,6 +163,52 @@ W::CueingStatus convert(const ::otolith::CueingStatus& s) {
   return m;
 }
 
+::otolith::DriveStatus convert(const W::DriveStatus& m) {
+  ::otolith::DriveStatus s;
+  s.sequence_number(m.sequence_number);
+  s.stamp_ns(m.stamp_ns);
+  s.protocol(m.protocol);
+  s.port(m.port);
+  s.state(m.state);
+  s.rate_hz(m.rate_hz);
+  s.measured_rate_hz(m.measured_rate_hz);
+  s.frames_sent(m.frames_sent);
+  s.frames_dropped(m.frames_dropped);
+  s.write_errors(m.write_errors);
+  s.holds(m.holds);
+  s.parks(m.parks);
+  s.last_hold_reason(m.last_hold_reason);
+  s.last_error(m.last_error);
+  s.link_up(m.link_up);
+  s.values(m.values);
+  s.latency_p50_us(m.latency_p50_us);
+  s.latency_p99_us(m.latency_p99_us);
+  return s;
+}
+
+W::DriveStatus convert(const ::otolith::DriveStatus& s) {
+  W::DriveStatus m;
+  m.sequence_number = s.sequence_number();
+  m.stamp_ns = s.stamp_ns();
+  m.protocol = s.protocol();
+  m.port = s.port();
+  m.state = s.state();
+  m.rate_hz = s.rate_hz();
+  m.measured_rate_hz = s.measured_rate_hz();
+  m.frames_sent = s.frames_sent();
+  m.frames_dropped = s.frames_dropped();
+  m.write_errors = s.write_errors();
+  m.holds = s.holds();
+  m.parks = s.parks();
+  m.last_hold_reason = s.last_hold_reason();
+  m.last_error = s.last_error();
+  m.link_up = s.link_up();
+  m.values = s.values();
+  m.latency_p50_us = s.latency_p50_us();
+  m.latency_p99_us = s.latency_p99_us();
+  return m;
+}
+
 // Takes every sample and hands it, converted, to a callback.
 template <typename Idl, typename Plain>
 class Listener : public dds::DataReaderListener {
@@ -194,6 +240,7 @@ struct WireParticipant::Impl {
   dds::DataWriter* command_writer = nullptr;
   dds::DataWriter* status_writer = nullptr;
   dds::DataWriter* actuator_writer = nullptr;
+  dds::DataWriter* drive_status_writer = nullptr;
   dds::DataReader* vehicle_reader = nullptr;
 
   template <typename PubSubType>
@@ -285,6 +332,23 @@ void WireParticipant::subscribe_actuator_command(const std::string& topic,
   impl_->reader(impl_->topic<::otolith::ActuatorCommandPubSubType>(topic),
                 std::make_unique<Listener<::otolith::ActuatorCommand, W::ActuatorCommand>>(
                     [f = std::move(on_sample)](const W::ActuatorCommand& m, PublicationId) { f(m); }));
+}
+
+void WireParticipant::subscribe_drive_status(const std::string& topic,
+                                            std::function<void(const W::DriveStatus&)> on_sample) {
+  impl_->reader(impl_->topic<::otolith::DriveStatusPubSubType>(topic),
+                std::make_unique<Listener<::otolith::DriveStatus, W::DriveStatus>>(
+                    [f = std::move(on_sample)](const W::DriveStatus& m, PublicationId) { f(m); }));
+}
+
+void WireParticipant::advertise_drive_status(const std::string& topic) {
+  impl_->drive_status_writer = impl_->writer(impl_->topic<::otolith::DriveStatusPubSubType>(topic));
+}
+
+bool WireParticipant::write(const W::DriveStatus& message) {
+  if (impl_->drive_status_writer == nullptr) return false;
+  auto s = convert(message);
+  return impl_->drive_status_writer->write(&s);
 }
 
 void WireParticipant::advertise_vehicle_state(const std::string& topic) {

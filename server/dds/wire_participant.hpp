@@ -41,6 +41,11 @@ class WireParticipant {
   void subscribe_actuator_command(const std::string& topic,
                                   std::function<void(const ActuatorCommand&)> on_sample);
 
+  /// `otolith drive`'s status (DriveStatus).
+  void subscribe_drive_status(const std::string& topic, std::function<void(const DriveStatus&)> on_sample);
+  void advertise_drive_status(const std::string& topic);
+  bool write(const DriveStatus& message);
+
   void advertise_vehicle_state(const std::string& topic);
   void advertise_platform_command(const std::string& topic);
   void advertise_cueing_status(const std::string& topic);

@@ -43,4 +43,19 @@ struct CueingStatus {
   bool limiter_active = false;
 };
 
+struct DriveStatus {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0;
+  std::array<char, 24> protocol{};
+  std::array<char, 64> port{};
+  std::array<char, 12> state{};
+  double rate_hz = 0, measured_rate_hz = 0;
+  std::uint64_t frames_sent = 0, frames_dropped = 0, write_errors = 0, holds = 0, parks = 0;
+  std::array<char, 32> last_hold_reason{};
+  std::array<char, 96> last_error{};
+  bool link_up = false;
+  std::array<double, 6> values{};
+  double latency_p50_us = 0, latency_p99_us = 0;
+};
+
 }  // namespace otolith_wire
