@@ -30,7 +30,7 @@ constexpr std::size_t kFlushBytes = 64 * 1024;
 constexpr std::size_t kMaxMetricSamples = 720000;  // two hours at 100 Hz
 constexpr const char* kCsvHeader =
     "t,mode,algorithm,fv_x,fv_y,fv_z,wv_x,wv_y,wv_z,fp_x,fp_y,fp_z,wp_x,wp_y,wp_z,x,y,z,roll,pitch,yaw,"
-    "vx,vy,vz,droll,dpitch,dyaw,ax,ay,az,ddroll,ddpitch,ddyaw,limiter_active\n";
+    "vx,vy,vz,droll,dpitch,dyaw,ax,ay,az,ddroll,ddpitch,ddyaw,limiter_active,leg1,leg2,leg3,leg4,leg5,leg6\n";
 constexpr const char* kRecoveredReason =
     "recovered after an unclean stop (crash, kill, power loss): rows of the last second or less may be missing";
 
@@ -587,7 +587,14 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
     for (int i = 0; i < 6; ++i) add(sample.command.velocity(i));
     for (int i = 0; i < 6; ++i) add(sample.command.acceleration(i));
     if (n >= 0 && static_cast<std::size_t>(n) < sizeof row)
-      n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), ",%d\n", sample.limiter_active ? 1 : 0);
+      n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), ",%d", sample.limiter_active ? 1 : 0);
+    // The legs (ActuatorCommand.length) to 10 nm, below one count of a 24-bit controller over a
+    // metre of stroke, so what `otolith drive` sent can be checked against the session.
+    for (int i = 0; i < 6; ++i)
+      if (n >= 0 && static_cast<std::size_t>(n) < sizeof row)
+        n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), ",%.9g", sample.legs.length(i));
+    if (n >= 0 && static_cast<std::size_t>(n) < sizeof row)
+      n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), "\n");
     const auto length = static_cast<std::size_t>(std::max(n, 0));
     if (length >= sizeof row) {
       // cannot happen with these formats; never write a cut row

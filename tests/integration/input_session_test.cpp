@@ -305,7 +305,7 @@ TEST(Sessions, ASessionSurvivesKill9AndIsListedAgainAfterARestart) {
   EXPECT_EQ(csv.back(), '\n');
   EXPECT_EQ(lines(csv) - 1, s["rows"].get<std::size_t>());
   const std::string last_row = csv.substr(csv.rfind('\n', csv.size() - 2) + 1);
-  EXPECT_EQ(std::count(last_row.begin(), last_row.end(), ','), 33) << last_row;  // 34 columns
+  EXPECT_EQ(std::count(last_row.begin(), last_row.end(), ','), 39) << last_row;  // 40 columns (leg1..leg6 last)
   again.signal(SIGTERM);
   EXPECT_EQ(again.wait(40.0), 0) << again.log();
 }
