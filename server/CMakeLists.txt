@@ -72,6 +72,14 @@ add_library(otolith_server STATIC
   app/vehicle_feed.cpp
   bridge/bridge_command.cpp
   bridge/game_telemetry.cpp
+  drive/custom_baud.cpp
+  drive/drive_command.cpp
+  drive/drive_config.cpp
+  drive/output_loop.cpp
+  drive/output_writer.cpp
+  drive/protocols.cpp
+  drive/safety.cpp
+  drive/transport.cpp
   eval/eval_command.cpp
   eval/eval_inputs.cpp
   eval/eval_output.cpp

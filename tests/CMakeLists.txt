@@ -2,7 +2,8 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Unit tests: the controllers library and the server's pieces, no network.
-file(GLOB OTOLITH_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
+file(GLOB OTOLITH_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/unit/drive/*_test.cpp)
 add_executable(otolith_unit_tests ${OTOLITH_UNIT_TESTS} unit/allocation_counter.cpp)
 target_link_libraries(otolith_unit_tests PRIVATE otolith_server otolith_controllers GTest::gtest_main)
 target_compile_definitions(otolith_unit_tests PRIVATE

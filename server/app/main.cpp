@@ -25,6 +25,7 @@
 #include "server/app/session_mcap.hpp"
 #include "server/app/vehicle_feed.hpp"
 #include "server/bridge/bridge_command.hpp"
+#include "server/drive/drive_command.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_command.hpp"
 #include "server/eval/eval_inputs.hpp"
@@ -386,6 +387,8 @@ void print_usage(std::FILE* to) {
                "  serve        the motion-cueing server (DDS in, DDS out)\n"
                "  sim          publish VehicleState from a scenario, a recorded CSV or a session's MCAP\n"
                "  bridge       a game's UDP motion telemetry (BeamNG.drive, Forza) in, VehicleState out\n"
+               "  drive        the platform command out to a motion controller (Motion4Sim, SimTools/Mover\n"
+               "               output strings, ODrive) over a serial port or UDP, with its own safety\n"
                "  eval         offline: run algorithms on a scenario or CSV and score what is felt\n"
                "  tune         offline: optimise an algorithm's parameters for the lowest felt score\n"
                "  scenarios    list the built-in scenarios\n"
@@ -411,6 +414,7 @@ int main(int argc, char** argv) {
     if (command == "eval") return run_eval(args, default_config_path());
     if (command == "tune") return run_tune(args, default_config_path());
     if (command == "bridge") return run_bridge(args, default_config_path());
+    if (command == "drive") return run_drive(args, default_config_path());
     if (command == "scenarios") return scenarios(args);
     if (command == "algorithms") return algorithms(args);
     if (command == "kinematics") return kinematics_report(args);
