@@ -150,6 +150,14 @@ void CueingServer::start() {
   participant_->advertise_cueing_status(config_.dds.cueing_status_topic);
   participant_->advertise_actuator_command(config_.dds.actuator_command_topic);
   if (config_.dds.ros2.publish) participant_->advertise_ros2_outputs(ros2_output_topics(config_));
+  // `otolith drive`'s state, for /api/status and the dashboard (docs/guide/drive.md).
+  participant_->subscribe_drive_status(config_.dds.drive_status_topic, [this](const DriveStatusMessage& m) {
+    const std::int64_t now = monotonic_ns();
+    const std::string key = std::string(m.protocol.data(), strnlen(m.protocol.data(), m.protocol.size())) + " " +
+                            std::string(m.port.data(), strnlen(m.port.data(), m.port.size()));
+    std::lock_guard<std::mutex> lock(drive_mutex_);
+    drives_[key] = {m, now};
+  });
   if (config_.dds.input == InputSource::kRos2Imu) {
     // Odometry first: its velocity is there before the first Imu sample is converted.
     if (!config_.dds.ros2.odometry_topic.empty())

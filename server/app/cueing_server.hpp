@@ -9,7 +9,9 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <map>
 #include <memory>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -32,6 +34,12 @@ namespace otolith::server {
 struct ReceivedSample {
   VehicleMessage message;
   std::int64_t receive_ns = 0;  ///< server clock at reception
+};
+
+/// `otolith drive`'s status as the DDS listener received it.
+struct ReceivedDriveStatus {
+  DriveStatusMessage message;
+  std::int64_t receive_ns = 0;  ///< server clock
 };
 
 /// A line for the log, filled without allocation on the real-time thread.
@@ -117,6 +125,14 @@ class CueingServer {
   void report_failure(const char* what) { failure_.store(what); }
   const char* failure() const { return failure_.load(); }
 
+  /// The newest DriveStatus of each `otolith drive` heard (by protocol and port), any thread.
+  std::vector<ReceivedDriveStatus> drive_statuses() const {
+    std::lock_guard<std::mutex> lock(drive_mutex_);
+    std::vector<ReceivedDriveStatus> out;
+    for (const auto& [key, status] : drives_) out.push_back(status);
+    return out;
+  }
+
   const ServerCounters& counters() const { return counters_; }
   const TimingHistogram<>& period_histogram() const { return period_us_; }
   const TimingHistogram<>& step_histogram() const { return step_us_; }
@@ -144,6 +160,9 @@ class CueingServer {
   realtime::SpscQueue<CommandMessage, 256> commands_;
   realtime::SpscQueue<StatusMessage, 64> status_;
   realtime::SpscQueue<LogLine, 64> log_lines_;
+  // `otolith drive`s: the DDS listener writes, the HTTP thread reads; neither is the control loop.
+  mutable std::mutex drive_mutex_;
+  std::map<std::string, ReceivedDriveStatus> drives_;
 
   // Input gate, owned by the DDS listener thread, and its log lines (a queue of its own: SPSC).
   InputGate gate_;

@@ -7,7 +7,9 @@
 #include <ctime>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "controllers/evaluation/evaluation.hpp"
@@ -311,6 +313,37 @@ Response error_response(unsigned status, const std::string& message, unsigned ve
   return res;
 }
 
+// `otolith drive`s heard on dds.topics.drive_status (docs/guide/drive.md), one per protocol and port,
+// newest status each; one silent for a minute is left out, one silent for a second is `stale`.
+static json drives_json(CueingServer& server, std::int64_t now) {
+  json out = json::array();
+  for (const ReceivedDriveStatus& r : server.drive_statuses()) {
+    const double age_s = static_cast<double>(now - r.receive_ns) * 1e-9;
+    if (age_s > 60.0) continue;
+    const DriveStatusMessage& m = r.message;
+    auto text = [](const auto& chars) { return std::string(chars.data(), strnlen(chars.data(), chars.size())); };
+    out.push_back({{"protocol", text(m.protocol)},
+                   {"port", text(m.port)},
+                   {"state", text(m.state)},
+                   {"rate_hz", m.rate_hz},
+                   {"measured_rate_hz", m.measured_rate_hz},
+                   {"frames_sent", m.frames_sent},
+                   {"frames_dropped", m.frames_dropped},
+                   {"write_errors", m.write_errors},
+                   {"holds", m.holds},
+                   {"parks", m.parks},
+                   {"last_hold_reason", text(m.last_hold_reason)},
+                   {"last_error", text(m.last_error)},
+                   {"link_up", m.link_up},
+                   {"values", std::vector<double>(m.values.begin(), m.values.end())},
+                   {"latency_p50_us", m.latency_p50_us},
+                   {"latency_p99_us", m.latency_p99_us},
+                   {"age_s", age_s},
+                   {"stale", age_s > 1.0}});
+  }
+  return out;
+}
+
 json status_json(CueingServer& server) {
   const Telemetry& t = server.telemetry();
   static std::uint64_t last_accepted = 0;
@@ -393,6 +426,7 @@ json status_json(CueingServer& server) {
                  {"step_max_us", server.step_histogram().max()},
                  {"overruns", server.counters().overruns.load()}};
   j["loop_rate_hz"] = server.config().loop.rate_hz;
+  j["drives"] = drives_json(server, now);
   j["notes_revision"] = server.notes_revision();  // grows with every marker or note: refetch them
   return j;
 }
