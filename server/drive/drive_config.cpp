@@ -65,7 +65,7 @@ class DriveReader {
     c.protocol = o_.protocol;
     c.space = protocol_space(c.protocol);
     r_.section(drive_, "drive",
-               {"rate_hz", "stale_timeout_ms", "hold_s", "rearm_s", "ramp_fraction", "brake_fraction", "join_timeout_s",
+               {"rate_hz", "phase_lock", "phase_offset_ms", "stale_timeout_ms", "hold_s", "rearm_s", "ramp_fraction", "brake_fraction", "join_timeout_s",
                 "exit_to", "home", "baud", "legs", "pose", "template", "odrive"});
     check_workspace(c);
     read_timing(c);
@@ -105,6 +105,9 @@ class DriveReader {
       c.rate_hz = *o_.rate_hz;
     }
     s.output_rate_hz = c.rate_hz;
+    c.phase_lock = r_.boolean(drive_, "drive", "phase_lock", true) && c.rate_hz == server_.loop.rate_hz;
+    c.phase_offset_s =
+        1e-3 * r_.number(drive_, "drive", "phase_offset_ms", 3.0, 0.0, 500.0 / std::max(c.rate_hz, 1.0), "ms");
     s.command_period_s = 1.0 / server_.loop.rate_hz;
     s.stale_s = 1e-3 * r_.number(drive_, "drive", "stale_timeout_ms", 100.0, 1.0, 5000.0, "ms");
     // Stale must mean silence, not the gap between two commands at the slower of the two rates.

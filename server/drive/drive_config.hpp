@@ -36,6 +36,10 @@ struct DriveConfig {
   SafetySettings safety;     ///< limits from platform.kinematics (legs) or platform.limits (pose)
   Scaling scaling;
   double rate_hz = 100.0;
+  /// At the server's rate: slew the frames' phase to `phase_offset_s` after the commands' arrival,
+  /// so that each frame carries the command computed just before it (one frame per command).
+  bool phase_lock = true;
+  double phase_offset_s = 0.003;
   int baud = 115200;
   std::vector<OutputTarget> outputs;
   /// For each output, the channels it carries (Motion4Sim and template: one output, every channel).

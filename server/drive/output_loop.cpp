@@ -1,5 +1,6 @@
 #include "server/drive/output_loop.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -103,6 +104,7 @@ void OutputLoop::log_event() {
 void OutputLoop::tick(std::int64_t now_ns) {
   CommandSample c;
   const bool new_command = input_.read(c);
+  consumed_receive_ns_ = new_command ? c.receive_ns : 0;
   for (std::size_t k = 0; k < writers_.size(); ++k) {
     OutputWriter& w = *writers_[k];
     WrittenFrame written;
@@ -163,9 +165,11 @@ void OutputLoop::tick(std::int64_t now_ns) {
 
 void OutputLoop::run() {
   const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / c_.rate_hz));
-  std::int64_t next = monotonic_ns();
+  const auto offset_ns = static_cast<std::int64_t>(std::llround(c_.phase_offset_s * 1e9));
+  const std::int64_t max_slew_ns = period_ns / 50;
+  std::int64_t next = monotonic_ns(), slew_ns = 0;
   while (!counters_.done.load(std::memory_order_acquire)) {
-    next += period_ns;
+    next += period_ns + slew_ns;
     const std::int64_t now = monotonic_ns();
     if (now > next + period_ns) {  // a whole period late (the machine stalled): re-anchor, count
       counters_.overruns.fetch_add(1, std::memory_order_relaxed);
@@ -173,7 +177,16 @@ void OutputLoop::run() {
     } else {
       sleep_until_ns(next);
     }
-    tick(monotonic_ns());
+    const std::int64_t at = monotonic_ns();
+    tick(at);
+    slew_ns = 0;
+    if (c_.phase_lock && consumed_receive_ns_ > 0) {
+      // How long after its command this tick came, against the offset wanted, wrapped into half a
+      // period either way (a command that just missed the last tick means: come a little later).
+      std::int64_t error = (at - consumed_receive_ns_) - offset_ns;
+      error = ((error % period_ns) + period_ns + period_ns / 2) % period_ns - period_ns / 2;
+      slew_ns = std::clamp<std::int64_t>(-error / 5, -max_slew_ns, max_slew_ns);
+    }
   }
 }
 

@@ -1,4 +1,6 @@
-// The output loop: one thread at the controller's rate (absolute clock_nanosleep deadlines). Each
+// The output loop: one thread at the controller's rate (absolute clock_nanosleep deadlines; at the
+// server's own rate the deadlines are slewed, by at most 2 % of a period a tick, to fall
+// drive.phase_offset_ms after the commands arrive, so every frame carries a fresh command). Each
 // tick takes the newest command (a wait-free triple buffer filled by the DDS listener), steps the
 // safety machine, maps the channels to controller units (clamped into the configured range: no
 // value outside it is ever sent), encodes one frame per output and hands each to its writer thread
@@ -50,6 +52,8 @@ class OutputLoop {
   void request_exit() { exit_requested_.store(true, std::memory_order_release); }
 
   const LoopCounters& counters() const { return counters_; }
+  /// When the command the last tick took arrived (0: it took none).
+  std::int64_t consumed_receive_ns() const { return consumed_receive_ns_; }
   realtime::SpscQueue<DriveLogLine, 64>& log_lines() { return log_; }
   const SafetyMachine& safety() const { return safety_; }
   /// The controller's values for `home` (before anything is sent) as the last value "sent".
@@ -75,8 +79,7 @@ class OutputLoop {
   OutgoingFrame frame_;
   Values sent_{};
   std::uint64_t frame_id_ = 0, event_serial_ = 0;
-  CommandSample command_{};
-  bool have_command_ = false;
+  std::int64_t consumed_receive_ns_ = 0;  ///< arrival of the command this tick took, 0 for none
 };
 
 }  // namespace otolith::server::drive

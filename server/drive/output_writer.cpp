@@ -45,12 +45,12 @@ void OutputWriter::start() {
 void OutputWriter::stop() {
   stop_.store(true);
   sem_post(&wake_);
+  frames_.wake();
   if (thread_.joinable()) thread_.join();
 }
 
 void OutputWriter::submit(const OutgoingFrame& frame) {
-  frames_.write(frame);
-  sem_post(&wake_);  // async-signal-safe, never blocks
+  frames_.push(frame);  // never blocks; full: dropped and counted
 }
 
 std::string OutputWriter::last_error() const {
@@ -76,7 +76,7 @@ void OutputWriter::run() {
   double backoff_s = kFirstBackoffS;
   std::int64_t next_try_ns = 0;
   std::string error, last_reported;
-  std::uint64_t last_id = 0, last_sequence = 0;
+  std::uint64_t last_sequence = 0;
   // A frame may take a few periods on a slow line; beyond that the port is stuck.
   const int timeout_ms = static_cast<int>(std::max(50.0, 5000.0 / rate_hz_));
   while (!stop_.load()) {
@@ -105,11 +105,11 @@ void OutputWriter::run() {
       }
       continue;
     }
-    wait_on(wake_, 100'000'000);
     OutgoingFrame f;
-    if (!frames_.read(f)) continue;
-    if (last_id != 0 && f.id > last_id + 1) frames_dropped_.fetch_add(f.id - last_id - 1, std::memory_order_relaxed);
-    last_id = f.id;
+    if (!frames_.pop(f)) {
+      frames_.wait(std::chrono::milliseconds(100));
+      continue;
+    }
     if (f.epoch != epoch_.load(std::memory_order_acquire)) {  // made for the controller before it went away
       frames_dropped_.fetch_add(1, std::memory_order_relaxed);
       continue;

@@ -1,6 +1,8 @@
-// One thread per output port: takes the newest frame from the output loop (a wait-free latest-value
-// box, so a port that blocks never delays the loop and never queues stale frames), writes it, and
-// on a failure reports it, closes the port and opens it again with backoff (0.1 s doubling to 2 s).
+// One thread per output port: takes the output loop's frames from a short wait-free queue and writes
+// them in order (so the controller receives every tick's frame, one period apart in position, even
+// when this thread runs late), and on a failure reports it, closes the port and opens it again with
+// backoff (0.1 s doubling to 2 s). A port that blocks never delays the loop: when the queue is full
+// (the port has taken nothing for kQueuedFrames periods) the loop's frame is dropped and counted.
 //
 // A port that comes back must not be sent a frame computed for a controller that missed the frames
 // in between: every successful open starts a new epoch, frames carry the epoch the loop made them
@@ -55,6 +57,8 @@ class OutputWriter {
   void start();
   void stop();
 
+  static constexpr std::size_t kQueuedFrames = 16;
+
   // The output loop's side (wait-free).
   void submit(const OutgoingFrame& frame);
   /// The newest frame written since the last call.
@@ -65,7 +69,9 @@ class OutputWriter {
   // Anyone's side.
   const std::string& name() const { return transport_->name(); }
   std::uint64_t frames_written() const { return frames_written_.load(std::memory_order_relaxed); }
-  std::uint64_t frames_dropped() const { return frames_dropped_.load(std::memory_order_relaxed); }
+  std::uint64_t frames_dropped() const {
+    return frames_dropped_.load(std::memory_order_relaxed) + frames_.dropped();
+  }
   std::uint64_t write_errors() const { return write_errors_.load(std::memory_order_relaxed); }
   std::uint64_t last_written_id() const { return last_written_id_.load(std::memory_order_acquire); }
   std::string last_error() const;
@@ -84,10 +90,10 @@ class OutputWriter {
 
   std::unique_ptr<Transport> transport_;
   double rate_hz_;
-  realtime::TripleBuffer<OutgoingFrame> frames_;
+  realtime::SpscQueue<OutgoingFrame, kQueuedFrames> frames_;
   realtime::TripleBuffer<WrittenFrame> written_;
   realtime::SpscQueue<DriveLogLine, 64> log_;
-  sem_t wake_{};
+  sem_t wake_{};  // the reopen backoff's sleep (the queue has its own semaphore)
   std::atomic<bool> stop_{false}, up_{false};
   std::atomic<std::uint32_t> epoch_{0};
   std::atomic<std::uint64_t> frames_written_{0}, frames_dropped_{0}, write_errors_{0}, last_written_id_{0};
