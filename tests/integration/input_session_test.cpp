@@ -319,14 +319,15 @@ TEST(Sessions, AFullDiskTruncatesTheSessionWithAReasonAndTheServerCarriesOn) {
   ChildProcess server(OTOLITH_BINARY, serve_args(config_with_http(domain, port, dir)), temp_path("serve124.log"));
   ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
   engage(observer, vehicle);
-  // GIVEN the disk fills up mid-session: from now on the server's files cannot grow beyond 20 kB
-  // (RLIMIT_FSIZE, set on the running server: writes beyond fail with EFBIG, and SIGXFSZ, which kills
-  // by default, must not. Set after start-up: Fast DDS sizes its data-sharing segments then.)
-  rlimit limit{20000, 20000};
+  // GIVEN the disk fills up mid-session: from now on the server's files cannot grow beyond 40 kB, room
+  // for the first second's rows (~22 kB with the legs), not for four seconds' (RLIMIT_FSIZE, set on
+  // the running server: writes beyond fail with EFBIG, and SIGXFSZ, which kills by default, must
+  // not. Set after start-up: Fast DDS sizes its data-sharing segments then.)
+  rlimit limit{40000, 40000};
   ASSERT_EQ(prlimit(server.pid(), RLIMIT_FSIZE, &limit, nullptr), 0);
   ASSERT_EQ(csv_files(dir).size(), 1u);
-  ASSERT_LT(fs::file_size(csv_files(dir)[0]), 20000u);
-  for (int k = 0; k < 400; ++k) {  // 4 s of rows: more than 20 kB
+  ASSERT_LT(fs::file_size(csv_files(dir)[0]), 40000u);
+  for (int k = 0; k < 400; ++k) {  // 4 s of rows: more than 40 kB
     vehicle.send(1.0 + std::sin(k * 0.05));
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
@@ -343,7 +344,8 @@ TEST(Sessions, AFullDiskTruncatesTheSessionWithAReasonAndTheServerCarriesOn) {
   const auto files = csv_files(dir);
   ASSERT_EQ(files.size(), 1u);
   const std::string csv = read(files[0]);
-  EXPECT_LE(csv.size(), 20000u);
+  EXPECT_LE(csv.size(), 40000u);
+  EXPECT_GT(s["rows"].get<std::size_t>(), 0u);  // what fitted is kept
   ASSERT_FALSE(csv.empty());
   EXPECT_EQ(csv.back(), '\n');
   EXPECT_EQ(lines(csv) - 1, s["rows"].get<std::size_t>());
