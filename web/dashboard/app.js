@@ -660,6 +660,11 @@
       }
       if (now < state.limiterUntil) out.push({ kind: 'limiter', level: 'warn', text: 'LIMITER ACTING: the safety limiter is modifying the command (the algorithm asks for more than the platform allows).' });
       if (f.input && f.input.foreign_publisher === true) out.push({ kind: 'publisher', level: 'warn', text: 'SECOND PUBLISHER on the vehicle topic: its samples are ignored.' });
+      for (const d of (Array.isArray(f.drives) ? f.drives : [])) {
+        if (d.stale) out.push({ kind: 'drive', level: 'warn', text: 'MOTION CONTROLLER: otolith drive (' + d.protocol + ', ' + d.port + ') silent for ' + fmt(d.age_s, 1) + ' s.' });
+        else if (d.link_up !== true) out.push({ kind: 'drive', level: 'bad', text: 'MOTION CONTROLLER LINK DOWN: ' + d.port + (d.last_error ? ' (' + d.last_error + ')' : '') + ' — retrying; it parks from the last position sent when the port is back.' });
+        else if (d.state === 'HOLD' || d.state === 'PARK') out.push({ kind: 'drive', level: 'warn', text: 'MOTION CONTROLLER ' + d.state + ': ' + (d.last_hold_reason || '') + ' (' + d.port + ').' });
+      }
     }
     return out;
   }
@@ -797,6 +802,7 @@
       const f = state.last;
       if (!f) return;
       renderHeader(f);
+      renderDrives(f);
       renderUsage(f);
       drawPlatform();
       if (!drawCharts(now)) {
@@ -804,6 +810,42 @@
         setTimeout(scheduleRender, CHART_INTERVAL_MS);
       }
     });
+  }
+
+  // ---------------------------------------------------------------- motion controllers
+  // `otolith drive`s heard by the server (/api/status `drives`): what each sends the controller.
+
+  let drivesKey = '';
+  function renderDrives(f) {
+    const drives = Array.isArray(f.drives) ? f.drives : [];
+    const tbody = $('drives').tBodies[0];
+    const rows = drives.map((d) => {
+      const bad = d.stale || d.link_up !== true || d.state === 'HOLD' || d.state === 'PARK';
+      const holds = (d.holds || 0) + ' · ' + (d.parks || 0) + (d.last_hold_reason ? ' (' + d.last_hold_reason + ')' : '');
+      const frames = (d.frames_sent || 0) + ' · ' + (d.frames_dropped || 0) + ' · ' + (d.write_errors || 0);
+      return { cls: bad ? 'warn' : '', cells: [
+        (d.protocol || '?') + ' · ' + (d.port || '?') + (d.link_up === true ? '' : ' — LINK DOWN') + (d.last_error ? ' — ' + d.last_error : ''),
+        d.stale ? 'silent ' + fmt(d.age_s, 1) + ' s' : (d.state || '—'),
+        fmt(d.measured_rate_hz, 0) + ' (' + fmt(d.rate_hz, 0) + ') Hz', frames, holds,
+        fmtUs(d.latency_p50_us) + ' / ' + fmtUs(d.latency_p99_us)] };
+    });
+    const key = JSON.stringify(rows);
+    if (key === drivesKey) return;
+    drivesKey = key;
+    tbody.textContent = '';
+    if (rows.length === 0) {
+      const tr = tbody.insertRow();
+      tr.className = 'empty';
+      const td = tr.insertCell();
+      td.colSpan = 6;
+      td.textContent = 'no otolith drive on this domain';
+      return;
+    }
+    for (const r of rows) {
+      const tr = tbody.insertRow();
+      tr.className = r.cls;
+      for (const c of r.cells) tr.insertCell().textContent = c;  // text only: names come from the wire
+    }
   }
 
   // ---------------------------------------------------------------- constraint usage
