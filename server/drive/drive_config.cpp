@@ -73,6 +73,7 @@ class DriveReader {
     read_protocol_sections(c);
     read_limits(c);
     read_scaling(c);
+    if (c.protocol == Protocol::kOdrive) c.max_frame_bytes = odrive_frame_bytes(c);
     read_home(c);
     check_ranges(c);
     check_line_capacity(c);
@@ -240,14 +241,24 @@ class DriveReader {
                            std::to_string(needed) + " outputs, the command line gives " +
                            std::to_string(c.outputs.size()) + " (--serial DEV1,DEV2,… in output order)");
     c.output_channels.assign(c.outputs.size(), std::array<bool, kChannels>{});
-    std::vector<std::size_t> lines(c.outputs.size(), 0);
+    for (std::size_t i = 0; i < kChannels; ++i) c.output_channels[static_cast<std::size_t>(c.odrive_axes[i][0])][i] = true;
+    // The frame size follows from the scaling: odrive_frame_bytes, after read_scaling.
+  }
+
+  /// The widest frame of any output: its lines with every number at the widest the range allows.
+  static std::size_t odrive_frame_bytes(const DriveConfig& c) {
+    const int decimals = c.odrive_counts ? 0 : 6;
+    std::vector<std::size_t> bytes(c.outputs.size(), 0);
     for (std::size_t i = 0; i < kChannels; ++i) {
-      c.output_channels[static_cast<std::size_t>(c.odrive_axes[i][0])][i] = true;
-      ++lines[static_cast<std::size_t>(c.odrive_axes[i][0])];
+      const ChannelScaling& s = c.scaling[i];
+      const double position = std::max(std::abs(s.range_min), std::abs(s.range_max));
+      const double second = s.scale * c.safety.limits[i].velocity;
+      Frame f;
+      append_odrive_line(c.odrive_command, c.odrive_axes[i][1], -position, -second, decimals, c.odrive_checksum, f);
+      if (c.odrive_checksum) f.size += 2;  // the checksum's widest: three digits
+      bytes[static_cast<std::size_t>(c.odrive_axes[i][0])] += f.size;
     }
-    std::size_t most = 0;
-    for (std::size_t n : lines) most = std::max(most, n);
-    c.max_frame_bytes = most * 72;  // "p 1 -123456789.123456 -123456789.123456 *255\n" at its widest
+    return *std::max_element(bytes.begin(), bytes.end());
   }
 
   void read_limits(DriveConfig& c) const {

@@ -71,6 +71,12 @@ class PtyPort {
     slave_ = slave;  // kept open: the master reads EIO whenever no slave is open
     if (!reader_.joinable()) reader_ = std::thread([this] { read_loop(); });
   }
+  /// Answers each line the drive writes that starts with `request` by writing `reply(line)` back
+  /// (an ODrive's feedback, "f motor" → "pos vel").
+  void answer(std::function<std::string(const std::string&)> reply) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    reply_ = std::move(reply);
+  }
   /// Pulls the plug right after the next whole Motion4Sim frame was read (ending in 10, 13), so that
   /// the last frame the drive wrote is the last one read here.
   void unplug_after_frame() {
@@ -114,6 +120,15 @@ class PtyPort {
       if (master_ != fd) continue;
       const ssize_t n = ::read(fd, buffer, sizeof buffer);
       if (n > 0) chunks_.push_back({server::monotonic_ns(), {buffer, buffer + n}});
+      if (n > 0 && reply_) {
+        pending_.append(reinterpret_cast<const char*>(buffer), static_cast<std::size_t>(n));
+        for (auto nl = pending_.find('\n'); nl != std::string::npos; nl = pending_.find('\n')) {
+          const std::string answer = reply_(pending_.substr(0, nl));
+          pending_.erase(0, nl + 1);
+          if (!answer.empty() && ::write(fd, answer.data(), answer.size()) < 0) {
+          }
+        }
+      }
       if (unplug_ && n >= 2 && buffer[n - 2] == 10 && buffer[n - 1] == 13) {
         close_fds();
         unplug_ = false;
@@ -125,6 +140,8 @@ class PtyPort {
   int master_ = -1, slave_ = -1;
   std::atomic<bool> stop_{false}, unplug_{false};
   std::vector<Chunk> chunks_;
+  std::function<std::string(const std::string&)> reply_;
+  std::string pending_;
   std::thread reader_;
 };
 
@@ -872,4 +889,70 @@ TEST(Drive, AnUnpluggedSerialPortIsReportedRetriedAndRecovered) {
     EXPECT_EQ(after->v[k], before->v[k]) << "the controller gets again exactly what it last got, then a park from there";
   expect_within_limits(frames, count24(rig, rig.min), count24(rig, rig.max), 16777215.0 / (rig.max - rig.min), rig, 0.01,
                        1.0, up.frames_dropped, "unplugged and back (pty)");
+}
+
+// ODrive with `home: controller`: before anything moves each axis is asked where it is ("f motor",
+// the document's feedback request) on three pseudo-terminals answering as ODrives would; the ramp to
+// neutral then starts exactly there (not at the retracted end), and the lines carry the checksum.
+TEST(Drive, OdriveHomeIsWhereTheAxesSayTheyAre) {
+  const int domain = 153;
+  const std::string cfg = drive_config(domain, "drive153-odrive",
+                                       "  ramp_fraction: 0.5\n  rearm_s: 0.3\n  home: controller\n"
+                                       "  legs: {scale: 50, offset: 0}\n  odrive: {units: turns}\n");
+  const Rig rig = rig_of(cfg);
+  // The legs 1 cm to 6 cm out of the retracted end: 0.5 .. 3 turns at 50 turns per metre.
+  std::vector<std::unique_ptr<PtyPort>> boards;
+  for (int b = 0; b < 3; ++b) {
+    boards.push_back(std::make_unique<PtyPort>(temp_path("ttyACM" + std::to_string(b) + "-drive153")));
+    boards.back()->answer([b](const std::string& line) -> std::string {
+      if (line == "f 0") return std::to_string(0.5 + b) + " 0\n";
+      if (line == "f 1") return std::to_string(1.0 + b) + " 0\n";
+      return "";
+    });
+  }
+  FakeServer fake(domain);
+  ChildProcess drive(OTOLITH_BINARY,
+                     {"drive", "--protocol", "odrive", "--serial",
+                      boards[0]->link() + "," + boards[1]->link() + "," + boards[2]->link(), "--config", cfg},
+                     temp_path("drive153-odrive.log"));
+  using M = cueing::CueingMode;
+  std::uint64_t seq = fake.run(1, 1.0, M::kParked, [&](int) { return rig.neutral; });
+  fake.run(seq, 2.0, M::kEngaging, [&](int) { return rig.neutral; });
+  drive.signal(SIGTERM);
+  ASSERT_EQ(drive.wait(30.0), 0) << drive.log();
+  for (int i = 0; i < 6; ++i)
+    EXPECT_NE(drive.log().find("leg " + std::to_string(i + 1) + " is at"), std::string::npos) << drive.log();
+  // The first position line of each motor is what it reported; the lines' checksums hold.
+  const double reported[3][2] = {{0.5, 1.0}, {1.5, 2.0}, {2.5, 3.0}};
+  for (int b = 0; b < 3; ++b) {
+    std::string text;
+    for (const auto& c : boards[static_cast<std::size_t>(b)]->chunks()) text.append(c.bytes.begin(), c.bytes.end());
+    std::stringstream in(text);
+    std::string line;
+    bool seen[2] = {false, false};
+    std::size_t lines = 0;
+    while (std::getline(in, line)) {
+      if (line.rfind("f ", 0) == 0) continue;  // the feedback requests
+      ++lines;
+      const auto star = line.find('*');
+      ASSERT_NE(star, std::string::npos) << line;
+      unsigned x = 0;
+      for (std::size_t i = 0; i < star; ++i) x ^= static_cast<unsigned char>(line[i]);
+      EXPECT_EQ(std::to_string(x), line.substr(star + 1)) << line;
+      std::stringstream f(line);
+      std::string command;
+      int motor = -1;
+      double position = 0;
+      f >> command >> motor >> position;
+      ASSERT_EQ(command, "p");
+      if (!seen[motor]) {
+        EXPECT_NEAR(position, reported[b][motor], 1e-6) << "board " << b << " motor " << motor;
+        seen[motor] = true;
+      }
+      EXPECT_GE(position, 0.0);
+      EXPECT_LE(position, 50.0 * (rig.max - rig.min) + 1e-6);
+    }
+    EXPECT_TRUE(seen[0] && seen[1]) << drive.log();
+    EXPECT_GT(lines, 100u);
+  }
 }
