@@ -145,7 +145,8 @@ int run_drive(const std::vector<std::string>& args, const std::string& default_c
   std::string ports;
   for (const auto& out : dc.outputs) {
     writers.push_back(std::make_unique<OutputWriter>(
-        out.udp ? make_udp_port(out.device, out.address) : make_serial_port(out.device, dc.baud), dc.rate_hz));
+        out.udp ? make_udp_port(out.device, out.address) : make_serial_port(out.device, dc.baud), dc.rate_hz,
+        std::max(dc.realtime_priority - 1, 0)));
     ports += (ports.empty() ? "" : ", ") + writers.back()->name();
   }
   if (dc.home_from_controller) read_home_from_controllers(dc, writers);

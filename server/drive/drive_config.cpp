@@ -65,7 +65,7 @@ class DriveReader {
     c.protocol = o_.protocol;
     c.space = protocol_space(c.protocol);
     r_.section(drive_, "drive",
-               {"rate_hz", "phase_lock", "phase_offset_ms", "stale_timeout_ms", "hold_s", "rearm_s", "ramp_fraction", "brake_fraction", "join_timeout_s",
+               {"rate_hz", "phase_lock", "phase_offset_ms", "realtime_priority", "stale_timeout_ms", "hold_s", "rearm_s", "ramp_fraction", "brake_fraction", "join_timeout_s",
                 "exit_to", "home", "baud", "legs", "pose", "template", "odrive"});
     check_workspace(c);
     read_timing(c);
@@ -110,6 +110,7 @@ class DriveReader {
     c.phase_offset_s =
         1e-3 * r_.number(drive_, "drive", "phase_offset_ms", 3.0, 0.0, 500.0 / std::max(c.rate_hz, 1.0), "ms");
     s.command_period_s = 1.0 / server_.loop.rate_hz;
+    c.realtime_priority = r_.integer(drive_, "drive", "realtime_priority", 0, 0, 99);
     s.stale_s = 1e-3 * r_.number(drive_, "drive", "stale_timeout_ms", 100.0, 1.0, 5000.0, "ms");
     // Stale must mean silence, not the gap between two commands at the slower of the two rates.
     const double floor_s = 2.0 * std::max(1.0 / c.rate_hz, s.command_period_s);

@@ -41,6 +41,8 @@ struct DriveConfig {
   bool phase_lock = true;
   double phase_offset_s = 0.003;
   int baud = 115200;
+  /// SCHED_FIFO priority of the output loop (the writers one below); 0 = normal scheduling.
+  int realtime_priority = 0;
   std::vector<OutputTarget> outputs;
   /// For each output, the channels it carries (Motion4Sim and template: one output, every channel).
   std::vector<std::array<bool, kChannels>> output_channels;

@@ -1,5 +1,8 @@
 #include "server/drive/output_loop.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdarg>
@@ -164,6 +167,13 @@ void OutputLoop::tick(std::int64_t now_ns) {
 }
 
 void OutputLoop::run() {
+  if (c_.realtime_priority > 0) {
+    sched_param p{};
+    p.sched_priority = c_.realtime_priority;
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) != 0)
+      log("otolith drive: warning: cannot set SCHED_FIFO priority %d (needs CAP_SYS_NICE); running unprivileged",
+          c_.realtime_priority);
+  }
   const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / c_.rate_hz));
   const auto offset_ns = static_cast<std::int64_t>(std::llround(c_.phase_offset_s * 1e9));
   const std::int64_t max_slew_ns = period_ns / 50;

@@ -1,5 +1,9 @@
 #include "server/drive/output_writer.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
 #include <cerrno>
 #include <cstdarg>
 #include <cstdio>
@@ -24,8 +28,8 @@ void wait_on(sem_t& sem, std::int64_t timeout_ns) {
 
 }  // namespace
 
-OutputWriter::OutputWriter(std::unique_ptr<Transport> transport, double rate_hz)
-    : transport_(std::move(transport)), rate_hz_(rate_hz) {
+OutputWriter::OutputWriter(std::unique_ptr<Transport> transport, double rate_hz, int realtime_priority)
+    : transport_(std::move(transport)), rate_hz_(rate_hz), realtime_priority_(realtime_priority) {
   sem_init(&wake_, 0, 0);
 }
 
@@ -73,6 +77,13 @@ void OutputWriter::report(const char* format, ...) {
 }
 
 void OutputWriter::run() {
+  if (realtime_priority_ > 0) {
+    sched_param p{};
+    p.sched_priority = realtime_priority_;
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) != 0)
+      report("otolith drive: %s: warning: cannot set SCHED_FIFO priority %d for its writer", transport_->name().c_str(),
+             realtime_priority_);
+  }
   double backoff_s = kFirstBackoffS;
   std::int64_t next_try_ns = 0;
   std::string error, last_reported;

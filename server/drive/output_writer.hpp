@@ -49,7 +49,8 @@ struct DriveLogLine {
 
 class OutputWriter {
  public:
-  OutputWriter(std::unique_ptr<Transport> transport, double rate_hz);
+  /// `realtime_priority` > 0: the thread runs SCHED_FIFO at it.
+  OutputWriter(std::unique_ptr<Transport> transport, double rate_hz, int realtime_priority = 0);
   ~OutputWriter();
   OutputWriter(const OutputWriter&) = delete;
   OutputWriter& operator=(const OutputWriter&) = delete;
@@ -90,6 +91,7 @@ class OutputWriter {
 
   std::unique_ptr<Transport> transport_;
   double rate_hz_;
+  int realtime_priority_;
   realtime::SpscQueue<OutgoingFrame, kQueuedFrames> frames_;
   realtime::TripleBuffer<WrittenFrame> written_;
   realtime::SpscQueue<DriveLogLine, 64> log_;
