@@ -270,6 +270,13 @@ int run_drive(const std::vector<std::string>& args, const std::string& default_c
   for (auto& w : writers)
     while (w->up() && w->last_written_id() < last && monotonic_ns() < flush_until) sleep_until_ns(monotonic_ns() + 2'000'000);
   for (auto& w : writers) w->stop();
+  for (auto& w : writers)
+    if (loop.safety().sending() && w->last_written_id() < last)
+      std::fprintf(stderr,
+                   "otolith drive: WARNING: %s did not get the way %s (its port was down): its controller holds the "
+                   "last position it was sent; bring it %s before the next start, which assumes it is there\n",
+                   printable(w->name()).c_str(), dc.safety.exit_to_home ? "home" : "to neutral",
+                   dc.safety.exit_to_home ? "home" : "to neutral");
   print_lines(loop.log_lines());
   for (auto& w : writers) print_lines(w->log_lines());
   publish(monotonic_ns());
