@@ -6,7 +6,8 @@
 // session CSV to one controller count; hostile streams, a stalled and a killed server and a port
 // unplugged mid-drive never make a frame leave its range or step beyond the legs' limits.
 //
-// Domains 150-153, HTTP port 18360, UDP ports 18361-18389 are this file's.
+// Domains 150-154, HTTP port 18360, UDP ports 18361-18389 are this file's (one domain per test: two
+// servers of their own on one domain would be a second server to each drive, and it would hold).
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -895,15 +896,15 @@ TEST(Drive, AnUnpluggedSerialPortIsReportedRetriedAndRecovered) {
 // the document's feedback request) on three pseudo-terminals answering as ODrives would; the ramp to
 // neutral then starts exactly there (not at the retracted end), and the lines carry the checksum.
 TEST(Drive, OdriveHomeIsWhereTheAxesSayTheyAre) {
-  const int domain = 153;
-  const std::string cfg = drive_config(domain, "drive153-odrive",
+  const int domain = 154;
+  const std::string cfg = drive_config(domain, "drive154-odrive",
                                        "  ramp_fraction: 0.5\n  rearm_s: 0.3\n  home: controller\n"
                                        "  legs: {scale: 50, offset: 0}\n  odrive: {units: turns}\n");
   const Rig rig = rig_of(cfg);
   // The legs 1 cm to 6 cm out of the retracted end: 0.5 .. 3 turns at 50 turns per metre.
   std::vector<std::unique_ptr<PtyPort>> boards;
   for (int b = 0; b < 3; ++b) {
-    boards.push_back(std::make_unique<PtyPort>(temp_path("ttyACM" + std::to_string(b) + "-drive153")));
+    boards.push_back(std::make_unique<PtyPort>(temp_path("ttyACM" + std::to_string(b) + "-drive154")));
     boards.back()->answer([b](const std::string& line) -> std::string {
       if (line == "f 0") return std::to_string(0.5 + b) + " 0\n";
       if (line == "f 1") return std::to_string(1.0 + b) + " 0\n";
@@ -914,7 +915,7 @@ TEST(Drive, OdriveHomeIsWhereTheAxesSayTheyAre) {
   ChildProcess drive(OTOLITH_BINARY,
                      {"drive", "--protocol", "odrive", "--serial",
                       boards[0]->link() + "," + boards[1]->link() + "," + boards[2]->link(), "--config", cfg},
-                     temp_path("drive153-odrive.log"));
+                     temp_path("drive154-odrive.log"));
   using M = cueing::CueingMode;
   std::uint64_t seq = fake.run(1, 1.0, M::kParked, [&](int) { return rig.neutral; });
   fake.run(seq, 2.0, M::kEngaging, [&](int) { return rig.neutral; });
