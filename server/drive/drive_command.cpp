@@ -291,10 +291,12 @@ int run_drive(const std::vector<std::string>& args, const std::string& default_c
                  static_cast<unsigned long long>(w->frames_dropped()), static_cast<unsigned long long>(w->write_errors()),
                  w->command_to_write_us().quantile(0.5), w->command_to_write_us().quantile(0.99),
                  w->receive_to_write_us().quantile(0.5), w->receive_to_write_us().quantile(0.99));
-  std::fprintf(stderr, "otolith drive: %llu ticks in %.1f s, %llu frames, %llu overruns, %llu holds, %llu parks\n",
+  std::fprintf(stderr,
+               "otolith drive: %llu ticks in %.1f s, %llu frames, %llu overruns, %llu holds, %llu parks, %llu late "
+               "commands caught again\n",
                static_cast<unsigned long long>(c.ticks.load()), elapsed_s, static_cast<unsigned long long>(c.frames.load()),
                static_cast<unsigned long long>(c.overruns.load()), static_cast<unsigned long long>(c.holds.load()),
-               static_cast<unsigned long long>(c.parks.load()));
+               static_cast<unsigned long long>(c.parks.load()), static_cast<unsigned long long>(c.rejoins.load()));
   return 0;
 }
 

@@ -84,6 +84,16 @@ void OutputLoop::log(const char* format, ...) {
 
 void OutputLoop::log_event() {
   const SafetyEvent& e = safety_.last_event();
+  // A late command re-caught (FOLLOW → JOIN → FOLLOW) is counted, not logged: on a loaded machine
+  // it can happen every second.
+  const DriveState before = logged_state_;
+  logged_state_ = e.state;
+  if (e.state == DriveState::kJoin && before == DriveState::kFollow) {
+    counters_.rejoins.fetch_add(1, std::memory_order_relaxed);
+    logged_state_ = DriveState::kFollow;  // so that the FOLLOW that ends it is not logged either
+    return;
+  }
+  if (e.state == DriveState::kFollow && before == DriveState::kFollow) return;
   const char* const* names = kChannelNames[c_.space == ChannelSpace::kPose ? 1 : 0];
   switch (e.state) {
     case DriveState::kHold:

@@ -36,6 +36,7 @@ struct LoopCounters {
   std::atomic<std::uint8_t> state{0};          ///< DriveState
   std::atomic<std::uint8_t> last_hold{0};      ///< HoldReason
   std::atomic<std::uint64_t> ticks{0}, frames{0}, overruns{0}, holds{0}, parks{0};
+  std::atomic<std::uint64_t> rejoins{0};  ///< FOLLOW → JOIN: a command two periods late or more, caught again
   std::array<std::atomic<double>, kChannels> values{};  ///< the last values sent, controller units
   std::atomic<bool> done{false};
 };
@@ -79,6 +80,7 @@ class OutputLoop {
   OutgoingFrame frame_;
   Values sent_{};
   std::uint64_t frame_id_ = 0, event_serial_ = 0;
+  DriveState logged_state_ = DriveState::kIdle;
   std::int64_t consumed_receive_ns_ = 0;  ///< arrival of the command this tick took, 0 for none
 };
 
