@@ -4,7 +4,7 @@
 
 #include <limits>
 
-#include "server/serve/timing_histogram.hpp"
+#include "server/realtime/timing_histogram.hpp"
 
 using otolith::server::TimingHistogram;
 
