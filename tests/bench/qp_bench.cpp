@@ -23,10 +23,15 @@ namespace {
 struct RecordedQp {
   Eigen::VectorXd f, lb, ub, lba, uba, x;
   int iterations;
+  qp::SolveStatus status;
+  std::size_t hessian;  // index into Sequence::hessians: the cost this QP was solved with
   Eigen::MatrixXd leg_rows;  // workspace actuators/both: the leg rows of A for this QP (re-linearized)
 };
 struct Sequence {
-  Eigen::MatrixXd h, a;
+  // The MPC keeps two costs (driving, and the standstill cost while the car stands still), each
+  // with its own solver: every QP is replayed with the Hessian it was solved with.
+  std::vector<Eigen::MatrixXd> hessians;
+  Eigen::MatrixXd a;
   Eigen::Index leg_first = 0;  // first leg row of A (= rows: none)
   std::vector<RecordedQp> qps;
 };
@@ -59,13 +64,15 @@ const Sequence& thesis_sequence(platform::WorkspaceMode mode = platform::Workspa
   mpc->configure(settings.context, ParameterValues::resolve(mpc::MpcCueing::specs(), overrides));
   const Eigen::Index legs = platform::enforces_legs(mode) ? 36 : 0;  // 6 legs × Hc 6
   mpc->set_qp_observer([&s, legs](const mpc::QpRecord& q) {
-    if (s.h.size() == 0) {
-      s.h = *q.hessian;
+    if (s.a.size() == 0) {
       s.a = *q.constraint_matrix;
       s.leg_first = s.a.rows() - legs;
     }
+    std::size_t h = 0;
+    while (h < s.hessians.size() && s.hessians[h] != *q.hessian) ++h;
+    if (h == s.hessians.size()) s.hessians.push_back(*q.hessian);
     s.qps.push_back({*q.linear_term, *q.lower_bounds, *q.upper_bounds, *q.constraint_lower, *q.constraint_upper,
-                     *q.solution, q.info.iterations, q.constraint_matrix->bottomRows(legs)});
+                     *q.solution, q.info.iterations, q.info.status, h, q.constraint_matrix->bottomRows(legs)});
   });
   evaluation::evaluate(vehicle::generate_scenario("thesis-accelerate-lane-change-brake", 100.0), std::move(mpc), settings);
   return s;
@@ -95,10 +102,10 @@ void report_active(benchmark::State& state, const std::vector<int>& active) {
 // (update_constraint_rows, timed separately as update_us) as the MPC does.
 void BM_ThesisQp_Otolith(benchmark::State& state) {
   const Sequence& seq = thesis_sequence(workspace_arg(state.range(0)));
-  qp::QpSolver solver;
   qp::SolverSettings settings;
   settings.max_iterations = 200;
-  solver.setup(seq.h, seq.a, settings);
+  std::vector<qp::QpSolver> solvers(seq.hessians.size());
+  for (std::size_t h = 0; h < solvers.size(); ++h) solvers[h].setup(seq.hessians[h], seq.a, settings);
   Eigen::MatrixXd a = seq.a;
   const Eigen::Index legs = a.rows() - seq.leg_first;
   std::vector<double> us, update_us;
@@ -106,8 +113,11 @@ void BM_ThesisQp_Otolith(benchmark::State& state) {
   double iterations = 0;
   std::size_t solved = 0;
   for (auto _ : state) {
-    solver.reset_warm_start();
+    std::size_t previous = seq.hessians.size();
     for (const RecordedQp& q : seq.qps) {
+      qp::QpSolver& solver = solvers[q.hessian];
+      if (q.hessian != previous) solver.reset_warm_start();  // as the MPC does when its cost changes
+      previous = q.hessian;
       solver.update_linear_term(q.f);
       solver.update_bounds(q.lb, q.ub);
       solver.update_constraint_bounds(q.lba, q.uba);
@@ -146,6 +156,14 @@ Qpgen2 load_quadprog() {
   return lib ? reinterpret_cast<Qpgen2>(dlsym(lib, "qpgen2_")) : nullptr;
 }
 
+// quadprog is handed each QP as one-sided rows Aᵀx ≥ b, only those with a finite bound (our
+// solver's absent bounds are ±1e20 and it skips them; quadprog would carry them as rows: same
+// solutions here, twice the rows, a p99 of 1.3 ms instead of 0.19). Each QP is solved with the
+// Hessian it was recorded with (driving or standstill cost, R⁻¹ of each factored before the timed
+// loop): the 2.3 difference once reported came from replaying the 278 standstill QPs with the
+// driving Hessian, not from either solver. The comparison covers the QPs both solve (ours
+// kSolved, quadprog ierr 0); the counters say how many, and the worst QP's objective and
+// constraint violation under each solution.
 void BM_ThesisQp_Quadprog(benchmark::State& state) {
   const Qpgen2 qpgen2 = load_quadprog();
   if (qpgen2 == nullptr) {
@@ -153,46 +171,96 @@ void BM_ThesisQp_Quadprog(benchmark::State& state) {
     return;
   }
   const Sequence& seq = thesis_sequence();
-  int n = static_cast<int>(seq.h.rows());
+  int n = static_cast<int>(seq.a.cols());
   const int m = static_cast<int>(seq.a.rows());
-  // One-sided rows: A x ≥ lbA, −A x ≥ −ubA, x ≥ lb, −x ≥ −ub  →  Amat (n × q), column j = row j.
-  int q = 2 * m + 2 * n;
-  Eigen::MatrixXd amat(n, q);
-  amat.leftCols(m) = seq.a.transpose();
-  amat.middleCols(m, m) = -seq.a.transpose();
-  amat.middleCols(2 * m, n) = Eigen::MatrixXd::Identity(n, n);
-  amat.rightCols(n) = -Eigen::MatrixXd::Identity(n, n);
+  constexpr double kAbsent = 1e19;  // a bound at least this large is absent (the solver's infinity is 1e20)
+  struct OneSided {
+    Eigen::MatrixXd amat;  // n × q: column j is row j of the one-sided rows
+    Eigen::VectorXd bvec;
+  };
+  std::vector<OneSided> problems;
+  problems.reserve(seq.qps.size());
+  for (const RecordedQp& qq : seq.qps) {
+    std::vector<Eigen::VectorXd> columns;
+    std::vector<double> bounds;
+    auto add = [&](const Eigen::VectorXd& row, double bound) {
+      if (std::abs(bound) >= kAbsent) return;
+      columns.push_back(row);
+      bounds.push_back(bound);
+    };
+    for (int r = 0; r < m; ++r) {
+      add(seq.a.row(r).transpose(), qq.lba(r));    //  A_r x ≥ lbA_r
+      add(-seq.a.row(r).transpose(), -qq.uba(r));  // −A_r x ≥ −ubA_r
+    }
+    for (int k = 0; k < n; ++k) {
+      add(Eigen::VectorXd::Unit(n, k), qq.lb(k));
+      add(-Eigen::VectorXd::Unit(n, k), -qq.ub(k));
+    }
+    OneSided p{Eigen::MatrixXd(n, static_cast<Eigen::Index>(columns.size())),
+               Eigen::VectorXd(static_cast<Eigen::Index>(bounds.size()))};
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      p.amat.col(static_cast<Eigen::Index>(c)) = columns[c];
+      p.bvec(static_cast<Eigen::Index>(c)) = bounds[c];
+    }
+    problems.push_back(std::move(p));
+  }
   // Pre-factored: H = RᵀR, pass R⁻¹ (upper triangular) with ierr = 1.
-  const Eigen::MatrixXd r = seq.h.llt().matrixU();
-  const Eigen::MatrixXd r_inv = r.triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(n, n));
+  std::vector<Eigen::MatrixXd> r_inv;
+  for (const Eigen::MatrixXd& h : seq.hessians) {
+    const Eigen::MatrixXd r = h.llt().matrixU();
+    r_inv.push_back(r.triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(n, n)));
+  }
+  const int q_max = 2 * m + 2 * n;
   Eigen::MatrixXd dmat(n, n);
-  Eigen::VectorXd dvec(n), sol(n), lagr(q), bvec(q);
-  Eigen::VectorXi iact(q);
-  const int rr = std::min(n, q);
-  Eigen::VectorXd work(2 * n + rr * (rr + 5) / 2 + 2 * q + 1);
+  Eigen::VectorXd dvec(n), sol(n), lagr(q_max);
+  Eigen::VectorXi iact(q_max);
+  const int rr = std::min(n, q_max);
+  Eigen::VectorXd work(2 * n + rr * (rr + 5) / 2 + 2 * q_max + 1);
   int iter[2], nact = 0, meq = 0;
   double crval = 0;
   std::vector<double> us;
   double iterations = 0;
-  std::size_t solved = 0;
+  std::size_t solved = 0, compared = 0, quadprog_failed = 0;
   double worst_difference = 0.0;
+  std::array<double, 4> worst_objectives{};
   for (auto _ : state) {
-    for (const RecordedQp& qq : seq.qps) {
-      bvec << qq.lba, -qq.uba, qq.lb, -qq.ub;
+    compared = quadprog_failed = 0;
+    for (std::size_t k = 0; k < seq.qps.size(); ++k) {
+      const RecordedQp& qq = seq.qps[k];
+      OneSided& p = problems[k];
+      int q = static_cast<int>(p.bvec.size());
       const auto t0 = std::chrono::steady_clock::now();
-      dmat = r_inv;  // quadprog overwrites its inputs: the copies are part of its cost
+      dmat = r_inv[qq.hessian];  // quadprog overwrites its inputs: the copies are part of its cost
       dvec = -qq.f;
       int fddmat = n, fdamat = n, ierr = 1;
-      qpgen2(dmat.data(), dvec.data(), &fddmat, &n, sol.data(), lagr.data(), &crval, amat.data(), bvec.data(), &fdamat,
-             &q, &meq, iact.data(), &nact, iter, work.data(), &ierr);
+      qpgen2(dmat.data(), dvec.data(), &fddmat, &n, sol.data(), lagr.data(), &crval, p.amat.data(), p.bvec.data(),
+             &fdamat, &q, &meq, iact.data(), &nact, iter, work.data(), &ierr);
       us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
       iterations += iter[0];
       ++solved;
-      if (ierr == 0) worst_difference = std::max(worst_difference, (sol - qq.x).cwiseAbs().maxCoeff());
+      if (ierr != 0) ++quadprog_failed;
+      if (ierr == 0 && qq.status == qp::SolveStatus::kSolved) {
+        ++compared;
+        const double difference = (sol - qq.x).cwiseAbs().maxCoeff();
+        if (difference > worst_difference) {
+          worst_difference = difference;
+          auto objective = [&](const Eigen::VectorXd& x) { return 0.5 * x.dot(seq.hessians[qq.hessian] * x) + qq.f.dot(x); };
+          auto violation = [&](const Eigen::VectorXd& x) {
+            return std::max({0.0, (p.bvec - p.amat.transpose() * x).maxCoeff()});
+          };
+          worst_objectives = {objective(qq.x), objective(sol), violation(qq.x), violation(sol)};
+        }
+      }
     }
   }
   report(state, us, iterations, solved);
+  state.counters["compared_qps"] = static_cast<double>(compared);
+  state.counters["quadprog_failed"] = static_cast<double>(quadprog_failed);
   state.counters["max_abs_diff_vs_otolith"] = worst_difference;
+  state.counters["worst_objective_otolith"] = worst_objectives[0];
+  state.counters["worst_objective_quadprog"] = worst_objectives[1];
+  state.counters["worst_violation_otolith"] = worst_objectives[2];
+  state.counters["worst_violation_quadprog"] = worst_objectives[3];
 }
 BENCHMARK(BM_ThesisQp_Quadprog)->Unit(benchmark::kMillisecond);
 
