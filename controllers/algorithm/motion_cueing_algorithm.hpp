@@ -13,6 +13,7 @@
 #include "controllers/core/parameters.hpp"
 #include "controllers/core/types.hpp"
 #include "controllers/kinematics/hexapod.hpp"
+#include "controllers/platform/safety_limiter.hpp"
 #include "controllers/platform/workspace.hpp"
 #include "controllers/vestibular/vestibular_model.hpp"
 
@@ -27,9 +28,10 @@ struct CueingContext {
   vestibular::VestibularParameters vestibular = vestibular::reid_nahon_parameters();
   kinematics::HexapodGeometry hexapod = kinematics::default_hexapod();  ///< docs/reference/kinematics.md
   platform::WorkspaceMode workspace = platform::WorkspaceMode::kBoth;    ///< what the limiter enforces
-  /// The safety limiter's braking_fraction (platform.safety_limiter): an algorithm that plans ahead
-  /// (the MPC) keeps its stopping distances within the limiter's braking curve.
-  double limiter_braking_fraction = 0.25;
+  /// The safety limiter's settings (platform.safety_limiter), the one path they take: the engine's
+  /// limiter runs with them, and an algorithm that plans ahead (the MPC, the oracle) keeps its
+  /// stopping distances within the limiter's braking curve (braking_fraction).
+  platform::SafetyLimiterSettings limiter;
 };
 
 /// The vehicle's motion at the vehicle driver's head (VehicleSample with the specific force already

@@ -71,7 +71,7 @@ void ConstraintRows::configure(const Prediction& prediction, const MpcSettings& 
   Eigen::MatrixXd gb = Eigen::MatrixXd::Zero(layout.braking_rows, kOutputs);
   for (int axis = 0; axis < 3 && braking_segments > 0; ++axis) {
     secants[static_cast<std::size_t>(axis)] = platform::braking_secants(
-        s.y_max(4 + 2 * axis), context.limiter_braking_fraction * l.dof[static_cast<std::size_t>(axis)].acceleration,
+        s.y_max(4 + 2 * axis), context.limiter.braking_fraction * l.dof[static_cast<std::size_t>(axis)].acceleration,
         braking_segments);
     for (int i = 0; i < braking_segments; ++i) {
       const int r = braking_segments * axis + i;

@@ -17,9 +17,6 @@ const std::vector<ParameterSpec>& OracleCueing::specs() {
       number_parameter("margin", 0.005, 0.0, 0.2, "-",
                        "every workspace limit (positions, velocities, accelerations, braking) shrunk "
                        "by this fraction, so that the safety limiter never acts"),
-      number_parameter("braking_fraction", 0.25, 0.01, 0.25, "-",
-                       "the safety limiter's braking_fraction (eval sets it from the configuration): "
-                       "the plan stays inside the limiter's braking envelope"),
       integer_parameter("braking_segments", 4, 1, 16,
                         "secants approximating each braking parabola from inside"),
       vector_parameter("head_offset_m", {0.0, 0.0, -1.0}, -5.0, 5.0, "m",
@@ -46,7 +43,7 @@ void OracleCueing::configure(const cueing::CueingContext& context, const Paramet
   s.sample_time_s = p.number("sample_time_s");
   s.regularization = p.number("regularization");
   s.margin = p.number("margin");
-  s.braking_fraction = p.number("braking_fraction");
+  s.braking_fraction = context.limiter.braking_fraction;  // the plan inside the limiter's braking envelope
   s.braking_segments = p.integer("braking_segments");
   s.rotation_felt_fraction = p.number("rotation_felt_fraction");
   s.vertical_tilt_fraction = p.number("vertical_tilt_fraction");

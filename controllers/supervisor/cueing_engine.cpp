@@ -24,7 +24,7 @@ CueingEngine::CueingEngine(const CueingContext& context, const EngineSettings& s
     : context_(context),
       settings_(settings),
       algorithm_(std::move(configured_algorithm)),
-      limiter_(context.limits, context.sample_time_s, settings.limiter, context.workspace, context.hexapod) {
+      limiter_(context.limits, context.sample_time_s, context.limiter, context.workspace, context.hexapod) {
   if (!algorithm_) throw std::invalid_argument("cueing engine: no algorithm");
   if (!(settings_.engage_time_s >= 0.0))
     throw std::invalid_argument("cueing engine: engage time must be >= 0");

@@ -35,7 +35,6 @@ struct EngineSettings {
   bool auto_engage = true;       ///< engage by itself when fresh input arrives
   double engage_time_s = 2.0;    ///< input fade-in while ENGAGING
   platform::NeutralReturnSettings neutral_return;
-  platform::SafetyLimiterSettings limiter;
   OscillationWatchdogSettings watchdog;
 };
 

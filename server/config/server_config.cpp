@@ -430,12 +430,11 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     else r.fail(platform["workspace"], "platform.workspace", "must be actuators, box or both (got " + mode + ")");
     const YAML::Node sl = platform["safety_limiter"];
     if (r.section(sl, "platform.safety_limiter", {"braking_fraction", "tracking_frequency_rad_s"})) {
-      c.engine.limiter.braking_fraction = r.number(sl, "platform.safety_limiter", "braking_fraction",
-                                                   c.engine.limiter.braking_fraction, 0.01, 0.25, "-");
-      c.context.limiter_braking_fraction = c.engine.limiter.braking_fraction;
-      c.engine.limiter.tracking_frequency_rad_s =
+      c.context.limiter.braking_fraction = r.number(sl, "platform.safety_limiter", "braking_fraction",
+                                                    c.context.limiter.braking_fraction, 0.01, 0.25, "-");
+      c.context.limiter.tracking_frequency_rad_s =
           r.number(sl, "platform.safety_limiter", "tracking_frequency_rad_s",
-                   c.engine.limiter.tracking_frequency_rad_s, 0.1, 0.5 * c.loop.rate_hz, "rad/s");
+                   c.context.limiter.tracking_frequency_rad_s, 0.1, 0.5 * c.loop.rate_hz, "rad/s");
     }
     c.simulator_head_offset_m = r.vec3(platform, "platform", "simulator_head_offset_m", c.simulator_head_offset_m, 5.0);
   }

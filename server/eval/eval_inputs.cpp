@@ -79,13 +79,12 @@ std::map<std::string, ParameterValue> choice_parameters(const ServerConfig& conf
 }
 
 namespace {
-// The oracle has no YAML section: its defaults, the rig's limiter braking and the simulator head
-// offset from the configuration, then the command line's overrides.
+// The oracle has no YAML section: its defaults, the simulator head offset from the configuration
+// (the rig's limiter braking reaches it in the context), then the command line's overrides.
 std::unique_ptr<cueing::MotionCueingAlgorithm> configured_oracle(const std::string& command, const ServerConfig& config,
                                                                  const AlgorithmChoice& c) {
   auto algorithm = std::make_unique<oracle::OracleCueing>();
   std::map<std::string, ParameterValue> values;
-  values["braking_fraction"].numbers = {config.engine.limiter.braking_fraction};
   const Vec3& r = config.simulator_head_offset_m;
   values["head_offset_m"].numbers = {r.x(), r.y(), r.z()};
   for (const auto& [k, v] : c.overrides) values[k] = v;

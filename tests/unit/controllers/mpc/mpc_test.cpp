@@ -761,8 +761,7 @@ TEST(MpcBraking, APlanThatRunsIntoABoundFastIsNotBrakedByTheLimiter) {
   ASSERT_NE(text.find("    braking_fraction: 0.25"), std::string::npos) << "the shipped file's limiter";
   text.replace(text.find("    braking_fraction: 0.25"), std::string("    braking_fraction: 0.25").size(), "    braking_fraction: 0.1");
   const server::ServerConfig tight = server::load_config_from_string(text, path, OTOLITH_SOURCE_DIR "/config");
-  ASSERT_DOUBLE_EQ(tight.engine.limiter.braking_fraction, 0.1);
-  EXPECT_DOUBLE_EQ(tight.context.limiter_braking_fraction, 0.1);
+  ASSERT_DOUBLE_EQ(tight.context.limiter.braking_fraction, 0.1);
   EXPECT_GT(limiter_samples(tight, "mpc:braking_segments=0"), 0);  // (the premise: the shipped MPC is braked at 0.1)
   EXPECT_EQ(limiter_samples(tight, "mpc"), 0);
 }

@@ -70,7 +70,7 @@ cueing::CueInput step_input(double t) {
 // end; then runs it through the engine (limiter, output check, watchdog) and checks nothing faults.
 void expect_bounded_step_response(const std::string& name, double rate_hz, const Overrides& o = {}) {
   SCOPED_TRACE(name + " at " + std::to_string(rate_hz) + " Hz");
-  const cueing::CueingContext c = at(rate_hz);
+  cueing::CueingContext c = at(rate_hz);
   auto dut = configure(name, rate_hz, o);
   const double dt = c.sample_time_s;
   const int ticks = static_cast<int>(std::lround(20.0 / dt));
@@ -95,7 +95,7 @@ void expect_bounded_step_response(const std::string& name, double rate_hz, const
   }
 
   cueing::EngineSettings s;
-  s.limiter.tracking_frequency_rad_s = std::min(15.0, 0.5 * rate_hz);  // as the YAML bounds it
+  c.limiter.tracking_frequency_rad_s = std::min(15.0, 0.5 * rate_hz);  // as the YAML bounds it
   cueing::CueingEngine engine(c, s, configure(name, rate_hz, o));
   for (int k = 0; k < ticks; ++k) {
     const VehicleSample v = step_input(k * dt);

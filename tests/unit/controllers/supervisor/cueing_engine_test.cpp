@@ -364,7 +364,7 @@ TEST(OscillationWatchdog, CatchesTheUnstableAdaptiveStepAtTenHertzInSeconds) {
   cueing::CueingContext c;
   c.sample_time_s = 0.1;
   cueing::EngineSettings s;
-  s.limiter.tracking_frequency_rad_s = 5.0;  // the bound the YAML applies at 10 Hz
+  c.limiter.tracking_frequency_rad_s = 5.0;  // the bound the YAML applies at 10 Hz
   cueing::CueingEngine dut(c, s, std::make_unique<UnstableAdaptiveSurge>());
   const VehicleSample in = braking();
   const int ticks = run_until_fault(dut, in, 1400);  // the report: 140 s before anything faulted
