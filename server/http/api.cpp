@@ -602,8 +602,11 @@ std::string metrics_text(CueingServer& server) {
             ? c.foreign_publishers.load()
             : 0)
     << '\n';
-  m << "# HELP otolith_input_age_seconds Age of the newest vehicle sample.\n# TYPE otolith_input_age_seconds gauge\n"
-    << "otolith_input_age_seconds " << t.input_age_s << '\n';
+  // Before the first sample there is no age: the series is absent (Prometheus: absent() / no data),
+  // not -1, which would read as a fresh sample in any comparison.
+  m << "# HELP otolith_input_age_seconds Age of the newest vehicle sample (absent before the first).\n"
+       "# TYPE otolith_input_age_seconds gauge\n";
+  if (t.input_age_s >= 0.0) m << "otolith_input_age_seconds " << t.input_age_s << '\n';
   m << "# HELP otolith_ticks_total Control loop ticks.\n# TYPE otolith_ticks_total counter\notolith_ticks_total "
     << c.ticks.load() << "\n# HELP otolith_overruns_total Ticks started a full period late.\n# TYPE otolith_overruns_total counter\n"
     << "otolith_overruns_total " << c.overruns.load() << '\n';
