@@ -90,20 +90,26 @@ bridge::SourceKey source_key(const sockaddr_storage& from, std::string& text) {
   return key;
 }
 
-std::array<bool, 3> parse_invert(const std::string& text) {
-  std::array<bool, 3> invert{false, false, false};
-  if (text.empty()) return invert;
+/// --invert AXES: roll, pitch, yaw flip a rotation (its rate, acceleration and angle); roll-angle,
+/// pitch-angle, yaw-angle its angle alone (BeamNG's earlier motionSim.lua: pitch-angle, see
+/// game_telemetry.hpp).
+void parse_invert(const std::string& text, bridge::FollowerSettings& settings) {
+  if (text.empty()) return;
+  const char* const names[3] = {"roll", "pitch", "yaw"};
   std::size_t at = 0;
   while (at <= text.size()) {
     const std::size_t comma = std::min(text.find(',', at), text.size());
     const std::string axis = text.substr(at, comma - at);
-    if (axis == "roll") invert[0] = true;
-    else if (axis == "pitch") invert[1] = true;
-    else if (axis == "yaw") invert[2] = true;
-    else throw UsageError("otolith bridge: --invert: '" + axis + "' is not roll, pitch or yaw");
+    bool known = false;
+    for (std::size_t i = 0; i < 3; ++i) {
+      if (axis == names[i]) settings.invert[i] = known = true;
+      if (axis == std::string(names[i]) + "-angle") settings.invert_angles[i] = known = true;
+    }
+    if (!known)
+      throw UsageError("otolith bridge: --invert: '" + axis +
+                       "' is not roll, pitch, yaw, roll-angle, pitch-angle or yaw-angle");
     at = comma + 1;
   }
-  return invert;
 }
 
 double quantile(std::vector<double> v, double q) {
@@ -121,7 +127,9 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
       {"--listen", true, "HOST:PORT of the UDP socket (default 127.0.0.1:4444 for beamng, :5300 for forza)"},
       {"--config", true, "configuration file for the DDS profile and topics (default: " + default_config + ")"},
       {"--domain", true, "DDS domain id (overrides the config's)"},
-      {"--invert", true, "flip the sign of these rotations: roll,pitch,yaw (a game that differs from the docs)"},
+      {"--invert", true, "flip the sign of these rotations: roll,pitch,yaw (rate, acceleration, angle) or only of their "
+                         "angles: roll-angle,pitch-angle,yaw-angle (a game version that differs; BeamNG's earlier "
+                         "motionSim.lua: pitch-angle)"},
       {"--source-timeout", true, "seconds of silence after which another sender is followed (default 0.5)"},
       {"--print", false, "print the converted motion at 5 Hz (for checking the axes on a rig)"},
       {"--duration", true, "stop after this many seconds (default: run until SIGINT/SIGTERM)"},
@@ -146,7 +154,7 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
   if (const std::string why = parse_listen_address(listen_text, listen); !why.empty())
     throw UsageError("otolith bridge: --listen: " + why);
   bridge::FollowerSettings follower_settings;
-  follower_settings.invert = parse_invert(o.get("--invert"));
+  parse_invert(o.get("--invert"), follower_settings);
   follower_settings.source_timeout_ns =
       static_cast<std::int64_t>(number_option("bridge", o, "--source-timeout", 0.5, 0.01, 60.0) * 1e9);
   const double duration_s = number_option("bridge", o, "--duration", 0.0, 0.0, 1e7);

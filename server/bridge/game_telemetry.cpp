@@ -43,7 +43,9 @@ enum BeamNgField : std::size_t {
   kRollPos, kPitchPos, kYawPos, kRollRate, kPitchRate, kYawRate, kRollAcc, kPitchAcc, kYawAcc, kBeamNgFields
 };
 
-PacketVerdict decode_beamng(const std::uint8_t* data, std::size_t size, RawGameMotion& out, const Vec3& sign) {
+// `sign` flips a rotation (rate, acceleration and angle), `angle_sign` its angle alone (--invert AXIS-angle).
+PacketVerdict decode_beamng(const std::uint8_t* data, std::size_t size, RawGameMotion& out, const Vec3& sign,
+                            const Vec3& angle_sign) {
   if (size != kBeamNgPacketSize) return PacketVerdict::kWrongSize;
   if (std::memcmp(data, "BNG1", 4) != 0) return PacketVerdict::kBadMagic;
   float v[kBeamNgFields];
@@ -52,7 +54,8 @@ PacketVerdict decode_beamng(const std::uint8_t* data, std::size_t size, RawGameM
   if (!finite_all(v + kVelX, kBeamNgFields - kVelX)) return PacketVerdict::kNonFinite;
   VehicleSample& s = out.sample;
   // Vehicle axes +X left, +Y backward, +Z up → ours x forward, y right, z down: M = -[e_y; e_x; e_z].
-  const Vec3 euler(sign(0) * v[kRollPos], -sign(1) * v[kPitchPos], sign(2) * v[kYawPos]);
+  const Vec3 as = sign.cwiseProduct(angle_sign);
+  const Vec3 euler(as(0) * v[kRollPos], -as(1) * v[kPitchPos], as(2) * v[kYawPos]);
   const Vec3 acceleration(-v[kAccY], -v[kAccX], -v[kAccZ]);
   s.euler = euler;
   s.specific_force = acceleration - gravity_in_body(euler(0), euler(1));
@@ -77,7 +80,8 @@ bool forza_size(std::size_t size) {
   return size == kForzaSledSize || size == 311 || size == 323 || size == 324 || size == 331;
 }
 
-PacketVerdict decode_forza(const std::uint8_t* data, std::size_t size, RawGameMotion& out, const Vec3& sign) {
+PacketVerdict decode_forza(const std::uint8_t* data, std::size_t size, RawGameMotion& out, const Vec3& sign,
+                           const Vec3& angle_sign) {
   if (!forza_size(size)) return PacketVerdict::kWrongSize;
   out.race_on = static_cast<std::int32_t>(u32(data, kIsRaceOn)) != 0;
   out.has_timestamp = true;
@@ -97,7 +101,8 @@ PacketVerdict decode_forza(const std::uint8_t* data, std::size_t size, RawGameMo
   VehicleSample& s = out.sample;
   // Car axes X right, Y up, Z forward (left-handed) → ours: x = Z, y = X, z = -Y; det M = -1, so a
   // rotation (pseudo-vector) maps with -M: (ωx, ωy, ωz) = (-ωZ, -ωX, ωY).
-  const Vec3 euler(-sign(0) * ypr[2], -sign(1) * ypr[1], sign(2) * ypr[0]);
+  const Vec3 as = sign.cwiseProduct(angle_sign);
+  const Vec3 euler(-as(0) * ypr[2], -as(1) * ypr[1], as(2) * ypr[0]);
   s.euler = euler;
   s.specific_force = Vec3(a[2], a[0], -a[1]) - gravity_in_body(euler(0), euler(1));
   s.angular_velocity = Vec3(-sign(0) * w[2], -sign(1) * w[0], sign(2) * w[1]);
@@ -136,11 +141,12 @@ const char* verdict_name(PacketVerdict verdict) {
 }
 
 PacketVerdict decode_packet(GameProtocol protocol, const std::uint8_t* data, std::size_t size, RawGameMotion& out,
-                            const std::array<bool, 3>& invert) {
+                            const std::array<bool, 3>& invert, const std::array<bool, 3>& invert_angles) {
   out = RawGameMotion{};
   if (data == nullptr) return PacketVerdict::kWrongSize;
-  const Vec3 sign = signs(invert);
-  return protocol == GameProtocol::kBeamNg ? decode_beamng(data, size, out, sign) : decode_forza(data, size, out, sign);
+  const Vec3 sign = signs(invert), angle_sign = signs(invert_angles);
+  return protocol == GameProtocol::kBeamNg ? decode_beamng(data, size, out, sign, angle_sign)
+                                           : decode_forza(data, size, out, sign, angle_sign);
 }
 
 TelemetryFollower::TelemetryFollower(GameProtocol protocol, const FollowerSettings& settings)
@@ -174,7 +180,7 @@ PacketVerdict TelemetryFollower::accept(const std::uint8_t* data, std::size_t si
   followed_heard_ns_ = now_ns;
 
   RawGameMotion raw;
-  const PacketVerdict decoded = decode_packet(protocol_, data, size, raw, settings_.invert);
+  const PacketVerdict decoded = decode_packet(protocol_, data, size, raw, settings_.invert, settings_.invert_angles);
   if (decoded == PacketVerdict::kPaused) restart_timeline();
   if (decoded != PacketVerdict::kPublished) return note(decoded);
 

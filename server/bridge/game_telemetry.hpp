@@ -10,6 +10,19 @@
 //    the world (3), roll/pitch/yaw angles (3), their rates (3) and accelerations (3). Default port
 //    4444. No timestamp, no sequence number, no pause flag: a paused game stops sending.
 //    Vehicle axes (docs.beamng.com, "Coordinate systems"): +X left, +Y backward, +Z up, right-handed.
+//    Two public versions of motionSim.lua fill the same struct with different angles:
+//    - the current one, which the bridge follows: the angles from obj:getRollPitchYaw() sent as
+//      (-roll, pitch, -yaw), the rates from obj:getRollPitchYawAngularVelocity(), smoothed, 200 Hz
+//      by default, the struct marked "do not modify this format without also updating the
+//      documentation";
+//    - the earlier one: the angles from quatFromDir(obj:getDirectionVector(),
+//      obj:getDirectionVectorUp()):toEulerYXZ() sent as (-euler.z, -euler.y, euler.x), the rates
+//      from obj:getRoll/Pitch/YawAngularVelocity(), 100 Hz. BeamNG's Lua math library (setFromDir,
+//      setEulerYXZ) makes these exactly roll right, pitch nose-up and yaw right positive, so its
+//      pitch angle is the opposite of the current one's as the bridge reads it (below) while its
+//      rates are the engine's in both: `--invert pitch-angle` (not `pitch`, which would flip the
+//      rate and acceleration too). tests/unit/beamng_versions_test.cpp builds its datagrams from
+//      that script and library.
 //
 //  * Forza Motorsport / Horizon "Data Out" (support.forzamotorsport.net, "Forza Motorsport Data
 //    Out Documentation"): the "Sled" record, 232 bytes of little-endian S32/U32/F32; the "Dash"
@@ -35,7 +48,11 @@
 // g_body = g (-sinθ, sinφ cosθ, cosφ cosθ) is gravity in body axes from the packet's roll φ and
 // pitch θ (both games send acceleration without gravity, so the specific force adds it back: at
 // rest on level ground f = (0, 0, -g)). The rotation signs are inferred, not documented: check them
-// on the rig with `otolith bridge --print` (README, "Game telemetry") and override with --invert.
+// on the rig with `otolith bridge --print` (docs/guide/installing.md, "Game telemetry on a rig")
+// and override with --invert. BeamNG's current script: getRollPitchYaw()'s pitch is read here as
+// right-handed about +X (left), i.e. nose-down positive; one public mod (a hill-descent assist that
+// engages at pitch <= -threshold) reads it nose-up positive, which would need --invert pitch-angle
+// for the current script too — the rig check decides.
 #pragma once
 
 #include <array>
@@ -81,9 +98,11 @@ struct RawGameMotion {
 };
 
 /// Decodes and converts one datagram; kPublished with `out` filled, or why it cannot be used.
-/// `invert` flips the sign of the roll, pitch, yaw rotations (rates, accelerations, angles).
+/// `invert` flips the sign of the roll, pitch, yaw rotations (rates, accelerations, angles);
+/// `invert_angles` the sign of the angles alone (a game version whose angles alone differ).
 PacketVerdict decode_packet(GameProtocol protocol, const std::uint8_t* data, std::size_t size,
-                            RawGameMotion& out, const std::array<bool, 3>& invert = {false, false, false});
+                            RawGameMotion& out, const std::array<bool, 3>& invert = {false, false, false},
+                            const std::array<bool, 3>& invert_angles = {false, false, false});
 
 /// A sender's address (IPv4 address and port packed, or any stable 64-bit key).
 using SourceKey = std::uint64_t;
@@ -92,7 +111,8 @@ struct FollowerSettings {
   std::int64_t source_timeout_ns = 500'000'000;  ///< the followed sender is silent after this
   std::int64_t order_window_ms = 1000;           ///< Forza: a newer timestamp at most this far ahead
   double angular_acceleration_tau_s = 0.03;      ///< Forza: low-pass of the differenced rates
-  std::array<bool, 3> invert{false, false, false};
+  std::array<bool, 3> invert{false, false, false};         ///< --invert roll,pitch,yaw
+  std::array<bool, 3> invert_angles{false, false, false};  ///< --invert roll-angle,pitch-angle,yaw-angle
 };
 
 /// The bridge's gate, one instance per protocol: follows one sender (the first heard, until it
