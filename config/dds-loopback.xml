@@ -1,7 +1,10 @@
 <?xml version="1.0" encoding="UTF-8" ?>
-<!-- Loopback-only DDS: UDPv4 on 127.0.0.1, unicast discovery, no multicast, no shared memory.
-     Used by the default configuration, the demo and the tests, so nothing leaves the machine.
-     A rig switches to its network by pointing dds.profile_file at its own profile (README). -->
+<!-- This computer's DDS over UDPv4 on 127.0.0.1 only, no shared memory: the tests' profile and the
+     latency measurements'. Nothing the server sends leaves the machine (its sockets are bound to
+     127.0.0.1). Discovery as in dds-same-host-shm.xml, the default, which explains it: stock
+     Cyclone DDS nodes on this computer are found through the SPDP multicast group; stock Fast DDS
+     nodes only where the computer has no network interface up (they announce no loopback
+     address otherwise: the default's shared memory reaches them). -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>
@@ -17,6 +20,10 @@
       <useBuiltinTransports>false</useBuiltinTransports>
       <builtin>
         <metatrafficUnicastLocatorList><locator/></metatrafficUnicastLocatorList>
+        <!-- The standard SPDP group; port 0: the standard port of the domain, 7400 + 250 × domain. -->
+        <metatrafficMulticastLocatorList>
+          <locator><udpv4><address>239.255.0.1</address></udpv4></locator>
+        </metatrafficMulticastLocatorList>
         <initialPeersList>
           <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
         </initialPeersList>

@@ -4,11 +4,13 @@
 
 dds:
   domain: 0
-  # Fast DDS XML profile, relative to this file. The default is loopback-only (127.0.0.1, unicast,
-  # no multicast) so the demo and the tests never leave the machine. On a rig, point this at a
-  # profile for the rig's network, or set profile_file: "" and profile: "" for Fast DDS's defaults
-  # (multicast discovery on every interface). See README, "Running on a rig".
-  profile_file: dds-loopback.xml
+  # Fast DDS XML profile, relative to this file. The default is this computer only (shared memory
+  # and UDP on 127.0.0.1: nothing the server sends leaves the machine), and it finds DDS and ROS 2
+  # participants on this computer with their stock configuration (Fast DDS, Cyclone DDS). On a rig
+  # with other computers, point this at a profile for the rig's network (dds-rig.xml), or set
+  # profile_file: "" and profile: "" for Fast DDS's defaults (every interface). See
+  # docs/guide/installing.md, "DDS: who finds whom". dds-loopback.xml: the same without shared memory.
+  profile_file: dds-same-host-shm.xml
   profile: otolith_loopback
   topics:
     vehicle_state: otolith/vehicle_state

@@ -3,7 +3,7 @@
  *
  *   cyclone_peer --domain N --duration S [--rate HZ] [--publish brake|idle|none]
  *                [--nan-every K] [--record FILE.csv] [--stop-publishing-after S]
- *                [--record-actuators FILE.csv]
+ *                [--record-actuators FILE.csv] [--network loopback|stock]
  *
  * Publishes otolith::VehicleState on otolith/vehicle_state (with --publish), always subscribes to
  * otolith::PlatformCommand on otolith/platform_command, optionally records every command received
@@ -15,9 +15,12 @@
  *   gcc -O2 -Wall -Wextra -o BUILD/cyclone_peer tests/peer/cyclone_peer.c BUILD/otolith.c \
  *       -IBUILD -lddsc
  *
- * Networking: with CYCLONEDDS_URI set, Cyclone's configuration comes from it (use
- * tests/peer/cyclone-loopback.xml). Without it, the peer uses the same loopback-only configuration,
- * built in, so it never talks on anything but 127.0.0.1 unless told to.
+ * Networking (--network loopback, the default): with CYCLONEDDS_URI set, Cyclone's configuration
+ * comes from it (use tests/peer/cyclone-loopback.xml). Without it, the peer uses the same
+ * loopback-only configuration, built in, so it never talks on anything but 127.0.0.1 unless told to.
+ * --network stock: Cyclone's own defaults, as a ROS 2 node on rmw_cyclonedds without CYCLONEDDS_URI
+ * (its choice of interface, multicast discovery); refused when CYCLONEDDS_URI is set. Only inside a
+ * private network namespace (tests/integration/stock_peer_test.cpp).
  */
 #define _POSIX_C_SOURCE 200809L
 
@@ -62,6 +65,7 @@ struct options {
   const char *record;  /* NULL: don't record */
   const char *record_actuators; /* NULL: don't subscribe to ActuatorCommand */
   double stop_after_s; /* < 0: never stop before the end */
+  bool stock_network;  /* --network stock: Cyclone's defaults, no configuration at all */
 };
 
 static volatile sig_atomic_t interrupted = 0;
@@ -89,7 +93,7 @@ static void usage(FILE *f)
 {
   fputs("usage: cyclone_peer --domain N --duration S [--rate HZ] [--publish brake|idle|none]"
         " [--nan-every K] [--record FILE.csv] [--stop-publishing-after S]"
-        " [--record-actuators FILE.csv]\n", f);
+        " [--record-actuators FILE.csv] [--network loopback|stock]\n", f);
 }
 
 static int bad_argument(const char *what, const char *value)
@@ -135,6 +139,7 @@ static int parse_options(int argc, char **argv, struct options *o)
   o->record = NULL;
   o->record_actuators = NULL;
   o->stop_after_s = -1.0;
+  o->stock_network = false;
 
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
@@ -178,6 +183,13 @@ static int parse_options(int argc, char **argv, struct options *o)
       if (v[0] == '\0')
         return bad_argument("--record needs a file name", NULL);
       o->record = v;
+    } else if (strcmp(a, "--network") == 0) {
+      if (strcmp(v, "loopback") == 0)
+        o->stock_network = false;
+      else if (strcmp(v, "stock") == 0)
+        o->stock_network = true;
+      else
+        return bad_argument("--network must be loopback or stock", v);
     } else if (strcmp(a, "--stop-publishing-after") == 0) {
       if (!parse_double(v, &o->stop_after_s) || o->stop_after_s < 0.0)
         return bad_argument("--stop-publishing-after must be a non-negative number of seconds", v);
@@ -189,6 +201,9 @@ static int parse_options(int argc, char **argv, struct options *o)
     return bad_argument("--domain is required", NULL);
   if (!have_duration)
     return bad_argument("--duration is required", NULL);
+  const char *uri = getenv("CYCLONEDDS_URI");
+  if (o->stock_network && uri != NULL && uri[0] != '\0')
+    return bad_argument("--network stock: CYCLONEDDS_URI is set (stock means no configuration)", uri);
   return 0;
 }
 
@@ -288,7 +303,7 @@ int main(int argc, char **argv)
   int exit_code = 1;
   dds_entity_t domain = 0;
   const char *uri = getenv("CYCLONEDDS_URI");
-  if (uri == NULL || uri[0] == '\0') {
+  if (!opt.stock_network && (uri == NULL || uri[0] == '\0')) {
     domain = dds_create_domain((dds_domainid_t)opt.domain, loopback_config);
     if (domain < 0) {
       fprintf(stderr, "cyclone_peer: dds_create_domain: %s\n", dds_strretcode(domain));

@@ -44,7 +44,7 @@ TEST(ServerConfig, TheShippedConfigurationLoadsWithItsDocumentedValues) {
   EXPECT_EQ(c.dds.vehicle_state_topic, "otolith/vehicle_state");
   EXPECT_NEAR(c.context.limits.dof[4].position_max, 25 * M_PI / 180, 1e-12);
   EXPECT_NEAR(c.context.limits.dof[4].position_min, -23 * M_PI / 180, 1e-12);
-  EXPECT_NE(c.dds.profile_file.find("dds-loopback.xml"), std::string::npos);
+  EXPECT_NE(c.dds.profile_file.find("dds-same-host-shm.xml"), std::string::npos);
 }
 
 TEST(ServerConfig, AnEmptyFileIsTheDefaults) {
