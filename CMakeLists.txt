@@ -35,6 +35,7 @@ find_package(Threads REQUIRED)
 
 add_subdirectory(controllers)
 add_subdirectory(server)
+include(cmake/packaging.cmake)
 
 if(OTOLITH_BUILD_TESTS)
   enable_testing()

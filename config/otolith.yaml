@@ -63,7 +63,8 @@ engage:
 http:
   listen: 127.0.0.1:8080    # dashboard and HTTP API; "" disables them. Loopback only by default.
   token: ""                 # when set, every state-changing request needs "Authorization: Bearer <token>"
-  sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); a rig: /var/lib/otolith/sessions
+  sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); installed (the package, cmake --install):
+                            # /var/lib/otolith/sessions, the service's state directory (docs/guide/installing.md)
   max_session_mb: 200       # a session's CSV stops growing beyond this (its metrics still cover it all)
   max_session_mcap_mb: 1000 # its MCAP (about 5x the CSV per row: 1000 MB is about 100 min at 100 Hz)
   max_sessions_total_mb: 3000  # all sessions together: the oldest are deleted first, keeping room for one more

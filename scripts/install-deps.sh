@@ -2,8 +2,9 @@
 # Installs every Debian 12 package Otolith needs to build, run and test.
 # Idempotent; run as root (or through sudo). The Dockerfile runs this same script.
 #   scripts/install-deps.sh          build + run dependencies
-#   scripts/install-deps.sh --test   also the test peers (Cyclone DDS, Chromium, Node.js) and clang
+#   scripts/install-deps.sh --test   also the test peers (Cyclone DDS, Chromium, Node.js), clang
 #                                    with its sanitizer and libFuzzer runtimes (scripts/sanitize.sh)
+#                                    and debootstrap + systemd-nspawn (scripts/test-package.sh)
 set -euo pipefail
 
 runtime_and_build=(
@@ -22,6 +23,7 @@ test_only=(
   chromium
   r-cran-quadprog
   clang libclang-rt-14-dev
+  debootstrap systemd-container binutils
 )
 
 packages=("${runtime_and_build[@]}")

@@ -2,8 +2,9 @@
 # Quick start, command 2: install what is missing (with the test peers), build, and run the whole
 # test suite. DDS tests run inside a private network namespace when one can be made (root or user
 # namespaces), so nothing can leave the machine; otherwise they still use the loopback-only profile.
-# Then, unless OTOLITH_QUICK=1, scripts/sanitize.sh: the unit tests under ASan/UBSan and a bounded
-# run of every fuzzer (CI runs both).
+# Then the Debian package in a clean root (scripts/test-package.sh; OTOLITH_SKIP_PACKAGE_TEST=1
+# skips it) and, unless OTOLITH_QUICK=1, scripts/sanitize.sh: the unit tests under ASan/UBSan and a
+# bounded run of every fuzzer (CI runs all of them).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${OTOLITH_BUILD_DIR:-$root/build}"
@@ -21,6 +22,17 @@ else
   $run_ctest
 fi
 echo "test.sh: main suite passed in $(($(date +%s) - suite_started)) s"
+# The Debian package in a clean Debian 12 root (scripts/test-package.sh: ~4 min cold on the 2-core
+# VM, the root then cached in the build tree; it needs root and Debian's mirror).
+if [[ "${OTOLITH_SKIP_PACKAGE_TEST:-0}" == 1 ]]; then
+  echo "test.sh: OTOLITH_SKIP_PACKAGE_TEST=1: package test skipped"
+elif [[ $(id -u) -ne 0 ]] && ! sudo -n true 2>/dev/null; then
+  echo "test.sh: not root and no sudo: package test (scripts/test-package.sh) skipped"
+else
+  package_started=$(date +%s)
+  timeout 900 "$root/scripts/test-package.sh" "$build"
+  echo "test.sh: package test passed in $(($(date +%s) - package_started)) s"
+fi
 if [[ "${OTOLITH_QUICK:-0}" == 1 ]]; then
   echo "test.sh: OTOLITH_QUICK=1: sanitizer and fuzz runs skipped"
   exit 0

@@ -98,14 +98,7 @@ target_compile_definitions(otolith PRIVATE
   OTOLITH_SOURCE_CONFIG="${PROJECT_SOURCE_DIR}/config/otolith.yaml")
 set_target_properties(otolith PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
-include(GNUInstallDirs)
-install(TARGETS otolith RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(FILES ${PROJECT_SOURCE_DIR}/config/otolith.yaml ${PROJECT_SOURCE_DIR}/config/dds-loopback.xml
-              ${PROJECT_SOURCE_DIR}/config/dds-same-host-shm.xml
-        DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/otolith)
-# systemd unit: Type=notify with the watchdog; `systemctl enable --now otolith` (README).
-configure_file(${PROJECT_SOURCE_DIR}/config/otolith.service.in ${CMAKE_BINARY_DIR}/otolith.service @ONLY)
-install(FILES ${CMAKE_BINARY_DIR}/otolith.service DESTINATION lib/systemd/system)
+# Installation, the systemd unit and the Debian package: cmake/packaging.cmake.
 
 # The web front end's npm packages (uPlot; playwright-core for the browser tests), installed from
 # the npm registry with the committed lock file into the build tree.

@@ -39,6 +39,9 @@ if(OTOLITH_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
 
+# The systemd unit's hardening and the install layout of the package (cmake/packaging.cmake).
+add_subdirectory(packaging)
+
 # A real browser (Debian's Chromium, driven by playwright-core from the npm registry) against the
 # real server and its dashboard. Skips itself when Chromium is not installed.
 # One ctest per file (each runs its own server on its own domain and port), so that none grows

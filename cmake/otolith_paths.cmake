@@ -1,0 +1,15 @@
+# Where an installation under PREFIX puts Otolith's system files (one definition for the unit the
+# build tree renders for its tests and the one installed, cmake/install_system_files.cmake).
+function(otolith_paths prefix confdir_var unitdir_var bindir_var docdir_var)
+  if(prefix STREQUAL "/usr")
+    set(etc "/etc")
+    set(unitdir "/lib/systemd/system")
+  else()
+    set(etc "${prefix}/etc")
+    set(unitdir "${prefix}/lib/systemd/system")
+  endif()
+  set(${confdir_var} "${etc}/otolith" PARENT_SCOPE)
+  set(${unitdir_var} "${unitdir}" PARENT_SCOPE)
+  set(${bindir_var} "${prefix}/bin" PARENT_SCOPE)
+  set(${docdir_var} "${prefix}/share/doc/otolith" PARENT_SCOPE)
+endfunction()
