@@ -178,13 +178,22 @@ for i in $(seq 1 100); do
 done
 exit 1
 PROBE
+http="$r/usr/local/sbin/otolith-http"   # METHOD PATH [JSON]: the status line (bash alone)
+cat >"$http" <<'HTTP'
+#!/bin/bash
+exec 3<>/dev/tcp/127.0.0.1/8080 || exit 1
+body="${3:-}"
+printf '%s %s HTTP/1.1\r\nHost: 127.0.0.1:8080\r\nContent-Type: application/json\r\nContent-Length: %d\r\nConnection: close\r\n\r\n%s' \
+  "$1" "$2" "${#body}" "$body" >&3
+timeout 5 head -n 1 <&3 | tr -d '\r'
+HTTP
 sample="$r/usr/local/sbin/otolith-sample-process"   # what a process is allowed: PID OUTDIR
 cat >"$sample" <<'SAMPLE'
 #!/bin/bash
 grep -E "^(Uid|CapEff|CapAmb|CapBnd|NoNewPrivs|Seccomp|VmLck)" "/proc/$1/status" >"$2/service-status"
 for t in /proc/$1/task/*; do chrt -p "${t##*/}"; done 2>/dev/null | grep -c SCHED_FIFO >"$2/service-fifo-threads"
 SAMPLE
-chmod 755 "$probe" "$sample"
+chmod 755 "$probe" "$sample" "$http"
 cat >"$r/usr/local/sbin/otolith-package-test" <<'ONESHOT'
 #!/bin/bash
 # Runs once inside the booted root: what an administrator does after `apt install`.
@@ -198,8 +207,20 @@ sleep 1
 # in the host's /dev/shm, where other processes' DDS finds them.
 ls /dev/shm | grep -c '^fastrtps_' >$out/shm-segments
 systemctl show otolith.service -p User -p ActiveState -p SubState >$out/service-show
+# Save to file under the hardened unit: a changed parameter written into /etc/otolith with its
+# backup; then with the documented drop-in ReadOnlyPaths=/etc/otolith, refused (409).
+change='{"algorithms": {"classical": {"tilt_scale": [0.55, 0.55]}}}'
+{ /usr/local/sbin/otolith-http PUT /api/config "$change"; /usr/local/sbin/otolith-http POST /api/config/save
+  ls /etc/otolith | grep -c '^otolith.yaml.bak-'; stat -c '%U %a' /etc/otolith/otolith.yaml
+  grep -c 'tilt_scale: \[0.55, 0.55\]' /etc/otolith/otolith.yaml; } >$out/save 2>&1
 systemctl reload otolith.service; sleep 1
 systemctl is-active otolith.service >$out/after-reload
+mkdir -p /etc/systemd/system/otolith.service.d
+printf '[Service]\nReadOnlyPaths=/etc/otolith\n' >/etc/systemd/system/otolith.service.d/read-only.conf
+systemctl daemon-reload; systemctl restart otolith.service
+/usr/local/sbin/otolith-status-probe >/dev/null 2>&1
+{ /usr/local/sbin/otolith-http PUT /api/config '{"algorithms": {"classical": {"tilt_scale": [0.5, 0.5]}}}'
+  /usr/local/sbin/otolith-http POST /api/config/save; } >$out/save-read-only 2>&1
 systemctl stop otolith.service
 systemctl show otolith.service -p Result -p ExecMainStatus >$out/after-stop
 journalctl -u otolith.service --no-pager >$out/service.log 2>&1
@@ -232,8 +253,15 @@ if [[ "${OTOLITH_PACKAGE_TEST_NO_NSPAWN:-0}" != 1 ]] && timeout 180 systemd-nspa
     { cat "$results/service.log"; fail "systemctl stop: $(tr '\n' ' ' <"$results/after-stop")"; }
   grep -qE '^Seccomp:\s+2$' "$results/service-status" || fail "no system-call filter: $(cat "$results/service-status")"
   (($(cat "$results/shm-segments") > 0)) || fail "the service's shared memory is not in the host's /dev/shm"
+  mapfile -t save <"$results/save"
+  [[ "${save[0]}" == *" 200 "* && "${save[1]}" == *" 200 "* && "${save[2]}" -ge 1 && "${save[3]}" == "otolith 640" && "${save[4]}" == 1 ]] ||
+    { cat "$results/service.log"; fail "Save to file under the unit: $(tr '\n' '|' <"$results/save")"; }
+  mapfile -t save_ro <"$results/save-read-only"
+  [[ "${save_ro[0]}" == *" 200 "* && "${save_ro[1]}" == *" 409 "* ]] ||
+    fail "Save to file with ReadOnlyPaths=/etc/otolith: $(tr '\n' '|' <"$results/save-read-only")"
   echo "  $(tr '\n' ' ' <"$results/service-show"); reload: active; stop: $(tr '\n' ' ' <"$results/after-stop")"
   echo "  its Fast DDS shared memory in the host's /dev/shm despite PrivateDevices=: $(cat "$results/shm-segments") segments"
+  echo "  Save to file: ${save[1]}, a backup beside it, the file still otolith's 0640; with ReadOnlyPaths=/etc/otolith: ${save_ro[1]}"
 else
   if [[ "${OTOLITH_PACKAGE_TEST_NO_NSPAWN:-0}" == 1 ]]; then
     echo "  systemd-nspawn skipped (OTOLITH_PACKAGE_TEST_NO_NSPAWN=1)"
