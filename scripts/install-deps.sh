@@ -14,6 +14,7 @@ runtime_and_build=(
   libslicot-dev liblapack-dev libblas-dev gfortran
   libsystemd-dev
   coinor-libipopt-dev libnlopt-cxx-dev
+  file                               # cpack -G DEB: dpkg-shlibdeps needs it (cmake/packaging.cmake)
   nodejs
 )
 test_only=(

@@ -54,8 +54,8 @@ PacketVerdict decode_beamng(const std::uint8_t* data, std::size_t size, RawGameM
   if (!finite_all(v + kVelX, kBeamNgFields - kVelX)) return PacketVerdict::kNonFinite;
   VehicleSample& s = out.sample;
   // Vehicle axes +X left, +Y backward, +Z up → ours x forward, y right, z down: M = -[e_y; e_x; e_z].
-  const Vec3 as = sign.cwiseProduct(angle_sign);
-  const Vec3 euler(as(0) * v[kRollPos], -as(1) * v[kPitchPos], as(2) * v[kYawPos]);
+  const Vec3 angle = sign.cwiseProduct(angle_sign);  // the angles' signs
+  const Vec3 euler(angle(0) * v[kRollPos], -angle(1) * v[kPitchPos], angle(2) * v[kYawPos]);
   const Vec3 acceleration(-v[kAccY], -v[kAccX], -v[kAccZ]);
   s.euler = euler;
   s.specific_force = acceleration - gravity_in_body(euler(0), euler(1));
@@ -101,8 +101,8 @@ PacketVerdict decode_forza(const std::uint8_t* data, std::size_t size, RawGameMo
   VehicleSample& s = out.sample;
   // Car axes X right, Y up, Z forward (left-handed) → ours: x = Z, y = X, z = -Y; det M = -1, so a
   // rotation (pseudo-vector) maps with -M: (ωx, ωy, ωz) = (-ωZ, -ωX, ωY).
-  const Vec3 as = sign.cwiseProduct(angle_sign);
-  const Vec3 euler(-as(0) * ypr[2], -as(1) * ypr[1], as(2) * ypr[0]);
+  const Vec3 angle = sign.cwiseProduct(angle_sign);  // the angles' signs
+  const Vec3 euler(-angle(0) * ypr[2], -angle(1) * ypr[1], angle(2) * ypr[0]);
   s.euler = euler;
   s.specific_force = Vec3(a[2], a[0], -a[1]) - gravity_in_body(euler(0), euler(1));
   s.angular_velocity = Vec3(-sign(0) * w[2], -sign(1) * w[0], sign(2) * w[1]);
