@@ -4,7 +4,8 @@
 #   scripts/install-deps.sh          build + run dependencies
 #   scripts/install-deps.sh --test   also the test peers (Cyclone DDS, Chromium, Node.js), clang
 #                                    with its sanitizer and libFuzzer runtimes (scripts/sanitize.sh)
-#                                    and debootstrap + systemd-nspawn (scripts/test-package.sh)
+#                                    and debootstrap + systemd-nspawn (scripts/test-package.sh,
+#                                    scripts/test-image-chroot.sh)
 set -euo pipefail
 
 runtime_and_build=(
@@ -24,7 +25,7 @@ test_only=(
   chromium
   r-cran-quadprog
   clang libclang-rt-14-dev
-  debootstrap systemd-container binutils
+  debootstrap systemd-container binutils python3   # test-package.sh, test-image-chroot.sh
 )
 
 packages=("${runtime_and_build[@]}")

@@ -38,7 +38,7 @@ exec 9>"$work/lock"
 flock -n 9 || fail "another test-package.sh runs on $build"
 
 missing=()
-for tool in debootstrap:debootstrap readelf:binutils dpkg-shlibdeps:dpkg-dev systemd-nspawn:systemd-container; do
+for tool in debootstrap:debootstrap readelf:binutils dpkg-shlibdeps:dpkg-dev file:file systemd-nspawn:systemd-container; do
   command -v "${tool%%:*}" >/dev/null || missing+=("${tool#*:}")
 done
 if ((${#missing[@]})); then

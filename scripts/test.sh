@@ -2,9 +2,10 @@
 # Quick start, command 2: install what is missing (with the test peers), build, and run the whole
 # test suite. DDS tests run inside a private network namespace when one can be made (root or user
 # namespaces), so nothing can leave the machine; otherwise they still use the loopback-only profile.
-# Then the Debian package in a clean root (scripts/test-package.sh; OTOLITH_SKIP_PACKAGE_TEST=1
-# skips it) and, unless OTOLITH_QUICK=1, scripts/sanitize.sh: the unit tests under ASan/UBSan and a
-# bounded run of every fuzzer (CI runs all of them).
+# Then the Debian package in a clean root (scripts/test-package.sh) and the container image's
+# runtime stage from it (scripts/test-image-chroot.sh; OTOLITH_SKIP_PACKAGE_TEST=1 skips both) and,
+# unless OTOLITH_QUICK=1, scripts/sanitize.sh: the unit tests under ASan/UBSan and a bounded run of
+# every fuzzer (CI runs all of them).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${OTOLITH_BUILD_DIR:-$root/build}"
@@ -32,6 +33,11 @@ else
   package_started=$(date +%s)
   timeout 900 "$root/scripts/test-package.sh" "$build"
   echo "test.sh: package test passed in $(($(date +%s) - package_started)) s"
+  # docker/Dockerfile's runtime stage from that package, in the same clean root (no container
+  # engine here; the build stage's compile is what the build above already did).
+  image_started=$(date +%s)
+  OTOLITH_IMAGE_DEB="$(ls "$build"/packaging/otolith_*_amd64.deb)" timeout 600 "$root/scripts/test-image-chroot.sh" "$build"
+  echo "test.sh: image check passed in $(($(date +%s) - image_started)) s"
 fi
 if [[ "${OTOLITH_QUICK:-0}" == 1 ]]; then
   echo "test.sh: OTOLITH_QUICK=1: sanitizer and fuzz runs skipped"
