@@ -4,7 +4,8 @@
      127.0.0.1). Discovery as in dds-same-host-shm.xml, the default, which explains it: stock
      Cyclone DDS nodes on this computer are found through the SPDP multicast group; stock Fast DDS
      nodes only where the computer has no network interface up (they announce no loopback
-     address otherwise: the default's shared memory reaches them). -->
+     address otherwise: the default's shared memory reaches them). A rig with other computers:
+     dds-rig.xml (docs/guide/rig.md#3-dds-on-the-rigs-network). -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>

@@ -19,7 +19,7 @@
        Cyclone 0.10, seen in its trace).
      dds-loopback.xml is the same without shared memory (the tests, the latency measurements).
      A rig with other computers uses a profile for its network instead (dds-rig.xml). Measured
-     against dds-loopback.xml in README › Measuring. -->
+     against dds-loopback.xml in docs/results/benchmarks.md#dds-profiles. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>

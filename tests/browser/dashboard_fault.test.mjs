@@ -1,10 +1,11 @@
 // The FAULT banner (issue 12, broken today 1 / expected 2), provoked through the real binary:
-// OTOLITH_FAILPOINT=step:SECONDS (server/app/cueing_server.hpp) makes the control step throw once
+// OTOLITH_FAILPOINT=step:SECONDS (server/serve/cueing_server.hpp) makes the control step throw once
 // at the first ACTIVE tick after SECONDS, as an algorithm's update that threw would; the loop catches
 // it and the engine goes to FAULT, returns to neutral and holds there until Engage.
 //
 //   OTOLITH_BINARY=build/otolith OTOLITH_WEB_MODULES=build/web/node_modules OTOLITH_SOURCE_DIR=$PWD \
-//   node --test tests/browser/dashboard_fault.test.mjs      (inside a network namespace, docs/testing.md)
+//   node --test tests/browser/dashboard_fault.test.mjs
+// (inside a network namespace: docs/guide/development.md#testing-recipes)
 import { describe, test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { skipReason, poll, pickSlot, Server, launch, openPage, shot } from './harness.mjs';

@@ -11,12 +11,12 @@ trap 'rm -rf "$dest"' EXIT
 fail() { echo "check_install: $*" >&2; exit 1; }
 
 DESTDIR="$dest" cmake --install "$build" --prefix /usr >/dev/null
-for f in usr/bin/otolith etc/otolith/otolith.yaml etc/otolith/dds-loopback.xml etc/otolith/dds-same-host-shm.xml \
-         etc/otolith/dds-rig.xml lib/systemd/system/otolith.service usr/share/doc/otolith/README.md \
-         usr/share/doc/otolith/installing.md usr/share/doc/otolith/copyright; do
-  [[ -f "$dest/$f" ]] || fail "/$f not installed"
+for f in /usr/bin/otolith /etc/otolith/otolith.yaml /etc/otolith/dds-loopback.xml /etc/otolith/dds-same-host-shm.xml \
+         /etc/otolith/dds-rig.xml /lib/systemd/system/otolith.service /usr/share/doc/otolith/README.md \
+         /usr/share/doc/otolith/installing.md /usr/share/doc/otolith/copyright; do
+  [[ -f "$dest$f" ]] || fail "$f not installed"
 done
-if [[ -f "$source/CHANGELOG.md" && ! -f "$dest/usr/share/doc/otolith/CHANGELOG.md" ]]; then
+if [[ -f "${source}/CHANGELOG.md" && ! -f "${dest}/usr/share/doc/otolith/CHANGELOG.md" ]]; then
   fail "CHANGELOG.md exists but is not installed"
 fi
 [[ -z "$(find "$dest/usr" -path '*/etc/*' -print -quit)" ]] || fail "files under /usr/etc: $(find "$dest/usr" -path '*/etc/*')"

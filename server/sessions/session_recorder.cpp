@@ -1,0 +1,762 @@
+#include "server/sessions/session_recorder.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "controllers/evaluation/evaluation.hpp"
+#include "server/sessions/session_mcap.hpp"
+#include "server/files/atomic_file.hpp"
+#include "server/mcap/mcap_reader.hpp"
+
+namespace otolith::server {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+constexpr std::size_t kFlushBytes = 64 * 1024;
+constexpr std::size_t kMaxMetricSamples = 720000;  // two hours at 100 Hz
+constexpr const char* kCsvHeader =
+    "t,mode,algorithm,fv_x,fv_y,fv_z,wv_x,wv_y,wv_z,fp_x,fp_y,fp_z,wp_x,wp_y,wp_z,x,y,z,roll,pitch,yaw,"
+    "vx,vy,vz,droll,dpitch,dyaw,ax,ay,az,ddroll,ddpitch,ddyaw,limiter_active,leg1,leg2,leg3,leg4,leg5,leg6\n";
+constexpr const char* kRecoveredReason =
+    "recovered after an unclean stop (crash, kill, power loss): rows of the last second or less may be missing";
+
+std::string errno_text(int error) { return std::strerror(error); }
+
+bool running(cueing::CueingMode mode) {
+  return mode == cueing::CueingMode::kEngaging || mode == cueing::CueingMode::kActive;
+}
+
+std::uint64_t file_size(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : 0;
+}
+
+// "20261215-131500[-N]" → "2026-12-15T13:15:00Z" (sessions recovered without a sidecar).
+std::string start_from_id(const std::string& id) {
+  if (id.size() < 15 || id[8] != '-') return "";
+  return id.substr(0, 4) + "-" + id.substr(4, 2) + "-" + id.substr(6, 2) + "T" + id.substr(9, 2) + ":" +
+         id.substr(11, 2) + ":" + id.substr(13, 2) + "Z";
+}
+
+double number_or_nan(const json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number() ? it->get<double>() : std::numeric_limits<double>::quiet_NaN();
+}
+
+json sidecar_json(const SessionInfo& s) {
+  json j;
+  j["id"] = s.id;
+  j["start"] = s.start_utc;
+  j["duration_s"] = s.duration_s;
+  j["algorithms"] = s.algorithms;
+  j["samples"] = s.samples;
+  j["rows"] = s.rows;
+  j["truncated"] = s.truncated;
+  j["truncated_reason"] = s.truncated_reason;
+  j["recovered"] = s.recovered;
+  if (!s.mcap_truncated_reason.empty()) j["mcap_truncated_reason"] = s.mcap_truncated_reason;
+  j["complete"] = true;
+  j["metrics"] = session_metrics_json(s.metrics, s.felt_score);
+  j["notes"] = session_notes_json(s.notes);
+  return j;
+}
+
+// A complete sidecar into `s`; false if absent, unreadable or not from a closed session.
+bool read_sidecar(const std::string& path, SessionInfo& s) {
+  std::ifstream in(path);
+  if (!in) return false;
+  const json j = json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object() || !j.value("complete", false)) return false;
+  try {
+    s.start_utc = j.value("start", s.start_utc);
+    s.duration_s = j.value("duration_s", 0.0);
+    s.algorithms = j.value("algorithms", std::vector<std::string>{});
+    s.samples = j.value("samples", std::size_t{0});
+    s.rows = j.value("rows", std::size_t{0});
+    s.truncated = j.value("truncated", false);
+    s.truncated_reason = j.value("truncated_reason", std::string());
+    s.recovered = j.value("recovered", false);
+    s.mcap_truncated_reason = j.value("mcap_truncated_reason", std::string());
+    s.notes.clear();
+    if (const auto it = j.find("notes"); it != j.end() && it->is_array())
+      for (const auto& n : *it) {
+        if (!n.is_object() || !n.contains("text") || !n["text"].is_string()) continue;
+        SessionNote note;
+        note.t_s = number_or_nan(n, "t_s");
+        note.utc = n.value("utc", std::string());
+        note.text = n["text"].get<std::string>().substr(0, kMaxNoteBytes);
+        if (s.notes.size() < kMaxSessionNotes) s.notes.push_back(std::move(note));
+      }
+    if (j.contains("metrics") && j["metrics"].is_object()) {
+      s.felt_score = number_or_nan(j["metrics"], "felt_score");
+      for (std::size_t c = 0; c < 6; ++c) {
+        const auto it = j["metrics"].find(evaluation::kChannelNames[c]);
+        if (it == j["metrics"].end() || !it->is_object()) continue;
+        s.metrics[c] = {number_or_nan(*it, "rmse"), number_or_nan(*it, "correlation"),
+                        number_or_nan(*it, "delay_s"), number_or_nan(*it, "scale"),
+                        it->value("delay_at_window_edge", false)};
+      }
+    }
+  } catch (const json::exception&) {
+    return false;
+  }
+  return true;
+}
+
+using files::write_all;
+
+// tmp, fsync, rename, fsync of the directory: the sidecar is either the old one or the new one.
+bool write_atomically(const std::string& path, const std::string& text, std::string& error) {
+  error = files::write_atomically(path, text, 0644, ".tmp");
+  return error.empty();
+}
+
+// Cuts a partial last row (a crash mid-write) so the file ends with '\n'. Returns the new size.
+std::uint64_t trim_partial_row(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) return file_size(path);
+  struct stat st {};
+  ::fstat(fd, &st);
+  auto end = static_cast<std::uint64_t>(st.st_size);
+  char buffer[4096];
+  std::uint64_t keep = 0;
+  while (end > 0) {
+    const std::uint64_t chunk = std::min<std::uint64_t>(end, sizeof buffer);
+    const ssize_t n = ::pread(fd, buffer, chunk, static_cast<off_t>(end - chunk));
+    if (n != static_cast<ssize_t>(chunk)) break;
+    const char* last = static_cast<const char*>(memrchr(buffer, '\n', chunk));
+    if (last != nullptr) {
+      keep = end - chunk + static_cast<std::uint64_t>(last - buffer) + 1;
+      break;
+    }
+    end -= chunk;
+  }
+  if (keep != static_cast<std::uint64_t>(st.st_size) && ::ftruncate(fd, static_cast<off_t>(keep)) != 0)
+    keep = static_cast<std::uint64_t>(st.st_size);
+  ::close(fd);
+  return keep;
+}
+}  // namespace
+
+nlohmann::json session_notes_json(const std::vector<SessionNote>& notes) {
+  json out = json::array();
+  for (const auto& n : notes) {
+    json j;
+    j["t_s"] = std::isfinite(n.t_s) ? json(n.t_s) : json(nullptr);
+    j["utc"] = n.utc;
+    j["text"] = n.text;
+    out.push_back(std::move(j));
+  }
+  return out;
+}
+
+nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics, double felt_score) {
+  nlohmann::json j;
+  j["felt_score"] = std::isfinite(felt_score) ? json(felt_score) : json(nullptr);
+  for (std::size_t c = 0; c < 6; ++c)
+    j[evaluation::kChannelNames[c]] = {
+        {"rmse", metrics[c].rmse},
+        {"correlation", metrics[c].correlation},
+        {"delay_s", metrics[c].delay_measured() ? json(metrics[c].delay_s) : json(nullptr)},
+        {"scale", metrics[c].scale},
+        {"delay_at_window_edge", metrics[c].delay_at_window_edge}};
+  return j;
+}
+
+namespace {
+// The metrics as `otolith eval` computes them (evaluation.hpp): the platform felt of each row
+// commanded in ACTIVE mode against the vehicle felt of the next row (rows whose next row was not
+// kept — PARKING, PARKED, FAULT — are marked not ACTIVE by the caller).
+void set_session_metrics(SessionInfo& s, const std::array<std::vector<double>, 12>& felt,
+                         const std::vector<unsigned char>& active, const SessionRecorderSettings& settings) {
+  std::array<std::vector<double>, 6> vehicle, platform;
+  for (std::size_t k = 0; k + 1 < active.size(); ++k) {
+    if (!active[k]) continue;
+    for (std::size_t c = 0; c < 6; ++c) {
+      vehicle[c].push_back(felt[c][k + 1]);
+      platform[c].push_back(felt[c + 6][k]);
+    }
+  }
+  for (std::size_t c = 0; c < 6; ++c) s.metrics[c] = evaluation::channel_metrics(vehicle[c], platform[c], settings.sample_time_s);
+  s.felt_score = vehicle[0].empty() ? std::numeric_limits<double>::quiet_NaN()
+                                    : evaluation::felt_score(vehicle, platform, settings.vestibular);
+}
+}  // namespace
+
+std::string session_sidecar_path(const std::string& csv_path) {
+  fs::path p(csv_path);
+  p.replace_extension(".json");
+  return p.string();
+}
+
+std::string session_mcap_path(const std::string& csv_path) {
+  fs::path p(csv_path);
+  p.replace_extension(".mcap");
+  return p.string();
+}
+
+struct SessionRecorder::Open {
+  SessionInfo info;
+  int fd = -1;
+  bool failed = false;          ///< a write failed: no more rows
+  std::string pending;          ///< formatted rows not yet written
+  std::size_t pending_rows = 0;
+  std::uint64_t committed = 0;  ///< bytes written (always a row boundary)
+  std::int64_t last_flush_ns = 0;
+  std::array<std::vector<double>, 12> felt;  // for the metrics at the end
+  std::vector<unsigned char> active;         // per row of `felt`: commanded in ACTIVE mode
+  double first_t_s = 0.0;
+  // The MCAP: rows go into the writer's open chunk, each flush writes the chunk whole.
+  int mcap_fd = -1;
+  bool mcap_failed = false;         ///< a write failed or the bound was reached: no more rows
+  std::uint64_t mcap_committed = 0;  ///< bytes written (always a record boundary)
+  std::unique_ptr<mcap::Writer> mcap;
+  VehicleChannels vehicle_channels;
+  CommandChannels command_channels;
+  std::int64_t wall_start_ns = 0;   ///< CLOCK_REALTIME at the first row: the messages' log time base
+};
+
+SessionRecorder::SessionRecorder(SessionRecorderSettings settings, std::vector<std::string> algorithm_names)
+    : settings_(std::move(settings)), names_(std::move(algorithm_names)) {
+  if (names_.empty()) names_.push_back("?");
+  const std::string& dir = settings_.dir;
+  if (dir.empty()) throw SessionsDirError("is empty");
+  std::error_code ec;
+  const auto status = fs::status(dir, ec);
+  if (!fs::exists(status)) {
+    fs::create_directories(dir, ec);
+    if (ec) throw SessionsDirError("'" + dir + "' cannot be created: " + ec.message());
+  } else if (!fs::is_directory(status)) {
+    throw SessionsDirError("'" + dir + "' is not a directory");
+  }
+  const std::string probe = dir + "/.otolith-write-check-" + std::to_string(::getpid());
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (fd < 0) throw SessionsDirError("'" + dir + "' is not writable: " + errno_text(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
+  restore();
+  enforce_total_bound(settings_.max_session_bytes + settings_.max_mcap_bytes);  // room for a next session's CSV and MCAP
+}
+
+SessionRecorder::~SessionRecorder() {
+  close();
+  wait_idle();
+  for (const auto& line : log_) std::fprintf(stderr, "otolith: %s\n", line.c_str());  // not taken yet
+}
+
+std::vector<SessionInfo> SessionRecorder::sessions() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return sessions_;
+}
+
+std::vector<std::string> SessionRecorder::take_log() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<std::string> out;
+  out.swap(log_);
+  return out;
+}
+
+void SessionRecorder::restore() {
+  std::vector<SessionInfo> found;
+  std::vector<std::uint64_t> sizes;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(settings_.dir, ec)) {
+    const fs::path& p = entry.path();
+    if (p.extension() == ".tmp") {  // a sidecar write cut short
+      fs::remove(p, ec);
+      continue;
+    }
+    if (p.extension() != ".csv" || !entry.is_regular_file(ec)) continue;
+    SessionInfo s;
+    s.id = p.stem().string();
+    s.csv_path = p.string();
+    s.start_utc = start_from_id(s.id);
+    const std::string sidecar = session_sidecar_path(s.csv_path);
+    const std::string mcap_file = session_mcap_path(s.csv_path);
+    bool mcap_rewritten = false;
+    if (fs::exists(mcap_file, ec)) {
+      s.mcap_path = mcap_file;
+      if (!mcap::mcap_has_footer(mcap_file)) {
+        try {
+          const std::uint64_t kept = mcap::recover_mcap(mcap_file);
+          mcap_rewritten = true;
+          log("session " + s.id + ": its MCAP had no summary (an unclean stop or a failed write): rewritten complete "
+              "from its " + std::to_string(kept) + " messages in whole chunks");
+        } catch (const mcap::McapError& e) {
+          log(std::string("session ") + s.id + ": its MCAP cannot be recovered (not listed): " + e.what());
+          s.mcap_path.clear();
+        }
+      }
+    }
+    const bool sidecar_read = read_sidecar(sidecar, s);
+    if (mcap_rewritten && s.mcap_truncated_reason.empty()) s.mcap_truncated_reason = kRecoveredReason;
+    if (sidecar_read && mcap_rewritten) {
+      std::string error;
+      if (!write_atomically(sidecar, sidecar_json(s).dump(2), error))
+        log("session " + s.id + ": cannot write " + sidecar + ": " + error);
+    }
+    if (!sidecar_read) {
+      // Left open by a crash: trim, rebuild the listing and the metrics from the rows.
+      trim_partial_row(s.csv_path);
+      std::ifstream in(s.csv_path);
+      std::string line;
+      std::getline(in, line);  // header
+      std::array<std::vector<double>, 12> felt;
+      std::vector<unsigned char> active;
+      double first_t = 0.0, last_t = 0.0;
+      while (std::getline(in, line)) {
+        std::stringstream fields(line);
+        std::string t, mode, algorithm, value;
+        if (!std::getline(fields, t, ',') || !std::getline(fields, mode, ',') || !std::getline(fields, algorithm, ','))
+          continue;
+        std::array<double, 12> f{};
+        bool ok = true;
+        for (double& x : f) {
+          if (!std::getline(fields, value, ',')) ok = false;
+          else x = std::strtod(value.c_str(), nullptr);
+        }
+        if (!ok) continue;
+        const double ts = std::strtod(t.c_str(), nullptr);
+        if (s.rows == 0) first_t = ts;
+        last_t = ts;
+        ++s.rows;
+        if (std::find(s.algorithms.begin(), s.algorithms.end(), algorithm) == s.algorithms.end())
+          s.algorithms.push_back(algorithm);
+        if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples) {
+          for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
+          active.push_back(mode == "ACTIVE" ? 1 : 0);
+        } else if (mode != "ENGAGING" && mode != "ACTIVE" && !active.empty()) {
+          active.back() = 0;  // as record(): no pair across a stretch that is not kept
+        }
+      }
+      s.samples = s.rows;
+      s.duration_s = last_t - first_t;
+      set_session_metrics(s, felt, active, settings_);
+      s.truncated = true;
+      s.truncated_reason = kRecoveredReason;
+      s.recovered = true;
+      std::string error;
+      if (!write_atomically(sidecar, sidecar_json(s).dump(2), error))
+        log("session " + s.id + ": cannot write " + sidecar + ": " + error);
+      log("session " + s.id + ": recovered after an unclean stop (" + std::to_string(s.rows) + " rows)");
+    }
+    found.push_back(std::move(s));
+  }
+  std::sort(found.begin(), found.end(), [](const SessionInfo& a, const SessionInfo& b) {
+    if (a.start_utc != b.start_utc) return a.start_utc < b.start_utc;
+    if (a.id.size() != b.id.size()) return a.id.size() < b.id.size();  // "…-2" before "…-10"
+    return a.id < b.id;
+  });
+  for (const auto& s : found)
+    sizes.push_back(file_size(s.csv_path) + file_size(session_sidecar_path(s.csv_path)) +
+                    file_size(session_mcap_path(s.csv_path)));
+  std::lock_guard<std::mutex> lock(mutex_);
+  sessions_ = std::move(found);
+  bytes_ = std::move(sizes);
+}
+
+void SessionRecorder::log(std::string line) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  log_.push_back(std::move(line));
+}
+
+void SessionRecorder::enforce_total_bound(std::uint64_t reserve_bytes) {
+  std::vector<std::string> removed;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::uint64_t total = 0;
+    for (auto b : bytes_) total += b;
+    // Oldest first; never an open (or closing) session, never the newest closed one.
+    std::size_t newest_closed = sessions_.size();
+    for (std::size_t i = 0; i < sessions_.size(); ++i)
+      if (!sessions_[i].open) newest_closed = i;
+    std::vector<bool> drop(sessions_.size(), false);
+    for (std::size_t i = 0; i < sessions_.size() && total + reserve_bytes > settings_.max_total_bytes; ++i) {
+      if (sessions_[i].open || i == newest_closed) continue;
+      drop[i] = true;
+      total -= std::min(total, bytes_[i]);
+      removed.push_back(sessions_[i].csv_path);
+    }
+    if (removed.empty()) return;
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < sessions_.size(); ++i) {
+      if (drop[i]) continue;
+      if (kept != i) {
+        sessions_[kept] = std::move(sessions_[i]);
+        bytes_[kept] = bytes_[i];
+      }
+      ++kept;
+    }
+    sessions_.resize(kept);
+    bytes_.resize(kept);
+  }
+  for (const auto& csv : removed) {
+    std::error_code ec;
+    fs::remove(csv, ec);
+    fs::remove(session_sidecar_path(csv), ec);
+    fs::remove(session_mcap_path(csv), ec);
+    log("session " + fs::path(csv).stem().string() + " deleted: the sessions exceed http.max_sessions_total_mb");
+  }
+}
+
+void SessionRecorder::open_session(const SessionSample& first) {
+  open_ = std::make_unique<Open>();
+  Open& s = *open_;
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char id[32], iso[32];
+  std::strftime(id, sizeof id, "%Y%m%d-%H%M%S", &utc);
+  std::strftime(iso, sizeof iso, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  s.info.start_utc = iso;
+  s.info.open = true;
+  s.first_t_s = first.t_s;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::string candidate = id;
+    for (int n = 2;; ++n) {
+      bool taken = fs::exists(settings_.dir + "/" + candidate + ".csv");
+      for (const auto& other : sessions_) taken = taken || other.id == candidate;
+      if (!taken) break;
+      candidate = std::string(id) + "-" + std::to_string(n);
+    }
+    s.info.id = candidate;
+    s.info.csv_path = settings_.dir + "/" + candidate + ".csv";
+    sessions_.push_back(s.info);
+    bytes_.push_back(0);
+  }
+  s.fd = ::open(s.info.csv_path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (s.fd < 0) {
+    fail("cannot create " + s.info.csv_path + ": " + errno_text(errno));
+    s.mcap_failed = true;  // no MCAP either
+    return;
+  }
+  s.pending = kCsvHeader;
+  s.pending.reserve(kFlushBytes + 1024);
+
+  s.info.mcap_path = session_mcap_path(s.info.csv_path);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (SessionInfo* entry = listed(s.info.id)) entry->mcap_path = s.info.mcap_path;
+  }
+  timespec wall{};
+  clock_gettime(CLOCK_REALTIME, &wall);
+  s.wall_start_ns = static_cast<std::int64_t>(wall.tv_sec) * 1'000'000'000 + wall.tv_nsec;
+  s.mcap = std::make_unique<mcap::Writer>(kMcapProfile, kMcapLibrary);
+  const McapSchemaIds schemas = add_otolith_schemas(*s.mcap);
+  s.vehicle_channels = add_vehicle_channels(*s.mcap, schemas);
+  s.command_channels = add_command_channels(*s.mcap, schemas, "");
+  s.mcap_fd = ::open(s.info.mcap_path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (s.mcap_fd < 0) fail_mcap("cannot create " + s.info.mcap_path + ": " + errno_text(errno));
+}
+
+void SessionRecorder::fail_mcap(const std::string& reason) {
+  Open& s = *open_;
+  if (s.mcap_failed) return;
+  s.mcap_failed = true;
+  if (s.mcap) s.mcap->out().clear();
+  if (s.mcap_fd >= 0 && ::ftruncate(s.mcap_fd, static_cast<off_t>(s.mcap_committed)) != 0)
+    s.mcap_committed = file_size(s.info.mcap_path);
+  s.info.mcap_truncated_reason = reason;
+  log("session " + s.info.id + ": MCAP: " + reason + "; it keeps its rows so far (completed at close), the CSV "
+      "and the session continue");
+}
+
+void SessionRecorder::write_mcap(std::int64_t) {
+  Open& s = *open_;
+  if (s.mcap_failed || !s.mcap) return;
+  s.mcap->end_chunk();
+  std::string& bytes = s.mcap->out();
+  if (bytes.empty()) return;
+  // Room is kept for the summary (about 100 bytes per chunk written so far, and the schemas).
+  if (s.mcap_committed + bytes.size() + 8192 > settings_.max_mcap_bytes) {
+    char mb[32];
+    std::snprintf(mb, sizeof mb, "%g", static_cast<double>(settings_.max_mcap_bytes) * 1e-6);
+    fail_mcap(std::string("the MCAP reached http.max_session_mcap_mb (") + mb + " MB)");
+    return;
+  }
+  int error = 0;
+  if (!write_all(s.mcap_fd, bytes.data(), bytes.size(), error)) {
+    fail_mcap("write failed: " + errno_text(error));
+    return;
+  }
+  s.mcap_committed += bytes.size();
+  bytes.clear();
+}
+
+void SessionRecorder::fail(const std::string& reason) {
+  Open& s = *open_;
+  if (s.failed) return;
+  s.failed = true;
+  s.pending.clear();
+  s.pending_rows = 0;
+  // Back to the last complete row (if this fails too, a restart trims the partial one).
+  if (s.fd >= 0 && ::ftruncate(s.fd, static_cast<off_t>(s.committed)) != 0) s.committed = file_size(s.info.csv_path);
+  s.info.truncated = true;
+  s.info.truncated_reason = reason;
+  log("session " + s.info.id + ": " + reason + "; the CSV keeps its first " + std::to_string(s.info.rows) +
+                 " rows, the session (and its metrics) continue");
+  publish_open_info();
+}
+
+bool SessionRecorder::flush(std::int64_t now_ns) {
+  Open& s = *open_;
+  s.last_flush_ns = now_ns;
+  write_mcap(now_ns);
+  if (s.failed || s.pending.empty()) return !s.failed;
+  int error = 0;
+  if (!write_all(s.fd, s.pending.data(), s.pending.size(), error)) {
+    fail("write failed: " + errno_text(error));
+    return false;
+  }
+  s.committed += s.pending.size();
+  s.info.rows += s.pending_rows;
+  s.pending.clear();
+  s.pending_rows = 0;
+  publish_open_info();
+  return true;
+}
+
+SessionInfo* SessionRecorder::listed(const std::string& id) {
+  for (std::size_t i = sessions_.size(); i-- > 0;)
+    if (sessions_[i].id == id) return &sessions_[i];
+  return nullptr;
+}
+
+void SessionRecorder::publish_open_info() {
+  const Open& s = *open_;
+  std::lock_guard<std::mutex> lock(mutex_);
+  SessionInfo* entry = listed(s.info.id);
+  if (entry == nullptr) return;
+  SessionInfo& listed = *entry;
+  listed.duration_s = s.info.duration_s;
+  listed.samples = s.info.samples;
+  listed.rows = s.info.rows;
+  listed.truncated = s.info.truncated;
+  if (listed.truncated_reason != s.info.truncated_reason) listed.truncated_reason = s.info.truncated_reason;
+  if (listed.algorithms.size() != s.info.algorithms.size()) listed.algorithms = s.info.algorithms;
+  bytes_[static_cast<std::size_t>(entry - sessions_.data())] = s.committed + s.mcap_committed;
+  listed.mcap_truncated_reason = s.info.mcap_truncated_reason;
+}
+
+void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
+  if (!open_) {
+    if (!running(sample.mode)) return;
+    open_session(sample);
+    open_->last_flush_ns = now_ns;
+  }
+  Open& s = *open_;
+  const std::string& name = sample.algorithm_index < names_.size() ? names_[sample.algorithm_index] : names_.front();
+  if (std::find(s.info.algorithms.begin(), s.info.algorithms.end(), name) == s.info.algorithms.end())
+    s.info.algorithms.push_back(name);
+  ++s.info.samples;
+  s.info.duration_s = sample.t_s - s.first_t_s;
+  // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral. A kept
+  // row followed by one that is not kept has no next state to be compared with: not paired.
+  if (running(sample.mode) && s.felt[0].size() < kMaxMetricSamples)
+  {
+    for (int c = 0; c < 12; ++c) s.felt[static_cast<std::size_t>(c)].push_back(sample.felt(c));
+    s.active.push_back(sample.mode == cueing::CueingMode::kActive ? 1 : 0);
+  } else if (!running(sample.mode) && !s.active.empty()) {
+    s.active.back() = 0;
+  }
+
+  if (!s.failed) {
+    char row[1024];
+    int n = std::snprintf(row, sizeof row, "%.3f,%s,%s", sample.t_s, cueing::mode_name(sample.mode), name.c_str());
+    auto add = [&](double v) {
+      if (n >= 0 && static_cast<std::size_t>(n) < sizeof row)
+        n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), ",%.6g", v);
+    };
+    for (int c = 0; c < 12; ++c) add(sample.felt(c));
+    for (int i = 0; i < 6; ++i) add(sample.command.pose(i));
+    for (int i = 0; i < 6; ++i) add(sample.command.velocity(i));
+    for (int i = 0; i < 6; ++i) add(sample.command.acceleration(i));
+    if (n >= 0 && static_cast<std::size_t>(n) < sizeof row)
+      n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), ",%d", sample.limiter_active ? 1 : 0);
+    // The legs (ActuatorCommand.length) to 10 nm, below one count of a 24-bit controller over a
+    // metre of stroke, so what `otolith drive` sent can be checked against the session.
+    for (int i = 0; i < 6; ++i)
+      if (n >= 0 && static_cast<std::size_t>(n) < sizeof row)
+        n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), ",%.9g", sample.legs.length(i));
+    if (n >= 0 && static_cast<std::size_t>(n) < sizeof row)
+      n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), "\n");
+    const auto length = static_cast<std::size_t>(std::max(n, 0));
+    if (length >= sizeof row) {
+      // cannot happen with these formats; never write a cut row
+    } else if (s.committed + s.pending.size() + length > settings_.max_session_bytes) {
+      if (flush(now_ns)) {
+        s.failed = true;  // no more rows: a limit, not an error
+        s.info.truncated = true;
+        char mb[32];
+        std::snprintf(mb, sizeof mb, "%g", static_cast<double>(settings_.max_session_bytes) * 1e-6);
+        s.info.truncated_reason = std::string("the CSV reached http.max_session_mb (") + mb + " MB)";
+        log("session " + s.info.id + ": " + s.info.truncated_reason + "; no more rows are written");
+      }
+    } else {
+      s.pending.append(row, length);
+      ++s.pending_rows;
+    }
+  }
+  if (!s.mcap_failed && s.mcap) {
+    const auto log_time = static_cast<std::uint64_t>(
+        s.wall_start_ns + static_cast<std::int64_t>(std::llround((sample.t_s - s.first_t_s) * 1e9)));
+    write_vehicle_row(*s.mcap, s.vehicle_channels, log_time, sample.t_s, sample.input, sample.input_fresh,
+                      sample.input_age_s, sample.felt.segment<3>(0), sample.felt.segment<3>(3));
+    write_command_row(*s.mcap, s.command_channels, log_time, sample.t_s, sample.mode, name, sample.command, sample.legs,
+                      sample.limiter_active, sample.felt.segment<3>(6), sample.felt.segment<3>(9), sample.fault);
+  }
+  if ((!s.failed || !s.mcap_failed) &&
+      (s.pending.size() >= kFlushBytes || now_ns - s.last_flush_ns >= settings_.flush_interval_ns))
+    flush(now_ns);
+  else if (s.info.samples % 64 == 1)
+    publish_open_info();  // duration and samples for /api/sessions, without locking every sample
+  if (sample.mode == cueing::CueingMode::kParked) close();
+}
+
+void SessionRecorder::tick(std::int64_t now_ns) {
+  if (open_ && now_ns - open_->last_flush_ns >= settings_.flush_interval_ns) flush(now_ns);
+}
+
+void SessionRecorder::close() {
+  if (!open_) return;
+  flush(open_->last_flush_ns);  // the rows: a write(2), quick
+  // fsync, the metrics (a long session: a noticeable computation) and the sidecar on a thread of
+  // their own: the I/O thread also writes the platform's commands and must not wait for them.
+  wait_idle();
+  closing_ = std::move(open_);
+  try {
+    finisher_ = std::thread([this] { finish(std::move(closing_)); });
+  } catch (const std::system_error&) {
+    finish(std::move(closing_));  // no thread: here, then
+  }
+}
+
+void SessionRecorder::wait_idle() {
+  if (finisher_.joinable()) finisher_.join();
+}
+
+void SessionRecorder::finish(std::unique_ptr<Open> done) {
+  Open& s = *done;
+  if (s.fd >= 0) {
+    if (::fsync(s.fd) != 0 && !s.failed) {
+      s.info.truncated = true;
+      s.info.truncated_reason = "fsync failed: " + errno_text(errno);
+      log("session " + s.info.id + ": " + s.info.truncated_reason);
+    }
+    ::close(s.fd);
+    s.fd = -1;
+  }
+  if (s.mcap_fd >= 0) {
+    bool whole = false;
+    if (!s.mcap_failed) {
+      s.mcap->finish();
+      const std::string& bytes = s.mcap->out();
+      int error = 0;
+      if (!write_all(s.mcap_fd, bytes.data(), bytes.size(), error)) {
+        s.info.mcap_truncated_reason = "write failed: " + errno_text(error);
+        log("session " + s.info.id + ": MCAP: " + s.info.mcap_truncated_reason);
+        if (::ftruncate(s.mcap_fd, static_cast<off_t>(s.mcap_committed)) != 0) { /* a restart recovers it */ }
+      } else if (::fsync(s.mcap_fd) != 0) {
+        s.info.mcap_truncated_reason = "fsync failed: " + errno_text(errno);
+        log("session " + s.info.id + ": MCAP: " + s.info.mcap_truncated_reason);
+      } else {
+        whole = true;
+      }
+    }
+    ::close(s.mcap_fd);
+    s.mcap_fd = -1;
+    if (!whole) {
+      // Cut short: rewrite it complete from its whole chunks now (or at the next start-up).
+      try {
+        mcap::recover_mcap(s.info.mcap_path);
+      } catch (const mcap::McapError& e) {
+        if (s.mcap_committed == 0) {
+          // Not even its header reached the disk: there is no recording to keep.
+          log("session " + s.info.id + ": MCAP: nothing of it was written; the session has no MCAP file");
+          ::unlink(s.info.mcap_path.c_str());
+          s.info.mcap_path.clear();
+        } else {
+          log("session " + s.info.id + ": MCAP: " + e.what() + " (its whole chunks are kept: a restart tries again)");
+        }
+      }
+    }
+  }
+  s.info.open = false;
+  set_session_metrics(s.info, s.felt, s.active, settings_);
+  const std::string sidecar = session_sidecar_path(s.info.csv_path);
+  {
+    // The operator's markers were kept in the listed entry; a note arriving meanwhile waits for
+    // notes_mutex_ and then finds the session closed (and rewrites the sidecar itself).
+    std::lock_guard<std::mutex> notes_lock(notes_mutex_);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (const SessionInfo* entry = listed(s.info.id)) s.info.notes = entry->notes;
+    }
+    std::string error;
+    if (!write_atomically(sidecar, sidecar_json(s.info).dump(2), error))
+      log("session " + s.info.id + ": cannot write " + sidecar + ": " + error +
+          " (after a restart it is rebuilt from the CSV)");
+    const std::uint64_t size = file_size(s.info.csv_path) + file_size(sidecar) + file_size(s.info.mcap_path);
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (SessionInfo* entry = listed(s.info.id)) {
+      *entry = s.info;
+      bytes_[static_cast<std::size_t>(entry - sessions_.data())] = size;
+    }
+  }
+  enforce_total_bound(settings_.max_session_bytes + settings_.max_mcap_bytes);
+}
+
+SessionRecorder::NoteResult SessionRecorder::add_note(const std::string& id, SessionNote note) {
+  NoteResult result;
+  std::lock_guard<std::mutex> notes_lock(notes_mutex_);
+  SessionInfo copy;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    SessionInfo* entry = nullptr;
+    if (id.empty()) {
+      if (!sessions_.empty() && sessions_.back().open) entry = &sessions_.back();
+    } else {
+      entry = listed(id);
+    }
+    if (entry == nullptr) {
+      result.outcome = NoteResult::Outcome::kNoSession;
+      result.error = id.empty() ? "no session is recording (sessions run from ENGAGING to PARKED)" : "no session '" + id + "'";
+      return result;
+    }
+    result.session = entry->id;
+    if (entry->notes.size() >= kMaxSessionNotes) {
+      result.outcome = NoteResult::Outcome::kFull;
+      result.error = "session " + entry->id + " already has " + std::to_string(kMaxSessionNotes) + " notes (the most kept)";
+      return result;
+    }
+    entry->notes.push_back(std::move(note));
+    notes_revision_.fetch_add(1);
+    if (entry->open) return result;  // written with the sidecar at close
+    copy = *entry;
+  }
+  std::string error;
+  if (!write_atomically(session_sidecar_path(copy.csv_path), sidecar_json(copy).dump(2), error)) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (SessionInfo* entry = listed(copy.id); entry != nullptr && !entry->notes.empty()) entry->notes.pop_back();
+    result.outcome = NoteResult::Outcome::kWriteFailed;
+    result.error = "cannot write " + session_sidecar_path(copy.csv_path) + ": " + error;
+  }
+  return result;
+}
+
+}  // namespace otolith::server
