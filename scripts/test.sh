@@ -23,8 +23,10 @@ else
   $run_ctest
 fi
 echo "test.sh: main suite passed in $(($(date +%s) - suite_started)) s"
-# The Debian package in a clean Debian 12 root (scripts/test-package.sh: ~4 min cold on the 2-core
-# VM, the root then cached in the build tree; it needs root and Debian's mirror).
+# The Debian package in a clean Debian 12 root (scripts/test-package.sh), then the image's runtime
+# stage from it (scripts/test-image-chroot.sh). Cold (no root cached in the build tree, as on CI's
+# clean clone) on the 2-core VM at load ~12 (2026-12-24): 418 s, 378 s of it debootstrap from
+# Debian's mirror, + 20 s for the image; 3 min 20 s cold when it was less loaded. Needs root.
 if [[ "${OTOLITH_SKIP_PACKAGE_TEST:-0}" == 1 ]]; then
   echo "test.sh: OTOLITH_SKIP_PACKAGE_TEST=1: package test skipped"
 elif [[ $(id -u) -ne 0 ]] && ! sudo -n true 2>/dev/null; then
