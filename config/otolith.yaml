@@ -5,11 +5,14 @@
 
 dds:
   domain: 0
-  # Fast DDS XML profile, relative to this file. The default is loopback-only (127.0.0.1, unicast,
-  # no multicast) so the demo and the tests never leave the machine. On a rig, point this at a
-  # profile for the rig's network, or set profile_file: "" and profile: "" for Fast DDS's defaults
-  # (multicast discovery on every interface). See docs/guide/rig.md#3-dds-on-the-rigs-network
-  profile_file: dds-loopback.xml
+  # Fast DDS XML profile, relative to this file. The default is this computer only (shared memory
+  # and UDP on 127.0.0.1: nothing the server sends leaves the machine), and it finds DDS and ROS 2
+  # participants on this computer with their stock configuration (Fast DDS, Cyclone DDS). On a rig
+  # with other computers, point this at a profile for the rig's network (dds-rig.xml), or set
+  # profile_file: "" and profile: "" for Fast DDS's defaults (every interface). See
+  # docs/guide/installing.md#dds-who-finds-whom and docs/guide/rig.md#3-dds-on-the-rigs-network.
+  # dds-loopback.xml: the same without shared memory.
+  profile_file: dds-same-host-shm.xml
   profile: otolith_loopback
   topics:
     vehicle_state: otolith/vehicle_state
@@ -64,7 +67,8 @@ engage:
 http:
   listen: 127.0.0.1:8080    # dashboard and HTTP API; "" disables them. Loopback only by default.
   token: ""                 # when set, every state-changing request needs "Authorization: Bearer <token>"
-  sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); a rig: /var/lib/otolith/sessions
+  sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); installed (the package, cmake --install):
+                            # /var/lib/otolith/sessions, the service's state directory (docs/guide/installing.md)
   max_session_mb: 200       # a session's CSV stops growing beyond this (its metrics still cover it all)
   max_session_mcap_mb: 1000 # its MCAP (about 5x the CSV per row: 1000 MB is about 100 min at 100 Hz)
   max_sessions_total_mb: 3000  # all sessions together: the oldest are deleted first, keeping room for one more

@@ -2,8 +2,10 @@
 # Installs every Debian 12 package Otolith needs to build, run and test.
 # Idempotent; run as root (or through sudo). The Dockerfile runs this same script.
 #   scripts/install-deps.sh          build + run dependencies
-#   scripts/install-deps.sh --test   also the test peers (Cyclone DDS, Chromium, Node.js) and clang
+#   scripts/install-deps.sh --test   also the test peers (Cyclone DDS, Chromium, Node.js), clang
 #                                    with its sanitizer and libFuzzer runtimes (scripts/sanitize.sh)
+#                                    and debootstrap + systemd-nspawn (scripts/test-package.sh,
+#                                    scripts/test-image-chroot.sh)
 set -euo pipefail
 
 runtime_and_build=(
@@ -13,6 +15,7 @@ runtime_and_build=(
   libslicot-dev liblapack-dev libblas-dev gfortran
   libsystemd-dev
   coinor-libipopt-dev libnlopt-cxx-dev
+  file                               # cpack -G DEB: dpkg-shlibdeps needs it (cmake/packaging.cmake)
   nodejs
 )
 test_only=(
@@ -22,6 +25,7 @@ test_only=(
   chromium
   r-cran-quadprog
   clang libclang-rt-14-dev
+  debootstrap systemd-container binutils python3   # test-package.sh, test-image-chroot.sh
 )
 
 packages=("${runtime_and_build[@]}")

@@ -167,7 +167,7 @@ TEST(ConfigSave, TheDocumentedFileChangesOnlyInTheEditedValuesAndTheOldOneIsKept
   const std::string original = read(fs::path(OTOLITH_SOURCE_DIR) / "config/otolith.yaml");
   ASSERT_FALSE(original.empty());
   write(file, original);
-  fs::copy_file(fs::path(OTOLITH_SOURCE_DIR) / "config/dds-loopback.xml", dir.path / "dds-loopback.xml");  // it names it
+  fs::copy_file(fs::path(OTOLITH_SOURCE_DIR) / "config/dds-same-host-shm.xml", dir.path / "dds-same-host-shm.xml");  // it names it
   ServerConfig running = load_config(file.string());
   running = with(running, "classical", {{"translation_scale", numbers({0.3, 0.4, 0.4})}});
   running = with(running, "mpc", {{"weights_preset", choice("platform")}});
