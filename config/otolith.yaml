@@ -17,6 +17,10 @@ dds:
     cueing_status: otolith/cueing_status
     actuator_command: otolith/actuator_command   # the same motion per leg (docs/reference/dds.md)
     drive_status: otolith/drive_status           # `otolith drive`'s state, shown in /api/status (docs/guide/drive.md)
+    # Prediction inputs a simulator may publish (docs/guide/preview.md): its own preview of the car's
+    # next seconds, and the driver's pedals and steering wheel. The server works without them.
+    vehicle_preview: otolith/VehiclePreview
+    driver_input: otolith/DriverInput
   # Where the vehicle's motion comes from: otolith (otolith::VehicleState on topics.vehicle_state)
   # or ros2_imu (sensor_msgs/msg/Imu, optionally with nav_msgs/msg/Odometry, from a ROS 2 node on
   # this DDS domain: CARLA's ROS bridge, Gazebo, AWSIM, an IMU driver; no ROS needed here). See

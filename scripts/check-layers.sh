@@ -19,6 +19,7 @@ controllers/vestibular 2
 controllers/kinematics 2
 controllers/platform 3
 controllers/vehicle 3
+controllers/prediction 3
 controllers/algorithm 4
 controllers/classical 5
 controllers/adaptive 5

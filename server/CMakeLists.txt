@@ -72,6 +72,7 @@ add_library(otolith_server STATIC
   sessions/session_mcap.cpp
   sessions/session_recorder.cpp
   inputs/motion_source.cpp
+  inputs/route_laps.cpp
   inputs/sim_command.cpp
   inputs/vehicle_feed.cpp
   inputs/bridge/bridge_command.cpp

@@ -14,6 +14,7 @@
 #include "controllers/core/types.hpp"
 #include "controllers/kinematics/hexapod.hpp"
 #include "controllers/platform/workspace.hpp"
+#include "controllers/prediction/car_future.hpp"
 #include "controllers/vestibular/vestibular_model.hpp"
 
 namespace otolith::cueing {
@@ -30,6 +31,9 @@ struct CueingContext {
   /// The safety limiter's braking_fraction (platform.safety_limiter): an algorithm that plans ahead
   /// (the MPC) keeps its stopping distances within the limiter's braking curve.
   double limiter_braking_fraction = 0.25;
+  /// Earlier laps of the route being driven, at the vehicle driver's head (route memory,
+  /// docs/design/prediction.md), or null. Shared, read-only.
+  std::shared_ptr<const prediction::RouteLaps> route;
 };
 
 /// The vehicle's motion at the vehicle driver's head (VehicleSample with the specific force already
@@ -66,6 +70,14 @@ class MotionCueingAlgorithm {
   /// with the future (the oracle; the MPC's `preview` reference) use it, the rest ignore it.
   /// Called after configure() and before the first activate().
   virtual void set_known_drive(std::shared_ptr<const std::vector<CueInput>> drive) { (void)drive; }
+
+  /// What is known of the car's future this tick (the simulator's preview at the driver's head, the
+  /// VehicleState in use): called by the engine before every update(), the same in `serve` and
+  /// `eval`. The preview it points to lives until that update() returns. Real-time safe.
+  virtual void observe_future(const prediction::FutureView& future) { (void)future; }
+  /// What an algorithm that predicts the car (the MPC) predicted at its last planning step and from
+  /// which source; null for those that do not. Read after update(), on the same thread.
+  virtual const prediction::PredictionStatus* prediction_status() const { return nullptr; }
 };
 
 }  // namespace otolith::cueing

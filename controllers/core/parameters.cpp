@@ -57,6 +57,12 @@ ParameterSpec integer_parameter(std::string name, double value, double min, doub
   return s;
 }
 
+ParameterSpec boolean_parameter(std::string name, bool value, std::string description) {
+  ParameterSpec s = number_parameter(std::move(name), value ? 1.0 : 0.0, 0.0, 1.0, "-", std::move(description));
+  s.type = ParameterType::kBoolean;
+  return s;
+}
+
 ParameterSpec choice_parameter(std::string name, std::vector<std::string> choices, std::string description) {
   ParameterSpec s;
   s.name = std::move(name);

@@ -74,6 +74,7 @@ ParameterSpec vector_parameter(std::string name, std::vector<double> value, doub
 ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
                                std::string unit, std::string description, std::size_t size);
 ParameterSpec integer_parameter(std::string name, double value, double min, double max, std::string description);
+ParameterSpec boolean_parameter(std::string name, bool value, std::string description);
 /// One of `choices`; the first is the default.
 ParameterSpec choice_parameter(std::string name, std::vector<std::string> choices, std::string description);
 

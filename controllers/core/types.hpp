@@ -13,6 +13,16 @@ using Vec3 = Eigen::Vector3d;
 /// Standard gravity [m/s^2]. Inertial z points down, so gravity is (0, 0, +g) in I.
 inline constexpr double kGravity = 9.80665;
 
+/// What the driver does (DriverInput, docs/reference/dds.md), ahead of what the car does: the pedals
+/// lead the longitudinal force, the steering wheel the lateral one.
+struct DriverControls {
+  bool valid = false;                 ///< false: not known (no fresh DriverInput)
+  double throttle = 0.0;              ///< pedal position 0..1
+  double brake = 0.0;                 ///< pedal position 0..1
+  double steering_wheel_angle = 0.0;  ///< [rad], > 0 to the right
+  double steering_wheel_rate = 0.0;   ///< [rad/s]
+};
+
 /// One sample of the vehicle's motion (VehicleState, docs/reference/dds.md), SI units,
 /// body axes x forward, y right, z down.
 struct VehicleSample {
@@ -25,6 +35,7 @@ struct VehicleSample {
   double steering_angle = 0.0;                     ///< front road-wheel angle [rad]
   double longitudinal_force_front = 0.0;           ///< [N]
   double longitudinal_force_rear = 0.0;            ///< [N]
+  DriverControls driver;                           ///< the driver's inputs at t, when known
 };
 
 /// The six degrees of freedom of the motion platform, in command order.

@@ -23,6 +23,16 @@ const char* implausibility(const VehicleSample& s, const PlausibilityBounds& b) 
   if (std::abs(s.longitudinal_force_front) > b.tire_force_n ||
       std::abs(s.longitudinal_force_rear) > b.tire_force_n)
     return "tire force beyond bounds";
+  if (s.driver.valid) {
+    const DriverControls& d = s.driver;
+    if (!std::isfinite(d.throttle) || !std::isfinite(d.brake) || !std::isfinite(d.steering_wheel_angle) ||
+        !std::isfinite(d.steering_wheel_rate))
+      return "non-finite driver input";
+    const double lo = -b.pedal_margin, hi = 1.0 + b.pedal_margin;
+    if (d.throttle < lo || d.throttle > hi || d.brake < lo || d.brake > hi) return "pedal position outside 0..1";
+    if (std::abs(d.steering_wheel_angle) > b.steering_wheel_rad) return "steering-wheel angle beyond bounds";
+    if (std::abs(d.steering_wheel_rate) > b.steering_wheel_rate_rad_s) return "steering-wheel rate beyond bounds";
+  }
   return nullptr;
 }
 

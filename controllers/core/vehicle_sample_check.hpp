@@ -15,6 +15,9 @@ struct PlausibilityBounds {
   double speed_m_s = 150.0;                 ///< per axis
   double steering_rad = 1.6;
   double tire_force_n = 1e6;
+  double pedal_margin = 0.01;               ///< pedals within [−margin, 1 + margin]
+  double steering_wheel_rad = 20.0;         ///< |wheel angle| (over three turns)
+  double steering_wheel_rate_rad_s = 50.0;
 };
 
 /// nullptr when plausible, else a static description of the first problem.

@@ -134,7 +134,19 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
   result.samples.reserve(motion.size());
   std::vector<double> step_us;
   step_us.reserve(motion.size());
-  for (const VehicleSample& sample : motion) {
+  // What the algorithm predicted at each planning step (the tick it planned at, the prediction).
+  struct Planned {
+    std::size_t tick;
+    prediction::Predictor predictor;
+    std::array<Eigen::Matrix<double, 6, 1>, 4> felt;
+    std::array<bool, 4> has;
+  };
+  std::vector<Planned> planned;
+  std::uint64_t planned_steps = 0;
+  prediction::VehiclePreview preview;
+  const prediction::PredictionStatus* status = nullptr;
+  for (std::size_t k = 0; k < motion.size(); ++k) {
+    const VehicleSample& sample = motion[k];
     // The record of t_k: the vehicle at t_k against the platform at t_k.
     SampleRecord r;
     r.t = sample.t;
@@ -147,9 +159,25 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
     r.in_window = settings.window == MetricsWindow::kAll || mode_now == cueing::CueingMode::kActive;
     result.samples.push_back(r);
 
+    // The VehicleState of this tick (sequence k + 1, stamp t_k) and, with a preview, the drive's own
+    // future as a simulator publishes it with that state.
+    prediction::FutureView future;
+    future.state_sequence = k + 1;
+    future.state_stamp_ns = std::llround(sample.t * 1e9);
+    if (settings.preview_s > 0.0) {
+      preview = prediction::preview_of_drive(motion, k, settings.preview_s, settings.preview_spacing_s,
+                                             future.state_sequence, future.state_stamp_ns);
+      future.preview = &preview;
+    }
     const auto start = std::chrono::steady_clock::now();
-    const cueing::EngineOutput& out = engine.step(&sample, true);
+    const cueing::EngineOutput& out = engine.step(&sample, true, &future);
     step_us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
+    if (const prediction::PredictionStatus* st = engine.algorithm().prediction_status();
+        st != nullptr && st->steps != planned_steps) {
+      status = st;
+      planned_steps = st->steps;
+      planned.push_back(Planned{k, st->predictor, st->felt_ahead, st->has_ahead});
+    }
     platform_now = out.command;
     mode_now = out.mode;
     limiter_now = out.limiter_active;
@@ -182,6 +210,46 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
   result.false_cues = cues.samples;
   result.channel_false_cues = cues.by_channel;
   result.felt_score = felt_score(result.samples, settings.context.vestibular);
+  if (status != nullptr) {
+    // Prediction: the source followed, and the error against the felt vehicle τ later.
+    std::array<std::size_t, prediction::kPredictorCount> steps{};
+    std::size_t in_window = 0;
+    for (const Planned& p : planned)
+      if (result.samples[p.tick].in_window) ++steps[static_cast<std::size_t>(p.predictor)], ++in_window;
+    std::size_t most = 0;
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      result.predictor_share[i] = in_window > 0 ? static_cast<double>(steps[i]) / static_cast<double>(in_window) : 0.0;
+      if (steps[i] > steps[most]) most = i;
+    }
+    result.predictor = static_cast<prediction::Predictor>(most);
+    result.preview_verdicts = status->preview_verdicts;
+    for (std::size_t j = 0; j < prediction::PredictionStatus::kAheadS.size(); ++j) {
+      PredictionError e;
+      e.ahead_s = prediction::PredictionStatus::kAheadS[j];
+      const auto ahead = static_cast<std::size_t>(std::llround(e.ahead_s / dt));
+      double total = 0.0;
+      std::array<double, 6> sum{};
+      for (const Planned& p : planned) {
+        const std::size_t target = p.tick + ahead;
+        if (!p.has[j] || target >= result.samples.size() || !result.samples[p.tick].in_window ||
+            !result.samples[target].in_window)
+          continue;
+        ++e.samples;
+        for (std::size_t c = 0; c < 6; ++c) {
+          const double err = p.felt[j](static_cast<Eigen::Index>(c)) - channel(result.samples[target].felt_vehicle, c);
+          sum[c] += err * err;
+          const double normalised = err / channel_threshold(settings.context.vestibular, c);
+          total += normalised * normalised;
+        }
+      }
+      if (e.samples > 0) {
+        const double n = static_cast<double>(e.samples);
+        e.felt_rmse = std::sqrt(total / (6.0 * n));
+        for (std::size_t c = 0; c < 6; ++c) e.channel_rmse[c] = std::sqrt(sum[c] / n);
+      }
+      result.prediction_error.push_back(e);
+    }
+  }
   result.step_time_median_us = percentile(step_us, 0.5);
   result.step_time_p99_us = percentile(step_us, 0.99);
   result.step_time_max_us = step_us.empty() ? 0.0 : percentile(step_us, 1.0);

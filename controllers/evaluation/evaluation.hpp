@@ -38,6 +38,21 @@ struct EvaluationSettings {
   cueing::EngineSettings engine;
   Vec3 simulator_head_offset_m{0.0, 0.0, -1.0};
   MetricsWindow window = MetricsWindow::kActive;
+  /// The simulator's preview (`otolith eval --preview`): with every sample the engine is handed the
+  /// drive's own future this far ahead [s] (0: none), a point every preview_spacing_s, as
+  /// `otolith sim --preview` publishes it (prediction::preview_of_drive).
+  double preview_s = 0.0;
+  double preview_spacing_s = 0.05;
+};
+
+/// How well an algorithm that predicts the car (the MPC) predicted what its driver feels τ ahead:
+/// its reference at τ against the felt vehicle signal τ later, over the planning steps whose tick
+/// and target are both in the window.
+struct PredictionError {
+  double ahead_s = 0.0;
+  std::size_t samples = 0;                ///< planning steps compared (0: beyond the horizon)
+  double felt_rmse = 0.0;                 ///< √(mean over steps and channels of (e/threshold)²), as the felt score
+  std::array<double, 6> channel_rmse{};   ///< per channel, in its own unit (order kChannelNames)
 };
 
 /// One instant t_k of the run, aligned: the vehicle at t_k and the platform's state at t_k.
@@ -67,6 +82,13 @@ struct AlgorithmEvaluation {
   int limiter_active_samples = 0;      ///< ticks where the safety limiter changed the request
   double step_time_median_us = 0.0, step_time_p99_us = 0.0, step_time_max_us = 0.0;
   std::vector<SampleRecord> samples;
+  /// An algorithm that predicts the car: the source its reference followed over most planning
+  /// steps of the window, the share of those steps per source (order prediction::Predictor), the
+  /// previews by verdict and the prediction error at PredictionStatus::kAheadS. Empty otherwise.
+  std::optional<prediction::Predictor> predictor;
+  std::array<double, prediction::kPredictorCount> predictor_share{};
+  std::array<std::uint64_t, prediction::kPreviewVerdictCount> preview_verdicts{};
+  std::vector<PredictionError> prediction_error;
 };
 
 /// `motion` must be sampled at the loop rate (1 / context.sample_time_s), starting at t = 0.

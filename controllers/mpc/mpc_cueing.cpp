@@ -29,6 +29,7 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   bd_ = prediction.bd;
   b1_ = prediction.b1;
   reference_.configure(context.vestibular, s);
+  future_.configure(s.prediction, context.route, s.dt);
   drive_cost_ = condense_cost(prediction, s, s.q);
   rest_cost_ = condense_cost(prediction, s, s.q_rest);
   rows_.configure(prediction, s, context);
@@ -86,6 +87,8 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   const VestibularState vest_platform = reference_.rest_state(w_platform);
   for (int axis = 0; axis < 3; ++axis) plant_.segment<2>(x::kOtoliths + 2 * axis) = vest_platform.segment<2>(2 * axis);
   reference_.reset(input);
+  future_.reset();
+  prediction_ = prediction::PredictionStatus{};
 
   moving_ = false;
   stop_pending_ = false;
@@ -122,7 +125,8 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     stop_pending_ = false;
     stopped_ = true;
   }
-  reference_.build(input, drive_.get(), drive_tick_);
+  reference_.build(input, &future_, drive_.get(), drive_tick_);
+  report_prediction();
   // Standing still: the standstill cost; a new plan starts cold when the cost changes.
   const bool rest = !moving_ && stopped_;
   if (rest != resting_) {
@@ -193,6 +197,34 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   apply_move(u_new);
 }
 
+// What the reference of this step predicts the car driver to feel at PredictionStatus::kAheadS (the
+// reference's steps, linearly interpolated where an instant falls between two), and from what.
+void MpcCueing::report_prediction() {
+  prediction::PredictionStatus& r = prediction_;
+  ++r.steps;
+  r.predictor = future_.predictor();
+  ++r.steps_by_predictor[static_cast<std::size_t>(r.predictor)];
+  r.preview_weight = future_.preview_weight();
+  r.route_weight = (1.0 - r.preview_weight) * future_.route_weight();
+  r.pedal_weight = future_.pedal_weight();
+  r.route_confidence = future_.route_confidence();
+  r.preview = future_.preview_verdict();
+  r.preview_verdicts = future_.preview_verdicts();
+  const Eigen::VectorXd& felt = reference_.felt();
+  for (std::size_t j = 0; j < r.kAheadS.size(); ++j) {
+    const double x = r.kAheadS[j] / settings_.ts - 1.0;  // reference step index (step i: t + (i+1)·Ts)
+    const auto i0 = static_cast<int>(std::floor(x + 1e-9));
+    const double u = std::max(0.0, x - i0);
+    const int i1 = u > 1e-9 ? i0 + 1 : i0;
+    r.has_ahead[j] = i0 >= 0 && i1 < settings_.hp;
+    if (!r.has_ahead[j]) continue;
+    // (ω̂, f̂) per step in the reference; (f̂, ω̂) in the report.
+    const Eigen::Matrix<double, 6, 1> a = felt.segment<6>(6 * i0), b = felt.segment<6>(6 * i1);
+    const Eigen::Matrix<double, 6, 1> v = (1.0 - u) * a + u * b;
+    r.felt_ahead[j] << v.tail<3>(), v.head<3>();
+  }
+}
+
 void MpcCueing::apply_move(const Input& u_new) {
   u_previous_ = u_applied_;
   u_now_ = u_applied_;
@@ -204,6 +236,8 @@ cueing::StepResult MpcCueing::update(const cueing::CueInput& input, double dt, P
   if (!configured_ || std::abs(dt - s.dt) > 1e-9 * s.dt) return cueing::StepResult::kError;
   // The car driver's felt state advances at the loop rate with what the driver feels now.
   if (!reference_.advance(input)) return cueing::StepResult::kError;
+  future_.observe(input, view_);
+  view_ = prediction::FutureView{};  // the preview it points to lives this tick only
   if (s.standstill_speed > 0.0) {
     const bool standing = input.velocity.norm() < s.standstill_speed;
     stop_pending_ = standing && (moving_ || stop_pending_);

@@ -89,6 +89,9 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
     drive_ = std::move(drive);
     drive_tick_ = 0;
   }
+  void observe_future(const prediction::FutureView& future) override { view_ = future; }
+  const prediction::PredictionStatus* prediction_status() const override { return &prediction_; }
+  const prediction::CarFuture& car_future() const { return future_; }
 
   /// Called after every QP solve (not real-time: for evaluation tools only).
   void set_qp_observer(std::function<void(const QpRecord&)> observer) { observer_ = std::move(observer); }
@@ -105,6 +108,7 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
 
  private:
   void mpc_step(const cueing::CueInput& input);
+  void report_prediction();
   void apply_move(const Input& u_new);
 
   // Configuration: the settings and the parts built from them.
@@ -113,6 +117,9 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   Eigen::Matrix<double, kStates, kStates> ad_;  // the plant at Ts: x⁺ = Ad x + Bd u(k−1) + B1 Δu
   Eigen::Matrix<double, kStates, kInputs> bd_, b1_;
   FeltReference reference_;
+  prediction::CarFuture future_;                // the preview, route memory and pedal model
+  prediction::FutureView view_;                 // this tick's (observe_future), cleared after use
+  prediction::PredictionStatus prediction_;
   CondensedCost drive_cost_, rest_cost_;        // driving, and at a standstill
   ConstraintRows rows_;
   LegRows legs_;

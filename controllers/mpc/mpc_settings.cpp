@@ -94,6 +94,38 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
                        "of being held: a road's vibration does not persist; 0: held [T §3.2.3]"),
       number_parameter("reference_mean_time_s", 1.0, 0.001, 100.0, "s",
                        "time constant of the running mean that reference_vibration_time_s decays to"),
+      // The car's future from prediction sources (docs/design/prediction.md): the simulator's preview
+      // (VehiclePreview), earlier laps (route memory), the driver's pedals and wheel (DriverInput).
+      boolean_parameter("use_preview", true,
+                        "follow the simulator's VehiclePreview where it is fresh and consistent with the present"),
+      boolean_parameter("use_route", true, "follow earlier laps (serve/eval --route) as far as they are trusted"),
+      boolean_parameter("use_pedals", true,
+                        "with DriverInput, the model's longitudinal force follows the pedals through their lags "
+                        "and its steering the wheel's rate"),
+      number_parameter("predictor_blend_time_s", 0.5, 0.0, 10.0, "s",
+                       "a source's share of the reference goes from 0 to 1, or back, in this time when it becomes "
+                       "usable or stops being so (route memory: its confidence)"),
+      number_parameter("preview_max_age_s", 0.1, 0.0, 10.0, "s",
+                       "a preview is fresh while the VehicleState it extends is at most this much older (or newer) "
+                       "than the one in use"),
+      vector_parameter("preview_tolerance", {1.5, 4.0}, 0.0, 1000.0, "m/s^2, deg/s",
+                       "a preview is consistent with the present when its start is within this specific force "
+                       "and angular velocity of the measured one, per axis (plus 20 m/s^3 and 29 deg/s^2 per "
+                       "second its first sample lies ahead)", 2),
+      vector_parameter("pedal_model", {0.45 * 2081.0 * kGravity, 200e3, 2081.0 * kGravity, 0.3, 0.15}, 0.0, 1e7,
+                       "N, W, N, s, s",
+                       "the car's pedals: full-throttle force at low speed, full-throttle power (force P/v at "
+                       "speed), full-brake force, engine lag, brake lag (first order; default a real car's, "
+                       "docs/design/vehicle-model.md#pedals); the mass is vehicle_model's first", 5),
+      vector_parameter("steering_wheel", {16.0, 0.3}, 0.0, 1000.0, "-, s",
+                       "steering-wheel angle per road-wheel angle, and how long the wheel's present rate is "
+                       "taken to go on (the model's steering ahead)", 2),
+      vector_parameter("route_tolerance", {1.0, 3.0}, 1e-6, 1000.0, "m/s^2, deg/s",
+                       "route memory: the present agrees with a lap within this specific force (x, y) and yaw "
+                       "rate (the lap's scaled by the speed ratio); confidence falls to 0 at twice it", 2),
+      vector_parameter("route_confidence_time_s", {1.0, 0.2}, 0.0, 100.0, "s",
+                       "route memory: the confidence rises with the first time constant where the lap is "
+                       "informative (ten times slower where it is not), falls with the second", 2),
       number_parameter("felt_sign_fraction", 0.5, 0.0, 10.0, "-",
                        "where the car's felt f̂x (f̂y) over a move is beyond its threshold, the platform's surge "
                        "(sway) acceleration may not exceed this fraction of that threshold the other way (no "
@@ -236,6 +268,31 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
     if (tau > 0.0)
       for (int i = 0; i < s.hp; ++i) s.vibration_keep[static_cast<std::size_t>(i)] = std::exp(-i * s.ts / tau);
     s.mean_gain = 1.0 - std::exp(-s.ts / p.number("reference_mean_time_s"));
+  }
+  {
+    // The prediction sources (docs/design/prediction.md).
+    prediction::PredictionSettings& q = s.prediction;
+    q.use_preview = p.boolean("use_preview");
+    q.use_route = p.boolean("use_route");
+    q.use_pedals = p.boolean("use_pedals");
+    q.blend_time_s = p.number("predictor_blend_time_s");
+    q.preview_max_age_s = p.number("preview_max_age_s");
+    q.preview_force_tolerance_m_s2 = p.vector("preview_tolerance")[0];
+    q.preview_rate_tolerance_rad_s = p.vector("preview_tolerance")[1] * kDeg;
+    const std::vector<double>& pedals = p.vector("pedal_model");
+    q.pedals.mass_kg = s.bicycle.mass_kg;
+    q.pedals.max_drive_force_n = pedals[0];
+    q.pedals.max_drive_power_w = pedals[1];
+    q.pedals.max_brake_force_n = pedals[2];
+    q.pedals.engine_lag_s = pedals[3];
+    q.pedals.brake_lag_s = pedals[4];
+    q.pedals.steering_ratio = p.vector("steering_wheel")[0];
+    q.pedals.steering_hold_s = p.vector("steering_wheel")[1];
+    if (!(q.pedals.steering_ratio >= 1.0)) throw ParameterError("steering_wheel", "the steering ratio must be at least 1");
+    q.route.force_tolerance_m_s2 = p.vector("route_tolerance")[0];
+    q.route.rate_tolerance_rad_s = p.vector("route_tolerance")[1] * kDeg;
+    q.route.rise_time_s = p.vector("route_confidence_time_s")[0];
+    q.route.fall_time_s = p.vector("route_confidence_time_s")[1];
   }
   s.total_rate_limit << s.u_max(u::kRollTiltRate), s.u_max(u::kPitchTiltRate);
   s.rotation_felt_fraction = p.number("rotation_felt_fraction");

@@ -9,6 +9,7 @@
 
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/mpc/cueing_plant.hpp"
+#include "controllers/prediction/car_future.hpp"
 #include "controllers/vehicle/bicycle_model.hpp"
 
 namespace otolith::mpc {
@@ -38,6 +39,7 @@ struct MpcSettings {
   std::vector<double> vibration_keep;  ///< per step: the share of the present deviation kept (1: held)
   double mean_gain = 0.0;              ///< 1 − exp(−Ts/reference_mean_time_s)
   double standstill_speed = 0.1;       ///< [m/s], 0: no standstill reference
+  prediction::PredictionSettings prediction;  ///< the preview, route memory and pedal model
 
   // The cost [T eq. 3.71, 3.84]: output weights while driving and at a standstill, S, R, terminal.
   Eigen::Matrix<double, kOutputs, 1> q, q_rest;

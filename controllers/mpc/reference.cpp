@@ -33,6 +33,9 @@ void FeltReference::configure(const vestibular::VestibularParameters& vestibular
   c_rows_.assign(Eigen::Matrix<double, 6, 15>(vest.c));
   ref_ = Eigen::VectorXd::Zero(6 * s.hp);
   vehicle_rate_ = Eigen::VectorXd::Zero(3 * s.hp);
+  model_w_ = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, s.hp);
+  source_w_ = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, static_cast<Eigen::Index>(s.hp) * s.steps_per_mpc);
+  pedal_change_.assign(static_cast<std::size_t>(s.hp), 0.0);
 }
 
 VestibularState FeltReference::rest_state(const VestibularInput& w) const { return -a_c_.fullPivLu().solve(b_c_ * w); }
@@ -72,15 +75,16 @@ void FeltReference::set_step(int step, const VestibularState& state) {
 
 // Reference step i (0-based) is the vehicle's felt signal at t + (i+1)·Ts, t the start of the present
 // tick (the plant's state is the platform's at t).
-void FeltReference::build(const cueing::CueInput& input, const std::vector<cueing::CueInput>* drive, long drive_tick) {
+void FeltReference::build(const cueing::CueInput& input, const prediction::CarFuture* future,
+                          const std::vector<cueing::CueInput>* drive, long drive_tick) {
   const MpcSettings& s = *settings_;
   VestibularState x = felt_before_;
-  VestibularInput w = input_;
   if (s.reference_method == ReferenceMethod::kPreview && drive != nullptr && !drive->empty()) {
     // Preview: the drive's known future, at the loop rate, through the same vestibular model.
     const std::vector<cueing::CueInput>& d = *drive;
     const long last = static_cast<long>(d.size()) - 1;
     long k = drive_tick;
+    VestibularInput w;
     for (int i = 0; i < s.hp; ++i) {
       for (int t = 0; t < s.steps_per_mpc; ++t, ++k) {
         const cueing::CueInput& in = d[static_cast<std::size_t>(std::min(k, last))];
@@ -92,6 +96,45 @@ void FeltReference::build(const cueing::CueInput& input, const std::vector<cuein
     }
     return;
   }
+  predict_model(input, future);
+  const double source = future != nullptr ? future->source_weight() : 0.0;
+  if (source <= 0.0) {
+    // The model alone: its input held over each MPC step.
+    for (int i = 0; i < s.hp; ++i) {
+      const VestibularInput w = model_w_.col(i);
+      vest_step(a_ts_rows_, b_ts_rows_, w, x);
+      set_step(i, x);
+      vehicle_rate_.segment<3>(3 * i) = w.tail<3>();
+    }
+    return;
+  }
+  // The sources' share at the loop rate (their futures vary within a step), the model's the rest.
+  future->fill(input_, source_w_);
+  const double model = 1.0 - source;
+  Eigen::Index k = 0;
+  for (int i = 0; i < s.hp; ++i) {
+    VestibularInput w;
+    for (int t = 0; t < s.steps_per_mpc; ++t, ++k) {
+      w = source_w_.col(k) + model * model_w_.col(i);
+      vest_step(a_dt_rows_, b_dt_rows_, w, x);
+    }
+    set_step(i, x);
+    vehicle_rate_.segment<3>(3 * i) = w.tail<3>();  // the rate at the step's end
+  }
+}
+
+// The model's input for each MPC step (model_w_): method 1 holds the present, methods 2 and 3 run
+// the simplified vehicle model; with the driver's inputs (the pedal model's share) the longitudinal
+// acceleration follows the pedals and the model's steering the wheel's rate.
+void FeltReference::predict_model(const cueing::CueInput& input, const prediction::CarFuture* future) {
+  const MpcSettings& s = *settings_;
+  VestibularInput w = input_;
+  const double pedals = future != nullptr ? future->pedal_weight() : 0.0;
+  if (pedals > 0.0)
+    future->pedals().acceleration_change(w(0), std::max(0.0, input.velocity.x()), s.ts, s.hp, pedal_change_.data());
+  auto longitudinal = [&](int i, VestibularInput& v) {
+    if (pedals > 0.0) v(0) += pedals * pedal_change_[static_cast<std::size_t>(i)];
+  };
   if (s.reference_method == ReferenceMethod::kHeld || s.reference_method == ReferenceMethod::kPreview) {
     // Method 1: the vehicle's specific force and rates held over the horizon (f_x, f_z and the roll
     // and pitch rates decaying to their running mean with reference_vibration_time_s).
@@ -99,9 +142,9 @@ void FeltReference::build(const cueing::CueInput& input, const std::vector<cuein
     update_held_mean(now);
     for (int i = 0; i < s.hp; ++i) {
       decay_vibration(now, i, w);
-      vest_step(a_ts_rows_, b_ts_rows_, w, x);
-      set_step(i, x);
-      vehicle_rate_.segment<3>(3 * i) = w.tail<3>();
+      VestibularInput v = w;
+      longitudinal(i, v);
+      model_w_.col(i) = v;
     }
     return;
   }
@@ -137,7 +180,9 @@ void FeltReference::build(const cueing::CueInput& input, const std::vector<cuein
     if (phase == 0 && i > 0) from = to;
     if (phase == 0) {
       vehicle::BicycleInputs at = in;
+      const double ahead = s.ts * (i + stride);
       at.steering_rad += rate.steering_rad * s.ts * (i + stride);
+      if (pedals > 0.0) at.steering_rad += pedals * future->pedals().steering_change(ahead);
       at.force_front_n += rate.force_front_n * s.ts * (i + stride);
       at.force_rear_n += rate.force_rear_n * s.ts * (i + stride);
       car = vehicle::bicycle_step(s.bicycle, car, at, stride * s.ts, 1);  // (as many substeps as its modes need)
@@ -151,9 +196,9 @@ void FeltReference::build(const cueing::CueInput& input, const std::vector<cuein
       w(1) += v(1);
       w(5) += v(2);
     }
-    vest_step(a_ts_rows_, b_ts_rows_, w, x);
-    set_step(i, x);
-    vehicle_rate_.segment<3>(3 * i) = w.tail<3>();
+    VestibularInput u = w;
+    longitudinal(i, u);
+    model_w_.col(i) = u;
   }
 }
 

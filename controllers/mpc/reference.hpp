@@ -6,6 +6,10 @@
 //             the present sample carried as a bias;
 //   method 3  the same with the inputs' derivative held;
 //   preview   the drive's known future (`otolith eval`; without one, method 1).
+// Whatever the method, the car's future from a prediction source (controllers/prediction/: the
+// simulator's preview, route memory) takes its share of the reference, the model the rest, at the
+// loop rate; with the driver's inputs the model's longitudinal force follows the pedals through
+// their lags and its steering the wheel's rate (docs/design/prediction.md).
 // With reference_vibration_time_s the prediction of f̂x (with the model: its part the model does not
 // explain), f̂z and the roll and pitch rates decays from the present value to its running mean: a
 // road's vibration does not persist. At a standstill the car driver's state is replaced by the
@@ -18,6 +22,7 @@
 
 #include "controllers/lti/sparse_rows.hpp"
 #include "controllers/mpc/mpc_settings.hpp"
+#include "controllers/prediction/car_future.hpp"
 
 namespace otolith::mpc {
 
@@ -36,9 +41,11 @@ class FeltReference {
   /// The car has just stopped: from now on the car driver's vestibular state is the platform driver's
   /// (the plant's canal and otolith states).
   void take_platform_state(const Eigen::Matrix<double, kStates, 1>& plant);
-  /// The reference for the MPC step starting now (`drive`: the known drive for preview, or null;
-  /// `drive_tick`: the present tick's index into it). No allocation.
-  void build(const cueing::CueInput& input, const std::vector<cueing::CueInput>* drive, long drive_tick);
+  /// The reference for the MPC step starting now (`future`: the prediction sources, or null;
+  /// `drive`: the known drive for preview, or null; `drive_tick`: the present tick's index into it).
+  /// No allocation.
+  void build(const cueing::CueInput& input, const prediction::CarFuture* future,
+             const std::vector<cueing::CueInput>* drive, long drive_tick);
 
   /// (ω̂ (3), f̂ (3)) per step, 6·Hp.
   const Eigen::VectorXd& felt() const { return ref_; }
@@ -49,6 +56,7 @@ class FeltReference {
 
  private:
   void set_step(int step, const VestibularState& state);
+  void predict_model(const cueing::CueInput& input, const prediction::CarFuture* future);
   void update_held_mean(const VestibularInput& value);
   void decay_vibration(const VestibularInput& now, int i, VestibularInput& held) const;
 
@@ -59,6 +67,9 @@ class FeltReference {
   // hundreds of steps per MPC step (platform-rate) multiply mostly zeros otherwise.
   lti::SparseRows a_ts_rows_, b_ts_rows_, a_dt_rows_, b_dt_rows_, c_rows_;
   Eigen::VectorXd ref_, vehicle_rate_;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> model_w_;   // the model's input per MPC step (held over it)
+  Eigen::Matrix<double, 6, Eigen::Dynamic> source_w_;  // the sources' per loop tick over the horizon
+  std::vector<double> pedal_change_;                   // the pedal model's Δa_x per MPC step
   VestibularState felt_state_;   // the car driver's, at the loop rate
   VestibularState felt_before_;  // … at the start of the present tick
   VestibularInput input_;        // (f − f_rest, ω) at the head, last tick

@@ -117,6 +117,46 @@ CueInput CueingEngine::faded(const CueInput& at_head, double fade) {
   return in;
 }
 
+const prediction::FutureView& CueingEngine::future_at_head(const prediction::FutureView* future, double fade) {
+  future_view_ = future != nullptr ? *future : prediction::FutureView{};
+  if (future == nullptr || future->preview == nullptr) {
+    future_view_.preview = nullptr;
+    return future_view_;
+  }
+  const prediction::VehiclePreview& p = *future->preview;
+  if (!converted_ || p.sequence_number != converted_sequence_ || p.stamp_ns != converted_stamp_ ||
+      fade != converted_fade_) {
+    // Each sample as the present one: its specific force at the head (with its own rates), faded.
+    preview_at_head_.sequence_number = p.sequence_number;
+    preview_at_head_.stamp_ns = p.stamp_ns;
+    preview_at_head_.state_sequence_number = p.state_sequence_number;
+    preview_at_head_.count = std::min<std::uint16_t>(p.count, static_cast<std::uint16_t>(prediction::kMaxPreviewSamples));
+    for (std::size_t i = 0; i < preview_at_head_.count; ++i) {
+      const prediction::PreviewPoint& from = p.samples[i];
+      VehicleSample s;
+      s.specific_force = from.specific_force;
+      s.angular_velocity = from.angular_velocity;
+      s.angular_acceleration = from.angular_acceleration;
+      s.euler = from.euler;
+      s.velocity = from.velocity;
+      const CueInput in = faded(vehicle_at_head(s, settings_.vehicle_head_offset_m), fade);
+      prediction::PreviewPoint& to = preview_at_head_.samples[i];
+      to.dt_s = from.dt_s;
+      to.specific_force = in.specific_force;
+      to.angular_velocity = in.angular_velocity;
+      to.angular_acceleration = in.angular_acceleration;
+      to.euler = in.euler;
+      to.velocity = in.velocity;
+    }
+    converted_ = true;
+    converted_sequence_ = p.sequence_number;
+    converted_stamp_ = p.stamp_ns;
+    converted_fade_ = fade;
+  }
+  future_view_.preview = &preview_at_head_;
+  return future_view_;
+}
+
 void CueingEngine::enter(CueingMode mode) { output_.mode = mode; }
 
 void CueingEngine::fault(const char* reason) {
@@ -150,7 +190,8 @@ std::unique_ptr<MotionCueingAlgorithm> CueingEngine::switch_algorithm(std::uniqu
   return nullptr;
 }
 
-const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fresh) {
+const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fresh,
+                                       const prediction::FutureView* future) {
   const double dt = context_.sample_time_s;
   const bool fresh = input != nullptr && input_fresh;
   const bool engage = engage_requested_;
@@ -198,6 +239,8 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
           settings_.engage_time_s > 0.0 ? std::min(1.0, fade_progress_s_ / settings_.engage_time_s) : 1.0;
       output_.input_fade = fade;
       output_.algorithm_input = faded(output_.vehicle_at_head, fade);
+      const prediction::FutureView& view = future_at_head(future, fade);
+      algorithm_->observe_future(view);
       bool ok = algorithm_->update(output_.algorithm_input, dt, request) == StepResult::kOk && request.all_finite();
       if (ok && previous_) {
         // Blend from the previous algorithm's request to the new one's.
@@ -205,6 +248,7 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
         blend_elapsed_s_ += dt;
         const double x = std::min(1.0, blend_elapsed_s_ / blend_time_s_);
         const double w = x * x * (3.0 - 2.0 * x);
+        previous_->observe_future(view);
         if (previous_->update(output_.algorithm_input, dt, old_request) == StepResult::kOk && old_request.all_finite()) {
           request.pose = (1.0 - w) * old_request.pose + w * request.pose;
           request.velocity = (1.0 - w) * old_request.velocity + w * request.velocity;

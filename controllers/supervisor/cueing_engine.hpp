@@ -62,8 +62,12 @@ class CueingEngine {
   void request_park() { park_requested_ = true; }
 
   /// One tick. `input` is the newest valid vehicle sample (nullptr if there is none yet) and
-  /// `input_fresh` whether it is recent enough to drive the platform.
-  const EngineOutput& step(const VehicleSample* input, bool input_fresh);
+  /// `input_fresh` whether it is recent enough to drive the platform. `future` (or null): the newest
+  /// preview received, at the vehicle's reference point as published, and the VehicleState in use;
+  /// the engine moves the preview to the driver's head (and fades it in while ENGAGING, as the
+  /// input) and hands it to the algorithm (observe_future).
+  const EngineOutput& step(const VehicleSample* input, bool input_fresh,
+                           const prediction::FutureView* future = nullptr);
 
   /// The last line of defence when step() threw (nothing in it should): FAULT, and this tick's
   /// command is the first step of the neutral return from the last valid command, through the
@@ -99,6 +103,8 @@ class CueingEngine {
 
  private:
   static CueInput faded(const CueInput& at_head, double fade);
+  /// The algorithms' view of the future this tick: the preview at the head, faded by `fade`.
+  const prediction::FutureView& future_at_head(const prediction::FutureView* future, double fade);
   void enter(CueingMode mode);
   void fault(const char* reason);
   /// Counts full-authority reversals of `command`; the fault reason when the watchdog trips.
@@ -133,6 +139,13 @@ class CueingEngine {
   bool hold_parked_ = false;      // an operator parked: do not engage by itself
   const char* fault_reason_ = "";
   std::array<ReversalCounter, kDofCount> acceleration_reversals_{}, velocity_reversals_{};
+  // The preview moved to the head (converted again when a new one arrives or the fade changes).
+  prediction::VehiclePreview preview_at_head_;
+  prediction::FutureView future_view_;
+  bool converted_ = false;
+  std::uint64_t converted_sequence_ = 0;
+  std::int64_t converted_stamp_ = 0;
+  double converted_fade_ = -1.0;
   long watchdog_tick_ = 0, watchdog_window_ticks_ = 0;
 };
 

@@ -203,7 +203,8 @@ Driver::Driver(Path path, std::vector<LongitudinalPhase> phases, const VehiclePa
       phases_(std::move(phases)),
       vehicle_(vehicle),
       params_(params),
-      understeer_(understeer_gradient(vehicle)) {
+      understeer_(understeer_gradient(vehicle)),
+      noise_generator_(params.noise_seed) {
   if (phases_.empty()) throw std::invalid_argument("Driver: no longitudinal phases");
 }
 
@@ -306,6 +307,12 @@ void Driver::advance_phase(const DriverObservation& o, double dt_s) {
         break;
     }
     if (!fire) break;
+    if (params_.reaction_delay_s > 0.0) {
+      // Another driver reacts later: the phase begins reaction_delay_s after its trigger.
+      triggered_for_ = triggered_for_ < 0.0 ? 0.0 : triggered_for_ + dt_s;
+      if (triggered_for_ < params_.reaction_delay_s) break;
+      triggered_for_ = -1.0;
+    }
     enter_phase(phase_ + 1, o);
   }
 }
@@ -374,7 +381,20 @@ VehicleInputs Driver::update(const DriverObservation& o, double dt_s) {
   const double steer_step = params_.max_steering_rate_rad_s * dt_s;
   const double steer =
       std::clamp(desired_steering(o, dt_s), -params_.max_steering_rad, params_.max_steering_rad);
+  const double steering_before = steering_;
   steering_ += std::clamp(steer - steering_, -steer_step, steer_step);
+  if (params_.steering_noise_rad > 0.0) {
+    // Gaussian white noise through a 1 Hz first-order low-pass, scaled to the RMS asked for
+    // (stationary variance of the filtered noise σ²·a/(2 − a), a the filter's gain per step).
+    const double a = 1.0 - std::exp(-2.0 * kPi * 1.0 * dt_s);
+    // Box-Muller on raw mt19937_64 output (53 bits each), the same on every platform.
+    const double u1 = (static_cast<double>(noise_generator_() >> 11) + 1.0) * 0x1.0p-53;
+    const double u2 = static_cast<double>(noise_generator_() >> 11) * 0x1.0p-53;
+    const double white = std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+    const double noise = noise_ + a * (white * std::sqrt((2.0 - a) / a) * params_.steering_noise_rad - noise_);
+    steering_ += noise - noise_;
+    noise_ = noise;
+  }
 
   advance_phase(o, dt_s);
 
@@ -389,6 +409,7 @@ VehicleInputs Driver::update(const DriverObservation& o, double dt_s) {
 
   VehicleInputs u;
   u.steering_angle_rad = steering_;
+  u.steering_rate_rad_s = (steering_ - steering_before) / dt_s;
   u.drive_force_n = std::max(net_force_, 0.0);
   u.brake_force_n = std::max(-net_force_, 0.0);
   return u;

@@ -12,7 +12,9 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
+#include <random>
 #include <vector>
 
 #include "controllers/vehicle/single_track_model.hpp"
@@ -104,6 +106,10 @@ struct DriverParams {
   double hold_brake_accel_g = 0.3;         ///< standstill holding brake, × m g
   double force_rate_g_per_s = 4.0;         ///< pedal rate bound on the net force, × m g per s
   double standstill_speed_m_s = 0.05;
+  // Another driver on the same route (route-memory tests, scenarios.hpp DriverVariation):
+  double reaction_delay_s = 0.0;    ///< a phase begins this long after its trigger
+  double steering_noise_rad = 0.0;  ///< RMS of a 1 Hz low-passed noise on the road-wheel angle
+  std::uint64_t noise_seed = 1;
 };
 
 /// What the driver sees of the car.
@@ -167,6 +173,9 @@ class Driver {
   double stopped_time_ = 0.0;     ///< time continuously at standstill [s]
   bool rate_limited_ = false;     ///< the last pedal command hit the rate limit
   bool started_ = false;
+  double triggered_for_ = -1.0;   ///< time since the next phase's trigger fired (reaction_delay_s), −1: not yet
+  std::mt19937_64 noise_generator_;
+  double noise_ = 0.0;            ///< the steering noise now [rad]
 };
 
 }  // namespace otolith::vehicle

@@ -15,10 +15,13 @@
 
 namespace otolith::vehicle {
 namespace {
-const std::array<const char*, 20> kColumns = {
+const std::array<const char*, 24> kColumns = {
     "t",    "f_x",   "f_y", "f_z", "w_x", "w_y", "w_z",   "dw_x",     "dw_y",   "dw_z",
-    "roll", "pitch", "yaw", "v_x", "v_y", "v_z", "steer", "fl_front", "fl_rear", nullptr};
-constexpr std::size_t kColumnCount = 19;
+    "roll", "pitch", "yaw", "v_x", "v_y", "v_z", "steer", "fl_front", "fl_rear",
+    // The driver's inputs (DriverInput): with any of them, every row has them.
+    "throttle", "brake", "steering_wheel", "steering_wheel_rate", nullptr};
+constexpr std::size_t kColumnCount = 23;
+constexpr std::size_t kFirstDriverColumn = 19;
 
 double* field(VehicleSample& s, std::size_t column) {
   switch (column) {
@@ -30,7 +33,11 @@ double* field(VehicleSample& s, std::size_t column) {
     case 13: case 14: case 15: return &s.velocity(static_cast<Eigen::Index>(column - 13));
     case 16: return &s.steering_angle;
     case 17: return &s.longitudinal_force_front;
-    default: return &s.longitudinal_force_rear;
+    case 18: return &s.longitudinal_force_rear;
+    case 19: return &s.driver.throttle;
+    case 20: return &s.driver.brake;
+    case 21: return &s.driver.steering_wheel_angle;
+    default: return &s.driver.steering_wheel_rate;
   }
 }
 
@@ -68,7 +75,7 @@ std::vector<VehicleSample> read_motion_csv(std::istream& in, const std::string& 
   std::string line;
   std::size_t line_number = 0;
   std::vector<std::size_t> column_of_cell;
-  bool has_dw = false;
+  bool has_dw = false, has_driver = false;
   while (std::getline(in, line)) {
     ++line_number;
     if (line.find_first_not_of(" \t\r") != std::string::npos) break;
@@ -84,6 +91,7 @@ std::vector<VehicleSample> read_motion_csv(std::istream& in, const std::string& 
       seen[name] = c;
       column_of_cell.push_back(c);
       has_dw = has_dw || (c >= 7 && c <= 9);
+      has_driver = has_driver || c >= kFirstDriverColumn;
     }
     for (std::size_t c = 0; c < 7; ++c)
       if (!seen.count(kColumns[c])) fail(line_number, std::string("missing required column '") + kColumns[c] + "'");
@@ -99,6 +107,7 @@ std::vector<VehicleSample> read_motion_csv(std::istream& in, const std::string& 
                             std::to_string(cells.size()));
     VehicleSample s;
     s.specific_force.setZero();
+    s.driver.valid = has_driver;
     for (std::size_t i = 0; i < cells.size(); ++i) {
       const char* begin = cells[i].c_str();
       char* end = nullptr;
@@ -133,10 +142,13 @@ std::vector<VehicleSample> read_motion_csv(std::istream& in, const std::string& 
 void write_motion_csv(const std::string& path, const std::vector<VehicleSample>& samples) {
   std::ofstream out(path);
   if (!out) throw MotionCsvError(path + ": cannot be written");
-  for (std::size_t c = 0; c < kColumnCount; ++c) out << (c ? "," : "") << kColumns[c];
+  bool driver = !samples.empty();
+  for (const VehicleSample& s : samples) driver = driver && s.driver.valid;
+  const std::size_t columns = driver ? kColumnCount : kFirstDriverColumn;
+  for (std::size_t c = 0; c < columns; ++c) out << (c ? "," : "") << kColumns[c];
   out << '\n' << std::setprecision(17);
   for (const VehicleSample& s : samples) {
-    for (std::size_t c = 0; c < kColumnCount; ++c) out << (c ? "," : "") << field(s, c);
+    for (std::size_t c = 0; c < columns; ++c) out << (c ? "," : "") << field(s, c);
     out << '\n';
   }
 }
@@ -179,6 +191,7 @@ std::vector<VehicleSample> resample(const std::vector<VehicleSample>& in, double
     const double w = span > 0 ? std::clamp((t - a.t) / span, 0.0, 1.0) : 0.0;
     VehicleSample s;
     for (std::size_t c = 0; c < kColumnCount; ++c) *field(s, c) = (1 - w) * field(a, c) + w * field(b, c);
+    s.driver.valid = a.driver.valid && b.driver.valid;
     s.t = t;
     out.push_back(s);
   }

@@ -1,5 +1,6 @@
 // The vehicle-motion CSV of docs/reference/motion-csv.md (input of `sim --csv` and `eval --csv`):
 //   t,f_x,f_y,f_z,w_x,w_y,w_z[,dw_x,dw_y,dw_z][,roll,pitch,yaw][,v_x,v_y,v_z][,steer][,fl_front,fl_rear]
+//   [,throttle,brake,steering_wheel,steering_wheel_rate]
 #pragma once
 
 #include <cstddef>
@@ -34,7 +35,8 @@ std::vector<VehicleSample> read_motion_csv(std::istream& in, const std::string& 
 /// beyond kMaxResampledSamples before anything is allocated for it.
 std::vector<VehicleSample> load_motion_csv(const std::string& path, double rate_hz);
 
-/// Writes samples with every column of §3.
+/// Writes samples with every column of docs/reference/motion-csv.md (the driver's four when every
+/// sample has them).
 void write_motion_csv(const std::string& path, const std::vector<VehicleSample>& samples);
 
 /// How many samples resample() would give.

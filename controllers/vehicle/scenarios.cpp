@@ -334,6 +334,7 @@ std::vector<VehicleSample> simulate(const ScenarioDefinition& definition, double
   for (std::size_t k = 0; k < count; ++k) {
     const double t = static_cast<double>(k) / sample_rate_hz;
     const VehicleInputs inputs = driver.update(observe(model.state(), t, accel_x), dt);
+    if (k == 0) model.settle_actuators(inputs);  // the car was already driving so: no lag transient
     const VehicleOutputs out = model.outputs(t, inputs);
     samples.push_back(out.sample);
     accel_x = out.accel_x_m_s2;
@@ -354,11 +355,29 @@ const std::vector<ScenarioInfo>& builtin_scenarios() {
 }
 
 std::vector<VehicleSample> generate_scenario(std::string_view name, double sample_rate_hz) {
+  return generate_scenario(name, sample_rate_hz, DriverVariation{});
+}
+
+std::vector<VehicleSample> generate_scenario(std::string_view name, double sample_rate_hz,
+                                             const DriverVariation& driver) {
   if (!std::isfinite(sample_rate_hz) || !(sample_rate_hz > 0.0)) {
     throw std::invalid_argument("sample rate must be finite and > 0");
   }
+  if (!(driver.speed_scale >= 0.5 && driver.speed_scale <= 1.5) || !(driver.reaction_delay_s >= 0.0) ||
+      !(driver.steering_noise_rad >= 0.0))
+    throw std::invalid_argument("driver variation: speed scale within 0.5 .. 1.5, delay and noise >= 0");
   for (const Entry& e : entries()) {
-    if (e.info.name == name) return simulate(e.define(), e.info.duration_s, sample_rate_hz);
+    if (e.info.name != name) continue;
+    ScenarioDefinition d = e.define();
+    if (driver.speed_scale != 1.0 || driver.reaction_delay_s > 0.0 || driver.steering_noise_rad > 0.0) {
+      d.initial_speed_m_s *= driver.speed_scale;
+      for (LongitudinalPhase& p : d.phases)
+        if (p.mode == LongitudinalMode::kSpeed) p.target *= driver.speed_scale;
+      d.driver.reaction_delay_s = driver.reaction_delay_s;
+      d.driver.steering_noise_rad = driver.steering_noise_rad;
+      d.driver.noise_seed = driver.seed;
+    }
+    return simulate(d, e.info.duration_s, sample_rate_hz);
   }
   std::string message = "unknown scenario '" + std::string(name) + "' (known: ";
   for (std::size_t i = 0; i < entries().size(); ++i) {

@@ -2,6 +2,7 @@
 // profile, driven by the same Driver through the same SingleTrackModel. Nothing is hand-shaped.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -16,6 +17,15 @@ struct ScenarioInfo {
   double duration_s;
 };
 
+/// Another driver on the same route (route memory's laps, docs/guide/route-memory.md): the same
+/// path and script, driven differently.
+struct DriverVariation {
+  double speed_scale = 1.0;         ///< every target speed, and a start at speed, × this
+  double reaction_delay_s = 0.0;    ///< every longitudinal phase begins this long after its trigger
+  double steering_noise_rad = 0.0;  ///< RMS of a 1 Hz noise on the road-wheel angle
+  std::uint64_t seed = 1;           ///< of that noise
+};
+
 /// All built-in scenarios, in a stable order.
 const std::vector<ScenarioInfo>& builtin_scenarios();
 
@@ -24,5 +34,9 @@ const std::vector<ScenarioInfo>& builtin_scenarios();
 /// Throws std::invalid_argument for an unknown name ("unknown scenario 'x' (known: a, b, ...)")
 /// or a sample rate that is not finite and > 0.
 std::vector<VehicleSample> generate_scenario(std::string_view name, double sample_rate_hz = 1000.0);
+/// The same scenario driven by another driver (throws as above, and for a speed scale outside
+/// 0.5 .. 1.5 or a negative delay or noise).
+std::vector<VehicleSample> generate_scenario(std::string_view name, double sample_rate_hz,
+                                             const DriverVariation& driver);
 
 }  // namespace otolith::vehicle

@@ -27,6 +27,8 @@ enum StateIndex : int {
   kWheelRearRate,
   kLoadTransferAccel,
   kDistance,
+  kDriveForce,
+  kBrakeForce,
   kStateCount
 };
 using StateVector = Eigen::Matrix<double, kStateCount, 1>;
@@ -40,7 +42,7 @@ StateVector pack(const VehicleState& s) {
   x << s.vx_m_s, s.vy_m_s, s.yaw_rad, s.yaw_rate_rad_s, s.x_m, s.y_m, s.roll_rad, s.roll_rate_rad_s,
       s.heave_m, s.heave_rate_m_s, s.pitch_rad, s.pitch_rate_rad_s, s.wheel_front_m,
       s.wheel_front_rate_m_s, s.wheel_rear_m, s.wheel_rear_rate_m_s, s.load_transfer_accel_m_s2,
-      s.distance_m;
+      s.distance_m, s.drive_force_n, s.brake_force_n;
   return x;
 }
 
@@ -64,6 +66,8 @@ VehicleState unpack(const StateVector& x) {
   s.wheel_rear_rate_m_s = x[kWheelRearRate];
   s.load_transfer_accel_m_s2 = x[kLoadTransferAccel];
   s.distance_m = x[kDistance];
+  s.drive_force_n = x[kDriveForce];
+  s.brake_force_n = x[kBrakeForce];
   return s;
 }
 
@@ -130,8 +134,9 @@ Evaluation evaluate(const VehicleParams& p, const DerivedConstants& k, const Roa
 
   // Brake and rolling resistance fade to zero at standstill (see standstill_speed_m_s).
   const double fade = std::clamp(vx / p.standstill_speed_m_s, -1.0, 1.0);
-  const double brake = std::max(u.brake_force_n, 0.0);
-  const double drive = std::max(u.drive_force_n, 0.0);
+  // The forces the actuators deliver: the requests through their lags (instant with a lag of 0).
+  const double brake = std::max(p.brake_lag_s > 0.0 ? x[kBrakeForce] : u.brake_force_n, 0.0);
+  const double drive = std::max(p.engine_lag_s > 0.0 ? x[kDriveForce] : u.drive_force_n, 0.0);
   const double brake_rear = std::min((1.0 - p.brake_front_fraction) * brake,
                                      p.rear_brake_friction_utilization * limit_rear);
   const double brake_front = brake - brake_rear;
@@ -194,6 +199,8 @@ Evaluation evaluate(const VehicleParams& p, const DerivedConstants& k, const Roa
   d[kY] = vx * std::sin(yaw) + vy * std::cos(yaw);
   d[kLoadTransferAccel] = (e.accel_x - x[kLoadTransferAccel]) / p.load_transfer_time_constant_s;
   d[kDistance] = vx;
+  d[kDriveForce] = p.engine_lag_s > 0.0 ? (std::max(u.drive_force_n, 0.0) - x[kDriveForce]) / p.engine_lag_s : 0.0;
+  d[kBrakeForce] = p.brake_lag_s > 0.0 ? (std::max(u.brake_force_n, 0.0) - x[kBrakeForce]) / p.brake_lag_s : 0.0;
 
   // Roll: I φ̈ = −k φ − c φ̇ − m_s h a_y; a right turn (a_y > 0) rolls the body left side down.
   d[kRoll] = x[kRollRate];
@@ -262,6 +269,20 @@ double understeer_gradient(const VehicleParams& p) {
           p.cog_to_front_axle_m / p.cornering_stiffness_rear_n_per_rad);
 }
 
+double full_throttle_force_n(const VehicleParams& p, double speed_m_s) {
+  return std::min(p.max_drive_force_n, p.max_drive_power_w / std::max(speed_m_s, 1.0));
+}
+
+DriverControls pedal_positions(const VehicleParams& p, const VehicleInputs& u, double speed_m_s) {
+  DriverControls d;
+  d.valid = true;
+  d.throttle = std::clamp(std::max(u.drive_force_n, 0.0) / full_throttle_force_n(p, speed_m_s), 0.0, 1.0);
+  d.brake = std::clamp(std::max(u.brake_force_n, 0.0) / p.max_brake_force_n, 0.0, 1.0);
+  d.steering_wheel_angle = p.steering_ratio * u.steering_angle_rad;
+  d.steering_wheel_rate = p.steering_ratio * u.steering_rate_rad_s;
+  return d;
+}
+
 double driving_resistance_n(const VehicleParams& p, double speed_m_s) {
   const double v = std::max(speed_m_s, 0.0);
   const double fade = std::min(v / p.standstill_speed_m_s, 1.0);
@@ -296,6 +317,11 @@ void SingleTrackModel::step(const VehicleInputs& inputs, double dt_s) {
     if (x[kVx] < 0.0) x[kVx] = 0.0;
   }
   state_ = unpack(x);
+}
+
+void SingleTrackModel::settle_actuators(const VehicleInputs& inputs) {
+  state_.drive_force_n = std::max(inputs.drive_force_n, 0.0);
+  state_.brake_force_n = std::max(inputs.brake_force_n, 0.0);
 }
 
 VehicleOutputs SingleTrackModel::outputs(double t_s, const VehicleInputs& inputs) const {
@@ -355,6 +381,7 @@ VehicleOutputs SingleTrackModel::outputs(double t_s, const VehicleInputs& inputs
   s.steering_angle = inputs.steering_angle_rad;
   s.longitudinal_force_front = e.force_x_front;
   s.longitudinal_force_rear = e.force_x_rear;
+  s.driver = pedal_positions(params_, inputs, std::max(x[kVx], 0.0));
   return out;
 }
 

@@ -48,6 +48,27 @@ struct VehicleParams {
   /// comes to rest and stays there instead of being pushed backwards.
   double standstill_speed_m_s = 0.1;
 
+  // --- Pedals and actuators. The pedal positions map to force demands (throttle × the largest drive
+  // force at the speed, brake × the largest brake force), which reach the tires through first-order
+  // lags: brake pressure build-up and engine torque (docs/design/vehicle-model.md#pedals). A
+  // passenger car's brake response and pressure build-up take at most 0.36 s to 75 % of the full
+  // effect (EEC Directive 71/320, as quoted in Bosch, Automotive Brake Systems, 1995, p. 18; the
+  // hydraulic application itself under 0.1 s): a lag of 0.15 s reaches 75 % in 0.21 s. A naturally
+  // aspirated engine's torque follows the throttle with the intake manifold's filling, about
+  // 0.1–0.2 s (Guzzella & Onder, Introduction to Modeling and Control of Internal Combustion Engine
+  // Systems, 2010, §2.3); a turbocharged one lags longer at low revs (a turbo four-cylinder reached
+  // 0.2 g 0.8 s after a naturally aspirated V6 from 1500 rpm: Car and Driver, June 2016): 0.3 s.
+  // Off (0: the request acts at once) by default for now: with 0.15 s and 0.3 s the shipped MPC makes
+  // one or two false rotation cues on step-brake and slalom (MpcRotationFalseCues), to be resolved
+  // before the built-in drives get them (docs/design/vehicle-model.md#pedals).
+  double brake_lag_s = 0.0;
+  double engine_lag_s = 0.0;
+  double max_drive_force_n = 0.45 * 2081.0 * kGravity;  ///< full throttle at low speed (the driver's 0.45 g)
+  double max_drive_power_w = 200e3;                     ///< full throttle at speed: P / v
+  double max_brake_force_n = 1.0 * 2081.0 * kGravity;   ///< full brake pedal (beyond the tires' grip: ABS)
+  /// Steering-wheel angle per road-wheel angle; passenger cars have 15–20 (Gillespie 1992, ch. 8).
+  double steering_ratio = 16.0;
+
   // --- Low-speed blend from the dynamic to the kinematic single-track model (slip angles are
   // singular at standstill and the tire dynamics stiff). Below a planar speed of
   // `kinematic_speed_m_s` the lateral states relax (friction-limited) to the kinematic ones;
@@ -90,12 +111,20 @@ double driving_resistance_n(const VehicleParams& params, double speed_m_s);
 /// Road height under a wheel as a function of distance travelled [m -> m, up positive].
 using RoadProfile = std::function<double(double)>;
 
-/// What the driver (or a test) commands, held constant over one sample period.
+/// What the driver (or a test) commands, held constant over one sample period. The force requests
+/// are the pedals' (pedal_positions()); they reach the tires through the actuator lags.
 struct VehicleInputs {
   double steering_angle_rad = 0.0;  ///< front road-wheel angle, > 0 right
   double drive_force_n = 0.0;       ///< total tractive force request, >= 0
   double brake_force_n = 0.0;       ///< total brake force request, >= 0
+  double steering_rate_rad_s = 0.0; ///< road-wheel angle rate (the steering wheel's, over the ratio)
 };
+
+/// Largest drive force at speed v: min(max_drive_force_n, P / v) [N] (full throttle).
+double full_throttle_force_n(const VehicleParams& params, double speed_m_s);
+/// The pedal positions (0..1) and steering wheel of these inputs at speed v: throttle = drive
+/// request / full_throttle_force_n(v), brake = brake request / max_brake_force_n, wheel = ratio × δ.
+DriverControls pedal_positions(const VehicleParams& params, const VehicleInputs& inputs, double speed_m_s);
 
 /// The model's states. Planar ones in the yaw frame; vertical ones z down.
 struct VehicleState {
@@ -117,6 +146,8 @@ struct VehicleState {
   double wheel_rear_rate_m_s = 0.0;
   double load_transfer_accel_m_s2 = 0.0;  ///< lagged a_x used for the axle loads
   double distance_m = 0.0;                ///< distance travelled (road-profile coordinate)
+  double drive_force_n = 0.0;             ///< tractive force the engine delivers (lagged request)
+  double brake_force_n = 0.0;             ///< brake force the brakes deliver (lagged request)
 };
 
 /// Everything the model computes at one instant: the published sample plus internals.
@@ -145,6 +176,8 @@ class SingleTrackModel {
 
   /// Advances by dt_s with the inputs held (fixed-step RK4, substeps <= max_integration_step_s).
   void step(const VehicleInputs& inputs, double dt_s);
+  /// The actuators settled at these requests (no lag transient): a car already driving so.
+  void settle_actuators(const VehicleInputs& inputs);
 
   /// Outputs at the current state for these inputs, stamped t_s. The reference point is the
   /// sprung-mass CoG: planar CoG motion, plus the roll-axis lever arm, plus heave.

@@ -298,8 +298,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     c.dds.profile_file = r.text(dds, "dds", "profile_file", c.dds.profile_file);
     c.dds.profile = r.text(dds, "dds", "profile", c.dds.profile);
     const YAML::Node t = dds["topics"];
-    if (r.section(t, "dds.topics",
-                  {"vehicle_state", "platform_command", "cueing_status", "actuator_command", "drive_status"})) {
+    if (r.section(t, "dds.topics", {"vehicle_state", "platform_command", "cueing_status", "actuator_command",
+                                    "drive_status", "vehicle_preview", "driver_input"})) {
       c.dds.vehicle_state_topic = r.name(t, "dds.topics", "vehicle_state", c.dds.vehicle_state_topic);
       c.dds.platform_command_topic =
           r.name(t, "dds.topics", "platform_command", c.dds.platform_command_topic);
@@ -324,6 +324,17 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
         if (c.dds.drive_status_topic == *other)
           r.fail(t["drive_status"] ? t["drive_status"] : t, "dds.topics.drive_status",
                  "must differ from the other four topics");
+      // The prediction inputs (docs/reference/dds.md#prediction-inputs): topics of their own types too.
+      c.dds.vehicle_preview_topic = r.name(t, "dds.topics", "vehicle_preview", c.dds.vehicle_preview_topic);
+      c.dds.driver_input_topic = r.name(t, "dds.topics", "driver_input", c.dds.driver_input_topic);
+      for (const char* key : {"vehicle_preview", "driver_input"}) {
+        const std::string& name = std::string(key) == "vehicle_preview" ? c.dds.vehicle_preview_topic : c.dds.driver_input_topic;
+        const std::string& other = std::string(key) == "vehicle_preview" ? c.dds.driver_input_topic : c.dds.vehicle_preview_topic;
+        if (name == c.dds.vehicle_state_topic || name == c.dds.platform_command_topic ||
+            name == c.dds.cueing_status_topic || name == c.dds.actuator_command_topic ||
+            name == c.dds.drive_status_topic || name == other)
+          r.fail(t[key] ? t[key] : t, std::string("dds.topics.") + key, "must differ from the other six topics");
+      }
     }
     if (!c.dds.profile_file.empty()) {
       std::filesystem::path p(c.dds.profile_file);

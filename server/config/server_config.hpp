@@ -55,6 +55,8 @@ struct DdsSettings {
   std::string actuator_command_topic = "otolith/actuator_command";  ///< docs/reference/dds.md
   std::string cueing_status_topic = "otolith/cueing_status";
   std::string drive_status_topic = "otolith/drive_status";          ///< `otolith drive` → the server
+  std::string vehicle_preview_topic = "otolith/VehiclePreview";  ///< docs/reference/dds.md#prediction-inputs
+  std::string driver_input_topic = "otolith/DriverInput";
   InputSource input = InputSource::kOtolith;
   Ros2Settings ros2;
 };

@@ -147,6 +147,66 @@ StatusMessage convert(const W::CueingStatus& s) {
   m.limiter_active = s.limiter_active;
   return m;
 }
+PreviewMessage convert(const W::VehiclePreview& w) {
+  PreviewMessage p;
+  p.sequence_number = w.sequence_number;
+  p.stamp_ns = w.stamp_ns;
+  p.state_sequence_number = w.state_sequence_number;
+  p.count = w.count;  // checked by the server (more than 80: refused)
+  for (std::size_t i = 0; i < p.samples.size(); ++i) {
+    const W::PreviewSample& a = w.samples[i];
+    prediction::PreviewPoint& b = p.samples[i];
+    b.dt_s = a.dt_s;
+    b.specific_force = vec(a.specific_force);
+    b.angular_velocity = vec(a.angular_velocity);
+    b.angular_acceleration = vec(a.angular_acceleration);
+    b.euler = vec(a.euler);
+    b.velocity = vec(a.velocity);
+  }
+  return p;
+}
+
+W::VehiclePreview convert(const PreviewMessage& p) {
+  W::VehiclePreview w;
+  w.sequence_number = p.sequence_number;
+  w.stamp_ns = p.stamp_ns;
+  w.state_sequence_number = p.state_sequence_number;
+  w.count = p.count;
+  for (std::size_t i = 0; i < p.samples.size(); ++i) {
+    const prediction::PreviewPoint& a = p.samples[i];
+    W::PreviewSample& b = w.samples[i];
+    b.dt_s = a.dt_s;
+    b.specific_force = arr(a.specific_force);
+    b.angular_velocity = arr(a.angular_velocity);
+    b.angular_acceleration = arr(a.angular_acceleration);
+    b.euler = arr(a.euler);
+    b.velocity = arr(a.velocity);
+  }
+  return w;
+}
+
+DriverMessage convert(const W::DriverInput& w) {
+  DriverMessage m;
+  m.sequence_number = w.sequence_number;
+  m.stamp_ns = w.stamp_ns;
+  m.controls.valid = true;
+  m.controls.throttle = w.throttle;
+  m.controls.brake = w.brake;
+  m.controls.steering_wheel_angle = w.steering_wheel_angle;
+  m.controls.steering_wheel_rate = w.steering_wheel_rate;
+  return m;
+}
+
+W::DriverInput convert(const DriverMessage& m) {
+  W::DriverInput w;
+  w.sequence_number = m.sequence_number;
+  w.stamp_ns = m.stamp_ns;
+  w.throttle = m.controls.throttle;
+  w.brake = m.controls.brake;
+  w.steering_wheel_angle = m.controls.steering_wheel_angle;
+  w.steering_wheel_rate = m.controls.steering_wheel_rate;
+  return w;
+}
 }  // namespace
 
 DdsParticipant::DdsParticipant(const DdsEndpointSettings& settings) : wire_(wire_settings(settings)) {}
@@ -172,6 +232,22 @@ void DdsParticipant::subscribe_actuator_command(const std::string& topic,
 }
 void DdsParticipant::advertise_actuator_command(const std::string& topic) { wire_.advertise_actuator_command(topic); }
 void DdsParticipant::advertise_vehicle_state(const std::string& topic) { wire_.advertise_vehicle_state(topic); }
+void DdsParticipant::subscribe_vehicle_preview(const std::string& topic,
+                                               std::function<void(const PreviewMessage&, PublicationId)> on_sample) {
+  wire_.subscribe_vehicle_preview(topic, [f = std::move(on_sample)](const W::VehiclePreview& w, PublicationId p) {
+    f(convert(w), p);
+  });
+}
+void DdsParticipant::subscribe_driver_input(const std::string& topic,
+                                            std::function<void(const DriverMessage&, PublicationId)> on_sample) {
+  wire_.subscribe_driver_input(topic, [f = std::move(on_sample)](const W::DriverInput& w, PublicationId p) {
+    f(convert(w), p);
+  });
+}
+void DdsParticipant::advertise_vehicle_preview(const std::string& topic) { wire_.advertise_vehicle_preview(topic); }
+void DdsParticipant::advertise_driver_input(const std::string& topic) { wire_.advertise_driver_input(topic); }
+bool DdsParticipant::write(const PreviewMessage& m) { return wire_.write(convert(m)); }
+bool DdsParticipant::write(const DriverMessage& m) { return wire_.write(convert(m)); }
 void DdsParticipant::advertise_platform_command(const std::string& topic) { wire_.advertise_platform_command(topic); }
 void DdsParticipant::advertise_cueing_status(const std::string& topic) { wire_.advertise_cueing_status(topic); }
 bool DdsParticipant::write(const VehicleMessage& m) { return wire_.write(convert(m)); }

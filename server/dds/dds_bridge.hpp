@@ -42,6 +42,16 @@ class DdsParticipant {
   void subscribe_cueing_status(const std::string& topic,
                                std::function<void(const StatusMessage&)> on_sample);
 
+  /// Prediction inputs (docs/reference/dds.md#prediction-inputs), callbacks on the listener thread.
+  void subscribe_vehicle_preview(const std::string& topic,
+                                 std::function<void(const PreviewMessage&, PublicationId)> on_sample);
+  void subscribe_driver_input(const std::string& topic,
+                              std::function<void(const DriverMessage&, PublicationId)> on_sample);
+  void advertise_vehicle_preview(const std::string& topic);
+  void advertise_driver_input(const std::string& topic);
+  bool write(const PreviewMessage& message);
+  bool write(const DriverMessage& message);
+
   void advertise_vehicle_state(const std::string& topic);
   void advertise_platform_command(const std::string& topic);
   void advertise_cueing_status(const std::string& topic);

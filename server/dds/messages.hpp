@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "controllers/core/types.hpp"
+#include "controllers/prediction/vehicle_preview.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
 #include "server/dds/wire_types.hpp"
 
@@ -15,6 +16,16 @@ struct VehicleMessage {
   std::uint64_t sequence_number = 0;
   std::int64_t stamp_ns = 0;   ///< publisher's clock
   VehicleSample sample;
+};
+
+/// VehiclePreview as plain data: the struct the prediction code reads (controllers/prediction/).
+using PreviewMessage = prediction::VehiclePreview;
+
+/// DriverInput (docs/reference/dds.md#prediction-inputs).
+struct DriverMessage {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0;   ///< publisher's clock
+  DriverControls controls;     ///< valid = true
 };
 
 struct CommandMessage {

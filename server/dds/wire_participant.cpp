@@ -209,6 +209,70 @@ W::DriveStatus convert(const ::otolith::DriveStatus& s) {
   return m;
 }
 
+::otolith::PreviewSample convert(const W::PreviewSample& m) {
+  ::otolith::PreviewSample s;
+  s.dt_s(m.dt_s);
+  s.specific_force(to_idl(m.specific_force));
+  s.angular_velocity(to_idl(m.angular_velocity));
+  s.angular_acceleration(to_idl(m.angular_acceleration));
+  s.euler(to_idl(m.euler));
+  s.velocity(to_idl(m.velocity));
+  return s;
+}
+
+W::PreviewSample convert(const ::otolith::PreviewSample& s) {
+  W::PreviewSample m;
+  m.dt_s = s.dt_s();
+  m.specific_force = from_idl(s.specific_force());
+  m.angular_velocity = from_idl(s.angular_velocity());
+  m.angular_acceleration = from_idl(s.angular_acceleration());
+  m.euler = from_idl(s.euler());
+  m.velocity = from_idl(s.velocity());
+  return m;
+}
+
+::otolith::VehiclePreview convert(const W::VehiclePreview& m) {
+  ::otolith::VehiclePreview p;
+  p.sequence_number(m.sequence_number);
+  p.stamp_ns(m.stamp_ns);
+  p.state_sequence_number(m.state_sequence_number);
+  p.count(m.count);
+  for (std::size_t i = 0; i < m.samples.size(); ++i) p.samples()[i] = convert(m.samples[i]);
+  return p;
+}
+
+W::VehiclePreview convert(const ::otolith::VehiclePreview& p) {
+  W::VehiclePreview m;
+  m.sequence_number = p.sequence_number();
+  m.stamp_ns = p.stamp_ns();
+  m.state_sequence_number = p.state_sequence_number();
+  m.count = p.count();
+  for (std::size_t i = 0; i < m.samples.size(); ++i) m.samples[i] = convert(p.samples()[i]);
+  return m;
+}
+
+::otolith::DriverInput convert(const W::DriverInput& m) {
+  ::otolith::DriverInput d;
+  d.sequence_number(m.sequence_number);
+  d.stamp_ns(m.stamp_ns);
+  d.throttle(m.throttle);
+  d.brake(m.brake);
+  d.steering_wheel_angle(m.steering_wheel_angle);
+  d.steering_wheel_rate(m.steering_wheel_rate);
+  return d;
+}
+
+W::DriverInput convert(const ::otolith::DriverInput& d) {
+  W::DriverInput m;
+  m.sequence_number = d.sequence_number();
+  m.stamp_ns = d.stamp_ns();
+  m.throttle = d.throttle();
+  m.brake = d.brake();
+  m.steering_wheel_angle = d.steering_wheel_angle();
+  m.steering_wheel_rate = d.steering_wheel_rate();
+  return m;
+}
+
 // Takes every sample and hands it, converted, to a callback.
 template <typename Idl, typename Plain>
 class Listener : public dds::DataReaderListener {
@@ -241,6 +305,8 @@ struct WireParticipant::Impl {
   dds::DataWriter* status_writer = nullptr;
   dds::DataWriter* actuator_writer = nullptr;
   dds::DataWriter* drive_status_writer = nullptr;
+  dds::DataWriter* preview_writer = nullptr;
+  dds::DataWriter* driver_writer = nullptr;
   dds::DataReader* vehicle_reader = nullptr;
 
   template <typename PubSubType>
@@ -349,6 +415,33 @@ bool WireParticipant::write(const W::DriveStatus& message) {
   if (impl_->drive_status_writer == nullptr) return false;
   auto s = convert(message);
   return impl_->drive_status_writer->write(&s);
+}
+
+void WireParticipant::subscribe_vehicle_preview(const std::string& topic,
+                                                std::function<void(const W::VehiclePreview&, PublicationId)> on_sample) {
+  impl_->reader(impl_->topic<::otolith::VehiclePreviewPubSubType>(topic),
+                std::make_unique<Listener<::otolith::VehiclePreview, W::VehiclePreview>>(std::move(on_sample)));
+}
+void WireParticipant::subscribe_driver_input(const std::string& topic,
+                                             std::function<void(const W::DriverInput&, PublicationId)> on_sample) {
+  impl_->reader(impl_->topic<::otolith::DriverInputPubSubType>(topic),
+                std::make_unique<Listener<::otolith::DriverInput, W::DriverInput>>(std::move(on_sample)));
+}
+void WireParticipant::advertise_vehicle_preview(const std::string& topic) {
+  impl_->preview_writer = impl_->writer(impl_->topic<::otolith::VehiclePreviewPubSubType>(topic));
+}
+void WireParticipant::advertise_driver_input(const std::string& topic) {
+  impl_->driver_writer = impl_->writer(impl_->topic<::otolith::DriverInputPubSubType>(topic));
+}
+bool WireParticipant::write(const W::VehiclePreview& message) {
+  if (impl_->preview_writer == nullptr) return false;
+  auto p = convert(message);
+  return impl_->preview_writer->write(&p);
+}
+bool WireParticipant::write(const W::DriverInput& message) {
+  if (impl_->driver_writer == nullptr) return false;
+  auto d = convert(message);
+  return impl_->driver_writer->write(&d);
 }
 
 void WireParticipant::advertise_vehicle_state(const std::string& topic) {

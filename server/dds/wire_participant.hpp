@@ -45,6 +45,15 @@ class WireParticipant {
   void subscribe_drive_status(const std::string& topic, std::function<void(const DriveStatus&)> on_sample);
   void advertise_drive_status(const std::string& topic);
   bool write(const DriveStatus& message);
+  /// Prediction inputs (VehiclePreview, DriverInput): callbacks on the listener thread.
+  void subscribe_vehicle_preview(const std::string& topic,
+                                 std::function<void(const VehiclePreview&, PublicationId)> on_sample);
+  void subscribe_driver_input(const std::string& topic,
+                              std::function<void(const DriverInput&, PublicationId)> on_sample);
+  void advertise_vehicle_preview(const std::string& topic);
+  void advertise_driver_input(const std::string& topic);
+  bool write(const VehiclePreview& message);
+  bool write(const DriverInput& message);
 
   void advertise_vehicle_state(const std::string& topic);
   void advertise_platform_command(const std::string& topic);

@@ -58,4 +58,23 @@ struct DriveStatus {
   double latency_p50_us = 0, latency_p99_us = 0;
 };
 
+struct PreviewSample {
+  double dt_s = 0;
+  std::array<double, 3> specific_force{}, angular_velocity{}, angular_acceleration{}, euler{}, velocity{};
+};
+
+struct VehiclePreview {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0;
+  std::uint64_t state_sequence_number = 0;
+  std::uint16_t count = 0;
+  std::array<PreviewSample, 80> samples{};
+};
+
+struct DriverInput {
+  std::uint64_t sequence_number = 0;
+  std::int64_t stamp_ns = 0;
+  double throttle = 0, brake = 0, steering_wheel_angle = 0, steering_wheel_rate = 0;
+};
+
 }  // namespace otolith_wire

@@ -12,6 +12,7 @@
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_inputs.hpp"
 #include "server/eval/eval_output.hpp"
+#include "server/inputs/route_laps.hpp"
 
 namespace otolith::server {
 namespace {
@@ -44,12 +45,14 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
       {"--report", true, "write a self-contained HTML report with the plots"},
       {"--mcap-out", true, "write the run as MCAP (Foxglove): the vehicle input, and per algorithm the command, felt signals, legs and events"},
       {"--dump-qp", true, "write every MPC QP solved to this file, one JSON object per line"},
+      {"--preview", true, "hand the engine, with every sample, the drive's own future S seconds ahead as a simulator publishes it (VehiclePreview; docs/guide/preview.md)"},
+      {"--route", true, "earlier laps of the same route for route memory, comma-separated motion CSVs or session MCAPs (docs/guide/route-memory.md)"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("eval", args, specs);
   if (o.has("--help")) {
     std::cout << usage_text("otolith eval (--scenario NAME | --csv FILE) --algorithm NAME[,NAME...] "
                             "[--config FILE] [--window active|all] [--json] [--samples-out FILE.csv] [--report FILE.html] "
-                            "[--mcap-out FILE.mcap]",
+                            "[--mcap-out FILE.mcap] [--preview S] [--route FILE[,FILE...]]",
                             specs)
               << "\nRuns each algorithm offline on the same vehicle motion through the server's own\n"
                  "cueing engine, at the configured loop rate, and scores what the driver feels.\n"
@@ -85,7 +88,8 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
       outputs[ec ? path : key] = option;
     }
   }
-  const ServerConfig config = load_config(o.get("--config", default_config));
+  ServerConfig config = load_config(o.get("--config", default_config));
+  if (o.has("--route")) config.context.route = load_route_laps("eval", split_names("eval", "--route", o.get("--route")), config);
 
   EvalRun run;
   run.rate_hz = config.loop.rate_hz;
@@ -97,6 +101,10 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
 
   evaluation::EvaluationSettings settings = evaluation_settings(config);
   settings.window = window;
+  if (o.has("--preview")) {
+    settings.preview_s = number_option("eval", o, "--preview", 0.0, 0.0, 60.0);
+    settings.preview_spacing_s = preview_spacing_s(settings.preview_s);
+  }
   run.window = window;
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> dump(nullptr, &std::fclose);
   if (o.has("--dump-qp")) {

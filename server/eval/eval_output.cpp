@@ -42,6 +42,30 @@ static void add_actuators(nlohmann::ordered_json& a, const EvalRun& run, std::si
                                         {"acceleration", u.over_acceleration}}}};
 }
 
+// An algorithm that predicts the car (docs/reference/eval-json.md#prediction): the source it followed,
+// the share of planning steps per source, the previews by verdict, the prediction error τ ahead.
+static void add_prediction(nlohmann::ordered_json& a, const evaluation::AlgorithmEvaluation& r) {
+  if (!r.predictor) return;
+  a["predictor"] = prediction::predictor_name(*r.predictor);
+  for (std::size_t i = 0; i < prediction::kPredictorCount; ++i)
+    a["predictor_share"][prediction::predictor_name(static_cast<prediction::Predictor>(i))] = r.predictor_share[i];
+  for (std::size_t i = 1; i < prediction::kPreviewVerdictCount; ++i)
+    a["previews"][prediction::preview_verdict_name(static_cast<prediction::PreviewVerdict>(i))] = r.preview_verdicts[i];
+  nlohmann::ordered_json e = nlohmann::ordered_json::object();
+  for (const evaluation::PredictionError& p : r.prediction_error) {
+    char key[16];
+    std::snprintf(key, sizeof key, "%g", p.ahead_s);
+    if (p.samples == 0) {
+      e[key] = nullptr;  // beyond the horizon
+      continue;
+    }
+    nlohmann::ordered_json c;
+    for (std::size_t k = 0; k < 6; ++k) c[evaluation::kChannelNames[k]] = p.channel_rmse[k];
+    e[key] = {{"felt_rmse", p.felt_rmse}, {"samples", p.samples}, {"channels", c}};
+  }
+  a["prediction_error"] = e;
+}
+
 nlohmann::ordered_json eval_json(const EvalRun& run) {
   nlohmann::ordered_json j;
   j["scenario"] = run.scenario;
@@ -79,6 +103,7 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
     a["step_time_us"] = {{"median", r.step_time_median_us}, {"p99", r.step_time_p99_us}, {"max", r.step_time_max_us}};
     a["limiter_active_samples"] = r.limiter_active_samples;
     for (std::size_t c = 0; c < 6; ++c) a["false_cues_by_channel"][evaluation::kChannelNames[c]] = r.channel_false_cues[c];
+    add_prediction(a, r);
     add_actuators(a, run, j["results"].size());
     j["results"].push_back(a);
   }
@@ -122,6 +147,19 @@ void write_table(std::ostream& out, const EvalRun& run) {
     out << line;
   }
   row("window samples", [](const auto& r) { return std::to_string(r.window_samples); });
+  bool predicts = false;
+  for (const auto& r : run.results) predicts = predicts || r.predictor.has_value();
+  if (predicts) {
+    row("predictor", [](const auto& r) { return r.predictor ? std::string(prediction::predictor_name(*r.predictor)) : std::string("-"); });
+    for (std::size_t j = 0; j < prediction::PredictionStatus::kAheadS.size(); ++j) {
+      char label[64];
+      std::snprintf(label, sizeof label, "prediction error %g s ahead", prediction::PredictionStatus::kAheadS[j]);
+      row(label, [&](const auto& r) {
+        if (j >= r.prediction_error.size() || r.prediction_error[j].samples == 0) return std::string("-");
+        return fixed(r.prediction_error[j].felt_rmse, 3);
+      });
+    }
+  }
   out << "  felt signal: RMSE / correlation / delay [s] / scale\n";
   for (std::size_t c = 0; c < 6; ++c) {
     const std::string unit = c < 3 ? " [m/s^2]" : " [rad/s]";

@@ -56,6 +56,25 @@ std::string metrics_text(CueingServer& server) {
     << '\n';
   m << "# HELP otolith_input_age_seconds Age of the newest vehicle sample.\n# TYPE otolith_input_age_seconds gauge\n"
     << "otolith_input_age_seconds " << t.input_age_s << '\n';
+  m << "# HELP otolith_prediction_inputs_total Prediction inputs (VehiclePreview, DriverInput) received, by outcome at the edge.\n"
+       "# TYPE otolith_prediction_inputs_total counter\n"
+    << "otolith_prediction_inputs_total{topic=\"vehicle_preview\",outcome=\"accepted\"} " << c.previews_accepted.load() << '\n'
+    << "otolith_prediction_inputs_total{topic=\"vehicle_preview\",outcome=\"refused\"} " << c.previews_refused.load() << '\n'
+    << "otolith_prediction_inputs_total{topic=\"driver_input\",outcome=\"accepted\"} " << c.driver_inputs_accepted.load() << '\n'
+    << "otolith_prediction_inputs_total{topic=\"driver_input\",outcome=\"refused\"} " << c.driver_inputs_refused.load() << '\n';
+  if (t.predicts) {
+    m << "# HELP otolith_predictor The source the reference follows (1 for the current one).\n# TYPE otolith_predictor gauge\n";
+    for (std::size_t i = 0; i < prediction::kPredictorCount; ++i) {
+      const auto p = static_cast<prediction::Predictor>(i);
+      m << "otolith_predictor{source=\"" << prediction::predictor_name(p) << "\"} " << (p == t.predictor ? 1 : 0) << '\n';
+    }
+    m << "# HELP otolith_predictor_weight Each source's share of the reference (0..1).\n# TYPE otolith_predictor_weight gauge\n"
+      << "otolith_predictor_weight{source=\"preview\"} " << t.preview_weight << '\n'
+      << "otolith_predictor_weight{source=\"route\"} " << t.route_weight << '\n'
+      << "otolith_predictor_weight{source=\"pedals\"} " << t.pedal_weight << '\n'
+      << "# HELP otolith_route_confidence Route memory's confidence in its best lap (0..1).\n"
+         "# TYPE otolith_route_confidence gauge\notolith_route_confidence " << t.route_confidence << '\n';
+  }
   m << "# HELP otolith_ticks_total Control loop ticks.\n# TYPE otolith_ticks_total counter\notolith_ticks_total "
     << c.ticks.load() << "\n# HELP otolith_overruns_total Ticks started a full period late.\n# TYPE otolith_overruns_total counter\n"
     << "otolith_overruns_total " << c.overruns.load() << '\n';

@@ -224,6 +224,23 @@ json status_json(CueingServer& server) {
                  {"overruns", server.counters().overruns.load()}};
   j["loop_rate_hz"] = server.config().loop.rate_hz;
   j["drives"] = drives_json(server, now);
+  {  // what the reference follows (docs/design/prediction.md); null for an algorithm that does not predict
+    const auto& c = server.counters();
+    json p;
+    if (t.predicts) {
+      p["source"] = prediction::predictor_name(t.predictor);
+      p["weights"] = {{"preview", t.preview_weight}, {"route", t.route_weight}, {"pedals", t.pedal_weight}};
+      p["route_confidence"] = t.route_confidence;
+      p["preview"] = prediction::preview_verdict_name(t.preview);
+    }
+    p["driver_input"] = t.driver_input_fresh;
+    p["route_laps"] = server.config().context.route ? server.config().context.route->laps.size() : 0;
+    p["received"] = {{"previews", c.previews_accepted.load()},
+                     {"previews_refused", c.previews_refused.load()},
+                     {"driver_inputs", c.driver_inputs_accepted.load()},
+                     {"driver_inputs_refused", c.driver_inputs_refused.load()}};
+    j["prediction"] = p;
+  }
   j["notes_revision"] = server.notes_revision();  // grows with every marker or note: refetch them
   return j;
 }

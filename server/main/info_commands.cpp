@@ -1,20 +1,75 @@
 #include "server/main/info_commands.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 
 #include "controllers/platform/reach.hpp"
 #include "controllers/registry/algorithm_registry.hpp"
+#include "controllers/vehicle/motion_csv.hpp"
 #include "controllers/vehicle/scenarios.hpp"
+#include "server/inputs/motion_source.hpp"
 #include "server/cli/command_line.hpp"
 #include "server/config/server_config.hpp"
 
 namespace otolith::server {
 
+namespace {
+// "speed=1.1,reaction=0.3,noise=0.005,seed=2" (any subset).
+vehicle::DriverVariation parse_driver(const std::string& text) {
+  vehicle::DriverVariation v;
+  std::size_t at = 0;
+  while (at < text.size()) {
+    const std::size_t comma = std::min(text.find(',', at), text.size());
+    const std::string item = text.substr(at, comma - at);
+    const std::size_t eq = item.find('=');
+    char* end = nullptr;
+    const std::string key = eq == std::string::npos ? item : item.substr(0, eq);
+    const std::string value = eq == std::string::npos ? "" : item.substr(eq + 1);
+    const double x = std::strtod(value.c_str(), &end);
+    if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(x))
+      throw UsageError("otolith scenarios: --driver '" + text + "': '" + item + "' is not KEY=NUMBER");
+    if (key == "speed") v.speed_scale = x;
+    else if (key == "reaction") v.reaction_delay_s = x;
+    else if (key == "noise") v.steering_noise_rad = x;
+    else if (key == "seed") v.seed = static_cast<std::uint64_t>(std::max(0.0, x));
+    else throw UsageError("otolith scenarios: --driver: unknown key '" + key + "' (speed, reaction, noise, seed)");
+    at = comma + 1;
+  }
+  return v;
+}
+}  // namespace
+
 int run_scenarios(const std::vector<std::string>& args) {
-  const ParsedOptions o = parse_options("scenarios", args, {{"--help", false, "this text"}});
+  const std::vector<OptionSpec> specs = {
+      {"--write", true, "NAME: write this scenario as a motion CSV (docs/reference/motion-csv.md) to --out"},
+      {"--out", true, "the CSV file --write writes"},
+      {"--rate", true, "its sample rate [Hz] (default 100)"},
+      {"--driver", true, "driven by another driver: speed=SCALE,reaction=DELAY_S,noise=RAD,seed=N (a lap for route memory)"},
+      {"--help", false, "this text"}};
+  const ParsedOptions o = parse_options("scenarios", args, specs);
   if (o.has("--help")) {
-    std::cout << "usage: otolith scenarios\n\nLists the built-in scenarios.\n";
+    std::cout << usage_text("otolith scenarios [--write NAME --out FILE.csv [--rate HZ] [--driver SPEC]]", specs)
+              << "\nLists the built-in scenarios, or writes one as a recorded drive (docs/guide/route-memory.md).\n";
+    return 0;
+  }
+  if (o.has("--write") || o.has("--out") || o.has("--driver") || o.has("--rate")) {
+    if (!o.has("--write") || !o.has("--out"))
+      throw UsageError("otolith scenarios: --write NAME and --out FILE.csv go together");
+    check_scenario("scenarios", o.get("--write"));
+    const double rate = number_option("scenarios", o, "--rate", 100.0, 1.0, 10000.0);
+    const vehicle::DriverVariation driver = o.has("--driver") ? parse_driver(o.get("--driver")) : vehicle::DriverVariation{};
+    std::vector<VehicleSample> motion;
+    try {
+      motion = vehicle::generate_scenario(o.get("--write"), rate, driver);
+      vehicle::write_motion_csv(o.get("--out"), motion);
+    } catch (const std::exception& e) {
+      throw UsageError(std::string("otolith scenarios: ") + e.what());
+    }
+    std::fprintf(stderr, "otolith scenarios: %s: %zu samples at %g Hz to %s\n", o.get("--write").c_str(), motion.size(),
+                 rate, o.get("--out").c_str());
     return 0;
   }
   for (const auto& s : vehicle::builtin_scenarios())

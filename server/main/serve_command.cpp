@@ -17,7 +17,9 @@
 #include "server/cli/signals.hpp"
 #include "server/config/server_config.hpp"
 #include "server/http/http_server.hpp"
+#include "server/eval/eval_inputs.hpp"
 #include "server/inputs/motion_source.hpp"
+#include "server/inputs/route_laps.hpp"
 #include "server/inputs/vehicle_feed.hpp"
 #include "server/serve/config_reload.hpp"
 #include "server/serve/cueing_server.hpp"
@@ -30,10 +32,13 @@ int run_serve(const std::vector<std::string>& args, const std::string& default_c
       {"--demo", true, "also run the built-in vehicle simulator on SCENARIO, looping"},
       {"--http", true, "HOST:PORT of the dashboard and HTTP API (default from the config)"},
       {"--domain", true, "DDS domain id (overrides dds.domain)"},
+      {"--route", true, "earlier laps of the route being driven, for route memory: motion CSVs or session MCAPs, comma-separated (docs/guide/route-memory.md)"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("serve", args, specs);
   if (o.has("--help")) {
-    std::cout << usage_text("otolith serve [--config FILE] [--demo SCENARIO] [--http HOST:PORT] [--domain N]", specs)
+    std::cout << usage_text("otolith serve [--config FILE] [--demo SCENARIO] [--http HOST:PORT] [--domain N] "
+                            "[--route FILE[,FILE...]]",
+                            specs)
               << "\nRuns the cueing server: subscribes to VehicleState, runs the configured algorithm at\n"
                  "the loop rate and publishes PlatformCommand. SIGINT/SIGTERM park and exit 0.\n";
     return 0;
@@ -45,6 +50,10 @@ int run_serve(const std::vector<std::string>& args, const std::string& default_c
     if (const std::string why = parse_listen_address(o.get("--http"), address); !why.empty())
       throw UsageError("otolith serve: --http " + o.get("--http") + ": " + why);
     config.http.listen = o.get("--http");
+  }
+  if (o.has("--route")) {
+    config.context.route = load_route_laps("serve", split_names("serve", "--route", o.get("--route")), config);
+    std::fprintf(stderr, "otolith: route memory: %zu lap(s)\n", config.context.route->laps.size());
   }
   std::vector<VehicleSample> demo_motion;
   if (o.has("--demo")) {
@@ -106,6 +115,7 @@ int run_serve(const std::vector<std::string>& args, const std::string& default_c
   if (!demo_motion.empty()) {
     demo_participant = std::make_unique<DdsParticipant>(endpoint_settings(config.dds, "otolith-demo-vehicle"));
     demo_participant->advertise_vehicle_state(config.dds.vehicle_state_topic);
+    demo_participant->advertise_driver_input(config.dds.driver_input_topic);
     std::fprintf(stderr, "otolith: demo vehicle '%s' publishing at 1000 Hz, looping\n", o.get("--demo").c_str());
     demo = std::thread([&] {
       VehicleFeedOptions feed;

@@ -125,6 +125,19 @@ void CueingServer::read_input(LoopState& s, std::int64_t start) {
     s.next -= std::clamp(error / 8, -s.period_ns / 50, s.period_ns / 50);
   }
   s.fresh = s.have_input && s.age_ns <= s.timeout_ns && !s.shutting_down;
+  // The prediction inputs: the driver's join the sample while they are fresh (loop.input_timeout_ms);
+  // the preview is judged against the sample in use by the algorithm (controllers/prediction/car_future.hpp).
+  if (preview_.read(s.preview_latest)) s.have_preview = true;
+  if (driver_input_.read(s.driver_latest)) s.have_driver = true;
+  if (s.have_input) {
+    s.input_now = s.latest.message.sample;
+    s.input_now.driver = s.have_driver && start - s.driver_latest.receive_ns <= s.timeout_ns
+                             ? s.driver_latest.message.controls
+                             : DriverControls{};
+  }
+  s.future.preview = s.have_preview ? &s.preview_latest.message : nullptr;
+  s.future.state_sequence = s.have_input ? s.latest.message.sequence_number : 0;
+  s.future.state_stamp_ns = s.have_input ? s.latest.message.stamp_ns : 0;
 }
 
 // Nothing in the step throws; if it ever does, the engine parks instead of the process terminating.
@@ -135,7 +148,7 @@ const cueing::EngineOutput& CueingServer::step_engine(LoopState& s, std::int64_t
       failpoint_step_ns_ = 0;
       throw FailpointStep{};
     }
-    stepped = &engine_->step(s.have_input ? &s.latest.message.sample : nullptr, s.fresh);
+    stepped = &engine_->step(s.have_input ? &s.input_now : nullptr, s.fresh, &s.future);
   } catch (...) {
     stepped = &engine_->fail_safe("the control step threw an exception");
   }
@@ -216,6 +229,16 @@ void CueingServer::publish(LoopState& s, const cueing::EngineOutput& out, std::i
     if (s.have_input) t.input = s.latest.message.sample;
     t.step_us = step_us;
     t.blending = engine_->blending();
+    if (const prediction::PredictionStatus* ps = engine_->algorithm().prediction_status(); ps != nullptr) {
+      t.predicts = true;
+      t.predictor = ps->predictor;
+      t.preview_weight = ps->preview_weight;
+      t.route_weight = ps->route_weight;
+      t.pedal_weight = ps->pedal_weight;
+      t.route_confidence = ps->route_confidence;
+      t.preview = ps->preview;
+    }
+    t.driver_input_fresh = s.have_input && s.input_now.driver.valid;
     telemetry_buffer_.write(t);
     if (switched) switches_done_.fetch_add(1);
     SessionSample r;
@@ -231,6 +254,10 @@ void CueingServer::publish(LoopState& s, const cueing::EngineOutput& out, std::i
     r.input_fresh = s.fresh;
     r.input_age_s = input_age_s;
     r.fault = t.fault;
+    r.predictor = t.predictor;
+    r.preview_weight = t.preview_weight;
+    r.route_weight = t.route_weight;
+    r.pedal_weight = t.pedal_weight;
     session_samples_.push(r);
   }
 

@@ -12,6 +12,7 @@
 #include <ctime>
 #include <algorithm>
 
+#include "controllers/core/vehicle_sample_check.hpp"
 #include "controllers/registry/algorithm_registry.hpp"
 #include "server/realtime/clock.hpp"
 
@@ -166,6 +167,11 @@ void CueingServer::start() {
         config_.dds.vehicle_state_topic,
         [this](const VehicleMessage& m, PublicationId p) { on_vehicle_sample(m, p); });
   }
+  // Prediction inputs, whatever the vehicle input (a simulator may send them with either).
+  participant_->subscribe_vehicle_preview(config_.dds.vehicle_preview_topic,
+                                          [this](const PreviewMessage& m, PublicationId) { on_vehicle_preview(m); });
+  participant_->subscribe_driver_input(config_.dds.driver_input_topic,
+                                       [this](const DriverMessage& m, PublicationId) { on_driver_input(m); });
   start_without_dds();
 }
 
@@ -185,6 +191,33 @@ void CueingServer::wait() {
 // fixed-size buffer in a queue of its own).
 void CueingServer::on_vehicle_sample(const VehicleMessage& message, PublicationId publication) {
   gate_sample(message, publication);
+}
+
+// The VehiclePreview listener thread: an implausible preview (count beyond 80, non-finite, times not
+// increasing, beyond a VehicleState's bounds) or one not newer than the last never reaches the loop;
+// the MPC judges the rest against the state in use (controllers/prediction/car_future.hpp).
+void CueingServer::on_vehicle_preview(const PreviewMessage& message) {
+  if (prediction::preview_implausibility(message) != nullptr || message.stamp_ns < last_preview_stamp_ns_) {
+    counters_.previews_refused.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  last_preview_stamp_ns_ = message.stamp_ns;
+  counters_.previews_accepted.fetch_add(1, std::memory_order_relaxed);
+  preview_.write(ReceivedPreview{message, monotonic_ns()});
+}
+
+// The DriverInput listener thread: pedals within 0..1, finite, bounded (vehicle_sample_check.hpp),
+// newer than the last.
+void CueingServer::on_driver_input(const DriverMessage& message) {
+  VehicleSample check;
+  check.driver = message.controls;
+  if (implausibility(check) != nullptr || message.stamp_ns <= last_driver_stamp_ns_) {
+    counters_.driver_inputs_refused.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  last_driver_stamp_ns_ = message.stamp_ns;
+  counters_.driver_inputs_accepted.fetch_add(1, std::memory_order_relaxed);
+  driver_input_.write(ReceivedDriverInput{message, monotonic_ns()});
 }
 
 // The Imu listener thread (dds.input: ros2_imu): convert (ros2_input.hpp), then the same gate as

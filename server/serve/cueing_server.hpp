@@ -41,6 +41,15 @@ struct ReceivedDriveStatus {
   DriveStatusMessage message;
   std::int64_t receive_ns = 0;  ///< server clock
 };
+/// The newest prediction inputs (docs/reference/dds.md#prediction-inputs), as received.
+struct ReceivedPreview {
+  PreviewMessage message;
+  std::int64_t receive_ns = 0;
+};
+struct ReceivedDriverInput {
+  DriverMessage message;
+  std::int64_t receive_ns = 0;
+};
 
 /// A line for the log, filled without allocation on the real-time thread.
 struct LogLine {
@@ -69,6 +78,12 @@ struct ServerCounters {
   std::atomic<std::uint64_t> odometry_accepted{0};
   std::atomic<std::uint64_t> odometry_refused{0};       ///< by its own gate: implausible, order, foreign
   std::atomic<std::uint64_t> imu_without_odometry{0};   ///< Imu samples used with velocity 0: no fresh odometry
+  // Prediction inputs: received and handed to the loop, or refused at the edge (implausible, or
+  // not newer than the last one).
+  std::atomic<std::uint64_t> previews_accepted{0};
+  std::atomic<std::uint64_t> previews_refused{0};
+  std::atomic<std::uint64_t> driver_inputs_accepted{0};
+  std::atomic<std::uint64_t> driver_inputs_refused{0};
 };
 
 class CueingServer {
@@ -141,6 +156,8 @@ class CueingServer {
 
  private:
   void on_vehicle_sample(const VehicleMessage& message, PublicationId publication);
+  void on_vehicle_preview(const PreviewMessage& message);
+  void on_driver_input(const DriverMessage& message);
   GateVerdict gate_sample(const VehicleMessage& message, PublicationId publication);
   void on_ros2_imu(const otolith_wire::RosImu& imu, const otolith_wire::RosSampleOrigin& origin);
   void on_ros2_odometry(const otolith_wire::RosOdometry& odometry, const otolith_wire::RosSampleOrigin& origin);
@@ -160,6 +177,13 @@ class CueingServer {
     platform::Usage peak;                      // since ENGAGING began
     kinematics::LegUsage peak_legs;
     bool was_running = false;
+    // The prediction inputs (a preview is some 10 kB: read into the loop's own copy, no allocation).
+    ReceivedPreview preview_latest;
+    bool have_preview = false;
+    ReceivedDriverInput driver_latest;
+    bool have_driver = false;
+    VehicleSample input_now;  // the newest sample with the driver's inputs while they are fresh
+    prediction::FutureView future;
   };
   void control_loop();
   void apply_loop_thread_policy();
@@ -182,6 +206,9 @@ class CueingServer {
   std::unique_ptr<evaluation::PerceptionMonitor> perception_;
 
   realtime::TripleBuffer<ReceivedSample> input_;
+  realtime::TripleBuffer<ReceivedPreview> preview_;          // from the VehiclePreview listener
+  realtime::TripleBuffer<ReceivedDriverInput> driver_input_;  // from the DriverInput listener
+  std::int64_t last_preview_stamp_ns_ = 0, last_driver_stamp_ns_ = 0;  // owned by their listener threads
   realtime::SpscQueue<CommandMessage, 256> commands_;
   realtime::SpscQueue<StatusMessage, 64> status_;
   realtime::SpscQueue<LogLine, 64> log_lines_;

@@ -28,6 +28,13 @@ struct Telemetry {
   VehicleSample input;                               ///< the newest sample used, as the engine saw it
   double step_us = 0.0;
   bool blending = false;
+  /// What the active algorithm's reference follows (the MPC; `predicts` false for the others),
+  /// docs/design/prediction.md.
+  bool predicts = false;
+  prediction::Predictor predictor = prediction::Predictor::kModel;
+  double preview_weight = 0.0, route_weight = 0.0, pedal_weight = 0.0, route_confidence = 0.0;
+  prediction::PreviewVerdict preview = prediction::PreviewVerdict::kNone;
+  bool driver_input_fresh = false;  ///< a DriverInput within loop.input_timeout_ms joined the sample
 };
 
 }  // namespace otolith::server

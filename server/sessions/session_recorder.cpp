@@ -30,7 +30,8 @@ constexpr std::size_t kFlushBytes = 64 * 1024;
 constexpr std::size_t kMaxMetricSamples = 720000;  // two hours at 100 Hz
 constexpr const char* kCsvHeader =
     "t,mode,algorithm,fv_x,fv_y,fv_z,wv_x,wv_y,wv_z,fp_x,fp_y,fp_z,wp_x,wp_y,wp_z,x,y,z,roll,pitch,yaw,"
-    "vx,vy,vz,droll,dpitch,dyaw,ax,ay,az,ddroll,ddpitch,ddyaw,limiter_active,leg1,leg2,leg3,leg4,leg5,leg6\n";
+    "vx,vy,vz,droll,dpitch,dyaw,ax,ay,az,ddroll,ddpitch,ddyaw,limiter_active,leg1,leg2,leg3,leg4,leg5,leg6,"
+    "predictor,preview_weight,route_weight,pedal_weight\n";
 constexpr const char* kRecoveredReason =
     "recovered after an unclean stop (crash, kill, power loss): rows of the last second or less may be missing";
 
@@ -594,7 +595,9 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
       if (n >= 0 && static_cast<std::size_t>(n) < sizeof row)
         n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), ",%.9g", sample.legs.length(i));
     if (n >= 0 && static_cast<std::size_t>(n) < sizeof row)
-      n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), "\n");
+      n += std::snprintf(row + n, sizeof row - static_cast<std::size_t>(n), ",%s,%.3g,%.3g,%.3g\n",
+                         prediction::predictor_name(sample.predictor), sample.preview_weight, sample.route_weight,
+                         sample.pedal_weight);
     const auto length = static_cast<std::size_t>(std::max(n, 0));
     if (length >= sizeof row) {
       // cannot happen with these formats; never write a cut row

@@ -22,6 +22,10 @@ struct SessionSample {
   bool input_fresh = false;                          ///< newer than loop.input_timeout_ms
   double input_age_s = -1.0;                         ///< -1: no input yet
   const char* fault = "";                            ///< static string: the engine's fault reason
+  /// What the reference followed (docs/design/prediction.md); for algorithms that do not predict:
+  /// kModel with zero weights.
+  prediction::Predictor predictor = prediction::Predictor::kModel;
+  double preview_weight = 0.0, route_weight = 0.0, pedal_weight = 0.0;
 };
 
 }  // namespace otolith::server

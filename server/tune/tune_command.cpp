@@ -15,6 +15,7 @@
 #include "controllers/vehicle/scenarios.hpp"
 #include "server/cli/command_line.hpp"
 #include "server/eval/eval_inputs.hpp"
+#include "server/inputs/route_laps.hpp"
 #include "server/tune/tune_report.hpp"
 
 namespace otolith::server {
@@ -84,11 +85,14 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
       {"--false-cues", true, "rotation (default): a set with any false rotation cue on any drive is infeasible; "
                              "none: false cues count only through felt_score"},
       {"--out", true, "write the result, a YAML fragment for the config's algorithms: section, here"},
+      {"--preview", true, "evaluate with the drives' own future S seconds ahead as the simulator's preview (as eval --preview)"},
+      {"--route", true, "earlier laps for route memory, comma-separated (as eval --route; every drive sees them)"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("tune", args, specs);
   if (o.has("--help")) {
     std::cout << usage_text("otolith tune --algorithm NAME --parameters P[,P...] [--scenario S[,S...]] "
-                            "[--csv F[,F...]] [--config FILE] [--max-evaluations N] [--method M] [--out FILE.yaml]",
+                            "[--csv F[,F...]] [--config FILE] [--max-evaluations N] [--method M] [--out FILE.yaml] "
+                            "[--preview S] [--route FILE[,FILE...]]",
                             specs)
               << "\nSearches the free parameters (positive ones in log space) for the lowest geometric mean of\n"
                  "felt_score over the drives, with zero violations, zero safety-limiter samples and (unless\n"
@@ -135,7 +139,8 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
       throw UsageError("otolith tune: --out " + o.get("--out") + ": " + why);
 
   const std::string config_file = o.get("--config", default_config);
-  const ServerConfig config = load_config(config_file);
+  ServerConfig config = load_config(config_file);
+  if (o.has("--route")) config.context.route = load_route_laps("tune", split_names("tune", "--route", o.get("--route")), config);
   (void)configured_choice("tune", config, choice);  // the start must configure: a usage error otherwise
   const std::map<std::string, ParameterValue> base = choice_parameters(config, choice);
   const auto algorithm_specs = cueing::make_algorithm(choice.name)->parameter_specs();
@@ -146,7 +151,12 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
   for (const auto& s : scenarios) drives.push_back({s, load_drive(s, "", config.loop.rate_hz)});
   for (const auto& c : csvs) drives.push_back({c, load_drive("", c, config.loop.rate_hz)});
 
-  const TuningObjective objective(config.context, evaluation_settings(config), choice.name, base, free,
+  evaluation::EvaluationSettings evaluation = evaluation_settings(config);
+  if (o.has("--preview")) {
+    evaluation.preview_s = number_option("tune", o, "--preview", 0.0, 0.0, 60.0);
+    evaluation.preview_spacing_s = preview_spacing_s(evaluation.preview_s);
+  }
+  const TuningObjective objective(config.context, evaluation, choice.name, base, free,
                                   std::move(drives), static_cast<int>(threads), rules);
   std::fprintf(stderr, "otolith tune: %s, %zu free parameter(s), %zu drive(s), %s, at most %d evaluations\n",
                choice.label.c_str(), free.size(), objective.drives().size(),

@@ -305,7 +305,7 @@ TEST(Sessions, ASessionSurvivesKill9AndIsListedAgainAfterARestart) {
   EXPECT_EQ(csv.back(), '\n');
   EXPECT_EQ(lines(csv) - 1, s["rows"].get<std::size_t>());
   const std::string last_row = csv.substr(csv.rfind('\n', csv.size() - 2) + 1);
-  EXPECT_EQ(std::count(last_row.begin(), last_row.end(), ','), 39) << last_row;  // 40 columns (leg1..leg6 last)
+  EXPECT_EQ(std::count(last_row.begin(), last_row.end(), ','), 43) << last_row;  // 44 columns (leg1..leg6, then predictor,preview_weight,route_weight,pedal_weight)
   again.signal(SIGTERM);
   EXPECT_EQ(again.wait(40.0), 0) << again.log();
 }

@@ -606,6 +606,21 @@
       foreign.title = 'Ignoring ' + (input.foreign_publishers || 1) + ' other publisher(s) on the vehicle topic (' +
         (input.foreign_samples || 0) + ' samples; last ' + (input.last_foreign_publisher || '?') +
         '); following ' + (input.publisher || '?');
+    // The prediction source the MPC's reference follows, and its share (null: not a predicting algorithm).
+    const pred = f.prediction || {};
+    const predEl = $('predictor');
+    if (pred.source) {
+      const w = pred.weights || {};
+      const share = pred.source === 'preview' ? w.preview : pred.source === 'route' ? w.route :
+        pred.source === 'pedals' ? w.pedals : null;
+      predEl.textContent = pred.source + (share !== null && share !== undefined && share < 0.995 ? ' ' + Math.round(share * 100) + '%' : '');
+      predEl.title = 'preview ' + (pred.preview || 'none') + ', weight ' + fmt(w.preview, 2) + '; route confidence ' +
+        fmt(pred.route_confidence, 2) + ' (' + (pred.route_laps || 0) + ' laps); pedals ' + fmt(w.pedals, 2) +
+        (pred.driver_input ? ' (DriverInput fresh)' : ' (no DriverInput)');
+    } else {
+      predEl.textContent = '—';
+      predEl.title = 'the active algorithm does not predict the car';
+    }
     const timing = f.timing || {};
     $('jitter').textContent = fmtUs(timing.period_jitter_p99_us);
     $('step').textContent = fmtUs(timing.step_p99_us);

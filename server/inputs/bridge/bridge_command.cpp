@@ -125,6 +125,7 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
       {"--invert", true, "flip the sign of these rotations: roll,pitch,yaw (a game that differs from the docs)"},
       {"--source-timeout", true, "seconds of silence after which another sender is followed (default 0.5)"},
       {"--print", false, "print the converted motion at 5 Hz (for checking the axes on a rig)"},
+      {"--steering-lock", true, "Forza Dash: the steering wheel's angle at full steer [deg] (default 450), for DriverInput"},
       {"--duration", true, "stop after this many seconds (default: run until SIGINT/SIGTERM)"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("bridge", args, specs);
@@ -133,7 +134,7 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
                             " [--invert AXES] [--print]",
                             specs)
               << "\nListens for a game's UDP motion telemetry and publishes VehicleState over DDS for\n"
-                 "`otolith serve`. Datagrams that are truncated, non-finite, implausible, late or from a\n"
+                 "`otolith serve` (and DriverInput where the game sends the pedals: Forza's Dash formats). Datagrams that are truncated, non-finite, implausible, late or from a\n"
                  "second sender are dropped and counted; a paused game (Forza: IsRaceOn = 0; BeamNG: no\n"
                  "datagrams) publishes nothing, so the server parks after its input timeout.\n";
     return 0;
@@ -148,6 +149,7 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
     throw UsageError("otolith bridge: --listen: " + why);
   bridge::FollowerSettings follower_settings;
   follower_settings.invert = parse_invert(o.get("--invert"));
+  follower_settings.steering_lock_rad = number_option("bridge", o, "--steering-lock", 450.0, 1.0, 1080.0) * 3.14159265358979323846 / 180.0;
   follower_settings.source_timeout_ns =
       static_cast<std::int64_t>(number_option("bridge", o, "--source-timeout", 0.5, 0.01, 60.0) * 1e9);
   const double duration_s = number_option("bridge", o, "--duration", 0.0, 0.0, 1e7);
@@ -160,6 +162,7 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
   const sigset_t signals = block_termination_signals();
   DdsParticipant participant(endpoint_settings(config.dds, std::string("otolith-bridge-") + bridge::protocol_name(*protocol)));
   participant.advertise_vehicle_state(config.dds.vehicle_state_topic);
+  participant.advertise_driver_input(config.dds.driver_input_topic);  // Forza's Dash formats have the pedals
   std::fprintf(stderr, "otolith bridge: %s telemetry on UDP %s -> VehicleState on '%s' (domain %d)\n",
                bridge::protocol_name(*protocol), printable(listen_text).c_str(),
                printable(config.dds.vehicle_state_topic).c_str(), config.dds.domain);
@@ -222,6 +225,13 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
       m.sample = sample;
       m.sample.t = static_cast<double>(now) * 1e-9;
       participant.write(m);
+      if (sample.driver.valid) {
+        DriverMessage d;
+        d.sequence_number = m.sequence_number;
+        d.stamp_ns = m.stamp_ns;
+        d.controls = sample.driver;
+        participant.write(d);
+      }
       const std::int64_t written = monotonic_ns();
       if (decode_us.size() < decode_us.capacity()) {
         decode_us.push_back(static_cast<double>(decoded - now) * 1e-3);

@@ -104,6 +104,17 @@ PacketVerdict decode_forza(const std::uint8_t* data, std::size_t size, RawGameMo
   s.angular_acceleration = Vec3::Zero();  // differenced by the follower
   s.velocity = Vec3(v[2], v[0], -v[1]);
   out.has_angular_acceleration = false;
+  if (size >= 311) {
+    // The Dash fields after the sled record (12 bytes later in the Horizon variants): Accel U8 and
+    // Brake U8 (0..255) at +71 and +72, Steer S8 (−127..127) at +76. The wheel's angle is the
+    // normalized steer here; the follower scales it (FollowerSettings::steering_lock_rad).
+    const std::size_t dash = size == 323 || size == 324 ? 244 : 232;
+    s.driver.valid = true;
+    s.driver.throttle = static_cast<double>(data[dash + 71]) / 255.0;
+    s.driver.brake = static_cast<double>(data[dash + 72]) / 255.0;
+    s.driver.steering_wheel_angle = static_cast<double>(static_cast<std::int8_t>(data[dash + 76])) / 127.0;
+    s.driver.steering_wheel_rate = 0.0;
+  }
   return PacketVerdict::kPublished;
 }
 
@@ -157,6 +168,8 @@ void TelemetryFollower::restart_timeline() {
   have_candidate_ = false;
   have_rate_ = false;
   alpha_ = Vec3::Zero();
+  have_wheel_ = false;
+  wheel_rate_ = 0.0;
 }
 
 PacketVerdict TelemetryFollower::accept(const std::uint8_t* data, std::size_t size, SourceKey source,
@@ -216,6 +229,19 @@ PacketVerdict TelemetryFollower::accept(const std::uint8_t* data, std::size_t si
     last_rate_ = rate;
     have_rate_ = true;
     raw.sample.angular_acceleration = alpha_;
+  }
+  if (raw.sample.driver.valid) {
+    // The steering wheel: the normalized steer times the lock, its rate differenced over the
+    // game's time and low-passed like the angular acceleration.
+    DriverControls& d = raw.sample.driver;
+    d.steering_wheel_angle *= settings_.steering_lock_rad;
+    if (have_wheel_ && dt_s > 0.0) {
+      const double k = 1.0 - std::exp(-dt_s / settings_.angular_acceleration_tau_s);
+      wheel_rate_ += k * ((d.steering_wheel_angle - last_wheel_) / dt_s - wheel_rate_);
+    }
+    last_wheel_ = d.steering_wheel_angle;
+    have_wheel_ = true;
+    d.steering_wheel_rate = wheel_rate_;
   }
   if (implausibility(raw.sample) != nullptr) return note(PacketVerdict::kImplausible);
   sample = raw.sample;

@@ -18,7 +18,11 @@
 //    paused), TimestampMS U32 @4 (wraps), AccelerationX/Y/Z @20/24/28, VelocityX/Y/Z @32/36/40,
 //    AngularVelocityX/Y/Z @44/48/52, Yaw/Pitch/Roll @56/60/64. "In the car's local space; X = right,
 //    Y = up, Z = forward" (a left-handed frame); angular velocity "X = pitch, Y = yaw, Z = roll".
-//    Default port 5300 in most tools; 60 packets/s (FM), the frame rate (FH).
+//    Default port 5300 in most tools; 60 packets/s (FM), the frame rate (FH). The Dash formats
+//    also carry the driver's inputs after the sled record (at 232, or 244 in Horizon's 323/324
+//    bytes): Accel U8 @+71, Brake U8 @+72, Steer S8 @+76 (FM7's 311-byte layout: 17 F32, LapNumber
+//    U16, RacePosition, Accel, Brake, Clutch, HandBrake, Gear U8, Steer, NormalizedDrivingLine,
+//    NormalizedAIBrakeDifference S8): the bridge publishes them as DriverInput.
 //
 // Conversion to our body frame (docs/design/frames.md: x forward, y right, z down, right-handed;
 // roll right, pitch nose-up and yaw right positive). Translations map axis by axis. The documents
@@ -92,7 +96,9 @@ using SourceKey = std::uint64_t;
 struct FollowerSettings {
   std::int64_t source_timeout_ns = 500'000'000;  ///< the followed sender is silent after this
   std::int64_t order_window_ms = 1000;           ///< Forza: a newer timestamp at most this far ahead
-  double angular_acceleration_tau_s = 0.03;      ///< Forza: low-pass of the differenced rates
+  double angular_acceleration_tau_s = 0.03;      ///< Forza: low-pass of the differenced rates (and wheel rate)
+  /// Forza Dash: the steering wheel's angle at full steer (its Steer is normalized) [rad].
+  double steering_lock_rad = 450.0 * 3.14159265358979323846 / 180.0;
   std::array<bool, 3> invert{false, false, false};
 };
 
@@ -131,6 +137,9 @@ class TelemetryFollower {
   bool have_rate_ = false;
   Vec3 last_rate_ = Vec3::Zero();
   Vec3 alpha_ = Vec3::Zero();
+  // Forza Dash steering wheel
+  bool have_wheel_ = false;
+  double last_wheel_ = 0.0, wheel_rate_ = 0.0;
 
   PacketVerdict note(PacketVerdict v) {
     ++counts_[static_cast<std::size_t>(v)];

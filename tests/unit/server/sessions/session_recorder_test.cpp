@@ -193,12 +193,13 @@ TEST(SessionRecorder, ASessionLeftOpenByACrashIsTrimmedAndListedAgain) {
 TEST(SessionRecorder, AWriteErrorTruncatesTheSessionWithAReasonLoggedOnce) {
   const std::string dir = fresh_dir("sessions");
   SessionRecorder dut(settings(dir), kNames);
-  // GIVEN a file-size limit of 20 kB (as a full disk: writes beyond it fail, here with EFBIG)
+  // GIVEN a file-size limit of 40 kB (as a full disk: writes beyond it fail, here with EFBIG; 20 kB
+  // until the rows grew by the predictor's four columns)
   signal(SIGXFSZ, SIG_IGN);
   rlimit old{};
   getrlimit(RLIMIT_FSIZE, &old);
   rlimit limit = old;
-  limit.rlim_cur = 20000;
+  limit.rlim_cur = 40000;
   ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limit), 0);
   double t = feed(dut, 1.0, 500);  // ~150 kB of rows
   ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &old), 0);
@@ -214,7 +215,7 @@ TEST(SessionRecorder, AWriteErrorTruncatesTheSessionWithAReasonLoggedOnce) {
   EXPECT_LT(listed[0].rows, 200u);
   EXPECT_EQ(rows_in(listed[0].csv_path), listed[0].rows);  // cut back to the last complete row
   EXPECT_TRUE(ends_with_newline(listed[0].csv_path));
-  EXPECT_LE(fs::file_size(listed[0].csv_path), 20000u);
+  EXPECT_LE(fs::file_size(listed[0].csv_path), 40000u);
   const auto log = dut.take_log();
   int write_errors = 0, mcap_write_errors = 0;
   for (const auto& line : log) {

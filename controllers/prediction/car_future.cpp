@@ -1,0 +1,175 @@
+#include "controllers/prediction/car_future.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace otolith::prediction {
+namespace {
+FeltInput felt_input(const Vec3& f, const Vec3& w) {
+  FeltInput x;
+  x << f + Vec3(0.0, 0.0, kGravity), w;
+  return x;
+}
+// x moves towards target by at most dt / time (time 0: at once).
+double ramp(double x, double target, double dt, double time) {
+  if (!(time > 0.0)) return target;
+  return x + std::clamp(target - x, -dt / time, dt / time);
+}
+}  // namespace
+
+const char* predictor_name(Predictor p) {
+  switch (p) {
+    case Predictor::kModel: return "model";
+    case Predictor::kPedals: return "pedals";
+    case Predictor::kRoute: return "route";
+    case Predictor::kPreview: return "preview";
+  }
+  return "?";
+}
+
+const char* preview_verdict_name(PreviewVerdict v) {
+  switch (v) {
+    case PreviewVerdict::kNone: return "none";
+    case PreviewVerdict::kUsed: return "used";
+    case PreviewVerdict::kStale: return "stale";
+    case PreviewVerdict::kInconsistent: return "inconsistent";
+    case PreviewVerdict::kImplausible: return "implausible";
+  }
+  return "?";
+}
+
+void CarFuture::configure(const PredictionSettings& settings, std::shared_ptr<const RouteLaps> route, double dt_s) {
+  settings_ = settings;
+  dt_ = dt_s;
+  pedals_.configure(settings.pedals);
+  route_.configure(settings.use_route ? std::move(route) : nullptr, settings.route);
+  reset();
+}
+
+void CarFuture::reset() {
+  pedals_.reset();
+  route_.reset();
+  have_preview_ = false;
+  judged_any_ = false;
+  arrival_ = verdict_ = PreviewVerdict::kNone;
+  preview_weight_ = pedal_weight_ = 0.0;
+  present_stamp_ns_ = 0;
+}
+
+PreviewVerdict CarFuture::judge(const VehiclePreview& p, const VehicleSample& present, std::int64_t stamp_ns,
+                                std::uint64_t sequence) const {
+  if (preview_implausibility(p) != nullptr) return PreviewVerdict::kImplausible;
+  if (p.count == 0) return PreviewVerdict::kInconsistent;
+  const std::int64_t age_ns = stamp_ns - p.stamp_ns;  // differences of stamps: no overflow in practice
+  // It must refer to a state the stamps agree with: the one in use at its stamp, an older one at an
+  // older stamp, a newer one at a newer stamp.
+  if (p.state_sequence_number == sequence ? age_ns != 0
+                                          : (p.state_sequence_number < sequence) != (age_ns > 0))
+    return PreviewVerdict::kInconsistent;
+  const double age = static_cast<double>(age_ns) * 1e-9;
+  if (std::abs(age) > settings_.preview_max_age_s) return PreviewVerdict::kStale;
+  // Its start against the present: the preview at the present instant (the first sample, and the
+  // change allowed over the time it lies ahead, when the present is before it).
+  Vec3 f = p.samples[0].specific_force, w = p.samples[0].angular_velocity;
+  double lead = p.samples[0].dt_s - age;
+  if (lead < 0.0) {
+    std::size_t i = 0;
+    while (i + 1 < p.count && p.samples[i + 1].dt_s < age) ++i;
+    const PreviewPoint& a = p.samples[i];
+    const PreviewPoint& b = p.samples[std::min<std::size_t>(i + 1, p.count - 1)];
+    const double span = b.dt_s - a.dt_s;
+    const double u = span > 0.0 ? std::clamp((age - a.dt_s) / span, 0.0, 1.0) : 0.0;
+    f = (1.0 - u) * a.specific_force + u * b.specific_force;
+    w = (1.0 - u) * a.angular_velocity + u * b.angular_velocity;
+    lead = 0.0;
+  }
+  const double tf = settings_.preview_force_tolerance_m_s2 + settings_.preview_force_allowance_m_s3 * lead;
+  const double tw = settings_.preview_rate_tolerance_rad_s + settings_.preview_rate_allowance_rad_s2 * lead;
+  if ((f - present.specific_force).cwiseAbs().maxCoeff() > tf || (w - present.angular_velocity).cwiseAbs().maxCoeff() > tw)
+    return PreviewVerdict::kInconsistent;
+  return PreviewVerdict::kUsed;
+}
+
+void CarFuture::observe(const VehicleSample& present, const FutureView& view) {
+  present_stamp_ns_ = view.state_stamp_ns;
+  const double speed = std::max(present.velocity.x(), 0.0);
+  const bool pedals = settings_.use_pedals && present.driver.valid;
+  if (pedals) pedals_.observe(present.driver, speed, dt_);
+  pedal_weight_ = ramp(pedal_weight_, pedals ? 1.0 : 0.0, dt_, settings_.blend_time_s);
+  route_.observe(present, dt_);
+
+  PreviewVerdict v = PreviewVerdict::kNone;
+  if (settings_.use_preview && view.preview != nullptr) {
+    const VehiclePreview& p = *view.preview;
+    if (!judged_any_ || p.sequence_number != judged_sequence_ || p.stamp_ns != judged_stamp_) {
+      arrival_ = judge(p, present, view.state_stamp_ns, view.state_sequence);
+      ++verdicts_[static_cast<std::size_t>(arrival_)];
+      judged_any_ = true;
+      judged_sequence_ = p.sequence_number;
+      judged_stamp_ = p.stamp_ns;
+      if (arrival_ == PreviewVerdict::kUsed) {
+        preview_ = p;
+        have_preview_ = true;
+      }
+    }
+    v = arrival_;
+    // A preview that stops coming grows old.
+    if (v == PreviewVerdict::kUsed &&
+        static_cast<double>(view.state_stamp_ns - preview_.stamp_ns) * 1e-9 > settings_.preview_max_age_s)
+      v = PreviewVerdict::kStale;
+  }
+  verdict_ = v;
+  preview_weight_ = ramp(preview_weight_, v == PreviewVerdict::kUsed ? 1.0 : 0.0, dt_, settings_.blend_time_s);
+  if (!have_preview_) preview_weight_ = 0.0;
+}
+
+Predictor CarFuture::predictor() const {
+  if (preview_weight_ >= 0.5) return Predictor::kPreview;
+  if ((1.0 - preview_weight_) * route_weight() >= 0.5) return Predictor::kRoute;
+  if (pedal_weight_ >= 0.5) return Predictor::kPedals;
+  return Predictor::kModel;
+}
+
+void CarFuture::fill(const FeltInput& now, Eigen::Ref<Matrix6X> out) const {
+  out.setZero();
+  if (preview_weight_ > 0.0) fill_preview(now, preview_weight_, out);
+  const double route = (1.0 - preview_weight_) * route_weight();
+  if (route > 0.0) route_.add_prediction(now, dt_, route, out);
+}
+
+// Piecewise linear through the present (τ = 0) and the preview's samples still ahead (τ_i = dt_i −
+// the preview's age), the last held beyond its end.
+void CarFuture::fill_preview(const FeltInput& now, double weight, Eigen::Ref<Matrix6X> out) const {
+  const VehiclePreview& p = preview_;
+  const double age = static_cast<double>(present_stamp_ns_ - p.stamp_ns) * 1e-9;
+  double tau_a = 0.0;
+  FeltInput a = now;
+  std::size_t next = 0;
+  while (next < p.count && p.samples[next].dt_s - age <= 0.0) ++next;
+  double tau_b = 0.0;
+  FeltInput b = now;
+  auto load = [&](std::size_t i) {
+    tau_b = p.samples[i].dt_s - age;
+    b = felt_input(p.samples[i].specific_force, p.samples[i].angular_velocity);
+  };
+  bool beyond = next >= p.count;
+  if (!beyond) load(next);
+  for (Eigen::Index k = 0; k < out.cols(); ++k) {
+    const double tau = static_cast<double>(k) * dt_;
+    while (!beyond && tau > tau_b) {
+      tau_a = tau_b;
+      a = b;
+      if (++next < p.count) load(next);
+      else beyond = true;
+    }
+    if (beyond) {
+      out.col(k) += weight * a;
+    } else {
+      const double span = tau_b - tau_a;
+      const double u = span > 0.0 ? (tau - tau_a) / span : 1.0;
+      out.col(k) += weight * ((1.0 - u) * a + u * b);
+    }
+  }
+}
+
+}  // namespace otolith::prediction

@@ -1,0 +1,178 @@
+#include "controllers/prediction/route_memory.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace otolith::prediction {
+namespace {
+constexpr double kMovingSpeed = 0.5;     // [m/s]: slower is standing (waiting at a stop)
+constexpr double kRatioSpeed = 1.0;      // the speed ratio is measured above this lap speed
+constexpr double kErrorTime = 0.3;       // [s] low-pass of the disagreement
+constexpr double kMinInformation = 0.1;  // share of the rise rate where the lap says nothing
+double keep(double dt, double tau) { return tau > 0.0 ? std::exp(-dt / tau) : 0.0; }
+}  // namespace
+
+std::shared_ptr<const RouteLaps> make_route_laps(
+    const std::vector<std::pair<std::string, std::vector<VehicleSample>>>& drives) {
+  auto laps = std::make_shared<RouteLaps>();
+  for (const auto& [name, samples] : drives) {
+    if (samples.size() < 2) throw std::invalid_argument("route lap " + name + ": fewer than two samples");
+    RouteLap lap;
+    lap.name = name;
+    const std::size_t n = samples.size();
+    lap.dt_s = (samples.back().t - samples.front().t) / static_cast<double>(n - 1);
+    if (!(lap.dt_s > 0.0)) throw std::invalid_argument("route lap " + name + ": time does not advance");
+    lap.input.reserve(n);
+    lap.speed.reserve(n);
+    lap.distance.reserve(n);
+    double top = 0.0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const VehicleSample& s = samples[k];
+      if (std::abs(s.t - samples.front().t - static_cast<double>(k) * lap.dt_s) > 0.01 * lap.dt_s)
+        throw std::invalid_argument("route lap " + name + ": not uniformly sampled");
+      FeltInput w;
+      w << s.specific_force + Vec3(0.0, 0.0, kGravity), s.angular_velocity;
+      lap.input.push_back(w);
+      const double v = std::max(s.velocity.x(), 0.0);
+      top = std::max(top, v);
+      lap.distance.push_back(k == 0 ? 0.0 : lap.distance.back() + 0.5 * (v + lap.speed.back()) * lap.dt_s);
+      lap.speed.push_back(v);
+    }
+    if (top < 1.0)
+      throw std::invalid_argument("route lap " + name + ": no forward speed (v_x) in it: route memory needs the velocity");
+    laps->laps.push_back(std::move(lap));
+  }
+  return laps;
+}
+
+void RouteTracker::configure(std::shared_ptr<const RouteLaps> laps, const RouteSettings& settings) {
+  laps_ = std::move(laps);
+  settings_ = settings;
+  follow_.assign(laps_ ? laps_->laps.size() : 0, Follow{});
+  reset();
+}
+
+void RouteTracker::reset() {
+  for (Follow& f : follow_) f = Follow{};
+  distance_ = 0.0;
+  speed_ = -1.0;
+  best_ = follow_.empty() ? -1 : 0;
+}
+
+double RouteTracker::lap_value(const std::vector<double>& v, double index) const {
+  const double last = static_cast<double>(v.size() - 1);
+  const double at = std::clamp(index, 0.0, last);
+  const auto k = static_cast<std::size_t>(at);
+  const std::size_t k1 = std::min(k + 1, v.size() - 1);
+  const double u = at - static_cast<double>(k);
+  return (1.0 - u) * v[k] + u * v[k1];
+}
+
+FeltInput RouteTracker::lap_input(const RouteLap& lap, double index) const {
+  const double last = static_cast<double>(lap.input.size() - 1);
+  const double at = std::clamp(index, 0.0, last);
+  const auto k = static_cast<std::size_t>(at);
+  const std::size_t k1 = std::min(k + 1, lap.input.size() - 1);
+  const double u = at - static_cast<double>(k);
+  return (1.0 - u) * lap.input[k] + u * lap.input[k1];
+}
+
+namespace {
+double ratio_of(double v, double v_lap) {
+  if (v_lap < kRatioSpeed || v < kRatioSpeed) return 1.0;
+  return std::clamp(v / v_lap, 0.5, 2.0);
+}
+}  // namespace
+
+void RouteTracker::observe(const VehicleSample& present, double dt) {
+  if (!enabled()) return;
+  const double v = std::max(present.velocity.x(), 0.0);
+  if (speed_ >= 0.0) distance_ += 0.5 * (v + speed_) * dt;  // (the first sample is the start: distance 0)
+  speed_ = v;
+  FeltInput now;
+  now << present.specific_force + Vec3(0.0, 0.0, kGravity), present.angular_velocity;
+  const RouteSettings& s = settings_;
+  double best_confidence = -1.0;
+  for (std::size_t j = 0; j < follow_.size(); ++j) {
+    const RouteLap& lap = laps_->laps[j];
+    Follow& f = follow_[j];
+    const double last = static_cast<double>(lap.speed.size() - 1);
+    const double v_lap = lap_value(lap.speed, f.index);
+    if (v_lap > kMovingSpeed) {
+      // The lap's time advances by the speed ratio, corrected towards the present's distance.
+      const double ds = distance_ - lap_value(lap.distance, f.index);
+      const double step = dt * (v + s.distance_gain_per_s * ds) / v_lap / lap.dt_s;
+      f.index += std::clamp(step, 0.0, 3.0 * dt / lap.dt_s);
+    } else if (v < kMovingSpeed) {
+      f.index += dt / lap.dt_s;  // both standing: the lap's stop runs its course with the present's
+    } else {
+      // The present drives off where the lap still stands: to the lap's departure.
+      auto k = static_cast<std::size_t>(f.index);
+      while (k + 1 < lap.speed.size() && lap.speed[k] <= kMovingSpeed) ++k;
+      f.index = static_cast<double>(k);
+    }
+    f.index = std::min(f.index, last);
+
+    // Agreement with the lap where the present is now, the lap scaled by the speed ratio.
+    const double ratio = ratio_of(v, lap_value(lap.speed, f.index));
+    const FeltInput w = lap_input(lap, f.index);
+    const double ex = (now(0) - w(0)) / s.force_tolerance_m_s2;
+    const double ey = (now(1) - ratio * ratio * w(1)) / s.force_tolerance_m_s2;
+    const double er = (now(5) - ratio * w(5)) / s.rate_tolerance_rad_s;
+    double e2 = (ex * ex + ey * ey + er * er) / 3.0;
+    const bool at_limit = (ratio <= 0.5 || ratio >= 2.0) && v > 3.0;
+    if (at_limit || f.index >= last) e2 = 9.0;  // another speed altogether, or past the lap's end
+    f.error += (e2 - f.error) * (1.0 - keep(dt, kErrorTime));
+    const double agreement = std::clamp(2.0 - std::sqrt(f.error), 0.0, 1.0);
+    const double information = std::clamp(
+        std::max({std::abs(w(0)) / s.force_tolerance_m_s2, std::abs(w(1)) / s.force_tolerance_m_s2,
+                  std::abs(w(5)) / s.rate_tolerance_rad_s}),
+        kMinInformation, 1.0);
+    if (agreement < f.confidence)
+      f.confidence += (agreement - f.confidence) * (1.0 - keep(dt, s.fall_time_s));
+    else
+      f.confidence += (agreement - f.confidence) * (1.0 - keep(dt * information, s.rise_time_s));
+    if (f.confidence > best_confidence) {
+      best_confidence = f.confidence;
+      best_ = static_cast<int>(j);
+    }
+  }
+}
+
+double RouteTracker::confidence() const { return best_ >= 0 ? follow_[static_cast<std::size_t>(best_)].confidence : 0.0; }
+
+double RouteTracker::lap_time_s() const {
+  if (best_ < 0) return -1.0;
+  return follow_[static_cast<std::size_t>(best_)].index * laps_->laps[static_cast<std::size_t>(best_)].dt_s;
+}
+
+double RouteTracker::speed_ratio() const {
+  if (best_ < 0 || speed_ < 0.0) return 1.0;
+  const RouteLap& lap = laps_->laps[static_cast<std::size_t>(best_)];
+  return ratio_of(speed_, lap_value(lap.speed, follow_[static_cast<std::size_t>(best_)].index));
+}
+
+void RouteTracker::add_prediction(const FeltInput& now, double dt, double weight,
+                                  Eigen::Ref<Eigen::Matrix<double, 6, Eigen::Dynamic>> out) const {
+  if (best_ < 0 || weight <= 0.0) return;
+  const RouteLap& lap = laps_->laps[static_cast<std::size_t>(best_)];
+  const Follow& f = follow_[static_cast<std::size_t>(best_)];
+  const double ratio = speed_ratio();
+  auto scaled = [&](double index) {
+    FeltInput w = lap_input(lap, index);
+    w(1) *= ratio * ratio;
+    w(5) *= ratio;
+    return w;
+  };
+  const FeltInput offset = now - scaled(f.index);
+  const double step = ratio * dt / lap.dt_s;
+  const double decay = keep(dt, settings_.offset_time_s);
+  double fade = 1.0;
+  for (Eigen::Index k = 0; k < out.cols(); ++k) {
+    out.col(k) += weight * (scaled(f.index + step * static_cast<double>(k)) + fade * offset);
+    fade *= decay;
+  }
+}
+
+}  // namespace otolith::prediction
