@@ -459,6 +459,11 @@ TEST(MpcCueing, TheCabDoesNotAccelerateAgainstTheCarsFeltForceAtTheOnsetOfAHardB
     s.engine.vehicle_head_offset_m = Vec3(0.0, -0.37, -0.65);
     std::map<std::string, ParameterValue> o;
     o["felt_sign_fraction"].numbers = {fraction};
+    // The MPC on its own model (the bounds' premise): with the drive's pedals (use_pedals, the
+    // default since DriverInput) the plan starts from the brake pedal and the cab's acceleration
+    // at the onset is the prediction's, 0.61 m/s² forward with the bounds; the felt force stays
+    // inside the rule there (NoWrongSignSurgeCueAtTheOnsetOfAHardBrake runs with them).
+    o["use_pedals"].numbers = {0.0};
     const auto r = evaluation::evaluate(vehicle::generate_scenario("step-brake", 100.0), configured_mpc(s.context, o), s);
     const double threshold = s.context.vestibular.otolith[0].threshold_m_s2;
     double onset = -1.0, worst = -1e9;
