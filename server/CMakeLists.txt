@@ -57,6 +57,7 @@ add_library(otolith_server STATIC
   config/server_config.cpp
   config/config_file.cpp
   files/atomic_file.cpp
+  files/directory.cpp
   dds/dds_bridge.cpp
   dds/wire_participant.cpp
   dds/ros2_wire.cpp

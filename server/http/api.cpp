@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "controllers/registry/algorithm_registry.hpp"
@@ -79,8 +81,33 @@ std::string utc_now() {
   return buffer;
 }
 
-// A note's text from a request body: a non-empty single line of at most kMaxNoteBytes bytes.
-// "" and `note` filled, or the reason.
+// A code point that changes how text around it is displayed without being seen itself: C0 and C1
+// controls, DEL, line and paragraph separators, bidirectional overrides, embeddings, isolates and
+// marks (a note "\u202Eevil" shows as "live"), invisible zero-width characters, the BOM, tags.
+// (ZWJ and ZWNJ are kept: scripts and emoji sequences need them.)
+bool display_control(char32_t c) {
+  return c < 0x20 || (c >= 0x7f && c <= 0x9f) || c == 0x061c || c == 0x180e || c == 0x200b || c == 0x200e ||
+         c == 0x200f || (c >= 0x2028 && c <= 0x202e) || (c >= 0x2060 && c <= 0x2064) || (c >= 0x2066 && c <= 0x206f) ||
+         c == 0xfeff || (c >= 0xfff9 && c <= 0xfffb) || (c >= 0xe0000 && c <= 0xe007f);
+}
+
+// The first display control in UTF-8 `text` (json::parse has already refused invalid UTF-8), or
+// nullopt; an undecodable byte counts as one.
+std::optional<char32_t> first_display_control(const std::string& text) {
+  for (std::size_t i = 0; i < text.size();) {
+    const auto b = static_cast<unsigned char>(text[i]);
+    const int n = b < 0x80 ? 1 : (b >> 5) == 0x6 ? 2 : (b >> 4) == 0xe ? 3 : (b >> 3) == 0x1e ? 4 : 0;
+    if (n == 0 || i + static_cast<std::size_t>(n) > text.size()) return char32_t{b};
+    char32_t c = n == 1 ? b : n == 2 ? (b & 0x1f) : n == 3 ? (b & 0x0f) : (b & 0x07);
+    for (int k = 1; k < n; ++k) c = (c << 6) | (static_cast<unsigned char>(text[i + static_cast<std::size_t>(k)]) & 0x3f);
+    if (display_control(c)) return c;
+    i += static_cast<std::size_t>(n);
+  }
+  return std::nullopt;
+}
+
+// A note's text from a request body: a non-empty single line of at most kMaxNoteBytes bytes of
+// printable text (no display control). "" and `note` filled, or the reason.
 std::string note_from_body(const json& body, SessionNote& note) {
   if (!body.is_object() || !body.contains("text") || !body["text"].is_string())
     return "expected {\"text\": \"…\"} (and, for a recorded session, optionally \"t_s\": seconds)";
@@ -91,8 +118,12 @@ std::string note_from_body(const json& body, SessionNote& note) {
   if (text.empty()) return "the note is empty";
   if (text.size() > kMaxNoteBytes)
     return "the note is " + std::to_string(text.size()) + " bytes: at most " + std::to_string(kMaxNoteBytes);
-  for (unsigned char c : text)
-    if (c < 0x20 || c == 0x7f) return "the note must be one line of printable text (no control characters)";
+  if (const auto c = first_display_control(text)) {
+    char code[16];
+    std::snprintf(code, sizeof code, "U+%04X", static_cast<unsigned>(*c));
+    return std::string("the note must be one line of printable text: it contains ") + code +
+           ", a control or formatting character that changes how text is displayed";
+  }
   note.text = std::move(text);
   note.utc = utc_now();
   return "";
@@ -273,6 +304,16 @@ Response post_session_note(CueingServer& server, const Request& req, const Route
       return error_response(400, "t_s must be a number of seconds (the session's time axis) or null", req.version(),
                             req.keep_alive(), "t_s");
     note.t_s = body["t_s"].get<double>();
+    // On the session's time axis: between its first row and its last (the CSV's t has 1 ms).
+    double from = 0.0, to = 1e9;
+    for (const auto& s : server.sessions())
+      if (s.id == match.id && std::isfinite(s.t_start_s)) from = s.t_start_s, to = s.t_start_s + s.duration_s;
+    if (!(note.t_s >= from - 1e-3 && note.t_s <= to + 1e-3)) {
+      char range[96];
+      std::snprintf(range, sizeof range, "%.3f to %.3f", from, to);
+      return error_response(400, std::string("t_s must lie within the session, ") + range + " s on its time axis",
+                            req.version(), req.keep_alive(), "t_s");
+    }
   }
   return note_outcome(server.add_session_note(match.id, note), note, false, req);
 }

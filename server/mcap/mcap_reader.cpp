@@ -94,8 +94,13 @@ std::uint64_t read_records(const std::string& bytes, std::uint64_t begin, std::u
       return pos;  // cut short
     }
     Cursor head(bytes.data() + pos, kRecordHeader, where);
-    const auto op = static_cast<Opcode>(head.u8());
+    const std::uint8_t opcode = head.u8();
+    const auto op = static_cast<Opcode>(opcode);
     const std::uint64_t length = head.u64();
+    if (opcode == 0) {  // no record has opcode 0: zeros (a sparse file's hole), not data
+      if (in_chunk) throw McapError(where + ": opcode 0 inside a chunk");
+      return pos;  // the file's records end here
+    }
     if (length > end - pos - kRecordHeader) {
       if (in_chunk) throw McapError(where + ": a record longer than its chunk");
       return pos;  // cut short
@@ -204,61 +209,182 @@ McapContents read_mcap(const std::string& path, const ReadOptions& options, std:
   return parse_mcap(bytes.str(), printable(path), options);
 }
 
-bool mcap_has_footer(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+namespace {
+// The directory of `path` opened for the duration of a call (O_DIRECTORY; its last component as given).
+class ParentDirectory {
+ public:
+  explicit ParentDirectory(const std::string& path) {
+    const auto slash = path.rfind('/');
+    dir_ = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+    name_ = slash == std::string::npos ? path : path.substr(slash + 1);
+    fd_ = ::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  }
+  ~ParentDirectory() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  ParentDirectory(const ParentDirectory&) = delete;
+  ParentDirectory& operator=(const ParentDirectory&) = delete;
+  int fd() const { return fd_; }
+  const std::string& name() const { return name_; }
+
+ private:
+  std::string dir_, name_;
+  int fd_ = -1;
+};
+
+bool pread_all(int fd, char* data, std::uint64_t size, std::uint64_t offset) {
+  std::uint64_t done = 0;
+  while (done < size) {
+    const ssize_t n = ::pread(fd, data + done, size - done, static_cast<off_t>(offset + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    done += static_cast<std::uint64_t>(n);
+  }
+  return true;
+}
+
+bool write_bytes(int fd, const std::string& bytes, int& error) {
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      error = n < 0 ? errno : EIO;
+      return false;
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+std::uint64_t le64(const char* s) {
+  std::uint64_t v = 0;
+  for (int i = 7; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(s[i]);
+  return v;
+}
+
+constexpr std::uint64_t kMaxRecoveredRecord = std::uint64_t{64} << 20;  // our chunks are 256 KiB
+}  // namespace
+
+bool mcap_has_footer_at(int dir_fd, const std::string& name) {
+  const int fd = ::openat(dir_fd, name.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOFOLLOW | O_NOCTTY);
   if (fd < 0) return false;
   struct stat st {};
   std::string tail(kRecordHeader + 20 + sizeof kMagic, '\0');
   bool ok = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) &&
             static_cast<std::uint64_t>(st.st_size) >= sizeof kMagic + tail.size() &&
-            ::pread(fd, tail.data(), tail.size(), st.st_size - static_cast<off_t>(tail.size())) ==
-                static_cast<ssize_t>(tail.size());
+            pread_all(fd, tail.data(), tail.size(), static_cast<std::uint64_t>(st.st_size) - tail.size());
   ::close(fd);
   if (!ok) return false;
   std::string with_room(sizeof kMagic, '\0');
   return ends_with_footer(with_room + tail);
 }
 
-std::uint64_t recover_mcap(const std::string& path) {
+bool mcap_has_footer(const std::string& path) {
+  const ParentDirectory dir(path);
+  return dir.fd() >= 0 && mcap_has_footer_at(dir.fd(), dir.name());
+}
+
+std::uint64_t recover_mcap_at(int dir_fd, const std::string& name, const std::string& display) {
+  const std::string shown = printable(display);
+  const int in = ::openat(dir_fd, name.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOFOLLOW | O_NOCTTY);
+  if (in < 0) throw McapError(shown + ": cannot be read: " + std::strerror(errno));
+  struct FdCloser {
+    int fd;
+    ~FdCloser() { ::close(fd); }
+  } close_in{in};
+  struct stat st {};
+  if (::fstat(in, &st) != 0 || !S_ISREG(st.st_mode)) throw McapError(shown + ": not a regular file");
+  const auto size = static_cast<std::uint64_t>(st.st_size);
+  // Magic and Header first: the profile and library the rewritten file keeps.
+  std::string head(sizeof kMagic + kRecordHeader, '\0');
+  if (size < head.size() || !pread_all(in, head.data(), head.size(), 0) ||
+      std::memcmp(head.data(), kMagic, sizeof kMagic) != 0)
+    throw McapError(shown + ": not an MCAP file (it does not begin with the MCAP magic bytes)");
+  const std::uint64_t header_length = le64(head.data() + sizeof kMagic + 1);
+  if (head[sizeof kMagic] != static_cast<char>(Opcode::kHeader) || header_length > (1u << 20) ||
+      header_length > size - head.size())
+    throw McapError(shown + ": not an MCAP file (no Header record after the magic bytes)");
+  std::string record(head.substr(sizeof kMagic));
+  record.resize(kRecordHeader + header_length);
+  if (!pread_all(in, record.data() + kRecordHeader, header_length, head.size()))
+    throw McapError(shown + ": cannot be read");
+  McapContents found;
+  std::map<std::uint16_t, std::string> topics;
   ReadOptions options;
   options.allow_truncated = true;
-  const McapContents in = read_mcap(path, options);
-  Writer writer(in.profile, in.library);
+  bool stop = false;
+  read_records(record, 0, record.size(), false, shown, found, topics, options, stop);
+
+  const std::string tmp = name + ".recover.tmp";
+  ::unlinkat(dir_fd, tmp.c_str(), 0);
+  const int out = ::openat(dir_fd, tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (out < 0) throw McapError(shown + ": cannot write " + printable(tmp) + ": " + std::strerror(errno));
+  int error = 0;
+  Writer writer(found.profile, found.library);
   std::map<std::uint16_t, std::uint16_t> schema_ids, channel_ids;
-  for (const auto& s : in.schemas) schema_ids[s.id] = writer.add_schema(s.name, s.encoding, s.data);
-  for (const auto& c : in.channels) {
-    const auto schema = schema_ids.find(c.schema_id);
-    channel_ids[c.id] = writer.add_channel(schema == schema_ids.end() ? 0 : schema->second, c.topic,
-                                           c.message_encoding, c.metadata);
-  }
-  for (const auto& m : in.messages) {
-    writer.add_message(channel_ids[m.channel_id], m.log_time_ns, m.publish_time_ns, m.data);
-    if (writer.open_chunk_bytes() >= (std::size_t{256} << 10)) writer.end_chunk();
+  std::size_t schemas_added = 0, channels_added = 0;
+  std::uint64_t kept = 0;
+  // Record by record from the Header on; stops at the first that is not whole and sound (cut
+  // short, past the end, a hole of zeros — opcode 0 is no record —, a bad CRC, Data End).
+  std::uint64_t pos = sizeof kMagic + kRecordHeader + header_length;
+  while (error == 0 && pos + kRecordHeader <= size) {
+    char h[kRecordHeader];
+    if (!pread_all(in, h, kRecordHeader, pos)) break;
+    const auto op = static_cast<Opcode>(static_cast<unsigned char>(h[0]));
+    const std::uint64_t length = le64(h + 1);
+    if (h[0] == 0 || length > size - pos - kRecordHeader) break;
+    if (op == Opcode::kDataEnd || op == Opcode::kFooter || op == Opcode::kHeader) break;
+    if (op == Opcode::kSchema || op == Opcode::kChannel || op == Opcode::kMessage || op == Opcode::kChunk) {
+      if (length > kMaxRecoveredRecord) break;
+      record.assign(h, kRecordHeader);
+      record.resize(kRecordHeader + length);
+      if (!pread_all(in, record.data() + kRecordHeader, length, pos + kRecordHeader)) break;
+      try {
+        read_records(record, 0, record.size(), false, shown, found, topics, options, stop, pos);
+      } catch (const McapError&) {
+        break;
+      }
+      for (; schemas_added < found.schemas.size(); ++schemas_added) {
+        const SchemaInfo& s = found.schemas[schemas_added];
+        schema_ids[s.id] = writer.add_schema(s.name, s.encoding, s.data);
+      }
+      for (; channels_added < found.channels.size(); ++channels_added) {
+        const ChannelInfo& c = found.channels[channels_added];
+        const auto schema = schema_ids.find(c.schema_id);
+        channel_ids[c.id] = writer.add_channel(schema == schema_ids.end() ? 0 : schema->second, c.topic,
+                                               c.message_encoding, c.metadata);
+      }
+      for (const auto& m : found.messages) {
+        writer.add_message(channel_ids[m.channel_id], m.log_time_ns, m.publish_time_ns, m.data);
+        if (writer.open_chunk_bytes() >= (std::size_t{256} << 10)) writer.end_chunk();
+        ++kept;
+      }
+      found.messages.clear();
+      if (writer.out().size() >= (std::size_t{1} << 20)) {
+        write_bytes(out, writer.out(), error);
+        writer.out().clear();
+      }
+    }
+    pos += kRecordHeader + length;
   }
   writer.finish();
-  const std::string tmp = path + ".recover.tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw McapError(printable(path) + ": cannot write " + printable(tmp) + ": " + std::strerror(errno));
-  const std::string& bytes = writer.out();
-  std::size_t done = 0;
-  int error = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      error = errno;
-      break;
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  if (error == 0 && ::fsync(fd) != 0) error = errno;
-  if (::close(fd) != 0 && error == 0) error = errno;
-  if (error == 0 && ::rename(tmp.c_str(), path.c_str()) != 0) error = errno;
+  if (error == 0) write_bytes(out, writer.out(), error);
+  if (error == 0 && ::fsync(out) != 0) error = errno;
+  if (::close(out) != 0 && error == 0) error = errno;
+  if (error == 0 && ::renameat(dir_fd, tmp.c_str(), dir_fd, name.c_str()) != 0) error = errno;
   if (error != 0) {
-    ::unlink(tmp.c_str());
-    throw McapError(printable(path) + ": cannot rewrite it: " + std::strerror(error));
+    ::unlinkat(dir_fd, tmp.c_str(), 0);
+    throw McapError(shown + ": cannot rewrite it: " + std::strerror(error));
   }
-  return in.messages.size();
+  ::fsync(dir_fd);
+  return kept;
+}
+
+std::uint64_t recover_mcap(const std::string& path) {
+  const ParentDirectory dir(path);
+  if (dir.fd() < 0) throw McapError(printable(path) + ": its directory cannot be opened: " + std::strerror(errno));
+  return recover_mcap_at(dir.fd(), dir.name(), path);
 }
 
 }  // namespace otolith::mcap

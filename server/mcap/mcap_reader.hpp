@@ -61,11 +61,20 @@ McapContents read_mcap(const std::string& path, const ReadOptions& options = {},
                        std::uint64_t max_bytes = std::uint64_t{4} << 30);
 
 /// Rewrites a file left without its summary (a crash, a failed write) from its whole records, as a
-/// complete, indexed file (temporary file, fsync, rename). Returns the messages kept. Throws
-/// McapError (the file is then unchanged).
+/// complete, indexed file (temporary file created exclusively, fsync, rename). The file is read
+/// record by record, never whole: memory stays at one record (at most 64 MiB; ours are 256 KiB
+/// chunks) and the rewritten file's open chunk, and the scan ends at the first record that is not
+/// whole and sound — cut short, running past the end, a bad CRC, or opcode 0 (no record has it:
+/// the hole of a sparse file, `truncate -s 1G`, ends it at once). Returns the messages kept.
+/// Throws McapError (the file is then unchanged).
 std::uint64_t recover_mcap(const std::string& path);
+/// The same for `name` in the directory open as `dir_fd`, never following a symbolic link
+/// (O_NOFOLLOW); `display` names it in errors.
+std::uint64_t recover_mcap_at(int dir_fd, const std::string& name, const std::string& display);
 
 /// True when the file ends with a footer and the magic (a cheap check: the last 37 bytes).
 bool mcap_has_footer(const std::string& path);
+/// The same for `name` in `dir_fd`; false for a symbolic link.
+bool mcap_has_footer_at(int dir_fd, const std::string& name);
 
 }  // namespace otolith::mcap

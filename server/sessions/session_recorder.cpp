@@ -16,9 +16,11 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "controllers/core/text_input.hpp"
 #include "controllers/evaluation/evaluation.hpp"
 #include "server/sessions/session_mcap.hpp"
 #include "server/files/atomic_file.hpp"
+#include "server/files/directory.hpp"
 #include "server/mcap/mcap_reader.hpp"
 
 namespace otolith::server {
@@ -31,6 +33,8 @@ constexpr std::size_t kMaxMetricSamples = 720000;  // two hours at 100 Hz
 constexpr const char* kCsvHeader =
     "t,mode,algorithm,fv_x,fv_y,fv_z,wv_x,wv_y,wv_z,fp_x,fp_y,fp_z,wp_x,wp_y,wp_z,x,y,z,roll,pitch,yaw,"
     "vx,vy,vz,droll,dpitch,dyaw,ax,ay,az,ddroll,ddpitch,ddyaw,limiter_active\n";
+constexpr const char* kNotOfferedYet = "not offered until the next start completes it from its whole chunks";
+constexpr const char* kCompletedAtStart = "completed from its whole chunks at the next start";
 constexpr const char* kRecoveredReason =
     "recovered after an unclean stop (crash, kill, power loss): rows of the last second or less may be missing";
 
@@ -40,10 +44,28 @@ bool running(cueing::CueingMode mode) {
   return mode == cueing::CueingMode::kEngaging || mode == cueing::CueingMode::kActive;
 }
 
-std::uint64_t file_size(const std::string& path) {
-  struct stat st {};
-  return ::stat(path.c_str(), &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : 0;
+std::uint64_t file_size(const files::Directory& dir, const std::string& name) {
+  std::uint64_t size = 0;
+  return dir.regular_file(name, &size) ? size : 0;
 }
+
+std::string file_name(const std::string& path) { return fs::path(path).filename().string(); }
+
+// A session's name as the recorder gives it: "YYYYmmdd-HHMMSS" and an optional "-N". Nothing else
+// in the directory is a session (nothing else is listed, trimmed or rewritten).
+bool session_id(const std::string& id) {
+  if (id.size() < 15 || id[8] != '-') return false;
+  for (std::size_t i = 0; i < 15; ++i)
+    if (i != 8 && !std::isdigit(static_cast<unsigned char>(id[i]))) return false;
+  if (id.size() == 15) return true;
+  if (id[15] != '-' || id.size() == 16 || id.size() > 24) return false;
+  for (std::size_t i = 16; i < id.size(); ++i)
+    if (!std::isdigit(static_cast<unsigned char>(id[i]))) return false;
+  return true;
+}
+
+// JSON text that never throws: bytes that are not UTF-8 (a file name, a CSV's column) become U+FFFD.
+std::string json_text(const json& j) { return j.dump(2, ' ', false, json::error_handler_t::replace); }
 
 // "20261215-131500[-N]" → "2026-12-15T13:15:00Z" (sessions recovered without a sidecar).
 std::string start_from_id(const std::string& id) {
@@ -57,10 +79,13 @@ double number_or_nan(const json& j, const char* key) {
   return it != j.end() && it->is_number() ? it->get<double>() : std::numeric_limits<double>::quiet_NaN();
 }
 
-json sidecar_json(const SessionInfo& s) {
+// The sidecar: complete once the session is closed; while it records, an incomplete one carries the
+// operator's notes so far (so that kill -9 does not lose them).
+json sidecar_json(const SessionInfo& s, bool complete = true) {
   json j;
   j["id"] = s.id;
   j["start"] = s.start_utc;
+  if (std::isfinite(s.t_start_s)) j["t_start_s"] = s.t_start_s;
   j["duration_s"] = s.duration_s;
   j["algorithms"] = s.algorithms;
   j["samples"] = s.samples;
@@ -69,17 +94,37 @@ json sidecar_json(const SessionInfo& s) {
   j["truncated_reason"] = s.truncated_reason;
   j["recovered"] = s.recovered;
   if (!s.mcap_truncated_reason.empty()) j["mcap_truncated_reason"] = s.mcap_truncated_reason;
-  j["complete"] = true;
+  j["complete"] = complete;
   j["metrics"] = session_metrics_json(s.metrics, s.felt_score);
   j["notes"] = session_notes_json(s.notes);
   return j;
 }
 
+constexpr std::uint64_t kMaxSidecarBytes = 1u << 20;
+
+std::vector<SessionNote> notes_from(const json& j) {
+  std::vector<SessionNote> notes;
+  if (const auto it = j.find("notes"); it != j.end() && it->is_array())
+    for (const auto& n : *it) {
+      if (!n.is_object() || !n.contains("text") || !n["text"].is_string()) continue;
+      SessionNote note;
+      note.t_s = number_or_nan(n, "t_s");
+      note.utc = n.value("utc", std::string());
+      note.text = n["text"].get<std::string>().substr(0, kMaxNoteBytes);
+      if (notes.size() < kMaxSessionNotes) notes.push_back(std::move(note));
+    }
+  return notes;
+}
+
+// The sidecar `name` as JSON (discarded if absent, a link, too large or not JSON).
+json sidecar_file(const files::Directory& dir, const std::string& name) {
+  std::string text;
+  if (!dir.read(name, kMaxSidecarBytes, text).empty()) return json(json::value_t::discarded);
+  return json::parse(text, nullptr, false);
+}
+
 // A complete sidecar into `s`; false if absent, unreadable or not from a closed session.
-bool read_sidecar(const std::string& path, SessionInfo& s) {
-  std::ifstream in(path);
-  if (!in) return false;
-  const json j = json::parse(in, nullptr, false);
+bool read_sidecar(const json& j, SessionInfo& s) {
   if (j.is_discarded() || !j.is_object() || !j.value("complete", false)) return false;
   try {
     s.start_utc = j.value("start", s.start_utc);
@@ -91,16 +136,8 @@ bool read_sidecar(const std::string& path, SessionInfo& s) {
     s.truncated_reason = j.value("truncated_reason", std::string());
     s.recovered = j.value("recovered", false);
     s.mcap_truncated_reason = j.value("mcap_truncated_reason", std::string());
-    s.notes.clear();
-    if (const auto it = j.find("notes"); it != j.end() && it->is_array())
-      for (const auto& n : *it) {
-        if (!n.is_object() || !n.contains("text") || !n["text"].is_string()) continue;
-        SessionNote note;
-        note.t_s = number_or_nan(n, "t_s");
-        note.utc = n.value("utc", std::string());
-        note.text = n["text"].get<std::string>().substr(0, kMaxNoteBytes);
-        if (s.notes.size() < kMaxSessionNotes) s.notes.push_back(std::move(note));
-      }
+    s.t_start_s = number_or_nan(j, "t_start_s");
+    s.notes = notes_from(j);
     if (j.contains("metrics") && j["metrics"].is_object()) {
       s.felt_score = number_or_nan(j["metrics"], "felt_score");
       for (std::size_t c = 0; c < 6; ++c) {
@@ -119,16 +156,8 @@ bool read_sidecar(const std::string& path, SessionInfo& s) {
 
 using files::write_all;
 
-// tmp, fsync, rename, fsync of the directory: the sidecar is either the old one or the new one.
-bool write_atomically(const std::string& path, const std::string& text, std::string& error) {
-  error = files::write_atomically(path, text, 0644, ".tmp");
-  return error.empty();
-}
-
 // Cuts a partial last row (a crash mid-write) so the file ends with '\n'. Returns the new size.
-std::uint64_t trim_partial_row(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
-  if (fd < 0) return file_size(path);
+std::uint64_t trim_partial_row(int fd) {
   struct stat st {};
   ::fstat(fd, &st);
   auto end = static_cast<std::uint64_t>(st.st_size);
@@ -147,9 +176,42 @@ std::uint64_t trim_partial_row(const std::string& path) {
   }
   if (keep != static_cast<std::uint64_t>(st.st_size) && ::ftruncate(fd, static_cast<off_t>(keep)) != 0)
     keep = static_cast<std::uint64_t>(st.st_size);
-  ::close(fd);
   return keep;
 }
+
+// Reads an open file line by line (its own buffer: the descriptor is the one checked).
+class LineReader {
+ public:
+  explicit LineReader(int fd) : fd_(fd) {}
+  bool next(std::string& line) {
+    line.clear();
+    while (true) {
+      const auto eol = buffer_.find('\n', at_);
+      if (eol != std::string::npos) {
+        line.assign(buffer_, at_, eol - at_);
+        at_ = eol + 1;
+        return true;
+      }
+      buffer_.erase(0, at_);
+      at_ = 0;
+      char chunk[64 * 1024];
+      const ssize_t n = ::read(fd_, chunk, sizeof chunk);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {  // the rest, without its newline
+        if (buffer_.empty()) return false;
+        line.swap(buffer_);
+        buffer_.clear();
+        return true;
+      }
+      buffer_.append(chunk, static_cast<std::size_t>(n));
+    }
+  }
+
+ private:
+  int fd_;
+  std::string buffer_;
+  std::size_t at_ = 0;
+};
 }  // namespace
 
 nlohmann::json session_notes_json(const std::vector<SessionNote>& notes) {
@@ -231,23 +293,31 @@ struct SessionRecorder::Open {
 };
 
 SessionRecorder::SessionRecorder(SessionRecorderSettings settings, std::vector<std::string> algorithm_names)
-    : settings_(std::move(settings)), names_(std::move(algorithm_names)) {
+    : settings_(std::move(settings)), names_(std::move(algorithm_names)), dir_(std::make_unique<files::Directory>()) {
   if (names_.empty()) names_.push_back("?");
   const std::string& dir = settings_.dir;
   if (dir.empty()) throw SessionsDirError("is empty");
-  std::error_code ec;
-  const auto status = fs::status(dir, ec);
-  if (!fs::exists(status)) {
-    fs::create_directories(dir, ec);
-    if (ec) throw SessionsDirError("'" + dir + "' cannot be created: " + ec.message());
-  } else if (!fs::is_directory(status)) {
-    throw SessionsDirError("'" + dir + "' is not a directory");
+  const std::string shown = "'" + printable(dir) + "'";
+  struct stat st {};
+  if (::lstat(dir.c_str(), &st) != 0 && errno == ENOENT) {
+    // Created by the service for itself: 0750 whatever the umask (its parents as the umask says).
+    std::error_code ec;
+    const fs::path parent = fs::path(dir).parent_path();
+    if (!parent.empty()) fs::create_directories(parent, ec);
+    if (::mkdir(dir.c_str(), 0750) != 0 && errno != EEXIST)
+      throw SessionsDirError(shown + " cannot be created: " + errno_text(errno));
+    ::chmod(dir.c_str(), 0750);
   }
-  const std::string probe = dir + "/.otolith-write-check-" + std::to_string(::getpid());
-  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
-  if (fd < 0) throw SessionsDirError("'" + dir + "' is not writable: " + errno_text(errno));
+  if (const std::string why = dir_->open(dir); !why.empty()) throw SessionsDirError(shown + " " + why);
+  // The server may run as root: a directory someone else can write to would let them plant a link
+  // (a.csv -> /etc/shadow) that start-up's recovery truncates. Refused, as sshd refuses such a home.
+  if (const std::string why = dir_->private_problem(); !why.empty()) throw SessionsDirError(shown + " " + why);
+  const std::string probe = ".otolith-write-check-" + std::to_string(::getpid());
+  dir_->remove(probe);
+  const int fd = dir_->create_file(probe, 0600);
+  if (fd < 0) throw SessionsDirError(shown + " is not writable: " + errno_text(errno));
   ::close(fd);
-  ::unlink(probe.c_str());
+  dir_->remove(probe);
   restore();
   enforce_total_bound(settings_.max_session_bytes + settings_.max_mcap_bytes);  // room for a next session's CSV and MCAP
 }
@@ -272,101 +342,161 @@ std::vector<std::string> SessionRecorder::take_log() {
 
 void SessionRecorder::restore() {
   std::vector<SessionInfo> found;
-  std::vector<std::uint64_t> sizes;
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(settings_.dir, ec)) {
-    const fs::path& p = entry.path();
-    if (p.extension() == ".tmp") {  // a sidecar write cut short
-      fs::remove(p, ec);
+  const files::Directory& dir = *dir_;
+  const auto entries = dir.list();
+  for (const auto& entry : entries) {
+    const std::string& name = entry.name;
+    if (name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0) {  // a write cut short
+      dir.remove(name);  // a link is removed itself, never followed
       continue;
     }
-    if (p.extension() != ".csv" || !entry.is_regular_file(ec)) continue;
-    SessionInfo s;
-    s.id = p.stem().string();
-    s.csv_path = p.string();
-    s.start_utc = start_from_id(s.id);
-    const std::string sidecar = session_sidecar_path(s.csv_path);
-    const std::string mcap_file = session_mcap_path(s.csv_path);
-    bool mcap_rewritten = false;
-    if (fs::exists(mcap_file, ec)) {
-      s.mcap_path = mcap_file;
-      if (!mcap::mcap_has_footer(mcap_file)) {
-        try {
-          const std::uint64_t kept = mcap::recover_mcap(mcap_file);
-          mcap_rewritten = true;
-          log("session " + s.id + ": its MCAP had no summary (an unclean stop or a failed write): rewritten complete "
-              "from its " + std::to_string(kept) + " messages in whole chunks");
-        } catch (const mcap::McapError& e) {
-          log(std::string("session ") + s.id + ": its MCAP cannot be recovered (not listed): " + e.what());
-          s.mcap_path.clear();
+    if (name.size() <= 4 || name.compare(name.size() - 4, 4, ".csv") != 0) continue;
+    const std::string id = name.substr(0, name.size() - 4);
+    if (!session_id(id)) continue;  // not a session's name: not ours to list, trim or rewrite
+    try {
+      if (!entry.regular) {
+        log("session " + id + ": its CSV is " + (entry.symlink ? "a symbolic link" : "not a regular file") +
+            ": ignored (never followed)");
+        continue;
+      }
+      SessionInfo s;
+      s.id = id;
+      s.csv_path = dir.path_of(name);
+      s.start_utc = start_from_id(s.id);
+      const std::string sidecar = id + ".json", mcap_file = id + ".mcap";
+      bool mcap_rewritten = false;
+      if (dir.exists(mcap_file)) {
+        if (!dir.regular_file(mcap_file)) {
+          log("session " + s.id + ": its MCAP is a symbolic link or not a regular file: not offered (never followed)");
+        } else {
+          s.mcap_path = dir.path_of(mcap_file);
+          if (!mcap::mcap_has_footer_at(dir.fd(), mcap_file)) {
+            try {
+              const std::uint64_t kept = mcap::recover_mcap_at(dir.fd(), mcap_file, s.mcap_path);
+              mcap_rewritten = true;
+              log("session " + s.id + ": its MCAP had no summary (an unclean stop or a failed write): rewritten complete "
+                  "from its " + std::to_string(kept) + " messages in whole chunks");
+            } catch (const mcap::McapError& e) {
+              log(std::string("session ") + s.id + ": its MCAP cannot be recovered (not listed): " + e.what());
+              s.mcap_path.clear();
+            }
+          }
         }
       }
-    }
-    const bool sidecar_read = read_sidecar(sidecar, s);
-    if (mcap_rewritten && s.mcap_truncated_reason.empty()) s.mcap_truncated_reason = kRecoveredReason;
-    if (sidecar_read && mcap_rewritten) {
-      std::string error;
-      if (!write_atomically(sidecar, sidecar_json(s).dump(2), error))
-        log("session " + s.id + ": cannot write " + sidecar + ": " + error);
-    }
-    if (!sidecar_read) {
-      // Left open by a crash: trim, rebuild the listing and the metrics from the rows.
-      trim_partial_row(s.csv_path);
-      std::ifstream in(s.csv_path);
-      std::string line;
-      std::getline(in, line);  // header
-      std::array<std::vector<double>, 12> felt;
-      std::vector<unsigned char> active;
-      double first_t = 0.0, last_t = 0.0;
-      while (std::getline(in, line)) {
-        std::stringstream fields(line);
-        std::string t, mode, algorithm, value;
-        if (!std::getline(fields, t, ',') || !std::getline(fields, mode, ',') || !std::getline(fields, algorithm, ','))
-          continue;
-        std::array<double, 12> f{};
-        bool ok = true;
-        for (double& x : f) {
-          if (!std::getline(fields, value, ',')) ok = false;
-          else x = std::strtod(value.c_str(), nullptr);
-        }
-        if (!ok) continue;
-        const double ts = std::strtod(t.c_str(), nullptr);
-        if (s.rows == 0) first_t = ts;
-        last_t = ts;
-        ++s.rows;
-        if (std::find(s.algorithms.begin(), s.algorithms.end(), algorithm) == s.algorithms.end())
-          s.algorithms.push_back(algorithm);
-        if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples) {
-          for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
-          active.push_back(mode == "ACTIVE" ? 1 : 0);
-        } else if (mode != "ENGAGING" && mode != "ACTIVE" && !active.empty()) {
-          active.back() = 0;  // as record(): no pair across a stretch that is not kept
-        }
+      const json side = sidecar_file(dir, sidecar);
+      const bool sidecar_read = read_sidecar(side, s);
+      if (mcap_rewritten && s.mcap_truncated_reason.empty()) s.mcap_truncated_reason = kRecoveredReason;
+      if (const auto at = s.mcap_truncated_reason.find(kNotOfferedYet); mcap_rewritten && at != std::string::npos)
+        s.mcap_truncated_reason.replace(at, std::strlen(kNotOfferedYet), kCompletedAtStart);
+      if (sidecar_read && mcap_rewritten) {
+        if (const std::string error = dir.write_atomically(sidecar, json_text(sidecar_json(s)), 0644, ".tmp"); !error.empty())
+          log("session " + s.id + ": cannot write " + sidecar + ": " + error);
       }
-      s.samples = s.rows;
-      s.duration_s = last_t - first_t;
-      set_session_metrics(s, felt, active, settings_);
-      s.truncated = true;
-      s.truncated_reason = kRecoveredReason;
-      s.recovered = true;
-      std::string error;
-      if (!write_atomically(sidecar, sidecar_json(s).dump(2), error))
-        log("session " + s.id + ": cannot write " + sidecar + ": " + error);
-      log("session " + s.id + ": recovered after an unclean stop (" + std::to_string(s.rows) + " rows)");
+      if (!sidecar_read && !recover(s, side)) continue;
+      if (!std::isfinite(s.t_start_s)) s.t_start_s = first_row_time(name);
+      found.push_back(std::move(s));
+    } catch (const std::exception& e) {  // nothing of one session stops the start
+      log("session " + id + ": cannot be listed: " + e.what());
     }
-    found.push_back(std::move(s));
   }
   std::sort(found.begin(), found.end(), [](const SessionInfo& a, const SessionInfo& b) {
     if (a.start_utc != b.start_utc) return a.start_utc < b.start_utc;
     if (a.id.size() != b.id.size()) return a.id.size() < b.id.size();  // "…-2" before "…-10"
     return a.id < b.id;
   });
+  std::vector<std::uint64_t> sizes;
   for (const auto& s : found)
-    sizes.push_back(file_size(s.csv_path) + file_size(session_sidecar_path(s.csv_path)) +
-                    file_size(session_mcap_path(s.csv_path)));
+    sizes.push_back(file_size(dir, s.id + ".csv") + file_size(dir, s.id + ".json") + file_size(dir, s.id + ".mcap"));
   std::lock_guard<std::mutex> lock(mutex_);
   sessions_ = std::move(found);
   bytes_ = std::move(sizes);
+}
+
+double SessionRecorder::first_row_time(const std::string& csv_name) const {
+  const int fd = dir_->open_regular(csv_name, O_RDONLY);
+  if (fd < 0) return std::numeric_limits<double>::quiet_NaN();
+  LineReader lines(fd);
+  std::string line;
+  double t = std::numeric_limits<double>::quiet_NaN();
+  if (lines.next(line) && lines.next(line)) {
+    char* end = nullptr;
+    const double v = std::strtod(line.c_str(), &end);
+    if (end != line.c_str() && *end == ',' && std::isfinite(v)) t = v;
+  }
+  ::close(fd);
+  return t;
+}
+
+bool SessionRecorder::recover(SessionInfo& s, const json& sidecar) {
+  // Left open by a crash: trim, rebuild the listing and the metrics from the rows. Only a file
+  // that is ours (our header) is touched.
+  const std::string name = s.id + ".csv";
+  const int fd = dir_->open_regular(name, O_RDWR);
+  if (fd < 0) {
+    log("session " + s.id + ": its CSV cannot be opened: " + errno_text(errno) + ": ignored");
+    return false;
+  }
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  LineReader lines(fd);
+  std::string line;
+  // Ours: the columns every version of the recorder began with (kCsvHeader's first three).
+  if (!lines.next(line) || !(line == "t,mode,algorithm" || line.rfind("t,mode,algorithm,", 0) == 0)) {
+    log("session " + s.id + ": its CSV does not begin with Otolith's header and it has no complete sidecar: "
+        "ignored (left as it is)");
+    return false;
+  }
+  trim_partial_row(fd);
+  if (::lseek(fd, 0, SEEK_SET) != 0) return false;
+  LineReader rows(fd);
+  rows.next(line);  // the header
+  std::array<std::vector<double>, 12> felt;
+  std::vector<unsigned char> active;
+  double first_t = 0.0, last_t = 0.0;
+  while (rows.next(line)) {
+    std::stringstream fields(line);
+    std::string t, mode, algorithm, value;
+    if (!std::getline(fields, t, ',') || !std::getline(fields, mode, ',') || !std::getline(fields, algorithm, ','))
+      continue;
+    std::array<double, 12> f{};
+    bool ok = true;
+    for (double& x : f) {
+      if (!std::getline(fields, value, ',')) ok = false;
+      else x = std::strtod(value.c_str(), nullptr);
+    }
+    if (!ok) continue;
+    const double ts = std::strtod(t.c_str(), nullptr);
+    if (s.rows == 0) first_t = ts;
+    last_t = ts;
+    ++s.rows;
+    if (s.algorithms.size() < 16 &&
+        std::find(s.algorithms.begin(), s.algorithms.end(), algorithm) == s.algorithms.end())
+      s.algorithms.push_back(algorithm.substr(0, 64));
+    if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples) {
+      for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
+      active.push_back(mode == "ACTIVE" ? 1 : 0);
+    } else if (mode != "ENGAGING" && mode != "ACTIVE" && !active.empty()) {
+      active.back() = 0;  // as record(): no pair across a stretch that is not kept
+    }
+  }
+  s.samples = s.rows;
+  s.duration_s = last_t - first_t;
+  if (s.rows > 0) s.t_start_s = first_t;
+  set_session_metrics(s, felt, active, settings_);
+  s.truncated = true;
+  s.truncated_reason = kRecoveredReason;
+  s.recovered = true;
+  // The operator's notes of the session, kept in its incomplete sidecar while it recorded.
+  if (sidecar.is_object()) s.notes = notes_from(sidecar);
+  const std::string sidecar_name = s.id + ".json";
+  if (const std::string error = dir_->write_atomically(sidecar_name, json_text(sidecar_json(s)), 0644, ".tmp");
+      !error.empty())
+    log("session " + s.id + ": cannot write " + sidecar_name + ": " + error);
+  log("session " + s.id + ": recovered after an unclean stop (" + std::to_string(s.rows) + " rows" +
+      (s.notes.empty() ? "" : ", " + std::to_string(s.notes.size()) + " notes") + ")");
+  return true;
 }
 
 void SessionRecorder::log(std::string line) {
@@ -406,9 +536,10 @@ void SessionRecorder::enforce_total_bound(std::uint64_t reserve_bytes) {
   }
   for (const auto& csv : removed) {
     std::error_code ec;
-    fs::remove(csv, ec);
-    fs::remove(session_sidecar_path(csv), ec);
-    fs::remove(session_mcap_path(csv), ec);
+    const std::string id = fs::path(csv).stem().string();
+    dir_->remove(id + ".csv");
+    dir_->remove(id + ".json");
+    dir_->remove(id + ".mcap");
     log("session " + fs::path(csv).stem().string() + " deleted: the sessions exceed http.max_sessions_total_mb");
   }
 }
@@ -425,21 +556,22 @@ void SessionRecorder::open_session(const SessionSample& first) {
   s.info.start_utc = iso;
   s.info.open = true;
   s.first_t_s = first.t_s;
+  s.info.t_start_s = first.t_s;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     std::string candidate = id;
     for (int n = 2;; ++n) {
-      bool taken = fs::exists(settings_.dir + "/" + candidate + ".csv");
+      bool taken = dir_->exists(candidate + ".csv") || dir_->exists(candidate + ".mcap") || dir_->exists(candidate + ".json");
       for (const auto& other : sessions_) taken = taken || other.id == candidate;
       if (!taken) break;
       candidate = std::string(id) + "-" + std::to_string(n);
     }
     s.info.id = candidate;
-    s.info.csv_path = settings_.dir + "/" + candidate + ".csv";
+    s.info.csv_path = dir_->path_of(candidate + ".csv");
     sessions_.push_back(s.info);
     bytes_.push_back(0);
   }
-  s.fd = ::open(s.info.csv_path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  s.fd = dir_->create_file(s.info.id + ".csv", 0644);
   if (s.fd < 0) {
     fail("cannot create " + s.info.csv_path + ": " + errno_text(errno));
     s.mcap_failed = true;  // no MCAP either
@@ -460,7 +592,7 @@ void SessionRecorder::open_session(const SessionSample& first) {
   const McapSchemaIds schemas = add_otolith_schemas(*s.mcap);
   s.vehicle_channels = add_vehicle_channels(*s.mcap, schemas);
   s.command_channels = add_command_channels(*s.mcap, schemas, "");
-  s.mcap_fd = ::open(s.info.mcap_path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  s.mcap_fd = dir_->create_file(s.info.id + ".mcap", 0644);
   if (s.mcap_fd < 0) fail_mcap("cannot create " + s.info.mcap_path + ": " + errno_text(errno));
 }
 
@@ -470,7 +602,7 @@ void SessionRecorder::fail_mcap(const std::string& reason) {
   s.mcap_failed = true;
   if (s.mcap) s.mcap->out().clear();
   if (s.mcap_fd >= 0 && ::ftruncate(s.mcap_fd, static_cast<off_t>(s.mcap_committed)) != 0)
-    s.mcap_committed = file_size(s.info.mcap_path);
+    s.mcap_committed = file_size(*dir_, file_name(s.info.mcap_path));
   s.info.mcap_truncated_reason = reason;
   log("session " + s.info.id + ": MCAP: " + reason + "; it keeps its rows so far (completed at close), the CSV "
       "and the session continue");
@@ -505,7 +637,8 @@ void SessionRecorder::fail(const std::string& reason) {
   s.pending.clear();
   s.pending_rows = 0;
   // Back to the last complete row (if this fails too, a restart trims the partial one).
-  if (s.fd >= 0 && ::ftruncate(s.fd, static_cast<off_t>(s.committed)) != 0) s.committed = file_size(s.info.csv_path);
+  if (s.fd >= 0 && ::ftruncate(s.fd, static_cast<off_t>(s.committed)) != 0)
+    s.committed = file_size(*dir_, file_name(s.info.csv_path));
   s.info.truncated = true;
   s.info.truncated_reason = reason;
   log("session " + s.info.id + ": " + reason + "; the CSV keeps its first " + std::to_string(s.info.rows) +
@@ -675,23 +808,27 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
     s.mcap_fd = -1;
     if (!whole) {
       // Cut short: rewrite it complete from its whole chunks now (or at the next start-up).
+      const std::string name = file_name(s.info.mcap_path);
       try {
-        mcap::recover_mcap(s.info.mcap_path);
+        mcap::recover_mcap_at(dir_->fd(), name, s.info.mcap_path);
       } catch (const mcap::McapError& e) {
         if (s.mcap_committed == 0) {
           // Not even its header reached the disk: there is no recording to keep.
           log("session " + s.info.id + ": MCAP: nothing of it was written; the session has no MCAP file");
-          ::unlink(s.info.mcap_path.c_str());
-          s.info.mcap_path.clear();
+          dir_->remove(name);
         } else {
-          log("session " + s.info.id + ": MCAP: " + e.what() + " (its whole chunks are kept: a restart tries again)");
+          // A file without its summary opens in no reader: not offered until it is complete.
+          const std::string why = s.info.mcap_truncated_reason.empty() ? "" : s.info.mcap_truncated_reason + "; ";
+          s.info.mcap_truncated_reason = why + "it could not be completed now (" + e.what() + "): " + kNotOfferedYet;
+          log("session " + s.info.id + ": MCAP: " + e.what() + " (its whole chunks are kept: the next start completes it)");
         }
+        s.info.mcap_path.clear();
       }
     }
   }
   s.info.open = false;
   set_session_metrics(s.info, s.felt, s.active, settings_);
-  const std::string sidecar = session_sidecar_path(s.info.csv_path);
+  const std::string sidecar = s.info.id + ".json";
   {
     // The operator's markers were kept in the listed entry; a note arriving meanwhile waits for
     // notes_mutex_ and then finds the session closed (and rewrites the sidecar itself).
@@ -700,11 +837,12 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
       std::lock_guard<std::mutex> lock(mutex_);
       if (const SessionInfo* entry = listed(s.info.id)) s.info.notes = entry->notes;
     }
-    std::string error;
-    if (!write_atomically(sidecar, sidecar_json(s.info).dump(2), error))
+    if (const std::string error = dir_->write_atomically(sidecar, json_text(sidecar_json(s.info)), 0644, ".tmp");
+        !error.empty())
       log("session " + s.info.id + ": cannot write " + sidecar + ": " + error +
           " (after a restart it is rebuilt from the CSV)");
-    const std::uint64_t size = file_size(s.info.csv_path) + file_size(sidecar) + file_size(s.info.mcap_path);
+    const std::uint64_t size =
+        file_size(*dir_, s.info.id + ".csv") + file_size(*dir_, sidecar) + file_size(*dir_, s.info.id + ".mcap");
     std::lock_guard<std::mutex> lock(mutex_);
     if (SessionInfo* entry = listed(s.info.id)) {
       *entry = s.info;
@@ -739,11 +877,19 @@ SessionRecorder::NoteResult SessionRecorder::add_note(const std::string& id, Ses
     }
     entry->notes.push_back(std::move(note));
     notes_revision_.fetch_add(1);
-    if (entry->open) return result;  // written with the sidecar at close
     copy = *entry;
   }
-  std::string error;
-  if (!write_atomically(session_sidecar_path(copy.csv_path), sidecar_json(copy).dump(2), error)) {
+  const std::string sidecar = copy.id + ".json";
+  if (copy.open) {
+    // Kept for the sidecar written at close, and now in an incomplete one, which a restart after
+    // kill -9 reads the notes from (the closing session's complete sidecar waits for notes_mutex_).
+    if (const std::string error = dir_->write_atomically(sidecar, json_text(sidecar_json(copy, false)), 0644, ".tmp");
+        !error.empty())
+      log("session " + copy.id + ": cannot write " + sidecar + " now (" + error + "): the note is kept for its close");
+    return result;
+  }
+  if (const std::string error = dir_->write_atomically(sidecar, json_text(sidecar_json(copy)), 0644, ".tmp");
+      !error.empty()) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (SessionInfo* entry = listed(copy.id); entry != nullptr && !entry->notes.empty()) entry->notes.pop_back();
     result.outcome = NoteResult::Outcome::kWriteFailed;

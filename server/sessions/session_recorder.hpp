@@ -16,10 +16,15 @@
 // session marked truncated with the reason, and logged once. The sidecar is written atomically
 // (temporary file, fsync, rename, fsync of the directory).
 //
-// Start-up: the directory is created if absent; not a directory or not writable throws
-// SessionsDirError. The sessions already in it are listed again; one left open by a crash (no
-// complete sidecar) has a partial last row trimmed and its listing and metrics rebuilt from its
-// rows. A total-size bound deletes the oldest sessions first (at start-up and after each session,
+// Start-up: the directory is created if absent (mode 0750); not a directory, a symbolic link, not
+// owned by the server's user, writable by its group or others, or not writable throws
+// SessionsDirError (the server may run as root: see files/directory.hpp). Every file in it is then
+// opened relative to it with O_NOFOLLOW and created exclusively, so a link planted inside is never
+// followed. The sessions already in it (files named as the recorder names them, ID.csv) are
+// listed again; one left open by a crash (no complete sidecar, our CSV header) has a partial last
+// row trimmed and its listing and metrics rebuilt from its rows, its notes taken from the
+// incomplete sidecar written with each note while it recorded. Nothing of one session (bytes that
+// are not UTF-8, a malformed file) stops the start: it is logged and skipped. A total-size bound deletes the oldest sessions first (at start-up and after each session,
 // keeping room for a full next one: never during motion). Closing a session (fsync, metrics, sidecar)
 // happens on a thread of its own.
 #pragma once
@@ -41,6 +46,9 @@
 #include "server/sessions/session_sample.hpp"
 
 namespace otolith::server {
+namespace files {
+class Directory;
+}
 
 /// The sessions directory cannot be used (not a directory, not writable, cannot be created).
 class SessionsDirError : public std::runtime_error {
@@ -76,6 +84,9 @@ struct SessionInfo {
   std::array<evaluation::ChannelMetrics, 6> metrics{};
   double felt_score = std::numeric_limits<double>::quiet_NaN();
   std::vector<SessionNote> notes;   ///< oldest first
+  /// The t of its first row (the CSV's time axis): notes are placed within [t_start_s,
+  /// t_start_s + duration_s]. NaN when unknown (an empty session).
+  double t_start_s = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// The §7 metrics of a session's six felt channels as JSON (the sidecar and GET /api/sessions):
@@ -138,6 +149,8 @@ class SessionRecorder {
   void write_mcap(std::int64_t now_ns);
   void enforce_total_bound(std::uint64_t reserve_bytes);
   void restore();
+  bool recover(SessionInfo& s, const nlohmann::json& sidecar);  // a CSV left open by a crash
+  double first_row_time(const std::string& csv_name) const;
   void publish_open_info();
   void finish(std::unique_ptr<Open> done);  // on finisher_
   void log(std::string line);
@@ -146,6 +159,7 @@ class SessionRecorder {
 
   SessionRecorderSettings settings_;
   std::vector<std::string> names_;
+  std::unique_ptr<files::Directory> dir_;  // every file is opened relative to it, never through a link
   std::unique_ptr<Open> open_;  // I/O thread
   std::unique_ptr<Open> closing_;  // handed to finisher_
   std::thread finisher_;           // completes the last closed session

@@ -19,6 +19,7 @@
 
 #include "dds_harness.hpp"
 #include "http_client.hpp"
+#include "vehicle_publisher.hpp"
 
 using namespace otolith;
 using namespace otolith::testing;
@@ -40,40 +41,6 @@ bool answers(int port) {
   } catch (...) {
     return false;
   }
-}
-
-/// A vehicle publisher of its own (own participant: own writer GUID).
-class Publisher {
- public:
-  Publisher(int domain, const std::string& name) : participant_([&] {
-    auto s = observer_settings(domain);
-    s.participant_name = name;
-    return s;
-  }()) {
-    participant_.advertise_vehicle_state("otolith/vehicle_state");
-  }
-  bool matched() const { return participant_.vehicle_state_subscribers() > 0; }
-  /// The next sample of this publisher's stream (lateral specific force f_y).
-  server::VehicleMessage next(double f_y = 0.0) {
-    server::VehicleMessage m;
-    m.sequence_number = ++sequence_;
-    m.stamp_ns = server::monotonic_ns();
-    m.sample.specific_force.y() = f_y;
-    return m;
-  }
-  void send(double f_y = 0.0) { participant_.write(next(f_y)); }
-  void write(const server::VehicleMessage& m) { participant_.write(m); }
-  std::uint64_t sequence() const { return sequence_; }
-
- private:
-  server::DdsParticipant participant_;
-  std::uint64_t sequence_ = 5000;
-};
-
-bool saw_mode(Observer& o, CueingMode mode) {
-  for (const auto& c : o.commands())
-    if (c.message.mode == mode) return true;
-  return false;
 }
 
 // The input timeout is 400 ms, not 100: a test publisher starved on a loaded machine must not park

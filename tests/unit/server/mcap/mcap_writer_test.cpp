@@ -218,3 +218,41 @@ TEST(McapReader, AFileCutShortIsRecoveredFromItsWholeChunks) {
   EXPECT_EQ(back.messages[8].data, "m8");
   std::filesystem::remove(path);
 }
+
+// Issue 26: a file recovered record by record, never read whole: a hole of zeros after the whole
+// chunks (a sparse `truncate -s 1G`) ends the records at once, a chunk whose CRC does not match
+// ends them there, and what came before is kept.
+TEST(McapReader, RecoveryReadsRecordByRecordAndStopsAtAHoleOrABadChunk) {
+  Writer w("", "t");
+  const auto a = w.add_channel(w.add_schema("s", "jsonschema", "{}"), "/a", "json");
+  std::string written;
+  for (int k = 0; k < 6; ++k) {
+    w.add_message(a, static_cast<std::uint64_t>(k), 0, "m" + std::to_string(k));
+    if (k % 3 == 2) {
+      w.end_chunk();
+      written += w.out();
+      w.out().clear();
+    }
+  }
+  const std::string sparse = temp_file("sparse.mcap");
+  std::ofstream(sparse, std::ios::binary) << written;
+  ASSERT_EQ(::truncate(sparse.c_str(), std::int64_t{1} << 30), 0);  // 1 GiB, all but the start a hole
+  EXPECT_EQ(recover_mcap(sparse), 6u);
+  EXPECT_LT(std::filesystem::file_size(sparse), 4096u);
+  EXPECT_TRUE(read_mcap(sparse).complete);
+  // The second chunk's records altered (its CRC no longer matches): the first chunk's 3 are kept.
+  const std::string bad = temp_file("bad-crc.mcap");
+  std::string altered = written;
+  altered[altered.rfind("m4") + 1] = '9';
+  std::ofstream(bad, std::ios::binary) << altered;
+  EXPECT_EQ(recover_mcap(bad), 3u);
+  EXPECT_EQ(read_mcap(bad).messages.back().data, "m2");
+  // A link in the file's place is not followed (the link is what would be replaced).
+  const std::string link = temp_file("link.mcap");
+  std::filesystem::create_symlink(bad, link);
+  EXPECT_THROW(recover_mcap(link), McapError);
+  EXPECT_FALSE(mcap_has_footer(link));
+  std::filesystem::remove(link);
+  std::filesystem::remove(sparse);
+  std::filesystem::remove(bad);
+}
