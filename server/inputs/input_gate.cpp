@@ -18,8 +18,8 @@ const char* gate_verdict_name(GateVerdict verdict) {
 
 bool InputGate::within(std::uint64_t sequence, std::int64_t stamp, std::uint64_t after_sequence,
                        std::int64_t after_stamp) const {
-  // Differences, never sums: no overflow whatever the publisher sends.
-  if (sequence <= after_sequence || sequence - after_sequence > settings_.sequence_window) return false;
+  // Differences, never sums: no overflow whatever the publisher sends; wrap-around is ahead.
+  if (!sequence_ahead(sequence, after_sequence) || sequence - after_sequence > settings_.sequence_window) return false;
   if (stamp <= after_stamp) return false;
   const auto step = static_cast<std::uint64_t>(stamp) - static_cast<std::uint64_t>(after_stamp);
   return step <= static_cast<std::uint64_t>(settings_.stamp_window_ns);
@@ -67,7 +67,7 @@ GateVerdict InputGate::check(const VehicleMessage& message, Publication publicat
   const std::uint64_t sequence = message.sequence_number;
   const std::int64_t stamp = message.stamp_ns;
   if (have_accepted_) {
-    if (sequence <= last_sequence_) return GateVerdict::kStaleSequence;
+    if (!sequence_ahead(sequence, last_sequence_)) return GateVerdict::kStaleSequence;
     if (stamp <= last_stamp_) return GateVerdict::kStaleStamp;
   }
   // The first sample of a publisher, or a jump: accepted only when the next sample continues from

@@ -7,8 +7,11 @@
 // foreign. Once the followed publisher has been silent for the timeout, the next publisher heard is
 // followed (a restarted publisher has a new writer GUID, so it is a new publisher).
 //
-// Order within the followed publisher: a sample is accepted when its sequence number is in
-// (last, last + sequence_window] and its stamp in (last, last + stamp_window]. An older or equal
+// Order within the followed publisher: sequence numbers are compared with wrap-around (serial
+// number) arithmetic, so the stream goes on past 2^64 - 1 → 0: a sequence number is ahead of
+// `last` when (sequence − last) mod 2^64 is in [1, 2^63), behind otherwise. A sample is accepted
+// when its sequence number is 1..sequence_window ahead of the last and its stamp in (last,
+// last + stamp_window]. An older or equal
 // sequence number or stamp (a duplicate, a replay) is always refused. A sample jumping further
 // ahead is refused and kept as a candidate; only the next sample continuing from the candidate
 // (sequence in (candidate, candidate + window], stamp after it) accepts the jump. So one corrupted
@@ -39,6 +42,12 @@ struct InputGateSettings {
   std::uint64_t sequence_window = 100;              ///< largest accepted step of the sequence number
   std::int64_t stamp_window_ns = 1'000'000'000;     ///< largest accepted step of stamp_ns
 };
+
+/// True when `sequence` is ahead of `reference` in wrap-around arithmetic (1 ≤ difference < 2^63).
+constexpr bool sequence_ahead(std::uint64_t sequence, std::uint64_t reference) {
+  const std::uint64_t d = sequence - reference;
+  return d != 0 && d < (std::uint64_t{1} << 63);
+}
 
 class InputGate {
  public:

@@ -344,3 +344,33 @@ TEST(Sessions, AnUnusableSessionsDirectoryStopsTheStartWithExit2AndOneClearLine)
     EXPECT_EQ(lines(log), 1u) << log;
   }
 }
+
+TEST(InputIntegrity, ASequenceNumberWrappingPast2To64IsFollowedOn) {
+  const int domain = 127, port = 18227;
+  Observer observer(domain);
+  Publisher vehicle(domain, "vehicle-127");
+  vehicle.set_sequence(~std::uint64_t{0} - 120);  // 2^64 - 121: it wraps about a second from now
+  ChildProcess server(OTOLITH_BINARY, serve_args(config_with_http(domain, port, temp_path("sessions-127"))),
+                      temp_path("serve127.log"));
+  ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
+  engage(observer, vehicle);
+  ASSERT_LT(vehicle.sequence(), ~std::uint64_t{0} - 20) << "engaged too late to see the wrap while ACTIVE";
+  observer.clear();
+  for (int k = 0; k < 300; ++k) {
+    vehicle.send(0.5);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const std::int64_t end_ns = server::monotonic_ns();
+  ASSERT_LT(vehicle.sequence(), 1000u);  // wrapped
+  // THEN ACTIVE throughout (today: every sample after the wrap is "stale", the server parks and
+  // stays PARKED with input at 100 Hz)
+  const auto commands = observer.commands();
+  ASSERT_GT(commands.size(), 100u);
+  for (const auto& c : commands)
+    if (c.receive_ns < end_ns) ASSERT_EQ(c.message.mode, CueingMode::kActive) << server.log();
+  const json input = get_json(port, "/api/status")["input"];
+  EXPECT_EQ(input["stale_sequence"], 0) << input.dump();
+  EXPECT_EQ(input["sequence_jumps"], 1) << input.dump();  // the publisher's first sample only
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(40.0), 0) << server.log();
+}

@@ -59,8 +59,9 @@ TEST(InputGate, ACorruptedSequenceNumberCostsOnlyThatSample) {
   // and so after a corrupted stamp far in the future, or a sequence number at the top of the range
   EXPECT_EQ(dut.check(sample(a.sequence + 1, std::numeric_limits<std::int64_t>::max()), kA, 1000 * kMs),
             GateVerdict::kSequenceJump);
+  // (2^64 - 1 is 1001 behind in wrap-around arithmetic: refused as stale)
   EXPECT_EQ(dut.check(sample(std::numeric_limits<std::uint64_t>::max(), 1000 * kMs), kA, 1000 * kMs),
-            GateVerdict::kSequenceJump);
+            GateVerdict::kStaleSequence);
   for (int k = 0; k < 50; ++k) ASSERT_EQ(a.next(dut, (1001 + k) * kMs), GateVerdict::kAccepted) << k;
 }
 
@@ -100,6 +101,30 @@ TEST(InputGate, AReplayedTailCannotConfirmItselfAsAJump) {
   // A replay of samples 1..200 in order: each is older than the last accepted one.
   for (std::uint64_t s = 1; s <= 200; ++s)
     ASSERT_EQ(dut.check(sample(s, static_cast<std::int64_t>(s) * kMs), kA, 3001 * kMs), GateVerdict::kStaleSequence);
+}
+
+TEST(InputGate, ASequenceNumberWrappingPast2To64IsFollowedOnAndBehindItIsStale) {
+  InputGate dut(settings());
+  constexpr std::uint64_t kTop = std::numeric_limits<std::uint64_t>::max();
+  Stream a{kA, kTop - 50};
+  for (int k = 1; k <= 50; ++k) a.next(dut, k * kMs);
+  ASSERT_EQ(a.sequence, kTop);
+  // (its stamps ran −50 ms … −1 ms) THEN 0, 1, 2, … continue the stream (today: every one refused
+  // as stale, forever)
+  for (std::uint64_t s = 0; s < 100; ++s) {
+    const auto t = static_cast<std::int64_t>(s);
+    ASSERT_EQ(dut.check(sample(s, t * kMs), kA, (51 + t) * kMs), GateVerdict::kAccepted) << s;
+  }
+  // AND a sample from before the wrap is behind: stale, not a jump
+  EXPECT_EQ(dut.check(sample(kTop - 3, 1000 * kMs * 1000), kA, 200 * kMs), GateVerdict::kStaleSequence);
+  EXPECT_EQ(dut.check(sample(99, 1000 * kMs * 1000), kA, 201 * kMs), GateVerdict::kStaleSequence);
+  // The arithmetic: ahead is 1 ≤ (s − r) mod 2^64 < 2^63
+  EXPECT_TRUE(sequence_ahead(0, kTop));
+  EXPECT_TRUE(sequence_ahead(5, kTop - 5));
+  EXPECT_FALSE(sequence_ahead(kTop, 0));
+  EXPECT_FALSE(sequence_ahead(7, 7));
+  EXPECT_TRUE(sequence_ahead(std::uint64_t{1} << 62, 0));
+  EXPECT_FALSE(sequence_ahead(std::uint64_t{1} << 63, 0));
 }
 
 TEST(InputGate, ASecondLivePublisherIsIgnoredUntilTheFollowedOneIsSilent) {
