@@ -1,6 +1,7 @@
 #include "server/config/config_file.hpp"
 #include "controllers/registry/algorithm_registry.hpp"
 #include "server/files/atomic_file.hpp"
+#include "server/files/directory.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -225,12 +226,17 @@ bool plain_safe(const std::string& s) {
   return !(std::isdigit(static_cast<unsigned char>(s[0])) || s[0] == '-' || s[0] == '.');
 }
 
+// The start's rules (load_config): a regular file (a FIFO, device or /dev/zero behind a link is
+// refused before any read, without blocking) of at most kMaxConfigBytes.
 std::string read_file_or_throw(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigFileError("cannot read " + path + ": " + errno_text(errno));
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
+  std::string text;
+  if (const std::string why = files::read_regular_file(path, kMaxConfigBytes, text); !why.empty()) {
+    const std::string it = why == "no such file"        ? "there is no such file"
+                           : why.rfind("larger", 0) == 0 ? "it is " + why
+                                                         : "it " + why;
+    throw ConfigFileError("cannot use " + path + ": " + it + " (the start would refuse it too): nothing changed");
+  }
+  return text;
 }
 
 // tmp in the same directory, fsync, rename, fsync of the directory; the file either stays as it
@@ -254,6 +260,11 @@ std::string target_of(const std::string& path) {
   std::error_code ec;
   const fs::path target = fs::canonical(path, ec);
   if (ec) throw ConfigFileError("cannot read " + path + ": " + ec.message());
+  struct stat st {};
+  if (::stat(target.c_str(), &st) != 0) throw ConfigFileError("cannot read " + target.string() + ": " + errno_text(errno));
+  if (!S_ISREG(st.st_mode))
+    throw ConfigFileError("the configuration file " + target.string() +
+                          " is not a regular file (a FIFO, socket or device; the start would refuse it too): nothing changed");
   return target.string();
 }
 
@@ -360,6 +371,9 @@ std::string replace_config_file(const std::string& path, const std::string& text
 }
 
 std::string write_with_backup(const std::string& target, const std::string& text, std::size_t keep) {
+  if (text.size() > kMaxConfigBytes)
+    throw ConfigFileError("the new text is larger than " + files::size_text(kMaxConfigBytes) +
+                          " (the start would refuse it): nothing changed");
   check_writable(target);
   struct stat st {};
   if (::stat(target.c_str(), &st) != 0) throw ConfigFileError("cannot read " + target + ": " + errno_text(errno));
@@ -418,6 +432,7 @@ std::vector<ConfigBackup> config_backups(const std::string& path) {
 }
 
 std::string restore_config_backup(const std::string& path, const std::string& name, std::size_t keep) {
+  (void)target_of(path);  // the file restored over must be one the start reads: a regular file
   const auto backups = config_backups(path);
   if (backups.empty()) throw ConfigFileError("there is no backup of " + path + " to restore");
   const ConfigBackup* chosen = name.empty() ? &backups.front() : nullptr;

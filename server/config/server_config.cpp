@@ -1,5 +1,7 @@
 #include "server/config/server_config.hpp"
 
+#include "server/files/directory.hpp"
+
 #include <arpa/inet.h>
 #include <yaml-cpp/yaml.h>
 
@@ -484,7 +486,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   const YAML::Node http = root["http"];
   if (r.section(http, "http", {"listen", "token", "sessions_dir", "max_session_mb", "max_session_mcap_mb", "max_sessions_total_mb",
                                "stream_rate_hz", "max_connections", "max_websocket_clients", "allowed_origins",
-                               "allowed_hosts", "allow_unauthenticated"})) {
+                               "allowed_hosts", "allow_unauthenticated", "max_connections_per_address",
+                               "max_downloads"})) {
     c.http.listen = r.text(http, "http", "listen", c.http.listen);
     c.http.token = r.text(http, "http", "token", c.http.token);
     c.http.sessions_dir = r.name(http, "http", "sessions_dir", c.http.sessions_dir);
@@ -500,6 +503,9 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     c.http.max_connections = r.integer(http, "http", "max_connections", c.http.max_connections, 1, 1000);
     c.http.max_websocket_clients =
         r.integer(http, "http", "max_websocket_clients", c.http.max_websocket_clients, 0, c.http.max_connections);
+    c.http.max_connections_per_address =
+        r.integer(http, "http", "max_connections_per_address", c.http.max_connections_per_address, 1, 1000);
+    c.http.max_downloads = r.integer(http, "http", "max_downloads", c.http.max_downloads, 1, 64);
     c.http.allowed_origins = string_list(r, http, "http.allowed_origins", [](const std::string& o) {
       const auto scheme = o.find("://");
       if (o.rfind("http://", 0) != 0 && o.rfind("https://", 0) != 0) return "must start with http:// or https://";
@@ -621,18 +627,11 @@ ServerConfig load_config_from_string(const std::string& text, const std::string&
 }
 
 ServerConfig load_config(const std::string& path) {
-  // Checked before opening: a FIFO would block the open and a directory reads as an empty file.
-  if (const char* why = unreadable_file_reason(path)) throw ConfigError(path, 0, 0, "(file)", why);
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path, 0, 0, "(file)", "cannot be read");
+  // Opened once, non-blocking, and checked on that descriptor: a FIFO would block the open, a
+  // directory reads as an empty file, /dev/zero never ends (files/directory.hpp).
   std::string text;
-  std::vector<char> chunk(64 * 1024);
-  while (in.read(chunk.data(), static_cast<std::streamsize>(chunk.size())) || in.gcount() > 0) {
-    text.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
-    if (text.size() > kMaxConfigBytes)
-      throw ConfigError(path, 0, 0, "(file)", "larger than " + std::to_string(kMaxConfigBytes >> 20) + " MiB");
-  }
-  if (in.bad()) throw ConfigError(path, 0, 0, "(file)", "cannot be read");
+  if (const std::string why = files::read_regular_file(path, kMaxConfigBytes, text); !why.empty())
+    throw ConfigError(path, 0, 0, "(file)", why);
   return load_config_from_string(text, path, std::filesystem::absolute(path).parent_path().string());
 }
 

@@ -77,8 +77,10 @@ struct HttpSettings {
   double max_session_mcap_mb = 1000.0;       ///< a session's MCAP (about 5x the CSV) beyond this
   double max_sessions_total_mb = 3000.0;     ///< all sessions together: the oldest are deleted beyond
   double stream_rate_hz = 25.0;              ///< WebSocket frames per second
-  int max_connections = 64;                  ///< open TCP connections (HTTP and WebSocket); 503 beyond
-  int max_websocket_clients = 16;            ///< of those, /ws clients; 503 beyond
+  int max_connections = 64;                  ///< open TCP connections (HTTP and WebSocket): the oldest idle closed beyond
+  int max_websocket_clients = 16;            ///< of those, /ws clients; the most lagging, then oldest, closed beyond
+  int max_connections_per_address = 16;      ///< from one client address (at most max_connections)
+  int max_downloads = 8;                     ///< session files streamed at once (half of them per address); 503 beyond
   std::vector<std::string> allowed_origins;  ///< Origins besides the dashboard's own ("http://h:p")
   std::vector<std::string> allowed_hosts;    ///< Host names besides the listen address ("name[:port]")
   bool allow_unauthenticated = false;        ///< a non-loopback listen without a token starts only with this

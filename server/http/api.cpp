@@ -5,9 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
-#include <fstream>
 #include <optional>
-#include <sstream>
 
 #include "controllers/registry/algorithm_registry.hpp"
 #include "server/config/config_file.hpp"
@@ -148,18 +146,18 @@ json body_json(const Request& req) { return json::parse(req.body(), nullptr, fal
 
 // ---- the routes' handlers, in the table's order
 
-Response get_status(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_status(CueingServer& server, const Request& req, const RouteMatch&) {
   return json_response(200, status_json(server), req);
 }
 
-Response get_algorithms(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_algorithms(CueingServer& server, const Request& req, const RouteMatch&) {
   json list = json::array();
   for (const auto& n : server.algorithm_names())
     list.push_back({{"name", n}, {"description", std::string(cueing::algorithm_description(n))}});
   return json_response(200, {{"active", std::string(server.telemetry().algorithm.data())}, {"algorithms", list}}, req);
 }
 
-Response post_algorithm(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_algorithm(CueingServer& server, const Request& req, const RouteMatch&) {
   const json body = body_json(req);
   if (body.is_discarded() || !body.is_object() || !body.contains("name") || !body["name"].is_string())
     return error_response(400, "expected {\"name\": \"ALGORITHM\"}", req.version(), req.keep_alive(), "name");
@@ -185,11 +183,11 @@ Response post_algorithm(CueingServer& server, const Request& req, const RouteMat
   return json_response(200, {{"active", name}, {"changed", true}}, req);
 }
 
-Response get_config(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_config(CueingServer& server, const Request& req, const RouteMatch&) {
   return json_response(200, config_json(server), req);
 }
 
-Response put_config(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply put_config(CueingServer& server, const Request& req, const RouteMatch&) {
   const json body = body_json(req);
   if (body.is_discarded()) return error_response(400, "the body is not valid JSON", req.version(), req.keep_alive());
   const ConfigChange change = apply_config(server, body);
@@ -199,46 +197,56 @@ Response put_config(CueingServer& server, const Request& req, const RouteMatch&)
 }
 
 // Saving to the configuration file, its backups, undo and presets (docs/guide/configuration.md).
-Response post_config_save(CueingServer& server, const Request& req, const RouteMatch&) {
-  try {
-    const ConfigSaveResult saved = save_parameters_to_file(server.config().source_file, server.config());
-    json out = backups_json(saved.file);
-    out["changed"] = saved.changed;
-    out["backup"] = saved.backup;
-    return json_response(200, out, req);
-  } catch (const ConfigError& e) {
-    return error_response(400, std::string("not saved: ") + e.what(), req.version(), req.keep_alive(), e.field());
-  } catch (const ConfigFileError& e) {
-    return error_response(409, e.what(), req.version(), req.keep_alive());
-  }
+// Save and restore read and write files (fsync, a file on a slow disk, whatever an attacker put in
+// the file's place): they run later, on the HTTP server's file thread, on a copy of what they need.
+Reply post_config_save(CueingServer& server, const Request& req, const RouteMatch&) {
+  Reply reply(error_response(500, "not run", req.version(), req.keep_alive()));
+  reply.later = [config = std::make_shared<const ServerConfig>(server.config()), req]() -> Response {
+    try {
+      const ConfigSaveResult saved = save_parameters_to_file(config->source_file, *config);
+      json out = backups_json(saved.file);
+      out["changed"] = saved.changed;
+      out["backup"] = saved.backup;
+      return json_response(200, out, req);
+    } catch (const ConfigError& e) {
+      return error_response(400, std::string("not saved: ") + e.what(), req.version(), req.keep_alive(), e.field());
+    } catch (const ConfigFileError& e) {
+      return error_response(409, e.what(), req.version(), req.keep_alive());
+    }
+  };
+  return reply;
 }
 
-Response get_config_backups(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_config_backups(CueingServer& server, const Request& req, const RouteMatch&) {
   return json_response(200, backups_json(server.config().source_file), req);
 }
 
-Response post_config_restore(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_config_restore(CueingServer& server, const Request& req, const RouteMatch&) {
   const json body = req.body().empty() ? json::object() : body_json(req);
   if (!body.is_object() || (body.contains("backup") && !body["backup"].is_string()))
     return error_response(400, "expected {} or {\"backup\": \"NAME\"}", req.version(), req.keep_alive(), "backup");
   const std::string name = body.value("backup", std::string());
-  try {
-    const auto backups = config_backups(server.config().source_file);
-    const std::string restored = name.empty() && !backups.empty() ? backups.front().name : name;
-    const std::string kept = restore_config_backup(server.config().source_file, restored);
-    json out = backups_json(server.config().source_file);
-    out["restored"] = restored;
-    out["backup"] = kept;
-    return json_response(200, out, req);
-  } catch (const ConfigError& e) {
-    return error_response(400, std::string("not restored: the backup does not load: ") + e.what(), req.version(),
-                          req.keep_alive(), e.field());
-  } catch (const ConfigFileError& e) {
-    return error_response(409, e.what(), req.version(), req.keep_alive());
-  }
+  Reply reply(error_response(500, "not run", req.version(), req.keep_alive()));
+  reply.later = [file = server.config().source_file, name, req]() -> Response {
+    try {
+      const auto backups = config_backups(file);
+      const std::string restored = name.empty() && !backups.empty() ? backups.front().name : name;
+      const std::string kept = restore_config_backup(file, restored);
+      json out = backups_json(file);
+      out["restored"] = restored;
+      out["backup"] = kept;
+      return json_response(200, out, req);
+    } catch (const ConfigError& e) {
+      return error_response(400, std::string("not restored: the backup does not load: ") + e.what(), req.version(),
+                            req.keep_alive(), e.field());
+    } catch (const ConfigFileError& e) {
+      return error_response(409, e.what(), req.version(), req.keep_alive());
+    }
+  };
+  return reply;
 }
 
-Response post_config_undo(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_config_undo(CueingServer& server, const Request& req, const RouteMatch&) {
   auto& undo = server.config_undo();
   if (undo.empty()) return error_response(409, "there is no run-time change to undo", req.version(), req.keep_alive());
   const ParameterChangeResult change = apply_parameter_change(server, parameter_change_to(undo.back()), true, false);
@@ -254,12 +262,12 @@ Response post_config_undo(CueingServer& server, const Request& req, const RouteM
   return json_response(200, out, req);
 }
 
-Response get_config_presets(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_config_presets(CueingServer& server, const Request& req, const RouteMatch&) {
   return json_response(200, presets_json(server), req);
 }
 
 // Operator markers on the session recording now (docs/guide/dashboard.md "Markers and notes").
-Response get_markers(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_markers(CueingServer& server, const Request& req, const RouteMatch&) {
   json out = {{"revision", server.notes_revision()}, {"session", nullptr}, {"markers", json::array()}};
   const auto sessions = server.sessions();
   if (!sessions.empty() && sessions.back().open) {
@@ -269,7 +277,7 @@ Response get_markers(CueingServer& server, const Request& req, const RouteMatch&
   return json_response(200, out, req);
 }
 
-Response post_marker(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_marker(CueingServer& server, const Request& req, const RouteMatch&) {
   const json body = body_json(req);
   SessionNote note;
   if (const std::string why = note_from_body(body, note); !why.empty())
@@ -278,23 +286,23 @@ Response post_marker(CueingServer& server, const Request& req, const RouteMatch&
   return note_outcome(server.add_session_note("", note), note, true, req);
 }
 
-Response post_engage(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_engage(CueingServer& server, const Request& req, const RouteMatch&) {
   server.request_engage();
   return json_response(200, {{"requested", "engage"}}, req);
 }
 
-Response post_park(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_park(CueingServer& server, const Request& req, const RouteMatch&) {
   server.request_park();
   return json_response(200, {{"requested", "park"}}, req);
 }
 
-Response get_sessions(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_sessions(CueingServer& server, const Request& req, const RouteMatch&) {
   json list = json::array();
   for (const auto& s : server.sessions()) list.push_back(session_json(s));
   return json_response(200, list, req);
 }
 
-Response post_session_note(CueingServer& server, const Request& req, const RouteMatch& match) {
+Reply post_session_note(CueingServer& server, const Request& req, const RouteMatch& match) {
   const json body = body_json(req);
   SessionNote note;
   if (const std::string why = note_from_body(body, note); !why.empty())
@@ -320,7 +328,7 @@ Response post_session_note(CueingServer& server, const Request& req, const Route
 
 // A session's file as an attachment (the CSV, or the MCAP once the session is closed).
 enum class SessionFile { kCsv, kMcap };
-Response session_file(CueingServer& server, const Request& req, const std::string& id, SessionFile file) {
+Reply session_file(CueingServer& server, const Request& req, const std::string& id, SessionFile file) {
   for (const auto& s : server.sessions()) {
     if (s.id != id) continue;
     if (file == SessionFile::kMcap) {
@@ -330,22 +338,18 @@ Response session_file(CueingServer& server, const Request& req, const std::strin
                               req.keep_alive());
       if (s.mcap_path.empty()) return error_response(404, "the session has no MCAP file", req.version(), req.keep_alive());
     }
-    const std::string& path = file == SessionFile::kCsv ? s.csv_path : s.mcap_path;
-    std::ifstream in(path, std::ios::binary);
-    if (!in)
-      return error_response(404, file == SessionFile::kCsv ? "the session's samples file is gone" : "the session has no MCAP file",
-                            req.version(), req.keep_alive());
-    std::stringstream data;
-    data << in.rdbuf();
-    Response res = text_response(200, data.str(), file == SessionFile::kCsv ? "text/csv" : "application/octet-stream", req);
-    res.set(http::field::content_disposition,
-            "attachment; filename=\"" + s.id + (file == SessionFile::kCsv ? ".csv" : ".mcap") + "\"");
-    return res;
+    // Streamed by the HTTP server (opened there: a file gone by then is a 404 too).
+    Reply reply(text_response(200, "", file == SessionFile::kCsv ? "text/csv" : "application/octet-stream", req));
+    reply.file = FileDownload{file == SessionFile::kCsv ? s.csv_path : s.mcap_path,
+                              file == SessionFile::kCsv ? "text/csv" : "application/octet-stream",
+                              s.id + (file == SessionFile::kCsv ? ".csv" : ".mcap")};
+    reply.response.set(http::field::content_disposition, "attachment; filename=\"" + reply.file->filename + "\"");
+    return reply;
   }
   return error_response(404, "no session '" + id + "'", req.version(), req.keep_alive());
 }
 
-Response get_session(CueingServer& server, const Request& req, const RouteMatch& match) {
+Reply get_session(CueingServer& server, const Request& req, const RouteMatch& match) {
   for (const auto& s : server.sessions()) {
     if (s.id != match.id) continue;
     json one = session_json(s);
@@ -355,11 +359,11 @@ Response get_session(CueingServer& server, const Request& req, const RouteMatch&
   return error_response(404, "no session '" + match.id + "'", req.version(), req.keep_alive());
 }
 
-Response get_session_csv(CueingServer& server, const Request& req, const RouteMatch& match) {
+Reply get_session_csv(CueingServer& server, const Request& req, const RouteMatch& match) {
   return session_file(server, req, match.id, SessionFile::kCsv);
 }
 
-Response get_session_mcap(CueingServer& server, const Request& req, const RouteMatch& match) {
+Reply get_session_mcap(CueingServer& server, const Request& req, const RouteMatch& match) {
   return session_file(server, req, match.id, SessionFile::kMcap);
 }
 
@@ -412,7 +416,7 @@ const std::vector<Route>& routes() {
   return kRoutes;
 }
 
-Response handle(CueingServer& server, const Request& req) {
+Reply handle(CueingServer& server, const Request& req) {
   const std::string target(req.target());
   const std::string path = target.substr(0, target.find('?'));
   const auto method = req.method();

@@ -7,6 +7,8 @@
 
 #include <boost/beast/http.hpp>
 #include <nlohmann/json.hpp>
+#include <functional>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -22,6 +24,25 @@ namespace otolith::server::api {
 /// token when http.token is set.
 enum class Access { kRead, kChange };
 
+/// A file a route answers with (a session's CSV or MCAP): the HTTP server opens it (a regular file,
+/// never through a symbolic link) and streams it in chunks from a thread of its own, the next chunk
+/// read only when the last one is written (http_server.hpp).
+struct FileDownload {
+  std::string path;
+  std::string content_type;
+  std::string filename;  ///< for Content-Disposition: attachment
+};
+
+/// What a route answers: a response now; or a file to stream (`file`; `response` is then only its
+/// status line and headers); or work that may block on a file (`later`, run on the HTTP server's
+/// file thread, never on the thread that serves the API; its response is sent when it is done).
+struct Reply {
+  Reply(Response r) : response(std::move(r)) {}  // NOLINT: every plain response is a reply
+  Response response;
+  std::optional<FileDownload> file;
+  std::function<Response()> later;
+};
+
 /// What a route's pattern captured: the `{id}` segment, if it has one.
 struct RouteMatch {
   std::string id;
@@ -32,7 +53,7 @@ struct Route {
   std::string_view pattern;         ///< literal segments and at most one {id}, e.g. /api/sessions/{id}/notes
   Access access;
   std::size_t body_limit;           ///< bytes; a larger body is answered 413 (the parser's own cap is 64 KiB)
-  Response (*handler)(CueingServer& server, const Request& request, const RouteMatch& match);
+  Reply (*handler)(CueingServer& server, const Request& request, const RouteMatch& match);
 };
 
 /// Every route of /api/, in the order they are matched.
@@ -42,7 +63,7 @@ const std::vector<Route>& routes();
 /// route has, 405 for a method it does not take, 401 for a change without the token, 413 for a
 /// body beyond the route's limit). Never throws for any request (a handler's exception is the
 /// caller's to answer 500).
-Response handle(CueingServer& server, const Request& request);
+Reply handle(CueingServer& server, const Request& request);
 
 /// What a PUT /api/config body did: status 200 (`changed` lists the algorithms whose parameters
 /// changed; empty when the request changed nothing), 400 (`error`, `field`; nothing changed),

@@ -1,6 +1,15 @@
 #include "server/http/http_server.hpp"
 
+// Session files are streamed in chunks of this size (Beast's file_body reads one per write).
+#define BOOST_BEAST_FILE_BUFFER_SIZE 65536
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/post.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
@@ -12,6 +21,8 @@
 #include <cstdio>
 #include <deque>
 #include <functional>
+#include <list>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -27,18 +38,26 @@ namespace http = beast::http;
 namespace websocket = beast::websocket;
 namespace net = boost::asio;
 using tcp = net::ip::tcp;
+using Clock = std::chrono::steady_clock;
 
 namespace {
 constexpr std::size_t kBodyLimit = 64 * 1024;
 constexpr std::size_t kClientQueue = 8;        // frames waiting per WebSocket client, then it drops
 constexpr std::size_t kWsReadLimit = 4 * 1024;  // clients have nothing to say
-constexpr auto kTimeout = std::chrono::seconds(30);
+// A connection must bring a whole request within kIdleTimeout of connecting or of its last answer;
+// one whose last request carried the bearer token may wait kAuthenticatedIdleTimeout between
+// requests (a reading body counts as the request's).
+constexpr auto kIdleTimeout = std::chrono::seconds(10);
+constexpr auto kAuthenticatedIdleTimeout = std::chrono::seconds(60);
 constexpr auto kRefusalTimeout = std::chrono::seconds(5);  // a connection beyond the cap
+constexpr auto kDownloadStall = std::chrono::seconds(20);  // a download whose client takes nothing
 constexpr auto kAcceptBackoff = std::chrono::milliseconds(100);
+constexpr int kMaxFileJobs = 4;  // saves and restores waiting for the file thread
 
 void fail(beast::error_code ec, const char* what) {
   if (ec == net::error::operation_aborted || ec == websocket::error::closed || ec == net::error::eof ||
-      ec == beast::error::timeout)
+      ec == beast::error::timeout || ec == net::error::bad_descriptor || ec == net::error::broken_pipe ||
+      ec == net::error::connection_reset)  // a client that went away
     return;
   std::fprintf(stderr, "otolith http: %s: %s\n", what, ec.message().c_str());
 }
@@ -48,6 +67,18 @@ bool parser_error(const beast::error_code& ec) {
   return ec.category() == http::make_error_code(http::error::bad_method).category() &&
          ec != http::error::partial_message && ec != http::error::short_read;
 }
+
+// One open connection as the caps see it (HTTP thread only).
+struct Tracked {
+  enum class Kind { kHttp, kWebSocket } kind = Kind::kHttp;
+  net::ip::address address;
+  Clock::time_point since;     ///< HTTP: waiting for a request since; WebSocket: connected since
+  bool idle = true;            ///< HTTP: waiting for (or receiving) a request, nothing in progress
+  bool authenticated = false;  ///< its last request carried the bearer token
+  bool evicted = false;        ///< closed by the caps; gone once its handlers have run
+  std::function<void()> close;
+  std::function<bool()> lagging;  ///< WebSocket: its queue is full (it does not read)
+};
 }  // namespace
 
 class WsSession;
@@ -55,7 +86,17 @@ class WsSession;
 struct HttpServer::Impl {
   CueingServer& server;
   std::string listen;
-  std::size_t max_connections = 64, max_ws = 16;
+  std::size_t max_connections = 64, max_ws = 16, max_per_address = 16, max_downloads = 8;
+  // Declared before the io_contexts: sessions still queued in them refer to these when destroyed.
+  std::list<Tracked> tracked;
+  std::mutex downloads_mutex;  // downloads end on the file thread
+  std::size_t downloads = 0;
+  std::map<net::ip::address, std::size_t> downloads_by_address;
+  std::atomic<int> file_jobs{0};
+  // The file thread: downloads and the API's file work, never the API itself.
+  net::io_context file_ioc{1};
+  std::optional<net::executor_work_guard<net::io_context::executor_type>> file_work;
+  std::thread file_thread;
   net::io_context ioc{1};
   tcp::acceptor acceptor{ioc};
   net::steady_timer accept_timer{ioc};
@@ -65,9 +106,9 @@ struct HttpServer::Impl {
   std::chrono::nanoseconds stream_period{};
   // Counted on the HTTP thread, read by stream_statistics().
   std::atomic<std::size_t> http_sessions{0}, ws_sessions{0}, refusing{0};
-  std::atomic<unsigned long long> refused{0}, accept_errors{0}, exceptions{0};
+  std::atomic<unsigned long long> refused{0}, reclaimed{0}, accept_errors{0}, exceptions{0};
   unsigned long long accept_burst = 0;  // consecutive accept errors, for one log line per burst
-  bool cap_logged = false, ws_cap_logged = false;  // one line per burst at a cap
+  bool cap_logged = false, address_cap_logged = false, ws_cap_logged = false;  // one line per burst at a cap
   std::atomic<bool> stopping{false}, failed{false};
   mutable std::mutex stats_mutex;
   StreamStatistics stats;
@@ -83,8 +124,23 @@ struct HttpServer::Impl {
     std::fprintf(stderr, "otolith http: %s: %s (caught; the server continues)\n", where,
                  otolith::printable(what).c_str());
   }
+
+  std::list<Tracked>::iterator track(Tracked t) { return tracked.insert(tracked.end(), std::move(t)); }
+  std::size_t live(Tracked::Kind kind, const net::ip::address* from = nullptr) const {
+    std::size_t n = 0;
+    for (const auto& t : tracked) n += !t.evicted && t.kind == kind && (from == nullptr || t.address == *from);
+    return n;
+  }
+  /// Closes one connection to make room, "the oldest idle first". For an HTTP connection: one
+  /// waiting for a request (from `from` only if given; else from the address with the most
+  /// connections; the unauthenticated before the authenticated; the oldest); with no `from`, else
+  /// a WebSocket client that does not read, else the oldest one (a page must load even when the
+  /// streams fill every connection). For a WebSocket client: one that does not read, else the
+  /// oldest. False when nothing may be closed (every HTTP connection busy with a request).
+  bool reclaim(const net::ip::address* from, Tracked::Kind kind);
 };
 
+namespace {
 /// Counts a live connection of one kind for as long as it exists.
 class Slot {
  public:
@@ -96,11 +152,59 @@ class Slot {
  private:
   std::atomic<std::size_t>* counter_;
 };
+}  // namespace
+
+bool HttpServer::Impl::reclaim(const net::ip::address* from, Tracked::Kind kind) {
+  std::map<net::ip::address, std::size_t> per_address;
+  for (const auto& t : tracked)
+    if (!t.evicted) ++per_address[t.address];
+  auto worse = [&](const Tracked& a, const Tracked& b) {  // a is the better one to close
+    if (from == nullptr && per_address[a.address] != per_address[b.address])
+      return per_address[a.address] > per_address[b.address];
+    if (a.authenticated != b.authenticated) return !a.authenticated;
+    return a.since < b.since;
+  };
+  Tracked* chosen = nullptr;
+  const auto consider = [&](bool (*eligible)(const Tracked&)) {
+    for (auto& t : tracked)
+      if (!t.evicted && eligible(t) && (from == nullptr || t.address == *from) && (!chosen || worse(t, *chosen)))
+        chosen = &t;
+  };
+  if (kind == Tracked::Kind::kHttp) {
+    consider([](const Tracked& t) { return t.kind == Tracked::Kind::kHttp && t.idle; });
+    if (chosen == nullptr && from == nullptr)
+      consider([](const Tracked& t) { return t.kind == Tracked::Kind::kWebSocket && t.lagging && t.lagging(); });
+    if (chosen == nullptr && from == nullptr) consider([](const Tracked& t) { return t.kind == Tracked::Kind::kWebSocket; });
+  } else {  // a WebSocket client for another: one that does not read, else the oldest
+    consider([](const Tracked& t) { return t.kind == Tracked::Kind::kWebSocket && t.lagging && t.lagging(); });
+    if (chosen == nullptr) consider([](const Tracked& t) { return t.kind == Tracked::Kind::kWebSocket; });
+  }
+  if (chosen == nullptr) return false;
+  chosen->evicted = true;
+  reclaimed.fetch_add(1, std::memory_order_relaxed);
+  if (chosen->close) chosen->close();
+  return true;
+}
 
 class WsSession : public std::enable_shared_from_this<WsSession> {
  public:
-  WsSession(tcp::socket&& socket, HttpServer::Impl& impl)
-      : ws_(std::move(socket)), impl_(impl), slot_(impl.ws_sessions) {}
+  WsSession(tcp::socket&& socket, HttpServer::Impl& impl, net::ip::address address)
+      : ws_(std::move(socket)), impl_(impl), slot_(impl.ws_sessions) {
+    Tracked t;
+    t.kind = Tracked::Kind::kWebSocket;
+    t.address = address;
+    t.since = Clock::now();
+    t.idle = false;
+    t.close = [this] {
+      beast::error_code ec;
+      ws_.next_layer().socket().shutdown(tcp::socket::shutdown_both, ec);
+      ws_.next_layer().socket().close(ec);
+      open_ = false;
+    };
+    t.lagging = [this] { return queue_.size() >= kClientQueue; };
+    tracked_ = impl_.track(std::move(t));
+  }
+  ~WsSession() { impl_.tracked.erase(tracked_); }
 
   void run(http::request<http::string_body> request) {
     websocket::stream_base::timeout timeout = websocket::stream_base::timeout::suggested(beast::role_type::server);
@@ -128,6 +232,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
  private:
   void on_accept(beast::error_code ec) {
     if (ec) return fail(ec, "websocket accept");
+    if (tracked_->evicted) return;
     open_ = true;
     impl_.clients.push_back(shared_from_this());
     ws_.async_read(read_buffer_, beast::bind_front_handler(&WsSession::on_read, shared_from_this()));
@@ -160,27 +265,90 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   websocket::stream<beast::tcp_stream> ws_;
   HttpServer::Impl& impl_;
   Slot slot_;
+  std::list<Tracked>::iterator tracked_;
   beast::flat_buffer read_buffer_;
   std::deque<std::shared_ptr<const std::string>> queue_;
   bool open_ = false;
 };
 
+/// A session file streamed on the file thread: the response's head, then the file in chunks, the
+/// next chunk read only once the last one is written (back-pressure: a client that reads slowly
+/// costs one chunk of memory, one that reads nothing for kDownloadStall is dropped).
+class DownloadSession : public std::enable_shared_from_this<DownloadSession> {
+ public:
+  DownloadSession(tcp::socket&& socket, http::response<http::file_body>&& response, HttpServer::Impl& impl,
+                  net::ip::address address)
+      : stream_(std::move(socket)), response_(std::move(response)), serializer_(response_), impl_(impl),
+        address_(address) {}
+  ~DownloadSession() {
+    std::lock_guard<std::mutex> lock(impl_.downloads_mutex);
+    --impl_.downloads;
+    if (--impl_.downloads_by_address[address_] == 0) impl_.downloads_by_address.erase(address_);
+  }
+  void run() { write(); }
+
+ private:
+  void write() {
+    stream_.expires_after(kDownloadStall);
+    http::async_write_some(stream_, serializer_, beast::bind_front_handler(&DownloadSession::on_write, shared_from_this()));
+  }
+  void on_write(beast::error_code ec, std::size_t) {
+    if (ec) return fail(ec, "download");
+    if (!serializer_.is_done()) return write();
+    beast::error_code ignored;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+  }
+
+  beast::tcp_stream stream_;
+  http::response<http::file_body> response_;
+  http::response_serializer<http::file_body> serializer_;
+  HttpServer::Impl& impl_;
+  net::ip::address address_;
+};
+
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
-  /// `refuse`: the connection is beyond http.max_connections; its request is answered 503.
-  HttpSession(tcp::socket&& socket, HttpServer::Impl& impl, bool refuse)
-      : stream_(std::move(socket)), impl_(impl), refuse_(refuse), slot_(refuse ? impl.refusing : impl.http_sessions) {}
+  /// `refuse`: the connection is beyond http.max_connections and nothing could be reclaimed; its
+  /// request is answered 503.
+  HttpSession(tcp::socket&& socket, HttpServer::Impl& impl, bool refuse, net::ip::address address)
+      : stream_(std::move(socket)), impl_(impl), refuse_(refuse), slot_(refuse ? impl.refusing : impl.http_sessions),
+        address_(address) {
+    if (refuse_) return;
+    Tracked t;
+    t.kind = Tracked::Kind::kHttp;
+    t.address = address;
+    t.since = Clock::now();
+    t.close = [this] {
+      beast::error_code ec;
+      stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
+      stream_.socket().close(ec);
+    };
+    tracked_ = impl_.track(std::move(t));
+  }
+  ~HttpSession() {
+    if (tracked_) impl_.tracked.erase(*tracked_);
+  }
   void run() { read(); }
 
  private:
+  void set_idle(bool idle) {
+    if (!tracked_) return;
+    (*tracked_)->idle = idle;
+    if (idle) (*tracked_)->since = Clock::now();
+  }
+  bool evicted() const { return tracked_ && (*tracked_)->evicted; }
+
   void read() {
     parser_.emplace();
     parser_->body_limit(kBodyLimit);
-    stream_.expires_after(refuse_ ? kRefusalTimeout : kTimeout);
+    stream_.expires_after(refuse_ ? kRefusalTimeout : authenticated_ ? kAuthenticatedIdleTimeout : kIdleTimeout);
+    set_idle(true);
     http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
   }
 
   void on_read(beast::error_code ec, std::size_t) {
+    if (evicted()) return;  // closed to make room: nothing more to say
+    set_idle(false);
     if (ec == http::error::end_of_stream) return close();
     if (ec == http::error::body_limit)
       return respond(api::error_response(413, "request body larger than 64 KiB", 11, false), false);
@@ -205,37 +373,129 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     }
     if (auto refusal = api::admission(impl_.server.config().http, impl_.listen, request))
       return respond(std::move(*refusal), head);
+    const std::string& token = impl_.server.config().http.token;
+    const auto authorization = request.find(http::field::authorization);
+    authenticated_ = !token.empty() && authorization != request.end() &&
+                     api::bearer_matches(std::string(authorization->value()), token);
+    if (tracked_) (*tracked_)->authenticated = authenticated_;
     if (websocket::is_upgrade(request)) {
       if (request.target() != "/ws")
         return respond(api::error_response(404, "no WebSocket at this path", request.version(), false), head);
-      if (impl_.ws_sessions.load() >= impl_.max_ws) {
+      if (impl_.max_ws == 0 || (impl_.live(Tracked::Kind::kWebSocket) >= impl_.max_ws &&
+                                !impl_.reclaim(nullptr, Tracked::Kind::kWebSocket))) {
         impl_.refused.fetch_add(1, std::memory_order_relaxed);
-        if (!impl_.ws_cap_logged)
-          std::fprintf(stderr, "otolith http: WebSocket client limit (%zu) reached: refusing with 503\n", impl_.max_ws);
-        impl_.ws_cap_logged = true;
         return respond(api::error_response(503, "too many WebSocket clients (http.max_websocket_clients)",
                                            request.version(), false), head);
       }
-      impl_.ws_cap_logged = false;
-      std::make_shared<WsSession>(stream_.release_socket(), impl_)->run(std::move(request));
+      if (impl_.live(Tracked::Kind::kWebSocket) + 1 >= impl_.max_ws) {
+        if (!impl_.ws_cap_logged)
+          std::fprintf(stderr, "otolith http: WebSocket client limit (%zu) reached: a new client replaces one that "
+                       "does not read, else the oldest\n", impl_.max_ws);
+        impl_.ws_cap_logged = true;
+      } else {
+        impl_.ws_cap_logged = false;
+      }
+      std::make_shared<WsSession>(stream_.release_socket(), impl_, address_)->run(std::move(request));
       return;
     }
-    api::Response response;
+    api::Reply reply(api::error_response(500, "internal error", request.version(), request.keep_alive()));
     try {
-      response = api::handle(impl_.server, request);
+      reply = api::handle(impl_.server, request);
     } catch (const std::exception& e) {
       impl_.caught("request", e.what());
-      response = api::error_response(500, "internal error", request.version(), request.keep_alive());
     } catch (...) {
       impl_.caught("request", "unknown exception");
-      response = api::error_response(500, "internal error", request.version(), request.keep_alive());
     }
-    respond(std::move(response), head);
+    if (reply.file) return download(std::move(reply), request, head);
+    if (reply.later) return later(std::move(reply.later), request, head);
+    respond(std::move(reply.response), head);
   }
 
-  /// Writes `response` (for HEAD: its headers only, Content-Length as for GET).
-  void respond(http::response<http::string_body> response, bool head) {
-    if (head) response.body().clear();  // prepare_payload() already set the GET's Content-Length
+  // The route's file work on the file thread; its answer back here.
+  void later(std::function<api::Response()> job, const http::request<http::string_body>& request, bool head) {
+    if (impl_.file_jobs.load() >= kMaxFileJobs)
+      return respond(api::error_response(503, "the server is busy with files (a save or restore): try again shortly",
+                                         request.version(), request.keep_alive()), head);
+    impl_.file_jobs.fetch_add(1);
+    net::post(impl_.file_ioc, [job = std::move(job), self = shared_from_this(), head, impl = &impl_,
+                               version = request.version(), keep_alive = request.keep_alive()]() mutable {
+      api::Response response;
+      try {
+        response = job();
+      } catch (const std::exception& e) {
+        impl->caught("file work", e.what());
+        response = api::error_response(500, "internal error", version, keep_alive);
+      }
+      impl->file_jobs.fetch_sub(1);
+      auto executor = self->stream_.get_executor();
+      net::post(executor, [self = std::move(self), response = std::move(response), head]() mutable {
+        self->respond(std::move(response), head);
+      });
+    });
+  }
+
+  // A file: opened here (a regular file, never through a link, without blocking), then handed
+  // with the connection to the file thread, which streams it.
+  void download(api::Reply reply, const http::request<http::string_body>& request, bool head) {
+    const unsigned version = request.version();
+    const int fd = ::open(reply.file->path.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+    struct stat st {};
+    if (fd < 0 || ::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+      if (fd >= 0) ::close(fd);
+      return respond(api::error_response(404, "the session's file is gone", version, request.keep_alive()), head);
+    }
+    api::Response& head_fields = reply.response;
+    if (head) {  // the GET's headers, no body
+      ::close(fd);
+      head_fields.content_length(static_cast<std::uint64_t>(st.st_size));
+      return respond(std::move(head_fields), true, false);
+    }
+    {
+      std::lock_guard<std::mutex> lock(impl_.downloads_mutex);
+      const std::size_t per_address = std::max<std::size_t>(1, impl_.max_downloads / 2);
+      if (impl_.downloads >= impl_.max_downloads || impl_.downloads_by_address[address_] >= per_address) {
+        if (impl_.downloads_by_address[address_] == 0) impl_.downloads_by_address.erase(address_);
+        ::close(fd);
+        auto busy = api::error_response(503, "too many downloads at once (http.max_downloads): try again shortly", version,
+                                        request.keep_alive());
+        busy.set(http::field::retry_after, "5");
+        return respond(std::move(busy), false);
+      }
+      ++impl_.downloads;
+      ++impl_.downloads_by_address[address_];
+    }
+    http::response<http::file_body> response{http::status::ok, version};
+    for (const auto& field : head_fields) response.set(field.name_string(), field.value());
+    response.keep_alive(false);
+    beast::error_code ec;
+    beast::file file;
+    file.native_handle(fd);
+    response.body().reset(std::move(file), ec);
+    response.prepare_payload();
+    // The connection moves to the file thread (a duplicate of its descriptor; this one is closed).
+    const int socket_fd = ::dup(stream_.socket().native_handle());
+    const bool v6 = stream_.socket().local_endpoint(ec).address().is_v6();
+    beast::error_code ignored;
+    stream_.socket().close(ignored);
+    auto* impl = &impl_;
+    net::post(impl_.file_ioc, [impl, socket_fd, v6, response = std::move(response), address = address_]() mutable {
+      tcp::socket socket(impl->file_ioc);
+      beast::error_code assign_error;
+      if (socket_fd >= 0) socket.assign(v6 ? tcp::v6() : tcp::v4(), socket_fd, assign_error);
+      if (socket_fd < 0 || assign_error) {
+        if (socket_fd >= 0 && assign_error) ::close(socket_fd);
+        std::lock_guard<std::mutex> lock(impl->downloads_mutex);
+        --impl->downloads;
+        if (--impl->downloads_by_address[address] == 0) impl->downloads_by_address.erase(address);
+        return;
+      }
+      std::make_shared<DownloadSession>(std::move(socket), std::move(response), *impl, address)->run();
+    });
+  }
+
+  /// Writes `response` (for HEAD: its headers only; Content-Length as for GET unless `prepared`).
+  void respond(http::response<http::string_body> response, bool head, bool clear_body = true) {
+    if (head && clear_body) response.body().clear();  // prepare_payload() already set the GET's Content-Length
     auto shared = std::make_shared<http::response<http::string_body>>(std::move(response));
     const bool keep_alive = shared->keep_alive() && !refuse_;
     http::async_write(stream_, *shared, [self = shared_from_this(), shared, keep_alive](beast::error_code ec, std::size_t) {
@@ -254,6 +514,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   HttpServer::Impl& impl_;
   bool refuse_;
   Slot slot_;
+  net::ip::address address_;
+  std::optional<std::list<Tracked>::iterator> tracked_;
+  bool authenticated_ = false;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
 };
@@ -281,19 +544,37 @@ void HttpServer::Impl::accept() {
       accept_burst = 0;
     }
     try {
-      const std::size_t open = http_sessions.load() + ws_sessions.load();
-      if (open < max_connections) {
-        cap_logged = false;
-        std::make_shared<HttpSession>(std::move(socket), *this, false)->run();
+      beast::error_code endpoint_error;
+      const net::ip::address address = socket.remote_endpoint(endpoint_error).address();
+      // Room by the caps, the oldest idle connection reclaimed first: per client address, then in
+      // all. A flood of idle or slow sockets then only ever replaces its own oldest ones, and a
+      // fresh request of the operator's always finds a place.
+      bool room = true;
+      // (The per-address cap counts HTTP connections: streams have their own cap.)
+      if (live(Tracked::Kind::kHttp, &address) >= max_per_address) {
+        room = reclaim(&address, Tracked::Kind::kHttp);
+        if (!address_cap_logged)
+          std::fprintf(stderr, "otolith http: connections from %s reached http.max_connections_per_address (%zu): "
+                       "closing its oldest idle ones\n", address.to_string().c_str(), max_per_address);
+        address_cap_logged = true;
       } else {
+        address_cap_logged = false;
+      }
+      if (room && live(Tracked::Kind::kHttp) + live(Tracked::Kind::kWebSocket) >= max_connections) {
+        room = reclaim(nullptr, Tracked::Kind::kHttp);
         if (!cap_logged)
-          std::fprintf(stderr, "otolith http: connection limit (%zu) reached: refusing with 503\n", max_connections);
+          std::fprintf(stderr, "otolith http: connection limit (%zu) reached: %s\n", max_connections,
+                       room ? "closing the oldest idle connections" : "refusing with 503");
         cap_logged = true;
-        if (refusing.load() < max_connections) {
-          std::make_shared<HttpSession>(std::move(socket), *this, true)->run();
-        } else {
-          refused.fetch_add(1, std::memory_order_relaxed);  // far beyond the cap: just close
-        }
+      } else if (room) {
+        cap_logged = false;
+      }
+      if (room) {
+        std::make_shared<HttpSession>(std::move(socket), *this, false, address)->run();
+      } else if (refusing.load() < max_connections) {
+        std::make_shared<HttpSession>(std::move(socket), *this, true, address)->run();
+      } else {
+        refused.fetch_add(1, std::memory_order_relaxed);  // far beyond the cap: just close
       }
     } catch (const std::exception& e) {
       caught("accept", e.what());
@@ -308,23 +589,23 @@ void HttpServer::Impl::stream_tick() {
     if (ec) return;
     try {
       // Drop closed clients; build the frame once, share it.
-      std::vector<std::shared_ptr<WsSession>> live;
+      std::vector<std::shared_ptr<WsSession>> live_clients;
       for (auto& weak : clients)
-        if (auto c = weak.lock(); c && c->open()) live.push_back(c);
-      clients.assign(live.begin(), live.end());
-      if (!live.empty()) {
+        if (auto c = weak.lock(); c && c->open()) live_clients.push_back(c);
+      clients.assign(live_clients.begin(), live_clients.end());
+      if (!live_clients.empty()) {
         const auto t0 = std::chrono::steady_clock::now();
         auto frame = std::make_shared<const std::string>(api::json_text(api::status_json(server)));
         const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
         unsigned long long dropped = 0;
-        for (auto& c : live) dropped += c->send(frame) ? 0 : 1;
+        for (auto& c : live_clients) dropped += c->send(frame) ? 0 : 1;
         std::lock_guard<std::mutex> lock(stats_mutex);
-        stats.frames += live.size();
+        stats.frames += live_clients.size();
         stats.dropped += dropped;
         if (build_us.size() < 100000) build_us.push_back(us);
       }
       std::lock_guard<std::mutex> lock(stats_mutex);
-      stats.clients = live.size();
+      stats.clients = live_clients.size();
     } catch (const std::exception& e) {
       caught("stream", e.what());
     }
@@ -358,6 +639,9 @@ HttpServer::HttpServer(CueingServer& server, const std::string& listen)
                              " is reachable from the network: set http.token (or http.allow_unauthenticated: true)");
   impl_->max_connections = static_cast<std::size_t>(std::max(1, settings.max_connections));
   impl_->max_ws = static_cast<std::size_t>(std::max(0, settings.max_websocket_clients));
+  impl_->max_per_address =
+      std::min(impl_->max_connections, static_cast<std::size_t>(std::max(1, settings.max_connections_per_address)));
+  impl_->max_downloads = static_cast<std::size_t>(std::max(1, settings.max_downloads));
   ListenAddress parsed;  // validated at config load and by `serve --http`; checked again here
   if (const std::string why = parse_listen_address(listen, parsed); !why.empty() || listen.empty())
     throw std::runtime_error("http: bad listen address '" + listen + "': " + (why.empty() ? "empty" : why));
@@ -380,6 +664,19 @@ HttpServer::~HttpServer() { stop(); }
 void HttpServer::start() {
   impl_->accept();
   impl_->stream_tick();
+  impl_->file_work.emplace(impl_->file_ioc.get_executor());
+  impl_->file_thread = std::thread([impl = impl_.get()] {
+    while (true) {
+      try {
+        impl->file_ioc.run();
+        break;
+      } catch (const std::exception& e) {
+        impl->caught("file thread", e.what());
+      } catch (...) {
+        impl->caught("file thread", "unknown exception");
+      }
+    }
+  });
   impl_->thread = std::thread([this] { impl_->run(); });
 }
 
@@ -394,6 +691,9 @@ void HttpServer::stop() {
   });
   impl_->ioc.stop();
   impl_->thread.join();
+  impl_->file_work.reset();
+  impl_->file_ioc.stop();
+  if (impl_->file_thread.joinable()) impl_->file_thread.join();
 }
 
 bool HttpServer::failed() const { return impl_->failed.load(); }
@@ -415,6 +715,7 @@ HttpServer::StreamStatistics HttpServer::stream_statistics() const {
   StreamStatistics s = impl_->stats;
   s.connections = impl_->http_sessions.load() + impl_->ws_sessions.load();
   s.refused_over_limit = impl_->refused.load();
+  s.reclaimed = impl_->reclaimed.load();
   s.accept_errors = impl_->accept_errors.load();
   s.handler_exceptions = impl_->exceptions.load();
   if (!impl_->build_us.empty()) {

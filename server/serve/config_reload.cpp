@@ -1,5 +1,7 @@
 #include "server/serve/config_reload.hpp"
 
+#include "server/files/directory.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -57,10 +59,9 @@ std::vector<std::string> yaml_differences(const std::string& before, const std::
 }
 
 std::string read_text_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
+  std::string text;
+  (void)files::read_regular_file(path, kMaxConfigBytes, text);  // load_config() read it just before
+  return text;
 }
 
 ConfigReloader::ConfigReloader(CueingServer& server, std::string applied_text)

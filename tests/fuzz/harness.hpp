@@ -83,7 +83,9 @@ inline std::optional<server::api::Response> http_api(const std::uint8_t* data, s
     parser.put_eof(ec);
     if (ec || !parser.is_done()) return std::nullopt;
   }
-  server::api::Response response = server::api::handle(http_server(), parser.get());
+  server::api::Reply reply = server::api::handle(http_server(), parser.get());
+  // Work the HTTP server runs on its file thread runs here (a file reply's body is streamed there).
+  server::api::Response response = reply.later ? reply.later() : std::move(reply.response);
   std::ostringstream wire;
   wire << response;
   return response;

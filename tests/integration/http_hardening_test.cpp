@@ -2,12 +2,17 @@
 // requests are answered and the loop keeps publishing; HEAD has no body; cross-site requests,
 // foreign Hosts and foreign-Origin /ws upgrades are refused; connection and WebSocket-client caps;
 // the WebSocket read limit; the bearer scheme; a non-loopback listen needs a token; accept errors
-// back off; /metrics histograms are complete. Domains 100-119, ports 18200-18219.
+// back off; /metrics histograms are complete. Issue 26: the operator gets through a slowloris and
+// a WebSocket flood (per-address caps, idle timeouts, the oldest idle reclaimed first), downloads are
+// streamed with bounded memory off the API thread, configuration save and restore refuse what the
+// start refuses without blocking. Domains 100-119, ports 18200-18219.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <boost/asio/connect.hpp>
@@ -17,10 +22,14 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <sstream>
 
 #include "dds_harness.hpp"
+#include "server/mcap/mcap_writer.hpp"
 
 using namespace otolith;
 using namespace otolith::testing;
@@ -33,8 +42,14 @@ namespace {
 /// A plain TCP connection to 127.0.0.1:port (closed on destruction).
 class Raw {
  public:
-  explicit Raw(int port) {
+  explicit Raw(int port, const char* source = nullptr) {
     fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    if (source != nullptr) {  // another loopback address (127.0.0.2) is another client address
+      sockaddr_in from{};
+      from.sin_family = AF_INET;
+      ::inet_pton(AF_INET, source, &from.sin_addr);
+      ::bind(fd_, reinterpret_cast<sockaddr*>(&from), sizeof from);
+    }
     sockaddr_in a{};
     a.sin_family = AF_INET;
     a.sin_port = htons(static_cast<std::uint16_t>(port));
@@ -323,31 +338,36 @@ TEST(HttpHardening, CrossSiteRequestsForeignHostsAndForeignWebSocketOriginsAreRe
   EXPECT_TRUE(s.process.running());
 }
 
-TEST(HttpHardening, ConnectionsAndWebSocketClientsBeyondTheirCapsGet503) {
+TEST(HttpHardening, AtTheCapsTheOldestStreamAndTheOldestIdleConnectionMakeRoom) {
   const int domain = 103, port = 18203;
   Server s(domain, port, "  max_connections: 6\n  max_websocket_clients: 2\n");
   ASSERT_TRUE(s.up) << s.process.log();
-  net::io_context ioc;
-  auto ws1 = websocket(ioc, port);
-  auto ws2 = websocket(ioc, port);
-  EXPECT_EQ(upgrade(port), 503u);  // a third WebSocket client
-  // Four idle keep-alive HTTP connections (each answered once, so the server has them): 6 open.
+  // A third WebSocket client replaces the oldest one (none of them reads; no queue is full yet)
+  std::unique_ptr<Raw> ws1, ws2, ws3;
+  ASSERT_EQ(upgrade(port, "", &ws1), 101u);
+  ASSERT_EQ(upgrade(port, "", &ws2), 101u);
+  ASSERT_EQ(upgrade(port, "", &ws3), 101u);  // today: 503
+  ws1->receive(5.0);  // the frames it was sent, then the close
+  EXPECT_TRUE(ws1->closed());
+  ws2->receive(0.3);
+  EXPECT_FALSE(ws2->closed());
+  // Four idle keep-alive HTTP connections (each answered once): 6 open with the two streams.
   std::vector<std::unique_ptr<Raw>> idle;
   for (int i = 0; i < 4; ++i) {
     idle.push_back(std::make_unique<Raw>(port));
     idle.back()->send("GET /api/status HTTP/1.1\r\nHost: " + host(port) + "\r\n\r\n");
     EXPECT_EQ(status_of(idle.back()->receive(10.0, complete_response)), 200u);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  EXPECT_EQ(status_of(http_request(port, "GET", "/api/status")), 503u);
-  EXPECT_EQ(status_of(http_request(port, "POST", "/api/engage")), 503u);
-  // Freeing one slot lets the next one in.
-  idle.pop_back();
-  EXPECT_TRUE(wait_until([&] { return status_of(http_request(port, "GET", "/api/status")) == 200; }, 10.0));
-  idle.clear();
-  beast::error_code ec;
-  ws1->close(beast::websocket::close_code::normal, ec);
-  ws1.reset();
-  EXPECT_TRUE(wait_until([&] { return upgrade(port) == 101; }, 10.0));
+  // A fresh request closes the oldest idle connection and is answered (today: 503)
+  EXPECT_EQ(status_of(http_request(port, "GET", "/api/status")), 200u);
+  EXPECT_EQ(status_of(http_request(port, "POST", "/api/engage")), 200u);
+  idle[0]->receive(2.0);
+  EXPECT_TRUE(idle[0]->closed());  // the oldest idle one
+  idle[3]->receive(0.2);
+  EXPECT_FALSE(idle[3]->closed());  // the newest is kept
+  ws3->receive(0.2);
+  EXPECT_FALSE(ws3->closed());
   EXPECT_TRUE(s.process.running());
   EXPECT_NE(s.process.log().find("connection limit (6) reached"), std::string::npos) << s.process.log();
 }
@@ -426,7 +446,7 @@ TEST(HttpHardening, AcceptErrorsBackOffWithOneLogLinePerBurst) {
   const int domain = 107, port = 18207;
   // A small descriptor limit for the server only, and a connection cap above it: accept() fails
   // with EMFILE while the connections below are open.
-  Server s(domain, port, "  max_connections: 1000\n", "ulimit -n 96;");
+  Server s(domain, port, "  max_connections: 1000\n  max_connections_per_address: 1000\n", "ulimit -n 96;");
   ASSERT_TRUE(s.up) << s.process.log();
   std::vector<std::unique_ptr<Raw>> flood;
   for (int i = 0; i < 150; ++i) flood.push_back(std::make_unique<Raw>(port));
@@ -440,4 +460,265 @@ TEST(HttpHardening, AcceptErrorsBackOffWithOneLogLinePerBurst) {
   EXPECT_TRUE(wait_until([&] { return status_of(http_request(port, "GET", "/api/status")) == 200; }, 10.0))
       << s.process.log().substr(0, 2000);
   EXPECT_TRUE(s.process.running());
+}
+
+// ---- issue 26: availability under attack (the operator's reserve), downloads, configuration files
+
+namespace {
+std::uint64_t proc_kb(pid_t pid, const std::string& key) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind(key, 0) == 0) return std::stoull(line.substr(key.size()));
+  return ~0ULL;
+}
+
+/// Slowloris: `count` sockets that connect and dribble a request header (never completing it),
+/// reopened as soon as the server closes one, until stop(). From `source`.
+class Slowloris {
+ public:
+  Slowloris(int port, int count, const char* source = "127.0.0.1")
+      : thread_([this, port, count, source] {
+          std::vector<std::unique_ptr<Raw>> sockets;
+          int step = 0;
+          while (!stop_) {
+            for (auto& s : sockets)
+              if (s->closed() || !s->connected()) s.reset();
+            sockets.erase(std::remove(sockets.begin(), sockets.end(), nullptr), sockets.end());
+            while (static_cast<int>(sockets.size()) < count && !stop_) {
+              sockets.push_back(std::make_unique<Raw>(port, source));
+              sockets.back()->send("GET /api/status HTTP/1.1\r\n");
+              opened_.fetch_add(1);
+            }
+            for (auto& s : sockets) {
+              if (step % 10 == 0) s->send("X-a: b\r\n");
+              s->receive(0.0);  // notices a close
+            }
+            ++step;
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+          }
+        }) {}
+  ~Slowloris() { stop(); }
+  void stop() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  int opened() const { return opened_.load(); }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::atomic<int> opened_{0};
+  std::thread thread_;
+};
+}  // namespace
+
+TEST(HttpHardening, TheOperatorGetsThroughASlowlorisAndAWebSocketFlood) {
+  const int domain = 108, port = 18208;
+  Server s(domain, port);  // the default caps: 64 connections, 16 WebSocket clients
+  ASSERT_TRUE(s.up) << s.process.log();
+  // GIVEN 16 WebSocket clients that never read, and 70 sockets that never finish a request,
+  // reopened as they close (all from the operator's own address: loopback)
+  std::vector<std::unique_ptr<Raw>> flood;
+  for (int i = 0; i < 16; ++i) {
+    std::unique_ptr<Raw> ws;
+    ASSERT_EQ(upgrade(port, "", &ws), 101u);
+    flood.push_back(std::move(ws));
+  }
+  Slowloris attack(port, 70);
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  // WHEN the operator loads a fresh page, opens its stream and parks, 40 times over 4 s
+  int answered = 0, streams = 0, parks = 0;
+  for (int k = 0; k < 40; ++k) {
+    const std::string target = k % 4 == 0 ? "/" : k % 4 == 1 ? "/app.js" : "/api/status";
+    answered += status_of(http_request(port, "GET", target)) == 200;
+    if (k % 10 == 0) {
+      std::unique_ptr<Raw> ws;
+      if (upgrade(port, "", &ws) == 101) {
+        // a frame arrives on the new stream
+        const std::string frame = ws->receive(5.0, [](const std::string& d) { return d.size() > 100; });
+        streams += frame.size() > 100;
+      }
+      parks += status_of(http_request(port, "POST", "/api/park")) == 200;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  attack.stop();
+  std::printf("[measure] under the flood (%d slow sockets opened): %d/40 answered, %d/4 streams, %d/4 parks\n",
+              attack.opened(), answered, streams, parks);
+  // THEN every request got through (today: 39 of 40 answered 503, no stream, no park)
+  EXPECT_EQ(answered, 40) << s.process.log().substr(0, 3000);
+  EXPECT_EQ(streams, 4);
+  EXPECT_EQ(parks, 4);
+  EXPECT_TRUE(s.process.running());
+}
+
+TEST(HttpHardening, OneAddressKeepsAtMostItsShareOfConnectionsTheOldestIdleReclaimedFirst) {
+  const int domain = 109, port = 18209;
+  Server s(domain, port, "  max_connections_per_address: 8\n");
+  ASSERT_TRUE(s.up) << s.process.log();
+  // 20 idle sockets from another client address: the server keeps its newest 8
+  std::vector<std::unique_ptr<Raw>> held;
+  for (int i = 0; i < 20; ++i) {
+    held.push_back(std::make_unique<Raw>(port, "127.0.0.2"));
+    ASSERT_TRUE(held.back()->connected());
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  std::vector<int> closed;
+  for (int i = 0; i < 20; ++i) {
+    held[static_cast<std::size_t>(i)]->receive(0.2);
+    if (held[static_cast<std::size_t>(i)]->closed()) closed.push_back(i);
+  }
+  EXPECT_EQ(closed, (std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11})) << "the oldest 12 are reclaimed";
+  // and the operator's address is not touched by it
+  EXPECT_EQ(status_of(http_request(port, "GET", "/api/status")), 200u);
+  // An idle connection is closed after the idle timeout (10 s), a busy one is not
+  Raw idle(port);
+  Raw busy(port);
+  busy.send("GET /api/status HTTP/1.1\r\nHost: " + host(port) + "\r\n\r\n");
+  EXPECT_EQ(status_of(busy.receive(5.0, complete_response)), 200u);
+  const std::string nothing = idle.receive(13.0);
+  EXPECT_TRUE(nothing.empty() || status_of(nothing) == 408u) << nothing;
+  EXPECT_TRUE(idle.closed());
+  EXPECT_TRUE(s.process.running());
+}
+
+TEST(HttpHardening, DownloadsAreStreamedWithBoundedMemoryAndTheApiStaysLive) {
+  const int domain = 110, port = 18210;
+  // GIVEN a closed session with a 32 MB MCAP
+  const std::string dir = temp_path("sessions-110");
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  ::chmod(dir.c_str(), 0755);
+  const std::string id = "20250101-000010";
+  std::ofstream(dir + "/" + id + ".csv") << "t,mode\n";
+  std::ofstream(dir + "/" + id + ".json")
+      << json({{"id", id}, {"start", "2025-01-01T00:00:10Z"}, {"complete", true}, {"rows", 0}, {"samples", 0}}).dump();
+  mcap::Writer writer("otolith", "test");
+  const auto channel = writer.add_channel(writer.add_schema("b", "jsonschema", "{}"), "/b", "json", {});
+  const std::string payload(64 * 1024, 'm');
+  for (int k = 0; k < 512; ++k) {
+    writer.add_message(channel, 1000 + k, 1000 + k, payload);
+    writer.end_chunk();
+  }
+  writer.finish();
+  const std::string mcap_bytes = writer.out();
+  std::ofstream(dir + "/" + id + ".mcap", std::ios::binary) << mcap_bytes;
+  ASSERT_GT(mcap_bytes.size(), 32u << 20);
+  Server s(domain, port, "  max_connections_per_address: 64\n");  // 40 at once from one address
+  ASSERT_TRUE(s.up) << s.process.log();
+  const std::uint64_t rss_before = proc_kb(s.process.pid(), "VmRSS:");
+
+  // WHEN 40 clients ask for it and never read
+  const std::string request = "GET /api/sessions/" + id + "/session.mcap HTTP/1.1\r\nHost: " + host(port) + "\r\n\r\n";
+  std::vector<std::unique_ptr<Raw>> clients;
+  for (int i = 0; i < 40; ++i) {
+    clients.push_back(std::make_unique<Raw>(port));
+    clients.back()->send(request);
+  }
+  // THEN the API answers meanwhile (today: frozen ~15 s), memory stays bounded (today: 1.28 GB)
+  int answered = 0;
+  for (int k = 0; k < 20; ++k) {
+    answered += status_of(http_request(port, "GET", "/api/status")) == 200;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  const std::uint64_t rss_during = proc_kb(s.process.pid(), "VmRSS:");
+  std::printf("[measure] 40 non-reading downloads of %zu bytes: RSS %llu kB -> %llu kB\n", mcap_bytes.size(),
+              static_cast<unsigned long long>(rss_before), static_cast<unsigned long long>(rss_during));
+  EXPECT_EQ(answered, 20);
+  EXPECT_LT(rss_during, rss_before + 64 * 1024) << "kB";
+  // AND at most http.max_downloads (8) stream at once, the others are told to come back later
+  int streaming = 0, refused = 0;
+  for (auto& c : clients) {
+    const std::string head = c->receive(5.0, [](const std::string& d) { return d.find("\r\n\r\n") != std::string::npos; });
+    const unsigned st = status_of(head);
+    streaming += st == 200;
+    refused += st == 503 && head.find("Retry-After") != std::string::npos;
+  }
+  EXPECT_EQ(streaming, 8);
+  EXPECT_EQ(refused, 32);
+  clients.clear();
+  // AND a client that reads gets the file byte for byte (once the slots are free again)
+  std::string body;
+  ASSERT_TRUE(wait_until([&] {
+    Raw reader(port);
+    reader.send("GET /api/sessions/" + id + "/session.mcap HTTP/1.1\r\nHost: " + host(port) + "\r\nConnection: close\r\n\r\n");
+    const std::string all = reader.receive(60.0);
+    if (status_of(all) != 200) return false;
+    body = body_of(all);
+    return true;
+  }, 30.0));
+  EXPECT_EQ(body.size(), mcap_bytes.size());
+  EXPECT_TRUE(body == mcap_bytes);
+  EXPECT_TRUE(s.process.running());
+}
+
+TEST(HttpHardening, SavingOrRestoringTheConfigurationRefusesWhatTheStartRefusesWithoutBlocking) {
+  const int domain = 111, port = 18211;
+  Server s(domain, port);
+  ASSERT_TRUE(s.up) << s.process.log();
+  const std::string path = s.config;
+  const std::string original = [&] {
+    std::ifstream in(path);
+    std::stringstream t;
+    t << in.rdbuf();
+    return t.str();
+  }();
+  // A save with a change, so that there is a backup to restore.
+  ASSERT_EQ(status_of(http_request(port, "PUT", "/api/config", "Content-Type: application/json\r\n",
+                                   R"({"algorithms": {"classical": {"tilt_scale": [0.5, 0.5]}}})")), 200u);
+  const std::string saved = http_request(port, "POST", "/api/config/save");
+  ASSERT_EQ(status_of(saved), 200u) << saved;
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  auto backups = [&] {
+    int n = 0;
+    for (const auto& e : std::filesystem::directory_iterator(dir))
+      n += e.path().filename().string().rfind(std::filesystem::path(path).filename().string() + ".bak-", 0) == 0;
+    return n;
+  };
+  const int backups_before = backups();
+
+  struct Case {
+    std::string name, says;
+    std::function<void()> make;
+  };
+  const std::vector<Case> cases = {
+      {"a 100 MB file", "larger than", [&] { std::ofstream(path) << original << "# " << std::string(100u << 20, 'x') << "\n"; }},
+      {"a link to /dev/zero", "not a regular file", [&] { std::filesystem::create_symlink("/dev/zero", path); }},
+      {"a FIFO", "not a regular file", [&] { ASSERT_EQ(::mkfifo(path.c_str(), 0644), 0); }},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    std::filesystem::remove(path);
+    c.make();
+    // THEN save and restore are refused with the reason, at once, and the API answers (today: a
+    // FIFO blocks the HTTP thread for good, /dev/zero grows the process to 5.4 GB, 100 MB take 22 s)
+    const std::string save = http_request(port, "POST", "/api/config/save");
+    EXPECT_EQ(status_of(save), 409u) << save;
+    EXPECT_NE(body_of(save).find(c.says), std::string::npos) << save;
+    const std::string restore = http_request(port, "POST", "/api/config/restore");
+    EXPECT_EQ(status_of(restore), 409u) << restore;
+    EXPECT_NE(body_of(restore).find(c.says), std::string::npos) << restore;
+    EXPECT_EQ(status_of(http_request(port, "GET", "/api/status")), 200u);
+    EXPECT_EQ(backups(), backups_before);
+  }
+  EXPECT_LT(proc_kb(s.process.pid(), "VmHWM:"), 400u * 1024u);
+  // A backup that the start would refuse is not restored either.
+  std::filesystem::remove(path);
+  std::ofstream(path) << original;
+  const std::string huge_backup = path + ".bak-20990101-000000";
+  std::ofstream(huge_backup) << original << "# " << std::string(100u << 20, 'x') << "\n";
+  const std::string restore = http_request(port, "POST", "/api/config/restore",
+                                           "Content-Type: application/json\r\n",
+                                           R"({"backup": ")" + std::filesystem::path(huge_backup).filename().string() + "\"}");
+  EXPECT_EQ(status_of(restore), 409u) << restore;
+  EXPECT_NE(body_of(restore).find("larger than"), std::string::npos) << restore;
+  std::filesystem::remove(huge_backup);
+  std::ifstream check(path);
+  std::stringstream now;
+  now << check.rdbuf();
+  EXPECT_EQ(now.str(), original);
+  // AND it still stops on SIGTERM (today: it parks and never exits, the HTTP thread stuck in open())
+  s.process.signal(SIGTERM);
+  EXPECT_EQ(s.process.wait(40.0), 0) << s.process.log();
 }

@@ -39,7 +39,7 @@ api::Request request(http::verb method, const std::string& target, const std::st
   return r;
 }
 
-unsigned status(const api::Request& r) { return api::handle(server(), r).result_int(); }
+unsigned status(const api::Request& r) { return api::handle(server(), r).response.result_int(); }
 
 // A concrete path for a pattern: {id} becomes a session id no session has.
 std::string concrete(std::string_view pattern) {
