@@ -408,11 +408,19 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
                        "algorithm", "algorithms"});
 
   const YAML::Node dds = root["dds"];
-  if (r.section(dds, "dds", {"domain", "profile_file", "profile", "topics", "input", "ros2"})) {
+  if (r.section(dds, "dds", {"domain", "profile_file", "profile", "topics", "input", "ros2", "publisher_takeover"})) {
     const std::string input = r.text(dds, "dds", "input", input_source_name(c.dds.input));
     if (input == "otolith") c.dds.input = InputSource::kOtolith;
     else if (input == "ros2_imu") c.dds.input = InputSource::kRos2Imu;
     else r.fail(dds["input"], "dds.input", "must be otolith or ros2_imu (got " + input + ")");
+    const std::string takeover =
+        r.text(dds, "dds", "publisher_takeover", publisher_takeover_name(c.dds.publisher_takeover));
+    if (takeover == "when_parked") c.dds.publisher_takeover = PublisherTakeover::kWhenParked;
+    else if (takeover == "operator") c.dds.publisher_takeover = PublisherTakeover::kOperator;
+    else if (takeover == "after_silence") c.dds.publisher_takeover = PublisherTakeover::kAfterSilence;
+    else
+      r.fail(dds["publisher_takeover"], "dds.publisher_takeover",
+             "must be when_parked, operator or after_silence (got " + takeover + ")");
     parse_ros2(dds["ros2"], r, c.dds.ros2);
     c.dds.domain = r.integer(dds, "dds", "domain", c.dds.domain, 0, 232);
     c.dds.profile_file = r.text(dds, "dds", "profile_file", c.dds.profile_file);
@@ -647,6 +655,15 @@ std::unique_ptr<cueing::MotionCueingAlgorithm> make_configured_algorithm(const S
     throw std::invalid_argument("unknown algorithm '" + name + "'");
   algorithm->configure(config.context, it->second);
   return algorithm;
+}
+
+const char* publisher_takeover_name(PublisherTakeover takeover) {
+  switch (takeover) {
+    case PublisherTakeover::kWhenParked: return "when_parked";
+    case PublisherTakeover::kOperator: return "operator";
+    case PublisherTakeover::kAfterSilence: return "after_silence";
+  }
+  return "when_parked";
 }
 
 const char* input_source_name(InputSource source) {

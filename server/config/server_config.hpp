@@ -46,6 +46,12 @@ inline std::string ros2_dds_topic(const std::string& ros_name) { return "rt" + r
 std::string ros2_topic_name_error(const std::string& name);
 const char* input_source_name(InputSource source);
 
+/// dds.publisher_takeover: when another VehicleState (or Imu) publisher may replace the followed one
+/// by itself (server/inputs/input_gate.hpp): when_parked (the default), operator (never), or
+/// after_silence (as soon as the followed one is silent for the input timeout).
+enum class PublisherTakeover : std::uint8_t { kWhenParked, kOperator, kAfterSilence };
+const char* publisher_takeover_name(PublisherTakeover takeover);
+
 struct DdsSettings {
   int domain = 0;
   std::string profile_file;   ///< Fast DDS XML profile, absolute (resolved against the config)
@@ -56,6 +62,7 @@ struct DdsSettings {
   std::string cueing_status_topic = "otolith/cueing_status";
   InputSource input = InputSource::kOtolith;
   Ros2Settings ros2;
+  PublisherTakeover publisher_takeover = PublisherTakeover::kWhenParked;
 };
 
 struct LoopSettings {

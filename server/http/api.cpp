@@ -296,6 +296,23 @@ Reply post_park(CueingServer& server, const Request& req, const RouteMatch&) {
   return json_response(200, {{"requested", "park"}}, req);
 }
 
+// The operator's choice of input publisher (docs/guide/dashboard.md "Input"): {"publisher": "HEX16"},
+// one of the ids the status shows (input.last_foreign_publisher).
+Reply post_input_follow(CueingServer& server, const Request& req, const RouteMatch&) {
+  const json body = body_json(req);
+  const std::string usage = "expected {\"publisher\": \"ID\"}, the 16 hex digits the status shows as input.last_foreign_publisher";
+  if (body.is_discarded() || !body.is_object() || !body.contains("publisher") || !body["publisher"].is_string())
+    return error_response(400, usage, req.version(), req.keep_alive(), "publisher");
+  const std::string id = body["publisher"];
+  if (id.size() != 16 || id.find_first_not_of("0123456789abcdefABCDEF") != std::string::npos)
+    return error_response(400, usage, req.version(), req.keep_alive(), "publisher");
+  const std::uint64_t publication = std::stoull(id, nullptr, 16);
+  std::string why;
+  if (publication == 0 || !server.choose_publisher(publication, why))
+    return error_response(409, publication == 0 ? usage : why, req.version(), req.keep_alive(), "publisher");
+  return json_response(202, {{"requested", id}, {"note", "followed at its next sample within 2 s: see input.publisher"}}, req);
+}
+
 Reply get_sessions(CueingServer& server, const Request& req, const RouteMatch&) {
   json list = json::array();
   for (const auto& s : server.sessions()) list.push_back(session_json(s));
@@ -407,6 +424,7 @@ const std::vector<Route>& routes() {
       {V::post, "/api/markers", Access::kChange, kSmallBody, post_marker},
       {V::post, "/api/engage", Access::kChange, kSmallBody, post_engage},
       {V::post, "/api/park", Access::kChange, kSmallBody, post_park},
+      {V::post, "/api/input/follow", Access::kChange, kSmallBody, post_input_follow},
       {V::get, "/api/sessions", Access::kRead, kNoBody, get_sessions},
       {V::get, "/api/sessions/{id}", Access::kRead, kNoBody, get_session},
       {V::get, "/api/sessions/{id}/samples.csv", Access::kRead, kNoBody, get_session_csv},

@@ -164,6 +164,18 @@ json status_json(CueingServer& server) {
     in["foreign_publishers"] = foreign_live ? c.foreign_publishers.load() : 0;
     in["foreign_samples"] = c.foreign_samples.load();
     in["last_foreign_publisher"] = foreign_ns != 0 ? json(hex(c.foreign_publication.load())) : json(nullptr);
+    // Who may replace the followed publisher, whether it is live, and the last time one did
+    // (dds.publisher_takeover, docs/guide/dashboard.md "Input"): a takeover is never silent.
+    in["takeover_policy"] = publisher_takeover_name(server.config().dds.publisher_takeover);
+    in["followed_live"] = c.publisher_takeovers.load() > 0 &&
+                          static_cast<double>(now - c.followed_heard_ns.load()) * 1e-9 <= server.config().loop.input_timeout_s;
+    if (const std::int64_t at = c.takeover_ns.load(); at != 0)
+      in["last_takeover"] = {{"from", hex(c.takeover_from.load())},
+                             {"to", hex(c.followed_publication.load())},
+                             {"by", c.takeover_by_operator.load() ? "operator" : "policy"},
+                             {"age_s", static_cast<double>(now - at) * 1e-9}};
+    else
+      in["last_takeover"] = nullptr;
     in["stale_sequence"] = c.stale_sequence.load();
     in["stale_stamp"] = c.stale_stamp.load();
     in["sequence_jumps"] = c.sequence_jumps.load();

@@ -25,18 +25,45 @@ bool InputGate::within(std::uint64_t sequence, std::int64_t stamp, std::uint64_t
   return step <= static_cast<std::uint64_t>(settings_.stamp_window_ns);
 }
 
-void InputGate::note_foreign(Publication publication, std::int64_t now_ns) {
+void InputGate::note_foreign(Publication publication, std::int64_t now_ns, bool competing) {
   last_foreign_ = publication;
   last_foreign_ns_ = now_ns;
   Foreign* slot = nullptr;
   for (auto& f : foreign_)
     if (f.used && f.publication == publication) slot = &f;
-  if (slot == nullptr)  // a free slot, else the one heard longest ago
+  if (slot == nullptr) {  // a free slot, else the one heard longest ago
     for (auto& f : foreign_)
       if (slot == nullptr || !f.used || (slot->used && f.heard_ns < slot->heard_ns)) slot = &f;
+    slot->competed = false;
+  }
   slot->publication = publication;
   slot->heard_ns = now_ns;
   slot->used = true;
+  slot->competed = slot->competed || competing;
+}
+
+bool InputGate::competed(Publication publication) const {
+  for (const auto& f : foreign_)
+    if (f.used && f.publication == publication && f.competed) return true;
+  return false;
+}
+
+bool InputGate::may_take_over(Publication publication, std::int64_t now_ns, const GateContext& context,
+                              bool& by_operator) const {
+  by_operator = false;
+  if (!following_) return true;  // the first publisher heard
+  const bool live = followed_live(now_ns);
+  if (context.chosen != 0 && context.chosen == publication && (context.parked || !live)) {
+    by_operator = true;
+    return true;
+  }
+  if (live) return false;
+  switch (settings_.takeover) {
+    case TakeoverPolicy::kAfterSilence: return true;
+    case TakeoverPolicy::kWhenParked: return context.parked && !competed(publication);
+    case TakeoverPolicy::kOperator: return false;
+  }
+  return false;
 }
 
 int InputGate::live_foreign_publishers(std::int64_t now_ns) const {
@@ -46,19 +73,24 @@ int InputGate::live_foreign_publishers(std::int64_t now_ns) const {
   return n;
 }
 
-GateVerdict InputGate::check(const VehicleMessage& message, Publication publication, std::int64_t now_ns) {
+GateVerdict InputGate::check(const VehicleMessage& message, Publication publication, std::int64_t now_ns,
+                             const GateContext& context) {
   if (!following_ || publication != followed_) {
-    const bool followed_live = following_ && now_ns - followed_heard_ns_ <= settings_.publisher_timeout_ns;
-    if (followed_live) {
-      note_foreign(publication, now_ns);
+    bool by_operator = false;
+    if (!may_take_over(publication, now_ns, context, by_operator)) {
+      note_foreign(publication, now_ns, followed_live(now_ns));
       return GateVerdict::kForeignPublisher;
     }
-    // The followed publisher is silent (or there was none): follow this one, from scratch.
+    // Follow this one, from scratch; it is no longer foreign.
+    previous_ = following_ ? followed_ : 0;
+    by_operator_ = by_operator;
     following_ = true;
     followed_ = publication;
     ++takeovers_;
     have_accepted_ = false;
     have_candidate_ = false;
+    for (auto& f : foreign_)
+      if (f.publication == publication) f = Foreign{};
   }
   followed_heard_ns_ = now_ns;
 

@@ -3,9 +3,17 @@
 // own (the caller passes `now_ns`), and a verdict with a reason for every sample.
 //
 // One vehicle, followed: the first publisher (writer GUID) heard is followed; a sample from another
-// publisher while the followed one was heard within the input timeout is ignored and counted as
-// foreign. Once the followed publisher has been silent for the timeout, the next publisher heard is
-// followed (a restarted publisher has a new writer GUID, so it is a new publisher).
+// publisher is ignored and counted as foreign. Another publisher replaces the followed one only
+// (a restarted publisher has a new writer GUID, so it is a new publisher):
+//  - when the operator chose it (GateContext::chosen), while the platform is parked or the followed
+//    publisher silent; or
+//  - by the takeover policy (dds.publisher_takeover), once the followed one has been silent for the
+//    input timeout: kWhenParked (the default) only while the platform is parked, and never a
+//    publisher that competed — one heard while the followed one was live (a forgotten demo
+//    simulator must not take over after a hiccup of the real one); kAfterSilence any publisher
+//    (the behaviour before issue 26); kOperator never.
+// A competing publisher is remembered in the table of foreign publishers (kTrackedForeign of them;
+// with more, the one heard longest ago is forgotten).
 //
 // Order within the followed publisher: sequence numbers are compared with wrap-around (serial
 // number) arithmetic, so the stream goes on past 2^64 - 1 → 0: a sequence number is ahead of
@@ -37,10 +45,20 @@ enum class GateVerdict : std::uint8_t {
 };
 const char* gate_verdict_name(GateVerdict verdict);
 
+/// When another publisher may replace the followed one by itself (see above).
+enum class TakeoverPolicy : std::uint8_t { kWhenParked, kOperator, kAfterSilence };
+
 struct InputGateSettings {
   std::int64_t publisher_timeout_ns = 100'000'000;  ///< loop.input_timeout: silence before a takeover
   std::uint64_t sequence_window = 100;              ///< largest accepted step of the sequence number
   std::int64_t stamp_window_ns = 1'000'000'000;     ///< largest accepted step of stamp_ns
+  TakeoverPolicy takeover = TakeoverPolicy::kWhenParked;
+};
+
+/// What the caller knows and the gate does not.
+struct GateContext {
+  bool parked = false;             ///< no algorithm drives the platform (PARKED, FAULT)
+  std::uint64_t chosen = 0;        ///< the publication the operator chose to follow; 0 = none
 };
 
 /// True when `sequence` is ahead of `reference` in wrap-around arithmetic (1 ≤ difference < 2^63).
@@ -57,13 +75,22 @@ class InputGate {
   explicit InputGate(InputGateSettings settings = {}) : settings_(settings) {}
 
   /// The verdict on one sample, updating the gate's state. Wait-free, allocation-free.
-  GateVerdict check(const VehicleMessage& message, Publication publication, std::int64_t now_ns);
+  GateVerdict check(const VehicleMessage& message, Publication publication, std::int64_t now_ns,
+                    const GateContext& context = {});
 
   const InputGateSettings& settings() const { return settings_; }
   bool following() const { return following_; }
   Publication followed() const { return followed_; }
   /// Number of times the followed publisher changed (the first one included).
   std::uint64_t takeovers() const { return takeovers_; }
+  /// The last change: the publisher followed before it (0 for the first), and whether the
+  /// operator chose it (else the policy did, or it was the first).
+  Publication previous() const { return previous_; }
+  bool taken_by_operator() const { return by_operator_; }
+  /// The followed publisher has been heard within the input timeout before `now_ns`.
+  bool followed_live(std::int64_t now_ns) const {
+    return following_ && now_ns - followed_heard_ns_ <= settings_.publisher_timeout_ns;
+  }
   /// Distinct foreign publishers heard within the timeout before `now_ns` (at most kTrackedForeign).
   int live_foreign_publishers(std::int64_t now_ns) const;
   Publication last_foreign() const { return last_foreign_; }
@@ -74,8 +101,11 @@ class InputGate {
     Publication publication = 0;
     std::int64_t heard_ns = 0;
     bool used = false;
+    bool competed = false;  ///< heard while the followed publisher was live
   };
-  void note_foreign(Publication publication, std::int64_t now_ns);
+  void note_foreign(Publication publication, std::int64_t now_ns, bool competing);
+  bool competed(Publication publication) const;
+  bool may_take_over(Publication publication, std::int64_t now_ns, const GateContext& context, bool& by_operator) const;
   bool within(std::uint64_t sequence, std::int64_t stamp, std::uint64_t after_sequence, std::int64_t after_stamp) const;
 
   InputGateSettings settings_;
@@ -83,6 +113,8 @@ class InputGate {
   Publication followed_ = 0;
   std::int64_t followed_heard_ns_ = 0;
   std::uint64_t takeovers_ = 0;
+  Publication previous_ = 0;
+  bool by_operator_ = false;
   bool have_accepted_ = false;
   std::uint64_t last_sequence_ = 0;
   std::int64_t last_stamp_ = 0;

@@ -140,6 +140,7 @@ const cueing::EngineOutput& CueingServer::step_engine(LoopState& s, std::int64_t
     stepped = &engine_->fail_safe("the control step threw an exception");
   }
   blending_.store(engine_->blending(), std::memory_order_relaxed);
+  mode_.store(static_cast<std::uint8_t>(stepped->mode), std::memory_order_relaxed);
   // Retired algorithms are destroyed on the I/O thread, never here.
   if (s.retired_waiting == nullptr) s.retired_waiting = engine_->take_retired().release();
   if (s.retired_waiting != nullptr && retired_.push(s.retired_waiting)) s.retired_waiting = nullptr;

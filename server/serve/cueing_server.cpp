@@ -21,6 +21,11 @@ namespace {
 InputGateSettings gate_settings(const ServerConfig& c) {
   InputGateSettings s;
   s.publisher_timeout_ns = static_cast<std::int64_t>(c.loop.input_timeout_s * 1e9);
+  switch (c.dds.publisher_takeover) {
+    case PublisherTakeover::kWhenParked: s.takeover = TakeoverPolicy::kWhenParked; break;
+    case PublisherTakeover::kOperator: s.takeover = TakeoverPolicy::kOperator; break;
+    case PublisherTakeover::kAfterSilence: s.takeover = TakeoverPolicy::kAfterSilence; break;
+  }
   return s;
 }
 
@@ -114,6 +119,26 @@ CueingServer::SwitchOutcome CueingServer::switch_algorithm(std::unique_ptr<cuein
   return SwitchOutcome::kSwitched;
 }
 
+bool CueingServer::choose_publisher(std::uint64_t publication, std::string& why) {
+  const std::int64_t now = monotonic_ns();
+  const auto timeout_ns = static_cast<std::int64_t>(config_.loop.input_timeout_s * 1e9);
+  const bool followed_live = now - counters_.followed_heard_ns.load() <= timeout_ns;
+  const auto m = mode();
+  const bool parked = m == cueing::CueingMode::kParked || m == cueing::CueingMode::kFault;
+  if (counters_.publisher_takeovers.load() > 0 && publication == counters_.followed_publication.load()) {
+    why = "that publisher is the one followed already";
+    return false;
+  }
+  if (followed_live && !parked) {
+    why = std::string("the followed publisher is live and the platform is ") + cueing::mode_name(m) +
+          ": park first (POST /api/park), then choose";
+    return false;
+  }
+  chosen_publication_.store(publication);
+  chosen_until_ns_.store(now + 2'000'000'000);
+  return true;
+}
+
 const Telemetry& CueingServer::telemetry() {
   telemetry_buffer_.read(telemetry_);
   return telemetry_;
@@ -197,7 +222,10 @@ void CueingServer::on_ros2_odometry(const otolith_wire::RosOdometry& odometry,
                                     const otolith_wire::RosSampleOrigin& origin) {
   bool stamp_ok = false;
   const VehicleMessage message = ros2::odometry_message(odometry, origin, stamp_ok);
-  if (odometry_gate_.check(message, origin.publication, monotonic_ns()) != GateVerdict::kAccepted) {
+  GateContext context;
+  const auto mode = this->mode();
+  context.parked = mode == cueing::CueingMode::kParked || mode == cueing::CueingMode::kFault;
+  if (odometry_gate_.check(message, origin.publication, monotonic_ns(), context) != GateVerdict::kAccepted) {
     counters_.odometry_refused.fetch_add(1, std::memory_order_relaxed);
     return;
   }
@@ -220,15 +248,43 @@ GateVerdict CueingServer::gate_sample(const VehicleMessage& message, Publication
   }
   const std::int64_t now = monotonic_ns();
   const std::uint64_t takeovers = gate_.takeovers();
-  const GateVerdict verdict = gate_.check(message, publication, now);
+  GateContext context;
+  const auto mode = this->mode();
+  context.parked = mode == cueing::CueingMode::kParked || mode == cueing::CueingMode::kFault;
+  if (now <= chosen_until_ns_.load(std::memory_order_relaxed))
+    context.chosen = chosen_publication_.load(std::memory_order_relaxed);
+  const bool was_live = gate_.followed_live(now);
+  const GateVerdict verdict = gate_.check(message, publication, now, context);
   if (gate_.takeovers() != takeovers) {
     const std::uint64_t previous = counters_.followed_publication.exchange(publication, std::memory_order_relaxed);
     counters_.publisher_takeovers.store(gate_.takeovers(), std::memory_order_relaxed);
-    if (takeovers == 0)
+    if (takeovers == 0) {
       input_log("input: following publisher %016llx", static_cast<unsigned long long>(publication));
-    else
-      input_log("input: following publisher %016llx (%016llx was silent for the input timeout)",
-                static_cast<unsigned long long>(publication), static_cast<unsigned long long>(previous));
+    } else {
+      counters_.takeover_from.store(previous, std::memory_order_relaxed);
+      counters_.takeover_by_operator.store(gate_.taken_by_operator(), std::memory_order_relaxed);
+      counters_.takeover_ns.store(now, std::memory_order_relaxed);
+      if (gate_.taken_by_operator()) {
+        chosen_until_ns_.store(0, std::memory_order_relaxed);
+        input_log("input: following publisher %016llx, chosen by the operator (%016llx was followed)",
+                  static_cast<unsigned long long>(publication), static_cast<unsigned long long>(previous));
+      } else {
+        input_log("input: following publisher %016llx by the takeover policy %s (%016llx was silent for the input timeout)",
+                  static_cast<unsigned long long>(publication), publisher_takeover_name(config_.dds.publisher_takeover),
+                  static_cast<unsigned long long>(previous));
+      }
+    }
+    blocked_takeover_logged_ = false;
+  }
+  if (publication == gate_.followed()) {
+    counters_.followed_heard_ns.store(now, std::memory_order_relaxed);
+    blocked_takeover_logged_ = false;
+  } else if (!was_live && !blocked_takeover_logged_) {
+    blocked_takeover_logged_ = true;
+    input_log("input: %016llx is silent and %016llx is live: not followed by itself (dds.publisher_takeover: %s); "
+              "the operator may choose it",
+              static_cast<unsigned long long>(gate_.followed()), static_cast<unsigned long long>(publication),
+              publisher_takeover_name(config_.dds.publisher_takeover));
   }
   switch (verdict) {
     case GateVerdict::kAccepted:

@@ -53,6 +53,12 @@ struct ServerCounters {
   std::atomic<std::uint64_t> foreign_publication{0};  ///< the last foreign one heard
   std::atomic<std::int64_t> foreign_heard_ns{0};      ///< when (monotonic_ns), 0 = never
   std::atomic<int> foreign_publishers{0};             ///< distinct foreign ones live at that time
+  std::atomic<std::int64_t> followed_heard_ns{0};     ///< the followed one's last sample (monotonic_ns)
+  // The last takeover (not the first publisher followed): from whom, chosen by the operator or
+  // by the policy, when (monotonic_ns; 0 = none yet).
+  std::atomic<std::uint64_t> takeover_from{0};
+  std::atomic<bool> takeover_by_operator{false};
+  std::atomic<std::int64_t> takeover_ns{0};
   std::atomic<std::uint64_t> ticks{0};
   std::atomic<std::uint64_t> overruns{0};           ///< ticks that started a full period late
   std::atomic<std::uint64_t> commands_dropped{0};
@@ -83,6 +89,13 @@ class CueingServer {
 
   void request_engage() { engage_requested_.store(true); }
   void request_park() { park_requested_.store(true); }
+
+  /// The operator's choice of input publisher (POST /api/input/follow): followed at its next sample
+  /// within 2 s. Refused (false, `why`) while the platform is driven by a live followed publisher
+  /// (park first), or when it is the followed one already. Any thread.
+  bool choose_publisher(std::uint64_t publication, std::string& why);
+  /// The mode the loop is in (updated every tick). Any thread.
+  cueing::CueingMode mode() const { return static_cast<cueing::CueingMode>(mode_.load(std::memory_order_relaxed)); }
 
   /// Hands a configured algorithm to the loop, which switches to it at the next cycle boundary
   /// (request, swap at the boundary, confirm: ros2_control's pattern). Waits up to `timeout_s` for
@@ -188,6 +201,10 @@ class CueingServer {
   std::atomic<bool> shutdown_requested_{false};
   std::atomic<bool> engage_requested_{false};
   std::atomic<bool> park_requested_{false};
+  std::atomic<std::uint8_t> mode_{0};                     // the loop's mode, for the input gate and HTTP
+  std::atomic<std::uint64_t> chosen_publication_{0};      // the operator's choice, until chosen_until_ns_
+  std::atomic<std::int64_t> chosen_until_ns_{0};
+  bool blocked_takeover_logged_ = false;                  // DDS listener thread: one line per silence
   std::atomic<bool> loop_done_{false};
   std::atomic<bool> io_done_{false};
   std::atomic<const char*> failure_{nullptr};

@@ -167,7 +167,25 @@ TEST(InputIntegrity, ReplayedOldSamplesAreRefused) {
   EXPECT_EQ(server.wait(40.0), 0) << server.log();
 }
 
-TEST(InputIntegrity, ASecondPublisherIsIgnoredAndShownUntilTheFirstStopsThenFollowed) {
+namespace {
+/// Publishes `first` (at rest) and `second` (3 m/s² lateral: a clear roll if it drives) at 100 Hz
+/// for `seconds`; `first` pauses from `stall_from_s` for `stall_s`.
+void publish_both(Publisher& first, Publisher& second, double seconds, double stall_from_s = -1.0, double stall_s = 0.0) {
+  for (int k = 0; k < static_cast<int>(seconds * 100); ++k) {
+    const double t = k * 0.01;
+    if (!(t >= stall_from_s && t < stall_from_s + stall_s)) first.send(0.0);
+    second.send(3.0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+double peak_roll(const std::vector<ReceivedCommand>& commands) {
+  double peak = 0.0;
+  for (const auto& c : commands) peak = std::max(peak, std::abs(c.message.state.pose(3)));
+  return peak;
+}
+}  // namespace
+
+TEST(InputIntegrity, ASecondPublisherNeverTakesOverByItselfAndTheOperatorCanChooseIt) {
   const int domain = 122, port = 18222;
   Observer observer(domain);
   Publisher first(domain, "vehicle-122-a"), second(domain, "vehicle-122-b");
@@ -179,30 +197,101 @@ TEST(InputIntegrity, ASecondPublisherIsIgnoredAndShownUntilTheFirstStopsThenFoll
   observer.clear();
 
   // WHEN a second vehicle with another motion (3 m/s² lateral) publishes on the same topic
-  for (int k = 0; k < 200; ++k) {
-    first.send(0.0);
-    second.send(3.0);
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  // THEN the platform follows the first only (today: both accepted, the input flips every sample)
-  const auto commands = observer.commands();
+  publish_both(first, second, 2.0);
+  // THEN the platform follows the first only
+  auto commands = observer.commands();
   ASSERT_GT(commands.size(), 100u);
   for (const auto& c : commands) {
     ASSERT_EQ(c.message.mode, CueingMode::kActive) << server.log();
     ASSERT_LT(c.message.state.pose.cwiseAbs().maxCoeff(), 1e-9) << server.log();
   }
   // and the operator is told: status, metrics, log
-  const json input = get_json(port, "/api/status")["input"];
+  json input = get_json(port, "/api/status")["input"];
   EXPECT_EQ(input["foreign_publisher"], true) << input.dump();
   EXPECT_EQ(input["foreign_publishers"], 1) << input.dump();
   EXPECT_GE(input["foreign_samples"].get<int>(), 150) << input.dump();
   ASSERT_TRUE(input["publisher"].is_string() && input["last_foreign_publisher"].is_string()) << input.dump();
   EXPECT_NE(input["publisher"], input["last_foreign_publisher"]);
+  EXPECT_EQ(input["takeover_policy"], "when_parked") << input.dump();
+  EXPECT_EQ(input["followed_live"], true) << input.dump();
   EXPECT_GE(metric(otolith::testing::get(port, "/metrics").body, "otolith_input_samples_total{outcome=\"foreign_publisher\"}"), 150u);
   EXPECT_NE(server.log().find("another publisher"), std::string::npos) << server.log();
+  const std::string first_id = input["publisher"], second_id = input["last_foreign_publisher"];
 
-  // WHEN the first vehicle stops: after the input timeout the second is followed
-  const std::string second_id = input["last_foreign_publisher"];
+  // WHEN the first stalls for 0.6 s (beyond the 0.4 s input timeout: the platform starts to park)
+  // while the second goes on, and then resumes
+  observer.clear();
+  publish_both(first, second, 4.0, 0.5, 0.6);
+  // THEN the second never drove the platform (today: it took over after 0.4 s, tilted the
+  // platform, and the first was ignored from then on), and the first drives again
+  commands = observer.commands();
+  EXPECT_LT(peak_roll(commands), 0.05 * kDeg) << server.log();
+  EXPECT_TRUE(saw_mode(observer, CueingMode::kParking)) << server.log();
+  ASSERT_FALSE(commands.empty());
+  EXPECT_EQ(commands.back().message.mode, CueingMode::kActive) << server.log();
+  input = get_json(port, "/api/status")["input"];
+  EXPECT_EQ(input["publisher"], first_id) << input.dump();
+  EXPECT_EQ(input["publisher_takeovers"], 1) << input.dump();
+  EXPECT_TRUE(input["last_takeover"].is_null()) << input.dump();
+
+  // WHEN the operator asks for the second while the first drives: refused (park first)
+  const std::string choose = json({{"publisher", second_id}}).dump();
+  EXPECT_EQ(post(port, "/api/input/follow", choose).status, 409u);
+  EXPECT_EQ(post(port, "/api/input/follow", R"({"publisher": "not-an-id"})").status, 400u);
+  // and after parking: it is followed, the takeover is in the status (by whom, from, to), the
+  // platform engages with it (auto_engage) and tilts for its lateral force
+  ASSERT_EQ(post(port, "/api/park", "").status, 200u);
+  std::atomic<bool> stop{false};
+  std::thread drive([&] {
+    while (!stop) {
+      first.send(0.0);
+      second.send(3.0);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  const bool parked = wait_until([&] {
+    const auto c = observer.commands();
+    return !c.empty() && c.back().message.mode == CueingMode::kParked;
+  }, 40.0);
+  const Reply followed = post(port, "/api/input/follow", choose);
+  ASSERT_TRUE(wait_until([&] { return get_json(port, "/api/status")["input"]["publisher"] == second_id; }, 5.0));
+  ASSERT_EQ(post(port, "/api/engage", "").status, 200u);
+  const bool tilted = wait_until([&] {
+    const auto c = observer.commands();
+    return !c.empty() && c.back().message.mode == CueingMode::kActive && std::abs(c.back().message.state.pose(3)) > 1.0 * kDeg;
+  }, 40.0);
+  input = get_json(port, "/api/status")["input"];
+  stop = true;
+  drive.join();
+  EXPECT_TRUE(parked) << server.log();
+  EXPECT_EQ(followed.status, 202u) << followed.body;
+  EXPECT_TRUE(tilted) << server.log();
+  EXPECT_EQ(input["publisher"], second_id) << input.dump();
+  EXPECT_EQ(input["publisher_takeovers"], 2) << input.dump();
+  ASSERT_TRUE(input["last_takeover"].is_object()) << input.dump();
+  EXPECT_EQ(input["last_takeover"]["by"], "operator") << input.dump();
+  EXPECT_EQ(input["last_takeover"]["from"], first_id) << input.dump();
+  EXPECT_EQ(input["last_takeover"]["to"], second_id) << input.dump();
+  EXPECT_GE(input["last_takeover"]["age_s"].get<double>(), 0.0) << input.dump();
+  EXPECT_EQ(input["foreign_publisher"], true) << input.dump();  // the first, now ignored
+  EXPECT_NE(server.log().find("chosen by the operator"), std::string::npos) << server.log();
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(40.0), 0) << server.log();
+}
+
+TEST(InputIntegrity, WithTheAfterSilencePolicyASecondPublisherTakesOverLoudly) {
+  const int domain = 128, port = 18228;
+  Observer observer(domain);
+  Publisher first(domain, "vehicle-128-a"), second(domain, "vehicle-128-b");
+  ChildProcess server(OTOLITH_BINARY,
+                      serve_args(config_with_http(domain, port, temp_path("sessions-128"), "dds:\n  publisher_takeover: after_silence\n")),
+                      temp_path("serve128.log"));
+  ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
+  engage(observer, first);
+  ASSERT_TRUE(wait_until([&] { return second.matched(); }, 15.0));
+  publish_both(first, second, 1.0);
+  const std::string first_id = get_json(port, "/api/status")["input"]["publisher"];
+  // WHEN the first stops: after the input timeout the second is followed, by the policy
   std::atomic<bool> stop{false};
   std::thread drive([&] {
     while (!stop) {
@@ -214,13 +303,46 @@ TEST(InputIntegrity, ASecondPublisherIsIgnoredAndShownUntilTheFirstStopsThenFoll
     const auto c = observer.commands();
     return !c.empty() && c.back().message.mode == CueingMode::kActive && std::abs(c.back().message.state.pose(3)) > 1.0 * kDeg;
   }, 40.0);
-  const json after = get_json(port, "/api/status")["input"];
+  const json input = get_json(port, "/api/status")["input"];
   stop = true;
   drive.join();
   EXPECT_TRUE(tilted) << server.log();
-  EXPECT_EQ(after["publisher"], second_id) << after.dump();
-  EXPECT_EQ(after["publisher_takeovers"], 2) << after.dump();
-  EXPECT_EQ(after["foreign_publisher"], false) << after.dump();
+  EXPECT_EQ(input["takeover_policy"], "after_silence") << input.dump();
+  EXPECT_EQ(input["publisher_takeovers"], 2) << input.dump();
+  ASSERT_TRUE(input["last_takeover"].is_object()) << input.dump();
+  EXPECT_EQ(input["last_takeover"]["by"], "policy") << input.dump();
+  EXPECT_EQ(input["last_takeover"]["from"], first_id) << input.dump();
+  EXPECT_EQ(input["last_takeover"]["to"], input["publisher"]) << input.dump();
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(40.0), 0) << server.log();
+}
+
+TEST(InputIntegrity, ASequenceNumberWrappingPast2To64IsFollowedOn) {
+  const int domain = 127, port = 18227;
+  Observer observer(domain);
+  Publisher vehicle(domain, "vehicle-127");
+  vehicle.set_sequence(~std::uint64_t{0} - 120);  // 2^64 - 121: it wraps about a second from now
+  ChildProcess server(OTOLITH_BINARY, serve_args(config_with_http(domain, port, temp_path("sessions-127"))),
+                      temp_path("serve127.log"));
+  ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
+  engage(observer, vehicle);
+  ASSERT_LT(vehicle.sequence(), ~std::uint64_t{0} - 20) << "engaged too late to see the wrap while ACTIVE";
+  observer.clear();
+  for (int k = 0; k < 300; ++k) {
+    vehicle.send(0.5);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const std::int64_t end_ns = server::monotonic_ns();
+  ASSERT_LT(vehicle.sequence(), 1000u);  // wrapped
+  // THEN ACTIVE throughout (today: every sample after the wrap is "stale", the server parks and
+  // stays PARKED with input at 100 Hz)
+  const auto commands = observer.commands();
+  ASSERT_GT(commands.size(), 100u);
+  for (const auto& c : commands)
+    if (c.receive_ns < end_ns) ASSERT_EQ(c.message.mode, CueingMode::kActive) << server.log();
+  const json input = get_json(port, "/api/status")["input"];
+  EXPECT_EQ(input["stale_sequence"], 0) << input.dump();
+  EXPECT_EQ(input["sequence_jumps"], 1) << input.dump();  // the publisher's first sample only
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(40.0), 0) << server.log();
 }
@@ -343,34 +465,4 @@ TEST(Sessions, AnUnusableSessionsDirectoryStopsTheStartWithExit2AndOneClearLine)
     EXPECT_EQ(log.find("serving on DDS"), std::string::npos) << log;  // refused before DDS started
     EXPECT_EQ(lines(log), 1u) << log;
   }
-}
-
-TEST(InputIntegrity, ASequenceNumberWrappingPast2To64IsFollowedOn) {
-  const int domain = 127, port = 18227;
-  Observer observer(domain);
-  Publisher vehicle(domain, "vehicle-127");
-  vehicle.set_sequence(~std::uint64_t{0} - 120);  // 2^64 - 121: it wraps about a second from now
-  ChildProcess server(OTOLITH_BINARY, serve_args(config_with_http(domain, port, temp_path("sessions-127"))),
-                      temp_path("serve127.log"));
-  ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
-  engage(observer, vehicle);
-  ASSERT_LT(vehicle.sequence(), ~std::uint64_t{0} - 20) << "engaged too late to see the wrap while ACTIVE";
-  observer.clear();
-  for (int k = 0; k < 300; ++k) {
-    vehicle.send(0.5);
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  const std::int64_t end_ns = server::monotonic_ns();
-  ASSERT_LT(vehicle.sequence(), 1000u);  // wrapped
-  // THEN ACTIVE throughout (today: every sample after the wrap is "stale", the server parks and
-  // stays PARKED with input at 100 Hz)
-  const auto commands = observer.commands();
-  ASSERT_GT(commands.size(), 100u);
-  for (const auto& c : commands)
-    if (c.receive_ns < end_ns) ASSERT_EQ(c.message.mode, CueingMode::kActive) << server.log();
-  const json input = get_json(port, "/api/status")["input"];
-  EXPECT_EQ(input["stale_sequence"], 0) << input.dump();
-  EXPECT_EQ(input["sequence_jumps"], 1) << input.dump();  // the publisher's first sample only
-  server.signal(SIGTERM);
-  EXPECT_EQ(server.wait(40.0), 0) << server.log();
 }

@@ -9,6 +9,7 @@
   const SESSIONS_REFRESH_MS = 4000;
   const STALE_AFTER_MS = 1500;     // no frame for this long: the stream is shown as stale
   const LIMITER_HOLD_MS = 1000;    // the limiter banner stays this long after the limiter last acted
+  const TAKEOVER_SHOWN_S = 120;    // a takeover of the vehicle input is shown this long (badge, banner)
   const RECONNECT_MIN_MS = 500;
   const RECONNECT_MAX_MS = 8000;
   const USAGE_HIGH = 0.95;         // at or above: a limit is (about to be) hit
@@ -574,6 +575,11 @@
     const fp = f.input && f.input.foreign_publisher === true, pfp = prev.input && prev.input.foreign_publisher === true;
     if (fp && !pfp) logEvent('publisher', 'a second publisher is sending VehicleState: its samples are ignored', f.t);
     if (!fp && pfp) logEvent('publisher', 'the second publisher went quiet', f.t);
+    // A takeover of the vehicle input is never silent (the status's input.last_takeover).
+    const lt = f.input && f.input.last_takeover, plt = prev.input && prev.input.last_takeover;
+    if (lt && (!plt || lt.to !== plt.to || num(lt.age_s) < num(plt.age_s)))
+      logEvent('publisher', 'vehicle input taken over: following ' + lt.to + ' (was ' + lt.from + '), ' +
+        (lt.by === 'operator' ? 'chosen by an operator' : 'by the takeover policy ' + (f.input.takeover_policy || '?')), f.t);
     if (f.limiter_active && !prev.limiter_active && performance.now() > state.limiterUntil) logEvent('limiter', 'the safety limiter is modifying the command', f.t);
   }
 
@@ -606,6 +612,11 @@
       foreign.title = 'Ignoring ' + (input.foreign_publishers || 1) + ' other publisher(s) on the vehicle topic (' +
         (input.foreign_samples || 0) + ' samples; last ' + (input.last_foreign_publisher || '?') +
         '); following ' + (input.publisher || '?');
+    const taken = $('takeover-badge'), lt = input.last_takeover;
+    taken.hidden = !(lt && num(lt.age_s) !== null && lt.age_s < TAKEOVER_SHOWN_S);
+    if (!taken.hidden)
+      taken.title = 'Following ' + lt.to + ' for ' + lt.age_s.toFixed(0) + ' s (was ' + lt.from + '; ' +
+        (lt.by === 'operator' ? 'chosen by an operator' : 'by the takeover policy ' + (input.takeover_policy || '?')) + ')';
     const timing = f.timing || {};
     $('jitter').textContent = fmtUs(timing.period_jitter_p99_us);
     $('step').textContent = fmtUs(timing.step_p99_us);
@@ -660,7 +671,13 @@
           'no VehicleState for ' + age.toFixed(1) + ' s (timeout ' + inputTimeout() + ' s)') + ' — the cues do not follow the car.' });
       }
       if (now < state.limiterUntil) out.push({ kind: 'limiter', level: 'warn', text: 'LIMITER ACTING: the safety limiter is modifying the command (the algorithm asks for more than the platform allows).' });
-      if (f.input && f.input.foreign_publisher === true) out.push({ kind: 'publisher', level: 'warn', text: 'SECOND PUBLISHER on the vehicle topic: its samples are ignored.' });
+      if (f.input && f.input.foreign_publisher === true) out.push({ kind: 'publisher', level: 'warn', text: 'SECOND PUBLISHER on the vehicle topic: its samples are ignored' +
+        (f.input.followed_live === false ? ', and the followed one (' + (f.input.publisher || '?') + ') is silent: the other is not followed by itself (dds.publisher_takeover: ' +
+          (f.input.takeover_policy || '?') + '). To follow it, park, then POST /api/input/follow {"publisher": "' + (f.input.last_foreign_publisher || 'ID') + '"}.' : '.') });
+      const lt = f.input && f.input.last_takeover;
+      if (lt && num(lt.age_s) !== null && lt.age_s < TAKEOVER_SHOWN_S)
+        out.push({ kind: 'takeover', level: 'warn', text: 'INPUT TAKEN OVER ' + lt.age_s.toFixed(0) + ' s ago: following ' + lt.to + ' (was ' + lt.from + '), ' +
+          (lt.by === 'operator' ? 'chosen by an operator.' : 'by the takeover policy ' + (f.input.takeover_policy || '?') + '.') });
     }
     return out;
   }

@@ -80,6 +80,7 @@ TEST(HttpRoutes, EveryPublicRouteIsInTheTableWithItsAccess) {
       {http::verb::post, "/api/markers", api::Access::kChange},
       {http::verb::post, "/api/engage", api::Access::kChange},
       {http::verb::post, "/api/park", api::Access::kChange},
+      {http::verb::post, "/api/input/follow", api::Access::kChange},
       {http::verb::get, "/api/sessions", api::Access::kRead},
       {http::verb::get, "/api/sessions/{id}", api::Access::kRead},
       {http::verb::get, "/api/sessions/{id}/samples.csv", api::Access::kRead},

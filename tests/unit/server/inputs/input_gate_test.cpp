@@ -128,7 +128,9 @@ TEST(InputGate, ASequenceNumberWrappingPast2To64IsFollowedOnAndBehindItIsStale) 
 }
 
 TEST(InputGate, ASecondLivePublisherIsIgnoredUntilTheFollowedOneIsSilent) {
-  InputGate dut(settings());
+  InputGateSettings after_silence = settings();
+  after_silence.takeover = TakeoverPolicy::kAfterSilence;  // the policy before issue 26
+  InputGate dut(after_silence);
   Stream a{kA, 0}, b{kB, 70000}, c{kC, 10};
   std::int64_t now = 0;
   for (int k = 0; k < 10; ++k) a.next(dut, now += kMs);
@@ -187,4 +189,87 @@ TEST(InputGate, ChecksWithoutAllocating) {
     (void)dut.live_foreign_publishers(now);
   }
   EXPECT_EQ(guard.count(), 0u);
+}
+
+namespace {
+// A followed publisher A and a competing one B heard together; then A falls silent.
+void compete_then_silence(InputGate& dut, Stream& a, Stream& b, std::int64_t& now) {
+  for (int k = 0; k < 20; ++k) {
+    a.next(dut, now += kMs);
+    b.next(dut, now);
+  }
+  now += 200 * kMs;  // A silent for twice the timeout
+}
+}  // namespace
+
+TEST(InputGate, WhenParkedACompetingPublisherNeverTakesOverAndARestartedOneOnlyOnceParked) {
+  InputGate dut(settings());  // kWhenParked, the default
+  Stream a{kA, 0}, b{kB, 70000}, c{kC, 90000};
+  std::int64_t now = 0;
+  compete_then_silence(dut, a, b, now);
+  GateContext moving, parked;
+  parked.parked = true;
+  // B published while A was live: it never takes over by itself, moving or parked
+  EXPECT_EQ(dut.check(sample(++b.sequence, now), kB, now, moving), GateVerdict::kForeignPublisher);
+  EXPECT_EQ(dut.check(sample(++b.sequence, now += kMs), kB, now, parked), GateVerdict::kForeignPublisher);
+  // C, first heard after A fell silent (a restarted simulator): not while the platform moves …
+  EXPECT_EQ(dut.check(sample(++c.sequence, now += kMs), kC, now, moving), GateVerdict::kForeignPublisher);
+  EXPECT_EQ(dut.followed(), kA);
+  // … but once it is parked
+  EXPECT_EQ(dut.check(sample(++c.sequence, now += kMs), kC, now, parked), GateVerdict::kSequenceJump);
+  EXPECT_EQ(dut.followed(), kC);
+  EXPECT_EQ(dut.previous(), kA);
+  EXPECT_FALSE(dut.taken_by_operator());
+  // A, back, is now foreign; and A resuming before anyone took over keeps being followed (below)
+  EXPECT_EQ(a.next(dut, now += kMs), GateVerdict::kForeignPublisher);
+}
+
+TEST(InputGate, AFollowedPublisherThatStallsIsFollowedOnWhenItResumes) {
+  InputGate dut(settings());
+  Stream a{kA, 0}, b{kB, 70000};
+  std::int64_t now = 0;
+  compete_then_silence(dut, a, b, now);  // a 0.2 s stall of A, B publishing throughout
+  GateContext parked;
+  parked.parked = true;
+  for (int k = 0; k < 10; ++k) ASSERT_EQ(b.next(dut, now += kMs), GateVerdict::kForeignPublisher);
+  // A resumes (21 sequence numbers on: within the window) and is followed on, B still ignored
+  a.sequence += 20;
+  EXPECT_EQ(a.next(dut, now += kMs), GateVerdict::kAccepted);
+  EXPECT_EQ(dut.check(sample(++b.sequence, now), kB, now, parked), GateVerdict::kForeignPublisher);
+  EXPECT_EQ(dut.followed(), kA);
+  EXPECT_EQ(dut.takeovers(), 1u);
+}
+
+TEST(InputGate, TheOperatorsChoiceIsTakenWhileParkedOrSilentAndTheOperatorPolicyNeverTakesOverByItself) {
+  InputGateSettings s = settings();
+  s.takeover = TakeoverPolicy::kOperator;
+  InputGate dut(s);
+  Stream a{kA, 0}, b{kB, 70000}, c{kC, 90000};
+  std::int64_t now = 0;
+  for (int k = 0; k < 20; ++k) {
+    a.next(dut, now += kMs);
+    b.next(dut, now);
+  }
+  GateContext choose_b;
+  choose_b.chosen = kB;
+  // While A is live and the platform moves, even the operator's choice waits (the server refuses it)
+  EXPECT_EQ(dut.check(sample(++b.sequence, now), kB, now, choose_b), GateVerdict::kForeignPublisher);
+  // Parked: taken at B's next sample
+  choose_b.parked = true;
+  EXPECT_EQ(dut.check(sample(++b.sequence, now += kMs), kB, now, choose_b), GateVerdict::kSequenceJump);
+  EXPECT_EQ(dut.followed(), kB);
+  EXPECT_TRUE(dut.taken_by_operator());
+  EXPECT_EQ(dut.previous(), kA);
+  // kOperator: B silent, C new, parked: nobody takes over by itself
+  now += 500 * kMs;
+  GateContext parked;
+  parked.parked = true;
+  for (int k = 0; k < 5; ++k) ASSERT_EQ(c.next(dut, now += kMs), GateVerdict::kForeignPublisher);
+  EXPECT_EQ(dut.followed(), kB);
+  EXPECT_EQ(dut.check(sample(++c.sequence, now += kMs), kC, now, parked), GateVerdict::kForeignPublisher);
+  // and the operator may choose C: the followed one is silent
+  GateContext choose_c;
+  choose_c.chosen = kC;
+  EXPECT_EQ(dut.check(sample(++c.sequence, now += kMs), kC, now, choose_c), GateVerdict::kSequenceJump);
+  EXPECT_EQ(dut.followed(), kC);
 }
