@@ -32,9 +32,13 @@ CueingEngine::CueingEngine(const CueingContext& context, const EngineSettings& s
   if (!(w.reversals >= 2 && w.reversals <= OscillationWatchdogSettings::kMaxReversals) ||
       !(w.window_s > 0.0 && std::isfinite(w.window_s)) ||
       !(w.acceleration_fraction > 0.0 && w.acceleration_fraction <= 1.0) ||
-      !(w.velocity_fraction > 0.0 && w.velocity_fraction <= 1.0))
+      !(w.velocity_fraction > 0.0 && w.velocity_fraction <= 1.0) ||
+      !(w.energy_fraction > 0.0 && w.energy_fraction <= 1.0) ||
+      !(w.energy_window_s >= context_.sample_time_s && w.energy_window_s <= 60.0))
     throw std::invalid_argument("cueing engine: watchdog settings out of range");
   watchdog_window_ticks_ = static_cast<long>(std::lround(w.window_s / context_.sample_time_s));
+  energy_ring_.assign(static_cast<std::size_t>(std::max(1L, std::lround(w.energy_window_s / context_.sample_time_s))),
+                      std::array<float, kDofCount>{});
   output_.command = limiter_.state();
   output_.legs = kinematics::legs(context_.hexapod, output_.command);
 }
@@ -55,6 +59,13 @@ constexpr std::array<const char*, kDofCount> kVelocityOscillation = {
     "oscillation watchdog: full-speed velocity reversals on roll",
     "oscillation watchdog: full-speed velocity reversals on pitch",
     "oscillation watchdog: full-speed velocity reversals on yaw"};
+constexpr std::array<const char*, kDofCount> kEnergyOscillation = {
+    "oscillation watchdog: sustained full-authority motion on x (its mean kinetic energy over the energy window)",
+    "oscillation watchdog: sustained full-authority motion on y (its mean kinetic energy over the energy window)",
+    "oscillation watchdog: sustained full-authority motion on z (its mean kinetic energy over the energy window)",
+    "oscillation watchdog: sustained full-authority motion on roll (its mean kinetic energy over the energy window)",
+    "oscillation watchdog: sustained full-authority motion on pitch (its mean kinetic energy over the energy window)",
+    "oscillation watchdog: sustained full-authority motion on yaw (its mean kinetic energy over the energy window)"};
 int sign_of(double x) { return x > 0.0 ? 1 : -1; }
 }  // namespace
 
@@ -75,6 +86,16 @@ bool CueingEngine::ReversalCounter::add(int sign, long tick, int needed, long wi
 void CueingEngine::reset_watchdog() {
   for (auto& c : acceleration_reversals_) c = ReversalCounter{};
   for (auto& c : velocity_reversals_) c = ReversalCounter{};
+  for (auto& slot : energy_ring_) slot.fill(0.0f);
+  energy_sum_.fill(0.0);
+  energy_next_ = 0;
+}
+
+std::array<double, kDofCount> CueingEngine::kinetic_energy() const {
+  std::array<double, kDofCount> out{};
+  const double n = static_cast<double>(energy_ring_.size());
+  for (std::size_t i = 0; i < kDofCount; ++i) out[i] = std::max(0.0, energy_sum_[i]) / n;
+  return out;
 }
 
 const char* CueingEngine::watch_oscillation(const PlatformState& command) {
@@ -92,6 +113,20 @@ const char* CueingEngine::watch_oscillation(const PlatformState& command) {
         velocity_reversals_[i].add(sign_of(v), tick, w.reversals, watchdog_window_ticks_) && !reason)
       reason = kVelocityOscillation[i];
   }
+  // The energy: the window's mean of (v/v_max)², the slot leaving the window subtracted (a window
+  // not yet full counts its empty slots as rest).
+  auto& slot = energy_ring_[energy_next_];
+  const double n = static_cast<double>(energy_ring_.size());
+  for (std::size_t i = 0; i < kDofCount; ++i) {
+    const double u = command.velocity(static_cast<Eigen::Index>(i)) / context_.limits.dof[i].velocity;
+    const auto e = static_cast<float>(std::min(u * u, 1e6));
+    energy_sum_[i] += static_cast<double>(e) - static_cast<double>(slot[i]);
+    slot[i] = e;
+    if (energy_sum_[i] >= w.energy_fraction * n && !reason) reason = kEnergyOscillation[i];
+  }
+  // (Each value leaves the sum as the same double it entered with: the rounding left over is of
+  // the order of 1e-16 of the sum per tick, nothing against a bound of a quarter of it.)
+  energy_next_ = (energy_next_ + 1) % energy_ring_.size();
   return reason;
 }
 

@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/platform/safety_limiter.hpp"
@@ -17,16 +18,26 @@ namespace otolith::cueing {
 enum class CueingMode : std::uint8_t { kParked = 0, kEngaging, kActive, kParking, kFault };
 const char* mode_name(CueingMode mode);
 
-/// Faults and parks on a full-authority oscillation of the command (any algorithm): per DOF, the
-/// sign reversals of the commanded acceleration while |a| ≥ acceleration_fraction·a_max, and of the
-/// velocity while |v| ≥ velocity_fraction·v_max, are counted; `reversals` of either within
-/// `window_s` is a fault naming the DOF. Only while an algorithm drives (ENGAGING, ACTIVE).
+/// Faults and parks on a full-authority oscillation of the command (any algorithm), by its
+/// frequency and by its energy. Per DOF:
+///  - the sign reversals of the commanded acceleration while |a| ≥ acceleration_fraction·a_max, and
+///    of the velocity while |v| ≥ velocity_fraction·v_max, are counted; `reversals` of either
+///    within `window_s` is a fault naming the DOF (a fast oscillation: 1.5 Hz and up);
+///  - the mean kinetic energy over the last `energy_window_s`, as a fraction of the DOF's at full
+///    speed, (1/T)∫(v/v_max)² dt, must stay below `energy_fraction`: within its position limits a
+///    DOF can keep that much of its full speed only by swinging to and fro at full authority (a
+///    0.5 Hz square wave of the input: 0.38 in roll with the classical washout), however slowly it
+///    reverses. Every built-in drive with every algorithm stays under half of it (0.107 at most:
+///    the classical washout's sway in the slalom; tests/unit/controllers/supervisor/).
+/// Only while an algorithm drives (ENGAGING, ACTIVE).
 struct OscillationWatchdogSettings {
   bool enabled = true;
   double acceleration_fraction = 0.8;
   double velocity_fraction = 0.8;
   int reversals = 6;        ///< 1..kMaxReversals
   double window_s = 2.0;
+  double energy_fraction = 0.25;   ///< (0, 1]: RMS speed of half the full speed for the window
+  double energy_window_s = 10.0;
   static constexpr int kMaxReversals = 16;
 };
 
@@ -96,6 +107,9 @@ class CueingEngine {
   const MotionCueingAlgorithm& algorithm() const { return *algorithm_; }
   const CueingContext& context() const { return context_; }
   const EngineOutput& output() const { return output_; }
+  /// Per DOF, the watchdog's mean kinetic energy over its energy window so far (a fraction of the
+  /// energy at full speed; see OscillationWatchdogSettings).
+  std::array<double, kDofCount> kinetic_energy() const;
 
  private:
   static CueInput faded(const CueInput& at_head, double fade);
@@ -134,6 +148,11 @@ class CueingEngine {
   const char* fault_reason_ = "";
   std::array<ReversalCounter, kDofCount> acceleration_reversals_{}, velocity_reversals_{};
   long watchdog_tick_ = 0, watchdog_window_ticks_ = 0;
+  // The energy bound: (v/v_max)² of each DOF over the last energy window (a ring allocated at
+  // construction, one slot per tick) and its running sum.
+  std::vector<std::array<float, kDofCount>> energy_ring_;
+  std::array<double, kDofCount> energy_sum_{};
+  std::size_t energy_next_ = 0;
 };
 
 }  // namespace otolith::cueing

@@ -4,6 +4,8 @@
 #include <signal.h>
 #include <stdlib.h>
 
+#include <cmath>
+
 #include "dds_harness.hpp"
 
 using namespace otolith;
@@ -37,4 +39,51 @@ TEST(ProcessSafety, AFailedIoThreadParksThePlatformAndTheProcessExitsNonZeroOnly
   EXPECT_TRUE(parked_after);
   EXPECT_EQ(commands.back().message.mode, CueingMode::kParked);
   EXPECT_EQ(commands.back().message.state.pose.norm(), 0.0);
+}
+
+// Issue 26: a plausible input that swings the platform at full speed slowly (a 0.5 Hz square wave
+// of the roll and yaw rates, ±1 rad/s: one reversal a second, under the reversal watchdog's 1.5 Hz)
+// trips the watchdog by its energy, and the platform parks from there.
+TEST(ProcessSafety, ASlowFullSpeedSquareWaveTripsTheWatchdogByItsEnergyAndParks) {
+  const int domain = 185;
+  Observer observer(domain);
+  server::DdsParticipant publisher([&] {
+    auto s = observer_settings(domain);
+    s.participant_name = "square-wave-185";
+    return s;
+  }());
+  publisher.advertise_vehicle_state("otolith/vehicle_state");
+  ChildProcess server(OTOLITH_BINARY, serve_args(test_config(domain)), temp_path("serve185.log"));
+  ASSERT_TRUE(wait_until([&] { return !observer.commands().empty(); }, 20.0)) << server.log();
+  ASSERT_TRUE(wait_until([&] { return publisher.vehicle_state_subscribers() > 0; }, 15.0));
+  std::uint64_t sequence = 0;
+  const std::int64_t start = server::monotonic_ns();
+  bool faulted = false;
+  for (int k = 0; k < 2500 && !faulted; ++k) {  // at most 25 s
+    server::VehicleMessage m;
+    m.sequence_number = ++sequence;
+    m.stamp_ns = server::monotonic_ns();
+    const double t = static_cast<double>(m.stamp_ns - start) * 1e-9;
+    const double sign = std::fmod(t * 0.5, 1.0) < 0.5 ? 1.0 : -1.0;
+    m.sample.angular_velocity = Vec3(sign, 0.0, sign);
+    publisher.write(m);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (k % 10 == 0) {
+      const auto c = observer.commands();
+      faulted = !c.empty() && c.back().message.mode == CueingMode::kFault;
+    }
+  }
+  const double seconds = static_cast<double>(server::monotonic_ns() - start) * 1e-9;
+  std::printf("[measure] 0.5 Hz square wave: %s after %.1f s of it\n", faulted ? "FAULT" : "no fault", seconds);
+  // THEN FAULT by the energy bound (today: ACTIVE for as long as it lasts, roll and yaw at full speed)
+  ASSERT_TRUE(faulted) << server.log();
+  EXPECT_NE(server.log().find("sustained full-authority motion on"), std::string::npos) << server.log();
+  // AND it returns to neutral and stays in FAULT while the input goes on
+  const auto neutral = [&] {
+    const auto c = observer.commands();
+    return !c.empty() && c.back().message.state.pose.norm() == 0.0 && c.back().message.mode == CueingMode::kFault;
+  };
+  EXPECT_TRUE(wait_until(neutral, 30.0)) << server.log();
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(40.0), 0) << server.log();
 }
