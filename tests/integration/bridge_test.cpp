@@ -288,3 +288,62 @@ TEST(Bridge, ABusyPortOrABadProtocolIsAUsageErrorBeforeDds) {
   EXPECT_EQ(bad.wait(20.0), 2) << bad.log();
   EXPECT_NE(bad.log().find("is not beamng or forza"), std::string::npos) << bad.log();
 }
+
+// A pause datagram (IsRaceOn = 0) between two races must not make the bridge forget the order of
+// the race it paused: a late datagram of that race (an older TimestampMS) is still late after it.
+TEST(Bridge, ForzaAPausedDatagramDoesNotLetALateOneThrough) {
+  const int domain = 223, port = 18383;
+  const std::string config = bridge_config(domain);
+  server::DdsParticipant listener(observer_settings(domain));
+  std::mutex mutex;
+  std::vector<server::VehicleMessage> published;
+  listener.subscribe_vehicle_state("otolith/vehicle_state", [&](const server::VehicleMessage& m, server::PublicationId) {
+    std::lock_guard<std::mutex> lock(mutex);
+    published.push_back(m);
+  });
+  auto count = [&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    return published.size();
+  };
+  ChildProcess bridge(OTOLITH_BINARY, bridge_args("forza", port, config), temp_path("bridge223.log"));
+  UdpSender game(port);
+  std::uint32_t ms = 50000;
+  const auto packet = [&](std::uint32_t at, float roll) {
+    Forza f;
+    f.ms = at;
+    f.vel[2] = 20.0f;
+    f.roll = roll;
+    return f.bytes();
+  };
+  // The race runs (until the bridge and the listener have found each other).
+  ASSERT_TRUE(wait_until([&] {
+    game.send(packet(ms += 16, 0.0f));
+    return count() > 10;
+  }, 30.0)) << bridge.log();
+  for (int k = 0; k < 30; ++k) {
+    game.send(packet(ms += 16, 0.0f));
+    std::this_thread::sleep_for(std::chrono::milliseconds(16));
+  }
+  const std::uint32_t last = ms;
+  // WHEN one pause datagram arrives, then a late datagram of the race (0.3 s old, rolled 0.515 rad)
+  Forza pause;
+  pause.race_on = 0;
+  pause.ms = last + 16;
+  game.send(pause.bytes());
+  std::this_thread::sleep_for(std::chrono::milliseconds(16));
+  game.send(packet(last - 300, 0.515f));
+  std::this_thread::sleep_for(std::chrono::milliseconds(16));
+  // and the race goes on
+  for (int k = 0; k < 30; ++k) {
+    game.send(packet(ms += 16, 0.0f));
+    std::this_thread::sleep_for(std::chrono::milliseconds(16));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // THEN the late one was never published (today: published, roll 0.515 rad)
+  std::lock_guard<std::mutex> lock(mutex);
+  ASSERT_GT(published.size(), 40u);
+  for (const auto& m : published) ASSERT_LT(std::abs(m.sample.euler.x()), 0.01) << m.sequence_number;
+  bridge.signal(SIGTERM);
+  ASSERT_EQ(bridge.wait(20.0), 0) << bridge.log();
+  EXPECT_NE(bridge.log().find("out_of_order 1"), std::string::npos) << bridge.log();
+}

@@ -155,6 +155,10 @@ std::uint64_t TelemetryFollower::total() const {
 void TelemetryFollower::restart_timeline() {
   have_time_ = false;
   have_candidate_ = false;
+  restart_rates();
+}
+
+void TelemetryFollower::restart_rates() {
   have_rate_ = false;
   alpha_ = Vec3::Zero();
 }
@@ -169,13 +173,23 @@ PacketVerdict TelemetryFollower::accept(const std::uint8_t* data, std::size_t si
     ++takeovers_;
     restart_timeline();
   } else if (!followed_live) {
-    restart_timeline();  // silent for a while (a paused game): the next datagram starts afresh
+    restart_rates();  // silent for a while (a paused game): no rate difference across the gap
   }
   followed_heard_ns_ = now_ns;
 
   RawGameMotion raw;
   const PacketVerdict decoded = decode_packet(protocol_, data, size, raw, settings_.invert);
-  if (decoded == PacketVerdict::kPaused) restart_timeline();
+  // A pause keeps the race's timeline: a late datagram of it is still late after the pause (it
+  // let one through before, rolled as it was 0.3 s earlier). A new race's jump of TimestampMS is
+  // taken like any other, when the datagram after it continues from it.
+  if (decoded == PacketVerdict::kPaused) {
+    restart_rates();
+    // Pause datagrams in order move the timeline on (the game's clock runs while it is paused).
+    if (raw.has_timestamp && have_time_) {
+      const auto d = static_cast<std::int64_t>(static_cast<std::int32_t>(raw.timestamp_ms - last_ms_));
+      if (d > 0 && d <= settings_.order_window_ms) last_ms_ = raw.timestamp_ms;
+    }
+  }
   if (decoded != PacketVerdict::kPublished) return note(decoded);
 
   double dt_s = 0.0;

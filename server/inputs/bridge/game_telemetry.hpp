@@ -97,7 +97,8 @@ struct FollowerSettings {
 };
 
 /// The bridge's gate, one instance per protocol: follows one sender (the first heard, until it
-/// is silent for source_timeout_ns), drops late/duplicated Forza datagrams, holds nothing back
+/// is silent for source_timeout_ns), drops late/duplicated Forza datagrams (a pause or a silence
+/// does not forget the order: only a new sender starts a new timeline), holds nothing back
 /// otherwise. A timestamp jump outside the window starts a new timeline only when the next
 /// datagram continues from it (a restarted race), like the server's sequence gate.
 class TelemetryFollower {
@@ -136,7 +137,8 @@ class TelemetryFollower {
     ++counts_[static_cast<std::size_t>(v)];
     return v;
   }
-  void restart_timeline();
+  void restart_timeline();  // a new sender: its own timeline
+  void restart_rates();     // a gap (pause, silence): no angular acceleration across it
 };
 
 }  // namespace otolith::server::bridge

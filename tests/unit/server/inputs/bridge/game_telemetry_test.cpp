@@ -214,9 +214,32 @@ TEST(TelemetryFollower, ForzaAngularAccelerationIsTheLowPassedDifference) {
   Forza paused = p;
   paused.race_on = 0;
   sample_of(f, paused.bytes(), 3, 600'000'000, PacketVerdict::kPaused);
-  p.ms += 5000;
+  p.ms += 500;
   p.w[1] = 2.0f;
   EXPECT_EQ(sample_of(f, p.bytes(), 3, 700'000'000, PacketVerdict::kPublished).angular_acceleration, Vec3::Zero());
+}
+
+// A pause keeps the race's order (issue 26: one IsRaceOn = 0 datagram let a late datagram of the
+// race through, rolled 0.515 rad): the pause datagrams move the timeline on when they are in
+// order, a late datagram after them is late, and the race resumes where it paused.
+TEST(TelemetryFollower, ForzaAPauseKeepsTheOrderOfTheRace) {
+  TelemetryFollower f(GameProtocol::kForza, FollowerSettings{});
+  Forza p;
+  std::int64_t now = 0;
+  for (std::uint32_t ms = 1000; ms <= 1320; ms += 16) sample_of(f, (p.ms = ms, p.bytes()), 7, now += 16'000'000, PacketVerdict::kPublished);
+  Forza paused = p;
+  paused.race_on = 0;
+  for (std::uint32_t ms = 1336; ms <= 1800; ms += 16)  // paused for half a second, the clock running
+    sample_of(f, (paused.ms = ms, paused.bytes()), 7, now += 16'000'000, PacketVerdict::kPaused);
+  Forza late = p;
+  late.roll = 0.515f;
+  sample_of(f, (late.ms = 1000, late.bytes()), 7, now += 16'000'000, PacketVerdict::kOutOfOrder);  // the race's
+  sample_of(f, (late.ms = 1600, late.bytes()), 7, now += 16'000'000, PacketVerdict::kOutOfOrder);  // the pause's time
+  sample_of(f, (p.ms = 1816, p.bytes()), 7, now += 16'000'000, PacketVerdict::kPublished);       // resumed
+  // and after a silence too (no datagrams for 2 s): the order is kept
+  sample_of(f, (late.ms = 1700, late.bytes()), 7, now += 2'000'000'000, PacketVerdict::kOutOfOrder);
+  sample_of(f, (p.ms = 1832, p.bytes()), 7, now += 16'000'000, PacketVerdict::kPublished);
+  EXPECT_EQ(f.count(PacketVerdict::kOutOfOrder), 3u);
 }
 
 }  // namespace
