@@ -22,7 +22,7 @@ export LC_ALL=C
 root="$(cd "${1:-$(dirname "$0")/..}" && pwd)"
 cd "$root" || exit 2
 self="scripts/check-docs.sh"
-pending="docs/guide/drive.md"  # space-separated
+pending=""  # space-separated
 
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
