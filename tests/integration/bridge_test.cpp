@@ -328,7 +328,7 @@ TEST(Bridge, ForzaAPausedDatagramDoesNotLetALateOneThrough) {
   // WHEN one pause datagram arrives, then a late datagram of the race (0.3 s old, rolled 0.515 rad)
   Forza pause;
   pause.race_on = 0;
-  pause.ms = last + 16;
+  pause.ms = ms += 16;  // the game's clock runs through the pause: the race goes on after it
   game.send(pause.bytes());
   std::this_thread::sleep_for(std::chrono::milliseconds(16));
   game.send(packet(last - 300, 0.515f));

@@ -627,7 +627,8 @@ TEST(HttpHardening, DownloadsAreStreamedWithBoundedMemoryAndTheApiStaysLive) {
               static_cast<unsigned long long>(rss_before), static_cast<unsigned long long>(rss_during));
   EXPECT_EQ(answered, 20);
   EXPECT_LT(rss_during, rss_before + 64 * 1024) << "kB";
-  // AND at most http.max_downloads (8) stream at once, the others are told to come back later
+  // AND at most half of http.max_downloads (8) stream at once to one client address (all of these
+  // are on loopback), the others are told to come back later
   int streaming = 0, refused = 0;
   for (auto& c : clients) {
     const std::string head = c->receive(5.0, [](const std::string& d) { return d.find("\r\n\r\n") != std::string::npos; });
@@ -635,8 +636,8 @@ TEST(HttpHardening, DownloadsAreStreamedWithBoundedMemoryAndTheApiStaysLive) {
     streaming += st == 200;
     refused += st == 503 && head.find("Retry-After") != std::string::npos;
   }
-  EXPECT_EQ(streaming, 8);
-  EXPECT_EQ(refused, 32);
+  EXPECT_EQ(streaming, 4);
+  EXPECT_EQ(refused, 36);
   clients.clear();
   // AND a client that reads gets the file byte for byte (once the slots are free again)
   std::string body;

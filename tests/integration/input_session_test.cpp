@@ -45,9 +45,18 @@ bool answers(int port) {
 
 // The input timeout is 400 ms, not 100: a test publisher starved on a loaded machine must not park
 // the server (each case here would park it for seconds on the code before the fix).
-std::string config_with_http(int domain, int port, const std::string& sessions_dir, const std::string& extra = "") {
-  return test_config(domain, "loop:\n  input_timeout_ms: 400\nengage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" +
-                                 std::to_string(port) + "\n  sessions_dir: " + sessions_dir + "\n" + extra);
+std::string config_with_http(int domain, int port, const std::string& sessions_dir, const std::string& extra = "",
+                             const std::string& dds_yaml = "") {
+  const std::string path = test_config(domain, "loop:\n  input_timeout_ms: 400\nengage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" +
+                                                   std::to_string(port) + "\n  sessions_dir: " + sessions_dir + "\n" + extra);
+  if (dds_yaml.empty()) return path;
+  // More keys of the dds section (test_config writes it first): into it, not a second `dds:`.
+  std::stringstream text;
+  text << std::ifstream(path).rdbuf();
+  std::string yaml = text.str();
+  yaml.insert(yaml.find("dds:\n") + 5, dds_yaml);
+  std::ofstream(path, std::ios::trunc) << yaml;
+  return path;
 }
 
 // Publishes at rest at ~100 Hz until the server is ACTIVE.
@@ -226,7 +235,8 @@ TEST(InputIntegrity, ASecondPublisherNeverTakesOverByItselfAndTheOperatorCanChoo
   // platform, and the first was ignored from then on), and the first drives again
   commands = observer.commands();
   EXPECT_LT(peak_roll(commands), 0.05 * kDeg) << server.log();
-  EXPECT_TRUE(saw_mode(observer, CueingMode::kParking)) << server.log();
+  // (at rest the platform is at neutral: it may go from ACTIVE to PARKED without PARKING)
+  EXPECT_TRUE(saw_mode(observer, CueingMode::kParking) || saw_mode(observer, CueingMode::kParked)) << server.log();
   ASSERT_FALSE(commands.empty());
   EXPECT_EQ(commands.back().message.mode, CueingMode::kActive) << server.log();
   input = get_json(port, "/api/status")["input"];
@@ -284,7 +294,7 @@ TEST(InputIntegrity, WithTheAfterSilencePolicyASecondPublisherTakesOverLoudly) {
   Observer observer(domain);
   Publisher first(domain, "vehicle-128-a"), second(domain, "vehicle-128-b");
   ChildProcess server(OTOLITH_BINARY,
-                      serve_args(config_with_http(domain, port, temp_path("sessions-128"), "dds:\n  publisher_takeover: after_silence\n")),
+                      serve_args(config_with_http(domain, port, temp_path("sessions-128"), "", "  publisher_takeover: after_silence\n")),
                       temp_path("serve128.log"));
   ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
   engage(observer, first);

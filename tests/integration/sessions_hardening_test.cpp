@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -148,6 +149,7 @@ TEST(SessionsHardening, SymbolicLinksInTheSessionsDirectoryAreNeverFollowed) {
   ASSERT_TRUE(sessions.is_array()) << sessions.dump();
   std::vector<std::string> ids;
   for (const auto& s : sessions) ids.push_back(s["id"]);
+  std::sort(ids.begin(), ids.end());  // (listed by their start: the closed one's sidecar says 00:00:00)
   EXPECT_EQ(ids, (std::vector<std::string>{"20250101-000002", "20250101-000003"})) << sessions.dump();
   for (const auto& s : sessions)
     if (s["id"] == "20250101-000003") EXPECT_EQ(s["mcap"], false) << s.dump();

@@ -102,6 +102,9 @@ TEST(OscillationEnergy, ASlowFullSpeedSquareWaveTripsTheWatchdogByItsEnergyNotBy
 
 TEST(OscillationEnergy, TheEnergyIsTheWindowsMeanOfTheSquaredFractionOfFullSpeed) {
   cueing::CueingContext c;
+  // Room to keep a speed for the whole window: the box only (the legs' stroke would end it) and
+  // a box of ±100 m.
+  c.workspace = platform::WorkspaceMode::kBox;
   c.limits[Dof::kSway].position_min = -100.0;  // room to keep a speed for the whole window
   c.limits[Dof::kSway].position_max = 100.0;
   const double v_max = c.limits[Dof::kSway].velocity;
