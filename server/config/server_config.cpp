@@ -1,5 +1,7 @@
 #include "server/config/server_config.hpp"
 
+#include "server/files/directory.hpp"
+
 #include <arpa/inet.h>
 #include <yaml-cpp/yaml.h>
 
@@ -288,11 +290,19 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
                        "algorithm", "algorithms", "drive"});
 
   const YAML::Node dds = root["dds"];
-  if (r.section(dds, "dds", {"domain", "profile_file", "profile", "topics", "input", "ros2"})) {
+  if (r.section(dds, "dds", {"domain", "profile_file", "profile", "topics", "input", "ros2", "publisher_takeover"})) {
     const std::string input = r.text(dds, "dds", "input", input_source_name(c.dds.input));
     if (input == "otolith") c.dds.input = InputSource::kOtolith;
     else if (input == "ros2_imu") c.dds.input = InputSource::kRos2Imu;
     else r.fail(dds["input"], "dds.input", "must be otolith or ros2_imu (got " + input + ")");
+    const std::string takeover =
+        r.text(dds, "dds", "publisher_takeover", publisher_takeover_name(c.dds.publisher_takeover));
+    if (takeover == "when_parked") c.dds.publisher_takeover = PublisherTakeover::kWhenParked;
+    else if (takeover == "operator") c.dds.publisher_takeover = PublisherTakeover::kOperator;
+    else if (takeover == "after_silence") c.dds.publisher_takeover = PublisherTakeover::kAfterSilence;
+    else
+      r.fail(dds["publisher_takeover"], "dds.publisher_takeover",
+             "must be when_parked, operator or after_silence (got " + takeover + ")");
     parse_ros2(dds["ros2"], r, c.dds.ros2);
     c.dds.domain = r.integer(dds, "dds", "domain", c.dds.domain, 0, 232);
     c.dds.profile_file = r.text(dds, "dds", "profile_file", c.dds.profile_file);
@@ -384,7 +394,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   const YAML::Node http = root["http"];
   if (r.section(http, "http", {"listen", "token", "sessions_dir", "max_session_mb", "max_session_mcap_mb", "max_sessions_total_mb",
                                "stream_rate_hz", "max_connections", "max_websocket_clients", "allowed_origins",
-                               "allowed_hosts", "allow_unauthenticated"})) {
+                               "allowed_hosts", "allow_unauthenticated", "max_connections_per_address",
+                               "max_downloads"})) {
     c.http.listen = r.text(http, "http", "listen", c.http.listen);
     c.http.token = r.text(http, "http", "token", c.http.token);
     c.http.sessions_dir = r.name(http, "http", "sessions_dir", c.http.sessions_dir);
@@ -400,6 +411,9 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     c.http.max_connections = r.integer(http, "http", "max_connections", c.http.max_connections, 1, 1000);
     c.http.max_websocket_clients =
         r.integer(http, "http", "max_websocket_clients", c.http.max_websocket_clients, 0, c.http.max_connections);
+    c.http.max_connections_per_address =
+        r.integer(http, "http", "max_connections_per_address", c.http.max_connections_per_address, 1, 1000);
+    c.http.max_downloads = r.integer(http, "http", "max_downloads", c.http.max_downloads, 1, 64);
     c.http.allowed_origins = string_list(r, http, "http.allowed_origins", [](const std::string& o) {
       const auto scheme = o.find("://");
       if (o.rfind("http://", 0) != 0 && o.rfind("https://", 0) != 0) return "must start with http:// or https://";
@@ -520,18 +534,11 @@ ServerConfig load_config_from_string(const std::string& text, const std::string&
 }
 
 ServerConfig load_config(const std::string& path) {
-  // Checked before opening: a FIFO would block the open and a directory reads as an empty file.
-  if (const char* why = unreadable_file_reason(path)) throw ConfigError(path, 0, 0, "(file)", why);
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path, 0, 0, "(file)", "cannot be read");
+  // Opened once, non-blocking, and checked on that descriptor: a FIFO would block the open, a
+  // directory reads as an empty file, /dev/zero never ends (files/directory.hpp).
   std::string text;
-  std::vector<char> chunk(64 * 1024);
-  while (in.read(chunk.data(), static_cast<std::streamsize>(chunk.size())) || in.gcount() > 0) {
-    text.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
-    if (text.size() > kMaxConfigBytes)
-      throw ConfigError(path, 0, 0, "(file)", "larger than " + std::to_string(kMaxConfigBytes >> 20) + " MiB");
-  }
-  if (in.bad()) throw ConfigError(path, 0, 0, "(file)", "cannot be read");
+  if (const std::string why = files::read_regular_file(path, kMaxConfigBytes, text); !why.empty())
+    throw ConfigError(path, 0, 0, "(file)", why);
   return load_config_from_string(text, path, std::filesystem::absolute(path).parent_path().string());
 }
 
@@ -547,6 +554,15 @@ std::unique_ptr<cueing::MotionCueingAlgorithm> make_configured_algorithm(const S
     throw std::invalid_argument("unknown algorithm '" + name + "'");
   algorithm->configure(config.context, it->second);
   return algorithm;
+}
+
+const char* publisher_takeover_name(PublisherTakeover takeover) {
+  switch (takeover) {
+    case PublisherTakeover::kWhenParked: return "when_parked";
+    case PublisherTakeover::kOperator: return "operator";
+    case PublisherTakeover::kAfterSilence: return "after_silence";
+  }
+  return "when_parked";
 }
 
 const char* input_source_name(InputSource source) {

@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <ctime>
-#include <fstream>
 #include <map>
-#include <sstream>
+#include <optional>
 
 #include "controllers/registry/algorithm_registry.hpp"
 #include "server/config/config_file.hpp"
@@ -80,8 +80,33 @@ std::string utc_now() {
   return buffer;
 }
 
-// A note's text from a request body: a non-empty single line of at most kMaxNoteBytes bytes.
-// "" and `note` filled, or the reason.
+// A code point that changes how text around it is displayed without being seen itself: C0 and C1
+// controls, DEL, line and paragraph separators, bidirectional overrides, embeddings, isolates and
+// marks (a note "\u202Eevil" shows as "live"), invisible zero-width characters, the BOM, tags.
+// (ZWJ and ZWNJ are kept: scripts and emoji sequences need them.)
+bool display_control(char32_t c) {
+  return c < 0x20 || (c >= 0x7f && c <= 0x9f) || c == 0x061c || c == 0x180e || c == 0x200b || c == 0x200e ||
+         c == 0x200f || (c >= 0x2028 && c <= 0x202e) || (c >= 0x2060 && c <= 0x2064) || (c >= 0x2066 && c <= 0x206f) ||
+         c == 0xfeff || (c >= 0xfff9 && c <= 0xfffb) || (c >= 0xe0000 && c <= 0xe007f);
+}
+
+// The first display control in UTF-8 `text` (json::parse has already refused invalid UTF-8), or
+// nullopt; an undecodable byte counts as one.
+std::optional<char32_t> first_display_control(const std::string& text) {
+  for (std::size_t i = 0; i < text.size();) {
+    const auto b = static_cast<unsigned char>(text[i]);
+    const int n = b < 0x80 ? 1 : (b >> 5) == 0x6 ? 2 : (b >> 4) == 0xe ? 3 : (b >> 3) == 0x1e ? 4 : 0;
+    if (n == 0 || i + static_cast<std::size_t>(n) > text.size()) return char32_t{b};
+    char32_t c = n == 1 ? b : n == 2 ? (b & 0x1f) : n == 3 ? (b & 0x0f) : (b & 0x07);
+    for (int k = 1; k < n; ++k) c = (c << 6) | (static_cast<unsigned char>(text[i + static_cast<std::size_t>(k)]) & 0x3f);
+    if (display_control(c)) return c;
+    i += static_cast<std::size_t>(n);
+  }
+  return std::nullopt;
+}
+
+// A note's text from a request body: a non-empty single line of at most kMaxNoteBytes bytes of
+// printable text (no display control). "" and `note` filled, or the reason.
 std::string note_from_body(const json& body, SessionNote& note) {
   if (!body.is_object() || !body.contains("text") || !body["text"].is_string())
     return "expected {\"text\": \"…\"} (and, for a recorded session, optionally \"t_s\": seconds)";
@@ -92,8 +117,12 @@ std::string note_from_body(const json& body, SessionNote& note) {
   if (text.empty()) return "the note is empty";
   if (text.size() > kMaxNoteBytes)
     return "the note is " + std::to_string(text.size()) + " bytes: at most " + std::to_string(kMaxNoteBytes);
-  for (unsigned char c : text)
-    if (c < 0x20 || c == 0x7f) return "the note must be one line of printable text (no control characters)";
+  if (const auto c = first_display_control(text)) {
+    char code[16];
+    std::snprintf(code, sizeof code, "U+%04X", static_cast<unsigned>(*c));
+    return std::string("the note must be one line of printable text: it contains ") + code +
+           ", a control or formatting character that changes how text is displayed";
+  }
   note.text = std::move(text);
   note.utc = utc_now();
   return "";
@@ -118,18 +147,18 @@ json body_json(const Request& req) { return json::parse(req.body(), nullptr, fal
 
 // ---- the routes' handlers, in the table's order
 
-Response get_status(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_status(CueingServer& server, const Request& req, const RouteMatch&) {
   return json_response(200, status_json(server), req);
 }
 
-Response get_algorithms(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_algorithms(CueingServer& server, const Request& req, const RouteMatch&) {
   json list = json::array();
   for (const auto& n : server.algorithm_names())
     list.push_back({{"name", n}, {"description", std::string(cueing::algorithm_description(n))}});
   return json_response(200, {{"active", std::string(server.telemetry().algorithm.data())}, {"algorithms", list}}, req);
 }
 
-Response post_algorithm(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_algorithm(CueingServer& server, const Request& req, const RouteMatch&) {
   const json body = body_json(req);
   if (body.is_discarded() || !body.is_object() || !body.contains("name") || !body["name"].is_string())
     return error_response(400, "expected {\"name\": \"ALGORITHM\"}", req.version(), req.keep_alive(), "name");
@@ -155,11 +184,11 @@ Response post_algorithm(CueingServer& server, const Request& req, const RouteMat
   return json_response(200, {{"active", name}, {"changed", true}}, req);
 }
 
-Response get_config(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_config(CueingServer& server, const Request& req, const RouteMatch&) {
   return json_response(200, config_json(server), req);
 }
 
-Response put_config(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply put_config(CueingServer& server, const Request& req, const RouteMatch&) {
   const json body = body_json(req);
   if (body.is_discarded()) return error_response(400, "the body is not valid JSON", req.version(), req.keep_alive());
   const ConfigChange change = apply_config(server, body);
@@ -169,46 +198,56 @@ Response put_config(CueingServer& server, const Request& req, const RouteMatch&)
 }
 
 // Saving to the configuration file, its backups, undo and presets (docs/guide/configuration.md).
-Response post_config_save(CueingServer& server, const Request& req, const RouteMatch&) {
-  try {
-    const ConfigSaveResult saved = save_parameters_to_file(server.config().source_file, server.config());
-    json out = backups_json(saved.file);
-    out["changed"] = saved.changed;
-    out["backup"] = saved.backup;
-    return json_response(200, out, req);
-  } catch (const ConfigError& e) {
-    return error_response(400, std::string("not saved: ") + e.what(), req.version(), req.keep_alive(), e.field());
-  } catch (const ConfigFileError& e) {
-    return error_response(409, e.what(), req.version(), req.keep_alive());
-  }
+// Save and restore read and write files (fsync, a file on a slow disk, whatever an attacker put in
+// the file's place): they run later, on the HTTP server's file thread, on a copy of what they need.
+Reply post_config_save(CueingServer& server, const Request& req, const RouteMatch&) {
+  Reply reply(error_response(500, "not run", req.version(), req.keep_alive()));
+  reply.later = [config = std::make_shared<const ServerConfig>(server.config()), req]() -> Response {
+    try {
+      const ConfigSaveResult saved = save_parameters_to_file(config->source_file, *config);
+      json out = backups_json(saved.file);
+      out["changed"] = saved.changed;
+      out["backup"] = saved.backup;
+      return json_response(200, out, req);
+    } catch (const ConfigError& e) {
+      return error_response(400, std::string("not saved: ") + e.what(), req.version(), req.keep_alive(), e.field());
+    } catch (const ConfigFileError& e) {
+      return error_response(409, e.what(), req.version(), req.keep_alive());
+    }
+  };
+  return reply;
 }
 
-Response get_config_backups(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_config_backups(CueingServer& server, const Request& req, const RouteMatch&) {
   return json_response(200, backups_json(server.config().source_file), req);
 }
 
-Response post_config_restore(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_config_restore(CueingServer& server, const Request& req, const RouteMatch&) {
   const json body = req.body().empty() ? json::object() : body_json(req);
   if (!body.is_object() || (body.contains("backup") && !body["backup"].is_string()))
     return error_response(400, "expected {} or {\"backup\": \"NAME\"}", req.version(), req.keep_alive(), "backup");
   const std::string name = body.value("backup", std::string());
-  try {
-    const auto backups = config_backups(server.config().source_file);
-    const std::string restored = name.empty() && !backups.empty() ? backups.front().name : name;
-    const std::string kept = restore_config_backup(server.config().source_file, restored);
-    json out = backups_json(server.config().source_file);
-    out["restored"] = restored;
-    out["backup"] = kept;
-    return json_response(200, out, req);
-  } catch (const ConfigError& e) {
-    return error_response(400, std::string("not restored: the backup does not load: ") + e.what(), req.version(),
-                          req.keep_alive(), e.field());
-  } catch (const ConfigFileError& e) {
-    return error_response(409, e.what(), req.version(), req.keep_alive());
-  }
+  Reply reply(error_response(500, "not run", req.version(), req.keep_alive()));
+  reply.later = [file = server.config().source_file, name, req]() -> Response {
+    try {
+      const auto backups = config_backups(file);
+      const std::string restored = name.empty() && !backups.empty() ? backups.front().name : name;
+      const std::string kept = restore_config_backup(file, restored);
+      json out = backups_json(file);
+      out["restored"] = restored;
+      out["backup"] = kept;
+      return json_response(200, out, req);
+    } catch (const ConfigError& e) {
+      return error_response(400, std::string("not restored: the backup does not load: ") + e.what(), req.version(),
+                            req.keep_alive(), e.field());
+    } catch (const ConfigFileError& e) {
+      return error_response(409, e.what(), req.version(), req.keep_alive());
+    }
+  };
+  return reply;
 }
 
-Response post_config_undo(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_config_undo(CueingServer& server, const Request& req, const RouteMatch&) {
   auto& undo = server.config_undo();
   if (undo.empty()) return error_response(409, "there is no run-time change to undo", req.version(), req.keep_alive());
   const ParameterChangeResult change = apply_parameter_change(server, parameter_change_to(undo.back()), true, false);
@@ -224,12 +263,12 @@ Response post_config_undo(CueingServer& server, const Request& req, const RouteM
   return json_response(200, out, req);
 }
 
-Response get_config_presets(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_config_presets(CueingServer& server, const Request& req, const RouteMatch&) {
   return json_response(200, presets_json(server), req);
 }
 
 // Operator markers on the session recording now (docs/guide/dashboard.md "Markers and notes").
-Response get_markers(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply get_markers(CueingServer& server, const Request& req, const RouteMatch&) {
   json out = {{"revision", server.notes_revision()}, {"session", nullptr}, {"markers", json::array()}};
   const auto sessions = server.sessions();
   if (!sessions.empty() && sessions.back().open) {
@@ -239,7 +278,7 @@ Response get_markers(CueingServer& server, const Request& req, const RouteMatch&
   return json_response(200, out, req);
 }
 
-Response post_marker(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_marker(CueingServer& server, const Request& req, const RouteMatch&) {
   const json body = body_json(req);
   SessionNote note;
   if (const std::string why = note_from_body(body, note); !why.empty())
@@ -248,23 +287,40 @@ Response post_marker(CueingServer& server, const Request& req, const RouteMatch&
   return note_outcome(server.add_session_note("", note), note, true, req);
 }
 
-Response post_engage(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_engage(CueingServer& server, const Request& req, const RouteMatch&) {
   server.request_engage();
   return json_response(200, {{"requested", "engage"}}, req);
 }
 
-Response post_park(CueingServer& server, const Request& req, const RouteMatch&) {
+Reply post_park(CueingServer& server, const Request& req, const RouteMatch&) {
   server.request_park();
   return json_response(200, {{"requested", "park"}}, req);
 }
 
-Response get_sessions(CueingServer& server, const Request& req, const RouteMatch&) {
+// The operator's choice of input publisher (docs/guide/dashboard.md "Input"): {"publisher": "HEX16"},
+// one of the ids the status shows (input.last_foreign_publisher).
+Reply post_input_follow(CueingServer& server, const Request& req, const RouteMatch&) {
+  const json body = body_json(req);
+  const std::string usage = "expected {\"publisher\": \"ID\"}, the 16 hex digits the status shows as input.last_foreign_publisher";
+  if (body.is_discarded() || !body.is_object() || !body.contains("publisher") || !body["publisher"].is_string())
+    return error_response(400, usage, req.version(), req.keep_alive(), "publisher");
+  const std::string id = body["publisher"];
+  if (id.size() != 16 || id.find_first_not_of("0123456789abcdefABCDEF") != std::string::npos)
+    return error_response(400, usage, req.version(), req.keep_alive(), "publisher");
+  const std::uint64_t publication = std::stoull(id, nullptr, 16);
+  std::string why;
+  if (publication == 0 || !server.choose_publisher(publication, why))
+    return error_response(409, publication == 0 ? usage : why, req.version(), req.keep_alive(), "publisher");
+  return json_response(202, {{"requested", id}, {"note", "followed at its next sample within 2 s: see input.publisher"}}, req);
+}
+
+Reply get_sessions(CueingServer& server, const Request& req, const RouteMatch&) {
   json list = json::array();
   for (const auto& s : server.sessions()) list.push_back(session_json(s));
   return json_response(200, list, req);
 }
 
-Response post_session_note(CueingServer& server, const Request& req, const RouteMatch& match) {
+Reply post_session_note(CueingServer& server, const Request& req, const RouteMatch& match) {
   const json body = body_json(req);
   SessionNote note;
   if (const std::string why = note_from_body(body, note); !why.empty())
@@ -274,13 +330,23 @@ Response post_session_note(CueingServer& server, const Request& req, const Route
       return error_response(400, "t_s must be a number of seconds (the session's time axis) or null", req.version(),
                             req.keep_alive(), "t_s");
     note.t_s = body["t_s"].get<double>();
+    // On the session's time axis: between its first row and its last (the CSV's t has 1 ms).
+    double from = 0.0, to = 1e9;
+    for (const auto& s : server.sessions())
+      if (s.id == match.id && std::isfinite(s.t_start_s)) from = s.t_start_s, to = s.t_start_s + s.duration_s;
+    if (!(note.t_s >= from - 1e-3 && note.t_s <= to + 1e-3)) {
+      char range[96];
+      std::snprintf(range, sizeof range, "%.3f to %.3f", from, to);
+      return error_response(400, std::string("t_s must lie within the session, ") + range + " s on its time axis",
+                            req.version(), req.keep_alive(), "t_s");
+    }
   }
   return note_outcome(server.add_session_note(match.id, note), note, false, req);
 }
 
 // A session's file as an attachment (the CSV, or the MCAP once the session is closed).
 enum class SessionFile { kCsv, kMcap };
-Response session_file(CueingServer& server, const Request& req, const std::string& id, SessionFile file) {
+Reply session_file(CueingServer& server, const Request& req, const std::string& id, SessionFile file) {
   for (const auto& s : server.sessions()) {
     if (s.id != id) continue;
     if (file == SessionFile::kMcap) {
@@ -290,22 +356,18 @@ Response session_file(CueingServer& server, const Request& req, const std::strin
                               req.keep_alive());
       if (s.mcap_path.empty()) return error_response(404, "the session has no MCAP file", req.version(), req.keep_alive());
     }
-    const std::string& path = file == SessionFile::kCsv ? s.csv_path : s.mcap_path;
-    std::ifstream in(path, std::ios::binary);
-    if (!in)
-      return error_response(404, file == SessionFile::kCsv ? "the session's samples file is gone" : "the session has no MCAP file",
-                            req.version(), req.keep_alive());
-    std::stringstream data;
-    data << in.rdbuf();
-    Response res = text_response(200, data.str(), file == SessionFile::kCsv ? "text/csv" : "application/octet-stream", req);
-    res.set(http::field::content_disposition,
-            "attachment; filename=\"" + s.id + (file == SessionFile::kCsv ? ".csv" : ".mcap") + "\"");
-    return res;
+    // Streamed by the HTTP server (opened there: a file gone by then is a 404 too).
+    Reply reply(text_response(200, "", file == SessionFile::kCsv ? "text/csv" : "application/octet-stream", req));
+    reply.file = FileDownload{file == SessionFile::kCsv ? s.csv_path : s.mcap_path,
+                              file == SessionFile::kCsv ? "text/csv" : "application/octet-stream",
+                              s.id + (file == SessionFile::kCsv ? ".csv" : ".mcap")};
+    reply.response.set(http::field::content_disposition, "attachment; filename=\"" + reply.file->filename + "\"");
+    return reply;
   }
   return error_response(404, "no session '" + id + "'", req.version(), req.keep_alive());
 }
 
-Response get_session(CueingServer& server, const Request& req, const RouteMatch& match) {
+Reply get_session(CueingServer& server, const Request& req, const RouteMatch& match) {
   for (const auto& s : server.sessions()) {
     if (s.id != match.id) continue;
     json one = session_json(s);
@@ -315,11 +377,11 @@ Response get_session(CueingServer& server, const Request& req, const RouteMatch&
   return error_response(404, "no session '" + match.id + "'", req.version(), req.keep_alive());
 }
 
-Response get_session_csv(CueingServer& server, const Request& req, const RouteMatch& match) {
+Reply get_session_csv(CueingServer& server, const Request& req, const RouteMatch& match) {
   return session_file(server, req, match.id, SessionFile::kCsv);
 }
 
-Response get_session_mcap(CueingServer& server, const Request& req, const RouteMatch& match) {
+Reply get_session_mcap(CueingServer& server, const Request& req, const RouteMatch& match) {
   return session_file(server, req, match.id, SessionFile::kMcap);
 }
 
@@ -363,6 +425,7 @@ const std::vector<Route>& routes() {
       {V::post, "/api/markers", Access::kChange, kSmallBody, post_marker},
       {V::post, "/api/engage", Access::kChange, kSmallBody, post_engage},
       {V::post, "/api/park", Access::kChange, kSmallBody, post_park},
+      {V::post, "/api/input/follow", Access::kChange, kSmallBody, post_input_follow},
       {V::get, "/api/sessions", Access::kRead, kNoBody, get_sessions},
       {V::get, "/api/sessions/{id}", Access::kRead, kNoBody, get_session},
       {V::get, "/api/sessions/{id}/samples.csv", Access::kRead, kNoBody, get_session_csv},
@@ -372,7 +435,7 @@ const std::vector<Route>& routes() {
   return kRoutes;
 }
 
-Response handle(CueingServer& server, const Request& req) {
+Reply handle(CueingServer& server, const Request& req) {
   const std::string target(req.target());
   const std::string path = target.substr(0, target.find('?'));
   const auto method = req.method();

@@ -39,7 +39,7 @@ api::Request request(http::verb method, const std::string& target, const std::st
   return r;
 }
 
-unsigned status(const api::Request& r) { return api::handle(server(), r).result_int(); }
+unsigned status(const api::Request& r) { return api::handle(server(), r).response.result_int(); }
 
 // A concrete path for a pattern: {id} becomes a session id no session has.
 std::string concrete(std::string_view pattern) {
@@ -80,6 +80,7 @@ TEST(HttpRoutes, EveryPublicRouteIsInTheTableWithItsAccess) {
       {http::verb::post, "/api/markers", api::Access::kChange},
       {http::verb::post, "/api/engage", api::Access::kChange},
       {http::verb::post, "/api/park", api::Access::kChange},
+      {http::verb::post, "/api/input/follow", api::Access::kChange},
       {http::verb::get, "/api/sessions", api::Access::kRead},
       {http::verb::get, "/api/sessions/{id}", api::Access::kRead},
       {http::verb::get, "/api/sessions/{id}/samples.csv", api::Access::kRead},
