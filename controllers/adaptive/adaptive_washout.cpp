@@ -122,9 +122,10 @@ const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
       vector_parameter("tilt_acceleration_limit_deg_s2", {10.0, 10.0}, 0.1, 500.0, "deg/s^2",
                        "tilt acceleration limit (pitch, roll): the tilt rate changes smoothly"),
       number_parameter("tilt_felt_rate_fraction", 0.8, 0.05, 100.0, "-",
-                       "the roll and pitch rate is slowed so that the canals' predicted felt rate "
-                       "(linear model) stays within this fraction of the threshold, or no further out "
-                       "than without it (algorithms.md §4; a reversal is felt as up to twice the rate); "
+                       "the roll and pitch rate is slowed so that the canals' predicted felt body rates "
+                       "of roll, pitch and yaw (linear model; the yaw is felt in roll and pitch when "
+                       "tilted) stay within this fraction of the threshold, or no further out than "
+                       "without it (algorithms.md §4; a reversal is felt as up to twice the rate); "
                        "100 turns the guard off in practice"),
       number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
                        "limit on the change of the commanded yaw rate"),
@@ -204,9 +205,8 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
     t.acceleration_limit = std::min(acceleration[k] * kDeg, l.acceleration);
     t.angle_max = std::min(angle[k] * kDeg, l.position_max);
     t.angle_min = std::max(-angle[k] * kDeg, l.position_min);
-    // channel 0 is pitch (canal y), 1 roll (canal x)
-    t.guard = vestibular::CanalTiltGuard(context.vestibular.canal[1 - k], dt_, p.number("tilt_felt_rate_fraction"));
   }
+  guard_ = vestibular::BodyRateTiltGuard(context.vestibular, dt_, p.number("tilt_felt_rate_fraction"));
   yaw_washout_ = p.number("yaw_washout_1_s");
   yaw_angle_weight_ = p.number("yaw_angle_weight");
   yaw_acceleration_limit_ = std::min(p.number("yaw_acceleration_limit_deg_s2") * kDeg,
@@ -259,8 +259,8 @@ void AdaptiveWashout::activate(const PlatformState& current, const CueInput& inp
     t.angle = current.pose(rotation[k]);
     t.rate = std::clamp(current.velocity(rotation[k]), -t.rate_limit, t.rate_limit);
     t.s_rotation = t.s_tilt = t.s_rate_rotation = t.s_rate_tilt = 0.0;
-    t.guard.reset();
   }
+  guard_.reset();
   yaw_angle_ = current.pose(5);
   yaw_rate_ = current.velocity(5);
   yaw_sensitivity_ = 0.0;
@@ -292,6 +292,29 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
     sensitivity_acceleration(k) = force(k) - t.damping * t.sv - t.stiffness * t.sx;
   }
 
+  {  // yaw first: the tilts' canal guard gives this step's yaw rate its share of roll and pitch
+    const double omega = rate(2), p_yaw = gains_.rotation(2);
+    const double desired = p_yaw * omega - yaw_washout_ * yaw_angle_;
+    const double rate_error = omega - desired;
+    cost += 0.5 * rate_error * rate_error + 0.5 * yaw_angle_weight_ * yaw_angle_ * yaw_angle_;
+    const double gradient = -rate_error * (omega - yaw_washout_ * yaw_sensitivity_) +
+                            yaw_angle_weight_ * yaw_angle_ * yaw_sensitivity_;
+    const double change = yaw_acceleration_limit_ * dt;
+    const double r = std::clamp(desired, yaw_rate_ - change, yaw_rate_ + change);
+    const double angle = yaw_angle_ + 0.5 * (yaw_rate_ + r) * dt;
+    command.pose(5) = angle;
+    command.velocity(5) = r;
+    command.acceleration(5) = (r - yaw_rate_) / dt;
+    yaw_sensitivity_ += dt * (omega - yaw_washout_ * yaw_sensitivity_);
+    yaw_angle_ = angle;
+    yaw_rate_ = r;
+    gains_.rotation(2) = adapt(p_yaw, gradient, nominal_.rotation(2), rotation_rate_(2),
+                               gain_min_.rotation(2), gain_max_.rotation(2));
+  }
+  // The tilts' bands in body rates, at the attitude of the start of the step with this step's yaw
+  // rate taking its share first (yaw during a pitch tilt is felt in roll).
+  const vestibular::BodyRateTiltGuard::Bands bands =
+      guard_.tilt_rate_intervals(Vec3(tilt_[1].angle, tilt_[0].angle, yaw_angle_), Vec3(0.0, 0.0, yaw_rate_));
   // Coupled channels: 0 surge/pitch (f_x, ω_y), 1 sway/roll (f_y, ω_x).
   const Eigen::Index rotation_dof[2] = {4, 3};
   const Eigen::Index rate_axis[2] = {1, 0};
@@ -308,12 +331,11 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
     // enough near the angle limit to stop there.
     const double up = std::sqrt(2.0 * t.acceleration_limit * std::max(0.0, t.angle_max - t.angle));
     const double down = -std::sqrt(2.0 * t.acceleration_limit * std::max(0.0, t.angle - t.angle_min));
-    const vestibular::CanalTiltGuard::Interval felt = t.guard.tilt_rate_interval(0.0);
+    const vestibular::CanalTiltGuard::Interval& felt = c == 0 ? bands.pitch : bands.roll;
     const double rate_lo = std::max({-t.rate_limit, down, felt.lo}), rate_hi = std::min({t.rate_limit, up, felt.hi});
     const double step_lo = t.rate - t.acceleration_limit * dt, step_hi = t.rate + t.acceleration_limit * dt;
     const double limited = std::clamp(desired, rate_lo, rate_hi);
     const double r = std::clamp(limited, step_lo, step_hi);
-    t.guard.advance(r);
     // ∂r/∂p through the limiter: the unlimited rate's where it passes, the previous rate's where
     // the acceleration step binds (r = previous ± a·dt), 0 where a rate or angle bound holds it.
     double s_rate_rotation = 0.0, s_rate_tilt = 0.0;
@@ -372,6 +394,7 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
                                   translation_rate_(2), gain_min_.translation(2),
                                   gain_max_.translation(2));
   }
+  guard_.advance(command.pose.segment<3>(3), command.velocity.segment<3>(3));
   // Advance the translations (the gains adapted above act from the next step).
   for (std::size_t i = 0; i < 3; ++i) {
     const auto k = static_cast<Eigen::Index>(i);
@@ -383,25 +406,6 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
     command.pose(k) = t.x;
     command.velocity(k) = t.v;
     command.acceleration(k) = acceleration(k);
-  }
-  {  // yaw
-    const double omega = rate(2), p_yaw = gains_.rotation(2);
-    const double desired = p_yaw * omega - yaw_washout_ * yaw_angle_;
-    const double rate_error = omega - desired;
-    cost += 0.5 * rate_error * rate_error + 0.5 * yaw_angle_weight_ * yaw_angle_ * yaw_angle_;
-    const double gradient = -rate_error * (omega - yaw_washout_ * yaw_sensitivity_) +
-                            yaw_angle_weight_ * yaw_angle_ * yaw_sensitivity_;
-    const double change = yaw_acceleration_limit_ * dt;
-    const double r = std::clamp(desired, yaw_rate_ - change, yaw_rate_ + change);
-    const double angle = yaw_angle_ + 0.5 * (yaw_rate_ + r) * dt;
-    command.pose(5) = angle;
-    command.velocity(5) = r;
-    command.acceleration(5) = (r - yaw_rate_) / dt;
-    yaw_sensitivity_ += dt * (omega - yaw_washout_ * yaw_sensitivity_);
-    yaw_angle_ = angle;
-    yaw_rate_ = r;
-    gains_.rotation(2) = adapt(p_yaw, gradient, nominal_.rotation(2), rotation_rate_(2),
-                               gain_min_.rotation(2), gain_max_.rotation(2));
   }
   cost_ = cost;
   return command.all_finite() ? StepResult::kOk : StepResult::kError;

@@ -69,7 +69,6 @@ class AdaptiveWashout final : public MotionCueingAlgorithm {
     double s_rate_rotation = 0.0, s_rate_tilt = 0.0;
     double washout = 0.0, sign = 1.0;
     double rate_limit = 0.0, acceleration_limit = 0.0, angle_min = 0.0, angle_max = 0.0;
-    vestibular::CanalTiltGuard guard;  // the canal of this axis on the commanded roll/pitch rate
   };
   struct Weights {
     double rate_error = 0.0, velocity = 0.0, displacement = 0.0;
@@ -84,6 +83,7 @@ class AdaptiveWashout final : public MotionCueingAlgorithm {
   Eigen::Vector3d force_scale_, force_limit_, rate_scale_, rate_limit_;
   std::array<Translation, 3> translation_;
   std::array<Tilt, 2> tilt_;  // 0 pitch (with surge), 1 roll (with sway)
+  vestibular::BodyRateTiltGuard guard_;  // the canals on the platform's body rates
   std::array<Weights, 3> weights_;  // per translational axis; rate_error of x, y for the tilt
   double yaw_angle_ = 0.0, yaw_rate_ = 0.0, yaw_sensitivity_ = 0.0;
   double yaw_washout_ = 0.0, yaw_angle_weight_ = 0.0, yaw_acceleration_limit_ = 0.0;

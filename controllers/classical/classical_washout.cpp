@@ -63,10 +63,10 @@ const std::vector<ParameterSpec>& ClassicalWashout::specs() {
       vector_parameter("tilt_acceleration_limit_deg_s2", {10.0, 10.0}, 0.1, 500.0, "deg/s^2",
                        "tilt acceleration limit (pitch, roll): the tilt rate changes smoothly"),
       number_parameter("tilt_felt_rate_fraction", 0.8, 0.05, 100.0, "-",
-                       "the tilt is slowed so that the canals' predicted felt rate of roll and pitch "
-                       "(the total platform rate, linear model) stays within this fraction of the "
-                       "threshold, or no further out than without the tilt (algorithms.md §4); 100 "
-                       "turns the guard off in practice"),
+                       "the tilt is slowed so that the canals' predicted felt body rates of roll, "
+                       "pitch and yaw (the platform's, rotation channel and yaw included, linear "
+                       "model) stay within this fraction of the threshold, or no further out than "
+                       "without the tilt (algorithms.md §4); 100 turns the guard off in practice"),
       vector_parameter("rotation_scale", {0.5, 0.5, 0.28}, 0.0, 2.0, "-",
                        "gain on the vehicle's Euler rates (roll, pitch, yaw)"),
       vector_parameter("rotation_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
@@ -138,8 +138,8 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
     t.angle_max = std::min(angle[k] * kDeg, l.position_max);
     t.angle_min = std::max(-angle[k] * kDeg, l.position_min);
     t.sign = c == 0 ? -1.0 : 1.0;  // φ = −asin(f_y/g), θ = +asin(f_x/g)
-    t.guard = vestibular::CanalTiltGuard(context.vestibular.canal[c], dt_, p.number("tilt_felt_rate_fraction"));
   }
+  guard_ = vestibular::BodyRateTiltGuard(context.vestibular, dt_, p.number("tilt_felt_rate_fraction"));
   configured_ = true;
   activate(PlatformState{}, CueInput{});
 }
@@ -184,8 +184,8 @@ void ClassicalWashout::activate(const PlatformState& current, const CueInput& in
     t.angle = current.pose(e);
     t.rate = std::clamp(current.velocity(e), -t.rate_limit, t.rate_limit);
     previous_tilt_rate_[c] = t.rate;
-    t.guard.reset();
   }
+  guard_.reset();
   for (std::size_t i = 0; i < 3; ++i) {
     const auto e = static_cast<Eigen::Index>(i);
     const double angle = i == 2 ? current.pose(5) : 0.0;  // yaw has no tilt part
@@ -195,7 +195,8 @@ void ClassicalWashout::activate(const PlatformState& current, const CueInput& in
   previous_rotation_output_rate_.setZero();
 }
 
-double ClassicalWashout::step_tilt(TiltChannel& t, double force, double other_rate, double dt) {
+double ClassicalWashout::step_tilt(TiltChannel& t, double force, const vestibular::CanalTiltGuard::Interval& felt,
+                                   double dt) {
   const lti::Kinematics lp = t.low_pass.step(force);
   const double ratio = std::clamp(lp.position / kGravity, -0.99, 0.99);
   double target = t.sign * std::asin(ratio);
@@ -210,15 +211,13 @@ double ClassicalWashout::step_tilt(TiltChannel& t, double force, double other_ra
   const double error = target - t.angle;
   const double approach = std::min(tilt_tracking_gain_ * std::abs(error),
                                    std::sqrt(2.0 * t.acceleration_limit * std::abs(error)));
-  // The canal guard narrows the rate band so that the tilt is not felt on top of the rotation
-  // channel's rate (`other_rate`), nor when it reverses; its band always contains 0.
-  const vestibular::CanalTiltGuard::Interval felt = t.guard.tilt_rate_interval(other_rate);
+  // The canal guard's band (`felt`) keeps the tilt from being felt on top of the rest of the motion
+  // (the rotation channel, the yaw when tilted), nor when it reverses; it always contains 0.
   const double desired = std::clamp(target_rate + std::copysign(approach, error),
                                     std::max(-t.rate_limit, felt.lo), std::min(t.rate_limit, felt.hi));
   const double max_change = t.acceleration_limit * dt;
   t.rate = std::clamp(desired, previous_rate - max_change, previous_rate + max_change);
   t.angle += 0.5 * (previous_rate + t.rate) * dt;  // trapezoid: consistent with constant accel
-  t.guard.advance(other_rate + t.rate);
   return (t.rate - previous_rate) / dt;
 }
 
@@ -244,14 +243,21 @@ StepResult ClassicalWashout::update(const CueInput& input, double dt, PlatformSt
     command.velocity(3 + e) = k.velocity;
     command.acceleration(3 + e) = k.acceleration;
   }
+  // The tilts' bands in body rates: at the attitude of the start of the step (the rotation channel's
+  // new angles with the tilts' present ones), the rotation channel's rates and the yaw taking their
+  // share first.
+  const Vec3 attitude(command.pose(3) + tilt_[0].angle, command.pose(4) + tilt_[1].angle, command.pose(5));
+  const vestibular::BodyRateTiltGuard::Bands bands =
+      guard_.tilt_rate_intervals(attitude, command.velocity.segment<3>(3));
   for (std::size_t c = 0; c < 2; ++c) {
     TiltChannel& t = tilt_[c];
     const auto e = static_cast<Eigen::Index>(3 + c);
-    const double tilt_acceleration = step_tilt(t, tilt_force(static_cast<Eigen::Index>(c)), command.velocity(e), dt);
+    const double tilt_acceleration = step_tilt(t, tilt_force(static_cast<Eigen::Index>(c)), c == 0 ? bands.roll : bands.pitch, dt);
     command.pose(e) += t.angle;
     command.velocity(e) += t.rate;
     command.acceleration(e) += tilt_acceleration;
   }
+  guard_.advance(command.pose.segment<3>(3), command.velocity.segment<3>(3));
   return command.all_finite() ? StepResult::kOk : StepResult::kError;
 }
 

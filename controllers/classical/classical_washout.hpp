@@ -3,7 +3,9 @@
 //  translation: a = HP3(k_t·f) with HP3 = s²/(s² + 2ζω_n s + ω_n²) · s/(s + ω_b), integrated twice;
 //  tilt:        θ = asin(LP2(k_tilt·f_x)/g), φ = −asin(LP2(k_tilt·f_y)/g), rate-limited below the
 //               canal thresholds so the tilt is not felt as rotation, and slowed further where
-//               the canals would feel it on top of the rotation channel (vestibular/canal_guard);
+//               the canals would feel it on top of the rest of the motion, in body rates (the
+//               rotation channel, and the yaw felt in roll and pitch when tilted:
+//               vestibular/canal_guard);
 //  rotation:    Euler rates k_r·β̇ through s²/(s² + 2ζω s + ω²) and integrated; the tilt is added.
 // The translational channels work in body axes (small-angle form [T eq. 3.14]).
 #pragma once
@@ -32,19 +34,19 @@ class ClassicalWashout final : public MotionCueingAlgorithm {
     lti::KinematicFilter<2> low_pass;   // specific force → low-passed specific force
     double angle = 0.0, rate = 0.0;     // rate-limited tilt angle and its rate
     double rate_limit = 0.0, acceleration_limit = 0.0, angle_min = 0.0, angle_max = 0.0, sign = 1.0;
-    vestibular::CanalTiltGuard guard;   // the canal of this axis on the platform's total rate
   };
 
   void scaled_inputs(const CueInput& input, Eigen::Vector3d& translation,
                      Eigen::Vector3d& euler_rate, Eigen::Vector3d& euler_acceleration,
                      Eigen::Vector2d& tilt_force) const;
-  double step_tilt(TiltChannel& c, double force, double other_rate, double dt);
+  double step_tilt(TiltChannel& c, double force, const vestibular::CanalTiltGuard::Interval& felt, double dt);
 
   bool configured_ = false;
   double dt_ = 0.01;
   std::array<lti::KinematicFilter<3>, 3> translation_;
   std::array<lti::KinematicFilter<2>, 3> rotation_;
   std::array<TiltChannel, 2> tilt_;  // 0: roll (from f_y), 1: pitch (from f_x)
+  vestibular::BodyRateTiltGuard guard_;  // the canals on the platform's body rates
   Eigen::Vector3d translation_scale_, translation_limit_;
   Eigen::Vector3d rotation_scale_, rotation_limit_;
   Eigen::Vector2d tilt_scale_;

@@ -260,10 +260,11 @@ const std::vector<ParameterSpec>& OptimalWashout::specs() {
       vector_parameter("tilt_acceleration_limit_deg_s2", {10.0, 10.0}, 0.1, 500.0, "deg/s^2",
                        "tilt acceleration limit (pitch, roll): the tilt rate changes smoothly"),
       number_parameter("tilt_felt_rate_fraction", 0.8, 0.05, 100.0, "-",
-                       "the tilt is slowed so that the canals' predicted felt rate of roll and pitch "
-                       "(linear model) stays within this fraction of the threshold, or no further out "
-                       "than without the tilt (algorithms.md §4; a reversal is felt as up to twice the "
-                       "rate); 100 turns the guard off in practice"),
+                       "the tilt is slowed so that the canals' predicted felt body rates of roll, pitch "
+                       "and yaw (linear model; the yaw is felt in roll and pitch when tilted) stay "
+                       "within this fraction of the threshold, or no further out than without the tilt "
+                       "(algorithms.md §4; a reversal is felt as up to twice the rate); 100 turns the "
+                       "guard off in practice"),
       number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
                        "limit on the change of the commanded yaw rate"),
       number_parameter("riccati_residual_tolerance", 1e-9, 1e-16, 1e-3, "-",
@@ -342,9 +343,8 @@ void OptimalWashout::configure_channels(const CueingContext& context, const Para
     tilt_[c].acceleration = std::min(acceleration[c] * kDeg, l.acceleration);
     tilt_[c].angle_max = std::min(angle[c] * kDeg, l.position_max);
     tilt_[c].angle_min = std::max(-angle[c] * kDeg, l.position_min);
-    // channel 0 is pitch (canal y), 1 roll (canal x)
-    tilt_[c].guard = vestibular::CanalTiltGuard(context.vestibular.canal[1 - c], dt_, p.number("tilt_felt_rate_fraction"));
   }
+  guard_ = vestibular::BodyRateTiltGuard(context.vestibular, dt_, p.number("tilt_felt_rate_fraction"));
   yaw_acceleration_limit_ =
       std::min(p.number("yaw_acceleration_limit_deg_s2") * kDeg, context.limits[Dof::kYaw].acceleration);
 }
@@ -356,14 +356,14 @@ void OptimalWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& force
   rate = rate_scale_.cwiseProduct(input.angular_velocity).cwiseMax(-rate_limit_).cwiseMin(rate_limit_);
 }
 
-double OptimalWashout::limit_tilt_rate(std::size_t c, double rate, double angle,
-                                       double previous_rate) const {
+double OptimalWashout::limit_tilt_rate(std::size_t c, double rate, double angle, double previous_rate,
+                                       const vestibular::CanalTiltGuard::Interval& felt) const {
   const TiltLimits& t = tilt_[c];
-  // Below the canal threshold, and slow enough near the angle limit to stop there.
+  // Below the canal threshold, and slow enough near the angle limit to stop there; within the canal
+  // guard's band (`felt`: the tilt is the whole roll/pitch motion here, the yaw felt in roll and
+  // pitch when tilted takes its share): not felt, also when it reverses.
   const double up = std::sqrt(2.0 * t.acceleration * std::max(0.0, t.angle_max - angle));
   const double down = -std::sqrt(2.0 * t.acceleration * std::max(0.0, angle - t.angle_min));
-  // The canal guard (the tilt is the whole roll/pitch motion here): not felt, also when it reverses.
-  const vestibular::CanalTiltGuard::Interval felt = t.guard.tilt_rate_interval(0.0);
   double r = std::clamp(rate, std::max({-t.rate, down, felt.lo}), std::min({t.rate, up, felt.hi}));
   r = std::clamp(r, previous_rate - t.acceleration * dt_, previous_rate + t.acceleration * dt_);
   return r;
@@ -380,8 +380,8 @@ void OptimalWashout::activate(const PlatformState& current, const CueInput& inpu
     ch.z(8) = current.pose(rotation[c]);
     tilt_angle_[c] = current.pose(rotation[c]);
     tilt_rate_[c] = std::clamp(current.velocity(rotation[c]), -tilt_[c].rate, tilt_[c].rate);
-    tilt_[c].guard.reset();
   }
+  guard_.reset();
   heave_.z.setZero();
   heave_.z(3) = current.pose(2);
   heave_.z(4) = current.velocity(2);
@@ -398,35 +398,7 @@ StepResult OptimalWashout::update(const CueInput& input, double dt, PlatformStat
   if (!force.allFinite() || !rate.allFinite()) return StepResult::kError;
   update_gains();
 
-  const Eigen::Index translation[2] = {0, 1}, rotation[2] = {4, 3};
-  for (std::size_t c = 0; c < 2; ++c) {
-    Coupled& ch = coupled_[c];
-    const Eigen::Vector2d vehicle = c == 0 ? Eigen::Vector2d(force(0), rate(1))
-                                           : Eigen::Vector2d(force(1), rate(0));
-    Eigen::Vector2d u = ch.control(vehicle);
-    u(1) = limit_tilt_rate(c, u(1), tilt_angle_[c], tilt_rate_[c]);
-    tilt_[c].guard.advance(u(1));
-    ch.advance(u, vehicle);
-    const double angle = tilt_angle_[c] + 0.5 * (tilt_rate_[c] + u(1)) * dt;
-    ch.z(8) = angle;  // the model follows the trapezoid the platform actually flies
-    command.pose(translation[c]) = ch.z(6);
-    command.velocity(translation[c]) = ch.z(7);
-    command.acceleration(translation[c]) = u(0);
-    command.pose(rotation[c]) = angle;
-    command.velocity(rotation[c]) = u(1);
-    command.acceleration(rotation[c]) = (u(1) - tilt_rate_[c]) / dt;
-    tilt_angle_[c] = angle;
-    tilt_rate_[c] = u(1);
-  }
-  {
-    const Eigen::Matrix<double, 1, 1> vehicle(force(2));
-    const Eigen::Matrix<double, 1, 1> u = heave_.control(vehicle);
-    heave_.advance(u, vehicle);
-    command.pose(2) = heave_.z(3);
-    command.velocity(2) = heave_.z(4);
-    command.acceleration(2) = u(0);
-  }
-  {
+  {  // yaw first: the tilts' canal guard gives this step's yaw rate its share of roll and pitch
     const Eigen::Matrix<double, 1, 1> vehicle(rate(2));
     Eigen::Matrix<double, 1, 1> u = yaw_.control(vehicle);
     const double change = yaw_acceleration_limit_ * dt;
@@ -439,6 +411,38 @@ StepResult OptimalWashout::update(const CueInput& input, double dt, PlatformStat
     command.acceleration(5) = (u(0) - yaw_rate_) / dt;
     yaw_angle_ = angle;
     yaw_rate_ = u(0);
+  }
+  // The tilts' bands in body rates, at the attitude of the start of the step with this step's yaw
+  // rate taking its share first (yaw during a pitch tilt is felt in roll).
+  const vestibular::BodyRateTiltGuard::Bands bands =
+      guard_.tilt_rate_intervals(Vec3(tilt_angle_[1], tilt_angle_[0], yaw_angle_), Vec3(0.0, 0.0, yaw_rate_));
+  const Eigen::Index translation[2] = {0, 1}, rotation[2] = {4, 3};
+  for (std::size_t c = 0; c < 2; ++c) {
+    Coupled& ch = coupled_[c];
+    const Eigen::Vector2d vehicle = c == 0 ? Eigen::Vector2d(force(0), rate(1))
+                                           : Eigen::Vector2d(force(1), rate(0));
+    Eigen::Vector2d u = ch.control(vehicle);
+    u(1) = limit_tilt_rate(c, u(1), tilt_angle_[c], tilt_rate_[c], c == 0 ? bands.pitch : bands.roll);
+    ch.advance(u, vehicle);
+    const double angle = tilt_angle_[c] + 0.5 * (tilt_rate_[c] + u(1)) * dt;
+    ch.z(8) = angle;  // the model follows the trapezoid the platform actually flies
+    command.pose(translation[c]) = ch.z(6);
+    command.velocity(translation[c]) = ch.z(7);
+    command.acceleration(translation[c]) = u(0);
+    command.pose(rotation[c]) = angle;
+    command.velocity(rotation[c]) = u(1);
+    command.acceleration(rotation[c]) = (u(1) - tilt_rate_[c]) / dt;
+    tilt_angle_[c] = angle;
+    tilt_rate_[c] = u(1);
+  }
+  guard_.advance(command.pose.segment<3>(3), command.velocity.segment<3>(3));
+  {
+    const Eigen::Matrix<double, 1, 1> vehicle(force(2));
+    const Eigen::Matrix<double, 1, 1> u = heave_.control(vehicle);
+    heave_.advance(u, vehicle);
+    command.pose(2) = heave_.z(3);
+    command.velocity(2) = heave_.z(4);
+    command.acceleration(2) = u(0);
   }
   return command.all_finite() ? StepResult::kOk : StepResult::kError;
 }

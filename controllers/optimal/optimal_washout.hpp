@@ -108,7 +108,6 @@ class OptimalWashout : public MotionCueingAlgorithm {
 
   struct TiltLimits {
     double rate = 0.0, acceleration = 0.0, angle_min = 0.0, angle_max = 0.0;
-    vestibular::CanalTiltGuard guard;  // the canal of this axis on the commanded tilt rate
   };
 
   bool configured_ = false;
@@ -122,10 +121,12 @@ class OptimalWashout : public MotionCueingAlgorithm {
 
  private:
   void scaled_inputs(const CueInput& input, Eigen::Vector3d& force, Eigen::Vector3d& rate) const;
-  double limit_tilt_rate(std::size_t c, double rate, double angle, double previous_rate) const;
+  double limit_tilt_rate(std::size_t c, double rate, double angle, double previous_rate,
+                         const vestibular::CanalTiltGuard::Interval& felt) const;
 
   Eigen::Vector3d force_scale_, force_limit_, rate_scale_, rate_limit_;
   std::array<TiltLimits, 2> tilt_{};  // 0 pitch (surge channel), 1 roll (sway channel)
+  vestibular::BodyRateTiltGuard guard_;  // the canals on the platform's body rates
   double yaw_acceleration_limit_ = 0.0;
   // What was commanded at the end of the previous step: tilt and yaw angles and rates (the rates
   // are the inputs θ̇, ψ̇; their angles are integrated by the trapezoid, as the limiter does).

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "controllers/frames/frames.hpp"
+
 namespace otolith::vestibular {
 
 CanalTiltGuard::CanalTiltGuard(const CanalParameters& canal, double sample_time_s, double fraction) {
@@ -79,6 +81,40 @@ void CanalTiltGuard::advance(double total_rate) {
   Eigen::Matrix<double, 1, 1> u;
   u(0) = total_rate;
   canal_.step(u);
+}
+
+BodyRateTiltGuard::BodyRateTiltGuard(const VestibularParameters& vestibular, double sample_time_s, double fraction) {
+  for (std::size_t axis = 0; axis < 3; ++axis) canal_[axis] = CanalTiltGuard(vestibular.canal[axis], sample_time_s, fraction);
+}
+
+namespace {
+// The Euler rates r with coefficient·r inside the body-rate interval `body` (which contains 0).
+CanalTiltGuard::Interval through(const CanalTiltGuard::Interval& body, double coefficient) {
+  // A coefficient this small moves the body rate by less than 1e-9 of the Euler rate: no bound.
+  if (std::abs(coefficient) < 1e-9) return {-1e300, 1e300};
+  const double a = body.lo / coefficient, b = body.hi / coefficient;
+  return {std::min(a, b), std::max(a, b)};
+}
+}  // namespace
+
+BodyRateTiltGuard::Bands BodyRateTiltGuard::tilt_rate_intervals(const Vec3& euler, const Vec3& other_euler_rate) const {
+  const Vec3 other = frames::body_rates(euler, other_euler_rate);
+  const double cphi = std::cos(euler.x()), sphi = std::sin(euler.x());
+  Bands b;
+  b.roll = canal_[0].tilt_rate_interval(other.x());  // ω_x = r_φ + ω_x,other
+  const Interval y = through(canal_[1].tilt_rate_interval(other.y()), cphi);
+  const Interval z = through(canal_[2].tilt_rate_interval(other.z()), -sphi);
+  b.pitch = {std::max(y.lo, z.lo), std::min(y.hi, z.hi)};  // both contain 0: so does their intersection
+  return b;
+}
+
+void BodyRateTiltGuard::advance(const Vec3& euler, const Vec3& euler_rate) {
+  const Vec3 omega = frames::body_rates(euler, euler_rate);
+  for (std::size_t axis = 0; axis < 3; ++axis) canal_[axis].advance(omega(static_cast<Eigen::Index>(axis)));
+}
+
+void BodyRateTiltGuard::reset() {
+  for (auto& c : canal_) c.reset();
 }
 
 }  // namespace otolith::vestibular

@@ -11,11 +11,18 @@
 // the canal's held-rate response) — or, where the rest of the motion alone already drives the felt
 // rate beyond that, no further out than with r = 0. The interval always contains 0; the tilt is
 // only ever slowed or held, never used to cancel a rotation cue.
+//
+// The canals feel body rates, ω = R(φ, θ)·(φ̇, θ̇, ψ̇) (algorithms.md §1): with the cab pitched, a
+// yaw rate is felt in roll (ω_x = φ̇ − ψ̇ sin θ), with it rolled in pitch and yaw. BodyRateTiltGuard
+// runs the three canals on those body rates and gives each tilt's Euler rate its band on every axis
+// it enters (the roll tilt: ω_x; the pitch tilt: ω_y by cos φ and ω_z by −sin φ), the rest of the
+// platform's motion (its rotation cue, its yaw) taking its share first: the evaluator's quantity.
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
 
+#include "controllers/core/types.hpp"
 #include "controllers/lti/discrete_system.hpp"
 #include "controllers/vestibular/vestibular_model.hpp"
 
@@ -67,6 +74,36 @@ class CanalTiltGuard {
   std::array<Eigen::Matrix<double, 1, 3>, kStopPredictions> stop_c_a_{};  // C·e^{A(h + τ_j)}
   std::array<double, kStopPredictions> stop_gain_{};                      // C·e^{A τ_j}·∫₀^h e^{As}ds·B
   lti::StateSpaceMatrices continuous_;
+};
+
+/// The washouts' guard in body rates: the canals of roll, pitch and yaw on the platform's body
+/// rates; bands for the roll and pitch tilt rates (Euler rates, as the washouts command them).
+class BodyRateTiltGuard {
+ public:
+  using Interval = CanalTiltGuard::Interval;
+  struct Bands {
+    Interval roll, pitch;  ///< [rad/s] Euler rates of the roll and pitch tilt; each contains 0
+  };
+
+  BodyRateTiltGuard() = default;
+  /// `fraction` of each canal's threshold bounds what the tilt may make felt (> 0).
+  BodyRateTiltGuard(const VestibularParameters& vestibular, double sample_time_s, double fraction);
+
+  /// The tilt rates allowed for the next step at attitude `euler` (roll, pitch, yaw), given the
+  /// platform's other Euler rates `other_euler_rate` (its rotation cue on roll and pitch, and its
+  /// yaw rate): the roll tilt's rate r_φ within the band of ω_x = r_φ + ω_x,other, the pitch tilt's
+  /// r_θ within those of ω_y = cos φ·r_θ + ω_y,other and ω_z = −sin φ·r_θ + ω_z,other (ω_other =
+  /// R(φ, θ)·other). Does not allocate.
+  Bands tilt_rate_intervals(const Vec3& euler, const Vec3& other_euler_rate) const;
+  /// Advances the three canals by one step with the platform's body rates at attitude `euler` and
+  /// Euler rates `euler_rate` over that step (the command's, as the evaluator computes them).
+  void advance(const Vec3& euler, const Vec3& euler_rate);
+  void reset();
+  /// The canals' felt body rates now (the linear model's outputs) [rad/s].
+  Vec3 felt() const { return {canal_[0].felt(), canal_[1].felt(), canal_[2].felt()}; }
+
+ private:
+  std::array<CanalTiltGuard, 3> canal_{};
 };
 
 }  // namespace otolith::vestibular

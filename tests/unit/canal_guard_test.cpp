@@ -63,6 +63,53 @@ TEST(CanalTiltGuard, TheBandAlwaysContainsZeroSoTheTiltCanAlwaysBeHeld) {
   }
 }
 
+// The washouts' guard in body rates (BodyRateTiltGuard): each tilt gets, on every axis it enters,
+// what the rest of the motion leaves, in body rates. At rest, at φ = 5°, θ = 10° with the platform
+// yawing at ψ̇ = 1.5 °/s (no rotation cue on roll or pitch): the yaw is felt as ω_x = −ψ̇ sin θ =
+// −0.2605 °/s, ω_y = ψ̇ sin φ cos θ = 0.1287 °/s, ω_z = ψ̇ cos φ cos θ = 1.4716 °/s (all inside the
+// bands at 80 %: 2.4, 2.88 and 2.08 °/s); by superposition on the canal's step response s(τ), peak
+// P over the prediction instants, the roll tilt may add r_φ ∈ [−L_x/P_x − ω_x, L_x/P_x − ω_x], the
+// pitch tilt (cos φ·r_θ on y, −sin φ·r_θ on z) the intersection of [−L_y/P_y − ω_y, L_y/P_y − ω_y]/cos φ
+// and [−L_z/P_z − ω_z, L_z/P_z − ω_z]/(−sin φ).
+TEST(BodyRateTiltGuard, EachTiltGetsWhatTheYawLeavesOnEveryAxisItEnters) {
+  const auto v = vestibular::reid_nahon_parameters();
+  const vestibular::BodyRateTiltGuard dut(v, 0.01, 0.8);
+  const double phi = 5.0 * kDeg, theta = 10.0 * kDeg, yaw_rate = 1.5 * kDeg;
+  const double wx = -yaw_rate * std::sin(theta), wy = yaw_rate * std::sin(phi) * std::cos(theta),
+               wz = yaw_rate * std::cos(phi) * std::cos(theta);
+  ASSERT_NEAR(wx / kDeg, -0.26047, 1e-5);
+  ASSERT_NEAR(wy / kDeg, 0.12875, 1e-5);
+  ASSERT_NEAR(wz / kDeg, 1.47159, 1e-5);
+  auto band = [&](std::size_t axis, double other) {  // [lo, hi] of the body rate the tilt may add
+    double peak = 0.0;
+    for (double tau : CanalTiltGuard::kHorizons) peak = std::max(peak, canal_step_response(v.canal[axis], tau));
+    const double l = 0.8 * v.canal[axis].threshold_rad_s;
+    return std::pair<double, double>{-l / peak - other, l / peak - other};
+  };
+  const auto b = dut.tilt_rate_intervals(Vec3(phi, theta, 0.3), Vec3(0.0, 0.0, yaw_rate));
+  const auto [xl, xh] = band(0, wx);
+  EXPECT_NEAR(b.roll.lo, xl, 1e-9);
+  EXPECT_NEAR(b.roll.hi, xh, 1e-9);
+  const auto [yl, yh] = band(1, wy);
+  const auto [zl, zh] = band(2, wz);
+  const double s = -std::sin(phi);  // z: the bounds swap through the negative coefficient
+  EXPECT_NEAR(b.pitch.lo, std::max(yl / std::cos(phi), zh / s), 1e-9);
+  EXPECT_NEAR(b.pitch.hi, std::min(yh / std::cos(phi), zl / s), 1e-9);
+  // AND the Euler-rate guard of before saw none of the yaw on roll: its band was ±L_x/P_x, wider by
+  // |ω_x| on the side the yaw already uses
+  const CanalTiltGuard euler(v.canal[0], 0.01, 0.8);
+  EXPECT_NEAR(euler.tilt_rate_interval(0.0).lo - b.roll.lo, wx, 1e-9);
+  // AND the canals advance on the body rates: a pure Euler yaw rate at θ = 10° is felt in roll
+  vestibular::BodyRateTiltGuard felt(v, 0.01, 0.8);
+  vestibular::SemicircularCanal roll(v.canal[0], 0.01, false);
+  for (int k = 0; k < 100; ++k) {
+    felt.advance(Vec3(0.0, theta, 0.0), Vec3(0.0, 0.0, 20.0 * kDeg));
+    roll.step(-20.0 * kDeg * std::sin(theta));
+  }
+  EXPECT_NEAR(felt.felt().x(), roll.step(0.0), 1e-12);
+  EXPECT_LT(felt.felt().x(), -2.0 * kDeg);
+}
+
 // The MPC's use (rate_interval with a felt band and the stop check): a canal adapted to a long
 // rotation at R feels the stop the other way; the interval is the one the analytic step response
 // gives, by superposition, for the rate held over τ_j and for the rate held over h and then stopped.
