@@ -34,6 +34,10 @@ const std::vector<ParameterSpec>& OracleCueing::specs() {
                        "> 0: the tilt pair (roll, pitch) inside the MPC's octagon, inscribed in the circle of "
                        "radius r with g(1 − cos r) = this fraction of the z otolith threshold (combined tilt "
                        "is felt vertically); 0: none, the yardstick of gap_closed"),
+      integer_parameter("rotation_relinearizations", 1, 0, 5,
+                        "the canals feel body rates ω = R(φ, θ)·β̇ (yaw in a pitch tilt is felt in roll): solved "
+                        "first with ω ≈ β̇, then this many times again with ω linearised about the previous "
+                        "solution's attitude and rates (0: the small-angle model only)"),
       number_parameter("tolerance", 1e-8, 1e-12, 1e-2, "-", "IPOPT convergence tolerance (tol)"),
       integer_parameter("max_iterations", 1000, 1, 100000, "IPOPT iteration limit (max_iter)"),
   };
@@ -50,6 +54,7 @@ void OracleCueing::configure(const cueing::CueingContext& context, const Paramet
   s.braking_segments = p.integer("braking_segments");
   s.rotation_felt_fraction = p.number("rotation_felt_fraction");
   s.vertical_tilt_fraction = p.number("vertical_tilt_fraction");
+  relinearizations_ = p.integer("rotation_relinearizations");
   const std::vector<double>& r = p.vector("head_offset_m");
   s.head_offset_m = Vec3(r[0], r[1], r[2]);
   const double ratio = s.sample_time_s / context.sample_time_s;
@@ -71,28 +76,36 @@ void OracleCueing::set_known_drive(std::shared_ptr<const std::vector<cueing::Cue
   if (planned_ && same_drive(*drive)) return;  // already solved (eval reports the solve first)
   planned_ = false;
   using Clock = std::chrono::steady_clock;
-  const auto t0 = Clock::now();
-  problem_ = build_problem(*drive, context_.sample_time_s, context_.limits, context_.vestibular, settings_);
-  const auto t1 = Clock::now();
-  const std::clock_t cpu0 = std::clock();
-  const IpoptResult r = solve_with_ipopt(problem_.qp, ipopt_);
-  const auto t2 = Clock::now();
-  const std::clock_t cpu1 = std::clock();
   report_ = {};
-  report_.variables = problem_.qp.variables;
-  report_.constraints = problem_.qp.constraints;
-  report_.jacobian_nonzeros = r.jacobian_nonzeros;
-  report_.hessian_nonzeros = r.hessian_nonzeros;
-  report_.iterations = r.iterations;
-  report_.build_time_s = std::chrono::duration<double>(t1 - t0).count();
-  report_.solve_time_s = std::chrono::duration<double>(t2 - t1).count();
-  report_.solve_cpu_time_s = static_cast<double>(cpu1 - cpu0) / CLOCKS_PER_SEC;
-  report_.status = r.status;
-  if (!r.solved)
-    throw OracleError("oracle: IPOPT did not solve the drive's QP (" + r.status + " after " +
-                      std::to_string(r.iterations) + " iterations; " + std::to_string(report_.variables) +
-                      " variables, " + std::to_string(report_.constraints) + " constraints)");
-  solution_ = r.x;
+  // Solve about rest (ω ≈ β̇), then again about each solution (the body rates linearised about its
+  // attitude and rates): each pass is a convex QP; the last one is the plan.
+  std::vector<Eigen::Matrix<double, 5, 1>> about;
+  for (int pass = 0; pass <= relinearizations_; ++pass) {
+    const auto t0 = Clock::now();
+    problem_ = build_problem(*drive, context_.sample_time_s, context_.limits, context_.vestibular, settings_, &about);
+    const auto t1 = Clock::now();
+    const std::clock_t cpu0 = std::clock();
+    const IpoptResult r = solve_with_ipopt(problem_.qp, ipopt_);
+    const auto t2 = Clock::now();
+    const std::clock_t cpu1 = std::clock();
+    report_.variables = problem_.qp.variables;
+    report_.constraints = problem_.qp.constraints;
+    report_.jacobian_nonzeros = r.jacobian_nonzeros;
+    report_.hessian_nonzeros = r.hessian_nonzeros;
+    report_.iterations += r.iterations;
+    report_.passes = pass + 1;
+    report_.build_time_s += std::chrono::duration<double>(t1 - t0).count();
+    report_.solve_time_s += std::chrono::duration<double>(t2 - t1).count();
+    report_.solve_cpu_time_s += static_cast<double>(cpu1 - cpu0) / CLOCKS_PER_SEC;
+    report_.status = r.status;
+    if (!r.solved)
+      throw OracleError("oracle: IPOPT did not solve the drive's QP (" + r.status + " after " +
+                        std::to_string(r.iterations) + " iterations" + (pass > 0 ? ", pass " + std::to_string(pass + 1) : "") +
+                        "; " + std::to_string(report_.variables) + " variables, " +
+                        std::to_string(report_.constraints) + " constraints)");
+    solution_ = r.x;
+    if (pass < relinearizations_) about = rotation_reference(problem_, solution_);
+  }
   report_.model_felt_score = std::sqrt(problem_.model_felt_mean_square(solution_));
   plan_ = interpolate_plan(problem_, solution_, drive->size());
   drive_ = drive;

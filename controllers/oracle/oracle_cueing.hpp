@@ -27,8 +27,9 @@ class OracleError : public std::runtime_error {
 struct OracleSolveReport {
   int variables = 0, constraints = 0;
   long jacobian_nonzeros = 0, hessian_nonzeros = 0;
-  int iterations = 0;
-  double build_time_s = 0.0, solve_time_s = 0.0;  ///< wall clock
+  int iterations = 0;              ///< IPOPT's, over every pass
+  int passes = 0;                  ///< solves: 1 + rotation_relinearizations
+  double build_time_s = 0.0, solve_time_s = 0.0;  ///< wall clock, over every pass
   double solve_cpu_time_s = 0.0;                  ///< CPU time of this process during the solve
   std::string status;
   double model_felt_score = 0.0;  ///< √ of the QP's felt mean square (the oracle's own model)
@@ -57,6 +58,7 @@ class OracleCueing final : public cueing::MotionCueingAlgorithm {
   bool configured_ = false, planned_ = false, at_rest_ = false;
   cueing::CueingContext context_;
   OracleSettings settings_;
+  int relinearizations_ = 1;  // solves about the previous solution's attitude after the first
   IpoptOptions ipopt_;
   OracleProblem problem_;
   Eigen::VectorXd solution_;

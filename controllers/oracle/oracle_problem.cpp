@@ -103,12 +103,106 @@ double OracleProblem::model_felt_mean_square(const Eigen::VectorXd& z) const {
 namespace {
 // Entries this small in the discrete matrices are rounding noise of the exponential.
 constexpr double kZero = 1e-15;
+
+// The rotational part of the plant: the Euler angles' double integrators and the three canals, a
+// closed subsystem (nothing else drives the canals). Sub-state (p_φ, p_θ, p_ψ, v_φ, v_θ, v_ψ, canal x
+// ×3, canal y ×3, canal z ×3), inputs (u_φ, u_θ, u_ψ, 1); kSubState maps it to the plant's state.
+constexpr std::array<int, 15> kSubState = {OraclePlant::position(3), OraclePlant::position(4), OraclePlant::position(5),
+                                           OraclePlant::velocity(3), OraclePlant::velocity(4), OraclePlant::velocity(5),
+                                           12, 13, 14, 15, 16, 17, 18, 19, 20};
+struct CanalRows {                       // x_canal(t_j + q·dt) = state·s_j + input·u_j + constant
+  Eigen::Matrix<double, 9, 15> state;
+  Eigen::Matrix<double, 9, 3> input;
+  Eigen::Matrix<double, 9, 1> constant;
+};
+
+// The canals as the evaluator runs them: at the loop rate, each tick's body rate (from the
+// platform's state at the tick's start) held over the tick (vestibular::VestibularSystem, exact
+// ZOH of the canal), and the angles' double integrators exact in between. The body rates are
+// linearised about ref = (φ₀, θ₀, φ̇₀, θ̇₀, ψ̇₀), held over the QP interval: ω ≈ R(β₀)·β̇ + J·(β − β₀),
+// J = ∂(R(β)·β̇₀)/∂(φ, θ) (R does not depend on ψ). About rest (ref = 0: R = I, J = 0), the canals
+// on the Euler rates. (The continuous plant's canals, driven by the rate between the ticks too,
+// differ from the evaluator's by up to ~dt/2 of the rate's change: 0.3 °/s at the slalom's roll
+// accelerations, over the rules oracle's 10 % margin.)
+class RotationPlant {
+ public:
+  RotationPlant(const vestibular::VestibularParameters& v, double dt, int ticks) : dt_(dt), ticks_(ticks) {
+    for (std::size_t a = 0; a < 3; ++a) {
+      const lti::StateSpaceMatrices d = lti::discretize_zoh(vestibular::canal_state_space(v.canal[a]), dt);
+      if (d.a.rows() != 3) throw std::invalid_argument("oracle: the canal model must have 3 states");
+      ad_[a] = d.a;
+      bd_[a] = d.b;
+    }
+  }
+  /// out[q], q = 1..ticks: the canal states q ticks into an interval.
+  void rows(const Eigen::Matrix<double, 5, 1>& ref, std::vector<CanalRows>& out) const {
+    const double cphi = std::cos(ref(0)), sphi = std::sin(ref(0)), cth = std::cos(ref(1)), sth = std::sin(ref(1));
+    const double dth = ref(3), dpsi = ref(4);
+    Eigen::Matrix3d r;  // ω = R·β̇ (frames::euler_rate_to_body_rate)
+    r << 1.0, 0.0, -sth, 0.0, cphi, sphi * cth, 0.0, -sphi, cphi * cth;
+    Eigen::Matrix<double, 3, 2> jac;  // ∂(R·β̇₀)/∂(φ, θ)
+    jac << 0.0, -cth * dpsi,                                  //
+        -sphi * dth + cphi * cth * dpsi, -sphi * sth * dpsi,  //
+        -cphi * dth - sphi * cth * dpsi, -cphi * sth * dpsi;
+    const Eigen::Vector3d offset = -jac * ref.head<2>();  // the affine part, −J·β₀
+    // One tick: S⁺ = F·S + G·(u, 1) on the sub-state S = (p, v, canals).
+    Eigen::Matrix<double, 15, 15> f = Eigen::Matrix<double, 15, 15>::Identity();
+    Eigen::Matrix<double, 15, 4> g = Eigen::Matrix<double, 15, 4>::Zero();
+    for (int k = 0; k < 3; ++k) {
+      f(k, 3 + k) = dt_;
+      g(k, k) = 0.5 * dt_ * dt_;
+      g(3 + k, k) = dt_;
+    }
+    for (std::size_t a = 0; a < 3; ++a) {
+      const int s = 6 + 3 * static_cast<int>(a);
+      const auto ai = static_cast<Eigen::Index>(a);
+      f.block<3, 3>(s, s) = ad_[a];
+      for (int k = 0; k < 3; ++k) f.block<3, 1>(s, 3 + k) = bd_[a] * r(ai, k);
+      for (int m = 0; m < 2; ++m) f.block<3, 1>(s, m) = bd_[a] * jac(ai, m);
+      g.block<3, 1>(s, 3) = bd_[a] * offset(ai);
+    }
+    out.resize(static_cast<std::size_t>(ticks_) + 1);
+    Eigen::Matrix<double, 15, 15> phi = Eigen::Matrix<double, 15, 15>::Identity();
+    Eigen::Matrix<double, 15, 4> gamma = Eigen::Matrix<double, 15, 4>::Zero();
+    for (int q = 1; q <= ticks_; ++q) {
+      gamma = (f * gamma + g).eval();
+      phi = (f * phi).eval();
+      CanalRows& o = out[static_cast<std::size_t>(q)];
+      o.state = phi.bottomRows<9>();
+      o.input = gamma.bottomRows<9>().leftCols<3>();
+      o.constant = gamma.bottomRows<9>().col(3);
+    }
+  }
+
+ private:
+  double dt_;
+  int ticks_;
+  std::array<Eigen::Matrix3d, 3> ad_{};
+  std::array<Eigen::Vector3d, 3> bd_{};
+};
 }  // namespace
+
+std::vector<Eigen::Matrix<double, 5, 1>> rotation_reference(const OracleProblem& p, const Eigen::VectorXd& z) {
+  std::vector<Eigen::Matrix<double, 5, 1>> ref(static_cast<std::size_t>(p.nodes));
+  const double h = p.plant.sample_time_s;
+  for (int j = 0; j < p.nodes; ++j) {
+    Eigen::Matrix<double, 5, 1>& r = ref[static_cast<std::size_t>(j)];
+    for (int d = 3; d < 6; ++d) {
+      const double pos = z(OracleProblem::state_index(j, OraclePlant::position(d)));
+      const double vel = z(OracleProblem::state_index(j, OraclePlant::velocity(d)));
+      const double acc = z(OracleProblem::input_index(j, d));
+      if (d < 5) r(d - 3) = pos + 0.5 * h * vel + 0.125 * h * h * acc;  // the middle of the arc
+      r(d - 1) = vel + 0.5 * h * acc;
+    }
+  }
+  return ref;
+}
 
 OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop_period_s,
                             const platform::WorkspaceLimits& limits,
                             const vestibular::VestibularParameters& vestibular,
-                            const OracleSettings& s) {
+                            const OracleSettings& s,
+                            const std::vector<Eigen::Matrix<double, 5, 1>>* linearise_about) {
   if (drive.empty()) throw std::invalid_argument("oracle: the drive is empty");
   if (!(loop_period_s > 0.0)) throw std::invalid_argument("oracle: loop period must be > 0");
   const double ratio = s.sample_time_s / loop_period_s;
@@ -137,6 +231,32 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
   const double ts = static_cast<double>(M) * loop_period_s;
   p.plant = make_plant(vestibular, s.head_offset_m, ts);
   constexpr int nx = OraclePlant::kStates, nu = OraclePlant::kInputs, nb = OracleProblem::kBlock;
+  p.linearised = linearise_about != nullptr && !linearise_about->empty();
+  if (p.linearised && static_cast<int>(linearise_about->size()) != N)
+    throw std::invalid_argument("oracle: the rotation reference has " + std::to_string(linearise_about->size()) +
+                                " intervals, the problem " + std::to_string(N));
+  // The canal rows of each interval (the evaluator's tick-sampled canals): about rest the same for
+  // every interval, computed once.
+  const RotationPlant rotation(vestibular, loop_period_s, M);
+  std::vector<CanalRows> canal_rows;
+  if (!p.linearised) rotation.rows(Eigen::Matrix<double, 5, 1>::Zero(), canal_rows);
+  auto canal_rows_of = [&](int j) -> const std::vector<CanalRows>& {
+    if (p.linearised) rotation.rows((*linearise_about)[static_cast<std::size_t>(j)], canal_rows);
+    return canal_rows;
+  };
+  {
+    std::vector<CanalRows> at_rest;
+    rotation.rows(Eigen::Matrix<double, 5, 1>::Zero(), at_rest);
+    const CanalRows& c = at_rest[static_cast<std::size_t>(M)];
+    p.a = p.plant.a;
+    p.b = p.plant.b;
+    p.a.middleRows(12, 9).setZero();
+    p.b.middleRows(12, 9).setZero();
+    for (int i = 0; i < 9; ++i) {
+      for (int k = 0; k < 15; ++k) p.a(12 + i, kSubState[static_cast<std::size_t>(k)]) = c.state(i, k);
+      for (int k = 0; k < 3; ++k) p.b(12 + i, 3 + k) = c.input(i, k);
+    }
+  }
 
   // The vehicle's felt signals at the loop rate through the evaluator's linear model (the output
   // at sample i reflects the samples before it, held), read at the nodes t_j = j·Ts.
@@ -222,16 +342,31 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
     gu.push_back(hi);
     return row++;
   };
-  // Dynamics: x_{j+1} − A x_j − B u_j = 0.
-  for (int j = 0; j < N; ++j)
+  // Dynamics: x_{j+1} − A x_j − B u_j = 0; the canal rows are the tick-sampled canals' (RotationPlant),
+  // linearised each interval's own (the affine part of the body rates on the right-hand side).
+  for (int j = 0; j < N; ++j) {
+    const CanalRows& canal = canal_rows_of(j)[static_cast<std::size_t>(M)];
     for (int r = 0; r < nx; ++r) {
+      if (p.linearised && r >= 12 && r < 21) {
+        const int i = r - 12;
+        const int g = add_row(canal.constant(i), canal.constant(i));
+        qp.jacobian.push_back({g, OracleProblem::state_index(j + 1, r), 1.0});
+        for (int c = 0; c < 15; ++c)
+          if (std::abs(canal.state(i, c)) > kZero)
+            qp.jacobian.push_back({g, OracleProblem::state_index(j, kSubState[static_cast<std::size_t>(c)]), -canal.state(i, c)});
+        for (int c = 0; c < 3; ++c)
+          if (std::abs(canal.input(i, c)) > kZero)
+            qp.jacobian.push_back({g, OracleProblem::input_index(j, 3 + c), -canal.input(i, c)});
+        continue;
+      }
       const int g = add_row(0.0, 0.0);
       qp.jacobian.push_back({g, OracleProblem::state_index(j + 1, r), 1.0});
       for (int c = 0; c < nx; ++c)
-        if (std::abs(p.plant.a(r, c)) > kZero) qp.jacobian.push_back({g, OracleProblem::state_index(j, c), -p.plant.a(r, c)});
+        if (std::abs(p.a(r, c)) > kZero) qp.jacobian.push_back({g, OracleProblem::state_index(j, c), -p.a(r, c)});
       for (int c = 0; c < nu; ++c)
-        if (std::abs(p.plant.b(r, c)) > kZero) qp.jacobian.push_back({g, OracleProblem::input_index(j, c), -p.plant.b(r, c)});
+        if (std::abs(p.b(r, c)) > kZero) qp.jacobian.push_back({g, OracleProblem::input_index(j, c), -p.b(r, c)});
     }
+  }
   // Positions between nodes: on [t_j, t_j+1] the position is a quadratic whose Bézier points are
   // p_j, p_j + v_j·Ts/2, p_j+1; bounding the middle one bounds the whole arc (convex hull).
   for (int j = 0; j < N; ++j)
@@ -275,24 +410,14 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
       }
     }
   // Felt rotation (rotation_felt_fraction > 0), at every loop tick (the evaluator counts false cues
-  // per tick; within interval j the state at τ = q·dt is A(τ) x_j + B(τ) u_j, exactly): the platform's
+  // per tick; within interval j the canals q ticks in are RotationPlant's rows, exactly): the platform's
   // felt rate on each canal axis within ±f·threshold where the car's is under the threshold (a
   // rotation the car does not make must not be felt), and not below −f·threshold on the other side
   // of the car's where the car's is perceived (none of the wrong sign); over-rendering a perceived
   // rotation is not a false cue.
   if (s.rotation_felt_fraction > 0.0) {
-    std::vector<Eigen::MatrixXd> ca(static_cast<std::size_t>(M)), cb(static_cast<std::size_t>(M));
-    for (int q = 1; q < M; ++q) {
-      lti::StateSpaceMatrices sub;
-      sub.a = p.plant.a_continuous;
-      sub.b = p.plant.b_continuous;
-      sub.c = p.plant.c;
-      sub.d = Eigen::MatrixXd::Zero(p.plant.c.rows(), nu);
-      const lti::StateSpaceMatrices d = lti::discretize_zoh(sub, q * loop_period_s);
-      ca[static_cast<std::size_t>(q)] = p.plant.c.bottomRows(3) * d.a;
-      cb[static_cast<std::size_t>(q)] = p.plant.c.bottomRows(3) * d.b;
-    }
-    for (int j = 0; j < N; ++j)
+    for (int j = 0; j < N; ++j) {
+      const std::vector<CanalRows>& rows = canal_rows_of(j);
       for (int q = 1; q <= M; ++q)
         for (int axis = 0; axis < 3; ++axis) {
           const double threshold = p.thresholds(3 + axis);
@@ -301,20 +426,26 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
           double lo = -bound, hi = bound;
           if (car > threshold) hi = SparseQp::kInfinity;
           if (car < -threshold) lo = -SparseQp::kInfinity;
-          const int g = add_row(lo, hi);
-          if (q == M) {
-            for (int c = 0; c < nx; ++c)
-              if (std::abs(p.plant.c(3 + axis, c)) > 0.0)
-                qp.jacobian.push_back({g, OracleProblem::state_index(j + 1, c), p.plant.c(3 + axis, c)});
+          const Eigen::Matrix<double, 1, 3> c_axis = p.plant.c.block(3 + axis, 12 + 3 * axis, 1, 3);
+          if (q == M) {  // the node's own canal states
+            const int g = add_row(lo, hi);
+            for (int c = 0; c < 3; ++c)
+              qp.jacobian.push_back({g, OracleProblem::state_index(j + 1, 12 + 3 * axis + c), c_axis(c)});
             continue;
           }
-          const Eigen::MatrixXd& a = ca[static_cast<std::size_t>(q)];
-          const Eigen::MatrixXd& b = cb[static_cast<std::size_t>(q)];
-          for (int c = 0; c < nx; ++c)
-            if (std::abs(a(axis, c)) > kZero) qp.jacobian.push_back({g, OracleProblem::state_index(j, c), a(axis, c)});
-          for (int c = 0; c < nu; ++c)
-            if (std::abs(b(axis, c)) > kZero) qp.jacobian.push_back({g, OracleProblem::input_index(j, c), b(axis, c)});
+          // felt = C_axis·(state·s_j + input·u_j + constant): the constant moves to the bounds.
+          const CanalRows& canal = rows[static_cast<std::size_t>(q)];
+          const Eigen::Matrix<double, 1, 15> a = c_axis * canal.state.middleRows<3>(3 * axis);
+          const Eigen::Matrix<double, 1, 3> b = c_axis * canal.input.middleRows<3>(3 * axis);
+          const double offset = c_axis.dot(canal.constant.segment<3>(3 * axis));
+          const int g = add_row(lo <= -SparseQp::kInfinity ? lo : lo - offset, hi >= SparseQp::kInfinity ? hi : hi - offset);
+          for (int c = 0; c < 15; ++c)
+            if (std::abs(a(c)) > kZero)
+              qp.jacobian.push_back({g, OracleProblem::state_index(j, kSubState[static_cast<std::size_t>(c)]), a(c)});
+          for (int c = 0; c < 3; ++c)
+            if (std::abs(b(c)) > kZero) qp.jacobian.push_back({g, OracleProblem::input_index(j, 3 + c), b(c)});
         }
+    }
   }
   // Combined tilt (vertical_tilt_fraction > 0, as the MPC's, mpc_cueing.cpp): (φ, θ) inside the
   // octagon with its vertices on the circle of radius r, g(1 − cos r) = fraction · threshold_z, on

@@ -6,7 +6,13 @@
 // An implementation independent of controllers/mpc (the yardstick must not share its bugs):
 //  - Plant (algorithms.md §4, small angles): per DOF a double integrator (translations and Euler
 //    angles), the six accelerations as inputs, piecewise constant over the QP step Ts. Canals driven
-//    by the total Euler rates (ω ≈ β̇); otoliths by f = (a_x + gθ, a_y − gφ, a_z) + β̈ × r, the head
+//    by the platform's body rates ω = R(φ, θ)·β̇ (algorithms.md §1), a bilinear function of the state:
+//    built about rest, ω ≈ β̇ (the total Euler rates); rebuilt about a solution (φ₀, θ₀, β̇₀),
+//    linearised per QP interval, ω ≈ R(β₀)·β̇ + ∂(R(β)·β̇₀)/∂β·(β − β₀), exact to first order, as the
+//    MPC's leg rows are linearised about its predicted pose (OracleCueing re-solves about each
+//    solution `rotation_relinearizations` times); the canals sampled as the evaluator samples them (each
+//    loop tick's rate held over the tick), so that the rotation rule bounds what the evaluator feels;
+//    otoliths by f = (a_x + gθ, a_y − gφ, a_z) + β̈ × r, the head
 //    offset r's tangential term included linearly (ω̇ ≈ β̈); the centripetal ω×(ω×r) term is
 //    neglected (second order). The whole continuous system (27 states) is discretized exactly
 //    (ZOH of the accelerations), so integrating the inputs at the loop rate reproduces it.
@@ -91,6 +97,11 @@ struct OracleProblem {
   double loop_period_s = 0.0;
   Eigen::MatrixXd reference;  ///< 6 × (N+1): the vehicle's felt signals at the nodes (channel order of C)
   Eigen::VectorXd thresholds; ///< 6: the channels' perception thresholds
+  bool linearised = false;    ///< the canals' body rates linearised about a reference (else about rest)
+  /// The dynamics rows' transition over Ts about rest, x_{j+1} = a·x_j + b·u_j: the plant's, but for
+  /// the canal rows, which are the evaluator's tick-sampled canals (each loop tick's rate held over
+  /// the tick). Linearised, each interval's canal rows differ (and carry a constant).
+  Eigen::MatrixXd a, b;
   static constexpr int kBlock = OraclePlant::kStates + OraclePlant::kInputs;
   /// Variable index of state i at node j, and of input i over interval j.
   static int state_index(int node, int i) { return node * kBlock + i; }
@@ -100,12 +111,20 @@ struct OracleProblem {
   double model_felt_mean_square(const Eigen::VectorXd& z) const;
 };
 
+/// The platform's attitude and Euler rates in the middle of each QP interval of solution `z`
+/// (φ, θ, φ̇, θ̇, ψ̇ per interval): what build_problem linearises the canals' body rates about.
+std::vector<Eigen::Matrix<double, 5, 1>> rotation_reference(const OracleProblem& problem, const Eigen::VectorXd& z);
+
 /// `drive`: the vehicle at the driver's head, one sample per loop tick (period loop_period_s).
-/// Throws std::invalid_argument for an empty drive or a Ts that is not a multiple of the loop period.
+/// `linearise_about`: per QP interval (φ₀, θ₀, φ̇₀, θ̇₀, ψ̇₀) (rotation_reference of an earlier
+/// solution of the same drive and settings); null or empty: about rest (ω ≈ β̇).
+/// Throws std::invalid_argument for an empty drive, a Ts that is not a multiple of the loop period or
+/// a reference of another length.
 OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop_period_s,
                             const platform::WorkspaceLimits& limits,
                             const vestibular::VestibularParameters& vestibular,
-                            const OracleSettings& settings);
+                            const OracleSettings& settings,
+                            const std::vector<Eigen::Matrix<double, 5, 1>>* linearise_about = nullptr);
 
 /// The platform commands of a solution at the loop rate: command k is the platform's state at
 /// t_(k+1) = (k+1)·loop period (the inputs integrated exactly), `count` commands; neutral rest

@@ -111,9 +111,10 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
       planner->set_known_drive(evaluation::drive_at_head(run.motion, settings.engine.vehicle_head_offset_m));
       const oracle::OracleSolveReport& r = planner->report();
       std::fprintf(stderr,
-                   "otolith eval: %s: IPOPT %s in %d iterations, %.2f s (CPU %.2f s; +%.2f s to build): %d variables, "
+                   "otolith eval: %s: IPOPT %s in %d iterations over %d solve%s, %.2f s (CPU %.2f s; +%.2f s to build): %d variables, "
                    "%d constraints, %ld Jacobian and %ld Hessian nonzeros; felt score in its own model %.4f\n",
-                   choice.label.c_str(), r.status.c_str(), r.iterations, r.solve_time_s, r.solve_cpu_time_s, r.build_time_s,
+                   choice.label.c_str(), r.status.c_str(), r.iterations, r.passes, r.passes == 1 ? "" : "s",
+                   r.solve_time_s, r.solve_cpu_time_s, r.build_time_s,
                    r.variables, r.constraints, r.jacobian_nonzeros, r.hessian_nonzeros, r.model_felt_score);
     }
     if (auto* mpc = dynamic_cast<mpc::MpcCueing*>(algorithm.get()); mpc != nullptr && dump) {

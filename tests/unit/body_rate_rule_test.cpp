@@ -9,6 +9,7 @@
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/evaluation/evaluation.hpp"
 #include "controllers/evaluation/perception.hpp"
+#include "controllers/oracle/oracle_cueing.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_inputs.hpp"
 
@@ -50,6 +51,43 @@ evaluation::EvaluationSettings settings_without_head_offsets() {
 
 int rotation_false_cues(const evaluation::AlgorithmEvaluation& r) {
   return r.channel_false_cues[3] + r.channel_false_cues[4] + r.channel_false_cues[5];
+}
+
+std::unique_ptr<oracle::OracleCueing> rules_oracle(const cueing::CueingContext& context, int relinearizations) {
+  auto dut = std::make_unique<oracle::OracleCueing>();
+  ParameterValue fraction, head, passes;
+  fraction.numbers = {0.9};
+  head.numbers = {0.0, 0.0, 0.0};
+  passes.numbers = {static_cast<double>(relinearizations)};
+  dut->configure(context, ParameterValues::resolve(oracle::OracleCueing::specs(),
+                                                   {{"rotation_felt_fraction", fraction},
+                                                    {"vertical_tilt_fraction", fraction},
+                                                    {"head_offset_m", head},
+                                                    {"rotation_relinearizations", passes}}));
+  return dut;
+}
+
+// The largest difference, per axis, between the solved oracle's felt rotation at the QP nodes in
+// its own model (C·x_j) and the evaluator's: a vestibular model on the body rates of the plan's
+// commands (platform_head_motion), aligned as evaluate() aligns them (sample k sees the state at
+// t_k, the command of tick k − 1).
+Vec3 model_against_evaluator(const oracle::OracleCueing& dut, const cueing::CueingContext& context, std::size_t samples) {
+  const oracle::OracleProblem& p = dut.problem();
+  vestibular::VestibularSystem felt(context.vestibular, context.sample_time_s, false);
+  Vec3 worst = Vec3::Zero();
+  PlatformState now;  // neutral at t_0
+  for (std::size_t k = 0; k < samples; ++k) {
+    const vestibular::Sensation y =
+        felt.step(Vec3(0.0, 0.0, -kGravity), evaluation::platform_head_motion(now, Vec3::Zero()).angular_velocity);
+    const int j = static_cast<int>(k) / p.steps_per_node;
+    if (static_cast<int>(k) % p.steps_per_node == 0 && j <= p.nodes) {
+      const Eigen::VectorXd x = dut.solution().segment(oracle::OracleProblem::state_index(j, 0), oracle::OraclePlant::kStates);
+      const Eigen::Vector3d model = p.plant.c.bottomRows(3) * x;
+      worst = worst.cwiseMax((model - y.angular_velocity).cwiseAbs());
+    }
+    now = dut.plan()[k];
+  }
+  return worst;
 }
 }  // namespace
 
@@ -109,3 +147,71 @@ TEST_P(WashoutBodyRateRule, YawDuringASustainedPitchTiltIsNotFeltInRoll) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Washouts, WashoutBodyRateRule, ::testing::Values("classical", "adaptive", "optimal", "nonlinear"));
+
+// The rules oracle on the same drive: its rows bound the felt rates of its own model, which must be
+// the evaluator's (body rates, each loop tick's rate held over the tick), or the evaluator finds
+// the yaw it plans during the tilt in roll. Solved about rest (ω ≈ β̇, rotation_relinearizations=0:
+// the model of main but for the sampling) the evaluator counts false roll cues (main: 360);
+// re-linearised once about that solution (the default) none, and the model's felt rotation at every node agrees with the evaluator's (a
+// vestibular model on the body rates of the plan's commands, aligned as evaluate() aligns them:
+// sample k sees the state at t_k) within the rule's 10 % margin. Measured: 2.28/1.11/0.71 °/s
+// (roll/pitch/yaw) about rest, 0.26/0.36/0.22 °/s re-linearised once, 0.09/0.01/0.02 twice.
+TEST(OracleBodyRateRule, ReLinearisedTheRulesOracleFeelsWhatTheEvaluatorFeelsAndHasNoFalseRotationCue) {
+  const evaluation::EvaluationSettings settings = settings_without_head_offsets();
+  const auto motion = accelerating_turn();
+  struct Outcome {
+    Vec3 model_error = Vec3::Zero();
+    evaluation::AlgorithmEvaluation evaluation;
+    double peak_pitch = 0.0, peak_yaw_rate = 0.0;
+  };
+  auto run = [&](int relinearizations) {
+    auto dut = rules_oracle(settings.context, relinearizations);
+    dut->set_known_drive(evaluation::drive_at_head(motion, Vec3::Zero()));
+    Outcome o;
+    o.model_error = model_against_evaluator(*dut, settings.context, motion.size());
+    for (const auto& c : dut->plan()) {
+      o.peak_pitch = std::max(o.peak_pitch, std::abs(c.pose(4)));
+      o.peak_yaw_rate = std::max(o.peak_yaw_rate, std::abs(c.velocity(5)));
+    }
+    o.evaluation = evaluation::evaluate(motion, std::move(dut), settings);  // the same drive: not solved again
+    return o;
+  };
+  const Outcome rest = run(0), relinearised = run(1);
+  // The premise: the plan pitches and yaws, and about rest the model misses the yaw felt in roll
+  ASSERT_GT(relinearised.peak_pitch, 5.0 * kDeg);
+  ASSERT_GT(relinearised.peak_yaw_rate, 3.0 * kDeg);
+  EXPECT_GT(rest.model_error.x(), 1.0 * kDeg);
+  EXPECT_GT(rest.evaluation.channel_false_cues[3], 0);
+  // THEN re-linearised, the model feels what the evaluator feels, within the rule's margin
+  for (std::size_t a = 0; a < 3; ++a)
+    EXPECT_LT(relinearised.model_error(static_cast<Eigen::Index>(a)), 0.1 * settings.context.vestibular.canal[a].threshold_rad_s)
+        << "axis " << a << ": " << relinearised.model_error(static_cast<Eigen::Index>(a)) / kDeg << " °/s";
+  const auto& r = relinearised.evaluation;
+  EXPECT_EQ(rotation_false_cues(r), 0) << "roll " << r.channel_false_cues[3] << " pitch " << r.channel_false_cues[4]
+                                       << " yaw " << r.channel_false_cues[5];
+  EXPECT_EQ(r.violations + r.limiter_active_samples, 0);
+}
+
+// Where ω = β̇ exactly (roll alone: a sway force's tilt, no yaw), the model about rest is the
+// evaluator's to rounding, sampling included: the canals see each loop tick's rate held over the
+// tick, as the evaluator's do. (Continuous canals, driven between the ticks too, differ by up to
+// dt/2 of the rate's change, 0.3 °/s at the slalom's roll accelerations, over the rule's 10 %
+// margin: re-linearised but continuous, the rules oracle left 1 false roll and 2 false yaw samples
+// on the slalom, 2 false roll samples on the double lane change.)
+TEST(OracleBodyRateRule, WithoutYawTheModelIsTheEvaluatorTickByTick) {
+  const evaluation::EvaluationSettings settings = settings_without_head_offsets();
+  std::vector<VehicleSample> motion;
+  for (int k = 0; k <= 800; ++k) {
+    VehicleSample s;
+    s.t = k * 0.01;
+    s.specific_force.y() = 2.5 * std::pow(std::sin(M_PI * std::clamp((s.t - 0.5) / 6.0, 0.0, 1.0)), 2);
+    motion.push_back(s);
+  }
+  auto dut = rules_oracle(settings.context, 0);
+  dut->set_known_drive(evaluation::drive_at_head(motion, Vec3::Zero()));
+  double peak_roll_rate = 0.0;
+  for (const auto& c : dut->plan()) peak_roll_rate = std::max(peak_roll_rate, std::abs(c.velocity(3)));
+  ASSERT_GT(peak_roll_rate, 1.0 * kDeg);  // the premise: it tilts
+  const Vec3 error = model_against_evaluator(*dut, settings.context, motion.size());
+  EXPECT_LT(error.maxCoeff(), 1e-9) << error.transpose() / kDeg << " °/s";
+}

@@ -41,7 +41,8 @@ double bump(double t, double t0, double t1) {  // smooth 0→1→0 over [t0, t1]
 }
 
 // The QP condensed onto the inputs: z = S·u (x_0 = 0, the dynamics eliminated). Independent of
-// IPOPT: only the plant's A, B and the sparse problem's data are used.
+// IPOPT: only the problem's transition A, B (the plant's, with the tick-sampled canal rows) and the
+// sparse problem's data are used.
 struct Condensed {
   Eigen::MatrixXd s;  // n_z × n_u
   Eigen::MatrixXd h;  // n_u × n_u
@@ -59,8 +60,8 @@ Condensed condense(const OracleProblem& p) {
       r.s(OracleProblem::input_index(j, i), nu * j + i) = 1.0;
       r.inputs.push_back(OracleProblem::input_index(j, i));
     }
-    Eigen::MatrixXd next = p.plant.a * x;
-    next.block(0, nu * j, nx, nu) += p.plant.b;
+    Eigen::MatrixXd next = p.a * x;
+    next.block(0, nu * j, nx, nu) += p.b;
     x = next;
   }
   r.s.block(OracleProblem::state_index(N, 0), 0, nx, nu * N) = x;
