@@ -446,3 +446,53 @@ TEST(TuneObjective, FalseRotationCuesAreInfeasibleWhenForbiddenAndPenalisedByThe
   // AND the default set (the yaw chosen with false cues forbidden) is feasible under the rule
   EXPECT_TRUE(forbidden.evaluate_values(classical_start()).feasible());
 }
+
+// The rule tune enforces is the evaluator's false-cue count, on the body rates the canals feel
+// (ω = R(φ, θ)·β̇, issue 24), not on the Euler rates the platform is commanded in. A classical set
+// that never rolls (no roll tilt, no roll rotation cue: the commanded roll rate is zero at every
+// tick) but renders a quick 30 °/s swerve's yaw in full (scale 1, high-pass at 1 rad/s: about 22 °/s
+// at its peak) while pitched nose-up by a sustained acceleration is felt in roll: by hand,
+// ω_x = φ̇ − ψ̇ sin θ = −22 °/s × sin 10.6° (asin(0.6·3/g)) = −4.0 °/s, over the 3.0 °/s threshold
+// while the car does not roll. An Euler-rate rule would pass it; tune counts those samples and
+// refuses it (this held before issue 24 too: tune's rule is the evaluator's count).
+TEST(TuneObjective, TheFalseRotationRuleCountsBodyRatesAYawFeltInRollDuringAPitchTilt) {
+  std::vector<VehicleSample> drive;
+  for (int k = 0; k <= 1600; ++k) {
+    VehicleSample s;
+    s.t = k * 0.01;
+    // a quick swerve at t = 9 s: 0.2 s up to 30 °/s, 0.4 s held, 0.2 s down
+    const double turn = std::clamp(std::min((s.t - 9.0) / 0.2, (9.8 - s.t) / 0.2), 0.0, 1.0);
+    s.specific_force = Vec3(3.0 * std::clamp((s.t - 2.0) / 0.5, 0.0, 1.0), 4.4 * turn, -kGravity);
+    s.angular_velocity.z() = 30.0 * M_PI / 180.0 * turn;
+    drive.push_back(s);
+  }
+  auto values = classical_start();
+  values["tilt_scale"].numbers = {0.6, 0.0};            // pitch, roll: no roll tilt
+  values["rotation_scale"].numbers = {0.0, 0.0, 1.0};   // no roll or pitch cue; the yaw in full
+  values["rotation_hp_frequency_rad_s"].numbers = {1.0, 1.0, 1.0};
+  evaluation::EvaluationSettings settings = evaluation_settings(defaults());
+  settings.engine.vehicle_head_offset_m = settings.simulator_head_offset_m = Vec3::Zero();
+  auto dut = cueing::make_algorithm("classical");
+  dut->configure(settings.context, ParameterValues::resolve(dut->parameter_specs(), values));
+  const auto direct = evaluation::evaluate(drive, std::move(dut), settings);
+  // The premise: never a roll rate commanded, a pitch tilt and a large yaw rate
+  double peak_roll_rate = 0.0, peak_pitch = 0.0, peak_yaw_rate = 0.0;
+  for (const auto& s : direct.samples) {
+    peak_roll_rate = std::max(peak_roll_rate, std::abs(s.command.velocity(3)));
+    peak_pitch = std::max(peak_pitch, s.command.pose(4));
+    peak_yaw_rate = std::max(peak_yaw_rate, s.command.velocity(5));
+  }
+  ASSERT_EQ(peak_roll_rate, 0.0);
+  ASSERT_GT(peak_pitch, 9.0 * M_PI / 180.0);
+  ASSERT_GT(peak_yaw_rate, 20.0 * M_PI / 180.0);
+  ASSERT_GT(direct.channel_false_cues[3], 0) << "the evaluator feels the yaw in roll";
+  ASSERT_EQ(direct.violations + direct.limiter_active_samples, 0);
+
+  std::vector<Drive> drives = {{"accelerating turn", drive}};
+  auto free = parse_free_parameters("tilt_scale[0]", classical_specs(), values);
+  const TuningObjective forbidden(settings.context, settings, "classical", values, free, drives, 1, FeasibilityRules{true});
+  const auto f = forbidden.evaluate_values(values);
+  EXPECT_EQ(f.drives[0].rotation_false_cues,
+            direct.channel_false_cues[3] + direct.channel_false_cues[4] + direct.channel_false_cues[5]);
+  EXPECT_FALSE(f.feasible());
+}
