@@ -146,8 +146,12 @@ algorithms:
     # ζ 1 -> 0.89, rounded to 0.28/0.5/0.9 (0.30 sat on the constraint: 1–4 false-cue samples after
     # rounding). With 0.5/1/1 the high-pass' phase lead made the platform's yaw felt before and
     # opposite to the car's: 55–139 false yaw samples per lane change / slalom. Felt score unchanged
-    # (geometric mean 2.925 -> 2.924).
-    rotation_scale: [0.5, 0.5, 0.28]
+    # (geometric mean 2.925 -> 2.924). Re-chosen on 2026-12-23 the same way over the ten built-in
+    # scenarios (braking-into-turn added: 0.28 left 16 false yaw samples there, the high-pass leading
+    # the car's yaw from the right corner into the left bend): scale 0.28 -> 0.232 (ω 0.501, ζ 0.877;
+    # 148 evaluations), rounded to 0.23/0.5/0.9, no false rotation cue on any of the ten; geometric
+    # mean of the ten 3.1448 -> 3.1473 (slalom 4.540 -> 4.568, the rest within 0.15 %).
+    rotation_scale: [0.5, 0.5, 0.23]
     rotation_limit_deg_s: [20.0, 20.0, 25.0]
     rotation_hp_frequency_rad_s: [1.0, 1.0, 0.5]
     rotation_hp_damping: [1.0, 1.0, 0.9]

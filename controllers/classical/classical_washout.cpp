@@ -67,7 +67,7 @@ const std::vector<ParameterSpec>& ClassicalWashout::specs() {
                        "pitch and yaw (the platform's, rotation channel and yaw included, linear "
                        "model) stay within this fraction of the threshold, or no further out than "
                        "without the tilt (algorithms.md §4); 100 turns the guard off in practice"),
-      vector_parameter("rotation_scale", {0.5, 0.5, 0.28}, 0.0, 2.0, "-",
+      vector_parameter("rotation_scale", {0.5, 0.5, 0.23}, 0.0, 2.0, "-",
                        "gain on the vehicle's Euler rates (roll, pitch, yaw)"),
       vector_parameter("rotation_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
                        "saturation of the scaled Euler rates (roll, pitch, yaw)"),

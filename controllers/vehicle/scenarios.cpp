@@ -265,6 +265,22 @@ ScenarioDefinition mixed_drive() {
   return d;
 }
 
+ScenarioDefinition braking_into_turn() {
+  // Yaw during a sustained pitch tilt, both ways (issue 24: the canals feel body rates, and with the
+  // cab pitched a yaw is felt in roll, ω_x = φ̇ − ψ̇ sin θ): from 90 km/h a 0.36 g brake to 30 km/h
+  // from s = 75 m (t ≈ 3 s, after the engage fade), turning into a 90° right corner (R 30 m, 20 m
+  // clothoids) from s = 130 m while still braking (the cab pitched nose-down, about 16 m/s at the
+  // turn-in), then powering out at 0.3 g from s = 165 m, mid-corner, through a 45° left bend (R 80 m)
+  // to 60 km/h (pitched nose-up while it yaws the other way).
+  ScenarioDefinition d;
+  const double v = kmh(90.0);
+  d.initial_speed_m_s = v;
+  d.path.straight(130.0).turn(30.0, kPi / 2.0, 20.0).straight(10.0).turn(80.0, -kPi / 4.0, 25.0).straight(400.0);
+  d.phases = {speed_at_time(0.0, v), speed_at_distance(75.0, kmh(30.0), 3.5),
+              speed_at_distance(165.0, kmh(60.0), 3.0)};
+  return d;
+}
+
 struct Entry {
   ScenarioInfo info;
   ScenarioDefinition (*define)();
@@ -303,6 +319,12 @@ const std::vector<Entry>& entries() {
         "70 km/h over an ISO 8608 class C rough road: heave and pitch vibration at a few Hz.",
         20.0},
        &bumpy_road},
+      {{"braking-into-turn",
+        "From 90 km/h, a 0.36 g brake into a 90° right corner, turning in while still braking, then "
+        "powering out at 0.3 g through a left bend: yaw during a sustained pitch tilt, nose-down and "
+        "nose-up.",
+        20.0},
+       &braking_into_turn},
       {{"mixed-drive",
         "Four minutes of driving with corners both ways, lane changes, braking and a stop: "
         "a general endurance test.",

@@ -365,6 +365,27 @@ TEST(VehicleScenarios, SteadyCornerHoldsAboutHalfG) {
   EXPECT_LT(hi, 0.52 * kGravity);
 }
 
+// braking-into-turn (issue 24): the car yaws while braking hard (the cab pitched nose-down) and,
+// the other way, while accelerating (nose-up), each for a while, and every instant stays inside
+// what its tyres give (combined horizontal force under 0.7 g).
+TEST(VehicleScenarios, BrakingIntoTurnYawsWhileBrakingAndWhileAccelerating) {
+  const auto& s = scenario("braking-into-turn");
+  EXPECT_NEAR(s.front().velocity.x() * 3.6, 90.0, 0.5);
+  double braking_yaw = 0.0, accelerating_yaw = 0.0, peak_brake = 0.0, peak_horizontal = 0.0;
+  for (const VehicleSample& x : s) {
+    const double yaw_rate = std::abs(x.angular_velocity.z());
+    if (x.specific_force.x() < -0.25 * kGravity && yaw_rate > 8.0 * M_PI / 180.0) braking_yaw += 0.001;
+    if (x.specific_force.x() > 0.2 * kGravity && yaw_rate > 8.0 * M_PI / 180.0) accelerating_yaw += 0.001;
+    peak_brake = std::max(peak_brake, -x.specific_force.x());
+    peak_horizontal = std::max(peak_horizontal, x.specific_force.head<2>().norm());
+  }
+  EXPECT_GT(braking_yaw, 1.0);        // [s] yaw over 8 °/s while braking over 0.25 g
+  EXPECT_GT(accelerating_yaw, 1.0);   // [s] yaw over 8 °/s while accelerating over 0.2 g
+  EXPECT_GT(peak_brake, 0.3 * kGravity);
+  EXPECT_LT(peak_horizontal, 0.7 * kGravity);
+  EXPECT_NEAR(s.back().velocity.x() * 3.6, 60.0, 3.0);
+}
+
 TEST(VehicleScenarios, BumpyRoadShakesVertically) {
   const auto& s = scenario("bumpy-road");
   double sum_sq = 0.0;
@@ -385,7 +406,7 @@ TEST(VehicleScenarios, BumpyRoadShakesVertically) {
 
 TEST(VehicleScenarios, EveryScenarioIsFiniteBoundedTimedAndDeterministic) {
   const auto& infos = otolith::vehicle::builtin_scenarios();
-  ASSERT_EQ(infos.size(), 9u);
+  ASSERT_EQ(infos.size(), 10u);  // the nine and braking-into-turn (issue 24)
   for (const auto& info : infos) {
     SCOPED_TRACE(info.name);
     EXPECT_FALSE(info.description.empty());
