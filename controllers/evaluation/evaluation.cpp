@@ -94,23 +94,29 @@ std::optional<double> gap_closed(double score, double classical_score, double or
   return (classical_score - score) / gap;
 }
 
-std::optional<GapReference> assign_gap_closed(std::vector<AlgorithmEvaluation>& results,
-                                              std::optional<double> classical_reference_score) {
-  const AlgorithmEvaluation* oracle = nullptr;
-  const AlgorithmEvaluation* classical = nullptr;
-  for (const auto& r : results) {
-    if (r.algorithm == "oracle" && oracle == nullptr) oracle = &r;
-    if (r.algorithm == "classical" && classical == nullptr) classical = &r;
-  }
-  if (oracle == nullptr) return std::nullopt;
+std::optional<GapReference> assign_gap_closed(std::vector<AlgorithmEvaluation>& results, const GapReferences& refs) {
+  auto score_of = [&](const std::optional<std::size_t>& index, const std::optional<double>& score) -> std::optional<double> {
+    if (index && *index < results.size()) return results[*index].felt_score;
+    return score;
+  };
+  const std::optional<double> classical = score_of(refs.classical, refs.classical_score);
+  const std::optional<double> oracle = score_of(refs.oracle, refs.oracle_score);
+  const std::optional<double> oracle_free = score_of(refs.oracle_free, refs.oracle_free_score);
+  if (!classical || (!oracle && !oracle_free)) return std::nullopt;
   GapReference ref;
-  ref.oracle_felt_score = oracle->felt_score;
-  ref.classical_is_a_result = classical != nullptr;
-  if (classical != nullptr) ref.classical_felt_score = classical->felt_score;
-  else if (classical_reference_score) ref.classical_felt_score = *classical_reference_score;
-  else return std::nullopt;
-  for (auto& r : results)
-    r.gap_closed = &r == oracle ? std::nullopt : gap_closed(r.felt_score, ref.classical_felt_score, ref.oracle_felt_score);
+  ref.classical_felt_score = *classical;
+  ref.oracle_felt_score = oracle;
+  ref.oracle_free_felt_score = oracle_free;
+  ref.classical_is_a_result = refs.classical && *refs.classical < results.size();
+  ref.oracle_is_a_result = oracle && refs.oracle && *refs.oracle < results.size();
+  ref.oracle_free_is_a_result = oracle_free && refs.oracle_free && *refs.oracle_free < results.size();
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    AlgorithmEvaluation& r = results[i];
+    const bool is_oracle = ref.oracle_is_a_result && *refs.oracle == i;
+    const bool is_oracle_free = ref.oracle_free_is_a_result && *refs.oracle_free == i;
+    r.gap_closed = oracle && !is_oracle ? gap_closed(r.felt_score, *classical, *oracle) : std::nullopt;
+    r.gap_closed_free = oracle_free && !is_oracle_free ? gap_closed(r.felt_score, *classical, *oracle_free) : std::nullopt;
+  }
   return ref;
 }
 

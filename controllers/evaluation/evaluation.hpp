@@ -61,9 +61,12 @@ struct AlgorithmEvaluation {
   int false_cues = 0;                  ///< samples of the window with a false cue on any channel
   std::array<int, 6> channel_false_cues{};
   double felt_score = 0.0;             ///< over the window, interfaces.md §4
-  /// (score_classical − score) / (score_classical − score_oracle) when the oracle was evaluated;
-  /// empty otherwise, for the oracle itself and when the two references have the same score.
+  /// (score_classical − score) / (score_classical − score_oracle) against the rules oracle (the
+  /// physical limit under the rules, interfaces.md §4) when the oracles were evaluated; empty
+  /// otherwise, for that oracle itself and when the two references have the same score.
   std::optional<double> gap_closed;
+  /// The same against the unconstrained oracle (empty for that oracle itself).
+  std::optional<double> gap_closed_free;
   int limiter_active_samples = 0;      ///< ticks where the safety limiter changed the request
   double step_time_median_us = 0.0, step_time_p99_us = 0.0, step_time_max_us = 0.0;
   std::vector<SampleRecord> samples;
@@ -115,18 +118,25 @@ FalseCueCount count_false_cues(const std::vector<SampleRecord>& samples,
 /// the two references have the same score (nothing to close) or any score is not finite.
 std::optional<double> gap_closed(double score, double classical_score, double oracle_score);
 
-/// What gap_closed was measured against, when an `oracle` result is present.
+/// What gap_closed and gap_closed_free were measured against.
 struct GapReference {
   double classical_felt_score = 0.0;
-  double oracle_felt_score = 0.0;
+  std::optional<double> oracle_felt_score;       ///< the rules oracle's (gap_closed)
+  std::optional<double> oracle_free_felt_score;  ///< the unconstrained oracle's (gap_closed_free)
   bool classical_is_a_result = false;  ///< false: evaluated for the reference only, not a result
+  bool oracle_is_a_result = false, oracle_free_is_a_result = false;
 };
 
-/// Sets gap_closed on every result except the oracle's (the result labelled "oracle"), against the
-/// result labelled "classical" or, when there is none, `classical_reference_score` (the configured
-/// classical washout evaluated on the same drive for the reference). Empty (and nothing set) when
-/// there is no oracle result or no classical score.
-std::optional<GapReference> assign_gap_closed(std::vector<AlgorithmEvaluation>& results,
-                                              std::optional<double> classical_reference_score = std::nullopt);
+/// Where each reference comes from: a result (its index in `results`) or a score evaluated on the
+/// same drive for the reference only.
+struct GapReferences {
+  std::optional<std::size_t> classical, oracle, oracle_free;  ///< indices of results
+  std::optional<double> classical_score, oracle_score, oracle_free_score;  ///< reference-only scores
+};
+
+/// Sets gap_closed (against the rules oracle) and gap_closed_free (the unconstrained one) on every
+/// result but that oracle itself. Empty (and nothing set) without a classical reference or without
+/// either oracle; a missing oracle leaves its share unset.
+std::optional<GapReference> assign_gap_closed(std::vector<AlgorithmEvaluation>& results, const GapReferences& references);
 
 }  // namespace otolith::evaluation

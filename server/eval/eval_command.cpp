@@ -103,20 +103,22 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     dump.reset(std::fopen(o.get("--dump-qp").c_str(), "w"));
     if (!dump) throw UsageError("otolith eval: " + o.get("--dump-qp") + ": cannot be written");
   }
+  // The oracle's solve is reported here (evaluate() hands it the same drive: not solved again).
+  auto report_solve = [&](const std::string& label, cueing::MotionCueingAlgorithm& algorithm, const char* role) {
+    auto* planner = dynamic_cast<oracle::OracleCueing*>(&algorithm);
+    if (planner == nullptr) return;
+    planner->set_known_drive(evaluation::drive_at_head(run.motion, settings.engine.vehicle_head_offset_m));
+    const oracle::OracleSolveReport& r = planner->report();
+    std::fprintf(stderr,
+                 "otolith eval: %s%s: IPOPT %s in %d iterations over %d solve%s, %.2f s (CPU %.2f s; +%.2f s to build): %d variables, "
+                 "%d constraints, %ld Jacobian and %ld Hessian nonzeros; felt score in its own model %.4f\n",
+                 label.c_str(), role, r.status.c_str(), r.iterations, r.passes, r.passes == 1 ? "" : "s", r.solve_time_s,
+                 r.solve_cpu_time_s, r.build_time_s, r.variables, r.constraints, r.jacobian_nonzeros, r.hessian_nonzeros,
+                 r.model_felt_score);
+  };
   for (const auto& choice : choices) {
     auto algorithm = configured_choice("eval", config, choice);
-    auto* planner = dynamic_cast<oracle::OracleCueing*>(algorithm.get());
-    if (planner != nullptr) {
-      // Solve here, to report the solve; evaluate() hands it the same drive (not solved again).
-      planner->set_known_drive(evaluation::drive_at_head(run.motion, settings.engine.vehicle_head_offset_m));
-      const oracle::OracleSolveReport& r = planner->report();
-      std::fprintf(stderr,
-                   "otolith eval: %s: IPOPT %s in %d iterations over %d solve%s, %.2f s (CPU %.2f s; +%.2f s to build): %d variables, "
-                   "%d constraints, %ld Jacobian and %ld Hessian nonzeros; felt score in its own model %.4f\n",
-                   choice.label.c_str(), r.status.c_str(), r.iterations, r.passes, r.passes == 1 ? "" : "s",
-                   r.solve_time_s, r.solve_cpu_time_s, r.build_time_s,
-                   r.variables, r.constraints, r.jacobian_nonzeros, r.hessian_nonzeros, r.model_felt_score);
-    }
+    report_solve(choice.label, *algorithm, "");
     if (auto* mpc = dynamic_cast<mpc::MpcCueing*>(algorithm.get()); mpc != nullptr && dump) {
       std::FILE* out = dump.get();
       mpc->set_qp_observer([out, label = choice.label](const mpc::QpRecord& q) {
@@ -138,17 +140,30 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     run.results.back().algorithm = choice.label;
     run.actuators.push_back(evaluation::actuator_usage(run.results.back().samples, run.hexapod));
   }
-  // gap_closed needs the classical washout's score: when it was not requested, the configured one
-  // is evaluated for the reference only (not printed as a result).
-  bool has_oracle = false, has_classical = false;
-  for (const auto& r : run.results) {
-    has_oracle = has_oracle || r.algorithm == "oracle";
-    has_classical = has_classical || r.algorithm == "classical";
+  // gap_closed (against the rules oracle) and gap_closed_free (the unconstrained one), whenever an
+  // oracle was asked for: each reference is the result configured as it is when there is one, else
+  // evaluated on the same drive for the reference only (not printed as a result; JSON gap_reference).
+  bool has_oracle = false;
+  for (const auto& choice : choices) has_oracle = has_oracle || choice.name == oracle::OracleCueing::kName;
+  if (has_oracle) {
+    const AlgorithmChoice classical = parse_choice("eval", "classical"), rules = rules_oracle_choice(),
+                          free = free_oracle_choice();
+    evaluation::GapReferences refs;
+    for (std::size_t i = 0; i < choices.size(); ++i) {
+      if (!refs.classical && same_configuration(config, choices[i], classical)) refs.classical = i;
+      if (!refs.oracle && same_configuration(config, choices[i], rules)) refs.oracle = i;
+      if (!refs.oracle_free && same_configuration(config, choices[i], free)) refs.oracle_free = i;
+    }
+    auto reference_score = [&](const AlgorithmChoice& choice) {
+      auto algorithm = configured_choice("eval", config, choice);
+      report_solve(choice.label, *algorithm, " (for gap_closed's reference only)");
+      return evaluation::evaluate(run.motion, std::move(algorithm), settings).felt_score;
+    };
+    if (!refs.classical) refs.classical_score = reference_score(classical);
+    if (!refs.oracle) refs.oracle_score = reference_score(rules);
+    if (!refs.oracle_free) refs.oracle_free_score = reference_score(free);
+    run.gap_reference = evaluation::assign_gap_closed(run.results, refs);
   }
-  std::optional<double> classical_reference;
-  if (has_oracle && !has_classical)
-    classical_reference = evaluation::evaluate(run.motion, make_configured_algorithm(config, "classical"), settings).felt_score;
-  run.gap_reference = evaluation::assign_gap_closed(run.results, classical_reference);
 
   if (o.has("--samples-out")) write_samples_csv(o.get("--samples-out"), run);
   if (o.has("--report")) write_html_report(o.get("--report"), run);

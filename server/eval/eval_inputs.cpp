@@ -71,6 +71,9 @@ AlgorithmChoice parse_choice(const std::string& command, const std::string& text
   return c;
 }
 
+AlgorithmChoice rules_oracle_choice() { return parse_choice("eval", "oracle:rotation_felt_fraction=0.9:vertical_tilt_fraction=0.9"); }
+AlgorithmChoice free_oracle_choice() { return parse_choice("eval", "oracle"); }
+
 std::map<std::string, ParameterValue> choice_parameters(const ServerConfig& config, const AlgorithmChoice& choice) {
   std::map<std::string, ParameterValue> values = config.algorithm_parameters.at(choice.name).all();
   for (const auto& [k, v] : choice.overrides) values[k] = v;
@@ -78,16 +81,24 @@ std::map<std::string, ParameterValue> choice_parameters(const ServerConfig& conf
 }
 
 namespace {
-// The oracle has no YAML section: its defaults, the rig's limiter braking and the simulator head
-// offset from the configuration, then the command line's overrides.
-std::unique_ptr<cueing::MotionCueingAlgorithm> configured_oracle(const std::string& command, const ServerConfig& config,
-                                                                 const AlgorithmChoice& c) {
-  auto algorithm = std::make_unique<oracle::OracleCueing>();
+// The values a choice's algorithm is configured with (unvalidated: the oracle's as configured_oracle
+// gives them, the others' as choice_parameters).
+std::map<std::string, ParameterValue> configured_values(const ServerConfig& config, const AlgorithmChoice& c) {
+  if (c.name != oracle::OracleCueing::kName) return choice_parameters(config, c);
   std::map<std::string, ParameterValue> values;
   values["braking_fraction"].numbers = {config.engine.limiter.braking_fraction};
   const Vec3& r = config.simulator_head_offset_m;
   values["head_offset_m"].numbers = {r.x(), r.y(), r.z()};
   for (const auto& [k, v] : c.overrides) values[k] = v;
+  return values;
+}
+
+// The oracle has no YAML section: its defaults, the rig's limiter braking and the simulator head
+// offset from the configuration, then the command line's overrides.
+std::unique_ptr<cueing::MotionCueingAlgorithm> configured_oracle(const std::string& command, const ServerConfig& config,
+                                                                 const AlgorithmChoice& c) {
+  auto algorithm = std::make_unique<oracle::OracleCueing>();
+  const std::map<std::string, ParameterValue> values = configured_values(config, c);
   try {
     algorithm->configure(config.context, ParameterValues::resolve(algorithm->parameter_specs(), values));
   } catch (const std::invalid_argument& e) {
@@ -96,6 +107,25 @@ std::unique_ptr<cueing::MotionCueingAlgorithm> configured_oracle(const std::stri
   return algorithm;
 }
 }  // namespace
+
+bool same_configuration(const ServerConfig& config, const AlgorithmChoice& a, const AlgorithmChoice& b) {
+  if (a.name != b.name) return false;
+  const std::unique_ptr<cueing::MotionCueingAlgorithm> algorithm =
+      a.name == oracle::OracleCueing::kName ? std::make_unique<oracle::OracleCueing>() : cueing::make_algorithm(a.name);
+  if (!algorithm) return false;
+  try {
+    const auto pa = ParameterValues::resolve(algorithm->parameter_specs(), configured_values(config, a)).all();
+    const auto pb = ParameterValues::resolve(algorithm->parameter_specs(), configured_values(config, b)).all();
+    if (pa.size() != pb.size()) return false;
+    for (const auto& [name, value] : pa) {
+      const auto it = pb.find(name);
+      if (it == pb.end() || it->second.numbers != value.numbers || it->second.choice != value.choice) return false;
+    }
+    return true;
+  } catch (const std::invalid_argument&) {
+    return false;
+  }
+}
 
 std::unique_ptr<cueing::MotionCueingAlgorithm> configured_choice(const std::string& command, const ServerConfig& config,
                                                                  const AlgorithmChoice& choice) {

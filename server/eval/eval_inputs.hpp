@@ -34,6 +34,16 @@ std::map<std::string, ParameterValue> choice_parameters(const ServerConfig& conf
 std::unique_ptr<cueing::MotionCueingAlgorithm> configured_choice(const std::string& command, const ServerConfig& config,
                                                                  const AlgorithmChoice& choice);
 
+/// The two oracles gap_closed is measured against (interfaces.md §4): the physical limit under the
+/// rules, `oracle:rotation_felt_fraction=0.9:vertical_tilt_fraction=0.9` (gap_closed), and the
+/// unconstrained one, `oracle` (gap_closed_free).
+AlgorithmChoice rules_oracle_choice();
+AlgorithmChoice free_oracle_choice();
+/// Whether two choices configure the same algorithm identically under `config`: the same name and
+/// the same resolved parameter values (`oracle:margin=0.005` is `oracle`; an override out of range
+/// is no match).
+bool same_configuration(const ServerConfig& config, const AlgorithmChoice& a, const AlgorithmChoice& b);
+
 /// Throws UsageError("otolith COMMAND: unknown scenario 'NAME' (known: ...)").
 void check_scenario(const std::string& command, const std::string& name);
 

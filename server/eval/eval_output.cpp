@@ -48,10 +48,18 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
   j["rate_hz"] = run.rate_hz;
   // The samples the signal metrics, felt score and false cues cover (safety figures: every tick).
   j["window"] = evaluation::window_name(run.window);
+  auto optional = [](const std::optional<double>& v) {
+    return v ? nlohmann::ordered_json(*v) : nlohmann::ordered_json(nullptr);
+  };
   if (run.gap_reference) {
-    j["gap_reference"] = {{"classical_felt_score", run.gap_reference->classical_felt_score},
-                          {"oracle_felt_score", run.gap_reference->oracle_felt_score},
-                          {"classical_is_a_result", run.gap_reference->classical_is_a_result}};
+    // oracle_*: the rules oracle (gap_closed); oracle_free_*: the unconstrained one (gap_closed_free).
+    const evaluation::GapReference& g = *run.gap_reference;
+    j["gap_reference"] = {{"classical_felt_score", g.classical_felt_score},
+                          {"oracle_felt_score", optional(g.oracle_felt_score)},
+                          {"oracle_free_felt_score", optional(g.oracle_free_felt_score)},
+                          {"classical_is_a_result", g.classical_is_a_result},
+                          {"oracle_is_a_result", g.oracle_is_a_result},
+                          {"oracle_free_is_a_result", g.oracle_free_is_a_result}};
   }
   j["results"] = nlohmann::ordered_json::array();
   for (const auto& r : run.results) {
@@ -71,10 +79,15 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
     }
     a["violations"] = r.violations;
     a["felt_score"] = r.felt_score;
-    if (run.gap_reference)
-      a["gap_closed"] = r.gap_closed ? nlohmann::ordered_json(*r.gap_closed) : nlohmann::ordered_json(nullptr);
+    if (run.gap_reference) {
+      a["gap_closed"] = optional(r.gap_closed);
+      a["gap_closed_free"] = optional(r.gap_closed_free);
+    }
     a["window_samples"] = r.window_samples;
     a["false_cues"] = r.false_cues;
+    // Channel-samples of false cues on the three specific-force and the three rotation channels.
+    a["false_cues_specific_force"] = r.channel_false_cues[0] + r.channel_false_cues[1] + r.channel_false_cues[2];
+    a["false_cues_rotation"] = r.channel_false_cues[3] + r.channel_false_cues[4] + r.channel_false_cues[5];
     a["step_time_us"] = {{"median", r.step_time_median_us}, {"p99", r.step_time_p99_us}, {"max", r.step_time_max_us}};
     a["limiter_active_samples"] = r.limiter_active_samples;
     for (std::size_t c = 0; c < 6; ++c) a["false_cues_by_channel"][evaluation::kChannelNames[c]] = r.channel_false_cues[c];
@@ -112,12 +125,25 @@ void write_table(std::ostream& out, const EvalRun& run) {
   };
   row("", [](const evaluation::AlgorithmEvaluation& r) { return r.algorithm; });
   row("felt score (lower: better)", [&](const auto& r) { return fixed(r.felt_score, 3); });
+  row("false cues: force / rotation", [](const auto& r) {
+    return std::to_string(r.channel_false_cues[0] + r.channel_false_cues[1] + r.channel_false_cues[2]) + " / " +
+           std::to_string(r.channel_false_cues[3] + r.channel_false_cues[4] + r.channel_false_cues[5]);
+  });
   if (run.gap_reference) {
-    row("gap closed", [&](const auto& r) { return r.gap_closed ? fixed(*r.gap_closed, 2) : std::string("-"); });
-    std::snprintf(line, sizeof line, "  (gap closed: classical 0, oracle 1; classical felt score %.3f%s, oracle %.3f)\n",
-                  run.gap_reference->classical_felt_score,
-                  run.gap_reference->classical_is_a_result ? "" : " of the configured classical washout, evaluated for the reference only",
-                  run.gap_reference->oracle_felt_score);
+    const evaluation::GapReference& g = *run.gap_reference;
+    auto share = [&](const std::optional<double>& v) { return v ? fixed(*v, 2) : std::string("-"); };
+    row("gap closed (rules oracle)", [&](const auto& r) { return share(r.gap_closed); });
+    row("gap closed (free oracle)", [&](const auto& r) { return share(r.gap_closed_free); });
+    auto score = [&](const std::optional<double>& v, bool is_a_result) {
+      if (!v) return std::string("-");
+      return fixed(*v, 3) + (is_a_result ? "" : " (evaluated for the reference only)");
+    };
+    std::snprintf(line, sizeof line,
+                  "  (gap closed: classical 0, oracle 1; classical felt score %.3f%s; rules oracle "
+                  "(oracle:rotation_felt_fraction=0.9:vertical_tilt_fraction=0.9) %s; free oracle (oracle) %s)\n",
+                  g.classical_felt_score, g.classical_is_a_result ? "" : " (the configured classical washout, evaluated for the reference only)",
+                  score(g.oracle_felt_score, g.oracle_is_a_result).c_str(),
+                  score(g.oracle_free_felt_score, g.oracle_free_is_a_result).c_str());
     out << line;
   }
   row("window samples", [](const auto& r) { return std::to_string(r.window_samples); });

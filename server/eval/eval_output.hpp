@@ -29,8 +29,9 @@ struct EvalRun {
 
 /// interfaces.md §4 (key order as documented), plus (additions, README's Changelog) "window" and
 /// "gap_reference" at the top, per channel "delay_at_window_edge" (delay_s null when true), per
-/// result "window_samples", "gap_closed" (with an oracle), "limiter_active_samples" and
-/// "false_cues_by_channel".
+/// result "window_samples", "gap_closed" (against the rules oracle) and "gap_closed_free" (against
+/// the unconstrained one; both with an oracle), "false_cues_specific_force" and
+/// "false_cues_rotation" (channel-samples), "limiter_active_samples" and "false_cues_by_channel".
 nlohmann::ordered_json eval_json(const EvalRun& run);
 void write_table(std::ostream& out, const EvalRun& run);
 /// One row per sample and algorithm: algorithm,t, fv_*, wv_*, fp_*, wp_*, the command's pose,

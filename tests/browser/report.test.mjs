@@ -65,6 +65,19 @@ describe('eval report in a real browser', { skip, timeout: 90000 }, () => {
     assert.ok(Math.abs(Number(row) - rmse) <= 0.0005 + 1e-9, `w_x RMSE ${row} deg/s vs ${rmse}`);
   });
 
+  test('false cues next to the felt score: the specific-force and rotation totals of eval --json', async () => {
+    const cells = await page.evaluate(() => [...[...document.querySelectorAll('#scores tr')]
+      .find((r) => /false cues: specific force \/ rotation/.test(r.textContent)).cells].slice(1).map((c) => c.textContent));
+    assert.equal(cells.length, json.results.length);
+    for (const [i, r] of json.results.entries()) {
+      const by = r.false_cues_by_channel;
+      assert.equal(r.false_cues_specific_force, by.f_x + by.f_y + by.f_z, `${r.algorithm}: the force total`);
+      assert.equal(r.false_cues_rotation, by.w_x + by.w_y + by.w_z, `${r.algorithm}: the rotation total`);
+      assert.equal(cells[i], `${r.false_cues_specific_force} / ${r.false_cues_rotation}`, r.algorithm);
+    }
+    assert.ok(json.results.some((r) => r.false_cues_specific_force > 0), 'the step brake makes force false cues to show');
+  });
+
   test('a delay at the search bound is flagged, a measured one is not', async () => {
     const edges = [];
     for (const [i, r] of json.results.entries()) for (const [ch, m] of Object.entries(r.channels)) edges.push({ i, ch, edge: m.delay_at_window_edge === true });

@@ -83,6 +83,47 @@ TEST(Eval, TwoRunsGiveIdenticalJsonApartFromStepTimes) {
     for (const char* k : {"position", "velocity", "acceleration"}) EXPECT_TRUE(r["workspace"][dof][k].is_number());
   EXPECT_TRUE(r["violations"].is_number_integer());
   EXPECT_TRUE(r["false_cues"].is_number_integer());
+  // The false cues' totals next to the felt score: channel-samples of the force and rotation channels.
+  const auto& by = r["false_cues_by_channel"];
+  EXPECT_EQ(r["false_cues_specific_force"].get<int>(), by["f_x"].get<int>() + by["f_y"].get<int>() + by["f_z"].get<int>());
+  EXPECT_EQ(r["false_cues_rotation"].get<int>(), by["w_x"].get<int>() + by["w_y"].get<int>() + by["w_z"].get<int>());
+}
+
+// gap_closed is the share of the way from the classical washout to the rules oracle
+// (oracle:rotation_felt_fraction=0.9:vertical_tilt_fraction=0.9), gap_closed_free to the
+// unconstrained one (interfaces.md §4). With any oracle asked for, eval obtains both: a requested one
+// is recognised by its configuration (here the rules oracle with its overrides in the other order),
+// the other is evaluated for the reference only, as the classical washout is when not asked for.
+// Cross-checked by a second run that asks for the other two.
+TEST(Eval, GapClosedAgainstTheRulesOracleAndGapClosedFreeAgainstTheUnconstrainedOne) {
+  const auto a = nlohmann::json::parse(run_eval({"--scenario", "step-brake", "--algorithm",
+                                                 "mpc,oracle:vertical_tilt_fraction=0.9:rotation_felt_fraction=0.9", "--json"},
+                                                "gap-a"));
+  const auto& g = a["gap_reference"];
+  EXPECT_FALSE(g["classical_is_a_result"].get<bool>());
+  EXPECT_TRUE(g["oracle_is_a_result"].get<bool>());
+  EXPECT_FALSE(g["oracle_free_is_a_result"].get<bool>());
+  const double c = g["classical_felt_score"], rules = g["oracle_felt_score"], free = g["oracle_free_felt_score"];
+  EXPECT_EQ(rules, a["results"][1]["felt_score"].get<double>());
+  ASSERT_LT(free, rules);  // the rules cost the oracle something on a step brake
+  ASSERT_LT(rules, c);
+  const auto& mpc = a["results"][0];
+  const double s = mpc["felt_score"];
+  EXPECT_NEAR(mpc["gap_closed"].get<double>(), (c - s) / (c - rules), 1e-12);
+  EXPECT_NEAR(mpc["gap_closed_free"].get<double>(), (c - s) / (c - free), 1e-12);
+  EXPECT_TRUE(a["results"][1]["gap_closed"].is_null());  // the reference itself
+  EXPECT_NEAR(a["results"][1]["gap_closed_free"].get<double>(), (c - rules) / (c - free), 1e-12);
+
+  const auto b = nlohmann::json::parse(run_eval({"--scenario", "step-brake", "--algorithm", "classical,oracle", "--json"}, "gap-b"));
+  const auto& h = b["gap_reference"];
+  EXPECT_TRUE(h["classical_is_a_result"].get<bool>());
+  EXPECT_FALSE(h["oracle_is_a_result"].get<bool>());
+  EXPECT_TRUE(h["oracle_free_is_a_result"].get<bool>());
+  EXPECT_EQ(b["results"][0]["felt_score"].get<double>(), c);     // the same classical reference
+  EXPECT_EQ(b["results"][1]["felt_score"].get<double>(), free);  // the same unconstrained oracle
+  EXPECT_EQ(h["oracle_felt_score"].get<double>(), rules);        // the same rules oracle
+  EXPECT_NEAR(b["results"][1]["gap_closed"].get<double>(), (c - free) / (c - rules), 1e-12);
+  EXPECT_TRUE(b["results"][1]["gap_closed_free"].is_null());
 }
 
 TEST(Eval, ClassicalHasNoViolationOnAnyBuiltInScenario) {

@@ -46,3 +46,20 @@ TEST(EvalInputs, NumbersVectorsAndBooleansAreNumbersAndABadChoiceIsNamed) {
         << e.what();
   }
 }
+
+// eval recognises gap_closed's two oracles among the requested algorithms by their configuration,
+// not their label: the same resolved parameters are the same oracle whatever the order or a
+// default spelled out; anything else is another algorithm (and the reference is evaluated apart).
+TEST(EvalInputs, TheGapReferencesAreRecognisedByConfigurationNotByLabel) {
+  const ServerConfig& c = default_config();
+  const AlgorithmChoice rules = rules_oracle_choice(), free = free_oracle_choice();
+  EXPECT_TRUE(same_configuration(c, parse_choice("eval", "oracle:vertical_tilt_fraction=0.9:rotation_felt_fraction=0.9"), rules));
+  EXPECT_TRUE(same_configuration(c, parse_choice("eval", "oracle:margin=0.005"), free));
+  EXPECT_FALSE(same_configuration(c, parse_choice("eval", "oracle:rotation_felt_fraction=0.8:vertical_tilt_fraction=0.9"), rules));
+  EXPECT_FALSE(same_configuration(c, parse_choice("eval", "oracle:rotation_relinearizations=0"), free));
+  EXPECT_FALSE(same_configuration(c, rules, free));
+  EXPECT_FALSE(same_configuration(c, parse_choice("eval", "oracle:rotation_felt_fraction=2"), rules));  // out of range
+  EXPECT_TRUE(same_configuration(c, parse_choice("eval", "classical"), parse_choice("eval", "classical:tilt_scale=0.6/0.6")));
+  EXPECT_FALSE(same_configuration(c, parse_choice("eval", "classical"), parse_choice("eval", "classical:tilt_scale=0.5/0.6")));
+  EXPECT_FALSE(same_configuration(c, parse_choice("eval", "classical"), free));
+}

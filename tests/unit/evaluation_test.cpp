@@ -270,42 +270,65 @@ TEST(GapClosed, ShareOfTheWayFromClassicalToTheOracle) {
   EXPECT_FALSE(ev::gap_closed(0.6, NAN, 0.7).has_value());
 }
 
-TEST(GapClosed, AssignedToEveryResultButTheOracle) {
+TEST(GapClosed, AgainstTheRulesOracleAndTheUnconstrainedOneForEveryResultButEachReference) {
   auto make = [](const char* label, double score) {
     ev::AlgorithmEvaluation r;
     r.algorithm = label;
     r.felt_score = score;
     return r;
   };
-  // GIVEN a fake oracle among the results, and the classical washout
-  std::vector<ev::AlgorithmEvaluation> results = {make("classical", 1.2), make("mpc", 0.8), make("oracle", 0.4),
-                                                  make("mpc:reference_method=2", 1.3)};
-  const auto ref = ev::assign_gap_closed(results);
+  // GIVEN both oracles among the results (fake scores), and the classical washout
+  std::vector<ev::AlgorithmEvaluation> results = {make("classical", 1.2), make("mpc", 0.8), make("oracle", 0.2),
+                                                  make("mpc:reference_method=2", 1.3), make("oracle, rules", 0.4)};
+  ev::GapReferences refs;
+  refs.classical = 0;
+  refs.oracle = 4;
+  refs.oracle_free = 2;
+  const auto ref = ev::assign_gap_closed(results, refs);
   ASSERT_TRUE(ref.has_value());
-  EXPECT_TRUE(ref->classical_is_a_result);
+  EXPECT_TRUE(ref->classical_is_a_result && ref->oracle_is_a_result && ref->oracle_free_is_a_result);
   EXPECT_EQ(ref->classical_felt_score, 1.2);
-  EXPECT_EQ(ref->oracle_felt_score, 0.4);
+  EXPECT_EQ(*ref->oracle_felt_score, 0.4);
+  EXPECT_EQ(*ref->oracle_free_felt_score, 0.2);
+  // gap_closed: (1.2 − s)/(1.2 − 0.4); gap_closed_free: (1.2 − s)/(1.2 − 0.2)
   EXPECT_NEAR(*results[0].gap_closed, 0.0, 1e-12);
   EXPECT_NEAR(*results[1].gap_closed, 0.5, 1e-12);
-  EXPECT_FALSE(results[2].gap_closed.has_value());
+  EXPECT_NEAR(*results[1].gap_closed_free, 0.4, 1e-12);
+  EXPECT_NEAR(*results[2].gap_closed, 1.25, 1e-12);  // the unconstrained oracle beyond the rules' limit
+  EXPECT_FALSE(results[2].gap_closed_free.has_value());
   EXPECT_NEAR(*results[3].gap_closed, -0.125, 1e-12);
+  EXPECT_FALSE(results[4].gap_closed.has_value());
+  EXPECT_NEAR(*results[4].gap_closed_free, 0.8, 1e-12);  // the rules oracle's share of the free gap
 
-  // WHEN classical was not requested: against the reference score given, not a result
+  // WHEN classical and the rules oracle were not requested: against the reference scores given
   std::vector<ev::AlgorithmEvaluation> without = {make("oracle", 0.5), make("adaptive", 1.0)};
-  EXPECT_FALSE(ev::assign_gap_closed(without).has_value());  // no classical score at all
+  ev::GapReferences partial;
+  partial.oracle_free = 0;
+  partial.oracle_score = 0.75;
+  EXPECT_FALSE(ev::assign_gap_closed(without, partial).has_value());  // no classical score at all
   EXPECT_FALSE(without[1].gap_closed.has_value());
-  const auto ref2 = ev::assign_gap_closed(without, 1.5);
+  partial.classical_score = 1.5;
+  const auto ref2 = ev::assign_gap_closed(without, partial);
   ASSERT_TRUE(ref2.has_value());
   EXPECT_FALSE(ref2->classical_is_a_result);
-  EXPECT_NEAR(*without[1].gap_closed, 0.5, 1e-12);
+  EXPECT_FALSE(ref2->oracle_is_a_result);
+  EXPECT_TRUE(ref2->oracle_free_is_a_result);
+  EXPECT_NEAR(*without[1].gap_closed, (1.5 - 1.0) / (1.5 - 0.75), 1e-12);
+  EXPECT_NEAR(*without[1].gap_closed_free, 0.5, 1e-12);
+  EXPECT_NEAR(*without[0].gap_closed, (1.5 - 0.5) / (1.5 - 0.75), 1e-12);
 
-  // Degenerate: classical as good as the oracle → null for everyone
+  // Degenerate: classical as good as the rules oracle → gap_closed null for everyone
   std::vector<ev::AlgorithmEvaluation> flat = {make("classical", 0.7), make("oracle", 0.7), make("mpc", 0.6)};
-  ASSERT_TRUE(ev::assign_gap_closed(flat).has_value());
-  for (const auto& r : flat) EXPECT_FALSE(r.gap_closed.has_value()) << r.algorithm;
+  ev::GapReferences flat_refs;
+  flat_refs.classical = 0;
+  flat_refs.oracle = 1;
+  ASSERT_TRUE(ev::assign_gap_closed(flat, flat_refs).has_value());
+  for (const auto& r : flat) EXPECT_FALSE(r.gap_closed.has_value() || r.gap_closed_free.has_value()) << r.algorithm;
 
   // No oracle: nothing set
   std::vector<ev::AlgorithmEvaluation> none = {make("classical", 1.0), make("mpc", 0.5)};
-  EXPECT_FALSE(ev::assign_gap_closed(none, 1.0).has_value());
+  ev::GapReferences no_oracle;
+  no_oracle.classical = 0;
+  EXPECT_FALSE(ev::assign_gap_closed(none, no_oracle).has_value());
   EXPECT_FALSE(none[1].gap_closed.has_value());
 }
