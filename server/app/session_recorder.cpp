@@ -70,7 +70,7 @@ json sidecar_json(const SessionInfo& s) {
   j["recovered"] = s.recovered;
   if (!s.mcap_truncated_reason.empty()) j["mcap_truncated_reason"] = s.mcap_truncated_reason;
   j["complete"] = true;
-  j["metrics"] = session_metrics_json(s.metrics, s.felt_score);
+  j["metrics"] = session_metrics_json(s);
   j["notes"] = session_notes_json(s.notes);
   return j;
 }
@@ -103,6 +103,18 @@ bool read_sidecar(const std::string& path, SessionInfo& s) {
       }
     if (j.contains("metrics") && j["metrics"].is_object()) {
       s.felt_score = number_or_nan(j["metrics"], "felt_score");
+      s.false_cues_known = false;
+      if (const auto fc = j["metrics"].find("false_cues"); fc != j["metrics"].end() && fc->is_object()) {
+        const auto by = fc->find("by_channel");
+        if (by != fc->end() && by->is_object()) {
+          s.false_cues_known = true;
+          for (std::size_t c = 0; c < 6; ++c) {
+            const auto it = by->find(evaluation::kChannelNames[c]);
+            if (it == by->end() || !it->is_number_integer()) s.false_cues_known = false;
+            else s.false_cues[c] = it->get<int>();
+          }
+        }
+      }
       for (std::size_t c = 0; c < 6; ++c) {
         const auto it = j["metrics"].find(evaluation::kChannelNames[c]);
         if (it == j["metrics"].end() || !it->is_object()) continue;
@@ -164,9 +176,18 @@ nlohmann::json session_notes_json(const std::vector<SessionNote>& notes) {
   return out;
 }
 
-nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics, double felt_score) {
+nlohmann::json session_metrics_json(const SessionInfo& session) {
+  const auto& metrics = session.metrics;
   nlohmann::json j;
-  j["felt_score"] = std::isfinite(felt_score) ? json(felt_score) : json(nullptr);
+  j["felt_score"] = std::isfinite(session.felt_score) ? json(session.felt_score) : json(nullptr);
+  if (session.false_cues_known) {
+    const auto& f = session.false_cues;
+    json by;
+    for (std::size_t c = 0; c < 6; ++c) by[evaluation::kChannelNames[c]] = f[c];
+    j["false_cues"] = {{"specific_force", f[0] + f[1] + f[2]}, {"rotation", f[3] + f[4] + f[5]}, {"by_channel", by}};
+  } else {
+    j["false_cues"] = nullptr;
+  }
   for (std::size_t c = 0; c < 6; ++c)
     j[evaluation::kChannelNames[c]] = {
         {"rmse", metrics[c].rmse},
@@ -178,8 +199,8 @@ nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics,
 }
 
 namespace {
-// The metrics as `otolith eval` computes them (evaluation.hpp): the platform felt of each row
-// commanded in ACTIVE mode against the vehicle felt of the next row (rows whose next row was not
+// The metrics and false cues as `otolith eval` computes them (evaluation.hpp): the platform felt of
+// each row commanded in ACTIVE mode against the vehicle felt of the next row (rows whose next row was not
 // kept — PARKING, PARKED, FAULT — are marked not ACTIVE by the caller).
 void set_session_metrics(SessionInfo& s, const std::array<std::vector<double>, 12>& felt,
                          const std::vector<unsigned char>& active, const SessionRecorderSettings& settings) {
@@ -194,6 +215,13 @@ void set_session_metrics(SessionInfo& s, const std::array<std::vector<double>, 1
   for (std::size_t c = 0; c < 6; ++c) s.metrics[c] = evaluation::channel_metrics(vehicle[c], platform[c], settings.sample_time_s);
   s.felt_score = vehicle[0].empty() ? std::numeric_limits<double>::quiet_NaN()
                                     : evaluation::felt_score(vehicle, platform, settings.vestibular);
+  s.false_cues = {};
+  s.false_cues_known = !vehicle[0].empty();
+  for (std::size_t c = 0; c < 6; ++c) {
+    const double threshold = evaluation::channel_threshold(settings.vestibular, c);
+    for (std::size_t k = 0; k < vehicle[c].size(); ++k)
+      s.false_cues[c] += evaluation::is_false_cue(vehicle[c][k], platform[c][k], threshold) ? 1 : 0;
+  }
 }
 }  // namespace
 

@@ -75,13 +75,20 @@ struct SessionInfo {
   /// at the next row (a command is the platform's state one tick later). NaN: no such rows.
   std::array<evaluation::ChannelMetrics, 6> metrics{};
   double felt_score = std::numeric_limits<double>::quiet_NaN();
+  /// False cues over the same rows, as `otolith eval` counts them (evaluation::is_false_cue), per
+  /// channel (order kChannelNames); absent (false_cues_known false) for a sidecar written before
+  /// they were recorded, or without rows.
+  std::array<int, 6> false_cues{};
+  bool false_cues_known = false;
   std::vector<SessionNote> notes;   ///< oldest first
 };
 
 /// The §7 metrics of a session's six felt channels as JSON (the sidecar and GET /api/sessions):
-/// {"felt_score": …, "f_x": {"rmse", "correlation", "delay_s" (null at the ±1 s edge), "scale",
-/// "delay_at_window_edge"}, …}.
-nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics, double felt_score);
+/// {"felt_score": …, "false_cues": {"specific_force": …, "rotation": …, "by_channel": {"f_x": …,
+/// …}} (null when not known), "f_x": {"rmse", "correlation", "delay_s" (null at the ±1 s edge),
+/// "scale", "delay_at_window_edge"}, …}. The false cues are channel-samples, as eval's
+/// false_cues_specific_force / false_cues_rotation.
+nlohmann::json session_metrics_json(const SessionInfo& session);
 
 /// Notes as JSON (the sidecar and GET /api/sessions/{id}): [{"t_s": … or null, "utc", "text"}].
 nlohmann::json session_notes_json(const std::vector<SessionNote>& notes);

@@ -201,7 +201,7 @@ json session_json(const CueingServer::SessionInfo& s) {
   j["recovered"] = s.recovered;
   j["mcap"] = !s.mcap_path.empty();
   if (!s.mcap_truncated_reason.empty()) j["mcap_truncated_reason"] = s.mcap_truncated_reason;
-  if (!s.open) j["metrics"] = session_metrics_json(s.metrics, s.felt_score);
+  if (!s.open) j["metrics"] = session_metrics_json(s);
   j["notes_count"] = s.notes.size();
   return j;
 }

@@ -229,6 +229,18 @@ describe('dashboard in a real browser', { skip, timeout: 115000 }, () => {
     });
     assert.ok(session.samples > 0, `the session has samples (${session.samples})`);
     const row = await page.waitForSelector(`#sessions tr[data-session="${session.id}"]`, { timeout: 15000 });
+    // False cues next to the felt score, the server's counts (channel-samples, as otolith eval).
+    const fc = session.metrics.false_cues;
+    const by = fc.by_channel;
+    assert.equal(fc.specific_force, by.f_x + by.f_y + by.f_z);
+    assert.equal(fc.rotation, by.w_x + by.w_y + by.w_z);
+    // (the table shows them once it has listed the session closed)
+    await page.waitForFunction((id) => {
+      const td = document.querySelector(`#sessions tr[data-session="${id}"] td.false-cues`);
+      return td && td.textContent !== '—';
+    }, session.id, { timeout: 15000 });
+    assert.equal(await page.$eval(`#sessions tr[data-session="${session.id}"] td.false-cues`, (td) => td.textContent),
+      `${fc.specific_force} / ${fc.rotation}`);
     const href = await row.$eval('a', (a) => a.getAttribute('href'));
     assert.equal(href, `/api/sessions/${encodeURIComponent(session.id)}/samples.csv`);
     const csv = await fetch(base + href, { signal: AbortSignal.timeout(5000) });

@@ -430,3 +430,45 @@ TEST(SessionRecorder, MetricsDoNotPairARowBeforeAParkingStretchWithTheFirstRowAf
       }
   EXPECT_NEAR(listed[0].felt_score, std::sqrt(sum / n), 1e-9);
 }
+
+// False cues next to the felt score (issue 24): counted over the same pairs as the metrics (each
+// ACTIVE command's platform felt against the vehicle felt of the next row) by eval's rule, per
+// channel; in the sidecar and listed again after a restart. By construction: the platform feels a
+// 0.5 m/s² surge (threshold 0.17) on rows 50–99 where the car feels nothing (50 false f_x cues), and
+// +5 °/s of roll on rows 120–129 where the car feels −5 °/s from row 120 to 130 (perceived both,
+// opposite signs: 10 false ω_x cues); the platform feels 0.5 m/s² of sway on rows 200–249 and the car
+// the same one row later (no false cue).
+TEST(SessionRecorder, FalseCuesAreCountedAsEvalCountsThemAndKeptInTheSidecar) {
+  const std::string dir = fresh_dir("sessions");
+  constexpr double kDeg = M_PI / 180.0;
+  {
+    SessionRecorder dut(settings(dir), kNames);
+    for (int k = 0; k < 300; ++k) {
+      SessionSample s;
+      s.t_s = 1.0 + 0.01 * k;
+      s.mode = cueing::CueingMode::kActive;
+      s.felt.setZero();
+      if (k >= 50 && k < 100) s.felt(6) = 0.5;                 // platform f_x
+      if (k >= 120 && k < 130) s.felt(9) = 5.0 * kDeg;         // platform ω_x
+      if (k >= 120 && k <= 130) s.felt(3) = -5.0 * kDeg;       // vehicle ω_x
+      if (k >= 201 && k <= 250) s.felt(1) = 0.5;               // vehicle f_y, one row later than
+      if (k >= 200 && k < 250) s.felt(7) = 0.5;                // the platform's (its next state)
+      dut.record(s, static_cast<std::int64_t>(std::llround(s.t_s * 1e3)) * kMs);
+    }
+    dut.record(sample(4.0, cueing::CueingMode::kParked), 4 * 1000 * kMs);
+    dut.wait_idle();
+    const auto listed = dut.sessions();
+    ASSERT_EQ(listed.size(), 1u);
+    EXPECT_TRUE(listed[0].false_cues_known);
+    EXPECT_EQ(listed[0].false_cues, (std::array<int, 6>{50, 0, 0, 10, 0, 0}));
+    const auto j = session_metrics_json(listed[0]);
+    EXPECT_EQ(j["false_cues"]["specific_force"], 50);
+    EXPECT_EQ(j["false_cues"]["rotation"], 10);
+    EXPECT_EQ(j["false_cues"]["by_channel"]["w_x"], 10);
+  }
+  SessionRecorder again(settings(dir), kNames);
+  const auto listed = again.sessions();
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_TRUE(listed[0].false_cues_known);
+  EXPECT_EQ(listed[0].false_cues, (std::array<int, 6>{50, 0, 0, 10, 0, 0}));
+}

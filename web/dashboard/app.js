@@ -1569,7 +1569,7 @@
     state.sessionsKnown = key;
     const tbody = $('sessions').tBodies[0];
     if (!list.length) {
-      tbody.innerHTML = '<tr class="empty"><td colspan="12">no sessions yet</td></tr>';
+      tbody.innerHTML = '<tr class="empty"><td colspan="13">no sessions yet</td></tr>';
       return;
     }
     let h = '';
@@ -1583,6 +1583,7 @@
         (s.truncated ? ' <span class="truncated" title="the CSV reached its size limit">CSV truncated</span>' : '') + '</td><td>' +
         escapeHtml((s.algorithms || []).join(', ')) + '</td><td>' + (typeof s.samples === 'number' ? s.samples : '—') +
         '</td><td class="felt-score">' + (typeof m.felt_score === 'number' ? m.felt_score.toFixed(3) : '—') +
+        '</td><td class="false-cues">' + (m.false_cues ? m.false_cues.specific_force + ' / ' + m.false_cues.rotation : '—') +
         '</td><td>' + metric(m, 'f_x', 'rmse', 3) + '</td><td>' + metric(m, 'f_y', 'rmse', 3) + '</td><td>' +
         metric(m, 'f_x', 'correlation', 2) + '</td><td>' + metric(m, 'f_y', 'correlation', 2) +
         '</td><td><a href="' + href + '" download>CSV</a>' +
