@@ -56,6 +56,28 @@ void check_loop_as_run(const lq::ChannelDesign& d, const MatrixXd& k, std::size_
   }
 }
 
+// No wrong-way onset (issue 24): the LQ gain's feed-forward from the vehicle's specific force to the
+// platform's acceleration has the wrong sign (surge: ẍ = −0.45·f at the onset with the defaults,
+// K(ẍ, x_n) = +0.45), so a step of force first moves the platform against it (3 m/s²: 6 mm back for
+// 1.1 s; sway 10 mm; heave 2.6 mm of 3.4). It is the unconstrained optimum of the filter's own
+// model, not the limits' doing (the pure LQ without any clamp gives the same): the vehicle input
+// modelled as first-order filtered noise (the more persistent, γ → 0, the larger: γ 10 rad/s 0.4 mm,
+// 0.01 rad/s 4.8 mm) against the displacement costs, even with the tilt forbidden (12 mm). The
+// evaluator feels it as a cue the wrong way at the onset; clamped, the felt score moves by −2.4 %
+// (bumpy-road) to +0.2 % (double-lane-change) per built-in drive (2026-12-23, optimal and nonlinear). So the translational acceleration is not let point against the
+// vehicle's (scaled) force while the platform is neither displaced nor moving with it: from neutral
+// it cannot start the wrong way, and the washout's return (braking, coming back to neutral) stays
+// free. The
+// model state follows the acceleration applied, as for the tilt's limits. Below kDirection the
+// force has no direction (a third of the otoliths' 0.17 m/s² threshold, before the scale).
+constexpr double kDirection = 0.05;  // [m/s²]
+double not_the_wrong_way(double acceleration, double force, double position, double velocity) {
+  const double direction = force > kDirection ? 1.0 : force < -kDirection ? -1.0 : 0.0;
+  if (direction == 0.0 || acceleration * direction >= 0.0) return acceleration;
+  if (position * direction > 0.0 || velocity * direction > 0.0) return acceleration;  // returning, braking
+  return 0.0;
+}
+
 // One vestibular sensor of a channel's error model: which platform signal it compares with which
 // vehicle input. The platform signal is platform_row·x_d + input_row·u_s.
 struct Sensor {
@@ -422,6 +444,7 @@ StepResult OptimalWashout::update(const CueInput& input, double dt, PlatformStat
     const Eigen::Vector2d vehicle = c == 0 ? Eigen::Vector2d(force(0), rate(1))
                                            : Eigen::Vector2d(force(1), rate(0));
     Eigen::Vector2d u = ch.control(vehicle);
+    u(0) = not_the_wrong_way(u(0), vehicle(0), ch.z(6), ch.z(7));
     u(1) = limit_tilt_rate(c, u(1), tilt_angle_[c], tilt_rate_[c], c == 0 ? bands.pitch : bands.roll);
     ch.advance(u, vehicle);
     const double angle = tilt_angle_[c] + 0.5 * (tilt_rate_[c] + u(1)) * dt;
@@ -438,7 +461,8 @@ StepResult OptimalWashout::update(const CueInput& input, double dt, PlatformStat
   guard_.advance(command.pose.segment<3>(3), command.velocity.segment<3>(3));
   {
     const Eigen::Matrix<double, 1, 1> vehicle(force(2));
-    const Eigen::Matrix<double, 1, 1> u = heave_.control(vehicle);
+    Eigen::Matrix<double, 1, 1> u = heave_.control(vehicle);
+    u(0) = not_the_wrong_way(u(0), vehicle(0), heave_.z(3), heave_.z(4));
     heave_.advance(u, vehicle);
     command.pose(2) = heave_.z(3);
     command.velocity(2) = heave_.z(4);

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "controllers/optimal/optimal_washout.hpp"
+#include "controllers/vestibular/vestibular_model.hpp"
 
 using namespace otolith;
 using cueing::CueInput;
@@ -79,3 +80,61 @@ TEST(OptimalWashout, UndetectablePlatformWeightsFailConfigureWithAClearError) {
   EXPECT_EQ(dut.update(CueInput{}, 0.01, cmd), cueing::StepResult::kError);
 }
 
+
+// No wrong-way onset (issue 24): a step of the car's specific force, held for 20 s, does not move
+// the platform against it at the onset (its first 2 s: none at all, against 6 mm in surge and 10 mm
+// in sway before), on surge, sway and heave, both ways, for the optimal and the nonlinear washout;
+// the washout's return may overshoot neutral a little (measured: sway 0.53 mm optimal, 0.97 mm
+// nonlinear, after 6 s; bound 1.5 mm). The premise, from the filter's own design: its LQ gain (the
+// pure linear loop, no clamp, no limit) moves the platform the wrong way at the onset (surge,
+// 3 m/s²: 5 mm).
+namespace {
+struct WrongWay {
+  double onset = 0.0, anywhere = 0.0;  // [m] the largest displacement against the force
+};
+WrongWay wrong_way(cueing::MotionCueingAlgorithm& dut, int axis, double force) {
+  PlatformState cmd;
+  WrongWay w;
+  for (int k = 0; k < 2000; ++k) {
+    CueInput in;
+    in.specific_force = Vec3(0.0, 0.0, -kGravity);
+    in.specific_force(axis) += force;
+    EXPECT_EQ(dut.update(in, 0.01, cmd), cueing::StepResult::kOk);
+    const double against = -cmd.pose(axis) * (force > 0 ? 1.0 : -1.0);
+    if (k < 200) w.onset = std::max(w.onset, against);
+    w.anywhere = std::max(w.anywhere, against);
+  }
+  return w;
+}
+}  // namespace
+
+TEST(OptimalWashout, TheLqGainAloneMovesTheWrongWayAtTheOnset) {
+  const auto p = vestibular::reid_nahon_parameters();
+  // The defaults of the surge/pitch channel (OptimalWashout::specs, config/otolith.yaml).
+  const cueing::lq::ChannelWeights w{{1.0, 10.0}, {1.0, 30.0, 10.0, 0.1}, {0.02, 1.0}, {1.0, 2.0}};
+  const auto design = cueing::lq::design_channel(cueing::lq::ChannelKind::kSurgePitch, w, p, 0.01);
+  const Eigen::MatrixXd k = cueing::lq::solve_channel(design, 0.0, 1e-9).k;
+  EXPECT_GT(k(0, 9), 0.0);  // ẍ = −K·(…, f): the feed-forward from the force has the wrong sign
+  Eigen::VectorXd z = Eigen::VectorXd::Zero(9);
+  const Eigen::Vector2d vehicle(0.6 * 3.0, 0.0);  // the 3 m/s² step, scaled
+  double worst = 0.0;
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector2d u = -(k.leftCols(9) * z + k.rightCols(2) * vehicle);
+    z = design.phi * z + design.gamma_input * u + design.gamma_vehicle * vehicle;
+    worst = std::max(worst, -z(6));  // x (x_e 5, then ∫x, x)
+  }
+  EXPECT_GT(worst, 3e-3);
+}
+
+TEST(OptimalWashout, AStepOfForceNeverMovesThePlatformAgainstIt) {
+  cueing::CueingContext context;
+  for (const char* name : {"optimal", "nonlinear"})
+    for (int axis = 0; axis < 3; ++axis)
+      for (double force : {3.0, -3.0, 1.0, -1.0}) {
+        auto dut = cueing::make_algorithm(name);
+        dut->configure(context, ParameterValues::resolve(dut->parameter_specs(), {}));
+        const WrongWay w = wrong_way(*dut, axis, force);
+        EXPECT_LE(w.onset, 0.0) << name << " axis " << axis << " force " << force;
+        EXPECT_LE(w.anywhere, 1.5e-3) << name << " axis " << axis << " force " << force;
+      }
+}
