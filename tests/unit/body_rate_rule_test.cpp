@@ -21,22 +21,22 @@ constexpr double kDeg = M_PI / 180.0;
 double ramp(double t, double t0, double length) { return std::clamp((t - t0) / length, 0.0, 1.0); }
 
 // Accelerating through a tight turn (a corner's exit under power), at the driver's head, 100 Hz:
-// a 3 m/s² acceleration from t = 2 s (ramped in over 0.5 s) held to the end; from t = 9 s, still
-// accelerating, a right turn: the yaw rate ramps to 30 °/s over 1 s with its centripetal
+// a 3 m/s² acceleration from t = 2 s (by default; ramped in over 0.5 s) held to the end; from
+// t = 9 s, still accelerating, a right turn: the yaw rate ramps to 30 °/s over 1 s with its centripetal
 // f_y = v·r = 4.4 m/s² (30 km/h); the car itself neither rolls nor pitches (its felt roll and pitch
 // are zero, so any felt platform roll or pitch is a false cue). Accelerating, the cab is pitched
 // nose-up (θ > 0) and the yaw leaks into felt roll as −ψ̇ sin θ < 0, the sign of the roll tilt the
 // right turn asks for (φ = −asin(f_y/g) < 0): they add. (Braking into the turn they oppose at the
 // onset; the built-in braking-turn drive has both.)
-std::vector<VehicleSample> accelerating_turn() {
+std::vector<VehicleSample> accelerating_turn(double accelerate_at = 2.0, double turn_at = 9.0, double end = 16.0) {
   std::vector<VehicleSample> d;
-  for (int k = 0; k <= 1600; ++k) {
+  for (int k = 0; k <= static_cast<int>(std::lround(end * 100.0)); ++k) {
     VehicleSample s;
     s.t = k * 0.01;
-    const double turn = ramp(s.t, 9.0, 1.0);
-    s.specific_force = Vec3(3.0 * ramp(s.t, 2.0, 0.5), 4.4 * turn, -kGravity);
+    const double turn = ramp(s.t, turn_at, 1.0);
+    s.specific_force = Vec3(3.0 * ramp(s.t, accelerate_at, 0.5), 4.4 * turn, -kGravity);
     s.angular_velocity.z() = 30.0 * kDeg * turn;
-    s.angular_acceleration.z() = s.t > 9.0 && s.t < 10.0 ? 30.0 * kDeg : 0.0;
+    s.angular_acceleration.z() = s.t > turn_at && s.t < turn_at + 1.0 ? 30.0 * kDeg : 0.0;
     d.push_back(s);
   }
   return d;
@@ -151,14 +151,18 @@ INSTANTIATE_TEST_SUITE_P(Washouts, WashoutBodyRateRule, ::testing::Values("class
 // The rules oracle on the same drive: its rows bound the felt rates of its own model, which must be
 // the evaluator's (body rates, each loop tick's rate held over the tick), or the evaluator finds
 // the yaw it plans during the tilt in roll. Solved about rest (ω ≈ β̇, rotation_relinearizations=0:
-// the model of main but for the sampling) the evaluator counts false roll cues (main: 360);
-// re-linearised once about that solution (the default) none, and the model's felt rotation at every node agrees with the evaluator's (a
-// vestibular model on the body rates of the plan's commands, aligned as evaluate() aligns them:
-// sample k sees the state at t_k) within the rule's 10 % margin. Measured: 2.28/1.11/0.71 °/s
-// (roll/pitch/yaw) about rest, 0.26/0.36/0.22 °/s re-linearised once, 0.09/0.01/0.02 twice.
+// the model of main but for the sampling) the evaluator counts false roll cues (main, on the 16 s
+// drive: 360); re-linearised once about that solution (the default) none, and the model's felt
+// rotation at every node agrees with the evaluator's (a vestibular model on the body rates of the
+// plan's commands, aligned as evaluate() aligns them: sample k sees the state at t_k) within the
+// rule's 10 % margin. Measured on this 8 s drive: 1.20/0.62/0.34 °/s (roll/pitch/yaw) and 2 false
+// roll samples about rest, 0.10/0.18/0.04 °/s re-linearised once; on the 16 s one 2.28/1.11/0.71,
+// 0.26/0.36/0.22 once, 0.09/0.01/0.02 twice.
 TEST(OracleBodyRateRule, ReLinearisedTheRulesOracleFeelsWhatTheEvaluatorFeelsAndHasNoFalseRotationCue) {
   const evaluation::EvaluationSettings settings = settings_without_head_offsets();
-  const auto motion = accelerating_turn();
+  // The oracle knows the drive in advance and tilts before the acceleration: the same turn, sooner
+  // and shorter (8 s: three solves of it are the suite's longest test).
+  const auto motion = accelerating_turn(0.5, 4.0, 8.0);
   struct Outcome {
     Vec3 model_error = Vec3::Zero();
     evaluation::AlgorithmEvaluation evaluation;

@@ -280,8 +280,15 @@ TEST(OracleSolve, BindingPositionBoundMatchesTheDenseQpSolver) {
 }
 
 namespace {
+// These drives turn about one axis at a time (pitch on the step brake, roll on the sway drives), where
+// ω = β̇ exactly: the second solve about the first (rotation_relinearizations, default 1) finds the
+// same plan (step-brake: the same felt score to 1e-15) at twice the time, so it is left out here;
+// body_rate_rule_test.cpp tests it on a drive that yaws while pitched.
 std::unique_ptr<oracle::OracleCueing> configured_oracle(const cueing::CueingContext& context,
                                                         std::map<std::string, ParameterValue> overrides = {}) {
+  ParameterValue once;
+  once.numbers = {0.0};
+  overrides.emplace("rotation_relinearizations", once);
   auto dut = std::make_unique<oracle::OracleCueing>();
   dut->configure(context, ParameterValues::resolve(oracle::OracleCueing::specs(), overrides));
   return dut;
