@@ -15,13 +15,15 @@ import { skipReason, poll, pickSlot, Server, launch, openPage, shot } from './ha
 
 const skip = skipReason();
 const MARKER_RGB = [0xb5, 0x17, 0x9e];   // EVENT_COLORS.marker in app.js
+// rotation_scale is the code's default (ClassicalWashout::specs): the 'defaults' preset below must
+// leave that line as it is.
 const DOCUMENTED = [
   '# Parameters as the engineers documented them (the save must keep these lines).',
   'algorithm: classical',
   'algorithms:',
   '  classical:',
   '    tilt_tracking_gain_1_s: 5.0      # 1/s: keep this comment',
-  '    rotation_scale: [0.5, 0.5, 0.28]  # (roll, pitch, yaw)',
+  '    rotation_scale: [0.5, 0.5, 0.23]  # (roll, pitch, yaw)',
   '  # the MPC as shipped',
   '  mpc:',
   '    weights_preset: custom',
@@ -126,8 +128,8 @@ describe('dashboard: config saved to the file, markers and notes', { skip, timeo
     assert.equal(m.kind, 'ok', m.text);
     assert.match(m.text, /Saved 1 value to .*otolith\.yaml/);
     // Expected text derived from the file as written: the one new line under classical, the rest kept.
-    const expected = original.replace('rotation_scale: [0.5, 0.5, 0.28]  # (roll, pitch, yaw)',
-      'rotation_scale: [0.5, 0.5, 0.28]  # (roll, pitch, yaw)\n    tilt_scale: [0.5, 0.6]');
+    const expected = original.replace('rotation_scale: [0.5, 0.5, 0.23]  # (roll, pitch, yaw)',
+      'rotation_scale: [0.5, 0.5, 0.23]  # (roll, pitch, yaw)\n    tilt_scale: [0.5, 0.6]');
     assert.notEqual(expected, original);
     assert.equal(fileText(), expected);
     const backups = backupsIn(dir);
