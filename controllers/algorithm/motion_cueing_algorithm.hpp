@@ -25,7 +25,7 @@ struct CueingContext {
   double sample_time_s = 0.01;                ///< the platform command period [s]
   platform::WorkspaceLimits limits = platform::chalmers_workspace();
   vestibular::VestibularParameters vestibular = vestibular::reid_nahon_parameters();
-  kinematics::HexapodGeometry hexapod = kinematics::default_hexapod();  ///< interfaces.md §6
+  kinematics::HexapodGeometry hexapod = kinematics::default_hexapod();  ///< docs/reference/kinematics.md
   platform::WorkspaceMode workspace = platform::WorkspaceMode::kBoth;    ///< what the limiter enforces
   /// The safety limiter's braking_fraction (platform.safety_limiter): an algorithm that plans ahead
   /// (the MPC) keeps its stopping distances within the limiter's braking curve.
@@ -67,12 +67,5 @@ class MotionCueingAlgorithm {
   /// Called after configure() and before the first activate().
   virtual void set_known_drive(std::shared_ptr<const std::vector<CueInput>> drive) { (void)drive; }
 };
-
-/// The names of the algorithms this build knows, in a stable order.
-const std::vector<std::string>& algorithm_names();
-/// One line each, for `otolith algorithms`.
-std::string_view algorithm_description(std::string_view name);
-/// A new, unconfigured instance; nullptr for an unknown name.
-std::unique_ptr<MotionCueingAlgorithm> make_algorithm(std::string_view name);
 
 }  // namespace otolith::cueing

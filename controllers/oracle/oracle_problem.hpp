@@ -1,12 +1,13 @@
-// The oracle's problem (algorithms.md §7, "the physical limit"): with the whole drive known in
+// The oracle's problem (docs/design/oracle.md): with the whole drive known in
 // advance, the platform motion that minimises the threshold-normalised felt error over the whole
 // drive, subject to every workspace limit, starting and ending at neutral rest. One sparse convex QP
-// over the drive, built here (no solver, no I/O); oracle_solver.hpp solves it with IPOPT.
+// over the drive, built here (no solver, no I/O); ipopt_qp.hpp solves it with IPOPT.
 //
 // An implementation independent of controllers/mpc (the yardstick must not share its bugs):
-//  - Plant (algorithms.md §4, small angles): per DOF a double integrator (translations and Euler
+//  - Plant (docs/design/oracle.md#one-sparse-convex-qp, small angles): per DOF a double integrator
+//  (translations and Euler
 //    angles), the six accelerations as inputs, piecewise constant over the QP step Ts. Canals driven
-//    by the platform's body rates ω = R(φ, θ)·β̇ (algorithms.md §1), a bilinear function of the state:
+//    by the platform's body rates ω = R(φ, θ)·β̇ (docs/design/frames.md#body-rates), a bilinear function of the state:
 //    built about rest, ω ≈ β̇ (the total Euler rates); rebuilt about a solution (φ₀, θ₀, β̇₀),
 //    linearised per QP interval, ω ≈ R(β₀)·β̇ + ∂(R(β)·β̇₀)/∂β·(β − β₀), exact to first order, as the
 //    MPC's leg rows are linearised about its predicted pose (OracleCueing re-solves about each
@@ -82,7 +83,7 @@ struct OracleSettings {
   /// car's felt rate is under the threshold, and not beyond that fraction the other way where the
   /// car's is perceived. 0: unconstrained (the yardstick of gap_closed).
   double rotation_felt_fraction = 0.0;
-  /// > 0: the tilt pair (roll, pitch) inside the MPC's octagon (algorithms.md §4, combined tilt):
+  /// > 0: the tilt pair (roll, pitch) inside the MPC's octagon (docs/design/mpc.md#combined-tilt):
   /// inscribed in the circle of radius r with g(1 − cos r) = this fraction of the z otolith's
   /// threshold, at every node and between nodes. 0: none (the yardstick of gap_closed).
   double vertical_tilt_fraction = 0.0;

@@ -1,6 +1,6 @@
-// Keeps tilt coordination from being felt as rotation (algorithms.md §4): the canals feel the
-// platform's TOTAL rate, so a tilt rate under the threshold is still felt on top of a rotation cue,
-// and a tilt rate reversed from −r to +r is felt as up to ~2r (the canal has adapted to −r). A
+// Keeps tilt coordination from being felt as rotation (docs/design/canal-guard.md): the canals feel
+// the platform's TOTAL rate, so a tilt rate under the threshold is still felt on top of a rotation
+// cue, and a tilt rate reversed from −r to +r is felt as up to ~2r (the canal has adapted to −r). A
 // limit on the tilt rate alone cannot prevent either (measured: the classical washout's pitch tilt,
 // limited to 2.9 °/s, felt at 4.2 °/s against the 3.6 °/s threshold when it reverses after a stop).
 //
@@ -12,7 +12,7 @@
 // rate beyond that, no further out than with r = 0. The interval always contains 0; the tilt is
 // only ever slowed or held, never used to cancel a rotation cue.
 //
-// The canals feel body rates, ω = R(φ, θ)·(φ̇, θ̇, ψ̇) (algorithms.md §1): with the cab pitched, a
+// The canals feel body rates, ω = R(φ, θ)·(φ̇, θ̇, ψ̇) (docs/design/frames.md#body-rates): with the cab pitched, a
 // yaw rate is felt in roll (ω_x = φ̇ − ψ̇ sin θ), with it rolled in pitch and yaw. BodyRateTiltGuard
 // runs the three canals on those body rates and gives each tilt's Euler rate its band on every axis
 // it enters (the roll tilt: ω_x; the pitch tilt: ω_y by cos φ and ω_z by −sin φ), the rest of the

@@ -10,6 +10,7 @@
 #include "controllers/core/parameters.hpp"
 #include "controllers/evaluation/evaluation.hpp"
 #include "server/config/server_config.hpp"
+#include "server/inputs/motion_source.hpp"  // check_scenario, load_vehicle_motion
 
 namespace otolith::server {
 
@@ -34,7 +35,7 @@ std::map<std::string, ParameterValue> choice_parameters(const ServerConfig& conf
 std::unique_ptr<cueing::MotionCueingAlgorithm> configured_choice(const std::string& command, const ServerConfig& config,
                                                                  const AlgorithmChoice& choice);
 
-/// The two oracles gap_closed is measured against (interfaces.md §4): the physical limit under the
+/// The two oracles gap_closed is measured against (docs/design/evaluation.md#gap-closed): the physical limit under the
 /// rules, `oracle:rotation_felt_fraction=0.9:vertical_tilt_fraction=0.9` (gap_closed), and the
 /// unconstrained one, `oracle` (gap_closed_free).
 AlgorithmChoice rules_oracle_choice();

@@ -62,7 +62,7 @@ TEST(Eval, TwoRunsGiveIdenticalJsonApartFromStepTimes) {
   strip_timing(a);
   strip_timing(b);
   EXPECT_EQ(a.dump(), b.dump());
-  // The documented shape (interfaces.md §4).
+  // The documented shape (docs/reference/eval-json.md).
   EXPECT_EQ(a["scenario"], "thesis-lane-change-brake");
   EXPECT_EQ(a["rate_hz"], 100);
   EXPECT_NEAR(a["duration_s"].get<double>(), 10.0, 0.5);
@@ -91,7 +91,7 @@ TEST(Eval, TwoRunsGiveIdenticalJsonApartFromStepTimes) {
 
 // gap_closed is the share of the way from the classical washout to the rules oracle
 // (oracle:rotation_felt_fraction=0.9:vertical_tilt_fraction=0.9), gap_closed_free to the
-// unconstrained one (interfaces.md §4). With any oracle asked for, eval obtains both: a requested one
+// unconstrained one (docs/design/evaluation.md#gap-closed). With any oracle asked for, eval obtains both: a requested one
 // is recognised by its configuration (here the rules oracle with its overrides in the other order),
 // the other is evaluated for the reference only, as the classical washout is when not asked for.
 // Cross-checked by a second run that asks for the other two.
