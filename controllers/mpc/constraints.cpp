@@ -79,11 +79,17 @@ void ConstraintRows::configure(const Prediction& prediction, const MpcSettings& 
       gb(r, position_outputs[axis]) = secants[static_cast<std::size_t>(axis)][static_cast<std::size_t>(i)].slope;
     }
   }
-  // Input rows of one move: the inputs, then the total roll and pitch rates.
+  // Input rows of one move: the inputs, then the total roll and pitch rates, then the body rates
+  // (set by set_body_rate_rows; at neutral the total Euler rates).
   Eigen::MatrixXd gu = Eigen::MatrixXd::Zero(RowLayout::kInputRows, kInputs);
   gu.topRows(kInputs).setIdentity();
   gu(kInputs, u::kRollRate) = gu(kInputs, u::kRollTiltRate) = 1.0;
   gu(kInputs + 1, u::kPitchRate) = gu(kInputs + 1, u::kPitchTiltRate) = 1.0;
+  Eigen::MatrixXd gt = Eigen::MatrixXd::Zero(3, kInputs);  // the total Euler rates (φ̇, θ̇, ψ̇)
+  gt(0, u::kRollRate) = gt(0, u::kRollTiltRate) = 1.0;
+  gt(1, u::kPitchRate) = gt(1, u::kPitchTiltRate) = 1.0;
+  gt(2, u::kYawRate) = 1.0;
+  gu.bottomRows(3) = gt;
 
   // The layout.
   layout.workspace_first = 0;
@@ -126,8 +132,12 @@ void ConstraintRows::configure(const Prediction& prediction, const MpcSettings& 
     psi_brake_rows_.assign(psi_b);
     psi_brake_xi_ = Eigen::VectorXd::Zero(layout.braking_rows * layout.braking_steps);
   }
-  for (int j = 0; j < hu; ++j)
+  euler_rates_.resize(3 * hu, nu);
+  body_map_.assign(static_cast<std::size_t>(hu), Eigen::Matrix3d::Identity());
+  for (int j = 0; j < hu; ++j) {
     a_.middleRows(layout.input_row(j, 0), RowLayout::kInputRows) = gu * prediction.lambda.middleRows(kInputs * j, kInputs);
+    euler_rates_.middleRows(3 * j, 3) = gt * prediction.lambda.middleRows(kInputs * j, kInputs);
+  }
 
   // One workspace step's bounds.
   step_min_.resize(layout.rows_per_step);
@@ -201,22 +211,39 @@ void ConstraintRows::set_state_bounds(const Eigen::VectorXd& xi, const Input& u_
   }
 }
 
+void ConstraintRows::set_body_rate_rows(const Eigen::VectorXd& attitude) {
+  for (int j = 0; j < layout_.moves; ++j) {
+    const double phi = attitude(2 * j), theta = attitude(2 * j + 1);
+    Eigen::Matrix3d& r = body_map_[static_cast<std::size_t>(j)];
+    // R(φ, θ) (docs/design/frames.md#body-rates)
+    r << 1.0, 0.0, -std::sin(theta),
+         0.0, std::cos(phi), std::sin(phi) * std::cos(theta),
+         0.0, -std::sin(phi), std::cos(phi) * std::cos(theta);
+    a_.middleRows<3>(layout_.body_rate_row(j, 0)).noalias() = r * euler_rates_.middleRows<3>(3 * j);
+  }
+}
+
 // Bounds of the total roll and pitch rates at each move (rows after the inputs'): within the tilt
 // limit where the vehicle's own rate over the move's steps stays under the canal threshold (no
 // rotation may be felt), else between zero and the vehicle's rate widened by that limit. Then the
-// felt rotation (rotation_felt_fraction, docs/design/mpc.md): the total roll, pitch and yaw (its
-// input row) rates of each move within what the canal guard of that axis allows (held from now,
-// and held for Ts then stopped), for the felt band the car's felt rate over the move's steps gives:
+// felt rotation (rotation_felt_fraction, docs/design/mpc.md): the body rates ω_j = R(φ̄_j, θ̄_j)·β̇_j
+// of each move (issue 24: with the cab pitched a yaw is felt in roll, ω_x = φ̇ − ψ̇ sin θ) within
+// what the canal guard of that axis allows (held from now, and held for Ts then stopped), for the
+// felt band the car's felt rate over the move's steps gives:
 // ±rotation_felt_fraction·threshold where the car's is under the threshold,
 // [−rotation_felt_fraction·threshold, rotation_cue_fraction·the car's] where it is perceived
 // positive (and mirrored).
-// The present canal state is the guard's (the platform's total rate at the loop rate), so a canal
+// The present canal state is the guard's (the platform's body rates at the loop rate), so a canal
 // adapted to one direction narrows the other side. Everything relaxed by what the moves can change
-// from the present rate, so the rows never make the QP infeasible.
+// from the present rate on that row (for a body rate, R_j's row against each Euler rate's reach).
 void ConstraintRows::set_rate_bounds(const Input& u_applied, const Eigen::VectorXd& vehicle_rate,
                                      const Eigen::VectorXd& reference,
                                      const std::array<vestibular::CanalTiltGuard, 3>& canals) {
   const MpcSettings& s = *settings_;
+  const Eigen::Vector3d euler_present(u_applied(u::kRollRate) + u_applied(u::kRollTiltRate),
+                                      u_applied(u::kPitchRate) + u_applied(u::kPitchTiltRate), u_applied(u::kYawRate));
+  const Eigen::Vector3d euler_reach(s.du_max(u::kRollRate) + s.du_max(u::kRollTiltRate),
+                                    s.du_max(u::kPitchRate) + s.du_max(u::kPitchTiltRate), s.du_max(u::kYawRate));
   for (int axis = 0; axis < 3; ++axis) {
     const int rot = axis == 0 ? u::kRollRate : axis == 1 ? u::kPitchRate : u::kYawRate;
     const int tilt = axis == 0 ? u::kRollTiltRate : axis == 1 ? u::kPitchTiltRate : -1;
@@ -226,7 +253,6 @@ void ConstraintRows::set_rate_bounds(const Input& u_applied, const Eigen::Vector
     for (int j = 0; j < s.hu; ++j) {
       const int first = s.move_start[static_cast<std::size_t>(j)];
       const int end = j + 1 < s.hu ? s.move_start[static_cast<std::size_t>(j + 1)] : s.hp;
-      double lo, hi;
       if (tilt >= 0) {
         const double limit = s.total_rate_limit(axis), platform = s.u_max(rot) + s.u_max(tilt);
         double w_lo = 0.0, w_hi = 0.0, peak = 0.0;
@@ -237,12 +263,15 @@ void ConstraintRows::set_rate_bounds(const Input& u_applied, const Eigen::Vector
           peak = std::max(peak, std::abs(w));
         }
         if (peak <= threshold) w_lo = w_hi = 0.0;
-        lo = std::max(w_lo - limit, -platform);
-        hi = std::min(w_hi + limit, platform);
-      } else {
-        lo = s.u_min(rot);
-        hi = s.u_max(rot);
+        double lo = std::max(w_lo - limit, -platform), hi = std::min(w_hi + limit, platform);
+        lo = std::min(lo, present + (j + 1) * reach);
+        hi = std::max(hi, present - (j + 1) * reach);
+        lower_(layout_.total_rate_row(j, axis)) = lo - present;
+        upper_(layout_.total_rate_row(j, axis)) = hi - present;
       }
+      // The body rate ω_axis of move j.
+      const int body_row = layout_.body_rate_row(j, axis);
+      double b_lo = -kNoBound, b_hi = kNoBound;
       if (s.rotation_felt_fraction > 0.0) {
         double felt_lo = -1e300, felt_hi = 1e300;
         for (int i = first; i < end; ++i) {
@@ -252,14 +281,15 @@ void ConstraintRows::set_rate_bounds(const Input& u_applied, const Eigen::Vector
         }
         const vestibular::CanalTiltGuard::Interval band =
             canals[static_cast<std::size_t>(axis)].rate_interval(0.0, felt_lo, felt_hi);
-        lo = std::max(lo, band.lo);
-        hi = std::min(hi, band.hi);
+        const Eigen::Matrix3d& r = body_map_[static_cast<std::size_t>(j)];
+        const double body_present = r(axis, 0) * euler_present(0) + r(axis, 1) * euler_present(1) + r(axis, 2) * euler_present(2);
+        const double body_reach = std::abs(r(axis, 0)) * euler_reach(0) + std::abs(r(axis, 1)) * euler_reach(1) +
+                                  std::abs(r(axis, 2)) * euler_reach(2);
+        b_lo = std::min(band.lo, body_present + (j + 1) * body_reach) - body_present;
+        b_hi = std::max(band.hi, body_present - (j + 1) * body_reach) - body_present;
       }
-      lo = std::min(lo, present + (j + 1) * reach);
-      hi = std::max(hi, present - (j + 1) * reach);
-      const int row = tilt >= 0 ? layout_.total_rate_row(j, axis) : layout_.input_row(j, rot);
-      lower_(row) = lo - present;
-      upper_(row) = hi - present;
+      lower_(body_row) = b_lo;
+      upper_(body_row) = b_hi;
     }
   }
 }

@@ -5,16 +5,19 @@
 //              tilt g(1 − cos φ cos θ); the octagon lies inside the circle of radius r where that is
 //              vertical_tilt_fraction of its threshold)
 //   inputs     per move: the eight inputs within their bounds [T eq. 3.87], then the total roll and
-//              pitch rates (rotation + tilt: what the canals feel) within the felt-rotation rule
+//              pitch Euler rates (rotation + tilt) within the tilt rate limit, then the three body
+//              rates ω = R(φ̄, θ̄)·β̇ the canals feel (docs/design/frames.md#body-rates), R at the
+//              attitude predicted for the move, within the felt-rotation rule
 //   braking    every braking_constraint_interval_s over Hc: each translation's velocity within the
 //              secants of the safety limiter's braking curve v² ≤ 2b(P − p)
 //   legs       with workspace actuators or both: six rows per leg step (leg_rows.hpp)
-// A is constant but for the leg rows; the bounds are set at every MPC step from the free response
+// A is constant but for the body-rate rows and the leg rows; the bounds are set at every MPC step from the free response
 // Ψ ξ, the applied inputs and the car's felt reference.
 #pragma once
 
 #include <Eigen/Dense>
 #include <array>
+#include <vector>
 
 #include "controllers/lti/sparse_rows.hpp"
 #include "controllers/mpc/prediction.hpp"
@@ -24,7 +27,7 @@ namespace otolith::mpc {
 
 /// Where each block of rows lies in A.
 struct RowLayout {
-  static constexpr int kInputRows = kInputs + 2;  ///< per move: the inputs, the total roll and pitch rates
+  static constexpr int kInputRows = kInputs + 5;  ///< per move: the inputs, the total roll and pitch rates, ω
   int rows_per_step = kConstrainedOutputs;        ///< per constrained step: workspace (+ tilt octagon)
   int workspace_first = 0, workspace_steps = 0;   ///< Hc steps
   int inputs_first = 0, moves = 0;                ///< Hu moves
@@ -36,6 +39,7 @@ struct RowLayout {
   int workspace_row(int step) const { return workspace_first + rows_per_step * step; }
   int input_row(int move, int input) const { return inputs_first + kInputRows * move + input; }
   int total_rate_row(int move, int axis) const { return input_row(move, kInputs + axis); }
+  int body_rate_row(int move, int axis) const { return input_row(move, kInputs + 2 + axis); }
   int braking_row(int k) const { return braking_first + braking_rows * k; }
   int leg_row(int k) const { return legs_first + 6 * k; }
   /// 0-based steps over Hc of the k-th braking step and leg step.
@@ -63,7 +67,12 @@ class ConstraintRows {
   /// The workspace and braking rows' bounds for the free response from ξ, and the input rows' for
   /// the applied inputs. No allocation.
   void set_state_bounds(const Eigen::VectorXd& xi, const Input& u_applied);
-  /// The total roll and pitch rates' and the felt rotation's bounds per move (see the source).
+  /// The body-rate rows of A for the attitude (φ̄, θ̄) predicted for each move (`attitude`, 2·Hu:
+  /// roll, pitch per move): ω_j = R(φ̄_j, θ̄_j)·(φ̇ + φ̇_tilt, θ̇ + θ̇_tilt, ψ̇)_j. No allocation; the
+  /// caller passes rows [layout().inputs_first, + kInputRows·Hu) to the solver.
+  void set_body_rate_rows(const Eigen::VectorXd& attitude);
+  /// The total roll and pitch rates' and the felt rotation's bounds per move (see the source), the
+  /// canals on body rates.
   void set_rate_bounds(const Input& u_applied, const Eigen::VectorXd& vehicle_rate, const Eigen::VectorXd& reference,
                        const std::array<vestibular::CanalTiltGuard, 3>& canals);
   /// Keeps the bounds as they are now (set_felt_sign_bounds is what relax() takes back).
@@ -86,6 +95,8 @@ class ConstraintRows {
   lti::SparseRows psi_brake_rows_;         // the braking rows' free response
   Eigen::VectorXd psi_xi_, psi_brake_xi_;  // their values now
   double actuator_translation_scale_ = 0.0;
+  Eigen::MatrixXd euler_rates_;            // per move the three total Euler rates' rows of Λ (3Hu × n)
+  std::vector<Eigen::Matrix3d> body_map_;  // per move R(φ̄, θ̄)
 };
 
 }  // namespace otolith::mpc

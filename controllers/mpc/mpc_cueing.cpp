@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "controllers/frames/frames.hpp"
 #include "controllers/mpc/prediction.hpp"
 
 namespace otolith::mpc {
@@ -32,6 +33,15 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   drive_cost_ = condense_cost(prediction, s, s.q);
   rest_cost_ = condense_cost(prediction, s, s.q_rest);
   rows_.configure(prediction, s, context);
+  theta_attitude_.resize(2 * s.hp, prediction.variables);
+  psi_attitude_.resize(2 * s.hp, kAugmentedStates);
+  for (int i = 0; i < s.hp; ++i)
+    for (int k = 0; k < 2; ++k) {
+      theta_attitude_.row(2 * i + k) = prediction.theta.row(prediction.row(i, k == 0 ? y::kRoll : y::kPitch));
+      psi_attitude_.row(2 * i + k) = prediction.psi.row(prediction.row(i, k == 0 ? y::kRoll : y::kPitch));
+    }
+  plan_xi_ = Eigen::VectorXd::Zero(kAugmentedStates);
+  move_attitude_ = Eigen::VectorXd::Zero(2 * s.hu);
   legs_.configure(prediction, s, context, rows_);
   check_closed_loop(prediction, drive_cost_, s.ts);
   check_closed_loop(prediction, rest_cost_, s.ts);
@@ -94,6 +104,8 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   tick_ = 0;
   plan_next_ = -1;
   legs_.reset();
+  have_plan_ = false;
+  plan_age_ = 0;
   consecutive_failures_ = 0;
   fatal_ = false;
   stats_.preview_unavailable = s.reference_method == ReferenceMethod::kPreview && (!drive_ || drive_->empty());
@@ -137,6 +149,23 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   f_.noalias() -= cost.f_ref * reference_.felt();
   f_.noalias() += cost.f_u * u_applied_;
   rows_.set_state_bounds(xi_, u_applied_);
+  // The body-rate rows about the attitude predicted for each move: the present one for the first,
+  // the last solved plan's for the instant each later move starts (its last step held beyond its
+  // end), or the present one when there is no plan.
+  if (have_plan_) ++plan_age_;
+  for (int j = 0; j < s.hu; ++j) {
+    const int first = s.move_start[static_cast<std::size_t>(j)];
+    if (first == 0 || !have_plan_) {
+      move_attitude_(2 * j) = state_.pose(3);
+      move_attitude_(2 * j + 1) = state_.pose(4);
+    } else {
+      const int i = std::min(first + plan_age_ - 1, s.hp - 1);
+      move_attitude_.segment<2>(2 * j).noalias() = psi_attitude_.middleRows<2>(2 * i) * plan_xi_;
+      move_attitude_.segment<2>(2 * j).noalias() += theta_attitude_.middleRows<2>(2 * i) * plan_;
+    }
+  }
+  rows_.set_body_rate_rows(move_attitude_);
+  for (int j = 0; j < s.hu; ++j) solver.update_constraint_rows(rows_.matrix(), rows_.layout().body_rate_row(j, 0), 3);
   rows_.set_rate_bounds(u_applied_, reference_.rates(), reference_.felt(), canal_guard_);
   if (legs_.enabled()) legs_.set_rows(solver, rows_, xi_, state_.pose, plan_);
   rows_.keep_plain();
@@ -154,6 +183,21 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     solver.update_constraint_bounds(rows_.lower(), rows_.upper());
     status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
   }
+  if (status == qp::SolveStatus::kInfeasible && s.rotation_felt_fraction > 0.0) {
+    // Then the felt rotation: the three body-rate rows of a move share the yaw and the tilts'
+    // inputs, so their relaxation by reach need not leave a feasible point with the Euler-rate,
+    // workspace and leg rows; the step is solved again with the rows about neutral (ω ≈ β̇: each
+    // axis on its own inputs, feasible by the relaxation). (Widened to hold the present rates, and
+    // then dropped for the step, the yaw rendering of a corner ran on unbounded: 173 and 179 false
+    // yaw samples on mixed-drive with the thesis weights.)
+    ++stats_.body_rate_relaxed;
+    move_attitude_.setZero();
+    rows_.set_body_rate_rows(move_attitude_);
+    for (int j = 0; j < s.hu; ++j) solver.update_constraint_rows(rows_.matrix(), rows_.layout().body_rate_row(j, 0), 3);
+    rows_.set_rate_bounds(u_applied_, reference_.rates(), reference_.felt(), canal_guard_);
+    solver.update_constraint_bounds(rows_.lower(), rows_.upper());
+    status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
+  }
   const qp::SolveInfo& info = solver.info();
   ++stats_.solves;
   ++stats_.status_counts[static_cast<std::size_t>(status)];
@@ -166,6 +210,9 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   if (status == qp::SolveStatus::kSolved) {
     plan_ = solver.solution();
     if (legs_.enabled()) legs_.plan_solved(xi_);
+    plan_xi_ = xi_;
+    have_plan_ = true;
+    plan_age_ = 0;
     u_new = u_applied_ + plan_.head<kInputs>();
     plan_next_ = 1;
     consecutive_failures_ = 0;
@@ -250,7 +297,9 @@ cueing::StepResult MpcCueing::update(const cueing::CueInput& input, double dt, P
   state_.acceleration(3) = alpha[0] + alpha[3];
   state_.acceleration(4) = alpha[1] + alpha[4];
   state_.acceleration(5) = alpha[2];
-  for (int axis = 0; axis < 3; ++axis) canal_guard_[static_cast<std::size_t>(axis)].advance(state_.velocity(3 + axis));
+  // The canals on the command's body rates, ω = R(φ, θ)·β̇ (what the evaluator feels).
+  const Vec3 body = frames::body_rates(state_.pose.segment<3>(3), state_.velocity.segment<3>(3));
+  for (int axis = 0; axis < 3; ++axis) canal_guard_[static_cast<std::size_t>(axis)].advance(body(axis));
   command = state_;
   return command.all_finite() ? cueing::StepResult::kOk : cueing::StepResult::kError;
 }

@@ -67,6 +67,7 @@ struct MpcStatistics {
   std::array<long, 6> status_counts{};  ///< indexed by qp::SolveStatus
   long fallback_steps = 0;
   long felt_sign_relaxed = 0;  ///< steps solved again without the felt-sign bounds (infeasible with them)
+  long body_rate_relaxed = 0;  ///< steps solved again with the body-rate rows about neutral (infeasible about the attitude)
   long solves = 0;
   long leg_rounds = 0;  ///< leg_rows violated: QPs solved again with more leg rows (leg_rows.hpp)
   bool preview_unavailable = false;  ///< reference_method preview without a known drive: method 1 used
@@ -116,7 +117,13 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   CondensedCost drive_cost_, rest_cost_;        // driving, and at a standstill
   ConstraintRows rows_;
   LegRows legs_;
-  std::array<vestibular::CanalTiltGuard, 3> canal_guard_{};  // the canals on the platform's total Euler rates
+  std::array<vestibular::CanalTiltGuard, 3> canal_guard_{};  // the canals on the platform's body rates
+  // The body-rate rows' attitude: roll and pitch over Hp from the prediction, (2Hp × n) and (2Hp × 34),
+  // the plan's ξ and age (as the leg rows'), and the attitude per move (2Hu).
+  Eigen::MatrixXd theta_attitude_, psi_attitude_;
+  Eigen::VectorXd plan_xi_, move_attitude_;
+  bool have_plan_ = false;
+  int plan_age_ = 0;
   qp::QpSolver solver_, rest_solver_;           // the two costs' QPs (same constraints)
   std::function<void(const QpRecord&)> observer_;
   Eigen::VectorXd xi_, f_, lb_, ub_, plan_;     // ξ = (x, u(k−1)); the QP's linear term, move bounds, last plan

@@ -220,3 +220,35 @@ TEST(OracleBodyRateRule, WithoutYawTheModelIsTheEvaluatorTickByTick) {
   EXPECT_LT(error.maxCoeff(), 1e-9) << error.transpose() / kDeg << " °/s";
 }
 
+// The MPC on the accelerating turn, shipped configuration. By hand: accelerating at 3 m/s² the MPC
+// pitches the cab nose-up to render the sustained surge (θ > 0), and the turn's 30 °/s yaw, which it
+// renders as a yaw cue (its felt-rotation band lets the yaw be felt up to rotation_cue_fraction 0.6
+// of the car's felt yaw: up to ~15 °/s of platform yaw at the turn's onset), then leaks into felt
+// roll as −ψ̇ sin θ: at θ = 5° a 10 °/s yaw is felt as −0.87 °/s of roll, on top of the roll tilt the
+// turn's f_y asks for (φ̇ < 0, the same sign), which its Euler-rate rows let reach the band
+// 0.9 × 3.0 °/s: the sum beyond the roll threshold while the car feels no roll. Bounding the body
+// rates ω = R(φ, θ)·β̇ (linearised about the predicted attitude) the roll tilt gets what the leak
+// leaves, and the yaw's felt share in pitch and yaw (ω_y ∋ ψ̇ sin φ cos θ) is counted too.
+TEST(MpcBodyRateRule, YawDuringASustainedPitchTiltIsNotFeltInRoll) {
+  static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  const evaluation::EvaluationSettings settings = settings_without_head_offsets();
+  const auto r = evaluation::evaluate(accelerating_turn(), server::make_configured_algorithm(config, "mpc"), settings);
+  double pitch_at_turn = 0.0, peak_yaw_rate = 0.0;
+  for (const auto& s : r.samples) {
+    if (std::abs(s.t - 9.0) < 1e-9) pitch_at_turn = s.command.pose(4);
+    peak_yaw_rate = std::max(peak_yaw_rate, std::abs(s.command.velocity(5)));
+  }
+  // The premise: the cab is pitched nose-up when the turn comes, and yaws
+  ASSERT_GT(pitch_at_turn, 2.0 * kDeg);
+  ASSERT_GT(peak_yaw_rate, 3.0 * kDeg);
+  const double fraction = config.algorithm_parameters.at("mpc").number("rotation_felt_fraction");
+  double peak_felt_roll = 0.0;
+  for (const auto& s : r.samples)
+    if (s.in_window) peak_felt_roll = std::max(peak_felt_roll, std::abs(s.felt_platform.angular_velocity.x()));
+  EXPECT_EQ(rotation_false_cues(r), 0) << "roll " << r.channel_false_cues[3] << " pitch " << r.channel_false_cues[4]
+                                       << " yaw " << r.channel_false_cues[5];
+  EXPECT_LE(peak_felt_roll, fraction * 1.05 * settings.context.vestibular.canal[0].threshold_rad_s)
+      << "peak felt roll " << peak_felt_roll / kDeg << " °/s";
+  EXPECT_EQ(r.violations, 0);
+  EXPECT_EQ(r.limiter_active_samples, 0);
+}

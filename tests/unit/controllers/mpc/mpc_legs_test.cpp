@@ -275,26 +275,29 @@ TEST(MpcLegs, UpdateDoesNotAllocate) {
   }
 }
 
-// workspace box: no leg rows, and A is the constant matrix of configure at every step; actuators
-// and both add 6 leg rows per constrained step.
+// workspace box: no leg rows, and A is the constant matrix of configure at every step but for the
+// body-rate rows (three per move, set for the predicted attitude); actuators and both add 6 leg
+// rows per constrained step.
 TEST(MpcLegs, BoxHasNoLegRowsAndAConstantConstraintMatrix) {
   auto box = configured_mpc(context(platform::WorkspaceMode::kBox));
   auto legs = configured_mpc(context(platform::WorkspaceMode::kActuators));
   auto both = configured_mpc(context(platform::WorkspaceMode::kBoth));
   // Per step: 9 workspace + 4 octagon rows and 3 × 2 braking-curve rows; per move 8 inputs + 2
-  // total rates (Hc = Hu = 6).
-  EXPECT_EQ(box->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6);
-  EXPECT_EQ(legs->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6 + 6 * 6);
-  EXPECT_EQ(both->constraint_rows(), 6 * 13 + 6 * 10 + 6 * 6 + 6 * 6);
+  // total rates + 3 body rates (Hc = Hu = 6).
+  EXPECT_EQ(box->constraint_rows(), 6 * 13 + 6 * 13 + 6 * 6);
+  EXPECT_EQ(legs->constraint_rows(), 6 * 13 + 6 * 13 + 6 * 6 + 6 * 6);
+  EXPECT_EQ(both->constraint_rows(), 6 * 13 + 6 * 13 + 6 * 6 + 6 * 6);
   // platform-rate: Hc 200 steps of 0.01 s, 8 moves, braking and leg rows at every 5th step (0.05 s).
   auto rate = configured_mpc(context(platform::WorkspaceMode::kActuators), {{"profile", ParameterValue{{}, "platform-rate"}}});
-  EXPECT_EQ(rate->constraint_rows(), 200 * 13 + 8 * 10 + 40 * 6 + 40 * 6);
+  EXPECT_EQ(rate->constraint_rows(), 200 * 13 + 8 * 13 + 40 * 6 + 40 * 6);
   Eigen::MatrixXd first;
   bool constant = true;
   int solves = 0;
   box->set_qp_observer([&](const m::QpRecord& q) {
-    if (first.size() == 0) first = *q.constraint_matrix;
-    constant = constant && (*q.constraint_matrix - first).cwiseAbs().maxCoeff() == 0.0;
+    Eigen::MatrixXd a = *q.constraint_matrix;
+    for (int j = 0; j < 6; ++j) a.middleRows(6 * 13 + 13 * j + 10, 3).setZero();  // the body-rate rows
+    if (first.size() == 0) first = a;
+    constant = constant && (a - first).cwiseAbs().maxCoeff() == 0.0;
     ++solves;
   });
   PlatformState cmd;
