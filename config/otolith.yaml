@@ -152,9 +152,9 @@ algorithms:
     tilt_tracking_gain_1_s: 5.0
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard); 0.85 and 0.9 leave 7 and 9 false roll cues on the slalom (the others are at 0.9)
-    # Yaw (the third elements): chosen by `otolith tune` on 2026-12-18; how:
-    # docs/results/tuning.md#classical-yaw
-    rotation_scale: [0.5, 0.5, 0.28]
+    # Yaw (the third elements): chosen by `otolith tune` on 2026-12-18, re-chosen on 2026-12-23 over
+    # the ten built-in scenarios; how: docs/results/tuning.md#classical-yaw
+    rotation_scale: [0.5, 0.5, 0.23]
     rotation_limit_deg_s: [20.0, 20.0, 25.0]
     rotation_hp_frequency_rad_s: [1.0, 1.0, 0.5]
     rotation_hp_damping: [1.0, 1.0, 0.9]

@@ -42,7 +42,8 @@ double bump(double t, double t0, double t1) {  // smooth 0→1→0 over [t0, t1]
 }
 
 // The QP condensed onto the inputs: z = S·u (x_0 = 0, the dynamics eliminated). Independent of
-// IPOPT: only the plant's A, B and the sparse problem's data are used.
+// IPOPT: only the problem's transition A, B (the plant's, with the tick-sampled canal rows) and the
+// sparse problem's data are used.
 struct Condensed {
   Eigen::MatrixXd s;  // n_z × n_u
   Eigen::MatrixXd h;  // n_u × n_u
@@ -60,8 +61,8 @@ Condensed condense(const OracleProblem& p) {
       r.s(OracleProblem::input_index(j, i), nu * j + i) = 1.0;
       r.inputs.push_back(OracleProblem::input_index(j, i));
     }
-    Eigen::MatrixXd next = p.plant.a * x;
-    next.block(0, nu * j, nx, nu) += p.plant.b;
+    Eigen::MatrixXd next = p.a * x;
+    next.block(0, nu * j, nx, nu) += p.b;
     x = next;
   }
   r.s.block(OracleProblem::state_index(N, 0), 0, nx, nu * N) = x;
@@ -280,8 +281,15 @@ TEST(OracleSolve, BindingPositionBoundMatchesTheDenseQpSolver) {
 }
 
 namespace {
+// These drives turn about one axis at a time (pitch on the step brake, roll on the sway drives), where
+// ω = β̇ exactly: the second solve about the first (rotation_relinearizations, default 1) finds the
+// same plan (step-brake: the same felt score to 1e-15) at twice the time, so it is left out here;
+// body_rate_rule_test.cpp tests it on a drive that yaws while pitched.
 std::unique_ptr<oracle::OracleCueing> configured_oracle(const cueing::CueingContext& context,
                                                         std::map<std::string, ParameterValue> overrides = {}) {
+  ParameterValue once;
+  once.numbers = {0.0};
+  overrides.emplace("rotation_relinearizations", once);
   auto dut = std::make_unique<oracle::OracleCueing>();
   dut->configure(context, ParameterValues::resolve(oracle::OracleCueing::specs(), overrides));
   return dut;
