@@ -114,17 +114,16 @@ install(FILES ${PROJECT_SOURCE_DIR}/config/otolith.yaml ${PROJECT_SOURCE_DIR}/co
 configure_file(${PROJECT_SOURCE_DIR}/config/otolith.service.in ${CMAKE_BINARY_DIR}/otolith.service @ONLY)
 install(FILES ${CMAKE_BINARY_DIR}/otolith.service DESTINATION lib/systemd/system)
 
-# The web front end's npm packages (uPlot; playwright-core for the browser tests), installed from
+# The web front end's npm packages (uPlot, three.js, esbuild; playwright-core and axe-core for the browser tests), installed from
 # the npm registry with the committed lock file into the build tree.
 find_program(NPM npm REQUIRED)
 set(OTOLITH_WEB_BUILD ${CMAKE_BINARY_DIR}/web)
 set(OTOLITH_UPLOT_JS ${OTOLITH_WEB_BUILD}/node_modules/uplot/dist/uPlot.iife.min.js)
 set(OTOLITH_UPLOT_CSS ${OTOLITH_WEB_BUILD}/node_modules/uplot/dist/uPlot.min.css)
-# three.js 0.187 is ES modules only: three.module.js imports ./three.core.js; both are served.
+# three.js (ES modules), bundled into the dashboard's 3-D view by web/build.mjs.
 set(OTOLITH_THREE_MODULE ${OTOLITH_WEB_BUILD}/node_modules/three/build/three.module.js)
-set(OTOLITH_THREE_CORE ${OTOLITH_WEB_BUILD}/node_modules/three/build/three.core.js)
 add_custom_command(
-  OUTPUT ${OTOLITH_UPLOT_JS} ${OTOLITH_UPLOT_CSS} ${OTOLITH_THREE_MODULE} ${OTOLITH_THREE_CORE}
+  OUTPUT ${OTOLITH_UPLOT_JS} ${OTOLITH_UPLOT_CSS} ${OTOLITH_THREE_MODULE}
   COMMAND ${CMAKE_COMMAND} -E make_directory ${OTOLITH_WEB_BUILD}
   COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/web/package.json
           ${PROJECT_SOURCE_DIR}/web/package-lock.json ${OTOLITH_WEB_BUILD}
@@ -146,31 +145,18 @@ add_custom_command(
   VERBATIM)
 target_sources(otolith_server PRIVATE ${OTOLITH_REPORT_ASSETS})
 
-# The dashboard (web/dashboard/), embedded like the report, served from GET /.
+# The dashboard (web/dashboard/, ES modules): bundled and minified by esbuild (with only the parts of
+# three.js the 3-D view uses), compressed with gzip and brotli and written as a C++ table by
+# web/build.mjs, served from GET / (server/http/assets.hpp).
+find_program(NODE node REQUIRED)
+file(GLOB OTOLITH_DASHBOARD_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/web/dashboard/*.js
+     ${PROJECT_SOURCE_DIR}/web/dashboard/*.css ${PROJECT_SOURCE_DIR}/web/dashboard/*.html)
 set(OTOLITH_DASHBOARD_ASSETS ${CMAKE_BINARY_DIR}/generated/dashboard_assets.cpp)
-set(OTOLITH_DASHBOARD_FILES ${PROJECT_SOURCE_DIR}/web/dashboard/index.html
-    ${PROJECT_SOURCE_DIR}/web/dashboard/app.js ${PROJECT_SOURCE_DIR}/web/dashboard/style.css
-    ${PROJECT_SOURCE_DIR}/web/dashboard/view3d.js ${PROJECT_SOURCE_DIR}/web/dashboard/config_file.js
-    ${PROJECT_SOURCE_DIR}/web/dashboard/notes.js ${PROJECT_SOURCE_DIR}/web/dashboard/compare.js)
 add_custom_command(
   OUTPUT ${OTOLITH_DASHBOARD_ASSETS}
-  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${OTOLITH_DASHBOARD_ASSETS}
-          "-DNAMES=kDashboardHtml|kDashboardJs|kDashboardCss|kDashboardView3dJs|kDashboardConfigFileJs|kDashboardNotesJs|kDashboardCompareJs"
-          "-DFILES=${PROJECT_SOURCE_DIR}/web/dashboard/index.html|${PROJECT_SOURCE_DIR}/web/dashboard/app.js|${PROJECT_SOURCE_DIR}/web/dashboard/style.css|${PROJECT_SOURCE_DIR}/web/dashboard/view3d.js|${PROJECT_SOURCE_DIR}/web/dashboard/config_file.js|${PROJECT_SOURCE_DIR}/web/dashboard/notes.js|${PROJECT_SOURCE_DIR}/web/dashboard/compare.js"
-          -P ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
-  DEPENDS ${OTOLITH_DASHBOARD_FILES} ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
-  COMMENT "embedding the dashboard"
+  COMMAND ${NODE} ${PROJECT_SOURCE_DIR}/web/build.mjs --modules ${OTOLITH_WEB_BUILD}/node_modules
+          --out ${OTOLITH_WEB_BUILD}/dist --cpp ${OTOLITH_DASHBOARD_ASSETS}
+  DEPENDS ${OTOLITH_DASHBOARD_FILES} ${PROJECT_SOURCE_DIR}/web/build.mjs ${OTOLITH_UPLOT_JS} ${OTOLITH_THREE_MODULE}
+  COMMENT "bundling the dashboard (esbuild, gzip, brotli)"
   VERBATIM)
 target_sources(otolith_server PRIVATE ${OTOLITH_DASHBOARD_ASSETS})
-# three.js for the dashboard's 3-D view, in a source of its own (2 MB: rebuilt only when it changes).
-set(OTOLITH_THREE_ASSETS ${CMAKE_BINARY_DIR}/generated/three_assets.cpp)
-add_custom_command(
-  OUTPUT ${OTOLITH_THREE_ASSETS}
-  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${OTOLITH_THREE_ASSETS}
-          "-DNAMES=kThreeModuleJs|kThreeCoreJs"
-          "-DFILES=${OTOLITH_THREE_MODULE}|${OTOLITH_THREE_CORE}"
-          -P ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
-  DEPENDS ${OTOLITH_THREE_MODULE} ${OTOLITH_THREE_CORE} ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
-  COMMENT "embedding three.js"
-  VERBATIM)
-target_sources(otolith_server PRIVATE ${OTOLITH_THREE_ASSETS})

@@ -1,6 +1,7 @@
 #include "server/http/api.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <ctime>
@@ -9,24 +10,10 @@
 
 #include "controllers/registry/algorithm_registry.hpp"
 #include "server/config/config_file.hpp"
+#include "server/http/assets.hpp"
 #include "server/serve/config_change.hpp"
 #include "server/serve/cueing_server.hpp"
 
-namespace otolith::server {
-namespace assets {  // embedded at build time (server/CMakeLists.txt)
-extern const char kDashboardHtml[];
-extern const char kDashboardJs[];
-extern const char kDashboardCss[];
-extern const char kUplotJs[];
-extern const char kUplotCss[];
-extern const char kDashboardView3dJs[];
-extern const char kDashboardConfigFileJs[];
-extern const char kDashboardNotesJs[];
-extern const char kDashboardCompareJs[];
-extern const char kThreeModuleJs[];
-extern const char kThreeCoreJs[];
-}  // namespace assets
-}  // namespace otolith::server
 
 namespace otolith::server::api {
 namespace http = boost::beast::http;
@@ -38,28 +25,69 @@ constexpr std::size_t kNoBody = 0;
 constexpr std::size_t kSmallBody = 4 * 1024;  // a name, a note, a backup's name
 constexpr std::size_t kConfigBody = 64 * 1024;
 
-// The dashboard's files: only the embedded ones exist.
-struct Asset {
-  std::string_view path;
-  const char* content;
-  const char* type;
-  bool cacheable;  // 2 MB of three.js that change only with the lock file: a browser may keep them an hour
-};
-const Asset kAssets[] = {
-    {"/", assets::kDashboardHtml, "text/html; charset=utf-8", false},
-    {"/index.html", assets::kDashboardHtml, "text/html; charset=utf-8", false},
-    {"/app.js", assets::kDashboardJs, "text/javascript; charset=utf-8", false},
-    {"/style.css", assets::kDashboardCss, "text/css; charset=utf-8", false},
-    {"/uPlot.iife.min.js", assets::kUplotJs, "text/javascript; charset=utf-8", false},
-    {"/uPlot.min.css", assets::kUplotCss, "text/css; charset=utf-8", false},
-    // ES modules (the 3-D view and three.js, which imports ./three.core.js).
-    {"/view3d.js", assets::kDashboardView3dJs, "text/javascript; charset=utf-8", false},
-    {"/config_file.js", assets::kDashboardConfigFileJs, "text/javascript; charset=utf-8", false},
-    {"/notes.js", assets::kDashboardNotesJs, "text/javascript; charset=utf-8", false},
-    {"/compare.js", assets::kDashboardCompareJs, "text/javascript; charset=utf-8", false},
-    {"/three.module.js", assets::kThreeModuleJs, "text/javascript; charset=utf-8", true},
-    {"/three.core.js", assets::kThreeCoreJs, "text/javascript; charset=utf-8", true},
-};
+// Whether `accept` (an Accept-Encoding value) takes `coding` ("br", "gzip"): named, or "*", with a
+// q-value above 0.
+bool accepts(std::string_view accept, std::string_view coding) {
+  bool star = false, named = false, named_zero = false;
+  while (!accept.empty()) {
+    const auto comma = accept.find(',');
+    std::string_view item = accept.substr(0, comma);
+    accept.remove_prefix(comma == std::string_view::npos ? accept.size() : comma + 1);
+    const auto semi = item.find(';');
+    std::string_view name = item.substr(0, semi);
+    while (!name.empty() && (name.front() == ' ' || name.front() == '\t')) name.remove_prefix(1);
+    while (!name.empty() && (name.back() == ' ' || name.back() == '\t')) name.remove_suffix(1);
+    bool zero = false;
+    if (semi != std::string_view::npos) {
+      std::string_view q = item.substr(semi + 1);
+      const auto at = q.find("q=");
+      if (at != std::string_view::npos) {
+        q.remove_prefix(at + 2);
+        zero = !q.empty() && q.front() == '0' && q.find_first_of("123456789") == std::string_view::npos;
+      }
+    }
+    if (name.size() == coding.size() && std::equal(name.begin(), name.end(), coding.begin(), coding.end(),
+                                                   [](char a, char b) { return std::tolower(a) == b; })) {
+      named = !zero;
+      named_zero = zero;
+    } else if (name == "*") {
+      star = !zero;
+    }
+  }
+  return named || (star && !named_zero);
+}
+
+// One embedded dashboard file: brotli or gzip as the client accepts (else identity), with its
+// ETag per encoding; 304 when If-None-Match names it. Revalidated on every load (no-cache): the
+// names do not change between releases, the ETags do.
+Response asset_response(const assets::DashboardAsset& asset, const Request& req) {
+  const auto ae = req.find(http::field::accept_encoding);
+  const std::string_view accept = ae == req.end() ? std::string_view() : std::string_view(ae->value().data(), ae->value().size());
+  const char* coding = accepts(accept, "br") ? "br" : accepts(accept, "gzip") ? "gzip" : nullptr;
+  const assets::Bytes& bytes = coding == nullptr ? asset.identity : coding[0] == 'b' ? asset.brotli : asset.gzip;
+  const std::string etag = std::string("\"") + asset.etag + (coding ? std::string("-") + coding : "") + "\"";
+  Response res{http::status::ok, req.version()};
+  const auto inm = req.find(http::field::if_none_match);
+  if (inm != req.end() && std::string_view(inm->value().data(), inm->value().size()).find(etag) != std::string_view::npos)
+    res.result(http::status::not_modified);
+  res.set(http::field::server, "otolith");
+  res.set(http::field::content_type, asset.type);
+  res.set(http::field::cache_control, "no-cache");
+  res.set(http::field::etag, etag);
+  res.set(http::field::vary, "Accept-Encoding");
+  if (coding != nullptr) res.set(http::field::content_encoding, coding);
+  res.keep_alive(req.keep_alive());
+  if (res.result() == http::status::ok) res.body().assign(bytes.data, bytes.size);
+  res.prepare_payload();
+  return res;
+}
+
+const assets::DashboardAsset* find_asset(std::string_view path) {
+  if (path == "/index.html") path = "/";
+  for (std::size_t i = 0; i < assets::kDashboardAssetCount; ++i)
+    if (assets::kDashboardAssets[i].path == path) return &assets::kDashboardAssets[i];
+  return nullptr;
+}
 
 bool authorized(CueingServer& server, const Request& req) {
   const std::string& token = server.config().http.token;
@@ -380,12 +408,9 @@ Response handle(CueingServer& server, const Request& req) {
 
   if (path.find("..") != std::string::npos || path.find('\\') != std::string::npos || path.find("//") != std::string::npos)
     return error_response(400, "bad path", req.version(), req.keep_alive());
-  for (const Asset& asset : kAssets) {
-    if (asset.path != path) continue;
+  if (const assets::DashboardAsset* asset = find_asset(path)) {
     if (!get) return not_allowed();
-    Response res = text_response(200, asset.content, asset.type, req);
-    if (asset.cacheable) res.set(http::field::cache_control, "max-age=3600");
-    return res;
+    return asset_response(*asset, req);
   }
   if (path == "/metrics") {
     if (!get) return not_allowed();

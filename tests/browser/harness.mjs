@@ -145,8 +145,9 @@ export async function launch() {
   return chromium.launch({ executablePath: CHROMIUM, args, headless: true, timeout: 30000 });
 }
 
-// A page that records console errors. OTOLITH_WEB_OVERRIDE=DIR serves the dashboard's own files
-// from DIR instead of the binary (a development aid: edit, rerun, no rebuild; never set in ctest).
+// A page that records console errors. OTOLITH_WEB_OVERRIDE=DIR serves the dashboard's built files
+// from DIR instead of the binary (a development aid: edit, `node web/build.mjs --out DIR`, rerun,
+// no rebuild of the binary; never set in ctest).
 export async function openPage(browser, base, viewport = { width: 1366, height: 768 }, options = {}) {
   const page = await browser.newPage({ viewport, ...options });
   page.setDefaultTimeout(15000);
@@ -156,7 +157,7 @@ export async function openPage(browser, base, viewport = { width: 1366, height: 
   const override = process.env.OTOLITH_WEB_OVERRIDE;
   if (override) {
     const types = { '.js': 'text/javascript', '.css': 'text/css', '.html': 'text/html' };
-    await page.route(/\/(app\.js|style\.css|index\.html|view3d\.js|config_file\.js|notes\.js|compare\.js|three\.module\.js|three\.core\.js)?$/, (route) => {
+    await page.route(/\/([\w.-]+\.(js|css|html))?(\?.*)?$/, (route) => {
       const u = new URL(route.request().url());
       const name = u.pathname === '/' ? 'index.html' : u.pathname.slice(1);
       const file = override.split(':').map((d) => path.join(d, name)).find((f) => fs.existsSync(f));

@@ -39,11 +39,9 @@ TEST(Http, EveryEndpointAndEveryBadRequestGivesAClearAnswerAndChangesNothing) {
   EXPECT_EQ(algorithms["active"], "classical");
   EXPECT_EQ(get(port, "/").status, 200u);
   EXPECT_EQ(get(port, "/app.js").status, 200u);
-  EXPECT_EQ(get(port, "/uPlot.iife.min.js").status, 200u);
-  // The 3-D view and three.js's two ES modules (three.module.js imports ./three.core.js).
+  EXPECT_EQ(get(port, "/style.css").status, 200u);
+  // The 3-D view (its own bundle, three.js inside it).
   EXPECT_EQ(get(port, "/view3d.js").status, 200u);
-  EXPECT_EQ(get(port, "/three.module.js").status, 200u);
-  EXPECT_EQ(get(port, "/three.core.js").status, 200u);
   {  // the hexapod of platform.kinematics, as config/otolith.yaml's defaults give it
     const json k = get(port, "/api/config").js()["kinematics"];
     ASSERT_EQ(k["base_joints_m"].size(), 6u);

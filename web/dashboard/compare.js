@@ -1,10 +1,14 @@
-// Two recorded sessions compared (README "Comparing two sessions"): the operator ticks "compare" on
-// two sessions of the Sessions table; their felt channels are overlaid on the same charts, on one
-// time axis aligned at each session's first ACTIVE row (or at its start), with the server's metrics
-// (GET /api/sessions/{id}) side by side and their difference, and the felt score of each algorithm
-// segment as the single-session view computes it. An ES module on top of app.js (window.otolith).
-const state = window.otolith;
-const $ = (id) => document.getElementById(id);
+// Two recorded sessions compared (docs/guide/dashboard.md "Comparing two sessions"): the operator
+// ticks "compare" on two sessions of the Sessions table; their felt channels are overlaid on the
+// same charts, on one time axis aligned at each session's first ACTIVE row (or at its start), with
+// the server's metrics (GET /api/sessions/{id}) side by side and their difference, and the felt
+// score of each algorithm segment as the single-session view computes it.
+import uPlot from 'uplot';
+import { $, COLORS as PAGE, RAD2DEG, state, on } from './state.js';
+import { api, errorText } from './api.js';
+import { fixed, fmt } from './format.js';
+import { parseCsv, sessionSegments } from './sessions.js';
+import { chartWidth, CHART_HEIGHT, niceSplits, tickText } from './charts.js';
 
 const COLORS = { A: '#2563eb', B: '#d97706' };   // one colour per session, car felt dashed
 const LABELS = ['f_x [m/s²]', 'f_y [m/s²]', 'f_z [m/s²]', 'ω_x [deg/s]', 'ω_y [deg/s]', 'ω_z [deg/s]'];
@@ -33,12 +37,12 @@ function onPick(box) {
 }
 
 async function loadOne(id) {
-  const info = await state.api('GET', '/api/sessions/' + encodeURIComponent(id));
-  if (!info.ok) throw new Error(id + ': ' + state.errorText(info));
+  const info = await api('GET', '/api/sessions/' + encodeURIComponent(id));
+  if (!info.ok) throw new Error(id + ': ' + errorText(info));
   const r = await fetch('/api/sessions/' + encodeURIComponent(id) + '/samples.csv', { cache: 'no-store' });
   if (!r.ok) throw new Error(id + ': samples.csv HTTP ' + r.status);
-  const csv = state.parseCsv(await r.text());
-  return { id: id, info: info.body, csv: csv, seg: state.sessionSegments(csv) };
+  const csv = parseCsv(await r.text());
+  return { id: id, info: info.body, csv: csv, seg: sessionSegments(csv) };
 }
 
 // The time of a session's origin on its own axis (time since server start).
@@ -59,7 +63,7 @@ function metricRows() {
   CHANNELS.forEach((ch, i) => {
     const rot = i >= 3;
     const name = (rot ? 'ω' : 'f') + '_' + ch.slice(2);
-    rows.push([name + ' RMSE [' + (rot ? 'deg/s' : 'm/s²') + ']', (m) => m[ch] && m[ch].rmse, rot ? state.RAD2DEG : 1, rot ? 3 : 4, 'lower']);
+    rows.push([name + ' RMSE [' + (rot ? 'deg/s' : 'm/s²') + ']', (m) => m[ch] && m[ch].rmse, rot ? RAD2DEG : 1, rot ? 3 : 4, 'lower']);
   });
   CHANNELS.forEach((ch, i) => {
     const name = (i >= 3 ? 'ω' : 'f') + '_' + ch.slice(2);
@@ -75,12 +79,12 @@ function renderMetrics(a, b) {
     const va = num(get(a.info.metrics || {})), vb = num(get(b.info.metrics || {}));
     const tr = document.createElement('tr');
     tr.dataset.metric = label;
-    const cells = [label, va === null ? '—' : state.fixed(va * scale, digits), vb === null ? '—' : state.fixed(vb * scale, digits)];
+    const cells = [label, va === null ? '—' : fixed(va * scale, digits), vb === null ? '—' : fixed(vb * scale, digits)];
     let diff = '—', verdict = '';
     if (va !== null && vb !== null) {
       const d = (vb - va) * scale;
-      diff = (d > 0 ? '+' : '') + state.fixed(d, digits);
-      if (Number(state.fixed(d, digits)) !== 0) verdict = (d < 0) === (better === 'lower') ? 'better' : 'worse';
+      diff = (d > 0 ? '+' : '') + fixed(d, digits);
+      if (Number(fixed(d, digits)) !== 0) verdict = (d < 0) === (better === 'lower') ? 'better' : 'worse';
     }
     cells.push(diff);
     cells.forEach((text, i) => {
@@ -101,7 +105,7 @@ function renderMetrics(a, b) {
       tr.dataset.session = name;
       tr.dataset.segment = String(i);
       for (const text of [name + ' · ' + s.id, String(i + 1), g.algorithm, String(g.active),
-        g.felt_score === null ? '—' : state.fixed(g.felt_score, 4)]) {
+        g.felt_score === null ? '—' : fixed(g.felt_score, 4)]) {
         const td = document.createElement('td');
         td.textContent = text;
         tr.appendChild(td);
@@ -139,21 +143,21 @@ function renderCharts() {
   const xa = a.seg.t.map((t) => t - oa), xb = b.seg.t.map((t) => t - ob);
   const axisLabel = align === 'active' ? 'time since the session\u2019s first ACTIVE row [s]' : 'time since the session\u2019s start [s]';
   for (let ch = 0; ch < 6; ch++) {
-    const k = ch < 3 ? 1 : state.RAD2DEG;
+    const k = ch < 3 ? 1 : RAD2DEG;
     const scaled = (v) => v.map((x) => x * k);
     const data = merge(xa, [scaled(a.seg.felt[ch]), scaled(a.seg.felt[ch + 6])], xb, [scaled(b.seg.felt[ch]), scaled(b.seg.felt[ch + 6])]);
     const el = document.createElement('div');
     el.className = 'chart';
     el.dataset.channel = CHANNELS[ch];
     host.appendChild(el);
-    const value = (uu, v) => state.fmt(v, 2);
+    const value = (uu, v) => fmt(v, 2);
     const u = new uPlot({
-      title: LABELS[ch], width: state.chartWidth(el), height: state.chartHeight,
+      title: LABELS[ch], width: chartWidth(el), height: CHART_HEIGHT,
       cursor: { sync: { key: 'compare' } },
       scales: { x: { time: false } },
       axes: [{ label: axisLabel, labelSize: 12, labelGap: 0, labelFont: '11px system-ui, sans-serif', size: 34,
-        values: state.tickText, stroke: state.colors.axis, grid: { stroke: state.colors.grid } },
-      { size: 50, splits: state.niceSplits, values: state.tickText, stroke: state.colors.axis, grid: { stroke: state.colors.grid } }],
+        values: tickText, stroke: PAGE.axis, grid: { stroke: PAGE.grid } },
+      { size: 50, splits: niceSplits, values: tickText, stroke: PAGE.axis, grid: { stroke: PAGE.grid } }],
       series: [{ label: 't [s]', value: value },
         { label: 'A car', stroke: COLORS.A, width: 1, dash: [4, 3], value: value },
         { label: 'A platform', stroke: COLORS.A, width: 1.5, value: value },
@@ -187,16 +191,18 @@ async function openCompare() {
   view.scrollIntoView({ block: 'start' });
 }
 
-$('sessions').addEventListener('change', (e) => {
-  if (e.target.matches('input.compare-pick')) onPick(e.target);
-});
-state.onSessionsListed = (list) => {
-  // A session that is gone (or recording again) cannot be compared.
-  const closed = new Set(list.filter((s) => !(s.recording || s.open)).map((s) => String(s.id)));
-  for (let i = picked.length - 1; i >= 0; i--) if (!closed.has(picked[i])) picked.splice(i, 1);
+export function startCompare() {
+  $('sessions').addEventListener('change', (e) => {
+    if (e.target.matches('input.compare-pick')) onPick(e.target);
+  });
+  on('sessions-listed', (list) => {
+    // A session that is gone (or recording again) cannot be compared.
+    const closed = new Set(list.filter((s) => !(s.recording || s.open)).map((s) => String(s.id)));
+    for (let i = picked.length - 1; i >= 0; i--) if (!closed.has(picked[i])) picked.splice(i, 1);
+    syncPicks();
+  });
+  $('compare-sessions').addEventListener('click', openCompare);
+  $('compare-align').addEventListener('change', () => { if (loaded) renderCharts(); });
+  $('compare-close').addEventListener('click', () => { $('compare-view').hidden = true; });
   syncPicks();
-};
-$('compare-sessions').addEventListener('click', openCompare);
-$('compare-align').addEventListener('change', () => { if (loaded) renderCharts(); });
-$('compare-close').addEventListener('click', () => { $('compare-view').hidden = true; });
-syncPicks();
+}

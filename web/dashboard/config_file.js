@@ -1,9 +1,11 @@
-// The configuration file from the page (README "Saving the configuration"): Save to file (the
-// running algorithm parameters, validated by the server's loader, the previous file kept as a
-// backup), the backups and restoring one, Undo of the last run-time change, and presets that fill
-// the rows as unsaved edits (applied only by Save). An ES module on top of app.js (window.otolith).
-const state = window.otolith;
-const $ = (id) => document.getElementById(id);
+// The configuration file from the page (docs/guide/configuration.md "Saving the configuration"):
+// Save to file (the running algorithm parameters, validated by the server's loader, the previous
+// file kept as a backup), the backups and restoring one, Undo of the last run-time change, and
+// presets that fill the rows as unsaved edits (applied only by Save).
+import { $, state, on } from './state.js';
+import { api, errorText } from './api.js';
+import { logEvent } from './events.js';
+import { configDirty, fillRows, loadConfig, setConfigMessage } from './config.js';
 
 let presets = null;          // GET /api/config/presets: {algorithm: [{name, description, values}]}
 let presetsFor = null;       // the algorithm the selector was filled for
@@ -16,7 +18,7 @@ function message(text, kind) {
 const basename = (p) => String(p || '').split('/').pop();
 
 async function refreshBackups() {
-  const r = await state.api('GET', '/api/config/backups');
+  const r = await api('GET', '/api/config/backups');
   const list = r.ok && r.body && Array.isArray(r.body.backups) ? r.body.backups : [];
   const select = $('backup-select');
   select.innerHTML = '';
@@ -39,18 +41,18 @@ async function refreshBackups() {
 }
 
 async function saveFile() {
-  if (state.configDirty()) {
+  if (configDirty()) {
     message('Save or discard the edited rows first: the file gets the running values', 'warn');
     return;
   }
   const button = $('save-file');
   button.disabled = true;
   message('saving…', 'info');
-  const r = await state.api('POST', '/api/config/save');
+  const r = await api('POST', '/api/config/save');
   button.disabled = false;
   if (!r.ok) {
-    message('Not saved: ' + state.errorText(r) + ' — the file is unchanged', 'error');
-    state.logEvent('config', 'save to file refused: ' + state.errorText(r));
+    message('Not saved: ' + errorText(r) + ' — the file is unchanged', 'error');
+    logEvent('config', 'save to file refused: ' + errorText(r));
     return;
   }
   const changed = r.body.changed || [];
@@ -59,7 +61,7 @@ async function saveFile() {
   if (!changed.length) message('The file already holds the running values: nothing written', 'ok');
   else message('Saved ' + changed.length + ' value' + (changed.length > 1 ? 's' : '') + ' to ' + r.body.file +
     ' (the previous file is kept as ' + basename(r.body.backup) + ')', 'ok');
-  if (changed.length) state.logEvent('config', 'saved to ' + r.body.file + ': ' + changed.join(', '));
+  if (changed.length) logEvent('config', 'saved to ' + r.body.file + ': ' + changed.join(', '));
   await refreshPresets(true);
 }
 
@@ -68,9 +70,9 @@ async function restoreBackup() {
   if (!name) return;
   $('restore-backup').disabled = true;
   message('restoring ' + name + '…', 'info');
-  const r = await state.api('POST', '/api/config/restore', { backup: name });
+  const r = await api('POST', '/api/config/restore', { backup: name });
   if (!r.ok) {
-    message('Not restored: ' + state.errorText(r) + ' — the file is unchanged', 'error');
+    message('Not restored: ' + errorText(r) + ' — the file is unchanged', 'error');
     $('restore-backup').disabled = false;
     return;
   }
@@ -78,21 +80,21 @@ async function restoreBackup() {
   await refreshBackups();   // first: the message below names a backup the list then holds
   message('Restored ' + r.body.restored + ' as ' + r.body.file + ' (the file it replaced is kept as ' +
     basename(r.body.backup) + '). The running values are unchanged: they apply after a restart or SIGHUP', 'ok');
-  state.logEvent('config', 'configuration file restored from ' + r.body.restored);
+  logEvent('config', 'configuration file restored from ' + r.body.restored);
   await refreshPresets(true);
 }
 
 async function undo() {
   $('undo-config').disabled = true;
-  const r = await state.api('POST', '/api/config/undo');
+  const r = await api('POST', '/api/config/undo');
   if (!r.ok) {
-    state.setConfigMessage('Nothing undone: ' + state.errorText(r), 'error');
+    setConfigMessage('Nothing undone: ' + errorText(r), 'error');
     return;
   }
-  await state.loadConfig();
-  state.setConfigMessage('Undone: the parameters of ' + (r.body.undone || []).join(', ') +
+  await loadConfig();
+  setConfigMessage('Undone: the parameters of ' + (r.body.undone || []).join(', ') +
     ' are back to their values before the last change (run-time)', 'ok');
-  state.logEvent('config', 'undo: ' + (r.body.undone || []).join(', ') + ' back to the previous values');
+  logEvent('config', 'undo: ' + (r.body.undone || []).join(', ') + ' back to the previous values');
 }
 
 async function refreshPresets(force) {
@@ -100,7 +102,7 @@ async function refreshPresets(force) {
   const alg = state.configAlgorithm || (cfg && cfg.algorithm);
   if (!alg) return;
   if (!presets || force) {
-    const r = await state.api('GET', '/api/config/presets');
+    const r = await api('GET', '/api/config/presets');
     presets = r.ok && r.body ? r.body : {};
   }
   if (presetsFor === alg && !force) return;
@@ -122,21 +124,23 @@ function applyPreset() {
   const name = $('preset').value;
   const preset = (presets && presets[alg] || []).find((p) => p.name === name);
   if (!preset) return;
-  const filled = state.fillRows(preset.values || {});
-  state.setConfigMessage('Preset "' + name + '" filled ' + filled.length + ' row' + (filled.length === 1 ? '' : 's') +
+  const filled = fillRows(preset.values || {});
+  setConfigMessage('Preset "' + name + '" filled ' + filled.length + ' row' + (filled.length === 1 ? '' : 's') +
     ' (highlighted): nothing changes until you Save', filled.length ? 'warn' : 'info');
 }
 
 // After every table render (a load, a save, an algorithm switch).
-state.onConfigRendered = (cfg) => {
-  $('undo-config').disabled = !(cfg && cfg.undo_depth > 0);
-  $('save-file').disabled = !(cfg && cfg.source_file);
-  $('preset').value = '';
-  refreshPresets(false);
-};
+export function startConfigFile() {
+  on('config-rendered', (cfg) => {
+    $('undo-config').disabled = !(cfg && cfg.undo_depth > 0);
+    $('save-file').disabled = !(cfg && cfg.source_file);
+    $('preset').value = '';
+    refreshPresets(false);
+  });
 
-$('save-file').addEventListener('click', saveFile);
-$('restore-backup').addEventListener('click', restoreBackup);
-$('undo-config').addEventListener('click', undo);
-$('preset').addEventListener('change', applyPreset);
-refreshBackups();
+  $('save-file').addEventListener('click', saveFile);
+  $('restore-backup').addEventListener('click', restoreBackup);
+  $('undo-config').addEventListener('click', undo);
+  $('preset').addEventListener('change', applyPreset);
+  refreshBackups();
+}

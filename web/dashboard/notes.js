@@ -1,10 +1,13 @@
-// The operator's markers and notes (README "Markers and notes"): a marker with a short note during
-// a live session (POST /api/markers: on every live chart and in the event log of every page, kept
-// with the session) and notes on a recorded session (POST /api/sessions/{id}/notes), shown when it
-// is opened. Note texts are user text: they reach the page only through textContent and canvas text.
-// An ES module on top of app.js (window.otolith).
-const state = window.otolith;
-const $ = (id) => document.getElementById(id);
+// The operator's markers and notes (docs/guide/dashboard.md "Markers and notes"): a marker with a
+// short note during a live session (POST /api/markers: on every live chart and in the event log of
+// every page, kept with the session) and notes on a recorded session (POST /api/sessions/{id}/notes),
+// shown when it is opened. Note texts are user text: they reach the page only through textContent
+// and canvas text.
+import { $, state, on } from './state.js';
+import { api, errorText, showMessage } from './api.js';
+import { fixed } from './format.js';
+import { logEvent } from './events.js';
+import { sessionCharts } from './sessions.js';
 
 let revision = null;
 const logged = new Set();   // markers already in the event log (session, utc, t, text)
@@ -16,29 +19,29 @@ function inline(id, text, kind) {
 }
 
 async function fetchMarkers() {
-  const r = await state.api('GET', '/api/markers');
+  const r = await api('GET', '/api/markers');
   if (!r.ok || !r.body) return;
   for (const m of r.body.markers || []) {
     const key = [r.body.session, m.utc, m.t_s, m.text].join('\u0000');
     if (logged.has(key)) continue;
     logged.add(key);
-    state.logEvent('marker', m.text, typeof m.t_s === 'number' ? m.t_s : undefined);
+    logEvent('marker', m.text, typeof m.t_s === 'number' ? m.t_s : undefined);
   }
 }
 
 async function addMarker() {
   const input = $('marker-text');
   const text = input.value.trim();
-  if (!text) { state.showMessage('Type a short note for the marker first', 'warn'); input.focus(); return; }
-  const r = await state.api('POST', '/api/markers', { text: text });
+  if (!text) { showMessage('Type a short note for the marker first', 'warn'); input.focus(); return; }
+  const r = await api('POST', '/api/markers', { text: text });
   if (!r.ok) {
     const hint = r.status === 409 && !r.body.field ? ' — markers belong to a recording session (Engage first), ' +
       'or add a note to a recorded session under Sessions' : '';
-    state.showMessage('Marker not added: ' + state.errorText(r) + hint, 'error');
+    showMessage('Marker not added: ' + errorText(r) + hint, 'error');
     return;
   }
   input.value = '';
-  state.showMessage('Marker added to session ' + r.body.session, 'ok');
+  showMessage('Marker added to session ' + r.body.session, 'ok');
   await fetchMarkers();
 }
 
@@ -56,7 +59,7 @@ function renderSessionNotes(notes) {
     li.className = 'ev ev-marker session-note';
     const time = document.createElement('span');
     time.className = 'ev-time';
-    time.textContent = (typeof n.t_s === 'number' ? 't ' + state.fixed(n.t_s, 1) + ' s' : 'session') + ' · ' +
+    time.textContent = (typeof n.t_s === 'number' ? 't ' + fixed(n.t_s, 1) + ' s' : 'session') + ' · ' +
       (n.utc ? new Date(n.utc).toLocaleString() : '');
     const text = document.createElement('span');
     text.className = 'note-text';
@@ -67,12 +70,12 @@ function renderSessionNotes(notes) {
 }
 
 async function loadSessionNotes(id) {
-  const r = await state.api('GET', '/api/sessions/' + encodeURIComponent(id));
+  const r = await api('GET', '/api/sessions/' + encodeURIComponent(id));
   const notes = r.ok && r.body && Array.isArray(r.body.notes) ? r.body.notes : [];
   if (!state.session || state.session.id !== id) return;
   state.sessionNotes = notes;
   renderSessionNotes(notes);
-  for (const u of state.sessionCharts || []) u.redraw(false);
+  for (const u of sessionCharts) u.redraw(false);
 }
 
 async function addSessionNote() {
@@ -83,25 +86,27 @@ async function addSessionNote() {
   const tText = $('session-note-t').value.trim();
   const body = { text: text };
   if (tText !== '') body.t_s = Number(tText);
-  const r = await state.api('POST', '/api/sessions/' + encodeURIComponent(id) + '/notes', body);
-  if (!r.ok) { inline('session-note-message', 'Not added: ' + state.errorText(r), 'error'); return; }
+  const r = await api('POST', '/api/sessions/' + encodeURIComponent(id) + '/notes', body);
+  if (!r.ok) { inline('session-note-message', 'Not added: ' + errorText(r), 'error'); return; }
   $('session-note-text').value = '';
   $('session-note-t').value = '';
   inline('session-note-message', 'Note saved with the session', 'ok');
   await loadSessionNotes(id);
 }
 
-state.frameHooks.push((f) => {
-  if (typeof f.notes_revision !== 'number' || f.notes_revision === revision) return;
-  revision = f.notes_revision;
-  fetchMarkers();
-  if (state.session && !$('session-view').hidden) loadSessionNotes(state.session.id);
-});
-state.onSessionOpened = (id) => {
-  renderSessionNotes([]);
-  inline('session-note-message', '', '');
-  loadSessionNotes(id);
-};
-$('add-marker').addEventListener('click', addMarker);
-$('marker-text').addEventListener('keydown', (e) => { if (e.key === 'Enter') { e.preventDefault(); addMarker(); } });
-$('add-session-note').addEventListener('click', addSessionNote);
+export function startNotes() {
+  on('frame', (f) => {
+    if (typeof f.notes_revision !== 'number' || f.notes_revision === revision) return;
+    revision = f.notes_revision;
+    fetchMarkers();
+    if (state.session && !$('session-view').hidden) loadSessionNotes(state.session.id);
+  });
+  on('session-opened', (id) => {
+    renderSessionNotes([]);
+    inline('session-note-message', '', '');
+    loadSessionNotes(id);
+  });
+  $('add-marker').addEventListener('click', addMarker);
+  $('marker-text').addEventListener('keydown', (e) => { if (e.key === 'Enter') { e.preventDefault(); addMarker(); } });
+  $('add-session-note').addEventListener('click', addSessionNote);
+}

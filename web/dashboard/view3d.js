@@ -1,18 +1,16 @@
-// The platform in 3-D (three.js, an ES module served from the binary with ./three.core.js): base,
+// The platform in 3-D (three.js): base,
 // the six legs of platform.kinematics coloured by their stroke usage, the moving platform with a
 // schematic cockpit, and the workspace envelope (the per-DOF translation box of platform.limits
 // around the neutral pose). Drawn only when a new frame has arrived, so at most at the stream's
-// 25 frames/s. Frames: algorithms.md §1 (x forward, y right, z down); three.js is y up.
-import * as THREE from '/three.module.js';
-
-const state = window.otolith;
-const host = document.getElementById('view3d');
-const info = document.getElementById('view3d-info');
+// 25 frames/s. Frames: docs/design/frames.md (x forward, y right, z down); three.js is y up.
+// Its own bundle (web/build.mjs), loaded by main.js after the live page is up; it is handed what it
+// draws (mountView3d's arguments) and imports nothing of the page.
+import * as THREE from 'three';
 
 // World (x fwd, y right, z down) → three.js (X right, Y up, Z backward): a proper rotation.
 const toThree = (v) => new THREE.Vector3(v[1], -v[2], -v[0]);
 
-// R = Rz(yaw)·Ry(pitch)·Rx(roll), body to inertial (algorithms.md §1).
+// R = Rz(yaw)·Ry(pitch)·Rx(roll), body to inertial (docs/design/frames.md).
 function rotate(p, roll, pitch, yaw) {
   const cr = Math.cos(roll), sr = Math.sin(roll), cp = Math.cos(pitch), sp = Math.sin(pitch);
   const cy = Math.cos(yaw), sy = Math.sin(yaw);
@@ -40,17 +38,17 @@ function usageColor(u) {
   return c;
 }
 
-const view = { ready: false, legLengths: null, frames: 0, error: null };
-state.view3d = view;
-
-function start() {
-  const kin = state.config && state.config.kinematics;
-  if (!kin) { setTimeout(start, 300); return; }
+// Draws into `host` (the canvas) and `info` (a caption) the rig of `config` (GET /api/config:
+// kinematics, limits) at the pose of `latest()`'s frame: {n: frames received, f: the newest}.
+// Returns the view's state {ready, frames, legLengths, frameLegs, pose, error, off}.
+export function mountView3d({ host, info, config, latest }) {
+  const view = { ready: false, legLengths: null, frames: 0, error: null, off: false };
+  const kin = config.kinematics;
   if (!webglAvailable()) {
     view.error = 'WebGL is not available in this browser: the 3-D view is off (the 2-D views below remain)';
     info.textContent = view.error;
     host.hidden = true;
-    return;
+    return view;
   }
   const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
   renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
@@ -72,7 +70,7 @@ function start() {
   scene.add(grid);
 
   // Workspace envelope: the translation box of platform.limits around the neutral platform origin.
-  const lim = state.config.limits;
+  const lim = config.limits;
   const lo = [lim.x.min, lim.y.min, lim.z.min], hi = [lim.x.max, lim.y.max, lim.z.max];
   const corners = [];
   for (const ix of [0, 1]) for (const iy of [0, 1]) for (const iz of [0, 1]) {
@@ -134,9 +132,9 @@ function start() {
   let drawnFrame = -1;
   function draw() {
     requestAnimationFrame(draw);
-    if (state.frames === drawnFrame || !state.last || view.off) return;
-    drawnFrame = state.frames;
-    const f = state.last;
+    const { n, f } = latest();
+    if (n === drawnFrame || !f || view.off) return;
+    drawnFrame = n;
     const pose = (f.command && f.command.pose) || [0, 0, 0, 0, 0, 0];
     const [x, y, z, roll, pitch, yaw] = pose.map((v) => (typeof v === 'number' && isFinite(v) ? v : 0));
     const origin = [b2p[0] + x, b2p[1] + y, b2p[2] + z];
@@ -172,6 +170,5 @@ function start() {
   view.ready = true;
   info.textContent = 'legs coloured by stroke used (green → red) · dashed: translation envelope of platform.limits';
   draw();
+  return view;
 }
-
-start();

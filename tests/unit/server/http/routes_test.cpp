@@ -120,3 +120,50 @@ TEST(HttpRoutes, UnknownPathsAreNotFoundAndDotDotIsRefused) {
   EXPECT_EQ(status(request(http::verb::get, "/api/../api/status")), 400u);
   EXPECT_EQ(status(request(http::verb::get, "/api/status?x=1")), 200u);
 }
+
+// GIVEN the embedded dashboard files (web/build.mjs: compressed at build time)
+// WHEN they are asked for with and without Accept-Encoding, and again with their ETag
+// THEN brotli or gzip as accepted (identity otherwise), Vary and an ETag per encoding, and 304
+// without a body when If-None-Match names the ETag.
+TEST(HttpRoutes, DashboardFilesAreServedPrecompressedWithEtags) {
+  auto get = [](const std::string& target, const std::string& accept, const std::string& etag = "") {
+    api::Request r = request(http::verb::get, target, "", false);
+    if (!accept.empty()) r.set(http::field::accept_encoding, accept);
+    if (!etag.empty()) r.set(http::field::if_none_match, etag);
+    return api::handle(server(), r);
+  };
+  for (const std::string target : {"/", "/app.js", "/style.css", "/view3d.js"}) {
+    SCOPED_TRACE(target);
+    const auto plain = get(target, "");
+    ASSERT_EQ(plain.result_int(), 200u);
+    EXPECT_EQ(plain.count(http::field::content_encoding), 0u);
+    const auto gzip = get(target, "gzip, deflate");
+    ASSERT_EQ(gzip.result_int(), 200u);
+    EXPECT_EQ(gzip[http::field::content_encoding], "gzip");
+    ASSERT_GE(gzip.body().size(), 2u);
+    EXPECT_EQ(static_cast<unsigned char>(gzip.body()[0]), 0x1fu);  // the gzip magic number
+    EXPECT_EQ(static_cast<unsigned char>(gzip.body()[1]), 0x8bu);
+    const auto br = get(target, "gzip, deflate, br, zstd");
+    EXPECT_EQ(br[http::field::content_encoding], "br");
+    EXPECT_EQ(get(target, "br;q=0, gzip")[http::field::content_encoding], "gzip");
+    EXPECT_EQ(get(target, "*")[http::field::content_encoding], "br");
+    // Compressed: smaller than the file itself (all of these are text).
+    EXPECT_LT(br.body().size(), plain.body().size());
+    EXPECT_LT(gzip.body().size(), plain.body().size());
+    for (const auto* res : {&plain, &gzip, &br}) {
+      EXPECT_EQ((*res)[http::field::vary], "Accept-Encoding");
+      EXPECT_EQ((*res)[http::field::cache_control], "no-cache");
+    }
+    const std::string etag_plain(plain[http::field::etag]), etag_gzip(gzip[http::field::etag]), etag_br(br[http::field::etag]);
+    EXPECT_NE(etag_plain, etag_gzip);
+    EXPECT_NE(etag_gzip, etag_br);
+    const auto again = get(target, "gzip, deflate, br", etag_br);
+    EXPECT_EQ(again.result_int(), 304u);
+    EXPECT_TRUE(again.body().empty());
+    EXPECT_EQ(get(target, "gzip", etag_br).result_int(), 200u) << "another encoding's ETag does not match";
+  }
+  const auto html = get("/", "");
+  EXPECT_EQ(html.body().rfind("<!doctype html>", 0), 0u);
+  EXPECT_NE(html.body().find("/app.js"), std::string::npos);
+  EXPECT_EQ(get("/index.html", "")[http::field::etag], html[http::field::etag]);
+}

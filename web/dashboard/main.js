@@ -1,0 +1,96 @@
+// Otolith live dashboard: the entry module. Wires the page's modules together, opens the stream
+// first (the mode and the live charts need nothing else), then loads the configuration, the
+// algorithms and the sessions, and the 3-D view (its own bundle, with three.js) last.
+import { $, state } from './state.js';
+import { api } from './api.js';
+import { frameEvents, logEvent, renderEvents } from './events.js';
+import { append, clearHistory } from './history.js';
+import { buildCharts, drawCharts, CHART_INTERVAL } from './charts.js';
+import { renderControls, renderHeader, loadAlgorithms, startControls } from './controls.js';
+import { buildUsage, drawPlatform, renderUsage, sizeCanvas } from './platform.js';
+import { loadConfig, renderConfigControls, startConfig } from './config.js';
+import { refreshSessions, startSessions } from './sessions.js';
+import { startNotes } from './notes.js';
+import { startCompare } from './compare.js';
+import { startConfigFile } from './config_file.js';
+import { onFrame, startStream } from './stream.js';
+import { exposeForInspection } from './inspect.js';
+
+let renderPending = false;
+function scheduleRender() {
+  if (renderPending) return;
+  renderPending = true;
+  requestAnimationFrame((now) => {
+    renderPending = false;
+    const f = state.last;
+    if (!f) return;
+    renderHeader(f);
+    renderUsage(f);
+    drawPlatform();
+    if (!drawCharts(now)) {
+      // Charts were drawn too recently: make sure the latest frame is drawn soon.
+      setTimeout(scheduleRender, CHART_INTERVAL);
+    }
+  });
+}
+
+function frame(f, prev) {
+  frameEvents(f, prev);
+  if (!append(f)) {   // the server restarted
+    clearHistory();
+    for (const e of state.events) e.t = null;   // the old clock: kept in the log, no longer on the charts
+    logEvent('server', 'the server restarted (its clock went back): charts cleared, configuration reloaded', f.t);
+    state.tmax = null;
+    append(f);
+    loadConfig({ reason: 'restart' });
+  }
+  scheduleRender();
+}
+
+// The 3-D view after the live page: its bundle (three.js) is fetched once the first frame and the
+// configuration are in.
+let view3dRequested = false;
+function loadView3d() {
+  if (view3dRequested || !state.config || !state.config.kinematics || !state.last) return;
+  view3dRequested = true;
+  import('./view3d.js').then(({ mountView3d }) => {
+    state.view3d = mountView3d({ host: $('view3d'), info: $('view3d-info'), config: state.config,
+      latest: () => ({ n: state.frames, f: state.last }) });
+  }).catch((e) => {
+    state.view3d = { error: 'the 3-D view did not load: ' + e.message };
+    $('view3d-info').textContent = state.view3d.error;
+  });
+}
+
+function start() {
+  exposeForInspection();
+  buildUsage();
+  buildCharts();
+  sizeCanvas();
+  drawPlatform();
+  renderEvents();
+  startControls();
+  startConfig();
+  startConfigFile();
+  startNotes();
+  startCompare();
+  window.addEventListener('resize', () => { sizeCanvas(); drawPlatform(); });
+  startStream({
+    onFrame: (f, prev) => { frame(f, prev); loadView3d(); },
+    onReconnect: () => { loadConfig({ reason: 'reconnect' }).then(() => loadAlgorithms()); refreshSessions(); },
+    onState: (live) => {
+      renderControls(live);
+      renderConfigControls(live);
+      if (state.last && !live) renderHeader(state.last);   // live: every frame renders it
+    },
+  });
+  loadConfig().then(() => loadAlgorithms()).then(async () => {
+    const r = await api('GET', '/api/status');
+    if (r.ok && r.body && !state.last) onFrame(r.body);
+    loadView3d();
+  });
+  startSessions();
+}
+
+if (document.readyState === 'loading') document.addEventListener('DOMContentLoaded', start);
+else start();
