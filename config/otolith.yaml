@@ -74,6 +74,13 @@ http:
   allowed_origins: []       # Origins besides the dashboard's own (http://<Host>) for POST/PUT and /ws, e.g. "https://rig.example"
   allow_unauthenticated: false
 
+# Alert rules every dashboard page evaluates on the stream (docs/guide/dashboard.md "Alert rules"):
+# a signal of the frame (in the units the dashboard shows), above or below a value, for_s seconds.
+# dashboard:
+#   alerts:
+#     - {name: loop jitter, signal: timing.period_jitter_p99_us, above: 500, for_s: 2}
+#     - {name: little headroom, signal: headroom, below: 10}
+
 platform:
   # Workspace of the Chalmers simulator [T Tables 2.1, 2.2]. Another rig: its own limits here.
   limits:

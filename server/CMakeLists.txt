@@ -70,6 +70,7 @@ add_library(otolith_server STATIC
   inputs/input_gate.cpp
   sessions/session_mcap.cpp
   sessions/session_recorder.cpp
+  sessions/session_timeline.cpp
   inputs/motion_source.cpp
   inputs/sim_command.cpp
   inputs/vehicle_feed.cpp

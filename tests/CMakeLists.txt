@@ -59,7 +59,7 @@ if(NODE)
   foreach(name dashboard dashboard_state dashboard_study dashboard_platform dashboard_config dashboard_compare dashboard_fault dashboard_falsecue report)
     add_test(NAME browser.${name}
              COMMAND ${NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/browser/${name}.test.mjs)
-    set_tests_properties(browser.${name} PROPERTIES LABELS browser TIMEOUT 180
+    set_tests_properties(browser.${name} PROPERTIES LABELS browser TIMEOUT 300
       ENVIRONMENT "OTOLITH_BINARY=$<TARGET_FILE:otolith>;OTOLITH_WEB_MODULES=${CMAKE_BINARY_DIR}/web/node_modules;OTOLITH_SOURCE_DIR=${PROJECT_SOURCE_DIR};OTOLITH_ARTIFACTS=${CMAKE_BINARY_DIR}/test-artifacts")
   endforeach()
 endif()

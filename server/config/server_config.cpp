@@ -401,7 +401,7 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   } else if (!root.IsMap()) {
     r.fail(root, "(top level)", "must be a mapping");
   }
-  r.section(root, "", {"dds", "loop", "engage", "http", "platform", "vehicle", "vestibular",
+  r.section(root, "", {"dds", "loop", "engage", "http", "dashboard", "platform", "vehicle", "vestibular",
                        "algorithm", "algorithms"});
 
   const YAML::Node dds = root["dds"];
@@ -477,6 +477,30 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
       s.rotation_acceleration_rad_s2 = kDeg * r.number(nr, p, "rotation_acceleration_deg_s2",
                                                        s.rotation_acceleration_rad_s2 / kDeg, 0.01, 500.0, "deg/s^2");
       s.gain_1_s = r.number(nr, p, "gain_1_s", s.gain_1_s, 0.05, 20.0, "1/s");
+    }
+  }
+
+  const YAML::Node dashboard = root["dashboard"];
+  if (r.section(dashboard, "dashboard", {"alerts"})) {
+    const YAML::Node alerts = dashboard["alerts"];
+    if (alerts && !alerts.IsNull() && !alerts.IsSequence()) r.fail(alerts, "dashboard.alerts", "must be a list of rules");
+    for (std::size_t i = 0; alerts && alerts.IsSequence() && i < alerts.size(); ++i) {
+      const YAML::Node a = alerts[i];
+      const std::string p = "dashboard.alerts[" + std::to_string(i) + "]";
+      if (!a.IsMap()) r.fail(a, p, "must be a mapping {signal, above or below, for_s, name}");
+      r.section(a, p, {"name", "signal", "above", "below", "for_s"});
+      DashboardAlert rule;
+      rule.signal = r.name(a, p, "signal", "");
+      for (const char ch : rule.signal)
+        if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '.' || ch == '[' || ch == ']'))
+          r.fail(a["signal"], p + ".signal", "must be a path of the stream frame, e.g. timing.period_jitter_p99_us or usage.position[4]");
+      if (static_cast<bool>(a["above"]) == static_cast<bool>(a["below"]))
+        r.fail(a, p, "needs exactly one of above and below");
+      rule.above = static_cast<bool>(a["above"]);
+      rule.value = r.number(a, p, rule.above ? "above" : "below", 0.0, -1e12, 1e12);
+      rule.for_s = r.number(a, p, "for_s", 0.0, 0.0, 3600.0, "s");
+      rule.name = r.text(a, p, "name", rule.signal + (rule.above ? " > " : " < ") + format(rule.value));
+      c.dashboard_alerts.push_back(rule);
     }
   }
 

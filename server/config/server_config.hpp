@@ -87,6 +87,17 @@ struct HttpSettings {
 /// True when `listen` ("HOST:PORT") is on a loopback address (localhost, 127.0.0.0/8, ::1).
 bool loopback_listen(const std::string& listen);
 
+/// A dashboard alert rule (dashboard.alerts; docs/guide/dashboard.md "Alert rules"): it holds when the
+/// stream's `signal` (a path of the frame, e.g. timing.period_jitter_p99_us, in the units the
+/// dashboard shows it) is above or below `value` for `for_s`. Every page raises it the same way.
+struct DashboardAlert {
+  std::string name;
+  std::string signal;
+  bool above = true;   ///< else below
+  double value = 0.0;
+  double for_s = 0.0;
+};
+
 struct ServerConfig {
   std::string source_file;
   DdsSettings dds;
@@ -95,6 +106,7 @@ struct ServerConfig {
   cueing::CueingContext context;           ///< sample time, limits, vestibular parameters
   cueing::EngineSettings engine;           ///< head offset, engage behaviour, limiter
   double switch_blend_s = 1.0;             ///< run-time algorithm switch: blend time
+  std::vector<DashboardAlert> dashboard_alerts;  ///< dashboard.alerts
   Vec3 simulator_head_offset_m{0.0, 0.0, -1.0};
   std::string active_algorithm = "classical";
   /// Validated parameters of every algorithm (defaults where the file says nothing).

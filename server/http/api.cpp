@@ -257,11 +257,12 @@ Response get_config_presets(CueingServer& server, const Request& req, const Rout
 
 // Operator markers on the session recording now (docs/guide/dashboard.md "Markers and notes").
 Response get_markers(CueingServer& server, const Request& req, const RouteMatch&) {
-  json out = {{"revision", server.notes_revision()}, {"session", nullptr}, {"markers", json::array()}};
+  json out = {{"revision", server.notes_revision()}, {"session", nullptr}, {"markers", json::array()}, {"events", json::array()}};
   const auto sessions = server.sessions();
   if (!sessions.empty() && sessions.back().open) {
     out["session"] = sessions.back().id;
     out["markers"] = session_notes_json(sessions.back().notes);
+    out["events"] = session_notes_json(sessions.back().events);  // mode changes and switches, with their reasons
   }
   return json_response(200, out, req);
 }
@@ -337,6 +338,9 @@ Response get_session(CueingServer& server, const Request& req, const RouteMatch&
     if (s.id != match.id) continue;
     json one = session_json(s);
     one["notes"] = session_notes_json(s.notes);
+    one["events"] = session_notes_json(s.events);
+    // Its algorithm segments with their metrics, and its false cues per channel (once closed).
+    if (!s.open) one.update(session_timeline_json(s.segments, s.false_cues, s.false_cues_truncated));
     return json_response(200, one, req);
   }
   return error_response(404, "no session '" + match.id + "'", req.version(), req.keep_alive());

@@ -77,6 +77,7 @@ struct HttpServer::Impl {
   void accept();
   void accept_later();
   void stream_tick();
+  void finish_streams();
   void run();
   void caught(const char* where, const char* what) {
     exceptions.fetch_add(1, std::memory_order_relaxed);
@@ -124,6 +125,14 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     return true;
   }
   bool open() const { return open_; }
+  /// The server is stopping: `frame` (the last one, whatever the queue holds), then a close
+  /// (going away) once it is written.
+  void finish(const std::shared_ptr<const std::string>& frame) {
+    if (!open_) return;
+    closing_ = true;
+    queue_.push_back(frame);
+    if (queue_.size() == 1) write_next();
+  }
 
  private:
   void on_accept(beast::error_code ec) {
@@ -155,6 +164,10 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     }
     queue_.pop_front();
     if (!queue_.empty() && open_) write_next();
+    if (queue_.empty() && closing_ && open_) {
+      open_ = false;
+      ws_.async_close(websocket::close_code::going_away, [self = shared_from_this()](beast::error_code) {});
+    }
   }
 
   websocket::stream<beast::tcp_stream> ws_;
@@ -163,6 +176,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   beast::flat_buffer read_buffer_;
   std::deque<std::shared_ptr<const std::string>> queue_;
   bool open_ = false;
+  bool closing_ = false;
 };
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
@@ -332,6 +346,18 @@ void HttpServer::Impl::stream_tick() {
   });
 }
 
+// The final frame (the loop has ended: PARKED, or FAULT at neutral) to every stream client, then
+// a close: a page sees the mode the server stopped in, and that it stopped.
+void HttpServer::Impl::finish_streams() {
+  try {
+    auto frame = std::make_shared<const std::string>(api::json_text(api::status_json(server)));
+    for (auto& weak : clients)
+      if (auto c = weak.lock(); c && c->open()) c->finish(frame);
+  } catch (const std::exception& e) {
+    caught("final frame", e.what());
+  }
+}
+
 void HttpServer::Impl::run() {
   // A handler that throws anyway (every known one catches) unwinds out of run(): log it, run on.
   while (true) {
@@ -386,6 +412,9 @@ void HttpServer::start() {
 void HttpServer::stop() {
   if (!impl_->thread.joinable()) return;
   impl_->stopping.store(true);
+  net::post(impl_->ioc, [this] { impl_->finish_streams(); });
+  // The clients' closes, for at most a second (a client that does not answer is abandoned).
+  for (int i = 0; i < 100 && impl_->ws_sessions.load() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   net::post(impl_->ioc, [this] {
     beast::error_code ec;
     impl_->acceptor.close(ec);

@@ -193,6 +193,8 @@ json status_json(CueingServer& server) {
                  {"overruns", server.counters().overruns.load()}};
   j["loop_rate_hz"] = server.config().loop.rate_hz;
   j["notes_revision"] = server.notes_revision();  // grows with every marker or note: refetch them
+  j["config_revision"] = server.config_revision();  // grows with every parameter change: refetch GET /api/config
+  j["stopping"] = server.shutdown_requested();      // parking to exit (SIGTERM): not stale input
   return j;
 }
 
@@ -202,9 +204,25 @@ json config_json(CueingServer& server) {
   json j;
   j["source_file"] = c.source_file;
   j["undo_depth"] = server.config_undo().size();  // run-time changes POST /api/config/undo can take back
+  j["revision"] = server.config_revision();        // the stream's config_revision when this was read
+  {  // the perception thresholds of the felt channels (the false-cue rule, the felt score)
+    json f = json::array(), w = json::array();
+    for (std::size_t ch = 0; ch < 3; ++ch) f.push_back(evaluation::channel_threshold(c.context.vestibular, ch));
+    for (std::size_t ch = 3; ch < 6; ++ch) w.push_back(evaluation::channel_threshold(c.context.vestibular, ch));
+    j["perception"] = {{"specific_force_m_s2", f}, {"angular_velocity_rad_s", w}};
+  }
   j["algorithm"] = std::string(server.telemetry().algorithm.data());
   j["loop"] = {{"rate_hz", c.loop.rate_hz}, {"input_timeout_s", c.loop.input_timeout_s},
                {"park_timeout_s", c.loop.park_timeout_s}};
+  {  // dashboard.alerts: the rules every page evaluates on the stream
+    json alerts = json::array();
+    for (const auto& a : c.dashboard_alerts) {
+      json rule = {{"name", a.name}, {"signal", a.signal}, {"for_s", a.for_s}};
+      rule[a.above ? "above" : "below"] = a.value;
+      alerts.push_back(rule);
+    }
+    j["alerts"] = alerts;
+  }
   j["engage"] = {{"auto_engage", c.engine.auto_engage}, {"engage_time_s", c.engine.engage_time_s},
                  {"switch_blend_s", c.switch_blend_s}};
   for (std::size_t i = 0; i < kDofCount; ++i) {

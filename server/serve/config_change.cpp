@@ -76,6 +76,7 @@ ParameterChangeResult apply_parameter_change(CueingServer& server, const Paramet
     config.algorithm_parameters.insert_or_assign(name, std::move(entry.first));
     result.changed.push_back(name);
   }
+  if (!result.changed.empty()) server.note_config_changed();
   if (record_undo && !before.empty()) {
     auto& undo = server.config_undo();
     undo.push_back(std::move(before));

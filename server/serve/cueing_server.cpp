@@ -445,6 +445,7 @@ void CueingServer::control_loop() {
       r.legs = out.legs;
       if (have_input) r.input = latest.message.sample;
       r.input_fresh = fresh;
+      r.stopping = shutting_down;
       r.input_age_s = t.input_age_s;
       r.fault = t.fault;
       session_samples_.push(r);

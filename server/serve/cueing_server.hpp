@@ -78,6 +78,9 @@ class CueingServer {
   void start_without_dds();
   /// Parks smoothly (bounded by loop.park_timeout_s), publishes the final neutral command, stops.
   void request_shutdown() { shutdown_requested_.store(true); }
+  /// Whether a shutdown was requested (SIGTERM/SIGINT, a failure): the platform parks, then the
+  /// server exits. The stream says so, so that a page tells it from stale input.
+  bool shutdown_requested() const { return shutdown_requested_.load(); }
   /// Blocks until the loop has finished after a shutdown request.
   void wait();
 
@@ -108,6 +111,10 @@ class CueingServer {
   /// newest last, at most kConfigUndoDepth: POST /api/config/undo. HTTP thread only.
   static constexpr std::size_t kConfigUndoDepth = 20;
   std::vector<std::map<std::string, ParameterValues>>& config_undo() { return config_undo_; }
+  /// Grows with every change of the algorithm parameters (PUT /api/config, undo, SIGHUP): the
+  /// stream carries it, so that every page refetches the configuration another client changed.
+  std::uint64_t config_revision() const { return config_revision_.load(); }
+  void note_config_changed() { config_revision_.fetch_add(1); }
   /// Algorithm names by index (the loop reports the index in SessionSample).
   const std::vector<std::string>& algorithm_names() const { return names_; }
   ServerConfig& mutable_config() { return config_; }  ///< HTTP thread only: algorithm parameters
@@ -161,6 +168,7 @@ class CueingServer {
   ServerCounters counters_;
   TimingHistogram<> period_us_, step_us_;
   std::atomic<bool> shutdown_requested_{false};
+  std::atomic<std::uint64_t> config_revision_{0};
   std::atomic<bool> engage_requested_{false};
   std::atomic<bool> park_requested_{false};
   std::atomic<bool> loop_done_{false};

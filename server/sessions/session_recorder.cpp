@@ -72,6 +72,8 @@ json sidecar_json(const SessionInfo& s) {
   j["complete"] = true;
   j["metrics"] = session_metrics_json(s.metrics, s.felt_score);
   j["notes"] = session_notes_json(s.notes);
+  j["events"] = session_notes_json(s.events);
+  j.update(session_timeline_json(s.segments, s.false_cues, s.false_cues_truncated));
   return j;
 }
 
@@ -91,16 +93,21 @@ bool read_sidecar(const std::string& path, SessionInfo& s) {
     s.truncated_reason = j.value("truncated_reason", std::string());
     s.recovered = j.value("recovered", false);
     s.mcap_truncated_reason = j.value("mcap_truncated_reason", std::string());
-    s.notes.clear();
-    if (const auto it = j.find("notes"); it != j.end() && it->is_array())
-      for (const auto& n : *it) {
-        if (!n.is_object() || !n.contains("text") || !n["text"].is_string()) continue;
-        SessionNote note;
-        note.t_s = number_or_nan(n, "t_s");
-        note.utc = n.value("utc", std::string());
-        note.text = n["text"].get<std::string>().substr(0, kMaxNoteBytes);
-        if (s.notes.size() < kMaxSessionNotes) s.notes.push_back(std::move(note));
-      }
+    auto read_notes = [&](const char* key, std::vector<SessionNote>& out, std::size_t most) {
+      out.clear();
+      if (const auto it = j.find(key); it != j.end() && it->is_array())
+        for (const auto& n : *it) {
+          if (!n.is_object() || !n.contains("text") || !n["text"].is_string()) continue;
+          SessionNote note;
+          note.t_s = number_or_nan(n, "t_s");
+          note.utc = n.value("utc", std::string());
+          note.text = n["text"].get<std::string>().substr(0, kMaxNoteBytes);
+          if (out.size() < most) out.push_back(std::move(note));
+        }
+    };
+    read_notes("notes", s.notes, kMaxSessionNotes);
+    read_notes("events", s.events, kMaxSessionEvents);
+    read_session_timeline(j, s.segments, s.false_cues, s.false_cues_truncated);
     if (j.contains("metrics") && j["metrics"].is_object()) {
       s.felt_score = number_or_nan(j["metrics"], "felt_score");
       for (std::size_t c = 0; c < 6; ++c) {
@@ -219,6 +226,11 @@ struct SessionRecorder::Open {
   std::int64_t last_flush_ns = 0;
   std::array<std::vector<double>, 12> felt;  // for the metrics at the end
   std::vector<unsigned char> active;         // per row of `felt`: commanded in ACTIVE mode
+  std::vector<unsigned> segment_of;          // per row of `felt`: its segment of `timeline`
+  std::unique_ptr<SessionTimeline> timeline;
+  bool seen_first = false;                   // note_events(): the previous row's mode and algorithm
+  cueing::CueingMode last_mode = cueing::CueingMode::kParked;
+  std::string last_algorithm;
   double first_t_s = 0.0;
   // The MCAP: rows go into the writer's open chunk, each flush writes the chunk whole.
   int mcap_fd = -1;
@@ -270,6 +282,58 @@ std::vector<std::string> SessionRecorder::take_log() {
   return out;
 }
 
+namespace {
+// A session's rows read back from its CSV: its segments and false cues, and with `listing` also its
+// rows, algorithms, duration and metrics (a session left open by a crash).
+void rebuild_from_csv(SessionInfo& s, const SessionRecorderSettings& settings, bool listing) {
+  std::ifstream in(s.csv_path);
+  std::string line;
+  std::getline(in, line);  // header
+  std::array<std::vector<double>, 12> felt;
+  std::vector<unsigned char> active;
+  std::vector<unsigned> segment_of;
+  SessionTimeline timeline(settings.vestibular);
+  double first_t = 0.0, last_t = 0.0;
+  std::size_t rows = 0;
+  while (std::getline(in, line)) {
+    std::stringstream fields(line);
+    std::string t, mode, algorithm, value;
+    if (!std::getline(fields, t, ',') || !std::getline(fields, mode, ',') || !std::getline(fields, algorithm, ','))
+      continue;
+    std::array<double, 12> f{};
+    bool ok = true;
+    for (double& x : f) {
+      if (!std::getline(fields, value, ',')) ok = false;
+      else x = std::strtod(value.c_str(), nullptr);
+    }
+    if (!ok) continue;
+    const double ts = std::strtod(t.c_str(), nullptr);
+    if (rows == 0) first_t = ts;
+    last_t = ts;
+    ++rows;
+    timeline.add_row(ts, algorithm, f.data());
+    if (listing && std::find(s.algorithms.begin(), s.algorithms.end(), algorithm) == s.algorithms.end())
+      s.algorithms.push_back(algorithm);
+    if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples) {
+      for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
+      active.push_back(mode == "ACTIVE" ? 1 : 0);
+      segment_of.push_back(static_cast<unsigned>(timeline.segment()));
+    } else if (mode != "ENGAGING" && mode != "ACTIVE" && !active.empty()) {
+      active.back() = 0;  // as record(): no pair across a stretch that is not kept
+    }
+  }
+  timeline.finish(felt, active, segment_of, settings.sample_time_s);
+  s.segments = timeline.segments();
+  s.false_cues = timeline.false_cues();
+  s.false_cues_truncated = timeline.false_cues_truncated();
+  if (!listing) return;
+  s.rows = rows;
+  s.samples = s.rows;
+  s.duration_s = last_t - first_t;
+  set_session_metrics(s, felt, active, settings);
+}
+}  // namespace
+
 void SessionRecorder::restore() {
   std::vector<SessionInfo> found;
   std::vector<std::uint64_t> sizes;
@@ -304,7 +368,10 @@ void SessionRecorder::restore() {
     }
     const bool sidecar_read = read_sidecar(sidecar, s);
     if (mcap_rewritten && s.mcap_truncated_reason.empty()) s.mcap_truncated_reason = kRecoveredReason;
-    if (sidecar_read && mcap_rewritten) {
+    // A sidecar of an earlier version has no segments: they are computed from the CSV once.
+    const bool add_timeline = sidecar_read && s.segments.empty() && s.rows > 0;
+    if (add_timeline) rebuild_from_csv(s, settings_, false);
+    if (sidecar_read && (mcap_rewritten || add_timeline)) {
       std::string error;
       if (!write_atomically(sidecar, sidecar_json(s).dump(2), error))
         log("session " + s.id + ": cannot write " + sidecar + ": " + error);
@@ -312,40 +379,7 @@ void SessionRecorder::restore() {
     if (!sidecar_read) {
       // Left open by a crash: trim, rebuild the listing and the metrics from the rows.
       trim_partial_row(s.csv_path);
-      std::ifstream in(s.csv_path);
-      std::string line;
-      std::getline(in, line);  // header
-      std::array<std::vector<double>, 12> felt;
-      std::vector<unsigned char> active;
-      double first_t = 0.0, last_t = 0.0;
-      while (std::getline(in, line)) {
-        std::stringstream fields(line);
-        std::string t, mode, algorithm, value;
-        if (!std::getline(fields, t, ',') || !std::getline(fields, mode, ',') || !std::getline(fields, algorithm, ','))
-          continue;
-        std::array<double, 12> f{};
-        bool ok = true;
-        for (double& x : f) {
-          if (!std::getline(fields, value, ',')) ok = false;
-          else x = std::strtod(value.c_str(), nullptr);
-        }
-        if (!ok) continue;
-        const double ts = std::strtod(t.c_str(), nullptr);
-        if (s.rows == 0) first_t = ts;
-        last_t = ts;
-        ++s.rows;
-        if (std::find(s.algorithms.begin(), s.algorithms.end(), algorithm) == s.algorithms.end())
-          s.algorithms.push_back(algorithm);
-        if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples) {
-          for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
-          active.push_back(mode == "ACTIVE" ? 1 : 0);
-        } else if (mode != "ENGAGING" && mode != "ACTIVE" && !active.empty()) {
-          active.back() = 0;  // as record(): no pair across a stretch that is not kept
-        }
-      }
-      s.samples = s.rows;
-      s.duration_s = last_t - first_t;
-      set_session_metrics(s, felt, active, settings_);
+      rebuild_from_csv(s, settings_, true);
       s.truncated = true;
       s.truncated_reason = kRecoveredReason;
       s.recovered = true;
@@ -415,6 +449,7 @@ void SessionRecorder::enforce_total_bound(std::uint64_t reserve_bytes) {
 
 void SessionRecorder::open_session(const SessionSample& first) {
   open_ = std::make_unique<Open>();
+  open_->timeline = std::make_unique<SessionTimeline>(settings_.vestibular);
   Open& s = *open_;
   const std::time_t now = std::time(nullptr);
   std::tm utc{};
@@ -561,16 +596,23 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
   }
   Open& s = *open_;
   const std::string& name = sample.algorithm_index < names_.size() ? names_[sample.algorithm_index] : names_.front();
+  note_events(sample, name);
   if (std::find(s.info.algorithms.begin(), s.info.algorithms.end(), name) == s.info.algorithms.end())
     s.info.algorithms.push_back(name);
   ++s.info.samples;
   s.info.duration_s = sample.t_s - s.first_t_s;
+  {
+    std::array<double, 12> felt{};
+    for (int c = 0; c < 12; ++c) felt[static_cast<std::size_t>(c)] = sample.felt(c);
+    s.timeline->add_row(sample.t_s, name, felt.data());
+  }
   // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral. A kept
   // row followed by one that is not kept has no next state to be compared with: not paired.
   if (running(sample.mode) && s.felt[0].size() < kMaxMetricSamples)
   {
     for (int c = 0; c < 12; ++c) s.felt[static_cast<std::size_t>(c)].push_back(sample.felt(c));
     s.active.push_back(sample.mode == cueing::CueingMode::kActive ? 1 : 0);
+    s.segment_of.push_back(static_cast<unsigned>(s.timeline->segment()));
   } else if (!running(sample.mode) && !s.active.empty()) {
     s.active.back() = 0;
   }
@@ -619,6 +661,48 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
   else if (s.info.samples % 64 == 1)
     publish_open_info();  // duration and samples for /api/sessions, without locking every sample
   if (sample.mode == cueing::CueingMode::kParked) close();
+}
+
+// A mode change (and its reason, as far as the rows tell it) or an algorithm switch, as an event of
+// the session: in the listing at once (every page fetches it) and in the sidecar at close.
+void SessionRecorder::note_events(const SessionSample& sample, const std::string& algorithm) {
+  Open& s = *open_;
+  std::string text;
+  if (!s.seen_first) {
+    text = std::string("the session begins: ") + cueing::mode_name(sample.mode) + " under " + algorithm;
+  } else if (sample.mode != s.last_mode) {
+    const auto from = s.last_mode, to = sample.mode;
+    using M = cueing::CueingMode;
+    std::string why;
+    if (to == M::kFault) why = std::string(": ") + (sample.fault && *sample.fault ? sample.fault : "fault");
+    else if (from == M::kEngaging && to == M::kActive) why = " (engage fade complete)";
+    else if (to == M::kParked) why = sample.stopping ? " (neutral reached; the server exits now)" : " (neutral reached)";
+    else if (to == M::kParking) why = sample.stopping ? " (server stopping: it parks before it exits)"
+                                      : !sample.input_fresh ? " (vehicle input lost)" : " (park requested)";
+    else if (to == M::kEngaging) why = " (engage requested)";
+    text = std::string("mode ") + cueing::mode_name(from) + " → " + cueing::mode_name(to) + why;
+  } else if (algorithm != s.last_algorithm) {
+    text = "algorithm " + s.last_algorithm + " → " + algorithm + " (bumpless blend)";
+  }
+  s.seen_first = true;
+  s.last_mode = sample.mode;
+  if (algorithm != s.last_algorithm) s.last_algorithm = algorithm;
+  if (text.empty() || s.info.events.size() >= kMaxSessionEvents) return;
+  SessionNote event;
+  event.t_s = sample.t_s;
+  event.text = std::move(text);
+  {
+    char utc[32];
+    const std::time_t now = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&now, &tm);
+    std::strftime(utc, sizeof utc, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    event.utc = utc;
+  }
+  s.info.events.push_back(event);
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (SessionInfo* entry = listed(s.info.id)) entry->events.push_back(std::move(event));
+  notes_revision_.fetch_add(1);
 }
 
 void SessionRecorder::tick(std::int64_t now_ns) {
@@ -691,6 +775,10 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
   }
   s.info.open = false;
   set_session_metrics(s.info, s.felt, s.active, settings_);
+  s.timeline->finish(s.felt, s.active, s.segment_of, settings_.sample_time_s);
+  s.info.segments = s.timeline->segments();
+  s.info.false_cues = s.timeline->false_cues();
+  s.info.false_cues_truncated = s.timeline->false_cues_truncated();
   const std::string sidecar = session_sidecar_path(s.info.csv_path);
   {
     // The operator's markers were kept in the listed entry; a note arriving meanwhile waits for

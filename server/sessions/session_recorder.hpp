@@ -39,6 +39,7 @@
 
 #include "controllers/evaluation/metrics.hpp"
 #include "server/sessions/session_sample.hpp"
+#include "server/sessions/session_timeline.hpp"
 
 namespace otolith::server {
 
@@ -58,6 +59,7 @@ struct SessionNote {
 };
 constexpr std::size_t kMaxNoteBytes = 280;
 constexpr std::size_t kMaxSessionNotes = 100;
+constexpr std::size_t kMaxSessionEvents = 200;
 
 struct SessionInfo {
   std::string id, start_utc, csv_path;
@@ -76,6 +78,15 @@ struct SessionInfo {
   std::array<evaluation::ChannelMetrics, 6> metrics{};
   double felt_score = std::numeric_limits<double>::quiet_NaN();
   std::vector<SessionNote> notes;   ///< oldest first
+  /// The session's own events, found in its rows (mode changes with their reason, algorithm
+  /// switches), as notes at their time: shared with every page (GET /api/markers) and kept in the
+  /// sidecar; oldest first, at most kMaxSessionEvents.
+  std::vector<SessionNote> events;
+  /// Along the session's time (session_timeline.hpp): its algorithm segments with their metrics and
+  /// its false cues; complete once the session is closed.
+  std::vector<SessionSegment> segments;
+  std::vector<FalseCueSpan> false_cues;
+  bool false_cues_truncated = false;
 };
 
 /// The §7 metrics of a session's six felt channels as JSON (the sidecar and GET /api/sessions):
@@ -132,6 +143,7 @@ class SessionRecorder {
  private:
   struct Open;
   void open_session(const SessionSample& first);
+  void note_events(const SessionSample& sample, const std::string& algorithm);
   bool flush(std::int64_t now_ns);
   void fail(const std::string& reason);
   void fail_mcap(const std::string& reason);

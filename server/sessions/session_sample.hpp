@@ -20,6 +20,7 @@ struct SessionSample {
   kinematics::LegState legs;                         ///< the command per leg (exact IK)
   VehicleSample input;                               ///< the input sample this tick's step used
   bool input_fresh = false;                          ///< newer than loop.input_timeout_ms
+  bool stopping = false;                             ///< a shutdown was requested: the loop parks to exit
   double input_age_s = -1.0;                         ///< -1: no input yet
   const char* fault = "";                            ///< static string: the engine's fault reason
 };

@@ -257,3 +257,28 @@ TEST(ServerConfig, Ros2ErrorsNameTheField) {
                "");
   expect_error("dds:\n  ros2:\n    imu: /imu\n", 3, "dds.ros2.imu", "unknown field");
 }
+
+// GIVEN dashboard.alerts (docs/guide/dashboard.md "Alert rules")
+// THEN each rule is read as given (a name by default), and a rule that is not one is refused with
+// its field and line.
+TEST(ServerConfig, DashboardAlertRulesAreReadAndChecked) {
+  const auto c = otolith::server::load_config_from_string(
+      "dashboard:\n  alerts:\n    - {signal: timing.period_jitter_p99_us, above: 500, for_s: 2, name: jitter}\n"
+      "    - {signal: headroom, below: 10}\n",
+      "alerts.yaml", "/");
+  ASSERT_EQ(c.dashboard_alerts.size(), 2u);
+  EXPECT_EQ(c.dashboard_alerts[0].name, "jitter");
+  EXPECT_EQ(c.dashboard_alerts[0].signal, "timing.period_jitter_p99_us");
+  EXPECT_TRUE(c.dashboard_alerts[0].above);
+  EXPECT_EQ(c.dashboard_alerts[0].value, 500.0);
+  EXPECT_EQ(c.dashboard_alerts[0].for_s, 2.0);
+  EXPECT_FALSE(c.dashboard_alerts[1].above);
+  EXPECT_EQ(c.dashboard_alerts[1].name, "headroom < 10");
+  expect_error("dashboard:\n  alerts:\n    - {signal: headroom, above: 1, below: 2}\n", 3, "dashboard.alerts[0]",
+               "exactly one of above and below");
+  expect_error("dashboard:\n  alerts:\n    - {signal: \"usage; rm\", above: 1}\n", 3, "dashboard.alerts[0].signal",
+               "must be a path of the stream frame");
+  expect_error("dashboard:\n  alerts:\n    - {signal: headroom, above: 1, for_s: -1}\n", 3, "dashboard.alerts[0].for_s",
+               "must be in [0, 3600] s");
+  expect_error("dashboard:\n  alert: []\n", 2, "dashboard.alert", "unknown field");
+}
