@@ -27,7 +27,8 @@ const esbuild = require('esbuild');
 
 fs.rmSync(out, { recursive: true, force: true });
 fs.mkdirSync(out, { recursive: true });
-const common = { bundle: true, minify: true, format: 'esm', target: 'es2020', nodePaths: [modules], legalComments: 'none',
+const common = { bundle: true, minify: !process.env.OTOLITH_WEB_DEBUG,   // OTOLITH_WEB_DEBUG=1: readable, for a debugger
+   format: 'esm', target: 'es2020', nodePaths: [modules], legalComments: 'none',
   logLevel: 'warning', absWorkingDir: src };
 // The 3-D view is imported by app.js at run time (`import('./view3d.js')`): external to app.js.
 await esbuild.build({ ...common, entryPoints: [path.join(src, 'main.js')], outfile: path.join(out, 'app.js'), external: ['./view3d.js'] });

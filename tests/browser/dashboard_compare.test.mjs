@@ -67,6 +67,14 @@ describe('dashboard: two sessions compared', { skip, timeout: 170000 }, () => {
     await page.check(`#sessions input.compare-pick[data-session="${b.info.id}"]`);
     await page.click('#compare-sessions');
     await page.waitForFunction(() => document.querySelectorAll('#compare-charts .uplot').length === 6, null, { timeout: 15000 });
+    // Two 4-s stretches of the demo drive one after the other: not the same motion, and the page says
+    // so above the score differences (aligned by the car's motion by default, they still do not match).
+    const warning = await page.$eval('#compare-warning', (e) => ({ same: e.dataset.same, text: e.textContent }));
+    assert.equal(warning.same, 'false', warning.text);
+    assert.match(warning.text, /NOT THE SAME MOTION/);
+    assert.equal(await page.inputValue('#compare-align'), 'motion');
+    await page.selectOption('#compare-align', 'active');
+    await page.waitForFunction(() => window.otolith.compare && window.otolith.compare.align === 'active');
     const view = await page.evaluate(() => window.otolith.compare.charts.map((u) => ({
       title: u.series.length, n: u.series.length, x: u.data[0],
       s: u.data.slice(1).map((d) => d.map((v) => (v === undefined ? 'u' : v))) })));

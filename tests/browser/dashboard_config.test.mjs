@@ -25,6 +25,9 @@ const DOCUMENTED = [
   '  # the MPC as shipped',
   '  mpc:',
   '    weights_preset: custom',
+  'dashboard:',
+  '  alerts:',
+  '    - {name: platform parking, signal: mode, above: 2.5}   # PARKING (3) or FAULT (4)',
 ].join('\n');
 
 // Clicks `button` and waits for #file-message to leave its "…ing" state: {kind, text}.
@@ -189,8 +192,18 @@ describe('dashboard: config saved to the file, markers and notes', { skip, timeo
     assert.equal(await page.$eval(input('tilt_scale', 0), (e) => e.value), '0.6');
     assert.equal(await page.$eval(row('tilt_scale'), (e) => e.classList.contains('changed')), true);
     assert.deepEqual(await running('classical', 'tilt_scale'), [0.5, 0.6], 'not applied yet');
+    // The message counts (and names) exactly the rows it highlights.
+    const said = await page.textContent('#config-message');
+    const highlighted = await page.$$eval('#config-table tr.changed', (e) => e.map((x) => x.dataset.param));
+    assert.ok(highlighted.includes('tilt_scale'), `highlighted: ${highlighted}`);
+    assert.equal(Number((/changed (\d+) rows?/.exec(said) || [])[1]), highlighted.length, `"${said}" vs highlighted ${highlighted}`);
     await page.click('#save-config');
     await poll('the preset to be applied', 10000, async () => JSON.stringify(await running('classical', 'tilt_scale')) === '[0.6,0.6]');
+    // Now every value is the default: the preset says so, and highlights nothing.
+    await page.selectOption('#preset', '');
+    await page.selectOption('#preset', 'defaults');
+    assert.match(await page.textContent('#config-message'), /every row already holds its value/);
+    assert.deepEqual(await page.$$eval('#config-table tr.changed', (e) => e.length), 0);
     // The MPC: its named weights (the thesis' Tables 4.5/4.6) as a preset of the page.
     await page.selectOption('#algorithm', 'mpc');
     await page.waitForSelector('#config-table[data-algorithm="mpc"]', { timeout: 20000 });
@@ -223,10 +236,13 @@ describe('dashboard: config saved to the file, markers and notes', { skip, timeo
     const drawn = await markerDrawn(page, 'live', markerT);
     assert.deepEqual(drawn, drawn.map(() => true), `the marker on every live chart: ${drawn}`);
     await shot(page, 'dashboard-marker.png');
-    // Another operator's page (opened after the marker) has it too.
+    // Another operator's page (opened after the marker) has it too, and the session's events it
+    // could not have seen itself (the server's, with their reasons).
     const other = await openPage(browser, server.base, { width: 1366, height: 768 });
     const li2 = await other.page.waitForSelector('#events li.ev-marker', { timeout: 15000 });
     assert.match(await li2.textContent(), /brake point/);
+    await other.page.waitForFunction(() => /ENGAGING → ACTIVE \(engage fade complete\) \(the server’s, session/.test(document.getElementById('events').textContent),
+      null, { timeout: 10000 });
     await other.page.close();
     // Bounds: too long, empty.
     const long = await server.post('/api/markers', { text: 'x'.repeat(281) });
@@ -242,6 +258,16 @@ describe('dashboard: config saved to the file, markers and notes', { skip, timeo
       (await server.getJson('/api/sessions')).find((s) => !s.recording && s.notes_count === 1));
     const sidecar = JSON.parse(fs.readFileSync(path.join(dir, 'sessions', session.id + '.json'), 'utf8'));
     assert.equal(sidecar.notes.length, 1);
+    // The session's own events are kept with it, with their reasons and times.
+    const texts = sidecar.events.map((e) => e.text);
+    assert.match(texts[0], /^the session begins: ENGAGING under classical$/);
+    assert.ok(texts.includes('mode ENGAGING → ACTIVE (engage fade complete)'), JSON.stringify(texts));
+    assert.ok(texts.includes('mode ACTIVE → PARKING (park requested)'), JSON.stringify(texts));
+    assert.equal(texts.at(-1), 'mode PARKING → PARKED (neutral reached)');
+    assert.ok(sidecar.events.every((e, i) => typeof e.t_s === 'number' && (i === 0 || e.t_s >= sidecar.events[i - 1].t_s)));
+    // The alert rule of the configuration file (dashboard.alerts) was raised by the park.
+    assert.match(await page.textContent('#alert-rules'), /platform parking — mode > 2\.5 \(configuration file\)/);
+    assert.match(await page.textContent('#events'), /platform parking: mode \(0 PARKED.*\) = 3(\.000)? above 2\.5/);
     assert.equal(sidecar.notes[0].text, NOTE);
     assert.equal(sidecar.notes[0].t_s, markerT);
     // A marker needs a recording session.
@@ -253,6 +279,7 @@ describe('dashboard: config saved to the file, markers and notes', { skip, timeo
     };
     await open(page);
     assert.match(await page.textContent('#session-notes'), /brake point/);
+    await page.waitForFunction(() => /mode ACTIVE → PARKING \(park requested\)/.test(document.getElementById('session-events').textContent));
     assert.equal(await page.$$eval('#session-notes img', (e) => e.length), 0);
     await page.waitForTimeout(300);
     let drawn = await markerDrawn(page, 'session', markerT);

@@ -46,7 +46,7 @@ function runsOf(t, flags) {   // [[t_first, t_last], …] of consecutive flagged
   return runs;
 }
 
-describe('dashboard: a false cue provoked by a crafted drive', { skip, timeout: 170000 }, () => {
+describe('dashboard: a false cue provoked by a crafted drive', { skip, timeout: 240000 }, () => {
   let server = null;
   let browser = null;
   let page = null;
@@ -153,6 +153,34 @@ describe('dashboard: a false cue provoked by a crafted drive', { skip, timeout: 
     assert.ok(!(tint.fy[0] > tint.fy[1] + 15 && tint.fy[0] > tint.fy[2] + 15), `f_y: no band ${tint.fy}`);
     await shot(page, 'dashboard-false-cue-step.png');
     await page.click('#pause');
+    assert.deepEqual(errors.filter((e) => !/status of 429/.test(e.text)), []);
+  });
+
+  test('the same drive under another algorithm compares as the same motion, aligned by the car\'s motion', async () => {
+    const sessions = async () => (await server.getJson('/api/sessions')).filter((x) => !x.recording);
+    const first = (await sessions()).at(-1);
+    assert.ok(first, 'the first run\'s session');
+    assert.equal((await server.post('/api/algorithm', { name: 'optimal' })).status, 200);
+    await run(['sim', '--csv', csv, '--domain', String(server.domain), '--config', server.config]);
+    const second = await poll('the second run\'s session to close', 30000, async () =>
+      (await sessions()).find((x) => x.id !== first.id && x.algorithms.includes('optimal')));
+    // Where the car's felt f_x crosses its threshold (the step) in each session's own time.
+    const crossing = async (id) => {
+      const c = parseFeltCsv(await (await fetch(`${server.base}/api/sessions/${encodeURIComponent(id)}/samples.csv`)).text());
+      return c.t[c.felt[0].findIndex((v) => v > TH[0])];
+    };
+    const [ta, tb] = [await crossing(first.id), await crossing(second.id)];
+    for (const id of [first.id, second.id]) await page.check(`#sessions input.compare-pick[data-session="${id}"]`, { timeout: 15000 });
+    await page.click('#compare-sessions');
+    await page.waitForFunction(() => document.querySelectorAll('#compare-charts .uplot').length === 6, null, { timeout: 15000 });
+    const warning = await page.$eval('#compare-warning', (e) => ({ same: e.dataset.same, text: e.textContent }));
+    assert.equal(warning.same, 'true', warning.text);
+    assert.match(warning.text, /^Same motion/);
+    const c = await page.evaluate(() => ({ align: window.otolith.compare.align, origins: window.otolith.compare.origins, a: window.otolith.compare.a }));
+    assert.equal(c.align, 'motion');
+    const [oa, ob] = c.a === first.id ? c.origins : [c.origins[1], c.origins[0]];
+    // The step at the same place of the shared axis (10 Hz alignment steps: 0.15 s of slack).
+    assert.ok(Math.abs((ta - oa) - (tb - ob)) <= 0.15, `the step at ${(ta - oa).toFixed(2)} s (A) and ${(tb - ob).toFixed(2)} s (B)`);
     assert.deepEqual(errors.filter((e) => !/status of 429/.test(e.text)), []);
   });
 });

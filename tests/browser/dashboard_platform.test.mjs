@@ -1,8 +1,11 @@
 // The platform as it moves (issue 12, expected 5): the three.js view of platform.kinematics, whose
 // legs must have the lengths the server's own inverse kinematics gives (status `legs.length`), and
-// the signed usage of each position limit with its headroom and the session peak as numbers. Also
-// measures the page's weight and its CPU cost in Chromium at the stream's 25 frames/s (printed as
-// a measurement, never asserted).
+// the signed usage of each position limit with its headroom and the session peak as numbers. The
+// cold load over a throttled link (issue 28: what arrives before the mode and the first chart, and
+// in which order), zero axe-core violations in both themes with text alternatives for the charts
+// and the 3-D view, and the wall/operator view readable from 3 m. Also measures the page's weight,
+// its load times and its CPU cost in Chromium at the stream's 25 frames/s (printed as measurements,
+// never asserted).
 //
 //   OTOLITH_BINARY=build/otolith OTOLITH_WEB_MODULES=build/web/node_modules OTOLITH_SOURCE_DIR=$PWD \
 //   node --test tests/browser/dashboard_platform.test.mjs      (inside a network namespace, docs/testing.md)
@@ -10,11 +13,11 @@ import { describe, test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
-import { skipReason, poll, pickSlot, Server, launch, openPage, shot, artifacts } from './harness.mjs';
+import { skipReason, poll, pickSlot, Server, launch, openPage, shot, artifacts, webModules } from './harness.mjs';
 
 const skip = skipReason();
 
-describe('dashboard: 3-D platform and limit usage', { skip, timeout: 120000 }, () => {
+describe('dashboard: 3-D platform and limit usage', { skip, timeout: 260000 }, () => {
   let server = null;
   let browser = null;
   let page = null;
@@ -78,6 +81,20 @@ describe('dashboard: 3-D platform and limit usage', { skip, timeout: 120000 }, (
     assert.ok(distinct > 8, `${distinct} colours in the 3-D view`);
     const el = await page.$('.side .panel');
     await el.screenshot({ path: path.join(process.env.OTOLITH_SCREENSHOTS || artifacts, 'dashboard-3d.png') });
+    // The camera orbits: a drag on the view turns it about the rig; a double-click puts it back.
+    const cam0 = await page.evaluate(() => window.otolith.view3d.camera());
+    const box = await (await page.$('#view3d canvas')).boundingBox();
+    await page.mouse.move(box.x + box.width * 0.5, box.y + box.height * 0.5);
+    await page.mouse.down();
+    await page.mouse.move(box.x + box.width * 0.8, box.y + box.height * 0.4, { steps: 6 });
+    await page.mouse.up();
+    const cam1 = await page.evaluate(() => ({ p: window.otolith.view3d.camera(), orbits: window.otolith.view3d.orbits }));
+    const moved = Math.hypot(...cam1.p.map((v, i) => v - cam0[i]));
+    assert.ok(cam1.orbits > 0 && moved > 0.1, `the camera moved ${moved} m (${cam1.orbits} changes)`);
+    const r0 = Math.hypot(...cam0), r1 = Math.hypot(...cam1.p);
+    await page.dblclick('#view3d canvas');
+    const cam2 = await page.evaluate(() => window.otolith.view3d.camera());
+    assert.ok(Math.hypot(...cam2.map((v, i) => v - cam0[i])) < 1e-9, `back to the first view: ${cam2} vs ${cam0} (${r0}, ${r1})`);
   });
 
   test('signed usage per position limit, with headroom and session peak, as numbers', async () => {
@@ -115,10 +132,143 @@ describe('dashboard: 3-D platform and limit usage', { skip, timeout: 120000 }, (
       assert.ok(m.doc <= 2560, `no sideways scroll (${m.doc})`);
       assert.ok(m.h > 170, `taller charts (${m.h})`);
       await wall.waitForTimeout(800);
-      await shot(wall, 'dashboard-wall.png');
+      await shot(wall, 'dashboard-wide.png');
     } finally {
       await wall.close();
     }
+  });
+
+  test('the wall/operator view (?view=wall): mode, algorithm, headroom and input in type readable from 3 m; switchable', async () => {
+    const { page: wall } = await openPage(browser, server.base + '/?view=wall', { width: 1920, height: 1080 });
+    try {
+      await wall.waitForFunction(() => window.otolithFrames > 10 && document.body.dataset.conn === 'live', null, { timeout: 15000 });
+      await wall.waitForTimeout(300);
+      const w = await wall.evaluate(() => {
+        const f = window.otolith.last;
+        const el = (id) => document.getElementById(id);
+        const shown = (e) => !!e && e.getClientRects().length > 0 && getComputedStyle(e).visibility !== 'hidden';
+        const texts = [...document.querySelectorAll('#wall .wall-mode, #wall .wall-label, #wall .wall-value')].filter(shown)
+          .map((e) => ({ text: e.textContent, px: parseFloat(getComputedStyle(e).fontSize) }));
+        return { mode: el('wall-mode').textContent, frameMode: f.mode, algorithm: el('wall-algorithm').textContent, frameAlg: f.algorithm,
+          headroom: el('wall-headroom').textContent, input: el('wall-input').textContent, texts, main: shown(document.querySelector('main')),
+          scroll: document.documentElement.scrollWidth };
+      });
+      assert.equal(w.main, false, 'the full page is out of the way');
+      assert.ok(['PARKED', 'ENGAGING', 'ACTIVE', 'PARKING', 'FAULT'].includes(w.mode), w.mode);
+      assert.equal(w.algorithm, w.frameAlg);
+      assert.match(w.headroom, /^\d+ % (x|y|z|roll|pitch|yaw|leg \d)$/);
+      assert.match(w.input, /^\d+ ms · \d+ Hz$/);
+      assert.ok(w.scroll <= 1920, `no sideways scroll (${w.scroll})`);
+      // Every text's height (its font size) seen from 3 m: at least 15 arcmin (96 CSS px per inch).
+      const arcmin = (px) => (2 * Math.atan((px * 25.4 / 96) / 2 / 3000) * 180 / Math.PI) * 60;
+      assert.equal(w.texts.length, 9, JSON.stringify(w.texts));
+      for (const t of w.texts) assert.ok(arcmin(t.px) >= 15, `"${t.text}": ${t.px} px is ${arcmin(t.px).toFixed(1)} arcmin at 3 m`);
+      await shot(wall, 'dashboard-wall.png');
+      // The header's button leaves it, and the address follows (shareable).
+      await wall.click('#wall-toggle');
+      assert.equal(await wall.evaluate(() => [location.search, document.querySelector('main').getClientRects().length > 0].join()), ',true');
+      await wall.keyboard.press('w');
+      assert.equal(await wall.evaluate(() => location.search), '?view=wall');
+    } finally {
+      await wall.close();
+    }
+  });
+
+  test('accessibility: zero axe-core violations in both themes (the wall view too); text alternatives for the charts and the 3-D view', async () => {
+    const axe = fs.readFileSync(path.join(webModules, 'axe-core/axe.min.js'), 'utf8');
+    const run = async (p) => {
+      await p.addScriptTag({ content: axe });
+      return p.evaluate(async () => (await window.axe.run(document, { resultTypes: ['violations'] })).violations
+        .map((v) => `${v.id} (${v.impact}): ${v.nodes.slice(0, 5).map((n) => n.target.join(' ') + ' ' + ((n.any[0] || {}).message || '')).join(' | ')}`));
+    };
+    for (const scheme of ['light', 'dark']) {
+      const { page: p } = await openPage(browser, server.base, { width: 1366, height: 768 }, { colorScheme: scheme });
+      try {
+        await p.waitForFunction(() => window.otolithFrames > 30 && document.querySelector('#sessions tbody tr[data-session]') &&
+          document.querySelector('#config-table tbody tr[data-param]'), null, { timeout: 20000 });
+        await p.waitForTimeout(2500);   // the descriptions are refreshed every 2 s
+        assert.deepEqual(await run(p), [], `${scheme}: axe violations`);
+        const alt = await p.evaluate(() => ({
+          charts: [...document.querySelectorAll('.charts-panel .chart')].map((c) => ({ role: c.getAttribute('role'), label: c.getAttribute('aria-label'),
+            desc: (document.getElementById(c.getAttribute('aria-describedby')) || {}).textContent })),
+          view3d: document.getElementById('view3d').getAttribute('aria-label'), views: document.getElementById('platform-view').getAttribute('aria-label'),
+          role3d: document.getElementById('view3d').getAttribute('role'), pose: window.otolith.last.command.pose }));
+        assert.equal(alt.charts.length, 12);
+        for (const c of alt.charts) {
+          assert.equal(c.role, 'figure');
+          assert.match(c.label, /^(Felt specific force|Felt angular velocity|Motion command) /);
+          assert.match(c.desc, c.label.startsWith('Motion') ? /command -?\d+\.\d+ (m|deg) .*limits/ : /car -?\d+\.\d+ .*platform -?\d+\.\d+ .*threshold ±\d/);
+        }
+        assert.equal(alt.role3d, 'img');
+        // The pose in the text alternative is the frame's (to its rounding), within the last second.
+        const y = Number(/y (-?\d+\.\d) cm/.exec(alt.view3d)[1]);
+        assert.ok(Math.abs(y - alt.pose[1] * 100) < 3, `${alt.view3d} vs y = ${alt.pose[1]}`);
+        assert.match(alt.view3d, /legs \d\.\d{3} to \d\.\d{3} m long/);
+        assert.match(alt.views, /^Side, rear and top views .* roll -?\d+\.\d°/);
+        if (scheme === 'dark') {
+          await p.click('#wall-toggle');
+          await p.waitForTimeout(300);
+          assert.deepEqual(await run(p), [], 'wall view (dark): axe violations');
+        }
+      } finally {
+        await p.close();
+      }
+    }
+  });
+
+  test('measurement and structure: the cold load at 10 and 2 Mbit/s — compressed, the mode and the first chart before the 3-D view is fetched', async (t) => {
+    const timings = {};
+    for (const mbit of [10, 2]) {
+      const context = await browser.newContext({ viewport: { width: 1366, height: 768 } });
+      const p = await context.newPage();
+      try {
+        // When the page first shows a mode, first draws a live chart and first draws the 3-D view.
+        await p.addInitScript(() => {
+          const marks = (window.__load = {});
+          const tick = () => {
+            const m = document.getElementById('mode');
+            if (!marks.mode && m && /^(PARKED|ENGAGING|ACTIVE|PARKING|FAULT)$/.test(m.textContent)) marks.mode = performance.now();
+            const o = window.otolith;
+            if (!marks.chart && o && o.charts && o.charts.length && o.charts[0].u && o.charts[0].u.data[0].length > 1) marks.chart = performance.now();
+            if (!marks.view3d && o && o.view3d && o.view3d.frames > 0) marks.view3d = performance.now();
+            if (!(marks.mode && marks.chart && marks.view3d)) requestAnimationFrame(tick);
+          };
+          requestAnimationFrame(tick);
+        });
+        const cdp = await context.newCDPSession(p);
+        await cdp.send('Network.enable');
+        await cdp.send('Network.setCacheDisabled', { cacheDisabled: true });
+        await cdp.send('Network.emulateNetworkConditions', { offline: false, latency: 20,
+          downloadThroughput: (mbit * 1e6) / 8, uploadThroughput: (mbit * 1e6) / 8 });
+        const encodings = {};
+        cdp.on('Network.responseReceived', (e) => {
+          const h = Object.fromEntries(Object.entries(e.response.headers).map(([k, v]) => [k.toLowerCase(), v]));
+          encodings[new URL(e.response.url).pathname] = h['content-encoding'] || 'identity';
+        });
+        await p.goto(server.base + '/', { waitUntil: 'load', timeout: 60000 });
+        await p.waitForFunction(() => window.__load.mode && window.__load.chart && window.__load.view3d, null, { timeout: 60000 });
+        const r = await p.evaluate(() => ({ marks: window.__load, nav: performance.getEntriesByType('navigation')[0].transferSize,
+          resources: performance.getEntriesByType('resource').map((e) => ({ path: new URL(e.name).pathname, start: e.startTime,
+            end: e.responseEnd, bytes: e.transferSize })) }));
+        const view3d = r.resources.find((e) => e.path === '/view3d.js');
+        const before = r.nav + r.resources.filter((e) => e.end <= r.marks.chart).reduce((a, e) => a + e.bytes, 0);
+        timings[mbit + ' Mbit/s'] = { mode_ms: Math.round(r.marks.mode), first_chart_ms: Math.round(r.marks.chart),
+          view3d_ms: Math.round(r.marks.view3d), bytes_before_first_chart: before,
+          bytes_total: r.nav + r.resources.reduce((a, e) => a + e.bytes, 0), encodings };
+        // The structure that makes it fast: the page's files compressed; only the live page's
+        // code (tens of kB) before the first chart; three.js fetched after the first chart.
+        for (const f of ['/', '/app.js', '/style.css', '/view3d.js']) assert.equal(encodings[f], 'br', `${f} compressed (${encodings[f]})`);
+        assert.ok(view3d && view3d.start > r.marks.chart && view3d.start > r.marks.mode,
+          `the 3-D view is fetched after the mode and the first chart (${JSON.stringify({ view3d, marks: r.marks })})`);
+        assert.ok(before < 150000, `${before} bytes before the first chart`);
+      } finally {
+        await context.close();
+      }
+    }
+    t.diagnostic('cold load: ' + JSON.stringify(timings));
+    console.log('# dashboard cold load: ' + JSON.stringify(timings));
+    fs.mkdirSync(artifacts, { recursive: true });
+    fs.writeFileSync(path.join(artifacts, 'dashboard-load.json'), JSON.stringify(timings, null, 1));
   });
 
   test('dark mode follows prefers-color-scheme', async () => {

@@ -13,7 +13,7 @@ import { skipReason, poll, sleep, pickSlot, Server, launch, openPage, shot } fro
 
 const skip = skipReason();
 
-describe('dashboard: honest state, configuration table, axes', { skip, timeout: 150000 }, () => {
+describe('dashboard: honest state, configuration table, axes', { skip, timeout: 220000 }, () => {
   let server = null;
   let browser = null;
   let page = null;
@@ -81,6 +81,21 @@ describe('dashboard: honest state, configuration table, axes', { skip, timeout: 
       // The 15 weights, in the order the MPC's description lists them (mpc_cueing.cpp).
       assert.deepEqual(m.labels, ['ω̂x', 'ω̂y', 'ω̂z', 'f̂x', 'f̂y', 'f̂z', 'φ', 'θ', 'ψ', 'px', 'vx', 'py', 'vy', 'pz', 'vz']);
       assert.match(m.desc, /custom weights on ω̂x/);
+      // No value is cut off in its field, a long one typed in neither (the text's width in the field's
+      // font against the field's content box, less 16 px for the spin buttons).
+      const longValue = '0.000102030405';
+      await page.fill('#config-table input[data-param="s_weights"][data-index="0"]', longValue);
+      const clipped = await page.$$eval('#config-table input[type="number"]', (e) => {
+        const cx = document.createElement('canvas').getContext('2d');
+        return e.filter((x) => {
+          const cs = getComputedStyle(x);
+          cx.font = cs.font;
+          const room = x.clientWidth - parseFloat(cs.paddingLeft) - parseFloat(cs.paddingRight) - 16;
+          return cx.measureText(x.value).width > room;
+        }).map((x) => `${x.dataset.param}[${x.dataset.index}] = ${x.value} (${x.clientWidth} px)`);
+      });
+      assert.deepEqual(clipped, [], `${width}px: values clipped in their fields`);
+      await page.click('#reset-config');
       await shot(page, width === 800 ? 'dashboard-tablet-mpc.png' : 'dashboard-laptop-mpc.png', true);
     }
     // A 3-vector of rotations is labelled roll/pitch/yaw.
@@ -109,10 +124,22 @@ describe('dashboard: honest state, configuration table, axes', { skip, timeout: 
     await page.click('#reset-config');
   });
 
-  test('a frozen server: banner, greyed values, disabled actions; then live again without "stale"', async () => {
+  test('a frozen server: banner (in view however far the page is scrolled), greyed values, disabled actions; then live again, logged', async () => {
     server.signal('SIGSTOP');
     try {
       await page.waitForSelector('#banner [data-kind="stale"]', { timeout: 5000 });
+      // Scrolled to the bottom, the banner is still in view and not covered by the header.
+      await page.evaluate(() => window.scrollTo(0, document.documentElement.scrollHeight));
+      await page.waitForTimeout(200);
+      const seen = await page.evaluate(() => {
+        const b = document.querySelector('#banner [data-kind="stale"]').getBoundingClientRect();
+        const hit = document.elementFromPoint(b.left + b.width / 2, b.top + b.height / 2);
+        return { top: b.top, bottom: b.bottom, vh: window.innerHeight, scrolled: window.scrollY,
+          onTop: !!hit && !!hit.closest('#banner') };
+      });
+      assert.ok(seen.scrolled > 500, `the page scrolled (${seen.scrolled})`);
+      assert.ok(seen.top >= 0 && seen.bottom <= seen.vh && seen.onTop, `the banner in view and on top: ${JSON.stringify(seen)}`);
+      await page.evaluate(() => window.scrollTo(0, 0));
       const s = await page.evaluate(() => ({
         mode: document.querySelector('#mode').textContent, offline: document.body.classList.contains('offline'),
         engage: document.querySelector('#engage').disabled, park: document.querySelector('#park').disabled,
@@ -133,11 +160,27 @@ describe('dashboard: honest state, configuration table, axes', { skip, timeout: 
     assert.equal(await page.$('#banner [data-kind="stale"]'), null);
     assert.equal(await page.textContent('#connection'), 'live');
     assert.notEqual(await page.textContent('#mode'), 'UNKNOWN');
+    // The recovery is in the event log, as the stall was.
+    const log = await page.textContent('#events');
+    assert.match(log, /stream stalled/);
+    assert.match(log, /frames flow again after \d+ s/);
   });
 
-  test('a stopped server: disconnected banner with a countdown that counts; a restart refetches the configuration', async () => {
-    await server.stop();
+  test('SIGTERM: "server stopping" while it parks (not stale input), the final PARKED, then a countdown; a restart refetches the configuration', async () => {
+    await page.waitForFunction(() => document.body.dataset.mode === 'ACTIVE', null, { timeout: 30000 });
+    const stopped = server.stop();   // SIGTERM: the server parks, then exits
+    const banner = await page.waitForSelector('#banner [data-kind="stopping"]', { timeout: 5000 });
+    assert.match(await banner.textContent(), /SERVER STOPPING/);
+    assert.equal(await page.$('#banner [data-kind="input"]'), null, 'not "STALE INPUT": the server says it is stopping');
+    await stopped;
     await page.waitForSelector('#banner [data-kind="disconnected"]', { timeout: 5000 });
+    // The server's final state reached the page before it closed the stream, and the log says why.
+    assert.equal(await page.evaluate(() => window.otolith.last.mode), 'PARKED');
+    const log = await page.textContent('#events');
+    assert.match(log, /(ACTIVE|ENGAGING) → PARKING \(server stopping: it parks before it exits\)/);
+    assert.match(log, /PARKING → PARKED \(neutral reached; the server exits now\)/);
+    assert.match(log, /the server stopped \(its final state: PARKED\)/);
+    assert.match(await page.textContent('#banner [data-kind="disconnected"]'), /SERVER STOPPED .*PARKED/);
     assert.equal(await page.textContent('#mode'), 'UNKNOWN');
     for (const id of ['#engage', '#park', '#algorithm']) assert.equal(await page.$eval(id, (e) => e.disabled), true, id);
     // The countdown moves: from a reading of at least 1 s it comes down by more than 0.1 s without
@@ -170,6 +213,15 @@ describe('dashboard: honest state, configuration table, axes', { skip, timeout: 
     const put = await fetch(server.base + '/api/config', { method: 'PUT', headers: { 'Content-Type': 'application/json' },
       body: JSON.stringify({ algorithms: { optimal: { tilt_weight: [7.5, 6.5] } } }), signal: AbortSignal.timeout(5000) });
     assert.equal(put.status, 200, await put.text());
+    // A change by another client shows in the page (the stream's config revision): the value of the
+    // table's own algorithm too, logged, and Undo offered.
+    const byOther = await fetch(server.base + '/api/config', { method: 'PUT', headers: { 'Content-Type': 'application/json' },
+      body: JSON.stringify({ algorithms: { classical: { translation_scale: [0.31, 0.32, 0.34] } } }), signal: AbortSignal.timeout(5000) });
+    assert.equal(byOther.status, 200, await byOther.text());
+    await poll('the page to show the other client\'s value', 5000, async () =>
+      (await page.$$eval('#config-table input[data-param="translation_scale"]', (e) => e.map((x) => Number(x.value)))).join() === '0.31,0.32,0.34');
+    await page.waitForSelector('#undo-config:not([disabled])', { timeout: 5000 });
+    assert.match(await page.textContent('#events'), /changed elsewhere .*classical\.translation_scale = \[0\.31, 0\.32, 0\.34\]/);
     const [download] = await Promise.all([page.waitForEvent('download'), page.click('#export-config')]);
     const file = await download.path();
     const yaml = fs.readFileSync(file, 'utf8');

@@ -7,14 +7,15 @@
 //   node --test tests/browser/dashboard_study.test.mjs      (inside a network namespace, docs/testing.md)
 import { describe, test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { skipReason, poll, pickSlot, Server, launch, openPage, shot } from './harness.mjs';
+import fs from 'node:fs';
+import { skipReason, poll, pickSlot, Server, launch, openPage, shot, parseFeltCsv } from './harness.mjs';
 
 const skip = skipReason();
 // README "Evaluating algorithms": the perception thresholds (m/s², then deg/s converted to rad/s).
 const TH_F = [0.17, 0.17, 0.28];
 const TH_W = [3.0, 3.6, 2.6].map((d) => (d * Math.PI) / 180);
 
-describe('dashboard: charts to study, events, false cues', { skip, timeout: 150000 }, () => {
+describe('dashboard: charts to study, events, false cues', { skip, timeout: 260000 }, () => {
   let server = null;
   let browser = null;
   let page = null;
@@ -97,6 +98,98 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 1500
     await page.keyboard.press('2');
   });
 
+  test('pan and scrub: ← → move the paused view by a quarter of its span, the slider reaches back to the first kept sample', async () => {
+    if (await page.evaluate(() => window.otolith.paused)) await page.keyboard.press('Escape');
+    await page.keyboard.press('1');   // a 10 s window: more is kept than is shown
+    await poll('more kept than a window and a half', 20000, () => page.evaluate(() => window.otolith.buf.t.at(-1) - window.otolith.buf.t[0] > 16));
+    await page.click('#pause');
+    const v0 = await page.evaluate(() => [window.otolith.view.min, window.otolith.view.max]);
+    await page.focus('#scrub');
+    await page.evaluate(() => document.activeElement.blur());
+    await page.keyboard.press('ArrowLeft');
+    const v1 = await page.evaluate(() => [window.otolith.view.min, window.otolith.view.max, window.otolith.charts[5].u.scales.x.min]);
+    const span = v0[1] - v0[0];
+    assert.ok(Math.abs(v1[1] - (v0[1] - span / 4)) < 1e-6 && Math.abs(v1[0] - (v0[0] - span / 4)) < 1e-6, `panned ${v0} -> ${v1}`);
+    assert.ok(Math.abs(v1[2] - v1[0]) < 1e-6, 'every chart follows');
+    await page.$eval('#scrub', (e) => { e.value = '0'; e.dispatchEvent(new Event('input')); });
+    const v2 = await page.evaluate(() => [window.otolith.view.min, window.otolith.buf.t[0], window.otolith.paused]);
+    assert.ok(v2[2] && Math.abs(v2[0] - v2[1]) < 1e-6, `scrubbed to the start: view from ${v2[0]}, first sample ${v2[1]}`);
+    await page.keyboard.press('Escape');
+    assert.equal(await page.evaluate(() => window.otolith.paused), false);
+    await page.keyboard.press('2');
+  });
+
+  test('any signal on a chart, its values the stream\'s; the layout in the address and in a file; an alert rule colours it and raises an event', async () => {
+    await page.click('#add-chart');
+    const card = '#charts-custom .custom-card:last-child';
+    for (const signal of ['timing.step_us', 'legs.usage.length[2]']) {
+      await page.click(card + ' .signal-picker');
+      await page.selectOption(card + ' .signal-picker', signal);
+      await page.click(card + ' .custom-tools button:text("Add signal")');
+    }
+    await page.waitForTimeout(600);
+    const chart = await page.evaluate(() => {
+      const c = window.otolith.charts.find((x) => x.kind === 'custom');
+      return { paths: c.paths, t: c.data[0], step: c.data[1], leg: c.data[2], labels: c.u.series.map((s) => s.label) };
+    });
+    assert.deepEqual(chart.paths, ['timing.step_us', 'legs.usage.length[2]']);
+    assert.match(chart.labels[2], /legs\.usage\.length\.leg 3 \[%\]/);
+    let compared = 0;
+    chart.t.forEach((t, i) => {
+      const f = frames.get(t);
+      if (!f) return;
+      assert.equal(chart.step[i], f.timing.step_us, `step_us at ${t}`);
+      assert.ok(Math.abs(chart.leg[i] - f.legs.usage.length[2] * 100) < 1e-9, `leg 3 usage at ${t}`);
+      compared++;
+    });
+    assert.ok(compared > 100, `${compared} samples compared with the frames received`);
+    // The address holds the layout: another page opened with it shows the same chart.
+    const url = await page.evaluate(() => location.href);
+    assert.match(url, /[?&]layout=/);
+    const other = await openPage(browser, url, { width: 1366, height: 768 });
+    try {
+      await other.page.waitForFunction(() => window.otolith.charts.some((c) => c.kind === 'custom'), null, { timeout: 20000 });
+      assert.deepEqual(await other.page.evaluate(() => window.otolith.charts.find((c) => c.kind === 'custom').paths), chart.paths);
+    } finally {
+      await other.page.close();
+    }
+    // A file: saved, then loaded into a page with no layout.
+    const [download] = await Promise.all([page.waitForEvent('download'), page.click('#save-layout')]);
+    const saved = JSON.parse(fs.readFileSync(await download.path(), 'utf8'));
+    assert.deepEqual(saved.charts, [{ signals: chart.paths }]);
+    const fresh = await openPage(browser, server.base, { width: 1366, height: 768 });
+    try {
+      assert.equal(await fresh.page.evaluate(() => window.otolith.charts.filter((c) => c.kind === 'custom').length), 0);
+      await fresh.page.setInputFiles('#load-layout', await download.path());
+      await fresh.page.waitForFunction(() => window.otolith.charts.some((c) => c.kind === 'custom'), null, { timeout: 20000 });
+      assert.deepEqual(await fresh.page.evaluate(() => window.otolith.charts.find((c) => c.kind === 'custom').paths), chart.paths);
+    } finally {
+      await fresh.page.close();
+    }
+    // An alert on the step time, above a value it exceeds: an event, the header badge, the threshold
+    // line in the chart's colour for alerts.
+    const level = Math.min(...chart.step.filter((v) => typeof v === 'number')) / 2;
+    await page.click('.alerts-details summary');
+    await page.fill('#alert-signal', 'timing.step_us');
+    await page.fill('#alert-value', String(level));
+    await page.fill('#alert-name', 'slow step');
+    await page.click('#add-alert');
+    await page.waitForSelector('#events li.ev-alert', { timeout: 5000 });
+    assert.match(await page.textContent('#events li.ev-alert'), new RegExp('slow step: timing\\.step_us = [\\d.]+ µs above ' + level));
+    assert.equal(await page.isHidden('#alert-badge'), false);
+    assert.match(await page.evaluate(() => location.href), /layout=/);
+    const red = await page.evaluate((lv) => {
+      const c = window.otolith.charts.find((x) => x.kind === 'custom');
+      const u = c.u;
+      const y = Math.round(u.valToPos(lv, 'y', true));
+      if (y < u.bbox.top || y > u.bbox.top + u.bbox.height) return 'out of view';
+      const d = u.ctx.getImageData(Math.round(u.bbox.left + u.bbox.width * 0.3), y - 1, 1, 3).data;
+      for (let i = 0; i < d.length; i += 4) if (d[i] > 140 && d[i + 1] < 80 && d[i + 2] < 80) return true;
+      return false;
+    }, level);
+    assert.ok(red === true || red === 'out of view', `the alert's threshold line: ${red}`);
+  });
+
   test('the event log gives reasons, and its events are marked on the charts', async () => {
     await page.click('#park');
     await poll('PARKED', 40000, async () => (await server.getJson('/api/status')).mode === 'PARKED');
@@ -131,7 +224,7 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 1500
     // The demo's lane change and brake, under the optimal washout, provoke false cues (checked below).
     await poll('a false cue in the page', 45000, () => page.evaluate(() => window.otolith.falseCues > 0), 250);
     await page.click('#pause');
-    const view = await page.evaluate(() => window.otolith.charts.filter((c) => c.kind !== 'command').map((c) => ({
+    const view = await page.evaluate(() => window.otolith.charts.filter((c) => c.kind === 'force' || c.kind === 'rotation').map((c) => ({
       kind: c.kind, index: c.index, t: c.data[0], cue: c.data[c.data.length - 1],
       th: c.u.series[3].label, thMax: c.data[3][0], thMin: c.data[4][0] })));
     let checked = 0, flagged = 0;
@@ -155,7 +248,7 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 1500
     // And the chart shows them: the shaded band's tint at the middle of a false-cue run.
     const tint = await page.evaluate(() => {
       for (const c of window.otolith.charts) {
-        if (c.kind === 'command') continue;
+        if (c.kind !== 'force' && c.kind !== 'rotation') continue;
         const t = c.data[0], cue = c.data[c.data.length - 1];
         for (let i = cue.indexOf(1); i >= 0; i = cue.indexOf(1, i + 1)) {
           let j = i;
@@ -200,8 +293,97 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 1500
       assert.ok(Math.abs(r - m[ch].rmse) <= 5e-4 * m[ch].rmse + 1e-6, `${ch} RMSE ${r} vs ${m[ch].rmse}`);
     }
     assert.equal(await page.$$eval('#session-charts .uplot', (e) => e.length), 6);
+    // The session charts carry the perception thresholds and shade the false cues of the CSV's rows
+    // (the server's spans, against the rule applied here, by the test, to the session's own CSV; rows
+    // within 1e-5 of a threshold may round either way in the CSV's 6 digits and are not compared).
+    const csv = parseFeltCsv(await (await fetch(`${server.base}/api/sessions/${encodeURIComponent(session.id)}/samples.csv`)).text());
+    const sc = await page.evaluate(() => window.otolith.sessionCharts.map((u) => ({ th: u.data[3][0], thMin: u.data[4][0],
+      cue: u.cue, n: u.data[0].length, label: u.series[3].label })));
+    let cueRows = 0;
+    sc.forEach((c, ch) => {
+      const th = ch < 3 ? TH_F[ch] : TH_W[ch - 3];
+      const shown = ch < 3 ? th : (th * 180) / Math.PI;
+      assert.ok(Math.abs(c.th - shown) < 1e-9 && Math.abs(c.thMin + shown) < 1e-9, `channel ${ch}: threshold ${c.th}, expected ${shown}`);
+      assert.equal(c.n, csv.t.length);
+      const expected = csv.t.map((_, i) => {
+        const car = csv.felt[ch][i], plat = csv.felt[ch + 6][i];
+        return Math.abs(plat) > th && (Math.abs(car) <= th || Math.sign(car) !== Math.sign(plat)) ? 1 : 0;
+      });
+      const near = (v) => Math.abs(Math.abs(v) - th) < 1e-5 * th;
+      const differ = expected.map((e, i) => i).filter((i) => c.cue[i] !== expected[i] && !near(csv.felt[ch][i]) && !near(csv.felt[ch + 6][i]));
+      assert.deepEqual(differ.map((i) => csv.t[i]), [], `channel ${ch}: rows shaded unlike the CSV's false cues`);
+      cueRows += expected.reduce((a, v) => a + v, 0);
+    });
+    assert.ok(cueRows > 0, 'the session has false cues to shade');
+    const tint = await page.evaluate(() => {
+      for (const u of window.otolith.sessionCharts) {
+        const t = u.data[0], cue = u.cue;
+        for (let i = cue.indexOf(1); i >= 0; i = cue.indexOf(1, i + 1)) {
+          let j = i;
+          while (j + 1 < cue.length && cue[j + 1] === 1) j++;
+          const x = Math.round(u.valToPos((t[i] + t[j]) / 2, 'x', true));
+          if (j - i >= 3) {
+            const px = u.ctx.getImageData(x, Math.round(u.bbox.top + 3), 1, 1).data;
+            return [px[0], px[1], px[2]];
+          }
+          i = j;
+        }
+      }
+      return null;
+    });
+    assert.ok(tint && tint[0] > tint[1] + 15 && tint[0] > tint[2] + 15, `a session chart: reddish band ${tint}`);
+    // Every y tick label of every chart fits its axis (the minus sign of "−0.025" was cut off).
+    const cut = await page.evaluate(() => {
+      const cx = document.createElement('canvas').getContext('2d');
+      const out = [];
+      const all = window.otolith.charts.map((c) => [c.title, c.u]).concat(window.otolith.sessionCharts.map((u, i) => ['session ' + i, u]));
+      for (const [title, u] of all) {
+        const ax = u.axes[1];
+        cx.font = Array.isArray(ax.font) ? ax.font[0] : ax.font;
+        const room = ax._size - (ax.ticks && ax.ticks.show !== false ? ax.ticks.size : 0) - ax.gap - (ax.label ? ax.labelSize + (ax.labelGap || 0) : 0);
+        for (const v of ax._values || []) if (cx.measureText(v).width > room + 0.5) out.push(`${title}: "${v}" ${cx.measureText(v).width.toFixed(1)} px in ${room} px`);
+      }
+      return out;
+    });
+    assert.deepEqual(cut, [], 'tick labels cut off');
     await shot(page, 'dashboard-session.png');
     const unexpected = errors.filter((e) => !/status of 429/.test(e.text));
     assert.deepEqual(unexpected, []);
+  });
+
+  test('a recorded session replayed through the same charts and the 3-D view at 4×; the header stays live', async (t) => {
+    await page.selectOption('#replay-speed', '4');
+    await page.click('#replay-session');
+    await page.waitForSelector('#replay-bar:not([hidden])');
+    const session = await page.evaluate(() => window.otolith.session.id);
+    const csv = parseFeltCsv(await (await fetch(`${server.base}/api/sessions/${encodeURIComponent(session)}/samples.csv`)).text());
+    await page.waitForFunction(() => window.otolith.replay && window.otolith.replay.shown > 100, null, { timeout: 15000 });
+    const r = await page.evaluate(() => {
+      const c = window.otolith.charts.find((x) => x.kind === 'force' && x.index === 1);
+      return { replay: window.otolith.replay, t: c.data[0], car: c.data[1], text: document.getElementById('replay-text').textContent,
+        mode: document.getElementById('mode').textContent, live: window.otolith.last.t, pose3d: window.otolith.view3d && window.otolith.view3d.pose };
+    });
+    assert.match(r.text, /^REPLAY of session .* at 4×/);
+    // The charts show the session's rows: its times and its felt f_y of the car.
+    const byT = new Map(csv.t.map((t, i) => [t, csv.felt[1][i]]));
+    r.t.forEach((t, i) => assert.ok(byT.has(Number(t.toFixed(3))) && Math.abs(byT.get(Number(t.toFixed(3))) - r.car[i]) < 1e-9, `row at ${t}`));
+    assert.ok(r.t.at(-1) <= csv.t.at(-1) + 1e-9 && r.t[0] >= csv.t[0] - 1e-9, 'within the session');
+    assert.match(r.mode, /^(PARKED|ENGAGING|ACTIVE|PARKING|FAULT)$/, 'the header shows the live mode');
+    // It runs (at 4×: the rate is reported, not asserted — the page's timers are late on a loaded machine).
+    const [c0, w0] = await page.evaluate(() => [window.otolith.replay.clock, performance.now()]);
+    await page.waitForTimeout(1000);
+    const [c1, w1] = await page.evaluate(() => [window.otolith.replay.clock, performance.now()]);
+    assert.ok(c1 > c0 && (await page.evaluate(() => window.otolith.replay.speed)) === 4, `the replay runs: ${c0} -> ${c1}`);
+    t.diagnostic(`replay: ${((c1 - c0) / ((w1 - w0) / 1000)).toFixed(2)} s of the session per second at 4×`);
+    // The 3-D view draws the replayed pose (paused: the frame it shows stays).
+    await page.click('#replay-toggle');
+    await page.waitForTimeout(400);
+    const p3 = await page.evaluate(() => ({ view: window.otolith.view3d && window.otolith.view3d.pose, replay: window.otolith.replay.pose }));
+    if (p3.view) p3.replay.forEach((v, i) => assert.ok(Math.abs(p3.view[i] - v) < 1e-12, `3-D pose[${i}] ${p3.view[i]} vs the replayed ${v}`));
+    await page.click('#replay-stop');
+    assert.equal(await page.evaluate(() => window.otolith.replay), null);
+    await page.waitForTimeout(400);
+    const back = await page.evaluate(() => [window.otolith.charts[0].data[0].at(-1), window.otolith.last.t]);
+    assert.ok(Math.abs(back[0] - back[1]) < 1, `back to live: the charts end at ${back[0]}, the stream is at ${back[1]}`);
   });
 });

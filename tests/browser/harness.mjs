@@ -165,7 +165,7 @@ export async function openPage(browser, base, viewport = { width: 1366, height: 
       return route.fulfill({ status: 200, contentType: types[path.extname(file)], body: fs.readFileSync(file) });
     });
   }
-  await page.goto(base + '/', { waitUntil: 'load', timeout: 20000 });
+  await page.goto(new URL(base).href, { waitUntil: 'load', timeout: 20000 });   // base: the server, or a page of it
   return { page, errors };
 }
 

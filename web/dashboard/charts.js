@@ -4,12 +4,22 @@
 import uPlot from 'uplot';
 import { $, COLORS, DOFS, RAD2DEG, state, on } from './state.js';
 import { fixed, fmt, isAngle, num } from './format.js';
-import { buf, F_THRESHOLD, W_THRESHOLD } from './history.js';
+import { live, thresholds } from './history.js';
+import { catalogue } from './signals.js';
+import { holds, rulesOn } from './alerts.js';
 import { EVENT_COLORS } from './events.js';
 
 const CHART_INTERVAL_MS = 80;    // redraw the charts at most this often (they cost the most)
 
 export const charts = [];   // {u, kind, index, el, title, data}
+// The history the charts draw: the live one, or a replay (timeline.js).
+let source = live;
+export function chartSource() { return source; }
+export function setChartSource(h) {
+  source = h;
+  lastChartDraw = 0;
+  if (!state.paused) drawCharts(performance.now());
+}
 
 // Nice steps so that every chart shows at least three labelled ticks (uPlot's default spacing
 // left ±1.6 m/s² with only "0").
@@ -50,8 +60,9 @@ function paddedRange(minHalf) {
 
 // Live: the chosen window, filling from the left, then scrolling. Paused: the frozen view (zoom).
 export function liveWindow() {
-  if (state.tmax === null || !buf.t.length) return { min: 0, max: state.windowS };
-  const lo = Math.max(state.tmax - state.windowS, buf.t[0]);
+  const h = source;
+  if (h.tmax === null || !h.buf.t.length) return { min: 0, max: state.windowS };
+  const lo = Math.max(h.tmax - state.windowS, h.buf.t[0]);
   return { min: lo, max: lo + state.windowS };
 }
 function xRange() {
@@ -105,6 +116,28 @@ export function shadeRuns(u, t, cue, fill) {
   }
 }
 
+// The alert rules on a custom chart's signals: the threshold as a red dashed line, and the time
+// the rule held shaded.
+function drawRules(c, u) {
+  const cx = u.ctx;
+  c.paths.forEach((p, k) => {
+    const data = u.data[k + 1];
+    for (const r of rulesOn(p)) {
+      const v = r.above !== undefined ? r.above : r.below;
+      shadeRuns(u, u.data[0], data.map((x) => (holds(r, x) ? 1 : 0)), 'rgba(180, 35, 24, 0.14)');
+      const y = Math.round(u.valToPos(v, 'y', true)) + 0.5;
+      if (y < u.bbox.top || y > u.bbox.top + u.bbox.height) continue;
+      cx.strokeStyle = '#b42318';
+      cx.lineWidth = 1;
+      cx.setLineDash([6, 3]);
+      cx.beginPath();
+      cx.moveTo(u.bbox.left, y);
+      cx.lineTo(u.bbox.left + u.bbox.width, y);
+      cx.stroke();
+    }
+  });
+}
+
 // Markers for the page's events (vertical lines) and false cues (shaded spans) on every chart.
 function drawOverlays(c) {
   return (u) => {
@@ -113,6 +146,7 @@ function drawOverlays(c) {
     const xmin = u.scales.x.min, xmax = u.scales.x.max;
     ctx2.save();
     if (c.cue) shadeRuns(u, u.data[0], c.cue());
+    if (c.kind === 'custom') drawRules(c, u);
     let markers = 0;   // labels of nearby markers on three rows
     for (const e of state.events) {
       if (typeof e.t !== 'number' || e.t < xmin || e.t > xmax) continue;
@@ -130,14 +164,35 @@ function drawOverlays(c) {
   };
 }
 
+// The y axis as wide as its widest tick label (uPlot's fixed 50 px cut the minus sign of
+// "−0.025" off): the labels measured in the axis font, plus the tick, the gap and the axis title.
+export const AXIS_FONT = '12px system-ui, sans-serif';
+const TICK = 4, GAP = 5, LABEL_SIZE = 14;
+let measureCtx = null;
+export function textWidth(text, font) {
+  if (!measureCtx) measureCtx = document.createElement('canvas').getContext('2d');
+  measureCtx.font = font;
+  return measureCtx.measureText(text).width;
+}
+// It only grows (the plot does not shift sideways each time the labels change).
+function yAxisSize(u, values, axisIdx, cycleNum) {
+  const axis = u.axes[axisIdx];
+  if (cycleNum > 1) return axis._size;   // settled: no oscillation between two widths
+  let w = 0;
+  for (const v of values || []) w = Math.max(w, textWidth(v, AXIS_FONT));
+  // At least room for "−0.025" (the widest of the usual labels), so that it rarely grows at all.
+  axis.widest = Math.max(axis.widest || 0, Math.ceil(Math.max(w, textWidth("-0.025", AXIS_FONT))) + TICK + GAP + 3 + (axis.label ? LABEL_SIZE : 0));
+  return axis.widest;
+}
+
 // The x axis and y axis of every chart of the page.
 export function axes(xLabel, yLabel) {
   return [
-    { size: 34, space: 50, label: xLabel, labelSize: 12, labelGap: 0,
+    { size: 34, space: 50, label: xLabel, labelSize: 12, labelGap: 0, font: AXIS_FONT,
       labelFont: '11px system-ui, sans-serif', values: tickText,
-      stroke: COLORS.axis, grid: { stroke: COLORS.grid }, ticks: { size: 4, stroke: COLORS.grid } },
-    { size: 50, label: yLabel, labelSize: 14, splits: niceSplits, values: tickText, stroke: COLORS.axis,
-      grid: { stroke: COLORS.grid }, ticks: { size: 4, stroke: COLORS.grid } },
+      stroke: COLORS.axis, grid: { stroke: COLORS.grid }, ticks: { size: TICK, stroke: COLORS.grid } },
+    { size: yAxisSize, gap: GAP, label: yLabel, labelSize: LABEL_SIZE, font: AXIS_FONT, splits: niceSplits, values: tickText,
+      stroke: COLORS.axis, grid: { stroke: COLORS.grid }, ticks: { size: TICK, stroke: COLORS.grid } },
   ];
 }
 
@@ -149,8 +204,8 @@ function makeChart(container, title, unit, series, yRange, kind, index) {
   container.appendChild(el);
   const digits = unit === 'm' ? 3 : 2;
   const c = { kind: kind, index: index, el: el, title: title };
-  if (kind === 'force') c.cue = () => (c.data ? c.data[c.data.length - 1] : buf.cueF[index]);
-  if (kind === 'rotation') c.cue = () => (c.data ? c.data[c.data.length - 1] : buf.cueW[index]);
+  if (kind === 'force') c.cue = () => (c.data ? c.data[c.data.length - 1] : source.buf.cueF[index]);
+  if (kind === 'rotation') c.cue = () => (c.data ? c.data[c.data.length - 1] : source.buf.cueW[index]);
   const opts = {
     title: title,
     width: chartWidth(el),
@@ -176,15 +231,102 @@ function makeChart(container, title, unit, series, yRange, kind, index) {
       }],
     },
   };
-  const data = [buf.t].concat(series.map(() => []));
+  const data = [source.buf.t].concat(series.map(() => []));
   const u = new uPlot(opts, data, el);
   c.u = u;
+  // A text alternative: the chart is a figure named by its title, described by what it shows.
+  el.setAttribute('role', 'figure');
+  el.setAttribute('aria-label', describeTitle(kind, title, unit));
+  c.desc = document.createElement('p');
+  c.desc.className = 'sr-only';
+  c.desc.id = 'chart-desc-' + kind + '-' + index;
+  c.desc.textContent = 'no data yet';
+  el.appendChild(c.desc);
+  el.setAttribute('aria-describedby', c.desc.id);
   // The second line of a pair (limits, thresholds) needs no legend entry of its own.
   const entries = u.root.querySelectorAll('.u-legend .u-series');
   for (const e of entries) if (/^\s*(min|−threshold)/.test(e.textContent)) e.style.display = 'none';
   u.over.addEventListener('dblclick', () => { if (state.paused) zoomTo(null, null); });
   charts.push(c);
   return u;
+}
+
+function describeTitle(kind, title, unit) {
+  if (kind === 'custom') return 'Chart of ' + title + (unit ? ' [' + unit + ']' : '');
+  return (kind === 'force' ? 'Felt specific force ' : kind === 'rotation' ? 'Felt angular velocity ' : 'Motion command ') +
+    title + ' [' + unit + ']' + (kind === 'command' ? ' against the platform\u2019s limits' : ', car against platform');
+}
+
+// What a chart shows, in words: the latest values, the range over the view and the false cues
+// in it (refreshed every 2 s: the text alternative of the canvas, for a screen reader).
+function lastIn(a) {
+  for (let i = a.length - 1; i >= 0; i--) if (typeof a[i] === 'number') return a[i];
+  return null;
+}
+function rangeIn(t, a, lo, hi) {
+  let min = Infinity, max = -Infinity;
+  for (let i = 0; i < t.length; i++) if (t[i] >= lo && t[i] <= hi && typeof a[i] === 'number') { min = Math.min(min, a[i]); max = Math.max(max, a[i]); }
+  return min <= max ? [min, max] : null;
+}
+export function describeChart(c) {
+  const d = c.data;
+  if (!d || !d[0].length) return 'no data yet';
+  const lo = c.u.scales.x.min, hi = c.u.scales.x.max;
+  if (typeof lo !== 'number' || typeof hi !== 'number') return 'no data yet';
+  if (c.kind === 'custom') {
+    return ['from ' + fixed(lo, 1) + ' to ' + fixed(hi, 1) + ' s'].concat(c.paths.map((p, k) => {
+      const s = catalogue.get(p) || { label: p, unit: '' };
+      const v = lastIn(d[k + 1]);
+      return s.label + ' ' + (v === null ? 'no value' : fmt(v, 3) + (s.unit ? ' ' + s.unit : ''));
+    })).join('; ');
+  }
+  const unit = c.kind === 'force' ? ' m/s²' : c.kind === 'rotation' ? ' deg/s' : isAngle(DOFS[c.index]) ? ' deg' : ' m';
+  const digits = unit === ' m' ? 3 : 2;
+  const parts = ['from ' + fixed(lo, 1) + ' to ' + fixed(hi, 1) + ' s' + (state.paused ? ' (paused)' : '')];
+  const names = c.kind === 'command' ? ['command'] : ['car', 'platform'];
+  names.forEach((name, k) => {
+    const v = lastIn(d[k + 1]), r = rangeIn(d[0], d[k + 1], lo, hi);
+    parts.push(name + ' ' + (v === null ? 'no value' : fmt(v, digits) + unit) + (r ? ' (between ' + fmt(r[0], digits) + ' and ' + fmt(r[1], digits) + ')' : ''));
+  });
+  if (c.kind === 'command') {
+    if (typeof d[2][0] === 'number') parts.push('limits ' + fmt(d[3][0], digits) + ' to ' + fmt(d[2][0], digits) + unit);
+  } else {
+    parts.push('perception threshold ±' + fmt(d[3][0], 2) + unit);
+    const cue = d[d.length - 1];
+    let runs = 0;
+    for (let i = 0; i < cue.length; i++) if (cue[i] === 1 && (i === 0 || cue[i - 1] !== 1) && d[0][i] >= lo && d[0][i] <= hi) runs++;
+    parts.push(runs ? runs + ' false cue' + (runs > 1 ? 's' : '') + ' in view' : 'no false cue in view');
+  }
+  return parts.join('; ');
+}
+export function describeCharts() {
+  for (const c of charts) {
+    const text = describeChart(c);
+    if (c.desc.textContent !== text) c.desc.textContent = text;
+  }
+}
+
+// A chart of any signals of the stream (signals.js paths), in `container`; c.paths may be changed
+// and the chart made again (makeCustomChart with the same container).
+export function makeCustomChart(container, paths, id) {
+  const sig = paths.map((p) => catalogue.get(p) || { path: p, label: p, unit: '' });
+  const units = [...new Set(sig.map((s) => s.unit).filter((u) => u))];
+  const palette = [COLORS.command, COLORS.platform, '#0f766e', '#a35f00', '#6d28d9', COLORS.car, '#b5179e', '#15803d'];
+  const title = sig.length ? sig.map((s) => s.label).join(', ') : 'no signal yet';
+  const series = sig.map((s, i) => ({ label: s.label + (s.unit ? ' [' + s.unit + ']' : ''), stroke: palette[i % palette.length] }));
+  makeChart(container, title, units.join(', '), series, paddedRange(units.length === 1 && units[0] === '%' ? 1 : 0.01), 'custom', id);
+  const c = charts[charts.length - 1];
+  c.paths = paths.slice();
+  lastChartDraw = 0;
+  setChartData(c, state.paused);
+  if (state.paused && state.view) c.u.setScale('x', state.view);
+  return c;
+}
+export function removeChart(c) {
+  const i = charts.indexOf(c);
+  if (i >= 0) charts.splice(i, 1);
+  c.u.destroy();
+  c.el.remove();
 }
 
 export function buildCharts() {
@@ -195,7 +337,7 @@ export function buildCharts() {
     makeChart(force, 'f' + names[i], 'm/s²', [
       { label: 'car', stroke: COLORS.car },
       { label: 'platform', stroke: COLORS.platform },
-      Object.assign({ label: 'threshold ±' + F_THRESHOLD[i], value: () => '' }, thresholdStyle),
+      Object.assign({ label: 'threshold ±' + thresholds().f[i], value: () => '' }, thresholdStyle),
       Object.assign({ label: '−threshold' }, thresholdStyle),
     ], symmetricRange(0.5), 'force', i);
   }
@@ -203,7 +345,7 @@ export function buildCharts() {
     makeChart(rot, 'ω' + names[i], 'deg/s', [
       { label: 'car', stroke: COLORS.car },
       { label: 'platform', stroke: COLORS.platform },
-      Object.assign({ label: 'threshold ±' + W_THRESHOLD[i], value: () => '' }, thresholdStyle),
+      Object.assign({ label: 'threshold ±' + thresholds().w[i], value: () => '' }, thresholdStyle),
       Object.assign({ label: '−threshold' }, thresholdStyle),
     ], symmetricRange(5), 'rotation', i);
   }
@@ -226,6 +368,7 @@ export function buildCharts() {
     }, 150);
   });
   renderChartTools();
+  setInterval(describeCharts, 2000);
 }
 
 function limitOf(dof) {
@@ -243,15 +386,20 @@ function constant(v, n) {
 
 // The data of one chart; copies while paused (the live buffers keep growing underneath).
 function chartData(c, copy) {
+  const buf = source.buf;
   const n = buf.t.length;
   const cp = (a) => (copy ? a.slice() : a);
   if (c.kind === 'force') {
-    return [cp(buf.t), cp(buf.carF[c.index]), cp(buf.platF[c.index]), constant(F_THRESHOLD[c.index], n),
-      constant(-F_THRESHOLD[c.index], n), cp(buf.cueF[c.index])];
+    return [cp(buf.t), cp(buf.carF[c.index]), cp(buf.platF[c.index]), constant(thresholds().f[c.index], n),
+      constant(-thresholds().f[c.index], n), cp(buf.cueF[c.index])];
   }
   if (c.kind === 'rotation') {
-    return [cp(buf.t), cp(buf.carW[c.index]), cp(buf.platW[c.index]), constant(W_THRESHOLD[c.index], n),
-      constant(-W_THRESHOLD[c.index], n), cp(buf.cueW[c.index])];
+    return [cp(buf.t), cp(buf.carW[c.index]), cp(buf.platW[c.index]), constant(thresholds().w[c.index], n),
+      constant(-thresholds().w[c.index], n), cp(buf.cueW[c.index])];
+  }
+  if (c.kind === 'custom') {
+    const cols = source.signals.cols;
+    return [cp(buf.t)].concat(c.paths.map((p) => (cols.has(p) ? cp(cols.get(p)) : constant(null, n))));
   }
   const lim = limitOf(DOFS[c.index]);
   return [cp(buf.t), cp(buf.pose[c.index]), constant(lim ? lim.max : null, n), constant(lim ? lim.min : null, n)];
@@ -260,7 +408,7 @@ function setChartData(c, copy) {
   const d = chartData(c, copy);
   c.data = d;
   // The false-cue column is drawn by the overlay hook, not as a series.
-  c.u.setData(c.kind === 'command' ? d : d.slice(0, d.length - 1));
+  c.u.setData(c.kind === 'force' || c.kind === 'rotation' ? d.slice(0, d.length - 1) : d);
 }
 
 let lastChartDraw = 0;
@@ -273,6 +421,11 @@ export function drawCharts(now) {
   return true;
 }
 export const CHART_INTERVAL = CHART_INTERVAL_MS;
+// Redraws the charts now (a seek, a new source), whenever they were drawn last.
+export function redrawCharts() {
+  lastChartDraw = 0;
+  drawCharts(performance.now());
+}
 
 // ---------------------------------------------------------------- pause, zoom, window
 
@@ -292,7 +445,7 @@ export function setPaused(paused) {
 export function zoomTo(min, max) {
   if (!state.paused) setPaused(true);
   if (min === null || !(max > min)) {
-    const t = charts.length && charts[0].data ? charts[0].data[0] : buf.t;
+    const t = charts.length && charts[0].data ? charts[0].data[0] : source.buf.t;
     const end = t.length ? t[t.length - 1] : 0;
     state.view = { min: t.length ? t[0] : 0, max: Math.max(end, t.length ? t[0] + 1 : 1) };
   } else {
@@ -305,7 +458,7 @@ export function setWindow(s) {
   state.windowS = s;
   $('window').value = String(s);
   if (state.paused) {
-    const end = state.view ? state.view.max : state.tmax;
+    const end = state.view ? state.view.max : source.tmax;
     state.view = { min: end - s, max: end };
     for (const c of charts) c.u.setScale('x', state.view);
   } else {

@@ -7,8 +7,8 @@ import uPlot from 'uplot';
 import { $, COLORS as PAGE, RAD2DEG, state, on } from './state.js';
 import { api, errorText } from './api.js';
 import { fixed, fmt } from './format.js';
-import { parseCsv, sessionSegments } from './sessions.js';
-import { chartWidth, CHART_HEIGHT, niceSplits, tickText } from './charts.js';
+import { parseCsv, serverSegments, sessionRows } from './sessions.js';
+import { axes, chartWidth, CHART_HEIGHT } from './charts.js';
 
 const COLORS = { A: '#2563eb', B: '#d97706' };   // one colour per session, car felt dashed
 const LABELS = ['f_x [m/s²]', 'f_y [m/s²]', 'f_z [m/s²]', 'ω_x [deg/s]', 'ω_y [deg/s]', 'ω_z [deg/s]'];
@@ -42,10 +42,59 @@ async function loadOne(id) {
   const r = await fetch('/api/sessions/' + encodeURIComponent(id) + '/samples.csv', { cache: 'no-store' });
   if (!r.ok) throw new Error(id + ': samples.csv HTTP ' + r.status);
   const csv = parseCsv(await r.text());
-  return { id: id, info: info.body, csv: csv, seg: sessionSegments(csv) };
+  const seg = sessionRows(csv);
+  seg.segments = serverSegments(info.body);
+  return { id: id, info: info.body, csv: csv, seg: seg };
 }
 
 // The time of a session's origin on its own axis (time since server start).
+// The car's motion of a session at 10 Hz over its ACTIVE rows: {t, x: [felt f_x, felt f_y of the car]}.
+function carMotion(s) {
+  const t = [], fx = [], fy = [];
+  let next = -Infinity;
+  s.csv.rows.forEach((row, k) => {
+    if (row[s.csv.col.mode] !== 'ACTIVE' || s.seg.t[k] < next) return;
+    next = s.seg.t[k] + 0.1;
+    t.push(s.seg.t[k]);
+    fx.push(s.seg.felt[0][k]);
+    fy.push(s.seg.felt[1][k]);
+  });
+  return { t: t, fx: fx, fy: fy };
+}
+function correlation(a, b) {
+  const n = a.length;
+  if (n < 3) return null;
+  let ma = 0, mb = 0;
+  for (let i = 0; i < n; i++) { ma += a[i]; mb += b[i]; }
+  ma /= n; mb /= n;
+  let sab = 0, saa = 0, sbb = 0;
+  for (let i = 0; i < n; i++) { const x = a[i] - ma, y = b[i] - mb; sab += x * y; saa += x * x; sbb += y * y; }
+  return saa > 0 && sbb > 0 ? sab / Math.sqrt(saa * sbb) : null;
+}
+// Aligns B to A by the car's motion: the shift (whole 0.1 s steps, overlap at least half the
+// shorter session) at which the car's felt f_x and f_y of the two agree best. {shift (add to B's
+// time to put it on A's), r (correlation over the overlap), overlap_s}. At most the first 5 min of
+// each are searched.
+export function alignByMotion(a, b) {
+  const A = carMotion(a), B = carMotion(b);
+  const na = Math.min(A.t.length, 3000), nb = Math.min(B.t.length, 3000);
+  const minOverlap = Math.max(10, Math.floor(Math.min(na, nb) / 2));
+  let best = null;
+  for (let lag = -(nb - minOverlap); lag <= na - minOverlap; lag++) {   // A[i] with B[i - lag]
+    const i0 = Math.max(0, lag), i1 = Math.min(na, nb + lag);
+    if (i1 - i0 < minOverlap) continue;
+    const xa = A.fx.slice(i0, i1).concat(A.fy.slice(i0, i1));
+    const xb = B.fx.slice(i0 - lag, i1 - lag).concat(B.fy.slice(i0 - lag, i1 - lag));
+    const r = correlation(xa, xb);
+    if (r !== null && (!best || r > best.r)) best = { r: r, lag: lag, overlap: i1 - i0 };
+  }
+  if (!best) return null;
+  const i = Math.max(0, best.lag);
+  return { shift: A.t[i] - B.t[i - best.lag], r: best.r, overlap_s: best.overlap * 0.1 };
+}
+// The same motion: the car's felt f_x, f_y agree at r ≥ 0.9 over at least half the shorter session.
+export const SAME_MOTION_R = 0.9;
+
 function origin(s, align) {
   const t = s.seg.t;
   if (align === 'active') {
@@ -135,13 +184,16 @@ function merge(xa, ya, xb, yb) {
 function renderCharts() {
   const { a, b } = loaded;
   const align = $('compare-align').value;
-  const oa = origin(a, align), ob = origin(b, align);
+  let oa = origin(a, 'active'), ob = origin(b, 'active');
+  if (align === 'start') { oa = origin(a, 'start'); ob = origin(b, 'start'); }
+  if (align === 'motion' && loaded.motion) { oa = origin(a, 'active'); ob = oa - loaded.motion.shift; }
   for (const u of charts) u.destroy();
   charts.length = 0;
   const host = $('compare-charts');
   host.textContent = '';
   const xa = a.seg.t.map((t) => t - oa), xb = b.seg.t.map((t) => t - ob);
-  const axisLabel = align === 'active' ? 'time since the session\u2019s first ACTIVE row [s]' : 'time since the session\u2019s start [s]';
+  const axisLabel = align === 'start' ? 'time since the session\u2019s start [s]' : align === 'motion' ?
+    'time since A\u2019s first ACTIVE row, B shifted to match the car\u2019s motion [s]' : 'time since the session\u2019s first ACTIVE row [s]';
   for (let ch = 0; ch < 6; ch++) {
     const k = ch < 3 ? 1 : RAD2DEG;
     const scaled = (v) => v.map((x) => x * k);
@@ -155,9 +207,7 @@ function renderCharts() {
       title: LABELS[ch], width: chartWidth(el), height: CHART_HEIGHT,
       cursor: { sync: { key: 'compare' } },
       scales: { x: { time: false } },
-      axes: [{ label: axisLabel, labelSize: 12, labelGap: 0, labelFont: '11px system-ui, sans-serif', size: 34,
-        values: tickText, stroke: PAGE.axis, grid: { stroke: PAGE.grid } },
-      { size: 50, splits: niceSplits, values: tickText, stroke: PAGE.axis, grid: { stroke: PAGE.grid } }],
+      axes: axes(axisLabel, ''),
       series: [{ label: 't [s]', value: value },
         { label: 'A car', stroke: COLORS.A, width: 1, dash: [4, 3], value: value },
         { label: 'A platform', stroke: COLORS.A, width: 1.5, value: value },
@@ -167,6 +217,20 @@ function renderCharts() {
     charts.push(u);
   }
   state.compare = { a: a.id, b: b.id, align: align, origins: [oa, ob], charts: charts };
+}
+
+// Whether the two sessions cover the same motion, said above the deltas.
+function renderCoverage(m) {
+  const el = $('compare-warning');
+  const same = m && m.r >= SAME_MOTION_R;
+  el.className = 'compare-warning ' + (same ? 'compare-same' : 'compare-different');
+  el.dataset.same = same ? 'true' : 'false';
+  el.textContent = !m ? 'A and B cannot be aligned (too few ACTIVE rows): their score differences may compare different motion.' :
+    same ? 'Same motion: the car\u2019s felt f_x and f_y agree at r = ' + fixed(m.r, 3) + ' over ' + fixed(m.overlap_s, 1) +
+      ' s with B shifted by ' + fixed(m.shift, 1) + ' s; the differences compare the algorithms.' :
+    'NOT THE SAME MOTION: the car\u2019s felt f_x and f_y of A and B agree at best at r = ' + fixed(m.r, 2) +
+      ' (over ' + fixed(m.overlap_s, 1) + ' s): they are different stretches of driving, and the score differences B − A mostly compare the drives, not the algorithms.';
+  $('compare-metrics').classList.toggle('not-comparable', !same);
 }
 
 async function openCompare() {
@@ -186,6 +250,8 @@ async function openCompare() {
   $('compare-title').textContent = 'A ' + a.id + ' (' + (a.info.algorithms || []).join(', ') + ') · B ' + b.id + ' (' +
     (b.info.algorithms || []).join(', ') + ')';
   $('compare-note').textContent = a.seg.t.length + ' and ' + b.seg.t.length + ' rows · dashed: the car, solid: the platform · drag to zoom';
+  loaded.motion = alignByMotion(a, b);
+  renderCoverage(loaded.motion);
   renderMetrics(a, b);
   renderCharts();
   view.scrollIntoView({ block: 'start' });

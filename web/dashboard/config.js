@@ -70,6 +70,8 @@ function makeInput(p, v, i, label) {
     if (typeof lo === 'number') input.min = String(lo);
     if (typeof hi === 'number') input.max = String(hi);
     input.value = String(v);
+    sizeToValue(input);
+    input.addEventListener('input', () => sizeToValue(input));
   }
   input.dataset.param = p.name;
   input.dataset.index = String(i);
@@ -77,6 +79,12 @@ function makeInput(p, v, i, label) {
   input.addEventListener('input', onConfigEdit);
   input.addEventListener('change', onConfigEdit);
   return input;
+}
+
+// A number input as wide as its value (long MPC values are not clipped), at least 6 characters.
+function sizeToValue(input) {
+  if (input.type !== 'number') return;
+  input.style.width = 'calc(' + Math.max(6, input.value.length + 1) + 'ch + 22px)';
 }
 
 function readInput(p, input) {
@@ -98,6 +106,8 @@ function rowChanged(r) {
 }
 
 export function configDirty() { return configRows.some(rowChanged); }
+// The names of the rows that differ from the server's values.
+export function editedRows() { return configRows.filter(rowChanged).map((r) => r.param.name); }
 
 function clearRowError(r) {
   r.row.classList.remove('rejected');
@@ -139,7 +149,7 @@ function discardRow(r) {
   const values = Array.isArray(p.value) ? p.value : [p.value];
   r.inputs.forEach((inp, i) => {
     if (p.type === 'boolean') inp.checked = !!values[i];
-    else inp.value = String(values[i]);
+    else { inp.value = String(values[i]); sizeToValue(inp); }
   });
   clearRowError(r);
   onConfigEdit();
@@ -154,7 +164,7 @@ export function fillRows(values) {
     if (list.length !== r.inputs.length) continue;
     r.inputs.forEach((inp, i) => {
       if (r.param.type === 'boolean') inp.checked = !!list[i];
-      else inp.value = String(list[i]);
+      else { inp.value = String(list[i]); sizeToValue(inp); }
     });
     filled.push(r.param.name);
   }
@@ -371,7 +381,7 @@ export async function saveConfig(only) {
   body.algorithms[alg] = changes;
   $('save-config').disabled = true;
   setConfigMessage('saving…', 'info');
-  const r = await api('PUT', '/api/config', body);
+  const r = await configOperation(() => api('PUT', '/api/config', body));
   if (r.ok) {
     if (r.body && r.body.parameters) state.config = r.body;
     else await loadConfig();
@@ -411,4 +421,44 @@ export function startConfig() {
   $('save-config').addEventListener('click', saveConfig);
   $('export-config').addEventListener('click', exportConfig);
   $('reset-config').addEventListener('click', () => { renderConfig(); setConfigMessage('', ''); });
+}
+
+// ---------------------------------------------------------------- changes made elsewhere
+// Another client, SIGHUP or an undo changed the parameters: every frame carries config_revision,
+// GET /api/config its revision; when they differ the table is fetched again (unsaved edits kept)
+// and the change logged. This page's own changes are made under configOperation(), so that their
+// revision is not taken for someone else's.
+let busy = 0;
+let following = false;
+export async function configOperation(fn) {
+  busy++;
+  try { return await fn(); } finally { busy--; }
+}
+
+function parameterValues(cfg) {
+  const out = {};
+  for (const [alg, params] of Object.entries((cfg && cfg.parameters) || {}))
+    for (const p of params) out[alg + '.' + p.name] = valueText(p.value);
+  return out;
+}
+
+export async function followConfig(f) {
+  const rev = f && f.config_revision;
+  if (typeof rev !== 'number' || !state.config || typeof state.config.revision !== 'number' ||
+      rev === state.config.revision || following || busy > 0) return;
+  following = true;
+  const before = parameterValues(state.config);
+  const edits = {};
+  for (const r of configRows) if (rowChanged(r)) edits[r.param.name] = rowValue(r);
+  const editedFor = state.configAlgorithm;
+  let ok = false;
+  try { ok = await loadConfig(); } finally { following = false; }
+  if (!ok) return;
+  const after = parameterValues(state.config);
+  const changed = Object.keys(after).filter((k) => after[k] !== before[k]).map((k) => k + ' = ' + after[k]);
+  const kept = Object.keys(edits).length && state.configAlgorithm === editedFor ? fillRows(edits) : [];
+  if (!changed.length) return;
+  logEvent('config', 'changed elsewhere (another client, SIGHUP or an undo): ' + changed.join(', '));
+  setConfigMessage('Updated from the server: ' + changed.join(', ') + ' (changed by another client, SIGHUP or an undo)' +
+    (kept.length ? '; your unsaved edits are kept' : ''), 'warn');
 }

@@ -5,7 +5,7 @@
 import { $, state, on } from './state.js';
 import { api, errorText } from './api.js';
 import { logEvent } from './events.js';
-import { configDirty, fillRows, loadConfig, setConfigMessage } from './config.js';
+import { configDirty, configOperation, editedRows, fillRows, loadConfig, setConfigMessage } from './config.js';
 
 let presets = null;          // GET /api/config/presets: {algorithm: [{name, description, values}]}
 let presetsFor = null;       // the algorithm the selector was filled for
@@ -86,12 +86,12 @@ async function restoreBackup() {
 
 async function undo() {
   $('undo-config').disabled = true;
-  const r = await api('POST', '/api/config/undo');
+  const r = await configOperation(() => api('POST', '/api/config/undo'));
   if (!r.ok) {
     setConfigMessage('Nothing undone: ' + errorText(r), 'error');
     return;
   }
-  await loadConfig();
+  await configOperation(() => loadConfig());
   setConfigMessage('Undone: the parameters of ' + (r.body.undone || []).join(', ') +
     ' are back to their values before the last change (run-time)', 'ok');
   logEvent('config', 'undo: ' + (r.body.undone || []).join(', ') + ' back to the previous values');
@@ -124,9 +124,12 @@ function applyPreset() {
   const name = $('preset').value;
   const preset = (presets && presets[alg] || []).find((p) => p.name === name);
   if (!preset) return;
-  const filled = fillRows(preset.values || {});
-  setConfigMessage('Preset "' + name + '" filled ' + filled.length + ' row' + (filled.length === 1 ? '' : 's') +
-    ' (highlighted): nothing changes until you Save', filled.length ? 'warn' : 'info');
+  fillRows(preset.values || {});
+  // Only the rows whose value the preset changes are highlighted (and counted).
+  const changed = editedRows();
+  if (!changed.length) setConfigMessage('Preset "' + name + '": every row already holds its value — nothing to Save', 'info');
+  else setConfigMessage('Preset "' + name + '" changed ' + changed.length + ' row' + (changed.length === 1 ? '' : 's') +
+    ' (highlighted: ' + changed.join(', ') + '): nothing changes until you Save', 'warn');
 }
 
 // After every table render (a load, a save, an algorithm switch).

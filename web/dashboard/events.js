@@ -4,7 +4,7 @@ import { $, state, emit } from './state.js';
 import { clock, escapeHtml, num } from './format.js';
 
 export const EVENT_COLORS = { mode: '#2563eb', fault: '#d64545', switch: '#7c3aed', config: '#0f766e',
-  input: '#c77700', limiter: '#c77700', link: '#616e7c', server: '#616e7c', publisher: '#c77700', action: '#334e68', marker: '#b5179e' };
+  input: '#c77700', limiter: '#c77700', link: '#616e7c', server: '#616e7c', publisher: '#c77700', action: '#334e68', marker: '#b5179e', alert: '#b42318' };
 
 export function logEvent(kind, text, t) {
   const ev = { t: typeof t === 'number' ? t : state.tmax, wall: Date.now(), kind: kind, text: text };
@@ -31,13 +31,20 @@ export function inputTimeout() {
 }
 
 // Events a frame reveals against the previous one (mode changes and why, switches, input).
-export function frameEvents(f, prev) {
+// prevAt: performance.now() when prev arrived.
+const NEXT = { PARKED: ['ENGAGING', 'FAULT'], ENGAGING: ['ACTIVE', 'PARKING', 'FAULT'], ACTIVE: ['PARKING', 'FAULT'],
+  PARKING: ['PARKED', 'ENGAGING', 'FAULT'], FAULT: ['ENGAGING'] };
+export function frameEvents(f, prev, prevAt) {
   if (!prev) return;
   if (f.mode !== prev.mode) {
     let why = '';
+    const gap = typeof prevAt === 'number' ? (performance.now() - prevAt) / 1000 : 0;
     if (f.mode === 'FAULT') why = f.fault ? ': ' + f.fault : '';
+    else if (NEXT[prev.mode] && NEXT[prev.mode].indexOf(f.mode) < 0) why = ' (the states in between were not seen by this page: ' +
+      (gap >= 0.5 ? 'no frame for ' + gap.toFixed(1) + ' s' : 'frames missed') + ')';
+    else if (f.stopping === true && f.mode === 'PARKING') why = ' (server stopping: it parks before it exits)';
     else if (f.mode === 'ACTIVE' && prev.mode === 'ENGAGING') why = ' (engage fade complete)';
-    else if (f.mode === 'PARKED' && prev.mode === 'PARKING') why = ' (neutral reached)';
+    else if (f.mode === 'PARKED' && prev.mode === 'PARKING') why = ' (neutral reached' + (f.stopping === true ? '; the server exits now' : '') + ')';
     else if (state.requested && performance.now() - state.requested.at < 3000) why = ' (' + state.requested.what + ' requested from this page)';
     else if ((f.mode === 'PARKING' || f.mode === 'FAULT') && f.input && (f.input.age_s < 0 || f.input.age_s > inputTimeout())) why = ' (vehicle input lost: none for ' + (f.input.age_s < 0 ? 'ever' : f.input.age_s.toFixed(1) + ' s') + ')';
     else if (f.mode === 'ENGAGING') why = ' (engage requested by another client or auto-engage)';

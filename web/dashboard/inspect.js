@@ -4,9 +4,10 @@ import { state } from './state.js';
 import { buf } from './history.js';
 import { charts } from './charts.js';
 import { sessionCharts } from './sessions.js';
+import { replayState } from './timeline.js';
 
 export function exposeForInspection() {
-  const extra = { buf: buf, charts: charts, sessionCharts: sessionCharts };
+  const extra = { buf: buf, charts: charts, sessionCharts: sessionCharts, get replay() { return replayState(); } };
   const view = new Proxy({}, {
     get: (target, key) => (key in extra ? extra[key] : state[key]),
     set: () => false,

@@ -7,14 +7,20 @@ import { frameEvents, logEvent, renderEvents } from './events.js';
 import { append, clearHistory } from './history.js';
 import { buildCharts, drawCharts, CHART_INTERVAL } from './charts.js';
 import { renderControls, renderHeader, loadAlgorithms, startControls } from './controls.js';
-import { buildUsage, drawPlatform, renderUsage, sizeCanvas } from './platform.js';
-import { loadConfig, renderConfigControls, startConfig } from './config.js';
+import { buildUsage, describePlatform, drawPlatform, renderUsage, sizeCanvas } from './platform.js';
+import { followConfig, loadConfig, renderConfigControls, startConfig } from './config.js';
 import { refreshSessions, startSessions } from './sessions.js';
 import { startNotes } from './notes.js';
 import { startCompare } from './compare.js';
 import { startConfigFile } from './config_file.js';
 import { onFrame, startStream } from './stream.js';
 import { exposeForInspection } from './inspect.js';
+import { renderWall, startWall } from './wall.js';
+import { startLayout } from './layout.js';
+import { latestFrame, renderTimeline, startReplay, startTimeline } from './timeline.js';
+import { evaluateAlerts, renderRules, startAlerts } from './alerts.js';
+import { live } from './history.js';
+import { on } from './state.js';
 
 let renderPending = false;
 function scheduleRender() {
@@ -25,6 +31,7 @@ function scheduleRender() {
     const f = state.last;
     if (!f) return;
     renderHeader(f);
+    renderWall(f);
     renderUsage(f);
     drawPlatform();
     if (!drawCharts(now)) {
@@ -34,8 +41,8 @@ function scheduleRender() {
   });
 }
 
-function frame(f, prev) {
-  frameEvents(f, prev);
+function frame(f, prev, prevAt) {
+  frameEvents(f, prev, prevAt);
   if (!append(f)) {   // the server restarted
     clearHistory();
     for (const e of state.events) e.t = null;   // the old clock: kept in the log, no longer on the charts
@@ -44,6 +51,7 @@ function frame(f, prev) {
     append(f);
     loadConfig({ reason: 'restart' });
   }
+  evaluateAlerts(live);
   scheduleRender();
 }
 
@@ -55,7 +63,7 @@ function loadView3d() {
   view3dRequested = true;
   import('./view3d.js').then(({ mountView3d }) => {
     state.view3d = mountView3d({ host: $('view3d'), info: $('view3d-info'), config: state.config,
-      latest: () => ({ n: state.frames, f: state.last }) });
+      latest: latestFrame });
   }).catch((e) => {
     state.view3d = { error: 'the 3-D view did not load: ' + e.message };
     $('view3d-info').textContent = state.view3d.error;
@@ -74,14 +82,20 @@ function start() {
   startConfigFile();
   startNotes();
   startCompare();
+  startWall();
+  startAlerts();
+  startLayout();
+  startTimeline();
+  on('config-rendered', () => renderRules());
   window.addEventListener('resize', () => { sizeCanvas(); drawPlatform(); });
+  setInterval(() => { if (state.last) describePlatform(state.last); }, 1000);
   startStream({
-    onFrame: (f, prev) => { frame(f, prev); loadView3d(); },
+    onFrame: (f, prev, prevAt) => { frame(f, prev, prevAt); followConfig(f); loadView3d(); },
     onReconnect: () => { loadConfig({ reason: 'reconnect' }).then(() => loadAlgorithms()); refreshSessions(); },
     onState: (live) => {
       renderControls(live);
       renderConfigControls(live);
-      if (state.last && !live) renderHeader(state.last);   // live: every frame renders it
+      if (state.last && !live) { renderHeader(state.last); renderWall(state.last); }   // live: every frame renders them
     },
   });
   loadConfig().then(() => loadAlgorithms()).then(async () => {

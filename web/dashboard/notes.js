@@ -18,6 +18,14 @@ function inline(id, text, kind) {
   el.className = 'inline-message ' + (kind ? 'message-' + kind : '');
 }
 
+// The recording session's own events (the server's: mode changes with their reason, switches),
+// shared by every page: one this page saw itself in the frames (the same change within 0.3 s) is
+// not logged twice.
+function seenHere(e) {
+  const m = /^(?:mode )?(\w+ → \w+)/.exec(e.text.replace(/^algorithm /, ''));
+  if (!m || typeof e.t_s !== 'number') return false;
+  return state.events.some((x) => typeof x.t === 'number' && Math.abs(x.t - e.t_s) < 0.3 && x.text.indexOf(m[1]) >= 0);
+}
 async function fetchMarkers() {
   const r = await api('GET', '/api/markers');
   if (!r.ok || !r.body) return;
@@ -26,6 +34,14 @@ async function fetchMarkers() {
     if (logged.has(key)) continue;
     logged.add(key);
     logEvent('marker', m.text, typeof m.t_s === 'number' ? m.t_s : undefined);
+  }
+  for (const e of r.body.events || []) {
+    const key = ['event', r.body.session, e.t_s, e.text].join('\u0000');
+    if (logged.has(key)) continue;
+    logged.add(key);
+    if (seenHere(e)) continue;
+    const kind = /→ FAULT/.test(e.text) ? 'fault' : /^algorithm /.test(e.text) ? 'switch' : 'mode';
+    logEvent(kind, e.text + ' (the server\u2019s, session ' + r.body.session + ')', typeof e.t_s === 'number' ? e.t_s : undefined);
   }
 }
 
@@ -74,8 +90,30 @@ async function loadSessionNotes(id) {
   const notes = r.ok && r.body && Array.isArray(r.body.notes) ? r.body.notes : [];
   if (!state.session || state.session.id !== id) return;
   state.sessionNotes = notes;
+  state.sessionEvents = r.ok && r.body && Array.isArray(r.body.events) ? r.body.events : [];
   renderSessionNotes(notes);
+  renderSessionEvents(state.sessionEvents);
   for (const u of sessionCharts) u.redraw(false);
+}
+
+function renderSessionEvents(events) {
+  const list = $('session-events');
+  list.textContent = '';
+  for (const e of events) {
+    const li = document.createElement('li');
+    li.className = 'ev ' + (/→ FAULT/.test(e.text) ? 'ev-fault' : /^algorithm /.test(e.text) ? 'ev-switch' : 'ev-mode');
+    const time = document.createElement('span');
+    time.className = 'ev-time';
+    time.textContent = typeof e.t_s === 'number' ? 't ' + fixed(e.t_s, 1) + ' s' : '';
+    li.append(time, ' ', e.text);
+    list.appendChild(li);
+  }
+  if (!events.length) {
+    const li = document.createElement('li');
+    li.className = 'empty';
+    li.textContent = 'none recorded';
+    list.appendChild(li);
+  }
 }
 
 async function addSessionNote() {

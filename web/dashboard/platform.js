@@ -243,3 +243,28 @@ export function drawPlatform() {
   ctx.moveTo(2 * third, 20); ctx.lineTo(2 * third, h - 6);
   ctx.stroke();
 }
+
+// The text alternatives of the 3-D view and of the three views above: the pose in numbers, the
+// legs' lengths and the most used one (refreshed once a second by main.js).
+export function describePlatform(f) {
+  const pose = (f && f.command && f.command.pose) || [];
+  const parts = DOFS.map((d, i) => {
+    const v = at(pose, i);
+    return d + ' ' + (v === null ? '—' : isAngle(d) ? fixed(v * RAD2DEG, 1) + '°' : fixed(v * 100, 1) + ' cm');
+  });
+  const legs = f && f.legs;
+  let legText = '';
+  if (legs && Array.isArray(legs.length) && legs.length.length === 6) {
+    const len = legs.length.filter((v) => num(v) !== null);
+    const use = (legs.usage && legs.usage.length) || [];
+    let most = 0;
+    for (let i = 1; i < 6; i++) if ((num(use[i]) || 0) > (num(use[most]) || 0)) most = i;
+    if (len.length) legText = '; legs ' + fixed(Math.min(...len), 3) + ' to ' + fixed(Math.max(...len), 3) + ' m long, the most used leg ' +
+      (most + 1) + ' at ' + fixed((num(use[most]) || 0) * 100, 0) + ' % of its stroke';
+  }
+  const pose3 = 'The platform in 3-D at the commanded pose: ' + parts.join(', ') + legText;
+  const views = 'Side, rear and top views of the commanded pose inside the workspace envelope: ' + parts.join(', ');
+  const v3 = $('view3d'), v2 = $('platform-view');
+  if (v3.getAttribute('aria-label') !== pose3) v3.setAttribute('aria-label', pose3);
+  if (v2.getAttribute('aria-label') !== views) v2.setAttribute('aria-label', views);
+}

@@ -7,8 +7,11 @@ import { $, COLORS, RAD2DEG, state, emit } from './state.js';
 import { api, errorText } from './api.js';
 import { escapeHtml, fixed, fmt, num } from './format.js';
 import { EVENT_COLORS } from './events.js';
-import { falseCue, F_THRESHOLD, W_THRESHOLD } from './history.js';
-import { chartWidth, CHART_HEIGHT, markerLabel, niceSplits, tickText } from './charts.js';
+import { thresholds } from './history.js';
+
+const CHANNEL_NAMES = ['f_x', 'f_y', 'f_z', 'w_x', 'w_y', 'w_z'];
+import { axes, chartWidth, CHART_HEIGHT, markerLabel, shadeRuns } from './charts.js';
+import { startReplay } from './timeline.js';
 
 const SESSIONS_REFRESH_MS = 4000;
 
@@ -93,66 +96,59 @@ export function parseCsv(text) {
   const rows = lines.map((l) => l.split(','));
   return { col: col, rows: rows };
 }
-export function sessionSegments(csv) {
+// The rows of a session's CSV the charts draw: t, felt[12] (vehicle f, w, then platform f, w; SI).
+export function sessionRows(csv) {
   const c = csv.col, rows = csv.rows;
   const names = ['fv_x', 'fv_y', 'fv_z', 'wv_x', 'wv_y', 'wv_z', 'fp_x', 'fp_y', 'fp_z', 'wp_x', 'wp_y', 'wp_z'];
-  const felt = names.map((n) => rows.map((r) => Number(r[c[n]])));
-  const t = rows.map((r) => Number(r[c.t]));
-  const alg = rows.map((r) => r[c.algorithm]);
-  const active = rows.map((r) => r[c.mode] === 'ACTIVE');
-  const segs = [];
-  for (let k = 0; k < rows.length; k++) {
-    if (!segs.length || segs[segs.length - 1].algorithm !== alg[k]) segs.push({ algorithm: alg[k], from: k, to: k });
-    else segs[segs.length - 1].to = k;
-  }
-  const th = F_THRESHOLD.concat(W_THRESHOLD.map((d) => d / RAD2DEG));
-  // As the recorder: only ENGAGING and ACTIVE rows are kept for the metrics, and each ACTIVE one
-  // is paired with the row right after it when that one is kept (never across a PARKING stretch).
-  const kept = (k) => rows[k][c.mode] === 'ENGAGING' || rows[k][c.mode] === 'ACTIVE';
-  const next = new Array(rows.length).fill(-1);
-  for (let k = 0; k + 1 < rows.length; k++) if (kept(k) && kept(k + 1)) next[k] = k + 1;
-  for (const s of segs) {
-    const sq = [0, 0, 0, 0, 0, 0];
-    let n = 0, score = 0, cues = 0;
-    for (let k = s.from; k <= s.to; k++) {
-      let cue = false;
-      for (let ch = 0; ch < 6; ch++) if (falseCue(felt[ch][k], felt[ch + 6][k], th[ch])) cue = true;
-      if (cue) cues++;
-      const k1 = next[k];
-      if (!active[k] || k1 < 0) continue;
-      n++;
-      for (let ch = 0; ch < 6; ch++) {
-        const e = felt[ch + 6][k] - felt[ch][k1];
-        sq[ch] += e * e;
-        score += (e / th[ch]) * (e / th[ch]);
-      }
-    }
-    s.active = n;
-    s.rmse = sq.map((v) => (n ? Math.sqrt(v / n) : null));
-    s.felt_score = n ? Math.sqrt(score / (6 * n)) : null;
-    s.false_cue_rows = cues;
-    s.t0 = t[s.from];
-    s.t1 = t[s.to];
-  }
-  return { t: t, felt: felt, segments: segs };
+  return { t: rows.map((r) => Number(r[c.t])), felt: names.map((n) => rows.map((r) => Number(r[c[n]]))) };
 }
+
+// The server's segments of a session (GET /api/sessions/{id}: its algorithm segments with their
+// metrics, as the session's own), in the page's terms: rmse per channel [6] in SI units.
+export function serverSegments(info) {
+  const names = ['f_x', 'f_y', 'f_z', 'w_x', 'w_y', 'w_z'];
+  return ((info && info.segments) || []).map((g) => ({ algorithm: g.algorithm, t0: g.t0_s, t1: g.t1_s, rows: g.rows,
+    active: g.active_rows, felt_score: num(g.felt_score), false_cue_rows: g.false_cue_rows,
+    rmse: names.map((n) => (g.metrics && g.metrics[n] ? num(g.metrics[n].rmse) : null)) }));
+}
+
+// 1 for the rows of `t` inside one of the server's false-cue spans of `channel`, else 0.
+export function cueRows(t, spans, channel) {
+  const out = new Array(t.length).fill(0);
+  const mine = spans.filter((s) => s.channel === channel);
+  // The CSV's t has 3 decimals: a row is in a span when it is within 0.6 ms of it.
+  const tol = 6e-4;
+  let k = 0;
+  for (let i = 0; i < t.length; i++) {
+    while (k < mine.length && mine[k].t1_s < t[i] - tol) k++;
+    if (k < mine.length && t[i] >= mine[k].t0_s - tol && t[i] <= mine[k].t1_s + tol) out[i] = 1;
+  }
+  return out;
+}
+
 export async function openSession(id) {
   const view = $('session-view');
   state.sessionNotes = [];
   view.hidden = false;
   $('session-title').textContent = id;
   $('session-note').textContent = 'loading…';
-  let text;
+  let text, info;
   try {
-    const r = await fetch('/api/sessions/' + encodeURIComponent(id) + '/samples.csv', { cache: 'no-store' });
+    const [r, meta] = await Promise.all([fetch('/api/sessions/' + encodeURIComponent(id) + '/samples.csv', { cache: 'no-store' }),
+      api('GET', '/api/sessions/' + encodeURIComponent(id))]);
     if (!r.ok) throw new Error('HTTP ' + r.status);
+    if (!meta.ok) throw new Error(errorText(meta));
     text = await r.text();
+    info = meta.body;
   } catch (e) {
     $('session-note').textContent = 'could not load: ' + e.message;
     return;
   }
-  const s = sessionSegments(parseCsv(text));
-  state.session = { id: id, segments: s.segments };
+  const parsed = parseCsv(text);
+  const s = sessionRows(parsed);
+  s.segments = serverSegments(info);
+  const spans = info.false_cues || [];
+  state.session = { id: id, segments: s.segments, info: info, csv: parsed };
   $('session-note').textContent = s.t.length + ' rows · ' + s.segments.length + ' segment(s) · drag to zoom, double-click to reset';
   const f = (v, d) => (v === null ? '—' : fixed(v, d));
   $('session-segments').tBodies[0].innerHTML = s.segments.map((g, i) =>
@@ -166,24 +162,33 @@ export async function openSession(id) {
   host.innerHTML = '';
   const bounds = s.segments.slice(1).map((g) => g.t0);
   const labels = ['f_x [m/s²]', 'f_y [m/s²]', 'f_z [m/s²]', 'ω_x [deg/s]', 'ω_y [deg/s]', 'ω_z [deg/s]'];
+  const th = thresholds();
+  const thresholdStyle = { stroke: '#c77700', width: 1, dash: [2, 3], value: () => '' };
   for (let ch = 0; ch < 6; ch++) {
     const k = ch < 3 ? 1 : RAD2DEG;
+    const thShown = ch < 3 ? th.f[ch] : th.w[ch - 3];
     const el = document.createElement('div');
     el.className = 'chart';
+    el.dataset.channel = String(ch);
     host.appendChild(el);
+    const car = s.felt[ch].map((v) => v * k), plat = s.felt[ch + 6].map((v) => v * k);
+    // The false cues of the channel (the server's spans), shaded as on the live charts.
+    const cue = cueRows(s.t, spans, CHANNEL_NAMES[ch]);
+    const n = s.t.length;
     const u = new uPlot({
       title: labels[ch], width: chartWidth(el), height: CHART_HEIGHT,
       cursor: { sync: { key: 'session' } },
       scales: { x: { time: false } },
-      axes: [{ label: 'time since server start [s]', labelSize: 12, labelGap: 0, labelFont: '11px system-ui, sans-serif', size: 34,
-        values: tickText, stroke: COLORS.axis, grid: { stroke: COLORS.grid } },
-        { size: 50, splits: niceSplits, values: tickText, stroke: COLORS.axis, grid: { stroke: COLORS.grid } }],
+      axes: axes('time since server start [s]', ''),
       series: [{ label: 't [s]', value: (uu, v) => fmt(v, 2) },
         { label: 'car', stroke: COLORS.car, width: 1.5, value: (uu, v) => fmt(v, 2) },
-        { label: 'platform', stroke: COLORS.platform, width: 1.5, value: (uu, v) => fmt(v, 2) }],
+        { label: 'platform', stroke: COLORS.platform, width: 1.5, value: (uu, v) => fmt(v, 2) },
+        Object.assign({ label: 'threshold ±' + fixed(thShown, 2) }, thresholdStyle),
+        Object.assign({ label: '−threshold' }, thresholdStyle)],
       hooks: { draw: [(uu) => {
         const cx = uu.ctx;
         cx.save();
+        shadeRuns(uu, uu.data[0], cue);
         cx.strokeStyle = '#7c3aed';
         cx.setLineDash([4, 3]);
         cx.fillStyle = '#7c3aed';
@@ -207,7 +212,9 @@ export async function openSession(id) {
         }
         cx.restore();
       }] },
-    }, [s.t, s.felt[ch].map((v) => v * k), s.felt[ch + 6].map((v) => v * k)], el);
+    }, [s.t, car, plat, new Array(n).fill(thShown), new Array(n).fill(-thShown)], el);
+    for (const e of u.root.querySelectorAll('.u-legend .u-series')) if (/^\s*−threshold/.test(e.textContent)) e.style.display = 'none';
+    u.cue = cue;
     sessionCharts.push(u);
   }
   state.session.bounds = bounds;
@@ -221,6 +228,11 @@ export function startSessions() {
     if (b) openSession(b.dataset.session);
   });
   $('session-close').addEventListener('click', () => { $('session-view').hidden = true; });
+  $('replay-session').addEventListener('click', () => {
+    if (!state.session || !state.session.csv) return;
+    startReplay(state.session.id, state.session.csv);
+    $('replay-bar').scrollIntoView({ block: 'center' });
+  });
   refreshSessions();
   setInterval(refreshSessions, SESSIONS_REFRESH_MS);
 }

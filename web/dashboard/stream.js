@@ -21,7 +21,7 @@ function banners() {
   const now = performance.now();
   if (state.conn === 'closed') {
     const wait = Math.max(0, state.reconnectAt - now);
-    out.push({ kind: 'disconnected', level: 'bad', text: 'DISCONNECTED from the server' +
+    out.push({ kind: 'disconnected', level: 'bad', text: (state.serverStopped ? 'SERVER STOPPED (it said so; its last mode: ' + (f && f.mode || '?') + ')' : 'DISCONNECTED from the server') +
       (state.lastFrameWall ? ' — the values shown are from ' + clock(state.lastFrameWall) + ' (' + fmtAgo(Date.now() - state.lastFrameWall) + ' ago), not live' : '') +
       '. Actions are disabled. ' + (wait > 0 ? 'Retrying in ' + (wait / 1000).toFixed(1) + ' s.' : 'Connecting…') });
   } else if (state.conn === 'stale') {
@@ -30,9 +30,10 @@ function banners() {
       ' (connected, but the stream stopped: the server may be frozen). The values shown are the last received, not live. Actions are disabled.' });
   }
   if (f && state.conn === 'live') {
+    if (f.stopping === true) out.push({ kind: 'stopping', level: 'bad', text: 'SERVER STOPPING: the server was asked to exit (SIGTERM) and is parking the platform first — ' + (f.mode || '?') + '. The cues no longer follow the car.' });
     if (f.mode === 'FAULT') out.push({ kind: 'fault', level: 'bad', text: 'FAULT: ' + (f.fault || 'unknown reason') + ' — the platform is held; Engage to recover once the cause is gone.' });
     const age = f.input ? num(f.input.age_s) : null;
-    if (age !== null && (age < 0 || age > inputTimeout())) {
+    if (age !== null && (age < 0 || age > inputTimeout()) && f.stopping !== true) {
       out.push({ kind: 'input', level: 'warn', text: 'STALE INPUT: ' + (age < 0 ? 'no VehicleState has arrived yet' :
         'no VehicleState for ' + age.toFixed(1) + ' s (timeout ' + inputTimeout() + ' s)') + ' — the cues do not follow the car.' });
     }
@@ -94,6 +95,7 @@ function connect() {
   ws.onopen = () => {
     reconnectDelay = RECONNECT_MIN_MS;
     state.openedAt = performance.now();
+    state.serverStopped = false;
     const wasLost = state.everLive && state.lostAt;
     state.conn = 'connecting';
     if (wasLost) {
@@ -110,12 +112,15 @@ function connect() {
     try { f = JSON.parse(ev.data); } catch (e) { return; }
     onFrame(f);
   };
-  ws.onclose = () => {
+  ws.onclose = (ev) => {
     if (socket !== ws) return;
     socket = null;
     if (state.conn !== 'closed') {
       if (!state.lostAt) state.lostAt = Date.now();
-      if (state.everLive) logEvent('link', 'connection to the server lost');
+      // 1001 (going away): the server stopped on purpose, after sending its final state.
+      state.serverStopped = ev.code === 1001;
+      if (state.serverStopped) logEvent('server', 'the server stopped (its final state: ' + ((state.last && state.last.mode) || '?') + ')');
+      else if (state.everLive) logEvent('link', 'connection to the server lost');
     }
     scheduleReconnect();
   };
@@ -136,13 +141,20 @@ export function onFrame(f) {
   if (!f || typeof f !== 'object') return;
   state.frames++;
   const prev = state.last;
+  const prevAt = state.lastFrameAt;
   state.last = f;
   state.lastFrameAt = performance.now();
   state.lastFrameWall = Date.now();
-  if (socket && socket.readyState === WebSocket.OPEN) {
-    if (state.conn !== 'live') { state.conn = 'live'; state.everLive = true; renderState(); }
+  if (socket && socket.readyState === WebSocket.OPEN && state.conn !== 'live') {
+    if (state.conn === 'stale') {
+      logEvent('link', 'frames flow again after ' + fmtAgo(Date.now() - state.lostAt) + ' without any (the server was frozen or the link stalled)');
+      state.lostAt = 0;
+    }
+    state.conn = 'live';
+    state.everLive = true;
+    renderState();
   }
-  hooks.onFrame(f, prev);
+  hooks.onFrame(f, prev, prevAt);
   emit('frame', f);
 }
 

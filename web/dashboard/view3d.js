@@ -6,6 +6,7 @@
 // Its own bundle (web/build.mjs), loaded by main.js after the live page is up; it is handed what it
 // draws (mountView3d's arguments) and imports nothing of the page.
 import * as THREE from 'three';
+import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 
 // World (x fwd, y right, z down) → three.js (X right, Y up, Z backward): a proper rotation.
 const toThree = (v) => new THREE.Vector3(v[1], -v[2], -v[0]);
@@ -125,6 +126,17 @@ export function mountView3d({ host, info, config, latest }) {
   const dir = new THREE.Vector3(0.55, 0.32, 0.77).normalize();
   camera.position.copy(centre).addScaledVector(dir, dist);
   camera.lookAt(centre);
+  // Orbitable: drag to turn about the rig, wheel to zoom, right-drag to pan; double-click: back.
+  const controls = new OrbitControls(camera, renderer.domElement);
+  controls.target.copy(centre);
+  controls.enableDamping = false;
+  controls.update();
+  controls.saveState();
+  controls.addEventListener('change', () => { view.orbits++; redraw = true; });
+  renderer.domElement.addEventListener('dblclick', () => { controls.reset(); redraw = true; });
+  view.orbits = 0;
+  view.camera = () => camera.position.toArray();
+  let redraw = false;
   size();
   window.addEventListener('resize', size);
 
@@ -133,8 +145,9 @@ export function mountView3d({ host, info, config, latest }) {
   function draw() {
     requestAnimationFrame(draw);
     const { n, f } = latest();
-    if (n === drawnFrame || !f || view.off) return;
+    if ((n === drawnFrame && !redraw) || !f || view.off) return;
     drawnFrame = n;
+    redraw = false;
     const pose = (f.command && f.command.pose) || [0, 0, 0, 0, 0, 0];
     const [x, y, z, roll, pitch, yaw] = pose.map((v) => (typeof v === 'number' && isFinite(v) ? v : 0));
     const origin = [b2p[0] + x, b2p[1] + y, b2p[2] + z];
@@ -168,7 +181,7 @@ export function mountView3d({ host, info, config, latest }) {
     view.frames++;
   }
   view.ready = true;
-  info.textContent = 'legs coloured by stroke used (green → red) · dashed: translation envelope of platform.limits';
+  info.textContent = 'legs coloured by stroke used (green → red) · dashed: translation envelope of platform.limits · drag to orbit, wheel to zoom, double-click: back';
   draw();
   return view;
 }
