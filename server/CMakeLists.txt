@@ -64,6 +64,7 @@ add_library(otolith_server STATIC
   dds/ros2/ros2_input.cpp
   dds/ros2/ros2_output.cpp
   cli/command_line.cpp
+  serve/control_loop.cpp
   serve/cueing_server.cpp
   serve/config_change.cpp
   serve/config_reload.cpp
@@ -76,6 +77,14 @@ add_library(otolith_server STATIC
   inputs/vehicle_feed.cpp
   inputs/bridge/bridge_command.cpp
   inputs/bridge/game_telemetry.cpp
+  drive/custom_baud.cpp
+  drive/drive_command.cpp
+  drive/drive_config.cpp
+  drive/output_loop.cpp
+  drive/output_writer.cpp
+  drive/protocols.cpp
+  drive/safety.cpp
+  drive/transport.cpp
   eval/eval_command.cpp
   eval/eval_inputs.cpp
   eval/eval_output.cpp
@@ -111,7 +120,7 @@ install(TARGETS otolith RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/config/otolith.yaml ${PROJECT_SOURCE_DIR}/config/dds-loopback.xml
               ${PROJECT_SOURCE_DIR}/config/dds-same-host-shm.xml
         DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/otolith)
-# systemd unit: Type=notify with the watchdog; `systemctl enable --now otolith` (README).
+# systemd unit: Type=notify with the watchdog; `systemctl enable --now otolith` (docs/guide/rig.md).
 configure_file(${PROJECT_SOURCE_DIR}/config/otolith.service.in ${CMAKE_BINARY_DIR}/otolith.service @ONLY)
 install(FILES ${CMAKE_BINARY_DIR}/otolith.service DESTINATION lib/systemd/system)
 

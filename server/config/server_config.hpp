@@ -28,8 +28,8 @@ class ConfigError : public std::runtime_error {
 /// Where the vehicle's motion comes from (dds.input).
 enum class InputSource { kOtolith, kRos2Imu };
 
-/// dds.ros2: ROS 2 topics on the wire (server/dds/ros2/, README "ROS 2"). Topic names are ROS names
-/// ("/imu"); on the wire they are "rt" + name ("rt/imu").
+/// dds.ros2: ROS 2 topics on the wire (server/dds/ros2/, docs/reference/dds.md#ros-2-on-the-wire).
+/// Topic names are ROS names ("/imu"); on the wire they are "rt" + name ("rt/imu").
 struct Ros2Settings {
   std::string imu_topic = "/imu";                 ///< sensor_msgs/msg/Imu, with dds.input: ros2_imu
   std::string odometry_topic;                     ///< nav_msgs/msg/Odometry (body velocity); "" = none
@@ -52,8 +52,9 @@ struct DdsSettings {
   std::string profile;        ///< participant profile name in it; "" = Fast DDS defaults
   std::string vehicle_state_topic = "otolith/vehicle_state";
   std::string platform_command_topic = "otolith/platform_command";
-  std::string actuator_command_topic = "otolith/actuator_command";  ///< interfaces.md §6
+  std::string actuator_command_topic = "otolith/actuator_command";  ///< docs/reference/dds.md
   std::string cueing_status_topic = "otolith/cueing_status";
+  std::string drive_status_topic = "otolith/drive_status";          ///< `otolith drive` → the server
   InputSource input = InputSource::kOtolith;
   Ros2Settings ros2;
 };
@@ -87,7 +88,7 @@ struct HttpSettings {
 /// True when `listen` ("HOST:PORT") is on a loopback address (localhost, 127.0.0.0/8, ::1).
 bool loopback_listen(const std::string& listen);
 
-/// A dashboard alert rule (dashboard.alerts; docs/guide/dashboard.md "Alert rules"): it holds when the
+/// A dashboard alert rule (dashboard.alerts; docs/guide/dashboard.md#alert-rules): it holds when the
 /// stream's `signal` (a path of the frame, e.g. timing.period_jitter_p99_us, in the units the
 /// dashboard shows it) is above or below `value` for `for_s`. Every page raises it the same way.
 struct DashboardAlert {

@@ -22,7 +22,7 @@ namespace otolith::server {
 int run_sim(const std::vector<std::string>& args, const std::string& default_config) {
   const std::vector<OptionSpec> specs = {
       {"--scenario", true, "built-in scenario (see otolith scenarios)"},
-      {"--csv", true, "recorded vehicle motion (interfaces.md §3)"},
+      {"--csv", true, "recorded vehicle motion (docs/reference/motion-csv.md)"},
       {"--mcap", true, "a recorded session's MCAP (GET /api/sessions/ID/session.mcap, eval --mcap-out): its /vehicle_input channel"},
       {"--rate", true, "publication rate [Hz] (default 1000)"},
       {"--loop", false, "start again at the end, forever"},

@@ -1,4 +1,4 @@
-// otolith: the motion-cueing server and its tools (interfaces.md §2). The top of the server: each
+// otolith: the motion-cueing server and its tools (docs/reference/cli.md). The top of the server: each
 // subcommand is one run_*() of the room that owns it; nothing below includes this file.
 #include <cstdio>
 #include <filesystem>
@@ -10,6 +10,7 @@
 #include "server/cli/command_line.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_command.hpp"
+#include "server/drive/drive_command.hpp"
 #include "server/inputs/bridge/bridge_command.hpp"
 #include "server/inputs/sim_command.hpp"
 #include "server/main/info_commands.hpp"
@@ -45,6 +46,8 @@ void print_usage(std::FILE* to) {
                "  serve        the motion-cueing server (DDS in, DDS out)\n"
                "  sim          publish VehicleState from a scenario, a recorded CSV or a session's MCAP\n"
                "  bridge       a game's UDP motion telemetry (BeamNG.drive, Forza) in, VehicleState out\n"
+               "  drive        the platform command out to a motion controller (Motion4Sim, SimTools/Mover\n"
+               "               output strings, ODrive) over a serial port or UDP, with its own safety\n"
                "  eval         offline: run algorithms on a scenario or CSV and score what is felt\n"
                "  tune         offline: optimise an algorithm's parameters for the lowest felt score\n"
                "  scenarios    list the built-in scenarios\n"
@@ -70,6 +73,7 @@ int main(int argc, char** argv) {
     if (command == "eval") return run_eval(args, default_config_path());
     if (command == "tune") return run_tune(args, default_config_path());
     if (command == "bridge") return run_bridge(args, default_config_path());
+    if (command == "drive") return run_drive(args, default_config_path());
     if (command == "scenarios") return run_scenarios(args);
     if (command == "algorithms") return run_algorithms(args);
     if (command == "kinematics") return run_kinematics(args, default_config_path());

@@ -17,8 +17,6 @@
 
 namespace otolith::server {
 namespace {
-// What OTOLITH_FAILPOINT=step: throws in the control step (cueing_server.hpp).
-struct FailpointStep {};
 
 InputGateSettings gate_settings(const ServerConfig& c) {
   InputGateSettings s;
@@ -146,6 +144,14 @@ void CueingServer::start() {
   participant_->advertise_cueing_status(config_.dds.cueing_status_topic);
   participant_->advertise_actuator_command(config_.dds.actuator_command_topic);
   if (config_.dds.ros2.publish) participant_->advertise_ros2_outputs(ros2_output_topics(config_));
+  // `otolith drive`'s state, for /api/status and the dashboard (docs/guide/drive.md).
+  participant_->subscribe_drive_status(config_.dds.drive_status_topic, [this](const DriveStatusMessage& m) {
+    const std::int64_t now = monotonic_ns();
+    const std::string key = std::string(m.protocol.data(), strnlen(m.protocol.data(), m.protocol.size())) + " " +
+                            std::string(m.port.data(), strnlen(m.port.data(), m.port.size()));
+    std::lock_guard<std::mutex> lock(drive_mutex_);
+    drives_[key] = {m, now};
+  });
   if (config_.dds.input == InputSource::kRos2Imu) {
     // Odometry first: its velocity is there before the first Imu sample is converted.
     if (!config_.dds.ros2.odometry_topic.empty())
@@ -254,237 +260,6 @@ GateVerdict CueingServer::gate_sample(const VehicleMessage& message, Publication
     }
   }
   return verdict;
-}
-
-void CueingServer::control_loop() {
-  if (config_.loop.realtime_priority > 0) {
-    sched_param p{};
-    p.sched_priority = config_.loop.realtime_priority;
-    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) != 0)
-      log("warning: cannot set SCHED_FIFO priority %d (needs CAP_SYS_NICE); running unprivileged",
-          config_.loop.realtime_priority);
-  }
-  if (config_.loop.cpu >= 0) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    CPU_SET(static_cast<std::size_t>(config_.loop.cpu), &set);
-    if (pthread_setaffinity_np(pthread_self(), sizeof set, &set) != 0)
-      log("warning: cannot pin the control loop to CPU %d; running unpinned", config_.loop.cpu);
-  }
-  const double dt = config_.context.sample_time_s;
-  const auto period_ns = static_cast<std::int64_t>(std::llround(dt * 1e9));
-  const auto timeout_ns = static_cast<std::int64_t>(config_.loop.input_timeout_s * 1e9);
-  const std::int64_t park_timeout_ns = static_cast<std::int64_t>(config_.loop.park_timeout_s * 1e9);
-  const bool phase_lock = config_.loop.phase_lock_to_input;
-  constexpr std::int64_t kPhaseTarget_ns = 100'000;  // wake 0.1 ms after the sample arrived
-
-  ReceivedSample latest;
-  bool have_input = false;
-  std::uint64_t sequence = 0;
-  cueing::CueingMode previous_mode = engine_->mode();
-  std::int64_t shutdown_started = -1;
-  std::int64_t next = monotonic_ns() + period_ns;
-  std::int64_t previous_start = -1;
-  const std::int64_t loop_start = monotonic_ns();
-  cueing::MotionCueingAlgorithm* retired_waiting = nullptr;
-  cueing::MotionCueingAlgorithm* refused_waiting = nullptr;
-  platform::Usage peak;
-  kinematics::LegUsage peak_legs;
-  bool was_running = false;
-  const auto& algorithm_name = engine_->algorithm().name();
-  log("control loop: %.0f Hz, algorithm %.*s, mode %s", 1.0 / dt, static_cast<int>(algorithm_name.size()),
-      algorithm_name.data(), cueing::mode_name(previous_mode));
-
-  while (true) {
-    sleep_until_ns(next);
-    const std::int64_t start = monotonic_ns();
-    if (previous_start >= 0) {
-      const double period_us = static_cast<double>(start - previous_start) * 1e-3;
-      period_us_.record(period_us);
-    }
-    previous_start = start;
-    next += period_ns;
-    if (start - next > period_ns) {  // fell a whole period behind: do not try to catch up
-      counters_.overruns.fetch_add(1, std::memory_order_relaxed);
-      next = start + period_ns;
-    }
-
-    // A switch is confirmed to switch_algorithm() only after this tick's telemetry names the new
-    // algorithm: an HTTP client told "switched" must not read the old one from /api/algorithms
-    // (seen: Http.StateChangesNeedTheBearerTokenWhenOneIsConfigured, once in CI).
-    bool switched = false;
-    if (refused_waiting == nullptr) {
-      if (cueing::MotionCueingAlgorithm* incoming = pending_algorithm_.exchange(nullptr)) {
-        refused_waiting =
-            engine_->switch_algorithm(std::unique_ptr<cueing::MotionCueingAlgorithm>(incoming), config_.switch_blend_s)
-                .release();
-        if (refused_waiting != nullptr) {
-          switches_refused_.fetch_add(1);
-        } else {
-          switched = true;
-          const auto n = engine_->algorithm().name();
-          log("algorithm switched to %.*s (blend %.1f s)", static_cast<int>(n.size()), n.data(), config_.switch_blend_s);
-        }
-      }
-    }
-    // A refused instance is destroyed on the I/O thread, like a retired one.
-    if (refused_waiting != nullptr && retired_.push(refused_waiting)) refused_waiting = nullptr;
-    if (engage_requested_.exchange(false)) engine_->request_engage();
-    if (park_requested_.exchange(false)) engine_->request_park();
-    const bool shutting_down = shutdown_requested_.load();
-    if (shutting_down && shutdown_started < 0) {
-      shutdown_started = start;
-      engine_->request_park();
-      log("shutdown requested: parking");
-    }
-
-    if (input_.read(latest)) have_input = true;
-    const std::int64_t age_ns = have_input ? start - latest.receive_ns : -1;
-    if (phase_lock && have_input && age_ns >= 0 && age_ns <= timeout_ns) {
-      // Phase lock to the input: move the next deadline a little towards `kPhaseTarget` after the
-      // newest sample's arrival, so the loop computes right after fresh input arrives instead of up
-      // to one input period later. Bounded slew: the period changes by at most 2 % per tick.
-      const std::int64_t error = age_ns - kPhaseTarget_ns;
-      next -= std::clamp(error / 8, -period_ns / 50, period_ns / 50);
-    }
-    const bool fresh = have_input && age_ns <= timeout_ns && !shutting_down;
-
-    const cueing::EngineOutput* stepped = nullptr;
-    try {
-      if (failpoint_step_ns_ > 0 && start >= failpoint_step_ns_ && engine_->mode() == cueing::CueingMode::kActive) {
-        failpoint_step_ns_ = 0;
-        throw FailpointStep{};
-      }
-      stepped = &engine_->step(have_input ? &latest.message.sample : nullptr, fresh);
-    } catch (...) {  // nothing in the step throws; if it ever does, park instead of terminating
-      stepped = &engine_->fail_safe("the control step threw an exception");
-    }
-    const cueing::EngineOutput& out = *stepped;
-    blending_.store(engine_->blending(), std::memory_order_relaxed);
-    const evaluation::Felt& felt = perception_->step(out.vehicle_at_head, out.command);
-
-    CommandMessage command;
-    command.sequence_number = ++sequence;
-    command.stamp_ns = monotonic_ns();
-    command.source_stamp_ns = have_input ? latest.message.stamp_ns : 0;
-    command.mode = out.mode;
-    command.state = out.command;
-    command.legs = out.legs;
-    if (!commands_.push(command)) counters_.commands_dropped.fetch_add(1, std::memory_order_relaxed);
-    if (out.limiter_active) counters_.limiter_active_ticks.fetch_add(1, std::memory_order_relaxed);
-
-    // Retired algorithms are destroyed on the I/O thread, never here.
-    if (retired_waiting == nullptr) retired_waiting = engine_->take_retired().release();
-    if (retired_waiting != nullptr && retired_.push(retired_waiting)) retired_waiting = nullptr;
-
-    const platform::Usage usage = platform::usage(out.command, config_.context.limits);
-    const bool running = out.mode == cueing::CueingMode::kEngaging || out.mode == cueing::CueingMode::kActive;
-    const kinematics::LegUsage leg_usage = kinematics::leg_usage(out.legs, config_.context.hexapod.actuator);
-    if (running && !was_running) peak = platform::Usage{}, peak_legs = kinematics::LegUsage{};
-    for (std::size_t i = 0; i < kinematics::kLegCount; ++i) {
-      peak_legs.length[i] = std::max(peak_legs.length[i], leg_usage.length[i]);
-      peak_legs.velocity[i] = std::max(peak_legs.velocity[i], leg_usage.velocity[i]);
-      peak_legs.acceleration[i] = std::max(peak_legs.acceleration[i], leg_usage.acceleration[i]);
-    }
-    was_running = running;
-    for (std::size_t i = 0; i < kDofCount; ++i) {
-      peak.position[i] = std::max(peak.position[i], usage.position[i]);
-      peak.velocity[i] = std::max(peak.velocity[i], usage.velocity[i]);
-      peak.acceleration[i] = std::max(peak.acceleration[i], usage.acceleration[i]);
-    }
-    const auto active_name = engine_->algorithm().name();
-    std::uint8_t active_index = 0;
-    for (std::size_t i = 0; i < names_.size(); ++i)
-      if (names_[i] == active_name) active_index = static_cast<std::uint8_t>(i);
-
-    const double step_us = static_cast<double>(monotonic_ns() - start) * 1e-3;
-    step_us_.record(step_us);
-    const std::uint64_t tick = counters_.ticks.fetch_add(1, std::memory_order_relaxed) + 1;
-
-    if (out.mode != previous_mode) {
-      if (out.mode == cueing::CueingMode::kFault)
-        log("mode %s -> %s: %s", cueing::mode_name(previous_mode), cueing::mode_name(out.mode),
-            engine_->fault_reason());
-      else
-        log("mode %s -> %s", cueing::mode_name(previous_mode), cueing::mode_name(out.mode));
-      previous_mode = out.mode;
-    }
-
-    {
-      Telemetry t;
-      t.tick = tick;
-      t.t_s = static_cast<double>(start - loop_start) * 1e-9;
-      t.mode = out.mode;
-      std::memcpy(t.algorithm.data(), active_name.data(), std::min(active_name.size(), t.algorithm.size() - 1));
-      t.fault = engine_->fault_reason();
-      t.felt_vehicle_f = felt.vehicle.specific_force;
-      t.felt_vehicle_w = felt.vehicle.angular_velocity;
-      t.felt_platform_f = felt.platform.specific_force;
-      t.felt_platform_w = felt.platform.angular_velocity;
-      t.command = out.command;
-      t.usage = usage;
-      t.peak_usage = peak;
-      t.legs = out.legs;
-      t.leg_usage = leg_usage;
-      t.peak_leg_usage = peak_legs;
-      t.limiter_active = out.limiter_active;
-      t.input_age_s = age_ns >= 0 ? static_cast<double>(age_ns) * 1e-9 : -1.0;
-      if (have_input) t.input = latest.message.sample;
-      t.step_us = step_us;
-      t.blending = engine_->blending();
-      telemetry_buffer_.write(t);
-      if (switched) switches_done_.fetch_add(1);
-      SessionSample r;
-      r.t_s = t.t_s;
-      r.mode = out.mode;
-      r.algorithm_index = active_index;
-      r.felt << felt.vehicle.specific_force, felt.vehicle.angular_velocity, felt.platform.specific_force,
-          felt.platform.angular_velocity;
-      r.command = out.command;
-      r.limiter_active = out.limiter_active;
-      r.legs = out.legs;
-      if (have_input) r.input = latest.message.sample;
-      r.input_fresh = fresh;
-      r.stopping = shutting_down;
-      r.input_age_s = t.input_age_s;
-      r.fault = t.fault;
-      session_samples_.push(r);
-    }
-
-    if (tick % static_cast<std::uint64_t>(config_.loop.status_divider) == 0) {
-      StatusMessage s;
-      s.sequence_number = tick;
-      s.stamp_ns = command.stamp_ns;
-      s.mode = out.mode;
-      const auto name = engine_->algorithm().name();
-      std::memcpy(s.algorithm.data(), name.data(), std::min(name.size(), s.algorithm.size() - 1));
-      s.felt_vehicle_specific_force = felt.vehicle.specific_force;
-      s.felt_vehicle_angular_velocity = felt.vehicle.angular_velocity;
-      s.felt_platform_specific_force = felt.platform.specific_force;
-      s.felt_platform_angular_velocity = felt.platform.angular_velocity;
-      s.position_usage = usage.position;
-      s.input_age_s = age_ns >= 0 ? static_cast<double>(age_ns) * 1e-9 : -1.0;
-      s.rejected_samples = counters_.rejected_samples.load(std::memory_order_relaxed);
-      s.step_time_us = step_us;
-      s.period_jitter_us = std::abs(static_cast<double>(start - (next - period_ns)) * 1e-3);
-      s.limiter_active = out.limiter_active;
-      status_.push(s);
-    }
-
-    if (shutting_down) {
-      const bool parked = out.mode == cueing::CueingMode::kParked ||
-                          (out.mode == cueing::CueingMode::kFault && platform::is_neutral(out.command));
-      if (parked || start - shutdown_started > park_timeout_ns) {
-        if (!parked) log("park timeout: exiting before neutral was reached");
-        break;
-      }
-    }
-  }
-  // The loop has ended: nothing real-time is left to protect.
-  delete retired_waiting;
-  delete refused_waiting;
-  loop_done_.store(true);
-  commands_.wake();
 }
 
 void CueingServer::io_loop() {

@@ -9,7 +9,9 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <map>
 #include <memory>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -20,7 +22,7 @@
 #include "server/inputs/input_gate.hpp"
 #include "server/sessions/session_recorder.hpp"
 #include "server/serve/telemetry.hpp"
-#include "server/serve/timing_histogram.hpp"
+#include "server/realtime/timing_histogram.hpp"
 #include "server/config/server_config.hpp"
 #include "server/dds/dds_bridge.hpp"
 #include "server/realtime/spsc_queue.hpp"
@@ -32,6 +34,12 @@ namespace otolith::server {
 struct ReceivedSample {
   VehicleMessage message;
   std::int64_t receive_ns = 0;  ///< server clock at reception
+};
+
+/// `otolith drive`'s status as the DDS listener received it.
+struct ReceivedDriveStatus {
+  DriveStatusMessage message;
+  std::int64_t receive_ns = 0;  ///< server clock
 };
 
 /// A line for the log, filled without allocation on the real-time thread.
@@ -57,7 +65,7 @@ struct ServerCounters {
   std::atomic<std::uint64_t> overruns{0};           ///< ticks that started a full period late
   std::atomic<std::uint64_t> commands_dropped{0};
   std::atomic<std::uint64_t> limiter_active_ticks{0};
-  // dds.input: ros2_imu with an odometry topic (README "ROS 2").
+  // dds.input: ros2_imu with an odometry topic (docs/guide/ros2.md).
   std::atomic<std::uint64_t> odometry_accepted{0};
   std::atomic<std::uint64_t> odometry_refused{0};       ///< by its own gate: implausible, order, foreign
   std::atomic<std::uint64_t> imu_without_odometry{0};   ///< Imu samples used with velocity 0: no fresh odometry
@@ -124,6 +132,14 @@ class CueingServer {
   void report_failure(const char* what) { failure_.store(what); }
   const char* failure() const { return failure_.load(); }
 
+  /// The newest DriveStatus of each `otolith drive` heard (by protocol and port), any thread.
+  std::vector<ReceivedDriveStatus> drive_statuses() const {
+    std::lock_guard<std::mutex> lock(drive_mutex_);
+    std::vector<ReceivedDriveStatus> out;
+    for (const auto& [key, status] : drives_) out.push_back(status);
+    return out;
+  }
+
   const ServerCounters& counters() const { return counters_; }
   const TimingHistogram<>& period_histogram() const { return period_us_; }
   const TimingHistogram<>& step_histogram() const { return step_us_; }
@@ -135,7 +151,32 @@ class CueingServer {
   GateVerdict gate_sample(const VehicleMessage& message, PublicationId publication);
   void on_ros2_imu(const otolith_wire::RosImu& imu, const otolith_wire::RosSampleOrigin& origin);
   void on_ros2_odometry(const otolith_wire::RosOdometry& odometry, const otolith_wire::RosSampleOrigin& origin);
+  // The control loop (control_loop.cpp): what it carries from tick to tick, and its parts.
+  struct LoopState {
+    std::int64_t period_ns = 0, timeout_ns = 0, park_timeout_ns = 0;
+    std::int64_t loop_start = 0, next = 0, previous_start = -1;
+    ReceivedSample latest;
+    bool have_input = false, fresh = false;
+    std::int64_t age_ns = -1;                  // of the newest sample at this tick, −1: none yet
+    std::uint64_t sequence = 0;                // of the commands
+    cueing::CueingMode previous_mode = cueing::CueingMode::kParked;
+    bool shutting_down = false;
+    std::int64_t shutdown_started = -1;
+    cueing::MotionCueingAlgorithm* retired_waiting = nullptr;  // for the I/O thread to destroy
+    cueing::MotionCueingAlgorithm* refused_waiting = nullptr;
+    platform::Usage peak;                      // since ENGAGING began
+    kinematics::LegUsage peak_legs;
+    bool was_running = false;
+  };
   void control_loop();
+  void apply_loop_thread_policy();
+  std::int64_t wait_for_tick(LoopState& s);
+  bool take_pending_switch(LoopState& s);
+  void take_requests(LoopState& s, std::int64_t start);
+  void read_input(LoopState& s, std::int64_t start);
+  const cueing::EngineOutput& step_engine(LoopState& s, std::int64_t start);
+  void publish(LoopState& s, const cueing::EngineOutput& out, std::int64_t start, bool switched);
+  bool finished_parking(const cueing::EngineOutput& out, const LoopState& s, std::int64_t start);
   void io_loop();       // runs io_loop_once() again after an exception, reporting it
   void io_loop_once();
   void log(const char* format, ...) __attribute__((format(printf, 2, 3)));        ///< loop thread
@@ -151,6 +192,9 @@ class CueingServer {
   realtime::SpscQueue<CommandMessage, 256> commands_;
   realtime::SpscQueue<StatusMessage, 64> status_;
   realtime::SpscQueue<LogLine, 64> log_lines_;
+  // `otolith drive`s: the DDS listener writes, the HTTP thread reads; neither is the control loop.
+  mutable std::mutex drive_mutex_;
+  std::map<std::string, ReceivedDriveStatus> drives_;
 
   // Input gate, owned by the DDS listener thread, and its log lines (a queue of its own: SPSC).
   InputGate gate_;
@@ -184,6 +228,7 @@ class CueingServer {
   //   allocates the exception on the loop thread: a test hook only.
   std::int64_t failpoint_io_ns_ = 0;
   std::int64_t failpoint_step_ns_ = 0;
+  struct FailpointStep {};  // what the step failpoint throws
   std::thread loop_thread_, io_thread_;
 
   // Run-time switching and telemetry.

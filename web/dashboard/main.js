@@ -16,6 +16,7 @@ import { startConfigFile } from './config_file.js';
 import { onFrame, startStream } from './stream.js';
 import { exposeForInspection } from './inspect.js';
 import { renderWall, startWall } from './wall.js';
+import { renderDrives } from './drives.js';
 import { startLayout } from './layout.js';
 import { latestFrame, renderTimeline, startReplay, startTimeline } from './timeline.js';
 import { evaluateAlerts, renderRules, startAlerts } from './alerts.js';
@@ -32,6 +33,7 @@ function scheduleRender() {
     if (!f) return;
     renderHeader(f);
     renderWall(f);
+    renderDrives(f);
     renderUsage(f);
     drawPlatform();
     if (!drawCharts(now)) {

@@ -3,7 +3,7 @@
 // socket, retrying). Anything but live greys the last values, disables actions and says so in a
 // banner; so do a FAULT, stale vehicle input and the limiter acting.
 import { $, state, emit } from './state.js';
-import { clock, escapeHtml, fmtAgo, num } from './format.js';
+import { clock, escapeHtml, fmt, fmtAgo, num } from './format.js';
 import { inputTimeout, logEvent } from './events.js';
 
 const STALE_AFTER_MS = 1500;     // no frame for this long: the stream is shown as stale
@@ -39,6 +39,11 @@ function banners() {
     }
     if (now < state.limiterUntil) out.push({ kind: 'limiter', level: 'warn', text: 'LIMITER ACTING: the safety limiter is modifying the command (the algorithm asks for more than the platform allows).' });
     if (f.input && f.input.foreign_publisher === true) out.push({ kind: 'publisher', level: 'warn', text: 'SECOND PUBLISHER on the vehicle topic: its samples are ignored.' });
+    for (const d of (Array.isArray(f.drives) ? f.drives : [])) {
+      if (d.stale) out.push({ kind: 'drive', level: 'warn', text: 'MOTION CONTROLLER: otolith drive (' + d.protocol + ', ' + d.port + ') silent for ' + fmt(d.age_s, 1) + ' s.' });
+      else if (d.link_up !== true) out.push({ kind: 'drive', level: 'bad', text: 'MOTION CONTROLLER LINK DOWN: ' + d.port + (d.last_error ? ' (' + d.last_error + ')' : '') + ' — retrying; it parks from the last position sent when the port is back.' });
+      else if (d.state === 'HOLD' || d.state === 'PARK') out.push({ kind: 'drive', level: 'warn', text: 'MOTION CONTROLLER ' + d.state + ': ' + (d.last_hold_reason || '') + ' (' + d.port + ').' });
+    }
   }
   return out;
 }
