@@ -4,7 +4,7 @@
 // A measurement, not a test (ctest does not run it):
 //
 //   OTOLITH_BINARY=build/otolith OTOLITH_WEB_MODULES=build/web/node_modules OTOLITH_SOURCE_DIR=$PWD \
-//   node tests/browser/soak_dashboard.mjs MINUTES [3d|no3d]     (inside a network namespace, docs/testing.md)
+//   node tests/browser/soak_dashboard.mjs MINUTES [3d|no3d]     (inside a network namespace, docs/guide/development.md#testing-recipes)
 import { pickSlot, Server, launch, openPage, skipReason } from './harness.mjs';
 
 const minutes = Number(process.argv[2] || 10);

@@ -7,7 +7,7 @@ import { headroom } from './wall.js';
 
 const DROP_BATCH_S = 5;   // the oldest rows are dropped 5 s at a time (not a splice of every column per frame)
 
-// Perception thresholds (docs/design/evaluator.md, the evaluator's false-cue detector): a felt
+// Perception thresholds (docs/design/evaluation.md#false-cues, the evaluator's false-cue detector): a felt
 // signal above its threshold is perceived. A false cue: perceived on the platform but not in the
 // car, or perceived in both with opposite signs (a missing cue is not a false one).
 export const F_THRESHOLD = [0.17, 0.17, 0.28];   // m/s²
