@@ -389,7 +389,7 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
       rule.above = static_cast<bool>(a["above"]);
       rule.value = r.number(a, p, rule.above ? "above" : "below", 0.0, -1e12, 1e12);
       rule.for_s = r.number(a, p, "for_s", 0.0, 0.0, 3600.0, "s");
-      rule.name = r.text(a, p, "name", rule.signal + (rule.above ? " > " : " < ") + format(rule.value));
+      rule.name = r.text(a, p, "name", rule.signal + (rule.above ? " > " : " < ") + format_number(rule.value));
       c.dashboard_alerts.push_back(rule);
     }
   }
