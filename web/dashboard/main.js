@@ -39,6 +39,11 @@ function scheduleRender() {
     if (!drawCharts(now)) {
       // Charts were drawn too recently: make sure the latest frame is drawn soon.
       setTimeout(scheduleRender, CHART_INTERVAL);
+    } else if (!view3dRequested) {
+      firstDrawn = true;
+      // The mode and the charts are on screen from this frame on: the 3-D view's bundle is
+      // fetched from the next animation frame, so that it never delays them.
+      requestAnimationFrame(loadView3d);
     }
   });
 }
@@ -57,11 +62,12 @@ function frame(f, prev, prevAt) {
   scheduleRender();
 }
 
-// The 3-D view after the live page: its bundle (three.js) is fetched once the first frame and the
-// configuration are in.
+// The 3-D view after the live page: its bundle (three.js) is fetched once the configuration is in
+// and the first frame has been drawn (the mode and the charts painted).
 let view3dRequested = false;
+let firstDrawn = false;
 function loadView3d() {
-  if (view3dRequested || !state.config || !state.config.kinematics || !state.last) return;
+  if (view3dRequested || !firstDrawn || !state.config || !state.config.kinematics || !state.last) return;
   view3dRequested = true;
   import('./view3d.js').then(({ mountView3d }) => {
     state.view3d = mountView3d({ host: $('view3d'), info: $('view3d-info'), config: state.config,
@@ -92,7 +98,7 @@ function start() {
   window.addEventListener('resize', () => { sizeCanvas(); drawPlatform(); });
   setInterval(() => { if (state.last) describePlatform(state.last); }, 1000);
   startStream({
-    onFrame: (f, prev, prevAt) => { frame(f, prev, prevAt); followConfig(f); loadView3d(); },
+    onFrame: (f, prev, prevAt) => { frame(f, prev, prevAt); followConfig(f); },
     onReconnect: () => { loadConfig({ reason: 'reconnect' }).then(() => loadAlgorithms()); refreshSessions(); },
     onState: (live) => {
       renderControls(live);
