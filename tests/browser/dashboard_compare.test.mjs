@@ -68,11 +68,30 @@ describe('dashboard: two sessions compared', { skip, timeout: 170000 }, () => {
     await page.check(`#sessions input.compare-pick[data-session="${b.info.id}"]`);
     await page.click('#compare-sessions');
     await page.waitForFunction(() => document.querySelectorAll('#compare-charts .uplot').length === 6, null, { timeout: 15000 });
-    // Two 4-s stretches of the demo drive one after the other: not the same motion, and the page says
-    // so above the score differences (aligned by the car's motion by default, they still do not match).
+    // Two 4-s stretches of the demo drive one after the other. The demo repeats its 10-s drive on the
+    // server's clock, so whether they cover the same motion follows from their times alone: the most
+    // the two overlap once B is moved by whole periods. Clearly more than half the shorter session:
+    // the page must say "same motion" with B moved by those periods; clearly less: NOT THE SAME MOTION
+    // (in between: reported, not asserted).
     const warning = await page.$eval('#compare-warning', (e) => ({ same: e.dataset.same, text: e.textContent }));
-    assert.equal(warning.same, 'false', warning.text);
-    assert.match(warning.text, /NOT THE SAME MOTION/);
+    const PERIOD_S = 10;   // thesis-lane-change-brake (controllers/vehicle/scenarios.cpp)
+    const [a0, a1, b0, b1] = [a.csv.t[0], a.csv.t.at(-1), b.csv.t[0], b.csv.t.at(-1)];
+    let best = { overlap: -Infinity, k: 0 };
+    for (let k = -20; k <= 20; k++) {
+      const overlap = Math.min(a1, b1 + k * PERIOD_S) - Math.max(a0, b0 + k * PERIOD_S);
+      if (overlap > best.overlap) best = { overlap, k };
+    }
+    const shorter = Math.min(a1 - a0, b1 - b0);
+    if (best.overlap >= 0.6 * shorter) {
+      assert.equal(warning.same, 'true', `${warning.text} (overlap ${best.overlap.toFixed(1)} s of ${shorter.toFixed(1)} s with B moved by ${best.k * PERIOD_S} s)`);
+      const shift = Number(/shifted by (-?[\d.]+) s/.exec(warning.text)[1]);
+      assert.ok(Math.abs(shift - best.k * PERIOD_S) < 0.5, `${warning.text}: expected B moved by ${best.k * PERIOD_S} s`);
+    } else if (best.overlap <= 0.4 * shorter) {
+      assert.equal(warning.same, 'false', warning.text);
+      assert.match(warning.text, /NOT THE SAME MOTION/);
+    } else {
+      console.log(`# compare: overlap ${best.overlap.toFixed(1)} s of ${shorter.toFixed(1)} s, between the two rules: "${warning.text}"`);
+    }
     assert.equal(await page.inputValue('#compare-align'), 'motion');
     await page.selectOption('#compare-align', 'active');
     await page.waitForFunction(() => window.otolith.compare && window.otolith.compare.align === 'active');
