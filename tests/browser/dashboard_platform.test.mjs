@@ -193,7 +193,10 @@ describe('dashboard: 3-D platform and limit usage', { skip, timeout: 260000 }, (
           charts: [...document.querySelectorAll('.charts-panel .chart')].map((c) => ({ role: c.getAttribute('role'), label: c.getAttribute('aria-label'),
             desc: (document.getElementById(c.getAttribute('aria-describedby')) || {}).textContent })),
           view3d: document.getElementById('view3d').getAttribute('aria-label'), views: document.getElementById('platform-view').getAttribute('aria-label'),
-          role3d: document.getElementById('view3d').getAttribute('role'), pose: window.otolith.last.command.pose }));
+          role3d: document.getElementById('view3d').getAttribute('role'),
+          // the pose of the frame the description was written from (it is refreshed every second)
+          y: (() => { const t = Number(document.getElementById('view3d').dataset.t); const b = window.otolith.buf;
+            const i = b.t.indexOf(t); return i >= 0 ? b.pose[1][i] : null; })() }));
         assert.equal(alt.charts.length, 12);
         for (const c of alt.charts) {
           assert.equal(c.role, 'figure');
@@ -201,9 +204,9 @@ describe('dashboard: 3-D platform and limit usage', { skip, timeout: 260000 }, (
           assert.match(c.desc, c.label.startsWith('Motion') ? /command -?\d+\.\d+ (m|deg) .*limits/ : /car -?\d+\.\d+ .*platform -?\d+\.\d+ .*threshold ±\d/);
         }
         assert.equal(alt.role3d, 'img');
-        // The pose in the text alternative is the frame's (to its rounding), within the last second.
+        // The pose in the text alternative is that of the frame it describes (to its rounding).
         const y = Number(/y (-?\d+\.\d) cm/.exec(alt.view3d)[1]);
-        assert.ok(Math.abs(y - alt.pose[1] * 100) < 3, `${alt.view3d} vs y = ${alt.pose[1]}`);
+        assert.ok(alt.y !== null && Math.abs(y - alt.y * 100) <= 0.051, `${alt.view3d} vs y = ${alt.y} m in that frame`);
         assert.match(alt.view3d, /legs \d\.\d{3} to \d\.\d{3} m long/);
         assert.match(alt.views, /^Side, rear and top views .* roll -?\d+\.\d°/);
         if (scheme === 'dark') {

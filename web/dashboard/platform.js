@@ -266,5 +266,6 @@ export function describePlatform(f) {
   const views = 'Side, rear and top views of the commanded pose inside the workspace envelope: ' + parts.join(', ');
   const v3 = $('view3d'), v2 = $('platform-view');
   if (v3.getAttribute('aria-label') !== pose3) v3.setAttribute('aria-label', pose3);
+  if (f && typeof f.t === 'number') v3.dataset.t = String(f.t);   // the frame described (the browser tests check it)
   if (v2.getAttribute('aria-label') !== views) v2.setAttribute('aria-label', views);
 }
