@@ -253,6 +253,7 @@ void CueingServer::publish(LoopState& s, const cueing::EngineOutput& out, std::i
     r.legs = out.legs;
     if (s.have_input) r.input = s.latest.message.sample;
     r.input_fresh = s.fresh;
+    r.stopping = s.shutting_down;
     r.input_age_s = input_age_s;
     r.fault = t.fault;
     r.predictor = t.predictor;

@@ -98,21 +98,23 @@ json sidecar_json(const SessionInfo& s, bool complete = true) {
   j["complete"] = complete;
   j["metrics"] = session_metrics_json(s);
   j["notes"] = session_notes_json(s.notes);
+  j["events"] = session_notes_json(s.events);
+  j.update(session_timeline_json(s.segments, s.false_cues, s.false_cues_truncated));
   return j;
 }
 
 constexpr std::uint64_t kMaxSidecarBytes = 1u << 20;
 
-std::vector<SessionNote> notes_from(const json& j) {
+std::vector<SessionNote> notes_from(const json& j, const char* key = "notes", std::size_t most = kMaxSessionNotes) {
   std::vector<SessionNote> notes;
-  if (const auto it = j.find("notes"); it != j.end() && it->is_array())
+  if (const auto it = j.find(key); it != j.end() && it->is_array())
     for (const auto& n : *it) {
       if (!n.is_object() || !n.contains("text") || !n["text"].is_string()) continue;
       SessionNote note;
       note.t_s = number_or_nan(n, "t_s");
       note.utc = n.value("utc", std::string());
       note.text = n["text"].get<std::string>().substr(0, kMaxNoteBytes);
-      if (notes.size() < kMaxSessionNotes) notes.push_back(std::move(note));
+      if (notes.size() < most) notes.push_back(std::move(note));
     }
   return notes;
 }
@@ -138,18 +140,20 @@ bool read_sidecar(const json& j, SessionInfo& s) {
     s.recovered = j.value("recovered", false);
     s.mcap_truncated_reason = j.value("mcap_truncated_reason", std::string());
     s.t_start_s = number_or_nan(j, "t_start_s");
-    s.notes = notes_from(j);
+    s.notes = notes_from(j, "notes", kMaxSessionNotes);
+    s.events = notes_from(j, "events", kMaxSessionEvents);
+    read_session_timeline(j, s.segments, s.false_cues, s.false_cues_truncated);
     if (j.contains("metrics") && j["metrics"].is_object()) {
       s.felt_score = number_or_nan(j["metrics"], "felt_score");
-      s.false_cues_known = false;
+      s.false_cue_counts_known = false;
       if (const auto fc = j["metrics"].find("false_cues"); fc != j["metrics"].end() && fc->is_object()) {
         const auto by = fc->find("by_channel");
         if (by != fc->end() && by->is_object()) {
-          s.false_cues_known = true;
+          s.false_cue_counts_known = true;
           for (std::size_t c = 0; c < 6; ++c) {
             const auto it = by->find(evaluation::kChannelNames[c]);
-            if (it == by->end() || !it->is_number_integer()) s.false_cues_known = false;
-            else s.false_cues[c] = it->get<int>();
+            if (it == by->end() || !it->is_number_integer()) s.false_cue_counts_known = false;
+            else s.false_cue_counts[c] = it->get<int>();
           }
         }
       }
@@ -243,8 +247,8 @@ nlohmann::json session_metrics_json(const SessionInfo& session) {
   const auto& metrics = session.metrics;
   nlohmann::json j;
   j["felt_score"] = std::isfinite(session.felt_score) ? json(session.felt_score) : json(nullptr);
-  if (session.false_cues_known) {
-    const auto& f = session.false_cues;
+  if (session.false_cue_counts_known) {
+    const auto& f = session.false_cue_counts;
     json by;
     for (std::size_t c = 0; c < 6; ++c) by[evaluation::kChannelNames[c]] = f[c];
     j["false_cues"] = {{"specific_force", f[0] + f[1] + f[2]}, {"rotation", f[3] + f[4] + f[5]}, {"by_channel", by}};
@@ -278,12 +282,12 @@ void set_session_metrics(SessionInfo& s, const std::array<std::vector<double>, 1
   for (std::size_t c = 0; c < 6; ++c) s.metrics[c] = evaluation::channel_metrics(vehicle[c], platform[c], settings.sample_time_s);
   s.felt_score = vehicle[0].empty() ? std::numeric_limits<double>::quiet_NaN()
                                     : evaluation::felt_score(vehicle, platform, settings.vestibular);
-  s.false_cues = {};
-  s.false_cues_known = !vehicle[0].empty();
+  s.false_cue_counts = {};
+  s.false_cue_counts_known = !vehicle[0].empty();
   for (std::size_t c = 0; c < 6; ++c) {
     const double threshold = evaluation::channel_threshold(settings.vestibular, c);
     for (std::size_t k = 0; k < vehicle[c].size(); ++k)
-      s.false_cues[c] += evaluation::is_false_cue(vehicle[c][k], platform[c][k], threshold) ? 1 : 0;
+      s.false_cue_counts[c] += evaluation::is_false_cue(vehicle[c][k], platform[c][k], threshold) ? 1 : 0;
   }
 }
 }  // namespace
@@ -310,6 +314,11 @@ struct SessionRecorder::Open {
   std::int64_t last_flush_ns = 0;
   std::array<std::vector<double>, 12> felt;  // for the metrics at the end
   std::vector<unsigned char> active;         // per row of `felt`: commanded in ACTIVE mode
+  std::vector<unsigned> segment_of;          // per row of `felt`: its segment of `timeline`
+  std::unique_ptr<SessionTimeline> timeline;
+  bool seen_first = false;                   // note_events(): the previous row's mode and algorithm
+  cueing::CueingMode last_mode = cueing::CueingMode::kParked;
+  std::string last_algorithm;
   double first_t_s = 0.0;
   // The MCAP: rows go into the writer's open chunk, each flush writes the chunk whole.
   int mcap_fd = -1;
@@ -369,6 +378,47 @@ std::vector<std::string> SessionRecorder::take_log() {
   return out;
 }
 
+namespace {
+// A session's segments and false cues (session_timeline.hpp) read back from its CSV, open as `fd`
+// (relative to the sessions directory, never through a link): for a sidecar from before they were
+// recorded, and for a session recovered after an unclean stop.
+void rebuild_timeline(SessionInfo& s, const SessionRecorderSettings& settings, int fd) {
+  if (::lseek(fd, 0, SEEK_SET) != 0) return;
+  LineReader in(fd);
+  std::string line;
+  in.next(line);  // header
+  std::array<std::vector<double>, 12> felt;
+  std::vector<unsigned char> active;
+  std::vector<unsigned> segment_of;
+  SessionTimeline timeline(settings.vestibular);
+  while (in.next(line)) {
+    std::stringstream fields(line);
+    std::string t, mode, algorithm, value;
+    if (!std::getline(fields, t, ',') || !std::getline(fields, mode, ',') || !std::getline(fields, algorithm, ','))
+      continue;
+    std::array<double, 12> f{};
+    bool ok = true;
+    for (double& x : f) {
+      if (!std::getline(fields, value, ',')) ok = false;
+      else x = std::strtod(value.c_str(), nullptr);
+    }
+    if (!ok) continue;
+    timeline.add_row(std::strtod(t.c_str(), nullptr), algorithm, f.data());
+    if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples) {
+      for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
+      active.push_back(mode == "ACTIVE" ? 1 : 0);
+      segment_of.push_back(static_cast<unsigned>(timeline.segment()));
+    } else if (mode != "ENGAGING" && mode != "ACTIVE" && !active.empty()) {
+      active.back() = 0;  // as record(): no pair across a stretch that is not kept
+    }
+  }
+  timeline.finish(felt, active, segment_of, settings.sample_time_s);
+  s.segments = timeline.segments();
+  s.false_cues = timeline.false_cues();
+  s.false_cues_truncated = timeline.false_cues_truncated();
+}
+}  // namespace
+
 void SessionRecorder::restore() {
   std::vector<SessionInfo> found;
   const files::Directory& dir = *dir_;
@@ -417,7 +467,15 @@ void SessionRecorder::restore() {
       if (mcap_rewritten && s.mcap_truncated_reason.empty()) s.mcap_truncated_reason = kRecoveredReason;
       if (const auto at = s.mcap_truncated_reason.find(kNotOfferedYet); mcap_rewritten && at != std::string::npos)
         s.mcap_truncated_reason.replace(at, std::strlen(kNotOfferedYet), kCompletedAtStart);
-      if (sidecar_read && mcap_rewritten) {
+      // A sidecar of an earlier version has no segments: they are computed from the CSV once.
+      const bool add_timeline = sidecar_read && s.segments.empty() && s.rows > 0;
+      if (add_timeline) {
+        if (const int fd = dir.open_regular(name, O_RDONLY); fd >= 0) {
+          rebuild_timeline(s, settings_, fd);
+          ::close(fd);
+        }
+      }
+      if (sidecar_read && (mcap_rewritten || add_timeline)) {
         if (const std::string error = dir.write_atomically(sidecar, json_text(sidecar_json(s)), 0644, ".tmp"); !error.empty())
           log("session " + s.id + ": cannot write " + sidecar + ": " + error);
       }
@@ -514,6 +572,7 @@ bool SessionRecorder::recover(SessionInfo& s, const json& sidecar) {
   s.duration_s = last_t - first_t;
   if (s.rows > 0) s.t_start_s = first_t;
   set_session_metrics(s, felt, active, settings_);
+  rebuild_timeline(s, settings_, fd);
   s.truncated = true;
   s.truncated_reason = kRecoveredReason;
   s.recovered = true;
@@ -575,6 +634,7 @@ void SessionRecorder::enforce_total_bound(std::uint64_t reserve_bytes) {
 
 void SessionRecorder::open_session(const SessionSample& first) {
   open_ = std::make_unique<Open>();
+  open_->timeline = std::make_unique<SessionTimeline>(settings_.vestibular);
   Open& s = *open_;
   const std::time_t now = std::time(nullptr);
   std::tm utc{};
@@ -723,16 +783,23 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
   }
   Open& s = *open_;
   const std::string& name = sample.algorithm_index < names_.size() ? names_[sample.algorithm_index] : names_.front();
+  note_events(sample, name);
   if (std::find(s.info.algorithms.begin(), s.info.algorithms.end(), name) == s.info.algorithms.end())
     s.info.algorithms.push_back(name);
   ++s.info.samples;
   s.info.duration_s = sample.t_s - s.first_t_s;
+  {
+    std::array<double, 12> felt{};
+    for (int c = 0; c < 12; ++c) felt[static_cast<std::size_t>(c)] = sample.felt(c);
+    s.timeline->add_row(sample.t_s, name, felt.data());
+  }
   // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral. A kept
   // row followed by one that is not kept has no next state to be compared with: not paired.
   if (running(sample.mode) && s.felt[0].size() < kMaxMetricSamples)
   {
     for (int c = 0; c < 12; ++c) s.felt[static_cast<std::size_t>(c)].push_back(sample.felt(c));
     s.active.push_back(sample.mode == cueing::CueingMode::kActive ? 1 : 0);
+    s.segment_of.push_back(static_cast<unsigned>(s.timeline->segment()));
   } else if (!running(sample.mode) && !s.active.empty()) {
     s.active.back() = 0;
   }
@@ -790,6 +857,48 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
   else if (s.info.samples % 64 == 1)
     publish_open_info();  // duration and samples for /api/sessions, without locking every sample
   if (sample.mode == cueing::CueingMode::kParked) close();
+}
+
+// A mode change (and its reason, as far as the rows tell it) or an algorithm switch, as an event of
+// the session: in the listing at once (every page fetches it) and in the sidecar at close.
+void SessionRecorder::note_events(const SessionSample& sample, const std::string& algorithm) {
+  Open& s = *open_;
+  std::string text;
+  if (!s.seen_first) {
+    text = std::string("the session begins: ") + cueing::mode_name(sample.mode) + " under " + algorithm;
+  } else if (sample.mode != s.last_mode) {
+    const auto from = s.last_mode, to = sample.mode;
+    using M = cueing::CueingMode;
+    std::string why;
+    if (to == M::kFault) why = std::string(": ") + (sample.fault && *sample.fault ? sample.fault : "fault");
+    else if (from == M::kEngaging && to == M::kActive) why = " (engage fade complete)";
+    else if (to == M::kParked) why = sample.stopping ? " (neutral reached; the server exits now)" : " (neutral reached)";
+    else if (to == M::kParking) why = sample.stopping ? " (server stopping: it parks before it exits)"
+                                      : !sample.input_fresh ? " (vehicle input lost)" : " (park requested)";
+    else if (to == M::kEngaging) why = " (engage requested)";
+    text = std::string("mode ") + cueing::mode_name(from) + " → " + cueing::mode_name(to) + why;
+  } else if (algorithm != s.last_algorithm) {
+    text = "algorithm " + s.last_algorithm + " → " + algorithm + " (bumpless blend)";
+  }
+  s.seen_first = true;
+  s.last_mode = sample.mode;
+  if (algorithm != s.last_algorithm) s.last_algorithm = algorithm;
+  if (text.empty() || s.info.events.size() >= kMaxSessionEvents) return;
+  SessionNote event;
+  event.t_s = sample.t_s;
+  event.text = std::move(text);
+  {
+    char utc[32];
+    const std::time_t now = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&now, &tm);
+    std::strftime(utc, sizeof utc, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    event.utc = utc;
+  }
+  s.info.events.push_back(event);
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (SessionInfo* entry = listed(s.info.id)) entry->events.push_back(std::move(event));
+  notes_revision_.fetch_add(1);
 }
 
 void SessionRecorder::tick(std::int64_t now_ns) {
@@ -866,6 +975,10 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
   }
   s.info.open = false;
   set_session_metrics(s.info, s.felt, s.active, settings_);
+  s.timeline->finish(s.felt, s.active, s.segment_of, settings_.sample_time_s);
+  s.info.segments = s.timeline->segments();
+  s.info.false_cues = s.timeline->false_cues();
+  s.info.false_cues_truncated = s.timeline->false_cues_truncated();
   const std::string sidecar = s.info.id + ".json";
   {
     // The operator's markers were kept in the listed entry; a note arriving meanwhile waits for

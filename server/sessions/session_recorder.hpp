@@ -44,6 +44,7 @@
 
 #include "controllers/evaluation/metrics.hpp"
 #include "server/sessions/session_sample.hpp"
+#include "server/sessions/session_timeline.hpp"
 
 namespace otolith::server {
 namespace files {
@@ -66,6 +67,7 @@ struct SessionNote {
 };
 constexpr std::size_t kMaxNoteBytes = 280;
 constexpr std::size_t kMaxSessionNotes = 100;
+constexpr std::size_t kMaxSessionEvents = 200;
 
 struct SessionInfo {
   std::string id, start_utc, csv_path;
@@ -84,14 +86,23 @@ struct SessionInfo {
   std::array<evaluation::ChannelMetrics, 6> metrics{};
   double felt_score = std::numeric_limits<double>::quiet_NaN();
   /// False cues over the same rows, as `otolith eval` counts them (evaluation::is_false_cue), per
-  /// channel (order kChannelNames); absent (false_cues_known false) for a sidecar written before
+  /// channel (order kChannelNames); absent (false_cue_counts_known false) for a sidecar written before
   /// they were recorded, or without rows.
-  std::array<int, 6> false_cues{};
-  bool false_cues_known = false;
+  std::array<int, 6> false_cue_counts{};
+  bool false_cue_counts_known = false;
   std::vector<SessionNote> notes;   ///< oldest first
   /// The t of its first row (the CSV's time axis): notes are placed within [t_start_s,
   /// t_start_s + duration_s]. NaN when unknown (an empty session).
   double t_start_s = std::numeric_limits<double>::quiet_NaN();
+  /// The session's own events, found in its rows (mode changes with their reason, algorithm
+  /// switches), as notes at their time: shared with every page (GET /api/markers) and kept in the
+  /// sidecar; oldest first, at most kMaxSessionEvents.
+  std::vector<SessionNote> events;
+  /// Along the session's time (session_timeline.hpp): its algorithm segments with their metrics and
+  /// its false cues; complete once the session is closed.
+  std::vector<SessionSegment> segments;
+  std::vector<FalseCueSpan> false_cues;
+  bool false_cues_truncated = false;
 };
 
 /// The §7 metrics of a session's six felt channels as JSON (the sidecar and GET /api/sessions):
@@ -150,6 +161,7 @@ class SessionRecorder {
  private:
   struct Open;
   void open_session(const SessionSample& first);
+  void note_events(const SessionSample& sample, const std::string& algorithm);
   bool flush(std::int64_t now_ns);
   void fail(const std::string& reason);
   void fail_mcap(const std::string& reason);

@@ -2,10 +2,13 @@
 // ticks "compare" on two sessions of the Sessions table; their felt channels are overlaid on the
 // same charts, on one time axis aligned at each session's first ACTIVE row (or at its start), with
 // the server's metrics (GET /api/sessions/{id}) side by side and their difference, and the felt
-// score of each algorithm segment as the single-session view computes it. An ES module on top of
-// app.js (window.otolith).
-const state = window.otolith;
-const $ = (id) => document.getElementById(id);
+// score of each algorithm segment as the single-session view computes it.
+import uPlot from 'uplot';
+import { $, COLORS as PAGE, RAD2DEG, state, on } from './state.js';
+import { api, errorText } from './api.js';
+import { fixed, fmt } from './format.js';
+import { parseCsv, serverSegments, sessionRows } from './sessions.js';
+import { axes, chartWidth, CHART_HEIGHT } from './charts.js';
 
 const COLORS = { A: '#2563eb', B: '#d97706' };   // one colour per session, car felt dashed
 const LABELS = ['f_x [m/s²]', 'f_y [m/s²]', 'f_z [m/s²]', 'ω_x [deg/s]', 'ω_y [deg/s]', 'ω_z [deg/s]'];
@@ -34,15 +37,64 @@ function onPick(box) {
 }
 
 async function loadOne(id) {
-  const info = await state.api('GET', '/api/sessions/' + encodeURIComponent(id));
-  if (!info.ok) throw new Error(id + ': ' + state.errorText(info));
+  const info = await api('GET', '/api/sessions/' + encodeURIComponent(id));
+  if (!info.ok) throw new Error(id + ': ' + errorText(info));
   const r = await fetch('/api/sessions/' + encodeURIComponent(id) + '/samples.csv', { cache: 'no-store' });
   if (!r.ok) throw new Error(id + ': samples.csv HTTP ' + r.status);
-  const csv = state.parseCsv(await r.text());
-  return { id: id, info: info.body, csv: csv, seg: state.sessionSegments(csv) };
+  const csv = parseCsv(await r.text());
+  const seg = sessionRows(csv);
+  seg.segments = serverSegments(info.body);
+  return { id: id, info: info.body, csv: csv, seg: seg };
 }
 
 // The time of a session's origin on its own axis (time since server start).
+// The car's motion of a session at 10 Hz over its ACTIVE rows: {t, x: [felt f_x, felt f_y of the car]}.
+function carMotion(s) {
+  const t = [], fx = [], fy = [];
+  let next = -Infinity;
+  s.csv.rows.forEach((row, k) => {
+    if (row[s.csv.col.mode] !== 'ACTIVE' || s.seg.t[k] < next) return;
+    next = s.seg.t[k] + 0.1;
+    t.push(s.seg.t[k]);
+    fx.push(s.seg.felt[0][k]);
+    fy.push(s.seg.felt[1][k]);
+  });
+  return { t: t, fx: fx, fy: fy };
+}
+function correlation(a, b) {
+  const n = a.length;
+  if (n < 3) return null;
+  let ma = 0, mb = 0;
+  for (let i = 0; i < n; i++) { ma += a[i]; mb += b[i]; }
+  ma /= n; mb /= n;
+  let sab = 0, saa = 0, sbb = 0;
+  for (let i = 0; i < n; i++) { const x = a[i] - ma, y = b[i] - mb; sab += x * y; saa += x * x; sbb += y * y; }
+  return saa > 0 && sbb > 0 ? sab / Math.sqrt(saa * sbb) : null;
+}
+// Aligns B to A by the car's motion: the shift (whole 0.1 s steps, overlap at least half the
+// shorter session) at which the car's felt f_x and f_y of the two agree best. {shift (add to B's
+// time to put it on A's), r (correlation over the overlap), overlap_s}. At most the first 5 min of
+// each are searched.
+export function alignByMotion(a, b) {
+  const A = carMotion(a), B = carMotion(b);
+  const na = Math.min(A.t.length, 3000), nb = Math.min(B.t.length, 3000);
+  const minOverlap = Math.max(10, Math.floor(Math.min(na, nb) / 2));
+  let best = null;
+  for (let lag = -(nb - minOverlap); lag <= na - minOverlap; lag++) {   // A[i] with B[i - lag]
+    const i0 = Math.max(0, lag), i1 = Math.min(na, nb + lag);
+    if (i1 - i0 < minOverlap) continue;
+    const xa = A.fx.slice(i0, i1).concat(A.fy.slice(i0, i1));
+    const xb = B.fx.slice(i0 - lag, i1 - lag).concat(B.fy.slice(i0 - lag, i1 - lag));
+    const r = correlation(xa, xb);
+    if (r !== null && (!best || r > best.r)) best = { r: r, lag: lag, overlap: i1 - i0 };
+  }
+  if (!best) return null;
+  const i = Math.max(0, best.lag);
+  return { shift: A.t[i] - B.t[i - best.lag], r: best.r, overlap_s: best.overlap * 0.1 };
+}
+// The same motion: the car's felt f_x, f_y agree at r ≥ 0.9 over at least half the shorter session.
+export const SAME_MOTION_R = 0.9;
+
 function origin(s, align) {
   const t = s.seg.t;
   if (align === 'active') {
@@ -60,7 +112,7 @@ function metricRows() {
   CHANNELS.forEach((ch, i) => {
     const rot = i >= 3;
     const name = (rot ? 'ω' : 'f') + '_' + ch.slice(2);
-    rows.push([name + ' RMSE [' + (rot ? 'deg/s' : 'm/s²') + ']', (m) => m[ch] && m[ch].rmse, rot ? state.RAD2DEG : 1, rot ? 3 : 4, 'lower']);
+    rows.push([name + ' RMSE [' + (rot ? 'deg/s' : 'm/s²') + ']', (m) => m[ch] && m[ch].rmse, rot ? RAD2DEG : 1, rot ? 3 : 4, 'lower']);
   });
   CHANNELS.forEach((ch, i) => {
     const name = (i >= 3 ? 'ω' : 'f') + '_' + ch.slice(2);
@@ -76,12 +128,12 @@ function renderMetrics(a, b) {
     const va = num(get(a.info.metrics || {})), vb = num(get(b.info.metrics || {}));
     const tr = document.createElement('tr');
     tr.dataset.metric = label;
-    const cells = [label, va === null ? '—' : state.fixed(va * scale, digits), vb === null ? '—' : state.fixed(vb * scale, digits)];
+    const cells = [label, va === null ? '—' : fixed(va * scale, digits), vb === null ? '—' : fixed(vb * scale, digits)];
     let diff = '—', verdict = '';
     if (va !== null && vb !== null) {
       const d = (vb - va) * scale;
-      diff = (d > 0 ? '+' : '') + state.fixed(d, digits);
-      if (Number(state.fixed(d, digits)) !== 0) verdict = (d < 0) === (better === 'lower') ? 'better' : 'worse';
+      diff = (d > 0 ? '+' : '') + fixed(d, digits);
+      if (Number(fixed(d, digits)) !== 0) verdict = (d < 0) === (better === 'lower') ? 'better' : 'worse';
     }
     cells.push(diff);
     cells.forEach((text, i) => {
@@ -102,7 +154,7 @@ function renderMetrics(a, b) {
       tr.dataset.session = name;
       tr.dataset.segment = String(i);
       for (const text of [name + ' · ' + s.id, String(i + 1), g.algorithm, String(g.active),
-        g.felt_score === null ? '—' : state.fixed(g.felt_score, 4)]) {
+        g.felt_score === null ? '—' : fixed(g.felt_score, 4)]) {
         const td = document.createElement('td');
         td.textContent = text;
         tr.appendChild(td);
@@ -132,29 +184,30 @@ function merge(xa, ya, xb, yb) {
 function renderCharts() {
   const { a, b } = loaded;
   const align = $('compare-align').value;
-  const oa = origin(a, align), ob = origin(b, align);
+  let oa = origin(a, 'active'), ob = origin(b, 'active');
+  if (align === 'start') { oa = origin(a, 'start'); ob = origin(b, 'start'); }
+  if (align === 'motion' && loaded.motion) { oa = origin(a, 'active'); ob = oa - loaded.motion.shift; }
   for (const u of charts) u.destroy();
   charts.length = 0;
   const host = $('compare-charts');
   host.textContent = '';
   const xa = a.seg.t.map((t) => t - oa), xb = b.seg.t.map((t) => t - ob);
-  const axisLabel = align === 'active' ? 'time since the session\u2019s first ACTIVE row [s]' : 'time since the session\u2019s start [s]';
+  const axisLabel = align === 'start' ? 'time since the session\u2019s start [s]' : align === 'motion' ?
+    'time since A\u2019s first ACTIVE row, B shifted to match the car\u2019s motion [s]' : 'time since the session\u2019s first ACTIVE row [s]';
   for (let ch = 0; ch < 6; ch++) {
-    const k = ch < 3 ? 1 : state.RAD2DEG;
+    const k = ch < 3 ? 1 : RAD2DEG;
     const scaled = (v) => v.map((x) => x * k);
     const data = merge(xa, [scaled(a.seg.felt[ch]), scaled(a.seg.felt[ch + 6])], xb, [scaled(b.seg.felt[ch]), scaled(b.seg.felt[ch + 6])]);
     const el = document.createElement('div');
     el.className = 'chart';
     el.dataset.channel = CHANNELS[ch];
     host.appendChild(el);
-    const value = (uu, v) => state.fmt(v, 2);
+    const value = (uu, v) => fmt(v, 2);
     const u = new uPlot({
-      title: LABELS[ch], width: state.chartWidth(el), height: state.chartHeight,
+      title: LABELS[ch], width: chartWidth(el), height: CHART_HEIGHT,
       cursor: { sync: { key: 'compare' } },
       scales: { x: { time: false } },
-      axes: [{ label: axisLabel, labelSize: 12, labelGap: 0, labelFont: '11px system-ui, sans-serif', size: 34,
-        values: state.tickText, stroke: state.colors.axis, grid: { stroke: state.colors.grid } },
-      { size: 50, splits: state.niceSplits, values: state.tickText, stroke: state.colors.axis, grid: { stroke: state.colors.grid } }],
+      axes: axes(axisLabel, ''),
       series: [{ label: 't [s]', value: value },
         { label: 'A car', stroke: COLORS.A, width: 1, dash: [4, 3], value: value },
         { label: 'A platform', stroke: COLORS.A, width: 1.5, value: value },
@@ -164,6 +217,20 @@ function renderCharts() {
     charts.push(u);
   }
   state.compare = { a: a.id, b: b.id, align: align, origins: [oa, ob], charts: charts };
+}
+
+// Whether the two sessions cover the same motion, said above the deltas.
+function renderCoverage(m) {
+  const el = $('compare-warning');
+  const same = m && m.r >= SAME_MOTION_R;
+  el.className = 'compare-warning ' + (same ? 'compare-same' : 'compare-different');
+  el.dataset.same = same ? 'true' : 'false';
+  el.textContent = !m ? 'A and B cannot be aligned (too few ACTIVE rows): their score differences may compare different motion.' :
+    same ? 'Same motion: the car\u2019s felt f_x and f_y agree at r = ' + fixed(m.r, 3) + ' over ' + fixed(m.overlap_s, 1) +
+      ' s with B shifted by ' + fixed(m.shift, 1) + ' s; the differences compare the algorithms.' :
+    'NOT THE SAME MOTION: the car\u2019s felt f_x and f_y of A and B agree at best at r = ' + fixed(m.r, 2) +
+      ' (over ' + fixed(m.overlap_s, 1) + ' s): they are different stretches of driving, and the score differences B − A mostly compare the drives, not the algorithms.';
+  $('compare-metrics').classList.toggle('not-comparable', !same);
 }
 
 async function openCompare() {
@@ -183,21 +250,25 @@ async function openCompare() {
   $('compare-title').textContent = 'A ' + a.id + ' (' + (a.info.algorithms || []).join(', ') + ') · B ' + b.id + ' (' +
     (b.info.algorithms || []).join(', ') + ')';
   $('compare-note').textContent = a.seg.t.length + ' and ' + b.seg.t.length + ' rows · dashed: the car, solid: the platform · drag to zoom';
+  loaded.motion = alignByMotion(a, b);
+  renderCoverage(loaded.motion);
   renderMetrics(a, b);
   renderCharts();
   view.scrollIntoView({ block: 'start' });
 }
 
-$('sessions').addEventListener('change', (e) => {
-  if (e.target.matches('input.compare-pick')) onPick(e.target);
-});
-state.onSessionsListed = (list) => {
-  // A session that is gone (or recording again) cannot be compared.
-  const closed = new Set(list.filter((s) => !(s.recording || s.open)).map((s) => String(s.id)));
-  for (let i = picked.length - 1; i >= 0; i--) if (!closed.has(picked[i])) picked.splice(i, 1);
+export function startCompare() {
+  $('sessions').addEventListener('change', (e) => {
+    if (e.target.matches('input.compare-pick')) onPick(e.target);
+  });
+  on('sessions-listed', (list) => {
+    // A session that is gone (or recording again) cannot be compared.
+    const closed = new Set(list.filter((s) => !(s.recording || s.open)).map((s) => String(s.id)));
+    for (let i = picked.length - 1; i >= 0; i--) if (!closed.has(picked[i])) picked.splice(i, 1);
+    syncPicks();
+  });
+  $('compare-sessions').addEventListener('click', openCompare);
+  $('compare-align').addEventListener('change', () => { if (loaded) renderCharts(); });
+  $('compare-close').addEventListener('click', () => { $('compare-view').hidden = true; });
   syncPicks();
-};
-$('compare-sessions').addEventListener('click', openCompare);
-$('compare-align').addEventListener('change', () => { if (loaded) renderCharts(); });
-$('compare-close').addEventListener('click', () => { $('compare-view').hidden = true; });
-syncPicks();
+}

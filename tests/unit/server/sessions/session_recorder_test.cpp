@@ -460,8 +460,8 @@ TEST(SessionRecorder, FalseCuesAreCountedAsEvalCountsThemAndKeptInTheSidecar) {
     dut.wait_idle();
     const auto listed = dut.sessions();
     ASSERT_EQ(listed.size(), 1u);
-    EXPECT_TRUE(listed[0].false_cues_known);
-    EXPECT_EQ(listed[0].false_cues, (std::array<int, 6>{50, 0, 0, 10, 0, 0}));
+    EXPECT_TRUE(listed[0].false_cue_counts_known);
+    EXPECT_EQ(listed[0].false_cue_counts, (std::array<int, 6>{50, 0, 0, 10, 0, 0}));
     const auto j = session_metrics_json(listed[0]);
     EXPECT_EQ(j["false_cues"]["specific_force"], 50);
     EXPECT_EQ(j["false_cues"]["rotation"], 10);
@@ -470,6 +470,6 @@ TEST(SessionRecorder, FalseCuesAreCountedAsEvalCountsThemAndKeptInTheSidecar) {
   SessionRecorder again(settings(dir), kNames);
   const auto listed = again.sessions();
   ASSERT_EQ(listed.size(), 1u);
-  EXPECT_TRUE(listed[0].false_cues_known);
-  EXPECT_EQ(listed[0].false_cues, (std::array<int, 6>{50, 0, 0, 10, 0, 0}));
+  EXPECT_TRUE(listed[0].false_cue_counts_known);
+  EXPECT_EQ(listed[0].false_cue_counts, (std::array<int, 6>{50, 0, 0, 10, 0, 0}));
 }
