@@ -243,10 +243,21 @@ nlohmann::json session_notes_json(const std::vector<SessionNote>& notes) {
   return out;
 }
 
-nlohmann::json session_metrics_json(const SessionInfo& session) {
-  const auto& metrics = session.metrics;
+nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics, double felt_score) {
   nlohmann::json j;
-  j["felt_score"] = std::isfinite(session.felt_score) ? json(session.felt_score) : json(nullptr);
+  j["felt_score"] = std::isfinite(felt_score) ? json(felt_score) : json(nullptr);
+  for (std::size_t c = 0; c < 6; ++c)
+    j[evaluation::kChannelNames[c]] = {
+        {"rmse", metrics[c].rmse},
+        {"correlation", metrics[c].correlation},
+        {"delay_s", metrics[c].delay_measured() ? json(metrics[c].delay_s) : json(nullptr)},
+        {"scale", metrics[c].scale},
+        {"delay_at_window_edge", metrics[c].delay_at_window_edge}};
+  return j;
+}
+
+nlohmann::json session_metrics_json(const SessionInfo& session) {
+  nlohmann::json j = session_metrics_json(session.metrics, session.felt_score);
   if (session.false_cue_counts_known) {
     const auto& f = session.false_cue_counts;
     json by;
@@ -255,13 +266,6 @@ nlohmann::json session_metrics_json(const SessionInfo& session) {
   } else {
     j["false_cues"] = nullptr;
   }
-  for (std::size_t c = 0; c < 6; ++c)
-    j[evaluation::kChannelNames[c]] = {
-        {"rmse", metrics[c].rmse},
-        {"correlation", metrics[c].correlation},
-        {"delay_s", metrics[c].delay_measured() ? json(metrics[c].delay_s) : json(nullptr)},
-        {"scale", metrics[c].scale},
-        {"delay_at_window_edge", metrics[c].delay_at_window_edge}};
   return j;
 }
 

@@ -111,6 +111,8 @@ struct SessionInfo {
 /// "scale", "delay_at_window_edge"}, …}. The false cues are channel-samples, as eval's
 /// false_cues_specific_force / false_cues_rotation.
 nlohmann::json session_metrics_json(const SessionInfo& session);
+/// The same without the false cues (a segment of a session: its false cues are its spans).
+nlohmann::json session_metrics_json(const std::array<evaluation::ChannelMetrics, 6>& metrics, double felt_score);
 
 /// Notes as JSON (the sidecar and GET /api/sessions/{id}): [{"t_s": … or null, "utc", "text"}].
 nlohmann::json session_notes_json(const std::vector<SessionNote>& notes);

@@ -131,7 +131,7 @@ TEST(HttpRoutes, DashboardFilesAreServedPrecompressedWithEtags) {
     api::Request r = request(http::verb::get, target, "", false);
     if (!accept.empty()) r.set(http::field::accept_encoding, accept);
     if (!etag.empty()) r.set(http::field::if_none_match, etag);
-    return api::handle(server(), r);
+    return api::handle(server(), r).response;
   };
   for (const std::string target : {"/", "/app.js", "/style.css", "/view3d.js"}) {
     SCOPED_TRACE(target);
