@@ -122,7 +122,8 @@ const char* CueingEngine::watch_oscillation(const PlatformState& command) {
     const auto e = static_cast<float>(std::min(u * u, 1e6));
     energy_sum_[i] += static_cast<double>(e) - static_cast<double>(slot[i]);
     slot[i] = e;
-    if (energy_sum_[i] >= w.energy_fraction * n && !reason) reason = kEnergyOscillation[i];
+    if (i >= OscillationWatchdogSettings::kFirstEnergyBoundedDof && energy_sum_[i] >= w.energy_fraction * n && !reason)
+      reason = kEnergyOscillation[i];
   }
   // (Each value leaves the sum as the same double it entered with: the rounding left over is of
   // the order of 1e-16 of the sum per tick, nothing against a bound of a quarter of it.)

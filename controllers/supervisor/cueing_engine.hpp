@@ -23,8 +23,8 @@ const char* mode_name(CueingMode mode);
 ///  - the sign reversals of the commanded acceleration while |a| ≥ acceleration_fraction·a_max, and
 ///    of the velocity while |v| ≥ velocity_fraction·v_max, are counted; `reversals` of either
 ///    within `window_s` is a fault naming the DOF (a fast oscillation: 1.5 Hz and up);
-///  - the mean kinetic energy over the last `energy_window_s`, as a fraction of the DOF's at full
-///    speed, (1/T)∫(v/v_max)² dt, must stay below `energy_fraction`: within its position limits a
+///  - the rotations' mean kinetic energy over the last `energy_window_s`, as a fraction of the DOF's
+///    at full speed, (1/T)∫(v/v_max)² dt, must stay below `energy_fraction`: within its position limits a
 ///    DOF can keep that much of its full speed only by swinging to and fro at full authority (a
 ///    0.5 Hz square wave of the input: 0.38 in roll with the classical washout), however slowly it
 ///    reverses. Every built-in drive with every algorithm stays under half of it (0.107 at most:
@@ -39,6 +39,12 @@ struct OscillationWatchdogSettings {
   double energy_fraction = 0.25;   ///< (0, 1]: RMS speed of half the full speed for the window
   double energy_window_s = 10.0;
   static constexpr int kMaxReversals = 16;
+  /// The energy bound applies to roll, pitch and yaw only (kinetic_energy() reports all six): a
+  /// translation legitimately keeps more than the bound on a real drive (the shipped MPC's sway on
+  /// the slalom holds 0.59–0.65 of its full-speed energy over 10 s; with the bound on every DOF it
+  /// faulted there at 6.9 s), while sustained full-speed rotation is what a hostile input makes and
+  /// no built-in drive does (the MPC's rotations stay under 0.05 on the slalom).
+  static constexpr std::size_t kFirstEnergyBoundedDof = 3;
 };
 
 struct EngineSettings {

@@ -64,10 +64,11 @@ std::string Directory::open(const std::string& path) {
   if (fd < 0) {
     const int e = errno;
     struct stat st {};
-    if (::lstat(path_.c_str(), &st) == 0 && S_ISLNK(st.st_mode))
-      return "is a symbolic link: give the directory itself";
+    const bool exists = ::lstat(path_.c_str(), &st) == 0;
+    if (exists && S_ISLNK(st.st_mode)) return "is a symbolic link: give the directory itself";
     if (e == ENOENT) return "no such directory";
-    if (e == ENOTDIR) return "is not a directory";
+    // ENOTDIR: the path itself is a file, or one of its parents is (then it cannot be created).
+    if (e == ENOTDIR) return exists ? "is not a directory" : "cannot be created: a parent of it is not a directory";
     return std::string("cannot be opened: ") + std::strerror(e);
   }
   fd_ = fd;

@@ -103,35 +103,42 @@ TEST(OscillationEnergy, ASlowFullSpeedSquareWaveTripsTheWatchdogByItsEnergyNotBy
 TEST(OscillationEnergy, TheEnergyIsTheWindowsMeanOfTheSquaredFractionOfFullSpeed) {
   cueing::CueingContext c;
   // Room to keep a speed for the whole window: the box only (the legs' stroke would end it) and
-  // a box of ±100 m.
+  // a box of ±100 m (sway) or ±100 rad (yaw).
   c.workspace = platform::WorkspaceMode::kBox;
-  c.limits[Dof::kSway].position_min = -100.0;  // room to keep a speed for the whole window
-  c.limits[Dof::kSway].position_max = 100.0;
-  const double v_max = c.limits[Dof::kSway].velocity;
-  for (const double fraction : {0.45, 0.52}) {
-    SCOPED_TRACE(fraction);
-    cueing::EngineSettings s;
-    s.engage_time_s = 0.0;
-    cueing::CueingEngine dut(c, s, std::make_unique<ConstantSpeed>(Dof::kSway, fraction * v_max));
-    VehicleSample rest;
-    rest.specific_force = Vec3(0.0, 0.0, -kGravity);
-    int k = 0;
-    for (; k < 2000 && dut.mode() != CueingMode::kFault; ++k) dut.step(&rest, true);
-    // 0.45² = 0.2025 stays under the bound of 0.25 for good; 0.52² = 0.2704 trips it once the
-    // window holds 0.25 / 0.2704 of it at that speed (9.25 s of the 10 s window, plus the ramp).
-    if (fraction * fraction < 0.25) {
-      EXPECT_EQ(k, 2000) << dut.fault_reason();
-      EXPECT_NEAR(dut.kinetic_energy()[1], fraction * fraction, 1e-6);
-    } else {
-      ASSERT_EQ(dut.mode(), CueingMode::kFault);
-      EXPECT_NE(std::string(dut.fault_reason()).find("sustained full-authority motion on y"), std::string::npos);
-      EXPECT_NEAR(k * c.sample_time_s, 10.0 * 0.25 / (fraction * fraction), 0.3);
+  for (const Dof dof : {Dof::kSway, Dof::kYaw}) {
+    c.limits[dof].position_min = -100.0;
+    c.limits[dof].position_max = 100.0;
+  }
+  for (const Dof dof : {Dof::kYaw, Dof::kSway}) {
+    const auto i = static_cast<std::size_t>(dof);
+    const double v_max = c.limits[dof].velocity;
+    for (const double fraction : {0.45, 0.52}) {
+      SCOPED_TRACE(std::to_string(i) + " at " + std::to_string(fraction));
+      cueing::EngineSettings s;
+      s.engage_time_s = 0.0;
+      cueing::CueingEngine dut(c, s, std::make_unique<ConstantSpeed>(dof, fraction * v_max));
+      VehicleSample rest;
+      rest.specific_force = Vec3(0.0, 0.0, -kGravity);
+      int k = 0;
+      for (; k < 2000 && dut.mode() != CueingMode::kFault; ++k) dut.step(&rest, true);
+      // 0.45² = 0.2025 stays under the bound of 0.25 for good; 0.52² = 0.2704 trips it on yaw once
+      // the window holds 0.25 / 0.2704 of it at that speed (9.25 s of the 10 s window, plus the
+      // ramp). A translation is not bounded by its energy (kFirstEnergyBoundedDof): sway at 0.52
+      // runs on, its energy reported.
+      if (fraction * fraction < 0.25 || dof == Dof::kSway) {
+        EXPECT_EQ(k, 2000) << dut.fault_reason();
+        EXPECT_NEAR(dut.kinetic_energy()[i], fraction * fraction, 1e-6);
+      } else {
+        ASSERT_EQ(dut.mode(), CueingMode::kFault);
+        EXPECT_NE(std::string(dut.fault_reason()).find("sustained full-authority motion on yaw"), std::string::npos);
+        EXPECT_NEAR(k * c.sample_time_s, 10.0 * 0.25 / (fraction * fraction), 0.3);
+      }
     }
   }
 }
 
 // Every built-in drive with every algorithm, through the engine as the server runs it: no fault,
-// and no DOF ever uses half of the energy bound.
+// and no rotation ever uses half of the energy bound (the translations are not bounded by it).
 class WatchdogOnScenario : public ::testing::TestWithParam<std::tuple<std::string, std::string>> {};
 
 TEST_P(WatchdogOnScenario, NoDriveComesWithinHalfOfTheEnergyBound) {
@@ -142,7 +149,9 @@ TEST_P(WatchdogOnScenario, NoDriveComesWithinHalfOfTheEnergyBound) {
   double peak = 0.0;
   for (const auto& in : vehicle::generate_scenario(scenario, 1.0 / c.sample_time_s)) {
     ASSERT_NE(dut.step(&in, true).mode, CueingMode::kFault) << in.t << ": " << dut.fault_reason();
-    for (const double e : dut.kinetic_energy()) peak = std::max(peak, e);
+    const auto e = dut.kinetic_energy();
+    for (std::size_t i = cueing::OscillationWatchdogSettings::kFirstEnergyBoundedDof; i < e.size(); ++i)
+      peak = std::max(peak, e[i]);
   }
   EXPECT_LT(peak, 0.5 * s.watchdog.energy_fraction);
   std::printf("[measure] %s on %s: peak mean kinetic energy %.3f of the full speed's\n", algorithm.c_str(),
