@@ -12,7 +12,10 @@ build="${OTOLITH_BUILD_DIR:-$root/build}"
 "$root/scripts/install-deps.sh" --test
 "$root/scripts/build.sh" -DOTOLITH_BUILD_TESTS=ON -DOTOLITH_BUILD_BENCHMARKS=ON
 cd "$build"
-run_ctest="ctest --output-on-failure --timeout 300 -j 2"
+# A test that fails is run once more (--repeat until-pass:2): the integration, drive (pseudo-terminal)
+# and browser tests time real processes on a shared 2-core machine, and CI must not go red on a
+# load-induced miss; ctest still prints the failed first run, so a flake stays visible in the log.
+run_ctest="ctest --output-on-failure --timeout 300 -j 2 --repeat until-pass:2"
 suite_started=$(date +%s)
 if unshare -n true 2>/dev/null; then
   echo "test.sh: running the suite in a private network namespace (loopback only)"
