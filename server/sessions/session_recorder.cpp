@@ -383,43 +383,67 @@ std::vector<std::string> SessionRecorder::take_log() {
 }
 
 namespace {
+// One row of a session's CSV as the recorder wrote it: t, mode, algorithm, then the twelve felt
+// columns (vehicle f, ω; platform f, ω). false for a row that does not parse (it is skipped).
+struct CsvRow {
+  double t = 0.0;
+  std::string mode, algorithm;
+  std::array<double, 12> felt{};
+};
+bool parse_row(const std::string& line, CsvRow& row) {
+  std::stringstream fields(line);
+  std::string t, value;
+  if (!std::getline(fields, t, ',') || !std::getline(fields, row.mode, ',') || !std::getline(fields, row.algorithm, ','))
+    return false;
+  for (double& x : row.felt) {
+    if (!std::getline(fields, value, ',')) return false;
+    x = std::strtod(value.c_str(), nullptr);
+  }
+  row.t = std::strtod(t.c_str(), nullptr);
+  return true;
+}
+
+// What the metrics and the timeline are computed from, row by row, as record() keeps it: the felt
+// columns of the ENGAGING/ACTIVE rows (at most kMaxMetricSamples), which of them are ACTIVE, and
+// each one's segment of the timeline.
+struct FeltRows {
+  explicit FeltRows(const SessionRecorderSettings& settings) : timeline(settings.vestibular) {}
+  void add(const CsvRow& row) {
+    timeline.add_row(row.t, row.algorithm, row.felt.data());
+    const bool driven = row.mode == "ENGAGING" || row.mode == "ACTIVE";
+    if (driven && felt[0].size() < kMaxMetricSamples) {
+      for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(row.felt[c]);
+      active.push_back(row.mode == "ACTIVE" ? 1 : 0);
+      segment_of.push_back(static_cast<unsigned>(timeline.segment()));
+    } else if (!driven && !active.empty()) {
+      active.back() = 0;  // as record(): no pair across a stretch that is not kept
+    }
+  }
+  void finish_timeline(SessionInfo& s, double sample_time_s) {
+    timeline.finish(felt, active, segment_of, sample_time_s);
+    s.segments = timeline.segments();
+    s.false_cues = timeline.false_cues();
+    s.false_cues_truncated = timeline.false_cues_truncated();
+  }
+  std::array<std::vector<double>, 12> felt;
+  std::vector<unsigned char> active;
+  std::vector<unsigned> segment_of;
+  SessionTimeline timeline;
+};
+
 // A session's segments and false cues (session_timeline.hpp) read back from its CSV, open as `fd`
-// (relative to the sessions directory, never through a link): for a sidecar from before they were
-// recorded, and for a session recovered after an unclean stop.
+// (relative to the sessions directory, never through a link), for a sidecar from before they were
+// recorded.
 void rebuild_timeline(SessionInfo& s, const SessionRecorderSettings& settings, int fd) {
   if (::lseek(fd, 0, SEEK_SET) != 0) return;
   LineReader in(fd);
   std::string line;
   in.next(line);  // header
-  std::array<std::vector<double>, 12> felt;
-  std::vector<unsigned char> active;
-  std::vector<unsigned> segment_of;
-  SessionTimeline timeline(settings.vestibular);
-  while (in.next(line)) {
-    std::stringstream fields(line);
-    std::string t, mode, algorithm, value;
-    if (!std::getline(fields, t, ',') || !std::getline(fields, mode, ',') || !std::getline(fields, algorithm, ','))
-      continue;
-    std::array<double, 12> f{};
-    bool ok = true;
-    for (double& x : f) {
-      if (!std::getline(fields, value, ',')) ok = false;
-      else x = std::strtod(value.c_str(), nullptr);
-    }
-    if (!ok) continue;
-    timeline.add_row(std::strtod(t.c_str(), nullptr), algorithm, f.data());
-    if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples) {
-      for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
-      active.push_back(mode == "ACTIVE" ? 1 : 0);
-      segment_of.push_back(static_cast<unsigned>(timeline.segment()));
-    } else if (mode != "ENGAGING" && mode != "ACTIVE" && !active.empty()) {
-      active.back() = 0;  // as record(): no pair across a stretch that is not kept
-    }
-  }
-  timeline.finish(felt, active, segment_of, settings.sample_time_s);
-  s.segments = timeline.segments();
-  s.false_cues = timeline.false_cues();
-  s.false_cues_truncated = timeline.false_cues_truncated();
+  FeltRows rows(settings);
+  CsvRow row;
+  while (in.next(line))
+    if (parse_row(line, row)) rows.add(row);
+  rows.finish_timeline(s, settings.sample_time_s);
 }
 }  // namespace
 
@@ -541,42 +565,26 @@ bool SessionRecorder::recover(SessionInfo& s, const json& sidecar) {
   }
   trim_partial_row(fd);
   if (::lseek(fd, 0, SEEK_SET) != 0) return false;
-  LineReader rows(fd);
-  rows.next(line);  // the header
-  std::array<std::vector<double>, 12> felt;
-  std::vector<unsigned char> active;
+  LineReader lines_after(fd);
+  lines_after.next(line);  // the header
+  FeltRows rows(settings_);
+  CsvRow row;
   double first_t = 0.0, last_t = 0.0;
-  while (rows.next(line)) {
-    std::stringstream fields(line);
-    std::string t, mode, algorithm, value;
-    if (!std::getline(fields, t, ',') || !std::getline(fields, mode, ',') || !std::getline(fields, algorithm, ','))
-      continue;
-    std::array<double, 12> f{};
-    bool ok = true;
-    for (double& x : f) {
-      if (!std::getline(fields, value, ',')) ok = false;
-      else x = std::strtod(value.c_str(), nullptr);
-    }
-    if (!ok) continue;
-    const double ts = std::strtod(t.c_str(), nullptr);
-    if (s.rows == 0) first_t = ts;
-    last_t = ts;
+  while (lines_after.next(line)) {
+    if (!parse_row(line, row)) continue;
+    if (s.rows == 0) first_t = row.t;
+    last_t = row.t;
     ++s.rows;
     if (s.algorithms.size() < 16 &&
-        std::find(s.algorithms.begin(), s.algorithms.end(), algorithm) == s.algorithms.end())
-      s.algorithms.push_back(algorithm.substr(0, 64));
-    if ((mode == "ENGAGING" || mode == "ACTIVE") && felt[0].size() < kMaxMetricSamples) {
-      for (std::size_t c = 0; c < 12; ++c) felt[c].push_back(f[c]);
-      active.push_back(mode == "ACTIVE" ? 1 : 0);
-    } else if (mode != "ENGAGING" && mode != "ACTIVE" && !active.empty()) {
-      active.back() = 0;  // as record(): no pair across a stretch that is not kept
-    }
+        std::find(s.algorithms.begin(), s.algorithms.end(), row.algorithm) == s.algorithms.end())
+      s.algorithms.push_back(row.algorithm.substr(0, 64));
+    rows.add(row);
   }
   s.samples = s.rows;
   s.duration_s = last_t - first_t;
   if (s.rows > 0) s.t_start_s = first_t;
-  set_session_metrics(s, felt, active, settings_);
-  rebuild_timeline(s, settings_, fd);
+  set_session_metrics(s, rows.felt, rows.active, settings_);
+  rows.finish_timeline(s, settings_.sample_time_s);
   s.truncated = true;
   s.truncated_reason = kRecoveredReason;
   s.recovered = true;
