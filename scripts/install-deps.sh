@@ -24,7 +24,7 @@ test_only=(
   iproute2 util-linux procps
   chromium
   r-cran-quadprog
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format   # sanitize.sh; check-format.sh (ctest format.clang_format)
   debootstrap systemd-container binutils python3   # test-package.sh, test-image-chroot.sh
 )
 

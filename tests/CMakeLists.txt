@@ -23,6 +23,9 @@ gtest_discover_tests(otolith_unit_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "${OTOL
 # CHANGELOG.md and docs/ resolves (scripts/check-docs.sh; bash, grep, awk only).
 add_test(NAME docs.citations COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-docs.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs.citations PROPERTIES LABELS static TIMEOUT 60)
+# Every tracked C++ source is formatted by .clang-format (scripts/check-format.sh; clang-format 14).
+add_test(NAME format.clang_format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-format.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(format.clang_format PROPERTIES LABELS static TIMEOUT 120)
 
 # A ROS 2 node's view of the wire without ROS (Fast DDS with ROS 2's type names and QoS).
 add_executable(ros2_fastdds_peer peer/ros2_fastdds_peer.cpp)

@@ -11,8 +11,12 @@ namespace otolith::cueing {
 namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
-Eigen::Vector2d vec2(const std::vector<double>& v) { return {v[0], v[1]}; }
+Eigen::Vector3d vec3(const std::vector<double>& v) {
+  return {v[0], v[1], v[2]};
+}
+Eigen::Vector2d vec2(const std::vector<double>& v) {
+  return {v[0], v[1]};
+}
 constexpr const char* kAxes[6] = {"x", "y", "z", "roll", "pitch", "yaw"};
 
 std::string number(double v) {
@@ -37,22 +41,21 @@ void check_first_order_return(const char* parameter, double k, double h) {
 // multiplied by (1 − G h H)/(1 + G h W_p) per tick: unstable when G h (H − W_p) ≥ 2, and it flips
 // between its bounds every tick (a full-authority bang-bang of p·f) long before. Required: the
 // factor ≥ −½, i.e. G h (H − W_p/2) ≤ 3/2.
-void check_adaptation(const char* parameter, const char* axis, double rate, double curvature,
-                      double return_weight, double h) {
+void check_adaptation(const char* parameter, const char* axis, double rate, double curvature, double return_weight,
+                      double h) {
   const double factor = (1.0 - rate * h * curvature) / (1.0 + rate * h * return_weight);
   if (!(factor >= -0.5))
-    throw ParameterError(parameter, std::string(axis) + ": G = " + number(rate) + " at " + number(1.0 / h) +
-                                        " Hz makes the gain adaptation " +
-                                        (factor <= -1.0 ? "unstable" : "ring at the Nyquist frequency") +
-                                        " (G·dt·(H − W_p/2) must be ≤ 1.5 with the worst-case curvature H = " +
-                                        number(curvature) + " from the input saturation); lower it to at most " +
-                                        number(1.5 / (h * std::max(1e-300, curvature - 0.5 * return_weight))) +
-                                        " or raise loop.rate_hz");
+    throw ParameterError(
+        parameter,
+        std::string(axis) + ": G = " + number(rate) + " at " + number(1.0 / h) + " Hz makes the gain adaptation " +
+            (factor <= -1.0 ? "unstable" : "ring at the Nyquist frequency") +
+            " (G·dt·(H − W_p/2) must be ≤ 1.5 with the worst-case curvature H = " + number(curvature) +
+            " from the input saturation); lower it to at most " +
+            number(1.5 / (h * std::max(1e-300, curvature - 0.5 * return_weight))) + " or raise loop.rate_hz");
 }
 
 template <int N>
-void check_interval(const char* name, const Eigen::Matrix<double, N, 1>& lo,
-                    const Eigen::Matrix<double, N, 1>& nominal,
+void check_interval(const char* name, const Eigen::Matrix<double, N, 1>& lo, const Eigen::Matrix<double, N, 1>& nominal,
                     const Eigen::Matrix<double, N, 1>& hi) {
   for (int i = 0; i < N; ++i)
     if (!(lo(i) <= nominal(i) && nominal(i) <= hi(i)))
@@ -79,40 +82,28 @@ const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
       vector_parameter("tilt_washout_1_s", {0.5, 0.5}, 0.0, 10.0, "1/s",
                        "e_θ (pitch, roll): first-order return of the tilt; 0 = the standard form"),
       number_parameter("yaw_washout_1_s", 0.5, 0.0, 10.0, "1/s", "e_ψ: ψ̇ = p_ψ ω − e_ψ ψ"),
-      vector_parameter("translation_gain", {0.25, 0.3, 0.3}, 0.0, 2.0, "-",
-                       "nominal p_x, p_y, p_z (p₀)"),
-      vector_parameter("translation_gain_min", {0.0, 0.0, 0.0}, 0.0, 2.0, "-",
-                       "lower bound of p_x, p_y, p_z"),
-      vector_parameter("translation_gain_max", {0.6, 0.6, 0.6}, 0.0, 2.0, "-",
-                       "upper bound of p_x, p_y, p_z"),
-      vector_parameter("rotation_gain", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
-                       "nominal p_φ, p_θ, p_ψ (p₀) on the body rates"),
-      vector_parameter("rotation_gain_min", {0.0, 0.0, 0.0}, 0.0, 2.0, "-",
-                       "lower bound of p_φ, p_θ, p_ψ"),
-      vector_parameter("rotation_gain_max", {1.0, 1.0, 1.0}, 0.0, 2.0, "-",
-                       "upper bound of p_φ, p_θ, p_ψ"),
+      vector_parameter("translation_gain", {0.25, 0.3, 0.3}, 0.0, 2.0, "-", "nominal p_x, p_y, p_z (p₀)"),
+      vector_parameter("translation_gain_min", {0.0, 0.0, 0.0}, 0.0, 2.0, "-", "lower bound of p_x, p_y, p_z"),
+      vector_parameter("translation_gain_max", {0.6, 0.6, 0.6}, 0.0, 2.0, "-", "upper bound of p_x, p_y, p_z"),
+      vector_parameter("rotation_gain", {0.5, 0.5, 0.5}, 0.0, 2.0, "-", "nominal p_φ, p_θ, p_ψ (p₀) on the body rates"),
+      vector_parameter("rotation_gain_min", {0.0, 0.0, 0.0}, 0.0, 2.0, "-", "lower bound of p_φ, p_θ, p_ψ"),
+      vector_parameter("rotation_gain_max", {1.0, 1.0, 1.0}, 0.0, 2.0, "-", "upper bound of p_φ, p_θ, p_ψ"),
       vector_parameter("tilt_gain", {0.05, 0.05}, 0.0, 1.0, "rad/s/(m/s^2)",
                        "nominal p_xθ, p_yφ: e_θ/g makes the sustained tilt f/g"),
-      vector_parameter("tilt_gain_min", {0.0, 0.0}, 0.0, 1.0, "rad/s/(m/s^2)",
-                       "lower bound of p_xθ, p_yφ"),
-      vector_parameter("tilt_gain_max", {0.055, 0.055}, 0.0, 1.0, "rad/s/(m/s^2)",
-                       "upper bound of p_xθ, p_yφ"),
+      vector_parameter("tilt_gain_min", {0.0, 0.0}, 0.0, 1.0, "rad/s/(m/s^2)", "lower bound of p_xθ, p_yφ"),
+      vector_parameter("tilt_gain_max", {0.055, 0.055}, 0.0, 1.0, "rad/s/(m/s^2)", "upper bound of p_xθ, p_yφ"),
       vector_parameter("tilt_rate_error_weight", {1.0, 1.0}, 0.0, 1e6, "(m/s^2)^2/(rad/s)^2",
                        "W_θ (pitch, roll): weight of the rotation-rate error against f error"),
       vector_parameter("velocity_weight", {1.0, 1.0, 1.0}, 0.0, 1e6, "1/s^2",
                        "b: weight of the platform velocity in J (x, y, z)"),
       vector_parameter("displacement_weight", {10.0, 10.0, 10.0}, 0.0, 1e6, "1/s^4",
                        "c: weight of the platform displacement in J (x, y, z)"),
-      number_parameter("yaw_angle_weight", 1.0, 0.0, 1e6, "1/s^2",
-                       "weight of the yaw angle in the yaw channel's J"),
-      number_parameter("gain_return_weight", 1.0, 0.0, 1e6, "-",
-                       "W_p: pulls every gain back toward its nominal value"),
+      number_parameter("yaw_angle_weight", 1.0, 0.0, 1e6, "1/s^2", "weight of the yaw angle in the yaw channel's J"),
+      number_parameter("gain_return_weight", 1.0, 0.0, 1e6, "-", "W_p: pulls every gain back toward its nominal value"),
       vector_parameter("translation_adaptation_rate", {0.5, 0.5, 0.5}, 0.0, 1e3, "-",
                        "G of p_x, p_y, p_z (steepest descent step)"),
-      vector_parameter("rotation_adaptation_rate", {0.5, 0.5, 0.5}, 0.0, 1e3, "-",
-                       "G of p_φ, p_θ, p_ψ"),
-      vector_parameter("tilt_adaptation_rate", {0.0, 0.0}, 0.0, 1e3, "-",
-                       "G of p_xθ, p_yφ"),
+      vector_parameter("rotation_adaptation_rate", {0.5, 0.5, 0.5}, 0.0, 1e3, "-", "G of p_φ, p_θ, p_ψ"),
+      vector_parameter("tilt_adaptation_rate", {0.0, 0.0}, 0.0, 1e3, "-", "G of p_xθ, p_yφ"),
       vector_parameter("tilt_rate_limit_deg_s", {3.6, 3.0}, 0.0, 30.0, "deg/s",
                        "tilt rate limit (pitch, roll): the canal thresholds [T Table 3.1]; the canal guard "
                        "(tilt_felt_rate_fraction) keeps what is felt within 80 % of them, a reversal included"),
@@ -135,7 +126,9 @@ const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
 
 AdaptiveWashout::AdaptiveWashout() = default;
 
-const std::vector<ParameterSpec>& AdaptiveWashout::parameter_specs() const { return specs(); }
+const std::vector<ParameterSpec>& AdaptiveWashout::parameter_specs() const {
+  return specs();
+}
 
 void AdaptiveWashout::configure(const CueingContext& context, const ParameterValues& p) {
   configured_ = false;
@@ -159,28 +152,26 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
     const lti::DiscreteStability s = lti::discrete_stability(step);
     if (!(d(i) > 0.5 * e(i) * h))
       throw ParameterError("translation_damping_1_s",
-                           std::string(kAxes[i]) + ": d = " + number(d(i)) + " 1/s must exceed e·dt/2 = " +
-                               number(0.5 * e(i) * h) + " at " + number(1.0 / h) +
+                           std::string(kAxes[i]) + ": d = " + number(d(i)) +
+                               " 1/s must exceed e·dt/2 = " + number(0.5 * e(i) * h) + " at " + number(1.0 / h) +
                                " Hz, else the discrete step is unstable (lower the stiffness or raise loop.rate_hz)");
     if (!(d(i) * h < 2.0) || !s.acceptable())
       throw ParameterError("translation_damping_1_s",
                            std::string(kAxes[i]) + ": d·dt = " + number(d(i) * h) + " at " + number(1.0 / h) +
                                " Hz: the discrete step " +
-                               (d(i) * h >= 2.0 || s.spectral_radius >= 1.0 ? "is unstable (needs d·dt < 2)"
-                                                                             : "rings at the Nyquist frequency (pole " +
-                                                                                   number(-s.nyquist_ringing) + ")") +
+                               (d(i) * h >= 2.0 || s.spectral_radius >= 1.0
+                                    ? "is unstable (needs d·dt < 2)"
+                                    : "rings at the Nyquist frequency (pole " + number(-s.nyquist_ringing) + ")") +
                                "; lower the damping to at most " + number(1.5 / h) + " 1/s or raise loop.rate_hz");
     translation_[static_cast<std::size_t>(i)].damping = d(i);
     translation_[static_cast<std::size_t>(i)].stiffness = e(i);
   }
-  nominal_ = {vec3(p.vector("translation_gain")), vec3(p.vector("rotation_gain")),
-              vec2(p.vector("tilt_gain"))};
+  nominal_ = {vec3(p.vector("translation_gain")), vec3(p.vector("rotation_gain")), vec2(p.vector("tilt_gain"))};
   gain_min_ = {vec3(p.vector("translation_gain_min")), vec3(p.vector("rotation_gain_min")),
                vec2(p.vector("tilt_gain_min"))};
   gain_max_ = {vec3(p.vector("translation_gain_max")), vec3(p.vector("rotation_gain_max")),
                vec2(p.vector("tilt_gain_max"))};
-  check_interval<3>("translation_gain", gain_min_.translation, nominal_.translation,
-                    gain_max_.translation);
+  check_interval<3>("translation_gain", gain_min_.translation, nominal_.translation, gain_max_.translation);
   check_interval<3>("rotation_gain", gain_min_.rotation, nominal_.rotation, gain_max_.rotation);
   check_interval<2>("tilt_gain", gain_min_.tilt, nominal_.tilt, gain_max_.tilt);
 
@@ -209,8 +200,8 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
   guard_ = vestibular::BodyRateTiltGuard(context.vestibular, dt_, p.number("tilt_felt_rate_fraction"));
   yaw_washout_ = p.number("yaw_washout_1_s");
   yaw_angle_weight_ = p.number("yaw_angle_weight");
-  yaw_acceleration_limit_ = std::min(p.number("yaw_acceleration_limit_deg_s2") * kDeg,
-                                     context.limits[Dof::kYaw].acceleration);
+  yaw_acceleration_limit_ =
+      std::min(p.number("yaw_acceleration_limit_deg_s2") * kDeg, context.limits[Dof::kYaw].acceleration);
   gain_return_weight_ = p.number("gain_return_weight");
   translation_rate_ = vec3(p.vector("translation_adaptation_rate"));
   rotation_rate_ = vec3(p.vector("rotation_adaptation_rate"));
@@ -228,16 +219,15 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
   check_adaptation("rotation_adaptation_rate", "pitch", rotation_rate_(1), weights_[0].rate_error * w2(1),
                    gain_return_weight_, dt_);
   check_adaptation("rotation_adaptation_rate", "yaw", rotation_rate_(2), w2(2), gain_return_weight_, dt_);
-  check_adaptation("tilt_adaptation_rate", "pitch", tilt_rate_(0), weights_[0].rate_error * f2(0),
-                   gain_return_weight_, dt_);
-  check_adaptation("tilt_adaptation_rate", "roll", tilt_rate_(1), weights_[1].rate_error * f2(1),
-                   gain_return_weight_, dt_);
+  check_adaptation("tilt_adaptation_rate", "pitch", tilt_rate_(0), weights_[0].rate_error * f2(0), gain_return_weight_,
+                   dt_);
+  check_adaptation("tilt_adaptation_rate", "roll", tilt_rate_(1), weights_[1].rate_error * f2(1), gain_return_weight_,
+                   dt_);
   configured_ = true;
   activate(PlatformState{}, CueInput{});
 }
 
-void AdaptiveWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& force,
-                                    Eigen::Vector3d& rate) const {
+void AdaptiveWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& force, Eigen::Vector3d& rate) const {
   const Eigen::Vector3d f_dev = input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity);
   force = force_scale_.cwiseProduct(f_dev).cwiseMax(-force_limit_).cwiseMin(force_limit_);
   rate = rate_scale_.cwiseProduct(input.angular_velocity).cwiseMax(-rate_limit_).cwiseMin(rate_limit_);
@@ -268,11 +258,9 @@ void AdaptiveWashout::activate(const PlatformState& current, const CueInput& inp
 }
 
 // Steepest descent with the W_p pull toward p₀ taken implicitly (stable for any G·W_p·dt).
-double AdaptiveWashout::adapt(double p, double gradient, double p0, double rate, double lo,
-                              double hi) const {
+double AdaptiveWashout::adapt(double p, double gradient, double p0, double rate, double lo, double hi) const {
   const double g_dt = rate * dt_;
-  const double next = (p + g_dt * (gain_return_weight_ * p0 - gradient)) /
-                      (1.0 + g_dt * gain_return_weight_);
+  const double next = (p + g_dt * (gain_return_weight_ * p0 - gradient)) / (1.0 + g_dt * gain_return_weight_);
   return std::clamp(next, lo, hi);
 }
 
@@ -297,8 +285,8 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
     const double desired = p_yaw * omega - yaw_washout_ * yaw_angle_;
     const double rate_error = omega - desired;
     cost += 0.5 * rate_error * rate_error + 0.5 * yaw_angle_weight_ * yaw_angle_ * yaw_angle_;
-    const double gradient = -rate_error * (omega - yaw_washout_ * yaw_sensitivity_) +
-                            yaw_angle_weight_ * yaw_angle_ * yaw_sensitivity_;
+    const double gradient =
+        -rate_error * (omega - yaw_washout_ * yaw_sensitivity_) + yaw_angle_weight_ * yaw_angle_ * yaw_sensitivity_;
     const double change = yaw_acceleration_limit_ * dt;
     const double r = std::clamp(desired, yaw_rate_ - change, yaw_rate_ + change);
     const double angle = yaw_angle_ + 0.5 * (yaw_rate_ + r) * dt;
@@ -308,8 +296,8 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
     yaw_sensitivity_ += dt * (omega - yaw_washout_ * yaw_sensitivity_);
     yaw_angle_ = angle;
     yaw_rate_ = r;
-    gains_.rotation(2) = adapt(p_yaw, gradient, nominal_.rotation(2), rotation_rate_(2),
-                               gain_min_.rotation(2), gain_max_.rotation(2));
+    gains_.rotation(2) =
+        adapt(p_yaw, gradient, nominal_.rotation(2), rotation_rate_(2), gain_min_.rotation(2), gain_max_.rotation(2));
   }
   // The tilts' bands in body rates, at the attitude of the start of the step with this step's yaw
   // rate taking its share first (yaw during a pitch tilt is felt in roll).
@@ -353,9 +341,10 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
     const double rate_error = omega - r;
     cost += 0.5 * felt_error * felt_error + 0.5 * w.rate_error * rate_error * rate_error +
             0.5 * w.velocity * tr.v * tr.v + 0.5 * w.displacement * tr.x * tr.x;
-    const double grad_translation = -felt_error * sensitivity_acceleration(k) +
-                                    w.velocity * tr.v * tr.sv + w.displacement * tr.x * tr.sx;
-    const double grad_rotation = -felt_error * t.sign * kGravity * t.s_rotation - w.rate_error * rate_error * s_rate_rotation;
+    const double grad_translation =
+        -felt_error * sensitivity_acceleration(k) + w.velocity * tr.v * tr.sv + w.displacement * tr.x * tr.sx;
+    const double grad_rotation =
+        -felt_error * t.sign * kGravity * t.s_rotation - w.rate_error * rate_error * s_rate_rotation;
     const double grad_tilt = -felt_error * t.sign * kGravity * t.s_tilt - w.rate_error * rate_error * s_rate_tilt;
 
     const double angle = t.angle + 0.5 * (t.rate + r) * dt;
@@ -374,25 +363,21 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
     // saturated channel does not describe what a gain change does once it leaves saturation.
     if (r != desired) continue;
     gains_.translation(k) = adapt(gains_.translation(k), grad_translation, nominal_.translation(k),
-                                  translation_rate_(k), gain_min_.translation(k),
-                                  gain_max_.translation(k));
+                                  translation_rate_(k), gain_min_.translation(k), gain_max_.translation(k));
     gains_.rotation(rate_axis[c]) =
         adapt(p_rot, grad_rotation, nominal_.rotation(rate_axis[c]), rotation_rate_(rate_axis[c]),
               gain_min_.rotation(rate_axis[c]), gain_max_.rotation(rate_axis[c]));
-    gains_.tilt(k) = adapt(p_tilt, grad_tilt, nominal_.tilt(k), tilt_rate_(k), gain_min_.tilt(k),
-                           gain_max_.tilt(k));
+    gains_.tilt(k) = adapt(p_tilt, grad_tilt, nominal_.tilt(k), tilt_rate_(k), gain_min_.tilt(k), gain_max_.tilt(k));
   }
   {  // heave: the felt force is the platform's own acceleration
     const Translation& tr = translation_[2];
     const Weights& w = weights_[2];
     const double felt_error = force(2) - acceleration(2);
-    cost += 0.5 * felt_error * felt_error + 0.5 * w.velocity * tr.v * tr.v +
-            0.5 * w.displacement * tr.x * tr.x;
-    const double gradient = -felt_error * sensitivity_acceleration(2) +
-                            w.velocity * tr.v * tr.sv + w.displacement * tr.x * tr.sx;
-    gains_.translation(2) = adapt(gains_.translation(2), gradient, nominal_.translation(2),
-                                  translation_rate_(2), gain_min_.translation(2),
-                                  gain_max_.translation(2));
+    cost += 0.5 * felt_error * felt_error + 0.5 * w.velocity * tr.v * tr.v + 0.5 * w.displacement * tr.x * tr.x;
+    const double gradient =
+        -felt_error * sensitivity_acceleration(2) + w.velocity * tr.v * tr.sv + w.displacement * tr.x * tr.sx;
+    gains_.translation(2) = adapt(gains_.translation(2), gradient, nominal_.translation(2), translation_rate_(2),
+                                  gain_min_.translation(2), gain_max_.translation(2));
   }
   guard_.advance(command.pose.segment<3>(3), command.velocity.segment<3>(3));
   // Advance the translations (the gains adapted above act from the next step).

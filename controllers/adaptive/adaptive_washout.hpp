@@ -27,8 +27,8 @@
 
 #include <array>
 
-#include "controllers/vestibular/canal_guard.hpp"
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
+#include "controllers/vestibular/canal_guard.hpp"
 
 namespace otolith::cueing {
 
@@ -74,17 +74,16 @@ class AdaptiveWashout final : public MotionCueingAlgorithm {
     double rate_error = 0.0, velocity = 0.0, displacement = 0.0;
   };
 
-  double adapt(double p, double gradient_without_return, double p0, double rate, double lo,
-               double hi) const;
+  double adapt(double p, double gradient_without_return, double p0, double rate, double lo, double hi) const;
   void scaled_inputs(const CueInput& input, Eigen::Vector3d& force, Eigen::Vector3d& rate) const;
 
   bool configured_ = false;
   double dt_ = 0.01;
   Eigen::Vector3d force_scale_, force_limit_, rate_scale_, rate_limit_;
   std::array<Translation, 3> translation_;
-  std::array<Tilt, 2> tilt_;  // 0 pitch (with surge), 1 roll (with sway)
+  std::array<Tilt, 2> tilt_;             // 0 pitch (with surge), 1 roll (with sway)
   vestibular::BodyRateTiltGuard guard_;  // the canals on the platform's body rates
-  std::array<Weights, 3> weights_;  // per translational axis; rate_error of x, y for the tilt
+  std::array<Weights, 3> weights_;       // per translational axis; rate_error of x, y for the tilt
   double yaw_angle_ = 0.0, yaw_rate_ = 0.0, yaw_sensitivity_ = 0.0;
   double yaw_washout_ = 0.0, yaw_angle_weight_ = 0.0, yaw_acceleration_limit_ = 0.0;
   double gain_return_weight_ = 0.0;

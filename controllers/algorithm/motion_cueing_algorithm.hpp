@@ -24,11 +24,11 @@ enum class StepResult : std::uint8_t { kOk, kError };
 
 /// What every algorithm is configured against: the loop's sample time, the rig, the human.
 struct CueingContext {
-  double sample_time_s = 0.01;                ///< the platform command period [s]
+  double sample_time_s = 0.01;  ///< the platform command period [s]
   platform::WorkspaceLimits limits = platform::chalmers_workspace();
   vestibular::VestibularParameters vestibular = vestibular::reid_nahon_parameters();
   kinematics::HexapodGeometry hexapod = kinematics::default_hexapod();  ///< docs/reference/kinematics.md
-  platform::WorkspaceMode workspace = platform::WorkspaceMode::kBoth;    ///< what the limiter enforces
+  platform::WorkspaceMode workspace = platform::WorkspaceMode::kBoth;   ///< what the limiter enforces
   /// The safety limiter's settings (platform.safety_limiter), the one path they take: the engine's
   /// limiter runs with them, and an algorithm that plans ahead (the MPC, the oracle) keeps its
   /// stopping distances within the limiter's braking curve (braking_fraction).

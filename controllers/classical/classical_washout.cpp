@@ -12,7 +12,9 @@ namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 constexpr const char* kAxes[6] = {"x", "y", "z", "roll", "pitch", "yaw"};
 
-Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
+Eigen::Vector3d vec3(const std::vector<double>& v) {
+  return {v[0], v[1], v[2]};
+}
 
 std::string number(double v) {
   char buffer[32];
@@ -24,10 +26,11 @@ std::string number(double v) {
 void check_filter(const char* parameter, const char* axis, const Eigen::MatrixXd& a, double dt) {
   const lti::DiscreteStability s = lti::discrete_stability(a);
   if (!s.acceptable())
-    throw ParameterError(parameter, std::string(axis) + ": the filter discretized at " + number(1.0 / dt) +
-                                        " Hz " + (s.spectral_radius >= 1.0 ? "is unstable" : "rings at the Nyquist frequency") +
-                                        " (discrete pole |z| = " + number(std::max(s.spectral_radius, s.nyquist_ringing)) +
-                                        "); lower the frequency or raise the damping or loop.rate_hz");
+    throw ParameterError(parameter,
+                         std::string(axis) + ": the filter discretized at " + number(1.0 / dt) + " Hz " +
+                             (s.spectral_radius >= 1.0 ? "is unstable" : "rings at the Nyquist frequency") +
+                             " (discrete pole |z| = " + number(std::max(s.spectral_radius, s.nyquist_ringing)) +
+                             "); lower the frequency or raise the damping or loop.rate_hz");
 }
 }  // namespace
 
@@ -45,14 +48,13 @@ const std::vector<ParameterSpec>& ClassicalWashout::specs() {
                        "ω_n of the second-order high-pass of the translational channel"),
       vector_parameter("translation_hp_damping", {1.0, 1.0, 1.0}, 0.1, 5.0, "-",
                        "ζ of the second-order high-pass of the translational channel"),
-      vector_parameter("translation_hp_break_frequency_rad_s", {1.0, 1.0, 0.8}, 0.01, 50.0,
-                       "rad/s", "ω_b of the first-order high-pass that returns position to zero"),
+      vector_parameter("translation_hp_break_frequency_rad_s", {1.0, 1.0, 0.8}, 0.01, 50.0, "rad/s",
+                       "ω_b of the first-order high-pass that returns position to zero"),
       vector_parameter("tilt_scale", {0.6, 0.6}, 0.0, 2.0, "-",
                        "gain on f_x (pitch) and f_y (roll) for tilt coordination"),
       vector_parameter("tilt_lp_frequency_rad_s", {1.0, 1.0}, 0.05, 50.0, "rad/s",
                        "ω_lp of the tilt low-pass (pitch, roll)"),
-      vector_parameter("tilt_lp_damping", {1.0, 1.0}, 0.1, 5.0, "-",
-                       "ζ_lp of the tilt low-pass (pitch, roll)"),
+      vector_parameter("tilt_lp_damping", {1.0, 1.0}, 0.1, 5.0, "-", "ζ_lp of the tilt low-pass (pitch, roll)"),
       vector_parameter("tilt_rate_limit_deg_s", {3.6, 3.0}, 0.0, 30.0, "deg/s",
                        "tilt rate limit (pitch, roll): the canal thresholds [T Table 3.1]; the canal guard "
                        "(tilt_felt_rate_fraction) keeps what is felt within 80 % of them"),
@@ -82,7 +84,9 @@ const std::vector<ParameterSpec>& ClassicalWashout::specs() {
 
 ClassicalWashout::ClassicalWashout() = default;
 
-const std::vector<ParameterSpec>& ClassicalWashout::parameter_specs() const { return specs(); }
+const std::vector<ParameterSpec>& ClassicalWashout::parameter_specs() const {
+  return specs();
+}
 
 void ClassicalWashout::configure(const CueingContext& context, const ParameterValues& p) {
   configured_ = false;
@@ -102,8 +106,8 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
     // position/input = s / ((s² + 2ζω_n s + ω_n²)(s + ω_b)): HP3 on acceleration, integrated twice.
     const auto den = lti::poly_multiply({1.0, 2.0 * zeta(i) * wn(i), wn(i) * wn(i)}, {1.0, wb(i)});
     translation_[static_cast<std::size_t>(i)] = lti::KinematicFilter<3>({1.0, 0.0}, den, dt_);
-    check_filter("translation_hp_frequency_rad_s", kAxes[i],
-                 translation_[static_cast<std::size_t>(i)].discrete_a(), dt_);
+    check_filter("translation_hp_frequency_rad_s", kAxes[i], translation_[static_cast<std::size_t>(i)].discrete_a(),
+                 dt_);
   }
   const Eigen::Vector3d wr = vec3(p.vector("rotation_hp_frequency_rad_s"));
   const Eigen::Vector3d zr = vec3(p.vector("rotation_hp_damping"));
@@ -121,7 +125,7 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
                          "k·dt = " + number(tilt_tracking_gain_ * dt_) + " at " + number(1.0 / dt_) +
                              " Hz: the tilt tracking step is unstable from 2 and rings above 1; use at most " +
                              number(1.0 / dt_) + " 1/s or raise loop.rate_hz");
-  const auto& w_lp = p.vector("tilt_lp_frequency_rad_s");   // (pitch, roll)
+  const auto& w_lp = p.vector("tilt_lp_frequency_rad_s");  // (pitch, roll)
   const auto& z_lp = p.vector("tilt_lp_damping");
   const auto& rate = p.vector("tilt_rate_limit_deg_s");
   const auto& angle = p.vector("tilt_angle_limit_deg");
@@ -130,8 +134,7 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
   for (std::size_t c = 0; c < 2; ++c) {
     const std::size_t k = 1 - c;  // parameter index: 0 pitch, 1 roll; channel index: 0 roll, 1 pitch
     TiltChannel& t = tilt_[c];
-    t.low_pass = lti::KinematicFilter<2>({w_lp[k] * w_lp[k]},
-                                         {1.0, 2.0 * z_lp[k] * w_lp[k], w_lp[k] * w_lp[k]}, dt_);
+    t.low_pass = lti::KinematicFilter<2>({w_lp[k] * w_lp[k]}, {1.0, 2.0 * z_lp[k] * w_lp[k], w_lp[k] * w_lp[k]}, dt_);
     check_filter("tilt_lp_frequency_rad_s", k == 0 ? "pitch" : "roll", t.low_pass.discrete_a(), dt_);
     t.rate_limit = rate[k] * kDeg;
     t.acceleration_limit = tilt_acceleration[k] * kDeg;
@@ -145,14 +148,11 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
   activate(PlatformState{}, CueInput{});
 }
 
-void ClassicalWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& translation,
-                                     Eigen::Vector3d& euler_rate,
-                                     Eigen::Vector3d& euler_acceleration,
-                                     Eigen::Vector2d& tilt_force) const {
+void ClassicalWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& translation, Eigen::Vector3d& euler_rate,
+                                     Eigen::Vector3d& euler_acceleration, Eigen::Vector2d& tilt_force) const {
   const Eigen::Vector3d f_dev = input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity);
-  translation = (translation_scale_.array() * f_dev.array())
-                    .max(-translation_limit_.array())
-                    .min(translation_limit_.array());
+  translation =
+      (translation_scale_.array() * f_dev.array()).max(-translation_limit_.array()).min(translation_limit_.array());
   const Eigen::Vector3d beta_dot = frames::euler_rates(input.euler, input.angular_velocity);
   euler_rate = rotation_scale_.cwiseProduct(beta_dot);
   // Small-angle Euler acceleration ≈ body angular acceleration; zero where the input saturates.
@@ -172,8 +172,7 @@ void ClassicalWashout::activate(const PlatformState& current, const CueInput& in
   scaled_inputs(input, translation, euler_rate, euler_acceleration, tilt_force);
   for (std::size_t i = 0; i < 3; ++i) {
     const auto e = static_cast<Eigen::Index>(i);
-    translation_[i].set_kinematics(
-        {current.pose(e), current.velocity(e), current.acceleration(e)}, translation(e));
+    translation_[i].set_kinematics({current.pose(e), current.velocity(e), current.acceleration(e)}, translation(e));
   }
   // The present roll and pitch are taken over by the (unfelt) tilt channel; the rotational
   // high-pass starts at rest, so it does not wash the present attitude out at a felt rate.
@@ -210,12 +209,12 @@ double ClassicalWashout::step_tilt(TiltChannel& t, double force, const vestibula
   // Follow the target: proportional near it, and never faster than can be braked at the
   // acceleration limit; then limit the rate (canal threshold) and its change (acceleration).
   const double error = target - t.angle;
-  const double approach = std::min(tilt_tracking_gain_ * std::abs(error),
-                                   std::sqrt(2.0 * t.acceleration_limit * std::abs(error)));
+  const double approach =
+      std::min(tilt_tracking_gain_ * std::abs(error), std::sqrt(2.0 * t.acceleration_limit * std::abs(error)));
   // The canal guard's band (`felt`) keeps the tilt from being felt on top of the rest of the motion
   // (the rotation channel, the yaw when tilted), nor when it reverses; it always contains 0.
-  const double desired = std::clamp(target_rate + std::copysign(approach, error),
-                                    std::max(-t.rate_limit, felt.lo), std::min(t.rate_limit, felt.hi));
+  const double desired = std::clamp(target_rate + std::copysign(approach, error), std::max(-t.rate_limit, felt.lo),
+                                    std::min(t.rate_limit, felt.hi));
   const double max_change = t.acceleration_limit * dt;
   t.rate = std::clamp(desired, previous_rate - max_change, previous_rate + max_change);
   t.angle += 0.5 * (previous_rate + t.rate) * dt;  // trapezoid: consistent with constant accel
@@ -227,8 +226,7 @@ StepResult ClassicalWashout::update(const CueInput& input, double dt, PlatformSt
   Eigen::Vector3d translation, euler_rate, euler_acceleration;
   Eigen::Vector2d tilt_force;
   scaled_inputs(input, translation, euler_rate, euler_acceleration, tilt_force);
-  if (!translation.allFinite() || !euler_rate.allFinite() || !tilt_force.allFinite())
-    return StepResult::kError;
+  if (!translation.allFinite() || !euler_rate.allFinite() || !tilt_force.allFinite()) return StepResult::kError;
 
   for (std::size_t i = 0; i < 3; ++i) {
     const auto e = static_cast<Eigen::Index>(i);
@@ -253,7 +251,8 @@ StepResult ClassicalWashout::update(const CueInput& input, double dt, PlatformSt
   for (std::size_t c = 0; c < 2; ++c) {
     TiltChannel& t = tilt_[c];
     const auto e = static_cast<Eigen::Index>(3 + c);
-    const double tilt_acceleration = step_tilt(t, tilt_force(static_cast<Eigen::Index>(c)), c == 0 ? bands.roll : bands.pitch, dt);
+    const double tilt_acceleration =
+        step_tilt(t, tilt_force(static_cast<Eigen::Index>(c)), c == 0 ? bands.roll : bands.pitch, dt);
     command.pose(e) += t.angle;
     command.velocity(e) += t.rate;
     command.acceleration(e) += tilt_acceleration;

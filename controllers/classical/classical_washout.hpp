@@ -32,21 +32,20 @@ class ClassicalWashout final : public MotionCueingAlgorithm {
 
  private:
   struct TiltChannel {
-    lti::KinematicFilter<2> low_pass;   // specific force → low-passed specific force
-    double angle = 0.0, rate = 0.0;     // rate-limited tilt angle and its rate
+    lti::KinematicFilter<2> low_pass;  // specific force → low-passed specific force
+    double angle = 0.0, rate = 0.0;    // rate-limited tilt angle and its rate
     double rate_limit = 0.0, acceleration_limit = 0.0, angle_min = 0.0, angle_max = 0.0, sign = 1.0;
   };
 
-  void scaled_inputs(const CueInput& input, Eigen::Vector3d& translation,
-                     Eigen::Vector3d& euler_rate, Eigen::Vector3d& euler_acceleration,
-                     Eigen::Vector2d& tilt_force) const;
+  void scaled_inputs(const CueInput& input, Eigen::Vector3d& translation, Eigen::Vector3d& euler_rate,
+                     Eigen::Vector3d& euler_acceleration, Eigen::Vector2d& tilt_force) const;
   double step_tilt(TiltChannel& c, double force, const vestibular::CanalTiltGuard::Interval& felt, double dt);
 
   bool configured_ = false;
   double dt_ = 0.01;
   std::array<lti::KinematicFilter<3>, 3> translation_;
   std::array<lti::KinematicFilter<2>, 3> rotation_;
-  std::array<TiltChannel, 2> tilt_;  // 0: roll (from f_y), 1: pitch (from f_x)
+  std::array<TiltChannel, 2> tilt_;      // 0: roll (from f_y), 1: pitch (from f_x)
   vestibular::BodyRateTiltGuard guard_;  // the canals on the platform's body rates
   Eigen::Vector3d translation_scale_, translation_limit_;
   Eigen::Vector3d rotation_scale_, rotation_limit_;

@@ -19,13 +19,13 @@ void check_number(const ParameterSpec& spec, double v) {
     throw ParameterError(spec.name, "must be true or false");
   if (v < spec.min || v > spec.max)
     throw ParameterError(spec.name, "must be in [" + format(spec.min) + ", " + format(spec.max) + "]" +
-                                        (spec.unit.empty() || spec.unit == "-" ? "" : " " + spec.unit) +
-                                        " (got " + format(v) + ")");
+                                        (spec.unit.empty() || spec.unit == "-" ? "" : " " + spec.unit) + " (got " +
+                                        format(v) + ")");
 }
 }  // namespace
 
-ParameterSpec number_parameter(std::string name, double default_value, double min, double max,
-                               std::string unit, std::string description) {
+ParameterSpec number_parameter(std::string name, double default_value, double min, double max, std::string unit,
+                               std::string description) {
   ParameterSpec s;
   s.name = std::move(name);
   s.default_value = {default_value};
@@ -36,14 +36,14 @@ ParameterSpec number_parameter(std::string name, double default_value, double mi
   return s;
 }
 
-ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
-                               std::string unit, std::string description) {
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max, std::string unit,
+                               std::string description) {
   const std::size_t size = value.size();
   return vector_parameter(std::move(name), std::move(value), min, max, std::move(unit), std::move(description), size);
 }
 
-ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
-                               std::string unit, std::string description, std::size_t size) {
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max, std::string unit,
+                               std::string description, std::size_t size) {
   ParameterSpec s = number_parameter(std::move(name), 0.0, min, max, std::move(unit), std::move(description));
   s.type = ParameterType::kVector;
   s.size = size;
@@ -100,11 +100,10 @@ ParameterValues ParameterValues::resolve(const std::vector<ParameterSpec>& specs
     } else {
       v.numbers = it != overrides.end() ? it->second.numbers : spec.default_value;
       const std::size_t expected = spec.type == ParameterType::kVector ? spec.size : 1;
-      if (expected == 0 && v.numbers.empty())
-        throw ParameterError(spec.name, "expects at least one value");
+      if (expected == 0 && v.numbers.empty()) throw ParameterError(spec.name, "expects at least one value");
       if (expected != 0 && v.numbers.size() != expected)
-        throw ParameterError(spec.name, "expects " + std::to_string(expected) + " value(s), got " +
-                                            std::to_string(v.numbers.size()));
+        throw ParameterError(
+            spec.name, "expects " + std::to_string(expected) + " value(s), got " + std::to_string(v.numbers.size()));
       for (double x : v.numbers) check_number(spec, x);
     }
     out.values_[spec.name] = std::move(v);
@@ -118,11 +117,15 @@ const ParameterValue& ParameterValues::get(const std::string& name) const {
   return it->second;
 }
 
-double ParameterValues::number(const std::string& name) const { return get(name).numbers.at(0); }
+double ParameterValues::number(const std::string& name) const {
+  return get(name).numbers.at(0);
+}
 int ParameterValues::integer(const std::string& name) const {
   return static_cast<int>(get(name).numbers.at(0));
 }
-bool ParameterValues::boolean(const std::string& name) const { return get(name).numbers.at(0) != 0; }
+bool ParameterValues::boolean(const std::string& name) const {
+  return get(name).numbers.at(0) != 0;
+}
 const std::vector<double>& ParameterValues::vector(const std::string& name) const {
   return get(name).numbers;
 }

@@ -15,13 +15,13 @@ enum class ParameterType { kNumber, kInteger, kBoolean, kVector, kChoice };
 struct ParameterSpec {
   std::string name;
   ParameterType type = ParameterType::kNumber;
-  std::vector<double> default_value;   ///< one value, or `size` values for kVector
-  double min = -1e300;                 ///< inclusive bounds, per element for kVector
+  std::vector<double> default_value;  ///< one value, or `size` values for kVector
+  double min = -1e300;                ///< inclusive bounds, per element for kVector
   double max = 1e300;
-  std::string unit;                    ///< e.g. "rad/s", "-"; "deg" fields are converted by name
+  std::string unit;  ///< e.g. "rad/s", "-"; "deg" fields are converted by name
   std::string description;
-  std::size_t size = 1;                ///< element count of a kVector; 0 = any count ≥ 1
-  std::vector<std::string> choices;    ///< allowed values of a kChoice; default is choices[0]
+  std::size_t size = 1;              ///< element count of a kVector; 0 = any count ≥ 1
+  std::vector<std::string> choices;  ///< allowed values of a kChoice; default is choices[0]
   std::string default_choice;
 };
 
@@ -65,14 +65,14 @@ class ParameterValues {
 };
 
 /// Shorthands to declare parameters.
-ParameterSpec number_parameter(std::string name, double default_value, double min, double max,
-                               std::string unit, std::string description);
+ParameterSpec number_parameter(std::string name, double default_value, double min, double max, std::string unit,
+                               std::string description);
 /// A vector of value.size() numbers, each within [min, max].
-ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
-                               std::string unit, std::string description);
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max, std::string unit,
+                               std::string description);
 /// A vector of `size` numbers (0: any count ≥ 1).
-ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max,
-                               std::string unit, std::string description, std::size_t size);
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max, std::string unit,
+                               std::string description, std::size_t size);
 ParameterSpec integer_parameter(std::string name, double value, double min, double max, std::string description);
 ParameterSpec boolean_parameter(std::string name, bool value, std::string description);
 /// One of `choices`; the first is the default.

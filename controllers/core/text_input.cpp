@@ -16,10 +16,20 @@ std::size_t utf8_length(std::string_view text, std::size_t i) {
   std::size_t n = 0;
   unsigned min = 0;
   unsigned code = 0;
-  if (c >= 0xc2 && c <= 0xdf) { n = 2; code = c & 0x1fu; min = 0x80; }
-  else if (c >= 0xe0 && c <= 0xef) { n = 3; code = c & 0x0fu; min = 0x800; }
-  else if (c >= 0xf0 && c <= 0xf4) { n = 4; code = c & 0x07u; min = 0x10000; }
-  else return 0;
+  if (c >= 0xc2 && c <= 0xdf) {
+    n = 2;
+    code = c & 0x1fu;
+    min = 0x80;
+  } else if (c >= 0xe0 && c <= 0xef) {
+    n = 3;
+    code = c & 0x0fu;
+    min = 0x800;
+  } else if (c >= 0xf0 && c <= 0xf4) {
+    n = 4;
+    code = c & 0x07u;
+    min = 0x10000;
+  } else
+    return 0;
   if (i + n > text.size()) return 0;
   for (std::size_t k = 1; k < n; ++k) {
     if ((byte(i + k) & 0xc0u) != 0x80u) return 0;

@@ -26,16 +26,16 @@ struct DriverControls {
 /// One sample of the vehicle's motion (VehicleState, docs/reference/dds.md), SI units,
 /// body axes x forward, y right, z down.
 struct VehicleSample {
-  double t = 0.0;                                  ///< sample time [s]
-  Vec3 specific_force{0.0, 0.0, -kGravity};        ///< at the vehicle reference point [m/s^2]
-  Vec3 angular_velocity = Vec3::Zero();            ///< body rates p, q, r [rad/s]
-  Vec3 angular_acceleration = Vec3::Zero();        ///< [rad/s^2]
-  Vec3 euler = Vec3::Zero();                       ///< roll, pitch, yaw [rad]
-  Vec3 velocity = Vec3::Zero();                    ///< body-axes velocity [m/s]
-  double steering_angle = 0.0;                     ///< front road-wheel angle [rad]
-  double longitudinal_force_front = 0.0;           ///< [N]
-  double longitudinal_force_rear = 0.0;            ///< [N]
-  DriverControls driver;                           ///< the driver's inputs at t, when known
+  double t = 0.0;                            ///< sample time [s]
+  Vec3 specific_force{0.0, 0.0, -kGravity};  ///< at the vehicle reference point [m/s^2]
+  Vec3 angular_velocity = Vec3::Zero();      ///< body rates p, q, r [rad/s]
+  Vec3 angular_acceleration = Vec3::Zero();  ///< [rad/s^2]
+  Vec3 euler = Vec3::Zero();                 ///< roll, pitch, yaw [rad]
+  Vec3 velocity = Vec3::Zero();              ///< body-axes velocity [m/s]
+  double steering_angle = 0.0;               ///< front road-wheel angle [rad]
+  double longitudinal_force_front = 0.0;     ///< [N]
+  double longitudinal_force_rear = 0.0;      ///< [N]
+  DriverControls driver;                     ///< the driver's inputs at t, when known
 };
 
 /// The six degrees of freedom of the motion platform, in command order.
@@ -58,9 +58,7 @@ struct PlatformState {
   Vec3 euler_rate() const { return velocity.tail<3>(); }
   Vec3 linear_acceleration() const { return acceleration.head<3>(); }
   Vec3 euler_acceleration() const { return acceleration.tail<3>(); }
-  bool all_finite() const {
-    return pose.allFinite() && velocity.allFinite() && acceleration.allFinite();
-  }
+  bool all_finite() const { return pose.allFinite() && velocity.allFinite() && acceleration.allFinite(); }
 };
 
 }  // namespace otolith

@@ -5,23 +5,20 @@
 namespace otolith {
 
 const char* implausibility(const VehicleSample& s, const PlausibilityBounds& b) {
-  const bool finite = std::isfinite(s.t) && s.specific_force.allFinite() &&
-                      s.angular_velocity.allFinite() && s.angular_acceleration.allFinite() &&
-                      s.euler.allFinite() && s.velocity.allFinite() &&
+  const bool finite = std::isfinite(s.t) && s.specific_force.allFinite() && s.angular_velocity.allFinite() &&
+                      s.angular_acceleration.allFinite() && s.euler.allFinite() && s.velocity.allFinite() &&
                       std::isfinite(s.steering_angle) && std::isfinite(s.longitudinal_force_front) &&
                       std::isfinite(s.longitudinal_force_rear);
   if (!finite) return "non-finite field";
   if (s.specific_force.norm() > b.specific_force_m_s2) return "specific force beyond 50 m/s^2";
-  if (s.angular_velocity.cwiseAbs().maxCoeff() > b.angular_velocity_rad_s)
-    return "angular velocity beyond bounds";
+  if (s.angular_velocity.cwiseAbs().maxCoeff() > b.angular_velocity_rad_s) return "angular velocity beyond bounds";
   if (s.angular_acceleration.cwiseAbs().maxCoeff() > b.angular_acceleration_rad_s2)
     return "angular acceleration beyond bounds";
   if (std::abs(s.euler.x()) > b.roll_pitch_rad || std::abs(s.euler.y()) > b.roll_pitch_rad)
     return "roll or pitch beyond bounds";
   if (s.velocity.cwiseAbs().maxCoeff() > b.speed_m_s) return "velocity beyond bounds";
   if (std::abs(s.steering_angle) > b.steering_rad) return "steering angle beyond bounds";
-  if (std::abs(s.longitudinal_force_front) > b.tire_force_n ||
-      std::abs(s.longitudinal_force_rear) > b.tire_force_n)
+  if (std::abs(s.longitudinal_force_front) > b.tire_force_n || std::abs(s.longitudinal_force_rear) > b.tire_force_n)
     return "tire force beyond bounds";
   if (s.driver.valid) {
     const DriverControls& d = s.driver;

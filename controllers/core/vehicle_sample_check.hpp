@@ -8,15 +8,15 @@ namespace otolith {
 
 /// Bounds far outside anything a road vehicle does, so a real drive never trips them.
 struct PlausibilityBounds {
-  double specific_force_m_s2 = 50.0;        ///< |f| (about 5 g)
-  double angular_velocity_rad_s = 10.0;     ///< per axis
+  double specific_force_m_s2 = 50.0;     ///< |f| (about 5 g)
+  double angular_velocity_rad_s = 10.0;  ///< per axis
   double angular_acceleration_rad_s2 = 200.0;
-  double roll_pitch_rad = 1.5;              ///< |φ|, |θ| (86°)
-  double speed_m_s = 150.0;                 ///< per axis
+  double roll_pitch_rad = 1.5;  ///< |φ|, |θ| (86°)
+  double speed_m_s = 150.0;     ///< per axis
   double steering_rad = 1.6;
   double tire_force_n = 1e6;
-  double pedal_margin = 0.01;               ///< pedals within [−margin, 1 + margin]
-  double steering_wheel_rad = 20.0;         ///< |wheel angle| (over three turns)
+  double pedal_margin = 0.01;        ///< pedals within [−margin, 1 + margin]
+  double steering_wheel_rad = 20.0;  ///< |wheel angle| (over three turns)
   double steering_wheel_rate_rad_s = 50.0;
 };
 

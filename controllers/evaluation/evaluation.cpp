@@ -8,15 +8,16 @@
 namespace otolith::evaluation {
 namespace {
 double channel(const vestibular::Sensation& s, std::size_t c) {
-  return c < 3 ? s.specific_force(static_cast<Eigen::Index>(c))
-               : s.angular_velocity(static_cast<Eigen::Index>(c - 3));
+  return c < 3 ? s.specific_force(static_cast<Eigen::Index>(c)) : s.angular_velocity(static_cast<Eigen::Index>(c - 3));
 }
 }  // namespace
 
 const char* window_name(MetricsWindow window) {
   switch (window) {
-    case MetricsWindow::kActive: return "active";
-    case MetricsWindow::kAll: return "all";
+    case MetricsWindow::kActive:
+      return "active";
+    case MetricsWindow::kAll:
+      return "all";
   }
   return "?";
 }
@@ -56,7 +57,7 @@ double felt_score(const std::array<std::vector<double>, 6>& vehicle, const std::
 }
 
 std::shared_ptr<const std::vector<cueing::CueInput>> drive_at_head(const std::vector<VehicleSample>& motion,
-                                                                     const Vec3& vehicle_head_offset_m) {
+                                                                   const Vec3& vehicle_head_offset_m) {
   auto drive = std::make_shared<std::vector<cueing::CueInput>>();
   drive->reserve(motion.size());
   for (const VehicleSample& s : motion) drive->push_back(cueing::vehicle_at_head(s, vehicle_head_offset_m));
@@ -95,7 +96,8 @@ std::optional<double> gap_closed(double score, double classical_score, double or
 }
 
 std::optional<GapReference> assign_gap_closed(std::vector<AlgorithmEvaluation>& results, const GapReferences& refs) {
-  auto score_of = [&](const std::optional<std::size_t>& index, const std::optional<double>& score) -> std::optional<double> {
+  auto score_of = [&](const std::optional<std::size_t>& index,
+                      const std::optional<double>& score) -> std::optional<double> {
     if (index && *index < results.size()) return results[*index].felt_score;
     return score;
   };
@@ -115,7 +117,8 @@ std::optional<GapReference> assign_gap_closed(std::vector<AlgorithmEvaluation>& 
     const bool is_oracle = ref.oracle_is_a_result && *refs.oracle == i;
     const bool is_oracle_free = ref.oracle_free_is_a_result && *refs.oracle_free == i;
     r.gap_closed = oracle && !is_oracle ? gap_closed(r.felt_score, *classical, *oracle) : std::nullopt;
-    r.gap_closed_free = oracle_free && !is_oracle_free ? gap_closed(r.felt_score, *classical, *oracle_free) : std::nullopt;
+    r.gap_closed_free =
+        oracle_free && !is_oracle_free ? gap_closed(r.felt_score, *classical, *oracle_free) : std::nullopt;
   }
   return ref;
 }
@@ -156,7 +159,8 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
     // The record of t_k: the vehicle at t_k against the platform at t_k.
     SampleRecord r;
     r.t = sample.t;
-    const Felt& felt = linear.step(cueing::vehicle_at_head(sample, settings.engine.vehicle_head_offset_m), platform_now);
+    const Felt& felt =
+        linear.step(cueing::vehicle_at_head(sample, settings.engine.vehicle_head_offset_m), platform_now);
     r.felt_vehicle = felt.vehicle;
     r.felt_platform = felt.platform;
     r.command = platform_now;
@@ -190,7 +194,9 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
 
     // Box violations where the box is enforced (workspace actuators may leave it; legs: leg_metrics).
     result.violations += platform::enforces_box(settings.context.workspace) &&
-                                 platform::check(out.command, settings.context.limits).has_value() ? 1 : 0;
+                                 platform::check(out.command, settings.context.limits).has_value()
+                             ? 1
+                             : 0;
     result.limiter_active_samples += out.limiter_active ? 1 : 0;
     const platform::Usage u = platform::usage(out.command, settings.context.limits);
     for (std::size_t i = 0; i < kDofCount; ++i) {

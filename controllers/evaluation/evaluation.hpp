@@ -50,39 +50,39 @@ struct EvaluationSettings {
 /// and target are both in the window.
 struct PredictionError {
   double ahead_s = 0.0;
-  std::size_t samples = 0;                ///< planning steps compared (0: beyond the horizon)
-  double felt_rmse = 0.0;                 ///< √(mean over steps and channels of (e/threshold)²), as the felt score
-  std::array<double, 6> channel_rmse{};   ///< per channel, in its own unit (order kChannelNames)
+  std::size_t samples = 0;               ///< planning steps compared (0: beyond the horizon)
+  double felt_rmse = 0.0;                ///< √(mean over steps and channels of (e/threshold)²), as the felt score
+  std::array<double, 6> channel_rmse{};  ///< per channel, in its own unit (order kChannelNames)
 };
 
 /// One instant t_k of the run, aligned: the vehicle at t_k and the platform's state at t_k.
 struct SampleRecord {
   double t = 0.0;
-  vestibular::Sensation felt_vehicle;   ///< linear model, at the vehicle driver's head
-  vestibular::Sensation felt_platform;  ///< linear model, at the simulator driver's head
-  PlatformState command;                ///< the platform's state at t: the command of tick k − 1
+  vestibular::Sensation felt_vehicle;                     ///< linear model, at the vehicle driver's head
+  vestibular::Sensation felt_platform;                    ///< linear model, at the simulator driver's head
+  PlatformState command;                                  ///< the platform's state at t: the command of tick k − 1
   cueing::CueingMode mode = cueing::CueingMode::kParked;  ///< of the tick that commanded it
-  bool limiter_active = false;          ///< the limiter acted on that tick
-  bool in_window = true;                ///< covered by the metrics (see MetricsWindow)
+  bool limiter_active = false;                            ///< the limiter acted on that tick
+  bool in_window = true;                                  ///< covered by the metrics (see MetricsWindow)
 };
 
 struct AlgorithmEvaluation {
   std::string algorithm;
   MetricsWindow window = MetricsWindow::kActive;
-  std::size_t window_samples = 0;      ///< samples the windowed figures cover
+  std::size_t window_samples = 0;          ///< samples the windowed figures cover
   std::array<ChannelMetrics, 6> channels;  ///< over the window
-  platform::Usage workspace;           ///< peak |q| / limit per DOF, every tick
-  int violations = 0;                  ///< ticks with any commanded quantity beyond its limit
-  int false_cues = 0;                  ///< samples of the window with a false cue on any channel
+  platform::Usage workspace;               ///< peak |q| / limit per DOF, every tick
+  int violations = 0;                      ///< ticks with any commanded quantity beyond its limit
+  int false_cues = 0;                      ///< samples of the window with a false cue on any channel
   std::array<int, 6> channel_false_cues{};
-  double felt_score = 0.0;             ///< over the window, docs/design/evaluation.md#felt-score
+  double felt_score = 0.0;  ///< over the window, docs/design/evaluation.md#felt-score
   /// (score_classical − score) / (score_classical − score_oracle) against the rules oracle (the
   /// physical limit under the rules, docs/design/evaluation.md#gap-closed) when the oracles were evaluated; empty
   /// otherwise, for that oracle itself and when the two references have the same score.
   std::optional<double> gap_closed;
   /// The same against the unconstrained oracle (empty for that oracle itself).
   std::optional<double> gap_closed_free;
-  int limiter_active_samples = 0;      ///< ticks where the safety limiter changed the request
+  int limiter_active_samples = 0;  ///< ticks where the safety limiter changed the request
   double step_time_median_us = 0.0, step_time_p99_us = 0.0, step_time_max_us = 0.0;
   std::vector<SampleRecord> samples;
   /// An algorithm that predicts the car: the source its reference followed over most planning
@@ -107,7 +107,7 @@ double felt_score(const std::vector<SampleRecord>& samples, const vestibular::Ve
 /// The whole drive as the engine gives it to its algorithm (moved to the vehicle driver's head, not
 /// faded), one entry per sample: what evaluate() hands to set_known_drive().
 std::shared_ptr<const std::vector<cueing::CueInput>> drive_at_head(const std::vector<VehicleSample>& motion,
-                                                                     const Vec3& vehicle_head_offset_m);
+                                                                   const Vec3& vehicle_head_offset_m);
 
 /// The same over plain series: vehicle[c][k], platform[c][k] per channel c (order kChannelNames).
 double felt_score(const std::array<std::vector<double>, 6>& vehicle, const std::array<std::vector<double>, 6>& platform,
@@ -129,7 +129,7 @@ double channel_threshold(const vestibular::VestibularParameters& parameters, std
 bool is_false_cue(double felt_vehicle, double felt_platform, double threshold);
 
 struct FalseCueCount {
-  int samples = 0;                 ///< samples with a false cue on any channel
+  int samples = 0;  ///< samples with a false cue on any channel
   std::array<int, 6> by_channel{};
 };
 /// The false cues of the samples in the window (`in_window`), per channel and in total.
@@ -146,20 +146,21 @@ struct GapReference {
   double classical_felt_score = 0.0;
   std::optional<double> oracle_felt_score;       ///< the rules oracle's (gap_closed)
   std::optional<double> oracle_free_felt_score;  ///< the unconstrained oracle's (gap_closed_free)
-  bool classical_is_a_result = false;  ///< false: evaluated for the reference only, not a result
+  bool classical_is_a_result = false;            ///< false: evaluated for the reference only, not a result
   bool oracle_is_a_result = false, oracle_free_is_a_result = false;
 };
 
 /// Where each reference comes from: a result (its index in `results`) or a score evaluated on the
 /// same drive for the reference only.
 struct GapReferences {
-  std::optional<std::size_t> classical, oracle, oracle_free;  ///< indices of results
+  std::optional<std::size_t> classical, oracle, oracle_free;               ///< indices of results
   std::optional<double> classical_score, oracle_score, oracle_free_score;  ///< reference-only scores
 };
 
 /// Sets gap_closed (against the rules oracle) and gap_closed_free (the unconstrained one) on every
 /// result but that oracle itself. Empty (and nothing set) without a classical reference or without
 /// either oracle; a missing oracle leaves its share unset.
-std::optional<GapReference> assign_gap_closed(std::vector<AlgorithmEvaluation>& results, const GapReferences& references);
+std::optional<GapReference> assign_gap_closed(std::vector<AlgorithmEvaluation>& results,
+                                              const GapReferences& references);
 
 }  // namespace otolith::evaluation

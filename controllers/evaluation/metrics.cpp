@@ -55,7 +55,8 @@ int cross_correlation_lag(const std::vector<double>& vehicle, const std::vector<
     for (int i = begin; i < end; ++i) c += (vehicle[i] - mv) * (platform[i + lag] - mp);
     // Among equal peaks (within rounding) prefer the lag closest to zero.
     const double tolerance = 1e-12 * std::abs(best);
-    if (lag == -max_lag_samples || c > best + tolerance || (std::abs(c - best) <= tolerance && std::abs(lag) < std::abs(best_lag))) {
+    if (lag == -max_lag_samples || c > best + tolerance ||
+        (std::abs(c - best) <= tolerance && std::abs(lag) < std::abs(best_lag))) {
       best = c;
       best_lag = lag;
     }
@@ -89,7 +90,7 @@ ChannelMetrics channel_metrics(const std::vector<double>& vehicle, const std::ve
 double percentile(std::vector<double> values, double q) {
   if (values.empty()) return 0.0;
   std::sort(values.begin(), values.end());
-  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(values.size()))) ;
+  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(values.size())));
   return values[std::min(values.size() - 1, rank == 0 ? 0 : rank - 1)];
 }
 

@@ -21,8 +21,7 @@ double rmse(const std::vector<double>& vehicle, const std::vector<double>& platf
 double pearson(const std::vector<double>& a, const std::vector<double>& b);
 /// Lag (in samples, platform behind vehicle positive) maximizing the normalized cross-correlation
 /// of the mean-removed signals, searched over |lag| ≤ max_lag_samples.
-int cross_correlation_lag(const std::vector<double>& vehicle, const std::vector<double>& platform,
-                          int max_lag_samples);
+int cross_correlation_lag(const std::vector<double>& vehicle, const std::vector<double>& platform, int max_lag_samples);
 double least_squares_scale(const std::vector<double>& vehicle, const std::vector<double>& platform);
 
 ChannelMetrics channel_metrics(const std::vector<double>& vehicle, const std::vector<double>& platform,

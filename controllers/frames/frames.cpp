@@ -57,14 +57,13 @@ Vec3 euler_rates(const Vec3& euler, const Vec3& body_rate) {
   return {p + (q * sphi + r * cphi) * tth, q * cphi - r * sphi, (q * sphi + r * cphi) / cth};
 }
 
-Vec3 body_angular_acceleration(const Vec3& euler, const Vec3& euler_rate,
-                               const Vec3& euler_acceleration) {
+Vec3 body_angular_acceleration(const Vec3& euler, const Vec3& euler_rate, const Vec3& euler_acceleration) {
   const double cphi = std::cos(euler.x()), sphi = std::sin(euler.x());
   const double cth = std::cos(euler.y()), sth = std::sin(euler.y());
   const double dphi = euler_rate.x(), dth = euler_rate.y();
-  Mat3 r_dot;  // dR/dt, element-wise derivative of euler_rate_to_body_rate
-  r_dot << 0, 0, -cth * dth,                                      //
-      0, -sphi * dphi, cphi * cth * dphi - sphi * sth * dth,      //
+  Mat3 r_dot;                 // dR/dt, element-wise derivative of euler_rate_to_body_rate
+  r_dot << 0, 0, -cth * dth,  //
+      0, -sphi * dphi, cphi * cth * dphi - sphi * sth * dth,  //
       0, -cphi * dphi, -sphi * cth * dphi - cphi * sth * dth;
   return euler_rate_to_body_rate(euler) * euler_acceleration + r_dot * euler_rate;
 }

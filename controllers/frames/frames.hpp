@@ -28,8 +28,7 @@ Vec3 body_rates(const Vec3& euler, const Vec3& euler_rate);
 Vec3 euler_rates(const Vec3& euler, const Vec3& body_rate);
 
 /// Body angular acceleration ω̇ = d/dt(R(β)·β̇) = R·β̈ + Ṙ·β̇.
-Vec3 body_angular_acceleration(const Vec3& euler, const Vec3& euler_rate,
-                               const Vec3& euler_acceleration);
+Vec3 body_angular_acceleration(const Vec3& euler, const Vec3& euler_rate, const Vec3& euler_acceleration);
 
 /// Specific force f = L·(a − g) in body axes, from the inertial acceleration a and the attitude
 /// (exact form of [T eq. 3.13]: f = (a_x + g sinθ, a_y − g cosθ sinφ, a_z − g cosθ cosφ) when a is

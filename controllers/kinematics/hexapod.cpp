@@ -22,8 +22,7 @@ Frame frame_at(const Vec6& pose) {
 }
 
 Vec3 leg_vector(const HexapodGeometry& g, const Frame& f, const Vec6& pose, std::size_t i) {
-  return g.base_to_platform_m + pose.head<3>() + f.body_to_inertial * g.platform_joints_m[i] -
-         g.base_joints_m[i];
+  return g.base_to_platform_m + pose.head<3>() + f.body_to_inertial * g.platform_joints_m[i] - g.base_joints_m[i];
 }
 
 /// The default rig's design choices (docs/design/kinematics.md#the-default-rig); the actuator
@@ -33,9 +32,9 @@ constexpr double kDefaultPlatformRadiusM = 0.70;  ///< platform joint circle [m]
 constexpr double kDefaultBaseGapDeg = 20.0;       ///< angle between the two joints of a base pair
 constexpr double kDefaultPlatformGapDeg = 30.0;   ///< same, platform pair
 constexpr double kDefaultHeightM = 2.50;          ///< platform joint plane above the base's [m]
-constexpr double kDefaultMinLengthM = 1.880;  // fit 1.8810, rounded outwards
-constexpr double kDefaultMaxLengthM = 3.375;  // fit 3.3749
-constexpr double kDefaultVelocityMS = 1.21;   // fit 1.1828 / 0.98 (the limiter keeps 2 % inside)
+constexpr double kDefaultMinLengthM = 1.880;      // fit 1.8810, rounded outwards
+constexpr double kDefaultMaxLengthM = 3.375;      // fit 3.3749
+constexpr double kDefaultVelocityMS = 1.21;       // fit 1.1828 / 0.98 (the limiter keeps 2 % inside)
 constexpr double kDefaultAccelerationMS2 = 20.5;  // fit 20.007 / 0.98
 
 std::string leg_field(const char* side, std::size_t i) {
@@ -88,8 +87,8 @@ LegState legs(const HexapodGeometry& g, const PlatformState& s) {
   const Vec3 euler = s.euler();
   const Vec3 omega = f.body_to_inertial * frames::body_rates(euler, s.euler_rate());
   // α = d/dt(R·ω_body) = R·ω̇_body (Ṙ·ω_body = R·[ω_body]×·ω_body = 0).
-  const Vec3 alpha = f.body_to_inertial *
-                     frames::body_angular_acceleration(euler, s.euler_rate(), s.euler_acceleration());
+  const Vec3 alpha =
+      f.body_to_inertial * frames::body_angular_acceleration(euler, s.euler_rate(), s.euler_acceleration());
   LegState out;
   for (std::size_t i = 0; i < kLegCount; ++i) {
     const auto e = static_cast<Eigen::Index>(i);
@@ -172,9 +171,11 @@ void validate(const HexapodGeometry& g) {
                                   std::to_string(a.min_length_m) + ", " + std::to_string(a.max_length_m) + "] m");
   const double cond = jacobian_condition(g, Vec6::Zero());
   if (!(cond < kMaxNeutralCondition))
-    throw std::invalid_argument("platform.kinematics: the Jacobian at the neutral pose is ill-conditioned "
-                                "(condition " + std::to_string(cond) + ", must be < " +
-                                std::to_string(kMaxNeutralCondition) + "): joints degenerate or collinear");
+    throw std::invalid_argument(
+        "platform.kinematics: the Jacobian at the neutral pose is ill-conditioned "
+        "(condition " +
+        std::to_string(cond) + ", must be < " + std::to_string(kMaxNeutralCondition) +
+        "): joints degenerate or collinear");
 }
 
 HexapodGeometry default_hexapod() {

@@ -21,9 +21,9 @@ inline constexpr std::size_t kLegCount = 6;
 
 /// Limits of one actuator (all six are alike).
 struct ActuatorLimits {
-  double min_length_m = 0.0;    ///< joint centre to joint centre, fully retracted [m]
-  double max_length_m = 0.0;    ///< fully extended [m]
-  double velocity_m_s = 0.0;    ///< |l̇| bound [m/s]
+  double min_length_m = 0.0;       ///< joint centre to joint centre, fully retracted [m]
+  double max_length_m = 0.0;       ///< fully extended [m]
+  double velocity_m_s = 0.0;       ///< |l̇| bound [m/s]
   double acceleration_m_s2 = 0.0;  ///< |l̈| bound [m/s^2]
   double mid_length() const { return 0.5 * (min_length_m + max_length_m); }
   double half_stroke() const { return 0.5 * (max_length_m - min_length_m); }
@@ -71,9 +71,8 @@ struct ForwardResult {
   bool converged = false;
   double residual_m = 0.0;  ///< max |l(pose) − lengths|
 };
-ForwardResult forward_kinematics(const HexapodGeometry& g, const Vec6& lengths,
-                                 const Vec6& initial_pose = Vec6::Zero(), int max_iterations = 30,
-                                 double tolerance_m = 1e-12);
+ForwardResult forward_kinematics(const HexapodGeometry& g, const Vec6& lengths, const Vec6& initial_pose = Vec6::Zero(),
+                                 int max_iterations = 30, double tolerance_m = 1e-12);
 
 /// Condition number (largest / smallest singular value) of J at `pose`, with the rotational
 /// columns scaled by `rotation_scale_m` so that metres and radians compare (1 m ↔ 1/scale rad).

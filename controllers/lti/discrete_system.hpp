@@ -21,8 +21,7 @@ class DiscreteSystem {
 
   /// Takes already-discretized matrices (sizes checked).
   void assign(const StateSpaceMatrices& discrete) {
-    if (discrete.a.rows() != N || discrete.a.cols() != N || discrete.b.cols() != M ||
-        discrete.c.rows() != P)
+    if (discrete.a.rows() != N || discrete.a.cols() != N || discrete.b.cols() != M || discrete.c.rows() != P)
       throw std::invalid_argument("DiscreteSystem: matrix sizes do not match the template");
     a_ = discrete.a;
     b_ = discrete.b;
@@ -63,8 +62,7 @@ class DiscreteSystem {
 /// SISO transfer function num/den discretized by ZOH at sample_time_s into a DiscreteSystem<N>.
 template <int N>
 DiscreteSystem<N> discrete_transfer_function(const std::vector<double>& numerator,
-                                             const std::vector<double>& denominator,
-                                             double sample_time_s) {
+                                             const std::vector<double>& denominator, double sample_time_s) {
   return DiscreteSystem<N>(discretize_zoh(transfer_function(numerator, denominator), sample_time_s));
 }
 

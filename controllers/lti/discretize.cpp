@@ -9,7 +9,9 @@
 
 namespace otolith::lti {
 
-Eigen::MatrixXd matrix_exponential(const Eigen::MatrixXd& m) { return m.exp(); }
+Eigen::MatrixXd matrix_exponential(const Eigen::MatrixXd& m) {
+  return m.exp();
+}
 
 StateSpaceMatrices discretize_zoh(const StateSpaceMatrices& continuous, double sample_time_s) {
   if (!(sample_time_s > 0.0)) throw std::invalid_argument("discretize_zoh: sample time must be > 0");
@@ -44,8 +46,7 @@ std::vector<double> poly_multiply(const std::vector<double>& a, const std::vecto
   return out;
 }
 
-StateSpaceMatrices transfer_function(const std::vector<double>& numerator,
-                                     const std::vector<double>& denominator) {
+StateSpaceMatrices transfer_function(const std::vector<double>& numerator, const std::vector<double>& denominator) {
   if (denominator.empty() || denominator.front() == 0.0)
     throw std::invalid_argument("transfer_function: leading denominator coefficient is zero");
   if (numerator.size() > denominator.size())

@@ -22,13 +22,12 @@ Eigen::MatrixXd matrix_exponential(const Eigen::MatrixXd& m);
 
 /// A SISO transfer function num(s)/den(s), coefficients highest power first, as a state space
 /// in controllable canonical form. Requires deg num ≤ deg den and den[0] ≠ 0.
-StateSpaceMatrices transfer_function(const std::vector<double>& numerator,
-                                     const std::vector<double>& denominator);
+StateSpaceMatrices transfer_function(const std::vector<double>& numerator, const std::vector<double>& denominator);
 
 /// Stability of a discrete recursion x⁺ = A x at the loop rate, for configure() checks.
 struct DiscreteStability {
-  double spectral_radius = 0.0;   ///< max |z|: ≥ 1 is unstable
-  double nyquist_ringing = 0.0;   ///< max |z| over eigenvalues with Re z < 0 (0 if none)
+  double spectral_radius = 0.0;  ///< max |z|: ≥ 1 is unstable
+  double nyquist_ringing = 0.0;  ///< max |z| over eigenvalues with Re z < 0 (0 if none)
   /// ρ < 1 and no eigenvalue left of the imaginary axis with |z| > ½: a mode that alternates
   /// sign every tick (5 Hz at a 10 Hz loop) must at least halve per tick. Continuous filters
   /// discretized exactly never fail this below their own Nyquist frequency; explicit steps do

@@ -18,8 +18,7 @@ template <int N>
 class KinematicFilter {
  public:
   KinematicFilter() = default;
-  KinematicFilter(const std::vector<double>& numerator, const std::vector<double>& denominator,
-                  double sample_time_s) {
+  KinematicFilter(const std::vector<double>& numerator, const std::vector<double>& denominator, double sample_time_s) {
     if (numerator.size() >= denominator.size())
       throw std::invalid_argument("KinematicFilter: position must have relative degree >= 1");
     const StateSpaceMatrices c = transfer_function(numerator, denominator);
@@ -33,9 +32,9 @@ class KinematicFilter {
     c_p_ = cp;
     c_v_ = cp * a_c_;
     c_a_ = cp * a_c_ * a_c_;
-    d_v_ = (cp * b)(0);           // 0 for relative degree ≥ 2
+    d_v_ = (cp * b)(0);  // 0 for relative degree ≥ 2
     d_a_ = (cp * a_c_ * b)(0);
-    d_a_rate_ = d_v_;       // weight of the input's derivative in the acceleration
+    d_a_rate_ = d_v_;  // weight of the input's derivative in the acceleration
     x_.setZero();
   }
 
@@ -60,8 +59,7 @@ class KinematicFilter {
     o.row(0) = c_p_;
     o.row(1) = c_v_;
     o.row(2) = c_a_;
-    Eigen::Vector3d y(target.position, target.velocity - d_v_ * u,
-                      target.acceleration - d_a_ * u - d_a_rate_ * u_rate);
+    Eigen::Vector3d y(target.position, target.velocity - d_v_ * u, target.acceleration - d_a_ * u - d_a_rate_ * u_rate);
     constexpr int kRows = N < 3 ? N : 3;  // fit as many derivatives as the state can hold
     const Eigen::Matrix<double, kRows, N> rows = o.template topRows<kRows>();
     const Eigen::Matrix<double, kRows, 1> rhs = y.template head<kRows>();

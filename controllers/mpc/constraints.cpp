@@ -43,7 +43,8 @@ double conditioned_translation_scale(const cueing::CueingContext& context, doubl
 
 }  // namespace
 
-void ConstraintRows::configure(const Prediction& prediction, const MpcSettings& s, const cueing::CueingContext& context) {
+void ConstraintRows::configure(const Prediction& prediction, const MpcSettings& s,
+                               const cueing::CueingContext& context) {
   settings_ = &s;
   const auto& l = context.limits;
   const int hc = s.hc, hu = s.hu, nu = prediction.variables;
@@ -118,8 +119,10 @@ void ConstraintRows::configure(const Prediction& prediction, const MpcSettings& 
   a_ = Eigen::MatrixXd::Zero(layout.total, nu);
   Eigen::MatrixXd psi_c(layout.inputs_first, kXi);
   for (int i = 1; i <= hc; ++i) {
-    a_.middleRows(layout.workspace_row(i - 1), layout.rows_per_step) = g * theta.middleRows(kOutputs * (i - 1), kOutputs);
-    psi_c.middleRows(layout.workspace_row(i - 1), layout.rows_per_step) = g * psi.middleRows(kOutputs * (i - 1), kOutputs);
+    a_.middleRows(layout.workspace_row(i - 1), layout.rows_per_step) =
+        g * theta.middleRows(kOutputs * (i - 1), kOutputs);
+    psi_c.middleRows(layout.workspace_row(i - 1), layout.rows_per_step) =
+        g * psi.middleRows(kOutputs * (i - 1), kOutputs);
   }
   psi_workspace_rows_.assign(psi_c);
   {
@@ -135,7 +138,8 @@ void ConstraintRows::configure(const Prediction& prediction, const MpcSettings& 
   euler_rates_.resize(3 * hu, nu);
   body_map_.assign(static_cast<std::size_t>(hu), Eigen::Matrix3d::Identity());
   for (int j = 0; j < hu; ++j) {
-    a_.middleRows(layout.input_row(j, 0), RowLayout::kInputRows) = gu * prediction.lambda.middleRows(kInputs * j, kInputs);
+    a_.middleRows(layout.input_row(j, 0), RowLayout::kInputRows) =
+        gu * prediction.lambda.middleRows(kInputs * j, kInputs);
     euler_rates_.middleRows(3 * j, 3) = gt * prediction.lambda.middleRows(kInputs * j, kInputs);
   }
 
@@ -216,9 +220,8 @@ void ConstraintRows::set_body_rate_rows(const Eigen::VectorXd& attitude) {
     const double phi = attitude(2 * j), theta = attitude(2 * j + 1);
     Eigen::Matrix3d& r = body_map_[static_cast<std::size_t>(j)];
     // R(φ, θ) (docs/design/frames.md#body-rates)
-    r << 1.0, 0.0, -std::sin(theta),
-         0.0, std::cos(phi), std::sin(phi) * std::cos(theta),
-         0.0, -std::sin(phi), std::cos(phi) * std::cos(theta);
+    r << 1.0, 0.0, -std::sin(theta), 0.0, std::cos(phi), std::sin(phi) * std::cos(theta), 0.0, -std::sin(phi),
+        std::cos(phi) * std::cos(theta);
     a_.middleRows<3>(layout_.body_rate_row(j, 0)).noalias() = r * euler_rates_.middleRows<3>(3 * j);
   }
 }
@@ -282,7 +285,8 @@ void ConstraintRows::set_rate_bounds(const Input& u_applied, const Eigen::Vector
         const vestibular::CanalTiltGuard::Interval band =
             canals[static_cast<std::size_t>(axis)].rate_interval(0.0, felt_lo, felt_hi);
         const Eigen::Matrix3d& r = body_map_[static_cast<std::size_t>(j)];
-        const double body_present = r(axis, 0) * euler_present(0) + r(axis, 1) * euler_present(1) + r(axis, 2) * euler_present(2);
+        const double body_present =
+            r(axis, 0) * euler_present(0) + r(axis, 1) * euler_present(1) + r(axis, 2) * euler_present(2);
         const double body_reach = std::abs(r(axis, 0)) * euler_reach(0) + std::abs(r(axis, 1)) * euler_reach(1) +
                                   std::abs(r(axis, 2)) * euler_reach(2);
         b_lo = std::min(band.lo, body_present + (j + 1) * body_reach) - body_present;
@@ -322,7 +326,8 @@ bool ConstraintRows::set_felt_sign_bounds(const Input& u_applied, const Eigen::V
   bool any = false;
   for (int axis = 0; axis < 2; ++axis) {
     const int in = u::kAx + axis;
-    const double present = u_applied(in), threshold = s.otolith_threshold(axis), allowed = s.felt_sign_fraction * threshold;
+    const double present = u_applied(in), threshold = s.otolith_threshold(axis),
+                 allowed = s.felt_sign_fraction * threshold;
     for (int j = 0; j < s.hu; ++j) {
       const int first = s.move_start[static_cast<std::size_t>(j)];
       const int end = j + 1 < s.hu ? s.move_start[static_cast<std::size_t>(j + 1)] : s.hp;

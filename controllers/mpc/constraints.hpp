@@ -11,8 +11,8 @@
 //   braking    every braking_constraint_interval_s over Hc: each translation's velocity within the
 //              secants of the safety limiter's braking curve v² ≤ 2b(P − p)
 //   legs       with workspace actuators or both: six rows per leg step (leg_rows.hpp)
-// A is constant but for the body-rate rows and the leg rows; the bounds are set at every MPC step from the free response
-// Ψ ξ, the applied inputs and the car's felt reference.
+// A is constant but for the body-rate rows and the leg rows; the bounds are set at every MPC step from the free
+// response Ψ ξ, the applied inputs and the car's felt reference.
 #pragma once
 
 #include <Eigen/Dense>

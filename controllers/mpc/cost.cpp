@@ -48,7 +48,8 @@ CondensedCost condense_cost(const Prediction& p, const MpcSettings& s, const Eig
     for (int i = 0; i < kInputs; ++i) kin.push_back(kStates + i);
     Eigen::MatrixXd az(kKin, kKin), bz(kKin, kInputs), cz(kConstrainedOutputs, kKin), tx(kKin, kXi);
     for (int r = 0; r < kKin; ++r) {
-      for (int c = 0; c < kKin; ++c) az(r, c) = p.a_xi(kin[static_cast<std::size_t>(r)], kin[static_cast<std::size_t>(c)]);
+      for (int c = 0; c < kKin; ++c)
+        az(r, c) = p.a_xi(kin[static_cast<std::size_t>(r)], kin[static_cast<std::size_t>(c)]);
       bz.row(r) = p.b_xi.row(kin[static_cast<std::size_t>(r)]);
       tx.row(r) = p.a_xi_power[static_cast<std::size_t>(hp)].row(kin[static_cast<std::size_t>(r)]);
     }
@@ -107,7 +108,8 @@ void check_closed_loop(const Prediction& prediction, const CondensedCost& cost, 
   const double growth_limit = std::exp(std::log(2.0) * ts / 10.0);
   if (s.spectral_radius > growth_limit || s.nyquist_ringing > 0.5) {
     char radius[32];
-    std::snprintf(radius, sizeof radius, "%.6f", s.spectral_radius > growth_limit ? s.spectral_radius : s.nyquist_ringing);
+    std::snprintf(radius, sizeof radius, "%.6f",
+                  s.spectral_radius > growth_limit ? s.spectral_radius : s.nyquist_ringing);
     throw ParameterError("prediction_horizon",
                          "the unconstrained closed loop at Ts = " + short_number(ts) + " s " +
                              (s.spectral_radius > growth_limit ? "is unstable (doubles within 10 s"

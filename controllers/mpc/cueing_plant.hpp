@@ -23,17 +23,16 @@ inline constexpr int kFirstConstrainedOutput = 6;
 inline constexpr int kConstrainedOutputs = 9;
 
 namespace u {  // input indices
-inline constexpr int kRollRate = 0, kPitchRate = 1, kYawRate = 2, kAx = 3, kAy = 4, kAz = 5,
-                     kRollTiltRate = 6, kPitchTiltRate = 7;
+inline constexpr int kRollRate = 0, kPitchRate = 1, kYawRate = 2, kAx = 3, kAy = 4, kAz = 5, kRollTiltRate = 6,
+                     kPitchTiltRate = 7;
 }
 namespace x {  // state indices
-inline constexpr int kCanals = 0, kOtoliths = 9, kRollRotation = 15, kPitchRotation = 16, kYaw = 17,
-                     kRollTilt = 18, kPitchTilt = 19, kPx = 20, kVx = 21, kPy = 22, kVy = 23, kPz = 24,
-                     kVz = 25;
+inline constexpr int kCanals = 0, kOtoliths = 9, kRollRotation = 15, kPitchRotation = 16, kYaw = 17, kRollTilt = 18,
+                     kPitchTilt = 19, kPx = 20, kVx = 21, kPy = 22, kVy = 23, kPz = 24, kVz = 25;
 }
 namespace y {  // output indices
-inline constexpr int kFeltRollRate = 0, kFeltForceX = 3, kRoll = 6, kPitch = 7, kYaw = 8, kPx = 9,
-                     kVx = 10, kPy = 11, kVy = 12, kPz = 13, kVz = 14;
+inline constexpr int kFeltRollRate = 0, kFeltForceX = 3, kRoll = 6, kPitch = 7, kYaw = 8, kPx = 9, kVx = 10, kPy = 11,
+                     kVy = 12, kPz = 13, kVz = 14;
 }
 
 /// Continuous plant (A, B, C, D = 0).

@@ -54,15 +54,15 @@ class LegRows {
   RowLayout layout_;
   int hc_ = 0;
   kinematics::HexapodGeometry hexapod_;
-  double leg_min_ = 0.0, leg_max_ = 0.0;  // the MPC's leg-length bounds [m]
-  std::vector<unsigned char> on_;         // leg_rows violated: the leg steps whose rows are in the QP
-  Eigen::MatrixXd leg_j_;                 // (6 × 6·leg_steps): J(q̄_i) per leg step
-  Eigen::VectorXd leg_c_;                 // (6·leg_steps): c_i per leg step
-  Eigen::MatrixXd theta_pose_, psi_pose_; // the pose (x y z φ θ ψ) over Hc: (6Hc × n), (6Hc × 34)
-  Eigen::VectorXd pose_free_;             // its free response Ψ ξ now (at the leg steps)
-  Eigen::VectorXd plan_xi_;               // ξ when the plan was solved: its poses are Ψ ξ_plan + Θ ΔU_plan
+  double leg_min_ = 0.0, leg_max_ = 0.0;   // the MPC's leg-length bounds [m]
+  std::vector<unsigned char> on_;          // leg_rows violated: the leg steps whose rows are in the QP
+  Eigen::MatrixXd leg_j_;                  // (6 × 6·leg_steps): J(q̄_i) per leg step
+  Eigen::VectorXd leg_c_;                  // (6·leg_steps): c_i per leg step
+  Eigen::MatrixXd theta_pose_, psi_pose_;  // the pose (x y z φ θ ψ) over Hc: (6Hc × n), (6Hc × 34)
+  Eigen::VectorXd pose_free_;              // its free response Ψ ξ now (at the leg steps)
+  Eigen::VectorXd plan_xi_;                // ξ when the plan was solved: its poses are Ψ ξ_plan + Θ ΔU_plan
   bool have_plan_pose_ = false;
-  int plan_pose_age_ = 0;                 // MPC steps since the plan was solved
+  int plan_pose_age_ = 0;  // MPC steps since the plan was solved
 };
 
 }  // namespace otolith::mpc

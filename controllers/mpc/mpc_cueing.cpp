@@ -83,7 +83,8 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   u_applied_(u::kYawRate) = std::clamp(current.velocity(5), s.u_min(2), s.u_max(2));
   u_applied_(u::kRollTiltRate) = std::clamp(current.velocity(3), s.u_min(6), s.u_max(6));
   u_applied_(u::kPitchTiltRate) = std::clamp(current.velocity(4), s.u_min(7), s.u_max(7));
-  for (int i = 0; i < 3; ++i) u_applied_(u::kAx + i) = std::clamp(current.acceleration(i), s.u_min(3 + i), s.u_max(3 + i));
+  for (int i = 0; i < 3; ++i)
+    u_applied_(u::kAx + i) = std::clamp(current.acceleration(i), s.u_min(3 + i), s.u_max(3 + i));
   u_previous_ = u_applied_;
   u_now_ = u_applied_;
   for (auto& guard : canal_guard_) guard.reset();
@@ -178,7 +179,8 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   solver.update_constraint_bounds(rows_.lower(), rows_.upper());
   stats_.last_solve_time_s = 0.0;
   stats_.last_iterations = 0;
-  qp::SolveStatus status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
+  qp::SolveStatus status =
+      legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
   if (status == qp::SolveStatus::kInfeasible && signed_bounds) {
     // The workspace comes first: stopping short of a bound may need the acceleration the felt-sign
     // bounds forbid (the cab moving back to render braking is stopped by accelerating forward).
@@ -206,8 +208,8 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   ++stats_.solves;
   ++stats_.status_counts[static_cast<std::size_t>(status)];
   if (observer_) {
-    observer_(QpRecord{&cost.h, &rows_.matrix(), &f_, &lb_, &ub_, &rows_.lower(), &rows_.upper(), &solver.solution(),
-                       info});
+    observer_(
+        QpRecord{&cost.h, &rows_.matrix(), &f_, &lb_, &ub_, &rows_.lower(), &rows_.upper(), &solver.solution(), info});
   }
 
   Input u_new;
@@ -319,8 +321,10 @@ cueing::StepResult MpcCueing::update(const cueing::CueInput& input, double dt, P
     alpha[k] = slope(in);
     angle_parts_[static_cast<std::size_t>(k)] += u_now_(in) * dt + 0.5 * alpha[k] * dt * dt;
   }
-  if (last_tick) u_now_ = u_applied_;  // exactly the move at the sample instant
-  else u_now_ += slope * dt;
+  if (last_tick)
+    u_now_ = u_applied_;  // exactly the move at the sample instant
+  else
+    u_now_ += slope * dt;
   for (int axis = 0; axis < 3; ++axis) state_.acceleration(axis) = u_now_(u::kAx + axis);
   state_.pose(3) = angle_parts_[0] + angle_parts_[3];
   state_.pose(4) = angle_parts_[1] + angle_parts_[4];

@@ -67,12 +67,13 @@ struct MpcStatistics {
   std::array<long, 6> status_counts{};  ///< indexed by qp::SolveStatus
   long fallback_steps = 0;
   long felt_sign_relaxed = 0;  ///< steps solved again without the felt-sign bounds (infeasible with them)
-  long body_rate_relaxed = 0;  ///< steps solved again with the body-rate rows about neutral (infeasible about the attitude)
+  long body_rate_relaxed =
+      0;  ///< steps solved again with the body-rate rows about neutral (infeasible about the attitude)
   long solves = 0;
-  long leg_rounds = 0;  ///< leg_rows violated: QPs solved again with more leg rows (leg_rows.hpp)
+  long leg_rounds = 0;               ///< leg_rows violated: QPs solved again with more leg rows (leg_rows.hpp)
   bool preview_unavailable = false;  ///< reference_method preview without a known drive: method 1 used
-  double last_solve_time_s = 0.0;  ///< the last MPC step's QP solves: every leg round and the felt-sign re-solve
-  int last_iterations = 0;         ///< their iterations, summed
+  double last_solve_time_s = 0.0;    ///< the last MPC step's QP solves: every leg round and the felt-sign re-solve
+  int last_iterations = 0;           ///< their iterations, summed
 };
 
 class MpcCueing final : public cueing::MotionCueingAlgorithm {
@@ -118,10 +119,10 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   Eigen::Matrix<double, kStates, kStates> ad_;  // the plant at Ts: x⁺ = Ad x + Bd u(k−1) + B1 Δu
   Eigen::Matrix<double, kStates, kInputs> bd_, b1_;
   FeltReference reference_;
-  prediction::CarFuture future_;                // the preview, route memory and pedal model
-  prediction::FutureView view_;                 // this tick's (observe_future), cleared after use
+  prediction::CarFuture future_;  // the preview, route memory and pedal model
+  prediction::FutureView view_;   // this tick's (observe_future), cleared after use
   prediction::PredictionStatus prediction_;
-  CondensedCost drive_cost_, rest_cost_;        // driving, and at a standstill
+  CondensedCost drive_cost_, rest_cost_;  // driving, and at a standstill
   ConstraintRows rows_;
   LegRows legs_;
   std::array<vestibular::CanalTiltGuard, 3> canal_guard_{};  // the canals on the platform's body rates
@@ -131,25 +132,25 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   Eigen::VectorXd plan_xi_, move_attitude_;
   bool have_plan_ = false;
   int plan_age_ = 0;
-  qp::QpSolver solver_, rest_solver_;           // the two costs' QPs (same constraints)
+  qp::QpSolver solver_, rest_solver_;  // the two costs' QPs (same constraints)
   std::function<void(const QpRecord&)> observer_;
-  Eigen::VectorXd xi_, f_, lb_, ub_, plan_;     // ξ = (x, u(k−1)); the QP's linear term, move bounds, last plan
+  Eigen::VectorXd xi_, f_, lb_, ub_, plan_;  // ξ = (x, u(k−1)); the QP's linear term, move bounds, last plan
 
   // Running state.
-  Eigen::Matrix<double, kStates, 1> plant_;            // model states (vestibular parts are the model's own)
-  Input u_applied_;                                    // the move being applied (held over Ts)
-  Input u_previous_;                                   // u(k−1): the ramp's start over the current interval
-  Input u_now_;                                        // the ramp's present value at the loop rate
+  Eigen::Matrix<double, kStates, 1> plant_;  // model states (vestibular parts are the model's own)
+  Input u_applied_;                          // the move being applied (held over Ts)
+  Input u_previous_;                         // u(k−1): the ramp's start over the current interval
+  Input u_now_;                              // the ramp's present value at the loop rate
   std::shared_ptr<const std::vector<cueing::CueInput>> drive_;
-  long drive_tick_ = 0;                                // index into drive_ of the present tick
-  PlatformState state_;                                // integrated platform state
-  std::array<double, 5> angle_parts_{};                // φ_r θ_r ψ φ_a θ_a
-  bool moving_ = false;                                // the car was faster than standstill_speed
-  bool stop_pending_ = false;                          // it has stopped since the last MPC step
-  bool stopped_ = false;                               // standing since a stop the MPC step has seen
-  bool resting_ = false;                               // the last MPC step used the standstill cost
+  long drive_tick_ = 0;                  // index into drive_ of the present tick
+  PlatformState state_;                  // integrated platform state
+  std::array<double, 5> angle_parts_{};  // φ_r θ_r ψ φ_a θ_a
+  bool moving_ = false;                  // the car was faster than standstill_speed
+  bool stop_pending_ = false;            // it has stopped since the last MPC step
+  bool stopped_ = false;                 // standing since a stop the MPC step has seen
+  bool resting_ = false;                 // the last MPC step used the standstill cost
   int tick_ = 0;
-  int plan_next_ = -1;                                 // next usable move of the last plan, −1 none
+  int plan_next_ = -1;  // next usable move of the last plan, −1 none
   int consecutive_failures_ = 0;
   bool fatal_ = false;
   MpcStatistics stats_;

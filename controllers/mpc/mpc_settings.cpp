@@ -32,42 +32,50 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
                        "thesis: Ts 0.05 s, Hp 18, Hu = Hc = 6 [T §4.6]; platform-rate: Ts 0.01 s, a 2 s "
                        "horizon (Hp 200, 8 blocked moves), workspace constraints at all 200 steps; custom: "
                        "sample_time_s, prediction_horizon, move_blocks, constraint_horizon below"),
-      number_parameter("sample_time_s", 0.05, 0.001, 0.5, "s", "MPC sample time (custom profile; a multiple of the loop period)"),
+      number_parameter("sample_time_s", 0.05, 0.001, 0.5, "s",
+                       "MPC sample time (custom profile; a multiple of the loop period)"),
       integer_parameter("prediction_horizon", 18, 1, 1000, "prediction horizon Hp in MPC steps (custom profile)"),
       vector_parameter("move_blocks", {1, 1, 1, 1, 1, 1}, 1, 1000, "steps",
                        "custom profile: one entry per input move (Hu = count), the number of steps each "
-                       "move is held; the last move holds to the end of the horizon", 0),
-      integer_parameter("constraint_horizon", 6, 1, 1000, "steps over which the workspace is enforced, Hc ≤ Hp (custom profile)"),
+                       "move is held; the last move holds to the end of the horizon",
+                       0),
+      integer_parameter("constraint_horizon", 6, 1, 1000,
+                        "steps over which the workspace is enforced, Hc ≤ Hp (custom profile)"),
       choice_parameter("weights_preset", {"platform", "simulation", "custom"},
                        "platform: [T Tables 4.5, 4.6] (tuned on the real platform); simulation: [T Tables "
                        "4.3, 4.4]; custom: q_weights, s_weights, r_weights below"),
       vector_parameter("q_weights", kPlatformQ, 0.0, 1e9, "-",
                        "custom weights on ω̂x ω̂y ω̂z f̂x f̂y f̂z φ θ ψ px vx py vy pz vz", 15),
-      vector_parameter("s_weights", kPlatformS, 0.0, 1e9, "-",
-                       "custom weights on the inputs φ̇r θ̇r ψ̇ ax ay az φ̇a θ̇a", 8),
+      vector_parameter("s_weights", kPlatformS, 0.0, 1e9, "-", "custom weights on the inputs φ̇r θ̇r ψ̇ ax ay az φ̇a θ̇a",
+                       8),
       vector_parameter("r_weights", kPlatformR, 1e-9, 1e9, "-", "custom weights on the input moves (> 0)", 8),
       choice_parameter("reference_method", {"1", "2", "3", "preview"},
                        "1: vehicle signals held over the horizon; 2: simplified vehicle model with its "
                        "inputs held; 3: with the inputs' derivative held [T §3.2.3]; preview: the drive's "
                        "known future felt through the vestibular model (otolith eval only: without a known "
                        "drive, as in serve, method 1 is used and statistics report preview_unavailable)"),
-      vector_parameter("vehicle_model", {2081.0, 4512.6, 1.3242, 1.5328, 93358.0, 105942.0}, 1e-3, 1e8, "kg, kg m², m, m, N/rad, N/rad",
+      vector_parameter("vehicle_model", {2081.0, 4512.6, 1.3242, 1.5328, 93358.0, 105942.0}, 1e-3, 1e8,
+                       "kg, kg m², m, m, N/rad, N/rad",
                        "reference methods 2 and 3: the simplified vehicle model's mass, yaw inertia, centre of "
                        "gravity to front and rear axle, front and rear axle cornering stiffness (default: the "
-                       "thesis' XC90 [T eq. 3.25], docs/design/vehicle-model.md); set it to the rig's car", 6),
+                       "thesis' XC90 [T eq. 3.25], docs/design/vehicle-model.md); set it to the rig's car",
+                       6),
       vector_parameter("tilt_rate_limit_deg_s", {3.0, 3.6}, 0.0, 30.0, "deg/s",
                        "tilt-coordination rates (roll, pitch): the canal thresholds [T Table 3.1]; the canal "
-                       "guard (rotation_felt_fraction) keeps the felt total rate within 80 % of them", 2),
+                       "guard (rotation_felt_fraction) keeps the felt total rate within 80 % of them",
+                       2),
       vector_parameter("rotation_rate_limit_deg_s", {27.0, 26.4, 36.0}, 0.0, 1000.0, "deg/s",
                        "rotation rates (roll, pitch, yaw): 90 % of the platform's [T Table 2.1] (pitch: "
-                       "less its tilt rate, the sum within the platform's)", 3),
+                       "less its tilt rate, the sum within the platform's)",
+                       3),
       vector_parameter("acceleration_limit_m_s2", {5.3, 5.3, 5.3}, 0.0, 100.0, "m/s^2",
                        "translational accelerations (x, y, z): 90 % of 0.6 g [T Table 2.2]", 3),
       number_parameter("rotation_acceleration_limit_deg_s2", 200.0, 0.1, 1e5, "deg/s^2",
                        "bound on the change of a rotation rate per second (input moves)"),
       number_parameter("tilt_acceleration_limit_deg_s2", 15.0, 0.01, 1e4, "deg/s^2",
                        "bound on the change of a tilt rate per second (input moves)"),
-      number_parameter("jerk_limit_m_s3", 40.0, 0.01, 1e5, "m/s^3", "bound on the change of an acceleration per second"),
+      number_parameter("jerk_limit_m_s3", 40.0, 0.01, 1e5, "m/s^3",
+                       "bound on the change of an acceleration per second"),
       number_parameter("vertical_tilt_fraction", 0.9, 0.0, 1.0, "-",
                        "the tilt pair (roll, pitch) inside an octagon inscribed in the circle of radius r with "
                        "g(1 − cos r) = this fraction of the z otolith threshold (combined tilt is felt vertically, "
@@ -111,21 +119,26 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
       vector_parameter("preview_tolerance", {1.5, 4.0}, 0.0, 1000.0, "m/s^2, deg/s",
                        "a preview is consistent with the present when its start is within this specific force "
                        "and angular velocity of the measured one, per axis (plus 20 m/s^3 and 29 deg/s^2 per "
-                       "second its first sample lies ahead)", 2),
+                       "second its first sample lies ahead)",
+                       2),
       vector_parameter("pedal_model", {0.45 * 2081.0 * kGravity, 200e3, 2081.0 * kGravity, 0.3, 0.15}, 0.0, 1e7,
                        "N, W, N, s, s",
                        "the car's pedals: full-throttle force at low speed, full-throttle power (force P/v at "
                        "speed), full-brake force, engine lag, brake lag (first order; default a real car's, "
-                       "docs/design/vehicle-model.md#pedals); the mass is vehicle_model's first", 5),
+                       "docs/design/vehicle-model.md#pedals); the mass is vehicle_model's first",
+                       5),
       vector_parameter("steering_wheel", {16.0, 0.3}, 0.0, 1000.0, "-, s",
                        "steering-wheel angle per road-wheel angle, and how long the wheel's present rate is "
-                       "taken to go on (the model's steering ahead)", 2),
+                       "taken to go on (the model's steering ahead)",
+                       2),
       vector_parameter("route_tolerance", {1.0, 3.0}, 1e-6, 1000.0, "m/s^2, deg/s",
                        "route memory: the present agrees with a lap within this specific force (x, y) and yaw "
-                       "rate (the lap's scaled by the speed ratio); confidence falls to 0 at twice it", 2),
+                       "rate (the lap's scaled by the speed ratio); confidence falls to 0 at twice it",
+                       2),
       vector_parameter("route_confidence_time_s", {1.0, 0.2}, 0.0, 100.0, "s",
                        "route memory: the confidence rises with the first time constant where the lap is "
-                       "informative (ten times slower where it is not), falls with the second", 2),
+                       "informative (ten times slower where it is not), falls with the second",
+                       2),
       number_parameter("felt_sign_fraction", 0.5, 0.0, 10.0, "-",
                        "where the car's felt f̂x (f̂y) over a move is beyond its threshold, the platform's surge "
                        "(sway) acceleration may not exceed this fraction of that threshold the other way (no "
@@ -140,11 +153,12 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
                        "solution without them would break them (or they bound the last step's solution), and the "
                        "QP is solved again until no leg row is broken: the same optimum as all, with the rows "
                        "that cannot bind left out (see the header); all: every leg row in every QP"),
-      number_parameter("rotation_felt_fraction", 0.8, 0.0, 10.0, "-",
-                       "each move's total roll, pitch and yaw rate is bounded so that, held, the canals feel it "
-                       "within this fraction of their threshold where the car's felt rate is under it, and between "
-                       "that fraction the other way and the car's felt rate where the car's is perceived (a linear "
-                       "canal on the platform's total rate, as the washouts' tilt_felt_rate_fraction); 0: no such bound"),
+      number_parameter(
+          "rotation_felt_fraction", 0.8, 0.0, 10.0, "-",
+          "each move's total roll, pitch and yaw rate is bounded so that, held, the canals feel it "
+          "within this fraction of their threshold where the car's felt rate is under it, and between "
+          "that fraction the other way and the car's felt rate where the car's is perceived (a linear "
+          "canal on the platform's total rate, as the washouts' tilt_felt_rate_fraction); 0: no such bound"),
       number_parameter("rotation_cue_fraction", 0.6, 0.0, 1.0, "-",
                        "with rotation_felt_fraction > 0: where the car's felt rotation is perceived, the platform's "
                        "(predicted, its rate held) may reach this fraction of the car's: a cue rendered a step late "
@@ -159,14 +173,16 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
                         "the curve replaced by this many secants inside it (one two-sided row each, every "
                         "braking_constraint_interval_s); 0: none "
                         "(the limiter then brakes a plan that meets a bound fast)"),
-      number_parameter("workspace_margin", 0.95, 0.1, 1.0, "-",
-                       "fraction of each displacement and velocity limit used as the MPC's bound (workspace actuators or "
-                       "both: also of each leg's half stroke, about its middle)"),
+      number_parameter(
+          "workspace_margin", 0.95, 0.1, 1.0, "-",
+          "fraction of each displacement and velocity limit used as the MPC's bound (workspace actuators or "
+          "both: also of each leg's half stroke, about its middle)"),
       integer_parameter("max_iterations", 200, 1, 100000, "QP iteration cap per solve"),
       number_parameter("time_budget_us", 0.0, 0.0, 1e6, "us",
                        "QP time budget per solve (0: none; a budget makes offline results machine-dependent)"),
-      integer_parameter("max_consecutive_failures", 10, 1, 100000,
-                        "unsolved QPs in a row (each covered by the last plan or braking) before the MPC reports an error"),
+      integer_parameter(
+          "max_consecutive_failures", 10, 1, 100000,
+          "unsolved QPs in a row (each covered by the last plan or braking) before the MPC reports an error"),
   };
   return kSpecs;
 }
@@ -197,8 +213,9 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
   s.steps_per_mpc = static_cast<int>(std::lround(ratio));
   if (s.steps_per_mpc < 1 || std::abs(ratio - s.steps_per_mpc) > 1e-6)
     throw ParameterError(profile == "custom" ? "sample_time_s" : "profile",
-                         (profile == "custom" ? std::string("") : "the " + profile + " profile's ") + "MPC sample time " +
-                             short_number(s.ts) + " s must be a whole multiple of the loop period " + short_number(s.dt) +
+                         (profile == "custom" ? std::string("") : "the " + profile + " profile's ") +
+                             "MPC sample time " + short_number(s.ts) +
+                             " s must be a whole multiple of the loop period " + short_number(s.dt) +
                              " s (loop.rate_hz " + short_number(1.0 / s.dt) + ")" +
                              (profile == "custom" ? "" : "; use profile custom with a sample_time_s that is"));
   if (s.hc > s.hp) throw ParameterError("constraint_horizon", "must not exceed the prediction horizon");
@@ -215,7 +232,8 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
   s.blocks = blocks;
   {
     const std::string& method = p.choice("reference_method");
-    s.reference_method = method == "preview" ? ReferenceMethod::kPreview : static_cast<ReferenceMethod>(std::stoi(method));
+    s.reference_method =
+        method == "preview" ? ReferenceMethod::kPreview : static_cast<ReferenceMethod>(std::stoi(method));
   }
   s.bicycle_stride = std::max(1, static_cast<int>(std::lround(0.05 / s.ts)));
   s.max_consecutive_failures = p.integer("max_consecutive_failures");
@@ -230,14 +248,21 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
     s.bicycle.cornering_stiffness_rear_n_rad = v[5];
     if (!(v[2] + v[3] >= 0.5 && v[2] + v[3] <= 10.0))
       throw ParameterError("vehicle_model", "the wheelbase (elements 3 + 4) must be within 0.5 .. 10 m");
-    if (!(v[0] >= 50.0 && v[0] <= 1e5)) throw ParameterError("vehicle_model", "the mass must be within 50 .. 100000 kg");
+    if (!(v[0] >= 50.0 && v[0] <= 1e5))
+      throw ParameterError("vehicle_model", "the mass must be within 50 .. 100000 kg");
   }
 
   // Weights.
   const std::string& preset = p.choice("weights_preset");
-  const std::vector<double>& qw = preset == "platform" ? kPlatformQ : preset == "simulation" ? kSimulationQ : p.vector("q_weights");
-  const std::vector<double>& sw = preset == "platform" ? kPlatformS : preset == "simulation" ? kSimulationS : p.vector("s_weights");
-  const std::vector<double>& rw = preset == "platform" ? kPlatformR : preset == "simulation" ? kSimulationR : p.vector("r_weights");
+  const std::vector<double>& qw = preset == "platform"     ? kPlatformQ
+                                  : preset == "simulation" ? kSimulationQ
+                                                           : p.vector("q_weights");
+  const std::vector<double>& sw = preset == "platform"     ? kPlatformS
+                                  : preset == "simulation" ? kSimulationS
+                                                           : p.vector("s_weights");
+  const std::vector<double>& rw = preset == "platform"     ? kPlatformR
+                                  : preset == "simulation" ? kSimulationR
+                                                           : p.vector("r_weights");
   for (int i = 0; i < kOutputs; ++i) s.q(i) = qw[static_cast<std::size_t>(i)];
   for (int k = 0; k < kInputs; ++k) {
     s.s(k) = sw[static_cast<std::size_t>(k)];
@@ -245,7 +270,8 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
   }
   // At a standstill (docs/design/mpc.md) the angles and positions weigh standstill_washout_gain times more.
   s.q_rest = s.q;
-  for (int i : {y::kRoll, y::kPitch, y::kYaw, y::kPx, y::kPy, y::kPz}) s.q_rest(i) *= p.number("standstill_washout_gain");
+  for (int i : {y::kRoll, y::kPitch, y::kYaw, y::kPx, y::kPy, y::kPz})
+    s.q_rest(i) *= p.number("standstill_washout_gain");
   s.terminal_weight = p.number("terminal_weight");
 
   // Bounds.
@@ -258,8 +284,10 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
   const double tilt_step = p.number("tilt_acceleration_limit_deg_s2") * kDeg * s.ts;
   const double acc_step = p.number("jerk_limit_m_s3") * s.ts;
   s.du_max << rot_step, rot_step, rot_step, acc_step, acc_step, acc_step, tilt_step, tilt_step;
-  for (int axis = 0; axis < 3; ++axis) s.canal_threshold(axis) = context.vestibular.canal[static_cast<std::size_t>(axis)].threshold_rad_s;
-  for (int axis = 0; axis < 2; ++axis) s.otolith_threshold(axis) = context.vestibular.otolith[static_cast<std::size_t>(axis)].threshold_m_s2;
+  for (int axis = 0; axis < 3; ++axis)
+    s.canal_threshold(axis) = context.vestibular.canal[static_cast<std::size_t>(axis)].threshold_rad_s;
+  for (int axis = 0; axis < 2; ++axis)
+    s.otolith_threshold(axis) = context.vestibular.otolith[static_cast<std::size_t>(axis)].threshold_m_s2;
   s.felt_sign_fraction = p.number("felt_sign_fraction");
   {
     // The share of the present deviation from the running mean kept at the start of step i.
@@ -288,7 +316,8 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
     q.pedals.brake_lag_s = pedals[4];
     q.pedals.steering_ratio = p.vector("steering_wheel")[0];
     q.pedals.steering_hold_s = p.vector("steering_wheel")[1];
-    if (!(q.pedals.steering_ratio >= 1.0)) throw ParameterError("steering_wheel", "the steering ratio must be at least 1");
+    if (!(q.pedals.steering_ratio >= 1.0))
+      throw ParameterError("steering_wheel", "the steering ratio must be at least 1");
     q.route.force_tolerance_m_s2 = p.vector("route_tolerance")[0];
     q.route.rate_tolerance_rad_s = p.vector("route_tolerance")[1] * kDeg;
     q.route.rise_time_s = p.vector("route_confidence_time_s")[0];
@@ -319,7 +348,8 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
   for (int i = 0; i < 3; ++i) {
     const auto& lr = l.dof[static_cast<std::size_t>(3 + i)];
     const double rate = s.u_max(i) + (i < 2 ? s.u_max(6 + i) : 0.0);
-    if (rate > lr.velocity) throw ParameterError("rotation_rate_limit_deg_s", "rotation plus tilt rate exceeds the platform's rate limit");
+    if (rate > lr.velocity)
+      throw ParameterError("rotation_rate_limit_deg_s", "rotation plus tilt rate exceeds the platform's rate limit");
     if (s.u_max(3 + i) > l.dof[static_cast<std::size_t>(i)].acceleration)
       throw ParameterError("acceleration_limit_m_s2", "exceeds the platform's acceleration limit");
   }
@@ -330,13 +360,14 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
   for (int i = 0; i < kInputs; ++i)
     stop_steps = std::max(stop_steps, static_cast<int>(std::ceil(s.u_max(i) / s.du_max(i) - 1e-9)));
   for (int axis = 0; axis < 3; ++axis)
-    stop_steps = std::max(stop_steps, static_cast<int>(std::ceil(s.y_max(4 + 2 * axis) / (s.u_max(3 + axis) * s.ts) - 1e-9)));
+    stop_steps =
+        std::max(stop_steps, static_cast<int>(std::ceil(s.y_max(4 + 2 * axis) / (s.u_max(3 + axis) * s.ts) - 1e-9)));
   if (s.hc < stop_steps)
     throw ParameterError("constraint_horizon", "must cover the " + std::to_string(stop_steps) +
                                                    " steps needed to stop every input (recursive feasibility)");
 
-  s.ramp_ticks = std::clamp(static_cast<int>(std::lround(p.number("input_ramp_fraction") * s.steps_per_mpc)), 1,
-                            s.steps_per_mpc);
+  s.ramp_ticks =
+      std::clamp(static_cast<int>(std::lround(p.number("input_ramp_fraction") * s.steps_per_mpc)), 1, s.steps_per_mpc);
   s.braking_segments = p.integer("braking_segments");
   s.braking_interval_s = p.number("braking_constraint_interval_s");
   s.leg_interval_s = p.number("leg_constraint_interval_s");

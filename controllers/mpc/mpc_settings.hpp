@@ -34,11 +34,11 @@ struct MpcSettings {
 
   // The reference.
   ReferenceMethod reference_method = ReferenceMethod::kHeld;
-  vehicle::BicycleParameters bicycle;  ///< methods 2 and 3
-  int bicycle_stride = 1;              ///< MPC steps per bicycle-model step (about 0.05 s)
-  std::vector<double> vibration_keep;  ///< per step: the share of the present deviation kept (1: held)
-  double mean_gain = 0.0;              ///< 1 − exp(−Ts/reference_mean_time_s)
-  double standstill_speed = 0.1;       ///< [m/s], 0: no standstill reference
+  vehicle::BicycleParameters bicycle;         ///< methods 2 and 3
+  int bicycle_stride = 1;                     ///< MPC steps per bicycle-model step (about 0.05 s)
+  std::vector<double> vibration_keep;         ///< per step: the share of the present deviation kept (1: held)
+  double mean_gain = 0.0;                     ///< 1 − exp(−Ts/reference_mean_time_s)
+  double standstill_speed = 0.1;              ///< [m/s], 0: no standstill reference
   prediction::PredictionSettings prediction;  ///< the preview, route memory and pedal model
 
   // The cost [T eq. 3.71, 3.84]: output weights while driving and at a standstill, S, R, terminal.
@@ -47,11 +47,11 @@ struct MpcSettings {
   double terminal_weight = 1.0;
 
   // Bounds [T eq. 3.72, 3.87] and the rules beyond the thesis' (docs/design/mpc.md).
-  Input u_min, u_max, du_max;                            ///< inputs and moves (per Ts)
+  Input u_min, u_max, du_max;                                  ///< inputs and moves (per Ts)
   Eigen::Matrix<double, kConstrainedOutputs, 1> y_min, y_max;  ///< φ θ ψ px vx py vy pz vz, within the margin
-  Eigen::Vector2d total_rate_limit;                      ///< roll, pitch: total rate where no rotation may be felt
-  Eigen::Vector3d canal_threshold;                       ///< [rad/s]
-  Eigen::Vector2d otolith_threshold;                     ///< x, y [m/s²]
+  Eigen::Vector2d total_rate_limit;   ///< roll, pitch: total rate where no rotation may be felt
+  Eigen::Vector3d canal_threshold;    ///< [rad/s]
+  Eigen::Vector2d otolith_threshold;  ///< x, y [m/s²]
   double rotation_felt_fraction = 0.8, rotation_cue_fraction = 0.6;
   double felt_sign_fraction = 0.5;
   double vertical_tilt_radius = 0.0;  ///< r of the tilt octagon [rad], 0: none

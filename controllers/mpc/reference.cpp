@@ -38,7 +38,9 @@ void FeltReference::configure(const vestibular::VestibularParameters& vestibular
   pedal_change_.assign(static_cast<std::size_t>(s.hp), 0.0);
 }
 
-VestibularState FeltReference::rest_state(const VestibularInput& w) const { return -a_c_.fullPivLu().solve(b_c_ * w); }
+VestibularState FeltReference::rest_state(const VestibularInput& w) const {
+  return -a_c_.fullPivLu().solve(b_c_ * w);
+}
 
 void FeltReference::reset(const cueing::CueInput& input) {
   input_ << input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity), Eigen::Vector3d::Zero();
@@ -222,6 +224,5 @@ void FeltReference::decay_vibration(const VestibularInput& now, int i, Vestibula
   if (keep == 1.0) return;  // (held: exactly)
   for (int c : {0, 2, 3, 4}) held(c) = held_mean_(c) + (now(c) - held_mean_(c)) * keep;
 }
-
 
 }  // namespace otolith::mpc

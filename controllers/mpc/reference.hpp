@@ -70,9 +70,9 @@ class FeltReference {
   Eigen::Matrix<double, 6, Eigen::Dynamic> model_w_;   // the model's input per MPC step (held over it)
   Eigen::Matrix<double, 6, Eigen::Dynamic> source_w_;  // the sources' per loop tick over the horizon
   std::vector<double> pedal_change_;                   // the pedal model's Δa_x per MPC step
-  VestibularState felt_state_;   // the car driver's, at the loop rate
-  VestibularState felt_before_;  // … at the start of the present tick
-  VestibularInput input_;        // (f − f_rest, ω) at the head, last tick
+  VestibularState felt_state_;                         // the car driver's, at the loop rate
+  VestibularState felt_before_;                        // … at the start of the present tick
+  VestibularInput input_;                              // (f − f_rest, ω) at the head, last tick
   vehicle::BicycleInputs last_inputs_;
   bool have_last_inputs_ = false;
   VestibularInput held_mean_ = VestibularInput::Zero();

@@ -21,15 +21,13 @@ const std::vector<ParameterSpec>& NonlinearWashout::specs() {
     find(s, "displacement_weight").description = "R_d0 on x, y, z (at α = 0)";
     find(s, "velocity_weight").default_value = {5.0, 2.5, 5.0};
     find(s, "velocity_weight").description = "R_d0 on ẋ, ẏ, ż (at α = 0)";
-    s.push_back(number_parameter("alpha_gain", 100.0, 0.0, 1e4, "-",
-                                 "k: slope of α in Σ (q/q_max)² at neutral"));
-    s.push_back(number_parameter("alpha_max", 8.0, 0.0, 1e3, "-",
-                                 "α_max: R_d never exceeds R_d0·(1 + α_max)"));
+    s.push_back(number_parameter("alpha_gain", 100.0, 0.0, 1e4, "-", "k: slope of α in Σ (q/q_max)² at neutral"));
+    s.push_back(number_parameter("alpha_max", 8.0, 0.0, 1e3, "-", "α_max: R_d never exceeds R_d0·(1 + α_max)"));
     s.push_back(number_parameter("alpha_tolerance", 0.01, 0.0, 10.0, "-",
                                  "re-solve a channel's Riccati equation when α moved more"));
-    ParameterSpec iterations = number_parameter(
-        "newton_iterations_per_tick", 1.0, 1.0, 10.0, "-",
-        "Newton–Hewer steps per channel and tick at most (bounds the work per tick)");
+    ParameterSpec iterations =
+        number_parameter("newton_iterations_per_tick", 1.0, 1.0, 10.0, "-",
+                         "Newton–Hewer steps per channel and tick at most (bounds the work per tick)");
     iterations.type = ParameterType::kInteger;
     s.push_back(iterations);
     return s;
@@ -39,7 +37,9 @@ const std::vector<ParameterSpec>& NonlinearWashout::specs() {
 
 NonlinearWashout::NonlinearWashout() = default;
 
-const std::vector<ParameterSpec>& NonlinearWashout::parameter_specs() const { return specs(); }
+const std::vector<ParameterSpec>& NonlinearWashout::parameter_specs() const {
+  return specs();
+}
 
 template <int N, int M>
 void NonlinearWashout::Scheduler<N, M>::setup(const lq::ChannelDesign& d, const Eigen::MatrixXd& x) {
@@ -49,8 +49,7 @@ void NonlinearWashout::Scheduler<N, M>::setup(const lq::ChannelDesign& d, const 
   r_platform = d.r_platform;
   s_sensation = d.s_sensation;
   s_platform = d.s_platform;
-  refiner.set_problem(d.a, d.b, q_sensation + q_platform, r_sensation + r_platform,
-                      s_sensation + s_platform);
+  refiner.set_problem(d.a, d.b, q_sensation + q_platform, r_sensation + r_platform, s_sensation + s_platform);
   refiner.warm_start(x);
   alpha_solved = 0.0;
 }
@@ -78,9 +77,12 @@ void NonlinearWashout::configure(const CueingContext& context, const ParameterVa
   configure_channels(context, p, 0.0);
   for (std::size_t c = 0; c < 4; ++c) {
     const riccati::RiccatiSolution sol = lq::solve_channel(designs_[c], 0.0, tolerance);
-    if (c < 2) coupled_scheduler_[c].setup(designs_[c], sol.x);
-    else if (c == 2) heave_scheduler_.setup(designs_[c], sol.x);
-    else yaw_scheduler_.setup(designs_[c], sol.x);
+    if (c < 2)
+      coupled_scheduler_[c].setup(designs_[c], sol.x);
+    else if (c == 2)
+      heave_scheduler_.setup(designs_[c], sol.x);
+    else
+      yaw_scheduler_.setup(designs_[c], sol.x);
     online_residual_[c] = sol.relative_residual;
   }
   alpha_.fill(0.0);

@@ -12,7 +12,9 @@ namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 using Eigen::MatrixXd;
 
-Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
+Eigen::Vector3d vec3(const std::vector<double>& v) {
+  return {v[0], v[1], v[2]};
+}
 
 std::string number(double v) {
   char buffer[32];
@@ -25,8 +27,8 @@ std::string number(double v) {
 // the previous rate, θ⁺ = θ + ½h(θ̇_prev + θ̇), and feeds it back: one more state. The loop as run,
 // (z, θ̇_prev)⁺ = M (z, θ̇_prev) with u = −K₁ z (vehicle input 0, rate limits inactive), must be
 // stable with the Nyquist margin of lti::DiscreteStability, at α = 0 and (nonlinear) α_max.
-void check_loop_as_run(const lq::ChannelDesign& d, const MatrixXd& k, std::size_t channel,
-                       const char* channel_name, double h, double alpha) {
+void check_loop_as_run(const lq::ChannelDesign& d, const MatrixXd& k, std::size_t channel, const char* channel_name,
+                       double h, double alpha) {
   const Eigen::Index np = d.phi.rows();
   const MatrixXd k1 = k.leftCols(np);
   // The angle state and the input that is its rate: tilt θ (x_d index 3, input 1) in the coupled
@@ -47,9 +49,8 @@ void check_loop_as_run(const lq::ChannelDesign& d, const MatrixXd& k, std::size_
   const lti::DiscreteStability s = lti::discrete_stability(m);
   if (!s.acceptable()) {
     const char* parameter = channel < 2 ? "tilt_rate_weight" : channel == 2 ? "acceleration_weight" : "yaw_rate_weight";
-    throw ParameterError(parameter, std::string(channel_name) + " channel" +
-                                        (alpha > 0.0 ? " at alpha_max" : "") + ": the loop as run at " +
-                                        number(1.0 / h) + " Hz " +
+    throw ParameterError(parameter, std::string(channel_name) + " channel" + (alpha > 0.0 ? " at alpha_max" : "") +
+                                        ": the loop as run at " + number(1.0 / h) + " Hz " +
                                         (s.spectral_radius >= 1.0 ? "is unstable" : "rings at the Nyquist frequency") +
                                         " (pole |z| = " + number(std::max(s.spectral_radius, s.nyquist_ringing)) +
                                         "); raise the input weights or loop.rate_hz");
@@ -64,12 +65,11 @@ void check_loop_as_run(const lq::ChannelDesign& d, const MatrixXd& k, std::size_
 // modelled as first-order filtered noise (the more persistent, γ → 0, the larger: γ 10 rad/s 0.4 mm,
 // 0.01 rad/s 4.8 mm) against the displacement costs, even with the tilt forbidden (12 mm). The
 // evaluator feels it as a cue the wrong way at the onset; clamped, the felt score moves by −2.4 %
-// (bumpy-road) to +0.2 % (double-lane-change) per built-in drive (2026-12-23, optimal and nonlinear). So the translational acceleration is not let point against the
-// vehicle's (scaled) force while the platform is neither displaced nor moving with it: from neutral
-// it cannot start the wrong way, and the washout's return (braking, coming back to neutral) stays
-// free. The
-// model state follows the acceleration applied, as for the tilt's limits. Below kDirection the
-// force has no direction (a third of the otoliths' 0.17 m/s² threshold, before the scale).
+// (bumpy-road) to +0.2 % (double-lane-change) per built-in drive (2026-12-23, optimal and nonlinear). So the
+// translational acceleration is not let point against the vehicle's (scaled) force while the platform is neither
+// displaced nor moving with it: from neutral it cannot start the wrong way, and the washout's return (braking, coming
+// back to neutral) stays free. The model state follows the acceleration applied, as for the tilt's limits. Below
+// kDirection the force has no direction (a third of the otoliths' 0.17 m/s² threshold, before the scale).
 constexpr double kDirection = 0.05;  // [m/s²]
 double not_the_wrong_way(double acceleration, double force, double position, double velocity) {
   const double direction = force > kDirection ? 1.0 : force < -kDirection ? -1.0 : 0.0;
@@ -89,8 +89,8 @@ struct Sensor {
 
 namespace lq {
 
-ChannelDesign design_channel(ChannelKind kind, const ChannelWeights& w,
-                             const vestibular::VestibularParameters& p, double dt) {
+ChannelDesign design_channel(ChannelKind kind, const ChannelWeights& w, const vestibular::VestibularParameters& p,
+                             double dt) {
   std::vector<Sensor> sensors;
   MatrixXd a_d, b_d;  // platform states x_d
   const bool coupled = kind == ChannelKind::kSurgePitch || kind == ChannelKind::kSwayRoll;
@@ -104,12 +104,12 @@ ChannelDesign design_channel(ChannelKind kind, const ChannelWeights& w,
     b_d = MatrixXd::Zero(4, 2);
     b_d(2, 0) = 1.0;
     b_d(3, 1) = 1.0;
-    Sensor otolith{vestibular::otolith_state_space(p.otolith[surge ? 0 : 1]), 0,
-                   Eigen::RowVectorXd::Zero(4), Eigen::RowVectorXd::Zero(2)};
+    Sensor otolith{vestibular::otolith_state_space(p.otolith[surge ? 0 : 1]), 0, Eigen::RowVectorXd::Zero(4),
+                   Eigen::RowVectorXd::Zero(2)};
     otolith.platform_row(3) = sign * kGravity;
     otolith.input_row(0) = 1.0;
-    Sensor canal{vestibular::canal_state_space(p.canal[surge ? 1 : 0]), 1,
-                 Eigen::RowVectorXd::Zero(4), Eigen::RowVectorXd::Zero(2)};
+    Sensor canal{vestibular::canal_state_space(p.canal[surge ? 1 : 0]), 1, Eigen::RowVectorXd::Zero(4),
+                 Eigen::RowVectorXd::Zero(2)};
     canal.input_row(1) = 1.0;
     sensors = {otolith, canal};
   } else if (kind == ChannelKind::kHeave) {
@@ -165,12 +165,11 @@ ChannelDesign design_channel(ChannelKind kind, const ChannelWeights& w,
   }
   a.block(ne, ne, nd, nd) = a_d;
   b.block(ne, 0, nd, m) = b_d;
-  for (int i = 0; i < nv; ++i)
-    a(ne + nd + i, ne + nd + i) = -w.noise_bandwidth_rad_s[static_cast<std::size_t>(i)];
+  for (int i = 0; i < nv; ++i) a(ne + nd + i, ne + nd + i) = -w.noise_bandwidth_rad_s[static_cast<std::size_t>(i)];
 
   // Continuous cost weights on (x, u), the sensation part and the R_d part.
-  const Eigen::VectorXd q_diag = Eigen::Map<const Eigen::VectorXd>(
-      w.sensation.data(), static_cast<Eigen::Index>(w.sensation.size()));
+  const Eigen::VectorXd q_diag =
+      Eigen::Map<const Eigen::VectorXd>(w.sensation.data(), static_cast<Eigen::Index>(w.sensation.size()));
   const MatrixXd q = q_diag.asDiagonal();
   MatrixXd w_sensation = MatrixXd::Zero(n + m, n + m), w_platform = MatrixXd::Zero(n + m, n + m);
   w_sensation.topLeftCorner(n, n) = c_e.transpose() * q * c_e;
@@ -230,8 +229,7 @@ ChannelDesign design_channel(ChannelKind kind, const ChannelWeights& w,
 
 riccati::RiccatiSolution solve_channel(const ChannelDesign& d, double alpha, double tolerance) {
   const double scale = 1.0 + alpha;
-  return riccati::solve_discrete(d.a, d.b, d.q_sensation + scale * d.q_platform,
-                                 d.r_sensation + scale * d.r_platform,
+  return riccati::solve_discrete(d.a, d.b, d.q_sensation + scale * d.q_platform, d.r_sensation + scale * d.r_platform,
                                  d.s_sensation + scale * d.s_platform, tolerance);
 }
 
@@ -256,18 +254,14 @@ const std::vector<ParameterSpec>& OptimalWashout::specs() {
                        "Q on the felt angular-velocity error (roll, pitch, yaw)"),
       vector_parameter("displacement_integral_weight", {1.0, 1.0, 1.0}, 0.0, 1e8, "1/(m s)^2",
                        "R_d on ∫x, ∫y, ∫z: removes any offset of the neutral position"),
-      vector_parameter("displacement_weight", {30.0, 20.0, 30.0}, 0.0, 1e8, "1/m^2",
-                       "R_d on x, y, z"),
-      vector_parameter("velocity_weight", {10.0, 5.0, 10.0}, 0.0, 1e8, "1/(m/s)^2",
-                       "R_d on ẋ, ẏ, ż"),
+      vector_parameter("displacement_weight", {30.0, 20.0, 30.0}, 0.0, 1e8, "1/m^2", "R_d on x, y, z"),
+      vector_parameter("velocity_weight", {10.0, 5.0, 10.0}, 0.0, 1e8, "1/(m/s)^2", "R_d on ẋ, ẏ, ż"),
       vector_parameter("acceleration_weight", {0.02, 0.02, 0.02}, 1e-9, 1e8, "1/(m/s^2)^2",
                        "R on the platform acceleration ẍ, ÿ, z̈"),
       vector_parameter("tilt_weight", {0.1, 0.1}, 0.0, 1e8, "1/rad^2",
                        "R_d on the tilt angle (pitch, roll): small, so tilt coordination is cheap"),
-      vector_parameter("tilt_rate_weight", {1.0, 1.0}, 1e-9, 1e8, "1/(rad/s)^2",
-                       "R on the tilt rate (pitch, roll)"),
-      vector_parameter("yaw_weight", {1.0, 10.0}, 0.0, 1e8, "1/(rad s)^2, 1/rad^2",
-                       "R_d on ∫ψ and ψ"),
+      vector_parameter("tilt_rate_weight", {1.0, 1.0}, 1e-9, 1e8, "1/(rad/s)^2", "R on the tilt rate (pitch, roll)"),
+      vector_parameter("yaw_weight", {1.0, 10.0}, 0.0, 1e8, "1/(rad s)^2, 1/rad^2", "R_d on ∫ψ and ψ"),
       number_parameter("yaw_rate_weight", 1.0, 1e-9, 1e8, "1/(rad/s)^2", "R on the yaw rate ψ̇"),
       vector_parameter("input_bandwidth_rad_s", {1.0, 1.0, 2.0}, 0.01, 100.0, "rad/s",
                        "γ of the noise model of the vehicle's specific force (x, y, z)"),
@@ -297,7 +291,9 @@ const std::vector<ParameterSpec>& OptimalWashout::specs() {
 
 OptimalWashout::OptimalWashout() = default;
 
-const std::vector<ParameterSpec>& OptimalWashout::parameter_specs() const { return specs(); }
+const std::vector<ParameterSpec>& OptimalWashout::parameter_specs() const {
+  return specs();
+}
 
 void OptimalWashout::configure(const CueingContext& context, const ParameterValues& p) {
   configured_ = false;
@@ -306,8 +302,7 @@ void OptimalWashout::configure(const CueingContext& context, const ParameterValu
   activate(PlatformState{}, CueInput{});
 }
 
-void OptimalWashout::configure_channels(const CueingContext& context, const ParameterValues& p,
-                                        double alpha) {
+void OptimalWashout::configure_channels(const CueingContext& context, const ParameterValues& p, double alpha) {
   context_ = context;
   dt_ = context.sample_time_s;
   force_scale_ = vec3(p.vector("specific_force_scale"));
@@ -329,14 +324,14 @@ void OptimalWashout::configure_channels(const CueingContext& context, const Para
 
   std::array<lq::ChannelWeights, 4> weights;
   // surge/pitch: otolith x with the pitch canal; sway/roll: otolith y with the roll canal.
-  weights[0] = {{q_f(0), q_w(1)}, {r_int(0), r_pos(0), r_vel(0), r_tilt[0]},
-                {r_acc(0), r_tilt_rate[0]}, {g_f(0), g_w(1)}};
-  weights[1] = {{q_f(1), q_w(0)}, {r_int(1), r_pos(1), r_vel(1), r_tilt[1]},
-                {r_acc(1), r_tilt_rate[1]}, {g_f(1), g_w(0)}};
+  weights[0] = {
+      {q_f(0), q_w(1)}, {r_int(0), r_pos(0), r_vel(0), r_tilt[0]}, {r_acc(0), r_tilt_rate[0]}, {g_f(0), g_w(1)}};
+  weights[1] = {
+      {q_f(1), q_w(0)}, {r_int(1), r_pos(1), r_vel(1), r_tilt[1]}, {r_acc(1), r_tilt_rate[1]}, {g_f(1), g_w(0)}};
   weights[2] = {{q_f(2)}, {r_int(2), r_pos(2), r_vel(2)}, {r_acc(2)}, {g_f(2)}};
   weights[3] = {{q_w(2)}, {r_yaw[0], r_yaw[1]}, {p.number("yaw_rate_weight")}, {g_w(2)}};
-  const lq::ChannelKind kinds[4] = {lq::ChannelKind::kSurgePitch, lq::ChannelKind::kSwayRoll,
-                                    lq::ChannelKind::kHeave, lq::ChannelKind::kYaw};
+  const lq::ChannelKind kinds[4] = {lq::ChannelKind::kSurgePitch, lq::ChannelKind::kSwayRoll, lq::ChannelKind::kHeave,
+                                    lq::ChannelKind::kYaw};
   static const char* const kChannel[4] = {"surge/pitch", "sway/roll", "heave", "yaw"};
   for (std::size_t c = 0; c < 4; ++c) {
     designs_[c] = lq::design_channel(kinds[c], weights[c], context.vestibular, dt_);
@@ -344,14 +339,16 @@ void OptimalWashout::configure_channels(const CueingContext& context, const Para
     try {
       sol = lq::solve_channel(designs_[c], alpha, tolerance);
     } catch (const riccati::RiccatiError& e) {
-      throw std::invalid_argument(std::string(name()) + " washout, " + kChannel[c] +
-                                  " channel: " + e.what());
+      throw std::invalid_argument(std::string(name()) + " washout, " + kChannel[c] + " channel: " + e.what());
     }
     eigenvalues_[c] = sol.closed_loop_eigenvalues;
     residuals_[c] = sol.relative_residual;
-    if (c < 2) coupled_[c].assign(designs_[c], sol.k);
-    else if (c == 2) heave_.assign(designs_[c], sol.k);
-    else yaw_.assign(designs_[c], sol.k);
+    if (c < 2)
+      coupled_[c].assign(designs_[c], sol.k);
+    else if (c == 2)
+      heave_.assign(designs_[c], sol.k);
+    else
+      yaw_.assign(designs_[c], sol.k);
     check_loop_as_run(designs_[c], sol.k, c, kChannel[c], dt_, alpha);
   }
 
@@ -371,8 +368,7 @@ void OptimalWashout::configure_channels(const CueingContext& context, const Para
       std::min(p.number("yaw_acceleration_limit_deg_s2") * kDeg, context.limits[Dof::kYaw].acceleration);
 }
 
-void OptimalWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& force,
-                                   Eigen::Vector3d& rate) const {
+void OptimalWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& force, Eigen::Vector3d& rate) const {
   const Eigen::Vector3d f_dev = input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity);
   force = force_scale_.cwiseProduct(f_dev).cwiseMax(-force_limit_).cwiseMin(force_limit_);
   rate = rate_scale_.cwiseProduct(input.angular_velocity).cwiseMax(-rate_limit_).cwiseMin(rate_limit_);
@@ -441,8 +437,7 @@ StepResult OptimalWashout::update(const CueInput& input, double dt, PlatformStat
   const Eigen::Index translation[2] = {0, 1}, rotation[2] = {4, 3};
   for (std::size_t c = 0; c < 2; ++c) {
     Coupled& ch = coupled_[c];
-    const Eigen::Vector2d vehicle = c == 0 ? Eigen::Vector2d(force(0), rate(1))
-                                           : Eigen::Vector2d(force(1), rate(0));
+    const Eigen::Vector2d vehicle = c == 0 ? Eigen::Vector2d(force(0), rate(1)) : Eigen::Vector2d(force(1), rate(0));
     Eigen::Vector2d u = ch.control(vehicle);
     u(0) = not_the_wrong_way(u(0), vehicle(0), ch.z(6), ch.z(7));
     u(1) = limit_tilt_rate(c, u(1), tilt_angle_[c], tilt_rate_[c], c == 0 ? bands.pitch : bands.roll);

@@ -15,9 +15,9 @@
 
 #include <array>
 
-#include "controllers/vestibular/canal_guard.hpp"
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/riccati/riccati.hpp"
+#include "controllers/vestibular/canal_guard.hpp"
 
 namespace otolith::cueing {
 
@@ -27,29 +27,28 @@ enum class ChannelKind : std::uint8_t { kSurgePitch, kSwayRoll, kHeave, kYaw };
 
 /// Continuous weights of one channel (diagonal Q, R_d, R), in SI.
 struct ChannelWeights {
-  std::vector<double> sensation;      ///< Q: felt specific force [1/(m/s²)²], felt rate [1/(rad/s)²]
-  std::vector<double> platform;       ///< R_d, per platform state (∫q, q, q̇, θ …)
-  std::vector<double> input;          ///< R, per input (ẍ [1/(m/s²)²], θ̇ [1/(rad/s)²])
+  std::vector<double> sensation;              ///< Q: felt specific force [1/(m/s²)²], felt rate [1/(rad/s)²]
+  std::vector<double> platform;               ///< R_d, per platform state (∫q, q, q̇, θ …)
+  std::vector<double> input;                  ///< R, per input (ẍ [1/(m/s²)²], θ̇ [1/(rad/s)²])
   std::vector<double> noise_bandwidth_rad_s;  ///< γ per vehicle input
 };
 
 /// One channel at the loop rate. Sizes: N states (x_e, x_d, x_n), M inputs, V vehicle inputs.
 struct ChannelDesign {
-  Eigen::MatrixXd a, b;                           ///< augmented model for the Riccati equation
+  Eigen::MatrixXd a, b;                                   ///< augmented model for the Riccati equation
   Eigen::MatrixXd q_sensation, r_sensation, s_sensation;  ///< sampled cost without R_d
   Eigen::MatrixXd q_platform, r_platform, s_platform;     ///< the sampled R_d part alone
-  Eigen::MatrixXd phi, gamma_input, gamma_vehicle;  ///< plant (x_e, x_d) with u_a exogenous
+  Eigen::MatrixXd phi, gamma_input, gamma_vehicle;        ///< plant (x_e, x_d) with u_a exogenous
   int error_states = 0, platform_states = 0, vehicle_inputs = 0;
 };
 
 /// Builds the channel from the linear vestibular model of `p` (exact ZOH and exact sampled cost).
-ChannelDesign design_channel(ChannelKind kind, const ChannelWeights& weights,
-                             const vestibular::VestibularParameters& p, double sample_time_s);
+ChannelDesign design_channel(ChannelKind kind, const ChannelWeights& weights, const vestibular::VestibularParameters& p,
+                             double sample_time_s);
 
 /// The gain of a design with the platform weight scaled by (1 + alpha): SLICOT, residual checked;
 /// throws riccati::RiccatiError.
-riccati::RiccatiSolution solve_channel(const ChannelDesign& design, double alpha,
-                                       double residual_tolerance);
+riccati::RiccatiSolution solve_channel(const ChannelDesign& design, double alpha, double residual_tolerance);
 
 /// Run-time state of one channel, fixed sizes: no allocation in step().
 template <int N, int M, int V>
@@ -125,7 +124,7 @@ class OptimalWashout : public MotionCueingAlgorithm {
                          const vestibular::CanalTiltGuard::Interval& felt) const;
 
   Eigen::Vector3d force_scale_, force_limit_, rate_scale_, rate_limit_;
-  std::array<TiltLimits, 2> tilt_{};  // 0 pitch (surge channel), 1 roll (sway channel)
+  std::array<TiltLimits, 2> tilt_{};     // 0 pitch (surge channel), 1 roll (sway channel)
   vestibular::BodyRateTiltGuard guard_;  // the canals on the platform's body rates
   double yaw_acceleration_limit_ = 0.0;
   // What was commanded at the end of the previous step: tilt and yaw angles and rates (the rates

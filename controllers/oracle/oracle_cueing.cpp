@@ -1,8 +1,8 @@
 #include "controllers/oracle/oracle_cueing.hpp"
 
 #include <chrono>
-#include <ctime>
 #include <cmath>
+#include <ctime>
 #include <string>
 
 namespace otolith::oracle {
@@ -17,8 +17,7 @@ const std::vector<ParameterSpec>& OracleCueing::specs() {
       number_parameter("margin", 0.005, 0.0, 0.2, "-",
                        "every workspace limit (positions, velocities, accelerations, braking) shrunk "
                        "by this fraction, so that the safety limiter never acts"),
-      integer_parameter("braking_segments", 4, 1, 16,
-                        "secants approximating each braking parabola from inside"),
+      integer_parameter("braking_segments", 4, 1, 16, "secants approximating each braking parabola from inside"),
       vector_parameter("head_offset_m", {0.0, 0.0, -1.0}, -5.0, 5.0, "m",
                        "simulator driver's head vs the platform origin, body axes (eval sets it from "
                        "simulator_head_offset_m); its tangential term enters the plant linearly"),
@@ -96,10 +95,10 @@ void OracleCueing::set_known_drive(std::shared_ptr<const std::vector<cueing::Cue
     report_.solve_cpu_time_s += static_cast<double>(cpu1 - cpu0) / CLOCKS_PER_SEC;
     report_.status = r.status;
     if (!r.solved)
-      throw OracleError("oracle: IPOPT did not solve the drive's QP (" + r.status + " after " +
-                        std::to_string(r.iterations) + " iterations" + (pass > 0 ? ", pass " + std::to_string(pass + 1) : "") +
-                        "; " + std::to_string(report_.variables) + " variables, " +
-                        std::to_string(report_.constraints) + " constraints)");
+      throw OracleError(
+          "oracle: IPOPT did not solve the drive's QP (" + r.status + " after " + std::to_string(r.iterations) +
+          " iterations" + (pass > 0 ? ", pass " + std::to_string(pass + 1) : "") + "; " +
+          std::to_string(report_.variables) + " variables, " + std::to_string(report_.constraints) + " constraints)");
     solution_ = r.x;
     if (pass < relinearizations_) about = rotation_reference(problem_, solution_);
   }
@@ -114,8 +113,7 @@ bool OracleCueing::same_drive(const std::vector<cueing::CueInput>& drive) const 
   for (std::size_t k = 0; k < drive.size(); ++k) {
     const cueing::CueInput& a = (*drive_)[k];
     const cueing::CueInput& b = drive[k];
-    if (a.t != b.t || a.specific_force != b.specific_force || a.angular_velocity != b.angular_velocity)
-      return false;
+    if (a.t != b.t || a.specific_force != b.specific_force || a.angular_velocity != b.angular_velocity) return false;
   }
   return true;
 }

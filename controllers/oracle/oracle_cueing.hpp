@@ -7,8 +7,8 @@
 #pragma once
 
 #include <memory>
-#include <string>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
@@ -27,8 +27,8 @@ class OracleError : public std::runtime_error {
 struct OracleSolveReport {
   int variables = 0, constraints = 0;
   long jacobian_nonzeros = 0, hessian_nonzeros = 0;
-  int iterations = 0;              ///< IPOPT's, over every pass
-  int passes = 0;                  ///< solves: 1 + rotation_relinearizations
+  int iterations = 0;                             ///< IPOPT's, over every pass
+  int passes = 0;                                 ///< solves: 1 + rotation_relinearizations
   double build_time_s = 0.0, solve_time_s = 0.0;  ///< wall clock, over every pass
   double solve_cpu_time_s = 0.0;                  ///< CPU time of this process during the solve
   std::string status;

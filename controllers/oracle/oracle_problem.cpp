@@ -13,8 +13,7 @@ namespace otolith::oracle {
 
 double SparseQp::objective(const Eigen::VectorXd& z) const {
   double quadratic = 0.0;
-  for (const Triplet& t : hessian)
-    quadratic += (t.row == t.col ? 0.5 : 1.0) * t.value * z(t.row) * z(t.col);
+  for (const Triplet& t : hessian) quadratic += (t.row == t.col ? 0.5 : 1.0) * t.value * z(t.row) * z(t.col);
   return quadratic + linear.dot(z) + constant;
 }
 
@@ -33,8 +32,7 @@ Eigen::VectorXd SparseQp::constraint_values(const Eigen::VectorXd& z) const {
   return g;
 }
 
-OraclePlant make_plant(const vestibular::VestibularParameters& vestibular, const Vec3& r,
-                       double sample_time_s) {
+OraclePlant make_plant(const vestibular::VestibularParameters& vestibular, const Vec3& r, double sample_time_s) {
   constexpr int n = OraclePlant::kStates, m = OraclePlant::kInputs;
   lti::StateSpaceMatrices sys;
   sys.a = Eigen::MatrixXd::Zero(n, n);
@@ -47,7 +45,8 @@ OraclePlant make_plant(const vestibular::VestibularParameters& vestibular, const
   }
   // Canals: driven by the total Euler rates (small angles: ω ≈ β̇).
   for (int axis = 0; axis < 3; ++axis) {
-    const lti::StateSpaceMatrices canal = vestibular::canal_state_space(vestibular.canal[static_cast<std::size_t>(axis)]);
+    const lti::StateSpaceMatrices canal =
+        vestibular::canal_state_space(vestibular.canal[static_cast<std::size_t>(axis)]);
     if (canal.a.rows() != 3 || canal.d.norm() != 0.0)
       throw std::invalid_argument("oracle: the canal model must be strictly proper with 3 states");
     const int s = 12 + 3 * axis;
@@ -70,7 +69,8 @@ OraclePlant make_plant(const vestibular::VestibularParameters& vestibular, const
   f_input(2, 3) += r.y();
   f_input(2, 4) -= r.x();
   for (int axis = 0; axis < 3; ++axis) {
-    const lti::StateSpaceMatrices oto = vestibular::otolith_state_space(vestibular.otolith[static_cast<std::size_t>(axis)]);
+    const lti::StateSpaceMatrices oto =
+        vestibular::otolith_state_space(vestibular.otolith[static_cast<std::size_t>(axis)]);
     if (oto.a.rows() != 2 || oto.d.norm() != 0.0)
       throw std::invalid_argument("oracle: the otolith model must be strictly proper with 2 states");
     const int s = 21 + 2 * axis;
@@ -107,10 +107,22 @@ constexpr double kZero = 1e-15;
 // The rotational part of the plant: the Euler angles' double integrators and the three canals, a
 // closed subsystem (nothing else drives the canals). Sub-state (p_φ, p_θ, p_ψ, v_φ, v_θ, v_ψ, canal x
 // ×3, canal y ×3, canal z ×3), inputs (u_φ, u_θ, u_ψ, 1); kSubState maps it to the plant's state.
-constexpr std::array<int, 15> kSubState = {OraclePlant::position(3), OraclePlant::position(4), OraclePlant::position(5),
-                                           OraclePlant::velocity(3), OraclePlant::velocity(4), OraclePlant::velocity(5),
-                                           12, 13, 14, 15, 16, 17, 18, 19, 20};
-struct CanalRows {                       // x_canal(t_j + q·dt) = state·s_j + input·u_j + constant
+constexpr std::array<int, 15> kSubState = {OraclePlant::position(3),
+                                           OraclePlant::position(4),
+                                           OraclePlant::position(5),
+                                           OraclePlant::velocity(3),
+                                           OraclePlant::velocity(4),
+                                           OraclePlant::velocity(5),
+                                           12,
+                                           13,
+                                           14,
+                                           15,
+                                           16,
+                                           17,
+                                           18,
+                                           19,
+                                           20};
+struct CanalRows {  // x_canal(t_j + q·dt) = state·s_j + input·u_j + constant
   Eigen::Matrix<double, 9, 15> state;
   Eigen::Matrix<double, 9, 3> input;
   Eigen::Matrix<double, 9, 1> constant;
@@ -140,7 +152,7 @@ class RotationPlant {
     const double dth = ref(3), dpsi = ref(4);
     Eigen::Matrix3d r;  // ω = R·β̇ (frames::euler_rate_to_body_rate)
     r << 1.0, 0.0, -sth, 0.0, cphi, sphi * cth, 0.0, -sphi, cphi * cth;
-    Eigen::Matrix<double, 3, 2> jac;  // ∂(R·β̇₀)/∂(φ, θ)
+    Eigen::Matrix<double, 3, 2> jac;                          // ∂(R·β̇₀)/∂(φ, θ)
     jac << 0.0, -cth * dpsi,                                  //
         -sphi * dth + cphi * cth * dpsi, -sphi * sth * dpsi,  //
         -cphi * dth - sphi * cth * dpsi, -cphi * sth * dpsi;
@@ -199,18 +211,16 @@ std::vector<Eigen::Matrix<double, 5, 1>> rotation_reference(const OracleProblem&
 }
 
 OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop_period_s,
-                            const platform::WorkspaceLimits& limits,
-                            const vestibular::VestibularParameters& vestibular,
-                            const OracleSettings& s,
-                            const std::vector<Eigen::Matrix<double, 5, 1>>* linearise_about) {
+                            const platform::WorkspaceLimits& limits, const vestibular::VestibularParameters& vestibular,
+                            const OracleSettings& s, const std::vector<Eigen::Matrix<double, 5, 1>>* linearise_about) {
   if (drive.empty()) throw std::invalid_argument("oracle: the drive is empty");
   if (!(loop_period_s > 0.0)) throw std::invalid_argument("oracle: loop period must be > 0");
   const double ratio = s.sample_time_s / loop_period_s;
   const long steps = std::lround(ratio);
   if (steps < 1 || std::abs(ratio - static_cast<double>(steps)) > 1e-9 * ratio)
     throw std::invalid_argument("oracle: sample_time_s (" + std::to_string(s.sample_time_s) +
-                                " s) must be an integer multiple of the loop period (" +
-                                std::to_string(loop_period_s) + " s)");
+                                " s) must be an integer multiple of the loop period (" + std::to_string(loop_period_s) +
+                                " s)");
   if (!(s.margin >= 0.0 && s.margin < 0.5)) throw std::invalid_argument("oracle: margin must be in [0, 0.5)");
   if (!(s.braking_fraction > 0.0)) throw std::invalid_argument("oracle: braking_fraction must be > 0");
   if (s.braking_segments < 1) throw std::invalid_argument("oracle: braking_segments must be >= 1");
@@ -287,7 +297,9 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
   qp.upper = Eigen::VectorXd::Constant(qp.variables, SparseQp::kInfinity);
 
   // Limits, shrunk by the margin.
-  struct Shrunk { double p_min, p_max, v, a; };
+  struct Shrunk {
+    double p_min, p_max, v, a;
+  };
   std::array<Shrunk, 6> lim{};
   for (int d = 0; d < 6; ++d) {
     const platform::DofLimits& l = limits.dof[static_cast<std::size_t>(d)];
@@ -318,7 +330,8 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
     }
 
   // Variable bounds: rest at nodes 0 (everything) and N (platform), the workspace between.
-  for (int i = 0; i < nx; ++i) qp.lower(OracleProblem::state_index(0, i)) = qp.upper(OracleProblem::state_index(0, i)) = 0.0;
+  for (int i = 0; i < nx; ++i)
+    qp.lower(OracleProblem::state_index(0, i)) = qp.upper(OracleProblem::state_index(0, i)) = 0.0;
   for (int j = 1; j <= N; ++j)
     for (int d = 0; d < 6; ++d) {
       const Shrunk& l = lim[static_cast<std::size_t>(d)];
@@ -353,7 +366,8 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
         qp.jacobian.push_back({g, OracleProblem::state_index(j + 1, r), 1.0});
         for (int c = 0; c < 15; ++c)
           if (std::abs(canal.state(i, c)) > kZero)
-            qp.jacobian.push_back({g, OracleProblem::state_index(j, kSubState[static_cast<std::size_t>(c)]), -canal.state(i, c)});
+            qp.jacobian.push_back(
+                {g, OracleProblem::state_index(j, kSubState[static_cast<std::size_t>(c)]), -canal.state(i, c)});
         for (int c = 0; c < 3; ++c)
           if (std::abs(canal.input(i, c)) > kZero)
             qp.jacobian.push_back({g, OracleProblem::input_index(j, 3 + c), -canal.input(i, c)});
@@ -388,7 +402,8 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
   for (int d = 0; d < 6; ++d)
     secants[static_cast<std::size_t>(d)] = platform::braking_secants(
         lim[static_cast<std::size_t>(d)].v,
-        s.braking_fraction * (1.0 - s.margin) * limits.dof[static_cast<std::size_t>(d)].acceleration, s.braking_segments);
+        s.braking_fraction * (1.0 - s.margin) * limits.dof[static_cast<std::size_t>(d)].acceleration,
+        s.braking_segments);
   for (int j = 1; j < N; ++j)
     for (int d = 0; d < 6; ++d) {
       const Shrunk& l = lim[static_cast<std::size_t>(d)];
@@ -438,7 +453,8 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
           const Eigen::Matrix<double, 1, 15> a = c_axis * canal.state.middleRows<3>(3 * axis);
           const Eigen::Matrix<double, 1, 3> b = c_axis * canal.input.middleRows<3>(3 * axis);
           const double offset = c_axis.dot(canal.constant.segment<3>(3 * axis));
-          const int g = add_row(lo <= -SparseQp::kInfinity ? lo : lo - offset, hi >= SparseQp::kInfinity ? hi : hi - offset);
+          const int g =
+              add_row(lo <= -SparseQp::kInfinity ? lo : lo - offset, hi >= SparseQp::kInfinity ? hi : hi - offset);
           for (int c = 0; c < 15; ++c)
             if (std::abs(a(c)) > kZero)
               qp.jacobian.push_back({g, OracleProblem::state_index(j, kSubState[static_cast<std::size_t>(c)]), a(c)});
@@ -477,8 +493,7 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
   return p;
 }
 
-std::vector<PlatformState> interpolate_plan(const OracleProblem& p, const Eigen::VectorXd& z,
-                                            std::size_t count) {
+std::vector<PlatformState> interpolate_plan(const OracleProblem& p, const Eigen::VectorXd& z, std::size_t count) {
   std::vector<PlatformState> plan(count);
   const int M = p.steps_per_node;
   const double dt = p.loop_period_s;

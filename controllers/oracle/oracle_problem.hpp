@@ -53,7 +53,7 @@ struct SparseQp {
   static constexpr double kInfinity = 1e20;
 
   double objective(const Eigen::VectorXd& z) const;
-  Eigen::VectorXd gradient(const Eigen::VectorXd& z) const;  ///< Hz + c
+  Eigen::VectorXd gradient(const Eigen::VectorXd& z) const;           ///< Hz + c
   Eigen::VectorXd constraint_values(const Eigen::VectorXd& z) const;  ///< J z
 };
 
@@ -72,12 +72,12 @@ OraclePlant make_plant(const vestibular::VestibularParameters& vestibular, const
                        double sample_time_s);
 
 struct OracleSettings {
-  double sample_time_s = 0.05;        ///< QP step Ts, an integer multiple of the loop period
-  double regularization = 1e-4;       ///< ρ, weight of (u/a_max)² against the felt error
-  double margin = 0.005;              ///< every limit shrunk by this fraction
-  double braking_fraction = 0.25;     ///< the engine's safety limiter braking_fraction
-  int braking_segments = 4;           ///< secants approximating each braking parabola (from inside)
-  Vec3 head_offset_m{0.0, 0.0, -1.0}; ///< simulator driver's head vs the platform origin, body axes
+  double sample_time_s = 0.05;         ///< QP step Ts, an integer multiple of the loop period
+  double regularization = 1e-4;        ///< ρ, weight of (u/a_max)² against the felt error
+  double margin = 0.005;               ///< every limit shrunk by this fraction
+  double braking_fraction = 0.25;      ///< the engine's safety limiter braking_fraction
+  int braking_segments = 4;            ///< secants approximating each braking parabola (from inside)
+  Vec3 head_offset_m{0.0, 0.0, -1.0};  ///< simulator driver's head vs the platform origin, body axes
   /// > 0: no false rotation cue (the evaluator's definition) at the nodes — the platform's felt
   /// roll, pitch and yaw rate (the model's canals) within ± this fraction of the threshold where the
   /// car's felt rate is under the threshold, and not beyond that fraction the other way where the
@@ -93,12 +93,12 @@ struct OracleSettings {
 struct OracleProblem {
   OraclePlant plant;
   SparseQp qp;
-  int nodes = 0;            ///< N: QP intervals; nodes 0..N, the platform at rest at 0 and N
-  int steps_per_node = 1;   ///< M = Ts / loop period
+  int nodes = 0;           ///< N: QP intervals; nodes 0..N, the platform at rest at 0 and N
+  int steps_per_node = 1;  ///< M = Ts / loop period
   double loop_period_s = 0.0;
-  Eigen::MatrixXd reference;  ///< 6 × (N+1): the vehicle's felt signals at the nodes (channel order of C)
-  Eigen::VectorXd thresholds; ///< 6: the channels' perception thresholds
-  bool linearised = false;    ///< the canals' body rates linearised about a reference (else about rest)
+  Eigen::MatrixXd reference;   ///< 6 × (N+1): the vehicle's felt signals at the nodes (channel order of C)
+  Eigen::VectorXd thresholds;  ///< 6: the channels' perception thresholds
+  bool linearised = false;     ///< the canals' body rates linearised about a reference (else about rest)
   /// The dynamics rows' transition over Ts about rest, x_{j+1} = a·x_j + b·u_j: the plant's, but for
   /// the canal rows, which are the evaluator's tick-sampled canals (each loop tick's rate held over
   /// the tick). Linearised, each interval's canal rows differ (and carry a constant).
@@ -122,15 +122,13 @@ std::vector<Eigen::Matrix<double, 5, 1>> rotation_reference(const OracleProblem&
 /// Throws std::invalid_argument for an empty drive, a Ts that is not a multiple of the loop period or
 /// a reference of another length.
 OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop_period_s,
-                            const platform::WorkspaceLimits& limits,
-                            const vestibular::VestibularParameters& vestibular,
+                            const platform::WorkspaceLimits& limits, const vestibular::VestibularParameters& vestibular,
                             const OracleSettings& settings,
                             const std::vector<Eigen::Matrix<double, 5, 1>>* linearise_about = nullptr);
 
 /// The platform commands of a solution at the loop rate: command k is the platform's state at
 /// t_(k+1) = (k+1)·loop period (the inputs integrated exactly), `count` commands; neutral rest
 /// after the plan's end.
-std::vector<PlatformState> interpolate_plan(const OracleProblem& problem, const Eigen::VectorXd& z,
-                                            std::size_t count);
+std::vector<PlatformState> interpolate_plan(const OracleProblem& problem, const Eigen::VectorXd& z, std::size_t count);
 
 }  // namespace otolith::oracle

@@ -81,7 +81,8 @@ LengthRange box_length_range(const HexapodGeometry& g, const platform::Workspace
     int rest = k;
     for (std::size_t j = 0; j < kDofCount; ++j, rest /= n) {
       const double s = (rest % n) / double(n - 1);
-      pose(static_cast<Eigen::Index>(j)) = box.dof[j].position_min + s * (box.dof[j].position_max - box.dof[j].position_min);
+      pose(static_cast<Eigen::Index>(j)) =
+          box.dof[j].position_min + s * (box.dof[j].position_max - box.dof[j].position_min);
     }
     visit(pose);
   }
@@ -111,8 +112,7 @@ RateNeed box_rate_need(const HexapodGeometry& g, const platform::WorkspaceLimits
   return need;
 }
 
-ActuatorLimits fit_actuator(const HexapodGeometry& joints, const platform::WorkspaceLimits& box,
-                            double end_margin) {
+ActuatorLimits fit_actuator(const HexapodGeometry& joints, const platform::WorkspaceLimits& box, double end_margin) {
   const LengthRange range = box_length_range(joints, box);
   const double stroke = (range.max_m - range.min_m) / (1.0 - 2.0 * end_margin);
   const RateNeed need = box_rate_need(joints, box);

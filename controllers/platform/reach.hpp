@@ -11,8 +11,8 @@ namespace otolith::platform {
 /// (negative outside), and which leg.
 struct StrokeMargin {
   double fraction = 0.0;
-  std::size_t leg = 0;   ///< 0-based
-  bool at_max = false;   ///< the nearest end is the extended one
+  std::size_t leg = 0;  ///< 0-based
+  bool at_max = false;  ///< the nearest end is the extended one
 };
 StrokeMargin stroke_margin(const kinematics::HexapodGeometry& g, const kinematics::Vec6& pose);
 
@@ -44,6 +44,6 @@ RateNeed box_rate_need(const kinematics::HexapodGeometry& g, const WorkspaceLimi
 /// Actuator limits that contain `box`: stroke from box_length_range() with `end_margin` of the
 /// stroke added at each end, speed and acceleration from box_rate_need().
 kinematics::ActuatorLimits fit_actuator(const kinematics::HexapodGeometry& joints, const WorkspaceLimits& box,
-                            double end_margin = 0.01);
+                                        double end_margin = 0.01);
 
 }  // namespace otolith::platform

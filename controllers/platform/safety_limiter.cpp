@@ -15,8 +15,8 @@ namespace {
 struct AxisInterval {
   double lo, hi;
 };
-AxisInterval axis_interval(double p, double v, double p_min, double p_max, double v_max, double a_max,
-                           double a_brake, double dt) {
+AxisInterval axis_interval(double p, double v, double p_min, double p_max, double v_max, double a_max, double a_brake,
+                           double dt) {
   double lo = -a_max, hi = a_max;
   hi = std::min(hi, (v_max - v) / dt);
   lo = std::max(lo, (-v_max - v) / dt);
@@ -71,9 +71,8 @@ void validate_leg_space(const kinematics::HexapodGeometry& hexapod) {
   }
 }
 
-SafetyLimiter::SafetyLimiter(const WorkspaceLimits& limits, double sample_time_s,
-                             SafetyLimiterSettings settings, WorkspaceMode mode,
-                             const kinematics::HexapodGeometry& hexapod)
+SafetyLimiter::SafetyLimiter(const WorkspaceLimits& limits, double sample_time_s, SafetyLimiterSettings settings,
+                             WorkspaceMode mode, const kinematics::HexapodGeometry& hexapod)
     : limits_(limits), dt_(sample_time_s), mode_(mode), hexapod_(hexapod), settings_(settings) {
   validate(limits_);
   if (enforces_legs(mode_)) kinematics::validate(hexapod_);
@@ -82,8 +81,7 @@ SafetyLimiter::SafetyLimiter(const WorkspaceLimits& limits, double sample_time_s
   // The leg's rate and acceleration vary inside a tick (nonlinear kinematics): at slow loop rates
   // the margin grows so that the average over the tick stays within the limit too.
   rate_margin_ = kRateMargin + 0.5 * std::max(0.0, dt_ - 0.01);
-  if (!(dt_ > 0.0) || !std::isfinite(dt_))
-    throw std::invalid_argument("safety limiter: sample time must be > 0");
+  if (!(dt_ > 0.0) || !std::isfinite(dt_)) throw std::invalid_argument("safety limiter: sample time must be > 0");
   if (!(settings_.braking_fraction > 0.0 && settings_.braking_fraction <= 0.25))
     throw std::invalid_argument("safety limiter: braking_fraction must be in (0, 0.25]");
   if (!(settings_.tracking_frequency_rad_s > 0.0) || !std::isfinite(settings_.tracking_frequency_rad_s))
@@ -223,8 +221,8 @@ bool SafetyLimiter::follow_legs(const kinematics::Vec6& pose, const kinematics::
   for (int k = 1; k <= steps; ++k) {
     const kinematics::Vec6 from = out.pose;
     const double s = static_cast<double>(k) / steps;
-    out = kinematics::forward_kinematics(hexapod_, lengths + s * (target - lengths), from, kFkIterations,
-                                         kFkToleranceM);
+    out =
+        kinematics::forward_kinematics(hexapod_, lengths + s * (target - lengths), from, kFkIterations, kFkToleranceM);
     if (!out.converged || !out.pose.allFinite() ||
         !((out.pose - from).cwiseAbs().array() <= 2.0 * dof_reach_.array() * (change / steps) + 1e-9).all())
       return false;
@@ -233,8 +231,7 @@ bool SafetyLimiter::follow_legs(const kinematics::Vec6& pose, const kinematics::
 }
 
 bool SafetyLimiter::leg_space_candidate(const kinematics::Vec6& a, const kinematics::Vec6* max_velocity_step,
-                                        PlatformState& out, kinematics::LegState& legs_out,
-                                        double& rcond_out) const {
+                                        PlatformState& out, kinematics::LegState& legs_out, double& rcond_out) const {
   const double dt = dt_;
   // The legs, integrated exactly: every bound of the leg law holds for them by construction.
   legs_out.length = leg_state_.length + leg_state_.velocity * dt + 0.5 * a * dt * dt;
@@ -347,7 +344,8 @@ const PlatformState& SafetyLimiter::step_actuators(const PlatformState& requeste
   dof_reach_ = kinematics::jacobian(hexapod_, state_.pose).inverse().cwiseAbs().rowwise().sum();
   kinematics::Vec6 max_step;
   for (Eigen::Index i = 0; i < 6; ++i)
-    max_step(i) = std::max(dof_limits_.dof[static_cast<std::size_t>(i)].acceleration, dof_reach_(i) * b.acceleration) * dt;
+    max_step(i) =
+        std::max(dof_limits_.dof[static_cast<std::size_t>(i)].acceleration, dof_reach_(i) * b.acceleration) * dt;
   PlatformState next;
   kinematics::LegState next_legs;
   double rcond = 0.0;
@@ -442,8 +440,16 @@ const PlatformState& SafetyLimiter::step(const PlatformState& requested) {
     double p_new = p + v * dt + 0.5 * a_out * dt * dt;
     double v_new = v + a_out * dt;
     // Last line of defence (unreachable from inside the envelope): never report a violation.
-    if (p_new > l.position_max) { p_new = l.position_max; v_new = std::min(v_new, 0.0); acting_ = true; }
-    if (p_new < l.position_min) { p_new = l.position_min; v_new = std::max(v_new, 0.0); acting_ = true; }
+    if (p_new > l.position_max) {
+      p_new = l.position_max;
+      v_new = std::min(v_new, 0.0);
+      acting_ = true;
+    }
+    if (p_new < l.position_min) {
+      p_new = l.position_min;
+      v_new = std::max(v_new, 0.0);
+      acting_ = true;
+    }
     v_new = std::clamp(v_new, -l.velocity, l.velocity);
     state_.pose(e) = p_new;
     state_.velocity(e) = v_new;
@@ -494,7 +500,9 @@ std::optional<LimitExcess> check_command(const PlatformState& command, const Pla
 }
 
 std::string LegExcess::describe() const {
-  const char* what = kind == LimitKind::kPosition ? "length" : kind == LimitKind::kVelocity ? "velocity" : "acceleration";
+  const char* what = kind == LimitKind::kPosition   ? "length"
+                     : kind == LimitKind::kVelocity ? "velocity"
+                                                    : "acceleration";
   const char* unit = kind == LimitKind::kPosition ? "m" : kind == LimitKind::kVelocity ? "m/s" : "m/s^2";
   std::ostringstream s;
   s << "leg " << leg + 1 << ' ' << what << ' ' << value << ' ' << unit << " exceeds the limit " << limit << ' ' << unit;
@@ -502,8 +510,7 @@ std::string LegExcess::describe() const {
 }
 
 std::optional<LegExcess> check_leg_command(const PlatformState& command, const PlatformState& previous,
-                                           const kinematics::HexapodGeometry& hexapod, double dt,
-                                           double tolerance) {
+                                           const kinematics::HexapodGeometry& hexapod, double dt, double tolerance) {
   const kinematics::ActuatorLimits& a = hexapod.actuator;
   if (!command.all_finite()) return LegExcess{0, LimitKind::kPosition, NAN, a.max_length_m};
   const kinematics::LegState now = kinematics::legs(hexapod, command);
@@ -524,8 +531,7 @@ std::optional<LegExcess> check_leg_command(const PlatformState& command, const P
   return std::nullopt;
 }
 
-PlatformState neutral_return_step(const PlatformState& current, double dt,
-                                  const NeutralReturnSettings& s) {
+PlatformState neutral_return_step(const PlatformState& current, double dt, const NeutralReturnSettings& s) {
   PlatformState next;
   for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(kDofCount); ++i) {
     const bool rotation = i >= 3;

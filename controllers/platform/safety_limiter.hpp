@@ -38,16 +38,16 @@ namespace otolith::platform {
 inline constexpr double kLegSpaceMinRcond = 2e-2;
 
 struct SafetyLimiterSettings {
-  double braking_fraction = 0.25;         ///< share of a_max reserved for stopping before a bound
-  double tracking_frequency_rad_s = 15.0; ///< bandwidth of the correction towards the request
+  double braking_fraction = 0.25;          ///< share of a_max reserved for stopping before a bound
+  double tracking_frequency_rad_s = 15.0;  ///< bandwidth of the correction towards the request
 };
 
 class SafetyLimiter {
  public:
   /// `mode` kBox is the per-DOF limiter alone (the legs are not looked at); kActuators the legs
   /// (and sanity_box(limits)); kBoth the box and then the legs.
-  SafetyLimiter(const WorkspaceLimits& limits, double sample_time_s,
-                SafetyLimiterSettings settings = {}, WorkspaceMode mode = WorkspaceMode::kBox,
+  SafetyLimiter(const WorkspaceLimits& limits, double sample_time_s, SafetyLimiterSettings settings = {},
+                WorkspaceMode mode = WorkspaceMode::kBox,
                 const kinematics::HexapodGeometry& hexapod = kinematics::default_hexapod());
 
   /// Starts from `state` (clamped into the limits). Typically the neutral pose.
@@ -75,8 +75,8 @@ class SafetyLimiter {
   struct RequestBound {
     double pose = 0.0, velocity = 0.0, acceleration = 0.0;
   };
-  static constexpr double kRequestMargin = 1e3;   ///< request box: 1000× the span (and rates)
-  static constexpr double kMaxTrackingStep = 0.5; ///< w·dt at most
+  static constexpr double kRequestMargin = 1e3;    ///< request box: 1000× the span (and rates)
+  static constexpr double kMaxTrackingStep = 0.5;  ///< w·dt at most
 
   // Internal leg bounds, a little inside the actuator's: the published command is the DOF
   // integral, whose legs differ from the per-leg law by higher-order terms.
@@ -106,8 +106,8 @@ class SafetyLimiter {
   /// Forward kinematics from (`pose`, its `lengths`) to `target` lengths, following one branch.
   bool follow_legs(const kinematics::Vec6& pose, const kinematics::Vec6& lengths, const kinematics::Vec6& target,
                    kinematics::ForwardResult& out) const;
-  bool leg_space_candidate(const kinematics::Vec6& a, const kinematics::Vec6* max_velocity_step,
-                           PlatformState& out, kinematics::LegState& legs_out, double& rcond_out) const;
+  bool leg_space_candidate(const kinematics::Vec6& a, const kinematics::Vec6* max_velocity_step, PlatformState& out,
+                           kinematics::LegState& legs_out, double& rcond_out) const;
   const PlatformState& step_actuators(const PlatformState& requested);
 
   /// The leg state after a step with DOF acceleration `a`, and whether it keeps every leg bound.
@@ -181,18 +181,16 @@ std::optional<LegExcess> check_leg_command(const PlatformState& command, const P
 /// speed and acceleration capped (rotation speed below the canal thresholds, so it is not felt).
 struct NeutralReturnSettings {
   double translation_speed_m_s = 0.05;
-  double rotation_speed_rad_s = 0.045;       ///< 2.6°/s, under every canal threshold [T Table 3.1]
+  double rotation_speed_rad_s = 0.045;  ///< 2.6°/s, under every canal threshold [T Table 3.1]
   double translation_acceleration_m_s2 = 0.3;
   double rotation_acceleration_rad_s2 = 0.1;  // 5.7°/s²
-  double gain_1_s = 1.0;                     ///< position → velocity gain; velocity loop is 4×
+  double gain_1_s = 1.0;                      ///< position → velocity gain; velocity loop is 4×
 };
 
 /// One step of the neutral-return trajectory from `current`, sample time dt.
-PlatformState neutral_return_step(const PlatformState& current, double dt,
-                                  const NeutralReturnSettings& settings);
+PlatformState neutral_return_step(const PlatformState& current, double dt, const NeutralReturnSettings& settings);
 
 /// True when the state is at neutral within the tolerances (then it may be snapped to zero).
-bool is_neutral(const PlatformState& state, double position_tolerance = 1e-4,
-                double velocity_tolerance = 1e-4);
+bool is_neutral(const PlatformState& state, double position_tolerance = 1e-4, double velocity_tolerance = 1e-4);
 
 }  // namespace otolith::platform

@@ -8,13 +8,18 @@ namespace otolith::platform {
 namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-bool is_rotation(Dof d) { return static_cast<std::size_t>(d) >= 3; }
+bool is_rotation(Dof d) {
+  return static_cast<std::size_t>(d) >= 3;
+}
 
 const char* kind_name(LimitKind k) {
   switch (k) {
-    case LimitKind::kPosition: return "position";
-    case LimitKind::kVelocity: return "velocity";
-    case LimitKind::kAcceleration: return "acceleration";
+    case LimitKind::kPosition:
+      return "position";
+    case LimitKind::kVelocity:
+      return "velocity";
+    case LimitKind::kAcceleration:
+      return "acceleration";
   }
   return "?";
 }
@@ -22,9 +27,12 @@ const char* kind_name(LimitKind k) {
 const char* unit(Dof d, LimitKind k) {
   const bool rot = is_rotation(d);
   switch (k) {
-    case LimitKind::kPosition: return rot ? "rad" : "m";
-    case LimitKind::kVelocity: return rot ? "rad/s" : "m/s";
-    case LimitKind::kAcceleration: return rot ? "rad/s^2" : "m/s^2";
+    case LimitKind::kPosition:
+      return rot ? "rad" : "m";
+    case LimitKind::kVelocity:
+      return rot ? "rad/s" : "m/s";
+    case LimitKind::kAcceleration:
+      return rot ? "rad/s^2" : "m/s^2";
   }
   return "";
 }
@@ -32,9 +40,12 @@ const char* unit(Dof d, LimitKind k) {
 
 const char* workspace_mode_name(WorkspaceMode mode) {
   switch (mode) {
-    case WorkspaceMode::kBox: return "box";
-    case WorkspaceMode::kActuators: return "actuators";
-    case WorkspaceMode::kBoth: return "both";
+    case WorkspaceMode::kBox:
+      return "box";
+    case WorkspaceMode::kActuators:
+      return "actuators";
+    case WorkspaceMode::kBoth:
+      return "both";
   }
   return "?";
 }
@@ -56,8 +67,7 @@ void validate(const WorkspaceLimits& limits) {
     const DofLimits& l = limits.dof[i];
     const std::string dof = kDofNames[i];
     auto finite = [](double v) { return std::isfinite(v); };
-    if (!finite(l.position_min) || !finite(l.position_max) || !(l.position_min < 0.0) ||
-        !(l.position_max > 0.0))
+    if (!finite(l.position_min) || !finite(l.position_max) || !(l.position_min < 0.0) || !(l.position_max > 0.0))
       throw std::invalid_argument(dof + ": position limits must be finite with min < 0 < max");
     if (!finite(l.velocity) || !(l.velocity > 0.0))
       throw std::invalid_argument(dof + ": velocity limit must be finite and > 0");
@@ -68,13 +78,12 @@ void validate(const WorkspaceLimits& limits) {
 
 std::string LimitExcess::describe() const {
   std::ostringstream s;
-  s << kDofNames[static_cast<std::size_t>(dof)] << ' ' << kind_name(kind) << ' ' << value << ' '
-    << unit(dof, kind) << " exceeds the limit " << limit << ' ' << unit(dof, kind);
+  s << kDofNames[static_cast<std::size_t>(dof)] << ' ' << kind_name(kind) << ' ' << value << ' ' << unit(dof, kind)
+    << " exceeds the limit " << limit << ' ' << unit(dof, kind);
   return s.str();
 }
 
-std::optional<LimitExcess> check(const PlatformState& state, const WorkspaceLimits& limits,
-                                 double tolerance) {
+std::optional<LimitExcess> check(const PlatformState& state, const WorkspaceLimits& limits, double tolerance) {
   for (std::size_t i = 0; i < kDofCount; ++i) {
     const auto d = static_cast<Dof>(i);
     const auto ei = static_cast<Eigen::Index>(i);
@@ -82,8 +91,7 @@ std::optional<LimitExcess> check(const PlatformState& state, const WorkspaceLimi
     const double p = state.pose(ei), v = state.velocity(ei), a = state.acceleration(ei);
     if (!std::isfinite(p) || p > l.position_max * (1 + tolerance))
       return LimitExcess{d, LimitKind::kPosition, p, l.position_max};
-    if (p < l.position_min * (1 + tolerance))
-      return LimitExcess{d, LimitKind::kPosition, p, l.position_min};
+    if (p < l.position_min * (1 + tolerance)) return LimitExcess{d, LimitKind::kPosition, p, l.position_min};
     if (!std::isfinite(v) || std::abs(v) > l.velocity * (1 + tolerance))
       return LimitExcess{d, LimitKind::kVelocity, v, std::copysign(l.velocity, v)};
     if (!std::isfinite(a) || std::abs(a) > l.acceleration * (1 + tolerance))

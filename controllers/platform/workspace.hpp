@@ -29,8 +29,12 @@ struct WorkspaceLimits {
 /// speed, acceleration), or both.
 enum class WorkspaceMode : std::uint8_t { kBox, kActuators, kBoth };
 const char* workspace_mode_name(WorkspaceMode mode);
-inline bool enforces_box(WorkspaceMode m) { return m != WorkspaceMode::kActuators; }
-inline bool enforces_legs(WorkspaceMode m) { return m != WorkspaceMode::kBox; }
+inline bool enforces_box(WorkspaceMode m) {
+  return m != WorkspaceMode::kActuators;
+}
+inline bool enforces_legs(WorkspaceMode m) {
+  return m != WorkspaceMode::kBox;
+}
 
 /// The Chalmers simulator of the thesis [T Tables 2.1, 2.2].
 WorkspaceLimits chalmers_workspace();
@@ -44,14 +48,13 @@ enum class LimitKind : std::uint8_t { kPosition, kVelocity, kAcceleration };
 struct LimitExcess {
   Dof dof;
   LimitKind kind;
-  double value;   ///< the commanded value
-  double limit;   ///< the bound it crossed (signed: the max or the min)
+  double value;                  ///< the commanded value
+  double limit;                  ///< the bound it crossed (signed: the max or the min)
   std::string describe() const;  ///< e.g. "pitch velocity 0.61 rad/s exceeds the limit 0.52 rad/s"
 };
 
 /// The first limit the state exceeds (by more than `tolerance` of the limit), if any.
-std::optional<LimitExcess> check(const PlatformState& state, const WorkspaceLimits& limits,
-                                 double tolerance = 1e-9);
+std::optional<LimitExcess> check(const PlatformState& state, const WorkspaceLimits& limits, double tolerance = 1e-9);
 
 /// Peak fraction of each limit in use: |q| / limit (for positions, against the bound on its side).
 struct Usage {

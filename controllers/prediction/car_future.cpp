@@ -19,21 +19,30 @@ double ramp(double x, double target, double dt, double time) {
 
 const char* predictor_name(Predictor p) {
   switch (p) {
-    case Predictor::kModel: return "model";
-    case Predictor::kPedals: return "pedals";
-    case Predictor::kRoute: return "route";
-    case Predictor::kPreview: return "preview";
+    case Predictor::kModel:
+      return "model";
+    case Predictor::kPedals:
+      return "pedals";
+    case Predictor::kRoute:
+      return "route";
+    case Predictor::kPreview:
+      return "preview";
   }
   return "?";
 }
 
 const char* preview_verdict_name(PreviewVerdict v) {
   switch (v) {
-    case PreviewVerdict::kNone: return "none";
-    case PreviewVerdict::kUsed: return "used";
-    case PreviewVerdict::kStale: return "stale";
-    case PreviewVerdict::kInconsistent: return "inconsistent";
-    case PreviewVerdict::kImplausible: return "implausible";
+    case PreviewVerdict::kNone:
+      return "none";
+    case PreviewVerdict::kUsed:
+      return "used";
+    case PreviewVerdict::kStale:
+      return "stale";
+    case PreviewVerdict::kInconsistent:
+      return "inconsistent";
+    case PreviewVerdict::kImplausible:
+      return "implausible";
   }
   return "?";
 }
@@ -63,8 +72,7 @@ PreviewVerdict CarFuture::judge(const VehiclePreview& p, const VehicleSample& pr
   const std::int64_t age_ns = stamp_ns - p.stamp_ns;  // differences of stamps: no overflow in practice
   // It must refer to a state the stamps agree with: the one in use at its stamp, an older one at an
   // older stamp, a newer one at a newer stamp.
-  if (p.state_sequence_number == sequence ? age_ns != 0
-                                          : (p.state_sequence_number < sequence) != (age_ns > 0))
+  if (p.state_sequence_number == sequence ? age_ns != 0 : (p.state_sequence_number < sequence) != (age_ns > 0))
     return PreviewVerdict::kInconsistent;
   const double age = static_cast<double>(age_ns) * 1e-9;
   if (std::abs(age) > settings_.preview_max_age_s) return PreviewVerdict::kStale;
@@ -85,7 +93,8 @@ PreviewVerdict CarFuture::judge(const VehiclePreview& p, const VehicleSample& pr
   }
   const double tf = settings_.preview_force_tolerance_m_s2 + settings_.preview_force_allowance_m_s3 * lead;
   const double tw = settings_.preview_rate_tolerance_rad_s + settings_.preview_rate_allowance_rad_s2 * lead;
-  if ((f - present.specific_force).cwiseAbs().maxCoeff() > tf || (w - present.angular_velocity).cwiseAbs().maxCoeff() > tw)
+  if ((f - present.specific_force).cwiseAbs().maxCoeff() > tf ||
+      (w - present.angular_velocity).cwiseAbs().maxCoeff() > tw)
     return PreviewVerdict::kInconsistent;
   return PreviewVerdict::kUsed;
 }
@@ -159,8 +168,10 @@ void CarFuture::fill_preview(const FeltInput& now, double weight, Eigen::Ref<Mat
     while (!beyond && tau > tau_b) {
       tau_a = tau_b;
       a = b;
-      if (++next < p.count) load(next);
-      else beyond = true;
+      if (++next < p.count)
+        load(next);
+      else
+        beyond = true;
     }
     if (beyond) {
       out.col(k) += weight * a;

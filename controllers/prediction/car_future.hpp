@@ -43,11 +43,11 @@ struct FutureView {
 
 struct PredictionSettings {
   bool use_preview = true, use_route = true, use_pedals = true;
-  double blend_time_s = 0.5;             ///< a source's share goes from 0 to 1 (or back) in this time
-  double preview_max_age_s = 0.1;        ///< the preview's state at most this much older (or newer) than the one in use
+  double blend_time_s = 0.5;       ///< a source's share goes from 0 to 1 (or back) in this time
+  double preview_max_age_s = 0.1;  ///< the preview's state at most this much older (or newer) than the one in use
   double preview_force_tolerance_m_s2 = 1.5;  ///< its start against the present, per axis
   double preview_rate_tolerance_rad_s = 0.07;
-  double preview_force_allowance_m_s3 = 20.0;   ///< … plus this per second its first sample lies ahead
+  double preview_force_allowance_m_s3 = 20.0;  ///< … plus this per second its first sample lies ahead
   double preview_rate_allowance_rad_s2 = 0.5;
   PedalModelParameters pedals;
   RouteSettings route;
@@ -101,7 +101,7 @@ class CarFuture {
   double dt_ = 0.01;
   PedalModel pedals_;
   RouteTracker route_;
-  VehiclePreview preview_;            // the last usable preview (a copy: the view's lives one tick)
+  VehiclePreview preview_;  // the last usable preview (a copy: the view's lives one tick)
   bool have_preview_ = false;
   std::uint64_t judged_sequence_ = 0;  // the preview judged last, by its sequence and stamp
   std::int64_t judged_stamp_ = 0;

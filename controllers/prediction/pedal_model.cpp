@@ -16,7 +16,9 @@ double PedalModel::drive_demand_n(double speed_m_s) const {
   return std::clamp(driver_.throttle, 0.0, 1.0) * full;
 }
 
-double PedalModel::brake_demand_n() const { return std::clamp(driver_.brake, 0.0, 1.0) * p_.max_brake_force_n; }
+double PedalModel::brake_demand_n() const {
+  return std::clamp(driver_.brake, 0.0, 1.0) * p_.max_brake_force_n;
+}
 
 void PedalModel::observe(const DriverControls& driver, double speed_m_s, double dt_s) {
   if (!driver.valid) return;

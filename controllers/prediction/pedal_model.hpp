@@ -26,7 +26,10 @@ struct PedalModelParameters {
 
 class PedalModel {
  public:
-  void configure(const PedalModelParameters& parameters) { p_ = parameters; reset(); }
+  void configure(const PedalModelParameters& parameters) {
+    p_ = parameters;
+    reset();
+  }
   void reset() { have_ = false; }
   /// One loop tick of dt with these pedals at this forward speed: the actuators' lags advance
   /// (settled at the first observation). Ignored when `driver` is not valid.

@@ -10,7 +10,9 @@ constexpr double kMovingSpeed = 0.5;     // [m/s]: slower is standing (waiting a
 constexpr double kRatioSpeed = 1.0;      // the speed ratio is measured above this lap speed
 constexpr double kErrorTime = 0.3;       // [s] low-pass of the disagreement
 constexpr double kMinInformation = 0.1;  // share of the rise rate where the lap says nothing
-double keep(double dt, double tau) { return tau > 0.0 ? std::exp(-dt / tau) : 0.0; }
+double keep(double dt, double tau) {
+  return tau > 0.0 ? std::exp(-dt / tau) : 0.0;
+}
 }  // namespace
 
 std::shared_ptr<const RouteLaps> make_route_laps(
@@ -40,7 +42,8 @@ std::shared_ptr<const RouteLaps> make_route_laps(
       lap.speed.push_back(v);
     }
     if (top < 1.0)
-      throw std::invalid_argument("route lap " + name + ": no forward speed (v_x) in it: route memory needs the velocity");
+      throw std::invalid_argument("route lap " + name +
+                                  ": no forward speed (v_x) in it: route memory needs the velocity");
     laps->laps.push_back(std::move(lap));
   }
   return laps;
@@ -125,10 +128,10 @@ void RouteTracker::observe(const VehicleSample& present, double dt) {
     if (at_limit || f.index >= last) e2 = 9.0;  // another speed altogether, or past the lap's end
     f.error += (e2 - f.error) * (1.0 - keep(dt, kErrorTime));
     const double agreement = std::clamp(2.0 - std::sqrt(f.error), 0.0, 1.0);
-    const double information = std::clamp(
-        std::max({std::abs(w(0)) / s.force_tolerance_m_s2, std::abs(w(1)) / s.force_tolerance_m_s2,
-                  std::abs(w(5)) / s.rate_tolerance_rad_s}),
-        kMinInformation, 1.0);
+    const double information =
+        std::clamp(std::max({std::abs(w(0)) / s.force_tolerance_m_s2, std::abs(w(1)) / s.force_tolerance_m_s2,
+                             std::abs(w(5)) / s.rate_tolerance_rad_s}),
+                   kMinInformation, 1.0);
     if (agreement < f.confidence)
       f.confidence += (agreement - f.confidence) * (1.0 - keep(dt, s.fall_time_s));
     else
@@ -140,7 +143,9 @@ void RouteTracker::observe(const VehicleSample& present, double dt) {
   }
 }
 
-double RouteTracker::confidence() const { return best_ >= 0 ? follow_[static_cast<std::size_t>(best_)].confidence : 0.0; }
+double RouteTracker::confidence() const {
+  return best_ >= 0 ? follow_[static_cast<std::size_t>(best_)].confidence : 0.0;
+}
 
 double RouteTracker::lap_time_s() const {
   if (best_ < 0) return -1.0;

@@ -37,7 +37,8 @@ struct RouteLaps {
 
 /// Laps from drives already at the driver's head (name, samples; uniform sampling, a velocity).
 /// Throws std::invalid_argument naming the lap: fewer than two samples, non-uniform time, no speed.
-std::shared_ptr<const RouteLaps> make_route_laps(const std::vector<std::pair<std::string, std::vector<VehicleSample>>>& drives);
+std::shared_ptr<const RouteLaps> make_route_laps(
+    const std::vector<std::pair<std::string, std::vector<VehicleSample>>>& drives);
 
 struct RouteSettings {
   double force_tolerance_m_s2 = 1.0;   ///< agreement scale of f_x, f_y
@@ -63,12 +64,13 @@ class RouteTracker {
   /// Where the present is in the best lap: its time there [s] (−1 without laps).
   double lap_time_s() const;
   /// out.col(k) += weight · the best lap's prediction at τ = k·dt_s (k = 0: the present `now`).
-  void add_prediction(const FeltInput& now, double dt_s, double weight, Eigen::Ref<Eigen::Matrix<double, 6, Eigen::Dynamic>> out) const;
+  void add_prediction(const FeltInput& now, double dt_s, double weight,
+                      Eigen::Ref<Eigen::Matrix<double, 6, Eigen::Dynamic>> out) const;
 
  private:
   struct Follow {
-    double index = 0.0;       // fractional sample index into the lap
-    double error = 0.0;       // low-passed squared disagreement, tolerance units
+    double index = 0.0;  // fractional sample index into the lap
+    double error = 0.0;  // low-passed squared disagreement, tolerance units
     double confidence = 0.0;
   };
   FeltInput lap_input(const RouteLap& lap, double index) const;
@@ -78,7 +80,7 @@ class RouteTracker {
   RouteSettings settings_;
   std::vector<Follow> follow_;
   double distance_ = 0.0;  // the present's, since reset
-  double speed_ = -1.0;  // the present's, last tick (−1: none yet)
+  double speed_ = -1.0;    // the present's, last tick (−1: none yet)
   int best_ = -1;
 };
 

@@ -133,12 +133,12 @@ struct QpSolver::Workspace {
   bool ready = false;  // setup() succeeded
   bool bad_f = false, bad_bounds = false, bad_constraint_bounds = false, bad_matrix = false;
 
-  Eigen::MatrixXd H;      // n×n, symmetrized
-  Eigen::MatrixXd L;      // n×n, H = LLᵀ (lower triangle)
-  Eigen::MatrixXd Linv;   // n×n, L⁻¹ (lower triangular): column i is the scaled normal of x_i
-  Eigen::MatrixXd At;     // n×m, Aᵀ: column r is row r of A
-  Eigen::MatrixXd W;      // n×m, L⁻¹Aᵀ: column r is the scaled normal of row r
-  Eigen::VectorXd wnorm;  // n+m, ‖scaled normal‖
+  Eigen::MatrixXd H;          // n×n, symmetrized
+  Eigen::MatrixXd L;          // n×n, H = LLᵀ (lower triangle)
+  Eigen::MatrixXd Linv;       // n×n, L⁻¹ (lower triangular): column i is the scaled normal of x_i
+  Eigen::MatrixXd At;         // n×m, Aᵀ: column r is row r of A
+  Eigen::MatrixXd W;          // n×m, L⁻¹Aᵀ: column r is the scaled normal of row r
+  Eigen::VectorXd wnorm;      // n+m, ‖scaled normal‖
   Eigen::VectorXd inv_wnorm;  // n+m, 1/‖scaled normal‖ (1 for a zero row)
   Eigen::VectorXd f, lb, ub, lbA, ubA;
 
@@ -584,8 +584,7 @@ QpSolver::~QpSolver() = default;
 QpSolver::QpSolver(QpSolver&&) noexcept = default;
 QpSolver& QpSolver::operator=(QpSolver&&) noexcept = default;
 
-SetupStatus QpSolver::setup(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
-                            const SolverSettings& settings) {
+SetupStatus QpSolver::setup(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const SolverSettings& settings) {
   if (!w_) w_ = std::make_unique<Workspace>();
   Workspace& w = *w_;
   w.ready = false;
@@ -682,8 +681,7 @@ SolveStatus QpSolver::solve(bool warm_start) {
   Workspace& w = *w_;
   const Clock::time_point t0 = Clock::now();
   w.iterations = 0;
-  if (w.bad_f || w.bad_bounds || w.bad_constraint_bounds || w.bad_matrix || !w.f.allFinite() ||
-      !w.prepare_bounds()) {
+  if (w.bad_f || w.bad_bounds || w.bad_constraint_bounds || w.bad_matrix || !w.f.allFinite() || !w.prepare_bounds()) {
     w.info = SolveInfo{};
     w.info.status = SolveStatus::kInvalidInput;
     w.info.solve_time_s = seconds_since(t0);

@@ -18,18 +18,18 @@ namespace otolith::qp {
 
 enum class SetupStatus : std::uint8_t {
   kOk,
-  kDimensionMismatch,   ///< a matrix or vector has the wrong size for n, m
-  kNotPositiveDefinite, ///< H is not symmetric positive definite (Cholesky failed)
-  kNotFinite,           ///< NaN or infinity in H or A
+  kDimensionMismatch,    ///< a matrix or vector has the wrong size for n, m
+  kNotPositiveDefinite,  ///< H is not symmetric positive definite (Cholesky failed)
+  kNotFinite,            ///< NaN or infinity in H or A
 };
 
 enum class SolveStatus : std::uint8_t {
   kSolved,
-  kMaxIterations,       ///< iteration cap reached; x is the last (dual-feasible) iterate
-  kTimeLimit,           ///< time budget exceeded; x is the last iterate
-  kInfeasible,          ///< the constraints admit no point (detected by the dual method)
-  kNonConvex,           ///< setup did not succeed (H not positive definite): nothing solved
-  kInvalidInput,        ///< NaN in the vectors, or a lower bound above its upper bound
+  kMaxIterations,  ///< iteration cap reached; x is the last (dual-feasible) iterate
+  kTimeLimit,      ///< time budget exceeded; x is the last iterate
+  kInfeasible,     ///< the constraints admit no point (detected by the dual method)
+  kNonConvex,      ///< setup did not succeed (H not positive definite): nothing solved
+  kInvalidInput,   ///< NaN in the vectors, or a lower bound above its upper bound
 };
 
 const char* to_string(SetupStatus status);
@@ -37,20 +37,20 @@ const char* to_string(SolveStatus status);
 
 struct SolverSettings {
   int max_iterations = 200;
-  double time_limit_s = 0.0;          ///< 0 = none
-  double feasibility_tolerance = 1e-9; ///< constraint violation accepted as satisfied
-  double infinity = 1e20;              ///< bounds at or beyond ±infinity are absent
+  double time_limit_s = 0.0;            ///< 0 = none
+  double feasibility_tolerance = 1e-9;  ///< constraint violation accepted as satisfied
+  double infinity = 1e20;               ///< bounds at or beyond ±infinity are absent
 };
 
 struct SolveInfo {
   SolveStatus status = SolveStatus::kNonConvex;
-  int iterations = 0;                  ///< constraints added + removed by the active-set
-                                       ///< iterations (re-adding the equalities and the warm-start
-                                       ///< working set to the factors is not counted)
+  int iterations = 0;  ///< constraints added + removed by the active-set
+                       ///< iterations (re-adding the equalities and the warm-start
+                       ///< working set to the factors is not counted)
   double solve_time_s = 0.0;
-  double objective = 0.0;              ///< ½xᵀHx + fᵀx at the returned x
-  double primal_residual = 0.0;        ///< largest bound/constraint violation at x
-  double dual_residual = 0.0;          ///< ‖Hx + f + Aᵀλ_A + λ_x‖∞ at the returned multipliers
+  double objective = 0.0;        ///< ½xᵀHx + fᵀx at the returned x
+  double primal_residual = 0.0;  ///< largest bound/constraint violation at x
+  double dual_residual = 0.0;    ///< ‖Hx + f + Aᵀλ_A + λ_x‖∞ at the returned multipliers
   int active_constraints = 0;
 };
 

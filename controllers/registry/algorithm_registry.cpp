@@ -2,9 +2,9 @@
 
 #include "controllers/adaptive/adaptive_washout.hpp"
 #include "controllers/classical/classical_washout.hpp"
+#include "controllers/mpc/mpc_cueing.hpp"
 #include "controllers/nonlinear/nonlinear_washout.hpp"
 #include "controllers/optimal/optimal_washout.hpp"
-#include "controllers/mpc/mpc_cueing.hpp"
 
 namespace otolith::cueing {
 namespace {

@@ -7,29 +7,31 @@
 
 // SLICOT SB02OD, Fortran calling convention: every argument by reference, column-major arrays,
 // LOGICAL as a 4-byte integer, and one hidden length per CHARACTER argument at the end.
-extern "C" void sb02od_(const char* dico, const char* jobb, const char* fact, const char* uplo,
-                        const char* jobl, const char* sort, const int* n, const int* m,
-                        const int* p, const double* a, const int* lda, const double* b,
-                        const int* ldb, const double* q, const int* ldq, const double* r,
-                        const int* ldr, const double* l, const int* ldl, double* rcond, double* x,
-                        const int* ldx, double* alfar, double* alfai, double* beta, double* s,
-                        const int* lds, double* t, const int* ldt, double* u, const int* ldu,
-                        const double* tol, int* iwork, double* dwork, const int* ldwork,
-                        int* bwork, int* info, std::size_t dico_len, std::size_t jobb_len,
-                        std::size_t fact_len, std::size_t uplo_len, std::size_t jobl_len,
-                        std::size_t sort_len);
+extern "C" void sb02od_(const char* dico, const char* jobb, const char* fact, const char* uplo, const char* jobl,
+                        const char* sort, const int* n, const int* m, const int* p, const double* a, const int* lda,
+                        const double* b, const int* ldb, const double* q, const int* ldq, const double* r,
+                        const int* ldr, const double* l, const int* ldl, double* rcond, double* x, const int* ldx,
+                        double* alfar, double* alfai, double* beta, double* s, const int* lds, double* t,
+                        const int* ldt, double* u, const int* ldu, const double* tol, int* iwork, double* dwork,
+                        const int* ldwork, int* bwork, int* info, std::size_t dico_len, std::size_t jobb_len,
+                        std::size_t fact_len, std::size_t uplo_len, std::size_t jobl_len, std::size_t sort_len);
 
 namespace otolith::riccati {
 
 const char* status_message(RiccatiStatus status) {
   switch (status) {
-    case RiccatiStatus::kOk: return "solved";
-    case RiccatiStatus::kInvalidDimensions: return "matrix dimensions do not agree";
-    case RiccatiStatus::kNotFinite: return "the data contain NaN or Inf";
-    case RiccatiStatus::kSolverFailed: return "SLICOT SB02OD failed";
+    case RiccatiStatus::kOk:
+      return "solved";
+    case RiccatiStatus::kInvalidDimensions:
+      return "matrix dimensions do not agree";
+    case RiccatiStatus::kNotFinite:
+      return "the data contain NaN or Inf";
+    case RiccatiStatus::kSolverFailed:
+      return "SLICOT SB02OD failed";
     case RiccatiStatus::kNotStabilizing:
       return "no stabilizing solution: (A, B) not stabilizable or (Q, A) not detectable";
-    case RiccatiStatus::kResidualTooLarge: return "the solution's residual is too large";
+    case RiccatiStatus::kResidualTooLarge:
+      return "the solution's residual is too large";
   }
   return "unknown status";
 }
@@ -39,13 +41,20 @@ using Eigen::MatrixXd;
 
 const char* slicot_info_message(int info) {
   switch (info) {
-    case 1: return "the extended matrix pencil is singular";
-    case 2: return "the QZ algorithm failed";
-    case 3: return "reordering of the generalized eigenvalues failed";
-    case 4: return "reordering changed the eigenvalues (ill-conditioned or on the boundary)";
-    case 5: return "the stable deflating subspace does not have dimension N";
-    case 6: return "singular matrix while computing X (not stabilizable or not detectable)";
-    default: return info < 0 ? "illegal argument" : "unknown failure";
+    case 1:
+      return "the extended matrix pencil is singular";
+    case 2:
+      return "the QZ algorithm failed";
+    case 3:
+      return "reordering of the generalized eigenvalues failed";
+    case 4:
+      return "reordering changed the eigenvalues (ill-conditioned or on the boundary)";
+    case 5:
+      return "the stable deflating subspace does not have dimension N";
+    case 6:
+      return "singular matrix while computing X (not stabilizable or not detectable)";
+    default:
+      return info < 0 ? "illegal argument" : "unknown failure";
   }
 }
 
@@ -57,23 +66,21 @@ std::string format(const char* fmt, double a, double b = 0.0) {
 
 MatrixXd cross_term(const MatrixXd& s, Eigen::Index n, Eigen::Index m) {
   if (s.size() == 0) return MatrixXd::Zero(n, m);
-  if (s.rows() != n || s.cols() != m)
-    throw RiccatiError(RiccatiStatus::kInvalidDimensions, "S must be N×M");
+  if (s.rows() != n || s.cols() != m) throw RiccatiError(RiccatiStatus::kInvalidDimensions, "S must be N×M");
   return s;
 }
 
 void check_dimensions(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q, const MatrixXd& r) {
   const Eigen::Index n = a.rows();
-  if (n == 0 || a.cols() != n || b.rows() != n || b.cols() == 0 || q.rows() != n ||
-      q.cols() != n || r.rows() != b.cols() || r.cols() != b.cols())
-    throw RiccatiError(RiccatiStatus::kInvalidDimensions,
-                       "A N×N, B N×M, Q N×N, R M×M with N, M ≥ 1");
+  if (n == 0 || a.cols() != n || b.rows() != n || b.cols() == 0 || q.rows() != n || q.cols() != n ||
+      r.rows() != b.cols() || r.cols() != b.cols())
+    throw RiccatiError(RiccatiStatus::kInvalidDimensions, "A N×N, B N×M, Q N×N, R M×M with N, M ≥ 1");
   if (!a.allFinite() || !b.allFinite() || !q.allFinite() || !r.allFinite())
     throw RiccatiError(RiccatiStatus::kNotFinite, "");
 }
 
-RiccatiSolution solve(bool discrete, const MatrixXd& a, const MatrixXd& b, const MatrixXd& q_in,
-                      const MatrixXd& r_in, const MatrixXd& s_in, double tolerance) {
+RiccatiSolution solve(bool discrete, const MatrixXd& a, const MatrixXd& b, const MatrixXd& q_in, const MatrixXd& r_in,
+                      const MatrixXd& s_in, double tolerance) {
   check_dimensions(a, b, q_in, r_in);
   const int n = static_cast<int>(a.rows());
   const int m = static_cast<int>(b.cols());
@@ -95,10 +102,9 @@ RiccatiSolution solve(bool discrete, const MatrixXd& a, const MatrixXd& b, const
   const double tol = 0.0;  // SLICOT's default (machine epsilon)
   int info = 0;
   const char dico = discrete ? 'D' : 'C';
-  sb02od_(&dico, "B", "N", "U", "N", "S", &n, &m, &p, a.data(), &n, b.data(), &n, q.data(), &n,
-          r.data(), &m, s.data(), &n, &rcond, x.data(), &n, alfar.data(), alfai.data(),
-          beta.data(), s_work.data(), &lds, t_work.data(), &ldt, u_work.data(), &ldu, &tol,
-          iwork.data(), dwork.data(), &ldwork, bwork.data(), &info, 1, 1, 1, 1, 1, 1);
+  sb02od_(&dico, "B", "N", "U", "N", "S", &n, &m, &p, a.data(), &n, b.data(), &n, q.data(), &n, r.data(), &m, s.data(),
+          &n, &rcond, x.data(), &n, alfar.data(), alfai.data(), beta.data(), s_work.data(), &lds, t_work.data(), &ldt,
+          u_work.data(), &ldu, &tol, iwork.data(), dwork.data(), &ldwork, bwork.data(), &info, 1, 1, 1, 1, 1, 1);
   if (info != 0) {
     throw RiccatiError(RiccatiStatus::kSolverFailed,
                        "INFO = " + std::to_string(info) + ": " + slicot_info_message(info));
@@ -122,10 +128,9 @@ RiccatiSolution solve(bool discrete, const MatrixXd& a, const MatrixXd& b, const
     worst = std::max(worst, discrete ? std::abs(lambda) : lambda.real());
   }
   if (!sol.x.allFinite() || !sol.k.allFinite() || !(discrete ? worst < 1.0 : worst < 0.0)) {
-    throw RiccatiError(RiccatiStatus::kNotStabilizing,
-                       format(discrete ? "largest |eigenvalue| of A − BK = %.9g"
-                                       : "largest Re(eigenvalue) of A − BK = %.9g",
-                              worst));
+    throw RiccatiError(
+        RiccatiStatus::kNotStabilizing,
+        format(discrete ? "largest |eigenvalue| of A − BK = %.9g" : "largest Re(eigenvalue) of A − BK = %.9g", worst));
   }
   if (!(sol.relative_residual <= tolerance)) {
     throw RiccatiError(RiccatiStatus::kResidualTooLarge,
@@ -135,8 +140,8 @@ RiccatiSolution solve(bool discrete, const MatrixXd& a, const MatrixXd& b, const
 }
 }  // namespace
 
-double discrete_residual(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q,
-                         const MatrixXd& r, const MatrixXd& s_in, const MatrixXd& x) {
+double discrete_residual(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q, const MatrixXd& r,
+                         const MatrixXd& s_in, const MatrixXd& x) {
   const MatrixXd s = cross_term(s_in, a.rows(), b.cols());
   const MatrixXd axa = a.transpose() * x * a;
   const MatrixXd axb_s = a.transpose() * x * b + s;
@@ -147,8 +152,8 @@ double discrete_residual(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q
   return scale > 0.0 ? res.norm() / scale : 0.0;
 }
 
-double continuous_residual(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q,
-                           const MatrixXd& r, const MatrixXd& s_in, const MatrixXd& x) {
+double continuous_residual(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q, const MatrixXd& r,
+                           const MatrixXd& s_in, const MatrixXd& x) {
   const MatrixXd s = cross_term(s_in, a.rows(), b.cols());
   const MatrixXd xa = x * a;
   const MatrixXd xb_s = x * b + s;
@@ -158,13 +163,13 @@ double continuous_residual(const MatrixXd& a, const MatrixXd& b, const MatrixXd&
   return scale > 0.0 ? res.norm() / scale : 0.0;
 }
 
-RiccatiSolution solve_discrete(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q,
-                               const MatrixXd& r, const MatrixXd& s, double residual_tolerance) {
+RiccatiSolution solve_discrete(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q, const MatrixXd& r,
+                               const MatrixXd& s, double residual_tolerance) {
   return solve(true, a, b, q, r, s, residual_tolerance);
 }
 
-RiccatiSolution solve_continuous(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q,
-                                 const MatrixXd& r, const MatrixXd& s, double residual_tolerance) {
+RiccatiSolution solve_continuous(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q, const MatrixXd& r,
+                                 const MatrixXd& s, double residual_tolerance) {
   return solve(false, a, b, q, r, s, residual_tolerance);
 }
 

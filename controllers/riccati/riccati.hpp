@@ -43,35 +43,31 @@ class RiccatiError : public std::runtime_error {
 };
 
 struct RiccatiSolution {
-  Eigen::MatrixXd x;                          ///< the stabilizing solution, symmetric
-  Eigen::MatrixXd k;                          ///< the optimal gain, u = −K x
-  Eigen::VectorXcd closed_loop_eigenvalues;   ///< eigenvalues of A − BK (Eigen, not SLICOT's)
-  double relative_residual = 0.0;             ///< see discrete_residual / continuous_residual
-  double rcond = 0.0;                         ///< SLICOT's reciprocal condition estimate
+  Eigen::MatrixXd x;                         ///< the stabilizing solution, symmetric
+  Eigen::MatrixXd k;                         ///< the optimal gain, u = −K x
+  Eigen::VectorXcd closed_loop_eigenvalues;  ///< eigenvalues of A − BK (Eigen, not SLICOT's)
+  double relative_residual = 0.0;            ///< see discrete_residual / continuous_residual
+  double rcond = 0.0;                        ///< SLICOT's reciprocal condition estimate
 };
 
 /// Solves the discrete-time equation. S may be an empty matrix (no cross term). Throws
 /// RiccatiError when SLICOT fails, the result is not stabilizing or its relative residual exceeds
 /// `residual_tolerance`.
-RiccatiSolution solve_discrete(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
-                               const Eigen::MatrixXd& q, const Eigen::MatrixXd& r,
-                               const Eigen::MatrixXd& s = Eigen::MatrixXd(),
+RiccatiSolution solve_discrete(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const Eigen::MatrixXd& q,
+                               const Eigen::MatrixXd& r, const Eigen::MatrixXd& s = Eigen::MatrixXd(),
                                double residual_tolerance = 1e-8);
 
 /// Solves the continuous-time equation (SB02OD with DICO = 'C'); same contract.
-RiccatiSolution solve_continuous(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
-                                 const Eigen::MatrixXd& q, const Eigen::MatrixXd& r,
-                                 const Eigen::MatrixXd& s = Eigen::MatrixXd(),
+RiccatiSolution solve_continuous(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const Eigen::MatrixXd& q,
+                                 const Eigen::MatrixXd& r, const Eigen::MatrixXd& s = Eigen::MatrixXd(),
                                  double residual_tolerance = 1e-8);
 
 /// ‖residual‖_F / (‖Q‖_F + ‖X‖_F + ‖AᵀXA‖_F + ‖(AᵀXB+S)K‖_F): 0 for an exact solution, about
 /// machine precision for a good one, independent of the scaling of the data.
-double discrete_residual(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
-                         const Eigen::MatrixXd& q, const Eigen::MatrixXd& r,
-                         const Eigen::MatrixXd& s, const Eigen::MatrixXd& x);
-double continuous_residual(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
-                           const Eigen::MatrixXd& q, const Eigen::MatrixXd& r,
-                           const Eigen::MatrixXd& s, const Eigen::MatrixXd& x);
+double discrete_residual(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const Eigen::MatrixXd& q,
+                         const Eigen::MatrixXd& r, const Eigen::MatrixXd& s, const Eigen::MatrixXd& x);
+double continuous_residual(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const Eigen::MatrixXd& q,
+                           const Eigen::MatrixXd& r, const Eigen::MatrixXd& s, const Eigen::MatrixXd& x);
 
 /// Warm-started refinement of a discrete Riccati solution with compile-time sizes: no allocation
 /// after construction. One Newton–Hewer step solves the Stein equation
@@ -88,15 +84,14 @@ class DiscreteRiccatiRefiner {
   using MatrixM = Eigen::Matrix<double, M, M>;
 
   struct Info {
-    int iterations = 0;         ///< Newton steps taken
-    bool accepted = true;       ///< false: a step was rejected (kept the previous solution)
+    int iterations = 0;    ///< Newton steps taken
+    bool accepted = true;  ///< false: a step was rejected (kept the previous solution)
     double relative_residual = 0.0;
   };
 
   DiscreteRiccatiRefiner() = default;
 
-  void set_problem(const MatrixN& a, const MatrixNM& b, const MatrixN& q, const MatrixM& r,
-                   const MatrixNM& s) {
+  void set_problem(const MatrixN& a, const MatrixNM& b, const MatrixN& q, const MatrixM& r, const MatrixNM& s) {
     a_ = a;
     b_ = b;
     q_ = q;

@@ -10,11 +10,16 @@ namespace otolith::cueing {
 
 const char* mode_name(CueingMode mode) {
   switch (mode) {
-    case CueingMode::kParked: return "PARKED";
-    case CueingMode::kEngaging: return "ENGAGING";
-    case CueingMode::kActive: return "ACTIVE";
-    case CueingMode::kParking: return "PARKING";
-    case CueingMode::kFault: return "FAULT";
+    case CueingMode::kParked:
+      return "PARKED";
+    case CueingMode::kEngaging:
+      return "ENGAGING";
+    case CueingMode::kActive:
+      return "ACTIVE";
+    case CueingMode::kParking:
+      return "PARKING";
+    case CueingMode::kFault:
+      return "FAULT";
   }
   return "?";
 }
@@ -26,8 +31,7 @@ CueingEngine::CueingEngine(const CueingContext& context, const EngineSettings& s
       algorithm_(std::move(configured_algorithm)),
       limiter_(context.limits, context.sample_time_s, context.limiter, context.workspace, context.hexapod) {
   if (!algorithm_) throw std::invalid_argument("cueing engine: no algorithm");
-  if (!(settings_.engage_time_s >= 0.0))
-    throw std::invalid_argument("cueing engine: engage time must be >= 0");
+  if (!(settings_.engage_time_s >= 0.0)) throw std::invalid_argument("cueing engine: engage time must be >= 0");
   const OscillationWatchdogSettings& w = settings_.watchdog;
   if (!(w.reversals >= 2 && w.reversals <= OscillationWatchdogSettings::kMaxReversals) ||
       !(w.window_s > 0.0 && std::isfinite(w.window_s)) ||
@@ -66,7 +70,9 @@ constexpr std::array<const char*, kDofCount> kEnergyOscillation = {
     "oscillation watchdog: sustained full-authority motion on roll (its mean kinetic energy over the energy window)",
     "oscillation watchdog: sustained full-authority motion on pitch (its mean kinetic energy over the energy window)",
     "oscillation watchdog: sustained full-authority motion on yaw (its mean kinetic energy over the energy window)"};
-int sign_of(double x) { return x > 0.0 ? 1 : -1; }
+int sign_of(double x) {
+  return x > 0.0 ? 1 : -1;
+}
 }  // namespace
 
 bool CueingEngine::ReversalCounter::add(int sign, long tick, int needed, long window_ticks) {
@@ -166,7 +172,8 @@ const prediction::FutureView& CueingEngine::future_at_head(const prediction::Fut
     preview_at_head_.sequence_number = p.sequence_number;
     preview_at_head_.stamp_ns = p.stamp_ns;
     preview_at_head_.state_sequence_number = p.state_sequence_number;
-    preview_at_head_.count = std::min<std::uint16_t>(p.count, static_cast<std::uint16_t>(prediction::kMaxPreviewSamples));
+    preview_at_head_.count =
+        std::min<std::uint16_t>(p.count, static_cast<std::uint16_t>(prediction::kMaxPreviewSamples));
     for (std::size_t i = 0; i < preview_at_head_.count; ++i) {
       const prediction::PreviewPoint& from = p.samples[i];
       VehicleSample s;
@@ -193,7 +200,9 @@ const prediction::FutureView& CueingEngine::future_at_head(const prediction::Fut
   return future_view_;
 }
 
-void CueingEngine::enter(CueingMode mode) { output_.mode = mode; }
+void CueingEngine::enter(CueingMode mode) {
+  output_.mode = mode;
+}
 
 void CueingEngine::fault(const char* reason) {
   fault_reason_ = reason;
@@ -211,7 +220,7 @@ void CueingEngine::retire(std::unique_ptr<MotionCueingAlgorithm> algorithm) {
 }
 
 std::unique_ptr<MotionCueingAlgorithm> CueingEngine::switch_algorithm(std::unique_ptr<MotionCueingAlgorithm> next,
-                                                                     double blend_time_s) {
+                                                                      double blend_time_s) {
   if (!next || previous_) return next;  // one switch at a time (see the header)
   next->activate(limiter_.state(), output_.algorithm_input);
   const bool running = output_.mode == CueingMode::kEngaging || output_.mode == CueingMode::kActive;
@@ -285,7 +294,8 @@ const EngineOutput& CueingEngine::step(const VehicleSample* input, bool input_fr
         const double x = std::min(1.0, blend_elapsed_s_ / blend_time_s_);
         const double w = x * x * (3.0 - 2.0 * x);
         previous_->observe_future(view);
-        if (previous_->update(output_.algorithm_input, dt, old_request) == StepResult::kOk && old_request.all_finite()) {
+        if (previous_->update(output_.algorithm_input, dt, old_request) == StepResult::kOk &&
+            old_request.all_finite()) {
           request.pose = (1.0 - w) * old_request.pose + w * request.pose;
           request.velocity = (1.0 - w) * old_request.velocity + w * request.velocity;
           request.acceleration = (1.0 - w) * old_request.acceleration + w * request.acceleration;
@@ -352,8 +362,8 @@ const EngineOutput& CueingEngine::fail_safe(const char* reason) noexcept {
   if (previous_) retire(std::move(previous_));
   fault(reason);
   output_.input_fade = 0.0;
-  output_.command = limiter_.step(
-      platform::neutral_return_step(limiter_.state(), context_.sample_time_s, settings_.neutral_return));
+  output_.command =
+      limiter_.step(platform::neutral_return_step(limiter_.state(), context_.sample_time_s, settings_.neutral_return));
   output_.limiter_active = limiter_.acting();
   output_.legs = kinematics::legs(context_.hexapod, output_.command);
   return output_;

@@ -34,9 +34,9 @@ struct OscillationWatchdogSettings {
   bool enabled = true;
   double acceleration_fraction = 0.8;
   double velocity_fraction = 0.8;
-  int reversals = 6;        ///< 1..kMaxReversals
+  int reversals = 6;  ///< 1..kMaxReversals
   double window_s = 2.0;
-  double energy_fraction = 0.25;   ///< (0, 1]: RMS speed of half the full speed for the window
+  double energy_fraction = 0.25;  ///< (0, 1]: RMS speed of half the full speed for the window
   double energy_window_s = 10.0;
   static constexpr int kMaxReversals = 16;
   /// The energy bound applies to roll, pitch and yaw only (kinetic_energy() reports all six): a
@@ -49,20 +49,20 @@ struct OscillationWatchdogSettings {
 
 struct EngineSettings {
   Vec3 vehicle_head_offset_m = Vec3::Zero();  ///< vehicle driver head vs reference point, body axes
-  bool auto_engage = true;       ///< engage by itself when fresh input arrives
-  double engage_time_s = 2.0;    ///< input fade-in while ENGAGING
+  bool auto_engage = true;                    ///< engage by itself when fresh input arrives
+  double engage_time_s = 2.0;                 ///< input fade-in while ENGAGING
   platform::NeutralReturnSettings neutral_return;
   OscillationWatchdogSettings watchdog;
 };
 
 struct EngineOutput {
   CueingMode mode = CueingMode::kParked;
-  PlatformState command;          ///< after the safety limiter: always inside the limits
-  kinematics::LegState legs;      ///< the command's leg lengths, rates, accelerations (exact IK)
-  bool limiter_active = false;    ///< the limiter changed the request this tick
-  double input_fade = 0.0;        ///< 0..1, how much of the vehicle's motion is fed in
-  CueInput vehicle_at_head;       ///< the newest vehicle sample moved to the driver's head
-  CueInput algorithm_input;       ///< what the algorithm was given (vehicle_at_head, faded)
+  PlatformState command;        ///< after the safety limiter: always inside the limits
+  kinematics::LegState legs;    ///< the command's leg lengths, rates, accelerations (exact IK)
+  bool limiter_active = false;  ///< the limiter changed the request this tick
+  double input_fade = 0.0;      ///< 0..1, how much of the vehicle's motion is fed in
+  CueInput vehicle_at_head;     ///< the newest vehicle sample moved to the driver's head
+  CueInput algorithm_input;     ///< what the algorithm was given (vehicle_at_head, faded)
 };
 
 /// The vehicle sample moved to the vehicle driver's head (what the engine gives its algorithm).
@@ -101,8 +101,8 @@ class CueingEngine {
   /// state again and again would hand the platform to freshly activated algorithms faster than they
   /// can settle (a storm of such switches drove sway to its limits), so any sequence of switches
   /// now costs at most one blend at a time. Returns nullptr when the switch was taken.
-  [[nodiscard]] std::unique_ptr<MotionCueingAlgorithm> switch_algorithm(
-      std::unique_ptr<MotionCueingAlgorithm> next, double blend_time_s);
+  [[nodiscard]] std::unique_ptr<MotionCueingAlgorithm> switch_algorithm(std::unique_ptr<MotionCueingAlgorithm> next,
+                                                                        double blend_time_s);
   /// An algorithm a finished switch no longer needs (nullptr if none); call every tick.
   std::unique_ptr<MotionCueingAlgorithm> take_retired() {
     for (auto& r : retired_)
@@ -155,7 +155,7 @@ class CueingEngine {
   double fade_progress_s_ = 0.0;
   bool engage_requested_ = false;
   bool park_requested_ = false;
-  bool hold_parked_ = false;      // an operator parked: do not engage by itself
+  bool hold_parked_ = false;  // an operator parked: do not engage by itself
   const char* fault_reason_ = "";
   std::array<ReversalCounter, kDofCount> acceleration_reversals_{}, velocity_reversals_{};
   // The preview moved to the head (converted again when a new one arrives or the fade changes).

@@ -11,7 +11,9 @@ namespace {
 struct Held {
   double cd, sd, inv_mass, inv_inertia;
   Held(const BicycleParameters& p, const BicycleInputs& in)
-      : cd(std::cos(in.steering_rad)), sd(std::sin(in.steering_rad)), inv_mass(1.0 / p.mass_kg),
+      : cd(std::cos(in.steering_rad)),
+        sd(std::sin(in.steering_rad)),
+        inv_mass(1.0 / p.mass_kg),
         inv_inertia(1.0 / p.yaw_inertia_kg_m2) {}
 };
 

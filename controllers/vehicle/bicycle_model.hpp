@@ -43,7 +43,7 @@ BicycleMotion bicycle_motion(const BicycleParameters& p, const BicycleState& s, 
 
 /// Advances by dt with RK2 (midpoint), in `substeps` equal steps or more: as many as keep h·ρ ≤ 1/2,
 /// ρ a bound on the lateral Jacobian's spectral radius (stiff at low speed: about (C_f + C_r)/(m v_x)).
-BicycleState bicycle_step(const BicycleParameters& p, const BicycleState& s, const BicycleInputs& in,
-                          double dt, int substeps = 2);
+BicycleState bicycle_step(const BicycleParameters& p, const BicycleState& s, const BicycleInputs& in, double dt,
+                          int substeps = 2);
 
 }  // namespace otolith::vehicle

@@ -117,13 +117,12 @@ PathPoint Path::at(double s_m) const {
     return p;
   }
   if (s_m <= 0.0) return points_.front();
-  const auto upper = std::upper_bound(points_.begin(), points_.end(), s_m,
-                                      [](double s, const PathPoint& p) { return s < p.s_m; });
+  const auto upper =
+      std::upper_bound(points_.begin(), points_.end(), s_m, [](double s, const PathPoint& p) { return s < p.s_m; });
   const PathPoint& b = *upper;
   const PathPoint& a = *(upper - 1);
   const double u = (s_m - a.s_m) / (b.s_m - a.s_m);
-  return PathPoint{s_m, lerp(a.x_m, b.x_m, u), lerp(a.y_m, b.y_m, u),
-                   lerp(a.heading_rad, b.heading_rad, u),
+  return PathPoint{s_m, lerp(a.x_m, b.x_m, u), lerp(a.y_m, b.y_m, u), lerp(a.heading_rad, b.heading_rad, u),
                    lerp(a.curvature_per_m, b.curvature_per_m, u)};
 }
 
@@ -220,11 +219,9 @@ void Driver::initialize(const DriverObservation& observation) {
   speed_integral_ = 0.0;
   accel_integral_ = 0.0;
   const LongitudinalMode mode = phases_.front().mode;
-  net_force_ = mode == LongitudinalMode::kHold
-                   ? -params_.hold_brake_accel_g * vehicle_.mass_kg * kGravity
-                   : driving_resistance_n(vehicle_, observation.vx_m_s);
-  steering_ = std::clamp(desired_steering(observation, 0.0), -params_.max_steering_rad,
-                         params_.max_steering_rad);
+  net_force_ = mode == LongitudinalMode::kHold ? -params_.hold_brake_accel_g * vehicle_.mass_kg * kGravity
+                                               : driving_resistance_n(vehicle_, observation.vx_m_s);
+  steering_ = std::clamp(desired_steering(observation, 0.0), -params_.max_steering_rad, params_.max_steering_rad);
 }
 
 double Driver::feedforward_steering(double lateral_accel_m_s2, double speed_m_s, double dt_s) {
@@ -260,16 +257,15 @@ double Driver::desired_steering(const DriverObservation& o, double dt_s) {
   const double course = o.yaw_rad + std::atan2(o.vy_m_s, std::max(o.vx_m_s, 1.0));
   const double heading_error = wrap_angle(course - projection_.heading_rad);
   const double lookahead = std::max(params_.min_lookahead_m, v * params_.lookahead_time_s);
-  const double preview_curvature =
-      path_.at(projection_.s_m + v * params_.preview_time_s).curvature_per_m;
+  const double preview_curvature = path_.at(projection_.s_m + v * params_.preview_time_s).curvature_per_m;
   // The demand is smoothed by two first-order lags before the inverse (whose high-frequency gain
   // is three times its static one), and the preview time makes up for their delay of 2τ.
   const double smoothing = dt_s / (params_.feedforward_smoothing_s + dt_s);
   demand_lag1_ += smoothing * (v * v * preview_curvature - demand_lag1_);
   demand_lag2_ += smoothing * (demand_lag1_ - demand_lag2_);
   const double feedforward = feedforward_steering(demand_lag2_, v, dt_s);
-  const double feedback_curvature = -2.0 * projection_.lateral_offset_m / (lookahead * lookahead) -
-                                    2.0 * heading_error / lookahead;
+  const double feedback_curvature =
+      -2.0 * projection_.lateral_offset_m / (lookahead * lookahead) - 2.0 * heading_error / lookahead;
   // Feedback curvature through the steady-state steering characteristic: kinematic part plus the
   // understeer K·a_y (Gillespie 1992, ch. 6).
   return feedforward + (vehicle_.wheelbase_m() + understeer_ * v * v) * feedback_curvature;
@@ -342,11 +338,10 @@ double Driver::desired_net_force(const DriverObservation& o, double dt_s) {
         return -hold;
       }
       const double error = speed_reference_ - v;
-      const double force = m * (dv / dt_s + params_.speed_gain_per_s * error +
-                                params_.speed_integral_gain_per_s2 * speed_integral_) +
-                           resistance;
-      const bool pushing_limit =
-          (force > max_drive && error > 0.0) || (force < -max_brake && error < 0.0);
+      const double force =
+          m * (dv / dt_s + params_.speed_gain_per_s * error + params_.speed_integral_gain_per_s2 * speed_integral_) +
+          resistance;
+      const bool pushing_limit = (force > max_drive && error > 0.0) || (force < -max_brake && error < 0.0);
       if (!pushing_limit && free_pedal) speed_integral_ += error * dt_s;
       return force;
     }
@@ -355,14 +350,12 @@ double Driver::desired_net_force(const DriverObservation& o, double dt_s) {
       if (command < 0.0 && v < params_.standstill_speed_m_s) {
         return -std::max(hold, m * std::abs(command));
       }
-      const double force =
-          m * (command + params_.accel_integral_gain_per_s * accel_integral_) + resistance;
+      const double force = m * (command + params_.accel_integral_gain_per_s * accel_integral_) + resistance;
       const bool saturated = force > max_drive || force < -max_brake;
       // Below ~1 m/s the brake fades (standstill), which is not an error to integrate.
       if (v > 1.0 && free_pedal && !saturated) {
         const double bound = kAccelIntegralLimit_m_s2 / params_.accel_integral_gain_per_s;
-        accel_integral_ =
-            std::clamp(accel_integral_ + (command - o.accel_x_m_s2) * dt_s, -bound, bound);
+        accel_integral_ = std::clamp(accel_integral_ + (command - o.accel_x_m_s2) * dt_s, -bound, bound);
       }
       return force;
     }
@@ -379,8 +372,7 @@ VehicleInputs Driver::update(const DriverObservation& o, double dt_s) {
   }
   // Steering: desired angle, then the angle and rate limits of a human driver.
   const double steer_step = params_.max_steering_rate_rad_s * dt_s;
-  const double steer =
-      std::clamp(desired_steering(o, dt_s), -params_.max_steering_rad, params_.max_steering_rad);
+  const double steer = std::clamp(desired_steering(o, dt_s), -params_.max_steering_rad, params_.max_steering_rad);
   const double steering_before = steering_;
   steering_ += std::clamp(steer - steering_, -steer_step, steer_step);
   if (params_.steering_noise_rad > 0.0) {
@@ -401,8 +393,8 @@ VehicleInputs Driver::update(const DriverObservation& o, double dt_s) {
   // Pedals: one signed net force (drive > 0, brake < 0) with bounds and a rate limit.
   const double m = vehicle_.mass_kg;
   const double v = std::max(o.vx_m_s, 0.0);
-  const double force = std::clamp(desired_net_force(o, dt_s),
-                                  -params_.max_brake_accel_g * m * kGravity, max_drive_force_n(v));
+  const double force =
+      std::clamp(desired_net_force(o, dt_s), -params_.max_brake_accel_g * m * kGravity, max_drive_force_n(v));
   const double force_step = params_.force_rate_g_per_s * m * kGravity * dt_s;
   net_force_ += std::clamp(force - net_force_, -force_step, force_step);
   rate_limited_ = std::abs(force - net_force_) > 1e-6;

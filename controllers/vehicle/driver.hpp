@@ -173,9 +173,9 @@ class Driver {
   double stopped_time_ = 0.0;     ///< time continuously at standstill [s]
   bool rate_limited_ = false;     ///< the last pedal command hit the rate limit
   bool started_ = false;
-  double triggered_for_ = -1.0;   ///< time since the next phase's trigger fired (reaction_delay_s), −1: not yet
+  double triggered_for_ = -1.0;  ///< time since the next phase's trigger fired (reaction_delay_s), −1: not yet
   std::mt19937_64 noise_generator_;
-  double noise_ = 0.0;            ///< the steering noise now [rad]
+  double noise_ = 0.0;  ///< the steering noise now [rad]
 };
 
 }  // namespace otolith::vehicle

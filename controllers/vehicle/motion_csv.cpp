@@ -16,8 +16,8 @@
 namespace otolith::vehicle {
 namespace {
 const std::array<const char*, 24> kColumns = {
-    "t",    "f_x",   "f_y", "f_z", "w_x", "w_y", "w_z",   "dw_x",     "dw_y",   "dw_z",
-    "roll", "pitch", "yaw", "v_x", "v_y", "v_z", "steer", "fl_front", "fl_rear",
+    "t", "f_x", "f_y", "f_z", "w_x", "w_y", "w_z", "dw_x", "dw_y", "dw_z", "roll", "pitch", "yaw", "v_x", "v_y", "v_z",
+    "steer", "fl_front", "fl_rear",
     // The driver's inputs (DriverInput): with any of them, every row has them.
     "throttle", "brake", "steering_wheel", "steering_wheel_rate", nullptr};
 constexpr std::size_t kColumnCount = 23;
@@ -25,19 +25,42 @@ constexpr std::size_t kFirstDriverColumn = 19;
 
 double* field(VehicleSample& s, std::size_t column) {
   switch (column) {
-    case 0: return &s.t;
-    case 1: case 2: case 3: return &s.specific_force(static_cast<Eigen::Index>(column - 1));
-    case 4: case 5: case 6: return &s.angular_velocity(static_cast<Eigen::Index>(column - 4));
-    case 7: case 8: case 9: return &s.angular_acceleration(static_cast<Eigen::Index>(column - 7));
-    case 10: case 11: case 12: return &s.euler(static_cast<Eigen::Index>(column - 10));
-    case 13: case 14: case 15: return &s.velocity(static_cast<Eigen::Index>(column - 13));
-    case 16: return &s.steering_angle;
-    case 17: return &s.longitudinal_force_front;
-    case 18: return &s.longitudinal_force_rear;
-    case 19: return &s.driver.throttle;
-    case 20: return &s.driver.brake;
-    case 21: return &s.driver.steering_wheel_angle;
-    default: return &s.driver.steering_wheel_rate;
+    case 0:
+      return &s.t;
+    case 1:
+    case 2:
+    case 3:
+      return &s.specific_force(static_cast<Eigen::Index>(column - 1));
+    case 4:
+    case 5:
+    case 6:
+      return &s.angular_velocity(static_cast<Eigen::Index>(column - 4));
+    case 7:
+    case 8:
+    case 9:
+      return &s.angular_acceleration(static_cast<Eigen::Index>(column - 7));
+    case 10:
+    case 11:
+    case 12:
+      return &s.euler(static_cast<Eigen::Index>(column - 10));
+    case 13:
+    case 14:
+    case 15:
+      return &s.velocity(static_cast<Eigen::Index>(column - 13));
+    case 16:
+      return &s.steering_angle;
+    case 17:
+      return &s.longitudinal_force_front;
+    case 18:
+      return &s.longitudinal_force_rear;
+    case 19:
+      return &s.driver.throttle;
+    case 20:
+      return &s.driver.brake;
+    case 21:
+      return &s.driver.steering_wheel_angle;
+    default:
+      return &s.driver.steering_wheel_rate;
   }
 }
 
@@ -103,8 +126,8 @@ std::vector<VehicleSample> read_motion_csv(std::istream& in, const std::string& 
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     const auto cells = split(line);
     if (cells.size() != column_of_cell.size())
-      fail(line_number, "expected " + std::to_string(column_of_cell.size()) + " fields, got " +
-                            std::to_string(cells.size()));
+      fail(line_number,
+           "expected " + std::to_string(column_of_cell.size()) + " fields, got " + std::to_string(cells.size()));
     VehicleSample s;
     s.specific_force.setZero();
     s.driver.valid = has_driver;
@@ -114,8 +137,8 @@ std::vector<VehicleSample> read_motion_csv(std::istream& in, const std::string& 
       errno = 0;
       const double v = std::strtod(begin, &end);
       if (cells[i].empty() || end != begin + cells[i].size() || errno == ERANGE || !std::isfinite(v))
-        fail(line_number, "field '" + std::string(kColumns[column_of_cell[i]]) + "' is not a finite number: '" +
-                              cells[i] + "'");
+        fail(line_number,
+             "field '" + std::string(kColumns[column_of_cell[i]]) + "' is not a finite number: '" + cells[i] + "'");
       *field(s, column_of_cell[i]) = v;
     }
     if (!samples.empty() && !(s.t > samples.back().t))
@@ -158,8 +181,8 @@ std::vector<VehicleSample> load_motion_csv(const std::string& path, double rate_
   const double count = resampled_count(samples, rate_hz);
   if (!(count <= static_cast<double>(kMaxResampledSamples))) {
     std::ostringstream s;
-    s << path << ": " << samples.back().t - samples.front().t << " s at " << rate_hz << " Hz would be "
-      << count << " samples, more than the " << kMaxResampledSamples << " allowed ("
+    s << path << ": " << samples.back().t - samples.front().t << " s at " << rate_hz << " Hz would be " << count
+      << " samples, more than the " << kMaxResampledSamples << " allowed ("
       << static_cast<double>(kMaxResampledSamples) / rate_hz << " s at this rate)";
     throw MotionCsvError(s.str());
   }

@@ -29,8 +29,8 @@ struct ScenarioDefinition {
   DriverParams driver;
 };
 
-LongitudinalPhase phase(PhaseTrigger trigger, double trigger_value, LongitudinalMode mode,
-                        double target = 0.0, double ramp_m_s2 = 2.0) {
+LongitudinalPhase phase(PhaseTrigger trigger, double trigger_value, LongitudinalMode mode, double target = 0.0,
+                        double ramp_m_s2 = 2.0) {
   LongitudinalPhase p;
   p.trigger = trigger;
   p.trigger_value = trigger_value;
@@ -49,8 +49,7 @@ LongitudinalPhase speed_at_distance(double s_m, double speed_m_s, double ramp_m_
 }
 
 LongitudinalPhase brake_at_distance(double s_m, double deceleration_g) {
-  return phase(PhaseTrigger::kDistance, s_m, LongitudinalMode::kAcceleration,
-               -deceleration_g * kGravity);
+  return phase(PhaseTrigger::kDistance, s_m, LongitudinalMode::kAcceleration, -deceleration_g * kGravity);
 }
 
 LongitudinalPhase hold_from_start() {
@@ -135,8 +134,7 @@ ScenarioDefinition thesis_lane_change_brake() {
 ScenarioDefinition thesis_accelerate_lane_change_brake() {
   ScenarioDefinition d;
   d.path.straight(510.0).lane_change(-3.5, 125.0).straight(2000.0);
-  d.phases = {hold_from_start(), speed_at_time(1.0, kmh(100.0), 3.0),
-              brake_at_distance(950.0, 0.45)};
+  d.phases = {hold_from_start(), speed_at_time(1.0, kmh(100.0), 3.0), brake_at_distance(950.0, 0.45)};
   return d;
 }
 
@@ -276,8 +274,7 @@ ScenarioDefinition braking_into_turn() {
   const double v = kmh(90.0);
   d.initial_speed_m_s = v;
   d.path.straight(130.0).turn(30.0, kPi / 2.0, 20.0).straight(10.0).turn(80.0, -kPi / 4.0, 25.0).straight(400.0);
-  d.phases = {speed_at_time(0.0, v), speed_at_distance(75.0, kmh(30.0), 3.5),
-              speed_at_distance(165.0, kmh(60.0), 3.0)};
+  d.phases = {speed_at_time(0.0, v), speed_at_distance(75.0, kmh(30.0), 3.5), speed_at_distance(165.0, kmh(60.0), 3.0)};
   return d;
 }
 
@@ -298,26 +295,19 @@ const std::vector<Entry>& entries() {
         "sustained acceleration and tilt coordination.",
         60.0},
        &thesis_accelerate_lane_change_brake},
-      {{"double-lane-change",
-        "ISO 3888-1 double lane change at 80 km/h: near-limit lateral transients and yaw.", 12.0},
+      {{"double-lane-change", "ISO 3888-1 double lane change at 80 km/h: near-limit lateral transients and yaw.", 12.0},
        &double_lane_change},
-      {{"slalom", "60 km/h slalom through 8 cones 18 m apart: periodic lateral force and roll.",
-        15.0},
-       &slalom},
-      {{"step-brake",
-        "0.8 g step brake from 100 km/h to standstill: pitch dive, stop jerk and rebound.", 8.0},
+      {{"slalom", "60 km/h slalom through 8 cones 18 m apart: periodic lateral force and roll.", 15.0}, &slalom},
+      {{"step-brake", "0.8 g step brake from 100 km/h to standstill: pitch dive, stop jerk and rebound.", 8.0},
        &step_brake},
       {{"steady-corner",
         "0.45 g constant-radius corner held for 15 s: sustained lateral specific force (tilt "
         "coordination).",
         26.0},
        &steady_corner},
-      {{"full-throttle",
-        "Full throttle from rest for 15 s: sustained longitudinal force fading with power.", 16.0},
+      {{"full-throttle", "Full throttle from rest for 15 s: sustained longitudinal force fading with power.", 16.0},
        &full_throttle},
-      {{"bumpy-road",
-        "70 km/h over an ISO 8608 class C rough road: heave and pitch vibration at a few Hz.",
-        20.0},
+      {{"bumpy-road", "70 km/h over an ISO 8608 class C rough road: heave and pitch vibration at a few Hz.", 20.0},
        &bumpy_road},
       {{"braking-into-turn",
         "From 90 km/h, a 0.36 g brake into a 90° right corner, turning in while still braking, then "
@@ -334,8 +324,7 @@ const std::vector<Entry>& entries() {
   return kEntries;
 }
 
-std::vector<VehicleSample> simulate(const ScenarioDefinition& definition, double duration_s,
-                                    double sample_rate_hz) {
+std::vector<VehicleSample> simulate(const ScenarioDefinition& definition, double duration_s, double sample_rate_hz) {
   const VehicleParams vehicle;
   SingleTrackModel model(vehicle, definition.road);
   VehicleState initial;

@@ -39,10 +39,9 @@ constexpr double kMaxLongitudinalUtilization = 0.98;
 
 StateVector pack(const VehicleState& s) {
   StateVector x;
-  x << s.vx_m_s, s.vy_m_s, s.yaw_rad, s.yaw_rate_rad_s, s.x_m, s.y_m, s.roll_rad, s.roll_rate_rad_s,
-      s.heave_m, s.heave_rate_m_s, s.pitch_rad, s.pitch_rate_rad_s, s.wheel_front_m,
-      s.wheel_front_rate_m_s, s.wheel_rear_m, s.wheel_rear_rate_m_s, s.load_transfer_accel_m_s2,
-      s.distance_m, s.drive_force_n, s.brake_force_n;
+  x << s.vx_m_s, s.vy_m_s, s.yaw_rad, s.yaw_rate_rad_s, s.x_m, s.y_m, s.roll_rad, s.roll_rate_rad_s, s.heave_m,
+      s.heave_rate_m_s, s.pitch_rad, s.pitch_rate_rad_s, s.wheel_front_m, s.wheel_front_rate_m_s, s.wheel_rear_m,
+      s.wheel_rear_rate_m_s, s.load_transfer_accel_m_s2, s.distance_m, s.drive_force_n, s.brake_force_n;
   return x;
 }
 
@@ -79,8 +78,7 @@ double smoothstep(double edge0, double edge1, double value) {
 /// Saturating lateral tire force with slope `stiffness` at zero slip and limit `peak`:
 /// F = peak·tanh(C α / peak), reduced by the friction ellipse under longitudinal force
 /// (Gillespie 1992, ch. 10, "friction circle").
-double lateral_tire_force(double slip_rad, double stiffness, double friction_limit_n,
-                          double longitudinal_force_n) {
+double lateral_tire_force(double slip_rad, double stiffness, double friction_limit_n, double longitudinal_force_n) {
   if (friction_limit_n <= 0.0) return 0.0;
   const double usage = std::min(std::abs(longitudinal_force_n) / friction_limit_n, 1.0);
   const double ellipse = std::sqrt(1.0 - usage * usage);
@@ -109,8 +107,8 @@ struct DerivedConstants {
   double suspension_damping;
 };
 
-Evaluation evaluate(const VehicleParams& p, const DerivedConstants& k, const RoadProfile& road,
-                    const StateVector& x, const VehicleInputs& u) {
+Evaluation evaluate(const VehicleParams& p, const DerivedConstants& k, const RoadProfile& road, const StateVector& x,
+                    const VehicleInputs& u) {
   Evaluation e;
   const double m = p.mass_kg;
   const double df = p.cog_to_front_axle_m;
@@ -137,13 +135,12 @@ Evaluation evaluate(const VehicleParams& p, const DerivedConstants& k, const Roa
   // The forces the actuators deliver: the requests through their lags (instant with a lag of 0).
   const double brake = std::max(p.brake_lag_s > 0.0 ? x[kBrakeForce] : u.brake_force_n, 0.0);
   const double drive = std::max(p.engine_lag_s > 0.0 ? x[kDriveForce] : u.drive_force_n, 0.0);
-  const double brake_rear = std::min((1.0 - p.brake_front_fraction) * brake,
-                                     p.rear_brake_friction_utilization * limit_rear);
+  const double brake_rear =
+      std::min((1.0 - p.brake_front_fraction) * brake, p.rear_brake_friction_utilization * limit_rear);
   const double brake_front = brake - brake_rear;
   const double roll_res = p.rolling_resistance_coefficient * fade;
   e.force_x_front = p.drive_front_fraction * drive - brake_front * fade - roll_res * e.load_front;
-  e.force_x_rear =
-      (1.0 - p.drive_front_fraction) * drive - brake_rear * fade - roll_res * e.load_rear;
+  e.force_x_rear = (1.0 - p.drive_front_fraction) * drive - brake_rear * fade - roll_res * e.load_rear;
   const double cap_front = kMaxLongitudinalUtilization * limit_front;
   const double cap_rear = kMaxLongitudinalUtilization * limit_rear;
   e.force_x_front = std::clamp(e.force_x_front, -cap_front, cap_front);
@@ -155,10 +152,9 @@ Evaluation evaluate(const VehicleParams& p, const DerivedConstants& k, const Roa
   const double vx_forward = std::max(vx, 0.0);
   e.slip_front = delta - std::atan2(vy + df * r, vx_forward);
   e.slip_rear = -std::atan2(vy - dr * r, vx_forward);
-  e.force_y_front = lateral_tire_force(e.slip_front, p.cornering_stiffness_front_n_per_rad,
-                                       limit_front, e.force_x_front);
-  e.force_y_rear = lateral_tire_force(e.slip_rear, p.cornering_stiffness_rear_n_per_rad, limit_rear,
-                                      e.force_x_rear);
+  e.force_y_front =
+      lateral_tire_force(e.slip_front, p.cornering_stiffness_front_n_per_rad, limit_front, e.force_x_front);
+  e.force_y_rear = lateral_tire_force(e.slip_rear, p.cornering_stiffness_rear_n_per_rad, limit_rear, e.force_x_rear);
 
   // Blend on the planar speed, not v_x alone: a car sliding sideways is still dynamic.
   const double dynamic = smoothstep(p.kinematic_speed_m_s, p.dynamic_speed_m_s, std::hypot(vx, vy));
@@ -166,9 +162,7 @@ Evaluation evaluate(const VehicleParams& p, const DerivedConstants& k, const Roa
 
   // Newton-Euler in the yaw frame (Rajamani, Vehicle Dynamics and Control, 2012, sec. 2.3).
   const double front_lateral = e.force_x_front * sin_delta + e.force_y_front * cos_delta;
-  e.accel_x = (e.force_x_front * cos_delta - dynamic * e.force_y_front * sin_delta +
-               e.force_x_rear - drag) /
-              m;
+  e.accel_x = (e.force_x_front * cos_delta - dynamic * e.force_y_front * sin_delta + e.force_x_rear - drag) / m;
   const double vy_dot_dynamic = (front_lateral + e.force_y_rear) / m - r * vx;
   const double r_dot_dynamic = (df * front_lateral - dr * e.force_y_rear) / p.yaw_inertia_kg_m2;
   // Kinematic single-track model (Rajamani 2012, sec. 2.2): no slip, v_y and r follow δ.
@@ -178,11 +172,9 @@ Evaluation evaluate(const VehicleParams& p, const DerivedConstants& k, const Roa
   // The relaxation is friction-limited, so a car still sliding when it drops below the blend
   // speed (after a spin) is not snapped onto the kinematic states with unphysical accelerations.
   const double max_accel = p.friction_coefficient * kGravity;
-  const double max_yaw_accel =
-      p.friction_coefficient * weight * std::max(df, dr) / p.yaw_inertia_kg_m2;
+  const double max_yaw_accel = p.friction_coefficient * weight * std::max(df, dr) / p.yaw_inertia_kg_m2;
   const double vy_dot_kinematic =
-      std::clamp((vy_kinematic - vy) / p.kinematic_relaxation_s + r * vx, -max_accel, max_accel) -
-      r * vx;
+      std::clamp((vy_kinematic - vy) / p.kinematic_relaxation_s + r * vx, -max_accel, max_accel) - r * vx;
   const double r_dot_kinematic =
       std::clamp((r_kinematic - r) / p.kinematic_relaxation_s, -max_yaw_accel, max_yaw_accel);
   const double vy_dot = dynamic * vy_dot_dynamic + (1.0 - dynamic) * vy_dot_kinematic;
@@ -204,9 +196,9 @@ Evaluation evaluate(const VehicleParams& p, const DerivedConstants& k, const Roa
 
   // Roll: I φ̈ = −k φ − c φ̇ − m_s h a_y; a right turn (a_y > 0) rolls the body left side down.
   d[kRoll] = x[kRollRate];
-  d[kRollRate] = (-k.roll_stiffness * x[kRoll] - k.roll_damping * x[kRollRate] -
-                  p.sprung_mass_kg * p.roll_arm_m * e.accel_y) /
-                 p.roll_inertia_kg_m2;
+  d[kRollRate] =
+      (-k.roll_stiffness * x[kRoll] - k.roll_damping * x[kRollRate] - p.sprung_mass_kg * p.roll_arm_m * e.accel_y) /
+      p.roll_inertia_kg_m2;
 
   // Half-car, z down, θ nose up: the body point above an axle at x = +d_f sits at z − d_f θ.
   const double body_front = x[kHeave] - df * x[kPitch];
@@ -231,11 +223,9 @@ Evaluation evaluate(const VehicleParams& p, const DerivedConstants& k, const Roa
   // M_y = −x F_z: a downward force ahead of the CoG pitches the nose down; the inertial force of
   // the CoG above the pitch centre gives +m_s h a_x (squat under drive, dive under braking).
   d[kPitchRate] =
-      (-df * spring_front + dr * spring_rear + p.sprung_mass_kg * p.pitch_arm_m * e.accel_x) /
-      p.pitch_inertia_kg_m2;
+      (-df * spring_front + dr * spring_rear + p.sprung_mass_kg * p.pitch_arm_m * e.accel_x) / p.pitch_inertia_kg_m2;
   d[kWheelFront] = x[kWheelFrontRate];
-  d[kWheelFrontRate] =
-      (-spring_front - kt * (x[kWheelFront] - road_front)) / p.unsprung_mass_front_kg;
+  d[kWheelFrontRate] = (-spring_front - kt * (x[kWheelFront] - road_front)) / p.unsprung_mass_front_kg;
   d[kWheelRear] = x[kWheelRearRate];
   d[kWheelRearRate] = (-spring_rear - kt * (x[kWheelRear] - road_rear)) / p.unsprung_mass_rear_kg;
   return e;
@@ -248,16 +238,13 @@ DerivedConstants derive(const VehicleParams& p) {
   k.roll_damping = 2.0 * p.roll_damping_ratio * std::sqrt(k.roll_stiffness * p.roll_inertia_kg_m2);
   // Steady pitch θ = m_s h a_x / (k_eff (d_f² + d_r²)) with equal axle stiffness k_eff, the
   // suspension and tire springs in series.
-  const double lever_sq =
-      p.cog_to_front_axle_m * p.cog_to_front_axle_m + p.cog_to_rear_axle_m * p.cog_to_rear_axle_m;
-  const double k_effective =
-      p.sprung_mass_kg * p.pitch_arm_m * kGravity / (p.pitch_gradient_rad_per_g * lever_sq);
+  const double lever_sq = p.cog_to_front_axle_m * p.cog_to_front_axle_m + p.cog_to_rear_axle_m * p.cog_to_rear_axle_m;
+  const double k_effective = p.sprung_mass_kg * p.pitch_arm_m * kGravity / (p.pitch_gradient_rad_per_g * lever_sq);
   const double kt = p.tire_vertical_stiffness_n_per_m;
   if (k_effective >= kt) throw std::invalid_argument("pitch gradient too small for tire stiffness");
   k.suspension_stiffness = k_effective * kt / (kt - k_effective);
   // Heave damping ratio of the sprung mass on both axles: c_total = 2ζ√(2 k m_s).
-  k.suspension_damping =
-      p.heave_damping_ratio * std::sqrt(2.0 * k.suspension_stiffness * p.sprung_mass_kg);
+  k.suspension_damping = p.heave_damping_ratio * std::sqrt(2.0 * k.suspension_stiffness * p.sprung_mass_kg);
   return k;
 }
 
@@ -301,10 +288,8 @@ SingleTrackModel::SingleTrackModel(const VehicleParams& params, RoadProfile road
 
 void SingleTrackModel::step(const VehicleInputs& inputs, double dt_s) {
   if (!(dt_s > 0.0)) return;
-  const DerivedConstants k{roll_stiffness_, roll_damping_, suspension_stiffness_,
-                           suspension_damping_};
-  const int substeps =
-      std::max(1, static_cast<int>(std::ceil(dt_s / params_.max_integration_step_s - 1e-9)));
+  const DerivedConstants k{roll_stiffness_, roll_damping_, suspension_stiffness_, suspension_damping_};
+  const int substeps = std::max(1, static_cast<int>(std::ceil(dt_s / params_.max_integration_step_s - 1e-9)));
   const double h = dt_s / substeps;
   StateVector x = pack(state_);
   for (int i = 0; i < substeps; ++i) {
@@ -325,8 +310,7 @@ void SingleTrackModel::settle_actuators(const VehicleInputs& inputs) {
 }
 
 VehicleOutputs SingleTrackModel::outputs(double t_s, const VehicleInputs& inputs) const {
-  const DerivedConstants k{roll_stiffness_, roll_damping_, suspension_stiffness_,
-                           suspension_damping_};
+  const DerivedConstants k{roll_stiffness_, roll_damping_, suspension_stiffness_, suspension_damping_};
   const StateVector x = pack(state_);
   const Evaluation e = evaluate(params_, k, road_, x, inputs);
   VehicleOutputs out;
@@ -355,8 +339,7 @@ VehicleOutputs SingleTrackModel::outputs(double t_s, const VehicleInputs& inputs
 
   // Acceleration of the reference point in H: planar CoG, plus the sprung CoG swinging about the
   // roll axis below it (+h φ̈ toward +y), plus heave. The half-car pitches about the CoG itself.
-  const Vec3 accel_h(e.accel_x, e.accel_y + params_.roll_arm_m * phi_ddot,
-                     e.derivative[kHeaveRate]);
+  const Vec3 accel_h(e.accel_x, e.accel_y + params_.roll_arm_m * phi_ddot, e.derivative[kHeaveRate]);
   // H -> B is pitch then roll, C = R1(φ) R2(θ). f = C (a − g), which is exactly
   // (a_x + g sθ, a_y − g cθ sφ, a_z − g cθ cφ) with a the body-axes acceleration C a_H.
   const auto to_body = [&](const Vec3& v) {
@@ -366,11 +349,11 @@ VehicleOutputs SingleTrackModel::outputs(double t_s, const VehicleInputs& inputs
   const Vec3 accel_body = to_body(accel_h);
   VehicleSample& s = out.sample;
   s.t = t_s;
-  s.specific_force = Vec3(accel_body.x() + kGravity * st, accel_body.y() - kGravity * ct * sf,
-                          accel_body.z() - kGravity * ct * cf);
+  s.specific_force =
+      Vec3(accel_body.x() + kGravity * st, accel_body.y() - kGravity * ct * sf, accel_body.z() - kGravity * ct * cf);
   // Body rates from Euler rates (ZYX), and their exact time derivative.
-  s.angular_velocity = Vec3(phi_dot - psi_dot * st, theta_dot * cf + psi_dot * ct * sf,
-                            -theta_dot * sf + psi_dot * ct * cf);
+  s.angular_velocity =
+      Vec3(phi_dot - psi_dot * st, theta_dot * cf + psi_dot * ct * sf, -theta_dot * sf + psi_dot * ct * cf);
   s.angular_acceleration = Vec3(phi_ddot - psi_ddot * st - psi_dot * theta_dot * ct,
                                 theta_ddot * cf - theta_dot * phi_dot * sf + psi_ddot * ct * sf -
                                     psi_dot * theta_dot * st * sf + psi_dot * phi_dot * ct * cf,

@@ -114,10 +114,10 @@ using RoadProfile = std::function<double(double)>;
 /// What the driver (or a test) commands, held constant over one sample period. The force requests
 /// are the pedals' (pedal_positions()); they reach the tires through the actuator lags.
 struct VehicleInputs {
-  double steering_angle_rad = 0.0;  ///< front road-wheel angle, > 0 right
-  double drive_force_n = 0.0;       ///< total tractive force request, >= 0
-  double brake_force_n = 0.0;       ///< total brake force request, >= 0
-  double steering_rate_rad_s = 0.0; ///< road-wheel angle rate (the steering wheel's, over the ratio)
+  double steering_angle_rad = 0.0;   ///< front road-wheel angle, > 0 right
+  double drive_force_n = 0.0;        ///< total tractive force request, >= 0
+  double brake_force_n = 0.0;        ///< total brake force request, >= 0
+  double steering_rate_rad_s = 0.0;  ///< road-wheel angle rate (the steering wheel's, over the ratio)
 };
 
 /// Largest drive force at speed v: min(max_drive_force_n, P / v) [N] (full throttle).

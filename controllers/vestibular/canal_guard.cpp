@@ -41,14 +41,16 @@ CanalTiltGuard::Interval CanalTiltGuard::rate_interval(double other_rate, double
   const auto& x = canal_.state();
   for (std::size_t j = 0; j < static_cast<std::size_t>(kPredictions); ++j) {
     const double without = (c_a_[j] * x)(0) + gain_[j] * other_rate;  // felt at τ_j with r = 0
-    const double lo_felt = std::min(std::min(felt_lo, 0.0), without), hi_felt = std::max(std::max(felt_hi, 0.0), without);
+    const double lo_felt = std::min(std::min(felt_lo, 0.0), without),
+                 hi_felt = std::max(std::max(felt_hi, 0.0), without);
     r.lo = std::max(r.lo, (lo_felt - without) / gain_[j]);
     r.hi = std::min(r.hi, (hi_felt - without) / gain_[j]);
   }
   if (stop_check_) {
     for (std::size_t j = 0; j < static_cast<std::size_t>(kStopPredictions); ++j) {
       const double without = (stop_c_a_[j] * x)(0);  // felt τ_j after the stop with r = 0
-      const double lo_felt = std::min(std::min(felt_lo, 0.0), without), hi_felt = std::max(std::max(felt_hi, 0.0), without);
+      const double lo_felt = std::min(std::min(felt_lo, 0.0), without),
+                   hi_felt = std::max(std::max(felt_hi, 0.0), without);
       // The stop's after-effect has the sign opposite to r: the gain is negative.
       if (stop_gain_[j] < 0.0) {
         r.lo = std::max(r.lo, (hi_felt - without) / stop_gain_[j]);
@@ -84,7 +86,8 @@ void CanalTiltGuard::advance(double total_rate) {
 }
 
 BodyRateTiltGuard::BodyRateTiltGuard(const VestibularParameters& vestibular, double sample_time_s, double fraction) {
-  for (std::size_t axis = 0; axis < 3; ++axis) canal_[axis] = CanalTiltGuard(vestibular.canal[axis], sample_time_s, fraction);
+  for (std::size_t axis = 0; axis < 3; ++axis)
+    canal_[axis] = CanalTiltGuard(vestibular.canal[axis], sample_time_s, fraction);
 }
 
 namespace {

@@ -26,24 +26,21 @@ VestibularParameters reid_nahon_parameters() {
   return p;
 }
 
-std::pair<std::vector<double>, std::vector<double>> canal_transfer_function(
-    const CanalParameters& p) {
+std::pair<std::vector<double>, std::vector<double>> canal_transfer_function(const CanalParameters& p) {
   check_positive(p.t_long_s, "canal T_L");
   check_positive(p.t_short_s, "canal T_S");
   check_positive(p.t_adapt_s, "canal T_A");
-  std::vector<double> den = lti::poly_multiply(
-      lti::poly_multiply({p.t_adapt_s, 1.0}, {p.t_long_s, 1.0}), {p.t_short_s, 1.0});
+  std::vector<double> den =
+      lti::poly_multiply(lti::poly_multiply({p.t_adapt_s, 1.0}, {p.t_long_s, 1.0}), {p.t_short_s, 1.0});
   return {{p.t_long_s * p.t_adapt_s, 0.0, 0.0}, den};
 }
 
-std::pair<std::vector<double>, std::vector<double>> otolith_transfer_function(
-    const OtolithParameters& p) {
+std::pair<std::vector<double>, std::vector<double>> otolith_transfer_function(const OtolithParameters& p) {
   check_positive(p.tau_long_s, "otolith tau_L");
   check_positive(p.tau_short_s, "otolith tau_S");
   check_positive(p.tau_adapt_s, "otolith tau_A");
   check_positive(p.gain, "otolith K");
-  return {{p.gain * p.tau_adapt_s, p.gain},
-          lti::poly_multiply({p.tau_long_s, 1.0}, {p.tau_short_s, 1.0})};
+  return {{p.gain * p.tau_adapt_s, p.gain}, lti::poly_multiply({p.tau_long_s, 1.0}, {p.tau_short_s, 1.0})};
 }
 
 lti::StateSpaceMatrices canal_state_space(const CanalParameters& p) {
@@ -62,16 +59,13 @@ double dead_zone(double value, double threshold) {
   return 0.0;
 }
 
-SemicircularCanal::SemicircularCanal(const CanalParameters& p, double sample_time_s,
-                                     bool with_threshold)
+SemicircularCanal::SemicircularCanal(const CanalParameters& p, double sample_time_s, bool with_threshold)
     : with_threshold_(with_threshold), threshold_(p.threshold_rad_s) {
   const auto [num, den] = canal_transfer_function(p);
   linear_ = lti::discrete_transfer_function<3>(num, den, sample_time_s);
   mechanical_ = lti::discrete_transfer_function<2>(
-      {p.t_long_s, 0.0}, lti::poly_multiply({p.t_long_s, 1.0}, {p.t_short_s, 1.0}),
-      sample_time_s);
-  adaptation_ = lti::discrete_transfer_function<1>({p.t_adapt_s, 0.0}, {p.t_adapt_s, 1.0},
-                                                   sample_time_s);
+      {p.t_long_s, 0.0}, lti::poly_multiply({p.t_long_s, 1.0}, {p.t_short_s, 1.0}), sample_time_s);
+  adaptation_ = lti::discrete_transfer_function<1>({p.t_adapt_s, 0.0}, {p.t_adapt_s, 1.0}, sample_time_s);
 }
 
 double SemicircularCanal::step(double angular_velocity) {
@@ -89,14 +83,11 @@ void SemicircularCanal::reset() {
 }
 
 Otolith::Otolith(const OtolithParameters& p, double sample_time_s, bool with_threshold)
-    : with_threshold_(with_threshold),
-      threshold_(p.threshold_m_s2),
-      gain_(p.gain),
-      tau_adapt_(p.tau_adapt_s) {
+    : with_threshold_(with_threshold), threshold_(p.threshold_m_s2), gain_(p.gain), tau_adapt_(p.tau_adapt_s) {
   const auto [num, den] = otolith_transfer_function(p);
   linear_ = lti::discrete_transfer_function<2>(num, den, sample_time_s);
-  const lti::StateSpaceMatrices mech_c = lti::transfer_function(
-      {1.0}, lti::poly_multiply({p.tau_long_s, 1.0}, {p.tau_short_s, 1.0}));
+  const lti::StateSpaceMatrices mech_c =
+      lti::transfer_function({1.0}, lti::poly_multiply({p.tau_long_s, 1.0}, {p.tau_short_s, 1.0}));
   mechanical_ = lti::DiscreteSystem<2>(lti::discretize_zoh(mech_c, sample_time_s));
   mechanical_rate_ = mech_c.c * mech_c.a;
 }
@@ -119,8 +110,7 @@ void Otolith::reset() {
   mechanical_.reset();
 }
 
-VestibularSystem::VestibularSystem(const VestibularParameters& p, double sample_time_s,
-                                   bool with_threshold)
+VestibularSystem::VestibularSystem(const VestibularParameters& p, double sample_time_s, bool with_threshold)
     : parameters_(p) {
   for (std::size_t i = 0; i < 3; ++i) {
     canals_[i] = SemicircularCanal(p.canal[i], sample_time_s, with_threshold);

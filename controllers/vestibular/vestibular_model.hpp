@@ -13,19 +13,19 @@ namespace otolith::vestibular {
 
 /// Semicircular canal of one axis: ω̂/ω = T_L·T_A·s² / ((T_A s + 1)(T_L s + 1)(T_S s + 1)).
 struct CanalParameters {
-  double t_long_s;          ///< T_L, cupula long time constant [s]
-  double t_short_s;         ///< T_S, cupula short time constant [s]
-  double t_adapt_s;         ///< T_A, neural adaptation time constant [s]
-  double threshold_rad_s;   ///< perception threshold [rad/s]
+  double t_long_s;         ///< T_L, cupula long time constant [s]
+  double t_short_s;        ///< T_S, cupula short time constant [s]
+  double t_adapt_s;        ///< T_A, neural adaptation time constant [s]
+  double threshold_rad_s;  ///< perception threshold [rad/s]
 };
 
 /// Otolith of one axis: f̂/f = K (τ_A s + 1) / ((τ_L s + 1)(τ_S s + 1)).
 struct OtolithParameters {
-  double tau_long_s;        ///< τ_L [s]
-  double tau_short_s;       ///< τ_S [s]
-  double tau_adapt_s;       ///< τ_A, neural lead [s]
-  double gain;              ///< K [-]
-  double threshold_m_s2;    ///< perception threshold [m/s^2]
+  double tau_long_s;      ///< τ_L [s]
+  double tau_short_s;     ///< τ_S [s]
+  double tau_adapt_s;     ///< τ_A, neural lead [s]
+  double gain;            ///< K [-]
+  double threshold_m_s2;  ///< perception threshold [m/s^2]
 };
 
 /// Parameters of the whole vestibular system, per axis x (roll), y (pitch), z (yaw).
@@ -39,8 +39,7 @@ VestibularParameters reid_nahon_parameters();
 
 /// Linear transfer functions as (numerator, denominator), highest power first.
 std::pair<std::vector<double>, std::vector<double>> canal_transfer_function(const CanalParameters& p);
-std::pair<std::vector<double>, std::vector<double>> otolith_transfer_function(
-    const OtolithParameters& p);
+std::pair<std::vector<double>, std::vector<double>> otolith_transfer_function(const OtolithParameters& p);
 
 /// Continuous state-space realizations used by the MPC plant (canal: 3 states, otolith: 2).
 lti::StateSpaceMatrices canal_state_space(const CanalParameters& p);
@@ -66,8 +65,8 @@ class SemicircularCanal {
   double threshold_ = 0.0;
   double excess_ = 0.0;
   lti::DiscreteSystem<3> linear_;
-  lti::DiscreteSystem<2> mechanical_;   // T_L s / ((T_L s+1)(T_S s+1))
-  lti::DiscreteSystem<1> adaptation_;   // T_A s / (T_A s + 1)
+  lti::DiscreteSystem<2> mechanical_;  // T_L s / ((T_L s+1)(T_S s+1))
+  lti::DiscreteSystem<1> adaptation_;  // T_A s / (T_A s + 1)
 };
 
 /// One otolith, linear or with the perception dead zone.

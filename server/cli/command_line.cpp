@@ -21,8 +21,8 @@ ParsedOptions parse_options(const std::string& command, const std::vector<std::s
     for (const auto& s : specs)
       if (s.name == name) spec = &s;
     if (spec == nullptr)
-      throw UsageError("otolith " + command + ": unknown argument '" + args[i] + "' (see otolith " +
-                       command + " --help)");
+      throw UsageError("otolith " + command + ": unknown argument '" + args[i] + "' (see otolith " + command +
+                       " --help)");
     if (spec->takes_value && !inline_value) {
       if (i + 1 >= args.size()) throw UsageError("otolith " + command + ": " + name + " needs a value");
       value = args[++i];
@@ -46,16 +46,16 @@ std::string usage_text(const std::string& synopsis, const std::vector<OptionSpec
   return s.str();
 }
 
-double number_option(const std::string& command, const ParsedOptions& options,
-                     const std::string& name, double fallback, double min, double max) {
+double number_option(const std::string& command, const ParsedOptions& options, const std::string& name, double fallback,
+                     double min, double max) {
   if (!options.has(name)) return fallback;
   const std::string text = options.get(name);
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
   if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v) || v < min || v > max) {
     std::ostringstream s;
-    s << "otolith " << command << ": " << name << " must be a number in [" << min << ", " << max
-      << "] (got '" << text << "')";
+    s << "otolith " << command << ": " << name << " must be a number in [" << min << ", " << max << "] (got '" << text
+      << "')";
     throw UsageError(s.str());
   }
   return v;

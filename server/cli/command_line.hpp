@@ -16,7 +16,7 @@ class UsageError : public std::runtime_error {
 };
 
 struct OptionSpec {
-  std::string name;        ///< "--config"
+  std::string name;  ///< "--config"
   bool takes_value;
   std::string help;
 };
@@ -35,7 +35,7 @@ ParsedOptions parse_options(const std::string& command, const std::vector<std::s
                             const std::vector<OptionSpec>& specs);
 std::string usage_text(const std::string& synopsis, const std::vector<OptionSpec>& specs);
 /// Parses a number option; throws UsageError naming it.
-double number_option(const std::string& command, const ParsedOptions& options,
-                     const std::string& name, double fallback, double min, double max);
+double number_option(const std::string& command, const ParsedOptions& options, const std::string& name, double fallback,
+                     double min, double max);
 
 }  // namespace otolith::server

@@ -1,8 +1,8 @@
 // The termination signals of every long-running command, taken by a sigwait() loop of its own.
 #pragma once
 
-#include <csignal>
 #include <pthread.h>
+#include <csignal>
 
 namespace otolith::server {
 

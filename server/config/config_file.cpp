@@ -24,7 +24,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string errno_text(int e) { return std::strerror(e); }
+std::string errno_text(int e) {
+  return std::strerror(e);
+}
 
 // End (one past) of the value text that starts at `pos`: a flow collection up to its closing
 // bracket, a quoted scalar up to its closing quote, a plain scalar up to the end of the line or a
@@ -48,15 +50,19 @@ std::size_t value_end(const std::string& text, std::size_t pos) {
   }
   if (c == '"') {
     for (std::size_t i = pos + 1; i < text.size(); ++i) {
-      if (text[i] == '\\') ++i;
-      else if (text[i] == '"') return i + 1;
+      if (text[i] == '\\')
+        ++i;
+      else if (text[i] == '"')
+        return i + 1;
     }
     throw ConfigFileError("an unterminated quoted scalar");
   }
   if (c == '\'') {
     for (std::size_t i = pos + 1; i < text.size(); ++i) {
-      if (text[i] == '\'' && i + 1 < text.size() && text[i + 1] == '\'') ++i;
-      else if (text[i] == '\'') return i + 1;
+      if (text[i] == '\'' && i + 1 < text.size() && text[i + 1] == '\'')
+        ++i;
+      else if (text[i] == '\'')
+        return i + 1;
     }
     throw ConfigFileError("an unterminated quoted scalar");
   }
@@ -185,9 +191,10 @@ std::string edit_one(const std::string& text, const YamlEdit& edit) {
     if (value.IsMap()) throw ConfigFileError(field + " is a mapping in the file, not a value");
     std::size_t start, end;
     const auto vpos = value.Mark().pos;
-    const bool empty_value = value.IsNull() && (vpos < 0 || static_cast<std::size_t>(vpos) >= text.size() ||
-                                                (text[static_cast<std::size_t>(vpos)] != '~' &&
-                                                 text.compare(static_cast<std::size_t>(vpos), 4, "null") != 0));
+    const bool empty_value =
+        value.IsNull() &&
+        (vpos < 0 || static_cast<std::size_t>(vpos) >= text.size() ||
+         (text[static_cast<std::size_t>(vpos)] != '~' && text.compare(static_cast<std::size_t>(vpos), 4, "null") != 0));
     if (empty_value) {  // "key:" and nothing: after the colon
       const auto kpos = static_cast<std::size_t>(key.Mark().pos);
       const std::size_t colon = text.find(':', kpos + key.Scalar().size());
@@ -231,7 +238,7 @@ bool plain_safe(const std::string& s) {
 std::string read_file_or_throw(const std::string& path) {
   std::string text;
   if (const std::string why = files::read_regular_file(path, kMaxConfigBytes, text); !why.empty()) {
-    const std::string it = why == "no such file"        ? "there is no such file"
+    const std::string it = why == "no such file"         ? "there is no such file"
                            : why.rfind("larger", 0) == 0 ? "it is " + why
                                                          : "it " + why;
     throw ConfigFileError("cannot use " + path + ": " + it + " (the start would refuse it too): nothing changed");
@@ -256,15 +263,18 @@ std::string utc_stamp() {
 }
 
 std::string target_of(const std::string& path) {
-  if (path.empty()) throw ConfigFileError("the server was started without a configuration file: there is none to write");
+  if (path.empty())
+    throw ConfigFileError("the server was started without a configuration file: there is none to write");
   std::error_code ec;
   const fs::path target = fs::canonical(path, ec);
   if (ec) throw ConfigFileError("cannot read " + path + ": " + ec.message());
   struct stat st {};
-  if (::stat(target.c_str(), &st) != 0) throw ConfigFileError("cannot read " + target.string() + ": " + errno_text(errno));
+  if (::stat(target.c_str(), &st) != 0)
+    throw ConfigFileError("cannot read " + target.string() + ": " + errno_text(errno));
   if (!S_ISREG(st.st_mode))
-    throw ConfigFileError("the configuration file " + target.string() +
-                          " is not a regular file (a FIFO, socket or device; the start would refuse it too): nothing changed");
+    throw ConfigFileError(
+        "the configuration file " + target.string() +
+        " is not a regular file (a FIFO, socket or device; the start would refuse it too): nothing changed");
   return target.string();
 }
 
@@ -307,13 +317,15 @@ std::string yaml_value_text(const ParameterSpec& spec, const ParameterValue& val
       }
       return out + "\"";
     }
-    case ParameterType::kBoolean: return value.numbers.at(0) != 0.0 ? "true" : "false";
+    case ParameterType::kBoolean:
+      return value.numbers.at(0) != 0.0 ? "true" : "false";
     case ParameterType::kVector: {
       std::string out = "[";
       for (std::size_t i = 0; i < value.numbers.size(); ++i) out += (i ? ", " : "") + shortest_number(value.numbers[i]);
       return out + "]";
     }
-    default: return shortest_number(value.numbers.at(0));
+    default:
+      return shortest_number(value.numbers.at(0));
   }
 }
 

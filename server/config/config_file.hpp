@@ -74,7 +74,7 @@ std::string replace_config_file(const std::string& path, const std::string& text
                                 std::size_t keep_backups = kConfigBackupsKept);
 
 struct ConfigBackup {
-  std::string name;   ///< file name (in the configuration file's directory)
+  std::string name;  ///< file name (in the configuration file's directory)
   std::string path;
   std::string time_utc;  ///< from the name, ISO 8601
   std::uint64_t bytes = 0;

@@ -9,16 +9,16 @@
 #include <cctype>
 
 #include <cmath>
-#include <fstream>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <set>
 #include <sstream>
 #include <vector>
 
-#include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/core/text_input.hpp"
 #include "controllers/platform/safety_limiter.hpp"
+#include "controllers/registry/algorithm_registry.hpp"
 #include "server/config/yaml_reader.hpp"
 
 namespace otolith::server {
@@ -46,8 +46,7 @@ void read_limits(const Reader& r, const YAML::Node& node, platform::WorkspaceLim
       l.position_min = kDeg * r.number(n, p, "min_deg", l.position_min / kDeg, -89.0, -1e-6, "deg");
       l.position_max = kDeg * r.number(n, p, "max_deg", l.position_max / kDeg, 1e-6, 89.0, "deg");
       l.velocity = kDeg * r.number(n, p, "velocity_deg_s", l.velocity / kDeg, 1e-6, 1000.0, "deg/s");
-      l.acceleration =
-          kDeg * r.number(n, p, "acceleration_deg_s2", l.acceleration / kDeg, 1e-6, 1e5, "deg/s^2");
+      l.acceleration = kDeg * r.number(n, p, "acceleration_deg_s2", l.acceleration / kDeg, 1e-6, 1e5, "deg/s^2");
     }
   }
 }
@@ -120,8 +119,7 @@ void read_vestibular(const Reader& r, const YAML::Node& node, vestibular::Vestib
       c.t_long_s = r.number(n, p, "t_long_s", c.t_long_s, 1e-3, 1e3, "s");
       c.t_short_s = r.number(n, p, "t_short_s", c.t_short_s, 1e-3, 1e3, "s");
       c.t_adapt_s = r.number(n, p, "t_adapt_s", c.t_adapt_s, 1e-3, 1e3, "s");
-      c.threshold_rad_s =
-          kDeg * r.number(n, p, "threshold_deg_s", c.threshold_rad_s / kDeg, 0.0, 90.0, "deg/s");
+      c.threshold_rad_s = kDeg * r.number(n, p, "threshold_deg_s", c.threshold_rad_s / kDeg, 0.0, 90.0, "deg/s");
     }
   }
   const YAML::Node otoliths = node["otoliths"];
@@ -130,8 +128,7 @@ void read_vestibular(const Reader& r, const YAML::Node& node, vestibular::Vestib
     for (std::size_t i = 0; i < 3; ++i) {
       const YAML::Node n = otoliths[axes[i]];
       const std::string p = std::string("vestibular.otoliths.") + axes[i];
-      if (!r.section(n, p, {"tau_long_s", "tau_short_s", "tau_adapt_s", "gain", "threshold_m_s2"}))
-        continue;
+      if (!r.section(n, p, {"tau_long_s", "tau_short_s", "tau_adapt_s", "gain", "threshold_m_s2"})) continue;
       auto& o = v.otolith[i];
       o.tau_long_s = r.number(n, p, "tau_long_s", o.tau_long_s, 1e-3, 1e3, "s");
       o.tau_short_s = r.number(n, p, "tau_short_s", o.tau_short_s, 1e-3, 1e3, "s");
@@ -241,8 +238,9 @@ std::vector<std::string> string_list(const Reader& r, const YAML::Node& map, con
 
 void parse_ros2(const YAML::Node& n, const Reader& r, Ros2Settings& s) {
   const std::string path = "dds.ros2";
-  if (!r.section(n, path, {"imu_topic", "odometry_topic", "angular_acceleration_filter_s", "publish", "pose_topic",
-                           "twist_topic", "joint_state_topic", "frame_id"}))
+  if (!r.section(n, path,
+                 {"imu_topic", "odometry_topic", "angular_acceleration_filter_s", "publish", "pose_topic",
+                  "twist_topic", "joint_state_topic", "frame_id"}))
     return;
   const auto topic = [&](const char* key, std::string& value, bool may_be_empty) {
     value = r.text(n, path, key, value);
@@ -260,7 +258,8 @@ void parse_ros2(const YAML::Node& n, const Reader& r, Ros2Settings& s) {
   topic("joint_state_topic", s.joint_state_topic, false);
   s.frame_id = r.text(n, path, "frame_id", s.frame_id);
   if (s.frame_id.empty() || s.frame_id.size() > 256 ||
-      s.frame_id.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_/") != std::string::npos)
+      s.frame_id.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_/") !=
+          std::string::npos)
     r.fail(n["frame_id"] ? n["frame_id"] : n, path + ".frame_id",
            "must be 1..256 characters of letters, digits, '_' and '/'");
   // Five topics of four types: a name used twice cannot work.
@@ -286,20 +285,27 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   }
   // `drive:` belongs to `otolith drive` (server/drive/drive_config.cpp parses and checks it); the
   // server accepts the file that carries it and leaves the section alone.
-  r.section(root, "", {"dds", "loop", "engage", "http", "dashboard", "platform", "vehicle", "vestibular",
-                       "algorithm", "algorithms", "drive"});
+  r.section(root, "",
+            {"dds", "loop", "engage", "http", "dashboard", "platform", "vehicle", "vestibular", "algorithm",
+             "algorithms", "drive"});
 
   const YAML::Node dds = root["dds"];
   if (r.section(dds, "dds", {"domain", "profile_file", "profile", "topics", "input", "ros2", "publisher_takeover"})) {
     const std::string input = r.text(dds, "dds", "input", input_source_name(c.dds.input));
-    if (input == "otolith") c.dds.input = InputSource::kOtolith;
-    else if (input == "ros2_imu") c.dds.input = InputSource::kRos2Imu;
-    else r.fail(dds["input"], "dds.input", "must be otolith or ros2_imu (got " + input + ")");
+    if (input == "otolith")
+      c.dds.input = InputSource::kOtolith;
+    else if (input == "ros2_imu")
+      c.dds.input = InputSource::kRos2Imu;
+    else
+      r.fail(dds["input"], "dds.input", "must be otolith or ros2_imu (got " + input + ")");
     const std::string takeover =
         r.text(dds, "dds", "publisher_takeover", publisher_takeover_name(c.dds.publisher_takeover));
-    if (takeover == "when_parked") c.dds.publisher_takeover = PublisherTakeover::kWhenParked;
-    else if (takeover == "operator") c.dds.publisher_takeover = PublisherTakeover::kOperator;
-    else if (takeover == "after_silence") c.dds.publisher_takeover = PublisherTakeover::kAfterSilence;
+    if (takeover == "when_parked")
+      c.dds.publisher_takeover = PublisherTakeover::kWhenParked;
+    else if (takeover == "operator")
+      c.dds.publisher_takeover = PublisherTakeover::kOperator;
+    else if (takeover == "after_silence")
+      c.dds.publisher_takeover = PublisherTakeover::kAfterSilence;
     else
       r.fail(dds["publisher_takeover"], "dds.publisher_takeover",
              "must be when_parked, operator or after_silence (got " + takeover + ")");
@@ -308,11 +314,11 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     c.dds.profile_file = r.text(dds, "dds", "profile_file", c.dds.profile_file);
     c.dds.profile = r.text(dds, "dds", "profile", c.dds.profile);
     const YAML::Node t = dds["topics"];
-    if (r.section(t, "dds.topics", {"vehicle_state", "platform_command", "cueing_status", "actuator_command",
-                                    "drive_status", "vehicle_preview", "driver_input"})) {
+    if (r.section(t, "dds.topics",
+                  {"vehicle_state", "platform_command", "cueing_status", "actuator_command", "drive_status",
+                   "vehicle_preview", "driver_input"})) {
       c.dds.vehicle_state_topic = r.name(t, "dds.topics", "vehicle_state", c.dds.vehicle_state_topic);
-      c.dds.platform_command_topic =
-          r.name(t, "dds.topics", "platform_command", c.dds.platform_command_topic);
+      c.dds.platform_command_topic = r.name(t, "dds.topics", "platform_command", c.dds.platform_command_topic);
       c.dds.cueing_status_topic = r.name(t, "dds.topics", "cueing_status", c.dds.cueing_status_topic);
       // Three topics of three types: one name for two of them cannot work.
       if (c.dds.platform_command_topic == c.dds.vehicle_state_topic)
@@ -338,8 +344,10 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
       c.dds.vehicle_preview_topic = r.name(t, "dds.topics", "vehicle_preview", c.dds.vehicle_preview_topic);
       c.dds.driver_input_topic = r.name(t, "dds.topics", "driver_input", c.dds.driver_input_topic);
       for (const char* key : {"vehicle_preview", "driver_input"}) {
-        const std::string& name = std::string(key) == "vehicle_preview" ? c.dds.vehicle_preview_topic : c.dds.driver_input_topic;
-        const std::string& other = std::string(key) == "vehicle_preview" ? c.dds.driver_input_topic : c.dds.vehicle_preview_topic;
+        const std::string& name =
+            std::string(key) == "vehicle_preview" ? c.dds.vehicle_preview_topic : c.dds.driver_input_topic;
+        const std::string& other =
+            std::string(key) == "vehicle_preview" ? c.dds.driver_input_topic : c.dds.vehicle_preview_topic;
         if (name == c.dds.vehicle_state_topic || name == c.dds.platform_command_topic ||
             name == c.dds.cueing_status_topic || name == c.dds.actuator_command_topic ||
             name == c.dds.drive_status_topic || name == other)
@@ -356,9 +364,9 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   }
 
   const YAML::Node loop = root["loop"];
-  if (r.section(loop, "loop", {"rate_hz", "input_timeout_ms", "park_timeout_s", "status_divider",
-                               "realtime_priority", "lock_memory", "cpu",
-                               "phase_lock_to_input"})) {
+  if (r.section(loop, "loop",
+                {"rate_hz", "input_timeout_ms", "park_timeout_s", "status_divider", "realtime_priority", "lock_memory",
+                 "cpu", "phase_lock_to_input"})) {
     c.loop.rate_hz = r.number(loop, "loop", "rate_hz", c.loop.rate_hz, 10.0, 2000.0, "Hz");
     c.loop.input_timeout_s =
         1e-3 * r.number(loop, "loop", "input_timeout_ms", c.loop.input_timeout_s * 1e3, 1.0, 10000.0, "ms");
@@ -379,12 +387,14 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     const YAML::Node nr = engage["neutral_return"];
     const std::string p = "engage.neutral_return";
     auto& s = c.engine.neutral_return;
-    if (r.section(nr, p, {"translation_speed_m_s", "rotation_speed_deg_s",
-                          "translation_acceleration_m_s2", "rotation_acceleration_deg_s2", "gain_1_s"})) {
+    if (r.section(nr, p,
+                  {"translation_speed_m_s", "rotation_speed_deg_s", "translation_acceleration_m_s2",
+                   "rotation_acceleration_deg_s2", "gain_1_s"})) {
       s.translation_speed_m_s = r.number(nr, p, "translation_speed_m_s", s.translation_speed_m_s, 1e-3, 1.0, "m/s");
-      s.rotation_speed_rad_s = kDeg * r.number(nr, p, "rotation_speed_deg_s", s.rotation_speed_rad_s / kDeg, 0.01, 30.0, "deg/s");
-      s.translation_acceleration_m_s2 = r.number(nr, p, "translation_acceleration_m_s2",
-                                                 s.translation_acceleration_m_s2, 1e-3, 10.0, "m/s^2");
+      s.rotation_speed_rad_s =
+          kDeg * r.number(nr, p, "rotation_speed_deg_s", s.rotation_speed_rad_s / kDeg, 0.01, 30.0, "deg/s");
+      s.translation_acceleration_m_s2 =
+          r.number(nr, p, "translation_acceleration_m_s2", s.translation_acceleration_m_s2, 1e-3, 10.0, "m/s^2");
       s.rotation_acceleration_rad_s2 = kDeg * r.number(nr, p, "rotation_acceleration_deg_s2",
                                                        s.rotation_acceleration_rad_s2 / kDeg, 0.01, 500.0, "deg/s^2");
       s.gain_1_s = r.number(nr, p, "gain_1_s", s.gain_1_s, 0.05, 20.0, "1/s");
@@ -394,7 +404,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   const YAML::Node dashboard = root["dashboard"];
   if (r.section(dashboard, "dashboard", {"alerts"})) {
     const YAML::Node alerts = dashboard["alerts"];
-    if (alerts && !alerts.IsNull() && !alerts.IsSequence()) r.fail(alerts, "dashboard.alerts", "must be a list of rules");
+    if (alerts && !alerts.IsNull() && !alerts.IsSequence())
+      r.fail(alerts, "dashboard.alerts", "must be a list of rules");
     for (std::size_t i = 0; alerts && alerts.IsSequence() && i < alerts.size(); ++i) {
       const YAML::Node a = alerts[i];
       const std::string p = "dashboard.alerts[" + std::to_string(i) + "]";
@@ -404,7 +415,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
       rule.signal = r.name(a, p, "signal", "");
       for (const char ch : rule.signal)
         if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '.' || ch == '[' || ch == ']'))
-          r.fail(a["signal"], p + ".signal", "must be a path of the stream frame, e.g. timing.period_jitter_p99_us or usage.position[4]");
+          r.fail(a["signal"], p + ".signal",
+                 "must be a path of the stream frame, e.g. timing.period_jitter_p99_us or usage.position[4]");
       if (static_cast<bool>(a["above"]) == static_cast<bool>(a["below"]))
         r.fail(a, p, "needs exactly one of above and below");
       rule.above = static_cast<bool>(a["above"]);
@@ -416,10 +428,10 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   }
 
   const YAML::Node http = root["http"];
-  if (r.section(http, "http", {"listen", "token", "sessions_dir", "max_session_mb", "max_session_mcap_mb", "max_sessions_total_mb",
-                               "stream_rate_hz", "max_connections", "max_websocket_clients", "allowed_origins",
-                               "allowed_hosts", "allow_unauthenticated", "max_connections_per_address",
-                               "max_downloads"})) {
+  if (r.section(http, "http",
+                {"listen", "token", "sessions_dir", "max_session_mb", "max_session_mcap_mb", "max_sessions_total_mb",
+                 "stream_rate_hz", "max_connections", "max_websocket_clients", "allowed_origins", "allowed_hosts",
+                 "allow_unauthenticated", "max_connections_per_address", "max_downloads"})) {
     c.http.listen = r.text(http, "http", "listen", c.http.listen);
     c.http.token = r.text(http, "http", "token", c.http.token);
     c.http.sessions_dir = r.name(http, "http", "sessions_dir", c.http.sessions_dir);
@@ -449,8 +461,7 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
       if (h.empty() || h.find_first_of("/ @") != std::string::npos) return "must be a host name, optionally :PORT";
       return "";
     });
-    c.http.allow_unauthenticated =
-        r.boolean(http, "http", "allow_unauthenticated", c.http.allow_unauthenticated);
+    c.http.allow_unauthenticated = r.boolean(http, "http", "allow_unauthenticated", c.http.allow_unauthenticated);
     if (!c.http.listen.empty() && c.http.token.empty() && !c.http.allow_unauthenticated &&
         !loopback_listen(c.http.listen))
       r.fail(http["listen"], "http.token",
@@ -463,9 +474,10 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
                 {"limits", "safety_limiter", "simulator_head_offset_m", "kinematics", "workspace"})) {
     read_limits(r, platform["limits"], c.context.limits);
     read_kinematics(r, platform["kinematics"], c.context.hexapod);
-    const std::string mode = r.text(platform, "platform", "workspace",
-                                    platform::workspace_mode_name(c.context.workspace));
-    if (mode == "box") c.context.workspace = platform::WorkspaceMode::kBox;
+    const std::string mode =
+        r.text(platform, "platform", "workspace", platform::workspace_mode_name(c.context.workspace));
+    if (mode == "box")
+      c.context.workspace = platform::WorkspaceMode::kBox;
     else if (mode == "actuators") {
       // The legs alone (the box no longer bounds the command): the leg-space limiter needs room
       // around neutral before its conditioning guard (safety_limiter.hpp).
@@ -475,8 +487,10 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
         r.fail(platform["workspace"], "platform.workspace", e.what());
       }
       c.context.workspace = platform::WorkspaceMode::kActuators;
-    } else if (mode == "both") c.context.workspace = platform::WorkspaceMode::kBoth;
-    else r.fail(platform["workspace"], "platform.workspace", "must be actuators, box or both (got " + mode + ")");
+    } else if (mode == "both")
+      c.context.workspace = platform::WorkspaceMode::kBoth;
+    else
+      r.fail(platform["workspace"], "platform.workspace", "must be actuators, box or both (got " + mode + ")");
     const YAML::Node sl = platform["safety_limiter"];
     if (r.section(sl, "platform.safety_limiter", {"braking_fraction", "tracking_frequency_rad_s"})) {
       c.context.limiter.braking_fraction = r.number(sl, "platform.safety_limiter", "braking_fraction",
@@ -500,8 +514,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
 
 ConfigError::ConfigError(const std::string& file, int line, int column, const std::string& field,
                          const std::string& reason)
-    : std::runtime_error(printable(file + ":" + std::to_string(line) + ":" + std::to_string(column) +
-                                   ": " + field + ": " + reason)),
+    : std::runtime_error(
+          printable(file + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + field + ": " + reason)),
       field_(field),
       line_(line) {}
 
@@ -571,7 +585,7 @@ ServerConfig default_config() {
 }
 
 std::unique_ptr<cueing::MotionCueingAlgorithm> make_configured_algorithm(const ServerConfig& config,
-                                                                        const std::string& name) {
+                                                                         const std::string& name) {
   auto algorithm = cueing::make_algorithm(name);
   const auto it = config.algorithm_parameters.find(name);
   if (!algorithm || it == config.algorithm_parameters.end())
@@ -582,9 +596,12 @@ std::unique_ptr<cueing::MotionCueingAlgorithm> make_configured_algorithm(const S
 
 const char* publisher_takeover_name(PublisherTakeover takeover) {
   switch (takeover) {
-    case PublisherTakeover::kWhenParked: return "when_parked";
-    case PublisherTakeover::kOperator: return "operator";
-    case PublisherTakeover::kAfterSilence: return "after_silence";
+    case PublisherTakeover::kWhenParked:
+      return "when_parked";
+    case PublisherTakeover::kOperator:
+      return "operator";
+    case PublisherTakeover::kAfterSilence:
+      return "after_silence";
   }
   return "when_parked";
 }

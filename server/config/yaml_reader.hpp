@@ -27,16 +27,13 @@ class YamlReader {
  public:
   explicit YamlReader(std::string file) : file_(std::move(file)) {}
 
-  [[noreturn]] void fail(const YAML::Node& node, const std::string& field,
-                         const std::string& reason) const {
+  [[noreturn]] void fail(const YAML::Node& node, const std::string& field, const std::string& reason) const {
     const YAML::Mark m = node.Mark();
-    throw ConfigError(file_, m.line >= 0 ? m.line + 1 : 0, m.column >= 0 ? m.column + 1 : 0, field,
-                      reason);
+    throw ConfigError(file_, m.line >= 0 ? m.line + 1 : 0, m.column >= 0 ? m.column + 1 : 0, field, reason);
   }
 
   /// Checks `map` is a mapping with only `known` keys; returns false if it is absent (null).
-  bool section(const YAML::Node& map, const std::string& path,
-               const std::vector<std::string>& known) const {
+  bool section(const YAML::Node& map, const std::string& path, const std::vector<std::string>& known) const {
     if (!map || map.IsNull()) return false;
     if (!map.IsMap()) fail(map, path, "must be a mapping");
     unique_keys(map, path);
@@ -74,13 +71,12 @@ class YamlReader {
     return v;
   }
 
-  double number(const YAML::Node& map, const std::string& path, const std::string& key,
-                double value, double min, double max, const std::string& unit = "") const {
+  double number(const YAML::Node& map, const std::string& path, const std::string& key, double value, double min,
+                double max, const std::string& unit = "") const {
     const YAML::Node n = map[key];
     if (!n) return value;
     double v = 0.0;
-    if (!n.IsScalar() || !YAML::convert<double>::decode(n, v))
-      fail(n, join(path, key), "must be a number");
+    if (!n.IsScalar() || !YAML::convert<double>::decode(n, v)) fail(n, join(path, key), "must be a number");
     if (!std::isfinite(v)) fail(n, join(path, key), "must be finite");
     if (v < min || v > max)
       fail(n, join(path, key),
@@ -89,20 +85,18 @@ class YamlReader {
     return v;
   }
 
-  int integer(const YAML::Node& map, const std::string& path, const std::string& key, int value,
-              int min, int max) const {
+  int integer(const YAML::Node& map, const std::string& path, const std::string& key, int value, int min,
+              int max) const {
     const double v = number(map, path, key, value, min, max);
     if (v != std::floor(v)) fail(map[key], join(path, key), "must be an integer");
     return static_cast<int>(v);
   }
 
-  bool boolean(const YAML::Node& map, const std::string& path, const std::string& key,
-               bool value) const {
+  bool boolean(const YAML::Node& map, const std::string& path, const std::string& key, bool value) const {
     const YAML::Node n = map[key];
     if (!n) return value;
     bool v = false;
-    if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v))
-      fail(n, join(path, key), "must be true or false");
+    if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v)) fail(n, join(path, key), "must be true or false");
     return v;
   }
 
@@ -114,8 +108,7 @@ class YamlReader {
     return n.as<std::string>();
   }
 
-  Vec3 vec3(const YAML::Node& map, const std::string& path, const std::string& key, Vec3 value,
-            double bound) const {
+  Vec3 vec3(const YAML::Node& map, const std::string& path, const std::string& key, Vec3 value, double bound) const {
     const YAML::Node n = map[key];
     if (!n) return value;
     if (!n.IsSequence() || n.size() != 3) fail(n, join(path, key), "must be a list of 3 numbers");

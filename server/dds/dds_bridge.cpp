@@ -15,8 +15,12 @@ DdsEndpointSettings endpoint_settings(const DdsSettings& dds, std::string partic
 namespace W = otolith_wire;
 namespace {
 
-Eigen::Vector3d vec(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
-std::array<double, 3> arr(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+Eigen::Vector3d vec(const std::array<double, 3>& a) {
+  return {a[0], a[1], a[2]};
+}
+std::array<double, 3> arr(const Eigen::Vector3d& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 W::WireSettings wire_settings(const DdsEndpointSettings& s) {
   return {s.domain, s.profile_file, s.profile, s.participant_name};
@@ -212,11 +216,10 @@ W::DriverInput convert(const DriverMessage& m) {
 DdsParticipant::DdsParticipant(const DdsEndpointSettings& settings) : wire_(wire_settings(settings)) {}
 DdsParticipant::~DdsParticipant() = default;
 
-void DdsParticipant::subscribe_vehicle_state(
-    const std::string& topic, std::function<void(const VehicleMessage&, PublicationId)> on_sample) {
-  wire_.subscribe_vehicle_state(topic, [f = std::move(on_sample)](const W::VehicleState& s, PublicationId p) {
-    f(convert(s), p);
-  });
+void DdsParticipant::subscribe_vehicle_state(const std::string& topic,
+                                             std::function<void(const VehicleMessage&, PublicationId)> on_sample) {
+  wire_.subscribe_vehicle_state(
+      topic, [f = std::move(on_sample)](const W::VehicleState& s, PublicationId p) { f(convert(s), p); });
 }
 void DdsParticipant::subscribe_platform_command(const std::string& topic,
                                                 std::function<void(const CommandMessage&)> on_sample) {
@@ -230,27 +233,43 @@ void DdsParticipant::subscribe_actuator_command(const std::string& topic,
                                                 std::function<void(const ActuatorMessage&)> on_sample) {
   wire_.subscribe_actuator_command(topic, [f = std::move(on_sample)](const W::ActuatorCommand& c) { f(convert(c)); });
 }
-void DdsParticipant::advertise_actuator_command(const std::string& topic) { wire_.advertise_actuator_command(topic); }
-void DdsParticipant::advertise_vehicle_state(const std::string& topic) { wire_.advertise_vehicle_state(topic); }
+void DdsParticipant::advertise_actuator_command(const std::string& topic) {
+  wire_.advertise_actuator_command(topic);
+}
+void DdsParticipant::advertise_vehicle_state(const std::string& topic) {
+  wire_.advertise_vehicle_state(topic);
+}
 void DdsParticipant::subscribe_vehicle_preview(const std::string& topic,
                                                std::function<void(const PreviewMessage&, PublicationId)> on_sample) {
-  wire_.subscribe_vehicle_preview(topic, [f = std::move(on_sample)](const W::VehiclePreview& w, PublicationId p) {
-    f(convert(w), p);
-  });
+  wire_.subscribe_vehicle_preview(
+      topic, [f = std::move(on_sample)](const W::VehiclePreview& w, PublicationId p) { f(convert(w), p); });
 }
 void DdsParticipant::subscribe_driver_input(const std::string& topic,
                                             std::function<void(const DriverMessage&, PublicationId)> on_sample) {
-  wire_.subscribe_driver_input(topic, [f = std::move(on_sample)](const W::DriverInput& w, PublicationId p) {
-    f(convert(w), p);
-  });
+  wire_.subscribe_driver_input(
+      topic, [f = std::move(on_sample)](const W::DriverInput& w, PublicationId p) { f(convert(w), p); });
 }
-void DdsParticipant::advertise_vehicle_preview(const std::string& topic) { wire_.advertise_vehicle_preview(topic); }
-void DdsParticipant::advertise_driver_input(const std::string& topic) { wire_.advertise_driver_input(topic); }
-bool DdsParticipant::write(const PreviewMessage& m) { return wire_.write(convert(m)); }
-bool DdsParticipant::write(const DriverMessage& m) { return wire_.write(convert(m)); }
-void DdsParticipant::advertise_platform_command(const std::string& topic) { wire_.advertise_platform_command(topic); }
-void DdsParticipant::advertise_cueing_status(const std::string& topic) { wire_.advertise_cueing_status(topic); }
-bool DdsParticipant::write(const VehicleMessage& m) { return wire_.write(convert(m)); }
+void DdsParticipant::advertise_vehicle_preview(const std::string& topic) {
+  wire_.advertise_vehicle_preview(topic);
+}
+void DdsParticipant::advertise_driver_input(const std::string& topic) {
+  wire_.advertise_driver_input(topic);
+}
+bool DdsParticipant::write(const PreviewMessage& m) {
+  return wire_.write(convert(m));
+}
+bool DdsParticipant::write(const DriverMessage& m) {
+  return wire_.write(convert(m));
+}
+void DdsParticipant::advertise_platform_command(const std::string& topic) {
+  wire_.advertise_platform_command(topic);
+}
+void DdsParticipant::advertise_cueing_status(const std::string& topic) {
+  wire_.advertise_cueing_status(topic);
+}
+bool DdsParticipant::write(const VehicleMessage& m) {
+  return wire_.write(convert(m));
+}
 bool DdsParticipant::write(const CommandMessage& m) {
   bool ok = wire_.write(convert(m));
   if (wire_.actuator_command_advertised()) ok = wire_.write(actuators(m)) && ok;
@@ -274,15 +293,27 @@ void DdsParticipant::subscribe_ros2_odometry(
 void DdsParticipant::advertise_ros2_outputs(const otolith_wire::RosOutputTopics& topics) {
   ros2().advertise_outputs(topics);
 }
-bool DdsParticipant::write(const StatusMessage& m) { return wire_.write(convert(m)); }
+bool DdsParticipant::write(const StatusMessage& m) {
+  return wire_.write(convert(m));
+}
 void DdsParticipant::subscribe_drive_status(const std::string& topic,
                                             std::function<void(const DriveStatusMessage&)> on_sample) {
   wire_.subscribe_drive_status(topic, std::move(on_sample));
 }
-void DdsParticipant::advertise_drive_status(const std::string& topic) { wire_.advertise_drive_status(topic); }
-bool DdsParticipant::write(const DriveStatusMessage& m) { return wire_.write(m); }
-int DdsParticipant::platform_command_subscribers() const { return wire_.platform_command_subscribers(); }
-int DdsParticipant::vehicle_state_subscribers() const { return wire_.vehicle_state_subscribers(); }
-int DdsParticipant::vehicle_state_publishers() const { return wire_.vehicle_state_publishers(); }
+void DdsParticipant::advertise_drive_status(const std::string& topic) {
+  wire_.advertise_drive_status(topic);
+}
+bool DdsParticipant::write(const DriveStatusMessage& m) {
+  return wire_.write(m);
+}
+int DdsParticipant::platform_command_subscribers() const {
+  return wire_.platform_command_subscribers();
+}
+int DdsParticipant::vehicle_state_subscribers() const {
+  return wire_.vehicle_state_subscribers();
+}
+int DdsParticipant::vehicle_state_publishers() const {
+  return wire_.vehicle_state_publishers();
+}
 
 }  // namespace otolith::server

@@ -6,10 +6,10 @@
 #include <memory>
 #include <string>
 
+#include "server/config/server_config.hpp"
 #include "server/dds/messages.hpp"
 #include "server/dds/ros2_wire.hpp"
 #include "server/dds/wire_participant.hpp"
-#include "server/config/server_config.hpp"
 
 namespace otolith::server {
 
@@ -37,10 +37,8 @@ class DdsParticipant {
   /// Calls `on_sample` on Fast DDS's listener thread for every VehicleState received.
   void subscribe_vehicle_state(const std::string& topic,
                                std::function<void(const VehicleMessage&, PublicationId)> on_sample);
-  void subscribe_platform_command(const std::string& topic,
-                                  std::function<void(const CommandMessage&)> on_sample);
-  void subscribe_cueing_status(const std::string& topic,
-                               std::function<void(const StatusMessage&)> on_sample);
+  void subscribe_platform_command(const std::string& topic, std::function<void(const CommandMessage&)> on_sample);
+  void subscribe_cueing_status(const std::string& topic, std::function<void(const StatusMessage&)> on_sample);
 
   /// Prediction inputs (docs/reference/dds.md#prediction-inputs), callbacks on the listener thread.
   void subscribe_vehicle_preview(const std::string& topic,
@@ -58,8 +56,7 @@ class DdsParticipant {
   /// Once advertised, every write(CommandMessage) also writes its ActuatorCommand (same sequence
   /// number, same stamps), PlatformCommand first.
   void advertise_actuator_command(const std::string& topic);
-  void subscribe_actuator_command(const std::string& topic,
-                                  std::function<void(const ActuatorMessage&)> on_sample);
+  void subscribe_actuator_command(const std::string& topic, std::function<void(const ActuatorMessage&)> on_sample);
 
   /// `otolith drive`'s status, published by the drive, read by the server (callback on the listener thread).
   void subscribe_drive_status(const std::string& topic, std::function<void(const DriveStatusMessage&)> on_sample);
@@ -67,8 +64,9 @@ class DdsParticipant {
 
   /// ROS 2 topics (server/dds/ros2_wire.hpp) on this participant; callbacks on the listener thread
   /// with the messages as sent (REP-103 frames: server/dds/ros2/ converts).
-  void subscribe_ros2_imu(const std::string& topic,
-                          std::function<void(const otolith_wire::RosImu&, const otolith_wire::RosSampleOrigin&)> on_sample);
+  void subscribe_ros2_imu(
+      const std::string& topic,
+      std::function<void(const otolith_wire::RosImu&, const otolith_wire::RosSampleOrigin&)> on_sample);
   void subscribe_ros2_odometry(
       const std::string& topic,
       std::function<void(const otolith_wire::RosOdometry&, const otolith_wire::RosSampleOrigin&)> on_sample);

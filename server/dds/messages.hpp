@@ -14,7 +14,7 @@ namespace otolith::server {
 
 struct VehicleMessage {
   std::uint64_t sequence_number = 0;
-  std::int64_t stamp_ns = 0;   ///< publisher's clock
+  std::int64_t stamp_ns = 0;  ///< publisher's clock
   VehicleSample sample;
 };
 
@@ -24,17 +24,17 @@ using PreviewMessage = prediction::VehiclePreview;
 /// DriverInput (docs/reference/dds.md#prediction-inputs).
 struct DriverMessage {
   std::uint64_t sequence_number = 0;
-  std::int64_t stamp_ns = 0;   ///< publisher's clock
-  DriverControls controls;     ///< valid = true
+  std::int64_t stamp_ns = 0;  ///< publisher's clock
+  DriverControls controls;    ///< valid = true
 };
 
 struct CommandMessage {
   std::uint64_t sequence_number = 0;
-  std::int64_t stamp_ns = 0;          ///< server clock (CLOCK_MONOTONIC) when computed
-  std::int64_t source_stamp_ns = 0;   ///< stamp_ns of the newest VehicleState used
+  std::int64_t stamp_ns = 0;         ///< server clock (CLOCK_MONOTONIC) when computed
+  std::int64_t source_stamp_ns = 0;  ///< stamp_ns of the newest VehicleState used
   cueing::CueingMode mode = cueing::CueingMode::kParked;
   PlatformState state;
-  kinematics::LegState legs;          ///< the same motion per leg (ActuatorCommand), exact IK
+  kinematics::LegState legs;  ///< the same motion per leg (ActuatorCommand), exact IK
 };
 
 /// ActuatorCommand as received (tests, tools).

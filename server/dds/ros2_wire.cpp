@@ -31,7 +31,9 @@ PublicationId publication_id(const dds::InstanceHandle_t& h) {
   return hash;
 }
 
-std::array<double, 3> from_idl(const gm::Vector3_& v) { return {v.x(), v.y(), v.z()}; }
+std::array<double, 3> from_idl(const gm::Vector3_& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 RosImu convert(const sensor_msgs::msg::dds_::Imu_& m) {
   RosImu r;
@@ -169,9 +171,9 @@ Ros2Wire::~Ros2Wire() {
 
 void Ros2Wire::subscribe_imu(const std::string& topic,
                              std::function<void(const RosImu&, const RosSampleOrigin&)> on_sample) {
-  impl_->imu_reader = impl_->reader(
-      impl_->topic<sensor_msgs::msg::dds_::Imu_PubSubType>(topic),
-      std::make_unique<Listener<sensor_msgs::msg::dds_::Imu_, RosImu>>(std::move(on_sample)));
+  impl_->imu_reader =
+      impl_->reader(impl_->topic<sensor_msgs::msg::dds_::Imu_PubSubType>(topic),
+                    std::make_unique<Listener<sensor_msgs::msg::dds_::Imu_, RosImu>>(std::move(on_sample)));
 }
 
 void Ros2Wire::subscribe_odometry(const std::string& topic,
@@ -182,12 +184,12 @@ void Ros2Wire::subscribe_odometry(const std::string& topic,
 
 void Ros2Wire::advertise_outputs(const RosOutputTopics& topics) {
   impl_->output_topics = topics;
-  if (!topics.pose.empty())
-    impl_->pose_writer = impl_->writer(impl_->topic<gm::PoseStamped_PubSubType>(topics.pose));
+  if (!topics.pose.empty()) impl_->pose_writer = impl_->writer(impl_->topic<gm::PoseStamped_PubSubType>(topics.pose));
   if (!topics.twist.empty())
     impl_->twist_writer = impl_->writer(impl_->topic<gm::TwistStamped_PubSubType>(topics.twist));
   if (!topics.joint_state.empty())
-    impl_->joint_writer = impl_->writer(impl_->topic<sensor_msgs::msg::dds_::JointState_PubSubType>(topics.joint_state));
+    impl_->joint_writer =
+        impl_->writer(impl_->topic<sensor_msgs::msg::dds_::JointState_PubSubType>(topics.joint_state));
   impl_->pose.header().frame_id(topics.frame_id);
   impl_->twist.header().frame_id(topics.frame_id);
   impl_->joints.header().frame_id(topics.frame_id);

@@ -32,7 +32,7 @@ struct RosImu {
   double orientation_covariance0 = 0;             ///< -1: no orientation estimate
   std::array<double, 3> angular_velocity{};       ///< [rad/s]
   double angular_velocity_covariance0 = 0;
-  std::array<double, 3> linear_acceleration{};    ///< [m/s^2] (specific force: +9.81 up at rest)
+  std::array<double, 3> linear_acceleration{};  ///< [m/s^2] (specific force: +9.81 up at rest)
   double linear_acceleration_covariance0 = 0;
 };
 
@@ -48,10 +48,10 @@ struct RosOdometry {
 struct RosPlatformOutput {
   std::int32_t stamp_sec = 0;
   std::uint32_t stamp_nanosec = 0;
-  std::array<double, 3> position{};                 ///< [m]
-  std::array<double, 4> orientation{0, 0, 0, 1};    ///< x, y, z, w
-  std::array<double, 3> linear_velocity{};          ///< [m/s]
-  std::array<double, 3> angular_velocity{};         ///< [rad/s]
+  std::array<double, 3> position{};                    ///< [m]
+  std::array<double, 4> orientation{0, 0, 0, 1};       ///< x, y, z, w
+  std::array<double, 3> linear_velocity{};             ///< [m/s]
+  std::array<double, 3> angular_velocity{};            ///< [rad/s]
   std::array<double, 6> leg_length{}, leg_velocity{};  ///< [m], [m/s]
 };
 

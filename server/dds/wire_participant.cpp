@@ -23,7 +23,9 @@ namespace dds = eprosima::fastdds::dds;
 namespace W = otolith_wire;
 namespace {
 
-std::array<double, 3> from_idl(const ::otolith::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+std::array<double, 3> from_idl(const ::otolith::Vec3& v) {
+  return {v.x(), v.y(), v.z()};
+}
 ::otolith::Vec3 to_idl(const std::array<double, 3>& v) {
   ::otolith::Vec3 out;
   out.x(v[0]);
@@ -277,8 +279,7 @@ W::DriverInput convert(const ::otolith::DriverInput& d) {
 template <typename Idl, typename Plain>
 class Listener : public dds::DataReaderListener {
  public:
-  explicit Listener(std::function<void(const Plain&, PublicationId)> on_sample)
-      : on_sample_(std::move(on_sample)) {}
+  explicit Listener(std::function<void(const Plain&, PublicationId)> on_sample) : on_sample_(std::move(on_sample)) {}
   void on_data_available(dds::DataReader* reader) override {
     Idl sample;
     dds::SampleInfo info;
@@ -349,8 +350,8 @@ WireParticipant::WireParticipant(const WireSettings& settings) : impl_(std::make
         factory->load_XML_profiles_file(settings.profile_file) != ReturnCode_t::RETCODE_OK)
       throw std::runtime_error("DDS: cannot load profile file " + settings.profile_file);
     if (!settings.profile.empty()) {
-      impl_->participant = factory->create_participant_with_profile(
-          static_cast<dds::DomainId_t>(settings.domain), settings.profile);
+      impl_->participant =
+          factory->create_participant_with_profile(static_cast<dds::DomainId_t>(settings.domain), settings.profile);
     } else {
       dds::DomainParticipantQos qos = dds::PARTICIPANT_QOS_DEFAULT;
       qos.name(settings.participant_name);
@@ -372,36 +373,36 @@ WireParticipant::~WireParticipant() {
   dds::DomainParticipantFactory::get_instance()->delete_participant(impl_->participant);
 }
 
-void WireParticipant::subscribe_vehicle_state(
-    const std::string& topic, std::function<void(const W::VehicleState&, PublicationId)> on_sample) {
-  impl_->vehicle_reader = impl_->reader(
-      impl_->topic<::otolith::VehicleStatePubSubType>(topic),
-      std::make_unique<Listener<::otolith::VehicleState, W::VehicleState>>(std::move(on_sample)));
+void WireParticipant::subscribe_vehicle_state(const std::string& topic,
+                                              std::function<void(const W::VehicleState&, PublicationId)> on_sample) {
+  impl_->vehicle_reader =
+      impl_->reader(impl_->topic<::otolith::VehicleStatePubSubType>(topic),
+                    std::make_unique<Listener<::otolith::VehicleState, W::VehicleState>>(std::move(on_sample)));
 }
 
 void WireParticipant::subscribe_platform_command(const std::string& topic,
-                                                std::function<void(const W::PlatformCommand&)> on_sample) {
+                                                 std::function<void(const W::PlatformCommand&)> on_sample) {
   impl_->reader(impl_->topic<::otolith::PlatformCommandPubSubType>(topic),
                 std::make_unique<Listener<::otolith::PlatformCommand, W::PlatformCommand>>(
                     [f = std::move(on_sample)](const W::PlatformCommand& m, PublicationId) { f(m); }));
 }
 
 void WireParticipant::subscribe_cueing_status(const std::string& topic,
-                                             std::function<void(const W::CueingStatus&)> on_sample) {
+                                              std::function<void(const W::CueingStatus&)> on_sample) {
   impl_->reader(impl_->topic<::otolith::CueingStatusPubSubType>(topic),
                 std::make_unique<Listener<::otolith::CueingStatus, W::CueingStatus>>(
                     [f = std::move(on_sample)](const W::CueingStatus& m, PublicationId) { f(m); }));
 }
 
 void WireParticipant::subscribe_actuator_command(const std::string& topic,
-                                                std::function<void(const W::ActuatorCommand&)> on_sample) {
+                                                 std::function<void(const W::ActuatorCommand&)> on_sample) {
   impl_->reader(impl_->topic<::otolith::ActuatorCommandPubSubType>(topic),
                 std::make_unique<Listener<::otolith::ActuatorCommand, W::ActuatorCommand>>(
                     [f = std::move(on_sample)](const W::ActuatorCommand& m, PublicationId) { f(m); }));
 }
 
 void WireParticipant::subscribe_drive_status(const std::string& topic,
-                                            std::function<void(const W::DriveStatus&)> on_sample) {
+                                             std::function<void(const W::DriveStatus&)> on_sample) {
   impl_->reader(impl_->topic<::otolith::DriveStatusPubSubType>(topic),
                 std::make_unique<Listener<::otolith::DriveStatus, W::DriveStatus>>(
                     [f = std::move(on_sample)](const W::DriveStatus& m, PublicationId) { f(m); }));
@@ -417,8 +418,8 @@ bool WireParticipant::write(const W::DriveStatus& message) {
   return impl_->drive_status_writer->write(&s);
 }
 
-void WireParticipant::subscribe_vehicle_preview(const std::string& topic,
-                                                std::function<void(const W::VehiclePreview&, PublicationId)> on_sample) {
+void WireParticipant::subscribe_vehicle_preview(
+    const std::string& topic, std::function<void(const W::VehiclePreview&, PublicationId)> on_sample) {
   impl_->reader(impl_->topic<::otolith::VehiclePreviewPubSubType>(topic),
                 std::make_unique<Listener<::otolith::VehiclePreview, W::VehiclePreview>>(std::move(on_sample)));
 }
@@ -456,7 +457,9 @@ void WireParticipant::advertise_cueing_status(const std::string& topic) {
 void WireParticipant::advertise_actuator_command(const std::string& topic) {
   impl_->actuator_writer = impl_->writer(impl_->topic<::otolith::ActuatorCommandPubSubType>(topic));
 }
-bool WireParticipant::actuator_command_advertised() const { return impl_->actuator_writer != nullptr; }
+bool WireParticipant::actuator_command_advertised() const {
+  return impl_->actuator_writer != nullptr;
+}
 
 bool WireParticipant::write(const W::VehicleState& message) {
   if (impl_->vehicle_writer == nullptr) return false;
@@ -491,7 +494,9 @@ int WireParticipant::vehicle_state_subscribers() const {
   impl_->vehicle_writer->get_publication_matched_status(st);
   return st.current_count;
 }
-dds::DomainParticipant* WireParticipant::native_participant() const { return impl_->participant; }
+dds::DomainParticipant* WireParticipant::native_participant() const {
+  return impl_->participant;
+}
 
 int WireParticipant::vehicle_state_publishers() const {
   if (impl_->vehicle_reader == nullptr) return 0;

@@ -34,12 +34,9 @@ class WireParticipant {
   /// Calls `on_sample` on Fast DDS's listener thread for every VehicleState received.
   void subscribe_vehicle_state(const std::string& topic,
                                std::function<void(const VehicleState&, PublicationId)> on_sample);
-  void subscribe_platform_command(const std::string& topic,
-                                  std::function<void(const PlatformCommand&)> on_sample);
-  void subscribe_cueing_status(const std::string& topic,
-                               std::function<void(const CueingStatus&)> on_sample);
-  void subscribe_actuator_command(const std::string& topic,
-                                  std::function<void(const ActuatorCommand&)> on_sample);
+  void subscribe_platform_command(const std::string& topic, std::function<void(const PlatformCommand&)> on_sample);
+  void subscribe_cueing_status(const std::string& topic, std::function<void(const CueingStatus&)> on_sample);
+  void subscribe_actuator_command(const std::string& topic, std::function<void(const ActuatorCommand&)> on_sample);
 
   /// `otolith drive`'s status (DriveStatus).
   void subscribe_drive_status(const std::string& topic, std::function<void(const DriveStatus&)> on_sample);

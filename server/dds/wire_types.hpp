@@ -34,8 +34,8 @@ struct CueingStatus {
   std::int64_t stamp_ns = 0;
   std::uint32_t mode = 0;
   std::array<char, 16> algorithm{};
-  std::array<double, 3> felt_vehicle_specific_force{}, felt_vehicle_angular_velocity{},
-      felt_platform_specific_force{}, felt_platform_angular_velocity{};
+  std::array<double, 3> felt_vehicle_specific_force{}, felt_vehicle_angular_velocity{}, felt_platform_specific_force{},
+      felt_platform_angular_velocity{};
   std::array<double, 6> position_usage{};
   double input_age_s = 0;
   std::uint64_t rejected_samples = 0;

@@ -30,9 +30,9 @@ using Limits = std::array<ChannelLimits, kChannels>;
 /// reference = the leg's fully retracted length (legs) or 0 (pose). `range` is what may be sent.
 struct ChannelScaling {
   double offset = 0.0;
-  double scale = 1.0;       ///< controller units per metre (or per radian), > 0
-  double sign = 1.0;        ///< +1 or −1: the controller's value falls as the leg extends
-  double reference = 0.0;   ///< [m or rad]
+  double scale = 1.0;                       ///< controller units per metre (or per radian), > 0
+  double sign = 1.0;                        ///< +1 or −1: the controller's value falls as the leg extends
+  double reference = 0.0;                   ///< [m or rad]
   double range_min = 0.0, range_max = 0.0;  ///< controller units
 
   double to_controller(double x) const { return offset + sign * scale * (x - reference); }

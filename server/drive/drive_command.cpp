@@ -12,7 +12,6 @@
 
 #include "controllers/core/text_input.hpp"
 #include "controllers/kinematics/hexapod.hpp"
-#include "server/realtime/clock.hpp"
 #include "server/cli/command_line.hpp"
 #include "server/config/server_config.hpp"
 #include "server/config/yaml_reader.hpp"
@@ -21,6 +20,7 @@
 #include "server/drive/output_loop.hpp"
 #include "server/drive/output_writer.hpp"
 #include "server/drive/transport.hpp"
+#include "server/realtime/clock.hpp"
 
 namespace otolith::server {
 namespace {
@@ -60,7 +60,8 @@ void read_home_from_controllers(DriveConfig& c, std::vector<std::unique_ptr<Outp
       t.discard_input();
       const std::string request = "f " + std::to_string(motor) + "\n";
       std::string error;
-      if (t.write_all(reinterpret_cast<const std::uint8_t*>(request.data()), request.size(), 200, error) != WriteResult::kOk)
+      if (t.write_all(reinterpret_cast<const std::uint8_t*>(request.data()), request.size(), 200, error) !=
+          WriteResult::kOk)
         throw UsageError("otolith drive: drive.home: controller: " + t.name() + ": " + error);
       char line[128];
       const std::size_t n = t.read_line(line, sizeof line, 300);
@@ -94,16 +95,18 @@ int run_drive(const std::vector<std::string>& args, const std::string& default_c
       {"--protocol", true, "motion4sim-position, motion4sim-direct, template or odrive"},
       {"--serial", true, "serial device(s) to write to (odrive: DEV1,DEV2,… in drive.odrive.axes' output order)"},
       {"--udp", true, "HOST:PORT to send the frames to (odrive: several, comma-separated)"},
-      {"--baud", true, "serial baud rate, 8N1 without flow control (default drive.baud: 250000 for motion4sim, else 115200)"},
+      {"--baud", true,
+       "serial baud rate, 8N1 without flow control (default drive.baud: 250000 for motion4sim, else 115200)"},
       {"--config", true, "configuration file with the rig and the drive: section (default: " + default_config + ")"},
       {"--domain", true, "DDS domain id (overrides dds.domain)"},
       {"--rate", true, "frames per second (default drive.rate_hz, else loop.rate_hz)"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("drive", args, specs);
   if (o.has("--help")) {
-    std::cout << usage_text("otolith drive --protocol motion4sim-position|motion4sim-direct|template|odrive "
-                            "(--udp HOST:PORT | --serial DEVICE [--baud N]) [--config FILE] [--domain N] [--rate HZ]",
-                            specs)
+    std::cout << usage_text(
+                     "otolith drive --protocol motion4sim-position|motion4sim-direct|template|odrive "
+                     "(--udp HOST:PORT | --serial DEVICE [--baud N]) [--config FILE] [--domain N] [--rate HZ]",
+                     specs)
               << "\nWrites the server's platform command to a motion controller at the controller's rate. It moves\n"
                  "only after the server engages, from home to neutral along a ramp within the legs' limits; a\n"
                  "stale, non-finite, out-of-range or jumping command makes it hold, then park at neutral; no\n"
@@ -119,7 +122,8 @@ int run_drive(const std::vector<std::string>& args, const std::string& default_c
     throw UsageError("otolith drive: --protocol: '" + printable(o.get("--protocol")) +
                      "' is not motion4sim-position, motion4sim-direct, template or odrive");
   overrides.protocol = *protocol;
-  if (o.has("--serial") == o.has("--udp")) throw UsageError("otolith drive: give one of --serial DEVICE or --udp HOST:PORT");
+  if (o.has("--serial") == o.has("--udp"))
+    throw UsageError("otolith drive: give one of --serial DEVICE or --udp HOST:PORT");
   if (o.has("--serial")) overrides.serial_devices = split_list(o.get("--serial"));
   if (o.has("--udp")) overrides.udp_targets = split_list(o.get("--udp"));
   for (const auto& d : overrides.serial_devices)
@@ -227,11 +231,13 @@ int run_drive(const std::vector<std::string>& args, const std::string& default_c
     copy_text(status.last_error, error);
     status.holds = c.holds.load();
     status.parks = c.parks.load();
-    copy_text(status.last_hold_reason, status.holds > 0 ? hold_reason_name(static_cast<HoldReason>(c.last_hold.load())) : "");
+    copy_text(status.last_hold_reason,
+              status.holds > 0 ? hold_reason_name(static_cast<HoldReason>(c.last_hold.load())) : "");
     for (std::size_t i = 0; i < kChannels; ++i) status.values[i] = c.values[i].load();
     if (now - rate_since >= 1'000'000'000) {
       const std::uint64_t frames = writers[0]->frames_written();
-      status.measured_rate_hz = static_cast<double>(frames - rate_frames) / (static_cast<double>(now - rate_since) * 1e-9);
+      status.measured_rate_hz =
+          static_cast<double>(frames - rate_frames) / (static_cast<double>(now - rate_since) * 1e-9);
       rate_frames = frames;
       rate_since = now;
     }
@@ -268,7 +274,8 @@ int run_drive(const std::vector<std::string>& args, const std::string& default_c
   const std::uint64_t last = loop.counters().frames.load();
   const std::int64_t flush_until = monotonic_ns() + 1'000'000'000;
   for (auto& w : writers)
-    while (w->up() && w->last_written_id() < last && monotonic_ns() < flush_until) sleep_until_ns(monotonic_ns() + 2'000'000);
+    while (w->up() && w->last_written_id() < last && monotonic_ns() < flush_until)
+      sleep_until_ns(monotonic_ns() + 2'000'000);
   for (auto& w : writers) w->stop();
   for (auto& w : writers)
     if (loop.safety().sending() && w->last_written_id() < last)
@@ -288,15 +295,17 @@ int run_drive(const std::vector<std::string>& args, const std::string& default_c
                  "otolith drive: %s: %llu frames written, %llu dropped, %llu write errors; command -> frame written "
                  "p50 %.0f us p99 %.0f us (received -> written p50 %.0f us p99 %.0f us)\n",
                  printable(w->name()).c_str(), static_cast<unsigned long long>(w->frames_written()),
-                 static_cast<unsigned long long>(w->frames_dropped()), static_cast<unsigned long long>(w->write_errors()),
-                 w->command_to_write_us().quantile(0.5), w->command_to_write_us().quantile(0.99),
-                 w->receive_to_write_us().quantile(0.5), w->receive_to_write_us().quantile(0.99));
+                 static_cast<unsigned long long>(w->frames_dropped()),
+                 static_cast<unsigned long long>(w->write_errors()), w->command_to_write_us().quantile(0.5),
+                 w->command_to_write_us().quantile(0.99), w->receive_to_write_us().quantile(0.5),
+                 w->receive_to_write_us().quantile(0.99));
   std::fprintf(stderr,
                "otolith drive: %llu ticks in %.1f s, %llu frames, %llu overruns, %llu holds, %llu parks, %llu late "
                "commands caught again\n",
-               static_cast<unsigned long long>(c.ticks.load()), elapsed_s, static_cast<unsigned long long>(c.frames.load()),
-               static_cast<unsigned long long>(c.overruns.load()), static_cast<unsigned long long>(c.holds.load()),
-               static_cast<unsigned long long>(c.parks.load()), static_cast<unsigned long long>(c.rejoins.load()));
+               static_cast<unsigned long long>(c.ticks.load()), elapsed_s,
+               static_cast<unsigned long long>(c.frames.load()), static_cast<unsigned long long>(c.overruns.load()),
+               static_cast<unsigned long long>(c.holds.load()), static_cast<unsigned long long>(c.parks.load()),
+               static_cast<unsigned long long>(c.rejoins.load()));
   return 0;
 }
 

@@ -36,7 +36,9 @@ YAML::Node child(const YAML::Node& parent, const std::string& key) {
   return YAML::Node(YAML::NodeType::Map);
 }
 
-std::string number_text(double v) { return format_number(v); }
+std::string number_text(double v) {
+  return format_number(v);
+}
 
 /// What one protocol can carry, in controller units.
 struct Representable {
@@ -46,10 +48,14 @@ struct Representable {
 
 Representable representable(const DriveConfig& c) {
   switch (c.protocol) {
-    case Protocol::kMotion4SimDirect: return {0.0, static_cast<double>(kMotion4SimDirectMax), true};
-    case Protocol::kTemplate: return {0.0, static_cast<double>(c.frame->max_value()), true};
-    case Protocol::kMotion4SimPosition: return {-1e6, 1e6, false};   // float32 mm / deg
-    case Protocol::kOdrive: return {-1e11, 1e11, c.odrive_counts};  // fixed-point text
+    case Protocol::kMotion4SimDirect:
+      return {0.0, static_cast<double>(kMotion4SimDirectMax), true};
+    case Protocol::kTemplate:
+      return {0.0, static_cast<double>(c.frame->max_value()), true};
+    case Protocol::kMotion4SimPosition:
+      return {-1e6, 1e6, false};  // float32 mm / deg
+    case Protocol::kOdrive:
+      return {-1e11, 1e11, c.odrive_counts};  // fixed-point text
   }
   return {};
 }
@@ -65,8 +71,9 @@ class DriveReader {
     c.protocol = o_.protocol;
     c.space = protocol_space(c.protocol);
     r_.section(drive_, "drive",
-               {"rate_hz", "phase_lock", "phase_offset_ms", "realtime_priority", "stale_timeout_ms", "hold_s", "rearm_s", "ramp_fraction", "brake_fraction", "join_timeout_s",
-                "exit_to", "home", "baud", "legs", "pose", "template", "odrive"});
+               {"rate_hz", "phase_lock", "phase_offset_ms", "realtime_priority", "stale_timeout_ms", "hold_s",
+                "rearm_s", "ramp_fraction", "brake_fraction", "join_timeout_s", "exit_to", "home", "baud", "legs",
+                "pose", "template", "odrive"});
     check_workspace(c);
     read_timing(c);
     read_outputs(c);
@@ -126,10 +133,10 @@ class DriveReader {
     if (exit_to != "home" && exit_to != "neutral")
       fail(drive_["exit_to"], "drive.exit_to", "must be home or neutral (got " + exit_to + ")");
     s.exit_to_home = exit_to == "home";
-    c.baud = r_.integer(drive_, "drive", "baud", c.protocol == Protocol::kMotion4SimDirect ||
-                                                         c.protocol == Protocol::kMotion4SimPosition
-                                                     ? 250000  // the Motion4Sim board's (its Flypt Mover page)
-                                                     : 115200,
+    c.baud = r_.integer(drive_, "drive", "baud",
+                        c.protocol == Protocol::kMotion4SimDirect || c.protocol == Protocol::kMotion4SimPosition
+                            ? 250000  // the Motion4Sim board's (its Flypt Mover page)
+                            : 115200,
                         50, 4000000);
     if (o_.baud) {
       if (*o_.baud < 50 || *o_.baud > 4000000)
@@ -166,7 +173,7 @@ class DriveReader {
 
     if (c.protocol != Protocol::kOdrive && c.outputs.size() != 1)
       throw UsageError(std::string("otolith drive: --protocol ") + protocol_name(c.protocol) +
-                           " writes one frame stream: give one --serial or --udp");
+                       " writes one frame stream: give one --serial or --udp");
     c.output_channels.assign(c.outputs.size(), std::array<bool, kChannels>{});
     switch (c.protocol) {
       case Protocol::kMotion4SimPosition:
@@ -179,7 +186,8 @@ class DriveReader {
         break;
       case Protocol::kTemplate: {
         r_.section(t, "drive.template", {"frame", "bits", "format"});
-        if (!t["frame"]) fail(t, "drive.template.frame", "is required (the output string, e.g. \"<255><Axis1a><Axis2a>…\")");
+        if (!t["frame"])
+          fail(t, "drive.template.frame", "is required (the output string, e.g. \"<255><Axis1a><Axis2a>…\")");
         const int bits = r_.integer(t, "drive.template", "bits", 16, 8, 24);
         const std::string format = r_.text(t, "drive.template", "format", "binary");
         if (format != "binary" && format != "decimal")
@@ -196,7 +204,9 @@ class DriveReader {
         for (std::size_t i = 0; i < kChannels; ++i) c.output_channels[0][i] = c.frame->used()[i];
         break;
       }
-      case Protocol::kOdrive: read_odrive(c, od); break;
+      case Protocol::kOdrive:
+        read_odrive(c, od);
+        break;
     }
   }
 
@@ -239,10 +249,11 @@ class DriveReader {
     }
     if (needed != c.outputs.size())
       throw UsageError("otolith drive: --protocol odrive: the legs' axes (drive.odrive.axes) use " +
-                           std::to_string(needed) + " outputs, the command line gives " +
-                           std::to_string(c.outputs.size()) + " (--serial DEV1,DEV2,… in output order)");
+                       std::to_string(needed) + " outputs, the command line gives " + std::to_string(c.outputs.size()) +
+                       " (--serial DEV1,DEV2,… in output order)");
     c.output_channels.assign(c.outputs.size(), std::array<bool, kChannels>{});
-    for (std::size_t i = 0; i < kChannels; ++i) c.output_channels[static_cast<std::size_t>(c.odrive_axes[i][0])][i] = true;
+    for (std::size_t i = 0; i < kChannels; ++i)
+      c.output_channels[static_cast<std::size_t>(c.odrive_axes[i][0])][i] = true;
     // The frame size follows from the scaling: odrive_frame_bytes, after read_scaling.
   }
 
@@ -297,9 +308,14 @@ class DriveReader {
     double default_scale = 0.0;
     switch (c.protocol) {
       case Protocol::kMotion4SimDirect:
-      case Protocol::kTemplate: default_scale = rep.max / (l.max - l.min); break;  // the stroke onto the bit range
-      case Protocol::kMotion4SimPosition: default_scale = channel < 3 ? 1000.0 : 1.0 / kDeg; break;  // mm, deg
-      case Protocol::kOdrive: break;  // the rig's gearing: no default
+      case Protocol::kTemplate:
+        default_scale = rep.max / (l.max - l.min);
+        break;  // the stroke onto the bit range
+      case Protocol::kMotion4SimPosition:
+        default_scale = channel < 3 ? 1000.0 : 1.0 / kDeg;
+        break;  // mm, deg
+      case Protocol::kOdrive:
+        break;  // the rig's gearing: no default
     }
     const YAML::Node scale = node["scale"];
     if (!scale && default_scale == 0.0)
@@ -349,7 +365,8 @@ class DriveReader {
     if (c.space == ChannelSpace::kLegs) {
       const YAML::Node legs = child(drive_, "legs");
       if (legs.IsSequence()) {
-        if (legs.size() != kChannels) fail(legs, "drive.legs", "must be one mapping for all six legs, or a list of six");
+        if (legs.size() != kChannels)
+          fail(legs, "drive.legs", "must be one mapping for all six legs, or a list of six");
         for (std::size_t i = 0; i < kChannels; ++i) {
           const YAML::Node leg = legs[i];
           if (!leg.IsMap()) fail(leg, "drive.legs[" + std::to_string(i) + "]", "must be a mapping");
@@ -384,10 +401,10 @@ class DriveReader {
       fail(home, "drive.home",
            std::string("must be ") + (c.space == ChannelSpace::kLegs ? "retracted, " : "") + "neutral" +
                (c.protocol == Protocol::kOdrive ? ", controller" : "") + " or a list of six " +
-               (c.space == ChannelSpace::kLegs ? "leg lengths [m]" : "values [m, m, m, deg, deg, deg]") + " (got " + h + ")");
+               (c.space == ChannelSpace::kLegs ? "leg lengths [m]" : "values [m, m, m, deg, deg, deg]") + " (got " + h +
+               ")");
     }
-    if (!home.IsSequence() || home.size() != kChannels)
-      fail(home, "drive.home", "must be a list of six values");
+    if (!home.IsSequence() || home.size() != kChannels) fail(home, "drive.home", "must be a list of six values");
     for (std::size_t i = 0; i < kChannels; ++i) {
       double v = 0.0;
       if (!YAML::convert<double>::decode(home[i], v) || !std::isfinite(v))
@@ -408,9 +425,10 @@ class DriveReader {
       const ChannelScaling& s = c.scaling[i];
       const ChannelLimits& l = c.safety.limits[i];
       const YAML::Node legs = child(drive_, "legs");
-      const std::string field = c.space == ChannelSpace::kLegs
-                                    ? (legs.IsSequence() ? "drive.legs[" + std::to_string(i) + "]" : std::string("drive.legs"))
-                                    : std::string("drive.pose.") + kDofKeys[i];
+      const std::string field =
+          c.space == ChannelSpace::kLegs
+              ? (legs.IsSequence() ? "drive.legs[" + std::to_string(i) + "]" : std::string("drive.legs"))
+              : std::string("drive.pose.") + kDofKeys[i];
       const YAML::Node node = c.space == ChannelSpace::kLegs ? (legs.IsSequence() ? legs[i] : legs)
                                                              : child(child(drive_, "pose"), kDofKeys[i]);
       const YAML::Node range = node["range"];
@@ -427,10 +445,12 @@ class DriveReader {
                    "]: check offset, scale, sign and range");
       };
       inside(l.neutral, "the neutral pose");
-      inside(l.min, c.space == ChannelSpace::kLegs ? "the stroke's retracted end (platform.kinematics.actuator.min_length_m)"
-                                                  : "the box's lower end (platform.limits)");
-      inside(l.max, c.space == ChannelSpace::kLegs ? "the stroke's extended end (platform.kinematics.actuator.max_length_m)"
-                                                  : "the box's upper end (platform.limits)");
+      inside(l.min, c.space == ChannelSpace::kLegs
+                        ? "the stroke's retracted end (platform.kinematics.actuator.min_length_m)"
+                        : "the box's lower end (platform.limits)");
+      inside(l.max, c.space == ChannelSpace::kLegs
+                        ? "the stroke's extended end (platform.kinematics.actuator.max_length_m)"
+                        : "the box's upper end (platform.limits)");
       inside(l.home, "home (drive.home)");
       if (std::abs(s.to_controller(l.max) - s.to_controller(l.min)) < 1.0 && rep.integer)
         fail(first_of({node}), field + ".scale", name + ": the whole stroke maps to less than one controller count");

@@ -25,15 +25,15 @@ struct DriveOverrides {
 
 struct OutputTarget {
   bool udp = false;
-  std::string device;        ///< serial: the device path; udp: "HOST:PORT" as given
-  ListenAddress address;     ///< udp
+  std::string device;     ///< serial: the device path; udp: "HOST:PORT" as given
+  ListenAddress address;  ///< udp
 };
 
 struct DriveConfig {
   std::string source_file;
   Protocol protocol = Protocol::kMotion4SimDirect;
   ChannelSpace space = ChannelSpace::kLegs;
-  SafetySettings safety;     ///< limits from platform.kinematics (legs) or platform.limits (pose)
+  SafetySettings safety;  ///< limits from platform.kinematics (legs) or platform.limits (pose)
   Scaling scaling;
   double rate_hz = 100.0;
   /// At the server's rate: slew the frames' phase to `phase_offset_s` after the commands' arrival,
@@ -50,10 +50,10 @@ struct DriveConfig {
   std::optional<TemplateFrame> frame;
   // odrive
   OdriveCommand odrive_command = OdriveCommand::kP;
-  bool odrive_counts = false;                ///< counts (firmware 0.4) instead of turns
+  bool odrive_counts = false;  ///< counts (firmware 0.4) instead of turns
   bool odrive_checksum = true;
   std::array<std::array<int, 2>, kChannels> odrive_axes{};  ///< per leg: [output index, motor]
-  bool home_from_controller = false;         ///< odrive: ask each axis where it is ("f motor")
+  bool home_from_controller = false;                        ///< odrive: ask each axis where it is ("f motor")
   /// Bytes of the largest frame per output (the serial line must carry rate × bytes × 10 bits).
   std::size_t max_frame_bytes = 0;
 };

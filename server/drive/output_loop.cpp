@@ -50,7 +50,8 @@ void FrameEncoder::encode(std::size_t output, const Values& values, const Values
         // p: the velocity feed-forward; q: the velocity limit, the leg's own in controller units.
         const double limit = s.scale * c_.safety.limits[i].velocity;
         const double second = c_.odrive_command == OdriveCommand::kP ? std::clamp(rates[i], -limit, limit) : limit;
-        append_odrive_line(c_.odrive_command, c_.odrive_axes[i][1], values[i], second, decimals, c_.odrive_checksum, out);
+        append_odrive_line(c_.odrive_command, c_.odrive_axes[i][1], values[i], second, decimals, c_.odrive_checksum,
+                           out);
       }
       return;
     }
@@ -103,14 +104,30 @@ void OutputLoop::log_event() {
       else
         log("otolith drive: HOLD: %s; parking after %.2f s", hold_reason_name(e.reason), c_.safety.hold_s);
       break;
-    case DriveState::kRampIn: log("otolith drive: engage seen: ramping from home to neutral"); break;
-    case DriveState::kJoin: log("otolith drive: JOIN: catching the server's command"); break;
-    case DriveState::kFollow: log("otolith drive: FOLLOW: sending the server's command"); break;
-    case DriveState::kPark: log("otolith drive: PARK: to neutral"); break;
-    case DriveState::kParked: log("otolith drive: PARKED at neutral: moving again after an engage and %.1f s of clean commands", c_.safety.rearm_s); break;
-    case DriveState::kExit: log("otolith drive: EXIT: stopping, then to %s", c_.safety.exit_to_home ? "home" : "neutral"); break;
-    case DriveState::kDone: log("otolith drive: DONE"); break;
-    case DriveState::kIdle: break;
+    case DriveState::kRampIn:
+      log("otolith drive: engage seen: ramping from home to neutral");
+      break;
+    case DriveState::kJoin:
+      log("otolith drive: JOIN: catching the server's command");
+      break;
+    case DriveState::kFollow:
+      log("otolith drive: FOLLOW: sending the server's command");
+      break;
+    case DriveState::kPark:
+      log("otolith drive: PARK: to neutral");
+      break;
+    case DriveState::kParked:
+      log("otolith drive: PARKED at neutral: moving again after an engage and %.1f s of clean commands",
+          c_.safety.rearm_s);
+      break;
+    case DriveState::kExit:
+      log("otolith drive: EXIT: stopping, then to %s", c_.safety.exit_to_home ? "home" : "neutral");
+      break;
+    case DriveState::kDone:
+      log("otolith drive: DONE");
+      break;
+    case DriveState::kIdle:
+      break;
   }
 }
 

@@ -33,8 +33,8 @@ class FrameEncoder {
 
 /// What the loop shows the outside (status, tests), written by the loop only.
 struct LoopCounters {
-  std::atomic<std::uint8_t> state{0};          ///< DriveState
-  std::atomic<std::uint8_t> last_hold{0};      ///< HoldReason
+  std::atomic<std::uint8_t> state{0};      ///< DriveState
+  std::atomic<std::uint8_t> last_hold{0};  ///< HoldReason
   std::atomic<std::uint64_t> ticks{0}, frames{0}, overruns{0}, holds{0}, parks{0};
   std::atomic<std::uint64_t> rejoins{0};  ///< FOLLOW → JOIN: a command two periods late or more, caught again
   std::array<std::atomic<double>, kChannels> values{};  ///< the last values sent, controller units

@@ -18,11 +18,11 @@
 
 #include <semaphore.h>
 
-#include "server/realtime/timing_histogram.hpp"
 #include "server/drive/channels.hpp"
 #include "server/drive/protocols.hpp"
 #include "server/drive/transport.hpp"
 #include "server/realtime/spsc_queue.hpp"
+#include "server/realtime/timing_histogram.hpp"
 #include "server/realtime/triple_buffer.hpp"
 
 namespace otolith::server::drive {
@@ -70,9 +70,7 @@ class OutputWriter {
   // Anyone's side.
   const std::string& name() const { return transport_->name(); }
   std::uint64_t frames_written() const { return frames_written_.load(std::memory_order_relaxed); }
-  std::uint64_t frames_dropped() const {
-    return frames_dropped_.load(std::memory_order_relaxed) + frames_.dropped();
-  }
+  std::uint64_t frames_dropped() const { return frames_dropped_.load(std::memory_order_relaxed) + frames_.dropped(); }
   std::uint64_t write_errors() const { return write_errors_.load(std::memory_order_relaxed); }
   std::uint64_t last_written_id() const { return last_written_id_.load(std::memory_order_acquire); }
   std::string last_error() const;

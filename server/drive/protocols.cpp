@@ -22,7 +22,9 @@ void put_big_endian(Frame& out, std::uint64_t value, int bytes) {
   for (int i = bytes - 1; i >= 0; --i) put(out, static_cast<std::uint8_t>(value >> (8 * i)));
 }
 
-int bytes_for_bits(int bits) { return (bits + 7) / 8; }
+int bytes_for_bits(int bits) {
+  return (bits + 7) / 8;
+}
 
 std::size_t decimal_digits(std::uint64_t v) {
   std::size_t n = 1;
@@ -47,16 +49,21 @@ void put_decimal(Frame& out, std::uint64_t v) {
 
 const char* protocol_name(Protocol protocol) {
   switch (protocol) {
-    case Protocol::kMotion4SimPosition: return "motion4sim-position";
-    case Protocol::kMotion4SimDirect: return "motion4sim-direct";
-    case Protocol::kTemplate: return "template";
-    case Protocol::kOdrive: return "odrive";
+    case Protocol::kMotion4SimPosition:
+      return "motion4sim-position";
+    case Protocol::kMotion4SimDirect:
+      return "motion4sim-direct";
+    case Protocol::kTemplate:
+      return "template";
+    case Protocol::kOdrive:
+      return "odrive";
   }
   return "?";
 }
 
 std::optional<Protocol> parse_protocol(const std::string& name) {
-  for (Protocol p : {Protocol::kMotion4SimPosition, Protocol::kMotion4SimDirect, Protocol::kTemplate, Protocol::kOdrive})
+  for (Protocol p :
+       {Protocol::kMotion4SimPosition, Protocol::kMotion4SimDirect, Protocol::kTemplate, Protocol::kOdrive})
     if (name == protocol_name(p)) return p;
   return std::nullopt;
 }
@@ -99,7 +106,8 @@ TemplateFrame::TemplateFrame(const std::string& text, int bits, TemplateFormat f
   };
   std::size_t at = 0;
   while (at < text.size()) {
-    if (text[at] == '>') throw std::invalid_argument("a '>' at character " + std::to_string(at + 1) + " closes nothing");
+    if (text[at] == '>')
+      throw std::invalid_argument("a '>' at character " + std::to_string(at + 1) + " closes nothing");
     if (text[at] != '<') {
       literal.literal.push_back(static_cast<std::uint8_t>(text[at++]));
       continue;
@@ -115,7 +123,8 @@ TemplateFrame::TemplateFrame(const std::string& text, int bits, TemplateFormat f
       throw std::invalid_argument("the '<' at character " + std::to_string(open + 1) + " is never closed");
     const std::string inside = text.substr(at, close - at);
     at = close + 1;
-    if (inside.size() == 6 && inside.rfind("Axis", 0) == 0 && inside[5] == 'a' && inside[4] >= '1' && inside[4] <= '6') {
+    if (inside.size() == 6 && inside.rfind("Axis", 0) == 0 && inside[5] == 'a' && inside[4] >= '1' &&
+        inside[4] <= '6') {
       if (depth != 1) throw std::invalid_argument("<" + inside + "> takes one '<' (its size is set by bits)");
       flush();
       Piece p;
@@ -131,8 +140,9 @@ TemplateFrame::TemplateFrame(const std::string& text, int bits, TemplateFormat f
     const unsigned long long value = std::stoull(inside);
     const int bytes = depth;
     if (bytes > 8 || (bytes < 8 && value >= (1ull << (8 * bytes))))
-      throw std::invalid_argument("<" + std::string(static_cast<std::size_t>(depth) - 1, '<') + inside + "> at character " +
-                                  std::to_string(open + 1) + " does not fit in " + std::to_string(bytes) + " byte(s)");
+      throw std::invalid_argument("<" + std::string(static_cast<std::size_t>(depth) - 1, '<') + inside +
+                                  "> at character " + std::to_string(open + 1) + " does not fit in " +
+                                  std::to_string(bytes) + " byte(s)");
     for (int i = bytes - 1; i >= 0; --i) literal.literal.push_back(static_cast<std::uint8_t>(value >> (8 * i)));
   }
   flush();
@@ -155,8 +165,10 @@ void TemplateFrame::encode(const std::array<std::uint32_t, 6>& legs, Frame& out)
     }
     std::uint32_t v = legs[static_cast<std::size_t>(p.leg)];
     if (v > top) v = top;
-    if (format_ == TemplateFormat::kBinary) put_big_endian(out, v, bytes_for_bits(bits_));
-    else put_decimal(out, v);
+    if (format_ == TemplateFormat::kBinary)
+      put_big_endian(out, v, bytes_for_bits(bits_));
+    else
+      put_decimal(out, v);
   }
 }
 

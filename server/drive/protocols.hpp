@@ -114,16 +114,16 @@ class TemplateFrame {
 // ODrive, so a corrupted line never moves an axis. Both p and q update the axis' watchdog.
 enum class OdriveCommand { kP, kQ };
 struct OdriveAxis {
-  int leg = 0;     ///< 0..5
-  int motor = 0;   ///< 0 or 1
+  int leg = 0;    ///< 0..5
+  int motor = 0;  ///< 0 or 1
 };
 /// XOR of the bytes of `text` (the document's checksum).
 std::uint8_t odrive_checksum(const char* text, std::size_t size);
 /// Appends one command line (position and its second argument, velocity_ff or velocity_lim, in
 /// controller units; p's torque_ff is 0, q's torque_lim left out). `decimals`: 6 for turns, 0 for
 /// counts. Never allocates.
-void append_odrive_line(OdriveCommand command, int motor, double position, double second, int decimals,
-                        bool checksum, Frame& out);
+void append_odrive_line(OdriveCommand command, int motor, double position, double second, int decimals, bool checksum,
+                        Frame& out);
 /// Parses a feedback reply "pos vel" (an optional " *NN" checksum is checked). False if malformed.
 bool parse_odrive_feedback(const char* line, std::size_t size, double& position, double& velocity);
 

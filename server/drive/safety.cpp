@@ -8,36 +8,56 @@ namespace {
 
 constexpr double kRangeTolerance = 1e-6;  // [m or rad]: rounding of a command that sits on a bound
 
-double sign_of(double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0); }
+double sign_of(double v) {
+  return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0);
+}
 
 }  // namespace
 
 const char* drive_state_name(DriveState state) {
   switch (state) {
-    case DriveState::kIdle: return "IDLE";
-    case DriveState::kRampIn: return "RAMP_IN";
-    case DriveState::kJoin: return "JOIN";
-    case DriveState::kFollow: return "FOLLOW";
-    case DriveState::kHold: return "HOLD";
-    case DriveState::kPark: return "PARK";
-    case DriveState::kParked: return "PARKED";
-    case DriveState::kExit: return "EXIT";
-    case DriveState::kDone: return "DONE";
+    case DriveState::kIdle:
+      return "IDLE";
+    case DriveState::kRampIn:
+      return "RAMP_IN";
+    case DriveState::kJoin:
+      return "JOIN";
+    case DriveState::kFollow:
+      return "FOLLOW";
+    case DriveState::kHold:
+      return "HOLD";
+    case DriveState::kPark:
+      return "PARK";
+    case DriveState::kParked:
+      return "PARKED";
+    case DriveState::kExit:
+      return "EXIT";
+    case DriveState::kDone:
+      return "DONE";
   }
   return "?";
 }
 
 const char* hold_reason_name(HoldReason reason) {
   switch (reason) {
-    case HoldReason::kNone: return "none";
-    case HoldReason::kStale: return "stale command stream";
-    case HoldReason::kNonFinite: return "non-finite command";
-    case HoldReason::kOutOfRange: return "command out of range";
-    case HoldReason::kLegs: return "pose outside the legs' stroke";
-    case HoldReason::kJump: return "jump beyond the limits";
-    case HoldReason::kSequence: return "sequence number went back";
-    case HoldReason::kLink: return "output link lost";
-    case HoldReason::kJoinTimeout: return "could not catch the command";
+    case HoldReason::kNone:
+      return "none";
+    case HoldReason::kStale:
+      return "stale command stream";
+    case HoldReason::kNonFinite:
+      return "non-finite command";
+    case HoldReason::kOutOfRange:
+      return "command out of range";
+    case HoldReason::kLegs:
+      return "pose outside the legs' stroke";
+    case HoldReason::kJump:
+      return "jump beyond the limits";
+    case HoldReason::kSequence:
+      return "sequence number went back";
+    case HoldReason::kLink:
+      return "output link lost";
+    case HoldReason::kJoinTimeout:
+      return "could not catch the command";
   }
   return "?";
 }
@@ -107,9 +127,12 @@ void SafetyMachine::check(const CommandSample& c) {
   for (std::size_t i = 0; i < kChannels; ++i) {
     const double x = c.position[i];
     const ChannelLimits& l = s_.limits[i];
-    if (!std::isfinite(x)) fault(HoldReason::kNonFinite, static_cast<int>(i), x, 0.0);
-    else if (x < l.min - kRangeTolerance) fault(HoldReason::kOutOfRange, static_cast<int>(i), x, l.min);
-    else if (x > l.max + kRangeTolerance) fault(HoldReason::kOutOfRange, static_cast<int>(i), x, l.max);
+    if (!std::isfinite(x))
+      fault(HoldReason::kNonFinite, static_cast<int>(i), x, 0.0);
+    else if (x < l.min - kRangeTolerance)
+      fault(HoldReason::kOutOfRange, static_cast<int>(i), x, l.min);
+    else if (x > l.max + kRangeTolerance)
+      fault(HoldReason::kOutOfRange, static_cast<int>(i), x, l.max);
   }
   if (!c.legs_inside) fault(HoldReason::kLegs, -1, 0.0, 0.0);
   if (fault_ != HoldReason::kNone) {
@@ -122,8 +145,8 @@ void SafetyMachine::check(const CommandSample& c) {
   if (back) fault(HoldReason::kSequence, -1, static_cast<double>(c.sequence), static_cast<double>(last_.sequence));
   // Consecutive: the same stream, its previous command recent (after a gap the stream starts anew,
   // and a gap in FOLLOW has already held as stale).
-  const bool consecutive = have_command_ && !back &&
-                           static_cast<double>(c.receive_ns - last_.receive_ns) * 1e-9 <= s_.stale_s;
+  const bool consecutive =
+      have_command_ && !back && static_cast<double>(c.receive_ns - last_.receive_ns) * 1e-9 <= s_.stale_s;
   // A sequence number far ahead of the time that passed is not the same stream either (a corrupted
   // number, another server): over it, any distance would look slow.
   if (consecutive && static_cast<double>(c.sequence - last_.sequence - 1) * s_.command_period_s > s_.stale_s)
@@ -198,9 +221,14 @@ void SafetyMachine::resync(const std::array<bool, kChannels>& mask, const Values
     }
   switch (state_) {
     case DriveState::kIdle:
-    case DriveState::kDone: break;
-    case DriveState::kExit: exit_braking_ = true; break;  // brake, then go home from here
-    default: hold(HoldReason::kLink); break;
+    case DriveState::kDone:
+      break;
+    case DriveState::kExit:
+      exit_braking_ = true;
+      break;  // brake, then go home from here
+    default:
+      hold(HoldReason::kLink);
+      break;
   }
 }
 
@@ -403,7 +431,8 @@ void SafetyMachine::step(std::int64_t now_ns, const CommandSample* command) {
       }
       break;
     case DriveState::kIdle:
-    case DriveState::kDone: break;
+    case DriveState::kDone:
+      break;
   }
   clamp_to_range();
 }

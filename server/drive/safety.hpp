@@ -47,8 +47,8 @@ struct CommandSample {
   std::int64_t stamp_ns = 0;    ///< the server's clock when computed (CLOCK_MONOTONIC)
   std::int64_t receive_ns = 0;  ///< the drive's clock when received
   std::uint32_t mode = 0;
-  Values position{};            ///< [m or rad]
-  bool legs_inside = true;      ///< pose protocols: every leg of the pose inside the stroke
+  Values position{};        ///< [m or rad]
+  bool legs_inside = true;  ///< pose protocols: every leg of the pose inside the stroke
 };
 
 struct SafetySettings {
@@ -57,21 +57,21 @@ struct SafetySettings {
   double command_period_s = 0.01;  ///< the server's loop period (loop.rate_hz)
   double stale_s = 0.1;
   double hold_s = 0.25;
-  double rearm_s = 1.0;            ///< a clean stream for this long before any motion starts
-  double ramp_fraction = 0.1;      ///< RAMP_IN, PARK, EXIT: of each channel's velocity and acceleration
-  double brake_fraction = 0.5;     ///< HOLD: of each channel's acceleration
-  double jump_margin = 0.1;        ///< a command may change 10 % faster than the limits (rounding, jitter)
+  double rearm_s = 1.0;         ///< a clean stream for this long before any motion starts
+  double ramp_fraction = 0.1;   ///< RAMP_IN, PARK, EXIT: of each channel's velocity and acceleration
+  double brake_fraction = 0.5;  ///< HOLD: of each channel's acceleration
+  double jump_margin = 0.1;     ///< a command may change 10 % faster than the limits (rounding, jitter)
   double join_timeout_s = 10.0;
-  bool exit_to_home = true;        ///< EXIT ends at home (where start assumes the actuators are), else neutral
+  bool exit_to_home = true;  ///< EXIT ends at home (where start assumes the actuators are), else neutral
 };
 
 /// What happened at the last transition, for the log (read by the loop after step()).
 struct SafetyEvent {
-  std::uint64_t serial = 0;        ///< grows with every event
+  std::uint64_t serial = 0;  ///< grows with every event
   DriveState state = DriveState::kIdle;
   HoldReason reason = HoldReason::kNone;
-  int channel = -1;                ///< the channel that tripped the check, −1 for none
-  double value = 0.0, limit = 0.0; ///< what it showed, and what was allowed
+  int channel = -1;                 ///< the channel that tripped the check, −1 for none
+  double value = 0.0, limit = 0.0;  ///< what it showed, and what was allowed
 };
 
 class SafetyMachine {
@@ -110,7 +110,7 @@ class SafetyMachine {
   bool brake();                           ///< true when every channel is at rest
   Values follow_target() const;           ///< what FOLLOW sends: the newest command, carried on ≤ 1 period
   bool step_within_limits(const Values& target) const;  ///< from the output, at the limits' speed and acceleration
-  void track_command();                   ///< JOIN
+  void track_command();                                 ///< JOIN
   bool caught_command() const;
   void enter(DriveState state, HoldReason reason = HoldReason::kNone, int channel = -1, double value = 0.0,
              double limit = 0.0);
@@ -130,13 +130,13 @@ class SafetyMachine {
 
   // The command stream.
   bool have_command_ = false;
-  CommandSample last_{};            ///< the newest accepted (checked) command
-  Values command_velocity_{};       ///< its finite-difference velocity
-  double last_interval_s_ = 0.0;    ///< the interval that velocity covers
+  CommandSample last_{};          ///< the newest accepted (checked) command
+  Values command_velocity_{};     ///< its finite-difference velocity
+  double last_interval_s_ = 0.0;  ///< the interval that velocity covers
   bool have_velocity_ = false;
   bool accepted_this_tick_ = false;
-  int ticks_since_command_ = 0;       ///< output ticks since the newest accepted command
-  std::int64_t clean_since_ns_ = -1;  ///< start of the current run of clean commands; −1: none
+  int ticks_since_command_ = 0;           ///< output ticks since the newest accepted command
+  std::int64_t clean_since_ns_ = -1;      ///< start of the current run of clean commands; −1: none
   HoldReason fault_ = HoldReason::kNone;  ///< set by check() for this tick
   int fault_channel_ = -1;
   double fault_value_ = 0.0, fault_limit_ = 0.0;

@@ -37,23 +37,33 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   const std::vector<OptionSpec> specs = {
       {"--scenario", true, "built-in scenario (see otolith scenarios)"},
       {"--csv", true, "recorded vehicle motion (docs/reference/motion-csv.md), resampled to the loop rate"},
-      {"--algorithm", true, "algorithm(s) to compare, comma-separated; NAME:param=value[:...] overrides parameters (vectors as a/b/c)"},
+      {"--algorithm", true,
+       "algorithm(s) to compare, comma-separated; NAME:param=value[:...] overrides parameters (vectors as a/b/c)"},
       {"--config", true, "configuration file (default: " + default_config + ")"},
       {"--json", false, "print the results as JSON (docs/reference/eval-json.md) instead of the table"},
       {"--samples-out", true, "write every sample of every algorithm to this CSV"},
-      {"--window", true, "samples the signal metrics, felt score and false cues cover: active (default: the ACTIVE part, without the engage fade) or all"},
+      {"--window", true,
+       "samples the signal metrics, felt score and false cues cover: active (default: the ACTIVE part, without the "
+       "engage fade) or all"},
       {"--report", true, "write a self-contained HTML report with the plots"},
-      {"--mcap-out", true, "write the run as MCAP (Foxglove): the vehicle input, and per algorithm the command, felt signals, legs and events"},
+      {"--mcap-out", true,
+       "write the run as MCAP (Foxglove): the vehicle input, and per algorithm the command, felt signals, legs and "
+       "events"},
       {"--dump-qp", true, "write every MPC QP solved to this file, one JSON object per line"},
-      {"--preview", true, "hand the engine, with every sample, the drive's own future S seconds ahead as a simulator publishes it (VehiclePreview; docs/guide/preview.md)"},
-      {"--route", true, "earlier laps of the same route for route memory, comma-separated motion CSVs or session MCAPs (docs/guide/route-memory.md)"},
+      {"--preview", true,
+       "hand the engine, with every sample, the drive's own future S seconds ahead as a simulator publishes it "
+       "(VehiclePreview; docs/guide/preview.md)"},
+      {"--route", true,
+       "earlier laps of the same route for route memory, comma-separated motion CSVs or session MCAPs "
+       "(docs/guide/route-memory.md)"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("eval", args, specs);
   if (o.has("--help")) {
-    std::cout << usage_text("otolith eval (--scenario NAME | --csv FILE) --algorithm NAME[,NAME...] "
-                            "[--config FILE] [--window active|all] [--json] [--samples-out FILE.csv] [--report FILE.html] "
-                            "[--mcap-out FILE.mcap] [--preview S] [--route FILE[,FILE...]]",
-                            specs)
+    std::cout << usage_text(
+                     "otolith eval (--scenario NAME | --csv FILE) --algorithm NAME[,NAME...] "
+                     "[--config FILE] [--window active|all] [--json] [--samples-out FILE.csv] [--report FILE.html] "
+                     "[--mcap-out FILE.mcap] [--preview S] [--route FILE[,FILE...]]",
+                     specs)
               << "\nRuns each algorithm offline on the same vehicle motion through the server's own\n"
                  "cueing engine, at the configured loop rate, and scores what the driver feels.\n"
                  "Deterministic: the same input gives the same results (step times aside).\n";
@@ -65,8 +75,10 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
   evaluation::MetricsWindow window = evaluation::MetricsWindow::kActive;
   if (o.has("--window")) {
     const std::string w = o.get("--window");
-    if (w == "all") window = evaluation::MetricsWindow::kAll;
-    else if (w != "active") throw UsageError("otolith eval: --window '" + w + "': expected active or all");
+    if (w == "all")
+      window = evaluation::MetricsWindow::kAll;
+    else if (w != "active")
+      throw UsageError("otolith eval: --window '" + w + "': expected active or all");
   }
   std::vector<AlgorithmChoice> choices;
   for (const auto& text : split_names("eval", "--algorithm", o.get("--algorithm")))
@@ -89,7 +101,8 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     }
   }
   ServerConfig config = load_config(o.get("--config", default_config));
-  if (o.has("--route")) config.context.route = load_route_laps("eval", split_names("eval", "--route", o.get("--route")), config);
+  if (o.has("--route"))
+    config.context.route = load_route_laps("eval", split_names("eval", "--route", o.get("--route")), config);
 
   EvalRun run;
   run.rate_hz = config.loop.rate_hz;
@@ -118,11 +131,12 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
     planner->set_known_drive(evaluation::drive_at_head(run.motion, settings.engine.vehicle_head_offset_m));
     const oracle::OracleSolveReport& r = planner->report();
     std::fprintf(stderr,
-                 "otolith eval: %s%s: IPOPT %s in %d iterations over %d solve%s, %.2f s (CPU %.2f s; +%.2f s to build): %d variables, "
+                 "otolith eval: %s%s: IPOPT %s in %d iterations over %d solve%s, %.2f s (CPU %.2f s; +%.2f s to "
+                 "build): %d variables, "
                  "%d constraints, %ld Jacobian and %ld Hessian nonzeros; felt score in its own model %.4f\n",
-                 label.c_str(), role, r.status.c_str(), r.iterations, r.passes, r.passes == 1 ? "" : "s", r.solve_time_s,
-                 r.solve_cpu_time_s, r.build_time_s, r.variables, r.constraints, r.jacobian_nonzeros, r.hessian_nonzeros,
-                 r.model_felt_score);
+                 label.c_str(), role, r.status.c_str(), r.iterations, r.passes, r.passes == 1 ? "" : "s",
+                 r.solve_time_s, r.solve_cpu_time_s, r.build_time_s, r.variables, r.constraints, r.jacobian_nonzeros,
+                 r.hessian_nonzeros, r.model_felt_score);
   };
   for (const auto& choice : choices) {
     auto algorithm = configured_choice("eval", config, choice);
@@ -140,8 +154,8 @@ int run_eval(const std::vector<std::string>& args, const std::string& default_co
         write_vector(out, "lb", *q.lower_bounds);
         write_vector(out, "ub", *q.upper_bounds);
         write_vector(out, "x", *q.solution);
-        std::fprintf(out, "\"status\":\"%s\",\"iterations\":%d,\"solve_time_us\":%.3f}\n",
-                     qp::to_string(q.info.status), q.info.iterations, q.info.solve_time_s * 1e6);
+        std::fprintf(out, "\"status\":\"%s\",\"iterations\":%d,\"solve_time_us\":%.3f}\n", qp::to_string(q.info.status),
+                     q.info.iterations, q.info.solve_time_s * 1e6);
       });
     }
     run.results.push_back(evaluation::evaluate(run.motion, std::move(algorithm), settings));

@@ -1,7 +1,7 @@
 #include "server/eval/eval_inputs.hpp"
 
-#include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/oracle/oracle_cueing.hpp"
+#include "controllers/registry/algorithm_registry.hpp"
 
 #include <unistd.h>
 
@@ -15,8 +15,7 @@
 
 namespace otolith::server {
 
-std::vector<std::string> split_names(const std::string& command, const std::string& option,
-                                     const std::string& list) {
+std::vector<std::string> split_names(const std::string& command, const std::string& option, const std::string& list) {
   std::vector<std::string> names;
   std::size_t begin = 0;
   while (true) {
@@ -72,8 +71,12 @@ AlgorithmChoice parse_choice(const std::string& command, const std::string& text
   return c;
 }
 
-AlgorithmChoice rules_oracle_choice() { return parse_choice("eval", "oracle:rotation_felt_fraction=0.9:vertical_tilt_fraction=0.9"); }
-AlgorithmChoice free_oracle_choice() { return parse_choice("eval", "oracle"); }
+AlgorithmChoice rules_oracle_choice() {
+  return parse_choice("eval", "oracle:rotation_felt_fraction=0.9:vertical_tilt_fraction=0.9");
+}
+AlgorithmChoice free_oracle_choice() {
+  return parse_choice("eval", "oracle");
+}
 
 std::map<std::string, ParameterValue> choice_parameters(const ServerConfig& config, const AlgorithmChoice& choice) {
   std::map<std::string, ParameterValue> values = config.algorithm_parameters.at(choice.name).all();
@@ -151,7 +154,8 @@ std::string unwritable_reason(const std::string& path) {
   fs::path parent = fs::path(path).parent_path();
   if (parent.empty()) parent = ".";
   if (!fs::is_directory(parent, ec)) return "cannot be written: no directory " + parent.string();
-  if (access(parent.c_str(), W_OK | X_OK) != 0) return "cannot be written: directory " + parent.string() + " is not writable";
+  if (access(parent.c_str(), W_OK | X_OK) != 0)
+    return "cannot be written: directory " + parent.string() + " is not writable";
   return "";
 }
 

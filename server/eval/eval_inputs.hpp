@@ -16,8 +16,7 @@ namespace otolith::server {
 
 /// "A,B,..." with no empty name anywhere ('', ',', 'mpc,' are usage errors, not "nothing to do").
 /// Errors: "otolith COMMAND: OPTION needs at least one name" / "... 'LIST' has an empty name".
-std::vector<std::string> split_names(const std::string& command, const std::string& option,
-                                     const std::string& list);
+std::vector<std::string> split_names(const std::string& command, const std::string& option, const std::string& list);
 
 /// "NAME" or "NAME:param=value[:param=value...]": an algorithm with parameters overriding the
 /// configuration's, e.g. mpc:reference_method=2; vector elements as a/b/c.

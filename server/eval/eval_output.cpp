@@ -37,9 +37,12 @@ std::ofstream open_or_throw(const std::string& path) {
 static void add_actuators(nlohmann::ordered_json& a, const EvalRun& run, std::size_t index) {
   if (index >= run.actuators.size()) return;
   const evaluation::ActuatorUsage& u = run.actuators[index];
-  a["actuators"] = {{"length", u.length}, {"velocity", u.velocity}, {"acceleration", u.acceleration},
-                    {"samples_beyond", {{"stroke", u.outside_stroke}, {"velocity", u.over_velocity},
-                                        {"acceleration", u.over_acceleration}}}};
+  a["actuators"] = {
+      {"length", u.length},
+      {"velocity", u.velocity},
+      {"acceleration", u.acceleration},
+      {"samples_beyond",
+       {{"stroke", u.outside_stroke}, {"velocity", u.over_velocity}, {"acceleration", u.over_acceleration}}}};
 }
 
 // An algorithm that predicts the car (docs/reference/eval-json.md#prediction): the source it followed,
@@ -93,9 +96,11 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
     for (std::size_t c = 0; c < 6; ++c) {
       const auto& m = r.channels[c];
       a["channels"][evaluation::kChannelNames[c]] = {
-          {"rmse", m.rmse}, {"correlation", m.correlation},
+          {"rmse", m.rmse},
+          {"correlation", m.correlation},
           {"delay_s", m.delay_measured() ? nlohmann::ordered_json(m.delay_s) : nlohmann::ordered_json(nullptr)},
-          {"scale", m.scale}, {"delay_at_window_edge", m.delay_at_window_edge}};
+          {"scale", m.scale},
+          {"delay_at_window_edge", m.delay_at_window_edge}};
     }
     for (std::size_t i = 0; i < kDofCount; ++i) {
       a["workspace"][kDofNames[i]] = {{"position", r.workspace.position[i]},
@@ -115,7 +120,8 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
     a["false_cues_rotation"] = r.channel_false_cues[3] + r.channel_false_cues[4] + r.channel_false_cues[5];
     a["step_time_us"] = {{"median", r.step_time_median_us}, {"p99", r.step_time_p99_us}, {"max", r.step_time_max_us}};
     a["limiter_active_samples"] = r.limiter_active_samples;
-    for (std::size_t c = 0; c < 6; ++c) a["false_cues_by_channel"][evaluation::kChannelNames[c]] = r.channel_false_cues[c];
+    for (std::size_t c = 0; c < 6; ++c)
+      a["false_cues_by_channel"][evaluation::kChannelNames[c]] = r.channel_false_cues[c];
     add_prediction(a, r);
     add_actuators(a, run, j["results"].size());
     j["results"].push_back(a);
@@ -125,10 +131,10 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
 
 void write_table(std::ostream& out, const EvalRun& run) {
   char line[512];
-  std::snprintf(line, sizeof line, "%s: %.1f s at %.0f Hz; metrics over the %s window (%s)\n\n",
-                run.scenario.c_str(), run.duration_s, run.rate_hz, evaluation::window_name(run.window),
-                run.window == evaluation::MetricsWindow::kActive ? "ACTIVE samples; safety figures: every tick"
-                                                                  : "every sample");
+  std::snprintf(
+      line, sizeof line, "%s: %.1f s at %.0f Hz; metrics over the %s window (%s)\n\n", run.scenario.c_str(),
+      run.duration_s, run.rate_hz, evaluation::window_name(run.window),
+      run.window == evaluation::MetricsWindow::kActive ? "ACTIVE samples; safety figures: every tick" : "every sample");
   out << line;
   auto row = [&](const std::string& label, auto value_of) {
     std::snprintf(line, sizeof line, "  %-28s", label.c_str());
@@ -164,19 +170,23 @@ void write_table(std::ostream& out, const EvalRun& run) {
       if (!v) return std::string("-");
       return fixed(*v, 3) + (is_a_result ? "" : " (evaluated for the reference only)");
     };
-    std::snprintf(line, sizeof line,
-                  "  (gap closed: classical 0, oracle 1; classical felt score %.3f%s; rules oracle "
-                  "(oracle:rotation_felt_fraction=0.9:vertical_tilt_fraction=0.9) %s; free oracle (oracle) %s)\n",
-                  g.classical_felt_score, g.classical_is_a_result ? "" : " (the configured classical washout, evaluated for the reference only)",
-                  score(g.oracle_felt_score, g.oracle_is_a_result).c_str(),
-                  score(g.oracle_free_felt_score, g.oracle_free_is_a_result).c_str());
+    std::snprintf(
+        line, sizeof line,
+        "  (gap closed: classical 0, oracle 1; classical felt score %.3f%s; rules oracle "
+        "(oracle:rotation_felt_fraction=0.9:vertical_tilt_fraction=0.9) %s; free oracle (oracle) %s)\n",
+        g.classical_felt_score,
+        g.classical_is_a_result ? "" : " (the configured classical washout, evaluated for the reference only)",
+        score(g.oracle_felt_score, g.oracle_is_a_result).c_str(),
+        score(g.oracle_free_felt_score, g.oracle_free_is_a_result).c_str());
     out << line;
   }
   row("window samples", [](const auto& r) { return std::to_string(r.window_samples); });
   bool predicts = false;
   for (const auto& r : run.results) predicts = predicts || r.predictor.has_value();
   if (predicts) {
-    row("predictor", [](const auto& r) { return r.predictor ? std::string(prediction::predictor_name(*r.predictor)) : std::string("-"); });
+    row("predictor", [](const auto& r) {
+      return r.predictor ? std::string(prediction::predictor_name(*r.predictor)) : std::string("-");
+    });
     for (std::size_t j = 0; j < prediction::PredictionStatus::kAheadS.size(); ++j) {
       char label[64];
       std::snprintf(label, sizeof label, "prediction error %g s ahead", prediction::PredictionStatus::kAheadS[j]);
@@ -231,7 +241,8 @@ void write_table(std::ostream& out, const EvalRun& run) {
            std::to_string(r.channel_false_cues[5]);
   });
   row("limiter active [ticks]", [](const auto& r) { return std::to_string(r.limiter_active_samples); });
-  row("step median / p99 [us]", [&](const auto& r) { return fixed(r.step_time_median_us, 1) + " / " + fixed(r.step_time_p99_us, 1); });
+  row("step median / p99 [us]",
+      [&](const auto& r) { return fixed(r.step_time_median_us, 1) + " / " + fixed(r.step_time_p99_us, 1); });
   row("step max [us]", [&](const auto& r) { return fixed(r.step_time_max_us, 1); });
 }
 
@@ -303,7 +314,8 @@ void write_html_report(const std::string& path, const EvalRun& run) {
   for (std::size_t k = 0; k < n; k += stride) samples["t"].push_back(round4(run.results.front().samples[k].t));
   for (std::size_t c = 0; c < 6; ++c) {
     auto& v = samples["vehicle"][evaluation::kChannelNames[c]] = nlohmann::ordered_json::array();
-    for (std::size_t k = 0; k < n; k += stride) v.push_back(round4(felt(run.results.front().samples[k].felt_vehicle, c)));
+    for (std::size_t k = 0; k < n; k += stride)
+      v.push_back(round4(felt(run.results.front().samples[k].felt_vehicle, c)));
   }
   for (const auto& r : run.results) {
     for (std::size_t c = 0; c < 6; ++c) {
@@ -330,7 +342,8 @@ void write_html_report(const std::string& path, const EvalRun& run) {
   };
   std::string json = data.dump();
   // Inside a <script> element "</" would end it early; JSON allows "<\/".
-  for (std::size_t at = json.find("</"); at != std::string::npos; at = json.find("</", at + 2)) json.insert(at + 1, "\\");
+  for (std::size_t at = json.find("</"); at != std::string::npos; at = json.find("</", at + 2))
+    json.insert(at + 1, "\\");
   substitute("/*OTOLITH_UPLOT_CSS*/", assets::kUplotCss);
   substitute("/*OTOLITH_DATA*/", json);
   substitute("/*OTOLITH_UPLOT_JS*/", assets::kUplotJs);  // last: the library may contain markers' text

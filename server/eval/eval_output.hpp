@@ -14,7 +14,7 @@
 namespace otolith::server {
 
 struct EvalRun {
-  std::string scenario;   ///< scenario name, or the CSV path
+  std::string scenario;  ///< scenario name, or the CSV path
   double duration_s = 0.0;
   double rate_hz = 100.0;
   platform::WorkspaceLimits limits;

@@ -40,11 +40,16 @@ std::string read_fd(int fd, std::uint64_t max_bytes, std::string& out) {
 
 std::string open_error(int error) {
   switch (error) {
-    case ENOENT: return "no such file";
-    case ELOOP: return "is a symbolic link";
-    case EACCES: return "cannot be read: permission denied";
-    case ENXIO: return "is not a regular file (a FIFO, socket or device)";
-    default: return std::string("cannot be read: ") + std::strerror(error);
+    case ENOENT:
+      return "no such file";
+    case ELOOP:
+      return "is a symbolic link";
+    case EACCES:
+      return "cannot be read: permission denied";
+    case ENXIO:
+      return "is not a regular file (a FIFO, socket or device)";
+    default:
+      return std::string("cannot be read: ") + std::strerror(error);
   }
 }
 
@@ -79,7 +84,9 @@ Directory::~Directory() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-Directory::Directory(Directory&& other) noexcept : fd_(other.fd_), path_(std::move(other.path_)) { other.fd_ = -1; }
+Directory::Directory(Directory&& other) noexcept : fd_(other.fd_), path_(std::move(other.path_)) {
+  other.fd_ = -1;
+}
 
 Directory& Directory::operator=(Directory&& other) noexcept {
   if (this != &other) {
@@ -169,13 +176,17 @@ int Directory::open_regular(const std::string& name, int flags) const {
   return fd;
 }
 
-int Directory::remove(const std::string& name) const { return ::unlinkat(fd_, name.c_str(), 0); }
+int Directory::remove(const std::string& name) const {
+  return ::unlinkat(fd_, name.c_str(), 0);
+}
 
 int Directory::rename(const std::string& from, const std::string& to) const {
   return ::renameat(fd_, from.c_str(), fd_, to.c_str());
 }
 
-void Directory::sync() const { ::fsync(fd_); }
+void Directory::sync() const {
+  ::fsync(fd_);
+}
 
 std::string Directory::read(const std::string& name, std::uint64_t max_bytes, std::string& out) const {
   const int fd = open_file(name, O_RDONLY | O_NONBLOCK);

@@ -56,7 +56,7 @@ class Directory {
   /// Opens a regular file for reading without blocking: -1 with errno (ELOOP: a link, ENXIO or
   /// EINVAL: not a regular file).
   int open_regular(const std::string& name, int flags = 0) const;
-  int remove(const std::string& name) const;  ///< unlinkat: 0 or -1 with errno
+  int remove(const std::string& name) const;                         ///< unlinkat: 0 or -1 with errno
   int rename(const std::string& from, const std::string& to) const;  ///< renameat within it
   void sync() const;  ///< fsync of the directory (its entries are durable)
 

@@ -71,7 +71,6 @@ bool bearer_matches(const std::string& authorization, const std::string& token) 
   return diff == 0;
 }
 
-
 std::optional<Response> admission(const HttpSettings& settings, const std::string& listen, const Request& req) {
   const auto host = req.find(http::field::host);
   const std::string host_value = host == req.end() ? "" : std::string(host->value());
@@ -87,10 +86,10 @@ std::optional<Response> admission(const HttpSettings& settings, const std::strin
   if (value == "http://" + lower(host_value)) return std::nullopt;
   for (const auto& allowed : settings.allowed_origins)
     if (value == allowed) return std::nullopt;
-  return error_response(403, "cross-origin request refused: Origin '" + std::string(origin->value()) +
-                                 "' is not this dashboard's (see http.allowed_origins)",
+  return error_response(403,
+                        "cross-origin request refused: Origin '" + std::string(origin->value()) +
+                            "' is not this dashboard's (see http.allowed_origins)",
                         req.version(), false, "Origin");
 }
-
 
 }  // namespace otolith::server::api

@@ -15,7 +15,6 @@
 #include "server/serve/config_change.hpp"
 #include "server/serve/cueing_server.hpp"
 
-
 namespace otolith::server::api {
 namespace http = boost::beast::http;
 using nlohmann::json;
@@ -63,13 +62,15 @@ bool accepts(std::string_view accept, std::string_view coding) {
 // names do not change between releases, the ETags do.
 Response asset_response(const assets::DashboardAsset& asset, const Request& req) {
   const auto ae = req.find(http::field::accept_encoding);
-  const std::string_view accept = ae == req.end() ? std::string_view() : std::string_view(ae->value().data(), ae->value().size());
+  const std::string_view accept =
+      ae == req.end() ? std::string_view() : std::string_view(ae->value().data(), ae->value().size());
   const char* coding = accepts(accept, "br") ? "br" : accepts(accept, "gzip") ? "gzip" : nullptr;
   const assets::Bytes& bytes = coding == nullptr ? asset.identity : coding[0] == 'b' ? asset.brotli : asset.gzip;
   const std::string etag = std::string("\"") + asset.etag + (coding ? std::string("-") + coding : "") + "\"";
   Response res{http::status::ok, req.version()};
   const auto inm = req.find(http::field::if_none_match);
-  if (inm != req.end() && std::string_view(inm->value().data(), inm->value().size()).find(etag) != std::string_view::npos)
+  if (inm != req.end() &&
+      std::string_view(inm->value().data(), inm->value().size()).find(etag) != std::string_view::npos)
     res.result(http::status::not_modified);
   res.set(http::field::server, "otolith");
   res.set(http::field::content_type, asset.type);
@@ -96,7 +97,6 @@ bool authorized(CueingServer& server, const Request& req) {
   const auto it = req.find(http::field::authorization);
   return it != req.end() && bearer_matches(std::string(it->value()), token);
 }
-
 
 std::string utc_now() {
   const auto now = std::chrono::system_clock::now();
@@ -126,7 +126,8 @@ std::optional<char32_t> first_display_control(const std::string& text) {
     const int n = b < 0x80 ? 1 : (b >> 5) == 0x6 ? 2 : (b >> 4) == 0xe ? 3 : (b >> 3) == 0x1e ? 4 : 0;
     if (n == 0 || i + static_cast<std::size_t>(n) > text.size()) return char32_t{b};
     char32_t c = n == 1 ? b : n == 2 ? (b & 0x1f) : n == 3 ? (b & 0x0f) : (b & 0x07);
-    for (int k = 1; k < n; ++k) c = (c << 6) | (static_cast<unsigned char>(text[i + static_cast<std::size_t>(k)]) & 0x3f);
+    for (int k = 1; k < n; ++k)
+      c = (c << 6) | (static_cast<unsigned char>(text[i + static_cast<std::size_t>(k)]) & 0x3f);
     if (display_control(c)) return c;
     i += static_cast<std::size_t>(n);
   }
@@ -156,22 +157,29 @@ std::string note_from_body(const json& body, SessionNote& note) {
   return "";
 }
 
-json note_json(const SessionNote& n) { return session_notes_json({n}).at(0); }
+json note_json(const SessionNote& n) {
+  return session_notes_json({n}).at(0);
+}
 
 Response note_outcome(const SessionRecorder::NoteResult& r, const SessionNote& note, bool live, const Request& req) {
   using Outcome = SessionRecorder::NoteResult::Outcome;
   switch (r.outcome) {
-    case Outcome::kAdded: return json_response(200, {{"session", r.session}, {"note", note_json(note)}}, req);
-    case Outcome::kNoSession: return error_response(live ? 409 : 404, r.error, req.version(), req.keep_alive());
-    case Outcome::kFull: return error_response(409, r.error, req.version(), req.keep_alive(), "text");
-    case Outcome::kWriteFailed: break;
+    case Outcome::kAdded:
+      return json_response(200, {{"session", r.session}, {"note", note_json(note)}}, req);
+    case Outcome::kNoSession:
+      return error_response(live ? 409 : 404, r.error, req.version(), req.keep_alive());
+    case Outcome::kFull:
+      return error_response(409, r.error, req.version(), req.keep_alive(), "text");
+    case Outcome::kWriteFailed:
+      break;
   }
   return error_response(500, r.error, req.version(), req.keep_alive());
 }
 
-
 // A request body as JSON (discarded, not thrown, when it is not JSON).
-json body_json(const Request& req) { return json::parse(req.body(), nullptr, false); }
+json body_json(const Request& req) {
+  return json::parse(req.body(), nullptr, false);
+}
 
 // ---- the routes' handlers, in the table's order
 
@@ -201,13 +209,17 @@ Reply post_algorithm(CueingServer& server, const Request& req, const RouteMatch&
   try {
     algorithm = make_configured_algorithm(server.config(), name);
   } catch (const std::exception& e) {
-    return error_response(500, std::string("cannot configure '") + name + "': " + e.what(), req.version(), req.keep_alive());
+    return error_response(500, std::string("cannot configure '") + name + "': " + e.what(), req.version(),
+                          req.keep_alive());
   }
   switch (server.switch_algorithm(std::move(algorithm))) {
-    case CueingServer::SwitchOutcome::kSwitched: break;
-    case CueingServer::SwitchOutcome::kBusy: return busy_response(server, req);
+    case CueingServer::SwitchOutcome::kSwitched:
+      break;
+    case CueingServer::SwitchOutcome::kBusy:
+      return busy_response(server, req);
     case CueingServer::SwitchOutcome::kTimeout:
-      return error_response(503, "the control loop did not confirm the switch in time", req.version(), req.keep_alive());
+      return error_response(503, "the control loop did not confirm the switch in time", req.version(),
+                            req.keep_alive());
   }
   return json_response(200, {{"active", name}, {"changed", true}}, req);
 }
@@ -221,7 +233,8 @@ Reply put_config(CueingServer& server, const Request& req, const RouteMatch&) {
   if (body.is_discarded()) return error_response(400, "the body is not valid JSON", req.version(), req.keep_alive());
   const ConfigChange change = apply_config(server, body);
   if (change.status == 429) return busy_response(server, req);
-  if (change.status != 200) return error_response(change.status, change.error, req.version(), req.keep_alive(), change.field);
+  if (change.status != 200)
+    return error_response(change.status, change.error, req.version(), req.keep_alive(), change.field);
   return json_response(200, config_json(server), req);
 }
 
@@ -282,8 +295,8 @@ Reply post_config_undo(CueingServer& server, const Request& req, const RouteMatc
   using Outcome = ParameterChangeResult::Outcome;
   if (change.outcome == Outcome::kBusy) return busy_response(server, req);
   if (change.outcome != Outcome::kApplied)
-    return error_response(change.outcome == Outcome::kTimeout ? 503 : 400, change.error, req.version(), req.keep_alive(),
-                          change.field);
+    return error_response(change.outcome == Outcome::kTimeout ? 503 : 400, change.error, req.version(),
+                          req.keep_alive(), change.field);
   undo.pop_back();
   json out = config_json(server);
   out["undone"] = change.changed;
@@ -297,7 +310,10 @@ Reply get_config_presets(CueingServer& server, const Request& req, const RouteMa
 
 // Operator markers on the session recording now (docs/guide/dashboard.md "Markers and notes").
 Reply get_markers(CueingServer& server, const Request& req, const RouteMatch&) {
-  json out = {{"revision", server.notes_revision()}, {"session", nullptr}, {"markers", json::array()}, {"events", json::array()}};
+  json out = {{"revision", server.notes_revision()},
+              {"session", nullptr},
+              {"markers", json::array()},
+              {"events", json::array()}};
   const auto sessions = server.sessions();
   if (!sessions.empty() && sessions.back().open) {
     out["session"] = sessions.back().id;
@@ -330,7 +346,8 @@ Reply post_park(CueingServer& server, const Request& req, const RouteMatch&) {
 // one of the ids the status shows (input.last_foreign_publisher).
 Reply post_input_follow(CueingServer& server, const Request& req, const RouteMatch&) {
   const json body = body_json(req);
-  const std::string usage = "expected {\"publisher\": \"ID\"}, the 16 hex digits the status shows as input.last_foreign_publisher";
+  const std::string usage =
+      "expected {\"publisher\": \"ID\"}, the 16 hex digits the status shows as input.last_foreign_publisher";
   if (body.is_discarded() || !body.is_object() || !body.contains("publisher") || !body["publisher"].is_string())
     return error_response(400, usage, req.version(), req.keep_alive(), "publisher");
   const std::string id = body["publisher"];
@@ -340,7 +357,8 @@ Reply post_input_follow(CueingServer& server, const Request& req, const RouteMat
   std::string why;
   if (publication == 0 || !server.choose_publisher(publication, why))
     return error_response(409, publication == 0 ? usage : why, req.version(), req.keep_alive(), "publisher");
-  return json_response(202, {{"requested", id}, {"note", "followed at its next sample within 2 s: see input.publisher"}}, req);
+  return json_response(
+      202, {{"requested", id}, {"note", "followed at its next sample within 2 s: see input.publisher"}}, req);
 }
 
 Reply get_sessions(CueingServer& server, const Request& req, const RouteMatch&) {
@@ -383,7 +401,8 @@ Reply session_file(CueingServer& server, const Request& req, const std::string& 
       if (s.open)
         return error_response(409, "the session is still recording: its MCAP is complete when it closes", req.version(),
                               req.keep_alive());
-      if (s.mcap_path.empty()) return error_response(404, "the session has no MCAP file", req.version(), req.keep_alive());
+      if (s.mcap_path.empty())
+        return error_response(404, "the session has no MCAP file", req.version(), req.keep_alive());
     }
     // Streamed by the HTTP server (opened there: a file gone by then is a 404 too).
     Reply reply(text_response(200, "", file == SessionFile::kCsv ? "text/csv" : "application/octet-stream", req));
@@ -474,7 +493,8 @@ Reply handle(CueingServer& server, const Request& req) {
   const bool get = method == http::verb::get || method == http::verb::head;
   auto not_allowed = [&] { return error_response(405, "method not allowed", req.version(), req.keep_alive()); };
 
-  if (path.find("..") != std::string::npos || path.find('\\') != std::string::npos || path.find("//") != std::string::npos)
+  if (path.find("..") != std::string::npos || path.find('\\') != std::string::npos ||
+      path.find("//") != std::string::npos)
     return error_response(400, "bad path", req.version(), req.keep_alive());
   if (const assets::DashboardAsset* asset = find_asset(path)) {
     if (!get) return not_allowed();
@@ -500,8 +520,9 @@ Reply handle(CueingServer& server, const Request& req) {
       return error_response(401, "a bearer token is required for this request", req.version(), req.keep_alive());
     if (req.body().size() > route.body_limit)
       return error_response(413,
-                            route.body_limit == 0 ? "this request takes no body"
-                                                  : "request body larger than " + std::to_string(route.body_limit) + " bytes",
+                            route.body_limit == 0
+                                ? "this request takes no body"
+                                : "request body larger than " + std::to_string(route.body_limit) + " bytes",
                             req.version(), req.keep_alive());
     return route.handler(server, req, match);
   }
@@ -520,7 +541,8 @@ ConfigChange apply_config(CueingServer& server, const json& body, bool switch_ac
   if (!body.is_object() || !body.contains("algorithms") || !body["algorithms"].is_object())
     return reject("algorithms", "expected {\"algorithms\": {\"NAME\": {\"parameter\": value, ...}}}");
   for (const auto& [key, unused] : body.items())
-    if (key != "algorithms") return reject(key, "only algorithm parameters can be changed at run time (others need a restart)");
+    if (key != "algorithms")
+      return reject(key, "only algorithm parameters can be changed at run time (others need a restart)");
   // The body as a typed change (each value read by its parameter's type), then applied as a whole.
   ParameterChange typed;
   for (const auto& [name, changes] : body["algorithms"].items()) {
@@ -545,14 +567,21 @@ ConfigChange apply_config(CueingServer& server, const json& body, bool switch_ac
   change.field = result.field;
   change.changed = result.changed;
   switch (result.outcome) {
-    case ParameterChangeResult::Outcome::kApplied: change.status = 200; break;
-    case ParameterChangeResult::Outcome::kRejected: change.status = 400; break;
-    case ParameterChangeResult::Outcome::kBusy: change.status = 429; break;
-    case ParameterChangeResult::Outcome::kTimeout: change.status = 503; break;
+    case ParameterChangeResult::Outcome::kApplied:
+      change.status = 200;
+      break;
+    case ParameterChangeResult::Outcome::kRejected:
+      change.status = 400;
+      break;
+    case ParameterChangeResult::Outcome::kBusy:
+      change.status = 429;
+      break;
+    case ParameterChangeResult::Outcome::kTimeout:
+      change.status = 503;
+      break;
   }
   return change;
 }
-
 
 Response busy_response(CueingServer& server, const Request& req) {
   Response res = error_response(429, "an algorithm switch is in progress or just happened; nothing changed",
@@ -560,6 +589,5 @@ Response busy_response(CueingServer& server, const Request& req) {
   res.set(http::field::retry_after, std::to_string(static_cast<int>(std::ceil(server.min_switch_interval_s()))));
   return res;
 }
-
 
 }  // namespace otolith::server::api

@@ -6,8 +6,8 @@
 #pragma once
 
 #include <boost/beast/http.hpp>
-#include <nlohmann/json.hpp>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -52,7 +52,7 @@ struct Route {
   boost::beast::http::verb method;  ///< GET routes answer HEAD too
   std::string_view pattern;         ///< literal segments and at most one {id}, e.g. /api/sessions/{id}/notes
   Access access;
-  std::size_t body_limit;           ///< bytes; a larger body is answered 413 (the parser's own cap is 64 KiB)
+  std::size_t body_limit;  ///< bytes; a larger body is answered 413 (the parser's own cap is 64 KiB)
   Reply (*handler)(CueingServer& server, const Request& request, const RouteMatch& match);
 };
 

@@ -7,6 +7,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
@@ -15,8 +17,6 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
-#include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <deque>
@@ -28,9 +28,9 @@
 #include <thread>
 #include <vector>
 
-#include "server/serve/cueing_server.hpp"
 #include "controllers/core/text_input.hpp"
 #include "server/http/api.hpp"
+#include "server/serve/cueing_server.hpp"
 
 namespace otolith::server {
 namespace beast = boost::beast;
@@ -42,7 +42,7 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 constexpr std::size_t kBodyLimit = 64 * 1024;
-constexpr std::size_t kClientQueue = 8;        // frames waiting per WebSocket client, then it drops
+constexpr std::size_t kClientQueue = 8;         // frames waiting per WebSocket client, then it drops
 constexpr std::size_t kWsReadLimit = 4 * 1024;  // clients have nothing to say
 // A connection must bring a whole request within kIdleTimeout of connecting or of its last answer;
 // one whose last request carried the bearer token may wait kAuthenticatedIdleTimeout between
@@ -175,7 +175,8 @@ bool HttpServer::Impl::reclaim(const net::ip::address* from, Tracked::Kind kind)
     consider([](const Tracked& t) { return t.kind == Tracked::Kind::kHttp && t.idle; });
     if (chosen == nullptr && from == nullptr)
       consider([](const Tracked& t) { return t.kind == Tracked::Kind::kWebSocket && t.lagging && t.lagging(); });
-    if (chosen == nullptr && from == nullptr) consider([](const Tracked& t) { return t.kind == Tracked::Kind::kWebSocket; });
+    if (chosen == nullptr && from == nullptr)
+      consider([](const Tracked& t) { return t.kind == Tracked::Kind::kWebSocket; });
   } else {  // a WebSocket client for another: one that does not read, else the oldest
     consider([](const Tracked& t) { return t.kind == Tracked::Kind::kWebSocket && t.lagging && t.lagging(); });
     if (chosen == nullptr) consider([](const Tracked& t) { return t.kind == Tracked::Kind::kWebSocket; });
@@ -292,7 +293,10 @@ class DownloadSession : public std::enable_shared_from_this<DownloadSession> {
  public:
   DownloadSession(tcp::socket&& socket, http::response<http::file_body>&& response, HttpServer::Impl& impl,
                   net::ip::address address)
-      : stream_(std::move(socket)), response_(std::move(response)), serializer_(response_), impl_(impl),
+      : stream_(std::move(socket)),
+        response_(std::move(response)),
+        serializer_(response_),
+        impl_(impl),
         address_(address) {}
   ~DownloadSession() {
     std::lock_guard<std::mutex> lock(impl_.downloads_mutex);
@@ -304,7 +308,8 @@ class DownloadSession : public std::enable_shared_from_this<DownloadSession> {
  private:
   void write() {
     stream_.expires_after(kDownloadStall);
-    http::async_write_some(stream_, serializer_, beast::bind_front_handler(&DownloadSession::on_write, shared_from_this()));
+    http::async_write_some(stream_, serializer_,
+                           beast::bind_front_handler(&DownloadSession::on_write, shared_from_this()));
   }
   void on_write(beast::error_code ec, std::size_t) {
     if (ec) return fail(ec, "download");
@@ -325,7 +330,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   /// `refuse`: the connection is beyond http.max_connections and nothing could be reclaimed; its
   /// request is answered 503.
   HttpSession(tcp::socket&& socket, HttpServer::Impl& impl, bool refuse, net::ip::address address)
-      : stream_(std::move(socket)), impl_(impl), refuse_(refuse), slot_(refuse ? impl.refusing : impl.http_sessions),
+      : stream_(std::move(socket)),
+        impl_(impl),
+        refuse_(refuse),
+        slot_(refuse ? impl.refusing : impl.http_sessions),
         address_(address) {
     if (refuse_) return;
     Tracked t;
@@ -383,7 +391,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     const bool head = request.method() == http::verb::head;
     if (refuse_) {
       impl_.refused.fetch_add(1, std::memory_order_relaxed);
-      return respond(api::error_response(503, "too many connections (http.max_connections)", request.version(), false), head);
+      return respond(api::error_response(503, "too many connections (http.max_connections)", request.version(), false),
+                     head);
     }
     if (auto refusal = api::admission(impl_.server.config().http, impl_.listen, request))
       return respond(std::move(*refusal), head);
@@ -399,12 +408,15 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
                                 !impl_.reclaim(nullptr, Tracked::Kind::kWebSocket))) {
         impl_.refused.fetch_add(1, std::memory_order_relaxed);
         return respond(api::error_response(503, "too many WebSocket clients (http.max_websocket_clients)",
-                                           request.version(), false), head);
+                                           request.version(), false),
+                       head);
       }
       if (impl_.live(Tracked::Kind::kWebSocket) + 1 >= impl_.max_ws) {
         if (!impl_.ws_cap_logged)
-          std::fprintf(stderr, "otolith http: WebSocket client limit (%zu) reached: a new client replaces one that "
-                       "does not read, else the oldest\n", impl_.max_ws);
+          std::fprintf(stderr,
+                       "otolith http: WebSocket client limit (%zu) reached: a new client replaces one that "
+                       "does not read, else the oldest\n",
+                       impl_.max_ws);
         impl_.ws_cap_logged = true;
       } else {
         impl_.ws_cap_logged = false;
@@ -429,7 +441,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void later(std::function<api::Response()> job, const http::request<http::string_body>& request, bool head) {
     if (impl_.file_jobs.load() >= kMaxFileJobs)
       return respond(api::error_response(503, "the server is busy with files (a save or restore): try again shortly",
-                                         request.version(), request.keep_alive()), head);
+                                         request.version(), request.keep_alive()),
+                     head);
     impl_.file_jobs.fetch_add(1);
     net::post(impl_.file_ioc, [job = std::move(job), self = shared_from_this(), head, impl = &impl_,
                                version = request.version(), keep_alive = request.keep_alive()]() mutable {
@@ -470,8 +483,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       if (impl_.downloads >= impl_.max_downloads || impl_.downloads_by_address[address_] >= per_address) {
         if (impl_.downloads_by_address[address_] == 0) impl_.downloads_by_address.erase(address_);
         ::close(fd);
-        auto busy = api::error_response(503, "too many downloads at once (http.max_downloads): try again shortly", version,
-                                        request.keep_alive());
+        auto busy = api::error_response(503, "too many downloads at once (http.max_downloads): try again shortly",
+                                        version, request.keep_alive());
         busy.set(http::field::retry_after, "5");
         return respond(std::move(busy), false);
       }
@@ -512,11 +525,12 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     if (head && clear_body) response.body().clear();  // prepare_payload() already set the GET's Content-Length
     auto shared = std::make_shared<http::response<http::string_body>>(std::move(response));
     const bool keep_alive = shared->keep_alive() && !refuse_;
-    http::async_write(stream_, *shared, [self = shared_from_this(), shared, keep_alive](beast::error_code ec, std::size_t) {
-      if (ec) return fail(ec, "http write");
-      if (!keep_alive) return self->close();
-      self->read();
-    });
+    http::async_write(stream_, *shared,
+                      [self = shared_from_this(), shared, keep_alive](beast::error_code ec, std::size_t) {
+                        if (ec) return fail(ec, "http write");
+                        if (!keep_alive) return self->close();
+                        self->read();
+                      });
   }
 
   void close() {
@@ -568,8 +582,10 @@ void HttpServer::Impl::accept() {
       if (live(Tracked::Kind::kHttp, &address) >= max_per_address) {
         room = reclaim(&address, Tracked::Kind::kHttp);
         if (!address_cap_logged)
-          std::fprintf(stderr, "otolith http: connections from %s reached http.max_connections_per_address (%zu): "
-                       "closing its oldest idle ones\n", address.to_string().c_str(), max_per_address);
+          std::fprintf(stderr,
+                       "otolith http: connections from %s reached http.max_connections_per_address (%zu): "
+                       "closing its oldest idle ones\n",
+                       address.to_string().c_str(), max_per_address);
         address_cap_logged = true;
       } else {
         address_cap_logged = false;
@@ -685,7 +701,9 @@ HttpServer::HttpServer(CueingServer& server, const std::string& listen)
   impl_->stream_period = std::chrono::nanoseconds(static_cast<long long>(1e9 / settings.stream_rate_hz));
 }
 
-HttpServer::~HttpServer() { stop(); }
+HttpServer::~HttpServer() {
+  stop();
+}
 
 void HttpServer::start() {
   impl_->accept();
@@ -711,7 +729,8 @@ void HttpServer::stop() {
   impl_->stopping.store(true);
   net::post(impl_->ioc, [this] { impl_->finish_streams(); });
   // The clients' closes, for at most a second (a client that does not answer is abandoned).
-  for (int i = 0; i < 100 && impl_->ws_sessions.load() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  for (int i = 0; i < 100 && impl_->ws_sessions.load() > 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   net::post(impl_->ioc, [this] {
     beast::error_code ec;
     impl_->acceptor.close(ec);
@@ -725,7 +744,9 @@ void HttpServer::stop() {
   if (impl_->file_thread.joinable()) impl_->file_thread.join();
 }
 
-bool HttpServer::failed() const { return impl_->failed.load(); }
+bool HttpServer::failed() const {
+  return impl_->failed.load();
+}
 
 void HttpServer::post(std::function<void()> task) {
   net::post(impl_->ioc, [impl = impl_.get(), task = std::move(task)] {

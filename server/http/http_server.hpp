@@ -14,8 +14,8 @@
 // else the oldest. Session files (api::FileDownload) and the API's file work (api::Reply::later:
 // configuration save and restore) run on a second thread, the file thread: a download streams in
 // chunks of 64 KiB with back-pressure, at most http.max_downloads at once (half of them per
-// address; 503 with Retry-After beyond), a client that takes nothing for 20 s is dropped. It never touches an algorithm the loop is using: it configures new
-// instances and hands them over through CueingServer::switch_algorithm().
+// address; 503 with Retry-After beyond), a client that takes nothing for 20 s is dropped. It never touches an algorithm
+// the loop is using: it configures new instances and hands them over through CueingServer::switch_algorithm().
 #pragma once
 
 #include <functional>
@@ -43,11 +43,11 @@ class HttpServer {
   /// Frames sent, frames dropped for slow clients, and the cost of building one frame [µs].
   struct StreamStatistics {
     unsigned long long frames = 0, dropped = 0, clients = 0;
-    unsigned long long connections = 0;          ///< open now (HTTP and WebSocket)
-    unsigned long long refused_over_limit = 0;   ///< answered 503 or closed: connection or client cap
-    unsigned long long reclaimed = 0;            ///< idle (or not reading) connections closed to make room
-    unsigned long long accept_errors = 0;        ///< accept() failures (e.g. EMFILE), each backed off
-    unsigned long long handler_exceptions = 0;   ///< caught on the HTTP thread (500 or logged)
+    unsigned long long connections = 0;         ///< open now (HTTP and WebSocket)
+    unsigned long long refused_over_limit = 0;  ///< answered 503 or closed: connection or client cap
+    unsigned long long reclaimed = 0;           ///< idle (or not reading) connections closed to make room
+    unsigned long long accept_errors = 0;       ///< accept() failures (e.g. EMFILE), each backed off
+    unsigned long long handler_exceptions = 0;  ///< caught on the HTTP thread (500 or logged)
     double frame_build_us_median = 0.0;
   };
   StreamStatistics stream_statistics() const;

@@ -25,7 +25,8 @@ std::string metrics_text(CueingServer& server) {
       m << name << "_bucket{le=\"" << b * 1e-6 << "\"} " << previous << '\n';
     }
     m << name << "_bucket{le=\"+Inf\"} " << total << '\n'
-      << name << "_sum " << sum_s << '\n' << name << "_count " << total << '\n';
+      << name << "_sum " << sum_s << '\n'
+      << name << "_count " << total << '\n';
   };
   // Bucket bounds at the histogram's bin edges (whole µs up to 20 ms, whole ms up to 1 s).
   const double nominal_us = 1e6 / server.config().loop.rate_hz;
@@ -47,10 +48,11 @@ std::string metrics_text(CueingServer& server) {
     << "otolith_input_samples_total{outcome=\"stale_stamp\"} " << c.stale_stamp.load() << '\n'
     << "otolith_input_samples_total{outcome=\"sequence_jump\"} " << c.sequence_jumps.load() << '\n'
     << "otolith_input_samples_total{outcome=\"foreign_publisher\"} " << c.foreign_samples.load() << '\n';
-  m << "# HELP otolith_input_foreign_publishers Other publishers than the followed one heard within the input timeout.\n"
+  m << "# HELP otolith_input_foreign_publishers Other publishers than the followed one heard within the input "
+       "timeout.\n"
        "# TYPE otolith_input_foreign_publishers gauge\notolith_input_foreign_publishers "
-    << (c.foreign_heard_ns.load() != 0 &&
-                static_cast<double>(monotonic_ns() - c.foreign_heard_ns.load()) * 1e-9 <= server.config().loop.input_timeout_s
+    << (c.foreign_heard_ns.load() != 0 && static_cast<double>(monotonic_ns() - c.foreign_heard_ns.load()) * 1e-9 <=
+                                              server.config().loop.input_timeout_s
             ? c.foreign_publishers.load()
             : 0)
     << '\n';
@@ -59,27 +61,37 @@ std::string metrics_text(CueingServer& server) {
   m << "# HELP otolith_input_age_seconds Age of the newest vehicle sample (absent before the first).\n"
        "# TYPE otolith_input_age_seconds gauge\n";
   if (t.input_age_s >= 0.0) m << "otolith_input_age_seconds " << t.input_age_s << '\n';
-  m << "# HELP otolith_prediction_inputs_total Prediction inputs (VehiclePreview, DriverInput) received, by outcome at the edge.\n"
+  m << "# HELP otolith_prediction_inputs_total Prediction inputs (VehiclePreview, DriverInput) received, by outcome at "
+       "the edge.\n"
        "# TYPE otolith_prediction_inputs_total counter\n"
-    << "otolith_prediction_inputs_total{topic=\"vehicle_preview\",outcome=\"accepted\"} " << c.previews_accepted.load() << '\n'
-    << "otolith_prediction_inputs_total{topic=\"vehicle_preview\",outcome=\"refused\"} " << c.previews_refused.load() << '\n'
-    << "otolith_prediction_inputs_total{topic=\"driver_input\",outcome=\"accepted\"} " << c.driver_inputs_accepted.load() << '\n'
-    << "otolith_prediction_inputs_total{topic=\"driver_input\",outcome=\"refused\"} " << c.driver_inputs_refused.load() << '\n';
+    << "otolith_prediction_inputs_total{topic=\"vehicle_preview\",outcome=\"accepted\"} " << c.previews_accepted.load()
+    << '\n'
+    << "otolith_prediction_inputs_total{topic=\"vehicle_preview\",outcome=\"refused\"} " << c.previews_refused.load()
+    << '\n'
+    << "otolith_prediction_inputs_total{topic=\"driver_input\",outcome=\"accepted\"} "
+    << c.driver_inputs_accepted.load() << '\n'
+    << "otolith_prediction_inputs_total{topic=\"driver_input\",outcome=\"refused\"} " << c.driver_inputs_refused.load()
+    << '\n';
   if (t.predicts) {
-    m << "# HELP otolith_predictor The source the reference follows (1 for the current one).\n# TYPE otolith_predictor gauge\n";
+    m << "# HELP otolith_predictor The source the reference follows (1 for the current one).\n# TYPE otolith_predictor "
+         "gauge\n";
     for (std::size_t i = 0; i < prediction::kPredictorCount; ++i) {
       const auto p = static_cast<prediction::Predictor>(i);
-      m << "otolith_predictor{source=\"" << prediction::predictor_name(p) << "\"} " << (p == t.predictor ? 1 : 0) << '\n';
+      m << "otolith_predictor{source=\"" << prediction::predictor_name(p) << "\"} " << (p == t.predictor ? 1 : 0)
+        << '\n';
     }
-    m << "# HELP otolith_predictor_weight Each source's share of the reference (0..1).\n# TYPE otolith_predictor_weight gauge\n"
+    m << "# HELP otolith_predictor_weight Each source's share of the reference (0..1).\n# TYPE "
+         "otolith_predictor_weight gauge\n"
       << "otolith_predictor_weight{source=\"preview\"} " << t.preview_weight << '\n'
       << "otolith_predictor_weight{source=\"route\"} " << t.route_weight << '\n'
       << "otolith_predictor_weight{source=\"pedals\"} " << t.pedal_weight << '\n'
       << "# HELP otolith_route_confidence Route memory's confidence in its best lap (0..1).\n"
-         "# TYPE otolith_route_confidence gauge\notolith_route_confidence " << t.route_confidence << '\n';
+         "# TYPE otolith_route_confidence gauge\notolith_route_confidence "
+      << t.route_confidence << '\n';
   }
   m << "# HELP otolith_ticks_total Control loop ticks.\n# TYPE otolith_ticks_total counter\notolith_ticks_total "
-    << c.ticks.load() << "\n# HELP otolith_overruns_total Ticks started a full period late.\n# TYPE otolith_overruns_total counter\n"
+    << c.ticks.load()
+    << "\n# HELP otolith_overruns_total Ticks started a full period late.\n# TYPE otolith_overruns_total counter\n"
     << "otolith_overruns_total " << c.overruns.load() << '\n';
   m << "# HELP otolith_limiter_active_ticks_total Ticks in which the safety limiter changed the command.\n"
        "# TYPE otolith_limiter_active_ticks_total counter\notolith_limiter_active_ticks_total "
@@ -94,7 +106,8 @@ std::string metrics_text(CueingServer& server) {
   for (std::size_t i = 0; i < kDofCount; ++i) {
     m << "otolith_workspace_usage{dof=\"" << kDofNames[i] << "\",quantity=\"position\"} " << t.usage.position[i] << '\n'
       << "otolith_workspace_usage{dof=\"" << kDofNames[i] << "\",quantity=\"velocity\"} " << t.usage.velocity[i] << '\n'
-      << "otolith_workspace_usage{dof=\"" << kDofNames[i] << "\",quantity=\"acceleration\"} " << t.usage.acceleration[i] << '\n';
+      << "otolith_workspace_usage{dof=\"" << kDofNames[i] << "\",quantity=\"acceleration\"} " << t.usage.acceleration[i]
+      << '\n';
   }
   m << "# HELP otolith_leg_usage Current leg usage: |l - l_mid| / half stroke, |v| / v_max, |a| / a_max.\n"
        "# TYPE otolith_leg_usage gauge\n";
@@ -105,6 +118,5 @@ std::string metrics_text(CueingServer& server) {
   }
   return m.str();
 }
-
 
 }  // namespace otolith::server::api

@@ -6,7 +6,9 @@ using nlohmann::json;
 
 // A string that is not UTF-8 (a path, a field name) has its bad bytes replaced by U+FFFD instead of
 // dump() throwing type_error 316 out of a route.
-std::string json_text(const json& value) { return value.dump(-1, ' ', false, json::error_handler_t::replace); }
+std::string json_text(const json& value) {
+  return value.dump(-1, ' ', false, json::error_handler_t::replace);
+}
 
 Response text_response(unsigned status, std::string body, const char* type, const Request& req) {
   Response res{static_cast<http::status>(status), req.version()};

@@ -13,9 +13,15 @@ namespace otolith::server::api {
 using nlohmann::json;
 
 namespace {
-json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
-json vec6(const PlatformState::Vec6& v) { return json::array({v(0), v(1), v(2), v(3), v(4), v(5)}); }
-json arr6(const std::array<double, 6>& a) { return json(a); }
+json vec(const Eigen::Vector3d& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
+json vec6(const PlatformState::Vec6& v) {
+  return json::array({v(0), v(1), v(2), v(3), v(4), v(5)});
+}
+json arr6(const std::array<double, 6>& a) {
+  return json(a);
+}
 json leg_usage_json(const kinematics::LegUsage& u) {
   return {{"length", arr6(u.length)}, {"velocity", arr6(u.velocity)}, {"acceleration", arr6(u.acceleration)}};
 }
@@ -59,11 +65,21 @@ json parameter_json(const ParameterSpec& spec, const ParameterValue& value) {
   json p;
   p["name"] = spec.name;
   switch (spec.type) {
-    case ParameterType::kNumber: p["type"] = "number"; break;
-    case ParameterType::kInteger: p["type"] = "integer"; break;
-    case ParameterType::kBoolean: p["type"] = "boolean"; break;
-    case ParameterType::kVector: p["type"] = "vector"; break;
-    case ParameterType::kChoice: p["type"] = "choice"; break;
+    case ParameterType::kNumber:
+      p["type"] = "number";
+      break;
+    case ParameterType::kInteger:
+      p["type"] = "integer";
+      break;
+    case ParameterType::kBoolean:
+      p["type"] = "boolean";
+      break;
+    case ParameterType::kVector:
+      p["type"] = "vector";
+      break;
+    case ParameterType::kChoice:
+      p["type"] = "choice";
+      break;
   }
   if (spec.type == ParameterType::kChoice) {
     p["value"] = value.choice;
@@ -103,7 +119,8 @@ ParameterValue parameter_from_json(const ParameterSpec& spec, const json& v) {
       out.choice = v.dump();
       return out;
     }
-    if (!v.is_string()) throw ParameterError(spec.name, "must be a string (or, for a choice that is a number, an integer)");
+    if (!v.is_string())
+      throw ParameterError(spec.name, "must be a string (or, for a choice that is a number, an integer)");
     out.choice = v.get<std::string>();
   } else if (spec.type == ParameterType::kVector) {
     if (!v.is_array()) throw ParameterError(spec.name, "must be a list of numbers");
@@ -113,7 +130,6 @@ ParameterValue parameter_from_json(const ParameterSpec& spec, const json& v) {
   }
   return out;
 }
-
 
 json session_json(const CueingServer::SessionInfo& s) {
   json j;
@@ -134,10 +150,10 @@ json session_json(const CueingServer::SessionInfo& s) {
   return j;
 }
 
-
 json backups_json(const std::string& file) {
   json list = json::array();
-  for (const auto& b : config_backups(file)) list.push_back({{"name", b.name}, {"time", b.time_utc}, {"bytes", b.bytes}});
+  for (const auto& b : config_backups(file))
+    list.push_back({{"name", b.name}, {"time", b.time_utc}, {"bytes", b.bytes}});
   return {{"file", file}, {"backups", list}, {"kept", kConfigBackupsKept}};
 }
 
@@ -165,19 +181,22 @@ json status_json(CueingServer& server) {
   j["fault"] = t.fault ? t.fault : "";
   j["felt"] = {{"vehicle", {{"f", vec(t.felt_vehicle_f)}, {"w", vec(t.felt_vehicle_w)}}},
                {"platform", {{"f", vec(t.felt_platform_f)}, {"w", vec(t.felt_platform_w)}}}};
-  j["command"] = {{"pose", vec6(t.command.pose)}, {"velocity", vec6(t.command.velocity)},
+  j["command"] = {{"pose", vec6(t.command.pose)},
+                  {"velocity", vec6(t.command.velocity)},
                   {"acceleration", vec6(t.command.acceleration)}};
   j["usage"] = usage_json(t.usage);
   j["peak_usage"] = usage_json(t.peak_usage);
-  // Legs (docs/reference/kinematics.md#usage-figures): the command per leg [m, m/s, m/s^2] and its usage (1 = at the limit;
-  // length: |l − l_mid| / half stroke).
-  j["legs"] = {{"length", vec6(t.legs.length)}, {"velocity", vec6(t.legs.velocity)},
-               {"acceleration", vec6(t.legs.acceleration)}, {"usage", leg_usage_json(t.leg_usage)},
+  // Legs (docs/reference/kinematics.md#usage-figures): the command per leg [m, m/s, m/s^2] and its usage (1 = at the
+  // limit; length: |l − l_mid| / half stroke).
+  j["legs"] = {{"length", vec6(t.legs.length)},
+               {"velocity", vec6(t.legs.velocity)},
+               {"acceleration", vec6(t.legs.acceleration)},
+               {"usage", leg_usage_json(t.leg_usage)},
                {"peak_usage", leg_usage_json(t.peak_leg_usage)}};
   j["limiter_active"] = t.limiter_active;
   j["switching"] = t.blending;
-  j["input"] = {{"age_s", t.input_age_s}, {"rate_hz", rate_hz},
-                {"rejected", server.counters().rejected_samples.load()}};
+  j["input"] = {
+      {"age_s", t.input_age_s}, {"rate_hz", rate_hz}, {"rejected", server.counters().rejected_samples.load()}};
   {  // one vehicle, followed: another live publisher is ignored and shown
     const auto& c = server.counters();
     auto hex = [](std::uint64_t v) {
@@ -198,8 +217,9 @@ json status_json(CueingServer& server) {
     // Who may replace the followed publisher, whether it is live, and the last time one did
     // (dds.publisher_takeover, docs/guide/dashboard.md "Input"): a takeover is never silent.
     in["takeover_policy"] = publisher_takeover_name(server.config().dds.publisher_takeover);
-    in["followed_live"] = c.publisher_takeovers.load() > 0 &&
-                          static_cast<double>(now - c.followed_heard_ns.load()) * 1e-9 <= server.config().loop.input_timeout_s;
+    in["followed_live"] =
+        c.publisher_takeovers.load() > 0 &&
+        static_cast<double>(now - c.followed_heard_ns.load()) * 1e-9 <= server.config().loop.input_timeout_s;
     if (const std::int64_t at = c.takeover_ns.load(); at != 0)
       in["last_takeover"] = {{"from", hex(c.takeover_from.load())},
                              {"to", hex(c.followed_publication.load())},
@@ -228,8 +248,8 @@ json status_json(CueingServer& server) {
                  {"step_p99_us", server.step_histogram().quantile(0.99)},
                  {"period_p50_us", period.quantile(0.5)},
                  {"period_p99_us", period.quantile(0.99)},
-                 {"period_jitter_p99_us", std::max(std::abs(period.quantile(0.99) - nominal_us),
-                                                   std::abs(period.quantile(0.01) - nominal_us))},
+                 {"period_jitter_p99_us",
+                  std::max(std::abs(period.quantile(0.99) - nominal_us), std::abs(period.quantile(0.01) - nominal_us))},
                  {"period_max_us", period.max()},
                  {"period_over_1s", period.overflow()},
                  {"step_max_us", server.step_histogram().max()},
@@ -253,19 +273,18 @@ json status_json(CueingServer& server) {
                      {"driver_inputs_refused", c.driver_inputs_refused.load()}};
     j["prediction"] = p;
   }
-  j["notes_revision"] = server.notes_revision();  // grows with every marker or note: refetch them
+  j["notes_revision"] = server.notes_revision();    // grows with every marker or note: refetch them
   j["config_revision"] = server.config_revision();  // grows with every parameter change: refetch GET /api/config
   j["stopping"] = server.shutdown_requested();      // parking to exit (SIGTERM): not stale input
   return j;
 }
-
 
 json config_json(CueingServer& server) {
   const ServerConfig& c = server.config();
   json j;
   j["source_file"] = c.source_file;
   j["undo_depth"] = server.config_undo().size();  // run-time changes POST /api/config/undo can take back
-  j["revision"] = server.config_revision();        // the stream's config_revision when this was read
+  j["revision"] = server.config_revision();       // the stream's config_revision when this was read
   {  // the perception thresholds of the felt channels (the false-cue rule, the felt score)
     json f = json::array(), w = json::array();
     for (std::size_t ch = 0; ch < 3; ++ch) f.push_back(evaluation::channel_threshold(c.context.vestibular, ch));
@@ -273,7 +292,8 @@ json config_json(CueingServer& server) {
     j["perception"] = {{"specific_force_m_s2", f}, {"angular_velocity_rad_s", w}};
   }
   j["algorithm"] = std::string(server.telemetry().algorithm.data());
-  j["loop"] = {{"rate_hz", c.loop.rate_hz}, {"input_timeout_s", c.loop.input_timeout_s},
+  j["loop"] = {{"rate_hz", c.loop.rate_hz},
+               {"input_timeout_s", c.loop.input_timeout_s},
                {"park_timeout_s", c.loop.park_timeout_s}};
   {  // dashboard.alerts: the rules every page evaluates on the stream
     json alerts = json::array();
@@ -284,12 +304,13 @@ json config_json(CueingServer& server) {
     }
     j["alerts"] = alerts;
   }
-  j["engage"] = {{"auto_engage", c.engine.auto_engage}, {"engage_time_s", c.engine.engage_time_s},
+  j["engage"] = {{"auto_engage", c.engine.auto_engage},
+                 {"engage_time_s", c.engine.engage_time_s},
                  {"switch_blend_s", c.switch_blend_s}};
   for (std::size_t i = 0; i < kDofCount; ++i) {
     const auto& l = c.context.limits.dof[i];
-    j["limits"][kDofNames[i]] = {{"min", l.position_min}, {"max", l.position_max}, {"velocity", l.velocity},
-                                 {"acceleration", l.acceleration}};
+    j["limits"][kDofNames[i]] = {
+        {"min", l.position_min}, {"max", l.position_max}, {"velocity", l.velocity}, {"acceleration", l.acceleration}};
   }
   {  // the hexapod of platform.kinematics (docs/reference/kinematics.md), for the dashboard's 3-D view
     const auto& h = c.context.hexapod;
@@ -301,10 +322,11 @@ json config_json(CueingServer& server) {
     j["kinematics"] = {{"base_joints_m", base},
                        {"platform_joints_m", top},
                        {"base_to_platform_m", vec(h.base_to_platform_m)},
-                       {"actuator", {{"min_length_m", h.actuator.min_length_m},
-                                     {"max_length_m", h.actuator.max_length_m},
-                                     {"velocity_m_s", h.actuator.velocity_m_s},
-                                     {"acceleration_m_s2", h.actuator.acceleration_m_s2}}}};
+                       {"actuator",
+                        {{"min_length_m", h.actuator.min_length_m},
+                         {"max_length_m", h.actuator.max_length_m},
+                         {"velocity_m_s", h.actuator.velocity_m_s},
+                         {"acceleration_m_s2", h.actuator.acceleration_m_s2}}}};
   }
   for (const auto& name : server.algorithm_names()) {
     auto algorithm = cueing::make_algorithm(name);
@@ -315,7 +337,6 @@ json config_json(CueingServer& server) {
   }
   return j;
 }
-
 
 json presets_json(CueingServer& server) {
   const ServerConfig& c = server.config();
@@ -339,17 +360,21 @@ json presets_json(CueingServer& server) {
       v.choice = spec.default_choice.empty() && !spec.choices.empty() ? spec.choices.front() : spec.default_choice;
       defaults[spec.name] = parameter_json(spec, v)["value"];
     }
-    list.push_back({{"name", "defaults"}, {"description", "every parameter at its built-in default"}, {"values", defaults}});
+    list.push_back(
+        {{"name", "defaults"}, {"description", "every parameter at its built-in default"}, {"values", defaults}});
     if (in_file) {
       json values = json::object();
       const auto& file_values = in_file->algorithm_parameters.at(name).all();
       for (const auto& spec : algorithm->parameter_specs())
         values[spec.name] = parameter_json(spec, file_values.at(spec.name))["value"];
-      list.push_back({{"name", "file"}, {"description", "the values of " + c.source_file + " as it is on disk now"},
+      list.push_back({{"name", "file"},
+                      {"description", "the values of " + c.source_file + " as it is on disk now"},
                       {"values", values}});
     } else if (!file_error.empty()) {
-      list.push_back({{"name", "file"}, {"description", "the configuration file does not load: " + file_error},
-                      {"values", json::object()}, {"error", file_error}});
+      list.push_back({{"name", "file"},
+                      {"description", "the configuration file does not load: " + file_error},
+                      {"values", json::object()},
+                      {"error", file_error}});
     }
     for (const auto& spec : algorithm->parameter_specs()) {
       const std::string suffix = "_preset";
@@ -367,6 +392,5 @@ json presets_json(CueingServer& server) {
   }
   return out;
 }
-
 
 }  // namespace otolith::server::api

@@ -6,12 +6,18 @@ namespace otolith::server {
 
 const char* gate_verdict_name(GateVerdict verdict) {
   switch (verdict) {
-    case GateVerdict::kAccepted: return "accepted";
-    case GateVerdict::kImplausible: return "rejected";
-    case GateVerdict::kForeignPublisher: return "foreign_publisher";
-    case GateVerdict::kStaleSequence: return "stale_sequence";
-    case GateVerdict::kStaleStamp: return "stale_stamp";
-    case GateVerdict::kSequenceJump: return "sequence_jump";
+    case GateVerdict::kAccepted:
+      return "accepted";
+    case GateVerdict::kImplausible:
+      return "rejected";
+    case GateVerdict::kForeignPublisher:
+      return "foreign_publisher";
+    case GateVerdict::kStaleSequence:
+      return "stale_sequence";
+    case GateVerdict::kStaleStamp:
+      return "stale_stamp";
+    case GateVerdict::kSequenceJump:
+      return "sequence_jump";
   }
   return "unknown";
 }
@@ -59,9 +65,12 @@ bool InputGate::may_take_over(Publication publication, std::int64_t now_ns, cons
   }
   if (live) return false;
   switch (settings_.takeover) {
-    case TakeoverPolicy::kAfterSilence: return true;
-    case TakeoverPolicy::kWhenParked: return context.parked && !competed(publication);
-    case TakeoverPolicy::kOperator: return false;
+    case TakeoverPolicy::kAfterSilence:
+      return true;
+    case TakeoverPolicy::kWhenParked:
+      return context.parked && !competed(publication);
+    case TakeoverPolicy::kOperator:
+      return false;
   }
   return false;
 }

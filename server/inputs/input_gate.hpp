@@ -57,8 +57,8 @@ struct InputGateSettings {
 
 /// What the caller knows and the gate does not.
 struct GateContext {
-  bool parked = false;             ///< no algorithm drives the platform (PARKED, FAULT)
-  std::uint64_t chosen = 0;        ///< the publication the operator chose to follow; 0 = none
+  bool parked = false;       ///< no algorithm drives the platform (PARKED, FAULT)
+  std::uint64_t chosen = 0;  ///< the publication the operator chose to follow; 0 = none
 };
 
 /// True when `sequence` is ahead of `reference` in wrap-around arithmetic (1 ≤ difference < 2^63).

@@ -6,8 +6,7 @@
 
 namespace otolith::server {
 
-std::vector<VehicleSample> load_vehicle_motion(const std::string& scenario, const std::string& csv,
-                                               double rate_hz) {
+std::vector<VehicleSample> load_vehicle_motion(const std::string& scenario, const std::string& csv, double rate_hz) {
   if (!scenario.empty()) return vehicle::generate_scenario(scenario, rate_hz);
   return vehicle::load_motion_csv(csv, rate_hz);
 }

@@ -11,8 +11,7 @@ namespace otolith::server {
 
 /// The samples of a built-in scenario or CSV at `rate_hz`; throws std::invalid_argument /
 /// vehicle::MotionCsvError with a clear message.
-std::vector<VehicleSample> load_vehicle_motion(const std::string& scenario, const std::string& csv,
-                                               double rate_hz);
+std::vector<VehicleSample> load_vehicle_motion(const std::string& scenario, const std::string& csv, double rate_hz);
 
 /// Throws UsageError("otolith COMMAND: unknown scenario ... (known: ...)") unless `name` is built in.
 void check_scenario(const std::string& command, const std::string& name);

@@ -19,7 +19,8 @@ std::shared_ptr<const prediction::RouteLaps> load_route_laps(const std::string& 
     std::vector<VehicleSample> lap;
     const bool mcap = file.size() > 5 && file.compare(file.size() - 5, 5, ".mcap") == 0;
     try {
-      lap = mcap ? load_vehicle_input_mcap(file, config.loop.rate_hz) : vehicle::load_motion_csv(file, config.loop.rate_hz);
+      lap = mcap ? load_vehicle_input_mcap(file, config.loop.rate_hz)
+                 : vehicle::load_motion_csv(file, config.loop.rate_hz);
     } catch (const std::exception& e) {
       throw UsageError("otolith " + command + ": --route " + printable(file) + ": " + e.what());
     }

@@ -5,9 +5,9 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <cstdlib>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <stdexcept>
 #include <thread>
@@ -27,21 +27,25 @@ int run_sim(const std::vector<std::string>& args, const std::string& default_con
   const std::vector<OptionSpec> specs = {
       {"--scenario", true, "built-in scenario (see otolith scenarios)"},
       {"--csv", true, "recorded vehicle motion (docs/reference/motion-csv.md)"},
-      {"--mcap", true, "a recorded session's MCAP (GET /api/sessions/ID/session.mcap, eval --mcap-out): its /vehicle_input channel"},
+      {"--mcap", true,
+       "a recorded session's MCAP (GET /api/sessions/ID/session.mcap, eval --mcap-out): its /vehicle_input channel"},
       {"--rate", true, "publication rate [Hz] (default 1000)"},
       {"--loop", false, "start again at the end, forever"},
       {"--domain", true, "DDS domain id (overrides the config's)"},
-      {"--preview", true, "also publish VehiclePreview: the drive's own future S seconds ahead (docs/guide/preview.md)"},
+      {"--preview", true,
+       "also publish VehiclePreview: the drive's own future S seconds ahead (docs/guide/preview.md)"},
       {"--preview-rate", true, "VehiclePreview rate [Hz] (default: the publication rate, at most 100)"},
-      {"--preview-fault", true, "for tests of a preview that lies: T:shift=S (from T s on, the future S s later) or T:stop (from T s on, none)"},
+      {"--preview-fault", true,
+       "for tests of a preview that lies: T:shift=S (from T s on, the future S s later) or T:stop (from T s on, none)"},
       {"--no-driver-input", false, "do not publish DriverInput (the pedals and steering wheel of a scenario)"},
       {"--config", true, "configuration file for the DDS profile and topics"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("sim", args, specs);
   if (o.has("--help")) {
-    std::cout << usage_text("otolith sim (--scenario NAME | --csv FILE | --mcap FILE) [--rate HZ] [--loop] [--domain N] "
-                            "[--preview S [--preview-rate HZ]]",
-                            specs)
+    std::cout << usage_text(
+                     "otolith sim (--scenario NAME | --csv FILE | --mcap FILE) [--rate HZ] [--loop] [--domain N] "
+                     "[--preview S [--preview-rate HZ]]",
+                     specs)
               << "\nPublishes VehicleState over DDS; stamp_ns is this host's CLOCK_MONOTONIC. With the driver's\n"
                  "inputs in the motion (the built-in scenarios; a CSV's throttle,brake,steering_wheel,\n"
                  "steering_wheel_rate columns) also DriverInput, and with --preview VehiclePreview.\n";
@@ -103,8 +107,7 @@ int run_sim(const std::vector<std::string>& args, const std::string& default_con
   }
   stop = true;
   feed.join();
-  std::fprintf(stderr, "otolith sim: %s after %zu samples per pass\n", finished ? "done" : "stopped",
-               motion.size());
+  std::fprintf(stderr, "otolith sim: %s after %zu samples per pass\n", finished ? "done" : "stopped", motion.size());
   return 0;
 }
 

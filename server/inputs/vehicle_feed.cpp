@@ -12,8 +12,7 @@ namespace otolith::server {
 void run_vehicle_feed(DdsParticipant& participant, const std::vector<VehicleSample>& motion,
                       const VehicleFeedOptions& options, const std::atomic<bool>& stop) {
   if (motion.empty()) return;
-  const std::int64_t wait_until =
-      monotonic_ns() + static_cast<std::int64_t>(options.wait_for_subscriber_s * 1e9);
+  const std::int64_t wait_until = monotonic_ns() + static_cast<std::int64_t>(options.wait_for_subscriber_s * 1e9);
   while (!stop && participant.vehicle_state_subscribers() == 0 && monotonic_ns() < wait_until)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
 
@@ -22,7 +21,8 @@ void run_vehicle_feed(DdsParticipant& participant, const std::vector<VehicleSamp
   std::uint64_t sequence = 0, previews = 0;
   auto preview = std::make_unique<PreviewMessage>();  // some 10 kB: not on the stack of every call
   const double t0 = motion.front().t;
-  const std::size_t shift = static_cast<std::size_t>(std::max(0.0, options.preview_fault_shift_s) * options.rate_hz + 0.5);
+  const std::size_t shift =
+      static_cast<std::size_t>(std::max(0.0, options.preview_fault_shift_s) * options.rate_hz + 0.5);
   do {
     for (std::size_t k = 0; k < motion.size(); ++k) {
       const VehicleSample& sample = motion[k];

@@ -10,9 +10,9 @@
 #include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/vehicle/motion_csv.hpp"
 #include "controllers/vehicle/scenarios.hpp"
-#include "server/inputs/motion_source.hpp"
 #include "server/cli/command_line.hpp"
 #include "server/config/server_config.hpp"
+#include "server/inputs/motion_source.hpp"
 
 namespace otolith::server {
 
@@ -31,11 +31,16 @@ vehicle::DriverVariation parse_driver(const std::string& text) {
     const double x = std::strtod(value.c_str(), &end);
     if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(x))
       throw UsageError("otolith scenarios: --driver '" + text + "': '" + item + "' is not KEY=NUMBER");
-    if (key == "speed") v.speed_scale = x;
-    else if (key == "reaction") v.reaction_delay_s = x;
-    else if (key == "noise") v.steering_noise_rad = x;
-    else if (key == "seed") v.seed = static_cast<std::uint64_t>(std::max(0.0, x));
-    else throw UsageError("otolith scenarios: --driver: unknown key '" + key + "' (speed, reaction, noise, seed)");
+    if (key == "speed")
+      v.speed_scale = x;
+    else if (key == "reaction")
+      v.reaction_delay_s = x;
+    else if (key == "noise")
+      v.steering_noise_rad = x;
+    else if (key == "seed")
+      v.seed = static_cast<std::uint64_t>(std::max(0.0, x));
+    else
+      throw UsageError("otolith scenarios: --driver: unknown key '" + key + "' (speed, reaction, noise, seed)");
     at = comma + 1;
   }
   return v;
@@ -47,7 +52,8 @@ int run_scenarios(const std::vector<std::string>& args) {
       {"--write", true, "NAME: write this scenario as a motion CSV (docs/reference/motion-csv.md) to --out"},
       {"--out", true, "the CSV file --write writes"},
       {"--rate", true, "its sample rate [Hz] (default 100)"},
-      {"--driver", true, "driven by another driver: speed=SCALE,reaction=DELAY_S,noise=RAD,seed=N (a lap for route memory)"},
+      {"--driver", true,
+       "driven by another driver: speed=SCALE,reaction=DELAY_S,noise=RAD,seed=N (a lap for route memory)"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("scenarios", args, specs);
   if (o.has("--help")) {
@@ -60,7 +66,8 @@ int run_scenarios(const std::vector<std::string>& args) {
       throw UsageError("otolith scenarios: --write NAME and --out FILE.csv go together");
     check_scenario("scenarios", o.get("--write"));
     const double rate = number_option("scenarios", o, "--rate", 100.0, 1.0, 10000.0);
-    const vehicle::DriverVariation driver = o.has("--driver") ? parse_driver(o.get("--driver")) : vehicle::DriverVariation{};
+    const vehicle::DriverVariation driver =
+        o.has("--driver") ? parse_driver(o.get("--driver")) : vehicle::DriverVariation{};
     std::vector<VehicleSample> motion;
     try {
       motion = vehicle::generate_scenario(o.get("--write"), rate, driver);
@@ -89,9 +96,8 @@ int run_algorithms(const std::vector<std::string>& args) {
 }
 
 int run_kinematics(const std::vector<std::string>& args, const std::string& default_config) {
-  const std::vector<OptionSpec> specs = {
-      {"--config", true, "configuration file (default: " + default_config + ")"},
-      {"--help", false, "this text"}};
+  const std::vector<OptionSpec> specs = {{"--config", true, "configuration file (default: " + default_config + ")"},
+                                         {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("kinematics", args, specs);
   if (o.has("--help")) {
     std::cout << usage_text("otolith kinematics [--config FILE]", specs)
@@ -110,8 +116,8 @@ int run_kinematics(const std::vector<std::string>& args, const std::string& defa
   for (std::size_t i = 0; i < kinematics::kLegCount; ++i) {
     const Vec3& b = g.base_joints_m[i];
     const Vec3& p = g.platform_joints_m[i];
-    std::printf("%-4zu (%6.3f, %6.3f, %6.3f)    (%6.3f, %6.3f, %6.3f)    %.4f\n", i + 1, b.x(), b.y(), b.z(),
-                p.x(), p.y(), p.z(), neutral(static_cast<Eigen::Index>(i)));
+    std::printf("%-4zu (%6.3f, %6.3f, %6.3f)    (%6.3f, %6.3f, %6.3f)    %.4f\n", i + 1, b.x(), b.y(), b.z(), p.x(),
+                p.y(), p.z(), neutral(static_cast<Eigen::Index>(i)));
   }
   const kinematics::ActuatorLimits& a = g.actuator;
   std::printf("base to platform [m]: (%.3f, %.3f, %.3f)\n", g.base_to_platform_m.x(), g.base_to_platform_m.y(),
@@ -128,8 +134,8 @@ int run_kinematics(const std::vector<std::string>& args, const std::string& defa
     const double cap = rot ? 1.5 : 3.0;
     const double lo = platform::single_dof_reach(g, static_cast<Dof>(d), -1, cap);
     const double hi = platform::single_dof_reach(g, static_cast<Dof>(d), +1, cap);
-    std::printf("%-6s %8.3f %-4s  %8.3f %-4s  %8.3f %-4s  %8.3f %-4s%s\n", kDofNames[d], -lo * scale, unit,
-                hi * scale, unit, box.dof[d].position_min * scale, unit, box.dof[d].position_max * scale, unit,
+    std::printf("%-6s %8.3f %-4s  %8.3f %-4s  %8.3f %-4s  %8.3f %-4s%s\n", kDofNames[d], -lo * scale, unit, hi * scale,
+                unit, box.dof[d].position_min * scale, unit, box.dof[d].position_max * scale, unit,
                 (lo >= cap || hi >= cap) ? "  (reach capped at the search limit)" : "");
   }
   const platform::CornerReport corner = platform::tightest_corner(g, box);
@@ -140,8 +146,9 @@ int run_kinematics(const std::vector<std::string>& args, const std::string& defa
               100.0 * corner.margin.fraction, corner.margin.at_max ? "extended" : "retracted",
               corner.margin.fraction < 0 ? " (OUTSIDE: the box is not inside the legs' reach)" : "");
   const platform::RateNeed need = platform::box_rate_need(g, box);
-  std::printf("box rates mapped to the legs (worst corner): speed %.3f m/s, acceleration %.3f m/s^2 (limits %.3f, %.3f)\n",
-              need.velocity_m_s, need.acceleration_m_s2, a.velocity_m_s, a.acceleration_m_s2);
+  std::printf(
+      "box rates mapped to the legs (worst corner): speed %.3f m/s, acceleration %.3f m/s^2 (limits %.3f, %.3f)\n",
+      need.velocity_m_s, need.acceleration_m_s2, a.velocity_m_s, a.acceleration_m_s2);
   return 0;
 }
 

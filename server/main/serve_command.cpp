@@ -16,8 +16,8 @@
 #include "server/cli/command_line.hpp"
 #include "server/cli/signals.hpp"
 #include "server/config/server_config.hpp"
-#include "server/http/http_server.hpp"
 #include "server/eval/eval_inputs.hpp"
+#include "server/http/http_server.hpp"
 #include "server/inputs/motion_source.hpp"
 #include "server/inputs/route_laps.hpp"
 #include "server/inputs/vehicle_feed.hpp"
@@ -32,13 +32,16 @@ int run_serve(const std::vector<std::string>& args, const std::string& default_c
       {"--demo", true, "also run the built-in vehicle simulator on SCENARIO, looping"},
       {"--http", true, "HOST:PORT of the dashboard and HTTP API (default from the config)"},
       {"--domain", true, "DDS domain id (overrides dds.domain)"},
-      {"--route", true, "earlier laps of the route being driven, for route memory: motion CSVs or session MCAPs, comma-separated (docs/guide/route-memory.md)"},
+      {"--route", true,
+       "earlier laps of the route being driven, for route memory: motion CSVs or session MCAPs, comma-separated "
+       "(docs/guide/route-memory.md)"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("serve", args, specs);
   if (o.has("--help")) {
-    std::cout << usage_text("otolith serve [--config FILE] [--demo SCENARIO] [--http HOST:PORT] [--domain N] "
-                            "[--route FILE[,FILE...]]",
-                            specs)
+    std::cout << usage_text(
+                     "otolith serve [--config FILE] [--demo SCENARIO] [--http HOST:PORT] [--domain N] "
+                     "[--route FILE[,FILE...]]",
+                     specs)
               << "\nRuns the cueing server: subscribes to VehicleState, runs the configured algorithm at\n"
                  "the loop rate and publishes PlatformCommand. SIGINT/SIGTERM park and exit 0.\n";
     return 0;
@@ -70,7 +73,7 @@ int run_serve(const std::vector<std::string>& args, const std::string& default_c
     std::fprintf(stderr, "otolith: warning: loop.lock_memory: mlockall failed (%s); running unlocked\n",
                  std::strerror(errno));
   std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit fails a session's write (EFBIG), never the server
-  CueingServer server(config);  // checks http.sessions_dir (ConfigError: exit 2) before DDS starts
+  CueingServer server(config);    // checks http.sessions_dir (ConfigError: exit 2) before DDS starts
   // Declared before the HTTP server, which may still run a posted reload while it stops.
   ConfigReloader reloader(server, read_text_file(config.source_file));
   std::atomic<bool> reload_wanted{false}, reload_running{false};
@@ -96,7 +99,8 @@ int run_serve(const std::vector<std::string>& args, const std::string& default_c
                input_topic.c_str(), config.dds.platform_command_topic.c_str(), config.source_file.c_str());
   if (config.dds.ros2.publish)
     std::fprintf(stderr, "otolith: ROS 2 outputs %s, %s, %s (frame %s)\n",
-                 ros2_dds_topic(config.dds.ros2.pose_topic).c_str(), ros2_dds_topic(config.dds.ros2.twist_topic).c_str(),
+                 ros2_dds_topic(config.dds.ros2.pose_topic).c_str(),
+                 ros2_dds_topic(config.dds.ros2.twist_topic).c_str(),
                  ros2_dds_topic(config.dds.ros2.joint_state_topic).c_str(), config.dds.ros2.frame_id.c_str());
 
   std::atomic<bool> stop_demo{false};
@@ -184,7 +188,8 @@ int run_serve(const std::vector<std::string>& args, const std::string& default_c
   server.wait();
   if (http) {
     const auto st = http->stream_statistics();
-    std::fprintf(stderr, "otolith: stream: %llu frames sent, %llu dropped for slow clients, frame build median %.1f us\n",
+    std::fprintf(stderr,
+                 "otolith: stream: %llu frames sent, %llu dropped for slow clients, frame build median %.1f us\n",
                  st.frames, st.dropped, st.frame_build_us_median);
     http->stop();
   }
@@ -193,8 +198,8 @@ int run_serve(const std::vector<std::string>& args, const std::string& default_c
   std::fprintf(stderr,
                "otolith: parked and stopped after %llu ticks; period p50 %.0f us p99 %.0f us max %.0f us; "
                "step p50 %.0f us p99 %.0f us; rejected %llu samples, %llu stale sequence numbers\n",
-               static_cast<unsigned long long>(server.counters().ticks.load()), p.quantile(0.5),
-               p.quantile(0.99), p.max(), st.quantile(0.5), st.quantile(0.99),
+               static_cast<unsigned long long>(server.counters().ticks.load()), p.quantile(0.5), p.quantile(0.99),
+               p.max(), st.quantile(0.5), st.quantile(0.99),
                static_cast<unsigned long long>(server.counters().rejected_samples.load()),
                static_cast<unsigned long long>(server.counters().stale_sequence.load()));
   return exit_status;

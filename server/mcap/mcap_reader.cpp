@@ -62,7 +62,9 @@ bool ends_with_footer(const std::string& bytes) {
   return c.u8() == static_cast<std::uint8_t>(Opcode::kFooter) && c.u64() == 20;
 }
 
-std::string at(const std::string& name, std::uint64_t offset) { return name + ": byte " + std::to_string(offset); }
+std::string at(const std::string& name, std::uint64_t offset) {
+  return name + ": byte " + std::to_string(offset);
+}
 
 void read_message(Cursor c, McapContents& out, const std::map<std::uint16_t, std::string>& topics,
                   const ReadOptions& options, const std::string& where) {
@@ -72,8 +74,9 @@ void read_message(Cursor c, McapContents& out, const std::map<std::uint16_t, std
   m.log_time_ns = c.u64();
   m.publish_time_ns = c.u64();
   const auto topic = topics.find(m.channel_id);
-  if (topic == topics.end()) throw McapError(where + ": a message on channel " + std::to_string(m.channel_id) +
-                                             ", which no Channel record defined before it");
+  if (topic == topics.end())
+    throw McapError(where + ": a message on channel " + std::to_string(m.channel_id) +
+                    ", which no Channel record defined before it");
   if (!options.topic.empty() && topic->second != options.topic) return;
   m.data = c.rest();
   out.messages.push_back(std::move(m));
@@ -86,9 +89,9 @@ std::uint64_t read_records(const std::string& bytes, std::uint64_t begin, std::u
                            const ReadOptions& options, bool& stop, std::uint64_t chunk_base = 0) {
   std::uint64_t pos = begin;
   while (pos < end && !stop) {
-    const std::string where = in_chunk ? at(name, chunk_base) + " (in the chunk, record at " +
-                                             std::to_string(pos - begin) + ")"
-                                       : at(name, pos);
+    const std::string where =
+        in_chunk ? at(name, chunk_base) + " (in the chunk, record at " + std::to_string(pos - begin) + ")"
+                 : at(name, pos);
     if (end - pos < kRecordHeader) {
       if (in_chunk) throw McapError(where + ": a record header cut short inside a chunk");
       return pos;  // cut short
@@ -154,7 +157,8 @@ std::uint64_t read_records(const std::string& bytes, std::uint64_t begin, std::u
                           "': only uncompressed MCAP files are read");
         const char* data = c.take(records);
         if (records != uncompressed_size) throw McapError(where + ": chunk size fields disagree");
-        if (crc != 0 && crc32(data, records) != crc) throw McapError(where + ": the chunk's CRC does not match its records");
+        if (crc != 0 && crc32(data, records) != crc)
+          throw McapError(where + ": the chunk's CRC does not match its records");
         const std::uint64_t first = static_cast<std::uint64_t>(data - bytes.data());
         bool inner_stop = false;
         read_records(bytes, first, first + records, true, name, out, topics, options, inner_stop, pos);

@@ -42,7 +42,7 @@ struct McapContents {
   std::vector<MessageRecord> messages;  ///< in file order
   bool complete = false;                ///< Data End, footer and trailing magic present
   std::uint64_t file_size = 0;
-  std::uint64_t valid_size = 0;         ///< bytes up to the end of the last whole record read
+  std::uint64_t valid_size = 0;  ///< bytes up to the end of the last whole record read
 };
 
 struct ReadOptions {

@@ -5,7 +5,9 @@
 
 namespace otolith::mcap {
 namespace encode {
-void u8(std::string& out, std::uint8_t v) { out.push_back(static_cast<char>(v)); }
+void u8(std::string& out, std::uint8_t v) {
+  out.push_back(static_cast<char>(v));
+}
 void u16(std::string& out, std::uint16_t v) {
   for (int i = 0; i < 2; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xFFu));
 }
@@ -109,10 +111,10 @@ void Writer::end_chunk() {
   content.reserve(chunk_.size() + 64);
   encode::u64(content, chunk_start_ns_);
   encode::u64(content, chunk_end_ns_);
-  encode::u64(content, chunk_.size());                   // uncompressed_size
+  encode::u64(content, chunk_.size());                        // uncompressed_size
   encode::u32(content, crc32(chunk_.data(), chunk_.size()));  // uncompressed_crc
-  encode::string(content, "");                           // compression: none
-  encode::u64(content, chunk_.size());                   // records: uint64 length, then the records
+  encode::string(content, "");                                // compression: none
+  encode::u64(content, chunk_.size());                        // records: uint64 length, then the records
   content += chunk_;
   emit(Opcode::kChunk, content);
   index.length = position_ - index.offset;
@@ -142,7 +144,10 @@ void Writer::finish() {
   emit(Opcode::kDataEnd, data_end);
   crc_.reset();  // from here: the summary's CRC
 
-  struct Group { Opcode op; std::uint64_t start, length; };
+  struct Group {
+    Opcode op;
+    std::uint64_t start, length;
+  };
   std::vector<Group> groups;
   const std::uint64_t summary_start = position_;
   auto group = [&](Opcode op, auto&& body) {
@@ -150,8 +155,12 @@ void Writer::finish() {
     body();
     if (position_ > start) groups.push_back({op, start, position_ - start});
   };
-  group(Opcode::kSchema, [&] { for (const auto& s : schemas_) emit(Opcode::kSchema, s.content); });
-  group(Opcode::kChannel, [&] { for (const auto& c : channels_) emit(Opcode::kChannel, c.content); });
+  group(Opcode::kSchema, [&] {
+    for (const auto& s : schemas_) emit(Opcode::kSchema, s.content);
+  });
+  group(Opcode::kChannel, [&] {
+    for (const auto& c : channels_) emit(Opcode::kChannel, c.content);
+  });
   group(Opcode::kStatistics, [&] {
     std::string s, counts;
     encode::u64(s, message_count_);
@@ -182,7 +191,7 @@ void Writer::finish() {
       }
       encode::string(s, offsets);  // Map<uint16, uint64>
       encode::u64(s, c.index_length);
-      encode::string(s, "");        // compression
+      encode::string(s, "");           // compression
       encode::u64(s, c.records_size);  // compressed_size
       encode::u64(s, c.records_size);  // uncompressed_size
       emit(Opcode::kChunkIndex, s);

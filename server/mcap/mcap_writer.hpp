@@ -26,9 +26,21 @@ inline constexpr char kMagic[8] = {'\x89', 'M', 'C', 'A', 'P', '0', '\r', '\n'};
 
 /// Record opcodes of the spec.
 enum class Opcode : std::uint8_t {
-  kHeader = 0x01, kFooter = 0x02, kSchema = 0x03, kChannel = 0x04, kMessage = 0x05, kChunk = 0x06,
-  kMessageIndex = 0x07, kChunkIndex = 0x08, kAttachment = 0x09, kAttachmentIndex = 0x0A,
-  kStatistics = 0x0B, kMetadata = 0x0C, kMetadataIndex = 0x0D, kSummaryOffset = 0x0E, kDataEnd = 0x0F,
+  kHeader = 0x01,
+  kFooter = 0x02,
+  kSchema = 0x03,
+  kChannel = 0x04,
+  kMessage = 0x05,
+  kChunk = 0x06,
+  kMessageIndex = 0x07,
+  kChunkIndex = 0x08,
+  kAttachment = 0x09,
+  kAttachmentIndex = 0x0A,
+  kStatistics = 0x0B,
+  kMetadata = 0x0C,
+  kMetadataIndex = 0x0D,
+  kSummaryOffset = 0x0E,
+  kDataEnd = 0x0F,
 };
 
 /// Little-endian primitives of the spec, appended to a byte string.
@@ -72,8 +84,16 @@ class Writer {
   bool finished() const { return finished_; }
 
  private:
-  struct SchemaRecord { std::uint16_t id; std::string content; };
-  struct ChannelRecord { std::uint16_t id; std::string content; std::uint32_t sequence = 0; std::uint64_t count = 0; };
+  struct SchemaRecord {
+    std::uint16_t id;
+    std::string content;
+  };
+  struct ChannelRecord {
+    std::uint16_t id;
+    std::string content;
+    std::uint32_t sequence = 0;
+    std::uint64_t count = 0;
+  };
   struct ChunkIndexEntry {
     std::uint64_t start_ns, end_ns, offset, length, records_size, index_length;
     std::map<std::uint16_t, std::uint64_t> index_offsets;
@@ -87,7 +107,8 @@ class Writer {
   std::vector<ChannelRecord> channels_;
   std::vector<ChunkIndexEntry> chunk_indexes_;
   std::string chunk_;  // records of the open chunk
-  std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>> chunk_messages_;  // channel → (time, offset)
+  std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>>
+      chunk_messages_;  // channel → (time, offset)
   std::uint64_t chunk_start_ns_ = 0, chunk_end_ns_ = 0;
   std::uint64_t message_count_ = 0, start_ns_ = 0, end_ns_ = 0;
   bool finished_ = false;

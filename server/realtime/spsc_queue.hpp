@@ -7,9 +7,9 @@
 
 #include <array>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstddef>
-#include <cerrno>
 #include <ctime>
 
 namespace otolith::realtime {

@@ -17,8 +17,7 @@ class TimingHistogram {
   static constexpr double kFineTopUs = static_cast<double>(kBins);
   static constexpr double kCoarseWidthUs = 1000.0;
   static constexpr double kCoarseTopUs = 1e6;
-  static constexpr std::size_t kCoarseBins =
-      kBins >= 1000000 ? 0 : (1000000 - kBins + 999) / 1000;
+  static constexpr std::size_t kCoarseBins = kBins >= 1000000 ? 0 : (1000000 - kBins + 999) / 1000;
 
   void record(double microseconds) {
     const double v = microseconds > 0 ? microseconds : 0.0;  // NaN counts as 0
@@ -71,7 +70,8 @@ class TimingHistogram {
     std::uint64_t c = 0;
     for (std::size_t i = 0; i < kBins && static_cast<double>(i + 1) <= microseconds; ++i)
       c += fine_[i].load(std::memory_order_relaxed);
-    for (std::size_t i = 0; i < kCoarseBins && kFineTopUs + kCoarseWidthUs * static_cast<double>(i + 1) <= microseconds; ++i)
+    for (std::size_t i = 0; i < kCoarseBins && kFineTopUs + kCoarseWidthUs * static_cast<double>(i + 1) <= microseconds;
+         ++i)
       c += coarse_[i].load(std::memory_order_relaxed);
     return c;
   }

@@ -13,8 +13,8 @@ class TripleBuffer {
   /// Producer: publishes a new value (overwrites one the consumer has not read yet).
   void write(const T& value) {
     slots_[back_] = value;
-    const std::uint8_t previous = middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh),
-                                                   std::memory_order_acq_rel);
+    const std::uint8_t previous =
+        middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh), std::memory_order_acq_rel);
     back_ = previous & kIndex;
   }
 
@@ -32,9 +32,9 @@ class TripleBuffer {
   static constexpr std::uint8_t kIndex = 0x3;
   static constexpr std::uint8_t kFresh = 0x4;
   T slots_[3]{};
-  std::uint8_t back_ = 0;                 // producer-owned
-  std::uint8_t front_ = 1;                // consumer-owned
-  std::atomic<std::uint8_t> middle_{2};   // shared, with the fresh flag
+  std::uint8_t back_ = 0;                // producer-owned
+  std::uint8_t front_ = 1;               // consumer-owned
+  std::atomic<std::uint8_t> middle_{2};  // shared, with the fresh flag
 };
 
 }  // namespace otolith::realtime

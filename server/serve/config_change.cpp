@@ -26,8 +26,8 @@ ParameterChange parameter_change_to(const std::map<std::string, ParameterValues>
   return change;
 }
 
-ParameterChangeResult apply_parameter_change(CueingServer& server, const ParameterChange& change,
-                                             bool switch_active, bool record_undo) {
+ParameterChangeResult apply_parameter_change(CueingServer& server, const ParameterChange& change, bool switch_active,
+                                             bool record_undo) {
   ParameterChangeResult result;
   auto reject = [&](std::string field, std::string error) {
     result.outcome = ParameterChangeResult::Outcome::kRejected;
@@ -59,7 +59,8 @@ ParameterChangeResult apply_parameter_change(CueingServer& server, const Paramet
   const std::string active = server.telemetry().algorithm.data();
   if (const auto it = staged.find(active); switch_active && it != staged.end()) {
     switch (server.switch_algorithm(std::move(it->second.second))) {
-      case CueingServer::SwitchOutcome::kSwitched: break;
+      case CueingServer::SwitchOutcome::kSwitched:
+        break;
       case CueingServer::SwitchOutcome::kBusy:
         result.outcome = ParameterChangeResult::Outcome::kBusy;
         result.error = "an algorithm switch is in progress; try again later";

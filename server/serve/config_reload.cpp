@@ -10,14 +10,16 @@
 #include <sstream>
 
 #include "controllers/registry/algorithm_registry.hpp"
+#include "server/config/server_config.hpp"
 #include "server/serve/config_change.hpp"
 #include "server/serve/cueing_server.hpp"
-#include "server/config/server_config.hpp"
 
 namespace otolith::server {
 namespace {
 
-std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
+std::string join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
 
 void differences(const YAML::Node& a, const YAML::Node& b, const std::string& path,
                  const std::vector<std::string>& skip, std::vector<std::string>& out) {
@@ -74,11 +76,15 @@ std::string ConfigReloader::Result::describe() const {
     return s;
   };
   switch (outcome) {
-    case Outcome::kRejected: return "reload rejected, nothing changed: " + error;
-    case Outcome::kBusy: return "reload deferred: an algorithm switch is in progress (will retry)";
-    case Outcome::kApplied: break;
+    case Outcome::kRejected:
+      return "reload rejected, nothing changed: " + error;
+    case Outcome::kBusy:
+      return "reload deferred: an algorithm switch is in progress (will retry)";
+    case Outcome::kApplied:
+      break;
   }
-  std::string s = applied.empty() ? "configuration reloaded: no run-time change" : "configuration reloaded: applied " + list(applied);
+  std::string s = applied.empty() ? "configuration reloaded: no run-time change"
+                                  : "configuration reloaded: applied " + list(applied);
   if (!restart_only.empty()) s += "; changed in the file but NOT applied (need a restart): " + list(restart_only);
   return s;
 }
@@ -117,8 +123,12 @@ ConfigReloader::Result ConfigReloader::reload() {
   }
   if (switch_active) {
     switch (server_.switch_algorithm(std::move(next))) {
-      case CueingServer::SwitchOutcome::kSwitched: result.applied.push_back("algorithm"); break;
-      case CueingServer::SwitchOutcome::kBusy: result.outcome = Result::Outcome::kBusy; return result;
+      case CueingServer::SwitchOutcome::kSwitched:
+        result.applied.push_back("algorithm");
+        break;
+      case CueingServer::SwitchOutcome::kBusy:
+        result.outcome = Result::Outcome::kBusy;
+        return result;
       case CueingServer::SwitchOutcome::kTimeout:
         result.outcome = Result::Outcome::kRejected;
         result.error = "the control loop did not confirm the switch in time";

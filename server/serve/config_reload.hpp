@@ -24,10 +24,10 @@ class ConfigReloader {
 
   struct Result {
     enum class Outcome { kApplied, kRejected, kBusy } outcome = Outcome::kApplied;
-    std::string error;                     ///< kRejected: why (nothing changed)
-    std::vector<std::string> applied;      ///< e.g. "algorithm", "algorithms.classical"
-    std::vector<std::string> restart_only; ///< changed in the file, not applied (need a restart)
-    std::string describe() const;          ///< one log line
+    std::string error;                      ///< kRejected: why (nothing changed)
+    std::vector<std::string> applied;       ///< e.g. "algorithm", "algorithms.classical"
+    std::vector<std::string> restart_only;  ///< changed in the file, not applied (need a restart)
+    std::string describe() const;           ///< one log line
   };
   /// Runs on the HTTP thread. kBusy: an algorithm switch is in progress; nothing changed, try again.
   Result reload();

@@ -201,7 +201,8 @@ void CueingServer::publish(LoopState& s, const cueing::EngineOutput& out, std::i
 
   if (out.mode != s.previous_mode) {
     if (out.mode == cueing::CueingMode::kFault)
-      log("mode %s -> %s: %s", cueing::mode_name(s.previous_mode), cueing::mode_name(out.mode), engine_->fault_reason());
+      log("mode %s -> %s: %s", cueing::mode_name(s.previous_mode), cueing::mode_name(out.mode),
+          engine_->fault_reason());
     else
       log("mode %s -> %s", cueing::mode_name(s.previous_mode), cueing::mode_name(out.mode));
     s.previous_mode = out.mode;

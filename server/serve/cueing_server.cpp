@@ -3,14 +3,14 @@
 #include <pthread.h>
 #include <sched.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdarg>
-#include <cstdlib>
-#include <stdexcept>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
-#include <algorithm>
+#include <stdexcept>
 
 #include "controllers/core/vehicle_sample_check.hpp"
 #include "controllers/registry/algorithm_registry.hpp"
@@ -23,9 +23,15 @@ InputGateSettings gate_settings(const ServerConfig& c) {
   InputGateSettings s;
   s.publisher_timeout_ns = static_cast<std::int64_t>(c.loop.input_timeout_s * 1e9);
   switch (c.dds.publisher_takeover) {
-    case PublisherTakeover::kWhenParked: s.takeover = TakeoverPolicy::kWhenParked; break;
-    case PublisherTakeover::kOperator: s.takeover = TakeoverPolicy::kOperator; break;
-    case PublisherTakeover::kAfterSilence: s.takeover = TakeoverPolicy::kAfterSilence; break;
+    case PublisherTakeover::kWhenParked:
+      s.takeover = TakeoverPolicy::kWhenParked;
+      break;
+    case PublisherTakeover::kOperator:
+      s.takeover = TakeoverPolicy::kOperator;
+      break;
+    case PublisherTakeover::kAfterSilence:
+      s.takeover = TakeoverPolicy::kAfterSilence;
+      break;
   }
   return s;
 }
@@ -41,7 +47,9 @@ SessionRecorderSettings recorder_settings(const ServerConfig& c) {
   return s;
 }
 
-void print_log_line(const LogLine& line) { std::fprintf(stderr, "otolith: %s\n", line.text.data()); }
+void print_log_line(const LogLine& line) {
+  std::fprintf(stderr, "otolith: %s\n", line.text.data());
+}
 
 ros2::ImuConversionSettings imu_settings(const ServerConfig& c) {
   ros2::ImuConversionSettings s;
@@ -81,8 +89,8 @@ CueingServer::CueingServer(ServerConfig config)
   names_ = cueing::algorithm_names();
   const std::string& first = config_.active_algorithm;
   std::memcpy(telemetry_.algorithm.data(), first.data(), std::min(first.size(), telemetry_.algorithm.size() - 1));
-  engine_ = std::make_unique<cueing::CueingEngine>(
-      config_.context, config_.engine, make_configured_algorithm(config_, config_.active_algorithm));
+  engine_ = std::make_unique<cueing::CueingEngine>(config_.context, config_.engine,
+                                                   make_configured_algorithm(config_, config_.active_algorithm));
   perception_ = std::make_unique<evaluation::PerceptionMonitor>(
       config_.context.vestibular, config_.context.sample_time_s, config_.simulator_head_offset_m);
 }
@@ -181,16 +189,15 @@ void CueingServer::start() {
   if (config_.dds.input == InputSource::kRos2Imu) {
     // Odometry first: its velocity is there before the first Imu sample is converted.
     if (!config_.dds.ros2.odometry_topic.empty())
-      participant_->subscribe_ros2_odometry(
-          ros2_dds_topic(config_.dds.ros2.odometry_topic),
-          [this](const otolith_wire::RosOdometry& m, const otolith_wire::RosSampleOrigin& o) { on_ros2_odometry(m, o); });
+      participant_->subscribe_ros2_odometry(ros2_dds_topic(config_.dds.ros2.odometry_topic),
+                                            [this](const otolith_wire::RosOdometry& m,
+                                                   const otolith_wire::RosSampleOrigin& o) { on_ros2_odometry(m, o); });
     participant_->subscribe_ros2_imu(
         ros2_dds_topic(config_.dds.ros2.imu_topic),
         [this](const otolith_wire::RosImu& m, const otolith_wire::RosSampleOrigin& o) { on_ros2_imu(m, o); });
   } else {
     participant_->subscribe_vehicle_state(
-        config_.dds.vehicle_state_topic,
-        [this](const VehicleMessage& m, PublicationId p) { on_vehicle_sample(m, p); });
+        config_.dds.vehicle_state_topic, [this](const VehicleMessage& m, PublicationId p) { on_vehicle_sample(m, p); });
   }
   // Prediction inputs, whatever the vehicle input (a simulator may send them with either).
   participant_->subscribe_vehicle_preview(config_.dds.vehicle_preview_topic,
@@ -310,9 +317,10 @@ GateVerdict CueingServer::gate_sample(const VehicleMessage& message, Publication
         input_log("input: following publisher %016llx, chosen by the operator (%016llx was followed)",
                   static_cast<unsigned long long>(publication), static_cast<unsigned long long>(previous));
       } else {
-        input_log("input: following publisher %016llx by the takeover policy %s (%016llx was silent for the input timeout)",
-                  static_cast<unsigned long long>(publication), publisher_takeover_name(config_.dds.publisher_takeover),
-                  static_cast<unsigned long long>(previous));
+        input_log(
+            "input: following publisher %016llx by the takeover policy %s (%016llx was silent for the input timeout)",
+            static_cast<unsigned long long>(publication), publisher_takeover_name(config_.dds.publisher_takeover),
+            static_cast<unsigned long long>(previous));
       }
     }
     blocked_takeover_logged_ = false;
@@ -322,20 +330,29 @@ GateVerdict CueingServer::gate_sample(const VehicleMessage& message, Publication
     blocked_takeover_logged_ = false;
   } else if (!was_live && !blocked_takeover_logged_) {
     blocked_takeover_logged_ = true;
-    input_log("input: %016llx is silent and %016llx is live: not followed by itself (dds.publisher_takeover: %s); "
-              "the operator may choose it",
-              static_cast<unsigned long long>(gate_.followed()), static_cast<unsigned long long>(publication),
-              publisher_takeover_name(config_.dds.publisher_takeover));
+    input_log(
+        "input: %016llx is silent and %016llx is live: not followed by itself (dds.publisher_takeover: %s); "
+        "the operator may choose it",
+        static_cast<unsigned long long>(gate_.followed()), static_cast<unsigned long long>(publication),
+        publisher_takeover_name(config_.dds.publisher_takeover));
   }
   switch (verdict) {
     case GateVerdict::kAccepted:
       counters_.accepted_samples.fetch_add(1, std::memory_order_relaxed);
       input_.write(ReceivedSample{message, now});
       return verdict;
-    case GateVerdict::kImplausible: counters_.rejected_samples.fetch_add(1, std::memory_order_relaxed); return verdict;
-    case GateVerdict::kStaleSequence: counters_.stale_sequence.fetch_add(1, std::memory_order_relaxed); return verdict;
-    case GateVerdict::kStaleStamp: counters_.stale_stamp.fetch_add(1, std::memory_order_relaxed); return verdict;
-    case GateVerdict::kSequenceJump: counters_.sequence_jumps.fetch_add(1, std::memory_order_relaxed); return verdict;
+    case GateVerdict::kImplausible:
+      counters_.rejected_samples.fetch_add(1, std::memory_order_relaxed);
+      return verdict;
+    case GateVerdict::kStaleSequence:
+      counters_.stale_sequence.fetch_add(1, std::memory_order_relaxed);
+      return verdict;
+    case GateVerdict::kStaleStamp:
+      counters_.stale_stamp.fetch_add(1, std::memory_order_relaxed);
+      return verdict;
+    case GateVerdict::kSequenceJump:
+      counters_.sequence_jumps.fetch_add(1, std::memory_order_relaxed);
+      return verdict;
     case GateVerdict::kForeignPublisher: {
       const std::int64_t previous = counters_.foreign_heard_ns.load(std::memory_order_relaxed);
       counters_.foreign_samples.fetch_add(1, std::memory_order_relaxed);
@@ -387,8 +404,10 @@ void CueingServer::io_loop_once() {
     }
     while (log_lines_.pop(line)) print_log_line(line);
     while (input_log_lines_.pop(line)) print_log_line(line);
-    while (commands_.pop(command)) if (participant_) participant_->write(command);
-    while (status_.pop(status)) if (participant_) participant_->write(status);
+    while (commands_.pop(command))
+      if (participant_) participant_->write(command);
+    while (status_.pop(status))
+      if (participant_) participant_->write(status);
     cueing::MotionCueingAlgorithm* retired = nullptr;
     while (retired_.pop(retired)) delete retired;
     SessionSample sample;
@@ -396,7 +415,8 @@ void CueingServer::io_loop_once() {
     recorder_->tick(monotonic_ns());
     for (const auto& text : recorder_->take_log()) std::fprintf(stderr, "otolith: %s\n", text.c_str());
     if (io_done_.load() && loop_done_.load()) {
-      while (commands_.pop(command)) if (participant_) participant_->write(command);  // the final neutral one first
+      while (commands_.pop(command))
+        if (participant_) participant_->write(command);  // the final neutral one first
       while (session_samples_.pop(sample)) recorder_->record(sample, monotonic_ns());
       recorder_->close();
       recorder_->wait_idle();

@@ -5,8 +5,8 @@
 // DDS write() and every print. The loop never allocates, locks, logs or writes to DDS itself.
 #pragma once
 
-#include <array>
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <map>
@@ -19,15 +19,15 @@
 
 #include "controllers/evaluation/perception.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
-#include "server/inputs/input_gate.hpp"
-#include "server/sessions/session_recorder.hpp"
-#include "server/serve/telemetry.hpp"
-#include "server/realtime/timing_histogram.hpp"
 #include "server/config/server_config.hpp"
 #include "server/dds/dds_bridge.hpp"
-#include "server/realtime/spsc_queue.hpp"
-#include "server/realtime/triple_buffer.hpp"
 #include "server/dds/ros2/ros2_input.hpp"
+#include "server/inputs/input_gate.hpp"
+#include "server/realtime/spsc_queue.hpp"
+#include "server/realtime/timing_histogram.hpp"
+#include "server/realtime/triple_buffer.hpp"
+#include "server/serve/telemetry.hpp"
+#include "server/sessions/session_recorder.hpp"
 
 namespace otolith::server {
 
@@ -59,11 +59,11 @@ struct LogLine {
 /// Counters the outside (status, metrics, tests) can read at any time.
 struct ServerCounters {
   std::atomic<std::uint64_t> accepted_samples{0};
-  std::atomic<std::uint64_t> rejected_samples{0};   ///< non-finite or implausible
-  std::atomic<std::uint64_t> stale_sequence{0};     ///< duplicate or older sequence numbers (replays)
-  std::atomic<std::uint64_t> stale_stamp{0};        ///< stamp_ns not after the last accepted one
-  std::atomic<std::uint64_t> sequence_jumps{0};     ///< held back: too far ahead, or a publisher's first
-  std::atomic<std::uint64_t> foreign_samples{0};    ///< from another publisher than the followed one
+  std::atomic<std::uint64_t> rejected_samples{0};  ///< non-finite or implausible
+  std::atomic<std::uint64_t> stale_sequence{0};    ///< duplicate or older sequence numbers (replays)
+  std::atomic<std::uint64_t> stale_stamp{0};       ///< stamp_ns not after the last accepted one
+  std::atomic<std::uint64_t> sequence_jumps{0};    ///< held back: too far ahead, or a publisher's first
+  std::atomic<std::uint64_t> foreign_samples{0};   ///< from another publisher than the followed one
   // The publishers (writer GUID hashes), written by the DDS listener thread.
   std::atomic<std::uint64_t> followed_publication{0};
   std::atomic<std::uint64_t> publisher_takeovers{0};  ///< times the followed publisher changed
@@ -77,13 +77,13 @@ struct ServerCounters {
   std::atomic<bool> takeover_by_operator{false};
   std::atomic<std::int64_t> takeover_ns{0};
   std::atomic<std::uint64_t> ticks{0};
-  std::atomic<std::uint64_t> overruns{0};           ///< ticks that started a full period late
+  std::atomic<std::uint64_t> overruns{0};  ///< ticks that started a full period late
   std::atomic<std::uint64_t> commands_dropped{0};
   std::atomic<std::uint64_t> limiter_active_ticks{0};
   // dds.input: ros2_imu with an odometry topic (docs/guide/ros2.md).
   std::atomic<std::uint64_t> odometry_accepted{0};
-  std::atomic<std::uint64_t> odometry_refused{0};       ///< by its own gate: implausible, order, foreign
-  std::atomic<std::uint64_t> imu_without_odometry{0};   ///< Imu samples used with velocity 0: no fresh odometry
+  std::atomic<std::uint64_t> odometry_refused{0};      ///< by its own gate: implausible, order, foreign
+  std::atomic<std::uint64_t> imu_without_odometry{0};  ///< Imu samples used with velocity 0: no fresh odometry
   // Prediction inputs: received and handed to the loop, or refused at the edge (implausible, or
   // not newer than the last one).
   std::atomic<std::uint64_t> previews_accepted{0};
@@ -187,14 +187,14 @@ class CueingServer {
     std::int64_t loop_start = 0, next = 0, previous_start = -1;
     ReceivedSample latest;
     bool have_input = false, fresh = false;
-    std::int64_t age_ns = -1;                  // of the newest sample at this tick, −1: none yet
-    std::uint64_t sequence = 0;                // of the commands
+    std::int64_t age_ns = -1;    // of the newest sample at this tick, −1: none yet
+    std::uint64_t sequence = 0;  // of the commands
     cueing::CueingMode previous_mode = cueing::CueingMode::kParked;
     bool shutting_down = false;
     std::int64_t shutdown_started = -1;
     cueing::MotionCueingAlgorithm* retired_waiting = nullptr;  // for the I/O thread to destroy
     cueing::MotionCueingAlgorithm* refused_waiting = nullptr;
-    platform::Usage peak;                      // since ENGAGING began
+    platform::Usage peak;  // since ENGAGING began
     kinematics::LegUsage peak_legs;
     bool was_running = false;
     // The prediction inputs (a preview is some 10 kB: read into the loop's own copy, no allocation).
@@ -214,7 +214,7 @@ class CueingServer {
   const cueing::EngineOutput& step_engine(LoopState& s, std::int64_t start);
   void publish(LoopState& s, const cueing::EngineOutput& out, std::int64_t start, bool switched);
   bool finished_parking(const cueing::EngineOutput& out, const LoopState& s, std::int64_t start);
-  void io_loop();       // runs io_loop_once() again after an exception, reporting it
+  void io_loop();  // runs io_loop_once() again after an exception, reporting it
   void io_loop_once();
   void log(const char* format, ...) __attribute__((format(printf, 2, 3)));        ///< loop thread
   void input_log(const char* format, ...) __attribute__((format(printf, 2, 3)));  ///< DDS listener thread
@@ -226,8 +226,8 @@ class CueingServer {
   std::unique_ptr<evaluation::PerceptionMonitor> perception_;
 
   realtime::TripleBuffer<ReceivedSample> input_;
-  realtime::TripleBuffer<ReceivedPreview> preview_;          // from the VehiclePreview listener
-  realtime::TripleBuffer<ReceivedDriverInput> driver_input_;  // from the DriverInput listener
+  realtime::TripleBuffer<ReceivedPreview> preview_;                    // from the VehiclePreview listener
+  realtime::TripleBuffer<ReceivedDriverInput> driver_input_;           // from the DriverInput listener
   std::int64_t last_preview_stamp_ns_ = 0, last_driver_stamp_ns_ = 0;  // owned by their listener threads
   realtime::SpscQueue<CommandMessage, 256> commands_;
   realtime::SpscQueue<StatusMessage, 64> status_;
@@ -255,10 +255,10 @@ class CueingServer {
   std::atomic<std::uint64_t> config_revision_{0};
   std::atomic<bool> engage_requested_{false};
   std::atomic<bool> park_requested_{false};
-  std::atomic<std::uint8_t> mode_{0};                     // the loop's mode, for the input gate and HTTP
-  std::atomic<std::uint64_t> chosen_publication_{0};      // the operator's choice, until chosen_until_ns_
+  std::atomic<std::uint8_t> mode_{0};                 // the loop's mode, for the input gate and HTTP
+  std::atomic<std::uint64_t> chosen_publication_{0};  // the operator's choice, until chosen_until_ns_
   std::atomic<std::int64_t> chosen_until_ns_{0};
-  bool blocked_takeover_logged_ = false;                  // DDS listener thread: one line per silence
+  bool blocked_takeover_logged_ = false;  // DDS listener thread: one line per silence
   std::atomic<bool> loop_done_{false};
   std::atomic<bool> io_done_{false};
   std::atomic<const char*> failure_{nullptr};
@@ -279,8 +279,8 @@ class CueingServer {
   std::vector<std::string> names_;
   std::atomic<cueing::MotionCueingAlgorithm*> pending_algorithm_{nullptr};
   std::atomic<std::uint64_t> switches_done_{0};
-  std::atomic<std::uint64_t> switches_refused_{0};   ///< by the engine: a blend was running
-  std::atomic<bool> blending_{false};                 ///< the loop's engine is blending (per tick)
+  std::atomic<std::uint64_t> switches_refused_{0};       ///< by the engine: a blend was running
+  std::atomic<bool> blending_{false};                    ///< the loop's engine is blending (per tick)
   std::chrono::steady_clock::time_point last_switch_{};  ///< HTTP thread only
   realtime::SpscQueue<cueing::MotionCueingAlgorithm*, 16> retired_;
   realtime::TripleBuffer<Telemetry> telemetry_buffer_;

@@ -13,19 +13,19 @@ namespace otolith::server {
 
 struct Telemetry {
   std::uint64_t tick = 0;
-  double t_s = 0.0;                                  ///< since the server started
+  double t_s = 0.0;  ///< since the server started
   cueing::CueingMode mode = cueing::CueingMode::kParked;
   std::array<char, 16> algorithm{};
-  const char* fault = "";                            ///< static string
+  const char* fault = "";  ///< static string
   Vec3 felt_vehicle_f = Vec3::Zero(), felt_vehicle_w = Vec3::Zero();
   Vec3 felt_platform_f = Vec3::Zero(), felt_platform_w = Vec3::Zero();
   PlatformState command;
-  platform::Usage usage, peak_usage;                 ///< now, and the peak since ENGAGING began
-  kinematics::LegState legs;                         ///< the command per leg (exact IK)
-  kinematics::LegUsage leg_usage, peak_leg_usage;    ///< now, and the peak since ENGAGING began
+  platform::Usage usage, peak_usage;               ///< now, and the peak since ENGAGING began
+  kinematics::LegState legs;                       ///< the command per leg (exact IK)
+  kinematics::LegUsage leg_usage, peak_leg_usage;  ///< now, and the peak since ENGAGING began
   bool limiter_active = false;
   double input_age_s = -1.0;
-  VehicleSample input;                               ///< the newest sample used, as the engine saw it
+  VehicleSample input;  ///< the newest sample used, as the engine saw it
   double step_us = 0.0;
   bool blending = false;
   /// What the active algorithm's reference follows (the MPC; `predicts` false for the others),

@@ -25,7 +25,8 @@ std::string object_of_numbers(std::initializer_list<const char*> names) {
 const std::string kVec3 = object_of_numbers({"x", "y", "z"});
 const std::string kDof6 = object_of_numbers({"x", "y", "z", "roll", "pitch", "yaw"});
 const std::string kSix = R"({"type":"array","items":{"type":"number"},"minItems":6,"maxItems":6})";
-const std::string kTime = R"("t":{"type":"number","description":"s, the CSV's t: since the server started in a session, the drive's time in eval"})";
+const std::string kTime =
+    R"("t":{"type":"number","description":"s, the CSV's t: since the server started in a session, the drive's time in eval"})";
 
 std::string schema(const std::string& title, const std::string& properties) {
   return R"({"$schema":"https://json-schema.org/draft/2020-12/schema","title":")" + title +
@@ -69,7 +70,12 @@ class Json {
   }
   Json& dof6(const char* key, const PlatformState::Vec6& v) {
     open(key);
-    number("x", v(0)).number("y", v(1)).number("z", v(2)).number("roll", v(3)).number("pitch", v(4)).number("yaw", v(5));
+    number("x", v(0))
+        .number("y", v(1))
+        .number("z", v(2))
+        .number("roll", v(3))
+        .number("pitch", v(4))
+        .number("yaw", v(5));
     return close();
   }
   Json& six(const char* key, const kinematics::Vec6& v) {
@@ -116,8 +122,8 @@ McapSchemaIds add_otolith_schemas(mcap::Writer& w) {
       schema("otolith.VehicleInput: the VehicleState sample the control step used (docs/reference/dds.md)",
              kTime + R"(,"fresh":{"type":"boolean","description":"newer than loop.input_timeout_ms"},)" +
                  R"("age_s":{"type":"number","description":"age of the sample at the tick, -1: no input yet"},)" +
-                 R"("sample_t":{"type":"number","description":"the sample's own time"},)" +
-                 "\"specific_force\":" + kVec3 + ",\"angular_velocity\":" + kVec3 + ",\"angular_acceleration\":" + kVec3 +
+                 R"("sample_t":{"type":"number","description":"the sample's own time"},)" + "\"specific_force\":" +
+                 kVec3 + ",\"angular_velocity\":" + kVec3 + ",\"angular_acceleration\":" + kVec3 +
                  ",\"euler\":" + object_of_numbers({"roll", "pitch", "yaw"}) + ",\"velocity\":" + kVec3 +
                  R"(,"steering_angle":{"type":"number"},"longitudinal_force_front":{"type":"number"},)" +
                  R"("longitudinal_force_rear":{"type":"number"})"));
@@ -128,12 +134,14 @@ McapSchemaIds add_otolith_schemas(mcap::Writer& w) {
   ids.command = w.add_schema(
       "otolith.PlatformCommand", "jsonschema",
       schema("otolith.PlatformCommand: the command of this tick (docs/reference/dds.md)",
-             kTime + R"(,"mode":{"enum":["PARKED","ENGAGING","ACTIVE","PARKING","FAULT"]},"algorithm":{"type":"string"},)" +
+             kTime +
+                 R"(,"mode":{"enum":["PARKED","ENGAGING","ACTIVE","PARKING","FAULT"]},"algorithm":{"type":"string"},)" +
                  "\"pose\":" + kDof6 + ",\"velocity\":" + kDof6 + ",\"acceleration\":" + kDof6 +
                  R"(,"limiter_active":{"type":"boolean"})"));
-  ids.legs = w.add_schema("otolith.LegState", "jsonschema",
-                          schema("otolith.LegState: the command per leg, legs 1..6 (exact inverse kinematics)",
-                                 kTime + ",\"length\":" + kSix + ",\"velocity\":" + kSix + ",\"acceleration\":" + kSix));
+  ids.legs =
+      w.add_schema("otolith.LegState", "jsonschema",
+                   schema("otolith.LegState: the command per leg, legs 1..6 (exact inverse kinematics)",
+                          kTime + ",\"length\":" + kSix + ",\"velocity\":" + kSix + ",\"acceleration\":" + kSix));
   ids.event = w.add_schema(
       "otolith.Event", "jsonschema",
       schema("otolith.Event: the session's first row, a mode change or an algorithm switch",
@@ -159,7 +167,8 @@ void write_vehicle_row(mcap::Writer& w, const VehicleChannels& c, std::uint64_t 
                        const VehicleSample& in, bool fresh, double age_s, const Vec3& felt_f, const Vec3& felt_w) {
   std::string& m = message_buffer;
   w.add_message(c.input, time, time,
-                Json(m).number("t", t_s)
+                Json(m)
+                    .number("t", t_s)
                     .boolean("fresh", fresh)
                     .number("age_s", age_s)
                     .number("sample_t", in.t)
@@ -180,10 +189,14 @@ void write_command_row(mcap::Writer& w, CommandChannels& c, std::uint64_t time, 
                        const std::string& algorithm, const PlatformState& command, const kinematics::LegState& legs,
                        bool limiter_active, const Vec3& felt_f, const Vec3& felt_w, const char* fault) {
   std::string& m = message_buffer;
-  const char* event = !c.have_last ? "start" : mode != c.last_mode ? "mode" : algorithm != c.last_algorithm ? "algorithm" : nullptr;
+  const char* event = !c.have_last                    ? "start"
+                      : mode != c.last_mode           ? "mode"
+                      : algorithm != c.last_algorithm ? "algorithm"
+                                                      : nullptr;
   if (event != nullptr) {
     w.add_message(c.events, time, time,
-                  Json(m).number("t", t_s)
+                  Json(m)
+                      .number("t", t_s)
                       .text("event", event)
                       .text("mode", cueing::mode_name(mode))
                       .text("previous_mode", c.have_last ? cueing::mode_name(c.last_mode) : "")
@@ -197,7 +210,8 @@ void write_command_row(mcap::Writer& w, CommandChannels& c, std::uint64_t time, 
   w.add_message(c.felt, time, time,
                 Json(m).number("t", t_s).vec3("specific_force", felt_f).vec3("angular_velocity", felt_w).done());
   w.add_message(c.command, time, time,
-                Json(m).number("t", t_s)
+                Json(m)
+                    .number("t", t_s)
                     .text("mode", cueing::mode_name(mode))
                     .text("algorithm", algorithm)
                     .dof6("pose", command.pose)
@@ -206,7 +220,8 @@ void write_command_row(mcap::Writer& w, CommandChannels& c, std::uint64_t time, 
                     .boolean("limiter_active", limiter_active)
                     .done());
   w.add_message(c.legs, time, time,
-                Json(m).number("t", t_s)
+                Json(m)
+                    .number("t", t_s)
                     .six("length", legs.length)
                     .six("velocity", legs.velocity)
                     .six("acceleration", legs.acceleration)
@@ -220,11 +235,13 @@ double number_at(const nlohmann::json& j, const char* key, const char* sub = nul
   const nlohmann::json* v = &*it;
   if (sub != nullptr) {
     const auto s = it->is_object() ? it->find(sub) : it->end();
-    if (!it->is_object() || s == it->end()) throw std::invalid_argument(std::string("no field '") + key + "." + sub + "'");
+    if (!it->is_object() || s == it->end())
+      throw std::invalid_argument(std::string("no field '") + key + "." + sub + "'");
     v = &*s;
   }
   if (!v->is_number())
-    throw std::invalid_argument(std::string("field '") + key + (sub ? std::string(".") + sub : "") + "' is not a number");
+    throw std::invalid_argument(std::string("field '") + key + (sub ? std::string(".") + sub : "") +
+                                "' is not a number");
   return v->get<double>();
 }
 Vec3 vec3_at(const nlohmann::json& j, const char* key, const char* a = "x", const char* b = "y", const char* c = "z") {
@@ -249,7 +266,8 @@ std::vector<VehicleSample> load_vehicle_input_mcap(const std::string& path, doub
   if (channel != nullptr)
     for (const auto& s : file.schemas)
       if (s.id == channel->schema_id) schema = &s;
-  if (channel == nullptr || schema == nullptr || schema->name != kVehicleInputSchema || channel->message_encoding != "json")
+  if (channel == nullptr || schema == nullptr || schema->name != kVehicleInputSchema ||
+      channel->message_encoding != "json")
     throw std::runtime_error(name + ": no " + kVehicleInputTopic + " channel with JSON messages of schema " +
                              kVehicleInputSchema + " (not a recording of otolith?)");
   std::vector<VehicleSample> samples;
@@ -279,7 +297,8 @@ std::vector<VehicleSample> load_vehicle_input_mcap(const std::string& path, doub
     if (samples.empty()) first_ns = m.log_time_ns;
     if (m.log_time_ns < first_ns) throw std::runtime_error(where + ": its log time goes back");
     s.t = static_cast<double>(m.log_time_ns - first_ns) * 1e-9;
-    if (!samples.empty() && s.t <= samples.back().t) throw std::runtime_error(where + ": its log time does not advance");
+    if (!samples.empty() && s.t <= samples.back().t)
+      throw std::runtime_error(where + ": its log time does not advance");
     if (const char* why = implausibility(s)) throw std::runtime_error(where + ": physically implausible: " + why);
     samples.push_back(s);
   }

@@ -18,10 +18,10 @@
 
 #include "controllers/core/text_input.hpp"
 #include "controllers/evaluation/evaluation.hpp"
-#include "server/sessions/session_mcap.hpp"
 #include "server/files/atomic_file.hpp"
 #include "server/files/directory.hpp"
 #include "server/mcap/mcap_reader.hpp"
+#include "server/sessions/session_mcap.hpp"
 
 namespace otolith::server {
 namespace fs = std::filesystem;
@@ -39,7 +39,9 @@ constexpr const char* kCompletedAtStart = "completed from its whole chunks at th
 constexpr const char* kRecoveredReason =
     "recovered after an unclean stop (crash, kill, power loss): rows of the last second or less may be missing";
 
-std::string errno_text(int error) { return std::strerror(error); }
+std::string errno_text(int error) {
+  return std::strerror(error);
+}
 
 bool running(cueing::CueingMode mode) {
   return mode == cueing::CueingMode::kEngaging || mode == cueing::CueingMode::kActive;
@@ -50,7 +52,9 @@ std::uint64_t file_size(const files::Directory& dir, const std::string& name) {
   return dir.regular_file(name, &size) ? size : 0;
 }
 
-std::string file_name(const std::string& path) { return fs::path(path).filename().string(); }
+std::string file_name(const std::string& path) {
+  return fs::path(path).filename().string();
+}
 
 // A session's name as the recorder gives it: "YYYYmmdd-HHMMSS" and an optional "-N". Nothing else
 // in the directory is a session (nothing else is listed, trimmed or rewritten).
@@ -66,7 +70,9 @@ bool session_id(const std::string& id) {
 }
 
 // JSON text that never throws: bytes that are not UTF-8 (a file name, a CSV's column) become U+FFFD.
-std::string json_text(const json& j) { return j.dump(2, ' ', false, json::error_handler_t::replace); }
+std::string json_text(const json& j) {
+  return j.dump(2, ' ', false, json::error_handler_t::replace);
+}
 
 // "20261215-131500[-N]" → "2026-12-15T13:15:00Z" (sessions recovered without a sidecar).
 std::string start_from_id(const std::string& id) {
@@ -152,17 +158,18 @@ bool read_sidecar(const json& j, SessionInfo& s) {
           s.false_cue_counts_known = true;
           for (std::size_t c = 0; c < 6; ++c) {
             const auto it = by->find(evaluation::kChannelNames[c]);
-            if (it == by->end() || !it->is_number_integer()) s.false_cue_counts_known = false;
-            else s.false_cue_counts[c] = it->get<int>();
+            if (it == by->end() || !it->is_number_integer())
+              s.false_cue_counts_known = false;
+            else
+              s.false_cue_counts[c] = it->get<int>();
           }
         }
       }
       for (std::size_t c = 0; c < 6; ++c) {
         const auto it = j["metrics"].find(evaluation::kChannelNames[c]);
         if (it == j["metrics"].end() || !it->is_object()) continue;
-        s.metrics[c] = {number_or_nan(*it, "rmse"), number_or_nan(*it, "correlation"),
-                        number_or_nan(*it, "delay_s"), number_or_nan(*it, "scale"),
-                        it->value("delay_at_window_edge", false)};
+        s.metrics[c] = {number_or_nan(*it, "rmse"), number_or_nan(*it, "correlation"), number_or_nan(*it, "delay_s"),
+                        number_or_nan(*it, "scale"), it->value("delay_at_window_edge", false)};
       }
     }
   } catch (const json::exception&) {
@@ -283,7 +290,8 @@ void set_session_metrics(SessionInfo& s, const std::array<std::vector<double>, 1
       platform[c].push_back(felt[c + 6][k]);
     }
   }
-  for (std::size_t c = 0; c < 6; ++c) s.metrics[c] = evaluation::channel_metrics(vehicle[c], platform[c], settings.sample_time_s);
+  for (std::size_t c = 0; c < 6; ++c)
+    s.metrics[c] = evaluation::channel_metrics(vehicle[c], platform[c], settings.sample_time_s);
   s.felt_score = vehicle[0].empty() ? std::numeric_limits<double>::quiet_NaN()
                                     : evaluation::felt_score(vehicle, platform, settings.vestibular);
   s.false_cue_counts = {};
@@ -311,8 +319,8 @@ std::string session_mcap_path(const std::string& csv_path) {
 struct SessionRecorder::Open {
   SessionInfo info;
   int fd = -1;
-  bool failed = false;          ///< a write failed: no more rows
-  std::string pending;          ///< formatted rows not yet written
+  bool failed = false;  ///< a write failed: no more rows
+  std::string pending;  ///< formatted rows not yet written
   std::size_t pending_rows = 0;
   std::uint64_t committed = 0;  ///< bytes written (always a row boundary)
   std::int64_t last_flush_ns = 0;
@@ -320,18 +328,18 @@ struct SessionRecorder::Open {
   std::vector<unsigned char> active;         // per row of `felt`: commanded in ACTIVE mode
   std::vector<unsigned> segment_of;          // per row of `felt`: its segment of `timeline`
   std::unique_ptr<SessionTimeline> timeline;
-  bool seen_first = false;                   // note_events(): the previous row's mode and algorithm
+  bool seen_first = false;  // note_events(): the previous row's mode and algorithm
   cueing::CueingMode last_mode = cueing::CueingMode::kParked;
   std::string last_algorithm;
   double first_t_s = 0.0;
   // The MCAP: rows go into the writer's open chunk, each flush writes the chunk whole.
   int mcap_fd = -1;
-  bool mcap_failed = false;         ///< a write failed or the bound was reached: no more rows
+  bool mcap_failed = false;          ///< a write failed or the bound was reached: no more rows
   std::uint64_t mcap_committed = 0;  ///< bytes written (always a record boundary)
   std::unique_ptr<mcap::Writer> mcap;
   VehicleChannels vehicle_channels;
   CommandChannels command_channels;
-  std::int64_t wall_start_ns = 0;   ///< CLOCK_REALTIME at the first row: the messages' log time base
+  std::int64_t wall_start_ns = 0;  ///< CLOCK_REALTIME at the first row: the messages' log time base
 };
 
 SessionRecorder::SessionRecorder(SessionRecorderSettings settings, std::vector<std::string> algorithm_names)
@@ -361,7 +369,8 @@ SessionRecorder::SessionRecorder(SessionRecorderSettings settings, std::vector<s
   ::close(fd);
   dir_->remove(probe);
   restore();
-  enforce_total_bound(settings_.max_session_bytes + settings_.max_mcap_bytes);  // room for a next session's CSV and MCAP
+  enforce_total_bound(settings_.max_session_bytes +
+                      settings_.max_mcap_bytes);  // room for a next session's CSV and MCAP
 }
 
 SessionRecorder::~SessionRecorder() {
@@ -393,7 +402,8 @@ struct CsvRow {
 bool parse_row(const std::string& line, CsvRow& row) {
   std::stringstream fields(line);
   std::string t, value;
-  if (!std::getline(fields, t, ',') || !std::getline(fields, row.mode, ',') || !std::getline(fields, row.algorithm, ','))
+  if (!std::getline(fields, t, ',') || !std::getline(fields, row.mode, ',') ||
+      !std::getline(fields, row.algorithm, ','))
     return false;
   for (double& x : row.felt) {
     if (!std::getline(fields, value, ',')) return false;
@@ -454,7 +464,7 @@ void SessionRecorder::restore() {
   for (const auto& entry : entries) {
     const std::string& name = entry.name;
     if (name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0) {  // a write cut short
-      dir.remove(name);  // a link is removed itself, never followed
+      dir.remove(name);                                                      // a link is removed itself, never followed
       continue;
     }
     if (name.size() <= 4 || name.compare(name.size() - 4, 4, ".csv") != 0) continue;
@@ -481,8 +491,10 @@ void SessionRecorder::restore() {
             try {
               const std::uint64_t kept = mcap::recover_mcap_at(dir.fd(), mcap_file, s.mcap_path);
               mcap_rewritten = true;
-              log("session " + s.id + ": its MCAP had no summary (an unclean stop or a failed write): rewritten complete "
-                  "from its " + std::to_string(kept) + " messages in whole chunks");
+              log("session " + s.id +
+                  ": its MCAP had no summary (an unclean stop or a failed write): rewritten complete "
+                  "from its " +
+                  std::to_string(kept) + " messages in whole chunks");
             } catch (const mcap::McapError& e) {
               log(std::string("session ") + s.id + ": its MCAP cannot be recovered (not listed): " + e.what());
               s.mcap_path.clear();
@@ -504,7 +516,8 @@ void SessionRecorder::restore() {
         }
       }
       if (sidecar_read && (mcap_rewritten || add_timeline)) {
-        if (const std::string error = dir.write_atomically(sidecar, json_text(sidecar_json(s)), 0644, ".tmp"); !error.empty())
+        if (const std::string error = dir.write_atomically(sidecar, json_text(sidecar_json(s)), 0644, ".tmp");
+            !error.empty())
           log("session " + s.id + ": cannot write " + sidecar + ": " + error);
       }
       if (!sidecar_read && !recover(s, side)) continue;
@@ -559,7 +572,8 @@ bool SessionRecorder::recover(SessionInfo& s, const json& sidecar) {
   std::string line;
   // Ours: the columns every version of the recorder began with (kCsvHeader's first three).
   if (!lines.next(line) || !(line == "t,mode,algorithm" || line.rfind("t,mode,algorithm,", 0) == 0)) {
-    log("session " + s.id + ": its CSV does not begin with Otolith's header and it has no complete sidecar: "
+    log("session " + s.id +
+        ": its CSV does not begin with Otolith's header and it has no complete sidecar: "
         "ignored (left as it is)");
     return false;
   }
@@ -662,7 +676,8 @@ void SessionRecorder::open_session(const SessionSample& first) {
     std::lock_guard<std::mutex> lock(mutex_);
     std::string candidate = id;
     for (int n = 2;; ++n) {
-      bool taken = dir_->exists(candidate + ".csv") || dir_->exists(candidate + ".mcap") || dir_->exists(candidate + ".json");
+      bool taken =
+          dir_->exists(candidate + ".csv") || dir_->exists(candidate + ".mcap") || dir_->exists(candidate + ".json");
       for (const auto& other : sessions_) taken = taken || other.id == candidate;
       if (!taken) break;
       candidate = std::string(id) + "-" + std::to_string(n);
@@ -705,7 +720,8 @@ void SessionRecorder::fail_mcap(const std::string& reason) {
   if (s.mcap_fd >= 0 && ::ftruncate(s.mcap_fd, static_cast<off_t>(s.mcap_committed)) != 0)
     s.mcap_committed = file_size(*dir_, file_name(s.info.mcap_path));
   s.info.mcap_truncated_reason = reason;
-  log("session " + s.info.id + ": MCAP: " + reason + "; it keeps its rows so far (completed at close), the CSV "
+  log("session " + s.info.id + ": MCAP: " + reason +
+      "; it keeps its rows so far (completed at close), the CSV "
       "and the session continue");
 }
 
@@ -743,7 +759,7 @@ void SessionRecorder::fail(const std::string& reason) {
   s.info.truncated = true;
   s.info.truncated_reason = reason;
   log("session " + s.info.id + ": " + reason + "; the CSV keeps its first " + std::to_string(s.info.rows) +
-                 " rows, the session (and its metrics) continue");
+      " rows, the session (and its metrics) continue");
   publish_open_info();
 }
 
@@ -807,8 +823,7 @@ void SessionRecorder::record(const SessionSample& sample, std::int64_t now_ns) {
   }
   // The metrics cover the cueing itself (ENGAGING and ACTIVE), not the return to neutral. A kept
   // row followed by one that is not kept has no next state to be compared with: not paired.
-  if (running(sample.mode) && s.felt[0].size() < kMaxMetricSamples)
-  {
+  if (running(sample.mode) && s.felt[0].size() < kMaxMetricSamples) {
     for (int c = 0; c < 12; ++c) s.felt[static_cast<std::size_t>(c)].push_back(sample.felt(c));
     s.active.push_back(sample.mode == cueing::CueingMode::kActive ? 1 : 0);
     s.segment_of.push_back(static_cast<unsigned>(s.timeline->segment()));
@@ -882,12 +897,18 @@ void SessionRecorder::note_events(const SessionSample& sample, const std::string
     const auto from = s.last_mode, to = sample.mode;
     using M = cueing::CueingMode;
     std::string why;
-    if (to == M::kFault) why = std::string(": ") + (sample.fault && *sample.fault ? sample.fault : "fault");
-    else if (from == M::kEngaging && to == M::kActive) why = " (engage fade complete)";
-    else if (to == M::kParked) why = sample.stopping ? " (neutral reached; the server exits now)" : " (neutral reached)";
-    else if (to == M::kParking) why = sample.stopping ? " (server stopping: it parks before it exits)"
-                                      : !sample.input_fresh ? " (vehicle input lost)" : " (park requested)";
-    else if (to == M::kEngaging) why = " (engage requested)";
+    if (to == M::kFault)
+      why = std::string(": ") + (sample.fault && *sample.fault ? sample.fault : "fault");
+    else if (from == M::kEngaging && to == M::kActive)
+      why = " (engage fade complete)";
+    else if (to == M::kParked)
+      why = sample.stopping ? " (neutral reached; the server exits now)" : " (neutral reached)";
+    else if (to == M::kParking)
+      why = sample.stopping       ? " (server stopping: it parks before it exits)"
+            : !sample.input_fresh ? " (vehicle input lost)"
+                                  : " (park requested)";
+    else if (to == M::kEngaging)
+      why = " (engage requested)";
     text = std::string("mode ") + cueing::mode_name(from) + " → " + cueing::mode_name(to) + why;
   } else if (algorithm != s.last_algorithm) {
     text = "algorithm " + s.last_algorithm + " → " + algorithm + " (bumpless blend)";
@@ -955,7 +976,8 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
       if (!write_all(s.mcap_fd, bytes.data(), bytes.size(), error)) {
         s.info.mcap_truncated_reason = "write failed: " + errno_text(error);
         log("session " + s.info.id + ": MCAP: " + s.info.mcap_truncated_reason);
-        if (::ftruncate(s.mcap_fd, static_cast<off_t>(s.mcap_committed)) != 0) { /* a restart recovers it */ }
+        if (::ftruncate(s.mcap_fd, static_cast<off_t>(s.mcap_committed)) != 0) { /* a restart recovers it */
+        }
       } else if (::fsync(s.mcap_fd) != 0) {
         s.info.mcap_truncated_reason = "fsync failed: " + errno_text(errno);
         log("session " + s.info.id + ": MCAP: " + s.info.mcap_truncated_reason);
@@ -979,7 +1001,8 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
           // A file without its summary opens in no reader: not offered until it is complete.
           const std::string why = s.info.mcap_truncated_reason.empty() ? "" : s.info.mcap_truncated_reason + "; ";
           s.info.mcap_truncated_reason = why + "it could not be completed now (" + e.what() + "): " + kNotOfferedYet;
-          log("session " + s.info.id + ": MCAP: " + e.what() + " (its whole chunks are kept: the next start completes it)");
+          log("session " + s.info.id + ": MCAP: " + e.what() +
+              " (its whole chunks are kept: the next start completes it)");
         }
         s.info.mcap_path.clear();
       }
@@ -1029,13 +1052,15 @@ SessionRecorder::NoteResult SessionRecorder::add_note(const std::string& id, Ses
     }
     if (entry == nullptr) {
       result.outcome = NoteResult::Outcome::kNoSession;
-      result.error = id.empty() ? "no session is recording (sessions run from ENGAGING to PARKED)" : "no session '" + id + "'";
+      result.error =
+          id.empty() ? "no session is recording (sessions run from ENGAGING to PARKED)" : "no session '" + id + "'";
       return result;
     }
     result.session = entry->id;
     if (entry->notes.size() >= kMaxSessionNotes) {
       result.outcome = NoteResult::Outcome::kFull;
-      result.error = "session " + entry->id + " already has " + std::to_string(kMaxSessionNotes) + " notes (the most kept)";
+      result.error =
+          "session " + entry->id + " already has " + std::to_string(kMaxSessionNotes) + " notes (the most kept)";
       return result;
     }
     entry->notes.push_back(std::move(note));

@@ -24,9 +24,9 @@
 // listed again; one left open by a crash (no complete sidecar, our CSV header) has a partial last
 // row trimmed and its listing and metrics rebuilt from its rows, its notes taken from the
 // incomplete sidecar written with each note while it recorded. Nothing of one session (bytes that
-// are not UTF-8, a malformed file) stops the start: it is logged and skipped. A total-size bound deletes the oldest sessions first (at start-up and after each session,
-// keeping room for a full next one: never during motion). Closing a session (fsync, metrics, sidecar)
-// happens on a thread of its own.
+// are not UTF-8, a malformed file) stops the start: it is logged and skipped. A total-size bound deletes the oldest
+// sessions first (at start-up and after each session, keeping room for a full next one: never during motion). Closing a
+// session (fsync, metrics, sidecar) happens on a thread of its own.
 #pragma once
 
 #include <array>
@@ -62,7 +62,7 @@ class SessionsDirError : public std::runtime_error {
 /// on the whole session. Kept in the sidecar; at most kMaxSessionNotes of at most kMaxNoteBytes each.
 struct SessionNote {
   double t_s = std::numeric_limits<double>::quiet_NaN();
-  std::string utc;   ///< when it was written, ISO 8601
+  std::string utc;  ///< when it was written, ISO 8601
   std::string text;
 };
 constexpr std::size_t kMaxNoteBytes = 280;
@@ -71,15 +71,15 @@ constexpr std::size_t kMaxSessionEvents = 200;
 
 struct SessionInfo {
   std::string id, start_utc, csv_path;
-  std::string mcap_path;            ///< the same session as MCAP (session_mcap.hpp); "" if none
+  std::string mcap_path;              ///< the same session as MCAP (session_mcap.hpp); "" if none
   std::string mcap_truncated_reason;  ///< why the MCAP holds fewer rows than the CSV, or may
   double duration_s = 0.0;
   std::vector<std::string> algorithms;
-  std::size_t samples = 0;          ///< samples of the session (its metrics cover them all)
-  std::size_t rows = 0;             ///< rows in the CSV (fewer when truncated)
+  std::size_t samples = 0;  ///< samples of the session (its metrics cover them all)
+  std::size_t rows = 0;     ///< rows in the CSV (fewer when truncated)
   bool truncated = false, open = false;
-  std::string truncated_reason;     ///< why the CSV holds fewer rows than samples, or may
-  bool recovered = false;           ///< listed again from its CSV after an unclean stop
+  std::string truncated_reason;  ///< why the CSV holds fewer rows than samples, or may
+  bool recovered = false;        ///< listed again from its CSV after an unclean stop
   /// The metrics of the six felt channels and the felt score (docs/design/evaluation.md), as
   /// `otolith eval` computes them: over the rows commanded in ACTIVE mode, each command against the
   /// vehicle at the next row (a command is the platform's state one tick later). NaN: no such rows.
@@ -90,7 +90,7 @@ struct SessionInfo {
   /// they were recorded, or without rows.
   std::array<int, 6> false_cue_counts{};
   bool false_cue_counts_known = false;
-  std::vector<SessionNote> notes;   ///< oldest first
+  std::vector<SessionNote> notes;  ///< oldest first
   /// The t of its first row (the CSV's time axis): notes are placed within [t_start_s,
   /// t_start_s + duration_s]. NaN when unknown (an empty session).
   double t_start_s = std::numeric_limits<double>::quiet_NaN();
@@ -119,10 +119,10 @@ nlohmann::json session_notes_json(const std::vector<SessionNote>& notes);
 
 struct SessionRecorderSettings {
   std::string dir;
-  std::uint64_t max_session_bytes = 200'000'000;   ///< a session's CSV stops growing beyond this
-  std::uint64_t max_mcap_bytes = 1'000'000'000;    ///< its MCAP (about 5x the CSV per row) beyond this
-  std::uint64_t max_total_bytes = 3'000'000'000;   ///< all sessions: the oldest are deleted beyond
-  double sample_time_s = 0.01;                     ///< loop period (for the metrics)
+  std::uint64_t max_session_bytes = 200'000'000;  ///< a session's CSV stops growing beyond this
+  std::uint64_t max_mcap_bytes = 1'000'000'000;   ///< its MCAP (about 5x the CSV per row) beyond this
+  std::uint64_t max_total_bytes = 3'000'000'000;  ///< all sessions: the oldest are deleted beyond
+  double sample_time_s = 0.01;                    ///< loop period (for the metrics)
   vestibular::VestibularParameters vestibular = vestibular::reid_nahon_parameters();  ///< thresholds of the felt score
   std::int64_t flush_interval_ns = 1'000'000'000;  ///< rows reach the file at least this often
 };
@@ -177,13 +177,12 @@ class SessionRecorder {
   void log(std::string line);
   SessionInfo* listed(const std::string& id);  // under mutex_
 
-
   SessionRecorderSettings settings_;
   std::vector<std::string> names_;
   std::unique_ptr<files::Directory> dir_;  // every file is opened relative to it, never through a link
-  std::unique_ptr<Open> open_;  // I/O thread
-  std::unique_ptr<Open> closing_;  // handed to finisher_
-  std::thread finisher_;           // completes the last closed session
+  std::unique_ptr<Open> open_;             // I/O thread
+  std::unique_ptr<Open> closing_;          // handed to finisher_
+  std::thread finisher_;                   // completes the last closed session
 
   std::mutex notes_mutex_;  // a sidecar rewrite for a note vs. the closing one (taken before mutex_)
   std::atomic<std::uint64_t> notes_revision_{0};

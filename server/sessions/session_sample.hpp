@@ -14,15 +14,15 @@ struct SessionSample {
   double t_s = 0.0;
   cueing::CueingMode mode = cueing::CueingMode::kParked;
   std::uint8_t algorithm_index = 0;
-  Eigen::Matrix<double, 12, 1> felt;                 ///< vehicle f, w, then platform f, w
+  Eigen::Matrix<double, 12, 1> felt;  ///< vehicle f, w, then platform f, w
   PlatformState command;
   bool limiter_active = false;
-  kinematics::LegState legs;                         ///< the command per leg (exact IK)
-  VehicleSample input;                               ///< the input sample this tick's step used
-  bool input_fresh = false;                          ///< newer than loop.input_timeout_ms
-  bool stopping = false;                             ///< a shutdown was requested: the loop parks to exit
-  double input_age_s = -1.0;                         ///< -1: no input yet
-  const char* fault = "";                            ///< static string: the engine's fault reason
+  kinematics::LegState legs;  ///< the command per leg (exact IK)
+  VehicleSample input;        ///< the input sample this tick's step used
+  bool input_fresh = false;   ///< newer than loop.input_timeout_ms
+  bool stopping = false;      ///< a shutdown was requested: the loop parks to exit
+  double input_age_s = -1.0;  ///< -1: no input yet
+  const char* fault = "";     ///< static string: the engine's fault reason
   /// What the reference followed (docs/design/prediction.md); for algorithms that do not predict:
   /// kModel with zero weights.
   prediction::Predictor predictor = prediction::Predictor::kModel;

@@ -58,22 +58,30 @@ void SessionTimeline::finish(const std::array<std::vector<double>, 12>& felt, co
     if (seg >= segments_.size()) continue;
     SessionSegment& s = segments_[seg];
     s.active_rows = vehicle[0].size();
-    for (std::size_t c = 0; c < 6; ++c) s.metrics[c] = evaluation::channel_metrics(vehicle[c], platform[c], sample_time_s);
+    for (std::size_t c = 0; c < 6; ++c)
+      s.metrics[c] = evaluation::channel_metrics(vehicle[c], platform[c], sample_time_s);
     s.felt_score = vehicle[0].empty() ? std::numeric_limits<double>::quiet_NaN()
                                       : evaluation::felt_score(vehicle, platform, parameters_);
   }
 }
 
-json session_timeline_json(const std::vector<SessionSegment>& segments, const std::vector<FalseCueSpan>& spans, bool truncated) {
+json session_timeline_json(const std::vector<SessionSegment>& segments, const std::vector<FalseCueSpan>& spans,
+                           bool truncated) {
   json list = json::array();
   for (const auto& s : segments)
-    list.push_back({{"algorithm", s.algorithm}, {"t0_s", s.t0_s}, {"t1_s", s.t1_s}, {"rows", s.rows},
-                    {"false_cue_rows", s.false_cue_rows}, {"active_rows", s.active_rows},
+    list.push_back({{"algorithm", s.algorithm},
+                    {"t0_s", s.t0_s},
+                    {"t1_s", s.t1_s},
+                    {"rows", s.rows},
+                    {"false_cue_rows", s.false_cue_rows},
+                    {"active_rows", s.active_rows},
                     {"felt_score", std::isfinite(s.felt_score) ? json(s.felt_score) : json(nullptr)},
                     {"metrics", session_metrics_json(s.metrics, s.felt_score)}});
   json cues = json::array();
   for (const auto& f : spans)
-    cues.push_back({{"channel", evaluation::kChannelNames[static_cast<std::size_t>(f.channel)]}, {"t0_s", f.t0_s}, {"t1_s", f.t1_s}});
+    cues.push_back({{"channel", evaluation::kChannelNames[static_cast<std::size_t>(f.channel)]},
+                    {"t0_s", f.t0_s},
+                    {"t1_s", f.t1_s}});
   return {{"segments", list}, {"false_cues", cues}, {"false_cues_truncated", truncated}};
 }
 
@@ -114,7 +122,8 @@ bool read_session_timeline(const json& j, std::vector<SessionSegment>& segments,
       if (!e.is_object() || spans.size() >= kMaxFalseCueSpans) continue;
       const std::string name = e.value("channel", std::string());
       for (std::size_t c = 0; c < 6; ++c)
-        if (name == evaluation::kChannelNames[c]) spans.push_back({static_cast<int>(c), number(e, "t0_s"), number(e, "t1_s")});
+        if (name == evaluation::kChannelNames[c])
+          spans.push_back({static_cast<int>(c), number(e, "t0_s"), number(e, "t1_s")});
     }
   truncated = j.value("false_cues_truncated", false);
   return true;

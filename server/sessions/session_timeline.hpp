@@ -21,17 +21,17 @@ namespace otolith::server {
 
 struct SessionSegment {
   std::string algorithm;
-  double t0_s = 0.0, t1_s = 0.0;     ///< its first and last row (the CSV's t)
-  std::size_t rows = 0;              ///< CSV rows
-  std::size_t false_cue_rows = 0;    ///< rows with a false cue on any channel
-  std::size_t active_rows = 0;       ///< ACTIVE rows paired with the next kept row: what the metrics cover
+  double t0_s = 0.0, t1_s = 0.0;   ///< its first and last row (the CSV's t)
+  std::size_t rows = 0;            ///< CSV rows
+  std::size_t false_cue_rows = 0;  ///< rows with a false cue on any channel
+  std::size_t active_rows = 0;     ///< ACTIVE rows paired with the next kept row: what the metrics cover
   std::array<evaluation::ChannelMetrics, 6> metrics{};
   double felt_score = std::numeric_limits<double>::quiet_NaN();  ///< NaN: no such rows
 };
 
 struct FalseCueSpan {
-  int channel = 0;                   ///< 0..5, order evaluation::kChannelNames
-  double t0_s = 0.0, t1_s = 0.0;     ///< its first and last row
+  int channel = 0;                ///< 0..5, order evaluation::kChannelNames
+  double t0_s = 0.0, t1_s = 0.0;  ///< its first and last row
 };
 
 /// At most this many spans are kept per session (then false_cues_truncated).
@@ -65,8 +65,8 @@ class SessionTimeline {
 /// {"segments": [{"algorithm", "t0_s", "t1_s", "rows", "false_cue_rows", "active_rows", "felt_score",
 /// "metrics": {…as session_metrics_json}}], "false_cues": [{"channel": "f_x", "t0_s", "t1_s"}],
 /// "false_cues_truncated"}: the sidecar and GET /api/sessions/{id}.
-nlohmann::json session_timeline_json(const std::vector<SessionSegment>& segments, const std::vector<FalseCueSpan>& spans,
-                                     bool truncated);
+nlohmann::json session_timeline_json(const std::vector<SessionSegment>& segments,
+                                     const std::vector<FalseCueSpan>& spans, bool truncated);
 /// Reads back what session_timeline_json wrote; false when `j` has no "segments".
 bool read_session_timeline(const nlohmann::json& j, std::vector<SessionSegment>& segments,
                            std::vector<FalseCueSpan>& spans, bool& truncated);

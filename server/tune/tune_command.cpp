@@ -67,7 +67,8 @@ void check_effective(const AlgorithmChoice& choice, const std::map<std::string, 
   if (preset == values.end() || preset->second.choice == "custom") return;
   for (const auto& p : free)
     if (p.name == "q_weights" || p.name == "s_weights" || p.name == "r_weights")
-      throw UsageError("otolith tune: --parameters: " + p.label() + ": the MPC uses it only with weights_preset: custom (the configuration says " +
+      throw UsageError("otolith tune: --parameters: " + p.label() +
+                       ": the MPC uses it only with weights_preset: custom (the configuration says " +
                        preset->second.choice + "): use --algorithm mpc:weights_preset=custom");
 }
 }  // namespace
@@ -82,18 +83,21 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
       {"--max-evaluations", true, "evaluations of the whole set of drives, the start included (default 100)"},
       {"--method", true, "sbplx (default), cobyla, bobyqa or neldermead (NLopt's LN_ methods)"},
       {"--threads", true, "drives evaluated at once (default 2; the result does not depend on it)"},
-      {"--false-cues", true, "rotation (default): a set with any false rotation cue on any drive is infeasible; "
-                             "none: false cues count only through felt_score"},
+      {"--false-cues", true,
+       "rotation (default): a set with any false rotation cue on any drive is infeasible; "
+       "none: false cues count only through felt_score"},
       {"--out", true, "write the result, a YAML fragment for the config's algorithms: section, here"},
-      {"--preview", true, "evaluate with the drives' own future S seconds ahead as the simulator's preview (as eval --preview)"},
+      {"--preview", true,
+       "evaluate with the drives' own future S seconds ahead as the simulator's preview (as eval --preview)"},
       {"--route", true, "earlier laps for route memory, comma-separated (as eval --route; every drive sees them)"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("tune", args, specs);
   if (o.has("--help")) {
-    std::cout << usage_text("otolith tune --algorithm NAME --parameters P[,P...] [--scenario S[,S...]] "
-                            "[--csv F[,F...]] [--config FILE] [--max-evaluations N] [--method M] [--out FILE.yaml] "
-                            "[--preview S] [--route FILE[,FILE...]]",
-                            specs)
+    std::cout << usage_text(
+                     "otolith tune --algorithm NAME --parameters P[,P...] [--scenario S[,S...]] "
+                     "[--csv F[,F...]] [--config FILE] [--max-evaluations N] [--method M] [--out FILE.yaml] "
+                     "[--preview S] [--route FILE[,FILE...]]",
+                     specs)
               << "\nSearches the free parameters (positive ones in log space) for the lowest geometric mean of\n"
                  "felt_score over the drives, with zero violations, zero safety-limiter samples and (unless\n"
                  "--false-cues none) zero false rotation cues on every drive, each evaluation a full\n"
@@ -103,7 +107,8 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
     return 0;
   }
   if (!o.has("--algorithm")) throw UsageError("otolith tune: --algorithm NAME is required");
-  if (!o.has("--parameters")) throw UsageError("otolith tune: --parameters P[,P...] is required (see otolith tune --help)");
+  if (!o.has("--parameters"))
+    throw UsageError("otolith tune: --parameters P[,P...] is required (see otolith tune --help)");
   const std::vector<std::string> algorithm_items = split_names("tune", "--algorithm", o.get("--algorithm"));
   if (algorithm_items.size() != 1) throw UsageError("otolith tune: --algorithm takes one algorithm");
   const AlgorithmChoice choice = parse_choice("tune", algorithm_items.front());
@@ -111,7 +116,8 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
   TuningSettings settings;
   settings.max_evaluations = static_cast<int>(number_option("tune", o, "--max-evaluations", 100, 1, 1e6));
   if (number_option("tune", o, "--max-evaluations", 100, 1, 1e6) != settings.max_evaluations)
-    throw UsageError("otolith tune: --max-evaluations must be a whole number (got '" + o.get("--max-evaluations") + "')");
+    throw UsageError("otolith tune: --max-evaluations must be a whole number (got '" + o.get("--max-evaluations") +
+                     "')");
   const double threads = number_option("tune", o, "--threads", 2, 1, 64);
   if (threads != static_cast<int>(threads))
     throw UsageError("otolith tune: --threads must be a whole number (got '" + o.get("--threads") + "')");
@@ -140,7 +146,8 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
 
   const std::string config_file = o.get("--config", default_config);
   ServerConfig config = load_config(config_file);
-  if (o.has("--route")) config.context.route = load_route_laps("tune", split_names("tune", "--route", o.get("--route")), config);
+  if (o.has("--route"))
+    config.context.route = load_route_laps("tune", split_names("tune", "--route", o.get("--route")), config);
   (void)configured_choice("tune", config, choice);  // the start must configure: a usage error otherwise
   const std::map<std::string, ParameterValue> base = choice_parameters(config, choice);
   const auto algorithm_specs = cueing::make_algorithm(choice.name)->parameter_specs();
@@ -156,8 +163,8 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
     evaluation.preview_s = number_option("tune", o, "--preview", 0.0, 0.0, 60.0);
     evaluation.preview_spacing_s = preview_spacing_s(evaluation.preview_s);
   }
-  const TuningObjective objective(config.context, evaluation, choice.name, base, free,
-                                  std::move(drives), static_cast<int>(threads), rules);
+  const TuningObjective objective(config.context, evaluation, choice.name, base, free, std::move(drives),
+                                  static_cast<int>(threads), rules);
   std::fprintf(stderr, "otolith tune: %s, %zu free parameter(s), %zu drive(s), %s, at most %d evaluations\n",
                choice.label.c_str(), free.size(), objective.drives().size(),
                nlopt_algorithm_name(settings.method).c_str(), settings.max_evaluations);

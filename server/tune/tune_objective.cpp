@@ -1,5 +1,5 @@
-#include "controllers/registry/algorithm_registry.hpp"
 #include "server/tune/tune_objective.hpp"
+#include "controllers/registry/algorithm_registry.hpp"
 
 #include <atomic>
 #include <cmath>
@@ -50,7 +50,8 @@ Evaluation TuningObjective::evaluate_values(const std::map<std::string, Paramete
         auto algorithm = cueing::make_algorithm(algorithm_);
         if (!algorithm) throw std::invalid_argument("unknown algorithm '" + algorithm_ + "'");
         algorithm->configure(context_, ParameterValues::resolve(algorithm->parameter_specs(), values));
-        const evaluation::AlgorithmEvaluation r = evaluation::evaluate(drives_[i].motion, std::move(algorithm), settings_);
+        const evaluation::AlgorithmEvaluation r =
+            evaluation::evaluate(drives_[i].motion, std::move(algorithm), settings_);
         score.felt_score = r.felt_score;
         score.violations = r.violations;
         score.limiter_active_samples = r.limiter_active_samples;
@@ -76,10 +77,12 @@ Evaluation TuningObjective::evaluate_values(const std::map<std::string, Paramete
   e.felt = geometric_mean_felt(e.drives);
   double sum = 0.0;
   for (const auto& d : e.drives) {
-    if (d.samples <= 0) sum += 1.0;
+    if (d.samples <= 0)
+      sum += 1.0;
     else if (rules_.forbid_rotation_false_cues)
       sum += (d.violations + d.limiter_active_samples + d.rotation_false_cues / 3.0) / (3.0 * d.samples);
-    else sum += (d.violations + d.limiter_active_samples) / (2.0 * d.samples);
+    else
+      sum += (d.violations + d.limiter_active_samples) / (2.0 * d.samples);
   }
   e.infeasibility = drives_.empty() ? 1.0 : sum / static_cast<double>(drives_.size());
   return e;

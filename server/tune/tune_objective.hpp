@@ -30,7 +30,8 @@ struct DriveScore {
   double felt_score = std::numeric_limits<double>::quiet_NaN();
   int violations = 0;
   int limiter_active_samples = 0;
-  int rotation_false_cues = 0;  ///< channel-samples of false cues on ω_x, ω_y, ω_z (docs/design/evaluation.md#false-cues)
+  int rotation_false_cues =
+      0;  ///< channel-samples of false cues on ω_x, ω_y, ω_z (docs/design/evaluation.md#false-cues)
   int samples = 0;
 };
 
@@ -41,7 +42,7 @@ struct FeasibilityRules {
 
 /// One parameter set on every drive.
 struct Evaluation {
-  bool configured = false;    ///< false: configure() (or the run) refused the set; `error` says why
+  bool configured = false;  ///< false: configure() (or the run) refused the set; `error` says why
   std::string error;
   std::vector<DriveScore> drives;
   double felt = std::numeric_limits<double>::infinity();  ///< geometric mean of felt_score

@@ -108,12 +108,18 @@ struct Search {
 
 std::string describe(nlopt::result r) {
   switch (r) {
-    case nlopt::MAXEVAL_REACHED: return "max evaluations";
-    case nlopt::XTOL_REACHED: return "converged (parameter tolerance)";
-    case nlopt::FTOL_REACHED: return "converged (objective tolerance)";
-    case nlopt::STOPVAL_REACHED: return "stop value reached";
-    case nlopt::MAXTIME_REACHED: return "time limit";
-    default: return "converged";
+    case nlopt::MAXEVAL_REACHED:
+      return "max evaluations";
+    case nlopt::XTOL_REACHED:
+      return "converged (parameter tolerance)";
+    case nlopt::FTOL_REACHED:
+      return "converged (objective tolerance)";
+    case nlopt::STOPVAL_REACHED:
+      return "stop value reached";
+    case nlopt::MAXTIME_REACHED:
+      return "time limit";
+    default:
+      return "converged";
   }
 }
 }  // namespace

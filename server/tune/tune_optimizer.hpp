@@ -32,18 +32,18 @@ std::string nlopt_algorithm_name(const std::string& method);
 
 struct TuningSettings {
   std::string method = "sbplx";
-  int max_evaluations = 100;   ///< objective evaluations, the start included
-  double initial_step = 0.1;   ///< in unit coordinates (a tenth of each range)
-  double x_tolerance = 1e-3;   ///< stop when a step changes every unit coordinate by less
+  int max_evaluations = 100;      ///< objective evaluations, the start included
+  double initial_step = 0.1;      ///< in unit coordinates (a tenth of each range)
+  double x_tolerance = 1e-3;      ///< stop when a step changes every unit coordinate by less
   bool feasibility_first = true;  ///< from an infeasible start, search for feasibility alone first (not COBYLA)
 };
 
 struct Progress {
-  int evaluation = 0;          ///< from 1 (the start)
+  int evaluation = 0;  ///< from 1 (the start)
   Evaluation result;
-  double objective = 0.0;      ///< what the method minimised (the felt score for COBYLA)
+  double objective = 0.0;  ///< what the method minimised (the felt score for COBYLA)
   double best_feasible_felt = std::numeric_limits<double>::infinity();
-  bool improved = false;       ///< a new best feasible set
+  bool improved = false;           ///< a new best feasible set
   bool feasibility_phase = false;  ///< scored by the infeasibility alone (feasibility first)
   double elapsed_s = 0.0;
 };
@@ -54,7 +54,7 @@ struct TuningResult {
   bool found_feasible = false;
   int first_feasible_evaluation = 0;  ///< the evaluation that found the first feasible set (0: none)
   int evaluations = 0;
-  std::string stop_reason;     ///< "max evaluations", "converged", "interrupted", ...
+  std::string stop_reason;  ///< "max evaluations", "converged", "interrupted", ...
   double elapsed_s = 0.0;
 };
 

@@ -11,7 +11,7 @@
 
 namespace otolith::server::tune {
 namespace {
-constexpr double kDecades = 2.0;        // default log-space range: start · 10^±2
+constexpr double kDecades = 2.0;  // default log-space range: start · 10^±2
 constexpr double kMaxLinearSpan = 1000.0;
 
 [[noreturn]] void fail(const std::string& item, const std::string& reason) {
@@ -31,8 +31,8 @@ std::string number_text(double v) {
 }
 
 // The search bounds of one number from its spec and start, or explicit ones.
-void set_bounds(FreeParameter& p, const ParameterSpec& spec, const std::string& item, bool has_bounds,
-                double lo, double hi) {
+void set_bounds(FreeParameter& p, const ParameterSpec& spec, const std::string& item, bool has_bounds, double lo,
+                double hi) {
   if (has_bounds) {
     if (!(lo < hi)) fail(item, "the bounds " + number_text(lo) + ":" + number_text(hi) + " are not LO < HI");
     if (lo < spec.min || hi > spec.max)
@@ -62,7 +62,9 @@ void set_bounds(FreeParameter& p, const ParameterSpec& spec, const std::string& 
 }
 }  // namespace
 
-std::string FreeParameter::label() const { return element ? name + "[" + std::to_string(index) + "]" : name; }
+std::string FreeParameter::label() const {
+  return element ? name + "[" + std::to_string(index) + "]" : name;
+}
 
 std::vector<FreeParameter> parse_free_parameters(const std::string& list, const std::vector<ParameterSpec>& specs,
                                                  const std::map<std::string, ParameterValue>& start) {
@@ -105,7 +107,8 @@ std::vector<FreeParameter> parse_free_parameters(const std::string& list, const 
       fail(item, "unknown parameter (tunable: " + known + ")");
     }
     if (spec->type != ParameterType::kNumber && spec->type != ParameterType::kVector)
-      fail(item, "is not a continuous number (integers, booleans and choices are set with --algorithm NAME:param=value)");
+      fail(item,
+           "is not a continuous number (integers, booleans and choices are set with --algorithm NAME:param=value)");
     const auto value = start.find(name);
     if (value == start.end() || value->second.numbers.empty()) fail(item, "has no starting value");
     const std::vector<double>& numbers = value->second.numbers;
@@ -114,7 +117,8 @@ std::vector<FreeParameter> parse_free_parameters(const std::string& list, const 
       fail(item, "index " + std::to_string(index) + " is out of range (" + name + " has " +
                      std::to_string(numbers.size()) + " elements, 0.." + std::to_string(numbers.size() - 1) + ")");
     std::vector<std::size_t> indices;
-    if (element || spec->type == ParameterType::kNumber) indices.push_back(index);
+    if (element || spec->type == ParameterType::kNumber)
+      indices.push_back(index);
     else
       for (std::size_t i = 0; i < numbers.size(); ++i) indices.push_back(i);
     for (const std::size_t i : indices) {
@@ -152,7 +156,8 @@ std::map<std::string, ParameterValue> apply_values(const std::vector<FreeParamet
   return base;
 }
 
-std::map<std::string, ParameterValue> apply_unit(const std::vector<FreeParameter>& free, const std::vector<double>& unit,
+std::map<std::string, ParameterValue> apply_unit(const std::vector<FreeParameter>& free,
+                                                 const std::vector<double>& unit,
                                                  std::map<std::string, ParameterValue> base) {
   std::vector<double> values(free.size());
   for (std::size_t i = 0; i < free.size(); ++i) values[i] = from_unit(free[i], unit.at(i));
@@ -168,7 +173,8 @@ std::string shortest_decimal(double value) {
   }
   // Whole numbers up to 10^15 without an exponent: 50, not 5e+01.
   const double magnitude = std::fabs(value);
-  if (magnitude >= 1.0 && magnitude < 1e15) digits = std::max(digits, static_cast<int>(std::floor(std::log10(magnitude))) + 1);
+  if (magnitude >= 1.0 && magnitude < 1e15)
+    digits = std::max(digits, static_cast<int>(std::floor(std::log10(magnitude))) + 1);
   std::snprintf(b, sizeof b, "%.*g", digits, value);
   return b;
 }

@@ -19,10 +19,10 @@
 namespace otolith::server::tune {
 
 struct FreeParameter {
-  std::string name;        ///< the parameter's name in its spec (and in the YAML)
-  std::size_t index = 0;   ///< element of a vector parameter
-  bool element = false;    ///< a vector element (written NAME[I])
-  double start = 0.0;      ///< value in the starting configuration
+  std::string name;                 ///< the parameter's name in its spec (and in the YAML)
+  std::size_t index = 0;            ///< element of a vector parameter
+  bool element = false;             ///< a vector element (written NAME[I])
+  double start = 0.0;               ///< value in the starting configuration
   double lower = 0.0, upper = 0.0;  ///< search bounds, in the parameter's unit
   bool log_space = false;
 
@@ -47,7 +47,8 @@ std::map<std::string, ParameterValue> apply_values(const std::vector<FreeParamet
                                                    const std::vector<double>& values,
                                                    std::map<std::string, ParameterValue> base);
 /// `base` with each free parameter set from its unit coordinate.
-std::map<std::string, ParameterValue> apply_unit(const std::vector<FreeParameter>& free, const std::vector<double>& unit,
+std::map<std::string, ParameterValue> apply_unit(const std::vector<FreeParameter>& free,
+                                                 const std::vector<double>& unit,
                                                  std::map<std::string, ParameterValue> base);
 
 /// The shortest decimal text that reads back as exactly `value` ("0.4", not 0.40000000000000002).

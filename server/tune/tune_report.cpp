@@ -26,14 +26,17 @@ std::string pad(std::string s, std::size_t width) {
 
 std::string yaml_value(const ParameterSpec& spec, const ParameterValue& v) {
   switch (spec.type) {
-    case ParameterType::kChoice: return v.choice;
-    case ParameterType::kBoolean: return !v.numbers.empty() && v.numbers[0] != 0.0 ? "true" : "false";
+    case ParameterType::kChoice:
+      return v.choice;
+    case ParameterType::kBoolean:
+      return !v.numbers.empty() && v.numbers[0] != 0.0 ? "true" : "false";
     case ParameterType::kVector: {
       std::string s = "[";
       for (std::size_t i = 0; i < v.numbers.size(); ++i) s += (i ? ", " : "") + shortest_decimal(v.numbers[i]);
       return s + "]";
     }
-    default: return v.numbers.empty() ? "" : shortest_decimal(v.numbers[0]);
+    default:
+      return v.numbers.empty() ? "" : shortest_decimal(v.numbers[0]);
   }
 }
 
@@ -64,9 +67,9 @@ std::string progress_line(const Progress& p) {
   std::ostringstream s;
   char head[32];
   std::snprintf(head, sizeof head, "%5d%c", p.evaluation, p.improved ? '*' : ' ');
-  s << head << " felt " << (p.result.configured ? format("%.5f", p.result.felt) : std::string("-"))
-    << "  best " << (std::isfinite(p.best_feasible_felt) ? format("%.5f", p.best_feasible_felt) : std::string("none"))
-    << "  " << describe(p.result) << "  " << format("%.1f s", p.elapsed_s);
+  s << head << " felt " << (p.result.configured ? format("%.5f", p.result.felt) : std::string("-")) << "  best "
+    << (std::isfinite(p.best_feasible_felt) ? format("%.5f", p.best_feasible_felt) : std::string("none")) << "  "
+    << describe(p.result) << "  " << format("%.1f s", p.elapsed_s);
   if (p.feasibility_phase) s << "  (feasibility first)";
   return s.str();
 }
@@ -78,7 +81,8 @@ void write_tables(std::ostream& out, const Report& r) {
   out << "otolith tune: " << r.algorithm << " on " << r.after.drives.size() << " drive(s), " << r.method << ", "
       << r.run.evaluations << " evaluations in " << format("%.0f s", r.run.elapsed_s) << " (" << r.run.stop_reason
       << ")";
-  if (r.run.first_feasible_evaluation > 1) out << ", the first feasible set at evaluation " << r.run.first_feasible_evaluation;
+  if (r.run.first_feasible_evaluation > 1)
+    out << ", the first feasible set at evaluation " << r.run.first_feasible_evaluation;
   out << "\n\n";
   out << pad("parameter", w) << pad("start", 12) << pad("tuned", 12) << "search bounds\n";
   for (std::size_t i = 0; i < r.free.size(); ++i) {
@@ -95,7 +99,9 @@ void write_tables(std::ostream& out, const Report& r) {
     const DriveScore* b = i < r.before.drives.size() ? &r.before.drives[i] : nullptr;
     out << pad(a.drive, w) << pad(b ? format("%.5f", b->felt_score) : "-", 12) << pad(format("%.5f", a.felt_score), 12)
         << pad((b ? std::to_string(b->violations) : "-") + " -> " + std::to_string(a.violations), 12)
-        << pad((b ? std::to_string(b->limiter_active_samples) : "-") + " -> " + std::to_string(a.limiter_active_samples), 17)
+        << pad((b ? std::to_string(b->limiter_active_samples) : "-") + " -> " +
+                   std::to_string(a.limiter_active_samples),
+               17)
         << (b ? std::to_string(b->rotation_false_cues) : "-") << " -> " << a.rotation_false_cues << '\n';
   }
   out << pad("geometric mean", w) << pad(format("%.5f", r.before.felt), 12) << format("%.5f", r.after.felt)
@@ -112,14 +118,14 @@ std::string yaml_fragment(const Report& r, const std::vector<ParameterSpec>& spe
   for (std::size_t i = 0; i < r.free.size(); ++i)
     tuned += (tuned.empty() ? "" : ", ") + r.free[i].label() + " " + shortest_decimal(r.free[i].start) + " -> " +
              shortest_decimal(r.tuned[i]);
-  std::string text = "Chosen by `otolith tune` on " + r.date + " (config " + r.config_file + "): " + r.method + ", " +
-                     std::to_string(r.run.evaluations) + " evaluations (" + r.run.stop_reason + "). Drives: " + drives +
-                     ". Objective: geometric mean of felt_score over the drives, subject to zero violations" +
-                     std::string(r.rotation_false_cues_forbidden ? ", zero safety-limiter samples and zero false rotation cues"
-                                                                 : " and zero safety-limiter samples") +
-                     " on every drive: " +
-                     format("%.6f", r.before.felt) + " -> " + format("%.6f", r.after.felt) + ". Tuned: " + tuned +
-                     "; every other parameter as in that config. felt_score after, per drive:";
+  std::string text =
+      "Chosen by `otolith tune` on " + r.date + " (config " + r.config_file + "): " + r.method + ", " +
+      std::to_string(r.run.evaluations) + " evaluations (" + r.run.stop_reason + "). Drives: " + drives +
+      ". Objective: geometric mean of felt_score over the drives, subject to zero violations" +
+      std::string(r.rotation_false_cues_forbidden ? ", zero safety-limiter samples and zero false rotation cues"
+                                                  : " and zero safety-limiter samples") +
+      " on every drive: " + format("%.6f", r.before.felt) + " -> " + format("%.6f", r.after.felt) +
+      ". Tuned: " + tuned + "; every other parameter as in that config. felt_score after, per drive:";
   for (const auto& d : r.after.drives) text += " " + d.drive + " " + format("%.9g", d.felt_score);
   write_comment(y, text);
   y << "  " << r.algorithm << ":\n";

@@ -16,12 +16,12 @@ std::string progress_line(const Progress& p);
 
 struct Report {
   std::string algorithm;
-  std::string method;          ///< "LN_SBPLX"
+  std::string method;  ///< "LN_SBPLX"
   std::string config_file;
-  std::string date;            ///< YYYY-MM-DD
+  std::string date;  ///< YYYY-MM-DD
   std::vector<FreeParameter> free;
-  std::vector<double> tuned;   ///< the free parameters' reported values (rounded), in `free`'s order
-  Evaluation before, after;    ///< `after`: `tuned` evaluated again
+  std::vector<double> tuned;  ///< the free parameters' reported values (rounded), in `free`'s order
+  Evaluation before, after;   ///< `after`: `tuned` evaluated again
   TuningResult run;
   /// Parameters written into the fragment besides the free ones (the --algorithm overrides), and
   /// the values of every parameter written.

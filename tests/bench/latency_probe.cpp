@@ -14,8 +14,8 @@
 #include <thread>
 #include <vector>
 
-#include "server/realtime/clock.hpp"
 #include "server/dds/dds_bridge.hpp"
+#include "server/realtime/clock.hpp"
 
 using namespace otolith;
 
@@ -37,15 +37,22 @@ int main(int argc, char** argv) {
   double duration_s = 20.0, rate_hz = 1000.0, loop_rate_hz = 100.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--domain") s.domain = std::stoi(v);
-    else if (a == "--profile-file") s.profile_file = v;
-    else if (a == "--profile") s.profile = v;
-    else if (a == "--duration") duration_s = std::stod(v);
-    else if (a == "--rate") rate_hz = std::stod(v);
-    else if (a == "--loop-rate") loop_rate_hz = std::stod(v);  // the server's loop.rate_hz (for the jitter)
+    if (a == "--domain")
+      s.domain = std::stoi(v);
+    else if (a == "--profile-file")
+      s.profile_file = v;
+    else if (a == "--profile")
+      s.profile = v;
+    else if (a == "--duration")
+      duration_s = std::stod(v);
+    else if (a == "--rate")
+      rate_hz = std::stod(v);
+    else if (a == "--loop-rate")
+      loop_rate_hz = std::stod(v);  // the server's loop.rate_hz (for the jitter)
     else {
-      std::fprintf(stderr, "usage: otolith_latency_probe [--domain N] [--profile-file F --profile P] "
-                           "[--duration S] [--rate HZ] [--loop-rate HZ]\n");
+      std::fprintf(stderr,
+                   "usage: otolith_latency_probe [--domain N] [--profile-file F --profile P] "
+                   "[--duration S] [--rate HZ] [--loop-rate HZ]\n");
       return 2;
     }
   }

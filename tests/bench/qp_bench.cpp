@@ -24,7 +24,7 @@ struct RecordedQp {
   Eigen::VectorXd f, lb, ub, lba, uba, x;
   int iterations;
   qp::SolveStatus status;
-  std::size_t hessian;  // index into Sequence::hessians: the cost this QP was solved with
+  std::size_t hessian;       // index into Sequence::hessians: the cost this QP was solved with
   Eigen::MatrixXd leg_rows;  // workspace actuators/both: the leg rows of A for this QP (re-linearized)
 };
 struct Sequence {
@@ -37,8 +37,9 @@ struct Sequence {
 };
 
 platform::WorkspaceMode workspace_arg(std::int64_t arg) {
-  return arg == 0 ? platform::WorkspaceMode::kBox : arg == 1 ? platform::WorkspaceMode::kActuators
-                                                              : platform::WorkspaceMode::kBoth;
+  return arg == 0   ? platform::WorkspaceMode::kBox
+         : arg == 1 ? platform::WorkspaceMode::kActuators
+                    : platform::WorkspaceMode::kBoth;
 }
 
 std::map<std::string, ParameterValue> profile(const std::string& name) {
@@ -74,7 +75,8 @@ const Sequence& thesis_sequence(platform::WorkspaceMode mode = platform::Workspa
     s.qps.push_back({*q.linear_term, *q.lower_bounds, *q.upper_bounds, *q.constraint_lower, *q.constraint_upper,
                      *q.solution, q.info.iterations, q.info.status, h, q.constraint_matrix->bottomRows(legs)});
   });
-  evaluation::evaluate(vehicle::generate_scenario("thesis-accelerate-lane-change-brake", 100.0), std::move(mpc), settings);
+  evaluation::evaluate(vehicle::generate_scenario("thesis-accelerate-lane-change-brake", 100.0), std::move(mpc),
+                       settings);
   return s;
 }
 
@@ -141,7 +143,8 @@ void BM_ThesisQp_Otolith(benchmark::State& state) {
   if (!update_us.empty()) {
     std::sort(update_us.begin(), update_us.end());
     state.counters["update_median_us"] = update_us[update_us.size() / 2];
-    state.counters["update_p99_us"] = update_us[static_cast<std::size_t>(0.99 * static_cast<double>(update_us.size() - 1))];
+    state.counters["update_p99_us"] =
+        update_us[static_cast<std::size_t>(0.99 * static_cast<double>(update_us.size() - 1))];
   }
 }
 BENCHMARK(BM_ThesisQp_Otolith)->Arg(0)->Arg(1)->Arg(2)->ArgName("workspace")->Unit(benchmark::kMillisecond);
@@ -244,7 +247,9 @@ void BM_ThesisQp_Quadprog(benchmark::State& state) {
         const double difference = (sol - qq.x).cwiseAbs().maxCoeff();
         if (difference > worst_difference) {
           worst_difference = difference;
-          auto objective = [&](const Eigen::VectorXd& x) { return 0.5 * x.dot(seq.hessians[qq.hessian] * x) + qq.f.dot(x); };
+          auto objective = [&](const Eigen::VectorXd& x) {
+            return 0.5 * x.dot(seq.hessians[qq.hessian] * x) + qq.f.dot(x);
+          };
           auto violation = [&](const Eigen::VectorXd& x) {
             return std::max({0.0, (p.bvec - p.amat.transpose() * x).maxCoeff()});
           };
@@ -297,14 +302,30 @@ void mpc_step_bench(benchmark::State& state, const char* name) {
   report(state, us, iterations, steps);
   report_active(state, active);
 }
-void BM_PlatformRateMpcStep(benchmark::State& state) { mpc_step_bench(state, "platform-rate"); }
-void BM_ThesisMpcStep(benchmark::State& state) { mpc_step_bench(state, "thesis"); }
+void BM_PlatformRateMpcStep(benchmark::State& state) {
+  mpc_step_bench(state, "platform-rate");
+}
+void BM_ThesisMpcStep(benchmark::State& state) {
+  mpc_step_bench(state, "thesis");
+}
 BENCHMARK(BM_PlatformRateMpcStep)
-    ->Args({0, 0})->Args({1, 0})->Args({1, 1})->Args({2, 0})->Args({2, 1})
-    ->ArgNames({"workspace", "all_leg_rows"})->Unit(benchmark::kMillisecond)->Iterations(1);
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({1, 1})
+    ->Args({2, 0})
+    ->Args({2, 1})
+    ->ArgNames({"workspace", "all_leg_rows"})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 BENCHMARK(BM_ThesisMpcStep)
-    ->Args({0, 0})->Args({1, 0})->Args({1, 1})->Args({2, 0})->Args({2, 1})
-    ->ArgNames({"workspace", "all_leg_rows"})->Unit(benchmark::kMillisecond)->Iterations(1);
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({1, 1})
+    ->Args({2, 0})
+    ->Args({2, 1})
+    ->ArgNames({"workspace", "all_leg_rows"})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 }  // namespace
 
 BENCHMARK_MAIN();

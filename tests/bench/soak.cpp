@@ -2,8 +2,8 @@
 // at --rate Hz over DDS, --clients WebSocket clients reading the stream, and periodic HTTP requests
 // (status, metrics, dashboard, HEAD). Prints, at the start and at the end, the server's RSS, open
 // file descriptors and threads (/proc/PID/status, /proc/PID/fd) and its loop period p99, again
-// once the clients have closed (leaks), plus what the clients saw. A measuring tool, not a test: it asserts nothing. Run it in a network namespace
-// when others share the machine (see docs/results/benchmarks.md).
+// once the clients have closed (leaks), plus what the clients saw. A measuring tool, not a test: it asserts nothing.
+// Run it in a network namespace when others share the machine (see docs/results/benchmarks.md).
 #include <dirent.h>
 #include <unistd.h>
 
@@ -25,8 +25,8 @@
 #include <thread>
 #include <vector>
 
-#include "server/realtime/clock.hpp"
 #include "server/dds/dds_bridge.hpp"
+#include "server/realtime/clock.hpp"
 
 using namespace otolith;
 namespace beast = boost::beast;
@@ -81,9 +81,12 @@ Process process(int pid) {
   std::ifstream status("/proc/" + std::to_string(pid) + "/status");
   std::string key;
   while (status >> key) {
-    if (key == "VmRSS:") status >> p.rss_kb;
-    else if (key == "VmHWM:") status >> p.hwm_kb;
-    else if (key == "Threads:") status >> p.threads;
+    if (key == "VmRSS:")
+      status >> p.rss_kb;
+    else if (key == "VmHWM:")
+      status >> p.hwm_kb;
+    else if (key == "Threads:")
+      status >> p.threads;
     std::getline(status, key);
   }
   if (DIR* d = opendir(("/proc/" + std::to_string(pid) + "/fd").c_str())) {
@@ -199,7 +202,8 @@ json snapshot(const Options& o, const char* label) {
   const Process p = process(o.pid);
   const Reply status = request(o.port, http::verb::get, "/api/status");
   const json s = json::parse(status.body, nullptr, false);
-  json j = {{"at", label}, {"rss_kb", p.rss_kb}, {"rss_peak_kb", p.hwm_kb}, {"open_fds", p.fds}, {"threads", p.threads}};
+  json j = {
+      {"at", label}, {"rss_kb", p.rss_kb}, {"rss_peak_kb", p.hwm_kb}, {"open_fds", p.fds}, {"threads", p.threads}};
   if (s.is_object() && s.contains("timing")) {
     j["mode"] = s["mode"];
     j["period_p50_us_since_start"] = s["timing"]["period_p50_us"];
@@ -227,16 +231,26 @@ int main(int argc, char** argv) {
       break;
     }
     const std::string v = argv[++i];
-    if (a == "--pid") o.pid = std::stoi(v);
-    else if (a == "--minutes") o.duration_s = 60.0 * std::stod(v);
-    else if (a == "--port") o.port = std::stoi(v);
-    else if (a == "--domain") o.dds.domain = std::stoi(v);
-    else if (a == "--profile-file") o.dds.profile_file = v;
-    else if (a == "--profile") o.dds.profile = v;
-    else if (a == "--duration") o.duration_s = std::stod(v);
-    else if (a == "--rate") o.rate_hz = std::stod(v);
-    else if (a == "--clients") o.clients = std::stoi(v);
-    else if (a == "--http-period") o.http_period_s = std::stod(v);
+    if (a == "--pid")
+      o.pid = std::stoi(v);
+    else if (a == "--minutes")
+      o.duration_s = 60.0 * std::stod(v);
+    else if (a == "--port")
+      o.port = std::stoi(v);
+    else if (a == "--domain")
+      o.dds.domain = std::stoi(v);
+    else if (a == "--profile-file")
+      o.dds.profile_file = v;
+    else if (a == "--profile")
+      o.dds.profile = v;
+    else if (a == "--duration")
+      o.duration_s = std::stod(v);
+    else if (a == "--rate")
+      o.rate_hz = std::stod(v);
+    else if (a == "--clients")
+      o.clients = std::stoi(v);
+    else if (a == "--http-period")
+      o.http_period_s = std::stod(v);
     else {
       usage = true;
       break;
@@ -244,10 +258,11 @@ int main(int argc, char** argv) {
   }
   if (!usage && o.pid <= 0) o.pid = listening_pid(o.port);
   if (usage || o.pid <= 0) {
-    std::fprintf(stderr,
-                 "usage: otolith_soak [--pid SERVER_PID] [--port 8080] [--domain N] [--profile-file F --profile P]\n"
-                 "                    [--duration S | --minutes M] [--rate HZ | --no-input] [--clients M] [--http-period S]\n"
-                 "(without --pid: the process listening on --port, which must be in this network namespace)\n");
+    std::fprintf(
+        stderr,
+        "usage: otolith_soak [--pid SERVER_PID] [--port 8080] [--domain N] [--profile-file F --profile P]\n"
+        "                    [--duration S | --minutes M] [--rate HZ | --no-input] [--clients M] [--http-period S]\n"
+        "(without --pid: the process listening on --port, which must be in this network namespace)\n");
     return 2;
   }
 
@@ -305,15 +320,21 @@ int main(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   auto next = t0;
   while (std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(o.duration_s)) {
-    next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(o.http_period_s));
+    next +=
+        std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(o.http_period_s));
     std::this_thread::sleep_until(next);
     const std::uint64_t n = requests++;
     Reply r;
-    if (n % 10 == 0) r = request(o.port, http::verb::get, "/metrics");
-    else if (n % 10 == 5) r = request(o.port, http::verb::get, "/");
-    else if (n % 10 == 7) r = request(o.port, http::verb::head, "/app.js");
-    else if (n % 10 == 9) r = request(o.port, http::verb::get, "/api/config");
-    else r = request(o.port, http::verb::get, "/api/status");
+    if (n % 10 == 0)
+      r = request(o.port, http::verb::get, "/metrics");
+    else if (n % 10 == 5)
+      r = request(o.port, http::verb::get, "/");
+    else if (n % 10 == 7)
+      r = request(o.port, http::verb::head, "/app.js");
+    else if (n % 10 == 9)
+      r = request(o.port, http::verb::get, "/api/config");
+    else
+      r = request(o.port, http::verb::get, "/api/status");
     ++answers[std::to_string(r.status)];
   }
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -46,8 +46,9 @@ inline ::testing::Environment* const kCleanup = ::testing::AddGlobalTestEnvironm
 /// again when the program ends.
 inline std::string scratch_path(const std::string& name) {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const std::string path = ::testing::TempDir() + (info ? std::string(info->test_suite_name()) + "." + info->name() : "global") +
-                           "." + std::to_string(getpid()) + "." + name;
+  const std::string path = ::testing::TempDir() +
+                           (info ? std::string(info->test_suite_name()) + "." + info->name() : "global") + "." +
+                           std::to_string(getpid()) + "." + name;
   std::error_code ignored;
   std::filesystem::remove_all(path, ignored);
   auto& r = scratch_detail::registry();

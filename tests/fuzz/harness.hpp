@@ -15,10 +15,10 @@
 
 #include "controllers/core/vehicle_sample_check.hpp"
 #include "controllers/vehicle/motion_csv.hpp"
-#include "server/inputs/bridge/game_telemetry.hpp"
-#include "server/serve/cueing_server.hpp"
 #include "server/config/server_config.hpp"
 #include "server/http/api.hpp"
+#include "server/inputs/bridge/game_telemetry.hpp"
+#include "server/serve/cueing_server.hpp"
 
 namespace otolith::fuzz {
 

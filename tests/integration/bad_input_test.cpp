@@ -16,7 +16,9 @@
 using namespace otolith::testing;
 
 namespace {
-bool exists(const std::string& path) { return access(path.c_str(), F_OK) == 0; }
+bool exists(const std::string& path) {
+  return access(path.c_str(), F_OK) == 0;
+}
 
 const std::string kCsvHeader = "t,f_x,f_y,f_z,w_x,w_y,w_z\n";
 }  // namespace
@@ -55,7 +57,8 @@ TEST(BadInput, ADirectoryOrFifoAsConfigIsRefusedWithoutBlocking) {
 TEST(BadInput, DuplicateKeysAndEmptyTopicsInTheConfigAreRefused) {
   const std::string dup = test_config(144, "loop:\n  rate_hz: 100\n  rate_hz: 1000\n");
   expect_usage_error({"serve", "--config", dup}, "dup144", "loop.rate_hz: duplicate key");
-  const std::string empty = write_temp_file("empty-topic.yaml", "dds:\n  domain: 145\n  topics:\n    vehicle_state: \"\"\n");
+  const std::string empty =
+      write_temp_file("empty-topic.yaml", "dds:\n  domain: 145\n  topics:\n    vehicle_state: \"\"\n");
   expect_usage_error({"serve", "--config", empty}, "topic145", empty + ":4:");
   expect_usage_error({"serve", "--config", empty}, "topic145b", "dds.topics.vehicle_state: must not be empty");
 }
@@ -93,12 +96,12 @@ TEST(BadInput, UnwritableEvalOutputsAreRefusedBeforeTheRun) {
   EXPECT_FALSE(exists(samples)) << "the run went ahead";
   const std::string dir = temp_path("out-dir");
   ASSERT_EQ(mkdir(dir.c_str(), 0700), 0);
-  expect_usage_error({"eval", "--scenario", "step-brake", "--algorithm", "classical", "--samples-out", dir},
-                     "out2", "--samples-out " + dir + ": is a directory");
+  expect_usage_error({"eval", "--scenario", "step-brake", "--algorithm", "classical", "--samples-out", dir}, "out2",
+                     "--samples-out " + dir + ": is a directory");
   expect_usage_error({"eval", "--scenario", "step-brake", "--algorithm", "mpc", "--dump-qp", missing_dir + "/q.jsonl"},
                      "out3", "--dump-qp");
-  expect_usage_error({"eval", "--scenario", "step-brake", "--algorithm", "classical", "--samples-out", samples,
-                      "--report", samples},
-                     "out4", "the same file as --samples-out");
+  expect_usage_error(
+      {"eval", "--scenario", "step-brake", "--algorithm", "classical", "--samples-out", samples, "--report", samples},
+      "out4", "the same file as --samples-out");
   rmdir(dir.c_str());
 }

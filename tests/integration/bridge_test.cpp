@@ -51,8 +51,8 @@ struct Phase {
 };
 
 /// Sends `make(k)` every period for duration_s; returns the phase's span and records send times.
-Phase run_phase(UdpSender& udp, double rate_hz, double duration_s, const std::function<std::vector<std::uint8_t>(int)>& make,
-                std::vector<std::int64_t>& sent) {
+Phase run_phase(UdpSender& udp, double rate_hz, double duration_s,
+                const std::function<std::vector<std::uint8_t>(int)>& make, std::vector<std::int64_t>& sent) {
   Phase ph;
   ph.begin_ns = server::monotonic_ns();
   const auto period = static_cast<std::int64_t>(1e9 / rate_hz);
@@ -99,7 +99,8 @@ void expect_same_way(const std::vector<server::StatusMessage>& st, const Phase& 
 
 /// Ages from a datagram's send time to the observer's receipt of the command computed from it:
 /// the datagram is the last one sent before the command's source stamp (the bridge's receipt).
-void report_ages(const char* what, const std::vector<ReceivedCommand>& commands, const std::vector<std::int64_t>& sent) {
+void report_ages(const char* what, const std::vector<ReceivedCommand>& commands,
+                 const std::vector<std::int64_t>& sent) {
   std::vector<double> age_us;
   std::int64_t last_source = 0;
   for (const auto& c : commands) {
@@ -123,11 +124,21 @@ bool saw(const std::vector<ReceivedCommand>& commands, CueingMode mode, std::int
 }
 
 // The felt signals the tests compare: in the car (as the server computed them) and on the platform.
-double fx(const server::StatusMessage& s) { return s.felt_vehicle_specific_force.x(); }
-double fy(const server::StatusMessage& s) { return s.felt_vehicle_specific_force.y(); }
-double wz(const server::StatusMessage& s) { return s.felt_vehicle_angular_velocity.z(); }
-double pfx(const server::StatusMessage& s) { return s.felt_platform_specific_force.x(); }
-double pfy(const server::StatusMessage& s) { return s.felt_platform_specific_force.y(); }
+double fx(const server::StatusMessage& s) {
+  return s.felt_vehicle_specific_force.x();
+}
+double fy(const server::StatusMessage& s) {
+  return s.felt_vehicle_specific_force.y();
+}
+double wz(const server::StatusMessage& s) {
+  return s.felt_vehicle_angular_velocity.z();
+}
+double pfx(const server::StatusMessage& s) {
+  return s.felt_platform_specific_force.x();
+}
+double pfy(const server::StatusMessage& s) {
+  return s.felt_platform_specific_force.y();
+}
 
 /// `otolith bridge` for a protocol on a loopback UDP port, with the test's configuration.
 std::vector<std::string> bridge_args(const std::string& protocol, int port, const std::string& config) {
@@ -156,29 +167,41 @@ TEST(Bridge, ForzaManoeuvresReachThePlatformWithTheirSignsAndAPausedGameParks) {
     return f.bytes(311);  // the Dash format, which begins with the Sled record
   };
   // Rest until the server is ACTIVE (the bridge and the server discover each other first).
-  ASSERT_TRUE(wait_until([&] {
-    game.send(packet(0, 0, 0));
-    return saw(observer.commands(), CueingMode::kActive, 0);
-  }, 30.0)) << server.log() << bridge.log();
-  run_phase(game, 60, 1.0, [&](int) { return packet(0, 0, 0); }, sent);
+  ASSERT_TRUE(wait_until(
+      [&] {
+        game.send(packet(0, 0, 0));
+        return saw(observer.commands(), CueingMode::kActive, 0);
+      },
+      30.0))
+      << server.log() << bridge.log();
+  run_phase(
+      game, 60, 1.0, [&](int) { return packet(0, 0, 0); }, sent);
   observer.clear();
   // Each manoeuvre starts from rest (3 s between them), so its onset is the platform's answer to it
   // alone, not to the washout of the one before.
-  const auto rest = [&] { run_phase(game, 60, 3.0, [&](int) { return packet(0, 0, 0); }, sent); };
-  const Phase brake = run_phase(game, 60, 2.0, [&](int) { return packet(0, -4.0f, 0); }, sent);
+  const auto rest = [&] {
+    run_phase(
+        game, 60, 3.0, [&](int) { return packet(0, 0, 0); }, sent);
+  };
+  const Phase brake = run_phase(
+      game, 60, 2.0, [&](int) { return packet(0, -4.0f, 0); }, sent);
   rest();
-  const Phase right = run_phase(game, 60, 2.0, [&](int) { return packet(3.0f, 0, 0.25f); }, sent);
+  const Phase right = run_phase(
+      game, 60, 2.0, [&](int) { return packet(3.0f, 0, 0.25f); }, sent);
   rest();
   // Bad datagrams and a second sender in the middle of an acceleration: dropped, counted.
-  const Phase accel = run_phase(game, 60, 2.0, [&](int k) {
-    if (k % 20 == 5) {
-      auto truncated = packet(0, 2.5f, 0);
-      truncated.resize(100);
-      game.send(truncated);
-      other.send(packet(0, -9.0f, -1.0f));  // another "game" braking hard, turning left
-    }
-    return packet(0, 2.5f, 0);
-  }, sent);
+  const Phase accel = run_phase(
+      game, 60, 2.0,
+      [&](int k) {
+        if (k % 20 == 5) {
+          auto truncated = packet(0, 2.5f, 0);
+          truncated.resize(100);
+          game.send(truncated);
+          other.send(packet(0, -9.0f, -1.0f));  // another "game" braking hard, turning left
+        }
+        return packet(0, 2.5f, 0);
+      },
+      sent);
   const auto statuses = observer.statuses();
   const auto commands = observer.commands();
   for (const auto& c : commands) ASSERT_EQ(c.message.mode, CueingMode::kActive) << server.log();
@@ -204,14 +227,18 @@ TEST(Bridge, ForzaManoeuvresReachThePlatformWithTheirSignsAndAPausedGameParks) {
     f.ms = (ms += 16);
     return f.bytes(311);
   };
-  EXPECT_TRUE(wait_until([&] {
-    game.send(paused());
-    return saw(observer.commands(), CueingMode::kParked, paused_at);
-  }, 20.0)) << server.log();
+  EXPECT_TRUE(wait_until(
+      [&] {
+        game.send(paused());
+        return saw(observer.commands(), CueingMode::kParked, paused_at);
+      },
+      20.0))
+      << server.log();
   EXPECT_TRUE(saw(observer.commands(), CueingMode::kParking, paused_at)) << server.log();
   // Resumed: the server engages again by itself (auto_engage).
   const std::int64_t resumed_at = server::monotonic_ns();
-  run_phase(game, 60, 2.0, [&](int) { return packet(0, 0, 0); }, sent);
+  run_phase(
+      game, 60, 2.0, [&](int) { return packet(0, 0, 0); }, sent);
   EXPECT_TRUE(saw(observer.commands(), CueingMode::kActive, resumed_at)) << server.log();
 
   bridge.signal(SIGTERM);
@@ -238,20 +265,27 @@ TEST(Bridge, BeamNgManoeuvresReachThePlatformWithTheirSignsAndSilenceParks) {
   const auto packet = [](float acc_x, float acc_y, float yaw_rate) {
     BeamNg b;
     b.vel[1] = -20.0f;
-    b.acc[0] = acc_x;  // +X is left
-    b.acc[1] = acc_y;  // +Y is backward
+    b.acc[0] = acc_x;      // +X is left
+    b.acc[1] = acc_y;      // +Y is backward
     b.rate[2] = yaw_rate;  // about +Z (up), right-handed: negative turns right
     return b.bytes();
   };
-  ASSERT_TRUE(wait_until([&] {
-    game.send(packet(0, 0, 0));
-    return saw(observer.commands(), CueingMode::kActive, 0);
-  }, 30.0)) << server.log() << bridge.log();
-  run_phase(game, 200, 1.0, [&](int) { return packet(0, 0, 0); }, sent);
+  ASSERT_TRUE(wait_until(
+      [&] {
+        game.send(packet(0, 0, 0));
+        return saw(observer.commands(), CueingMode::kActive, 0);
+      },
+      30.0))
+      << server.log() << bridge.log();
+  run_phase(
+      game, 200, 1.0, [&](int) { return packet(0, 0, 0); }, sent);
   observer.clear();
-  const Phase brake = run_phase(game, 200, 2.0, [&](int) { return packet(0, 4.0f, 0); }, sent);
-  run_phase(game, 200, 3.0, [&](int) { return packet(0, 0, 0); }, sent);
-  const Phase right = run_phase(game, 200, 2.0, [&](int) { return packet(-3.0f, 0, -0.25f); }, sent);
+  const Phase brake = run_phase(
+      game, 200, 2.0, [&](int) { return packet(0, 4.0f, 0); }, sent);
+  run_phase(
+      game, 200, 3.0, [&](int) { return packet(0, 0, 0); }, sent);
+  const Phase right = run_phase(
+      game, 200, 2.0, [&](int) { return packet(-3.0f, 0, -0.25f); }, sent);
   const auto statuses = observer.statuses();
   EXPECT_LT(mean_over(statuses, brake, 1.0, fx), -1.0);
   EXPECT_GT(mean_over(statuses, right, 1.0, fy), 1.0);
@@ -261,7 +295,8 @@ TEST(Bridge, BeamNgManoeuvresReachThePlatformWithTheirSignsAndSilenceParks) {
   report_ages("beamng 200 Hz", observer.commands(), sent);
 
   const std::int64_t silent_at = server::monotonic_ns();
-  EXPECT_TRUE(wait_until([&] { return saw(observer.commands(), CueingMode::kParked, silent_at); }, 20.0)) << server.log();
+  EXPECT_TRUE(wait_until([&] { return saw(observer.commands(), CueingMode::kParked, silent_at); }, 20.0))
+      << server.log();
   EXPECT_TRUE(saw(observer.commands(), CueingMode::kParking, silent_at));
   bridge.signal(SIGTERM);
   ASSERT_EQ(bridge.wait(20.0), 0) << bridge.log();
@@ -279,12 +314,15 @@ TEST(Bridge, ABusyPortOrABadProtocolIsAUsageErrorBeforeDds) {
   at.sin_port = htons(port);
   at.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   ASSERT_EQ(::bind(holder, reinterpret_cast<sockaddr*>(&at), sizeof at), 0);
-  ChildProcess busy(OTOLITH_BINARY, {"bridge", "--protocol", "forza", "--listen", "127.0.0.1:" + std::to_string(port), "--config", config},
-                    temp_path("bridge222.log"));
+  ChildProcess busy(
+      OTOLITH_BINARY,
+      {"bridge", "--protocol", "forza", "--listen", "127.0.0.1:" + std::to_string(port), "--config", config},
+      temp_path("bridge222.log"));
   EXPECT_EQ(busy.wait(20.0), 2) << busy.log();
   EXPECT_NE(busy.log().find("cannot listen on UDP 127.0.0.1:18382"), std::string::npos) << busy.log();
   ::close(holder);
-  ChildProcess bad(OTOLITH_BINARY, {"bridge", "--protocol", "gran-turismo", "--config", config}, temp_path("bridge222b.log"));
+  ChildProcess bad(OTOLITH_BINARY, {"bridge", "--protocol", "gran-turismo", "--config", config},
+                   temp_path("bridge222b.log"));
   EXPECT_EQ(bad.wait(20.0), 2) << bad.log();
   EXPECT_NE(bad.log().find("is not beamng or forza"), std::string::npos) << bad.log();
 }
@@ -297,10 +335,11 @@ TEST(Bridge, ForzaAPausedDatagramDoesNotLetALateOneThrough) {
   server::DdsParticipant listener(observer_settings(domain));
   std::mutex mutex;
   std::vector<server::VehicleMessage> published;
-  listener.subscribe_vehicle_state("otolith/vehicle_state", [&](const server::VehicleMessage& m, server::PublicationId) {
-    std::lock_guard<std::mutex> lock(mutex);
-    published.push_back(m);
-  });
+  listener.subscribe_vehicle_state("otolith/vehicle_state",
+                                   [&](const server::VehicleMessage& m, server::PublicationId) {
+                                     std::lock_guard<std::mutex> lock(mutex);
+                                     published.push_back(m);
+                                   });
   auto count = [&] {
     std::lock_guard<std::mutex> lock(mutex);
     return published.size();
@@ -316,10 +355,13 @@ TEST(Bridge, ForzaAPausedDatagramDoesNotLetALateOneThrough) {
     return f.bytes();
   };
   // The race runs (until the bridge and the listener have found each other).
-  ASSERT_TRUE(wait_until([&] {
-    game.send(packet(ms += 16, 0.0f));
-    return count() > 10;
-  }, 30.0)) << bridge.log();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        game.send(packet(ms += 16, 0.0f));
+        return count() > 10;
+      },
+      30.0))
+      << bridge.log();
   for (int k = 0; k < 30; ++k) {
     game.send(packet(ms += 16, 0.0f));
     std::this_thread::sleep_for(std::chrono::milliseconds(16));

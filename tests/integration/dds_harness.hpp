@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "process.hpp"
-#include "server/realtime/clock.hpp"
 #include "server/dds/dds_bridge.hpp"
+#include "server/realtime/clock.hpp"
 
 namespace otolith::testing {
 
@@ -20,8 +20,10 @@ namespace otolith::testing {
 inline std::string test_config(int domain, const std::string& extra_yaml = "") {
   const std::string http = extra_yaml.find("http:") == std::string::npos ? "http:\n  listen: \"\"\n" : "";
   return write_temp_file("otolith-" + std::to_string(domain) + ".yaml",
-                         "dds:\n  domain: " + std::to_string(domain) + "\n  profile_file: " OTOLITH_SOURCE_DIR
-                         "/config/dds-loopback.xml\n  profile: otolith_loopback\n" + http + extra_yaml);
+                         "dds:\n  domain: " + std::to_string(domain) +
+                             "\n  profile_file: " OTOLITH_SOURCE_DIR
+                             "/config/dds-loopback.xml\n  profile: otolith_loopback\n" +
+                             http + extra_yaml);
 }
 
 inline server::DdsEndpointSettings observer_settings(int domain) {
@@ -82,6 +84,8 @@ inline bool wait_until(const std::function<bool()>& condition, double timeout_s)
   return condition();
 }
 
-inline std::vector<std::string> serve_args(const std::string& config) { return {"serve", "--config", config}; }
+inline std::vector<std::string> serve_args(const std::string& config) {
+  return {"serve", "--config", config};
+}
 
 }  // namespace otolith::testing

@@ -2,9 +2,9 @@
 // processes: the frames are read off a real pseudo-terminal pair (openpty) and UDP sockets on
 // loopback and decoded here by decoders written from the protocols' documents (not from the
 // encoder: docs.motion4sim.com Direct/Position Motion Mode, flyptmover.com's output strings,
-// https://github.com/odriverobotics/ODrive/blob/master/docs/ascii-protocol.md), then compared with the legs of the server's own
-// session CSV to one controller count; hostile streams, a stalled and a killed server and a port
-// unplugged mid-drive never make a frame leave its range or step beyond the legs' limits.
+// https://github.com/odriverobotics/ODrive/blob/master/docs/ascii-protocol.md), then compared with the legs of the
+// server's own session CSV to one controller count; hostile streams, a stalled and a killed server and a port unplugged
+// mid-drive never make a frame leave its range or step beyond the legs' limits.
 //
 // Domains 150-154, HTTP port 18360, UDP ports 18361-18389 are this file's (one domain per test: two
 // servers of their own on one domain would be a second server to each drive, and it would hold).
@@ -251,7 +251,8 @@ std::vector<Decoded> decode_motion4sim_position(const std::vector<Chunk>& chunks
     d.t_ns = c.t_ns;
     for (std::size_t k = 0; k < 6; ++k) {
       const std::size_t at = 2 + 4 * k;
-      const std::uint32_t u = b[at] | (b[at + 1] << 8) | (b[at + 2] << 16) | (static_cast<std::uint32_t>(b[at + 3]) << 24);
+      const std::uint32_t u =
+          b[at] | (b[at + 1] << 8) | (b[at + 2] << 16) | (static_cast<std::uint32_t>(b[at + 3]) << 24);
       float f;
       std::memcpy(&f, &u, 4);
       d.v[k] = f;
@@ -326,7 +327,8 @@ std::map<std::string, std::vector<double>> csv_columns(const std::string& text) 
   while (std::getline(in, line)) {
     std::stringstream row(line);
     for (std::size_t i = 0; i < names.size() && std::getline(row, cell, ','); ++i)
-      columns[names[i]].push_back(names[i] == "mode" || names[i] == "algorithm" ? 0.0 : std::strtod(cell.c_str(), nullptr));
+      columns[names[i]].push_back(names[i] == "mode" || names[i] == "algorithm" ? 0.0
+                                                                                : std::strtod(cell.c_str(), nullptr));
   }
   return columns;
 }
@@ -406,8 +408,10 @@ Matched rows_matched(const std::vector<Decoded>& frames, std::size_t rows,
     ++m.frames;
     if (row_of[i] >= 0) continue;
     bool close = false;
-    for (std::size_t r = current; r < std::min(rows, current + 3) && !close; ++r) close = within(frames[i], r, extrapolation);
-    if (close) ++m.near;
+    for (std::size_t r = current; r < std::min(rows, current + 3) && !close; ++r)
+      close = within(frames[i], r, extrapolation);
+    if (close)
+      ++m.near;
     else {
       ++m.off;
       if (m.off <= 5) std::printf("  frame %zu near row %zu is off the session\n", i, current);
@@ -425,9 +429,10 @@ Matched rows_matched(const std::vector<Decoded>& frames, std::size_t rows,
 /// one, and three in four rows at least are sent exactly (the others: a command superseded by the
 /// next one before the drive's tick, on this shared, loaded machine).
 void expect_follows(const char* what, const Matched& m, std::size_t rows) {
-  std::printf("[measure] %s: joined at row %zu; then %zu of %zu rows sent to one count; %zu frames, %zu of them one "
-              "period carried on, %zu off\n",
-              what, m.joined, m.matched, rows - m.joined, m.frames, m.near, m.off);
+  std::printf(
+      "[measure] %s: joined at row %zu; then %zu of %zu rows sent to one count; %zu frames, %zu of them one "
+      "period carried on, %zu off\n",
+      what, m.joined, m.matched, rows - m.joined, m.frames, m.near, m.off);
   EXPECT_LE(m.joined, 400u) << what;
   EXPECT_GE(static_cast<double>(m.matched), 0.75 * static_cast<double>(rows - m.joined)) << what;
   // Off: frames of a re-join after the stream came two periods late or more (a stall of the loaded
@@ -470,8 +475,9 @@ std::pair<double, double> expect_within_limits(const std::vector<Decoded>& frame
 }
 
 std::string base_yaml(int domain, const std::string& extra = "", const std::string& http = "  listen: \"\"\n") {
-  return "dds:\n  domain: " + std::to_string(domain) + "\n  profile_file: " OTOLITH_SOURCE_DIR
-         "/config/dds-loopback.xml\n  profile: otolith_loopback\nhttp:\n" + http + "engage:\n  engage_time_s: 0.5\n" + extra;
+  return "dds:\n  domain: " + std::to_string(domain) +
+         "\n  profile_file: " OTOLITH_SOURCE_DIR "/config/dds-loopback.xml\n  profile: otolith_loopback\nhttp:\n" +
+         http + "engage:\n  engage_time_s: 0.5\n" + extra;
 }
 
 std::string drive_config(int domain, const std::string& name, const std::string& drive_section) {
@@ -531,7 +537,9 @@ class FakeServer {
   server::DdsParticipant participant_;
 };
 
-double count24(const Rig& r, double length) { return std::round((length - r.min) / (r.max - r.min) * 16777215.0); }
+double count24(const Rig& r, double length) {
+  return std::round((length - r.min) / (r.max - r.min) * 16777215.0);
+}
 
 }  // namespace
 
@@ -550,31 +558,41 @@ TEST(Drive, EveryProtocolSendsTheSessionsLegsToOneControllerCount) {
   const std::string common = "  ramp_fraction: 0.5\n";
   const std::string direct_cfg = drive_config(domain, "drive150-direct", common);
   const std::string odrive_cfg = drive_config(domain, "drive150-odrive",
-                                              common + "  legs: {scale: 4096000, offset: 1000}\n"
-                                                       "  odrive: {units: counts, checksum: true}\n");
-  const std::string template_cfg = drive_config(
-      domain, "drive150-template",
-      common + "  template: {frame: \"<255><Axis1a>;<Axis2a>;<Axis3a>;<Axis4a>;<Axis5a>;<Axis6a>;<10>\", bits: 12, format: decimal}\n");
+                                              common +
+                                                  "  legs: {scale: 4096000, offset: 1000}\n"
+                                                  "  odrive: {units: counts, checksum: true}\n");
+  const std::string template_cfg =
+      drive_config(domain, "drive150-template",
+                   common +
+                       "  template: {frame: \"<255><Axis1a>;<Axis2a>;<Axis3a>;<Axis4a>;<Axis5a>;<Axis6a>;<10>\", bits: "
+                       "12, format: decimal}\n");
   const std::string pose_cfg = drive_config(domain, "drive150-pose", common);
 
   ChildProcess serve(OTOLITH_BINARY, serve_args(serve_config), temp_path("drive150-serve.log"));
-  ChildProcess direct(OTOLITH_BINARY, {"drive", "--protocol", "motion4sim-direct", "--serial", pty.link(), "--config", direct_cfg},
+  ChildProcess direct(OTOLITH_BINARY,
+                      {"drive", "--protocol", "motion4sim-direct", "--serial", pty.link(), "--config", direct_cfg},
                       temp_path("drive150-direct.log"));
   ChildProcess odrive(OTOLITH_BINARY,
-                      {"drive", "--protocol", "odrive", "--udp", "127.0.0.1:18361,127.0.0.1:18362,127.0.0.1:18363", "--config", odrive_cfg},
+                      {"drive", "--protocol", "odrive", "--udp", "127.0.0.1:18361,127.0.0.1:18362,127.0.0.1:18363",
+                       "--config", odrive_cfg},
                       temp_path("drive150-odrive.log"));
-  ChildProcess templ(OTOLITH_BINARY, {"drive", "--protocol", "template", "--udp", "127.0.0.1:18364", "--config", template_cfg},
+  ChildProcess templ(OTOLITH_BINARY,
+                     {"drive", "--protocol", "template", "--udp", "127.0.0.1:18364", "--config", template_cfg},
                      temp_path("drive150-template.log"));
-  ChildProcess posed(OTOLITH_BINARY, {"drive", "--protocol", "motion4sim-position", "--udp", "127.0.0.1:18365", "--config", pose_cfg},
+  ChildProcess posed(OTOLITH_BINARY,
+                     {"drive", "--protocol", "motion4sim-position", "--udp", "127.0.0.1:18365", "--config", pose_cfg},
                      temp_path("drive150-pose.log"));
-  ASSERT_TRUE(wait_until([&] {
-    try {
-      const auto s = get(http, "/api/status").js();
-      return s.is_object() && s["drives"].size() == 4;
-    } catch (...) {
-      return false;
-    }
-  }, 30.0)) << serve.log() << direct.log();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        try {
+          const auto s = get(http, "/api/status").js();
+          return s.is_object() && s["drives"].size() == 4;
+        } catch (...) {
+          return false;
+        }
+      },
+      30.0))
+      << serve.log() << direct.log();
   // The port as the drive set it: raw, 8 data bits, no parity, one stop bit, no flow control, and
   // the Motion4Sim board's 250000 baud (termios2; a pseudo-terminal keeps the rate it is given).
   const termios t = pty.settings();
@@ -590,10 +608,13 @@ TEST(Drive, EveryProtocolSendsTheSessionsLegsToOneControllerCount) {
                    temp_path("drive150-sim.log"));
   ASSERT_EQ(sim.wait(60.0), 0) << sim.log();
   // The server parks, its session closes; the drives follow it to neutral.
-  ASSERT_TRUE(wait_until([&] {
-    const auto s = get(http, "/api/sessions").js();
-    return s.is_array() && s.size() == 1 && s[0]["recording"] == false;
-  }, 60.0)) << serve.log();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const auto s = get(http, "/api/sessions").js();
+        return s.is_array() && s.size() == 1 && s[0]["recording"] == false;
+      },
+      60.0))
+      << serve.log();
   const auto status = get(http, "/api/status").js();
   for (const auto& d : status["drives"]) {
     EXPECT_EQ(d["state"], "FOLLOW") << d.dump();
@@ -604,7 +625,8 @@ TEST(Drive, EveryProtocolSendsTheSessionsLegsToOneControllerCount) {
     EXPECT_NEAR(d["measured_rate_hz"].get<double>(), 100.0, 10.0) << d.dump();
     std::printf("[measure] %s %s: %.1f frames/s, command computed -> frame written p50 %.0f us, p99 %.0f us\n",
                 d["protocol"].get<std::string>().c_str(), d["port"].get<std::string>().c_str(),
-                d["measured_rate_hz"].get<double>(), d["latency_p50_us"].get<double>(), d["latency_p99_us"].get<double>());
+                d["measured_rate_hz"].get<double>(), d["latency_p50_us"].get<double>(),
+                d["latency_p99_us"].get<double>());
   }
   const std::string id = get(http, "/api/sessions").js()[0]["id"];
   const auto csv = csv_columns(get(http, "/api/sessions/" + id + "/samples.csv").body);
@@ -625,11 +647,14 @@ TEST(Drive, EveryProtocolSendsTheSessionsLegsToOneControllerCount) {
     EXPECT_EQ(frames.front().v[k], 0.0) << "the first frame is home";
     EXPECT_EQ(frames.back().v[k], 0.0) << "the last frame is home";
   }
-  const Matched direct_matched = rows_matched(frames, rows, [&](std::size_t r) {
-    std::array<double, 6> e{};
-    for (std::size_t k = 0; k < 6; ++k) e[k] = count24(rig, leg(r, k));
-    return e;
-  }, 1.0, 16777215.0 / (rig.max - rig.min) * rig.acceleration * 1e-4 + 1.0);
+  const Matched direct_matched = rows_matched(
+      frames, rows,
+      [&](std::size_t r) {
+        std::array<double, 6> e{};
+        for (std::size_t k = 0; k < 6; ++k) e[k] = count24(rig, leg(r, k));
+        return e;
+      },
+      1.0, 16777215.0 / (rig.max - rig.min) * rig.acceleration * 1e-4 + 1.0);
   expect_follows("motion4sim-direct", direct_matched, rows);
   const double direct_scale = 16777215.0 / (rig.max - rig.min);
   expect_within_limits(frames, 0, 16777215, direct_scale, rig, 0.01, 1.0, 3, "motion4sim-direct (pty)");
@@ -641,7 +666,8 @@ TEST(Drive, EveryProtocolSendsTheSessionsLegsToOneControllerCount) {
     std::map<std::int64_t, std::array<double, 6>> m;
     decode_odrive(p.chunks(), legs_of, m, bad);
     std::vector<std::array<double, 2>> seq;
-    for (const auto& [t, v] : m) seq.push_back({v[static_cast<std::size_t>(legs_of[0])], v[static_cast<std::size_t>(legs_of[1])]});
+    for (const auto& [t, v] : m)
+      seq.push_back({v[static_cast<std::size_t>(legs_of[0])], v[static_cast<std::size_t>(legs_of[1])]});
     return seq;
   };
   const auto b0 = board(od0, {0, 1}), b1 = board(od1, {2, 3}), b2 = board(od2, {4, 5});
@@ -654,11 +680,14 @@ TEST(Drive, EveryProtocolSendsTheSessionsLegsToOneControllerCount) {
     d.v = {b0[i][0], b0[i][1], b1[i][0], b1[i][1], b2[i][0], b2[i][1]};
     od_frames.push_back(d);
   }
-  const Matched od_matched = rows_matched(od_frames, rows, [&](std::size_t r) {
-    std::array<double, 6> e{};
-    for (std::size_t k = 0; k < 6; ++k) e[k] = std::round(1000.0 + odrive_scale * (leg(r, k) - rig.min));
-    return e;
-  }, 1.0, odrive_scale * rig.acceleration * 1e-4 + 1.0);
+  const Matched od_matched = rows_matched(
+      od_frames, rows,
+      [&](std::size_t r) {
+        std::array<double, 6> e{};
+        for (std::size_t k = 0; k < 6; ++k) e[k] = std::round(1000.0 + odrive_scale * (leg(r, k) - rig.min));
+        return e;
+      },
+      1.0, odrive_scale * rig.acceleration * 1e-4 + 1.0);
   expect_follows("odrive", od_matched, rows);
   expect_within_limits(od_frames, 1000, 1000 + odrive_scale * (rig.max - rig.min), odrive_scale, rig, 0.01, 1.0, 3,
                        "odrive (udp)");
@@ -666,11 +695,14 @@ TEST(Drive, EveryProtocolSendsTheSessionsLegsToOneControllerCount) {
   // The template, 12 bits in decimal text: the stroke onto 0 … 4095.
   const auto tf = decode_template(tmpl.chunks());
   const double t_scale = 4095.0 / (rig.max - rig.min);
-  const Matched t_matched = rows_matched(tf, rows, [&](std::size_t r) {
-    std::array<double, 6> e{};
-    for (std::size_t k = 0; k < 6; ++k) e[k] = std::round(t_scale * (leg(r, k) - rig.min));
-    return e;
-  }, 1.0, t_scale * rig.acceleration * 1e-4 + 1.0);
+  const Matched t_matched = rows_matched(
+      tf, rows,
+      [&](std::size_t r) {
+        std::array<double, 6> e{};
+        for (std::size_t k = 0; k < 6; ++k) e[k] = std::round(t_scale * (leg(r, k) - rig.min));
+        return e;
+      },
+      1.0, t_scale * rig.acceleration * 1e-4 + 1.0);
   expect_follows("template", t_matched, rows);
   expect_within_limits(tf, 0, 4095, t_scale, rig, 0.01, 1.0, 3, "template (udp)");
 
@@ -683,11 +715,14 @@ TEST(Drive, EveryProtocolSendsTheSessionsLegsToOneControllerCount) {
     d.v = {f.v[1], f.v[0], -f.v[2], f.v[4], f.v[5], f.v[3]};  // x y z [mm], roll pitch yaw [deg]
     pose_ours.push_back(d);
   }
-  const Matched p_matched = rows_matched(pose_ours, rows, [&](std::size_t r) {
-    return std::array<double, 6>{1000 * csv.at("x")[r],         1000 * csv.at("y")[r],
-                                 1000 * csv.at("z")[r],         csv.at("roll")[r] * 180 / kPi,
-                                 csv.at("pitch")[r] * 180 / kPi, csv.at("yaw")[r] * 180 / kPi};
-  }, 1e-3, 1000 * 5.88399 * 1e-4 + 1e-3);  // the box's 5.88 m/s² (and less in degrees)
+  const Matched p_matched = rows_matched(
+      pose_ours, rows,
+      [&](std::size_t r) {
+        return std::array<double, 6>{1000 * csv.at("x")[r],          1000 * csv.at("y")[r],
+                                     1000 * csv.at("z")[r],          csv.at("roll")[r] * 180 / kPi,
+                                     csv.at("pitch")[r] * 180 / kPi, csv.at("yaw")[r] * 180 / kPi};
+      },
+      1e-3, 1000 * 5.88399 * 1e-4 + 1e-3);  // the box's 5.88 m/s² (and less in degrees)
   expect_follows("motion4sim-position (to 0.001 mm and deg)", p_matched, rows);
   serve.signal(SIGTERM);
   EXPECT_EQ(serve.wait(40.0), 0) << serve.log();
@@ -703,7 +738,9 @@ const Decoded* last_before(const std::vector<Decoded>& frames, std::int64_t t_ns
   return out;
 }
 
-std::string state_of(const server::DriveStatusMessage& m) { return m.state.data(); }
+std::string state_of(const server::DriveStatusMessage& m) {
+  return m.state.data();
+}
 
 std::array<double, 6> with(const std::array<double, 6>& legs, double add) {
   auto out = legs;
@@ -723,9 +760,10 @@ TEST(Drive, HostileCommandsHoldThenParkAndNoFrameLeavesTheRangeOrTheLimits) {
   UdpPort udp(port);
   DriveStatusWatcher watch(domain);
   FakeServer fake(domain);
-  ChildProcess drive(OTOLITH_BINARY, {"drive", "--protocol", "motion4sim-direct", "--udp", "127.0.0.1:" + std::to_string(port),
-                                      "--config", cfg},
-                     temp_path("drive151.log"));
+  ChildProcess drive(
+      OTOLITH_BINARY,
+      {"drive", "--protocol", "motion4sim-direct", "--udp", "127.0.0.1:" + std::to_string(port), "--config", cfg},
+      temp_path("drive151.log"));
   const std::string name = "udp 127.0.0.1:" + std::to_string(port);
   ASSERT_TRUE(wait_until([&] { return watch.of(name).sequence_number > 0; }, 20.0)) << drive.log();
   const auto n = rig.neutral;
@@ -775,11 +813,12 @@ TEST(Drive, HostileCommandsHoldThenParkAndNoFrameLeavesTheRangeOrTheLimits) {
   ASSERT_GT(frames.size(), 600u);
   const Decoded* parked = last_before(frames, resumed);
   ASSERT_NE(parked, nullptr);
-  for (std::size_t k = 0; k < 6; ++k) EXPECT_NEAR(parked->v[k], count24(rig, n[k]), 1.0) << "the stall parks at neutral";
+  for (std::size_t k = 0; k < 6; ++k)
+    EXPECT_NEAR(parked->v[k], count24(rig, n[k]), 1.0) << "the stall parks at neutral";
   EXPECT_GT(parked->t_ns, stalled);
   const auto final = watch.of(name);
-  expect_within_limits(frames, count24(rig, rig.min), count24(rig, rig.max), 16777215.0 / (rig.max - rig.min), rig, 0.01,
-                       1.0, final.frames_dropped, "hostile stream (udp)");
+  expect_within_limits(frames, count24(rig, rig.min), count24(rig, rig.max), 16777215.0 / (rig.max - rig.min), rig,
+                       0.01, 1.0, final.frames_dropped, "hostile stream (udp)");
   EXPECT_NE(drive.log().find("HOLD: non-finite command on leg 3"), std::string::npos) << drive.log();
   EXPECT_NE(drive.log().find("HOLD: command out of range on leg 6"), std::string::npos) << drive.log();
 }
@@ -793,10 +832,12 @@ TEST(Drive, AStalledOrKilledServerParksTheLegs) {
   UdpPort udp(port);
   DriveStatusWatcher watch(domain);
   ChildProcess serve(OTOLITH_BINARY, serve_args(cfg), temp_path("drive152-serve.log"));
-  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", cfg}, temp_path("drive152-sim.log"));
-  ChildProcess drive(OTOLITH_BINARY, {"drive", "--protocol", "motion4sim-direct", "--udp", "127.0.0.1:" + std::to_string(port),
-                                      "--config", cfg},
-                     temp_path("drive152.log"));
+  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", cfg},
+                   temp_path("drive152-sim.log"));
+  ChildProcess drive(
+      OTOLITH_BINARY,
+      {"drive", "--protocol", "motion4sim-direct", "--udp", "127.0.0.1:" + std::to_string(port), "--config", cfg},
+      temp_path("drive152.log"));
   const std::string name = "udp 127.0.0.1:" + std::to_string(port);
   ASSERT_TRUE(wait_until([&] { return state_of(watch.of(name)) == "FOLLOW"; }, 30.0)) << drive.log() << serve.log();
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
@@ -823,10 +864,11 @@ TEST(Drive, AStalledOrKilledServerParksTheLegs) {
   for (std::int64_t at : {stop_parked, kill_parked}) {
     const Decoded* parked = last_before(frames, at);
     ASSERT_NE(parked, nullptr);
-    for (std::size_t k = 0; k < 6; ++k) EXPECT_NEAR(parked->v[k], count24(rig, rig.neutral[k]), 1.0) << "parked at neutral";
+    for (std::size_t k = 0; k < 6; ++k)
+      EXPECT_NEAR(parked->v[k], count24(rig, rig.neutral[k]), 1.0) << "parked at neutral";
   }
-  expect_within_limits(frames, count24(rig, rig.min), count24(rig, rig.max), 16777215.0 / (rig.max - rig.min), rig, 0.01,
-                       1.0, watch.of(name).frames_dropped, "stalled and killed server (udp)");
+  expect_within_limits(frames, count24(rig, rig.min), count24(rig, rig.max), 16777215.0 / (rig.max - rig.min), rig,
+                       0.01, 1.0, watch.of(name).frames_dropped, "stalled and killed server (udp)");
 }
 
 // The USB serial adapter is pulled mid-drive (the pseudo-terminal's other end closed) and plugged
@@ -840,7 +882,8 @@ TEST(Drive, AnUnpluggedSerialPortIsReportedRetriedAndRecovered) {
   PtyPort pty(temp_path("ttyUSB-drive153"));
   DriveStatusWatcher watch(domain);
   FakeServer fake(domain);
-  ChildProcess drive(OTOLITH_BINARY, {"drive", "--protocol", "motion4sim-direct", "--serial", pty.link(), "--config", cfg},
+  ChildProcess drive(OTOLITH_BINARY,
+                     {"drive", "--protocol", "motion4sim-direct", "--serial", pty.link(), "--config", cfg},
                      temp_path("drive153.log"));
   const std::string name = pty.link();
   ASSERT_TRUE(wait_until([&] { return watch.of(name).sequence_number > 0; }, 20.0)) << drive.log();
@@ -887,9 +930,10 @@ TEST(Drive, AnUnpluggedSerialPortIsReportedRetriedAndRecovered) {
     }
   ASSERT_NE(after, nullptr) << "nothing after the port came back";
   for (std::size_t k = 0; k < 6; ++k)
-    EXPECT_EQ(after->v[k], before->v[k]) << "the controller gets again exactly what it last got, then a park from there";
-  expect_within_limits(frames, count24(rig, rig.min), count24(rig, rig.max), 16777215.0 / (rig.max - rig.min), rig, 0.01,
-                       1.0, up.frames_dropped, "unplugged and back (pty)");
+    EXPECT_EQ(after->v[k], before->v[k])
+        << "the controller gets again exactly what it last got, then a park from there";
+  expect_within_limits(frames, count24(rig, rig.min), count24(rig, rig.max), 16777215.0 / (rig.max - rig.min), rig,
+                       0.01, 1.0, up.frames_dropped, "unplugged and back (pty)");
 }
 
 // ODrive with `home: controller`: before anything moves each axis is asked where it is ("f motor",

@@ -55,7 +55,8 @@ void strip_timing(nlohmann::json& j) {
 }  // namespace
 
 TEST(Eval, TwoRunsGiveIdenticalJsonApartFromStepTimes) {
-  const std::vector<std::string> args = {"--scenario", "thesis-lane-change-brake", "--algorithm", "classical", "--json"};
+  const std::vector<std::string> args = {"--scenario", "thesis-lane-change-brake", "--algorithm", "classical",
+                                         "--json"};
   auto a = nlohmann::json::parse(run_eval(args, "det-a"));
   auto b = nlohmann::json::parse(run_eval(args, "det-b"));
   ASSERT_TRUE(a["results"][0].contains("step_time_us"));
@@ -85,20 +86,22 @@ TEST(Eval, TwoRunsGiveIdenticalJsonApartFromStepTimes) {
   EXPECT_TRUE(r["false_cues"].is_number_integer());
   // The false cues' totals next to the felt score: channel-samples of the force and rotation channels.
   const auto& by = r["false_cues_by_channel"];
-  EXPECT_EQ(r["false_cues_specific_force"].get<int>(), by["f_x"].get<int>() + by["f_y"].get<int>() + by["f_z"].get<int>());
+  EXPECT_EQ(r["false_cues_specific_force"].get<int>(),
+            by["f_x"].get<int>() + by["f_y"].get<int>() + by["f_z"].get<int>());
   EXPECT_EQ(r["false_cues_rotation"].get<int>(), by["w_x"].get<int>() + by["w_y"].get<int>() + by["w_z"].get<int>());
 }
 
 // gap_closed is the share of the way from the classical washout to the rules oracle
 // (oracle:rotation_felt_fraction=0.9:vertical_tilt_fraction=0.9), gap_closed_free to the
-// unconstrained one (docs/design/evaluation.md#gap-closed). With any oracle asked for, eval obtains both: a requested one
-// is recognised by its configuration (here the rules oracle with its overrides in the other order),
-// the other is evaluated for the reference only, as the classical washout is when not asked for.
-// Cross-checked by a second run that asks for the other two.
+// unconstrained one (docs/design/evaluation.md#gap-closed). With any oracle asked for, eval obtains both: a requested
+// one is recognised by its configuration (here the rules oracle with its overrides in the other order), the other is
+// evaluated for the reference only, as the classical washout is when not asked for. Cross-checked by a second run that
+// asks for the other two.
 TEST(Eval, GapClosedAgainstTheRulesOracleAndGapClosedFreeAgainstTheUnconstrainedOne) {
-  const auto a = nlohmann::json::parse(run_eval({"--scenario", "step-brake", "--algorithm",
-                                                 "mpc,oracle:vertical_tilt_fraction=0.9:rotation_felt_fraction=0.9", "--json"},
-                                                "gap-a"));
+  const auto a =
+      nlohmann::json::parse(run_eval({"--scenario", "step-brake", "--algorithm",
+                                      "mpc,oracle:vertical_tilt_fraction=0.9:rotation_felt_fraction=0.9", "--json"},
+                                     "gap-a"));
   const auto& g = a["gap_reference"];
   EXPECT_FALSE(g["classical_is_a_result"].get<bool>());
   EXPECT_TRUE(g["oracle_is_a_result"].get<bool>());
@@ -114,7 +117,8 @@ TEST(Eval, GapClosedAgainstTheRulesOracleAndGapClosedFreeAgainstTheUnconstrained
   EXPECT_TRUE(a["results"][1]["gap_closed"].is_null());  // the reference itself
   EXPECT_NEAR(a["results"][1]["gap_closed_free"].get<double>(), (c - rules) / (c - free), 1e-12);
 
-  const auto b = nlohmann::json::parse(run_eval({"--scenario", "step-brake", "--algorithm", "classical,oracle", "--json"}, "gap-b"));
+  const auto b = nlohmann::json::parse(
+      run_eval({"--scenario", "step-brake", "--algorithm", "classical,oracle", "--json"}, "gap-b"));
   const auto& h = b["gap_reference"];
   EXPECT_TRUE(h["classical_is_a_result"].get<bool>());
   EXPECT_FALSE(h["oracle_is_a_result"].get<bool>());
@@ -128,7 +132,8 @@ TEST(Eval, GapClosedAgainstTheRulesOracleAndGapClosedFreeAgainstTheUnconstrained
 
 TEST(Eval, ClassicalHasNoViolationOnAnyBuiltInScenario) {
   for (const auto& s : vehicle::builtin_scenarios()) {
-    const auto j = nlohmann::json::parse(run_eval({"--scenario", s.name, "--algorithm", "classical", "--json"}, "all-" + s.name));
+    const auto j =
+        nlohmann::json::parse(run_eval({"--scenario", s.name, "--algorithm", "classical", "--json"}, "all-" + s.name));
     const auto& r = j["results"][0];
     EXPECT_EQ(r["violations"], 0) << s.name;
     EXPECT_EQ(r["limiter_active_samples"], 0) << s.name;
@@ -216,15 +221,15 @@ TEST(Eval, TheReportIsSelfContainedAndRendersInABrowser) {
   std::stringstream s;
   s << in.rdbuf();
   const std::string html = s.str();
-  EXPECT_EQ(html.find("/*OTOLITH_"), std::string::npos);    // every marker filled
-  EXPECT_EQ(html.find("<script src"), std::string::npos);   // nothing loaded from elsewhere
+  EXPECT_EQ(html.find("/*OTOLITH_"), std::string::npos);   // every marker filled
+  EXPECT_EQ(html.find("<script src"), std::string::npos);  // nothing loaded from elsewhere
   EXPECT_NE(html.find("uPlot"), std::string::npos);
   if (access("/usr/bin/chromium", X_OK) != 0) GTEST_SKIP() << "no chromium to render the report";
   ChildProcess browser("/usr/bin/chromium",
                        {"--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                        "--user-data-dir=" + temp_path("chromium-profile"), "--virtual-time-budget=5000",
-                        "--dump-dom", "file://" + report},
+                        "--user-data-dir=" + temp_path("chromium-profile"), "--virtual-time-budget=5000", "--dump-dom",
+                        "file://" + report},
                        temp_path("chromium.log"));
   ASSERT_EQ(browser.wait(90.0), 0) << browser.log();
   std::ifstream dom_in(temp_path("chromium.log") + ".out");
@@ -237,12 +242,14 @@ TEST(Eval, TheReportIsSelfContainedAndRendersInABrowser) {
 }
 
 TEST(Eval, BadInputIsRejectedWithTheReason) {
-  const std::string implausible = write_temp_file("implausible.csv",
-      "t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.01,0,70,-9.8,0,0,0\n");
+  const std::string implausible =
+      write_temp_file("implausible.csv", "t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.01,0,70,-9.8,0,0,0\n");
   EXPECT_NE(run_eval({"--csv", implausible, "--algorithm", "classical"}, "bad1", 2)
-                .find("implausible.csv:3: physically implausible"), std::string::npos);
-  EXPECT_NE(run_eval({"--scenario", "slalom", "--algorithm", "classical,magic"}, "bad2", 2)
-                .find("unknown algorithm 'magic'"), std::string::npos);
+                .find("implausible.csv:3: physically implausible"),
+            std::string::npos);
+  EXPECT_NE(
+      run_eval({"--scenario", "slalom", "--algorithm", "classical,magic"}, "bad2", 2).find("unknown algorithm 'magic'"),
+      std::string::npos);
   EXPECT_NE(run_eval({"--scenario", "slalom"}, "bad3", 2).find("--algorithm"), std::string::npos);
 }
 
@@ -252,7 +259,8 @@ TEST(Eval, RecordedCsvIsEvaluatedLikeAScenario) {
     const double t = k * 0.01 + (k % 2 ? 0.003 : 0.0);
     text += std::to_string(t) + "," + (t > 1.0 && t < 3.0 ? "-4" : "0") + ",0,-9.80665,0,0,0\n";
   }
-  const auto j = nlohmann::json::parse(run_eval({"--csv", write_temp_file("drive.csv", text), "--algorithm", "classical", "--json"}, "csv"));
+  const auto j = nlohmann::json::parse(
+      run_eval({"--csv", write_temp_file("drive.csv", text), "--algorithm", "classical", "--json"}, "csv"));
   EXPECT_NEAR(j["duration_s"].get<double>(), 5.0, 0.02);
   EXPECT_EQ(j["results"][0]["violations"], 0);
   // The braking pulse was rendered: surge onset and a nose-down tilt.

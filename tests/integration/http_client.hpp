@@ -31,7 +31,7 @@ struct Reply {
 };
 
 inline Reply request(int port, http::verb method, const std::string& target, const std::string& body = "",
-              const std::string& token = "") {
+                     const std::string& token = "") {
   net::io_context ioc;
   tcp::resolver resolver(ioc);
   beast::tcp_stream stream(ioc);
@@ -54,12 +54,16 @@ inline Reply request(int port, http::verb method, const std::string& target, con
   stream.socket().shutdown(tcp::socket::shutdown_both, ignored);
   return {static_cast<unsigned>(res.result_int()), res.body()};
 }
-inline Reply get(int port, const std::string& target) { return request(port, http::verb::get, target); }
+inline Reply get(int port, const std::string& target) {
+  return request(port, http::verb::get, target);
+}
 inline Reply post(int port, const std::string& target, const std::string& body, const std::string& token = "") {
   return request(port, http::verb::post, target, body, token);
 }
 
-inline std::string active(int port) { return get(port, "/api/algorithms").js()["active"]; }
+inline std::string active(int port) {
+  return get(port, "/api/algorithms").js()["active"];
+}
 /// The running value of an algorithm's parameter, from GET /api/config (null when it has none).
 inline nlohmann::json parameter_value(int port, const std::string& algorithm, const std::string& name) {
   const nlohmann::json config = get(port, "/api/config").js();
@@ -74,13 +78,15 @@ struct Server {
                                        temp_path("sessions-" + std::to_string(domain)) + "\n" + extra)),
         process(OTOLITH_BINARY, serve_args(config), temp_path("http-serve-" + std::to_string(domain) + ".log")),
         port_(port) {
-    wait_until([&] {
-      try {
-        return get(port_, "/api/status").status == 200;
-      } catch (...) {
-        return false;
-      }
-    }, 20.0);
+    wait_until(
+        [&] {
+          try {
+            return get(port_, "/api/status").status == 200;
+          } catch (...) {
+            return false;
+          }
+        },
+        20.0);
   }
   ~Server() {
     process.signal(SIGTERM);

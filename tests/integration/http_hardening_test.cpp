@@ -75,7 +75,8 @@ class Raw {
     std::string data;
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     while (!closed_) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
       if (left.count() <= 0) break;
       pollfd p{fd_, POLLIN, 0};
       if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) break;
@@ -125,7 +126,9 @@ std::string escaped(const std::string& bytes) {
   return out;
 }
 
-std::string host(int port) { return "127.0.0.1:" + std::to_string(port); }
+std::string host(int port) {
+  return "127.0.0.1:" + std::to_string(port);
+}
 
 /// One request on a fresh connection (Connection: close); the whole response.
 std::string raw_exchange(int port, const std::string& head_and_body, double timeout_s = 10.0) {
@@ -138,7 +141,8 @@ std::string http_request(int port, const std::string& method, const std::string&
                          const std::string& host_header = "") {
   std::string r = method + " " + target + " HTTP/1.1\r\nHost: " + (host_header.empty() ? host(port) : host_header) +
                   "\r\nConnection: close\r\n" + extra_headers;
-  if (!body.empty() || method == "POST" || method == "PUT") r += "Content-Length: " + std::to_string(body.size()) + "\r\n";
+  if (!body.empty() || method == "POST" || method == "PUT")
+    r += "Content-Length: " + std::to_string(body.size()) + "\r\n";
   return raw_exchange(port, r + "\r\n" + body);
 }
 std::string body_of(const std::string& response) {
@@ -155,13 +159,15 @@ std::string active(int port) {
 std::string upgrade_request(int port, const std::string& extra = "", const std::string& target = "/ws") {
   return "GET " + target + " HTTP/1.1\r\nHost: " + host(port) +
          "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
-         "Sec-WebSocket-Version: 13\r\n" + extra + "\r\n";
+         "Sec-WebSocket-Version: 13\r\n" +
+         extra + "\r\n";
 }
 /// Status line of a /ws upgrade attempt (101 accepted), on a connection kept in `keep` if given.
 unsigned upgrade(int port, const std::string& extra = "", std::unique_ptr<Raw>* keep = nullptr) {
   auto raw = std::make_unique<Raw>(port);
   raw->send(upgrade_request(port, extra));
-  const std::string reply = raw->receive(10.0, [](const std::string& d) { return d.find("\r\n\r\n") != std::string::npos; });
+  const std::string reply =
+      raw->receive(10.0, [](const std::string& d) { return d.find("\r\n\r\n") != std::string::npos; });
   if (keep) *keep = std::move(raw);
   return status_of(reply);
 }
@@ -178,12 +184,15 @@ std::unique_ptr<WebSocket> websocket(net::io_context& ioc, int port) {
 struct Server {
   Server(int domain, int port, const std::string& extra = "", const std::string& shell_prefix = "",
          const std::string& listen_host = "127.0.0.1")
-      : config(test_config(domain, "http:\n  listen: " + listen_host + ":" + std::to_string(port) + "\n  sessions_dir: " +
-                                       temp_path("sessions-" + std::to_string(domain)) + "\n" + extra)),
-        process(shell_prefix.empty() ? OTOLITH_BINARY : "/bin/sh",
-                shell_prefix.empty() ? serve_args(config)
-                                     : std::vector<std::string>{"-c", shell_prefix + " exec " OTOLITH_BINARY " serve --config " + config},
-                temp_path("hardening-serve-" + std::to_string(domain) + ".log")),
+      : config(test_config(domain, "http:\n  listen: " + listen_host + ":" + std::to_string(port) +
+                                       "\n  sessions_dir: " + temp_path("sessions-" + std::to_string(domain)) + "\n" +
+                                       extra)),
+        process(
+            shell_prefix.empty() ? OTOLITH_BINARY : "/bin/sh",
+            shell_prefix.empty()
+                ? serve_args(config)
+                : std::vector<std::string>{"-c", shell_prefix + " exec " OTOLITH_BINARY " serve --config " + config},
+            temp_path("hardening-serve-" + std::to_string(domain) + ".log")),
         port_(port) {
     up = wait_until([&] { return status_of(http_request(port_, "GET", "/api/status")) == 200; }, 20.0);
   }
@@ -208,14 +217,17 @@ TEST(HttpHardening, NonUtf8AndHostileBytesAreAnsweredAndTheLoopKeepsPublishing) 
   ASSERT_TRUE(wait_until([&] { return get_json(port, "/api/status").value("mode", "") == "ACTIVE"; }, 20.0))
       << s.process.log();
   // Each of these killed the server with SIGABRT (json::dump of a message carrying the raw bytes).
-  const std::vector<std::string> targets = {"/\xff", "/api/\xc3\x28", "/api/sessions/\xfe\xff", "/\x80x?y=\xff",
-                                            "/api/sessions/\xed\xa0\x80/samples.csv", "/%ff\xff"};
+  const std::vector<std::string> targets = {
+      "/\xff",   "/api/\xc3\x28", "/api/sessions/\xfe\xff", "/\x80x?y=\xff", "/api/sessions/\xed\xa0\x80/samples.csv",
+      "/%ff\xff"};
   for (const auto& target : targets) {
     const unsigned status = status_of(http_request(port, "GET", target));
     EXPECT_TRUE(status == 400u || status == 404u) << escaped(target) << ": " << status;
   }
   // Non-UTF-8 in a JSON body and in a header value.
-  EXPECT_EQ(status_of(http_request(port, "POST", "/api/algorithm", "Content-Type: application/json\r\n", "{\"name\": \"\xff\"}")), 400u);
+  EXPECT_EQ(status_of(http_request(port, "POST", "/api/algorithm", "Content-Type: application/json\r\n",
+                                   "{\"name\": \"\xff\"}")),
+            400u);
   EXPECT_EQ(status_of(http_request(port, "GET", "/api/status", "X-Junk: \xff\xfe\r\n")), 200u);
   EXPECT_TRUE(s.process.running()) << s.process.log();
   // Still the same algorithm, still ACTIVE, and the commands keep coming.
@@ -234,9 +246,10 @@ TEST(HttpHardening, MalformedRequestsGet400AndAreClosedAndHeadHasNoBody) {
   const int domain = 101, port = 18201;
   Server s(domain, port);
   ASSERT_TRUE(s.up) << s.process.log();
-  for (const std::string bad : {"NOT A REQUEST\r\n\r\n", "GET / HTTP/1.1\r\nno colon here\r\n\r\n",
-                                "GET /\x01 HTTP/1.1\r\nHost: x\r\n\r\n", "GET / HTTP/1.1\r\nContent-Length: abc\r\n\r\n",
-                                "\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03"}) {  // the last: a TLS ClientHello
+  for (const std::string bad :
+       {"NOT A REQUEST\r\n\r\n", "GET / HTTP/1.1\r\nno colon here\r\n\r\n", "GET /\x01 HTTP/1.1\r\nHost: x\r\n\r\n",
+        "GET / HTTP/1.1\r\nContent-Length: abc\r\n\r\n",
+        "\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03"}) {  // the last: a TLS ClientHello
     Raw raw(port);
     raw.send(bad);
     const std::string reply = raw.receive(10.0);
@@ -297,7 +310,8 @@ TEST(HttpHardening, CrossSiteRequestsForeignHostsAndForeignWebSocketOriginsAreRe
   // What any web page can send (a "simple" cross-site request, no preflight): refused, nothing changes.
   EXPECT_EQ(status_of(http_request(port, "POST", "/api/algorithm", evil, R"({"name": "mpc"})")), 403u);
   EXPECT_EQ(status_of(http_request(port, "PUT", "/api/config", evil,
-                                   R"({"algorithms": {"classical": {"tilt_scale": [0.1, 0.1]}}})")), 403u);
+                                   R"({"algorithms": {"classical": {"tilt_scale": [0.1, 0.1]}}})")),
+            403u);
   EXPECT_EQ(status_of(http_request(port, "POST", "/api/park", evil)), 403u);
   EXPECT_EQ(status_of(http_request(port, "POST", "/api/algorithm", "Origin: null\r\n", R"({"name": "mpc"})")), 403u);
   EXPECT_EQ(active(port), "classical");
@@ -307,7 +321,8 @@ TEST(HttpHardening, CrossSiteRequestsForeignHostsAndForeignWebSocketOriginsAreRe
   // The dashboard's own origin, a configured one, and no Origin at all (curl) are accepted (one
   // switch only: switches are rate-limited).
   EXPECT_EQ(status_of(http_request(port, "POST", "/api/algorithm", "Origin: http://" + host(port) + "\r\n",
-                                   R"({"name": "optimal"})")), 200u);
+                                   R"({"name": "optimal"})")),
+            200u);
   EXPECT_EQ(active(port), "optimal");
   EXPECT_EQ(status_of(http_request(port, "POST", "/api/park", "Origin: http://dash.example:9000\r\n")), 200u);
   EXPECT_EQ(status_of(http_request(port, "POST", "/api/engage", "")), 200u);
@@ -322,7 +337,8 @@ TEST(HttpHardening, CrossSiteRequestsForeignHostsAndForeignWebSocketOriginsAreRe
   // A rebinding page: its own name in Host and Origin.
   const std::string rebound = "rebind.example:" + std::to_string(port);
   EXPECT_EQ(status_of(http_request(port, "POST", "/api/algorithm", "Origin: http://" + rebound + "\r\n",
-                                   R"({"name": "mpc"})", rebound)), 421u);
+                                   R"({"name": "mpc"})", rebound)),
+            421u);
   EXPECT_EQ(active(port), "optimal");
 
   // /ws upgrades: a foreign Origin or Host is refused; the own origin and no Origin are accepted.
@@ -331,8 +347,10 @@ TEST(HttpHardening, CrossSiteRequestsForeignHostsAndForeignWebSocketOriginsAreRe
   EXPECT_EQ(upgrade(port), 101u);
   {
     Raw raw(port);
-    raw.send("GET /ws HTTP/1.1\r\nHost: " + rebound + "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-             "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\nOrigin: http://" + rebound + "\r\n\r\n");
+    raw.send("GET /ws HTTP/1.1\r\nHost: " + rebound +
+             "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+             "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\nOrigin: http://" +
+             rebound + "\r\n\r\n");
     EXPECT_EQ(status_of(raw.receive(10.0)), 421u);
   }
   EXPECT_TRUE(s.process.running());
@@ -347,7 +365,7 @@ TEST(HttpHardening, AtTheCapsTheOldestStreamAndTheOldestIdleConnectionMakeRoom) 
   ASSERT_EQ(upgrade(port, "", &ws1), 101u);
   ASSERT_EQ(upgrade(port, "", &ws2), 101u);
   ASSERT_EQ(upgrade(port, "", &ws3), 101u);  // today: 503
-  ws1->receive(5.0);  // the frames it was sent, then the close
+  ws1->receive(5.0);                         // the frames it was sent, then the close
   EXPECT_TRUE(ws1->closed());
   ws2->receive(0.3);
   EXPECT_FALSE(ws2->closed());
@@ -414,7 +432,8 @@ TEST(HttpHardening, TheBearerSchemeIsCaseInsensitive) {
   Server s(domain, port, "  token: s3cret\n");
   ASSERT_TRUE(s.up) << s.process.log();
   auto post = [&](const std::string& authorization, const std::string& path, const std::string& body = "") {
-    return status_of(http_request(port, "POST", path, authorization.empty() ? "" : "authorization: " + authorization + "\r\n", body));
+    return status_of(http_request(port, "POST", path,
+                                  authorization.empty() ? "" : "authorization: " + authorization + "\r\n", body));
   };
   EXPECT_EQ(post("bearer s3cret", "/api/algorithm", R"({"name": "mpc"})"), 200u);
   EXPECT_EQ(active(port), "mpc");
@@ -439,7 +458,8 @@ TEST(HttpHardening, ANonLoopbackListenWithoutATokenRefusesToStart) {
   // Explicitly allowed: it starts; an IP literal Host with the port is fine, a name is not.
   Server s(domain, port, "  allow_unauthenticated: true\n", "", "0.0.0.0");
   ASSERT_TRUE(s.up) << s.process.log();
-  EXPECT_EQ(status_of(http_request(port, "GET", "/api/status", "", "", "attacker.example:" + std::to_string(port))), 421u);
+  EXPECT_EQ(status_of(http_request(port, "GET", "/api/status", "", "", "attacker.example:" + std::to_string(port))),
+            421u);
 }
 
 TEST(HttpHardening, AcceptErrorsBackOffWithOneLogLinePerBurst) {
@@ -631,7 +651,8 @@ TEST(HttpHardening, DownloadsAreStreamedWithBoundedMemoryAndTheApiStaysLive) {
   // are on loopback), the others are told to come back later
   int streaming = 0, refused = 0;
   for (auto& c : clients) {
-    const std::string head = c->receive(5.0, [](const std::string& d) { return d.find("\r\n\r\n") != std::string::npos; });
+    const std::string head =
+        c->receive(5.0, [](const std::string& d) { return d.find("\r\n\r\n") != std::string::npos; });
     const unsigned st = status_of(head);
     streaming += st == 200;
     refused += st == 503 && head.find("Retry-After") != std::string::npos;
@@ -641,14 +662,17 @@ TEST(HttpHardening, DownloadsAreStreamedWithBoundedMemoryAndTheApiStaysLive) {
   clients.clear();
   // AND a client that reads gets the file byte for byte (once the slots are free again)
   std::string body;
-  ASSERT_TRUE(wait_until([&] {
-    Raw reader(port);
-    reader.send("GET /api/sessions/" + id + "/session.mcap HTTP/1.1\r\nHost: " + host(port) + "\r\nConnection: close\r\n\r\n");
-    const std::string all = reader.receive(60.0);
-    if (status_of(all) != 200) return false;
-    body = body_of(all);
-    return true;
-  }, 30.0));
+  ASSERT_TRUE(wait_until(
+      [&] {
+        Raw reader(port);
+        reader.send("GET /api/sessions/" + id + "/session.mcap HTTP/1.1\r\nHost: " + host(port) +
+                    "\r\nConnection: close\r\n\r\n");
+        const std::string all = reader.receive(60.0);
+        if (status_of(all) != 200) return false;
+        body = body_of(all);
+        return true;
+      },
+      30.0));
   EXPECT_EQ(body.size(), mcap_bytes.size());
   EXPECT_TRUE(body == mcap_bytes);
   EXPECT_TRUE(s.process.running());
@@ -667,7 +691,8 @@ TEST(HttpHardening, SavingOrRestoringTheConfigurationRefusesWhatTheStartRefusesW
   }();
   // A save with a change, so that there is a backup to restore.
   ASSERT_EQ(status_of(http_request(port, "PUT", "/api/config", "Content-Type: application/json\r\n",
-                                   R"({"algorithms": {"classical": {"tilt_scale": [0.5, 0.5]}}})")), 200u);
+                                   R"({"algorithms": {"classical": {"tilt_scale": [0.5, 0.5]}}})")),
+            200u);
   const std::string saved = http_request(port, "POST", "/api/config/save");
   ASSERT_EQ(status_of(saved), 200u) << saved;
   const std::string dir = std::filesystem::path(path).parent_path().string();
@@ -684,7 +709,8 @@ TEST(HttpHardening, SavingOrRestoringTheConfigurationRefusesWhatTheStartRefusesW
     std::function<void()> make;
   };
   const std::vector<Case> cases = {
-      {"a 100 MB file", "larger than", [&] { std::ofstream(path) << original << "# " << std::string(100u << 20, 'x') << "\n"; }},
+      {"a 100 MB file", "larger than",
+       [&] { std::ofstream(path) << original << "# " << std::string(100u << 20, 'x') << "\n"; }},
       {"a link to /dev/zero", "not a regular file", [&] { std::filesystem::create_symlink("/dev/zero", path); }},
       {"a FIFO", "not a regular file", [&] { ASSERT_EQ(::mkfifo(path.c_str(), 0644), 0); }},
   };
@@ -709,9 +735,9 @@ TEST(HttpHardening, SavingOrRestoringTheConfigurationRefusesWhatTheStartRefusesW
   std::ofstream(path) << original;
   const std::string huge_backup = path + ".bak-20990101-000000";
   std::ofstream(huge_backup) << original << "# " << std::string(100u << 20, 'x') << "\n";
-  const std::string restore = http_request(port, "POST", "/api/config/restore",
-                                           "Content-Type: application/json\r\n",
-                                           R"({"backup": ")" + std::filesystem::path(huge_backup).filename().string() + "\"}");
+  const std::string restore =
+      http_request(port, "POST", "/api/config/restore", "Content-Type: application/json\r\n",
+                   R"({"backup": ")" + std::filesystem::path(huge_backup).filename().string() + "\"}");
   EXPECT_EQ(status_of(restore), 409u) << restore;
   EXPECT_NE(body_of(restore).find("larger than"), std::string::npos) << restore;
   std::filesystem::remove(huge_backup);

@@ -24,11 +24,11 @@ namespace net = boost::asio;
 using tcp = net::ip::tcp;
 using nlohmann::json;
 
-
 TEST(Http, EveryEndpointAndEveryBadRequestGivesAClearAnswerAndChangesNothing) {
   const int domain = 67, port = 18167;
   Server s(domain, port, "engage:\n  engage_time_s: 0.3\n");
-  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", s.config}, temp_path("http-sim67.log"));
+  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", s.config},
+                   temp_path("http-sim67.log"));
 
   // Status, algorithms, the dashboard and its files.
   const auto status = get(port, "/api/status");
@@ -64,13 +64,17 @@ TEST(Http, EveryEndpointAndEveryBadRequestGivesAClearAnswerAndChangesNothing) {
   auto bad = request(port, http::verb::put, "/api/config", R"({"algorithms": {"classical": {"tilt_scale": [9, 9]}}})");
   EXPECT_EQ(bad.status, 400u);
   EXPECT_EQ(bad.js()["field"], "algorithms.classical.tilt_scale");
-  bad = request(port, http::verb::put, "/api/config", R"({"algorithms": {"classical": {"tilt_scale": [0.5, 0.5], "bogus": 1}}})");
+  bad = request(port, http::verb::put, "/api/config",
+                R"({"algorithms": {"classical": {"tilt_scale": [0.5, 0.5], "bogus": 1}}})");
   EXPECT_EQ(bad.status, 400u);
   EXPECT_EQ(bad.js()["field"], "algorithms.classical.bogus");
   EXPECT_EQ(request(port, http::verb::put, "/api/config", R"({"loop": {"rate_hz": 50}})").status, 400u);
   EXPECT_EQ(request(port, http::verb::put, "/api/config", "not json").status, 400u);
   EXPECT_EQ(tilt_scale(), before);  // nothing changed, not even the valid half of the second request
-  EXPECT_EQ(request(port, http::verb::put, "/api/config", R"({"algorithms": {"classical": {"tilt_scale": [0.5, 0.45]}}})").status, 200u);
+  EXPECT_EQ(
+      request(port, http::verb::put, "/api/config", R"({"algorithms": {"classical": {"tilt_scale": [0.5, 0.45]}}})")
+          .status,
+      200u);
   EXPECT_EQ(tilt_scale(), json({0.5, 0.45}));
   // A choice whose values are numbers takes a JSON integer as well as its text (it was refused:
   // "must be a string"); a fraction or another type is refused by name.
@@ -84,11 +88,13 @@ TEST(Http, EveryEndpointAndEveryBadRequestGivesAClearAnswerAndChangesNothing) {
   EXPECT_EQ(bad.status, 400u);
   EXPECT_EQ(bad.js()["field"], "algorithms.mpc.reference_method");
   EXPECT_EQ(reference_method(), shipped_method);
-  const auto as_number = request(port, http::verb::put, "/api/config", R"({"algorithms": {"mpc": {"reference_method": 3}}})");
+  const auto as_number =
+      request(port, http::verb::put, "/api/config", R"({"algorithms": {"mpc": {"reference_method": 3}}})");
   EXPECT_EQ(as_number.status, 200u) << as_number.body;
   EXPECT_EQ(reference_method(), "3");
-  EXPECT_EQ(request(port, http::verb::put, "/api/config", R"({"algorithms": {"mpc": {"reference_method": ")" +
-                                                              shipped_method.get<std::string>() + R"("}}})").status,
+  EXPECT_EQ(request(port, http::verb::put, "/api/config",
+                    R"({"algorithms": {"mpc": {"reference_method": ")" + shipped_method.get<std::string>() + R"("}}})")
+                .status,
             200u);
   EXPECT_EQ(reference_method(), shipped_method);
 
@@ -112,10 +118,12 @@ TEST(Http, EveryEndpointAndEveryBadRequestGivesAClearAnswerAndChangesNothing) {
   ASSERT_TRUE(wait_until([&] { return get(port, "/api/status").js()["mode"] == "ACTIVE"; }, 20.0)) << s.process.log();
   EXPECT_EQ(post(port, "/api/park", "").status, 200u);
   ASSERT_TRUE(wait_until([&] { return get(port, "/api/status").js()["mode"] == "PARKED"; }, 40.0));
-  ASSERT_TRUE(wait_until([&] {
-    const auto list = get(port, "/api/sessions").js();
-    return list.is_array() && !list.empty() && list[0]["recording"] == false;
-  }, 5.0));
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const auto list = get(port, "/api/sessions").js();
+        return list.is_array() && !list.empty() && list[0]["recording"] == false;
+      },
+      5.0));
   const auto session = get(port, "/api/sessions").js()[0];
   EXPECT_GE(session["samples"].get<int>(), 25);  // at least the 0.3 s of ENGAGING
   EXPECT_TRUE(session["metrics"]["f_y"]["rmse"].is_number());
@@ -136,8 +144,8 @@ TEST(Http, StateChangesNeedTheBearerTokenWhenOneIsConfigured) {
   EXPECT_EQ(post(port, "/api/algorithm", R"({"name": "mpc"})", "wrong").status, 401u);
   // So do the configuration file's and the operator's notes' requests
   // (docs/reference/http-api.md#web-security).
-  for (const char* path : {"/api/config/save", "/api/config/restore", "/api/config/undo", "/api/markers",
-                           "/api/sessions/x/notes"})
+  for (const char* path :
+       {"/api/config/save", "/api/config/restore", "/api/config/undo", "/api/markers", "/api/sessions/x/notes"})
     EXPECT_EQ(post(port, path, R"({"text": "a note"})", "wrong").status, 401u) << path;
   EXPECT_EQ(get(port, "/api/markers").js()["revision"], 0);  // no note was added
   EXPECT_EQ(active(port), "classical");
@@ -183,10 +191,11 @@ TEST(Http, SwitchingBetweenAllAlgorithmsUnderLoadNeverJumpsOrViolates) {
   const int domain = 70, port = 18170;
   Observer observer(domain);
   Server s(domain, port, "engage:\n  engage_time_s: 0.3\n");
-  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "mixed-drive", "--config", s.config}, temp_path("http-sim70.log"));
+  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "mixed-drive", "--config", s.config},
+                   temp_path("http-sim70.log"));
   ASSERT_TRUE(wait_until([&] { return get(port, "/api/status").js()["mode"] == "ACTIVE"; }, 20.0)) << s.process.log();
-  const std::vector<std::string> order = {"mpc", "adaptive", "nonlinear", "optimal", "classical", "mpc", "optimal",
-                                          "adaptive", "classical", "nonlinear", "mpc", "classical"};
+  const std::vector<std::string> order = {"mpc",     "adaptive", "nonlinear", "optimal",   "classical", "mpc",
+                                          "optimal", "adaptive", "classical", "nonlinear", "mpc",       "classical"};
   for (const auto& name : order) {
     // One switch per second at most: a 429 (the previous blend still running on a loaded machine)
     // is retried, as a client following Retry-After would.
@@ -211,7 +220,8 @@ TEST(Http, SwitchingBetweenAllAlgorithmsUnderLoadNeverJumpsOrViolates) {
       const auto& l = limits.dof[static_cast<std::size_t>(d)];
       ASSERT_LE(std::abs(b.state.velocity(d) - a.state.velocity(d)), l.acceleration * 0.01 * gap * (1 + 1e-9))
           << "dof " << d << " at command " << b.sequence_number;
-      ASSERT_LE(std::abs(b.state.pose(d) - a.state.pose(d)), (l.velocity + l.acceleration * 0.01) * 0.01 * gap * (1 + 1e-9))
+      ASSERT_LE(std::abs(b.state.pose(d) - a.state.pose(d)),
+                (l.velocity + l.acceleration * 0.01) * 0.01 * gap * (1 + 1e-9))
           << "dof " << d << " at command " << b.sequence_number;
     }
   }

@@ -34,7 +34,9 @@ using nlohmann::json;
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 
-json get_json(int port, const std::string& target) { return otolith::testing::get(port, target).js(); }
+json get_json(int port, const std::string& target) {
+  return otolith::testing::get(port, target).js();
+}
 bool answers(int port) {
   try {
     return get_json(port, "/api/status").is_object();
@@ -47,8 +49,9 @@ bool answers(int port) {
 // the server (each case here would park it for seconds on the code before the fix).
 std::string config_with_http(int domain, int port, const std::string& sessions_dir, const std::string& extra = "",
                              const std::string& dds_yaml = "") {
-  const std::string path = test_config(domain, "loop:\n  input_timeout_ms: 400\nengage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" +
-                                                   std::to_string(port) + "\n  sessions_dir: " + sessions_dir + "\n" + extra);
+  const std::string path =
+      test_config(domain, "loop:\n  input_timeout_ms: 400\nengage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" +
+                              std::to_string(port) + "\n  sessions_dir: " + sessions_dir + "\n" + extra);
   if (dds_yaml.empty()) return path;
   // More keys of the dds section (test_config writes it first): into it, not a second `dds:`.
   std::stringstream text;
@@ -80,7 +83,9 @@ std::string read(const std::string& path) {
   s << in.rdbuf();
   return s.str();
 }
-std::size_t lines(const std::string& text) { return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')); }
+std::size_t lines(const std::string& text) {
+  return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
+}
 
 std::vector<std::string> csv_files(const std::string& dir) {
   std::vector<std::string> out;
@@ -125,7 +130,9 @@ TEST(InputIntegrity, ACorruptedSequenceNumberCostsOneSampleAndTheServerStaysActi
   const json input = get_json(port, "/api/status")["input"];
   EXPECT_EQ(input["sequence_jumps"], 2) << input.dump();
   EXPECT_EQ(input["stale_sequence"], 0) << input.dump();
-  EXPECT_EQ(metric(otolith::testing::get(port, "/metrics").body, "otolith_input_samples_total{outcome=\"sequence_jump\"}"), 2u);
+  EXPECT_EQ(
+      metric(otolith::testing::get(port, "/metrics").body, "otolith_input_samples_total{outcome=\"sequence_jump\"}"),
+      2u);
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(40.0), 0) << server.log();
 }
@@ -171,7 +178,9 @@ TEST(InputIntegrity, ReplayedOldSamplesAreRefused) {
   }
   const json input = get_json(port, "/api/status")["input"];
   EXPECT_GE(input["stale_sequence"].get<int>(), 190) << input.dump();
-  EXPECT_GE(metric(otolith::testing::get(port, "/metrics").body, "otolith_input_samples_total{outcome=\"stale_sequence\"}"), 190u);
+  EXPECT_GE(
+      metric(otolith::testing::get(port, "/metrics").body, "otolith_input_samples_total{outcome=\"stale_sequence\"}"),
+      190u);
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(40.0), 0) << server.log();
 }
@@ -179,7 +188,8 @@ TEST(InputIntegrity, ReplayedOldSamplesAreRefused) {
 namespace {
 /// Publishes `first` (at rest) and `second` (3 m/s² lateral: a clear roll if it drives) at 100 Hz
 /// for `seconds`; `first` pauses from `stall_from_s` for `stall_s`.
-void publish_both(Publisher& first, Publisher& second, double seconds, double stall_from_s = -1.0, double stall_s = 0.0) {
+void publish_both(Publisher& first, Publisher& second, double seconds, double stall_from_s = -1.0,
+                  double stall_s = 0.0) {
   for (int k = 0; k < static_cast<int>(seconds * 100); ++k) {
     const double t = k * 0.01;
     if (!(t >= stall_from_s && t < stall_from_s + stall_s)) first.send(0.0);
@@ -223,7 +233,9 @@ TEST(InputIntegrity, ASecondPublisherNeverTakesOverByItselfAndTheOperatorCanChoo
   EXPECT_NE(input["publisher"], input["last_foreign_publisher"]);
   EXPECT_EQ(input["takeover_policy"], "when_parked") << input.dump();
   EXPECT_EQ(input["followed_live"], true) << input.dump();
-  EXPECT_GE(metric(otolith::testing::get(port, "/metrics").body, "otolith_input_samples_total{outcome=\"foreign_publisher\"}"), 150u);
+  EXPECT_GE(metric(otolith::testing::get(port, "/metrics").body,
+                   "otolith_input_samples_total{outcome=\"foreign_publisher\"}"),
+            150u);
   EXPECT_NE(server.log().find("another publisher"), std::string::npos) << server.log();
   const std::string first_id = input["publisher"], second_id = input["last_foreign_publisher"];
 
@@ -259,17 +271,22 @@ TEST(InputIntegrity, ASecondPublisherNeverTakesOverByItselfAndTheOperatorCanChoo
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   });
-  const bool parked = wait_until([&] {
-    const auto c = observer.commands();
-    return !c.empty() && c.back().message.mode == CueingMode::kParked;
-  }, 40.0);
+  const bool parked = wait_until(
+      [&] {
+        const auto c = observer.commands();
+        return !c.empty() && c.back().message.mode == CueingMode::kParked;
+      },
+      40.0);
   const Reply followed = post(port, "/api/input/follow", choose);
   ASSERT_TRUE(wait_until([&] { return get_json(port, "/api/status")["input"]["publisher"] == second_id; }, 5.0));
   ASSERT_EQ(post(port, "/api/engage", "").status, 200u);
-  const bool tilted = wait_until([&] {
-    const auto c = observer.commands();
-    return !c.empty() && c.back().message.mode == CueingMode::kActive && std::abs(c.back().message.state.pose(3)) > 1.0 * kDeg;
-  }, 40.0);
+  const bool tilted = wait_until(
+      [&] {
+        const auto c = observer.commands();
+        return !c.empty() && c.back().message.mode == CueingMode::kActive &&
+               std::abs(c.back().message.state.pose(3)) > 1.0 * kDeg;
+      },
+      40.0);
   input = get_json(port, "/api/status")["input"];
   stop = true;
   drive.join();
@@ -294,7 +311,8 @@ TEST(InputIntegrity, WithTheAfterSilencePolicyASecondPublisherTakesOverLoudly) {
   Observer observer(domain);
   Publisher first(domain, "vehicle-128-a"), second(domain, "vehicle-128-b");
   ChildProcess server(OTOLITH_BINARY,
-                      serve_args(config_with_http(domain, port, temp_path("sessions-128"), "", "  publisher_takeover: after_silence\n")),
+                      serve_args(config_with_http(domain, port, temp_path("sessions-128"), "",
+                                                  "  publisher_takeover: after_silence\n")),
                       temp_path("serve128.log"));
   ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
   engage(observer, first);
@@ -309,10 +327,13 @@ TEST(InputIntegrity, WithTheAfterSilencePolicyASecondPublisherTakesOverLoudly) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   });
-  const bool tilted = wait_until([&] {
-    const auto c = observer.commands();
-    return !c.empty() && c.back().message.mode == CueingMode::kActive && std::abs(c.back().message.state.pose(3)) > 1.0 * kDeg;
-  }, 40.0);
+  const bool tilted = wait_until(
+      [&] {
+        const auto c = observer.commands();
+        return !c.empty() && c.back().message.mode == CueingMode::kActive &&
+               std::abs(c.back().message.state.pose(3)) > 1.0 * kDeg;
+      },
+      40.0);
   const json input = get_json(port, "/api/status")["input"];
   stop = true;
   drive.join();
@@ -399,12 +420,14 @@ TEST(Sessions, ASessionSurvivesKill9AndIsListedAgainAfterARestart) {
   EXPECT_TRUE(s["truncated_reason"].is_string());
   EXPECT_GE(s["rows"].get<std::size_t>(), rows_at_kill);
   EXPECT_TRUE(s["metrics"].is_object());
-  const std::string csv = otolith::testing::get(port, "/api/sessions/" + s["id"].get<std::string>() + "/samples.csv").body;
+  const std::string csv =
+      otolith::testing::get(port, "/api/sessions/" + s["id"].get<std::string>() + "/samples.csv").body;
   ASSERT_FALSE(csv.empty());
   EXPECT_EQ(csv.back(), '\n');
   EXPECT_EQ(lines(csv) - 1, s["rows"].get<std::size_t>());
   const std::string last_row = csv.substr(csv.rfind('\n', csv.size() - 2) + 1);
-  EXPECT_EQ(std::count(last_row.begin(), last_row.end(), ','), 43) << last_row;  // 44 columns (leg1..leg6, then predictor,preview_weight,route_weight,pedal_weight)
+  EXPECT_EQ(std::count(last_row.begin(), last_row.end(), ','), 43)
+      << last_row;  // 44 columns (leg1..leg6, then predictor,preview_weight,route_weight,pedal_weight)
   again.signal(SIGTERM);
   EXPECT_EQ(again.wait(40.0), 0) << again.log();
 }
@@ -431,10 +454,13 @@ TEST(Sessions, AFullDiskTruncatesTheSessionWithAReasonAndTheServerCarriesOn) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   // WHEN the vehicle stops: the session ends (PARKED) and is closed
-  ASSERT_TRUE(wait_until([&] {
-    const json s = get_json(port, "/api/sessions");
-    return s.is_array() && s.size() == 1 && s[0]["recording"] == false;
-  }, 40.0)) << server.log();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const json s = get_json(port, "/api/sessions");
+        return s.is_array() && s.size() == 1 && s[0]["recording"] == false;
+      },
+      40.0))
+      << server.log();
   // THEN it says truncated, why, and the CSV ends with a complete row; the server runs on
   const json s = get_json(port, "/api/sessions")[0];
   EXPECT_EQ(s["truncated"], true) << s.dump();
@@ -452,7 +478,8 @@ TEST(Sessions, AFullDiskTruncatesTheSessionWithAReasonAndTheServerCarriesOn) {
   const std::string log = server.log();
   std::size_t logged = 0, logged_mcap = 0;
   for (auto at = log.find("write failed"); at != std::string::npos; at = log.find("write failed", at + 1))
-    ++(log.rfind("MCAP: ", at) != std::string::npos && log.rfind("MCAP: ", at) > log.rfind('\n', at) ? logged_mcap : logged);
+    ++(log.rfind("MCAP: ", at) != std::string::npos && log.rfind("MCAP: ", at) > log.rfind('\n', at) ? logged_mcap
+                                                                                                     : logged);
   EXPECT_EQ(logged, 1u) << log;
   EXPECT_EQ(logged_mcap, 1u) << log;
   EXPECT_TRUE(server.running());

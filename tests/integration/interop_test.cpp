@@ -31,8 +31,9 @@ TEST(Interop, CycloneDdsPeerDrivesTheServerAndReceivesItsCommands) {
   const std::string csv = temp_path("peer66.csv");
   const std::string actuator_csv = temp_path("peer66-actuators.csv");
   const std::int64_t peer_start = otolith::server::monotonic_ns();
-  ChildProcess p(peer, {"--domain", std::to_string(domain), "--duration", "8", "--publish", "brake", "--record", csv,
-                         "--record-actuators", actuator_csv},
+  ChildProcess p(peer,
+                 {"--domain", std::to_string(domain), "--duration", "8", "--publish", "brake", "--record", csv,
+                  "--record-actuators", actuator_csv},
                  temp_path("peer66.log"));
   ASSERT_EQ(p.wait(30.0), 0) << p.log();
   server.signal(SIGTERM);
@@ -58,8 +59,8 @@ TEST(Interop, CycloneDdsPeerDrivesTheServerAndReceivesItsCommands) {
     if (t < 1.8) level_before_onset = std::max(level_before_onset, std::abs(v[9]));
     if (t > 2.0) min_pitch_after = std::min(min_pitch_after, v[9]);
   }
-  EXPECT_GT(rows, 400);            // ~100 Hz for most of 8 s (discovery takes up to ~1 s)
-  EXPECT_GT(active, 200);          // the server engaged on the peer's VehicleState
+  EXPECT_GT(rows, 400);    // ~100 Hz for most of 8 s (discovery takes up to ~1 s)
+  EXPECT_GT(active, 200);  // the server engaged on the peer's VehicleState
   EXPECT_LT(level_before_onset, 0.5 * M_PI / 180);
   EXPECT_LT(min_pitch_after, -3.0 * M_PI / 180);  // braking at 6 m/s² → nose down
 

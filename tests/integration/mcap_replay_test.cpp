@@ -51,9 +51,9 @@ InputTrace input_trace(const mcap::McapContents& file) {
 TEST(McapReplay, ARecordedDriveReplayedWithSimMcapReachesTheServerAsRecorded) {
   // GIVEN a recording of the step brake (0.8 g from 100 km/h, 8 s)
   const std::string recording = temp_path("step-brake.mcap");
-  const Outcome eval = run_otolith({"eval", "--scenario", "step-brake", "--algorithm", "classical", "--config", kConfig,
-                                    "--mcap-out", recording},
-                                   "mcap-eval");
+  const Outcome eval = run_otolith(
+      {"eval", "--scenario", "step-brake", "--algorithm", "classical", "--config", kConfig, "--mcap-out", recording},
+      "mcap-eval");
   ASSERT_EQ(eval.exit, std::optional<int>(0)) << eval.stderr_text;
   const InputTrace source = input_trace(mcap::read_mcap(recording));
   ASSERT_GT(source.f_x.size(), 700u);
@@ -68,23 +68,29 @@ TEST(McapReplay, ARecordedDriveReplayedWithSimMcapReachesTheServerAsRecorded) {
       test_config(domain, "engage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" + std::to_string(port) +
                               "\n  sessions_dir: " + dir + "\n");
   ChildProcess server(OTOLITH_BINARY, serve_args(config), temp_path("serve205.log"));
-  ASSERT_TRUE(wait_until([&] {
-    try {
-      return get(port, "/api/status").js().is_object();
-    } catch (...) {
-      return false;
-    }
-  }, 20.0)) << server.log();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        try {
+          return get(port, "/api/status").js().is_object();
+        } catch (...) {
+          return false;
+        }
+      },
+      20.0))
+      << server.log();
   ChildProcess sim(OTOLITH_BINARY, {"sim", "--mcap", recording, "--config", config}, temp_path("sim205.log"));
   ASSERT_EQ(sim.wait(60.0), std::optional<int>(0)) << sim.log();
   // THEN the server cued it and, once the input stopped, parked and closed the session
   json session;
-  ASSERT_TRUE(wait_until([&] {
-    const json list = get(port, "/api/sessions").js();
-    if (!list.is_array() || list.empty() || list[0]["recording"] != false) return false;
-    session = list[0];
-    return true;
-  }, 30.0)) << server.log();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const json list = get(port, "/api/sessions").js();
+        if (!list.is_array() || list.empty() || list[0]["recording"] != false) return false;
+        session = list[0];
+        return true;
+      },
+      30.0))
+      << server.log();
   const Reply download = get(port, "/api/sessions/" + session["id"].get<std::string>() + "/session.mcap");
   ASSERT_EQ(download.status, 200);
   const mcap::McapContents recorded = mcap::parse_mcap(download.body, "session.mcap");
@@ -95,14 +101,16 @@ TEST(McapReplay, ARecordedDriveReplayedWithSimMcapReachesTheServerAsRecorded) {
   EXPECT_NEAR(replayed.span_s, source.span_s, 0.3);
   const double replayed_min = *std::min_element(replayed.f_x.begin(), replayed.f_x.end());
   EXPECT_NEAR(replayed_min, source_min, 0.03 * std::abs(source_min));
-  std::printf("replay: source %zu samples over %.2f s, min f_x %.3f; server %zu fresh samples over %.2f s, min f_x %.3f\n",
-              source.f_x.size(), source.span_s, source_min, replayed.f_x.size(), replayed.span_s, replayed_min);
+  std::printf(
+      "replay: source %zu samples over %.2f s, min f_x %.3f; server %zu fresh samples over %.2f s, min f_x %.3f\n",
+      source.f_x.size(), source.span_s, source_min, replayed.f_x.size(), replayed.span_s, replayed_min);
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(40.0), std::optional<int>(0)) << server.log();
 }
 
 TEST(McapReplay, BadAndForeignFilesAreRefusedWithOneLineAndExit2) {
-  const std::string csv = write_temp_file("drive.csv", "t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.81,0,0,0\n1,0,0,-9.81,0,0,0\n");
+  const std::string csv =
+      write_temp_file("drive.csv", "t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.81,0,0,0\n1,0,0,-9.81,0,0,0\n");
   expect_usage_error({"sim", "--mcap", csv, "--config", kConfig}, "mcap-csv", "not an MCAP file");
   expect_usage_error({"sim", "--mcap", temp_path("absent.mcap"), "--config", kConfig}, "mcap-absent", "absent.mcap");
   expect_usage_error({"sim", "--mcap", ::testing::TempDir(), "--config", kConfig}, "mcap-dir", "directory");
@@ -119,7 +127,10 @@ TEST(McapReplay, BadAndForeignFilesAreRefusedWithOneLineAndExit2) {
   // Ours, cut short (a partial download): refused, not half-replayed.
   const std::string whole = temp_path("whole.mcap");
   ASSERT_EQ(run_otolith({"eval", "--scenario", "step-brake", "--algorithm", "classical", "--config", kConfig,
-                         "--mcap-out", whole}, "mcap-eval2").exit, std::optional<int>(0));
+                         "--mcap-out", whole},
+                        "mcap-eval2")
+                .exit,
+            std::optional<int>(0));
   std::ifstream in(whole, std::ios::binary);
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   const std::string cut = write_temp_file("cut.mcap", bytes.substr(0, bytes.size() / 2));
@@ -141,7 +152,7 @@ TEST(McapReplay, BadAndForeignFilesAreRefusedWithOneLineAndExit2) {
                      "/vehicle_input message 2: physically implausible");
 
   // eval --mcap-out into a directory that does not exist: checked before the run.
-  expect_usage_error({"eval", "--scenario", "step-brake", "--algorithm", "classical", "--config", kConfig,
-                      "--mcap-out", temp_path("no-such-dir") + "/x.mcap"},
+  expect_usage_error({"eval", "--scenario", "step-brake", "--algorithm", "classical", "--config", kConfig, "--mcap-out",
+                      temp_path("no-such-dir") + "/x.mcap"},
                      "mcap-out-unwritable", "--mcap-out");
 }

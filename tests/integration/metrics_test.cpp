@@ -42,16 +42,20 @@ TEST(Metrics, InputAgeIsAbsentBeforeTheFirstSampleThenItsAge) {
   const std::string before = get(port, "/metrics").body;
   const auto idle = samples(before);
   ASSERT_TRUE(idle.count("otolith_ticks_total")) << before;
-  EXPECT_EQ(idle.count("otolith_input_age_seconds"), 0u) << before;  // no sample: no age
+  EXPECT_EQ(idle.count("otolith_input_age_seconds"), 0u) << before;                     // no sample: no age
   EXPECT_NE(before.find("# TYPE otolith_input_age_seconds gauge"), std::string::npos);  // the metric is still declared
 
   ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", s.config},
                    temp_path("metrics-sim169.log"));
   std::map<std::string, double> live;
-  ASSERT_TRUE(wait_until([&] {
-    live = samples(get(port, "/metrics").body);
-    return live.count("otolith_input_age_seconds") && live["otolith_input_samples_total{outcome=\"accepted\"}"] > 50;
-  }, 20.0)) << s.process.log();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        live = samples(get(port, "/metrics").body);
+        return live.count("otolith_input_age_seconds") &&
+               live["otolith_input_samples_total{outcome=\"accepted\"}"] > 50;
+      },
+      20.0))
+      << s.process.log();
   // The simulator publishes at 100 Hz: the newest sample is younger than the input timeout (0.1 s)
   // or the server would have parked; a scrape on a loaded machine may add a little.
   EXPECT_GE(live["otolith_input_age_seconds"], 0.0);

@@ -33,8 +33,10 @@ DriveRun drive_with_preview(int domain, const std::string& fault) {
   DriveRun run;
   const std::string sessions = temp_path("sessions-" + std::to_string(domain));
   std::filesystem::remove_all(sessions);
-  const std::string config = test_config(domain, "algorithm: mpc\nengage:\n  engage_time_s: 0.3\nhttp:\n  listen: \"\"\n"
-                                                 "  sessions_dir: " + sessions + "\n");
+  const std::string config = test_config(domain,
+                                         "algorithm: mpc\nengage:\n  engage_time_s: 0.3\nhttp:\n  listen: \"\"\n"
+                                         "  sessions_dir: " +
+                                             sessions + "\n");
   Observer observer(domain);
   ChildProcess server(OTOLITH_BINARY, serve_args(config), temp_path("serve" + std::to_string(domain) + ".log"));
   EXPECT_TRUE(wait_until([&] { return !observer.commands().empty(); }, 20.0)) << server.log();
@@ -105,9 +107,9 @@ void expect_within_limits_and_smooth(const DriveRun& run) {
                 limits.dof[static_cast<std::size_t>(d)].acceleration * 0.01 * gap * (1 + 1e-9))
           << "dof " << d << " at command " << i;
     if (a.mode == CueingMode::kActive && b.mode == CueingMode::kActive)
-      largest_jerk = std::max(largest_jerk,
-                              (b.state.acceleration.head<3>() - a.state.acceleration.head<3>()).cwiseAbs().maxCoeff() /
-                                  (0.01 * gap));
+      largest_jerk = std::max(
+          largest_jerk,
+          (b.state.acceleration.head<3>() - a.state.acceleration.head<3>()).cwiseAbs().maxCoeff() / (0.01 * gap));
   }
   EXPECT_TRUE(active) << run.log;
   EXPECT_LE(largest_jerk, 40.0 * 0.05 / (3 * 0.01) + 1e-6);

@@ -69,7 +69,9 @@ std::optional<int> ChildProcess::wait(double timeout_s) {
   return status_;
 }
 
-bool ChildProcess::running() { return !wait(0.0).has_value(); }
+bool ChildProcess::running() {
+  return !wait(0.0).has_value();
+}
 
 std::string ChildProcess::log() const {
   std::ifstream in(log_path_);

@@ -12,8 +12,7 @@ namespace otolith::testing {
 
 class ChildProcess {
  public:
-  ChildProcess(const std::string& program, const std::vector<std::string>& args,
-               const std::string& log_path);
+  ChildProcess(const std::string& program, const std::vector<std::string>& args, const std::string& log_path);
   ~ChildProcess();
   ChildProcess(const ChildProcess&) = delete;
   ChildProcess& operator=(const ChildProcess&) = delete;

@@ -20,7 +20,8 @@ TEST(ProcessSafety, AFailedIoThreadParksThePlatformAndTheProcessExitsNonZeroOnly
   setenv("OTOLITH_FAILPOINT", "io_thread:4", 1);
   ChildProcess serve(OTOLITH_BINARY, serve_args(config), temp_path("safety184.log"));
   unsetenv("OTOLITH_FAILPOINT");
-  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", config}, temp_path("safety184-sim.log"));
+  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", config},
+                   temp_path("safety184-sim.log"));
   // THEN it exits with status 1 (not a signal, not 0)
   const auto status = serve.wait(60.0);
   sim.signal(SIGTERM);

@@ -46,11 +46,12 @@ std::int64_t realtime_ns() {
 
 std::string ros2_config(int domain, int port, const std::string& ros2_yaml) {
   return write_temp_file("otolith-ros2-" + std::to_string(domain) + ".yaml",
-                         "dds:\n  domain: " + std::to_string(domain) + "\n  profile_file: " OTOLITH_SOURCE_DIR
-                         "/config/dds-loopback.xml\n  profile: otolith_loopback\n  input: ros2_imu\n  ros2:\n" +
-                             ros2_yaml + "engage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" +
-                             std::to_string(port) + "\n  sessions_dir: " +
-                             temp_path("ros2-sessions-" + std::to_string(domain)) + "\n");
+                         "dds:\n  domain: " + std::to_string(domain) +
+                             "\n  profile_file: " OTOLITH_SOURCE_DIR
+                             "/config/dds-loopback.xml\n  profile: otolith_loopback\n  input: ros2_imu\n  ros2:\n" +
+                             ros2_yaml +
+                             "engage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" + std::to_string(port) +
+                             "\n  sessions_dir: " + temp_path("ros2-sessions-" + std::to_string(domain)) + "\n");
 }
 
 struct InputSeen {  // /api/status input.vehicle during the manoeuvre's steady part
@@ -69,7 +70,7 @@ struct RunResult {
 };
 
 RunResult run(Peer peer, Manoeuvre manoeuvre, int domain, int port, const std::string& qos, bool odometry,
-        const std::string& record_outputs = "") {
+              const std::string& record_outputs = "") {
   RunResult r;
   std::string ros2_yaml = "    imu_topic: /imu\n";
   if (odometry) ros2_yaml += "    odometry_topic: /odom\n";
@@ -85,8 +86,11 @@ RunResult run(Peer peer, Manoeuvre manoeuvre, int domain, int port, const std::s
                                                     });
   EXPECT_TRUE(wait_until([&] { return !observer.commands().empty(); }, 20.0)) << server.log();
 
-  std::vector<std::string> args = {"--domain", std::to_string(domain), "--manoeuvre", name(manoeuvre), "--duration",
-                                   std::to_string(kDurationS), "--rest", std::to_string(kRestS), "--qos", qos};
+  std::vector<std::string> args = {"--domain",    std::to_string(domain),
+                                   "--manoeuvre", name(manoeuvre),
+                                   "--duration",  std::to_string(kDurationS),
+                                   "--rest",      std::to_string(kRestS),
+                                   "--qos",       qos};
   std::string program;
   if (peer == Peer::kFastDds) {
     program = OTOLITH_ROS2_FASTDDS_PEER;
@@ -195,14 +199,14 @@ Cue cue(const RunResult& r) {
 }
 
 void print_row(const char* input, Manoeuvre m, const RunResult& r, const Cue& c) {
-  std::printf("SIGN-TABLE %s %s: input f=(%+.2f %+.2f %+.2f) w=(%+.3f %+.3f %+.3f) euler=(%+.3f %+.3f %+.3f) "
-              "v=(%+.2f %+.2f %+.2f) | onset (%d commands) surge acc %+.3f sway acc %+.3f, then velocity surge %+.3f "
-              "sway %+.3f, yaw rate %+.4f | pitch [%+.2f, %+.2f] deg roll [%+.2f, %+.2f] deg\n",
-              input, name(m), r.input.f.x(), r.input.f.y(), r.input.f.z(), r.input.w.x(), r.input.w.y(),
-              r.input.w.z(), r.input.euler.x(), r.input.euler.y(), r.input.euler.z(), r.input.v.x(), r.input.v.y(),
-              r.input.v.z(), c.onset_commands, c.onset_surge_acc, c.onset_sway_acc, c.onset_surge_velocity,
-              c.onset_sway_velocity, c.yaw_rate, c.min_pitch / kDeg, c.max_pitch / kDeg,
-              c.min_roll / kDeg, c.max_roll / kDeg);
+  std::printf(
+      "SIGN-TABLE %s %s: input f=(%+.2f %+.2f %+.2f) w=(%+.3f %+.3f %+.3f) euler=(%+.3f %+.3f %+.3f) "
+      "v=(%+.2f %+.2f %+.2f) | onset (%d commands) surge acc %+.3f sway acc %+.3f, then velocity surge %+.3f "
+      "sway %+.3f, yaw rate %+.4f | pitch [%+.2f, %+.2f] deg roll [%+.2f, %+.2f] deg\n",
+      input, name(m), r.input.f.x(), r.input.f.y(), r.input.f.z(), r.input.w.x(), r.input.w.y(), r.input.w.z(),
+      r.input.euler.x(), r.input.euler.y(), r.input.euler.z(), r.input.v.x(), r.input.v.y(), r.input.v.z(),
+      c.onset_commands, c.onset_surge_acc, c.onset_sway_acc, c.onset_surge_velocity, c.onset_sway_velocity, c.yaw_rate,
+      c.min_pitch / kDeg, c.max_pitch / kDeg, c.min_roll / kDeg, c.max_roll / kDeg);
 }
 
 // The hand-derived expectations. Input in our frame (C·REP-103 of tests/peer/ros2_manoeuvre.h).
@@ -221,17 +225,17 @@ void check_input(Manoeuvre m, const InputSeen& in, bool odometry) {
       EXPECT_LT(in.euler.y(), 0.0);  // nose down
       break;
     case Manoeuvre::kTurnRight:
-      EXPECT_NEAR(in.f.y(), 4.0, 0.05);    // towards the right: −y in FLU, +y here
-      EXPECT_NEAR(in.w.z(), 0.4, 0.01);    // clockwise from above: −z in FLU (z up), +r here (z down)
-      EXPECT_NEAR(in.w.x(), -0.02, 0.002); // left side going down: −x in both
-      EXPECT_GT(in.euler.z(), 0.0);        // heading turned right
-      EXPECT_LT(in.euler.x(), 0.0);        // rolled left side down
+      EXPECT_NEAR(in.f.y(), 4.0, 0.05);     // towards the right: −y in FLU, +y here
+      EXPECT_NEAR(in.w.z(), 0.4, 0.01);     // clockwise from above: −z in FLU (z up), +r here (z down)
+      EXPECT_NEAR(in.w.x(), -0.02, 0.002);  // left side going down: −x in both
+      EXPECT_GT(in.euler.z(), 0.0);         // heading turned right
+      EXPECT_LT(in.euler.x(), 0.0);         // rolled left side down
       break;
   }
   if (odometry) {
-    EXPECT_GT(in.v.x(), 1.0);              // forward
-    EXPECT_NEAR(in.v.y(), -0.5, 0.01);     // +0.5 left in FLU → −0.5 (y right)
-    EXPECT_NEAR(in.v.z(), -0.2, 0.01);     // +0.2 up → −0.2 (z down)
+    EXPECT_GT(in.v.x(), 1.0);           // forward
+    EXPECT_NEAR(in.v.y(), -0.5, 0.01);  // +0.5 left in FLU → −0.5 (y right)
+    EXPECT_NEAR(in.v.z(), -0.2, 0.01);  // +0.2 up → −0.2 (z down)
   } else {
     EXPECT_EQ(in.v, Eigen::Vector3d::Zero());
   }
@@ -278,7 +282,8 @@ void manoeuvre_test(Peer peer, Manoeuvre m, int domain, int port, const std::str
     timespec rt{}, mono{};
     clock_gettime(CLOCK_REALTIME, &rt);
     clock_gettime(CLOCK_MONOTONIC, &mono);
-    const std::int64_t offset = (static_cast<std::int64_t>(rt.tv_sec) - mono.tv_sec) * 1'000'000'000 + (rt.tv_nsec - mono.tv_nsec);
+    const std::int64_t offset =
+        (static_cast<std::int64_t>(rt.tv_sec) - mono.tv_sec) * 1'000'000'000 + (rt.tv_nsec - mono.tv_nsec);
     std::vector<double> ages;
     for (const auto& rc : r.commands)
       if (rc.message.source_stamp_ns != 0 && rc.message.mode == otolith::cueing::CueingMode::kActive)
@@ -297,17 +302,35 @@ void manoeuvre_test(Peer peer, Manoeuvre m, int domain, int port, const std::str
 }  // namespace
 
 // Fast DDS, ROS 2's default QoS (reliable, keep last 10).
-TEST(Ros2Input, FastDdsImuAccelerate) { manoeuvre_test(Peer::kFastDds, Manoeuvre::kAccelerate, 190, 18300, "default", false); }
-TEST(Ros2Input, FastDdsImuBrake) { manoeuvre_test(Peer::kFastDds, Manoeuvre::kBrake, 191, 18301, "default", false); }
-TEST(Ros2Input, FastDdsImuTurnRight) { manoeuvre_test(Peer::kFastDds, Manoeuvre::kTurnRight, 192, 18302, "default", false); }
+TEST(Ros2Input, FastDdsImuAccelerate) {
+  manoeuvre_test(Peer::kFastDds, Manoeuvre::kAccelerate, 190, 18300, "default", false);
+}
+TEST(Ros2Input, FastDdsImuBrake) {
+  manoeuvre_test(Peer::kFastDds, Manoeuvre::kBrake, 191, 18301, "default", false);
+}
+TEST(Ros2Input, FastDdsImuTurnRight) {
+  manoeuvre_test(Peer::kFastDds, Manoeuvre::kTurnRight, 192, 18302, "default", false);
+}
 // Cyclone DDS, ROS 2's sensor-data QoS (best effort, keep last 5).
-TEST(Ros2Input, CycloneImuAccelerate) { manoeuvre_test(Peer::kCyclone, Manoeuvre::kAccelerate, 193, 18303, "sensor", false); }
-TEST(Ros2Input, CycloneImuBrake) { manoeuvre_test(Peer::kCyclone, Manoeuvre::kBrake, 194, 18304, "sensor", false); }
-TEST(Ros2Input, CycloneImuTurnRight) { manoeuvre_test(Peer::kCyclone, Manoeuvre::kTurnRight, 195, 18305, "sensor", false); }
+TEST(Ros2Input, CycloneImuAccelerate) {
+  manoeuvre_test(Peer::kCyclone, Manoeuvre::kAccelerate, 193, 18303, "sensor", false);
+}
+TEST(Ros2Input, CycloneImuBrake) {
+  manoeuvre_test(Peer::kCyclone, Manoeuvre::kBrake, 194, 18304, "sensor", false);
+}
+TEST(Ros2Input, CycloneImuTurnRight) {
+  manoeuvre_test(Peer::kCyclone, Manoeuvre::kTurnRight, 195, 18305, "sensor", false);
+}
 // Imu + Odometry from Fast DDS with the sensor-data QoS.
-TEST(Ros2Input, FastDdsImuOdometryAccelerate) { manoeuvre_test(Peer::kFastDds, Manoeuvre::kAccelerate, 196, 18306, "sensor", true); }
-TEST(Ros2Input, FastDdsImuOdometryBrake) { manoeuvre_test(Peer::kFastDds, Manoeuvre::kBrake, 197, 18307, "sensor", true); }
-TEST(Ros2Input, FastDdsImuOdometryTurnRight) { manoeuvre_test(Peer::kFastDds, Manoeuvre::kTurnRight, 198, 18308, "sensor", true); }
+TEST(Ros2Input, FastDdsImuOdometryAccelerate) {
+  manoeuvre_test(Peer::kFastDds, Manoeuvre::kAccelerate, 196, 18306, "sensor", true);
+}
+TEST(Ros2Input, FastDdsImuOdometryBrake) {
+  manoeuvre_test(Peer::kFastDds, Manoeuvre::kBrake, 197, 18307, "sensor", true);
+}
+TEST(Ros2Input, FastDdsImuOdometryTurnRight) {
+  manoeuvre_test(Peer::kFastDds, Manoeuvre::kTurnRight, 198, 18308, "sensor", true);
+}
 
 namespace {
 std::vector<std::string> split(const std::string& line) {
@@ -391,7 +414,8 @@ TEST(Ros2Output, PoseTwistAndJointStateAreTheNativeCommandsInRep103) {
       ASSERT_EQ(v.size(), 9u) << line;
       const Eigen::Vector3d lin(std::stod(v[2]), std::stod(v[3]), std::stod(v[4]));
       const Eigen::Vector3d ang(std::stod(v[5]), std::stod(v[6]), std::stod(v[7]));
-      worst_linear = std::max(worst_linear, (lin - Eigen::Vector3d(s.velocity(0), -s.velocity(1), -s.velocity(2))).norm());
+      worst_linear =
+          std::max(worst_linear, (lin - Eigen::Vector3d(s.velocity(0), -s.velocity(1), -s.velocity(2))).norm());
       worst_angular = std::max(worst_angular, (ang - expected_angular_velocity(s.euler(), s.euler_rate())).norm());
       max_yaw_rate = std::max(max_yaw_rate, std::abs(s.velocity(5)));
       ++twists;
@@ -408,10 +432,11 @@ TEST(Ros2Output, PoseTwistAndJointStateAreTheNativeCommandsInRep103) {
       ++joints;
     }
   }
-  std::printf("ROS2-OUTPUT poses %d twists %d joints %d: worst |dp| %.3g m, angle %.3g rad, |dv| %.3g m/s, "
-              "|dw| %.3g rad/s, leg %.3g m, leg rate %.3g m/s (max |roll| %.2f deg, |yaw rate| %.3f rad/s)\n",
-              poses, twists, joints, worst_position, worst_angle, worst_linear, worst_angular, worst_leg,
-              worst_leg_rate, max_roll / kDeg, max_yaw_rate);
+  std::printf(
+      "ROS2-OUTPUT poses %d twists %d joints %d: worst |dp| %.3g m, angle %.3g rad, |dv| %.3g m/s, "
+      "|dw| %.3g rad/s, leg %.3g m, leg rate %.3g m/s (max |roll| %.2f deg, |yaw rate| %.3f rad/s)\n",
+      poses, twists, joints, worst_position, worst_angle, worst_linear, worst_angular, worst_leg, worst_leg_rate,
+      max_roll / kDeg, max_yaw_rate);
   EXPECT_GT(poses, 200);
   EXPECT_GT(twists, 200);
   EXPECT_GT(joints, 200);

@@ -57,11 +57,12 @@ TEST(Serve, BrakingFromTheSimulatorPitchesThePlatformNoseDown) {
   // Track the vehicle's own deceleration to find the braking onset.
   std::mutex vehicle_mutex;
   std::int64_t brake_onset_ns = 0;
-  observer.participant().subscribe_vehicle_state(
-      "otolith/vehicle_state", [&](const server::VehicleMessage& m, server::PublicationId) {
-        std::lock_guard<std::mutex> lock(vehicle_mutex);
-        if (brake_onset_ns == 0 && m.sample.specific_force.x() < -3.0) brake_onset_ns = server::monotonic_ns();
-      });
+  observer.participant().subscribe_vehicle_state("otolith/vehicle_state",
+                                                 [&](const server::VehicleMessage& m, server::PublicationId) {
+                                                   std::lock_guard<std::mutex> lock(vehicle_mutex);
+                                                   if (brake_onset_ns == 0 && m.sample.specific_force.x() < -3.0)
+                                                     brake_onset_ns = server::monotonic_ns();
+                                                 });
   const std::string config = test_config(domain, "engage:\n  engage_time_s: 0.3\n");
   ChildProcess server(OTOLITH_BINARY, serve_args(config), temp_path("serve62.log"));
   ASSERT_TRUE(wait_until([&] { return !observer.commands().empty(); }, 15.0)) << server.log();
@@ -82,8 +83,8 @@ TEST(Serve, BrakingFromTheSimulatorPitchesThePlatformNoseDown) {
     if (c.receive_ns > onset && c.receive_ns < onset + 2'000'000'000)
       min_pitch_after = std::min(min_pitch_after, c.message.state.pose(4));
   }
-  EXPECT_GT(pitch_before, -0.5 * kDeg);      // cruising: about level
-  EXPECT_LT(min_pitch_after, -3.0 * kDeg);   // braking: nose down (θ < 0), within 2 s of the onset
+  EXPECT_GT(pitch_before, -0.5 * kDeg);     // cruising: about level
+  EXPECT_LT(min_pitch_after, -3.0 * kDeg);  // braking: nose down (θ < 0), within 2 s of the onset
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(40.0), 0) << server.log();
 }
@@ -101,10 +102,13 @@ TEST(Serve, AStalePublisherParksThePlatformAtNeutralAndFreshInputReengages) {
   ChildProcess sim(OTOLITH_BINARY, {"sim", "--csv", path, "--rate", "200", "--config", config}, temp_path("sim63.log"));
   ASSERT_EQ(sim.wait(30.0), 0) << sim.log();
   ASSERT_TRUE(wait_until([&] { return saw_mode(observer, CueingMode::kParking); }, 5.0)) << server.log();
-  ASSERT_TRUE(wait_until([&] {
-    const auto c = observer.commands();
-    return !c.empty() && c.back().message.mode == CueingMode::kParked;
-  }, 40.0)) << server.log();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const auto c = observer.commands();
+        return !c.empty() && c.back().message.mode == CueingMode::kParked;
+      },
+      40.0))
+      << server.log();
   const auto commands = observer.commands();
   double peak_roll = 0.0;
   for (const auto& c : commands) peak_roll = std::max(peak_roll, std::abs(c.message.state.pose(3)));
@@ -114,12 +118,14 @@ TEST(Serve, AStalePublisherParksThePlatformAtNeutralAndFreshInputReengages) {
   // Parking is smooth: no velocity step between consecutive commands.
   for (std::size_t i = 1; i < commands.size(); ++i) {
     const auto dv = (commands[i].message.state.velocity - commands[i - 1].message.state.velocity).cwiseAbs().maxCoeff();
-    ASSERT_LT(dv, 0.6 * 9.80665 * 0.011 * (commands[i].message.sequence_number - commands[i - 1].message.sequence_number));
+    ASSERT_LT(dv,
+              0.6 * 9.80665 * 0.011 * (commands[i].message.sequence_number - commands[i - 1].message.sequence_number));
   }
 
   // Fresh input again: ENGAGING, then ACTIVE.
   observer.clear();
-  ChildProcess again(OTOLITH_BINARY, {"sim", "--csv", path, "--rate", "200", "--config", config}, temp_path("sim63b.log"));
+  ChildProcess again(OTOLITH_BINARY, {"sim", "--csv", path, "--rate", "200", "--config", config},
+                     temp_path("sim63b.log"));
   EXPECT_TRUE(wait_until([&] { return saw_mode(observer, CueingMode::kEngaging); }, 10.0)) << server.log();
   EXPECT_TRUE(wait_until([&] { return saw_mode(observer, CueingMode::kActive); }, 10.0)) << server.log();
   again.wait(30.0);
@@ -155,10 +161,19 @@ TEST(Serve, NanAbsurdAndOutOfOrderSamplesNeverReachThePlatform) {
     observer.participant().write(at_rest(++seq));
     server::VehicleMessage bad = at_rest(++seq);
     switch (k % 4) {
-      case 0: bad.sample.specific_force.x() = nan; break;
-      case 1: bad.sample.angular_velocity.z() = std::numeric_limits<double>::infinity(); break;
-      case 2: bad.sample.specific_force.x() = -981.0; break;
-      case 3: bad.sequence_number = seq - 50; bad.sample.specific_force.x() = -8.0; break;
+      case 0:
+        bad.sample.specific_force.x() = nan;
+        break;
+      case 1:
+        bad.sample.angular_velocity.z() = std::numeric_limits<double>::infinity();
+        break;
+      case 2:
+        bad.sample.specific_force.x() = -981.0;
+        break;
+      case 3:
+        bad.sequence_number = seq - 50;
+        bad.sample.specific_force.x() = -8.0;
+        break;
     }
     observer.participant().write(bad);
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -190,10 +205,13 @@ TEST(Serve, SigtermParksSmoothlyPublishesNeutralAndExitsZero) {
   ASSERT_TRUE(wait_until([&] { return !observer.commands().empty(); }, 15.0)) << server.log();
   ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "steady-corner", "--config", config}, temp_path("sim65.log"));
   // Wait until the platform is well tilted in the corner.
-  ASSERT_TRUE(wait_until([&] {
-    const auto c = observer.commands();
-    return !c.empty() && std::abs(c.back().message.state.pose(3)) > 5 * kDeg;
-  }, 40.0)) << server.log();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const auto c = observer.commands();
+        return !c.empty() && std::abs(c.back().message.state.pose(3)) > 5 * kDeg;
+      },
+      40.0))
+      << server.log();
   server.signal(SIGTERM);
   ASSERT_EQ(server.wait(45.0), 0) << server.log();
   std::this_thread::sleep_for(std::chrono::milliseconds(200));

@@ -46,7 +46,9 @@ std::string read(const std::string& path) {
   s << in.rdbuf();
   return s.str();
 }
-void write(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+void write(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
 
 /// A fresh sessions directory as the service would have it (owned by us, 0755).
 std::string fresh_dir(const std::string& name) {
@@ -62,16 +64,24 @@ void closed_session(const std::string& dir, const std::string& id, double t0, in
   std::string csv = kHeader;
   for (int k = 0; k < rows; ++k) csv += row(t0 + k * 0.01);
   write(dir + "/" + id + ".csv", csv);
-  json sidecar = {{"id", id},        {"start", "2025-01-01T00:00:00Z"}, {"duration_s", (rows - 1) * 0.01},
-                  {"algorithms", {"classical"}}, {"samples", rows}, {"rows", rows},
-                  {"truncated", false}, {"truncated_reason", ""}, {"recovered", false},
-                  {"complete", true},  {"notes", json::array()}};
+  json sidecar = {{"id", id},
+                  {"start", "2025-01-01T00:00:00Z"},
+                  {"duration_s", (rows - 1) * 0.01},
+                  {"algorithms", {"classical"}},
+                  {"samples", rows},
+                  {"rows", rows},
+                  {"truncated", false},
+                  {"truncated_reason", ""},
+                  {"recovered", false},
+                  {"complete", true},
+                  {"notes", json::array()}};
   write(dir + "/" + id + ".json", sidecar.dump(2));
 }
 
 std::string config(int domain, int port, const std::string& dir, const std::string& extra = "") {
-  return test_config(domain, "loop:\n  input_timeout_ms: 400\nengage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" +
-                                 std::to_string(port) + "\n  sessions_dir: " + dir + "\n" + extra);
+  return test_config(domain,
+                     "loop:\n  input_timeout_ms: 400\nengage:\n  engage_time_s: 0.3\nhttp:\n  listen: 127.0.0.1:" +
+                         std::to_string(port) + "\n  sessions_dir: " + dir + "\n" + extra);
 }
 
 bool answers(int port) {
@@ -171,7 +181,8 @@ TEST(SessionsHardening, ASessionsDirectoryOfAnotherUserOrWritableByOthersIsRefus
       {"owner", "owned by", [](const std::string& d) { ASSERT_EQ(::chown(d.c_str(), 65534, 65534), 0); }},
       {"others", "writable by", [](const std::string& d) { ::chmod(d.c_str(), 0777); }},
       {"group", "writable by", [](const std::string& d) { ::chmod(d.c_str(), 0775); }},
-      {"link", "symbolic link", [&](const std::string& d) {
+      {"link", "symbolic link",
+       [&](const std::string& d) {
          fs::remove(d);
          fs::create_symlink(good, d);
        }},
@@ -195,7 +206,8 @@ TEST(SessionsHardening, ASessionsDirectoryOfAnotherUserOrWritableByOthersIsRefus
   ChildProcess server(OTOLITH_BINARY,
                       serve_args(test_config(domain, "http:\n  listen: \"\"\n  sessions_dir: " + created + "\n")),
                       temp_path("serve161-created.log"));
-  ASSERT_TRUE(wait_until([&] { return server.log().find("serving on DDS") != std::string::npos; }, 30.0)) << server.log();
+  ASSERT_TRUE(wait_until([&] { return server.log().find("serving on DDS") != std::string::npos; }, 30.0))
+      << server.log();
   struct stat st {};
   ASSERT_EQ(::stat(created.c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 0777, 0750u);
@@ -207,7 +219,11 @@ TEST(SessionsHardening, ANonUtf8FileNameOrByteInASessionCsvDoesNotStopTheStart) 
   const int domain = 162, port = 18462;
   const std::string dir = fresh_dir("sessions-162");
   write(dir + "/\xff\xfe.csv", std::string(kHeader) + row(1.0) + row(1.01));
-  write(dir + "/20250101-000004.csv", std::string(kHeader) + row(2.0, "ACTIVE", "class\xff" "ical") + row(2.01));
+  write(dir + "/20250101-000004.csv", std::string(kHeader) +
+                                          row(2.0, "ACTIVE",
+                                              "class\xff"
+                                              "ical") +
+                                          row(2.01));
   for (int attempt = 0; attempt < 2; ++attempt) {  // and again, with the sidecar now written
     SCOPED_TRACE(attempt);
     ChildProcess server(OTOLITH_BINARY, serve_args(config(domain, port, dir)), temp_path("serve162.log"));
@@ -289,10 +305,13 @@ TEST(SessionsHardening, AfterADiskFullCloseTheMcapIsOfferedOnlyWhenItCanBeOpened
       vehicle.send(1.0);
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
-    ASSERT_TRUE(wait_until([&] {
-      const json s = get(port, "/api/sessions").js();
-      return s.is_array() && s.size() == 1 && s[0]["recording"] == false;
-    }, 40.0)) << server.log();
+    ASSERT_TRUE(wait_until(
+        [&] {
+          const json s = get(port, "/api/sessions").js();
+          return s.is_array() && s.size() == 1 && s[0]["recording"] == false;
+        },
+        40.0))
+        << server.log();
     const json s = get(port, "/api/sessions").js()[0];
     id = s["id"];
     const Reply file = get(port, "/api/sessions/" + id + "/session.mcap");
@@ -334,19 +353,24 @@ TEST(SessionsHardening, NotesRefuseTimesOutsideTheSessionAndDisplayControlCharac
     EXPECT_EQ(r.status, 400u) << t << ": " << r.body;
     EXPECT_EQ(r.js().value("field", ""), "t_s") << r.body;
   }
-  for (const std::string text : {"\xe2\x80\xae" "evil",       // U+202E RIGHT-TO-LEFT OVERRIDE
-                                 "a\xe2\x81\xa6" "b",        // U+2066 LEFT-TO-RIGHT ISOLATE
-                                 "zero\xe2\x80\x8bwidth",    // U+200B ZERO WIDTH SPACE
-                                 "next\xc2\x85line",         // U+0085 NEXT LINE (a C1 control)
-                                 "line\xe2\x80\xa8" "break",  // U+2028 LINE SEPARATOR
-                                 "\xef\xbb\xbf" "bom"}) {    // U+FEFF
+  for (const std::string text : {"\xe2\x80\xae"
+                                 "evil",  // U+202E RIGHT-TO-LEFT OVERRIDE
+                                 "a\xe2\x81\xa6"
+                                 "b",                      // U+2066 LEFT-TO-RIGHT ISOLATE
+                                 "zero\xe2\x80\x8bwidth",  // U+200B ZERO WIDTH SPACE
+                                 "next\xc2\x85line",       // U+0085 NEXT LINE (a C1 control)
+                                 "line\xe2\x80\xa8"
+                                 "break",  // U+2028 LINE SEPARATOR
+                                 "\xef\xbb\xbf"
+                                 "bom"}) {  // U+FEFF
     const Reply r = note({{"text", text}, {"t_s", 15.0}});
     EXPECT_EQ(r.status, 400u) << escaped_for_test(text) << ": " << r.body;
     const Reply m = post(port, "/api/markers", json({{"text", text}}).dump());
     EXPECT_EQ(m.status, 400u) << m.body;  // the text is refused before "no session is recording"
   }
   // Ordinary text in any script, at a time inside the session (its ends included), is kept.
-  for (const double t : {12.0, 15.5, 22.0}) EXPECT_EQ(note({{"text", "virage à droite — ok ✓ 左"}, {"t_s", t}}).status, 200u);
+  for (const double t : {12.0, 15.5, 22.0})
+    EXPECT_EQ(note({{"text", "virage à droite — ok ✓ 左"}, {"t_s", t}}).status, 200u);
   EXPECT_EQ(note({{"text", "whole session"}}).status, 200u);
   const json one = get(port, "/api/sessions/20250101-000005").js();
   EXPECT_EQ(one["notes"].size(), 4u) << one.dump();

@@ -33,22 +33,29 @@ using namespace otolith::testing;
 
 namespace {
 
-bool sh(const std::string& command) { return std::system(command.c_str()) == 0; }
+bool sh(const std::string& command) {
+  return std::system(command.c_str()) == 0;
+}
 
 /// Moves this process into a fresh network namespace shaped like a networked computer (see the top
 /// of the file). Empty on success, else why not (the test is then skipped).
 std::string enter_networked_host_namespace(const std::string& address) {
   if (::unshare(CLONE_NEWNET) != 0) return std::string("unshare(CLONE_NEWNET): ") + std::strerror(errno);
-  const std::string setup = "ip link set lo up && ip link add eth0 type veth peer name eth0-wire && "
-                            "ip addr add " + address + "/24 dev eth0 && ip link set eth0 up && "
-                            "ip link set eth0-wire up && ip route add default via " +
-                            address.substr(0, address.rfind('.')) + ".254 dev eth0";
+  const std::string setup =
+      "ip link set lo up && ip link add eth0 type veth peer name eth0-wire && "
+      "ip addr add " +
+      address +
+      "/24 dev eth0 && ip link set eth0 up && "
+      "ip link set eth0-wire up && ip route add default via " +
+      address.substr(0, address.rfind('.')) + ".254 dev eth0";
   if (!sh(setup)) return "ip: cannot set up the namespace's interfaces (iproute2, veth)";
   return "";
 }
 
 /// The DDS profile the shipped configuration uses (config/otolith.yaml's dds.profile_file).
-std::string shipped_profile() { return otolith::server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml").dds.profile_file; }
+std::string shipped_profile() {
+  return otolith::server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml").dds.profile_file;
+}
 
 /// The profile as shipped before issue 26: dds-loopback.xml without the SPDP multicast group.
 std::string unicast_only_profile() {
@@ -90,7 +97,8 @@ CommandCounts count_commands(const std::string& csv, std::int64_t peer_start_ns)
     if (v.size() < 10) continue;
     ++c.rows;
     if (static_cast<int>(v[4]) == 2) ++c.active;
-    if ((v[0] - static_cast<double>(peer_start_ns)) * 1e-9 > 2.5) c.min_pitch_after_onset = std::min(c.min_pitch_after_onset, v[9]);
+    if ((v[0] - static_cast<double>(peer_start_ns)) * 1e-9 > 2.5)
+      c.min_pitch_after_onset = std::min(c.min_pitch_after_onset, v[9]);
   }
   return c;
 }
@@ -104,10 +112,10 @@ struct CycloneRun {
 
 CycloneRun run_stock_cyclone(int domain, const std::string& profile_file, double duration_s) {
   CycloneRun r;
-  const std::string config = write_temp_file(
-      "stock-" + std::to_string(domain) + ".yaml",
-      "dds:\n  domain: " + std::to_string(domain) + "\n  profile_file: " + profile_file +
-          "\n  profile: otolith_loopback\nhttp:\n  listen: \"\"\nengage:\n  engage_time_s: 0.3\n");
+  const std::string config =
+      write_temp_file("stock-" + std::to_string(domain) + ".yaml",
+                      "dds:\n  domain: " + std::to_string(domain) + "\n  profile_file: " + profile_file +
+                          "\n  profile: otolith_loopback\nhttp:\n  listen: \"\"\nengage:\n  engage_time_s: 0.3\n");
   ChildProcess server(OTOLITH_BINARY, serve_args(config), temp_path("stock-serve-" + std::to_string(domain) + ".log"));
   {
     Observer observer(domain);  // the server is up: its commands are on the wire
@@ -119,11 +127,11 @@ CycloneRun run_stock_cyclone(int domain, const std::string& profile_file, double
   const std::int64_t start = otolith::server::monotonic_ns();
   {
     // stdout (the summary) to a file through sh; the peer's stderr to its log.
-    ChildProcess peer("/bin/sh",
-                      {"-c", std::string("exec \"$0\" \"$@\" > ") + out, OTOLITH_CYCLONE_PEER, "--network", "stock",
-                       "--domain", std::to_string(domain), "--duration", std::to_string(duration_s), "--publish",
-                       "brake", "--record", csv},
-                      temp_path("stock-peer-" + std::to_string(domain) + ".log"));
+    ChildProcess peer(
+        "/bin/sh",
+        {"-c", std::string("exec \"$0\" \"$@\" > ") + out, OTOLITH_CYCLONE_PEER, "--network", "stock", "--domain",
+         std::to_string(domain), "--duration", std::to_string(duration_s), "--publish", "brake", "--record", csv},
+        temp_path("stock-peer-" + std::to_string(domain) + ".log"));
     EXPECT_EQ(peer.wait(duration_s + 20.0), 0) << peer.log();
     r.peer_log = peer.log();
   }
@@ -171,7 +179,7 @@ TEST(StockPeers, UnicastOnlyProfileNeverMeetsStockCycloneDds) {
 namespace {
 
 struct FastDdsRun {
-  int active = 0;          // the server's ACTIVE commands: it engaged on the node's Imu, its only input
+  int active = 0;            // the server's ACTIVE commands: it engaged on the node's Imu, its only input
   int pose = 0, joints = 0;  // the server's ROS 2 outputs the node received
   std::string server_log;
 };
@@ -185,7 +193,8 @@ FastDdsRun run_stock_fastdds(int domain, const std::string& profile_file) {
       "dds:\n  domain: " + std::to_string(domain) + "\n  profile_file: " + profile_file +
           "\n  profile: otolith_loopback\n  input: ros2_imu\n  ros2:\n    imu_topic: /imu\n    publish: true\n"
           "http:\n  listen: \"\"\nengage:\n  engage_time_s: 0.3\n");
-  ChildProcess server(OTOLITH_BINARY, serve_args(config), temp_path("stock-fastdds-serve-" + std::to_string(domain) + ".log"));
+  ChildProcess server(OTOLITH_BINARY, serve_args(config),
+                      temp_path("stock-fastdds-serve-" + std::to_string(domain) + ".log"));
   Observer observer(domain);
   EXPECT_TRUE(wait_until([&] { return !observer.commands().empty(); }, 15.0)) << server.log();
   unsetenv("OTOLITH_LOOPBACK_PROFILE");
@@ -252,8 +261,8 @@ TEST(StockPeers, RigProfileReachesAStockCycloneNodeOnAnotherComputer) {
       "ip link set lo up; for i in $(seq 1 300); do ip link show rig1 >/dev/null 2>&1 && break; sleep 0.05; done; "
       "ip addr add 10.88.0.2/24 dev rig1 && ip link set rig1 up || exit 3; "
       "for i in $(seq 1 600); do [ -e \"$1\" ] && break; sleep 0.05; done; [ -e \"$1\" ] || exit 4; "
-      "exec \"$2\" --network stock --domain " + std::to_string(domain) +
-      " --duration 8 --publish brake --record \"$3\" > \"$4\"";
+      "exec \"$2\" --network stock --domain " +
+      std::to_string(domain) + " --duration 8 --publish brake --record \"$3\" > \"$4\"";
   ChildProcess peer("/usr/bin/unshare", {"-n", "/bin/sh", "-c", other, "sh", go, OTOLITH_CYCLONE_PEER, csv, out},
                     temp_path("rig-peer.log"));
   ASSERT_TRUE(sh("ip link add rig0 type veth peer name rig1 netns " + std::to_string(peer.pid()) +
@@ -281,7 +290,7 @@ TEST(StockPeers, RigProfileReachesAStockCycloneNodeOnAnotherComputer) {
   ASSERT_TRUE(summary.is_object()) << peer.log();
   const CommandCounts commands = count_commands(csv, start);
   EXPECT_GT(summary["published"].get<int>(), 1000);
-  EXPECT_GT(summary["received"].get<int>(), 400);  // server -> the other computer
+  EXPECT_GT(summary["received"].get<int>(), 400);   // server -> the other computer
   EXPECT_GT(commands.active, 200) << server.log();  // the other computer -> server: engaged on its drive
   EXPECT_LT(commands.min_pitch_after_onset, -3.0 * M_PI / 180);
 }

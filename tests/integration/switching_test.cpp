@@ -26,7 +26,8 @@ std::size_t count_of(const std::string& text, const std::string& what) {
 json classical_parameters_body(int port) {
   const json config = get(port, "/api/config").js();
   json body;
-  for (const auto& p : config["parameters"]["classical"]) body["algorithms"]["classical"][p["name"].get<std::string>()] = p["value"];
+  for (const auto& p : config["parameters"]["classical"])
+    body["algorithms"]["classical"][p["name"].get<std::string>()] = p["value"];
   return body;
 }
 
@@ -41,7 +42,8 @@ TEST(Switching, RequestsThatChangeNothingChangeNothing) {
   const int domain = 180, port = 18280;
   Observer observer(domain);
   Server s(domain, port, "engage:\n  engage_time_s: 0.3\n");
-  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", s.config}, temp_path("switch-sim180.log"));
+  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", s.config},
+                   temp_path("switch-sim180.log"));
   ASSERT_TRUE(wait_until([&] { return get(port, "/api/status").js()["mode"] == "ACTIVE"; }, 20.0)) << s.process.log();
   const json unchanged = classical_parameters_body(port);
   // WHEN the active algorithm is requested again, and its unchanged parameters are PUT, at 20 Hz for 3 s
@@ -68,7 +70,8 @@ TEST(Switching, AStormOfRealSwitchesIsTakenOneAtATimeAndTheRestRefusedWith429) {
   const int domain = 181, port = 18281;
   Observer observer(domain);
   Server s(domain, port, "engage:\n  engage_time_s: 0.3\n");
-  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", s.config}, temp_path("switch-sim181.log"));
+  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", s.config},
+                   temp_path("switch-sim181.log"));
   ASSERT_TRUE(wait_until([&] { return get(port, "/api/status").js()["mode"] == "ACTIVE"; }, 20.0)) << s.process.log();
   // A calm reference: 6 s of the same drive with no switch.
   observer.clear();
@@ -80,10 +83,14 @@ TEST(Switching, AStormOfRealSwitchesIsTakenOneAtATimeAndTheRestRefusedWith429) {
   const auto start = std::chrono::steady_clock::now();
   for (int k = 0; k < 120; ++k) {
     const Reply r = post(port, "/api/algorithm", json({{"name", k % 2 ? "classical" : "optimal"}}).dump());
-    if (r.status == 200u && r.js()["changed"] == true) ++accepted;
-    else if (r.status == 200u && r.js()["changed"] == false) ++unchanged;  // named the active one
-    else if (r.status == 429u) ++refused;
-    else FAIL() << r.status << " " << r.body;
+    if (r.status == 200u && r.js()["changed"] == true)
+      ++accepted;
+    else if (r.status == 200u && r.js()["changed"] == false)
+      ++unchanged;  // named the active one
+    else if (r.status == 429u)
+      ++refused;
+    else
+      FAIL() << r.status << " " << r.body;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   const double storm_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -124,7 +131,8 @@ TEST(Switching, SighupsCoalesceAndAReloadAppliesOnlyWhatChangedAndNamesWhatNeeds
   }();
   // An unchanged file: a reload switches nothing.
   s.process.signal(SIGHUP);
-  ASSERT_TRUE(wait_until([&] { return s.process.log().find("no run-time change") != std::string::npos; }, 10.0)) << s.process.log();
+  ASSERT_TRUE(wait_until([&] { return s.process.log().find("no run-time change") != std::string::npos; }, 10.0))
+      << s.process.log();
   EXPECT_EQ(s.process.log().find("algorithm switched"), std::string::npos);
 
   // A file that changes a run-time parameter and a restart-only field, then a storm of SIGHUPs.
@@ -135,7 +143,8 @@ TEST(Switching, SighupsCoalesceAndAReloadAppliesOnlyWhatChangedAndNamesWhatNeeds
   EXPECT_EQ(get(port, "/api/status").status, 200u);
   auto tilt_scale = [&] { return parameter_value(port, "classical", "tilt_scale"); };
   EXPECT_TRUE(wait_until([&] { return tilt_scale() == json({0.3, 0.35}); }, 10.0)) << s.process.log();
-  EXPECT_TRUE(wait_until([&] { return s.process.log().find("need a restart): loop.park_timeout_s") != std::string::npos; }, 10.0))
+  EXPECT_TRUE(wait_until(
+      [&] { return s.process.log().find("need a restart): loop.park_timeout_s") != std::string::npos; }, 10.0))
       << s.process.log();
   // AND the 1000 signals became a handful of reloads, not 1000 queued ones.
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
@@ -147,11 +156,13 @@ TEST(Switching, ABusyHttpPortIsAStartupErrorFoundBeforeDdsStarts) {
   const int domain = 183, port = 18283;
   // GIVEN the port is taken
   boost::asio::io_context ioc;
-  boost::asio::ip::tcp::acceptor taken(ioc, {boost::asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(port)});
+  boost::asio::ip::tcp::acceptor taken(ioc,
+                                       {boost::asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(port)});
   Observer observer(domain);
   const std::string config = test_config(domain, "http:\n  listen: 127.0.0.1:" + std::to_string(port) + "\n");
   // WHEN the server (with its demo vehicle) starts
-  ChildProcess serve(OTOLITH_BINARY, {"serve", "--config", config, "--demo", "slalom"}, temp_path("switch-busy183.log"));
+  ChildProcess serve(OTOLITH_BINARY, {"serve", "--config", config, "--demo", "slalom"},
+                     temp_path("switch-busy183.log"));
   // THEN it exits 2 with one clear line (today: SIGABRT from a joinable thread during unwinding)
   EXPECT_EQ(serve.wait(20.0), 2) << serve.log();
   EXPECT_NE(serve.log().find("cannot listen on 127.0.0.1:" + std::to_string(port)), std::string::npos) << serve.log();

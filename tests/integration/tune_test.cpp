@@ -34,27 +34,32 @@ TEST(Tune, BadArgumentsExitTwoWithOneLineNamingTheProblem) {
   expect_usage_error({"tune", "--parameters", "tilt_scale"}, "t-noalg", "--algorithm NAME is required");
   expect_usage_error(with({"--parameters", "magic_gain"}), "t-unknown", "--parameters: magic_gain: unknown parameter");
   expect_usage_error(with({"--parameters", "tilt_scale[5]"}), "t-index", "tilt_scale[5]: index 5 is out of range");
-  expect_usage_error(with({"--parameters", "tilt_scale", "--method", "newton"}), "t-method", "unknown --method 'newton'");
-  expect_usage_error(with({"--parameters", "tilt_scale", "--max-evaluations", "0"}), "t-max", "--max-evaluations must be");
+  expect_usage_error(with({"--parameters", "tilt_scale", "--method", "newton"}), "t-method",
+                     "unknown --method 'newton'");
+  expect_usage_error(with({"--parameters", "tilt_scale", "--max-evaluations", "0"}), "t-max",
+                     "--max-evaluations must be");
   expect_usage_error(with({"--parameters", "tilt_scale", "--max-evaluations", "2.5"}), "t-max2", "whole number");
   expect_usage_error({"tune", "--algorithm", "classical", "--parameters", "tilt_scale", "--scenario", "nowhere"},
                      "t-scen", "unknown scenario 'nowhere'");
-  expect_usage_error({"tune", "--algorithm", "classical,mpc", "--parameters", "tilt_scale"}, "t-two", "takes one algorithm");
-  expect_usage_error({"tune", "--algorithm", "magic", "--parameters", "tilt_scale"}, "t-alg", "unknown algorithm 'magic'");
+  expect_usage_error({"tune", "--algorithm", "classical,mpc", "--parameters", "tilt_scale"}, "t-two",
+                     "takes one algorithm");
+  expect_usage_error({"tune", "--algorithm", "magic", "--parameters", "tilt_scale"}, "t-alg",
+                     "unknown algorithm 'magic'");
   expect_usage_error(with({"--parameters", "tilt_scale", "--out", "/nonexistent-dir/x.yaml"}), "t-out",
                      "--out /nonexistent-dir/x.yaml: cannot be written");
   expect_usage_error(with({"--parameters", "tilt_scale", "--bogus"}), "t-bogus", "unknown argument '--bogus'");
   // The MPC's weights do nothing under a preset (the shipped default is custom): refused with the way out.
-  expect_usage_error({"tune", "--algorithm", "mpc:weights_preset=platform", "--parameters", "q_weights[3]", "--scenario", "step-brake"}, "t-mpc",
-                     "use --algorithm mpc:weights_preset=custom");
+  expect_usage_error({"tune", "--algorithm", "mpc:weights_preset=platform", "--parameters", "q_weights[3]",
+                      "--scenario", "step-brake"},
+                     "t-mpc", "use --algorithm mpc:weights_preset=custom");
 }
 
 TEST(Tune, TheReportedParametersGiveTheReportedScoreInEval) {
   const std::string out = temp_path("tuned.yaml");
   const std::string scenario = "thesis-lane-change-brake";
   ChildProcess p(OTOLITH_BINARY,
-                 {"tune", "--algorithm", "classical", "--parameters", "translation_scale[1],tilt_scale[1]", "--scenario",
-                  scenario, "--max-evaluations", "8", "--out", out},
+                 {"tune", "--algorithm", "classical", "--parameters", "translation_scale[1],tilt_scale[1]",
+                  "--scenario", scenario, "--max-evaluations", "8", "--out", out},
                  temp_path("tune-run.log"));
   ASSERT_EQ(p.wait(300.0), std::optional<int>(0)) << p.log();
   const std::string table = read_file(temp_path("tune-run.log") + ".out");
@@ -83,7 +88,8 @@ TEST(Tune, TheReportedParametersGiveTheReportedScoreInEval) {
   };
   ChildProcess eval(OTOLITH_BINARY,
                     {"eval", "--scenario", scenario, "--json", "--algorithm",
-                     "classical:translation_scale=" + joined(fragment["translation_scale"]) + ":tilt_scale=" + joined(fragment["tilt_scale"])},
+                     "classical:translation_scale=" + joined(fragment["translation_scale"]) +
+                         ":tilt_scale=" + joined(fragment["tilt_scale"])},
                     temp_path("tune-eval.log"));
   ASSERT_EQ(eval.wait(120.0), std::optional<int>(0)) << eval.log();
   const auto json = nlohmann::json::parse(read_file(temp_path("tune-eval.log") + ".out"));

@@ -11,11 +11,12 @@ namespace otolith::testing {
 
 class Publisher {
  public:
-  Publisher(int domain, const std::string& name) : participant_([&] {
-    auto s = observer_settings(domain);
-    s.participant_name = name;
-    return s;
-  }()) {
+  Publisher(int domain, const std::string& name)
+      : participant_([&] {
+          auto s = observer_settings(domain);
+          s.participant_name = name;
+          return s;
+        }()) {
     participant_.advertise_vehicle_state("otolith/vehicle_state");
   }
   bool matched() const { return participant_.vehicle_state_subscribers() > 0; }

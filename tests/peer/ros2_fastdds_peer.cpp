@@ -41,8 +41,8 @@
 
 #include "geometry_msgsPubSubTypes.h"
 #include "nav_msgsPubSubTypes.h"
-#include "sensor_msgsPubSubTypes.h"
 #include "ros2_manoeuvre.h"
+#include "sensor_msgsPubSubTypes.h"
 
 namespace fdds = eprosima::fastdds::dds;
 namespace gm = geometry_msgs::msg::dds_;
@@ -101,9 +101,8 @@ class Recorder : public fdds::DataReaderListener {
         if (!info.valid_data) continue;
         const auto& t = m.twist();
         std::snprintf(line, sizeof line, "twist,%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%s\n",
-                      static_cast<long long>(ns_of(m.header().stamp())), t.linear().x(), t.linear().y(),
-                      t.linear().z(), t.angular().x(), t.angular().y(), t.angular().z(),
-                      m.header().frame_id().c_str());
+                      static_cast<long long>(ns_of(m.header().stamp())), t.linear().x(), t.linear().y(), t.linear().z(),
+                      t.angular().x(), t.angular().y(), t.angular().z(), m.header().frame_id().c_str());
         out_ << line;
       }
     } else {
@@ -141,18 +140,28 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (i + 1 >= argc) usage(("missing value after " + a).c_str());
     const char* v = argv[++i];
-    if (a == "--domain") domain = std::atoi(v);
-    else if (a == "--duration") duration_s = std::atof(v);
-    else if (a == "--rest") rest_s = std::atof(v);
-    else if (a == "--rate") rate_hz = std::atof(v);
-    else if (a == "--qos") qos_name = v;
-    else if (a == "--imu-topic") imu_topic = v;
-    else if (a == "--odometry-topic") odometry_topic = v;
-    else if (a == "--record-outputs") record = v;
-    else if (a == "--bad-every") bad_every = std::atol(v);
+    if (a == "--domain")
+      domain = std::atoi(v);
+    else if (a == "--duration")
+      duration_s = std::atof(v);
+    else if (a == "--rest")
+      rest_s = std::atof(v);
+    else if (a == "--rate")
+      rate_hz = std::atof(v);
+    else if (a == "--qos")
+      qos_name = v;
+    else if (a == "--imu-topic")
+      imu_topic = v;
+    else if (a == "--odometry-topic")
+      odometry_topic = v;
+    else if (a == "--record-outputs")
+      record = v;
+    else if (a == "--bad-every")
+      bad_every = std::atol(v);
     else if (a == "--manoeuvre") {
       if (!ros2_manoeuvre_parse(v, &manoeuvre)) usage("unknown manoeuvre");
-    } else usage(("unknown option " + a).c_str());
+    } else
+      usage(("unknown option " + a).c_str());
   }
   if (domain < 0 || duration_s <= 0 || rate_hz <= 0 || (qos_name != "default" && qos_name != "sensor"))
     usage("need --domain N --duration S (and --qos default|sensor)");
@@ -202,9 +211,10 @@ int main(int argc, char** argv) {
     pose_type.register_type(participant);
     twist_type.register_type(participant);
     joint_type.register_type(participant);
-    const std::pair<const char*, std::string> outputs[] = {{"rt/otolith/platform/pose", pose_type.get_type_name()},
-                                                           {"rt/otolith/platform/twist", twist_type.get_type_name()},
-                                                           {"rt/otolith/platform/joint_states", joint_type.get_type_name()}};
+    const std::pair<const char*, std::string> outputs[] = {
+        {"rt/otolith/platform/pose", pose_type.get_type_name()},
+        {"rt/otolith/platform/twist", twist_type.get_type_name()},
+        {"rt/otolith/platform/joint_states", joint_type.get_type_name()}};
     fdds::DataReaderQos rq = fdds::DATAREADER_QOS_DEFAULT;  // reliable, as `ros2 topic echo` asks by default
     rq.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
     rq.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
@@ -234,7 +244,8 @@ int main(int argc, char** argv) {
   odometry.child_frame_id("base_link");
   long k = 0;
   for (;; ++k) {
-    const auto when = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(period * static_cast<double>(k));
+    const auto when =
+        t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(period * static_cast<double>(k));
     std::this_thread::sleep_until(when);
     const double t = static_cast<double>(k) / rate_hz;
     if (t > duration_s) break;

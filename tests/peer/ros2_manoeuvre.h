@@ -28,22 +28,28 @@ struct ros2_motion {
   double a[3], w[3], euler[3], q[4] /* x y z w */, v[3];
 };
 
-static inline int ros2_manoeuvre_parse(const char *s, enum ros2_manoeuvre *out) {
-  if (strcmp(s, "rest") == 0) *out = ROS2_REST;
-  else if (strcmp(s, "accelerate") == 0) *out = ROS2_ACCELERATE;
-  else if (strcmp(s, "brake") == 0) *out = ROS2_BRAKE;
-  else if (strcmp(s, "turn-right") == 0) *out = ROS2_TURN_RIGHT;
-  else return 0;
+static inline int ros2_manoeuvre_parse(const char* s, enum ros2_manoeuvre* out) {
+  if (strcmp(s, "rest") == 0)
+    *out = ROS2_REST;
+  else if (strcmp(s, "accelerate") == 0)
+    *out = ROS2_ACCELERATE;
+  else if (strcmp(s, "brake") == 0)
+    *out = ROS2_BRAKE;
+  else if (strcmp(s, "turn-right") == 0)
+    *out = ROS2_TURN_RIGHT;
+  else
+    return 0;
   return 1;
 }
 
-static inline void ros2_motion_at(enum ros2_manoeuvre m, double t, double rest_s, struct ros2_motion *o) {
+static inline void ros2_motion_at(enum ros2_manoeuvre m, double t, double rest_s, struct ros2_motion* o) {
   const double tau = t - rest_s;
   memset(o, 0, sizeof *o);
   o->a[2] = ROS2_GRAVITY;
   if (tau >= 0.0) {
     switch (m) {
-      case ROS2_REST: break;
+      case ROS2_REST:
+        break;
       case ROS2_ACCELERATE:
         o->a[0] = 3.0;
         o->w[1] = -0.02;

@@ -20,10 +20,10 @@ Vec3 euler_from_rep103_quaternion(const std::array<double, 4>& q) {
 }
 
 std::array<double, 4> rep103_quaternion_from_euler(const Vec3& e) {
-  const Eigen::Matrix3d ours = (Eigen::AngleAxisd(e.z(), Eigen::Vector3d::UnitZ()) *
-                                Eigen::AngleAxisd(e.y(), Eigen::Vector3d::UnitY()) *
-                                Eigen::AngleAxisd(e.x(), Eigen::Vector3d::UnitX()))
-                                   .toRotationMatrix();
+  const Eigen::Matrix3d ours =
+      (Eigen::AngleAxisd(e.z(), Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(e.y(), Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(e.x(), Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   Eigen::Quaterniond q(kC * ours * kC);
   if (q.w() < 0) q.coeffs() = -q.coeffs();  // one of the two: w ≥ 0
   return {q.x(), q.y(), q.z(), q.w()};

@@ -21,8 +21,12 @@
 namespace otolith::server::ros2 {
 
 /// v_ours = C·v_ros, C = diag(1, −1, −1) (also the inverse map).
-inline Vec3 rep103_to_ours(const Vec3& v) { return {v.x(), -v.y(), -v.z()}; }
-inline Vec3 ours_to_rep103(const Vec3& v) { return {v.x(), -v.y(), -v.z()}; }
+inline Vec3 rep103_to_ours(const Vec3& v) {
+  return {v.x(), -v.y(), -v.z()};
+}
+inline Vec3 ours_to_rep103(const Vec3& v) {
+  return {v.x(), -v.y(), -v.z()};
+}
 
 /// Our Euler angles (roll, pitch, yaw) from a REP-103 orientation (x, y, z, w; body → world),
 /// normalised first.

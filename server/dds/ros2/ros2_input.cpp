@@ -8,7 +8,9 @@
 namespace otolith::server::ros2 {
 namespace W = otolith_wire;
 namespace {
-Vec3 vec(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
+Vec3 vec(const std::array<double, 3>& a) {
+  return {a[0], a[1], a[2]};
+}
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 }  // namespace
 

@@ -5,7 +5,9 @@
 
 namespace otolith::server::ros2 {
 namespace {
-std::array<double, 3> arr(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+std::array<double, 3> arr(const Vec3& v) {
+  return {v.x(), v.y(), v.z()};
+}
 }  // namespace
 
 otolith_wire::RosPlatformOutput platform_output(const CommandMessage& c) {

@@ -15,12 +15,12 @@
 #include <thread>
 
 #include "controllers/core/text_input.hpp"
-#include "server/realtime/clock.hpp"
 #include "server/cli/command_line.hpp"
 #include "server/cli/signals.hpp"
-#include "server/inputs/bridge/game_telemetry.hpp"
 #include "server/config/server_config.hpp"
 #include "server/dds/dds_bridge.hpp"
+#include "server/inputs/bridge/game_telemetry.hpp"
+#include "server/realtime/clock.hpp"
 
 namespace otolith::server {
 namespace {
@@ -128,21 +128,25 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
       {"--listen", true, "HOST:PORT of the UDP socket (default 127.0.0.1:4444 for beamng, :5300 for forza)"},
       {"--config", true, "configuration file for the DDS profile and topics (default: " + default_config + ")"},
       {"--domain", true, "DDS domain id (overrides the config's)"},
-      {"--invert", true, "flip the sign of these rotations: roll,pitch,yaw (rate, acceleration, angle) or only of their "
-                         "angles: roll-angle,pitch-angle,yaw-angle (a game version that differs; BeamNG's earlier "
-                         "motionSim.lua: pitch-angle)"},
+      {"--invert", true,
+       "flip the sign of these rotations: roll,pitch,yaw (rate, acceleration, angle) or only of their "
+       "angles: roll-angle,pitch-angle,yaw-angle (a game version that differs; BeamNG's earlier "
+       "motionSim.lua: pitch-angle)"},
       {"--source-timeout", true, "seconds of silence after which another sender is followed (default 0.5)"},
       {"--print", false, "print the converted motion at 5 Hz (for checking the axes on a rig)"},
-      {"--steering-lock", true, "Forza Dash: the steering wheel's angle at full steer [deg] (default 450), for DriverInput"},
+      {"--steering-lock", true,
+       "Forza Dash: the steering wheel's angle at full steer [deg] (default 450), for DriverInput"},
       {"--duration", true, "stop after this many seconds (default: run until SIGINT/SIGTERM)"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("bridge", args, specs);
   if (o.has("--help")) {
-    std::cout << usage_text("otolith bridge --protocol beamng|forza [--listen HOST:PORT] [--config FILE] [--domain N]"
-                            " [--invert AXES] [--print]",
-                            specs)
+    std::cout << usage_text(
+                     "otolith bridge --protocol beamng|forza [--listen HOST:PORT] [--config FILE] [--domain N]"
+                     " [--invert AXES] [--print]",
+                     specs)
               << "\nListens for a game's UDP motion telemetry and publishes VehicleState over DDS for\n"
-                 "`otolith serve` (and DriverInput where the game sends the pedals: Forza's Dash formats). Datagrams that are truncated, non-finite, implausible, late or from a\n"
+                 "`otolith serve` (and DriverInput where the game sends the pedals: Forza's Dash formats). Datagrams "
+                 "that are truncated, non-finite, implausible, late or from a\n"
                  "second sender are dropped and counted; a paused game (Forza: IsRaceOn = 0; BeamNG: no\n"
                  "datagrams) publishes nothing, so the server parks after its input timeout.\n";
     return 0;
@@ -151,13 +155,13 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
   const auto protocol = bridge::parse_protocol(o.get("--protocol"));
   if (!protocol) throw UsageError("otolith bridge: --protocol: '" + o.get("--protocol") + "' is not beamng or forza");
   ListenAddress listen;
-  const std::string listen_text =
-      o.get("--listen", "127.0.0.1:" + std::to_string(bridge::default_port(*protocol)));
+  const std::string listen_text = o.get("--listen", "127.0.0.1:" + std::to_string(bridge::default_port(*protocol)));
   if (const std::string why = parse_listen_address(listen_text, listen); !why.empty())
     throw UsageError("otolith bridge: --listen: " + why);
   bridge::FollowerSettings follower_settings;
   parse_invert(o.get("--invert"), follower_settings);
-  follower_settings.steering_lock_rad = number_option("bridge", o, "--steering-lock", 450.0, 1.0, 1080.0) * 3.14159265358979323846 / 180.0;
+  follower_settings.steering_lock_rad =
+      number_option("bridge", o, "--steering-lock", 450.0, 1.0, 1080.0) * 3.14159265358979323846 / 180.0;
   follower_settings.source_timeout_ns =
       static_cast<std::int64_t>(number_option("bridge", o, "--source-timeout", 0.5, 0.01, 60.0) * 1e9);
   const double duration_s = number_option("bridge", o, "--duration", 0.0, 0.0, 1e7);
@@ -168,7 +172,8 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
   UdpSocket socket(listen);
 
   const sigset_t signals = block_termination_signals();
-  DdsParticipant participant(endpoint_settings(config.dds, std::string("otolith-bridge-") + bridge::protocol_name(*protocol)));
+  DdsParticipant participant(
+      endpoint_settings(config.dds, std::string("otolith-bridge-") + bridge::protocol_name(*protocol)));
   participant.advertise_vehicle_state(config.dds.vehicle_state_topic);
   participant.advertise_driver_input(config.dds.driver_input_topic);  // Forza's Dash formats have the pedals
   std::fprintf(stderr, "otolith bridge: %s telemetry on UDP %s -> VehicleState on '%s' (domain %d)\n",
@@ -191,8 +196,8 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
       if (duration_s > 0.0 && static_cast<double>(monotonic_ns() - started) * 1e-9 >= duration_s) break;
       sockaddr_storage from{};
       socklen_t from_len = sizeof from;
-      const ssize_t n = ::recvfrom(socket.fd(), buffer, sizeof buffer, MSG_TRUNC, reinterpret_cast<sockaddr*>(&from),
-                                   &from_len);
+      const ssize_t n =
+          ::recvfrom(socket.fd(), buffer, sizeof buffer, MSG_TRUNC, reinterpret_cast<sockaddr*>(&from), &from_len);
       const std::int64_t now = monotonic_ns();
       if (n < 0) {
         if (!silent && now - last_heard > follower_settings.source_timeout_ns) {
@@ -248,10 +253,10 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
       if (o.has("--print") && now - last_print >= 200'000'000) {
         last_print = now;
         const VehicleSample& s = m.sample;
-        std::printf("f %+7.2f %+7.2f %+7.2f m/s2  w %+6.3f %+6.3f %+6.3f rad/s  euler %+6.3f %+6.3f %+6.3f rad  v %6.2f m/s\n",
-                    s.specific_force.x(), s.specific_force.y(), s.specific_force.z(), s.angular_velocity.x(),
-                    s.angular_velocity.y(), s.angular_velocity.z(), s.euler.x(), s.euler.y(), s.euler.z(),
-                    s.velocity.x());
+        std::printf(
+            "f %+7.2f %+7.2f %+7.2f m/s2  w %+6.3f %+6.3f %+6.3f rad/s  euler %+6.3f %+6.3f %+6.3f rad  v %6.2f m/s\n",
+            s.specific_force.x(), s.specific_force.y(), s.specific_force.z(), s.angular_velocity.x(),
+            s.angular_velocity.y(), s.angular_velocity.z(), s.euler.x(), s.euler.y(), s.euler.z(), s.velocity.x());
         std::fflush(stdout);
       }
     }
@@ -267,8 +272,8 @@ int run_bridge(const std::vector<std::string>& args, const std::string& default_
   for (std::size_t i = 0; i < bridge::kVerdictCount; ++i)
     std::fprintf(stderr, " %s %llu", bridge::verdict_name(static_cast<PacketVerdict>(i)),
                  static_cast<unsigned long long>(follower.count(static_cast<PacketVerdict>(i))));
-  std::fprintf(stderr, "; decode p50 %.1f us p99 %.1f us; DDS write p50 %.1f us p99 %.1f us\n", quantile(decode_us, 0.5),
-               quantile(decode_us, 0.99), quantile(write_us, 0.5), quantile(write_us, 0.99));
+  std::fprintf(stderr, "; decode p50 %.1f us p99 %.1f us; DDS write p50 %.1f us p99 %.1f us\n",
+               quantile(decode_us, 0.5), quantile(decode_us, 0.99), quantile(write_us, 0.5), quantile(write_us, 0.99));
   return 0;
 }
 

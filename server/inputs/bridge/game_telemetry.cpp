@@ -39,8 +39,28 @@ Vec3 signs(const std::array<bool, 3>& invert) {
 
 // BeamNG MotionSim v1: "BNG1" + 21 float32, in this order from byte 4.
 enum BeamNgField : std::size_t {
-  kPosX, kPosY, kPosZ, kVelX, kVelY, kVelZ, kAccX, kAccY, kAccZ, kUpX, kUpY, kUpZ,
-  kRollPos, kPitchPos, kYawPos, kRollRate, kPitchRate, kYawRate, kRollAcc, kPitchAcc, kYawAcc, kBeamNgFields
+  kPosX,
+  kPosY,
+  kPosZ,
+  kVelX,
+  kVelY,
+  kVelZ,
+  kAccX,
+  kAccY,
+  kAccZ,
+  kUpX,
+  kUpY,
+  kUpZ,
+  kRollPos,
+  kPitchPos,
+  kYawPos,
+  kRollRate,
+  kPitchRate,
+  kYawRate,
+  kRollAcc,
+  kPitchAcc,
+  kYawAcc,
+  kBeamNgFields
 };
 
 // `sign` flips a rotation (rate, acceleration and angle), `angle_sign` its angle alone (--invert AXIS-angle).
@@ -135,18 +155,28 @@ std::optional<GameProtocol> parse_protocol(std::string_view name) {
   return std::nullopt;
 }
 
-std::uint16_t default_port(GameProtocol protocol) { return protocol == GameProtocol::kBeamNg ? 4444 : 5300; }
+std::uint16_t default_port(GameProtocol protocol) {
+  return protocol == GameProtocol::kBeamNg ? 4444 : 5300;
+}
 
 const char* verdict_name(PacketVerdict verdict) {
   switch (verdict) {
-    case PacketVerdict::kPublished: return "published";
-    case PacketVerdict::kWrongSize: return "wrong_size";
-    case PacketVerdict::kBadMagic: return "bad_magic";
-    case PacketVerdict::kPaused: return "paused";
-    case PacketVerdict::kNonFinite: return "non_finite";
-    case PacketVerdict::kImplausible: return "implausible";
-    case PacketVerdict::kOutOfOrder: return "out_of_order";
-    case PacketVerdict::kForeignSource: return "foreign_source";
+    case PacketVerdict::kPublished:
+      return "published";
+    case PacketVerdict::kWrongSize:
+      return "wrong_size";
+    case PacketVerdict::kBadMagic:
+      return "bad_magic";
+    case PacketVerdict::kPaused:
+      return "paused";
+    case PacketVerdict::kNonFinite:
+      return "non_finite";
+    case PacketVerdict::kImplausible:
+      return "implausible";
+    case PacketVerdict::kOutOfOrder:
+      return "out_of_order";
+    case PacketVerdict::kForeignSource:
+      return "foreign_source";
   }
   return "unknown";
 }

@@ -73,7 +73,7 @@ namespace otolith::server::bridge {
 enum class GameProtocol : std::uint8_t { kBeamNg, kForza };
 const char* protocol_name(GameProtocol protocol);
 std::optional<GameProtocol> parse_protocol(std::string_view name);  ///< "beamng", "forza"
-std::uint16_t default_port(GameProtocol protocol);                   ///< 4444, 5300
+std::uint16_t default_port(GameProtocol protocol);                  ///< 4444, 5300
 
 inline constexpr std::size_t kBeamNgPacketSize = 88;
 inline constexpr std::size_t kForzaSledSize = 232;
@@ -94,18 +94,18 @@ const char* verdict_name(PacketVerdict verdict);
 
 /// One decoded datagram in the game's own terms, before any gate.
 struct RawGameMotion {
-  bool race_on = true;                 ///< Forza IsRaceOn; BeamNG always true
-  bool has_timestamp = false;          ///< Forza only
+  bool race_on = true;         ///< Forza IsRaceOn; BeamNG always true
+  bool has_timestamp = false;  ///< Forza only
   std::uint32_t timestamp_ms = 0;
   bool has_angular_acceleration = false;
-  VehicleSample sample;                ///< converted to our frame (t unset)
+  VehicleSample sample;  ///< converted to our frame (t unset)
 };
 
 /// Decodes and converts one datagram; kPublished with `out` filled, or why it cannot be used.
 /// `invert` flips the sign of the roll, pitch, yaw rotations (rates, accelerations, angles);
 /// `invert_angles` the sign of the angles alone (a game version whose angles alone differ).
-PacketVerdict decode_packet(GameProtocol protocol, const std::uint8_t* data, std::size_t size,
-                            RawGameMotion& out, const std::array<bool, 3>& invert = {false, false, false},
+PacketVerdict decode_packet(GameProtocol protocol, const std::uint8_t* data, std::size_t size, RawGameMotion& out,
+                            const std::array<bool, 3>& invert = {false, false, false},
                             const std::array<bool, 3>& invert_angles = {false, false, false});
 
 /// A sender's address (IPv4 address and port packed, or any stable 64-bit key).

@@ -27,7 +27,9 @@ std::vector<std::pair<std::string, std::string>> inputs(const std::string& targe
   return out;
 }
 
-const std::uint8_t* bytes(const std::string& s) { return reinterpret_cast<const std::uint8_t*>(s.data()); }
+const std::uint8_t* bytes(const std::string& s) {
+  return reinterpret_cast<const std::uint8_t*>(s.data());
+}
 
 void expect_well_formed(const otolith::server::api::Response& r, const std::string& what) {
   EXPECT_GE(r.result_int(), 200u) << what;
@@ -69,9 +71,9 @@ TEST(FuzzRegression, HttpApiInputsAreHandled) {
 // the 404's JSON, whose dump() threw (type_error 316): out of api::handle, the HTTP thread, the
 // process. Now it is replaced (U+FFFD) and the answer is an ordinary 404.
 TEST(FuzzRegression, ANonUtf8PathGetsAnOrdinary404) {
-  for (const std::string request : {std::string("GET /\xff HTTP/1.1\r\n\r\n"),
-                                    std::string("GET /api/\xc3 HTTP/1.1\r\n\r\n"),
-                                    std::string("GET /api/sessions/\xfe\xff/samples.csv HTTP/1.1\r\n\r\n")}) {
+  for (const std::string request :
+       {std::string("GET /\xff HTTP/1.1\r\n\r\n"), std::string("GET /api/\xc3 HTTP/1.1\r\n\r\n"),
+        std::string("GET /api/sessions/\xfe\xff/samples.csv HTTP/1.1\r\n\r\n")}) {
     std::optional<otolith::server::api::Response> r;
     ASSERT_NO_THROW(r = otolith::fuzz::http_api(bytes(request), request.size())) << request;
     ASSERT_TRUE(r.has_value()) << "Beast refused " << request;

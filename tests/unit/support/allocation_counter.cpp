@@ -16,7 +16,9 @@
 
 namespace {
 thread_local std::size_t g_allocations = 0;
-void on_malloc(const volatile void*, std::size_t) { ++g_allocations; }
+void on_malloc(const volatile void*, std::size_t) {
+  ++g_allocations;
+}
 void on_free(const volatile void*) {}
 const int g_installed = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
 }  // namespace
@@ -54,6 +56,8 @@ extern "C" void* realloc(void* p, std::size_t size) {
 }
 
 namespace otolith::testing {
-std::size_t allocations_on_this_thread() { return g_allocations; }
+std::size_t allocations_on_this_thread() {
+  return g_allocations;
+}
 }  // namespace otolith::testing
 #endif

@@ -12,14 +12,14 @@
 #include "controllers/vehicle/scenarios.hpp"
 
 using namespace otolith;
-using cueing::CueInput;
 using cueing::AdaptiveWashout;
+using cueing::CueInput;
 
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 
 std::unique_ptr<AdaptiveWashout> configured(const cueing::CueingContext& context,
-                                           const std::map<std::string, ParameterValue>& o = {}) {
+                                            const std::map<std::string, ParameterValue>& o = {}) {
   auto dut = std::make_unique<AdaptiveWashout>();
   dut->configure(context, ParameterValues::resolve(AdaptiveWashout::specs(), o));
   return dut;
@@ -106,14 +106,16 @@ RunCost run_cost(const std::vector<VehicleSample>& drive, const std::map<std::st
     double f[3], w[3];
     for (int i = 0; i < 3; ++i) {
       const double dev = s.specific_force(i) + (i == 2 ? kGravity : 0.0);
-      f[i] = std::clamp(fs[static_cast<std::size_t>(i)] * dev, -fl[static_cast<std::size_t>(i)], fl[static_cast<std::size_t>(i)]);
+      f[i] = std::clamp(fs[static_cast<std::size_t>(i)] * dev, -fl[static_cast<std::size_t>(i)],
+                        fl[static_cast<std::size_t>(i)]);
       const double lim = wl[static_cast<std::size_t>(i)] * kDeg;
       w[i] = std::clamp(ws[static_cast<std::size_t>(i)] * s.angular_velocity(i), -lim, lim);
     }
     const double fs_x = cmd.acceleration(0) + kGravity * cmd.pose(4);
     const double fs_y = cmd.acceleration(1) - kGravity * cmd.pose(3);
     const double fs_z = cmd.acceleration(2);
-    double j = 0.5 * (f[0] - fs_x) * (f[0] - fs_x) + 0.5 * w_tilt[0] * (w[1] - cmd.velocity(4)) * (w[1] - cmd.velocity(4));
+    double j =
+        0.5 * (f[0] - fs_x) * (f[0] - fs_x) + 0.5 * w_tilt[0] * (w[1] - cmd.velocity(4)) * (w[1] - cmd.velocity(4));
     j += 0.5 * (f[1] - fs_y) * (f[1] - fs_y) + 0.5 * w_tilt[1] * (w[0] - cmd.velocity(3)) * (w[0] - cmd.velocity(3));
     j += 0.5 * (f[2] - fs_z) * (f[2] - fs_z);
     for (int i = 0; i < 3; ++i) {
@@ -138,8 +140,9 @@ TEST(AdaptiveWashout, AdaptingThroughTheTiltRateLimiterDoesNotRaiseTheRunsCost) 
   ParameterValue frozen3, frozen2;
   frozen3.numbers = {0.0, 0.0, 0.0};
   frozen2.numbers = {0.0, 0.0};
-  const std::map<std::string, ParameterValue> fixed_gains = {
-      {"translation_adaptation_rate", frozen3}, {"rotation_adaptation_rate", frozen3}, {"tilt_adaptation_rate", frozen2}};
+  const std::map<std::string, ParameterValue> fixed_gains = {{"translation_adaptation_rate", frozen3},
+                                                             {"rotation_adaptation_rate", frozen3},
+                                                             {"tilt_adaptation_rate", frozen2}};
   int checked = 0;
   for (const auto& info : vehicle::builtin_scenarios()) {
     const auto drive = vehicle::generate_scenario(info.name, 100.0);
@@ -154,7 +157,8 @@ TEST(AdaptiveWashout, AdaptingThroughTheTiltRateLimiterDoesNotRaiseTheRunsCost) 
     // THEN adaptation does not make its own cost worse than the fixed gains (within 0.03 %: on the
     // thesis lane change it changes J by +0.015 % with the tilt-rate limit at the canal threshold,
     // +0.004 % with the old 68 % limit; before the fix by +1.4 %, elsewhere up to +16 %)
-    EXPECT_LE(adaptive.j, fixed.j * (1.0 + 3e-4)) << info.name << ": limiter active in " << 100.0 * share << " % of the ticks";
+    EXPECT_LE(adaptive.j, fixed.j * (1.0 + 3e-4))
+        << info.name << ": limiter active in " << 100.0 * share << " % of the ticks";
   }
   EXPECT_GE(checked, 3) << "the tilt-rate limiter should act on several built-in drives";
 }

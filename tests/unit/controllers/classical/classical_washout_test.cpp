@@ -3,10 +3,10 @@
 
 #include <cmath>
 
-#include "tests/unit/support/allocation_counter.hpp"
 #include "controllers/classical/classical_washout.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
 #include "controllers/vehicle/scenarios.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using namespace otolith;
 using cueing::ClassicalWashout;
@@ -139,8 +139,8 @@ TEST_P(ClassicalOnScenario, StaysInsideTheWorkspaceWithoutTheSafetyLimiter) {
   std::string report;
   for (std::size_t i = 0; i < 6; ++i) {
     char line[128];
-    std::snprintf(line, sizeof line, "%s p%.2f v%.2f a%.2f  ", kDofNames[i], peak.position[i],
-                  peak.velocity[i], peak.acceleration[i]);
+    std::snprintf(line, sizeof line, "%s p%.2f v%.2f a%.2f  ", kDofNames[i], peak.position[i], peak.velocity[i],
+                  peak.acceleration[i]);
     report += line;
     EXPECT_LT(peak.position[i], 0.95) << kDofNames[i];
     EXPECT_LT(peak.velocity[i], 0.95) << kDofNames[i];
@@ -157,6 +157,7 @@ INSTANTIATE_TEST_SUITE_P(AllScenarios, ClassicalOnScenario, ::testing::ValuesIn(
                          }()),
                          [](const auto& info) {
                            std::string n = info.param;
-                           for (auto& c : n) if (c == '-') c = '_';
+                           for (auto& c : n)
+                             if (c == '-') c = '_';
                            return n;
                          });

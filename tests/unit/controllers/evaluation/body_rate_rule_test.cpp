@@ -1,7 +1,7 @@
-// One rotation rule, in body rates (docs/design/frames.md#body-rates, docs/design/canal-guard.md; issue 24): the canals feel the platform's
-// body rates ω = R(φ, θ)·β̇, so a yaw rate during a sustained pitch tilt is felt in roll,
-// ω_x = φ̇ − ψ̇ sin θ. The evaluator (the yardstick) feels exactly that; the washouts' canal guard,
-// the rules oracle and `otolith tune` must bound the same quantity.
+// One rotation rule, in body rates (docs/design/frames.md#body-rates, docs/design/canal-guard.md; issue 24): the canals
+// feel the platform's body rates ω = R(φ, θ)·β̇, so a yaw rate during a sustained pitch tilt is felt in roll, ω_x = φ̇ −
+// ψ̇ sin θ. The evaluator (the yardstick) feels exactly that; the washouts' canal guard, the rules oracle and `otolith
+// tune` must bound the same quantity.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -18,7 +18,9 @@ using namespace otolith;
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 
-double ramp(double t, double t0, double length) { return std::clamp((t - t0) / length, 0.0, 1.0); }
+double ramp(double t, double t0, double length) {
+  return std::clamp((t - t0) / length, 0.0, 1.0);
+}
 
 // Accelerating through a tight turn (a corner's exit under power), at the driver's head, 100 Hz:
 // a 3 m/s² acceleration from t = 2 s (by default; ramped in over 0.5 s) held to the end; from
@@ -59,11 +61,11 @@ std::unique_ptr<oracle::OracleCueing> rules_oracle(const cueing::CueingContext& 
   fraction.numbers = {0.9};
   head.numbers = {0.0, 0.0, 0.0};
   passes.numbers = {static_cast<double>(relinearizations)};
-  dut->configure(context, ParameterValues::resolve(oracle::OracleCueing::specs(),
-                                                   {{"rotation_felt_fraction", fraction},
-                                                    {"vertical_tilt_fraction", fraction},
-                                                    {"head_offset_m", head},
-                                                    {"rotation_relinearizations", passes}}));
+  dut->configure(context,
+                 ParameterValues::resolve(oracle::OracleCueing::specs(), {{"rotation_felt_fraction", fraction},
+                                                                          {"vertical_tilt_fraction", fraction},
+                                                                          {"head_offset_m", head},
+                                                                          {"rotation_relinearizations", passes}}));
   return dut;
 }
 
@@ -71,7 +73,8 @@ std::unique_ptr<oracle::OracleCueing> rules_oracle(const cueing::CueingContext& 
 // its own model (C·x_j) and the evaluator's: a vestibular model on the body rates of the plan's
 // commands (platform_head_motion), aligned as evaluate() aligns them (sample k sees the state at
 // t_k, the command of tick k − 1).
-Vec3 model_against_evaluator(const oracle::OracleCueing& dut, const cueing::CueingContext& context, std::size_t samples) {
+Vec3 model_against_evaluator(const oracle::OracleCueing& dut, const cueing::CueingContext& context,
+                             std::size_t samples) {
   const oracle::OracleProblem& p = dut.problem();
   vestibular::VestibularSystem felt(context.vestibular, context.sample_time_s, false);
   Vec3 worst = Vec3::Zero();
@@ -81,7 +84,8 @@ Vec3 model_against_evaluator(const oracle::OracleCueing& dut, const cueing::Cuei
         felt.step(Vec3(0.0, 0.0, -kGravity), evaluation::platform_head_motion(now, Vec3::Zero()).angular_velocity);
     const int j = static_cast<int>(k) / p.steps_per_node;
     if (static_cast<int>(k) % p.steps_per_node == 0 && j <= p.nodes) {
-      const Eigen::VectorXd x = dut.solution().segment(oracle::OracleProblem::state_index(j, 0), oracle::OraclePlant::kStates);
+      const Eigen::VectorXd x =
+          dut.solution().segment(oracle::OracleProblem::state_index(j, 0), oracle::OraclePlant::kStates);
       const Eigen::Vector3d model = p.plant.c.bottomRows(3) * x;
       worst = worst.cwiseMax((model - y.angular_velocity).cwiseAbs());
     }
@@ -124,7 +128,8 @@ class WashoutBodyRateRule : public ::testing::TestWithParam<std::string> {};
 TEST_P(WashoutBodyRateRule, YawDuringASustainedPitchTiltIsNotFeltInRoll) {
   static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
   const evaluation::EvaluationSettings settings = settings_without_head_offsets();
-  const auto r = evaluation::evaluate(accelerating_turn(), server::make_configured_algorithm(config, GetParam()), settings);
+  const auto r =
+      evaluation::evaluate(accelerating_turn(), server::make_configured_algorithm(config, GetParam()), settings);
   // The premise: the cab is pitched well down when the turn comes, and yaws
   double pitch_at_turn = 0.0, peak_yaw_rate = 0.0;
   for (const auto& s : r.samples) {
@@ -146,7 +151,8 @@ TEST_P(WashoutBodyRateRule, YawDuringASustainedPitchTiltIsNotFeltInRoll) {
   EXPECT_EQ(r.limiter_active_samples, 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(Washouts, WashoutBodyRateRule, ::testing::Values("classical", "adaptive", "optimal", "nonlinear"));
+INSTANTIATE_TEST_SUITE_P(Washouts, WashoutBodyRateRule,
+                         ::testing::Values("classical", "adaptive", "optimal", "nonlinear"));
 
 // The rules oracle on the same drive: its rows bound the felt rates of its own model, which must be
 // the evaluator's (body rates, each loop tick's rate held over the tick), or the evaluator finds
@@ -188,7 +194,8 @@ TEST(OracleBodyRateRule, ReLinearisedTheRulesOracleFeelsWhatTheEvaluatorFeelsAnd
   EXPECT_GT(rest.evaluation.channel_false_cues[3], 0);
   // THEN re-linearised, the model feels what the evaluator feels, within the rule's margin
   for (std::size_t a = 0; a < 3; ++a)
-    EXPECT_LT(relinearised.model_error(static_cast<Eigen::Index>(a)), 0.1 * settings.context.vestibular.canal[a].threshold_rad_s)
+    EXPECT_LT(relinearised.model_error(static_cast<Eigen::Index>(a)),
+              0.1 * settings.context.vestibular.canal[a].threshold_rad_s)
         << "axis " << a << ": " << relinearised.model_error(static_cast<Eigen::Index>(a)) / kDeg << " °/s";
   const auto& r = relinearised.evaluation;
   EXPECT_EQ(rotation_false_cues(r), 0) << "roll " << r.channel_false_cues[3] << " pitch " << r.channel_false_cues[4]

@@ -21,7 +21,9 @@ constexpr double kDeg = kPi / 180.0;
 constexpr double kDt = 0.01;
 
 // Yaw only: the vehicle's yaw rate, zero for the first 0.5 s, then a smooth swing.
-double yaw_rate(double t) { return t < 0.5 ? 0.0 : 0.1 * std::sin(0.8 * (t - 0.5)) * std::sin(0.8 * (t - 0.5)); }
+double yaw_rate(double t) {
+  return t < 0.5 ? 0.0 : 0.1 * std::sin(0.8 * (t - 0.5)) * std::sin(0.8 * (t - 0.5));
+}
 
 std::vector<VehicleSample> yaw_drive(double duration_s) {
   std::vector<VehicleSample> motion;
@@ -100,7 +102,8 @@ double canal_step(double t, const otolith::vestibular::CanalParameters& p) {
 // Records of a still car and a platform whose head motion (specific-force deviation, angular
 // velocity) on channel c is a pulse of `amplitude` from t_on for `width` s, through the linear
 // vestibular model as the evaluator runs it.
-std::vector<ev::SampleRecord> pulse_records(std::size_t c, double amplitude, double t_on, double width, double duration) {
+std::vector<ev::SampleRecord> pulse_records(std::size_t c, double amplitude, double t_on, double width,
+                                            double duration) {
   const auto p = otolith::vestibular::reid_nahon_parameters();
   otolith::vestibular::VestibularSystem car(p, kDt, false), platform(p, kDt, false);
   std::vector<ev::SampleRecord> records;
@@ -108,8 +111,10 @@ std::vector<ev::SampleRecord> pulse_records(std::size_t c, double amplitude, dou
     const double t = k * kDt;
     Vec3 f(0.0, 0.0, -otolith::kGravity), w = Vec3::Zero();
     const double u = (t >= t_on - 1e-9 && t < t_on + width - 1e-9) ? amplitude : 0.0;
-    if (c < 3) f(static_cast<Eigen::Index>(c)) += u;
-    else w(static_cast<Eigen::Index>(c - 3)) = u;
+    if (c < 3)
+      f(static_cast<Eigen::Index>(c)) += u;
+    else
+      w(static_cast<Eigen::Index>(c - 3)) = u;
     ev::SampleRecord r;
     r.t = t;
     r.felt_vehicle = car.step(Vec3(0.0, 0.0, -otolith::kGravity), Vec3::Zero());
@@ -125,8 +130,9 @@ int analytic_perceived_samples(std::size_t c, double amplitude, double t_on, dou
   int n = 0;
   for (int k = 0; k * kDt < duration; ++k) {
     const double t = k * kDt;
-    const double y = c < 3 ? amplitude * (otolith_step(t - t_on, p.otolith[c]) - otolith_step(t - t_on - width, p.otolith[c]))
-                           : amplitude * (canal_step(t - t_on, p.canal[c - 3]) - canal_step(t - t_on - width, p.canal[c - 3]));
+    const double y =
+        c < 3 ? amplitude * (otolith_step(t - t_on, p.otolith[c]) - otolith_step(t - t_on - width, p.otolith[c]))
+              : amplitude * (canal_step(t - t_on, p.canal[c - 3]) - canal_step(t - t_on - width, p.canal[c - 3]));
     n += std::abs(y) > ev::channel_threshold(p, c) ? 1 : 0;
   }
   return n;
@@ -168,8 +174,7 @@ TEST(Evaluation, TheDefaultWindowIsTheActivePartOfTheRun) {
   // Engaging at tick 0 with a 2 s fade at 100 Hz: ticks 0..198 ENGAGING, tick 199 reaches fade 1
   // and is ACTIVE; record k holds the command of tick k − 1, so records 200.. are in the window.
   EXPECT_EQ(active.window_samples, motion.size() - 200);
-  for (std::size_t k = 0; k < active.samples.size(); ++k)
-    ASSERT_EQ(active.samples[k].in_window, k >= 200) << k;
+  for (std::size_t k = 0; k < active.samples.size(); ++k) ASSERT_EQ(active.samples[k].in_window, k >= 200) << k;
   EXPECT_EQ(std::string(ev::window_name(ev::MetricsWindow::kActive)), "active");
   EXPECT_EQ(std::string(ev::window_name(ev::MetricsWindow::kAll)), "all");
 }
@@ -228,13 +233,13 @@ TEST(FalseCues, SubThresholdPulsesAreNotCounted) {
 }
 
 TEST(FalseCues, Definition) {
-  EXPECT_FALSE(ev::is_false_cue(0.0, 0.0, 0.17));    // nothing felt anywhere
-  EXPECT_TRUE(ev::is_false_cue(0.0, 0.2, 0.17));     // felt on the platform only
-  EXPECT_FALSE(ev::is_false_cue(0.0, 0.16, 0.17));   // under the threshold
-  EXPECT_FALSE(ev::is_false_cue(0.3, 0.0, 0.17));    // a missing cue is not a false one
-  EXPECT_FALSE(ev::is_false_cue(0.3, 0.2, 0.17));    // same direction
-  EXPECT_TRUE(ev::is_false_cue(0.3, -0.2, 0.17));    // both felt, opposite directions
-  EXPECT_TRUE(ev::is_false_cue(0.1, -0.2, 0.17));    // the car's is not felt: felt on the platform only
+  EXPECT_FALSE(ev::is_false_cue(0.0, 0.0, 0.17));   // nothing felt anywhere
+  EXPECT_TRUE(ev::is_false_cue(0.0, 0.2, 0.17));    // felt on the platform only
+  EXPECT_FALSE(ev::is_false_cue(0.0, 0.16, 0.17));  // under the threshold
+  EXPECT_FALSE(ev::is_false_cue(0.3, 0.0, 0.17));   // a missing cue is not a false one
+  EXPECT_FALSE(ev::is_false_cue(0.3, 0.2, 0.17));   // same direction
+  EXPECT_TRUE(ev::is_false_cue(0.3, -0.2, 0.17));   // both felt, opposite directions
+  EXPECT_TRUE(ev::is_false_cue(0.1, -0.2, 0.17));   // the car's is not felt: felt on the platform only
 }
 
 TEST(FeltScore, HandComputedOnATinySeries) {
@@ -266,7 +271,7 @@ TEST(GapClosed, ShareOfTheWayFromClassicalToTheOracle) {
   EXPECT_NEAR(*ev::gap_closed(1.0, 1.0, 0.2), 0.0, 1e-12);
   EXPECT_NEAR(*ev::gap_closed(0.2, 1.0, 0.2), 1.0, 1e-12);
   EXPECT_NEAR(*ev::gap_closed(1.4, 1.0, 0.2), -0.5, 1e-12);  // worse than classical: negative
-  EXPECT_FALSE(ev::gap_closed(0.6, 0.7, 0.7).has_value());    // no gap to close
+  EXPECT_FALSE(ev::gap_closed(0.6, 0.7, 0.7).has_value());   // no gap to close
   EXPECT_FALSE(ev::gap_closed(0.6, NAN, 0.7).has_value());
 }
 

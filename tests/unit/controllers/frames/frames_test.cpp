@@ -43,12 +43,13 @@ TEST(Frames, SpecificForceOfATiltedBodyMatchesEquation313) {
   // only when a = 0; with a = 0 the formula is exact for any tilt.
   const double phi = 0.2, theta = -0.15;
   const Vec3 f = frames::specific_force(Vec3::Zero(), Vec3(phi, theta, 0.0));
-  expect_near(f, Vec3(kGravity * std::sin(theta), -kGravity * std::cos(theta) * std::sin(phi),
-                      -kGravity * std::cos(theta) * std::cos(phi)),
+  expect_near(f,
+              Vec3(kGravity * std::sin(theta), -kGravity * std::cos(theta) * std::sin(phi),
+                   -kGravity * std::cos(theta) * std::cos(phi)),
               1e-12);
   // Pitching nose-up by 10° feels like accelerating forwards at g·sin(10°).
-  EXPECT_NEAR(frames::specific_force(Vec3::Zero(), Vec3(0, 10 * kPi / 180, 0)).x(),
-              kGravity * std::sin(10 * kPi / 180), 1e-12);
+  EXPECT_NEAR(frames::specific_force(Vec3::Zero(), Vec3(0, 10 * kPi / 180, 0)).x(), kGravity * std::sin(10 * kPi / 180),
+              1e-12);
 }
 
 TEST(Frames, SmallAngleSpecificForceAgreesForSmallAngles) {
@@ -82,8 +83,7 @@ TEST(Frames, BodyAngularAccelerationMatchesFiniteDifference) {
 TEST(Frames, HeadTransferAddsCentripetalAndTangentialTerms) {
   // GIVEN a head 1 m above the reference point (z = −1) and a roll rate of 1 rad/s
   // THEN the centripetal term ω×(ω×r) points back at the axis: +1 m/s² along z.
-  const Vec3 f = frames::transfer_specific_force(Vec3(0, 0, -kGravity), Vec3(1, 0, 0), Vec3::Zero(),
-                                                 Vec3(0, 0, -1));
+  const Vec3 f = frames::transfer_specific_force(Vec3(0, 0, -kGravity), Vec3(1, 0, 0), Vec3::Zero(), Vec3(0, 0, -1));
   expect_near(f, Vec3(0, 0, -kGravity + 1.0), 1e-12);
   // AND a roll acceleration of 2 rad/s² adds ω̇×r = (2,0,0)×(0,0,−1) = (0, 2, 0).
   const Vec3 g = frames::transfer_specific_force(Vec3::Zero(), Vec3::Zero(), Vec3(2, 0, 0), Vec3(0, 0, -1));

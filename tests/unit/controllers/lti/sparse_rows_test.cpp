@@ -45,7 +45,8 @@ TEST(SparseRows, ProductsEqualTheDenseOnes) {
 TEST(SparseRows, FixedSizeOperandsAndSegmentsAsOutput) {
   // The vestibular model's shape: 15 states, block diagonal.
   Eigen::Matrix<double, 15, 15> a = Eigen::Matrix<double, 15, 15>::Zero();
-  for (int b = 0; b < 5; ++b) a.block<3, 3>(3 * b, 3 * b) = Eigen::Matrix3d::Constant(0.1 * (b + 1)) + Eigen::Matrix3d::Identity();
+  for (int b = 0; b < 5; ++b)
+    a.block<3, 3>(3 * b, 3 * b) = Eigen::Matrix3d::Constant(0.1 * (b + 1)) + Eigen::Matrix3d::Identity();
   SparseRows s;
   s.assign(a);
   EXPECT_EQ(s.nonzeros(), 45);

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <random>
 
-#include "tests/unit/support/allocation_counter.hpp"
 #include "controllers/evaluation/evaluation.hpp"
 #include "controllers/kinematics/hexapod.hpp"
 #include "controllers/mpc/mpc_cueing.hpp"
@@ -14,6 +13,7 @@
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_inputs.hpp"
 #include "tests/common/configured_mpc.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using namespace otolith;
 namespace m = otolith::mpc;
@@ -110,7 +110,8 @@ TEST(MpcLegs, RowsAreTheFiniteDifferenceOfTheLegsAlongThePrediction) {
     const Eigen::VectorXd rows = rec.a.bottomRows(kLegRows) * d;
     for (int i = 0; i < kHc; ++i) {
       const k::Vec6 fd = (k::leg_lengths(c.hexapod, plus[static_cast<std::size_t>(i)]) -
-                          k::leg_lengths(c.hexapod, minus[static_cast<std::size_t>(i)])) / (2.0 * eps);
+                          k::leg_lengths(c.hexapod, minus[static_cast<std::size_t>(i)])) /
+                         (2.0 * eps);
       worst = std::max(worst, (fd - rows.segment<6>(6 * i)).cwiseAbs().maxCoeff());
       largest = std::max(largest, fd.cwiseAbs().maxCoeff());
     }
@@ -131,8 +132,8 @@ cueing::CueInput combined(int tick) {
 }
 
 struct StandaloneRun {
-  double worst_usage = 0.0;                 // max over commands and legs of |l − mid| / half stroke
-  std::array<double, 6> peak{};             // max |pose| per DOF
+  double worst_usage = 0.0;      // max over commands and legs of |l − mid| / half stroke
+  std::array<double, 6> peak{};  // max |pose| per DOF
   long fallbacks = 0;
 };
 
@@ -147,7 +148,8 @@ StandaloneRun run_standalone(const cueing::CueingContext& c, int ticks, const ch
     EXPECT_EQ(dut->update(combined(t), 0.01, cmd), cueing::StepResult::kOk) << t;
     const k::LegUsage u = k::leg_usage(k::legs(c.hexapod, cmd), c.hexapod.actuator);
     for (double x : u.length) r.worst_usage = std::max(r.worst_usage, x);
-    for (int d = 0; d < 6; ++d) r.peak[static_cast<std::size_t>(d)] = std::max(r.peak[static_cast<std::size_t>(d)], std::abs(cmd.pose(d)));
+    for (int d = 0; d < 6; ++d)
+      r.peak[static_cast<std::size_t>(d)] = std::max(r.peak[static_cast<std::size_t>(d)], std::abs(cmd.pose(d)));
   }
   r.fallbacks = dut->statistics().fallback_steps;
   return r;
@@ -160,7 +162,8 @@ k::HexapodGeometry short_stroke_rig(const platform::WorkspaceLimits& box) {
   const k::Vec6 neutral = k::leg_lengths(g, k::Vec6::Zero());
   double excursion = 0.0;
   for (int d = 0; d < 6; ++d)
-    for (double end : {box.dof[static_cast<std::size_t>(d)].position_min, box.dof[static_cast<std::size_t>(d)].position_max}) {
+    for (double end :
+         {box.dof[static_cast<std::size_t>(d)].position_min, box.dof[static_cast<std::size_t>(d)].position_max}) {
       k::Vec6 q = k::Vec6::Zero();
       q(d) = end;
       excursion = std::max(excursion, (k::leg_lengths(g, q) - neutral).cwiseAbs().maxCoeff());
@@ -254,7 +257,8 @@ TEST(MpcLegs, OnTheDefaultRigActuatorsGoBeyondTheBoxInsideTheLegs) {
   double beyond = 0.0;  // the largest peak / box limit
   for (int d = 0; d < 3; ++d) {
     const auto& lim = legs.limits.dof[static_cast<std::size_t>(d)];
-    beyond = std::max(beyond, with_legs.peak[static_cast<std::size_t>(d)] / std::max(-lim.position_min, lim.position_max));
+    beyond =
+        std::max(beyond, with_legs.peak[static_cast<std::size_t>(d)] / std::max(-lim.position_min, lim.position_max));
     EXPECT_LE(with_box.peak[static_cast<std::size_t>(d)], 0.95 * lim.position_max + 1e-3) << d;
   }
   EXPECT_GT(beyond, 1.0);
@@ -288,7 +292,8 @@ TEST(MpcLegs, BoxHasNoLegRowsAndAConstantConstraintMatrix) {
   EXPECT_EQ(legs->constraint_rows(), 6 * 13 + 6 * 13 + 6 * 6 + 6 * 6);
   EXPECT_EQ(both->constraint_rows(), 6 * 13 + 6 * 13 + 6 * 6 + 6 * 6);
   // platform-rate: Hc 200 steps of 0.01 s, 8 moves, braking and leg rows at every 5th step (0.05 s).
-  auto rate = configured_mpc(context(platform::WorkspaceMode::kActuators), {{"profile", ParameterValue{{}, "platform-rate"}}});
+  auto rate =
+      configured_mpc(context(platform::WorkspaceMode::kActuators), {{"profile", ParameterValue{{}, "platform-rate"}}});
   EXPECT_EQ(rate->constraint_rows(), 200 * 13 + 8 * 13 + 40 * 6 + 40 * 6);
   Eigen::MatrixXd first;
   bool constant = true;
@@ -325,7 +330,8 @@ TEST_P(MpcLegsOnScenario, ShippedConfigurationNeverMakesTheLimiterAct) {
   double worst = 0.0;
   for (const auto& sample : r.samples) {
     ASSERT_NE(sample.mode, cueing::CueingMode::kFault);
-    const k::LegUsage u = k::leg_usage(k::legs(settings.context.hexapod, sample.command), settings.context.hexapod.actuator);
+    const k::LegUsage u =
+        k::leg_usage(k::legs(settings.context.hexapod, sample.command), settings.context.hexapod.actuator);
     for (std::size_t i = 0; i < 6; ++i) worst = std::max({worst, u.length[i], u.velocity[i], u.acceleration[i]});
   }
   EXPECT_LT(worst, 1.0) << GetParam();

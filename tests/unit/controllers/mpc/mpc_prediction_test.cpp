@@ -17,7 +17,9 @@ using namespace otolith;
 using otolith::testing::configured_mpc;
 
 namespace {
-std::int64_t stamp(double t) { return std::llround(t * 1e9); }
+std::int64_t stamp(double t) {
+  return std::llround(t * 1e9);
+}
 
 evaluation::AlgorithmEvaluation run(const std::vector<VehicleSample>& drive,
                                     std::map<std::string, ParameterValue> overrides, double preview_s,
@@ -28,8 +30,12 @@ evaluation::AlgorithmEvaluation run(const std::vector<VehicleSample>& drive,
   return evaluation::evaluate(drive, configured_mpc(s.context, overrides), s);
 }
 
-ParameterValue number(double v) { return ParameterValue{{v}, ""}; }
-ParameterValue choice(const std::string& c) { return ParameterValue{{}, c}; }
+ParameterValue number(double v) {
+  return ParameterValue{{v}, ""};
+}
+ParameterValue choice(const std::string& c) {
+  return ParameterValue{{}, c};
+}
 }  // namespace
 
 // DISABLED (2026-12-23, first run): with the unit defaults (not the shipped configuration) the
@@ -64,7 +70,8 @@ TEST(MpcPrediction, WithoutAnySourceTheMpcIsTheMpcWithoutPrediction) {
   auto drive = vehicle::generate_scenario("thesis-lane-change-brake", 100.0);
   for (auto& s : drive) s.driver = DriverControls{};
   const auto with = run(drive, {}, 0.0);
-  const auto without = run(drive, {{"use_preview", number(0)}, {"use_route", number(0)}, {"use_pedals", number(0)}}, 0.0);
+  const auto without =
+      run(drive, {{"use_preview", number(0)}, {"use_route", number(0)}, {"use_pedals", number(0)}}, 0.0);
   // THEN every command is the same, bit for bit
   ASSERT_EQ(with.samples.size(), without.samples.size());
   for (std::size_t k = 0; k < with.samples.size(); ++k) {
@@ -98,10 +105,9 @@ TEST(MpcPrediction, APreviewThatLiesNeverTakesTheCommandOutOfItsLimitsOrMakesItJ
     ASSERT_FALSE(platform::check(out.command, s.context.limits).has_value()) << k;
     EXPECT_FALSE(out.limiter_active) << k;
     if (k > 0)
-      largest_jerk = std::max(largest_jerk, (out.command.acceleration.head<3>() - previous.acceleration.head<3>())
-                                                    .cwiseAbs()
-                                                    .maxCoeff() /
-                                                0.01);
+      largest_jerk =
+          std::max(largest_jerk,
+                   (out.command.acceleration.head<3>() - previous.acceleration.head<3>()).cwiseAbs().maxCoeff() / 0.01);
     previous = out.command;
   }
   EXPECT_LE(largest_jerk, 40.0 * 0.05 / (3 * 0.01) + 1e-6);  // one move's Δu over its ramp ticks

@@ -7,7 +7,6 @@
 #include <memory>
 #include <tuple>
 
-#include "tests/unit/support/allocation_counter.hpp"
 #include "controllers/evaluation/evaluation.hpp"
 #include "controllers/evaluation/perception.hpp"
 #include "controllers/mpc/cueing_plant.hpp"
@@ -16,8 +15,9 @@
 #include "controllers/vehicle/scenarios.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_inputs.hpp"
-#include "tests/common/stopping_drive.hpp"
 #include "tests/common/configured_mpc.hpp"
+#include "tests/common/stopping_drive.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using namespace otolith;
 namespace m = otolith::mpc;
@@ -71,7 +71,7 @@ TEST(CueingPlant, TiltDrivesTheOtolithAndTheCanalAsTheCanalModelDoes) {
   }
   EXPECT_GT(peak, 1.5 * kDeg);
   const Eigen::VectorXd y = d.c * x;
-  EXPECT_GT(y(m::y::kFeltForceX), 0.0);  // net nose up after 3 s up, 3 s down: pushed into the seat
+  EXPECT_GT(y(m::y::kFeltForceX), 0.0);      // net nose up after 3 s up, 3 s down: pushed into the seat
   EXPECT_LT(y(m::y::kFeltForceX + 1), 0.0);  // roll tilt (right side down) felt as a negative f_y
 }
 
@@ -145,8 +145,9 @@ TEST(MpcCueing, LoopPoseAtSampleInstantsIsThePlantsPredictionAndAccelerationsHav
     ASSERT_EQ(dut->update(in, 0.01, cmd), cueing::StepResult::kOk) << k;
     if (check) {
       // THEN the loop's pose and velocity at the sample instant are the plant's prediction
-      const double got[m::kConstrainedOutputs] = {cmd.pose(3), cmd.pose(4), cmd.pose(5), cmd.pose(0), cmd.velocity(0),
-                                                  cmd.pose(1), cmd.velocity(1), cmd.pose(2), cmd.velocity(2)};
+      const double got[m::kConstrainedOutputs] = {cmd.pose(3),     cmd.pose(4),     cmd.pose(5),
+                                                  cmd.pose(0),     cmd.velocity(0), cmd.pose(1),
+                                                  cmd.velocity(1), cmd.pose(2),     cmd.velocity(2)};
       for (int i = 0; i < m::kConstrainedOutputs; ++i) ASSERT_NEAR(got[i], expected(i), 1e-9) << k << " output " << i;
       ++compared;
     }
@@ -156,9 +157,11 @@ TEST(MpcCueing, LoopPoseAtSampleInstantsIsThePlantsPredictionAndAccelerationsHav
       for (int i = 0; i < 3; ++i) {
         ASSERT_LE(std::abs(cmd.acceleration(i) - previous.acceleration(i)), 40.0 * 0.05 / 3.0 + 1e-9) << k;
         ASSERT_LE(std::abs(cmd.velocity(i) - previous.velocity(i)),
-                  0.01 * std::max(std::abs(cmd.acceleration(i)), std::abs(previous.acceleration(i))) + 1e-12) << k;
+                  0.01 * std::max(std::abs(cmd.acceleration(i)), std::abs(previous.acceleration(i))) + 1e-12)
+            << k;
         ASSERT_LE(std::abs(cmd.velocity(3 + i) - previous.velocity(3 + i)),
-                  0.01 * std::max(std::abs(cmd.acceleration(3 + i)), std::abs(previous.acceleration(3 + i))) + 1e-12) << k;
+                  0.01 * std::max(std::abs(cmd.acceleration(3 + i)), std::abs(previous.acceleration(3 + i))) + 1e-12)
+            << k;
       }
       peak_rate_change = std::max(peak_rate_change, std::abs(cmd.acceleration(0) - previous.acceleration(0)));
     }
@@ -223,7 +226,8 @@ TEST(MpcCueing, OnceTheCarStandsStillTheReferenceIsThePlatformDriversOwnAfterEff
       const auto head = evaluation::platform_head_motion(cmd, Vec3::Zero());
       platform.step(head.specific_force, head.angular_velocity);
     }
-    for (int k = 400; k < 600; ++k) felt.platform = at_stop->step(Vec3(0.0, 0.0, -kGravity), Vec3::Zero()).specific_force.x();
+    for (int k = 400; k < 600; ++k)
+      felt.platform = at_stop->step(Vec3(0.0, 0.0, -kGravity), Vec3::Zero()).specific_force.x();
     // the last MPC step's (tick 595) reference one step ahead: t_600, the state the last command reaches
     felt.reference = dut->reference()(3);
     return felt;
@@ -300,8 +304,8 @@ TEST(MpcCueing, SustainedBrakingIsTiltedNoseDownWithinTheThresholdAndTheWorkspac
     ASSERT_LE((cmd.velocity - previous.velocity).cwiseAbs().maxCoeff(), 0.6 * kGravity * 0.01 + 1e-9) << k;
     previous = cmd;
   }
-  EXPECT_LT(cmd.pose(4), -3.0 * kDeg);    // tilted nose down for the sustained deceleration
-  EXPECT_GT(peak_x, 0.02);                 // and used surge for the onset
+  EXPECT_LT(cmd.pose(4), -3.0 * kDeg);         // tilted nose down for the sustained deceleration
+  EXPECT_GT(peak_x, 0.02);                     // and used surge for the onset
   EXPECT_LT(std::abs(cmd.velocity(0)), 0.01);  // … and has come to rest inside the workspace
   // Tilt plus rotation stays below the pitch threshold with margin (θ̇_r is penalized heavily).
   EXPECT_LT(peak_tilt_rate, 3.6 * kDeg);
@@ -421,7 +425,8 @@ TEST_P(MpcReturnsToNeutral, WithinFivePercentInEveryDofTenSecondsAfterTheStop) {
 INSTANTIATE_TEST_SUITE_P(Stops, MpcReturnsToNeutral, ::testing::Values("step-brake", "thesis-lane-change-brake"),
                          [](const auto& info) {
                            std::string n = info.param;
-                           for (auto& ch : n) if (ch == '-') ch = '_';
+                           for (auto& ch : n)
+                             if (ch == '-') ch = '_';
                            return n;
                          });
 
@@ -429,10 +434,10 @@ INSTANTIATE_TEST_SUITE_P(Stops, MpcReturnsToNeutral, ::testing::Values("step-bra
 // 0.201 with them and the felt-sign bounds, 0.171 (against the 0.17 threshold, so it was disabled)
 // after those; 0.083 with the shipped weights of 2026-12-18 and the MPC's canal guard (most likely
 // because the guard caps the dive's rotation cue, whose pitch acceleration moved the head, 1 m above
-// the platform origin, forward by ω̇ × r, a term the MPC's plant does not have). The step brake starts at 1.08 s, inside the 2 s engage fade
-// (not the cause: engaged at 0.5 s instead it was worse, 0.55 against 0.45).
-// Fixed earlier: the cab no longer accelerates forward (it did, up to +1.35 m/s², to cancel the tilt
-// its rotation cue of the dive predicts over the horizon); the felt-sign bounds hold a_x ≤ 0.085 m/s².
+// the platform origin, forward by ω̇ × r, a term the MPC's plant does not have). The step brake starts at 1.08 s, inside
+// the 2 s engage fade (not the cause: engaged at 0.5 s instead it was worse, 0.55 against 0.45). Fixed earlier: the cab
+// no longer accelerates forward (it did, up to +1.35 m/s², to cancel the tilt its rotation cue of the dive predicts
+// over the horizon); the felt-sign bounds hold a_x ≤ 0.085 m/s².
 TEST(MpcCueing, NoWrongSignSurgeCueAtTheOnsetOfAHardBrake) {
   // GIVEN the step brake; the onset: from the first sample the vehicle's felt f_x is beyond the
   // threshold (braking) for 2 s
@@ -464,7 +469,8 @@ TEST(MpcCueing, TheCabDoesNotAccelerateAgainstTheCarsFeltForceAtTheOnsetOfAHardB
     // at the onset is the prediction's, 0.61 m/s² forward with the bounds; the felt force stays
     // inside the rule there (NoWrongSignSurgeCueAtTheOnsetOfAHardBrake runs with them).
     o["use_pedals"].numbers = {0.0};
-    const auto r = evaluation::evaluate(vehicle::generate_scenario("step-brake", 100.0), configured_mpc(s.context, o), s);
+    const auto r =
+        evaluation::evaluate(vehicle::generate_scenario("step-brake", 100.0), configured_mpc(s.context, o), s);
     const double threshold = s.context.vestibular.otolith[0].threshold_m_s2;
     double onset = -1.0, worst = -1e9;
     for (const auto& sample : r.samples) {
@@ -503,7 +509,8 @@ INSTANTIATE_TEST_SUITE_P(AllScenarios, MpcOnScenario, ::testing::ValuesIn([] {
                          }()),
                          [](const auto& info) {
                            std::string n = info.param;
-                           for (auto& ch : n) if (ch == '-') ch = '_';
+                           for (auto& ch : n)
+                             if (ch == '-') ch = '_';
                            return n;
                          });
 
@@ -653,8 +660,12 @@ TEST(MpcReference, TheModelIsTheConfiguredCar) {
   const SteeringStep step = steering_step(car);
   const Eigen::VectorXd truth = felt_future(step, "thesis");
   auto configured = method("2");
-  configured["vehicle_model"].numbers = {car.mass_kg, car.yaw_inertia_kg_m2, car.cog_to_front_m, car.cog_to_rear_m,
-                                         car.cornering_stiffness_front_n_rad, car.cornering_stiffness_rear_n_rad};
+  configured["vehicle_model"].numbers = {car.mass_kg,
+                                         car.yaw_inertia_kg_m2,
+                                         car.cog_to_front_m,
+                                         car.cog_to_rear_m,
+                                         car.cornering_stiffness_front_n_rad,
+                                         car.cornering_stiffness_rear_n_rad};
   const Eigen::VectorXd right = reference_after(configured, step.before, step.drive->front());
   const Eigen::VectorXd xc90 = reference_after(method("2"), step.before, step.drive->front());
   const double peak = peak_fy(truth, 18), right_error = worst_fy_error(right, truth, 18);
@@ -732,8 +743,10 @@ TEST(MpcReference, ARoadsVibrationDecaysToItsRunningMeanOverTheHorizon) {
     for (int i = 0; i < 18; ++i) {
       const vestibular::Sensation s = felt_step(i + 1);
       for (int a = 0; a < 3; ++a) {
-        EXPECT_NEAR(decayed(6 * i + a) - held(6 * i + a), s.angular_velocity(a), 1e-9) << "method " << m << " step " << i;
-        EXPECT_NEAR(decayed(6 * i + 3 + a) - held(6 * i + 3 + a), s.specific_force(a), 1e-9) << "method " << m << " step " << i;
+        EXPECT_NEAR(decayed(6 * i + a) - held(6 * i + a), s.angular_velocity(a), 1e-9)
+            << "method " << m << " step " << i;
+        EXPECT_NEAR(decayed(6 * i + 3 + a) - held(6 * i + 3 + a), s.specific_force(a), 1e-9)
+            << "method " << m << " step " << i;
       }
       largest = std::max({largest, std::abs(s.specific_force.x()), std::abs(s.angular_velocity.y())});
     }
@@ -752,19 +765,22 @@ TEST(MpcBraking, APlanThatRunsIntoABoundFastIsNotBrakedByTheLimiter) {
   const server::ServerConfig shipped = server::load_config(path);
   const auto drive = vehicle::generate_scenario("double-lane-change", 100.0);
   auto limiter_samples = [&](const server::ServerConfig& config, const std::string& item) {
-    const auto r = evaluation::evaluate(drive, server::configured_choice("test", config, server::parse_choice("test", item)),
-                                        server::evaluation_settings(config));
+    const auto r =
+        evaluation::evaluate(drive, server::configured_choice("test", config, server::parse_choice("test", item)),
+                             server::evaluation_settings(config));
     EXPECT_EQ(r.violations, 0) << item;
     return r.limiter_active_samples;
   };
-  EXPECT_GT(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24:braking_segments=0"), 0);  // (the premise)
+  EXPECT_GT(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24:braking_segments=0"),
+            0);  // (the premise)
   EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24"), 0);
   EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=33"), 0);
 
   std::ifstream file(path);
   std::string text((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
   ASSERT_NE(text.find("    braking_fraction: 0.25"), std::string::npos) << "the shipped file's limiter";
-  text.replace(text.find("    braking_fraction: 0.25"), std::string("    braking_fraction: 0.25").size(), "    braking_fraction: 0.1");
+  text.replace(text.find("    braking_fraction: 0.25"), std::string("    braking_fraction: 0.25").size(),
+               "    braking_fraction: 0.1");
   const server::ServerConfig tight = server::load_config_from_string(text, path, OTOLITH_SOURCE_DIR "/config");
   ASSERT_DOUBLE_EQ(tight.context.limiter.braking_fraction, 0.1);
   EXPECT_GT(limiter_samples(tight, "mpc:braking_segments=0"), 0);  // (the premise: the shipped MPC is braked at 0.1)

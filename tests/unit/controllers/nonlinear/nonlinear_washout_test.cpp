@@ -17,7 +17,7 @@ constexpr double kDeg = M_PI / 180.0;
 
 template <class T = NonlinearWashout>
 std::unique_ptr<T> configured(const cueing::CueingContext& context,
-                                           const std::map<std::string, ParameterValue>& o = {}) {
+                              const std::map<std::string, ParameterValue>& o = {}) {
   auto dut = std::make_unique<T>();
   dut->configure(context, ParameterValues::resolve(T::specs(), o));
   return dut;
@@ -79,4 +79,3 @@ TEST(NonlinearWashout, AlphaIsBoundedAndTheOnlineRiccatiSolutionsStayAccurate) {
   EXPECT_GT(alpha_peak, 0.5);          // the schedule did act …
   EXPECT_GT(dut->newton_steps(), 10);  // … and the Riccati equation was re-solved on line
 }
-

@@ -69,10 +69,9 @@ TEST(OptimalWashout, UndetectablePlatformWeightsFailConfigureWithAClearError) {
   cueing::CueingContext context;
   OptimalWashout dut;
   try {
-    dut.configure(context, ParameterValues::resolve(OptimalWashout::specs(),
-                                                    {{"displacement_integral_weight", zero},
-                                                     {"displacement_weight", zero},
-                                                     {"velocity_weight", zero}}));
+    dut.configure(context, ParameterValues::resolve(OptimalWashout::specs(), {{"displacement_integral_weight", zero},
+                                                                              {"displacement_weight", zero},
+                                                                              {"velocity_weight", zero}}));
     FAIL() << "configure accepted an undetectable design";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("Riccati"), std::string::npos) << e.what();
@@ -80,7 +79,6 @@ TEST(OptimalWashout, UndetectablePlatformWeightsFailConfigureWithAClearError) {
   PlatformState cmd;
   EXPECT_EQ(dut.update(CueInput{}, 0.01, cmd), cueing::StepResult::kError);
 }
-
 
 // No wrong-way onset (issue 24): a step of the car's specific force, held for 20 s, does not move
 // the platform against it at the onset (its first 2 s: none at all, against 6 mm in surge and 10 mm

@@ -9,16 +9,16 @@
 #include <cmath>
 #include <random>
 
-#include "controllers/registry/algorithm_registry.hpp"
-#include "tests/unit/support/allocation_counter.hpp"
 #include "controllers/evaluation/evaluation.hpp"
 #include "controllers/oracle/oracle_cueing.hpp"
 #include "controllers/qp/qp_solver.hpp"
+#include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/vehicle/scenarios.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using namespace otolith;
-using oracle::OracleProblem;
 using oracle::OraclePlant;
+using oracle::OracleProblem;
 
 namespace {
 constexpr double kDeg = M_PI / 180.0;
@@ -83,10 +83,18 @@ oracle::OracleSettings small_settings() {
   return s;
 }
 
-double fy_gentle(double t) { return 0.3 * bump(t, 0.3, 1.3); }
-double wx_gentle(double t) { return 1.0 * kDeg * bump(t, 0.2, 0.8); }
-double fy_sustained(double t) { return 2.5 * bump(t, 0.1, 1.4); }
-double zero(double) { return 0.0; }
+double fy_gentle(double t) {
+  return 0.3 * bump(t, 0.3, 1.3);
+}
+double wx_gentle(double t) {
+  return 1.0 * kDeg * bump(t, 0.2, 0.8);
+}
+double fy_sustained(double t) {
+  return 2.5 * bump(t, 0.1, 1.4);
+}
+double zero(double) {
+  return 0.0;
+}
 }  // namespace
 
 // The discrete plant (exact ZOH of the whole chain) felt signals against the evaluator's vestibular
@@ -125,8 +133,8 @@ TEST(OraclePlant, FeltSignalsMatchTheVestibularModelOnAPitchAndSurgeManoeuvre) {
     const double theta_mid = theta + theta_rate * h / 2 + acc * h * h / 8;
     const double rate_mid = theta_rate + acc * h / 2;
     // The head: f = (a_x + gθ + θ̈·r_z, 0, −g), ω_y = θ̇.
-    const vestibular::Sensation felt = reference.step(
-        Vec3(surge + kGravity * theta_mid + acc * r.z(), 0.0, -kGravity), Vec3(0.0, rate_mid, 0.0));
+    const vestibular::Sensation felt =
+        reference.step(Vec3(surge + kGravity * theta_mid + acc * r.z(), 0.0, -kGravity), Vec3(0.0, rate_mid, 0.0));
     if (i > 0 && i % 50 == 0) {
       const Eigen::VectorXd& y = node_output[static_cast<std::size_t>(j - 1)];
       const Eigen::VectorXd& xs = node_state[static_cast<std::size_t>(j - 1)];
@@ -212,8 +220,8 @@ TEST(OracleSolve, BindingPositionBoundMatchesTheDenseQpSolver) {
   limits[Dof::kSway].position_min = -0.03;
   limits[Dof::kSway].position_max = 0.03;
   const auto s = small_settings();
-  const auto p = oracle::build_problem(drive(1.5, fy_sustained, zero), 0.01, limits,
-                                       vestibular::reid_nahon_parameters(), s);
+  const auto p =
+      oracle::build_problem(drive(1.5, fy_sustained, zero), 0.01, limits, vestibular::reid_nahon_parameters(), s);
   oracle::IpoptOptions o;
   o.tolerance = 1e-10;
   const auto r = oracle::solve_with_ipopt(p.qp, o);
@@ -392,8 +400,12 @@ TEST(OracleCueing, RejectsBadParametersAndReportsAnIpoptFailureAsAnError) {
 }
 
 namespace {
-double fy_long(double t) { return 2.5 * bump(t, 0.1, 6.1); }  // a 6 s corner: worth a fast roll tilt
-double fy_hard(double t) { return 4.0 * bump(t, 0.1, 8.1); }  // an 8 s, 0.4 g corner
+double fy_long(double t) {
+  return 2.5 * bump(t, 0.1, 6.1);
+}  // a 6 s corner: worth a fast roll tilt
+double fy_hard(double t) {
+  return 4.0 * bump(t, 0.1, 8.1);
+}  // an 8 s, 0.4 g corner
 
 ParameterValue number_value(double v) {
   ParameterValue p;
@@ -409,9 +421,9 @@ struct RuleRuns {
 };
 RuleRuns without_and_with(const std::vector<VehicleSample>& motion, const evaluation::EvaluationSettings& settings,
                           const std::string& parameter, double value) {
-  RuleRuns r{evaluation::evaluate(motion, configured_oracle(settings.context), settings),
-             evaluation::evaluate(motion, configured_oracle(settings.context, {{parameter, number_value(value)}}),
-                                  settings)};
+  RuleRuns r{
+      evaluation::evaluate(motion, configured_oracle(settings.context), settings),
+      evaluation::evaluate(motion, configured_oracle(settings.context, {{parameter, number_value(value)}}), settings)};
   EXPECT_EQ(r.bound.violations, 0) << parameter;
   EXPECT_EQ(r.bound.limiter_active_samples, 0) << parameter;
   EXPECT_GE(r.bound.felt_score, r.free.felt_score) << parameter;

@@ -11,9 +11,9 @@
 #include "controllers/frames/frames.hpp"
 #include "controllers/kinematics/hexapod.hpp"
 #include "controllers/platform/safety_limiter.hpp"
-#include "tests/unit/support/allocation_counter.hpp"
 #include "tests/common/random_request.hpp"
 #include "tests/common/sanitizers.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using otolith::PlatformState;
 using otolith::Vec3;
@@ -49,15 +49,16 @@ struct Violations {
   int stroke = 0, speed = 0, acceleration = 0, velocity_step = 0;
 };
 
-void check_output(const kin::HexapodGeometry& g, const PlatformState& out, const FiniteLegs& before,
-                  double dt, Violations& v) {
+void check_output(const kin::HexapodGeometry& g, const PlatformState& out, const FiniteLegs& before, double dt,
+                  Violations& v) {
   const kin::ActuatorLimits& a = g.actuator;
   const FiniteLegs now = finite_legs(g, out);
   for (int i = 0; i < 6; ++i) {
     if (now.length(i) > a.max_length_m || now.length(i) < a.min_length_m) ++v.stroke;
     if (std::abs(now.velocity(i)) > a.velocity_m_s * (1 + 1e-6)) ++v.speed;  // 1e-6: the difference's error
     if (std::abs(now.acceleration(i)) > a.acceleration_m_s2 * (1 + 1e-4)) ++v.acceleration;
-    if (std::abs(now.velocity(i) - before.velocity(i)) > a.acceleration_m_s2 * dt * (1 + 1e-4) + 1e-7) ++v.velocity_step;
+    if (std::abs(now.velocity(i) - before.velocity(i)) > a.acceleration_m_s2 * dt * (1 + 1e-4) + 1e-7)
+      ++v.velocity_step;
   }
 }
 
@@ -66,12 +67,18 @@ double hostile_value(int k, int i, int field) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double alternating = (k + i + field) % 2 == 0 ? 1.0 : -1.0;
   switch ((k / 50) % 6) {
-    case 0: return field == 0 ? 1e308 : -1e308;
-    case 1: return alternating * std::numeric_limits<double>::max();
-    case 2: return (k + i) % 3 == 0 ? nan : alternating * 1e308;
-    case 3: return (k + field) % 5 == 0 ? alternating * inf : -1e308;
-    case 4: return alternating * 1e150;
-    default: return alternating * (i + 1) * 0.3;
+    case 0:
+      return field == 0 ? 1e308 : -1e308;
+    case 1:
+      return alternating * std::numeric_limits<double>::max();
+    case 2:
+      return (k + i) % 3 == 0 ? nan : alternating * 1e308;
+    case 3:
+      return (k + field) % 5 == 0 ? alternating * inf : -1e308;
+    case 4:
+      return alternating * 1e150;
+    default:
+      return alternating * (i + 1) * 0.3;
   }
 }
 }  // namespace
@@ -119,8 +126,8 @@ static void hostile_random_streams(WorkspaceMode mode) {
         }
         const FiniteLegs now = finite_legs(g, out);
         for (int i = 0; i < 6; ++i)
-          peak_length_usage = std::max(peak_length_usage, std::abs(now.length(i) - g.actuator.mid_length()) /
-                                                              g.actuator.half_stroke());
+          peak_length_usage =
+              std::max(peak_length_usage, std::abs(now.length(i) - g.actuator.mid_length()) / g.actuator.half_stroke());
         before = now;
         previous = out;
       }
@@ -352,7 +359,8 @@ TEST(LegLimiter, ActuatorsModeLegDrivenAtSpeedIntoItsEndStopsAtTheEnd) {
     // slow loop (it evaluates the braking curve where a full-a_max step could reach, ½·a_max·dt²
     // further: 10 cm at 10 Hz) and a few millimetres.
     EXPECT_LE(peak, end + 1e-9) << dt;
-    EXPECT_GT(finite_legs(g, dut.state()).length.minCoeff(), end - 0.5 * 0.98 * g.actuator.acceleration_m_s2 * dt * dt - 5e-3)
+    EXPECT_GT(finite_legs(g, dut.state()).length.minCoeff(),
+              end - 0.5 * 0.98 * g.actuator.acceleration_m_s2 * dt * dt - 5e-3)
         << dt;
   }
 }

@@ -23,8 +23,7 @@ TEST(Workspace, CheckNamesTheLimitAndTheExcess) {
   EXPECT_EQ(excess->dof, Dof::kPitch);
   EXPECT_EQ(excess->kind, platform::LimitKind::kVelocity);
   EXPECT_NEAR(excess->limit, 30 * M_PI / 180, 1e-12);
-  EXPECT_NE(excess->describe().find("pitch velocity 0.61 rad/s exceeds"), std::string::npos)
-      << excess->describe();
+  EXPECT_NE(excess->describe().find("pitch velocity 0.61 rad/s exceeds"), std::string::npos) << excess->describe();
   // Pitch is asymmetric: +25° is allowed, −24° is not.
   PlatformState p;
   p.pose(4) = 24.9 * M_PI / 180;
@@ -198,7 +197,8 @@ TEST(NeutralReturn, ReachesNeutralSmoothlyBelowTheCanalThresholds) {
   int k = 0;
   for (; k < 6000 && !platform::is_neutral(s); ++k) {
     s = platform::neutral_return_step(s, dt, settings);
-    if (k > 200) peak_rotation_rate_after_1s = std::max(peak_rotation_rate_after_1s, s.velocity.tail<3>().cwiseAbs().maxCoeff());
+    if (k > 200)
+      peak_rotation_rate_after_1s = std::max(peak_rotation_rate_after_1s, s.velocity.tail<3>().cwiseAbs().maxCoeff());
     ASSERT_LE(s.acceleration.head<3>().cwiseAbs().maxCoeff(), settings.translation_acceleration_m_s2 + 1e-12);
   }
   EXPECT_TRUE(platform::is_neutral(s)) << "not neutral after " << k * dt << " s";
@@ -216,14 +216,22 @@ double hostile_value(int k, int i, int field) {
   const int pattern = (k / 50) % 8;
   const double alternating = (k + i + field) % 2 == 0 ? 1.0 : -1.0;
   switch (pattern) {
-    case 0: return field == 0 ? big : field == 1 ? -big : big;           // the reported case
-    case 1: return alternating * big;                                    // alternating extremes
-    case 2: return alternating * max;
-    case 3: return (k + i) % 3 == 0 ? nan : alternating * big;           // NaN mixed in
-    case 4: return (k + field) % 5 == 0 ? alternating * inf : -big;      // inf mixed in
-    case 5: return alternating * 1e150;                                  // large, squares overflow
-    case 6: return field == 2 ? alternating * big : 1e-300 * alternating;
-    default: return alternating * (i + 1) * 0.3;                         // plausible but wild
+    case 0:
+      return field == 0 ? big : field == 1 ? -big : big;  // the reported case
+    case 1:
+      return alternating * big;  // alternating extremes
+    case 2:
+      return alternating * max;
+    case 3:
+      return (k + i) % 3 == 0 ? nan : alternating * big;  // NaN mixed in
+    case 4:
+      return (k + field) % 5 == 0 ? alternating * inf : -big;  // inf mixed in
+    case 5:
+      return alternating * 1e150;  // large, squares overflow
+    case 6:
+      return field == 2 ? alternating * big : 1e-300 * alternating;
+    default:
+      return alternating * (i + 1) * 0.3;  // plausible but wild
   }
 }
 }  // namespace

@@ -15,7 +15,9 @@ using prediction::PreviewVerdict;
 
 namespace {
 constexpr double kDt = 0.01;
-std::int64_t stamp(double t) { return std::llround(t * 1e9); }
+std::int64_t stamp(double t) {
+  return std::llround(t * 1e9);
+}
 
 struct PreviewRun {
   std::vector<VehicleSample> drive = vehicle::generate_scenario("step-brake", 100.0);

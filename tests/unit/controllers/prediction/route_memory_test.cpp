@@ -15,7 +15,9 @@ namespace {
 constexpr double kDt = 0.01;
 
 // A route: straight, then curvature 1/R·sin(2π s/L) (a slalom-like weave) from s0 on.
-double curvature(double s) { return s < 40.0 ? 0.0 : (1.0 / 80.0) * std::sin(2.0 * M_PI * (s - 40.0) / 60.0); }
+double curvature(double s) {
+  return s < 40.0 ? 0.0 : (1.0 / 80.0) * std::sin(2.0 * M_PI * (s - 40.0) / 60.0);
+}
 
 // The route driven at constant speed v for `duration`: yaw rate vκ, lateral force v²κ, no
 // longitudinal force, at rest vertically.
@@ -35,7 +37,9 @@ std::vector<VehicleSample> drive(double v, double duration, double start_s = 0.0
   return out;
 }
 
-prediction::RouteSettings settings() { return prediction::RouteSettings{}; }
+prediction::RouteSettings settings() {
+  return prediction::RouteSettings{};
+}
 }  // namespace
 
 // DISABLED (2026-12-23, first run): worst errors 0.059 m/s² and 0.0036 rad/s against bounds of

@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "tests/unit/support/allocation_counter.hpp"
 #include "controllers/qp/qp_solver.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 namespace qp = otolith::qp;
 using Eigen::MatrixXd;
@@ -42,9 +42,9 @@ double objective(const Problem& p, const VectorXd& x) {
 }
 
 struct Kkt {
-  double stationarity = 0.0;  // ‖Hx + f + Aᵀy_A + y_x‖∞ / (1 + size of the terms)
-  double primal = 0.0;        // largest bound violation (absolute; bounds are O(1))
-  double sign = 0.0;          // multiplier on a side that has no bound, relative to 1 + ‖y‖∞
+  double stationarity = 0.0;     // ‖Hx + f + Aᵀy_A + y_x‖∞ / (1 + size of the terms)
+  double primal = 0.0;           // largest bound violation (absolute; bounds are O(1))
+  double sign = 0.0;             // multiplier on a side that has no bound, relative to 1 + ‖y‖∞
   double complementarity = 0.0;  // |y|·(distance to its bound), relative to 1 + ‖y‖∞
   int active = 0;                // constraints with a bound within 1e-9 of the value
 };
@@ -79,12 +79,10 @@ Kkt kkt(const Problem& p, const VectorXd& x, const VectorXd& yx, const VectorXd&
   k.stationarity = g.lpNorm<Eigen::Infinity>() / scale;
   double ynorm = yx.size() > 0 ? yx.lpNorm<Eigen::Infinity>() : 0.0;
   if (yA.size() > 0) ynorm = std::max(ynorm, yA.lpNorm<Eigen::Infinity>());
-  for (Eigen::Index i = 0; i < x.size(); ++i)
-    check_constraint(x[i], p.lb[i], p.ub[i], yx[i], ynorm, k);
+  for (Eigen::Index i = 0; i < x.size(); ++i) check_constraint(x[i], p.lb[i], p.ub[i], yx[i], ynorm, k);
   if (p.A.rows() > 0) {
     const VectorXd ax = p.A * x;
-    for (Eigen::Index r = 0; r < ax.size(); ++r)
-      check_constraint(ax[r], p.lbA[r], p.ubA[r], yA[r], ynorm, k);
+    for (Eigen::Index r = 0; r < ax.size(); ++r) check_constraint(ax[r], p.lbA[r], p.ubA[r], yA[r], ynorm, k);
   }
   return k;
 }
@@ -129,8 +127,7 @@ int random_bounds(std::mt19937& rng, double v, double tight_bias, double& lo, do
   else if (pick < tight_bias + 0.05)
     kind = 3;
   else
-    kind =
-        std::vector<int>{0, 0, 1, 2, 4, 5, 6, 7}[static_cast<std::size_t>(uniform_int(rng, 0, 7))];
+    kind = std::vector<int>{0, 0, 1, 2, 4, 5, 6, 7}[static_cast<std::size_t>(uniform_int(rng, 0, 7))];
   switch (kind) {
     case 0:
       lo = v - uniform(rng, 0.0, 2.0);
@@ -332,8 +329,7 @@ TEST(QpSolver, RandomFeasibleQpsSatisfyTheKktConditions) {
     settings.max_iterations = 1000;
     ASSERT_EQ(setup(s, p, settings), qp::SetupStatus::kOk);
     const qp::SolveStatus st = s.solve(t % 3 == 0);  // warm start from nothing = cold
-    const std::string what =
-        "problem " + std::to_string(t) + " n=" + std::to_string(n) + " m=" + std::to_string(m);
+    const std::string what = "problem " + std::to_string(t) + " n=" + std::to_string(n) + " m=" + std::to_string(m);
     ASSERT_EQ(st, qp::SolveStatus::kSolved) << what;
     ++solved;
     const Kkt k = kkt(p, s.solution(), s.bound_multipliers(), s.constraint_multipliers());
@@ -342,9 +338,7 @@ TEST(QpSolver, RandomFeasibleQpsSatisfyTheKktConditions) {
     if (k.active > n) ++degenerate;
     // The solver's own report agrees with the test's residuals.
     EXPECT_LE(s.info().primal_residual, kPrimalTol) << what;
-    EXPECT_NEAR(s.info().objective, objective(p, s.solution()),
-                1e-9 * (1.0 + std::abs(s.info().objective)))
-        << what;
+    EXPECT_NEAR(s.info().objective, objective(p, s.solution()), 1e-9 * (1.0 + std::abs(s.info().objective))) << what;
     if (p.x0_optimal) {
       const double ref = objective(p, p.x0);
       const double err = std::abs(s.info().objective - ref) / (1.0 + std::abs(ref));
@@ -355,10 +349,9 @@ TEST(QpSolver, RandomFeasibleQpsSatisfyTheKktConditions) {
   EXPECT_EQ(solved, kProblems);
   EXPECT_GE(degenerate, 20) << "the generator should produce LICQ-failing problems";
   std::cout << "[ random QPs ] " << solved << " solved, " << degenerate
-            << " with more active constraints than variables; worst stationarity "
-            << worst.kkt.stationarity << ", primal " << worst.kkt.primal << ", sign "
-            << worst.kkt.sign << ", complementarity " << worst.kkt.complementarity
-            << ", objective vs known optimum " << worst.objective_error << "\n";
+            << " with more active constraints than variables; worst stationarity " << worst.kkt.stationarity
+            << ", primal " << worst.kkt.primal << ", sign " << worst.kkt.sign << ", complementarity "
+            << worst.kkt.complementarity << ", objective vs known optimum " << worst.objective_error << "\n";
 }
 
 TEST(QpSolver, SmallProblemsMatchBruteForceOverActiveSets) {
@@ -386,12 +379,10 @@ TEST(QpSolver, SmallProblemsMatchBruteForceOverActiveSets) {
     const double err = std::abs(s.info().objective - ref) / (1.0 + std::abs(ref));
     worst = std::max(worst, err);
     EXPECT_LE(err, 1e-9) << t;
-    expect_kkt(kkt(p, s.solution(), s.bound_multipliers(), s.constraint_multipliers()),
-               std::to_string(t));
+    expect_kkt(kkt(p, s.solution(), s.bound_multipliers(), s.constraint_multipliers()), std::to_string(t));
     ++compared;
   }
-  std::cout << "[ brute force ] " << compared << " problems, worst relative objective error "
-            << worst << "\n";
+  std::cout << "[ brute force ] " << compared << " problems, worst relative objective error " << worst << "\n";
 }
 
 TEST(QpSolver, UnconstrainedProblemGivesMinusHInverseF) {
@@ -441,8 +432,7 @@ TEST(QpSolver, InfeasibleProblemsAreReported) {
     MatrixXd A(2, 1);
     A << 1, 1;
     ASSERT_EQ(s.setup(MatrixXd::Identity(1, 1), A), qp::SetupStatus::kOk);
-    s.update_constraint_bounds((VectorXd(2) << 1.0, -kBig).finished(),
-                               (VectorXd(2) << kBig, 0.0).finished());
+    s.update_constraint_bounds((VectorXd(2) << 1.0, -kBig).finished(), (VectorXd(2) << kBig, 0.0).finished());
     EXPECT_EQ(s.solve(), qp::SolveStatus::kInfeasible);
     EXPECT_EQ(s.info().status, qp::SolveStatus::kInfeasible);
   }
@@ -512,8 +502,7 @@ TEST(QpSolver, BadSetupsAreRejected) {
   asymmetric << 2, 1, 0, 2;
   EXPECT_EQ(s.setup(asymmetric, MatrixXd(0, 2)), qp::SetupStatus::kNotPositiveDefinite);
   EXPECT_EQ(s.setup(MatrixXd::Identity(2, 3), MatrixXd(0, 3)), qp::SetupStatus::kDimensionMismatch);
-  EXPECT_EQ(s.setup(MatrixXd::Identity(2, 2), MatrixXd::Ones(4, 3)),
-            qp::SetupStatus::kDimensionMismatch);
+  EXPECT_EQ(s.setup(MatrixXd::Identity(2, 2), MatrixXd::Ones(4, 3)), qp::SetupStatus::kDimensionMismatch);
   EXPECT_EQ(s.setup(MatrixXd(0, 0), MatrixXd(0, 0)), qp::SetupStatus::kDimensionMismatch);
   EXPECT_EQ(s.solve(), qp::SolveStatus::kNonConvex);
   MatrixXd nan_h = MatrixXd::Identity(2, 2);
@@ -541,8 +530,7 @@ TEST(QpSolver, InvalidVectorsAreRejectedAtSolve) {
   EXPECT_EQ(s.solve(), qp::SolveStatus::kSolved);
   s.update_bounds(VectorXd::Constant(2, 1.0), VectorXd::Constant(2, 0.0));  // lb > ub
   EXPECT_EQ(s.solve(), qp::SolveStatus::kInvalidInput);
-  s.update_bounds(VectorXd::Constant(2, 1.0 + 1e-12),
-                  VectorXd::Constant(2, 1.0));  // within tolerance
+  s.update_bounds(VectorXd::Constant(2, 1.0 + 1e-12), VectorXd::Constant(2, 1.0));  // within tolerance
   EXPECT_EQ(s.solve(), qp::SolveStatus::kSolved);
   EXPECT_NEAR(s.solution()[0], 1.0, 1e-9);
   s.update_bounds(VectorXd::Constant(2, -kBig), VectorXd::Constant(2, kBig));
@@ -583,10 +571,8 @@ Drift make_drift(std::mt19937& rng, int n, int m) {
   d.base.f = 5.0 * randn(rng, n);
   d.base.lb = VectorXd::Constant(n, -1.0);
   d.base.ub = VectorXd::Constant(n, 1.0);
-  d.base.lbA = VectorXd::Constant(m, -1.0) -
-               VectorXd::NullaryExpr(m, [&] { return uniform(rng, 0.0, 1.0); });
-  d.base.ubA =
-      VectorXd::Constant(m, 1.0) + VectorXd::NullaryExpr(m, [&] { return uniform(rng, 0.0, 1.0); });
+  d.base.lbA = VectorXd::Constant(m, -1.0) - VectorXd::NullaryExpr(m, [&] { return uniform(rng, 0.0, 1.0); });
+  d.base.ubA = VectorXd::Constant(m, 1.0) + VectorXd::NullaryExpr(m, [&] { return uniform(rng, 0.0, 1.0); });
   d.df = randn(rng, n);
   d.dl = randn(rng, n);
   d.dlA = randn(rng, m);
@@ -614,14 +600,12 @@ TEST(QpSolver, WarmStartNeedsFewerIterationsOnADriftingSequence) {
     warm_total += warm.info().iterations;
     cold_total += cold.info().iterations;
     active_total += cold.info().active_constraints;
-    EXPECT_NEAR(warm.info().objective, cold.info().objective,
-                1e-9 * (1.0 + std::abs(cold.info().objective)));
+    EXPECT_NEAR(warm.info().objective, cold.info().objective, 1e-9 * (1.0 + std::abs(cold.info().objective)));
     expect_kkt(kkt(p, warm.solution(), warm.bound_multipliers(), warm.constraint_multipliers()),
                "warm " + std::to_string(k));
   }
-  std::cout << "[ warm start ] 50 QPs (n=30, m=60), " << active_total / 50.0
-            << " active on average: iterations warm " << warm_total << ", cold " << cold_total
-            << "\n";
+  std::cout << "[ warm start ] 50 QPs (n=30, m=60), " << active_total / 50.0 << " active on average: iterations warm "
+            << warm_total << ", cold " << cold_total << "\n";
   EXPECT_LT(warm_total, cold_total);
 }
 
@@ -642,16 +626,14 @@ TEST(QpSolver, LongWarmStartedSequenceStaysAccurate) {
     }
     ASSERT_EQ(warm.solve(true), qp::SolveStatus::kSolved) << k;
     ASSERT_EQ(cold.solve(false), qp::SolveStatus::kSolved) << k;
-    EXPECT_NEAR(warm.info().objective, cold.info().objective,
-                1e-9 * (1.0 + std::abs(cold.info().objective)))
-        << k;
+    EXPECT_NEAR(warm.info().objective, cold.info().objective, 1e-9 * (1.0 + std::abs(cold.info().objective))) << k;
     const Kkt kw = kkt(p, warm.solution(), warm.bound_multipliers(), warm.constraint_multipliers());
     expect_kkt(kw, "long " + std::to_string(k));
     worst.update(kw);
     EXPECT_LE(warm.info().dual_residual, 1e-9 * (1.0 + p.f.lpNorm<Eigen::Infinity>()));
   }
-  std::cout << "[ long warm ] 200 QPs: worst stationarity " << worst.kkt.stationarity << ", primal "
-            << worst.kkt.primal << ", complementarity " << worst.kkt.complementarity << "\n";
+  std::cout << "[ long warm ] 200 QPs: worst stationarity " << worst.kkt.stationarity << ", primal " << worst.kkt.primal
+            << ", complementarity " << worst.kkt.complementarity << "\n";
 }
 
 TEST(QpSolver, WarmStartSurvivesBoundsRemovedAndAChangedMatrix) {
@@ -684,9 +666,7 @@ TEST(QpSolver, WarmStartSurvivesBoundsRemovedAndAChangedMatrix) {
     }
     ASSERT_EQ(warm.solve(true), qp::SolveStatus::kSolved) << t;
     ASSERT_EQ(cold.solve(false), qp::SolveStatus::kSolved) << t;
-    EXPECT_NEAR(warm.info().objective, cold.info().objective,
-                1e-8 * (1.0 + std::abs(cold.info().objective)))
-        << t;
+    EXPECT_NEAR(warm.info().objective, cold.info().objective, 1e-8 * (1.0 + std::abs(cold.info().objective))) << t;
     expect_kkt(kkt(p, warm.solution(), warm.bound_multipliers(), warm.constraint_multipliers()),
                "removed " + std::to_string(t));
     // A perturbed constraint matrix: the kept working set is refactored.
@@ -697,9 +677,7 @@ TEST(QpSolver, WarmStartSurvivesBoundsRemovedAndAChangedMatrix) {
     const qp::SolveStatus cs = cold.solve(false);
     ASSERT_EQ(ws, cs) << t;  // both solved or both infeasible (perturbed A may cut x0 off)
     if (cs == qp::SolveStatus::kSolved) {
-      EXPECT_NEAR(warm.info().objective, cold.info().objective,
-                  1e-8 * (1.0 + std::abs(cold.info().objective)))
-          << t;
+      EXPECT_NEAR(warm.info().objective, cold.info().objective, 1e-8 * (1.0 + std::abs(cold.info().objective))) << t;
       expect_kkt(kkt(p, warm.solution(), warm.bound_multipliers(), warm.constraint_multipliers()),
                  "new A " + std::to_string(t));
     }
@@ -793,8 +771,8 @@ TEST(QpSolver, SolveAndUpdatesDoNotAllocate) {
       s.update_constraint_bounds(p2.lbA, p2.ubA);
       st[1] = s.solve(true);
       s.update_constraint_matrix(A2);
-      st[2] = s.solve(true);  // refactors the kept working set
-      st[3] = s.solve(true);  // reuses the factors
+      st[2] = s.solve(true);                       // refactors the kept working set
+      st[3] = s.solve(true);                       // reuses the factors
       s.update_constraint_rows(A2, m / 4, m / 2);  // the same rows again: a block update
       s.reset_warm_start();
       st[4] = s.solve(true);

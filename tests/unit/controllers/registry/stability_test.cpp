@@ -10,8 +10,8 @@
 #include <map>
 #include <string>
 
-#include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
+#include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
 
 using namespace otolith;
@@ -33,8 +33,7 @@ std::unique_ptr<cueing::MotionCueingAlgorithm> configure(const std::string& name
 }
 
 // The ParameterError configure() throws (its name and message), or "" if it accepts the set.
-std::string rejection(const std::string& name, double rate_hz, const Overrides& o,
-                      std::string* message = nullptr) {
+std::string rejection(const std::string& name, double rate_hz, const Overrides& o, std::string* message = nullptr) {
   try {
     configure(name, rate_hz, o);
   } catch (const ParameterError& e) {
@@ -182,8 +181,7 @@ TEST(Stability, AdaptiveRejectsAnAdaptationRateThatFlipsTheGainEveryTick) {
                       {{"rotation_adaptation_rate", numbers({1000.0, 0.5, 0.5})},
                        {"tilt_rate_error_weight", numbers({1000.0, 1000.0})}}),
             "rotation_adaptation_rate");
-  EXPECT_EQ(rejection("adaptive", 10.0, {{"tilt_adaptation_rate", numbers({1000.0, 0.001})}}),
-            "tilt_adaptation_rate");
+  EXPECT_EQ(rejection("adaptive", 10.0, {{"tilt_adaptation_rate", numbers({1000.0, 0.001})}}), "tilt_adaptation_rate");
   EXPECT_EQ(rejection("adaptive", 2000.0, {{"translation_adaptation_rate", numbers({1000.0, 0.5, 0.5})}}),
             "translation_adaptation_rate");
 }

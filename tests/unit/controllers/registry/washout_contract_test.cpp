@@ -7,11 +7,11 @@
 #include <cmath>
 #include <random>
 
-#include "controllers/registry/algorithm_registry.hpp"
-#include "tests/unit/support/allocation_counter.hpp"
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/evaluation/evaluation.hpp"
+#include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/vehicle/scenarios.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using namespace otolith;
 using cueing::CueInput;
@@ -123,7 +123,8 @@ TEST_P(WashoutOnScenario, StaysInsideTheWorkspaceWithoutTheSafetyLimiter) {
 INSTANTIATE_TEST_SUITE_P(AllScenarios, WashoutOnScenario,
                          ::testing::Combine(::testing::ValuesIn(kWashouts), ::testing::ValuesIn([] {
                                               std::vector<std::string> names;
-                                              for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
+                                              for (const auto& s : vehicle::builtin_scenarios())
+                                                names.push_back(s.name);
                                               return names;
                                             }())),
                          [](const auto& info) {

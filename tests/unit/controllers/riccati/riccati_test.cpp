@@ -4,8 +4,8 @@
 #include <cmath>
 #include <random>
 
-#include "tests/unit/support/allocation_counter.hpp"
 #include "controllers/riccati/riccati.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using namespace otolith::riccati;
 using Eigen::MatrixXd;
@@ -42,8 +42,8 @@ TEST(Riccati, ScalarDiscreteMatchesTheClosedForm) {
   const double a = 1.2, b = 0.5, q = 2.0, r = 0.3;
   const double lin = r * (1 - a * a) - q * b * b;
   const double expected = (-lin + std::sqrt(lin * lin + 4 * b * b * q * r)) / (2 * b * b);
-  const auto sol = solve_discrete(MatrixXd::Constant(1, 1, a), MatrixXd::Constant(1, 1, b),
-                                  MatrixXd::Constant(1, 1, q), MatrixXd::Constant(1, 1, r));
+  const auto sol = solve_discrete(MatrixXd::Constant(1, 1, a), MatrixXd::Constant(1, 1, b), MatrixXd::Constant(1, 1, q),
+                                  MatrixXd::Constant(1, 1, r));
   EXPECT_NEAR(sol.x(0, 0), expected, 1e-12 * expected);
   EXPECT_NEAR(sol.k(0, 0), a * b * expected / (r + b * b * expected), 1e-12);
   EXPECT_LT(std::abs(sol.closed_loop_eigenvalues(0)), 1.0);
@@ -83,8 +83,7 @@ TEST(Riccati, RandomStabilizableSystemsHaveSmallResiduals) {
     EXPECT_LT(sol.closed_loop_eigenvalues.cwiseAbs().maxCoeff(), 1.0) << "trial " << trial;
     EXPECT_LT((sol.x - sol.x.transpose()).norm(), 1e-12 * (1 + sol.x.norm()));
     // The solution is positive semi-definite.
-    EXPECT_GT(Eigen::SelfAdjointEigenSolver<MatrixXd>(sol.x).eigenvalues().minCoeff(),
-              -1e-9 * sol.x.norm());
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<MatrixXd>(sol.x).eigenvalues().minCoeff(), -1e-9 * sol.x.norm());
   }
 }
 
@@ -97,12 +96,9 @@ TEST(Riccati, UnstabilizableSystemIsRejectedWithAClearError) {
     solve_discrete(a, b, MatrixXd::Identity(2, 2), MatrixXd::Identity(1, 1));
     FAIL() << "expected RiccatiError";
   } catch (const RiccatiError& e) {
-    EXPECT_TRUE(e.status() == RiccatiStatus::kSolverFailed ||
-                e.status() == RiccatiStatus::kNotStabilizing)
-        << e.what();
+    EXPECT_TRUE(e.status() == RiccatiStatus::kSolverFailed || e.status() == RiccatiStatus::kNotStabilizing) << e.what();
   }
-  EXPECT_THROW(solve_discrete(a, MatrixXd::Ones(3, 1), MatrixXd::Identity(2, 2),
-                              MatrixXd::Identity(1, 1)),
+  EXPECT_THROW(solve_discrete(a, MatrixXd::Ones(3, 1), MatrixXd::Identity(2, 2), MatrixXd::Identity(1, 1)),
                RiccatiError);
 }
 

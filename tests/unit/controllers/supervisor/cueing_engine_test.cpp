@@ -4,9 +4,9 @@
 #include <algorithm>
 #include <string>
 
-#include "tests/unit/support/allocation_counter.hpp"
 #include "controllers/classical/classical_washout.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using namespace otolith;
 using cueing::CueingMode;
@@ -356,8 +356,7 @@ TEST(OscillationWatchdog, FaultsOnAFullSpeedVelocityOscillation) {
   const VehicleSample in = braking();
   run_until_fault(dut, in, 2000);
   ASSERT_EQ(dut.mode(), CueingMode::kFault);
-  EXPECT_NE(std::string(dut.fault_reason()).find("velocity reversals on x"), std::string::npos)
-      << dut.fault_reason();
+  EXPECT_NE(std::string(dut.fault_reason()).find("velocity reversals on x"), std::string::npos) << dut.fault_reason();
 }
 
 TEST(OscillationWatchdog, CatchesTheUnstableAdaptiveStepAtTenHertzInSeconds) {
@@ -370,8 +369,7 @@ TEST(OscillationWatchdog, CatchesTheUnstableAdaptiveStepAtTenHertzInSeconds) {
   const int ticks = run_until_fault(dut, in, 1400);  // the report: 140 s before anything faulted
   ASSERT_EQ(dut.mode(), CueingMode::kFault);
   EXPECT_LE(ticks * c.sample_time_s, 5.0);
-  EXPECT_NE(std::string(dut.fault_reason()).find("oscillation watchdog"), std::string::npos)
-      << dut.fault_reason();
+  EXPECT_NE(std::string(dut.fault_reason()).find("oscillation watchdog"), std::string::npos) << dut.fault_reason();
 }
 
 TEST(OscillationWatchdog, ASlowFullAuthorityManoeuvreIsNotAnOscillation) {
@@ -392,8 +390,8 @@ TEST(OscillationWatchdog, TrippingDoesNotAllocate) {
   cueing::CueingContext c;
   cueing::EngineSettings s;
   s.engage_time_s = 0.0;
-  cueing::CueingEngine dut(c, s,
-                           std::make_unique<OscillatingAlgorithm>(Dof::kHeave, 0.95 * c.limits[Dof::kHeave].acceleration, 10));
+  cueing::CueingEngine dut(
+      c, s, std::make_unique<OscillatingAlgorithm>(Dof::kHeave, 0.95 * c.limits[Dof::kHeave].acceleration, 10));
   const VehicleSample in = braking();
   dut.step(&in, true);
   otolith::testing::AllocationGuard guard;

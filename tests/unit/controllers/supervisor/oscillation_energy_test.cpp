@@ -161,7 +161,8 @@ TEST_P(WatchdogOnScenario, NoDriveComesWithinHalfOfTheEnergyBound) {
 INSTANTIATE_TEST_SUITE_P(AllAlgorithmsAllScenarios, WatchdogOnScenario,
                          ::testing::Combine(::testing::ValuesIn(cueing::algorithm_names()), ::testing::ValuesIn([] {
                                               std::vector<std::string> names;
-                                              for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
+                                              for (const auto& s : vehicle::builtin_scenarios())
+                                                names.push_back(s.name);
                                               return names;
                                             }())),
                          [](const auto& info) {

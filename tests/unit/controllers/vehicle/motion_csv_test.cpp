@@ -44,8 +44,10 @@ TEST(MotionCsv, RejectsMalformedFilesWithLineAndReason) {
   expect_rejected("t,f_x,f_y,f_z,w_x,w_y\n0,0,0,0,0,0\n", "1: missing required column 'w_z'");
   expect_rejected("t,f_x,f_y,f_z,w_x,w_y,w_z,speed\n", "1: unknown column 'speed'");
   expect_rejected("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.1,0,0,-9.8,0,0\n", "3: expected 7 fields, got 6");
-  expect_rejected("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.1,abc,0,-9.8,0,0,0\n", "3: field 'f_x' is not a finite number");
-  expect_rejected("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0,0,0,-9.8,0,0,0\n", "3: t must be strictly increasing");
+  expect_rejected("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.1,abc,0,-9.8,0,0,0\n",
+                  "3: field 'f_x' is not a finite number");
+  expect_rejected("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0,0,0,-9.8,0,0,0\n",
+                  "3: t must be strictly increasing");
   expect_rejected("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.1,nan,0,-9.8,0,0,0\n", "3: field 'f_x'");
 }
 
@@ -55,8 +57,8 @@ TEST(MotionCsv, RejectsPhysicallyImplausibleMotion) {
 }
 
 TEST(MotionCsv, ResamplesNonUniformInput) {
-  const auto s = read_motion_csv(write_file(
-      "t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.3,3,0,-9.8,0,0,0\n1.0,10,0,-9.8,0,0,0\n"));
+  const auto s = read_motion_csv(
+      write_file("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.3,3,0,-9.8,0,0,0\n1.0,10,0,-9.8,0,0,0\n"));
   const auto r = otolith::vehicle::resample(s, 10.0);
   ASSERT_EQ(r.size(), 11u);
   EXPECT_NEAR(r[2].specific_force.x(), 2.0, 1e-12);
@@ -78,8 +80,10 @@ TEST(MotionCsv, ADurationTimesRateBeyondTheBoundIsRefusedBeforeResampling) {
   }
   EXPECT_THROW(otolith::vehicle::resample(read_motion_csv(path), 1000.0), std::length_error);
   // An ordinary recording still loads.
-  EXPECT_EQ(otolith::vehicle::load_motion_csv(write_file(
-                "t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n60,0,0,-9.8,0,0,0\n"), 1000.0).size(), 60001u);
+  EXPECT_EQ(otolith::vehicle::load_motion_csv(
+                write_file("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n60,0,0,-9.8,0,0,0\n"), 1000.0)
+                .size(),
+            60001u);
 }
 
 // ω_z climbs by 4 rad/s every 10 ms: 400 rad/s² derived (from the first sample on), twice the
@@ -91,8 +95,8 @@ TEST(MotionCsv, TheDerivedAngularAccelerationPassesTheSamePlausibilityCheck) {
   expect_rejected("t,f_x,f_y,f_z,w_x,w_y,w_z,dw_z\n0,0,0,-9.8,0,0,0,0\n0.01,0,0,-9.8,0,0,4,400\n",
                   "3: physically implausible: angular acceleration beyond bounds");
   // A plausible derivative (1 rad/s per second) passes.
-  EXPECT_NO_THROW(read_motion_csv(write_file(
-      "t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n1,0,0,-9.8,0,0,1\n2,0,0,-9.8,0,0,2\n")));
+  EXPECT_NO_THROW(
+      read_motion_csv(write_file("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n1,0,0,-9.8,0,0,1\n2,0,0,-9.8,0,0,2\n")));
 }
 
 TEST(MotionCsv, ControlBytesInErrorLinesAreEscaped) {

@@ -12,9 +12,9 @@
 #include <vector>
 
 #include "controllers/core/types.hpp"
+#include "controllers/vehicle/bicycle_model.hpp"
 #include "controllers/vehicle/driver.hpp"
 #include "controllers/vehicle/scenarios.hpp"
-#include "controllers/vehicle/bicycle_model.hpp"
 #include "controllers/vehicle/single_track_model.hpp"
 
 namespace {
@@ -44,8 +44,7 @@ const std::vector<VehicleSample>& scenario(const std::string& name) {
 
 /// Runs the model for `duration_s` with a test-side proportional speed hold on the drive force
 /// and a fixed steering angle; returns the last outputs.
-VehicleOutputs run_constant_steer(SingleTrackModel& model, double speed_m_s, double steering_rad,
-                                  double duration_s) {
+VehicleOutputs run_constant_steer(SingleTrackModel& model, double speed_m_s, double steering_rad, double duration_s) {
   VehicleInputs u;
   u.steering_angle_rad = steering_rad;
   VehicleOutputs out;
@@ -120,8 +119,7 @@ TEST(VehicleModel, StraightCruiseHasZeroSpecificForceAndDriveBalancesDrag) {
   VehicleOutputs out;
   double accel = 0.0;
   for (int k = 0; k <= 10000; ++k) {
-    const VehicleInputs u =
-        driver.update(otolith::vehicle::observe(model.state(), k * kDt, accel), kDt);
+    const VehicleInputs u = driver.update(otolith::vehicle::observe(model.state(), k * kDt, accel), kDt);
     out = model.outputs(k * kDt, u);
     accel = out.accel_x_m_s2;
     model.step(u, kDt);
@@ -131,8 +129,7 @@ TEST(VehicleModel, StraightCruiseHasZeroSpecificForceAndDriveBalancesDrag) {
   EXPECT_NEAR(out.sample.specific_force.x(), 0.0, 1e-3);
   EXPECT_NEAR(out.sample.specific_force.y(), 0.0, 1e-6);
   EXPECT_NEAR(out.sample.specific_force.z(), -kGravity, 1e-3);
-  EXPECT_NEAR(out.sample.longitudinal_force_front + out.sample.longitudinal_force_rear +
-                  0.012 * p.mass_kg * kGravity,
+  EXPECT_NEAR(out.sample.longitudinal_force_front + out.sample.longitudinal_force_rear + 0.012 * p.mass_kg * kGravity,
               resistance, 0.01 * resistance);
 }
 
@@ -163,8 +160,7 @@ TEST(VehicleModel, SteadyCorneringMatchesLinearSingleTrack) {
     // Specific force: a_y = v r, plus the gravity component of the body roll.
     const double phi = sample.euler.x();
     const double theta = sample.euler.y();
-    EXPECT_NEAR(sample.specific_force.y(), vx * r - kGravity * std::cos(theta) * std::sin(phi),
-                0.01 * vx * r);
+    EXPECT_NEAR(sample.specific_force.y(), vx * r - kGravity * std::cos(theta) * std::sin(phi), 0.01 * vx * r);
     EXPECT_NEAR(sample.specific_force.y(), vx * r, 0.1 * vx * r);
     // Steady roll: 4.5°/g of lateral acceleration, outward.
     EXPECT_NEAR(phi, -0.0785398 * vx * r / kGravity, 0.03 * std::abs(phi));
@@ -213,7 +209,8 @@ TEST(VehicleModel, BicycleStepAtTheMpcsSampleTimeIsStableAtWalkingPace) {
       coarse.vx = fine.vx = v;  // the speed held, as a driven car's
       ASSERT_TRUE(std::isfinite(coarse.vy) && std::isfinite(coarse.yaw_rate)) << "v = " << v << ", step " << k;
       EXPECT_NEAR(coarse.vy, fine.vy, 0.02 * std::abs(fine.vy) + 2e-3) << "v = " << v << ", step " << k;
-      EXPECT_NEAR(coarse.yaw_rate, fine.yaw_rate, 0.02 * std::abs(fine.yaw_rate) + 2e-3) << "v = " << v << ", step " << k;
+      EXPECT_NEAR(coarse.yaw_rate, fine.yaw_rate, 0.02 * std::abs(fine.yaw_rate) + 2e-3)
+          << "v = " << v << ", step " << k;
     }
   }
 }
@@ -301,8 +298,7 @@ double lateral_displacement(const std::vector<VehicleSample>& samples, double un
   for (std::size_t i = 1; i < samples.size() && samples[i].t <= until_s; ++i) {
     const VehicleSample& s = samples[i];
     const double psi = s.euler.z();
-    y += (s.t - samples[i - 1].t) *
-         (s.velocity.x() * std::sin(psi) + s.velocity.y() * std::cos(psi));
+    y += (s.t - samples[i - 1].t) * (s.velocity.x() * std::sin(psi) + s.velocity.y() * std::cos(psi));
   }
   return y;
 }
@@ -379,8 +375,8 @@ TEST(VehicleScenarios, BrakingIntoTurnYawsWhileBrakingAndWhileAccelerating) {
     peak_brake = std::max(peak_brake, -x.specific_force.x());
     peak_horizontal = std::max(peak_horizontal, x.specific_force.head<2>().norm());
   }
-  EXPECT_GT(braking_yaw, 1.0);        // [s] yaw over 8 °/s while braking over 0.25 g
-  EXPECT_GT(accelerating_yaw, 1.0);   // [s] yaw over 8 °/s while accelerating over 0.2 g
+  EXPECT_GT(braking_yaw, 1.0);       // [s] yaw over 8 °/s while braking over 0.25 g
+  EXPECT_GT(accelerating_yaw, 1.0);  // [s] yaw over 8 °/s while accelerating over 0.2 g
   EXPECT_GT(peak_brake, 0.3 * kGravity);
   EXPECT_LT(peak_horizontal, 0.7 * kGravity);
   EXPECT_NEAR(s.back().velocity.x() * 3.6, 60.0, 3.0);
@@ -419,9 +415,8 @@ TEST(VehicleScenarios, EveryScenarioIsFiniteBoundedTimedAndDeterministic) {
       const VehicleSample& x = a[i];
       ASSERT_EQ(x.t, static_cast<double>(i) / 1000.0);
       ASSERT_TRUE(x.specific_force.allFinite() && x.angular_velocity.allFinite() &&
-                  x.angular_acceleration.allFinite() && x.euler.allFinite() &&
-                  x.velocity.allFinite() && std::isfinite(x.steering_angle) &&
-                  std::isfinite(x.longitudinal_force_front) &&
+                  x.angular_acceleration.allFinite() && x.euler.allFinite() && x.velocity.allFinite() &&
+                  std::isfinite(x.steering_angle) && std::isfinite(x.longitudinal_force_front) &&
                   std::isfinite(x.longitudinal_force_rear))
           << "t = " << x.t;
       ASSERT_LT(x.specific_force.norm(), 20.0) << "t = " << x.t;
@@ -429,15 +424,12 @@ TEST(VehicleScenarios, EveryScenarioIsFiniteBoundedTimedAndDeterministic) {
       const VehicleSample& y = b[i];
       const bool same =
           std::memcmp(x.specific_force.data(), y.specific_force.data(), 3 * sizeof(double)) == 0 &&
-          std::memcmp(x.angular_velocity.data(), y.angular_velocity.data(), 3 * sizeof(double)) ==
-              0 &&
-          std::memcmp(x.angular_acceleration.data(), y.angular_acceleration.data(),
-                      3 * sizeof(double)) == 0 &&
+          std::memcmp(x.angular_velocity.data(), y.angular_velocity.data(), 3 * sizeof(double)) == 0 &&
+          std::memcmp(x.angular_acceleration.data(), y.angular_acceleration.data(), 3 * sizeof(double)) == 0 &&
           std::memcmp(x.euler.data(), y.euler.data(), 3 * sizeof(double)) == 0 &&
           std::memcmp(x.velocity.data(), y.velocity.data(), 3 * sizeof(double)) == 0 &&
           std::memcmp(&x.steering_angle, &y.steering_angle, sizeof(double)) == 0 &&
-          std::memcmp(&x.longitudinal_force_front, &y.longitudinal_force_front, sizeof(double)) ==
-              0 &&
+          std::memcmp(&x.longitudinal_force_front, &y.longitudinal_force_front, sizeof(double)) == 0 &&
           std::memcmp(&x.longitudinal_force_rear, &y.longitudinal_force_rear, sizeof(double)) == 0;
       ASSERT_TRUE(same) << "not bit-identical at t = " << x.t;
     }

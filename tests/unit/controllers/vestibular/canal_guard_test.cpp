@@ -6,9 +6,9 @@
 #include <cmath>
 #include <random>
 
-#include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/evaluation/evaluation.hpp"
+#include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "controllers/vestibular/canal_guard.hpp"
 #include "server/config/server_config.hpp"
@@ -30,7 +30,9 @@ double canal_step_response(const vestibular::CanalParameters& p, double t) {
               -s * std::exp(-s * t) / ((a - s) * (l - s)));
 }
 
-vestibular::CanalParameters pitch_canal() { return vestibular::reid_nahon_parameters().canal[1]; }
+vestibular::CanalParameters pitch_canal() {
+  return vestibular::reid_nahon_parameters().canal[1];
+}
 }  // namespace
 
 TEST(CanalTiltGuard, AtRestTheBandIsTheLimitOverThePeakOfTheHeldRateResponse) {
@@ -244,8 +246,9 @@ class MpcRotationFalseCues : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(MpcRotationFalseCues, NoneWithTheShippedConfiguration) {
   const auto& config = shipped();
-  const auto r = evaluation::evaluate(vehicle::generate_scenario(GetParam(), 100.0),
-                                      server::make_configured_algorithm(config, "mpc"), server::evaluation_settings(config));
+  const auto r =
+      evaluation::evaluate(vehicle::generate_scenario(GetParam(), 100.0),
+                           server::make_configured_algorithm(config, "mpc"), server::evaluation_settings(config));
   EXPECT_EQ(r.channel_false_cues[3], 0) << "roll";
   EXPECT_EQ(r.channel_false_cues[4], 0) << "pitch";
   EXPECT_EQ(r.channel_false_cues[5], 0) << "yaw";
@@ -266,8 +269,7 @@ TEST_P(MpcRotationFalseCues, NoneWithTheThesisWeights) {
   EXPECT_EQ(r.limiter_active_samples, 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(BuiltInScenarios, MpcRotationFalseCues,
-                         ::testing::ValuesIn([] {
+INSTANTIATE_TEST_SUITE_P(BuiltInScenarios, MpcRotationFalseCues, ::testing::ValuesIn([] {
                            std::vector<std::string> names;
                            for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
                            return names;

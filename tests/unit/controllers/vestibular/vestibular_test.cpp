@@ -38,9 +38,8 @@ TEST(Vestibular, CanalStepResponseIsExactAtEverySampleTimeForAnySampleTime) {
     double worst = 0.0;
     for (int k = 1; k <= static_cast<int>(20.0 / dt); ++k) {
       const double y = dut.step(1.0);  // ω = 1 rad/s from t = 0; output at t = (k−1)·dt
-      const double expected = step_response(
-          [&](double s) { return pitch.t_long_s * pitch.t_adapt_s * s * s; },
-          {pitch.t_adapt_s, pitch.t_long_s, pitch.t_short_s}, (k - 1) * dt);
+      const double expected = step_response([&](double s) { return pitch.t_long_s * pitch.t_adapt_s * s * s; },
+                                            {pitch.t_adapt_s, pitch.t_long_s, pitch.t_short_s}, (k - 1) * dt);
       worst = std::max(worst, std::abs(y - expected));
     }
     EXPECT_LT(worst, 1e-9) << "dt = " << dt;
@@ -66,9 +65,8 @@ TEST(Vestibular, OtolithStepResponseAndSteadyStateGain) {
   double y = 0.0;
   for (int k = 1; k <= 6000; ++k) {
     y = dut.step(2.0);
-    const double expected =
-        2.0 * step_response([&](double s) { return x.gain * (x.tau_adapt_s * s + 1.0); },
-                            {x.tau_long_s, x.tau_short_s}, (k - 1) * dt);
+    const double expected = 2.0 * step_response([&](double s) { return x.gain * (x.tau_adapt_s * s + 1.0); },
+                                                {x.tau_long_s, x.tau_short_s}, (k - 1) * dt);
     ASSERT_NEAR(y, expected, 1e-9) << "k = " << k;
   }
   EXPECT_NEAR(y, 0.4 * 2.0, 1e-3);  // DC gain K

@@ -27,7 +27,9 @@ std::string read(const fs::path& p) {
   s << in.rdbuf();
   return s.str();
 }
-void write(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
+void write(const fs::path& p, const std::string& text) {
+  std::ofstream(p, std::ios::binary) << text;
+}
 
 struct TempDir {
   fs::path path;
@@ -43,15 +45,20 @@ struct TempDir {
 };
 
 // `running` with one algorithm's parameters overridden (validated like a PUT).
-ServerConfig with(ServerConfig running, const std::string& algorithm, const std::map<std::string, ParameterValue>& changes) {
+ServerConfig with(ServerConfig running, const std::string& algorithm,
+                  const std::map<std::string, ParameterValue>& changes) {
   auto values = running.algorithm_parameters.at(algorithm).all();
   for (const auto& [k, v] : changes) values[k] = v;
   running.algorithm_parameters.insert_or_assign(
       algorithm, ParameterValues::resolve(cueing::make_algorithm(algorithm)->parameter_specs(), values));
   return running;
 }
-ParameterValue numbers(std::vector<double> v) { return {std::move(v), ""}; }
-ParameterValue choice(std::string c) { return {{}, std::move(c)}; }
+ParameterValue numbers(std::vector<double> v) {
+  return {std::move(v), ""};
+}
+ParameterValue choice(std::string c) {
+  return {{}, std::move(c)};
+}
 
 std::string replaced(std::string text, const std::string& from, const std::string& to) {
   const auto at = text.find(from);
@@ -144,7 +151,8 @@ TEST(YamlEdit, ReplacesOnlyTheValuesTextAndInsertsWhatTheFileDoesNotName) {
             "loop:\n"
             "  rate_hz: 200\n");
   // An empty file gets the whole path; a block list cannot change its length in place.
-  EXPECT_EQ(edit_yaml_values("", {{{"algorithms", "mpc", "profile"}, "thesis"}}), "algorithms:\n  mpc:\n    profile: thesis\n");
+  EXPECT_EQ(edit_yaml_values("", {{{"algorithms", "mpc", "profile"}, "thesis"}}),
+            "algorithms:\n  mpc:\n    profile: thesis\n");
   EXPECT_THROW(edit_yaml_values(text, {{{"algorithms", "classical", "tilt_scale"}, "[1, 2, 3]"}}), ConfigFileError);
   EXPECT_THROW(edit_yaml_values("algorithms: {classical: {tilt_scale: [1, 1]}}\n",
                                 {{{"algorithms", "classical", "tilt_scale"}, "[1, 2]"}}),
@@ -167,14 +175,15 @@ TEST(ConfigSave, TheDocumentedFileChangesOnlyInTheEditedValuesAndTheOldOneIsKept
   const std::string original = read(fs::path(OTOLITH_SOURCE_DIR) / "config/otolith.yaml");
   ASSERT_FALSE(original.empty());
   write(file, original);
-  fs::copy_file(fs::path(OTOLITH_SOURCE_DIR) / "config/dds-same-host-shm.xml", dir.path / "dds-same-host-shm.xml");  // it names it
+  fs::copy_file(fs::path(OTOLITH_SOURCE_DIR) / "config/dds-same-host-shm.xml",
+                dir.path / "dds-same-host-shm.xml");  // it names it
   ServerConfig running = load_config(file.string());
   running = with(running, "classical", {{"translation_scale", numbers({0.3, 0.4, 0.4})}});
   running = with(running, "mpc", {{"weights_preset", choice("platform")}});
 
   const ConfigSaveResult saved = save_parameters_to_file(file.string(), running);
-  EXPECT_EQ(saved.changed, (std::vector<std::string>{"algorithms.classical.translation_scale",
-                                                     "algorithms.mpc.weights_preset"}));
+  EXPECT_EQ(saved.changed,
+            (std::vector<std::string>{"algorithms.classical.translation_scale", "algorithms.mpc.weights_preset"}));
   // Expected text derived from the original by replacing exactly the two values.
   std::string expected = replaced(original, "translation_scale: [0.4, 0.4, 0.4]", "translation_scale: [0.3, 0.4, 0.4]");
   expected = replaced(expected, "weights_preset: custom", "weights_preset: platform");
@@ -184,7 +193,8 @@ TEST(ConfigSave, TheDocumentedFileChangesOnlyInTheEditedValuesAndTheOldOneIsKept
   EXPECT_EQ(fs::path(saved.backup).filename().string().rfind("otolith.yaml.bak-", 0), 0u);
   EXPECT_EQ(count_prefixed(dir.path, "otolith.yaml.tmp"), 0u);
   const ServerConfig reread = load_config(file.string());
-  EXPECT_EQ(reread.algorithm_parameters.at("classical").vector("translation_scale"), (std::vector<double>{0.3, 0.4, 0.4}));
+  EXPECT_EQ(reread.algorithm_parameters.at("classical").vector("translation_scale"),
+            (std::vector<double>{0.3, 0.4, 0.4}));
   EXPECT_EQ(reread.algorithm_parameters.at("mpc").choice("weights_preset"), "platform");
 
   // Nothing more to save: nothing written, no new backup.
@@ -274,7 +284,8 @@ TEST(ConfigSave, BackupsAreBoundedNewestFirstAndASymlinkIsFollowed) {
   write(real, "algorithms:\n  classical:\n    tilt_tracking_gain_1_s: 1\n");
   fs::create_symlink(real, link);
   for (int i = 2; i <= 6; ++i)
-    replace_config_file(link.string(), "algorithms:\n  classical:\n    tilt_tracking_gain_1_s: " + std::to_string(i) + "\n", 3);
+    replace_config_file(link.string(),
+                        "algorithms:\n  classical:\n    tilt_tracking_gain_1_s: " + std::to_string(i) + "\n", 3);
   EXPECT_TRUE(fs::is_symlink(link));
   EXPECT_EQ(read(real), "algorithms:\n  classical:\n    tilt_tracking_gain_1_s: 6\n");
   const auto backups = config_backups(link.string());

@@ -76,8 +76,7 @@ TEST(ServerConfig, BadAlgorithmParameterPointsAtItsLine) {
                "algorithms.classical.translation_scale", "expects 3 value(s)");
   expect_error("algorithms:\n  classical:\n    tilt_rate_limit_deg_s: [3.6, 99]\n", 3,
                "algorithms.classical.tilt_rate_limit_deg_s", "must be in [0, 30]");
-  expect_error("algorithms:\n  classical:\n    washout: 1\n", 3, "algorithms.classical.washout",
-               "unknown parameter");
+  expect_error("algorithms:\n  classical:\n    washout: 1\n", 3, "algorithms.classical.washout", "unknown parameter");
 }
 
 TEST(ServerConfig, SyntaxErrorHasItsLine) {
@@ -135,8 +134,8 @@ TEST(ServerConfig, EmptyNamesAreRefused) {
   expect_error("dds:\n  topics:\n    vehicle_state: \"\"\n", 3, "dds.topics.vehicle_state", "must not be empty");
   expect_error("dds:\n  topics:\n    cueing_status: ''\n", 3, "dds.topics.cueing_status", "must not be empty");
   expect_error("http:\n  sessions_dir: \"\"\n", 2, "http.sessions_dir", "must not be empty");
-  expect_error("dds:\n  topics:\n    vehicle_state: a\n    platform_command: a\n", 4,
-               "dds.topics.platform_command", "must differ");
+  expect_error("dds:\n  topics:\n    vehicle_state: a\n    platform_command: a\n", 4, "dds.topics.platform_command",
+               "must differ");
 }
 
 TEST(ServerConfig, ADirectoryOrFifoIsRefusedWithoutBlocking) {
@@ -217,17 +216,19 @@ TEST(ServerConfig, KinematicsErrorsNameTheFieldAndLine) {
   expect_error("platform:\n  workspace: legs\n", 2, "platform.workspace", "must be actuators, box or both");
   expect_error("platform:\n  kinematics:\n    base_joints_m: [[1, 0, 0]]\n", 3, "platform.kinematics.base_joints_m",
                "list of 6 joints");
-  expect_error("platform:\n  kinematics:\n    platform_joints_m: [[0.5, 0, 0], [0, 0.5, 0], [-0.5, 0, 0],\n"
-               "      [0, -0.5, 0], [0.5, 0, 0], [0.3, 0.3, 0]]\n",
-               4, "platform.kinematics.platform_joints_m[4]", "coincides with joint 0");
+  expect_error(
+      "platform:\n  kinematics:\n    platform_joints_m: [[0.5, 0, 0], [0, 0.5, 0], [-0.5, 0, 0],\n"
+      "      [0, -0.5, 0], [0.5, 0, 0], [0.3, 0.3, 0]]\n",
+      4, "platform.kinematics.platform_joints_m[4]", "coincides with joint 0");
   expect_error("platform:\n  kinematics:\n    actuator: {min_length_m: 2.6, max_length_m: 3.0}\n", 3,
                "platform.kinematics", "outside the stroke");
   expect_error("platform:\n  kinematics:\n    actuator: {velocity_m_s: fast}\n", 3,
                "platform.kinematics.actuator.velocity_m_s", "must be a number");
   // Every platform joint on one line through the centre: rotations about it do not move the legs.
-  expect_error("platform:\n  kinematics:\n    platform_joints_m: [[0.1, 0, 0], [0.2, 0, 0], [0.3, 0, 0],\n"
-               "      [-0.1, 0, 0], [-0.2, 0, 0], [-0.3, 0, 0]]\n",
-               3, "platform.kinematics", "ill-conditioned");
+  expect_error(
+      "platform:\n  kinematics:\n    platform_joints_m: [[0.1, 0, 0], [0.2, 0, 0], [0.3, 0, 0],\n"
+      "      [-0.1, 0, 0], [-0.2, 0, 0], [-0.3, 0, 0]]\n",
+      3, "platform.kinematics", "ill-conditioned");
 }
 
 TEST(ServerConfig, Ros2InputAndOutputs) {
@@ -251,7 +252,8 @@ TEST(ServerConfig, Ros2ErrorsNameTheField) {
   expect_error("dds:\n  ros2:\n    imu_topic: /a/1b\n", 3, "dds.ros2.imu_topic", "must not start with a digit");
   expect_error("dds:\n  ros2:\n    imu_topic: /imu/\n", 3, "dds.ros2.imu_topic", "must not end with '/'");
   expect_error("dds:\n  ros2:\n    odometry_topic: /odom-1\n", 3, "dds.ros2.odometry_topic", "only letters");
-  expect_error("dds:\n  ros2:\n    pose_topic: /imu\n", 3, "dds.ros2.pose_topic", "must differ from dds.ros2.imu_topic");
+  expect_error("dds:\n  ros2:\n    pose_topic: /imu\n", 3, "dds.ros2.pose_topic",
+               "must differ from dds.ros2.imu_topic");
   expect_error("dds:\n  ros2:\n    frame_id: \"a b\"\n", 3, "dds.ros2.frame_id", "letters, digits");
   expect_error("dds:\n  ros2:\n    angular_acceleration_filter_s: 2\n", 3, "dds.ros2.angular_acceleration_filter_s",
                "");

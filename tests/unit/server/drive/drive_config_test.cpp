@@ -46,9 +46,9 @@ TEST(DriveConfig, TheServerAcceptsAFileWithADriveSectionAndTheDefaultsMapTheStro
     EXPECT_EQ(c.safety.limits[i].home, a.min_length_m);  // fully retracted
     EXPECT_GT(c.safety.limits[i].neutral, a.min_length_m);
     EXPECT_LT(c.safety.limits[i].neutral, a.max_length_m);
-    EXPECT_NEAR(c.scaling[i].to_controller(a.min_length_m), 0.0, 1e-6);                     // the document's lowest
-    EXPECT_NEAR(c.scaling[i].to_controller(a.max_length_m), 16777215.0, 1e-6);              // and highest
-    EXPECT_NEAR(c.scaling[i].to_controller(a.mid_length()), 8388607.5, 1e-6);               // the middle
+    EXPECT_NEAR(c.scaling[i].to_controller(a.min_length_m), 0.0, 1e-6);         // the document's lowest
+    EXPECT_NEAR(c.scaling[i].to_controller(a.max_length_m), 16777215.0, 1e-6);  // and highest
+    EXPECT_NEAR(c.scaling[i].to_controller(a.mid_length()), 8388607.5, 1e-6);   // the middle
   }
   EXPECT_EQ(c.baud, 250000);  // the Motion4Sim board's
   EXPECT_EQ(c.max_frame_bytes, 28u);
@@ -90,10 +90,10 @@ TEST(DriveConfig, PerLegScalingOdriveAxesAndATemplate) {
 TEST(DriveConfig, ThePoseProtocolTakesTheBoxInMillimetresAndDegrees) {
   const DriveConfig c = load("drive:\n  pose: {roll: {sign: -1}}\n", over(Protocol::kMotion4SimPosition));
   EXPECT_EQ(c.space, ChannelSpace::kPose);
-  EXPECT_NEAR(c.scaling[0].to_controller(0.1), 100.0, 1e-9);           // x, mm
-  EXPECT_NEAR(c.scaling[2].to_controller(0.1), -100.0, 1e-9);          // z down → heave up (ASSUMED)
-  EXPECT_NEAR(c.scaling[3].to_controller(M_PI / 180), -1.0, 1e-9);     // roll, deg, its sign flipped
-  EXPECT_NEAR(c.scaling[5].to_controller(M_PI / 180), 1.0, 1e-9);      // yaw
+  EXPECT_NEAR(c.scaling[0].to_controller(0.1), 100.0, 1e-9);        // x, mm
+  EXPECT_NEAR(c.scaling[2].to_controller(0.1), -100.0, 1e-9);       // z down → heave up (ASSUMED)
+  EXPECT_NEAR(c.scaling[3].to_controller(M_PI / 180), -1.0, 1e-9);  // roll, deg, its sign flipped
+  EXPECT_NEAR(c.scaling[5].to_controller(M_PI / 180), 1.0, 1e-9);   // yaw
   for (const auto& l : c.safety.limits) EXPECT_EQ(l.neutral, 0.0);
 }
 
@@ -107,23 +107,31 @@ TEST(DriveConfig, MistakesNameTheFileTheLineAndTheField) {
   const Case cases[] = {
       {"drive:\n  colour: red\n", Protocol::kMotion4SimDirect, 1, "rig.yaml:2:3: drive.colour: unknown field"},
       {"drive:\n  legs:\n    range: [0, 1000]\n", Protocol::kMotion4SimDirect, 1,
-       "rig.yaml:3:12: drive.legs.range: leg1: the neutral pose (2.56772 m) maps to 7.71775e+06, outside the range [0, 1000]"},
-      {"drive:\n  legs: {scale: 1000, range: [0, 100]}\n", Protocol::kOdrive, 3, "rig.yaml:2:30: drive.legs.range: leg1:"},
+       "rig.yaml:3:12: drive.legs.range: leg1: the neutral pose (2.56772 m) maps to 7.71775e+06, outside the range [0, "
+       "1000]"},
+      {"drive:\n  legs: {scale: 1000, range: [0, 100]}\n", Protocol::kOdrive, 3,
+       "rig.yaml:2:30: drive.legs.range: leg1:"},
       {"drive:\n  legs: {offset: 5}\n", Protocol::kOdrive, 3, "drive.legs.scale: is required for --protocol odrive"},
       {"drive:\n  home: [1.9, 1.9, 1.9, 1.9, 1.9, 4.0]\n", Protocol::kMotion4SimDirect, 1,
        "rig.yaml:2:35: drive.home: element 5 (4) is outside the stroke [1.88, 3.375]"},
-      {"drive:\n  legs:\n    - {}\n    - {}\n", Protocol::kMotion4SimDirect, 1, "rig.yaml:3:5: drive.legs: must be one mapping"},
+      {"drive:\n  legs:\n    - {}\n    - {}\n", Protocol::kMotion4SimDirect, 1,
+       "rig.yaml:3:5: drive.legs: must be one mapping"},
       {"drive:\n  legs: {sign: 2}\n", Protocol::kMotion4SimDirect, 1, "drive.legs.sign:"},
       {"drive:\n  template: {bits: 12}\n", Protocol::kTemplate, 1, "rig.yaml:2:13: drive.template.frame: is required"},
-      {"drive:\n  template: {frame: \"<Axis1a\"}\n", Protocol::kTemplate, 1, "drive.template.frame: the '<' at character 1"},
-      {"drive:\n  template: {frame: \"<Axis1a>\"}\n", Protocol::kMotion4SimDirect, 1, "drive.template: is for --protocol template"},
-      {"drive:\n  stale_timeout_ms: 5\n", Protocol::kMotion4SimDirect, 1, "rig.yaml:2:21: drive.stale_timeout_ms: must be at least"},
-      {"drive:\n  exit_to: away\n", Protocol::kMotion4SimDirect, 1, "rig.yaml:2:12: drive.exit_to: must be home or neutral"},
+      {"drive:\n  template: {frame: \"<Axis1a\"}\n", Protocol::kTemplate, 1,
+       "drive.template.frame: the '<' at character 1"},
+      {"drive:\n  template: {frame: \"<Axis1a>\"}\n", Protocol::kMotion4SimDirect, 1,
+       "drive.template: is for --protocol template"},
+      {"drive:\n  stale_timeout_ms: 5\n", Protocol::kMotion4SimDirect, 1,
+       "rig.yaml:2:21: drive.stale_timeout_ms: must be at least"},
+      {"drive:\n  exit_to: away\n", Protocol::kMotion4SimDirect, 1,
+       "rig.yaml:2:12: drive.exit_to: must be home or neutral"},
       {"platform:\n  workspace: box\n", Protocol::kMotion4SimDirect, 1,
        "rig.yaml:2:14: platform.workspace: box does not bound the legs"},
-      {"drive:\n  legs: {scale: 1}\n  odrive: {axes: [[0, 0], [0, 0], [1, 0], [1, 1], [2, 0], [2, 1]]}\n", Protocol::kOdrive, 3,
-       "drive.odrive.axes[1]: is also leg 1's axis"},
-      {"drive:\n  pose: {x: {range: [0, 10]}}\n", Protocol::kMotion4SimPosition, 1, "rig.yaml:2:21: drive.pose.x.range: x:"},
+      {"drive:\n  legs: {scale: 1}\n  odrive: {axes: [[0, 0], [0, 0], [1, 0], [1, 1], [2, 0], [2, 1]]}\n",
+       Protocol::kOdrive, 3, "drive.odrive.axes[1]: is also leg 1's axis"},
+      {"drive:\n  pose: {x: {range: [0, 10]}}\n", Protocol::kMotion4SimPosition, 1,
+       "rig.yaml:2:21: drive.pose.x.range: x:"},
   };
   for (const Case& c : cases) {
     const std::string e = error_of(c.yaml, over(c.protocol, c.outputs));
@@ -132,12 +140,13 @@ TEST(DriveConfig, MistakesNameTheFileTheLineAndTheField) {
   // A serial line too slow for the frames at the rate (8N1: ten bits a byte).
   DriveOverrides serial = over(Protocol::kMotion4SimDirect, 0);
   serial.serial_devices = {"/dev/ttyUSB0"};
-  EXPECT_NE(error_of("drive:\n  rate_hz: 1000\n", serial).find("drive.baud: 28-byte frames at 1000 Hz need 280000 baud"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of("drive:\n  rate_hz: 1000\n", serial).find("drive.baud: 28-byte frames at 1000 Hz need 280000 baud"),
+      std::string::npos);
   serial.baud = 500000;
   EXPECT_NO_THROW(load("drive:\n  rate_hz: 1000\n", serial));
   // The command line's own mistakes are usage errors.
-  EXPECT_THROW(load("", over(Protocol::kOdrive, 1)), UsageError);           // three boards need three outputs
+  EXPECT_THROW(load("", over(Protocol::kOdrive, 1)), UsageError);            // three boards need three outputs
   EXPECT_THROW(load("", over(Protocol::kMotion4SimDirect, 2)), UsageError);  // one frame stream
   DriveOverrides none;
   EXPECT_THROW(load("", none), UsageError);

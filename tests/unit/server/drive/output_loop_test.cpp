@@ -14,8 +14,7 @@ namespace otolith::server::drive {
 namespace {
 
 TEST(DriveOutputLoop, TicksNeverAllocateAndEveryFrameIsInsideTheRange) {
-  const std::string yaml =
-      "drive:\n  rearm_s: 0.1\n  ramp_fraction: 1.0\n  legs: {range: [0, 16777215]}\n";
+  const std::string yaml = "drive:\n  rearm_s: 0.1\n  ramp_fraction: 1.0\n  legs: {range: [0, 16777215]}\n";
   const ServerConfig server = load_config_from_string(yaml, "rig.yaml", "/tmp");
   DriveOverrides o;
   o.protocol = Protocol::kMotion4SimDirect;

@@ -1,7 +1,8 @@
 // The frames against the documents' own examples, byte offsets typed from the documents (not taken
 // from the encoder): docs.motion4sim.com (Direct and Position Motion Mode, its Flypt Mover page),
 // flyptmover.com ("The binary output string", "The decimal output string"), the SimTools decimal
-// output seen on xsimulator.net ("R127L127"), and https://github.com/odriverobotics/ODrive/blob/master/docs/ascii-protocol.md.
+// output seen on xsimulator.net ("R127L127"), and
+// https://github.com/odriverobotics/ODrive/blob/master/docs/ascii-protocol.md.
 #include "server/drive/protocols.hpp"
 
 #include <gtest/gtest.h>
@@ -13,8 +14,12 @@
 namespace otolith::server::drive {
 namespace {
 
-std::vector<std::uint8_t> bytes(const Frame& f) { return {f.bytes.begin(), f.bytes.begin() + static_cast<long>(f.size)}; }
-std::string text(const Frame& f) { return {f.bytes.begin(), f.bytes.begin() + static_cast<long>(f.size)}; }
+std::vector<std::uint8_t> bytes(const Frame& f) {
+  return {f.bytes.begin(), f.bytes.begin() + static_cast<long>(f.size)};
+}
+std::string text(const Frame& f) {
+  return {f.bytes.begin(), f.bytes.begin() + static_cast<long>(f.size)};
+}
 
 float f32_le(const Frame& f, std::size_t offset) {
   std::uint32_t u = 0;
@@ -24,7 +29,8 @@ float f32_le(const Frame& f, std::size_t offset) {
   return v;
 }
 
-std::vector<std::uint8_t> template_bytes(const std::string& t, int bits = 16, TemplateFormat format = TemplateFormat::kBinary,
+std::vector<std::uint8_t> template_bytes(const std::string& t, int bits = 16,
+                                         TemplateFormat format = TemplateFormat::kBinary,
                                          std::array<std::uint32_t, 6> legs = {}) {
   Frame f;
   TemplateFrame(t, bits, format).encode(legs, f);
@@ -88,7 +94,9 @@ TEST(DriveProtocols, Motion4SimPositionIs36BytesWithTheFloatsAtTheDocumentsOffse
 // <<1234> is 4, 210; <<<<123456> is 0, 1, 226, 64. Its <1234> ("you get just the last byte") is
 // refused here instead: a value that does not fit is a mistake in the string.
 TEST(DriveProtocols, TemplateLiteralsAreTheMoverDocumentsExamples) {
-  const auto with = [](const std::string& literal) { return template_bytes(literal + "<Axis1a>", 8, TemplateFormat::kBinary, {7}); };
+  const auto with = [](const std::string& literal) {
+    return template_bytes(literal + "<Axis1a>", 8, TemplateFormat::kBinary, {7});
+  };
   EXPECT_EQ(with("<123>"), (std::vector<std::uint8_t>{123, 7}));
   EXPECT_EQ(with("AB<123>"), (std::vector<std::uint8_t>{65, 66, 123, 7}));
   EXPECT_EQ(with("<<1234>"), (std::vector<std::uint8_t>{4, 210, 7}));
@@ -120,7 +128,8 @@ TEST(DriveProtocols, TemplatePlaceholdersTakeTheirBitsMostSignificantByteFirst) 
 }
 
 TEST(DriveProtocols, TemplateMistakesAreRefusedWithTheReason) {
-  for (const std::string bad : {"<255", "<Axis7a>", "<Axis1b>", "<<Axis1a>", "<-1><Axis1a>", "> <Axis1a>", "<255><10>", ""})
+  for (const std::string bad :
+       {"<255", "<Axis7a>", "<Axis1b>", "<<Axis1a>", "<-1><Axis1a>", "> <Axis1a>", "<255><10>", ""})
     EXPECT_THROW(TemplateFrame(bad, 16, TemplateFormat::kBinary), std::invalid_argument) << bad;
   EXPECT_THROW(TemplateFrame("<Axis1a>", 9, TemplateFormat::kBinary), std::invalid_argument);
   EXPECT_THROW(TemplateFrame(std::string(600, 'x') + "<Axis1a>", 8, TemplateFormat::kBinary), std::invalid_argument);
@@ -187,7 +196,8 @@ TEST(DriveProtocols, FixedPointTextIsExactAndBounded) {
 }
 
 TEST(DriveProtocols, NamesRoundTrip) {
-  for (Protocol p : {Protocol::kMotion4SimPosition, Protocol::kMotion4SimDirect, Protocol::kTemplate, Protocol::kOdrive})
+  for (Protocol p :
+       {Protocol::kMotion4SimPosition, Protocol::kMotion4SimDirect, Protocol::kTemplate, Protocol::kOdrive})
     EXPECT_EQ(parse_protocol(protocol_name(p)), p);
   EXPECT_FALSE(parse_protocol("smc3").has_value());
   EXPECT_EQ(protocol_space(Protocol::kMotion4SimPosition), ChannelSpace::kPose);

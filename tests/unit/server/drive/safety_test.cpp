@@ -125,7 +125,8 @@ TEST(DriveSafety, AnEngageRampsFromHomeToNeutralOnAStraightLineWithinTheRampLimi
   Rig r;
   const Values n = neutral_of(r.s);
   for (int k = 0; k < 100; ++k) r.tick(n, 0);
-  ASSERT_TRUE(r.run_until(DriveState::kParked, 2000, [&] { return n; }, kModeEngaging));
+  ASSERT_TRUE(r.run_until(
+      DriveState::kParked, 2000, [&] { return n; }, kModeEngaging));
   // The first frame is home itself; every channel covered the same fraction of its way at every tick.
   for (std::size_t i = 0; i < kChannels; ++i) EXPECT_NEAR(r.sent.front()[i], r.s.limits[i].home, 1e-9);
   for (const Values& x : r.sent) {
@@ -168,7 +169,8 @@ Rig following() {
   Rig r;
   const Values n = neutral_of(r.s);
   for (int k = 0; k < 100; ++k) r.tick(n, 0);
-  EXPECT_TRUE(r.run_until(DriveState::kFollow, 3000, [&] { return n; }, kModeEngaging));
+  EXPECT_TRUE(r.run_until(
+      DriveState::kFollow, 3000, [&] { return n; }, kModeEngaging));
   return r;
 }
 
@@ -341,8 +343,13 @@ TEST(DriveSafety, HostileStreamsNeverLeaveTheRangeOrTheLimitsAndDoNotAllocate) {
       c = r.command(x, u(rng) < 0.9 ? kModeActive : static_cast<std::uint32_t>(u(rng) * 5));
     } else if (p < 0.75) {
       Values bad = x;
-      const double specials[] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
-                                 -std::numeric_limits<double>::infinity(), 1e308, -1e308, kMax + 1.0, 0.0};
+      const double specials[] = {std::numeric_limits<double>::quiet_NaN(),
+                                 std::numeric_limits<double>::infinity(),
+                                 -std::numeric_limits<double>::infinity(),
+                                 1e308,
+                                 -1e308,
+                                 kMax + 1.0,
+                                 0.0};
       bad[static_cast<std::size_t>(u(rng) * 6)] = specials[static_cast<std::size_t>(u(rng) * 7)];
       c = r.command(bad);
     } else if (p < 0.80) {
@@ -378,9 +385,11 @@ TEST(DriveSafety, HostileStreamsNeverLeaveTheRangeOrTheLimitsAndDoNotAllocate) {
     }
     if (r.sent.size() >= 2) {
       for (std::size_t i = 0; i < kChannels; ++i) {
-        const double v = (out[i] - r.sent.back()[i]) / kDt, v0 = (r.sent.back()[i] - r.sent[r.sent.size() - 2][i]) / kDt;
+        const double v = (out[i] - r.sent.back()[i]) / kDt,
+                     v0 = (r.sent.back()[i] - r.sent[r.sent.size() - 2][i]) / kDt;
         ASSERT_LE(std::abs(v), kV * (1 + r.s.jump_margin) + 1e-6) << k << " " << drive_state_name(r.dut.state());
-        ASSERT_LE(std::abs(v - v0) / kDt, kA * (1 + r.s.jump_margin) + 1e-3) << k << " " << drive_state_name(r.dut.state());
+        ASSERT_LE(std::abs(v - v0) / kDt, kA * (1 + r.s.jump_margin) + 1e-3)
+            << k << " " << drive_state_name(r.dut.state());
       }
     }
     r.sent.push_back(out);

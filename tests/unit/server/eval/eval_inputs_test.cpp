@@ -42,7 +42,8 @@ TEST(EvalInputs, NumbersVectorsAndBooleansAreNumbersAndABadChoiceIsNamed) {
     reference_method_of("mpc:reference_method=7");
     FAIL() << "reference_method=7 was accepted";
   } catch (const UsageError& e) {
-    EXPECT_NE(std::string(e.what()).find("reference_method: must be one of 1, 2, 3, preview (got '7')"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("reference_method: must be one of 1, 2, 3, preview (got '7')"),
+              std::string::npos)
         << e.what();
   }
 }
@@ -53,13 +54,17 @@ TEST(EvalInputs, NumbersVectorsAndBooleansAreNumbersAndABadChoiceIsNamed) {
 TEST(EvalInputs, TheGapReferencesAreRecognisedByConfigurationNotByLabel) {
   const ServerConfig& c = default_config();
   const AlgorithmChoice rules = rules_oracle_choice(), free = free_oracle_choice();
-  EXPECT_TRUE(same_configuration(c, parse_choice("eval", "oracle:vertical_tilt_fraction=0.9:rotation_felt_fraction=0.9"), rules));
+  EXPECT_TRUE(same_configuration(
+      c, parse_choice("eval", "oracle:vertical_tilt_fraction=0.9:rotation_felt_fraction=0.9"), rules));
   EXPECT_TRUE(same_configuration(c, parse_choice("eval", "oracle:margin=0.005"), free));
-  EXPECT_FALSE(same_configuration(c, parse_choice("eval", "oracle:rotation_felt_fraction=0.8:vertical_tilt_fraction=0.9"), rules));
+  EXPECT_FALSE(same_configuration(
+      c, parse_choice("eval", "oracle:rotation_felt_fraction=0.8:vertical_tilt_fraction=0.9"), rules));
   EXPECT_FALSE(same_configuration(c, parse_choice("eval", "oracle:rotation_relinearizations=0"), free));
   EXPECT_FALSE(same_configuration(c, rules, free));
   EXPECT_FALSE(same_configuration(c, parse_choice("eval", "oracle:rotation_felt_fraction=2"), rules));  // out of range
-  EXPECT_TRUE(same_configuration(c, parse_choice("eval", "classical"), parse_choice("eval", "classical:tilt_scale=0.6/0.6")));
-  EXPECT_FALSE(same_configuration(c, parse_choice("eval", "classical"), parse_choice("eval", "classical:tilt_scale=0.5/0.6")));
+  EXPECT_TRUE(
+      same_configuration(c, parse_choice("eval", "classical"), parse_choice("eval", "classical:tilt_scale=0.6/0.6")));
+  EXPECT_FALSE(
+      same_configuration(c, parse_choice("eval", "classical"), parse_choice("eval", "classical:tilt_scale=0.5/0.6")));
   EXPECT_FALSE(same_configuration(c, parse_choice("eval", "classical"), free));
 }

@@ -1,7 +1,7 @@
 // server/files: a directory used only relative to itself never follows a link planted in it, and a
 // bounded read never blocks or runs away (issue 26).
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -87,7 +87,8 @@ TEST(ReadRegularFile, RefusesWhatIsNotARegularFileOrIsTooLargeWithoutBlocking) {
   std::string out;
   const std::string fifo = dir + "/fifo";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
-  EXPECT_EQ(files::read_regular_file(fifo, 1000, out), "is not a regular file (a FIFO, socket or device)");  // no writer: it would block
+  EXPECT_EQ(files::read_regular_file(fifo, 1000, out),
+            "is not a regular file (a FIFO, socket or device)");  // no writer: it would block
   EXPECT_EQ(files::read_regular_file("/dev/zero", 1000, out), "is not a regular file (a FIFO, socket or device)");
   fs::create_symlink("/dev/zero", dir + "/zero");
   EXPECT_EQ(files::read_regular_file(dir + "/zero", 1000, out), "is not a regular file (a FIFO, socket or device)");

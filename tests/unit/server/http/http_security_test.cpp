@@ -112,9 +112,11 @@ TEST(HttpSecurity, TheNewHttpFieldsAreValidated) {
     }
   };
   EXPECT_EQ(error("http:\n  max_connections: 8\n  max_websocket_clients: 8\n  allowed_hosts: [rig.local]\n"
-                  "  allowed_origins: [\"https://rig.example:8443\"]\n"), "");
+                  "  allowed_origins: [\"https://rig.example:8443\"]\n"),
+            "");
   EXPECT_EQ(error("http:\n  max_connections: 0\n").rfind("http.max_connections", 0), 0u);
-  EXPECT_EQ(error("http:\n  max_connections: 4\n  max_websocket_clients: 5\n").rfind("http.max_websocket_clients", 0), 0u);
+  EXPECT_EQ(error("http:\n  max_connections: 4\n  max_websocket_clients: 5\n").rfind("http.max_websocket_clients", 0),
+            0u);
   EXPECT_EQ(error("http:\n  allowed_origins: [\"https://rig.example/\"]\n").rfind("http.allowed_origins", 0), 0u);
   EXPECT_EQ(error("http:\n  allowed_origins: rig.example\n").rfind("http.allowed_origins", 0), 0u);
   EXPECT_EQ(error("http:\n  allowed_hosts: [\"a b\"]\n").rfind("http.allowed_hosts", 0), 0u);

@@ -39,7 +39,9 @@ api::Request request(http::verb method, const std::string& target, const std::st
   return r;
 }
 
-unsigned status(const api::Request& r) { return api::handle(server(), r).response.result_int(); }
+unsigned status(const api::Request& r) {
+  return api::handle(server(), r).response.result_int();
+}
 
 // A concrete path for a pattern: {id} becomes a session id no session has.
 std::string concrete(std::string_view pattern) {
@@ -107,7 +109,8 @@ TEST(HttpRoutes, TheTablesMethodAccessAndBodyLimitAreEnforced) {
     if (!other_route_here) EXPECT_EQ(status(request(other, path)), 405u);
     if (route.access == api::Access::kChange) EXPECT_EQ(status(request(route.method, path, "{}", false)), 401u);
     EXPECT_EQ(status(request(route.method, path, std::string(route.body_limit + 1, ' '))), 413u);
-    if (route.method == http::verb::get) EXPECT_EQ(status(request(http::verb::head, path)), status(request(http::verb::get, path)));
+    if (route.method == http::verb::get)
+      EXPECT_EQ(status(request(http::verb::head, path)), status(request(http::verb::get, path)));
   }
 }
 
@@ -155,7 +158,8 @@ TEST(HttpRoutes, DashboardFilesAreServedPrecompressedWithEtags) {
       EXPECT_EQ((*res)[http::field::vary], "Accept-Encoding");
       EXPECT_EQ((*res)[http::field::cache_control], "no-cache");
     }
-    const std::string etag_plain(plain[http::field::etag]), etag_gzip(gzip[http::field::etag]), etag_br(br[http::field::etag]);
+    const std::string etag_plain(plain[http::field::etag]), etag_gzip(gzip[http::field::etag]),
+        etag_br(br[http::field::etag]);
     EXPECT_NE(etag_plain, etag_gzip);
     EXPECT_NE(etag_gzip, etag_br);
     const auto again = get(target, "gzip, deflate, br", etag_br);

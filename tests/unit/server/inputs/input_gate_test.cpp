@@ -4,8 +4,8 @@
 
 #include <limits>
 
-#include "tests/unit/support/allocation_counter.hpp"
 #include "server/inputs/input_gate.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using namespace otolith::server;
 
@@ -81,14 +81,17 @@ TEST(InputGate, ReplaysDuplicatesAndOldStampsAreAlwaysRefused) {
   Stream a{kA, 5000};
   for (int k = 1; k <= 2000; ++k) a.next(dut, k * kMs);
   const std::uint64_t last = a.sequence;
-  EXPECT_EQ(dut.check(sample(last, static_cast<std::int64_t>(last) * kMs), kA, 2001 * kMs), GateVerdict::kStaleSequence);
+  EXPECT_EQ(dut.check(sample(last, static_cast<std::int64_t>(last) * kMs), kA, 2001 * kMs),
+            GateVerdict::kStaleSequence);
   // Far behind (today's "restarted publisher" rule accepted anything 1000 behind): refused too.
   for (std::uint64_t back : {1u, 50u, 999u, 1000u, 1001u, 1500u, 4000u})
     EXPECT_EQ(dut.check(sample(last - back, static_cast<std::int64_t>(last - back) * kMs), kA, 2001 * kMs),
-              GateVerdict::kStaleSequence) << back;
+              GateVerdict::kStaleSequence)
+        << back;
   EXPECT_EQ(dut.check(sample(0, 0), kA, 2001 * kMs), GateVerdict::kStaleSequence);
   // A newer sequence number with a stamp not after the last accepted one.
-  EXPECT_EQ(dut.check(sample(last + 1, static_cast<std::int64_t>(last) * kMs), kA, 2001 * kMs), GateVerdict::kStaleStamp);
+  EXPECT_EQ(dut.check(sample(last + 1, static_cast<std::int64_t>(last) * kMs), kA, 2001 * kMs),
+            GateVerdict::kStaleStamp);
   EXPECT_EQ(dut.check(sample(last + 1, 0), kA, 2001 * kMs), GateVerdict::kStaleStamp);
   // The stream itself continues.
   EXPECT_EQ(a.next(dut, 2002 * kMs), GateVerdict::kAccepted);

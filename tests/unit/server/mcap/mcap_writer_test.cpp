@@ -36,7 +36,9 @@ std::uint64_t u64_at(const std::string& s, std::size_t at) {
 std::uint32_t u32_at(const std::string& s, std::size_t at) {
   return static_cast<std::uint32_t>(u64_at(s + std::string(8, '\0'), at) & 0xFFFFFFFFu);
 }
-std::string temp_file(const std::string& name) { return otolith::testing::scratch_path(name); }
+std::string temp_file(const std::string& name) {
+  return otolith::testing::scratch_path(name);
+}
 }  // namespace
 
 TEST(Crc32, MatchesThePublishedCheckValues) {
@@ -52,8 +54,8 @@ TEST(Crc32, MatchesThePublishedCheckValues) {
 TEST(McapWriter, BeginsWithTheMagicAndAHeaderRecordLaidOutByHand) {
   Writer dut("", "x");
   // magic; opcode 0x01; content length 9 (uint64 LE); profile "" (uint32 0); library "x" (uint32 1, 'x')
-  const std::string expected = bytes({0x89, 'M', 'C', 'A', 'P', '0', '\r', '\n', 0x01, 9, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-                                      0, 1, 0, 0, 0, 'x'});
+  const std::string expected =
+      bytes({0x89, 'M', 'C', 'A', 'P', '0', '\r', '\n', 0x01, 9, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 'x'});
   EXPECT_EQ(dut.out(), expected);
   EXPECT_EQ(dut.size(), expected.size());
 }
@@ -93,18 +95,18 @@ TEST(McapWriter, AChunkHoldsTheMessagesWithTheirCrcAndIsFollowedByItsMessageInde
   EXPECT_EQ(out[0], 0x06);
   const std::uint64_t length = u64_at(out, 1);
   EXPECT_EQ(length, 8 + 8 + 8 + 4 + 4 + 8 + records.size());  // the chunk's content length
-  EXPECT_EQ(u64_at(out, 9), 1000u);                            // message_start_time
-  EXPECT_EQ(u64_at(out, 17), 2000u);                           // message_end_time
-  EXPECT_EQ(u64_at(out, 25), records.size());                  // uncompressed_size
+  EXPECT_EQ(u64_at(out, 9), 1000u);                           // message_start_time
+  EXPECT_EQ(u64_at(out, 17), 2000u);                          // message_end_time
+  EXPECT_EQ(u64_at(out, 25), records.size());                 // uncompressed_size
   EXPECT_EQ(u32_at(out, 33), crc32(records.data(), records.size()));
-  EXPECT_EQ(u32_at(out, 37), 0u);                               // compression "" (uint32 0)
-  EXPECT_EQ(u64_at(out, 41), records.size());                  // records: uint64 length prefix
+  EXPECT_EQ(u32_at(out, 37), 0u);              // compression "" (uint32 0)
+  EXPECT_EQ(u64_at(out, 41), records.size());  // records: uint64 length prefix
   EXPECT_EQ(out.substr(49, records.size()), records);
   // Then one Message Index for channel 0: opcode 0x07, length 2 + 4 + 2 × 16 = 38, entries (time,
   // offset of the message within the chunk's records: 0 and 33).
   const std::string index = out.substr(9 + length);
-  EXPECT_EQ(index, bytes({0x07, 38, 0, 0, 0, 0, 0, 0, 0, 0, 0, 32, 0, 0, 0, 0xE8, 0x03, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-                          0, 0, 0, 0, 0xD0, 0x07, 0, 0, 0, 0, 0, 0, 33, 0, 0, 0, 0, 0, 0, 0}));
+  EXPECT_EQ(index, bytes({0x07, 38, 0, 0, 0, 0, 0, 0,    0,    0, 0, 32, 0, 0, 0, 0xE8, 0x03, 0, 0, 0, 0, 0, 0, 0,
+                          0,    0,  0, 0, 0, 0, 0, 0xD0, 0x07, 0, 0, 0,  0, 0, 0, 33,   0,    0, 0, 0, 0, 0, 0}));
   EXPECT_EQ(dut.size(), chunk_at + out.size());
 }
 
@@ -145,12 +147,12 @@ TEST(McapWriter, TheSummaryFooterAndCrcsPointWhereTheSpecSays) {
   ASSERT_NE(stats, 0u);
   EXPECT_EQ(file[stats], 0x0B);
   EXPECT_EQ(u64_at(file, stats + 9), 2u);
-  EXPECT_EQ(file[stats + 17], 1);                 // schema_count u16
-  EXPECT_EQ(u32_at(file, stats + 19), 1u);        // channel_count
-  EXPECT_EQ(u32_at(file, stats + 31), 2u);        // chunk_count
-  EXPECT_EQ(u64_at(file, stats + 35), 5u);        // message_start_time
-  EXPECT_EQ(u64_at(file, stats + 43), 7u);        // message_end_time
-  EXPECT_EQ(u32_at(file, stats + 51), 10u);       // channel_message_counts: one (u16, u64) entry
+  EXPECT_EQ(file[stats + 17], 1);            // schema_count u16
+  EXPECT_EQ(u32_at(file, stats + 19), 1u);   // channel_count
+  EXPECT_EQ(u32_at(file, stats + 31), 2u);   // chunk_count
+  EXPECT_EQ(u64_at(file, stats + 35), 5u);   // message_start_time
+  EXPECT_EQ(u64_at(file, stats + 43), 7u);   // message_end_time
+  EXPECT_EQ(u32_at(file, stats + 51), 10u);  // channel_message_counts: one (u16, u64) entry
   EXPECT_EQ(u64_at(file, stats + 57), 2u);
 }
 

@@ -3,9 +3,9 @@
 #include <atomic>
 #include <thread>
 
-#include "tests/unit/support/allocation_counter.hpp"
 #include "server/realtime/spsc_queue.hpp"
 #include "server/realtime/triple_buffer.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using otolith::realtime::SpscQueue;
 using otolith::realtime::TripleBuffer;

@@ -9,11 +9,11 @@
 using otolith::server::TimingHistogram;
 
 TEST(TimingHistogram, KnownValuesGiveExactCountsSumMaxAndQuantilesAboveTheFineRange) {
-  TimingHistogram<> h;  // 1 µs bins to 20 ms, 1 ms bins to 1 s, overflow beyond
+  TimingHistogram<> h;                             // 1 µs bins to 20 ms, 1 ms bins to 1 s, overflow beyond
   for (int i = 0; i < 90; ++i) h.record(10000.5);  // 10 ms ticks
   for (int i = 0; i < 6; ++i) h.record(35500.0);   // 35.5 ms: above the fine range
   for (int i = 0; i < 3; ++i) h.record(250000.0);  // 250 ms
-  h.record(5e6);                                    // 5 s: the overflow bucket
+  h.record(5e6);                                   // 5 s: the overflow bucket
   EXPECT_EQ(h.count(), 100u);
   EXPECT_EQ(h.overflow(), 1u);
   EXPECT_DOUBLE_EQ(h.max(), 5e6);
@@ -26,7 +26,7 @@ TEST(TimingHistogram, KnownValuesGiveExactCountsSumMaxAndQuantilesAboveTheFineRa
   EXPECT_EQ(h.count_below(36000), 96u);
   EXPECT_EQ(h.count_below(250000), 96u);
   EXPECT_EQ(h.count_below(251000), 99u);
-  EXPECT_EQ(h.count_below(1e6), 99u);   // the 5 s value only in +Inf (count)
+  EXPECT_EQ(h.count_below(1e6), 99u);  // the 5 s value only in +Inf (count)
   EXPECT_EQ(h.count_below(1e9), 99u);
   // Quantiles: upper bin edges, never above the maximum; beyond 20 ms when the data are.
   EXPECT_DOUBLE_EQ(h.quantile(0.5), 10001.0);

@@ -8,8 +8,8 @@
 #include <string>
 #include <thread>
 
-#include "server/serve/cueing_server.hpp"
 #include "server/config/server_config.hpp"
+#include "server/serve/cueing_server.hpp"
 
 using namespace otolith;
 
@@ -35,7 +35,8 @@ TEST(ServerSwitch, AConfirmedSwitchIsAlreadyInTheTelemetry) {
     // Busy while the last switch's minimum interval (1 s) runs: try again, at most 3 s.
     for (int attempt = 0; attempt < 60 && outcome == server::CueingServer::SwitchOutcome::kBusy; ++attempt) {
       outcome = s.switch_algorithm(server::make_configured_algorithm(config, name));
-      if (outcome == server::CueingServer::SwitchOutcome::kBusy) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      if (outcome == server::CueingServer::SwitchOutcome::kBusy)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     ASSERT_EQ(outcome, server::CueingServer::SwitchOutcome::kSwitched) << name;
     EXPECT_EQ(std::string(s.telemetry().algorithm.data()), name);

@@ -11,8 +11,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "server/sessions/session_recorder.hpp"
 #include "server/mcap/mcap_reader.hpp"
+#include "server/sessions/session_recorder.hpp"
 #include "tests/common/scratch_path.hpp"
 
 using namespace otolith;
@@ -23,7 +23,9 @@ namespace {
 constexpr std::int64_t kMs = 1'000'000;
 
 // A directory of this test's own, removed when the test program ends.
-std::string fresh_dir(const std::string& name) { return otolith::testing::scratch_path(name); }
+std::string fresh_dir(const std::string& name) {
+  return otolith::testing::scratch_path(name);
+}
 
 SessionRecorderSettings settings(const std::string& dir) {
   SessionRecorderSettings s;
@@ -103,7 +105,8 @@ TEST(SessionRecorder, RowsReachTheFileWithinTheFlushIntervalAndCompletelyAtClose
   EXPECT_GT(listed[0].metrics[0].correlation, 0.99);  // platform = 0.8 vehicle, aligned
   EXPECT_NEAR(listed[0].metrics[0].scale, 0.8, 1e-6);
   // The felt score over the aligned ACTIVE rows: e = −0.2 × the vehicle's felt signal at the next
-  // row, over vehicle rows 1..130 of the 131 running ones (each command against the row after it), per channel threshold.
+  // row, over vehicle rows 1..130 of the 131 running ones (each command against the row after it), per channel
+  // threshold.
   {
     const auto p = vestibular::reid_nahon_parameters();
     double sum = 0.0;
@@ -449,11 +452,11 @@ TEST(SessionRecorder, FalseCuesAreCountedAsEvalCountsThemAndKeptInTheSidecar) {
       s.t_s = 1.0 + 0.01 * k;
       s.mode = cueing::CueingMode::kActive;
       s.felt.setZero();
-      if (k >= 50 && k < 100) s.felt(6) = 0.5;                 // platform f_x
-      if (k >= 120 && k < 130) s.felt(9) = 5.0 * kDeg;         // platform ω_x
-      if (k >= 120 && k <= 130) s.felt(3) = -5.0 * kDeg;       // vehicle ω_x
-      if (k >= 201 && k <= 250) s.felt(1) = 0.5;               // vehicle f_y, one row later than
-      if (k >= 200 && k < 250) s.felt(7) = 0.5;                // the platform's (its next state)
+      if (k >= 50 && k < 100) s.felt(6) = 0.5;            // platform f_x
+      if (k >= 120 && k < 130) s.felt(9) = 5.0 * kDeg;    // platform ω_x
+      if (k >= 120 && k <= 130) s.felt(3) = -5.0 * kDeg;  // vehicle ω_x
+      if (k >= 201 && k <= 250) s.felt(1) = 0.5;          // vehicle f_y, one row later than
+      if (k >= 200 && k < 250) s.felt(7) = 0.5;           // the platform's (its next state)
       dut.record(s, static_cast<std::int64_t>(std::llround(s.t_s * 1e3)) * kMs);
     }
     dut.record(sample(4.0, cueing::CueingMode::kParked), 4 * 1000 * kMs);

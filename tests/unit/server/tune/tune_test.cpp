@@ -5,8 +5,8 @@
 
 #include <cmath>
 
-#include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/classical/classical_washout.hpp"
+#include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "server/cli/command_line.hpp"
 #include "server/config/server_config.hpp"
@@ -22,8 +22,12 @@ const ServerConfig& defaults() {
   static const ServerConfig c = default_config();
   return c;
 }
-const std::map<std::string, ParameterValue>& classical_start() { return defaults().algorithm_parameters.at("classical").all(); }
-const std::vector<ParameterSpec>& classical_specs() { return cueing::ClassicalWashout::specs(); }
+const std::map<std::string, ParameterValue>& classical_start() {
+  return defaults().algorithm_parameters.at("classical").all();
+}
+const std::vector<ParameterSpec>& classical_specs() {
+  return cueing::ClassicalWashout::specs();
+}
 
 std::vector<FreeParameter> parse(const std::string& list) {
   return parse_free_parameters(list, classical_specs(), classical_start());
@@ -39,11 +43,12 @@ std::string parse_error(const std::string& list, const std::vector<ParameterSpec
   }
   return "";
 }
-std::string parse_error(const std::string& list) { return parse_error(list, classical_specs(), classical_start()); }
+std::string parse_error(const std::string& list) {
+  return parse_error(list, classical_specs(), classical_start());
+}
 
 TuningObjective objective(const std::string& parameters, std::map<std::string, ParameterValue> base,
-                          const std::vector<std::string>& scenarios, int threads = 1,
-                          double rate_hz = 100.0) {
+                          const std::vector<std::string>& scenarios, int threads = 1, double rate_hz = 100.0) {
   evaluation::EvaluationSettings settings = evaluation_settings(defaults());
   settings.context.sample_time_s = 1.0 / rate_hz;
   std::vector<Drive> drives;
@@ -105,14 +110,20 @@ TEST(TuneParameters, ExplicitBoundsAndLinearParameters) {
 
 TEST(TuneParameters, EveryErrorNamesTheParameter) {
   const std::string prefix = "otolith tune: --parameters: ";
-  EXPECT_EQ(parse_error("magic_gain").rfind(prefix + "magic_gain: unknown parameter (tunable: translation_scale", 0), 0u)
+  EXPECT_EQ(parse_error("magic_gain").rfind(prefix + "magic_gain: unknown parameter (tunable: translation_scale", 0),
+            0u)
       << parse_error("magic_gain");
-  EXPECT_NE(parse_error("translation_scale[3]").find("translation_scale[3]: index 3 is out of range (translation_scale has 3 elements"),
+  EXPECT_NE(parse_error("translation_scale[3]")
+                .find("translation_scale[3]: index 3 is out of range (translation_scale has 3 elements"),
             std::string::npos);
-  EXPECT_NE(parse_error("translation_scale[x]").find("translation_scale[x]: an element is written NAME[INDEX]"), std::string::npos);
-  EXPECT_NE(parse_error("tilt_tracking_gain_1_s[0]").find("tilt_tracking_gain_1_s[0]: is not a vector"), std::string::npos);
-  EXPECT_NE(parse_error("tilt_scale,tilt_scale[1]").find("tilt_scale[1]: tilt_scale[1] is given twice"), std::string::npos);
-  EXPECT_NE(parse_error("tilt_scale[0]=1:0.5").find("tilt_scale[0]=1:0.5: the bounds 1:0.5 are not LO < HI"), std::string::npos);
+  EXPECT_NE(parse_error("translation_scale[x]").find("translation_scale[x]: an element is written NAME[INDEX]"),
+            std::string::npos);
+  EXPECT_NE(parse_error("tilt_tracking_gain_1_s[0]").find("tilt_tracking_gain_1_s[0]: is not a vector"),
+            std::string::npos);
+  EXPECT_NE(parse_error("tilt_scale,tilt_scale[1]").find("tilt_scale[1]: tilt_scale[1] is given twice"),
+            std::string::npos);
+  EXPECT_NE(parse_error("tilt_scale[0]=1:0.5").find("tilt_scale[0]=1:0.5: the bounds 1:0.5 are not LO < HI"),
+            std::string::npos);
   EXPECT_NE(parse_error("tilt_scale[0]=0.1:5").find("leave the parameter's own [0, 2]"), std::string::npos);
   EXPECT_NE(parse_error("tilt_scale[0]=0.1").find("tilt_scale[0]=0.1: bounds must be =LO:HI"), std::string::npos);
   EXPECT_NE(parse_error("translation_scale[0]=0.5:1").find("the start value 0.4 lies outside the bounds 0.5:1"),
@@ -122,8 +133,10 @@ TEST(TuneParameters, EveryErrorNamesTheParameter) {
   // Choices and integers are not searched (the MPC's profile, its horizon).
   auto mpc = cueing::make_algorithm("mpc");
   const auto& mpc_start = defaults().algorithm_parameters.at("mpc").all();
-  EXPECT_NE(parse_error("profile", mpc->parameter_specs(), mpc_start).find("profile: is not a continuous number"), std::string::npos);
-  EXPECT_NE(parse_error("prediction_horizon", mpc->parameter_specs(), mpc_start).find("prediction_horizon: is not a continuous"),
+  EXPECT_NE(parse_error("profile", mpc->parameter_specs(), mpc_start).find("profile: is not a continuous number"),
+            std::string::npos);
+  EXPECT_NE(parse_error("prediction_horizon", mpc->parameter_specs(), mpc_start)
+                .find("prediction_horizon: is not a continuous"),
             std::string::npos);
   // The MPC's weights element-wise, in log space.
   const auto q = parse_free_parameters("q_weights[3]", mpc->parameter_specs(), mpc_start);
@@ -220,7 +233,8 @@ TEST(TuneObjective, LimiterActionIsInfeasibleAndPenalisedByItsShare) {
   ASSERT_GT(direct.limiter_active_samples + direct.violations, 0) << "the test's premise";
   EXPECT_FALSE(e.feasible());
   EXPECT_EQ(e.drives[0].limiter_active_samples, direct.limiter_active_samples);
-  const double share = (direct.violations + direct.limiter_active_samples) / (2.0 * static_cast<double>(direct.samples.size()));
+  const double share =
+      (direct.violations + direct.limiter_active_samples) / (2.0 * static_cast<double>(direct.samples.size()));
   EXPECT_DOUBLE_EQ(e.infeasibility, share);
   EXPECT_DOUBLE_EQ(TuningObjective::penalised(e, 10.0), direct.felt_score + 10.0 * (1.0 + std::sqrt(share)));
 }
@@ -236,7 +250,7 @@ TEST(TuneObjective, AnInfeasibleSetNearerToFeasibleCostsLessThanABetterFeelingOn
     Evaluation e;
     e.configured = true;
     e.felt = felt;
-    constexpr double kSamples = 8 * 1700;  // eight drives of ~17 s at 100 Hz
+    constexpr double kSamples = 8 * 1700;                    // eight drives of ~17 s at 100 Hz
     e.infeasibility = bad_samples / 3.0 / (3.0 * kSamples);  // rotation false cues, as evaluate()
     return e;
   };
@@ -257,7 +271,8 @@ TEST(TuneObjective, ASetThatConfigureRefusesIsInfeasibleNotACrash) {
   // At 50 Hz the classical washout refuses a tilt tracking gain above 50 1/s (k·dt > 1).
   auto values = classical_start();
   values["tilt_tracking_gain_1_s"].numbers = {60.0};
-  const auto e = objective("tilt_scale[0]", classical_start(), {"thesis-lane-change-brake"}, 1, 50.0).evaluate_values(values);
+  const auto e =
+      objective("tilt_scale[0]", classical_start(), {"thesis-lane-change-brake"}, 1, 50.0).evaluate_values(values);
   EXPECT_FALSE(e.configured);
   EXPECT_FALSE(e.feasible());
   EXPECT_NE(e.error.find("thesis-lane-change-brake: tilt_tracking_gain_1_s: k·dt = 1.2"), std::string::npos) << e.error;
@@ -272,7 +287,8 @@ TEST(TuneSearch, ASmallRealRunIsNoWorseThanTheStartFeasibleAndReproducible) {
   settings.max_evaluations = 12;
   std::atomic<bool> stop{false};
   int calls = 0;
-  const TuningResult r = run_tuning(dut, settings, [&](const Progress& p) { EXPECT_EQ(p.evaluation, ++calls); }, stop);
+  const TuningResult r = run_tuning(
+      dut, settings, [&](const Progress& p) { EXPECT_EQ(p.evaluation, ++calls); }, stop);
   EXPECT_EQ(r.evaluations, 12);
   EXPECT_EQ(calls, 12);
   EXPECT_EQ(r.stop_reason, "max evaluations");
@@ -326,7 +342,8 @@ TEST(TuneSearch, FeasibilityFirstScoresByTheInfeasibilityAloneUntilTheFirstFeasi
     settings.initial_step = 0.2;
     settings.feasibility_first = first;
     std::vector<Progress> seen;
-    const TuningResult r = run_tuning(dut, settings, [&](const Progress& p) { seen.push_back(p); }, stop);
+    const TuningResult r = run_tuning(
+        dut, settings, [&](const Progress& p) { seen.push_back(p); }, stop);
     ASSERT_FALSE(r.start.feasible()) << "the test's premise";
     ASSERT_TRUE(r.found_feasible) << first;
     ASSERT_GE(r.first_feasible_evaluation, 2);
@@ -355,7 +372,8 @@ TEST(TuneSearch, RefusedSetsAreSkippedAndTheBestConfigures) {
   settings.initial_step = 0.5;
   std::atomic<bool> stop{false};
   int refused = 0;
-  const TuningResult r = run_tuning(dut, settings, [&](const Progress& p) { refused += p.result.configured ? 0 : 1; }, stop);
+  const TuningResult r = run_tuning(
+      dut, settings, [&](const Progress& p) { refused += p.result.configured ? 0 : 1; }, stop);
   EXPECT_GT(refused, 0);
   ASSERT_TRUE(r.found_feasible);
   EXPECT_LE(dut.values_at(r.best_unit).at("tilt_tracking_gain_1_s").numbers[0], 50.0);
@@ -367,10 +385,13 @@ TEST(TuneSearch, AStopRequestEndsTheSearchWithTheBestSoFar) {
   settings.max_evaluations = 50;
   std::atomic<bool> stop{false};
   double best_seen = INFINITY;
-  const TuningResult r = run_tuning(dut, settings, [&](const Progress& p) {
-    if (p.result.feasible()) best_seen = std::min(best_seen, p.result.felt);
-    if (p.evaluation == 3) stop = true;
-  }, stop);
+  const TuningResult r = run_tuning(
+      dut, settings,
+      [&](const Progress& p) {
+        if (p.result.feasible()) best_seen = std::min(best_seen, p.result.felt);
+        if (p.evaluation == 3) stop = true;
+      },
+      stop);
   EXPECT_EQ(r.evaluations, 3);
   EXPECT_EQ(r.stop_reason, "interrupted");
   EXPECT_EQ(r.best.felt, best_seen);
@@ -469,8 +490,8 @@ TEST(TuneObjective, TheFalseRotationRuleCountsBodyRatesAYawFeltInRollDuringAPitc
     drive.push_back(s);
   }
   auto values = classical_start();
-  values["tilt_scale"].numbers = {0.6, 0.0};            // pitch, roll: no roll tilt
-  values["rotation_scale"].numbers = {0.0, 0.0, 1.0};   // no roll or pitch cue; the yaw in full
+  values["tilt_scale"].numbers = {0.6, 0.0};           // pitch, roll: no roll tilt
+  values["rotation_scale"].numbers = {0.0, 0.0, 1.0};  // no roll or pitch cue; the yaw in full
   values["rotation_hp_frequency_rad_s"].numbers = {1.0, 1.0, 1.0};
   evaluation::EvaluationSettings settings = evaluation_settings(defaults());
   settings.engine.vehicle_head_offset_m = settings.simulator_head_offset_m = Vec3::Zero();
@@ -492,7 +513,8 @@ TEST(TuneObjective, TheFalseRotationRuleCountsBodyRatesAYawFeltInRollDuringAPitc
 
   std::vector<Drive> drives = {{"accelerating turn", drive}};
   auto free = parse_free_parameters("tilt_scale[0]", classical_specs(), values);
-  const TuningObjective forbidden(settings.context, settings, "classical", values, free, drives, 1, FeasibilityRules{true});
+  const TuningObjective forbidden(settings.context, settings, "classical", values, free, drives, 1,
+                                  FeasibilityRules{true});
   const auto f = forbidden.evaluate_values(values);
   EXPECT_EQ(f.drives[0].rotation_false_cues,
             direct.channel_false_cues[3] + direct.channel_false_cues[4] + direct.channel_false_cues[5]);

@@ -7,12 +7,12 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
-#include "tests/unit/support/allocation_counter.hpp"
 #include "controllers/frames/frames.hpp"
-#include "server/inputs/input_gate.hpp"
 #include "server/dds/ros2/ros2_frames.hpp"
 #include "server/dds/ros2/ros2_input.hpp"
 #include "server/dds/ros2/ros2_output.hpp"
+#include "server/inputs/input_gate.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using namespace otolith;
 using namespace otolith::server;
@@ -105,8 +105,8 @@ TEST(Ros2Gate, ConvertedSamplesGoThroughTheSameInputGate) {
   };
   EXPECT_EQ(offer(imu_at(0.000), {7, 1}), GateVerdict::kSequenceJump);  // a publisher's first: held back
   EXPECT_EQ(offer(imu_at(0.005), {7, 2}), GateVerdict::kAccepted);
-  EXPECT_EQ(offer(imu_at(0.005), {7, 2}), GateVerdict::kStaleSequence);  // duplicate writer sequence
-  EXPECT_EQ(offer(imu_at(0.004), {7, 3}), GateVerdict::kStaleStamp);     // older header.stamp
+  EXPECT_EQ(offer(imu_at(0.005), {7, 2}), GateVerdict::kStaleSequence);     // duplicate writer sequence
+  EXPECT_EQ(offer(imu_at(0.004), {7, 3}), GateVerdict::kStaleStamp);        // older header.stamp
   EXPECT_EQ(offer(imu_at(0.010), {9, 1}), GateVerdict::kForeignPublisher);  // another writer GUID
   RosImu nan = imu_at(0.010);
   nan.linear_acceleration[0] = NAN;
@@ -151,7 +151,8 @@ TEST(Ros2Derivative, ARampOfAngularVelocityGivesItsSlopeAfterTheFilterSettles) {
   Vec3 last = Vec3::Zero();
   for (int k = 0; k < 200; ++k) {  // 100 Hz, ω_z(REP-103) = 2·t: a left turn building up
     const double t = 0.01 * k;
-    const VehicleMessage m = dut.convert(imu_at(t, {0, 0, 9.8}, {0, 0, 2.0 * t}), {7, static_cast<std::uint64_t>(k + 1)});
+    const VehicleMessage m =
+        dut.convert(imu_at(t, {0, 0, 9.8}, {0, 0, 2.0 * t}), {7, static_cast<std::uint64_t>(k + 1)});
     dut.commit(m, 7);
     last = m.sample.angular_acceleration;
   }

@@ -28,7 +28,9 @@ struct Quat {
   double x, y, z, w;
 };
 
-Vec3 cross(const Vec3& a, const Vec3& b) { return a.cross(b); }
+Vec3 cross(const Vec3& a, const Vec3& b) {
+  return a.cross(b);
+}
 
 /// LuaQuat:setFromDir(dir, up): rows right = dir × up, dir, up' = right × dir, then the quaternion
 /// of that matrix (quatFromAxesMatrix, both of its branches), normalised.
@@ -112,7 +114,8 @@ BeamNg earlier_script_datagram(double phi, double theta, double psi, const Vec3&
 VehicleSample decode(const BeamNg& d, const std::array<bool, 3>& invert, const std::array<bool, 3>& invert_angles) {
   RawGameMotion out;
   const auto p = d.bytes();
-  EXPECT_EQ(decode_packet(GameProtocol::kBeamNg, p.data(), p.size(), out, invert, invert_angles), PacketVerdict::kPublished);
+  EXPECT_EQ(decode_packet(GameProtocol::kBeamNg, p.data(), p.size(), out, invert, invert_angles),
+            PacketVerdict::kPublished);
   return out.sample;
 }
 
@@ -126,7 +129,8 @@ constexpr std::array<bool, 3> kPitch{false, true, false};
 
 TEST(BeamNgVersions, EarlierScriptSendsOurAnglesAndNeedsOnlyThePitchAngleInverted) {
   const Vec3 rates(0.1, -0.2, 0.3);  // the engine's rollRate, pitchRate, yawRate fields, sent as they are
-  for (const Vec3& attitude : {Vec3(0.05, 0.1, 0.3), Vec3(-0.2, 0.15, -2.0), Vec3(0.1, -0.25, 1.0), Vec3(0.0, 0.2, 2.9)}) {
+  for (const Vec3& attitude :
+       {Vec3(0.05, 0.1, 0.3), Vec3(-0.2, 0.15, -2.0), Vec3(0.1, -0.25, 1.0), Vec3(0.0, 0.2, 2.9)}) {
     const double phi = attitude(0), theta = attitude(1), psi = attitude(2);
     SCOPED_TRACE(::testing::Message() << "roll " << phi << " pitch " << theta << " yaw " << psi);
     const BeamNg d = earlier_script_datagram(phi, theta, psi, rates);

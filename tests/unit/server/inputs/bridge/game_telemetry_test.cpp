@@ -15,19 +15,21 @@ namespace otolith::server::bridge {
 namespace {
 
 using otolith::testing::game::BeamNg;
-using otolith::testing::game::put_f32;
 using otolith::testing::game::Forza;
+using otolith::testing::game::put_f32;
 
 constexpr double kG = 9.80665;
 
-RawGameMotion decode(GameProtocol protocol, const std::vector<std::uint8_t>& p, PacketVerdict expect = PacketVerdict::kPublished) {
+RawGameMotion decode(GameProtocol protocol, const std::vector<std::uint8_t>& p,
+                     PacketVerdict expect = PacketVerdict::kPublished) {
   RawGameMotion out;
   EXPECT_EQ(decode_packet(protocol, p.data(), p.size(), out), expect);
   return out;
 }
 
 TEST(GameTelemetry, AtRestOnLevelGroundBothGamesGiveOneGUpwards) {
-  for (const auto& s : {decode(GameProtocol::kBeamNg, BeamNg{}.bytes()).sample, decode(GameProtocol::kForza, Forza{}.bytes()).sample}) {
+  for (const auto& s :
+       {decode(GameProtocol::kBeamNg, BeamNg{}.bytes()).sample, decode(GameProtocol::kForza, Forza{}.bytes()).sample}) {
     EXPECT_NEAR(s.specific_force.x(), 0.0, 1e-9);
     EXPECT_NEAR(s.specific_force.y(), 0.0, 1e-9);
     EXPECT_NEAR(s.specific_force.z(), -kG, 1e-9);
@@ -116,7 +118,8 @@ TEST(GameTelemetry, BadDatagramsAreRefusedWithTheirReason) {
   decode(GameProtocol::kBeamNg, magic, PacketVerdict::kBadMagic);
   for (std::size_t n : {231u, 233u, 310u, 312u, 1024u})
     decode(GameProtocol::kForza, Forza{}.bytes(n), PacketVerdict::kWrongSize);
-  for (std::size_t n : {232u, 311u, 323u, 324u, 331u}) decode(GameProtocol::kForza, Forza{}.bytes(n));  // Sled, Dash, Horizon
+  for (std::size_t n : {232u, 311u, 323u, 324u, 331u})
+    decode(GameProtocol::kForza, Forza{}.bytes(n));  // Sled, Dash, Horizon
   Forza paused;
   paused.race_on = 0;
   decode(GameProtocol::kForza, paused.bytes(), PacketVerdict::kPaused);
@@ -138,7 +141,8 @@ TEST(GameTelemetry, InvertFlipsOnlyTheNamedRotations) {
   right.roll = 0.1f;
   RawGameMotion out;
   const auto p = right.bytes();
-  ASSERT_EQ(decode_packet(GameProtocol::kForza, p.data(), p.size(), out, {false, false, true}), PacketVerdict::kPublished);
+  ASSERT_EQ(decode_packet(GameProtocol::kForza, p.data(), p.size(), out, {false, false, true}),
+            PacketVerdict::kPublished);
   EXPECT_NEAR(out.sample.angular_velocity.z(), -0.3, 1e-6);
   EXPECT_NEAR(out.sample.euler.x(), -0.1, 1e-6);  // roll untouched
 }
@@ -226,7 +230,8 @@ TEST(TelemetryFollower, ForzaAPauseKeepsTheOrderOfTheRace) {
   TelemetryFollower f(GameProtocol::kForza, FollowerSettings{});
   Forza p;
   std::int64_t now = 0;
-  for (std::uint32_t ms = 1000; ms <= 1320; ms += 16) sample_of(f, (p.ms = ms, p.bytes()), 7, now += 16'000'000, PacketVerdict::kPublished);
+  for (std::uint32_t ms = 1000; ms <= 1320; ms += 16)
+    sample_of(f, (p.ms = ms, p.bytes()), 7, now += 16'000'000, PacketVerdict::kPublished);
   Forza paused = p;
   paused.race_on = 0;
   for (std::uint32_t ms = 1336; ms <= 1800; ms += 16)  // paused for half a second, the clock running
@@ -235,7 +240,7 @@ TEST(TelemetryFollower, ForzaAPauseKeepsTheOrderOfTheRace) {
   late.roll = 0.515f;
   sample_of(f, (late.ms = 1000, late.bytes()), 7, now += 16'000'000, PacketVerdict::kOutOfOrder);  // the race's
   sample_of(f, (late.ms = 1600, late.bytes()), 7, now += 16'000'000, PacketVerdict::kOutOfOrder);  // the pause's time
-  sample_of(f, (p.ms = 1816, p.bytes()), 7, now += 16'000'000, PacketVerdict::kPublished);       // resumed
+  sample_of(f, (p.ms = 1816, p.bytes()), 7, now += 16'000'000, PacketVerdict::kPublished);         // resumed
   // and after a silence too (no datagrams for 2 s): the order is kept
   sample_of(f, (late.ms = 1700, late.bytes()), 7, now += 2'000'000'000, PacketVerdict::kOutOfOrder);
   sample_of(f, (p.ms = 1832, p.bytes()), 7, now += 16'000'000, PacketVerdict::kPublished);
