@@ -21,6 +21,7 @@ controllers/platform 3
 controllers/vehicle 3
 controllers/prediction 3
 controllers/algorithm 4
+controllers/washout 4
 controllers/classical 5
 controllers/adaptive 5
 controllers/optimal 5

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "controllers/lti/discretize.hpp"
+#include "controllers/washout/tilt_block.hpp"
 
 namespace otolith::cueing {
 namespace {
@@ -66,61 +67,62 @@ void check_interval(const char* name, const Eigen::Matrix<double, N, 1>& lo, con
 // Defaults: chosen with evaluation::evaluate on every built-in scenario (the tests repeat the
 // check), see config/otolith.yaml for the reasoning per parameter.
 const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
-  static const std::vector<ParameterSpec> kSpecs = {
-      vector_parameter("specific_force_scale", {0.6, 0.6, 0.5}, 0.0, 2.0, "-",
-                       "gain on the vehicle's specific force (x, y, z − g) before the filter"),
-      vector_parameter("specific_force_limit_m_s2", {5.0, 5.0, 3.0}, 0.0, 50.0, "m/s^2",
-                       "saturation of the scaled specific force (x, y, z)"),
-      vector_parameter("angular_velocity_scale", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
-                       "gain on the vehicle's body rates (roll, pitch, yaw)"),
-      vector_parameter("angular_velocity_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
-                       "saturation of the scaled body rates (roll, pitch, yaw)"),
-      vector_parameter("translation_damping_1_s", {7.0, 6.0, 6.0}, 0.01, 100.0, "1/s",
-                       "d: ẍ = p f − d ẋ − e x (x, y, z)"),
-      vector_parameter("translation_stiffness_1_s2", {12.0, 9.0, 9.0}, 0.01, 1000.0, "1/s^2",
-                       "e: ẍ = p f − d ẋ − e x (x, y, z)"),
-      vector_parameter("tilt_washout_1_s", {0.5, 0.5}, 0.0, 10.0, "1/s",
-                       "e_θ (pitch, roll): first-order return of the tilt; 0 = the standard form"),
-      number_parameter("yaw_washout_1_s", 0.5, 0.0, 10.0, "1/s", "e_ψ: ψ̇ = p_ψ ω − e_ψ ψ"),
-      vector_parameter("translation_gain", {0.25, 0.3, 0.3}, 0.0, 2.0, "-", "nominal p_x, p_y, p_z (p₀)"),
-      vector_parameter("translation_gain_min", {0.0, 0.0, 0.0}, 0.0, 2.0, "-", "lower bound of p_x, p_y, p_z"),
-      vector_parameter("translation_gain_max", {0.6, 0.6, 0.6}, 0.0, 2.0, "-", "upper bound of p_x, p_y, p_z"),
-      vector_parameter("rotation_gain", {0.5, 0.5, 0.5}, 0.0, 2.0, "-", "nominal p_φ, p_θ, p_ψ (p₀) on the body rates"),
-      vector_parameter("rotation_gain_min", {0.0, 0.0, 0.0}, 0.0, 2.0, "-", "lower bound of p_φ, p_θ, p_ψ"),
-      vector_parameter("rotation_gain_max", {1.0, 1.0, 1.0}, 0.0, 2.0, "-", "upper bound of p_φ, p_θ, p_ψ"),
-      vector_parameter("tilt_gain", {0.05, 0.05}, 0.0, 1.0, "rad/s/(m/s^2)",
-                       "nominal p_xθ, p_yφ: e_θ/g makes the sustained tilt f/g"),
-      vector_parameter("tilt_gain_min", {0.0, 0.0}, 0.0, 1.0, "rad/s/(m/s^2)", "lower bound of p_xθ, p_yφ"),
-      vector_parameter("tilt_gain_max", {0.055, 0.055}, 0.0, 1.0, "rad/s/(m/s^2)", "upper bound of p_xθ, p_yφ"),
-      vector_parameter("tilt_rate_error_weight", {1.0, 1.0}, 0.0, 1e6, "(m/s^2)^2/(rad/s)^2",
-                       "W_θ (pitch, roll): weight of the rotation-rate error against f error"),
-      vector_parameter("velocity_weight", {1.0, 1.0, 1.0}, 0.0, 1e6, "1/s^2",
-                       "b: weight of the platform velocity in J (x, y, z)"),
-      vector_parameter("displacement_weight", {10.0, 10.0, 10.0}, 0.0, 1e6, "1/s^4",
-                       "c: weight of the platform displacement in J (x, y, z)"),
-      number_parameter("yaw_angle_weight", 1.0, 0.0, 1e6, "1/s^2", "weight of the yaw angle in the yaw channel's J"),
-      number_parameter("gain_return_weight", 1.0, 0.0, 1e6, "-", "W_p: pulls every gain back toward its nominal value"),
-      vector_parameter("translation_adaptation_rate", {0.5, 0.5, 0.5}, 0.0, 1e3, "-",
-                       "G of p_x, p_y, p_z (steepest descent step)"),
-      vector_parameter("rotation_adaptation_rate", {0.5, 0.5, 0.5}, 0.0, 1e3, "-", "G of p_φ, p_θ, p_ψ"),
-      vector_parameter("tilt_adaptation_rate", {0.0, 0.0}, 0.0, 1e3, "-", "G of p_xθ, p_yφ"),
-      vector_parameter("tilt_rate_limit_deg_s", {3.6, 3.0}, 0.0, 30.0, "deg/s",
-                       "tilt rate limit (pitch, roll): the canal thresholds [T Table 3.1]; the canal guard "
-                       "(tilt_felt_rate_fraction) keeps what is felt within 80 % of them, a reversal included"),
-      vector_parameter("tilt_angle_limit_deg", {13.0, 13.0}, 0.0, 30.0, "deg",
-                       "largest tilt (pitch, roll): g(1 − cos 13°) < 0.28 m/s², the z-otolith "
-                       "threshold"),
-      vector_parameter("tilt_acceleration_limit_deg_s2", {10.0, 10.0}, 0.1, 500.0, "deg/s^2",
-                       "tilt acceleration limit (pitch, roll): the tilt rate changes smoothly"),
-      number_parameter("tilt_felt_rate_fraction", 0.8, 0.05, 100.0, "-",
-                       "the roll and pitch rate is slowed so that the canals' predicted felt body rates "
-                       "of roll, pitch and yaw (linear model; the yaw is felt in roll and pitch when "
-                       "tilted) stay within this fraction of the threshold, or no further out than "
-                       "without it (docs/design/canal-guard.md; a reversal is felt as up to twice the rate); "
-                       "100 turns the guard off in practice"),
-      number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
-                       "limit on the change of the commanded yaw rate"),
-  };
+  static const std::vector<ParameterSpec> kSpecs = [] {
+    std::vector<ParameterSpec> specs = {
+        vector_parameter("specific_force_scale", {0.6, 0.6, 0.5}, 0.0, 2.0, "-",
+                         "gain on the vehicle's specific force (x, y, z − g) before the filter", {"x", "y", "z"}),
+        vector_parameter("specific_force_limit_m_s2", {5.0, 5.0, 3.0}, 0.0, 50.0, "m/s^2",
+                         "saturation of the scaled specific force (x, y, z)", {"x", "y", "z"}),
+        vector_parameter("angular_velocity_scale", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
+                         "gain on the vehicle's body rates (roll, pitch, yaw)", {"roll", "pitch", "yaw"}),
+        vector_parameter("angular_velocity_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
+                         "saturation of the scaled body rates (roll, pitch, yaw)", {"roll", "pitch", "yaw"}),
+        vector_parameter("translation_damping_1_s", {7.0, 6.0, 6.0}, 0.01, 100.0, "1/s",
+                         "d: ẍ = p f − d ẋ − e x (x, y, z)", {"x", "y", "z"}),
+        vector_parameter("translation_stiffness_1_s2", {12.0, 9.0, 9.0}, 0.01, 1000.0, "1/s^2",
+                         "e: ẍ = p f − d ẋ − e x (x, y, z)", {"x", "y", "z"}),
+        vector_parameter("tilt_washout_1_s", {0.5, 0.5}, 0.0, 10.0, "1/s",
+                         "e_θ (pitch, roll): first-order return of the tilt; 0 = the standard form", {"pitch", "roll"}),
+        number_parameter("yaw_washout_1_s", 0.5, 0.0, 10.0, "1/s", "e_ψ: ψ̇ = p_ψ ω − e_ψ ψ"),
+        vector_parameter("translation_gain", {0.25, 0.3, 0.3}, 0.0, 2.0, "-", "nominal p_x, p_y, p_z (p₀)",
+                         {"x", "y", "z"}),
+        vector_parameter("translation_gain_min", {0.0, 0.0, 0.0}, 0.0, 2.0, "-", "lower bound of p_x, p_y, p_z",
+                         {"x", "y", "z"}),
+        vector_parameter("translation_gain_max", {0.6, 0.6, 0.6}, 0.0, 2.0, "-", "upper bound of p_x, p_y, p_z",
+                         {"x", "y", "z"}),
+        vector_parameter("rotation_gain", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
+                         "nominal p_φ, p_θ, p_ψ (p₀) on the body rates", {"roll", "pitch", "yaw"}),
+        vector_parameter("rotation_gain_min", {0.0, 0.0, 0.0}, 0.0, 2.0, "-", "lower bound of p_φ, p_θ, p_ψ",
+                         {"roll", "pitch", "yaw"}),
+        vector_parameter("rotation_gain_max", {1.0, 1.0, 1.0}, 0.0, 2.0, "-", "upper bound of p_φ, p_θ, p_ψ",
+                         {"roll", "pitch", "yaw"}),
+        vector_parameter("tilt_gain", {0.05, 0.05}, 0.0, 1.0, "rad/s/(m/s^2)",
+                         "nominal p_xθ, p_yφ: e_θ/g makes the sustained tilt f/g", {"pitch", "roll"}),
+        vector_parameter("tilt_gain_min", {0.0, 0.0}, 0.0, 1.0, "rad/s/(m/s^2)", "lower bound of p_xθ, p_yφ",
+                         {"pitch", "roll"}),
+        vector_parameter("tilt_gain_max", {0.055, 0.055}, 0.0, 1.0, "rad/s/(m/s^2)", "upper bound of p_xθ, p_yφ",
+                         {"pitch", "roll"}),
+        vector_parameter("tilt_rate_error_weight", {1.0, 1.0}, 0.0, 1e6, "(m/s^2)^2/(rad/s)^2",
+                         "W_θ (pitch, roll): weight of the rotation-rate error against f error", {"pitch", "roll"}),
+        vector_parameter("velocity_weight", {1.0, 1.0, 1.0}, 0.0, 1e6, "1/s^2",
+                         "b: weight of the platform velocity in J (x, y, z)", {"x", "y", "z"}),
+        vector_parameter("displacement_weight", {10.0, 10.0, 10.0}, 0.0, 1e6, "1/s^4",
+                         "c: weight of the platform displacement in J (x, y, z)", {"x", "y", "z"}),
+        number_parameter("yaw_angle_weight", 1.0, 0.0, 1e6, "1/s^2", "weight of the yaw angle in the yaw channel's J"),
+        number_parameter("gain_return_weight", 1.0, 0.0, 1e6, "-",
+                         "W_p: pulls every gain back toward its nominal value"),
+        vector_parameter("translation_adaptation_rate", {0.5, 0.5, 0.5}, 0.0, 1e3, "-",
+                         "G of p_x, p_y, p_z (steepest descent step)", {"x", "y", "z"}),
+        vector_parameter("rotation_adaptation_rate", {0.5, 0.5, 0.5}, 0.0, 1e3, "-", "G of p_φ, p_θ, p_ψ",
+                         {"roll", "pitch", "yaw"}),
+        vector_parameter("tilt_adaptation_rate", {0.0, 0.0}, 0.0, 1e3, "-", "G of p_xθ, p_yφ", {"pitch", "roll"}),
+        number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
+                         "limit on the change of the commanded yaw rate"),
+    };
+    const auto& tilt = washout::tilt_block_specs();  // declared once for the washouts
+    specs.insert(specs.end(), tilt.begin(), tilt.end());
+    return specs;
+  }();
   return kSpecs;
 }
 
@@ -183,21 +185,18 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
     weights_[i] = {i < 2 ? w_theta(k) : 0.0, b(k), c(k)};
   }
   const auto& washout = p.vector("tilt_washout_1_s");
-  const auto& rate = p.vector("tilt_rate_limit_deg_s");
-  const auto& angle = p.vector("tilt_angle_limit_deg");
-  const auto& acceleration = p.vector("tilt_acceleration_limit_deg_s2");
-  const Dof dofs[2] = {Dof::kPitch, Dof::kRoll};
+  const washout::TiltBlock block = washout::tilt_block(p, context.limits);
   for (std::size_t k = 0; k < 2; ++k) {
     Tilt& t = tilt_[k];
-    const platform::DofLimits& l = context.limits[dofs[k]];
+    const washout::TiltAxisLimits& l = k == 0 ? block.pitch : block.roll;
     t.washout = washout[k];
     t.sign = k == 0 ? 1.0 : -1.0;  // f_x = ẍ + gθ, f_y = ÿ − gφ [T eq. 3.14]
-    t.rate_limit = std::min(rate[k] * kDeg, l.velocity);
-    t.acceleration_limit = std::min(acceleration[k] * kDeg, l.acceleration);
-    t.angle_max = std::min(angle[k] * kDeg, l.position_max);
-    t.angle_min = std::max(-angle[k] * kDeg, l.position_min);
+    t.rate_limit = l.rate;
+    t.acceleration_limit = l.acceleration;
+    t.angle_max = l.angle_max;
+    t.angle_min = l.angle_min;
   }
-  guard_ = vestibular::BodyRateTiltGuard(context.vestibular, dt_, p.number("tilt_felt_rate_fraction"));
+  guard_ = vestibular::BodyRateTiltGuard(context.vestibular, dt_, block.felt_rate_fraction);
   yaw_washout_ = p.number("yaw_washout_1_s");
   yaw_angle_weight_ = p.number("yaw_angle_weight");
   yaw_acceleration_limit_ =

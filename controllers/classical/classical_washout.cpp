@@ -6,6 +6,7 @@
 #include <string>
 
 #include "controllers/frames/frames.hpp"
+#include "controllers/washout/tilt_block.hpp"
 
 namespace otolith::cueing {
 namespace {
@@ -39,46 +40,42 @@ void check_filter(const char* parameter, const char* axis, const Eigen::MatrixXd
 // with at least ~10 % margin on every displacement, velocity and acceleration. See
 // docs/results/washout-defaults.md.
 const std::vector<ParameterSpec>& ClassicalWashout::specs() {
-  static const std::vector<ParameterSpec> kSpecs = {
-      vector_parameter("translation_scale", {0.4, 0.4, 0.4}, 0.0, 2.0, "-",
-                       "gain k_t on the specific force (x, y, z−g) fed to the translational channel"),
-      vector_parameter("translation_limit_m_s2", {2.0, 2.0, 2.5}, 0.0, 50.0, "m/s^2",
-                       "saturation of the scaled translational input (x, y, z)"),
-      vector_parameter("translation_hp_frequency_rad_s", {4.0, 4.0, 3.0}, 0.05, 50.0, "rad/s",
-                       "ω_n of the second-order high-pass of the translational channel"),
-      vector_parameter("translation_hp_damping", {1.0, 1.0, 1.0}, 0.1, 5.0, "-",
-                       "ζ of the second-order high-pass of the translational channel"),
-      vector_parameter("translation_hp_break_frequency_rad_s", {1.0, 1.0, 0.8}, 0.01, 50.0, "rad/s",
-                       "ω_b of the first-order high-pass that returns position to zero"),
-      vector_parameter("tilt_scale", {0.6, 0.6}, 0.0, 2.0, "-",
-                       "gain on f_x (pitch) and f_y (roll) for tilt coordination"),
-      vector_parameter("tilt_lp_frequency_rad_s", {1.0, 1.0}, 0.05, 50.0, "rad/s",
-                       "ω_lp of the tilt low-pass (pitch, roll)"),
-      vector_parameter("tilt_lp_damping", {1.0, 1.0}, 0.1, 5.0, "-", "ζ_lp of the tilt low-pass (pitch, roll)"),
-      vector_parameter("tilt_rate_limit_deg_s", {3.6, 3.0}, 0.0, 30.0, "deg/s",
-                       "tilt rate limit (pitch, roll): the canal thresholds [T Table 3.1]; the canal guard "
-                       "(tilt_felt_rate_fraction) keeps what is felt within 80 % of them"),
-      vector_parameter("tilt_angle_limit_deg", {13.0, 13.0}, 0.0, 30.0, "deg",
-                       "largest tilt angle (pitch, roll): g(1 − cos 13°) stays under the 0.28 m/s² "
-                       "z-otolith threshold; the rotational channel adds to it"),
-      number_parameter("tilt_tracking_gain_1_s", 5.0, 0.1, 100.0, "1/s",
-                       "how fast the rate-limited tilt follows the low-passed target"),
-      vector_parameter("tilt_acceleration_limit_deg_s2", {10.0, 10.0}, 0.1, 500.0, "deg/s^2",
-                       "tilt acceleration limit (pitch, roll): the tilt rate changes smoothly"),
-      number_parameter("tilt_felt_rate_fraction", 0.8, 0.05, 100.0, "-",
-                       "the tilt is slowed so that the canals' predicted felt body rates of roll, "
-                       "pitch and yaw (the platform's, rotation channel and yaw included, linear "
-                       "model) stay within this fraction of the threshold, or no further out than "
-                       "without the tilt (docs/design/canal-guard.md); 100 turns the guard off in practice"),
-      vector_parameter("rotation_scale", {0.5, 0.5, 0.23}, 0.0, 2.0, "-",
-                       "gain on the vehicle's Euler rates (roll, pitch, yaw)"),
-      vector_parameter("rotation_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
-                       "saturation of the scaled Euler rates (roll, pitch, yaw)"),
-      vector_parameter("rotation_hp_frequency_rad_s", {1.0, 1.0, 0.5}, 0.01, 50.0, "rad/s",
-                       "ω of the second-order high-pass on the Euler rates (roll, pitch, yaw)"),
-      vector_parameter("rotation_hp_damping", {1.0, 1.0, 0.9}, 0.1, 5.0, "-",
-                       "ζ of the second-order high-pass on the Euler rates (roll, pitch, yaw)"),
-  };
+  static const std::vector<ParameterSpec> kSpecs = [] {
+    std::vector<ParameterSpec> specs = {
+        vector_parameter("translation_scale", {0.4, 0.4, 0.4}, 0.0, 2.0, "-",
+                         "gain k_t on the specific force (x, y, z−g) fed to the translational channel",
+                         {"x", "y", "z"}),
+        vector_parameter("translation_limit_m_s2", {2.0, 2.0, 2.5}, 0.0, 50.0, "m/s^2",
+                         "saturation of the scaled translational input (x, y, z)", {"x", "y", "z"}),
+        vector_parameter("translation_hp_frequency_rad_s", {4.0, 4.0, 3.0}, 0.05, 50.0, "rad/s",
+                         "ω_n of the second-order high-pass of the translational channel", {"x", "y", "z"}),
+        vector_parameter("translation_hp_damping", {1.0, 1.0, 1.0}, 0.1, 5.0, "-",
+                         "ζ of the second-order high-pass of the translational channel", {"x", "y", "z"}),
+        vector_parameter("translation_hp_break_frequency_rad_s", {1.0, 1.0, 0.8}, 0.01, 50.0, "rad/s",
+                         "ω_b of the first-order high-pass that returns position to zero", {"x", "y", "z"}),
+        vector_parameter("tilt_scale", {0.6, 0.6}, 0.0, 2.0, "-",
+                         "gain on f_x (pitch) and f_y (roll) for tilt coordination", {"pitch", "roll"}),
+        vector_parameter("tilt_lp_frequency_rad_s", {1.0, 1.0}, 0.05, 50.0, "rad/s",
+                         "ω_lp of the tilt low-pass (pitch, roll)", {"pitch", "roll"}),
+        vector_parameter("tilt_lp_damping", {1.0, 1.0}, 0.1, 5.0, "-", "ζ_lp of the tilt low-pass (pitch, roll)",
+                         {"pitch", "roll"}),
+        number_parameter("tilt_tracking_gain_1_s", 5.0, 0.1, 100.0, "1/s",
+                         "how fast the rate-limited tilt follows the low-passed target"),
+        vector_parameter("rotation_scale", {0.5, 0.5, 0.23}, 0.0, 2.0, "-",
+                         "gain on the vehicle's Euler rates (roll, pitch, yaw)", {"roll", "pitch", "yaw"}),
+        vector_parameter("rotation_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
+                         "saturation of the scaled Euler rates (roll, pitch, yaw)", {"roll", "pitch", "yaw"}),
+        vector_parameter("rotation_hp_frequency_rad_s", {1.0, 1.0, 0.5}, 0.01, 50.0, "rad/s",
+                         "ω of the second-order high-pass on the Euler rates (roll, pitch, yaw)",
+                         {"roll", "pitch", "yaw"}),
+        vector_parameter("rotation_hp_damping", {1.0, 1.0, 0.9}, 0.1, 5.0, "-",
+                         "ζ of the second-order high-pass on the Euler rates (roll, pitch, yaw)",
+                         {"roll", "pitch", "yaw"}),
+    };
+    const auto& tilt = washout::tilt_block_specs();  // declared once for the washouts
+    specs.insert(specs.end(), tilt.begin(), tilt.end());
+    return specs;
+  }();
   return kSpecs;
 }
 
@@ -127,23 +124,20 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
                              number(1.0 / dt_) + " 1/s or raise loop.rate_hz");
   const auto& w_lp = p.vector("tilt_lp_frequency_rad_s");  // (pitch, roll)
   const auto& z_lp = p.vector("tilt_lp_damping");
-  const auto& rate = p.vector("tilt_rate_limit_deg_s");
-  const auto& angle = p.vector("tilt_angle_limit_deg");
-  const auto& tilt_acceleration = p.vector("tilt_acceleration_limit_deg_s2");
-  const Dof dofs[2] = {Dof::kRoll, Dof::kPitch};
+  const washout::TiltBlock block = washout::tilt_block(p, context.limits);
   for (std::size_t c = 0; c < 2; ++c) {
     const std::size_t k = 1 - c;  // parameter index: 0 pitch, 1 roll; channel index: 0 roll, 1 pitch
     TiltChannel& t = tilt_[c];
     t.low_pass = lti::KinematicFilter<2>({w_lp[k] * w_lp[k]}, {1.0, 2.0 * z_lp[k] * w_lp[k], w_lp[k] * w_lp[k]}, dt_);
     check_filter("tilt_lp_frequency_rad_s", k == 0 ? "pitch" : "roll", t.low_pass.discrete_a(), dt_);
-    t.rate_limit = rate[k] * kDeg;
-    t.acceleration_limit = tilt_acceleration[k] * kDeg;
-    const platform::DofLimits& l = context.limits[dofs[c]];
-    t.angle_max = std::min(angle[k] * kDeg, l.position_max);
-    t.angle_min = std::max(-angle[k] * kDeg, l.position_min);
+    const washout::TiltAxisLimits& l = c == 0 ? block.roll : block.pitch;
+    t.rate_limit = l.rate;
+    t.acceleration_limit = l.acceleration;
+    t.angle_max = l.angle_max;
+    t.angle_min = l.angle_min;
     t.sign = c == 0 ? -1.0 : 1.0;  // φ = −asin(f_y/g), θ = +asin(f_x/g)
   }
-  guard_ = vestibular::BodyRateTiltGuard(context.vestibular, dt_, p.number("tilt_felt_rate_fraction"));
+  guard_ = vestibular::BodyRateTiltGuard(context.vestibular, dt_, block.felt_rate_fraction);
   configured_ = true;
   activate(PlatformState{}, CueInput{});
 }

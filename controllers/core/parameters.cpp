@@ -51,6 +51,28 @@ ParameterSpec vector_parameter(std::string name, std::vector<double> value, doub
   return s;
 }
 
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max, std::string unit,
+                               std::string description, std::vector<std::string> elements) {
+  if (elements.size() != value.size())
+    throw std::logic_error("parameter " + name + ": " + std::to_string(value.size()) + " values for " +
+                           std::to_string(elements.size()) + " element names");
+  const std::size_t size = elements.size();
+  ParameterSpec s =
+      vector_parameter(std::move(name), std::move(value), min, max, std::move(unit), std::move(description), size);
+  s.elements = std::move(elements);
+  return s;
+}
+
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max, std::string unit,
+                               std::string description, std::size_t size, std::vector<std::string> element) {
+  if (size != 0 || element.size() != 1)
+    throw std::logic_error("parameter " + name + ": an any-count vector (size 0) takes one element name");
+  ParameterSpec s =
+      vector_parameter(std::move(name), std::move(value), min, max, std::move(unit), std::move(description), size);
+  s.elements = std::move(element);
+  return s;
+}
+
 ParameterSpec integer_parameter(std::string name, double value, double min, double max, std::string description) {
   ParameterSpec s = number_parameter(std::move(name), value, min, max, "-", std::move(description));
   s.type = ParameterType::kInteger;

@@ -20,7 +20,11 @@ struct ParameterSpec {
   double max = 1e300;
   std::string unit;  ///< e.g. "rad/s", "-"; "deg" fields are converted by name
   std::string description;
-  std::size_t size = 1;              ///< element count of a kVector; 0 = any count ≥ 1
+  std::size_t size = 1;  ///< element count of a kVector; 0 = any count ≥ 1
+  /// Names of a kVector's elements, in order, one per element ("roll", "pitch"); for an any-count
+  /// vector (size 0) one name, its elements being "name 1", "name 2", … Every vector has them, so a
+  /// user interface labels each element without guessing (tests: ParameterSpecs.*).
+  std::vector<std::string> elements;
   std::vector<std::string> choices;  ///< allowed values of a kChoice; default is choices[0]
   std::string default_choice;
 };
@@ -73,6 +77,12 @@ ParameterSpec vector_parameter(std::string name, std::vector<double> value, doub
 /// A vector of `size` numbers (0: any count ≥ 1).
 ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max, std::string unit,
                                std::string description, std::size_t size);
+/// A vector of elements.size() numbers named `elements`; `value` has one per element.
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max, std::string unit,
+                               std::string description, std::vector<std::string> elements);
+/// An any-count vector (size 0) whose elements are "`element` 1", "`element` 2", …
+ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max, std::string unit,
+                               std::string description, std::size_t size, std::vector<std::string> element);
 ParameterSpec integer_parameter(std::string name, double value, double min, double max, std::string description);
 ParameterSpec boolean_parameter(std::string name, bool value, std::string description);
 /// One of `choices`; the first is the default.

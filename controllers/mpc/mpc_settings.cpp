@@ -38,17 +38,19 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
       vector_parameter("move_blocks", {1, 1, 1, 1, 1, 1}, 1, 1000, "steps",
                        "custom profile: one entry per input move (Hu = count), the number of steps each "
                        "move is held; the last move holds to the end of the horizon",
-                       0),
+                       0, {"move"}),
       integer_parameter("constraint_horizon", 6, 1, 1000,
                         "steps over which the workspace is enforced, Hc ≤ Hp (custom profile)"),
       choice_parameter("weights_preset", {"platform", "simulation", "custom"},
                        "platform: [T Tables 4.5, 4.6] (tuned on the real platform); simulation: [T Tables "
                        "4.3, 4.4]; custom: q_weights, s_weights, r_weights below"),
       vector_parameter("q_weights", kPlatformQ, 0.0, 1e9, "-",
-                       "custom weights on ω̂x ω̂y ω̂z f̂x f̂y f̂z φ θ ψ px vx py vy pz vz", 15),
+                       "custom weights on ω̂x ω̂y ω̂z f̂x f̂y f̂z φ θ ψ px vx py vy pz vz",
+                       {"ω̂x", "ω̂y", "ω̂z", "f̂x", "f̂y", "f̂z", "φ", "θ", "ψ", "px", "vx", "py", "vy", "pz", "vz"}),
       vector_parameter("s_weights", kPlatformS, 0.0, 1e9, "-", "custom weights on the inputs φ̇r θ̇r ψ̇ ax ay az φ̇a θ̇a",
-                       8),
-      vector_parameter("r_weights", kPlatformR, 1e-9, 1e9, "-", "custom weights on the input moves (> 0)", 8),
+                       {"φ̇r", "θ̇r", "ψ̇", "ax", "ay", "az", "φ̇a", "θ̇a"}),
+      vector_parameter("r_weights", kPlatformR, 1e-9, 1e9, "-", "custom weights on the input moves (> 0)",
+                       {"φ̇r", "θ̇r", "ψ̇", "ax", "ay", "az", "φ̇a", "θ̇a"}),
       choice_parameter("reference_method", {"1", "2", "3", "preview"},
                        "1: vehicle signals held over the horizon; 2: simplified vehicle model with its "
                        "inputs held; 3: with the inputs' derivative held [T §3.2.3]; preview: the drive's "
@@ -59,17 +61,17 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
                        "reference methods 2 and 3: the simplified vehicle model's mass, yaw inertia, centre of "
                        "gravity to front and rear axle, front and rear axle cornering stiffness (default: the "
                        "thesis' XC90 [T eq. 3.25], docs/design/vehicle-model.md); set it to the rig's car",
-                       6),
+                       {"mass", "yaw_inertia", "cg_to_front", "cg_to_rear", "front_stiffness", "rear_stiffness"}),
       vector_parameter("tilt_rate_limit_deg_s", {3.0, 3.6}, 0.0, 30.0, "deg/s",
                        "tilt-coordination rates (roll, pitch): the canal thresholds [T Table 3.1]; the canal "
                        "guard (rotation_felt_fraction) keeps the felt total rate within 80 % of them",
-                       2),
+                       {"roll", "pitch"}),
       vector_parameter("rotation_rate_limit_deg_s", {27.0, 26.4, 36.0}, 0.0, 1000.0, "deg/s",
                        "rotation rates (roll, pitch, yaw): 90 % of the platform's [T Table 2.1] (pitch: "
                        "less its tilt rate, the sum within the platform's)",
-                       3),
+                       {"roll", "pitch", "yaw"}),
       vector_parameter("acceleration_limit_m_s2", {5.3, 5.3, 5.3}, 0.0, 100.0, "m/s^2",
-                       "translational accelerations (x, y, z): 90 % of 0.6 g [T Table 2.2]", 3),
+                       "translational accelerations (x, y, z): 90 % of 0.6 g [T Table 2.2]", {"x", "y", "z"}),
       number_parameter("rotation_acceleration_limit_deg_s2", 200.0, 0.1, 1e5, "deg/s^2",
                        "bound on the change of a rotation rate per second (input moves)"),
       number_parameter("tilt_acceleration_limit_deg_s2", 15.0, 0.01, 1e4, "deg/s^2",
@@ -120,25 +122,25 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
                        "a preview is consistent with the present when its start is within this specific force "
                        "and angular velocity of the measured one, per axis (plus 20 m/s^3 and 29 deg/s^2 per "
                        "second its first sample lies ahead)",
-                       2),
+                       {"specific_force", "angular_velocity"}),
       vector_parameter("pedal_model", {0.45 * 2081.0 * kGravity, 200e3, 2081.0 * kGravity, 0.3, 0.15}, 0.0, 1e7,
                        "N, W, N, s, s",
                        "the car's pedals: full-throttle force at low speed, full-throttle power (force P/v at "
                        "speed), full-brake force, engine lag, brake lag (first order; default a real car's, "
                        "docs/design/vehicle-model.md#pedals); the mass is vehicle_model's first",
-                       5),
+                       {"drive_force", "drive_power", "brake_force", "engine_lag", "brake_lag"}),
       vector_parameter("steering_wheel", {16.0, 0.3}, 0.0, 1000.0, "-, s",
                        "steering-wheel angle per road-wheel angle, and how long the wheel's present rate is "
                        "taken to go on (the model's steering ahead)",
-                       2),
+                       {"ratio", "hold"}),
       vector_parameter("route_tolerance", {1.0, 3.0}, 1e-6, 1000.0, "m/s^2, deg/s",
                        "route memory: the present agrees with a lap within this specific force (x, y) and yaw "
                        "rate (the lap's scaled by the speed ratio); confidence falls to 0 at twice it",
-                       2),
+                       {"specific_force", "yaw_rate"}),
       vector_parameter("route_confidence_time_s", {1.0, 0.2}, 0.0, 100.0, "s",
                        "route memory: the confidence rises with the first time constant where the lap is "
                        "informative (ten times slower where it is not), falls with the second",
-                       2),
+                       {"rise", "fall"}),
       number_parameter("felt_sign_fraction", 0.5, 0.0, 10.0, "-",
                        "where the car's felt f̂x (f̂y) over a move is beyond its threshold, the platform's surge "
                        "(sway) acceleration may not exceed this fraction of that threshold the other way (no "

@@ -239,53 +239,50 @@ riccati::RiccatiSolution solve_channel(const ChannelDesign& d, double alpha, dou
 // check): the largest sensation weights for which the safety limiter never acts and every
 // displacement, velocity and acceleration stays under ~90 % of its limit; see config/otolith.yaml.
 const std::vector<ParameterSpec>& OptimalWashout::specs() {
-  static const std::vector<ParameterSpec> kSpecs = {
-      vector_parameter("specific_force_scale", {0.6, 0.6, 0.5}, 0.0, 2.0, "-",
-                       "gain on the vehicle's specific force (x, y, z − g) before the filter"),
-      vector_parameter("specific_force_limit_m_s2", {5.0, 5.0, 3.0}, 0.0, 50.0, "m/s^2",
-                       "saturation of the scaled specific force (x, y, z)"),
-      vector_parameter("angular_velocity_scale", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
-                       "gain on the vehicle's body rates (roll, pitch, yaw)"),
-      vector_parameter("angular_velocity_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
-                       "saturation of the scaled body rates (roll, pitch, yaw)"),
-      vector_parameter("otolith_error_weight", {1.0, 1.0, 1.0}, 0.0, 1e6, "1/(m/s^2)^2",
-                       "Q on the felt specific-force error (x, y, z)"),
-      vector_parameter("canal_error_weight", {10.0, 10.0, 10.0}, 0.0, 1e6, "1/(rad/s)^2",
-                       "Q on the felt angular-velocity error (roll, pitch, yaw)"),
-      vector_parameter("displacement_integral_weight", {1.0, 1.0, 1.0}, 0.0, 1e8, "1/(m s)^2",
-                       "R_d on ∫x, ∫y, ∫z: removes any offset of the neutral position"),
-      vector_parameter("displacement_weight", {30.0, 20.0, 30.0}, 0.0, 1e8, "1/m^2", "R_d on x, y, z"),
-      vector_parameter("velocity_weight", {10.0, 5.0, 10.0}, 0.0, 1e8, "1/(m/s)^2", "R_d on ẋ, ẏ, ż"),
-      vector_parameter("acceleration_weight", {0.02, 0.02, 0.02}, 1e-9, 1e8, "1/(m/s^2)^2",
-                       "R on the platform acceleration ẍ, ÿ, z̈"),
-      vector_parameter("tilt_weight", {0.1, 0.1}, 0.0, 1e8, "1/rad^2",
-                       "R_d on the tilt angle (pitch, roll): small, so tilt coordination is cheap"),
-      vector_parameter("tilt_rate_weight", {1.0, 1.0}, 1e-9, 1e8, "1/(rad/s)^2", "R on the tilt rate (pitch, roll)"),
-      vector_parameter("yaw_weight", {1.0, 10.0}, 0.0, 1e8, "1/(rad s)^2, 1/rad^2", "R_d on ∫ψ and ψ"),
-      number_parameter("yaw_rate_weight", 1.0, 1e-9, 1e8, "1/(rad/s)^2", "R on the yaw rate ψ̇"),
-      vector_parameter("input_bandwidth_rad_s", {1.0, 1.0, 2.0}, 0.01, 100.0, "rad/s",
-                       "γ of the noise model of the vehicle's specific force (x, y, z)"),
-      vector_parameter("angular_input_bandwidth_rad_s", {2.0, 2.0, 1.0}, 0.01, 100.0, "rad/s",
-                       "γ of the noise model of the vehicle's body rates (roll, pitch, yaw)"),
-      vector_parameter("tilt_rate_limit_deg_s", {3.6, 3.0}, 0.0, 30.0, "deg/s",
-                       "tilt rate limit (pitch, roll): the canal thresholds [T Table 3.1]; the canal guard "
-                       "(tilt_felt_rate_fraction) keeps what is felt within 80 % of them"),
-      vector_parameter("tilt_angle_limit_deg", {13.0, 13.0}, 0.0, 30.0, "deg",
-                       "largest tilt (pitch, roll): g(1 − cos 13°) < 0.28 m/s², the z-otolith "
-                       "threshold"),
-      vector_parameter("tilt_acceleration_limit_deg_s2", {10.0, 10.0}, 0.1, 500.0, "deg/s^2",
-                       "tilt acceleration limit (pitch, roll): the tilt rate changes smoothly"),
-      number_parameter("tilt_felt_rate_fraction", 0.8, 0.05, 100.0, "-",
-                       "the tilt is slowed so that the canals' predicted felt body rates of roll, pitch "
-                       "and yaw (linear model; the yaw is felt in roll and pitch when tilted) stay "
-                       "within this fraction of the threshold, or no further out than without the tilt "
-                       "(docs/design/canal-guard.md; a reversal is felt as up to twice the rate); 100 turns the "
-                       "guard off in practice"),
-      number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
-                       "limit on the change of the commanded yaw rate"),
-      number_parameter("riccati_residual_tolerance", 1e-9, 1e-16, 1e-3, "-",
-                       "configure fails when a Riccati solution's relative residual is larger"),
-  };
+  static const std::vector<ParameterSpec> kSpecs = [] {
+    std::vector<ParameterSpec> specs = {
+        vector_parameter("specific_force_scale", {0.6, 0.6, 0.5}, 0.0, 2.0, "-",
+                         "gain on the vehicle's specific force (x, y, z − g) before the filter", {"x", "y", "z"}),
+        vector_parameter("specific_force_limit_m_s2", {5.0, 5.0, 3.0}, 0.0, 50.0, "m/s^2",
+                         "saturation of the scaled specific force (x, y, z)", {"x", "y", "z"}),
+        vector_parameter("angular_velocity_scale", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
+                         "gain on the vehicle's body rates (roll, pitch, yaw)", {"roll", "pitch", "yaw"}),
+        vector_parameter("angular_velocity_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
+                         "saturation of the scaled body rates (roll, pitch, yaw)", {"roll", "pitch", "yaw"}),
+        vector_parameter("otolith_error_weight", {1.0, 1.0, 1.0}, 0.0, 1e6, "1/(m/s^2)^2",
+                         "Q on the felt specific-force error (x, y, z)", {"x", "y", "z"}),
+        vector_parameter("canal_error_weight", {10.0, 10.0, 10.0}, 0.0, 1e6, "1/(rad/s)^2",
+                         "Q on the felt angular-velocity error (roll, pitch, yaw)", {"roll", "pitch", "yaw"}),
+        vector_parameter("displacement_integral_weight", {1.0, 1.0, 1.0}, 0.0, 1e8, "1/(m s)^2",
+                         "R_d on ∫x, ∫y, ∫z: removes any offset of the neutral position", {"x", "y", "z"}),
+        vector_parameter("displacement_weight", {30.0, 20.0, 30.0}, 0.0, 1e8, "1/m^2", "R_d on x, y, z",
+                         {"x", "y", "z"}),
+        vector_parameter("velocity_weight", {10.0, 5.0, 10.0}, 0.0, 1e8, "1/(m/s)^2", "R_d on ẋ, ẏ, ż",
+                         {"x", "y", "z"}),
+        vector_parameter("acceleration_weight", {0.02, 0.02, 0.02}, 1e-9, 1e8, "1/(m/s^2)^2",
+                         "R on the platform acceleration ẍ, ÿ, z̈", {"x", "y", "z"}),
+        vector_parameter("tilt_weight", {0.1, 0.1}, 0.0, 1e8, "1/rad^2",
+                         "R_d on the tilt angle (pitch, roll): small, so tilt coordination is cheap",
+                         {"pitch", "roll"}),
+        vector_parameter("tilt_rate_weight", {1.0, 1.0}, 1e-9, 1e8, "1/(rad/s)^2", "R on the tilt rate (pitch, roll)",
+                         {"pitch", "roll"}),
+        vector_parameter("yaw_weight", {1.0, 10.0}, 0.0, 1e8, "1/(rad s)^2, 1/rad^2", "R_d on ∫ψ and ψ",
+                         {"yaw_integral", "yaw"}),
+        number_parameter("yaw_rate_weight", 1.0, 1e-9, 1e8, "1/(rad/s)^2", "R on the yaw rate ψ̇"),
+        vector_parameter("input_bandwidth_rad_s", {1.0, 1.0, 2.0}, 0.01, 100.0, "rad/s",
+                         "γ of the noise model of the vehicle's specific force (x, y, z)", {"x", "y", "z"}),
+        vector_parameter("angular_input_bandwidth_rad_s", {2.0, 2.0, 1.0}, 0.01, 100.0, "rad/s",
+                         "γ of the noise model of the vehicle's body rates (roll, pitch, yaw)",
+                         {"roll", "pitch", "yaw"}),
+        number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
+                         "limit on the change of the commanded yaw rate"),
+        number_parameter("riccati_residual_tolerance", 1e-9, 1e-16, 1e-3, "-",
+                         "configure fails when a Riccati solution's relative residual is larger"),
+    };
+    const auto& tilt = washout::tilt_block_specs();  // declared once for the washouts
+    specs.insert(specs.end(), tilt.begin(), tilt.end());
+    return specs;
+  }();
   return kSpecs;
 }
 
@@ -352,18 +349,9 @@ void OptimalWashout::configure_channels(const CueingContext& context, const Para
     check_loop_as_run(designs_[c], sol.k, c, kChannel[c], dt_, alpha);
   }
 
-  const auto& rate = p.vector("tilt_rate_limit_deg_s");
-  const auto& angle = p.vector("tilt_angle_limit_deg");
-  const auto& acceleration = p.vector("tilt_acceleration_limit_deg_s2");
-  const Dof dofs[2] = {Dof::kPitch, Dof::kRoll};
-  for (std::size_t c = 0; c < 2; ++c) {
-    const platform::DofLimits& l = context.limits[dofs[c]];
-    tilt_[c].rate = std::min(rate[c] * kDeg, l.velocity);
-    tilt_[c].acceleration = std::min(acceleration[c] * kDeg, l.acceleration);
-    tilt_[c].angle_max = std::min(angle[c] * kDeg, l.position_max);
-    tilt_[c].angle_min = std::max(-angle[c] * kDeg, l.position_min);
-  }
-  guard_ = vestibular::BodyRateTiltGuard(context.vestibular, dt_, p.number("tilt_felt_rate_fraction"));
+  const washout::TiltBlock block = washout::tilt_block(p, context.limits);
+  tilt_ = {block.pitch, block.roll};  // the channels' order: 0 pitch, 1 roll
+  guard_ = vestibular::BodyRateTiltGuard(context.vestibular, dt_, block.felt_rate_fraction);
   yaw_acceleration_limit_ =
       std::min(p.number("yaw_acceleration_limit_deg_s2") * kDeg, context.limits[Dof::kYaw].acceleration);
 }
@@ -376,7 +364,7 @@ void OptimalWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& force
 
 double OptimalWashout::limit_tilt_rate(std::size_t c, double rate, double angle, double previous_rate,
                                        const vestibular::CanalTiltGuard::Interval& felt) const {
-  const TiltLimits& t = tilt_[c];
+  const washout::TiltAxisLimits& t = tilt_[c];
   // Below the canal threshold, and slow enough near the angle limit to stop there; within the canal
   // guard's band (`felt`: the tilt is the whole roll/pitch motion here, the yaw felt in roll and
   // pitch when tilted takes its share): not felt, also when it reverses.

@@ -18,6 +18,7 @@
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/riccati/riccati.hpp"
 #include "controllers/vestibular/canal_guard.hpp"
+#include "controllers/washout/tilt_block.hpp"
 
 namespace otolith::cueing {
 
@@ -105,10 +106,6 @@ class OptimalWashout : public MotionCueingAlgorithm {
   /// Called once per tick before the channels step (the nonlinear filter updates its gains).
   virtual void update_gains() {}
 
-  struct TiltLimits {
-    double rate = 0.0, acceleration = 0.0, angle_min = 0.0, angle_max = 0.0;
-  };
-
   bool configured_ = false;
   double dt_ = 0.01;
   CueingContext context_;
@@ -124,8 +121,8 @@ class OptimalWashout : public MotionCueingAlgorithm {
                          const vestibular::CanalTiltGuard::Interval& felt) const;
 
   Eigen::Vector3d force_scale_, force_limit_, rate_scale_, rate_limit_;
-  std::array<TiltLimits, 2> tilt_{};     // 0 pitch (surge channel), 1 roll (sway channel)
-  vestibular::BodyRateTiltGuard guard_;  // the canals on the platform's body rates
+  std::array<washout::TiltAxisLimits, 2> tilt_{};  // 0 pitch (surge channel), 1 roll (sway channel)
+  vestibular::BodyRateTiltGuard guard_;            // the canals on the platform's body rates
   double yaw_acceleration_limit_ = 0.0;
   // What was commanded at the end of the previous step: tilt and yaw angles and rates (the rates
   // are the inputs θ̇, ψ̇; their angles are integrated by the trapezoid, as the limiter does).

@@ -20,7 +20,8 @@ const std::vector<ParameterSpec>& OracleCueing::specs() {
       integer_parameter("braking_segments", 4, 1, 16, "secants approximating each braking parabola from inside"),
       vector_parameter("head_offset_m", {0.0, 0.0, -1.0}, -5.0, 5.0, "m",
                        "simulator driver's head vs the platform origin, body axes (eval sets it from "
-                       "simulator_head_offset_m); its tangential term enters the plant linearly"),
+                       "simulator_head_offset_m); its tangential term enters the plant linearly",
+                       {"x", "y", "z"}),
       number_parameter("rotation_felt_fraction", 0.0, 0.0, 1.0, "-",
                        "> 0: no false rotation cue — the felt roll, pitch and yaw rates (the model's canals, "
                        "at every loop tick) within this fraction of the threshold where the car's are under it, "

@@ -88,6 +88,7 @@ json parameter_json(const ParameterSpec& spec, const ParameterValue& value) {
   } else if (spec.type == ParameterType::kVector) {
     p["value"] = value.numbers;
     p["default"] = spec.default_value;
+    p["elements"] = spec.elements;
   } else if (spec.type == ParameterType::kBoolean) {
     p["value"] = value.numbers.at(0) != 0.0;
     p["default"] = spec.default_value.at(0) != 0.0;

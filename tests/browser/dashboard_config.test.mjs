@@ -93,6 +93,16 @@ describe('dashboard: config saved to the file, markers and notes', { skip, timeo
     if (server) { await server.stop(); server.cleanup(); }
   });
 
+  test('each vector element is labelled by the name the parameter declares (no guessing)', async () => {
+    const labels = (p) => page.$$eval(row(p) + ' .el-name', (els) => els.map((e) => e.textContent));
+    // The washouts' tilt vectors are (pitch, roll) (docs/design/classical.md#vector-order): the
+    // page used to guess (roll, pitch) from the name.
+    assert.deepEqual(await labels('tilt_rate_limit_deg_s'), ['pitch', 'roll']);
+    assert.deepEqual(await labels('tilt_scale'), ['pitch', 'roll']);
+    assert.deepEqual(await labels('rotation_scale'), ['roll', 'pitch', 'yaw']);
+    assert.deepEqual(await labels('translation_scale'), ['x', 'y', 'z']);
+  });
+
   test('Save/Discard sit next to the edited row; a run-time edit does not touch the file', async () => {
     assert.equal(await page.$eval(row('tilt_scale') + ' .row-actions', (e) => e.hidden), true, 'no buttons on an unedited row');
     await page.fill(input('tilt_scale', 0), '0.5');

@@ -15,21 +15,13 @@ export function setConfigMessage(text, kind) {
   el.className = 'inline-message ' + (kind ? 'message-' + kind : '');
 }
 
-// Names of a vector's elements, so that each input says what it is. The MPC's lists follow its
-// parameter descriptions (mpc_cueing.cpp); the others by size and what the name says.
-const ELEMENT_LABELS = {
-  q_weights: ['ω̂x', 'ω̂y', 'ω̂z', 'f̂x', 'f̂y', 'f̂z', 'φ', 'θ', 'ψ', 'px', 'vx', 'py', 'vy', 'pz', 'vz'],
-  s_weights: ['φ̇r', 'θ̇r', 'ψ̇', 'ax', 'ay', 'az', 'φ̇a', 'θ̇a'],
-  r_weights: ['φ̇r', 'θ̇r', 'ψ̇', 'ax', 'ay', 'az', 'φ̇a', 'θ̇a'],
-};
+// Names of a vector's elements, so that each input says what it is: the parameter's own
+// (`elements` in /api/algorithms, declared with the parameter in the server); an any-count vector
+// has one name, its elements numbered ("move 1", "move 2", …).
 function elementLabels(p, n) {
-  const known = ELEMENT_LABELS[p.name];
-  if (known && known.length === n) return known;
-  if (p.name === 'move_blocks') return Array.from({ length: n }, (v, i) => 'move ' + (i + 1));
-  const rotational = /tilt|rotation|angular|canal|roll|pitch|yaw|_deg/.test(p.name);
-  if (n === 2 && rotational) return ['roll', 'pitch'];
-  if (n === 3) return rotational ? ['roll', 'pitch', 'yaw'] : ['x', 'y', 'z'];
-  if (n === 6) return DOFS.slice();
+  const names = Array.isArray(p.elements) ? p.elements : [];
+  if (names.length === n) return names.slice();
+  if (names.length === 1) return Array.from({ length: n }, (v, i) => names[0] + ' ' + (i + 1));
   return Array.from({ length: n }, (v, i) => '[' + i + ']');
 }
 
