@@ -69,14 +69,6 @@ void check_interval(const char* name, const Eigen::Matrix<double, N, 1>& lo, con
 const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
   static const std::vector<ParameterSpec> kSpecs = [] {
     std::vector<ParameterSpec> specs = {
-        vector_parameter("specific_force_scale", {0.6, 0.6, 0.5}, 0.0, 2.0, "-",
-                         "gain on the vehicle's specific force (x, y, z − g) before the filter", {"x", "y", "z"}),
-        vector_parameter("specific_force_limit_m_s2", {5.0, 5.0, 3.0}, 0.0, 50.0, "m/s^2",
-                         "saturation of the scaled specific force (x, y, z)", {"x", "y", "z"}),
-        vector_parameter("angular_velocity_scale", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
-                         "gain on the vehicle's body rates (roll, pitch, yaw)", {"roll", "pitch", "yaw"}),
-        vector_parameter("angular_velocity_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
-                         "saturation of the scaled body rates (roll, pitch, yaw)", {"roll", "pitch", "yaw"}),
         vector_parameter("translation_damping_1_s", {7.0, 6.0, 6.0}, 0.01, 100.0, "1/s",
                          "d: ẍ = p f − d ẋ − e x (x, y, z)", {"x", "y", "z"}),
         vector_parameter("translation_stiffness_1_s2", {12.0, 9.0, 9.0}, 0.01, 1000.0, "1/s^2",
@@ -119,6 +111,8 @@ const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
         number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
                          "limit on the change of the commanded yaw rate"),
     };
+    const auto& scaling = washout::input_scaling_specs();  // declared once for the body-rate washouts
+    specs.insert(specs.begin(), scaling.begin(), scaling.end());
     const auto& tilt = washout::tilt_block_specs();  // declared once for the washouts
     specs.insert(specs.end(), tilt.begin(), tilt.end());
     return specs;
@@ -135,10 +129,7 @@ const std::vector<ParameterSpec>& AdaptiveWashout::parameter_specs() const {
 void AdaptiveWashout::configure(const CueingContext& context, const ParameterValues& p) {
   configured_ = false;
   dt_ = context.sample_time_s;
-  force_scale_ = vec3(p.vector("specific_force_scale"));
-  force_limit_ = vec3(p.vector("specific_force_limit_m_s2"));
-  rate_scale_ = vec3(p.vector("angular_velocity_scale"));
-  rate_limit_ = vec3(p.vector("angular_velocity_limit_deg_s")) * kDeg;
+  scaling_ = washout::InputScaling::from(p);
   const Eigen::Vector3d d = vec3(p.vector("translation_damping_1_s"));
   const Eigen::Vector3d e = vec3(p.vector("translation_stiffness_1_s2"));
   for (int i = 0; i < 3; ++i) {
@@ -207,8 +198,8 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
   tilt_rate_ = vec2(p.vector("tilt_adaptation_rate"));
   for (std::size_t k = 0; k < 2; ++k) check_first_order_return("tilt_washout_1_s", tilt_[k].washout, dt_);
   check_first_order_return("yaw_washout_1_s", yaw_washout_, dt_);
-  const Eigen::Vector3d f2 = force_limit_.cwiseProduct(force_limit_);
-  const Eigen::Vector3d w2 = rate_limit_.cwiseProduct(rate_limit_);
+  const Eigen::Vector3d f2 = scaling_.force_limit.cwiseProduct(scaling_.force_limit);
+  const Eigen::Vector3d w2 = scaling_.rate_limit.cwiseProduct(scaling_.rate_limit);
   for (int i = 0; i < 3; ++i)
     check_adaptation("translation_adaptation_rate", kAxes[i], translation_rate_(i), f2(i), gain_return_weight_, dt_);
   // Rotation gains: roll with the sway channel's W_θ, pitch with the surge channel's; yaw's J has
@@ -224,12 +215,6 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
                    dt_);
   configured_ = true;
   activate(PlatformState{}, CueInput{});
-}
-
-void AdaptiveWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& force, Eigen::Vector3d& rate) const {
-  const Eigen::Vector3d f_dev = input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity);
-  force = force_scale_.cwiseProduct(f_dev).cwiseMax(-force_limit_).cwiseMin(force_limit_);
-  rate = rate_scale_.cwiseProduct(input.angular_velocity).cwiseMax(-rate_limit_).cwiseMin(rate_limit_);
 }
 
 void AdaptiveWashout::activate(const PlatformState& current, const CueInput& input) {
@@ -266,7 +251,7 @@ double AdaptiveWashout::adapt(double p, double gradient, double p0, double rate,
 StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformState& command) {
   if (!configured_ || std::abs(dt - dt_) > 1e-9 * dt_) return StepResult::kError;
   Eigen::Vector3d force, rate;
-  scaled_inputs(input, force, rate);
+  scaling_.apply(input.specific_force, input.angular_velocity, force, rate);
   if (!force.allFinite() || !rate.allFinite()) return StepResult::kError;
   double cost = 0.0;
 

@@ -29,6 +29,7 @@
 
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/vestibular/canal_guard.hpp"
+#include "controllers/washout/input_scaling.hpp"
 
 namespace otolith::cueing {
 
@@ -75,11 +76,10 @@ class AdaptiveWashout final : public MotionCueingAlgorithm {
   };
 
   double adapt(double p, double gradient_without_return, double p0, double rate, double lo, double hi) const;
-  void scaled_inputs(const CueInput& input, Eigen::Vector3d& force, Eigen::Vector3d& rate) const;
 
   bool configured_ = false;
   double dt_ = 0.01;
-  Eigen::Vector3d force_scale_, force_limit_, rate_scale_, rate_limit_;
+  washout::InputScaling scaling_;  // the car's specific force and body rates, scaled and saturated
   std::array<Translation, 3> translation_;
   std::array<Tilt, 2> tilt_;             // 0 pitch (with surge), 1 roll (with sway)
   vestibular::BodyRateTiltGuard guard_;  // the canals on the platform's body rates

@@ -241,14 +241,6 @@ riccati::RiccatiSolution solve_channel(const ChannelDesign& d, double alpha, dou
 const std::vector<ParameterSpec>& OptimalWashout::specs() {
   static const std::vector<ParameterSpec> kSpecs = [] {
     std::vector<ParameterSpec> specs = {
-        vector_parameter("specific_force_scale", {0.6, 0.6, 0.5}, 0.0, 2.0, "-",
-                         "gain on the vehicle's specific force (x, y, z − g) before the filter", {"x", "y", "z"}),
-        vector_parameter("specific_force_limit_m_s2", {5.0, 5.0, 3.0}, 0.0, 50.0, "m/s^2",
-                         "saturation of the scaled specific force (x, y, z)", {"x", "y", "z"}),
-        vector_parameter("angular_velocity_scale", {0.5, 0.5, 0.5}, 0.0, 2.0, "-",
-                         "gain on the vehicle's body rates (roll, pitch, yaw)", {"roll", "pitch", "yaw"}),
-        vector_parameter("angular_velocity_limit_deg_s", {20.0, 20.0, 25.0}, 0.0, 200.0, "deg/s",
-                         "saturation of the scaled body rates (roll, pitch, yaw)", {"roll", "pitch", "yaw"}),
         vector_parameter("otolith_error_weight", {1.0, 1.0, 1.0}, 0.0, 1e6, "1/(m/s^2)^2",
                          "Q on the felt specific-force error (x, y, z)", {"x", "y", "z"}),
         vector_parameter("canal_error_weight", {10.0, 10.0, 10.0}, 0.0, 1e6, "1/(rad/s)^2",
@@ -279,6 +271,8 @@ const std::vector<ParameterSpec>& OptimalWashout::specs() {
         number_parameter("riccati_residual_tolerance", 1e-9, 1e-16, 1e-3, "-",
                          "configure fails when a Riccati solution's relative residual is larger"),
     };
+    const auto& scaling = washout::input_scaling_specs();  // declared once for the body-rate washouts
+    specs.insert(specs.begin(), scaling.begin(), scaling.end());
     const auto& tilt = washout::tilt_block_specs();  // declared once for the washouts
     specs.insert(specs.end(), tilt.begin(), tilt.end());
     return specs;
@@ -302,10 +296,7 @@ void OptimalWashout::configure(const CueingContext& context, const ParameterValu
 void OptimalWashout::configure_channels(const CueingContext& context, const ParameterValues& p, double alpha) {
   context_ = context;
   dt_ = context.sample_time_s;
-  force_scale_ = vec3(p.vector("specific_force_scale"));
-  force_limit_ = vec3(p.vector("specific_force_limit_m_s2"));
-  rate_scale_ = vec3(p.vector("angular_velocity_scale"));
-  rate_limit_ = vec3(p.vector("angular_velocity_limit_deg_s")) * kDeg;
+  scaling_ = washout::InputScaling::from(p);
   const Eigen::Vector3d q_f = vec3(p.vector("otolith_error_weight"));
   const Eigen::Vector3d q_w = vec3(p.vector("canal_error_weight"));
   const Eigen::Vector3d r_int = vec3(p.vector("displacement_integral_weight"));
@@ -356,12 +347,6 @@ void OptimalWashout::configure_channels(const CueingContext& context, const Para
       std::min(p.number("yaw_acceleration_limit_deg_s2") * kDeg, context.limits[Dof::kYaw].acceleration);
 }
 
-void OptimalWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& force, Eigen::Vector3d& rate) const {
-  const Eigen::Vector3d f_dev = input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity);
-  force = force_scale_.cwiseProduct(f_dev).cwiseMax(-force_limit_).cwiseMin(force_limit_);
-  rate = rate_scale_.cwiseProduct(input.angular_velocity).cwiseMax(-rate_limit_).cwiseMin(rate_limit_);
-}
-
 double OptimalWashout::limit_tilt_rate(std::size_t c, double rate, double angle, double previous_rate,
                                        const vestibular::CanalTiltGuard::Interval& felt) const {
   const washout::TiltAxisLimits& t = tilt_[c];
@@ -400,7 +385,7 @@ void OptimalWashout::activate(const PlatformState& current, const CueInput& inpu
 StepResult OptimalWashout::update(const CueInput& input, double dt, PlatformState& command) {
   if (!configured_ || std::abs(dt - dt_) > 1e-9 * dt_) return StepResult::kError;
   Eigen::Vector3d force, rate;
-  scaled_inputs(input, force, rate);
+  scaling_.apply(input.specific_force, input.angular_velocity, force, rate);
   if (!force.allFinite() || !rate.allFinite()) return StepResult::kError;
   update_gains();
 

@@ -18,6 +18,7 @@
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/riccati/riccati.hpp"
 #include "controllers/vestibular/canal_guard.hpp"
+#include "controllers/washout/input_scaling.hpp"
 #include "controllers/washout/tilt_block.hpp"
 
 namespace otolith::cueing {
@@ -116,11 +117,10 @@ class OptimalWashout : public MotionCueingAlgorithm {
   std::array<double, 4> residuals_{};
 
  private:
-  void scaled_inputs(const CueInput& input, Eigen::Vector3d& force, Eigen::Vector3d& rate) const;
   double limit_tilt_rate(std::size_t c, double rate, double angle, double previous_rate,
                          const vestibular::CanalTiltGuard::Interval& felt) const;
 
-  Eigen::Vector3d force_scale_, force_limit_, rate_scale_, rate_limit_;
+  washout::InputScaling scaling_;                  // the car's specific force and body rates, scaled and saturated
   std::array<washout::TiltAxisLimits, 2> tilt_{};  // 0 pitch (surge channel), 1 roll (sway channel)
   vestibular::BodyRateTiltGuard guard_;            // the canals on the platform's body rates
   double yaw_acceleration_limit_ = 0.0;
