@@ -157,11 +157,9 @@ describe('dashboard: a false cue provoked by a crafted drive', { skip, timeout: 
     assert.deepEqual(errors.filter((e) => !/status of 429/.test(e.text)), []);
   });
 
-  // KNOWN BROKEN on main since the merges of 2026-12-24 (passed on the dashboard's branch): the
-  // motion alignment puts the step 0.41 s apart (3.66 s in A, 4.07 s in B) on this crafted step
-  // drive, whose car motion correlates almost equally at several lags; run as a todo (reported,
-  // not failing the suite) until compare.js's alignByMotion is made robust to it.
-  test('the same drive under another algorithm compares as the same motion, aligned by the car\'s motion', { todo: 'alignByMotion off by 0.41 s on the step drive' }, async () => {
+  // Failed before compare.js's carMotion sampled a uniform grid: the step 0.41 s apart (3.66 s in
+  // A, 4.07 s in B), the decimation drifting with the loop's jitter.
+  test('the same drive under another algorithm compares as the same motion, aligned by the car\'s motion', async () => {
     const sessions = async () => (await server.getJson('/api/sessions')).filter((x) => !x.recording);
     const first = (await sessions()).at(-1);
     assert.ok(first, 'the first run\'s session');

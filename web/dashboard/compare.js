@@ -48,16 +48,26 @@ async function loadOne(id) {
 }
 
 // The time of a session's origin on its own axis (time since server start).
-// The car's motion of a session at 10 Hz over its ACTIVE rows: {t, x: [felt f_x, felt f_y of the car]}.
-function carMotion(s) {
+// The car's motion of a session on a uniform 10 Hz grid from its first ACTIVE row: {t, fx, fy}
+// (the car's felt f_x, f_y), each grid point the last ACTIVE row at or before it. The grid must be
+// uniform: a shift in samples is then a shift in time. (Taking "the first row 0.1 s after the last
+// taken" drifted by up to a row per sample with the loop's jitter: 0.41 s over 4 s on a step drive.)
+export function carMotion(s) {
   const t = [], fx = [], fy = [];
-  let next = -Infinity;
-  s.csv.rows.forEach((row, k) => {
-    if (row[s.csv.col.mode] !== 'ACTIVE' || s.seg.t[k] < next) return;
-    next = s.seg.t[k] + 0.1;
-    t.push(s.seg.t[k]);
+  let t0 = null, last = -1;
+  const take = (k) => {
+    t.push(t0 + 0.1 * t.length);
     fx.push(s.seg.felt[0][k]);
     fy.push(s.seg.felt[1][k]);
+  };
+  s.csv.rows.forEach((row, k) => {
+    if (row[s.csv.col.mode] !== 'ACTIVE') return;
+    const tk = s.seg.t[k];
+    if (t0 === null) t0 = tk;
+    // Grid points before this row take the row before it (sample and hold over gaps).
+    while (last >= 0 && t.length < 3000 && t0 + 0.1 * t.length < tk - 1e-9) take(last);
+    if (t.length < 3000 && t0 + 0.1 * t.length <= tk + 1e-9) take(k);
+    last = k;
   });
   return { t: t, fx: fx, fy: fy };
 }
