@@ -353,10 +353,11 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 2600
     assert.deepEqual(unexpected, []);
   });
 
-  // KNOWN BROKEN (intermittent on the dashboard's branch, twice in a row on main's fresh-clone CI run of
-  // 2026-12-24): the replayed rows or the 3-D pose differ from the session's CSV by a row
-  // (pose[0] -0.01878 vs -0.01790). Run as a todo (reported, not failing the suite) until found.
-  test('a recorded session replayed through the same charts and the 3-D view at 4×; the header stays live', { todo: 'replay off by a row against the CSV' }, async (t) => {
+  // Was intermittent under load (a todo on 2026-12-24): the 3-D pose a row off the replayed one.
+  // Cause: on a loaded machine the replay (a short session at 4×) had reached its end before the
+  // pause click, and Play at the end starts it again from the beginning; the pose was then read
+  // mid-run. The pause is now clicked only while the replay runs, in one step inside the page.
+  test('a recorded session replayed through the same charts and the 3-D view at 4×; the header stays live', async (t) => {
     await page.selectOption('#replay-speed', '4');
     await page.click('#replay-session');
     await page.waitForSelector('#replay-bar:not([hidden])');
@@ -382,8 +383,14 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 2600
     const [c1, w1] = await page.evaluate(() => [window.otolith.replay.clock, performance.now()]);
     assert.ok(c1 > c0 && (await page.evaluate(() => window.otolith.replay.speed)) === 4, `the replay runs: ${c0} -> ${c1}`);
     t.diagnostic(`replay: ${((c1 - c0) / ((w1 - w0) / 1000)).toFixed(2)} s of the session per second at 4×`);
-    // The 3-D view draws the replayed pose (paused: the frame it shows stays).
-    await page.click('#replay-toggle');
+    // The 3-D view draws the replayed pose (paused, or at its end: the frame it shows stays).
+    const wasRunning = await page.evaluate(() => {
+      const running = window.otolith.replay.running;
+      if (running) document.getElementById('replay-toggle').click();
+      return running;
+    });
+    t.diagnostic(`replay ${wasRunning ? 'paused while running' : 'had reached its end before the pause'}`);
+    assert.equal(await page.evaluate(() => window.otolith.replay.running), false, 'paused or at its end');
     await page.waitForTimeout(400);
     const p3 = await page.evaluate(() => ({ view: window.otolith.view3d && window.otolith.view3d.pose, replay: window.otolith.replay.pose }));
     if (p3.view) p3.replay.forEach((v, i) => assert.ok(Math.abs(p3.view[i] - v) < 1e-12, `3-D pose[${i}] ${p3.view[i]} vs the replayed ${v}`));
