@@ -10,27 +10,20 @@
 
 #include "controllers/adaptive/adaptive_washout.hpp"
 #include "controllers/vehicle/scenarios.hpp"
+#include "tests/unit/support/washout.hpp"
 
 using namespace otolith;
 using cueing::AdaptiveWashout;
 using cueing::CueInput;
+using otolith::testing::surge_force;
 
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 
 std::unique_ptr<AdaptiveWashout> configured(const cueing::CueingContext& context,
                                             const std::map<std::string, ParameterValue>& o = {}) {
-  auto dut = std::make_unique<AdaptiveWashout>();
-  dut->configure(context, ParameterValues::resolve(AdaptiveWashout::specs(), o));
-  return dut;
+  return otolith::testing::configured<AdaptiveWashout>(context, o);
 }
-
-CueInput surge_force(double f_x) {
-  CueInput in;
-  in.specific_force = Vec3(f_x, 0.0, -kGravity);
-  return in;
-}
-
 }  // namespace
 
 TEST(AdaptiveWashout, GainsMoveToReduceTheCostOnASustainedForceAndStayInBounds) {

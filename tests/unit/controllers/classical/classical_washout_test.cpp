@@ -7,24 +7,19 @@
 #include "controllers/supervisor/cueing_engine.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "tests/unit/support/allocation_counter.hpp"
+#include "tests/unit/support/washout.hpp"
 
 using namespace otolith;
 using cueing::ClassicalWashout;
 using cueing::CueInput;
+using otolith::testing::surge_force;
 
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 
-std::unique_ptr<ClassicalWashout> configured(const cueing::CueingContext& context) {
-  auto dut = std::make_unique<ClassicalWashout>();
-  dut->configure(context, ParameterValues::resolve(ClassicalWashout::specs(), {}));
-  return dut;
-}
-
-CueInput sustained_surge_force(double f_x) {
-  CueInput in;
-  in.specific_force = Vec3(f_x, 0.0, -kGravity);
-  return in;
+std::unique_ptr<ClassicalWashout> configured(const cueing::CueingContext& context,
+                                             const std::map<std::string, ParameterValue>& o = {}) {
+  return otolith::testing::configured<ClassicalWashout>(context, o);
 }
 }  // namespace
 
@@ -32,12 +27,12 @@ TEST(ClassicalWashout, SustainedForwardForceIsTiltedInBelowTheThresholdAndWashed
   // GIVEN a sustained 3 m/s² forward specific force (accelerating at ~0.3 g)
   cueing::CueingContext context;
   auto dut = configured(context);
-  dut->activate(PlatformState{}, sustained_surge_force(0.0));
+  dut->activate(PlatformState{}, surge_force(0.0));
   PlatformState cmd;
   double peak_pitch_rate = 0.0, peak_x = 0.0;
   const auto& limits = context.limits;
   for (int k = 0; k < 3000; ++k) {  // 30 s
-    ASSERT_EQ(dut->update(sustained_surge_force(3.0), 0.01, cmd), cueing::StepResult::kOk);
+    ASSERT_EQ(dut->update(surge_force(3.0), 0.01, cmd), cueing::StepResult::kOk);
     peak_pitch_rate = std::max(peak_pitch_rate, std::abs(cmd.velocity(4) - 0.0));
     peak_x = std::max(peak_x, std::abs(cmd.pose(0)));
     ASSERT_FALSE(platform::check(cmd, limits).has_value()) << "k = " << k;
@@ -57,7 +52,7 @@ TEST(ClassicalWashout, BrakingPitchesNoseDown) {
   cueing::CueingContext context;
   auto dut = configured(context);
   PlatformState cmd;
-  for (int k = 0; k < 300; ++k) dut->update(sustained_surge_force(-6.0), 0.01, cmd);
+  for (int k = 0; k < 300; ++k) dut->update(surge_force(-6.0), 0.01, cmd);
   EXPECT_LT(cmd.pose(4), -5 * kDeg);
 }
 
@@ -95,7 +90,7 @@ TEST(ClassicalWashout, UpdateDoesNotAllocate) {
   cueing::CueingContext context;
   auto dut = configured(context);
   PlatformState cmd;
-  CueInput in = sustained_surge_force(2.0);
+  CueInput in = surge_force(2.0);
   in.angular_velocity = Vec3(0.1, 0.05, 0.2);
   otolith::testing::AllocationGuard guard;
   for (int k = 0; k < 1000; ++k) dut->update(in, 0.01, cmd);

@@ -6,11 +6,13 @@
 #include <cmath>
 
 #include "controllers/nonlinear/nonlinear_washout.hpp"
+#include "tests/unit/support/washout.hpp"
 
 using namespace otolith;
 using cueing::CueInput;
 using cueing::NonlinearWashout;
 using cueing::OptimalWashout;
+using otolith::testing::surge_force;
 
 namespace {
 constexpr double kDeg = M_PI / 180.0;
@@ -18,17 +20,8 @@ constexpr double kDeg = M_PI / 180.0;
 template <class T = NonlinearWashout>
 std::unique_ptr<T> configured(const cueing::CueingContext& context,
                               const std::map<std::string, ParameterValue>& o = {}) {
-  auto dut = std::make_unique<T>();
-  dut->configure(context, ParameterValues::resolve(T::specs(), o));
-  return dut;
+  return otolith::testing::configured<T>(context, o);
 }
-
-CueInput surge_force(double f_x) {
-  CueInput in;
-  in.specific_force = Vec3(f_x, 0.0, -kGravity);
-  return in;
-}
-
 }  // namespace
 
 // Peak surge displacement and ∫|x| dt for a 3 s forward-force pulse of amplitude a [m/s²].

@@ -7,27 +7,20 @@
 #include "controllers/optimal/optimal_washout.hpp"
 #include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/vestibular/vestibular_model.hpp"
+#include "tests/unit/support/washout.hpp"
 
 using namespace otolith;
 using cueing::CueInput;
 using cueing::OptimalWashout;
+using otolith::testing::surge_force;
 
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 
 std::unique_ptr<OptimalWashout> configured(const cueing::CueingContext& context,
                                            const std::map<std::string, ParameterValue>& o = {}) {
-  auto dut = std::make_unique<OptimalWashout>();
-  dut->configure(context, ParameterValues::resolve(OptimalWashout::specs(), o));
-  return dut;
+  return otolith::testing::configured<OptimalWashout>(context, o);
 }
-
-CueInput surge_force(double f_x) {
-  CueInput in;
-  in.specific_force = Vec3(f_x, 0.0, -kGravity);
-  return in;
-}
-
 }  // namespace
 
 TEST(OptimalWashout, ClosedLoopIsStableAndRiccatiResidualsAreSmall) {
