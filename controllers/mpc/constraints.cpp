@@ -109,17 +109,20 @@ void ConstraintRows::configure(const Prediction& prediction, const MpcSettings& 
   if (legs && layout.leg_steps < 1)
     throw ParameterError("leg_constraint_interval_s",
                          "must not exceed the constraint horizon (" + short_number(hc * s.ts) + " s)");
-  layout.total = layout.legs_first + 6 * layout.leg_steps;
+  layout.false_cue_first = layout.legs_first + 6 * layout.leg_steps;
+  layout.false_cue_steps = s.slacks() / 3;
+  layout.total = layout.false_cue_first + 6 * layout.false_cue_steps;
 
   // A: the workspace and braking rows from Θ, their free response from Ψ; the input rows from Λ.
   // (The leg rows are set by LegRows.)
   constexpr int kXi = kAugmentedStates;
   const Eigen::MatrixXd& theta = prediction.theta;
   const Eigen::MatrixXd& psi = prediction.psi;
-  a_ = Eigen::MatrixXd::Zero(layout.total, nu);
+  // The moves are A's first nu columns, the false-cue slacks the rest.
+  a_ = Eigen::MatrixXd::Zero(layout.total, nu + s.slacks());
   Eigen::MatrixXd psi_c(layout.inputs_first, kXi);
   for (int i = 1; i <= hc; ++i) {
-    a_.middleRows(layout.workspace_row(i - 1), layout.rows_per_step) =
+    a_.block(layout.workspace_row(i - 1), 0, layout.rows_per_step, nu) =
         g * theta.middleRows(kOutputs * (i - 1), kOutputs);
     psi_c.middleRows(layout.workspace_row(i - 1), layout.rows_per_step) =
         g * psi.middleRows(kOutputs * (i - 1), kOutputs);
@@ -129,7 +132,7 @@ void ConstraintRows::configure(const Prediction& prediction, const MpcSettings& 
     Eigen::MatrixXd psi_b(layout.braking_rows * layout.braking_steps, kXi);
     for (int k = 0; k < layout.braking_steps; ++k) {
       const int step = layout.braking_step(k);
-      a_.middleRows(layout.braking_row(k), layout.braking_rows) = gb * theta.middleRows(kOutputs * step, kOutputs);
+      a_.block(layout.braking_row(k), 0, layout.braking_rows, nu) = gb * theta.middleRows(kOutputs * step, kOutputs);
       psi_b.middleRows(layout.braking_rows * k, layout.braking_rows) = gb * psi.middleRows(kOutputs * step, kOutputs);
     }
     psi_brake_rows_.assign(psi_b);
@@ -138,9 +141,23 @@ void ConstraintRows::configure(const Prediction& prediction, const MpcSettings& 
   euler_rates_.resize(3 * hu, nu);
   body_map_.assign(static_cast<std::size_t>(hu), Eigen::Matrix3d::Identity());
   for (int j = 0; j < hu; ++j) {
-    a_.middleRows(layout.input_row(j, 0), RowLayout::kInputRows) =
+    a_.block(layout.input_row(j, 0), 0, RowLayout::kInputRows, nu) =
         gu * prediction.lambda.middleRows(kInputs * j, kInputs);
     euler_rates_.middleRows(3 * j, 3) = gt * prediction.lambda.middleRows(kInputs * j, kInputs);
+  }
+  // The false-cue rows: f̂ at the step, ∓ its slack.
+  psi_false_cue_.resize(3 * layout.false_cue_steps, kXi);
+  psi_false_cue_xi_ = Eigen::VectorXd::Zero(3 * layout.false_cue_steps);
+  for (int k = 0; k < layout.false_cue_steps; ++k) {
+    const int step = s.false_cue_steps[static_cast<std::size_t>(k)];
+    for (int axis = 0; axis < 3; ++axis) {
+      const Eigen::Index out = prediction.row(step, y::kFeltForceX + axis);
+      const int row = layout.false_cue_row(k, axis), slack = nu + 3 * k + axis;
+      a_.block(row, 0, 2, nu) = theta.row(out).replicate(2, 1);
+      a_(row, slack) = -1.0;
+      a_(row + 1, slack) = 1.0;
+      psi_false_cue_.row(3 * k + axis) = psi.row(out);
+    }
   }
 
   // One workspace step's bounds.
@@ -222,7 +239,7 @@ void ConstraintRows::set_body_rate_rows(const Eigen::VectorXd& attitude) {
     // R(φ, θ) (docs/design/frames.md#body-rates)
     r << 1.0, 0.0, -std::sin(theta), 0.0, std::cos(phi), std::sin(phi) * std::cos(theta), 0.0, -std::sin(phi),
         std::cos(phi) * std::cos(theta);
-    a_.middleRows<3>(layout_.body_rate_row(j, 0)).noalias() = r * euler_rates_.middleRows<3>(3 * j);
+    a_.block(layout_.body_rate_row(j, 0), 0, 3, euler_rates_.cols()).noalias() = r * euler_rates_.middleRows<3>(3 * j);
   }
 }
 
@@ -306,6 +323,26 @@ void ConstraintRows::keep_plain() {
 void ConstraintRows::keep_plain_rows(int first, int count) {
   lower_plain_.segment(first, count) = lower_.segment(first, count);
   upper_plain_.segment(first, count) = upper_.segment(first, count);
+}
+
+// The false-cue rows (see the header): row 1 f̂ − s ≤ hi, row 2 f̂ + s ≥ lo, the free response taken
+// off; a side without a bound (the car feels that direction: no false cue) gets none.
+void ConstraintRows::set_false_cue_bounds(const Eigen::VectorXd& xi, const Eigen::VectorXd& reference) {
+  const MpcSettings& s = *settings_;
+  if (layout_.false_cue_steps == 0) return;
+  psi_false_cue_xi_.noalias() = psi_false_cue_ * xi;
+  for (int k = 0; k < layout_.false_cue_steps; ++k) {
+    const int step = s.false_cue_steps[static_cast<std::size_t>(k)];
+    for (int axis = 0; axis < 3; ++axis) {
+      const double tau = s.otolith_threshold(axis), band = s.false_cue_fraction * tau,
+                   car = reference(6 * step + 3 + axis), free = psi_false_cue_xi_(3 * k + axis);
+      const int row = layout_.false_cue_row(k, axis);
+      lower_(row) = -kNoBound;
+      upper_(row) = car > tau ? kNoBound : band - free;
+      lower_(row + 1) = car < -tau ? -kNoBound : -band - free;
+      upper_(row + 1) = kNoBound;
+    }
+  }
 }
 
 void ConstraintRows::relax() {

@@ -11,6 +11,9 @@
 //   braking    every braking_constraint_interval_s over Hc: each translation's velocity within the
 //              secants of the safety limiter's braking curve v² ≤ 2b(P − p)
 //   legs       with workspace actuators or both: six rows per leg step (leg_rows.hpp)
+//   false cues with false_cue_weight > 0: per false-cue step and axis (x, y, z) two rows on the felt f̂
+//              and that step's slack s (a column after the moves): f̂ − s ≤ hi and f̂ + s ≥ lo, the
+//              band [lo, hi] from the car's felt f̂ at that step (docs/design/mpc.md#false-cue-cost)
 // A is constant but for the body-rate rows and the leg rows; the bounds are set at every MPC step from the free
 // response Ψ ξ, the applied inputs and the car's felt reference.
 #pragma once
@@ -34,6 +37,7 @@ struct RowLayout {
   int braking_rows = 0;                           ///< per braking step: 3 translations × braking_segments
   int braking_first = 0, braking_stride = 1, braking_steps = 0;
   int legs_first = 0, leg_stride = 1, leg_steps = 0;  ///< six rows per leg step
+  int false_cue_first = 0, false_cue_steps = 0;       ///< six rows per false-cue step
   int total = 0;
 
   int workspace_row(int step) const { return workspace_first + rows_per_step * step; }
@@ -42,6 +46,8 @@ struct RowLayout {
   int body_rate_row(int move, int axis) const { return input_row(move, kInputs + 2 + axis); }
   int braking_row(int k) const { return braking_first + braking_rows * k; }
   int leg_row(int k) const { return legs_first + 6 * k; }
+  /// False-cue step k, axis (0 x, 1 y, 2 z): the row f̂ − s ≤ hi; the next row is f̂ + s ≥ lo.
+  int false_cue_row(int k, int axis) const { return false_cue_first + 6 * k + 2 * axis; }
   /// 0-based steps over Hc of the k-th braking step and leg step.
   int braking_step(int k) const { return (k + 1) * braking_stride - 1; }
   int leg_step(int k) const { return (k + 1) * leg_stride - 1; }
@@ -75,6 +81,11 @@ class ConstraintRows {
   /// canals on body rates.
   void set_rate_bounds(const Input& u_applied, const Eigen::VectorXd& vehicle_rate, const Eigen::VectorXd& reference,
                        const std::array<vestibular::CanalTiltGuard, 3>& canals);
+  /// The false-cue rows' bounds for the free response from ξ and the car's felt reference (ω̂, f̂
+  /// per step over Hp): where the car's felt f̂ at the step is within its threshold τ the platform's
+  /// is within ±F·τ beyond the slack, where it is beyond τ on one side the platform's is above
+  /// −F·τ (below F·τ) beyond it; F = false_cue_fraction. No allocation.
+  void set_false_cue_bounds(const Eigen::VectorXd& xi, const Eigen::VectorXd& reference);
   /// Keeps the bounds as they are now (set_felt_sign_bounds is what relax() takes back).
   void keep_plain();
   /// Felt-sign bounds on the surge and sway accelerations; returns whether any was set.
@@ -95,6 +106,8 @@ class ConstraintRows {
   lti::SparseRows psi_brake_rows_;         // the braking rows' free response
   Eigen::VectorXd psi_xi_, psi_brake_xi_;  // their values now
   double actuator_translation_scale_ = 0.0;
+  Eigen::MatrixXd psi_false_cue_;  // the false-cue rows' free response: f̂x, f̂y, f̂z per false-cue step (3K × 34)
+  Eigen::VectorXd psi_false_cue_xi_;       // its value now
   Eigen::MatrixXd euler_rates_;            // per move the three total Euler rates' rows of Λ (3Hu × n)
   std::vector<Eigen::Matrix3d> body_map_;  // per move R(φ̄, θ̄)
 };

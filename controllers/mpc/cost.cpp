@@ -89,6 +89,24 @@ CondensedCost condense_cost(const Prediction& p, const MpcSettings& s, const Eig
     h = 0.5 * (h + h.transpose()).eval();
     fxi += tu_p * tx;
   }
+
+  // The false-cue slacks (see the header): slack 3k + a is axis a's (x, y, z) at false_cue_steps[k].
+  const int ns = s.slacks();
+  cost.f_const = Eigen::VectorXd::Zero(nu + ns);
+  if (ns > 0) {
+    h.conservativeResize(nu + ns, nu + ns);
+    h.rightCols(ns).setZero();
+    h.bottomRows(ns).setZero();
+    for (int k = 0; k < ns; ++k) {
+      const double tau = s.otolith_threshold(k % 3), w = s.false_cue_weight;
+      h(nu + k, nu + k) = 2.0 * w / (tau * tau);
+      cost.f_const(nu + k) = w / tau;
+    }
+    for (Eigen::MatrixXd* m : {&fxi, &fref, &fu}) {
+      m->conservativeResize(nu + ns, Eigen::NoChange);
+      m->bottomRows(ns).setZero();
+    }
+  }
   return cost;
 }
 

@@ -12,11 +12,16 @@
 
 namespace otolith::mpc {
 
+// With the false-cue cost (MpcSettings::slacks() > 0) the QP's variables are the moves ΔU (n_u) and
+// then the slacks s (three per false-cue step: x, y, z), s ≥ 0, with the cost Σ w·(s/τ + (s/τ)²): H gains
+// the diagonal block 2w/τ², the linear term the constant w/τ (f_const), and the rows of f_xi, f_ref
+// and f_u for the slacks are zero.
 struct CondensedCost {
-  Eigen::MatrixXd h;      ///< (n × n), symmetric positive definite
-  Eigen::MatrixXd f_xi;   ///< (n × 34)
-  Eigen::MatrixXd f_ref;  ///< (n × 6·Hp): the felt outputs' reference (ω̂, f̂) per step
-  Eigen::MatrixXd f_u;    ///< (n × 8)
+  Eigen::MatrixXd h;        ///< (n × n), symmetric positive definite; n = n_u + slacks
+  Eigen::MatrixXd f_xi;     ///< (n × 34)
+  Eigen::MatrixXd f_ref;    ///< (n × 6·Hp): the felt outputs' reference (ω̂, f̂) per step
+  Eigen::MatrixXd f_u;      ///< (n × 8)
+  Eigen::VectorXd f_const;  ///< (n): the slacks' linear cost, zero for the moves
 };
 
 /// The cost for output weights `q` (MpcSettings::q while driving, q_rest at a standstill); throws

@@ -96,7 +96,7 @@ void LegRows::set_bounds(ConstraintRows& rows, int k) const {
 
 // Leg step k's rows of A, J(q̄_i)·Θ_i, and their bounds, from the kept J and c.
 void LegRows::set_step_rows(ConstraintRows& rows, int k) const {
-  rows.matrix().middleRows(layout_.leg_row(k), 6).noalias() =
+  rows.matrix().block(layout_.leg_row(k), 0, 6, theta_pose_.cols()).noalias() =
       leg_j_.middleCols<6>(6 * k) * theta_pose_.middleRows(6 * layout_.leg_step(k), 6);
   set_bounds(rows, k);
 }
@@ -116,7 +116,7 @@ bool LegRows::add_violated(qp::QpSolver& solver, ConstraintRows& rows, const Eig
   for (int k = 0; k < layout_.leg_steps; ++k) {
     if (on_[static_cast<std::size_t>(k)]) continue;
     const int i = layout_.leg_step(k);
-    const kinematics::Vec6 q = theta_pose_.middleRows<6>(6 * i) * plan;
+    const kinematics::Vec6 q = theta_pose_.middleRows<6>(6 * i) * plan.head(theta_pose_.cols());
     const kinematics::Vec6 l = leg_c_.segment<6>(6 * k) + leg_j_.middleCols<6>(6 * k) * q;
     if (l.maxCoeff() <= leg_max_ + tol && l.minCoeff() >= leg_min_ - tol) continue;
     turn_on(solver, rows, k);

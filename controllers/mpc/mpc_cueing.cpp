@@ -57,12 +57,13 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
       throw std::invalid_argument(std::string("mpc: QP setup failed: ") + qp::to_string(setup));
   }
 
-  const int nu = prediction.variables;
+  // The QP's variables: the moves, then the false-cue slacks (s ≥ 0).
+  const int nu = prediction.variables, n = nu + s.slacks();
   xi_ = Eigen::VectorXd::Zero(kAugmentedStates);
-  f_ = Eigen::VectorXd::Zero(nu);
+  f_ = Eigen::VectorXd::Zero(n);
   plan_ = Eigen::VectorXd::Zero(nu);
-  lb_ = Eigen::VectorXd::Zero(nu);
-  ub_ = Eigen::VectorXd::Zero(nu);
+  lb_ = Eigen::VectorXd::Zero(n);
+  ub_ = Eigen::VectorXd::Constant(n, ConstraintRows::kNoBound);
   for (int j = 0; j < s.hu; ++j) {
     lb_.segment(kInputs * j, kInputs) = -s.du_max;
     ub_.segment(kInputs * j, kInputs) = s.du_max;
@@ -153,7 +154,9 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   f_.noalias() = cost.f_xi * xi_;
   f_.noalias() -= cost.f_ref * reference_.felt();
   f_.noalias() += cost.f_u * u_applied_;
+  f_ += cost.f_const;
   rows_.set_state_bounds(xi_, u_applied_);
+  rows_.set_false_cue_bounds(xi_, reference_.felt());
   // The body-rate rows about the attitude predicted for each move: the present one for the first,
   // the last solved plan's for the instant each later move starts (its last step held beyond its
   // end), or the present one when there is no plan.
@@ -214,7 +217,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
 
   Input u_new;
   if (status == qp::SolveStatus::kSolved) {
-    plan_ = solver.solution();
+    plan_ = solver.solution().head(plan_.size());
     if (legs_.enabled()) legs_.plan_solved(xi_);
     plan_xi_ = xi_;
     have_plan_ = true;

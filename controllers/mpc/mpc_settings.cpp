@@ -143,6 +143,18 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
                        "where the car's felt f̂x (f̂y) over a move is beyond its threshold, the platform's surge "
                        "(sway) acceleration may not exceed this fraction of that threshold the other way (no "
                        "wrong-sign cue; see set_felt_sign_bounds); 0: no such bound"),
+      number_parameter("false_cue_weight", 0.0, 0.0, 1e6, "-",
+                       "false specific-force cues as a cost: at every false_cue_interval_s of the horizon, the "
+                       "platform's felt f̂x (f̂y, f̂z) beyond false_cue_fraction × its threshold where the car's felt "
+                       "f̂ is under the threshold (either side) or perceived the other way (that side) costs "
+                       "this × (e/τ + (e/τ)²), e the excess, τ the threshold (one slack variable per step and "
+                       "axis); 0: no such cost"),
+      number_parameter("false_cue_fraction", 0.9, 0.0, 10.0, "-",
+                       "with false_cue_weight > 0: the dead band of the false-cue cost as a fraction of the "
+                       "otolith threshold"),
+      number_parameter("false_cue_interval_s", 0.1, 0.001, 10.0, "s",
+                       "with false_cue_weight > 0: the false-cue cost at every step of the prediction horizon "
+                       "whose time from now is a multiple of this (rounded to whole MPC steps, at least one)"),
       number_parameter("leg_constraint_interval_s", 0.05, 0.001, 1.0, "s",
                        "workspace actuators or both: the leg rows are set at every constrained step whose time "
                        "from now is a multiple of this (rounded to whole MPC steps, at least one): the thesis "
@@ -286,9 +298,16 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
   s.du_max << rot_step, rot_step, rot_step, acc_step, acc_step, acc_step, tilt_step, tilt_step;
   for (int axis = 0; axis < 3; ++axis)
     s.canal_threshold(axis) = context.vestibular.canal[static_cast<std::size_t>(axis)].threshold_rad_s;
-  for (int axis = 0; axis < 2; ++axis)
+  for (int axis = 0; axis < 3; ++axis)
     s.otolith_threshold(axis) = context.vestibular.otolith[static_cast<std::size_t>(axis)].threshold_m_s2;
   s.felt_sign_fraction = p.number("felt_sign_fraction");
+  s.false_cue_weight = p.number("false_cue_weight");
+  s.false_cue_fraction = p.number("false_cue_fraction");
+  s.false_cue_steps.clear();
+  if (s.false_cue_weight > 0.0) {
+    const int stride = std::max(1, static_cast<int>(std::lround(p.number("false_cue_interval_s") / s.ts)));
+    for (int i = stride - 1; i < s.hp; i += stride) s.false_cue_steps.push_back(i);
+  }
   {
     // The share of the present deviation from the running mean kept at the start of step i.
     const double tau = p.number("reference_vibration_time_s");

@@ -51,9 +51,16 @@ struct MpcSettings {
   Eigen::Matrix<double, kConstrainedOutputs, 1> y_min, y_max;  ///< φ θ ψ px vx py vy pz vz, within the margin
   Eigen::Vector2d total_rate_limit;   ///< roll, pitch: total rate where no rotation may be felt
   Eigen::Vector3d canal_threshold;    ///< [rad/s]
-  Eigen::Vector2d otolith_threshold;  ///< x, y [m/s²]
+  Eigen::Vector3d otolith_threshold;  ///< x, y, z [m/s²]
   double rotation_felt_fraction = 0.8, rotation_cue_fraction = 0.6;
   double felt_sign_fraction = 0.5;
+  // The false-cue cost (docs/design/mpc.md#false-cue-cost): at each step of false_cue_steps (0-based
+  // over Hp) one slack per axis (x, y, z) on the platform's felt f̂ beyond false_cue_fraction × the
+  // threshold where the car's felt f̂ does not make that cue, weighed false_cue_weight·(s/τ + (s/τ)²).
+  double false_cue_weight = 0.0;  ///< 0: no false-cue cost (no slacks)
+  double false_cue_fraction = 0.9;
+  std::vector<int> false_cue_steps;
+  int slacks() const { return false_cue_weight > 0.0 ? 3 * static_cast<int>(false_cue_steps.size()) : 0; }
   double vertical_tilt_radius = 0.0;  ///< r of the tilt octagon [rad], 0: none
   double workspace_margin = 0.95;
   int braking_segments = 2;

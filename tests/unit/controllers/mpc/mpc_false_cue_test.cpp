@@ -1,0 +1,188 @@
+// The MPC's false-cue cost (docs/design/mpc.md#false-cue-cost): slack variables on the platform's
+// felt f̂x, f̂y, f̂z beyond a dead band where the car's felt f̂ does not make that cue.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <string>
+
+#include "controllers/evaluation/evaluation.hpp"
+#include "controllers/mpc/cueing_plant.hpp"
+#include "controllers/mpc/mpc_cueing.hpp"
+#include "controllers/vestibular/vestibular_model.hpp"
+#include "tests/common/configured_mpc.hpp"
+
+using namespace otolith;
+namespace m = otolith::mpc;
+using otolith::testing::configured_mpc;
+
+namespace {
+// The code defaults' moves: the thesis profile, six moves of eight inputs.
+constexpr int kMoves = 6 * m::kInputs;
+
+cueing::CueInput car(double f_x, double f_y) {
+  cueing::CueInput in;
+  in.specific_force = Vec3(f_x, f_y, -kGravity);
+  return in;
+}
+
+// The thesis profile with the shipped configuration's weights (config/otolith.yaml, 2026-12-24):
+// they render the car's braking with tilt as far as the rules allow.
+std::map<std::string, ParameterValue> false_cue_cost(double weight, double interval_s) {
+  std::map<std::string, ParameterValue> o;
+  o["weights_preset"].choice = "custom";
+  o["q_weights"].numbers = {3838.1, 862.38, 2358.7,  11.295, 24.67,  1681.9, 480.95, 115.33,
+                            25,     32.554, 0.14018, 0.2,    56.786, 30,     15};
+  o["s_weights"].numbers = {0.00010203, 110.23, 1320.6, 0.010922, 0.0001, 0.0001, 20, 31.86};
+  o["r_weights"].numbers = {0.00061741, 0.0001, 0.0001, 1.3648, 1.0e-05, 3.0898, 0.0020224, 31400};
+  o["terminal_weight"].numbers = {0.13332};
+  o["false_cue_weight"].numbers = {weight};
+  o["false_cue_interval_s"].numbers = {interval_s};
+  return o;
+}
+
+// A car braking at 4 m/s² for 3 s, then accelerating at 3 m/s² and swerving (a lateral sine): the
+// cab pitched nose down for the braking cannot tilt back within the tilt-rate limit before the car
+// accelerates, so the platform's felt f̂x is backwards while the car's is forwards.
+cueing::CueInput braking_then_swerve(int k) {
+  return car(k < 300 ? -4.0 : 3.0, k < 300 ? 0.0 : 3.0 * std::sin(0.02 * (k - 300)));
+}
+}  // namespace
+
+TEST(MpcFalseCueCost, AddsThreeSlacksAndSixRowsPerFalseCueStep) {
+  // GIVEN the thesis profile (Hp 18 at Ts 0.05 s) with the cost every 0.1 s: steps 2, 4, …, 18
+  cueing::CueingContext c;
+  const auto plain = configured_mpc(c);
+  const auto costed = configured_mpc(c, false_cue_cost(1.0, 0.1));
+  // THEN nine false-cue steps: 27 slacks after the 48 moves, 54 rows after the others
+  EXPECT_EQ(plain->variables(), kMoves);
+  EXPECT_EQ(costed->variables(), kMoves + 3 * 9);
+  EXPECT_EQ(costed->constraint_rows(), plain->constraint_rows() + 6 * 9);
+}
+
+// KKT: a slack's cost w·(s/τ + (s/τ)²) grows with s ≥ 0, and s enters only its own two rows (f̂ − s
+// ≤ hi, f̂ + s ≥ lo), so at the optimum s is the least that satisfies them: max(0, f̂ − hi, lo − f̂).
+// Whichever row carries a bound gives f̂'s free response; f̂ at the first false-cue step (t + Ts)
+// is then checked against a stand-alone otolith driven by the platform's specific force a + g·θ
+// (x), a − g·φ (y), the plant's small-angle input, at the loop rate.
+TEST(MpcFalseCueCost, EachSlackIsTheFeltExcessAndTheRowsPredictTheFeltForce) {
+  // GIVEN the cost at every step (0.05 s)
+  cueing::CueingContext c;
+  const auto dut = configured_mpc(c, false_cue_cost(5.0, 0.05));
+  const double band_x = 0.9 * c.vestibular.otolith[0].threshold_m_s2,
+               band_y = 0.9 * c.vestibular.otolith[1].threshold_m_s2;
+  const int n = dut->variables(), rows = dut->constraint_rows(), slacks = n - kMoves, first_row = rows - 2 * slacks;
+  ASSERT_EQ(slacks, 3 * 18);
+  Eigen::Vector2d predicted = Eigen::Vector2d::Zero();
+  bool have = false;
+  int positive = 0, records = 0;
+  dut->set_qp_observer([&](const m::QpRecord& q) {
+    if (q.info.status != qp::SolveStatus::kSolved) return;
+    ++records;
+    const Eigen::VectorXd& x = *q.solution;
+    const Eigen::MatrixXd& a = *q.constraint_matrix;
+    for (int k = 0; k < slacks; ++k) {
+      const int r = first_row + 2 * k, col = kMoves + k;
+      ASSERT_EQ(a(r, col), -1.0);
+      ASSERT_EQ(a(r + 1, col), 1.0);
+      const double felt_part = a.row(r).head(kMoves).dot(x.head(kMoves));  // f̂ less its free response
+      const double hi = (*q.constraint_upper)(r), lo = (*q.constraint_lower)(r + 1);
+      double excess = 0.0;
+      if (hi < 1e19) excess = std::max(excess, felt_part - hi);
+      if (lo > -1e19) excess = std::max(excess, lo - felt_part);
+      // THEN each slack is the felt excess beyond its band (to the solver's tolerance)
+      ASSERT_NEAR(x(col), excess, 1e-7) << "slack " << k;
+      positive += x(col) > 1e-6 ? 1 : 0;
+      if (k < 2) {
+        // the free response from whichever side is bounded: hi = F·τ − free, lo = −F·τ − free
+        const double band = k == 0 ? band_x : band_y;
+        const double free = hi < 1e19 ? band - hi : -band - lo;
+        predicted(k) = felt_part + free;
+      }
+    }
+    have = true;
+  });
+  vestibular::Otolith ox(c.vestibular.otolith[0], 0.01, false), oy(c.vestibular.otolith[1], 0.01, false);
+  dut->activate(PlatformState{}, car(0.0, 0.0));
+  PlatformState cmd;
+  int compared = 0;
+  double worst = 0.0;
+  for (int k = 0; k < 800; ++k) {
+    const bool check = k % 5 == 4 && have;  // the 5th tick after a solve ends at t + Ts
+    const Eigen::Vector2d expected = predicted;
+    ASSERT_EQ(dut->update(braking_then_swerve(k), 0.01, cmd), cueing::StepResult::kOk) << k;
+    // the platform's specific force over this tick: the commanded acceleration and tilt
+    const double fx = ox.step(cmd.acceleration(0) + kGravity * cmd.pose(4));
+    const double fy = oy.step(cmd.acceleration(1) - kGravity * cmd.pose(3));
+    if (check) {
+      // THEN the rows' f̂ at t + Ts is the felt force the platform's motion gives
+      worst = std::max({worst, std::abs(fx - expected(0)), std::abs(fy - expected(1))});
+      ++compared;
+    }
+  }
+  EXPECT_GT(records, 100);
+  EXPECT_GT(compared, 100);
+  EXPECT_GT(positive, 0) << "no slack was ever needed: the drive does not test the cost";
+  // (the otolith here holds each tick's end value where the plant ramps the input within the tick:
+  // 0.015 m/s² measured, against the 0.17 m/s² threshold)
+  EXPECT_LT(worst, 0.025) << "m/s²";
+}
+
+TEST(MpcFalseCueCost, EachSlackCostsWOverTauLinearlyAndWOverTauSquaredQuadratically) {
+  // GIVEN the cost with weight w = 3 at every 0.1 s
+  cueing::CueingContext c;
+  const double w = 3.0;
+  const auto dut = configured_mpc(c, false_cue_cost(w, 0.1));
+  Eigen::MatrixXd h;
+  Eigen::VectorXd f;
+  dut->set_qp_observer([&](const m::QpRecord& q) {
+    h = *q.hessian;
+    f = *q.linear_term;
+  });
+  PlatformState cmd;
+  ASSERT_EQ(dut->update(car(-2.0, 1.0), 0.01, cmd), cueing::StepResult::kOk);
+  ASSERT_EQ(h.rows(), kMoves + 27);
+  // THEN J = Σ w·(s/τ + (s/τ)²) = ½ sᵀ diag(2w/τ²) s + (w/τ)ᵀ s, the slacks uncoupled from the moves
+  for (int k = 0; k < 27; ++k) {
+    const double tau = c.vestibular.otolith[static_cast<std::size_t>(k % 3)].threshold_m_s2;
+    const int i = kMoves + k;
+    EXPECT_NEAR(h(i, i), 2.0 * w / (tau * tau), 1e-9) << k;
+    EXPECT_NEAR(f(i), w / tau, 1e-12) << k;
+    EXPECT_EQ(h.row(i).head(kMoves).cwiseAbs().maxCoeff(), 0.0) << k;
+    EXPECT_EQ(h.col(i).head(kMoves).cwiseAbs().maxCoeff(), 0.0) << k;
+    EXPECT_EQ(h.row(i).tail(27).cwiseAbs().sum(), h(i, i)) << k;
+  }
+}
+
+// The false surge and sway cues after two pulses of the car (3 m/s² forwards for 1 s from 1 s, then
+// 3 m/s² sideways for 1 s from 4 s; the evaluator's detector evaluation::is_false_cue on stand-alone
+// otoliths driven by the car's and the platform's specific force), without and with the cost: after
+// each pulse the plain MPC washes the cab out (surge and sway back, tilt back) faster than the
+// driver does not feel it, the washout felt the other way while the car's felt force has decayed.
+TEST(MpcFalseCueCost, FewerFalseCuesInTheWashoutAfterAPulse) {
+  cueing::CueingContext c;
+  auto count = [&](double weight) {
+    const auto dut = configured_mpc(c, false_cue_cost(weight, 0.05));
+    vestibular::Otolith px(c.vestibular.otolith[0], 0.01, false), py(c.vestibular.otolith[1], 0.01, false);
+    vestibular::Otolith vx(c.vestibular.otolith[0], 0.01, false), vy(c.vestibular.otolith[1], 0.01, false);
+    dut->activate(PlatformState{}, car(0.0, 0.0));
+    PlatformState cmd;
+    int false_cues = 0;
+    for (int k = 0; k < 800; ++k) {
+      const cueing::CueInput in = car(k >= 100 && k < 200 ? 3.0 : 0.0, k >= 400 && k < 500 ? 3.0 : 0.0);
+      EXPECT_EQ(dut->update(in, 0.01, cmd), cueing::StepResult::kOk) << k;
+      const double fx = px.step(cmd.acceleration(0) + kGravity * cmd.pose(4));
+      const double fy = py.step(cmd.acceleration(1) - kGravity * cmd.pose(3));
+      const double cx = vx.step(in.specific_force.x()), cy = vy.step(in.specific_force.y());
+      false_cues += evaluation::is_false_cue(cx, fx, c.vestibular.otolith[0].threshold_m_s2) ? 1 : 0;
+      false_cues += evaluation::is_false_cue(cy, fy, c.vestibular.otolith[1].threshold_m_s2) ? 1 : 0;
+    }
+    return false_cues;
+  };
+  const int without = count(0.0), with = count(10.0);
+  // THEN (the premise) the plain MPC's washout is felt, and the cost takes most of it away (measured
+  // 430 → 124 samples; what is left is the tilt's way back, bounded by the tilt-rate rule)
+  EXPECT_GT(without, 100);
+  EXPECT_LT(with, without / 2) << "without " << without;
+}
