@@ -313,6 +313,13 @@ algorithms:
     reference_vibration_time_s: 0.05
     reference_mean_time_s: 1.0
     felt_sign_fraction: 0.5                      # where the car's felt f̂x/f̂y is beyond its threshold, a_x/a_y ≤ half that threshold the other way
+    # False specific-force cues as a cost (issue 24): at every 0.1 s of the horizon the platform's felt
+    # f̂x, f̂y, f̂z beyond half its threshold where the car's felt force does not make that cue (under
+    # the threshold, or felt the other way) costs 10 × (e/τ + (e/τ)²). Why 10 / 0.5:
+    # docs/results/mpc.md#false-cue-cost
+    false_cue_weight: 10.0
+    false_cue_fraction: 0.5
+    false_cue_interval_s: 0.1
     leg_constraint_interval_s: 0.05              # workspace actuators/both: leg-length rows every 0.05 s of the horizon (platform-rate: every 5th step)
     leg_rows: violated                           # violated: a leg step's rows enter the QP only where the solution breaks them (the same optimum); all: every row in every QP
     workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve (and of each leg's half stroke)

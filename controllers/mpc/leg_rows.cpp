@@ -35,7 +35,7 @@ void LegRows::configure(const Prediction& prediction, const MpcSettings& s, cons
     // The rows at neutral, so that A is complete (and H's setup sees no zero rows) before the first step.
     const kinematics::Mat6 j0 = kinematics::jacobian(hexapod_, kinematics::Vec6::Zero());
     for (int k = 0; k < steps; ++k)
-      rows.matrix().middleRows(layout_.leg_row(k), 6) = j0 * theta_pose_.middleRows(6 * layout_.leg_step(k), 6);
+      rows.matrix().block(layout_.leg_row(k), 0, 6, nu) = j0 * theta_pose_.middleRows(6 * layout_.leg_step(k), 6);
   } else {
     theta_pose_.resize(0, nu);
     psi_pose_.resize(0, kXi);

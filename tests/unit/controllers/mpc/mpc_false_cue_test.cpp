@@ -10,8 +10,12 @@
 #include "controllers/evaluation/evaluation.hpp"
 #include "controllers/mpc/cueing_plant.hpp"
 #include "controllers/mpc/mpc_cueing.hpp"
+#include "controllers/vehicle/scenarios.hpp"
 #include "controllers/vestibular/vestibular_model.hpp"
+#include "server/config/server_config.hpp"
+#include "server/eval/eval_inputs.hpp"
 #include "tests/common/configured_mpc.hpp"
+#include "tests/unit/support/allocation_counter.hpp"
 
 using namespace otolith;
 namespace m = otolith::mpc;
@@ -186,3 +190,47 @@ TEST(MpcFalseCueCost, FewerFalseCuesInTheWashoutAfterAPulse) {
   EXPECT_GT(without, 100);
   EXPECT_LT(with, without / 2) << "without " << without;
 }
+
+TEST(MpcFalseCueCost, TheStepDoesNotAllocate) {
+  // GIVEN the cost at every step, warmed up (the first solves size the solver's work space)
+  cueing::CueingContext c;
+  const auto dut = configured_mpc(c, false_cue_cost(10.0, 0.05));
+  dut->activate(PlatformState{}, car(0.0, 0.0));
+  PlatformState cmd;
+  for (int k = 0; k < 100; ++k) ASSERT_EQ(dut->update(braking_then_swerve(k), 0.01, cmd), cueing::StepResult::kOk);
+  // THEN 700 more ticks (140 QPs, the slacks active after the braking) allocate nothing
+  const otolith::testing::AllocationGuard guard;
+  for (int k = 100; k < 800; ++k) ASSERT_EQ(dut->update(braking_then_swerve(k), 0.01, cmd), cueing::StepResult::kOk);
+  EXPECT_EQ(guard.count(), 0u);
+}
+
+// Issue 24's target: the shipped MPC's false surge and sway cues (evaluator's channel-samples) no
+// more than the classical washout's on every built-in drive, axis by axis. Before the false-cue cost
+// was shipped, the MPC had more on the slalom (f_x 22 against 0) and on mixed-drive (f_x 1,914
+// against 1,559) (docs/results/mpc.md#false-cue-cost).
+class MpcSpecificForceFalseCues : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(MpcSpecificForceFalseCues, NoMoreThanTheClassicalWashoutsWithTheShippedConfiguration) {
+  static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  const auto drive = vehicle::generate_scenario(GetParam(), 100.0);
+  const auto mpc = evaluation::evaluate(drive, server::make_configured_algorithm(config, "mpc"),
+                                        server::evaluation_settings(config));
+  const auto classical = evaluation::evaluate(drive, server::make_configured_algorithm(config, "classical"),
+                                              server::evaluation_settings(config));
+  EXPECT_LE(mpc.channel_false_cues[0], classical.channel_false_cues[0]) << "f_x";
+  EXPECT_LE(mpc.channel_false_cues[1], classical.channel_false_cues[1]) << "f_y";
+  EXPECT_EQ(mpc.violations, 0);
+  EXPECT_EQ(mpc.limiter_active_samples, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(BuiltInScenarios, MpcSpecificForceFalseCues, ::testing::ValuesIn([] {
+                           std::vector<std::string> names;
+                           for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
+                           return names;
+                         }()),
+                         [](const auto& info) {
+                           std::string n = info.param;
+                           for (auto& c : n)
+                             if (c == '-') c = '_';
+                           return n;
+                         });

@@ -771,8 +771,11 @@ TEST(MpcBraking, APlanThatRunsIntoABoundFastIsNotBrakedByTheLimiter) {
     EXPECT_EQ(r.violations, 0) << item;
     return r.limiter_active_samples;
   };
-  EXPECT_GT(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24:braking_segments=0"),
-            0);  // (the premise)
+  // (the premise, without the false-cue cost: with it the shipped weights do not run into the bound
+  // there, issue 24)
+  EXPECT_GT(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24:braking_segments=0:false_cue_weight=0"),
+            0);
+  EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24:false_cue_weight=0"), 0);
   EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24"), 0);
   EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=33"), 0);
 
