@@ -4,9 +4,13 @@
 
 #include <cmath>
 
+#include "controllers/evaluation/evaluation.hpp"
 #include "controllers/optimal/optimal_washout.hpp"
 #include "controllers/registry/algorithm_registry.hpp"
+#include "controllers/vehicle/scenarios.hpp"
 #include "controllers/vestibular/vestibular_model.hpp"
+#include "server/config/server_config.hpp"
+#include "server/eval/eval_inputs.hpp"
 
 using namespace otolith;
 using cueing::CueInput;
@@ -137,3 +141,40 @@ TEST(OptimalWashout, AStepOfForceNeverMovesThePlatformAgainstIt) {
         EXPECT_LE(w.anywhere, 1.5e-3) << name << " axis " << axis << " force " << force;
       }
 }
+
+// Issue 24 item 4: the optimal and nonlinear washouts' wrong-way onset, bounded. Measured
+// (2026-12-24, shipped configuration; docs/results/washout-defaults.md#wrong-way-onset): from 0.5 s
+// before to 1.5 s after the car's felt force first passes its threshold, the cab moves the wrong way
+// by at most 1.4 mm (steady-corner's sway, for 1.3 s) and is felt the wrong way by at most
+// 0.054 m/s², a third of the 0.17 m/s² threshold: not perceived. (The issue measured 3–5 mm and
+// 7–10 mm with the washouts' settings of its day.)
+class WrongWayOnsetOnScenario : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(WrongWayOnsetOnScenario, UnderTwoMillimetresAndNotFelt) {
+  static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  struct Case {
+    const char* scenario;
+    int axis;  // 0 surge, 1 sway
+  };
+  for (const Case& c :
+       {Case{"full-throttle", 0}, Case{"step-brake", 0}, Case{"steady-corner", 1}, Case{"double-lane-change", 1}}) {
+    const auto r = evaluation::evaluate(vehicle::generate_scenario(c.scenario, 100.0),
+                                        server::make_configured_algorithm(config, GetParam()),
+                                        server::evaluation_settings(config));
+    const double threshold = config.context.vestibular.otolith[static_cast<std::size_t>(c.axis)].threshold_m_s2;
+    std::size_t onset = 0;
+    while (onset < r.samples.size() && std::abs(r.samples[onset].felt_vehicle.specific_force(c.axis)) <= threshold)
+      ++onset;
+    ASSERT_LT(onset, r.samples.size()) << c.scenario;
+    const double sign = r.samples[onset].felt_vehicle.specific_force(c.axis) > 0.0 ? 1.0 : -1.0;
+    double position = 0.0, felt = 0.0;
+    for (std::size_t k = onset > 50 ? onset - 50 : 0; k < std::min(onset + 150, r.samples.size()); ++k) {
+      position = std::min(position, sign * r.samples[k].command.pose(c.axis));
+      felt = std::min(felt, sign * r.samples[k].felt_platform.specific_force(c.axis));
+    }
+    EXPECT_GE(position, -0.002) << c.scenario << " " << GetParam();
+    EXPECT_GE(felt, -0.5 * threshold) << c.scenario << " " << GetParam();
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(OptimalWashouts, WrongWayOnsetOnScenario, ::testing::Values("optimal", "nonlinear"));
