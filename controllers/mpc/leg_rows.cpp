@@ -35,7 +35,7 @@ void LegRows::configure(const Prediction& prediction, const MpcSettings& s, cons
     // The rows at neutral, so that A is complete (and H's setup sees no zero rows) before the first step.
     const kinematics::Mat6 j0 = kinematics::jacobian(hexapod_, kinematics::Vec6::Zero());
     for (int k = 0; k < steps; ++k)
-      rows.matrix().middleRows(layout_.leg_row(k), 6) = j0 * theta_pose_.middleRows(6 * layout_.leg_step(k), 6);
+      rows.matrix().block(layout_.leg_row(k), 0, 6, nu) = j0 * theta_pose_.middleRows(6 * layout_.leg_step(k), 6);
   } else {
     theta_pose_.resize(0, nu);
     psi_pose_.resize(0, kXi);
@@ -96,7 +96,7 @@ void LegRows::set_bounds(ConstraintRows& rows, int k) const {
 
 // Leg step k's rows of A, J(q̄_i)·Θ_i, and their bounds, from the kept J and c.
 void LegRows::set_step_rows(ConstraintRows& rows, int k) const {
-  rows.matrix().middleRows(layout_.leg_row(k), 6).noalias() =
+  rows.matrix().block(layout_.leg_row(k), 0, 6, theta_pose_.cols()).noalias() =
       leg_j_.middleCols<6>(6 * k) * theta_pose_.middleRows(6 * layout_.leg_step(k), 6);
   set_bounds(rows, k);
 }
@@ -116,7 +116,7 @@ bool LegRows::add_violated(qp::QpSolver& solver, ConstraintRows& rows, const Eig
   for (int k = 0; k < layout_.leg_steps; ++k) {
     if (on_[static_cast<std::size_t>(k)]) continue;
     const int i = layout_.leg_step(k);
-    const kinematics::Vec6 q = theta_pose_.middleRows<6>(6 * i) * plan;
+    const kinematics::Vec6 q = theta_pose_.middleRows<6>(6 * i) * plan.head(theta_pose_.cols());
     const kinematics::Vec6 l = leg_c_.segment<6>(6 * k) + leg_j_.middleCols<6>(6 * k) * q;
     if (l.maxCoeff() <= leg_max_ + tol && l.minCoeff() >= leg_min_ - tol) continue;
     turn_on(solver, rows, k);
