@@ -5,17 +5,25 @@
 
 dds:
   domain: 0
-  # Fast DDS XML profile, relative to this file. The default is loopback-only (127.0.0.1, unicast,
-  # no multicast) so the demo and the tests never leave the machine. On a rig, point this at a
-  # profile for the rig's network, or set profile_file: "" and profile: "" for Fast DDS's defaults
-  # (multicast discovery on every interface). See docs/guide/rig.md#3-dds-on-the-rigs-network
-  profile_file: dds-loopback.xml
+  # Fast DDS XML profile, relative to this file. The default is this computer only (shared memory
+  # and UDP on 127.0.0.1: nothing the server sends leaves the machine), and it finds DDS and ROS 2
+  # participants on this computer with their stock configuration (Fast DDS, Cyclone DDS). On a rig
+  # with other computers, point this at a profile for the rig's network (dds-rig.xml), or set
+  # profile_file: "" and profile: "" for Fast DDS's defaults (every interface). See
+  # docs/guide/installing.md#dds-who-finds-whom and docs/guide/rig.md#3-dds-on-the-rigs-network.
+  # dds-loopback.xml: the same without shared memory.
+  profile_file: dds-same-host-shm.xml
   profile: otolith_loopback
   topics:
     vehicle_state: otolith/vehicle_state
     platform_command: otolith/platform_command
     cueing_status: otolith/cueing_status
     actuator_command: otolith/actuator_command   # the same motion per leg (docs/reference/dds.md)
+    drive_status: otolith/drive_status           # `otolith drive`'s state, shown in /api/status (docs/guide/drive.md)
+    # Prediction inputs a simulator may publish (docs/guide/preview.md): its own preview of the car's
+    # next seconds, and the driver's pedals and steering wheel. The server works without them.
+    vehicle_preview: otolith/VehiclePreview
+    driver_input: otolith/DriverInput
   # Where the vehicle's motion comes from: otolith (otolith::VehicleState on topics.vehicle_state)
   # or ros2_imu (sensor_msgs/msg/Imu, optionally with nav_msgs/msg/Odometry, from a ROS 2 node on
   # this DDS domain: CARLA's ROS bridge, Gazebo, AWSIM, an IMU driver; no ROS needed here). See
@@ -63,7 +71,8 @@ engage:
 http:
   listen: 127.0.0.1:8080    # dashboard and HTTP API; "" disables them. Loopback only by default.
   token: ""                 # when set, every state-changing request needs "Authorization: Bearer <token>"
-  sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); a rig: /var/lib/otolith/sessions
+  sessions_dir: /tmp/otolith-sessions   # recorded sessions (ENGAGE to PARK); installed (the package, cmake --install):
+                            # /var/lib/otolith/sessions, the service's state directory (docs/guide/installing.md)
   max_session_mb: 200       # a session's CSV stops growing beyond this (its metrics still cover it all)
   max_session_mcap_mb: 1000 # its MCAP (about 5x the CSV per row: 1000 MB is about 100 min at 100 Hz)
   max_sessions_total_mb: 3000  # all sessions together: the oldest are deleted first, keeping room for one more
@@ -75,6 +84,13 @@ http:
   allowed_hosts: []         # Host names besides the listen address, "name" or "name:port" (e.g. a reverse proxy's)
   allowed_origins: []       # Origins besides the dashboard's own (http://<Host>) for POST/PUT and /ws, e.g. "https://rig.example"
   allow_unauthenticated: false
+
+# Alert rules every dashboard page evaluates on the stream (docs/guide/dashboard.md#alert-rules):
+# a signal of the frame (in the units the dashboard shows), above or below a value, for_s seconds.
+# dashboard:
+#   alerts:
+#     - {name: loop jitter, signal: timing.period_jitter_p99_us, above: 500, for_s: 2}
+#     - {name: little headroom, signal: headroom, below: 10}
 
 platform:
   # Workspace of the Chalmers simulator [T Tables 2.1, 2.2]. Another rig: its own limits here.
@@ -143,9 +159,9 @@ algorithms:
     tilt_tracking_gain_1_s: 5.0
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     tilt_felt_rate_fraction: 0.8   # tilt slowed so the canals feel at most 80 % of their threshold (canal guard); 0.85 and 0.9 leave 7 and 9 false roll cues on the slalom (the others are at 0.9)
-    # Yaw (the third elements): chosen by `otolith tune` on 2026-12-18; how:
-    # docs/results/tuning.md#classical-yaw
-    rotation_scale: [0.5, 0.5, 0.28]
+    # Yaw (the third elements): chosen by `otolith tune` on 2026-12-18, re-chosen on 2026-12-23 over
+    # the ten built-in scenarios; how: docs/results/tuning.md#classical-yaw
+    rotation_scale: [0.5, 0.5, 0.23]
     rotation_limit_deg_s: [20.0, 20.0, 25.0]
     rotation_hp_frequency_rad_s: [1.0, 1.0, 0.5]
     rotation_hp_damping: [1.0, 1.0, 0.9]
@@ -297,6 +313,13 @@ algorithms:
     reference_vibration_time_s: 0.05
     reference_mean_time_s: 1.0
     felt_sign_fraction: 0.5                      # where the car's felt f̂x/f̂y is beyond its threshold, a_x/a_y ≤ half that threshold the other way
+    # False specific-force cues as a cost (issue 24): at every 0.1 s of the horizon the platform's felt
+    # f̂x, f̂y, f̂z beyond half its threshold where the car's felt force does not make that cue (under
+    # the threshold, or felt the other way) costs 10 × (e/τ + (e/τ)²). Why 10 / 0.5:
+    # docs/results/mpc.md#false-cue-cost
+    false_cue_weight: 10.0
+    false_cue_fraction: 0.5
+    false_cue_interval_s: 0.1
     leg_constraint_interval_s: 0.05              # workspace actuators/both: leg-length rows every 0.05 s of the horizon (platform-rate: every 5th step)
     leg_rows: violated                           # violated: a leg step's rows enter the QP only where the solution breaks them (the same optimum); all: every row in every QP
     workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve (and of each leg's half stroke)
