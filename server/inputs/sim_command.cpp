@@ -44,7 +44,8 @@ int run_sim(const std::vector<std::string>& args, const std::string& default_con
   if (o.has("--help")) {
     std::cout << usage_text(
                      "otolith sim (--scenario NAME | --csv FILE | --mcap FILE) [--rate HZ] [--loop] [--domain N] "
-                     "[--preview S [--preview-rate HZ]]",
+                     "[--config FILE]\n"
+                     "            [--preview S [--preview-rate HZ] [--preview-fault F]] [--no-driver-input]",
                      specs)
               << "\nPublishes VehicleState over DDS; stamp_ns is this host's CLOCK_MONOTONIC. With the driver's\n"
                  "inputs in the motion (the built-in scenarios; a CSV's throttle,brake,steering_wheel,\n"

@@ -252,5 +252,11 @@ TEST(Cli, BadArgumentsAndBadFilesGiveOneLineAndExitTwo) {
   for (const std::string command : {"serve", "sim", "scenarios", "algorithms"}) {
     ChildProcess p(OTOLITH_BINARY, {command, "--help"}, temp_path("help-" + command + ".log"));
     EXPECT_EQ(p.wait(10.0), 0) << command;
+    if (command == "sim") {  // the synopsis names every option (it left out --config and three more)
+      const std::string log = p.log(), synopsis = log.substr(0, log.find("options:"));
+      for (const char* option : {"--scenario", "--csv", "--mcap", "--rate", "--loop", "--domain", "--config",
+                                 "--preview", "--preview-rate", "--preview-fault", "--no-driver-input"})
+        EXPECT_NE(synopsis.find(option), std::string::npos) << option << " missing from: " << synopsis;
+    }
   }
 }
