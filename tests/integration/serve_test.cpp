@@ -5,6 +5,8 @@
 #include <signal.h>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <limits>
 
 #include "dds_harness.hpp"
@@ -253,7 +255,10 @@ TEST(Cli, BadArgumentsAndBadFilesGiveOneLineAndExitTwo) {
     ChildProcess p(OTOLITH_BINARY, {command, "--help"}, temp_path("help-" + command + ".log"));
     EXPECT_EQ(p.wait(10.0), 0) << command;
     if (command == "sim") {  // the synopsis names every option (it left out --config and three more)
-      const std::string log = p.log(), synopsis = log.substr(0, log.find("options:"));
+      std::ifstream out(temp_path("help-sim.log") + ".out");  // stdout (ChildProcess::log() is stderr)
+      const std::string log{std::istreambuf_iterator<char>(out), std::istreambuf_iterator<char>()};
+      const std::string synopsis = log.substr(0, log.find("options:"));
+      EXPECT_NE(synopsis.find("usage: otolith sim"), std::string::npos) << log;
       for (const char* option : {"--scenario", "--csv", "--mcap", "--rate", "--loop", "--domain", "--config",
                                  "--preview", "--preview-rate", "--preview-fault", "--no-driver-input"})
         EXPECT_NE(synopsis.find(option), std::string::npos) << option << " missing from: " << synopsis;
