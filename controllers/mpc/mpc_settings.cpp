@@ -296,6 +296,8 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
     if (tau > 0.0)
       for (int i = 0; i < s.hp; ++i) s.vibration_keep[static_cast<std::size_t>(i)] = std::exp(-i * s.ts / tau);
     s.mean_gain = 1.0 - std::exp(-s.ts / p.number("reference_mean_time_s"));
+    s.vibration_time_s = tau;
+    s.mean_gain_dt = 1.0 - std::exp(-s.dt / p.number("reference_mean_time_s"));
   }
   {
     // The prediction sources (docs/design/prediction.md).

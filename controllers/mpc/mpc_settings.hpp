@@ -38,6 +38,8 @@ struct MpcSettings {
   int bicycle_stride = 1;                     ///< MPC steps per bicycle-model step (about 0.05 s)
   std::vector<double> vibration_keep;         ///< per step: the share of the present deviation kept (1: held)
   double mean_gain = 0.0;                     ///< 1 − exp(−Ts/reference_mean_time_s)
+  double vibration_time_s = 0.0;              ///< reference_vibration_time_s (0: held)
+  double mean_gain_dt = 0.0;                  ///< 1 − exp(−dt/reference_mean_time_s): per loop tick
   double standstill_speed = 0.1;              ///< [m/s], 0: no standstill reference
   prediction::PredictionSettings prediction;  ///< the preview, route memory and pedal model
 

@@ -1,6 +1,7 @@
 #include "controllers/mpc/reference.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "controllers/lti/discretize.hpp"
 
@@ -110,19 +111,42 @@ void FeltReference::build(const cueing::CueInput& input, const prediction::CarFu
     }
     return;
   }
-  // The sources' share at the loop rate (their futures vary within a step), the model's the rest.
-  future->fill(input_, source_w_);
+  // The sources' share at the loop rate (their futures vary within a step), the model's the rest;
+  // beyond the preview's end its share continues from its last point with the model.
+  const prediction::PreviewEnd end = future->fill(input_, source_w_, held_mean_, s.mean_gain_dt);
   const double model = 1.0 - source;
   Eigen::Index k = 0;
   for (int i = 0; i < s.hp; ++i) {
     VestibularInput w;
     for (int t = 0; t < s.steps_per_mpc; ++t, ++k) {
       w = source_w_.col(k) + model * model_w_.col(i);
+      if (k >= end.column) w += end.weight * continue_preview(end, k, i);
       vest_step(a_dt_rows_, b_dt_rows_, w, x);
     }
     set_step(i, x);
     vehicle_rate_.segment<3>(3 * i) = w.tail<3>();  // the rate at the step's end
   }
+}
+
+// The preview's continuation at loop tick k (in MPC step i) beyond its end, what the model predicts
+// from its last point L at τ_e as from a present sample: f_x, f_y and the yaw rate L plus the
+// change the model predicts from τ_e on (the pedals' lag, the single-track model's a_x, a_y, r:
+// model_w_ less its vibration decay), f_z and the roll and pitch rates decaying from L to the
+// model's running mean at τ_e (PreviewEnd::mean) with reference_vibration_time_s. Was: L held.
+VestibularInput FeltReference::continue_preview(const prediction::PreviewEnd& end, Eigen::Index k, int i) const {
+  const MpcSettings& s = *settings_;
+  const int from = std::min<int>(static_cast<int>(end.column / s.steps_per_mpc), s.hp - 1);
+  auto trend = [&](int c, int step) {
+    double v = model_w_(c, step);
+    if (c == 0) v -= (vib_now_(0) - held_mean_(0)) * s.vibration_keep[static_cast<std::size_t>(step)];
+    return v;
+  };
+  VestibularInput w = end.last;
+  for (int c : {0, 1, 5}) w(c) += trend(c, i) - trend(c, from);
+  const double ahead = static_cast<double>(k) * s.dt - end.tau;
+  const double keep = s.vibration_time_s > 0.0 ? std::exp(-ahead / s.vibration_time_s) : 1.0;
+  for (int c : {2, 3, 4}) w(c) = end.mean(c) + (end.last(c) - end.mean(c)) * keep;
+  return w;
 }
 
 // The model's input for each MPC step (model_w_): method 1 holds the present, methods 2 and 3 run
@@ -142,6 +166,7 @@ void FeltReference::predict_model(const cueing::CueInput& input, const predictio
     // and pitch rates decaying to their running mean with reference_vibration_time_s).
     const VestibularInput now = w;
     update_held_mean(now);
+    vib_now_ = now;
     for (int i = 0; i < s.hp; ++i) {
       decay_vibration(now, i, w);
       VestibularInput v = w;
@@ -170,6 +195,7 @@ void FeltReference::predict_model(const cueing::CueInput& input, const predictio
   unexplained(1) = bias_y;
   unexplained(5) = bias_r;
   update_held_mean(unexplained);
+  vib_now_ = unexplained;
   VestibularInput held = unexplained;
   // The model is stepped every `stride` MPC steps (about 0.05 s: one step for the thesis profile,
   // five for platform-rate) and its a_x, a_y, yaw rate interpolated linearly in between: its

@@ -59,6 +59,7 @@ class FeltReference {
   void predict_model(const cueing::CueInput& input, const prediction::CarFuture* future);
   void update_held_mean(const VestibularInput& value);
   void decay_vibration(const VestibularInput& now, int i, VestibularInput& held) const;
+  VestibularInput continue_preview(const prediction::PreviewEnd& end, Eigen::Index k, int i) const;
 
   const MpcSettings* settings_ = nullptr;
   Eigen::Matrix<double, 15, 15> a_c_, a_dt_;
@@ -76,6 +77,7 @@ class FeltReference {
   vehicle::BicycleInputs last_inputs_;
   bool have_last_inputs_ = false;
   VestibularInput held_mean_ = VestibularInput::Zero();
+  VestibularInput vib_now_ = VestibularInput::Zero();  // what decay_vibration decays, this step
   bool have_held_mean_ = false;
 };
 

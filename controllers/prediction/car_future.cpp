@@ -139,18 +139,27 @@ Predictor CarFuture::predictor() const {
   return Predictor::kModel;
 }
 
-void CarFuture::fill(const FeltInput& now, Eigen::Ref<Matrix6X> out) const {
+PreviewEnd CarFuture::fill(const FeltInput& now, Eigen::Ref<Matrix6X> out, const FeltInput& mean,
+                           double mean_gain) const {
   out.setZero();
-  if (preview_weight_ > 0.0) fill_preview(now, preview_weight_, out);
+  PreviewEnd end;
+  end.column = out.cols();
+  if (preview_weight_ > 0.0) end = fill_preview(now, preview_weight_, out, mean, mean_gain);
   const double route = (1.0 - preview_weight_) * route_weight();
   if (route > 0.0) route_.add_prediction(now, dt_, route, out);
+  return end;
 }
 
 // Piecewise linear through the present (τ = 0) and the preview's samples still ahead (τ_i = dt_i −
-// the preview's age), the last held beyond its end.
-void CarFuture::fill_preview(const FeltInput& now, double weight, Eigen::Ref<Matrix6X> out) const {
+// the preview's age), up to its last; beyond it nothing (the caller's model continues from there).
+PreviewEnd CarFuture::fill_preview(const FeltInput& now, double weight, Eigen::Ref<Matrix6X> out, const FeltInput& mean,
+                                   double mean_gain) const {
   const VehiclePreview& p = preview_;
   const double age = static_cast<double>(present_stamp_ns_ - p.stamp_ns) * 1e-9;
+  PreviewEnd end;
+  end.column = out.cols();
+  end.weight = weight;
+  end.mean = mean;
   double tau_a = 0.0;
   FeltInput a = now;
   std::size_t next = 0;
@@ -174,13 +183,18 @@ void CarFuture::fill_preview(const FeltInput& now, double weight, Eigen::Ref<Mat
         beyond = true;
     }
     if (beyond) {
-      out.col(k) += weight * a;
-    } else {
-      const double span = tau_b - tau_a;
-      const double u = span > 0.0 ? (tau - tau_a) / span : 1.0;
-      out.col(k) += weight * ((1.0 - u) * a + u * b);
+      end.column = k;
+      end.last = a;
+      end.tau = tau_a;
+      return end;
     }
+    const double span = tau_b - tau_a;
+    const double u = span > 0.0 ? (tau - tau_a) / span : 1.0;
+    const FeltInput w = (1.0 - u) * a + u * b;
+    out.col(k) += weight * w;
+    if (k > 0) end.mean += (w - end.mean) * mean_gain;
   }
+  return end;
 }
 
 }  // namespace otolith::prediction

@@ -68,6 +68,19 @@ struct PredictionStatus {
   std::array<bool, 4> has_ahead{};
 };
 
+/// Where the preview's share ends in a fill(): from `column` on (τ beyond its last point) out holds
+/// none of it, and the caller continues the preview's share (`weight`) from its last point `last`
+/// with its own model (docs/design/prediction.md#the-simulators-preview). `mean`: the running mean
+/// handed to fill() advanced through the preview up to its end (what the model's mean would be
+/// there). column = out.cols(): the preview covers the whole horizon, or has no share.
+struct PreviewEnd {
+  Eigen::Index column = 0;
+  double weight = 0.0;
+  double tau = 0.0;  ///< the last point's time ahead of the present
+  FeltInput last = FeltInput::Zero();
+  FeltInput mean = FeltInput::Zero();
+};
+
 class CarFuture {
  public:
   using Matrix6X = Eigen::Matrix<double, 6, Eigen::Dynamic>;
@@ -79,8 +92,11 @@ class CarFuture {
 
   /// The preview's and the route's share of the future (0: the model alone).
   double source_weight() const { return preview_weight_ + (1.0 - preview_weight_) * route_weight(); }
-  /// out.col(k) = α_p·preview(τ_k) + (1 − α_p)·α_r·route(τ_k), τ_k = k·dt, k = 0 the present.
-  void fill(const FeltInput& now, Eigen::Ref<Matrix6X> out) const;
+  /// out.col(k) = α_p·preview(τ_k) + (1 − α_p)·α_r·route(τ_k), τ_k = k·dt, k = 0 the present; the
+  /// preview's term only as far as it reaches (the returned PreviewEnd says where it stops). `mean`
+  /// is advanced through the preview by `mean_gain` per tick (PreviewEnd::mean).
+  PreviewEnd fill(const FeltInput& now, Eigen::Ref<Matrix6X> out, const FeltInput& mean = FeltInput::Zero(),
+                  double mean_gain = 0.0) const;
   /// The pedal model's share of the model's longitudinal prediction.
   double pedal_weight() const { return pedal_weight_; }
   const PedalModel& pedals() const { return pedals_; }
@@ -95,7 +111,8 @@ class CarFuture {
  private:
   PreviewVerdict judge(const VehiclePreview& p, const VehicleSample& present, std::int64_t stamp_ns,
                        std::uint64_t sequence) const;
-  void fill_preview(const FeltInput& now, double weight, Eigen::Ref<Matrix6X> out) const;
+  PreviewEnd fill_preview(const FeltInput& now, double weight, Eigen::Ref<Matrix6X> out, const FeltInput& mean,
+                          double mean_gain) const;
 
   PredictionSettings settings_;
   double dt_ = 0.01;

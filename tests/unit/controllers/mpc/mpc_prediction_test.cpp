@@ -10,6 +10,7 @@
 #include "controllers/mpc/mpc_cueing.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
 #include "controllers/vehicle/scenarios.hpp"
+#include "controllers/vestibular/vestibular_model.hpp"
 #include "tests/common/configured_mpc.hpp"
 #include "tests/unit/support/allocation_counter.hpp"
 
@@ -116,6 +117,96 @@ TEST(MpcPrediction, APreviewThatLiesNeverTakesTheCommandOutOfItsLimitsOrMakesItJ
   ASSERT_NE(status, nullptr);
   EXPECT_GT(status->preview_verdicts[static_cast<std::size_t>(prediction::PreviewVerdict::kInconsistent)], 0u);
   EXPECT_EQ(status->predictor, prediction::Predictor::kPedals);  // back on the model (with the pedals)
+}
+
+// A preview shorter than the horizon: beyond its last point the reference is what the MPC's own
+// model (method 1) predicts from that point as from a present sample — f_z and the roll and pitch
+// rates decaying from it to the model's running mean with reference_vibration_time_s, f_x, f_y
+// and the yaw rate held — not the point held (the defect: a bump's sample held for the rest of
+// the horizon). Known answer, derived by hand: against the same MPC holding everything
+// (reference_vibration_time_s 0), with the preview's whole share (no route, no pedals), the
+// reference differs by the vestibular model's zero-state response (a stand-alone model at the loop
+// rate) to δw_k = δ·(μ − 1)·(1 − e^(−(τ_k − τ_e)/τ_v)) on those three signals for τ_k beyond the
+// preview's end τ_e, 0 before: the present settled at m, the preview m + δ from its first point
+// (linear from the present before it), the model's running mean m advanced through the preview's
+// ticks 1 … 29 by g = 1 − e^(−dt/T_mean) per tick to m + δ·μ.
+TEST(MpcPrediction, BeyondAShortPreviewsEndTheReferenceIsTheModelsPredictionFromItsLastPoint) {
+  const double dt = 0.01, tau_v = 0.1, mean_time = 1.0, tau_e = 0.295;
+  VehicleSample settled;
+  settled.velocity = Vec3(20.0, 0.0, 0.0);
+  settled.specific_force = Vec3(0.3, 1.2, -kGravity);
+  settled.angular_velocity = Vec3(0.0, 0.0, 0.06);
+  Eigen::Matrix<double, 6, 1> delta;
+  delta << 0.5, 0.4, 0.3, 0.03, 0.05, 0.02;  // (f_x, f_y, f_z, ω_x, ω_y, ω_z) of the preview from 0.05 s
+  // The preview: points at 0.05 … 0.25 s and its last at 0.295 s, well inside the 0.9 s horizon.
+  auto preview_at = [&](std::size_t k) {
+    prediction::VehiclePreview p;
+    p.state_sequence_number = k + 1;
+    p.sequence_number = k + 1;
+    p.stamp_ns = stamp(static_cast<double>(k) * dt);
+    const bool last_tick = k == 100;
+    for (double t : {0.05, 0.1, 0.15, 0.2, 0.25, tau_e}) {
+      prediction::PreviewPoint& q = p.samples[p.count++];
+      q.dt_s = t;
+      q.specific_force = settled.specific_force + (last_tick ? Vec3(delta.head<3>()) : Vec3::Zero());
+      q.angular_velocity = settled.angular_velocity + (last_tick ? Vec3(delta.tail<3>()) : Vec3::Zero());
+      q.velocity = settled.velocity;
+    }
+    return p;
+  };
+  auto reference_of = [&](double vibration_time) {
+    std::map<std::string, ParameterValue> o;
+    o["reference_method"] = choice("1");
+    o["profile"] = choice("thesis");
+    o["reference_vibration_time_s"] = number(vibration_time);
+    o["reference_mean_time_s"] = number(mean_time);
+    cueing::CueingContext c;
+    auto dut = configured_mpc(c, o);
+    dut->activate(PlatformState{}, settled);
+    PlatformState cmd;
+    for (std::size_t k = 0; k <= 100; ++k) {  // tick 100: an MPC step, the preview's share 1 (0.5 s blend)
+      const prediction::VehiclePreview p = preview_at(k);
+      prediction::FutureView view;
+      view.preview = &p;
+      view.state_sequence = k + 1;
+      view.state_stamp_ns = p.stamp_ns;
+      dut->observe_future(view);
+      EXPECT_EQ(dut->update(settled, dt, cmd), cueing::StepResult::kOk) << k;
+    }
+    const auto* status = dut->prediction_status();
+    EXPECT_EQ(status->preview_weight, 1.0);
+    EXPECT_EQ(status->preview, prediction::PreviewVerdict::kUsed);
+    return Eigen::VectorXd(dut->reference());
+  };
+  const Eigen::VectorXd held = reference_of(0.0), decayed = reference_of(tau_v);
+  ASSERT_EQ(held.size(), 6 * 18);
+  // The running mean through the preview's ticks 1 … 29 (τ_k = k·dt ≤ τ_e; k = 0 is the present).
+  const double g = 1.0 - std::exp(-dt / mean_time);
+  double mu = 0.0;
+  for (int k = 1; k * dt <= tau_e; ++k) mu += (std::min(1.0, k * dt / 0.05) - mu) * g;
+  EXPECT_GT(1.0 - mu, 0.5);  // (the mean far from the preview's last point)
+  vestibular::VestibularSystem felt(vestibular::reid_nahon_parameters(), dt, false);
+  double largest = 0.0;
+  int k = 0;
+  for (int i = 0; i < 18; ++i) {
+    for (int t = 0; t < 5; ++t, ++k) {
+      Eigen::Matrix<double, 6, 1> dw = Eigen::Matrix<double, 6, 1>::Zero();
+      const double ahead = k * dt - tau_e;
+      if (ahead > 0.0)
+        for (int c : {2, 3, 4}) dw(c) = delta(c) * (mu - 1.0) * (1.0 - std::exp(-ahead / tau_v));
+      felt.step(Vec3(dw(0), dw(1), dw(2) - kGravity), Vec3(dw(3), dw(4), dw(5)));
+    }
+    // (the stand-alone model's output at a call is its state after the earlier calls' inputs:
+    // reference step i, after the inputs of ticks 0 … 5i + 4, is the next call's, on a copy)
+    vestibular::VestibularSystem copy = felt;
+    const vestibular::Sensation after = copy.step(Vec3(0.0, 0.0, -kGravity), Vec3::Zero());
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_NEAR(decayed(6 * i + a) - held(6 * i + a), after.angular_velocity(a), 1e-9) << "step " << i;
+      EXPECT_NEAR(decayed(6 * i + 3 + a) - held(6 * i + 3 + a), after.specific_force(a), 1e-9) << "step " << i;
+    }
+    largest = std::max({largest, std::abs(after.specific_force.z()), std::abs(after.angular_velocity.y())});
+  }
+  EXPECT_GT(largest, 0.005);  // (a difference a held last point would not show)
 }
 
 TEST(MpcPrediction, UpdateWithEverySourceDoesNotAllocate) {
