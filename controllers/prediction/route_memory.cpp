@@ -8,7 +8,10 @@ namespace otolith::prediction {
 namespace {
 constexpr double kMovingSpeed = 0.5;     // [m/s]: slower is standing (waiting at a stop)
 constexpr double kRatioSpeed = 1.0;      // the speed ratio is measured above this lap speed
-constexpr double kErrorTime = 0.3;       // [s] low-pass of the disagreement
+constexpr double kErrorTime = 0.3;       // [s] low-pass of the disagreement as it grows
+constexpr double kForgetTime = 2.0;      // [s] … and as it shrinks: a lap that disagreed is not trusted
+                                         // again at its first coincidental agreement (another route)
+constexpr double kStopReach = 1.0;       // [m]: a standing present is at the lap's stop this close ahead
 constexpr double kMinInformation = 0.1;  // share of the rise rate where the lap says nothing
 double keep(double dt, double tau) {
   return tau > 0.0 ? std::exp(-dt / tau) : 0.0;
@@ -91,7 +94,10 @@ double ratio_of(double v, double v_lap) {
 void RouteTracker::observe(const VehicleSample& present, double dt) {
   if (!enabled()) return;
   const double v = std::max(present.velocity.x(), 0.0);
-  if (speed_ >= 0.0) distance_ += 0.5 * (v + speed_) * dt;  // (the first sample is the start: distance 0)
+  // The distance driven over this tick (the first sample is the start: distance 0).
+  const double moved = speed_ >= 0.0 ? 0.5 * (v + speed_) * dt : 0.0;
+  const double before = distance_;
+  distance_ += moved;
   speed_ = v;
   FeltInput now;
   now << present.specific_force + Vec3(0.0, 0.0, kGravity), present.angular_velocity;
@@ -103,10 +109,21 @@ void RouteTracker::observe(const VehicleSample& present, double dt) {
     const double last = static_cast<double>(lap.speed.size() - 1);
     const double v_lap = lap_value(lap.speed, f.index);
     if (v_lap > kMovingSpeed) {
-      // The lap's time advances by the speed ratio, corrected towards the present's distance.
-      const double ds = distance_ - lap_value(lap.distance, f.index);
-      const double step = dt * (v + s.distance_gain_per_s * ds) / v_lap / lap.dt_s;
+      // The lap advances by the distance the present drove this tick, corrected towards the present's
+      // distance where it was before it (was: the distance after it, which kept every lap one tick of
+      // driving ahead of the present for good).
+      const double ds = before - lap_value(lap.distance, f.index);
+      const double step = (moved + dt * s.distance_gain_per_s * ds) / v_lap / lap.dt_s;
       f.index += std::clamp(step, 0.0, 3.0 * dt / lap.dt_s);
+      if (v < kMovingSpeed) {
+        // The present stands where the lap still rolls: at the lap's stop if it lies within
+        // kStopReach ahead (the pull alone only approaches it).
+        auto k = static_cast<std::size_t>(std::ceil(f.index));
+        while (k + 1 < lap.speed.size() && lap.speed[k] > kMovingSpeed && lap.distance[k] - distance_ <= kStopReach)
+          ++k;
+        if (k < lap.speed.size() && lap.speed[k] <= kMovingSpeed && lap.distance[k] - distance_ <= kStopReach)
+          f.index = static_cast<double>(k);
+      }
     } else if (v < kMovingSpeed) {
       f.index += dt / lap.dt_s;  // both standing: the lap's stop runs its course with the present's
     } else {
@@ -126,7 +143,7 @@ void RouteTracker::observe(const VehicleSample& present, double dt) {
     double e2 = (ex * ex + ey * ey + er * er) / 3.0;
     const bool at_limit = (ratio <= 0.5 || ratio >= 2.0) && v > 3.0;
     if (at_limit || f.index >= last) e2 = 9.0;  // another speed altogether, or past the lap's end
-    f.error += (e2 - f.error) * (1.0 - keep(dt, kErrorTime));
+    f.error += (e2 - f.error) * (1.0 - keep(dt, e2 > f.error ? kErrorTime : kForgetTime));
     const double agreement = std::clamp(2.0 - std::sqrt(f.error), 0.0, 1.0);
     const double information =
         std::clamp(std::max({std::abs(w(0)) / s.force_tolerance_m_s2, std::abs(w(1)) / s.force_tolerance_m_s2,

@@ -44,7 +44,7 @@ prediction::RouteSettings settings() {
 
 // DISABLED (2026-12-23, first run): worst errors 0.059 m/s² and 0.0036 rad/s against bounds of
 // 0.05 and 0.003 (issue 29).
-TEST(RouteMemory, DISABLED_ALapReplayedTenPercentFasterPredictsThePresentsOwnFuture) {
+TEST(RouteMemory, ALapReplayedTenPercentFasterPredictsThePresentsOwnFuture) {
   // GIVEN a lap at 15 m/s and a present car driving the same route at 16.5 m/s (ratio 1.1)
   const auto laps = prediction::make_route_laps({{"lap", drive(15.0, 30.0)}});
   RouteTracker dut;
@@ -75,7 +75,7 @@ TEST(RouteMemory, DISABLED_ALapReplayedTenPercentFasterPredictsThePresentsOwnFut
 
 // DISABLED (2026-12-23, first run): the confidence in a lap of another route peaks at 0.31
 // (bound 0.05): route memory's confidence does not yet drop fast enough (issue 29).
-TEST(RouteMemory, DISABLED_ALapOfAnotherRouteLosesTheConfidence) {
+TEST(RouteMemory, ALapOfAnotherRouteLosesTheConfidence) {
   // GIVEN a lap of the weave and a present car on a route that turns the other way, steadily
   const auto laps = prediction::make_route_laps({{"lap", drive(15.0, 30.0)}});
   RouteTracker dut;
