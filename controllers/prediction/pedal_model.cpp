@@ -22,16 +22,21 @@ double PedalModel::brake_demand_n() const {
 
 void PedalModel::observe(const DriverControls& driver, double speed_m_s, double dt_s) {
   if (!driver.valid) return;
-  driver_ = driver;
   const double v = std::max(speed_m_s, 0.0);
   if (!have_) {
+    driver_ = driver;
     drive_ = drive_demand_n(v);
     brake_ = brake_demand_n();
     have_ = true;
     return;
   }
+  // The forces at this sample's instant: the lags' response to the pedals held since the last
+  // sample; this sample's pedals act from now on (a sample's pedals are its inputs over the next
+  // tick, controllers/vehicle/scenarios.cpp). Was: this sample's pedals already a tick in, which
+  // left the prediction a tick of the lag behind the car's.
   drive_ = lag(drive_, drive_demand_n(v), p_.engine_lag_s, dt_s);
   brake_ = lag(brake_, brake_demand_n(), p_.brake_lag_s, dt_s);
+  driver_ = driver;
 }
 
 void PedalModel::acceleration_change(double a_now, double speed_m_s, double ts, int steps, double* out) const {

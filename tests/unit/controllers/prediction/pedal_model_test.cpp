@@ -32,20 +32,22 @@ TEST(PedalModel, AThrottleStepIsPredictedAsTheEnginesFirstOrderLag) {
   dut.configure(p);
   const double v = 10.0, dt = 0.01;
   dut.observe(pedals(0.0, 0.0), v, dt);
-  dut.observe(pedals(0.5, 0.0), v, dt);  // one tick of the lag has passed
+  dut.observe(pedals(0.5, 0.0), v, dt);  // the present sample: half throttle from now on
   // WHEN the change of acceleration is predicted over 40 steps of 0.05 s
   std::vector<double> change(40);
   dut.acceleration_change(0.0, v, 0.05, 40, change.data());
-  // THEN it is the lag's step response from where one tick left it: the demand D = 0.5·F_max,
-  // F(t) = D(1 − e^(−t/T)), so ΔF(τ) = D(e^(−dt/T) − e^(−(dt+τ)/T)), divided by the mass.
+  // THEN it is the lag's step response from the present (a sample's pedals act from its instant on,
+  // as the built-in car's do, controllers/vehicle/scenarios.cpp): the demand D = 0.5·F_max,
+  // ΔF(τ) = D(1 − e^(−τ/T)), divided by the mass (was: from one tick into the lag, which left the
+  // prediction a tick behind the car, PedalModel.PredictsTheBuiltInCarsForceThroughItsOwnLags).
   const double demand = 0.5 * p.max_drive_force_n, lag = p.engine_lag_s;
   for (int i = 0; i < 40; ++i) {
     const double tau = (i + 0.5) * 0.05;
-    const double expected = demand * (std::exp(-dt / lag) - std::exp(-(dt + tau) / lag)) / p.mass_kg;
+    const double expected = demand * (1.0 - std::exp(-tau / lag)) / p.mass_kg;
     EXPECT_NEAR(change[static_cast<std::size_t>(i)], expected, 1e-9) << tau;
   }
-  // and the force it believes the engine delivers now is one tick of that lag
-  EXPECT_NEAR(dut.drive_force_n(), demand * (1.0 - std::exp(-dt / lag)), 1e-9);
+  // and the force it believes the engine delivers now is none yet
+  EXPECT_NEAR(dut.drive_force_n(), 0.0, 1e-9);
 }
 
 TEST(PedalModel, AFullBrakeStopsTheCarWhenTheSpeedRunsOut) {
@@ -66,8 +68,7 @@ TEST(PedalModel, AFullBrakeStopsTheCarWhenTheSpeedRunsOut) {
     const double a = change[static_cast<std::size_t>(i)];
     const double tau = (i + 0.5) * 0.05;
     if (!stopped) {
-      const double brake = p.max_brake_force_n * (1.0 - std::exp(-(0.01 + tau) / p.brake_lag_s)) -
-                           p.max_brake_force_n * (1.0 - std::exp(-0.01 / p.brake_lag_s));
+      const double brake = p.max_brake_force_n * (1.0 - std::exp(-tau / p.brake_lag_s));  // from the present
       const double expected = std::max(-brake / p.mass_kg, -p.friction_m_s2);
       EXPECT_NEAR(a, expected, 1e-9) << tau;
       v += a * 0.05;
@@ -81,10 +82,10 @@ TEST(PedalModel, AFullBrakeStopsTheCarWhenTheSpeedRunsOut) {
   EXPECT_EQ(change[20], 0.0);
 }
 
-// DISABLED (2026-12-23, first run): the prediction trails the car's RK4 response by a constant
-// 0.13 m/s² (about one 0.01 s tick of the lag): a timing convention of the test or the observer
-// to be found (issue 29).
-TEST(PedalModel, DISABLED_PredictsTheBuiltInCarsForceThroughItsOwnLags) {
+// A sample's pedals are the car's inputs from its instant on (its force is the lags' response to
+// the pedals before): the present sample has the cruise force and the full throttle, and the
+// prediction τ ahead is the car's τ after it.
+TEST(PedalModel, PredictsTheBuiltInCarsForceThroughItsOwnLags) {
   // GIVEN the built-in car cruising at 20 m/s with the pedals' force balancing drag and rolling
   // resistance, then the throttle stepped to full (the car's lags integrated by its RK4 model)
   vehicle::VehicleParams car;
@@ -103,16 +104,15 @@ TEST(PedalModel, DISABLED_PredictsTheBuiltInCarsForceThroughItsOwnLags) {
   dut.observe(vehicle::pedal_positions(car, cruise, 20.0), 20.0, 0.01);
   vehicle::VehicleInputs full;
   full.drive_force_n = vehicle::full_throttle_force_n(car, 20.0);
-  dut.observe(vehicle::pedal_positions(car, full, 20.0), 20.0, 0.01);
+  dut.observe(vehicle::pedal_positions(car, full, 20.0), 20.0, 0.01);  // the present sample, t = 0
   const double a_now = model.outputs(0.0, cruise).accel_x_m_s2;
-  model.step(full, 0.01);
   std::vector<double> change(20);
   dut.acceleration_change(a_now, 20.0, 0.05, 20, change.data());
   // WHEN the car drives on at full throttle for a second
-  double t = 0.01;
+  double t = 0.0;
   for (int i = 0; i < 20; ++i) {
     const double tau = (i + 0.5) * 0.05;
-    while (t < 0.01 + tau - 1e-9) {
+    while (t < tau - 1e-9) {
       model.step(full, 0.005);
       t += 0.005;
     }
