@@ -43,7 +43,8 @@ ParameterValue choice(const std::string& c) {
 // topic path feels as the known drive (10.29 vs 10.27) but neither is much better than the model
 // (10.29 vs 10.27 + half the gap), and its 0.5 s prediction error is 2.05 against the model's 0.62:
 // to be explained (issue 29). With the shipped configuration eval measures the opposite
-// (docs/results/prediction.md).
+// (docs/results/prediction.md). Measured again on 2026-12-24 after the preview's continuation and
+// the pedal observer's timing were fixed: the same figures (10.29, 10.27; 2.05 against 0.62).
 TEST(MpcPrediction, DISABLED_ThePreviewTopicsPathGivesWhatTheKnownDriveGives) {
   // GIVEN step-brake, the MPC once with the whole drive known (reference_method preview, eval only)
   // and once fed the drive's own 1.5 s preview through the engine, as `sim --preview` publishes it
