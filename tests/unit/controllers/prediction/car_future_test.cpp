@@ -175,12 +175,14 @@ TEST(CarFuture, AnImplausiblePreviewIsRefused) {
 // DISABLED (2026-12-23; diagnosed 2026-12-24): the start check refuses true previews where the
 // drive changes faster over the first point's 0.05 s lead than the allowance (20 m/s³, 0.5 rad/s²):
 // bumpy-road's heave (f_z changes by more than 2.5 m/s² over 0.05 s on 257 ticks, pitch rate on 6),
-// and the stop on step-brake, thesis-lane-change-brake and thesis-accelerate-lane-change-brake (f_x
-// from −7.8 m/s² to 0 within the lead: 4-6 ticks). A wider allowance lets a lie of that size
-// through; accepting a preview that continues the last one used (tried 2026-12-24) cut the refusals
-// to 2-3 but let MpcPrediction.APreviewThatLies... through. The preview flickers there (eval
-// bumpy-road: 264 of 2001 previews inconsistent). Open: a check that knows the road's vibration
-// (judge f_z and the roll and pitch rates against their running mean) and the stop (issue 29).
+// and the stop on step-brake, thesis-lane-change-brake, thesis-accelerate-lane-change-brake and
+// mixed-drive (f_x to 0 within the lead at the stop: 4-7 ticks). A wider allowance lets a
+// lie of that size through; accepting a preview that continues the last one used (tried
+// 2026-12-24) cut the refusals to 2-3 but let MpcPrediction.APreviewThatLies... through. The
+// preview flickers there (eval bumpy-road: 264 of 2001 previews inconsistent). Allowing f_z by the
+// present's own rate of change (its envelope over 1 s, ×1.5; tried 2026-12-24) passed bumpy-road's
+// heave (6 pitch-rate ticks left) but moved its gap closed by −0.02…+0.01 (0.5 s preview 0.11 →
+// 0.10, 1.5 s 0.59 → 0.60, 4 s with a 4 s horizon 0.45 → 0.43): not kept. Open: the stop (issue 29).
 TEST(CarFuture, DISABLED_EveryBuiltInDrivesOwnPreviewIsConsistentWithIt) {
   // The tolerance must let a true preview through on every built-in drive (bumps, the brake's
   // onset, the stop), or the preview would flicker off exactly where it pays.
