@@ -7,6 +7,7 @@
 #include "controllers/supervisor/cueing_engine.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "tests/unit/support/allocation_counter.hpp"
+#include "tests/unit/support/scenarios.hpp"
 #include "tests/unit/support/washout.hpp"
 
 using namespace otolith;
@@ -145,14 +146,6 @@ TEST_P(ClassicalOnScenario, StaysInsideTheWorkspaceWithoutTheSafetyLimiter) {
   std::printf("[ usage    ] %s: %s\n", GetParam().c_str(), report.c_str());
 }
 
-INSTANTIATE_TEST_SUITE_P(AllScenarios, ClassicalOnScenario, ::testing::ValuesIn([] {
-                           std::vector<std::string> names;
-                           for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
-                           return names;
-                         }()),
-                         [](const auto& info) {
-                           std::string n = info.param;
-                           for (auto& c : n)
-                             if (c == '-') c = '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(AllScenarios, ClassicalOnScenario,
+                         ::testing::ValuesIn(otolith::testing::builtin_scenario_names()),
+                         otolith::testing::ParamName());

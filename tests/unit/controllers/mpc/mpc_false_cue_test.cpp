@@ -16,6 +16,7 @@
 #include "server/eval/eval_inputs.hpp"
 #include "tests/common/configured_mpc.hpp"
 #include "tests/unit/support/allocation_counter.hpp"
+#include "tests/unit/support/scenarios.hpp"
 
 using namespace otolith;
 namespace m = otolith::mpc;
@@ -223,14 +224,6 @@ TEST_P(MpcSpecificForceFalseCues, NoMoreThanTheClassicalWashoutsWithTheShippedCo
   EXPECT_EQ(mpc.limiter_active_samples, 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(BuiltInScenarios, MpcSpecificForceFalseCues, ::testing::ValuesIn([] {
-                           std::vector<std::string> names;
-                           for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
-                           return names;
-                         }()),
-                         [](const auto& info) {
-                           std::string n = info.param;
-                           for (auto& c : n)
-                             if (c == '-') c = '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(BuiltInScenarios, MpcSpecificForceFalseCues,
+                         ::testing::ValuesIn(otolith::testing::builtin_scenario_names()),
+                         otolith::testing::ParamName());

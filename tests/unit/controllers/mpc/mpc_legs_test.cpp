@@ -14,6 +14,7 @@
 #include "server/eval/eval_inputs.hpp"
 #include "tests/common/configured_mpc.hpp"
 #include "tests/unit/support/allocation_counter.hpp"
+#include "tests/unit/support/scenarios.hpp"
 
 using namespace otolith;
 namespace m = otolith::mpc;
@@ -337,14 +338,6 @@ TEST_P(MpcLegsOnScenario, ShippedConfigurationNeverMakesTheLimiterAct) {
   EXPECT_LT(worst, 1.0) << GetParam();
 }
 
-INSTANTIATE_TEST_SUITE_P(AllScenarios, MpcLegsOnScenario, ::testing::ValuesIn([] {
-                           std::vector<std::string> names;
-                           for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
-                           return names;
-                         }()),
-                         [](const auto& info) {
-                           std::string n = info.param;
-                           for (auto& ch : n)
-                             if (ch == '-') ch = '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(AllScenarios, MpcLegsOnScenario,
+                         ::testing::ValuesIn(otolith::testing::builtin_scenario_names()),
+                         otolith::testing::ParamName());

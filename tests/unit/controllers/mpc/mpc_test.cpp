@@ -18,6 +18,7 @@
 #include "tests/common/configured_mpc.hpp"
 #include "tests/common/stopping_drive.hpp"
 #include "tests/unit/support/allocation_counter.hpp"
+#include "tests/unit/support/scenarios.hpp"
 
 using namespace otolith;
 namespace m = otolith::mpc;
@@ -423,12 +424,7 @@ TEST_P(MpcReturnsToNeutral, WithinFivePercentInEveryDofTenSecondsAfterTheStop) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Stops, MpcReturnsToNeutral, ::testing::Values("step-brake", "thesis-lane-change-brake"),
-                         [](const auto& info) {
-                           std::string n = info.param;
-                           for (auto& ch : n)
-                             if (ch == '-') ch = '_';
-                           return n;
-                         });
+                         otolith::testing::ParamName());
 
 // The "no wrong-sign onset cue". History: 0.450 m/s² with the 2026-12-15 shipped weights,
 // 0.201 with them and the felt-sign bounds, 0.171 (against the 0.17 threshold, so it was disabled)
@@ -502,17 +498,8 @@ TEST_P(MpcOnScenario, NoViolationNoNonFiniteOutputAndRarelyTheLimiter) {
   EXPECT_EQ(r.limiter_active_samples, 0) << GetParam();
 }
 
-INSTANTIATE_TEST_SUITE_P(AllScenarios, MpcOnScenario, ::testing::ValuesIn([] {
-                           std::vector<std::string> names;
-                           for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
-                           return names;
-                         }()),
-                         [](const auto& info) {
-                           std::string n = info.param;
-                           for (auto& ch : n)
-                             if (ch == '-') ch = '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(AllScenarios, MpcOnScenario, ::testing::ValuesIn(otolith::testing::builtin_scenario_names()),
+                         otolith::testing::ParamName());
 
 // --- reference methods 2 and 3 (the simplified vehicle model over the horizon) ---
 namespace {

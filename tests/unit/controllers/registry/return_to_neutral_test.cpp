@@ -14,6 +14,7 @@
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_inputs.hpp"
 #include "tests/common/stopping_drive.hpp"
+#include "tests/unit/support/scenarios.hpp"
 
 using namespace otolith;
 
@@ -36,11 +37,6 @@ const std::vector<std::string>& stopping_scenarios() {
   return names;
 }
 
-std::string test_name(std::string n) {
-  for (auto& c : n)
-    if (c == '-') c = '_';
-  return n;
-}
 }  // namespace
 
 TEST(ReturnToNeutral, TheStoppingScenariosAreTheBuiltInOnesThatEndStanding) {
@@ -84,6 +80,4 @@ TEST_P(ReturnsToNeutral, WithinFivePercentInEveryDofTenSecondsAfterTheStop) {
 INSTANTIATE_TEST_SUITE_P(StoppingScenarios, ReturnsToNeutral,
                          ::testing::Combine(::testing::Values("mpc", "classical", "adaptive", "optimal", "nonlinear"),
                                             ::testing::ValuesIn(stopping_scenarios())),
-                         [](const auto& info) {
-                           return test_name(std::get<0>(info.param) + "_" + std::get<1>(info.param));
-                         });
+                         otolith::testing::ParamName());

@@ -12,6 +12,7 @@
 #include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "tests/unit/support/allocation_counter.hpp"
+#include "tests/unit/support/scenarios.hpp"
 
 using namespace otolith;
 using cueing::CueInput;
@@ -27,11 +28,6 @@ std::unique_ptr<cueing::MotionCueingAlgorithm> configured(const std::string& nam
   return dut;
 }
 
-std::string test_name(std::string n) {
-  for (auto& c : n)
-    if (c == '-') c = '_';
-  return n;
-}
 }  // namespace
 
 class WashoutContract : public ::testing::TestWithParam<std::string> {};
@@ -96,8 +92,7 @@ TEST_P(WashoutContract, RandomInputsGiveFiniteCommandsInsideTheLimits) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Washouts, WashoutContract, ::testing::ValuesIn(kWashouts),
-                         [](const auto& info) { return test_name(info.param); });
+INSTANTIATE_TEST_SUITE_P(Washouts, WashoutContract, ::testing::ValuesIn(kWashouts), otolith::testing::ParamName());
 
 // Every washout × every built-in scenario.
 class WashoutOnScenario : public ::testing::TestWithParam<std::tuple<std::string, std::string>> {};
@@ -121,12 +116,6 @@ TEST_P(WashoutOnScenario, StaysInsideTheWorkspaceWithoutTheSafetyLimiter) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllScenarios, WashoutOnScenario,
-                         ::testing::Combine(::testing::ValuesIn(kWashouts), ::testing::ValuesIn([] {
-                                              std::vector<std::string> names;
-                                              for (const auto& s : vehicle::builtin_scenarios())
-                                                names.push_back(s.name);
-                                              return names;
-                                            }())),
-                         [](const auto& info) {
-                           return test_name(std::get<0>(info.param) + "_" + std::get<1>(info.param));
-                         });
+                         ::testing::Combine(::testing::ValuesIn(kWashouts),
+                                            ::testing::ValuesIn(otolith::testing::builtin_scenario_names())),
+                         otolith::testing::ParamName());

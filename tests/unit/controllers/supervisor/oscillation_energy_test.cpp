@@ -9,6 +9,7 @@
 #include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/supervisor/cueing_engine.hpp"
 #include "controllers/vehicle/scenarios.hpp"
+#include "tests/unit/support/scenarios.hpp"
 
 using namespace otolith;
 using cueing::CueingMode;
@@ -159,15 +160,6 @@ TEST_P(WatchdogOnScenario, NoDriveComesWithinHalfOfTheEnergyBound) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllAlgorithmsAllScenarios, WatchdogOnScenario,
-                         ::testing::Combine(::testing::ValuesIn(cueing::algorithm_names()), ::testing::ValuesIn([] {
-                                              std::vector<std::string> names;
-                                              for (const auto& s : vehicle::builtin_scenarios())
-                                                names.push_back(s.name);
-                                              return names;
-                                            }())),
-                         [](const auto& info) {
-                           std::string n = std::get<0>(info.param) + "_" + std::get<1>(info.param);
-                           for (auto& ch : n)
-                             if (ch == '-') ch = '_';
-                           return n;
-                         });
+                         ::testing::Combine(::testing::ValuesIn(cueing::algorithm_names()),
+                                            ::testing::ValuesIn(otolith::testing::builtin_scenario_names())),
+                         otolith::testing::ParamName());

@@ -13,6 +13,7 @@
 #include "controllers/vestibular/canal_guard.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_inputs.hpp"
+#include "tests/unit/support/scenarios.hpp"
 
 using namespace otolith;
 using vestibular::CanalTiltGuard;
@@ -269,14 +270,6 @@ TEST_P(MpcRotationFalseCues, NoneWithTheThesisWeights) {
   EXPECT_EQ(r.limiter_active_samples, 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(BuiltInScenarios, MpcRotationFalseCues, ::testing::ValuesIn([] {
-                           std::vector<std::string> names;
-                           for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
-                           return names;
-                         }()),
-                         [](const auto& info) {
-                           std::string n = info.param;
-                           for (auto& c : n)
-                             if (c == '-') c = '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(BuiltInScenarios, MpcRotationFalseCues,
+                         ::testing::ValuesIn(otolith::testing::builtin_scenario_names()),
+                         otolith::testing::ParamName());

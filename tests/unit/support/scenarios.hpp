@@ -1,0 +1,40 @@
+// Helpers for tests run on every built-in scenario: the scenarios' names as a GoogleTest parameter
+// list, and a parameter's name as a test name (GoogleTest allows letters, digits and '_' only).
+#pragma once
+
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "controllers/vehicle/scenarios.hpp"
+
+namespace otolith::testing {
+
+/// The names of vehicle::builtin_scenarios(), in their order.
+inline std::vector<std::string> builtin_scenario_names() {
+  std::vector<std::string> names;
+  for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
+  return names;
+}
+
+/// `name` with every '-' as '_'.
+inline std::string test_name(std::string name) {
+  for (auto& c : name)
+    if (c == '-') c = '_';
+  return name;
+}
+
+/// The test-name generator of a suite whose parameter is a string (a scenario's or an algorithm's
+/// name) or a pair of strings (joined by '_').
+struct ParamName {
+  template <class Info>
+  std::string operator()(const Info& info) const {
+    return name_of(info.param);
+  }
+  static std::string name_of(const std::string& p) { return test_name(p); }
+  static std::string name_of(const std::tuple<std::string, std::string>& p) {
+    return test_name(std::get<0>(p) + "_" + std::get<1>(p));
+  }
+};
+
+}  // namespace otolith::testing
