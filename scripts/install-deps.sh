@@ -26,6 +26,7 @@ test_only=(
   r-cran-quadprog
   clang libclang-rt-14-dev clang-format   # sanitize.sh; check-format.sh (ctest format.clang_format)
   debootstrap systemd-container binutils python3   # test-package.sh, test-image-chroot.sh
+  rt-tests                           # cyclictest: scripts/measure-latency.sh --cyclictest
 )
 
 packages=("${runtime_and_build[@]}")

@@ -89,12 +89,16 @@ int main(int argc, char** argv) {
     v.sample.specific_force.x() = 1.5 * std::sin(0.5 * t);  // gentle motion, well inside limits
     participant.write(v);
   }
+  const std::int64_t last_sent_ns = server::monotonic_ns();
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
 
   std::lock_guard<std::mutex> lock(m);
   std::vector<double> latency_us, age_us, period_us, arrival_us;
   for (std::size_t i = 0; i < receive_ns.size(); ++i) {
     if (modes[i] != 2 || source_stamp_ns[i] == 0) continue;  // ACTIVE commands driven by our input
+    // Not the commands computed after the input stopped: the server holds the last sample until its
+    // input timeout (its age growing to ~0.1 s), which read as a 94–99 ms "outlier" at every run's end.
+    if (command_stamp_ns[i] > last_sent_ns) continue;
     latency_us.push_back(static_cast<double>(receive_ns[i] - source_stamp_ns[i]) * 1e-3);
     age_us.push_back(static_cast<double>(command_stamp_ns[i] - source_stamp_ns[i]) * 1e-3);
     if (i > 0) {
