@@ -53,9 +53,12 @@ loop:
   cpu: -1                   # pin the control loop to this CPU (-1: no pinning). A rig: a core kept free of
                             # other work (e.g. isolcpus), not CPU 0
   phase_lock_to_input: false  # slew the loop's tick phase (at most 2 % of a period per tick) so that it
-                            # computes 0.1 ms after the newest sample arrives: input-to-command latency
-                            # is then one DDS hop plus 0.1 ms, not up to one input period more. For a
-                            # vehicle publishing at a fixed rate that is a multiple of loop.rate_hz.
+                            # computes phase_offset_ms after the newest sample arrives: input-to-command
+                            # latency is then one DDS hop plus the offset, not up to one input period
+                            # more. For a vehicle publishing at a fixed rate that is a multiple of
+                            # loop.rate_hz.
+  phase_offset_ms: 0.3      # the phase lock's margin for the input's delivery jitter (at most half a
+                            # period): a sample later than this waits a whole period
 
 engage:
   auto_engage: true         # engage by itself when fresh input arrives; false: wait for an operator

@@ -366,7 +366,7 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   const YAML::Node loop = root["loop"];
   if (r.section(loop, "loop",
                 {"rate_hz", "input_timeout_ms", "park_timeout_s", "status_divider", "realtime_priority", "lock_memory",
-                 "cpu", "phase_lock_to_input"})) {
+                 "cpu", "phase_lock_to_input", "phase_offset_ms"})) {
     c.loop.rate_hz = r.number(loop, "loop", "rate_hz", c.loop.rate_hz, 10.0, 2000.0, "Hz");
     c.loop.input_timeout_s =
         1e-3 * r.number(loop, "loop", "input_timeout_ms", c.loop.input_timeout_s * 1e3, 1.0, 10000.0, "ms");
@@ -376,6 +376,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     c.loop.lock_memory = r.boolean(loop, "loop", "lock_memory", c.loop.lock_memory);
     c.loop.cpu = r.integer(loop, "loop", "cpu", c.loop.cpu, -1, 1023);
     c.loop.phase_lock_to_input = r.boolean(loop, "loop", "phase_lock_to_input", c.loop.phase_lock_to_input);
+    c.loop.phase_offset_s = 1e-3 * r.number(loop, "loop", "phase_offset_ms", c.loop.phase_offset_s * 1e3, 0.0,
+                                            500.0 / c.loop.rate_hz, "ms");
   }
   c.context.sample_time_s = 1.0 / c.loop.rate_hz;
 

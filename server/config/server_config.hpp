@@ -78,6 +78,7 @@ struct LoopSettings {
   bool lock_memory = false;          ///< mlockall(MCL_CURRENT | MCL_FUTURE) at start
   int cpu = -1;                      ///< CPU the loop thread is pinned to; -1 = none
   bool phase_lock_to_input = false;  ///< slew the tick phase to just after the input's arrival
+  double phase_offset_s = 0.3e-3;    ///< phase lock: compute this long after the input arrived
 };
 
 struct HttpSettings {

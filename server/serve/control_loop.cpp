@@ -13,9 +13,7 @@
 #include "server/serve/cueing_server.hpp"
 
 namespace otolith::server {
-namespace {
-constexpr std::int64_t kPhaseTarget_ns = 100'000;  // phase lock: wake 0.1 ms after the sample arrived
-}  // namespace
+namespace {}  // namespace
 
 void CueingServer::apply_loop_thread_policy() {
   if (config_.loop.realtime_priority > 0) {
@@ -39,6 +37,7 @@ void CueingServer::control_loop() {
   LoopState s;
   s.period_ns = static_cast<std::int64_t>(std::llround(config_.context.sample_time_s * 1e9));
   s.timeout_ns = static_cast<std::int64_t>(config_.loop.input_timeout_s * 1e9);
+  s.phase_offset_ns = static_cast<std::int64_t>(std::llround(config_.loop.phase_offset_s * 1e9));
   s.park_timeout_ns = static_cast<std::int64_t>(config_.loop.park_timeout_s * 1e9);
   s.previous_mode = engine_->mode();
   s.loop_start = monotonic_ns();
@@ -61,6 +60,7 @@ void CueingServer::control_loop() {
   delete s.refused_waiting;
   loop_done_.store(true);
   commands_.wake();
+  session_samples_.wake();
 }
 
 // Sleeps until the tick's deadline; records the period; a whole period behind, it does not try to
@@ -114,14 +114,16 @@ void CueingServer::take_requests(LoopState& s, std::int64_t start) {
 }
 
 // The newest sample, its age and freshness; with loop.phase_lock_to_input the next deadline moves a
-// little towards kPhaseTarget after the sample's arrival, so the loop computes right after fresh
-// input arrives instead of up to one input period later (bounded slew: at most 2 % of the period
-// per tick).
+// little towards loop.phase_offset_ms after the sample's arrival, so the loop computes right after
+// fresh input arrives instead of up to one input period later (bounded slew: at most 2 % of the
+// period per tick). A sample that arrives later than the offset waits one whole period: the offset
+// is the margin for the input's delivery jitter (0.1 ms missed 1 % of the ticks at 1 kHz on the
+// quiet test VM, 0.3 ms almost none: docs/results/benchmarks.md).
 void CueingServer::read_input(LoopState& s, std::int64_t start) {
   if (input_.read(s.latest)) s.have_input = true;
   s.age_ns = s.have_input ? start - s.latest.receive_ns : -1;
   if (config_.loop.phase_lock_to_input && s.have_input && s.age_ns >= 0 && s.age_ns <= s.timeout_ns) {
-    const std::int64_t error = s.age_ns - kPhaseTarget_ns;
+    const std::int64_t error = s.age_ns - s.phase_offset_ns;
     s.next -= std::clamp(error / 8, -s.period_ns / 50, s.period_ns / 50);
   }
   s.fresh = s.have_input && s.age_ns <= s.timeout_ns && !s.shutting_down;

@@ -83,6 +83,8 @@ CueingServer::CueingServer(ServerConfig config)
   if (const char* failpoint = std::getenv("OTOLITH_FAILPOINT"); failpoint != nullptr) {
     if (std::strncmp(failpoint, "io_thread:", 10) == 0)
       failpoint_io_ns_ = monotonic_ns() + static_cast<std::int64_t>(std::atof(failpoint + 10) * 1e9);
+    else if (std::strncmp(failpoint, "io_stall:", 9) == 0)
+      failpoint_io_stall_ns_ = monotonic_ns() + static_cast<std::int64_t>(std::atof(failpoint + 9) * 1e9);
     else if (std::strncmp(failpoint, "step:", 5) == 0)
       failpoint_step_ns_ = monotonic_ns() + static_cast<std::int64_t>(std::atof(failpoint + 5) * 1e9);
   }
@@ -98,9 +100,7 @@ CueingServer::CueingServer(ServerConfig config)
 CueingServer::~CueingServer() {
   request_shutdown();
   if (loop_thread_.joinable()) loop_thread_.join();
-  io_done_.store(true);
-  commands_.wake();
-  if (io_thread_.joinable()) io_thread_.join();
+  join_output_threads();
   delete pending_algorithm_.exchange(nullptr);
   cueing::MotionCueingAlgorithm* retired = nullptr;
   while (retired_.pop(retired)) delete retired;
@@ -160,7 +160,7 @@ void CueingServer::log(const char* format, ...) {
   std::vsnprintf(line.text.data(), line.text.size(), format, args);  // no allocation
   va_end(args);
   log_lines_.push(line);
-  commands_.wake();
+  session_samples_.wake();  // the I/O thread prints it
 }
 
 void CueingServer::input_log(const char* format, ...) {
@@ -208,15 +208,14 @@ void CueingServer::start() {
 }
 
 void CueingServer::start_without_dds() {
+  command_thread_ = std::thread([this] { command_loop(); });
   io_thread_ = std::thread([this] { io_loop(); });
   loop_thread_ = std::thread([this] { control_loop(); });
 }
 
 void CueingServer::wait() {
   if (loop_thread_.joinable()) loop_thread_.join();
-  io_done_.store(true);
-  commands_.wake();
-  if (io_thread_.joinable()) io_thread_.join();
+  join_output_threads();
 }
 
 // DDS listener thread: wait-free, no allocation (the gate is plain state; the log line is a
@@ -368,9 +367,54 @@ GateVerdict CueingServer::gate_sample(const VehicleMessage& message, Publication
   return verdict;
 }
 
+void CueingServer::join_output_threads() {
+  io_done_.store(true);
+  commands_.wake();
+  session_samples_.wake();
+  if (command_thread_.joinable()) command_thread_.join();
+  if (io_thread_.joinable()) io_thread_.join();
+}
+
+// With a real-time loop, the output threads run below it: a busy machine would otherwise delay
+// what the loop computed on time. The command thread at P - 1, the I/O thread at P - 3, below the
+// DDS thread that delivers the input (P - 2).
+void CueingServer::set_output_priority(int below_loop, const char* thread) {
+  if (config_.loop.realtime_priority <= below_loop) return;
+  sched_param p{};
+  p.sched_priority = config_.loop.realtime_priority - below_loop;
+  if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) != 0)
+    log("warning: cannot set SCHED_FIFO priority %d for the %s", p.sched_priority, thread);
+}
+
+// The command thread does nothing but the DDS writes of the loop's commands, so that a command
+// never waits behind session recording, status or log lines (on the I/O thread): with the
+// recorder on the same thread, input-to-command p99 at 1 kHz was 1.1-1.5 ms, without it 0.5 ms
+// (docs/results/benchmarks.md). It ends once the loop has ended and its last (neutral) command is
+// written.
+void CueingServer::command_loop() {
+  set_output_priority(1, "command thread");
+  for (int failures = 0;; ++failures) {
+    try {
+      CommandMessage command;
+      while (true) {
+        commands_.wait(std::chrono::milliseconds(50));
+        const bool last = loop_done_.load();
+        while (commands_.pop(command))
+          if (participant_) participant_->write(command);
+        if (last) return;
+      }
+    } catch (const std::exception& e) {
+      if (failures < 10) std::fprintf(stderr, "otolith: command thread: %s; parking\n", e.what());
+    } catch (...) {
+      if (failures < 10) std::fprintf(stderr, "otolith: command thread: unknown exception; parking\n");
+    }
+    report_failure("the command thread");
+  }
+}
+
 void CueingServer::io_loop() {
-  // Nothing in the I/O work should throw (DDS writes, prints, session files); if something does,
-  // the commands must keep flowing while the platform parks: report it and carry on.
+  // Nothing in the I/O work should throw (DDS status writes, prints, session files); if something
+  // does, the platform parks (the commands flow on their own thread): report it and carry on.
   for (int failures = 0;; ++failures) {
     try {
       io_loop_once();
@@ -384,28 +428,24 @@ void CueingServer::io_loop() {
   }
 }
 
+// Status, log lines, retired algorithms and session recording; woken by each session sample (one
+// per tick) or a log line.
 void CueingServer::io_loop_once() {
-  // The I/O thread does the DDS writes of every command: with a real-time loop it runs just below
-  // it, or a busy machine would delay the commands the loop computed on time.
-  if (config_.loop.realtime_priority > 1) {
-    sched_param p{};
-    p.sched_priority = config_.loop.realtime_priority - 1;
-    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) != 0)
-      log("warning: cannot set SCHED_FIFO priority %d for the I/O thread", p.sched_priority);
-  }
-  CommandMessage command;
+  set_output_priority(3, "I/O thread");  // below the DDS input thread (P - 2)
   StatusMessage status;
   LogLine line;
   while (true) {
-    commands_.wait(std::chrono::milliseconds(50));
+    session_samples_.wait(std::chrono::milliseconds(50));
     if (failpoint_io_ns_ > 0 && monotonic_ns() >= failpoint_io_ns_) {
       failpoint_io_ns_ = 0;
       throw std::runtime_error("failpoint io_thread");
     }
+    if (failpoint_io_stall_ns_ > 0 && monotonic_ns() >= failpoint_io_stall_ns_) {
+      failpoint_io_stall_ns_ = 0;
+      std::this_thread::sleep_for(std::chrono::seconds(2));
+    }
     while (log_lines_.pop(line)) print_log_line(line);
     while (input_log_lines_.pop(line)) print_log_line(line);
-    while (commands_.pop(command))
-      if (participant_) participant_->write(command);
     while (status_.pop(status))
       if (participant_) participant_->write(status);
     cueing::MotionCueingAlgorithm* retired = nullptr;
@@ -415,8 +455,6 @@ void CueingServer::io_loop_once() {
     recorder_->tick(monotonic_ns());
     for (const auto& text : recorder_->take_log()) std::fprintf(stderr, "otolith: %s\n", text.c_str());
     if (io_done_.load() && loop_done_.load()) {
-      while (commands_.pop(command))
-        if (participant_) participant_->write(command);  // the final neutral one first
       while (session_samples_.pop(sample)) recorder_->record(sample, monotonic_ns());
       recorder_->close();
       recorder_->wait_idle();

@@ -183,7 +183,7 @@ class CueingServer {
   void on_ros2_odometry(const otolith_wire::RosOdometry& odometry, const otolith_wire::RosSampleOrigin& origin);
   // The control loop (control_loop.cpp): what it carries from tick to tick, and its parts.
   struct LoopState {
-    std::int64_t period_ns = 0, timeout_ns = 0, park_timeout_ns = 0;
+    std::int64_t period_ns = 0, timeout_ns = 0, park_timeout_ns = 0, phase_offset_ns = 0;
     std::int64_t loop_start = 0, next = 0, previous_start = -1;
     ReceivedSample latest;
     bool have_input = false, fresh = false;
@@ -214,8 +214,11 @@ class CueingServer {
   const cueing::EngineOutput& step_engine(LoopState& s, std::int64_t start);
   void publish(LoopState& s, const cueing::EngineOutput& out, std::int64_t start, bool switched);
   bool finished_parking(const cueing::EngineOutput& out, const LoopState& s, std::int64_t start);
-  void io_loop();  // runs io_loop_once() again after an exception, reporting it
+  void command_loop();  // the DDS writes of the commands, alone; carries on after an exception
+  void io_loop();       // runs io_loop_once() again after an exception, reporting it
   void io_loop_once();
+  void join_output_threads();
+  void set_output_priority(int below_loop, const char* thread);
   void log(const char* format, ...) __attribute__((format(printf, 2, 3)));        ///< loop thread
   void input_log(const char* format, ...) __attribute__((format(printf, 2, 3)));  ///< DDS listener thread
 
@@ -266,14 +269,17 @@ class CueingServer {
   // tested through the real binary:
   // - OTOLITH_FAILPOINT=io_thread:SECONDS makes the I/O thread throw once, SECONDS after the server
   //   is constructed;
+  // - OTOLITH_FAILPOINT=io_stall:SECONDS makes the I/O thread sleep 2 s once, SECONDS after the
+  //   server is constructed, as a stalled disk under the recorder would;
   // - OTOLITH_FAILPOINT=step:SECONDS makes the control step throw once, at the first ACTIVE tick
   //   SECONDS or more after the server is constructed, as an algorithm's update that threw would:
   //   the loop catches it and the engine goes to FAULT (CueingEngine::fail_safe). That throw
   //   allocates the exception on the loop thread: a test hook only.
   std::int64_t failpoint_io_ns_ = 0;
+  std::int64_t failpoint_io_stall_ns_ = 0;
   std::int64_t failpoint_step_ns_ = 0;
   struct FailpointStep {};  // what the step failpoint throws
-  std::thread loop_thread_, io_thread_;
+  std::thread loop_thread_, command_thread_, io_thread_;
 
   // Run-time switching and telemetry.
   std::vector<std::string> names_;

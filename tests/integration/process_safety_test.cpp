@@ -42,6 +42,32 @@ TEST(ProcessSafety, AFailedIoThreadParksThePlatformAndTheProcessExitsNonZeroOnly
   EXPECT_EQ(commands.back().message.state.pose.norm(), 0.0);
 }
 
+// Issue 26, the latency tail: the commands have a thread of their own, so nothing on the I/O thread
+// (session rows, status, log lines) delays them. With one thread for both, a 2 s stall of the I/O
+// thread (a slow disk under the recorder) stopped the commands for 2 s.
+TEST(ProcessSafety, AStalledIoThreadDoesNotDelayTheCommands) {
+  const int domain = 186;
+  Observer observer(domain);
+  // GIVEN a server whose I/O thread stalls for 2 s, 4 s after start
+  setenv("OTOLITH_FAILPOINT", "io_stall:4", 1);
+  ChildProcess serve(OTOLITH_BINARY, serve_args(test_config(domain)), temp_path("safety186.log"));
+  unsetenv("OTOLITH_FAILPOINT");
+  ASSERT_TRUE(wait_until([&] { return !observer.commands().empty(); }, 20.0)) << serve.log();
+  const std::int64_t first = observer.commands().front().receive_ns;
+  // WHEN 8 s have passed since the first command (the stall lies inside them)
+  ASSERT_TRUE(
+      wait_until([&] { return observer.commands().back().receive_ns - first > static_cast<std::int64_t>(8e9); }, 30.0));
+  // THEN the commands kept coming at the loop's 100 Hz: no gap near the stall's 2 s
+  const auto commands = observer.commands();
+  std::int64_t largest_gap = 0;
+  for (std::size_t i = 1; i < commands.size(); ++i)
+    largest_gap = std::max(largest_gap, commands[i].receive_ns - commands[i - 1].receive_ns);
+  std::printf("[measure] largest gap between commands: %.1f ms over %zu commands\n", largest_gap * 1e-6,
+              commands.size());
+  EXPECT_LT(largest_gap, static_cast<std::int64_t>(1e9)) << serve.log();
+  EXPECT_GT(commands.size(), 500u);
+}
+
 // Issue 26: a plausible input that swings the platform at full speed slowly (a 0.5 Hz square wave
 // of the roll and yaw rates, ±1 rad/s: one reversal a second, under the reversal watchdog's 1.5 Hz)
 // trips the watchdog by its energy, and the platform parks from there.

@@ -61,6 +61,16 @@ TEST(ServerConfig, OutOfRangeValue) {
   expect_error("loop:\n  rate_hz: 5000\n", 2, "loop.rate_hz", "must be in [10, 2000] Hz (got 5000)");
 }
 
+// The phase lock's offset is at most half a period: later, the tick would land nearer the next
+// sample than the one it waited for.
+TEST(ServerConfig, ThePhaseOffsetIsInMillisecondsAndAtMostHalfAPeriod) {
+  const auto c = load_config(write_file("phase.yaml", "loop:\n  rate_hz: 1000\n  phase_offset_ms: 0.25\n"));
+  EXPECT_DOUBLE_EQ(c.loop.phase_offset_s, 0.25e-3);
+  EXPECT_DOUBLE_EQ(load_config(write_file("phase0.yaml", "")).loop.phase_offset_s, 0.3e-3);
+  expect_error("loop:\n  rate_hz: 1000\n  phase_offset_ms: 0.6\n", 3, "loop.phase_offset_ms",
+               "must be in [0, 0.5] ms (got 0.6)");
+}
+
 TEST(ServerConfig, WrongType) {
   expect_error("engage:\n  auto_engage: maybe\n", 2, "engage.auto_engage", "true or false");
   expect_error("platform:\n  limits:\n    x: {min_m: -0.18, max_m: fast}\n", 3, "platform.limits.x.max_m",
