@@ -146,8 +146,10 @@ algorithm: classical
 
 algorithms:
   # Classical washout [T §3.1.2.1]; vectors are (x, y, z) or (roll, pitch, yaw) or, for tilt,
-  # (pitch, roll). Defaults keep every built-in scenario inside the workspace without the safety
-  # limiter acting (docs/results/washout-defaults.md).
+  # (roll, pitch), written by name where they differ ({roll: …, pitch: …}: the tilt pairs were
+  # (pitch, roll) until 2026-12-24, so a list of two unequal values is refused). Defaults keep
+  # every built-in scenario inside the workspace without the safety limiter acting
+  # (docs/results/washout-defaults.md).
   classical:
     translation_scale: [0.4, 0.4, 0.4]
     translation_limit_m_s2: [2.0, 2.0, 2.5]
@@ -157,7 +159,7 @@ algorithms:
     tilt_scale: [0.6, 0.6]
     tilt_lp_frequency_rad_s: [1.0, 1.0]
     tilt_lp_damping: [1.0, 1.0]
-    tilt_rate_limit_deg_s: [3.6, 3.0]        # the canal thresholds: the canal guard keeps the felt rate within 80 % of them
+    tilt_rate_limit_deg_s: {roll: 3.0, pitch: 3.6}  # the canal thresholds: the canal guard keeps the felt rate within 80 % of them
     tilt_angle_limit_deg: [13.0, 13.0]        # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_tracking_gain_1_s: 5.0
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
@@ -169,7 +171,7 @@ algorithms:
     rotation_hp_frequency_rad_s: [1.0, 1.0, 0.5]
     rotation_hp_damping: [1.0, 1.0, 0.9]
   # Coordinated adaptive washout [T §3.1.2.2], docs/design/adaptive.md. Vectors (x, y, z),
-  # (roll, pitch, yaw) or, for tilt, (pitch, roll).
+  # (roll, pitch, yaw) or, for tilt, (roll, pitch), by name where they differ.
   # How the defaults were chosen: docs/results/washout-defaults.md#adaptive
   adaptive:
     specific_force_scale: [0.6, 0.6, 0.5]        # as the classical's overall cue level
@@ -197,7 +199,7 @@ algorithms:
     translation_adaptation_rate: [0.5, 0.5, 0.5]
     rotation_adaptation_rate: [0.5, 0.5, 0.5]
     tilt_adaptation_rate: [0.0, 0.0]             # off: the instantaneous gradient of p_xθ raised the run's J (+1.4 %, +7.7 % on two drives; 0.001 before)
-    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate (a reversal too) within 90 %
+    tilt_rate_limit_deg_s: {roll: 3.0, pitch: 3.6}   # the canal thresholds: the canal guard keeps the felt rate (a reversal too) within 90 %
     tilt_angle_limit_deg: [13.0, 13.0]           # g(1 - cos 13°) < 0.28 m/s² (z otolith)
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     tilt_felt_rate_fraction: 0.9   # tilt slowed so the canals feel at most 90 % of their threshold (canal guard); 0.8 before 2026-12-21, see classical
@@ -222,7 +224,7 @@ algorithms:
     yaw_rate_weight: 1.0
     input_bandwidth_rad_s: [1.0, 1.0, 2.0]       # γ: driving manoeuvres are below ~1 rad/s
     angular_input_bandwidth_rad_s: [2.0, 2.0, 1.0]
-    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate within 90 % of them
+    tilt_rate_limit_deg_s: {roll: 3.0, pitch: 3.6}   # the canal thresholds: the canal guard keeps the felt rate within 90 % of them
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     tilt_felt_rate_fraction: 0.9   # tilt slowed so the canals feel at most 90 % of their threshold (canal guard); 0.8 before 2026-12-21, see classical
@@ -249,7 +251,7 @@ algorithms:
     yaw_rate_weight: 1.0
     input_bandwidth_rad_s: [1.0, 1.0, 2.0]
     angular_input_bandwidth_rad_s: [2.0, 2.0, 1.0]
-    tilt_rate_limit_deg_s: [3.6, 3.0]            # the canal thresholds: the canal guard keeps the felt rate within 90 % of them
+    tilt_rate_limit_deg_s: {roll: 3.0, pitch: 3.6}   # the canal thresholds: the canal guard keeps the felt rate within 90 % of them
     tilt_angle_limit_deg: [13.0, 13.0]
     tilt_acceleration_limit_deg_s2: [10.0, 10.0]
     tilt_felt_rate_fraction: 0.9   # tilt slowed so the canals feel at most 90 % of their threshold (canal guard); 0.8 before 2026-12-21, see classical
@@ -286,7 +288,7 @@ algorithms:
     # gravity to front and rear axle [m], front and rear axle cornering stiffness [N/rad]. The
     # default is the thesis' XC90 [T eq. 3.25] (the built-in scenarios' car); set the rig's car.
     vehicle_model: [2081.0, 4512.6, 1.3242, 1.5328, 93358.0, 105942.0]
-    tilt_rate_limit_deg_s: [3.0, 3.6]            # (roll, pitch): the canal thresholds; the canal guard below keeps the felt total rate within 90 % of them
+    tilt_rate_limit_deg_s: {roll: 3.0, pitch: 3.6}   # the canal thresholds; the canal guard below keeps the felt total rate within 90 % of them
     rotation_rate_limit_deg_s: [27.0, 26.4, 36.0]  # 90 % of the platform's rates (pitch: less the tilt rate, the sum within the platform's)
     acceleration_limit_m_s2: [5.3, 5.3, 5.3]     # 90 % of 0.6 g
     rotation_acceleration_limit_deg_s2: 200.0

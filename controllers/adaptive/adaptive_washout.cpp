@@ -15,8 +15,10 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 Eigen::Vector3d vec3(const std::vector<double>& v) {
   return {v[0], v[1], v[2]};
 }
-Eigen::Vector2d vec2(const std::vector<double>& v) {
-  return {v[0], v[1]};
+// A (roll, pitch) parameter in the tilt channels' order: (pitch from f_x, roll from f_y).
+Eigen::Vector2d tilt_pair(const ParameterValues& p, const std::string& name) {
+  const auto c = washout::tilt_channels(p, name);
+  return {c[0], c[1]};
 }
 constexpr const char* kAxes[6] = {"x", "y", "z", "roll", "pitch", "yaw"};
 
@@ -73,8 +75,10 @@ const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
                          "d: ẍ = p f − d ẋ − e x (x, y, z)", {"x", "y", "z"}),
         vector_parameter("translation_stiffness_1_s2", {12.0, 9.0, 9.0}, 0.01, 1000.0, "1/s^2",
                          "e: ẍ = p f − d ẋ − e x (x, y, z)", {"x", "y", "z"}),
-        vector_parameter("tilt_washout_1_s", {0.5, 0.5}, 0.0, 10.0, "1/s",
-                         "e_θ (pitch, roll): first-order return of the tilt; 0 = the standard form", {"pitch", "roll"}),
+        reordered(vector_parameter("tilt_washout_1_s", {0.5, 0.5}, 0.0, 10.0, "1/s",
+                                   "e_φ, e_θ (roll, pitch): first-order return of the tilt; 0 = the standard form",
+                                   {"roll", "pitch"}),
+                  washout::kOldOrder),
         number_parameter("yaw_washout_1_s", 0.5, 0.0, 10.0, "1/s", "e_ψ: ψ̇ = p_ψ ω − e_ψ ψ"),
         vector_parameter("translation_gain", {0.25, 0.3, 0.3}, 0.0, 2.0, "-", "nominal p_x, p_y, p_z (p₀)",
                          {"x", "y", "z"}),
@@ -88,14 +92,20 @@ const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
                          {"roll", "pitch", "yaw"}),
         vector_parameter("rotation_gain_max", {1.0, 1.0, 1.0}, 0.0, 2.0, "-", "upper bound of p_φ, p_θ, p_ψ",
                          {"roll", "pitch", "yaw"}),
-        vector_parameter("tilt_gain", {0.05, 0.05}, 0.0, 1.0, "rad/s/(m/s^2)",
-                         "nominal p_xθ, p_yφ: e_θ/g makes the sustained tilt f/g", {"pitch", "roll"}),
-        vector_parameter("tilt_gain_min", {0.0, 0.0}, 0.0, 1.0, "rad/s/(m/s^2)", "lower bound of p_xθ, p_yφ",
-                         {"pitch", "roll"}),
-        vector_parameter("tilt_gain_max", {0.055, 0.055}, 0.0, 1.0, "rad/s/(m/s^2)", "upper bound of p_xθ, p_yφ",
-                         {"pitch", "roll"}),
-        vector_parameter("tilt_rate_error_weight", {1.0, 1.0}, 0.0, 1e6, "(m/s^2)^2/(rad/s)^2",
-                         "W_θ (pitch, roll): weight of the rotation-rate error against f error", {"pitch", "roll"}),
+        reordered(
+            vector_parameter("tilt_gain", {0.05, 0.05}, 0.0, 1.0, "rad/s/(m/s^2)",
+                             "nominal p_yφ, p_xθ (roll, pitch): e_θ/g makes the sustained tilt f/g", {"roll", "pitch"}),
+            washout::kOldOrder),
+        reordered(vector_parameter("tilt_gain_min", {0.0, 0.0}, 0.0, 1.0, "rad/s/(m/s^2)",
+                                   "lower bound of p_yφ, p_xθ (roll, pitch)", {"roll", "pitch"}),
+                  washout::kOldOrder),
+        reordered(vector_parameter("tilt_gain_max", {0.055, 0.055}, 0.0, 1.0, "rad/s/(m/s^2)",
+                                   "upper bound of p_yφ, p_xθ (roll, pitch)", {"roll", "pitch"}),
+                  washout::kOldOrder),
+        reordered(
+            vector_parameter("tilt_rate_error_weight", {1.0, 1.0}, 0.0, 1e6, "(m/s^2)^2/(rad/s)^2",
+                             "W_θ (roll, pitch): weight of the rotation-rate error against f error", {"roll", "pitch"}),
+            washout::kOldOrder),
         vector_parameter("velocity_weight", {1.0, 1.0, 1.0}, 0.0, 1e6, "1/s^2",
                          "b: weight of the platform velocity in J (x, y, z)", {"x", "y", "z"}),
         vector_parameter("displacement_weight", {10.0, 10.0, 10.0}, 0.0, 1e6, "1/s^4",
@@ -107,7 +117,9 @@ const std::vector<ParameterSpec>& AdaptiveWashout::specs() {
                          "G of p_x, p_y, p_z (steepest descent step)", {"x", "y", "z"}),
         vector_parameter("rotation_adaptation_rate", {0.5, 0.5, 0.5}, 0.0, 1e3, "-", "G of p_φ, p_θ, p_ψ",
                          {"roll", "pitch", "yaw"}),
-        vector_parameter("tilt_adaptation_rate", {0.0, 0.0}, 0.0, 1e3, "-", "G of p_xθ, p_yφ", {"pitch", "roll"}),
+        reordered(vector_parameter("tilt_adaptation_rate", {0.0, 0.0}, 0.0, 1e3, "-", "G of p_yφ, p_xθ (roll, pitch)",
+                                   {"roll", "pitch"}),
+                  washout::kOldOrder),
         number_parameter("yaw_acceleration_limit_deg_s2", 100.0, 0.1, 400.0, "deg/s^2",
                          "limit on the change of the commanded yaw rate"),
     };
@@ -159,23 +171,23 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
     translation_[static_cast<std::size_t>(i)].damping = d(i);
     translation_[static_cast<std::size_t>(i)].stiffness = e(i);
   }
-  nominal_ = {vec3(p.vector("translation_gain")), vec3(p.vector("rotation_gain")), vec2(p.vector("tilt_gain"))};
+  nominal_ = {vec3(p.vector("translation_gain")), vec3(p.vector("rotation_gain")), tilt_pair(p, "tilt_gain")};
   gain_min_ = {vec3(p.vector("translation_gain_min")), vec3(p.vector("rotation_gain_min")),
-               vec2(p.vector("tilt_gain_min"))};
+               tilt_pair(p, "tilt_gain_min")};
   gain_max_ = {vec3(p.vector("translation_gain_max")), vec3(p.vector("rotation_gain_max")),
-               vec2(p.vector("tilt_gain_max"))};
+               tilt_pair(p, "tilt_gain_max")};
   check_interval<3>("translation_gain", gain_min_.translation, nominal_.translation, gain_max_.translation);
   check_interval<3>("rotation_gain", gain_min_.rotation, nominal_.rotation, gain_max_.rotation);
   check_interval<2>("tilt_gain", gain_min_.tilt, nominal_.tilt, gain_max_.tilt);
 
-  const Eigen::Vector2d w_theta = vec2(p.vector("tilt_rate_error_weight"));  // (pitch, roll)
+  const Eigen::Vector2d w_theta = tilt_pair(p, "tilt_rate_error_weight");  // (pitch, roll): by channel
   const Eigen::Vector3d b = vec3(p.vector("velocity_weight"));
   const Eigen::Vector3d c = vec3(p.vector("displacement_weight"));
   for (std::size_t i = 0; i < 3; ++i) {
     const auto k = static_cast<Eigen::Index>(i);
     weights_[i] = {i < 2 ? w_theta(k) : 0.0, b(k), c(k)};
   }
-  const auto& washout = p.vector("tilt_washout_1_s");
+  const auto washout = washout::tilt_channels(p, "tilt_washout_1_s");  // (pitch, roll): by channel
   const washout::TiltBlock block = washout::tilt_block(p, context.limits);
   for (std::size_t k = 0; k < 2; ++k) {
     Tilt& t = tilt_[k];
@@ -195,7 +207,7 @@ void AdaptiveWashout::configure(const CueingContext& context, const ParameterVal
   gain_return_weight_ = p.number("gain_return_weight");
   translation_rate_ = vec3(p.vector("translation_adaptation_rate"));
   rotation_rate_ = vec3(p.vector("rotation_adaptation_rate"));
-  tilt_rate_ = vec2(p.vector("tilt_adaptation_rate"));
+  tilt_rate_ = tilt_pair(p, "tilt_adaptation_rate");
   for (std::size_t k = 0; k < 2; ++k) check_first_order_return("tilt_washout_1_s", tilt_[k].washout, dt_);
   check_first_order_return("yaw_washout_1_s", yaw_washout_, dt_);
   const Eigen::Vector3d f2 = scaling_.force_limit.cwiseProduct(scaling_.force_limit);

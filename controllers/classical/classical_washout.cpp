@@ -53,12 +53,15 @@ const std::vector<ParameterSpec>& ClassicalWashout::specs() {
                          "ζ of the second-order high-pass of the translational channel", {"x", "y", "z"}),
         vector_parameter("translation_hp_break_frequency_rad_s", {1.0, 1.0, 0.8}, 0.01, 50.0, "rad/s",
                          "ω_b of the first-order high-pass that returns position to zero", {"x", "y", "z"}),
-        vector_parameter("tilt_scale", {0.6, 0.6}, 0.0, 2.0, "-",
-                         "gain on f_x (pitch) and f_y (roll) for tilt coordination", {"pitch", "roll"}),
-        vector_parameter("tilt_lp_frequency_rad_s", {1.0, 1.0}, 0.05, 50.0, "rad/s",
-                         "ω_lp of the tilt low-pass (pitch, roll)", {"pitch", "roll"}),
-        vector_parameter("tilt_lp_damping", {1.0, 1.0}, 0.1, 5.0, "-", "ζ_lp of the tilt low-pass (pitch, roll)",
-                         {"pitch", "roll"}),
+        reordered(vector_parameter("tilt_scale", {0.6, 0.6}, 0.0, 2.0, "-",
+                                   "gain on f_y (roll) and f_x (pitch) for tilt coordination", {"roll", "pitch"}),
+                  washout::kOldOrder),
+        reordered(vector_parameter("tilt_lp_frequency_rad_s", {1.0, 1.0}, 0.05, 50.0, "rad/s",
+                                   "ω_lp of the tilt low-pass (roll, pitch)", {"roll", "pitch"}),
+                  washout::kOldOrder),
+        reordered(vector_parameter("tilt_lp_damping", {1.0, 1.0}, 0.1, 5.0, "-",
+                                   "ζ_lp of the tilt low-pass (roll, pitch)", {"roll", "pitch"}),
+                  washout::kOldOrder),
         number_parameter("tilt_tracking_gain_1_s", 5.0, 0.1, 100.0, "1/s",
                          "how fast the rate-limited tilt follows the low-passed target"),
         vector_parameter("rotation_scale", {0.5, 0.5, 0.23}, 0.0, 2.0, "-",
@@ -93,7 +96,7 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
   rotation_scale_ = vec3(p.vector("rotation_scale"));
   rotation_limit_ = vec3(p.vector("rotation_limit_deg_s")) * kDeg;
   const auto& tilt_scale = p.vector("tilt_scale");
-  tilt_scale_ = {tilt_scale[0], tilt_scale[1]};
+  tilt_scale_ = {tilt_scale[0], tilt_scale[1]};  // (roll, pitch), as the tilt channels
   tilt_tracking_gain_ = p.number("tilt_tracking_gain_1_s");
 
   const Eigen::Vector3d wn = vec3(p.vector("translation_hp_frequency_rad_s"));
@@ -122,14 +125,13 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
                          "k·dt = " + number(tilt_tracking_gain_ * dt_) + " at " + number(1.0 / dt_) +
                              " Hz: the tilt tracking step is unstable from 2 and rings above 1; use at most " +
                              number(1.0 / dt_) + " 1/s or raise loop.rate_hz");
-  const auto& w_lp = p.vector("tilt_lp_frequency_rad_s");  // (pitch, roll)
+  const auto& w_lp = p.vector("tilt_lp_frequency_rad_s");  // (roll, pitch), as the tilt channels
   const auto& z_lp = p.vector("tilt_lp_damping");
   const washout::TiltBlock block = washout::tilt_block(p, context.limits);
   for (std::size_t c = 0; c < 2; ++c) {
-    const std::size_t k = 1 - c;  // parameter index: 0 pitch, 1 roll; channel index: 0 roll, 1 pitch
     TiltChannel& t = tilt_[c];
-    t.low_pass = lti::KinematicFilter<2>({w_lp[k] * w_lp[k]}, {1.0, 2.0 * z_lp[k] * w_lp[k], w_lp[k] * w_lp[k]}, dt_);
-    check_filter("tilt_lp_frequency_rad_s", k == 0 ? "pitch" : "roll", t.low_pass.discrete_a(), dt_);
+    t.low_pass = lti::KinematicFilter<2>({w_lp[c] * w_lp[c]}, {1.0, 2.0 * z_lp[c] * w_lp[c], w_lp[c] * w_lp[c]}, dt_);
+    check_filter("tilt_lp_frequency_rad_s", c == 0 ? "roll" : "pitch", t.low_pass.discrete_a(), dt_);
     const washout::TiltAxisLimits& l = c == 0 ? block.roll : block.pitch;
     t.rate_limit = l.rate;
     t.acceleration_limit = l.acceleration;
@@ -157,7 +159,7 @@ void ClassicalWashout::scaled_inputs(const CueInput& input, Eigen::Vector3d& tra
       euler_acceleration(i) = 0.0;
     }
   }
-  tilt_force = {tilt_scale_(1) * input.specific_force.y(), tilt_scale_(0) * input.specific_force.x()};
+  tilt_force = {tilt_scale_(0) * input.specific_force.y(), tilt_scale_(1) * input.specific_force.x()};
 }
 
 void ClassicalWashout::activate(const PlatformState& current, const CueInput& input) {

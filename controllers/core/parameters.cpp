@@ -1,6 +1,8 @@
 #include "controllers/core/parameters.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <sstream>
 
 namespace otolith {
@@ -93,6 +95,54 @@ ParameterSpec choice_parameter(std::string name, std::vector<std::string> choice
   s.default_choice = s.choices.front();
   s.description = std::move(description);
   return s;
+}
+
+ParameterSpec reordered(ParameterSpec spec, std::string old_order) {
+  spec.old_order = std::move(old_order);
+  return spec;
+}
+
+std::vector<double> values_by_name(const ParameterSpec& spec,
+                                   const std::vector<std::pair<std::string, double>>& named) {
+  std::string list;
+  for (const auto& e : spec.elements) list += (list.empty() ? "" : ", ") + e;
+  if (spec.size == 0 || spec.elements.size() != spec.size)
+    throw ParameterError(spec.name, "takes a list, not element names");
+  std::vector<double> out(spec.size, 0.0);
+  std::vector<bool> given(spec.size, false);
+  for (const auto& [name, value] : named) {
+    const auto it = std::find(spec.elements.begin(), spec.elements.end(), name);
+    if (it == spec.elements.end())
+      throw ParameterError(spec.name, "no element '" + name + "' (elements: " + list + ")");
+    const auto k = static_cast<std::size_t>(it - spec.elements.begin());
+    if (given[k]) throw ParameterError(spec.name, "element '" + name + "' given twice");
+    given[k] = true;
+    out[k] = value;
+  }
+  for (std::size_t k = 0; k < spec.size; ++k)
+    if (!given[k])
+      throw ParameterError(spec.name, "element '" + spec.elements[k] + "' missing (elements: " + list + ")");
+  return out;
+}
+
+void check_list_order(const ParameterSpec& spec, const std::vector<double>& list) {
+  if (spec.old_order.empty() || std::adjacent_find(list.begin(), list.end(), std::not_equal_to<>()) == list.end())
+    return;
+  std::string order, mapping, option;
+  for (const auto& e : spec.elements) {
+    order += (order.empty() ? "" : ", ") + e;
+    mapping += (mapping.empty() ? "" : ", ") + e + ": …";
+    option += (option.empty() ? "" : "/") + e + "=…";
+  }
+  throw ParameterError(spec.name, "the order is (" + order + ") now, " + spec.old_order +
+                                      ": a list of unequal values could mean either; give the elements by name ({" +
+                                      mapping + "} in YAML, " + option + " on the command line)");
+}
+
+const ParameterSpec* find_spec(const std::vector<ParameterSpec>& specs, const std::string& name) {
+  for (const auto& s : specs)
+    if (s.name == name) return &s;
+  return nullptr;
 }
 
 ParameterValues ParameterValues::resolve(const std::vector<ParameterSpec>& specs,

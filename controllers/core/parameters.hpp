@@ -6,6 +6,7 @@
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace otolith {
@@ -25,6 +26,10 @@ struct ParameterSpec {
   /// vector (size 0) one name, its elements being "name 1", "name 2", … Every vector has them, so a
   /// user interface labels each element without guessing (tests: ParameterSpecs.*).
   std::vector<std::string> elements;
+  /// Non-empty for a vector whose element order changed: how it was before ("(pitch, roll) until
+  /// 2026-12-24"). A list of unequal values written by a person (YAML, the command line) could then
+  /// be in either order and is refused (check_list_order); a mapping by element names is not.
+  std::string old_order;
   std::vector<std::string> choices;  ///< allowed values of a kChoice; default is choices[0]
   std::string default_choice;
 };
@@ -83,6 +88,20 @@ ParameterSpec vector_parameter(std::string name, std::vector<double> value, doub
 /// An any-count vector (size 0) whose elements are "`element` 1", "`element` 2", …
 ParameterSpec vector_parameter(std::string name, std::vector<double> value, double min, double max, std::string unit,
                                std::string description, std::size_t size, std::vector<std::string> element);
+/// The same spec with its element order marked as changed (ParameterSpec::old_order).
+ParameterSpec reordered(ParameterSpec spec, std::string old_order);
+
+/// A vector's values from (element name, value) pairs, in the spec's element order; throws
+/// ParameterError on a name the spec does not have, a name given twice or one missing.
+std::vector<double> values_by_name(const ParameterSpec& spec, const std::vector<std::pair<std::string, double>>& named);
+
+/// Throws ParameterError if `list`, the plain list form of `spec`'s value as a person wrote it,
+/// could be in the old element order too: `spec` has an old_order and the values are not all equal.
+void check_list_order(const ParameterSpec& spec, const std::vector<double>& list);
+
+/// The spec named `name` in `specs`, or nullptr.
+const ParameterSpec* find_spec(const std::vector<ParameterSpec>& specs, const std::string& name);
+
 ParameterSpec integer_parameter(std::string name, double value, double min, double max, std::string description);
 ParameterSpec boolean_parameter(std::string name, bool value, std::string description);
 /// One of `choices`; the first is the default.

@@ -253,11 +253,13 @@ const std::vector<ParameterSpec>& OptimalWashout::specs() {
                          {"x", "y", "z"}),
         vector_parameter("acceleration_weight", {0.02, 0.02, 0.02}, 1e-9, 1e8, "1/(m/s^2)^2",
                          "R on the platform acceleration ẍ, ÿ, z̈", {"x", "y", "z"}),
-        vector_parameter("tilt_weight", {0.1, 0.1}, 0.0, 1e8, "1/rad^2",
-                         "R_d on the tilt angle (pitch, roll): small, so tilt coordination is cheap",
-                         {"pitch", "roll"}),
-        vector_parameter("tilt_rate_weight", {1.0, 1.0}, 1e-9, 1e8, "1/(rad/s)^2", "R on the tilt rate (pitch, roll)",
-                         {"pitch", "roll"}),
+        reordered(vector_parameter("tilt_weight", {0.1, 0.1}, 0.0, 1e8, "1/rad^2",
+                                   "R_d on the tilt angle (roll, pitch): small, so tilt coordination is cheap",
+                                   {"roll", "pitch"}),
+                  washout::kOldOrder),
+        reordered(vector_parameter("tilt_rate_weight", {1.0, 1.0}, 1e-9, 1e8, "1/(rad/s)^2",
+                                   "R on the tilt rate (roll, pitch)", {"roll", "pitch"}),
+                  washout::kOldOrder),
         vector_parameter("yaw_weight", {1.0, 10.0}, 0.0, 1e8, "1/(rad s)^2, 1/rad^2", "R_d on ∫ψ and ψ",
                          {"yaw_integral", "yaw"}),
         number_parameter("yaw_rate_weight", 1.0, 1e-9, 1e8, "1/(rad/s)^2", "R on the yaw rate ψ̇"),
@@ -303,8 +305,8 @@ void OptimalWashout::configure_channels(const CueingContext& context, const Para
   const Eigen::Vector3d r_pos = vec3(p.vector("displacement_weight"));
   const Eigen::Vector3d r_vel = vec3(p.vector("velocity_weight"));
   const Eigen::Vector3d r_acc = vec3(p.vector("acceleration_weight"));
-  const auto& r_tilt = p.vector("tilt_weight");            // (pitch, roll)
-  const auto& r_tilt_rate = p.vector("tilt_rate_weight");  // (pitch, roll)
+  const auto r_tilt = washout::tilt_channels(p, "tilt_weight");            // (pitch, roll): by channel
+  const auto r_tilt_rate = washout::tilt_channels(p, "tilt_rate_weight");  // (pitch, roll): by channel
   const auto& r_yaw = p.vector("yaw_weight");
   const Eigen::Vector3d g_f = vec3(p.vector("input_bandwidth_rad_s"));
   const Eigen::Vector3d g_w = vec3(p.vector("angular_input_bandwidth_rad_s"));

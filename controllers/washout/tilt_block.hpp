@@ -3,6 +3,8 @@
 // angle and acceleration limits of the roll and pitch tilt and the canal guard's felt-rate fraction.
 #pragma once
 
+#include <array>
+#include <string>
 #include <vector>
 
 #include "controllers/core/parameters.hpp"
@@ -10,9 +12,17 @@
 
 namespace otolith::washout {
 
-/// tilt_rate_limit_deg_s, tilt_angle_limit_deg, tilt_acceleration_limit_deg_s2 (each a (pitch, roll)
-/// pair, the washouts' order) and tilt_felt_rate_fraction: the parameters every washout declares.
+/// tilt_rate_limit_deg_s, tilt_angle_limit_deg, tilt_acceleration_limit_deg_s2 (each a (roll, pitch)
+/// pair) and tilt_felt_rate_fraction: the parameters every washout declares.
 const std::vector<ParameterSpec>& tilt_block_specs();
+
+/// The washouts' (roll, pitch) pairs were (pitch, roll) until 2026-12-24: ParameterSpec::old_order
+/// of each (a list of unequal values in YAML or on the command line is refused).
+extern const char* const kOldOrder;
+
+/// The (roll, pitch) parameter `name` in the washouts' channel order: [0] pitch, driven by f_x;
+/// [1] roll, driven by f_y (f_x = ẍ + gθ, f_y = ÿ − gφ [T eq. 3.14]).
+std::array<double, 2> tilt_channels(const ParameterValues& values, const std::string& name);
 
 /// One tilt axis' limits in SI units, already within the platform's.
 struct TiltAxisLimits {

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -212,15 +213,6 @@ std::string edit_one(const std::string& text, const YamlEdit& edit) {
   return text;
 }
 
-std::string shortest_number(double v) {
-  char buffer[40];
-  for (int precision = 1; precision <= 17; ++precision) {
-    std::snprintf(buffer, sizeof buffer, "%.*g", precision, v);
-    if (std::strtod(buffer, nullptr) == v) break;
-  }
-  return buffer;
-}
-
 bool plain_safe(const std::string& s) {
   if (s.empty()) return false;
   for (char c : s)
@@ -297,6 +289,21 @@ void prune_backups(const std::string& target, std::size_t keep) {
 
 }  // namespace
 
+std::string shortest_decimal(double value) {
+  char b[40];
+  int digits = 1;
+  for (; digits < 17; ++digits) {
+    std::snprintf(b, sizeof b, "%.*g", digits, value);
+    if (std::strtod(b, nullptr) == value) break;
+  }
+  // Whole numbers up to 10^15 without an exponent: 50, not 5e+01.
+  const double magnitude = std::fabs(value);
+  if (magnitude >= 1.0 && magnitude < 1e15)
+    digits = std::max(digits, static_cast<int>(std::floor(std::log10(magnitude))) + 1);
+  std::snprintf(b, sizeof b, "%.*g", digits, value);
+  return b;
+}
+
 // The current file kept as a backup, then `text` written atomically (no validation: the callers').
 std::string write_with_backup(const std::string& target, const std::string& text, std::size_t keep);
 
@@ -320,12 +327,15 @@ std::string yaml_value_text(const ParameterSpec& spec, const ParameterValue& val
     case ParameterType::kBoolean:
       return value.numbers.at(0) != 0.0 ? "true" : "false";
     case ParameterType::kVector: {
-      std::string out = "[";
-      for (std::size_t i = 0; i < value.numbers.size(); ++i) out += (i ? ", " : "") + shortest_number(value.numbers[i]);
-      return out + "]";
+      // By element names where a list could be read in the old order (ParameterSpec::old_order).
+      const bool named = !spec.old_order.empty() && spec.elements.size() == value.numbers.size();
+      std::string out = named ? "{" : "[";
+      for (std::size_t i = 0; i < value.numbers.size(); ++i)
+        out += (i ? ", " : "") + (named ? spec.elements[i] + ": " : "") + shortest_decimal(value.numbers[i]);
+      return out + (named ? "}" : "]");
     }
     default:
-      return shortest_number(value.numbers.at(0));
+      return shortest_decimal(value.numbers.at(0));
   }
 }
 

@@ -46,8 +46,13 @@ struct YamlEdit {
 /// when `text` does not parse.
 std::string edit_yaml_values(const std::string& text, const std::vector<YamlEdit>& edits);
 
+/// The shortest decimal text that reads back as exactly `value` ("0.4", not 0.40000000000000002;
+/// whole numbers up to 10^15 without an exponent: "50", not "5e+01").
+std::string shortest_decimal(double value);
+
 /// A parameter value as YAML: numbers in their shortest form that reads back exactly, vectors as a
-/// flow list, booleans true/false, a choice plain when safe, else double-quoted.
+/// flow list (a flow mapping by element names where ParameterSpec::old_order is set), booleans
+/// true/false, a choice plain when safe, else double-quoted.
 std::string yaml_value_text(const ParameterSpec& spec, const ParameterValue& value);
 
 /// The edits that make the file's `text` give `running`'s algorithm parameters (the dotted names in

@@ -158,8 +158,29 @@ ParameterValue parameter_value(const Reader& r, const YAML::Node& n, const std::
       v.choice = n.as<std::string>();
       break;
     case ParameterType::kVector:
-      if (!n.IsSequence()) r.fail(n, field, "must be a list of " + std::to_string(spec.size) + " numbers");
-      for (const auto& e : n) v.numbers.push_back(scalar(e));
+      // A mapping by element names ({roll: 3.0, pitch: 3.6}) or a list in the elements' order; a
+      // list that could be in a vector's old order as well is refused (ParameterSpec::old_order).
+      try {
+        if (n.IsMap() && spec.size != 0) {
+          r.unique_keys(n, field);
+          std::vector<std::pair<std::string, double>> named;
+          for (const auto& kv : n) named.emplace_back(kv.first.as<std::string>(), scalar(kv.second));
+          v.numbers = values_by_name(spec, named);
+          break;
+        }
+        if (!n.IsSequence()) {
+          std::string form;
+          for (const auto& e : spec.elements) form += (form.empty() ? "" : ", ") + e + ": …";
+          r.fail(n, field,
+                 spec.size == 0
+                     ? "must be a list of numbers"
+                     : "must be a list of " + std::to_string(spec.size) + " numbers or a mapping {" + form + "}");
+        }
+        for (const auto& e : n) v.numbers.push_back(scalar(e));
+        check_list_order(spec, v.numbers);
+      } catch (const ParameterError& e) {
+        r.fail(n, field, e.reason());
+      }
       break;
     default:
       v.numbers.push_back(scalar(n));

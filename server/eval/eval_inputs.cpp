@@ -29,6 +29,39 @@ std::vector<std::string> split_names(const std::string& command, const std::stri
   }
 }
 
+namespace {
+// A vector parameter's value on the command line: numbers separated by '/' in the elements' order
+// (refused where the order changed and the values differ: ParameterSpec::old_order), or the
+// elements by name, roll=3/pitch=3.6. Throws ParameterError.
+ParameterValue vector_value(const ParameterSpec& spec, const std::string& value) {
+  ParameterValue v;
+  v.choice = value;
+  std::vector<std::pair<std::string, double>> named;
+  std::stringstream vs(value);
+  for (std::string e; std::getline(vs, e, '/');) {
+    const auto eq = e.find('=');
+    const std::string number = eq == std::string::npos ? e : e.substr(eq + 1);
+    char* end = nullptr;
+    const double d = std::strtod(number.c_str(), &end);
+    if (number.empty() || end != number.c_str() + number.size())
+      throw ParameterError(spec.name, "'" + e + "' is not a number");
+    if (eq == std::string::npos) {
+      v.numbers.push_back(d);
+    } else {
+      named.emplace_back(e.substr(0, eq), d);
+    }
+  }
+  if (!named.empty() && !v.numbers.empty())
+    throw ParameterError(spec.name, "give every element by name or none (" + value + ")");
+  if (!named.empty()) {
+    v.numbers = values_by_name(spec, named);
+  } else {
+    check_list_order(spec, v.numbers);
+  }
+  return v;
+}
+}  // namespace
+
 AlgorithmChoice parse_choice(const std::string& command, const std::string& text) {
   AlgorithmChoice c;
   c.label = text;
@@ -45,11 +78,22 @@ AlgorithmChoice parse_choice(const std::string& command, const std::string& text
     if (eval_only_allowed) list += std::string(", ") + oracle::OracleCueing::kName + " (eval only)";
     throw UsageError("otolith " + command + ": unknown algorithm '" + c.name + "' (known: " + list + ")");
   }
+  const std::unique_ptr<cueing::MotionCueingAlgorithm> algorithm =
+      c.name == oracle::OracleCueing::kName ? std::make_unique<oracle::OracleCueing>() : cueing::make_algorithm(c.name);
   for (std::string item; std::getline(s, item, ':');) {
     const auto eq = item.find('=');
     if (eq == std::string::npos || eq == 0)
       throw UsageError("otolith " + command + ": '" + item + "' in '" + text + "' is not param=value");
     const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
+    const ParameterSpec* spec = find_spec(algorithm->parameter_specs(), key);
+    if (spec != nullptr && spec->type == ParameterType::kVector) {
+      try {
+        c.overrides[key] = vector_value(*spec, value);
+      } catch (const ParameterError& e) {
+        throw UsageError("otolith " + command + ": '" + item + "' in '" + text + "': " + e.reason());
+      }
+      continue;
+    }
     ParameterValue v;
     // The text as given is the value of a choice parameter, whatever it looks like: numbers
     // (reference_method=2) included. Numeric and boolean parameters read `numbers`.

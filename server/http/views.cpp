@@ -89,6 +89,7 @@ json parameter_json(const ParameterSpec& spec, const ParameterValue& value) {
     p["value"] = value.numbers;
     p["default"] = spec.default_value;
     p["elements"] = spec.elements;
+    if (!spec.old_order.empty()) p["old_order"] = spec.old_order;  // written by name in YAML
   } else if (spec.type == ParameterType::kBoolean) {
     p["value"] = value.numbers.at(0) != 0.0;
     p["default"] = spec.default_value.at(0) != 0.0;

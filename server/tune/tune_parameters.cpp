@@ -87,18 +87,15 @@ std::vector<FreeParameter> parse_free_parameters(const std::string& list, const 
     std::string name = target;
     bool element = false;
     std::size_t index = 0;
+    std::string inside;  // NAME[INDEX] or NAME[ELEMENT]
     if (const auto open = target.find('['); open != std::string::npos) {
-      const std::string digits = target.substr(open + 1, target.size() - open - 2);
-      if (target.back() != ']' || digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos ||
-          digits.size() > 6)
-        fail(item, "an element is written NAME[INDEX], INDEX from 0");
+      inside = target.substr(open + 1, target.size() - open - 2);
+      if (target.back() != ']' || inside.empty())
+        fail(item, "an element is written NAME[INDEX], INDEX from 0, or NAME[ELEMENT] by its name");
       name = target.substr(0, open);
-      index = static_cast<std::size_t>(std::stoul(digits));
       element = true;
     }
-    const ParameterSpec* spec = nullptr;
-    for (const auto& s : specs)
-      if (s.name == name) spec = &s;
+    const ParameterSpec* spec = find_spec(specs, name);
     if (spec == nullptr) {
       std::string known;
       for (const auto& s : specs)
@@ -113,6 +110,19 @@ std::vector<FreeParameter> parse_free_parameters(const std::string& list, const 
     if (value == start.end() || value->second.numbers.empty()) fail(item, "has no starting value");
     const std::vector<double>& numbers = value->second.numbers;
     if (element && spec->type != ParameterType::kVector) fail(item, "is not a vector: write it without [INDEX]");
+    if (element) {
+      const auto named = std::find(spec->elements.begin(), spec->elements.end(), inside);
+      if (spec->size != 0 && named != spec->elements.end()) {
+        index = static_cast<std::size_t>(named - spec->elements.begin());
+      } else if (inside.find_first_not_of("0123456789") == std::string::npos && inside.size() <= 6) {
+        index = static_cast<std::size_t>(std::stoul(inside));
+      } else {
+        std::string list;
+        for (const auto& e : spec->elements) list += (list.empty() ? "" : ", ") + e;
+        fail(item,
+             "no element '" + inside + "' (an index from 0" + (spec->size != 0 ? ", or one of " + list : "") + ")");
+      }
+    }
     if (element && index >= numbers.size())
       fail(item, "index " + std::to_string(index) + " is out of range (" + name + " has " +
                      std::to_string(numbers.size()) + " elements, 0.." + std::to_string(numbers.size() - 1) + ")");
@@ -162,21 +172,6 @@ std::map<std::string, ParameterValue> apply_unit(const std::vector<FreeParameter
   std::vector<double> values(free.size());
   for (std::size_t i = 0; i < free.size(); ++i) values[i] = from_unit(free[i], unit.at(i));
   return apply_values(free, values, std::move(base));
-}
-
-std::string shortest_decimal(double value) {
-  char b[40];
-  int digits = 1;
-  for (; digits < 17; ++digits) {
-    std::snprintf(b, sizeof b, "%.*g", digits, value);
-    if (std::strtod(b, nullptr) == value) break;
-  }
-  // Whole numbers up to 10^15 without an exponent: 50, not 5e+01.
-  const double magnitude = std::fabs(value);
-  if (magnitude >= 1.0 && magnitude < 1e15)
-    digits = std::max(digits, static_cast<int>(std::floor(std::log10(magnitude))) + 1);
-  std::snprintf(b, sizeof b, "%.*g", digits, value);
-  return b;
 }
 
 double round_significant(double value, int digits) {

@@ -51,8 +51,6 @@ std::map<std::string, ParameterValue> apply_unit(const std::vector<FreeParameter
                                                  const std::vector<double>& unit,
                                                  std::map<std::string, ParameterValue> base);
 
-/// The shortest decimal text that reads back as exactly `value` ("0.4", not 0.40000000000000002).
-std::string shortest_decimal(double value);
 /// `value` rounded to `digits` significant decimal digits (as printed with %.{digits}g).
 double round_significant(double value, int digits);
 

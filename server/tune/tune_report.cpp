@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <sstream>
 
+#include "server/config/config_file.hpp"
+
 namespace otolith::server::tune {
 namespace {
 std::string format(const char* f, double v) {
@@ -22,22 +24,6 @@ int total(const Evaluation& e, int DriveScore::*field) {
 std::string pad(std::string s, std::size_t width) {
   if (s.size() < width) s.resize(width, ' ');
   return s + ' ';
-}
-
-std::string yaml_value(const ParameterSpec& spec, const ParameterValue& v) {
-  switch (spec.type) {
-    case ParameterType::kChoice:
-      return v.choice;
-    case ParameterType::kBoolean:
-      return !v.numbers.empty() && v.numbers[0] != 0.0 ? "true" : "false";
-    case ParameterType::kVector: {
-      std::string s = "[";
-      for (std::size_t i = 0; i < v.numbers.size(); ++i) s += (i ? ", " : "") + shortest_decimal(v.numbers[i]);
-      return s + "]";
-    }
-    default:
-      return v.numbers.empty() ? "" : shortest_decimal(v.numbers[0]);
-  }
 }
 
 // `text` as YAML comment lines of at most ~100 columns, indented as the algorithm's key.
@@ -134,7 +120,7 @@ std::string yaml_fragment(const Report& r, const std::vector<ParameterSpec>& spe
     for (const auto& p : r.free) written = written || p.name == spec.name;
     for (const auto& o : r.fixed_overrides) written = written || o == spec.name;
     const auto it = r.values.find(spec.name);
-    if (written && it != r.values.end()) y << "    " << spec.name << ": " << yaml_value(spec, it->second) << '\n';
+    if (written && it != r.values.end()) y << "    " << spec.name << ": " << yaml_value_text(spec, it->second) << '\n';
   }
   return y.str();
 }

@@ -95,10 +95,10 @@ describe('dashboard: config saved to the file, markers and notes', { skip, timeo
 
   test('each vector element is labelled by the name the parameter declares (no guessing)', async () => {
     const labels = (p) => page.$$eval(row(p) + ' .el-name', (els) => els.map((e) => e.textContent));
-    // The washouts' tilt vectors are (pitch, roll) (docs/design/classical.md#vector-order): the
-    // page used to guess (roll, pitch) from the name.
-    assert.deepEqual(await labels('tilt_rate_limit_deg_s'), ['pitch', 'roll']);
-    assert.deepEqual(await labels('tilt_scale'), ['pitch', 'roll']);
+    // The washouts' tilt vectors are (roll, pitch) since 2026-12-24, (pitch, roll) before
+    // (docs/design/classical.md#vector-order): the page takes the order from the spec.
+    assert.deepEqual(await labels('tilt_rate_limit_deg_s'), ['roll', 'pitch']);
+    assert.deepEqual(await labels('tilt_scale'), ['roll', 'pitch']);
     assert.deepEqual(await labels('rotation_scale'), ['roll', 'pitch', 'yaw']);
     assert.deepEqual(await labels('translation_scale'), ['x', 'y', 'z']);
   });
@@ -143,7 +143,7 @@ describe('dashboard: config saved to the file, markers and notes', { skip, timeo
     assert.match(m.text, /Saved 1 value to .*otolith\.yaml/);
     // Expected text derived from the file as written: the one new line under classical, the rest kept.
     const expected = original.replace('rotation_scale: [0.5, 0.5, 0.23]  # (roll, pitch, yaw)',
-      'rotation_scale: [0.5, 0.5, 0.23]  # (roll, pitch, yaw)\n    tilt_scale: [0.5, 0.6]');
+      'rotation_scale: [0.5, 0.5, 0.23]  # (roll, pitch, yaw)\n    tilt_scale: {roll: 0.5, pitch: 0.6}');
     assert.notEqual(expected, original);
     assert.equal(fileText(), expected);
     const backups = backupsIn(dir);

@@ -227,7 +227,7 @@ describe('dashboard: honest state, configuration table, axes', { skip, timeout: 
     const file = await download.path();
     const yaml = fs.readFileSync(file, 'utf8');
     assert.match(yaml, /^algorithm: "classical"$/m);
-    assert.match(yaml, /^    tilt_weight: \[7\.5, 6\.5\]$/m);
+    assert.match(yaml, /^    tilt_weight: \{roll: 7\.5, pitch: 6\.5\}$/m);  // by name: its order changed
     const expected = await server.getJson('/api/config');
     const slot = await pickSlot([213], [18343]);
     const other = new Server({ ...slot, extraYaml: yaml });

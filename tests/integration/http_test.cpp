@@ -238,7 +238,8 @@ TEST(Http, SighupReloadsTheFileAndAnInvalidFileChangesNothing) {
     t << in.rdbuf();
     return t.str();
   }();
-  std::ofstream(s.config) << original << "algorithm: optimal\nalgorithms:\n  classical:\n    tilt_scale: [0.3, 0.35]\n";
+  std::ofstream(s.config)
+      << original << "algorithm: optimal\nalgorithms:\n  classical:\n    tilt_scale: {roll: 0.3, pitch: 0.35}\n";
   s.process.signal(SIGHUP);
   EXPECT_TRUE(wait_until([&] { return tilt_scale() == json({0.3, 0.35}); }, 10.0)) << s.process.log();
   EXPECT_TRUE(wait_until([&] { return active(port) == "optimal"; }, 10.0));

@@ -136,8 +136,9 @@ TEST(Switching, SighupsCoalesceAndAReloadAppliesOnlyWhatChangedAndNamesWhatNeeds
   EXPECT_EQ(s.process.log().find("algorithm switched"), std::string::npos);
 
   // A file that changes a run-time parameter and a restart-only field, then a storm of SIGHUPs.
-  std::ofstream(s.config) << original
-                          << "loop:\n  park_timeout_s: 20\nalgorithms:\n  classical:\n    tilt_scale: [0.3, 0.35]\n";
+  std::ofstream(s.config)
+      << original
+      << "loop:\n  park_timeout_s: 20\nalgorithms:\n  classical:\n    tilt_scale: {roll: 0.3, pitch: 0.35}\n";
   for (int k = 0; k < 1000; ++k) s.process.signal(SIGHUP);
   // THEN the API still answers, the parameter is applied, the restart-only field is named,
   EXPECT_EQ(get(port, "/api/status").status, 200u);

@@ -81,11 +81,16 @@ TEST(Tune, TheReportedParametersGiveTheReportedScoreInEval) {
   ASSERT_NE(at, std::string::npos) << yaml;
   const double reported = std::stod(comment.substr(at + key.size()));
 
-  auto joined = [](const YAML::Node& vector) {  // the values as written, a/b/c
+  // The values as written: a list as a/b/c; by element name (a tilt pair, its order changed) as
+  // roll=a/pitch=b, the command line's form of the mapping.
+  auto joined = [](const YAML::Node& vector) {
     std::string s;
-    for (const auto& x : vector) s += (s.empty() ? "" : "/") + x.Scalar();
+    for (const auto& x : vector)
+      s += (s.empty() ? "" : "/") +
+           (vector.IsMap() ? x.first.Scalar() + "=" + x.second.Scalar() : static_cast<const YAML::Node&>(x).Scalar());
     return s;
   };
+  EXPECT_TRUE(fragment["tilt_scale"].IsMap()) << yaml;
   ChildProcess eval(OTOLITH_BINARY,
                     {"eval", "--scenario", scenario, "--json", "--algorithm",
                      "classical:translation_scale=" + joined(fragment["translation_scale"]) +

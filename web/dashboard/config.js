@@ -326,7 +326,10 @@ export function configYaml(cfg) {
     if (!params.length) continue;
     lines.push('  ' + name + ':');
     for (const p of params) {
-      const v = Array.isArray(p.value) ? '[' + p.value.map(yamlScalar).join(', ') + ']' : yamlScalar(p.value);
+      // By element name where the order changed (old_order): a list could be read either way.
+      const named = Array.isArray(p.value) && p.old_order && p.elements && p.elements.length === p.value.length;
+      const v = named ? '{' + p.value.map((x, i) => p.elements[i] + ': ' + yamlScalar(x)).join(', ') + '}'
+        : Array.isArray(p.value) ? '[' + p.value.map(yamlScalar).join(', ') + ']' : yamlScalar(p.value);
       lines.push('    ' + p.name + ': ' + v);
     }
   }

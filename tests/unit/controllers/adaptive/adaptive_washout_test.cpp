@@ -86,10 +86,10 @@ RunCost run_cost(const std::vector<VehicleSample>& drive, const std::map<std::st
   const auto& fl = p.vector("specific_force_limit_m_s2");
   const auto& ws = p.vector("angular_velocity_scale");
   const auto& wl = p.vector("angular_velocity_limit_deg_s");
-  const auto& w_tilt = p.vector("tilt_rate_error_weight");  // pitch, roll
+  const auto& w_tilt = p.vector("tilt_rate_error_weight");  // roll, pitch
   const auto& b = p.vector("velocity_weight");
   const auto& c = p.vector("displacement_weight");
-  const auto& rate_limit = p.vector("tilt_rate_limit_deg_s");  // pitch, roll
+  const auto& rate_limit = p.vector("tilt_rate_limit_deg_s");  // roll, pitch
   const double w_yaw = p.number("yaw_angle_weight");
   RunCost cost;
   PlatformState cmd;
@@ -108,8 +108,8 @@ RunCost run_cost(const std::vector<VehicleSample>& drive, const std::map<std::st
     const double fs_y = cmd.acceleration(1) - kGravity * cmd.pose(3);
     const double fs_z = cmd.acceleration(2);
     double j =
-        0.5 * (f[0] - fs_x) * (f[0] - fs_x) + 0.5 * w_tilt[0] * (w[1] - cmd.velocity(4)) * (w[1] - cmd.velocity(4));
-    j += 0.5 * (f[1] - fs_y) * (f[1] - fs_y) + 0.5 * w_tilt[1] * (w[0] - cmd.velocity(3)) * (w[0] - cmd.velocity(3));
+        0.5 * (f[0] - fs_x) * (f[0] - fs_x) + 0.5 * w_tilt[1] * (w[1] - cmd.velocity(4)) * (w[1] - cmd.velocity(4));
+    j += 0.5 * (f[1] - fs_y) * (f[1] - fs_y) + 0.5 * w_tilt[0] * (w[0] - cmd.velocity(3)) * (w[0] - cmd.velocity(3));
     j += 0.5 * (f[2] - fs_z) * (f[2] - fs_z);
     for (int i = 0; i < 3; ++i) {
       const auto k = static_cast<std::size_t>(i);
@@ -118,8 +118,8 @@ RunCost run_cost(const std::vector<VehicleSample>& drive, const std::map<std::st
     j += 0.5 * (w[2] - cmd.velocity(5)) * (w[2] - cmd.velocity(5)) + 0.5 * w_yaw * cmd.pose(5) * cmd.pose(5);
     cost.j += j * context.sample_time_s;
     ++cost.ticks;
-    const bool limited = std::abs(cmd.velocity(4)) >= rate_limit[0] * kDeg * (1.0 - 1e-9) ||
-                         std::abs(cmd.velocity(3)) >= rate_limit[1] * kDeg * (1.0 - 1e-9);
+    const bool limited = std::abs(cmd.velocity(4)) >= rate_limit[1] * kDeg * (1.0 - 1e-9) ||
+                         std::abs(cmd.velocity(3)) >= rate_limit[0] * kDeg * (1.0 - 1e-9);
     cost.tilt_rate_limited += limited ? 1 : 0;
   }
   return cost;

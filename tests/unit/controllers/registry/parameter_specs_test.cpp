@@ -36,17 +36,21 @@ TEST(ParameterSpecs, EveryVectorNamesEachOfItsElements) {
   EXPECT_GT(vectors, 60);
 }
 
-// The names agree with what the descriptions and docs/design/classical.md#vector-order say, for the
-// orders that differ between algorithms: the washouts' tilt pairs are (pitch, roll), the MPC's (roll, pitch).
-TEST(ParameterSpecs, TiltPairsAreNamedInEachAlgorithmsOwnOrder) {
-  const std::vector<std::string> pitch_roll = {"pitch", "roll"}, roll_pitch = {"roll", "pitch"};
+// The names agree with what the descriptions and docs/design/classical.md#vector-order say: every
+// algorithm's tilt rate limits are (roll, pitch) since 2026-12-24 (the washouts' were (pitch, roll)),
+// the roll canal's threshold 3.0 deg/s first.
+TEST(ParameterSpecs, TiltPairsAreRollThenPitchInEveryAlgorithm) {
+  const std::vector<std::string> roll_pitch = {"roll", "pitch"};
+  int seen = 0;
   for (const auto& [algorithm, specs] : every_algorithms_specs()) {
     for (const auto& s : specs) {
       if (s.name != "tilt_rate_limit_deg_s") continue;
-      EXPECT_EQ(s.elements, algorithm == "mpc" ? roll_pitch : pitch_roll) << algorithm;
-      EXPECT_EQ(s.default_value[0], algorithm == "mpc" ? 3.0 : 3.6) << algorithm << ": the roll threshold is 3.0 deg/s";
+      ++seen;
+      EXPECT_EQ(s.elements, roll_pitch) << algorithm;
+      EXPECT_EQ(s.default_value, (std::vector<double>{3.0, 3.6})) << algorithm << ": the roll threshold is 3.0 deg/s";
     }
   }
+  EXPECT_EQ(seen, 5);  // the four washouts and the MPC
 }
 
 TEST(ParameterSpecs, AVectorsNamesMustMatchItsValues) {

@@ -32,9 +32,9 @@ TEST(TiltBlock, EveryWashoutDeclaresTheSameTiltBlock) {
 
 TEST(TiltBlock, LimitsAreInRadiansAndWithinThePlatforms) {
   std::map<std::string, ParameterValue> set;
-  set["tilt_rate_limit_deg_s"].numbers = {3.6, 3.0};  // (pitch, roll)
-  set["tilt_angle_limit_deg"].numbers = {20.0, 13.0};
-  set["tilt_acceleration_limit_deg_s2"].numbers = {10.0, 400.0};
+  set["tilt_rate_limit_deg_s"].numbers = {3.0, 3.6};  // (roll, pitch)
+  set["tilt_angle_limit_deg"].numbers = {13.0, 20.0};
+  set["tilt_acceleration_limit_deg_s2"].numbers = {400.0, 10.0};
   set["tilt_felt_rate_fraction"].numbers = {0.9};
   const auto values = ParameterValues::resolve(washout::tilt_block_specs(), set);
   platform::WorkspaceLimits limits = platform::chalmers_workspace();

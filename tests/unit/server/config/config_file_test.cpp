@@ -271,10 +271,23 @@ TEST(ConfigSave, AReadOnlyFileOrDirectoryChangesNothingAndSaysWhy) {
   ::chmod(dir.path.c_str(), 0755);
   message = as_nobody([&] { save_parameters_to_file(file.string(), running); });
   EXPECT_EQ(message, "");
-  EXPECT_EQ(read(file), "algorithms:\n  classical:\n    tilt_scale: [0.5, 0.5]\n");
+  EXPECT_EQ(read(file), "algorithms:\n  classical:\n    tilt_scale: {roll: 0.5, pitch: 0.5}\n");  // by name
   struct stat st {};
   ::stat(file.c_str(), &st);
   EXPECT_EQ(st.st_mode & 0777, 0666u);  // the old file's permission bits
+}
+
+// Issue 27: a tilt pair whose order changed is saved by element name, so that the next start reads it
+// (a list of unequal values would be refused) and a person reading the file sees which is which.
+TEST(ConfigSave, ATiltPairIsSavedByNameAndReadsBack) {
+  TempDir dir;
+  const fs::path file = dir.path / "otolith.yaml";
+  write(file, "algorithms:\n  classical:\n    tilt_scale: [0.6, 0.6]\n");
+  const ServerConfig running = with(load_config(file.string()), "classical", {{"tilt_scale", numbers({0.5, 0.7})}});
+  save_parameters_to_file(file.string(), running);
+  EXPECT_EQ(read(file), "algorithms:\n  classical:\n    tilt_scale: {roll: 0.5, pitch: 0.7}\n");
+  EXPECT_EQ(load_config(file.string()).algorithm_parameters.at("classical").vector("tilt_scale"),
+            (std::vector<double>{0.5, 0.7}));
 }
 
 TEST(ConfigSave, BackupsAreBoundedNewestFirstAndASymlinkIsFollowed) {

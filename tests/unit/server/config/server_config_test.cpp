@@ -61,6 +61,33 @@ TEST(ServerConfig, OutOfRangeValue) {
   expect_error("loop:\n  rate_hz: 5000\n", 2, "loop.rate_hz", "must be in [10, 2000] Hz (got 5000)");
 }
 
+// Issue 27: a vector with named elements may be a mapping by those names; the washouts' tilt pairs
+// (pitch, roll) until 2026-12-24, (roll, pitch) now, refuse a list of unequal values (it could be in
+// either order) with the file, line and field; a list of equal values, the MPC's (roll, pitch) list
+// and any mapping are read as they are.
+TEST(ServerConfig, VectorsByElementNameAndTheWashoutsOldTiltOrderRefused) {
+  const auto c =
+      load_config(write_file("named.yaml",
+                             "algorithms:\n  classical:\n    tilt_rate_limit_deg_s: {pitch: 3.5, roll: 2.5}\n"
+                             "    tilt_scale: [0.4, 0.4]\n  mpc:\n    tilt_rate_limit_deg_s: [2.0, 3.0]\n"));
+  EXPECT_EQ(c.algorithm_parameters.at("classical").vector("tilt_rate_limit_deg_s"), (std::vector<double>{2.5, 3.5}));
+  EXPECT_EQ(c.algorithm_parameters.at("classical").vector("tilt_scale"), (std::vector<double>{0.4, 0.4}));
+  EXPECT_EQ(c.algorithm_parameters.at("mpc").vector("tilt_rate_limit_deg_s"), (std::vector<double>{2.0, 3.0}));
+  expect_error("algorithms:\n  optimal:\n    tilt_weight: [0.1, 0.2]\n", 3, "algorithms.optimal.tilt_weight",
+               "the order is (roll, pitch) now, (pitch, roll) until 2026-12-24: a list of unequal values could mean "
+               "either; give the elements by name ({roll: …, pitch: …} in YAML");
+  expect_error("algorithms:\n  adaptive:\n    tilt_gain: {roll: 0.05, yaw: 0.05}\n", 3, "algorithms.adaptive.tilt_gain",
+               "no element 'yaw' (elements: roll, pitch)");
+  expect_error("algorithms:\n  adaptive:\n    tilt_gain: {roll: 0.05}\n", 3, "algorithms.adaptive.tilt_gain",
+               "element 'pitch' missing");
+  expect_error("algorithms:\n  adaptive:\n    tilt_gain: {roll: 0.05, roll: 0.04, pitch: 0.05}\n", 3,
+               "algorithms.adaptive.tilt_gain.roll", "duplicate key");
+  expect_error("algorithms:\n  classical:\n    tilt_scale: {roll: 0.5, pitch: 9}\n", 3,
+               "algorithms.classical.tilt_scale", "must be in [0, 2]");
+  expect_error("algorithms:\n  classical:\n    tilt_scale: 0.5\n", 3, "algorithms.classical.tilt_scale",
+               "must be a list of 2 numbers or a mapping {roll: …, pitch: …}");
+}
+
 // The phase lock's offset is at most half a period: later, the tick would land nearer the next
 // sample than the one it waited for.
 TEST(ServerConfig, ThePhaseOffsetIsInMillisecondsAndAtMostHalfAPeriod) {
@@ -84,7 +111,7 @@ TEST(ServerConfig, UnknownAlgorithm) {
 TEST(ServerConfig, BadAlgorithmParameterPointsAtItsLine) {
   expect_error("algorithms:\n  classical:\n    translation_scale: [0.5, 0.5]\n", 3,
                "algorithms.classical.translation_scale", "expects 3 value(s)");
-  expect_error("algorithms:\n  classical:\n    tilt_rate_limit_deg_s: [3.6, 99]\n", 3,
+  expect_error("algorithms:\n  classical:\n    tilt_rate_limit_deg_s: {roll: 3.0, pitch: 99}\n", 3,
                "algorithms.classical.tilt_rate_limit_deg_s", "must be in [0, 30]");
   expect_error("algorithms:\n  classical:\n    washout: 1\n", 3, "algorithms.classical.washout", "unknown parameter");
 }

@@ -64,7 +64,38 @@ TEST(EvalInputs, TheGapReferencesAreRecognisedByConfigurationNotByLabel) {
   EXPECT_FALSE(same_configuration(c, parse_choice("eval", "oracle:rotation_felt_fraction=2"), rules));  // out of range
   EXPECT_TRUE(
       same_configuration(c, parse_choice("eval", "classical"), parse_choice("eval", "classical:tilt_scale=0.6/0.6")));
-  EXPECT_FALSE(
-      same_configuration(c, parse_choice("eval", "classical"), parse_choice("eval", "classical:tilt_scale=0.5/0.6")));
+  EXPECT_FALSE(same_configuration(c, parse_choice("eval", "classical"),
+                                  parse_choice("eval", "classical:tilt_scale=roll=0.5/pitch=0.6")));
   EXPECT_FALSE(same_configuration(c, parse_choice("eval", "classical"), free));
+}
+
+// Issue 27: a vector's elements by name on the command line (roll=0.5/pitch=0.6, any order), and a
+// list of unequal values refused for the washouts' tilt pairs, whose order changed from (pitch, roll)
+// to (roll, pitch) on 2026-12-24: it could mean either. The MPC's pair, always (roll, pitch), and a
+// list of equal values are taken as they are.
+TEST(EvalInputs, VectorElementsByNameAndTheOldTiltOrderRefused) {
+  EXPECT_EQ(parse_choice("eval", "classical:tilt_scale=pitch=0.6/roll=0.5").overrides.at("tilt_scale").numbers,
+            (std::vector<double>{0.5, 0.6}));
+  EXPECT_EQ(parse_choice("eval", "classical:tilt_scale=0.4/0.4").overrides.at("tilt_scale").numbers,
+            (std::vector<double>{0.4, 0.4}));
+  EXPECT_EQ(parse_choice("eval", "mpc:tilt_rate_limit_deg_s=3/3.6").overrides.at("tilt_rate_limit_deg_s").numbers,
+            (std::vector<double>{3.0, 3.6}));
+  auto refused = [](const std::string& text) {
+    try {
+      parse_choice("eval", text);
+    } catch (const UsageError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const std::string old = refused("classical:tilt_scale=0.5/0.6");
+  EXPECT_NE(old.find("otolith eval: 'tilt_scale=0.5/0.6' in 'classical:tilt_scale=0.5/0.6': the order is (roll, "
+                     "pitch) now, (pitch, roll) until 2026-12-24"),
+            std::string::npos)
+      << old;
+  EXPECT_NE(old.find("roll=…/pitch=… on the command line"), std::string::npos) << old;
+  EXPECT_NE(refused("optimal:tilt_weight=roll=1/yaw=2").find("no element 'yaw' (elements: roll, pitch)"),
+            std::string::npos);
+  EXPECT_NE(refused("optimal:tilt_weight=roll=1").find("element 'pitch' missing"), std::string::npos);
+  EXPECT_NE(refused("optimal:tilt_weight=roll=1/0.5").find("give every element by name or none"), std::string::npos);
 }

@@ -9,6 +9,7 @@
 #include "controllers/registry/algorithm_registry.hpp"
 #include "controllers/vehicle/scenarios.hpp"
 #include "server/cli/command_line.hpp"
+#include "server/config/config_file.hpp"
 #include "server/config/server_config.hpp"
 #include "server/eval/eval_inputs.hpp"
 #include "server/tune/tune_report.hpp"
@@ -88,6 +89,18 @@ TEST(TuneParameters, ElementsScalarsAndWholeVectorsWithTheirDefaultBounds) {
   EXPECT_EQ(free[3].label(), "tilt_scale[1]");
 }
 
+// An element by its name, as the specs name it (issue 27: the washouts' tilt pairs changed order, an
+// index alone is easy to get wrong): tilt_scale[pitch] is tilt_scale[1], the same parameter.
+TEST(TuneParameters, AnElementByItsName) {
+  const auto free = parse("tilt_scale[pitch],translation_scale[z]");
+  ASSERT_EQ(free.size(), 2u);
+  EXPECT_EQ(free[0].name, "tilt_scale");
+  EXPECT_EQ(free[0].index, 1u);
+  EXPECT_EQ(free[0].label(), "tilt_scale[1]");
+  EXPECT_EQ(free[1].index, 2u);
+  EXPECT_NE(parse_error("tilt_scale[pitch],tilt_scale[1]").find("tilt_scale[1] is given twice"), std::string::npos);
+}
+
 TEST(TuneParameters, ExplicitBoundsAndLinearParameters) {
   const auto free = parse("translation_scale[0]=0.2:0.8");
   ASSERT_EQ(free.size(), 1u);
@@ -116,7 +129,10 @@ TEST(TuneParameters, EveryErrorNamesTheParameter) {
   EXPECT_NE(parse_error("translation_scale[3]")
                 .find("translation_scale[3]: index 3 is out of range (translation_scale has 3 elements"),
             std::string::npos);
-  EXPECT_NE(parse_error("translation_scale[x]").find("translation_scale[x]: an element is written NAME[INDEX]"),
+  EXPECT_NE(parse_error("translation_scale[w]")
+                .find("translation_scale[w]: no element 'w' (an index from 0, or one of x, y, z)"),
+            std::string::npos);
+  EXPECT_NE(parse_error("translation_scale[]").find("translation_scale[]: an element is written NAME[INDEX]"),
             std::string::npos);
   EXPECT_NE(parse_error("tilt_tracking_gain_1_s[0]").find("tilt_tracking_gain_1_s[0]: is not a vector"),
             std::string::npos);
@@ -490,7 +506,7 @@ TEST(TuneObjective, TheFalseRotationRuleCountsBodyRatesAYawFeltInRollDuringAPitc
     drive.push_back(s);
   }
   auto values = classical_start();
-  values["tilt_scale"].numbers = {0.6, 0.0};           // pitch, roll: no roll tilt
+  values["tilt_scale"].numbers = {0.0, 0.6};           // roll, pitch: no roll tilt
   values["rotation_scale"].numbers = {0.0, 0.0, 1.0};  // no roll or pitch cue; the yaw in full
   values["rotation_hp_frequency_rad_s"].numbers = {1.0, 1.0, 1.0};
   evaluation::EvaluationSettings settings = evaluation_settings(defaults());
