@@ -176,6 +176,17 @@ Response note_outcome(const SessionRecorder::NoteResult& r, const SessionNote& n
   return error_response(500, r.error, req.version(), req.keep_alive());
 }
 
+// A note's durable write (its session's sidecar, fsynced: a marker posted just before kill -9 is
+// kept) runs later, on the HTTP server's file thread, and the answer follows it: a slow disk delays
+// that answer only, never the API (issue 26).
+Reply note_later(CueingServer& server, std::string id, SessionNote note, bool live, const Request& req) {
+  Reply reply(error_response(500, "not run", req.version(), req.keep_alive()));
+  reply.later = [&server, id = std::move(id), note = std::move(note), live, req]() -> Response {
+    return note_outcome(server.add_session_note(id, note), note, live, req);
+  };
+  return reply;
+}
+
 // A request body as JSON (discarded, not thrown, when it is not JSON).
 json body_json(const Request& req) {
   return json::parse(req.body(), nullptr, false);
@@ -329,7 +340,7 @@ Reply post_marker(CueingServer& server, const Request& req, const RouteMatch&) {
   if (const std::string why = note_from_body(body, note); !why.empty())
     return error_response(400, why, req.version(), req.keep_alive(), "text");
   note.t_s = server.telemetry().t_s;
-  return note_outcome(server.add_session_note("", note), note, true, req);
+  return note_later(server, "", std::move(note), true, req);
 }
 
 Reply post_engage(CueingServer& server, const Request& req, const RouteMatch&) {
@@ -388,7 +399,7 @@ Reply post_session_note(CueingServer& server, const Request& req, const RouteMat
                             req.version(), req.keep_alive(), "t_s");
     }
   }
-  return note_outcome(server.add_session_note(match.id, note), note, false, req);
+  return note_later(server, match.id, std::move(note), false, req);
 }
 
 // A session's file as an attachment (the CSV, or the MCAP once the session is closed).

@@ -52,7 +52,7 @@ constexpr auto kAuthenticatedIdleTimeout = std::chrono::seconds(60);
 constexpr auto kRefusalTimeout = std::chrono::seconds(5);  // a connection beyond the cap
 constexpr auto kDownloadStall = std::chrono::seconds(20);  // a download whose client takes nothing
 constexpr auto kAcceptBackoff = std::chrono::milliseconds(100);
-constexpr int kMaxFileJobs = 4;  // saves and restores waiting for the file thread
+constexpr int kMaxFileJobs = 4;  // saves, restores and notes waiting for the file thread
 
 void fail(beast::error_code ec, const char* what) {
   if (ec == net::error::operation_aborted || ec == websocket::error::closed || ec == net::error::eof ||
@@ -440,9 +440,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   // The route's file work on the file thread; its answer back here.
   void later(std::function<api::Response()> job, const http::request<http::string_body>& request, bool head) {
     if (impl_.file_jobs.load() >= kMaxFileJobs)
-      return respond(api::error_response(503, "the server is busy with files (a save or restore): try again shortly",
-                                         request.version(), request.keep_alive()),
-                     head);
+      return respond(
+          api::error_response(503, "the server is busy with files (a save, a restore or notes): try again shortly",
+                              request.version(), request.keep_alive()),
+          head);
     impl_.file_jobs.fetch_add(1);
     net::post(impl_.file_ioc, [job = std::move(job), self = shared_from_this(), head, impl = &impl_,
                                version = request.version(), keep_alive = request.keep_alive()]() mutable {

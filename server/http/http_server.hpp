@@ -12,8 +12,8 @@
 // sockets only ever replaces its own; only when every connection is busy is it answered 503. At
 // http.max_websocket_clients a new stream replaces a client that does not read (its queue full),
 // else the oldest. Session files (api::FileDownload) and the API's file work (api::Reply::later:
-// configuration save and restore) run on a second thread, the file thread: a download streams in
-// chunks of 64 KiB with back-pressure, at most http.max_downloads at once (half of them per
+// configuration save and restore, an operator's note and its fsynced sidecar) run on a second thread, the file thread:
+// a download streams in chunks of 64 KiB with back-pressure, at most http.max_downloads at once (half of them per
 // address; 503 with Retry-After beyond), a client that takes nothing for 20 s is dropped. It never touches an algorithm
 // the loop is using: it configures new instances and hands them over through CueingServer::switch_algorithm().
 #pragma once

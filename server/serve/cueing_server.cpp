@@ -75,7 +75,11 @@ CueingServer::CueingServer(ServerConfig config)
       imu_converter_(imu_settings(config_)),
       odometry_gate_(gate_settings(config_)) {
   try {
-    recorder_ = std::make_unique<SessionRecorder>(recorder_settings(config_), cueing::algorithm_names());
+    SessionRecorderSettings settings = recorder_settings(config_);
+    if (const char* failpoint = std::getenv("OTOLITH_FAILPOINT");
+        failpoint != nullptr && std::strncmp(failpoint, "note_write:", 11) == 0)
+      settings.failpoint_note_write_ns = static_cast<std::int64_t>(std::atof(failpoint + 11) * 1e9);
+    recorder_ = std::make_unique<SessionRecorder>(std::move(settings), cueing::algorithm_names());
   } catch (const SessionsDirError& e) {
     throw ConfigError(config_.source_file, 0, 0, "http.sessions_dir", e.what());
   }

@@ -270,6 +270,8 @@ class CueingServer {
   //   SECONDS or more after the server is constructed, as an algorithm's update that threw would:
   //   the loop catches it and the engine goes to FAULT (CueingEngine::fail_safe). That throw
   //   allocates the exception on the loop thread: a test hook only.
+  // - OTOLITH_FAILPOINT=note_write:SECONDS makes every operator's note or marker wait SECONDS before
+  //   its sidecar is written, as on a slow disk (SessionRecorderSettings::failpoint_note_write_ns).
   std::int64_t failpoint_io_ns_ = 0;
   std::int64_t failpoint_step_ns_ = 0;
   struct FailpointStep {};  // what the step failpoint throws

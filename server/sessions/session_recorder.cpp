@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -1038,6 +1039,15 @@ void SessionRecorder::finish(std::unique_ptr<Open> done) {
   enforce_total_bound(settings_.max_session_bytes + settings_.max_mcap_bytes);
 }
 
+std::string SessionRecorder::write_note_sidecar(const SessionInfo& s, bool complete) {
+  if (settings_.failpoint_note_write_ns > 0) {
+    log("failpoint note_write: the sidecar write of session " + s.id + " waits " +
+        std::to_string(settings_.failpoint_note_write_ns / 1'000'000) + " ms");
+    std::this_thread::sleep_for(std::chrono::nanoseconds(settings_.failpoint_note_write_ns));
+  }
+  return dir_->write_atomically(s.id + ".json", json_text(sidecar_json(s, complete)), 0644, ".tmp");
+}
+
 SessionRecorder::NoteResult SessionRecorder::add_note(const std::string& id, SessionNote note) {
   NoteResult result;
   std::lock_guard<std::mutex> notes_lock(notes_mutex_);
@@ -1071,13 +1081,11 @@ SessionRecorder::NoteResult SessionRecorder::add_note(const std::string& id, Ses
   if (copy.open) {
     // Kept for the sidecar written at close, and now in an incomplete one, which a restart after
     // kill -9 reads the notes from (the closing session's complete sidecar waits for notes_mutex_).
-    if (const std::string error = dir_->write_atomically(sidecar, json_text(sidecar_json(copy, false)), 0644, ".tmp");
-        !error.empty())
+    if (const std::string error = write_note_sidecar(copy, false); !error.empty())
       log("session " + copy.id + ": cannot write " + sidecar + " now (" + error + "): the note is kept for its close");
     return result;
   }
-  if (const std::string error = dir_->write_atomically(sidecar, json_text(sidecar_json(copy)), 0644, ".tmp");
-      !error.empty()) {
+  if (const std::string error = write_note_sidecar(copy, true); !error.empty()) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (SessionInfo* entry = listed(copy.id); entry != nullptr && !entry->notes.empty()) entry->notes.pop_back();
     result.outcome = NoteResult::Outcome::kWriteFailed;

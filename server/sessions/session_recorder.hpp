@@ -125,6 +125,9 @@ struct SessionRecorderSettings {
   double sample_time_s = 0.01;                    ///< loop period (for the metrics)
   vestibular::VestibularParameters vestibular = vestibular::reid_nahon_parameters();  ///< thresholds of the felt score
   std::int64_t flush_interval_ns = 1'000'000'000;  ///< rows reach the file at least this often
+  /// Test hook (OTOLITH_FAILPOINT=note_write:SECONDS, server/serve/cueing_server.hpp): every note's
+  /// sidecar write sleeps this long first, as on a slow disk. 0: none.
+  std::int64_t failpoint_note_write_ns = 0;
 };
 
 class SessionRecorder {
@@ -148,8 +151,11 @@ class SessionRecorder {
   std::vector<SessionInfo> sessions() const;  ///< oldest first (thread-safe)
 
   /// Adds `note` to session `id` ("" = the one recording now). Thread-safe. The open session keeps
-  /// it until it closes (its sidecar is written then); a closed session's sidecar is rewritten
-  /// atomically now. The text is the caller's to check (length, characters).
+  /// it until it closes (its sidecar is written then) and writes it now into an incomplete sidecar
+  /// (so that kill -9 loses nothing); a closed session's sidecar is rewritten atomically now. Either
+  /// write is durable (fsync) before it returns, so it may block on the disk: call it from a thread
+  /// that may wait (the HTTP server's file thread), never from the one that serves the API. The text
+  /// is the caller's to check (length, characters).
   struct NoteResult {
     enum class Outcome { kAdded, kNoSession, kFull, kWriteFailed } outcome = Outcome::kAdded;
     std::string session, error;
@@ -175,7 +181,8 @@ class SessionRecorder {
   void publish_open_info();
   void finish(std::unique_ptr<Open> done);  // on finisher_
   void log(std::string line);
-  SessionInfo* listed(const std::string& id);  // under mutex_
+  std::string write_note_sidecar(const SessionInfo& s, bool complete);  // add_note's durable write
+  SessionInfo* listed(const std::string& id);                           // under mutex_
 
   SessionRecorderSettings settings_;
   std::vector<std::string> names_;

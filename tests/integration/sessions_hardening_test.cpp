@@ -12,10 +12,12 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "dds_harness.hpp"
 #include "http_client.hpp"
@@ -275,6 +277,66 @@ TEST(SessionsHardening, AMarkerPostedJustBeforeKill9IsKept) {
   EXPECT_TRUE(one["notes"][0]["t_s"].is_number()) << one.dump();
   again.signal(SIGTERM);
   EXPECT_EQ(again.wait(40.0), 0) << again.log();
+}
+
+// Issue 26: a marker's sidecar is written and fsynced off the thread that serves the API. While the
+// write waits on a slow disk (the note_write failpoint holds every one 4 s), GET /api/status is
+// answered before the marker's write has reached the file; the marker is answered once it has.
+TEST(SessionsHardening, TheApiAnswersWhileAMarkersSidecarWriteIsSlow) {
+  const int domain = 167, port = 18467;
+  const std::string dir = fresh_dir("sessions-167");
+  Observer observer(domain);
+  Publisher vehicle(domain, "vehicle-167");
+  const auto marker_on_disk = [&] {  // in the session's (incomplete) sidecar
+    for (const auto& entry : fs::directory_iterator(dir))
+      if (entry.path().extension() == ".json" && read(entry.path().string()).find("cone 7 hit") != std::string::npos)
+        return true;
+    return false;
+  };
+  setenv("OTOLITH_FAILPOINT", "note_write:4", 1);
+  ChildProcess server(OTOLITH_BINARY, serve_args(config(domain, port, dir)), temp_path("serve167.log"));
+  unsetenv("OTOLITH_FAILPOINT");
+  ASSERT_TRUE(wait_until([&] { return answers(port); }, 20.0)) << server.log();
+  engage(observer, vehicle);
+  std::atomic<bool> answered{false};
+  Reply marked;
+  std::thread poster([&] {
+    marked = post(port, "/api/markers", R"({"text": "cone 7 hit"})");
+    answered.store(true);
+  });
+  struct JoinAtExit {
+    std::thread& thread;
+    ~JoinAtExit() {
+      if (thread.joinable()) thread.join();
+    }
+  } join_poster{poster};
+  // The vehicle goes on (the session stays open) until the server says the write waits.
+  bool waiting = false;
+  for (int k = 0; k < 1000 && !waiting; ++k) {
+    vehicle.send(0.5);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    waiting = server.log().find("failpoint note_write") != std::string::npos;
+  }
+  ASSERT_TRUE(waiting) << server.log();
+  // THEN the API answers meanwhile (today: the status waits behind the marker's fsync on the HTTP
+  // thread, and is answered only once the marker is in the file)
+  vehicle.send(0.5);
+  const Reply status = get(port, "/api/status");
+  const bool marker_was_on_disk = marker_on_disk();
+  EXPECT_EQ(status.status, 200u) << status.body;
+  EXPECT_FALSE(marker_was_on_disk) << "the status was answered only after the marker's sidecar write";
+  EXPECT_FALSE(answered.load());
+  // AND the marker is answered once it is in the file (what kill -9 must not lose)
+  for (int k = 0; k < 1500 && !answered.load(); ++k) {
+    vehicle.send(0.5);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  poster.join();
+  EXPECT_EQ(marked.status, 200u) << marked.body;
+  EXPECT_TRUE(marker_on_disk());
+  EXPECT_EQ(get(port, "/api/markers").js()["markers"].size(), 1u);
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(40.0), 0) << server.log();
 }
 
 TEST(SessionsHardening, AfterADiskFullCloseTheMcapIsOfferedOnlyWhenItCanBeOpened) {
