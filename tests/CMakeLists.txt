@@ -67,7 +67,7 @@ add_subdirectory(packaging)
 # screenshots kept in web/screenshots/ there instead of into test-artifacts.
 find_program(NODE node)
 if(NODE)
-  foreach(name dashboard dashboard_state dashboard_study dashboard_platform dashboard_config dashboard_compare dashboard_fault dashboard_falsecue dashboard_drive report)
+  foreach(name dashboard dashboard_state dashboard_study dashboard_platform dashboard_config dashboard_compare dashboard_fault dashboard_falsecue dashboard_drive dashboard_takeover report)
     add_test(NAME browser.${name}
              COMMAND ${NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/browser/${name}.test.mjs)
     set_tests_properties(browser.${name} PROPERTIES LABELS browser TIMEOUT 300
