@@ -67,6 +67,9 @@ engage:
     translation_acceleration_m_s2: 0.3
     rotation_acceleration_deg_s2: 5.7
     gain_1_s: 1.0
+  oscillation_watchdog:     # FAULT and park on sustained full-authority swinging of roll, pitch or yaw:
+    energy_fraction: 0.25   # its mean (v / v_max)^2 over the window may not reach this (a slow 0.5 Hz
+    energy_window_s: 10.0   # square wave: 0.38 in roll; every built-in drive: 0.107 at most)
 
 http:
   listen: 127.0.0.1:8080    # dashboard and HTTP API; "" disables them. Loopback only by default.

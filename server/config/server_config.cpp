@@ -380,7 +380,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   c.context.sample_time_s = 1.0 / c.loop.rate_hz;
 
   const YAML::Node engage = root["engage"];
-  if (r.section(engage, "engage", {"auto_engage", "engage_time_s", "neutral_return", "switch_blend_s"})) {
+  if (r.section(engage, "engage",
+                {"auto_engage", "engage_time_s", "neutral_return", "switch_blend_s", "oscillation_watchdog"})) {
     c.switch_blend_s = r.number(engage, "engage", "switch_blend_s", c.switch_blend_s, 0.0, 30.0, "s");
     c.engine.auto_engage = r.boolean(engage, "engage", "auto_engage", c.engine.auto_engage);
     c.engine.engage_time_s = r.number(engage, "engage", "engage_time_s", c.engine.engage_time_s, 0.0, 60.0, "s");
@@ -398,6 +399,15 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
       s.rotation_acceleration_rad_s2 = kDeg * r.number(nr, p, "rotation_acceleration_deg_s2",
                                                        s.rotation_acceleration_rad_s2 / kDeg, 0.01, 500.0, "deg/s^2");
       s.gain_1_s = r.number(nr, p, "gain_1_s", s.gain_1_s, 0.05, 20.0, "1/s");
+    }
+    // The oscillation watchdog's energy bound (controllers/supervisor/cueing_engine.hpp): the
+    // rotations' mean kinetic energy over the window, a fraction of full speed's.
+    const YAML::Node ow = engage["oscillation_watchdog"];
+    const std::string q = "engage.oscillation_watchdog";
+    auto& w = c.engine.watchdog;
+    if (r.section(ow, q, {"energy_fraction", "energy_window_s"})) {
+      w.energy_fraction = r.number(ow, q, "energy_fraction", w.energy_fraction, 0.01, 1.0);
+      w.energy_window_s = r.number(ow, q, "energy_window_s", w.energy_window_s, 1.0, 60.0, "s");
     }
   }
 

@@ -88,3 +88,56 @@ TEST(ProcessSafety, ASlowFullSpeedSquareWaveTripsTheWatchdogByItsEnergyAndParks)
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(40.0), 0) << server.log();
 }
+
+// Issue 26: the energy bound is the configuration's (engage.oscillation_watchdog). At
+// energy_fraction 1 (no DOF can keep full speed for a whole window) the same square wave runs 15 s
+// without a FAULT, where the shipped 0.25 faults it (the test above); a bound out of range refuses
+// the start, naming the file, line and field.
+TEST(ProcessSafety, TheWatchdogsEnergyBoundIsTheConfigurations) {
+  const std::string bad = test_config(187, "engage:\n  oscillation_watchdog:\n    energy_fraction: 1.5\n");
+  ChildProcess refused(OTOLITH_BINARY, serve_args(bad), temp_path("serve187.log"));
+  EXPECT_EQ(refused.wait(20.0), 2) << refused.log();
+  EXPECT_NE(
+      refused.log().find("otolith-187.yaml:9:22: engage.oscillation_watchdog.energy_fraction: must be in [0.01, 1]"),
+      std::string::npos)
+      << refused.log();
+
+  const int domain = 186;
+  Observer observer(domain);
+  server::DdsParticipant publisher([&] {
+    auto s = observer_settings(domain);
+    s.participant_name = "square-wave-186";
+    return s;
+  }());
+  publisher.advertise_vehicle_state("otolith/vehicle_state");
+  ChildProcess server(OTOLITH_BINARY,
+                      serve_args(test_config(domain, "engage:\n  oscillation_watchdog:\n    energy_fraction: 1\n")),
+                      temp_path("serve186.log"));
+  ASSERT_TRUE(wait_until([&] { return !observer.commands().empty(); }, 20.0)) << server.log();
+  ASSERT_TRUE(wait_until([&] { return publisher.vehicle_state_subscribers() > 0; }, 15.0));
+  std::uint64_t sequence = 0;
+  const std::int64_t start = server::monotonic_ns();
+  bool active = false, faulted = false;
+  for (int k = 0; k < 1500 && !faulted; ++k) {  // 15 s of it
+    server::VehicleMessage m;
+    m.sequence_number = ++sequence;
+    m.stamp_ns = server::monotonic_ns();
+    const double t = static_cast<double>(m.stamp_ns - start) * 1e-9;
+    const double sign = std::fmod(t * 0.5, 1.0) < 0.5 ? 1.0 : -1.0;
+    m.sample.angular_velocity = Vec3(sign, 0.0, sign);
+    publisher.write(m);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (k % 10 == 0) {
+      const auto c = observer.commands();
+      active = active || (!c.empty() && c.back().message.mode == CueingMode::kActive);
+      faulted = !c.empty() && c.back().message.mode == CueingMode::kFault;
+    }
+  }
+  // THEN it drove all along without a FAULT (today: the start refuses engage.oscillation_watchdog,
+  // an unknown field)
+  EXPECT_TRUE(active) << server.log();
+  EXPECT_FALSE(faulted) << server.log();
+  EXPECT_EQ(server.log().find("sustained full-authority motion on"), std::string::npos) << server.log();
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(40.0), 0) << server.log();
+}

@@ -61,6 +61,28 @@ TEST(ServerConfig, OutOfRangeValue) {
   expect_error("loop:\n  rate_hz: 5000\n", 2, "loop.rate_hz", "must be in [10, 2000] Hz (got 5000)");
 }
 
+// Issue 26: the oscillation watchdog's energy bound is configurable (engage.oscillation_watchdog),
+// range-checked, and the shipped file keeps the engine's defaults.
+TEST(ServerConfig, TheOscillationWatchdogsEnergyBoundIsReadAndChecked) {
+  const otolith::cueing::OscillationWatchdogSettings defaults;
+  const auto shipped = load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  EXPECT_EQ(shipped.engine.watchdog.energy_fraction, 0.25);
+  EXPECT_EQ(shipped.engine.watchdog.energy_window_s, 10.0);
+  EXPECT_EQ(shipped.engine.watchdog.energy_fraction, defaults.energy_fraction);
+  EXPECT_EQ(shipped.engine.watchdog.energy_window_s, defaults.energy_window_s);
+  const auto c = load_config(write_file(
+      "watchdog.yaml", "engage:\n  oscillation_watchdog:\n    energy_fraction: 0.6\n    energy_window_s: 4\n"));
+  EXPECT_EQ(c.engine.watchdog.energy_fraction, 0.6);
+  EXPECT_EQ(c.engine.watchdog.energy_window_s, 4.0);
+  EXPECT_EQ(c.engine.watchdog.reversals, defaults.reversals);  // the rest of the watchdog as it was
+  expect_error("engage:\n  oscillation_watchdog:\n    energy_fraction: 0\n", 3,
+               "engage.oscillation_watchdog.energy_fraction", "must be in [0.01, 1] (got 0)");
+  expect_error("engage:\n  oscillation_watchdog:\n    energy_fraction: 0.3\n    energy_window_s: 0.5\n", 4,
+               "engage.oscillation_watchdog.energy_window_s", "must be in [1, 60] s (got 0.5)");
+  expect_error("engage:\n  oscillation_watchdog:\n    reversals: 3\n", 3, "engage.oscillation_watchdog.reversals",
+               "unknown field");
+}
+
 TEST(ServerConfig, WrongType) {
   expect_error("engage:\n  auto_engage: maybe\n", 2, "engage.auto_engage", "true or false");
   expect_error("platform:\n  limits:\n    x: {min_m: -0.18, max_m: fast}\n", 3, "platform.limits.x.max_m",
