@@ -396,6 +396,9 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 2600
     if (p3.view) p3.replay.forEach((v, i) => assert.ok(Math.abs(p3.view[i] - v) < 1e-12, `3-D pose[${i}] ${p3.view[i]} vs the replayed ${v}`));
     await page.click('#replay-stop');
     assert.equal(await page.evaluate(() => window.otolith.replay), null);
+    // The replay bar is gone with the replay (it was drawn while hidden: its display: flex beat the
+    // hidden attribute, so a live page always showed "Pause replay" and "Back to live").
+    assert.equal(await page.isVisible('#replay-bar'), false, 'no replay bar on the live page');
     await page.waitForTimeout(400);
     const back = await page.evaluate(() => [window.otolith.charts[0].data[0].at(-1), window.otolith.last.t]);
     assert.ok(Math.abs(back[0] - back[1]) < 1, `back to live: the charts end at ${back[0]}, the stream is at ${back[1]}`);
