@@ -372,9 +372,16 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 2600
     assert.match(r.text, /^REPLAY of session .* at 4×/);
     // The charts show the session's rows: its times and its felt f_y of the car.
     // Keyed by the time to the millisecond on both sides (the CSV's times carry up to six digits).
-    const byT = new Map(csv.t.map((t, i) => [Number(t.toFixed(3)), csv.felt[1][i]]));
+    // Two rows can share a millisecond: a tick that woke late is followed at once by the next one
+    // (seen under load: 44.574 s twice); the chart's row is then one of them.
+    const byT = new Map();
+    csv.t.forEach((t, i) => {
+      const k = Number(t.toFixed(3));
+      byT.set(k, (byT.get(k) || []).concat([csv.felt[1][i]]));
+    });
+    const matches = (t, v) => (byT.get(Number(t.toFixed(3))) || []).some((x) => Math.abs(x - v) < 1e-9);
     const where = `charts ${r.t[0]}–${r.t.at(-1)} s (${r.t.length} rows), the session ${csv.t[0]}–${csv.t.at(-1)} s, replay ${JSON.stringify(r.replay)}, live t ${r.live}`;
-    r.t.forEach((t, i) => assert.ok(byT.has(Number(t.toFixed(3))) && Math.abs(byT.get(Number(t.toFixed(3))) - r.car[i]) < 1e-9, `row at ${t}: ${where}`));
+    r.t.forEach((t, i) => assert.ok(matches(t, r.car[i]), `row at ${t}: ${where}`));
     assert.ok(r.t.at(-1) <= csv.t.at(-1) + 1e-9 && r.t[0] >= csv.t[0] - 1e-9, 'within the session');
     assert.match(r.mode, /^(PARKED|ENGAGING|ACTIVE|PARKING|FAULT)$/, 'the header shows the live mode');
     // It runs (at 4×: the rate is reported, not asserted — the page's timers are late on a loaded machine).
