@@ -186,6 +186,7 @@ ParameterValues ParameterValues::resolve(const std::vector<ParameterSpec>& specs
 const ParameterValue& ParameterValues::get(const std::string& name) const {
   const auto it = values_.find(name);
   if (it == values_.end()) throw ParameterError(name, "parameter was not declared");
+  if (reads_ != nullptr) reads_->insert(name);
   return it->second;
 }
 

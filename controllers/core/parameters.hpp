@@ -4,6 +4,7 @@
 #pragma once
 
 #include <map>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -68,9 +69,16 @@ class ParameterValues {
   const std::string& choice(const std::string& name) const;
   const std::map<std::string, ParameterValue>& all() const { return values_; }
 
+  /// Every name looked up by number() … choice() from now on is added to `*reads` (nullptr: none,
+  /// the default). A test attaches it around an algorithm's configure() to check that every
+  /// declared parameter is read (ParameterSpecs.EveryDeclaredParameterIsRead): a typed settings
+  /// struct filled from the specs, checked against them.
+  void record_reads(std::set<std::string>* reads) { reads_ = reads; }
+
  private:
   const ParameterValue& get(const std::string& name) const;
   std::map<std::string, ParameterValue> values_;
+  std::set<std::string>* reads_ = nullptr;
 };
 
 /// Shorthands to declare parameters.

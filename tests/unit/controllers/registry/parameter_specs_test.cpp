@@ -62,3 +62,43 @@ TEST(ParameterSpecs, AVectorsNamesMustMatchItsValues) {
   EXPECT_EQ(s.size, 2u);
   EXPECT_EQ(s.elements, (std::vector<std::string>{"x", "y"}));
 }
+
+// Issue 27 item 4, typed settings checked against the specs: configuring an algorithm reads every
+// parameter it declares, so no declared parameter does nothing (a field dropped from a settings
+// struct, a spec left behind by a refactor). A parameter read only in some configurations counts
+// if one of them reads it: the MPC's custom-profile and custom-weights parameters with
+// profile/weights_preset custom, its false-cue interval with the cost on. At the shipped loop rate
+// and at 1 kHz.
+TEST(ParameterSpecs, EveryDeclaredParameterIsRead) {
+  auto choice = [](const std::string& c) {
+    ParameterValue v;
+    v.choice = c;
+    return v;
+  };
+  ParameterValue on;
+  on.numbers = {10.0};
+  const std::map<std::string, std::vector<std::map<std::string, ParameterValue>>> variants = {
+      {"mpc", {{{"profile", choice("custom")}, {"weights_preset", choice("custom")}, {"false_cue_weight", on}}}}};
+  for (const double rate_hz : {100.0, 1000.0}) {
+    cueing::CueingContext context;
+    context.sample_time_s = 1.0 / rate_hz;
+    std::vector<std::unique_ptr<cueing::MotionCueingAlgorithm>> algorithms;
+    for (const auto& name : cueing::algorithm_names()) algorithms.push_back(cueing::make_algorithm(name));
+    algorithms.push_back(std::make_unique<oracle::OracleCueing>());
+    for (const auto& algorithm : algorithms) {
+      const std::string name(algorithm->name());
+      std::vector<std::map<std::string, ParameterValue>> configurations = {{}};
+      if (const auto it = variants.find(name); it != variants.end())
+        configurations.insert(configurations.end(), it->second.begin(), it->second.end());
+      std::set<std::string> reads;
+      for (const auto& overrides : configurations) {
+        ParameterValues values = ParameterValues::resolve(algorithm->parameter_specs(), overrides);
+        values.record_reads(&reads);
+        algorithm->configure(context, values);
+      }
+      for (const auto& s : algorithm->parameter_specs())
+        EXPECT_TRUE(reads.count(s.name)) << name << "." << s.name << " is declared and never read (" << rate_hz
+                                         << " Hz)";
+    }
+  }
+}
