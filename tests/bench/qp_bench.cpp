@@ -308,24 +308,20 @@ void BM_PlatformRateMpcStep(benchmark::State& state) {
 void BM_ThesisMpcStep(benchmark::State& state) {
   mpc_step_bench(state, "thesis");
 }
-BENCHMARK(BM_PlatformRateMpcStep)
-    ->Args({0, 0})
-    ->Args({1, 0})
-    ->Args({1, 1})
-    ->Args({2, 0})
-    ->Args({2, 1})
-    ->ArgNames({"workspace", "all_leg_rows"})
-    ->Unit(benchmark::kMillisecond)
-    ->Iterations(1);
-BENCHMARK(BM_ThesisMpcStep)
-    ->Args({0, 0})
-    ->Args({1, 0})
-    ->Args({1, 1})
-    ->Args({2, 0})
-    ->Args({2, 1})
-    ->ArgNames({"workspace", "all_leg_rows"})
-    ->Unit(benchmark::kMillisecond)
-    ->Iterations(1);
+/// The runs of both MPC step benchmarks: each workspace, with the violated leg rows only and (with a
+/// workspace) with all of them; one drive each.
+void mpc_step_runs(benchmark::internal::Benchmark* b) {
+  b->Args({0, 0})
+      ->Args({1, 0})
+      ->Args({1, 1})
+      ->Args({2, 0})
+      ->Args({2, 1})
+      ->ArgNames({"workspace", "all_leg_rows"})
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(1);
+}
+BENCHMARK(BM_PlatformRateMpcStep)->Apply(mpc_step_runs);
+BENCHMARK(BM_ThesisMpcStep)->Apply(mpc_step_runs);
 }  // namespace
 
 BENCHMARK_MAIN();
