@@ -145,6 +145,36 @@ std::vector<std::string> bridge_args(const std::string& protocol, int port, cons
   return {"bridge", "--protocol", protocol, "--listen", "127.0.0.1:" + std::to_string(port), "--config", config};
 }
 
+/// Sends `rest` until the server is ACTIVE (the bridge and the server discover each other first),
+/// then for one more second, and forgets what the observer saw so far: the manoeuvres start from
+/// an engaged platform at rest. False when the server never engaged.
+bool engage_at_rest(UdpSender& game, double rate_hz, const std::function<std::vector<std::uint8_t>()>& rest,
+                    Observer& observer, std::vector<std::int64_t>& sent) {
+  const bool active = wait_until(
+      [&] {
+        game.send(rest());
+        return saw(observer.commands(), CueingMode::kActive, 0);
+      },
+      30.0);
+  if (!active) return false;
+  run_phase(
+      game, rate_hz, 1.0, [&](int) { return rest(); }, sent);
+  observer.clear();
+  return true;
+}
+
+/// The car brakes and turns right, as the server felt it (signs by hand: braking pushes f
+/// backwards, the right turn's centripetal acceleration points right and the yaw rate is
+/// positive), and over each manoeuvre the platform moves the driver the same way.
+void expect_brake_and_right_turn(const std::vector<server::StatusMessage>& statuses, const Phase& brake,
+                                 const Phase& right) {
+  EXPECT_LT(mean_over(statuses, brake, 1.0, fx), -1.0);
+  EXPECT_GT(mean_over(statuses, right, 1.0, fy), 1.0);
+  EXPECT_GT(mean_over(statuses, right, 1.0, wz), 0.05);
+  expect_same_way(statuses, brake, fx, pfx, "brake f_x");
+  expect_same_way(statuses, right, fy, pfy, "right turn f_y");
+}
+
 }  // namespace
 
 // Forza at 60 Hz: rest, brake at 4 m/s^2, turn right (3 m/s^2, 0.25 rad/s), accelerate at 2.5 m/s^2.
@@ -166,17 +196,9 @@ TEST(Bridge, ForzaManoeuvresReachThePlatformWithTheirSignsAndAPausedGameParks) {
     f.w[1] = yaw_rate;
     return f.bytes(311);  // the Dash format, which begins with the Sled record
   };
-  // Rest until the server is ACTIVE (the bridge and the server discover each other first).
-  ASSERT_TRUE(wait_until(
-      [&] {
-        game.send(packet(0, 0, 0));
-        return saw(observer.commands(), CueingMode::kActive, 0);
-      },
-      30.0))
+  ASSERT_TRUE(engage_at_rest(
+      game, 60, [&] { return packet(0, 0, 0); }, observer, sent))
       << server.log() << bridge.log();
-  run_phase(
-      game, 60, 1.0, [&](int) { return packet(0, 0, 0); }, sent);
-  observer.clear();
   // Each manoeuvre starts from rest (3 s between them), so its onset is the platform's answer to it
   // alone, not to the washout of the one before.
   const auto rest = [&] {
@@ -206,16 +228,9 @@ TEST(Bridge, ForzaManoeuvresReachThePlatformWithTheirSignsAndAPausedGameParks) {
   const auto commands = observer.commands();
   for (const auto& c : commands) ASSERT_EQ(c.message.mode, CueingMode::kActive) << server.log();
 
-  // What the car does, as the server felt it (signs by hand: braking pushes f backwards, the
-  // right turn's centripetal acceleration points right and the yaw rate is positive).
-  EXPECT_LT(mean_over(statuses, brake, 1.0, fx), -1.0);
-  EXPECT_GT(mean_over(statuses, right, 1.0, fy), 1.0);
-  EXPECT_GT(mean_over(statuses, right, 1.0, wz), 0.05);
+  // What the car does, as the server felt it, and the platform the same way.
+  expect_brake_and_right_turn(statuses, brake, right);
   EXPECT_GT(mean_over(statuses, accel, 1.0, fx), 0.5);
-  // And over each manoeuvre the platform moves the driver the same way: the platform's felt mean
-  // has the car's sign and at least a tenth of its size.
-  expect_same_way(statuses, brake, fx, pfx, "brake f_x");
-  expect_same_way(statuses, right, fy, pfy, "right turn f_y");
   expect_same_way(statuses, accel, fx, pfx, "accelerate f_x");
   report_ages("forza 60 Hz", commands, sent);
 
@@ -270,16 +285,9 @@ TEST(Bridge, BeamNgManoeuvresReachThePlatformWithTheirSignsAndSilenceParks) {
     b.rate[2] = yaw_rate;  // about +Z (up), right-handed: negative turns right
     return b.bytes();
   };
-  ASSERT_TRUE(wait_until(
-      [&] {
-        game.send(packet(0, 0, 0));
-        return saw(observer.commands(), CueingMode::kActive, 0);
-      },
-      30.0))
+  ASSERT_TRUE(engage_at_rest(
+      game, 200, [&] { return packet(0, 0, 0); }, observer, sent))
       << server.log() << bridge.log();
-  run_phase(
-      game, 200, 1.0, [&](int) { return packet(0, 0, 0); }, sent);
-  observer.clear();
   const Phase brake = run_phase(
       game, 200, 2.0, [&](int) { return packet(0, 4.0f, 0); }, sent);
   run_phase(
@@ -287,11 +295,7 @@ TEST(Bridge, BeamNgManoeuvresReachThePlatformWithTheirSignsAndSilenceParks) {
   const Phase right = run_phase(
       game, 200, 2.0, [&](int) { return packet(-3.0f, 0, -0.25f); }, sent);
   const auto statuses = observer.statuses();
-  EXPECT_LT(mean_over(statuses, brake, 1.0, fx), -1.0);
-  EXPECT_GT(mean_over(statuses, right, 1.0, fy), 1.0);
-  EXPECT_GT(mean_over(statuses, right, 1.0, wz), 0.05);
-  expect_same_way(statuses, brake, fx, pfx, "brake f_x");
-  expect_same_way(statuses, right, fy, pfy, "right turn f_y");
+  expect_brake_and_right_turn(statuses, brake, right);
   report_ages("beamng 200 Hz", observer.commands(), sent);
 
   const std::int64_t silent_at = server::monotonic_ns();
@@ -314,10 +318,7 @@ TEST(Bridge, ABusyPortOrABadProtocolIsAUsageErrorBeforeDds) {
   at.sin_port = htons(port);
   at.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   ASSERT_EQ(::bind(holder, reinterpret_cast<sockaddr*>(&at), sizeof at), 0);
-  ChildProcess busy(
-      OTOLITH_BINARY,
-      {"bridge", "--protocol", "forza", "--listen", "127.0.0.1:" + std::to_string(port), "--config", config},
-      temp_path("bridge222.log"));
+  ChildProcess busy(OTOLITH_BINARY, bridge_args("forza", port, config), temp_path("bridge222.log"));
   EXPECT_EQ(busy.wait(20.0), 2) << busy.log();
   EXPECT_NE(busy.log().find("cannot listen on UDP 127.0.0.1:18382"), std::string::npos) << busy.log();
   ::close(holder);
