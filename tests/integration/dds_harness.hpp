@@ -2,7 +2,9 @@
 // recording observer on the server's topics, and waiting with a deadline.
 #pragma once
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <functional>
 #include <mutex>
 #include <string>
@@ -74,6 +76,13 @@ class Observer {
   std::vector<ReceivedCommand> commands_;
   std::vector<server::StatusMessage> statuses_;
 };
+
+/// The largest |pose(axis)| the commands asked for (axis 1: sway [m], 3: roll [rad]).
+inline double peak_pose(const std::vector<ReceivedCommand>& commands, int axis) {
+  double peak = 0.0;
+  for (const auto& c : commands) peak = std::max(peak, std::abs(c.message.state.pose(axis)));
+  return peak;
+}
 
 inline bool wait_until(const std::function<bool()>& condition, double timeout_s) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);

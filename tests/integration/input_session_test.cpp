@@ -15,7 +15,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
+#include <thread>
 
 #include "dds_harness.hpp"
 #include "http_client.hpp"
@@ -60,16 +62,6 @@ std::string config_with_http(int domain, int port, const std::string& sessions_d
   yaml.insert(yaml.find("dds:\n") + 5, dds_yaml);
   std::ofstream(path, std::ios::trunc) << yaml;
   return path;
-}
-
-// Publishes at rest at ~100 Hz until the server is ACTIVE.
-void engage(Observer& observer, Publisher& p) {
-  ASSERT_TRUE(wait_until([&] { return p.matched(); }, 15.0));
-  for (int k = 0; k < 500 && !saw_mode(observer, CueingMode::kActive); ++k) {
-    p.send();
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ASSERT_TRUE(saw_mode(observer, CueingMode::kActive));
 }
 
 std::uint64_t metric(const std::string& text, const std::string& series) {
@@ -197,10 +189,40 @@ void publish_both(Publisher& first, Publisher& second, double seconds, double st
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
 }
-double peak_roll(const std::vector<ReceivedCommand>& commands) {
-  double peak = 0.0;
-  for (const auto& c : commands) peak = std::max(peak, std::abs(c.message.state.pose(3)));
-  return peak;
+
+/// Calls `send` every 10 ms on a thread of its own until stop() or the end of its scope.
+class EveryTenMs {
+ public:
+  explicit EveryTenMs(std::function<void()> send)
+      : thread_([this, send = std::move(send)] {
+          while (!stop_) {
+            send();
+            std::this_thread::sleep_for(std::chrono::milliseconds(10));
+          }
+        }) {}
+  ~EveryTenMs() { stop(); }
+  EveryTenMs(const EveryTenMs&) = delete;
+  EveryTenMs& operator=(const EveryTenMs&) = delete;
+  void stop() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  std::atomic<bool> stop_{false};  // before thread_: set before the thread starts
+  std::thread thread_;
+};
+
+/// Whether, within 40 s, the newest command is ACTIVE and rolls the platform by more than 1°: the
+/// second vehicle's lateral force drives it.
+bool tilts_while_active(Observer& observer) {
+  return wait_until(
+      [&] {
+        const auto c = observer.commands();
+        return !c.empty() && c.back().message.mode == CueingMode::kActive &&
+               std::abs(c.back().message.state.pose(3)) > 1.0 * kDeg;
+      },
+      40.0);
 }
 }  // namespace
 
@@ -246,7 +268,7 @@ TEST(InputIntegrity, ASecondPublisherNeverTakesOverByItselfAndTheOperatorCanChoo
   // THEN the second never drove the platform (today: it took over after 0.4 s, tilted the
   // platform, and the first was ignored from then on), and the first drives again
   commands = observer.commands();
-  EXPECT_LT(peak_roll(commands), 0.05 * kDeg) << server.log();
+  EXPECT_LT(peak_pose(commands, 3), 0.05 * kDeg) << server.log();
   // (at rest the platform is at neutral: it may go from ACTIVE to PARKED without PARKING)
   EXPECT_TRUE(saw_mode(observer, CueingMode::kParking) || saw_mode(observer, CueingMode::kParked)) << server.log();
   ASSERT_FALSE(commands.empty());
@@ -263,13 +285,9 @@ TEST(InputIntegrity, ASecondPublisherNeverTakesOverByItselfAndTheOperatorCanChoo
   // and after parking: it is followed, the takeover is in the status (by whom, from, to), the
   // platform engages with it (auto_engage) and tilts for its lateral force
   ASSERT_EQ(post(port, "/api/park", "").status, 200u);
-  std::atomic<bool> stop{false};
-  std::thread drive([&] {
-    while (!stop) {
-      first.send(0.0);
-      second.send(3.0);
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
+  EveryTenMs drive([&] {
+    first.send(0.0);
+    second.send(3.0);
   });
   const bool parked = wait_until(
       [&] {
@@ -280,16 +298,9 @@ TEST(InputIntegrity, ASecondPublisherNeverTakesOverByItselfAndTheOperatorCanChoo
   const Reply followed = post(port, "/api/input/follow", choose);
   ASSERT_TRUE(wait_until([&] { return get_json(port, "/api/status")["input"]["publisher"] == second_id; }, 5.0));
   ASSERT_EQ(post(port, "/api/engage", "").status, 200u);
-  const bool tilted = wait_until(
-      [&] {
-        const auto c = observer.commands();
-        return !c.empty() && c.back().message.mode == CueingMode::kActive &&
-               std::abs(c.back().message.state.pose(3)) > 1.0 * kDeg;
-      },
-      40.0);
+  const bool tilted = tilts_while_active(observer);
   input = get_json(port, "/api/status")["input"];
-  stop = true;
-  drive.join();
+  drive.stop();
   EXPECT_TRUE(parked) << server.log();
   EXPECT_EQ(followed.status, 202u) << followed.body;
   EXPECT_TRUE(tilted) << server.log();
@@ -320,23 +331,10 @@ TEST(InputIntegrity, WithTheAfterSilencePolicyASecondPublisherTakesOverLoudly) {
   publish_both(first, second, 1.0);
   const std::string first_id = get_json(port, "/api/status")["input"]["publisher"];
   // WHEN the first stops: after the input timeout the second is followed, by the policy
-  std::atomic<bool> stop{false};
-  std::thread drive([&] {
-    while (!stop) {
-      second.send(3.0);
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-  });
-  const bool tilted = wait_until(
-      [&] {
-        const auto c = observer.commands();
-        return !c.empty() && c.back().message.mode == CueingMode::kActive &&
-               std::abs(c.back().message.state.pose(3)) > 1.0 * kDeg;
-      },
-      40.0);
+  EveryTenMs drive([&] { second.send(3.0); });
+  const bool tilted = tilts_while_active(observer);
   const json input = get_json(port, "/api/status")["input"];
-  stop = true;
-  drive.join();
+  drive.stop();
   EXPECT_TRUE(tilted) << server.log();
   EXPECT_EQ(input["takeover_policy"], "after_silence") << input.dump();
   EXPECT_EQ(input["publisher_takeovers"], 2) << input.dump();

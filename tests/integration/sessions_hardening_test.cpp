@@ -101,15 +101,6 @@ std::uint64_t proc_value(pid_t pid, const std::string& file, const std::string& 
   return ~0ULL;
 }
 
-void engage(Observer& observer, Publisher& p) {
-  ASSERT_TRUE(wait_until([&] { return p.matched(); }, 15.0));
-  for (int k = 0; k < 500 && !saw_mode(observer, CueingMode::kActive); ++k) {
-    p.send();
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ASSERT_TRUE(saw_mode(observer, CueingMode::kActive));
-}
-
 std::string escaped_for_test(const std::string& bytes) {
   std::string out;
   for (const char ch : bytes) {

@@ -31,11 +31,6 @@ json classical_parameters_body(int port) {
   return body;
 }
 
-double peak_sway(const std::vector<ReceivedCommand>& commands) {
-  double peak = 0.0;
-  for (const auto& c : commands) peak = std::max(peak, std::abs(c.message.state.pose(1)));
-  return peak;
-}
 }  // namespace
 
 TEST(Switching, RequestsThatChangeNothingChangeNothing) {
@@ -76,7 +71,7 @@ TEST(Switching, AStormOfRealSwitchesIsTakenOneAtATimeAndTheRestRefusedWith429) {
   // A calm reference: 6 s of the same drive with no switch.
   observer.clear();
   std::this_thread::sleep_for(std::chrono::seconds(6));
-  const double calm_sway = peak_sway(observer.commands());
+  const double calm_sway = peak_pose(observer.commands(), 1);
   // WHEN two algorithms are requested alternately at 20 Hz for 6 s
   observer.clear();
   int accepted = 0, refused = 0, unchanged = 0;
@@ -116,8 +111,8 @@ TEST(Switching, AStormOfRealSwitchesIsTakenOneAtATimeAndTheRestRefusedWith429) {
   // AND the platform moved about as much as the drive itself moves it (today's main: sway to 100 %
   // of its travel; the calm drive uses about a tenth of it).
   const double travel = limits.dof[1].position_max;
-  EXPECT_LE(peak_sway(commands), std::max(2.0 * calm_sway, calm_sway + 0.1 * travel))
-      << "calm " << calm_sway << " m, storm " << peak_sway(commands) << " m";
+  EXPECT_LE(peak_pose(commands, 1), std::max(2.0 * calm_sway, calm_sway + 0.1 * travel))
+      << "calm " << calm_sway << " m, storm " << peak_pose(commands, 1) << " m";
 }
 
 TEST(Switching, SighupsCoalesceAndAReloadAppliesOnlyWhatChangedAndNamesWhatNeedsARestart) {

@@ -2,8 +2,12 @@
 // writer GUID: a second one is a second publisher to the server's input gate).
 #pragma once
 
+#include <gtest/gtest.h>
+
+#include <chrono>
 #include <cstdint>
 #include <string>
+#include <thread>
 
 #include "dds_harness.hpp"
 
@@ -43,6 +47,16 @@ inline bool saw_mode(Observer& o, cueing::CueingMode mode) {
   for (const auto& c : o.commands())
     if (c.message.mode == mode) return true;
   return false;
+}
+
+/// Publishes at rest at ~100 Hz until the server is ACTIVE (at most 5 s once matched).
+inline void engage(Observer& observer, Publisher& p) {
+  ASSERT_TRUE(wait_until([&] { return p.matched(); }, 15.0));
+  for (int k = 0; k < 500 && !saw_mode(observer, cueing::CueingMode::kActive); ++k) {
+    p.send();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(saw_mode(observer, cueing::CueingMode::kActive));
 }
 
 }  // namespace otolith::testing
