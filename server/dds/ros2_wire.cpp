@@ -1,13 +1,6 @@
 #include "server/dds/ros2_wire.hpp"
 
-#include <fastdds/dds/domain/DomainParticipant.hpp>
-#include <fastdds/dds/publisher/DataWriter.hpp>
-#include <fastdds/dds/publisher/Publisher.hpp>
-#include <fastdds/dds/subscriber/DataReader.hpp>
-#include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
-#include <fastdds/dds/subscriber/Subscriber.hpp>
-#include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include <stdexcept>
 #include <vector>
@@ -15,21 +8,12 @@
 #include "geometry_msgsPubSubTypes.h"
 #include "nav_msgsPubSubTypes.h"
 #include "sensor_msgsPubSubTypes.h"
+#include "server/dds/fastdds_entities.hpp"
 
 namespace otolith_wire {
 namespace dds = eprosima::fastdds::dds;
 namespace gm = geometry_msgs::msg::dds_;
 namespace {
-
-// Same hash of the writer GUID as wire_participant.cpp's, so a publisher has one id in every log.
-PublicationId publication_id(const dds::InstanceHandle_t& h) {
-  std::uint64_t hash = 1469598103934665603ull;
-  for (std::size_t i = 0; i < 16; ++i) {
-    hash ^= h.value[i];
-    hash *= 1099511628211ull;
-  }
-  return hash;
-}
 
 std::array<double, 3> from_idl(const gm::Vector3_& v) {
   return {v.x(), v.y(), v.z()};
@@ -94,12 +78,7 @@ builtin_interfaces::msg::dds_::Time_ stamp(const RosPlatformOutput& o) {
 }
 }  // namespace
 
-struct Ros2Wire::Impl {
-  dds::DomainParticipant* participant = nullptr;
-  dds::Publisher* publisher = nullptr;
-  dds::Subscriber* subscriber = nullptr;
-  std::vector<dds::Topic*> topics;
-  std::vector<std::pair<dds::DataReader*, std::unique_ptr<dds::DataReaderListener>>> readers;
+struct Ros2Wire::Impl : FastDdsEntities {
   dds::DataReader* imu_reader = nullptr;
   dds::DataWriter* pose_writer = nullptr;
   dds::DataWriter* twist_writer = nullptr;
@@ -109,44 +88,30 @@ struct Ros2Wire::Impl {
   geometry_msgs::msg::dds_::TwistStamped_ twist;
   sensor_msgs::msg::dds_::JointState_ joints;
 
-  template <typename PubSubType>
-  dds::Topic* topic(const std::string& name) {
-    for (auto* t : topics)
-      if (t->get_name() == name) return t;
-    dds::TypeSupport type(new PubSubType());
-    if (participant->find_type(type.get_type_name()) == nullptr) type.register_type(participant);
-    dds::Topic* t = participant->create_topic(name, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
-    if (t == nullptr) throw std::runtime_error("DDS: cannot create topic " + name);
-    topics.push_back(t);
-    return t;
-  }
-
   // ROS 2's default QoS profile (rmw_qos_profile_default): reliable, volatile, keep last 10.
-  dds::DataWriter* writer(dds::Topic* t) {
+  template <typename PubSubType>
+  dds::DataWriter* advertise(const std::string& topic) {
     dds::DataWriterQos qos = dds::DATAWRITER_QOS_DEFAULT;
     qos.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
     qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
     qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
     qos.history().depth = 10;
-    dds::DataWriter* w = publisher->create_datawriter(t, qos);
-    if (w == nullptr) throw std::runtime_error("DDS: cannot create writer on " + t->get_name());
-    return w;
+    return writer<PubSubType>(topic, qos);
   }
 
   // Best effort and volatile: the least a reader can ask, so it matches a ROS 2 publisher with
   // sensor-data QoS (best effort, keep last 5) and one with the default (reliable, keep last 10),
   // volatile or transient-local. History 64 as for VehicleState: every sample of a burst reaches
   // the input gate.
-  dds::DataReader* reader(dds::Topic* t, std::unique_ptr<dds::DataReaderListener> listener) {
+  template <typename PubSubType, typename Idl, typename Plain>
+  dds::DataReader* subscribe(const std::string& topic,
+                             std::function<void(const Plain&, const RosSampleOrigin&)> on_sample) {
     dds::DataReaderQos qos = dds::DATAREADER_QOS_DEFAULT;
     qos.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
     qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
     qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
     qos.history().depth = 64;
-    dds::DataReader* r = subscriber->create_datareader(t, qos, listener.get());
-    if (r == nullptr) throw std::runtime_error("DDS: cannot create reader on " + t->get_name());
-    readers.emplace_back(r, std::move(listener));
-    return r;
+    return reader<PubSubType>(topic, qos, std::make_unique<Listener<Idl, Plain>>(std::move(on_sample)));
   }
 };
 
@@ -171,25 +136,22 @@ Ros2Wire::~Ros2Wire() {
 
 void Ros2Wire::subscribe_imu(const std::string& topic,
                              std::function<void(const RosImu&, const RosSampleOrigin&)> on_sample) {
-  impl_->imu_reader =
-      impl_->reader(impl_->topic<sensor_msgs::msg::dds_::Imu_PubSubType>(topic),
-                    std::make_unique<Listener<sensor_msgs::msg::dds_::Imu_, RosImu>>(std::move(on_sample)));
+  impl_->imu_reader = impl_->subscribe<sensor_msgs::msg::dds_::Imu_PubSubType, sensor_msgs::msg::dds_::Imu_>(
+      topic, std::move(on_sample));
 }
 
 void Ros2Wire::subscribe_odometry(const std::string& topic,
                                   std::function<void(const RosOdometry&, const RosSampleOrigin&)> on_sample) {
-  impl_->reader(impl_->topic<nav_msgs::msg::dds_::Odometry_PubSubType>(topic),
-                std::make_unique<Listener<nav_msgs::msg::dds_::Odometry_, RosOdometry>>(std::move(on_sample)));
+  impl_->subscribe<nav_msgs::msg::dds_::Odometry_PubSubType, nav_msgs::msg::dds_::Odometry_>(topic,
+                                                                                             std::move(on_sample));
 }
 
 void Ros2Wire::advertise_outputs(const RosOutputTopics& topics) {
   impl_->output_topics = topics;
-  if (!topics.pose.empty()) impl_->pose_writer = impl_->writer(impl_->topic<gm::PoseStamped_PubSubType>(topics.pose));
-  if (!topics.twist.empty())
-    impl_->twist_writer = impl_->writer(impl_->topic<gm::TwistStamped_PubSubType>(topics.twist));
+  if (!topics.pose.empty()) impl_->pose_writer = impl_->advertise<gm::PoseStamped_PubSubType>(topics.pose);
+  if (!topics.twist.empty()) impl_->twist_writer = impl_->advertise<gm::TwistStamped_PubSubType>(topics.twist);
   if (!topics.joint_state.empty())
-    impl_->joint_writer =
-        impl_->writer(impl_->topic<sensor_msgs::msg::dds_::JointState_PubSubType>(topics.joint_state));
+    impl_->joint_writer = impl_->advertise<sensor_msgs::msg::dds_::JointState_PubSubType>(topics.joint_state);
   impl_->pose.header().frame_id(topics.frame_id);
   impl_->twist.header().frame_id(topics.frame_id);
   impl_->joints.header().frame_id(topics.frame_id);
@@ -236,10 +198,7 @@ bool Ros2Wire::write(const RosPlatformOutput& o) {
 }
 
 int Ros2Wire::imu_publishers() const {
-  if (impl_->imu_reader == nullptr) return 0;
-  dds::SubscriptionMatchedStatus st;
-  impl_->imu_reader->get_subscription_matched_status(st);
-  return st.current_count;
+  return matched_publishers(impl_->imu_reader);
 }
 
 }  // namespace otolith_wire

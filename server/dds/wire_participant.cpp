@@ -1,14 +1,7 @@
 #include "server/dds/wire_participant.hpp"
 
-#include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
-#include <fastdds/dds/publisher/DataWriter.hpp>
-#include <fastdds/dds/publisher/Publisher.hpp>
-#include <fastdds/dds/subscriber/DataReader.hpp>
-#include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
-#include <fastdds/dds/subscriber/Subscriber.hpp>
-#include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include <cstring>
 #include <mutex>
@@ -17,6 +10,7 @@
 
 #include "otolith.h"
 #include "otolithPubSubTypes.h"
+#include "server/dds/fastdds_entities.hpp"
 
 namespace otolith_wire {
 namespace dds = eprosima::fastdds::dds;
@@ -32,15 +26,6 @@ std::array<double, 3> from_idl(const ::otolith::Vec3& v) {
   out.y(v[1]);
   out.z(v[2]);
   return out;
-}
-
-PublicationId publication_id(const dds::InstanceHandle_t& h) {
-  std::uint64_t hash = 1469598103934665603ull;  // FNV-1a over the 16-byte GUID
-  for (std::size_t i = 0; i < 16; ++i) {
-    hash ^= h.value[i];
-    hash *= 1099511628211ull;
-  }
-  return hash;
 }
 
 W::VehicleState convert(const ::otolith::VehicleState& s) {
@@ -275,13 +260,52 @@ W::DriverInput convert(const ::otolith::DriverInput& d) {
   return m;
 }
 
+// The IDL type of each wire struct, and its type support.
+template <typename Plain>
+struct Idl;
+template <>
+struct Idl<W::VehicleState> {
+  using Type = ::otolith::VehicleState;
+  using PubSub = ::otolith::VehicleStatePubSubType;
+};
+template <>
+struct Idl<W::PlatformCommand> {
+  using Type = ::otolith::PlatformCommand;
+  using PubSub = ::otolith::PlatformCommandPubSubType;
+};
+template <>
+struct Idl<W::CueingStatus> {
+  using Type = ::otolith::CueingStatus;
+  using PubSub = ::otolith::CueingStatusPubSubType;
+};
+template <>
+struct Idl<W::ActuatorCommand> {
+  using Type = ::otolith::ActuatorCommand;
+  using PubSub = ::otolith::ActuatorCommandPubSubType;
+};
+template <>
+struct Idl<W::DriveStatus> {
+  using Type = ::otolith::DriveStatus;
+  using PubSub = ::otolith::DriveStatusPubSubType;
+};
+template <>
+struct Idl<W::VehiclePreview> {
+  using Type = ::otolith::VehiclePreview;
+  using PubSub = ::otolith::VehiclePreviewPubSubType;
+};
+template <>
+struct Idl<W::DriverInput> {
+  using Type = ::otolith::DriverInput;
+  using PubSub = ::otolith::DriverInputPubSubType;
+};
+
 // Takes every sample and hands it, converted, to a callback.
-template <typename Idl, typename Plain>
+template <typename Plain>
 class Listener : public dds::DataReaderListener {
  public:
   explicit Listener(std::function<void(const Plain&, PublicationId)> on_sample) : on_sample_(std::move(on_sample)) {}
   void on_data_available(dds::DataReader* reader) override {
-    Idl sample;
+    typename Idl<Plain>::Type sample;
     dds::SampleInfo info;
     while (reader->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
       if (info.valid_data) on_sample_(convert(sample), publication_id(info.publication_handle));
@@ -292,15 +316,24 @@ class Listener : public dds::DataReaderListener {
   std::function<void(const Plain&, PublicationId)> on_sample_;
 };
 
+// A callback that does not ask which publication a sample came from.
+template <typename Plain>
+std::function<void(const Plain&, PublicationId)> from_any_publication(std::function<void(const Plain&)> on_sample) {
+  return [f = std::move(on_sample)](const Plain& m, PublicationId) { f(m); };
+}
+
+// Converts and writes; false when the topic was not advertised.
+template <typename Plain>
+bool write_on(dds::DataWriter* writer, const Plain& message) {
+  if (writer == nullptr) return false;
+  auto sample = convert(message);
+  return writer->write(&sample);
+}
+
 std::mutex factory_mutex;  // profile loading is process-wide
 }  // namespace
 
-struct WireParticipant::Impl {
-  dds::DomainParticipant* participant = nullptr;
-  dds::Publisher* publisher = nullptr;
-  dds::Subscriber* subscriber = nullptr;
-  std::vector<dds::Topic*> topics;
-  std::vector<std::pair<dds::DataReader*, std::unique_ptr<dds::DataReaderListener>>> readers;
+struct WireParticipant::Impl : FastDdsEntities {
   dds::DataWriter* vehicle_writer = nullptr;
   dds::DataWriter* command_writer = nullptr;
   dds::DataWriter* status_writer = nullptr;
@@ -310,35 +343,20 @@ struct WireParticipant::Impl {
   dds::DataWriter* driver_writer = nullptr;
   dds::DataReader* vehicle_reader = nullptr;
 
-  template <typename PubSubType>
-  dds::Topic* topic(const std::string& name) {
-    for (auto* t : topics)
-      if (t->get_name() == name) return t;
-    dds::TypeSupport type(new PubSubType());
-    if (participant->find_type(type.get_type_name()) == nullptr) type.register_type(participant);
-    dds::Topic* t = participant->create_topic(name, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
-    if (t == nullptr) throw std::runtime_error("DDS: cannot create topic " + name);
-    topics.push_back(t);
-    return t;
+  template <typename Plain>
+  dds::DataWriter* advertise(const std::string& topic) {
+    return writer<typename Idl<Plain>::PubSub>(topic, dds::DATAWRITER_QOS_DEFAULT);
   }
 
-  dds::DataWriter* writer(dds::Topic* t) {
-    dds::DataWriter* w = publisher->create_datawriter(t, dds::DATAWRITER_QOS_DEFAULT);
-    if (w == nullptr) throw std::runtime_error("DDS: cannot create writer on " + t->get_name());
-    return w;
-  }
-
-  dds::DataReader* reader(dds::Topic* t, std::unique_ptr<dds::DataReaderListener> listener) {
+  template <typename Plain>
+  dds::DataReader* subscribe(const std::string& topic, std::function<void(const Plain&, PublicationId)> on_sample) {
     // Default QoS (best effort, volatile: compatible with any writer) but a deeper history than
     // KEEP_LAST 1, so that every sample of a burst reaches the input gate: with depth 1 a valid
     // sample followed at once by an invalid one would be overwritten, and the valid one lost.
     dds::DataReaderQos qos = dds::DATAREADER_QOS_DEFAULT;
     qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
     qos.history().depth = 64;
-    dds::DataReader* r = subscriber->create_datareader(t, qos, listener.get());
-    if (r == nullptr) throw std::runtime_error("DDS: cannot create reader on " + t->get_name());
-    readers.emplace_back(r, std::move(listener));
-    return r;
+    return reader<typename Idl<Plain>::PubSub>(topic, qos, std::make_unique<Listener<Plain>>(std::move(on_sample)));
   }
 };
 
@@ -375,134 +393,91 @@ WireParticipant::~WireParticipant() {
 
 void WireParticipant::subscribe_vehicle_state(const std::string& topic,
                                               std::function<void(const W::VehicleState&, PublicationId)> on_sample) {
-  impl_->vehicle_reader =
-      impl_->reader(impl_->topic<::otolith::VehicleStatePubSubType>(topic),
-                    std::make_unique<Listener<::otolith::VehicleState, W::VehicleState>>(std::move(on_sample)));
+  impl_->vehicle_reader = impl_->subscribe(topic, std::move(on_sample));
 }
-
 void WireParticipant::subscribe_platform_command(const std::string& topic,
                                                  std::function<void(const W::PlatformCommand&)> on_sample) {
-  impl_->reader(impl_->topic<::otolith::PlatformCommandPubSubType>(topic),
-                std::make_unique<Listener<::otolith::PlatformCommand, W::PlatformCommand>>(
-                    [f = std::move(on_sample)](const W::PlatformCommand& m, PublicationId) { f(m); }));
+  impl_->subscribe(topic, from_any_publication(std::move(on_sample)));
 }
-
 void WireParticipant::subscribe_cueing_status(const std::string& topic,
                                               std::function<void(const W::CueingStatus&)> on_sample) {
-  impl_->reader(impl_->topic<::otolith::CueingStatusPubSubType>(topic),
-                std::make_unique<Listener<::otolith::CueingStatus, W::CueingStatus>>(
-                    [f = std::move(on_sample)](const W::CueingStatus& m, PublicationId) { f(m); }));
+  impl_->subscribe(topic, from_any_publication(std::move(on_sample)));
 }
-
 void WireParticipant::subscribe_actuator_command(const std::string& topic,
                                                  std::function<void(const W::ActuatorCommand&)> on_sample) {
-  impl_->reader(impl_->topic<::otolith::ActuatorCommandPubSubType>(topic),
-                std::make_unique<Listener<::otolith::ActuatorCommand, W::ActuatorCommand>>(
-                    [f = std::move(on_sample)](const W::ActuatorCommand& m, PublicationId) { f(m); }));
+  impl_->subscribe(topic, from_any_publication(std::move(on_sample)));
 }
-
 void WireParticipant::subscribe_drive_status(const std::string& topic,
                                              std::function<void(const W::DriveStatus&)> on_sample) {
-  impl_->reader(impl_->topic<::otolith::DriveStatusPubSubType>(topic),
-                std::make_unique<Listener<::otolith::DriveStatus, W::DriveStatus>>(
-                    [f = std::move(on_sample)](const W::DriveStatus& m, PublicationId) { f(m); }));
+  impl_->subscribe(topic, from_any_publication(std::move(on_sample)));
 }
-
-void WireParticipant::advertise_drive_status(const std::string& topic) {
-  impl_->drive_status_writer = impl_->writer(impl_->topic<::otolith::DriveStatusPubSubType>(topic));
-}
-
-bool WireParticipant::write(const W::DriveStatus& message) {
-  if (impl_->drive_status_writer == nullptr) return false;
-  auto s = convert(message);
-  return impl_->drive_status_writer->write(&s);
-}
-
 void WireParticipant::subscribe_vehicle_preview(
     const std::string& topic, std::function<void(const W::VehiclePreview&, PublicationId)> on_sample) {
-  impl_->reader(impl_->topic<::otolith::VehiclePreviewPubSubType>(topic),
-                std::make_unique<Listener<::otolith::VehiclePreview, W::VehiclePreview>>(std::move(on_sample)));
+  impl_->subscribe(topic, std::move(on_sample));
 }
 void WireParticipant::subscribe_driver_input(const std::string& topic,
                                              std::function<void(const W::DriverInput&, PublicationId)> on_sample) {
-  impl_->reader(impl_->topic<::otolith::DriverInputPubSubType>(topic),
-                std::make_unique<Listener<::otolith::DriverInput, W::DriverInput>>(std::move(on_sample)));
-}
-void WireParticipant::advertise_vehicle_preview(const std::string& topic) {
-  impl_->preview_writer = impl_->writer(impl_->topic<::otolith::VehiclePreviewPubSubType>(topic));
-}
-void WireParticipant::advertise_driver_input(const std::string& topic) {
-  impl_->driver_writer = impl_->writer(impl_->topic<::otolith::DriverInputPubSubType>(topic));
-}
-bool WireParticipant::write(const W::VehiclePreview& message) {
-  if (impl_->preview_writer == nullptr) return false;
-  auto p = convert(message);
-  return impl_->preview_writer->write(&p);
-}
-bool WireParticipant::write(const W::DriverInput& message) {
-  if (impl_->driver_writer == nullptr) return false;
-  auto d = convert(message);
-  return impl_->driver_writer->write(&d);
+  impl_->subscribe(topic, std::move(on_sample));
 }
 
 void WireParticipant::advertise_vehicle_state(const std::string& topic) {
-  impl_->vehicle_writer = impl_->writer(impl_->topic<::otolith::VehicleStatePubSubType>(topic));
+  impl_->vehicle_writer = impl_->advertise<W::VehicleState>(topic);
 }
 void WireParticipant::advertise_platform_command(const std::string& topic) {
-  impl_->command_writer = impl_->writer(impl_->topic<::otolith::PlatformCommandPubSubType>(topic));
+  impl_->command_writer = impl_->advertise<W::PlatformCommand>(topic);
 }
 void WireParticipant::advertise_cueing_status(const std::string& topic) {
-  impl_->status_writer = impl_->writer(impl_->topic<::otolith::CueingStatusPubSubType>(topic));
+  impl_->status_writer = impl_->advertise<W::CueingStatus>(topic);
 }
 void WireParticipant::advertise_actuator_command(const std::string& topic) {
-  impl_->actuator_writer = impl_->writer(impl_->topic<::otolith::ActuatorCommandPubSubType>(topic));
+  impl_->actuator_writer = impl_->advertise<W::ActuatorCommand>(topic);
+}
+void WireParticipant::advertise_drive_status(const std::string& topic) {
+  impl_->drive_status_writer = impl_->advertise<W::DriveStatus>(topic);
+}
+void WireParticipant::advertise_vehicle_preview(const std::string& topic) {
+  impl_->preview_writer = impl_->advertise<W::VehiclePreview>(topic);
+}
+void WireParticipant::advertise_driver_input(const std::string& topic) {
+  impl_->driver_writer = impl_->advertise<W::DriverInput>(topic);
 }
 bool WireParticipant::actuator_command_advertised() const {
   return impl_->actuator_writer != nullptr;
 }
 
 bool WireParticipant::write(const W::VehicleState& message) {
-  if (impl_->vehicle_writer == nullptr) return false;
-  auto s = convert(message);
-  return impl_->vehicle_writer->write(&s);
+  return write_on(impl_->vehicle_writer, message);
 }
 bool WireParticipant::write(const W::PlatformCommand& message) {
-  if (impl_->command_writer == nullptr) return false;
-  auto c = convert(message);
-  return impl_->command_writer->write(&c);
+  return write_on(impl_->command_writer, message);
 }
 bool WireParticipant::write(const W::ActuatorCommand& message) {
-  if (impl_->actuator_writer == nullptr) return false;
-  auto c = convert(message);
-  return impl_->actuator_writer->write(&c);
+  return write_on(impl_->actuator_writer, message);
 }
 bool WireParticipant::write(const W::CueingStatus& message) {
-  if (impl_->status_writer == nullptr) return false;
-  auto s = convert(message);
-  return impl_->status_writer->write(&s);
+  return write_on(impl_->status_writer, message);
+}
+bool WireParticipant::write(const W::DriveStatus& message) {
+  return write_on(impl_->drive_status_writer, message);
+}
+bool WireParticipant::write(const W::VehiclePreview& message) {
+  return write_on(impl_->preview_writer, message);
+}
+bool WireParticipant::write(const W::DriverInput& message) {
+  return write_on(impl_->driver_writer, message);
 }
 
 int WireParticipant::platform_command_subscribers() const {
-  if (impl_->command_writer == nullptr) return 0;
-  dds::PublicationMatchedStatus st;
-  impl_->command_writer->get_publication_matched_status(st);
-  return st.current_count;
+  return matched_subscribers(impl_->command_writer);
 }
 int WireParticipant::vehicle_state_subscribers() const {
-  if (impl_->vehicle_writer == nullptr) return 0;
-  dds::PublicationMatchedStatus st;
-  impl_->vehicle_writer->get_publication_matched_status(st);
-  return st.current_count;
+  return matched_subscribers(impl_->vehicle_writer);
+}
+int WireParticipant::vehicle_state_publishers() const {
+  return matched_publishers(impl_->vehicle_reader);
 }
 dds::DomainParticipant* WireParticipant::native_participant() const {
   return impl_->participant;
-}
-
-int WireParticipant::vehicle_state_publishers() const {
-  if (impl_->vehicle_reader == nullptr) return 0;
-  dds::SubscriptionMatchedStatus st;
-  impl_->vehicle_reader->get_subscription_matched_status(st);
-  return st.current_count;
 }
 
 }  // namespace otolith_wire

@@ -1,5 +1,6 @@
 // One Fast DDS 2.x participant with typed readers and writers, in terms of the flat wire structs.
-// Only wire_participant.cpp includes Fast DDS and the generated headers.
+// Only the .cpp files of server/dds/ (and fastdds_entities.hpp, which they share) include Fast DDS
+// and the generated headers.
 #pragma once
 
 #include <functional>
