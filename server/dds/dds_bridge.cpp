@@ -114,79 +114,63 @@ CommandMessage convert(const W::PlatformCommand& c) {
   return m;
 }
 
+// CueingStatus and StatusMessage name their fields alike: one copy for both ways, `v` turning one
+// side's vectors into the other's.
+template <typename To, typename From, typename Vector>
+To copy_status(const From& f, Vector v) {
+  To t;
+  t.sequence_number = f.sequence_number;
+  t.stamp_ns = f.stamp_ns;
+  t.mode = static_cast<decltype(t.mode)>(f.mode);
+  t.algorithm = f.algorithm;
+  t.felt_vehicle_specific_force = v(f.felt_vehicle_specific_force);
+  t.felt_vehicle_angular_velocity = v(f.felt_vehicle_angular_velocity);
+  t.felt_platform_specific_force = v(f.felt_platform_specific_force);
+  t.felt_platform_angular_velocity = v(f.felt_platform_angular_velocity);
+  t.position_usage = f.position_usage;
+  t.input_age_s = f.input_age_s;
+  t.rejected_samples = f.rejected_samples;
+  t.step_time_us = f.step_time_us;
+  t.period_jitter_us = f.period_jitter_us;
+  t.limiter_active = f.limiter_active;
+  return t;
+}
 W::CueingStatus convert(const StatusMessage& m) {
-  W::CueingStatus s;
-  s.sequence_number = m.sequence_number;
-  s.stamp_ns = m.stamp_ns;
-  s.mode = static_cast<std::uint32_t>(m.mode);
-  s.algorithm = m.algorithm;
-  s.felt_vehicle_specific_force = arr(m.felt_vehicle_specific_force);
-  s.felt_vehicle_angular_velocity = arr(m.felt_vehicle_angular_velocity);
-  s.felt_platform_specific_force = arr(m.felt_platform_specific_force);
-  s.felt_platform_angular_velocity = arr(m.felt_platform_angular_velocity);
-  s.position_usage = m.position_usage;
-  s.input_age_s = m.input_age_s;
-  s.rejected_samples = m.rejected_samples;
-  s.step_time_us = m.step_time_us;
-  s.period_jitter_us = m.period_jitter_us;
-  s.limiter_active = m.limiter_active;
-  return s;
+  return copy_status<W::CueingStatus>(m, arr);
+}
+StatusMessage convert(const W::CueingStatus& s) {
+  return copy_status<StatusMessage>(s, vec);
 }
 
-StatusMessage convert(const W::CueingStatus& s) {
-  StatusMessage m;
-  m.sequence_number = s.sequence_number;
-  m.stamp_ns = s.stamp_ns;
-  m.mode = static_cast<cueing::CueingMode>(s.mode);
-  m.algorithm = s.algorithm;
-  m.felt_vehicle_specific_force = vec(s.felt_vehicle_specific_force);
-  m.felt_vehicle_angular_velocity = vec(s.felt_vehicle_angular_velocity);
-  m.felt_platform_specific_force = vec(s.felt_platform_specific_force);
-  m.felt_platform_angular_velocity = vec(s.felt_platform_angular_velocity);
-  m.position_usage = s.position_usage;
-  m.input_age_s = s.input_age_s;
-  m.rejected_samples = s.rejected_samples;
-  m.step_time_us = s.step_time_us;
-  m.period_jitter_us = s.period_jitter_us;
-  m.limiter_active = s.limiter_active;
-  return m;
+// VehiclePreview and PreviewMessage (and their samples) name their fields alike: one copy for both
+// ways, `v` turning one side's vectors into the other's. The count is copied as it is (the server
+// refuses more than 80).
+static_assert(std::tuple_size<decltype(W::VehiclePreview::samples)>::value == prediction::kMaxPreviewSamples,
+              "the wire preview holds as many samples as the engine's");
+template <typename To, typename From, typename Vector>
+To copy_preview(const From& f, Vector v) {
+  To t;
+  t.sequence_number = f.sequence_number;
+  t.stamp_ns = f.stamp_ns;
+  t.state_sequence_number = f.state_sequence_number;
+  t.count = f.count;
+  for (std::size_t i = 0; i < t.samples.size(); ++i) {
+    const auto& a = f.samples[i];
+    auto& b = t.samples[i];
+    b.dt_s = a.dt_s;
+    b.specific_force = v(a.specific_force);
+    b.angular_velocity = v(a.angular_velocity);
+    b.angular_acceleration = v(a.angular_acceleration);
+    b.euler = v(a.euler);
+    b.velocity = v(a.velocity);
+  }
+  return t;
 }
 PreviewMessage convert(const W::VehiclePreview& w) {
-  PreviewMessage p;
-  p.sequence_number = w.sequence_number;
-  p.stamp_ns = w.stamp_ns;
-  p.state_sequence_number = w.state_sequence_number;
-  p.count = w.count;  // checked by the server (more than 80: refused)
-  for (std::size_t i = 0; i < p.samples.size(); ++i) {
-    const W::PreviewSample& a = w.samples[i];
-    prediction::PreviewPoint& b = p.samples[i];
-    b.dt_s = a.dt_s;
-    b.specific_force = vec(a.specific_force);
-    b.angular_velocity = vec(a.angular_velocity);
-    b.angular_acceleration = vec(a.angular_acceleration);
-    b.euler = vec(a.euler);
-    b.velocity = vec(a.velocity);
-  }
-  return p;
+  return copy_preview<PreviewMessage>(w, vec);
 }
-
 W::VehiclePreview convert(const PreviewMessage& p) {
-  W::VehiclePreview w;
-  w.sequence_number = p.sequence_number;
-  w.stamp_ns = p.stamp_ns;
-  w.state_sequence_number = p.state_sequence_number;
-  w.count = p.count;
-  for (std::size_t i = 0; i < p.samples.size(); ++i) {
-    const prediction::PreviewPoint& a = p.samples[i];
-    W::PreviewSample& b = w.samples[i];
-    b.dt_s = a.dt_s;
-    b.specific_force = arr(a.specific_force);
-    b.angular_velocity = arr(a.angular_velocity);
-    b.angular_acceleration = arr(a.angular_acceleration);
-    b.euler = arr(a.euler);
-    b.velocity = arr(a.velocity);
-  }
-  return w;
+  return copy_preview<W::VehiclePreview>(p, arr);
 }
 
 DriverMessage convert(const W::DriverInput& w) {
@@ -211,6 +195,13 @@ W::DriverInput convert(const DriverMessage& m) {
   w.steering_wheel_rate = m.controls.steering_wheel_rate;
   return w;
 }
+
+// A wire callback that hands the sample, converted, to `on_sample` (with the publication, where the
+// topic's callback takes it).
+template <typename Callback>
+auto converted(Callback on_sample) {
+  return [f = std::move(on_sample)](const auto& wire, auto... publication) { f(convert(wire), publication...); };
+}
 }  // namespace
 
 DdsParticipant::DdsParticipant(const DdsEndpointSettings& settings) : wire_(wire_settings(settings)) {}
@@ -218,20 +209,19 @@ DdsParticipant::~DdsParticipant() = default;
 
 void DdsParticipant::subscribe_vehicle_state(const std::string& topic,
                                              std::function<void(const VehicleMessage&, PublicationId)> on_sample) {
-  wire_.subscribe_vehicle_state(
-      topic, [f = std::move(on_sample)](const W::VehicleState& s, PublicationId p) { f(convert(s), p); });
+  wire_.subscribe_vehicle_state(topic, converted(std::move(on_sample)));
 }
 void DdsParticipant::subscribe_platform_command(const std::string& topic,
                                                 std::function<void(const CommandMessage&)> on_sample) {
-  wire_.subscribe_platform_command(topic, [f = std::move(on_sample)](const W::PlatformCommand& c) { f(convert(c)); });
+  wire_.subscribe_platform_command(topic, converted(std::move(on_sample)));
 }
 void DdsParticipant::subscribe_cueing_status(const std::string& topic,
                                              std::function<void(const StatusMessage&)> on_sample) {
-  wire_.subscribe_cueing_status(topic, [f = std::move(on_sample)](const W::CueingStatus& s) { f(convert(s)); });
+  wire_.subscribe_cueing_status(topic, converted(std::move(on_sample)));
 }
 void DdsParticipant::subscribe_actuator_command(const std::string& topic,
                                                 std::function<void(const ActuatorMessage&)> on_sample) {
-  wire_.subscribe_actuator_command(topic, [f = std::move(on_sample)](const W::ActuatorCommand& c) { f(convert(c)); });
+  wire_.subscribe_actuator_command(topic, converted(std::move(on_sample)));
 }
 void DdsParticipant::advertise_actuator_command(const std::string& topic) {
   wire_.advertise_actuator_command(topic);
@@ -241,13 +231,11 @@ void DdsParticipant::advertise_vehicle_state(const std::string& topic) {
 }
 void DdsParticipant::subscribe_vehicle_preview(const std::string& topic,
                                                std::function<void(const PreviewMessage&, PublicationId)> on_sample) {
-  wire_.subscribe_vehicle_preview(
-      topic, [f = std::move(on_sample)](const W::VehiclePreview& w, PublicationId p) { f(convert(w), p); });
+  wire_.subscribe_vehicle_preview(topic, converted(std::move(on_sample)));
 }
 void DdsParticipant::subscribe_driver_input(const std::string& topic,
                                             std::function<void(const DriverMessage&, PublicationId)> on_sample) {
-  wire_.subscribe_driver_input(
-      topic, [f = std::move(on_sample)](const W::DriverInput& w, PublicationId p) { f(convert(w), p); });
+  wire_.subscribe_driver_input(topic, converted(std::move(on_sample)));
 }
 void DdsParticipant::advertise_vehicle_preview(const std::string& topic) {
   wire_.advertise_vehicle_preview(topic);
