@@ -111,6 +111,18 @@ bool SafetyMachine::fresh(std::int64_t now_ns) const {
   return have_command_ && static_cast<double>(now_ns - last_.receive_ns) * 1e-9 <= s_.stale_s;
 }
 
+bool SafetyMachine::held_for_fault_or_stale(std::int64_t now_ns) {
+  if (fault_ != HoldReason::kNone) {
+    hold(fault_, fault_channel_, fault_value_, fault_limit_);
+  } else if (!fresh(now_ns)) {
+    hold(HoldReason::kStale, -1, static_cast<double>(now_ns - last_.receive_ns) * 1e-9, s_.stale_s);
+  } else {
+    return false;
+  }
+  brake();
+  return true;
+}
+
 bool SafetyMachine::clean_for(std::int64_t now_ns, double seconds) const {
   return clean_since_ns_ >= 0 && fresh(now_ns) && static_cast<double>(now_ns - clean_since_ns_) * 1e-9 >= seconds;
 }
@@ -372,13 +384,8 @@ void SafetyMachine::step(std::int64_t now_ns, const CommandSample* command) {
       }
       break;
     case DriveState::kJoin:
-      if (fault_ != HoldReason::kNone) {
-        hold(fault_, fault_channel_, fault_value_, fault_limit_);
-        brake();
-      } else if (!fresh(now_ns)) {
-        hold(HoldReason::kStale, -1, static_cast<double>(now_ns - last_.receive_ns) * 1e-9, s_.stale_s);
-        brake();
-      } else if (static_cast<double>(now_ns - state_since_ns_) * 1e-9 > s_.join_timeout_s) {
+      if (held_for_fault_or_stale(now_ns)) break;
+      if (static_cast<double>(now_ns - state_since_ns_) * 1e-9 > s_.join_timeout_s) {
         hold(HoldReason::kJoinTimeout, -1, s_.join_timeout_s, s_.join_timeout_s);
         brake();
       } else {
@@ -389,28 +396,22 @@ void SafetyMachine::step(std::int64_t now_ns, const CommandSample* command) {
         }
       }
       break;
-    case DriveState::kFollow:
-      if (fault_ != HoldReason::kNone) {
-        hold(fault_, fault_channel_, fault_value_, fault_limit_);
-        brake();
-      } else if (!fresh(now_ns)) {
-        hold(HoldReason::kStale, -1, static_cast<double>(now_ns - last_.receive_ns) * 1e-9, s_.stale_s);
-        brake();
+    case DriveState::kFollow: {
+      if (held_for_fault_or_stale(now_ns)) break;
+      const Values target = follow_target();
+      if (step_within_limits(target)) {
+        for (std::size_t i = 0; i < kChannels; ++i) v_[i] = (target[i] - x_[i]) / dt_;
+        x_ = target;
       } else {
-        const Values target = follow_target();
-        if (step_within_limits(target)) {
-          for (std::size_t i = 0; i < kChannels; ++i) v_[i] = (target[i] - x_[i]) / dt_;
-          x_ = target;
-        } else {
-          // The command ran ahead of what the legs may do in one tick (it came late, or stopped
-          // dead): brake this tick, then catch it again within the limits.
-          brake();
-          join_target_ = target;
-          join_velocity_ = v_;
-          enter(DriveState::kJoin);
-        }
+        // The command ran ahead of what the legs may do in one tick (it came late, or stopped
+        // dead): brake this tick, then catch it again within the limits.
+        brake();
+        join_target_ = target;
+        join_velocity_ = v_;
+        enter(DriveState::kJoin);
       }
       break;
+    }
     case DriveState::kHold: {
       const bool rest = brake();
       if (rest && static_cast<double>(now_ns - state_since_ns_) * 1e-9 >= s_.hold_s) {

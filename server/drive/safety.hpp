@@ -119,6 +119,9 @@ class SafetyMachine {
   Values home() const;
   bool engaged() const;
   bool fresh(std::int64_t now_ns) const;
+  /// JOIN and FOLLOW: holds, braking this tick, on this tick's fault or a stale command stream
+  /// (fault first); true when it held.
+  bool held_for_fault_or_stale(std::int64_t now_ns);
   bool clean_for(std::int64_t now_ns, double seconds) const;
 
   SafetySettings s_;
