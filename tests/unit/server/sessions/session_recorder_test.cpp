@@ -73,6 +73,15 @@ double feed(SessionRecorder& dut, double t0, int n, cueing::CueingMode mode = cu
   }
   return t0 + 0.01 * n;
 }
+/// A parked sample at `t` (10 ms late) ends the session; returns once the recorder has written it.
+void end_session(SessionRecorder& dut, double t) {
+  dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
+  dut.wait_idle();
+}
+/// A session of `n` active samples from t = 1 s, ended and written.
+void record_session(SessionRecorder& dut, int n) {
+  end_session(dut, feed(dut, 1.0, n));
+}
 }  // namespace
 
 TEST(SessionRecorder, RowsReachTheFileWithinTheFlushIntervalAndCompletelyAtClose) {
@@ -207,8 +216,7 @@ TEST(SessionRecorder, AWriteErrorTruncatesTheSessionWithAReasonLoggedOnce) {
   double t = feed(dut, 1.0, 500);  // ~150 kB of rows
   ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &old), 0);
   t = feed(dut, t, 100);
-  dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
-  dut.wait_idle();
+  end_session(dut, t);
   const auto listed = dut.sessions();
   ASSERT_EQ(listed.size(), 1u);
   EXPECT_TRUE(listed[0].truncated);
@@ -239,9 +247,7 @@ TEST(SessionRecorder, TheSessionSizeBoundStopsTheCsvWithAReason) {
   SessionRecorderSettings s = settings(dir);
   s.max_session_bytes = 30000;
   SessionRecorder dut(s, kNames);
-  const double t = feed(dut, 1.0, 500);
-  dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
-  dut.wait_idle();
+  record_session(dut, 500);
   const auto listed = dut.sessions();
   ASSERT_EQ(listed.size(), 1u);
   EXPECT_TRUE(listed[0].truncated);
@@ -277,9 +283,7 @@ TEST(SessionRecorder, TheTotalBoundDeletesTheOldestSessionsFirst) {
     EXPECT_FALSE(fs::exists(dir + "/" + ids[0] + ".csv"));
     EXPECT_FALSE(fs::exists(dir + "/" + ids[0] + ".json"));
     // WHEN a new session fills its 0.1 MB
-    const double t = feed(dut, 1.0, 500);
-    dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
-    dut.wait_idle();
+    record_session(dut, 500);
     // THEN the next oldest goes, the newest stays
     listed = dut.sessions();
     ASSERT_EQ(listed.size(), 3u);
@@ -319,9 +323,7 @@ std::size_t messages_on(const otolith::mcap::McapContents& file, const std::stri
 TEST(SessionRecorder, TheMcapHoldsEveryRowOnEachChannelAndIsCompleteAtClose) {
   const std::string dir = fresh_dir("sessions");
   SessionRecorder dut(settings(dir), kNames);
-  const double t = feed(dut, 1.0, 250);
-  dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
-  dut.wait_idle();
+  record_session(dut, 250);
   const auto listed = dut.sessions();
   ASSERT_EQ(listed.size(), 1u);
   ASSERT_EQ(listed[0].mcap_path, session_mcap_path(listed[0].csv_path));
@@ -344,9 +346,7 @@ TEST(SessionRecorder, TheMcapHasABoundOfItsOwnSoItLastsAsLongAsTheCsv) {
   s.max_mcap_bytes = 5'000'000;
   {
     SessionRecorder dut(s, kNames);
-    const double t = feed(dut, 1.0, 500);
-    dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
-    dut.wait_idle();
+    record_session(dut, 500);
     const auto listed = dut.sessions();
     ASSERT_EQ(listed.size(), 1u);
     EXPECT_FALSE(listed[0].truncated);
@@ -360,9 +360,7 @@ TEST(SessionRecorder, TheMcapHasABoundOfItsOwnSoItLastsAsLongAsTheCsv) {
   s.max_session_bytes = 200'000;
   s.max_mcap_bytes = 400'000;  // about half the rows' MCAP
   SessionRecorder dut(s, kNames);
-  const double t = feed(dut, 1.0, 500);
-  dut.record(sample(t, cueing::CueingMode::kParked), static_cast<std::int64_t>((t + 0.01) * 1e9));
-  dut.wait_idle();
+  record_session(dut, 500);
   const auto listed = dut.sessions();
   ASSERT_EQ(listed.size(), 1u);
   EXPECT_NE(listed[0].mcap_truncated_reason.find("http.max_session_mcap_mb"), std::string::npos)
