@@ -213,12 +213,17 @@ Problem random_problem(std::mt19937& rng, int n, int m, bool optimal_x0) {
   return p;
 }
 
-qp::SetupStatus setup(qp::QpSolver& s, const Problem& p, const qp::SolverSettings& settings = {}) {
-  const qp::SetupStatus st = s.setup(p.H, p.A, settings);
-  if (st != qp::SetupStatus::kOk) return st;
+/// Hands the solver p's vectors: the linear term, the bounds and the constraint bounds.
+void update_vectors(qp::QpSolver& s, const Problem& p) {
   s.update_linear_term(p.f);
   s.update_bounds(p.lb, p.ub);
   s.update_constraint_bounds(p.lbA, p.ubA);
+}
+
+qp::SetupStatus setup(qp::QpSolver& s, const Problem& p, const qp::SolverSettings& settings = {}) {
+  const qp::SetupStatus st = s.setup(p.H, p.A, settings);
+  if (st != qp::SetupStatus::kOk) return st;
+  update_vectors(s, p);
   return st;
 }
 
@@ -590,11 +595,7 @@ TEST(QpSolver, WarmStartNeedsFewerIterationsOnADriftingSequence) {
   int warm_total = 0, cold_total = 0, active_total = 0;
   for (int k = 0; k < 50; ++k) {
     const Problem p = drift.at(k);
-    for (qp::QpSolver* s : {&warm, &cold}) {
-      s->update_linear_term(p.f);
-      s->update_bounds(p.lb, p.ub);
-      s->update_constraint_bounds(p.lbA, p.ubA);
-    }
+    for (qp::QpSolver* s : {&warm, &cold}) update_vectors(*s, p);
     ASSERT_EQ(warm.solve(true), qp::SolveStatus::kSolved) << k;
     ASSERT_EQ(cold.solve(false), qp::SolveStatus::kSolved) << k;
     warm_total += warm.info().iterations;
@@ -619,11 +620,7 @@ TEST(QpSolver, LongWarmStartedSequenceStaysAccurate) {
   Worst worst;
   for (int k = 0; k < 200; ++k) {
     const Problem p = drift.at(3 * k);
-    for (qp::QpSolver* s : {&warm, &cold}) {
-      s->update_linear_term(p.f);
-      s->update_bounds(p.lb, p.ub);
-      s->update_constraint_bounds(p.lbA, p.ubA);
-    }
+    for (qp::QpSolver* s : {&warm, &cold}) update_vectors(*s, p);
     ASSERT_EQ(warm.solve(true), qp::SolveStatus::kSolved) << k;
     ASSERT_EQ(cold.solve(false), qp::SolveStatus::kSolved) << k;
     EXPECT_NEAR(warm.info().objective, cold.info().objective, 1e-9 * (1.0 + std::abs(cold.info().objective))) << k;
@@ -659,11 +656,7 @@ TEST(QpSolver, WarmStartSurvivesBoundsRemovedAndAChangedMatrix) {
         p.ubA[r] = kBig;
       }
     p.f += 0.1 * randn(rng, p.f.size());
-    for (qp::QpSolver* s : {&warm, &cold}) {
-      s->update_linear_term(p.f);
-      s->update_bounds(p.lb, p.ub);
-      s->update_constraint_bounds(p.lbA, p.ubA);
-    }
+    for (qp::QpSolver* s : {&warm, &cold}) update_vectors(*s, p);
     ASSERT_EQ(warm.solve(true), qp::SolveStatus::kSolved) << t;
     ASSERT_EQ(cold.solve(false), qp::SolveStatus::kSolved) << t;
     EXPECT_NEAR(warm.info().objective, cold.info().objective, 1e-8 * (1.0 + std::abs(cold.info().objective))) << t;
@@ -766,9 +759,7 @@ TEST(QpSolver, SolveAndUpdatesDoNotAllocate) {
     {
       otolith::testing::AllocationGuard guard;
       st[0] = s.solve(false);
-      s.update_linear_term(p2.f);
-      s.update_bounds(p2.lb, p2.ub);
-      s.update_constraint_bounds(p2.lbA, p2.ubA);
+      update_vectors(s, p2);
       st[1] = s.solve(true);
       s.update_constraint_matrix(A2);
       st[2] = s.solve(true);                       // refactors the kept working set
