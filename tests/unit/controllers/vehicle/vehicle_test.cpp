@@ -42,6 +42,15 @@ const std::vector<VehicleSample>& scenario(const std::string& name) {
   return it->second;
 }
 
+/// A model of the car `p` driving straight ahead at `vx_m_s`, on the flat road.
+SingleTrackModel at_speed(double vx_m_s, const VehicleParams& p = {}) {
+  SingleTrackModel model(p);
+  VehicleState s;
+  s.vx_m_s = vx_m_s;
+  model.set_state(s);
+  return model;
+}
+
 /// Runs the model for `duration_s` with a test-side proportional speed hold on the drive force
 /// and a fixed steering angle; returns the last outputs.
 VehicleOutputs run_constant_steer(SingleTrackModel& model, double speed_m_s, double steering_rad, double duration_s) {
@@ -87,10 +96,7 @@ TEST(VehicleModel, AtRestWithBrakeAndSteeringStaysPut) {
 
 TEST(VehicleModel, CoastingDeceleratesByDragAndRollingResistance) {
   const VehicleParams p;
-  SingleTrackModel model(p);
-  VehicleState s;
-  s.vx_m_s = 30.0;
-  model.set_state(s);
+  SingleTrackModel model = at_speed(30.0, p);
   const VehicleInputs u{};
   for (int k = 0; k < 2000; ++k) model.step(u, kDt);  // let pitch settle
   const VehicleOutputs out = model.outputs(2.0, u);
@@ -105,10 +111,7 @@ TEST(VehicleModel, CoastingDeceleratesByDragAndRollingResistance) {
 TEST(VehicleModel, StraightCruiseHasZeroSpecificForceAndDriveBalancesDrag) {
   // At constant speed the net force is zero, so f_x = 0; the tire forces equal drag + rolling.
   const VehicleParams p;
-  SingleTrackModel model(p);
-  VehicleState s;
-  s.vx_m_s = 25.0;
-  model.set_state(s);
+  SingleTrackModel model = at_speed(25.0, p);
   Path path;
   path.straight(1000.0);
   LongitudinalPhase cruise;
@@ -145,10 +148,7 @@ TEST(VehicleModel, SteadyCorneringMatchesLinearSingleTrack) {
   const double understeer = m / wheelbase * (dr / cf - df / cr);
   EXPECT_NEAR(otolith::vehicle::understeer_gradient(p), understeer, 1e-12);
   for (const double v : {10.0, 15.0, 20.0}) {
-    SingleTrackModel model(p);
-    VehicleState s;
-    s.vx_m_s = v;
-    model.set_state(s);
+    SingleTrackModel model = at_speed(v, p);
     const double delta = 0.012;
     const VehicleOutputs out = run_constant_steer(model, v, delta, 15.0);
     const VehicleSample& sample = out.sample;
@@ -216,10 +216,7 @@ TEST(VehicleModel, BicycleStepAtTheMpcsSampleTimeIsStableAtWalkingPace) {
 }
 
 TEST(VehicleModel, RightTurnRollsLeftSideDown) {
-  SingleTrackModel model;
-  VehicleState s;
-  s.vx_m_s = 20.0;
-  model.set_state(s);
+  SingleTrackModel model = at_speed(20.0);
   const VehicleSample sample = run_constant_steer(model, 20.0, 0.03, 5.0).sample;
   EXPECT_GT(sample.angular_velocity.z(), 0.0);
   EXPECT_GT(sample.specific_force.y(), 0.0);
@@ -229,10 +226,7 @@ TEST(VehicleModel, RightTurnRollsLeftSideDown) {
 TEST(VehicleModel, BrakingDivesAndAcceleratingSquats) {
   const VehicleParams p;
   {
-    SingleTrackModel model(p);
-    VehicleState s;
-    s.vx_m_s = 20.0;
-    model.set_state(s);
+    SingleTrackModel model = at_speed(20.0, p);
     VehicleInputs u;
     u.brake_force_n = 0.5 * p.mass_kg * kGravity;
     for (int k = 0; k < 1000; ++k) model.step(u, kDt);
@@ -243,10 +237,7 @@ TEST(VehicleModel, BrakingDivesAndAcceleratingSquats) {
     EXPECT_NEAR(sample.euler.y(), -0.0349066 * 0.5, 0.15 * 0.0349066 * 0.5);
   }
   {
-    SingleTrackModel model(p);
-    VehicleState s;
-    s.vx_m_s = 10.0;
-    model.set_state(s);
+    SingleTrackModel model = at_speed(10.0, p);
     VehicleInputs u;
     u.drive_force_n = 0.3 * p.mass_kg * kGravity;
     for (int k = 0; k < 1000; ++k) model.step(u, kDt);
@@ -258,10 +249,7 @@ TEST(VehicleModel, BrakingDivesAndAcceleratingSquats) {
 
 TEST(VehicleModel, LateralForceSaturatesAtFriction) {
   // Full lock at speed: lateral acceleration bounded by μ g, no blow-up.
-  SingleTrackModel model;
-  VehicleState s;
-  s.vx_m_s = 25.0;
-  model.set_state(s);
+  SingleTrackModel model = at_speed(25.0);
   VehicleInputs u;
   u.steering_angle_rad = 0.5;
   double peak = 0.0;
@@ -274,10 +262,7 @@ TEST(VehicleModel, LateralForceSaturatesAtFriction) {
 }
 
 TEST(VehicleModel, AngularAccelerationIsDerivativeOfAngularVelocity) {
-  SingleTrackModel model;
-  VehicleState s;
-  s.vx_m_s = 20.0;
-  model.set_state(s);
+  SingleTrackModel model = at_speed(20.0);
   VehicleInputs u;
   u.steering_angle_rad = 0.05;
   u.brake_force_n = 3000.0;
