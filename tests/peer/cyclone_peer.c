@@ -36,6 +36,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "cyclone_loopback.h"
 #include "dds/dds.h"
 #include "otolith.h"
 
@@ -44,16 +45,6 @@
 #define BRAKE_DECELERATION 6.0
 #define CRUISE_SPEED 20.0
 #define TAKE_BATCH 32
-
-/* Same content as tests/peer/cyclone-loopback.xml: used when CYCLONEDDS_URI is not set. */
-static const char *const loopback_config =
-  "<CycloneDDS><Domain id=\"any\">"
-  "<General><Interfaces><NetworkInterface address=\"127.0.0.1\" multicast=\"false\"/></Interfaces>"
-  "<AllowMulticast>false</AllowMulticast></General>"
-  "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
-  "<MaxAutoParticipantIndex>32</MaxAutoParticipantIndex>"
-  "<Peers><Peer Address=\"127.0.0.1\"/></Peers></Discovery>"
-  "</Domain></CycloneDDS>";
 
 enum manoeuvre { PUBLISH_NONE, PUBLISH_IDLE, PUBLISH_BRAKE };
 
@@ -261,6 +252,24 @@ static void record_actuator_command(FILE *f, int64_t recv_ns, const otolith_Actu
   fputc('\n', f);
 }
 
+/* A reader or (as_writer) a writer with default QoS on a new topic `name`; on failure, says which
+ * call refused and returns its negative code. */
+static dds_entity_t create_endpoint(dds_entity_t participant, const dds_topic_descriptor_t *desc, const char *name,
+                                    bool as_writer)
+{
+  dds_entity_t topic = dds_create_topic(participant, desc, name, NULL, NULL);
+  if (topic < 0) {
+    fprintf(stderr, "cyclone_peer: dds_create_topic(%s): %s\n", name, dds_strretcode(topic));
+    return topic;
+  }
+  dds_entity_t e = as_writer ? dds_create_writer(participant, topic, NULL, NULL)
+                             : dds_create_reader(participant, topic, NULL, NULL);
+  if (e < 0)
+    fprintf(stderr, "cyclone_peer: %s(%s): %s\n", as_writer ? "dds_create_writer" : "dds_create_reader", name,
+            dds_strretcode(e));
+  return e;
+}
+
 int main(int argc, char **argv)
 {
   struct options opt;
@@ -317,49 +326,22 @@ int main(int argc, char **argv)
     goto out_domain;
   }
 
-  dds_entity_t cmd_topic =
-    dds_create_topic(participant, &otolith_PlatformCommand_desc, "otolith/platform_command", NULL, NULL);
-  if (cmd_topic < 0) {
-    fprintf(stderr, "cyclone_peer: dds_create_topic(otolith/platform_command): %s\n",
-            dds_strretcode(cmd_topic));
+  dds_entity_t reader = create_endpoint(participant, &otolith_PlatformCommand_desc, "otolith/platform_command", false);
+  if (reader < 0)
     goto out_participant;
-  }
-  dds_entity_t reader = dds_create_reader(participant, cmd_topic, NULL, NULL);
-  if (reader < 0) {
-    fprintf(stderr, "cyclone_peer: dds_create_reader: %s\n", dds_strretcode(reader));
-    goto out_participant;
-  }
 
   dds_entity_t act_reader = 0;
   if (act_rec) {
-    dds_entity_t act_topic =
-      dds_create_topic(participant, &otolith_ActuatorCommand_desc, "otolith/actuator_command", NULL, NULL);
-    if (act_topic < 0) {
-      fprintf(stderr, "cyclone_peer: dds_create_topic(otolith/actuator_command): %s\n",
-              dds_strretcode(act_topic));
+    act_reader = create_endpoint(participant, &otolith_ActuatorCommand_desc, "otolith/actuator_command", false);
+    if (act_reader < 0)
       goto out_participant;
-    }
-    act_reader = dds_create_reader(participant, act_topic, NULL, NULL);
-    if (act_reader < 0) {
-      fprintf(stderr, "cyclone_peer: dds_create_reader(actuator_command): %s\n", dds_strretcode(act_reader));
-      goto out_participant;
-    }
   }
 
   dds_entity_t writer = 0;
   if (opt.publish != PUBLISH_NONE) {
-    dds_entity_t state_topic =
-      dds_create_topic(participant, &otolith_VehicleState_desc, "otolith/vehicle_state", NULL, NULL);
-    if (state_topic < 0) {
-      fprintf(stderr, "cyclone_peer: dds_create_topic(otolith/vehicle_state): %s\n",
-              dds_strretcode(state_topic));
+    writer = create_endpoint(participant, &otolith_VehicleState_desc, "otolith/vehicle_state", true);
+    if (writer < 0)
       goto out_participant;
-    }
-    writer = dds_create_writer(participant, state_topic, NULL, NULL);
-    if (writer < 0) {
-      fprintf(stderr, "cyclone_peer: dds_create_writer: %s\n", dds_strretcode(writer));
-      goto out_participant;
-    }
   }
 
   dds_entity_t waitset = dds_create_waitset(participant);

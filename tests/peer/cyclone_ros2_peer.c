@@ -19,18 +19,10 @@
 #include <string.h>
 #include <time.h>
 
+#include "cyclone_loopback.h"
 #include "dds/dds.h"
 #include "sensor_msgs.h"
 #include "ros2_manoeuvre.h"
-
-static const char *const loopback_config =
-  "<CycloneDDS><Domain id=\"any\">"
-  "<General><Interfaces><NetworkInterface address=\"127.0.0.1\" multicast=\"false\"/></Interfaces>"
-  "<AllowMulticast>false</AllowMulticast></General>"
-  "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
-  "<MaxAutoParticipantIndex>32</MaxAutoParticipantIndex>"
-  "<Peers><Peer Address=\"127.0.0.1\"/></Peers></Discovery>"
-  "</Domain></CycloneDDS>";
 
 static int64_t clock_ns(clockid_t id) {
   struct timespec ts;
