@@ -748,6 +748,12 @@ std::array<double, 6> with(const std::array<double, 6>& legs, double add) {
   return out;
 }
 
+/// `otolith drive` sending Motion4Sim direct frames to a loopback UDP port, with the test's
+/// configuration.
+std::vector<std::string> udp_drive_args(int port, const std::string& config) {
+  return {"drive", "--protocol", "motion4sim-direct", "--udp", "127.0.0.1:" + std::to_string(port), "--config", config};
+}
+
 }  // namespace
 
 // A server of the test's own sends what no real one would: NaN, a jump, a stall, a leg beyond the
@@ -760,10 +766,7 @@ TEST(Drive, HostileCommandsHoldThenParkAndNoFrameLeavesTheRangeOrTheLimits) {
   UdpPort udp(port);
   DriveStatusWatcher watch(domain);
   FakeServer fake(domain);
-  ChildProcess drive(
-      OTOLITH_BINARY,
-      {"drive", "--protocol", "motion4sim-direct", "--udp", "127.0.0.1:" + std::to_string(port), "--config", cfg},
-      temp_path("drive151.log"));
+  ChildProcess drive(OTOLITH_BINARY, udp_drive_args(port, cfg), temp_path("drive151.log"));
   const std::string name = "udp 127.0.0.1:" + std::to_string(port);
   ASSERT_TRUE(wait_until([&] { return watch.of(name).sequence_number > 0; }, 20.0)) << drive.log();
   const auto n = rig.neutral;
@@ -834,10 +837,7 @@ TEST(Drive, AStalledOrKilledServerParksTheLegs) {
   ChildProcess serve(OTOLITH_BINARY, serve_args(cfg), temp_path("drive152-serve.log"));
   ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", cfg},
                    temp_path("drive152-sim.log"));
-  ChildProcess drive(
-      OTOLITH_BINARY,
-      {"drive", "--protocol", "motion4sim-direct", "--udp", "127.0.0.1:" + std::to_string(port), "--config", cfg},
-      temp_path("drive152.log"));
+  ChildProcess drive(OTOLITH_BINARY, udp_drive_args(port, cfg), temp_path("drive152.log"));
   const std::string name = "udp 127.0.0.1:" + std::to_string(port);
   ASSERT_TRUE(wait_until([&] { return state_of(watch.of(name)) == "FOLLOW"; }, 30.0)) << drive.log() << serve.log();
   std::this_thread::sleep_for(std::chrono::milliseconds(500));

@@ -31,15 +31,23 @@ json classical_parameters_body(int port) {
   return body;
 }
 
+/// `otolith sim` driving the slalom round and round, on the server's configuration.
+std::vector<std::string> slalom_args(const std::string& config) {
+  return {"sim", "--scenario", "slalom", "--loop", "--config", config};
+}
+
+/// Whether the server says ACTIVE within 20 s.
+bool becomes_active(int port) {
+  return wait_until([&] { return get(port, "/api/status").js()["mode"] == "ACTIVE"; }, 20.0);
+}
 }  // namespace
 
 TEST(Switching, RequestsThatChangeNothingChangeNothing) {
   const int domain = 180, port = 18280;
   Observer observer(domain);
   Server s(domain, port, "engage:\n  engage_time_s: 0.3\n");
-  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", s.config},
-                   temp_path("switch-sim180.log"));
-  ASSERT_TRUE(wait_until([&] { return get(port, "/api/status").js()["mode"] == "ACTIVE"; }, 20.0)) << s.process.log();
+  ChildProcess sim(OTOLITH_BINARY, slalom_args(s.config), temp_path("switch-sim180.log"));
+  ASSERT_TRUE(becomes_active(port)) << s.process.log();
   const json unchanged = classical_parameters_body(port);
   // WHEN the active algorithm is requested again, and its unchanged parameters are PUT, at 20 Hz for 3 s
   int answered = 0;
@@ -65,9 +73,8 @@ TEST(Switching, AStormOfRealSwitchesIsTakenOneAtATimeAndTheRestRefusedWith429) {
   const int domain = 181, port = 18281;
   Observer observer(domain);
   Server s(domain, port, "engage:\n  engage_time_s: 0.3\n");
-  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", s.config},
-                   temp_path("switch-sim181.log"));
-  ASSERT_TRUE(wait_until([&] { return get(port, "/api/status").js()["mode"] == "ACTIVE"; }, 20.0)) << s.process.log();
+  ChildProcess sim(OTOLITH_BINARY, slalom_args(s.config), temp_path("switch-sim181.log"));
+  ASSERT_TRUE(becomes_active(port)) << s.process.log();
   // A calm reference: 6 s of the same drive with no switch.
   observer.clear();
   std::this_thread::sleep_for(std::chrono::seconds(6));
