@@ -7,33 +7,19 @@
 // leaves loopback anyway, the DDS profile is loopback-only and the domain is picked per run.
 import { describe, test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
 import { createRequire } from 'node:module';
 import fs from 'node:fs';
-import net from 'node:net';
-import os from 'node:os';
 import path from 'node:path';
 
-import { CHROMIUM, CHROMIUM_ARGS, binary, sourceDir, webModules, artifacts, skipReason, sleep, poll } from './harness.mjs';
+import { CHROMIUM, CHROMIUM_ARGS, webModules, artifacts, skipReason, sleep, poll, pickSlot, Server } from './harness.mjs';
 
 const skip = skipReason();
 
-function portIsFree(port) {
-  return new Promise((resolve) => {
-    const s = net.createServer();
-    s.once('error', () => resolve(false));
-    s.listen(port, '127.0.0.1', () => s.close(() => resolve(true)));
-  });
-}
-
 describe('dashboard in a real browser', { skip, timeout: 115000 }, () => {
   let server = null;
-  let serverExited = null;
-  let serverOutput = '';
   let browser = null;
   let page = null;
   let base = '';
-  let tmp = '';
   let screenshotTaken = false;
   const consoleErrors = [];      // {text, url}
   let expectedRejections = 0;    // 400s this test provokes on purpose (Chromium logs each one)
@@ -65,45 +51,12 @@ describe('dashboard in a real browser', { skip, timeout: 115000 }, () => {
   }
 
   before(async () => {
-    tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'otolith-dashboard-'));
     const first = process.pid % 10;
-    let domain = -1;
-    for (let k = 0; k < 10; k++) {
-      const n = 80 + ((first + k) % 10);
-      if (await portIsFree(18080 + n)) { domain = n; break; }
-    }
-    assert.ok(domain >= 0, 'no free port in 18160..18169');
-    const port = 18080 + domain;
-    base = `http://127.0.0.1:${port}`;
-    const config = path.join(tmp, 'otolith.yaml');
-    fs.writeFileSync(config, [
-      'dds:',
-      `  domain: ${domain}`,
-      `  profile_file: ${JSON.stringify(path.join(sourceDir, 'config/dds-loopback.xml'))}`,
-      '  profile: otolith_loopback',
-      'engage:',
-      '  engage_time_s: 0.5',
-      'loop:',
-      '  park_timeout_s: 10',
-      // The in-process demo vehicle can stall for more than the default 100 ms on a loaded CI runner;
-      // stale input parking the platform is tested in cueing_engine_test and bridge_test, not here.
-      '  input_timeout_ms: 1000',
-      'http:',
-      `  sessions_dir: ${JSON.stringify(path.join(tmp, 'sessions'))}`,
-      '',
-    ].join('\n'));
-    server = spawn(path.resolve(binary), ['serve', '--config', config, '--demo', 'thesis-lane-change-brake',
-      '--http', `127.0.0.1:${port}`, '--domain', String(domain)], { cwd: tmp, stdio: ['ignore', 'pipe', 'pipe'] });
-    const keep = (chunk) => { serverOutput = (serverOutput + chunk).slice(-20000); };
-    server.stdout.on('data', keep);
-    server.stderr.on('data', keep);
-    serverExited = new Promise((resolve) => server.once('exit', (code, signal) => resolve({ code, signal })));
-    let exited = null;
-    serverExited.then((e) => { exited = e; });
-    await poll('GET /api/status to answer', 30000, async () => {
-      if (exited) throw Object.assign(new Error(`server exited (${JSON.stringify(exited)})`), { fatal: true });
-      return (await fetch(base + '/api/status', { signal: AbortSignal.timeout(1000) })).ok;
-    }, 250).catch((e) => { throw new Error(`${e.message}\nserver output:\n${serverOutput}`); });
+    const domains = Array.from({ length: 10 }, (_, k) => 80 + ((first + k) % 10));
+    const { domain, port } = await pickSlot(domains, domains.map((d) => 18080 + d));
+    server = new Server({ domain, port });
+    await server.start();
+    base = server.base;
 
     const require = createRequire(import.meta.url);
     const { chromium } = require(path.join(webModules, 'playwright-core'));
@@ -122,13 +75,10 @@ describe('dashboard in a real browser', { skip, timeout: 115000 }, () => {
       if (page && !screenshotTaken) await screenshot().catch(() => {});
       if (browser) await browser.close().catch(() => {});
     } finally {
-      if (server && server.exitCode === null && server.signalCode === null) {
-        server.kill('SIGTERM');
-        const killer = setTimeout(() => server.kill('SIGKILL'), 30000);
-        await serverExited;
-        clearTimeout(killer);
+      if (server) {
+        await server.stop();
+        server.cleanup();
       }
-      if (tmp) fs.rmSync(tmp, { recursive: true, force: true });
     }
   });
 
