@@ -14,14 +14,10 @@ import assert from 'node:assert/strict';
 import { spawn, spawnSync } from 'node:child_process';
 import { createRequire } from 'node:module';
 import fs from 'node:fs';
-import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 
-const binary = process.env.OTOLITH_BINARY;
-const sourceDir = path.resolve(process.env.OTOLITH_SOURCE_DIR ||
-  path.join(path.dirname(new URL(import.meta.url).pathname), '../..'));
-const webModules = path.resolve(process.env.OTOLITH_WEB_MODULES || path.join(sourceDir, 'build/web/node_modules'));
+import { binary, sourceDir, webModules, sleep, poll, pickSlot } from '../browser/harness.mjs';
 
 function skipReason() {
   if (!binary || !fs.existsSync(binary)) return 'OTOLITH_BINARY is not set or does not exist';
@@ -32,31 +28,6 @@ const skip = skipReason();
 const requireWeb = skip ? null : createRequire(path.join(webModules, 'package.json'));
 const { McapIndexedReader, McapStreamReader } = skip ? {} : requireWeb('@mcap/core');
 const { crc32 } = skip ? {} : requireWeb('@foxglove/crc');
-
-const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
-async function poll(what, timeoutMs, fn, intervalMs = 200) {
-  const deadline = Date.now() + timeoutMs;
-  let last;
-  for (;;) {
-    try {
-      const v = await fn();
-      if (v) return v;
-    } catch (e) {
-      if (e.fatal) throw e;
-      last = e;
-    }
-    if (Date.now() > deadline) throw new Error(`timed out after ${timeoutMs} ms waiting for ${what}` +
-      (last ? ` (last error: ${last.message})` : ''));
-    await sleep(intervalMs);
-  }
-}
-function portIsFree(port) {
-  return new Promise((resolve) => {
-    const s = net.createServer();
-    s.once('error', () => resolve(false));
-    s.listen(port, '127.0.0.1', () => s.close(() => resolve(true)));
-  });
-}
 
 function readCsv(text) {
   const lines = text.trim().split('\n');
@@ -202,10 +173,8 @@ describe('MCAP files read by @mcap/core', { skip, timeout: 170000 }, () => {
   });
 
   test('a serve --demo session downloaded over HTTP: counts = CSV rows, values = the CSV, 409 while recording', async () => {
-    let domain = -1;
-    for (let k = 0; k < 5; k++) if (await portIsFree(18320 + k)) { domain = 200 + k; break; }
-    assert.ok(domain >= 0, 'no free port in 18320..18324');
-    const base = `http://127.0.0.1:${18320 + domain - 200}`;
+    const { domain, port } = await pickSlot([200, 201, 202, 203, 204], [18320, 18321, 18322, 18323, 18324]);
+    const base = `http://127.0.0.1:${port}`;
     const config = path.join(tmp, 'otolith.yaml');
     fs.writeFileSync(config, [
       'dds:', `  domain: ${domain}`,
