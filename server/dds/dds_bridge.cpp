@@ -26,19 +26,32 @@ W::WireSettings wire_settings(const DdsEndpointSettings& s) {
   return {s.domain, s.profile_file, s.profile, s.participant_name};
 }
 
+// The five motion vectors a VehicleState and a preview sample carry, named alike on the wire and
+// in the engine's sample; `v` turns one side's vectors into the other's.
+template <typename To, typename From, typename Vector>
+void copy_motion(const From& f, To& t, Vector v) {
+  t.specific_force = v(f.specific_force);
+  t.angular_velocity = v(f.angular_velocity);
+  t.angular_acceleration = v(f.angular_acceleration);
+  t.euler = v(f.euler);
+  t.velocity = v(f.velocity);
+}
+
+// A VehicleState's sample, both ways: the motion and the steering and axle forces.
+template <typename To, typename From, typename Vector>
+void copy_vehicle_sample(const From& f, To& t, Vector v) {
+  copy_motion(f, t, v);
+  t.steering_angle = f.steering_angle;
+  t.longitudinal_force_front = f.longitudinal_force_front;
+  t.longitudinal_force_rear = f.longitudinal_force_rear;
+}
+
 VehicleMessage convert(const W::VehicleState& s) {
   VehicleMessage m;
   m.sequence_number = s.sequence_number;
   m.stamp_ns = s.stamp_ns;
   m.sample.t = static_cast<double>(s.stamp_ns) * 1e-9;
-  m.sample.specific_force = vec(s.specific_force);
-  m.sample.angular_velocity = vec(s.angular_velocity);
-  m.sample.angular_acceleration = vec(s.angular_acceleration);
-  m.sample.euler = vec(s.euler);
-  m.sample.velocity = vec(s.velocity);
-  m.sample.steering_angle = s.steering_angle;
-  m.sample.longitudinal_force_front = s.longitudinal_force_front;
-  m.sample.longitudinal_force_rear = s.longitudinal_force_rear;
+  copy_vehicle_sample(s, m.sample, vec);
   return m;
 }
 
@@ -46,14 +59,7 @@ W::VehicleState convert(const VehicleMessage& m) {
   W::VehicleState s;
   s.sequence_number = m.sequence_number;
   s.stamp_ns = m.stamp_ns;
-  s.specific_force = arr(m.sample.specific_force);
-  s.angular_velocity = arr(m.sample.angular_velocity);
-  s.angular_acceleration = arr(m.sample.angular_acceleration);
-  s.euler = arr(m.sample.euler);
-  s.velocity = arr(m.sample.velocity);
-  s.steering_angle = m.sample.steering_angle;
-  s.longitudinal_force_front = m.sample.longitudinal_force_front;
-  s.longitudinal_force_rear = m.sample.longitudinal_force_rear;
+  copy_vehicle_sample(m.sample, s, arr);
   return s;
 }
 
@@ -158,11 +164,7 @@ To copy_preview(const From& f, Vector v) {
     const auto& a = f.samples[i];
     auto& b = t.samples[i];
     b.dt_s = a.dt_s;
-    b.specific_force = v(a.specific_force);
-    b.angular_velocity = v(a.angular_velocity);
-    b.angular_acceleration = v(a.angular_acceleration);
-    b.euler = v(a.euler);
-    b.velocity = v(a.velocity);
+    copy_motion(a, b, v);
   }
   return t;
 }

@@ -28,15 +28,29 @@ std::array<double, 3> from_idl(const ::otolith::Vec3& v) {
   return out;
 }
 
-W::VehicleState convert(const ::otolith::VehicleState& s) {
-  W::VehicleState m;
-  m.sequence_number = s.sequence_number();
-  m.stamp_ns = s.stamp_ns();
+// The five motion vectors of a VehicleState and of a PreviewSample, from the IDL type and to it.
+template <typename Idl, typename Plain>
+void motion_from_idl(const Idl& s, Plain& m) {
   m.specific_force = from_idl(s.specific_force());
   m.angular_velocity = from_idl(s.angular_velocity());
   m.angular_acceleration = from_idl(s.angular_acceleration());
   m.euler = from_idl(s.euler());
   m.velocity = from_idl(s.velocity());
+}
+template <typename Plain, typename Idl>
+void motion_to_idl(const Plain& m, Idl& s) {
+  s.specific_force(to_idl(m.specific_force));
+  s.angular_velocity(to_idl(m.angular_velocity));
+  s.angular_acceleration(to_idl(m.angular_acceleration));
+  s.euler(to_idl(m.euler));
+  s.velocity(to_idl(m.velocity));
+}
+
+W::VehicleState convert(const ::otolith::VehicleState& s) {
+  W::VehicleState m;
+  m.sequence_number = s.sequence_number();
+  m.stamp_ns = s.stamp_ns();
+  motion_from_idl(s, m);
   m.steering_angle = s.steering_angle();
   m.longitudinal_force_front = s.longitudinal_force_front();
   m.longitudinal_force_rear = s.longitudinal_force_rear();
@@ -47,11 +61,7 @@ W::VehicleState convert(const ::otolith::VehicleState& s) {
   ::otolith::VehicleState s;
   s.sequence_number(m.sequence_number);
   s.stamp_ns(m.stamp_ns);
-  s.specific_force(to_idl(m.specific_force));
-  s.angular_velocity(to_idl(m.angular_velocity));
-  s.angular_acceleration(to_idl(m.angular_acceleration));
-  s.euler(to_idl(m.euler));
-  s.velocity(to_idl(m.velocity));
+  motion_to_idl(m, s);
   s.steering_angle(m.steering_angle);
   s.longitudinal_force_front(m.longitudinal_force_front);
   s.longitudinal_force_rear(m.longitudinal_force_rear);
@@ -199,22 +209,14 @@ W::DriveStatus convert(const ::otolith::DriveStatus& s) {
 ::otolith::PreviewSample convert(const W::PreviewSample& m) {
   ::otolith::PreviewSample s;
   s.dt_s(m.dt_s);
-  s.specific_force(to_idl(m.specific_force));
-  s.angular_velocity(to_idl(m.angular_velocity));
-  s.angular_acceleration(to_idl(m.angular_acceleration));
-  s.euler(to_idl(m.euler));
-  s.velocity(to_idl(m.velocity));
+  motion_to_idl(m, s);
   return s;
 }
 
 W::PreviewSample convert(const ::otolith::PreviewSample& s) {
   W::PreviewSample m;
   m.dt_s = s.dt_s();
-  m.specific_force = from_idl(s.specific_force());
-  m.angular_velocity = from_idl(s.angular_velocity());
-  m.angular_acceleration = from_idl(s.angular_acceleration());
-  m.euler = from_idl(s.euler());
-  m.velocity = from_idl(s.velocity());
+  motion_from_idl(s, m);
   return m;
 }
 
