@@ -162,12 +162,7 @@ TEST(LegLimiter, HostileExtremesAtEveryLoopRateKeepTheLegsInside) {
       FiniteLegs before = finite_legs(g, previous);
       Violations v;
       for (int k = 0; k < 3000 / otolith::testing::kSanitizedStreamDivisor; ++k) {
-        PlatformState request;
-        for (int i = 0; i < 6; ++i) {
-          request.pose(i) = hostile_value(k, i, 0);
-          request.velocity(i) = hostile_value(k, i, 1);
-          request.acceleration(i) = hostile_value(k, i, 2);
-        }
+        const PlatformState request = otolith::testing::request_of(k, hostile_value);
         const PlatformState out = dut.step(request);
         ASSERT_TRUE(out.all_finite()) << dt << " " << k;
         check_output(g, out, before, dt, v);

@@ -261,12 +261,7 @@ TEST(SafetyLimiter, HostileExtremesAtEveryLoopRateStayFiniteInsideTheLimitsAndCo
     platform::SafetyLimiter dut(limits, dt);
     PlatformState previous = dut.state();
     for (int k = 0; k < 4000; ++k) {
-      PlatformState request;
-      for (int i = 0; i < 6; ++i) {
-        request.pose(i) = hostile_value(k, i, 0);
-        request.velocity(i) = hostile_value(k, i, 1);
-        request.acceleration(i) = hostile_value(k, i, 2);
-      }
+      const PlatformState request = otolith::testing::request_of(k, hostile_value);
       const PlatformState out = dut.step(request);
       ASSERT_TRUE(out.all_finite()) << "dt " << dt << " k " << k;
       const auto excess = platform::check(out, limits, 1e-12);
