@@ -158,8 +158,29 @@ ParameterValue parameter_value(const Reader& r, const YAML::Node& n, const std::
       v.choice = n.as<std::string>();
       break;
     case ParameterType::kVector:
-      if (!n.IsSequence()) r.fail(n, field, "must be a list of " + std::to_string(spec.size) + " numbers");
-      for (const auto& e : n) v.numbers.push_back(scalar(e));
+      // A mapping by element names ({roll: 3.0, pitch: 3.6}) or a list in the elements' order; a
+      // list that could be in a vector's old order as well is refused (ParameterSpec::old_order).
+      try {
+        if (n.IsMap() && spec.size != 0) {
+          r.unique_keys(n, field);
+          std::vector<std::pair<std::string, double>> named;
+          for (const auto& kv : n) named.emplace_back(kv.first.as<std::string>(), scalar(kv.second));
+          v.numbers = values_by_name(spec, named);
+          break;
+        }
+        if (!n.IsSequence()) {
+          std::string form;
+          for (const auto& e : spec.elements) form += (form.empty() ? "" : ", ") + e + ": …";
+          r.fail(n, field,
+                 spec.size == 0
+                     ? "must be a list of numbers"
+                     : "must be a list of " + std::to_string(spec.size) + " numbers or a mapping {" + form + "}");
+        }
+        for (const auto& e : n) v.numbers.push_back(scalar(e));
+        check_list_order(spec, v.numbers);
+      } catch (const ParameterError& e) {
+        r.fail(n, field, e.reason());
+      }
       break;
     default:
       v.numbers.push_back(scalar(n));
@@ -366,7 +387,7 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   const YAML::Node loop = root["loop"];
   if (r.section(loop, "loop",
                 {"rate_hz", "input_timeout_ms", "park_timeout_s", "status_divider", "realtime_priority", "lock_memory",
-                 "cpu", "phase_lock_to_input"})) {
+                 "cpu", "phase_lock_to_input", "phase_offset_ms"})) {
     c.loop.rate_hz = r.number(loop, "loop", "rate_hz", c.loop.rate_hz, 10.0, 2000.0, "Hz");
     c.loop.input_timeout_s =
         1e-3 * r.number(loop, "loop", "input_timeout_ms", c.loop.input_timeout_s * 1e3, 1.0, 10000.0, "ms");
@@ -376,6 +397,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
     c.loop.lock_memory = r.boolean(loop, "loop", "lock_memory", c.loop.lock_memory);
     c.loop.cpu = r.integer(loop, "loop", "cpu", c.loop.cpu, -1, 1023);
     c.loop.phase_lock_to_input = r.boolean(loop, "loop", "phase_lock_to_input", c.loop.phase_lock_to_input);
+    c.loop.phase_offset_s = 1e-3 * r.number(loop, "loop", "phase_offset_ms", c.loop.phase_offset_s * 1e3, 0.0,
+                                            500.0 / c.loop.rate_hz, "ms");
   }
   c.context.sample_time_s = 1.0 / c.loop.rate_hz;
 
