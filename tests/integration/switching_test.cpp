@@ -31,10 +31,14 @@ json classical_parameters_body(int port) {
   return body;
 }
 
-double peak_sway(const std::vector<ReceivedCommand>& commands) {
-  double peak = 0.0;
-  for (const auto& c : commands) peak = std::max(peak, std::abs(c.message.state.pose(1)));
-  return peak;
+/// `otolith sim` driving the slalom round and round, on the server's configuration.
+std::vector<std::string> slalom_args(const std::string& config) {
+  return {"sim", "--scenario", "slalom", "--loop", "--config", config};
+}
+
+/// Whether the server says ACTIVE within 20 s.
+bool becomes_active(int port) {
+  return wait_until([&] { return get(port, "/api/status").js()["mode"] == "ACTIVE"; }, 20.0);
 }
 }  // namespace
 
@@ -42,9 +46,8 @@ TEST(Switching, RequestsThatChangeNothingChangeNothing) {
   const int domain = 180, port = 18280;
   Observer observer(domain);
   Server s(domain, port, "engage:\n  engage_time_s: 0.3\n");
-  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", s.config},
-                   temp_path("switch-sim180.log"));
-  ASSERT_TRUE(wait_until([&] { return get(port, "/api/status").js()["mode"] == "ACTIVE"; }, 20.0)) << s.process.log();
+  ChildProcess sim(OTOLITH_BINARY, slalom_args(s.config), temp_path("switch-sim180.log"));
+  ASSERT_TRUE(becomes_active(port)) << s.process.log();
   const json unchanged = classical_parameters_body(port);
   // WHEN the active algorithm is requested again, and its unchanged parameters are PUT, at 20 Hz for 3 s
   int answered = 0;
@@ -70,13 +73,12 @@ TEST(Switching, AStormOfRealSwitchesIsTakenOneAtATimeAndTheRestRefusedWith429) {
   const int domain = 181, port = 18281;
   Observer observer(domain);
   Server s(domain, port, "engage:\n  engage_time_s: 0.3\n");
-  ChildProcess sim(OTOLITH_BINARY, {"sim", "--scenario", "slalom", "--loop", "--config", s.config},
-                   temp_path("switch-sim181.log"));
-  ASSERT_TRUE(wait_until([&] { return get(port, "/api/status").js()["mode"] == "ACTIVE"; }, 20.0)) << s.process.log();
+  ChildProcess sim(OTOLITH_BINARY, slalom_args(s.config), temp_path("switch-sim181.log"));
+  ASSERT_TRUE(becomes_active(port)) << s.process.log();
   // A calm reference: 6 s of the same drive with no switch.
   observer.clear();
   std::this_thread::sleep_for(std::chrono::seconds(6));
-  const double calm_sway = peak_sway(observer.commands());
+  const double calm_sway = peak_pose(observer.commands(), 1);
   // WHEN two algorithms are requested alternately at 20 Hz for 6 s
   observer.clear();
   int accepted = 0, refused = 0, unchanged = 0;
@@ -116,8 +118,8 @@ TEST(Switching, AStormOfRealSwitchesIsTakenOneAtATimeAndTheRestRefusedWith429) {
   // AND the platform moved about as much as the drive itself moves it (today's main: sway to 100 %
   // of its travel; the calm drive uses about a tenth of it).
   const double travel = limits.dof[1].position_max;
-  EXPECT_LE(peak_sway(commands), std::max(2.0 * calm_sway, calm_sway + 0.1 * travel))
-      << "calm " << calm_sway << " m, storm " << peak_sway(commands) << " m";
+  EXPECT_LE(peak_pose(commands, 1), std::max(2.0 * calm_sway, calm_sway + 0.1 * travel))
+      << "calm " << calm_sway << " m, storm " << peak_pose(commands, 1) << " m";
 }
 
 TEST(Switching, SighupsCoalesceAndAReloadAppliesOnlyWhatChangedAndNamesWhatNeedsARestart) {
