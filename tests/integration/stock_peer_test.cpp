@@ -121,17 +121,17 @@ CycloneRun run_stock_cyclone(int domain, const std::string& profile_file, double
     Observer observer(domain);  // the server is up: its commands are on the wire
     EXPECT_TRUE(wait_until([&] { return !observer.commands().empty(); }, 15.0)) << server.log();
   }
-  unsetenv("CYCLONEDDS_URI");
   const std::string csv = temp_path("stock-peer-" + std::to_string(domain) + ".csv");
   const std::string out = temp_path("stock-peer-" + std::to_string(domain) + ".out");
   const std::int64_t start = otolith::server::monotonic_ns();
   {
     // stdout (the summary) to a file through sh; the peer's stderr to its log.
-    ChildProcess peer(
-        "/bin/sh",
-        {"-c", std::string("exec \"$0\" \"$@\" > ") + out, OTOLITH_CYCLONE_PEER, "--network", "stock", "--domain",
-         std::to_string(domain), "--duration", std::to_string(duration_s), "--publish", "brake", "--record", csv},
-        temp_path("stock-peer-" + std::to_string(domain) + ".log"));
+    // Cyclone's stock configuration: no CYCLONEDDS_URI, taken from the peer's environment only.
+    ChildProcess peer("/usr/bin/env",
+                      {"-u", "CYCLONEDDS_URI", "/bin/sh", "-c", std::string("exec \"$0\" \"$@\" > ") + out,
+                       OTOLITH_CYCLONE_PEER, "--network", "stock", "--domain", std::to_string(domain), "--duration",
+                       std::to_string(duration_s), "--publish", "brake", "--record", csv},
+                      temp_path("stock-peer-" + std::to_string(domain) + ".log"));
     EXPECT_EQ(peer.wait(duration_s + 20.0), 0) << peer.log();
     r.peer_log = peer.log();
   }
@@ -197,13 +197,15 @@ FastDdsRun run_stock_fastdds(int domain, const std::string& profile_file) {
                       temp_path("stock-fastdds-serve-" + std::to_string(domain) + ".log"));
   Observer observer(domain);
   EXPECT_TRUE(wait_until([&] { return !observer.commands().empty(); }, 15.0)) << server.log();
-  unsetenv("OTOLITH_LOOPBACK_PROFILE");
-  unsetenv("FASTRTPS_DEFAULT_PROFILES_FILE");
   const std::string outputs = temp_path("stock-fastdds-outputs-" + std::to_string(domain) + ".csv");
   {
-    ChildProcess peer(OTOLITH_ROS2_FASTDDS_PEER,
-                      {"--domain", std::to_string(domain), "--manoeuvre", "brake", "--rest", "1", "--duration", "6",
-                       "--record-outputs", outputs},
+    // The node without the tests' profile, as it comes. Taken from its environment only (env -u):
+    // unsetenv() here, with the Observer's Fast DDS threads running, raced their getenv() (a
+    // "double free or corruption" abort, once).
+    ChildProcess peer("/usr/bin/env",
+                      {"-u", "OTOLITH_LOOPBACK_PROFILE", "-u", "FASTRTPS_DEFAULT_PROFILES_FILE",
+                       OTOLITH_ROS2_FASTDDS_PEER, "--domain", std::to_string(domain), "--manoeuvre", "brake", "--rest",
+                       "1", "--duration", "6", "--record-outputs", outputs},
                       temp_path("stock-fastdds-peer-" + std::to_string(domain) + ".log"));
     EXPECT_EQ(peer.wait(40.0), 0) << peer.log();
   }
@@ -255,15 +257,17 @@ TEST(StockPeers, RigProfileReachesAStockCycloneNodeOnAnotherComputer) {
   ASSERT_TRUE(sh("ip link set lo up"));
   const int domain = 169;
   const std::string go = temp_path("rig-go"), out = temp_path("rig-peer.out"), csv = temp_path("rig-peer.csv");
-  unsetenv("CYCLONEDDS_URI");
-  // The other computer: waits (bounded) for its end of the cable and for the server, then runs.
+  // The other computer (Cyclone's stock configuration: no CYCLONEDDS_URI in its environment): waits (bounded) for its
+  // end of the cable and for the server, then runs.
   const std::string other =
       "ip link set lo up; for i in $(seq 1 300); do ip link show rig1 >/dev/null 2>&1 && break; sleep 0.05; done; "
       "ip addr add 10.88.0.2/24 dev rig1 && ip link set rig1 up || exit 3; "
       "for i in $(seq 1 600); do [ -e \"$1\" ] && break; sleep 0.05; done; [ -e \"$1\" ] || exit 4; "
       "exec \"$2\" --network stock --domain " +
       std::to_string(domain) + " --duration 8 --publish brake --record \"$3\" > \"$4\"";
-  ChildProcess peer("/usr/bin/unshare", {"-n", "/bin/sh", "-c", other, "sh", go, OTOLITH_CYCLONE_PEER, csv, out},
+  ChildProcess peer("/usr/bin/env",
+                    {"-u", "CYCLONEDDS_URI", "/usr/bin/unshare", "-n", "/bin/sh", "-c", other, "sh", go,
+                     OTOLITH_CYCLONE_PEER, csv, out},
                     temp_path("rig-peer.log"));
   ASSERT_TRUE(sh("ip link add rig0 type veth peer name rig1 netns " + std::to_string(peer.pid()) +
                  " && ip addr add 10.88.0.1/24 dev rig0 && ip link set rig0 up"))
