@@ -12,6 +12,20 @@ using namespace otolith;
 using namespace otolith::testing;
 using cueing::CueingMode;
 
+namespace {
+// The plausible hostile input of issue 26 item 8: a 0.5 Hz square wave of the roll and yaw rates,
+// ±1 rad/s, stamped now; `start` is the wave's t = 0.
+server::VehicleMessage square_wave(std::uint64_t sequence, std::int64_t start) {
+  server::VehicleMessage m;
+  m.sequence_number = sequence;
+  m.stamp_ns = server::monotonic_ns();
+  const double t = static_cast<double>(m.stamp_ns - start) * 1e-9;
+  const double sign = std::fmod(t * 0.5, 1.0) < 0.5 ? 1.0 : -1.0;
+  m.sample.angular_velocity = Vec3(sign, 0.0, sign);
+  return m;
+}
+}  // namespace
+
 TEST(ProcessSafety, AFailedIoThreadParksThePlatformAndTheProcessExitsNonZeroOnlyOnceParked) {
   const int domain = 184;
   Observer observer(domain);
@@ -87,13 +101,7 @@ TEST(ProcessSafety, ASlowFullSpeedSquareWaveTripsTheWatchdogByItsEnergyAndParks)
   const std::int64_t start = server::monotonic_ns();
   bool faulted = false;
   for (int k = 0; k < 2500 && !faulted; ++k) {  // at most 25 s
-    server::VehicleMessage m;
-    m.sequence_number = ++sequence;
-    m.stamp_ns = server::monotonic_ns();
-    const double t = static_cast<double>(m.stamp_ns - start) * 1e-9;
-    const double sign = std::fmod(t * 0.5, 1.0) < 0.5 ? 1.0 : -1.0;
-    m.sample.angular_velocity = Vec3(sign, 0.0, sign);
-    publisher.write(m);
+    publisher.write(square_wave(++sequence, start));
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     if (k % 10 == 0) {
       const auto c = observer.commands();
@@ -145,13 +153,7 @@ TEST(ProcessSafety, TheWatchdogsEnergyBoundIsTheConfigurations) {
   const std::int64_t start = server::monotonic_ns();
   bool active = false, faulted = false;
   for (int k = 0; k < 1500 && !faulted; ++k) {  // 15 s of it
-    server::VehicleMessage m;
-    m.sequence_number = ++sequence;
-    m.stamp_ns = server::monotonic_ns();
-    const double t = static_cast<double>(m.stamp_ns - start) * 1e-9;
-    const double sign = std::fmod(t * 0.5, 1.0) < 0.5 ? 1.0 : -1.0;
-    m.sample.angular_velocity = Vec3(sign, 0.0, sign);
-    publisher.write(m);
+    publisher.write(square_wave(++sequence, start));
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     if (k % 10 == 0) {
       const auto c = observer.commands();
