@@ -208,11 +208,12 @@ sleep 1
 ls /dev/shm | grep -c '^fastrtps_' >$out/shm-segments
 systemctl show otolith.service -p User -p ActiveState -p SubState >$out/service-show
 # Save to file under the hardened unit: a changed parameter written into /etc/otolith with its
-# backup; then with the documented drop-in ReadOnlyPaths=/etc/otolith, refused (409).
+# backup (a tilt pair by element name: its order changed), then with the documented drop-in
+# ReadOnlyPaths=/etc/otolith, refused (409).
 change='{"algorithms": {"classical": {"tilt_scale": [0.55, 0.55]}}}'
 { /usr/local/sbin/otolith-http PUT /api/config "$change"; /usr/local/sbin/otolith-http POST /api/config/save
   ls /etc/otolith | grep -c '^otolith.yaml.bak-'; stat -c '%U %a' /etc/otolith/otolith.yaml
-  grep -c 'tilt_scale: \[0.55, 0.55\]' /etc/otolith/otolith.yaml; } >$out/save 2>&1
+  grep -c 'tilt_scale: {roll: 0.55, pitch: 0.55}' /etc/otolith/otolith.yaml; } >$out/save 2>&1
 systemctl reload otolith.service; sleep 1
 systemctl is-active otolith.service >$out/after-reload
 mkdir -p /etc/systemd/system/otolith.service.d
