@@ -45,9 +45,10 @@ loop:
   input_timeout_ms: 100     # older input than this parks the platform
   park_timeout_s: 30        # SIGINT/SIGTERM: longest time spent parking before exiting anyway
   status_divider: 10        # publish CueingStatus every N ticks (10 Hz at 100 Hz)
-  realtime_priority: 0      # SCHED_FIFO priority of the control loop (needs CAP_SYS_NICE); 0 = off. The I/O
-                            # thread (DDS writes) then runs one below it. A rig: 80
-                            # (docs/guide/rig.md#4-timing)
+  realtime_priority: 0      # SCHED_FIFO priority of the control loop (needs CAP_SYS_NICE); 0 = off. The
+                            # command thread (the commands' DDS writes) then runs one below it, the DDS
+                            # input thread two below, the I/O thread (status, logs, recorder) three
+                            # below. A rig: 80 (docs/guide/rig.md#4-timing)
   lock_memory: false        # mlockall() at start so no page fault can stall the loop (a rig: true; needs
                             # CAP_IPC_LOCK or a large enough RLIMIT_MEMLOCK, else a warning)
   cpu: -1                   # pin the control loop to this CPU (-1: no pinning). A rig: a core kept free of
