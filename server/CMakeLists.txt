@@ -55,6 +55,7 @@ set_target_properties(otolith_ros2_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_library(otolith_server STATIC
   config/server_config.cpp
+  config/server_settings.cpp
   config/config_file.cpp
   files/atomic_file.cpp
   files/directory.cpp

@@ -8,6 +8,7 @@
 #include <boost/asio/ip/address.hpp>
 #include <cctype>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -19,43 +20,78 @@
 #include "controllers/core/text_input.hpp"
 #include "controllers/platform/safety_limiter.hpp"
 #include "controllers/registry/algorithm_registry.hpp"
+#include "server/config/server_settings.hpp"
 #include "server/config/yaml_reader.hpp"
 
 namespace otolith::server {
 namespace {
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 using Reader = YamlReader;
 
-void read_limits(const Reader& r, const YAML::Node& node, platform::WorkspaceLimits& limits) {
+// Reads the declared settings of `section` (server_settings.hpp) that `map` gives.
+void read_settings(const Reader& r, const YAML::Node& map, const std::string& section, ServerConfig& c) {
+  for (const ServerSetting* s : settings_of(section)) {
+    const std::string key = s->spec.name.substr(section.size() + 1);
+    const YAML::Node n = map[key];
+    if (!n) continue;
+    const ParameterSpec& spec = s->spec;
+    const double max = s->max_given ? s->max_given(c) : spec.max;
+    ParameterValue v;
+    switch (spec.type) {
+      case ParameterType::kNumber:
+        v.numbers = {r.number(map, section, key, 0.0, spec.min, max, spec.unit)};
+        break;
+      case ParameterType::kInteger:
+        v.numbers = {
+            static_cast<double>(r.integer(map, section, key, 0, static_cast<int>(spec.min), static_cast<int>(max)))};
+        break;
+      case ParameterType::kBoolean:
+        v.numbers = {r.boolean(map, section, key, false) ? 1.0 : 0.0};
+        break;
+      case ParameterType::kVector: {
+        const Vec3 x = r.vec3(map, section, key, Vec3::Zero(), spec.max);
+        v.numbers = {x.x(), x.y(), x.z()};
+        break;
+      }
+      case ParameterType::kChoice: {
+        v.choice = r.text(map, section, key, "");
+        if (std::find(spec.choices.begin(), spec.choices.end(), v.choice) == spec.choices.end()) {
+          std::string list;
+          for (std::size_t i = 0; i < spec.choices.size(); ++i)
+            list += (i == 0 ? "" : i + 1 == spec.choices.size() ? " or " : ", ") + spec.choices[i];
+          r.fail(n, spec.name, "must be " + list + " (got " + v.choice + ")");
+        }
+        break;
+      }
+    }
+    s->set(c, v);
+  }
+}
+
+// A section of the file: checks `map` has only the section's declared settings and `others`
+// (sub-sections, strings, lists) and reads the settings; false if the section is absent.
+bool read_section(const Reader& r, const YAML::Node& map, const std::string& section, ServerConfig& c,
+                  std::vector<std::string> others = {}) {
+  std::vector<std::string> known;
+  for (const ServerSetting* s : settings_of(section)) known.push_back(s->spec.name.substr(section.size() + 1));
+  known.insert(known.end(), others.begin(), others.end());
+  if (!r.section(map, section, known)) return false;
+  read_settings(r, map, section, c);
+  return true;
+}
+
+void read_limits(const Reader& r, const YAML::Node& node, ServerConfig& c) {
   const std::string path = "platform.limits";
   if (!r.section(node, path, {"x", "y", "z", "roll", "pitch", "yaw"})) return;
-  for (std::size_t i = 0; i < kDofCount; ++i) {
-    const std::string dof = kDofNames[i];
-    const YAML::Node n = node[dof];
-    const std::string p = path + "." + dof;
-    platform::DofLimits& l = limits.dof[i];
-    if (i < 3) {
-      if (!r.section(n, p, {"min_m", "max_m", "velocity_m_s", "acceleration_m_s2"})) continue;
-      l.position_min = r.number(n, p, "min_m", l.position_min, -5.0, -1e-6, "m");
-      l.position_max = r.number(n, p, "max_m", l.position_max, 1e-6, 5.0, "m");
-      l.velocity = r.number(n, p, "velocity_m_s", l.velocity, 1e-6, 10.0, "m/s");
-      l.acceleration = r.number(n, p, "acceleration_m_s2", l.acceleration, 1e-6, 100.0, "m/s^2");
-    } else {
-      if (!r.section(n, p, {"min_deg", "max_deg", "velocity_deg_s", "acceleration_deg_s2"})) continue;
-      l.position_min = kDeg * r.number(n, p, "min_deg", l.position_min / kDeg, -89.0, -1e-6, "deg");
-      l.position_max = kDeg * r.number(n, p, "max_deg", l.position_max / kDeg, 1e-6, 89.0, "deg");
-      l.velocity = kDeg * r.number(n, p, "velocity_deg_s", l.velocity / kDeg, 1e-6, 1000.0, "deg/s");
-      l.acceleration = kDeg * r.number(n, p, "acceleration_deg_s2", l.acceleration / kDeg, 1e-6, 1e5, "deg/s^2");
-    }
-  }
+  for (const char* dof : kDofNames) read_section(r, node[dof], path + "." + dof, c);
 }
 
 // platform.kinematics (docs/reference/kinematics.md): joints, neutral, actuator; then
 // kinematics::validate.
-void read_kinematics(const Reader& r, const YAML::Node& node, kinematics::HexapodGeometry& g) {
+void read_kinematics(const Reader& r, const YAML::Node& node, ServerConfig& c) {
   const std::string path = "platform.kinematics";
-  if (!r.section(node, path, {"base_joints_m", "platform_joints_m", "base_to_platform_m", "actuator"})) return;
+  kinematics::HexapodGeometry& g = c.context.hexapod;
+  if (!read_section(r, node, path, c, {"base_joints_m", "platform_joints_m", "actuator"})) return;
   auto joints = [&](const char* key, std::array<Vec3, kinematics::kLegCount>& out) {
     const YAML::Node n = node[key];
     if (!n) return;
@@ -76,16 +112,9 @@ void read_kinematics(const Reader& r, const YAML::Node& node, kinematics::Hexapo
   };
   joints("base_joints_m", g.base_joints_m);
   joints("platform_joints_m", g.platform_joints_m);
-  g.base_to_platform_m = r.vec3(node, path, "base_to_platform_m", g.base_to_platform_m, 10.0);
   const YAML::Node act = node["actuator"];
   const std::string ap = path + ".actuator";
-  if (r.section(act, ap, {"min_length_m", "max_length_m", "velocity_m_s", "acceleration_m_s2"})) {
-    kinematics::ActuatorLimits& a = g.actuator;
-    a.min_length_m = r.number(act, ap, "min_length_m", a.min_length_m, 1e-3, 20.0, "m");
-    a.max_length_m = r.number(act, ap, "max_length_m", a.max_length_m, 1e-3, 20.0, "m");
-    a.velocity_m_s = r.number(act, ap, "velocity_m_s", a.velocity_m_s, 1e-3, 20.0, "m/s");
-    a.acceleration_m_s2 = r.number(act, ap, "acceleration_m_s2", a.acceleration_m_s2, 1e-3, 500.0, "m/s^2");
-  }
+  read_section(r, act, ap, c);
   try {
     kinematics::validate(g);
   } catch (const std::invalid_argument& e) {
@@ -106,37 +135,14 @@ void read_kinematics(const Reader& r, const YAML::Node& node, kinematics::Hexapo
   }
 }
 
-void read_vestibular(const Reader& r, const YAML::Node& node, vestibular::VestibularParameters& v) {
+void read_vestibular(const Reader& r, const YAML::Node& node, ServerConfig& c) {
   if (!r.section(node, "vestibular", {"canals", "otoliths"})) return;
-  const YAML::Node canals = node["canals"];
-  if (r.section(canals, "vestibular.canals", {"roll", "pitch", "yaw"})) {
-    const char* axes[3] = {"roll", "pitch", "yaw"};
-    for (std::size_t i = 0; i < 3; ++i) {
-      const YAML::Node n = canals[axes[i]];
-      const std::string p = std::string("vestibular.canals.") + axes[i];
-      if (!r.section(n, p, {"t_long_s", "t_short_s", "t_adapt_s", "threshold_deg_s"})) continue;
-      auto& c = v.canal[i];
-      c.t_long_s = r.number(n, p, "t_long_s", c.t_long_s, 1e-3, 1e3, "s");
-      c.t_short_s = r.number(n, p, "t_short_s", c.t_short_s, 1e-3, 1e3, "s");
-      c.t_adapt_s = r.number(n, p, "t_adapt_s", c.t_adapt_s, 1e-3, 1e3, "s");
-      c.threshold_rad_s = kDeg * r.number(n, p, "threshold_deg_s", c.threshold_rad_s / kDeg, 0.0, 90.0, "deg/s");
-    }
-  }
-  const YAML::Node otoliths = node["otoliths"];
-  if (r.section(otoliths, "vestibular.otoliths", {"x", "y", "z"})) {
-    const char* axes[3] = {"x", "y", "z"};
-    for (std::size_t i = 0; i < 3; ++i) {
-      const YAML::Node n = otoliths[axes[i]];
-      const std::string p = std::string("vestibular.otoliths.") + axes[i];
-      if (!r.section(n, p, {"tau_long_s", "tau_short_s", "tau_adapt_s", "gain", "threshold_m_s2"})) continue;
-      auto& o = v.otolith[i];
-      o.tau_long_s = r.number(n, p, "tau_long_s", o.tau_long_s, 1e-3, 1e3, "s");
-      o.tau_short_s = r.number(n, p, "tau_short_s", o.tau_short_s, 1e-3, 1e3, "s");
-      o.tau_adapt_s = r.number(n, p, "tau_adapt_s", o.tau_adapt_s, 1e-3, 1e3, "s");
-      o.gain = r.number(n, p, "gain", o.gain, 1e-3, 100.0, "-");
-      o.threshold_m_s2 = r.number(n, p, "threshold_m_s2", o.threshold_m_s2, 0.0, 10.0, "m/s^2");
-    }
-  }
+  if (r.section(node["canals"], "vestibular.canals", {"roll", "pitch", "yaw"}))
+    for (const char* axis : {"roll", "pitch", "yaw"})
+      read_section(r, node["canals"][axis], std::string("vestibular.canals.") + axis, c);
+  if (r.section(node["otoliths"], "vestibular.otoliths", {"x", "y", "z"}))
+    for (const char* axis : {"x", "y", "z"})
+      read_section(r, node["otoliths"][axis], std::string("vestibular.otoliths.") + axis, c);
 }
 
 ParameterValue parameter_value(const Reader& r, const YAML::Node& n, const std::string& field,
@@ -257,11 +263,11 @@ std::vector<std::string> string_list(const Reader& r, const YAML::Node& map, con
   return out;
 }
 
-void parse_ros2(const YAML::Node& n, const Reader& r, Ros2Settings& s) {
+void parse_ros2(const YAML::Node& n, const Reader& r, ServerConfig& c) {
   const std::string path = "dds.ros2";
-  if (!r.section(n, path,
-                 {"imu_topic", "odometry_topic", "angular_acceleration_filter_s", "publish", "pose_topic",
-                  "twist_topic", "joint_state_topic", "frame_id"}))
+  Ros2Settings& s = c.dds.ros2;
+  if (!read_section(r, n, path, c,
+                    {"imu_topic", "odometry_topic", "pose_topic", "twist_topic", "joint_state_topic", "frame_id"}))
     return;
   const auto topic = [&](const char* key, std::string& value, bool may_be_empty) {
     value = r.text(n, path, key, value);
@@ -271,9 +277,6 @@ void parse_ros2(const YAML::Node& n, const Reader& r, Ros2Settings& s) {
   };
   topic("imu_topic", s.imu_topic, false);
   topic("odometry_topic", s.odometry_topic, true);
-  s.angular_acceleration_filter_s =
-      r.number(n, path, "angular_acceleration_filter_s", s.angular_acceleration_filter_s, 0.0, 1.0, "s");
-  s.publish = r.boolean(n, path, "publish", s.publish);
   topic("pose_topic", s.pose_topic, false);
   topic("twist_topic", s.twist_topic, false);
   topic("joint_state_topic", s.joint_state_topic, false);
@@ -311,27 +314,8 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
              "algorithms", "drive"});
 
   const YAML::Node dds = root["dds"];
-  if (r.section(dds, "dds", {"domain", "profile_file", "profile", "topics", "input", "ros2", "publisher_takeover"})) {
-    const std::string input = r.text(dds, "dds", "input", input_source_name(c.dds.input));
-    if (input == "otolith")
-      c.dds.input = InputSource::kOtolith;
-    else if (input == "ros2_imu")
-      c.dds.input = InputSource::kRos2Imu;
-    else
-      r.fail(dds["input"], "dds.input", "must be otolith or ros2_imu (got " + input + ")");
-    const std::string takeover =
-        r.text(dds, "dds", "publisher_takeover", publisher_takeover_name(c.dds.publisher_takeover));
-    if (takeover == "when_parked")
-      c.dds.publisher_takeover = PublisherTakeover::kWhenParked;
-    else if (takeover == "operator")
-      c.dds.publisher_takeover = PublisherTakeover::kOperator;
-    else if (takeover == "after_silence")
-      c.dds.publisher_takeover = PublisherTakeover::kAfterSilence;
-    else
-      r.fail(dds["publisher_takeover"], "dds.publisher_takeover",
-             "must be when_parked, operator or after_silence (got " + takeover + ")");
-    parse_ros2(dds["ros2"], r, c.dds.ros2);
-    c.dds.domain = r.integer(dds, "dds", "domain", c.dds.domain, 0, 232);
+  if (read_section(r, dds, "dds", c, {"profile_file", "profile", "topics", "ros2"})) {
+    parse_ros2(dds["ros2"], r, c);
     c.dds.profile_file = r.text(dds, "dds", "profile_file", c.dds.profile_file);
     c.dds.profile = r.text(dds, "dds", "profile", c.dds.profile);
     const YAML::Node t = dds["topics"];
@@ -385,53 +369,15 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   }
 
   const YAML::Node loop = root["loop"];
-  if (r.section(loop, "loop",
-                {"rate_hz", "input_timeout_ms", "park_timeout_s", "status_divider", "realtime_priority", "lock_memory",
-                 "cpu", "phase_lock_to_input", "phase_offset_ms"})) {
-    c.loop.rate_hz = r.number(loop, "loop", "rate_hz", c.loop.rate_hz, 10.0, 2000.0, "Hz");
-    c.loop.input_timeout_s =
-        1e-3 * r.number(loop, "loop", "input_timeout_ms", c.loop.input_timeout_s * 1e3, 1.0, 10000.0, "ms");
-    c.loop.park_timeout_s = r.number(loop, "loop", "park_timeout_s", c.loop.park_timeout_s, 1.0, 600.0, "s");
-    c.loop.status_divider = r.integer(loop, "loop", "status_divider", c.loop.status_divider, 1, 1000);
-    c.loop.realtime_priority = r.integer(loop, "loop", "realtime_priority", c.loop.realtime_priority, 0, 99);
-    c.loop.lock_memory = r.boolean(loop, "loop", "lock_memory", c.loop.lock_memory);
-    c.loop.cpu = r.integer(loop, "loop", "cpu", c.loop.cpu, -1, 1023);
-    c.loop.phase_lock_to_input = r.boolean(loop, "loop", "phase_lock_to_input", c.loop.phase_lock_to_input);
-    c.loop.phase_offset_s = 1e-3 * r.number(loop, "loop", "phase_offset_ms", c.loop.phase_offset_s * 1e3, 0.0,
-                                            500.0 / c.loop.rate_hz, "ms");
-  }
+  read_section(r, loop, "loop", c);
   c.context.sample_time_s = 1.0 / c.loop.rate_hz;
 
   const YAML::Node engage = root["engage"];
-  if (r.section(engage, "engage",
-                {"auto_engage", "engage_time_s", "neutral_return", "switch_blend_s", "oscillation_watchdog"})) {
-    c.switch_blend_s = r.number(engage, "engage", "switch_blend_s", c.switch_blend_s, 0.0, 30.0, "s");
-    c.engine.auto_engage = r.boolean(engage, "engage", "auto_engage", c.engine.auto_engage);
-    c.engine.engage_time_s = r.number(engage, "engage", "engage_time_s", c.engine.engage_time_s, 0.0, 60.0, "s");
-    const YAML::Node nr = engage["neutral_return"];
-    const std::string p = "engage.neutral_return";
-    auto& s = c.engine.neutral_return;
-    if (r.section(nr, p,
-                  {"translation_speed_m_s", "rotation_speed_deg_s", "translation_acceleration_m_s2",
-                   "rotation_acceleration_deg_s2", "gain_1_s"})) {
-      s.translation_speed_m_s = r.number(nr, p, "translation_speed_m_s", s.translation_speed_m_s, 1e-3, 1.0, "m/s");
-      s.rotation_speed_rad_s =
-          kDeg * r.number(nr, p, "rotation_speed_deg_s", s.rotation_speed_rad_s / kDeg, 0.01, 30.0, "deg/s");
-      s.translation_acceleration_m_s2 =
-          r.number(nr, p, "translation_acceleration_m_s2", s.translation_acceleration_m_s2, 1e-3, 10.0, "m/s^2");
-      s.rotation_acceleration_rad_s2 = kDeg * r.number(nr, p, "rotation_acceleration_deg_s2",
-                                                       s.rotation_acceleration_rad_s2 / kDeg, 0.01, 500.0, "deg/s^2");
-      s.gain_1_s = r.number(nr, p, "gain_1_s", s.gain_1_s, 0.05, 20.0, "1/s");
-    }
-    // The oscillation watchdog's energy bound (controllers/supervisor/cueing_engine.hpp): the
-    // rotations' mean kinetic energy over the window, a fraction of full speed's.
-    const YAML::Node ow = engage["oscillation_watchdog"];
-    const std::string q = "engage.oscillation_watchdog";
-    auto& w = c.engine.watchdog;
-    if (r.section(ow, q, {"energy_fraction", "energy_window_s"})) {
-      w.energy_fraction = r.number(ow, q, "energy_fraction", w.energy_fraction, 0.01, 1.0);
-      w.energy_window_s = r.number(ow, q, "energy_window_s", w.energy_window_s, 1.0, 60.0, "s");
-    }
+  // The oscillation watchdog's energy bound (controllers/supervisor/cueing_engine.hpp): the
+  // rotations' mean kinetic energy over the window, a fraction of full speed's.
+  if (read_section(r, engage, "engage", c, {"neutral_return", "oscillation_watchdog"})) {
+    read_section(r, engage["neutral_return"], "engage.neutral_return", c);
+    read_section(r, engage["oscillation_watchdog"], "engage.oscillation_watchdog", c);
   }
 
   const YAML::Node dashboard = root["dashboard"];
@@ -461,28 +407,13 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   }
 
   const YAML::Node http = root["http"];
-  if (r.section(http, "http",
-                {"listen", "token", "sessions_dir", "max_session_mb", "max_session_mcap_mb", "max_sessions_total_mb",
-                 "stream_rate_hz", "max_connections", "max_websocket_clients", "allowed_origins", "allowed_hosts",
-                 "allow_unauthenticated", "max_connections_per_address", "max_downloads"})) {
+  if (read_section(r, http, "http", c, {"listen", "token", "sessions_dir", "allowed_origins", "allowed_hosts"})) {
     c.http.listen = r.text(http, "http", "listen", c.http.listen);
     c.http.token = r.text(http, "http", "token", c.http.token);
     c.http.sessions_dir = r.name(http, "http", "sessions_dir", c.http.sessions_dir);
-    c.http.max_session_mb = r.number(http, "http", "max_session_mb", c.http.max_session_mb, 0.01, 1e5, "MB");
-    c.http.max_session_mcap_mb =
-        r.number(http, "http", "max_session_mcap_mb", c.http.max_session_mcap_mb, 0.01, 1e6, "MB");
-    c.http.max_sessions_total_mb =
-        r.number(http, "http", "max_sessions_total_mb", c.http.max_sessions_total_mb, 0.01, 1e7, "MB");
-    c.http.stream_rate_hz = r.number(http, "http", "stream_rate_hz", c.http.stream_rate_hz, 20.0, 100.0, "Hz");
     ListenAddress address;
     if (const std::string why = parse_listen_address(c.http.listen, address); !why.empty())
       r.fail(http["listen"], "http.listen", why);
-    c.http.max_connections = r.integer(http, "http", "max_connections", c.http.max_connections, 1, 1000);
-    c.http.max_websocket_clients =
-        r.integer(http, "http", "max_websocket_clients", c.http.max_websocket_clients, 0, c.http.max_connections);
-    c.http.max_connections_per_address =
-        r.integer(http, "http", "max_connections_per_address", c.http.max_connections_per_address, 1, 1000);
-    c.http.max_downloads = r.integer(http, "http", "max_downloads", c.http.max_downloads, 1, 64);
     c.http.allowed_origins = string_list(r, http, "http.allowed_origins", [](const std::string& o) {
       const auto scheme = o.find("://");
       if (o.rfind("http://", 0) != 0 && o.rfind("https://", 0) != 0) return "must start with http:// or https://";
@@ -494,7 +425,6 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
       if (h.empty() || h.find_first_of("/ @") != std::string::npos) return "must be a host name, optionally :PORT";
       return "";
     });
-    c.http.allow_unauthenticated = r.boolean(http, "http", "allow_unauthenticated", c.http.allow_unauthenticated);
     if (!c.http.listen.empty() && c.http.token.empty() && !c.http.allow_unauthenticated &&
         !loopback_listen(c.http.listen))
       r.fail(http["listen"], "http.token",
@@ -503,43 +433,21 @@ ServerConfig parse(const YAML::Node& root, const Reader& r, const std::string& b
   }
 
   const YAML::Node platform = root["platform"];
-  if (r.section(platform, "platform",
-                {"limits", "safety_limiter", "simulator_head_offset_m", "kinematics", "workspace"})) {
-    read_limits(r, platform["limits"], c.context.limits);
-    read_kinematics(r, platform["kinematics"], c.context.hexapod);
-    const std::string mode =
-        r.text(platform, "platform", "workspace", platform::workspace_mode_name(c.context.workspace));
-    if (mode == "box")
-      c.context.workspace = platform::WorkspaceMode::kBox;
-    else if (mode == "actuators") {
-      // The legs alone (the box no longer bounds the command): the leg-space limiter needs room
-      // around neutral before its conditioning guard (safety_limiter.hpp).
-      try {
+  if (read_section(r, platform, "platform", c, {"limits", "safety_limiter", "kinematics"})) {
+    read_limits(r, platform["limits"], c);
+    read_kinematics(r, platform["kinematics"], c);
+    read_section(r, platform["safety_limiter"], "platform.safety_limiter", c);
+    // The legs alone (the box no longer bounds the command): the leg-space limiter needs room
+    // around neutral before its conditioning guard (safety_limiter.hpp).
+    if (c.context.workspace == platform::WorkspaceMode::kActuators) try {
         platform::validate_leg_space(c.context.hexapod);
       } catch (const std::invalid_argument& e) {
         r.fail(platform["workspace"], "platform.workspace", e.what());
       }
-      c.context.workspace = platform::WorkspaceMode::kActuators;
-    } else if (mode == "both")
-      c.context.workspace = platform::WorkspaceMode::kBoth;
-    else
-      r.fail(platform["workspace"], "platform.workspace", "must be actuators, box or both (got " + mode + ")");
-    const YAML::Node sl = platform["safety_limiter"];
-    if (r.section(sl, "platform.safety_limiter", {"braking_fraction", "tracking_frequency_rad_s"})) {
-      c.context.limiter.braking_fraction = r.number(sl, "platform.safety_limiter", "braking_fraction",
-                                                    c.context.limiter.braking_fraction, 0.01, 0.25, "-");
-      c.context.limiter.tracking_frequency_rad_s =
-          r.number(sl, "platform.safety_limiter", "tracking_frequency_rad_s",
-                   c.context.limiter.tracking_frequency_rad_s, 0.1, 0.5 * c.loop.rate_hz, "rad/s");
-    }
-    c.simulator_head_offset_m = r.vec3(platform, "platform", "simulator_head_offset_m", c.simulator_head_offset_m, 5.0);
   }
 
-  const YAML::Node vehicle = root["vehicle"];
-  if (r.section(vehicle, "vehicle", {"head_offset_m"}))
-    c.engine.vehicle_head_offset_m = r.vec3(vehicle, "vehicle", "head_offset_m", c.engine.vehicle_head_offset_m, 5.0);
-
-  read_vestibular(r, root["vestibular"], c.context.vestibular);
+  read_section(r, root["vehicle"], "vehicle", c);
+  read_vestibular(r, root["vestibular"], c);
   read_algorithms(r, root, c);
   return c;
 }
