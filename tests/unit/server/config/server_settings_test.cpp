@@ -14,6 +14,7 @@
 
 #include "server/config/server_config.hpp"
 #include "server/config/server_settings.hpp"
+#include "server/files/directory.hpp"
 
 using otolith::ParameterType;
 using otolith::server::ConfigError;
@@ -81,10 +82,10 @@ struct Tree {
 };
 
 std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
+  std::string text;
+  const std::string why = otolith::server::files::read_regular_file(path, 1u << 20, text);
+  EXPECT_EQ(why, "") << path;
+  return text;
 }
 }  // namespace
 
