@@ -16,6 +16,7 @@
 
 #include "server/dds/dds_bridge.hpp"
 #include "server/realtime/clock.hpp"
+#include "tests/bench/paced_vehicle.hpp"
 
 using namespace otolith;
 
@@ -70,25 +71,10 @@ int main(int argc, char** argv) {
     source_stamp_ns.push_back(c.source_stamp_ns);
     modes.push_back(static_cast<int>(c.mode));
   });
-  participant.advertise_vehicle_state("otolith/vehicle_state");
-  const std::int64_t wait_until = server::monotonic_ns() + 5'000'000'000LL;
-  while (participant.vehicle_state_subscribers() == 0 && server::monotonic_ns() < wait_until)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-
-  const auto period = static_cast<std::int64_t>(1e9 / rate_hz);
-  const std::int64_t start = server::monotonic_ns();
-  std::int64_t next = start;
-  std::uint64_t seq = 0;
-  while (server::monotonic_ns() - start < static_cast<std::int64_t>(duration_s * 1e9)) {
-    server::sleep_until_ns(next);
-    next += period;
-    server::VehicleMessage v;
-    v.sequence_number = ++seq;
-    v.stamp_ns = server::monotonic_ns();
-    const double t = static_cast<double>(v.stamp_ns - start) * 1e-9;
-    v.sample.specific_force.x() = 1.5 * std::sin(0.5 * t);  // gentle motion, well inside limits
-    participant.write(v);
-  }
+  bench::advertise_vehicle_state(participant, "otolith/vehicle_state");
+  const auto duration_ns = static_cast<std::int64_t>(duration_s * 1e9);
+  bench::publish_gentle_drive(participant, rate_hz, 0.0,
+                              [&](std::int64_t elapsed_ns) { return elapsed_ns >= duration_ns; });
   const std::int64_t last_sent_ns = server::monotonic_ns();
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
 

@@ -27,6 +27,7 @@
 
 #include "server/dds/dds_bridge.hpp"
 #include "server/realtime/clock.hpp"
+#include "tests/bench/paced_vehicle.hpp"
 
 using namespace otolith;
 namespace beast = boost::beast;
@@ -270,30 +271,11 @@ int main(int argc, char** argv) {
   // drives the server, e.g. the latency probe).
   o.dds.participant_name = "otolith-soak";
   server::DdsParticipant participant(o.dds);
-  if (o.rate_hz > 0) {
-    participant.advertise_vehicle_state("otolith/vehicle_state");
-    const std::int64_t discovery = server::monotonic_ns() + 5'000'000'000LL;
-    while (participant.vehicle_state_subscribers() == 0 && server::monotonic_ns() < discovery)
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
+  if (o.rate_hz > 0) bench::advertise_vehicle_state(participant, "otolith/vehicle_state");
   std::atomic<bool> stop{false};
   std::thread vehicle([&] {
-    if (o.rate_hz <= 0) return;
-    const auto period = static_cast<std::int64_t>(1e9 / o.rate_hz);
-    const std::int64_t start = server::monotonic_ns();
-    std::int64_t next = start;
-    std::uint64_t seq = 0;
-    while (!stop.load()) {
-      server::sleep_until_ns(next);
-      next += period;
-      server::VehicleMessage v;
-      v.sequence_number = ++seq;
-      v.stamp_ns = server::monotonic_ns();
-      const double t = static_cast<double>(v.stamp_ns - start) * 1e-9;
-      v.sample.specific_force.x() = 1.5 * std::sin(0.5 * t);
-      v.sample.specific_force.y() = 1.0 * std::sin(0.3 * t);
-      participant.write(v);
-    }
+    if (o.rate_hz > 0)
+      bench::publish_gentle_drive(participant, o.rate_hz, 1.0, [&](std::int64_t) { return stop.load(); });
   });
   // Let the server engage before the first snapshot.
   for (int i = 0; i < 100 && o.rate_hz > 0; ++i) {
