@@ -55,6 +55,19 @@ int rotation_false_cues(const evaluation::AlgorithmEvaluation& r) {
   return r.channel_false_cues[3] + r.channel_false_cues[4] + r.channel_false_cues[5];
 }
 
+// No false rotation cue, the felt roll rate within `bound` over the window, the platform within its
+// limits without the limiter.
+void expect_no_roll_felt(const evaluation::AlgorithmEvaluation& r, double bound) {
+  double peak_felt_roll = 0.0;
+  for (const auto& s : r.samples)
+    if (s.in_window) peak_felt_roll = std::max(peak_felt_roll, std::abs(s.felt_platform.angular_velocity.x()));
+  EXPECT_EQ(rotation_false_cues(r), 0) << "roll " << r.channel_false_cues[3] << " pitch " << r.channel_false_cues[4]
+                                       << " yaw " << r.channel_false_cues[5];
+  EXPECT_LE(peak_felt_roll, bound) << "peak felt roll " << peak_felt_roll / kDeg << " °/s";
+  EXPECT_EQ(r.violations, 0);
+  EXPECT_EQ(r.limiter_active_samples, 0);
+}
+
 std::unique_ptr<oracle::OracleCueing> rules_oracle(const cueing::CueingContext& context, int relinearizations) {
   auto dut = std::make_unique<oracle::OracleCueing>();
   ParameterValue fraction, head, passes;
@@ -139,16 +152,8 @@ TEST_P(WashoutBodyRateRule, YawDuringASustainedPitchTiltIsNotFeltInRoll) {
   ASSERT_GT(pitch_at_turn, 5.0 * kDeg);
   ASSERT_GT(peak_yaw_rate, 2.0 * kDeg);
   const double fraction = config.algorithm_parameters.at(GetParam()).number("tilt_felt_rate_fraction");
-  double peak_felt_roll = 0.0;
-  for (const auto& s : r.samples)
-    if (s.in_window) peak_felt_roll = std::max(peak_felt_roll, std::abs(s.felt_platform.angular_velocity.x()));
-  EXPECT_EQ(rotation_false_cues(r), 0) << "roll " << r.channel_false_cues[3] << " pitch " << r.channel_false_cues[4]
-                                       << " yaw " << r.channel_false_cues[5];
   // The guard predicts with the rate held (5 % for that, as in canal_guard_test)
-  EXPECT_LE(peak_felt_roll, fraction * 1.05 * settings.context.vestibular.canal[0].threshold_rad_s)
-      << "peak felt roll " << peak_felt_roll / kDeg << " °/s";
-  EXPECT_EQ(r.violations, 0);
-  EXPECT_EQ(r.limiter_active_samples, 0);
+  expect_no_roll_felt(r, fraction * 1.05 * settings.context.vestibular.canal[0].threshold_rad_s);
 }
 
 INSTANTIATE_TEST_SUITE_P(Washouts, WashoutBodyRateRule,
@@ -249,13 +254,5 @@ TEST(MpcBodyRateRule, YawDuringASustainedPitchTiltIsNotFeltInRoll) {
   ASSERT_GT(pitch_at_turn, 2.0 * kDeg);
   ASSERT_GT(peak_yaw_rate, 3.0 * kDeg);
   const double fraction = config.algorithm_parameters.at("mpc").number("rotation_felt_fraction");
-  double peak_felt_roll = 0.0;
-  for (const auto& s : r.samples)
-    if (s.in_window) peak_felt_roll = std::max(peak_felt_roll, std::abs(s.felt_platform.angular_velocity.x()));
-  EXPECT_EQ(rotation_false_cues(r), 0) << "roll " << r.channel_false_cues[3] << " pitch " << r.channel_false_cues[4]
-                                       << " yaw " << r.channel_false_cues[5];
-  EXPECT_LE(peak_felt_roll, fraction * 1.05 * settings.context.vestibular.canal[0].threshold_rad_s)
-      << "peak felt roll " << peak_felt_roll / kDeg << " °/s";
-  EXPECT_EQ(r.violations, 0);
-  EXPECT_EQ(r.limiter_active_samples, 0);
+  expect_no_roll_felt(r, fraction * 1.05 * settings.context.vestibular.canal[0].threshold_rad_s);
 }
