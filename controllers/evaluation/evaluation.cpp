@@ -132,6 +132,9 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
   const double dt = settings.context.sample_time_s;
   configured_algorithm->set_known_drive(drive_at_head(motion, settings.engine.vehicle_head_offset_m));
   cueing::CueingEngine engine(settings.context, settings.engine, std::move(configured_algorithm));
+  // The run engages with the drive's first sample, as an operator would on a rig that does not
+  // engage by itself (engage.auto_engage false): the drive is what is evaluated, not the wait.
+  engine.request_engage();
   PerceptionMonitor linear(settings.context.vestibular, dt, settings.simulator_head_offset_m, false);
 
   // The platform's state at t_0 (before the first tick: the engine's initial, neutral state); after

@@ -179,6 +179,19 @@ TEST(Evaluation, TheDefaultWindowIsTheActivePartOfTheRun) {
   EXPECT_EQ(std::string(ev::window_name(ev::MetricsWindow::kAll)), "all");
 }
 
+TEST(Evaluation, EngagesAtTheStartAsAnOperatorWouldWhereTheRigDoesNotEngageByItself) {
+  // GIVEN a configuration for a rig whose operator engages (engage.auto_engage false)
+  const auto motion = yaw_drive(6.0);
+  auto manual = settings();
+  manual.engine.auto_engage = false;
+  // WHEN it is evaluated THEN the run engages at tick 0 as with auto_engage: the same 200 records
+  // outside the window (a run that never engaged would have none in it), the same score
+  const auto by_operator = ev::evaluate(motion, std::make_unique<YawFollower>(), manual);
+  const auto by_itself = ev::evaluate(motion, std::make_unique<YawFollower>(), settings());
+  EXPECT_EQ(by_operator.window_samples, motion.size() - 200);
+  EXPECT_EQ(by_operator.felt_score, by_itself.felt_score);
+}
+
 TEST(Evaluation, AFalseCueDuringTheEngageFadeIsCountedOnlyInTheWholeRunWindow) {
   // GIVEN a still car and a platform that yaws at 5°/s for 0.5 s during the fade (t = 0.5 s)
   auto records = pulse_records(5, 5.0 * kDeg, 0.5, 0.5, 6.0);
