@@ -86,238 +86,239 @@ ServerSetting choice(std::string name, Field field, std::vector<std::pair<std::s
 
 std::vector<ServerSetting> declare() {
   std::vector<ServerSetting> t;
-  using C = ServerConfig;
 
   // dds (docs/reference/configuration.md#dds)
   t.push_back(choice(
-      "dds.input", [](C & c) -> auto& { return c.dds.input; },
+      "dds.input", [](ServerConfig& c) -> InputSource& { return c.dds.input; },
       std::vector<std::pair<std::string, InputSource>>{{"otolith", InputSource::kOtolith},
                                                        {"ros2_imu", InputSource::kRos2Imu}},
       "where the vehicle's motion comes from: Otolith's VehicleState or a ROS 2 sensor_msgs/Imu"));
   t.push_back(choice(
-      "dds.publisher_takeover", [](C & c) -> auto& { return c.dds.publisher_takeover; },
+      "dds.publisher_takeover", [](ServerConfig& c) -> PublisherTakeover& { return c.dds.publisher_takeover; },
       std::vector<std::pair<std::string, PublisherTakeover>>{{"when_parked", PublisherTakeover::kWhenParked},
                                                              {"operator", PublisherTakeover::kOperator},
                                                              {"after_silence", PublisherTakeover::kAfterSilence}},
       "when another vehicle publisher may replace the followed one by itself"));
   t.push_back(number(
-      "dds.ros2.angular_acceleration_filter_s", [](C & c) -> auto& { return c.dds.ros2.angular_acceleration_filter_s; },
-      0.0, 1.0, "s", "time constant of the derived angular acceleration's low-pass; 0: raw"));
+      "dds.ros2.angular_acceleration_filter_s",
+      [](ServerConfig& c) -> double& { return c.dds.ros2.angular_acceleration_filter_s; }, 0.0, 1.0, "s",
+      "time constant of the derived angular acceleration's low-pass; 0: raw"));
   t.push_back(boolean(
-      "dds.ros2.publish", [](C & c) -> auto& { return c.dds.ros2.publish; },
+      "dds.ros2.publish", [](ServerConfig& c) -> bool& { return c.dds.ros2.publish; },
       "publish the platform as ROS 2 pose, twist and joint states"));
   t.push_back(integer(
-      "dds.domain", [](C & c) -> auto& { return c.dds.domain; }, 0, 232, "the DDS domain id"));
+      "dds.domain", [](ServerConfig& c) -> int& { return c.dds.domain; }, 0, 232, "the DDS domain id"));
 
   // loop
   t.push_back(number(
-      "loop.rate_hz", [](C & c) -> auto& { return c.loop.rate_hz; }, 10.0, 2000.0, "Hz", "the platform command rate"));
+      "loop.rate_hz", [](ServerConfig& c) -> double& { return c.loop.rate_hz; }, 10.0, 2000.0, "Hz",
+      "the platform command rate"));
   t.push_back(number(
-      "loop.input_timeout_ms", [](C & c) -> auto& { return c.loop.input_timeout_s; }, 1.0, 10000.0, "ms",
+      "loop.input_timeout_ms", [](ServerConfig& c) -> double& { return c.loop.input_timeout_s; }, 1.0, 10000.0, "ms",
       "older input than this is stale: the platform parks", 1e-3));
   t.push_back(number(
-      "loop.park_timeout_s", [](C & c) -> auto& { return c.loop.park_timeout_s; }, 1.0, 600.0, "s",
+      "loop.park_timeout_s", [](ServerConfig& c) -> double& { return c.loop.park_timeout_s; }, 1.0, 600.0, "s",
       "SIGINT/SIGTERM: longest time spent parking before exiting anyway"));
   t.push_back(integer(
-      "loop.status_divider", [](C & c) -> auto& { return c.loop.status_divider; }, 1, 1000,
+      "loop.status_divider", [](ServerConfig& c) -> int& { return c.loop.status_divider; }, 1, 1000,
       "publish CueingStatus every N ticks"));
   t.push_back(integer(
-      "loop.realtime_priority", [](C & c) -> auto& { return c.loop.realtime_priority; }, 0, 99,
+      "loop.realtime_priority", [](ServerConfig& c) -> int& { return c.loop.realtime_priority; }, 0, 99,
       "SCHED_FIFO priority of the control loop; 0: off"));
   t.push_back(boolean(
-      "loop.lock_memory", [](C & c) -> auto& { return c.loop.lock_memory; }, "mlockall() at start"));
+      "loop.lock_memory", [](ServerConfig& c) -> bool& { return c.loop.lock_memory; }, "mlockall() at start"));
   t.push_back(integer(
-      "loop.cpu", [](C & c) -> auto& { return c.loop.cpu; }, -1, 1023,
+      "loop.cpu", [](ServerConfig& c) -> int& { return c.loop.cpu; }, -1, 1023,
       "pin the control loop to this CPU; -1: no pinning"));
   t.push_back(boolean(
-      "loop.phase_lock_to_input", [](C & c) -> auto& { return c.loop.phase_lock_to_input; },
+      "loop.phase_lock_to_input", [](ServerConfig& c) -> bool& { return c.loop.phase_lock_to_input; },
       "slew the tick phase to just after the newest sample's arrival"));
   t.push_back(number(
-      "loop.phase_offset_ms", [](C & c) -> auto& { return c.loop.phase_offset_s; }, 0.0, 50.0, "ms",
+      "loop.phase_offset_ms", [](ServerConfig& c) -> double& { return c.loop.phase_offset_s; }, 0.0, 50.0, "ms",
       "the phase lock's margin for the input's delivery jitter", 1e-3));
-  t.back().max_given = [](const C& c) { return 500.0 / c.loop.rate_hz; };
+  t.back().max_given = [](const ServerConfig& c) { return 500.0 / c.loop.rate_hz; };
   t.back().max_text = "half a period";
 
   // engage
   t.push_back(number(
-      "engage.switch_blend_s", [](C & c) -> auto& { return c.switch_blend_s; }, 0.0, 30.0, "s",
+      "engage.switch_blend_s", [](ServerConfig& c) -> double& { return c.switch_blend_s; }, 0.0, 30.0, "s",
       "run-time switch: both algorithms run and their requests are blended this long"));
   t.push_back(boolean(
-      "engage.auto_engage", [](C & c) -> auto& { return c.engine.auto_engage; },
+      "engage.auto_engage", [](ServerConfig& c) -> bool& { return c.engine.auto_engage; },
       "engage by itself when fresh input arrives"));
   t.push_back(number(
-      "engage.engage_time_s", [](C & c) -> auto& { return c.engine.engage_time_s; }, 0.0, 60.0, "s",
+      "engage.engage_time_s", [](ServerConfig& c) -> double& { return c.engine.engage_time_s; }, 0.0, 60.0, "s",
       "the vehicle's motion is faded in over this time"));
   t.push_back(number(
       "engage.neutral_return.translation_speed_m_s",
-      [](C & c) -> auto& { return c.engine.neutral_return.translation_speed_m_s; }, 1e-3, 1.0, "m/s",
+      [](ServerConfig& c) -> double& { return c.engine.neutral_return.translation_speed_m_s; }, 1e-3, 1.0, "m/s",
       "PARKING and FAULT: the way back to neutral"));
   t.push_back(number(
       "engage.neutral_return.rotation_speed_deg_s",
-      [](C & c) -> auto& { return c.engine.neutral_return.rotation_speed_rad_s; }, 0.01, 30.0, "deg/s",
+      [](ServerConfig& c) -> double& { return c.engine.neutral_return.rotation_speed_rad_s; }, 0.01, 30.0, "deg/s",
       "below every canal threshold", kDeg));
   t.push_back(number(
       "engage.neutral_return.translation_acceleration_m_s2",
-      [](C & c) -> auto& { return c.engine.neutral_return.translation_acceleration_m_s2; }, 1e-3, 10.0, "m/s^2",
-      "the way back to neutral"));
+      [](ServerConfig& c) -> double& { return c.engine.neutral_return.translation_acceleration_m_s2; }, 1e-3, 10.0,
+      "m/s^2", "the way back to neutral"));
   t.push_back(number(
       "engage.neutral_return.rotation_acceleration_deg_s2",
-      [](C & c) -> auto& { return c.engine.neutral_return.rotation_acceleration_rad_s2; }, 0.01, 500.0, "deg/s^2",
-      "the way back to neutral", kDeg));
+      [](ServerConfig& c) -> double& { return c.engine.neutral_return.rotation_acceleration_rad_s2; }, 0.01, 500.0,
+      "deg/s^2", "the way back to neutral", kDeg));
   t.push_back(number(
-      "engage.neutral_return.gain_1_s", [](C & c) -> auto& { return c.engine.neutral_return.gain_1_s; }, 0.05, 20.0,
-      "1/s", "position → velocity gain"));
+      "engage.neutral_return.gain_1_s", [](ServerConfig& c) -> double& { return c.engine.neutral_return.gain_1_s; },
+      0.05, 20.0, "1/s", "position → velocity gain"));
   t.push_back(number(
-      "engage.oscillation_watchdog.energy_fraction", [](C & c) -> auto& { return c.engine.watchdog.energy_fraction; },
-      0.01, 1.0, "",
+      "engage.oscillation_watchdog.energy_fraction",
+      [](ServerConfig& c) -> double& { return c.engine.watchdog.energy_fraction; }, 0.01, 1.0, "",
       "FAULT when a rotation's mean kinetic energy over the window reaches this fraction of full "
       "speed's"));
   t.push_back(number(
-      "engage.oscillation_watchdog.energy_window_s", [](C & c) -> auto& { return c.engine.watchdog.energy_window_s; },
-      1.0, 60.0, "s", "the window of that mean"));
+      "engage.oscillation_watchdog.energy_window_s",
+      [](ServerConfig& c) -> double& { return c.engine.watchdog.energy_window_s; }, 1.0, 60.0, "s",
+      "the window of that mean"));
 
   // http
   t.push_back(number(
-      "http.max_session_mb", [](C & c) -> auto& { return c.http.max_session_mb; }, 0.01, 1e5, "MB",
+      "http.max_session_mb", [](ServerConfig& c) -> double& { return c.http.max_session_mb; }, 0.01, 1e5, "MB",
       "a session's CSV stops growing beyond this"));
   t.push_back(number(
-      "http.max_session_mcap_mb", [](C & c) -> auto& { return c.http.max_session_mcap_mb; }, 0.01, 1e6, "MB",
-      "a session's MCAP stops beyond this"));
+      "http.max_session_mcap_mb", [](ServerConfig& c) -> double& { return c.http.max_session_mcap_mb; }, 0.01, 1e6,
+      "MB", "a session's MCAP stops beyond this"));
   t.push_back(number(
-      "http.max_sessions_total_mb", [](C & c) -> auto& { return c.http.max_sessions_total_mb; }, 0.01, 1e7, "MB",
-      "all sessions together: the oldest are deleted beyond"));
+      "http.max_sessions_total_mb", [](ServerConfig& c) -> double& { return c.http.max_sessions_total_mb; }, 0.01, 1e7,
+      "MB", "all sessions together: the oldest are deleted beyond"));
   t.push_back(number(
-      "http.stream_rate_hz", [](C & c) -> auto& { return c.http.stream_rate_hz; }, 20.0, 100.0, "Hz",
+      "http.stream_rate_hz", [](ServerConfig& c) -> double& { return c.http.stream_rate_hz; }, 20.0, 100.0, "Hz",
       "WebSocket frames per second"));
   t.push_back(integer(
-      "http.max_connections", [](C & c) -> auto& { return c.http.max_connections; }, 1, 1000,
+      "http.max_connections", [](ServerConfig& c) -> int& { return c.http.max_connections; }, 1, 1000,
       "open TCP connections, HTTP and WebSocket together"));
   t.push_back(integer(
-      "http.max_websocket_clients", [](C & c) -> auto& { return c.http.max_websocket_clients; }, 0, 1000,
+      "http.max_websocket_clients", [](ServerConfig& c) -> int& { return c.http.max_websocket_clients; }, 0, 1000,
       "of those, /ws clients"));
-  t.back().max_given = [](const C& c) { return c.http.max_connections; };
+  t.back().max_given = [](const ServerConfig& c) { return c.http.max_connections; };
   t.back().max_text = "http.max_connections";
   t.push_back(integer(
-      "http.max_connections_per_address", [](C & c) -> auto& { return c.http.max_connections_per_address; }, 1, 1000,
-      "HTTP connections from one client address"));
+      "http.max_connections_per_address", [](ServerConfig& c) -> int& { return c.http.max_connections_per_address; }, 1,
+      1000, "HTTP connections from one client address"));
   t.push_back(integer(
-      "http.max_downloads", [](C & c) -> auto& { return c.http.max_downloads; }, 1, 64,
+      "http.max_downloads", [](ServerConfig& c) -> int& { return c.http.max_downloads; }, 1, 64,
       "session files streamed at once"));
   t.push_back(boolean(
-      "http.allow_unauthenticated", [](C & c) -> auto& { return c.http.allow_unauthenticated; },
+      "http.allow_unauthenticated", [](ServerConfig& c) -> bool& { return c.http.allow_unauthenticated; },
       "a non-loopback listen without a token starts only with this"));
 
   // platform (the kinematics' actuator is read with the joints: platform.kinematics.actuator)
   for (std::size_t i = 0; i < kDofCount; ++i) {
     const std::string p = std::string("platform.limits.") + kDofNames[i] + ".";
-    auto dof = [i](C & c) -> auto& {
-      return c.context.limits.dof[i];
-    };
+    auto dof = [i](ServerConfig& c) -> platform::DofLimits& { return c.context.limits.dof[i]; };
     if (i < 3) {
       t.push_back(number(
-          p + "min_m", [dof](C & c) -> auto& { return dof(c).position_min; }, -5.0, -1e-6, "m",
+          p + "min_m", [dof](ServerConfig& c) -> double& { return dof(c).position_min; }, -5.0, -1e-6, "m",
           "the box's lower bound [T Tables 2.1, 2.2]"));
       t.push_back(number(
-          p + "max_m", [dof](C & c) -> auto& { return dof(c).position_max; }, 1e-6, 5.0, "m", "the box's upper bound"));
+          p + "max_m", [dof](ServerConfig& c) -> double& { return dof(c).position_max; }, 1e-6, 5.0, "m",
+          "the box's upper bound"));
       t.push_back(number(
-          p + "velocity_m_s", [dof](C & c) -> auto& { return dof(c).velocity; }, 1e-6, 10.0, "m/s",
+          p + "velocity_m_s", [dof](ServerConfig& c) -> double& { return dof(c).velocity; }, 1e-6, 10.0, "m/s",
           "symmetric velocity bound"));
       t.push_back(number(
-          p + "acceleration_m_s2", [dof](C & c) -> auto& { return dof(c).acceleration; }, 1e-6, 100.0, "m/s^2",
-          "symmetric acceleration bound"));
+          p + "acceleration_m_s2", [dof](ServerConfig& c) -> double& { return dof(c).acceleration; }, 1e-6, 100.0,
+          "m/s^2", "symmetric acceleration bound"));
     } else {
       t.push_back(number(
-          p + "min_deg", [dof](C & c) -> auto& { return dof(c).position_min; }, -89.0, -1e-6, "deg",
+          p + "min_deg", [dof](ServerConfig& c) -> double& { return dof(c).position_min; }, -89.0, -1e-6, "deg",
           "the box's lower bound", kDeg));
       t.push_back(number(
-          p + "max_deg", [dof](C & c) -> auto& { return dof(c).position_max; }, 1e-6, 89.0, "deg",
+          p + "max_deg", [dof](ServerConfig& c) -> double& { return dof(c).position_max; }, 1e-6, 89.0, "deg",
           "the box's upper bound", kDeg));
       t.push_back(number(
-          p + "velocity_deg_s", [dof](C & c) -> auto& { return dof(c).velocity; }, 1e-6, 1000.0, "deg/s",
+          p + "velocity_deg_s", [dof](ServerConfig& c) -> double& { return dof(c).velocity; }, 1e-6, 1000.0, "deg/s",
           "symmetric velocity bound", kDeg));
       t.push_back(number(
-          p + "acceleration_deg_s2", [dof](C & c) -> auto& { return dof(c).acceleration; }, 1e-6, 1e5, "deg/s^2",
-          "symmetric acceleration bound", kDeg));
+          p + "acceleration_deg_s2", [dof](ServerConfig& c) -> double& { return dof(c).acceleration; }, 1e-6, 1e5,
+          "deg/s^2", "symmetric acceleration bound", kDeg));
     }
   }
   const std::string actuator = "platform.kinematics.actuator.";
   t.push_back(number(
-      actuator + "min_length_m", [](C & c) -> auto& { return c.context.hexapod.actuator.min_length_m; }, 1e-3, 20.0,
-      "m", "a leg fully retracted, joint centre to joint centre"));
+      actuator + "min_length_m", [](ServerConfig& c) -> double& { return c.context.hexapod.actuator.min_length_m; },
+      1e-3, 20.0, "m", "a leg fully retracted, joint centre to joint centre"));
   t.push_back(number(
-      actuator + "max_length_m", [](C & c) -> auto& { return c.context.hexapod.actuator.max_length_m; }, 1e-3, 20.0,
-      "m", "a leg fully extended"));
+      actuator + "max_length_m", [](ServerConfig& c) -> double& { return c.context.hexapod.actuator.max_length_m; },
+      1e-3, 20.0, "m", "a leg fully extended"));
   t.push_back(number(
-      actuator + "velocity_m_s", [](C & c) -> auto& { return c.context.hexapod.actuator.velocity_m_s; }, 1e-3, 20.0,
-      "m/s", "a leg's speed bound"));
+      actuator + "velocity_m_s", [](ServerConfig& c) -> double& { return c.context.hexapod.actuator.velocity_m_s; },
+      1e-3, 20.0, "m/s", "a leg's speed bound"));
   t.push_back(number(
-      actuator + "acceleration_m_s2", [](C & c) -> auto& { return c.context.hexapod.actuator.acceleration_m_s2; }, 1e-3,
-      500.0, "m/s^2", "a leg's acceleration bound"));
+      actuator + "acceleration_m_s2",
+      [](ServerConfig& c) -> double& { return c.context.hexapod.actuator.acceleration_m_s2; }, 1e-3, 500.0, "m/s^2",
+      "a leg's acceleration bound"));
   t.push_back(vec3(
-      "platform.kinematics.base_to_platform_m", [](C & c) -> auto& { return c.context.hexapod.base_to_platform_m; },
-      10.0, "m", "the platform frame's origin at neutral, from the base frame's"));
+      "platform.kinematics.base_to_platform_m",
+      [](ServerConfig& c) -> Vec3& { return c.context.hexapod.base_to_platform_m; }, 10.0, "m",
+      "the platform frame's origin at neutral, from the base frame's"));
   t.push_back(choice(
-      "platform.workspace", [](C & c) -> auto& { return c.context.workspace; },
+      "platform.workspace", [](ServerConfig& c) -> platform::WorkspaceMode& { return c.context.workspace; },
       std::vector<std::pair<std::string, platform::WorkspaceMode>>{{"actuators", platform::WorkspaceMode::kActuators},
                                                                    {"box", platform::WorkspaceMode::kBox},
                                                                    {"both", platform::WorkspaceMode::kBoth}},
       "what the safety limiter (and the MPC) enforce"));
   t.push_back(number(
-      "platform.safety_limiter.braking_fraction", [](C & c) -> auto& { return c.context.limiter.braking_fraction; },
-      0.01, 0.25, "-", "share of each acceleration limit kept for stopping at a bound"));
+      "platform.safety_limiter.braking_fraction",
+      [](ServerConfig& c) -> double& { return c.context.limiter.braking_fraction; }, 0.01, 0.25, "-",
+      "share of each acceleration limit kept for stopping at a bound"));
   t.push_back(number(
       "platform.safety_limiter.tracking_frequency_rad_s",
-      [](C & c) -> auto& { return c.context.limiter.tracking_frequency_rad_s; }, 0.1, 1000.0, "rad/s",
+      [](ServerConfig& c) -> double& { return c.context.limiter.tracking_frequency_rad_s; }, 0.1, 1000.0, "rad/s",
       "how fast the limited command rejoins the request"));
-  t.back().max_given = [](const C& c) { return 0.5 * c.loop.rate_hz; };
+  t.back().max_given = [](const ServerConfig& c) { return 0.5 * c.loop.rate_hz; };
   t.back().max_text = "0.5 × loop.rate_hz";
   t.push_back(vec3(
-      "platform.simulator_head_offset_m", [](C & c) -> auto& { return c.simulator_head_offset_m; }, 5.0, "m",
+      "platform.simulator_head_offset_m", [](ServerConfig& c) -> Vec3& { return c.simulator_head_offset_m; }, 5.0, "m",
       "the simulator driver's head relative to the platform frame origin"));
   t.push_back(vec3(
-      "vehicle.head_offset_m", [](C & c) -> auto& { return c.engine.vehicle_head_offset_m; }, 5.0, "m",
+      "vehicle.head_offset_m", [](ServerConfig& c) -> Vec3& { return c.engine.vehicle_head_offset_m; }, 5.0, "m",
       "the vehicle driver's head relative to the vehicle reference point"));
 
   // vestibular [T Tables 3.1, 3.2]
   const char* canals[3] = {"roll", "pitch", "yaw"};
   for (std::size_t i = 0; i < 3; ++i) {
     const std::string p = std::string("vestibular.canals.") + canals[i] + ".";
-    auto canal = [i](C & c) -> auto& {
-      return c.context.vestibular.canal[i];
-    };
+    auto canal = [i](ServerConfig& c) -> vestibular::CanalParameters& { return c.context.vestibular.canal[i]; };
     t.push_back(number(
-        p + "t_long_s", [canal](C & c) -> auto& { return canal(c).t_long_s; }, 1e-3, 1e3, "s",
+        p + "t_long_s", [canal](ServerConfig& c) -> double& { return canal(c).t_long_s; }, 1e-3, 1e3, "s",
         "the canal's long time constant"));
     t.push_back(number(
-        p + "t_short_s", [canal](C & c) -> auto& { return canal(c).t_short_s; }, 1e-3, 1e3, "s",
+        p + "t_short_s", [canal](ServerConfig& c) -> double& { return canal(c).t_short_s; }, 1e-3, 1e3, "s",
         "the canal's short time constant"));
     t.push_back(number(
-        p + "t_adapt_s", [canal](C & c) -> auto& { return canal(c).t_adapt_s; }, 1e-3, 1e3, "s",
+        p + "t_adapt_s", [canal](ServerConfig& c) -> double& { return canal(c).t_adapt_s; }, 1e-3, 1e3, "s",
         "the canal's adaptation time constant"));
     t.push_back(number(
-        p + "threshold_deg_s", [canal](C & c) -> auto& { return canal(c).threshold_rad_s; }, 0.0, 90.0, "deg/s",
-        "the felt rotation rate's perception threshold", kDeg));
+        p + "threshold_deg_s", [canal](ServerConfig& c) -> double& { return canal(c).threshold_rad_s; }, 0.0, 90.0,
+        "deg/s", "the felt rotation rate's perception threshold", kDeg));
   }
   const char* otoliths[3] = {"x", "y", "z"};
   for (std::size_t i = 0; i < 3; ++i) {
     const std::string p = std::string("vestibular.otoliths.") + otoliths[i] + ".";
-    auto otolith = [i](C & c) -> auto& {
-      return c.context.vestibular.otolith[i];
-    };
+    auto otolith = [i](ServerConfig& c) -> vestibular::OtolithParameters& { return c.context.vestibular.otolith[i]; };
     t.push_back(number(
-        p + "tau_long_s", [otolith](C & c) -> auto& { return otolith(c).tau_long_s; }, 1e-3, 1e3, "s",
+        p + "tau_long_s", [otolith](ServerConfig& c) -> double& { return otolith(c).tau_long_s; }, 1e-3, 1e3, "s",
         "the otolith's long time constant"));
     t.push_back(number(
-        p + "tau_short_s", [otolith](C & c) -> auto& { return otolith(c).tau_short_s; }, 1e-3, 1e3, "s",
+        p + "tau_short_s", [otolith](ServerConfig& c) -> double& { return otolith(c).tau_short_s; }, 1e-3, 1e3, "s",
         "the otolith's short time constant"));
     t.push_back(number(
-        p + "tau_adapt_s", [otolith](C & c) -> auto& { return otolith(c).tau_adapt_s; }, 1e-3, 1e3, "s",
+        p + "tau_adapt_s", [otolith](ServerConfig& c) -> double& { return otolith(c).tau_adapt_s; }, 1e-3, 1e3, "s",
         "the otolith's adaptation time constant"));
     t.push_back(number(
-        p + "gain", [otolith](C & c) -> auto& { return otolith(c).gain; }, 1e-3, 100.0, "-", "the otolith's gain"));
+        p + "gain", [otolith](ServerConfig& c) -> double& { return otolith(c).gain; }, 1e-3, 100.0, "-",
+        "the otolith's gain"));
     t.push_back(number(
-        p + "threshold_m_s2", [otolith](C & c) -> auto& { return otolith(c).threshold_m_s2; }, 0.0, 10.0, "m/s^2",
-        "the felt specific force's perception threshold"));
+        p + "threshold_m_s2", [otolith](ServerConfig& c) -> double& { return otolith(c).threshold_m_s2; }, 0.0, 10.0,
+        "m/s^2", "the felt specific force's perception threshold"));
   }
   return t;
 }
