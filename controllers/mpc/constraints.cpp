@@ -10,6 +10,8 @@
 namespace otolith::mpc {
 namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
+// The felt-sign bound before the car's felt onset, as a share of the threshold: 1 / (1 − e⁻¹).
+constexpr double kRunUpShare = 1.0 / (1.0 - 0.36787944117144233);
 
 // The largest s (workspace_margin ≤ s ≤ 20) for which J stays conditioned (reciprocal condition ≥
 // 1.25 × the limiter's guard) at every corner of the box with its translations scaled by s and its
@@ -355,6 +357,14 @@ void ConstraintRows::relax() {
 // axis may not exceed felt_sign_fraction × the threshold on the other side (a cab accelerating
 // against what the car does is felt as a wrong-sign cue: measured, the cab moving forward while the
 // car brakes, to compensate the tilt its own rotation cue of the dive predicts over the horizon).
+// Where the car's felt force over the move is still under the threshold on both sides, the test
+// looks on over the next felt_sign_lag_steps (the otolith's τ_S): an acceleration is felt that long
+// after it, so a run-up just before the car's onset is felt the wrong way once the car's cue is
+// perceived (measured: full-throttle, the cab pre-positioned 0.17 m back at −1.3 m/s², felt
+// −0.22 m/s² while the car's felt +0.4; issue 24).
+// There the bound is the threshold / (1 − e⁻¹) (kRunUpShare): an acceleration held for at most τ_S
+// before the car's onset is felt at most (1 − e⁻¹) of itself by then (the otolith's lag, mid-band gain
+// ≈ 1), so the run-up stays under the threshold.
 // Relaxed by what the moves can change from the present acceleration; where they still make the QP
 // infeasible (the workspace needs that acceleration), the step is solved again without them.
 bool ConstraintRows::set_felt_sign_bounds(const Input& u_applied, const Eigen::VectorXd& reference) {
@@ -365,22 +375,29 @@ bool ConstraintRows::set_felt_sign_bounds(const Input& u_applied, const Eigen::V
     const int in = u::kAx + axis;
     const double present = u_applied(in), threshold = s.otolith_threshold(axis),
                  allowed = s.felt_sign_fraction * threshold;
+    auto extent = [&](int from, int to, double& lo, double& hi) {
+      for (int i = from; i < to; ++i) {
+        lo = std::min(lo, reference(6 * i + 3 + axis));
+        hi = std::max(hi, reference(6 * i + 3 + axis));
+      }
+    };
     for (int j = 0; j < s.hu; ++j) {
       const int first = s.move_start[static_cast<std::size_t>(j)];
       const int end = j + 1 < s.hu ? s.move_start[static_cast<std::size_t>(j + 1)] : s.hp;
-      double lo = 0.0, hi = 0.0;
-      for (int i = first; i < end; ++i) {
-        lo = std::min(lo, reference(6 * i + 3 + axis));
-        hi = std::max(hi, reference(6 * i + 3 + axis));
+      double lo = 0.0, hi = 0.0, limit = allowed;
+      extent(first, end, lo, hi);
+      if (lo >= -threshold && hi <= threshold) {
+        extent(end, std::min(s.hp, end + s.felt_sign_lag_steps(axis)), lo, hi);
+        limit = std::max(allowed, kRunUpShare * threshold);
       }
       const int row = layout_.input_row(j, in);
       const double reach = (j + 1) * s.du_max(in);
       if (lo < -threshold && hi <= threshold) {
-        upper_(row) = std::min(upper_(row), std::max(allowed, present - reach) - present);
+        upper_(row) = std::min(upper_(row), std::max(limit, present - reach) - present);
         any = true;
       }
       if (hi > threshold && lo >= -threshold) {
-        lower_(row) = std::max(lower_(row), std::min(-allowed, present + reach) - present);
+        lower_(row) = std::max(lower_(row), std::min(-limit, present + reach) - present);
         any = true;
       }
     }

@@ -303,6 +303,9 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
   for (int axis = 0; axis < 3; ++axis)
     s.otolith_threshold(axis) = context.vestibular.otolith[static_cast<std::size_t>(axis)].threshold_m_s2;
   s.felt_sign_fraction = p.number("felt_sign_fraction");
+  for (int axis = 0; axis < 2; ++axis)
+    s.felt_sign_lag_steps(axis) = static_cast<int>(
+        std::ceil(context.vestibular.otolith[static_cast<std::size_t>(axis)].tau_short_s / s.ts - 1e-9));
   s.false_cue_weight = p.number("false_cue_weight");
   s.false_cue_fraction = p.number("false_cue_fraction");
   s.false_cue_steps.clear();

@@ -56,6 +56,10 @@ struct MpcSettings {
   Eigen::Vector3d otolith_threshold;  ///< x, y, z [m/s²]
   double rotation_felt_fraction = 0.8, rotation_cue_fraction = 0.6;
   double felt_sign_fraction = 0.5;
+  /// Steps after a move over which its acceleration is still felt: ⌈τ_S / Ts⌉ per axis (x, y), τ_S
+  /// the otolith's short time constant. Where the car's felt force over a move is still under the
+  /// threshold, the felt-sign bounds look this far beyond it (set_felt_sign_bounds).
+  Eigen::Vector2i felt_sign_lag_steps = Eigen::Vector2i::Zero();
   // The false-cue cost (docs/design/mpc.md#false-cue-cost): at each step of false_cue_steps (0-based
   // over Hp) one slack per axis (x, y, z) on the platform's felt f̂ beyond false_cue_fraction × the
   // threshold where the car's felt f̂ does not make that cue, weighed false_cue_weight·(s/τ + (s/τ)²).

@@ -744,24 +744,26 @@ TEST(MpcReference, ARoadsVibrationDecaysToItsRunningMeanOverTheHorizon) {
 // The MPC's workspace rows include the safety limiter's braking curve (braking_segments): a plan
 // that runs into a bound fast is not braked by the limiter. The shipped configuration on the double
 // lane change with a 1.2 s or a 1.65 s horizon (Hp 24, 33) takes sway to 95 % of its travel at 95 %
-// of its speed; without the rows the limiter braked it (7 and 2 samples). And the MPC keeps to the
+// of its speed; without the rows the limiter braked it (7 and 2 samples; since the felt-sign bounds
+// look past a move still under the threshold, issue 24, no run-up takes it there, and the premise is
+// the shipped MPC on the slalom: braked on 2 ticks without the rows). And the MPC keeps to the
 // limiter's braking_fraction from the configuration: at 0.1 (a smaller share of a_max for stopping,
 // so the limiter's curve is tighter) it is still never braked.
 TEST(MpcBraking, APlanThatRunsIntoABoundFastIsNotBrakedByTheLimiter) {
   const std::string path = OTOLITH_SOURCE_DIR "/config/otolith.yaml";
   const server::ServerConfig shipped = server::load_config(path);
   const auto drive = vehicle::generate_scenario("double-lane-change", 100.0);
-  auto limiter_samples = [&](const server::ServerConfig& config, const std::string& item) {
-    const auto r =
-        evaluation::evaluate(drive, server::configured_choice("test", config, server::parse_choice("test", item)),
-                             server::evaluation_settings(config));
+  const auto slalom = vehicle::generate_scenario("slalom", 100.0);
+  auto limiter_samples = [&](const server::ServerConfig& config, const std::string& item,
+                             const std::vector<VehicleSample>* on = nullptr) {
+    const auto r = evaluation::evaluate(on != nullptr ? *on : drive,
+                                        server::configured_choice("test", config, server::parse_choice("test", item)),
+                                        server::evaluation_settings(config));
     EXPECT_EQ(r.violations, 0) << item;
     return r.limiter_active_samples;
   };
-  // (the premise, without the false-cue cost: with it the shipped weights do not run into the bound
-  // there, issue 24)
-  EXPECT_GT(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24:braking_segments=0:false_cue_weight=0"),
-            0);
+  EXPECT_GT(limiter_samples(shipped, "mpc:braking_segments=0", &slalom), 0);  // (the premise)
+  EXPECT_EQ(limiter_samples(shipped, "mpc", &slalom), 0);
   EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24:false_cue_weight=0"), 0);
   EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24"), 0);
   EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=33"), 0);
