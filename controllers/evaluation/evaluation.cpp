@@ -71,10 +71,13 @@ bool is_false_cue(double felt_vehicle, double felt_platform, double threshold) {
   return !vehicle_felt || (felt_vehicle > 0) != (felt_platform > 0);
 }
 
-FalseCueCount count_false_cues(const std::vector<SampleRecord>& samples, const vestibular::VestibularParameters& p) {
+namespace {
+template <typename Counted>
+FalseCueCount count_false_cues_of(const std::vector<SampleRecord>& samples, const vestibular::VestibularParameters& p,
+                                  Counted counted) {
   FalseCueCount count;
   for (const SampleRecord& r : samples) {
-    if (!r.in_window) continue;
+    if (!counted(r)) continue;
     bool any = false;
     for (std::size_t c = 0; c < 6; ++c) {
       if (is_false_cue(channel(r.felt_vehicle, c), channel(r.felt_platform, c), channel_threshold(p, c))) {
@@ -85,6 +88,16 @@ FalseCueCount count_false_cues(const std::vector<SampleRecord>& samples, const v
     count.samples += any ? 1 : 0;
   }
   return count;
+}
+}  // namespace
+
+FalseCueCount count_false_cues(const std::vector<SampleRecord>& samples, const vestibular::VestibularParameters& p) {
+  return count_false_cues_of(samples, p, [](const SampleRecord& r) { return r.in_window; });
+}
+
+FalseCueCount count_engaging_false_cues(const std::vector<SampleRecord>& samples,
+                                        const vestibular::VestibularParameters& p) {
+  return count_false_cues_of(samples, p, [](const SampleRecord& r) { return r.mode == cueing::CueingMode::kEngaging; });
 }
 
 std::optional<double> gap_closed(double score, double classical_score, double oracle_score) {
@@ -221,6 +234,9 @@ AlgorithmEvaluation evaluate(const std::vector<VehicleSample>& motion,
   const FalseCueCount cues = count_false_cues(result.samples, settings.context.vestibular);
   result.false_cues = cues.samples;
   result.channel_false_cues = cues.by_channel;
+  const FalseCueCount engaging = count_engaging_false_cues(result.samples, settings.context.vestibular);
+  result.engaging_false_cues = engaging.samples;
+  result.engaging_channel_false_cues = engaging.by_channel;
   result.felt_score = felt_score(result.samples, settings.context.vestibular);
   if (status != nullptr) {
     // Prediction: the source followed, and the error against the felt vehicle τ later.

@@ -75,6 +75,10 @@ struct AlgorithmEvaluation {
   int violations = 0;                      ///< ticks with any commanded quantity beyond its limit
   int false_cues = 0;                      ///< samples of the window with a false cue on any channel
   std::array<int, 6> channel_false_cues{};
+  /// The samples commanded while ENGAGING with a false cue on any channel, and per channel, in any
+  /// window: the engage fade is not in the default window, a false cue there is still felt.
+  int engaging_false_cues = 0;
+  std::array<int, 6> engaging_channel_false_cues{};
   double felt_score = 0.0;  ///< over the window, docs/design/evaluation.md#felt-score
   /// (score_classical − score) / (score_classical − score_oracle) against the rules oracle (the
   /// physical limit under the rules, docs/design/evaluation.md#gap-closed) when the oracles were evaluated; empty
@@ -135,6 +139,9 @@ struct FalseCueCount {
 /// The false cues of the samples in the window (`in_window`), per channel and in total.
 FalseCueCount count_false_cues(const std::vector<SampleRecord>& samples,
                                const vestibular::VestibularParameters& parameters);
+/// The false cues of the samples commanded while ENGAGING (`mode`), in or out of the window.
+FalseCueCount count_engaging_false_cues(const std::vector<SampleRecord>& samples,
+                                        const vestibular::VestibularParameters& parameters);
 
 /// The share of the way from the classical washout to the oracle (the physical limit) that an
 /// algorithm with felt score `score` covers: (classical − score) / (classical − oracle). Empty when

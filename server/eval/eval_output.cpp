@@ -118,6 +118,10 @@ nlohmann::ordered_json eval_json(const EvalRun& run) {
     // Channel-samples of false cues on the three specific-force and the three rotation channels.
     a["false_cues_specific_force"] = r.channel_false_cues[0] + r.channel_false_cues[1] + r.channel_false_cues[2];
     a["false_cues_rotation"] = r.channel_false_cues[3] + r.channel_false_cues[4] + r.channel_false_cues[5];
+    // The same while ENGAGING, in any window (the engage fade is not in the default one).
+    a["false_cues_engaging"] = r.engaging_false_cues;
+    for (std::size_t c = 0; c < 6; ++c)
+      a["false_cues_engaging_by_channel"][evaluation::kChannelNames[c]] = r.engaging_channel_false_cues[c];
     a["step_time_us"] = {{"median", r.step_time_median_us}, {"p99", r.step_time_p99_us}, {"max", r.step_time_max_us}};
     a["limiter_active_samples"] = r.limiter_active_samples;
     for (std::size_t c = 0; c < 6; ++c)
@@ -160,6 +164,10 @@ void write_table(std::ostream& out, const EvalRun& run) {
   row("false cues: force / rotation", [](const auto& r) {
     return std::to_string(r.channel_false_cues[0] + r.channel_false_cues[1] + r.channel_false_cues[2]) + " / " +
            std::to_string(r.channel_false_cues[3] + r.channel_false_cues[4] + r.channel_false_cues[5]);
+  });
+  row("  while engaging", [](const auto& r) {
+    const auto& f = r.engaging_channel_false_cues;
+    return std::to_string(f[0] + f[1] + f[2]) + " / " + std::to_string(f[3] + f[4] + f[5]);
   });
   if (run.gap_reference) {
     const evaluation::GapReference& g = *run.gap_reference;

@@ -89,6 +89,10 @@ TEST(Eval, TwoRunsGiveIdenticalJsonApartFromStepTimes) {
   EXPECT_EQ(r["false_cues_specific_force"].get<int>(),
             by["f_x"].get<int>() + by["f_y"].get<int>() + by["f_z"].get<int>());
   EXPECT_EQ(r["false_cues_rotation"].get<int>(), by["w_x"].get<int>() + by["w_y"].get<int>() + by["w_z"].get<int>());
+  // ... and those while ENGAGING (outside the default window), per channel.
+  EXPECT_TRUE(r["false_cues_engaging"].is_number_integer());
+  for (const char* ch : {"f_x", "f_y", "f_z", "w_x", "w_y", "w_z"})
+    EXPECT_TRUE(r["false_cues_engaging_by_channel"][ch].is_number_integer()) << ch;
 }
 
 // gap_closed is the share of the way from the classical washout to the rules oracle

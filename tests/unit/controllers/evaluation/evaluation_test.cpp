@@ -189,6 +189,26 @@ TEST(Evaluation, AFalseCueDuringTheEngageFadeIsCountedOnlyInTheWholeRunWindow) {
   EXPECT_EQ(ev::count_false_cues(active, p).samples, 0);
 }
 
+TEST(Evaluation, AFalseCueDuringTheEngageFadeIsCountedAsEngagingInEveryWindow) {
+  // GIVEN a still car and a platform that surges at 0.5 m/s² for 0.5 s during the fade (t = 0.5 s),
+  // the records before t = 2 s commanded while ENGAGING, the rest ACTIVE and alone in the window
+  auto records = pulse_records(0, 0.5, 0.5, 0.5, 6.0);
+  for (auto& r : records) {
+    r.mode = r.t < 2.0 - 1e-9 ? otolith::cueing::CueingMode::kEngaging : otolith::cueing::CueingMode::kActive;
+    r.in_window = !(r.t < 2.0 - 1e-9);
+  }
+  const auto p = otolith::vestibular::reid_nahon_parameters();
+  // THEN the window sees none of it, the ENGAGING count every sample the closed-form response is
+  // beyond the threshold before t = 2 s, on f_x alone
+  EXPECT_EQ(ev::count_false_cues(records, p).samples, 0);
+  const ev::FalseCueCount engaging = ev::count_engaging_false_cues(records, p);
+  const int expected = analytic_perceived_samples(0, 0.5, 0.5, 0.5, 2.0);
+  EXPECT_GT(expected, 0);
+  EXPECT_EQ(engaging.by_channel[0], expected);
+  EXPECT_EQ(engaging.samples, expected);
+  for (std::size_t c = 1; c < 6; ++c) EXPECT_EQ(engaging.by_channel[c], 0) << c;
+}
+
 TEST(FalseCues, AHalfSecondFalseSurgeOfHalfAMeterPerSecondSquaredIsPerceived) {
   // 0.5 s of 0.5 m/s² on the platform, the car still: the linear otolith's f̂ peaks at
   // 0.5·K·(1 + a e^{-0.5/τ_L} + b e^{-0.5/τ_S}) ≈ 0.26 m/s² > 0.17 (closed form above).
