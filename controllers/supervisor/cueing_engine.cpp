@@ -168,7 +168,9 @@ const prediction::FutureView& CueingEngine::future_at_head(const prediction::Fut
   const prediction::VehiclePreview& p = *future->preview;
   if (!converted_ || p.sequence_number != converted_sequence_ || p.stamp_ns != converted_stamp_ ||
       fade != converted_fade_) {
-    // Each sample as the present one: its specific force at the head (with its own rates), faded.
+    // Each sample as the present one will be at its time: its specific force at the head (with its
+    // own rates), faded with the fade it will have then (the fade runs on in real time: τ ahead,
+    // τ / engage_time_s further in).
     preview_at_head_.sequence_number = p.sequence_number;
     preview_at_head_.stamp_ns = p.stamp_ns;
     preview_at_head_.state_sequence_number = p.state_sequence_number;
@@ -182,7 +184,9 @@ const prediction::FutureView& CueingEngine::future_at_head(const prediction::Fut
       s.angular_acceleration = from.angular_acceleration;
       s.euler = from.euler;
       s.velocity = from.velocity;
-      const CueInput in = faded(vehicle_at_head(s, settings_.vehicle_head_offset_m), fade);
+      const double fade_then =
+          fade < 1.0 && settings_.engage_time_s > 0.0 ? std::min(1.0, fade + from.dt_s / settings_.engage_time_s) : 1.0;
+      const CueInput in = faded(vehicle_at_head(s, settings_.vehicle_head_offset_m), fade_then);
       prediction::PreviewPoint& to = preview_at_head_.samples[i];
       to.dt_s = from.dt_s;
       to.specific_force = in.specific_force;

@@ -399,3 +399,64 @@ TEST(OscillationWatchdog, TrippingDoesNotAllocate) {
   EXPECT_EQ(guard.count(), 0u);
   EXPECT_EQ(dut.mode(), CueingMode::kFault);
 }
+
+namespace {
+// Holds still and keeps the preview it was last shown (at the head, faded as the engine hands it).
+class PreviewRecorder final : public cueing::MotionCueingAlgorithm {
+ public:
+  std::string_view name() const override { return "preview-recorder"; }
+  const std::vector<ParameterSpec>& parameter_specs() const override { return specs_; }
+  void configure(const cueing::CueingContext&, const ParameterValues&) override {}
+  void activate(const PlatformState& s, const cueing::CueInput&) override { state_ = s; }
+  void observe_future(const prediction::FutureView& future) override {
+    seen = future.preview != nullptr;
+    if (seen) preview = *future.preview;
+  }
+  cueing::StepResult update(const cueing::CueInput&, double, PlatformState& out) override {
+    out = state_;
+    return cueing::StepResult::kOk;
+  }
+  bool seen = false;
+  prediction::VehiclePreview preview;
+
+ private:
+  PlatformState state_;
+  std::vector<ParameterSpec> specs_;
+};
+}  // namespace
+
+TEST(CueingEngine, WhileEngagingEachPreviewSampleIsFadedAsTheInputWillBeAtItsTime) {
+  // GIVEN a 2 s engage fade and a car braking at 4 m/s² now and in its preview 0.5, 1 and 3 s ahead
+  // (head offset 0: the head transfer changes nothing)
+  cueing::CueingContext c;
+  cueing::EngineSettings s;
+  s.engage_time_s = 2.0;
+  auto recorder = std::make_unique<PreviewRecorder>();
+  PreviewRecorder* seen = recorder.get();
+  cueing::CueingEngine dut(c, s, std::move(recorder));
+  VehicleSample now;
+  now.specific_force = Vec3(-4.0, 0.0, -kGravity);
+  prediction::VehiclePreview preview;
+  preview.count = 3;
+  const double ahead[3] = {0.5, 1.0, 3.0};
+  for (std::size_t i = 0; i < 3; ++i) {
+    preview.samples[i].dt_s = ahead[i];
+    preview.samples[i].specific_force = now.specific_force;
+  }
+  prediction::FutureView future;
+  future.preview = &preview;
+  // WHEN the engine engages and has run 0.5 s of its fade (tick 1 at fade 0.005, tick 50 at 0.25)
+  for (int k = 0; k < 50; ++k) {
+    future.state_sequence = static_cast<std::uint64_t>(k + 1);
+    dut.step(&now, true, &future);
+  }
+  ASSERT_EQ(dut.output().mode, CueingMode::kEngaging);
+  ASSERT_TRUE(seen->seen);
+  // THEN a sample τ ahead carries the smoothstep weight of the fade at its own time, (0.5 s + τ)/2 s
+  // (by hand: w(x) = x²(3 − 2x); w(0.5) = 0.5, w(0.75) = 0.84375, w(1) = 1), as the input will
+  // when it gets there; not the present's w(0.25) = 0.15625 for all of them
+  const double expected[3] = {0.5, 0.84375, 1.0};
+  for (std::size_t i = 0; i < 3; ++i)
+    EXPECT_NEAR(seen->preview.samples[i].specific_force.x(), -4.0 * expected[i], 1e-9) << "τ = " << ahead[i];
+  EXPECT_NEAR(dut.output().algorithm_input.specific_force.x(), -4.0 * 0.15625, 1e-9);
+}
