@@ -262,7 +262,7 @@ void MpcCueing::report_prediction() {
   r.route_confidence = future_.route_confidence();
   r.preview = future_.preview_verdict();
   r.preview_verdicts = future_.preview_verdicts();
-  const Eigen::VectorXd& felt = reference_.felt();
+  const Eigen::VectorXd& felt = reference_.car_felt();  // against what the car's driver feels
   for (std::size_t j = 0; j < r.kAheadS.size(); ++j) {
     const double x = r.kAheadS[j] / settings_.ts - 1.0;  // reference step index (step i: t + (i+1)·Ts)
     const auto i0 = static_cast<int>(std::floor(x + 1e-9));

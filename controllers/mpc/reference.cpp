@@ -33,6 +33,7 @@ void FeltReference::configure(const vestibular::VestibularParameters& vestibular
   b_dt_rows_.assign(b_dt_);
   c_rows_.assign(Eigen::Matrix<double, 6, 15>(vest.c));
   ref_ = Eigen::VectorXd::Zero(6 * s.hp);
+  car_ref_ = Eigen::VectorXd::Zero(6 * s.hp);
   vehicle_rate_ = Eigen::VectorXd::Zero(3 * s.hp);
   model_w_ = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, s.hp);
   source_w_ = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, static_cast<Eigen::Index>(s.hp) * s.steps_per_mpc);
@@ -47,6 +48,8 @@ void FeltReference::reset(const cueing::CueInput& input) {
   input_ << input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity), Eigen::Vector3d::Zero();
   felt_state_ = rest_state(input_);
   felt_before_ = felt_state_;
+  car_state_ = car_before_ = felt_state_;
+  car_offset_active_ = false;
   input_.tail<3>() = input.angular_velocity;
   have_last_inputs_ = false;
   have_held_mean_ = false;
@@ -57,6 +60,8 @@ bool FeltReference::advance(const cueing::CueInput& input) {
   if (!input_.allFinite()) return false;
   felt_before_ = felt_state_;
   felt_state_ = (a_dt_ * felt_state_ + b_dt_ * input_).eval();
+  car_before_ = car_state_;
+  car_state_ = (a_dt_ * car_state_ + b_dt_ * input_).eval();
   return true;
 }
 
@@ -80,6 +85,30 @@ void FeltReference::set_step(int step, const VestibularState& state) {
 // tick (the plant's state is the platform's at t).
 void FeltReference::build(const cueing::CueInput& input, const prediction::CarFuture* future,
                           const std::vector<cueing::CueInput>* drive, long drive_tick) {
+  build_reference(input, future, drive, drive_tick);
+  offset_to_car_driver();
+}
+
+// car_felt(): the reference plus C·A_Ts^(i+1)·d at step i, d the car driver's state less the one
+// the reference started from (the model is linear: the same inputs from two states differ by the
+// free response of their difference). d is zero until a standstill replaced the reference's state.
+void FeltReference::offset_to_car_driver() {
+  VestibularState d = car_before_ - felt_before_;
+  car_offset_active_ = d.lpNorm<Eigen::Infinity>() > 1e-12;
+  if (!car_offset_active_) return;
+  VestibularInput felt;
+  for (int i = 0; i < settings_->hp; ++i) {
+    VestibularState next;
+    a_ts_rows_.multiply(d, next);
+    d = next;
+    c_rows_.multiply(d, felt);  // (f̂, ω̂); the reference's steps are (ω̂, f̂)
+    car_ref_.segment<3>(6 * i) = ref_.segment<3>(6 * i) + felt.tail<3>();
+    car_ref_.segment<3>(6 * i + 3) = ref_.segment<3>(6 * i + 3) + felt.head<3>();
+  }
+}
+
+void FeltReference::build_reference(const cueing::CueInput& input, const prediction::CarFuture* future,
+                                    const std::vector<cueing::CueInput>* drive, long drive_tick) {
   const MpcSettings& s = *settings_;
   VestibularState x = felt_before_;
   if (s.reference_method == ReferenceMethod::kPreview && drive != nullptr && !drive->empty()) {

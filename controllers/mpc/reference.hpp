@@ -49,6 +49,12 @@ class FeltReference {
 
   /// (ω̂ (3), f̂ (3)) per step, 6·Hp.
   const Eigen::VectorXd& felt() const { return ref_; }
+  /// What the same prediction of the car's motion gives the car's driver to feel, (ω̂, f̂) per
+  /// step: felt() until the car first stands still; after it (take_platform_state) felt() plus the
+  /// free response of the difference between the car driver's own vestibular state and the platform
+  /// driver's that replaced it. The yardstick of the prediction report (PredictionStatus), which
+  /// compares with what the car's driver feels.
+  const Eigen::VectorXd& car_felt() const { return car_offset_active_ ? car_ref_ : ref_; }
   /// The car's angular velocity over each step, 3·Hp (the rate rules' "car rotates" test).
   const Eigen::VectorXd& rates() const { return vehicle_rate_; }
   /// The vestibular state at rest under a sustained input w (the continuous model's equilibrium).
@@ -56,6 +62,9 @@ class FeltReference {
 
  private:
   void set_step(int step, const VestibularState& state);
+  void build_reference(const cueing::CueInput& input, const prediction::CarFuture* future,
+                       const std::vector<cueing::CueInput>* drive, long drive_tick);
+  void offset_to_car_driver();
   void predict_model(const cueing::CueInput& input, const prediction::CarFuture* future);
   void update_held_mean(const VestibularInput& value);
   void decay_vibration(const VestibularInput& now, int i, VestibularInput& held) const;
@@ -73,7 +82,10 @@ class FeltReference {
   std::vector<double> pedal_change_;                   // the pedal model's Δa_x per MPC step
   VestibularState felt_state_;                         // the car driver's, at the loop rate
   VestibularState felt_before_;                        // … at the start of the present tick
-  VestibularInput input_;                              // (f − f_rest, ω) at the head, last tick
+  VestibularState car_state_, car_before_;             // the car driver's, never replaced
+  Eigen::VectorXd car_ref_;                            // car_felt() after a standstill
+  bool car_offset_active_ = false;
+  VestibularInput input_;  // (f − f_rest, ω) at the head, last tick
   vehicle::BicycleInputs last_inputs_;
   bool have_last_inputs_ = false;
   VestibularInput held_mean_ = VestibularInput::Zero();

@@ -39,16 +39,16 @@ ParameterValue choice(const std::string& c) {
 }
 }  // namespace
 
-// DISABLED (2026-12-23, first run): with the unit defaults (not the shipped configuration) the
-// topic path feels as the known drive (10.29 vs 10.27) but neither is much better than the model
-// (10.29 vs 10.27 + half the gap), and its 0.5 s prediction error is 2.05 against the model's 0.62:
-// to be explained (issue 29). With the shipped configuration eval measures the opposite
-// (docs/results/prediction.md). Measured again on 2026-12-24 after the preview's continuation and
-// the pedal observer's timing were fixed: the same figures (10.29, 10.27; 2.05 against 0.62).
-TEST(MpcPrediction, DISABLED_ThePreviewTopicsPathGivesWhatTheKnownDriveGives) {
-  // GIVEN step-brake, the MPC once with the whole drive known (reference_method preview, eval only)
-  // and once fed the drive's own 1.5 s preview through the engine, as `sim --preview` publishes it
-  const auto drive = vehicle::generate_scenario("step-brake", 100.0);
+// On the double lane change, where the car's future is what matters (the lateral channels). It ran
+// on step-brake until 2026-12-24 and was disabled: there the known future buys little (10.27
+// against the model's 10.32) and the prediction error compared the reference with what the car's
+// driver feels although, after the stop, the reference starts from the platform driver's state
+// (MpcPrediction.AfterTheCarStandsStillThePredictionIsJudgedAgainstTheCarDriversOwnState).
+TEST(MpcPrediction, ThePreviewTopicsPathGivesWhatTheKnownDriveGives) {
+  // GIVEN the double lane change, the MPC once with the whole drive known (reference_method
+  // preview, eval only) and once fed the drive's own 1.5 s preview through the engine, as
+  // `sim --preview` publishes it
+  const auto drive = vehicle::generate_scenario("double-lane-change", 100.0);
   const auto known = run(drive, {{"reference_method", choice("preview")}}, 0.0);
   const auto topic = run(drive, {}, 1.5);
   const auto model = run(drive, {}, 0.0);
@@ -65,6 +65,26 @@ TEST(MpcPrediction, DISABLED_ThePreviewTopicsPathGivesWhatTheKnownDriveGives) {
   EXPECT_EQ(topic.prediction_error[3].samples, 0u);  // 2 s: beyond the 1.5 s horizon
   EXPECT_EQ(topic.violations, 0);
   EXPECT_EQ(topic.limiter_active_samples, 0);
+}
+
+TEST(MpcPrediction, AfterTheCarStandsStillThePredictionIsJudgedAgainstTheCarDriversOwnState) {
+  // GIVEN step-brake (to a standstill, where the MPC's reference starts from the platform driver's
+  // vestibular state from then on) with the whole drive known and no engage fade (the fade feeds the
+  // MPC a faded past that the car's driver did not feel)
+  const auto drive = vehicle::generate_scenario("step-brake", 100.0);
+  evaluation::EvaluationSettings s;
+  s.engine.engage_time_s = 0.0;
+  const auto known =
+      evaluation::evaluate(drive, configured_mpc(s.context, {{"reference_method", choice("preview")}}), s);
+  // THEN what it predicts the car's driver to feel 0.25 and 0.5 s ahead is what the evaluator's
+  // linear vestibular model of the car's driver then feels: the same model on the same inputs from
+  // the same state, to rounding. (Against the reference's own start after the stop: 2.3 and 2.0
+  // thresholds RMS.)
+  ASSERT_GE(known.prediction_error.size(), 2u);
+  for (std::size_t j = 0; j < 2; ++j) {
+    EXPECT_GT(known.prediction_error[j].samples, 100u);
+    EXPECT_LT(known.prediction_error[j].felt_rmse, 1e-6) << known.prediction_error[j].ahead_s << " s ahead";
+  }
 }
 
 TEST(MpcPrediction, WithoutAnySourceTheMpcIsTheMpcWithoutPrediction) {
