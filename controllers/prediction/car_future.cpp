@@ -63,6 +63,7 @@ void CarFuture::reset() {
   arrival_ = verdict_ = PreviewVerdict::kNone;
   preview_weight_ = pedal_weight_ = 0.0;
   present_stamp_ns_ = 0;
+  witness_next_ = witness_count_ = 0;
 }
 
 PreviewVerdict CarFuture::judge(const VehiclePreview& p, const VehicleSample& present, std::int64_t stamp_ns,
@@ -93,10 +94,46 @@ PreviewVerdict CarFuture::judge(const VehiclePreview& p, const VehicleSample& pr
   }
   const double tf = settings_.preview_force_tolerance_m_s2 + settings_.preview_force_allowance_m_s3 * lead;
   const double tw = settings_.preview_rate_tolerance_rad_s + settings_.preview_rate_allowance_rad_s2 * lead;
-  if ((f - present.specific_force).cwiseAbs().maxCoeff() > tf ||
-      (w - present.angular_velocity).cwiseAbs().maxCoeff() > tw)
+  if (((f - present.specific_force).cwiseAbs().maxCoeff() > tf ||
+       (w - present.angular_velocity).cwiseAbs().maxCoeff() > tw) &&
+      !vouched_for(present, stamp_ns))
     return PreviewVerdict::kInconsistent;
   return PreviewVerdict::kUsed;
+}
+
+// The newest preview used that reaches the present (its first point at or before it, its last
+// remembered one at or after) predicted the present within the tolerances, with no allowance: the
+// source has just told the truth about now. A source that starts to lie is believed for at most
+// one first point's lead (sim: 0.05 s): by then its lie is the newest witness, and it is wrong.
+bool CarFuture::vouched_for(const VehicleSample& present, std::int64_t stamp_ns) const {
+  for (std::size_t n = 0; n < witness_count_; ++n) {
+    const Witness& w = witnesses_[(witness_next_ + kWitnesses - 1 - n) % kWitnesses];
+    const double age = static_cast<double>(stamp_ns - w.stamp_ns) * 1e-9;
+    if (w.count == 0 || age < w.dt_s[0] - 1e-6 || age > w.dt_s[w.count - 1] + 1e-6) continue;  // stamps in ns
+    std::size_t i = 0;
+    while (i + 2 < w.count && w.dt_s[i + 1] < age) ++i;
+    const std::size_t j = std::min(i + 1, w.count - 1);
+    const double span = w.dt_s[j] - w.dt_s[i];
+    const double u = span > 0.0 ? std::clamp((age - w.dt_s[i]) / span, 0.0, 1.0) : 0.0;
+    const Eigen::Vector3d f = (1.0 - u) * w.force[i] + u * w.force[j];
+    const Eigen::Vector3d r = (1.0 - u) * w.rate[i] + u * w.rate[j];
+    return (f - present.specific_force).cwiseAbs().maxCoeff() <= settings_.preview_force_tolerance_m_s2 &&
+           (r - present.angular_velocity).cwiseAbs().maxCoeff() <= settings_.preview_rate_tolerance_rad_s;
+  }
+  return false;
+}
+
+void CarFuture::remember(const VehiclePreview& p) {
+  Witness& w = witnesses_[witness_next_];
+  w.stamp_ns = p.stamp_ns;
+  w.count = std::min<std::size_t>({static_cast<std::size_t>(p.count), kWitnessPoints, kMaxPreviewSamples});
+  for (std::size_t i = 0; i < w.count; ++i) {
+    w.dt_s[i] = p.samples[i].dt_s;
+    w.force[i] = p.samples[i].specific_force;
+    w.rate[i] = p.samples[i].angular_velocity;
+  }
+  witness_next_ = (witness_next_ + 1) % kWitnesses;
+  witness_count_ = std::min(witness_count_ + 1, kWitnesses);
 }
 
 void CarFuture::observe(const VehicleSample& present, const FutureView& view) {
@@ -119,6 +156,7 @@ void CarFuture::observe(const VehicleSample& present, const FutureView& view) {
       if (arrival_ == PreviewVerdict::kUsed) {
         preview_ = p;
         have_preview_ = true;
+        remember(p);
       }
     }
     v = arrival_;

@@ -113,6 +113,23 @@ class CarFuture {
                        std::uint64_t sequence) const;
   PreviewEnd fill_preview(const FeltInput& now, double weight, Eigen::Ref<Matrix6X> out, const FeltInput& mean,
                           double mean_gain) const;
+  bool vouched_for(const VehicleSample& present, std::int64_t stamp_ns) const;
+  void remember(const VehiclePreview& p);
+
+  // What the previews used lately said about the next moments: their first points (up to
+  // kWitnessPoints), newest last. A new preview whose first point the start check cannot vouch for
+  // (the drive changes faster over that point's lead than the allowance: a stop, a bump) is used
+  // when the newest of them that reaches the present predicted it within the tolerances
+  // (docs/design/prediction.md#the-simulators-preview).
+  static constexpr std::size_t kWitnessPoints = 8, kWitnesses = 16;
+  struct Witness {
+    std::int64_t stamp_ns = 0;
+    std::size_t count = 0;
+    std::array<double, kWitnessPoints> dt_s{};
+    std::array<Eigen::Vector3d, kWitnessPoints> force, rate;
+  };
+  std::array<Witness, kWitnesses> witnesses_;
+  std::size_t witness_next_ = 0, witness_count_ = 0;
 
   PredictionSettings settings_;
   double dt_ = 0.01;

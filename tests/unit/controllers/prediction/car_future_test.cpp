@@ -172,18 +172,12 @@ TEST(CarFuture, AnImplausiblePreviewIsRefused) {
   EXPECT_EQ(run.dut.preview_verdicts()[static_cast<std::size_t>(PreviewVerdict::kImplausible)], 3u);
 }
 
-// DISABLED (2026-12-23; diagnosed 2026-12-24): the start check refuses true previews where the
-// drive changes faster over the first point's 0.05 s lead than the allowance (20 m/s³, 0.5 rad/s²):
-// bumpy-road's heave (f_z changes by more than 2.5 m/s² over 0.05 s on 257 ticks, pitch rate on 6),
-// and the stop on step-brake, thesis-lane-change-brake, thesis-accelerate-lane-change-brake and
-// mixed-drive (f_x to 0 within the lead at the stop: 4-7 ticks). A wider allowance lets a
-// lie of that size through; accepting a preview that continues the last one used (tried
-// 2026-12-24) cut the refusals to 2-3 but let MpcPrediction.APreviewThatLies... through. The
-// preview flickers there (eval bumpy-road: 264 of 2001 previews inconsistent). Allowing f_z by the
-// present's own rate of change (its envelope over 1 s, ×1.5; tried 2026-12-24) passed bumpy-road's
-// heave (6 pitch-rate ticks left) but moved its gap closed by −0.02…+0.01 (0.5 s preview 0.11 →
-// 0.10, 1.5 s 0.59 → 0.60, 4 s with a 4 s horizon 0.45 → 0.43): not kept. Open: the stop (issue 29).
-TEST(CarFuture, DISABLED_EveryBuiltInDrivesOwnPreviewIsConsistentWithIt) {
+// The start check alone refused true previews where the drive changes faster over the first
+// point's 0.05 s lead than the allowance (20 m/s³, 0.5 rad/s²): bumpy-road's heave (257 ticks) and
+// the stop of five drives (4-7 ticks each); disabled from 2026-12-23 to 2026-12-24. A wider
+// allowance lets a lie of that size through. What passes them: the source's own witness, the
+// newest preview used that reaches the present predicted it (CarFuture::vouched_for).
+TEST(CarFuture, EveryBuiltInDrivesOwnPreviewIsConsistentWithIt) {
   // The tolerance must let a true preview through on every built-in drive (bumps, the brake's
   // onset, the stop), or the preview would flicker off exactly where it pays.
   for (const auto& s : vehicle::builtin_scenarios()) {
@@ -197,4 +191,26 @@ TEST(CarFuture, DISABLED_EveryBuiltInDrivesOwnPreviewIsConsistentWithIt) {
     }
     EXPECT_EQ(refused, 0u) << s.name;
   }
+}
+
+TEST(CarFuture, ASourceThatStartsToLieIsBelievedForOneFirstPointsLeadAtMost) {
+  // GIVEN step-brake with its own preview (points every 0.05 s) until t = 1.5 s, mid-brake, and from
+  // then on a lie: the future of the cruise before the brake (its first point f_x = 0 against the
+  // present's −7.8 m/s², beyond the start check's 1.5 + 20 × 0.05 m/s²)
+  PreviewRun run;
+  const std::size_t lie_from = 150;
+  std::size_t used_lies = 0, refused_after_lead = 0;
+  for (std::size_t k = 0; k < lie_from + 100; ++k) {
+    auto p = run.preview(k, 2.0);
+    if (k >= lie_from) p = prediction::preview_of_drive(run.drive, 0, 2.0, 0.05, k + 1, stamp(run.drive[k].t));
+    run.tick(k, &p);
+    if (k < lie_from) continue;
+    used_lies += run.dut.preview_verdict() == PreviewVerdict::kUsed;
+    refused_after_lead += k >= lie_from + 5 && run.dut.preview_verdict() == PreviewVerdict::kInconsistent;
+  }
+  // THEN the true previews that reached the present vouch for the lie over the first point's lead
+  // (5 ticks) at most; from then on the newest witness is the lie, wrong about the present, and
+  // every lie is refused
+  EXPECT_LE(used_lies, 5u);
+  EXPECT_EQ(refused_after_lead, 95u);
 }
