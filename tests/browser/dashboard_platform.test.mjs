@@ -5,7 +5,7 @@
 // in which order), zero axe-core violations in both themes with text alternatives for the charts
 // and the 3-D view, and the wall/operator view readable from 3 m. Also measures the page's weight,
 // its load times and its CPU cost in Chromium at the stream's 25 frames/s (printed as measurements,
-// never asserted).
+// never asserted; what is asserted there is a count: every chart redrawn once per three frames).
 //
 //   OTOLITH_BINARY=build/otolith OTOLITH_WEB_MODULES=build/web/node_modules OTOLITH_SOURCE_DIR=$PWD \
 //   node --test tests/browser/dashboard_platform.test.mjs
@@ -296,24 +296,54 @@ describe('dashboard: 3-D platform and limit usage', { skip, timeout: 260000 }, (
     const cdp = page.cdp;
     await cdp.send('Performance.enable');
     const metric = async () => Object.fromEntries((await cdp.send('Performance.getMetrics')).metrics.map((m) => [m.name, m.value]));
+    // CPU time of the renderers and the GPU process (software GL renders there): TaskDuration is the
+    // main thread's busy wall time, which a loaded machine stretches by preempting it.
+    const sys = await browser.newBrowserCDPSession();
+    const cpu = async () => {
+      const out = { renderer: 0, gpu: 0 };
+      for (const p of (await sys.send('SystemInfo.getProcessInfo')).processInfo) {
+        if (p.type === 'renderer') out.renderer += p.cpuTime;
+        if (p.type === 'GPU') out.gpu += p.cpuTime;
+      }
+      return out;
+    };
+    // Every chart's redraws, counted.
+    await page.evaluate(() => {
+      window.__draws = window.otolith.charts.map(() => 0);
+      window.otolith.charts.forEach((c, i) => c.u.hooks.draw.push(() => { window.__draws[i]++; }));
+    });
     const f0 = await page.evaluate(() => window.otolithFrames);
+    const d0 = await page.evaluate(() => window.__draws.slice());
+    const c0 = await cpu();
     const a = await metric();
     await page.waitForTimeout(10000);
     const b = await metric();
+    const c1 = await cpu();
     const f1 = await page.evaluate(() => window.otolithFrames);
+    const d1 = await page.evaluate(() => window.__draws.slice());
+    const load = fs.readFileSync('/proc/loadavg', 'utf8').split(' ').slice(0, 3).map(Number);
     const wall = b.Timestamp - a.Timestamp;
+    const draws = d1.map((v, i) => v - d0[i]);
     const out = {
       page_bytes: bytes, by_url: byUrl,
       frames_per_s: (f1 - f0) / wall,
       task_s_per_s: (b.TaskDuration - a.TaskDuration) / wall,
       script_s_per_s: (b.ScriptDuration - a.ScriptDuration) / wall,
       layout_s_per_s: (b.LayoutDuration - a.LayoutDuration) / wall,
+      renderer_cpu_core: (c1.renderer - c0.renderer) / wall,
+      gpu_cpu_core: (c1.gpu - c0.gpu) / wall,
+      chart_redraws_per_s_min: Math.min(...draws) / wall,
       js_heap_mb: b.JSHeapUsedSize / 1e6,
+      load_average: load,
     };
     fs.mkdirSync(artifacts, { recursive: true });
     fs.writeFileSync(path.join(artifacts, 'dashboard-cost.json'), JSON.stringify(out, null, 1));
     console.log('# dashboard cost: ' + JSON.stringify(out));
     assert.ok(out.frames_per_s > 15, `frames arrive (${out.frames_per_s}/s)`);
+    // The page draws every second frame (main.js): every chart (all twelve are within reach of the
+    // 1366×768 view) is redrawn at least once for every three frames received, a count.
+    const frames = f1 - f0;
+    draws.forEach((n, i) => assert.ok(n >= Math.floor(frames / 3), `chart ${i} redrawn ${n} times for ${frames} frames`));
     assert.deepEqual(errors, []);
   });
 });

@@ -5,7 +5,7 @@
 // raises an event (and its end another), shows in the header and a banner, and colours the signal
 // on the charts that show it (its threshold line, the time it held shaded).
 import { $, state } from './state.js';
-import { fixed } from './format.js';
+import { fixed, setText } from './format.js';
 import { logEvent } from './events.js';
 import { catalogue } from './signals.js';
 
@@ -22,11 +22,16 @@ export function normalise(r) {
   out.name = typeof r.name === 'string' && r.name ? r.name : r.signal + (above ? ' > ' + r.above : ' < ' + r.below);
   return out;
 }
+// Normalised once per configuration (they are read at every frame).
+let fileRules = { config: undefined, list: [] };
 export function serverRules() {
-  const list = (state.config && Array.isArray(state.config.alerts)) ? state.config.alerts : [];
-  const out = [];
-  for (const r of list) { try { out.push(Object.assign(normalise(r), { from: 'file' })); } catch (e) { /* the server validated them */ } }
-  return out;
+  if (fileRules.config !== state.config) {
+    const list = (state.config && Array.isArray(state.config.alerts)) ? state.config.alerts : [];
+    const out = [];
+    for (const r of list) { try { out.push(Object.assign(normalise(r), { from: 'file' })); } catch (e) { /* the server validated them */ } }
+    fileRules = { config: state.config, list: out };
+  }
+  return fileRules.list.slice();
 }
 export function pageRules() { return mine.map((r) => ({ name: r.name, signal: r.signal, above: r.above, below: r.below, for_s: r.for_s })); }
 export function setPageRules(list) {
@@ -64,10 +69,12 @@ export function evaluateAlerts(h) {
     if (s.active) active.push(r.name);
   }
   state.alerts = active;
+  // Written only when changed: a write to the page at every frame would make the browser run its
+  // style, layout and paint at the stream's rate, between the page's own redraws (main.js).
   const badge = $('alert-badge');
-  badge.hidden = !active.length;
-  badge.textContent = 'ALERT ' + active.length;
-  badge.title = active.join('\n');
+  if (badge.hidden !== !active.length) badge.hidden = !active.length;
+  setText(badge, 'ALERT ' + active.length);
+  if (badge.title !== active.join('\n')) badge.title = active.join('\n');
 }
 
 // The rules on `path` (for the charts that draw `path`).

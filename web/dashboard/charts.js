@@ -9,7 +9,22 @@ import { catalogue } from './signals.js';
 import { holds, rulesOn } from './alerts.js';
 import { EVENT_COLORS } from './events.js';
 
-const CHART_INTERVAL_MS = 80;    // redraw the charts at most this often (they cost the most)
+// The live views are drawn together at most this often (main.js): with the stream's 25 frames a
+// second, every second frame (12.5 a second); a late animation frame still leaves every chart
+// above 10 redraws a second.
+export const RENDER_INTERVAL_MS = 70;
+const CHART_MIN_MS = RENDER_INTERVAL_MS - 17;   // the charts' own bound (a replay steps at 60 Hz): one animation frame's slack
+
+// A chart out of view (scrolled away, or its panel hidden) is not redrawn: its data are kept
+// current (c.data) and it is drawn as soon as it comes within 200 px of the view.
+const inView = typeof IntersectionObserver === 'function' ? new IntersectionObserver((entries) => {
+  for (const e of entries) {
+    const c = charts.find((x) => x.el === e.target);
+    if (!c) continue;
+    c.visible = e.isIntersecting;
+    if (c.visible && !state.paused) setChartData(c, false);
+  }
+}, { rootMargin: '200px' }) : null;
 
 export const charts = [];   // {u, kind, index, el, title, data}
 // The history the charts draw: the live one, or a replay (timeline.js).
@@ -40,6 +55,18 @@ export function tickText(u, vals) {
   const exact = (v) => Math.abs(v * Math.pow(10, d) - Math.round(v * Math.pow(10, d))) < 1e-6 * Math.pow(10, d);
   while (d < 4 && !vals.every(exact)) d++;
   return vals.map((v) => fixed(v, d));
+}
+
+// A constant series (a threshold, a limit) as the one straight line uPlot's linear path builder
+// makes of it point by point (thousands of points a redraw, 24 such series on the page).
+export function levelPath(u, sidx, i0, i1) {
+  const t = u.data[0], y = u.data[sidx];
+  if (i0 === null || i1 === null || i0 === undefined || i1 === undefined || !y || typeof y[i0] !== 'number') return null;
+  const py = u.valToPos(y[i0], 'y', true);
+  const stroke = new Path2D();
+  stroke.moveTo(u.valToPos(t[i0], 'x', true), py);
+  stroke.lineTo(u.valToPos(t[i1], 'x', true), py);
+  return { stroke: stroke, fill: null, clip: null, band: null, gaps: null, flags: 0 };
 }
 
 function symmetricRange(minHalf) {
@@ -247,7 +274,9 @@ function makeChart(container, title, unit, series, yRange, kind, index) {
   const entries = u.root.querySelectorAll('.u-legend .u-series');
   for (const e of entries) if (/^\s*(min|−threshold)/.test(e.textContent)) e.style.display = 'none';
   u.over.addEventListener('dblclick', () => { if (state.paused) zoomTo(null, null); });
+  c.visible = true;
   charts.push(c);
+  if (inView) inView.observe(el);
   return u;
 }
 
@@ -325,6 +354,7 @@ export function makeCustomChart(container, paths, id) {
 export function removeChart(c) {
   const i = charts.indexOf(c);
   if (i >= 0) charts.splice(i, 1);
+  if (inView) inView.unobserve(c.el);
   c.u.destroy();
   c.el.remove();
 }
@@ -332,7 +362,7 @@ export function removeChart(c) {
 export function buildCharts() {
   const force = $('charts-force'), rot = $('charts-rotation'), cmd = $('charts-command');
   const names = ['x', 'y', 'z'];
-  const thresholdStyle = { stroke: '#c77700', width: 1, dash: [2, 3] };
+  const thresholdStyle = { stroke: '#c77700', width: 1, dash: [2, 3], paths: levelPath };
   for (let i = 0; i < 3; i++) {
     makeChart(force, 'f' + names[i], 'm/s²', [
       { label: 'car', stroke: COLORS.car },
@@ -354,8 +384,8 @@ export function buildCharts() {
     const unit = isAngle(dof) ? 'deg' : 'm';
     makeChart(cmd, dof, unit, [
       { label: 'command', stroke: COLORS.command },
-      { label: 'limits', stroke: COLORS.limit, width: 1, dash: [5, 4], value: () => '' },
-      { label: 'min', stroke: COLORS.limit, width: 1, dash: [5, 4] },
+      { label: 'limits', stroke: COLORS.limit, width: 1, dash: [5, 4], value: () => '', paths: levelPath },
+      { label: 'min', stroke: COLORS.limit, width: 1, dash: [5, 4], paths: levelPath },
     ], paddedRange(isAngle(dof) ? 1 : 0.01), 'command', i);
   }
   // An event (a marker above all) shows on the charts at once, paused ones too.
@@ -383,26 +413,37 @@ function constant(v, n) {
   a.fill(v);
   return a;
 }
+// The constant columns (thresholds, limits) of a live chart, kept and resized rather than made
+// anew at every redraw (24 columns of up to 4,500 values, 12 times a second).
+function constantOf(c, k, v, n) {
+  if (!c.consts) c.consts = [];
+  let a = c.consts[k];
+  if (!a || a[0] !== v) a = c.consts[k] = constant(v, n);
+  else if (a.length > n) a.length = n;
+  else while (a.length < n) a.push(v);
+  return a;
+}
 
 // The data of one chart; copies while paused (the live buffers keep growing underneath).
 function chartData(c, copy) {
   const buf = source.buf;
   const n = buf.t.length;
   const cp = (a) => (copy ? a.slice() : a);
+  const k = (i, v) => (copy ? constant(v, n) : constantOf(c, i, v, n));
   if (c.kind === 'force') {
-    return [cp(buf.t), cp(buf.carF[c.index]), cp(buf.platF[c.index]), constant(thresholds().f[c.index], n),
-      constant(-thresholds().f[c.index], n), cp(buf.cueF[c.index])];
+    return [cp(buf.t), cp(buf.carF[c.index]), cp(buf.platF[c.index]), k(0, thresholds().f[c.index]),
+      k(1, -thresholds().f[c.index]), cp(buf.cueF[c.index])];
   }
   if (c.kind === 'rotation') {
-    return [cp(buf.t), cp(buf.carW[c.index]), cp(buf.platW[c.index]), constant(thresholds().w[c.index], n),
-      constant(-thresholds().w[c.index], n), cp(buf.cueW[c.index])];
+    return [cp(buf.t), cp(buf.carW[c.index]), cp(buf.platW[c.index]), k(0, thresholds().w[c.index]),
+      k(1, -thresholds().w[c.index]), cp(buf.cueW[c.index])];
   }
   if (c.kind === 'custom') {
     const cols = source.signals.cols;
     return [cp(buf.t)].concat(c.paths.map((p) => (cols.has(p) ? cp(cols.get(p)) : constant(null, n))));
   }
   const lim = limitOf(DOFS[c.index]);
-  return [cp(buf.t), cp(buf.pose[c.index]), constant(lim ? lim.max : null, n), constant(lim ? lim.min : null, n)];
+  return [cp(buf.t), cp(buf.pose[c.index]), k(0, lim ? lim.max : null), k(1, lim ? lim.min : null)];
 }
 function setChartData(c, copy) {
   const d = chartData(c, copy);
@@ -412,15 +453,18 @@ function setChartData(c, copy) {
 }
 
 let lastChartDraw = 0;
-// Redraws the live charts unless paused or drawn less than CHART_INTERVAL_MS ago (false then).
+// Redraws the live charts in view unless paused or drawn less than CHART_MIN_MS ago (false then);
+// those out of view get their data only.
 export function drawCharts(now) {
   if (state.paused) return true;
-  if (now - lastChartDraw < CHART_INTERVAL_MS) return false;
+  if (now - lastChartDraw < CHART_MIN_MS) return false;
   lastChartDraw = now;
-  for (const c of charts) setChartData(c, false);
+  for (const c of charts) {
+    if (c.visible) setChartData(c, false);
+    else c.data = chartData(c, false);
+  }
   return true;
 }
-export const CHART_INTERVAL = CHART_INTERVAL_MS;
 // Redraws the charts now (a seek, a new source), whenever they were drawn last.
 export function redrawCharts() {
   lastChartDraw = 0;

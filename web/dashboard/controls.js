@@ -2,7 +2,7 @@
 // timing, engage and park, the algorithm (switched bumplessly), the pose in numbers; the keyboard.
 import { $, DOFS, MODES, RAD2DEG, TAKEOVER_SHOWN_S, WINDOWS_S, state } from './state.js';
 import { api, errorText, showMessage } from './api.js';
-import { at, clock, fixed, fmt, fmtUs, num } from './format.js';
+import { at, clock, fixed, fmt, fmtUs, num, setText } from './format.js';
 import { inputTimeout } from './events.js';
 import { setPaused, setWindow } from './charts.js';
 import { configDirty, renderConfig, setConfigMessage } from './config.js';
@@ -10,12 +10,18 @@ import { refreshSessions } from './sessions.js';
 
 const LIMITER_HOLD_MS = 1000;    // the limiter banner stays this long after the limiter last acted
 
+// Every frame, rendered or not (the page draws at most RENDER_INTERVAL_MS apart, main.js): the
+// limiter's banner holds for LIMITER_HOLD_MS after any frame in which it acted.
+export function noteFrame(f) {
+  if (f.limiter_active) state.limiterUntil = performance.now() + LIMITER_HOLD_MS;
+}
+
 export function renderHeader(f) {
   const mode = MODES.indexOf(f.mode) >= 0 ? f.mode : 'unknown';
   const modeEl = $('mode');
   const live = state.conn === 'live';
   // Only a live stream may claim a mode: otherwise the last known one is given as such.
-  modeEl.textContent = live ? (f.mode || '—') : 'UNKNOWN';
+  setText(modeEl, live ? (f.mode || '—') : 'UNKNOWN');
   modeEl.className = 'mode mode-' + (live ? mode.toLowerCase() : 'unknown');
   modeEl.title = live ? 'Server mode' : 'No live data: last known mode ' + (f.mode || '—') +
     (state.lastFrameWall ? ' at ' + clock(state.lastFrameWall) : '');
@@ -27,11 +33,11 @@ export function renderHeader(f) {
   const age = num(input.age_s);
   const ageEl = $('input-age');
   // A negative age means no input has arrived yet.
-  ageEl.textContent = age === null ? '—' : age < 0 ? 'none' :
-    (age < 1 ? (age * 1000).toFixed(0) + ' ms' : age.toFixed(1) + ' s');
+  setText(ageEl, age === null ? '—' : age < 0 ? 'none' :
+    (age < 1 ? (age * 1000).toFixed(0) + ' ms' : age.toFixed(1) + ' s'));
   ageEl.className = age !== null && (age < 0 || age > inputTimeout()) ? 'warn' : '';
-  $('input-rate').textContent = num(input.rate_hz) === null ? '' : '@ ' + input.rate_hz.toFixed(0) + ' Hz';
-  $('input-rejected').textContent = input.rejected ? ' · ' + input.rejected + ' rejected' : '';
+  setText($('input-rate'), num(input.rate_hz) === null ? '' : '@ ' + input.rate_hz.toFixed(0) + ' Hz');
+  setText($('input-rejected'), input.rejected ? ' · ' + input.rejected + ' rejected' : '');
   // One vehicle is followed; another live publisher on the topic is ignored, and shown here.
   const foreign = $('foreign-badge');
   foreign.hidden = input.foreign_publisher !== true;
@@ -46,12 +52,12 @@ export function renderHeader(f) {
     const w = pred.weights || {};
     const share = pred.source === 'preview' ? w.preview : pred.source === 'route' ? w.route :
       pred.source === 'pedals' ? w.pedals : null;
-    predEl.textContent = pred.source + (share !== null && share !== undefined && share < 0.995 ? ' ' + Math.round(share * 100) + '%' : '');
+    setText(predEl, pred.source + (share !== null && share !== undefined && share < 0.995 ? ' ' + Math.round(share * 100) + '%' : ''));
     predEl.title = 'preview ' + (pred.preview || 'none') + ', weight ' + fmt(w.preview, 2) + '; route confidence ' +
       fmt(pred.route_confidence, 2) + ' (' + (pred.route_laps || 0) + ' laps); pedals ' + fmt(w.pedals, 2) +
       (pred.driver_input ? ' (DriverInput fresh)' : ' (no DriverInput)');
   } else {
-    predEl.textContent = '—';
+    setText(predEl, '—');
     predEl.title = 'the active algorithm does not predict the car';
   }
   const taken = $('takeover-badge'), lt = input.last_takeover;
@@ -60,15 +66,14 @@ export function renderHeader(f) {
     taken.title = 'Following ' + lt.to + ' for ' + lt.age_s.toFixed(0) + ' s (was ' + lt.from + '; ' +
       (lt.by === 'operator' ? 'chosen by an operator' : 'by the takeover policy ' + (input.takeover_policy || '?')) + ')';
   const timing = f.timing || {};
-  $('jitter').textContent = fmtUs(timing.period_jitter_p99_us);
-  $('step').textContent = fmtUs(timing.step_p99_us);
-  $('server-time').textContent = fmt(f.t, 1) + ' s';
+  setText($('jitter'), fmtUs(timing.period_jitter_p99_us));
+  setText($('step'), fmtUs(timing.step_p99_us));
+  setText($('server-time'), fmt(f.t, 1) + ' s');
 
-  if (f.limiter_active) state.limiterUntil = performance.now() + LIMITER_HOLD_MS;
   $('limiter-badge').hidden = !f.limiter_active;
   $('blending-badge').hidden = !(f.switching || f.blending);
   const lim = $('limiter');
-  lim.textContent = f.limiter_active ? 'limiter ACTIVE' : 'limiter off';
+  setText(lim, f.limiter_active ? 'limiter ACTIVE' : 'limiter off');
   lim.className = 'limiter ' + (f.limiter_active ? 'limiter-on' : 'limiter-off');
 
   if (f.algorithm && f.algorithm !== state.active) setActiveAlgorithm(f.algorithm);
@@ -84,7 +89,7 @@ export function renderHeader(f) {
     const v = at(pose, i);
     parts.push(DOFS[i] + ' ' + (v === null ? '—' : (i >= 3 ? fixed(v * RAD2DEG, 1) + '°' : fixed(v * 100, 1) + ' cm')));
   }
-  $('pose-text').textContent = parts.join('  ');
+  setText($('pose-text'), parts.join('  '));
 }
 
 // The buttons and selector as the link and the mode allow (called by the stream's state check).

@@ -24,3 +24,8 @@ export function escapeHtml(s) {
 }
 export function num(v) { return typeof v === 'number' && isFinite(v) ? v : null; }
 export function at(a, i) { return Array.isArray(a) ? num(a[i]) : null; }
+// Sets an element's text only when it changed: assigning textContent replaces the text node even
+// when the text is the same, and costs the page a style, layout and text-shaping pass.
+export function setText(el, text) {
+  if (el.textContent !== text) el.textContent = text;
+}

@@ -5,8 +5,8 @@ import { $, state } from './state.js';
 import { api } from './api.js';
 import { frameEvents, logEvent, renderEvents } from './events.js';
 import { append, clearHistory } from './history.js';
-import { buildCharts, drawCharts, CHART_INTERVAL } from './charts.js';
-import { renderControls, renderHeader, loadAlgorithms, startControls } from './controls.js';
+import { buildCharts, drawCharts, RENDER_INTERVAL_MS } from './charts.js';
+import { noteFrame, renderControls, renderHeader, loadAlgorithms, startControls } from './controls.js';
 import { buildUsage, describePlatform, drawPlatform, renderUsage, sizeCanvas } from './platform.js';
 import { followConfig, loadConfig, renderConfigControls, startConfig } from './config.js';
 import { refreshSessions, startSessions } from './sessions.js';
@@ -23,33 +23,43 @@ import { evaluateAlerts, renderRules, startAlerts } from './alerts.js';
 import { live } from './history.js';
 import { on } from './state.js';
 
+// The live views (header, tables, the three 2-D views, the charts, the 3-D view) are drawn
+// together, in one animation frame at most every RENDER_INTERVAL_MS (charts.js): about 12 times a
+// second, so that every chart is redrawn at least 10 times a second, at half the stream's rate
+// (every frame redrawn cost the page most of a core with software GL). The frames in between are
+// still taken into the history, the events and the alerts (frame() below).
 let renderPending = false;
+let lastRender = -Infinity;
 function scheduleRender() {
   if (renderPending) return;
   renderPending = true;
-  requestAnimationFrame((now) => {
-    renderPending = false;
-    const f = state.last;
-    if (!f) return;
-    renderHeader(f);
-    renderWall(f);
-    renderDrives(f);
-    renderUsage(f);
-    drawPlatform();
-    if (!drawCharts(now)) {
-      // Charts were drawn too recently: make sure the latest frame is drawn soon.
-      setTimeout(scheduleRender, CHART_INTERVAL);
-    } else if (!view3dRequested) {
-      firstDrawn = true;
-      // The mode and the charts are on screen from this frame on: the 3-D view's bundle is
-      // fetched from the next animation frame, so that it never delays them.
-      requestAnimationFrame(loadView3d);
-    }
-  });
+  const wait = lastRender + RENDER_INTERVAL_MS - performance.now();
+  if (wait > 0) setTimeout(() => requestAnimationFrame(render), wait);
+  else requestAnimationFrame(render);
+}
+function render(now) {
+  renderPending = false;
+  lastRender = now;
+  const f = state.last;
+  if (!f) return;
+  renderHeader(f);
+  renderWall(f);
+  renderDrives(f);
+  renderUsage(f);
+  drawPlatform();
+  drawCharts(now);
+  if (state.view3d && state.view3d.update) state.view3d.update(now);
+  if (!view3dRequested) {
+    firstDrawn = true;
+    // The mode and the charts are on screen from this frame on: the 3-D view's bundle is
+    // fetched from the next animation frame, so that it never delays them.
+    requestAnimationFrame(loadView3d);
+  }
 }
 
 function frame(f, prev, prevAt) {
   frameEvents(f, prev, prevAt);
+  noteFrame(f);
   if (!append(f)) {   // the server restarted
     clearHistory();
     for (const e of state.events) e.t = null;   // the old clock: kept in the log, no longer on the charts

@@ -2,7 +2,7 @@
 // (position, velocity, acceleration; the session peak), the signed position usage with its
 // headroom, and three orthographic views of the commanded pose inside the workspace envelope.
 import { $, COLORS, DARK, DOFS, RAD2DEG, state } from './state.js';
-import { at, fixed, isAngle, num } from './format.js';
+import { at, fixed, isAngle, num, setText } from './format.js';
 
 const USAGE_HIGH = 0.95;         // at or above: a limit is (about to be) hit
 const USAGE_KINDS = ['position', 'velocity', 'acceleration'];
@@ -51,15 +51,15 @@ function renderPositionUsage(f) {
     const unit = ang ? '°' : ' cm';
     const show = (v) => (v === null ? '—' : fixed(v * k, 1) + unit);
     const cell = (name) => tr.querySelector('td.' + name);
-    cell('now').textContent = show(q);
+    setText(cell('now'), show(q));
     if (!l || q === null) continue;
-    cell('lim').textContent = '[' + show(l.min) + ', ' + show(l.max) + ']';
+    setText(cell('lim'), '[' + show(l.min) + ', ' + show(l.max) + ']');
     const used = q >= 0 ? q / l.max : -q / l.min;   // l.min < 0: negative on that side
     const usedText = fixed(used * 100, 0);
-    cell('used').textContent = (Number(usedText) > 0 ? '+' : '') + usedText + ' %';
-    cell('head').textContent = show(q >= 0 ? l.max - q : q - l.min);
+    setText(cell('used'), (Number(usedText) > 0 ? '+' : '') + usedText + ' %');
+    setText(cell('head'), show(q >= 0 ? l.max - q : q - l.min));
     const p = at(peak, i);
-    cell('peak').textContent = p === null ? '—' : fixed(p * 100, 0) + ' %';
+    setText(cell('peak'), p === null ? '—' : fixed(p * 100, 0) + ' %');
     tr.classList.toggle('high', Math.abs(used) >= USAGE_HIGH);
   }
 }
@@ -78,7 +78,7 @@ export function renderUsage(f) {
       c.fill.style.width = (uc * 100).toFixed(1) + '%';
       c.peak.style.left = (pc * 100).toFixed(1) + '%';
       c.peak.style.display = p === null ? 'none' : '';
-      c.val.textContent = u === null ? '—' : (u * 100).toFixed(0) + ' %';
+      setText(c.val, u === null ? '—' : (u * 100).toFixed(0) + ' %');
       const high = u !== null && u >= USAGE_HIGH;
       const peakHigh = p !== null && p >= USAGE_HIGH;
       c.cell.classList.toggle('high', high);

@@ -79,7 +79,7 @@ export function renderState() {
     state.conn === 'live' ? ['open', 'live'] : ['connecting', 'connecting…'];
   setConnection(pill[0], pill[1]);
   document.body.classList.toggle('offline', !live && state.everLive);
-  document.body.dataset.conn = state.conn;
+  if (document.body.dataset.conn !== state.conn) document.body.dataset.conn = state.conn;
   hooks.onState(live);
   const list = banners();
   const key = list.map((b) => b.kind + b.text).join('|');

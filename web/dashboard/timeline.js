@@ -12,6 +12,11 @@ const SCRUB_STEPS = 1000;
 const replay = { history: createHistory('replay'), rows: null, id: null, speed: 1, clock: 0, next: 0, running: false,
   frame: null, n: 0, lastNow: 0 };
 
+// The 3-D view draws latestFrame() when asked (view3d.js).
+function updateView3d(now) {
+  if (state.view3d && state.view3d.update) state.view3d.update(now);
+}
+
 // ---------------------------------------------------------------- pan and scrub
 
 function extent() {
@@ -83,6 +88,7 @@ function seek(t) {
   replay.n++;
   if (state.paused) setPaused(false);
   redrawCharts();
+  updateView3d();
   renderReplay();
 }
 
@@ -99,7 +105,7 @@ function step(now) {
       replay.next++;
       added = true;
     }
-    if (added) { replay.n++; drawCharts(now); }
+    if (added) { replay.n++; drawCharts(now); updateView3d(now); }
     if (replay.next >= rows.length) replay.running = false;
     renderReplay();
   }

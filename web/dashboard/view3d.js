@@ -1,12 +1,18 @@
 // The platform in 3-D (three.js): base,
 // the six legs of platform.kinematics coloured by their stroke usage, the moving platform with a
 // schematic cockpit, and the workspace envelope (the per-DOF translation box of platform.limits
-// around the neutral pose). Drawn only when a new frame has arrived, so at most at the stream's
-// 25 frames/s. Frames: docs/design/frames.md (x forward, y right, z down); three.js is y up.
+// around the neutral pose). Drawn when asked (view.update(): main.js at most 12.5 times a second, a
+// replay's steps), only when the pose or the legs' usage changed, the camera moved, and the view is
+// on screen; at most every MIN_INTERVAL_MS. Frames: docs/design/frames.md (x forward, y right, z down); three.js is y up.
 // Its own bundle (web/build.mjs), loaded by main.js after the live page is up; it is handed what it
 // draws (mountView3d's arguments) and imports nothing of the page.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+
+// Software GL (no GPU here, or a blocklisted one) renders the antialiased scene in the GPU
+// process: each picture costs. At most one every 60 ms: asked by main.js's redraws (70 ms and more
+// apart), it draws in their animation frame, the page's one lifecycle of that frame.
+const MIN_INTERVAL_MS = 60;
 
 // World (x fwd, y right, z down) → three.js (X right, Y up, Z backward): a proper rotation.
 const toThree = (v) => new THREE.Vector3(v[1], -v[2], -v[0]);
@@ -132,26 +138,56 @@ export function mountView3d({ host, info, config, latest }) {
   controls.enableDamping = false;
   controls.update();
   controls.saveState();
-  controls.addEventListener('change', () => { view.orbits++; redraw = true; });
-  renderer.domElement.addEventListener('dblclick', () => { controls.reset(); redraw = true; });
+  controls.addEventListener('change', () => { view.orbits++; redraw = true; requestAnimationFrame(draw); });
+  renderer.domElement.addEventListener('dblclick', () => { controls.reset(); redraw = true; requestAnimationFrame(draw); });
   view.orbits = 0;
   view.camera = () => camera.position.toArray();
   let redraw = false;
   size();
-  window.addEventListener('resize', size);
+  window.addEventListener('resize', () => { size(); redraw = true; update(); });
+
+  // On screen or not (scrolled away, the wall view): nothing is drawn while it is not.
+  let visible = true;
+  if (typeof IntersectionObserver === 'function') {
+    new IntersectionObserver((entries) => {
+      visible = entries[entries.length - 1].isIntersecting;
+      if (visible) { redraw = true; update(); }
+    }).observe(host);
+  }
 
   const up = new THREE.Vector3(0, 1, 0);
   let drawnFrame = -1;
-  function draw() {
-    requestAnimationFrame(draw);
+  let drawnKey = '';
+  let lastDraw = -Infinity;
+  let pending = false;
+  // Something may have changed: draw in an animation frame, MIN_INTERVAL_MS after the last picture;
+  // at once when called from one (`now`: its time) and the last picture is old enough.
+  function update(now) {
+    if (view.off) return;
+    if (typeof now === 'number' && performance.now() - lastDraw >= MIN_INTERVAL_MS) { draw(now); return; }
+    if (pending) return;
+    pending = true;
+    const wait = lastDraw + MIN_INTERVAL_MS - performance.now();
+    if (wait > 0) setTimeout(() => requestAnimationFrame(draw), wait);
+    else requestAnimationFrame(draw);
+  }
+  view.update = update;
+  function draw(now) {
+    pending = false;
     const { n, f } = latest();
-    if ((n === drawnFrame && !redraw) || !f || view.off) return;
+    if ((n === drawnFrame && !redraw) || !f || view.off || !visible) return;
     drawnFrame = n;
-    redraw = false;
     const pose = (f.command && f.command.pose) || [0, 0, 0, 0, 0, 0];
+    const usage = (f.legs && f.legs.usage && f.legs.usage.length) || [];
+    view.frameLegs = f.legs && f.legs.length ? f.legs.length.slice() : null;   // the server's, same frame
+    // The same pose and leg colours make the same picture: not drawn again (a parked platform).
+    const key = pose.join(',') + ';' + (Array.isArray(usage) ? usage.map((u) => (typeof u === 'number' ? u.toFixed(3) : '')).join(',') : '');
+    if (key === drawnKey && !redraw) return;
+    drawnKey = key;
+    redraw = false;
+    lastDraw = performance.now();
     const [x, y, z, roll, pitch, yaw] = pose.map((v) => (typeof v === 'number' && isFinite(v) ? v : 0));
     const origin = [b2p[0] + x, b2p[1] + y, b2p[2] + z];
-    const usage = (f.legs && f.legs.usage && f.legs.usage.length) || [];
     const lengths = [];
     for (let i = 0; i < 6; i++) {
       const r = rotate(kin.platform_joints_m[i], roll, pitch, yaw);
@@ -167,7 +203,6 @@ export function mountView3d({ host, info, config, latest }) {
       leg.material.color.copy(usageColor(typeof usage[i] === 'number' ? usage[i] : 0));
     }
     view.legLengths = lengths;
-    view.frameLegs = f.legs && f.legs.length ? f.legs.length.slice() : null;   // the server's, same frame
     view.pose = pose.slice();
     // The platform frame in three.js: the same rotation, conjugated by the axis map.
     top.position.copy(toThree(origin));
@@ -182,6 +217,6 @@ export function mountView3d({ host, info, config, latest }) {
   }
   view.ready = true;
   info.textContent = 'legs coloured by stroke used (green → red) · dashed: translation envelope of platform.limits · drag to orbit, wheel to zoom, double-click: back';
-  draw();
+  update();
   return view;
 }
