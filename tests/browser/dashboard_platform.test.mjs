@@ -5,7 +5,8 @@
 // in which order), zero axe-core violations in both themes with text alternatives for the charts
 // and the 3-D view, and the wall/operator view readable from 3 m. Also measures the page's weight,
 // its load times and its CPU cost in Chromium at the stream's 25 frames/s (printed as measurements,
-// never asserted; what is asserted there is a count: every chart redrawn once per three frames).
+// never asserted; what is asserted there is a count: every chart redrawn once per three frames), and
+// that a chart out of view is not redrawn until it is back.
 //
 //   OTOLITH_BINARY=build/otolith OTOLITH_WEB_MODULES=build/web/node_modules OTOLITH_SOURCE_DIR=$PWD \
 //   node --test tests/browser/dashboard_platform.test.mjs
@@ -344,6 +345,42 @@ describe('dashboard: 3-D platform and limit usage', { skip, timeout: 260000 }, (
     // 1366×768 view) is redrawn at least once for every three frames received, a count.
     const frames = f1 - f0;
     draws.forEach((n, i) => assert.ok(n >= Math.floor(frames / 3), `chart ${i} redrawn ${n} times for ${frames} frames`));
+    assert.deepEqual(errors, []);
+  });
+
+  test('a chart out of view is not redrawn, and is drawn at once when it is back in view', async () => {
+    await page.evaluate(() => {
+      window.__seen = window.otolith.charts.map(() => 0);
+      window.__drawnAt = window.otolith.charts.map(() => null);   // the newest frame's t at the chart's last redraw
+      window.otolith.charts.forEach((c, i) => c.u.hooks.draw.push(() => { window.__seen[i]++; window.__drawnAt[i] = window.otolith.buf.t.at(-1); }));
+      window.scrollTo(0, document.documentElement.scrollHeight);
+    });
+    await page.waitForTimeout(500);   // the IntersectionObserver reports
+    const away = await page.evaluate(() => window.otolith.charts.map((c) => {
+      const r = c.el.getBoundingClientRect();
+      return r.bottom < -200 || r.top > window.innerHeight + 200;
+    }));
+    assert.ok(away.filter((x) => x).length >= 3, `charts out of view at the bottom of the page: ${away}`);
+    const f0 = await page.evaluate(() => window.otolithFrames);
+    const d0 = await page.evaluate(() => window.__seen.slice());
+    await page.waitForFunction((f) => window.otolithFrames >= f + 50, f0, { timeout: 15000 });
+    const d1 = await page.evaluate(() => window.__seen.slice());
+    away.forEach((out, i) => {
+      if (out) assert.equal(d1[i] - d0[i], 0, `chart ${i} out of view, redrawn`);
+      else assert.ok(d1[i] - d0[i] >= 10, `chart ${i} in view, redrawn ${d1[i] - d0[i]} times for 50 frames`);
+    });
+    // Its data are kept (the live history's columns), and drawn as soon as it is back.
+    const i = away.indexOf(true);
+    const back = await page.evaluate((k) => {
+      const c = window.otolith.charts[k];
+      const stale = window.__drawnAt[k];
+      window.scrollTo(0, 0);
+      return { stale, kept: c.data[0].at(-1), t: window.otolith.buf.t.at(-1) };
+    }, i);
+    assert.equal(back.kept, back.t, 'the chart\'s data are the live history\'s');
+    assert.ok(back.t - back.stale >= 1.5, `the chart out of view kept its old picture (${back.stale} vs ${back.t})`);
+    await poll('the chart back in view drawn with the newest frames', 5000, () =>
+      page.evaluate(({ k, t }) => window.__drawnAt[k] >= t, { k: i, t: back.t }));
     assert.deepEqual(errors, []);
   });
 });
