@@ -30,7 +30,7 @@ describe('dashboard: motion controller', { skip, timeout: 170000 }, () => {
   let udpPort = 0;
 
   before(async () => {
-    const slot = await pickSlot([232, 233], [18446, 18447]);
+    const slot = await pickSlot([232, 209], [18446, 18447]);
     udpPort = slot.port + 100;
     server = new Server({ ...slot, scenario: 'slalom', extraYaml: 'drive:\n  ramp_fraction: 0.5\n  rearm_s: 0.5\n' });
     await server.start();
