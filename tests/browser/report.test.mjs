@@ -78,6 +78,16 @@ describe('eval report in a real browser', { skip, timeout: 90000 }, () => {
     assert.ok(json.results.some((r) => r.false_cues_specific_force > 0), 'the step brake makes force false cues to show');
   });
 
+  test('false cues while engaging: the ENGAGING counts of eval --json, by kind', async () => {
+    const cells = await page.evaluate(() => [...[...document.querySelectorAll('#scores tr')]
+      .find((r) => /false cues while engaging/.test(r.textContent)).cells].slice(1).map((c) => c.textContent));
+    assert.equal(cells.length, json.results.length);
+    for (const [i, r] of json.results.entries()) {
+      const by = r.false_cues_engaging_by_channel;
+      assert.equal(cells[i], `${by.f_x + by.f_y + by.f_z} / ${by.w_x + by.w_y + by.w_z}`, r.algorithm);
+    }
+  });
+
   test('a delay at the search bound is flagged, a measured one is not', async () => {
     const edges = [];
     for (const [i, r] of json.results.entries()) for (const [ch, m] of Object.entries(r.channels)) edges.push({ i, ch, edge: m.delay_at_window_edge === true });
