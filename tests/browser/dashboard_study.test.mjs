@@ -17,6 +17,24 @@ const skip = skipReason();
 const TH_F = [0.17, 0.17, 0.28];
 const TH_W = [3.0, 3.6, 2.6].map((d) => (d * Math.PI) / 180);
 
+// A frame since the last PARKED → ENGAGING (the open session's) whose felt platform signal is 10 %
+// beyond a perception threshold where the car's is not, or of the other sign.
+function sessionFrameHasFalseCue(frames) {
+  const ts = [...frames.keys()].sort((a, b) => a - b);
+  let from = 0;
+  for (let i = 1; i < ts.length; i++)
+    if (frames.get(ts[i]).mode === 'ENGAGING' && frames.get(ts[i - 1]).mode === 'PARKED') from = i;
+  for (let i = from; i < ts.length; i++) {
+    const f = frames.get(ts[i]);
+    for (const [key, th] of [['f', TH_F], ['w', TH_W]])
+      for (let c = 0; c < 3; c++) {
+        const car = f.felt.vehicle[key][c], plat = f.felt.platform[key][c];
+        if (Math.abs(plat) > 1.1 * th[c] && (Math.abs(car) <= th[c] || Math.sign(car) !== Math.sign(plat))) return true;
+      }
+  }
+  return false;
+}
+
 describe('dashboard: charts to study, events, false cues', { skip, timeout: 260000 }, () => {
   let server = null;
   let browser = null;
@@ -273,7 +291,12 @@ describe('dashboard: charts to study, events, false cues', { skip, timeout: 2600
   });
 
   test('a recorded session opens in the page, per algorithm segment, consistent with the server\'s metrics', async () => {
-    // The session engaged under classical and switched to optimal in the event-log test above.
+    // The session engaged under classical and switched to optimal in the event-log test above. It
+    // must hold a false cue for the shading check below: the page's count (the test above) covers
+    // its whole history, the session before that engage too, so wait (the demo loops its drive)
+    // until a frame since the session's engage shows one, 10 % beyond the threshold (the CSV's 6
+    // digits agree then).
+    await poll('a false cue in the open session', 60000, () => sessionFrameHasFalseCue(frames), 250);
     await page.click('#park');
     await poll('PARKED', 40000, async () => (await server.getJson('/api/status')).mode === 'PARKED');
     const session = await poll('the session with the switch', 15000, async () =>
