@@ -25,12 +25,10 @@ void FeltReference::configure(const vestibular::VestibularParameters& vestibular
   b_c_ = vest.b;
   const auto vest_ts = lti::discretize_zoh(vest, s.ts);
   const auto vest_dt = lti::discretize_zoh(vest, s.dt);
-  a_dt_ = vest_dt.a;
-  b_dt_ = vest_dt.b;
   a_ts_rows_.assign(Eigen::Matrix<double, 15, 15>(vest_ts.a));
   b_ts_rows_.assign(Eigen::Matrix<double, 15, 6>(vest_ts.b));
-  a_dt_rows_.assign(a_dt_);
-  b_dt_rows_.assign(b_dt_);
+  a_dt_rows_.assign(Eigen::Matrix<double, 15, 15>(vest_dt.a));
+  b_dt_rows_.assign(Eigen::Matrix<double, 15, 6>(vest_dt.b));
   c_rows_.assign(Eigen::Matrix<double, 6, 15>(vest.c));
   ref_ = Eigen::VectorXd::Zero(6 * s.hp);
   car_ref_ = Eigen::VectorXd::Zero(6 * s.hp);
@@ -59,9 +57,9 @@ bool FeltReference::advance(const cueing::CueInput& input) {
   input_ << input.specific_force + Eigen::Vector3d(0.0, 0.0, kGravity), input.angular_velocity;
   if (!input_.allFinite()) return false;
   felt_before_ = felt_state_;
-  felt_state_ = (a_dt_ * felt_state_ + b_dt_ * input_).eval();
+  vest_step(a_dt_rows_, b_dt_rows_, input_, felt_state_);
   car_before_ = car_state_;
-  car_state_ = (a_dt_ * car_state_ + b_dt_ * input_).eval();
+  vest_step(a_dt_rows_, b_dt_rows_, input_, car_state_);
   return true;
 }
 
@@ -70,7 +68,8 @@ void FeltReference::take_platform_state(const Eigen::Matrix<double, kStates, 1>&
     felt_before_.segment<2>(2 * axis) = plant.segment<2>(x::kOtoliths + 2 * axis);
     felt_before_.segment<3>(6 + 3 * axis) = plant.segment<3>(x::kCanals + 3 * axis);
   }
-  felt_state_ = a_dt_ * felt_before_ + b_dt_ * input_;
+  felt_state_ = felt_before_;
+  vest_step(a_dt_rows_, b_dt_rows_, input_, felt_state_);
 }
 
 void FeltReference::set_step(int step, const VestibularState& state) {

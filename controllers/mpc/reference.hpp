@@ -71,8 +71,8 @@ class FeltReference {
   VestibularInput continue_preview(const prediction::PreviewEnd& end, Eigen::Index k, int i) const;
 
   const MpcSettings* settings_ = nullptr;
-  Eigen::Matrix<double, 15, 15> a_c_, a_dt_;
-  Eigen::Matrix<double, 15, 6> b_c_, b_dt_;
+  Eigen::Matrix<double, 15, 15> a_c_;
+  Eigen::Matrix<double, 15, 6> b_c_;
   // At Ts and at the loop period by their nonzeros (one small block per channel): the references'
   // hundreds of steps per MPC step (platform-rate) multiply mostly zeros otherwise.
   lti::SparseRows a_ts_rows_, b_ts_rows_, a_dt_rows_, b_dt_rows_, c_rows_;
