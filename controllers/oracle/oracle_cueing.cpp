@@ -31,6 +31,11 @@ const std::vector<ParameterSpec>& OracleCueing::specs() {
                        "> 0: the tilt pair (roll, pitch) inside the MPC's octagon, inscribed in the circle of "
                        "radius r with g(1 − cos r) = this fraction of the z otolith threshold (combined tilt "
                        "is felt vertically); 0: none, the yardstick of gap_closed"),
+      number_parameter("force_felt_fraction", 0.0, 0.0, 1.0, "-",
+                       "> 0: no false specific-force cue — the felt f_x, f_y, f_z (the model's otoliths, at every "
+                       "loop tick) within this fraction of the threshold where the car's are under it, and not "
+                       "beyond it the other way where the car's are perceived (the rotation rule's twin); 0: none, "
+                       "as the rules oracle"),
       integer_parameter("rotation_relinearizations", 1, 0, 5,
                         "the canals feel body rates ω = R(φ, θ)·β̇ (yaw in a pitch tilt is felt in roll): solved "
                         "first with ω ≈ β̇, then this many times again with ω linearised about the previous "
@@ -51,6 +56,7 @@ void OracleCueing::configure(const cueing::CueingContext& context, const Paramet
   s.braking_segments = p.integer("braking_segments");
   s.rotation_felt_fraction = p.number("rotation_felt_fraction");
   s.vertical_tilt_fraction = p.number("vertical_tilt_fraction");
+  s.force_felt_fraction = p.number("force_felt_fraction");
   relinearizations_ = p.integer("rotation_relinearizations");
   const std::vector<double>& r = p.vector("head_offset_m");
   s.head_offset_m = Vec3(r[0], r[1], r[2]);

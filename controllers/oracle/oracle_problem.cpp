@@ -228,6 +228,8 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
     throw std::invalid_argument("oracle: rotation_felt_fraction must be in [0, 1]");
   if (!(s.vertical_tilt_fraction >= 0.0 && s.vertical_tilt_fraction <= 1.0))
     throw std::invalid_argument("oracle: vertical_tilt_fraction must be in [0, 1]");
+  if (!(s.force_felt_fraction >= 0.0 && s.force_felt_fraction <= 1.0))
+    throw std::invalid_argument("oracle: force_felt_fraction must be in [0, 1]");
 
   OracleProblem p;
   p.loop_period_s = loop_period_s;
@@ -277,12 +279,14 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
   }
   p.reference = Eigen::MatrixXd::Zero(6, N + 1);
   Eigen::MatrixXd car_rotation(3, N * M + 1);  // the car's felt rates at every loop tick
+  Eigen::MatrixXd car_force(3, N * M + 1);     // … and specific forces
   {
     vestibular::VestibularSystem felt(vestibular, loop_period_s, false);
     for (int i = 0; i <= N * M; ++i) {
       const VehicleSample& v = drive[static_cast<std::size_t>(std::min(i, K - 1))];
       const vestibular::Sensation y = felt.step(v.specific_force, v.angular_velocity);
       car_rotation.col(i) = y.angular_velocity;
+      car_force.col(i) = y.specific_force;
       if (i % M == 0) {
         p.reference.col(i / M).head<3>() = y.specific_force;
         p.reference.col(i / M).tail<3>() = y.angular_velocity;
@@ -462,6 +466,48 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
             if (std::abs(b(c)) > kZero) qp.jacobian.push_back({g, OracleProblem::input_index(j, 3 + c), b(c)});
         }
     }
+  }
+  // Felt specific force (force_felt_fraction > 0), at every loop tick, the same rule on the
+  // otoliths: within ±f·threshold where the car's is under it, not below −f·threshold on the other
+  // side of the car's where the car's is perceived. The otoliths do not depend on the canals, so the
+  // state q ticks into interval j is the continuous plant's exact ZOH over q·dt, A_q·x_j + B_q·u_j,
+  // whatever the canals' linearisation.
+  if (s.force_felt_fraction > 0.0) {
+    std::vector<Eigen::MatrixXd> a_q(static_cast<std::size_t>(M)), b_q(static_cast<std::size_t>(M));
+    for (int q = 1; q < M; ++q) {
+      lti::StateSpaceMatrices sys;
+      sys.a = p.plant.a_continuous;
+      sys.b = p.plant.b_continuous;
+      sys.c = p.plant.c;
+      sys.d = Eigen::MatrixXd::Zero(p.plant.c.rows(), nu);
+      const lti::StateSpaceMatrices d = lti::discretize_zoh(sys, q * loop_period_s);
+      a_q[static_cast<std::size_t>(q)] = d.a;
+      b_q[static_cast<std::size_t>(q)] = d.b;
+    }
+    for (int j = 0; j < N; ++j)
+      for (int q = 1; q <= M; ++q)
+        for (int axis = 0; axis < 3; ++axis) {
+          const double threshold = p.thresholds(axis);
+          const double car = car_force(axis, j * M + q);
+          const double bound = s.force_felt_fraction * threshold;
+          double lo = -bound, hi = bound;
+          if (car > threshold) hi = SparseQp::kInfinity;
+          if (car < -threshold) lo = -SparseQp::kInfinity;
+          const int g = add_row(lo, hi);
+          const Eigen::RowVectorXd c_axis = p.plant.c.row(axis);
+          if (q == M) {  // the node's own otolith states
+            for (int c = 0; c < nx; ++c)
+              if (std::abs(c_axis(c)) > kZero)
+                qp.jacobian.push_back({g, OracleProblem::state_index(j + 1, c), c_axis(c)});
+            continue;
+          }
+          const Eigen::RowVectorXd a = c_axis * a_q[static_cast<std::size_t>(q)];
+          const Eigen::RowVectorXd b = c_axis * b_q[static_cast<std::size_t>(q)];
+          for (int c = 0; c < nx; ++c)
+            if (std::abs(a(c)) > kZero) qp.jacobian.push_back({g, OracleProblem::state_index(j, c), a(c)});
+          for (int c = 0; c < nu; ++c)
+            if (std::abs(b(c)) > kZero) qp.jacobian.push_back({g, OracleProblem::input_index(j, c), b(c)});
+        }
   }
   // Combined tilt (vertical_tilt_fraction > 0, as the MPC's, mpc_cueing.cpp): (φ, θ) inside the
   // octagon with its vertices on the circle of radius r, g(1 − cos r) = fraction · threshold_z, on

@@ -24,8 +24,9 @@
 //    the safety limiter's braking envelope (v² ≤ 2·b·a_max·(p_max − p) towards each bound, as
 //    secants inside the parabola), so that the engine's limiter never needs to act. Every limit
 //    shrunk by `margin`. Optionally (rotation_felt_fraction > 0) the felt rotation: no false rotation
-//    cue at any loop tick, the oracle of the zero-false-rotation-cue target; and
-//    (vertical_tilt_fraction > 0) the MPC's combined-tilt octagon.
+//    cue at any loop tick, the oracle of the zero-false-rotation-cue target;
+//    (vertical_tilt_fraction > 0) the MPC's combined-tilt octagon; and (force_felt_fraction > 0) no
+//    false specific-force cue at any loop tick.
 #pragma once
 
 #include <Eigen/Core>
@@ -87,6 +88,11 @@ struct OracleSettings {
   /// inscribed in the circle of radius r with g(1 − cos r) = this fraction of the z otolith's
   /// threshold, at every node and between nodes. 0: none (the yardstick of gap_closed).
   double vertical_tilt_fraction = 0.0;
+  /// > 0: no false specific-force cue (the evaluator's definition) at any loop tick — the felt f_x,
+  /// f_y, f_z (the model's otoliths) within ± this fraction of the threshold where the car's is under
+  /// it, and not beyond it the other way where the car's is perceived: the rotation rule's twin for
+  /// the otoliths. 0: none (the rules oracle has none; docs/design/oracle.md#the-force-rule).
+  double force_felt_fraction = 0.0;
 };
 
 /// The QP over a drive, and how to read its solution.

@@ -480,3 +480,36 @@ TEST(OracleCueing, VerticalTiltFractionKeepsTheTiltPairInsideTheOctagonAndUnfelt
   EXPECT_GT(peak_roll, 0.9 * r);  // it tilts up to the octagon's vertex, not short of it
   EXPECT_THROW(configured_oracle(settings.context, {{"vertical_tilt_fraction", number_value(-0.1)}}), ParameterError);
 }
+
+// force_felt_fraction: the rotation rule's twin on the otoliths. A 1.5 s sway pulse (a lane change's
+// half) is worth more than the stroke gives, so the unconstrained optimum runs up to it the other way
+// and brakes the cab back after it: sway felt the wrong way (false cues, the evaluator's count). With
+// the rule no tick has a false surge or sway cue, the felt f_y at every node stays within the bound
+// where the car's is under the threshold, and the constrained optimum feels no better.
+namespace {
+double fy_pulse(double t) {
+  return 3.0 * bump(t, 1.0, 2.5);
+}
+}  // namespace
+
+TEST(OracleCueing, ForceFeltFractionLeavesNoFalseSurgeOrSwayCueAndFeelsNoBetterThanTheUnconstrainedOne) {
+  evaluation::EvaluationSettings settings;
+  const auto motion = drive(6.0, fy_pulse, zero);
+  const auto [free, bound] = without_and_with(motion, settings, "force_felt_fraction", 0.9);
+  ASSERT_GT(free.channel_false_cues[1], 0) << "the drive does not tempt the oracle into a false sway cue";
+  EXPECT_EQ(bound.channel_false_cues[0] + bound.channel_false_cues[1], 0);
+  EXPECT_GT(bound.workspace.position[static_cast<std::size_t>(Dof::kSway)], 0.0);  // it still moves
+  const auto planner = configured_oracle(settings.context, {{"force_felt_fraction", number_value(0.9)}});
+  planner->set_known_drive(evaluation::drive_at_head(motion, settings.engine.vehicle_head_offset_m));
+  const OracleProblem& p = planner->problem();
+  const double threshold = settings.context.vestibular.otolith[1].threshold_m_s2;
+  int unfelt_nodes = 0;
+  for (int j = 1; j <= p.nodes; ++j) {
+    if (std::abs(p.reference(1, j)) > threshold) continue;  // the car's sway is felt: any cue of its sign
+    ++unfelt_nodes;
+    const Eigen::VectorXd x = planner->solution().segment(OracleProblem::state_index(j, 0), OraclePlant::kStates);
+    EXPECT_LE(std::abs(p.plant.c.row(1).dot(x)), 0.9 * threshold * (1 + 1e-6)) << j;
+  }
+  EXPECT_GT(unfelt_nodes, 0);
+  EXPECT_THROW(configured_oracle(settings.context, {{"force_felt_fraction", number_value(1.5)}}), ParameterError);
+}
