@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "controllers/platform/workspace.hpp"
@@ -25,6 +26,8 @@ struct DriveRun {
   std::vector<ReceivedCommand> commands;
   std::map<std::string, int> rows_by_predictor;  // session rows in ACTIVE, by the predictor column
   std::vector<std::string> predictor_sequence;   // the predictor of each ACTIVE row, in order
+  double session_felt_score = -1.0;              // the closed session's metrics (its .json sidecar)
+  std::string config;
   std::string log;
 };
 
@@ -56,9 +59,16 @@ DriveRun drive_with_preview(int domain, const std::string& fault) {
   EXPECT_EQ(server.wait(30.0), 0) << server.log();
   run.commands = observer.commands();
   run.log = server.log();
+  run.config = config;
 
   // The session's CSV: the mode and predictor columns.
   for (const auto& entry : std::filesystem::directory_iterator(sessions)) {
+    if (entry.path().extension() == ".json") {
+      std::ifstream in(entry.path());
+      const nlohmann::json sidecar = nlohmann::json::parse(in, nullptr, false);
+      if (sidecar.is_object() && sidecar.contains("metrics") && sidecar["metrics"]["felt_score"].is_number())
+        run.session_felt_score = sidecar["metrics"]["felt_score"].get<double>();
+    }
     if (entry.path().extension() != ".csv") continue;
     std::ifstream in(entry.path());
     std::string header;
@@ -139,4 +149,29 @@ TEST(PreviewTopic, APreviewThatStopsComingMidBrakeBlendsToTheModelWithoutAJump) 
   EXPECT_EQ(run.predictor_sequence[1], "pedals");
   EXPECT_GT(run.rows_by_predictor["preview"], 50);
   expect_within_limits_and_smooth(run);
+}
+
+TEST(PreviewTopic, ALiveSessionScoresWithinFivePercentOfEvalOnTheSameDrive) {
+  // GIVEN the drive's true 2 s preview over DDS (sim at its default 1 kHz, the server at 100 Hz),
+  // the session recorded from engage to park and closed with its metrics
+  DriveRun run = drive_with_preview(189, "");
+  ASSERT_GT(run.session_felt_score, 0.0) << run.log;
+  EXPECT_GT(run.rows_by_predictor["preview"], 300) << run.log;
+  EXPECT_EQ(run.predictor_sequence, std::vector<std::string>{"preview"}) << run.log;
+  // WHEN eval runs the same drive with the same configuration and the same preview through its own
+  // path (no DDS, no clock: the engine ticked by the drive's samples)
+  const std::string out = temp_path("eval189.log");
+  ChildProcess eval(
+      OTOLITH_BINARY,
+      {"eval", "--config", run.config, "--scenario", "step-brake", "--preview", "2", "--algorithm", "mpc", "--json"},
+      out);
+  ASSERT_EQ(eval.wait(120.0), 0) << eval.log();
+  std::ifstream in(out + ".out");
+  const nlohmann::json result = nlohmann::json::parse(in, nullptr, false);
+  ASSERT_TRUE(result.is_object()) << eval.log();
+  const double offline = result["results"][0]["felt_score"].get<double>();
+  EXPECT_EQ(result["results"][0]["predictor"], "preview");
+  // THEN the live session feels within 5 % of eval's score (issue 29; measured 0.99 on this drive)
+  EXPECT_NEAR(run.session_felt_score / offline, 1.0, 0.05)
+      << run.session_felt_score << " live, " << offline << " in eval";
 }
