@@ -328,7 +328,10 @@ void ConstraintRows::keep_plain_rows(int first, int count) {
 }
 
 // The false-cue rows (see the header): row 1 f̂ − s ≤ hi, row 2 f̂ + s ≥ lo, the free response taken
-// off; a side without a bound (the car feels that direction: no false cue) gets none.
+// off; a side without a bound (the car feels that direction: no false cue) gets none. The car's cue
+// counts as felt beyond (1 + false_cue_margin)·τ: measured on bumpy-road (issue 24), a bump predicted
+// at −0.31 m/s² 0.1 s ahead peaked at −0.27 under the 0.28 threshold, and the platform, free on that
+// side, rendered −0.28; where a felt bump ends the platform's felt force lags the car's by 30 ms.
 void ConstraintRows::set_false_cue_bounds(const Eigen::VectorXd& xi, const Eigen::VectorXd& reference) {
   const MpcSettings& s = *settings_;
   if (layout_.false_cue_steps == 0) return;
@@ -338,10 +341,11 @@ void ConstraintRows::set_false_cue_bounds(const Eigen::VectorXd& xi, const Eigen
     for (int axis = 0; axis < 3; ++axis) {
       const double tau = s.otolith_threshold(axis), band = s.false_cue_fraction * tau,
                    car = reference(6 * step + 3 + axis), free = psi_false_cue_xi_(3 * k + axis);
+      const double perceived = (1.0 + s.false_cue_margin(axis)) * tau;
       const int row = layout_.false_cue_row(k, axis);
       lower_(row) = -kNoBound;
-      upper_(row) = car > tau ? kNoBound : band - free;
-      lower_(row + 1) = car < -tau ? -kNoBound : -band - free;
+      upper_(row) = car > perceived ? kNoBound : band - free;
+      lower_(row + 1) = car < -perceived ? -kNoBound : -band - free;
       upper_(row + 1) = kNoBound;
     }
   }

@@ -82,9 +82,10 @@ class ConstraintRows {
   void set_rate_bounds(const Input& u_applied, const Eigen::VectorXd& vehicle_rate, const Eigen::VectorXd& reference,
                        const std::array<vestibular::CanalTiltGuard, 3>& canals);
   /// The false-cue rows' bounds for the free response from ξ and the car's felt reference (ω̂, f̂
-  /// per step over Hp): where the car's felt f̂ at the step is within its threshold τ the platform's
-  /// is within ±F·τ beyond the slack, where it is beyond τ on one side the platform's is above
-  /// −F·τ (below F·τ) beyond it; F = false_cue_fraction. No allocation.
+  /// per step over Hp): where the car's felt f̂ at the step is within (1 + m)·τ (τ its threshold, m
+  /// the axis' false_cue_margin) the platform's is within ±F·τ beyond the slack, where it is beyond
+  /// that on one side the platform's is above −F·τ (below F·τ) beyond it; F = false_cue_fraction.
+  /// No allocation.
   void set_false_cue_bounds(const Eigen::VectorXd& xi, const Eigen::VectorXd& reference);
   /// Keeps the bounds as they are now (set_felt_sign_bounds is what relax() takes back).
   void keep_plain();

@@ -98,7 +98,7 @@ CondensedCost condense_cost(const Prediction& p, const MpcSettings& s, const Eig
     h.rightCols(ns).setZero();
     h.bottomRows(ns).setZero();
     for (int k = 0; k < ns; ++k) {
-      const double tau = s.otolith_threshold(k % 3), w = s.false_cue_weight;
+      const double tau = s.otolith_threshold(k % 3), w = s.false_cue_weight * s.false_cue_axis_weight(k % 3);
       h(nu + k, nu + k) = 2.0 * w / (tau * tau);
       cost.f_const(nu + k) = w / tau;
     }

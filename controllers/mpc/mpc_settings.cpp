@@ -154,6 +154,15 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
       number_parameter("false_cue_fraction", 0.9, 0.0, 10.0, "-",
                        "with false_cue_weight > 0: the dead band of the false-cue cost as a fraction of the "
                        "otolith threshold"),
+      vector_parameter("false_cue_margin", {0.0, 0.0, 0.0}, 0.0, 10.0, "-",
+                       "with false_cue_weight > 0: the car's predicted felt f̂x (f̂y, f̂z) counts as perceived (no "
+                       "false-cue cost on its side) only beyond (1 + this) × its threshold: a cue predicted just "
+                       "over the threshold may not be perceived (the prediction's error, the platform's lag)",
+                       {"x", "y", "z"}),
+      vector_parameter("false_cue_axis_weights", {1.0, 1.0, 1.0}, 0.0, 1e6, "-",
+                       "with false_cue_weight > 0: the false-cue cost's weight on each axis is false_cue_weight "
+                       "× this",
+                       {"x", "y", "z"}),
       number_parameter("false_cue_interval_s", 0.1, 0.001, 10.0, "s",
                        "with false_cue_weight > 0: the false-cue cost at every step of the prediction horizon "
                        "whose time from now is a multiple of this (rounded to whole MPC steps, at least one)"),
@@ -308,6 +317,10 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
         std::ceil(context.vestibular.otolith[static_cast<std::size_t>(axis)].tau_short_s / s.ts - 1e-9));
   s.false_cue_weight = p.number("false_cue_weight");
   s.false_cue_fraction = p.number("false_cue_fraction");
+  for (int axis = 0; axis < 3; ++axis) {
+    s.false_cue_margin(axis) = p.vector("false_cue_margin")[static_cast<std::size_t>(axis)];
+    s.false_cue_axis_weight(axis) = p.vector("false_cue_axis_weights")[static_cast<std::size_t>(axis)];
+  }
   s.false_cue_steps.clear();
   if (s.false_cue_weight > 0.0) {
     const int stride = std::max(1, static_cast<int>(std::lround(p.number("false_cue_interval_s") / s.ts)));

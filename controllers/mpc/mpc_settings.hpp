@@ -65,6 +65,11 @@ struct MpcSettings {
   // threshold where the car's felt f̂ does not make that cue, weighed false_cue_weight·(s/τ + (s/τ)²).
   double false_cue_weight = 0.0;  ///< 0: no false-cue cost (no slacks)
   double false_cue_fraction = 0.9;
+  /// Per axis (x, y, z): the car's felt f̂ opens the band on its side only beyond (1 + margin)·τ (a
+  /// predicted cue near the threshold may not be perceived), and the slacks' weight is
+  /// false_cue_weight × axis weight.
+  Eigen::Vector3d false_cue_margin = Eigen::Vector3d::Zero();
+  Eigen::Vector3d false_cue_axis_weight = Eigen::Vector3d::Ones();
   std::vector<int> false_cue_steps;
   int slacks() const { return false_cue_weight > 0.0 ? 3 * static_cast<int>(false_cue_steps.size()) : 0; }
   double vertical_tilt_radius = 0.0;  ///< r of the tilt octagon [rad], 0: none

@@ -329,6 +329,12 @@ algorithms:
     false_cue_weight: 10.0
     false_cue_fraction: 0.5
     false_cue_interval_s: 0.1
+    # Heave (issue 24, bumpy-road): a bump predicted just over the f̂z threshold may peak under it, and
+    # the platform's felt force lags the car's where a felt bump ends; the car's f̂z counts as felt only
+    # beyond 1.75 × the threshold, and the f̂z slack weighs 10 × more (f̂z's tracking weight is 400 ×
+    # f̂x's in thresholds). Why: docs/results/mpc.md#heave-false-cues
+    false_cue_margin: {x: 0, y: 0, z: 0.75}
+    false_cue_axis_weights: {x: 1, y: 1, z: 10}
     leg_constraint_interval_s: 0.05              # workspace actuators/both: leg-length rows every 0.05 s of the horizon (platform-rate: every 5th step)
     leg_rows: violated                           # violated: a leg step's rows enter the QP only where the solution breaks them (the same optimum); all: every row in every QP
     workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve (and of each leg's half stroke)

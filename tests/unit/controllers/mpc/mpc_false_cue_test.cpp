@@ -205,10 +205,12 @@ TEST(MpcFalseCueCost, TheStepDoesNotAllocate) {
   EXPECT_EQ(guard.count(), 0u);
 }
 
-// Issue 24's target: the shipped MPC's false surge and sway cues (evaluator's channel-samples) no
+// Issue 24's target: the shipped MPC's false specific-force cues (evaluator's channel-samples) no
 // more than the classical washout's on every built-in drive, axis by axis. Before the false-cue cost
 // was shipped, the MPC had more on the slalom (f_x 22 against 0) and on mixed-drive (f_x 1,914
-// against 1,559) (docs/results/mpc.md#false-cue-cost).
+// against 1,559) (docs/results/mpc.md#false-cue-cost); before the heave margin and weight, f_z on
+// bumpy-road (7 against 0), thesis-lane-change-brake (9) and mixed-drive (6)
+// (docs/results/mpc.md#heave-false-cues).
 class MpcSpecificForceFalseCues : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(MpcSpecificForceFalseCues, NoMoreThanTheClassicalWashoutsWithTheShippedConfiguration) {
@@ -220,6 +222,7 @@ TEST_P(MpcSpecificForceFalseCues, NoMoreThanTheClassicalWashoutsWithTheShippedCo
                                               server::evaluation_settings(config));
   EXPECT_LE(mpc.channel_false_cues[0], classical.channel_false_cues[0]) << "f_x";
   EXPECT_LE(mpc.channel_false_cues[1], classical.channel_false_cues[1]) << "f_y";
+  EXPECT_LE(mpc.channel_false_cues[2], classical.channel_false_cues[2]) << "f_z";
   EXPECT_EQ(mpc.violations, 0);
   EXPECT_EQ(mpc.limiter_active_samples, 0);
 }
