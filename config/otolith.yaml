@@ -335,6 +335,11 @@ algorithms:
     # f̂x's in thresholds). Why: docs/results/mpc.md#heave-false-cues
     false_cue_margin: {x: 0, y: 0, z: 0.75}
     false_cue_axis_weights: {x: 1, y: 1, z: 10}
+    # The simulator driver's head in the plant (the otoliths feel ω̇ × r, as the evaluator does at
+    # platform.simulator_head_offset_m): {x: 0, y: 0, z: -1} is 0.3 % better in felt score over the ten
+    # built-in drives but makes more false cues on five (braking-into-turn f_x 221 -> 282): off. Why:
+    # docs/results/mpc.md#head-offset
+    head_offset_m: {x: 0, y: 0, z: 0}
     leg_constraint_interval_s: 0.05              # workspace actuators/both: leg-length rows every 0.05 s of the horizon (platform-rate: every 5th step)
     leg_rows: violated                           # violated: a leg step's rows enter the QP only where the solution breaks them (the same optimum); all: every row in every QP
     workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve (and of each leg's half stroke)

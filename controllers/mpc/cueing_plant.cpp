@@ -2,7 +2,31 @@
 
 namespace otolith::mpc {
 
-lti::StateSpaceMatrices cueing_plant(const vestibular::VestibularParameters& p) {
+namespace {
+// N (3 × 8): ω̇ × r = −[r]× ω̇ with ω = (φ̇_r + φ̇_a, θ̇_r + θ̇_a, ψ̇) the rate inputs' sums, so the
+// tangential term is N u̇.
+Eigen::Matrix<double, 3, kInputs> tangential_map(const Eigen::Vector3d& r) {
+  Eigen::Matrix3d cross;  // [r]×
+  cross << 0.0, -r.z(), r.y(), r.z(), 0.0, -r.x(), -r.y(), r.x(), 0.0;
+  Eigen::Matrix<double, 3, kInputs> rates = Eigen::Matrix<double, 3, kInputs>::Zero();
+  rates(0, u::kRollRate) = rates(0, u::kRollTiltRate) = 1.0;
+  rates(1, u::kPitchRate) = rates(1, u::kPitchTiltRate) = 1.0;
+  rates(2, u::kYawRate) = 1.0;
+  return -cross * rates;
+}
+}  // namespace
+
+Eigen::MatrixXd head_state_shift(const vestibular::VestibularParameters& p, const Eigen::Vector3d& head_offset_m) {
+  Eigen::MatrixXd s = Eigen::MatrixXd::Zero(kStates, kInputs);
+  const Eigen::Matrix<double, 3, kInputs> n = tangential_map(head_offset_m);
+  for (int axis = 0; axis < 3; ++axis) {
+    const lti::StateSpaceMatrices o = vestibular::otolith_state_space(p.otolith[static_cast<std::size_t>(axis)]);
+    s.block(x::kOtoliths + 2 * axis, 0, 2, kInputs) = o.b * n.row(axis);
+  }
+  return s;
+}
+
+lti::StateSpaceMatrices cueing_plant(const vestibular::VestibularParameters& p, const Eigen::Vector3d& head_offset_m) {
   lti::StateSpaceMatrices m;
   m.a = Eigen::MatrixXd::Zero(kStates, kStates);
   m.b = Eigen::MatrixXd::Zero(kStates, kInputs);
@@ -34,6 +58,10 @@ lti::StateSpaceMatrices cueing_plant(const vestibular::VestibularParameters& p) 
       m.a.block(s, x::kRollTilt, 2, 1) -= kGravity * o.b;
     }
     m.c.block(y::kFeltForceX + axis, s, 1, 2) = o.c;
+    // The head offset's ω̇ × r = N u̇ in the states x_o − B_o N u (see the header).
+    const Eigen::Matrix<double, 1, kInputs> n = tangential_map(head_offset_m).row(axis);
+    m.b.block(s, 0, 2, kInputs) += o.a * o.b * n;
+    m.d.row(y::kFeltForceX + axis) += o.c * o.b * n;
   }
   // Angles integrate their rates.
   m.b(x::kRollRotation, u::kRollRate) = 1.0;

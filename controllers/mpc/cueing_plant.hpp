@@ -6,6 +6,12 @@
 // The canals are driven by the total Euler rates (φ̇_r + φ̇_a, θ̇_r + θ̇_a, ψ̇): the driver feels the
 // sum, a tilt rate under threshold on top of a rotation is felt. The tilt angles drive the
 // otoliths: f = (a_x + g θ, a_y − g φ, a_z) (small angles, −g removed).
+// With a head offset r (the simulator driver's head vs the platform origin, body axes) the otoliths
+// feel f + ω̇ × r as the evaluator does (controllers/evaluation/perception.cpp; the centripetal
+// ω × (ω × r) is second order and left out), ω ≈ the total Euler rates, which are inputs: with the
+// otolith x_o' = A_o x_o + B_o f and f = f0 + N u̇ (N = −[r]× · the rates' rows), the otolith states
+// are x_o − B_o N u (head_state_shift), driven by A_o B_o N u, and f̂ gains D = C_o B_o N
+// (docs/design/mpc.md#head-offset). r = 0: D = 0, the thesis' plant.
 #pragma once
 
 #include <Eigen/Dense>
@@ -35,8 +41,13 @@ inline constexpr int kFeltRollRate = 0, kFeltForceX = 3, kRoll = 6, kPitch = 7, 
                      kVy = 12, kPz = 13, kVz = 14;
 }
 
-/// Continuous plant (A, B, C, D = 0).
-lti::StateSpaceMatrices cueing_plant(const vestibular::VestibularParameters& p);
+/// Continuous plant (A, B, C, D; D ≠ 0 on f̂ from the rates when head_offset_m ≠ 0).
+lti::StateSpaceMatrices cueing_plant(const vestibular::VestibularParameters& p,
+                                     const Eigen::Vector3d& head_offset_m = Eigen::Vector3d::Zero());
+
+/// S of the plant's change of variables: the otoliths' states of the platform's motion are the
+/// plant's x + S u (zero but for the otolith rows; zero for r = 0).
+Eigen::MatrixXd head_state_shift(const vestibular::VestibularParameters& p, const Eigen::Vector3d& head_offset_m);
 
 /// The vestibular system alone (15 states; inputs f − f_rest (3) then ω (3); outputs f̂ (3), ω̂ (3)),
 /// the model through which the vehicle's motion is felt for the references.

@@ -25,7 +25,8 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     canal_guard_[axis].set_stop_check(s.ts);
   }
 
-  const Prediction prediction = build_prediction(cueing_plant(context.vestibular), s);
+  const Prediction prediction = build_prediction(cueing_plant(context.vestibular, s.head_offset_m), s);
+  head_shift_ = head_state_shift(context.vestibular, s.head_offset_m);
   ad_ = prediction.ad;
   bd_ = prediction.bd;
   b1_ = prediction.b1;
@@ -98,6 +99,7 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   w_platform << f_platform, 0.0, 0.0, 0.0;
   const VestibularState vest_platform = reference_.rest_state(w_platform);
   for (int axis = 0; axis < 3; ++axis) plant_.segment<2>(x::kOtoliths + 2 * axis) = vest_platform.segment<2>(2 * axis);
+  plant_ -= head_shift_ * u_applied_;  // the plant's variables (cueing_plant.hpp)
   reference_.reset(input);
   future_.reset();
   prediction_ = prediction::PredictionStatus{};
@@ -135,7 +137,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   if (stop_pending_) {
     // The car has just come to a standstill: the reference is from now on the simulator driver's
     // own after-effect plus the response to whatever the car does from here (see the header).
-    reference_.take_platform_state(plant_);
+    reference_.take_platform_state(plant_ + head_shift_ * u_applied_);  // the otoliths' own states
     stop_pending_ = false;
     stopped_ = true;
   }

@@ -118,6 +118,7 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   MpcSettings settings_;
   Eigen::Matrix<double, kStates, kStates> ad_;  // the plant at Ts: x⁺ = Ad x + Bd u(k−1) + B1 Δu
   Eigen::Matrix<double, kStates, kInputs> bd_, b1_;
+  Eigen::Matrix<double, kStates, kInputs> head_shift_;  // the otoliths' states are plant_ + head_shift_ u
   FeltReference reference_;
   prediction::CarFuture future_;  // the preview, route memory and pedal model
   prediction::FutureView view_;   // this tick's (observe_future), cleared after use

@@ -163,6 +163,11 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
                        "with false_cue_weight > 0: the false-cue cost's weight on each axis is false_cue_weight "
                        "× this",
                        {"x", "y", "z"}),
+      vector_parameter("head_offset_m", {0.0, 0.0, 0.0}, -5.0, 5.0, "m",
+                       "the simulator driver's head vs the platform origin, body axes, in the plant: the "
+                       "otoliths feel the tangential ω̇ × r as the evaluator does at "
+                       "platform.simulator_head_offset_m (set them alike); 0: the thesis' plant, felt at the origin",
+                       {"x", "y", "z"}),
       number_parameter("false_cue_interval_s", 0.1, 0.001, 10.0, "s",
                        "with false_cue_weight > 0: the false-cue cost at every step of the prediction horizon "
                        "whose time from now is a multiple of this (rounded to whole MPC steps, at least one)"),
@@ -320,6 +325,7 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
   for (int axis = 0; axis < 3; ++axis) {
     s.false_cue_margin(axis) = p.vector("false_cue_margin")[static_cast<std::size_t>(axis)];
     s.false_cue_axis_weight(axis) = p.vector("false_cue_axis_weights")[static_cast<std::size_t>(axis)];
+    s.head_offset_m(axis) = p.vector("head_offset_m")[static_cast<std::size_t>(axis)];
   }
   s.false_cue_steps.clear();
   if (s.false_cue_weight > 0.0) {

@@ -70,6 +70,9 @@ struct MpcSettings {
   /// false_cue_weight × axis weight.
   Eigen::Vector3d false_cue_margin = Eigen::Vector3d::Zero();
   Eigen::Vector3d false_cue_axis_weight = Eigen::Vector3d::Ones();
+  /// The simulator driver's head vs the platform origin, body axes [m] (cueing_plant.hpp: the
+  /// otoliths feel ω̇ × r); 0: the thesis' plant.
+  Eigen::Vector3d head_offset_m = Eigen::Vector3d::Zero();
   std::vector<int> false_cue_steps;
   int slacks() const { return false_cue_weight > 0.0 ? 3 * static_cast<int>(false_cue_steps.size()) : 0; }
   double vertical_tilt_radius = 0.0;  ///< r of the tilt octagon [rad], 0: none

@@ -40,7 +40,9 @@ Prediction build_prediction(const lti::StateSpaceMatrices& plant, const MpcSetti
   p.a_xi.bottomRightCorner(kInputs, kInputs).setIdentity();
   p.b_xi.topRows(kStates) = p.b1;
   p.b_xi.bottomRows(kInputs).setIdentity();
+  // y at step i + 1 is C x(i+1) + D u_i, and u_i is ξ(i+1)'s last part: Cξ = [C D].
   p.c_xi.leftCols(kStates) = plant.c;
+  p.c_xi.rightCols(kInputs) = plant.d;
 
   // Aξ^t and P_t = Cξ Aξ^t, t = 0..Hp.
   const int hp = s.hp, hu = s.hu;

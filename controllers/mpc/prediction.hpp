@@ -19,7 +19,7 @@ struct Prediction {
   Eigen::Matrix<double, kStates, kStates> ad;
   Eigen::Matrix<double, kStates, kInputs> bd;  ///< ZOH part
   Eigen::Matrix<double, kStates, kInputs> b1;  ///< the ramp's part
-  // Augmented: ξ⁺ = Aξ ξ + Bξ Δu, y = Cξ ξ.
+  // Augmented: ξ⁺ = Aξ ξ + Bξ Δu, y = Cξ ξ = C x + D u(k−1).
   Eigen::MatrixXd a_xi, b_xi, c_xi;
   std::vector<Eigen::MatrixXd> a_xi_power;  ///< Aξ^t, t = 0..Hp
   // Condensed over the horizon (the move j from its step move_start[j] on).
