@@ -271,14 +271,17 @@ algorithms:
   # weights_preset: platform [T Tables 4.5, 4.6] (tuned by the thesis on its real platform with a
   # driver, for the thesis' plant), simulation [T Tables 4.3, 4.4], or custom (q_weights, s_weights,
   # r_weights). Shipped: custom, the weights below; how they were chosen:
-  # docs/results/tuning.md#mpc-weights The horizon: the thesis' steps and moves over 1.5 s (Hp 30);
-  # how: docs/results/tuning.md#mpc-horizon `profile: thesis` is the thesis' 0.9 s; `weights_preset:
+  # docs/results/tuning.md#mpc-weights The horizon: the thesis' Ts over 2 s (Hp 40; 1.5 s, Hp 30, until
+  # 2026-12-24: a simulator's 2 s preview closes 0.625 of the gap to the rules oracle, not 0.548;
+  # without one the felt score is within 0.3 % or better on every built-in drive), its six moves held
+  # 1, 1, 2, 4, 8, 8 steps (they reach 1.2 s); how: docs/results/tuning.md#mpc-horizon and
+  # docs/results/prediction.md#a-2-s-horizon `profile: thesis` is the thesis' 0.9 s; `weights_preset:
   # platform` restores the thesis' weights.
   mpc:
     profile: custom
     sample_time_s: 0.05                          # custom profile only
-    prediction_horizon: 30                       # custom profile only: 1.5 s
-    move_blocks: [1, 1, 1, 1, 1, 1]              # custom profile only: Hu = 6 moves of one step
+    prediction_horizon: 40                       # custom profile only: 2 s
+    move_blocks: [1, 1, 2, 4, 8, 8]              # custom profile only: Hu = 6 moves, held 1, 1, 2, 4, 8, 8 steps
     constraint_horizon: 6                        # custom profile only
     weights_preset: custom
     # (ω̂x ω̂y ω̂z f̂x f̂y f̂z φ θ ψ px vx py vy pz vz); the platform preset: 20000 20000 300 6 3 10 60 60 25 20 20 20 20 30 15

@@ -742,13 +742,15 @@ TEST(MpcReference, ARoadsVibrationDecaysToItsRunningMeanOverTheHorizon) {
 }
 
 // The MPC's workspace rows include the safety limiter's braking curve (braking_segments): a plan
-// that runs into a bound fast is not braked by the limiter. The shipped configuration on the double
-// lane change with a 1.2 s or a 1.65 s horizon (Hp 24, 33) takes sway to 95 % of its travel at 95 %
-// of its speed; without the rows the limiter braked it (7 and 2 samples; since the felt-sign bounds
-// look past a move still under the threshold, issue 24, no run-up takes it there, and the premise is
-// the shipped MPC on the slalom: braked on 2 ticks without the rows). And the MPC keeps to the
-// limiter's braking_fraction from the configuration: at 0.1 (a smaller share of a_max for stopping,
-// so the limiter's curve is tighter) it is still never braked.
+// that runs into a bound fast is not braked by the limiter. The shipped configuration with the
+// thesis' six one-step moves on the double lane change with a 1.2 s or a 1.65 s horizon (Hp 24, 33)
+// takes sway to 95 % of its travel at 95 % of its speed; without the rows the limiter braked it (7
+// and 2 samples; since the felt-sign bounds look past a move still under the threshold, issue 24, no
+// run-up takes it there, and the premise is the 1.5 s horizon with those moves, shipped until
+// 2026-12-24, on the slalom: braked on 2 ticks without the rows; the shipped 2 s horizon with its
+// blocked moves is not braked there even without them). And the MPC keeps to the limiter's
+// braking_fraction from the configuration: at 0.1 (a smaller share of a_max for stopping, so the
+// limiter's curve is tighter) it is still never braked.
 TEST(MpcBraking, APlanThatRunsIntoABoundFastIsNotBrakedByTheLimiter) {
   const std::string path = OTOLITH_SOURCE_DIR "/config/otolith.yaml";
   const server::ServerConfig shipped = server::load_config(path);
@@ -762,11 +764,16 @@ TEST(MpcBraking, APlanThatRunsIntoABoundFastIsNotBrakedByTheLimiter) {
     EXPECT_EQ(r.violations, 0) << item;
     return r.limiter_active_samples;
   };
-  EXPECT_GT(limiter_samples(shipped, "mpc:braking_segments=0", &slalom), 0);  // (the premise)
+  const std::string one_step_moves = ":move_blocks=1/1/1/1/1/1";
+  EXPECT_GT(limiter_samples(shipped, "mpc:prediction_horizon=30:braking_segments=0" + one_step_moves, &slalom),
+            0);  // (the premise)
+  EXPECT_EQ(limiter_samples(shipped, "mpc:prediction_horizon=30" + one_step_moves, &slalom), 0);
   EXPECT_EQ(limiter_samples(shipped, "mpc", &slalom), 0);
-  EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24:false_cue_weight=0"), 0);
-  EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24"), 0);
-  EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=33"), 0);
+  EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24:false_cue_weight=0" + one_step_moves),
+            0);
+  EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=24" + one_step_moves), 0);
+  EXPECT_EQ(limiter_samples(shipped, "mpc:profile=custom:prediction_horizon=33" + one_step_moves), 0);
+  EXPECT_EQ(limiter_samples(shipped, "mpc"), 0);
 
   std::ifstream file(path);
   std::string text((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
