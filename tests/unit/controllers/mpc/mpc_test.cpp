@@ -764,7 +764,8 @@ TEST(MpcBraking, APlanThatRunsIntoABoundFastIsNotBrakedByTheLimiter) {
     EXPECT_EQ(r.violations, 0) << item;
     return r.limiter_active_samples;
   };
-  const std::string one_step_moves = ":move_blocks=1/1/1/1/1/1";
+  // (and the steering wheel's rate held 0.3 s, shipped until 2026-12-24 too: at 0.2 s slalom's premise is gone)
+  const std::string one_step_moves = ":move_blocks=1/1/1/1/1/1:steering_wheel=16/0.3";
   EXPECT_GT(limiter_samples(shipped, "mpc:prediction_horizon=30:braking_segments=0" + one_step_moves, &slalom),
             0);  // (the premise)
   EXPECT_EQ(limiter_samples(shipped, "mpc:prediction_horizon=30" + one_step_moves, &slalom), 0);
