@@ -473,7 +473,10 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
   // state q ticks into interval j is the continuous plant's exact ZOH over q·dt, A_q·x_j + B_q·u_j,
   // whatever the canals' linearisation.
   if (s.force_felt_fraction > 0.0) {
-    std::vector<Eigen::MatrixXd> a_q(static_cast<std::size_t>(M)), b_q(static_cast<std::size_t>(M));
+    // The felt force q ticks into an interval, C_f·A(q·dt) and C_f·B(q·dt) (3 × states, 3 × inputs),
+    // the same for every interval.
+    const Eigen::MatrixXd c_force = p.plant.c.topRows(3);
+    std::vector<Eigen::MatrixXd> felt_state(static_cast<std::size_t>(M)), felt_input(static_cast<std::size_t>(M));
     for (int q = 1; q < M; ++q) {
       lti::StateSpaceMatrices sys;
       sys.a = p.plant.a_continuous;
@@ -481,8 +484,8 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
       sys.c = p.plant.c;
       sys.d = Eigen::MatrixXd::Zero(p.plant.c.rows(), nu);
       const lti::StateSpaceMatrices d = lti::discretize_zoh(sys, q * loop_period_s);
-      a_q[static_cast<std::size_t>(q)] = d.a;
-      b_q[static_cast<std::size_t>(q)] = d.b;
+      felt_state[static_cast<std::size_t>(q)] = c_force * d.a;
+      felt_input[static_cast<std::size_t>(q)] = c_force * d.b;
     }
     for (int j = 0; j < N; ++j)
       for (int q = 1; q <= M; ++q)
@@ -494,19 +497,18 @@ OracleProblem build_problem(const std::vector<VehicleSample>& drive, double loop
           if (car > threshold) hi = SparseQp::kInfinity;
           if (car < -threshold) lo = -SparseQp::kInfinity;
           const int g = add_row(lo, hi);
-          const Eigen::RowVectorXd c_axis = p.plant.c.row(axis);
           if (q == M) {  // the node's own otolith states
             for (int c = 0; c < nx; ++c)
-              if (std::abs(c_axis(c)) > kZero)
-                qp.jacobian.push_back({g, OracleProblem::state_index(j + 1, c), c_axis(c)});
+              if (std::abs(c_force(axis, c)) > kZero)
+                qp.jacobian.push_back({g, OracleProblem::state_index(j + 1, c), c_force(axis, c)});
             continue;
           }
-          const Eigen::RowVectorXd a = c_axis * a_q[static_cast<std::size_t>(q)];
-          const Eigen::RowVectorXd b = c_axis * b_q[static_cast<std::size_t>(q)];
+          const Eigen::MatrixXd& a = felt_state[static_cast<std::size_t>(q)];
+          const Eigen::MatrixXd& b = felt_input[static_cast<std::size_t>(q)];
           for (int c = 0; c < nx; ++c)
-            if (std::abs(a(c)) > kZero) qp.jacobian.push_back({g, OracleProblem::state_index(j, c), a(c)});
+            if (std::abs(a(axis, c)) > kZero) qp.jacobian.push_back({g, OracleProblem::state_index(j, c), a(axis, c)});
           for (int c = 0; c < nu; ++c)
-            if (std::abs(b(c)) > kZero) qp.jacobian.push_back({g, OracleProblem::input_index(j, c), b(c)});
+            if (std::abs(b(axis, c)) > kZero) qp.jacobian.push_back({g, OracleProblem::input_index(j, c), b(axis, c)});
         }
   }
   // Combined tilt (vertical_tilt_fraction > 0, as the MPC's, mpc_cueing.cpp): (φ, θ) inside the
