@@ -136,7 +136,10 @@ std::vector<VehicleSample> read_motion_csv(std::istream& in, const std::string& 
       char* end = nullptr;
       errno = 0;
       const double v = std::strtod(begin, &end);
-      if (cells[i].empty() || end != begin + cells[i].size() || errno == ERANGE || !std::isfinite(v))
+      // ERANGE on underflow (a subnormal such as the 1.6e-308 `otolith scenarios --write` once wrote)
+      // still gives a finite value: only an overflow is refused.
+      const bool overflow = errno == ERANGE && std::abs(v) == HUGE_VAL;
+      if (cells[i].empty() || end != begin + cells[i].size() || overflow || !std::isfinite(v))
         fail(line_number,
              "field '" + std::string(kColumns[column_of_cell[i]]) + "' is not a finite number: '" + cells[i] + "'");
       *field(s, column_of_cell[i]) = v;

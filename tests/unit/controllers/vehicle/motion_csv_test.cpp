@@ -51,6 +51,17 @@ TEST(MotionCsv, RejectsMalformedFilesWithLineAndReason) {
   expect_rejected("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.1,nan,0,-9.8,0,0,0\n", "3: field 'f_x'");
 }
 
+TEST(MotionCsv, ASubnormalNumberIsReadAsTheFiniteNumberItIs) {
+  // strtod reports ERANGE for a result below DBL_MIN; `otolith scenarios --write mixed-drive` with
+  // another driver wrote fl_rear = -1.556756684924959e-308 and its own reader refused the file
+  const auto s = read_motion_csv(write_file(
+      "t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.5,-1.556756684924959e-308,0,-9.8,0,0,0\n1.0,0,0,-9.8,0,0,0\n"));
+  ASSERT_EQ(s.size(), 3u);
+  EXPECT_EQ(s[1].specific_force.x(), -1.556756684924959e-308);
+  expect_rejected("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.1,1e309,0,-9.8,0,0,0\n",
+                  "3: field 'f_x' is not a finite number");
+}
+
 TEST(MotionCsv, RejectsPhysicallyImplausibleMotion) {
   expect_rejected("t,f_x,f_y,f_z,w_x,w_y,w_z\n0,0,0,-9.8,0,0,0\n0.1,60,0,-9.8,0,0,0\n",
                   "3: physically implausible: specific force beyond 50 m/s^2");
