@@ -413,6 +413,25 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
 
   s.ramp_ticks =
       std::clamp(static_cast<int>(std::lround(p.number("input_ramp_fraction") * s.steps_per_mpc)), 1, s.steps_per_mpc);
+  // The move bounds are the thesis' (limit·Ts per step), but a move ramps in over ramp_ticks·dt and is
+  // then held (prediction.hpp), so while it ramps the rotation rates change Ts/(ramp_ticks·dt) times
+  // faster than the limit: that peak must stay within the platform's angular acceleration (at Ts
+  // 0.02 s with a one-tick ramp, 200 °/s² reaches yaw's 400 and the limiter acts).
+  const double ramp_s = s.ramp_ticks * s.dt;
+  for (int i = 0; i < 3; ++i) {
+    const double peak = (s.du_max(i) + (i < 2 ? s.du_max(6 + i) : 0.0)) / ramp_s;
+    const double platform = l.dof[static_cast<std::size_t>(3 + i)].acceleration;
+    if (peak > platform + 1e-9)
+      throw ParameterError("rotation_acceleration_limit_deg_s2",
+                           "a move ramped in over " + short_number(ramp_s) + " s changes the " +
+                               std::string(i == 0   ? "roll"
+                                           : i == 1 ? "pitch"
+                                                    : "yaw") +
+                               " rate at " + short_number(peak / kDeg) +
+                               " deg/s^2 (rotation plus tilt, the limit times Ts/ramp), "
+                               "beyond the platform's " +
+                               short_number(platform / kDeg) + " deg/s^2");
+  }
   s.braking_segments = p.integer("braking_segments");
   s.braking_interval_s = p.number("braking_constraint_interval_s");
   s.leg_interval_s = p.number("leg_constraint_interval_s");

@@ -370,6 +370,35 @@ TEST(MpcCueing, ValidatesHorizons) {
   }
 }
 
+TEST(MpcCueing, RefusesMoveBoundsWhoseRampOutrunsThePlatformsAngularAcceleration) {
+  // GIVEN Ts 0.02 s at the 100 Hz loop: each move ramps in over one tick (0.6 × 2 ticks, rounded),
+  // so a yaw move bounded by limit·Ts changes the yaw rate at limit·0.02/0.01 = twice the limit
+  cueing::CueingContext c;
+  const double yaw_platform_deg_s2 = c.limits[Dof::kYaw].acceleration / kDeg;
+  auto at = [&](double limit_deg_s2) {
+    std::map<std::string, ParameterValue> o;
+    o["profile"].choice = "custom";
+    o["sample_time_s"].numbers = {0.02};
+    o["prediction_horizon"].numbers = {50};
+    o["move_blocks"].numbers = {1, 2, 4, 8};
+    o["constraint_horizon"].numbers = {20};
+    o["rotation_acceleration_limit_deg_s2"].numbers = {limit_deg_s2};
+    // the tilt's own bound small enough that roll and pitch stay within theirs
+    o["tilt_acceleration_limit_deg_s2"].numbers = {15.0};
+    return o;
+  };
+  // THEN just under half the platform's yaw acceleration is accepted, just over it refused, naming
+  // the field and the axis
+  EXPECT_NO_THROW(configured_mpc(c, at(0.49 * yaw_platform_deg_s2)));
+  try {
+    configured_mpc(c, at(0.51 * yaw_platform_deg_s2));
+    ADD_FAILURE() << "accepted";
+  } catch (const ParameterError& e) {
+    EXPECT_EQ(e.name(), "rotation_acceleration_limit_deg_s2");
+    EXPECT_NE(std::string(e.what()).find("yaw"), std::string::npos) << e.what();
+  }
+}
+
 TEST(MpcCueing, UnsolvedQpsFallBackToThePlanThenReportAnError) {
   // GIVEN an iteration cap no QP with an active constraint can be solved in
   cueing::CueingContext c;
@@ -765,7 +794,12 @@ TEST(MpcBraking, APlanThatRunsIntoABoundFastIsNotBrakedByTheLimiter) {
     return r.limiter_active_samples;
   };
   // (and the steering wheel's rate held 0.3 s, shipped until 2026-12-24 too: at 0.2 s slalom's premise is gone)
-  const std::string one_step_moves = ":move_blocks=1/1/1/1/1/1:steering_wheel=16/0.3";
+  // (and at the 0.05 s sample time shipped until the evening of 2026-12-24, with what went with it: these
+  // horizons are in its steps)
+  const std::string one_step_moves =
+      ":move_blocks=1/1/1/1/1/1:steering_wheel=16/0.3:sample_time_s=0.05:constraint_horizon=6:input_ramp_fraction=0.6:"
+      "rotation_cue_fraction=0.6:false_cue_axis_weights=1/1/10:leg_constraint_interval_s=0.05:"
+      "braking_constraint_interval_s=0.05";
   EXPECT_GT(limiter_samples(shipped, "mpc:prediction_horizon=30:braking_segments=0" + one_step_moves, &slalom),
             0);  // (the premise)
   EXPECT_EQ(limiter_samples(shipped, "mpc:prediction_horizon=30" + one_step_moves, &slalom), 0);
