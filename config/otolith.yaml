@@ -271,18 +271,24 @@ algorithms:
   # weights_preset: platform [T Tables 4.5, 4.6] (tuned by the thesis on its real platform with a
   # driver, for the thesis' plant), simulation [T Tables 4.3, 4.4], or custom (q_weights, s_weights,
   # r_weights). Shipped: custom, the weights below; how they were chosen:
-  # docs/results/tuning.md#mpc-weights The horizon: the thesis' Ts over 2 s (Hp 40; 1.5 s, Hp 30, until
-  # 2026-12-24: a simulator's 2 s preview closes 0.625 of the gap to the rules oracle, not 0.548;
-  # without one the felt score is within 0.3 % or better on every built-in drive), its six moves held
-  # 1, 1, 2, 4, 8, 8 steps (they reach 1.2 s); how: docs/results/tuning.md#mpc-horizon and
-  # docs/results/prediction.md#a-2-s-horizon `profile: thesis` is the thesis' 0.9 s; `weights_preset:
-  # platform` restores the thesis' weights.
+  # docs/results/tuning.md#mpc-weights The horizon: 2 s (Hp 40 at the thesis' Ts until 2026-12-24:
+  # docs/results/prediction.md#a-2-s-horizon), at Ts 0.02 s (Hp 100; 0.05 s until the evening of
+  # 2026-12-24): the MPC answers a bump or an onset 20 ms after it instead of up to 50 ms. Gap closed
+  # to the rules oracle over the ten built-in drives 0.350 -> 0.390, none below 0.29 (bumpy-road was
+  # 0.15); why, and what went with it: docs/results/mpc.md#a-002-s-sample-time. Its six moves are
+  # held 1, 2, 4, 8, 16, 32 steps (they reach 1.26 s). `profile: thesis` is the thesis' 0.9 s;
+  # `weights_preset: platform` restores the thesis' weights.
   mpc:
     profile: custom
-    sample_time_s: 0.05                          # custom profile only
-    prediction_horizon: 40                       # custom profile only: 2 s
-    move_blocks: [1, 1, 2, 4, 8, 8]              # custom profile only: Hu = 6 moves, held 1, 1, 2, 4, 8, 8 steps
-    constraint_horizon: 6                        # custom profile only
+    sample_time_s: 0.02                          # custom profile only
+    prediction_horizon: 100                      # custom profile only: 2 s
+    move_blocks: [1, 2, 4, 8, 16, 32]            # custom profile only: Hu = 6 moves, held 1, 2, 4, 8, 16, 32 steps
+    constraint_horizon: 14                       # custom profile only: 0.28 s (12 steps stop the tilt at 15 °/s²)
+    # Each new move ramps in over this share of Ts (whole loop ticks): at 1 over both ticks of the
+    # 0.02 s step. At 0.6 (one tick) the rates change twice as fast as the move bounds below say:
+    # yaw reached the platform's 400 °/s² (the limiter acted) and, on a drive with the driver's
+    # steering noise, roll's acceleration reversals tripped the oscillation watchdog.
+    input_ramp_fraction: 1.0
     weights_preset: custom
     # (ω̂x ω̂y ω̂z f̂x f̂y f̂z φ θ ψ px vx py vy pz vz); the platform preset: 20000 20000 300 6 3 10 60 60 25 20 20 20 20 30 15
     q_weights: [3838.1, 862.38, 2358.7, 11.295, 24.67, 1681.9, 480.95, 115.33, 25, 32.554, 0.14018, 0.2, 56.786, 30, 15]
@@ -299,7 +305,7 @@ algorithms:
     rotation_rate_limit_deg_s: [27.0, 26.4, 36.0]  # 90 % of the platform's rates (pitch: less the tilt rate, the sum within the platform's)
     acceleration_limit_m_s2: [5.3, 5.3, 5.3]     # 90 % of 0.6 g
     rotation_acceleration_limit_deg_s2: 200.0
-    tilt_acceleration_limit_deg_s2: 15.0         # (10, the washouts', needs Hc ≥ 8 steps to stop 3.6 °/s; the results are the same for 12–20)
+    tilt_acceleration_limit_deg_s2: 15.0         # (at Ts 0.02 s Hc ≥ 12 steps stop 3.6 °/s; 10, the washouts', would need 18)
     jerk_limit_m_s3: 40.0
     vertical_tilt_fraction: 0.9                  # tilt pair in an octagon: combined tilt felt vertically ≤ 0.9 × 0.28 m/s²
     terminal_weight: 0.13332                     # (tuned as the weights) Riccati washout cost at the horizon's end (0: the thesis' none)
@@ -317,7 +323,7 @@ algorithms:
     # the car's] where the car's is perceived: no rotation the car does not make, none of the wrong
     # sign, none outlasting the car's. Why 0.9 / 0.6: docs/results/tuning.md#felt-rotation-fraction
     rotation_felt_fraction: 0.9
-    rotation_cue_fraction: 0.6
+    rotation_cue_fraction: 0.55                  # (0.6 until the evening of 2026-12-24: at Ts 0.02 s it let 2 false yaw cues through on the slalom)
     # The prediction of the car's f̂x, f̂z and roll and pitch rates (f̂x: the part the vehicle model does
     # not explain) holds their running mean over reference_mean_time_s plus the present deviation from
     # it decayed with reference_vibration_time_s (0: held, the thesis): a rough road's vibration does
@@ -342,13 +348,14 @@ algorithms:
     # beyond 1.75 × the threshold, and the f̂z slack weighs 10 × more (f̂z's tracking weight is 400 ×
     # f̂x's in thresholds). Why: docs/results/mpc.md#heave-false-cues
     false_cue_margin: {x: 0, y: 0, z: 0.75}
-    false_cue_axis_weights: {x: 1, y: 1, z: 10}
+    false_cue_axis_weights: {x: 1, y: 1, z: 30}  # (10 at Ts 0.05 s; at 0.02 s 10 f̂z false cues on thesis-lane-change-brake)
     # The simulator driver's head in the plant (the otoliths feel ω̇ × r, as the evaluator does at
     # platform.simulator_head_offset_m): {x: 0, y: 0, z: -1} is 0.3 % better in felt score over the ten
     # built-in drives but makes more false cues on five (braking-into-turn f_x 221 -> 282): off. Why:
     # docs/results/mpc.md#head-offset
     head_offset_m: {x: 0, y: 0, z: 0}
-    leg_constraint_interval_s: 0.05              # workspace actuators/both: leg-length rows every 0.05 s of the horizon (platform-rate: every 5th step)
+    leg_constraint_interval_s: 0.04              # workspace actuators/both: leg-length rows every 0.04 s of the horizon (every 2nd step; platform-rate 0.05: every 5th)
+    braking_constraint_interval_s: 0.04          # the limiter's braking curve in the workspace rows every 2nd step
     leg_rows: violated                           # violated: a leg step's rows enter the QP only where the solution breaks them (the same optimum); all: every row in every QP
     workspace_margin: 0.95                       # the MPC keeps 5 % of every displacement and velocity in reserve (and of each leg's half stroke)
     max_iterations: 200

@@ -13,7 +13,7 @@ target_compile_definitions(otolith_unit_tests PRIVATE
 # the slow checks of what the driver feels and the platform does over real drives (the sanitizer
 # stage runs -L unit only).
 set(OTOLITH_ACCEPTANCE_TESTS
-    "*OracleCueing.*:*OracleBodyRateRule.*:*VehicleScenarios.*:*WashoutRotationFalseCues.*:*MpcRotationFalseCues.*:*MpcSpecificForceFalseCues.*:*ReturnsToNeutral.*:ReturnToNeutral.*:*OnScenario.*")
+    "*OracleCueing.*:*OracleBodyRateRule.*:*VehicleScenarios.*:*WashoutRotationFalseCues.*:*MpcRotationFalseCues.*:*MpcSpecificForceFalseCues.*:*ReturnsToNeutral.*:ReturnToNeutral.*:*OnScenario.*:*MpcWithSteeringNoise.*")
 gtest_discover_tests(otolith_unit_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-${OTOLITH_ACCEPTANCE_TESTS}"
                      PROPERTIES LABELS unit)
 gtest_discover_tests(otolith_unit_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "${OTOLITH_ACCEPTANCE_TESTS}"

@@ -322,5 +322,5 @@ TEST(Eval, DumpQpWritesEverySolvedQpAsJsonLines) {
     }
     ++lines;
   }
-  EXPECT_EQ(lines, 201);  // samples t = 0 … 10 s at 100 Hz: an MPC step every 5th, the first at t = 0
+  EXPECT_EQ(lines, 501);  // samples t = 0 … 10 s at 100 Hz: an MPC step every 2nd (Ts 0.02 s), the first at t = 0
 }

@@ -230,3 +230,31 @@ TEST_P(MpcSpecificForceFalseCues, NoMoreThanTheClassicalWashoutsWithTheShippedCo
 INSTANTIATE_TEST_SUITE_P(BuiltInScenarios, MpcSpecificForceFalseCues,
                          ::testing::ValuesIn(otolith::testing::builtin_scenario_names()),
                          otolith::testing::ParamName());
+
+// Another driver on the built-in routes, with 0.003 rad of 1 Hz steering noise (the held-out copies
+// of docs/results/mpc.md#a-002-s-sample-time): the shipped MPC keeps the platform engaged to the end,
+// without a violation or the limiter. At Ts 0.02 s
+// with each move ramped in over one tick (input_ramp_fraction 0.6) the roll accelerations reversed at
+// full authority and the oscillation watchdog parked the platform 0.66 s into the slalom.
+class MpcWithSteeringNoise : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(MpcWithSteeringNoise, StaysEngagedAndWithinTheLimitsWithTheShippedConfiguration) {
+  static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  vehicle::DriverVariation driver;
+  driver.speed_scale = 1.1;
+  driver.reaction_delay_s = 0.1;
+  driver.steering_noise_rad = 0.003;
+  driver.seed = 7;
+  const auto drive = vehicle::generate_scenario(GetParam(), 100.0, driver);
+  const auto mpc = evaluation::evaluate(drive, server::make_configured_algorithm(config, "mpc"),
+                                        server::evaluation_settings(config));
+  int faulted = 0;
+  for (const auto& sample : mpc.samples) faulted += sample.mode == cueing::CueingMode::kFault ? 1 : 0;
+  EXPECT_EQ(faulted, 0);
+  EXPECT_GT(mpc.window_samples, 0u);
+  EXPECT_EQ(mpc.violations, 0);
+  EXPECT_EQ(mpc.limiter_active_samples, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Drives, MpcWithSteeringNoise, ::testing::Values("slalom", "bumpy-road", "step-brake"),
+                         otolith::testing::ParamName());
