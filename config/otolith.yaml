@@ -330,11 +330,15 @@ algorithms:
     # not persist over the horizon. Why 0.05 s / 1 s: docs/results/tuning.md#vibration-decay
     reference_vibration_time_s: 0.05
     reference_mean_time_s: 1.0
-    # With DriverInput the model steers ahead by the wheel's present rate decaying over
-    # steering_wheel[1] s (steering ratio, T; the code's default T is 0.3 s): at 0.2 s the pedal model
-    # is better than none on every built-in drive (double-lane-change 2.707 against 2.723; at 0.3 s
-    # 2.774), over the ten drives 0.2 % worse in felt score. Why: docs/results/prediction.md#the-steering-wheels-rate-held-02-s
-    steering_wheel: [16.0, 0.2]
+    # With DriverInput the model steers ahead by the wheel's present rate, low-passed over
+    # steering_rate_filter_s, decaying over steering_wheel[1] s (steering ratio, T; the code's default
+    # T is 0.3 s). At Ts 0.02 s T 0.2 s (shipped until then) made the pedal model worse than none on
+    # double-lane-change (2.773 against 2.719), and with a driver's 1 Hz steering jitter the wheel's
+    # raw rate made false yaw cues (slalom 5, braking-into-turn 8) and false lateral force on
+    # bumpy-road (140 samples, felt worse than the classical washout); at 0.05 s over a 0.1 s low-pass
+    # none of that. Why: docs/results/prediction.md#the-steering-wheels-rate-low-passed
+    steering_wheel: [16.0, 0.05]
+    steering_rate_filter_s: 0.1
     felt_sign_fraction: 0.5                      # where the car's felt f̂x/f̂y is beyond its threshold, a_x/a_y ≤ half that threshold the other way
     # False specific-force cues as a cost (issue 24): at every 0.1 s of the horizon the platform's felt
     # f̂x, f̂y, f̂z beyond half its threshold where the car's felt force does not make that cue (under

@@ -133,6 +133,9 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
                        "steering-wheel angle per road-wheel angle, and how long the wheel's present rate is "
                        "taken to go on (the model's steering ahead)",
                        {"ratio", "hold"}),
+      number_parameter("steering_rate_filter_s", 0.0, 0.0, 10.0, "s",
+                       "the steering wheel's rate low-passed over this before the model's steering ahead uses it "
+                       "(0: the rate as read; a jittery wheel's rate is mostly noise)"),
       vector_parameter("route_tolerance", {1.0, 3.0}, 1e-6, 1000.0, "m/s^2, deg/s",
                        "route memory: the present agrees with a lap within this specific force (x, y) and yaw "
                        "rate (the lap's scaled by the speed ratio); confidence falls to 0 at twice it",
@@ -361,6 +364,7 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
     q.pedals.brake_lag_s = pedals[4];
     q.pedals.steering_ratio = p.vector("steering_wheel")[0];
     q.pedals.steering_hold_s = p.vector("steering_wheel")[1];
+    q.pedals.steering_rate_filter_s = p.number("steering_rate_filter_s");
     if (!(q.pedals.steering_ratio >= 1.0))
       throw ParameterError("steering_wheel", "the steering ratio must be at least 1");
     q.route.force_tolerance_m_s2 = p.vector("route_tolerance")[0];

@@ -27,6 +27,7 @@ void PedalModel::observe(const DriverControls& driver, double speed_m_s, double 
     driver_ = driver;
     drive_ = drive_demand_n(v);
     brake_ = brake_demand_n();
+    wheel_rate_ = driver.steering_wheel_rate;
     have_ = true;
     return;
   }
@@ -36,6 +37,7 @@ void PedalModel::observe(const DriverControls& driver, double speed_m_s, double 
   // left the prediction a tick of the lag behind the car's.
   drive_ = lag(drive_, drive_demand_n(v), p_.engine_lag_s, dt_s);
   brake_ = lag(brake_, brake_demand_n(), p_.brake_lag_s, dt_s);
+  wheel_rate_ = lag(wheel_rate_, driver.steering_wheel_rate, p_.steering_rate_filter_s, dt_s);
   driver_ = driver;
 }
 
@@ -65,7 +67,7 @@ void PedalModel::acceleration_change(double a_now, double speed_m_s, double ts, 
 
 double PedalModel::steering_change(double tau_s) const {
   if (!have_ || !(p_.steering_ratio > 0.0)) return 0.0;
-  const double rate = driver_.steering_wheel_rate / p_.steering_ratio;
+  const double rate = wheel_rate_ / p_.steering_ratio;
   const double hold = p_.steering_hold_s;
   return hold > 0.0 ? rate * hold * (1.0 - std::exp(-tau_s / hold)) : 0.0;
 }

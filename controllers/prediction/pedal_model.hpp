@@ -20,6 +20,7 @@ struct PedalModelParameters {
   double brake_lag_s = 0.15;                            ///< brake pedal to brake force, first order
   double steering_ratio = 16.0;                         ///< steering wheel per road wheel [-]
   double steering_hold_s = 0.3;                         ///< how long the wheel's present rate goes on
+  double steering_rate_filter_s = 0.0;                  ///< the wheel's rate low-passed over this (0: as read)
   double friction_m_s2 = 0.9 * kGravity;                ///< no deceleration beyond the tires' grip
   double standstill_speed_m_s = 0.1;                    ///< below it a braked car is at rest
 };
@@ -41,7 +42,8 @@ class PedalModel {
   /// where the speed integrated from v and a_now + the change reaches standstill, −a_now (the car
   /// at rest). Writes `steps` values; nothing without an observation (zeros).
   void acceleration_change(double a_now_m_s2, double speed_m_s, double ts_s, int steps, double* out) const;
-  /// The change of the road-wheel angle τ ahead: δ̇·T(1 − e^(−τ/T)), δ̇ the wheel's rate / ratio.
+  /// The change of the road-wheel angle τ ahead: δ̇·T(1 − e^(−τ/T)), δ̇ the wheel's rate / ratio,
+  /// the rate low-passed over steering_rate_filter_s (a jittery wheel's rate is mostly noise).
   double steering_change(double tau_s) const;
 
   /// The drive and brake force the actuators deliver now (the observer's states) [N].
@@ -57,6 +59,7 @@ class PedalModel {
   bool have_ = false;
   DriverControls driver_;
   double drive_ = 0.0, brake_ = 0.0;
+  double wheel_rate_ = 0.0;  // the steering wheel's rate, low-passed [rad/s]
 };
 
 }  // namespace otolith::prediction

@@ -233,12 +233,16 @@ INSTANTIATE_TEST_SUITE_P(BuiltInScenarios, MpcSpecificForceFalseCues,
 
 // Another driver on the built-in routes, with 0.003 rad of 1 Hz steering noise (the held-out copies
 // of docs/results/mpc.md#a-002-s-sample-time): the shipped MPC keeps the platform engaged to the end,
-// without a violation or the limiter. At Ts 0.02 s
-// with each move ramped in over one tick (input_ramp_fraction 0.6) the roll accelerations reversed at
-// full authority and the oscillation watchdog parked the platform 0.66 s into the slalom.
+// without a violation or the limiter, and meets issue 24's targets there as on the built-in drives:
+// no false rotation cue, no more false specific-force cues than the classical washout, felt closer
+// to the car. At Ts 0.02 s with each move ramped in over one tick (input_ramp_fraction 0.6) the roll
+// accelerations reversed at full authority and the oscillation watchdog parked the platform 0.66 s
+// into the slalom; with the wheel's raw rate held 0.2 s ahead, false yaw cues on the slalom (5) and
+// braking-into-turn (8), and on bumpy-road 140 false lateral force cues against none
+// (docs/results/prediction.md#the-steering-wheels-rate-low-passed).
 class MpcWithSteeringNoise : public ::testing::TestWithParam<std::string> {};
 
-TEST_P(MpcWithSteeringNoise, StaysEngagedAndWithinTheLimitsWithTheShippedConfiguration) {
+TEST_P(MpcWithSteeringNoise, StaysEngagedWithinTheLimitsAndMakesNoFalseRotationCue) {
   static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
   vehicle::DriverVariation driver;
   driver.speed_scale = 1.1;
@@ -248,13 +252,20 @@ TEST_P(MpcWithSteeringNoise, StaysEngagedAndWithinTheLimitsWithTheShippedConfigu
   const auto drive = vehicle::generate_scenario(GetParam(), 100.0, driver);
   const auto mpc = evaluation::evaluate(drive, server::make_configured_algorithm(config, "mpc"),
                                         server::evaluation_settings(config));
+  const auto classical = evaluation::evaluate(drive, server::make_configured_algorithm(config, "classical"),
+                                              server::evaluation_settings(config));
   int faulted = 0;
   for (const auto& sample : mpc.samples) faulted += sample.mode == cueing::CueingMode::kFault ? 1 : 0;
   EXPECT_EQ(faulted, 0);
   EXPECT_GT(mpc.window_samples, 0u);
   EXPECT_EQ(mpc.violations, 0);
   EXPECT_EQ(mpc.limiter_active_samples, 0);
+  EXPECT_EQ(mpc.channel_false_cues[3] + mpc.channel_false_cues[4] + mpc.channel_false_cues[5], 0) << "rotation";
+  for (int axis = 0; axis < 3; ++axis)
+    EXPECT_LE(mpc.channel_false_cues[axis], classical.channel_false_cues[axis]) << "force axis " << axis;
+  EXPECT_LT(mpc.felt_score, classical.felt_score);
 }
 
-INSTANTIATE_TEST_SUITE_P(Drives, MpcWithSteeringNoise, ::testing::Values("slalom", "bumpy-road", "step-brake"),
+INSTANTIATE_TEST_SUITE_P(Drives, MpcWithSteeringNoise,
+                         ::testing::Values("slalom", "bumpy-road", "step-brake", "braking-into-turn", "full-throttle"),
                          otolith::testing::ParamName());

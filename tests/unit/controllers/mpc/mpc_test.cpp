@@ -797,7 +797,8 @@ TEST(MpcBraking, APlanThatRunsIntoABoundFastIsNotBrakedByTheLimiter) {
   // (and at the 0.05 s sample time shipped until the evening of 2026-12-24, with what went with it: these
   // horizons are in its steps)
   const std::string one_step_moves =
-      ":move_blocks=1/1/1/1/1/1:steering_wheel=16/0.3:sample_time_s=0.05:constraint_horizon=6:input_ramp_fraction=0.6:"
+      ":move_blocks=1/1/1/1/1/1:steering_wheel=16/0.3:steering_rate_filter_s=0:sample_time_s=0.05:constraint_horizon=6:"
+      "input_ramp_fraction=0.6:"
       "rotation_cue_fraction=0.6:false_cue_axis_weights=1/1/10:leg_constraint_interval_s=0.05:"
       "braking_constraint_interval_s=0.05";
   EXPECT_GT(limiter_samples(shipped, "mpc:prediction_horizon=30:braking_segments=0" + one_step_moves, &slalom),

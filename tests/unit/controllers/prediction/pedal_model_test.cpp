@@ -139,3 +139,20 @@ TEST(PedalModel, TheWheelsRateGoesOnForTheHoldTime) {
   none.acceleration_change(-2.0, 10.0, 0.05, 5, change.data());
   for (double c : change) EXPECT_EQ(c, 0.0);
 }
+
+TEST(PedalModel, TheWheelsRateIsLowPassedOverTheFilterTime) {
+  // GIVEN a 0.1 s low-pass on the wheel's rate, the wheel still, then turning at 1.6 rad/s
+  PedalModelParameters p;
+  p.steering_rate_filter_s = 0.1;
+  PedalModel dut;
+  dut.configure(p);
+  dut.observe(pedals(0.0, 0.0, 0.0, 0.0), 10.0, 0.01);
+  for (int k = 1; k <= 10; ++k) dut.observe(pedals(0.0, 0.0, 0.0, 1.6), 10.0, 0.01);
+  // THEN after 0.1 s the rate the model steers by is (1 − e^(−1)) of the road wheel's 0.1 rad/s
+  const double rate = 0.1 * (1.0 - std::exp(-1.0));
+  for (double tau : {0.1, 1.0})
+    EXPECT_NEAR(dut.steering_change(tau), rate * p.steering_hold_s * (1.0 - std::exp(-tau / p.steering_hold_s)), 1e-12);
+  // … and a wheel jittering ±1.6 rad/s every tick is steered by a rate under a tenth of that
+  for (int k = 0; k < 100; ++k) dut.observe(pedals(0.0, 0.0, 0.0, k % 2 == 0 ? 1.6 : -1.6), 10.0, 0.01);
+  EXPECT_LT(std::abs(dut.steering_change(10.0)), 0.1 * 0.1 * p.steering_hold_s);
+}
