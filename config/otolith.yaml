@@ -275,7 +275,8 @@ algorithms:
   # docs/results/prediction.md#a-2-s-horizon), at Ts 0.02 s (Hp 100; 0.05 s until the evening of
   # 2026-12-24): the MPC answers a bump or an onset 20 ms after it instead of up to 50 ms. Gap closed
   # to the rules oracle over the ten built-in drives 0.350 -> 0.390, none below 0.29 (bumpy-road was
-  # 0.15); why, and what went with it: docs/results/mpc.md#a-002-s-sample-time. Its six moves are
+  # 0.15; 0.377 and 0.27 with the steering wheel's rate low-passed, below); why, and what went with
+  # it: docs/results/mpc.md#a-002-s-sample-time. Its six moves are
   # held 1, 2, 4, 8, 16, 32 steps (they reach 1.26 s). `profile: thesis` is the thesis' 0.9 s;
   # `weights_preset: platform` restores the thesis' weights.
   mpc:
