@@ -137,6 +137,10 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
                        "route memory: the present agrees with a lap within this specific force (x, y) and yaw "
                        "rate (the lap's scaled by the speed ratio); confidence falls to 0 at twice it",
                        {"specific_force", "yaw_rate"}),
+      vector_parameter("route_road_tolerance", {0.7, 3.0}, 1e-6, 1000.0, "m/s^2, deg/s",
+                       "route memory: the road's shake (f_z, roll and pitch rates less their 0.2 s low-pass: "
+                       "bumps at places along the road) agrees with a lap's within this (the sum of squares)",
+                       {"vertical_force", "roll_pitch_rate"}),
       vector_parameter("route_confidence_time_s", {1.0, 0.2}, 0.0, 100.0, "s",
                        "route memory: the confidence rises with the first time constant where the lap is "
                        "informative (ten times slower where it is not), falls with the second",
@@ -365,6 +369,8 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
       throw ParameterError("steering_wheel", "the steering ratio must be at least 1");
     q.route.force_tolerance_m_s2 = p.vector("route_tolerance")[0];
     q.route.rate_tolerance_rad_s = p.vector("route_tolerance")[1] * kDeg;
+    q.route.road_tolerance_m_s2 = p.vector("route_road_tolerance")[0];
+    q.route.road_rate_tolerance_rad_s = p.vector("route_road_tolerance")[1] * kDeg;
     q.route.rise_time_s = p.vector("route_confidence_time_s")[0];
     q.route.fall_time_s = p.vector("route_confidence_time_s")[1];
   }

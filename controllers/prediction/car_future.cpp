@@ -142,7 +142,7 @@ void CarFuture::observe(const VehicleSample& present, const FutureView& view) {
   const bool pedals = settings_.use_pedals && present.driver.valid;
   if (pedals) pedals_.observe(present.driver, speed, dt_);
   pedal_weight_ = ramp(pedal_weight_, pedals ? 1.0 : 0.0, dt_, settings_.blend_time_s);
-  route_.observe(present, dt_);
+  route_.observe(present, dt_, view.input_fade, view.fade_rate_per_s);
 
   PreviewVerdict v = PreviewVerdict::kNone;
   if (settings_.use_preview && view.preview != nullptr) {

@@ -39,6 +39,10 @@ struct FutureView {
   const VehiclePreview* preview = nullptr;  ///< the newest preview received, at the driver's head; null: none
   std::uint64_t state_sequence = 0;         ///< sequence number of the VehicleState in use
   std::int64_t state_stamp_ns = 0;          ///< its stamp_ns
+  /// The engage fade of the algorithm's input (CueingEngine: 0..1, 1 once active) and its rate
+  /// (1/engage_time_s while it runs, 0 after): route memory fades its lap's samples as the present's
+  /// will be at their time, as the engine fades the preview's.
+  double input_fade = 1.0, fade_rate_per_s = 0.0;
 };
 
 struct PredictionSettings {

@@ -13,6 +13,7 @@ constexpr double kForgetTime = 2.0;      // [s] … and as it shrinks: a lap tha
                                          // again at its first coincidental agreement (another route)
 constexpr double kStopReach = 1.0;       // [m]: a standing present is at the lap's stop this close ahead
 constexpr double kMinInformation = 0.1;  // share of the rise rate where the lap says nothing
+constexpr double kMinFade = 0.1;         // below this engage-fade weight the present says too little
 double keep(double dt, double tau) {
   return tau > 0.0 ? std::exp(-dt / tau) : 0.0;
 }
@@ -44,6 +45,14 @@ std::shared_ptr<const RouteLaps> make_route_laps(
       lap.distance.push_back(k == 0 ? 0.0 : lap.distance.back() + 0.5 * (v + lap.speed.back()) * lap.dt_s);
       lap.speed.push_back(v);
     }
+    // The road's shake, through the same causal low-pass as the present's (observe()).
+    lap.road.reserve(n);
+    const double gain = 1.0 - keep(lap.dt_s, kRoadSmoothingS);
+    Eigen::Vector3d slow = lap.input.front().segment<3>(2);
+    for (const FeltInput& w : lap.input) {
+      slow += (w.segment<3>(2) - slow) * gain;
+      lap.road.push_back(w.segment<3>(2) - slow);
+    }
     if (top < 1.0)
       throw std::invalid_argument("route lap " + name +
                                   ": no forward speed (v_x) in it: route memory needs the velocity");
@@ -63,7 +72,20 @@ void RouteTracker::reset() {
   for (Follow& f : follow_) f = Follow{};
   distance_ = 0.0;
   speed_ = -1.0;
+  fade_ = 1.0;
+  fade_rate_ = 0.0;
+  road_slow_.setZero();
+  have_road_ = false;
   best_ = follow_.empty() ? -1 : 0;
+}
+
+Eigen::Vector3d RouteTracker::lap_road_at(const RouteLap& lap, double index) const {
+  const double last = static_cast<double>(lap.road.size() - 1);
+  const double at = std::clamp(index, 0.0, last);
+  const auto k = static_cast<std::size_t>(at);
+  const std::size_t k1 = std::min(k + 1, lap.road.size() - 1);
+  const double u = at - static_cast<double>(k);
+  return (1.0 - u) * lap.road[k] + u * lap.road[k1];
 }
 
 double RouteTracker::lap_value(const std::vector<double>& v, double index) const {
@@ -85,22 +107,60 @@ FeltInput RouteTracker::lap_input(const RouteLap& lap, double index) const {
 }
 
 namespace {
+// The lap's (f − f_rest, ω) as the present's speed would feel it: the road's curvature and its
+// bumps lie at places, so lateral and vertical force go with v² (a_y = v²κ, z̈ = v²h''), the rates
+// with v (r = vκ); the longitudinal force is the driver's, not warped.
+FeltInput warped(FeltInput w, double ratio) {
+  w(1) *= ratio * ratio;
+  w(2) *= ratio * ratio;
+  w.tail<3>() *= ratio;
+  return w;
+}
+// The agreement scale of channel c of (f − f_rest, ω).
+double tolerance(const RouteSettings& s, int c) {
+  switch (c) {
+    case 0:
+    case 1:
+      return s.force_tolerance_m_s2;
+    case 2:
+      return s.road_tolerance_m_s2;
+    case 3:
+    case 4:
+      return s.road_rate_tolerance_rad_s;
+    default:
+      return s.rate_tolerance_rad_s;
+  }
+}
 double ratio_of(double v, double v_lap) {
   if (v_lap < kRatioSpeed || v < kRatioSpeed) return 1.0;
   return std::clamp(v / v_lap, 0.5, 2.0);
 }
 }  // namespace
 
-void RouteTracker::observe(const VehicleSample& present, double dt) {
+void RouteTracker::observe(const VehicleSample& present, double dt, double fade, double fade_rate_per_s) {
   if (!enabled()) return;
+  fade_ = fade;
+  fade_rate_ = fade_rate_per_s;
+  const double weight = fade_weight(fade);
   const double v = std::max(present.velocity.x(), 0.0);
   // The distance driven over this tick (the first sample is the start: distance 0).
   const double moved = speed_ >= 0.0 ? 0.5 * (v + speed_) * dt : 0.0;
   const double before = distance_;
   distance_ += moved;
   speed_ = v;
+  // The present's motion unfaded (the velocity is not faded): while the engage fade is in its first
+  // part it says too little to judge a lap by (was: the faded present against the lap, a
+  // disagreement of the whole lap's motion at the start of every drive).
   FeltInput now;
   now << present.specific_force + Vec3(0.0, 0.0, kGravity), present.angular_velocity;
+  const bool judge = weight >= kMinFade;
+  if (judge) now /= weight;
+  if (judge) {
+    if (!have_road_) road_slow_ = now.segment<3>(2);
+    have_road_ = true;
+    road_slow_ += (now.segment<3>(2) - road_slow_) * (1.0 - keep(dt, kRoadSmoothingS));
+  }
+  const Eigen::Vector3d road_now = now.segment<3>(2) - road_slow_;
   const RouteSettings& s = settings_;
   double best_confidence = -1.0;
   for (std::size_t j = 0; j < follow_.size(); ++j) {
@@ -133,22 +193,41 @@ void RouteTracker::observe(const VehicleSample& present, double dt) {
       f.index = static_cast<double>(k);
     }
     f.index = std::min(f.index, last);
+    if (!judge) {
+      if (f.confidence > best_confidence) {
+        best_confidence = f.confidence;
+        best_ = static_cast<int>(j);
+      }
+      continue;
+    }
 
-    // Agreement with the lap where the present is now, the lap scaled by the speed ratio.
+    // Agreement with the lap where the present is now, the lap warped by the speed ratio: the
+    // planar signals (f_x, f_y, yaw rate) and the road's (f_z, roll and pitch rates: bumps lie at
+    // places along the road), each group's mean square in tolerance units, the worse of the two
+    // (was: the planar ones only; a rough road was a lap that said nothing).
     const double ratio = ratio_of(v, lap_value(lap.speed, f.index));
-    const FeltInput w = lap_input(lap, f.index);
-    const double ex = (now(0) - w(0)) / s.force_tolerance_m_s2;
-    const double ey = (now(1) - ratio * ratio * w(1)) / s.force_tolerance_m_s2;
-    const double er = (now(5) - ratio * w(5)) / s.rate_tolerance_rad_s;
-    double e2 = (ex * ex + ey * ey + er * er) / 3.0;
+    const FeltInput w = warped(lap_input(lap, f.index), ratio);
+    auto units = [&](int c) { return (now(c) - w(c)) / tolerance(s, c); };
+    auto square = [](double x) { return x * x; };
+    const double planar = (square(units(0)) + square(units(1)) + square(units(5))) / 3.0;
+    // The road's shake (f_z by v², roll and pitch rates by v) against the present's; the body's
+    // slower pitch and roll (braking, cornering, whose timing is the driver's) are not compared.
+    const Eigen::Vector3d lap_road = lap_road_at(lap, f.index);
+    double road = 0.0;
+    for (int c = 0; c < 3; ++c)
+      road += square((road_now(c) - lap_road(c) * (c == 0 ? ratio * ratio : ratio)) / tolerance(s, c + 2));
+    double e2 = std::max(planar, road);
     const bool at_limit = (ratio <= 0.5 || ratio >= 2.0) && v > 3.0;
     if (at_limit || f.index >= last) e2 = 9.0;  // another speed altogether, or past the lap's end
     f.error += (e2 - f.error) * (1.0 - keep(dt, e2 > f.error ? kErrorTime : kForgetTime));
     const double agreement = std::clamp(2.0 - std::sqrt(f.error), 0.0, 1.0);
-    const double information =
-        std::clamp(std::max({std::abs(w(0)) / s.force_tolerance_m_s2, std::abs(w(1)) / s.force_tolerance_m_s2,
-                             std::abs(w(5)) / s.rate_tolerance_rad_s}),
-                   kMinInformation, 1.0);
+    // Where the lap says something: a force or rate beyond its tolerance, or a stop the present
+    // stands at too (a place along the route; was: a stop said nothing, so a lap that starts from
+    // rest was hardly trusted when the present drove off).
+    double said = 0.0;
+    for (int c = 0; c < 6; ++c) said = std::max(said, std::abs(w(c)) / tolerance(s, c));
+    if (v < kMovingSpeed && lap_value(lap.speed, f.index) < kMovingSpeed) said = 1.0;
+    const double information = std::clamp(said, kMinInformation, 1.0);
     if (agreement < f.confidence)
       f.confidence += (agreement - f.confidence) * (1.0 - keep(dt, s.fall_time_s));
     else
@@ -181,18 +260,17 @@ void RouteTracker::add_prediction(const FeltInput& now, double dt, double weight
   const RouteLap& lap = laps_->laps[static_cast<std::size_t>(best_)];
   const Follow& f = follow_[static_cast<std::size_t>(best_)];
   const double ratio = speed_ratio();
-  auto scaled = [&](double index) {
-    FeltInput w = lap_input(lap, index);
-    w(1) *= ratio * ratio;
-    w(5) *= ratio;
-    return w;
-  };
-  const FeltInput offset = now - scaled(f.index);
+  auto scaled = [&](double index) { return warped(lap_input(lap, index), ratio); };
+  // Faded as the present will be at τ (the engage fade runs on: fade + τ·rate); was: unfaded, a
+  // prediction of the whole lap's motion from a present faded towards rest.
+  auto fade_at = [&](double tau) { return fade_weight(fade_rate_ > 0.0 ? fade_ + tau * fade_rate_ : fade_); };
+  const FeltInput offset = now - fade_at(0.0) * scaled(f.index);
   const double step = ratio * dt / lap.dt_s;
   const double decay = keep(dt, settings_.offset_time_s);
   double fade = 1.0;
   for (Eigen::Index k = 0; k < out.cols(); ++k) {
-    out.col(k) += weight * (scaled(f.index + step * static_cast<double>(k)) + fade * offset);
+    const double tau = static_cast<double>(k) * dt;
+    out.col(k) += weight * (fade_at(tau) * scaled(f.index + step * static_cast<double>(k)) + fade * offset);
     fade *= decay;
   }
 }

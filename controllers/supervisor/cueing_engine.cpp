@@ -149,7 +149,7 @@ CueInput CueingEngine::faded(const CueInput& at_head, double fade) {
   if (fade < 1.0) {
     // Fade the motion in from rest, (0, 0, −g) and no rotation, with a smoothstep weight so that
     // the input's rate of change is continuous too.
-    const double w = fade * fade * (3.0 - 2.0 * fade);
+    const double w = prediction::fade_weight(fade);
     const Vec3 rest(0.0, 0.0, -kGravity);
     in.specific_force = rest + w * (in.specific_force - rest);
     in.angular_velocity *= w;
@@ -161,6 +161,8 @@ CueInput CueingEngine::faded(const CueInput& at_head, double fade) {
 
 const prediction::FutureView& CueingEngine::future_at_head(const prediction::FutureView* future, double fade) {
   future_view_ = future != nullptr ? *future : prediction::FutureView{};
+  future_view_.input_fade = fade;
+  future_view_.fade_rate_per_s = fade < 1.0 && settings_.engage_time_s > 0.0 ? 1.0 / settings_.engage_time_s : 0.0;
   if (future == nullptr || future->preview == nullptr) {
     future_view_.preview = nullptr;
     return future_view_;

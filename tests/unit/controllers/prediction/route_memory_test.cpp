@@ -139,3 +139,117 @@ TEST(RouteMemory, RefusesALapWithoutSpeedOrTime) {
   uneven[5].t += 0.004;
   EXPECT_THROW(prediction::make_route_laps({{"uneven", uneven}}), std::invalid_argument);
 }
+
+namespace {
+// The present as the engine hands it to the algorithm during the engage fade (CueingEngine::faded).
+VehicleSample faded(VehicleSample x, double fade) {
+  const double w = prediction::fade_weight(fade);
+  const Vec3 rest(0.0, 0.0, -kGravity);
+  x.specific_force = rest + w * (x.specific_force - rest);
+  x.angular_velocity *= w;
+  return x;
+}
+
+// A straight rough road: heave h(s) = A·sin(2π s/λ) felt as f_z = v²·h''(s) (z̈ = v² h''), pitching
+// the car at v·B·cos(2π s/λ), driven at constant speed v.
+std::vector<VehicleSample> rough_road(double v, double duration, double wavelength, double phase) {
+  std::vector<VehicleSample> out;
+  const double k = 2.0 * M_PI / wavelength, a = 0.004, b = 0.003;
+  for (int i = 0; i * kDt <= duration + 1e-9; ++i) {
+    VehicleSample x;
+    x.t = i * kDt;
+    const double s = v * x.t;
+    x.specific_force = Vec3(0.0, 0.0, -kGravity - v * v * a * k * k * std::sin(k * s + phase));
+    x.angular_velocity = Vec3(0.0, v * b * std::cos(k * s + phase), 0.0);
+    x.velocity = Vec3(v, 0.0, 0.0);
+    out.push_back(x);
+  }
+  return out;
+}
+}  // namespace
+
+TEST(RouteMemory, FollowsALapThroughTheEngageFade) {
+  // GIVEN a lap of the weave and the present car on it at the same speed from the weave's start,
+  // its motion faded in over 2 s as the engine fades it (fade_weight(t/2))
+  const auto laps = prediction::make_route_laps({{"lap", drive(15.0, 30.0, 40.0)}});
+  RouteTracker dut;
+  dut.configure(laps, settings());
+  const std::vector<VehicleSample> present = drive(15.0, 10.0, 40.0);
+  auto fade_at = [](std::size_t k) { return std::min(1.0, static_cast<double>(k + 1) * kDt / 2.0); };
+  // WHEN it has followed it for 1.5 s (fade 0.75: the motion at 84 %)
+  const std::size_t now = 150;
+  for (std::size_t k = 0; k <= now; ++k) dut.observe(faded(present[k], fade_at(k)), kDt, fade_at(k), 0.5);
+  // THEN its prediction is the present's own future faded as it will be (the fade runs on),
+  // within what the offset decay leaves (a_y peaks at 15²/80 = 2.8 m/s²; was: the lap unfaded,
+  // 16 % of it too much at once and all of it after 0.3 s, and no confidence)
+  Eigen::Matrix<double, 6, Eigen::Dynamic> out = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, 100);
+  const VehicleSample p = faded(present[now], fade_at(now));
+  FeltInput w_now;
+  w_now << p.specific_force + Vec3(0, 0, kGravity), p.angular_velocity;
+  dut.add_prediction(w_now, kDt, 1.0, out);
+  double worst = 0.0;
+  for (std::size_t k = 0; k < 100; ++k) {
+    const VehicleSample truth = faded(present[now + k], fade_at(now + k));
+    worst = std::max(worst, std::abs(out(1, static_cast<Eigen::Index>(k)) - truth.specific_force.y()));
+  }
+  EXPECT_LT(worst, 0.05);
+  // and it trusts the lap once the fade is over: the agreement of the unfaded present since its
+  // weight reached 0.1 (t = 0.37 s), at about the rise time (1 s) of a lap that says something: was 0
+  for (std::size_t k = now + 1; k <= 250; ++k) dut.observe(faded(present[k], fade_at(k)), kDt, fade_at(k), 0.5);
+  EXPECT_GT(dut.confidence(), 0.8);
+}
+
+TEST(RouteMemory, ARoughRoadIsALapThatSaysSomething) {
+  // GIVEN a lap of a straight rough road at 15 m/s (f_z up to ±1.4 m/s², pitch rate ±0.045 rad/s)
+  const auto laps = prediction::make_route_laps({{"lap", rough_road(15.0, 30.0, 5.0, 0.0)}});
+  RouteTracker same, other;
+  same.configure(laps, settings());
+  other.configure(laps, settings());
+  // WHEN the present drives the same road 10 % faster, and another rough road (other bumps at
+  // other places), for 3 s
+  const auto present = rough_road(16.5, 10.0, 5.0, 0.0), elsewhere = rough_road(15.0, 10.0, 3.7, 1.0);
+  for (std::size_t k = 0; k <= 300; ++k) {
+    same.observe(present[k], kDt);
+    other.observe(elsewhere[k], kDt);
+  }
+  // THEN the same road is trusted as a lap that says something is (1 − e^(−3/1 s)), the other not
+  // at all (was: the road's signals were not compared, a lap that said nothing: 1 − e^(−0.3) both)
+  EXPECT_GT(same.confidence(), 1.0 - std::exp(-3.0) - 0.05);
+  EXPECT_LT(other.confidence(), 0.05);
+  // and the prediction of the same road is the present's own shake (f_z by the ratio's square)
+  Eigen::Matrix<double, 6, Eigen::Dynamic> out = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, 50);
+  FeltInput w_now;
+  w_now << present[300].specific_force + Vec3(0, 0, kGravity), present[300].angular_velocity;
+  same.add_prediction(w_now, kDt, 1.0, out);
+  double worst = 0.0;
+  for (std::size_t k = 0; k < 50; ++k)
+    worst = std::max(worst,
+                     std::abs(out(2, static_cast<Eigen::Index>(k)) - (present[300 + k].specific_force.z() + kGravity)));
+  EXPECT_LT(worst, 0.1);  // of ±1.7 m/s²
+}
+
+TEST(RouteMemory, TrustsALapThatStandsWhereThePresentStands) {
+  // GIVEN a lap that stands 1.3 s at its start, then accelerates at 3 m/s²; a present car that
+  // stands 1 s at the same start
+  auto launch = [](double stand) {
+    std::vector<VehicleSample> out;
+    for (int k = 0; k * kDt <= 10.0; ++k) {
+      VehicleSample x;
+      x.t = k * kDt;
+      const bool go = x.t >= stand;
+      x.velocity = Vec3(go ? 3.0 * (x.t - stand) : 0.0, 0.0, 0.0);
+      x.specific_force = Vec3(go ? 3.0 : 0.0, 0.0, -kGravity);
+      out.push_back(x);
+    }
+    return out;
+  };
+  const auto laps = prediction::make_route_laps({{"lap", launch(1.3)}});
+  RouteTracker dut;
+  dut.configure(laps, settings());
+  const auto present = launch(1.0);
+  // WHEN the present is about to drive off
+  for (std::size_t k = 0; k < 100; ++k) dut.observe(present[k], kDt);
+  // THEN the lap is trusted as one that says something where it agrees (a stop at the same place
+  // is a place along the route): 1 − e^(−1 s/1 s) (was: a stop said nothing, 1 − e^(−0.1))
+  EXPECT_GT(dut.confidence(), 1.0 - std::exp(-1.0) - 0.02);
+}
