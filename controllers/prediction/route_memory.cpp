@@ -79,31 +79,28 @@ void RouteTracker::reset() {
   best_ = follow_.empty() ? -1 : 0;
 }
 
-Eigen::Vector3d RouteTracker::lap_road_at(const RouteLap& lap, double index) const {
-  const double last = static_cast<double>(lap.road.size() - 1);
-  const double at = std::clamp(index, 0.0, last);
-  const auto k = static_cast<std::size_t>(at);
-  const std::size_t k1 = std::min(k + 1, lap.road.size() - 1);
-  const double u = at - static_cast<double>(k);
-  return (1.0 - u) * lap.road[k] + u * lap.road[k1];
-}
-
-double RouteTracker::lap_value(const std::vector<double>& v, double index) const {
-  const double last = static_cast<double>(v.size() - 1);
-  const double at = std::clamp(index, 0.0, last);
+namespace {
+// v at a fractional sample index, linearly between its samples (clamped to the lap).
+template <class T>
+T interpolate(const std::vector<T>& v, double index) {
+  const double at = std::clamp(index, 0.0, static_cast<double>(v.size() - 1));
   const auto k = static_cast<std::size_t>(at);
   const std::size_t k1 = std::min(k + 1, v.size() - 1);
   const double u = at - static_cast<double>(k);
   return (1.0 - u) * v[k] + u * v[k1];
 }
+}  // namespace
+
+Eigen::Vector3d RouteTracker::lap_road_at(const RouteLap& lap, double index) const {
+  return interpolate(lap.road, index);
+}
+
+double RouteTracker::lap_value(const std::vector<double>& v, double index) const {
+  return interpolate(v, index);
+}
 
 FeltInput RouteTracker::lap_input(const RouteLap& lap, double index) const {
-  const double last = static_cast<double>(lap.input.size() - 1);
-  const double at = std::clamp(index, 0.0, last);
-  const auto k = static_cast<std::size_t>(at);
-  const std::size_t k1 = std::min(k + 1, lap.input.size() - 1);
-  const double u = at - static_cast<double>(k);
-  return (1.0 - u) * lap.input[k] + u * lap.input[k1];
+  return interpolate(lap.input, index);
 }
 
 namespace {
@@ -203,8 +200,9 @@ void RouteTracker::observe(const VehicleSample& present, double dt, double fade,
 
     // Agreement with the lap where the present is now, the lap warped by the speed ratio: the
     // planar signals (f_x, f_y, yaw rate) and the road's (f_z, roll and pitch rates: bumps lie at
-    // places along the road), each group's mean square in tolerance units, the worse of the two
-    // (was: the planar ones only; a rough road was a lap that said nothing).
+    // places along the road) in tolerance units, the planar ones' mean square and the road's sum of
+    // squares, the worse of the two (was: the planar ones only; a rough road was a lap that said
+    // nothing).
     const double ratio = ratio_of(v, lap_value(lap.speed, f.index));
     const FeltInput w = warped(lap_input(lap, f.index), ratio);
     auto units = [&](int c) { return (now(c) - w(c)) / tolerance(s, c); };
