@@ -428,18 +428,15 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
   // faster than the limit: that peak must stay within the platform's angular acceleration (at Ts
   // 0.02 s with a one-tick ramp, 200 °/s² reaches yaw's 400 and the limiter acts).
   const double ramp_s = s.ramp_ticks * s.dt;
+  static const char* const kAxis[] = {"roll", "pitch", "yaw"};
   for (int i = 0; i < 3; ++i) {
     const double peak = (s.du_max(i) + (i < 2 ? s.du_max(6 + i) : 0.0)) / ramp_s;
     const double platform = l.dof[static_cast<std::size_t>(3 + i)].acceleration;
     if (peak > platform + 1e-9)
       throw ParameterError("rotation_acceleration_limit_deg_s2",
-                           "a move ramped in over " + short_number(ramp_s) + " s changes the " +
-                               std::string(i == 0   ? "roll"
-                                           : i == 1 ? "pitch"
-                                                    : "yaw") +
+                           "a move ramped in over " + short_number(ramp_s) + " s changes the " + kAxis[i] +
                                " rate at " + short_number(peak / kDeg) +
-                               " deg/s^2 (rotation plus tilt, the limit times Ts/ramp), "
-                               "beyond the platform's " +
+                               " deg/s^2 (rotation plus tilt, the limit times Ts/ramp), beyond the platform's " +
                                short_number(platform / kDeg) + " deg/s^2");
   }
   s.braking_segments = p.integer("braking_segments");

@@ -151,8 +151,8 @@ void RouteTracker::observe(const VehicleSample& present, double dt, double fade,
   FeltInput now;
   now << present.specific_force + Vec3(0.0, 0.0, kGravity), present.angular_velocity;
   const bool judge = weight >= kMinFade;
-  if (judge) now /= weight;
   if (judge) {
+    now /= weight;
     if (!have_road_) road_slow_ = now.segment<3>(2);
     have_road_ = true;
     road_slow_ += (now.segment<3>(2) - road_slow_) * (1.0 - keep(dt, kRoadSmoothingS));

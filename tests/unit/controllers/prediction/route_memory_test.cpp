@@ -37,6 +37,20 @@ std::vector<VehicleSample> drive(double v, double duration, double start_s = 0.0
   return out;
 }
 
+// A straight drive for `duration`: forward speed v(t) and longitudinal force a(t), at rest vertically.
+template <class Speed, class Force>
+std::vector<VehicleSample> straight(double duration, Speed v, Force a) {
+  std::vector<VehicleSample> out;
+  for (int k = 0; k * kDt <= duration; ++k) {
+    VehicleSample x;
+    x.t = k * kDt;
+    x.velocity = Vec3(v(x.t), 0.0, 0.0);
+    x.specific_force = Vec3(a(x.t), 0.0, -kGravity);
+    out.push_back(x);
+  }
+  return out;
+}
+
 prediction::RouteSettings settings() {
   return prediction::RouteSettings{};
 }
@@ -102,16 +116,8 @@ TEST(RouteMemory, WaitsAtTheLapsStopAsLongAsThePresentCarStands) {
   // GIVEN a lap that stops for 3 s after 10 s at 10 m/s, then drives on at 10 m/s; a present car
   // that stops for 5 s at the same place
   auto stop_and_go = [](double stand) {
-    std::vector<VehicleSample> out;
-    for (int k = 0; k * kDt <= 30.0; ++k) {
-      VehicleSample x;
-      x.t = k * kDt;
-      const double v = x.t < 10.0 ? 10.0 : x.t < 10.0 + stand ? 0.0 : 10.0;
-      x.velocity = Vec3(v, 0.0, 0.0);
-      x.specific_force = Vec3(0.0, 0.0, -kGravity);
-      out.push_back(x);
-    }
-    return out;
+    return straight(
+        30.0, [stand](double t) { return t < 10.0 || t >= 10.0 + stand ? 10.0 : 0.0; }, [](double) { return 0.0; });
   };
   const auto laps = prediction::make_route_laps({{"lap", stop_and_go(3.0)}});
   RouteTracker dut;
@@ -232,16 +238,9 @@ TEST(RouteMemory, TrustsALapThatStandsWhereThePresentStands) {
   // GIVEN a lap that stands 1.3 s at its start, then accelerates at 3 m/s²; a present car that
   // stands 1 s at the same start
   auto launch = [](double stand) {
-    std::vector<VehicleSample> out;
-    for (int k = 0; k * kDt <= 10.0; ++k) {
-      VehicleSample x;
-      x.t = k * kDt;
-      const bool go = x.t >= stand;
-      x.velocity = Vec3(go ? 3.0 * (x.t - stand) : 0.0, 0.0, 0.0);
-      x.specific_force = Vec3(go ? 3.0 : 0.0, 0.0, -kGravity);
-      out.push_back(x);
-    }
-    return out;
+    return straight(
+        10.0, [stand](double t) { return t >= stand ? 3.0 * (t - stand) : 0.0; },
+        [stand](double t) { return t >= stand ? 3.0 : 0.0; });
   };
   const auto laps = prediction::make_route_laps({{"lap", launch(1.3)}});
   RouteTracker dut;
