@@ -161,6 +161,12 @@ void FeltReference::build_reference(const cueing::CueInput& input, const predict
 // change the model predicts from τ_e on (the pedals' lag, the single-track model's a_x, a_y, r:
 // model_w_ less its vibration decay), f_z and the roll and pitch rates decaying from L to the
 // model's running mean at τ_e (PreviewEnd::mean) with reference_vibration_time_s. Was: L held.
+// f_x decays the same way from L to PreviewEnd::force_x_held, the car's acceleration there plus
+// gravity's share at its pitch: on a rough road the head's f_x is mostly the pitch acceleration
+// times the head's height (±1 m/s² on bumpy-road, where the car's is ±0.08), and a short preview's
+// last sample of it held made the prediction beyond the end 8× worse than the model's own
+// (docs/results/prediction.md#a-short-previews-end). Not to the 1 s running mean of f_x, as f_z:
+// that is a launch's or a brake's force ending (full-throttle, 0.25 s preview: gap −0.87).
 VestibularInput FeltReference::continue_preview(const prediction::PreviewEnd& end, Eigen::Index k, int i) const {
   const MpcSettings& s = *settings_;
   const int from = std::min<int>(static_cast<int>(end.column / s.steps_per_mpc), s.hp - 1);
@@ -174,6 +180,7 @@ VestibularInput FeltReference::continue_preview(const prediction::PreviewEnd& en
   const double ahead = static_cast<double>(k) * s.dt - end.tau;
   const double keep = s.vibration_time_s > 0.0 ? std::exp(-ahead / s.vibration_time_s) : 1.0;
   for (int c : {2, 3, 4}) w(c) = end.mean(c) + (end.last(c) - end.mean(c)) * keep;
+  w(0) += (end.force_x_held - end.last(0)) * (1.0 - keep);
   return w;
 }
 

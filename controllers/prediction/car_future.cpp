@@ -138,6 +138,10 @@ void CarFuture::remember(const VehiclePreview& p) {
 
 void CarFuture::observe(const VehicleSample& present, const FutureView& view) {
   present_stamp_ns_ = view.state_stamp_ns;
+  present_velocity_ = present.velocity;
+  present_pitch_ = present.euler.y();
+  input_fade_ = view.input_fade;
+  fade_rate_per_s_ = view.fade_rate_per_s;
   const double speed = std::max(present.velocity.x(), 0.0);
   const bool pedals = settings_.use_pedals && present.driver.valid;
   if (pedals) pedals_.observe(present.driver, speed, dt_);
@@ -204,17 +208,32 @@ PreviewEnd CarFuture::fill_preview(const FeltInput& now, double weight, Eigen::R
   while (next < p.count && p.samples[next].dt_s - age <= 0.0) ++next;
   double tau_b = 0.0;
   FeltInput b = now;
+  // For force_x_held: gravity's share of f_x at a and b, g·sin θ; the velocity at a, b and before
+  // a; how far the preview's f_x is from what its velocities and pitch make, summed over its ticks.
+  double gravity_a = kGravity * std::sin(present_pitch_), gravity_b = gravity_a;
+  double tau_before = 0.0;
+  Vec3 v_before = present_velocity_, v_a = present_velocity_, v_b = present_velocity_;
+  double unexplained = 0.0;
   auto load = [&](std::size_t i) {
     tau_b = p.samples[i].dt_s - age;
     b = felt_input(p.samples[i].specific_force, p.samples[i].angular_velocity);
+    gravity_b = kGravity * std::sin(p.samples[i].euler.y());
+    v_b = p.samples[i].velocity;
   };
+  // The engine fades the preview's forces, rates and angles but not its velocities (CueingEngine):
+  // the car's acceleration from them is weighted by the fade's weight at τ.
+  auto fade_at = [&](double tau) { return fade_weight(std::min(1.0, input_fade_ + tau * fade_rate_per_s_)); };
   bool beyond = next >= p.count;
   if (!beyond) load(next);
   for (Eigen::Index k = 0; k < out.cols(); ++k) {
     const double tau = static_cast<double>(k) * dt_;
     while (!beyond && tau > tau_b) {
+      tau_before = tau_a;
+      v_before = v_a;
       tau_a = tau_b;
       a = b;
+      gravity_a = gravity_b;
+      v_a = v_b;
       if (++next < p.count)
         load(next);
       else
@@ -224,13 +243,27 @@ PreviewEnd CarFuture::fill_preview(const FeltInput& now, double weight, Eigen::R
       end.column = k;
       end.last = a;
       end.tau = tau_a;
+      // a_x = v̇_x + ω_y v_z − ω_z v_y over the last span, plus g·sin θ. A preview whose f_x its
+      // velocities and pitch do not explain (on average over it, beyond the start check's force
+      // tolerance: velocities left at 0, another frame) keeps its last f_x held, as before.
+      const double span = tau_a - tau_before;
+      const double v_dot = span > 0.0 ? (v_a.x() - v_before.x()) / span : 0.0;
+      end.force_x_held = fade_at(tau_a) * v_dot + a(4) * v_a.z() - a(5) * v_a.y() + gravity_a;
+      if (k > 1 && std::abs(unexplained) / static_cast<double>(k - 1) > settings_.preview_force_tolerance_m_s2)
+        end.force_x_held = a(0);
       return end;
     }
     const double span = tau_b - tau_a;
     const double u = span > 0.0 ? (tau - tau_a) / span : 1.0;
     const FeltInput w = (1.0 - u) * a + u * b;
     out.col(k) += weight * w;
-    if (k > 0) end.mean += (w - end.mean) * mean_gain;
+    if (k > 0) {
+      end.mean += (w - end.mean) * mean_gain;
+      const Vec3 v = (1.0 - u) * v_a + u * v_b;
+      const double v_dot = span > 0.0 ? (v_b.x() - v_a.x()) / span : 0.0;
+      unexplained +=
+          w(0) - ((1.0 - u) * gravity_a + u * gravity_b) - (w(4) * v.z() - w(5) * v.y()) - fade_at(tau) * v_dot;
+    }
   }
   return end;
 }

@@ -76,13 +76,17 @@ struct PredictionStatus {
 /// none of it, and the caller continues the preview's share (`weight`) from its last point `last`
 /// with its own model (docs/design/prediction.md#the-simulators-preview). `mean`: the running mean
 /// handed to fill() advanced through the preview up to its end (what the model's mean would be
-/// there). column = out.cols(): the preview covers the whole horizon, or has no share.
+/// there). `force_x_held`: what its last f_x settles to beyond the end, the car's acceleration along
+/// its path there (from the preview's velocities) plus gravity's share at its pitch, g·sin θ: the
+/// rest of f_x (at the head mostly the lever arm on a rough road's pitch acceleration) does not
+/// persist. column = out.cols(): the preview covers the whole horizon, or has no share.
 struct PreviewEnd {
   Eigen::Index column = 0;
   double weight = 0.0;
   double tau = 0.0;  ///< the last point's time ahead of the present
   FeltInput last = FeltInput::Zero();
   FeltInput mean = FeltInput::Zero();
+  double force_x_held = 0.0;
 };
 
 class CarFuture {
@@ -148,6 +152,9 @@ class CarFuture {
   PreviewVerdict verdict_ = PreviewVerdict::kNone;
   std::array<std::uint64_t, kPreviewVerdictCount> verdicts_{};
   std::int64_t present_stamp_ns_ = 0;
+  Vec3 present_velocity_ = Vec3::Zero();  // the present's velocity and pitch, for PreviewEnd::force_x_held
+  double present_pitch_ = 0.0;
+  double input_fade_ = 1.0, fade_rate_per_s_ = 0.0;
   double preview_weight_ = 0.0, pedal_weight_ = 0.0;
 };
 

@@ -142,20 +142,24 @@ TEST(MpcPrediction, APreviewThatLiesNeverTakesTheCommandOutOfItsLimitsOrMakesItJ
 
 // A preview shorter than the horizon: beyond its last point the reference is what the MPC's own
 // model (method 1) predicts from that point as from a present sample — f_z and the roll and pitch
-// rates decaying from it to the model's running mean with reference_vibration_time_s, f_x, f_y
-// and the yaw rate held — not the point held (the defect: a bump's sample held for the rest of
-// the horizon). Known answer, derived by hand: against the same MPC holding everything
-// (reference_vibration_time_s 0), with the preview's whole share (no route, no pedals), the
-// reference differs by the vestibular model's zero-state response (a stand-alone model at the loop
-// rate) to δw_k = δ·(μ − 1)·(1 − e^(−(τ_k − τ_e)/τ_v)) on those three signals for τ_k beyond the
-// preview's end τ_e, 0 before: the present settled at m, the preview m + δ from its first point
+// rates decaying from it to the model's running mean with reference_vibration_time_s, f_x decaying
+// the same way to what the car's acceleration and its mean pitch make, f_y and the yaw rate held —
+// not the point held (the defect: a bump's sample held for the rest of the horizon; for f_x, a
+// rough road's pitching at the head). Known answer, derived by hand: against the same MPC holding
+// everything (reference_vibration_time_s 0), with the preview's whole share (no route, no pedals),
+// the reference differs by the vestibular model's zero-state response (a stand-alone model at the
+// loop rate) to δw_k = δ·(μ − 1)·(1 − e^(−(τ_k − τ_e)/τ_v)) on those three signals for τ_k beyond
+// the preview's end τ_e, 0 before: the present settled at m, the preview m + δ from its first point
 // (linear from the present before it), the model's running mean m advanced through the preview's
-// ticks 1 … 29 by g = 1 − e^(−dt/T_mean) per tick to m + δ·μ.
+// ticks 1 … 29 by g = 1 − e^(−dt/T_mean) per tick to m + δ·μ. On f_x δw_k = −δ·(1 − e^(−(τ_k −
+// τ_e)/τ_v)): the car's speed is constant and its f_x of 0.3 m/s² is its pitch's, g·sin θ, in the
+// present and the preview alike, so beyond the end f_x returns to 0.3 (δ's 0.5 is a bump).
 TEST(MpcPrediction, BeyondAShortPreviewsEndTheReferenceIsTheModelsPredictionFromItsLastPoint) {
   const double dt = 0.01, tau_v = 0.1, mean_time = 1.0, tau_e = 0.295;
   VehicleSample settled;
   settled.velocity = Vec3(20.0, 0.0, 0.0);
   settled.specific_force = Vec3(0.3, 1.2, -kGravity);
+  settled.euler = Vec3(0.0, std::asin(0.3 / kGravity), 0.0);
   settled.angular_velocity = Vec3(0.0, 0.0, 0.06);
   Eigen::Matrix<double, 6, 1> delta;
   delta << 0.5, 0.4, 0.3, 0.03, 0.05, 0.02;  // (f_x, f_y, f_z, ω_x, ω_y, ω_z) of the preview from 0.05 s
@@ -172,6 +176,7 @@ TEST(MpcPrediction, BeyondAShortPreviewsEndTheReferenceIsTheModelsPredictionFrom
       q.specific_force = settled.specific_force + (last_tick ? Vec3(delta.head<3>()) : Vec3::Zero());
       q.angular_velocity = settled.angular_velocity + (last_tick ? Vec3(delta.tail<3>()) : Vec3::Zero());
       q.velocity = settled.velocity;
+      q.euler = settled.euler;
     }
     return p;
   };
@@ -207,7 +212,7 @@ TEST(MpcPrediction, BeyondAShortPreviewsEndTheReferenceIsTheModelsPredictionFrom
   for (int k = 1; k * dt <= tau_e; ++k) mu += (std::min(1.0, k * dt / 0.05) - mu) * g;
   EXPECT_GT(1.0 - mu, 0.5);  // (the mean far from the preview's last point)
   vestibular::VestibularSystem felt(vestibular::reid_nahon_parameters(), dt, false);
-  double largest = 0.0;
+  double largest = 0.0, largest_x = 0.0;
   int k = 0;
   for (int i = 0; i < 18; ++i) {
     for (int t = 0; t < 5; ++t, ++k) {
@@ -215,6 +220,7 @@ TEST(MpcPrediction, BeyondAShortPreviewsEndTheReferenceIsTheModelsPredictionFrom
       const double ahead = k * dt - tau_e;
       if (ahead > 0.0)
         for (int c : {2, 3, 4}) dw(c) = delta(c) * (mu - 1.0) * (1.0 - std::exp(-ahead / tau_v));
+      if (ahead > 0.0) dw(0) = -delta(0) * (1.0 - std::exp(-ahead / tau_v));
       felt.step(Vec3(dw(0), dw(1), dw(2) - kGravity), Vec3(dw(3), dw(4), dw(5)));
     }
     // (the stand-alone model's output at a call is its state after the earlier calls' inputs:
@@ -225,9 +231,60 @@ TEST(MpcPrediction, BeyondAShortPreviewsEndTheReferenceIsTheModelsPredictionFrom
       EXPECT_NEAR(decayed(6 * i + a) - held(6 * i + a), after.angular_velocity(a), 1e-9) << "step " << i;
       EXPECT_NEAR(decayed(6 * i + 3 + a) - held(6 * i + 3 + a), after.specific_force(a), 1e-9) << "step " << i;
     }
-    largest = std::max({largest, std::abs(after.specific_force.z()), std::abs(after.angular_velocity.y())});
+    largest = std::max({largest, std::abs(after.specific_force.x()), std::abs(after.specific_force.z()),
+                        std::abs(after.angular_velocity.y())});
+    largest_x = std::max(largest_x, std::abs(after.specific_force.x()));
   }
-  EXPECT_GT(largest, 0.005);  // (a difference a held last point would not show)
+  EXPECT_GT(largest, 0.005);    // (a difference a held last point would not show)
+  EXPECT_GT(largest_x, 0.005);  // (f_x's too)
+}
+
+// What persists of a short preview's last f_x is the car's acceleration: a brake that its
+// velocities show (falling 5 m/s² per second) is held beyond the end whole, as is one they do not
+// explain at all (velocities left constant: a publisher that does not fill them in) — there the
+// preview's f_x cannot be split into acceleration and pitching, and holding it is what the MPC did
+// before. Known answer: with only f_x changed (−5 m/s² from the preview's first point), the
+// reference is the same with reference_vibration_time_s 0 (everything held) and 0.1 s, to 1e-9.
+TEST(MpcPrediction, BeyondAShortPreviewsEndABrakeIsHeldWhetherOrNotItsVelocitiesShowIt) {
+  const double dt = 0.01, tau_e = 0.295, brake = -5.0;
+  VehicleSample settled;
+  settled.velocity = Vec3(20.0, 0.0, 0.0);
+  auto reference_of = [&](double vibration_time, bool velocities_show_it) {
+    std::map<std::string, ParameterValue> o;
+    o["reference_method"] = choice("1");
+    o["profile"] = choice("thesis");
+    o["reference_vibration_time_s"] = number(vibration_time);
+    cueing::CueingContext c;
+    auto dut = configured_mpc(c, o);
+    dut->activate(PlatformState{}, settled);
+    PlatformState cmd;
+    for (std::size_t k = 0; k <= 100; ++k) {
+      prediction::VehiclePreview p;
+      p.state_sequence_number = p.sequence_number = k + 1;
+      p.stamp_ns = stamp(static_cast<double>(k) * dt);
+      for (double t : {0.05, 0.1, 0.15, 0.2, 0.25, tau_e}) {
+        prediction::PreviewPoint& q = p.samples[p.count++];
+        q.dt_s = t;
+        const bool braking = k == 100;
+        q.specific_force = Vec3(braking ? brake : 0.0, 0.0, -kGravity);
+        q.velocity = Vec3(20.0 + (braking && velocities_show_it ? brake * (t - 0.04) : 0.0), 0.0, 0.0);
+      }
+      prediction::FutureView view;
+      view.preview = &p;
+      view.state_sequence = k + 1;
+      view.state_stamp_ns = p.stamp_ns;
+      dut->observe_future(view);
+      EXPECT_EQ(dut->update(settled, dt, cmd), cueing::StepResult::kOk) << k;
+    }
+    EXPECT_EQ(dut->prediction_status()->preview, prediction::PreviewVerdict::kUsed);
+    return Eigen::VectorXd(dut->reference());
+  };
+  for (bool shown : {true, false}) {
+    const Eigen::VectorXd held = reference_of(0.0, shown), decayed = reference_of(0.1, shown);
+    ASSERT_EQ(held.size(), decayed.size());
+    EXPECT_LT((decayed - held).cwiseAbs().maxCoeff(), 1e-9) << (shown ? "velocities show it" : "they do not");
+    EXPECT_GT(held.cwiseAbs().maxCoeff(), 0.1);  // (the brake is in the reference)
+  }
 }
 
 TEST(MpcPrediction, UpdateWithEverySourceDoesNotAllocate) {
