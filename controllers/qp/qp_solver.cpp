@@ -31,9 +31,13 @@
 // a linearly independent working set even when more than n constraints are active.
 //
 // Warm start. The working set of the previous solve is kept with its factors. On solve(true) the
-// factors are reused as they are when A has not changed (entries whose bound became infinite are
-// deleted from them, new equalities added); otherwise they are rebuilt by adding the equalities and
-// then the previous working set in order, skipping any that became dependent. Then the equality-
+// factors are reused when A has not changed but for rows replaced by update_constraint_rows()
+// (entries whose bound became infinite are deleted from them, entries on a replaced row deleted and
+// added again at the end with their new normals, new equalities added); after
+// update_constraint_matrix() they are rebuilt by adding the equalities and then the previous working
+// set in order, skipping any that became dependent. (The MPC replaces its body-rate and leg rows at
+// every step; rebuilding the factors of a working set of q entries costs O(nq²), the replaced rows
+// that are active O(nq) each.) Then the equality-
 // constrained minimizer of that working set and its multipliers are computed (two triangular
 // solves), inequalities with negative multipliers are dropped one at a time (most negative first),
 // and the normal iterations continue from this dual-feasible point. Reused factors are rebuilt
@@ -159,8 +163,12 @@ struct QpSolver::Workspace {
   std::vector<unsigned char> act_eq;
   std::vector<Index> prev;
   std::vector<signed char> prev_side;
-  bool factors_valid = false;  // Q, R describe act[0..q) with the current A
+  bool factors_valid = false;  // Q, R describe act[0..q) with the current A, but for the changed rows
   int reuse_count = 0;
+  // Rows of A replaced by update_constraint_rows() since Q, R were last brought up to date: a working-
+  // set entry on one of them is taken out of the factors and put back with its new normal.
+  std::vector<unsigned char> row_changed;  // m
+  bool rows_changed = false;
 
   // ---- iterate and scratch ---------------------------------------------------------------------
   Eigen::VectorXd x, Ax, v0, v;
@@ -201,6 +209,8 @@ struct QpSolver::Workspace {
     prev_side.assign(static_cast<std::size_t>(n), 0);
     factors_valid = false;
     reuse_count = 0;
+    row_changed.assign(static_cast<std::size_t>(m), 0);
+    rows_changed = false;
     x = Eigen::VectorXd::Zero(n);
     Ax = Eigen::VectorXd::Zero(m);
     v0 = Eigen::VectorXd::Zero(n);
@@ -385,12 +395,27 @@ struct QpSolver::Workspace {
       reuse_count = 0;
     } else if (factors_valid && reuse_count < kMaxFactorReuse) {
       ++reuse_count;
+      // Entries on a changed row leave the factors (kept in prev, in working-set order) and come back
+      // at the end with their new normals, as the rebuild below would add them.
+      Index changed = 0;
       for (Index j = q - 1; j >= 0; --j) {
+        const Index c = act[j];
         if (!entry_valid(j)) {
           delete_active(j);
+        } else if (rows_changed && c >= n && row_changed[static_cast<std::size_t>(c - n)]) {
+          prev[changed] = c;
+          prev_side[changed] = side[j];
+          ++changed;
+          delete_active(j);
         } else {
-          act_eq[j] = is_eq[act[j]];
+          act_eq[j] = is_eq[c];
         }
+      }
+      for (Index k = changed - 1; k >= 0; --k) {
+        const Index c = prev[k];
+        if (state[c] != 0 || is_eq[c]) continue;  // an equality is added below with the others
+        const double nrm = project(c, prev_side[k]);
+        if (!dependent(c, nrm)) add_active(c, prev_side[k], nrm, 0.0);
       }
     } else {
       const Index old_q = q;
@@ -412,6 +437,10 @@ struct QpSolver::Workspace {
     }
     add_equalities();
     factors_valid = true;
+    if (rows_changed) {
+      std::fill(row_changed.begin(), row_changed.end(), static_cast<unsigned char>(0));
+      rows_changed = false;
+    }
 
     // The minimizer on the working set (as equalities) and its multipliers; drop inequalities with
     // negative multipliers, most negative first, until the pair is dual feasible.
@@ -670,7 +699,9 @@ void QpSolver::update_constraint_rows(const Eigen::MatrixXd& A, Index first, Ind
   if (count == 0) return;
   w.At.middleCols(first, count) = A.middleRows(first, count).transpose();
   w.scale_rows(first, count);
-  w.factors_valid = false;  // the working set is kept and refactored on the next warm start
+  // The working set is kept; its entries on these rows are refactored on the next warm start.
+  std::fill_n(w.row_changed.begin() + first, count, static_cast<unsigned char>(1));
+  w.rows_changed = true;
 }
 
 SolveStatus QpSolver::solve(bool warm_start) {

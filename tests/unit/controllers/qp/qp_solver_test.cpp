@@ -710,6 +710,58 @@ TEST(QpSolver, ARowBlockUpdateSolvesTheProblemWithTheNewRows) {
   EXPECT_EQ(s.solve(), qp::SolveStatus::kInvalidInput);
 }
 
+// The MPC's pattern: a block of rows replaced before every warm-started solve, rows of the working
+// set among them (their factors are taken out and put back with the new normals, the rest kept):
+// the same solution as a solver set up from scratch with the whole new A and solved cold, to 1e-9.
+TEST(QpSolver, ReplacedActiveRowsGiveTheColdSolutionOfTheNewProblem) {
+  std::mt19937 rng(31);
+  const Drift drift = make_drift(rng, 30, 60);
+  qp::QpSolver warm;
+  qp::SolverSettings settings;
+  settings.max_iterations = 2000;
+  ASSERT_EQ(setup(warm, drift.base, settings), qp::SetupStatus::kOk);
+  MatrixXd a = drift.base.A;
+  int replaced_active = 0, kept_active = 0;
+  double worst = 0.0;
+  for (int k = 0; k < 150; ++k) {
+    Problem p = drift.at(k);
+    if (k > 0) {
+      // A block of 6 rows that holds at least one active row of the last solution, turned slightly
+      // (as the body-rate rows turn with the attitude), while other active rows stay as they were.
+      const VectorXd& y = warm.constraint_multipliers();
+      Eigen::Index first = uniform_int(rng, 0, 54);
+      for (Eigen::Index r = 0; r < 60; ++r)
+        if (y[(first + r) % 60] != 0.0) {
+          first = std::min<Eigen::Index>((first + r) % 60, 54);
+          break;
+        }
+      int active_in = 0, active_out = 0;
+      for (Eigen::Index r = 0; r < 60; ++r)
+        if (y[r] != 0.0) (r >= first && r < first + 6 ? active_in : active_out)++;
+      if (active_in > 0) ++replaced_active;
+      if (active_out > 0) ++kept_active;
+      a.middleRows(first, 6) += 0.02 * randn(rng, 6, 30);
+      warm.update_constraint_rows(a, first, 6);
+    }
+    p.A = a;
+    update_vectors(warm, p);
+    qp::QpSolver fresh;
+    ASSERT_EQ(setup(fresh, p, settings), qp::SetupStatus::kOk);
+    ASSERT_EQ(warm.solve(true), qp::SolveStatus::kSolved) << k;
+    ASSERT_EQ(fresh.solve(false), qp::SolveStatus::kSolved) << k;
+    const double err = (warm.solution() - fresh.solution()).lpNorm<Eigen::Infinity>() /
+                       (1.0 + fresh.solution().lpNorm<Eigen::Infinity>());
+    worst = std::max(worst, err);
+    EXPECT_LE(err, 1e-9) << k;
+    expect_kkt(kkt(p, warm.solution(), warm.bound_multipliers(), warm.constraint_multipliers()),
+               "replaced " + std::to_string(k));
+  }
+  std::cout << "[ replaced rows ] 150 QPs (n=30, m=60): active rows replaced in " << replaced_active
+            << ", others kept in " << kept_active << "; worst |x - x_cold| " << worst << "\n";
+  EXPECT_GE(replaced_active, 100);  // the path is exercised, with factors kept beside it
+  EXPECT_GE(kept_active, 100);
+}
+
 TEST(QpSolver, IterationCapIsRespected) {
   // min ½‖x‖² with x ≥ 1 componentwise: from x = 0 every bound has to be added.
   qp::QpSolver s;
