@@ -245,6 +245,12 @@ void ConstraintRows::set_body_rate_rows(const Eigen::VectorXd& attitude) {
   }
 }
 
+Eigen::MatrixXd ConstraintRows::euler_rate_rows(int move) const {
+  Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(3, a_.cols());
+  rows.leftCols(euler_rates_.cols()) = euler_rates_.middleRows<3>(3 * move);
+  return rows;
+}
+
 // Bounds of the total roll and pitch rates at each move (rows after the inputs'): within the tilt
 // limit where the vehicle's own rate over the move's steps stays under the canal threshold (no
 // rotation may be felt), else between zero and the vehicle's rate widened by that limit. Then the

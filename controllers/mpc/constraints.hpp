@@ -77,6 +77,11 @@ class ConstraintRows {
   /// roll, pitch per move): ω_j = R(φ̄_j, θ̄_j)·(φ̇ + φ̇_tilt, θ̇ + θ̇_tilt, ψ̇)_j. No allocation; the
   /// caller passes rows [layout().inputs_first, + kInputRows·Hu) to the solver.
   void set_body_rate_rows(const Eigen::VectorXd& attitude);
+  /// Move j's body-rate rows are R_j · (its three total Euler rates' rows): the rows (3 × n, the
+  /// slacks' columns zero) and R_j as set_body_rate_rows() last set it, for
+  /// QpSolver::add_row_basis() and the row update by a basis.
+  Eigen::MatrixXd euler_rate_rows(int move) const;
+  const Eigen::Matrix3d& body_map(int move) const { return body_map_[static_cast<std::size_t>(move)]; }
   /// The total roll and pitch rates' and the felt rotation's bounds per move (see the source), the
   /// canals on body rates.
   void set_rate_bounds(const Input& u_applied, const Eigen::VectorXd& vehicle_rate, const Eigen::VectorXd& reference,

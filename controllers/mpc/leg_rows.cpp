@@ -1,6 +1,7 @@
 #include "controllers/mpc/leg_rows.hpp"
 
 #include <algorithm>
+#include <stdexcept>
 
 #include "controllers/platform/workspace.hpp"
 
@@ -17,6 +18,7 @@ void LegRows::configure(const Prediction& prediction, const MpcSettings& s, cons
   hexapod_ = context.hexapod;
   const int steps = layout_.leg_steps;
   on_.assign(static_cast<std::size_t>(steps), 0);
+  basis_.clear();
   leg_j_ = Eigen::MatrixXd::Zero(6, 6 * steps);
   leg_c_ = Eigen::VectorXd::Zero(6 * steps);
   if (enabled_) {
@@ -42,6 +44,21 @@ void LegRows::configure(const Prediction& prediction, const MpcSettings& s, cons
   }
   pose_free_ = Eigen::VectorXd::Zero(6 * (enabled_ ? hc_ : 0));
   plan_xi_ = Eigen::VectorXd::Zero(kXi);
+}
+
+void LegRows::add_bases(qp::QpSolver& solver) {
+  std::vector<int> ids;
+  for (int k = 0; k < layout_.leg_steps; ++k) {
+    Eigen::MatrixXd basis = Eigen::MatrixXd::Zero(6, solver.variables());
+    basis.leftCols(theta_pose_.cols()) = theta_pose_.middleRows(6 * layout_.leg_step(k), 6);
+    ids.push_back(solver.add_row_basis(basis));
+    if (ids.back() < 0) throw std::logic_error("mpc: the leg rows' basis was refused");
+  }
+  if (basis_.empty()) {
+    basis_ = ids;
+  } else if (basis_ != ids) {
+    throw std::logic_error("mpc: the solvers gave the leg rows' bases different ids");
+  }
 }
 
 void LegRows::reset() {
@@ -85,7 +102,10 @@ void LegRows::set_rows(qp::QpSolver& solver, ConstraintRows& rows, const Eigen::
       rows.upper().segment<6>(layout_.leg_row(k)).setConstant(ConstraintRows::kNoBound);
     }
   }
-  if (all_) solver.update_constraint_rows(rows.matrix(), layout_.legs_first, 6 * layout_.leg_steps);
+  if (all_)
+    for (int k = 0; k < layout_.leg_steps; ++k)
+      solver.update_constraint_rows(basis_[static_cast<std::size_t>(k)], leg_j_.middleCols<6>(6 * k),
+                                    layout_.leg_row(k));
 }
 
 void LegRows::set_bounds(ConstraintRows& rows, int k) const {
@@ -103,7 +123,7 @@ void LegRows::set_step_rows(ConstraintRows& rows, int k) const {
 
 void LegRows::turn_on(qp::QpSolver& solver, ConstraintRows& rows, int k) {
   set_step_rows(rows, k);
-  solver.update_constraint_rows(rows.matrix(), layout_.leg_row(k), 6);
+  solver.update_constraint_rows(basis_[static_cast<std::size_t>(k)], leg_j_.middleCols<6>(6 * k), layout_.leg_row(k));
   on_[static_cast<std::size_t>(k)] = 1;
 }
 

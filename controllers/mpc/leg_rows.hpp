@@ -26,6 +26,10 @@ class LegRows {
   void configure(const Prediction& prediction, const MpcSettings& settings, const cueing::CueingContext& context,
                  ConstraintRows& rows);
   bool enabled() const { return enabled_; }
+  /// Gives `solver` (set up, with A's columns the moves then the slacks) each leg step's pose rows
+  /// as a row basis (QpSolver::add_row_basis): its rows J·Θ_i are replaced at O(36·n), not O(6·n²).
+  /// Called for each solver in turn; the ids are the same for each (throws std::logic_error if not).
+  void add_bases(qp::QpSolver& solver);
   /// activate(): no plan to linearize about; every leg step out of the QP.
   void reset();
 
@@ -56,6 +60,7 @@ class LegRows {
   kinematics::HexapodGeometry hexapod_;
   double leg_min_ = 0.0, leg_max_ = 0.0;   // the MPC's leg-length bounds [m]
   std::vector<unsigned char> on_;          // leg_rows violated: the leg steps whose rows are in the QP
+  std::vector<int> basis_;                 // per leg step its pose rows' basis id in the solvers
   Eigen::MatrixXd leg_j_;                  // (6 × 6·leg_steps): J(q̄_i) per leg step
   Eigen::VectorXd leg_c_;                  // (6·leg_steps): c_i per leg step
   Eigen::MatrixXd theta_pose_, psi_pose_;  // the pose (x y z φ θ ψ) over Hc: (6Hc × n), (6Hc × 34)

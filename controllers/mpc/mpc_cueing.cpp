@@ -57,6 +57,18 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
     if (setup != qp::SetupStatus::kOk)
       throw std::invalid_argument(std::string("mpc: QP setup failed: ") + qp::to_string(setup));
   }
+  // The rows replaced at every step are combinations of fixed rows: the solvers keep those rows'
+  // scaled normals (QpSolver::add_row_basis), the same ids in both.
+  body_rate_basis_.clear();
+  for (int j = 0; j < s.hu; ++j) {
+    const Eigen::MatrixXd basis = rows_.euler_rate_rows(j);
+    const int id = solver_.add_row_basis(basis);
+    if (id < 0 || rest_solver_.add_row_basis(basis) != id)
+      throw std::logic_error("mpc: the body-rate rows' bases were refused");
+    body_rate_basis_.push_back(id);
+  }
+  if (legs_.enabled())
+    for (qp::QpSolver* solver : {&solver_, &rest_solver_}) legs_.add_bases(*solver);
 
   // The QP's variables: the moves, then the false-cue slacks (s ≥ 0).
   const int nu = prediction.variables, n = nu + s.slacks();
@@ -175,7 +187,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     }
   }
   rows_.set_body_rate_rows(move_attitude_);
-  for (int j = 0; j < s.hu; ++j) solver.update_constraint_rows(rows_.matrix(), rows_.layout().body_rate_row(j, 0), 3);
+  update_body_rate_rows(solver);
   rows_.set_rate_bounds(u_applied_, reference_.rates(), reference_.felt(), canal_guard_);
   if (legs_.enabled()) legs_.set_rows(solver, rows_, xi_, state_.pose, plan_);
   rows_.keep_plain();
@@ -204,7 +216,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     ++stats_.body_rate_relaxed;
     move_attitude_.setZero();
     rows_.set_body_rate_rows(move_attitude_);
-    for (int j = 0; j < s.hu; ++j) solver.update_constraint_rows(rows_.matrix(), rows_.layout().body_rate_row(j, 0), 3);
+    update_body_rate_rows(solver);
     rows_.set_rate_bounds(u_applied_, reference_.rates(), reference_.felt(), canal_guard_);
     solver.update_constraint_bounds(rows_.lower(), rows_.upper());
     status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
@@ -277,6 +289,12 @@ void MpcCueing::report_prediction() {
     const Eigen::Matrix<double, 6, 1> v = (1.0 - u) * a + u * b;
     r.felt_ahead[j] << v.tail<3>(), v.head<3>();
   }
+}
+
+void MpcCueing::update_body_rate_rows(qp::QpSolver& solver) const {
+  for (int j = 0; j < settings_.hu; ++j)
+    solver.update_constraint_rows(body_rate_basis_[static_cast<std::size_t>(j)], rows_.body_map(j),
+                                  rows_.layout().body_rate_row(j, 0));
 }
 
 void MpcCueing::apply_move(const Input& u_new) {

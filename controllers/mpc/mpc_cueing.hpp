@@ -38,6 +38,7 @@
 #include <array>
 #include <functional>
 #include <memory>
+#include <vector>
 
 #include "controllers/algorithm/motion_cueing_algorithm.hpp"
 #include "controllers/mpc/constraints.hpp"
@@ -112,6 +113,8 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   void mpc_step(const cueing::CueInput& input);
   void report_prediction();
   void apply_move(const Input& u_new);
+  /// The body-rate rows of every move, as rows_ holds them, into `solver` (by their bases).
+  void update_body_rate_rows(qp::QpSolver& solver) const;
 
   // Configuration: the settings and the parts built from them.
   bool configured_ = false;
@@ -134,6 +137,7 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   bool have_plan_ = false;
   int plan_age_ = 0;
   qp::QpSolver solver_, rest_solver_;  // the two costs' QPs (same constraints)
+  std::vector<int> body_rate_basis_;   // per move its Euler-rate rows' basis id in both solvers
   std::function<void(const QpRecord&)> observer_;
   Eigen::VectorXd xi_, f_, lb_, ub_, plan_;  // ξ = (x, u(k−1)); the QP's linear term, move bounds, last plan
 

@@ -145,6 +145,11 @@ struct QpSolver::Workspace {
   Eigen::VectorXd wnorm;      // n+m, ‖scaled normal‖
   Eigen::VectorXd inv_wnorm;  // n+m, 1/‖scaled normal‖ (1 for a zero row)
   Eigen::VectorXd f, lb, ub, lbA, ubA;
+  struct RowBasis {
+    Eigen::MatrixXd bt;  // n×k: the basis' rows as columns
+    Eigen::MatrixXd w;   // n×k: their scaled normals L⁻¹Bᵀ
+  };
+  std::vector<RowBasis> bases;  // add_row_basis()
 
   // Per one-sided-constraint data for the current solve, index c: c < n bound on x_c, else row c−n.
   Eigen::VectorXd lo, up;            // n+m, absent → ∓inf, equality → both the midpoint
@@ -211,6 +216,7 @@ struct QpSolver::Workspace {
     reuse_count = 0;
     row_changed.assign(static_cast<std::size_t>(m), 0);
     rows_changed = false;
+    bases.clear();
     x = Eigen::VectorXd::Zero(n);
     Ax = Eigen::VectorXd::Zero(m);
     v0 = Eigen::VectorXd::Zero(n);
@@ -684,6 +690,49 @@ void QpSolver::update_constraint_matrix(const Eigen::MatrixXd& A) {
   w.At = A.transpose();
   w.scale_rows();
   w.factors_valid = false;  // the working set is kept and refactored on the next warm start
+}
+
+int QpSolver::add_row_basis(const Eigen::MatrixXd& basis) {
+  if (!w_ || !w_->ready) return -1;
+  Workspace& w = *w_;
+  if (basis.cols() != w.n || basis.rows() == 0 || !basis.allFinite()) return -1;
+  Workspace::RowBasis b;
+  b.bt = basis.transpose();
+  b.w = Eigen::MatrixXd(w.n, basis.rows());
+  b.w.noalias() = w.Linv.triangularView<Eigen::Lower>() * b.bt;
+  w.bases.push_back(std::move(b));
+  return static_cast<int>(w.bases.size()) - 1;
+}
+
+// Column by column as axpys over the basis' k columns: no temporary, no allocation.
+void QpSolver::update_constraint_rows(int basis, const Eigen::Ref<const Eigen::MatrixXd>& mix, Index first) {
+  if (!w_ || !w_->ready) return;
+  Workspace& w = *w_;
+  const Index count = mix.rows();
+  if (basis < 0 || basis >= static_cast<int>(w.bases.size()) || first < 0 || first + count > w.m ||
+      mix.cols() != w.bases[static_cast<std::size_t>(basis)].bt.cols() || !mix.allFinite()) {
+    w.bad_matrix = true;
+    return;
+  }
+  const Workspace::RowBasis& b = w.bases[static_cast<std::size_t>(basis)];
+  for (Index r = 0; r < count; ++r) {
+    const Index row = first + r;
+    auto at = w.At.col(row);
+    auto normal = w.W.col(row);
+    at.setZero();
+    normal.setZero();
+    for (Index i = 0; i < b.bt.cols(); ++i) {
+      const double c = mix(r, i);
+      if (c == 0.0) continue;
+      at += c * b.bt.col(i);
+      normal += c * b.w.col(i);
+    }
+    const double nrm = normal.norm();
+    w.wnorm[w.n + row] = nrm;
+    w.inv_wnorm[w.n + row] = nrm > 0.0 ? 1.0 / nrm : 1.0;
+  }
+  std::fill_n(w.row_changed.begin() + first, count, static_cast<unsigned char>(1));
+  w.rows_changed = true;
 }
 
 void QpSolver::update_constraint_rows(const Eigen::MatrixXd& A, Index first, Index count) {

@@ -69,6 +69,17 @@ class QpSolver {
   /// other rows are not read), without refactoring H: O(count·n²) instead of O(m·n²). A row range
   /// outside A, or a non-finite entry in it, makes the next solve kInvalidInput. No allocation.
   void update_constraint_rows(const Eigen::MatrixXd& A, Eigen::Index first, Eigen::Index count);
+  /// Rows that are always combinations of a few fixed rows, the k × n `basis` (the MPC's body-rate
+  /// rows of the Euler rates, its leg rows of the pose): the solver keeps the basis' scaled normals
+  /// L⁻¹Bᵀ, so that replacing such rows costs O(count·k·n). Allocates: call after setup() (which
+  /// forgets every basis), before solving. Returns the basis' id (0, 1, … in the order of the
+  /// calls), or −1 (and nothing kept) before a successful setup() or for a basis that is not k × n
+  /// and finite.
+  int add_row_basis(const Eigen::MatrixXd& basis);
+  /// Replaces rows [first, first + mix.rows()) of A by mix · basis (mix: count × k), as
+  /// update_constraint_rows() would with those rows. A bad id, size or range, or a non-finite mix,
+  /// makes the next solve kInvalidInput. No allocation.
+  void update_constraint_rows(int basis, const Eigen::Ref<const Eigen::MatrixXd>& mix, Eigen::Index first);
 
   /// Solves; starts from the previous solve's active set when warm_start is true (and it is still
   /// consistent), else from the unconstrained minimum. No allocation.

@@ -762,6 +762,66 @@ TEST(QpSolver, ReplacedActiveRowsGiveTheColdSolutionOfTheNewProblem) {
   EXPECT_GE(kept_active, 100);
 }
 
+// Rows replaced by a combination of a basis (the MPC's body-rate and leg rows) against the same rows
+// written out and set by update_constraint_rows: the same solutions along a sequence to 1e-9; bad
+// ids, sizes and ranges are refused.
+TEST(QpSolver, RowsSetByABasisSolveAsTheRowsWrittenOut) {
+  std::mt19937 rng(37);
+  const Drift drift = make_drift(rng, 30, 60);
+  qp::SolverSettings settings;
+  settings.max_iterations = 2000;
+  qp::QpSolver by_basis, by_rows;
+  ASSERT_EQ(setup(by_basis, drift.base, settings), qp::SetupStatus::kOk);
+  ASSERT_EQ(setup(by_rows, drift.base, settings), qp::SetupStatus::kOk);
+  const MatrixXd b0 = randn(rng, 3, 30), b1 = randn(rng, 6, 30);
+  ASSERT_EQ(by_basis.add_row_basis(b0), 0);
+  ASSERT_EQ(by_basis.add_row_basis(b1), 1);
+  MatrixXd a = drift.base.A;
+  double worst = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    // Rows 10–12 are a rotation of b0, rows 40–45 a 6 × 6 mix of b1, both new at every QP.
+    const Eigen::Matrix3d r = Eigen::AngleAxisd(0.3 * std::sin(0.1 * k), Eigen::Vector3d::UnitX()).toRotationMatrix() *
+                              Eigen::AngleAxisd(0.2 * std::cos(0.13 * k), Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const MatrixXd j = MatrixXd::Identity(6, 6) + 0.2 * randn(rng, 6, 6);
+    a.middleRows(10, 3) = r * b0;
+    a.middleRows(40, 6) = j * b1;
+    by_basis.update_constraint_rows(0, r, 10);
+    by_basis.update_constraint_rows(1, j, 40);
+    by_rows.update_constraint_rows(a, 10, 3);
+    by_rows.update_constraint_rows(a, 40, 6);
+    Problem p = drift.at(k);
+    p.A = a;
+    for (qp::QpSolver* s : {&by_basis, &by_rows}) update_vectors(*s, p);
+    const qp::SolveStatus sb = by_basis.solve(true), sr = by_rows.solve(true);
+    ASSERT_EQ(sb, sr) << k;
+    if (sr != qp::SolveStatus::kSolved) continue;
+    const double err = (by_basis.solution() - by_rows.solution()).lpNorm<Eigen::Infinity>() /
+                       (1.0 + by_rows.solution().lpNorm<Eigen::Infinity>());
+    worst = std::max(worst, err);
+    EXPECT_LE(err, 1e-9) << k;
+    expect_kkt(kkt(p, by_basis.solution(), by_basis.bound_multipliers(), by_basis.constraint_multipliers()),
+               "basis " + std::to_string(k));
+  }
+  std::cout << "[ row basis ] 100 QPs: worst |x_basis - x_rows| " << worst << "\n";
+
+  EXPECT_EQ(by_basis.add_row_basis(MatrixXd::Ones(2, 29)), -1);  // not k × n
+  MatrixXd nan_basis = MatrixXd::Ones(2, 30);
+  nan_basis(1, 3) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(by_basis.add_row_basis(nan_basis), -1);
+  EXPECT_EQ(qp::QpSolver().add_row_basis(b0), -1);  // before setup()
+  for (int bad = 0; bad < 4; ++bad) {
+    qp::QpSolver s;
+    ASSERT_EQ(setup(s, drift.base, settings), qp::SetupStatus::kOk);
+    ASSERT_EQ(s.add_row_basis(b0), 0);
+    ASSERT_EQ(s.solve(), qp::SolveStatus::kSolved);
+    if (bad == 0) s.update_constraint_rows(1, Eigen::Matrix3d::Identity(), 10);      // no such basis
+    if (bad == 1) s.update_constraint_rows(0, MatrixXd::Identity(3, 2), 10);         // mix not count × k
+    if (bad == 2) s.update_constraint_rows(0, Eigen::Matrix3d::Identity(), 58);      // beyond the last row
+    if (bad == 3) s.update_constraint_rows(0, Eigen::Matrix3d::Constant(kInf), 10);  // not finite
+    EXPECT_EQ(s.solve(), qp::SolveStatus::kInvalidInput) << bad;
+  }
+}
+
 TEST(QpSolver, IterationCapIsRespected) {
   // min ½‖x‖² with x ≥ 1 componentwise: from x = 0 every bound has to be added.
   qp::QpSolver s;
@@ -806,7 +866,9 @@ TEST(QpSolver, SolveAndUpdatesDoNotAllocate) {
     settings.max_iterations = 2000;
     settings.time_limit_s = 10.0;  // exercise the clock too
     ASSERT_EQ(setup(s, p1, settings), qp::SetupStatus::kOk);
-    qp::SolveStatus st[5];
+    ASSERT_EQ(s.add_row_basis(A2.middleRows(m / 2, 3)), 0);
+    const Eigen::Matrix3d basis_mix = Eigen::Matrix3d::Identity();
+    qp::SolveStatus st[6];
     std::size_t allocations;
     {
       otolith::testing::AllocationGuard guard;
@@ -819,6 +881,8 @@ TEST(QpSolver, SolveAndUpdatesDoNotAllocate) {
       s.update_constraint_rows(A2, m / 4, m / 2);  // the same rows again: a block update
       s.reset_warm_start();
       st[4] = s.solve(true);
+      s.update_constraint_rows(0, basis_mix, m / 2);  // rows by a basis
+      st[5] = s.solve(true);
       allocations = guard.count();
     }
     EXPECT_EQ(allocations, 0u) << "n=" << n;
