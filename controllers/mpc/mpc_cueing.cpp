@@ -72,6 +72,11 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
 
   // The QP's variables: the moves, then the false-cue slacks (s ≥ 0).
   const int nu = prediction.variables, n = nu + s.slacks();
+  linear_rows_ = nu;
+  for (const CondensedCost* cost : {&drive_cost_, &rest_cost_})
+    if (!cost->f_xi.bottomRows(n - nu).isZero(0.0) || !cost->f_ref.bottomRows(n - nu).isZero(0.0) ||
+        !cost->f_u.bottomRows(n - nu).isZero(0.0))
+      linear_rows_ = n;  // not as cost.hpp says: every row
   xi_ = Eigen::VectorXd::Zero(kAugmentedStates);
   f_ = Eigen::VectorXd::Zero(n);
   plan_ = Eigen::VectorXd::Zero(nu);
@@ -165,9 +170,13 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   qp::QpSolver& solver = rest ? rest_solver_ : solver_;
   const CondensedCost& cost = rest ? rest_cost_ : drive_cost_;
 
-  f_.noalias() = cost.f_xi * xi_;
-  f_.noalias() -= cost.f_ref * reference_.felt();
-  f_.noalias() += cost.f_u * u_applied_;
+  // The slacks' rows of F_ξ, F_r and F_u are zero (cost.hpp): only the moves' rows are multiplied
+  // (F_r is n × 6·Hp: with the false-cue slacks more than half of it is those zeros).
+  const int moves = linear_rows_;
+  f_.head(moves).noalias() = cost.f_xi.topRows(moves) * xi_;
+  f_.head(moves).noalias() -= cost.f_ref.topRows(moves) * reference_.felt();
+  f_.head(moves).noalias() += cost.f_u.topRows(moves) * u_applied_;
+  f_.tail(f_.size() - moves).setZero();
   f_ += cost.f_const;
   rows_.set_state_bounds(xi_, u_applied_);
   rows_.set_false_cue_bounds(xi_, reference_.felt());

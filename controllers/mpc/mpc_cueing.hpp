@@ -140,6 +140,7 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   std::vector<int> body_rate_basis_;   // per move its Euler-rate rows' basis id in both solvers
   std::function<void(const QpRecord&)> observer_;
   Eigen::VectorXd xi_, f_, lb_, ub_, plan_;  // ξ = (x, u(k−1)); the QP's linear term, move bounds, last plan
+  int linear_rows_ = 0;                      // the rows of f_ the state and reference reach: the moves'
 
   // Running state.
   Eigen::Matrix<double, kStates, 1> plant_;  // model states (vestibular parts are the model's own)
