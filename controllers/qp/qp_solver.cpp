@@ -43,6 +43,12 @@
 // and the normal iterations continue from this dual-feasible point. Reused factors are rebuilt
 // after kMaxFactorReuse solves to keep Q₁ orthonormal to machine precision.
 //
+// A·x. A's columns may split into dense leading ones and nearly empty trailing ones (an MPC's
+// false-cue slacks, each in two rows, none reached by a row basis): the slacks' Ax products then
+// read A's dense part and the trailing nonzeros (CSC), not the trailing columns' zeros. The split is
+// found in setup(), add_row_basis() and update_constraint_matrix(); a row update that puts a nonzero
+// into a trailing column ends it (dense again) until then.
+//
 // No allocation after setup(): every matrix and vector has its maximal size there, and solve() and
 // the update_* calls only use fixed-size blocks of them and matrix–vector products into
 // preallocated storage.
@@ -150,6 +156,15 @@ struct QpSolver::Workspace {
     Eigen::MatrixXd w;   // n×k: their scaled normals L⁻¹Bᵀ
   };
   std::vector<RowBasis> bases;  // add_row_basis()
+  // A·v over A's dense leading columns and the nonzeros of its sparse trailing ones (an MPC's slacks:
+  // each in a row or two). dense_cols == n: all dense. Found in setup() and update_constraint_matrix();
+  // a row update that puts a nonzero into the trailing columns (or takes one out) ends it until then.
+  Index dense_cols = 0;
+  Index min_dense_cols = 0;       // every row basis' nonzero columns lie before it
+  std::vector<Index> tail_start;  // n − dense_cols + 1: column j's entries are [tail_start[j − dense_cols], …)
+  std::vector<Index> tail_row;    // capacity: the trailing nonzeros found in setup()
+  std::vector<double> tail_value;
+  std::vector<unsigned char> row_in_tail;  // m: the row has a nonzero in the trailing columns
 
   // Per one-sided-constraint data for the current solve, index c: c < n bound on x_c, else row c−n.
   Eigen::VectorXd lo, up;            // n+m, absent → ∓inf, equality → both the midpoint
@@ -217,6 +232,9 @@ struct QpSolver::Workspace {
     row_changed.assign(static_cast<std::size_t>(m), 0);
     rows_changed = false;
     bases.clear();
+    dense_cols = n;
+    min_dense_cols = 0;
+    row_in_tail.assign(static_cast<std::size_t>(m), 0);
     x = Eigen::VectorXd::Zero(n);
     Ax = Eigen::VectorXd::Zero(m);
     v0 = Eigen::VectorXd::Zero(n);
@@ -259,6 +277,78 @@ struct QpSolver::Workspace {
   }
 
   double value(Index c) const { return c < n ? x[c] : Ax[c - n]; }
+
+  /// Splits A's columns into dense leading ones and nearly empty trailing ones (at most
+  /// kTailDensity of their entries nonzero: an MPC's slacks, each in a row or two), when the trailing
+  /// ones are at least an eighth of the columns, and none is reached by a row basis (its rows
+  /// would end the split at their first update). With `allocate` (setup) the trailing entries'
+  /// storage is sized for what is found; later (a new A) a split needing more than that storage is
+  /// not made. No allocation without `allocate`.
+  void split_columns(bool allocate) {
+    constexpr double kTailDensity = 0.05;
+    dense_cols = n;
+    std::fill(row_in_tail.begin(), row_in_tail.end(), static_cast<unsigned char>(0));
+    if (m == 0) return;
+    Index best = n, nnz = 0, best_nnz = 0;
+    for (Index j = n - 1; j >= min_dense_cols; --j) {
+      for (Index r = 0; r < m; ++r) nnz += At(j, r) != 0.0 ? 1 : 0;
+      if (static_cast<double>(nnz) > kTailDensity * static_cast<double>(m) * static_cast<double>(n - j)) break;
+      best = j;
+      best_nnz = nnz;
+    }
+    if (8 * (n - best) < n) return;
+    if (allocate) {
+      tail_start.assign(static_cast<std::size_t>(n - best + 1), 0);
+      tail_row.assign(static_cast<std::size_t>(best_nnz), 0);
+      tail_value.assign(static_cast<std::size_t>(best_nnz), 0.0);
+    } else if (static_cast<std::size_t>(best_nnz) > tail_row.size() ||
+               static_cast<std::size_t>(n - best + 1) > tail_start.size()) {
+      return;
+    }
+    Index k = 0;
+    for (Index j = best; j < n; ++j) {
+      tail_start[static_cast<std::size_t>(j - best)] = k;
+      for (Index r = 0; r < m; ++r) {
+        if (At(j, r) == 0.0) continue;
+        tail_row[static_cast<std::size_t>(k)] = r;
+        tail_value[static_cast<std::size_t>(k)] = At(j, r);
+        row_in_tail[static_cast<std::size_t>(r)] = 1;
+        ++k;
+      }
+    }
+    tail_start[static_cast<std::size_t>(n - best)] = k;
+    dense_cols = best;
+  }
+
+  /// After rows [first, first + count) of At were replaced: the split holds if they have no
+  /// trailing nonzero, now or before; else A·v goes dense until the next split.
+  void check_split(Index first, Index count) {
+    if (dense_cols == n) return;
+    for (Index r = first; r < first + count; ++r)
+      if (row_in_tail[static_cast<std::size_t>(r)] || !At.col(r).tail(n - dense_cols).isZero(0.0)) {
+        dense_cols = n;
+        return;
+      }
+  }
+
+  /// out = A·v (accumulate false) or out += scale·A·v (accumulate true), over the split.
+  void multiply_a(const Eigen::VectorXd& v, double scale, bool accumulate, Eigen::VectorXd& out) const {
+    const Index nd = dense_cols;
+    if (accumulate) {
+      out.noalias() += scale * (At.topRows(nd).transpose() * v.head(nd));
+    } else {
+      out.noalias() = At.topRows(nd).transpose() * v.head(nd);
+    }
+    if (nd == n) return;
+    const double s = accumulate ? scale : 1.0;
+    for (Index j = nd; j < n; ++j) {
+      const double vj = s * v[j];
+      if (vj == 0.0) continue;
+      for (Index k = tail_start[static_cast<std::size_t>(j - nd)]; k < tail_start[static_cast<std::size_t>(j - nd + 1)];
+           ++k)
+        out[tail_row[static_cast<std::size_t>(k)]] += tail_value[static_cast<std::size_t>(k)] * vj;
+    }
+  }
 
   /// Fills lo, up, is_eq from the bound vectors; false on NaN or lb > ub beyond the tolerance.
   bool prepare_bounds() {
@@ -471,7 +561,7 @@ struct QpSolver::Workspace {
       v = v0;
     }
     x.noalias() = Linv.transpose().triangularView<Eigen::Upper>() * v;
-    Ax.noalias() = At.transpose() * x;
+    multiply_a(x, 1.0, false, Ax);
     incremental_updates = 0;
   }
 
@@ -525,7 +615,7 @@ struct QpSolver::Workspace {
       const Index p = most_violated(ps);
       if (p < 0) {
         if (incremental_updates <= kMaxIncrementalUpdates) return SolveStatus::kSolved;
-        Ax.noalias() = At.transpose() * x;  // drop the drift of the incremental updates, recheck
+        multiply_a(x, 1.0, false, Ax);  // drop the drift of the incremental updates, recheck
         incremental_updates = 0;
         continue;
       }
@@ -564,7 +654,7 @@ struct QpSolver::Workspace {
         const double t = full ? t2 : t1;
         z.noalias() = Linv.transpose().triangularView<Eigen::Upper>() * w2;
         x += t * z;
-        Ax.noalias() += t * (At.transpose() * z);
+        multiply_a(z, t, true, Ax);
         ++incremental_updates;
         if (q > 0) u.head(q) -= t * r.head(q);
         u_plus += t;
@@ -652,6 +742,7 @@ SetupStatus QpSolver::setup(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, 
   }
   if (m > 0) w.At = A.transpose();
   w.scale_rows();
+  w.split_columns(true);
   w.ready = true;
   return SetupStatus::kOk;
 }
@@ -689,6 +780,7 @@ void QpSolver::update_constraint_matrix(const Eigen::MatrixXd& A) {
   if (w.m == 0) return;
   w.At = A.transpose();
   w.scale_rows();
+  w.split_columns(false);
   w.factors_valid = false;  // the working set is kept and refactored on the next warm start
 }
 
@@ -701,6 +793,12 @@ int QpSolver::add_row_basis(const Eigen::MatrixXd& basis) {
   b.w = Eigen::MatrixXd(w.n, basis.rows());
   b.w.noalias() = w.Linv.triangularView<Eigen::Lower>() * b.bt;
   w.bases.push_back(std::move(b));
+  for (Index j = w.n - 1; j >= w.min_dense_cols; --j)
+    if (!basis.col(j).isZero(0.0)) {
+      w.min_dense_cols = j + 1;
+      w.split_columns(true);  // its rows will be replaced: keep their columns dense
+      break;
+    }
   return static_cast<int>(w.bases.size()) - 1;
 }
 
@@ -733,6 +831,7 @@ void QpSolver::update_constraint_rows(int basis, const Eigen::Ref<const Eigen::M
   }
   std::fill_n(w.row_changed.begin() + first, count, static_cast<unsigned char>(1));
   w.rows_changed = true;
+  w.check_split(first, count);
 }
 
 void QpSolver::update_constraint_rows(const Eigen::MatrixXd& A, Index first, Index count) {
@@ -748,6 +847,7 @@ void QpSolver::update_constraint_rows(const Eigen::MatrixXd& A, Index first, Ind
   if (count == 0) return;
   w.At.middleCols(first, count) = A.middleRows(first, count).transpose();
   w.scale_rows(first, count);
+  w.check_split(first, count);
   // The working set is kept; its entries on these rows are refactored on the next warm start.
   std::fill_n(w.row_changed.begin() + first, count, static_cast<unsigned char>(1));
   w.rows_changed = true;

@@ -822,6 +822,68 @@ TEST(QpSolver, RowsSetByABasisSolveAsTheRowsWrittenOut) {
   }
 }
 
+// An MPC's shape: dense columns (the moves) and nearly empty trailing ones (slacks, each in two rows
+// r_k − s_k ≤ b, r_k + s_k ≥ −b, costed so that they are used), which A·x reads by their nonzeros.
+// KKT against A·x computed here, along a sequence with rows replaced (dense ones: the split holds;
+// then one with a nonzero in a slack column: the split ends) and a new A (split again).
+TEST(QpSolver, SlackColumnsReadByTheirNonzerosGiveTheKktPointOfA) {
+  std::mt19937 rng(41);
+  const int moves = 24, slacks = 16, n = moves + slacks, m = 20 + 2 * slacks;
+  Problem p;
+  p.H = MatrixXd::Zero(n, n);
+  p.H.topLeftCorner(moves, moves) = random_spd(rng, moves);
+  p.H.bottomRightCorner(slacks, slacks) = 2.0 * MatrixXd::Identity(slacks, slacks);
+  p.A = MatrixXd::Zero(m, n);
+  p.A.leftCols(moves) = randn(rng, m, moves);
+  p.lbA = VectorXd::Constant(m, -kBig);
+  p.ubA = VectorXd::Constant(m, kBig);
+  p.lbA.head(20).setConstant(-1.0);
+  p.ubA.head(20).setConstant(1.0);
+  for (int k = 0; k < slacks; ++k) {
+    const int row = 20 + 2 * k;
+    p.A(row, moves + k) = -1.0;     // r − s ≤ 0.1
+    p.A(row + 1, moves + k) = 1.0;  // r + s ≥ −0.1 (the same r)
+    p.A.row(row + 1).head(moves) = p.A.row(row).head(moves);
+    p.ubA[row] = 0.1;
+    p.lbA[row + 1] = -0.1;
+  }
+  p.lb = VectorXd::Constant(n, -kBig);
+  p.ub = VectorXd::Constant(n, kBig);
+  p.lb.tail(slacks).setZero();
+  p.f = VectorXd::Zero(n);
+  p.f.tail(slacks).setConstant(0.5);
+  qp::SolverSettings settings;
+  settings.max_iterations = 2000;
+  qp::QpSolver s;
+  ASSERT_EQ(setup(s, p, settings), qp::SetupStatus::kOk);
+  int slack_used = 0;
+  for (int k = 0; k < 60; ++k) {
+    p.f.head(moves) = 20.0 * randn(rng, moves);
+    if (k > 0 && k % 3 == 0) {  // a dense row replaced: the split holds
+      p.A.row(5).head(moves) = randn(rng, 1, moves);
+      s.update_constraint_rows(p.A, 5, 1);
+    }
+    if (k == 30) {  // a nonzero into a slack column: the split ends
+      p.A(7, moves + 3) = 0.5;
+      s.update_constraint_rows(p.A, 7, 1);
+    }
+    if (k == 45) {  // a new A with it gone again: split again
+      p.A(7, moves + 3) = 0.0;
+      s.update_constraint_matrix(p.A);
+    }
+    update_vectors(s, p);
+    ASSERT_EQ(s.solve(true), qp::SolveStatus::kSolved) << k;
+    const VectorXd& x = s.solution();
+    for (int j = 0; j < slacks; ++j) slack_used += x[moves + j] > 1e-6 ? 1 : 0;
+    expect_kkt(kkt(p, x, s.bound_multipliers(), s.constraint_multipliers()), "slacks " + std::to_string(k));
+    qp::QpSolver cold;
+    ASSERT_EQ(setup(cold, p, settings), qp::SetupStatus::kOk);
+    ASSERT_EQ(cold.solve(false), qp::SolveStatus::kSolved) << k;
+    EXPECT_LE((x - cold.solution()).lpNorm<Eigen::Infinity>(), 1e-9 * (1.0 + x.lpNorm<Eigen::Infinity>())) << k;
+  }
+  EXPECT_GE(slack_used, 60);  // the slacks' columns matter to the solutions
+}
+
 TEST(QpSolver, IterationCapIsRespected) {
   // min ½‖x‖² with x ≥ 1 componentwise: from x = 0 every bound has to be added.
   qp::QpSolver s;
