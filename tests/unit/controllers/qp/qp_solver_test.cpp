@@ -710,6 +710,180 @@ TEST(QpSolver, ARowBlockUpdateSolvesTheProblemWithTheNewRows) {
   EXPECT_EQ(s.solve(), qp::SolveStatus::kInvalidInput);
 }
 
+// The MPC's pattern: a block of rows replaced before every warm-started solve, rows of the working
+// set among them (their factors are taken out and put back with the new normals, the rest kept):
+// the same solution as a solver set up from scratch with the whole new A and solved cold, to 1e-9.
+TEST(QpSolver, ReplacedActiveRowsGiveTheColdSolutionOfTheNewProblem) {
+  std::mt19937 rng(31);
+  const Drift drift = make_drift(rng, 30, 60);
+  qp::QpSolver warm;
+  qp::SolverSettings settings;
+  settings.max_iterations = 2000;
+  ASSERT_EQ(setup(warm, drift.base, settings), qp::SetupStatus::kOk);
+  MatrixXd a = drift.base.A;
+  int replaced_active = 0, kept_active = 0;
+  double worst = 0.0;
+  for (int k = 0; k < 150; ++k) {
+    Problem p = drift.at(k);
+    if (k > 0) {
+      // A block of 6 rows that holds at least one active row of the last solution, turned slightly
+      // (as the body-rate rows turn with the attitude), while other active rows stay as they were.
+      const VectorXd& y = warm.constraint_multipliers();
+      Eigen::Index first = uniform_int(rng, 0, 54);
+      for (Eigen::Index r = 0; r < 60; ++r)
+        if (y[(first + r) % 60] != 0.0) {
+          first = std::min<Eigen::Index>((first + r) % 60, 54);
+          break;
+        }
+      int active_in = 0, active_out = 0;
+      for (Eigen::Index r = 0; r < 60; ++r)
+        if (y[r] != 0.0) (r >= first && r < first + 6 ? active_in : active_out)++;
+      if (active_in > 0) ++replaced_active;
+      if (active_out > 0) ++kept_active;
+      a.middleRows(first, 6) += 0.02 * randn(rng, 6, 30);
+      warm.update_constraint_rows(a, first, 6);
+    }
+    p.A = a;
+    update_vectors(warm, p);
+    qp::QpSolver fresh;
+    ASSERT_EQ(setup(fresh, p, settings), qp::SetupStatus::kOk);
+    ASSERT_EQ(warm.solve(true), qp::SolveStatus::kSolved) << k;
+    ASSERT_EQ(fresh.solve(false), qp::SolveStatus::kSolved) << k;
+    const double err = (warm.solution() - fresh.solution()).lpNorm<Eigen::Infinity>() /
+                       (1.0 + fresh.solution().lpNorm<Eigen::Infinity>());
+    worst = std::max(worst, err);
+    EXPECT_LE(err, 1e-9) << k;
+    expect_kkt(kkt(p, warm.solution(), warm.bound_multipliers(), warm.constraint_multipliers()),
+               "replaced " + std::to_string(k));
+  }
+  std::cout << "[ replaced rows ] 150 QPs (n=30, m=60): active rows replaced in " << replaced_active
+            << ", others kept in " << kept_active << "; worst |x - x_cold| " << worst << "\n";
+  EXPECT_GE(replaced_active, 100);  // the path is exercised, with factors kept beside it
+  EXPECT_GE(kept_active, 100);
+}
+
+// Rows replaced by a combination of a basis (the MPC's body-rate and leg rows) against the same rows
+// written out and set by update_constraint_rows: the same solutions along a sequence to 1e-9; bad
+// ids, sizes and ranges are refused.
+TEST(QpSolver, RowsSetByABasisSolveAsTheRowsWrittenOut) {
+  std::mt19937 rng(37);
+  const Drift drift = make_drift(rng, 30, 60);
+  qp::SolverSettings settings;
+  settings.max_iterations = 2000;
+  qp::QpSolver by_basis, by_rows;
+  ASSERT_EQ(setup(by_basis, drift.base, settings), qp::SetupStatus::kOk);
+  ASSERT_EQ(setup(by_rows, drift.base, settings), qp::SetupStatus::kOk);
+  const MatrixXd b0 = randn(rng, 3, 30), b1 = randn(rng, 6, 30);
+  ASSERT_EQ(by_basis.add_row_basis(b0), 0);
+  ASSERT_EQ(by_basis.add_row_basis(b1), 1);
+  MatrixXd a = drift.base.A;
+  double worst = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    // Rows 10–12 are a rotation of b0, rows 40–45 a 6 × 6 mix of b1, both new at every QP.
+    const Eigen::Matrix3d r = Eigen::AngleAxisd(0.3 * std::sin(0.1 * k), Eigen::Vector3d::UnitX()).toRotationMatrix() *
+                              Eigen::AngleAxisd(0.2 * std::cos(0.13 * k), Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const MatrixXd j = MatrixXd::Identity(6, 6) + 0.2 * randn(rng, 6, 6);
+    a.middleRows(10, 3) = r * b0;
+    a.middleRows(40, 6) = j * b1;
+    by_basis.update_constraint_rows(0, r, 10);
+    by_basis.update_constraint_rows(1, j, 40);
+    by_rows.update_constraint_rows(a, 10, 3);
+    by_rows.update_constraint_rows(a, 40, 6);
+    Problem p = drift.at(k);
+    p.A = a;
+    for (qp::QpSolver* s : {&by_basis, &by_rows}) update_vectors(*s, p);
+    const qp::SolveStatus sb = by_basis.solve(true), sr = by_rows.solve(true);
+    ASSERT_EQ(sb, sr) << k;
+    if (sr != qp::SolveStatus::kSolved) continue;
+    const double err = (by_basis.solution() - by_rows.solution()).lpNorm<Eigen::Infinity>() /
+                       (1.0 + by_rows.solution().lpNorm<Eigen::Infinity>());
+    worst = std::max(worst, err);
+    EXPECT_LE(err, 1e-9) << k;
+    expect_kkt(kkt(p, by_basis.solution(), by_basis.bound_multipliers(), by_basis.constraint_multipliers()),
+               "basis " + std::to_string(k));
+  }
+  std::cout << "[ row basis ] 100 QPs: worst |x_basis - x_rows| " << worst << "\n";
+
+  EXPECT_EQ(by_basis.add_row_basis(MatrixXd::Ones(2, 29)), -1);  // not k × n
+  MatrixXd nan_basis = MatrixXd::Ones(2, 30);
+  nan_basis(1, 3) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(by_basis.add_row_basis(nan_basis), -1);
+  EXPECT_EQ(qp::QpSolver().add_row_basis(b0), -1);  // before setup()
+  for (int bad = 0; bad < 4; ++bad) {
+    qp::QpSolver s;
+    ASSERT_EQ(setup(s, drift.base, settings), qp::SetupStatus::kOk);
+    ASSERT_EQ(s.add_row_basis(b0), 0);
+    ASSERT_EQ(s.solve(), qp::SolveStatus::kSolved);
+    if (bad == 0) s.update_constraint_rows(1, Eigen::Matrix3d::Identity(), 10);      // no such basis
+    if (bad == 1) s.update_constraint_rows(0, MatrixXd::Identity(3, 2), 10);         // mix not count × k
+    if (bad == 2) s.update_constraint_rows(0, Eigen::Matrix3d::Identity(), 58);      // beyond the last row
+    if (bad == 3) s.update_constraint_rows(0, Eigen::Matrix3d::Constant(kInf), 10);  // not finite
+    EXPECT_EQ(s.solve(), qp::SolveStatus::kInvalidInput) << bad;
+  }
+}
+
+// An MPC's shape: dense columns (the moves) and nearly empty trailing ones (slacks, each in two rows
+// r_k − s_k ≤ b, r_k + s_k ≥ −b, costed so that they are used), which A·x reads by their nonzeros.
+// KKT against A·x computed here, along a sequence with rows replaced (dense ones: the split holds;
+// then one with a nonzero in a slack column: the split ends) and a new A (split again).
+TEST(QpSolver, SlackColumnsReadByTheirNonzerosGiveTheKktPointOfA) {
+  std::mt19937 rng(41);
+  const int moves = 24, slacks = 16, n = moves + slacks, m = 20 + 2 * slacks;
+  Problem p;
+  p.H = MatrixXd::Zero(n, n);
+  p.H.topLeftCorner(moves, moves) = random_spd(rng, moves);
+  p.H.bottomRightCorner(slacks, slacks) = 2.0 * MatrixXd::Identity(slacks, slacks);
+  p.A = MatrixXd::Zero(m, n);
+  p.A.leftCols(moves) = randn(rng, m, moves);
+  p.lbA = VectorXd::Constant(m, -kBig);
+  p.ubA = VectorXd::Constant(m, kBig);
+  p.lbA.head(20).setConstant(-1.0);
+  p.ubA.head(20).setConstant(1.0);
+  for (int k = 0; k < slacks; ++k) {
+    const int row = 20 + 2 * k;
+    p.A(row, moves + k) = -1.0;     // r − s ≤ 0.1
+    p.A(row + 1, moves + k) = 1.0;  // r + s ≥ −0.1 (the same r)
+    p.A.row(row + 1).head(moves) = p.A.row(row).head(moves);
+    p.ubA[row] = 0.1;
+    p.lbA[row + 1] = -0.1;
+  }
+  p.lb = VectorXd::Constant(n, -kBig);
+  p.ub = VectorXd::Constant(n, kBig);
+  p.lb.tail(slacks).setZero();
+  p.f = VectorXd::Zero(n);
+  p.f.tail(slacks).setConstant(0.5);
+  qp::SolverSettings settings;
+  settings.max_iterations = 2000;
+  qp::QpSolver s;
+  ASSERT_EQ(setup(s, p, settings), qp::SetupStatus::kOk);
+  int slack_used = 0;
+  for (int k = 0; k < 60; ++k) {
+    p.f.head(moves) = 20.0 * randn(rng, moves);
+    if (k > 0 && k % 3 == 0) {  // a dense row replaced: the split holds
+      p.A.row(5).head(moves) = randn(rng, 1, moves);
+      s.update_constraint_rows(p.A, 5, 1);
+    }
+    if (k == 30) {  // a nonzero into a slack column: the split ends
+      p.A(7, moves + 3) = 0.5;
+      s.update_constraint_rows(p.A, 7, 1);
+    }
+    if (k == 45) {  // a new A with it gone again: split again
+      p.A(7, moves + 3) = 0.0;
+      s.update_constraint_matrix(p.A);
+    }
+    update_vectors(s, p);
+    ASSERT_EQ(s.solve(true), qp::SolveStatus::kSolved) << k;
+    const VectorXd& x = s.solution();
+    for (int j = 0; j < slacks; ++j) slack_used += x[moves + j] > 1e-6 ? 1 : 0;
+    expect_kkt(kkt(p, x, s.bound_multipliers(), s.constraint_multipliers()), "slacks " + std::to_string(k));
+    qp::QpSolver cold;
+    ASSERT_EQ(setup(cold, p, settings), qp::SetupStatus::kOk);
+    ASSERT_EQ(cold.solve(false), qp::SolveStatus::kSolved) << k;
+    EXPECT_LE((x - cold.solution()).lpNorm<Eigen::Infinity>(), 1e-9 * (1.0 + x.lpNorm<Eigen::Infinity>())) << k;
+  }
+  EXPECT_GE(slack_used, 60);  // the slacks' columns matter to the solutions
+}
+
 TEST(QpSolver, IterationCapIsRespected) {
   // min ½‖x‖² with x ≥ 1 componentwise: from x = 0 every bound has to be added.
   qp::QpSolver s;
@@ -754,7 +928,9 @@ TEST(QpSolver, SolveAndUpdatesDoNotAllocate) {
     settings.max_iterations = 2000;
     settings.time_limit_s = 10.0;  // exercise the clock too
     ASSERT_EQ(setup(s, p1, settings), qp::SetupStatus::kOk);
-    qp::SolveStatus st[5];
+    ASSERT_EQ(s.add_row_basis(A2.middleRows(m / 2, 3)), 0);
+    const Eigen::Matrix3d basis_mix = Eigen::Matrix3d::Identity();
+    qp::SolveStatus st[6];
     std::size_t allocations;
     {
       otolith::testing::AllocationGuard guard;
@@ -767,6 +943,8 @@ TEST(QpSolver, SolveAndUpdatesDoNotAllocate) {
       s.update_constraint_rows(A2, m / 4, m / 2);  // the same rows again: a block update
       s.reset_warm_start();
       st[4] = s.solve(true);
+      s.update_constraint_rows(0, basis_mix, m / 2);  // rows by a basis
+      st[5] = s.solve(true);
       allocations = guard.count();
     }
     EXPECT_EQ(allocations, 0u) << "n=" << n;
