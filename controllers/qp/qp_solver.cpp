@@ -49,7 +49,8 @@
 // found in setup(), add_row_basis() and update_constraint_matrix(); a row update that puts a nonzero
 // into a trailing column ends it (dense again) until then.
 //
-// No allocation after setup(): every matrix and vector has its maximal size there, and solve() and
+// No allocation after setup() but in add_row_basis(): every matrix and vector has its maximal size
+// there, and solve() and
 // the update_* calls only use fixed-size blocks of them and matrix–vector products into
 // preallocated storage.
 #include "controllers/qp/qp_solver.hpp"
@@ -157,7 +158,8 @@ struct QpSolver::Workspace {
   };
   std::vector<RowBasis> bases;  // add_row_basis()
   // A·v over A's dense leading columns and the nonzeros of its sparse trailing ones (an MPC's slacks:
-  // each in a row or two). dense_cols == n: all dense. Found in setup() and update_constraint_matrix();
+  // each in a row or two). dense_cols == n: all dense. Found in setup(), add_row_basis() and
+  // update_constraint_matrix();
   // a row update that puts a nonzero into the trailing columns (or takes one out) ends it until then.
   Index dense_cols = 0;
   Index min_dense_cols = 0;       // every row basis' nonzero columns lie before it

@@ -5,7 +5,8 @@
 // Goldfarb–Idnani dual active-set method (Goldfarb & Idnani 1983, Math. Programming 27) with
 // factor updates: H = LLᵀ is factored once in setup(); each iteration updates a QR-like factor of
 // the active constraints (J = L⁻ᵀQ, R) by Givens rotations instead of refactoring. Warm start from
-// the previous active set. API in the OSQP/DAQP shape: setup() is the only call that allocates;
+// the previous active set. API in the OSQP/DAQP shape: setup() and add_row_basis() are the only calls
+// that allocate;
 // update vectors; solve with an iteration cap and optional time budget; a status and an info struct.
 #pragma once
 
@@ -67,7 +68,8 @@ class QpSolver {
   void update_constraint_matrix(const Eigen::MatrixXd& A);
   /// Replaces rows [first, first + count) of A by those of `A` (same size as the setup's A; the
   /// other rows are not read), without refactoring H: O(count·n²) instead of O(m·n²). A row range
-  /// outside A, or a non-finite entry in it, makes the next solve kInvalidInput. No allocation.
+  /// outside A, or a non-finite entry in it, makes every later solve kInvalidInput until a good
+  /// update_constraint_matrix() or setup(). No allocation.
   void update_constraint_rows(const Eigen::MatrixXd& A, Eigen::Index first, Eigen::Index count);
   /// Rows that are always combinations of a few fixed rows, the k × n `basis` (the MPC's body-rate
   /// rows of the Euler rates, its leg rows of the pose): the solver keeps the basis' scaled normals
@@ -78,7 +80,10 @@ class QpSolver {
   int add_row_basis(const Eigen::MatrixXd& basis);
   /// Replaces rows [first, first + mix.rows()) of A by mix · basis (mix: count × k), as
   /// update_constraint_rows() would with those rows. A bad id, size or range, or a non-finite mix,
-  /// makes the next solve kInvalidInput. No allocation.
+  /// makes every later solve kInvalidInput until a good update_constraint_matrix() or setup(). No
+  /// allocation when `mix` is a plain column-major matrix or block of one (an expression — a product,
+  /// a transpose, Identity() — makes Ref build a temporary on the heap). An id from before the last
+  /// setup() is not detected unless it is out of range: add the bases again after each setup().
   void update_constraint_rows(int basis, const Eigen::Ref<const Eigen::MatrixXd>& mix, Eigen::Index first);
 
   /// Solves; starts from the previous solve's active set when warm_start is true (and it is still

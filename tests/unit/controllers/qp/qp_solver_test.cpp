@@ -762,6 +762,83 @@ TEST(QpSolver, ReplacedActiveRowsGiveTheColdSolutionOfTheNewProblem) {
   EXPECT_GE(kept_active, 100);
 }
 
+// The same after the solves that end early, which the MPC meets too: a solve cut short by the
+// iteration cap, a solve that finds the constraints infeasible (the MPC's fallback then relaxes
+// them), and a replaced row of the working set that becomes an equality. After each, rows are
+// replaced (an active one among them) and the next solve is warm-started: it must give what a
+// solver set up from scratch with the new problem gives cold, to 1e-9, and satisfy the KKT
+// conditions (or both report the same failure).
+TEST(QpSolver, ReplacedRowsAfterASolveCutShortOrInfeasibleGiveTheColdSolution) {
+  std::mt19937 rng(41);
+  const Drift drift = make_drift(rng, 30, 60);
+  qp::QpSolver warm;
+  qp::SolverSettings settings;
+  settings.max_iterations = 2000;
+  ASSERT_EQ(setup(warm, drift.base, settings), qp::SetupStatus::kOk);
+  MatrixXd a = drift.base.A;
+  int cut_short = 0, infeasible = 0, equalities = 0, compared = 0;
+  for (int k = 0; k < 90; ++k) {
+    Problem p = drift.at(k);
+    p.A = a;
+    update_vectors(warm, p);
+    ASSERT_EQ(warm.solve(true), qp::SolveStatus::kSolved) << k;
+    // The row of the working set the replacement will hold, and the side it is on.
+    const VectorXd y = warm.constraint_multipliers();
+    const VectorXd x = warm.solution();
+    Eigen::Index active = -1;
+    for (Eigen::Index r = 0; r < 60 && active < 0; ++r)
+      if (y[(r + 7 * k) % 60] != 0.0) active = (r + 7 * k) % 60;
+    const int kind = k % 3;
+    if (kind == 0) {
+      // Cut short: a problem far along the drift, with its linear term turned, and one iteration.
+      Problem q = drift.at(k + 37);
+      q.A = a;
+      q.f = -q.f;
+      update_vectors(warm, q);
+      warm.settings().max_iterations = 1;
+      const qp::SolveStatus st = warm.solve(true);
+      warm.settings().max_iterations = 2000;
+      if (st == qp::SolveStatus::kMaxIterations) ++cut_short;
+    } else if (kind == 1) {
+      // Infeasible: one row asked for more than the box lets it reach (|a·x| ≤ Σ|a| under |x| ≤ 1).
+      Problem q = p;
+      const Eigen::Index r = (5 * k) % 60;
+      q.lbA[r] = q.ubA[r] = 2.0 + a.row(r).cwiseAbs().sum();
+      update_vectors(warm, q);
+      if (warm.solve(true) == qp::SolveStatus::kInfeasible) ++infeasible;
+    }
+    // Replace the 6 rows from the active one (or anywhere), turned slightly.
+    const Eigen::Index first = active >= 0 ? std::min<Eigen::Index>(active, 54) : uniform_int(rng, 0, 54);
+    a.middleRows(first, 6) += 0.02 * randn(rng, 6, 30);
+    warm.update_constraint_rows(a, first, 6);
+    p.A = a;
+    if (kind == 2 && active >= 0) {
+      // The active row becomes an equality at the value it has now (a point the box allows).
+      p.lbA[active] = p.ubA[active] = a.row(active).dot(x);
+      ++equalities;
+    }
+    update_vectors(warm, p);
+    qp::QpSolver fresh;
+    ASSERT_EQ(setup(fresh, p, settings), qp::SetupStatus::kOk);
+    const qp::SolveStatus ws = warm.solve(true), fs = fresh.solve(false);
+    ASSERT_EQ(ws, fs) << k;
+    if (fs != qp::SolveStatus::kSolved) continue;
+    ++compared;
+    EXPECT_LE((warm.solution() - fresh.solution()).lpNorm<Eigen::Infinity>() /
+                  (1.0 + fresh.solution().lpNorm<Eigen::Infinity>()),
+              1e-9)
+        << k;
+    expect_kkt(kkt(p, warm.solution(), warm.bound_multipliers(), warm.constraint_multipliers()),
+               "after an early end " + std::to_string(k));
+  }
+  std::cout << "[ early ends ] 90 QPs: cut short " << cut_short << ", infeasible " << infeasible << ", equalities "
+            << equalities << ", compared " << compared << "\n";
+  EXPECT_GE(cut_short, 20);  // each path is exercised
+  EXPECT_GE(infeasible, 25);
+  EXPECT_GE(equalities, 25);
+  EXPECT_GE(compared, 60);
+}
+
 // Rows replaced by a combination of a basis (the MPC's body-rate and leg rows) against the same rows
 // written out and set by update_constraint_rows: the same solutions along a sequence to 1e-9; bad
 // ids, sizes and ranges are refused.
