@@ -31,6 +31,17 @@ evaluation::AlgorithmEvaluation run(const std::vector<VehicleSample>& drive,
   return evaluation::evaluate(drive, configured_mpc(s.context, overrides), s);
 }
 
+// One tick of the algorithm with preview `p` extending the state of sequence k + 1 (stamped as p).
+cueing::StepResult step_with_preview(mpc::MpcCueing& dut, const prediction::VehiclePreview& p, std::size_t k,
+                                     const VehicleSample& present, double dt, PlatformState& cmd) {
+  prediction::FutureView view;
+  view.preview = &p;
+  view.state_sequence = k + 1;
+  view.state_stamp_ns = p.stamp_ns;
+  dut.observe_future(view);
+  return dut.update(present, dt, cmd);
+}
+
 ParameterValue number(double v) {
   return ParameterValue{{v}, ""};
 }
@@ -191,13 +202,7 @@ TEST(MpcPrediction, BeyondAShortPreviewsEndTheReferenceIsTheModelsPredictionFrom
     dut->activate(PlatformState{}, settled);
     PlatformState cmd;
     for (std::size_t k = 0; k <= 100; ++k) {  // tick 100: an MPC step, the preview's share 1 (0.5 s blend)
-      const prediction::VehiclePreview p = preview_at(k);
-      prediction::FutureView view;
-      view.preview = &p;
-      view.state_sequence = k + 1;
-      view.state_stamp_ns = p.stamp_ns;
-      dut->observe_future(view);
-      EXPECT_EQ(dut->update(settled, dt, cmd), cueing::StepResult::kOk) << k;
+      EXPECT_EQ(step_with_preview(*dut, preview_at(k), k, settled, dt, cmd), cueing::StepResult::kOk) << k;
     }
     const auto* status = dut->prediction_status();
     EXPECT_EQ(status->preview_weight, 1.0);
@@ -269,12 +274,7 @@ TEST(MpcPrediction, BeyondAShortPreviewsEndABrakeIsHeldWhetherOrNotItsVelocities
         q.specific_force = Vec3(braking ? brake : 0.0, 0.0, -kGravity);
         q.velocity = Vec3(20.0 + (braking && velocities_show_it ? brake * (t - 0.04) : 0.0), 0.0, 0.0);
       }
-      prediction::FutureView view;
-      view.preview = &p;
-      view.state_sequence = k + 1;
-      view.state_stamp_ns = p.stamp_ns;
-      dut->observe_future(view);
-      EXPECT_EQ(dut->update(settled, dt, cmd), cueing::StepResult::kOk) << k;
+      EXPECT_EQ(step_with_preview(*dut, p, k, settled, dt, cmd), cueing::StepResult::kOk) << k;
     }
     EXPECT_EQ(dut->prediction_status()->preview, prediction::PreviewVerdict::kUsed);
     return Eigen::VectorXd(dut->reference());

@@ -569,6 +569,13 @@ struct Drift {
   }
 };
 
+// An iteration cap no drift step reaches (the solves compared must end kSolved or kInfeasible).
+qp::SolverSettings generous_settings() {
+  qp::SolverSettings s;
+  s.max_iterations = 2000;
+  return s;
+}
+
 Drift make_drift(std::mt19937& rng, int n, int m) {
   Drift d;
   d.base.H = random_spd(rng, n);
@@ -717,8 +724,7 @@ TEST(QpSolver, ReplacedActiveRowsGiveTheColdSolutionOfTheNewProblem) {
   std::mt19937 rng(31);
   const Drift drift = make_drift(rng, 30, 60);
   qp::QpSolver warm;
-  qp::SolverSettings settings;
-  settings.max_iterations = 2000;
+  const qp::SolverSettings settings = generous_settings();
   ASSERT_EQ(setup(warm, drift.base, settings), qp::SetupStatus::kOk);
   MatrixXd a = drift.base.A;
   int replaced_active = 0, kept_active = 0;
@@ -772,8 +778,7 @@ TEST(QpSolver, ReplacedRowsAfterASolveCutShortOrInfeasibleGiveTheColdSolution) {
   std::mt19937 rng(41);
   const Drift drift = make_drift(rng, 30, 60);
   qp::QpSolver warm;
-  qp::SolverSettings settings;
-  settings.max_iterations = 2000;
+  const qp::SolverSettings settings = generous_settings();
   ASSERT_EQ(setup(warm, drift.base, settings), qp::SetupStatus::kOk);
   MatrixXd a = drift.base.A;
   int cut_short = 0, infeasible = 0, equalities = 0, compared = 0;
