@@ -283,8 +283,14 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
     cost += 0.5 * rate_error * rate_error + 0.5 * yaw_angle_weight_ * yaw_angle_ * yaw_angle_;
     const double gradient =
         -rate_error * (omega - yaw_washout_ * yaw_sensitivity_) + yaw_angle_weight_ * yaw_angle_ * yaw_sensitivity_;
+    // Not felt the wrong way nor beyond the car's, in roll and pitch too when tilted (the canal
+    // guard's bands that follow the car), the tilts' present rates taking their share.
+    guard_.observe_car(input.angular_velocity);
+    const vestibular::CanalTiltGuard::Interval band =
+        guard_.euler_rate_interval(2, Vec3(tilt_[1].angle, tilt_[0].angle, yaw_angle_),
+                                   Vec3(tilt_[1].rate, tilt_[0].rate, 0.0), guard_.car_bands());
     const double change = yaw_acceleration_limit_ * dt;
-    const double r = std::clamp(desired, yaw_rate_ - change, yaw_rate_ + change);
+    const double r = std::clamp(std::clamp(desired, band.lo, band.hi), yaw_rate_ - change, yaw_rate_ + change);
     const double angle = yaw_angle_ + 0.5 * (yaw_rate_ + r) * dt;
     command.pose(5) = angle;
     command.velocity(5) = r;

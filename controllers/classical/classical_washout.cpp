@@ -140,6 +140,12 @@ void ClassicalWashout::configure(const CueingContext& context, const ParameterVa
     t.sign = c == 0 ? -1.0 : 1.0;  // φ = −asin(f_y/g), θ = +asin(f_x/g)
   }
   guard_ = vestibular::BodyRateTiltGuard(context.vestibular, dt_, block.felt_rate_fraction);
+  // A quarter of the platform's: a band that binds is followed within a few ticks (at the tilts'
+  // 10 °/s² the yaw's correction lagged a slalom's reversal and was felt), and a rate change of a
+  // tick stays far inside what the limiter allows.
+  correction_acceleration_limit_ = {0.25 * context.limits[Dof::kRoll].acceleration,
+                                    0.25 * context.limits[Dof::kPitch].acceleration,
+                                    0.25 * context.limits[Dof::kYaw].acceleration};
   configured_ = true;
   activate(PlatformState{}, CueInput{});
 }
@@ -189,6 +195,7 @@ void ClassicalWashout::activate(const PlatformState& current, const CueInput& in
     rotation_[i].set_kinematics({angle, rate, 0.0}, euler_rate(e), euler_acceleration(e));
   }
   previous_rotation_output_rate_.setZero();
+  correction_ = {};
 }
 
 double ClassicalWashout::step_tilt(TiltChannel& t, double force, const vestibular::CanalTiltGuard::Interval& felt,
@@ -231,12 +238,36 @@ StepResult ClassicalWashout::update(const CueInput& input, double dt, PlatformSt
     command.velocity(e) = k.velocity;
     command.acceleration(e) = k.acceleration;
   }
+  // The rotation channel: the high-passed car rates, each Euler rate kept within what the felt
+  // bands that follow the car allow (vestibular/canal_guard: no rotation felt the wrong way, none
+  // beyond the car's), yaw first, then roll and pitch, the tilts' present rates and the rates
+  // chosen before taking their share. What a band takes off accumulates in a correction angle
+  // that returns to the filter's path at the tilt tracking gain where the bands allow.
+  guard_.observe_car(input.angular_velocity);
+  const vestibular::BodyRateTiltGuard::FeltBands felt = guard_.car_bands();
+  std::array<lti::Kinematics, 3> rotation;
   for (std::size_t i = 0; i < 3; ++i) {
     const auto e = static_cast<Eigen::Index>(i);
-    const lti::Kinematics k = rotation_[i].step(euler_rate(e), euler_acceleration(e));
-    command.pose(3 + e) = k.position;
-    command.velocity(3 + e) = k.velocity;
-    command.acceleration(3 + e) = k.acceleration;
+    rotation[i] = rotation_[i].step(euler_rate(e), euler_acceleration(e));
+  }
+  const Vec3 rotation_attitude(rotation[0].position + correction_[0].angle + tilt_[0].angle,
+                               rotation[1].position + correction_[1].angle + tilt_[1].angle,
+                               rotation[2].position + correction_[2].angle);
+  Vec3 rates(tilt_[0].rate, tilt_[1].rate, 0.0);
+  for (const int axis : {2, 0, 1}) {
+    const auto i = static_cast<std::size_t>(axis);
+    const lti::Kinematics& k = rotation[i];
+    Correction& c = correction_[i];
+    const vestibular::CanalTiltGuard::Interval band = guard_.euler_rate_interval(axis, rotation_attitude, rates, felt);
+    const double guarded = std::clamp(k.velocity - tilt_tracking_gain_ * c.angle, band.lo, band.hi);
+    const double max_change = correction_acceleration_limit_[i] * dt;
+    const double previous = c.rate;
+    c.rate = std::clamp(guarded - k.velocity, previous - max_change, previous + max_change);
+    c.angle += 0.5 * (previous + c.rate) * dt;
+    command.pose(3 + axis) = k.position + c.angle;
+    command.velocity(3 + axis) = k.velocity + c.rate;
+    command.acceleration(3 + axis) = k.acceleration + (c.rate - previous) / dt;
+    rates(axis) += command.velocity(3 + axis);
   }
   // The tilts' bands in body rates: at the attitude of the start of the step (the rotation channel's
   // new angles with the tilts' present ones), the rotation channel's rates and the yaw taking their

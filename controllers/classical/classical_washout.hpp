@@ -7,7 +7,10 @@
 //               the canals would feel it on top of the rest of the motion, in body rates (the
 //               rotation channel, and the yaw felt in roll and pitch when tilted:
 //               vestibular/canal_guard);
-//  rotation:    Euler rates k_r·β̇ through s²/(s² + 2ζω s + ω²) and integrated; the tilt is added.
+//  rotation:    Euler rates k_r·β̇ through s²/(s² + 2ζω s + ω²) and integrated, each rate kept
+//               within the canal guard's bands that follow the car's felt rates (no rotation felt
+//               the wrong way or beyond the car's, in body rates), what they take off returning
+//               as a correction angle; the tilt is added.
 // The translational channels work in body axes (small-angle form [T eq. 3.14]).
 #pragma once
 
@@ -37,6 +40,10 @@ class ClassicalWashout final : public MotionCueingAlgorithm {
     double rate_limit = 0.0, acceleration_limit = 0.0, angle_min = 0.0, angle_max = 0.0, sign = 1.0;
   };
 
+  struct Correction {                // what the canal guard took off the rotation channel
+    double angle = 0.0, rate = 0.0;  // [rad], [rad/s]
+  };
+
   void scaled_inputs(const CueInput& input, Eigen::Vector3d& translation, Eigen::Vector3d& euler_rate,
                      Eigen::Vector3d& euler_acceleration, Eigen::Vector2d& tilt_force) const;
   double step_tilt(TiltChannel& c, double force, const vestibular::CanalTiltGuard::Interval& felt, double dt);
@@ -45,8 +52,10 @@ class ClassicalWashout final : public MotionCueingAlgorithm {
   double dt_ = 0.01;
   std::array<lti::KinematicFilter<3>, 3> translation_;
   std::array<lti::KinematicFilter<2>, 3> rotation_;
-  std::array<TiltChannel, 2> tilt_;      // 0: roll (from f_y), 1: pitch (from f_x)
-  vestibular::BodyRateTiltGuard guard_;  // the canals on the platform's body rates
+  std::array<Correction, 3> correction_{};
+  std::array<double, 3> correction_acceleration_limit_{};  // [rad/s²] roll, pitch, yaw
+  std::array<TiltChannel, 2> tilt_;                        // 0: roll (from f_y), 1: pitch (from f_x)
+  vestibular::BodyRateTiltGuard guard_;                    // the canals on the platform's body rates
   Eigen::Vector3d translation_scale_, translation_limit_;
   Eigen::Vector3d rotation_scale_, rotation_limit_;
   Eigen::Vector2d tilt_scale_;

@@ -30,6 +30,7 @@ CanalTiltGuard::CanalTiltGuard(const CanalParameters& canal, double sample_time_
       throw std::invalid_argument("CanalTiltGuard: the canal's held-rate response is not positive");
   }
   limit_ = fraction * canal.threshold_rad_s;
+  threshold_ = canal.threshold_rad_s;
 }
 
 CanalTiltGuard::Interval CanalTiltGuard::tilt_rate_interval(double other_rate) const {
@@ -64,6 +65,26 @@ CanalTiltGuard::Interval CanalTiltGuard::rate_interval(double other_rate, double
   return r;  // each j's interval contains 0, so their intersection does
 }
 
+CanalTiltGuard::Interval CanalTiltGuard::rate_interval(double other_rate, const HorizonBands& felt) const {
+  Interval r{-1e300, 1e300};
+  const auto& x = canal_.state();
+  for (std::size_t j = 0; j < static_cast<std::size_t>(kPredictions); ++j) {
+    const double without = (c_a_[j] * x)(0) + gain_[j] * other_rate;  // felt at τ_j with r = 0
+    const double lo_felt = std::min(std::min(felt[j].lo, 0.0), without),
+                 hi_felt = std::max(std::max(felt[j].hi, 0.0), without);
+    r.lo = std::max(r.lo, (lo_felt - without) / gain_[j]);
+    r.hi = std::min(r.hi, (hi_felt - without) / gain_[j]);
+  }
+  return r;  // each j's interval contains 0, so their intersection does
+}
+
+std::array<double, CanalTiltGuard::kPredictions> CanalTiltGuard::predicted(double rate) const {
+  std::array<double, kPredictions> felt{};
+  const auto& x = canal_.state();
+  for (std::size_t j = 0; j < static_cast<std::size_t>(kPredictions); ++j) felt[j] = (c_a_[j] * x)(0) + gain_[j] * rate;
+  return felt;
+}
+
 void CanalTiltGuard::set_stop_check(double hold_s) {
   if (!(hold_s > 0.0)) throw std::invalid_argument("CanalTiltGuard: the hold time must be positive");
   const lti::StateSpaceMatrices held = lti::discretize_zoh(continuous_, hold_s);
@@ -86,8 +107,10 @@ void CanalTiltGuard::advance(double total_rate) {
 }
 
 BodyRateTiltGuard::BodyRateTiltGuard(const VestibularParameters& vestibular, double sample_time_s, double fraction) {
-  for (std::size_t axis = 0; axis < 3; ++axis)
+  for (std::size_t axis = 0; axis < 3; ++axis) {
     canal_[axis] = CanalTiltGuard(vestibular.canal[axis], sample_time_s, fraction);
+    car_[axis] = canal_[axis];
+  }
 }
 
 namespace {
@@ -118,6 +141,47 @@ void BodyRateTiltGuard::advance(const Vec3& euler, const Vec3& euler_rate) {
 
 void BodyRateTiltGuard::reset() {
   for (auto& c : canal_) c.reset();
+  for (auto& c : car_) c.reset();
+  car_rate_.setZero();
+}
+
+BodyRateTiltGuard::Interval BodyRateTiltGuard::euler_rate_interval(int axis, const Vec3& euler,
+                                                                   const Vec3& other_euler_rate,
+                                                                   const FeltBands& felt) const {
+  const Eigen::Matrix3d r = frames::euler_rate_to_body_rate(euler);
+  const Vec3 other = r * other_euler_rate;
+  Interval band{-1e300, 1e300};
+  for (std::size_t b = 0; b < 3; ++b) {
+    const auto e = static_cast<Eigen::Index>(b);
+    const double coefficient = r(e, axis);
+    if (std::abs(coefficient) < 1e-9) continue;  // through() would give no bound
+    const Interval i = through(canal_[b].rate_interval(other(e), felt[b]), coefficient);
+    band = {std::max(band.lo, i.lo), std::min(band.hi, i.hi)};  // each contains 0: so does the intersection
+  }
+  return band;
+}
+
+void BodyRateTiltGuard::observe_car(const Vec3& car_body_rate) {
+  if (!car_body_rate.allFinite()) return;  // the caller reports the error; the canals stay valid
+  for (std::size_t axis = 0; axis < 3; ++axis) car_[axis].advance(car_body_rate(static_cast<Eigen::Index>(axis)));
+  car_rate_ = car_body_rate;
+}
+
+BodyRateTiltGuard::FeltBands BodyRateTiltGuard::car_bands() const {
+  FeltBands bands;
+  for (std::size_t axis = 0; axis < 3; ++axis) {
+    const double limit = canal_[axis].limit(), threshold = canal_[axis].threshold();
+    const double now = car_[axis].felt();
+    const auto car = car_[axis].predicted(car_rate_(static_cast<Eigen::Index>(axis)));
+    for (std::size_t j = 0; j < car.size(); ++j) {
+      // Perceived now and then, the same way: no further than the smaller of the two (the platform
+      // neither leads the car's onset nor outlasts its decay).
+      const bool perceived = std::abs(now) > threshold && std::abs(car[j]) > threshold && (now > 0) == (car[j] > 0);
+      const double edge = now > 0 ? std::min(now, car[j]) : std::max(now, car[j]);
+      bands[axis][j] = {perceived ? std::min(-limit, edge) : -limit, perceived ? std::max(limit, edge) : limit};
+    }
+  }
+  return bands;
 }
 
 }  // namespace otolith::vestibular

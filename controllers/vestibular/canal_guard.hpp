@@ -50,6 +50,12 @@ class CanalTiltGuard {
   /// no further out than with r = 0 where `other_rate` alone drives it beyond. Contains 0. (The MPC
   /// bounds its total rate on each axis with it, the band following the car's felt rate.)
   Interval rate_interval(double other_rate, double felt_lo, double felt_hi) const;
+  /// A band per prediction instant (kHorizons[j]: felt[j], each lo ≤ 0 ≤ hi), without the stop
+  /// check: for a band that moves, as the car's felt rate does. Contains 0.
+  using HorizonBands = std::array<Interval, kPredictions>;
+  Interval rate_interval(double other_rate, const HorizonBands& felt) const;
+  /// The felt rate predicted at each kHorizons instant with `rate` held (the linear model).
+  std::array<double, kPredictions> predicted(double rate) const;
   /// From now on rate_interval also keeps the rate's after-effect in the band: held for `hold_s`
   /// and then stopped, the canal (adapted to it) feels the stop the other way; that felt rate at
   /// kStopHorizons after the stop is bounded too. (A long rotation cue cannot end unfelt: the MPC's
@@ -64,12 +70,14 @@ class CanalTiltGuard {
   /// The canal's felt rate now [rad/s] (the linear model's output).
   double felt() const { return canal_.output(Eigen::Matrix<double, 1, 1>::Zero())(0); }
   double limit() const { return limit_; }
+  /// The canal's threshold [rad/s] (limit() is `fraction` of it).
+  double threshold() const { return threshold_; }
 
  private:
   lti::DiscreteSystem<3> canal_;
   std::array<Eigen::Matrix<double, 1, 3>, kPredictions> c_a_{};  // C·e^{A τ_j}
   std::array<double, kPredictions> gain_{};                      // C·∫₀^τ_j e^{As}ds·B + D
-  double limit_ = 0.0;
+  double limit_ = 0.0, threshold_ = 0.0;
   bool stop_check_ = false;
   std::array<Eigen::Matrix<double, 1, 3>, kStopPredictions> stop_c_a_{};  // C·e^{A(h + τ_j)}
   std::array<double, kStopPredictions> stop_gain_{};                      // C·e^{A τ_j}·∫₀^h e^{As}ds·B
@@ -77,13 +85,17 @@ class CanalTiltGuard {
 };
 
 /// The washouts' guard in body rates: the canals of roll, pitch and yaw on the platform's body
-/// rates; bands for the roll and pitch tilt rates (Euler rates, as the washouts command them).
+/// rates; bands for the roll and pitch tilt rates (Euler rates, as the washouts command them), and
+/// for the rotation channel's Euler rates against a felt band that follows the car's felt rates
+/// (docs/design/canal-guard.md#the-washouts-rotation-channel).
 class BodyRateTiltGuard {
  public:
   using Interval = CanalTiltGuard::Interval;
   struct Bands {
     Interval roll, pitch;  ///< [rad/s] Euler rates of the roll and pitch tilt; each contains 0
   };
+  /// A felt band [rad/s] per body axis (x, y, z) and prediction instant, each with lo ≤ 0 ≤ hi.
+  using FeltBands = std::array<CanalTiltGuard::HorizonBands, 3>;
 
   BodyRateTiltGuard() = default;
   /// `fraction` of each canal's threshold bounds what the tilt may make felt (> 0).
@@ -99,11 +111,29 @@ class BodyRateTiltGuard {
   /// Euler rates `euler_rate` over that step (the command's, as the evaluator computes them).
   void advance(const Vec3& euler, const Vec3& euler_rate);
   void reset();
+
+  /// The Euler rate on `axis` (0 roll, 1 pitch, 2 yaw) allowed for the next step at attitude
+  /// `euler`, added to the Euler rates `other_euler_rate`: every body rate it enters (ω = R(φ, θ)·β̇)
+  /// stays within that axis' band of `felt`, or no further out than without it. Contains 0. Does not
+  /// allocate. (tilt_rate_intervals is this with the bands ±fraction·threshold.)
+  Interval euler_rate_interval(int axis, const Vec3& euler, const Vec3& other_euler_rate, const FeltBands& felt) const;
+  /// Advances the car's canals (what the car's driver feels) by one step with the car's body rates.
+  void observe_car(const Vec3& car_body_rate);
+  /// The car's felt body rates now [rad/s].
+  Vec3 car_felt() const { return {car_[0].felt(), car_[1].felt(), car_[2].felt()}; }
+  /// The felt bands that follow the car, the MPC's rule (docs/design/canal-guard.md), at each
+  /// prediction instant with the car's felt rate predicted as the platform's is (its last observed
+  /// rate held): on an axis where it is under its threshold, ±fraction·threshold; where it is
+  /// perceived, from −fraction·threshold on the other side to it (mirrored for the other sign). A
+  /// rotation of the wrong sign is not felt, nor one larger than the car's.
+  FeltBands car_bands() const;
   /// The canals' felt body rates now (the linear model's outputs) [rad/s].
   Vec3 felt() const { return {canal_[0].felt(), canal_[1].felt(), canal_[2].felt()}; }
 
  private:
   std::array<CanalTiltGuard, 3> canal_{};
+  std::array<CanalTiltGuard, 3> car_{};  // the car's canals: only their felt rates are used
+  Vec3 car_rate_ = Vec3::Zero();         // the car's last observed body rates
 };
 
 }  // namespace otolith::vestibular

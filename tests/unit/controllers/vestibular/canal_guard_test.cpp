@@ -3,6 +3,7 @@
 // cue on any built-in scenario (issue 10's target, docs/design/evaluation.md#false-cues).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -114,6 +115,62 @@ TEST(BodyRateTiltGuard, EachTiltGetsWhatTheYawLeavesOnEveryAxisItEnters) {
   EXPECT_LT(felt.felt().x(), -2.0 * kDeg);
 }
 
+// The washouts' rotation channel (issue 24, held-out drives): an Euler rate's band is the
+// intersection, over the body axes it enters (R(φ, θ)'s column), of the canal's band for that body
+// rate less the other rates' share, divided by the coefficient; on an axis where the car's felt
+// rate is perceived the band reaches out to it on its side.
+TEST(BodyRateTiltGuard, AnEulerRateGetsTheBandsThatFollowTheCarOnEveryBodyAxisItEnters) {
+  const auto v = vestibular::reid_nahon_parameters();
+  vestibular::BodyRateTiltGuard dut(v, 0.01, 0.8);
+  // GIVEN the car yawing at 20 °/s for 0.5 s: its felt yaw is the canal's step response at 0.5 s
+  // (the ZOH of a held rate is exact), beyond the threshold, and predicted with the rate held
+  // τ ahead it is the step response at 0.5 s + τ
+  const double car_rate = 20.0 * kDeg, threshold = v.canal[2].threshold_rad_s;
+  for (int k = 0; k < 50; ++k) dut.observe_car(Vec3(0.0, 0.0, car_rate));
+  const double car_felt = car_rate * canal_step_response(v.canal[2], 0.5);
+  ASSERT_NEAR(dut.car_felt().z(), car_felt, 1e-12);
+  ASSERT_GT(car_felt, threshold);
+  const auto bands = dut.car_bands();
+  for (std::size_t j = 0; j < CanalTiltGuard::kPredictions; ++j) {
+    const double ahead = car_rate * canal_step_response(v.canal[2], 0.5 + CanalTiltGuard::kHorizons[j]);
+    ASSERT_GT(ahead, threshold);
+    // perceived now and then: from −0.8·threshold to the smaller of the two
+    EXPECT_NEAR(bands[2][j].lo, -0.8 * threshold, 1e-15);
+    EXPECT_NEAR(bands[2][j].hi, std::min(car_felt, ahead), 1e-12);
+    for (std::size_t b = 0; b < 2; ++b) {  // the car does not roll nor pitch
+      EXPECT_NEAR(bands[b][j].lo, -0.8 * v.canal[b].threshold_rad_s, 1e-15);
+      EXPECT_NEAR(bands[b][j].hi, 0.8 * v.canal[b].threshold_rad_s, 1e-15);
+    }
+  }
+  // WHEN the yaw rate's interval is asked with the cab at φ = 5°, θ = 20° and a roll rate of 1 °/s
+  const double phi = 5.0 * kDeg, theta = 20.0 * kDeg, roll_rate = 1.0 * kDeg;
+  const auto yaw = dut.euler_rate_interval(2, Vec3(phi, theta, 0.3), Vec3(roll_rate, 0.0, 0.0), bands);
+  // THEN it is what each body axis allows — the platform's canals at rest feel g(τ_j)·(other + r) at
+  // τ_j, g the step response: r within [lo_j/g(τ_j) − other, hi_j/g(τ_j) − other] at every τ_j —
+  // through R(φ, θ)'s yaw column (−sin θ, sin φ cos θ, cos φ cos θ), the intersection over the three
+  const double coefficient[3] = {-std::sin(theta), std::sin(phi) * std::cos(theta), std::cos(phi) * std::cos(theta)};
+  const double other[3] = {roll_rate, 0.0, 0.0};
+  double lo[3], hi[3];
+  for (std::size_t b = 0; b < 3; ++b) {
+    double body_lo = -1e300, body_hi = 1e300;
+    for (std::size_t j = 0; j < CanalTiltGuard::kPredictions; ++j) {
+      const double g = canal_step_response(v.canal[b], CanalTiltGuard::kHorizons[j]);
+      body_lo = std::max(body_lo, bands[b][j].lo / g - other[b]);
+      body_hi = std::min(body_hi, bands[b][j].hi / g - other[b]);
+    }
+    lo[b] = std::min(body_lo / coefficient[b], body_hi / coefficient[b]);
+    hi[b] = std::max(body_lo / coefficient[b], body_hi / coefficient[b]);
+  }
+  EXPECT_NEAR(yaw.lo, std::max({lo[0], lo[1], lo[2]}), 1e-9);
+  EXPECT_NEAR(yaw.hi, std::min({hi[0], hi[1], hi[2]}), 1e-9);
+  // AND with the car turning, the yaw the car's side allows is bounded by its leak into roll: a
+  // positive yaw at θ = 20° is felt as a negative roll the car does not make
+  EXPECT_LT(hi[0], hi[2]);
+  EXPECT_NEAR(yaw.hi, hi[0], 1e-9);
+  EXPECT_GT(yaw.hi, 0.0);
+  EXPECT_LT(yaw.lo, 0.0);
+}
+
 // The MPC's use (rate_interval with a felt band and the stop check): a canal adapted to a long
 // rotation at R feels the stop the other way; the interval is the one the analytic step response
 // gives, by superposition, for the rate held over τ_j and for the rate held over h and then stopped.
@@ -210,6 +267,35 @@ TEST_P(WashoutRotationFalseCues, NoneOnAnyBuiltInScenarioWithTheShippedConfigura
     EXPECT_EQ(r.channel_false_cues[5], 0) << scenario.name << " yaw";
     EXPECT_EQ(r.violations, 0) << scenario.name;
     EXPECT_EQ(r.limiter_active_samples, 0) << scenario.name;
+  }
+}
+
+// Issue 24: on drives the project had not seen (built-in ones driven by another driver: 10 %
+// faster, 0.1 s slower to react, steering noise) the washouts' rotation channels made false cues of
+// their own before the canal guard bounded them with the bands that follow the car (through the
+// CLI's held-out copies: braking-into-turn classical 421 samples, adaptive 86, optimal 17; the
+// double lane change classical 14, the slalom 9): a yaw during an 11° pitch tilt felt in roll
+// against the car's, the yaw high-pass's return felt against the car's turn. Not removed: the
+// adaptive washout's yaw on braking-into-turn outlasts a fast reversal of the car's felt yaw by
+// 40 ms (4 samples, of the car's former sign, docs/results/canal-guard.md#the-rotation-channel-on-held-out-drives):
+// the guard only slows a rate, and the yaw stopped at its acceleration limit is still felt.
+TEST_P(WashoutRotationFalseCues, NoneOnHeldOutDrivesWithTheShippedConfiguration) {
+  static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  vehicle::DriverVariation driver;
+  driver.speed_scale = 1.1;
+  driver.reaction_delay_s = 0.1;
+  driver.steering_noise_rad = 0.003;
+  driver.seed = 7;
+  for (const char* name : {"braking-into-turn", "double-lane-change", "slalom"}) {
+    const auto r = evaluation::evaluate(vehicle::generate_scenario(name, 100.0, driver),
+                                        server::make_configured_algorithm(config, GetParam()),
+                                        server::evaluation_settings(config));
+    EXPECT_EQ(r.channel_false_cues[3], 0) << name << " roll";
+    EXPECT_EQ(r.channel_false_cues[4], 0) << name << " pitch";
+    if (GetParam() != "adaptive" || std::string(name) != "braking-into-turn")
+      EXPECT_EQ(r.channel_false_cues[5], 0) << name << " yaw";
+    EXPECT_EQ(r.violations, 0) << name;
+    EXPECT_EQ(r.limiter_active_samples, 0) << name;
   }
 }
 

@@ -464,6 +464,8 @@ TEST(TuneObjective, FalseRotationCuesAreInfeasibleWhenForbiddenAndPenalisedByThe
   values["rotation_scale"].numbers = {0.5, 0.5, 0.5};
   values["rotation_hp_frequency_rad_s"].numbers = {1.0, 1.0, 1.0};
   values["rotation_hp_damping"].numbers = {1.0, 1.0, 1.0};
+  // The canal guard off: it bounds the rotation channel too since 2026-12-24 and removes these.
+  values["tilt_felt_rate_fraction"].numbers = {100.0};
   const auto direct = evaluate_directly(values, "double-lane-change");
   const int rotation = direct.channel_false_cues[3] + direct.channel_false_cues[4] + direct.channel_false_cues[5];
   ASSERT_GT(rotation, 0) << "the test's premise";
@@ -509,6 +511,9 @@ TEST(TuneObjective, TheFalseRotationRuleCountsBodyRatesAYawFeltInRollDuringAPitc
   values["tilt_scale"].numbers = {0.0, 0.6};           // roll, pitch: no roll tilt
   values["rotation_scale"].numbers = {0.0, 0.0, 1.0};  // no roll or pitch cue; the yaw in full
   values["rotation_hp_frequency_rad_s"].numbers = {1.0, 1.0, 1.0};
+  // The canal guard off: it bounds the rotation channel too since 2026-12-24 (the yaw by its leak
+  // into roll; the test below).
+  values["tilt_felt_rate_fraction"].numbers = {100.0};
   evaluation::EvaluationSettings settings = evaluation_settings(defaults());
   settings.engine.vehicle_head_offset_m = settings.simulator_head_offset_m = Vec3::Zero();
   auto dut = cueing::make_algorithm("classical");
@@ -535,4 +540,23 @@ TEST(TuneObjective, TheFalseRotationRuleCountsBodyRatesAYawFeltInRollDuringAPitc
   EXPECT_EQ(f.drives[0].rotation_false_cues,
             direct.channel_false_cues[3] + direct.channel_false_cues[4] + direct.channel_false_cues[5]);
   EXPECT_FALSE(f.feasible());
+
+  // AND with the canal guard on (its default 0.8), which bounds the rotation channel's yaw by what
+  // it makes felt in every body axis (issue 24, docs/design/canal-guard.md#the-washouts-rotation-channel),
+  // the same set is felt in roll no more than the guard allows: no false roll cue, the yaw held
+  // below what it was (the car does not roll, so the roll band is ±0.8 × 3.0 °/s: at θ ≈ 10.6° a
+  // yaw of at most about 2.4 / sin 10.6° ≈ 13 °/s, less the canal's overshoot of a held rate)
+  values["tilt_felt_rate_fraction"].numbers = {0.8};
+  auto guarded = cueing::make_algorithm("classical");
+  guarded->configure(settings.context, ParameterValues::resolve(guarded->parameter_specs(), values));
+  const auto on = evaluation::evaluate(drive, std::move(guarded), settings);
+  double guarded_yaw_rate = 0.0, felt_roll = 0.0;
+  for (const auto& s : on.samples) {
+    guarded_yaw_rate = std::max(guarded_yaw_rate, s.command.velocity(5));
+    felt_roll = std::max(felt_roll, std::abs(s.felt_platform.angular_velocity.x()));
+  }
+  EXPECT_EQ(on.channel_false_cues[3], 0);
+  EXPECT_LT(guarded_yaw_rate, peak_yaw_rate);
+  EXPECT_LE(felt_roll, 3.0 * M_PI / 180.0);
+  EXPECT_EQ(on.violations + on.limiter_active_samples, 0);
 }
