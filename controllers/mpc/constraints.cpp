@@ -266,7 +266,7 @@ Eigen::MatrixXd ConstraintRows::euler_rate_rows(int move) const {
 // from the present rate on that row (for a body rate, R_j's row against each Euler rate's reach).
 void ConstraintRows::set_rate_bounds(const Input& u_applied, const Eigen::VectorXd& vehicle_rate,
                                      const Eigen::VectorXd& reference,
-                                     const std::array<vestibular::CanalTiltGuard, 3>& canals) {
+                                     const std::array<vestibular::CanalTiltGuard, 3>& canals, const TickCanals* ticks) {
   const MpcSettings& s = *settings_;
   const Eigen::Vector3d euler_present(u_applied(u::kRollRate) + u_applied(u::kRollTiltRate),
                                       u_applied(u::kPitchRate) + u_applied(u::kPitchTiltRate), u_applied(u::kYawRate));
@@ -307,11 +307,17 @@ void ConstraintRows::set_rate_bounds(const Input& u_applied, const Eigen::Vector
           felt_lo = std::max(felt_lo, std::min(-felt_limit, s.rotation_cue_fraction * car));
           felt_hi = std::min(felt_hi, std::max(felt_limit, s.rotation_cue_fraction * car));
         }
-        const vestibular::CanalTiltGuard::Interval band =
+        vestibular::CanalTiltGuard::Interval band =
             canals[static_cast<std::size_t>(axis)].rate_interval(0.0, felt_lo, felt_hi);
         const Eigen::Matrix3d& r = body_map_[static_cast<std::size_t>(j)];
         const double body_present =
             r(axis, 0) * euler_present(0) + r(axis, 1) * euler_present(1) + r(axis, 2) * euler_present(2);
+        if (j == 0 && ticks != nullptr) {
+          // The loop ticks this move commits, before the guard's first instant (tick_canals.hpp).
+          const TickCanals::Interval near = ticks->rate_interval(axis, body_present, felt_lo, felt_hi);
+          band.lo = std::max(band.lo, near.lo);
+          band.hi = std::min(band.hi, near.hi);
+        }
         const double body_reach = std::abs(r(axis, 0)) * euler_reach(0) + std::abs(r(axis, 1)) * euler_reach(1) +
                                   std::abs(r(axis, 2)) * euler_reach(2);
         b_lo = std::min(band.lo, body_present + (j + 1) * body_reach) - body_present;

@@ -24,6 +24,7 @@
 
 #include "controllers/lti/sparse_rows.hpp"
 #include "controllers/mpc/prediction.hpp"
+#include "controllers/mpc/tick_canals.hpp"
 #include "controllers/vestibular/canal_guard.hpp"
 
 namespace otolith::mpc {
@@ -83,9 +84,9 @@ class ConstraintRows {
   Eigen::MatrixXd euler_rate_rows(int move) const;
   const Eigen::Matrix3d& body_map(int move) const { return body_map_[static_cast<std::size_t>(move)]; }
   /// The total roll and pitch rates' and the felt rotation's bounds per move (see the source), the
-  /// canals on body rates.
+  /// canals on body rates; the first move's also over the loop ticks it commits (`ticks`; null: not).
   void set_rate_bounds(const Input& u_applied, const Eigen::VectorXd& vehicle_rate, const Eigen::VectorXd& reference,
-                       const std::array<vestibular::CanalTiltGuard, 3>& canals);
+                       const std::array<vestibular::CanalTiltGuard, 3>& canals, const TickCanals* ticks);
   /// The false-cue rows' bounds for the free response from ξ and the car's felt reference (ω̂, f̂
   /// per step over Hp): where the car's felt f̂ at the step is within (1 + m)·τ (τ its threshold, m
   /// the axis' false_cue_margin) the platform's is within ±F·τ beyond the slack, where it is beyond

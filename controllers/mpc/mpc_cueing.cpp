@@ -24,6 +24,7 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
                                                     s.rotation_felt_fraction > 0.0 ? s.rotation_felt_fraction : 1.0);
     canal_guard_[axis].set_stop_check(s.ts);
   }
+  tick_canals_.configure(context.vestibular, s.dt, s.steps_per_mpc, s.ramp_ticks);
 
   const Prediction prediction = build_prediction(cueing_plant(context.vestibular, s.head_offset_m), s);
   head_shift_ = head_state_shift(context.vestibular, s.head_offset_m);
@@ -107,6 +108,7 @@ void MpcCueing::activate(const PlatformState& current, const cueing::CueInput& i
   u_previous_ = u_applied_;
   u_now_ = u_applied_;
   for (auto& guard : canal_guard_) guard.reset();
+  tick_canals_.reset();
 
   // Vestibular states at rest for the present sustained inputs (no start-up transient).
   plant_.setZero();
@@ -197,7 +199,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   }
   rows_.set_body_rate_rows(move_attitude_);
   update_body_rate_rows(solver);
-  rows_.set_rate_bounds(u_applied_, reference_.rates(), reference_.felt(), canal_guard_);
+  rows_.set_rate_bounds(u_applied_, reference_.rates(), reference_.felt(), canal_guard_, &tick_canals_);
   if (legs_.enabled()) legs_.set_rows(solver, rows_, xi_, state_.pose, plan_);
   rows_.keep_plain();
   const bool signed_bounds = rows_.set_felt_sign_bounds(u_applied_, reference_.felt());
@@ -216,6 +218,15 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
   }
   if (status == qp::SolveStatus::kInfeasible && s.rotation_felt_fraction > 0.0) {
+    // Then the first move's bounds over the loop ticks it commits (tick_canals.hpp): tighter than
+    // the guard's where the felt rate is at the band's edge, they can leave no feasible point with the
+    // other body rows sharing the yaw and the tilts; the step is solved again with the guard's alone.
+    ++stats_.tick_rows_relaxed;
+    rows_.set_rate_bounds(u_applied_, reference_.rates(), reference_.felt(), canal_guard_, nullptr);
+    solver.update_constraint_bounds(rows_.lower(), rows_.upper());
+    status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
+  }
+  if (status == qp::SolveStatus::kInfeasible && s.rotation_felt_fraction > 0.0) {
     // Then the felt rotation: the three body-rate rows of a move share the yaw and the tilts'
     // inputs, so their relaxation by reach need not leave a feasible point with the Euler-rate,
     // workspace and leg rows; the step is solved again with the rows about neutral (ω ≈ β̇: each
@@ -226,7 +237,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     move_attitude_.setZero();
     rows_.set_body_rate_rows(move_attitude_);
     update_body_rate_rows(solver);
-    rows_.set_rate_bounds(u_applied_, reference_.rates(), reference_.felt(), canal_guard_);
+    rows_.set_rate_bounds(u_applied_, reference_.rates(), reference_.felt(), canal_guard_, nullptr);
     solver.update_constraint_bounds(rows_.lower(), rows_.upper());
     status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
   }
@@ -370,6 +381,7 @@ cueing::StepResult MpcCueing::update(const cueing::CueInput& input, double dt, P
   // The canals on the command's body rates, ω = R(φ, θ)·β̇ (what the evaluator feels).
   const Vec3 body = frames::body_rates(state_.pose.segment<3>(3), state_.velocity.segment<3>(3));
   for (int axis = 0; axis < 3; ++axis) canal_guard_[static_cast<std::size_t>(axis)].advance(body(axis));
+  tick_canals_.advance(body);
   command = state_;
   return command.all_finite() ? cueing::StepResult::kOk : cueing::StepResult::kError;
 }

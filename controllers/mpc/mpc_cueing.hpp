@@ -46,6 +46,7 @@
 #include "controllers/mpc/leg_rows.hpp"
 #include "controllers/mpc/mpc_settings.hpp"
 #include "controllers/mpc/reference.hpp"
+#include "controllers/mpc/tick_canals.hpp"
 #include "controllers/qp/qp_solver.hpp"
 #include "controllers/vestibular/canal_guard.hpp"
 
@@ -68,6 +69,7 @@ struct MpcStatistics {
   std::array<long, 6> status_counts{};  ///< indexed by qp::SolveStatus
   long fallback_steps = 0;
   long felt_sign_relaxed = 0;  ///< steps solved again without the felt-sign bounds (infeasible with them)
+  long tick_rows_relaxed = 0;  ///< steps solved again without the first move's tick bounds (tick_canals.hpp)
   long body_rate_relaxed =
       0;  ///< steps solved again with the body-rate rows about neutral (infeasible about the attitude)
   long solves = 0;
@@ -130,6 +132,7 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   ConstraintRows rows_;
   LegRows legs_;
   std::array<vestibular::CanalTiltGuard, 3> canal_guard_{};  // the canals on the platform's body rates
+  TickCanals tick_canals_;  // the same canals over the loop ticks of the first move (tick_canals.hpp)
   // The body-rate rows' attitude: roll and pitch over Hp from the prediction, (2Hp × n) and (2Hp × 34),
   // the plan's ξ and age (as the leg rows'), and the attitude per move (2Hu).
   Eigen::MatrixXd theta_attitude_, psi_attitude_;

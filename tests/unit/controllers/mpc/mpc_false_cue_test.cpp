@@ -269,3 +269,33 @@ TEST_P(MpcWithSteeringNoise, StaysEngagedWithinTheLimitsAndMakesNoFalseRotationC
 INSTANTIATE_TEST_SUITE_P(Drives, MpcWithSteeringNoise,
                          ::testing::Values("slalom", "bumpy-road", "step-brake", "braking-into-turn", "full-throttle"),
                          otolith::testing::ParamName());
+
+// The same held-out braking-into-turn with the drive's own preview, as `otolith eval --preview`
+// hands it to the engine (issue 29: no false rotation cue under any predictor). Before the first
+// move's loop ticks were bounded (controllers/mpc/tick_canals.hpp) every preview from 0.1 s to 2 s
+// left two false roll cues at 13.00 and 13.01 s: the cab yawing at 0.45 rad/s pitched 5° (felt in
+// roll), its felt roll 1.12 × the threshold and falling as the car's fell under it, the canal guard
+// allowed the step a body roll rate of 0.37 × the threshold (its first instant, 0.05 s ahead, back
+// inside the band), and the next two ticks were felt at 1.05 and 1.01 × it against the car's 0.99 and
+// 0.83.
+TEST(MpcWithSteeringNoiseAndAPreview, MakesNoFalseRotationCueOnBrakingIntoTurn) {
+  static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  vehicle::DriverVariation driver;
+  driver.speed_scale = 1.1;
+  driver.reaction_delay_s = 0.1;
+  driver.steering_noise_rad = 0.003;
+  driver.seed = 7;
+  const auto drive = vehicle::generate_scenario("braking-into-turn", 100.0, driver);
+  for (const double preview_s : {0.1, 0.5, 2.0}) {
+    evaluation::EvaluationSettings settings = server::evaluation_settings(config);
+    settings.preview_s = preview_s;
+    const auto mpc = evaluation::evaluate(drive, server::make_configured_algorithm(config, "mpc"), settings);
+    ASSERT_TRUE(mpc.predictor.has_value()) << preview_s;
+    EXPECT_EQ(*mpc.predictor, prediction::Predictor::kPreview) << preview_s;
+    EXPECT_EQ(mpc.violations, 0) << preview_s;
+    EXPECT_EQ(mpc.limiter_active_samples, 0) << preview_s;
+    EXPECT_EQ(mpc.channel_false_cues[3], 0) << "roll, preview " << preview_s << " s";
+    EXPECT_EQ(mpc.channel_false_cues[4], 0) << "pitch, preview " << preview_s << " s";
+    EXPECT_EQ(mpc.channel_false_cues[5], 0) << "yaw, preview " << preview_s << " s";
+  }
+}
