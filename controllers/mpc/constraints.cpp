@@ -262,8 +262,9 @@ Eigen::MatrixXd ConstraintRows::euler_rate_rows(int move) const {
 // [−rotation_felt_fraction·threshold, rotation_cue_fraction·the car's] where it is perceived
 // positive (and mirrored).
 // The present canal state is the guard's (the platform's body rates at the loop rate), so a canal
-// adapted to one direction narrows the other side. Everything relaxed by what the moves can change
-// from the present rate on that row (for a body rate, R_j's row against each Euler rate's reach).
+// adapted to one direction narrows the other side. The first move's band also holds over the loop
+// ticks it commits, before the guard's first instant (`ticks`, tick_canals.hpp). Everything relaxed by what the moves
+// can change from the present rate on that row (for a body rate, R_j's row against each Euler rate's reach).
 void ConstraintRows::set_rate_bounds(const Input& u_applied, const Eigen::VectorXd& vehicle_rate,
                                      const Eigen::VectorXd& reference,
                                      const std::array<vestibular::CanalTiltGuard, 3>& canals, const TickCanals* ticks) {
