@@ -285,7 +285,7 @@ StepResult AdaptiveWashout::update(const CueInput& input, double dt, PlatformSta
         -rate_error * (omega - yaw_washout_ * yaw_sensitivity_) + yaw_angle_weight_ * yaw_angle_ * yaw_sensitivity_;
     // Not felt the wrong way nor beyond the car's, in roll and pitch too when tilted (the canal
     // guard's bands that follow the car), the tilts' present rates taking their share.
-    guard_.observe_car(input.angular_velocity);
+    guard_.observe_car(input.angular_velocity, input.angular_acceleration);
     const vestibular::CanalTiltGuard::Interval band =
         guard_.euler_rate_interval(2, Vec3(tilt_[1].angle, tilt_[0].angle, yaw_angle_),
                                    Vec3(tilt_[1].rate, tilt_[0].rate, 0.0), guard_.car_bands());

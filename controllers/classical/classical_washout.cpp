@@ -243,7 +243,7 @@ StepResult ClassicalWashout::update(const CueInput& input, double dt, PlatformSt
   // beyond the car's), yaw first, then roll and pitch, the tilts' present rates and the rates
   // chosen before taking their share. What a band takes off accumulates in a correction angle
   // that returns to the filter's path at the tilt tracking gain where the bands allow.
-  guard_.observe_car(input.angular_velocity);
+  guard_.observe_car(input.angular_velocity, input.angular_acceleration);
   const vestibular::BodyRateTiltGuard::FeltBands felt = guard_.car_bands();
   std::array<lti::Kinematics, 3> rotation;
   for (std::size_t i = 0; i < 3; ++i) {

@@ -396,7 +396,7 @@ StepResult OptimalWashout::update(const CueInput& input, double dt, PlatformStat
     Eigen::Matrix<double, 1, 1> u = yaw_.control(vehicle);
     // Not felt the wrong way nor beyond the car's, in roll and pitch too when tilted (the canal
     // guard's bands that follow the car), the tilts' present rates taking their share.
-    guard_.observe_car(input.angular_velocity);
+    guard_.observe_car(input.angular_velocity, input.angular_acceleration);
     const vestibular::CanalTiltGuard::Interval band =
         guard_.euler_rate_interval(2, Vec3(tilt_angle_[1], tilt_angle_[0], yaw_angle_),
                                    Vec3(tilt_rate_[1], tilt_rate_[0], 0.0), guard_.car_bands());

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "controllers/frames/frames.hpp"
+#include "controllers/lti/discretize.hpp"
 
 namespace otolith::vestibular {
 
@@ -78,11 +79,42 @@ CanalTiltGuard::Interval CanalTiltGuard::rate_interval(double other_rate, const 
   return r;  // each j's interval contains 0, so their intersection does
 }
 
-std::array<double, CanalTiltGuard::kPredictions> CanalTiltGuard::predicted(double rate) const {
+std::array<double, CanalTiltGuard::kPredictions> CanalTiltGuard::predicted(double rate, double acceleration) const {
   std::array<double, kPredictions> felt{};
   const auto& x = canal_.state();
-  for (std::size_t j = 0; j < static_cast<std::size_t>(kPredictions); ++j) felt[j] = (c_a_[j] * x)(0) + gain_[j] * rate;
+  for (std::size_t j = 0; j < static_cast<std::size_t>(kPredictions); ++j)
+    felt[j] = (c_a_[j] * x)(0) + gain_[j] * rate + ramp_gain_[j] * acceleration;
   return felt;
+}
+
+namespace {
+// The felt rate τ after rest of a unit ramp input (u(s) = s): the canal with an integrator on its
+// input, ZOH-exact over τ with the integrator's input held at 1.
+double ramp_response(const lti::StateSpaceMatrices& canal, double tau) {
+  if (!(tau > 0.0)) return 0.0;
+  const Eigen::Index n = canal.a.rows();
+  lti::StateSpaceMatrices ramp;
+  ramp.a = Eigen::MatrixXd::Zero(n + 1, n + 1);
+  ramp.a.topLeftCorner(n, n) = canal.a;
+  ramp.a.topRightCorner(n, 1) = canal.b;
+  ramp.b = Eigen::MatrixXd::Zero(n + 1, 1);
+  ramp.b(n, 0) = 1.0;
+  ramp.c = Eigen::MatrixXd::Zero(1, n + 1);
+  ramp.c.leftCols(n) = canal.c;
+  ramp.c(0, n) = canal.d(0, 0);
+  ramp.d = Eigen::MatrixXd::Zero(1, 1);
+  const lti::StateSpaceMatrices held = lti::discretize_zoh(ramp, tau);
+  return (ramp.c * held.b)(0, 0);
+}
+}  // namespace
+
+void CanalTiltGuard::set_ramp(double ramp_s) {
+  if (!(ramp_s >= 0.0)) throw std::invalid_argument("CanalTiltGuard: the ramp's span must not be negative");
+  for (std::size_t j = 0; j < static_cast<std::size_t>(kPredictions); ++j) {
+    const double tau = kHorizons[j];
+    // A ramp capped at ramp_s is the ramp less the ramp delayed by ramp_s.
+    ramp_gain_[j] = ramp_s > 0.0 ? ramp_response(continuous_, tau) - ramp_response(continuous_, tau - ramp_s) : 0.0;
+  }
 }
 
 void CanalTiltGuard::set_stop_check(double hold_s) {
@@ -110,6 +142,7 @@ BodyRateTiltGuard::BodyRateTiltGuard(const VestibularParameters& vestibular, dou
   for (std::size_t axis = 0; axis < 3; ++axis) {
     canal_[axis] = CanalTiltGuard(vestibular.canal[axis], sample_time_s, fraction);
     car_[axis] = canal_[axis];
+    car_[axis].set_ramp(kCarRampSpan_s);
   }
 }
 
@@ -143,6 +176,7 @@ void BodyRateTiltGuard::reset() {
   for (auto& c : canal_) c.reset();
   for (auto& c : car_) c.reset();
   car_rate_.setZero();
+  car_acceleration_.setZero();
 }
 
 BodyRateTiltGuard::Interval BodyRateTiltGuard::euler_rate_interval(int axis, const Vec3& euler,
@@ -161,10 +195,11 @@ BodyRateTiltGuard::Interval BodyRateTiltGuard::euler_rate_interval(int axis, con
   return band;
 }
 
-void BodyRateTiltGuard::observe_car(const Vec3& car_body_rate) {
+void BodyRateTiltGuard::observe_car(const Vec3& car_body_rate, const Vec3& car_body_acceleration) {
   if (!car_body_rate.allFinite()) return;  // the caller reports the error; the canals stay valid
   for (std::size_t axis = 0; axis < 3; ++axis) car_[axis].advance(car_body_rate(static_cast<Eigen::Index>(axis)));
   car_rate_ = car_body_rate;
+  car_acceleration_ = car_body_acceleration.allFinite() ? car_body_acceleration : Vec3::Zero();
 }
 
 BodyRateTiltGuard::FeltBands BodyRateTiltGuard::car_bands() const {
@@ -172,7 +207,8 @@ BodyRateTiltGuard::FeltBands BodyRateTiltGuard::car_bands() const {
   for (std::size_t axis = 0; axis < 3; ++axis) {
     const double limit = canal_[axis].limit(), threshold = canal_[axis].threshold();
     const double now = car_[axis].felt();
-    const auto car = car_[axis].predicted(car_rate_(static_cast<Eigen::Index>(axis)));
+    const auto e = static_cast<Eigen::Index>(axis);
+    const auto car = car_[axis].predicted(car_rate_(e), car_acceleration_(e));
     for (std::size_t j = 0; j < car.size(); ++j) {
       // Perceived now and then, the same way: no further than the smaller of the two (the platform
       // neither leads the car's onset nor outlasts its decay).

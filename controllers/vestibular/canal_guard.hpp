@@ -54,8 +54,11 @@ class CanalTiltGuard {
   /// check: for a band that moves, as the car's felt rate does. Contains 0.
   using HorizonBands = std::array<Interval, kPredictions>;
   Interval rate_interval(double other_rate, const HorizonBands& felt) const;
-  /// The felt rate predicted at each kHorizons instant with `rate` held (the linear model).
-  std::array<double, kPredictions> predicted(double rate) const;
+  /// The felt rate predicted at each kHorizons instant with `rate` held (the linear model), or, with
+  /// `acceleration`, changing at that rate for the first `ramp_s` and held from then on.
+  std::array<double, kPredictions> predicted(double rate, double acceleration = 0.0) const;
+  /// The ramp's span for predicted() [s] (0, the default: the rate held). Allocates.
+  void set_ramp(double ramp_s);
   /// From now on rate_interval also keeps the rate's after-effect in the band: held for `hold_s`
   /// and then stopped, the canal (adapted to it) feels the stop the other way; that felt rate at
   /// kStopHorizons after the stop is bounded too. (A long rotation cue cannot end unfelt: the MPC's
@@ -77,6 +80,7 @@ class CanalTiltGuard {
   lti::DiscreteSystem<3> canal_;
   std::array<Eigen::Matrix<double, 1, 3>, kPredictions> c_a_{};  // C·e^{A τ_j}
   std::array<double, kPredictions> gain_{};                      // C·∫₀^τ_j e^{As}ds·B + D
+  std::array<double, kPredictions> ramp_gain_{};                 // felt at τ_j of a unit ramp capped at ramp_s
   double limit_ = 0.0, threshold_ = 0.0;
   bool stop_check_ = false;
   std::array<Eigen::Matrix<double, 1, 3>, kStopPredictions> stop_c_a_{};  // C·e^{A(h + τ_j)}
@@ -94,6 +98,10 @@ class BodyRateTiltGuard {
   struct Bands {
     Interval roll, pitch;  ///< [rad/s] Euler rates of the roll and pitch tilt; each contains 0
   };
+  /// The car's rate is predicted changing at its angular acceleration over this span [s], then held
+  /// (with the rate held, the adaptive washout's yaw outlasted a fast reversal of the car's by 40 ms
+  /// on a held-out braking-into-turn: docs/results/canal-guard.md#the-rotation-channel-on-held-out-drives).
+  static constexpr double kCarRampSpan_s = 0.1;
   /// A felt band [rad/s] per body axis (x, y, z) and prediction instant, each with lo ≤ 0 ≤ hi.
   using FeltBands = std::array<CanalTiltGuard::HorizonBands, 3>;
 
@@ -117,23 +125,25 @@ class BodyRateTiltGuard {
   /// stays within that axis' band of `felt`, or no further out than without it. Contains 0. Does not
   /// allocate. (tilt_rate_intervals is this with the bands ±fraction·threshold.)
   Interval euler_rate_interval(int axis, const Vec3& euler, const Vec3& other_euler_rate, const FeltBands& felt) const;
-  /// Advances the car's canals (what the car's driver feels) by one step with the car's body rates.
-  void observe_car(const Vec3& car_body_rate);
+  /// Advances the car's canals (what the car's driver feels) by one step with the car's body rates
+  /// (and keeps its angular accelerations for the prediction; a non-finite one counts as 0).
+  void observe_car(const Vec3& car_body_rate, const Vec3& car_body_acceleration = Vec3::Zero());
   /// The car's felt body rates now [rad/s].
   Vec3 car_felt() const { return {car_[0].felt(), car_[1].felt(), car_[2].felt()}; }
   /// The felt bands that follow the car, the MPC's rule (docs/design/canal-guard.md), at each
-  /// prediction instant with the car's felt rate predicted as the platform's is (its last observed
-  /// rate held): on an axis where it is under its threshold, ±fraction·threshold; where it is
-  /// perceived, from −fraction·threshold on the other side to it (mirrored for the other sign). A
-  /// rotation of the wrong sign is not felt, nor one larger than the car's.
+  /// prediction instant with the car's felt rate predicted from its last observed rate, changing at
+  /// its angular acceleration for kCarRampSpan_s and then held: on an axis where it is under its threshold,
+  /// ±fraction·threshold; where it is perceived, from −fraction·threshold on the other side to it (mirrored for the
+  /// other sign). A rotation of the wrong sign is not felt, nor one larger than the car's.
   FeltBands car_bands() const;
   /// The canals' felt body rates now (the linear model's outputs) [rad/s].
   Vec3 felt() const { return {canal_[0].felt(), canal_[1].felt(), canal_[2].felt()}; }
 
  private:
   std::array<CanalTiltGuard, 3> canal_{};
-  std::array<CanalTiltGuard, 3> car_{};  // the car's canals: only their felt rates are used
-  Vec3 car_rate_ = Vec3::Zero();         // the car's last observed body rates
+  std::array<CanalTiltGuard, 3> car_{};   // the car's canals: only their felt rates are used
+  Vec3 car_rate_ = Vec3::Zero();          // the car's last observed body rates
+  Vec3 car_acceleration_ = Vec3::Zero();  // and angular accelerations
 };
 
 }  // namespace otolith::vestibular

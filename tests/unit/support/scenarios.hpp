@@ -1,5 +1,6 @@
 // Helpers for tests run on every built-in scenario: the scenarios' names as a GoogleTest parameter
-// list, and a parameter's name as a test name (GoogleTest allows letters, digits and '_' only).
+// list, the held-out copies' driver, and a parameter's name as a test name (GoogleTest allows
+// letters, digits and '_' only).
 #pragma once
 
 #include <string>
@@ -15,6 +16,18 @@ inline std::vector<std::string> builtin_scenario_names() {
   std::vector<std::string> names;
   for (const auto& s : vehicle::builtin_scenarios()) names.push_back(s.name);
   return names;
+}
+
+/// The driver of the held-out copies of the built-in drives (issue 24's drives the project has not
+/// seen; `otolith scenarios --write D --driver speed=1.1,reaction=0.1,noise=0.003,seed=7`): 10 %
+/// faster, 0.1 s later on every longitudinal phase, 0.003 rad of steering noise.
+inline vehicle::DriverVariation held_out_driver() {
+  vehicle::DriverVariation driver;
+  driver.speed_scale = 1.1;
+  driver.reaction_delay_s = 0.1;
+  driver.steering_noise_rad = 0.003;
+  driver.seed = 7;
+  return driver;
 }
 
 /// `name` with every '-' as '_'.

@@ -244,11 +244,7 @@ class MpcWithSteeringNoise : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(MpcWithSteeringNoise, StaysEngagedWithinTheLimitsAndMakesNoFalseRotationCue) {
   static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
-  vehicle::DriverVariation driver;
-  driver.speed_scale = 1.1;
-  driver.reaction_delay_s = 0.1;
-  driver.steering_noise_rad = 0.003;
-  driver.seed = 7;
+  const vehicle::DriverVariation driver = otolith::testing::held_out_driver();
   const auto drive = vehicle::generate_scenario(GetParam(), 100.0, driver);
   const auto mpc = evaluation::evaluate(drive, server::make_configured_algorithm(config, "mpc"),
                                         server::evaluation_settings(config));
@@ -280,11 +276,7 @@ INSTANTIATE_TEST_SUITE_P(Drives, MpcWithSteeringNoise,
 // 0.83.
 TEST(MpcWithSteeringNoiseAndAPreview, MakesNoFalseRotationCueOnBrakingIntoTurn) {
   static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
-  vehicle::DriverVariation driver;
-  driver.speed_scale = 1.1;
-  driver.reaction_delay_s = 0.1;
-  driver.steering_noise_rad = 0.003;
-  driver.seed = 7;
+  const vehicle::DriverVariation driver = otolith::testing::held_out_driver();
   const auto drive = vehicle::generate_scenario("braking-into-turn", 100.0, driver);
   for (const double preview_s : {0.1, 0.5, 2.0}) {
     evaluation::EvaluationSettings settings = server::evaluation_settings(config);

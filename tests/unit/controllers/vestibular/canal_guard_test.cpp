@@ -32,6 +32,15 @@ double canal_step_response(const vestibular::CanalParameters& p, double t) {
               -s * std::exp(-s * t) / ((a - s) * (l - s)));
 }
 
+// Its response to a unit ramp (u(t) = t): the step response integrated, term by term.
+double canal_ramp_response(const vestibular::CanalParameters& p, double t) {
+  if (t <= 0.0) return 0.0;
+  const double a = 1.0 / p.t_adapt_s, l = 1.0 / p.t_long_s, s = 1.0 / p.t_short_s;
+  const double k = 1.0 / p.t_short_s;
+  return k * ((std::exp(-a * t) - 1.0) / ((l - a) * (s - a)) + (std::exp(-l * t) - 1.0) / ((a - l) * (s - l)) +
+              (std::exp(-s * t) - 1.0) / ((a - s) * (l - s)));
+}
+
 vestibular::CanalParameters pitch_canal() {
   return vestibular::reid_nahon_parameters().canal[1];
 }
@@ -171,6 +180,29 @@ TEST(BodyRateTiltGuard, AnEulerRateGetsTheBandsThatFollowTheCarOnEveryBodyAxisIt
   EXPECT_LT(yaw.lo, 0.0);
 }
 
+// The car's felt rate predicted with its angular acceleration (car_bands): from rest, a rate rising
+// at α for the span T and then held is felt at τ as α·(R(τ) − R(τ − T)), R the ramp response.
+TEST(CanalTiltGuard, APredictionWithAnAccelerationAddsTheResponseToARampCappedAtItsSpan) {
+  const auto p = vestibular::reid_nahon_parameters().canal[2];
+  CanalTiltGuard dut(p, 0.01, 0.8);
+  const double rate = 5.0 * kDeg, acceleration = 100.0 * kDeg;
+  const auto held = dut.predicted(rate);
+  dut.set_ramp(0.1);
+  const auto ramped = dut.predicted(rate, acceleration);
+  for (std::size_t j = 0; j < CanalTiltGuard::kPredictions; ++j) {
+    const double tau = CanalTiltGuard::kHorizons[j];
+    EXPECT_NEAR(held[j], rate * canal_step_response(p, tau), 1e-12) << tau;
+    EXPECT_NEAR(ramped[j],
+                rate * canal_step_response(p, tau) +
+                    acceleration * (canal_ramp_response(p, tau) - canal_ramp_response(p, tau - 0.1)),
+                1e-12)
+        << tau;
+  }
+  // AND without a span the acceleration is not used
+  dut.set_ramp(0.0);
+  EXPECT_EQ(dut.predicted(rate, acceleration)[3], held[3]);
+}
+
 // The MPC's use (rate_interval with a felt band and the stop check): a canal adapted to a long
 // rotation at R feels the stop the other way; the interval is the one the analytic step response
 // gives, by superposition, for the rate held over τ_j and for the rate held over h and then stopped.
@@ -275,25 +307,19 @@ TEST_P(WashoutRotationFalseCues, NoneOnAnyBuiltInScenarioWithTheShippedConfigura
 // their own before the canal guard bounded them with the bands that follow the car (through the
 // CLI's held-out copies: braking-into-turn classical 421 samples, adaptive 86, optimal 17; the
 // double lane change classical 14, the slalom 9): a yaw during an 11° pitch tilt felt in roll
-// against the car's, the yaw high-pass's return felt against the car's turn. Not removed: the
-// adaptive washout's yaw on braking-into-turn outlasts a fast reversal of the car's felt yaw by
-// 40 ms (4 samples, of the car's former sign, docs/results/canal-guard.md#the-rotation-channel-on-held-out-drives):
-// the guard only slows a rate, and the yaw stopped at its acceleration limit is still felt.
+// against the car's, the yaw high-pass's return felt against the car's turn. With the car's rate
+// held in its prediction (not its angular acceleration) the adaptive washout's yaw still outlasted
+// a fast reversal of the car's on braking-into-turn by 40 ms (4 samples).
 TEST_P(WashoutRotationFalseCues, NoneOnHeldOutDrivesWithTheShippedConfiguration) {
   static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
-  vehicle::DriverVariation driver;
-  driver.speed_scale = 1.1;
-  driver.reaction_delay_s = 0.1;
-  driver.steering_noise_rad = 0.003;
-  driver.seed = 7;
+  const vehicle::DriverVariation driver = otolith::testing::held_out_driver();
   for (const char* name : {"braking-into-turn", "double-lane-change", "slalom"}) {
     const auto r = evaluation::evaluate(vehicle::generate_scenario(name, 100.0, driver),
                                         server::make_configured_algorithm(config, GetParam()),
                                         server::evaluation_settings(config));
     EXPECT_EQ(r.channel_false_cues[3], 0) << name << " roll";
     EXPECT_EQ(r.channel_false_cues[4], 0) << name << " pitch";
-    if (GetParam() != "adaptive" || std::string(name) != "braking-into-turn")
-      EXPECT_EQ(r.channel_false_cues[5], 0) << name << " yaw";
+    EXPECT_EQ(r.channel_false_cues[5], 0) << name << " yaw";
     EXPECT_EQ(r.violations, 0) << name;
     EXPECT_EQ(r.limiter_active_samples, 0) << name;
   }
