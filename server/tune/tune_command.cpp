@@ -84,8 +84,9 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
       {"--method", true, "sbplx (default), cobyla, bobyqa or neldermead (NLopt's LN_ methods)"},
       {"--threads", true, "drives evaluated at once (default 2; the result does not depend on it)"},
       {"--false-cues", true,
-       "rotation (default): a set with any false rotation cue on any drive is infeasible; "
-       "none: false cues count only through felt_score"},
+       "rotation (default): a set with any false rotation cue on any drive is infeasible; force: one with "
+       "more false specific-force cue samples on any drive than the start has there is infeasible; "
+       "rotation,force: both; none: false cues count only through felt_score"},
       {"--out", true, "write the result, a YAML fragment for the config's algorithms: section, here"},
       {"--preview", true,
        "evaluate with the drives' own future S seconds ahead as the simulator's preview (as eval --preview)"},
@@ -99,8 +100,9 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
                      "[--preview S] [--route FILE[,FILE...]]",
                      specs)
               << "\nSearches the free parameters (positive ones in log space) for the lowest geometric mean of\n"
-                 "felt_score over the drives, with zero violations, zero safety-limiter samples and (unless\n"
-                 "--false-cues none) zero false rotation cues on every drive, each evaluation a full\n"
+                 "felt_score over the drives, with zero violations, zero safety-limiter samples, (unless\n"
+                 "--false-cues none or force) zero false rotation cues and (with --false-cues force) no more\n"
+                 "false specific-force cue samples than the start's on every drive, each evaluation a full\n"
                  "`otolith eval` of every drive. Progress on stderr; the\n"
                  "before/after table on stdout, the YAML fragment in --out (or on stdout). Ctrl-C stops\n"
                  "and reports the best so far. Deterministic: the same command gives the same result.\n";
@@ -123,9 +125,18 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
     throw UsageError("otolith tune: --threads must be a whole number (got '" + o.get("--threads") + "')");
   FeasibilityRules rules;
   const std::string false_cues = o.get("--false-cues", "rotation");
-  if (false_cues != "rotation" && false_cues != "none")
-    throw UsageError("otolith tune: --false-cues must be rotation or none (got '" + false_cues + "')");
-  rules.forbid_rotation_false_cues = false_cues == "rotation";
+  bool cap_force_false_cues = false;
+  if (false_cues != "none") {
+    for (const auto& item : split_names("tune", "--false-cues", false_cues)) {
+      if (item == "rotation")
+        rules.forbid_rotation_false_cues = true;
+      else if (item == "force")
+        cap_force_false_cues = true;
+      else
+        throw UsageError("otolith tune: --false-cues must be rotation, force, rotation,force or none (got '" +
+                         false_cues + "')");
+    }
+  }
   settings.method = o.get("--method", "sbplx");
   if (nlopt_algorithm_name(settings.method).empty()) {
     std::string list;
@@ -163,6 +174,14 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
     evaluation.preview_s = number_option("tune", o, "--preview", 0.0, 0.0, 60.0);
     evaluation.preview_spacing_s = preview_spacing_s(evaluation.preview_s);
   }
+  if (cap_force_false_cues) {
+    // The caps are the start's own counts: one evaluation of the start before the search.
+    const TuningObjective start(config.context, evaluation, choice.name, base, free, drives, static_cast<int>(threads),
+                                rules);
+    const Evaluation e = start.evaluate_values(base);
+    if (!e.configured) throw UsageError("otolith tune: the start does not run: " + e.error);
+    for (const auto& d : e.drives) rules.force_false_cue_caps.push_back(d.force_false_cues);
+  }
   const TuningObjective objective(config.context, evaluation, choice.name, base, free, std::move(drives),
                                   static_cast<int>(threads), rules);
   std::fprintf(stderr, "otolith tune: %s, %zu free parameter(s), %zu drive(s), %s, at most %d evaluations\n",
@@ -185,6 +204,7 @@ int run_tune(const std::vector<std::string>& args, const std::string& default_co
   report.run = run;
   report.before = run.start;
   report.rotation_false_cues_forbidden = rules.forbid_rotation_false_cues;
+  report.force_false_cues_capped = cap_force_false_cues;
   for (const auto& [name, value] : choice.overrides) report.fixed_overrides.push_back(name);
   if (!run.found_feasible) {
     for (const auto& p : free) report.tuned.push_back(p.start);

@@ -1,8 +1,10 @@
 #include "server/tune/tune_objective.hpp"
 #include "controllers/registry/algorithm_registry.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <stdexcept>
 #include <thread>
 
 namespace otolith::server::tune {
@@ -28,7 +30,10 @@ TuningObjective::TuningObjective(cueing::CueingContext context, evaluation::Eval
       free_(std::move(free)),
       drives_(std::move(drives)),
       threads_(threads < 1 ? 1 : threads),
-      rules_(rules) {}
+      rules_(std::move(rules)) {
+  if (!rules_.force_false_cue_caps.empty() && rules_.force_false_cue_caps.size() != drives_.size())
+    throw std::invalid_argument("tune: one false specific-force cue cap per drive");
+}
 
 std::vector<double> TuningObjective::start_unit() const {
   std::vector<double> u;
@@ -56,6 +61,7 @@ Evaluation TuningObjective::evaluate_values(const std::map<std::string, Paramete
         score.violations = r.violations;
         score.limiter_active_samples = r.limiter_active_samples;
         score.rotation_false_cues = r.channel_false_cues[3] + r.channel_false_cues[4] + r.channel_false_cues[5];
+        score.force_false_cues = r.channel_false_cues[0] + r.channel_false_cues[1] + r.channel_false_cues[2];
         score.samples = static_cast<int>(r.samples.size());
       } catch (const std::exception& ex) {
         errors[i] = ex.what();
@@ -76,13 +82,23 @@ Evaluation TuningObjective::evaluate_values(const std::map<std::string, Paramete
   e.configured = true;
   e.felt = geometric_mean_felt(e.drives);
   double sum = 0.0;
-  for (const auto& d : e.drives) {
-    if (d.samples <= 0)
+  const bool capped = !rules_.force_false_cue_caps.empty();
+  for (std::size_t i = 0; i < e.drives.size(); ++i) {
+    const DriveScore& d = e.drives[i];
+    if (d.samples <= 0) {
       sum += 1.0;
-    else if (rules_.forbid_rotation_false_cues)
-      sum += (d.violations + d.limiter_active_samples + d.rotation_false_cues / 3.0) / (3.0 * d.samples);
-    else
-      sum += (d.violations + d.limiter_active_samples) / (2.0 * d.samples);
+      continue;
+    }
+    double count = d.violations + d.limiter_active_samples, terms = 2.0;
+    if (rules_.forbid_rotation_false_cues) {
+      count += d.rotation_false_cues / 3.0;
+      terms += 1.0;
+    }
+    if (capped) {
+      count += std::max(0, d.force_false_cues - rules_.force_false_cue_caps[i]) / 3.0;
+      terms += 1.0;
+    }
+    sum += count / (terms * d.samples);
   }
   e.infeasibility = drives_.empty() ? 1.0 : sum / static_cast<double>(drives_.size());
   return e;

@@ -2,7 +2,9 @@
 // (evaluation::evaluate) on every drive, scored by the geometric mean of felt_score, feasible only
 // with zero violations and zero safety-limiter samples on every drive — and, when asked (the CLI's
 // default), zero false rotation cues (issue 10's target: the felt score weighs a false rotation no
-// more than any other error, but a driver notices a rotation the car did not make).
+// more than any other error, but a driver notices a rotation the car did not make) and, when asked,
+// no more false specific-force cue samples on each drive than a cap (the CLI's: the start's own; issue
+// 24: the felt score rewards tracking, and a search left free buys it with false cues the driver notices).
 //
 // Why the geometric mean: the drives' felt scores differ several-fold (a hill vs a slalom), and an
 // arithmetic mean would let the hardest drive decide alone; the geometric mean counts the same
@@ -32,12 +34,16 @@ struct DriveScore {
   int limiter_active_samples = 0;
   int rotation_false_cues =
       0;  ///< channel-samples of false cues on ω_x, ω_y, ω_z (docs/design/evaluation.md#false-cues)
+  int force_false_cues = 0;  ///< channel-samples of false cues on f_x, f_y, f_z
   int samples = 0;
 };
 
 /// What makes a parameter set infeasible besides violations and limiter action.
 struct FeasibilityRules {
   bool forbid_rotation_false_cues = false;
+  /// Per drive, in the drives' order: at most this many false specific-force cue samples (empty: no
+  /// cap; else one per drive).
+  std::vector<int> force_false_cue_caps;
 };
 
 /// One parameter set on every drive.
@@ -47,8 +53,9 @@ struct Evaluation {
   std::vector<DriveScore> drives;
   double felt = std::numeric_limits<double>::infinity();  ///< geometric mean of felt_score
   /// Mean over the drives of (violations + limiter samples) / (2 · samples) — with false rotation
-  /// cues forbidden (violations + limiter samples + rotation false cues / 3) / (3 · samples) — in
-  /// [0, 1]; 0: feasible.
+  /// cues forbidden (violations + limiter samples + rotation false cues / 3) / (3 · samples); with
+  /// force caps the samples over the cap / 3 join the sum and one more term the divisor — in [0, 1];
+  /// 0: feasible.
   double infeasibility = 1.0;
   bool feasible() const { return configured && infeasibility == 0.0 && std::isfinite(felt); }
 };

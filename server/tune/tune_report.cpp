@@ -45,7 +45,8 @@ std::string describe(const Evaluation& e) {
   if (e.feasible()) return "feasible";
   return "infeasible (" + std::to_string(total(e, &DriveScore::limiter_active_samples)) + " limiter samples, " +
          std::to_string(total(e, &DriveScore::violations)) + " violations, " +
-         std::to_string(total(e, &DriveScore::rotation_false_cues)) + " rotation false cues)";
+         std::to_string(total(e, &DriveScore::rotation_false_cues)) + " rotation false cues, " +
+         std::to_string(total(e, &DriveScore::force_false_cues)) + " force false cues)";
 }
 }  // namespace
 
@@ -79,7 +80,7 @@ void write_tables(std::ostream& out, const Report& r) {
   }
   out << '\n'
       << pad("drive", w) << pad("felt before", 12) << pad("felt after", 12) << pad("violations", 12)
-      << pad("limiter samples", 17) << "rotation false cues\n";
+      << pad("limiter samples", 17) << pad("rotation false cues", 21) << "force false cues\n";
   for (std::size_t i = 0; i < r.after.drives.size(); ++i) {
     const DriveScore& a = r.after.drives[i];
     const DriveScore* b = i < r.before.drives.size() ? &r.before.drives[i] : nullptr;
@@ -88,7 +89,8 @@ void write_tables(std::ostream& out, const Report& r) {
         << pad((b ? std::to_string(b->limiter_active_samples) : "-") + " -> " +
                    std::to_string(a.limiter_active_samples),
                17)
-        << (b ? std::to_string(b->rotation_false_cues) : "-") << " -> " << a.rotation_false_cues << '\n';
+        << pad((b ? std::to_string(b->rotation_false_cues) : "-") + " -> " + std::to_string(a.rotation_false_cues), 21)
+        << (b ? std::to_string(b->force_false_cues) : "-") << " -> " << a.force_false_cues << '\n';
   }
   out << pad("geometric mean", w) << pad(format("%.5f", r.before.felt), 12) << format("%.5f", r.after.felt)
       << (r.after.felt < r.before.felt ? format("  (%.1f %% lower)", 100.0 * (1.0 - r.after.felt / r.before.felt))
@@ -104,14 +106,17 @@ std::string yaml_fragment(const Report& r, const std::vector<ParameterSpec>& spe
   for (std::size_t i = 0; i < r.free.size(); ++i)
     tuned += (tuned.empty() ? "" : ", ") + r.free[i].label() + " " + shortest_decimal(r.free[i].start) + " -> " +
              shortest_decimal(r.tuned[i]);
-  std::string text =
-      "Chosen by `otolith tune` on " + r.date + " (config " + r.config_file + "): " + r.method + ", " +
-      std::to_string(r.run.evaluations) + " evaluations (" + r.run.stop_reason + "). Drives: " + drives +
-      ". Objective: geometric mean of felt_score over the drives, subject to zero violations" +
-      std::string(r.rotation_false_cues_forbidden ? ", zero safety-limiter samples and zero false rotation cues"
-                                                  : " and zero safety-limiter samples") +
-      " on every drive: " + format("%.6f", r.before.felt) + " -> " + format("%.6f", r.after.felt) +
-      ". Tuned: " + tuned + "; every other parameter as in that config. felt_score after, per drive:";
+  std::vector<std::string> conditions = {"zero violations", "zero safety-limiter samples"};
+  if (r.rotation_false_cues_forbidden) conditions.push_back("zero false rotation cues");
+  if (r.force_false_cues_capped) conditions.push_back("no more false specific-force cue samples than the start's");
+  std::string rules;
+  for (std::size_t i = 0; i < conditions.size(); ++i)
+    rules += (i == 0 ? "" : i + 1 == conditions.size() ? " and " : ", ") + conditions[i];
+  std::string text = "Chosen by `otolith tune` on " + r.date + " (config " + r.config_file + "): " + r.method + ", " +
+                     std::to_string(r.run.evaluations) + " evaluations (" + r.run.stop_reason + "). Drives: " + drives +
+                     ". Objective: geometric mean of felt_score over the drives, subject to " + rules +
+                     " on every drive: " + format("%.6f", r.before.felt) + " -> " + format("%.6f", r.after.felt) +
+                     ". Tuned: " + tuned + "; every other parameter as in that config. felt_score after, per drive:";
   for (const auto& d : r.after.drives) text += " " + d.drive + " " + format("%.9g", d.felt_score);
   write_comment(y, text);
   y << "  " << r.algorithm << ":\n";

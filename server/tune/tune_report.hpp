@@ -28,6 +28,7 @@ struct Report {
   std::vector<std::string> fixed_overrides;
   std::map<std::string, ParameterValue> values;
   bool rotation_false_cues_forbidden = false;  ///< the run's FeasibilityRules
+  bool force_false_cues_capped = false;        ///< … and its caps at the start's counts
 };
 
 /// The parameter table and the per-drive before/after table.

@@ -560,3 +560,38 @@ TEST(TuneObjective, TheFalseRotationRuleCountsBodyRatesAYawFeltInRollDuringAPitc
   EXPECT_LE(felt_roll, 3.0 * M_PI / 180.0);
   EXPECT_EQ(on.violations + on.limiter_active_samples, 0);
 }
+
+// Issue 24: the felt score rewards tracking, and a search left free buys it with false specific-force
+// cues. With caps (the CLI's --false-cues force: the start's counts) a set over its cap on a drive is
+// infeasible by the samples over it; at the cap it is feasible.
+TEST(TuneObjective, FalseForceCuesOverTheCapAreInfeasibleByTheSamplesOverIt) {
+  const auto direct = evaluate_directly(classical_start(), "double-lane-change");
+  const int force = direct.channel_false_cues[0] + direct.channel_false_cues[1] + direct.channel_false_cues[2];
+  ASSERT_GT(force, 10) << "the test's premise: the classical washout's false sway on the double lane change";
+  ASSERT_EQ(direct.violations + direct.limiter_active_samples, 0) << "the test's premise";
+  const double samples = static_cast<double>(direct.samples.size());
+
+  evaluation::EvaluationSettings settings = evaluation_settings(defaults());
+  std::vector<Drive> drives = {{"double-lane-change", load_drive("double-lane-change", "", 100.0)}};
+  auto free = parse_free_parameters("tilt_scale[0]", classical_specs(), classical_start());
+  const auto objective = [&](bool rotation, std::vector<int> caps) {
+    FeasibilityRules rules;
+    rules.forbid_rotation_false_cues = rotation;
+    rules.force_false_cue_caps = std::move(caps);
+    return TuningObjective(settings.context, settings, "classical", classical_start(), free, drives, 1, rules);
+  };
+  // AT the cap: feasible, the count the evaluator's
+  const auto at = objective(false, {force}).evaluate_values(classical_start());
+  EXPECT_EQ(at.drives[0].force_false_cues, force);
+  EXPECT_TRUE(at.feasible());
+  // OVER it by 10: (10 / 3) / (3 · samples), and with the rotation rule a fourth term in the divisor
+  const auto over = objective(false, {force - 10}).evaluate_values(classical_start());
+  EXPECT_FALSE(over.feasible());
+  EXPECT_DOUBLE_EQ(over.infeasibility, 10.0 / 3.0 / (3.0 * samples));
+  const auto both = objective(true, {force - 10}).evaluate_values(classical_start());
+  EXPECT_EQ(both.drives[0].rotation_false_cues, 0);
+  EXPECT_DOUBLE_EQ(both.infeasibility, 10.0 / 3.0 / (4.0 * samples));
+  EXPECT_EQ(over.felt, at.felt);
+  // AND a cap list that is not one per drive is refused
+  EXPECT_THROW(objective(false, {force, force}), std::invalid_argument);
+}
