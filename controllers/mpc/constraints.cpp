@@ -269,6 +269,7 @@ void ConstraintRows::set_rate_bounds(const Input& u_applied, const Eigen::Vector
                                      const Eigen::VectorXd& reference,
                                      const std::array<vestibular::CanalTiltGuard, 3>& canals, const TickCanals* ticks) {
   const MpcSettings& s = *settings_;
+  has_tick_bounds_ = ticks != nullptr && s.rotation_felt_fraction > 0.0;
   const Eigen::Vector3d euler_present(u_applied(u::kRollRate) + u_applied(u::kRollTiltRate),
                                       u_applied(u::kPitchRate) + u_applied(u::kPitchTiltRate), u_applied(u::kYawRate));
   const Eigen::Vector3d euler_reach(s.du_max(u::kRollRate) + s.du_max(u::kRollTiltRate),
@@ -313,20 +314,42 @@ void ConstraintRows::set_rate_bounds(const Input& u_applied, const Eigen::Vector
         const Eigen::Matrix3d& r = body_map_[static_cast<std::size_t>(j)];
         const double body_present =
             r(axis, 0) * euler_present(0) + r(axis, 1) * euler_present(1) + r(axis, 2) * euler_present(2);
-        if (j == 0 && ticks != nullptr) {
-          // The loop ticks this move commits, before the guard's first instant (tick_canals.hpp).
-          const TickCanals::Interval near = ticks->rate_interval(axis, body_present, felt_lo, felt_hi);
-          band.lo = std::max(band.lo, near.lo);
-          band.hi = std::min(band.hi, near.hi);
-        }
         const double body_reach = std::abs(r(axis, 0)) * euler_reach(0) + std::abs(r(axis, 1)) * euler_reach(1) +
                                   std::abs(r(axis, 2)) * euler_reach(2);
         b_lo = std::min(band.lo, body_present + (j + 1) * body_reach) - body_present;
         b_hi = std::max(band.hi, body_present - (j + 1) * body_reach) - body_present;
+        if (j == 0 && has_tick_bounds_) {
+          // The loop ticks this move commits, before the guard's first instant (tick_canals.hpp).
+          const TickCanals::Interval near = ticks->rate_interval(axis, body_present, felt_lo, felt_hi);
+          guard_lower_(axis) = b_lo;
+          guard_upper_(axis) = b_hi;
+          tick_lower_(axis) = std::min(std::max(band.lo, near.lo), body_present + body_reach) - body_present;
+          tick_upper_(axis) = std::max(std::min(band.hi, near.hi), body_present - body_reach) - body_present;
+        }
       }
       lower_(body_row) = b_lo;
       upper_(body_row) = b_hi;
     }
+  }
+}
+
+bool ConstraintRows::tick_bounds_hold(const Eigen::VectorXd& x) const {
+  if (!has_tick_bounds_) return true;
+  constexpr double kTolerance = 1e-9;
+  for (int axis = 0; axis < 3; ++axis) {
+    const double rate = a_.row(layout_.body_rate_row(0, axis)).dot(x);
+    if (tick_lower_(axis) > guard_lower_(axis) && rate < tick_lower_(axis) - kTolerance) return false;
+    if (tick_upper_(axis) < guard_upper_(axis) && rate > tick_upper_(axis) + kTolerance) return false;
+  }
+  return true;
+}
+
+void ConstraintRows::apply_tick_bounds(bool on) {
+  if (!has_tick_bounds_) return;
+  for (int axis = 0; axis < 3; ++axis) {
+    const int row = layout_.body_rate_row(0, axis);
+    lower_(row) = on ? tick_lower_(axis) : guard_lower_(axis);
+    upper_(row) = on ? tick_upper_(axis) : guard_upper_(axis);
   }
 }
 

@@ -84,9 +84,17 @@ class ConstraintRows {
   Eigen::MatrixXd euler_rate_rows(int move) const;
   const Eigen::Matrix3d& body_map(int move) const { return body_map_[static_cast<std::size_t>(move)]; }
   /// The total roll and pitch rates' and the felt rotation's bounds per move (see the source), the
-  /// canals on body rates; the first move's also over the loop ticks it commits (`ticks`; null: not).
+  /// canals on body rates. With `ticks` the first move's bounds over the loop ticks it commits are
+  /// kept aside (tick_bounds_hold, apply_tick_bounds); null: none.
   void set_rate_bounds(const Input& u_applied, const Eigen::VectorXd& vehicle_rate, const Eigen::VectorXd& reference,
                        const std::array<vestibular::CanalTiltGuard, 3>& canals, const TickCanals* ticks);
+  /// Whether the last set_rate_bounds kept tick bounds aside.
+  bool has_tick_bounds() const { return has_tick_bounds_; }
+  /// Whether the QP point x keeps the first move's body rates within the tick bounds (up to 1e-9
+  /// where they are tighter than the guard's). No allocation.
+  bool tick_bounds_hold(const Eigen::VectorXd& x) const;
+  /// The first move's body-rate bounds: the tick bounds (on) or the guard's alone (off).
+  void apply_tick_bounds(bool on);
   /// The false-cue rows' bounds for the free response from ξ and the car's felt reference (ω̂, f̂
   /// per step over Hp): where the car's felt f̂ at the step is within (1 + m)·τ (τ its threshold, m
   /// the axis' false_cue_margin) the platform's is within ±F·τ beyond the slack, where it is beyond
@@ -117,6 +125,10 @@ class ConstraintRows {
   Eigen::VectorXd psi_false_cue_xi_;       // its value now
   Eigen::MatrixXd euler_rates_;            // per move the three total Euler rates' rows of Λ (3Hu × n)
   std::vector<Eigen::Matrix3d> body_map_;  // per move R(φ̄, θ̄)
+  // The first move's body-rate bounds with the tick bounds and with the guard's alone.
+  bool has_tick_bounds_ = false;
+  Eigen::Vector3d tick_lower_ = Eigen::Vector3d::Zero(), tick_upper_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d guard_lower_ = Eigen::Vector3d::Zero(), guard_upper_ = Eigen::Vector3d::Zero();
 };
 
 }  // namespace otolith::mpc

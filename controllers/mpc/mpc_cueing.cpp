@@ -81,6 +81,7 @@ void MpcCueing::configure(const cueing::CueingContext& context, const ParameterV
   xi_ = Eigen::VectorXd::Zero(kAugmentedStates);
   f_ = Eigen::VectorXd::Zero(n);
   plan_ = Eigen::VectorXd::Zero(nu);
+  tick_fallback_ = Eigen::VectorXd::Zero(n);
   lb_ = Eigen::VectorXd::Zero(n);
   ub_ = Eigen::VectorXd::Constant(n, ConstraintRows::kNoBound);
   for (int j = 0; j < s.hu; ++j) {
@@ -209,20 +210,13 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   stats_.last_iterations = 0;
   qp::SolveStatus status =
       legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
+  bool sign_relaxed = false;
   if (status == qp::SolveStatus::kInfeasible && signed_bounds) {
     // The workspace comes first: stopping short of a bound may need the acceleration the felt-sign
     // bounds forbid (the cab moving back to render braking is stopped by accelerating forward).
     ++stats_.felt_sign_relaxed;
+    sign_relaxed = true;
     rows_.relax();
-    solver.update_constraint_bounds(rows_.lower(), rows_.upper());
-    status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
-  }
-  if (status == qp::SolveStatus::kInfeasible && s.rotation_felt_fraction > 0.0) {
-    // Then the first move's bounds over the loop ticks it commits (tick_canals.hpp): tighter than
-    // the guard's where the felt rate is at the band's edge, they can leave no feasible point with the
-    // other body rows sharing the yaw and the tilts; the step is solved again with the guard's alone.
-    ++stats_.tick_rows_relaxed;
-    rows_.set_rate_bounds(u_applied_, reference_.rates(), reference_.felt(), canal_guard_, nullptr);
     solver.update_constraint_bounds(rows_.lower(), rows_.upper());
     status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
   }
@@ -241,17 +235,59 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
     solver.update_constraint_bounds(rows_.lower(), rows_.upper());
     status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
   }
-  const qp::SolveInfo& info = solver.info();
+  // The first move's bounds over the loop ticks it commits (tick_canals.hpp) come last: where the
+  // solution keeps them it is the QP's with them too; where not, the step is solved again with them,
+  // and where they leave no feasible point (tighter than the guard's where the felt rate is at the
+  // band's edge, with the other body rows sharing the yaw and the tilts) the solution without them
+  // stands. Solving with them first and again without where infeasible cost a second solve on 4.5 %
+  // of the slalom's steps with a 4 s preview, after 29–61 iterations each (its step p99 401 → 755 µs,
+  // docs/results/benchmarks.md#the-tick-bounds-solved-last-2026-12-25).
+  const Eigen::VectorXd* solution = &solver.solution();
+  qp::SolveInfo info = solver.info();
+  if (status == qp::SolveStatus::kSolved && !rows_.tick_bounds_hold(solver.solution())) {
+    tick_fallback_ = solver.solution();
+    rows_.apply_tick_bounds(true);
+    solver.update_constraint_bounds(rows_.lower(), rows_.upper());
+    ++stats_.tick_rows_solves;
+    // From the solution without them a feasible solve with them took 0–6 active-set iterations
+    // (8,085 of them, the ten built-in drives causal, with 0.5 s and with 4 s of preview); one that
+    // ends infeasible took 3–61 (7.5 µs each). Cut short at kTickSolveIterations it counts as
+    // infeasible.
+    const int iterations_before = stats_.last_iterations;
+    const int iteration_cap = solver.settings().max_iterations;
+    solver.settings().max_iterations = std::min(iteration_cap, kTickSolveIterations);
+    status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
+    bool relaxed_here = false;
+    if (status == qp::SolveStatus::kInfeasible && signed_bounds && !sign_relaxed) {
+      // The felt rotation before the felt sign: with them, without the felt-sign bounds.
+      ++stats_.felt_sign_relaxed;
+      relaxed_here = true;
+      rows_.relax();
+      rows_.apply_tick_bounds(true);
+      solver.update_constraint_bounds(rows_.lower(), rows_.upper());
+      status = legs_.solve(solver, rows_, stats_.last_solve_time_s, stats_.last_iterations, stats_.leg_rounds);
+    }
+    solver.settings().max_iterations = iteration_cap;
+    stats_.tick_rows_iterations += stats_.last_iterations - iterations_before;
+    if (status == qp::SolveStatus::kSolved) {
+      info = solver.info();
+    } else if (status != qp::SolveStatus::kNonConvex && status != qp::SolveStatus::kInvalidInput) {
+      ++stats_.tick_rows_relaxed;
+      rows_.apply_tick_bounds(false);
+      if (relaxed_here) rows_.set_felt_sign_bounds(u_applied_, reference_.felt());  // the fallback's own
+      status = qp::SolveStatus::kSolved;
+      solution = &tick_fallback_;
+    }
+  }
   ++stats_.solves;
   ++stats_.status_counts[static_cast<std::size_t>(status)];
   if (observer_) {
-    observer_(
-        QpRecord{&cost.h, &rows_.matrix(), &f_, &lb_, &ub_, &rows_.lower(), &rows_.upper(), &solver.solution(), info});
+    observer_(QpRecord{&cost.h, &rows_.matrix(), &f_, &lb_, &ub_, &rows_.lower(), &rows_.upper(), solution, info});
   }
 
   Input u_new;
   if (status == qp::SolveStatus::kSolved) {
-    plan_ = solver.solution().head(plan_.size());
+    plan_ = solution->head(plan_.size());
     if (legs_.enabled()) legs_.plan_solved(xi_);
     plan_xi_ = xi_;
     have_plan_ = true;

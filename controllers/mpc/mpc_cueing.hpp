@@ -68,8 +68,10 @@ struct QpRecord {
 struct MpcStatistics {
   std::array<long, 6> status_counts{};  ///< indexed by qp::SolveStatus
   long fallback_steps = 0;
-  long felt_sign_relaxed = 0;  ///< steps solved again without the felt-sign bounds (infeasible with them)
-  long tick_rows_relaxed = 0;  ///< steps solved again without the first move's tick bounds (tick_canals.hpp)
+  long felt_sign_relaxed = 0;     ///< steps solved again without the felt-sign bounds (infeasible with them)
+  long tick_rows_solves = 0;      ///< steps solved again with the first move's tick bounds (tick_canals.hpp)
+  long tick_rows_relaxed = 0;     ///< … of which infeasible (or cut short): the solution without them stands
+  long tick_rows_iterations = 0;  ///< active-set iterations spent in those solves
   long body_rate_relaxed =
       0;  ///< steps solved again with the body-rate rows about neutral (infeasible about the attitude)
   long solves = 0;
@@ -101,6 +103,9 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   /// Called after every QP solve (not real-time: for evaluation tools only).
   void set_qp_observer(std::function<void(const QpRecord&)> observer) { observer_ = std::move(observer); }
   const MpcStatistics& statistics() const { return stats_; }
+  /// A solve with the first move's tick bounds (see mpc_step) is cut short after this many active-set
+  /// iterations (per solve) and counted infeasible.
+  static constexpr int kTickSolveIterations = 12;
   int variables() const { return static_cast<int>(f_.size()); }
   int constraint_rows() const { return static_cast<int>(rows_.matrix().rows()); }
   /// workspace actuators: the MPC's translation bounds as a multiple of the box's (0 otherwise).
@@ -143,6 +148,7 @@ class MpcCueing final : public cueing::MotionCueingAlgorithm {
   std::vector<int> body_rate_basis_;   // per move its Euler-rate rows' basis id in both solvers
   std::function<void(const QpRecord&)> observer_;
   Eigen::VectorXd xi_, f_, lb_, ub_, plan_;  // ξ = (x, u(k−1)); the QP's linear term, move bounds, last plan
+  Eigen::VectorXd tick_fallback_;            // the solution without the tick bounds while solving with them
   int linear_rows_ = 0;                      // the rows of f_ the state and reference reach: the moves'
 
   // Running state.

@@ -291,3 +291,48 @@ TEST(MpcWithSteeringNoiseAndAPreview, MakesNoFalseRotationCueOnBrakingIntoTurn) 
     EXPECT_EQ(mpc.channel_false_cues[5], 0) << "yaw, preview " << preview_s << " s";
   }
 }
+
+// The first move's tick bounds come last (mpc_step): a step whose solution without them keeps them
+// is done; one that does not is solved again with them, cut short after kTickSolveIterations
+// active-set iterations, and where that fails the solution without them stands. Solved with them
+// first and again without where infeasible, the slalom with a 4 s preview spent 29–61 iterations
+// in each of 34 infeasible solves (its step p99 395 → 752 µs, docs/results/benchmarks.md). Here,
+// through the eval's engine with the shipped configuration: both branches are taken, no step spends
+// more than the cap per solve in them, every solution handed on keeps the bounds its record says
+// (the fallback's are the guard's alone), and no false rotation cue is made.
+TEST(MpcTickBounds, AreSolvedLastWithinTheirIterationCapAndTheSolutionKeepsItsBounds) {
+  static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  evaluation::EvaluationSettings settings = server::evaluation_settings(config);
+  settings.preview_s = 4.0;
+  auto algorithm = server::make_configured_algorithm(config, "mpc");
+  auto* mpc = dynamic_cast<m::MpcCueing*>(algorithm.get());
+  ASSERT_NE(mpc, nullptr);
+  long solves = 0, relaxed = 0, records = 0, worst_step = 0, last_iterations = 0, last_solves = 0, last_rounds = 0;
+  double worst_violation = 0.0;
+  mpc->set_qp_observer([&](const m::QpRecord& r) {
+    const m::MpcStatistics& s = mpc->statistics();
+    // The tick solves of this step and their leg rounds (each a solve under the cap too).
+    const long step_solves = s.tick_rows_solves - last_solves, step_rounds = s.leg_rounds - last_rounds;
+    const long step_iterations = s.tick_rows_iterations - last_iterations;
+    if (step_solves > 0)
+      worst_step =
+          std::max(worst_step, step_iterations - m::MpcCueing::kTickSolveIterations * (2 * step_solves + step_rounds));
+    last_solves = s.tick_rows_solves;
+    last_rounds = s.leg_rounds;
+    last_iterations = s.tick_rows_iterations;
+    solves = s.tick_rows_solves;
+    relaxed = s.tick_rows_relaxed;
+    const Eigen::VectorXd ax = *r.constraint_matrix * *r.solution;
+    for (Eigen::Index i = 0; i < ax.size(); ++i)
+      worst_violation = std::max({worst_violation, (*r.constraint_lower)(i)-ax(i), ax(i) - (*r.constraint_upper)(i)});
+    ++records;
+  });
+  const auto result = evaluation::evaluate(vehicle::generate_scenario("slalom", 100.0), std::move(algorithm), settings);
+  ASSERT_GT(records, 0);
+  EXPECT_GT(solves, 0) << "the test's premise: solutions without the tick bounds that leave them";
+  EXPECT_GT(relaxed, 0) << "the test's premise: tick bounds that leave no feasible point";
+  EXPECT_LE(worst_step, 0) << "iterations beyond the cap";
+  EXPECT_LT(worst_violation, 1e-6);
+  EXPECT_EQ(result.channel_false_cues[3] + result.channel_false_cues[4] + result.channel_false_cues[5], 0);
+  EXPECT_EQ(result.violations + result.limiter_active_samples, 0);
+}
