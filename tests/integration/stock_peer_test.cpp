@@ -17,6 +17,7 @@
 #include <sched.h>
 #include <signal.h>
 #include <stdlib.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cmath>
@@ -35,6 +36,13 @@ namespace {
 
 bool sh(const std::string& command) {
   return std::system(command.c_str()) == 0;
+}
+
+/// The network namespace of /proc/<process> ("self" or a pid), empty if it cannot be read.
+std::string network_namespace(const std::string& process) {
+  char target[128] = {};
+  const ssize_t n = ::readlink(("/proc/" + process + "/ns/net").c_str(), target, sizeof target - 1);
+  return n > 0 ? std::string(target, static_cast<std::size_t>(n)) : std::string();
 }
 
 /// Moves this process into a fresh network namespace shaped like a networked computer (see the top
@@ -269,6 +277,17 @@ TEST(StockPeers, RigProfileReachesAStockCycloneNodeOnAnotherComputer) {
                     {"-u", "CYCLONEDDS_URI", "/usr/bin/unshare", "-n", "/bin/sh", "-c", other, "sh", go,
                      OTOLITH_CYCLONE_PEER, csv, out},
                     temp_path("rig-peer.log"));
+  // The veth's far end goes into the other computer's namespace, which is its own only once its
+  // unshare has run: before that, `netns PID` put rig1 in this process's namespace, and the other
+  // computer waited 15 s for it in vain ("Cannot find device rig1", twice in a row under load).
+  const std::string ours = network_namespace("self");
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const std::string theirs = network_namespace(std::to_string(peer.pid()));
+        return !theirs.empty() && theirs != ours;
+      },
+      10.0))
+      << "the other computer's namespace: " << peer.log();
   ASSERT_TRUE(sh("ip link add rig0 type veth peer name rig1 netns " + std::to_string(peer.pid()) +
                  " && ip addr add 10.88.0.1/24 dev rig0 && ip link set rig0 up"))
       << "veth into the second namespace";
