@@ -46,8 +46,8 @@ struct Chunk {
 };
 
 /// A pseudo-terminal pair whose slave the drive opens through a symbolic link (as udev's
-/// /dev/serial/by-id links a USB adapter); the test reads the master. unplug() closes both ends,
-/// plug() makes a new pair and points the link at it.
+/// /dev/serial/by-id links a USB adapter); the test reads the master. Unplugging removes the link
+/// and closes both ends, plug() makes a new pair and points a new link at it.
 class PtyPort {
  public:
   explicit PtyPort(const std::string& link) : link_(link) { plug(); }
@@ -131,6 +131,11 @@ class PtyPort {
         }
       }
       if (unplug_ && n >= 2 && buffer[n - 2] == 10 && buffer[n - 1] == 13) {
+        // The link goes first, as udev removes /dev/serial/by-id/… when the adapter is pulled. Left
+        // pointing at the closed /dev/pts/N, the drive reopened that number once the kernel had given
+        // it to another test's pseudo-terminal: its Motion4Sim frames reached an ODrive test's board
+        // (a failure of both tests when they ran side by side).
+        ::unlink(link_.c_str());
         close_fds();
         unplug_ = false;
       }
