@@ -72,15 +72,28 @@ describe('dashboard: motion controller', { skip, timeout: 170000 }, () => {
   test('the controller unreachable: LINK DOWN in the panel and a banner; back: it parks, then follows', async () => {
     udp.close();
     udp = null;
-    await page.waitForSelector('#banner .banner-item[data-kind="drive"]', { timeout: 20000 });
-    const banner = await page.$$eval('#banner .banner-item[data-kind="drive"]', (e) => e.map((x) => x.textContent));
-    assert.match(banner[0], /MOTION CONTROLLER LINK DOWN/);
-    const r = await poll('LINK DOWN in the panel', 10000, async () => {
-      const rows = await row();
-      return rows.length === 1 && /LINK DOWN/.test(rows[0].cells[0]) ? rows : null;
-    });
-    assert.equal(r[0].cls, 'warn');
-    udp = await listen(udpPort);
+    try {
+      // The drive holds on its first failed write and marks the link down once it has tried to reopen
+      // it: the banner may read "HOLD: output link lost" for a status period before LINK DOWN. Every
+      // banner shown on the way must be one of the two (CI saw the first one: the assertion raced it).
+      const seen = new Set();
+      await poll('LINK DOWN in the banner', 20000, async () => {
+        const b = await page.$$eval('#banner .banner-item[data-kind="drive"]', (e) => e.map((x) => x.textContent));
+        for (const text of b) seen.add(text);
+        return b.length === 1 && /^MOTION CONTROLLER LINK DOWN: /.test(b[0]) ? b : null;
+      }, 50);
+      for (const text of seen)
+        assert.match(text, /^MOTION CONTROLLER (LINK DOWN: |HOLD: output link lost )/, [...seen].join('\n'));
+      const r = await poll('LINK DOWN in the panel', 10000, async () => {
+        const rows = await row();
+        return rows.length === 1 && /LINK DOWN/.test(rows[0].cells[0]) ? rows : null;
+      });
+      assert.equal(r[0].cls, 'warn');
+    } finally {
+      // Back whatever the outcome: a controller left unreachable held the next test's homing for
+      // minutes.
+      udp = await listen(udpPort);
+    }
     await poll('the drive following again', 60000, async () => {
       const s = await server.getJson('/api/status');
       return s.drives[0] && s.drives[0].link_up && s.drives[0].state === 'FOLLOW' ? s : null;
