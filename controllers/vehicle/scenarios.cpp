@@ -324,8 +324,11 @@ const std::vector<Entry>& entries() {
   return kEntries;
 }
 
-std::vector<VehicleSample> simulate(const ScenarioDefinition& definition, double duration_s, double sample_rate_hz) {
-  const VehicleParams vehicle;
+std::vector<VehicleSample> simulate(const ScenarioDefinition& definition, double duration_s, double sample_rate_hz,
+                                    const CarVariation& car) {
+  VehicleParams vehicle;
+  vehicle.brake_lag_s = car.brake_lag_s;
+  vehicle.engine_lag_s = car.engine_lag_s;
   SingleTrackModel model(vehicle, definition.road);
   VehicleState initial;
   initial.vx_m_s = definition.initial_speed_m_s;
@@ -371,6 +374,13 @@ std::vector<VehicleSample> generate_scenario(std::string_view name, double sampl
 
 std::vector<VehicleSample> generate_scenario(std::string_view name, double sample_rate_hz,
                                              const DriverVariation& driver) {
+  return generate_scenario(name, sample_rate_hz, driver, CarVariation{});
+}
+
+std::vector<VehicleSample> generate_scenario(std::string_view name, double sample_rate_hz,
+                                             const DriverVariation& driver, const CarVariation& car) {
+  if (!(car.brake_lag_s >= 0.0 && car.brake_lag_s <= 2.0) || !(car.engine_lag_s >= 0.0 && car.engine_lag_s <= 2.0))
+    throw std::invalid_argument("car variation: brake and engine lags within 0 .. 2 s");
   if (!std::isfinite(sample_rate_hz) || !(sample_rate_hz > 0.0)) {
     throw std::invalid_argument("sample rate must be finite and > 0");
   }
@@ -388,7 +398,7 @@ std::vector<VehicleSample> generate_scenario(std::string_view name, double sampl
       d.driver.steering_noise_rad = driver.steering_noise_rad;
       d.driver.noise_seed = driver.seed;
     }
-    return simulate(d, e.info.duration_s, sample_rate_hz);
+    return simulate(d, e.info.duration_s, sample_rate_hz, car);
   }
   std::string message = "unknown scenario '" + std::string(name) + "' (known: ";
   for (std::size_t i = 0; i < entries().size(); ++i) {

@@ -26,6 +26,13 @@ struct DriverVariation {
   std::uint64_t seed = 1;           ///< of that noise
 };
 
+/// Another car on the same route: the pedals reach the tires through first-order lags (brake
+/// pressure build-up, engine torque; docs/design/vehicle-model.md#pedals), none in the built-in drives.
+struct CarVariation {
+  double brake_lag_s = 0.0;   ///< a real car's: 0.15 s
+  double engine_lag_s = 0.0;  ///< a real car's: 0.3 s (a turbocharged engine at low revs)
+};
+
 /// All built-in scenarios, in a stable order.
 const std::vector<ScenarioInfo>& builtin_scenarios();
 
@@ -38,5 +45,8 @@ std::vector<VehicleSample> generate_scenario(std::string_view name, double sampl
 /// 0.5 .. 1.5 or a negative delay or noise).
 std::vector<VehicleSample> generate_scenario(std::string_view name, double sample_rate_hz,
                                              const DriverVariation& driver);
+/// ... and in another car (throws as above, and for a lag outside 0 .. 2 s).
+std::vector<VehicleSample> generate_scenario(std::string_view name, double sample_rate_hz,
+                                             const DriverVariation& driver, const CarVariation& car);
 
 }  // namespace otolith::vehicle

@@ -17,9 +17,10 @@
 namespace otolith::server {
 
 namespace {
-// "speed=1.1,reaction=0.3,noise=0.005,seed=2" (any subset).
-vehicle::DriverVariation parse_driver(const std::string& text) {
-  vehicle::DriverVariation v;
+// "KEY=NUMBER,KEY=NUMBER" (any subset of the keys), each pair handed to `set`, which returns false
+// for an unknown key.
+template <typename Set>
+void parse_key_numbers(const std::string& option, const std::string& text, const char* keys, Set&& set) {
   std::size_t at = 0;
   while (at < text.size()) {
     const std::size_t comma = std::min(text.find(',', at), text.size());
@@ -30,7 +31,16 @@ vehicle::DriverVariation parse_driver(const std::string& text) {
     const std::string value = eq == std::string::npos ? "" : item.substr(eq + 1);
     const double x = std::strtod(value.c_str(), &end);
     if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(x))
-      throw UsageError("otolith scenarios: --driver '" + text + "': '" + item + "' is not KEY=NUMBER");
+      throw UsageError("otolith scenarios: " + option + " '" + text + "': '" + item + "' is not KEY=NUMBER");
+    if (!set(key, x)) throw UsageError("otolith scenarios: " + option + ": unknown key '" + key + "' (" + keys + ")");
+    at = comma + 1;
+  }
+}
+
+// "speed=1.1,reaction=0.3,noise=0.005,seed=2" (any subset).
+vehicle::DriverVariation parse_driver(const std::string& text) {
+  vehicle::DriverVariation v;
+  parse_key_numbers("--driver", text, "speed, reaction, noise, seed", [&](const std::string& key, double x) {
     if (key == "speed")
       v.speed_scale = x;
     else if (key == "reaction")
@@ -40,9 +50,24 @@ vehicle::DriverVariation parse_driver(const std::string& text) {
     else if (key == "seed")
       v.seed = static_cast<std::uint64_t>(std::max(0.0, x));
     else
-      throw UsageError("otolith scenarios: --driver: unknown key '" + key + "' (speed, reaction, noise, seed)");
-    at = comma + 1;
-  }
+      return false;
+    return true;
+  });
+  return v;
+}
+
+// "brake_lag=0.15,engine_lag=0.3" (any subset).
+vehicle::CarVariation parse_car(const std::string& text) {
+  vehicle::CarVariation v;
+  parse_key_numbers("--car", text, "brake_lag, engine_lag", [&](const std::string& key, double x) {
+    if (key == "brake_lag")
+      v.brake_lag_s = x;
+    else if (key == "engine_lag")
+      v.engine_lag_s = x;
+    else
+      return false;
+    return true;
+  });
   return v;
 }
 }  // namespace
@@ -54,23 +79,28 @@ int run_scenarios(const std::vector<std::string>& args) {
       {"--rate", true, "its sample rate [Hz] (default 100)"},
       {"--driver", true,
        "driven by another driver: speed=SCALE,reaction=DELAY_S,noise=RAD,seed=N (a lap for route memory)"},
+      {"--car", true,
+       "in another car: brake_lag=S,engine_lag=S, its pedals' first-order lags (a real car's: 0.15 and 0.3; "
+       "the built-in drives have none)"},
       {"--help", false, "this text"}};
   const ParsedOptions o = parse_options("scenarios", args, specs);
   if (o.has("--help")) {
-    std::cout << usage_text("otolith scenarios [--write NAME --out FILE.csv [--rate HZ] [--driver SPEC]]", specs)
+    std::cout << usage_text("otolith scenarios [--write NAME --out FILE.csv [--rate HZ] [--driver SPEC] [--car SPEC]]",
+                            specs)
               << "\nLists the built-in scenarios, or writes one as a recorded drive (docs/guide/route-memory.md).\n";
     return 0;
   }
-  if (o.has("--write") || o.has("--out") || o.has("--driver") || o.has("--rate")) {
+  if (o.has("--write") || o.has("--out") || o.has("--driver") || o.has("--car") || o.has("--rate")) {
     if (!o.has("--write") || !o.has("--out"))
       throw UsageError("otolith scenarios: --write NAME and --out FILE.csv go together");
     check_scenario("scenarios", o.get("--write"));
     const double rate = number_option("scenarios", o, "--rate", 100.0, 1.0, 10000.0);
     const vehicle::DriverVariation driver =
         o.has("--driver") ? parse_driver(o.get("--driver")) : vehicle::DriverVariation{};
+    const vehicle::CarVariation car = o.has("--car") ? parse_car(o.get("--car")) : vehicle::CarVariation{};
     std::vector<VehicleSample> motion;
     try {
-      motion = vehicle::generate_scenario(o.get("--write"), rate, driver);
+      motion = vehicle::generate_scenario(o.get("--write"), rate, driver, car);
       vehicle::write_motion_csv(o.get("--out"), motion);
     } catch (const std::exception& e) {
       throw UsageError(std::string("otolith scenarios: ") + e.what());

@@ -30,6 +30,16 @@ inline vehicle::DriverVariation held_out_driver() {
   return driver;
 }
 
+/// The car of the held-out copies in a real car: its pedals reach the tires through a real car's
+/// lags (brake 0.15 s, engine 0.3 s; `otolith scenarios --write D --driver ... --car
+/// brake_lag=0.15,engine_lag=0.3`, docs/design/vehicle-model.md#pedals).
+inline vehicle::CarVariation real_car() {
+  vehicle::CarVariation car;
+  car.brake_lag_s = 0.15;
+  car.engine_lag_s = 0.3;
+  return car;
+}
+
 /// `name` with every '-' as '_'.
 inline std::string test_name(std::string name) {
   for (auto& c : name)

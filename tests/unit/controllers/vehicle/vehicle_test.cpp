@@ -431,6 +431,35 @@ TEST(VehicleScenarios, OtherSampleRatesKeepTheTimeGrid) {
   EXPECT_THROW(generate_scenario("step-brake", 0.0), std::invalid_argument);
 }
 
+// Another car (CarVariation): with a real car's brake lag the tires' force follows the lag-free
+// car's through a first-order lag, exp(−dt/τ) per step, while the driver's pedal is the same (the
+// step brake's first 0.1 s and more, before the driver reacts to a car that brakes later): the pedal leads
+// the force, as the MPC's pedal model assumes (docs/design/prediction.md#pedals).
+TEST(VehicleScenarios, ARealCarsBrakeLagDelaysTheTireForceBehindThePedal) {
+  otolith::vehicle::CarVariation car;
+  car.brake_lag_s = 0.15;
+  const auto& free = scenario("step-brake");
+  const auto lagged = generate_scenario("step-brake", 1000.0, otolith::vehicle::DriverVariation{}, car);
+  ASSERT_EQ(lagged.size(), free.size());
+  const double dt = free[1].t - free[0].t, a = std::exp(-dt / car.brake_lag_s);
+  auto force = [](const VehicleSample& x) { return x.longitudinal_force_front + x.longitudinal_force_rear; };
+  std::size_t onset = 0;
+  while (free[onset].driver.brake <= 0.0) ++onset;
+  double filtered = force(free[onset - 1]), worst = 0.0, apart = 0.0;
+  std::size_t k = onset;
+  for (; k < free.size() && lagged[k].driver.brake == free[k].driver.brake; ++k) {
+    filtered = a * filtered + (1.0 - a) * force(free[k]);
+    worst = std::max(worst, std::abs(force(lagged[k]) - filtered));
+    apart = std::max(apart, std::abs(force(lagged[k]) - force(free[k])));
+  }
+  EXPECT_GT(free[k].t - free[onset].t, 0.1) << "the same pedal for the lag's first 0.1 s";
+  EXPECT_GT(apart, 4000.0) << "the premise: the lag matters";
+  EXPECT_LT(worst, 0.1 * apart);
+  EXPECT_THROW(generate_scenario("step-brake", 100.0, otolith::vehicle::DriverVariation{},
+                                 otolith::vehicle::CarVariation{-0.1, 0.0}),
+               std::invalid_argument);
+}
+
 TEST(VehicleScenarios, UnknownNameThrowsListingKnownOnes) {
   try {
     generate_scenario("no-such-drive");
