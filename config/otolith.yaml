@@ -325,6 +325,12 @@ algorithms:
     # sign, none outlasting the car's. Why 0.9 / 0.6: docs/results/tuning.md#felt-rotation-fraction
     rotation_felt_fraction: 0.9
     rotation_cue_fraction: 0.55                  # (0.6 until the evening of 2026-12-24: at Ts 0.02 s it let 2 false yaw cues through on the slalom)
+    # A yaw while the cab is tilted is felt in roll and pitch (ψ̇ sin θ, ψ̇ sin φ cos θ): each move's
+    # yaw rate keeps that share within 2 °/s, which the tilts (15 °/s²) can take back in the 0.18 s a
+    # yaw stops at its bound. Unbounded, a yaw at 28 °/s stopped with the cab pitched 10.6° was felt in
+    # roll on held-out braking-into-turn with a real car's pedal lags; 3 °/s still let 5 through. Why:
+    # docs/results/mpc.md#the-yaws-share-of-roll-and-pitch
+    yaw_tilt_leak_deg_s: 2.0
     # The prediction of the car's f̂x, f̂z and roll and pitch rates (f̂x: the part the vehicle model does
     # not explain) holds their running mean over reference_mean_time_s plus the present deviation from
     # it decayed with reference_vibration_time_s (0: held, the thesis): a rough road's vibration does

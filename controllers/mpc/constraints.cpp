@@ -245,6 +245,28 @@ void ConstraintRows::set_body_rate_rows(const Eigen::VectorXd& attitude) {
   }
 }
 
+// A yaw while the cab is tilted is felt in roll and pitch (ω_x = φ̇ − ψ̇ sin θ, ω_y = θ̇ cos φ +
+// ψ̇ sin φ cos θ). The body-rate rows make the tilts take that share back while the yaw lasts, but
+// when the yaw stops at its bound (200 °/s²: 0.18 s from 36 °/s) the share goes with it faster
+// than the tilts (15 °/s²) can follow, and the three rows of a move, sharing the yaw, left no
+// feasible point: the step was solved with the rows about neutral and the share was felt (issue 24:
+// held-out braking-into-turn with a real car's pedal lags, 11 samples in roll and pitch;
+// docs/design/mpc.md#the-yaws-share-of-roll-and-pitch).
+void ConstraintRows::set_yaw_leak_bounds(const Input& u_applied) {
+  const MpcSettings& s = *settings_;
+  if (!(s.yaw_tilt_leak > 0.0)) return;
+  const double present = u_applied(u::kYawRate), step = s.du_max(u::kYawRate);
+  for (int j = 0; j < layout_.moves; ++j) {
+    const Eigen::Matrix3d& r = body_map_[static_cast<std::size_t>(j)];
+    const double coupling = std::max(std::abs(r(0, 2)), std::abs(r(1, 2)));
+    if (coupling * s.u_max(u::kYawRate) <= s.yaw_tilt_leak) continue;  // the inputs' own bound is tighter
+    const double cap = s.yaw_tilt_leak / coupling, reach = (j + 1) * step;
+    const int row = layout_.input_row(j, u::kYawRate);
+    lower_(row) = std::max(lower_(row), std::min(-cap, present + reach) - present);
+    upper_(row) = std::min(upper_(row), std::max(cap, present - reach) - present);
+  }
+}
+
 Eigen::MatrixXd ConstraintRows::euler_rate_rows(int move) const {
   Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(3, a_.cols());
   rows.leftCols(euler_rates_.cols()) = euler_rates_.middleRows<3>(3 * move);

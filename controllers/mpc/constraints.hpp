@@ -83,6 +83,11 @@ class ConstraintRows {
   /// QpSolver::add_row_basis() and the row update by a basis.
   Eigen::MatrixXd euler_rate_rows(int move) const;
   const Eigen::Matrix3d& body_map(int move) const { return body_map_[static_cast<std::size_t>(move)]; }
+  /// The yaw rate of each move within yaw_tilt_leak / max(|sin θ̄_j|, |sin φ̄_j cos θ̄_j|) (R_j of
+  /// set_body_rate_rows: the yaw's share of the body roll and pitch rates within yaw_tilt_leak), relaxed
+  /// by what the moves can change from the present yaw rate; after set_state_bounds, which sets
+  /// the inputs' own bounds. No-op with yaw_tilt_leak 0. No allocation.
+  void set_yaw_leak_bounds(const Input& u_applied);
   /// The total roll and pitch rates' and the felt rotation's bounds per move (see the source), the
   /// canals on body rates. With `ticks` the first move's bounds over the loop ticks it commits are
   /// kept aside (tick_bounds_hold, apply_tick_bounds); null: none.

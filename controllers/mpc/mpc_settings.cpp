@@ -198,6 +198,11 @@ const std::vector<ParameterSpec>& mpc_parameter_specs() {
                        "with rotation_felt_fraction > 0: where the car's felt rotation is perceived, the platform's "
                        "(predicted, its rate held) may reach this fraction of the car's: a cue rendered a step late "
                        "must not outlast the car's (the braking dive's rebound, the slalom's yaw)"),
+      number_parameter("yaw_tilt_leak_deg_s", 0.0, 0.0, 100.0, "deg/s",
+                       "each move's yaw rate is bounded so that, at the attitude predicted for the move, its "
+                       "share of the body roll and pitch rates (ψ̇ sin θ, ψ̇ sin φ cos θ) stays within this: a yaw "
+                       "stopped at its bound while the cab is tilted is then felt in roll and pitch by no more "
+                       "than the tilts can take back in the time it stops (see the header); 0: no such bound"),
       number_parameter("braking_constraint_interval_s", 0.05, 0.001, 1.0, "s",
                        "braking_segments' rows every this long over Hc (every step of a 0.05 s profile, "
                        "every 5th of platform-rate)"),
@@ -381,6 +386,7 @@ MpcSettings read_mpc_settings(const cueing::CueingContext& context, const Parame
   s.total_rate_limit << s.u_max(u::kRollTiltRate), s.u_max(u::kPitchTiltRate);
   s.rotation_felt_fraction = p.number("rotation_felt_fraction");
   s.rotation_cue_fraction = p.number("rotation_cue_fraction");
+  s.yaw_tilt_leak = p.number("yaw_tilt_leak_deg_s") * kDeg;
   // Combined tilt: g(1 − cos r) = fraction · threshold_z (docs/design/mpc.md).
   {
     const double fraction = p.number("vertical_tilt_fraction");

@@ -55,6 +55,7 @@ struct MpcSettings {
   Eigen::Vector3d canal_threshold;    ///< [rad/s]
   Eigen::Vector3d otolith_threshold;  ///< x, y, z [m/s²]
   double rotation_felt_fraction = 0.8, rotation_cue_fraction = 0.6;
+  double yaw_tilt_leak = 0.0;  ///< [rad/s] the yaw rate's share of the body roll and pitch rates; 0: unbounded
   double felt_sign_fraction = 0.5;
   /// Steps after a move over which its acceleration is still felt: ⌈τ_S / Ts⌉ per axis (x, y), τ_S
   /// the otolith's short time constant. Where the car's felt force over a move is still under the

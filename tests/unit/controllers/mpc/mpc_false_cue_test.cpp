@@ -292,6 +292,43 @@ TEST(MpcWithSteeringNoiseAndAPreview, MakesNoFalseRotationCueOnBrakingIntoTurn) 
   }
 }
 
+// A yaw while the cab is tilted is felt in roll and pitch: the body rates' share of the yaw is
+// ψ̇·(−sin θ) in ω_x and ψ̇·sin φ cos θ in ω_y (R's yaw column, docs/design/frames.md#body-rates).
+// Held-out braking-into-turn in a real car (the pedals' lags): the cab pitched 10.6° and rolled 4.7°
+// yaws at 28 °/s (the car at 47 °/s) towards its yaw bound and stops there at 200 °/s²; the share
+// (5.3 °/s) goes faster than the tilts can take it back, the body-rate rows left no feasible point
+// and the fallback about neutral let it be felt: 6 roll and 5 pitch samples without the bound. With
+// yaw_tilt_leak_deg_s (shipped 2) the share, computed here from the commanded attitude and yaw rate,
+// stays within 2 °/s (5 % for the attitude's change within a move) and nothing is felt.
+TEST(MpcYawTiltLeak, AYawStoppedWhileTheCabIsTiltedIsNotFeltInRollOrPitch) {
+  static const server::ServerConfig config = server::load_config(OTOLITH_SOURCE_DIR "/config/otolith.yaml");
+  const auto drive = vehicle::generate_scenario("braking-into-turn", 100.0, otolith::testing::held_out_driver(),
+                                                otolith::testing::real_car());
+  auto run = [&](const std::string& item, double* share_deg_s) {
+    const auto r =
+        evaluation::evaluate(drive, server::configured_choice("test", config, server::parse_choice("test", item)),
+                             server::evaluation_settings(config));
+    double share = 0.0;
+    for (const auto& sample : r.samples) {
+      if (sample.mode != cueing::CueingMode::kActive && sample.mode != cueing::CueingMode::kEngaging) continue;
+      const double phi = sample.command.pose(3), theta = sample.command.pose(4), yaw_rate = sample.command.velocity(5);
+      share = std::max(
+          share, std::abs(yaw_rate) * std::max(std::abs(std::sin(theta)), std::abs(std::sin(phi) * std::cos(theta))));
+    }
+    *share_deg_s = share * 180.0 / M_PI;
+    EXPECT_EQ(r.violations + r.limiter_active_samples, 0) << item;
+    return r.channel_false_cues[3] + r.channel_false_cues[4] + r.channel_false_cues[5];
+  };
+  ASSERT_DOUBLE_EQ(config.algorithm_parameters.at("mpc").number("yaw_tilt_leak_deg_s"), 2.0);
+  double share = 0.0;
+  EXPECT_GT(run("mpc:yaw_tilt_leak_deg_s=0", &share), 0) << "the premise: felt without the bound";
+  EXPECT_GT(share, 4.0) << "the premise";
+  EXPECT_EQ(run("mpc", &share), 0);
+  EXPECT_LE(share, 2.0 * 1.05);
+  EXPECT_EQ(run("mpc:use_pedals=0", &share), 0) << "causal";
+  EXPECT_LE(share, 2.0 * 1.05);
+}
+
 // The first move's tick bounds come last (mpc_step): a step whose solution without them keeps them
 // is done; one that does not is solved again with them, cut short after kTickSolveIterations
 // active-set iterations, and where that fails the solution without them stands. Solved with them
