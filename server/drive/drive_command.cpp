@@ -136,6 +136,7 @@ int run_drive(const std::vector<std::string>& args, const std::string& default_c
   ServerConfig config = load_config(o.get("--config", default_config));
   if (o.has("--domain")) config.dds.domain = static_cast<int>(number_option("drive", o, "--domain", 0, 0, 232));
   DriveConfig dc = load_drive_config(config, overrides);
+  for (const auto& w : dc.warnings) std::fprintf(stderr, "otolith drive: warning: %s\n", w.c_str());
 
   sigset_t signals;
   sigemptyset(&signals);

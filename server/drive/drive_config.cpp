@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <regex>
 #include <sstream>
 
 #include "controllers/kinematics/hexapod.hpp"
@@ -146,7 +147,21 @@ class DriveReader {
   }
 
   void read_outputs(DriveConfig& c) const {
-    for (const auto& d : o_.serial_devices) c.outputs.push_back({false, d, {}});
+    for (const auto& d : o_.serial_devices) {
+      c.outputs.push_back({false, d, {}});
+      // /dev/ttyUSBn and /dev/ttyACMn are numbered in the order the adapters enumerate: after a
+      // replug or a reboot the number may belong to another board, which would then get these
+      // frames (with several ODrives: the legs swapped). udev's /dev/serial/by-id/… names the
+      // adapter by its serial number and follows it.
+      static const std::regex kernel_name("/dev/tty(USB|ACM)[0-9]+");
+      if (std::regex_match(d, kernel_name))
+        c.warnings.push_back(
+            d +
+            " is a kernel name, given to whichever adapter enumerates there: after a replug or "
+            "a reboot another board may get it, and these frames" +
+            std::string(o_.serial_devices.size() > 1 ? " (with several boards: the legs swapped)" : "") +
+            "; give the adapter's /dev/serial/by-id/... link (docs/guide/drive.md#serial-devices)");
+    }
     for (const auto& u : o_.udp_targets) {
       OutputTarget t{true, u, {}};
       if (const std::string why = parse_listen_address(u, t.address); !why.empty() || u.empty())

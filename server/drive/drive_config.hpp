@@ -56,6 +56,9 @@ struct DriveConfig {
   bool home_from_controller = false;                        ///< odrive: ask each axis where it is ("f motor")
   /// Bytes of the largest frame per output (the serial line must carry rate × bytes × 10 bits).
   std::size_t max_frame_bytes = 0;
+  /// What is allowed but unsafe on a rig, one line each, printed at start (e.g. a serial device
+  /// by its kernel name, which another board may get after a replug or a reboot).
+  std::vector<std::string> warnings;
 };
 
 /// Reads the `drive:` section of the file `server` was loaded from and checks it against the rig

@@ -55,6 +55,32 @@ TEST(DriveConfig, TheServerAcceptsAFileWithADriveSectionAndTheDefaultsMapTheStro
   EXPECT_TRUE(c.safety.exit_to_home);
 }
 
+// A serial adapter by its kernel name (/dev/ttyUSBn, /dev/ttyACMn) is allowed (a bench, a pty in
+// the tests) but warned about: the number goes to whichever adapter enumerates there, so after a
+// replug or a reboot another board may get the frames (this suite's pty tests cross-talked so).
+TEST(DriveConfig, ASerialDeviceByItsKernelNameIsWarnedAboutAndAByIdLinkIsNot) {
+  DriveOverrides o;
+  o.protocol = Protocol::kOdrive;
+  o.serial_devices = {"/dev/ttyACM0", "/dev/serial/by-id/usb-ODrive_Robotics_ODrive_3.6_2087377E3548-if00",
+                      "/dev/ttyUSB12"};
+  const DriveConfig c = load("drive:\n  legs: {scale: 100}\n", o);
+  ASSERT_EQ(c.warnings.size(), 2u);
+  EXPECT_EQ(c.warnings[0].rfind("/dev/ttyACM0 is a kernel name", 0), 0u) << c.warnings[0];
+  EXPECT_NE(c.warnings[0].find("/dev/serial/by-id/"), std::string::npos) << c.warnings[0];
+  EXPECT_NE(c.warnings[0].find("the legs swapped"), std::string::npos) << "several boards";
+  EXPECT_EQ(c.warnings[1].rfind("/dev/ttyUSB12 ", 0), 0u) << c.warnings[1];
+  o.protocol = Protocol::kMotion4SimDirect;
+  o.serial_devices = {"/dev/ttyUSB0"};
+  const DriveConfig one = load("drive:\n  rate_hz: 100\n", o);
+  ASSERT_EQ(one.warnings.size(), 1u);
+  EXPECT_EQ(one.warnings[0].find("the legs swapped"), std::string::npos) << "one board";
+  o.serial_devices = {"/dev/ttyUSB0x", "/tmp/ttyACM0", "/dev/motion-board"};
+  for (const auto& d : o.serial_devices) {
+    o.serial_devices = {d};
+    EXPECT_TRUE(load("drive:\n  rate_hz: 100\n", o).warnings.empty()) << d;
+  }
+}
+
 TEST(DriveConfig, ASignOfMinusOneMapsTheRetractedLegToTheTopOfTheRange) {
   const DriveConfig c = load("drive:\n  legs: {sign: -1}\n", over(Protocol::kMotion4SimDirect));
   EXPECT_NEAR(c.scaling[0].to_controller(c.safety.limits[0].min), 16777215.0, 1e-6);
