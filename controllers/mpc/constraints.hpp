@@ -93,8 +93,6 @@ class ConstraintRows {
   /// kept aside (tick_bounds_hold, apply_tick_bounds); null: none.
   void set_rate_bounds(const Input& u_applied, const Eigen::VectorXd& vehicle_rate, const Eigen::VectorXd& reference,
                        const std::array<vestibular::CanalTiltGuard, 3>& canals, const TickCanals* ticks);
-  /// Whether the last set_rate_bounds kept tick bounds aside.
-  bool has_tick_bounds() const { return has_tick_bounds_; }
   /// Whether the QP point x keeps the first move's body rates within the tick bounds (up to 1e-9
   /// where they are tighter than the guard's). No allocation.
   bool tick_bounds_hold(const Eigen::VectorXd& x) const;
