@@ -3,6 +3,7 @@
 #include <pthread.h>
 
 #include <algorithm>
+#include <charconv>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -44,12 +45,50 @@ void copy_text(std::array<char, N>& out, const std::string& text) {
   std::memcpy(out.data(), text.data(), std::min(text.size(), N - 1));
 }
 
+/// `drive.odrive.serial_numbers`: each output's board says which it is ("r serial_number", the
+/// property read of the ASCII protocol; a decimal uint64) before anything is sent to move it, so
+/// that boards swapped between outputs (and so legs) stop the drive at start.
+void check_odrive_serial_numbers(const DriveConfig& c, std::vector<std::unique_ptr<OutputWriter>>& writers) {
+  for (std::size_t k = 0; k < c.odrive_serial_numbers.size() && k < writers.size(); ++k) {
+    Transport& t = writers[k]->transport();
+    const std::string field = "drive.odrive.serial_numbers[" + std::to_string(k) + "]";
+    std::string error;
+    if (!t.is_open() && !t.open(error)) throw UsageError("otolith drive: " + field + ": " + error);
+    std::string answer;
+    for (int attempt = 0; attempt < 3 && answer.empty(); ++attempt) {
+      t.discard_input();
+      static const std::string request = "r serial_number\n";
+      if (t.write_all(reinterpret_cast<const std::uint8_t*>(request.data()), request.size(), 200, error) !=
+          WriteResult::kOk)
+        throw UsageError("otolith drive: " + field + ": " + t.name() + ": " + error);
+      char line[128];
+      const std::size_t n = t.read_line(line, sizeof line, 300);
+      std::size_t end = n;
+      while (end > 0 && (line[end - 1] == '\r' || line[end - 1] == '\n' || line[end - 1] == ' ')) --end;
+      std::uint64_t value = 0;
+      const auto parsed = std::from_chars(line, line + end, value);
+      if (end > 0 && parsed.ec == std::errc() && parsed.ptr == line + end) {
+        char hex[17];
+        std::snprintf(hex, sizeof hex, "%llX", static_cast<unsigned long long>(value));
+        answer = hex;
+      }
+    }
+    if (answer.empty())
+      throw UsageError("otolith drive: " + field + ": " + t.name() +
+                       " did not answer \"r serial_number\" with a number: is it an ODrive?");
+    if (answer != c.odrive_serial_numbers[k])
+      throw UsageError("otolith drive: " + field + ": " + t.name() + " is the ODrive " + answer + ", not " +
+                       c.odrive_serial_numbers[k] + ": the boards are swapped, or the wrong device is given");
+    std::fprintf(stderr, "otolith drive: %s is the ODrive %s\n", t.name().c_str(), answer.c_str());
+  }
+}
+
 /// `home: controller` (ODrive): each axis' position from its feedback ("f motor" → "pos vel").
 void read_home_from_controllers(DriveConfig& c, std::vector<std::unique_ptr<OutputWriter>>& writers) {
   for (std::size_t k = 0; k < writers.size(); ++k) {
     Transport& t = writers[k]->transport();
     std::string error;
-    if (!t.open(error)) throw UsageError("otolith drive: drive.home: controller: " + error);
+    if (!t.is_open() && !t.open(error)) throw UsageError("otolith drive: drive.home: controller: " + error);
   }
   for (std::size_t i = 0; i < kChannels; ++i) {
     Transport& t = writers[static_cast<std::size_t>(c.odrive_axes[i][0])]->transport();
@@ -154,6 +193,7 @@ int run_drive(const std::vector<std::string>& args, const std::string& default_c
         std::max(dc.realtime_priority - 1, 0)));
     ports += (ports.empty() ? "" : ", ") + writers.back()->name();
   }
+  check_odrive_serial_numbers(dc, writers);
   if (dc.home_from_controller) read_home_from_controllers(dc, writers);
 
   realtime::TripleBuffer<CommandSample> input;

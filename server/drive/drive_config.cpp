@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <regex>
@@ -227,7 +228,7 @@ class DriveReader {
 
   void read_odrive(DriveConfig& c, const YAML::Node& od) const {
     const std::string p = "drive.odrive";
-    r_.section(od, p, {"command", "units", "checksum", "axes"});
+    r_.section(od, p, {"command", "units", "checksum", "axes", "serial_numbers"});
     const std::string command = r_.text(od, p, "command", "p");
     if (command != "p" && command != "q") fail(od["command"], p + ".command", "must be p or q (got " + command + ")");
     c.odrive_command = command == "p" ? OdriveCommand::kP : OdriveCommand::kQ;
@@ -269,6 +270,23 @@ class DriveReader {
     c.output_channels.assign(c.outputs.size(), std::array<bool, kChannels>{});
     for (std::size_t i = 0; i < kChannels; ++i)
       c.output_channels[static_cast<std::size_t>(c.odrive_axes[i][0])][i] = true;
+    const YAML::Node serials = od["serial_numbers"];
+    if (serials) {
+      if (!serials.IsSequence() || serials.size() != c.outputs.size())
+        fail(serials, p + ".serial_numbers",
+             "must list one serial number per output (" + std::to_string(c.outputs.size()) +
+                 ", in --serial's order), as the board's /dev/serial/by-id link ends");
+      static const std::regex hex("[0-9A-Fa-f]{1,16}");
+      for (std::size_t k = 0; k < serials.size(); ++k) {
+        const std::string f = p + ".serial_numbers[" + std::to_string(k) + "]";
+        std::string text;
+        if (!serials[k].IsScalar() || !std::regex_match(text = serials[k].Scalar(), hex))
+          fail(serials[k], f, "must be the board's serial number in hex, e.g. 2087377E3548 (got '" + text + "')");
+        for (char& ch : text) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+        text.erase(0, std::min(text.find_first_not_of('0'), text.size() - 1));
+        c.odrive_serial_numbers.push_back(text);
+      }
+    }
     // The frame size follows from the scaling: odrive_frame_bytes, after read_scaling.
   }
 

@@ -54,6 +54,9 @@ struct DriveConfig {
   bool odrive_checksum = true;
   std::array<std::array<int, 2>, kChannels> odrive_axes{};  ///< per leg: [output index, motor]
   bool home_from_controller = false;                        ///< odrive: ask each axis where it is ("f motor")
+  /// odrive: per output, the board's serial number as its USB serial string and odrivetool print it
+  /// (hex, upper case), checked against "r serial_number" before anything moves; empty: no check.
+  std::vector<std::string> odrive_serial_numbers;
   /// Bytes of the largest frame per output (the serial line must carry rate × bytes × 10 bits).
   std::size_t max_frame_bytes = 0;
   /// What is allowed but unsafe on a rig, one line each, printed at start (e.g. a serial device

@@ -6,7 +6,7 @@
 // server's own session CSV to one controller count; hostile streams, a stalled and a killed server and a port unplugged
 // mid-drive never make a frame leave its range or step beyond the legs' limits.
 //
-// Domains 150-154, HTTP port 18360, UDP ports 18361-18389 are this file's (one domain per test: two
+// Domains 150-155, HTTP port 18360, UDP ports 18361-18389 are this file's (one domain per test: two
 // servers of their own on one domain would be a second server to each drive, and it would hold).
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -941,14 +941,24 @@ TEST(Drive, AnUnpluggedSerialPortIsReportedRetriedAndRecovered) {
                        0.01, 1.0, up.frames_dropped, "unplugged and back (pty)");
 }
 
-// ODrive with `home: controller`: before anything moves each axis is asked where it is ("f motor",
-// the document's feedback request) on three pseudo-terminals answering as ODrives would; the ramp to
+// Three ODrives' serial numbers as `r serial_number` gives them (a decimal uint64) and as their USB
+// serial string (and so /dev/serial/by-id/…) and drive.odrive.serial_numbers spell them (hex).
+constexpr std::uint64_t kOdriveSerial[3] = {0x2087377E3548ull, 0x2061384B4D4Dull, 0x3682374B3037ull};
+std::string odrive_serial_answer(int board, const std::string& line) {
+  return line == "r serial_number" ? std::to_string(kOdriveSerial[board]) + "\r\n" : "";
+}
+
+// ODrive with `home: controller`: before anything moves each board is asked which it is (`r
+// serial_number`, against drive.odrive.serial_numbers) and each axis where it is ("f motor", the
+// document's feedback request) on three pseudo-terminals answering as ODrives would; the ramp to
 // neutral then starts exactly there (not at the retracted end), and the lines carry the checksum.
 TEST(Drive, OdriveHomeIsWhereTheAxesSayTheyAre) {
   const int domain = 154;
-  const std::string cfg = drive_config(domain, "drive154-odrive",
-                                       "  ramp_fraction: 0.5\n  rearm_s: 0.3\n  home: controller\n"
-                                       "  legs: {scale: 50, offset: 0}\n  odrive: {units: turns}\n");
+  const std::string cfg =
+      drive_config(domain, "drive154-odrive",
+                   "  ramp_fraction: 0.5\n  rearm_s: 0.3\n  home: controller\n"
+                   "  legs: {scale: 50, offset: 0}\n"
+                   "  odrive: {units: turns, serial_numbers: [2087377E3548, 2061384b4d4d, 3682374B3037]}\n");
   const Rig rig = rig_of(cfg);
   // The legs 1 cm to 6 cm out of the retracted end: 0.5 .. 3 turns at 50 turns per metre.
   std::vector<std::unique_ptr<PtyPort>> boards;
@@ -957,7 +967,7 @@ TEST(Drive, OdriveHomeIsWhereTheAxesSayTheyAre) {
     boards.back()->answer([b](const std::string& line) -> std::string {
       if (line == "f 0") return std::to_string(0.5 + b) + " 0\n";
       if (line == "f 1") return std::to_string(1.0 + b) + " 0\n";
-      return "";
+      return odrive_serial_answer(b, line);
     });
   }
   FakeServer fake(domain);
@@ -972,6 +982,8 @@ TEST(Drive, OdriveHomeIsWhereTheAxesSayTheyAre) {
   ASSERT_EQ(drive.wait(30.0), 0) << drive.log();
   for (int i = 0; i < 6; ++i)
     EXPECT_NE(drive.log().find("leg " + std::to_string(i + 1) + " is at"), std::string::npos) << drive.log();
+  for (const char* serial : {"2087377E3548", "2061384B4D4D", "3682374B3037"})
+    EXPECT_NE(drive.log().find(std::string(" is the ODrive ") + serial), std::string::npos) << drive.log();
   // The first position line of each motor is what it reported; the lines' checksums hold.
   const double reported[3][2] = {{0.5, 1.0}, {1.5, 2.0}, {2.5, 3.0}};
   for (int b = 0; b < 3; ++b) {
@@ -982,7 +994,7 @@ TEST(Drive, OdriveHomeIsWhereTheAxesSayTheyAre) {
     bool seen[2] = {false, false};
     std::size_t lines = 0;
     while (std::getline(in, line)) {
-      if (line.rfind("f ", 0) == 0) continue;  // the feedback requests
+      if (line.rfind("f ", 0) == 0 || line == "r serial_number") continue;  // the start's requests
       ++lines;
       const auto star = line.find('*');
       ASSERT_NE(star, std::string::npos) << line;
@@ -1004,5 +1016,35 @@ TEST(Drive, OdriveHomeIsWhereTheAxesSayTheyAre) {
     }
     EXPECT_TRUE(seen[0] && seen[1]) << drive.log();
     EXPECT_GT(lines, 100u);
+  }
+}
+
+// Two boards swapped between outputs (the command line's order is not drive.odrive.serial_numbers'):
+// the drive stops at start, naming the board it found and the one it expected, before it asks any
+// axis where it is or sends any position: each leg would have been driven by another leg's motor.
+TEST(Drive, OdriveBoardsSwappedBetweenOutputsStopTheDriveBeforeAnythingIsSent) {
+  const int domain = 155;
+  const std::string cfg = drive_config(domain, "drive155-odrive",
+                                       "  home: controller\n  legs: {scale: 50, offset: 0}\n"
+                                       "  odrive: {serial_numbers: [2087377E3548, 2061384B4D4D, 3682374B3037]}\n");
+  std::vector<std::unique_ptr<PtyPort>> boards;
+  for (int b = 0; b < 3; ++b) {
+    boards.push_back(std::make_unique<PtyPort>(temp_path("ttyACM" + std::to_string(b) + "-drive155")));
+    boards.back()->answer([b](const std::string& line) { return odrive_serial_answer(b, line); });
+  }
+  ChildProcess drive(OTOLITH_BINARY,
+                     {"drive", "--protocol", "odrive", "--serial",
+                      boards[1]->link() + "," + boards[0]->link() + "," + boards[2]->link(), "--config", cfg},
+                     temp_path("drive155-odrive.log"));
+  EXPECT_EQ(drive.wait(30.0), 2) << drive.log();
+  EXPECT_NE(drive.log().find("drive.odrive.serial_numbers[0]: " + boards[1]->link() +
+                             " is the ODrive 2061384B4D4D, not 2087377E3548: the boards are swapped"),
+            std::string::npos)
+      << drive.log();
+  for (int b = 0; b < 3; ++b) {
+    std::string text;
+    for (const auto& c : boards[static_cast<std::size_t>(b)]->chunks()) text.append(c.bytes.begin(), c.bytes.end());
+    std::stringstream in(text);
+    for (std::string line; std::getline(in, line);) EXPECT_EQ(line, "r serial_number") << "board " << b;
   }
 }

@@ -81,6 +81,25 @@ TEST(DriveConfig, ASerialDeviceByItsKernelNameIsWarnedAboutAndAByIdLinkIsNot) {
   }
 }
 
+// drive.odrive.serial_numbers: one per output, in hex as the board's USB serial string (and so its
+// /dev/serial/by-id link) gives it, compared upper case without leading zeros; a count or a number
+// that cannot be one is refused with the file, line and field.
+TEST(DriveConfig, OdriveSerialNumbersAreOnePerOutputInHex) {
+  const std::string legs = "drive:\n  legs: {scale: 100}\n";
+  const DriveConfig c = load(legs + "  odrive: {serial_numbers: [2087377e3548, 002061384B4D4D, 3682374B3037]}\n",
+                             over(Protocol::kOdrive, 3));
+  EXPECT_EQ(c.odrive_serial_numbers, (std::vector<std::string>{"2087377E3548", "2061384B4D4D", "3682374B3037"}));
+  EXPECT_TRUE(load(legs, over(Protocol::kOdrive, 3)).odrive_serial_numbers.empty()) << "no check unless asked";
+  const std::string count = error_of(legs + "  odrive: {serial_numbers: [2087377E3548]}\n", over(Protocol::kOdrive, 3));
+  EXPECT_NE(count.find("rig.yaml:3"), std::string::npos) << count;
+  EXPECT_NE(count.find("drive.odrive.serial_numbers: must list one serial number per output (3"), std::string::npos)
+      << count;
+  const std::string hex = error_of(legs + "  odrive: {serial_numbers: [2087377E3548, ODRIVE-2, 3682374B3037]}\n",
+                                   over(Protocol::kOdrive, 3));
+  EXPECT_NE(hex.find("drive.odrive.serial_numbers[1]: must be the board's serial number in hex"), std::string::npos)
+      << hex;
+}
+
 TEST(DriveConfig, ASignOfMinusOneMapsTheRetractedLegToTheTopOfTheRange) {
   const DriveConfig c = load("drive:\n  legs: {sign: -1}\n", over(Protocol::kMotion4SimDirect));
   EXPECT_NEAR(c.scaling[0].to_controller(c.safety.limits[0].min), 16777215.0, 1e-6);
