@@ -200,7 +200,7 @@ void MpcCueing::mpc_step(const cueing::CueInput& input) {
   }
   rows_.set_body_rate_rows(move_attitude_);
   update_body_rate_rows(solver);
-  rows_.set_yaw_leak_bounds(u_applied_);  // kept by the fallbacks below: the share is the true attitude's
+  rows_.set_yaw_leak_bounds(u_applied_);  // kept by the fallbacks below (the predicted attitude's share)
   rows_.set_rate_bounds(u_applied_, reference_.rates(), reference_.felt(), canal_guard_, &tick_canals_);
   if (legs_.enabled()) legs_.set_rows(solver, rows_, xi_, state_.pose, plan_);
   rows_.keep_plain();
