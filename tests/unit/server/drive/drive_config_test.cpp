@@ -74,8 +74,7 @@ TEST(DriveConfig, ASerialDeviceByItsKernelNameIsWarnedAboutAndAByIdLinkIsNot) {
   const DriveConfig one = load("drive:\n  rate_hz: 100\n", o);
   ASSERT_EQ(one.warnings.size(), 1u);
   EXPECT_EQ(one.warnings[0].find("the legs swapped"), std::string::npos) << "one board";
-  o.serial_devices = {"/dev/ttyUSB0x", "/tmp/ttyACM0", "/dev/motion-board"};
-  for (const auto& d : o.serial_devices) {
+  for (const std::string d : {"/dev/ttyUSB0x", "/tmp/ttyACM0", "/dev/motion-board"}) {
     o.serial_devices = {d};
     EXPECT_TRUE(load("drive:\n  rate_hz: 100\n", o).warnings.empty()) << d;
   }
