@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstring>
 #include <fstream>
-#include <regex>
 #include <sstream>
 
 #include "controllers/kinematics/hexapod.hpp"
@@ -60,6 +60,19 @@ Representable representable(const DriveConfig& c) {
       return {-1e11, 1e11, c.odrive_counts};  // fixed-point text
   }
   return {};
+}
+
+/// /dev/ttyUSBn or /dev/ttyACMn: a USB serial adapter by the number the kernel gave it (by hand, not
+/// std::regex: libstdc++'s matcher recurses per character of a repeat, and the name is user input).
+bool is_kernel_serial_name(const std::string& device) {
+  for (const char* prefix : {"/dev/ttyUSB", "/dev/ttyACM"}) {
+    const std::size_t n = std::strlen(prefix);
+    if (device.size() > n && device.compare(0, n, prefix) == 0 &&
+        std::all_of(device.begin() + static_cast<std::ptrdiff_t>(n), device.end(),
+                    [](char ch) { return ch >= '0' && ch <= '9'; }))
+      return true;
+  }
+  return false;
 }
 
 class DriveReader {
@@ -154,8 +167,7 @@ class DriveReader {
       // replug or a reboot the number may belong to another board, which would then get these
       // frames (with several ODrives: the legs swapped). udev's /dev/serial/by-id/… names the
       // adapter by its serial number and follows it.
-      static const std::regex kernel_name("/dev/tty(USB|ACM)[0-9]+");
-      if (std::regex_match(d, kernel_name))
+      if (is_kernel_serial_name(d))
         c.warnings.push_back(
             d +
             " is a kernel name, given to whichever adapter enumerates there: after a replug or "
@@ -276,11 +288,13 @@ class DriveReader {
         fail(serials, p + ".serial_numbers",
              "must list one serial number per output (" + std::to_string(c.outputs.size()) +
                  ", in --serial's order), as the board's /dev/serial/by-id link ends");
-      static const std::regex hex("[0-9A-Fa-f]{1,16}");
       for (std::size_t k = 0; k < serials.size(); ++k) {
         const std::string f = p + ".serial_numbers[" + std::to_string(k) + "]";
-        std::string text;
-        if (!serials[k].IsScalar() || !std::regex_match(text = serials[k].Scalar(), hex))
+        std::string text = serials[k].IsScalar() ? serials[k].Scalar() : "";
+        const bool hex = !text.empty() && text.size() <= 16 && std::all_of(text.begin(), text.end(), [](char ch) {
+          return std::isxdigit(static_cast<unsigned char>(ch)) != 0;
+        });
+        if (!hex)
           fail(serials[k], f, "must be the board's serial number in hex, e.g. 2087377E3548 (got '" + text + "')");
         for (char& ch : text) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
         text.erase(0, std::min(text.find_first_not_of('0'), text.size() - 1));

@@ -74,10 +74,13 @@ TEST(DriveConfig, ASerialDeviceByItsKernelNameIsWarnedAboutAndAByIdLinkIsNot) {
   const DriveConfig one = load("drive:\n  rate_hz: 100\n", o);
   ASSERT_EQ(one.warnings.size(), 1u);
   EXPECT_EQ(one.warnings[0].find("the legs swapped"), std::string::npos) << "one board";
-  for (const std::string d : {"/dev/ttyUSB0x", "/tmp/ttyACM0", "/dev/motion-board"}) {
+  for (const std::string d : {"/dev/ttyUSB0x", "/tmp/ttyACM0", "/dev/motion-board", "/dev/ttyUSB"}) {
     o.serial_devices = {d};
     EXPECT_TRUE(load("drive:\n  rate_hz: 100\n", o).warnings.empty()) << d;
   }
+  // A name is user input: a long one is a name like another (a std::regex repeat recursed per digit).
+  o.serial_devices = {"/dev/ttyACM" + std::string(200000, '7')};
+  EXPECT_EQ(load("drive:\n  rate_hz: 100\n", o).warnings.size(), 1u);
 }
 
 // drive.odrive.serial_numbers: one per output, in hex as the board's USB serial string (and so its
