@@ -45,6 +45,24 @@ void copy_text(std::array<char, N>& out, const std::string& text) {
   std::memcpy(out.data(), text.data(), std::min(text.size(), N - 1));
 }
 
+/// Sends `request` to an ODrive and hands each line it answers to `accept` (true: taken), up to
+/// three times, waiting 300 ms for each answer; false when none was taken. A failed write throws
+/// UsageError("otolith drive: CONTEXT: PORT: reason").
+template <typename Accept>
+bool ask_odrive(Transport& t, const std::string& request, const std::string& context, Accept&& accept) {
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    t.discard_input();
+    std::string error;
+    if (t.write_all(reinterpret_cast<const std::uint8_t*>(request.data()), request.size(), 200, error) !=
+        WriteResult::kOk)
+      throw UsageError("otolith drive: " + context + ": " + t.name() + ": " + error);
+    char line[128];
+    const std::size_t n = t.read_line(line, sizeof line, 300);
+    if (n > 0 && accept(line, n)) return true;
+  }
+  return false;
+}
+
 /// `drive.odrive.serial_numbers`: each output's board says which it is ("r serial_number", the
 /// property read of the ASCII protocol; a decimal uint64) before anything is sent to move it, so
 /// that boards swapped between outputs (and so legs) stop the drive at start.
@@ -55,25 +73,17 @@ void check_odrive_serial_numbers(const DriveConfig& c, std::vector<std::unique_p
     std::string error;
     if (!t.is_open() && !t.open(error)) throw UsageError("otolith drive: " + field + ": " + error);
     std::string answer;
-    for (int attempt = 0; attempt < 3 && answer.empty(); ++attempt) {
-      t.discard_input();
-      static const std::string request = "r serial_number\n";
-      if (t.write_all(reinterpret_cast<const std::uint8_t*>(request.data()), request.size(), 200, error) !=
-          WriteResult::kOk)
-        throw UsageError("otolith drive: " + field + ": " + t.name() + ": " + error);
-      char line[128];
-      const std::size_t n = t.read_line(line, sizeof line, 300);
-      std::size_t end = n;
-      while (end > 0 && (line[end - 1] == '\r' || line[end - 1] == '\n' || line[end - 1] == ' ')) --end;
+    const bool answered = ask_odrive(t, "r serial_number\n", field, [&](const char* line, std::size_t n) {
+      while (n > 0 && (line[n - 1] == '\r' || line[n - 1] == '\n' || line[n - 1] == ' ')) --n;
       std::uint64_t value = 0;
-      const auto parsed = std::from_chars(line, line + end, value);
-      if (end > 0 && parsed.ec == std::errc() && parsed.ptr == line + end) {
-        char hex[17];
-        std::snprintf(hex, sizeof hex, "%llX", static_cast<unsigned long long>(value));
-        answer = hex;
-      }
-    }
-    if (answer.empty())
+      const auto parsed = std::from_chars(line, line + n, value);
+      if (n == 0 || parsed.ec != std::errc() || parsed.ptr != line + n) return false;
+      char hex[17];
+      std::snprintf(hex, sizeof hex, "%llX", static_cast<unsigned long long>(value));
+      answer = hex;
+      return true;
+    });
+    if (!answered)
       throw UsageError("otolith drive: " + field + ": " + t.name() +
                        " did not answer \"r serial_number\" with a number: is it an ODrive?");
     if (answer != c.odrive_serial_numbers[k])
@@ -94,18 +104,9 @@ void read_home_from_controllers(DriveConfig& c, std::vector<std::unique_ptr<Outp
     Transport& t = writers[static_cast<std::size_t>(c.odrive_axes[i][0])]->transport();
     const int motor = c.odrive_axes[i][1];
     double position = 0.0, velocity = 0.0;
-    bool ok = false;
-    for (int attempt = 0; attempt < 3 && !ok; ++attempt) {
-      t.discard_input();
-      const std::string request = "f " + std::to_string(motor) + "\n";
-      std::string error;
-      if (t.write_all(reinterpret_cast<const std::uint8_t*>(request.data()), request.size(), 200, error) !=
-          WriteResult::kOk)
-        throw UsageError("otolith drive: drive.home: controller: " + t.name() + ": " + error);
-      char line[128];
-      const std::size_t n = t.read_line(line, sizeof line, 300);
-      ok = n > 0 && parse_odrive_feedback(line, n, position, velocity);
-    }
+    const bool ok =
+        ask_odrive(t, "f " + std::to_string(motor) + "\n", "drive.home: controller",
+                   [&](const char* line, std::size_t n) { return parse_odrive_feedback(line, n, position, velocity); });
     if (!ok)
       throw UsageError("otolith drive: drive.home: controller: leg " + std::to_string(i + 1) + " (" + t.name() +
                        ", motor " + std::to_string(motor) + ") did not answer \"f " + std::to_string(motor) +
